@@ -1,0 +1,173 @@
+//! The arm's description as a user writes it: TOML, degrees and millimetres.
+//!
+//! [`ArmConfig`] is the serde face of the arm; [`ArmConfig::to_model`] validates it and converts
+//! degrees to radians once, giving the [`ArmModel`] the rest of the code works with.
+
+use serde::{Deserialize, Serialize};
+
+use crate::model::{ArmModel, DhRow, Joint, JointLimits, ModelError};
+
+/// One standard Denavit–Hartenberg row, `T = Rz(θ)·Tz(d)·Tx(a)·Rx(α)`.
+///
+/// For a joint row `theta_deg` is the constant offset added to the joint variable.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DhConfig {
+    pub d_mm: f64,
+    pub theta_deg: f64,
+    pub a_mm: f64,
+    pub alpha_deg: f64,
+}
+
+/// Whether a joint turns the same way as its actuator.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Direction {
+    Normal,
+    Reversed,
+}
+
+/// One revolute joint: its DH row, limits, motion limits and actuator mapping.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct JointConfig {
+    pub name: String,
+    pub dh: DhConfig,
+    pub min_deg: f64,
+    pub max_deg: f64,
+    /// Largest joint speed a planned move may use.
+    pub max_velocity_deg_s: f64,
+    /// Largest joint acceleration a planned move may use.
+    pub max_acceleration_deg_s2: f64,
+    /// Actuator angle = direction · q + offset (the re-homing correction lives here).
+    pub offset_deg: f64,
+    pub direction: Direction,
+}
+
+/// The whole arm: a fixed base row, then the three joints.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ArmConfig {
+    pub base: DhConfig,
+    pub joints: Vec<JointConfig>,
+    /// The firmware's calibration (homing) pose.
+    pub homing_pose_deg: [f64; 3],
+}
+
+impl Default for ArmConfig {
+    /// The real Hephaestus arm (`shared/HARDWARE.md`). Motion limits are conservative fractions
+    /// of the LX-224's ~0.2 s/60° no-load speed, so a loaded servo can keep up.
+    fn default() -> Self {
+        let joint = |name: &str, d_mm, theta_deg, a_mm, alpha_deg, min_deg, max_deg| JointConfig {
+            name: name.to_owned(),
+            dh: DhConfig {
+                d_mm,
+                theta_deg,
+                a_mm,
+                alpha_deg,
+            },
+            min_deg,
+            max_deg,
+            max_velocity_deg_s: 150.0,
+            max_acceleration_deg_s2: 600.0,
+            offset_deg: 0.0,
+            direction: Direction::Normal,
+        };
+        ArmConfig {
+            base: DhConfig {
+                d_mm: 55.0,
+                theta_deg: 0.0,
+                a_mm: 0.0,
+                alpha_deg: 0.0,
+            },
+            joints: vec![
+                joint("base_yaw", 40.0, 0.0, 0.0, -90.0, -90.0, 90.0),
+                joint("shoulder", 0.0, -90.0, 100.0, 0.0, -45.0, 100.0),
+                joint("elbow", 0.0, 90.0, 100.0, 0.0, -90.0, 63.0),
+            ],
+            homing_pose_deg: [-90.0, 86.14, 33.71],
+        }
+    }
+}
+
+impl DhConfig {
+    fn to_row(self) -> DhRow {
+        DhRow::new(
+            self.d_mm,
+            self.theta_deg.to_radians(),
+            self.a_mm,
+            self.alpha_deg.to_radians(),
+        )
+    }
+}
+
+impl ArmConfig {
+    /// Validate and convert to radians. Errors name the offending key.
+    pub fn to_model(&self) -> Result<ArmModel, ModelError> {
+        let [j1, j2, j3] = self.joints.as_slice() else {
+            return Err(ModelError::JointCount(self.joints.len()));
+        };
+        let check_finite = |key: String, v: f64| {
+            if v.is_finite() {
+                Ok(())
+            } else {
+                Err(ModelError::NotFinite { key })
+            }
+        };
+        for (key, dh) in std::iter::once(("arm.base".to_owned(), &self.base)).chain(
+            self.joints
+                .iter()
+                .enumerate()
+                .map(|(i, j)| (format!("arm.joints[{i}].dh"), &j.dh)),
+        ) {
+            check_finite(format!("{key}.d_mm"), dh.d_mm)?;
+            check_finite(format!("{key}.theta_deg"), dh.theta_deg)?;
+            check_finite(format!("{key}.a_mm"), dh.a_mm)?;
+            check_finite(format!("{key}.alpha_deg"), dh.alpha_deg)?;
+        }
+        let joint = |i: usize, j: &JointConfig| -> Result<Joint, ModelError> {
+            let key = |k: &str| format!("arm.joints[{i}].{k}");
+            check_finite(key("min_deg"), j.min_deg)?;
+            check_finite(key("max_deg"), j.max_deg)?;
+            check_finite(key("offset_deg"), j.offset_deg)?;
+            if j.min_deg >= j.max_deg {
+                return Err(ModelError::EmptyLimits {
+                    key: key("min_deg"),
+                    min: j.min_deg,
+                    max: j.max_deg,
+                });
+            }
+            for (k, v) in [
+                ("max_velocity_deg_s", j.max_velocity_deg_s),
+                ("max_acceleration_deg_s2", j.max_acceleration_deg_s2),
+            ] {
+                if !(v.is_finite() && v > 0.0) {
+                    return Err(ModelError::NotPositive {
+                        key: key(k),
+                        value: v,
+                    });
+                }
+            }
+            Ok(Joint {
+                name: j.name.clone(),
+                dh: j.dh.to_row(),
+                limits: JointLimits::new(j.min_deg.to_radians(), j.max_deg.to_radians()),
+                max_velocity: j.max_velocity_deg_s.to_radians(),
+                max_acceleration: j.max_acceleration_deg_s2.to_radians(),
+                actuator_offset: j.offset_deg.to_radians(),
+                actuator_direction: match j.direction {
+                    Direction::Normal => 1.0,
+                    Direction::Reversed => -1.0,
+                },
+            })
+        };
+        for (i, v) in self.homing_pose_deg.iter().enumerate() {
+            check_finite(format!("arm.homing_pose_deg[{i}]"), *v)?;
+        }
+        Ok(ArmModel::new(
+            self.base.to_row(),
+            [joint(0, j1)?, joint(1, j2)?, joint(2, j3)?],
+            self.homing_pose_deg.map(f64::to_radians).into(),
+        ))
+    }
+}

@@ -1,0 +1,207 @@
+//! The arm model in internal units (millimetres, radians) and the standard DH transform.
+
+use nalgebra::{IsometryMatrix3, Matrix3, Rotation3, Translation3, Vector3};
+
+/// Joint-space vector: (q1, q2, q3) in radians.
+pub type JointVector = Vector3<f64>;
+
+/// A standard DH row with its α trigonometry precomputed (it never changes).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DhRow {
+    pub d: f64,
+    /// Constant added to the joint variable (the whole θ for a fixed row).
+    pub theta: f64,
+    pub a: f64,
+    pub alpha: f64,
+    cos_alpha: f64,
+    sin_alpha: f64,
+}
+
+impl DhRow {
+    pub fn new(d: f64, theta: f64, a: f64, alpha: f64) -> Self {
+        let (sin_alpha, cos_alpha) = alpha.sin_cos();
+        DhRow {
+            d,
+            theta,
+            a,
+            alpha,
+            cos_alpha,
+            sin_alpha,
+        }
+    }
+
+    /// `Rz(θ)·Tz(d)·Tx(a)·Rx(α)` applied to a point, given sin θ and cos θ.
+    #[inline(always)]
+    pub(crate) fn apply(&self, (s, c): (f64, f64), p: Vector3<f64>) -> Vector3<f64> {
+        let y = self.cos_alpha * p.y - self.sin_alpha * p.z;
+        let z = self.sin_alpha * p.y + self.cos_alpha * p.z + self.d;
+        let x = p.x + self.a;
+        Vector3::new(c * x - s * y, s * x + c * y, z)
+    }
+
+    /// The row as a rigid transform, given sin θ and cos θ.
+    #[inline(always)]
+    pub(crate) fn transform(&self, (s, c): (f64, f64)) -> IsometryMatrix3<f64> {
+        let (ca, sa) = (self.cos_alpha, self.sin_alpha);
+        #[rustfmt::skip]
+        let r = Matrix3::new(
+            c, -s * ca,  s * sa,
+            s,  c * ca, -c * sa,
+            0.0,    sa,      ca,
+        );
+        IsometryMatrix3::from_parts(
+            Translation3::new(self.a * c, self.a * s, self.d),
+            Rotation3::from_matrix_unchecked(r),
+        )
+    }
+
+    pub(crate) fn cos_alpha(&self) -> f64 {
+        self.cos_alpha
+    }
+
+    pub(crate) fn sin_alpha(&self) -> f64 {
+        self.sin_alpha
+    }
+}
+
+/// Inclusive joint range in radians.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JointLimits {
+    pub min: f64,
+    pub max: f64,
+}
+
+impl JointLimits {
+    pub fn new(min: f64, max: f64) -> Self {
+        JointLimits { min, max }
+    }
+
+    /// Tolerance for "within limits": rounding in IK must not flip a solution at the limit.
+    pub const SLACK: f64 = 1e-9;
+
+    pub fn contains(&self, q: f64) -> bool {
+        q >= self.min - Self::SLACK && q <= self.max + Self::SLACK
+    }
+
+    /// How far `q` lies outside the range (0 inside).
+    pub fn violation(&self, q: f64) -> f64 {
+        (self.min - q).max(q - self.max).max(0.0)
+    }
+
+    pub fn clamp(&self, q: f64) -> f64 {
+        q.clamp(self.min, self.max)
+    }
+
+    pub fn center(&self) -> f64 {
+        0.5 * (self.min + self.max)
+    }
+}
+
+/// One revolute joint of the model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Joint {
+    pub name: String,
+    pub dh: DhRow,
+    pub limits: JointLimits,
+    /// rad/s
+    pub max_velocity: f64,
+    /// rad/s²
+    pub max_acceleration: f64,
+    pub actuator_offset: f64,
+    /// +1 or −1
+    pub actuator_direction: f64,
+}
+
+/// The 3-DOF arm: a fixed base row and three revolute joints in a standard DH chain.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ArmModel {
+    pub(crate) base: DhRow,
+    pub(crate) base_transform: IsometryMatrix3<f64>,
+    pub(crate) joints: [Joint; 3],
+    pub(crate) homing_pose: JointVector,
+}
+
+/// Invalid arm description; each variant names the configuration key at fault.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ModelError {
+    #[error("arm.joints: this arm has exactly 3 joints, the configuration lists {0}")]
+    JointCount(usize),
+    #[error("{key}: must be a finite number")]
+    NotFinite { key: String },
+    #[error("{key}: joint range is empty (min {min}° is not below max {max}°)")]
+    EmptyLimits { key: String, min: f64, max: f64 },
+    #[error("{key}: must be positive, got {value}")]
+    NotPositive { key: String, value: f64 },
+}
+
+impl ArmModel {
+    pub fn new(base: DhRow, joints: [Joint; 3], homing_pose: JointVector) -> Self {
+        let base_transform = base.transform(base.theta.sin_cos());
+        ArmModel {
+            base,
+            base_transform,
+            joints,
+            homing_pose,
+        }
+    }
+
+    /// The real Hephaestus arm, as described by [`crate::ArmConfig::default`].
+    pub fn hephaestus() -> Self {
+        crate::ArmConfig::default()
+            .to_model()
+            .expect("the built-in arm configuration is valid")
+    }
+
+    pub fn joints(&self) -> &[Joint; 3] {
+        &self.joints
+    }
+
+    pub fn base(&self) -> &DhRow {
+        &self.base
+    }
+
+    pub fn homing_pose(&self) -> JointVector {
+        self.homing_pose
+    }
+
+    pub fn limits(&self) -> [JointLimits; 3] {
+        self.joints.each_ref().map(|j| j.limits)
+    }
+
+    pub fn within_limits(&self, q: &JointVector) -> bool {
+        self.joints
+            .iter()
+            .zip(q.iter())
+            .all(|(j, &qi)| j.limits.contains(qi))
+    }
+
+    /// The first joint outside its limits: (index, amount in rad).
+    pub fn limit_violation(&self, q: &JointVector) -> Option<(usize, f64)> {
+        self.joints
+            .iter()
+            .zip(q.iter())
+            .enumerate()
+            .map(|(i, (j, &qi))| (i, j.limits.violation(qi)))
+            .find(|&(_, v)| v > JointLimits::SLACK)
+    }
+
+    pub fn clamp_to_limits(&self, q: &JointVector) -> JointVector {
+        JointVector::from_fn(|i, _| self.joints[i].limits.clamp(q[i]))
+    }
+
+    /// Joint angles → actuator angles (direction · q + offset), radians.
+    pub fn to_actuator(&self, q: &JointVector) -> JointVector {
+        JointVector::from_fn(|i, _| {
+            let j = &self.joints[i];
+            j.actuator_direction * q[i] + j.actuator_offset
+        })
+    }
+
+    /// Actuator angles → joint angles, the inverse of [`ArmModel::to_actuator`].
+    pub fn from_actuator(&self, a: &JointVector) -> JointVector {
+        JointVector::from_fn(|i, _| {
+            let j = &self.joints[i];
+            (a[i] - j.actuator_offset) * j.actuator_direction
+        })
+    }
+}

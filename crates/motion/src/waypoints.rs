@@ -1,0 +1,152 @@
+//! A chain of polynomial segments through waypoints, velocity continuous at every joint.
+
+use crate::MotionError;
+use crate::trajectory::{
+    JointState, MotionLimits, PolynomialKind, PolynomialTrajectory, Trajectory, fit_duration,
+};
+
+/// Segments back to back; at each interior waypoint velocity is continuous (and, for quintic
+/// segments, acceleration is zero on both sides, so it is continuous too).
+#[derive(Debug, Clone, PartialEq)]
+pub struct WaypointTrajectory<const N: usize> {
+    /// Start time of each segment, and the segment.
+    segments: Vec<(f64, PolynomialTrajectory<N>)>,
+}
+
+/// Interior velocity: the mean of the neighbouring slopes, zero where the joint turns back
+/// (so it does not overshoot a waypoint it was meant to stop at).
+fn blend_velocity(prev: f64, next: f64) -> f64 {
+    if prev * next <= 0.0 {
+        0.0
+    } else {
+        0.5 * (prev + next)
+    }
+}
+
+impl<const N: usize> WaypointTrajectory<N> {
+    /// Through `points` at the given `times` (strictly increasing, first is the start time 0).
+    pub fn through_timed(
+        kind: PolynomialKind,
+        points: &[[f64; N]],
+        times: &[f64],
+    ) -> Result<Self, MotionError> {
+        if points.len() < 2 || points.len() != times.len() {
+            return Err(MotionError::TooFewWaypoints(points.len()));
+        }
+        if times.windows(2).any(|w| !(w[1] > w[0])) || times[0] != 0.0 {
+            return Err(MotionError::TimesNotIncreasing);
+        }
+        let velocities = Self::velocities(points, times);
+        let segments = (0..points.len() - 1)
+            .map(|k| {
+                let start = JointState {
+                    q: points[k],
+                    qd: velocities[k],
+                    qdd: [0.0; N],
+                };
+                let end = JointState {
+                    q: points[k + 1],
+                    qd: velocities[k + 1],
+                    qdd: [0.0; N],
+                };
+                Ok((
+                    times[k],
+                    PolynomialTrajectory::new(kind, &start, &end, times[k + 1] - times[k])?,
+                ))
+            })
+            .collect::<Result<_, MotionError>>()?;
+        Ok(WaypointTrajectory { segments })
+    }
+
+    /// Through `points` as fast as `limits` allow: each segment first gets its rest-to-rest
+    /// time, the blend velocities follow from those times, then each segment is stretched just
+    /// enough to stay within the limits with them.
+    pub fn through(
+        kind: PolynomialKind,
+        points: &[[f64; N]],
+        limits: &MotionLimits<N>,
+    ) -> Result<Self, MotionError> {
+        if points.len() < 2 {
+            return Err(MotionError::TooFewWaypoints(points.len()));
+        }
+        let mut times = vec![0.0];
+        for w in points.windows(2) {
+            let t = fit_duration(
+                kind,
+                &JointState::at_rest(w[0]),
+                &JointState::at_rest(w[1]),
+                limits,
+            )?;
+            times.push(times.last().copied().unwrap_or(0.0) + t.max(1e-3));
+        }
+        let velocities = Self::velocities(points, &times);
+        let mut start_time = 0.0;
+        let segments = (0..points.len() - 1)
+            .map(|k| {
+                let start = JointState {
+                    q: points[k],
+                    qd: velocities[k],
+                    qdd: [0.0; N],
+                };
+                let end = JointState {
+                    q: points[k + 1],
+                    qd: velocities[k + 1],
+                    qdd: [0.0; N],
+                };
+                let t = fit_duration(kind, &start, &end, limits)?.max(1e-3);
+                let seg = (
+                    start_time,
+                    PolynomialTrajectory::new(kind, &start, &end, t)?,
+                );
+                start_time += t;
+                Ok(seg)
+            })
+            .collect::<Result<_, MotionError>>()?;
+        Ok(WaypointTrajectory { segments })
+    }
+
+    fn velocities(points: &[[f64; N]], times: &[f64]) -> Vec<[f64; N]> {
+        let n = points.len();
+        let slope =
+            |k: usize, i: usize| (points[k + 1][i] - points[k][i]) / (times[k + 1] - times[k]);
+        (0..n)
+            .map(|k| {
+                if k == 0 || k == n - 1 {
+                    [0.0; N]
+                } else {
+                    std::array::from_fn(|i| blend_velocity(slope(k - 1, i), slope(k, i)))
+                }
+            })
+            .collect()
+    }
+
+    /// The segments with their start times.
+    pub fn segments(&self) -> &[(f64, PolynomialTrajectory<N>)] {
+        &self.segments
+    }
+
+    /// The time each waypoint is reached.
+    pub fn waypoint_times(&self) -> Vec<f64> {
+        std::iter::once(0.0)
+            .chain(self.segments.iter().map(|(t0, s)| t0 + s.duration()))
+            .collect()
+    }
+}
+
+impl<const N: usize> Trajectory<N> for WaypointTrajectory<N> {
+    fn duration(&self) -> f64 {
+        self.segments
+            .last()
+            .map_or(0.0, |(t0, s)| t0 + s.duration())
+    }
+
+    fn sample(&self, t: f64) -> JointState<N> {
+        // Segments are few; the last one starting at or before t holds it.
+        let k = self
+            .segments
+            .partition_point(|(t0, _)| *t0 <= t)
+            .saturating_sub(1);
+        let (t0, seg) = &self.segments[k];
+        seg.sample(t - t0)
+    }
+}
