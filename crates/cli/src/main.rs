@@ -1,1 +1,89 @@
-fn main() {}
+//! `hephaestus`: the command line of the Hephaestus arm toolkit.
+//!
+//! Parses arguments, loads the configuration, calls the library crates and prints their answers
+//! (human text, or one JSON document with `--json`). It holds no logic a library should own.
+//! Exit status: 0 success, 2 bad input, 3 a well-formed request that cannot be met.
+
+mod kinematics;
+mod output;
+mod trajectory;
+mod units;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+use hephaestus_config::Config;
+
+use crate::output::{Failure, Outcome};
+
+#[derive(Parser)]
+#[command(
+    name = "hephaestus",
+    version,
+    about = "Control, model and simulate the Hephaestus ball-sorting arm"
+)]
+#[command(
+    after_help = "Angles are degrees unless --rad is given; lengths are millimetres.\n\
+Exit status: 0 success, 2 bad input, 3 a well-formed request that cannot be met."
+)]
+struct Cli {
+    /// Configuration file (TOML); the built-in real arm when absent.
+    #[arg(long, global = true, value_name = "FILE")]
+    config: Option<PathBuf>,
+    /// Print exactly one JSON document on stdout.
+    #[arg(long, global = true)]
+    json: bool,
+    /// Joint angles on the command line are radians, not degrees.
+    #[arg(long, global = true)]
+    rad: bool,
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Forward kinematics: tool position and every DH frame.
+    #[command(after_help = "Example: hephaestus fk 0 30 -20 --json")]
+    Fk(kinematics::JointArgs),
+    /// Position Jacobian (mm/rad) and manipulability.
+    #[command(after_help = "Example: hephaestus jacobian 0 30 -20 --json")]
+    Jacobian(kinematics::JointArgs),
+    /// Inverse kinematics for a tool position, or for a file of positions with --batch.
+    #[command(
+        after_help = "Examples:\n  hephaestus ik 100 0 140 --json\n  hephaestus ik 120 40 30 --solver numeric --seed 0 45 0\n  hephaestus ik --batch targets.csv --json"
+    )]
+    Ik(kinematics::IkArgs),
+    /// A cubic or quintic joint trajectory, sampled.
+    #[command(
+        after_help = "Example: hephaestus traj --from 0 0 0 --to 45 30 -20 --kind quintic --samples 50 --json"
+    )]
+    Traj(trajectory::TrajArgs),
+    /// Print the configuration in use (the built-in real arm by default) as TOML.
+    #[command(after_help = "Example: hephaestus config > hephaestus.toml")]
+    Config,
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let outcome = run(&cli);
+    output::finish(outcome, cli.json)
+}
+
+fn run(cli: &Cli) -> Outcome {
+    let config = match &cli.config {
+        Some(path) => Config::load(path).map_err(Failure::bad_input)?,
+        None => Config::default(),
+    };
+    let arm = config.arm_model().map_err(Failure::bad_input)?;
+    match &cli.command {
+        Command::Fk(args) => kinematics::fk(&arm, args, cli.rad),
+        Command::Jacobian(args) => kinematics::jacobian(&arm, args, cli.rad),
+        Command::Ik(args) => kinematics::ik(&arm, args, cli.rad, cli.json),
+        Command::Traj(args) => trajectory::traj(&arm, args, cli.rad),
+        Command::Config => Ok(output::Report::new(
+            serde_json::to_value(&config).map_err(Failure::bad_input)?,
+            config.to_toml_string(),
+        )),
+    }
+}

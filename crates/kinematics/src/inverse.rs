@@ -178,10 +178,17 @@ pub enum IkError {
     UnsupportedGeometry(&'static str),
 }
 
-/// The representative of angle `q` (mod 2π) nearest the middle of `limits`.
-fn wrap_near(q: f64, limits: &JointLimits) -> f64 {
+/// The representative of angle `q` (mod 2π) nearest the middle of `limits`. Inputs are within a
+/// few turns, so stepping by whole turns beats a floating-point remainder.
+fn wrap_near(mut q: f64, limits: &JointLimits) -> f64 {
     let c = limits.center();
-    c + (q - c + PI).rem_euclid(TAU) - PI
+    while q - c > PI {
+        q -= TAU;
+    }
+    while q - c < -PI {
+        q += TAU;
+    }
+    q
 }
 
 impl ArmModel {
@@ -225,14 +232,10 @@ impl ArmModel {
             ));
         }
         if j2.dh.d.abs() > 1e-9 || j3.dh.d.abs() > 1e-9 {
-            return Err(IkError::UnsupportedGeometry(
-                "joints 2 and 3 must have d = 0",
-            ));
+            return Err(IkError::UnsupportedGeometry("joints 2 and 3 must have d = 0"));
         }
         if j2.dh.a <= 0.0 || j3.dh.a <= 0.0 {
-            return Err(IkError::UnsupportedGeometry(
-                "links 2 and 3 must have a > 0",
-            ));
+            return Err(IkError::UnsupportedGeometry("links 2 and 3 must have a > 0"));
         }
         Ok(())
     }
@@ -252,7 +255,7 @@ impl ArmModel {
             .inverse_transform_point(&Point3::from(*target));
         // Planar coordinates in the plane of links 2–3: v from the joint-1 row's height.
         let v = (p.z - j1.dh.d) * sa1;
-        let rho = p.x.hypot(p.y);
+        let rho = (p.x * p.x + p.y * p.y).sqrt();
         let azimuth = if rho > 1e-12 {
             p.y.atan2(p.x)
         } else {
@@ -304,9 +307,10 @@ impl ArmModel {
                     wrap_near(phi2 - j2.dh.theta, &j2.limits),
                     wrap_near(sign * phi3 - j3.dh.theta, &j3.limits),
                 );
-                // Elbow height relative to the shoulder–tool line, in the base frame's vertical.
-                let (eu, ev) = (a2 * phi2.cos(), a2 * phi2.sin());
-                let up = (ev * u - eu * v) * u * sa1 >= 0.0;
+                // The elbow sits on the side of the shoulder–tool line given by −sign (it is
+                // rotated by −sign·tilt from the line); that side points up in the base frame
+                // when u·sin α1 agrees with it.
+                let up = -sign * u * sa1 >= 0.0;
                 items[len] = IkBranch {
                     q,
                     base,
@@ -334,11 +338,7 @@ impl ArmModel {
             .max_by(|a, b| a.1.total_cmp(&b.1))
     }
 
-    fn solve_analytic(
-        &self,
-        target: &Vector3<f64>,
-        seed: &JointVector,
-    ) -> Result<IkSolution, IkError> {
+    fn solve_analytic(&self, target: &Vector3<f64>, seed: &JointVector) -> Result<IkSolution, IkError> {
         let branches = self.ik_branches(target, seed[0])?;
         let best = branches.feasible().min_by(|a, b| {
             (a.q - seed)
@@ -397,11 +397,7 @@ impl ArmModel {
     /// Starting points for the iterative solvers: the caller's seed, then the target's azimuth
     /// from the front and from the back (reaching over the base), each with the shoulder and
     /// elbow mid-range and leaning either way.
-    fn starts(
-        &self,
-        target: &Vector3<f64>,
-        seed: &JointVector,
-    ) -> impl Iterator<Item = JointVector> + '_ {
+    fn starts(&self, target: &Vector3<f64>, seed: &JointVector) -> impl Iterator<Item = JointVector> + '_ {
         let [j1, j2, j3] = &self.joints;
         let p = self
             .base_transform
@@ -525,11 +521,7 @@ impl ArmModel {
                 iterations += 1;
                 // q̇ = J⁻¹ e; a whisker of damping keeps the step finite at a singularity.
                 let newton = |j: &Matrix3<f64>| {
-                    Some(
-                        j.transpose()
-                            * (j * j.transpose() + Matrix3::identity() * 1e-6).try_inverse()?
-                            * e,
-                    )
+                    Some(j.transpose() * (j * j.transpose() + Matrix3::identity() * 1e-6).try_inverse()? * e)
                 };
                 let Some(mut dq) = self.active_set_step(&q, self.jacobian(&q), newton) else {
                     break;

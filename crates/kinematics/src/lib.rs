@@ -22,7 +22,6 @@ mod model;
 pub use config::{ArmConfig, DhConfig, Direction, JointConfig};
 pub use forward::Frames;
 pub use inverse::{
-    BaseSide, Elbow, IkBranch, IkBranches, IkError, IkSolution, IkSolver, NumericOptions,
-    SteppingOptions,
+    BaseSide, Elbow, IkBranch, IkBranches, IkError, IkSolution, IkSolver, NumericOptions, SteppingOptions,
 };
 pub use model::{ArmModel, DhRow, Joint, JointLimits, JointVector, ModelError};

@@ -1,7 +1,7 @@
 //! Golden values derived by hand from the DH table, and property tests of FK, J and IK.
 
 use hephaestus_kinematics::{
-    ArmModel, IkError, IkSolver, JointVector, NumericOptions, SteppingOptions,
+    ArmModel, Elbow, IkError, IkSolver, JointVector, NumericOptions, SteppingOptions,
 };
 use nalgebra::{Matrix3, Vector3};
 use proptest::prelude::*;
@@ -131,10 +131,7 @@ fn outside_joint_limits_names_the_joint() {
         .solve_ik(&target, &JointVector::zeros(), &IkSolver::Analytic)
         .unwrap_err()
         .to_string();
-    assert!(
-        msg.contains("joint 3 (elbow)") && msg.contains("17.00°"),
-        "{msg}"
-    );
+    assert!(msg.contains("joint 3 (elbow)") && msg.contains("17.00°"), "{msg}");
 }
 
 #[test]
@@ -190,11 +187,7 @@ fn bound(solver: &IkSolver) -> f64 {
 
 fn q_in_limits() -> impl Strategy<Value = JointVector> {
     let l = arm().limits();
-    (
-        l[0].min..=l[0].max,
-        l[1].min..=l[1].max,
-        l[2].min..=l[2].max,
-    )
+    (l[0].min..=l[0].max, l[1].min..=l[1].max, l[2].min..=l[2].max)
         .prop_map(|(a, b, c)| JointVector::new(a, b, c))
 }
 
@@ -236,6 +229,14 @@ proptest! {
         for b in a.ik_branches(&x, seed[0]).unwrap().iter() {
             prop_assert!((a.forward(&b.q) - x).norm() < 1e-9);
             prop_assert_eq!(b.violation.is_none(), a.within_limits(&b.q));
+            // Elbow up means the elbow joint lies above the shoulder–tool line.
+            let f = a.frames(&b.q);
+            let (shoulder, elbow) = (f.0[1].translation.vector, f.0[2].translation.vector);
+            let dir = (x - shoulder).normalize();
+            let offset = (elbow - shoulder) - dir * (elbow - shoulder).dot(&dir);
+            if offset.z.abs() > 1e-6 {
+                prop_assert_eq!(b.elbow == Elbow::Up, offset.z > 0.0, "{:?}", b);
+            }
         }
     }
 

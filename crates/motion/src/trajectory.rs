@@ -75,20 +75,12 @@ pub struct PolynomialTrajectory<const N: usize> {
 
 impl<const N: usize> PolynomialTrajectory<N> {
     /// Cubic from `start` to `end` (their accelerations are not used) over `duration` seconds.
-    pub fn cubic(
-        start: &JointState<N>,
-        end: &JointState<N>,
-        duration: f64,
-    ) -> Result<Self, MotionError> {
+    pub fn cubic(start: &JointState<N>, end: &JointState<N>, duration: f64) -> Result<Self, MotionError> {
         Self::new(PolynomialKind::Cubic, start, end, duration)
     }
 
     /// Quintic from `start` to `end` over `duration` seconds.
-    pub fn quintic(
-        start: &JointState<N>,
-        end: &JointState<N>,
-        duration: f64,
-    ) -> Result<Self, MotionError> {
+    pub fn quintic(start: &JointState<N>, end: &JointState<N>, duration: f64) -> Result<Self, MotionError> {
         Self::new(PolynomialKind::Quintic, start, end, duration)
     }
 

@@ -94,10 +94,7 @@ impl<const N: usize> WaypointTrajectory<N> {
                     qdd: [0.0; N],
                 };
                 let t = fit_duration(kind, &start, &end, limits)?.max(1e-3);
-                let seg = (
-                    start_time,
-                    PolynomialTrajectory::new(kind, &start, &end, t)?,
-                );
+                let seg = (start_time, PolynomialTrajectory::new(kind, &start, &end, t)?);
                 start_time += t;
                 Ok(seg)
             })
@@ -107,8 +104,7 @@ impl<const N: usize> WaypointTrajectory<N> {
 
     fn velocities(points: &[[f64; N]], times: &[f64]) -> Vec<[f64; N]> {
         let n = points.len();
-        let slope =
-            |k: usize, i: usize| (points[k + 1][i] - points[k][i]) / (times[k + 1] - times[k]);
+        let slope = |k: usize, i: usize| (points[k + 1][i] - points[k][i]) / (times[k + 1] - times[k]);
         (0..n)
             .map(|k| {
                 if k == 0 || k == n - 1 {
@@ -135,9 +131,7 @@ impl<const N: usize> WaypointTrajectory<N> {
 
 impl<const N: usize> Trajectory<N> for WaypointTrajectory<N> {
     fn duration(&self) -> f64 {
-        self.segments
-            .last()
-            .map_or(0.0, |(t0, s)| t0 + s.duration())
+        self.segments.last().map_or(0.0, |(t0, s)| t0 + s.duration())
     }
 
     fn sample(&self, t: f64) -> JointState<N> {

@@ -126,12 +126,8 @@ fn sampling_outside_the_duration_clamps_to_the_ends() {
 #[test]
 fn rest_to_rest_quintic_peaks_match_the_closed_form() {
     // h = 1 rad over 1 s: peak speed 15/8 rad/s at the middle, peak acceleration 10/√3 rad/s².
-    let traj = PolynomialTrajectory::quintic(
-        &JointState::at_rest([0.0]),
-        &JointState::at_rest([1.0]),
-        1.0,
-    )
-    .unwrap();
+    let traj =
+        PolynomialTrajectory::quintic(&JointState::at_rest([0.0]), &JointState::at_rest([1.0]), 1.0).unwrap();
     let (v, a) = traj.peaks();
     assert!((v[0] - 15.0 / 8.0).abs() < 1e-12);
     assert!((a[0] - 10.0 / 3f64.sqrt()).abs() < 1e-9);
@@ -190,10 +186,7 @@ fn arm_limits_follow_the_model() {
 #[test]
 fn task_line_stays_on_the_line() {
     let arm = ArmModel::hephaestus();
-    let (from, to) = (
-        Vector3::new(100.0, -80.0, 60.0),
-        Vector3::new(150.0, 60.0, 30.0),
-    );
+    let (from, to) = (Vector3::new(100.0, -80.0, 60.0), Vector3::new(150.0, 60.0, 30.0));
     let line = TaskLine::new(from, to, 2.0).unwrap();
     assert_eq!(line.position(0.0), from);
     assert!((line.position(2.0) - to).norm() < 1e-12);

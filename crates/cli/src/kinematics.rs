@@ -1,0 +1,230 @@
+//! `fk`, `jacobian` and `ik`.
+
+use std::io::{BufRead, Write};
+use std::path::PathBuf;
+
+use clap::{Args, ValueEnum};
+use hephaestus_kinematics::{ArmModel, IkError, IkSolver, JointVector, NumericOptions, SteppingOptions};
+use nalgebra::{IsometryMatrix3, Vector3};
+use serde_json::json;
+
+use crate::output::{Failure, Outcome, Report};
+use crate::units::{deg, joints_in};
+
+#[derive(Args)]
+pub struct JointArgs {
+    /// Joint angles q1 q2 q3.
+    #[arg(num_args = 3, value_names = ["Q1", "Q2", "Q3"], allow_negative_numbers = true, required = true)]
+    q: Vec<f64>,
+}
+
+impl JointArgs {
+    fn joints(&self, arm: &ArmModel, rad: bool) -> Result<JointVector, Failure> {
+        let q = joints_in(&three(&self.q)?, rad);
+        check_limits(arm, &q)?;
+        Ok(q)
+    }
+}
+
+pub fn three(v: &[f64]) -> Result<[f64; 3], Failure> {
+    let a: [f64; 3] = v
+        .try_into()
+        .map_err(|_| Failure::BadInput(format!("expected 3 values, got {}", v.len())))?;
+    if a.iter().all(|x| x.is_finite()) {
+        Ok(a)
+    } else {
+        Err(Failure::BadInput("values must be finite numbers".into()))
+    }
+}
+
+/// Refuse joint angles outside the limits, naming the joint.
+pub fn check_limits(arm: &ArmModel, q: &JointVector) -> Result<(), Failure> {
+    match arm.limit_violation(q) {
+        None => Ok(()),
+        Some((i, _)) => {
+            let j = &arm.joints()[i];
+            Err(Failure::Unmet(format!(
+                "joint {} ({}) at {:.2}° is outside its limits [{:.2}°, {:.2}°]",
+                i + 1,
+                j.name,
+                q[i].to_degrees(),
+                j.limits.min.to_degrees(),
+                j.limits.max.to_degrees()
+            )))
+        }
+    }
+}
+
+fn matrix4(t: &IsometryMatrix3<f64>) -> [[f64; 4]; 4] {
+    let m = t.to_homogeneous();
+    std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)]))
+}
+
+pub fn fk(arm: &ArmModel, args: &JointArgs, rad: bool) -> Outcome {
+    let q = args.joints(arm, rad)?;
+    let frames = arm.frames(&q);
+    let p = arm.forward(&q);
+    let json = json!({
+        "q_deg": deg(q),
+        "position_mm": [p.x, p.y, p.z],
+        "transform": matrix4(frames.tool()),
+        "frames": frames.0.iter().map(matrix4).collect::<Vec<_>>(),
+    });
+    let mut human = format!("tool at ({:.3}, {:.3}, {:.3}) mm\n", p.x, p.y, p.z);
+    for (i, f) in frames.0.iter().enumerate() {
+        let o = f.translation.vector;
+        human += &format!("  T_0^{} origin ({:.3}, {:.3}, {:.3})\n", i + 1, o.x, o.y, o.z);
+    }
+    Ok(Report::new(json, human))
+}
+
+pub fn jacobian(arm: &ArmModel, args: &JointArgs, rad: bool) -> Outcome {
+    let q = args.joints(arm, rad)?;
+    let j = arm.jacobian(&q);
+    let rows: [[f64; 3]; 3] = std::array::from_fn(|r| std::array::from_fn(|c| j[(r, c)]));
+    let m = arm.manipulability(&q);
+    let human = format!("J (mm/rad) ={j}manipulability {m:.6e} mm³/rad³\n");
+    Ok(Report::new(
+        json!({ "jacobian": rows, "manipulability": m }),
+        human,
+    ))
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum SolverKind {
+    Analytic,
+    Numeric,
+    Stepping,
+}
+
+#[derive(Args)]
+pub struct IkArgs {
+    /// Tool position X Y Z (mm, robot base frame).
+    #[arg(num_args = 3, value_names = ["X", "Y", "Z"], allow_negative_numbers = true, required_unless_present = "batch", conflicts_with = "batch")]
+    target: Vec<f64>,
+    #[arg(long, value_enum, default_value = "analytic")]
+    solver: SolverKind,
+    /// Starting guess / preferred solution Q1 Q2 Q3 (default: all zero).
+    #[arg(long, num_args = 3, value_names = ["Q1", "Q2", "Q3"], allow_negative_numbers = true)]
+    seed: Option<Vec<f64>>,
+    /// File with one target `x,y,z` a line (`-` for stdin); prints one JSON object a line.
+    /// Exit status 0 when every line is solved, 3 when some target cannot be met, 2 when a line
+    /// is malformed.
+    #[arg(long, value_name = "FILE")]
+    batch: Option<PathBuf>,
+}
+
+impl SolverKind {
+    fn solver(self) -> IkSolver {
+        match self {
+            SolverKind::Analytic => IkSolver::Analytic,
+            SolverKind::Numeric => IkSolver::Numeric(NumericOptions::default()),
+            SolverKind::Stepping => IkSolver::Stepping(SteppingOptions::default()),
+        }
+    }
+}
+
+pub fn ik(arm: &ArmModel, args: &IkArgs, rad: bool, json_out: bool) -> Outcome {
+    let seed = match &args.seed {
+        Some(s) => joints_in(&three(s)?, rad),
+        None => JointVector::zeros(),
+    };
+    let solver = args.solver.solver();
+    if let Some(path) = &args.batch {
+        return batch(arm, path, &seed, &solver, json_out);
+    }
+    let target = Vector3::from(three(&args.target)?);
+    let sol = arm.solve_ik(&target, &seed, &solver).map_err(ik_failure)?;
+    let solutions: Vec<[f64; 3]> = match solver {
+        IkSolver::Analytic => arm
+            .ik_branches(&target, seed[0])
+            .map_err(ik_failure)?
+            .feasible()
+            .map(|b| deg(b.q))
+            .collect(),
+        _ => vec![deg(sol.q)],
+    };
+    let q = deg(sol.q);
+    let json = json!({
+        "q_deg": q,
+        "solutions_deg": solutions,
+        "residual_mm": sol.residual_mm,
+        "iterations": sol.iterations,
+        "solver": solver.name(),
+    });
+    let human = format!(
+        "q = ({:.4}°, {:.4}°, {:.4}°), residual {:.2e} mm ({} solver)\n",
+        q[0],
+        q[1],
+        q[2],
+        sol.residual_mm,
+        solver.name()
+    );
+    Ok(Report::new(json, human))
+}
+
+fn ik_failure(e: IkError) -> Failure {
+    match e {
+        IkError::NotFinite { .. } | IkError::UnsupportedGeometry(_) => Failure::bad_input(e),
+        _ => Failure::unmet(e),
+    }
+}
+
+fn batch(arm: &ArmModel, path: &PathBuf, seed: &JointVector, solver: &IkSolver, json_out: bool) -> Outcome {
+    let reader: Box<dyn BufRead> = if path.as_os_str() == "-" {
+        Box::new(std::io::stdin().lock())
+    } else {
+        let file = std::fs::File::open(path)
+            .map_err(|e| Failure::BadInput(format!("cannot read {}: {e}", path.display())))?;
+        Box::new(std::io::BufReader::new(file))
+    };
+    let stdout = std::io::stdout();
+    let mut out = std::io::BufWriter::new(stdout.lock());
+    let (mut unmet, mut malformed) = (false, false);
+    for (n, line) in reader.lines().enumerate() {
+        let line = line.map_err(|e| Failure::BadInput(format!("{}: {e}", path.display())))?;
+        let text = line.trim();
+        if text.is_empty() || text.starts_with('#') {
+            continue;
+        }
+        let parsed: Result<Vec<f64>, _> = text
+            .split([',', ' ', '\t'])
+            .filter(|s| !s.is_empty())
+            .map(str::parse)
+            .collect();
+        let record = match parsed.ok().and_then(|v| three(&v).ok()) {
+            None => {
+                malformed = true;
+                json!({ "line": n + 1, "error": format!("line {}: expected `x,y,z`, got `{text}`", n + 1) })
+            }
+            Some(t) => match arm.solve_ik(&Vector3::from(t), seed, solver) {
+                Ok(sol) => json!({ "line": n + 1, "q_deg": deg(sol.q), "residual_mm": sol.residual_mm }),
+                Err(e) => {
+                    unmet = true;
+                    json!({ "line": n + 1, "error": e.to_string() })
+                }
+            },
+        };
+        let written = if json_out {
+            writeln!(out, "{record}")
+        } else {
+            match (&record["q_deg"], &record["error"]) {
+                (serde_json::Value::Array(q), _) => writeln!(
+                    out,
+                    "line {}: q = {:?}°",
+                    n + 1,
+                    q.iter().filter_map(|v| v.as_f64()).collect::<Vec<_>>()
+                ),
+                (_, e) => writeln!(out, "{}", e.as_str().unwrap_or_default()),
+            }
+        };
+        written.map_err(|e| Failure::BadInput(format!("cannot write output: {e}")))?;
+    }
+    out.flush()
+        .map_err(|e| Failure::BadInput(format!("cannot write output: {e}")))?;
+    match (malformed, unmet) {
+        (true, _) => Err(Failure::Partial(2)),
+        (false, true) => Err(Failure::Partial(3)),
+        _ => Ok(Report::printed()),
+    }
+}

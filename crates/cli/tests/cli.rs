@@ -1,0 +1,244 @@
+//! End-to-end tests of the `hephaestus` binary: JSON shapes, values and exit statuses.
+
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_hephaestus"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn json(args: &[&str]) -> Value {
+    let out = run(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("stdout is one JSON document")
+}
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().expect("a number")
+}
+
+fn temp_file(name: &str, text: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("hephaestus-cli-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+#[test]
+fn fk_at_zero_is_the_documented_pose() {
+    let v = json(&["fk", "0", "0", "0", "--json"]);
+    let p: Vec<f64> = v["position_mm"].as_array().unwrap().iter().map(f).collect();
+    assert!((p[0] - 100.0).abs() < 1e-9 && p[1].abs() < 1e-9 && (p[2] - 195.0).abs() < 1e-9);
+    assert_eq!(v["frames"].as_array().unwrap().len(), 4);
+    assert_eq!(v["transform"], v["frames"][3]);
+    assert!((f(&v["transform"][0][3]) - 100.0).abs() < 1e-9);
+}
+
+#[test]
+fn radians_are_accepted() {
+    let a = json(&["fk", "90", "0", "0", "--json"]);
+    let b = json(&[
+        "fk",
+        "--rad",
+        &std::f64::consts::FRAC_PI_2.to_string(),
+        "0",
+        "0",
+        "--json",
+    ]);
+    assert!((f(&a["position_mm"][1]) - f(&b["position_mm"][1])).abs() < 1e-9);
+    assert!((f(&a["position_mm"][1]) - 100.0).abs() < 1e-9);
+}
+
+#[test]
+fn jacobian_at_zero() {
+    let v = json(&["jacobian", "0", "0", "0", "--json"]);
+    assert!((f(&v["jacobian"][0][1]) - 100.0).abs() < 1e-9);
+    assert!((f(&v["jacobian"][2][2]) + 100.0).abs() < 1e-9);
+    assert!((f(&v["manipulability"]) - 1e6).abs() < 1e-3);
+}
+
+#[test]
+fn ik_round_trips_through_fk_for_every_solver() {
+    for solver in ["analytic", "numeric", "stepping"] {
+        let v = json(&["ik", "120", "-40", "60", "--solver", solver, "--json"]);
+        assert_eq!(v["solver"], solver);
+        let q: Vec<String> = v["q_deg"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| f(x).to_string())
+            .collect();
+        let back = json(&["fk", &q[0], &q[1], &q[2], "--json"]);
+        let p: Vec<f64> = back["position_mm"].as_array().unwrap().iter().map(f).collect();
+        let err = ((p[0] - 120.0).powi(2) + (p[1] + 40.0).powi(2) + (p[2] - 60.0).powi(2)).sqrt();
+        assert!(err < 0.02, "{solver}: {err} mm");
+        assert!(f(&v["residual_mm"]) < 0.02);
+        assert!(!v["solutions_deg"].as_array().unwrap().is_empty());
+    }
+}
+
+#[test]
+fn unreachable_exits_3_with_one_line() {
+    let out = run(&["ik", "400", "0", "100", "--json"]);
+    assert_eq!(out.status.code(), Some(3));
+    assert!(out.stdout.is_empty());
+    let err = String::from_utf8(out.stderr).unwrap();
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("out of reach"), "{err}");
+}
+
+#[test]
+fn joints_outside_limits_exit_3() {
+    let out = run(&["fk", "0", "120", "0"]);
+    assert_eq!(out.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("joint 2 (shoulder)"));
+}
+
+#[test]
+fn malformed_input_exits_2() {
+    assert_eq!(run(&["fk", "0", "zero", "0"]).status.code(), Some(2));
+    assert_eq!(run(&["ik", "1", "2"]).status.code(), Some(2));
+    assert_eq!(
+        run(&[
+            "traj",
+            "--from",
+            "0",
+            "0",
+            "0",
+            "--to",
+            "10",
+            "0",
+            "0",
+            "--duration",
+            "-1"
+        ])
+        .status
+        .code(),
+        Some(2)
+    );
+    assert_eq!(
+        run(&["ik", "--batch", "/nonexistent/targets.csv"]).status.code(),
+        Some(2)
+    );
+}
+
+#[test]
+fn batch_prints_one_object_a_line() {
+    let path = temp_file("targets.csv", "100,0,140\n\n# comment\n400,0,0\n150 20 50\n");
+    let out = run(&["ik", "--batch", path.to_str().unwrap(), "--json"]);
+    assert_eq!(out.status.code(), Some(3), "one target is out of reach");
+    let lines: Vec<Value> = String::from_utf8(out.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 3);
+    assert!(lines[0]["q_deg"].is_array() && f(&lines[0]["residual_mm"]) < 1e-9);
+    assert!(lines[1]["error"].as_str().unwrap().contains("out of reach"));
+    assert_eq!(lines[2]["line"], 5);
+    let good = temp_file("good.csv", "100,0,140\n120,30,40\n");
+    assert!(
+        run(&["ik", "--batch", good.to_str().unwrap(), "--json"])
+            .status
+            .success()
+    );
+}
+
+#[test]
+fn traj_meets_its_ends_and_limits() {
+    let v = json(&[
+        "traj",
+        "--from",
+        "0",
+        "0",
+        "0",
+        "--to",
+        "45",
+        "30",
+        "-20",
+        "--samples",
+        "101",
+        "--json",
+    ]);
+    let t = v["t"].as_array().unwrap();
+    assert_eq!(t.len(), 101);
+    assert_eq!(f(&t[100]), f(&v["duration_s"]));
+    for (got, want) in v["q_deg"][100]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip([45.0, 30.0, -20.0])
+    {
+        assert!((f(got) - want).abs() < 1e-12);
+    }
+    assert_eq!(v["qd_deg_s"][0], serde_json::json!([0.0, 0.0, 0.0]));
+    // Durations come from the limits (150°/s, 600°/s²): no sample exceeds them, joint 1 reaches one.
+    let peak = |key: &str| {
+        v[key]
+            .as_array()
+            .unwrap()
+            .iter()
+            .flat_map(|s| s.as_array().unwrap().iter().map(|x| f(x).abs()))
+            .fold(0.0, f64::max)
+    };
+    assert!(peak("qd_deg_s") <= 150.0 + 1e-6);
+    assert!(peak("qdd_deg_s2") <= 600.0 + 1e-6);
+    let cubic = json(&[
+        "traj",
+        "--from",
+        "0",
+        "0",
+        "0",
+        "--to",
+        "45",
+        "30",
+        "-20",
+        "--kind",
+        "cubic",
+        "--duration",
+        "2",
+        "--json",
+    ]);
+    assert_eq!(f(&cubic["duration_s"]), 2.0);
+}
+
+#[test]
+fn config_round_trips_and_bad_keys_are_named() {
+    let out = run(&["config"]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    let path = temp_file("hephaestus.toml", &text);
+    let v = json(&["--config", path.to_str().unwrap(), "fk", "0", "0", "0", "--json"]);
+    assert!((f(&v["position_mm"][2]) - 195.0).abs() < 1e-9);
+
+    let bad = temp_file("bad.toml", &text.replacen("max_deg", "maximum_deg", 1));
+    let out = run(&["--config", bad.to_str().unwrap(), "fk", "0", "0", "0"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8(out.stderr).unwrap();
+    let line = text[..text.find("max_deg").unwrap()].matches('\n').count() + 1;
+    assert!(
+        err.contains("maximum_deg") && err.contains(&format!("line {line},")),
+        "{err}"
+    );
+
+    let json_config = json(&["config", "--json"]);
+    assert_eq!(json_config["arm"]["joints"].as_array().unwrap().len(), 3);
+}
+
+#[test]
+fn every_command_has_help_with_an_example() {
+    for cmd in ["fk", "jacobian", "ik", "traj", "config"] {
+        let out = run(&[cmd, "--help"]);
+        assert!(out.status.success());
+        assert!(String::from_utf8_lossy(&out.stdout).contains("Example"), "{cmd}");
+    }
+}
