@@ -45,11 +45,11 @@ fn main() {
             let t0 = Instant::now();
             let r = arm.solve_ik(x, &arm.homing_pose(), &solver);
             times.push(t0.elapsed().as_nanos() as f64);
-            if let Ok(sol) = r {
-                if arm.within_limits(&sol.q) {
-                    ok += 1;
-                    worst = worst.max((arm.forward(&sol.q) - x).norm());
-                }
+            if let Ok(sol) = r
+                && arm.within_limits(&sol.q)
+            {
+                ok += 1;
+                worst = worst.max((arm.forward(&sol.q) - x).norm());
             }
         }
         times.sort_by(f64::total_cmp);

@@ -33,7 +33,7 @@ impl<const N: usize> WaypointTrajectory<N> {
         if points.len() < 2 || points.len() != times.len() {
             return Err(MotionError::TooFewWaypoints(points.len()));
         }
-        if times.windows(2).any(|w| !(w[1] > w[0])) || times[0] != 0.0 {
+        if times.windows(2).any(|w| w[1] <= w[0] || w[1].is_nan()) || times[0] != 0.0 {
             return Err(MotionError::TimesNotIncreasing);
         }
         let velocities = Self::velocities(points, times);

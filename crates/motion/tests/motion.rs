@@ -1,3 +1,8 @@
+//! Boundary conditions, limits and continuity of the trajectories.
+
+// Parallel per-joint arrays read clearest indexed.
+#![allow(clippy::needless_range_loop)]
+
 use hephaestus_kinematics::{ArmModel, IkSolver, JointVector};
 use hephaestus_motion::*;
 use nalgebra::Vector3;
