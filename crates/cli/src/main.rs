@@ -8,6 +8,7 @@ mod kinematics;
 mod output;
 mod trajectory;
 mod units;
+mod vision;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -59,6 +60,12 @@ enum Command {
         after_help = "Example: hephaestus traj --from 0 0 0 --to 45 30 -20 --kind quintic --samples 50 --json"
     )]
     Traj(trajectory::TrajArgs),
+    /// Find the balls in an image.
+    #[command(after_help = "Example: hephaestus detect frame.png --overlay detections.png --json")]
+    Detect(vision::DetectArgs),
+    /// Vision tools: threshold tuning.
+    #[command(subcommand)]
+    Vision(vision::VisionCommand),
     /// Print the configuration in use (the built-in real arm by default) as TOML.
     #[command(after_help = "Example: hephaestus config > hephaestus.toml")]
     Config,
@@ -81,6 +88,8 @@ fn run(cli: &Cli) -> Outcome {
         Command::Jacobian(args) => kinematics::jacobian(&arm, args, cli.rad),
         Command::Ik(args) => kinematics::ik(&arm, args, cli.rad, cli.json),
         Command::Traj(args) => trajectory::traj(&arm, args, cli.rad),
+        Command::Detect(args) => vision::detect(&config, args),
+        Command::Vision(command) => vision::vision(&config, command),
         Command::Config => Ok(output::Report::new(
             serde_json::to_value(&config).map_err(Failure::bad_input)?,
             config.to_toml_string(),

@@ -236,9 +236,102 @@ fn config_round_trips_and_bad_keys_are_named() {
 
 #[test]
 fn every_command_has_help_with_an_example() {
-    for cmd in ["fk", "jacobian", "ik", "traj", "config"] {
+    for cmd in ["fk", "jacobian", "ik", "traj", "detect", "config"] {
         let out = run(&[cmd, "--help"]);
         assert!(out.status.success());
         assert!(String::from_utf8_lossy(&out.stdout).contains("Example"), "{cmd}");
     }
+}
+
+fn painted_frame(name: &str) -> (std::path::PathBuf, Vec<(f64, f64, &'static str)>) {
+    use hephaestus_vision::synthetic::{GREEN, ORANGE, PaintedBall, RED, Scene, YELLOW};
+    let truth = vec![
+        (150.4, 140.2, "red"),
+        (600.7, 150.1, "orange"),
+        (220.2, 430.9, "yellow"),
+        (560.3, 470.6, "green"),
+    ];
+    let mut s = Scene::new(800, 600);
+    s.balls = truth
+        .iter()
+        .zip([RED, ORANGE, YELLOW, GREEN])
+        .map(|(&(x, y, _), color)| PaintedBall {
+            center: (x, y),
+            radius: 18.0,
+            color,
+        })
+        .collect();
+    let path = temp_file(name, "");
+    s.paint()
+        .save_with_format(&path, image::ImageFormat::Png)
+        .unwrap();
+    (path, truth)
+}
+
+#[test]
+fn detect_reports_every_ball_and_draws_an_overlay() {
+    let (frame, truth) = painted_frame("frame.png");
+    let overlay = frame.with_file_name("overlay.png");
+    let v = json(&[
+        "detect",
+        frame.to_str().unwrap(),
+        "--overlay",
+        overlay.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(
+        (v["width"].as_u64(), v["height"].as_u64()),
+        (Some(800), Some(600))
+    );
+    let balls = v["balls"].as_array().unwrap();
+    assert_eq!(balls.len(), 4);
+    for (x, y, color) in truth {
+        let b = balls.iter().find(|b| b["color"] == color).unwrap();
+        assert!((f(&b["pixel"][0]) - x).hypot(f(&b["pixel"][1]) - y) < 0.5);
+        assert!((f(&b["radius_px"]) - 18.0).abs() < 1.5);
+        assert!(
+            f(&b["area_px"]) > 0.0 && f(&b["circularity"]) > 0.8 && b["bbox"].as_array().unwrap().len() == 4
+        );
+    }
+    assert!(v["rejected"].is_array() && f(&v["elapsed_ms"]) >= 0.0);
+    let img = image::open(&overlay).unwrap();
+    assert_eq!((img.width(), img.height()), (800, 600));
+}
+
+#[test]
+fn detect_on_a_non_image_exits_2() {
+    let path = temp_file("not-an-image.png", "hello");
+    let out = run(&["detect", path.to_str().unwrap(), "--json"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read image"));
+    assert_eq!(run(&["detect", "/nonexistent.png"]).status.code(), Some(2));
+}
+
+#[test]
+fn vision_tune_writes_a_config_that_detects() {
+    let (frame, _) = painted_frame("tune.png");
+    let out_config = frame.with_file_name("tuned.toml");
+    let v = json(&[
+        "vision",
+        "tune",
+        frame.to_str().unwrap(),
+        "--out",
+        out_config.to_str().unwrap(),
+        "--json",
+    ]);
+    let names: Vec<&str> = v["classes"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|c| c["class"]["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["red", "orange", "yellow", "green"]);
+    let found = json(&[
+        "--config",
+        out_config.to_str().unwrap(),
+        "detect",
+        frame.to_str().unwrap(),
+        "--json",
+    ]);
+    assert_eq!(found["balls"].as_array().unwrap().len(), 4);
 }

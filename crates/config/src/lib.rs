@@ -1,5 +1,6 @@
 //! The one configuration file, `hephaestus.toml`: each section belongs to the crate that uses
-//! it (`[arm]` → kinematics), this crate only puts them together, loads and validates them.
+//! it (`[arm]` → kinematics, `[vision]` → vision); this crate only puts them together, loads and
+//! validates them.
 //!
 //! Unknown keys are errors, and every error names the key and the line it is on.
 //!
@@ -13,6 +14,7 @@
 use std::path::Path;
 
 use hephaestus_kinematics::{ArmConfig, ArmModel, ModelError};
+use hephaestus_vision::{Detector, VisionConfig};
 use serde::{Deserialize, Serialize};
 
 /// The whole configuration. Sections left out take the built-in default (the real arm).
@@ -20,6 +22,7 @@ use serde::{Deserialize, Serialize};
 #[serde(deny_unknown_fields, default)]
 pub struct Config {
     pub arm: ArmConfig,
+    pub vision: VisionConfig,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -33,8 +36,8 @@ pub enum ConfigError {
         column: usize,
         message: String,
     },
-    #[error("{origin}: {source}")]
-    Invalid { origin: String, source: ModelError },
+    #[error("{origin}: {message}")]
+    Invalid { origin: String, message: String },
 }
 
 impl Config {
@@ -62,16 +65,23 @@ impl Config {
                 message: e.message().trim().to_owned(),
             }
         })?;
-        config.arm_model().map_err(|source| ConfigError::Invalid {
+        let invalid = |message: String| ConfigError::Invalid {
             origin: origin.to_owned(),
-            source,
-        })?;
+            message,
+        };
+        config.arm_model().map_err(|e| invalid(e.to_string()))?;
+        config.detector().map_err(|e| invalid(e.to_string()))?;
         Ok(config)
     }
 
     /// The validated arm model of this configuration.
     pub fn arm_model(&self) -> Result<ArmModel, ModelError> {
         self.arm.to_model()
+    }
+
+    /// The ball detector of this configuration.
+    pub fn detector(&self) -> Result<Detector, hephaestus_vision::VisionError> {
+        Detector::new(self.vision.clone())
     }
 
     /// The configuration as TOML, loadable by [`Config::from_toml_str`].
@@ -137,5 +147,20 @@ mod tests {
     fn missing_file_is_a_read_error() {
         let err = Config::load(Path::new("/nonexistent/hephaestus.toml")).unwrap_err();
         assert!(matches!(err, ConfigError::Read { .. }));
+    }
+}
+
+#[cfg(test)]
+mod vision_tests {
+    use super::*;
+
+    #[test]
+    fn bad_vision_values_name_the_key() {
+        let mut c = Config::default();
+        c.vision.classes[0].min_saturation = 1.5;
+        let err = Config::from_toml_str(&c.to_toml_string())
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("vision.classes[0].min_saturation"), "{err}");
     }
 }

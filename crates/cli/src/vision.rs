@@ -1,0 +1,124 @@
+//! `detect` and `vision tune`.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use clap::{Args, Subcommand};
+use hephaestus_config::Config;
+use hephaestus_vision::{VisionError, draw_overlay, propose_classes};
+use serde_json::json;
+
+use crate::output::{Failure, Outcome, Report};
+
+#[derive(Args)]
+pub struct DetectArgs {
+    /// Image file (PNG or JPEG).
+    image: PathBuf,
+    /// Write a copy of the image with the detections drawn on it.
+    #[arg(long, value_name = "OUT.png")]
+    overlay: Option<PathBuf>,
+}
+
+#[derive(Subcommand)]
+pub enum VisionCommand {
+    /// Propose colour-class thresholds from an image showing one ball of each colour.
+    #[command(after_help = "Example: hephaestus vision tune balls.png --out hephaestus.toml --json")]
+    Tune(TuneArgs),
+}
+
+#[derive(Args)]
+pub struct TuneArgs {
+    /// Image with one ball of each colour on the board.
+    image: PathBuf,
+    /// The colours present, one ball each.
+    #[arg(long, value_delimiter = ',', default_value = "red,orange,yellow,green")]
+    colors: Vec<String>,
+    /// Write the configuration in use with these classes to FILE (TOML).
+    #[arg(long, value_name = "FILE")]
+    out: Option<PathBuf>,
+}
+
+pub fn load_image(path: &Path) -> Result<image::RgbImage, Failure> {
+    image::open(path)
+        .map(|i| i.to_rgb8())
+        .map_err(|e| Failure::BadInput(format!("cannot read image {}: {e}", path.display())))
+}
+
+pub fn detect(config: &Config, args: &DetectArgs) -> Outcome {
+    let detector = config.detector().map_err(Failure::bad_input)?;
+    let image = load_image(&args.image)?;
+    let t0 = Instant::now();
+    let found = detector.detect(&image);
+    let elapsed_ms = t0.elapsed().as_secs_f64() * 1e3;
+    if let Some(out) = &args.overlay {
+        draw_overlay(&image, &found, detector.config())
+            .save(out)
+            .map_err(|e| Failure::BadInput(format!("cannot write overlay {}: {e}", out.display())))?;
+    }
+    let mut human = format!(
+        "{} × {}: {} balls in {elapsed_ms:.2} ms\n",
+        found.width,
+        found.height,
+        found.balls.len()
+    );
+    for b in &found.balls {
+        human += &format!(
+            "  {:<7} at ({:.1}, {:.1}) px, radius {:.1} px\n",
+            b.color, b.pixel[0], b.pixel[1], b.radius_px
+        );
+    }
+    for r in &found.rejected {
+        human += &format!(
+            "  rejected {} at ({:.0}, {:.0}): {}\n",
+            r.color, r.pixel[0], r.pixel[1], r.reason
+        );
+    }
+    let mut json = serde_json::to_value(&found).map_err(Failure::bad_input)?;
+    json["elapsed_ms"] = json!(elapsed_ms);
+    Ok(Report::new(json, human))
+}
+
+pub fn vision(config: &Config, command: &VisionCommand) -> Outcome {
+    let VisionCommand::Tune(args) = command;
+    let image = load_image(&args.image)?;
+    let names: Vec<&str> = args.colors.iter().map(|s| s.trim()).collect();
+    let tuned = propose_classes(
+        image.as_raw(),
+        image.width(),
+        image.height(),
+        &names,
+        &config.vision,
+    )
+    .map_err(|e| match e {
+        VisionError::TooFewBlobs { .. } => Failure::unmet(e),
+        _ => Failure::bad_input(e),
+    })?;
+    let mut updated = config.clone();
+    updated.vision.classes = tuned.iter().map(|t| t.class.clone()).collect();
+    updated.detector().map_err(Failure::unmet)?;
+    if let Some(out) = &args.out {
+        std::fs::write(out, updated.to_toml_string())
+            .map_err(|e| Failure::BadInput(format!("cannot write {}: {e}", out.display())))?;
+    }
+    let mut human = String::new();
+    for t in &tuned {
+        let c = &t.class;
+        human += &format!(
+            "{:<7} hue {:5.1}°–{:5.1}° (measured {:.1}° ± {:.1}°), saturation ≥ {:.2}, value ≥ {:.2}, ball at ({:.0}, {:.0})\n",
+            c.name,
+            c.hue_deg[0],
+            c.hue_deg[1],
+            t.hue_deg,
+            t.hue_spread_deg,
+            c.min_saturation,
+            c.min_value,
+            t.pixel[0],
+            t.pixel[1]
+        );
+    }
+    if let Some(out) = &args.out {
+        human += &format!("wrote {}\n", out.display());
+    }
+    let json = json!({ "classes": tuned, "out": args.out });
+    Ok(Report::new(json, human))
+}

@@ -1,0 +1,49 @@
+//! `cargo bench -p hephaestus-vision`: the whole detection chain for four colours.
+
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use hephaestus_vision::synthetic::{GREEN, ORANGE, PaintedBall, RED, Scene, YELLOW};
+use hephaestus_vision::{Detector, VisionConfig};
+
+fn frame(width: u32, height: u32) -> image::RgbImage {
+    let mut s = Scene::new(width, height);
+    let k = width as f64 / 800.0;
+    s.square_px = 40.0 * k;
+    s.balls = [
+        (150.0, 140.0, RED),
+        (600.0, 150.0, ORANGE),
+        (220.0, 430.0, YELLOW),
+        (560.0, 470.0, GREEN),
+    ]
+    .map(|(x, y, color)| PaintedBall {
+        center: (x * k, y * k),
+        radius: 18.0 * k,
+        color,
+    })
+    .to_vec();
+    s.paint()
+}
+
+fn bench(c: &mut Criterion) {
+    let detector = Detector::new(VisionConfig::default()).expect("default config is valid");
+    for (w, h) in [(800, 600), (1920, 1080)] {
+        let img = frame(w, h);
+        assert_eq!(detector.detect(&img).balls.len(), 4);
+        c.bench_function(&format!("detect_{w}x{h}"), |b| {
+            b.iter(|| detector.detect(black_box(&img)))
+        });
+        // The floor: reading every byte of the frame once.
+        c.bench_function(&format!("read_frame_{w}x{h}"), |b| {
+            b.iter(|| {
+                black_box(&img)
+                    .as_raw()
+                    .iter()
+                    .fold(0u32, |a, &v| a.wrapping_add(v as u32))
+            })
+        });
+    }
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);

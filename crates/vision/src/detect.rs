@@ -1,0 +1,368 @@
+//! The ball detector: white balance → one classifying pass emitting runs → components →
+//! region properties → filters (ROI, size, shape) → touching-ball splitting.
+
+use std::f64::consts::PI;
+use std::fmt;
+
+use serde::Serialize;
+
+use crate::VisionError;
+use crate::color::{ClassTable, WhiteBalanceGains};
+use crate::config::VisionConfig;
+use crate::regions::{Component, Mask, Moments, Run, components};
+use crate::split::split;
+
+/// A ball found in the image.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Ball {
+    pub color: String,
+    /// Index into the configured classes.
+    pub class: usize,
+    /// Centre (u, v) in pixels, (0, 0) the centre of the top-left pixel.
+    pub pixel: [f64; 2],
+    pub radius_px: f64,
+    pub area_px: f64,
+    pub circularity: f64,
+    /// x, y, width, height in pixels.
+    pub bbox: [u32; 4],
+    pub major_axis_px: f64,
+    pub minor_axis_px: f64,
+    /// Radians, from +u towards +v.
+    pub orientation: f64,
+    pub eccentricity: f64,
+    pub fill_ratio: f64,
+    /// Carved out of a region holding several touching balls.
+    pub split: bool,
+}
+
+/// Why a region is not a ball.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum RejectReason {
+    OutsideRoi,
+    TooSmall { area_px: f64, min_px: f64 },
+    TooLarge { area_px: f64, max_px: f64 },
+    Elongated { aspect_ratio: f64, max: f64 },
+    NotCircular { circularity: f64, min: f64 },
+    Sparse { fill_ratio: f64, min: f64 },
+}
+
+impl fmt::Display for RejectReason {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            RejectReason::OutsideRoi => write!(f, "outside the region of interest"),
+            RejectReason::TooSmall { area_px, min_px } => {
+                write!(f, "too small: {area_px:.0} px < {min_px:.0} px")
+            }
+            RejectReason::TooLarge { area_px, max_px } => {
+                write!(
+                    f,
+                    "too large: {area_px:.0} px > {max_px:.0} px and not separable into balls"
+                )
+            }
+            RejectReason::Elongated { aspect_ratio, max } => {
+                write!(f, "elongated: aspect {aspect_ratio:.2} > {max:.2}")
+            }
+            RejectReason::NotCircular { circularity, min } => {
+                write!(f, "not round: circularity {circularity:.2} < {min:.2}")
+            }
+            RejectReason::Sparse { fill_ratio, min } => write!(f, "sparse: fill {fill_ratio:.2} < {min:.2}"),
+        }
+    }
+}
+
+/// A region that looked like a colour but not like a ball.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Rejected {
+    pub color: String,
+    pub pixel: [f64; 2],
+    pub area_px: f64,
+    pub bbox: [u32; 4],
+    pub reason: String,
+    pub why: RejectReason,
+}
+
+/// Everything one frame gave.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Detections {
+    pub width: u32,
+    pub height: u32,
+    /// Best first.
+    pub balls: Vec<Ball>,
+    pub rejected: Vec<Rejected>,
+    /// Regions below the noise area, dropped without a report.
+    pub noise_regions: usize,
+    /// The white-balance gains applied (R, G, B).
+    pub white_balance: [f64; 3],
+}
+
+/// A configured detector; build once, run on every frame.
+///
+/// ```
+/// use hephaestus_vision::{Detector, VisionConfig};
+/// let detector = Detector::new(VisionConfig::default()).unwrap();
+/// // A gray frame with one orange disc of radius 15 px at (40, 30).
+/// let (w, h) = (80u32, 60u32);
+/// let mut rgb = vec![128u8; (w * h * 3) as usize];
+/// for y in 0..h { for x in 0..w {
+///     if (x as f64 - 40.0).hypot(y as f64 - 30.0) <= 15.0 {
+///         let i = ((y * w + x) * 3) as usize;
+///         rgb[i..i + 3].copy_from_slice(&[200, 110, 40]);
+///     }
+/// }}
+/// let found = detector.detect_rgb(&rgb, w, h).unwrap();
+/// assert_eq!(found.balls.len(), 1);
+/// assert_eq!(found.balls[0].color, "orange");
+/// assert!((found.balls[0].pixel[0] - 40.0).abs() < 0.5);
+/// ```
+#[derive(Debug, Clone)]
+pub struct Detector {
+    config: VisionConfig,
+    table: ClassTable,
+}
+
+impl Detector {
+    pub fn new(config: VisionConfig) -> Result<Detector, VisionError> {
+        let table = ClassTable::new(&config.classes)?;
+        let f = &config.filter;
+        let [r0, r1] = f.radius_px;
+        if !(r0 > 0.0 && r1 >= r0 && r1.is_finite()) {
+            return Err(VisionError::Config(format!(
+                "vision.filter.radius_px: need 0 < min ≤ max, got [{r0}, {r1}]"
+            )));
+        }
+        if f.roi.len() == 1 || f.roi.len() == 2 {
+            return Err(VisionError::Config(
+                "vision.filter.roi: a polygon needs at least 3 vertices".into(),
+            ));
+        }
+        Ok(Detector { config, table })
+    }
+
+    pub fn config(&self) -> &VisionConfig {
+        &self.config
+    }
+
+    /// Detect balls in a packed 8-bit RGB frame (`width × height × 3` bytes, row-major).
+    pub fn detect_rgb(&self, rgb: &[u8], width: u32, height: u32) -> Result<Detections, VisionError> {
+        let (w, h) = (width as usize, height as usize);
+        if rgb.len() != w * h * 3 {
+            return Err(VisionError::BadFrame {
+                expected: w * h * 3,
+                got: rgb.len(),
+            });
+        }
+        let wb = WhiteBalanceGains::estimate(rgb, w, h, self.config.white_balance);
+        let runs = self.classify_runs(rgb, w, h, &wb);
+        let (comps, noise_regions) = components(&runs, self.config.filter.noise_area_px.max(1));
+        let mut balls = Vec::new();
+        let mut rejected = Vec::new();
+        for c in &comps {
+            self.evaluate(c, &mut balls, &mut rejected);
+        }
+        balls.sort_by(|a, b| {
+            score(b)
+                .total_cmp(&score(a))
+                .then(b.area_px.total_cmp(&a.area_px))
+        });
+        Ok(Detections {
+            width,
+            height,
+            balls,
+            rejected,
+            noise_regions,
+            white_balance: wb.gains,
+        })
+    }
+
+    /// Detect balls in an image.
+    pub fn detect(&self, image: &image::RgbImage) -> Detections {
+        self.detect_rgb(image.as_raw(), image.width(), image.height())
+            .expect("an RgbImage's buffer always matches its size")
+    }
+
+    /// The single pass over the frame: balance, classify, and emit runs of equal class.
+    fn classify_runs(&self, rgb: &[u8], w: usize, h: usize, wb: &WhiteBalanceGains) -> Vec<Run> {
+        let mut runs = Vec::with_capacity(4096);
+        for y in 0..h {
+            let row = &rgb[y * w * 3..(y + 1) * w * 3];
+            let (mut current, mut start) = (0u8, 0usize);
+            for (x, px) in row.chunks_exact(3).enumerate() {
+                let (r, g, b) = wb.apply(px[0], px[1], px[2]);
+                let class = self.table.classify(r, g, b);
+                if class != current {
+                    if current != 0 {
+                        runs.push(Run {
+                            y: y as u32,
+                            x0: start as u32,
+                            x1: x as u32,
+                            class: current,
+                        });
+                    }
+                    (current, start) = (class, x);
+                }
+            }
+            if current != 0 {
+                runs.push(Run {
+                    y: y as u32,
+                    x0: start as u32,
+                    x1: w as u32,
+                    class: current,
+                });
+            }
+        }
+        runs
+    }
+
+    fn evaluate(&self, c: &Component, balls: &mut Vec<Ball>, rejected: &mut Vec<Rejected>) {
+        let f = &self.config.filter;
+        let color = self.table.names()[c.class as usize - 1].clone();
+        let [r_min, r_max] = f.radius_px;
+        let (min_area, max_area) = (PI * r_min * r_min, PI * r_max * r_max);
+        let reject = |why: RejectReason, m: &Moments, rejected: &mut Vec<Rejected>| {
+            let (u, v) = m.centroid();
+            rejected.push(Rejected {
+                color: color.clone(),
+                pixel: [u, v],
+                area_px: m.n,
+                bbox: c.bbox,
+                reason: why.to_string(),
+                why,
+            });
+        };
+        if !self.in_roi(c.moments.centroid()) {
+            return reject(RejectReason::OutsideRoi, &c.moments, rejected);
+        }
+        // Holes (a highlight, a label) belong to the ball: fill them before measuring.
+        let mut mask = Mask::of(c);
+        let mut moments = c.moments;
+        for (x, y) in mask.fill_holes() {
+            moments.add_pixel(x as f64, y as f64);
+        }
+        let area = moments.n;
+        if area < min_area {
+            return reject(
+                RejectReason::TooSmall {
+                    area_px: area,
+                    min_px: min_area,
+                },
+                &moments,
+                rejected,
+            );
+        }
+        let (major, minor, orientation) = moments.ellipse();
+        let perimeter = mask.perimeter();
+        let circularity = if perimeter > 0.0 {
+            4.0 * PI * area / (perimeter * perimeter)
+        } else {
+            0.0
+        };
+        let fill_ratio = area / (c.bbox[2] as f64 * c.bbox[3] as f64);
+        let aspect = if minor > 0.0 { major / minor } else { f64::INFINITY };
+        let failure = if area > max_area {
+            Some(RejectReason::TooLarge {
+                area_px: area,
+                max_px: max_area,
+            })
+        } else if aspect > f.max_aspect_ratio {
+            Some(RejectReason::Elongated {
+                aspect_ratio: aspect,
+                max: f.max_aspect_ratio,
+            })
+        } else if circularity < f.min_circularity {
+            Some(RejectReason::NotCircular {
+                circularity,
+                min: f.min_circularity,
+            })
+        } else if fill_ratio < f.min_fill_ratio {
+            Some(RejectReason::Sparse {
+                fill_ratio,
+                min: f.min_fill_ratio,
+            })
+        } else {
+            None
+        };
+        let Some(why) = failure else {
+            let (u, v) = moments.centroid();
+            balls.push(Ball {
+                color,
+                class: c.class as usize - 1,
+                pixel: [u, v],
+                radius_px: (area / PI).sqrt(),
+                area_px: area,
+                circularity,
+                bbox: c.bbox,
+                major_axis_px: major,
+                minor_axis_px: minor,
+                orientation,
+                eccentricity: (1.0 - (minor / major).powi(2)).max(0.0).sqrt(),
+                fill_ratio,
+                split: false,
+            });
+            return;
+        };
+        // Several balls touching look large, elongated or pinched; carve them apart if every
+        // piece is a disc of a ball's size.
+        if f.split_touching && area >= 1.5 * min_area {
+            if let Some(parts) = split(&mask, r_min, r_max) {
+                for p in parts {
+                    if !self.in_roi(p.center) {
+                        reject(RejectReason::OutsideRoi, &p.moments, rejected);
+                        continue;
+                    }
+                    let (major, minor, orientation) = p.moments.ellipse();
+                    balls.push(Ball {
+                        color: color.clone(),
+                        class: c.class as usize - 1,
+                        pixel: [p.center.0, p.center.1],
+                        radius_px: p.radius,
+                        area_px: p.moments.n,
+                        circularity: p.moments.n / (PI * p.radius * p.radius),
+                        bbox: [
+                            (p.center.0 - p.radius).max(0.0) as u32,
+                            (p.center.1 - p.radius).max(0.0) as u32,
+                            (2.0 * p.radius).round() as u32,
+                            (2.0 * p.radius).round() as u32,
+                        ],
+                        major_axis_px: major,
+                        minor_axis_px: minor,
+                        orientation,
+                        eccentricity: (1.0 - (minor / major).powi(2)).max(0.0).sqrt(),
+                        fill_ratio: p.moments.n / (4.0 * p.radius * p.radius),
+                        split: true,
+                    });
+                }
+                return;
+            }
+        }
+        reject(why, &moments, rejected);
+    }
+
+    fn in_roi(&self, (u, v): (f64, f64)) -> bool {
+        let roi = &self.config.filter.roi;
+        if roi.is_empty() {
+            return true;
+        }
+        // Even–odd rule.
+        let mut inside = false;
+        let mut j = roi.len() - 1;
+        for i in 0..roi.len() {
+            let ([xi, yi], [xj, yj]) = (roi[i], roi[j]);
+            if (yi > v) != (yj > v) && u < (xj - xi) * (v - yi) / (yj - yi) + xi {
+                inside = !inside;
+            }
+            j = i;
+        }
+        inside
+    }
+}
+
+/// Roundness first: a clean disc beats a ragged blob of the same size.
+fn score(b: &Ball) -> f64 {
+    let roundness = if b.major_axis_px > 0.0 {
+        b.minor_axis_px / b.major_axis_px
+    } else {
+        0.0
+    };
+    b.circularity.min(1.0) * roundness
+}

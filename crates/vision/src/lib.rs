@@ -1,0 +1,33 @@
+//! Finding the balls: white balance from the scene, HSV colour classes, one classifying pass
+//! over the frame, 8-connected components with region properties (area, centroid, axes,
+//! orientation, eccentricity, perimeter, circularity, fill ratio), hole filling and noise
+//! cleanup, filters from the config, and splitting of touching balls.
+//!
+//! Owns pixels only: it knows nothing of cameras' geometry, robots or millimetres. Its input is
+//! an RGB frame; its output is balls in pixel coordinates and the regions it rejected, with why.
+
+mod color;
+mod config;
+mod detect;
+mod overlay;
+mod regions;
+mod split;
+pub mod synthetic;
+mod tune;
+
+pub use color::{ClassTable, WhiteBalanceGains, rgb_to_hsv};
+pub use config::{BallFilter, ColorClass, VisionConfig, WhiteBalance};
+pub use detect::{Ball, Detections, Detector, RejectReason, Rejected};
+pub use overlay::draw_overlay;
+pub use tune::{TunedClass, propose_classes};
+
+/// What can go wrong in vision.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum VisionError {
+    #[error("{0}")]
+    Config(String),
+    #[error("frame buffer holds {got} bytes, {expected} expected for its size")]
+    BadFrame { expected: usize, got: usize },
+    #[error("tuning needs one saturated ball-sized blob per colour; found {found}, need {need}")]
+    TooFewBlobs { found: usize, need: usize },
+}

@@ -1,0 +1,412 @@
+//! Connected components of a class-labelled frame and their region properties.
+//!
+//! Labelling works on runs (horizontal stretches of one class), not pixels: the per-pixel pass
+//! emits runs as it classifies, and union–find joins runs of the same class that touch across
+//! consecutive rows (8-connected). Area, centroid and second moments come from closed-form sums
+//! over each run; shape properties that need the outline (perimeter, holes) are computed only for
+//! regions that survive the size filter, on a mask of their bounding box.
+
+/// A horizontal stretch of one class: row `y`, columns `x0..x1` (exclusive end).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Run {
+    pub y: u32,
+    pub x0: u32,
+    pub x1: u32,
+    pub class: u8,
+}
+
+/// Sums over a region's pixels from which area, centroid and second moments follow.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Moments {
+    pub n: f64,
+    pub sx: f64,
+    pub sy: f64,
+    pub sxx: f64,
+    pub syy: f64,
+    pub sxy: f64,
+}
+
+impl Moments {
+    pub fn add_run(&mut self, y: f64, x0: f64, x1: f64) {
+        // Columns x0 ..= x1 − 1.
+        let n = x1 - x0;
+        let sum_x = n * (x0 + x1 - 1.0) / 2.0;
+        let s2 = |k: f64| k * (k + 1.0) * (2.0 * k + 1.0) / 6.0;
+        self.n += n;
+        self.sx += sum_x;
+        self.sy += n * y;
+        self.sxx += s2(x1 - 1.0) - s2(x0 - 1.0);
+        self.syy += n * y * y;
+        self.sxy += y * sum_x;
+    }
+
+    pub fn add_pixel(&mut self, x: f64, y: f64) {
+        self.add_run(y, x, x + 1.0);
+    }
+
+    pub fn centroid(&self) -> (f64, f64) {
+        (self.sx / self.n, self.sy / self.n)
+    }
+
+    /// Major and minor axis lengths and orientation (radians, from +x towards +y) of the ellipse
+    /// with the same normalised second central moments (MATLAB's definition, including its
+    /// 1/12 per-pixel term).
+    pub fn ellipse(&self) -> (f64, f64, f64) {
+        let (cx, cy) = self.centroid();
+        let uxx = self.sxx / self.n - cx * cx + 1.0 / 12.0;
+        let uyy = self.syy / self.n - cy * cy + 1.0 / 12.0;
+        let uxy = self.sxy / self.n - cx * cy;
+        let common = ((uxx - uyy).powi(2) + 4.0 * uxy * uxy).sqrt();
+        let major = 2.0 * 2f64.sqrt() * (uxx + uyy + common).max(0.0).sqrt();
+        let minor = 2.0 * 2f64.sqrt() * (uxx + uyy - common).max(0.0).sqrt();
+        let orientation = 0.5 * (2.0 * uxy).atan2(uxx - uyy);
+        (major, minor, orientation)
+    }
+}
+
+/// One connected component: its class, runs, sums and bounding box.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Component {
+    pub class: u8,
+    pub runs: Vec<Run>,
+    pub moments: Moments,
+    /// x, y, width, height.
+    pub bbox: [u32; 4],
+}
+
+impl Component {
+    pub fn area(&self) -> u32 {
+        self.moments.n as u32
+    }
+}
+
+fn find(parent: &mut [u32], mut i: u32) -> u32 {
+    while parent[i as usize] != i {
+        let p = parent[i as usize];
+        parent[i as usize] = parent[p as usize]; // path halving
+        i = p;
+    }
+    i
+}
+
+/// Group runs (sorted by row, then column) into 8-connected components of one class.
+/// Components smaller than `min_area` are counted but not returned.
+pub fn components(runs: &[Run], min_area: u32) -> (Vec<Component>, usize) {
+    let mut parent: Vec<u32> = (0..runs.len() as u32).collect();
+    // Runs of the previous row, as an index range into `runs`.
+    let (mut prev_start, mut prev_end) = (0usize, 0usize);
+    let mut i = 0;
+    while i < runs.len() {
+        let y = runs[i].y;
+        let row_start = i;
+        while i < runs.len() && runs[i].y == y {
+            i += 1;
+        }
+        if row_start > 0 && runs[prev_start].y + 1 == y {
+            let mut p = prev_start;
+            for k in row_start..i {
+                let r = runs[k];
+                // Skip previous-row runs that end before this one begins (diagonal contact counts).
+                while p < prev_end && runs[p].x1 < r.x0 {
+                    p += 1;
+                }
+                let mut q = p;
+                while q < prev_end && runs[q].x0 <= r.x1 {
+                    if runs[q].class == r.class {
+                        let (a, b) = (find(&mut parent, k as u32), find(&mut parent, q as u32));
+                        if a != b {
+                            parent[a.max(b) as usize] = a.min(b);
+                        }
+                    }
+                    q += 1;
+                }
+            }
+        }
+        (prev_start, prev_end) = (row_start, i);
+    }
+    // Gather runs by root.
+    let mut slot = vec![u32::MAX; runs.len()];
+    let mut comps: Vec<Component> = Vec::new();
+    for (k, r) in runs.iter().enumerate() {
+        let root = find(&mut parent, k as u32) as usize;
+        if slot[root] == u32::MAX {
+            slot[root] = comps.len() as u32;
+            comps.push(Component {
+                class: r.class,
+                runs: Vec::new(),
+                moments: Moments::default(),
+                bbox: [r.x0, r.y, 0, 0],
+            });
+        }
+        let c = &mut comps[slot[root] as usize];
+        c.runs.push(*r);
+        c.moments.add_run(r.y as f64, r.x0 as f64, r.x1 as f64);
+        // bbox as min/max for now: [x_min, y_min, x_max, y_max]
+        c.bbox = [
+            c.bbox[0].min(r.x0),
+            c.bbox[1].min(r.y),
+            c.bbox[2].max(r.x1),
+            c.bbox[3].max(r.y + 1),
+        ];
+    }
+    let total = comps.len();
+    let mut kept: Vec<Component> = comps.into_iter().filter(|c| c.area() >= min_area).collect();
+    for c in &mut kept {
+        c.bbox = [c.bbox[0], c.bbox[1], c.bbox[2] - c.bbox[0], c.bbox[3] - c.bbox[1]];
+    }
+    let noise = total - kept.len();
+    (kept, noise)
+}
+
+/// A binary mask over a component's bounding box with a one-pixel empty border.
+#[derive(Debug, Clone)]
+pub struct Mask {
+    pub width: usize,
+    pub height: usize,
+    /// Image coordinates of mask pixel (1, 1).
+    pub origin: (u32, u32),
+    pub data: Vec<bool>,
+}
+
+impl Mask {
+    pub fn of(c: &Component) -> Mask {
+        let [x0, y0, w, h] = c.bbox;
+        let (width, height) = (w as usize + 2, h as usize + 2);
+        let mut data = vec![false; width * height];
+        for r in &c.runs {
+            let row = (r.y - y0) as usize + 1;
+            for x in r.x0..r.x1 {
+                data[row * width + (x - x0) as usize + 1] = true;
+            }
+        }
+        Mask {
+            width,
+            height,
+            origin: (x0, y0),
+            data,
+        }
+    }
+
+    #[inline]
+    pub fn get(&self, x: isize, y: isize) -> bool {
+        x >= 0
+            && y >= 0
+            && (x as usize) < self.width
+            && (y as usize) < self.height
+            && self.data[y as usize * self.width + x as usize]
+    }
+
+    /// Fill holes (`imfill`): background not reachable from the border becomes foreground.
+    /// Returns the pixels added, in image coordinates.
+    pub fn fill_holes(&mut self) -> Vec<(u32, u32)> {
+        let (w, h) = (self.width, self.height);
+        let mut outside = vec![false; w * h];
+        let mut stack = vec![0usize];
+        outside[0] = true;
+        while let Some(i) = stack.pop() {
+            let (x, y) = (i % w, i / w);
+            // 4-connected background, the complement of 8-connected foreground.
+            let neighbours = [
+                (x.wrapping_sub(1), y),
+                (x + 1, y),
+                (x, y.wrapping_sub(1)),
+                (x, y + 1),
+            ];
+            for (nx, ny) in neighbours {
+                if nx < w && ny < h {
+                    let j = ny * w + nx;
+                    if !outside[j] && !self.data[j] {
+                        outside[j] = true;
+                        stack.push(j);
+                    }
+                }
+            }
+        }
+        let mut added = Vec::new();
+        for i in 0..w * h {
+            if !self.data[i] && !outside[i] {
+                self.data[i] = true;
+                let (x, y) = ((i % w) as u32, (i / w) as u32);
+                added.push((self.origin.0 + x - 1, self.origin.1 + y - 1));
+            }
+        }
+        added
+    }
+
+    /// Perimeter of the region's outline traced by marching squares through the pixel centres
+    /// (the iso-line at ½ between foreground and background): each 2×2 cell adds √2/2 per cut
+    /// corner and 1 per straight crossing. Unlike a count of boundary steps, which overestimates
+    /// a disc's perimeter by up to 4/π, this stays within a few per cent of 2πr, and it needs no
+    /// tracing state that could lose its way on one-pixel spurs.
+    pub fn perimeter(&self) -> f64 {
+        let diag = std::f64::consts::FRAC_1_SQRT_2;
+        let mut length = 0.0;
+        for y in 0..self.height - 1 {
+            for x in 0..self.width - 1 {
+                let i = y * self.width + x;
+                let cell = self.data[i] as u8
+                    | (self.data[i + 1] as u8) << 1
+                    | (self.data[i + self.width] as u8) << 2
+                    | (self.data[i + self.width + 1] as u8) << 3;
+                length += match cell.count_ones() {
+                    1 | 3 => diag,
+                    // Two set: side by side is a straight crossing, diagonal is two cut corners.
+                    2 if cell == 0b1001 || cell == 0b0110 => 2.0 * diag,
+                    2 => 1.0,
+                    _ => 0.0,
+                };
+            }
+        }
+        length
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// Runs of a class image (row-major, 0 = none).
+    fn runs_of(img: &[u8], w: usize) -> Vec<Run> {
+        let mut runs = Vec::new();
+        for (y, row) in img.chunks(w).enumerate() {
+            let mut x = 0;
+            while x < w {
+                let c = row[x];
+                let start = x;
+                while x < w && row[x] == c {
+                    x += 1;
+                }
+                if c != 0 {
+                    runs.push(Run {
+                        y: y as u32,
+                        x0: start as u32,
+                        x1: x as u32,
+                        class: c,
+                    });
+                }
+            }
+        }
+        runs
+    }
+
+    /// Pixel flood fill, 8-connected within one class: the reference.
+    fn flood_areas(img: &[u8], w: usize) -> Vec<u32> {
+        let h = img.len() / w;
+        let mut seen = vec![false; img.len()];
+        let mut areas = Vec::new();
+        for start in 0..img.len() {
+            if img[start] == 0 || seen[start] {
+                continue;
+            }
+            let (mut stack, mut area) = (vec![start], 0);
+            seen[start] = true;
+            while let Some(i) = stack.pop() {
+                area += 1;
+                let (x, y) = ((i % w) as isize, (i / w) as isize);
+                for dy in -1..=1 {
+                    for dx in -1..=1 {
+                        let (nx, ny) = (x + dx, y + dy);
+                        if nx >= 0 && ny >= 0 && (nx as usize) < w && (ny as usize) < h {
+                            let j = ny as usize * w + nx as usize;
+                            if !seen[j] && img[j] == img[start] {
+                                seen[j] = true;
+                                stack.push(j);
+                            }
+                        }
+                    }
+                }
+            }
+            areas.push(area);
+        }
+        areas.sort();
+        areas
+    }
+
+    proptest! {
+        #[test]
+        fn components_match_flood_fill(img in prop::collection::vec(0u8..3, 12 * 9)) {
+            let (comps, noise) = components(&runs_of(&img, 12), 1);
+            prop_assert_eq!(noise, 0);
+            let mut areas: Vec<u32> = comps.iter().map(|c| c.area()).collect();
+            areas.sort();
+            prop_assert_eq!(areas, flood_areas(&img, 12));
+        }
+    }
+
+    fn disc(r: f64) -> Component {
+        let n = (2.0 * r) as usize + 5;
+        let c = n as f64 / 2.0;
+        let img: Vec<u8> = (0..n * n)
+            .map(|i| ((((i % n) as f64 - c).hypot((i / n) as f64 - c)) <= r) as u8)
+            .collect();
+        components(&runs_of(&img, n), 1).0.remove(0)
+    }
+
+    #[test]
+    fn disc_properties() {
+        for r in [8.0, 15.0, 30.0] {
+            let c = disc(r);
+            let (major, minor, _) = c.moments.ellipse();
+            assert!(
+                (major - 2.0 * r).abs() < 1.0 && (minor - 2.0 * r).abs() < 1.0,
+                "{major} {minor}"
+            );
+            let p = Mask::of(&c).perimeter();
+            let true_p = 2.0 * std::f64::consts::PI * r;
+            // Digitisation makes small discs look a little rougher; the error shrinks with r.
+            assert!(
+                (p - true_p).abs() / true_p < 0.07,
+                "r {r}: perimeter {p} vs {true_p}"
+            );
+            let circularity = 4.0 * std::f64::consts::PI * c.moments.n / (p * p);
+            assert!(
+                (0.85..1.05).contains(&circularity),
+                "r {r}: circularity {circularity}"
+            );
+        }
+    }
+
+    #[test]
+    fn ellipse_axes_and_orientation() {
+        // A 40 × 10 bar: axes √12 · σ, orientation 0.
+        let img: Vec<u8> = (0..50 * 20)
+            .map(|i| (i % 50 >= 5 && i % 50 < 45 && i / 50 >= 5 && i / 50 < 15) as u8)
+            .collect();
+        let c = components(&runs_of(&img, 50), 1).0.remove(0);
+        let (major, minor, angle) = c.moments.ellipse();
+        // A uniform bar of length L has σ² = L²/12 and axis length 4σ = L·2/√3 ≈ 46.19.
+        assert!((major - 80.0 / 3f64.sqrt()).abs() < 0.05, "{major}");
+        assert!(minor < major / 3.0 && angle.abs() < 1e-9);
+        assert_eq!(c.bbox, [5, 5, 40, 10]);
+    }
+
+    #[test]
+    fn holes_are_filled() {
+        // A ring: 7×7 square with a 3×3 hole.
+        let img: Vec<u8> = (0..81)
+            .map(|i| {
+                let (x, y) = (i % 9, i / 9);
+                let ring = (1..8).contains(&x) && (1..8).contains(&y);
+                let hole = (3..6).contains(&x) && (3..6).contains(&y);
+                (ring && !hole) as u8
+            })
+            .collect();
+        let c = components(&runs_of(&img, 9), 1).0.remove(0);
+        assert_eq!(c.area(), 40);
+        let mut mask = Mask::of(&c);
+        let added = mask.fill_holes();
+        assert_eq!(added.len(), 9);
+        assert!(added.contains(&(4, 4)));
+    }
+
+    #[test]
+    fn noise_is_counted_not_returned() {
+        let mut img = vec![0u8; 100];
+        img[11] = 1;
+        img[55] = 2;
+        img[56] = 2;
+        let (comps, noise) = components(&runs_of(&img, 10), 2);
+        assert_eq!((comps.len(), noise), (1, 1));
+    }
+}

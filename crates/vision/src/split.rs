@@ -1,0 +1,233 @@
+//! Splitting a region of touching balls: distance-transform peaks give one circle per ball,
+//! pixels go to the nearest circle, and each ball's centre is refined by a circle fit to its
+//! share of the region's outline (the part of a ball hidden by its neighbour does not bias it).
+
+use crate::regions::{Mask, Moments};
+
+/// One ball carved out of a region.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Part {
+    pub center: (f64, f64),
+    pub radius: f64,
+    pub moments: Moments,
+}
+
+/// Exact squared Euclidean distance to the nearest background pixel (Felzenszwalb–Huttenlocher
+/// lower envelope of parabolas, one pass per axis). Written here because the image crates at
+/// hand offer only chamfer approximations, whose peaks wander by a pixel on a disc.
+pub fn distance_squared(mask: &Mask) -> Vec<f64> {
+    let (w, h) = (mask.width, mask.height);
+    let inf = ((w * w + h * h) as f64) * 4.0;
+    let mut d: Vec<f64> = mask.data.iter().map(|&m| if m { inf } else { 0.0 }).collect();
+    let mut f = vec![0.0; w.max(h)];
+    let mut out = vec![0.0; w.max(h)];
+    for x in 0..w {
+        for y in 0..h {
+            f[y] = d[y * w + x];
+        }
+        envelope(&f[..h], &mut out[..h]);
+        for y in 0..h {
+            d[y * w + x] = out[y];
+        }
+    }
+    for y in 0..h {
+        f[..w].copy_from_slice(&d[y * w..(y + 1) * w]);
+        envelope(&f[..w], &mut out[..w]);
+        d[y * w..(y + 1) * w].copy_from_slice(&out[..w]);
+    }
+    d
+}
+
+/// 1-D squared distance transform of sampled function `f` into `out`.
+fn envelope(f: &[f64], out: &mut [f64]) {
+    let n = f.len();
+    let mut v = vec![0usize; n];
+    let mut z = vec![0.0f64; n + 1];
+    let mut k = 0usize;
+    z[0] = f64::NEG_INFINITY;
+    z[1] = f64::INFINITY;
+    let meet =
+        |q: usize, p: usize| ((f[q] + (q * q) as f64) - (f[p] + (p * p) as f64)) / (2.0 * (q - p) as f64);
+    for q in 1..n {
+        let mut s = meet(q, v[k]);
+        // z[0] = −∞ stops this before k underflows.
+        while s <= z[k] {
+            k -= 1;
+            s = meet(q, v[k]);
+        }
+        k += 1;
+        v[k] = q;
+        z[k] = s;
+        z[k + 1] = f64::INFINITY;
+    }
+    k = 0;
+    for (q, o) in out.iter_mut().enumerate() {
+        while z[k + 1] < q as f64 {
+            k += 1;
+        }
+        let p = v[k];
+        *o = (q as f64 - p as f64).powi(2) + f[p];
+    }
+}
+
+/// Split `mask` into balls of radius within `[r_min, r_max]`, or `None` when it does not look
+/// like two or more of them (too few peaks, or a part that is not a disc: the coloured bins'
+/// straight sides leave square corners no circle explains).
+pub fn split(mask: &Mask, r_min: f64, r_max: f64) -> Option<Vec<Part>> {
+    let (w, h) = (mask.width, mask.height);
+    let d2 = distance_squared(mask);
+    let d = |x: usize, y: usize| d2[y * w + x].sqrt();
+    // Local maxima of the distance, strongest first, each suppressing the others inside it.
+    let mut peaks: Vec<(f64, usize, usize)> = Vec::new();
+    for y in 1..h - 1 {
+        for x in 1..w - 1 {
+            let v = d(x, y);
+            if v < 0.8 * r_min {
+                continue;
+            }
+            let is_max = (y - 1..=y + 1).all(|yy| (x - 1..=x + 1).all(|xx| d(xx, yy) <= v));
+            if is_max {
+                peaks.push((v, x, y));
+            }
+        }
+    }
+    peaks.sort_by(|a, b| b.0.total_cmp(&a.0));
+    let mut centers: Vec<(f64, f64, f64)> = Vec::new();
+    for (v, x, y) in peaks {
+        let (fx, fy) = (x as f64, y as f64);
+        if centers
+            .iter()
+            .all(|&(cx, cy, r)| (fx - cx).hypot(fy - cy) >= 0.9 * r.max(v))
+        {
+            centers.push((fx, fy, v));
+        }
+    }
+    if centers.len() < 2 || centers.len() > 8 {
+        return None;
+    }
+    // Nearest circle boundary wins each pixel; outline pixels feed each part's circle fit.
+    let mut parts: Vec<(Moments, Vec<(f64, f64)>, usize, usize)> =
+        vec![(Moments::default(), Vec::new(), 0, 0); centers.len()];
+    let (ox, oy) = (mask.origin.0 as f64 - 1.0, mask.origin.1 as f64 - 1.0);
+    for y in 0..h {
+        for x in 0..w {
+            if !mask.data[y * w + x] {
+                continue;
+            }
+            let (fx, fy) = (x as f64, y as f64);
+            let (k, dist) = centers
+                .iter()
+                .map(|&(cx, cy, r)| (fx - cx).hypot(fy - cy) - r)
+                .enumerate()
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .expect("at least two centres");
+            let part = &mut parts[k];
+            part.0.add_pixel(fx + ox, fy + oy);
+            part.2 += 1;
+            if dist <= 0.15 * centers[k].2 + 1.0 {
+                part.3 += 1;
+            }
+            let (xi, yi) = (x as isize, y as isize);
+            let on_outline = !(mask.get(xi - 1, yi)
+                && mask.get(xi + 1, yi)
+                && mask.get(xi, yi - 1)
+                && mask.get(xi, yi + 1));
+            if on_outline {
+                part.1.push((fx + ox, fy + oy));
+            }
+        }
+    }
+    let mut out = Vec::with_capacity(parts.len());
+    for ((moments, outline, count, inside), &(cx, cy, r)) in parts.into_iter().zip(&centers) {
+        let disc_area = std::f64::consts::PI * r * r;
+        if !(r_min..=r_max).contains(&r)
+            || (count as f64) < 0.55 * disc_area
+            || (inside as f64) < 0.9 * count as f64
+        {
+            return None;
+        }
+        let (center, radius) = fit_circle(&outline)
+            .filter(|&(c, fr)| {
+                // Accept the fit only when it agrees with the peak (a short arc can fit anything).
+                (c.0 - (cx + ox)).hypot(c.1 - (cy + oy)) < 0.5 * r && (fr - r).abs() < 0.5 * r
+            })
+            .unwrap_or(((cx + ox, cy + oy), r));
+        out.push(Part {
+            center,
+            radius,
+            moments,
+        });
+    }
+    Some(out)
+}
+
+/// Least-squares (Kåsa) circle through points: centre and radius.
+pub fn fit_circle(points: &[(f64, f64)]) -> Option<((f64, f64), f64)> {
+    if points.len() < 8 {
+        return None;
+    }
+    let n = points.len() as f64;
+    let (mx, my) = points.iter().fold((0.0, 0.0), |a, p| (a.0 + p.0, a.1 + p.1));
+    let (mx, my) = (mx / n, my / n);
+    let (mut suu, mut suv, mut svv, mut suuu, mut svvv, mut suvv, mut svuu) =
+        (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+    for &(x, y) in points {
+        let (u, v) = (x - mx, y - my);
+        suu += u * u;
+        suv += u * v;
+        svv += v * v;
+        suuu += u * u * u;
+        svvv += v * v * v;
+        suvv += u * v * v;
+        svuu += v * u * u;
+    }
+    let det = suu * svv - suv * suv;
+    if det.abs() < 1e-9 {
+        return None;
+    }
+    let (bu, bv) = (0.5 * (suuu + suvv), 0.5 * (svvv + svuu));
+    let uc = (bu * svv - bv * suv) / det;
+    let vc = (suu * bv - suv * bu) / det;
+    let r = (uc * uc + vc * vc + (suu + svv) / n).sqrt();
+    Some(((uc + mx, vc + my), r))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn distance_transform_is_exact(bits in prop::collection::vec(any::<bool>(), 10 * 8)) {
+            let (w, h) = (12usize, 10usize);
+            let mut data = vec![false; w * h];
+            for y in 0..8 {
+                for x in 0..10 {
+                    data[(y + 1) * w + x + 1] = bits[y * 10 + x];
+                }
+            }
+            let mask = Mask { width: w, height: h, origin: (0, 0), data: data.clone() };
+            let d = distance_squared(&mask);
+            for i in 0..w * h {
+                let brute = (0..w * h)
+                    .filter(|&j| !data[j])
+                    .map(|j| ((i % w) as f64 - (j % w) as f64).powi(2) + ((i / w) as f64 - (j / w) as f64).powi(2))
+                    .fold(f64::INFINITY, f64::min);
+                prop_assert_eq!(d[i], if data[i] { brute } else { 0.0 });
+            }
+        }
+    }
+
+    #[test]
+    fn circle_fit_recovers_centre_and_radius() {
+        let pts: Vec<(f64, f64)> = (0..40)
+            .map(|k| {
+                let a = k as f64 * 0.1; // a 4-radian arc only
+                (10.0 + 7.0 * a.cos(), -3.0 + 7.0 * a.sin())
+            })
+            .collect();
+        let ((x, y), r) = fit_circle(&pts).unwrap();
+        assert!((x - 10.0).abs() < 1e-9 && (y + 3.0).abs() < 1e-9 && (r - 7.0).abs() < 1e-9);
+    }
+}

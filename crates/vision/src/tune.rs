@@ -1,0 +1,181 @@
+//! Threshold tuning from one image with one ball of each colour: find the saturated,
+//! ball-shaped blobs, measure each one's hue, saturation and value, name them by their hue, and
+//! draw class bands between them. Replaces hand-dialling thresholds in a GUI.
+
+use serde::Serialize;
+
+use crate::VisionError;
+use crate::color::{WhiteBalanceGains, rgb_to_hsv};
+use crate::config::{ColorClass, VisionConfig};
+use crate::detect::Detector;
+
+/// A proposed class and the blob it was measured on.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TunedClass {
+    pub class: ColorClass,
+    pub pixel: [f64; 2],
+    pub hue_deg: f64,
+    pub hue_spread_deg: f64,
+    pub samples: usize,
+}
+
+/// Nominal hues of the colour names a ball kit may use.
+fn nominal_hue(name: &str) -> Option<f64> {
+    Some(match name {
+        "red" => 0.0,
+        "orange" => 30.0,
+        "yellow" => 58.0,
+        "green" => 110.0,
+        "cyan" => 180.0,
+        "blue" => 225.0,
+        "purple" => 275.0,
+        "pink" => 325.0,
+        _ => return None,
+    })
+}
+
+/// Signed circular difference a − b in (−180°, 180°].
+fn hue_diff(a: f64, b: f64) -> f64 {
+    let d = (a - b).rem_euclid(360.0);
+    if d > 180.0 { d - 360.0 } else { d }
+}
+
+/// Propose one class per name in `names` from `rgb` (packed, `width × height`), keeping the
+/// white balance and ball filter of `base`.
+pub fn propose_classes(
+    rgb: &[u8],
+    width: u32,
+    height: u32,
+    names: &[&str],
+    base: &VisionConfig,
+) -> Result<Vec<TunedClass>, VisionError> {
+    let nominal: Vec<f64> = names
+        .iter()
+        .map(|n| {
+            nominal_hue(n).ok_or_else(|| {
+                VisionError::Config(format!(
+                    "unknown colour name `{n}` (known: red, orange, yellow, green, cyan, blue, purple, pink)"
+                ))
+            })
+        })
+        .collect::<Result<_, _>>()?;
+    // Any saturated hue, with the usual ball filter, finds the ball-shaped blobs.
+    let mut any = base.clone();
+    any.classes = vec![ColorClass {
+        name: "saturated".into(),
+        hue_deg: [0.0, 360.0],
+        min_saturation: 0.3,
+        min_value: 0.35,
+    }];
+    any.filter.split_touching = false;
+    any.filter.min_circularity = 0.6;
+    let found = Detector::new(any)?.detect_rgb(rgb, width, height)?;
+    if found.balls.len() < names.len() {
+        return Err(VisionError::TooFewBlobs {
+            found: found.balls.len(),
+            need: names.len(),
+        });
+    }
+    let wb = WhiteBalanceGains::from_gains(found.white_balance);
+    // Measure the roundest blobs: hue (circular mean), its spread, 5th-percentile S and V.
+    let blobs: Vec<(f64, f64, f64, f64, [f64; 2], usize)> = found.balls[..names.len()]
+        .iter()
+        .map(|b| {
+            let (cu, cv, r) = (b.pixel[0], b.pixel[1], 0.8 * b.radius_px);
+            let mut hsv = Vec::new();
+            for y in (cv - r).floor().max(0.0) as u32..=((cv + r).ceil() as u32).min(height - 1) {
+                for x in (cu - r).floor().max(0.0) as u32..=((cu + r).ceil() as u32).min(width - 1) {
+                    if (x as f64 - cu).hypot(y as f64 - cv) <= r {
+                        let i = ((y * width + x) * 3) as usize;
+                        let (r8, g8, b8) = wb.apply(rgb[i], rgb[i + 1], rgb[i + 2]);
+                        let p = rgb_to_hsv([r8, g8, b8]);
+                        if p.1 >= 0.2 {
+                            hsv.push(p);
+                        }
+                    }
+                }
+            }
+            let (s, c) = hsv.iter().fold((0.0, 0.0), |a, p| {
+                (a.0 + p.0.to_radians().sin(), a.1 + p.0.to_radians().cos())
+            });
+            let mean = s.atan2(c).to_degrees().rem_euclid(360.0);
+            let mut dev: Vec<f64> = hsv.iter().map(|p| hue_diff(p.0, mean).abs()).collect();
+            dev.sort_by(f64::total_cmp);
+            let spread = dev.get(dev.len() * 9 / 10).copied().unwrap_or(0.0);
+            let pct5 = |f: fn(&(f64, f64, f64)) -> f64| {
+                let mut v: Vec<f64> = hsv.iter().map(f).collect();
+                v.sort_by(f64::total_cmp);
+                v.get(v.len() / 20).copied().unwrap_or(0.0)
+            };
+            (mean, spread, pct5(|p| p.1), pct5(|p| p.2), b.pixel, hsv.len())
+        })
+        .collect();
+    // Name the blobs: the assignment of names to blobs with the least total hue distance.
+    let n = names.len();
+    let mut best: Option<(f64, Vec<usize>)> = None;
+    permute(&mut (0..n).collect::<Vec<_>>(), 0, &mut |perm| {
+        let cost: f64 = perm
+            .iter()
+            .enumerate()
+            .map(|(name, &blob)| hue_diff(blobs[blob].0, nominal[name]).abs())
+            .sum();
+        if best.as_ref().is_none_or(|(c, _)| cost < *c) {
+            best = Some((cost, perm.to_vec()));
+        }
+    });
+    let assignment = best.map(|(_, p)| p).unwrap_or_default();
+    // Bands: each blob's hue ± a margin, stopping halfway to the neighbouring blobs.
+    let hues: Vec<f64> = assignment.iter().map(|&b| blobs[b].0).collect();
+    Ok(assignment
+        .iter()
+        .enumerate()
+        .map(|(name, &b)| {
+            let (hue, spread, s5, v5, pixel, samples) = blobs[b];
+            let margin = (2.5 * spread).clamp(10.0, 60.0);
+            let gap = |sign: f64| {
+                hues.iter()
+                    .enumerate()
+                    .filter(|&(k, _)| k != name)
+                    .map(|(_, &h)| sign * hue_diff(h, hue))
+                    .filter(|&d| d > 0.0)
+                    .fold(360.0, f64::min)
+                    / 2.0
+            };
+            let lo = (hue - margin.min(gap(-1.0))).rem_euclid(360.0);
+            let hi = (hue + margin.min(gap(1.0))).rem_euclid(360.0);
+            TunedClass {
+                class: ColorClass {
+                    name: names[name].to_owned(),
+                    hue_deg: [round1(lo), round1(hi)],
+                    min_saturation: round2((0.7 * s5).max(0.15)),
+                    min_value: round2((0.6 * v5).max(0.1)),
+                },
+                pixel,
+                hue_deg: hue,
+                hue_spread_deg: spread,
+                samples,
+            }
+        })
+        .collect())
+}
+
+fn round1(v: f64) -> f64 {
+    (v * 10.0).round() / 10.0
+}
+
+fn round2(v: f64) -> f64 {
+    (v * 100.0).round() / 100.0
+}
+
+/// Heap's-style recursive enumeration of the permutations of `v[k..]`.
+fn permute(v: &mut Vec<usize>, k: usize, visit: &mut dyn FnMut(&[usize])) {
+    if k == v.len() {
+        visit(v);
+        return;
+    }
+    for i in k..v.len() {
+        v.swap(k, i);
+        permute(v, k + 1, visit);
+        v.swap(k, i);
+    }
+}

@@ -1,0 +1,377 @@
+//! The detector on painted frames with known truth, under changed light, with touching balls,
+//! and on the real workspace photo.
+
+use hephaestus_vision::synthetic::{GREEN, ORANGE, PaintedBall, RED, Scene, YELLOW};
+use hephaestus_vision::{Detections, Detector, VisionConfig, propose_classes, rgb_to_hsv};
+
+fn detector() -> Detector {
+    Detector::new(VisionConfig::default()).unwrap()
+}
+
+fn ball(x: f64, y: f64, r: f64, color: [u8; 3]) -> PaintedBall {
+    PaintedBall {
+        center: (x, y),
+        radius: r,
+        color,
+    }
+}
+
+/// Eight balls, two of each colour, over squares of both shades and off-grid centres.
+fn scene() -> Scene {
+    let mut s = Scene::new(800, 600);
+    s.balls = vec![
+        ball(123.3, 141.7, 17.0, RED),
+        ball(612.8, 401.2, 19.5, RED),
+        ball(301.6, 92.4, 16.0, ORANGE),
+        ball(455.1, 498.9, 18.2, ORANGE),
+        ball(520.4, 160.7, 18.0, YELLOW),
+        ball(180.9, 460.3, 15.5, YELLOW),
+        ball(690.2, 100.5, 17.5, GREEN),
+        ball(330.7, 310.1, 20.0, GREEN),
+    ];
+    s
+}
+
+fn name(c: [u8; 3]) -> &'static str {
+    match c {
+        RED => "red",
+        ORANGE => "orange",
+        YELLOW => "yellow",
+        _ => "green",
+    }
+}
+
+/// Every painted ball found once, with its colour, centre within `tol` px; nothing else found.
+fn check(scene: &Scene, found: &Detections, tol: f64) {
+    assert_eq!(
+        found.balls.len(),
+        scene.balls.len(),
+        "balls: {:#?}\nrejected: {:#?}",
+        found.balls,
+        found.rejected
+    );
+    for truth in &scene.balls {
+        let b = found
+            .balls
+            .iter()
+            .min_by(|a, b| dist(a, truth).total_cmp(&dist(b, truth)))
+            .expect("balls were found");
+        assert_eq!(b.color, name(truth.color), "ball at {:?}", truth.center);
+        assert!(
+            dist(b, truth) <= tol,
+            "ball at {:?} found at {:?}: {:.3} px off",
+            truth.center,
+            b.pixel,
+            dist(b, truth)
+        );
+        assert!(
+            (b.radius_px - truth.radius).abs() < 1.5,
+            "radius {} vs {}",
+            b.radius_px,
+            truth.radius
+        );
+    }
+}
+
+fn dist(b: &hephaestus_vision::Ball, t: &PaintedBall) -> f64 {
+    (b.pixel[0] - t.center.0).hypot(b.pixel[1] - t.center.1)
+}
+
+#[test]
+fn every_ball_found_within_half_a_pixel() {
+    let s = scene();
+    check(&s, &detector().detect(&s.paint()), 0.5);
+}
+
+#[test]
+fn full_hd_frame() {
+    let mut s = scene();
+    s.width = 1920;
+    s.height = 1080;
+    s.balls.push(ball(1500.5, 900.2, 30.0, ORANGE));
+    s.balls.push(ball(1700.1, 200.9, 25.0, GREEN));
+    check(&s, &detector().detect(&s.paint()), 0.5);
+}
+
+#[test]
+fn no_false_positives_on_a_noisy_board() {
+    for seed in 0..4 {
+        let mut s = Scene::new(800, 600);
+        s.noise = 6.0;
+        s.seed = seed;
+        let found = detector().detect(&s.paint());
+        assert!(found.balls.is_empty(), "{:?}", found.balls);
+    }
+}
+
+#[test]
+fn lighting_from_dim_to_bright_and_warm_to_cold() {
+    let d = detector();
+    let casts = [
+        ("neutral", [1.0, 1.0, 1.0]),
+        ("warm", [1.15, 1.0, 0.72]),
+        ("cold", [0.8, 1.0, 1.22]),
+    ];
+    for brightness in [0.4, 0.6, 0.8, 1.0, 1.2, 1.4, 1.6] {
+        for (cast_name, cast) in casts {
+            let mut s = scene();
+            s.light = cast.map(|c| c * brightness);
+            let found = d.detect(&s.paint());
+            assert_eq!(
+                found.balls.len(),
+                8,
+                "brightness {brightness}, {cast_name}: {:#?}",
+                found.balls
+            );
+            for truth in &s.balls {
+                let b = found
+                    .balls
+                    .iter()
+                    .min_by(|a, b| dist(a, truth).total_cmp(&dist(b, truth)))
+                    .unwrap();
+                assert_eq!(
+                    b.color,
+                    name(truth.color),
+                    "brightness {brightness}, {cast_name}, ball at {:?}",
+                    truth.center
+                );
+                assert!(
+                    dist(b, truth) < 1.0,
+                    "brightness {brightness}, {cast_name}: {:.2} px off",
+                    dist(b, truth)
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn without_white_balance_dim_light_loses_balls() {
+    // The control for the test above: the normalisation is what makes dim light work.
+    let mut config = VisionConfig::default();
+    config.white_balance = hephaestus_vision::WhiteBalance::Off;
+    let mut s = scene();
+    s.light = [0.4; 3];
+    let found = Detector::new(config).unwrap().detect(&s.paint());
+    assert!(found.balls.len() < 8);
+}
+
+#[test]
+fn touching_balls_are_split() {
+    for (a, b) in [
+        (RED, RED),
+        (GREEN, GREEN),
+        (YELLOW, YELLOW),
+        (RED, ORANGE),
+        (YELLOW, GREEN),
+    ] {
+        let mut s = Scene::new(800, 600);
+        let r = 18.0;
+        s.balls = vec![ball(300.3, 250.6, r, a), ball(300.3 + 2.0 * r, 250.6 + 0.4, r, b)];
+        // And a touching triple of one colour, in a row with a kink.
+        s.balls.push(ball(500.0, 400.0, r, ORANGE));
+        s.balls.push(ball(500.0 + 2.0 * r, 400.0, r, ORANGE));
+        s.balls.push(ball(500.0 + r, 400.0 + 1.8 * r, r, ORANGE));
+        let found = detector().detect(&s.paint());
+        check(&s, &found, 1.0);
+    }
+}
+
+#[test]
+fn overlapping_pair_seen_in_perspective_is_split() {
+    // One ball partly behind the other: their discs overlap by a fifth of a diameter.
+    let mut s = Scene::new(640, 480);
+    s.balls = vec![ball(300.0, 240.0, 20.0, YELLOW), ball(332.0, 240.0, 20.0, YELLOW)];
+    let found = detector().detect(&s.paint());
+    assert_eq!(found.balls.len(), 2, "{:#?} {:#?}", found.balls, found.rejected);
+    assert!(found.balls.iter().all(|b| b.split));
+    let mut xs: Vec<f64> = found.balls.iter().map(|b| b.pixel[0]).collect();
+    xs.sort_by(f64::total_cmp);
+    assert!(
+        (xs[0] - 300.0).abs() < 1.5 && (xs[1] - 332.0).abs() < 1.5,
+        "{xs:?}"
+    );
+}
+
+#[test]
+fn region_of_interest_rejects_outside_balls() {
+    let mut config = VisionConfig::default();
+    config.filter.roi = vec![[0.0, 0.0], [400.0, 0.0], [400.0, 600.0], [0.0, 600.0]];
+    let s = scene();
+    let found = Detector::new(config).unwrap().detect(&s.paint());
+    assert!(found.balls.iter().all(|b| b.pixel[0] < 400.0));
+    assert_eq!(
+        found.balls.len(),
+        s.balls.iter().filter(|b| b.center.0 < 400.0).count()
+    );
+    assert!(
+        found
+            .rejected
+            .iter()
+            .any(|r| r.reason.contains("region of interest"))
+    );
+}
+
+#[test]
+fn elongated_and_oversized_regions_are_rejected_with_reasons() {
+    let mut s = Scene::new(800, 600);
+    s.balls = vec![ball(200.0, 200.0, 18.0, RED)];
+    let mut img = s.paint();
+    // A red bar (a bin's edge) and a large orange block (a bin).
+    for y in 400..412 {
+        for x in 100..300 {
+            img.put_pixel(x, y, image::Rgb([150, 28, 36]));
+        }
+    }
+    for y in 50..200 {
+        for x in 500..620 {
+            img.put_pixel(x, y, image::Rgb([155, 78, 28]));
+        }
+    }
+    let found = detector().detect(&img);
+    assert_eq!(found.balls.len(), 1);
+    let reasons: Vec<&str> = found.rejected.iter().map(|r| r.reason.as_str()).collect();
+    assert!(reasons.iter().any(|r| r.starts_with("elongated")), "{reasons:?}");
+    assert!(reasons.iter().any(|r| r.starts_with("too large")), "{reasons:?}");
+}
+
+#[test]
+fn tuning_proposes_classes_that_detect_every_ball() {
+    let mut s = Scene::new(800, 600);
+    s.balls = vec![
+        ball(150.0, 150.0, 18.0, GREEN),
+        ball(600.0, 140.0, 18.0, RED),
+        ball(200.0, 420.0, 18.0, YELLOW),
+        ball(560.0, 450.0, 18.0, ORANGE),
+    ];
+    let img = s.paint();
+    let base = VisionConfig::default();
+    let tuned = propose_classes(
+        img.as_raw(),
+        800,
+        600,
+        &["red", "orange", "yellow", "green"],
+        &base,
+    )
+    .unwrap();
+    let names: Vec<&str> = tuned.iter().map(|t| t.class.name.as_str()).collect();
+    assert_eq!(names, ["red", "orange", "yellow", "green"]);
+    // Each measured blob is the painted ball of that name.
+    for t in &tuned {
+        let truth = s.balls.iter().find(|b| name(b.color) == t.class.name).unwrap();
+        assert!((t.pixel[0] - truth.center.0).hypot(t.pixel[1] - truth.center.1) < 1.0);
+    }
+    let mut config = base.clone();
+    config.classes = tuned.into_iter().map(|t| t.class).collect();
+    let found = Detector::new(config).unwrap().detect(&img);
+    check(&s, &found, 0.5);
+}
+
+#[test]
+fn hsv_convention() {
+    let close = |(h, s, v): (f64, f64, f64), (eh, es, ev): (f64, f64, f64)| {
+        assert!(
+            (h - eh).abs() < 0.01 && (s - es).abs() < 1e-9 && (v - ev).abs() < 1e-9,
+            "{h} {s} {v}"
+        );
+    };
+    close(rgb_to_hsv([255, 0, 0]), (0.0, 1.0, 1.0));
+    close(rgb_to_hsv([0, 255, 0]), (120.0, 1.0, 1.0));
+    close(rgb_to_hsv([0, 0, 255]), (240.0, 1.0, 1.0));
+    close(rgb_to_hsv([255, 0, 51]), (348.0, 1.0, 1.0));
+    close(rgb_to_hsv([0, 0, 0]), (0.0, 0.0, 0.0));
+    close(rgb_to_hsv([51, 51, 51]), (0.0, 0.0, 0.2));
+}
+
+#[test]
+fn red_spans_the_hue_seam() {
+    let d = detector();
+    // A red ball whose pixels straddle 0°: half slightly magenta, half slightly orange.
+    let (w, h) = (200u32, 200u32);
+    let img = image::RgbImage::from_fn(w, h, |x, y| {
+        let inside = (x as f64 - 100.0).hypot(y as f64 - 100.0) <= 20.0;
+        match (inside, x < 100) {
+            (true, true) => image::Rgb([160, 20, 40]),
+            (true, false) => image::Rgb([160, 30, 20]),
+            _ => image::Rgb([128, 128, 128]),
+        }
+    });
+    let found = d.detect(&img);
+    assert_eq!(found.balls.len(), 1, "{:?}", found.rejected);
+    assert_eq!(found.balls[0].color, "red");
+}
+
+#[test]
+fn overlapping_hue_bands_are_a_config_error() {
+    let mut config = VisionConfig::default();
+    config.classes[1].hue_deg = [10.0, 44.0];
+    let err = Detector::new(config).unwrap_err().to_string();
+    assert!(
+        err.contains("vision.classes[1].hue_deg") && err.contains("overlaps `red`"),
+        "{err}"
+    );
+}
+
+#[test]
+fn wrong_buffer_size_is_an_error() {
+    assert!(detector().detect_rgb(&[0; 10], 4, 4).is_err());
+}
+
+/// The real photo: four balls, one of each colour, and the coloured bins beside the board rejected.
+#[test]
+fn real_workspace_photo() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/real/workspace/undistorted-balls-and-bins.png");
+    if !path.exists() {
+        eprintln!("skipping: {} is absent", path.display());
+        return;
+    }
+    let img = image::open(&path).unwrap().to_rgb8();
+    let found = detector().detect(&img);
+    let mut colors: Vec<&str> = found.balls.iter().map(|b| b.color.as_str()).collect();
+    colors.sort();
+    assert_eq!(colors, ["green", "orange", "red", "yellow"], "{:#?}", found.balls);
+    // Ball centres read off the photo by eye (±4 px).
+    for (color, u, v) in [
+        ("yellow", 577.0, 402.0),
+        ("red", 651.0, 509.0),
+        ("green", 874.0, 331.0),
+        ("orange", 864.0, 468.0),
+    ] {
+        let b = found.balls.iter().find(|b| b.color == color).unwrap();
+        assert!(
+            (b.pixel[0] - u).hypot(b.pixel[1] - v) < 4.0,
+            "{color} at {:?}",
+            b.pixel
+        );
+    }
+    // The bins are seen, and rejected: large regions of ball colours.
+    let big_rejects = found.rejected.iter().filter(|r| r.area_px > 4000.0).count();
+    assert!(big_rejects >= 3, "{:#?}", found.rejected);
+}
+
+#[test]
+fn tuning_on_the_real_photo_keeps_all_four() {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/real/workspace/undistorted-balls-and-bins.png");
+    if !path.exists() {
+        eprintln!("skipping: {} is absent", path.display());
+        return;
+    }
+    let img = image::open(&path).unwrap().to_rgb8();
+    let base = VisionConfig::default();
+    let tuned = propose_classes(
+        img.as_raw(),
+        img.width(),
+        img.height(),
+        &["red", "orange", "yellow", "green"],
+        &base,
+    )
+    .unwrap();
+    let mut config = base;
+    config.classes = tuned.into_iter().map(|t| t.class).collect();
+    let found = Detector::new(config).unwrap().detect(&img);
+    let mut colors: Vec<&str> = found.balls.iter().map(|b| b.color.as_str()).collect();
+    colors.sort();
+    assert_eq!(colors, ["green", "orange", "red", "yellow"]);
+}
