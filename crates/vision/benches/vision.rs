@@ -8,7 +8,8 @@ use hephaestus_vision::{Detector, VisionConfig};
 
 fn frame(width: u32, height: u32) -> image::RgbImage {
     let mut s = Scene::new(width, height);
-    let k = width as f64 / 800.0;
+    let (kx, ky) = (width as f64 / 800.0, height as f64 / 600.0);
+    let k = kx.min(ky);
     s.square_px = 40.0 * k;
     s.balls = [
         (150.0, 140.0, RED),
@@ -17,7 +18,7 @@ fn frame(width: u32, height: u32) -> image::RgbImage {
         (560.0, 470.0, GREEN),
     ]
     .map(|(x, y, color)| PaintedBall {
-        center: (x * k, y * k),
+        center: (x * kx, y * ky),
         radius: 18.0 * k,
         color,
     })

@@ -140,6 +140,63 @@ impl ClassTable {
     }
 }
 
+/// A conservative, vectorisable test over 16 pixels at a time: false only when no pixel of the
+/// block can belong to any class, so the exact per-pixel test runs only on the few blocks with
+/// saturated, bright pixels. Fixed-point gains (rounded up) and one level of slack on value and
+/// two on chroma cover the rounding of the exact 8-bit white-balance tables.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct BlockPrefilter {
+    /// Gains in Q9, rounded up (gains are at most 12, so they fit an i16).
+    gain_q9: [i16; 3],
+    value_floor: i16,
+    sat_q6: i16,
+}
+
+impl BlockPrefilter {
+    pub const PIXELS: usize = 16;
+
+    pub fn new(table: &ClassTable, wb: &WhiteBalanceGains) -> Self {
+        BlockPrefilter {
+            gain_q9: wb.gains.map(|g| (g * 512.0).ceil().min(i16::MAX as f64) as i16),
+            value_floor: table.min_value as i16,
+            // q8 → q6, rounded down.
+            sat_q6: (table.min_sat_q8 / 4) as i16,
+        }
+    }
+
+    /// `block` holds up to [`Self::PIXELS`] packed RGB pixels; a short tail block is always
+    /// passed to the exact test.
+    #[inline(always)]
+    pub fn any(&self, block: &[u8]) -> bool {
+        let Ok(block) = <&[u8; 48]>::try_from(block) else {
+            return true;
+        };
+        // Deinterleave, then 16-bit signed lanes throughout (SSE2 has signed min/max and the
+        // high-half multiply): v·g = ((v << 7) · g_q9) >> 16.
+        let (mut r, mut g, mut b) = ([0i16; 16], [0i16; 16], [0i16; 16]);
+        for i in 0..16 {
+            r[i] = (block[3 * i] as i16) << 7;
+            g[i] = (block[3 * i + 1] as i16) << 7;
+            b[i] = (block[3 * i + 2] as i16) << 7;
+        }
+        let scale = |v: i16, gain: i16| (((v as i32 * gain as i32) >> 16) as i16).min(255);
+        let mut hit = 0i16;
+        for i in 0..16 {
+            let (r, g, b) = (
+                scale(r[i], self.gain_q9[0]),
+                scale(g[i], self.gain_q9[1]),
+                scale(b[i], self.gain_q9[2]),
+            );
+            let max = r.max(g).max(b);
+            let chroma = max - r.min(g).min(b);
+            let bright = (max + 1 >= self.value_floor) as i16;
+            let saturated = ((chroma + 2) * 64 >= self.sat_q6 * (max - 1)) as i16;
+            hit |= bright & saturated;
+        }
+        hit != 0
+    }
+}
+
 /// Whether `hue` lies in the band from `h0` counter-clockwise to `h1`.
 pub(crate) fn hue_in(hue: f64, h0: f64, h1: f64) -> bool {
     if h0 <= h1 {
@@ -181,67 +238,85 @@ impl WhiteBalanceGains {
 
     /// Estimate from a packed RGB frame.
     ///
-    /// Board mode: a gray-world estimate first removes most of any colour cast, then the
-    /// brightest near-neutral pixels under it (the white squares) give the white point. When
-    /// too few such pixels exist the gray-world estimate stands. Samples every 4th pixel of
-    /// every 4th row: plenty for a mean, a sixteenth of the cost.
+    /// Board mode: a gray-world estimate first removes most of any colour cast; under it the
+    /// brightest tenth of the near-neutral pixels (the white squares) give the white point,
+    /// unclipped ones preferred. When too few neutral pixels exist the gray-world estimate
+    /// stands. A sparse grid of at most ~4 000 samples is plenty for means and costs a small
+    /// fraction of the frame pass; the brightest tenth is found with a histogram, not a sort.
     pub fn estimate(rgb: &[u8], width: usize, height: usize, mode: WhiteBalance) -> Self {
         if mode == WhiteBalance::Off || width == 0 || height == 0 {
             return Self::identity();
         }
-        let samples: Vec<[u8; 3]> = (0..height)
-            .step_by(4)
-            .flat_map(|y| (0..width).step_by(4).map(move |x| (y * width + x) * 3))
-            .map(|i| [rgb[i], rgb[i + 1], rgb[i + 2]])
-            .collect();
-        let mean = |px: &mut dyn Iterator<Item = &[u8; 3]>| {
-            let (mut sum, mut n) = ([0.0f64; 3], 0usize);
-            for p in px {
-                for c in 0..3 {
-                    sum[c] += p[c] as f64;
-                }
-                n += 1;
+        let step = (((width * height) as f64 / 4096.0).sqrt().ceil() as usize).max(2);
+        let samples = || {
+            (step / 2..height)
+                .step_by(step)
+                .flat_map(move |y| (step / 2..width).step_by(step).map(move |x| (y * width + x) * 3))
+                .map(|i| [rgb[i], rgb[i + 1], rgb[i + 2]])
+        };
+        let (mut sum, mut n) = ([0.0f64; 3], 0usize);
+        for p in samples() {
+            for c in 0..3 {
+                sum[c] += p[c] as f64;
             }
-            (n > 0).then(|| sum.map(|s| s / n as f64))
-        };
-        let Some(gray) = mean(&mut samples.iter()) else {
+            n += 1;
+        }
+        if n == 0 {
             return Self::identity();
-        };
-        let gray_gains = neutral_gains(gray, 128.0);
+        }
+        let gray_gains = neutral_gains(sum.map(|s| s / n as f64), 128.0);
         if mode == WhiteBalance::GrayWorld {
             return Self::from_gains(gray_gains);
         }
-        // Under the gray-world correction, keep near-neutral pixels, then the brightest tenth.
-        let mut neutral: Vec<(f64, [u8; 3])> = samples
-            .iter()
-            .filter_map(|p| {
-                let c = [0, 1, 2].map(|i| p[i] as f64 * gray_gains[i]);
-                let (max, min) = (c[0].max(c[1]).max(c[2]), c[0].min(c[1]).min(c[2]));
-                (max > 40.0 && max - min < 0.22 * max).then_some((c[0] + c[1] + c[2], *p))
-            })
-            .collect();
-        let enough = samples.len() / 100 + 8;
-        if neutral.len() < enough {
+        // Brightness (balanced R+G+B, 0–765) of a near-neutral sample, or None.
+        let neutral_brightness = |p: &[u8; 3]| {
+            let c = [0, 1, 2].map(|i| p[i] as f64 * gray_gains[i]);
+            let (max, min) = (c[0].max(c[1]).max(c[2]), c[0].min(c[1]).min(c[2]));
+            (max > 40.0 && max - min < 0.22 * max).then(|| ((c[0] + c[1] + c[2]) as usize).min(765))
+        };
+        let mut histogram = [0u32; 766];
+        let mut count = 0usize;
+        for p in samples() {
+            if let Some(b) = neutral_brightness(&p) {
+                histogram[b] += 1;
+                count += 1;
+            }
+        }
+        if count < n / 100 + 8 {
             return Self::from_gains(gray_gains);
         }
-        neutral.sort_by(|a, b| b.0.total_cmp(&a.0));
-        let top = &neutral[..neutral.len().div_ceil(10)];
+        let mut threshold = 765;
+        let mut above = 0;
+        while threshold > 0 && above + (histogram[threshold] as usize) < count.div_ceil(10) {
+            above += histogram[threshold] as usize;
+            threshold -= 1;
+        }
+        // Mean of the brightest, all of them and the unclipped ones.
+        let (mut clipped, mut unclipped) = (([0.0f64; 3], 0usize), ([0.0f64; 3], 0usize));
+        for p in samples() {
+            if neutral_brightness(&p).is_some_and(|b| b >= threshold) {
+                let acc = if p.iter().all(|&v| v < 250) {
+                    &mut unclipped
+                } else {
+                    &mut clipped
+                };
+                for c in 0..3 {
+                    acc.0[c] += p[c] as f64;
+                }
+                acc.1 += 1;
+            }
+        }
         // A clipped white says only "at least 255": prefer the unclipped whites when they are
         // not a minority of the brightest.
-        let unclipped: Vec<(f64, [u8; 3])> = top
-            .iter()
-            .copied()
-            .filter(|(_, p)| p.iter().all(|&v| v < 250))
-            .collect();
-        let top = if 2 * unclipped.len() >= top.len() {
-            &unclipped[..]
+        let (white, k) = if unclipped.1 >= clipped.1 {
+            unclipped
         } else {
-            top
+            (
+                [0, 1, 2].map(|c| clipped.0[c] + unclipped.0[c]),
+                clipped.1 + unclipped.1,
+            )
         };
-        match mean(&mut top.iter().map(|(_, p)| p)) {
-            Some(white) => Self::from_gains(neutral_gains(white, WHITE_LEVEL)),
-            None => Self::from_gains(gray_gains),
-        }
+        Self::from_gains(neutral_gains(white.map(|s| s / k as f64), WHITE_LEVEL))
     }
 }
 

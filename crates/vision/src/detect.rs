@@ -7,7 +7,7 @@ use std::fmt;
 use serde::Serialize;
 
 use crate::VisionError;
-use crate::color::{ClassTable, WhiteBalanceGains};
+use crate::color::{BlockPrefilter, ClassTable, WhiteBalanceGains};
 use crate::config::VisionConfig;
 use crate::regions::{Component, Mask, Moments, Run, components};
 use crate::split::split;
@@ -181,25 +181,62 @@ impl Detector {
             .expect("an RgbImage's buffer always matches its size")
     }
 
-    /// The single pass over the frame: balance, classify, and emit runs of equal class.
+    /// The single pass over the frame. The same code is compiled a second time for CPUs with
+    /// AVX2 (wider lanes and byte shuffles for the prefilter's deinterleave) and picked at run
+    /// time, as `memchr` does; results are identical.
     fn classify_runs(&self, rgb: &[u8], w: usize, h: usize, wb: &WhiteBalanceGains) -> Vec<Run> {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU has just been checked to support AVX2.
+            return unsafe { self.classify_runs_avx2(rgb, w, h, wb) };
+        }
+        self.classify_runs_portable(rgb, w, h, wb)
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    fn classify_runs_avx2(&self, rgb: &[u8], w: usize, h: usize, wb: &WhiteBalanceGains) -> Vec<Run> {
+        self.classify_runs_portable(rgb, w, h, wb)
+    }
+
+    /// Balance, classify, and emit runs of equal class, skipping blocks the prefilter clears.
+    #[inline(always)]
+    fn classify_runs_portable(&self, rgb: &[u8], w: usize, h: usize, wb: &WhiteBalanceGains) -> Vec<Run> {
         let mut runs = Vec::with_capacity(4096);
+        let prefilter = BlockPrefilter::new(&self.table, wb);
         for y in 0..h {
             let row = &rgb[y * w * 3..(y + 1) * w * 3];
             let (mut current, mut start) = (0u8, 0usize);
-            for (x, px) in row.chunks_exact(3).enumerate() {
-                let (r, g, b) = wb.apply(px[0], px[1], px[2]);
-                let class = self.table.classify(r, g, b);
-                if class != current {
+            let block_bytes = BlockPrefilter::PIXELS * 3;
+            for (k, block) in row.chunks(block_bytes).enumerate() {
+                let x0 = k * BlockPrefilter::PIXELS;
+                if !prefilter.any(block) {
+                    // No pixel here has a class: close any open run at the block's start.
                     if current != 0 {
                         runs.push(Run {
                             y: y as u32,
                             x0: start as u32,
-                            x1: x as u32,
+                            x1: x0 as u32,
                             class: current,
                         });
+                        current = 0;
                     }
-                    (current, start) = (class, x);
+                    continue;
+                }
+                for (i, px) in block.chunks_exact(3).enumerate() {
+                    let (r, g, b) = wb.apply(px[0], px[1], px[2]);
+                    let class = self.table.classify(r, g, b);
+                    if class != current {
+                        if current != 0 {
+                            runs.push(Run {
+                                y: y as u32,
+                                x0: start as u32,
+                                x1: (x0 + i) as u32,
+                                class: current,
+                            });
+                        }
+                        (current, start) = (class, x0 + i);
+                    }
                 }
             }
             if current != 0 {
@@ -303,8 +340,11 @@ impl Detector {
         };
         // Several balls touching look large, elongated or pinched; carve them apart if every
         // piece is a disc of a ball's size.
-        if f.split_touching && area >= 1.5 * min_area {
-            if let Some(parts) = split(&mask, r_min, r_max) {
+        if f.split_touching
+            && area >= 1.5 * min_area
+            && let Some(parts) = split(&mask, r_min, r_max)
+        {
+            {
                 for p in parts {
                     if !self.in_roi(p.center) {
                         reject(RejectReason::OutsideRoi, &p.moments, rejected);
@@ -365,4 +405,63 @@ fn score(b: &Ball) -> f64 {
         0.0
     };
     b.circularity.min(1.0) * roundness
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synthetic::{GREEN, ORANGE, PaintedBall, RED, Scene, YELLOW};
+
+    #[test]
+    fn dispatched_and_portable_passes_agree() {
+        let d = Detector::new(VisionConfig::default()).unwrap();
+        let mut s = Scene::new(803, 397); // odd width: a short tail block on every row
+        s.noise = 5.0;
+        s.light = [1.1, 1.0, 0.8];
+        s.balls = [
+            (100.5, 100.5, RED),
+            (300.2, 200.7, ORANGE),
+            (500.9, 300.1, YELLOW),
+            (795.0, 50.0, GREEN),
+        ]
+        .map(|(x, y, color)| PaintedBall {
+            center: (x, y),
+            radius: 16.0,
+            color,
+        })
+        .to_vec();
+        let img = s.paint();
+        let (w, h) = (img.width() as usize, img.height() as usize);
+        let wb = WhiteBalanceGains::estimate(img.as_raw(), w, h, d.config.white_balance);
+        let fast = d.classify_runs(img.as_raw(), w, h, &wb);
+        let portable = d.classify_runs_portable(img.as_raw(), w, h, &wb);
+        // And both equal the plain per-pixel classification without any prefilter.
+        let mut plain = Vec::new();
+        for y in 0..h {
+            let mut current = (0u8, 0usize);
+            for x in 0..=w {
+                let class = if x < w {
+                    let i = (y * w + x) * 3;
+                    let (r, g, b) = wb.apply(img.as_raw()[i], img.as_raw()[i + 1], img.as_raw()[i + 2]);
+                    d.table.classify(r, g, b)
+                } else {
+                    0
+                };
+                if class != current.0 {
+                    if current.0 != 0 {
+                        plain.push(Run {
+                            y: y as u32,
+                            x0: current.1 as u32,
+                            x1: x as u32,
+                            class: current.0,
+                        });
+                    }
+                    current = (class, x);
+                }
+            }
+        }
+        assert!(!plain.is_empty());
+        assert_eq!(fast, portable);
+        assert_eq!(portable, plain);
+    }
 }

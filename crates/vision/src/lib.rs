@@ -6,6 +6,9 @@
 //! Owns pixels only: it knows nothing of cameras' geometry, robots or millimetres. Its input is
 //! an RGB frame; its output is balls in pixel coordinates and the regions it rejected, with why.
 
+// Channel and lane loops index several parallel arrays at once; ranges read clearest there.
+#![allow(clippy::needless_range_loop)]
+
 mod color;
 mod config;
 mod detect;

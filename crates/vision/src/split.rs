@@ -70,6 +70,17 @@ fn envelope(f: &[f64], out: &mut [f64]) {
     }
 }
 
+/// What a part collects while pixels are handed out.
+#[derive(Debug, Clone, Default)]
+struct PartSums {
+    moments: Moments,
+    /// Region-outline pixels of this part, for its circle fit.
+    outline: Vec<(f64, f64)>,
+    count: usize,
+    /// Pixels within its circle (plus slack): a disc has nearly all of them.
+    inside: usize,
+}
+
 /// Split `mask` into balls of radius within `[r_min, r_max]`, or `None` when it does not look
 /// like two or more of them (too few peaks, or a part that is not a disc: the coloured bins'
 /// straight sides leave square corners no circle explains).
@@ -106,8 +117,7 @@ pub fn split(mask: &Mask, r_min: f64, r_max: f64) -> Option<Vec<Part>> {
         return None;
     }
     // Nearest circle boundary wins each pixel; outline pixels feed each part's circle fit.
-    let mut parts: Vec<(Moments, Vec<(f64, f64)>, usize, usize)> =
-        vec![(Moments::default(), Vec::new(), 0, 0); centers.len()];
+    let mut parts = vec![PartSums::default(); centers.len()];
     let (ox, oy) = (mask.origin.0 as f64 - 1.0, mask.origin.1 as f64 - 1.0);
     for y in 0..h {
         for x in 0..w {
@@ -122,10 +132,10 @@ pub fn split(mask: &Mask, r_min: f64, r_max: f64) -> Option<Vec<Part>> {
                 .min_by(|a, b| a.1.total_cmp(&b.1))
                 .expect("at least two centres");
             let part = &mut parts[k];
-            part.0.add_pixel(fx + ox, fy + oy);
-            part.2 += 1;
+            part.moments.add_pixel(fx + ox, fy + oy);
+            part.count += 1;
             if dist <= 0.15 * centers[k].2 + 1.0 {
-                part.3 += 1;
+                part.inside += 1;
             }
             let (xi, yi) = (x as isize, y as isize);
             let on_outline = !(mask.get(xi - 1, yi)
@@ -133,12 +143,21 @@ pub fn split(mask: &Mask, r_min: f64, r_max: f64) -> Option<Vec<Part>> {
                 && mask.get(xi, yi - 1)
                 && mask.get(xi, yi + 1));
             if on_outline {
-                part.1.push((fx + ox, fy + oy));
+                part.outline.push((fx + ox, fy + oy));
             }
         }
     }
     let mut out = Vec::with_capacity(parts.len());
-    for ((moments, outline, count, inside), &(cx, cy, r)) in parts.into_iter().zip(&centers) {
+    for (
+        PartSums {
+            moments,
+            outline,
+            count,
+            inside,
+        },
+        &(cx, cy, r),
+    ) in parts.into_iter().zip(&centers)
+    {
         let disc_area = std::f64::consts::PI * r * r;
         if !(r_min..=r_max).contains(&r)
             || (count as f64) < 0.55 * disc_area

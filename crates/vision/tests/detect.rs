@@ -148,8 +148,10 @@ fn lighting_from_dim_to_bright_and_warm_to_cold() {
 #[test]
 fn without_white_balance_dim_light_loses_balls() {
     // The control for the test above: the normalisation is what makes dim light work.
-    let mut config = VisionConfig::default();
-    config.white_balance = hephaestus_vision::WhiteBalance::Off;
+    let config = VisionConfig {
+        white_balance: hephaestus_vision::WhiteBalance::Off,
+        ..VisionConfig::default()
+    };
     let mut s = scene();
     s.light = [0.4; 3];
     let found = Detector::new(config).unwrap().detect(&s.paint());
