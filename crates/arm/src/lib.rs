@@ -1,0 +1,341 @@
+//! The arm as a whole (the paper's `HParm`): the kinematic model, a joint-space link and the
+//! motion planner together. Task-space and joint-space moves planned as quintics with durations
+//! from the joint limits, followed at a fixed rate with an arrival check; tracking and link
+//! faults end in a safe stop. Homing and joint-offset calibration.
+//!
+//! Knows nothing of balls or cameras; talks to hardware only through [`ArmLink`], so the
+//! emulated firmware plugs in unchanged.
+
+use std::time::Duration;
+
+use hephaestus_kinematics::{ArmModel, IkError, IkSolver, JointVector, NumericOptions};
+use hephaestus_link::{ArmLink, GripperOpening, LinkError, SharedClock};
+use hephaestus_motion::{
+    JointState, MotionError, PolynomialKind, PolynomialTrajectory, TaskLine, Trajectory, arm_limits,
+};
+use nalgebra::Vector3;
+
+/// How moves are followed and judged.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArmSettings {
+    /// Setpoint streaming rate.
+    pub rate_hz: f64,
+    /// Arrived when every joint is within this of the goal (rad)…
+    pub arrival_tolerance: f64,
+    /// …continuously for this long.
+    pub settle_time: Duration,
+    /// Give up waiting for arrival after this, past the trajectory's end.
+    pub arrival_timeout: Duration,
+    /// A joint lagging its setpoint by more than this (rad) mid-move is a fault.
+    pub tracking_limit: f64,
+    pub kind: PolynomialKind,
+    pub solver: IkSolver,
+    /// Read the measured state at every setpoint (for plots); off saves link round trips.
+    pub record_measured: bool,
+}
+
+impl Default for ArmSettings {
+    fn default() -> Self {
+        ArmSettings {
+            rate_hz: 100.0,
+            arrival_tolerance: 1.0f64.to_radians(),
+            settle_time: Duration::from_millis(60),
+            arrival_timeout: Duration::from_millis(1500),
+            tracking_limit: 20f64.to_radians(),
+            kind: PolynomialKind::Quintic,
+            solver: IkSolver::Numeric(NumericOptions::default()),
+            record_measured: true,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ArmError {
+    #[error(transparent)]
+    Ik(#[from] IkError),
+    #[error(transparent)]
+    Motion(#[from] MotionError),
+    #[error("link fault, arm stopped: {0}")]
+    Link(#[from] LinkError),
+    #[error("joint {} ({name}) did not arrive: {:.2}° from its goal {:.2} s after the move ended; arm stopped", .joint + 1, .error.to_degrees(), .after.as_secs_f64())]
+    NotArrived {
+        joint: usize,
+        name: String,
+        error: f64,
+        after: Duration,
+    },
+    #[error("joint {} ({name}) stopped following: {:.2}° behind its setpoint; arm stopped", .joint + 1, .error.to_degrees())]
+    Tracking { joint: usize, name: String, error: f64 },
+    #[error("joint {} ({name}) at {:.2}° is outside its limits [{:.2}°, {:.2}°]", .joint + 1, .angle.to_degrees(), .min.to_degrees(), .max.to_degrees())]
+    OutsideLimits {
+        joint: usize,
+        name: String,
+        angle: f64,
+        min: f64,
+        max: f64,
+    },
+    #[error("the arm is stopped after an earlier fault ({0}); make a new connection to go on")]
+    Stopped(String),
+}
+
+/// One tick of a followed move: time since its start, planned and (if read) measured angles.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackingSample {
+    pub t: f64,
+    pub planned: JointState<3>,
+    pub measured: Option<JointVector>,
+}
+
+/// What a move did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MoveReport {
+    pub goal: JointVector,
+    /// Planned duration (s).
+    pub planned_s: f64,
+    /// From the first setpoint to arrival (s).
+    pub elapsed_s: f64,
+    /// Largest joint error at arrival (rad).
+    pub final_error: f64,
+    pub samples: Vec<TrackingSample>,
+}
+
+/// The arm: model + link + planner.
+pub struct Arm<L: ArmLink> {
+    model: ArmModel,
+    link: L,
+    clock: SharedClock,
+    pub settings: ArmSettings,
+    stopped: Option<String>,
+}
+
+impl<L: ArmLink> Arm<L> {
+    pub fn new(model: ArmModel, link: L, clock: SharedClock, settings: ArmSettings) -> Self {
+        Arm {
+            model,
+            link,
+            clock,
+            settings,
+            stopped: None,
+        }
+    }
+
+    pub fn model(&self) -> &ArmModel {
+        &self.model
+    }
+
+    pub fn link_mut(&mut self) -> &mut L {
+        &mut self.link
+    }
+
+    pub fn clock(&self) -> &SharedClock {
+        &self.clock
+    }
+
+    fn ready(&self) -> Result<(), ArmError> {
+        match &self.stopped {
+            Some(why) => Err(ArmError::Stopped(why.clone())),
+            None => Ok(()),
+        }
+    }
+
+    /// Stop commanding motion: record why, and refuse every move from now on.
+    fn safe_stop(&mut self, e: ArmError) -> ArmError {
+        tracing::error!("safe stop: {e}");
+        self.stopped = Some(e.to_string());
+        e
+    }
+
+    fn link_call<T>(&mut self, f: impl FnOnce(&mut L) -> Result<T, LinkError>) -> Result<T, ArmError> {
+        f(&mut self.link).map_err(|e| self.safe_stop(ArmError::Link(e)))
+    }
+
+    /// Joint angles (model space, rad).
+    pub fn measured_jp(&mut self) -> Result<JointVector, ArmError> {
+        let js = self.link_call(|l| l.measured_js())?;
+        Ok(self.model.from_actuator(&js.position))
+    }
+
+    /// Tool position (mm) through FK of the measured joints.
+    pub fn measured_cp(&mut self) -> Result<Vector3<f64>, ArmError> {
+        let q = self.measured_jp()?;
+        Ok(self.model.forward(&q))
+    }
+
+    fn check_limits(&self, q: &JointVector) -> Result<(), ArmError> {
+        match self.model.limit_violation(q) {
+            None => Ok(()),
+            Some((i, _)) => {
+                let j = &self.model.joints()[i];
+                Err(ArmError::OutsideLimits {
+                    joint: i,
+                    name: j.name.clone(),
+                    angle: q[i],
+                    min: j.limits.min,
+                    max: j.limits.max,
+                })
+            }
+        }
+    }
+
+    /// Move to joint angles `q` along a quintic from where the arm is, as fast as the joint
+    /// limits allow, and wait for arrival.
+    pub fn move_jp(&mut self, q: &JointVector) -> Result<MoveReport, ArmError> {
+        self.ready()?;
+        self.check_limits(q)?;
+        let start = self.measured_jp()?;
+        let start = self.model.clamp_to_limits(&start);
+        let traj = PolynomialTrajectory::within_limits(
+            self.settings.kind,
+            &JointState::at_rest(start.into()),
+            &JointState::at_rest((*q).into()),
+            &arm_limits(&self.model),
+        )?;
+        self.follow(&traj)
+    }
+
+    /// Move the tool to `x` (mm): IK seeded by the present pose, then [`Arm::move_jp`].
+    pub fn move_cp(&mut self, x: &Vector3<f64>) -> Result<MoveReport, ArmError> {
+        self.ready()?;
+        let seed = self.measured_jp()?;
+        let q = self.model.solve_ik(x, &seed, &self.settings.solver)?.q;
+        self.move_jp(&q)
+    }
+
+    /// Move the tool along the straight line to `x` over `duration`.
+    pub fn move_line(
+        &mut self,
+        x: &Vector3<f64>,
+        duration: Duration,
+        samples: usize,
+    ) -> Result<MoveReport, ArmError> {
+        self.ready()?;
+        let q = self.measured_jp()?;
+        let from = self.model.forward(&q);
+        let line = TaskLine::new(from, *x, duration.as_secs_f64())?;
+        let traj = line.joint_trajectory(&self.model, &q, samples, &self.settings.solver)?;
+        self.follow(&traj)
+    }
+
+    /// Stream `traj` at the configured rate, then wait for arrival at its end.
+    pub fn follow(&mut self, traj: &impl Trajectory<3>) -> Result<MoveReport, ArmError> {
+        self.ready()?;
+        let period = Duration::from_secs_f64(1.0 / self.settings.rate_hz);
+        let t0 = self.clock.now();
+        let duration = traj.duration();
+        let goal: JointVector = traj.sample(duration).q.into();
+        let mut samples = Vec::with_capacity((duration * self.settings.rate_hz) as usize + 2);
+        let mut k = 0u32;
+        loop {
+            let t = (period * k).as_secs_f64().min(duration);
+            self.clock.sleep_until(t0 + Duration::from_secs_f64(t));
+            let planned = traj.sample(t);
+            let q: JointVector = planned.q.into();
+            let actuator = self.model.to_actuator(&q);
+            self.link_call(|l| l.servo_jp(&actuator))?;
+            let measured = if self.settings.record_measured {
+                Some(self.measured_jp()?)
+            } else {
+                None
+            };
+            if let Some(m) = measured {
+                self.check_tracking(&q, &m)?;
+            }
+            samples.push(TrackingSample { t, planned, measured });
+            if t >= duration {
+                break;
+            }
+            k += 1;
+        }
+        let (elapsed, final_error) = self.await_arrival(&goal, t0 + Duration::from_secs_f64(duration))?;
+        Ok(MoveReport {
+            goal,
+            planned_s: duration,
+            elapsed_s: (elapsed - t0).as_secs_f64(),
+            final_error,
+            samples,
+        })
+    }
+
+    fn check_tracking(&mut self, planned: &JointVector, measured: &JointVector) -> Result<(), ArmError> {
+        let (joint, error) = worst_joint(planned, measured);
+        if error > self.settings.tracking_limit {
+            let name = self.model.joints()[joint].name.clone();
+            return Err(self.safe_stop(ArmError::Tracking { joint, name, error }));
+        }
+        Ok(())
+    }
+
+    /// Wait until every joint stays within tolerance of `goal` for the settle time.
+    fn await_arrival(&mut self, goal: &JointVector, end: Duration) -> Result<(Duration, f64), ArmError> {
+        let period = Duration::from_secs_f64(1.0 / self.settings.rate_hz);
+        let mut inside_since: Option<Duration> = None;
+        loop {
+            let now = self.clock.now();
+            let m = self.measured_jp()?;
+            let (joint, error) = worst_joint(goal, &m);
+            if error <= self.settings.arrival_tolerance {
+                let since = *inside_since.get_or_insert(now);
+                if now - since >= self.settings.settle_time {
+                    return Ok((now, error));
+                }
+            } else {
+                inside_since = None;
+                if now >= end + self.settings.arrival_timeout {
+                    let name = self.model.joints()[joint].name.clone();
+                    return Err(self.safe_stop(ArmError::NotArrived {
+                        joint,
+                        name,
+                        error,
+                        after: now - end,
+                    }));
+                }
+            }
+            self.clock.sleep_until(now + period);
+        }
+    }
+
+    /// Go to the firmware's calibration (homing) pose.
+    pub fn home(&mut self) -> Result<MoveReport, ArmError> {
+        let q = self.model.homing_pose();
+        self.move_jp(&q)
+    }
+
+    pub fn set_gripper(&mut self, opening: GripperOpening) -> Result<(), ArmError> {
+        self.ready()?;
+        self.link_call(|l| l.set_gripper(opening))
+    }
+
+    pub fn open_gripper(&mut self) -> Result<(), ArmError> {
+        self.set_gripper(GripperOpening::OPEN)
+    }
+
+    pub fn close_gripper(&mut self) -> Result<(), ArmError> {
+        self.set_gripper(GripperOpening::CLOSED)
+    }
+
+    /// With the arm held at a known pose `known` (model angles, e.g. the homing pose), the
+    /// actuator offsets that make the model read `known` there: offset = actuator − direction·q.
+    /// The paper re-homed by hand and corrected drifting offsets in code; this measures them.
+    pub fn measure_offsets(&mut self, known: &JointVector, readings: usize) -> Result<JointVector, ArmError> {
+        let n = readings.max(1);
+        let mut sum = JointVector::zeros();
+        for _ in 0..n {
+            sum += self.link_call(|l| l.measured_js())?.position;
+            let now = self.clock.now();
+            self.clock.sleep_until(now + Duration::from_millis(10));
+        }
+        let actuator = sum / n as f64;
+        let joints = self.model.joints();
+        Ok(JointVector::from_fn(|i, _| {
+            actuator[i] - joints[i].actuator_direction * known[i]
+        }))
+    }
+}
+
+/// The joint with the largest |a − b|, and that difference.
+fn worst_joint(a: &JointVector, b: &JointVector) -> (usize, f64) {
+    (0..3)
+        .map(|i| (i, (a[i] - b[i]).abs()))
+        .max_by(|x, y| x.1.total_cmp(&y.1))
+        .unwrap_or((0, 0.0))
+}

@@ -1,0 +1,114 @@
+//! SimplePacketComs over USB HID through Linux hidraw: no libusb, no libudev. The device is
+//! found by VID/PID in sysfs; reports are 64 bytes without a report id (written with a leading
+//! zero byte, read without one).
+
+use std::fs::File;
+use std::io::{Read, Write};
+use std::os::fd::AsRawFd;
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use nix::poll::{PollFd, PollFlags, poll};
+
+use crate::{LinkError, PACKET_LEN, Packet, PacketTransport};
+
+pub const HEPHAESTUS_VID: u16 = 0x16c0;
+pub const HEPHAESTUS_PID: u16 = 0x0486;
+
+/// The `/dev/hidrawN` of the first device with `vid:pid`, looking under `sys_class_hidraw`
+/// (normally `/sys/class/hidraw`), whose entries' `device/uevent` hold `HID_ID=bus:vid:pid`.
+pub fn find_hidraw(sys_class_hidraw: &Path, vid: u16, pid: u16) -> Result<PathBuf, LinkError> {
+    let entries = std::fs::read_dir(sys_class_hidraw).map_err(|_| LinkError::NoDevice { vid, pid })?;
+    let mut names: Vec<String> = entries
+        .filter_map(|e| e.ok())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    for name in names {
+        let Ok(uevent) = std::fs::read_to_string(sys_class_hidraw.join(&name).join("device/uevent")) else {
+            continue;
+        };
+        let matches = uevent
+            .lines()
+            .filter_map(|l| l.strip_prefix("HID_ID="))
+            .any(|id| {
+                let parts: Vec<&str> = id.split(':').collect();
+                parts.len() == 3
+                    && u32::from_str_radix(parts[1], 16).ok() == Some(vid as u32)
+                    && u32::from_str_radix(parts[2], 16).ok() == Some(pid as u32)
+            });
+        if matches {
+            return Ok(Path::new("/dev").join(name));
+        }
+    }
+    Err(LinkError::NoDevice { vid, pid })
+}
+
+pub struct HidTransport {
+    file: File,
+    path: String,
+}
+
+impl HidTransport {
+    /// Open the Hephaestus arm's hidraw device.
+    pub fn open_arm() -> Result<Self, LinkError> {
+        let path = find_hidraw(Path::new("/sys/class/hidraw"), HEPHAESTUS_VID, HEPHAESTUS_PID)?;
+        Self::open(&path)
+    }
+
+    pub fn open(path: &Path) -> Result<Self, LinkError> {
+        let file = std::fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .open(path)
+            .map_err(|e| LinkError::Open {
+                path: path.display().to_string(),
+                reason: match e.kind() {
+                    std::io::ErrorKind::PermissionDenied => {
+                        format!("{e} (see README: udev rule for /dev/hidraw*)")
+                    }
+                    _ => e.to_string(),
+                },
+            })?;
+        Ok(Self::from_file(file, &path.display().to_string()))
+    }
+
+    /// Any file with packet semantics (a hidraw node, or a socket in tests).
+    pub fn from_file(file: File, name: &str) -> Self {
+        HidTransport {
+            file,
+            path: name.to_owned(),
+        }
+    }
+}
+
+impl PacketTransport for HidTransport {
+    fn send(&mut self, packet: &Packet) -> Result<(), LinkError> {
+        let mut report = [0u8; PACKET_LEN + 1];
+        report[1..].copy_from_slice(&packet.bytes);
+        self.file
+            .write_all(&report)
+            .map_err(|e| LinkError::io(&self.path, e))
+    }
+
+    fn recv(&mut self, timeout: Duration) -> Result<Option<Vec<u8>>, LinkError> {
+        let ready = {
+            let mut fds = [PollFd::new(self.file.as_raw_fd(), PollFlags::POLLIN)];
+            let ms = timeout.as_millis().clamp(1, i32::MAX as u128) as i32;
+            poll(&mut fds, ms).map_err(|e| LinkError::io(&self.path, e))?
+        };
+        if ready == 0 {
+            return Ok(None);
+        }
+        let mut buf = [0u8; 256];
+        let n = self
+            .file
+            .read(&mut buf)
+            .map_err(|e| LinkError::io(&self.path, e))?;
+        Ok(Some(buf[..n].to_vec()))
+    }
+
+    fn describe(&self) -> String {
+        format!("the arm at {}", self.path)
+    }
+}

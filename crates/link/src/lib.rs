@@ -1,0 +1,173 @@
+//! Talking to the arm in joint space: the [`ArmLink`] trait (CRTK names: `servo_jp`,
+//! `interpolate_jp`, `measured_js`, `setpoint_js`, `goal_js`, gripper) and its transports:
+//!
+//! - [`PacketLink`] speaks the Hephaestus firmware's SimplePacketComs packets, over USB HID
+//!   ([`HidTransport`], `/dev/hidraw*` found by VID/PID) or UDP ([`UdpTransport`]);
+//! - [`Lx224Link`] drives three LX-224 bus servos directly over a serial adapter, running on the
+//!   host the 15 ms planner the firmware would otherwise run; [`lx224`] holds the complete codec.
+//!
+//! Owns transports, protocols, timeouts and retries. It does not plan motion (that is `motion`
+//! and `arm`) and knows nothing of the kinematics beyond joint limits. Angles are radians here;
+//! degrees and servo ticks exist only inside the packet codecs.
+
+mod clock;
+mod hid;
+mod interpolation;
+pub mod lx224;
+mod packet;
+mod udp;
+
+use std::time::Duration;
+
+use hephaestus_kinematics::JointVector;
+
+pub use clock::{Clock, SharedClock, VirtualClock, WallClock};
+pub use hid::{HEPHAESTUS_PID, HEPHAESTUS_VID, HidTransport, find_hidraw};
+pub use interpolation::{Interpolation, Move};
+pub use lx224::link::{Lx224Joint, Lx224Link, Lx224LinkConfig};
+pub use packet::{PACKET_LEN, Packet, PacketLink, PacketTransport, command};
+pub use udp::UdpTransport;
+
+/// Joint positions and velocities (rad, rad/s), as `measured_js` and `setpoint_js` return them.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct JointState {
+    pub position: JointVector,
+    pub velocity: JointVector,
+}
+
+/// The gripper's opening on the firmware's scale: 0 closed … 180 open.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+pub struct GripperOpening(u8);
+
+impl GripperOpening {
+    pub const CLOSED: GripperOpening = GripperOpening(0);
+    pub const OPEN: GripperOpening = GripperOpening(180);
+
+    pub fn new(value: u8) -> Result<Self, LinkError> {
+        if value <= 180 {
+            Ok(GripperOpening(value))
+        } else {
+            Err(LinkError::BadArgument(format!(
+                "gripper opening {value} is outside 0..=180"
+            )))
+        }
+    }
+
+    pub fn value(self) -> u8 {
+        self.0
+    }
+}
+
+/// Joint-space communication with the arm.
+pub trait ArmLink: Send {
+    /// Go to `q` now (the servos' own speed limits the motion).
+    fn servo_jp(&mut self, q: &JointVector) -> Result<(), LinkError>;
+    /// Move to `q` over `duration`, interpolated on the arm's side.
+    fn interpolate_jp(
+        &mut self,
+        q: &JointVector,
+        duration: Duration,
+        mode: Interpolation,
+    ) -> Result<(), LinkError>;
+    /// Where the joints are and how fast they move.
+    fn measured_js(&mut self) -> Result<JointState, LinkError>;
+    /// The arm's current interpolated setpoint.
+    fn setpoint_js(&mut self) -> Result<JointState, LinkError>;
+    /// The end point of the current move.
+    fn goal_js(&mut self) -> Result<JointVector, LinkError>;
+    /// Set the gripper's opening.
+    fn set_gripper(&mut self, opening: GripperOpening) -> Result<(), LinkError>;
+
+    fn open_gripper(&mut self) -> Result<(), LinkError> {
+        self.set_gripper(GripperOpening::OPEN)
+    }
+
+    fn close_gripper(&mut self) -> Result<(), LinkError> {
+        self.set_gripper(GripperOpening::CLOSED)
+    }
+}
+
+/// Everything that can go wrong talking to the arm.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LinkError {
+    #[error("no reply from {what} after {attempts} attempts ({timeout_ms} ms each)")]
+    Timeout {
+        what: String,
+        attempts: u32,
+        timeout_ms: u64,
+    },
+    #[error("servo {id} does not answer (after {attempts} attempts)")]
+    ServoSilent { id: u8, attempts: u32 },
+    #[error(
+        "servo {id} answers, but {frames} of its replies were corrupted (bad checksum); check the wiring"
+    )]
+    Corrupt { id: u8, frames: u32 },
+    #[error("the arm does not know command {id} (it answered 99)")]
+    UnknownCommand { id: u32 },
+    #[error("malformed reply: {0}")]
+    Malformed(String),
+    #[error("target {}: joint {} at {:.2}° is outside its limits [{:.2}°, {:.2}°]", .what, .joint + 1, .angle.to_degrees(), .min.to_degrees(), .max.to_degrees())]
+    OutsideLimits {
+        what: &'static str,
+        joint: usize,
+        angle: f64,
+        min: f64,
+        max: f64,
+    },
+    #[error("{0}")]
+    BadArgument(String),
+    #[error("cannot open {path}: {reason}")]
+    Open { path: String, reason: String },
+    #[error("no Hephaestus arm (USB {vid:04x}:{pid:04x}) found among /dev/hidraw*")]
+    NoDevice { vid: u16, pid: u16 },
+    #[error("I/O error on {what}: {reason}")]
+    Io { what: String, reason: String },
+    #[error("the link was stopped after an earlier fault: {0}")]
+    Stopped(String),
+}
+
+impl LinkError {
+    pub(crate) fn io(what: &str, e: impl std::fmt::Display) -> Self {
+        LinkError::Io {
+            what: what.to_owned(),
+            reason: e.to_string(),
+        }
+    }
+}
+
+/// Refuse targets outside the joint limits before anything is sent.
+pub fn check_limits(
+    q: &JointVector,
+    limits: &[hephaestus_kinematics::JointLimits; 3],
+    what: &'static str,
+) -> Result<(), LinkError> {
+    for i in 0..3 {
+        let l = limits[i];
+        if !q[i].is_finite() || !l.contains(q[i]) {
+            return Err(LinkError::OutsideLimits {
+                what,
+                joint: i,
+                angle: q[i],
+                min: l.min,
+                max: l.max,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// Bounded retries: how long one attempt waits, and how many attempts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RetryPolicy {
+    pub timeout: Duration,
+    pub attempts: u32,
+}
+
+impl Default for RetryPolicy {
+    fn default() -> Self {
+        RetryPolicy {
+            timeout: Duration::from_millis(20),
+            attempts: 3,
+        }
+    }
+}

@@ -1,0 +1,213 @@
+//! The half-duplex LX-224 bus: one wire, so the host reads back every byte it sends before the
+//! servo's answer. Every read has a timeout and bounded retries; a servo that stays silent is a
+//! typed fault naming it.
+
+use std::io::{Read, Write};
+use std::time::{Duration, Instant};
+
+use super::codec::{Command, FrameParser, Reply};
+use crate::{LinkError, RetryPolicy};
+
+/// A serial port as the bus needs it.
+pub trait BusPort: Read + Write + Send {
+    /// How long one `read` may wait.
+    fn set_read_timeout(&mut self, timeout: Duration) -> std::io::Result<()>;
+    /// Drop bytes waiting in the input buffer.
+    fn discard_input(&mut self) -> std::io::Result<()>;
+}
+
+impl BusPort for serialport::TTYPort {
+    fn set_read_timeout(&mut self, timeout: Duration) -> std::io::Result<()> {
+        serialport::SerialPort::set_timeout(self, timeout).map_err(std::io::Error::other)
+    }
+
+    fn discard_input(&mut self) -> std::io::Result<()> {
+        serialport::SerialPort::clear(self, serialport::ClearBuffer::Input).map_err(std::io::Error::other)
+    }
+}
+
+/// Whether the adapter echoes the host's bytes (a true one-wire half-duplex adapter does).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EchoMode {
+    Expect,
+    Absent,
+}
+
+/// A driver for the servos on one bus.
+pub struct Lx224Bus<P: BusPort> {
+    port: P,
+    name: String,
+    parser: FrameParser,
+    pub retry: RetryPolicy,
+    pub echo: EchoMode,
+    /// Frames rejected (bad checksum or length) so far: a noisy wire shows here.
+    pub rejected_frames: u64,
+}
+
+impl Lx224Bus<serialport::TTYPort> {
+    /// Open a serial device at 115200 8N1.
+    pub fn open(path: &str) -> Result<Self, LinkError> {
+        let port = serialport::new(path, super::BAUD)
+            .data_bits(serialport::DataBits::Eight)
+            .parity(serialport::Parity::None)
+            .stop_bits(serialport::StopBits::One)
+            .flow_control(serialport::FlowControl::None)
+            .timeout(Duration::from_millis(20))
+            .open_native()
+            .map_err(|e| LinkError::Open {
+                path: path.to_owned(),
+                reason: e.to_string(),
+            })?;
+        Ok(Lx224Bus::new(port, path))
+    }
+}
+
+impl<P: BusPort> Lx224Bus<P> {
+    pub fn new(port: P, name: &str) -> Self {
+        Lx224Bus {
+            port,
+            name: name.to_owned(),
+            parser: FrameParser::new(),
+            retry: RetryPolicy {
+                timeout: Duration::from_millis(20),
+                attempts: 3,
+            },
+            echo: EchoMode::Expect,
+            rejected_frames: 0,
+        }
+    }
+
+    /// Send `cmd` to servo `id`; for read commands wait for and return the answer.
+    pub fn request(&mut self, id: u8, cmd: Command) -> Result<Option<Reply>, LinkError> {
+        cmd.validate()
+            .map_err(|e| LinkError::BadArgument(e.to_string()))?;
+        let frame = cmd.frame(id);
+        let bytes = frame.to_bytes();
+        let mut corrupted = 0u32;
+        for _ in 0..self.retry.attempts {
+            // A late answer to an earlier attempt must not be taken for this one.
+            self.port
+                .discard_input()
+                .map_err(|e| LinkError::io(&self.name, e))?;
+            self.parser.clear();
+            self.port
+                .write_all(&bytes)
+                .map_err(|e| LinkError::io(&self.name, e))?;
+            self.port.flush().map_err(|e| LinkError::io(&self.name, e))?;
+            let deadline = Instant::now() + self.retry.timeout;
+            let mut echoed = self.echo == EchoMode::Absent;
+            loop {
+                match self.next_frame(deadline, id, &mut corrupted)? {
+                    None => break, // timed out: try again
+                    Some(f) if !echoed && f == frame => {
+                        echoed = true;
+                        if !cmd.expects_reply() {
+                            return Ok(None);
+                        }
+                    }
+                    Some(f) if cmd.expects_reply() && f.id == id && f.cmd == frame.cmd && f != frame => {
+                        match Reply::from_frame(&f) {
+                            Ok(r) => return Ok(Some(r)),
+                            Err(_) => self.rejected_frames += 1,
+                        }
+                    }
+                    Some(_) => {} // another servo's traffic or stale bytes
+                }
+            }
+            if !cmd.expects_reply() && self.echo == EchoMode::Absent {
+                return Ok(None);
+            }
+        }
+        if corrupted > 0 {
+            Err(LinkError::Corrupt {
+                id,
+                frames: corrupted,
+            })
+        } else if cmd.expects_reply() && id != super::BROADCAST {
+            Err(LinkError::ServoSilent {
+                id,
+                attempts: self.retry.attempts,
+            })
+        } else {
+            Err(LinkError::Timeout {
+                what: format!(
+                    "the echo of our bytes on {} (is the adapter half-duplex?)",
+                    self.name
+                ),
+                attempts: self.retry.attempts,
+                timeout_ms: self.retry.timeout.as_millis() as u64,
+            })
+        }
+    }
+
+    /// The next good frame before `deadline`; bad checksums from servo `id` are counted.
+    fn next_frame(
+        &mut self,
+        deadline: Instant,
+        id: u8,
+        corrupted: &mut u32,
+    ) -> Result<Option<super::Frame>, LinkError> {
+        loop {
+            while let Some(r) = self.parser.next_frame() {
+                match r {
+                    Ok(f) => return Ok(Some(f)),
+                    Err(e) => {
+                        self.rejected_frames += 1;
+                        if matches!(e, super::CodecError::Checksum { id: bad, .. } if bad == id) {
+                            *corrupted += 1;
+                        }
+                    }
+                }
+            }
+            let left = deadline.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                return Ok(None);
+            }
+            self.port
+                .set_read_timeout(left)
+                .map_err(|e| LinkError::io(&self.name, e))?;
+            let mut buf = [0u8; 64];
+            match self.port.read(&mut buf) {
+                Ok(0) => std::thread::sleep(Duration::from_micros(50)),
+                Ok(n) => self.parser.push(&buf[..n]),
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        std::io::ErrorKind::TimedOut | std::io::ErrorKind::WouldBlock
+                    ) => {}
+                Err(e) => return Err(LinkError::io(&self.name, e)),
+            }
+        }
+    }
+
+    /// A read command's answer (an error when it does not answer).
+    pub fn read(&mut self, id: u8, cmd: Command) -> Result<Reply, LinkError> {
+        self.request(id, cmd)?
+            .ok_or_else(|| LinkError::Malformed(format!("{cmd:?} is not a read command")))
+    }
+
+    pub fn write(&mut self, id: u8, cmd: Command) -> Result<(), LinkError> {
+        self.request(id, cmd).map(|_| ())
+    }
+
+    /// Position in ticks (signed; 0–1000 is the 240° range).
+    pub fn position(&mut self, id: u8) -> Result<i16, LinkError> {
+        match self.read(id, Command::PosRead)? {
+            Reply::Position(p) => Ok(p),
+            other => Err(LinkError::Malformed(format!("POS_READ answered {other:?}"))),
+        }
+    }
+
+    /// Servos that answer on ids `ids`, each with its position.
+    pub fn scan(&mut self, ids: impl IntoIterator<Item = u8>) -> Result<Vec<(u8, i16)>, LinkError> {
+        let mut found = Vec::new();
+        for id in ids {
+            match self.position(id) {
+                Ok(p) => found.push((id, p)),
+                Err(LinkError::ServoSilent { .. }) => {}
+                Err(e) => return Err(e),
+            }
+        }
+        Ok(found)
+    }
+}

@@ -1,0 +1,74 @@
+//! SimplePacketComs over UDP: one packet a datagram.
+
+use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
+use std::time::Duration;
+
+use crate::{LinkError, Packet, PacketTransport};
+
+pub struct UdpTransport {
+    socket: UdpSocket,
+    peer: SocketAddr,
+}
+
+impl UdpTransport {
+    /// Talk to the board (or emulator) at `addr`, e.g. `127.0.0.1:1865`.
+    pub fn connect(addr: &str) -> Result<Self, LinkError> {
+        let peer = addr
+            .to_socket_addrs()
+            .map_err(|e| LinkError::Open {
+                path: addr.to_owned(),
+                reason: e.to_string(),
+            })?
+            .next()
+            .ok_or_else(|| LinkError::Open {
+                path: addr.to_owned(),
+                reason: "no address".into(),
+            })?;
+        let local = if peer.is_ipv4() { "0.0.0.0:0" } else { "[::]:0" };
+        let socket = UdpSocket::bind(local).map_err(|e| LinkError::Open {
+            path: addr.to_owned(),
+            reason: e.to_string(),
+        })?;
+        socket.connect(peer).map_err(|e| LinkError::Open {
+            path: addr.to_owned(),
+            reason: e.to_string(),
+        })?;
+        Ok(UdpTransport { socket, peer })
+    }
+}
+
+impl PacketTransport for UdpTransport {
+    fn send(&mut self, packet: &Packet) -> Result<(), LinkError> {
+        match self.socket.send(&packet.bytes) {
+            Ok(_) => Ok(()),
+            // Nobody listening yet answers with ICMP; the next recv times out and we retry.
+            Err(e) if e.kind() == std::io::ErrorKind::ConnectionRefused => Ok(()),
+            Err(e) => Err(LinkError::io(&self.describe(), e)),
+        }
+    }
+
+    fn recv(&mut self, timeout: Duration) -> Result<Option<Vec<u8>>, LinkError> {
+        self.socket
+            .set_read_timeout(Some(timeout.max(Duration::from_micros(1))))
+            .map_err(|e| LinkError::io(&self.describe(), e))?;
+        let mut buf = [0u8; 1500];
+        match self.socket.recv(&mut buf) {
+            Ok(n) => Ok(Some(buf[..n].to_vec())),
+            Err(e)
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock
+                        | std::io::ErrorKind::TimedOut
+                        | std::io::ErrorKind::ConnectionRefused
+                ) =>
+            {
+                Ok(None)
+            }
+            Err(e) => Err(LinkError::io(&self.describe(), e)),
+        }
+    }
+
+    fn describe(&self) -> String {
+        format!("the arm at udp://{}", self.peer)
+    }
+}
