@@ -4,6 +4,7 @@
 //! (human text, or one JSON document with `--json`). It holds no logic a library should own.
 //! Exit status: 0 success, 2 bad input, 3 a well-formed request that cannot be met.
 
+mod hardware;
 mod kinematics;
 mod output;
 mod trajectory;
@@ -66,6 +67,21 @@ enum Command {
     /// Vision tools: threshold tuning.
     #[command(subcommand)]
     Vision(vision::VisionCommand),
+    /// Run an emulated arm: the firmware over UDP, or an LX-224 bus on a pseudo-terminal.
+    #[command(
+        after_help = "Examples:\n  hephaestus emulate --udp 127.0.0.1:1865\n  hephaestus emulate --lx224 --fault silent:2"
+    )]
+    Emulate(hardware::EmulateArgs),
+    /// Drive the arm through its firmware (udp://ADDR, hid) or its servo bus (lx224:PATH).
+    #[command(
+        after_help = "Examples:\n  hephaestus arm --link udp://127.0.0.1:1865 move-to 100 0 140 --json\n  hephaestus arm --link hid state"
+    )]
+    Arm(hardware::ArmArgs),
+    /// Talk to LX-224 servos on a serial bus adapter.
+    #[command(
+        after_help = "Examples:\n  hephaestus servo --port /dev/ttyUSB0 scan --json\n  hephaestus servo --port /dev/ttyUSB0 move 1 500 1000"
+    )]
+    Servo(hardware::ServoArgs),
     /// Print the configuration in use (the built-in real arm by default) as TOML.
     #[command(after_help = "Example: hephaestus config > hephaestus.toml")]
     Config,
@@ -90,6 +106,9 @@ fn run(cli: &Cli) -> Outcome {
         Command::Traj(args) => trajectory::traj(&arm, args, cli.rad),
         Command::Detect(args) => vision::detect(&config, args),
         Command::Vision(command) => vision::vision(&config, command),
+        Command::Emulate(args) => hardware::emulate(&config, args, cli.json),
+        Command::Arm(args) => hardware::arm(&config, args, cli.rad),
+        Command::Servo(args) => hardware::servo(args),
         Command::Config => Ok(output::Report::new(
             serde_json::to_value(&config).map_err(Failure::bad_input)?,
             config.to_toml_string(),

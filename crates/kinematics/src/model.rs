@@ -189,6 +189,18 @@ impl ArmModel {
         JointVector::from_fn(|i, _| self.joints[i].limits.clamp(q[i]))
     }
 
+    /// The joint limits as the actuators see them (through offset and direction): what a link
+    /// to the servos or firmware checks before sending.
+    pub fn actuator_limits(&self) -> [JointLimits; 3] {
+        self.joints.each_ref().map(|j| {
+            let (a, b) = (
+                j.actuator_direction * j.limits.min + j.actuator_offset,
+                j.actuator_direction * j.limits.max + j.actuator_offset,
+            );
+            JointLimits::new(a.min(b), a.max(b))
+        })
+    }
+
     /// Joint angles → actuator angles (direction · q + offset), radians.
     pub fn to_actuator(&self, q: &JointVector) -> JointVector {
         JointVector::from_fn(|i, _| {

@@ -112,3 +112,59 @@ impl PacketTransport for HidTransport {
         format!("the arm at {}", self.path)
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::os::unix::net::UnixDatagram;
+
+    #[test]
+    fn finds_the_arm_by_vid_pid_in_sysfs() {
+        let root = std::env::temp_dir().join(format!("hephaestus-sysfs-{}", std::process::id()));
+        for (name, id) in [
+            ("hidraw0", "0003:0000046D:0000C52B"),
+            ("hidraw3", "0003:000016C0:00000486"),
+        ] {
+            std::fs::create_dir_all(root.join(name).join("device")).unwrap();
+            std::fs::write(
+                root.join(name).join("device/uevent"),
+                format!("DRIVER=hid-generic\nHID_ID={id}\nHID_NAME=x\n"),
+            )
+            .unwrap();
+        }
+        assert_eq!(
+            find_hidraw(&root, HEPHAESTUS_VID, HEPHAESTUS_PID).unwrap(),
+            Path::new("/dev/hidraw3")
+        );
+        assert_eq!(
+            find_hidraw(&root, 0x1234, 0x5678),
+            Err(LinkError::NoDevice {
+                vid: 0x1234,
+                pid: 0x5678
+            })
+        );
+        assert!(find_hidraw(&root.join("absent"), HEPHAESTUS_VID, HEPHAESTUS_PID).is_err());
+        std::fs::remove_dir_all(root).unwrap();
+    }
+
+    #[test]
+    fn reports_go_out_with_a_zero_report_id_and_come_back_bare() {
+        // A datagram socket pair has hidraw's one-report-per-read semantics.
+        let (ours, device) = UnixDatagram::pair().unwrap();
+        let file = File::from(std::os::fd::OwnedFd::from(ours));
+        let mut t = HidTransport::from_file(file, "test");
+        let p = Packet::with_floats(1910, &[1.0]);
+        t.send(&p).unwrap();
+        let mut buf = [0u8; 100];
+        let n = device.recv(&mut buf).unwrap();
+        assert_eq!(n, 65);
+        assert_eq!(buf[0], 0);
+        assert_eq!(&buf[1..65], &p.bytes);
+        assert_eq!(t.recv(Duration::from_millis(5)).unwrap(), None);
+        device.send(&p.bytes).unwrap();
+        assert_eq!(
+            t.recv(Duration::from_millis(100)).unwrap(),
+            Some(p.bytes.to_vec())
+        );
+    }
+}

@@ -87,6 +87,38 @@ pub trait ArmLink: Send {
     }
 }
 
+/// A boxed link is a link, so a program can pick its transport at run time.
+impl<T: ArmLink + ?Sized> ArmLink for Box<T> {
+    fn servo_jp(&mut self, q: &JointVector) -> Result<(), LinkError> {
+        (**self).servo_jp(q)
+    }
+
+    fn interpolate_jp(
+        &mut self,
+        q: &JointVector,
+        duration: Duration,
+        mode: Interpolation,
+    ) -> Result<(), LinkError> {
+        (**self).interpolate_jp(q, duration, mode)
+    }
+
+    fn measured_js(&mut self) -> Result<JointState, LinkError> {
+        (**self).measured_js()
+    }
+
+    fn setpoint_js(&mut self) -> Result<JointState, LinkError> {
+        (**self).setpoint_js()
+    }
+
+    fn goal_js(&mut self) -> Result<JointVector, LinkError> {
+        (**self).goal_js()
+    }
+
+    fn set_gripper(&mut self, opening: GripperOpening) -> Result<(), LinkError> {
+        (**self).set_gripper(opening)
+    }
+}
+
 /// Everything that can go wrong talking to the arm.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum LinkError {

@@ -275,10 +275,10 @@ fn serve(
                 if plan.is_silent(s.id) {
                     continue; // the loose wire: it neither hears nor answers
                 }
-                if let Some(r) = s.apply(cmd) {
-                    if frame.id != BROADCAST {
-                        replies.push(r.frame(s.id).to_bytes());
-                    }
+                if let Some(r) = s.apply(cmd)
+                    && frame.id != BROADCAST
+                {
+                    replies.push(r.frame(s.id).to_bytes());
                 }
             }
             drop(servos);

@@ -42,6 +42,8 @@ pub struct Lx224Bus<P: BusPort> {
     pub echo: EchoMode,
     /// Frames rejected (bad checksum or length) so far: a noisy wire shows here.
     pub rejected_frames: u64,
+    /// An exchange timed out: stale bytes may still arrive, so flush before the next one.
+    unsettled: bool,
 }
 
 impl Lx224Bus<serialport::TTYPort> {
@@ -74,6 +76,7 @@ impl<P: BusPort> Lx224Bus<P> {
             },
             echo: EchoMode::Expect,
             rejected_frames: 0,
+            unsettled: true,
         }
     }
 
@@ -84,11 +87,14 @@ impl<P: BusPort> Lx224Bus<P> {
         let frame = cmd.frame(id);
         let bytes = frame.to_bytes();
         let mut corrupted = 0u32;
-        for _ in 0..self.retry.attempts {
-            // A late answer to an earlier attempt must not be taken for this one.
-            self.port
-                .discard_input()
-                .map_err(|e| LinkError::io(&self.name, e))?;
+        for attempt in 0..self.retry.attempts {
+            // A late answer to an earlier attempt (or request) must not be taken for this one.
+            if attempt > 0 || self.unsettled {
+                self.port
+                    .discard_input()
+                    .map_err(|e| LinkError::io(&self.name, e))?;
+                self.unsettled = false;
+            }
             self.parser.clear();
             self.port
                 .write_all(&bytes)
@@ -98,7 +104,11 @@ impl<P: BusPort> Lx224Bus<P> {
             let mut echoed = self.echo == EchoMode::Absent;
             loop {
                 match self.next_frame(deadline, id, &mut corrupted)? {
-                    None => break, // timed out: try again
+                    None => {
+                        // Timed out: try again; whatever comes late is stale.
+                        self.unsettled = true;
+                        break;
+                    }
                     Some(f) if !echoed && f == frame => {
                         echoed = true;
                         if !cmd.expects_reply() {
@@ -178,6 +188,69 @@ impl<P: BusPort> Lx224Bus<P> {
                 Err(e) => return Err(LinkError::io(&self.name, e)),
             }
         }
+    }
+
+    /// Send several write commands back to back in one burst and wait for all their echoes:
+    /// on a half-duplex bus writes draw no answer, so they need not wait for each other. One
+    /// burst instead of one exchange each saves a turnaround per command (the planner's three
+    /// targets and MOVE_START go out this way).
+    pub fn write_batch(&mut self, commands: &[(u8, Command)]) -> Result<(), LinkError> {
+        let mut bytes = Vec::with_capacity(commands.len() * 10);
+        for (id, cmd) in commands {
+            cmd.validate()
+                .map_err(|e| LinkError::BadArgument(e.to_string()))?;
+            if cmd.expects_reply() {
+                return Err(LinkError::BadArgument(format!(
+                    "{cmd:?} is a read; it cannot go in a write burst"
+                )));
+            }
+            bytes.extend(cmd.frame(*id).to_bytes());
+        }
+        if self.echo == EchoMode::Absent {
+            self.port
+                .write_all(&bytes)
+                .map_err(|e| LinkError::io(&self.name, e))?;
+            return self.port.flush().map_err(|e| LinkError::io(&self.name, e));
+        }
+        let wire = super::byte_time() * bytes.len() as u32;
+        let mut corrupted = 0;
+        for attempt in 0..self.retry.attempts {
+            if attempt > 0 || self.unsettled {
+                self.port
+                    .discard_input()
+                    .map_err(|e| LinkError::io(&self.name, e))?;
+                self.unsettled = false;
+            }
+            self.parser.clear();
+            self.port
+                .write_all(&bytes)
+                .map_err(|e| LinkError::io(&self.name, e))?;
+            self.port.flush().map_err(|e| LinkError::io(&self.name, e))?;
+            let deadline = Instant::now() + self.retry.timeout + wire;
+            let mut echoed = 0;
+            while echoed < commands.len() {
+                let (id, cmd) = commands[echoed];
+                match self.next_frame(deadline, id, &mut corrupted)? {
+                    None => {
+                        self.unsettled = true;
+                        break;
+                    }
+                    Some(f) if f == cmd.frame(id) => echoed += 1,
+                    Some(_) => {}
+                }
+            }
+            if echoed == commands.len() {
+                return Ok(());
+            }
+        }
+        Err(LinkError::Timeout {
+            what: format!(
+                "the echo of our bytes on {} (is the adapter half-duplex?)",
+                self.name
+            ),
+            attempts: self.retry.attempts,
+            timeout_ms: self.retry.timeout.as_millis() as u64,
+        })
     }
 
     /// A read command's answer (an error when it does not answer).

@@ -230,12 +230,12 @@ impl Command {
     pub fn validate(&self) -> Result<(), CodecError> {
         match *self {
             Command::MoveTimeWrite { position, time_ms }
-            | Command::MoveTimeWaitWrite { position, time_ms } => {
-                if position > 1000 || time_ms > 30000 {
-                    return Err(CodecError::Range(format!(
-                        "position {position} (0–1000), time {time_ms} ms (0–30000)"
-                    )));
-                }
+            | Command::MoveTimeWaitWrite { position, time_ms }
+                if position > 1000 || time_ms > 30000 =>
+            {
+                return Err(CodecError::Range(format!(
+                    "position {position} (0–1000), time {time_ms} ms (0–30000)"
+                )));
             }
             Command::IdWrite { new_id } if new_id > 253 => {
                 return Err(CodecError::Range(format!("id {new_id} (0–253)")));

@@ -179,17 +179,23 @@ fn planner<P: BusPort>(
             }
             let (target, velocity) = current.setpoint(clock.now() + config.period);
             let ms = config.period.as_millis() as u16;
-            for (i, j) in config.joints.iter().enumerate() {
-                let t = config.limits[i].clamp(target[i]);
-                bus.write(
-                    j.id,
-                    Command::MoveTimeWaitWrite {
-                        position: j.to_ticks(t),
-                        time_ms: ms,
-                    },
-                )?;
-            }
-            bus.write(BROADCAST, Command::MoveStart)?;
+            let mut burst: Vec<(u8, Command)> = config
+                .joints
+                .iter()
+                .enumerate()
+                .map(|(i, j)| {
+                    let t = config.limits[i].clamp(target[i]);
+                    (
+                        j.id,
+                        Command::MoveTimeWaitWrite {
+                            position: j.to_ticks(t),
+                            time_ms: ms,
+                        },
+                    )
+                })
+                .collect();
+            burst.push((BROADCAST, Command::MoveStart));
+            bus.write_batch(&burst)?;
             Ok((q, velocity))
         };
         let result = cycle();

@@ -1,0 +1,432 @@
+//! `emulate`, `arm` and `servo`: the real arm's protocols, and their emulators.
+
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use clap::{Args, Subcommand};
+use hephaestus_arm::{Arm, ArmError, ArmSettings, MoveReport};
+use hephaestus_config::Config;
+use hephaestus_kinematics::ArmModel;
+use hephaestus_link::lx224::{Command, DEG_PER_TICK, Lx224Bus, Reply};
+use hephaestus_link::{
+    ArmLink, GripperOpening, HidTransport, LinkError, Lx224Link, Lx224LinkConfig, PacketLink, RetryPolicy,
+    UdpTransport, WallClock,
+};
+use hephaestus_sim::{Fault, FaultPlan, FirmwareServer, VirtualBus, VirtualFirmware};
+use nalgebra::Vector3;
+use serde_json::json;
+
+use crate::kinematics::three;
+use crate::output::{Failure, Outcome, Report};
+use crate::units::{deg, joints_in};
+
+#[derive(Args)]
+pub struct EmulateArgs {
+    /// Serve the emulated firmware over UDP at ADDR (e.g. 127.0.0.1:1865).
+    #[arg(
+        long,
+        value_name = "ADDR",
+        conflicts_with = "lx224",
+        required_unless_present = "lx224"
+    )]
+    udp: Option<String>,
+    /// Emulate an LX-224 bus with servos 1, 2, 3 on a pseudo-terminal; prints its path.
+    #[arg(long)]
+    lx224: bool,
+    /// Inject a fault: drop:P, corrupt:P, garbage:P, delay:MS, silent:ID, silent. Repeatable.
+    #[arg(long = "fault", value_name = "KIND")]
+    faults: Vec<String>,
+    /// Seed of the fault and noise generator.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+}
+
+fn faults(args: &EmulateArgs) -> Result<FaultPlan, Failure> {
+    let parsed: Vec<Fault> = args
+        .faults
+        .iter()
+        .map(|f| f.parse::<Fault>())
+        .collect::<Result<_, _>>()
+        .map_err(Failure::BadInput)?;
+    Ok(FaultPlan::new(&parsed, args.seed))
+}
+
+pub fn emulate(config: &Config, args: &EmulateArgs, json_out: bool) -> Outcome {
+    let plan = faults(args)?;
+    let announce = |what: &str, value: &str| {
+        if json_out {
+            println!("{}", json!({ what: value }));
+        } else {
+            println!("emulated {what} listening on {value} (Ctrl-C to stop)");
+        }
+        use std::io::Write;
+        let _ = std::io::stdout().flush();
+    };
+    if args.lx224 {
+        let bus = VirtualBus::spawn(plan)
+            .map_err(|e| Failure::BadInput(format!("cannot create a pseudo-terminal: {e}")))?;
+        announce("lx224", bus.path());
+        bus.wait();
+    } else {
+        let model = config.arm_model().map_err(Failure::bad_input)?;
+        let addr = args.udp.as_deref().unwrap_or("127.0.0.1:1865");
+        let clock = Arc::new(WallClock::new());
+        let start = model.to_actuator(&model.homing_pose());
+        let fw = Arc::new(Mutex::new(VirtualFirmware::new(
+            model.limits(),
+            start,
+            Duration::ZERO,
+            plan,
+        )));
+        let server = FirmwareServer::spawn(addr, fw, clock)
+            .map_err(|e| Failure::BadInput(format!("cannot listen on {addr}: {e}")))?;
+        announce("udp", &format!("udp://{}", server.addr()));
+        server.wait();
+    }
+    Ok(Report::printed())
+}
+
+#[derive(Args)]
+pub struct ArmArgs {
+    /// How to reach the arm: udp://ADDR, hid, or lx224:PATH.
+    #[arg(long, value_name = "LINK")]
+    pub link: String,
+    #[command(subcommand)]
+    pub action: ArmAction,
+}
+
+#[derive(Subcommand)]
+pub enum ArmAction {
+    /// Joint angles, tool position, velocities, setpoint and goal.
+    State,
+    /// Move to joint angles (quintic, durations from the joint limits).
+    MoveJoints {
+        #[arg(num_args = 3, value_names = ["Q1", "Q2", "Q3"], allow_negative_numbers = true)]
+        q: Vec<f64>,
+    },
+    /// Move the tool to X Y Z (mm).
+    MoveTo {
+        #[arg(num_args = 3, value_names = ["X", "Y", "Z"], allow_negative_numbers = true)]
+        x: Vec<f64>,
+    },
+    /// open, close, or an opening 0–180.
+    Gripper { opening: String },
+    /// Go to the firmware's calibration pose.
+    Home,
+    /// With the arm held at its homing pose, measure the joint offsets and write them to FILE.
+    CalibrateOffsets {
+        #[arg(long, value_name = "FILE")]
+        out: PathBuf,
+    },
+}
+
+/// Open the link named by `spec`, checked against the arm's actuator limits.
+pub fn open_link(spec: &str, model: &ArmModel) -> Result<Box<dyn ArmLink>, Failure> {
+    let actuator_limits = model.actuator_limits();
+    let fault = |e: LinkError| Failure::Unmet(e.to_string());
+    if let Some(addr) = spec.strip_prefix("udp://") {
+        let t = UdpTransport::connect(addr).map_err(|e| Failure::BadInput(e.to_string()))?;
+        Ok(Box::new(PacketLink::new(
+            t,
+            actuator_limits,
+            RetryPolicy::default(),
+        )))
+    } else if spec == "hid" {
+        let t = HidTransport::open_arm().map_err(fault)?;
+        Ok(Box::new(PacketLink::new(
+            t,
+            actuator_limits,
+            RetryPolicy::default(),
+        )))
+    } else if let Some(path) = spec.strip_prefix("lx224:") {
+        let bus = Lx224Bus::open(path).map_err(fault)?;
+        let link = Lx224Link::start(
+            bus,
+            Lx224LinkConfig::hephaestus(actuator_limits),
+            Arc::new(WallClock::new()),
+        )
+        .map_err(fault)?;
+        Ok(Box::new(link))
+    } else {
+        Err(Failure::BadInput(format!(
+            "unknown link `{spec}`: use udp://ADDR, hid or lx224:PATH"
+        )))
+    }
+}
+
+fn arm_failure(e: ArmError) -> Failure {
+    match e {
+        ArmError::Ik(hephaestus_kinematics::IkError::NotFinite { .. }) => Failure::bad_input(e),
+        _ => Failure::unmet(e),
+    }
+}
+
+fn move_report(arm: &mut Arm<Box<dyn ArmLink>>, r: &MoveReport) -> Outcome {
+    let q = arm.measured_jp().map_err(arm_failure)?;
+    let p = arm.model().forward(&q);
+    let json = json!({
+        "q_deg": deg(q),
+        "position_mm": [p.x, p.y, p.z],
+        "goal_deg": deg(r.goal),
+        "planned_s": r.planned_s,
+        "elapsed_s": r.elapsed_s,
+        "final_error_deg": r.final_error.to_degrees(),
+    });
+    let human = format!(
+        "arrived in {:.2} s (planned {:.2} s), error {:.2}°, tool at ({:.1}, {:.1}, {:.1}) mm\n",
+        r.elapsed_s,
+        r.planned_s,
+        r.final_error.to_degrees(),
+        p.x,
+        p.y,
+        p.z
+    );
+    Ok(Report::new(json, human))
+}
+
+pub fn arm(config: &Config, args: &ArmArgs, rad: bool) -> Outcome {
+    let model = config.arm_model().map_err(Failure::bad_input)?;
+    let link = open_link(&args.link, &model)?;
+    let mut arm = Arm::new(
+        model.clone(),
+        link,
+        Arc::new(WallClock::new()),
+        ArmSettings::default(),
+    );
+    match &args.action {
+        ArmAction::State => {
+            let js = arm
+                .link_mut()
+                .measured_js()
+                .map_err(|e| Failure::Unmet(e.to_string()))?;
+            let setpoint = arm
+                .link_mut()
+                .setpoint_js()
+                .map_err(|e| Failure::Unmet(e.to_string()))?;
+            let goal = arm
+                .link_mut()
+                .goal_js()
+                .map_err(|e| Failure::Unmet(e.to_string()))?;
+            let q = model.from_actuator(&js.position);
+            let p = model.forward(&q);
+            let json = json!({
+                "q_deg": deg(q),
+                "position_mm": [p.x, p.y, p.z],
+                "velocity_deg_s": deg(js.velocity),
+                "setpoint_deg": deg(model.from_actuator(&setpoint.position)),
+                "goal_deg": deg(model.from_actuator(&goal)),
+            });
+            let qd = deg(q);
+            let human = format!(
+                "q = ({:.2}°, {:.2}°, {:.2}°), tool at ({:.1}, {:.1}, {:.1}) mm\n",
+                qd[0], qd[1], qd[2], p.x, p.y, p.z
+            );
+            Ok(Report::new(json, human))
+        }
+        ArmAction::MoveJoints { q } => {
+            let q = joints_in(&three(q)?, rad);
+            let r = arm.move_jp(&q).map_err(arm_failure)?;
+            move_report(&mut arm, &r)
+        }
+        ArmAction::MoveTo { x } => {
+            let x = Vector3::from(three(x)?);
+            let r = arm.move_cp(&x).map_err(arm_failure)?;
+            move_report(&mut arm, &r)
+        }
+        ArmAction::Home => {
+            let r = arm.home().map_err(arm_failure)?;
+            move_report(&mut arm, &r)
+        }
+        ArmAction::Gripper { opening } => {
+            let value = match opening.as_str() {
+                "open" => GripperOpening::OPEN,
+                "close" => GripperOpening::CLOSED,
+                n => n
+                    .parse::<u8>()
+                    .ok()
+                    .and_then(|v| GripperOpening::new(v).ok())
+                    .ok_or_else(|| {
+                        Failure::BadInput(format!("gripper takes open, close or 0–180, not `{n}`"))
+                    })?,
+            };
+            arm.set_gripper(value).map_err(arm_failure)?;
+            Ok(Report::new(
+                json!({ "gripper": value.value() }),
+                format!("gripper set to {}\n", value.value()),
+            ))
+        }
+        ArmAction::CalibrateOffsets { out } => {
+            let known = model.homing_pose();
+            let offsets = arm.measure_offsets(&known, 50).map_err(arm_failure)?;
+            let mut updated = config.clone();
+            for (j, o) in updated.arm.joints.iter_mut().zip(offsets.iter()) {
+                j.offset_deg = o.to_degrees();
+            }
+            std::fs::write(out, updated.to_toml_string())
+                .map_err(|e| Failure::BadInput(format!("cannot write {}: {e}", out.display())))?;
+            let o = deg(offsets);
+            Ok(Report::new(
+                json!({ "offsets_deg": o, "out": out }),
+                format!(
+                    "offsets ({:.2}°, {:.2}°, {:.2}°) written to {}\n",
+                    o[0],
+                    o[1],
+                    o[2],
+                    out.display()
+                ),
+            ))
+        }
+    }
+}
+
+#[derive(Args)]
+pub struct ServoArgs {
+    /// Serial device of the bus adapter, e.g. /dev/ttyUSB0.
+    #[arg(long, value_name = "PATH")]
+    pub port: String,
+    #[command(subcommand)]
+    pub action: ServoAction,
+}
+
+#[derive(Subcommand)]
+pub enum ServoAction {
+    /// Find the servos on the bus (ids 0–253).
+    Scan,
+    /// Read a servo's position.
+    Read { id: u8 },
+    /// Move a servo to POS (0–1000 ticks) in MS milliseconds.
+    Move { id: u8, pos: u16, ms: u16 },
+    /// Give a servo a new id.
+    Id { old: u8, new: u8 },
+    /// Adjust and save a servo's zero offset (−125–125 ticks).
+    Offset {
+        id: u8,
+        #[arg(allow_negative_numbers = true)]
+        ticks: i8,
+    },
+    /// Set a servo's angle limits (ticks).
+    Limits { id: u8, min: u16, max: u16 },
+    /// Torque on or off.
+    Torque { id: u8, state: String },
+    /// Supply voltage (mV).
+    Vin { id: u8 },
+    /// Temperature (°C).
+    Temp { id: u8 },
+}
+
+pub fn servo(args: &ServoArgs) -> Outcome {
+    let mut bus = Lx224Bus::open(&args.port).map_err(|e| Failure::BadInput(e.to_string()))?;
+    let fault = |e: LinkError| match e {
+        LinkError::BadArgument(_) => Failure::BadInput(e.to_string()),
+        _ => Failure::Unmet(e.to_string()),
+    };
+    let (json, human) = match args.action {
+        ServoAction::Scan => {
+            bus.retry = RetryPolicy {
+                timeout: Duration::from_millis(10),
+                attempts: 1,
+            };
+            let found = bus.scan(0..=253).map_err(fault)?;
+            let human = found
+                .iter()
+                .map(|(id, p)| format!("servo {id} at {p} ticks\n"))
+                .collect::<String>();
+            (
+                json!({ "servos": found.iter().map(|(id, p)| json!({"id": id, "position": p})).collect::<Vec<_>>() }),
+                human,
+            )
+        }
+        ServoAction::Read { id } => {
+            let p = bus.position(id).map_err(fault)?;
+            let angle = p as f64 * DEG_PER_TICK;
+            (
+                json!({ "id": id, "position": p, "angle_deg": angle }),
+                format!("servo {id}: {p} ticks ({angle:.2}°)\n"),
+            )
+        }
+        ServoAction::Move { id, pos, ms } => {
+            bus.write(
+                id,
+                Command::MoveTimeWrite {
+                    position: pos,
+                    time_ms: ms,
+                },
+            )
+            .map_err(fault)?;
+            (
+                json!({ "id": id, "target": pos, "time_ms": ms }),
+                format!("servo {id} moving to {pos} in {ms} ms\n"),
+            )
+        }
+        ServoAction::Id { old, new } => {
+            bus.write(old, Command::IdWrite { new_id: new }).map_err(fault)?;
+            let Reply::Id(now) = bus.read(new, Command::IdRead).map_err(fault)? else {
+                return Err(Failure::Unmet("ID_READ gave an unexpected answer".into()));
+            };
+            (
+                json!({ "old": old, "id": now }),
+                format!("servo {old} is now {now}\n"),
+            )
+        }
+        ServoAction::Offset { id, ticks } => {
+            bus.write(id, Command::AngleOffsetAdjust { offset: ticks })
+                .map_err(fault)?;
+            bus.write(id, Command::AngleOffsetWrite).map_err(fault)?;
+            let r = bus.read(id, Command::AngleOffsetRead).map_err(fault)?;
+            let Reply::AngleOffset(o) = r else {
+                return Err(Failure::Unmet(format!("unexpected answer {r:?}")));
+            };
+            (
+                json!({ "id": id, "offset": o }),
+                format!("servo {id} offset {o} ticks (saved)\n"),
+            )
+        }
+        ServoAction::Limits { id, min, max } => {
+            bus.write(id, Command::AngleLimitWrite { min, max })
+                .map_err(fault)?;
+            let r = bus.read(id, Command::AngleLimitRead).map_err(fault)?;
+            let Reply::AngleLimit { min, max } = r else {
+                return Err(Failure::Unmet(format!("unexpected answer {r:?}")));
+            };
+            (
+                json!({ "id": id, "min": min, "max": max }),
+                format!("servo {id} limits {min}–{max} ticks\n"),
+            )
+        }
+        ServoAction::Torque { id, ref state } => {
+            let torque = match state.as_str() {
+                "on" => true,
+                "off" => false,
+                other => {
+                    return Err(Failure::BadInput(format!(
+                        "torque takes on or off, not `{other}`"
+                    )));
+                }
+            };
+            bus.write(id, Command::LoadWrite { torque }).map_err(fault)?;
+            (
+                json!({ "id": id, "torque": torque }),
+                format!("servo {id} torque {state}\n"),
+            )
+        }
+        ServoAction::Vin { id } => {
+            let r = bus.read(id, Command::VinRead).map_err(fault)?;
+            let Reply::Vin(mv) = r else {
+                return Err(Failure::Unmet(format!("unexpected answer {r:?}")));
+            };
+            (
+                json!({ "id": id, "vin_mv": mv }),
+                format!("servo {id}: {mv} mV\n"),
+            )
+        }
+        ServoAction::Temp { id } => {
+            let r = bus.read(id, Command::TempRead).map_err(fault)?;
+            let Reply::Temp(c) = r else {
+                return Err(Failure::Unmet(format!("unexpected answer {r:?}")));
+            };
+            (json!({ "id": id, "temp_c": c }), format!("servo {id}: {c} °C\n"))
+        }
+    };
+    Ok(Report::new(json, human))
+}

@@ -1,0 +1,195 @@
+//! The hardware commands end to end: `emulate` in a child process, `arm` and `servo` talking to
+//! it through the real drivers.
+
+use std::io::{BufRead, BufReader};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_hephaestus"))
+}
+
+/// An emulator child process, killed when dropped.
+struct Emulator {
+    child: Child,
+    address: String,
+}
+
+impl Drop for Emulator {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn emulate(args: &[&str]) -> Emulator {
+    let mut child = bin()
+        .arg("emulate")
+        .args(args)
+        .arg("--json")
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let v: Value = serde_json::from_str(&line).unwrap_or_else(|_| panic!("first line is JSON: {line}"));
+    let address = v["udp"].as_str().or(v["lx224"].as_str()).unwrap().to_owned();
+    Emulator { child, address }
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().unwrap()
+}
+
+fn json(args: &[&str]) -> Value {
+    let out = run(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn arm_over_udp_moves_to_a_target() {
+    let emu = emulate(&["--udp", "127.0.0.1:0"]);
+    let link = emu.address.clone();
+    let state = json(&["arm", "--link", &link, "state", "--json"]);
+    // The emulator powers up at the homing pose.
+    assert!((state["q_deg"][1].as_f64().unwrap() - 86.14).abs() < 0.5);
+    let moved = json(&["arm", "--link", &link, "move-to", "100", "0", "140", "--json"]);
+    let p: Vec<f64> = moved["position_mm"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert!(
+        ((p[0] - 100.0).powi(2) + p[1].powi(2) + (p[2] - 140.0).powi(2)).sqrt() < 3.0,
+        "{p:?}"
+    );
+    assert!(moved["final_error_deg"].as_f64().unwrap() <= 1.0);
+    assert_eq!(
+        json(&["arm", "--link", &link, "gripper", "close", "--json"])["gripper"],
+        0
+    );
+    let out = run(&["arm", "--link", &link, "move-to", "400", "0", "0"]);
+    assert_eq!(out.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("out of reach"));
+    assert_eq!(
+        run(&["arm", "--link", &link, "gripper", "wide"]).status.code(),
+        Some(2)
+    );
+}
+
+#[test]
+fn a_silent_arm_is_a_clear_error_not_a_hang() {
+    let emu = emulate(&["--udp", "127.0.0.1:0", "--fault", "silent"]);
+    let t0 = Instant::now();
+    let out = run(&["arm", "--link", &emu.address, "state"]);
+    assert_eq!(out.status.code(), Some(3));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("no reply from the arm"), "{err}");
+    assert!(t0.elapsed() < Duration::from_secs(5));
+}
+
+#[test]
+fn a_silent_joint_mid_move_is_a_safe_stop() {
+    let emu = emulate(&["--udp", "127.0.0.1:0", "--fault", "silent:2"]);
+    let out = run(&["arm", "--link", &emu.address, "move-to", "150", "60", "40"]);
+    assert_eq!(out.status.code(), Some(3));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("joint 2 (shoulder)") && err.contains("arm stopped"),
+        "{err}"
+    );
+}
+
+#[test]
+fn servo_commands_over_the_emulated_bus() {
+    let emu = emulate(&["--lx224"]);
+    let port = emu.address.clone();
+    let scan = json(&["servo", "--port", &port, "scan", "--json"]);
+    let ids: Vec<u64> = scan["servos"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["id"].as_u64().unwrap())
+        .collect();
+    assert_eq!(ids, [1, 2, 3]);
+    assert_eq!(
+        json(&["servo", "--port", &port, "read", "2", "--json"])["position"],
+        500
+    );
+    json(&["servo", "--port", &port, "move", "1", "700", "100", "--json"]);
+    std::thread::sleep(Duration::from_millis(250));
+    assert_eq!(
+        json(&["servo", "--port", &port, "read", "1", "--json"])["position"],
+        700
+    );
+    assert_eq!(
+        json(&["servo", "--port", &port, "limits", "3", "100", "900", "--json"])["max"],
+        900
+    );
+    assert_eq!(
+        json(&["servo", "--port", &port, "offset", "3", "-12", "--json"])["offset"],
+        -12
+    );
+    assert_eq!(
+        json(&["servo", "--port", &port, "torque", "3", "off", "--json"])["torque"],
+        false
+    );
+    assert_eq!(
+        json(&["servo", "--port", &port, "vin", "1", "--json"])["vin_mv"],
+        7400
+    );
+    assert!(json(&["servo", "--port", &port, "temp", "1", "--json"])["temp_c"].is_u64());
+    assert_eq!(
+        json(&["servo", "--port", &port, "id", "3", "7", "--json"])["id"],
+        7
+    );
+    let out = run(&["servo", "--port", &port, "read", "3"]);
+    assert_eq!(out.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("servo 3 does not answer"));
+    assert_eq!(
+        run(&["servo", "--port", &port, "move", "1", "1500", "100"])
+            .status
+            .code(),
+        Some(2)
+    );
+}
+
+#[test]
+fn arm_over_the_bus_with_the_host_planner() {
+    let emu = emulate(&["--lx224"]);
+    let link = format!("lx224:{}", emu.address);
+    let moved = json(&["arm", "--link", &link, "move-joints", "10", "20", "-10", "--json"]);
+    let q: Vec<f64> = moved["q_deg"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    for (got, want) in q.iter().zip([10.0, 20.0, -10.0]) {
+        assert!((got - want).abs() < 1.0, "{q:?}");
+    }
+}
+
+#[test]
+fn bad_fault_and_link_specs_exit_2() {
+    assert_eq!(
+        run(&["emulate", "--udp", "127.0.0.1:0", "--fault", "melt"])
+            .status
+            .code(),
+        Some(2)
+    );
+    assert_eq!(
+        run(&["arm", "--link", "carrier-pigeon", "state"]).status.code(),
+        Some(2)
+    );
+}
