@@ -10,8 +10,8 @@ use hephaestus_config::Config;
 use hephaestus_kinematics::ArmModel;
 use hephaestus_link::lx224::{Command, DEG_PER_TICK, Lx224Bus, Reply};
 use hephaestus_link::{
-    ArmLink, GripperOpening, HidTransport, LinkError, Lx224Link, Lx224LinkConfig, PacketLink, RetryPolicy,
-    UdpTransport, WallClock,
+    ArmLink, GripperOpening, HidTransport, LinkError, Lx224Link, PacketLink, RetryPolicy, UdpTransport,
+    WallClock,
 };
 use hephaestus_sim::{Fault, FaultPlan, FirmwareServer, VirtualBus, VirtualFirmware};
 use nalgebra::Vector3;
@@ -122,31 +122,24 @@ pub enum ArmAction {
 }
 
 /// Open the link named by `spec`, checked against the arm's actuator limits.
-pub fn open_link(spec: &str, model: &ArmModel) -> Result<Box<dyn ArmLink>, Failure> {
+pub fn open_link(spec: &str, config: &Config, model: &ArmModel) -> Result<Box<dyn ArmLink>, Failure> {
     let actuator_limits = model.actuator_limits();
+    let retry = config.link.retry().map_err(Failure::BadInput)?;
     let fault = |e: LinkError| Failure::Unmet(e.to_string());
     if let Some(addr) = spec.strip_prefix("udp://") {
         let t = UdpTransport::connect(addr).map_err(|e| Failure::BadInput(e.to_string()))?;
-        Ok(Box::new(PacketLink::new(
-            t,
-            actuator_limits,
-            RetryPolicy::default(),
-        )))
+        Ok(Box::new(PacketLink::new(t, actuator_limits, retry)))
     } else if spec == "hid" {
         let t = HidTransport::open_arm().map_err(fault)?;
-        Ok(Box::new(PacketLink::new(
-            t,
-            actuator_limits,
-            RetryPolicy::default(),
-        )))
+        Ok(Box::new(PacketLink::new(t, actuator_limits, retry)))
     } else if let Some(path) = spec.strip_prefix("lx224:") {
-        let bus = Lx224Bus::open(path).map_err(fault)?;
-        let link = Lx224Link::start(
-            bus,
-            Lx224LinkConfig::hephaestus(actuator_limits),
-            Arc::new(WallClock::new()),
-        )
-        .map_err(fault)?;
+        let mut bus = Lx224Bus::open(path).map_err(fault)?;
+        bus.retry = retry;
+        let settings = config
+            .link
+            .lx224_link(actuator_limits)
+            .map_err(Failure::BadInput)?;
+        let link = Lx224Link::start(bus, settings, Arc::new(WallClock::new())).map_err(fault)?;
         Ok(Box::new(link))
     } else {
         Err(Failure::BadInput(format!(
@@ -187,7 +180,7 @@ fn move_report(arm: &mut Arm<Box<dyn ArmLink>>, r: &MoveReport) -> Outcome {
 
 pub fn arm(config: &Config, args: &ArmArgs, rad: bool) -> Outcome {
     let model = config.arm_model().map_err(Failure::bad_input)?;
-    let link = open_link(&args.link, &model)?;
+    let link = open_link(&args.link, config, &model)?;
     let mut arm = Arm::new(
         model.clone(),
         link,
@@ -315,8 +308,9 @@ pub enum ServoAction {
     Temp { id: u8 },
 }
 
-pub fn servo(args: &ServoArgs) -> Outcome {
+pub fn servo(config: &Config, args: &ServoArgs) -> Outcome {
     let mut bus = Lx224Bus::open(&args.port).map_err(|e| Failure::BadInput(e.to_string()))?;
+    bus.retry = config.link.retry().map_err(Failure::BadInput)?;
     let fault = |e: LinkError| match e {
         LinkError::BadArgument(_) => Failure::BadInput(e.to_string()),
         _ => Failure::Unmet(e.to_string()),

@@ -108,7 +108,7 @@ fn run(cli: &Cli) -> Outcome {
         Command::Vision(command) => vision::vision(&config, command),
         Command::Emulate(args) => hardware::emulate(&config, args, cli.json),
         Command::Arm(args) => hardware::arm(&config, args, cli.rad),
-        Command::Servo(args) => hardware::servo(args),
+        Command::Servo(args) => hardware::servo(&config, args),
         Command::Config => Ok(output::Report::new(
             serde_json::to_value(&config).map_err(Failure::bad_input)?,
             config.to_toml_string(),

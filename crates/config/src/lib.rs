@@ -1,6 +1,6 @@
 //! The one configuration file, `hephaestus.toml`: each section belongs to the crate that uses
-//! it (`[arm]` → kinematics, `[vision]` → vision); this crate only puts them together, loads and
-//! validates them.
+//! it (`[arm]` → kinematics, `[vision]` → vision, `[link]` → link); this crate only puts them
+//! together, loads and validates them.
 //!
 //! Unknown keys are errors, and every error names the key and the line it is on.
 //!
@@ -14,6 +14,7 @@
 use std::path::Path;
 
 use hephaestus_kinematics::{ArmConfig, ArmModel, ModelError};
+use hephaestus_link::LinkConfig;
 use hephaestus_vision::{Detector, VisionConfig};
 use serde::{Deserialize, Serialize};
 
@@ -23,6 +24,7 @@ use serde::{Deserialize, Serialize};
 pub struct Config {
     pub arm: ArmConfig,
     pub vision: VisionConfig,
+    pub link: LinkConfig,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -71,6 +73,9 @@ impl Config {
         };
         config.arm_model().map_err(|e| invalid(e.to_string()))?;
         config.detector().map_err(|e| invalid(e.to_string()))?;
+        config.link.retry().map_err(invalid)?;
+        let model = config.arm_model().map_err(|e| invalid(e.to_string()))?;
+        config.link.lx224_link(model.actuator_limits()).map_err(invalid)?;
         Ok(config)
     }
 
@@ -153,6 +158,22 @@ mod tests {
 #[cfg(test)]
 mod vision_tests {
     use super::*;
+
+    #[test]
+    fn bad_link_values_name_the_key() {
+        let mut c = Config::default();
+        c.link.lx224[2].id = 1;
+        let err = Config::from_toml_str(&c.to_toml_string())
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("link.lx224"), "{err}");
+        let mut c = Config::default();
+        c.link.attempts = 0;
+        let err = Config::from_toml_str(&c.to_toml_string())
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("link.attempts"), "{err}");
+    }
 
     #[test]
     fn bad_vision_values_name_the_key() {

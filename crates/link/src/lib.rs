@@ -203,3 +203,91 @@ impl Default for RetryPolicy {
         }
     }
 }
+
+/// The `[link]` section of the configuration: retries, and the LX-224 servos' mapping.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LinkConfig {
+    /// How long one attempt waits for an answer.
+    pub timeout_ms: u64,
+    /// Attempts per exchange before the fault is reported.
+    pub attempts: u32,
+    /// The three joints' servos on an LX-224 bus (base, shoulder, elbow).
+    pub lx224: Vec<Lx224ServoConfig>,
+}
+
+/// One joint's servo: bus id, the tick count at joint angle 0, and whether it turns the other way.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Lx224ServoConfig {
+    pub id: u8,
+    pub zero_ticks: f64,
+    pub reversed: bool,
+}
+
+impl Default for LinkConfig {
+    fn default() -> Self {
+        let servo = |id| Lx224ServoConfig {
+            id,
+            zero_ticks: 500.0,
+            reversed: false,
+        };
+        LinkConfig {
+            timeout_ms: 20,
+            attempts: 3,
+            lx224: vec![servo(1), servo(2), servo(3)],
+        }
+    }
+}
+
+impl LinkConfig {
+    /// Validate; errors name the key.
+    pub fn retry(&self) -> Result<RetryPolicy, String> {
+        if !(1..=10_000).contains(&self.timeout_ms) {
+            return Err(format!(
+                "link.timeout_ms: must be 1–10000, got {}",
+                self.timeout_ms
+            ));
+        }
+        if !(1..=100).contains(&self.attempts) {
+            return Err(format!("link.attempts: must be 1–100, got {}", self.attempts));
+        }
+        Ok(RetryPolicy {
+            timeout: Duration::from_millis(self.timeout_ms),
+            attempts: self.attempts,
+        })
+    }
+
+    /// The LX-224 link settings for an arm with these actuator limits.
+    pub fn lx224_link(
+        &self,
+        limits: [hephaestus_kinematics::JointLimits; 3],
+    ) -> Result<Lx224LinkConfig, String> {
+        let [a, b, c] = self.lx224.as_slice() else {
+            return Err(format!(
+                "link.lx224: list exactly 3 servos (base, shoulder, elbow), got {}",
+                self.lx224.len()
+            ));
+        };
+        let mut ids = [a.id, b.id, c.id];
+        for (i, s) in [a, b, c].iter().enumerate() {
+            if s.id > 253 || !(0.0..=1000.0).contains(&s.zero_ticks) {
+                return Err(format!("link.lx224[{i}]: id must be 0–253 and zero_ticks 0–1000"));
+            }
+        }
+        ids.sort();
+        if ids[0] == ids[1] || ids[1] == ids[2] {
+            return Err("link.lx224: servo ids must differ".into());
+        }
+        let joint = |s: &Lx224ServoConfig| Lx224Joint {
+            id: s.id,
+            zero_ticks: s.zero_ticks,
+            direction: if s.reversed { -1.0 } else { 1.0 },
+        };
+        Ok(Lx224LinkConfig {
+            joints: [joint(a), joint(b), joint(c)],
+            limits,
+            period: Duration::from_millis(15),
+        })
+    }
+}
