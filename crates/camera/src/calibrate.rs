@@ -1,0 +1,413 @@
+//! Intrinsic calibration (Zhang's closed form from homographies, then Levenberg–Marquardt over
+//! intrinsics, distortion and every view's pose, for either model), automatic view rejection,
+//! and extrinsics of one view.
+//!
+//! The LM is written here rather than taken from a crate because its normal equations have a
+//! block-arrow structure (a few intrinsics shared by all views, six pose parameters private to
+//! each): solving them through the Schur complement of the pose blocks costs a 9×9 solve per
+//! iteration instead of a (9 + 6n)² one, which is what makes 20 views calibrate in milliseconds.
+
+use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, SMatrix, SVector, Vector2, Vector3};
+use serde::Serialize;
+
+use crate::geometry::{pose_from, BoardPose};
+use crate::model::{Camera, Distortion};
+
+/// One view's correspondences: board points (mm, on z = 0) and where they were seen (pixels).
+#[derive(Debug, Clone, PartialEq)]
+pub struct View {
+    pub board: Vec<Vector2<f64>>,
+    pub image: Vec<Vector2<f64>>,
+}
+
+/// Why calibration could not be done.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CalibrationError {
+    #[error("need at least {need} usable views, have {have}")]
+    TooFewViews { have: usize, need: usize },
+    #[error("the closed-form estimate failed: {0}")]
+    Degenerate(String),
+}
+
+/// A calibrated camera with its evidence.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Calibration {
+    pub camera: Camera,
+    /// Board → camera of each view used.
+    pub poses: Vec<BoardPose>,
+    /// RMS reprojection error of each view used (px).
+    pub view_rms: Vec<f64>,
+    /// Over all views used (px).
+    pub rms: f64,
+    /// Standard errors of fx, fy, cx, cy and the distortion coefficients.
+    pub std_errors: Vec<f64>,
+    pub iterations: usize,
+}
+
+/// Homography mapping board points to image points (normalised DLT).
+pub fn homography(board: &[Vector2<f64>], image: &[Vector2<f64>]) -> Option<Matrix3<f64>> {
+    if board.len() < 4 || board.len() != image.len() {
+        return None;
+    }
+    let norm = |pts: &[Vector2<f64>]| {
+        let n = pts.len() as f64;
+        let c = pts.iter().fold(Vector2::zeros(), |a, p| a + p) / n;
+        let d = pts.iter().map(|p| (p - c).norm()).sum::<f64>() / n;
+        let s = if d > 1e-12 { 2f64.sqrt() / d } else { 1.0 };
+        Matrix3::new(s, 0.0, -s * c.x, 0.0, s, -s * c.y, 0.0, 0.0, 1.0)
+    };
+    let (tb, ti) = (norm(board), norm(image));
+    let mut a = DMatrix::<f64>::zeros(2 * board.len(), 9);
+    for (k, (b, i)) in board.iter().zip(image).enumerate() {
+        let b = tb * b.push(1.0);
+        let i = ti * i.push(1.0);
+        let (x, y, u, v) = (b.x / b.z, b.y / b.z, i.x / i.z, i.y / i.z);
+        a.row_mut(2 * k).copy_from_slice(&[-x, -y, -1.0, 0.0, 0.0, 0.0, u * x, u * y, u]);
+        a.row_mut(2 * k + 1).copy_from_slice(&[0.0, 0.0, 0.0, -x, -y, -1.0, v * x, v * y, v]);
+    }
+    let svd = (a.transpose() * &a).symmetric_eigen();
+    let (k, _) = svd.eigenvalues.iter().enumerate().min_by(|x, y| x.1.total_cmp(y.1))?;
+    let h = svd.eigenvectors.column(k);
+    let hn = Matrix3::new(h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], h[8]);
+    let hm = ti.try_inverse()? * hn * tb;
+    Some(hm / hm[(2, 2)])
+}
+
+/// Pose of a plane from its homography in normalised coordinates (K⁻¹ H).
+pub fn pose_from_homography(hn: &Matrix3<f64>) -> BoardPose {
+    let (h1, h2, h3) = (hn.column(0).into_owned(), hn.column(1).into_owned(), hn.column(2).into_owned());
+    let mut lambda = 2.0 / (h1.norm() + h2.norm());
+    // The board is in front of the camera.
+    if h3.z * lambda < 0.0 {
+        lambda = -lambda;
+    }
+    let (r1, r2) = (h1 * lambda, h2 * lambda);
+    let r = Matrix3::from_columns(&[r1, r2, r1.cross(&r2)]);
+    let svd = r.svd(true, true);
+    let (u, vt) = (svd.u.unwrap_or_else(Matrix3::identity), svd.v_t.unwrap_or_else(Matrix3::identity));
+    let mut rot = u * vt;
+    if rot.determinant() < 0.0 {
+        rot = -rot;
+    }
+    pose_from(&Rotation3::from_matrix_unchecked(rot).scaled_axis(), &(h3 * lambda))
+}
+
+/// Zhang's closed form for fx, fy, cx, cy (zero skew) from per-view homographies.
+fn zhang(hs: &[Matrix3<f64>]) -> Option<(f64, f64, f64, f64)> {
+    let v = |h: &Matrix3<f64>, i: usize, j: usize| {
+        let (hi, hj) = (h.column(i), h.column(j));
+        [hi[0] * hj[0], hi[0] * hj[1] + hi[1] * hj[0], hi[1] * hj[1], hi[2] * hj[0] + hi[0] * hj[2], hi[2] * hj[1] + hi[1] * hj[2], hi[2] * hj[2]]
+    };
+    let mut rows: Vec<[f64; 6]> = Vec::new();
+    for h in hs {
+        rows.push(v(h, 0, 1));
+        let (a, b) = (v(h, 0, 0), v(h, 1, 1));
+        rows.push(std::array::from_fn(|k| a[k] - b[k]));
+    }
+    rows.push([0.0, 1.0, 0.0, 0.0, 0.0, 0.0]); // zero skew
+    let m = DMatrix::from_fn(rows.len(), 6, |r, c| rows[r][c]);
+    let eig = (m.transpose() * &m).symmetric_eigen();
+    let (k, _) = eig.eigenvalues.iter().enumerate().min_by(|x, y| x.1.total_cmp(y.1))?;
+    let b = eig.eigenvectors.column(k);
+    let (b11, b12, b22, b13, b23, b33) = (b[0], b[1], b[2], b[3], b[4], b[5]);
+    let v0 = (b12 * b13 - b11 * b23) / (b11 * b22 - b12 * b12);
+    let lambda = b33 - (b13 * b13 + v0 * (b12 * b13 - b11 * b23)) / b11;
+    let alpha = (lambda / b11).sqrt();
+    let beta = (lambda * b11 / (b11 * b22 - b12 * b12)).sqrt();
+    let u0 = -b13 * alpha * alpha / lambda;
+    [alpha, beta, u0, v0].iter().all(|x| x.is_finite() && *x != 0.0).then_some((alpha, beta, u0, v0))
+}
+
+/// Number of intrinsic parameters: fx, fy, cx, cy and the distortion coefficients.
+fn n_intrinsics(d: &Distortion) -> usize {
+    4 + d.coefficients().len()
+}
+
+fn camera_from(params: &[f64], base: &Camera) -> Camera {
+    Camera { image_size: base.image_size, fx: params[0], fy: params[1], cx: params[2], cy: params[3], distortion: base.distortion.with_coefficients(&params[4..]) }
+}
+
+fn camera_params(c: &Camera) -> Vec<f64> {
+    let mut p = vec![c.fx, c.fy, c.cx, c.cy];
+    p.extend(c.distortion.coefficients());
+    p
+}
+
+/// Residuals (predicted − observed) of one view, or a large penalty where a point does not
+/// project (behind the camera).
+fn view_residuals(cam: &Camera, pose: &[f64; 6], view: &View, out: &mut Vec<f64>) {
+    let p = pose_from(&Vector3::new(pose[0], pose[1], pose[2]), &Vector3::new(pose[3], pose[4], pose[5]));
+    for (b, i) in view.board.iter().zip(&view.image) {
+        let x = p * nalgebra::Point3::new(b.x, b.y, 0.0);
+        match cam.project(&x.coords) {
+            Some(px) => out.extend([px.x - i.x, px.y - i.y]),
+            None => out.extend([1e3, 1e3]),
+        }
+    }
+}
+
+fn pose_params(p: &BoardPose) -> [f64; 6] {
+    let r = p.rotation.scaled_axis();
+    let t = p.translation.vector;
+    [r.x, r.y, r.z, t.x, t.y, t.z]
+}
+
+/// Calibrate `model`'s intrinsics from `views` (each with ≥ 6 points).
+pub fn calibrate(views: &[View], image_size: [u32; 2], model: Distortion) -> Result<Calibration, CalibrationError> {
+    let usable: Vec<&View> = views.iter().filter(|v| v.board.len() >= 6).collect();
+    if usable.len() < 3 {
+        return Err(CalibrationError::TooFewViews { have: usable.len(), need: 3 });
+    }
+    let hs: Vec<Matrix3<f64>> = usable
+        .iter()
+        .map(|v| homography(&v.board, &v.image).ok_or_else(|| CalibrationError::Degenerate("a view's homography".into())))
+        .collect::<Result<_, _>>()?;
+    // Zhang's estimate ignores distortion; with a strong lens it still lands near the truth,
+    // and the centre is held at the image centre if it comes out implausible.
+    let (w, h) = (image_size[0] as f64, image_size[1] as f64);
+    let (mut fx, mut fy, mut cx, mut cy) = zhang(&hs).unwrap_or((w, w, w / 2.0, h / 2.0));
+    if !(cx > 0.0 && cx < w && cy > 0.0 && cy < h) || fx < 0.1 * w || fx > 20.0 * w || (fx / fy - 1.0).abs() > 0.5 {
+        (fx, fy, cx, cy) = (0.8 * w, 0.8 * w, w / 2.0, h / 2.0);
+    }
+    let base = Camera { image_size, fx, fy, cx, cy, distortion: model.with_coefficients(&vec![0.0; model.coefficients().len()]) };
+    let kinv = base.matrix().try_inverse().ok_or_else(|| CalibrationError::Degenerate("K".into()))?;
+    let poses: Vec<[f64; 6]> = hs.iter().map(|h| pose_params(&pose_from_homography(&(kinv * h)))).collect();
+    let views: Vec<View> = usable.into_iter().cloned().collect();
+    refine(&views, base, poses)
+}
+
+/// Levenberg–Marquardt over intrinsics and poses, solved through the Schur complement.
+fn refine(views: &[View], base: Camera, mut poses: Vec<[f64; 6]>) -> Result<Calibration, CalibrationError> {
+    let ni = n_intrinsics(&base.distortion);
+    let mut intr = camera_params(&base);
+    let cost = |intr: &[f64], poses: &[[f64; 6]]| {
+        let cam = camera_from(intr, &base);
+        let mut r = Vec::new();
+        for (v, p) in views.iter().zip(poses) {
+            view_residuals(&cam, p, v, &mut r);
+        }
+        r.iter().map(|x| x * x).sum::<f64>()
+    };
+    let mut current = cost(&intr, &poses);
+    let mut lambda = 1e-3;
+    let mut iterations = 0;
+    let mut last_s = DMatrix::<f64>::identity(ni, ni);
+    for _ in 0..100 {
+        iterations += 1;
+        let cam = camera_from(&intr, &base);
+        // Accumulate the normal equations block by block, with forward-difference Jacobians.
+        let mut s_ii = DMatrix::<f64>::zeros(ni, ni);
+        let mut g_i = DVector::<f64>::zeros(ni);
+        let mut blocks = Vec::with_capacity(views.len());
+        for (v, p) in views.iter().zip(&poses) {
+            let mut r0 = Vec::new();
+            view_residuals(&cam, p, v, &mut r0);
+            let m = r0.len();
+            let mut ji = DMatrix::<f64>::zeros(m, ni);
+            for k in 0..ni {
+                let mut q = intr.clone();
+                let h = 1e-6 * q[k].abs().max(1e-3);
+                q[k] += h;
+                let mut r = Vec::with_capacity(m);
+                view_residuals(&camera_from(&q, &base), p, v, &mut r);
+                for row in 0..m {
+                    ji[(row, k)] = (r[row] - r0[row]) / h;
+                }
+            }
+            let mut jp = DMatrix::<f64>::zeros(m, 6);
+            for k in 0..6 {
+                let mut q = *p;
+                let h = if k < 3 { 1e-7 } else { 1e-5 * q[k].abs().max(1.0) };
+                q[k] += h;
+                let mut r = Vec::with_capacity(m);
+                view_residuals(&cam, &q, v, &mut r);
+                for row in 0..m {
+                    jp[(row, k)] = (r[row] - r0[row]) / h;
+                }
+            }
+            let r0 = DVector::from_vec(r0);
+            s_ii += ji.transpose() * &ji;
+            g_i += ji.transpose() * &r0;
+            let u: SMatrix<f64, 6, 6> = (jp.transpose() * &jp).fixed_view::<6, 6>(0, 0).into_owned();
+            let wm = ji.transpose() * &jp; // ni × 6
+            let gp: SVector<f64, 6> = (jp.transpose() * &r0).fixed_rows::<6>(0).into_owned();
+            blocks.push((u, wm, gp));
+        }
+        // Undamped Schur complement: its inverse is the intrinsics' covariance block (up to σ²).
+        last_s = s_ii.clone();
+        for (u, wm, _) in &blocks {
+            if let Some(ui) = u.try_inverse() {
+                let wu = wm * DMatrix::from_column_slice(6, 6, ui.as_slice());
+                last_s -= &wu * wm.transpose();
+            }
+        }
+        let mut improved = false;
+        for _ in 0..10 {
+            // Damped blocks; reduced system S δi = g_i − Σ W U⁻¹ g_p.
+            let mut s = s_ii.clone();
+            for k in 0..ni {
+                s[(k, k)] *= 1.0 + lambda;
+            }
+            let mut rhs = g_i.clone();
+            let mut uinv = Vec::with_capacity(blocks.len());
+            for (u, wm, gp) in &blocks {
+                let mut ud = *u;
+                for k in 0..6 {
+                    ud[(k, k)] = ud[(k, k)] * (1.0 + lambda) + 1e-12;
+                }
+                let ui = ud.try_inverse().unwrap_or_else(SMatrix::<f64, 6, 6>::zeros);
+                let wu = wm * DMatrix::from_column_slice(6, 6, ui.as_slice());
+                s -= &wu * wm.transpose();
+                rhs -= &wu * DVector::from_column_slice(gp.as_slice());
+                uinv.push(ui);
+            }
+            let Some(di) = s.clone().lu().solve(&rhs) else {
+                lambda *= 10.0;
+                continue;
+            };
+            let new_intr: Vec<f64> = intr.iter().zip(di.iter()).map(|(a, d)| a - d).collect();
+            let new_poses: Vec<[f64; 6]> = poses
+                .iter()
+                .zip(&blocks)
+                .zip(&uinv)
+                .map(|((p, (_, wm, gp)), ui)| {
+                    let rhs = gp - SVector::<f64, 6>::from_column_slice((wm.transpose() * &di).as_slice());
+                    let dp = ui * rhs;
+                    std::array::from_fn(|k| p[k] - dp[k])
+                })
+                .collect();
+            let c = cost(&new_intr, &new_poses);
+            if c.is_finite() && c < current {
+                let rel = (current - c) / current.max(1e-300);
+                (intr, poses, current) = (new_intr, new_poses, c);
+                lambda = (lambda * 0.3).max(1e-9);
+                improved = rel > 1e-10;
+                break;
+            }
+            lambda *= 10.0;
+        }
+        if !improved {
+            break;
+        }
+    }
+    let camera = camera_from(&intr, &base);
+    let mut view_rms = Vec::with_capacity(views.len());
+    let mut total = (0.0, 0usize);
+    for (v, p) in views.iter().zip(&poses) {
+        let mut r = Vec::new();
+        view_residuals(&camera, p, v, &mut r);
+        let ss: f64 = r.iter().map(|x| x * x).sum();
+        view_rms.push((ss / v.board.len() as f64).sqrt());
+        total = (total.0 + ss, total.1 + v.board.len());
+    }
+    let rms = (total.0 / total.1 as f64).sqrt();
+    // Standard errors: σ² (JᵀJ)⁻¹, whose intrinsics block is the inverse of the Schur
+    // complement of the pose blocks (so pose uncertainty is accounted for).
+    let dof = (2 * total.1).saturating_sub(ni + 6 * views.len()).max(1) as f64;
+    let sigma2 = total.0 / dof;
+    let std_errors = last_s
+        .try_inverse()
+        .map(|inv| (0..ni).map(|k| (sigma2 * inv[(k, k)]).max(0.0).sqrt()).collect())
+        .unwrap_or_else(|| vec![f64::NAN; ni]);
+    Ok(Calibration {
+        camera,
+        poses: poses.iter().map(|p| pose_from(&Vector3::new(p[0], p[1], p[2]), &Vector3::new(p[3], p[4], p[5]))).collect(),
+        view_rms,
+        rms,
+        std_errors,
+        iterations,
+    })
+}
+
+/// A view left out of the calibration, and why.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Rejection {
+    pub view: usize,
+    pub reason: String,
+}
+
+/// Calibrate, then drop views whose error is far above the rest (median + 3 robust standard
+/// deviations, and at least twice the median) and calibrate again without them: the paper's
+/// manual reading of the error histogram made a rule.
+pub fn calibrate_robust(views: &[View], image_size: [u32; 2], model: Distortion, min_corners: usize) -> Result<(Calibration, Vec<usize>, Vec<Rejection>), CalibrationError> {
+    let mut rejected = Vec::new();
+    let mut used: Vec<usize> = Vec::new();
+    for (i, v) in views.iter().enumerate() {
+        if v.board.len() < min_corners {
+            rejected.push(Rejection { view: i, reason: format!("too few corners ({} < {min_corners})", v.board.len()) });
+        } else {
+            used.push(i);
+        }
+    }
+    for _ in 0..3 {
+        let subset: Vec<View> = used.iter().map(|&i| views[i].clone()).collect();
+        let cal = calibrate(&subset, image_size, model)?;
+        let mut sorted = cal.view_rms.clone();
+        sorted.sort_by(f64::total_cmp);
+        let median = sorted[sorted.len() / 2];
+        let mut dev: Vec<f64> = sorted.iter().map(|e| (e - median).abs()).collect();
+        dev.sort_by(f64::total_cmp);
+        let mad = 1.4826 * dev[dev.len() / 2];
+        let limit = (median + 3.0 * mad).max(2.0 * median);
+        let outliers: Vec<usize> = used.iter().zip(&cal.view_rms).filter(|(_, e)| **e > limit).map(|(i, _)| *i).collect();
+        if outliers.is_empty() || used.len() - outliers.len() < 3 {
+            return Ok((cal, used, rejected));
+        }
+        for (i, e) in used.iter().zip(&cal.view_rms) {
+            if *e > limit {
+                rejected.push(Rejection { view: *i, reason: format!("reprojection error {e:.2} px far above the others (median {median:.2} px, limit {limit:.2} px)") });
+            }
+        }
+        used.retain(|i| !outliers.contains(i));
+    }
+    let subset: Vec<View> = used.iter().map(|&i| views[i].clone()).collect();
+    Ok((calibrate(&subset, image_size, model)?, used, rejected))
+}
+
+/// The board's pose in one view with a known camera: homography of the undistorted points,
+/// then LM on the six pose parameters. Returns the pose and its RMS reprojection error.
+pub fn extrinsics(camera: &Camera, view: &View) -> Option<(BoardPose, f64)> {
+    let normalized: Vec<Vector2<f64>> = view.image.iter().map(|p| camera.normalize(p)).collect::<Option<_>>()?;
+    let h = homography(&view.board, &normalized)?;
+    let mut pose = pose_params(&pose_from_homography(&h));
+    let residuals = |p: &[f64; 6]| {
+        let mut r = Vec::new();
+        view_residuals(camera, p, view, &mut r);
+        DVector::from_vec(r)
+    };
+    let mut r = residuals(&pose);
+    let mut lambda = 1e-3;
+    for _ in 0..50 {
+        let mut j = DMatrix::<f64>::zeros(r.len(), 6);
+        for k in 0..6 {
+            let mut q = pose;
+            let h = if k < 3 { 1e-7 } else { 1e-5 * q[k].abs().max(1.0) };
+            q[k] += h;
+            j.set_column(k, &((residuals(&q) - &r) / h));
+        }
+        let jtj = j.transpose() * &j;
+        let g = j.transpose() * &r;
+        let mut improved = false;
+        for _ in 0..10 {
+            let mut a = jtj.clone();
+            for k in 0..6 {
+                a[(k, k)] *= 1.0 + lambda;
+            }
+            let Some(d) = a.lu().solve(&g) else { break };
+            let cand: [f64; 6] = std::array::from_fn(|k| pose[k] - d[k]);
+            let rc = residuals(&cand);
+            if rc.norm_squared() < r.norm_squared() {
+                improved = (r.norm_squared() - rc.norm_squared()) > 1e-14 * r.norm_squared();
+                (pose, r) = (cand, rc);
+                lambda = (lambda * 0.3).max(1e-9);
+                break;
+            }
+            lambda *= 10.0;
+        }
+        if !improved {
+            break;
+        }
+    }
+    let rms = (r.norm_squared() / view.board.len() as f64).sqrt();
+    Some((pose_from(&Vector3::new(pose[0], pose[1], pose[2]), &Vector3::new(pose[3], pose[4], pose[5])), rms))
+}

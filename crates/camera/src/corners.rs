@@ -1,0 +1,545 @@
+//! Checkerboard corner detection, in pure Rust, for partial boards under strong distortion.
+//!
+//! 1. Saddle points: on a lightly blurred image, X-junctions are where the Hessian determinant
+//!    is most negative; local maxima of −det H are candidates.
+//! 2. A ring test keeps true X-corners: intensities on a circle around the candidate must cross
+//!    their mean exactly four times, in two roughly opposite pairs (two edges through the point).
+//!    Text, QR codes and blobs fail it. The two edge directions come out of the same test.
+//! 3. Sub-pixel refinement by the gradient-orthogonality condition (`cornerSubPix`).
+//! 4. The grid grows from each corner outwards along its edges, one neighbour at a time,
+//!    checking spacing, edge alignment and the alternating square colours; the largest
+//!    consistent grid wins. Only local steps are used, so barrel distortion, missing squares and
+//!    occlusion do not break it.
+//! 5. Orientation is normalised so views agree: x along the longer side, axes right-handed with
+//!    z into the board, and the square at the origin dark where the grid's shape allows telling.
+
+use image::GrayImage;
+use nalgebra::{Matrix2, Vector2};
+
+/// Tuning of the detector; the defaults fit boards whose squares span 15–120 px.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CornerParams {
+    /// Gaussian blur before the saddle response (px).
+    pub sigma: f32,
+    /// Candidates must reach this fraction of the strongest response.
+    pub min_response: f32,
+    /// Radius of the ring test (px).
+    pub ring_radius: f32,
+    /// Least contrast across the ring (gray levels).
+    pub min_contrast: f32,
+    /// A board needs at least this many corners.
+    pub min_corners: usize,
+}
+
+impl Default for CornerParams {
+    fn default() -> Self {
+        CornerParams { sigma: 1.5, min_response: 0.02, ring_radius: 7.0, min_contrast: 30.0, min_corners: 12 }
+    }
+}
+
+/// One inner corner: its grid index (x, y) and sub-pixel position.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoardCorner {
+    pub index: (usize, usize),
+    pub pixel: Vector2<f64>,
+}
+
+/// A detected board.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoardDetection {
+    /// Extent of the grid found: inner corners along x and y (x the longer).
+    pub cols: usize,
+    pub rows: usize,
+    pub corners: Vec<BoardCorner>,
+    /// The grid's shape could not tell the origin from the opposite corner.
+    pub ambiguous_origin: bool,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BoardError {
+    #[error("no checkerboard found ({candidates} corner candidates, largest grid {largest} corners, {need} needed)")]
+    NotFound { candidates: usize, largest: usize, need: usize },
+    #[error("inconsistent grid: {0}")]
+    Inconsistent(String),
+}
+
+/// A float image.
+struct Plane {
+    w: usize,
+    h: usize,
+    data: Vec<f32>,
+}
+
+impl Plane {
+    fn from_gray(img: &GrayImage) -> Plane {
+        Plane { w: img.width() as usize, h: img.height() as usize, data: img.as_raw().iter().map(|&v| v as f32).collect() }
+    }
+
+    #[inline]
+    fn at(&self, x: usize, y: usize) -> f32 {
+        self.data[y * self.w + x]
+    }
+
+    /// Bilinear sample; `None` outside.
+    fn sample(&self, x: f32, y: f32) -> Option<f32> {
+        if x < 0.0 || y < 0.0 || x >= (self.w - 1) as f32 || y >= (self.h - 1) as f32 {
+            return None;
+        }
+        let (x0, y0) = (x as usize, y as usize);
+        let (fx, fy) = (x - x0 as f32, y - y0 as f32);
+        let a = self.at(x0, y0) * (1.0 - fx) + self.at(x0 + 1, y0) * fx;
+        let b = self.at(x0, y0 + 1) * (1.0 - fx) + self.at(x0 + 1, y0 + 1) * fx;
+        Some(a * (1.0 - fy) + b * fy)
+    }
+
+    /// Separable Gaussian blur.
+    fn blur(&self, sigma: f32) -> Plane {
+        let r = (3.0 * sigma).ceil() as isize;
+        let k: Vec<f32> = (-r..=r).map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp()).collect();
+        let sum: f32 = k.iter().sum();
+        let k: Vec<f32> = k.iter().map(|v| v / sum).collect();
+        let (w, h) = (self.w, self.h);
+        let mut tmp = vec![0.0f32; w * h];
+        for y in 0..h {
+            let row = &self.data[y * w..(y + 1) * w];
+            for x in 0..w {
+                let mut acc = 0.0;
+                for (t, kv) in k.iter().enumerate() {
+                    let xx = (x as isize + t as isize - r).clamp(0, w as isize - 1) as usize;
+                    acc += row[xx] * kv;
+                }
+                tmp[y * w + x] = acc;
+            }
+        }
+        let mut out = vec![0.0f32; w * h];
+        for (t, kv) in k.iter().enumerate() {
+            for y in 0..h {
+                let yy = (y as isize + t as isize - r).clamp(0, h as isize - 1) as usize;
+                let (src, dst) = (&tmp[yy * w..(yy + 1) * w], &mut out[y * w..(y + 1) * w]);
+                for x in 0..w {
+                    dst[x] += src[x] * kv;
+                }
+            }
+        }
+        Plane { w, h, data: out }
+    }
+}
+
+/// A corner candidate that passed the ring test.
+#[derive(Debug, Clone, Copy)]
+struct Candidate {
+    p: Vector2<f64>,
+    /// The two edge directions (unit, unsigned).
+    edges: [Vector2<f64>; 2],
+}
+
+/// Detect the board in `img`.
+pub fn detect_corners(img: &GrayImage, params: &CornerParams) -> Result<BoardDetection, BoardError> {
+    let plane = Plane::from_gray(img);
+    let smooth = plane.blur(params.sigma);
+    let fine = plane.blur(0.8);
+    let raw = saddles(&smooth, params);
+    let n_raw = raw.len();
+    let mut cands: Vec<Candidate> = raw
+        .into_iter()
+        .filter_map(|p| {
+            let p = refine(&fine, p, 5)?;
+            ring(&smooth, p, params).map(|edges| Candidate { p, edges })
+        })
+        .collect();
+    // Refinement can pull two candidates onto one corner.
+    dedupe(&mut cands, 3.0);
+    let grid = best_grid(&cands, &smooth, params);
+    let largest = grid.len();
+    if largest < params.min_corners {
+        return Err(BoardError::NotFound { candidates: n_raw.min(cands.len().max(n_raw)), largest, need: params.min_corners });
+    }
+    normalise(grid, &smooth)
+}
+
+/// Local maxima of −det H above the threshold.
+fn saddles(s: &Plane, params: &CornerParams) -> Vec<Vector2<f64>> {
+    let (w, h) = (s.w, s.h);
+    let mut resp = vec![0.0f32; w * h];
+    let mut max = 0.0f32;
+    for y in 1..h - 1 {
+        for x in 1..w - 1 {
+            let c = s.at(x, y);
+            let ixx = s.at(x + 1, y) - 2.0 * c + s.at(x - 1, y);
+            let iyy = s.at(x, y + 1) - 2.0 * c + s.at(x, y - 1);
+            let ixy = (s.at(x + 1, y + 1) - s.at(x + 1, y - 1) - s.at(x - 1, y + 1) + s.at(x - 1, y - 1)) / 4.0;
+            let v = ixy * ixy - ixx * iyy;
+            resp[y * w + x] = v;
+            max = max.max(v);
+        }
+    }
+    let thresh = max * params.min_response;
+    let r = 4usize;
+    let mut out = Vec::new();
+    for y in r..h - r {
+        for x in r..w - r {
+            let v = resp[y * w + x];
+            if v <= thresh {
+                continue;
+            }
+            let mut is_max = true;
+            'win: for yy in y - r..=y + r {
+                for xx in x - r..=x + r {
+                    let o = resp[yy * w + xx];
+                    if o > v || (o == v && (yy, xx) < (y, x)) {
+                        is_max = false;
+                        break 'win;
+                    }
+                }
+            }
+            if is_max {
+                out.push(Vector2::new(x as f64, y as f64));
+            }
+        }
+    }
+    out
+}
+
+/// Sub-pixel corner: the point p with every gradient g at q in the window orthogonal to q − p,
+/// solved in least squares: p = (Σ g gᵀ)⁻¹ Σ g gᵀ q, iterated.
+fn refine(img: &Plane, start: Vector2<f64>, half: i32) -> Option<Vector2<f64>> {
+    let mut p = start;
+    for _ in 0..10 {
+        let mut a = Matrix2::<f64>::zeros();
+        let mut b = Vector2::<f64>::zeros();
+        for dy in -half..=half {
+            for dx in -half..=half {
+                let (qx, qy) = (p.x + dx as f64, p.y + dy as f64);
+                let (x, y) = (qx as f32, qy as f32);
+                let gx = (img.sample(x + 1.0, y)? - img.sample(x - 1.0, y)?) as f64 / 2.0;
+                let gy = (img.sample(x, y + 1.0)? - img.sample(x, y - 1.0)?) as f64 / 2.0;
+                let wgt = (-((dx * dx + dy * dy) as f64) / (half as f64 * half as f64)).exp();
+                let (gxx, gxy, gyy) = (gx * gx * wgt, gx * gy * wgt, gy * gy * wgt);
+                a += Matrix2::new(gxx, gxy, gxy, gyy);
+                b += Vector2::new(gxx * qx + gxy * qy, gxy * qx + gyy * qy);
+            }
+        }
+        let next = a.try_inverse()? * b;
+        let moved = (next - p).norm();
+        if moved > half as f64 {
+            return None;
+        }
+        p = next;
+        if moved < 0.005 {
+            break;
+        }
+    }
+    ((p - start).norm() <= half as f64 + 1.0).then_some(p)
+}
+
+/// The ring test: four crossings in two opposite pairs; returns the two edge directions.
+fn ring(img: &Plane, p: Vector2<f64>, params: &CornerParams) -> Option<[Vector2<f64>; 2]> {
+    const N: usize = 48;
+    let r = params.ring_radius;
+    let mut v = [0.0f32; N];
+    for (k, s) in v.iter_mut().enumerate() {
+        let a = k as f32 * std::f32::consts::TAU / N as f32;
+        *s = img.sample(p.x as f32 + r * a.cos(), p.y as f32 + r * a.sin())?;
+    }
+    let (min, max) = v.iter().fold((f32::MAX, f32::MIN), |(lo, hi), &x| (lo.min(x), hi.max(x)));
+    if max - min < params.min_contrast {
+        return None;
+    }
+    let mid = (min + max) / 2.0;
+    let mut crossings = Vec::with_capacity(4);
+    for k in 0..N {
+        let (a, b) = (v[k] - mid, v[(k + 1) % N] - mid);
+        if (a < 0.0) != (b < 0.0) {
+            let frac = a / (a - b);
+            crossings.push((k as f32 + frac) * std::f32::consts::TAU / N as f32);
+        }
+    }
+    if crossings.len() != 4 {
+        return None;
+    }
+    // Both sectors of each colour must be substantial (an X, not a T or a blob edge).
+    let widths: Vec<f32> = (0..4).map(|k| (crossings[(k + 1) % 4] - crossings[k]).rem_euclid(std::f32::consts::TAU)).collect();
+    if widths.iter().any(|&w| w < 0.35) {
+        return None;
+    }
+    let pi = std::f32::consts::PI;
+    let opposite = |a: f32, b: f32| ((b - a).rem_euclid(std::f32::consts::TAU) - pi).abs();
+    if opposite(crossings[0], crossings[2]) > 0.6 || opposite(crossings[1], crossings[3]) > 0.6 {
+        return None;
+    }
+    let dir = |a: f32, b: f32| {
+        // Average of direction a and the reverse of direction b.
+        let (x, y) = (a.cos() - b.cos(), a.sin() - b.sin());
+        Vector2::new(x as f64, y as f64).normalize()
+    };
+    Some([dir(crossings[0], crossings[2]), dir(crossings[1], crossings[3])])
+}
+
+fn dedupe(c: &mut Vec<Candidate>, min_dist: f64) {
+    let mut keep: Vec<Candidate> = Vec::with_capacity(c.len());
+    for cand in c.drain(..) {
+        if keep.iter().all(|k| (k.p - cand.p).norm() >= min_dist) {
+            keep.push(cand);
+        }
+    }
+    *c = keep;
+}
+
+/// A grid node: candidate index, grid index, its signed axes, and spacing along each.
+#[derive(Debug, Clone, Copy)]
+struct Node {
+    cand: usize,
+    i: i32,
+    j: i32,
+    ex: Vector2<f64>,
+    ey: Vector2<f64>,
+    sx: Option<f64>,
+    sy: Option<f64>,
+}
+
+/// Whether the square in the quadrant between +ex and +ey is darker than the next one.
+fn quadrant_dark(img: &Plane, p: Vector2<f64>, ex: Vector2<f64>, ey: Vector2<f64>, r: f64) -> Option<bool> {
+    let a = p + (ex + ey).normalize() * r;
+    let b = p + (ex - ey).normalize() * r;
+    Some(img.sample(a.x as f32, a.y as f32)? < img.sample(b.x as f32, b.y as f32)?)
+}
+
+fn best_grid(c: &[Candidate], img: &Plane, params: &CornerParams) -> Vec<(i32, i32, Vector2<f64>, bool)> {
+    let mut best: Vec<Node> = Vec::new();
+    let mut tried = vec![false; c.len()];
+    // Seeds in order of how many candidates are close around them (board centre first).
+    let mut order: Vec<usize> = (0..c.len()).collect();
+    let crowd = |k: usize| c.iter().filter(|o| (o.p - c[k].p).norm() < 120.0).count();
+    order.sort_by_key(|&k| std::cmp::Reverse(crowd(k)));
+    for &seed in &order {
+        if tried[seed] {
+            continue;
+        }
+        let grid = grow(c, seed, img, params);
+        for n in &grid {
+            tried[n.cand] = true;
+        }
+        if grid.len() > best.len() {
+            best = grid;
+        }
+        if best.len() * 2 > c.len() {
+            break;
+        }
+    }
+    let r = params.ring_radius as f64;
+    best.iter()
+        .map(|n| (n.i, n.j, c[n.cand].p, quadrant_dark(img, c[n.cand].p, n.ex, n.ey, r).unwrap_or(false)))
+        .collect()
+}
+
+fn grow(c: &[Candidate], seed: usize, img: &Plane, params: &CornerParams) -> Vec<Node> {
+    use std::collections::{HashMap, VecDeque};
+    let r = params.ring_radius as f64;
+    let mut at: HashMap<(i32, i32), usize> = HashMap::new();
+    let mut taken: HashMap<usize, (i32, i32)> = HashMap::new();
+    let mut nodes: Vec<Node> = Vec::new();
+    let [e1, e2] = c[seed].edges;
+    nodes.push(Node { cand: seed, i: 0, j: 0, ex: e1, ey: e2, sx: None, sy: None });
+    at.insert((0, 0), 0);
+    taken.insert(seed, (0, 0));
+    let mut queue = VecDeque::from([0usize]);
+    while let Some(k) = queue.pop_front() {
+        let n = nodes[k];
+        let p = c[n.cand].p;
+        let Some(dark) = quadrant_dark(img, p, n.ex, n.ey, r) else { continue };
+        for (di, dj) in [(1, 0), (-1, 0), (0, 1), (0, -1)] {
+            let key = (n.i + di, n.j + dj);
+            if at.contains_key(&key) {
+                continue;
+            }
+            let (axis, other, spacing) = if di != 0 { (n.ex * di as f64, n.ey, n.sx) } else { (n.ey * dj as f64, n.ex, n.sy) };
+            // Nearest candidate in a cone along the edge, at the expected spacing when known.
+            let mut pick: Option<(usize, f64)> = None;
+            for (q, cand) in c.iter().enumerate() {
+                if q == n.cand || taken.contains_key(&q) {
+                    continue;
+                }
+                let d = cand.p - p;
+                let dist = d.norm();
+                if dist < 2.0 * r || dist > 250.0 {
+                    continue;
+                }
+                let cos = d.dot(&axis) / dist;
+                if cos < 0.92 {
+                    continue;
+                }
+                // At the expected spacing; before it is known along this axis, near the spacing
+                // along the other one (squares are square, foreshortened by at most ~2×).
+                // Without this a step could leap over a hidden corner to the next one.
+                match (spacing, if di != 0 { n.sy } else { n.sx }) {
+                    (Some(s), _) if (dist - s).abs() > 0.3 * s => continue,
+                    (None, Some(o)) if dist < 0.5 * o || dist > 1.6 * o => continue,
+                    _ => {}
+                }
+                // The neighbour must have an edge along the step.
+                let along = cand.edges.iter().map(|e| (e.dot(&d) / dist).abs()).fold(0.0, f64::max);
+                if along < 0.9 {
+                    continue;
+                }
+                let score = dist * (2.0 - cos);
+                if pick.is_none_or(|(_, s)| score < s) {
+                    pick = Some((q, score));
+                }
+            }
+            let Some((q, _)) = pick else { continue };
+            let cand = c[q];
+            let d = cand.p - p;
+            let dist = d.norm();
+            let dirn = d / dist;
+            // Sign the neighbour's edges to agree with ours.
+            let (ea, eb) = if cand.edges[0].dot(&dirn).abs() > cand.edges[1].dot(&dirn).abs() {
+                (cand.edges[0], cand.edges[1])
+            } else {
+                (cand.edges[1], cand.edges[0])
+            };
+            let ea = if ea.dot(&axis) < 0.0 { -ea } else { ea };
+            let eb = if eb.dot(&other) < 0.0 { -eb } else { eb };
+            let (ex, ey) = if di != 0 { (ea * di as f64, eb) } else { (eb, ea * dj as f64) };
+            // Squares alternate: the neighbour's (+x, +y) quadrant has the other colour.
+            match quadrant_dark(img, cand.p, ex, ey, r) {
+                Some(d2) if d2 != dark => {}
+                _ => continue,
+            }
+            let (sx, sy) = if di != 0 { (Some(dist), n.sy.or(n.sx)) } else { (n.sx.or(n.sy), Some(dist)) };
+            nodes.push(Node { cand: q, i: key.0, j: key.1, ex, ey, sx, sy });
+            at.insert(key, nodes.len() - 1);
+            taken.insert(q, key);
+            if di != 0 {
+                nodes[k].sx.get_or_insert(dist);
+            } else {
+                nodes[k].sy.get_or_insert(dist);
+            }
+            queue.push_back(nodes.len() - 1);
+        }
+    }
+    nodes
+}
+
+/// Indices from 0, x along the longer side, right-handed, dark origin square when decidable.
+fn normalise(grid: Vec<(i32, i32, Vector2<f64>, bool)>, img: &Plane) -> Result<BoardDetection, BoardError> {
+    let _ = img;
+    let (min_i, min_j) = grid.iter().fold((i32::MAX, i32::MAX), |(a, b), g| (a.min(g.0), b.min(g.1)));
+    let mut g: Vec<(i32, i32, Vector2<f64>, bool)> = grid.into_iter().map(|(i, j, p, d)| (i - min_i, j - min_j, p, d)).collect();
+    let extent = |g: &[(i32, i32, Vector2<f64>, bool)]| g.iter().fold((0, 0), |(a, b), x| (a.max(x.0), b.max(x.1)));
+    let (mut mi, mut mj) = extent(&g);
+    if mi < mj {
+        for x in g.iter_mut() {
+            (x.0, x.1) = (x.1, x.0);
+            // Swapping axes swaps the quadrant's sides: (+y, +x) is the same square.
+        }
+        (mi, mj) = (mj, mi);
+    }
+    // Image directions of +x and +y, averaged over neighbours.
+    let lookup: std::collections::HashMap<(i32, i32), Vector2<f64>> = g.iter().map(|x| ((x.0, x.1), x.2)).collect();
+    let (mut dx, mut dy) = (Vector2::zeros(), Vector2::zeros());
+    for x in &g {
+        if let Some(q) = lookup.get(&(x.0 + 1, x.1)) {
+            dx += q - x.2;
+        }
+        if let Some(q) = lookup.get(&(x.0, x.1 + 1)) {
+            dy += q - x.2;
+        }
+    }
+    if dx.x * dy.y - dx.y * dy.x < 0.0 {
+        // Flip y: the (+x, +y) quadrant becomes (+x, −y), the square's neighbour: colour flips.
+        for x in g.iter_mut() {
+            x.1 = mj - x.1;
+            x.3 = !x.3;
+        }
+    }
+    // Colour of cell (0, 0) by majority: a corner (i, j) whose (+x, +y) square is dark says
+    // cell (0, 0) is dark when i + j is even.
+    let votes: i32 = g.iter().map(|x| if x.3 == ((x.0 + x.1) % 2 == 0) { 1 } else { -1 }).sum();
+    let (cols, rows) = (mi as usize + 1, mj as usize + 1);
+    let ambiguous = (cols + rows) % 2 == 0;
+    if votes < 0 && !ambiguous {
+        for x in g.iter_mut() {
+            (x.0, x.1) = (mi - x.0, mj - x.1);
+        }
+    }
+    let mut corners: Vec<BoardCorner> = g.iter().map(|x| BoardCorner { index: (x.0 as usize, x.1 as usize), pixel: x.2 }).collect();
+    corners.sort_by_key(|c| (c.index.1, c.index.0));
+    check_rows(&corners)?;
+    prune_off_grid(&mut corners)?;
+    Ok(BoardDetection { cols, rows, corners, ambiguous_origin: ambiguous })
+}
+
+/// Rows and columns must bend smoothly: the second difference of three neighbours stays small
+/// next to the spacing (distortion bends lines gently; a mis-assigned corner kinks them).
+fn check_rows(corners: &[BoardCorner]) -> Result<(), BoardError> {
+    let at: std::collections::HashMap<(usize, usize), Vector2<f64>> = corners.iter().map(|c| (c.index, c.pixel)).collect();
+    let (mut bad, mut total) = (0, 0);
+    for c in corners {
+        let (i, j) = c.index;
+        for (a, b) in [((i.wrapping_sub(1), j), (i + 1, j)), ((i, j.wrapping_sub(1)), (i, j + 1))] {
+            if let (Some(pa), Some(pb)) = (at.get(&a), at.get(&b)) {
+                total += 1;
+                let second = pa + pb - c.pixel * 2.0;
+                if second.norm() > 0.25 * (pb - pa).norm() / 2.0 {
+                    bad += 1;
+                }
+            }
+        }
+    }
+    if total > 0 && bad * 10 > total {
+        return Err(BoardError::Inconsistent(format!("{bad} of {total} corner triples kink (rows drifting)")));
+    }
+    Ok(())
+}
+
+/// The grid index → pixel map of a real board is smooth even through a strong lens: a cubic
+/// in (i, j) follows it to a pixel or two. Corners far off the fitted surface carry a wrong
+/// index (a step that went astray around an occluder); drop them, refit, and give up on the
+/// view when too many go.
+fn prune_off_grid(corners: &mut Vec<BoardCorner>) -> Result<(), BoardError> {
+    let basis = |i: f64, j: f64| [1.0, i, j, i * i, i * j, j * j, i * i * i, i * i * j, i * j * j, j * j * j];
+    let original = corners.len();
+    for _ in 0..4 {
+        if corners.len() < 16 {
+            return Ok(());
+        }
+        let a = nalgebra::DMatrix::from_fn(corners.len(), 10, |r, c| {
+            let (i, j) = corners[r].index;
+            basis(i as f64, j as f64)[c]
+        });
+        let bx = nalgebra::DVector::from_iterator(corners.len(), corners.iter().map(|c| c.pixel.x));
+        let by = nalgebra::DVector::from_iterator(corners.len(), corners.iter().map(|c| c.pixel.y));
+        let svd = a.clone().svd(true, true);
+        let (Ok(cx), Ok(cy)) = (svd.solve(&bx, 1e-9), svd.solve(&by, 1e-9)) else { return Ok(()) };
+        let (px, py) = (&a * cx, &a * cy);
+        let resid: Vec<f64> = (0..corners.len()).map(|r| (px[r] - bx[r]).hypot(py[r] - by[r])).collect();
+        // Spacing scale from the fitted surface's derivative is overkill: the median distance
+        // of neighbours in the grid does.
+        let mut steps: Vec<f64> = Vec::new();
+        let at: std::collections::HashMap<(usize, usize), Vector2<f64>> = corners.iter().map(|c| (c.index, c.pixel)).collect();
+        for c in corners.iter() {
+            if let Some(q) = at.get(&(c.index.0 + 1, c.index.1)) {
+                steps.push((q - c.pixel).norm());
+            }
+        }
+        steps.sort_by(f64::total_cmp);
+        let spacing = steps.get(steps.len() / 2).copied().unwrap_or(50.0);
+        let limit = 0.2 * spacing;
+        let worst = resid.iter().cloned().fold(0.0, f64::max);
+        if worst <= limit {
+            break;
+        }
+        // Drop the worst few at a time: one bad corner drags the fit towards itself.
+        let cut = worst.max(limit) * 0.7;
+        let mut k = 0;
+        corners.retain(|_| {
+            let keep = resid[k] <= cut.max(limit);
+            k += 1;
+            keep
+        });
+    }
+    if corners.len() * 10 < original * 7 {
+        return Err(BoardError::Inconsistent(format!("only {} of {original} corners lie on one smooth grid", corners.len())));
+    }
+    Ok(())
+}

@@ -1,0 +1,111 @@
+//! From pixels to millimetres: board poses, the pixel → board-plane intersection, the paper's
+//! ball-height correction, and the board → robot transform.
+
+use nalgebra::{IsometryMatrix3, Matrix4, Point3, Rotation3, Translation3, Vector2, Vector3};
+use serde::{Deserialize, Serialize};
+
+use crate::model::Camera;
+
+/// Board → camera: a board point X_b (mm, z = 0 on the board, z into the board) is at
+/// X_c = R X_b + t in the camera frame.
+pub type BoardPose = IsometryMatrix3<f64>;
+
+/// A pose from axis-angle (rad) and translation (mm).
+pub fn pose_from(rvec: &Vector3<f64>, t: &Vector3<f64>) -> BoardPose {
+    IsometryMatrix3::from_parts(Translation3::from(*t), Rotation3::new(*rvec))
+}
+
+/// The camera's position in the board frame.
+pub fn camera_in_board(pose: &BoardPose) -> Vector3<f64> {
+    pose.inverse_transform_point(&Point3::origin()).coords
+}
+
+/// Where the ray through pixel `px` meets the board plane, in board millimetres
+/// (MATLAB's `pointsToWorld`). `None` when the ray misses it (parallel, or behind the camera).
+pub fn pixel_to_board(camera: &Camera, pose: &BoardPose, px: &Vector2<f64>) -> Option<Vector2<f64>> {
+    let ray_c = camera.unproject(px)?;
+    let origin = camera_in_board(pose);
+    let dir = pose.rotation.inverse_transform_vector(&ray_c);
+    if dir.z.abs() < 1e-12 {
+        return None;
+    }
+    let lambda = -origin.z / dir.z;
+    (lambda > 0.0).then(|| (origin + dir * lambda).xy())
+}
+
+/// The centre of a ball of radius `r` (mm) resting on the board, seen at board point `p` (the
+/// ray through its image centre meets the board there) by a camera at `c` (board frame): it
+/// lies on the segment from p towards the camera, r above the board:
+/// B = P + (r / |C_z|)(C − P), the paper's correction.
+pub fn ball_center(p: &Vector2<f64>, c: &Vector3<f64>, r: f64) -> Vector3<f64> {
+    let p3 = Vector3::new(p.x, p.y, 0.0);
+    p3 + (c - p3) * (r / c.z.abs())
+}
+
+/// The rigid transform from the checkerboard frame to the robot base frame.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BoardToRobot {
+    /// Row-major 4×4 homogeneous matrix.
+    pub matrix: [[f64; 4]; 4],
+}
+
+impl Default for BoardToRobot {
+    /// The transform several teams used (`shared/HARDWARE.md`): checker (x, y) ↦ robot
+    /// (y + 50, x − 100, 0), board z (into the table) ↦ robot −z.
+    fn default() -> Self {
+        BoardToRobot { matrix: [[0.0, 1.0, 0.0, 50.0], [1.0, 0.0, 0.0, -100.0], [0.0, 0.0, -1.0, 0.0], [0.0, 0.0, 0.0, 1.0]] }
+    }
+}
+
+impl BoardToRobot {
+    pub fn to_matrix(&self) -> Matrix4<f64> {
+        Matrix4::from_fn(|r, c| self.matrix[r][c])
+    }
+
+    /// Check the rotation part is a rotation (orthonormal, det ±1) and the last row is 0 0 0 1.
+    pub fn validate(&self) -> Result<(), String> {
+        let m = self.to_matrix();
+        let r = m.fixed_view::<3, 3>(0, 0).into_owned();
+        let ortho = (r * r.transpose() - nalgebra::Matrix3::identity()).norm();
+        if ortho > 1e-6 || (m.row(3) - nalgebra::RowVector4::new(0.0, 0.0, 0.0, 1.0)).norm() > 1e-12 {
+            return Err("board_to_robot.matrix: not a rigid transform (rotation rows must be orthonormal, last row 0 0 0 1)".into());
+        }
+        Ok(())
+    }
+
+    pub fn apply(&self, p: &Vector3<f64>) -> Vector3<f64> {
+        let m = self.to_matrix();
+        (m * p.push(1.0)).xyz()
+    }
+
+    pub fn inverse_apply(&self, p: &Vector3<f64>) -> Vector3<f64> {
+        let m = self.to_matrix().try_inverse().unwrap_or_else(Matrix4::identity);
+        (m * p.push(1.0)).xyz()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_transform_matches_hardware_md() {
+        let t = BoardToRobot::default();
+        t.validate().unwrap();
+        assert_eq!(t.apply(&Vector3::new(10.0, 20.0, 0.0)), Vector3::new(70.0, -90.0, 0.0));
+        // A ball 12 mm above the board (board z is into the table) is 12 mm up in the robot frame.
+        assert_eq!(t.apply(&Vector3::new(0.0, 0.0, -12.0)).z, 12.0);
+        assert!((t.inverse_apply(&t.apply(&Vector3::new(1.0, 2.0, 3.0))) - Vector3::new(1.0, 2.0, 3.0)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn height_correction_moves_towards_the_camera() {
+        let c = Vector3::new(100.0, -200.0, -300.0);
+        let b = ball_center(&Vector2::new(50.0, 50.0), &c, 12.0);
+        assert!((b.z + 12.0).abs() < 1e-12);
+        // On the line from P to C.
+        let d = (c - Vector3::new(50.0, 50.0, 0.0)).normalize();
+        assert!(((b - Vector3::new(50.0, 50.0, 0.0)).normalize() - d).norm() < 1e-12);
+    }
+}

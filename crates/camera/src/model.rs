@@ -1,0 +1,235 @@
+//! Camera models: pinhole with Brown–Conrady distortion, and Kannala–Brandt fisheye (OpenCV's
+//! `fisheye` model). Project camera-frame points to pixels, and unproject pixels to rays.
+
+use nalgebra::{Matrix2, Vector2, Vector3};
+use serde::{Deserialize, Serialize};
+
+/// Lens distortion.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(tag = "model", rename_all = "snake_case")]
+pub enum Distortion {
+    /// Brown–Conrady: radial k1, k2, k3 and tangential p1, p2 (OpenCV's order k1 k2 p1 p2 k3).
+    Pinhole { k1: f64, k2: f64, p1: f64, p2: f64, k3: f64 },
+    /// Kannala–Brandt: θ_d = θ (1 + k1 θ² + k2 θ⁴ + k3 θ⁶ + k4 θ⁸), θ the angle off the axis.
+    Fisheye { k1: f64, k2: f64, k3: f64, k4: f64 },
+}
+
+impl Distortion {
+    pub fn none_pinhole() -> Self {
+        Distortion::Pinhole { k1: 0.0, k2: 0.0, p1: 0.0, p2: 0.0, k3: 0.0 }
+    }
+
+    pub fn none_fisheye() -> Self {
+        Distortion::Fisheye { k1: 0.0, k2: 0.0, k3: 0.0, k4: 0.0 }
+    }
+
+    /// The coefficients in OpenCV's order.
+    pub fn coefficients(&self) -> Vec<f64> {
+        match *self {
+            Distortion::Pinhole { k1, k2, p1, p2, k3 } => vec![k1, k2, p1, p2, k3],
+            Distortion::Fisheye { k1, k2, k3, k4 } => vec![k1, k2, k3, k4],
+        }
+    }
+
+    /// The same model with coefficients `c` (in [`Distortion::coefficients`] order).
+    pub fn with_coefficients(&self, c: &[f64]) -> Self {
+        match self {
+            Distortion::Pinhole { .. } => Distortion::Pinhole { k1: c[0], k2: c[1], p1: c[2], p2: c[3], k3: c[4] },
+            Distortion::Fisheye { .. } => Distortion::Fisheye { k1: c[0], k2: c[1], k3: c[2], k4: c[3] },
+        }
+    }
+
+    pub fn name(&self) -> &'static str {
+        match self {
+            Distortion::Pinhole { .. } => "pinhole",
+            Distortion::Fisheye { .. } => "fisheye",
+        }
+    }
+
+    /// Distort a point of the ideal image plane (z = 1): (x, y) → (x_d, y_d).
+    #[inline]
+    pub fn distort(&self, p: Vector2<f64>) -> Vector2<f64> {
+        match *self {
+            Distortion::Pinhole { k1, k2, p1, p2, k3 } => {
+                let (x, y) = (p.x, p.y);
+                let r2 = x * x + y * y;
+                let radial = 1.0 + r2 * (k1 + r2 * (k2 + r2 * k3));
+                Vector2::new(
+                    x * radial + 2.0 * p1 * x * y + p2 * (r2 + 2.0 * x * x),
+                    y * radial + p1 * (r2 + 2.0 * y * y) + 2.0 * p2 * x * y,
+                )
+            }
+            Distortion::Fisheye { k1, k2, k3, k4 } => {
+                let r = p.norm();
+                if r < 1e-12 {
+                    return p;
+                }
+                let theta = r.atan();
+                let t2 = theta * theta;
+                let theta_d = theta * (1.0 + t2 * (k1 + t2 * (k2 + t2 * (k3 + t2 * k4))));
+                p * (theta_d / r)
+            }
+        }
+    }
+
+    /// Invert [`Distortion::distort`] by Newton's method from the distorted point itself, with
+    /// step halving so it converges out to the image corners of a strong wide-angle lens.
+    pub fn undistort(&self, pd: Vector2<f64>) -> Option<Vector2<f64>> {
+        match *self {
+            Distortion::Fisheye { k1, k2, k3, k4 } => {
+                let rd = pd.norm();
+                if rd < 1e-12 {
+                    return Some(pd);
+                }
+                // Solve θ (1 + k1 θ² + …) = r_d for θ in [0, π/2).
+                let f = |t: f64| {
+                    let t2 = t * t;
+                    (t * (1.0 + t2 * (k1 + t2 * (k2 + t2 * (k3 + t2 * k4)))), 1.0 + t2 * (3.0 * k1 + t2 * (5.0 * k2 + t2 * (7.0 * k3 + t2 * 9.0 * k4))))
+                };
+                let mut theta = rd.min(1.5);
+                for _ in 0..50 {
+                    let (v, d) = f(theta);
+                    if d.abs() < 1e-12 {
+                        return None;
+                    }
+                    let step = (v - rd) / d;
+                    theta = (theta - step).clamp(0.0, 1.55);
+                    if step.abs() < 1e-15 {
+                        break;
+                    }
+                }
+                ((f(theta).0 - rd).abs() < 1e-9).then(|| pd * (theta.tan() / rd))
+            }
+            Distortion::Pinhole { .. } => {
+                let mut p = pd;
+                let mut err = (self.distort(p) - pd).norm();
+                for _ in 0..100 {
+                    if err < 1e-14 {
+                        break;
+                    }
+                    let j = self.jacobian_numeric(p);
+                    let step = j.try_inverse()? * (self.distort(p) - pd);
+                    let mut t = 1.0;
+                    loop {
+                        let cand = p - step * t;
+                        let e = (self.distort(cand) - pd).norm();
+                        if e < err {
+                            (p, err) = (cand, e);
+                            break;
+                        }
+                        t *= 0.5;
+                        if t < 1e-6 {
+                            return (err < 1e-9).then_some(p);
+                        }
+                    }
+                }
+                (err < 1e-9).then_some(p)
+            }
+        }
+    }
+
+    fn jacobian_numeric(&self, p: Vector2<f64>) -> Matrix2<f64> {
+        let h = 1e-7;
+        let dx = (self.distort(p + Vector2::new(h, 0.0)) - self.distort(p - Vector2::new(h, 0.0))) / (2.0 * h);
+        let dy = (self.distort(p + Vector2::new(0.0, h)) - self.distort(p - Vector2::new(0.0, h))) / (2.0 * h);
+        Matrix2::from_columns(&[dx, dy])
+    }
+}
+
+/// A calibrated camera: focal lengths and principal point (pixels), distortion, image size.
+///
+/// On disk (TOML or JSON) it is one flat record:
+/// `model = "fisheye"`, `image_size = [w, h]`, `fx`, `fy`, `cx`, `cy`, `distortion = [k1, …]`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "CameraFile", into = "CameraFile")]
+pub struct Camera {
+    pub image_size: [u32; 2],
+    pub fx: f64,
+    pub fy: f64,
+    pub cx: f64,
+    pub cy: f64,
+    pub distortion: Distortion,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct CameraFile {
+    model: String,
+    image_size: [u32; 2],
+    fx: f64,
+    fy: f64,
+    cx: f64,
+    cy: f64,
+    distortion: Vec<f64>,
+}
+
+impl TryFrom<CameraFile> for Camera {
+    type Error = String;
+
+    fn try_from(f: CameraFile) -> Result<Camera, String> {
+        let distortion = match (f.model.as_str(), f.distortion.len()) {
+            ("pinhole", 5) => Distortion::none_pinhole().with_coefficients(&f.distortion),
+            ("fisheye", 4) => Distortion::none_fisheye().with_coefficients(&f.distortion),
+            ("pinhole", n) => return Err(format!("distortion: a pinhole camera has 5 coefficients (k1 k2 p1 p2 k3), got {n}")),
+            ("fisheye", n) => return Err(format!("distortion: a fisheye camera has 4 coefficients (k1 k2 k3 k4), got {n}")),
+            (m, _) => return Err(format!("model: `{m}` is not pinhole or fisheye")),
+        };
+        let finite = [f.fx, f.fy, f.cx, f.cy].iter().chain(&f.distortion).all(|v| v.is_finite());
+        if !finite || f.fx <= 0.0 || f.fy <= 0.0 {
+            return Err("fx, fy must be positive and every value finite".into());
+        }
+        Ok(Camera { image_size: f.image_size, fx: f.fx, fy: f.fy, cx: f.cx, cy: f.cy, distortion })
+    }
+}
+
+impl From<Camera> for CameraFile {
+    fn from(c: Camera) -> CameraFile {
+        CameraFile {
+            model: c.distortion.name().to_owned(),
+            image_size: c.image_size,
+            fx: c.fx,
+            fy: c.fy,
+            cx: c.cx,
+            cy: c.cy,
+            distortion: c.distortion.coefficients(),
+        }
+    }
+}
+
+impl Camera {
+    /// Pixel of a camera-frame point (mm, z forward), or `None` behind the camera.
+    #[inline]
+    pub fn project(&self, p: &Vector3<f64>) -> Option<Vector2<f64>> {
+        if p.z <= 1e-9 {
+            return None;
+        }
+        let d = self.distortion.distort(Vector2::new(p.x / p.z, p.y / p.z));
+        Some(Vector2::new(self.fx * d.x + self.cx, self.fy * d.y + self.cy))
+    }
+
+    /// Pixel → point on the ideal image plane z = 1 (undistorted, normalised).
+    pub fn normalize(&self, px: &Vector2<f64>) -> Option<Vector2<f64>> {
+        let pd = Vector2::new((px.x - self.cx) / self.fx, (px.y - self.cy) / self.fy);
+        self.distortion.undistort(pd)
+    }
+
+    /// Pixel → unit ray in the camera frame.
+    pub fn unproject(&self, px: &Vector2<f64>) -> Option<Vector3<f64>> {
+        self.normalize(px).map(|n| Vector3::new(n.x, n.y, 1.0).normalize())
+    }
+
+    /// The camera matrix K.
+    pub fn matrix(&self) -> nalgebra::Matrix3<f64> {
+        nalgebra::Matrix3::new(self.fx, 0.0, self.cx, 0.0, self.fy, self.cy, 0.0, 0.0, 1.0)
+    }
+
+    /// As TOML (`camera.toml`).
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a camera serialises to TOML")
+    }
+
+    /// From TOML; errors name the key.
+    pub fn from_toml(text: &str) -> Result<Camera, String> {
+        toml::from_str(text).map_err(|e| e.to_string())
+    }
+}

@@ -1,0 +1,86 @@
+//! Rendering a checkerboard through a camera model, with exact truth: the test bed of the
+//! detector and the calibration (and the simulator's calibration views).
+
+use image::GrayImage;
+use nalgebra::{Point3, Vector2};
+
+use crate::geometry::{pixel_to_board, BoardPose};
+use crate::model::Camera;
+
+/// A printed checkerboard: `cols × rows` inner corners, squares of `square_mm`, a white margin.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Board {
+    pub cols: usize,
+    pub rows: usize,
+    pub square_mm: f64,
+}
+
+impl Board {
+    /// Board coordinates (mm) of inner corner (i, j), i along x (cols).
+    pub fn corner(&self, i: usize, j: usize) -> Vector2<f64> {
+        Vector2::new(i as f64 * self.square_mm, j as f64 * self.square_mm)
+    }
+
+    /// Whether board point (x, y) mm is on a dark square; the square at cell (0, 0) (between
+    /// corners (0,0) and (1,1)) is dark. Outside the squares is white paper.
+    pub fn is_dark(&self, x: f64, y: f64) -> bool {
+        let (cx, cy) = ((x / self.square_mm).floor() as i64, (y / self.square_mm).floor() as i64);
+        // Squares run one beyond the inner corners on every side.
+        let inside = cx >= -1 && cy >= -1 && cx <= self.cols as i64 - 1 && cy <= self.rows as i64 - 1;
+        inside && (cx + cy).rem_euclid(2) == 0
+    }
+
+    /// The exact pixel of every inner corner visible in `camera` from `pose`, with its index.
+    pub fn project_corners(&self, camera: &Camera, pose: &BoardPose) -> Vec<((usize, usize), Vector2<f64>)> {
+        let (w, h) = (camera.image_size[0] as f64, camera.image_size[1] as f64);
+        let mut out = Vec::new();
+        for j in 0..self.rows {
+            for i in 0..self.cols {
+                let b = self.corner(i, j);
+                let p = pose * Point3::new(b.x, b.y, 0.0);
+                if let Some(px) = camera.project(&p.coords)
+                    && px.x >= 0.0
+                    && px.y >= 0.0
+                    && px.x < w
+                    && px.y < h
+                {
+                    out.push(((i, j), px));
+                }
+            }
+        }
+        out
+    }
+
+    /// Render the board as seen by `camera` from `pose`: 3×3 supersampling per pixel, dark
+    /// squares at `dark`, paper at `light`, anything off the board at `background`.
+    pub fn render(&self, camera: &Camera, pose: &BoardPose, dark: u8, light: u8, background: u8) -> GrayImage {
+        let [w, h] = camera.image_size;
+        let margin = self.square_mm * 1.5;
+        GrayImage::from_fn(w, h, |x, y| {
+            let mut sum = 0.0;
+            for sy in 0..3 {
+                for sx in 0..3 {
+                    let px = Vector2::new(x as f64 + (sx as f64 - 1.0) / 3.0, y as f64 + (sy as f64 - 1.0) / 3.0);
+                    let v = match pixel_to_board(camera, pose, &px) {
+                        Some(b) => {
+                            let on_paper = b.x > -margin
+                                && b.y > -margin
+                                && b.x < (self.cols - 1) as f64 * self.square_mm + margin
+                                && b.y < (self.rows - 1) as f64 * self.square_mm + margin;
+                            if !on_paper {
+                                background
+                            } else if self.is_dark(b.x, b.y) {
+                                dark
+                            } else {
+                                light
+                            }
+                        }
+                        None => background,
+                    };
+                    sum += v as f64;
+                }
+            }
+            image::Luma([(sum / 9.0).round() as u8])
+        })
+    }
+}
