@@ -1,16 +1,22 @@
 //! Detect and calibrate from a folder of board photos:
 //! `cargo run --release -p hephaestus-camera --example calibrate_dir DIR [pinhole|fisheye]`.
 
-use hephaestus_camera::{calibrate_robust, detect_corners, CornerParams, Distortion, View};
+use hephaestus_camera::{CornerParams, Distortion, View, calibrate_robust, detect_corners};
 use nalgebra::Vector2;
 
 fn main() {
-    let dir = std::env::args().nth(1).expect("usage: calibrate_dir DIR [pinhole|fisheye]");
+    let dir = std::env::args()
+        .nth(1)
+        .expect("usage: calibrate_dir DIR [pinhole|fisheye]");
     let model = match std::env::args().nth(2).as_deref() {
         Some("pinhole") => Distortion::none_pinhole(),
         _ => Distortion::none_fisheye(),
     };
-    let mut paths: Vec<_> = std::fs::read_dir(&dir).unwrap().filter_map(|e| e.ok()).map(|e| e.path()).collect();
+    let mut paths: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .map(|e| e.path())
+        .collect();
     paths.sort();
     let mut views = Vec::new();
     let mut names = Vec::new();
@@ -21,14 +27,24 @@ fn main() {
         if let Ok(b) = detect_corners(&img, &CornerParams::default()) {
             names.push(p.file_name().unwrap().to_string_lossy().to_string());
             views.push(View {
-                board: b.corners.iter().map(|c| Vector2::new(c.index.0 as f64 * 25.0, c.index.1 as f64 * 25.0)).collect(),
+                board: b
+                    .corners
+                    .iter()
+                    .map(|c| Vector2::new(c.index.0 as f64 * 25.0, c.index.1 as f64 * 25.0))
+                    .collect(),
                 image: b.corners.iter().map(|c| c.pixel).collect(),
             });
         }
     }
     let t0 = std::time::Instant::now();
     let (cal, used, rejected) = calibrate_robust(&views, size, model, 12).unwrap();
-    println!("{} views detected, {} used, rms {:.3} px in {:?}", views.len(), used.len(), cal.rms, t0.elapsed());
+    println!(
+        "{} views detected, {} used, rms {:.3} px in {:?}",
+        views.len(),
+        used.len(),
+        cal.rms,
+        t0.elapsed()
+    );
     println!("{:?}", cal.camera);
     println!("std errors {:?}", cal.std_errors);
     for r in rejected {

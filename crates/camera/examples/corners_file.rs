@@ -1,7 +1,7 @@
 //! Run the corner detector over images and report what it found:
 //! `cargo run --release -p hephaestus-camera --example corners_file IMAGE... [--draw DIR]`.
 
-use hephaestus_camera::{detect_corners, CornerParams};
+use hephaestus_camera::{CornerParams, detect_corners};
 
 fn main() {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
@@ -24,23 +24,42 @@ fn main() {
         match &r {
             Ok(b) => {
                 found += 1;
-                println!("{path}: {}×{} grid, {} corners, ambiguous {} ({dt:?})", b.cols, b.rows, b.corners.len(), b.ambiguous_origin);
+                println!(
+                    "{path}: {}×{} grid, {} corners, ambiguous {} ({dt:?})",
+                    b.cols,
+                    b.rows,
+                    b.corners.len(),
+                    b.ambiguous_origin
+                );
             }
             Err(e) => println!("{path}: {e} ({dt:?})"),
         }
         if let (Some(dir), Ok(b)) = (&draw, &r) {
             let mut rgb = img.to_rgb8();
             for c in &b.corners {
-                let color = if c.index == (0, 0) { image::Rgb([255, 0, 0]) } else if c.index.1 == 0 { image::Rgb([0, 200, 0]) } else { image::Rgb([0, 80, 255]) };
+                let color = if c.index == (0, 0) {
+                    image::Rgb([255, 0, 0])
+                } else if c.index.1 == 0 {
+                    image::Rgb([0, 200, 0])
+                } else {
+                    image::Rgb([0, 80, 255])
+                };
                 for d in -4i64..=4 {
-                    for (x, y) in [(c.pixel.x as i64 + d, c.pixel.y as i64), (c.pixel.x as i64, c.pixel.y as i64 + d)] {
+                    for (x, y) in [
+                        (c.pixel.x as i64 + d, c.pixel.y as i64),
+                        (c.pixel.x as i64, c.pixel.y as i64 + d),
+                    ] {
                         if x >= 0 && y >= 0 && (x as u32) < rgb.width() && (y as u32) < rgb.height() {
                             rgb.put_pixel(x as u32, y as u32, color);
                         }
                     }
                 }
             }
-            let name = std::path::Path::new(path).file_name().unwrap().to_string_lossy().to_string();
+            let name = std::path::Path::new(path)
+                .file_name()
+                .unwrap()
+                .to_string_lossy()
+                .to_string();
             rgb.save(format!("{dir}/{name}")).unwrap();
         }
     }

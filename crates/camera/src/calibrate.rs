@@ -10,7 +10,7 @@
 use nalgebra::{DMatrix, DVector, Matrix3, Rotation3, SMatrix, SVector, Vector2, Vector3};
 use serde::Serialize;
 
-use crate::geometry::{pose_from, BoardPose};
+use crate::geometry::{BoardPose, pose_from};
 use crate::model::{Camera, Distortion};
 
 /// One view's correspondences: board points (mm, on z = 0) and where they were seen (pixels).
@@ -62,11 +62,17 @@ pub fn homography(board: &[Vector2<f64>], image: &[Vector2<f64>]) -> Option<Matr
         let b = tb * b.push(1.0);
         let i = ti * i.push(1.0);
         let (x, y, u, v) = (b.x / b.z, b.y / b.z, i.x / i.z, i.y / i.z);
-        a.row_mut(2 * k).copy_from_slice(&[-x, -y, -1.0, 0.0, 0.0, 0.0, u * x, u * y, u]);
-        a.row_mut(2 * k + 1).copy_from_slice(&[0.0, 0.0, 0.0, -x, -y, -1.0, v * x, v * y, v]);
+        a.row_mut(2 * k)
+            .copy_from_slice(&[-x, -y, -1.0, 0.0, 0.0, 0.0, u * x, u * y, u]);
+        a.row_mut(2 * k + 1)
+            .copy_from_slice(&[0.0, 0.0, 0.0, -x, -y, -1.0, v * x, v * y, v]);
     }
     let svd = (a.transpose() * &a).symmetric_eigen();
-    let (k, _) = svd.eigenvalues.iter().enumerate().min_by(|x, y| x.1.total_cmp(y.1))?;
+    let (k, _) = svd
+        .eigenvalues
+        .iter()
+        .enumerate()
+        .min_by(|x, y| x.1.total_cmp(y.1))?;
     let h = svd.eigenvectors.column(k);
     let hn = Matrix3::new(h[0], h[1], h[2], h[3], h[4], h[5], h[6], h[7], h[8]);
     let hm = ti.try_inverse()? * hn * tb;
@@ -75,7 +81,11 @@ pub fn homography(board: &[Vector2<f64>], image: &[Vector2<f64>]) -> Option<Matr
 
 /// Pose of a plane from its homography in normalised coordinates (K⁻¹ H).
 pub fn pose_from_homography(hn: &Matrix3<f64>) -> BoardPose {
-    let (h1, h2, h3) = (hn.column(0).into_owned(), hn.column(1).into_owned(), hn.column(2).into_owned());
+    let (h1, h2, h3) = (
+        hn.column(0).into_owned(),
+        hn.column(1).into_owned(),
+        hn.column(2).into_owned(),
+    );
     let mut lambda = 2.0 / (h1.norm() + h2.norm());
     // The board is in front of the camera.
     if h3.z * lambda < 0.0 {
@@ -84,19 +94,32 @@ pub fn pose_from_homography(hn: &Matrix3<f64>) -> BoardPose {
     let (r1, r2) = (h1 * lambda, h2 * lambda);
     let r = Matrix3::from_columns(&[r1, r2, r1.cross(&r2)]);
     let svd = r.svd(true, true);
-    let (u, vt) = (svd.u.unwrap_or_else(Matrix3::identity), svd.v_t.unwrap_or_else(Matrix3::identity));
+    let (u, vt) = (
+        svd.u.unwrap_or_else(Matrix3::identity),
+        svd.v_t.unwrap_or_else(Matrix3::identity),
+    );
     let mut rot = u * vt;
     if rot.determinant() < 0.0 {
         rot = -rot;
     }
-    pose_from(&Rotation3::from_matrix_unchecked(rot).scaled_axis(), &(h3 * lambda))
+    pose_from(
+        &Rotation3::from_matrix_unchecked(rot).scaled_axis(),
+        &(h3 * lambda),
+    )
 }
 
 /// Zhang's closed form for fx, fy, cx, cy (zero skew) from per-view homographies.
 fn zhang(hs: &[Matrix3<f64>]) -> Option<(f64, f64, f64, f64)> {
     let v = |h: &Matrix3<f64>, i: usize, j: usize| {
         let (hi, hj) = (h.column(i), h.column(j));
-        [hi[0] * hj[0], hi[0] * hj[1] + hi[1] * hj[0], hi[1] * hj[1], hi[2] * hj[0] + hi[0] * hj[2], hi[2] * hj[1] + hi[1] * hj[2], hi[2] * hj[2]]
+        [
+            hi[0] * hj[0],
+            hi[0] * hj[1] + hi[1] * hj[0],
+            hi[1] * hj[1],
+            hi[2] * hj[0] + hi[0] * hj[2],
+            hi[2] * hj[1] + hi[1] * hj[2],
+            hi[2] * hj[2],
+        ]
     };
     let mut rows: Vec<[f64; 6]> = Vec::new();
     for h in hs {
@@ -107,7 +130,11 @@ fn zhang(hs: &[Matrix3<f64>]) -> Option<(f64, f64, f64, f64)> {
     rows.push([0.0, 1.0, 0.0, 0.0, 0.0, 0.0]); // zero skew
     let m = DMatrix::from_fn(rows.len(), 6, |r, c| rows[r][c]);
     let eig = (m.transpose() * &m).symmetric_eigen();
-    let (k, _) = eig.eigenvalues.iter().enumerate().min_by(|x, y| x.1.total_cmp(y.1))?;
+    let (k, _) = eig
+        .eigenvalues
+        .iter()
+        .enumerate()
+        .min_by(|x, y| x.1.total_cmp(y.1))?;
     let b = eig.eigenvectors.column(k);
     let (b11, b12, b22, b13, b23, b33) = (b[0], b[1], b[2], b[3], b[4], b[5]);
     let v0 = (b12 * b13 - b11 * b23) / (b11 * b22 - b12 * b12);
@@ -115,7 +142,10 @@ fn zhang(hs: &[Matrix3<f64>]) -> Option<(f64, f64, f64, f64)> {
     let alpha = (lambda / b11).sqrt();
     let beta = (lambda * b11 / (b11 * b22 - b12 * b12)).sqrt();
     let u0 = -b13 * alpha * alpha / lambda;
-    [alpha, beta, u0, v0].iter().all(|x| x.is_finite() && *x != 0.0).then_some((alpha, beta, u0, v0))
+    [alpha, beta, u0, v0]
+        .iter()
+        .all(|x| x.is_finite() && *x != 0.0)
+        .then_some((alpha, beta, u0, v0))
 }
 
 /// Number of intrinsic parameters: fx, fy, cx, cy and the distortion coefficients.
@@ -124,7 +154,14 @@ fn n_intrinsics(d: &Distortion) -> usize {
 }
 
 fn camera_from(params: &[f64], base: &Camera) -> Camera {
-    Camera { image_size: base.image_size, fx: params[0], fy: params[1], cx: params[2], cy: params[3], distortion: base.distortion.with_coefficients(&params[4..]) }
+    Camera {
+        image_size: base.image_size,
+        fx: params[0],
+        fy: params[1],
+        cx: params[2],
+        cy: params[3],
+        distortion: base.distortion.with_coefficients(&params[4..]),
+    }
 }
 
 fn camera_params(c: &Camera) -> Vec<f64> {
@@ -136,7 +173,10 @@ fn camera_params(c: &Camera) -> Vec<f64> {
 /// Residuals (predicted − observed) of one view, or a large penalty where a point does not
 /// project (behind the camera).
 fn view_residuals(cam: &Camera, pose: &[f64; 6], view: &View, out: &mut Vec<f64>) {
-    let p = pose_from(&Vector3::new(pose[0], pose[1], pose[2]), &Vector3::new(pose[3], pose[4], pose[5]));
+    let p = pose_from(
+        &Vector3::new(pose[0], pose[1], pose[2]),
+        &Vector3::new(pose[3], pose[4], pose[5]),
+    );
     for (b, i) in view.board.iter().zip(&view.image) {
         let x = p * nalgebra::Point3::new(b.x, b.y, 0.0);
         match cam.project(&x.coords) {
@@ -153,25 +193,52 @@ fn pose_params(p: &BoardPose) -> [f64; 6] {
 }
 
 /// Calibrate `model`'s intrinsics from `views` (each with ≥ 6 points).
-pub fn calibrate(views: &[View], image_size: [u32; 2], model: Distortion) -> Result<Calibration, CalibrationError> {
+pub fn calibrate(
+    views: &[View],
+    image_size: [u32; 2],
+    model: Distortion,
+) -> Result<Calibration, CalibrationError> {
     let usable: Vec<&View> = views.iter().filter(|v| v.board.len() >= 6).collect();
     if usable.len() < 3 {
-        return Err(CalibrationError::TooFewViews { have: usable.len(), need: 3 });
+        return Err(CalibrationError::TooFewViews {
+            have: usable.len(),
+            need: 3,
+        });
     }
     let hs: Vec<Matrix3<f64>> = usable
         .iter()
-        .map(|v| homography(&v.board, &v.image).ok_or_else(|| CalibrationError::Degenerate("a view's homography".into())))
+        .map(|v| {
+            homography(&v.board, &v.image)
+                .ok_or_else(|| CalibrationError::Degenerate("a view's homography".into()))
+        })
         .collect::<Result<_, _>>()?;
     // Zhang's estimate ignores distortion; with a strong lens it still lands near the truth,
     // and the centre is held at the image centre if it comes out implausible.
     let (w, h) = (image_size[0] as f64, image_size[1] as f64);
     let (mut fx, mut fy, mut cx, mut cy) = zhang(&hs).unwrap_or((w, w, w / 2.0, h / 2.0));
-    if !(cx > 0.0 && cx < w && cy > 0.0 && cy < h) || fx < 0.1 * w || fx > 20.0 * w || (fx / fy - 1.0).abs() > 0.5 {
+    if !(cx > 0.0 && cx < w && cy > 0.0 && cy < h)
+        || fx < 0.1 * w
+        || fx > 20.0 * w
+        || (fx / fy - 1.0).abs() > 0.5
+    {
         (fx, fy, cx, cy) = (0.8 * w, 0.8 * w, w / 2.0, h / 2.0);
     }
-    let base = Camera { image_size, fx, fy, cx, cy, distortion: model.with_coefficients(&vec![0.0; model.coefficients().len()]) };
-    let kinv = base.matrix().try_inverse().ok_or_else(|| CalibrationError::Degenerate("K".into()))?;
-    let poses: Vec<[f64; 6]> = hs.iter().map(|h| pose_params(&pose_from_homography(&(kinv * h)))).collect();
+    let base = Camera {
+        image_size,
+        fx,
+        fy,
+        cx,
+        cy,
+        distortion: model.with_coefficients(&vec![0.0; model.coefficients().len()]),
+    };
+    let kinv = base
+        .matrix()
+        .try_inverse()
+        .ok_or_else(|| CalibrationError::Degenerate("K".into()))?;
+    let poses: Vec<[f64; 6]> = hs
+        .iter()
+        .map(|h| pose_params(&pose_from_homography(&(kinv * h))))
+        .collect();
     let views: Vec<View> = usable.into_iter().cloned().collect();
     refine(&views, base, poses)
 }
@@ -311,7 +378,10 @@ fn refine(views: &[View], base: Camera, mut poses: Vec<[f64; 6]>) -> Result<Cali
         .unwrap_or_else(|| vec![f64::NAN; ni]);
     Ok(Calibration {
         camera,
-        poses: poses.iter().map(|p| pose_from(&Vector3::new(p[0], p[1], p[2]), &Vector3::new(p[3], p[4], p[5]))).collect(),
+        poses: poses
+            .iter()
+            .map(|p| pose_from(&Vector3::new(p[0], p[1], p[2]), &Vector3::new(p[3], p[4], p[5])))
+            .collect(),
         view_rms,
         rms,
         std_errors,
@@ -329,12 +399,20 @@ pub struct Rejection {
 /// Calibrate, then drop views whose error is far above the rest (median + 3 robust standard
 /// deviations, and at least twice the median) and calibrate again without them: the paper's
 /// manual reading of the error histogram made a rule.
-pub fn calibrate_robust(views: &[View], image_size: [u32; 2], model: Distortion, min_corners: usize) -> Result<(Calibration, Vec<usize>, Vec<Rejection>), CalibrationError> {
+pub fn calibrate_robust(
+    views: &[View],
+    image_size: [u32; 2],
+    model: Distortion,
+    min_corners: usize,
+) -> Result<(Calibration, Vec<usize>, Vec<Rejection>), CalibrationError> {
     let mut rejected = Vec::new();
     let mut used: Vec<usize> = Vec::new();
     for (i, v) in views.iter().enumerate() {
         if v.board.len() < min_corners {
-            rejected.push(Rejection { view: i, reason: format!("too few corners ({} < {min_corners})", v.board.len()) });
+            rejected.push(Rejection {
+                view: i,
+                reason: format!("too few corners ({} < {min_corners})", v.board.len()),
+            });
         } else {
             used.push(i);
         }
@@ -349,7 +427,12 @@ pub fn calibrate_robust(views: &[View], image_size: [u32; 2], model: Distortion,
         dev.sort_by(f64::total_cmp);
         let mad = 1.4826 * dev[dev.len() / 2];
         let limit = (median + 3.0 * mad).max(2.0 * median);
-        let outliers: Vec<usize> = used.iter().zip(&cal.view_rms).filter(|(_, e)| **e > limit).map(|(i, _)| *i).collect();
+        let outliers: Vec<usize> = used
+            .iter()
+            .zip(&cal.view_rms)
+            .filter(|(_, e)| **e > limit)
+            .map(|(i, _)| *i)
+            .collect();
         if outliers.is_empty() || used.len() - outliers.len() < 3 {
             return Ok((cal, used, rejected));
         }
@@ -367,7 +450,11 @@ pub fn calibrate_robust(views: &[View], image_size: [u32; 2], model: Distortion,
 /// The board's pose in one view with a known camera: homography of the undistorted points,
 /// then LM on the six pose parameters. Returns the pose and its RMS reprojection error.
 pub fn extrinsics(camera: &Camera, view: &View) -> Option<(BoardPose, f64)> {
-    let normalized: Vec<Vector2<f64>> = view.image.iter().map(|p| camera.normalize(p)).collect::<Option<_>>()?;
+    let normalized: Vec<Vector2<f64>> = view
+        .image
+        .iter()
+        .map(|p| camera.normalize(p))
+        .collect::<Option<_>>()?;
     let h = homography(&view.board, &normalized)?;
     let mut pose = pose_params(&pose_from_homography(&h));
     let residuals = |p: &[f64; 6]| {
@@ -409,5 +496,11 @@ pub fn extrinsics(camera: &Camera, view: &View) -> Option<(BoardPose, f64)> {
         }
     }
     let rms = (r.norm_squared() / view.board.len() as f64).sqrt();
-    Some((pose_from(&Vector3::new(pose[0], pose[1], pose[2]), &Vector3::new(pose[3], pose[4], pose[5])), rms))
+    Some((
+        pose_from(
+            &Vector3::new(pose[0], pose[1], pose[2]),
+            &Vector3::new(pose[3], pose[4], pose[5]),
+        ),
+        rms,
+    ))
 }

@@ -33,7 +33,13 @@ pub struct CornerParams {
 
 impl Default for CornerParams {
     fn default() -> Self {
-        CornerParams { sigma: 1.5, min_response: 0.02, ring_radius: 7.0, min_contrast: 30.0, min_corners: 12 }
+        CornerParams {
+            sigma: 1.5,
+            min_response: 0.02,
+            ring_radius: 7.0,
+            min_contrast: 30.0,
+            min_corners: 12,
+        }
     }
 }
 
@@ -57,8 +63,14 @@ pub struct BoardDetection {
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum BoardError {
-    #[error("no checkerboard found ({candidates} corner candidates, largest grid {largest} corners, {need} needed)")]
-    NotFound { candidates: usize, largest: usize, need: usize },
+    #[error(
+        "no checkerboard found ({candidates} corner candidates, largest grid {largest} corners, {need} needed)"
+    )]
+    NotFound {
+        candidates: usize,
+        largest: usize,
+        need: usize,
+    },
     #[error("inconsistent grid: {0}")]
     Inconsistent(String),
 }
@@ -72,7 +84,11 @@ struct Plane {
 
 impl Plane {
     fn from_gray(img: &GrayImage) -> Plane {
-        Plane { w: img.width() as usize, h: img.height() as usize, data: img.as_raw().iter().map(|&v| v as f32).collect() }
+        Plane {
+            w: img.width() as usize,
+            h: img.height() as usize,
+            data: img.as_raw().iter().map(|&v| v as f32).collect(),
+        }
     }
 
     #[inline]
@@ -92,36 +108,69 @@ impl Plane {
         Some(a * (1.0 - fy) + b * fy)
     }
 
-    /// Separable Gaussian blur.
+    /// Separable Gaussian blur; rows are padded once with their edge values so the inner
+    /// loops run without bounds clamping (and vectorise).
     fn blur(&self, sigma: f32) -> Plane {
-        let r = (3.0 * sigma).ceil() as isize;
-        let k: Vec<f32> = (-r..=r).map(|i| (-(i * i) as f32 / (2.0 * sigma * sigma)).exp()).collect();
+        let r = (3.0 * sigma).ceil() as usize;
+        let k: Vec<f32> = (0..=2 * r)
+            .map(|i| (-((i as f32 - r as f32).powi(2)) / (2.0 * sigma * sigma)).exp())
+            .collect();
         let sum: f32 = k.iter().sum();
         let k: Vec<f32> = k.iter().map(|v| v / sum).collect();
         let (w, h) = (self.w, self.h);
         let mut tmp = vec![0.0f32; w * h];
+        let mut padded = vec![0.0f32; w + 2 * r];
         for y in 0..h {
             let row = &self.data[y * w..(y + 1) * w];
-            for x in 0..w {
-                let mut acc = 0.0;
-                for (t, kv) in k.iter().enumerate() {
-                    let xx = (x as isize + t as isize - r).clamp(0, w as isize - 1) as usize;
-                    acc += row[xx] * kv;
+            padded[..r].fill(row[0]);
+            padded[r..r + w].copy_from_slice(row);
+            padded[r + w..].fill(row[w - 1]);
+            let out = &mut tmp[y * w..(y + 1) * w];
+            for (t, &kv) in k.iter().enumerate() {
+                for (o, &v) in out.iter_mut().zip(&padded[t..t + w]) {
+                    *o += v * kv;
                 }
-                tmp[y * w + x] = acc;
             }
         }
         let mut out = vec![0.0f32; w * h];
-        for (t, kv) in k.iter().enumerate() {
+        for (t, &kv) in k.iter().enumerate() {
             for y in 0..h {
-                let yy = (y as isize + t as isize - r).clamp(0, h as isize - 1) as usize;
+                let yy = (y + t).saturating_sub(r).min(h - 1);
                 let (src, dst) = (&tmp[yy * w..(yy + 1) * w], &mut out[y * w..(y + 1) * w]);
-                for x in 0..w {
-                    dst[x] += src[x] * kv;
+                for (d, &v) in dst.iter_mut().zip(src) {
+                    *d += v * kv;
                 }
             }
         }
         Plane { w, h, data: out }
+    }
+
+    /// Half resolution, each pixel the mean of a 2×2 block.
+    fn downsample2(&self) -> Plane {
+        let (w, h) = (self.w / 2, self.h / 2);
+        let mut data = vec![0.0f32; w * h];
+        for y in 0..h {
+            let (r0, r1) = (&self.data[2 * y * self.w..], &self.data[(2 * y + 1) * self.w..]);
+            for x in 0..w {
+                data[y * w + x] = 0.25 * (r0[2 * x] + r0[2 * x + 1] + r1[2 * x] + r1[2 * x + 1]);
+            }
+        }
+        Plane { w, h, data }
+    }
+}
+
+/// The smoothed image the coarse stages work on, at 1/`scale` of full resolution, addressed
+/// in full-resolution pixel coordinates.
+struct Coarse {
+    plane: Plane,
+    scale: f64,
+}
+
+impl Coarse {
+    fn sample(&self, x: f64, y: f64) -> Option<f32> {
+        let s = self.scale;
+        self.plane
+            .sample(((x + 0.5) / s - 0.5) as f32, ((y + 0.5) / s - 0.5) as f32)
     }
 }
 
@@ -136,25 +185,53 @@ struct Candidate {
 /// Detect the board in `img`.
 pub fn detect_corners(img: &GrayImage, params: &CornerParams) -> Result<BoardDetection, BoardError> {
     let plane = Plane::from_gray(img);
-    let smooth = plane.blur(params.sigma);
-    let fine = plane.blur(0.8);
-    let raw = saddles(&smooth, params);
+    // Corners are large features: find them at half resolution (a quarter of the work), refine
+    // them at full resolution.
+    let scale = if img.width().min(img.height()) >= 480 {
+        2.0
+    } else {
+        1.0
+    };
+    let coarse_plane = if scale > 1.0 {
+        plane.downsample2()
+    } else {
+        Plane {
+            w: plane.w,
+            h: plane.h,
+            data: plane.data.clone(),
+        }
+    };
+    let coarse = Coarse {
+        plane: coarse_plane.blur(params.sigma / scale as f32),
+        scale,
+    };
+    let raw: Vec<Vector2<f64>> = saddles(&coarse.plane, params)
+        .into_iter()
+        .map(|p| (p.add_scalar(0.5)) * scale - Vector2::repeat(0.5))
+        .collect();
     let n_raw = raw.len();
+    // The ring test is cheap and rejects most candidates: run it first, refine the rest.
+    let weights = window_weights(5);
     let mut cands: Vec<Candidate> = raw
         .into_iter()
+        .filter(|p| ring(&coarse, *p, params).is_some())
         .filter_map(|p| {
-            let p = refine(&fine, p, 5)?;
-            ring(&smooth, p, params).map(|edges| Candidate { p, edges })
+            let p = refine(&plane, p, 5, &weights)?;
+            ring(&coarse, p, params).map(|edges| Candidate { p, edges })
         })
         .collect();
     // Refinement can pull two candidates onto one corner.
     dedupe(&mut cands, 3.0);
-    let grid = best_grid(&cands, &smooth, params);
+    let grid = best_grid(&cands, &coarse, params);
     let largest = grid.len();
     if largest < params.min_corners {
-        return Err(BoardError::NotFound { candidates: n_raw.min(cands.len().max(n_raw)), largest, need: params.min_corners });
+        return Err(BoardError::NotFound {
+            candidates: n_raw.min(cands.len().max(n_raw)),
+            largest,
+            need: params.min_corners,
+        });
     }
-    normalise(grid, &smooth)
+    normalise(grid)
 }
 
 /// Local maxima of −det H above the threshold.
@@ -167,14 +244,15 @@ fn saddles(s: &Plane, params: &CornerParams) -> Vec<Vector2<f64>> {
             let c = s.at(x, y);
             let ixx = s.at(x + 1, y) - 2.0 * c + s.at(x - 1, y);
             let iyy = s.at(x, y + 1) - 2.0 * c + s.at(x, y - 1);
-            let ixy = (s.at(x + 1, y + 1) - s.at(x + 1, y - 1) - s.at(x - 1, y + 1) + s.at(x - 1, y - 1)) / 4.0;
+            let ixy =
+                (s.at(x + 1, y + 1) - s.at(x + 1, y - 1) - s.at(x - 1, y + 1) + s.at(x - 1, y - 1)) / 4.0;
             let v = ixy * ixy - ixx * iyy;
             resp[y * w + x] = v;
             max = max.max(v);
         }
     }
     let thresh = max * params.min_response;
-    let r = 4usize;
+    let r = 3usize;
     let mut out = Vec::new();
     for y in r..h - r {
         for x in r..w - r {
@@ -200,23 +278,42 @@ fn saddles(s: &Plane, params: &CornerParams) -> Vec<Vector2<f64>> {
     out
 }
 
+/// Gaussian weights of the refinement window, computed once.
+fn window_weights(half: i32) -> Vec<f64> {
+    let n = (2 * half + 1) as usize;
+    (0..n * n)
+        .map(|k| {
+            let (dx, dy) = ((k % n) as i32 - half, (k / n) as i32 - half);
+            (-((dx * dx + dy * dy) as f64) / (half as f64 * half as f64)).exp()
+        })
+        .collect()
+}
+
 /// Sub-pixel corner: the point p with every gradient g at q in the window orthogonal to q − p,
-/// solved in least squares: p = (Σ g gᵀ)⁻¹ Σ g gᵀ q, iterated.
-fn refine(img: &Plane, start: Vector2<f64>, half: i32) -> Option<Vector2<f64>> {
+/// solved in least squares: p = (Σ w g gᵀ)⁻¹ Σ w g gᵀ q, iterated as the window follows p.
+fn refine(img: &Plane, start: Vector2<f64>, half: i32, weights: &[f64]) -> Option<Vector2<f64>> {
     let mut p = start;
-    for _ in 0..10 {
+    let n = (2 * half + 1) as usize;
+    for _ in 0..8 {
+        let (cx, cy) = (p.x.round() as i64, p.y.round() as i64);
+        if cx - (half as i64) < 1
+            || cy - (half as i64) < 1
+            || cx + half as i64 >= img.w as i64 - 1
+            || cy + half as i64 >= img.h as i64 - 1
+        {
+            return None;
+        }
         let mut a = Matrix2::<f64>::zeros();
         let mut b = Vector2::<f64>::zeros();
         for dy in -half..=half {
             for dx in -half..=half {
-                let (qx, qy) = (p.x + dx as f64, p.y + dy as f64);
-                let (x, y) = (qx as f32, qy as f32);
-                let gx = (img.sample(x + 1.0, y)? - img.sample(x - 1.0, y)?) as f64 / 2.0;
-                let gy = (img.sample(x, y + 1.0)? - img.sample(x, y - 1.0)?) as f64 / 2.0;
-                let wgt = (-((dx * dx + dy * dy) as f64) / (half as f64 * half as f64)).exp();
-                let (gxx, gxy, gyy) = (gx * gx * wgt, gx * gy * wgt, gy * gy * wgt);
+                let (x, y) = ((cx + dx as i64) as usize, (cy + dy as i64) as usize);
+                let g1 = (img.at(x + 1, y) - img.at(x - 1, y)) as f64 * 0.5;
+                let g2 = (img.at(x, y + 1) - img.at(x, y - 1)) as f64 * 0.5;
+                let wgt = weights[(dy + half) as usize * n + (dx + half) as usize];
+                let (gxx, gxy, gyy) = (g1 * g1 * wgt, g1 * g2 * wgt, g2 * g2 * wgt);
                 a += Matrix2::new(gxx, gxy, gxy, gyy);
-                b += Vector2::new(gxx * qx + gxy * qy, gxy * qx + gyy * qy);
+                b += Vector2::new(gxx * x as f64 + gxy * y as f64, gxy * x as f64 + gyy * y as f64);
             }
         }
         let next = a.try_inverse()? * b;
@@ -233,15 +330,17 @@ fn refine(img: &Plane, start: Vector2<f64>, half: i32) -> Option<Vector2<f64>> {
 }
 
 /// The ring test: four crossings in two opposite pairs; returns the two edge directions.
-fn ring(img: &Plane, p: Vector2<f64>, params: &CornerParams) -> Option<[Vector2<f64>; 2]> {
+fn ring(img: &Coarse, p: Vector2<f64>, params: &CornerParams) -> Option<[Vector2<f64>; 2]> {
     const N: usize = 48;
     let r = params.ring_radius;
     let mut v = [0.0f32; N];
     for (k, s) in v.iter_mut().enumerate() {
         let a = k as f32 * std::f32::consts::TAU / N as f32;
-        *s = img.sample(p.x as f32 + r * a.cos(), p.y as f32 + r * a.sin())?;
+        *s = img.sample(p.x + (r * a.cos()) as f64, p.y + (r * a.sin()) as f64)?;
     }
-    let (min, max) = v.iter().fold((f32::MAX, f32::MIN), |(lo, hi), &x| (lo.min(x), hi.max(x)));
+    let (min, max) = v
+        .iter()
+        .fold((f32::MAX, f32::MIN), |(lo, hi), &x| (lo.min(x), hi.max(x)));
     if max - min < params.min_contrast {
         return None;
     }
@@ -258,7 +357,9 @@ fn ring(img: &Plane, p: Vector2<f64>, params: &CornerParams) -> Option<[Vector2<
         return None;
     }
     // Both sectors of each colour must be substantial (an X, not a T or a blob edge).
-    let widths: Vec<f32> = (0..4).map(|k| (crossings[(k + 1) % 4] - crossings[k]).rem_euclid(std::f32::consts::TAU)).collect();
+    let widths: Vec<f32> = (0..4)
+        .map(|k| (crossings[(k + 1) % 4] - crossings[k]).rem_euclid(std::f32::consts::TAU))
+        .collect();
     if widths.iter().any(|&w| w < 0.35) {
         return None;
     }
@@ -298,13 +399,13 @@ struct Node {
 }
 
 /// Whether the square in the quadrant between +ex and +ey is darker than the next one.
-fn quadrant_dark(img: &Plane, p: Vector2<f64>, ex: Vector2<f64>, ey: Vector2<f64>, r: f64) -> Option<bool> {
+fn quadrant_dark(img: &Coarse, p: Vector2<f64>, ex: Vector2<f64>, ey: Vector2<f64>, r: f64) -> Option<bool> {
     let a = p + (ex + ey).normalize() * r;
     let b = p + (ex - ey).normalize() * r;
-    Some(img.sample(a.x as f32, a.y as f32)? < img.sample(b.x as f32, b.y as f32)?)
+    Some(img.sample(a.x, a.y)? < img.sample(b.x, b.y)?)
 }
 
-fn best_grid(c: &[Candidate], img: &Plane, params: &CornerParams) -> Vec<(i32, i32, Vector2<f64>, bool)> {
+fn best_grid(c: &[Candidate], img: &Coarse, params: &CornerParams) -> Vec<(i32, i32, Vector2<f64>, bool)> {
     let mut best: Vec<Node> = Vec::new();
     let mut tried = vec![false; c.len()];
     // Seeds in order of how many candidates are close around them (board centre first).
@@ -328,31 +429,52 @@ fn best_grid(c: &[Candidate], img: &Plane, params: &CornerParams) -> Vec<(i32, i
     }
     let r = params.ring_radius as f64;
     best.iter()
-        .map(|n| (n.i, n.j, c[n.cand].p, quadrant_dark(img, c[n.cand].p, n.ex, n.ey, r).unwrap_or(false)))
+        .map(|n| {
+            (
+                n.i,
+                n.j,
+                c[n.cand].p,
+                quadrant_dark(img, c[n.cand].p, n.ex, n.ey, r).unwrap_or(false),
+            )
+        })
         .collect()
 }
 
-fn grow(c: &[Candidate], seed: usize, img: &Plane, params: &CornerParams) -> Vec<Node> {
+fn grow(c: &[Candidate], seed: usize, img: &Coarse, params: &CornerParams) -> Vec<Node> {
     use std::collections::{HashMap, VecDeque};
     let r = params.ring_radius as f64;
     let mut at: HashMap<(i32, i32), usize> = HashMap::new();
     let mut taken: HashMap<usize, (i32, i32)> = HashMap::new();
     let mut nodes: Vec<Node> = Vec::new();
     let [e1, e2] = c[seed].edges;
-    nodes.push(Node { cand: seed, i: 0, j: 0, ex: e1, ey: e2, sx: None, sy: None });
+    nodes.push(Node {
+        cand: seed,
+        i: 0,
+        j: 0,
+        ex: e1,
+        ey: e2,
+        sx: None,
+        sy: None,
+    });
     at.insert((0, 0), 0);
     taken.insert(seed, (0, 0));
     let mut queue = VecDeque::from([0usize]);
     while let Some(k) = queue.pop_front() {
         let n = nodes[k];
         let p = c[n.cand].p;
-        let Some(dark) = quadrant_dark(img, p, n.ex, n.ey, r) else { continue };
+        let Some(dark) = quadrant_dark(img, p, n.ex, n.ey, r) else {
+            continue;
+        };
         for (di, dj) in [(1, 0), (-1, 0), (0, 1), (0, -1)] {
             let key = (n.i + di, n.j + dj);
             if at.contains_key(&key) {
                 continue;
             }
-            let (axis, other, spacing) = if di != 0 { (n.ex * di as f64, n.ey, n.sx) } else { (n.ey * dj as f64, n.ex, n.sy) };
+            let (axis, other, spacing) = if di != 0 {
+                (n.ex * di as f64, n.ey, n.sx)
+            } else {
+                (n.ey * dj as f64, n.ex, n.sy)
+            };
             // Nearest candidate in a cone along the edge, at the expected spacing when known.
             let mut pick: Option<(usize, f64)> = None;
             for (q, cand) in c.iter().enumerate() {
@@ -377,7 +499,11 @@ fn grow(c: &[Candidate], seed: usize, img: &Plane, params: &CornerParams) -> Vec
                     _ => {}
                 }
                 // The neighbour must have an edge along the step.
-                let along = cand.edges.iter().map(|e| (e.dot(&d) / dist).abs()).fold(0.0, f64::max);
+                let along = cand
+                    .edges
+                    .iter()
+                    .map(|e| (e.dot(&d) / dist).abs())
+                    .fold(0.0, f64::max);
                 if along < 0.9 {
                     continue;
                 }
@@ -399,14 +525,30 @@ fn grow(c: &[Candidate], seed: usize, img: &Plane, params: &CornerParams) -> Vec
             };
             let ea = if ea.dot(&axis) < 0.0 { -ea } else { ea };
             let eb = if eb.dot(&other) < 0.0 { -eb } else { eb };
-            let (ex, ey) = if di != 0 { (ea * di as f64, eb) } else { (eb, ea * dj as f64) };
+            let (ex, ey) = if di != 0 {
+                (ea * di as f64, eb)
+            } else {
+                (eb, ea * dj as f64)
+            };
             // Squares alternate: the neighbour's (+x, +y) quadrant has the other colour.
             match quadrant_dark(img, cand.p, ex, ey, r) {
                 Some(d2) if d2 != dark => {}
                 _ => continue,
             }
-            let (sx, sy) = if di != 0 { (Some(dist), n.sy.or(n.sx)) } else { (n.sx.or(n.sy), Some(dist)) };
-            nodes.push(Node { cand: q, i: key.0, j: key.1, ex, ey, sx, sy });
+            let (sx, sy) = if di != 0 {
+                (Some(dist), n.sy.or(n.sx))
+            } else {
+                (n.sx.or(n.sy), Some(dist))
+            };
+            nodes.push(Node {
+                cand: q,
+                i: key.0,
+                j: key.1,
+                ex,
+                ey,
+                sx,
+                sy,
+            });
             at.insert(key, nodes.len() - 1);
             taken.insert(q, key);
             if di != 0 {
@@ -421,11 +563,16 @@ fn grow(c: &[Candidate], seed: usize, img: &Plane, params: &CornerParams) -> Vec
 }
 
 /// Indices from 0, x along the longer side, right-handed, dark origin square when decidable.
-fn normalise(grid: Vec<(i32, i32, Vector2<f64>, bool)>, img: &Plane) -> Result<BoardDetection, BoardError> {
-    let _ = img;
-    let (min_i, min_j) = grid.iter().fold((i32::MAX, i32::MAX), |(a, b), g| (a.min(g.0), b.min(g.1)));
-    let mut g: Vec<(i32, i32, Vector2<f64>, bool)> = grid.into_iter().map(|(i, j, p, d)| (i - min_i, j - min_j, p, d)).collect();
-    let extent = |g: &[(i32, i32, Vector2<f64>, bool)]| g.iter().fold((0, 0), |(a, b), x| (a.max(x.0), b.max(x.1)));
+fn normalise(grid: Vec<(i32, i32, Vector2<f64>, bool)>) -> Result<BoardDetection, BoardError> {
+    let (min_i, min_j) = grid
+        .iter()
+        .fold((i32::MAX, i32::MAX), |(a, b), g| (a.min(g.0), b.min(g.1)));
+    let mut g: Vec<(i32, i32, Vector2<f64>, bool)> = grid
+        .into_iter()
+        .map(|(i, j, p, d)| (i - min_i, j - min_j, p, d))
+        .collect();
+    let extent =
+        |g: &[(i32, i32, Vector2<f64>, bool)]| g.iter().fold((0, 0), |(a, b), x| (a.max(x.0), b.max(x.1)));
     let (mut mi, mut mj) = extent(&g);
     if mi < mj {
         for x in g.iter_mut() {
@@ -435,7 +582,8 @@ fn normalise(grid: Vec<(i32, i32, Vector2<f64>, bool)>, img: &Plane) -> Result<B
         (mi, mj) = (mj, mi);
     }
     // Image directions of +x and +y, averaged over neighbours.
-    let lookup: std::collections::HashMap<(i32, i32), Vector2<f64>> = g.iter().map(|x| ((x.0, x.1), x.2)).collect();
+    let lookup: std::collections::HashMap<(i32, i32), Vector2<f64>> =
+        g.iter().map(|x| ((x.0, x.1), x.2)).collect();
     let (mut dx, mut dy) = (Vector2::zeros(), Vector2::zeros());
     for x in &g {
         if let Some(q) = lookup.get(&(x.0 + 1, x.1)) {
@@ -454,7 +602,10 @@ fn normalise(grid: Vec<(i32, i32, Vector2<f64>, bool)>, img: &Plane) -> Result<B
     }
     // Colour of cell (0, 0) by majority: a corner (i, j) whose (+x, +y) square is dark says
     // cell (0, 0) is dark when i + j is even.
-    let votes: i32 = g.iter().map(|x| if x.3 == ((x.0 + x.1) % 2 == 0) { 1 } else { -1 }).sum();
+    let votes: i32 = g
+        .iter()
+        .map(|x| if x.3 == ((x.0 + x.1) % 2 == 0) { 1 } else { -1 })
+        .sum();
     let (cols, rows) = (mi as usize + 1, mj as usize + 1);
     let ambiguous = (cols + rows) % 2 == 0;
     if votes < 0 && !ambiguous {
@@ -462,21 +613,36 @@ fn normalise(grid: Vec<(i32, i32, Vector2<f64>, bool)>, img: &Plane) -> Result<B
             (x.0, x.1) = (mi - x.0, mj - x.1);
         }
     }
-    let mut corners: Vec<BoardCorner> = g.iter().map(|x| BoardCorner { index: (x.0 as usize, x.1 as usize), pixel: x.2 }).collect();
+    let mut corners: Vec<BoardCorner> = g
+        .iter()
+        .map(|x| BoardCorner {
+            index: (x.0 as usize, x.1 as usize),
+            pixel: x.2,
+        })
+        .collect();
     corners.sort_by_key(|c| (c.index.1, c.index.0));
     check_rows(&corners)?;
     prune_off_grid(&mut corners)?;
-    Ok(BoardDetection { cols, rows, corners, ambiguous_origin: ambiguous })
+    Ok(BoardDetection {
+        cols,
+        rows,
+        corners,
+        ambiguous_origin: ambiguous,
+    })
 }
 
 /// Rows and columns must bend smoothly: the second difference of three neighbours stays small
 /// next to the spacing (distortion bends lines gently; a mis-assigned corner kinks them).
 fn check_rows(corners: &[BoardCorner]) -> Result<(), BoardError> {
-    let at: std::collections::HashMap<(usize, usize), Vector2<f64>> = corners.iter().map(|c| (c.index, c.pixel)).collect();
+    let at: std::collections::HashMap<(usize, usize), Vector2<f64>> =
+        corners.iter().map(|c| (c.index, c.pixel)).collect();
     let (mut bad, mut total) = (0, 0);
     for c in corners {
         let (i, j) = c.index;
-        for (a, b) in [((i.wrapping_sub(1), j), (i + 1, j)), ((i, j.wrapping_sub(1)), (i, j + 1))] {
+        for (a, b) in [
+            ((i.wrapping_sub(1), j), (i + 1, j)),
+            ((i, j.wrapping_sub(1)), (i, j + 1)),
+        ] {
             if let (Some(pa), Some(pb)) = (at.get(&a), at.get(&b)) {
                 total += 1;
                 let second = pa + pb - c.pixel * 2.0;
@@ -487,7 +653,9 @@ fn check_rows(corners: &[BoardCorner]) -> Result<(), BoardError> {
         }
     }
     if total > 0 && bad * 10 > total {
-        return Err(BoardError::Inconsistent(format!("{bad} of {total} corner triples kink (rows drifting)")));
+        return Err(BoardError::Inconsistent(format!(
+            "{bad} of {total} corner triples kink (rows drifting)"
+        )));
     }
     Ok(())
 }
@@ -497,7 +665,20 @@ fn check_rows(corners: &[BoardCorner]) -> Result<(), BoardError> {
 /// index (a step that went astray around an occluder); drop them, refit, and give up on the
 /// view when too many go.
 fn prune_off_grid(corners: &mut Vec<BoardCorner>) -> Result<(), BoardError> {
-    let basis = |i: f64, j: f64| [1.0, i, j, i * i, i * j, j * j, i * i * i, i * i * j, i * j * j, j * j * j];
+    let basis = |i: f64, j: f64| {
+        [
+            1.0,
+            i,
+            j,
+            i * i,
+            i * j,
+            j * j,
+            i * i * i,
+            i * i * j,
+            i * j * j,
+            j * j * j,
+        ]
+    };
     let original = corners.len();
     for _ in 0..4 {
         if corners.len() < 16 {
@@ -510,13 +691,18 @@ fn prune_off_grid(corners: &mut Vec<BoardCorner>) -> Result<(), BoardError> {
         let bx = nalgebra::DVector::from_iterator(corners.len(), corners.iter().map(|c| c.pixel.x));
         let by = nalgebra::DVector::from_iterator(corners.len(), corners.iter().map(|c| c.pixel.y));
         let svd = a.clone().svd(true, true);
-        let (Ok(cx), Ok(cy)) = (svd.solve(&bx, 1e-9), svd.solve(&by, 1e-9)) else { return Ok(()) };
+        let (Ok(cx), Ok(cy)) = (svd.solve(&bx, 1e-9), svd.solve(&by, 1e-9)) else {
+            return Ok(());
+        };
         let (px, py) = (&a * cx, &a * cy);
-        let resid: Vec<f64> = (0..corners.len()).map(|r| (px[r] - bx[r]).hypot(py[r] - by[r])).collect();
+        let resid: Vec<f64> = (0..corners.len())
+            .map(|r| (px[r] - bx[r]).hypot(py[r] - by[r]))
+            .collect();
         // Spacing scale from the fitted surface's derivative is overkill: the median distance
         // of neighbours in the grid does.
         let mut steps: Vec<f64> = Vec::new();
-        let at: std::collections::HashMap<(usize, usize), Vector2<f64>> = corners.iter().map(|c| (c.index, c.pixel)).collect();
+        let at: std::collections::HashMap<(usize, usize), Vector2<f64>> =
+            corners.iter().map(|c| (c.index, c.pixel)).collect();
         for c in corners.iter() {
             if let Some(q) = at.get(&(c.index.0 + 1, c.index.1)) {
                 steps.push((q - c.pixel).norm());
@@ -539,7 +725,10 @@ fn prune_off_grid(corners: &mut Vec<BoardCorner>) -> Result<(), BoardError> {
         });
     }
     if corners.len() * 10 < original * 7 {
-        return Err(BoardError::Inconsistent(format!("only {} of {original} corners lie on one smooth grid", corners.len())));
+        return Err(BoardError::Inconsistent(format!(
+            "only {} of {original} corners lie on one smooth grid",
+            corners.len()
+        )));
     }
     Ok(())
 }

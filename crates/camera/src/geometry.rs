@@ -54,7 +54,14 @@ impl Default for BoardToRobot {
     /// The transform several teams used (`shared/HARDWARE.md`): checker (x, y) ↦ robot
     /// (y + 50, x − 100, 0), board z (into the table) ↦ robot −z.
     fn default() -> Self {
-        BoardToRobot { matrix: [[0.0, 1.0, 0.0, 50.0], [1.0, 0.0, 0.0, -100.0], [0.0, 0.0, -1.0, 0.0], [0.0, 0.0, 0.0, 1.0]] }
+        BoardToRobot {
+            matrix: [
+                [0.0, 1.0, 0.0, 50.0],
+                [1.0, 0.0, 0.0, -100.0],
+                [0.0, 0.0, -1.0, 0.0],
+                [0.0, 0.0, 0.0, 1.0],
+            ],
+        }
     }
 }
 
@@ -93,10 +100,16 @@ mod tests {
     fn default_transform_matches_hardware_md() {
         let t = BoardToRobot::default();
         t.validate().unwrap();
-        assert_eq!(t.apply(&Vector3::new(10.0, 20.0, 0.0)), Vector3::new(70.0, -90.0, 0.0));
+        assert_eq!(
+            t.apply(&Vector3::new(10.0, 20.0, 0.0)),
+            Vector3::new(70.0, -90.0, 0.0)
+        );
         // A ball 12 mm above the board (board z is into the table) is 12 mm up in the robot frame.
         assert_eq!(t.apply(&Vector3::new(0.0, 0.0, -12.0)).z, 12.0);
-        assert!((t.inverse_apply(&t.apply(&Vector3::new(1.0, 2.0, 3.0))) - Vector3::new(1.0, 2.0, 3.0)).norm() < 1e-12);
+        assert!(
+            (t.inverse_apply(&t.apply(&Vector3::new(1.0, 2.0, 3.0))) - Vector3::new(1.0, 2.0, 3.0)).norm()
+                < 1e-12
+        );
     }
 
     #[test]

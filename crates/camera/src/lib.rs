@@ -10,7 +10,9 @@ pub mod geometry;
 pub mod model;
 pub mod synthetic;
 
-pub use corners::{detect_corners, BoardCorner, BoardDetection, BoardError, CornerParams};
-pub use calibrate::{calibrate, calibrate_robust, extrinsics, Calibration, CalibrationError, Rejection, View};
-pub use geometry::{ball_center, camera_in_board, pixel_to_board, pose_from, BoardPose, BoardToRobot};
+pub use calibrate::{
+    Calibration, CalibrationError, Rejection, View, calibrate, calibrate_robust, extrinsics,
+};
+pub use corners::{BoardCorner, BoardDetection, BoardError, CornerParams, detect_corners};
+pub use geometry::{BoardPose, BoardToRobot, ball_center, camera_in_board, pixel_to_board, pose_from};
 pub use model::{Camera, Distortion};

@@ -9,18 +9,35 @@ use serde::{Deserialize, Serialize};
 #[serde(tag = "model", rename_all = "snake_case")]
 pub enum Distortion {
     /// Brown–Conrady: radial k1, k2, k3 and tangential p1, p2 (OpenCV's order k1 k2 p1 p2 k3).
-    Pinhole { k1: f64, k2: f64, p1: f64, p2: f64, k3: f64 },
+    Pinhole {
+        k1: f64,
+        k2: f64,
+        p1: f64,
+        p2: f64,
+        k3: f64,
+    },
     /// Kannala–Brandt: θ_d = θ (1 + k1 θ² + k2 θ⁴ + k3 θ⁶ + k4 θ⁸), θ the angle off the axis.
     Fisheye { k1: f64, k2: f64, k3: f64, k4: f64 },
 }
 
 impl Distortion {
     pub fn none_pinhole() -> Self {
-        Distortion::Pinhole { k1: 0.0, k2: 0.0, p1: 0.0, p2: 0.0, k3: 0.0 }
+        Distortion::Pinhole {
+            k1: 0.0,
+            k2: 0.0,
+            p1: 0.0,
+            p2: 0.0,
+            k3: 0.0,
+        }
     }
 
     pub fn none_fisheye() -> Self {
-        Distortion::Fisheye { k1: 0.0, k2: 0.0, k3: 0.0, k4: 0.0 }
+        Distortion::Fisheye {
+            k1: 0.0,
+            k2: 0.0,
+            k3: 0.0,
+            k4: 0.0,
+        }
     }
 
     /// The coefficients in OpenCV's order.
@@ -34,8 +51,19 @@ impl Distortion {
     /// The same model with coefficients `c` (in [`Distortion::coefficients`] order).
     pub fn with_coefficients(&self, c: &[f64]) -> Self {
         match self {
-            Distortion::Pinhole { .. } => Distortion::Pinhole { k1: c[0], k2: c[1], p1: c[2], p2: c[3], k3: c[4] },
-            Distortion::Fisheye { .. } => Distortion::Fisheye { k1: c[0], k2: c[1], k3: c[2], k4: c[3] },
+            Distortion::Pinhole { .. } => Distortion::Pinhole {
+                k1: c[0],
+                k2: c[1],
+                p1: c[2],
+                p2: c[3],
+                k3: c[4],
+            },
+            Distortion::Fisheye { .. } => Distortion::Fisheye {
+                k1: c[0],
+                k2: c[1],
+                k3: c[2],
+                k4: c[3],
+            },
         }
     }
 
@@ -84,7 +112,10 @@ impl Distortion {
                 // Solve θ (1 + k1 θ² + …) = r_d for θ in [0, π/2).
                 let f = |t: f64| {
                     let t2 = t * t;
-                    (t * (1.0 + t2 * (k1 + t2 * (k2 + t2 * (k3 + t2 * k4)))), 1.0 + t2 * (3.0 * k1 + t2 * (5.0 * k2 + t2 * (7.0 * k3 + t2 * 9.0 * k4))))
+                    (
+                        t * (1.0 + t2 * (k1 + t2 * (k2 + t2 * (k3 + t2 * k4)))),
+                        1.0 + t2 * (3.0 * k1 + t2 * (5.0 * k2 + t2 * (7.0 * k3 + t2 * 9.0 * k4))),
+                    )
                 };
                 let mut theta = rd.min(1.5);
                 for _ in 0..50 {
@@ -130,8 +161,10 @@ impl Distortion {
 
     fn jacobian_numeric(&self, p: Vector2<f64>) -> Matrix2<f64> {
         let h = 1e-7;
-        let dx = (self.distort(p + Vector2::new(h, 0.0)) - self.distort(p - Vector2::new(h, 0.0))) / (2.0 * h);
-        let dy = (self.distort(p + Vector2::new(0.0, h)) - self.distort(p - Vector2::new(0.0, h))) / (2.0 * h);
+        let dx =
+            (self.distort(p + Vector2::new(h, 0.0)) - self.distort(p - Vector2::new(h, 0.0))) / (2.0 * h);
+        let dy =
+            (self.distort(p + Vector2::new(0.0, h)) - self.distort(p - Vector2::new(0.0, h))) / (2.0 * h);
         Matrix2::from_columns(&[dx, dy])
     }
 }
@@ -170,15 +203,33 @@ impl TryFrom<CameraFile> for Camera {
         let distortion = match (f.model.as_str(), f.distortion.len()) {
             ("pinhole", 5) => Distortion::none_pinhole().with_coefficients(&f.distortion),
             ("fisheye", 4) => Distortion::none_fisheye().with_coefficients(&f.distortion),
-            ("pinhole", n) => return Err(format!("distortion: a pinhole camera has 5 coefficients (k1 k2 p1 p2 k3), got {n}")),
-            ("fisheye", n) => return Err(format!("distortion: a fisheye camera has 4 coefficients (k1 k2 k3 k4), got {n}")),
+            ("pinhole", n) => {
+                return Err(format!(
+                    "distortion: a pinhole camera has 5 coefficients (k1 k2 p1 p2 k3), got {n}"
+                ));
+            }
+            ("fisheye", n) => {
+                return Err(format!(
+                    "distortion: a fisheye camera has 4 coefficients (k1 k2 k3 k4), got {n}"
+                ));
+            }
             (m, _) => return Err(format!("model: `{m}` is not pinhole or fisheye")),
         };
-        let finite = [f.fx, f.fy, f.cx, f.cy].iter().chain(&f.distortion).all(|v| v.is_finite());
+        let finite = [f.fx, f.fy, f.cx, f.cy]
+            .iter()
+            .chain(&f.distortion)
+            .all(|v| v.is_finite());
         if !finite || f.fx <= 0.0 || f.fy <= 0.0 {
             return Err("fx, fy must be positive and every value finite".into());
         }
-        Ok(Camera { image_size: f.image_size, fx: f.fx, fy: f.fy, cx: f.cx, cy: f.cy, distortion })
+        Ok(Camera {
+            image_size: f.image_size,
+            fx: f.fx,
+            fy: f.fy,
+            cx: f.cx,
+            cy: f.cy,
+            distortion,
+        })
     }
 }
 
@@ -215,7 +266,8 @@ impl Camera {
 
     /// Pixel → unit ray in the camera frame.
     pub fn unproject(&self, px: &Vector2<f64>) -> Option<Vector3<f64>> {
-        self.normalize(px).map(|n| Vector3::new(n.x, n.y, 1.0).normalize())
+        self.normalize(px)
+            .map(|n| Vector3::new(n.x, n.y, 1.0).normalize())
     }
 
     /// The camera matrix K.

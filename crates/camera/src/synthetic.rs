@@ -4,7 +4,7 @@
 use image::GrayImage;
 use nalgebra::{Point3, Vector2};
 
-use crate::geometry::{pixel_to_board, BoardPose};
+use crate::geometry::{BoardPose, pixel_to_board};
 use crate::model::Camera;
 
 /// A printed checkerboard: `cols × rows` inner corners, squares of `square_mm`, a white margin.
@@ -24,7 +24,10 @@ impl Board {
     /// Whether board point (x, y) mm is on a dark square; the square at cell (0, 0) (between
     /// corners (0,0) and (1,1)) is dark. Outside the squares is white paper.
     pub fn is_dark(&self, x: f64, y: f64) -> bool {
-        let (cx, cy) = ((x / self.square_mm).floor() as i64, (y / self.square_mm).floor() as i64);
+        let (cx, cy) = (
+            (x / self.square_mm).floor() as i64,
+            (y / self.square_mm).floor() as i64,
+        );
         // Squares run one beyond the inner corners on every side.
         let inside = cx >= -1 && cy >= -1 && cx <= self.cols as i64 - 1 && cy <= self.rows as i64 - 1;
         inside && (cx + cy).rem_euclid(2) == 0
@@ -53,14 +56,24 @@ impl Board {
 
     /// Render the board as seen by `camera` from `pose`: 3×3 supersampling per pixel, dark
     /// squares at `dark`, paper at `light`, anything off the board at `background`.
-    pub fn render(&self, camera: &Camera, pose: &BoardPose, dark: u8, light: u8, background: u8) -> GrayImage {
+    pub fn render(
+        &self,
+        camera: &Camera,
+        pose: &BoardPose,
+        dark: u8,
+        light: u8,
+        background: u8,
+    ) -> GrayImage {
         let [w, h] = camera.image_size;
         let margin = self.square_mm * 1.5;
         GrayImage::from_fn(w, h, |x, y| {
             let mut sum = 0.0;
             for sy in 0..3 {
                 for sx in 0..3 {
-                    let px = Vector2::new(x as f64 + (sx as f64 - 1.0) / 3.0, y as f64 + (sy as f64 - 1.0) / 3.0);
+                    let px = Vector2::new(
+                        x as f64 + (sx as f64 - 1.0) / 3.0,
+                        y as f64 + (sy as f64 - 1.0) / 3.0,
+                    );
                     let v = match pixel_to_board(camera, pose, &px) {
                         Some(b) => {
                             let on_paper = b.x > -margin

@@ -4,28 +4,9 @@ use hephaestus_camera::synthetic::Board;
 use hephaestus_camera::*;
 use nalgebra::{Vector2, Vector3};
 
-pub fn truth(model: &str) -> Camera {
-    let distortion = match model {
-        "pinhole" => Distortion::Pinhole { k1: -0.3, k2: 0.08, p1: 0.001, p2: -0.0005, k3: 0.0 },
-        _ => Distortion::Fisheye { k1: -0.05, k2: 0.01, k3: -0.002, k4: 0.0 },
-    };
-    Camera { image_size: [800, 600], fx: 520.0, fy: 515.0, cx: 405.0, cy: 297.0, distortion }
-}
+mod common;
 
-/// Twenty board poses tilted and shifted around the view, 250–400 mm away.
-pub fn poses(board: &Board) -> Vec<BoardPose> {
-    let (cw, ch) = ((board.cols - 1) as f64 * board.square_mm / 2.0, (board.rows - 1) as f64 * board.square_mm / 2.0);
-    (0..20)
-        .map(|k| {
-            let a = k as f64 * 0.9;
-            let r = Vector3::new(0.35 * a.sin(), 0.35 * (1.3 * a).cos(), 0.3 * (0.7 * a).sin());
-            let rot = nalgebra::Rotation3::new(r);
-            let centre = Vector3::new(40.0 * (1.7 * a).sin(), 30.0 * (1.1 * a).cos(), 300.0 + 60.0 * (0.5 * a).sin());
-            let t = centre - rot * Vector3::new(cw, ch, 0.0);
-            pose_from(&r, &t)
-        })
-        .collect()
-}
+use common::{poses, truth};
 
 fn views(camera: &Camera, board: &Board, noise: f64) -> Vec<View> {
     let mut seed = 1u64;
@@ -41,7 +22,10 @@ fn views(camera: &Camera, board: &Board, noise: f64) -> Vec<View> {
             let c = board.project_corners(camera, p);
             View {
                 board: c.iter().map(|((i, j), _)| board.corner(*i, *j)).collect(),
-                image: c.iter().map(|(_, px)| px + Vector2::new(rnd(), rnd()) * 2.0 * noise).collect(),
+                image: c
+                    .iter()
+                    .map(|(_, px)| px + Vector2::new(rnd(), rnd()) * 2.0 * noise)
+                    .collect(),
             }
         })
         .collect()
@@ -49,7 +33,11 @@ fn views(camera: &Camera, board: &Board, noise: f64) -> Vec<View> {
 
 #[test]
 fn recovers_both_models_from_exact_corners() {
-    let board = Board { cols: 9, rows: 6, square_mm: 25.0 };
+    let board = Board {
+        cols: 9,
+        rows: 6,
+        square_mm: 25.0,
+    };
     for model in ["pinhole", "fisheye"] {
         let t = truth(model);
         let v = views(&t, &board, 0.0);
@@ -59,7 +47,12 @@ fn recovers_both_models_from_exact_corners() {
             assert!((got / want - 1.0).abs() < 1e-6, "{model}: {got} vs {want}");
         }
         assert!(cal.rms < 1e-6, "{model}: rms {}", cal.rms);
-        for (got, want) in c.distortion.coefficients().iter().zip(t.distortion.coefficients()) {
+        for (got, want) in c
+            .distortion
+            .coefficients()
+            .iter()
+            .zip(t.distortion.coefficients())
+        {
             assert!((got - want).abs() < 1e-5, "{model}: {got} vs {want}");
         }
     }
@@ -67,7 +60,11 @@ fn recovers_both_models_from_exact_corners() {
 
 #[test]
 fn noisy_corners_stay_within_a_fifth_of_a_percent() {
-    let board = Board { cols: 9, rows: 6, square_mm: 25.0 };
+    let board = Board {
+        cols: 9,
+        rows: 6,
+        square_mm: 25.0,
+    };
     for model in ["pinhole", "fisheye"] {
         let t = truth(model);
         // Uniform noise of ±0.1 px (0.058 px RMS), like a good sub-pixel detector.
@@ -84,7 +81,11 @@ fn noisy_corners_stay_within_a_fifth_of_a_percent() {
 
 #[test]
 fn an_outlier_view_is_rejected_with_a_reason() {
-    let board = Board { cols: 9, rows: 6, square_mm: 25.0 };
+    let board = Board {
+        cols: 9,
+        rows: 6,
+        square_mm: 25.0,
+    };
     let t = truth("fisheye");
     let mut v = views(&t, &board, 0.05);
     // View 7's corners are shifted as a mis-detection would: rows slid by half a square.
@@ -97,19 +98,34 @@ fn an_outlier_view_is_rejected_with_a_reason() {
     v[3].image.truncate(5);
     let (cal, used, rejected) = calibrate_robust(&v, t.image_size, t.distortion, 12).unwrap();
     assert!(!used.contains(&7) && !used.contains(&3));
-    assert!(rejected.iter().any(|r| r.view == 7 && r.reason.contains("far above")));
-    assert!(rejected.iter().any(|r| r.view == 3 && r.reason.contains("too few corners")));
+    assert!(
+        rejected
+            .iter()
+            .any(|r| r.view == 7 && r.reason.contains("far above"))
+    );
+    assert!(
+        rejected
+            .iter()
+            .any(|r| r.view == 3 && r.reason.contains("too few corners"))
+    );
     assert!((cal.camera.fx / t.fx - 1.0).abs() < 0.002);
 }
 
 #[test]
 fn extrinsics_and_pixel_round_trip() {
-    let board = Board { cols: 9, rows: 6, square_mm: 25.0 };
+    let board = Board {
+        cols: 9,
+        rows: 6,
+        square_mm: 25.0,
+    };
     for model in ["pinhole", "fisheye"] {
         let t = truth(model);
         let pose = poses(&board)[4];
         let c = board.project_corners(&t, &pose);
-        let view = View { board: c.iter().map(|((i, j), _)| board.corner(*i, *j)).collect(), image: c.iter().map(|(_, p)| *p).collect() };
+        let view = View {
+            board: c.iter().map(|((i, j), _)| board.corner(*i, *j)).collect(),
+            image: c.iter().map(|(_, p)| *p).collect(),
+        };
         let (est, rms) = extrinsics(&t, &view).unwrap();
         assert!(rms < 1e-6, "{rms}");
         assert!((est.translation.vector - pose.translation.vector).norm() < 1e-4);
@@ -117,8 +133,14 @@ fn extrinsics_and_pixel_round_trip() {
         for (u, v) in [(3.0, 4.0), (400.0, 300.0), (790.0, 590.0), (120.0, 500.0)] {
             let px = Vector2::new(u, v);
             if let Some(b) = pixel_to_board(&t, &est, &px) {
-                let back = t.project(&(est * nalgebra::Point3::new(b.x, b.y, 0.0)).coords).unwrap();
-                assert!((back - px).norm() < 0.01, "{model} ({u}, {v}): {}", (back - px).norm());
+                let back = t
+                    .project(&(est * nalgebra::Point3::new(b.x, b.y, 0.0)).coords)
+                    .unwrap();
+                assert!(
+                    (back - px).norm() < 0.01,
+                    "{model} ({u}, {v}): {}",
+                    (back - px).norm()
+                );
             }
         }
     }
@@ -131,7 +153,9 @@ fn unprojection_converges_over_the_whole_image() {
         for v in (0..=600).step_by(50) {
             for u in (0..=800).step_by(50) {
                 let px = Vector2::new(u as f64, v as f64);
-                let ray = t.unproject(&px).unwrap_or_else(|| panic!("{model}: no ray at ({u}, {v})"));
+                let ray = t
+                    .unproject(&px)
+                    .unwrap_or_else(|| panic!("{model}: no ray at ({u}, {v})"));
                 let back = t.project(&(ray * 300.0)).unwrap();
                 assert!((back - px).norm() < 1e-6, "{model} ({u}, {v})");
             }
@@ -146,9 +170,13 @@ fn camera_files_round_trip_and_bad_ones_say_why() {
     assert!(text.contains("model = \"fisheye\""));
     assert_eq!(Camera::from_toml(&text).unwrap(), t);
     let json = serde_json::to_string(&t).unwrap();
-    assert!(json.contains("\"distortion\":[") && json.contains("\"model\":\"fisheye\""), "{json}");
+    assert!(
+        json.contains("\"distortion\":[") && json.contains("\"model\":\"fisheye\""),
+        "{json}"
+    );
     assert_eq!(serde_json::from_str::<Camera>(&json).unwrap(), t);
-    let err = Camera::from_toml(&text.replace("model = \"fisheye\"", "model = \"fisheye\"\nfocal = 3")).unwrap_err();
+    let err = Camera::from_toml(&text.replace("model = \"fisheye\"", "model = \"fisheye\"\nfocal = 3"))
+        .unwrap_err();
     assert!(err.contains("focal"), "{err}");
     let err = Camera::from_toml(&text.replace("fisheye", "pinhole")).unwrap_err();
     assert!(err.contains("5 coefficients"), "{err}");

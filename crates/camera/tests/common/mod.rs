@@ -1,0 +1,53 @@
+//! Shared fixtures: a true camera of each model and twenty board poses.
+
+use hephaestus_camera::synthetic::Board;
+use hephaestus_camera::*;
+use nalgebra::Vector3;
+
+pub fn truth(model: &str) -> Camera {
+    let distortion = match model {
+        "pinhole" => Distortion::Pinhole {
+            k1: -0.3,
+            k2: 0.08,
+            p1: 0.001,
+            p2: -0.0005,
+            k3: 0.0,
+        },
+        _ => Distortion::Fisheye {
+            k1: -0.05,
+            k2: 0.01,
+            k3: -0.002,
+            k4: 0.0,
+        },
+    };
+    Camera {
+        image_size: [800, 600],
+        fx: 520.0,
+        fy: 515.0,
+        cx: 405.0,
+        cy: 297.0,
+        distortion,
+    }
+}
+
+/// Twenty board poses tilted and shifted around the view, 250–400 mm away.
+pub fn poses(board: &Board) -> Vec<BoardPose> {
+    let (cw, ch) = (
+        (board.cols - 1) as f64 * board.square_mm / 2.0,
+        (board.rows - 1) as f64 * board.square_mm / 2.0,
+    );
+    (0..20)
+        .map(|k| {
+            let a = k as f64 * 0.9;
+            let r = Vector3::new(0.35 * a.sin(), 0.35 * (1.3 * a).cos(), 0.3 * (0.7 * a).sin());
+            let rot = nalgebra::Rotation3::new(r);
+            let centre = Vector3::new(
+                40.0 * (1.7 * a).sin(),
+                30.0 * (1.1 * a).cos(),
+                300.0 + 60.0 * (0.5 * a).sin(),
+            );
+            let t = centre - rot * Vector3::new(cw, ch, 0.0);
+            pose_from(&r, &t)
+        })
+        .collect()
+}

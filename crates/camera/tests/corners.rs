@@ -1,0 +1,161 @@
+//! The corner detector on rendered views with exact truth, and on the real photos.
+
+use hephaestus_camera::synthetic::Board;
+use hephaestus_camera::*;
+use nalgebra::Vector2;
+
+mod common;
+
+use common::{poses, truth};
+
+#[test]
+fn one_rendered_view_gives_exact_corners() {
+    let board = Board {
+        cols: 9,
+        rows: 6,
+        square_mm: 25.0,
+    };
+    let cam = truth("pinhole");
+    let pose = poses(&board)[2];
+    let img = board.render(&cam, &pose, 30, 220, 128);
+    let det = detect_corners(&img, &CornerParams::default()).unwrap();
+    assert_eq!((det.cols, det.rows, det.corners.len()), (9, 6, 54));
+    let truth_px = board.project_corners(&cam, &pose);
+    for c in &det.corners {
+        let (_, t) = truth_px.iter().find(|(idx, _)| *idx == c.index).unwrap();
+        assert!(
+            (c.pixel - t).norm() < 0.15,
+            "{:?}: {:.3} px off",
+            c.index,
+            (c.pixel - t).norm()
+        );
+    }
+}
+
+/// Slow in debug builds (40 rendered views); CI runs it in release.
+#[test]
+#[ignore]
+fn rendered_views_give_exact_corners_in_a_consistent_frame() {
+    let board = Board {
+        cols: 9,
+        rows: 6,
+        square_mm: 25.0,
+    };
+    for model in ["pinhole", "fisheye"] {
+        let cam = truth(model);
+        let (mut sq, mut n, mut worst) = (0.0, 0usize, 0.0f64);
+        let mut views = Vec::new();
+        for (k, pose) in poses(&board).iter().enumerate() {
+            let img = board.render(&cam, pose, 30, 220, 128);
+            let truth_px = board.project_corners(&cam, pose);
+            let det = detect_corners(&img, &CornerParams::default())
+                .unwrap_or_else(|e| panic!("{model} view {k}: {e}"));
+            // Every visible corner away from the border is found.
+            let inner = truth_px
+                .iter()
+                .filter(|(_, p)| p.x > 12.0 && p.y > 12.0 && p.x < 788.0 && p.y < 588.0)
+                .count();
+            assert!(
+                det.corners.len() >= inner,
+                "{model} view {k}: {} of {inner}",
+                det.corners.len()
+            );
+            // The whole 9×6 board is seen: its frame is the board's own (x along the 9, dark origin).
+            assert_eq!((det.cols, det.rows), (9, 6), "{model} view {k}");
+            assert!(!det.ambiguous_origin);
+            for c in &det.corners {
+                let (_, t) = truth_px
+                    .iter()
+                    .find(|(idx, _)| *idx == c.index)
+                    .unwrap_or_else(|| panic!("{model} view {k}: index {:?} has no truth", c.index));
+                let e = (c.pixel - t).norm();
+                worst = worst.max(e);
+                sq += e * e;
+                n += 1;
+            }
+            views.push(View {
+                board: det
+                    .corners
+                    .iter()
+                    .map(|c| board.corner(c.index.0, c.index.1))
+                    .collect(),
+                image: det.corners.iter().map(|c| c.pixel).collect(),
+            });
+        }
+        let rms = (sq / n as f64).sqrt();
+        assert!(rms <= 0.1, "{model}: corner RMS {rms:.3} px (worst {worst:.3})");
+        // And the calibration from detected corners recovers the camera.
+        let cal = calibrate(&views, cam.image_size, cam.distortion).unwrap();
+        for (got, want) in [
+            (cal.camera.fx, cam.fx),
+            (cal.camera.fy, cam.fy),
+            (cal.camera.cx, cam.cx),
+            (cal.camera.cy, cam.cy),
+        ] {
+            assert!((got / want - 1.0).abs() < 0.002, "{model}: {got} vs {want}");
+        }
+    }
+}
+
+#[test]
+fn blank_and_random_images_have_no_board() {
+    let blank = image::GrayImage::from_pixel(640, 480, image::Luma([128]));
+    assert!(matches!(
+        detect_corners(&blank, &CornerParams::default()),
+        Err(BoardError::NotFound { .. })
+    ));
+    let mut s = 7u32;
+    let noise = image::GrayImage::from_fn(640, 480, |_, _| {
+        s = s.wrapping_mul(1_103_515_245).wrapping_add(12_345);
+        image::Luma([(s >> 24) as u8])
+    });
+    assert!(detect_corners(&noise, &CornerParams::default()).is_err());
+}
+
+fn real_dir() -> Option<std::path::PathBuf> {
+    let d =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/real/calib-hephaestus-a");
+    d.exists().then_some(d)
+}
+
+/// Slow in debug builds (40 PNG decodes); CI runs it in release.
+/// The real photos: a board in at least as many views as OpenCV's findChessboardCornersSB (16
+/// of 40), and a fisheye calibration near OpenCV's ~0.5 px.
+#[test]
+#[ignore]
+fn real_calibration_photos() {
+    let Some(dir) = real_dir() else {
+        eprintln!("skipping: shared/data/real is absent");
+        return;
+    };
+    let mut views = Vec::new();
+    let mut paths: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    paths.sort();
+    for p in &paths {
+        let img = image::open(p).unwrap().to_luma8();
+        if let Ok(b) = detect_corners(&img, &CornerParams::default()) {
+            assert!(b.corners.len() >= 12);
+            views.push(View {
+                board: b
+                    .corners
+                    .iter()
+                    .map(|c| Vector2::new(c.index.0 as f64 * 25.0, c.index.1 as f64 * 25.0))
+                    .collect(),
+                image: b.corners.iter().map(|c| c.pixel).collect(),
+            });
+        }
+    }
+    assert_eq!(paths.len(), 40);
+    assert!(views.len() >= 16, "board found in {} of 40", views.len());
+    let (cal, used, _) = calibrate_robust(&views, [800, 600], Distortion::none_fisheye(), 12).unwrap();
+    assert!(used.len() >= 16);
+    assert!(cal.rms < 0.55, "fisheye RMS {:.3} px", cal.rms);
+    // The wide-angle lens: strongly barrel-distorted.
+    let Distortion::Fisheye { k1, .. } = cal.camera.distortion else {
+        unreachable!()
+    };
+    assert!(k1 < -0.1, "k1 {k1}");
+}
