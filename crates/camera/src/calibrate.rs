@@ -397,7 +397,7 @@ pub struct Rejection {
 }
 
 /// Calibrate, then drop views whose error is far above the rest (median + 3 robust standard
-/// deviations, and at least twice the median) and calibrate again without them: the paper's
+/// deviations, 2.5× the median and 0.25 px) and calibrate again without them: the paper's
 /// manual reading of the error histogram made a rule.
 pub fn calibrate_robust(
     views: &[View],
@@ -426,7 +426,9 @@ pub fn calibrate_robust(
         let mut dev: Vec<f64> = sorted.iter().map(|e| (e - median).abs()).collect();
         dev.sort_by(f64::total_cmp);
         let mad = 1.4826 * dev[dev.len() / 2];
-        let limit = (median + 3.0 * mad).max(2.0 * median);
+        // Far above: beyond 3 robust deviations and 2.5× the median, and never under a quarter
+        // pixel (a view at 0.14 px among 0.05 px ones is no outlier in any practical sense).
+        let limit = (median + 3.0 * mad).max(2.5 * median).max(0.25);
         let outliers: Vec<usize> = used
             .iter()
             .zip(&cal.view_rms)

@@ -211,12 +211,11 @@ pub fn detect_corners(img: &GrayImage, params: &CornerParams) -> Result<BoardDet
         .collect();
     let n_raw = raw.len();
     // The ring test is cheap and rejects most candidates: run it first, refine the rest.
-    let weights = window_weights(5);
     let mut cands: Vec<Candidate> = raw
         .into_iter()
         .filter(|p| ring(&coarse, *p, params).is_some())
         .filter_map(|p| {
-            let p = refine(&plane, p, 5, &weights)?;
+            let p = refine(&plane, p, REFINE_HALF)?;
             ring(&coarse, p, params).map(|edges| Candidate { p, edges })
         })
         .collect();
@@ -278,22 +277,25 @@ fn saddles(s: &Plane, params: &CornerParams) -> Vec<Vector2<f64>> {
     out
 }
 
-/// Gaussian weights of the refinement window, computed once.
-fn window_weights(half: i32) -> Vec<f64> {
-    let n = (2 * half + 1) as usize;
-    (0..n * n)
-        .map(|k| {
-            let (dx, dy) = ((k % n) as i32 - half, (k / n) as i32 - half);
-            (-((dx * dx + dy * dy) as f64) / (half as f64 * half as f64)).exp()
-        })
-        .collect()
+/// Half-width of the refinement window (px).
+const REFINE_HALF: i32 = 7;
+
+/// Gaussian weights along one axis of the window, centred on the current estimate's
+/// sub-pixel offset `o` from the window's central pixel (centring them on the rounded pixel
+/// instead biases the answer by a few hundredths of a pixel).
+fn axis_weights(half: i32, o: f64, out: &mut [f64]) {
+    for (k, w) in out.iter_mut().enumerate() {
+        let d = k as f64 - half as f64 - o;
+        *w = (-(d * d) / (half as f64 * half as f64)).exp();
+    }
 }
 
 /// Sub-pixel corner: the point p with every gradient g at q in the window orthogonal to q − p,
 /// solved in least squares: p = (Σ w g gᵀ)⁻¹ Σ w g gᵀ q, iterated as the window follows p.
-fn refine(img: &Plane, start: Vector2<f64>, half: i32, weights: &[f64]) -> Option<Vector2<f64>> {
+fn refine(img: &Plane, start: Vector2<f64>, half: i32) -> Option<Vector2<f64>> {
     let mut p = start;
     let n = (2 * half + 1) as usize;
+    let (mut wx, mut wy) = (vec![0.0; n], vec![0.0; n]);
     for _ in 0..8 {
         let (cx, cy) = (p.x.round() as i64, p.y.round() as i64);
         if cx - (half as i64) < 1
@@ -303,6 +305,8 @@ fn refine(img: &Plane, start: Vector2<f64>, half: i32, weights: &[f64]) -> Optio
         {
             return None;
         }
+        axis_weights(half, p.x - cx as f64, &mut wx);
+        axis_weights(half, p.y - cy as f64, &mut wy);
         let mut a = Matrix2::<f64>::zeros();
         let mut b = Vector2::<f64>::zeros();
         for dy in -half..=half {
@@ -310,7 +314,7 @@ fn refine(img: &Plane, start: Vector2<f64>, half: i32, weights: &[f64]) -> Optio
                 let (x, y) = ((cx + dx as i64) as usize, (cy + dy as i64) as usize);
                 let g1 = (img.at(x + 1, y) - img.at(x - 1, y)) as f64 * 0.5;
                 let g2 = (img.at(x, y + 1) - img.at(x, y - 1)) as f64 * 0.5;
-                let wgt = weights[(dy + half) as usize * n + (dx + half) as usize];
+                let wgt = wx[(dx + half) as usize] * wy[(dy + half) as usize];
                 let (gxx, gxy, gyy) = (g1 * g1 * wgt, g1 * g2 * wgt, g2 * g2 * wgt);
                 a += Matrix2::new(gxx, gxy, gxy, gyy);
                 b += Vector2::new(gxx * x as f64 + gxy * y as f64, gxy * x as f64 + gyy * y as f64);

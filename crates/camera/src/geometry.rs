@@ -122,3 +122,79 @@ mod tests {
         assert!(((b - Vector3::new(50.0, 50.0, 0.0)).normalize() - d).norm() < 1e-12);
     }
 }
+
+/// The `[camera]` section: the workspace's geometry as the camera pipeline needs it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WorkspaceGeometry {
+    /// Checkerboard square size (mm).
+    pub square_mm: f64,
+    /// Radius of a ball (mm): the height of its centre above the board.
+    pub ball_radius_mm: f64,
+    pub board_to_robot: BoardToRobot,
+}
+
+impl Default for WorkspaceGeometry {
+    fn default() -> Self {
+        WorkspaceGeometry {
+            square_mm: 25.0,
+            ball_radius_mm: 12.0,
+            board_to_robot: BoardToRobot::default(),
+        }
+    }
+}
+
+impl WorkspaceGeometry {
+    pub fn validate(&self) -> Result<(), String> {
+        if !(self.square_mm > 0.0 && self.square_mm.is_finite()) {
+            return Err(format!(
+                "camera.square_mm: must be positive, got {}",
+                self.square_mm
+            ));
+        }
+        if !(self.ball_radius_mm > 0.0 && self.ball_radius_mm < 100.0) {
+            return Err(format!(
+                "camera.ball_radius_mm: must be in (0, 100), got {}",
+                self.ball_radius_mm
+            ));
+        }
+        self.board_to_robot.validate().map_err(|e| format!("camera.{e}"))
+    }
+}
+
+/// A board pose as stored in `extrinsics.toml` (board → camera), with its evidence.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Extrinsics {
+    /// Rows of R in X_c = R X_b + t.
+    pub rotation: [[f64; 3]; 3],
+    pub translation_mm: [f64; 3],
+    /// Where the camera is in the board frame.
+    pub camera_in_board_mm: [f64; 3],
+    pub rms_px: f64,
+}
+
+impl Extrinsics {
+    pub fn new(pose: &BoardPose, rms_px: f64) -> Self {
+        let r = pose.rotation.matrix();
+        Extrinsics {
+            rotation: std::array::from_fn(|i| std::array::from_fn(|j| r[(i, j)])),
+            translation_mm: pose.translation.vector.into(),
+            camera_in_board_mm: camera_in_board(pose).into(),
+            rms_px,
+        }
+    }
+
+    /// The pose, with the rotation re-orthonormalised (files hold rounded numbers).
+    pub fn pose(&self) -> Result<BoardPose, String> {
+        let m = nalgebra::Matrix3::from_fn(|i, j| self.rotation[i][j]);
+        if (m * m.transpose() - nalgebra::Matrix3::identity()).norm() > 1e-3 || m.determinant() < 0.0 {
+            return Err("rotation: not a rotation matrix".into());
+        }
+        let rot = Rotation3::from_matrix(&m);
+        Ok(IsometryMatrix3::from_parts(
+            Translation3::from(Vector3::from(self.translation_mm)),
+            rot,
+        ))
+    }
+}

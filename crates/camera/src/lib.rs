@@ -8,11 +8,17 @@ pub mod calibrate;
 pub mod corners;
 pub mod geometry;
 pub mod model;
+pub mod report;
 pub mod synthetic;
+pub mod undistort;
 
 pub use calibrate::{
     Calibration, CalibrationError, Rejection, View, calibrate, calibrate_robust, extrinsics,
 };
 pub use corners::{BoardCorner, BoardDetection, BoardError, CornerParams, detect_corners};
-pub use geometry::{BoardPose, BoardToRobot, ball_center, camera_in_board, pixel_to_board, pose_from};
+pub use geometry::{
+    BoardPose, BoardToRobot, Extrinsics, WorkspaceGeometry, ball_center, camera_in_board, pixel_to_board,
+    pose_from,
+};
 pub use model::{Camera, Distortion};
+pub use undistort::UndistortMap;

@@ -29,7 +29,7 @@ impl Board {
             (y / self.square_mm).floor() as i64,
         );
         // Squares run one beyond the inner corners on every side.
-        let inside = cx >= -1 && cy >= -1 && cx <= self.cols as i64 - 1 && cy <= self.rows as i64 - 1;
+        let inside = cx >= -1 && cy >= -1 && cx < self.cols as i64 && cy < self.rows as i64;
         inside && (cx + cy).rem_euclid(2) == 0
     }
 

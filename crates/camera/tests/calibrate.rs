@@ -2,7 +2,7 @@
 
 use hephaestus_camera::synthetic::Board;
 use hephaestus_camera::*;
-use nalgebra::{Vector2, Vector3};
+use nalgebra::Vector2;
 
 mod common;
 

@@ -159,3 +159,40 @@ fn real_calibration_photos() {
     };
     assert!(k1 < -0.1, "k1 {k1}");
 }
+
+#[test]
+fn undistorted_images_have_straight_lines() {
+    let board = Board {
+        cols: 9,
+        rows: 6,
+        square_mm: 25.0,
+    };
+    let cam = truth("pinhole");
+    let pose = poses(&board)[5];
+    let gray = board.render(&cam, &pose, 30, 220, 128);
+    let rgb = image::DynamicImage::ImageLuma8(gray).to_rgb8();
+    let flat = UndistortMap::new(&cam).apply(&rgb).unwrap();
+    let det = detect_corners(
+        &image::DynamicImage::ImageRgb8(flat).to_luma8(),
+        &CornerParams::default(),
+    )
+    .unwrap();
+    // In the undistorted image the corners are the ideal pinhole projections.
+    let ideal = Camera {
+        distortion: Distortion::none_pinhole(),
+        ..cam
+    };
+    let mut worst = 0.0f64;
+    for c in &det.corners {
+        let b = board.corner(c.index.0, c.index.1);
+        let p = ideal
+            .project(&(pose * nalgebra::Point3::new(b.x, b.y, 0.0)).coords)
+            .unwrap();
+        worst = worst.max((p - c.pixel).norm());
+    }
+    assert!(det.corners.len() >= 40);
+    assert!(
+        worst < 0.35,
+        "worst corner {worst:.3} px from the ideal projection"
+    );
+}

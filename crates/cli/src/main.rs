@@ -4,6 +4,7 @@
 //! (human text, or one JSON document with `--json`). It holds no logic a library should own.
 //! Exit status: 0 success, 2 bad input, 3 a well-formed request that cannot be met.
 
+mod camera;
 mod hardware;
 mod kinematics;
 mod output;
@@ -61,6 +62,17 @@ enum Command {
         after_help = "Example: hephaestus traj --from 0 0 0 --to 45 30 -20 --kind quintic --samples 50 --json"
     )]
     Traj(trajectory::TrajArgs),
+    /// Calibrate the camera: intrinsics from board photos, or the board's pose from one.
+    #[command(subcommand)]
+    Calibrate(camera::CalibrateCommand),
+    /// Remove the lens distortion from an image.
+    #[command(after_help = "Example: hephaestus undistort frame.png --camera camera.toml --out flat.png")]
+    Undistort(camera::UndistortArgs),
+    /// Pixel → board plane → robot frame.
+    #[command(
+        after_help = "Example: hephaestus locate 412 305 --camera camera.toml --extrinsics extrinsics.toml --height 12 --json"
+    )]
+    Locate(camera::LocateArgs),
     /// Find the balls in an image.
     #[command(after_help = "Example: hephaestus detect frame.png --overlay detections.png --json")]
     Detect(vision::DetectArgs),
@@ -105,6 +117,9 @@ fn run(cli: &Cli) -> Outcome {
         Command::Ik(args) => kinematics::ik(&arm, args, cli.rad, cli.json),
         Command::Traj(args) => trajectory::traj(&arm, args, cli.rad),
         Command::Detect(args) => vision::detect(&config, args),
+        Command::Calibrate(command) => camera::calibrate(&config, command),
+        Command::Undistort(args) => camera::undistort(args),
+        Command::Locate(args) => camera::locate(&config, args),
         Command::Vision(command) => vision::vision(&config, command),
         Command::Emulate(args) => hardware::emulate(&config, args, cli.json),
         Command::Arm(args) => hardware::arm(&config, args, cli.rad),

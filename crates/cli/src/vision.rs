@@ -17,6 +17,11 @@ pub struct DetectArgs {
     /// Write a copy of the image with the detections drawn on it.
     #[arg(long, value_name = "OUT.png")]
     overlay: Option<PathBuf>,
+    /// With --extrinsics: add each ball's board and robot position (height-corrected).
+    #[arg(long, value_name = "camera.toml", requires = "extrinsics")]
+    camera: Option<PathBuf>,
+    #[arg(long, value_name = "extrinsics.toml", requires = "camera")]
+    extrinsics: Option<PathBuf>,
 }
 
 #[derive(Subcommand)]
@@ -75,6 +80,27 @@ pub fn detect(config: &Config, args: &DetectArgs) -> Outcome {
     }
     let mut json = serde_json::to_value(&found).map_err(Failure::bad_input)?;
     json["elapsed_ms"] = json!(elapsed_ms);
+    if let (Some(c), Some(e)) = (&args.camera, &args.extrinsics) {
+        let (cam, ext) = (crate::camera::load_camera(c)?, crate::camera::load_extrinsics(e)?);
+        for (k, b) in found.balls.iter().enumerate() {
+            let located = crate::camera::locate_point(
+                &cam,
+                &ext,
+                &config.camera,
+                b.pixel[0],
+                b.pixel[1],
+                config.camera.ball_radius_mm,
+            );
+            if let Some((board, robot)) = located {
+                json["balls"][k]["board_mm"] = json!([board.x, board.y]);
+                json["balls"][k]["robot_mm"] = json!([robot.x, robot.y, robot.z]);
+                human += &format!(
+                    "  {} ball at robot ({:.1}, {:.1}, {:.1}) mm\n",
+                    b.color, robot.x, robot.y, robot.z
+                );
+            }
+        }
+    }
     Ok(Report::new(json, human))
 }
 

@@ -1,5 +1,5 @@
 //! The one configuration file, `hephaestus.toml`: each section belongs to the crate that uses
-//! it (`[arm]` → kinematics, `[vision]` → vision, `[link]` → link); this crate only puts them
+//! it (`[arm]` → kinematics, `[vision]` → vision, `[link]` → link, `[camera]` → camera); this crate only puts them
 //! together, loads and validates them.
 //!
 //! Unknown keys are errors, and every error names the key and the line it is on.
@@ -13,6 +13,7 @@
 
 use std::path::Path;
 
+use hephaestus_camera::WorkspaceGeometry;
 use hephaestus_kinematics::{ArmConfig, ArmModel, ModelError};
 use hephaestus_link::LinkConfig;
 use hephaestus_vision::{Detector, VisionConfig};
@@ -25,6 +26,7 @@ pub struct Config {
     pub arm: ArmConfig,
     pub vision: VisionConfig,
     pub link: LinkConfig,
+    pub camera: WorkspaceGeometry,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -74,6 +76,7 @@ impl Config {
         config.arm_model().map_err(|e| invalid(e.to_string()))?;
         config.detector().map_err(|e| invalid(e.to_string()))?;
         config.link.retry().map_err(invalid)?;
+        config.camera.validate().map_err(invalid)?;
         let model = config.arm_model().map_err(|e| invalid(e.to_string()))?;
         config.link.lx224_link(model.actuator_limits()).map_err(invalid)?;
         Ok(config)

@@ -1,0 +1,419 @@
+//! `calibrate`, `undistort`, `locate`, and the geometry `detect` adds with a calibration.
+
+use std::path::{Path, PathBuf};
+
+use clap::{Args, Subcommand, ValueEnum};
+use hephaestus_camera::{
+    BoardDetection, Camera, CornerParams, Distortion, Extrinsics, UndistortMap, View, WorkspaceGeometry,
+    ball_center, calibrate_robust, detect_corners, extrinsics, pixel_to_board, report,
+};
+use hephaestus_config::Config;
+use nalgebra::{Point3, Vector2, Vector3};
+use serde_json::json;
+
+use crate::output::{Failure, Outcome, Report};
+use crate::vision::load_image;
+
+#[derive(Subcommand)]
+pub enum CalibrateCommand {
+    /// Camera intrinsics and distortion from checkerboard photos (files or folders).
+    #[command(
+        after_help = "Example: hephaestus calibrate intrinsics photos/ --square 25 --model fisheye --out camera.toml --report report/ --json"
+    )]
+    Intrinsics(IntrinsicsArgs),
+    /// The board's pose (camera extrinsics) from one photo.
+    #[command(
+        after_help = "Example: hephaestus calibrate extrinsics board.png --camera camera.toml --out extrinsics.toml --json"
+    )]
+    Extrinsics(ExtrinsicsArgs),
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum Model {
+    Pinhole,
+    Fisheye,
+}
+
+#[derive(Args)]
+pub struct IntrinsicsArgs {
+    /// Images, or folders of images.
+    #[arg(required = true)]
+    paths: Vec<PathBuf>,
+    /// Square size (mm); the configuration's by default.
+    #[arg(long)]
+    square: Option<f64>,
+    /// Largest inner-corner grid COLSxROWS to accept, or auto for any.
+    #[arg(long, default_value = "auto")]
+    board: String,
+    #[arg(long, value_enum, default_value = "fisheye")]
+    model: Model,
+    #[arg(long, value_name = "camera.toml")]
+    out: Option<PathBuf>,
+    /// Write the error histogram and a view's reprojected corners here.
+    #[arg(long, value_name = "DIR")]
+    report: Option<PathBuf>,
+}
+
+#[derive(Args)]
+pub struct ExtrinsicsArgs {
+    image: PathBuf,
+    #[arg(long, value_name = "camera.toml")]
+    camera: PathBuf,
+    #[arg(long)]
+    square: Option<f64>,
+    #[arg(long, value_name = "extrinsics.toml")]
+    out: Option<PathBuf>,
+}
+
+#[derive(Args)]
+pub struct UndistortArgs {
+    image: PathBuf,
+    #[arg(long, value_name = "camera.toml")]
+    camera: PathBuf,
+    #[arg(long, value_name = "OUT.png")]
+    out: PathBuf,
+}
+
+#[derive(Args)]
+pub struct LocateArgs {
+    #[arg(allow_negative_numbers = true)]
+    u: f64,
+    #[arg(allow_negative_numbers = true)]
+    v: f64,
+    #[arg(long, value_name = "camera.toml")]
+    camera: PathBuf,
+    #[arg(long, value_name = "extrinsics.toml")]
+    extrinsics: PathBuf,
+    /// Height above the board of the point seen at (U, V), e.g. a ball's radius (mm).
+    #[arg(long, default_value_t = 0.0)]
+    height: f64,
+}
+
+pub fn load_camera(path: &Path) -> Result<Camera, Failure> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Failure::BadInput(format!("cannot read {}: {e}", path.display())))?;
+    Camera::from_toml(&text).map_err(|e| Failure::BadInput(format!("{}: {}", path.display(), e)))
+}
+
+pub fn load_extrinsics(path: &Path) -> Result<Extrinsics, Failure> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| Failure::BadInput(format!("cannot read {}: {e}", path.display())))?;
+    let e: Extrinsics = toml::from_str(&text)
+        .map_err(|e| Failure::BadInput(format!("{}: {}", path.display(), e.message())))?;
+    e.pose()
+        .map_err(|m| Failure::BadInput(format!("{}: {m}", path.display())))?;
+    Ok(e)
+}
+
+fn write(path: &Path, text: &str) -> Result<(), Failure> {
+    std::fs::write(path, text).map_err(|e| Failure::BadInput(format!("cannot write {}: {e}", path.display())))
+}
+
+fn image_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, Failure> {
+    let mut files = Vec::new();
+    for p in paths {
+        if p.is_dir() {
+            let mut inside: Vec<PathBuf> = std::fs::read_dir(p)
+                .map_err(|e| Failure::BadInput(format!("cannot read {}: {e}", p.display())))?
+                .filter_map(|e| e.ok().map(|e| e.path()))
+                .filter(|f| {
+                    f.extension().is_some_and(|x| {
+                        ["png", "jpg", "jpeg"].contains(&x.to_string_lossy().to_lowercase().as_str())
+                    })
+                })
+                .collect();
+            inside.sort_by_key(|f| natural_key(f));
+            files.extend(inside);
+        } else {
+            files.push(p.clone());
+        }
+    }
+    Ok(files)
+}
+
+/// Image2 before Image10.
+fn natural_key(p: &Path) -> (String, u64) {
+    let name = p
+        .file_stem()
+        .map(|s| s.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let digits: String = name
+        .chars()
+        .rev()
+        .take_while(|c| c.is_ascii_digit())
+        .collect::<Vec<_>>()
+        .into_iter()
+        .rev()
+        .collect();
+    (
+        name[..name.len() - digits.len()].to_owned(),
+        digits.parse().unwrap_or(0),
+    )
+}
+
+fn parse_board(spec: &str) -> Result<Option<(usize, usize)>, Failure> {
+    if spec == "auto" {
+        return Ok(None);
+    }
+    let bad = || {
+        Failure::BadInput(format!(
+            "--board takes COLSxROWS (inner corners, e.g. 9x4) or auto, not `{spec}`"
+        ))
+    };
+    let (c, r) = spec.split_once(['x', 'X']).ok_or_else(bad)?;
+    let (c, r): (usize, usize) = (c.parse().map_err(|_| bad())?, r.parse().map_err(|_| bad())?);
+    Ok(Some((c.max(r), c.min(r))))
+}
+
+fn view_of(det: &BoardDetection, square: f64) -> View {
+    View {
+        board: det
+            .corners
+            .iter()
+            .map(|c| Vector2::new(c.index.0 as f64 * square, c.index.1 as f64 * square))
+            .collect(),
+        image: det.corners.iter().map(|c| c.pixel).collect(),
+    }
+}
+
+pub fn calibrate(config: &Config, command: &CalibrateCommand) -> Outcome {
+    match command {
+        CalibrateCommand::Intrinsics(a) => intrinsics(config, a),
+        CalibrateCommand::Extrinsics(a) => extrinsics_cmd(config, a),
+    }
+}
+
+fn intrinsics(config: &Config, a: &IntrinsicsArgs) -> Outcome {
+    let square = a.square.unwrap_or(config.camera.square_mm);
+    if square.is_nan() || square <= 0.0 {
+        return Err(Failure::BadInput("--square must be positive".into()));
+    }
+    let limit = parse_board(&a.board)?;
+    let files = image_files(&a.paths)?;
+    if files.is_empty() {
+        return Err(Failure::BadInput("no images given".into()));
+    }
+    let bar = (files.len() > 4).then(|| {
+        let b = indicatif::ProgressBar::new(files.len() as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len}")
+                .expect("valid template")
+                .progress_chars("=> "),
+        );
+        b.set_message("finding corners");
+        b
+    });
+    let mut size: Option<[u32; 2]> = None;
+    // Per file: the detection or why there is none.
+    let mut found: Vec<(String, Result<BoardDetection, String>)> = Vec::new();
+    for f in &files {
+        let name = f.display().to_string();
+        let img = load_image(f)?;
+        let s = [img.width(), img.height()];
+        if *size.get_or_insert(s) != s {
+            return Err(Failure::BadInput(format!(
+                "{name} is {}×{}, the others {}×{}",
+                s[0],
+                s[1],
+                size.unwrap_or(s)[0],
+                size.unwrap_or(s)[1]
+            )));
+        }
+        let gray = image::DynamicImage::ImageRgb8(img).to_luma8();
+        let det = detect_corners(&gray, &CornerParams::default())
+            .map_err(|e| e.to_string())
+            .and_then(|d| match limit {
+                Some((c, r)) if d.cols > c || d.rows > r => Err(format!(
+                    "grid {}×{} is larger than the board {c}×{r}",
+                    d.cols, d.rows
+                )),
+                _ => Ok(d),
+            });
+        found.push((name, det));
+        if let Some(b) = &bar {
+            b.inc(1);
+        }
+    }
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    let size = size.unwrap_or([0, 0]);
+    let detected: Vec<usize> = (0..found.len()).filter(|&i| found[i].1.is_ok()).collect();
+    let views: Vec<View> = detected
+        .iter()
+        .map(|&i| view_of(found[i].1.as_ref().expect("filtered to detections"), square))
+        .collect();
+    let model = match a.model {
+        Model::Pinhole => Distortion::none_pinhole(),
+        Model::Fisheye => Distortion::none_fisheye(),
+    };
+    let (cal, used, rejected) = calibrate_robust(&views, size, model, 12).map_err(|e| {
+        Failure::Unmet(format!(
+            "{e}: a board was found in {} of {} images",
+            detected.len(),
+            found.len()
+        ))
+    })?;
+    let cam = cal.camera;
+    if let Some(out) = &a.out {
+        write(out, &cam.to_toml())?;
+    }
+    // Per-file records, in input order.
+    let mut rms_of = std::collections::HashMap::new();
+    for (k, &v) in used.iter().enumerate() {
+        rms_of.insert(detected[v], cal.view_rms[k]);
+    }
+    let reason_of: std::collections::HashMap<usize, String> = rejected
+        .iter()
+        .map(|r| (detected[r.view], r.reason.clone()))
+        .collect();
+    let records: Vec<serde_json::Value> = found
+        .iter()
+        .enumerate()
+        .map(|(i, (name, det))| match det {
+            Ok(d) => json!({
+                "file": name, "used": rms_of.contains_key(&i), "board": [d.cols, d.rows], "corners": d.corners.len(),
+                "rms_px": rms_of.get(&i), "rejected": reason_of.get(&i),
+            }),
+            Err(e) => json!({ "file": name, "used": false, "board": null, "corners": 0, "rms_px": null, "rejected": e }),
+        })
+        .collect();
+    if let Some(dir) = &a.report {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| Failure::BadInput(format!("cannot create {}: {e}", dir.display())))?;
+        let errors: Vec<(String, f64, bool)> = detected
+            .iter()
+            .filter_map(|&i| {
+                let d = found[i].1.as_ref().ok()?;
+                // Rejected views get their error under the final camera, for the histogram.
+                let e = rms_of
+                    .get(&i)
+                    .copied()
+                    .or_else(|| extrinsics(&cam, &view_of(d, square)).map(|(_, e)| e))?;
+                Some((found[i].0.clone(), e, rms_of.contains_key(&i)))
+            })
+            .collect();
+        report::error_histogram(&errors)
+            .save(dir.join("errors.png"))
+            .map_err(|e| Failure::BadInput(format!("cannot write report: {e}")))?;
+        // The best view, its corners and their reprojection.
+        if let Some((k, _)) = cal.view_rms.iter().enumerate().min_by(|x, y| x.1.total_cmp(y.1)) {
+            let i = detected[used[k]];
+            let v = &views[used[k]];
+            let pose = cal.poses[k];
+            let reproj: Vec<Vector2<f64>> = v
+                .board
+                .iter()
+                .filter_map(|b| cam.project(&(pose * Point3::new(b.x, b.y, 0.0)).coords))
+                .collect();
+            let img = load_image(Path::new(&found[i].0))?;
+            report::reprojection(&img, &v.image, &reproj)
+                .save(dir.join("reprojection.png"))
+                .map_err(|e| Failure::BadInput(format!("cannot write report: {e}")))?;
+        }
+    }
+    let mut json = serde_json::to_value(cam).map_err(Failure::bad_input)?;
+    json["rms_px"] = json!(cal.rms);
+    json["std_errors"] = json!(cal.std_errors);
+    json["views"] = json!(records);
+    let human = format!(
+        "{} camera {}×{}: fx {:.2}, fy {:.2}, cx {:.2}, cy {:.2}, distortion {:?}\nRMS {:.3} px over {} views ({} images, board found in {}, {} rejected)\n",
+        cam.distortion.name(),
+        size[0],
+        size[1],
+        cam.fx,
+        cam.fy,
+        cam.cx,
+        cam.cy,
+        cam.distortion.coefficients(),
+        cal.rms,
+        used.len(),
+        found.len(),
+        detected.len(),
+        rejected.len()
+    );
+    Ok(Report::new(json, human))
+}
+
+fn extrinsics_cmd(config: &Config, a: &ExtrinsicsArgs) -> Outcome {
+    let cam = load_camera(&a.camera)?;
+    let square = a.square.unwrap_or(config.camera.square_mm);
+    let img = load_image(&a.image)?;
+    let gray = image::DynamicImage::ImageRgb8(img).to_luma8();
+    let det = detect_corners(&gray, &CornerParams::default())
+        .map_err(|e| Failure::Unmet(format!("{}: {e}", a.image.display())))?;
+    let (pose, rms) = extrinsics(&cam, &view_of(&det, square))
+        .ok_or_else(|| Failure::Unmet("the board's pose could not be solved".into()))?;
+    let e = Extrinsics::new(&pose, rms);
+    if let Some(out) = &a.out {
+        write(out, &toml::to_string(&e).map_err(Failure::bad_input)?)?;
+    }
+    let c = e.camera_in_board_mm;
+    let human = format!(
+        "camera at ({:.1}, {:.1}, {:.1}) mm in the board frame, RMS {rms:.3} px\n",
+        c[0], c[1], c[2]
+    );
+    Ok(Report::new(
+        serde_json::to_value(e).map_err(Failure::bad_input)?,
+        human,
+    ))
+}
+
+pub fn undistort(a: &UndistortArgs) -> Outcome {
+    let cam = load_camera(&a.camera)?;
+    let img = load_image(&a.image)?;
+    let out = UndistortMap::new(&cam).apply(&img).ok_or_else(|| {
+        Failure::BadInput(format!(
+            "the image is {}×{}, the camera {}×{}",
+            img.width(),
+            img.height(),
+            cam.image_size[0],
+            cam.image_size[1]
+        ))
+    })?;
+    out.save(&a.out)
+        .map_err(|e| Failure::BadInput(format!("cannot write {}: {e}", a.out.display())))?;
+    Ok(Report::new(
+        json!({ "out": a.out }),
+        format!("wrote {}\n", a.out.display()),
+    ))
+}
+
+/// Pixel → board (mm) → robot (mm), the point `height` above the board.
+pub fn locate_point(
+    cam: &Camera,
+    ext: &Extrinsics,
+    geometry: &WorkspaceGeometry,
+    u: f64,
+    v: f64,
+    height: f64,
+) -> Option<(Vector2<f64>, Vector3<f64>)> {
+    let pose = ext.pose().ok()?;
+    let p = pixel_to_board(cam, &pose, &Vector2::new(u, v))?;
+    let c = Vector3::from(ext.camera_in_board_mm);
+    let b = if height > 0.0 {
+        ball_center(&p, &c, height)
+    } else {
+        Vector3::new(p.x, p.y, 0.0)
+    };
+    Some((b.xy(), geometry.board_to_robot.apply(&b)))
+}
+
+pub fn locate(config: &Config, a: &LocateArgs) -> Outcome {
+    let cam = load_camera(&a.camera)?;
+    let ext = load_extrinsics(&a.extrinsics)?;
+    let (board, robot) = locate_point(&cam, &ext, &config.camera, a.u, a.v, a.height).ok_or_else(|| {
+        Failure::Unmet(format!(
+            "the ray through pixel ({}, {}) does not meet the board",
+            a.u, a.v
+        ))
+    })?;
+    let human = format!(
+        "board ({:.2}, {:.2}) mm → robot ({:.2}, {:.2}, {:.2}) mm\n",
+        board.x, board.y, robot.x, robot.y, robot.z
+    );
+    Ok(Report::new(
+        json!({ "board_mm": [board.x, board.y], "robot_mm": [robot.x, robot.y, robot.z] }),
+        human,
+    ))
+}

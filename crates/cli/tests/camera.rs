@@ -1,0 +1,211 @@
+//! The camera commands end to end on rendered board photos with known truth.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use hephaestus_camera::synthetic::Board;
+use hephaestus_camera::{Camera, Distortion, pose_from};
+use nalgebra::{Rotation3, Vector3};
+use serde_json::Value;
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_hephaestus"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn json(args: &[&str]) -> Value {
+    let out = run(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+fn truth() -> Camera {
+    Camera {
+        image_size: [800, 600],
+        fx: 520.0,
+        fy: 518.0,
+        cx: 402.0,
+        cy: 298.0,
+        distortion: Distortion::Fisheye {
+            k1: -0.08,
+            k2: 0.01,
+            k3: 0.0,
+            k4: 0.0,
+        },
+    }
+}
+
+/// Ten rendered photos of a 9×6 board in a fresh folder.
+fn photos() -> (PathBuf, Vec<PathBuf>) {
+    let dir = std::env::temp_dir().join(format!("hephaestus-calib-{}", std::process::id()));
+    std::fs::create_dir_all(dir.join("photos")).unwrap();
+    let board = Board {
+        cols: 9,
+        rows: 6,
+        square_mm: 25.0,
+    };
+    let cam = truth();
+    let files = (0..10)
+        .map(|k| {
+            let a = k as f64 * 0.9;
+            let r = Vector3::new(0.35 * a.sin(), 0.35 * (1.3 * a).cos(), 0.3 * (0.7 * a).sin());
+            let t = Vector3::new(30.0 * (1.7 * a).sin(), 25.0 * (1.1 * a).cos(), 300.0)
+                - Rotation3::new(r) * Vector3::new(100.0, 62.5, 0.0);
+            let img = board.render(&cam, &pose_from(&r, &t), 30, 220, 128);
+            let f = dir.join("photos").join(format!("view{k}.png"));
+            img.save(&f).unwrap();
+            f
+        })
+        .collect();
+    (dir, files)
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+#[test]
+fn calibrate_extrinsics_locate_undistort() {
+    let (dir, files) = photos();
+    let cam_file = dir.join("camera.toml");
+    let report = dir.join("report");
+    let cal = json(&[
+        "calibrate",
+        "intrinsics",
+        s(&dir.join("photos")),
+        "--square",
+        "25",
+        "--model",
+        "fisheye",
+        "--out",
+        s(&cam_file),
+        "--report",
+        s(&report),
+        "--json",
+    ]);
+    let t = truth();
+    assert_eq!(cal["model"], "fisheye");
+    assert_eq!(cal["image_size"], serde_json::json!([800, 600]));
+    for (k, want) in [("fx", t.fx), ("fy", t.fy), ("cx", t.cx), ("cy", t.cy)] {
+        let got = cal[k].as_f64().unwrap();
+        assert!((got / want - 1.0).abs() < 0.003, "{k}: {got} vs {want}");
+    }
+    assert!(cal["rms_px"].as_f64().unwrap() < 0.15);
+    let views = cal["views"].as_array().unwrap();
+    assert_eq!(views.len(), 10);
+    assert!(
+        views.iter().all(|v| v["used"] == true
+            && v["board"] == serde_json::json!([9, 6])
+            && v["corners"].as_u64().unwrap() >= 45),
+        "{views:?}"
+    );
+    for f in ["errors.png", "reprojection.png"] {
+        let img = image::open(report.join(f)).unwrap();
+        assert!(img.width() > 100 && img.height() > 100);
+    }
+
+    let ext_file = dir.join("extrinsics.toml");
+    let ext = json(&[
+        "calibrate",
+        "extrinsics",
+        s(&files[0]),
+        "--camera",
+        s(&cam_file),
+        "--out",
+        s(&ext_file),
+        "--json",
+    ]);
+    let cz = ext["camera_in_board_mm"][2].as_f64().unwrap();
+    assert!(cz < -200.0, "the camera is in front of the board: {cz}");
+    assert!(ext["rms_px"].as_f64().unwrap() < 0.2);
+    assert_eq!(ext["rotation"].as_array().unwrap().len(), 3);
+
+    // The pixel of board corner (0, 0) is board (0, 0): through the files, to the robot frame.
+    let cal_cam: Camera = Camera::from_toml(&std::fs::read_to_string(&cam_file).unwrap()).unwrap();
+    let pose = {
+        let e: hephaestus_camera::Extrinsics =
+            toml::from_str(&std::fs::read_to_string(&ext_file).unwrap()).unwrap();
+        e.pose().unwrap()
+    };
+    let px = cal_cam
+        .project(&(pose * nalgebra::Point3::new(50.0, 25.0, 0.0)).coords)
+        .unwrap();
+    let loc = json(&[
+        "locate",
+        &px.x.to_string(),
+        &px.y.to_string(),
+        "--camera",
+        s(&cam_file),
+        "--extrinsics",
+        s(&ext_file),
+        "--json",
+    ]);
+    let b = loc["board_mm"].as_array().unwrap();
+    assert!(
+        (b[0].as_f64().unwrap() - 50.0).abs() < 0.01 && (b[1].as_f64().unwrap() - 25.0).abs() < 0.01,
+        "{loc}"
+    );
+    // board (x, y) ↦ robot (y + 50, x − 100).
+    assert!((loc["robot_mm"][0].as_f64().unwrap() - 75.0).abs() < 0.01);
+
+    let flat = dir.join("flat.png");
+    json(&[
+        "undistort",
+        s(&files[1]),
+        "--camera",
+        s(&cam_file),
+        "--out",
+        s(&flat),
+        "--json",
+    ]);
+    assert_eq!(image::open(&flat).unwrap().width(), 800);
+}
+
+#[test]
+fn bad_inputs_say_why() {
+    let dir = std::env::temp_dir().join(format!("hephaestus-calib-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let blank = dir.join("blank.png");
+    image::GrayImage::from_pixel(640, 480, image::Luma([120]))
+        .save(&blank)
+        .unwrap();
+    let junk = dir.join("junk.png");
+    std::fs::write(&junk, "not a png").unwrap();
+    let out = run(&[
+        "calibrate",
+        "intrinsics",
+        s(&blank),
+        s(&blank),
+        s(&blank),
+        "--json",
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains("board was found in 0 of 3"));
+    assert_eq!(run(&["calibrate", "intrinsics", s(&junk)]).status.code(), Some(2));
+    let cam = dir.join("camera.toml");
+    std::fs::write(&cam, truth().to_toml()).unwrap();
+    let out = run(&["calibrate", "extrinsics", s(&blank), "--camera", s(&cam)]);
+    assert_eq!(out.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no checkerboard found"));
+    std::fs::write(&cam, "model = \"fisheye\"\n").unwrap();
+    let out = run(&["calibrate", "extrinsics", s(&blank), "--camera", s(&cam)]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("missing field"));
+    assert_eq!(
+        run(&["calibrate", "intrinsics", s(&blank), "--board", "nine"])
+            .status
+            .code(),
+        Some(2)
+    );
+}
