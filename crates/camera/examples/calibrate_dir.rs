@@ -36,6 +36,23 @@ fn main() {
             });
         }
     }
+    // `DUMP=views.json` writes the detected correspondences, for comparing other calibrators.
+    if let Ok(path) = std::env::var("DUMP") {
+        let json: Vec<String> = views
+            .iter()
+            .zip(&names)
+            .map(|(v, n)| {
+                let pts: Vec<String> = v
+                    .board
+                    .iter()
+                    .zip(&v.image)
+                    .map(|(b, i)| format!("[{},{},{},{}]", b.x, b.y, i.x, i.y))
+                    .collect();
+                format!("{{\"file\":\"{n}\",\"points\":[{}]}}", pts.join(","))
+            })
+            .collect();
+        std::fs::write(path, format!("[{}]", json.join(","))).unwrap();
+    }
     let t0 = std::time::Instant::now();
     let (cal, used, rejected) = calibrate_robust(&views, size, model, 12).unwrap();
     println!(

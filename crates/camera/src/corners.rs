@@ -82,6 +82,41 @@ struct Plane {
     data: Vec<f32>,
 }
 
+impl Drop for Plane {
+    fn drop(&mut self) {
+        scratch::give(std::mem::take(&mut self.data));
+    }
+}
+
+/// Reused float buffers: the detector runs on every frame, and fresh multi-megabyte buffers
+/// each time cost page faults worth a tenth of its time.
+mod scratch {
+    use std::cell::RefCell;
+
+    thread_local! {
+        static POOL: RefCell<Vec<Vec<f32>>> = const { RefCell::new(Vec::new()) };
+    }
+
+    /// A zeroed buffer of `len` floats.
+    pub fn take(len: usize) -> Vec<f32> {
+        let mut v = POOL.with(|p| p.borrow_mut().pop()).unwrap_or_default();
+        v.clear();
+        v.resize(len, 0.0);
+        v
+    }
+
+    pub fn give(v: Vec<f32>) {
+        if v.capacity() > 0 {
+            POOL.with(|p| {
+                let mut pool = p.borrow_mut();
+                if pool.len() < 8 {
+                    pool.push(v);
+                }
+            });
+        }
+    }
+}
+
 impl Plane {
     fn from_gray(img: &GrayImage) -> Plane {
         Plane {
@@ -110,6 +145,7 @@ impl Plane {
 
     /// Separable Gaussian blur; rows are padded once with their edge values so the inner
     /// loops run without bounds clamping (and vectorise).
+    #[inline(always)]
     fn blur(&self, sigma: f32) -> Plane {
         let r = (3.0 * sigma).ceil() as usize;
         let k: Vec<f32> = (0..=2 * r)
@@ -118,7 +154,7 @@ impl Plane {
         let sum: f32 = k.iter().sum();
         let k: Vec<f32> = k.iter().map(|v| v / sum).collect();
         let (w, h) = (self.w, self.h);
-        let mut tmp = vec![0.0f32; w * h];
+        let mut tmp = scratch::take(w * h);
         let mut padded = vec![0.0f32; w + 2 * r];
         for y in 0..h {
             let row = &self.data[y * w..(y + 1) * w];
@@ -132,27 +168,39 @@ impl Plane {
                 }
             }
         }
-        let mut out = vec![0.0f32; w * h];
-        for (t, &kv) in k.iter().enumerate() {
-            for y in 0..h {
+        // Row by row, each output row summing its 2r + 1 source rows while they are in cache.
+        let mut out = scratch::take(w * h);
+        for y in 0..h {
+            let dst = &mut out[y * w..(y + 1) * w];
+            for (t, &kv) in k.iter().enumerate() {
                 let yy = (y + t).saturating_sub(r).min(h - 1);
-                let (src, dst) = (&tmp[yy * w..(yy + 1) * w], &mut out[y * w..(y + 1) * w]);
-                for (d, &v) in dst.iter_mut().zip(src) {
+                for (d, &v) in dst.iter_mut().zip(&tmp[yy * w..(yy + 1) * w]) {
                     *d += v * kv;
                 }
             }
         }
+        scratch::give(tmp);
         Plane { w, h, data: out }
     }
 
-    /// Half resolution, each pixel the mean of a 2×2 block.
-    fn downsample2(&self) -> Plane {
-        let (w, h) = (self.w / 2, self.h / 2);
-        let mut data = vec![0.0f32; w * h];
+    /// Half resolution straight from the 8-bit image, each pixel the mean of a 2×2 block.
+    #[inline(always)]
+    fn downsample2(img: &GrayImage) -> Plane {
+        let (sw, w, h) = (
+            img.width() as usize,
+            img.width() as usize / 2,
+            img.height() as usize / 2,
+        );
+        let src = img.as_raw();
+        let mut data = scratch::take(w * h);
         for y in 0..h {
-            let (r0, r1) = (&self.data[2 * y * self.w..], &self.data[(2 * y + 1) * self.w..]);
-            for x in 0..w {
-                data[y * w + x] = 0.25 * (r0[2 * x] + r0[2 * x + 1] + r1[2 * x] + r1[2 * x + 1]);
+            let (r0, r1) = (
+                &src[2 * y * sw..(2 * y + 1) * sw],
+                &src[(2 * y + 1) * sw..(2 * y + 2) * sw],
+            );
+            for (x, d) in data[y * w..(y + 1) * w].iter_mut().enumerate() {
+                *d = 0.25
+                    * (r0[2 * x] as f32 + r0[2 * x + 1] as f32 + r1[2 * x] as f32 + r1[2 * x + 1] as f32);
             }
         }
         Plane { w, h, data }
@@ -184,38 +232,21 @@ struct Candidate {
 
 /// Detect the board in `img`.
 pub fn detect_corners(img: &GrayImage, params: &CornerParams) -> Result<BoardDetection, BoardError> {
-    let plane = Plane::from_gray(img);
-    // Corners are large features: find them at half resolution (a quarter of the work), refine
-    // them at full resolution.
-    let scale = if img.width().min(img.height()) >= 480 {
-        2.0
-    } else {
-        1.0
-    };
-    let coarse_plane = if scale > 1.0 {
-        plane.downsample2()
-    } else {
-        Plane {
-            w: plane.w,
-            h: plane.h,
-            data: plane.data.clone(),
-        }
-    };
-    let coarse = Coarse {
-        plane: coarse_plane.blur(params.sigma / scale as f32),
-        scale,
-    };
-    let raw: Vec<Vector2<f64>> = saddles(&coarse.plane, params)
-        .into_iter()
-        .map(|p| (p.add_scalar(0.5)) * scale - Vector2::repeat(0.5))
-        .collect();
+    if img.width() < 16 || img.height() < 16 {
+        return Err(BoardError::NotFound {
+            candidates: 0,
+            largest: 0,
+            need: params.min_corners,
+        });
+    }
+    let (coarse, raw) = coarse_stage(img, params);
     let n_raw = raw.len();
     // The ring test is cheap and rejects most candidates: run it first, refine the rest.
     let mut cands: Vec<Candidate> = raw
         .into_iter()
         .filter(|p| ring(&coarse, *p, params).is_some())
         .filter_map(|p| {
-            let p = refine(&plane, p, REFINE_HALF)?;
+            let p = refine(img, p, REFINE_HALF)?;
             ring(&coarse, p, params).map(|edges| Candidate { p, edges })
         })
         .collect();
@@ -233,10 +264,53 @@ pub fn detect_corners(img: &GrayImage, params: &CornerParams) -> Result<BoardDet
     normalise(grid)
 }
 
+/// Downsample, blur, saddle response: the whole-image work, compiled a second time for CPUs
+/// with AVX2 and FMA (twice the lanes) and picked at run time; results are identical.
+fn coarse_stage(img: &GrayImage, params: &CornerParams) -> (Coarse, Vec<Vector2<f64>>) {
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+        // SAFETY: the CPU has just been checked for AVX2 and FMA.
+        return unsafe { coarse_stage_avx2(img, params) };
+    }
+    coarse_stage_portable(img, params)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn coarse_stage_avx2(img: &GrayImage, params: &CornerParams) -> (Coarse, Vec<Vector2<f64>>) {
+    coarse_stage_portable(img, params)
+}
+
+#[inline(always)]
+fn coarse_stage_portable(img: &GrayImage, params: &CornerParams) -> (Coarse, Vec<Vector2<f64>>) {
+    // Corners are large features: find them at half resolution (a quarter of the work), refine
+    // them at full resolution on the 8-bit image itself.
+    let scale = if img.width().min(img.height()) >= 480 {
+        2.0
+    } else {
+        1.0
+    };
+    let coarse_plane = if scale > 1.0 {
+        Plane::downsample2(img)
+    } else {
+        Plane::from_gray(img)
+    };
+    let coarse = Coarse {
+        plane: coarse_plane.blur(params.sigma / scale as f32),
+        scale,
+    };
+    let raw: Vec<Vector2<f64>> = saddles(&coarse.plane, params)
+        .into_iter()
+        .map(|p| (p.add_scalar(0.5)) * scale - Vector2::repeat(0.5))
+        .collect();
+    (coarse, raw)
+}
+
 /// Local maxima of −det H above the threshold.
+#[inline(always)]
 fn saddles(s: &Plane, params: &CornerParams) -> Vec<Vector2<f64>> {
     let (w, h) = (s.w, s.h);
-    let mut resp = vec![0.0f32; w * h];
+    let mut resp = scratch::take(w * h);
     let mut max = 0.0f32;
     for y in 1..h - 1 {
         for x in 1..w - 1 {
@@ -259,6 +333,20 @@ fn saddles(s: &Plane, params: &CornerParams) -> Vec<Vector2<f64>> {
             if v <= thresh {
                 continue;
             }
+            // Most pixels above the threshold sit on a peak's flank: the 3×3 check ends them.
+            let around = [
+                y * w + x - w - 1,
+                y * w + x - w,
+                y * w + x - w + 1,
+                y * w + x - 1,
+                y * w + x + 1,
+                y * w + x + w - 1,
+                y * w + x + w,
+                y * w + x + w + 1,
+            ];
+            if around.iter().any(|&k| resp[k] > v) {
+                continue;
+            }
             let mut is_max = true;
             'win: for yy in y - r..=y + r {
                 for xx in x - r..=x + r {
@@ -274,6 +362,7 @@ fn saddles(s: &Plane, params: &CornerParams) -> Vec<Vector2<f64>> {
             }
         }
     }
+    scratch::give(resp);
     out
 }
 
@@ -292,7 +381,10 @@ fn axis_weights(half: i32, o: f64, out: &mut [f64]) {
 
 /// Sub-pixel corner: the point p with every gradient g at q in the window orthogonal to q − p,
 /// solved in least squares: p = (Σ w g gᵀ)⁻¹ Σ w g gᵀ q, iterated as the window follows p.
-fn refine(img: &Plane, start: Vector2<f64>, half: i32) -> Option<Vector2<f64>> {
+fn refine(img: &GrayImage, start: Vector2<f64>, half: i32) -> Option<Vector2<f64>> {
+    let (w, h) = (img.width() as usize, img.height() as usize);
+    let px = img.as_raw();
+    let at = |x: usize, y: usize| px[y * w + x] as f64;
     let mut p = start;
     let n = (2 * half + 1) as usize;
     let (mut wx, mut wy) = (vec![0.0; n], vec![0.0; n]);
@@ -300,8 +392,8 @@ fn refine(img: &Plane, start: Vector2<f64>, half: i32) -> Option<Vector2<f64>> {
         let (cx, cy) = (p.x.round() as i64, p.y.round() as i64);
         if cx - (half as i64) < 1
             || cy - (half as i64) < 1
-            || cx + half as i64 >= img.w as i64 - 1
-            || cy + half as i64 >= img.h as i64 - 1
+            || cx + half as i64 >= w as i64 - 1
+            || cy + half as i64 >= h as i64 - 1
         {
             return None;
         }
@@ -312,8 +404,8 @@ fn refine(img: &Plane, start: Vector2<f64>, half: i32) -> Option<Vector2<f64>> {
         for dy in -half..=half {
             for dx in -half..=half {
                 let (x, y) = ((cx + dx as i64) as usize, (cy + dy as i64) as usize);
-                let g1 = (img.at(x + 1, y) - img.at(x - 1, y)) as f64 * 0.5;
-                let g2 = (img.at(x, y + 1) - img.at(x, y - 1)) as f64 * 0.5;
+                let g1 = (at(x + 1, y) - at(x - 1, y)) * 0.5;
+                let g2 = (at(x, y + 1) - at(x, y - 1)) * 0.5;
                 let wgt = wx[(dx + half) as usize] * wy[(dy + half) as usize];
                 let (gxx, gxy, gyy) = (g1 * g1 * wgt, g1 * g2 * wgt, g2 * g2 * wgt);
                 a += Matrix2::new(gxx, gxy, gxy, gyy);
@@ -336,11 +428,18 @@ fn refine(img: &Plane, start: Vector2<f64>, half: i32) -> Option<Vector2<f64>> {
 /// The ring test: four crossings in two opposite pairs; returns the two edge directions.
 fn ring(img: &Coarse, p: Vector2<f64>, params: &CornerParams) -> Option<[Vector2<f64>; 2]> {
     const N: usize = 48;
-    let r = params.ring_radius;
+    // Unit circle directions, computed once: trigonometry per sample would dominate the test.
+    static CIRCLE: std::sync::OnceLock<[(f64, f64); N]> = std::sync::OnceLock::new();
+    let circle = CIRCLE.get_or_init(|| {
+        std::array::from_fn(|k| {
+            let a = k as f64 * std::f64::consts::TAU / N as f64;
+            (a.cos(), a.sin())
+        })
+    });
+    let r = params.ring_radius as f64;
     let mut v = [0.0f32; N];
-    for (k, s) in v.iter_mut().enumerate() {
-        let a = k as f32 * std::f32::consts::TAU / N as f32;
-        *s = img.sample(p.x + (r * a.cos()) as f64, p.y + (r * a.sin()) as f64)?;
+    for (s, (c, sn)) in v.iter_mut().zip(circle) {
+        *s = img.sample(p.x + r * c, p.y + r * sn)?;
     }
     let (min, max) = v
         .iter()
