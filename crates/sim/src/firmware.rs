@@ -59,6 +59,9 @@ pub struct VirtualFirmware {
     time: Duration,
     next_plan: Duration,
     pub faults: FaultPlan,
+    /// Every gripper command: when, the opening, and where the joints truly were (for the
+    /// simulated world's grasp and release).
+    pub gripper_events: Vec<(Duration, u8, JointVector)>,
 }
 
 impl VirtualFirmware {
@@ -78,6 +81,7 @@ impl VirtualFirmware {
             time: now,
             next_plan: now,
             faults,
+            gripper_events: Vec::new(),
         }
     }
 
@@ -192,6 +196,7 @@ impl VirtualFirmware {
             }
             command::GRIPPER => {
                 self.gripper = request.byte(0).min(180);
+                self.gripper_events.push((now, self.gripper, self.position));
                 *request
             }
             other => {

@@ -1,6 +1,7 @@
-//! The simulated world. So far: the emulated Hephaestus firmware (in-process and over UDP) and
-//! a virtual LX-224 bus on a pseudo-terminal, both speaking the real protocols, both with fault
-//! injection, both on injected time.
+//! The simulated world: the emulated Hephaestus firmware (in-process and over UDP) and a
+//! virtual LX-224 bus on a pseudo-terminal, both speaking the real protocols with fault
+//! injection on injected time; and the workspace itself, balls, bins, gripper contact, and a
+//! camera rendering it all through a distorting lens.
 //!
 //! Owns emulation only: it implements the hardware side of the link crate's protocols and must
 //! not share code paths the real hardware would skip (the host talks to it through the very
@@ -9,9 +10,13 @@
 mod bus;
 mod faults;
 mod firmware;
+mod scene;
 mod udp_server;
+mod world;
 
 pub use bus::{VirtualBus, VirtualServo};
 pub use faults::{Fault, FaultPlan};
 pub use firmware::{FirmwareTransport, PLANNER_PERIOD, ServoDynamics, VirtualFirmware};
+pub use scene::{Capsule, Lighting, Renderer, Scene, SimBall, SimBin, mounted_camera, printed_board};
 pub use udp_server::FirmwareServer;
+pub use world::{BallPlace, SceneSpec, World, ball_rgb, default_bins, mounted_renderer};

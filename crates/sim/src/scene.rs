@@ -1,0 +1,466 @@
+//! The simulated workspace: the printed board on the table, balls, bins, the arm's links, and
+//! a camera that renders them by casting rays through a lens model with strong distortion.
+//!
+//! Frames are rendered as a real webcam would see them: Lambert-shaded balls and links, the
+//! board with its missing squares, the coloured bins beside it, the table around; light of
+//! any intensity and colour temperature, sensor noise and a little blur.
+
+use hephaestus_camera::synthetic::Board;
+use hephaestus_camera::{BoardToRobot, Camera, Distortion};
+use image::RgbImage;
+use nalgebra::{IsometryMatrix3, Matrix3, Point3, Rotation3, Translation3, Vector2, Vector3};
+use rand::rngs::SmallRng;
+use rand::{RngExt, SeedableRng};
+
+/// A ball in the world (robot frame, mm).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimBall {
+    pub color: String,
+    /// Albedo under neutral light.
+    pub rgb: [u8; 3],
+    pub center: Vector3<f64>,
+    pub radius: f64,
+}
+
+/// A drop-off bin: an open box on the table, coloured like its balls.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimBin {
+    pub color: String,
+    pub rgb: [u8; 3],
+    /// Centre of its footprint on the table (robot frame, mm).
+    pub center: Vector2<f64>,
+    pub half_size: f64,
+    pub height: f64,
+}
+
+/// A capsule (segment with a radius), the shape of the arm's links.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Capsule {
+    pub a: Vector3<f64>,
+    pub b: Vector3<f64>,
+    pub radius: f64,
+    pub rgb: [u8; 3],
+}
+
+/// The light: overall intensity and per-channel gains (colour temperature).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lighting {
+    pub intensity: f64,
+    pub tint: [f64; 3],
+    /// Sensor noise, standard deviation in 8-bit levels.
+    pub noise: f64,
+}
+
+impl Lighting {
+    pub fn normal() -> Self {
+        Lighting {
+            intensity: 1.0,
+            tint: [1.0; 3],
+            noise: 2.0,
+        }
+    }
+
+    pub fn dim() -> Self {
+        Lighting {
+            intensity: 0.45,
+            tint: [1.08, 1.0, 0.85],
+            noise: 3.0,
+        }
+    }
+
+    pub fn bright() -> Self {
+        Lighting {
+            intensity: 1.5,
+            tint: [0.92, 1.0, 1.1],
+            noise: 2.0,
+        }
+    }
+
+    /// Anything from dim and warm to bright and cold.
+    pub fn random(rng: &mut SmallRng) -> Self {
+        let warmth: f64 = rng.random_range(-1.0..1.0);
+        Lighting {
+            intensity: rng.random_range(0.45..1.5),
+            tint: [1.0 + 0.12 * warmth, 1.0, 1.0 - 0.2 * warmth],
+            noise: rng.random_range(1.0..4.0),
+        }
+    }
+}
+
+/// The printed board: 9 × 6 inner corners of 25 mm, with the squares near the arm's base left
+/// out, as on the real "Arm Calibration Pattern".
+pub fn printed_board() -> Board {
+    Board {
+        cols: 9,
+        rows: 6,
+        square_mm: 25.0,
+    }
+}
+
+/// The camera as built: a wide-angle lens (fisheye model) on a mount near robot (230, 0, 260)
+/// looking back and down at the board. The simulator's truth; the sorter never sees it.
+pub fn mounted_camera() -> (Camera, IsometryMatrix3<f64>) {
+    let camera = Camera {
+        image_size: [800, 600],
+        fx: 540.0,
+        fy: 540.0,
+        cx: 404.0,
+        cy: 297.0,
+        distortion: Distortion::Fisheye {
+            k1: -0.2,
+            k2: -0.03,
+            k3: 0.0,
+            k4: 0.0,
+        },
+    };
+    let eye = Vector3::new(235.0, 4.0, 265.0);
+    let target = Vector3::new(105.0, 0.0, 0.0);
+    let z = (target - eye).normalize();
+    let x = Vector3::new(0.0, 0.0, -1.0).cross(&z).normalize();
+    let y = z.cross(&x);
+    // Robot → camera: rows of R are the camera axes in robot coordinates.
+    let r =
+        Rotation3::from_matrix_unchecked(Matrix3::from_rows(&[x.transpose(), y.transpose(), z.transpose()]));
+    (
+        camera,
+        IsometryMatrix3::from_parts(Translation3::from(-(r * eye)), r),
+    )
+}
+
+/// Everything the camera can see.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    pub board: Board,
+    pub board_to_robot: BoardToRobot,
+    pub balls: Vec<SimBall>,
+    pub bins: Vec<SimBin>,
+    pub links: Vec<Capsule>,
+    /// Other objects on the table (distractors), as spheres of a colour.
+    pub clutter: Vec<SimBall>,
+    pub lighting: Lighting,
+}
+
+/// The printed pattern in board coordinates, looked up without any transform per pixel.
+struct PrintedBoard {
+    square: f64,
+    cols: i64,
+    rows: i64,
+    /// Per square from (−1, −1): printed or left out (near the base).
+    printed: Vec<bool>,
+}
+
+impl PrintedBoard {
+    fn new(scene: &Scene) -> Self {
+        let b = &scene.board;
+        let (cols, rows) = (b.cols as i64, b.rows as i64);
+        let mut printed = Vec::new();
+        for cy in -1..rows {
+            for cx in -1..cols {
+                let centre = scene.board_to_robot.apply(&Vector3::new(
+                    (cx as f64 + 0.5) * b.square_mm,
+                    (cy as f64 + 0.5) * b.square_mm,
+                    0.0,
+                ));
+                // Squares whose centre is within 60 mm of the base are not printed.
+                printed.push(centre.xy().norm() >= 60.0);
+            }
+        }
+        PrintedBoard {
+            square: b.square_mm,
+            cols,
+            rows,
+            printed,
+        }
+    }
+
+    /// Dark square, white paper, or off the paper (`None`).
+    #[inline]
+    fn dark(&self, xb: f64, yb: f64) -> Option<bool> {
+        let s = self.square;
+        let margin = 12.0;
+        if xb < -s - margin
+            || yb < -s - margin
+            || xb > self.cols as f64 * s + margin
+            || yb > self.rows as f64 * s + margin
+        {
+            return None;
+        }
+        let (cx, cy) = ((xb / s).floor() as i64, (yb / s).floor() as i64);
+        if cx < -1 || cy < -1 || cx >= self.cols || cy >= self.rows {
+            return Some(false);
+        }
+        let printed = self.printed[((cy + 1) * (self.cols + 1) + cx + 1) as usize];
+        Some(printed && (cx + cy).rem_euclid(2) == 0)
+    }
+}
+
+/// Renders a fixed camera's view quickly: the rays of every pixel are computed once.
+pub struct Renderer {
+    pub camera: Camera,
+    /// Robot → camera.
+    pub pose: IsometryMatrix3<f64>,
+    origin: Vector3<f64>,
+    /// Unit ray per pixel in the robot frame (NaN where the lens gives none).
+    rays: Vec<Vector3<f32>>,
+    /// The table and board as this fixed camera sees them (albedo, distance), computed once:
+    /// they never move, so each frame starts from a copy.
+    background: std::sync::OnceLock<(Vec<[f32; 3]>, Vec<f32>)>,
+}
+
+const LIGHT: [f64; 3] = [0.3, -0.2, 0.93];
+
+impl Renderer {
+    pub fn new(camera: Camera, pose: IsometryMatrix3<f64>) -> Self {
+        let [w, h] = camera.image_size;
+        let origin = pose.inverse_transform_point(&Point3::origin()).coords;
+        let rays = (0..h)
+            .flat_map(|v| (0..w).map(move |u| (u, v)))
+            .map(
+                |(u, v)| match camera.unproject(&Vector2::new(u as f64, v as f64)) {
+                    Some(d) => pose.rotation.inverse_transform_vector(&d).map(|x| x as f32),
+                    None => Vector3::repeat(f32::NAN),
+                },
+            )
+            .collect();
+        Renderer {
+            camera,
+            pose,
+            origin,
+            rays,
+            background: std::sync::OnceLock::new(),
+        }
+    }
+
+    /// The pixel where a robot-frame point appears.
+    pub fn project(&self, p: &Vector3<f64>) -> Option<Vector2<f64>> {
+        self.camera.project(&(self.pose * Point3::from(*p)).coords)
+    }
+
+    /// Albedo and distance of the table and the printed board for every pixel.
+    fn table_and_board(&self, scene: &Scene) -> (Vec<[f32; 3]>, Vec<f32>) {
+        let table = [0.47f32, 0.36, 0.25];
+        let printed = PrintedBoard::new(scene);
+        let to_board = scene
+            .board_to_robot
+            .to_matrix()
+            .try_inverse()
+            .unwrap_or_else(nalgebra::Matrix4::identity);
+        let o = self.origin;
+        self.rays
+            .iter()
+            .map(|d| {
+                if !(d.z < 0.0) {
+                    return ([0.08, 0.08, 0.09], f32::INFINITY);
+                }
+                let t = -o.z / d.z as f64;
+                let p = o + d.map(|x| x as f64) * t;
+                let b = to_board.transform_point(&Point3::from(p));
+                let c = match printed.dark(b.x, b.y) {
+                    Some(true) => [0.1, 0.1, 0.11],
+                    Some(false) => [0.86, 0.86, 0.84],
+                    None => table,
+                };
+                (c, t as f32)
+            })
+            .unzip()
+    }
+
+    /// Render `scene` (its board must be the printed one; bins, balls and links may be
+    /// anything); `seed` drives the sensor noise.
+    pub fn render(&self, scene: &Scene, seed: u64) -> RgbImage {
+        let [w, h] = self.camera.image_size;
+        let (w, h) = (w as usize, h as usize);
+        let light = Vector3::from(LIGHT).normalize();
+        let gain = scene.lighting.tint.map(|t| t * scene.lighting.intensity);
+        let o = self.origin;
+        let (background, background_depth) = self.background.get_or_init(|| self.table_and_board(scene));
+        let mut color = background.clone();
+        let mut depth = background_depth.clone();
+        // Objects, each over the pixels its bounding sphere can cover.
+        // Each object over the pixels of its image-space box: the projections of the ends of
+        // its extent, grown by its projected radius.
+        let mut draw = |ends: [Vector3<f64>; 2],
+                        radius: f64,
+                        hit: &dyn Fn(Vector3<f64>, Vector3<f64>) -> Option<(f64, Vector3<f64>)>,
+                        albedo: [f32; 3]| {
+            let (Some(pa), Some(pb)) = (self.project(&ends[0]), self.project(&ends[1])) else {
+                return;
+            };
+            let near = (ends[0] - o).norm().min((ends[1] - o).norm());
+            if near <= radius {
+                return;
+            }
+            let r_px = radius / (near - radius) * self.camera.fx.max(self.camera.fy) * 1.15 + 3.0;
+            let (u0, u1) = (
+                (pa.x.min(pb.x) - r_px).floor().max(0.0) as usize,
+                ((pa.x.max(pb.x) + r_px).ceil().max(0.0) as usize).min(w - 1),
+            );
+            let (v0, v1) = (
+                (pa.y.min(pb.y) - r_px).floor().max(0.0) as usize,
+                ((pa.y.max(pb.y) + r_px).ceil().max(0.0) as usize).min(h - 1),
+            );
+            for v in v0..=v1 {
+                for u in u0..=u1 {
+                    let k = v * w + u;
+                    let d = self.rays[k].map(|x| x as f64);
+                    if d.x.is_nan() {
+                        continue;
+                    }
+                    if let Some((t, n)) = hit(o, d)
+                        && (t as f32) < depth[k]
+                    {
+                        depth[k] = t as f32;
+                        let shade = (0.35 + 0.65 * n.dot(&light).max(0.0)) as f32;
+                        color[k] = albedo.map(|a| a * shade);
+                    }
+                }
+            }
+        };
+        let to_f = |rgb: [u8; 3]| rgb.map(|v| v as f32 / 255.0);
+        for b in scene.balls.iter().chain(&scene.clutter) {
+            let (c, r) = (b.center, b.radius);
+            draw([c, c], r, &|o, d| sphere_hit(o, d, c, r), to_f(b.rgb));
+        }
+        for link in &scene.links {
+            let l = *link;
+            draw(
+                [l.a, l.b],
+                l.radius,
+                &move |o, d| capsule_hit(o, d, &l),
+                to_f(l.rgb),
+            );
+        }
+        for bin in &scene.bins {
+            let (lo, hi) = (
+                Vector3::new(bin.center.x - bin.half_size, bin.center.y - bin.half_size, 0.0),
+                Vector3::new(
+                    bin.center.x + bin.half_size,
+                    bin.center.y + bin.half_size,
+                    bin.height,
+                ),
+            );
+            let (mid, half) = ((lo + hi) / 2.0, (hi - lo).norm() / 2.0);
+            draw(
+                [mid, mid],
+                half,
+                &move |o, d| box_hit(o, d, lo, hi),
+                to_f(bin.rgb),
+            );
+        }
+        // Light, a touch of defocus, noise, 8 bits.
+        let blurred = blur3(&color, w, h);
+        let noise = scene.lighting.noise as f32;
+        let normals = normal_table();
+        let mut state = (seed as u32).wrapping_mul(2_654_435_761) | 1;
+        let gain = gain.map(|g| g as f32 * 255.0);
+        let mut img = RgbImage::new(w as u32, h as u32);
+        for (k, px) in img.pixels_mut().enumerate() {
+            px.0 = std::array::from_fn(|c| {
+                state ^= state << 13;
+                state ^= state >> 17;
+                state ^= state << 5;
+                let n = normals[(state & 0xffff) as usize];
+                (blurred[k][c] * gain[c] + noise * n + 0.5).clamp(0.0, 255.0) as u8
+            });
+        }
+        img
+    }
+}
+
+/// Standard normal samples, drawn once: sensor noise needs many and no exactness.
+fn normal_table() -> &'static [f32] {
+    static TABLE: std::sync::OnceLock<Vec<f32>> = std::sync::OnceLock::new();
+    TABLE.get_or_init(|| {
+        let mut rng = SmallRng::seed_from_u64(0x5eed);
+        (0..65536)
+            .map(|_| {
+                let (u1, u2): (f64, f64) = (rng.random::<f64>().max(1e-12), rng.random());
+                ((-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()) as f32
+            })
+            .collect()
+    })
+}
+
+fn blur3(c: &[[f32; 3]], w: usize, h: usize) -> Vec<[f32; 3]> {
+    let mut out = c.to_vec();
+    for y in 1..h - 1 {
+        for x in 1..w - 1 {
+            let k = y * w + x;
+            let mut acc = [0.0f32; 3];
+            for (dk, wt) in [(k - w, 1.0), (k - 1, 1.0), (k, 4.0), (k + 1, 1.0), (k + w, 1.0)] {
+                for ch in 0..3 {
+                    acc[ch] += c[dk][ch] * wt;
+                }
+            }
+            out[k] = acc.map(|a| a / 8.0);
+        }
+    }
+    out
+}
+
+fn sphere_hit(o: Vector3<f64>, d: Vector3<f64>, c: Vector3<f64>, r: f64) -> Option<(f64, Vector3<f64>)> {
+    let oc = o - c;
+    let b = oc.dot(&d);
+    let disc = b * b - (oc.norm_squared() - r * r);
+    if disc < 0.0 {
+        return None;
+    }
+    let t = -b - disc.sqrt();
+    (t > 0.0).then(|| (t, (o + d * t - c) / r))
+}
+
+/// Ray–capsule intersection in closed form (cylinder body, then the end spheres).
+fn capsule_hit(o: Vector3<f64>, d: Vector3<f64>, l: &Capsule) -> Option<(f64, Vector3<f64>)> {
+    let ba = l.b - l.a;
+    let oa = o - l.a;
+    let baba = ba.dot(&ba);
+    let bard = ba.dot(&d);
+    let baoa = ba.dot(&oa);
+    let rdoa = d.dot(&oa);
+    let oaoa = oa.dot(&oa);
+    let r = l.radius;
+    let a = baba - bard * bard;
+    let b = baba * rdoa - baoa * bard;
+    let c = baba * oaoa - baoa * baoa - r * r * baba;
+    let h = b * b - a * c;
+    if h < 0.0 {
+        return None;
+    }
+    let t = (-b - h.sqrt()) / a;
+    let y = baoa + t * bard;
+    if y > 0.0 && y < baba && t > 0.0 {
+        let p = o + d * t;
+        let axis = l.a + ba * (y / baba);
+        return Some((t, (p - axis) / r));
+    }
+    // The end caps.
+    let cap = if y <= 0.0 { l.a } else { l.b };
+    sphere_hit(o, d, cap, r)
+}
+
+fn box_hit(
+    o: Vector3<f64>,
+    d: Vector3<f64>,
+    lo: Vector3<f64>,
+    hi: Vector3<f64>,
+) -> Option<(f64, Vector3<f64>)> {
+    let (mut t0, mut t1, mut axis) = (0.0f64, f64::INFINITY, 0usize);
+    for i in 0..3 {
+        let inv = 1.0 / d[i];
+        let (mut a, mut b) = ((lo[i] - o[i]) * inv, (hi[i] - o[i]) * inv);
+        if a > b {
+            std::mem::swap(&mut a, &mut b);
+        }
+        if a > t0 {
+            t0 = a;
+            axis = i;
+        }
+        t1 = t1.min(b);
+        if t0 > t1 {
+            return None;
+        }
+    }
+    let mut n = Vector3::zeros();
+    n[axis] = -d[axis].signum();
+    Some((t0, n))
+}

@@ -1,0 +1,314 @@
+//! The simulated world: the emulated arm on virtual time, balls on the board, bins, gripper
+//! contact (a closing gripper captures a ball within reach of its jaws, a held ball moves with
+//! the tool, an opened gripper drops it where it is: into a bin when over one), and the
+//! camera. Nothing teleports: every ball moves only with the gripper or under gravity.
+
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use hephaestus_kinematics::{ArmModel, IkSolver, JointVector};
+use hephaestus_link::{PacketLink, RetryPolicy, VirtualClock};
+use image::RgbImage;
+use nalgebra::{Vector2, Vector3};
+use rand::rngs::SmallRng;
+use rand::{RngExt, SeedableRng};
+
+use crate::faults::FaultPlan;
+use crate::firmware::{FirmwareTransport, VirtualFirmware};
+use crate::scene::{Capsule, Lighting, Renderer, Scene, SimBall, SimBin, mounted_camera, printed_board};
+
+/// Albedo of each ball colour under neutral light.
+pub fn ball_rgb(color: &str) -> [u8; 3] {
+    match color {
+        "red" => [150, 28, 36],
+        "orange" => [160, 80, 28],
+        "yellow" => [148, 138, 26],
+        "green" => [62, 135, 48],
+        _ => [120, 40, 140],
+    }
+}
+
+/// Where a ball is at the end.
+#[derive(Debug, Clone, PartialEq)]
+pub enum BallPlace {
+    OnTable,
+    Held,
+    InBin(String),
+}
+
+pub struct World {
+    pub model: ArmModel,
+    pub firmware: Arc<Mutex<VirtualFirmware>>,
+    pub clock: Arc<VirtualClock>,
+    pub balls: Vec<SimBall>,
+    pub places: Vec<BallPlace>,
+    pub bins: Vec<SimBin>,
+    pub clutter: Vec<SimBall>,
+    pub lighting: Lighting,
+    /// A closing gripper takes a ball whose centre is this close to the tool point (mm).
+    pub capture_tolerance: f64,
+    renderer: Arc<Renderer>,
+    held: Option<usize>,
+    events_seen: usize,
+    frames: u64,
+}
+
+/// What a random scene holds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SceneSpec {
+    pub seed: u64,
+    pub colors: Vec<String>,
+    pub balls: usize,
+    pub lighting: Lighting,
+    /// Place some balls touching each other.
+    pub touching: bool,
+    /// Add a coloured object that is not a ball.
+    pub distractor: bool,
+}
+
+/// The four bins of one team's layout (`shared/HARDWARE.md`), on the table beside the board.
+pub fn default_bins() -> Vec<SimBin> {
+    [
+        ("yellow", 25.0, -140.0),
+        ("orange", 75.0, 140.0),
+        ("red", 75.0, -140.0),
+        ("green", 25.0, 140.0),
+    ]
+    .iter()
+    .map(|&(c, x, y)| SimBin {
+        color: c.to_owned(),
+        rgb: ball_rgb(c),
+        center: Vector2::new(x, y),
+        half_size: 22.0,
+        height: 30.0,
+    })
+    .collect()
+}
+
+impl World {
+    /// A world with the arm at its homing pose and balls placed by `spec`.
+    pub fn new(spec: &SceneSpec, renderer: Arc<Renderer>) -> World {
+        let model = ArmModel::hephaestus();
+        let clock = Arc::new(VirtualClock::new());
+        let start = model.to_actuator(&model.homing_pose());
+        let firmware = Arc::new(Mutex::new(VirtualFirmware::new(
+            model.limits(),
+            start,
+            Duration::ZERO,
+            FaultPlan::new(&[], spec.seed),
+        )));
+        let mut rng = SmallRng::seed_from_u64(spec.seed);
+        let radius = 12.0;
+        let mut balls: Vec<SimBall> = Vec::new();
+        let reachable = |p: &Vector3<f64>| {
+            let seed = JointVector::zeros();
+            [0.0, 45.0].iter().all(|dz| {
+                model
+                    .solve_ik(&(p + Vector3::new(0.0, 0.0, *dz)), &seed, &IkSolver::Analytic)
+                    .is_ok()
+            })
+        };
+        let mut tries = 0;
+        while balls.len() < spec.balls && tries < 10_000 {
+            tries += 1;
+            let color = spec.colors[balls.len() % spec.colors.len()].clone();
+            let touching_pair = spec.touching && balls.len() % 2 == 1;
+            let p = if touching_pair {
+                let prev = balls[balls.len() - 1].center;
+                let a: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+                prev + Vector3::new(a.cos(), a.sin(), 0.0) * (2.0 * radius + 0.5)
+            } else {
+                Vector3::new(
+                    rng.random_range(70.0..185.0),
+                    rng.random_range(-105.0..105.0),
+                    radius,
+                )
+            };
+            let clear = balls.iter().all(|b| (b.center - p).norm() >= 2.0 * radius + 0.4);
+            if clear && reachable(&p) && p.xy().norm() > 70.0 {
+                balls.push(SimBall {
+                    color: color.clone(),
+                    rgb: ball_rgb(&color),
+                    center: p,
+                    radius,
+                });
+            }
+        }
+        let clutter = if spec.distractor {
+            // A purple cap, as round as a ball but of no class.
+            vec![SimBall {
+                color: "purple".into(),
+                rgb: [110, 40, 150],
+                center: Vector3::new(
+                    rng.random_range(80.0..180.0),
+                    rng.random_range(-100.0..100.0),
+                    9.0,
+                ),
+                radius: 9.0,
+            }]
+        } else {
+            Vec::new()
+        };
+        let places = vec![BallPlace::OnTable; balls.len()];
+        World {
+            model,
+            firmware,
+            clock,
+            balls,
+            places,
+            bins: default_bins(),
+            clutter,
+            lighting: spec.lighting,
+            capture_tolerance: 10.0,
+            renderer,
+            held: None,
+            events_seen: 0,
+            frames: 0,
+        }
+    }
+
+    /// The arm's link to this world's firmware (the real protocol, in-process).
+    pub fn link(&self) -> PacketLink<FirmwareTransport> {
+        PacketLink::new(
+            FirmwareTransport::new(self.firmware.clone(), self.clock.clone()),
+            self.model.actuator_limits(),
+            RetryPolicy::default(),
+        )
+    }
+
+    fn tool_at(&self, actuator: &JointVector) -> Vector3<f64> {
+        self.model.forward(&self.model.from_actuator(actuator))
+    }
+
+    /// Bring the world up to the firmware's present: grasps and releases in the order they
+    /// happened, and the held ball with the tool.
+    pub fn sync(&mut self) {
+        let (events, now_q) = {
+            let Ok(mut fw) = self.firmware.lock() else { return };
+            fw.advance_to(hephaestus_link::Clock::now(self.clock.as_ref()));
+            (fw.gripper_events[self.events_seen..].to_vec(), fw.true_position())
+        };
+        self.events_seen += events.len();
+        let mut open = true;
+        for (_, opening, q) in events {
+            let tool = self.tool_at(&q);
+            let closing = opening < 90;
+            if closing && open && self.held.is_none() {
+                let nearest = (0..self.balls.len())
+                    .filter(|&i| self.places[i] == BallPlace::OnTable)
+                    .min_by(|&a, &b| {
+                        (self.balls[a].center - tool)
+                            .norm()
+                            .total_cmp(&(self.balls[b].center - tool).norm())
+                    });
+                if let Some(i) = nearest {
+                    let d = (self.balls[i].center - tool).norm();
+                    if d <= self.capture_tolerance {
+                        self.held = Some(i);
+                        self.places[i] = BallPlace::Held;
+                    } else if d <= 2.5 * self.capture_tolerance {
+                        // A near miss: the jaws push the ball aside.
+                        let away = (self.balls[i].center - tool).xy().normalize() * 6.0;
+                        self.balls[i].center += Vector3::new(away.x, away.y, 0.0);
+                    }
+                }
+            } else if !closing && let Some(i) = self.held.take() {
+                self.drop_ball(i, tool);
+            }
+            open = !closing;
+        }
+        if let Some(i) = self.held {
+            self.balls[i].center = self.tool_at(&now_q);
+        }
+    }
+
+    /// Let go of ball `i` at `p`: it falls straight down, into a bin when over one.
+    fn drop_ball(&mut self, i: usize, p: Vector3<f64>) {
+        let r = self.balls[i].radius;
+        let bin = self
+            .bins
+            .iter()
+            .find(|b| (p.x - b.center.x).abs() < b.half_size && (p.y - b.center.y).abs() < b.half_size);
+        match bin {
+            Some(b) => {
+                self.balls[i].center = Vector3::new(p.x, p.y, r);
+                self.places[i] = BallPlace::InBin(b.color.clone());
+            }
+            None => {
+                self.balls[i].center = Vector3::new(p.x, p.y, r);
+                self.places[i] = BallPlace::OnTable;
+            }
+        }
+    }
+
+    /// The arm's links as capsules at its present pose.
+    fn links(&self) -> Vec<Capsule> {
+        let q = self
+            .firmware
+            .lock()
+            .map(|fw| fw.true_position())
+            .unwrap_or_default();
+        let f = self.model.frames(&self.model.from_actuator(&q));
+        let o = |i: usize| f.0[i].translation.vector;
+        let dark = [38, 40, 48];
+        let tool = o(3);
+        // The last 16 mm are the gripper, around the ball it holds.
+        let wrist = tool + (o(2) - tool).normalize() * 16.0;
+        vec![
+            Capsule {
+                a: Vector3::zeros(),
+                b: o(1),
+                radius: 30.0,
+                rgb: dark,
+            },
+            Capsule {
+                a: o(1),
+                b: o(2),
+                radius: 14.0,
+                rgb: dark,
+            },
+            Capsule {
+                a: o(2),
+                b: wrist,
+                radius: 11.0,
+                rgb: dark,
+            },
+        ]
+    }
+
+    /// Balls in the bins do not show: the bins' walls hide them.
+    pub fn scene(&self) -> Scene {
+        Scene {
+            board: printed_board(),
+            board_to_robot: Default::default(),
+            balls: self
+                .balls
+                .iter()
+                .zip(&self.places)
+                .filter(|(_, p)| !matches!(p, BallPlace::InBin(_)))
+                .map(|(b, _)| b.clone())
+                .collect(),
+            bins: self.bins.clone(),
+            links: self.links(),
+            clutter: self.clutter.clone(),
+            lighting: self.lighting,
+        }
+    }
+
+    /// A camera frame of the world now.
+    pub fn frame(&mut self) -> RgbImage {
+        self.sync();
+        self.frames += 1;
+        self.renderer.render(&self.scene(), self.frames)
+    }
+
+    pub fn renderer(&self) -> &Arc<Renderer> {
+        &self.renderer
+    }
+}
+
+/// The renderer of the camera as mounted (shared: its per-pixel rays are costly to compute).
+pub fn mounted_renderer() -> Arc<Renderer> {
+    let (camera, pose) = mounted_camera();
+    Arc::new(Renderer::new(camera, pose))
+}
