@@ -54,11 +54,18 @@ impl Clock for WallClock {
 #[derive(Debug, Default)]
 pub struct VirtualClock {
     nanos: AtomicU64,
+    /// Pace to the wall clock: waits also sleep for real (`--realtime`).
+    realtime: std::sync::atomic::AtomicBool,
 }
 
 impl VirtualClock {
     pub fn new() -> Self {
         Self::default()
+    }
+
+    /// Make waits take real time too, so a run can be watched.
+    pub fn set_realtime(&self, on: bool) {
+        self.realtime.store(on, Ordering::SeqCst);
     }
 
     pub fn advance(&self, by: Duration) {
@@ -72,6 +79,9 @@ impl Clock for VirtualClock {
     }
 
     fn sleep_until(&self, t: Duration) {
-        self.nanos.fetch_max(t.as_nanos() as u64, Ordering::SeqCst);
+        let before = self.nanos.fetch_max(t.as_nanos() as u64, Ordering::SeqCst);
+        if self.realtime.load(Ordering::Relaxed) && (t.as_nanos() as u64) > before {
+            std::thread::sleep(Duration::from_nanos(t.as_nanos() as u64 - before));
+        }
     }
 }

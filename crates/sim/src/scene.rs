@@ -231,6 +231,52 @@ impl Renderer {
         }
     }
 
+    /// A board held at `board_pose` (board → camera) in front of this camera, as a gray photo:
+    /// the calibration session. One ray per pixel, then the same light defocus as frames.
+    pub fn render_board(
+        &self,
+        board: &Board,
+        board_pose: &IsometryMatrix3<f64>,
+        dark: u8,
+        light: u8,
+        background: u8,
+    ) -> image::GrayImage {
+        let [w, h] = self.camera.image_size;
+        let origin = board_pose.inverse_transform_point(&Point3::origin()).coords;
+        let margin = board.square_mm * 1.5;
+        let (x1, y1) = (
+            (board.cols - 1) as f64 * board.square_mm + margin,
+            (board.rows - 1) as f64 * board.square_mm + margin,
+        );
+        let values: Vec<[f32; 3]> = self
+            .rays
+            .iter()
+            .map(|d| {
+                // Robot-frame ray → camera frame → board frame.
+                let dc = self.pose.rotation * d.map(|x| x as f64);
+                let db = board_pose.rotation.inverse_transform_vector(&dc);
+                let v = if dc.x.is_nan() || db.z.abs() < 1e-12 {
+                    background
+                } else {
+                    let t = -origin.z / db.z;
+                    let p = origin + db * t;
+                    if t <= 0.0 || p.x < -margin || p.y < -margin || p.x > x1 || p.y > y1 {
+                        background
+                    } else if board.is_dark(p.x, p.y) {
+                        dark
+                    } else {
+                        light
+                    }
+                };
+                [v as f32; 3]
+            })
+            .collect();
+        let soft = blur3(&values, w as usize, h as usize);
+        image::GrayImage::from_fn(w, h, |x, y| {
+            image::Luma([soft[(y * w + x) as usize][0].round() as u8])
+        })
+    }
+
     /// The pixel where a robot-frame point appears.
     pub fn project(&self, p: &Vector3<f64>) -> Option<Vector2<f64>> {
         self.camera.project(&(self.pose * Point3::from(*p)).coords)
@@ -238,7 +284,8 @@ impl Renderer {
 
     /// Albedo and distance of the table and the printed board for every pixel.
     fn table_and_board(&self, scene: &Scene) -> (Vec<[f32; 3]>, Vec<f32>) {
-        let table = [0.47f32, 0.36, 0.25];
+        // A grey-brown bench: not saturated enough to pass for a ball's colour.
+        let table = [0.34f32, 0.31, 0.28];
         let printed = PrintedBoard::new(scene);
         let to_board = scene
             .board_to_robot

@@ -238,11 +238,12 @@ impl WhiteBalanceGains {
 
     /// Estimate from a packed RGB frame.
     ///
-    /// Board mode: a gray-world estimate first removes most of any colour cast; under it the
-    /// brightest tenth of the near-neutral pixels (the white squares) give the white point,
-    /// unclipped ones preferred. When too few neutral pixels exist the gray-world estimate
-    /// stands. A sparse grid of at most ~4 000 samples is plenty for means and costs a small
-    /// fraction of the frame pass; the brightest tenth is found with a histogram, not a sort.
+    /// Board mode: the board's white squares are the brightest large surface in the scene,
+    /// under any light. The white point is the per-channel median of the brightest 5 % of the
+    /// samples (the median shrugs off a bright ball or a highlight among them), unclipped
+    /// samples preferred. A frame too dark to have a white gets the gray-world estimate. A
+    /// sparse grid of at most ~4 000 samples is plenty and costs a small fraction of the frame
+    /// pass; the brightest share and the medians come from histograms, not sorts.
     pub fn estimate(rgb: &[u8], width: usize, height: usize, mode: WhiteBalance) -> Self {
         if mode == WhiteBalance::Off || width == 0 || height == 0 {
             return Self::identity();
@@ -255,10 +256,12 @@ impl WhiteBalanceGains {
                 .map(|i| [rgb[i], rgb[i + 1], rgb[i + 2]])
         };
         let (mut sum, mut n) = ([0.0f64; 3], 0usize);
+        let mut brightness = [0u32; 766];
         for p in samples() {
             for c in 0..3 {
                 sum[c] += p[c] as f64;
             }
+            brightness[p.iter().map(|&v| v as usize).sum::<usize>()] += 1;
             n += 1;
         }
         if n == 0 {
@@ -268,55 +271,51 @@ impl WhiteBalanceGains {
         if mode == WhiteBalance::GrayWorld {
             return Self::from_gains(gray_gains);
         }
-        // Brightness (balanced R+G+B, 0–765) of a near-neutral sample, or None.
-        let neutral_brightness = |p: &[u8; 3]| {
-            let c = [0, 1, 2].map(|i| p[i] as f64 * gray_gains[i]);
-            let (max, min) = (c[0].max(c[1]).max(c[2]), c[0].min(c[1]).min(c[2]));
-            (max > 40.0 && max - min < 0.22 * max).then(|| ((c[0] + c[1] + c[2]) as usize).min(765))
-        };
-        let mut histogram = [0u32; 766];
-        let mut count = 0usize;
-        for p in samples() {
-            if let Some(b) = neutral_brightness(&p) {
-                histogram[b] += 1;
-                count += 1;
-            }
-        }
-        if count < n / 100 + 8 {
-            return Self::from_gains(gray_gains);
-        }
-        let mut threshold = 765;
-        let mut above = 0;
-        while threshold > 0 && above + (histogram[threshold] as usize) < count.div_ceil(10) {
-            above += histogram[threshold] as usize;
+        // Brightness threshold of the top 5 %.
+        let want = n.div_ceil(20);
+        let (mut threshold, mut above) = (765usize, 0usize);
+        while threshold > 0 && above + (brightness[threshold] as usize) < want {
+            above += brightness[threshold] as usize;
             threshold -= 1;
         }
-        // Mean of the brightest, all of them and the unclipped ones.
-        let (mut clipped, mut unclipped) = (([0.0f64; 3], 0usize), ([0.0f64; 3], 0usize));
+        // Per-channel histograms of the brightest, unclipped and all.
+        let (mut unclipped, mut all) = ([[0u32; 256]; 3], [[0u32; 256]; 3]);
+        let (mut n_unclipped, mut n_all) = (0usize, 0usize);
         for p in samples() {
-            if neutral_brightness(&p).is_some_and(|b| b >= threshold) {
-                let acc = if p.iter().all(|&v| v < 250) {
-                    &mut unclipped
-                } else {
-                    &mut clipped
-                };
-                for c in 0..3 {
-                    acc.0[c] += p[c] as f64;
-                }
-                acc.1 += 1;
+            if p.iter().map(|&v| v as usize).sum::<usize>() < threshold {
+                continue;
             }
+            let clipped = p.iter().any(|&v| v >= 250);
+            for c in 0..3 {
+                all[c][p[c] as usize] += 1;
+                if !clipped {
+                    unclipped[c][p[c] as usize] += 1;
+                }
+            }
+            n_all += 1;
+            n_unclipped += usize::from(!clipped);
         }
         // A clipped white says only "at least 255": prefer the unclipped whites when they are
         // not a minority of the brightest.
-        let (white, k) = if unclipped.1 >= clipped.1 {
-            unclipped
+        let (hist, count) = if 2 * n_unclipped >= n_all {
+            (&unclipped, n_unclipped)
         } else {
-            (
-                [0, 1, 2].map(|c| clipped.0[c] + unclipped.0[c]),
-                clipped.1 + unclipped.1,
-            )
+            (&all, n_all)
         };
-        Self::from_gains(neutral_gains(white.map(|s| s / k as f64), WHITE_LEVEL))
+        let median = |h: &[u32; 256]| {
+            let mut acc = 0usize;
+            h.iter()
+                .position(|&k| {
+                    acc += k as usize;
+                    2 * acc >= count
+                })
+                .unwrap_or(255) as f64
+        };
+        let white = [median(&hist[0]), median(&hist[1]), median(&hist[2])];
+        if count < 8 || white.iter().cloned().fold(f64::MAX, f64::min) < 25.0 {
+            return Self::from_gains(gray_gains);
+        }
+        Self::from_gains(neutral_gains(white, WHITE_LEVEL))
     }
 }
 

@@ -270,6 +270,17 @@ impl Detector {
         if !self.in_roi(c.moments.centroid()) {
             return reject(RejectReason::OutsideRoi, &c.moments, rejected);
         }
+        // Far beyond any group of touching balls: no need to measure its shape.
+        if c.moments.n > 8.0 * max_area {
+            return reject(
+                RejectReason::TooLarge {
+                    area_px: c.moments.n,
+                    max_px: max_area,
+                },
+                &c.moments,
+                rejected,
+            );
+        }
         // Holes (a highlight, a label) belong to the ball: fill them before measuring.
         let mut mask = Mask::of(c);
         let mut moments = c.moments;

@@ -1,0 +1,31 @@
+use hephaestus_sim::{Lighting, SceneSpec};
+use hephaestus_sorter::*;
+fn main() {
+    let seed = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(1);
+    let spec = SceneSpec {
+        seed,
+        colors: ["red", "orange", "yellow", "green"].map(String::from).to_vec(),
+        balls: 4,
+        lighting: Lighting::normal(),
+        touching: false,
+        distractor: false,
+    };
+    let setup = SimSetup {
+        sorter: SorterConfig::default(),
+        vision: Default::default(),
+        geometry: Default::default(),
+        arm: Default::default(),
+        realtime: false,
+    };
+    let r = simulate(&spec, &setup, renderer()).unwrap();
+    for t in &r.transitions {
+        println!("{:7.2} {:>12} -> {:<12} {}", t.0, t.1, t.2, t.3);
+    }
+    for b in &r.balls {
+        println!("{b:?}");
+    }
+    println!(
+        "sorted {}/{} sim {:.1}s wall {:.2}s calib err {:.2} mm final {}",
+        r.sorted, r.total, r.sim_time_s, r.wall_time_s, r.calibration_error_mm, r.final_state
+    );
+}

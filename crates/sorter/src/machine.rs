@@ -1,0 +1,318 @@
+//! The sorting state machine of the paper's section II.H, as a pure transition function:
+//! (state, event) → (next state, its entry actions, an outcome to record, the reason).
+//! The driver runs the actions and feeds back what happened; nothing here touches hardware.
+
+use nalgebra::Vector3;
+
+use crate::config::SorterConfig;
+use crate::perception::Located;
+
+/// The ball being worked on.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Target {
+    pub color: String,
+    /// Where it was last seen (robot frame, mm).
+    pub position: Vector3<f64>,
+    /// Where it was first seen: its identity in the report.
+    pub first_seen: Vector3<f64>,
+    pub attempts: u32,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub enum State {
+    /// Look for balls (the arm folded out of view).
+    Search {
+        empty_looks: u32,
+    },
+    /// Wait, look again: the same ball must still be there.
+    Confirm {
+        target: Target,
+    },
+    /// Above the ball, gripper open.
+    Approach {
+        target: Target,
+    },
+    /// Down around it.
+    Descend {
+        target: Target,
+    },
+    Grasp {
+        target: Target,
+    },
+    Lift {
+        target: Target,
+    },
+    /// Out of view again: is the ball still on the board?
+    Verify {
+        target: Target,
+    },
+    CarryHome {
+        target: Target,
+    },
+    ToBin {
+        target: Target,
+    },
+    Release {
+        target: Target,
+    },
+    ReturnHome,
+    Done,
+    Stopped {
+        reason: String,
+    },
+}
+
+impl State {
+    pub fn name(&self) -> &'static str {
+        match self {
+            State::Search { .. } => "search",
+            State::Confirm { .. } => "confirm",
+            State::Approach { .. } => "approach",
+            State::Descend { .. } => "descend",
+            State::Grasp { .. } => "grasp",
+            State::Lift { .. } => "lift",
+            State::Verify { .. } => "verify",
+            State::CarryHome { .. } => "carry-home",
+            State::ToBin { .. } => "to-bin",
+            State::Release { .. } => "release",
+            State::ReturnHome => "return-home",
+            State::Done => "done",
+            State::Stopped { .. } => "stopped",
+        }
+    }
+
+    pub fn is_final(&self) -> bool {
+        matches!(self, State::Done | State::Stopped { .. })
+    }
+}
+
+/// What the driver is asked to do on entering a state, in order.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Action {
+    /// Fold the arm out of the camera's view.
+    MoveToLook,
+    MoveTo(Vector3<f64>),
+    OpenGripper,
+    CloseGripper,
+    Wait(f64),
+    /// Take a frame and locate the balls in it.
+    Look,
+}
+
+/// What happened when the actions ran.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Event {
+    Start,
+    /// The actions ran; the last was a look that saw these.
+    Seen(Vec<Located>),
+    /// The actions ran (no look among them).
+    Done,
+    /// A move was refused (unreachable, outside the joint limits): the arm is fine.
+    Refused(String),
+    /// The link or the arm failed: stop.
+    Fault(String),
+    /// The state took longer than its bound.
+    Timeout,
+}
+
+/// A ball's fate, recorded by the transition that decides it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Outcome {
+    Sorted { target: Target, bin: String },
+    Skipped { target: Target, reason: String },
+}
+
+/// One transition.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Step {
+    pub state: State,
+    pub actions: Vec<Action>,
+    pub outcome: Option<Outcome>,
+    pub why: String,
+}
+
+/// The entry actions of `state`.
+pub fn entry(state: &State, cfg: &SorterConfig) -> Vec<Action> {
+    let up = |t: &Target| t.position + Vector3::new(0.0, 0.0, cfg.approach_mm);
+    let home = Vector3::from(cfg.home_mm);
+    match state {
+        State::Search { .. } | State::Verify { .. } => vec![Action::MoveToLook, Action::Look],
+        State::Confirm { .. } => vec![Action::Wait(cfg.confirm_s), Action::Look],
+        State::Approach { target } => vec![Action::OpenGripper, Action::MoveTo(up(target))],
+        State::Descend { target } => vec![Action::MoveTo(target.position)],
+        State::Grasp { .. } => vec![Action::CloseGripper, Action::Wait(0.3)],
+        State::Lift { target } => vec![Action::MoveTo(up(target))],
+        State::CarryHome { .. } | State::ReturnHome => vec![Action::MoveTo(home)],
+        State::ToBin { target } => match cfg.bin(&target.color) {
+            Some(b) => vec![Action::MoveTo(Vector3::from(b.drop_mm))],
+            None => vec![],
+        },
+        State::Release { .. } => vec![Action::OpenGripper, Action::Wait(0.3)],
+        State::Done | State::Stopped { .. } => vec![],
+    }
+}
+
+fn near(a: &Vector3<f64>, b: &Vector3<f64>, tol: f64) -> bool {
+    (a.xy() - b.xy()).norm() <= tol
+}
+
+/// The next state. `skipped` are the positions of balls given up on, which searches ignore.
+pub fn transition(state: &State, event: &Event, cfg: &SorterConfig, skipped: &[Vector3<f64>]) -> Step {
+    let go = |state: State, why: String| Step {
+        actions: entry(&state, cfg),
+        state,
+        outcome: None,
+        why,
+    };
+    let search = || State::Search { empty_looks: 0 };
+    match (state, event) {
+        (_, Event::Fault(e)) => go(State::Stopped { reason: e.clone() }, format!("fault: {e}")),
+        (s, Event::Timeout) if !s.is_final() => go(
+            State::Stopped {
+                reason: format!("timed out in {}", s.name()),
+            },
+            format!("{} took too long", s.name()),
+        ),
+        (State::Search { .. }, Event::Start) => go(search(), "start".into()),
+        (State::Search { empty_looks }, Event::Seen(balls)) => {
+            let candidate = balls.iter().find(|b| {
+                cfg.bin(&b.color).is_some() && !skipped.iter().any(|s| near(s, &b.robot, cfg.match_mm))
+            });
+            match candidate {
+                Some(b) => {
+                    let target = Target {
+                        color: b.color.clone(),
+                        position: b.robot,
+                        first_seen: b.robot,
+                        attempts: 0,
+                    };
+                    let why = format!(
+                        "saw a {} ball at ({:.1}, {:.1}) mm",
+                        b.color, b.robot.x, b.robot.y
+                    );
+                    go(State::Confirm { target }, why)
+                }
+                None if empty_looks + 1 >= cfg.empty_looks => go(State::Done, "no ball left to sort".into()),
+                None => go(
+                    State::Search {
+                        empty_looks: empty_looks + 1,
+                    },
+                    "nothing to sort in view; looking again".into(),
+                ),
+            }
+        }
+        (State::Confirm { target }, Event::Seen(balls)) => {
+            match balls
+                .iter()
+                .find(|b| b.color == target.color && near(&b.robot, &target.position, cfg.match_mm))
+            {
+                Some(b) => {
+                    let target = Target {
+                        position: b.robot,
+                        ..target.clone()
+                    };
+                    go(
+                        State::Approach { target },
+                        "confirmed: the same ball is still there".into(),
+                    )
+                }
+                None => go(search(), "ball lost: not there on the second look".into()),
+            }
+        }
+        (State::Approach { target } | State::Descend { target }, Event::Refused(e)) => Step {
+            outcome: Some(Outcome::Skipped {
+                target: target.clone(),
+                reason: e.clone(),
+            }),
+            ..go(search(), format!("skipping the {} ball: {e}", target.color))
+        },
+        (State::Approach { target }, Event::Done) => go(
+            State::Descend {
+                target: target.clone(),
+            },
+            "above the ball".into(),
+        ),
+        (State::Descend { target }, Event::Done) => go(
+            State::Grasp {
+                target: target.clone(),
+            },
+            "around the ball".into(),
+        ),
+        (State::Grasp { target }, Event::Done) => go(
+            State::Lift {
+                target: target.clone(),
+            },
+            "gripper closed".into(),
+        ),
+        (State::Lift { target }, Event::Done) => go(
+            State::Verify {
+                target: target.clone(),
+            },
+            "lifted".into(),
+        ),
+        (State::Verify { target }, Event::Seen(balls)) => {
+            let still = balls
+                .iter()
+                .find(|b| b.color == target.color && near(&b.robot, &target.position, 1.5 * cfg.match_mm));
+            match still {
+                None => go(
+                    State::CarryHome {
+                        target: target.clone(),
+                    },
+                    "the ball left the board with the gripper".into(),
+                ),
+                Some(b) if target.attempts + 1 < cfg.max_attempts => {
+                    let target = Target {
+                        position: b.robot,
+                        attempts: target.attempts + 1,
+                        ..target.clone()
+                    };
+                    let why = format!(
+                        "grasp missed (the ball is still on the board); attempt {}",
+                        target.attempts + 1
+                    );
+                    go(State::Approach { target }, why)
+                }
+                Some(_) => {
+                    let reason = format!("grasp failed {} times", cfg.max_attempts);
+                    Step {
+                        outcome: Some(Outcome::Skipped {
+                            target: target.clone(),
+                            reason: reason.clone(),
+                        }),
+                        ..go(search(), reason)
+                    }
+                }
+            }
+        }
+        (State::CarryHome { target }, Event::Done) => go(
+            State::ToBin {
+                target: target.clone(),
+            },
+            "home with the ball".into(),
+        ),
+        (State::ToBin { target }, Event::Done) => go(
+            State::Release {
+                target: target.clone(),
+            },
+            "over the bin".into(),
+        ),
+        (State::Release { target }, Event::Done) => Step {
+            outcome: Some(Outcome::Sorted {
+                target: target.clone(),
+                bin: target.color.clone(),
+            }),
+            ..go(
+                State::ReturnHome,
+                format!("dropped the {} ball in its bin", target.color),
+            )
+        },
+        (State::ReturnHome, Event::Done) => go(search(), "home; looking for the next ball".into()),
+        (s, e) => go(
+            State::Stopped {
+                reason: format!("unexpected {e:?} in {}", s.name()),
+            },
+            "no transition".into(),
+        ),
+    }
+}

@@ -1,0 +1,254 @@
+//! The sort in simulation, end to end through the same code that drives the real arm: the
+//! emulated firmware behind the real packet protocol, the rendered camera, a calibration
+//! estimated from rendered board photos (never the renderer's true camera), perception, the
+//! state machine, and the world's verdict on where every ball ended up.
+
+use std::sync::Arc;
+use std::time::Instant;
+
+use hephaestus_arm::{Arm, ArmSettings};
+use hephaestus_camera::synthetic::Board;
+use hephaestus_camera::{
+    BoardPose, Camera, CornerParams, Distortion, View, WorkspaceGeometry, calibrate_robust, detect_corners,
+    extrinsics, pose_from,
+};
+use hephaestus_kinematics::{IkSolver, JointVector};
+use hephaestus_link::Clock;
+use hephaestus_sim::{BallPlace, Renderer, SceneSpec, World, mounted_renderer};
+use hephaestus_vision::{Detector, VisionConfig};
+use image::RgbImage;
+use nalgebra::{Rotation3, Vector2, Vector3};
+use serde::Serialize;
+
+use crate::config::SorterConfig;
+use crate::driver::{FrameSource, SortLog, run};
+use crate::machine::Outcome;
+use crate::perception::Perception;
+
+/// The simulator's camera as a frame source.
+pub struct SimCamera {
+    pub world: World,
+}
+
+impl FrameSource for SimCamera {
+    fn frame(&mut self) -> Result<RgbImage, String> {
+        Ok(self.world.frame())
+    }
+}
+
+/// Calibrate the simulated camera as a user would: photos of a board held in front of it
+/// (intrinsics), then the board on the table from the mount (extrinsics).
+pub fn calibrate_sim(
+    renderer: &Renderer,
+    world: &mut World,
+    geometry: &WorkspaceGeometry,
+) -> Result<(Camera, BoardPose), String> {
+    let board = Board {
+        cols: 9,
+        rows: 6,
+        square_mm: geometry.square_mm,
+    };
+    let cam = renderer.camera;
+    let (cw, ch) = (100.0, 62.5);
+    let mut views = Vec::new();
+    for k in 0..14 {
+        let a = k as f64 * 0.83;
+        let r = Vector3::new(0.4 * a.sin(), 0.4 * (1.3 * a).cos(), 0.5 * (0.7 * a).sin());
+        let centre = Vector3::new(
+            45.0 * (1.7 * a).sin(),
+            35.0 * (1.1 * a).cos(),
+            330.0 + 50.0 * (0.5 * a).sin(),
+        );
+        let pose = pose_from(&r, &(centre - Rotation3::new(r) * Vector3::new(cw, ch, 0.0)));
+        let img = renderer.render_board(&board, &pose, 30, 215, 120);
+        if let Ok(d) = detect_corners(&img, &CornerParams::default()) {
+            views.push(View {
+                board: d
+                    .corners
+                    .iter()
+                    .map(|c| Vector2::new(c.index.0 as f64, c.index.1 as f64) * geometry.square_mm)
+                    .collect(),
+                image: d.corners.iter().map(|c| c.pixel).collect(),
+            });
+        }
+    }
+    let (cal, _, _) = calibrate_robust(&views, cam.image_size, Distortion::none_fisheye(), 12)
+        .map_err(|e| e.to_string())?;
+    let frame = world.frame();
+    let gray = image::DynamicImage::ImageRgb8(frame).to_luma8();
+    let det = detect_corners(&gray, &CornerParams::default())
+        .map_err(|e| format!("the board on the table: {e}"))?;
+    let view = View {
+        board: det
+            .corners
+            .iter()
+            .map(|c| Vector2::new(c.index.0 as f64, c.index.1 as f64) * geometry.square_mm)
+            .collect(),
+        image: det.corners.iter().map(|c| c.pixel).collect(),
+    };
+    let (pose, _) = extrinsics(&cal.camera, &view).ok_or("the board's pose could not be solved")?;
+    Ok((cal.camera, pose))
+}
+
+/// One ball's fate in the report.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BallReport {
+    pub color: String,
+    pub start_mm: [f64; 2],
+    pub bin: Option<String>,
+    pub sorted: bool,
+    pub reachable: bool,
+    pub attempts: u32,
+    pub error: Option<String>,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SimReport {
+    pub seed: u64,
+    pub balls: Vec<BallReport>,
+    pub sorted: usize,
+    pub total: usize,
+    pub sim_time_s: f64,
+    pub wall_time_s: f64,
+    pub final_state: String,
+    /// Every transition: (arm time, from, to, why).
+    pub transitions: Vec<(f64, String, String, String)>,
+    /// Largest error of the estimated calibration against the truth, over the board (mm).
+    pub calibration_error_mm: f64,
+}
+
+impl SimReport {
+    /// Every reachable ball in its own bin.
+    pub fn success(&self) -> bool {
+        self.balls.iter().all(|b| b.sorted || !b.reachable)
+    }
+}
+
+/// Everything a simulated sort needs besides the scene.
+#[derive(Debug, Clone)]
+pub struct SimSetup {
+    pub sorter: SorterConfig,
+    pub vision: VisionConfig,
+    pub geometry: WorkspaceGeometry,
+    pub arm: ArmSettings,
+    pub realtime: bool,
+}
+
+/// How far the estimated calibration puts board points from where they are.
+fn calibration_error(
+    renderer: &Renderer,
+    cam: &Camera,
+    pose: &BoardPose,
+    geometry: &WorkspaceGeometry,
+) -> f64 {
+    let mut worst: f64 = 0.0;
+    for x in (0..=200).step_by(25) {
+        for y in (0..=125).step_by(25) {
+            let b = Vector3::new(x as f64, y as f64, 0.0);
+            let robot = geometry.board_to_robot.apply(&b);
+            if let Some(px) = renderer.project(&robot)
+                && let Some(est) = hephaestus_camera::pixel_to_board(cam, pose, &px)
+            {
+                worst = worst.max((est - b.xy()).norm());
+            }
+        }
+    }
+    worst
+}
+
+/// Run one simulated sort of `spec`.
+pub fn simulate(spec: &SceneSpec, setup: &SimSetup, renderer: Arc<Renderer>) -> Result<SimReport, String> {
+    let wall = Instant::now();
+    let mut world = World::new(spec, renderer.clone());
+    world.clock.set_realtime(setup.realtime);
+    let (camera, pose) = calibrate_sim(&renderer, &mut world, &setup.geometry)?;
+    let calibration_error_mm = calibration_error(&renderer, &camera, &pose, &setup.geometry);
+    let perception = Perception {
+        detector: Detector::new(setup.vision.clone()).map_err(|e| e.to_string())?,
+        camera,
+        pose,
+        geometry: setup.geometry,
+    };
+    let starts: Vec<(String, Vector3<f64>)> =
+        world.balls.iter().map(|b| (b.color.clone(), b.center)).collect();
+    let reachable: Vec<bool> = starts
+        .iter()
+        .map(|(_, p)| {
+            [0.0, setup.sorter.approach_mm].iter().all(|dz| {
+                world
+                    .model
+                    .solve_ik(
+                        &(p + Vector3::new(0.0, 0.0, *dz)),
+                        &JointVector::zeros(),
+                        &IkSolver::Analytic,
+                    )
+                    .is_ok()
+            })
+        })
+        .collect();
+    let clock = world.clock.clone();
+    let t0 = clock.now();
+    let mut arm = Arm::new(world.model.clone(), world.link(), clock.clone(), setup.arm);
+    let mut eyes = SimCamera { world };
+    let log: SortLog = run(&mut arm, &mut eyes, &perception, &setup.sorter);
+    let world = &mut eyes.world;
+    world.sync();
+    let balls: Vec<BallReport> = starts
+        .iter()
+        .enumerate()
+        .map(|(i, (color, start))| {
+            let bin = match &world.places[i] {
+                BallPlace::InBin(b) => Some(b.clone()),
+                _ => None,
+            };
+            // The sorter's record of this ball: the target first seen nearest its start.
+            let record = log.outcomes.iter().filter_map(|(_, o)| match o {
+                Outcome::Sorted { target, .. } | Outcome::Skipped { target, .. } => Some((target, o)),
+            });
+            let mine = record
+                .filter(|(t, _)| (t.first_seen.xy() - start.xy()).norm() < 15.0)
+                .last();
+            let attempts = mine.map_or(0, |(t, _)| t.attempts + 1);
+            let sorted = bin.as_deref() == Some(color.as_str());
+            let error = match (mine, sorted) {
+                (_, true) => None,
+                (Some((_, Outcome::Skipped { reason, .. })), _) => Some(reason.clone()),
+                (_, false) if !reachable[i] => Some("out of reach".into()),
+                _ => Some(match &log.final_state {
+                    crate::machine::State::Stopped { reason } => format!("sort stopped: {reason}"),
+                    _ => "never sorted".into(),
+                }),
+            };
+            BallReport {
+                color: color.clone(),
+                start_mm: [start.x, start.y],
+                bin,
+                sorted,
+                reachable: reachable[i],
+                attempts,
+                error,
+            }
+        })
+        .collect();
+    let sorted = balls.iter().filter(|b| b.sorted).count();
+    Ok(SimReport {
+        seed: spec.seed,
+        total: balls.len(),
+        balls,
+        sorted,
+        sim_time_s: (clock.now() - t0).as_secs_f64(),
+        wall_time_s: wall.elapsed().as_secs_f64(),
+        final_state: log.final_state.name().to_owned(),
+        transitions: log
+            .transitions
+            .iter()
+            .map(|t| (t.t, t.from.to_owned(), t.to.to_owned(), t.why.clone()))
+            .collect(),
+        calibration_error_mm,
+    })
+}
+
+/// The mounted camera's renderer (its rays take a while to compute; share one).
+pub fn renderer() -> Arc<Renderer> {
+    mounted_renderer()
+}
