@@ -8,6 +8,7 @@ mod camera;
 mod hardware;
 mod kinematics;
 mod output;
+mod sort;
 mod trajectory;
 mod units;
 mod vision;
@@ -46,6 +47,14 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Sort the balls into their bins: the main job, in simulation.
+    #[command(
+        after_help = "Examples:\n  hephaestus sort\n  hephaestus sort --seed 7 --balls 6 --lighting dim --json"
+    )]
+    Sort(sort::SortArgs),
+    /// Run many randomised simulated sorts in parallel: the regression gate.
+    #[command(after_help = "Example: hephaestus sim-eval --scenes 200 --jobs 2 --json")]
+    SimEval(sort::SimEvalArgs),
     /// Forward kinematics: tool position and every DH frame.
     #[command(after_help = "Example: hephaestus fk 0 30 -20 --json")]
     Fk(kinematics::JointArgs),
@@ -112,6 +121,8 @@ fn run(cli: &Cli) -> Outcome {
     };
     let arm = config.arm_model().map_err(Failure::bad_input)?;
     match &cli.command {
+        Command::Sort(args) => sort::sort(&config, args, cli.json),
+        Command::SimEval(args) => sort::sim_eval(&config, args, cli.json),
         Command::Fk(args) => kinematics::fk(&arm, args, cli.rad),
         Command::Jacobian(args) => kinematics::jacobian(&arm, args, cli.rad),
         Command::Ik(args) => kinematics::ik(&arm, args, cli.rad, cli.json),

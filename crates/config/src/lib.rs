@@ -1,5 +1,5 @@
 //! The one configuration file, `hephaestus.toml`: each section belongs to the crate that uses
-//! it (`[arm]` → kinematics, `[vision]` → vision, `[link]` → link, `[camera]` → camera); this crate only puts them
+//! it (`[arm]` → kinematics, `[vision]` → vision, `[link]` → link, `[camera]` → camera, `[sorter]` → sorter); this crate only puts them
 //! together, loads and validates them.
 //!
 //! Unknown keys are errors, and every error names the key and the line it is on.
@@ -16,6 +16,7 @@ use std::path::Path;
 use hephaestus_camera::WorkspaceGeometry;
 use hephaestus_kinematics::{ArmConfig, ArmModel, ModelError};
 use hephaestus_link::LinkConfig;
+use hephaestus_sorter::SorterConfig;
 use hephaestus_vision::{Detector, VisionConfig};
 use serde::{Deserialize, Serialize};
 
@@ -27,6 +28,7 @@ pub struct Config {
     pub vision: VisionConfig,
     pub link: LinkConfig,
     pub camera: WorkspaceGeometry,
+    pub sorter: SorterConfig,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -77,6 +79,7 @@ impl Config {
         config.detector().map_err(|e| invalid(e.to_string()))?;
         config.link.retry().map_err(invalid)?;
         config.camera.validate().map_err(invalid)?;
+        config.sorter.validate().map_err(invalid)?;
         let model = config.arm_model().map_err(|e| invalid(e.to_string()))?;
         config.link.lx224_link(model.actuator_limits()).map_err(invalid)?;
         Ok(config)

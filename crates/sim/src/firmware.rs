@@ -62,6 +62,8 @@ pub struct VirtualFirmware {
     /// Every gripper command: when, the opening, and where the joints truly were (for the
     /// simulated world's grasp and release).
     pub gripper_events: Vec<(Duration, u8, JointVector)>,
+    /// Faults that strike at a given time (a wire coming loose mid-move).
+    pub scheduled_faults: Vec<(Duration, crate::faults::Fault)>,
 }
 
 impl VirtualFirmware {
@@ -82,6 +84,7 @@ impl VirtualFirmware {
             next_plan: now,
             faults,
             gripper_events: Vec::new(),
+            scheduled_faults: Vec::new(),
         }
     }
 
@@ -102,6 +105,10 @@ impl VirtualFirmware {
 
     /// Integrate the planner and the servos up to `now`.
     pub fn advance_to(&mut self, now: Duration) {
+        while let Some(k) = self.scheduled_faults.iter().position(|(t, _)| *t <= now) {
+            let (_, f) = self.scheduled_faults.remove(k);
+            self.faults.add(f);
+        }
         while self.time + STEP <= now {
             if self.time >= self.next_plan {
                 let (sp, v) = self.current.setpoint(self.time);
@@ -209,6 +216,7 @@ impl VirtualFirmware {
 
     /// Answer one packet with faults applied: the datagrams to send back, and how late.
     pub fn handle(&mut self, request: &Packet, now: Duration) -> (Vec<Vec<u8>>, Duration) {
+        self.advance_to(now);
         if self.faults.silent_all {
             self.advance_to(now);
             return (Vec::new(), Duration::ZERO);

@@ -47,6 +47,8 @@ pub struct World {
     pub lighting: Lighting,
     /// A closing gripper takes a ball whose centre is this close to the tool point (mm).
     pub capture_tolerance: f64,
+    /// Make this many grasps miss (the jaws close beside the ball), to test recovery.
+    pub missed_grasps: u32,
     renderer: Arc<Renderer>,
     held: Option<usize>,
     events_seen: usize,
@@ -160,6 +162,7 @@ impl World {
             clutter,
             lighting: spec.lighting,
             capture_tolerance: 10.0,
+            missed_grasps: 0,
             renderer,
             held: None,
             events_seen: 0,
@@ -193,7 +196,9 @@ impl World {
         for (_, opening, q) in events {
             let tool = self.tool_at(&q);
             let closing = opening < 90;
-            if closing && open && self.held.is_none() {
+            if closing && open && self.held.is_none() && self.missed_grasps > 0 {
+                self.missed_grasps -= 1;
+            } else if closing && open && self.held.is_none() {
                 let nearest = (0..self.balls.len())
                     .filter(|&i| self.places[i] == BallPlace::OnTable)
                     .min_by(|&a, &b| {

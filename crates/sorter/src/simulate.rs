@@ -158,8 +158,18 @@ fn calibration_error(
 
 /// Run one simulated sort of `spec`.
 pub fn simulate(spec: &SceneSpec, setup: &SimSetup, renderer: Arc<Renderer>) -> Result<SimReport, String> {
+    let world = World::new(spec, renderer.clone());
+    simulate_world(world, spec.seed, setup, renderer)
+}
+
+/// Run one simulated sort of a prepared `world` (tests place balls and faults by hand).
+pub fn simulate_world(
+    mut world: World,
+    seed: u64,
+    setup: &SimSetup,
+    renderer: Arc<Renderer>,
+) -> Result<SimReport, String> {
     let wall = Instant::now();
-    let mut world = World::new(spec, renderer.clone());
     world.clock.set_realtime(setup.realtime);
     let (camera, pose) = calibrate_sim(&renderer, &mut world, &setup.geometry)?;
     let calibration_error_mm = calibration_error(&renderer, &camera, &pose, &setup.geometry);
@@ -232,7 +242,7 @@ pub fn simulate(spec: &SceneSpec, setup: &SimSetup, renderer: Arc<Renderer>) -> 
         .collect();
     let sorted = balls.iter().filter(|b| b.sorted).count();
     Ok(SimReport {
-        seed: spec.seed,
+        seed,
         total: balls.len(),
         balls,
         sorted,

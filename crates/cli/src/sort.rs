@@ -1,0 +1,240 @@
+//! `sort` (the main job, in simulation) and `sim-eval` (the regression gate).
+
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use clap::{Args, ValueEnum};
+use hephaestus_config::Config;
+use hephaestus_sim::{Lighting, SceneSpec};
+use hephaestus_sorter::{SimReport, SimSetup, renderer, simulate};
+use rand::rngs::SmallRng;
+use rand::{RngExt, SeedableRng};
+use serde_json::json;
+
+use crate::output::{Failure, Outcome, Report};
+
+#[derive(Clone, Copy, ValueEnum)]
+pub enum LightingKind {
+    Dim,
+    Normal,
+    Bright,
+    Random,
+}
+
+#[derive(Args)]
+pub struct SortArgs {
+    /// Seed of the scene (ball placement, light, noise).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Number of balls.
+    #[arg(long, default_value_t = 4)]
+    balls: usize,
+    /// Ball colours, used in turn.
+    #[arg(long, value_delimiter = ',', default_value = "red,orange,yellow,green")]
+    colors: Vec<String>,
+    #[arg(long, value_enum, default_value = "normal")]
+    lighting: LightingKind,
+    /// Pace the simulation to the wall clock.
+    #[arg(long)]
+    realtime: bool,
+}
+
+#[derive(Args)]
+pub struct SimEvalArgs {
+    #[arg(long, default_value_t = 200)]
+    scenes: usize,
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Worker threads (default: the machine's cores).
+    #[arg(long)]
+    jobs: Option<usize>,
+}
+
+fn setup(config: &Config, realtime: bool) -> SimSetup {
+    SimSetup {
+        sorter: config.sorter.clone(),
+        vision: config.vision.clone(),
+        geometry: config.camera,
+        arm: Default::default(),
+        realtime,
+    }
+}
+
+fn lighting(kind: LightingKind, seed: u64) -> Lighting {
+    match kind {
+        LightingKind::Dim => Lighting::dim(),
+        LightingKind::Normal => Lighting::normal(),
+        LightingKind::Bright => Lighting::bright(),
+        LightingKind::Random => Lighting::random(&mut SmallRng::seed_from_u64(seed ^ 0x11)),
+    }
+}
+
+fn report_json(r: &SimReport) -> serde_json::Value {
+    json!({
+        "seed": r.seed,
+        "balls": r.balls,
+        "sorted": r.sorted,
+        "total": r.total,
+        "sim_time_s": r.sim_time_s,
+        "wall_time_s": r.wall_time_s,
+        "final_state": r.final_state,
+        "calibration_error_mm": r.calibration_error_mm,
+    })
+}
+
+pub fn sort(config: &Config, a: &SortArgs, json_out: bool) -> Outcome {
+    if a.colors.is_empty() || a.balls == 0 || a.balls > 12 {
+        return Err(Failure::BadInput(
+            "--balls must be 1–12 and --colors non-empty".into(),
+        ));
+    }
+    for c in &a.colors {
+        if config.sorter.bin(c).is_none() {
+            return Err(Failure::BadInput(format!("no bin for `{c}` in [sorter] bins")));
+        }
+    }
+    let spec = SceneSpec {
+        seed: a.seed,
+        colors: a.colors.clone(),
+        balls: a.balls,
+        lighting: lighting(a.lighting, a.seed),
+        touching: false,
+        distractor: false,
+    };
+    let r = simulate(&spec, &setup(config, a.realtime), renderer()).map_err(Failure::Unmet)?;
+    let mut human = String::new();
+    for (t, from, to, why) in &r.transitions {
+        if to == "return-home" || to == "search" && from != "search" && from != "return-home" {
+            human += &format!("  [{t:7.2} s] {why}\n");
+        }
+    }
+    for b in &r.balls {
+        human += &format!(
+            "{:<7} ball from ({:6.1}, {:6.1}) mm → {}{}\n",
+            b.color,
+            b.start_mm[0],
+            b.start_mm[1],
+            b.bin
+                .as_deref()
+                .map_or("stayed on the board".to_owned(), |bin| format!("{bin} bin")),
+            b.error.as_deref().map_or(String::new(), |e| format!(" ({e})"))
+        );
+    }
+    human += &format!(
+        "sorted {}/{} in {:.1} s of arm time ({:.2} s wall)\n",
+        r.sorted, r.total, r.sim_time_s, r.wall_time_s
+    );
+    let ok = r.success();
+    let report = Report::new(report_json(&r), human);
+    if ok {
+        Ok(report)
+    } else {
+        // Print the report, then fail: not every reachable ball reached its bin.
+        crate::output::finish(Ok(report), json_out);
+        Err(Failure::Partial(3))
+    }
+}
+
+/// A randomised scene of the evaluation: light, noise, ball count and placement, touching
+/// balls and a distractor now and then.
+fn eval_scene(seed: u64) -> SceneSpec {
+    let mut rng = SmallRng::seed_from_u64(seed);
+    SceneSpec {
+        seed,
+        colors: ["red", "orange", "yellow", "green"].map(String::from).to_vec(),
+        balls: rng.random_range(1..=6),
+        lighting: Lighting::random(&mut rng),
+        touching: rng.random::<f64>() < 0.3,
+        distractor: rng.random::<f64>() < 0.3,
+    }
+}
+
+pub fn sim_eval(config: &Config, a: &SimEvalArgs, json_out: bool) -> Outcome {
+    if a.scenes == 0 {
+        return Err(Failure::BadInput("--scenes must be at least 1".into()));
+    }
+    let jobs = a
+        .jobs
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()))
+        .clamp(1, 64);
+    let setup = setup(config, false);
+    let shared = renderer();
+    let next = AtomicUsize::new(0);
+    let results: Mutex<Vec<(u64, Result<SimReport, String>)>> = Mutex::new(Vec::new());
+    let bar = indicatif::ProgressBar::new(a.scenes as u64);
+    if json_out || a.scenes < 4 {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    std::thread::scope(|s| {
+        for _ in 0..jobs {
+            s.spawn(|| {
+                loop {
+                    let k = next.fetch_add(1, Ordering::SeqCst);
+                    if k >= a.scenes {
+                        break;
+                    }
+                    let seed = a.seed.wrapping_mul(1_000_003).wrapping_add(k as u64);
+                    let r = simulate(&eval_scene(seed), &setup, shared.clone());
+                    if let Ok(mut v) = results.lock() {
+                        v.push((seed, r));
+                    }
+                    bar.inc(1);
+                }
+            });
+        }
+    });
+    bar.finish_and_clear();
+    let mut results = results
+        .into_inner()
+        .map_err(|_| Failure::Unmet("a worker panicked".into()))?;
+    results.sort_by_key(|(s, _)| *s);
+    let (mut reachable, mut sorted, mut arm_time, mut balls_total) = (0usize, 0usize, 0.0f64, 0usize);
+    let mut failures = Vec::new();
+    let mut scenes_ok = 0;
+    for (seed, r) in &results {
+        match r {
+            Ok(r) => {
+                reachable += r.balls.iter().filter(|b| b.reachable).count();
+                sorted += r.balls.iter().filter(|b| b.reachable && b.sorted).count();
+                balls_total += r.total;
+                arm_time += r.sim_time_s;
+                scenes_ok += usize::from(r.success());
+                for b in r.balls.iter().filter(|b| b.reachable && !b.sorted) {
+                    failures.push(json!({ "seed": seed, "color": b.color, "start_mm": b.start_mm, "bin": b.bin, "error": b.error }));
+                }
+            }
+            Err(e) => failures.push(json!({ "seed": seed, "error": e })),
+        }
+    }
+    let rate = if reachable > 0 {
+        sorted as f64 / reachable as f64
+    } else {
+        1.0
+    };
+    let per_ball = if sorted > 0 { arm_time / sorted as f64 } else { 0.0 };
+    let json = json!({
+        "scenes": a.scenes,
+        "scenes_ok": scenes_ok,
+        "balls": balls_total,
+        "reachable": reachable,
+        "sorted": sorted,
+        "success_rate": rate,
+        "arm_time_per_ball_s": per_ball,
+        "failures": failures,
+    });
+    let mut human = format!(
+        "{scenes_ok}/{} scenes fully sorted; {sorted}/{reachable} reachable balls in their bins ({:.1} %); {per_ball:.1} s of arm time per ball\n",
+        a.scenes,
+        100.0 * rate
+    );
+    for f in &failures {
+        human += &format!("  failure: {f}\n");
+    }
+    let report = Report::new(json, human);
+    if failures.is_empty() {
+        Ok(report)
+    } else {
+        crate::output::finish(Ok(report), json_out);
+        Err(Failure::Partial(3))
+    }
+}
