@@ -734,8 +734,9 @@ fn normalise(grid: Vec<(i32, i32, Vector2<f64>, bool)>) -> Result<BoardDetection
     })
 }
 
-/// Rows and columns must bend smoothly: the second difference of three neighbours stays small
-/// next to the spacing (distortion bends lines gently; a mis-assigned corner kinks them).
+/// Rows and columns must bend smoothly: across the row, the second difference of three
+/// neighbours stays small next to the spacing (distortion bends lines gently; a mis-assigned
+/// corner kinks them).
 fn check_rows(corners: &[BoardCorner]) -> Result<(), BoardError> {
     let at: std::collections::HashMap<(usize, usize), Vector2<f64>> =
         corners.iter().map(|c| (c.index, c.pixel)).collect();
@@ -748,8 +749,12 @@ fn check_rows(corners: &[BoardCorner]) -> Result<(), BoardError> {
         ] {
             if let (Some(pa), Some(pb)) = (at.get(&a), at.get(&b)) {
                 total += 1;
+                // Only the offset across the row is a kink: along it, perspective
+                // foreshortening legitimately makes neighbouring steps differ.
                 let second = pa + pb - c.pixel * 2.0;
-                if second.norm() > 0.25 * (pb - pa).norm() / 2.0 {
+                let along = (pb - pa).normalize();
+                let across = (second - along * second.dot(&along)).norm();
+                if across > 0.25 * (pb - pa).norm() / 2.0 {
                     bad += 1;
                 }
             }

@@ -236,7 +236,19 @@ fn config_round_trips_and_bad_keys_are_named() {
 
 #[test]
 fn every_command_has_help_with_an_example() {
-    for cmd in ["fk", "jacobian", "ik", "traj", "detect", "config"] {
+    for cmd in [
+        "fk",
+        "jacobian",
+        "ik",
+        "traj",
+        "detect",
+        "sort",
+        "sim-eval",
+        "undistort",
+        "locate",
+        "emulate",
+        "config",
+    ] {
         let out = run(&[cmd, "--help"]);
         assert!(out.status.success());
         assert!(String::from_utf8_lossy(&out.stdout).contains("Example"), "{cmd}");

@@ -209,6 +209,9 @@ pub struct Renderer {
 
 const LIGHT: [f64; 3] = [0.3, -0.2, 0.93];
 
+/// A ray's hit: distance along it and the surface normal there.
+type Hit = (f64, Vector3<f64>);
+
 impl Renderer {
     pub fn new(camera: Camera, pose: IsometryMatrix3<f64>) -> Self {
         let [w, h] = camera.image_size;
@@ -296,7 +299,7 @@ impl Renderer {
         self.rays
             .iter()
             .map(|d| {
-                if !(d.z < 0.0) {
+                if d.z.is_nan() || d.z >= 0.0 {
                     return ([0.08, 0.08, 0.09], f32::INFINITY);
                 }
                 let t = -o.z / d.z as f64;
@@ -328,7 +331,7 @@ impl Renderer {
         // its extent, grown by its projected radius.
         let mut draw = |ends: [Vector3<f64>; 2],
                         radius: f64,
-                        hit: &dyn Fn(Vector3<f64>, Vector3<f64>) -> Option<(f64, Vector3<f64>)>,
+                        hit: &dyn Fn(Vector3<f64>, Vector3<f64>) -> Option<Hit>,
                         albedo: [f32; 3]| {
             let (Some(pa), Some(pb)) = (self.project(&ends[0]), self.project(&ends[1])) else {
                 return;
@@ -357,7 +360,8 @@ impl Renderer {
                         && (t as f32) < depth[k]
                     {
                         depth[k] = t as f32;
-                        let shade = (0.35 + 0.65 * n.dot(&light).max(0.0)) as f32;
+                        // Diffuse room light: a strong ambient share, as under the lab's ceiling panels.
+                        let shade = (0.5 + 0.5 * n.dot(&light).max(0.0)) as f32;
                         color[k] = albedo.map(|a| a * shade);
                     }
                 }

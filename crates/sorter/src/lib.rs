@@ -14,4 +14,6 @@ pub use config::{BinConfig, SorterConfig};
 pub use driver::{FrameSource, SortLog, Transition, run};
 pub use machine::{Action, Event, Outcome, State, Step, Target, entry, transition};
 pub use perception::{Located, Perception};
-pub use simulate::{BallReport, SimCamera, SimReport, SimSetup, calibrate_sim, renderer, simulate};
+pub use simulate::{
+    BallReport, SimCamera, SimReport, SimSetup, calibrate_sim, renderer, simulate, simulate_world,
+};

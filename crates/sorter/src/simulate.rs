@@ -212,12 +212,11 @@ pub fn simulate_world(
                 _ => None,
             };
             // The sorter's record of this ball: the target first seen nearest its start.
-            let record = log.outcomes.iter().filter_map(|(_, o)| match o {
-                Outcome::Sorted { target, .. } | Outcome::Skipped { target, .. } => Some((target, o)),
+            let record = log.outcomes.iter().map(|(_, o)| match o {
+                Outcome::Sorted { target, .. } | Outcome::Skipped { target, .. } => (target, o),
             });
-            let mine = record
-                .filter(|(t, _)| (t.first_seen.xy() - start.xy()).norm() < 15.0)
-                .last();
+            let mut record = record;
+            let mine = record.rfind(|(t, _)| (t.first_seen.xy() - start.xy()).norm() < 15.0);
             let attempts = mine.map_or(0, |(t, _)| t.attempts + 1);
             let sorted = bin.as_deref() == Some(color.as_str());
             let error = match (mine, sorted) {

@@ -66,7 +66,7 @@ impl Default for VisionConfig {
             name: name.to_owned(),
             hue_deg,
             min_saturation,
-            min_value: 0.22,
+            min_value: 0.12,
         };
         VisionConfig {
             white_balance: WhiteBalance::Board,
@@ -78,7 +78,7 @@ impl Default for VisionConfig {
             ],
             filter: BallFilter {
                 radius_px: [6.0, 40.0],
-                min_circularity: 0.72,
+                min_circularity: 0.66,
                 max_aspect_ratio: 1.45,
                 min_fill_ratio: 0.62,
                 noise_area_px: 25,

@@ -153,7 +153,7 @@ fn without_white_balance_dim_light_loses_balls() {
         ..VisionConfig::default()
     };
     let mut s = scene();
-    s.light = [0.4; 3];
+    s.light = [0.15; 3];
     let found = Detector::new(config).unwrap().detect(&s.paint());
     assert!(found.balls.len() < 8);
 }

@@ -1,0 +1,190 @@
+//! Every transition of the state machine, as a pure function.
+
+use hephaestus_sorter::*;
+use nalgebra::{Vector2, Vector3};
+
+fn cfg() -> SorterConfig {
+    SorterConfig::default()
+}
+
+fn ball(color: &str, x: f64, y: f64) -> Located {
+    Located {
+        color: color.into(),
+        pixel: Vector2::zeros(),
+        robot: Vector3::new(x, y, 12.0),
+    }
+}
+
+fn target(attempts: u32) -> Target {
+    let p = Vector3::new(120.0, 30.0, 12.0);
+    Target {
+        color: "red".into(),
+        position: p,
+        first_seen: p,
+        attempts,
+    }
+}
+
+#[test]
+fn search_sees_confirms_and_approaches() {
+    let c = cfg();
+    let s = transition(&State::Search { empty_looks: 0 }, &Event::Start, &c, &[]);
+    assert_eq!(s.state, State::Search { empty_looks: 0 });
+    assert_eq!(s.actions, vec![Action::MoveToLook, Action::Look]);
+    let s = transition(&s.state, &Event::Seen(vec![ball("red", 120.0, 30.0)]), &c, &[]);
+    let State::Confirm { target: t } = &s.state else {
+        panic!("{:?}", s.state)
+    };
+    assert_eq!(s.actions, vec![Action::Wait(c.confirm_s), Action::Look]);
+    // The same ball, moved by noise of a few mm: confirmed, approach above it with the gripper open.
+    let s = transition(&s.state, &Event::Seen(vec![ball("red", 122.0, 29.0)]), &c, &[]);
+    assert!(matches!(s.state, State::Approach { .. }));
+    assert_eq!(s.actions[0], Action::OpenGripper);
+    assert_eq!(
+        s.actions[1],
+        Action::MoveTo(Vector3::new(122.0, 29.0, 12.0 + c.approach_mm))
+    );
+    assert_eq!(t.attempts, 0);
+}
+
+#[test]
+fn a_ball_lost_on_the_second_look_goes_back_to_search() {
+    let c = cfg();
+    let s = transition(
+        &State::Confirm { target: target(0) },
+        &Event::Seen(vec![ball("red", 170.0, -60.0)]),
+        &c,
+        &[],
+    );
+    assert_eq!(s.state, State::Search { empty_looks: 0 });
+    assert!(s.why.contains("lost"));
+}
+
+#[test]
+fn empty_looks_end_the_sort() {
+    let c = cfg();
+    let s = transition(&State::Search { empty_looks: 0 }, &Event::Seen(vec![]), &c, &[]);
+    assert_eq!(s.state, State::Search { empty_looks: 1 });
+    let s = transition(&s.state, &Event::Seen(vec![]), &c, &[]);
+    assert_eq!(s.state, State::Done);
+    assert!(s.actions.is_empty());
+}
+
+#[test]
+fn balls_without_a_bin_or_given_up_are_ignored() {
+    let c = cfg();
+    let skipped = [Vector3::new(120.0, 30.0, 12.0)];
+    let s = transition(
+        &State::Search { empty_looks: 0 },
+        &Event::Seen(vec![ball("purple", 100.0, 0.0), ball("red", 121.0, 31.0)]),
+        &c,
+        &skipped,
+    );
+    assert_eq!(s.state, State::Search { empty_looks: 1 });
+}
+
+#[test]
+fn the_pick_and_place_sequence() {
+    let c = cfg();
+    let t = target(0);
+    let seq = [
+        (State::Approach { target: t.clone() }, "descend"),
+        (State::Descend { target: t.clone() }, "grasp"),
+        (State::Grasp { target: t.clone() }, "lift"),
+        (State::Lift { target: t.clone() }, "verify"),
+        (State::CarryHome { target: t.clone() }, "to-bin"),
+        (State::ToBin { target: t.clone() }, "release"),
+    ];
+    for (s, next) in seq {
+        assert_eq!(
+            transition(&s, &Event::Done, &c, &[]).state.name(),
+            next,
+            "from {}",
+            s.name()
+        );
+    }
+    assert_eq!(
+        entry(&State::Grasp { target: t.clone() }, &c)[0],
+        Action::CloseGripper
+    );
+    assert_eq!(
+        entry(&State::ToBin { target: t.clone() }, &c),
+        vec![Action::MoveTo(Vector3::new(75.0, -140.0, 70.0))]
+    );
+    let s = transition(&State::Release { target: t.clone() }, &Event::Done, &c, &[]);
+    assert_eq!(s.state, State::ReturnHome);
+    assert_eq!(
+        s.outcome,
+        Some(Outcome::Sorted {
+            target: t,
+            bin: "red".into()
+        })
+    );
+    assert_eq!(s.actions, vec![Action::MoveTo(Vector3::new(100.0, 0.0, 140.0))]);
+    assert_eq!(
+        transition(&State::ReturnHome, &Event::Done, &c, &[]).state,
+        State::Search { empty_looks: 0 }
+    );
+}
+
+#[test]
+fn verify_catches_a_missed_grasp_and_retries_then_skips() {
+    let c = cfg();
+    let still_there = Event::Seen(vec![ball("red", 121.0, 30.0)]);
+    let s = transition(&State::Verify { target: target(0) }, &still_there, &c, &[]);
+    let State::Approach { target: t } = &s.state else {
+        panic!("{:?}", s.state)
+    };
+    assert_eq!(t.attempts, 1);
+    let s = transition(
+        &State::Verify {
+            target: target(c.max_attempts - 1),
+        },
+        &still_there,
+        &c,
+        &[],
+    );
+    assert_eq!(s.state, State::Search { empty_looks: 0 });
+    assert!(
+        matches!(s.outcome, Some(Outcome::Skipped { ref reason, .. }) if reason.contains("grasp failed"))
+    );
+    // Gone from the board: carried home.
+    let s = transition(
+        &State::Verify { target: target(0) },
+        &Event::Seen(vec![]),
+        &c,
+        &[],
+    );
+    assert!(matches!(s.state, State::CarryHome { .. }));
+}
+
+#[test]
+fn unreachable_balls_are_skipped_with_the_reason() {
+    let c = cfg();
+    let s = transition(
+        &State::Approach { target: target(0) },
+        &Event::Refused("out of reach by 30 mm".into()),
+        &c,
+        &[],
+    );
+    assert_eq!(s.state, State::Search { empty_looks: 0 });
+    assert!(
+        matches!(s.outcome, Some(Outcome::Skipped { ref reason, .. }) if reason.contains("out of reach"))
+    );
+}
+
+#[test]
+fn faults_and_timeouts_stop_the_arm() {
+    let c = cfg();
+    for s in [
+        State::Search { empty_looks: 0 },
+        State::Lift { target: target(0) },
+        State::ToBin { target: target(0) },
+    ] {
+        let f = transition(&s, &Event::Fault("servo 2 does not answer".into()), &c, &[]);
+        assert!(matches!(f.state, State::Stopped { ref reason } if reason.contains("servo 2")));
+        assert!(f.actions.is_empty());
+        let t = transition(&s, &Event::Timeout, &c, &[]);
+        assert!(matches!(t.state, State::Stopped { ref reason } if reason.contains("timed out")));
+    }
+}

@@ -1,0 +1,121 @@
+//! End-to-end sorts in virtual time, through the emulated firmware and the rendered camera.
+
+use std::time::Duration;
+
+use hephaestus_sim::{Fault, Lighting, SceneSpec, SimBall, World};
+use hephaestus_sorter::*;
+use nalgebra::Vector3;
+
+fn spec(seed: u64, lighting: Lighting) -> SceneSpec {
+    SceneSpec {
+        seed,
+        colors: ["red", "orange", "yellow", "green"].map(String::from).to_vec(),
+        balls: 4,
+        lighting,
+        touching: false,
+        distractor: false,
+    }
+}
+
+fn setup() -> SimSetup {
+    SimSetup {
+        sorter: SorterConfig::default(),
+        vision: Default::default(),
+        geometry: Default::default(),
+        arm: Default::default(),
+        realtime: false,
+    }
+}
+
+fn all_sorted(r: &SimReport) {
+    assert_eq!(r.total, 4);
+    for b in &r.balls {
+        assert!(b.sorted, "{b:?}\n{:#?}", r.transitions);
+        assert_eq!(b.bin.as_deref(), Some(b.color.as_str()));
+    }
+    assert_eq!(r.final_state, "done");
+    // Worst over the whole board, far corners included, in any light.
+    assert!(
+        r.calibration_error_mm < 2.0,
+        "estimated calibration off by {} mm",
+        r.calibration_error_mm
+    );
+}
+
+#[test]
+fn four_balls_sorted_under_normal_dim_and_bright_light() {
+    let renderer = renderer();
+    for (seed, light) in [
+        (1, Lighting::normal()),
+        (2, Lighting::dim()),
+        (3, Lighting::bright()),
+    ] {
+        let r = simulate(&spec(seed, light), &setup(), renderer.clone()).unwrap();
+        all_sorted(&r);
+        assert!(r.sim_time_s > 10.0, "virtual time passes: {}", r.sim_time_s);
+    }
+}
+
+#[test]
+fn a_ball_out_of_reach_is_skipped_and_the_rest_sorted() {
+    let renderer = renderer();
+    let mut world = World::new(&spec(4, Lighting::normal()), renderer.clone());
+    // On the board's far corner, beyond the arm's 200 mm.
+    world.balls.push(SimBall {
+        color: "green".into(),
+        rgb: hephaestus_sim::ball_rgb("green"),
+        center: Vector3::new(195.0, 118.0, 12.0),
+        radius: 12.0,
+    });
+    world.places.push(hephaestus_sim::BallPlace::OnTable);
+    let r = simulate_world(world, 4, &setup(), renderer).unwrap();
+    let far = r.balls.last().unwrap();
+    assert!(!far.reachable && !far.sorted);
+    assert!(
+        far.error.as_deref().is_some_and(|e| e.contains("reach")),
+        "{far:?}"
+    );
+    assert!(
+        r.balls.iter().filter(|b| b.reachable).all(|b| b.sorted),
+        "{:#?}",
+        r.balls
+    );
+    assert!(r.success());
+}
+
+#[test]
+fn a_missed_grasp_is_seen_and_retried() {
+    let renderer = renderer();
+    let mut world = World::new(&spec(5, Lighting::normal()), renderer.clone());
+    world.missed_grasps = 1;
+    let r = simulate_world(world, 5, &setup(), renderer).unwrap();
+    assert!(r.balls.iter().all(|b| b.sorted), "{:#?}", r.balls);
+    assert!(r.balls.iter().any(|b| b.attempts == 2), "{:#?}", r.balls);
+    assert!(r.transitions.iter().any(|t| t.3.contains("grasp missed")));
+}
+
+#[test]
+fn a_link_fault_mid_move_ends_in_a_safe_stop() {
+    let renderer = renderer();
+    let world = World::new(&spec(6, Lighting::normal()), renderer.clone());
+    // The arm stops answering 12 s into the sort, in the middle of the work.
+    world
+        .firmware
+        .lock()
+        .unwrap()
+        .scheduled_faults
+        .push((Duration::from_secs(12), Fault::SilentAll));
+    let r = simulate_world(world, 6, &setup(), renderer).unwrap();
+    assert_eq!(r.final_state, "stopped");
+    assert!(
+        r.transitions.last().unwrap().3.contains("no reply"),
+        "{:?}",
+        r.transitions.last()
+    );
+    assert!(!r.success());
+    assert!(
+        r.balls
+            .iter()
+            .any(|b| b.error.as_deref().is_some_and(|e| e.contains("sort stopped")))
+    );
+}
