@@ -20,6 +20,20 @@ pub struct View {
     pub image: Vec<Vector2<f64>>,
 }
 
+impl View {
+    /// The correspondences of a detected board with squares of `square_mm`.
+    pub fn from_detection(d: &crate::corners::BoardDetection, square_mm: f64) -> View {
+        View {
+            board: d
+                .corners
+                .iter()
+                .map(|c| Vector2::new(c.index.0 as f64, c.index.1 as f64) * square_mm)
+                .collect(),
+            image: d.corners.iter().map(|c| c.pixel).collect(),
+        }
+    }
+}
+
 /// Why calibration could not be done.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CalibrationError {

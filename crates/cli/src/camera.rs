@@ -166,14 +166,7 @@ fn parse_board(spec: &str) -> Result<Option<(usize, usize)>, Failure> {
 }
 
 fn view_of(det: &BoardDetection, square: f64) -> View {
-    View {
-        board: det
-            .corners
-            .iter()
-            .map(|c| Vector2::new(c.index.0 as f64 * square, c.index.1 as f64 * square))
-            .collect(),
-        image: det.corners.iter().map(|c| c.pixel).collect(),
-    }
+    View::from_detection(det, square)
 }
 
 pub fn calibrate(config: &Config, command: &CalibrateCommand) -> Outcome {

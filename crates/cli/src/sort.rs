@@ -6,9 +6,9 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use clap::{Args, ValueEnum};
 use hephaestus_config::Config;
 use hephaestus_sim::{Lighting, SceneSpec};
-use hephaestus_sorter::{SimReport, SimSetup, renderer, simulate};
+use hephaestus_sorter::{SimReport, SimSetup, evaluation_scene, renderer, simulate};
+use rand::SeedableRng;
 use rand::rngs::SmallRng;
-use rand::{RngExt, SeedableRng};
 use serde_json::json;
 
 use crate::output::{Failure, Outcome, Report};
@@ -135,20 +135,6 @@ pub fn sort(config: &Config, a: &SortArgs, json_out: bool) -> Outcome {
     }
 }
 
-/// A randomised scene of the evaluation: light, noise, ball count and placement, touching
-/// balls and a distractor now and then.
-fn eval_scene(seed: u64) -> SceneSpec {
-    let mut rng = SmallRng::seed_from_u64(seed);
-    SceneSpec {
-        seed,
-        colors: ["red", "orange", "yellow", "green"].map(String::from).to_vec(),
-        balls: rng.random_range(1..=6),
-        lighting: Lighting::random(&mut rng),
-        touching: rng.random::<f64>() < 0.3,
-        distractor: rng.random::<f64>() < 0.3,
-    }
-}
-
 pub fn sim_eval(config: &Config, a: &SimEvalArgs, json_out: bool) -> Outcome {
     if a.scenes == 0 {
         return Err(Failure::BadInput("--scenes must be at least 1".into()));
@@ -174,7 +160,7 @@ pub fn sim_eval(config: &Config, a: &SimEvalArgs, json_out: bool) -> Outcome {
                         break;
                     }
                     let seed = a.seed.wrapping_mul(1_000_003).wrapping_add(k as u64);
-                    let r = simulate(&eval_scene(seed), &setup, shared.clone());
+                    let r = simulate(&evaluation_scene(seed), &setup, shared.clone());
                     if let Ok(mut v) = results.lock() {
                         v.push((seed, r));
                     }

@@ -39,16 +39,7 @@ impl<const N: usize> WaypointTrajectory<N> {
         let velocities = Self::velocities(points, times);
         let segments = (0..points.len() - 1)
             .map(|k| {
-                let start = JointState {
-                    q: points[k],
-                    qd: velocities[k],
-                    qdd: [0.0; N],
-                };
-                let end = JointState {
-                    q: points[k + 1],
-                    qd: velocities[k + 1],
-                    qdd: [0.0; N],
-                };
+                let (start, end) = Self::ends(points, &velocities, k);
                 Ok((
                     times[k],
                     PolynomialTrajectory::new(kind, &start, &end, times[k + 1] - times[k])?,
@@ -83,16 +74,7 @@ impl<const N: usize> WaypointTrajectory<N> {
         let mut start_time = 0.0;
         let segments = (0..points.len() - 1)
             .map(|k| {
-                let start = JointState {
-                    q: points[k],
-                    qd: velocities[k],
-                    qdd: [0.0; N],
-                };
-                let end = JointState {
-                    q: points[k + 1],
-                    qd: velocities[k + 1],
-                    qdd: [0.0; N],
-                };
+                let (start, end) = Self::ends(points, &velocities, k);
                 let t = fit_duration(kind, &start, &end, limits)?.max(1e-3);
                 let seg = (start_time, PolynomialTrajectory::new(kind, &start, &end, t)?);
                 start_time += t;
@@ -100,6 +82,17 @@ impl<const N: usize> WaypointTrajectory<N> {
             })
             .collect::<Result<_, MotionError>>()?;
         Ok(WaypointTrajectory { segments })
+    }
+
+    /// Boundary states of segment `k`: the waypoints with their blend velocities, and zero
+    /// acceleration (so quintic chains are acceleration-continuous too).
+    fn ends(points: &[[f64; N]], velocities: &[[f64; N]], k: usize) -> (JointState<N>, JointState<N>) {
+        let at = |k: usize| JointState {
+            q: points[k],
+            qd: velocities[k],
+            qdd: [0.0; N],
+        };
+        (at(k), at(k + 1))
     }
 
     fn velocities(points: &[[f64; N]], times: &[f64]) -> Vec<[f64; N]> {

@@ -1,21 +1,11 @@
 //! One simulated sort of an evaluation scene, with its transitions:
 //! `cargo run --release -p hephaestus-sorter --example sim_once SEED` (writes /tmp/seed.png).
 
-use hephaestus_sim::{Lighting, SceneSpec};
 use hephaestus_sorter::*;
-use rand::{RngExt, SeedableRng};
 
 fn main() {
     let seed = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(1);
-    let mut rng = rand::rngs::SmallRng::seed_from_u64(seed);
-    let spec = SceneSpec {
-        seed,
-        colors: ["red", "orange", "yellow", "green"].map(String::from).to_vec(),
-        balls: rng.random_range(1..=6),
-        lighting: Lighting::random(&mut rng),
-        touching: rng.random::<f64>() < 0.3,
-        distractor: rng.random::<f64>() < 0.3,
-    };
+    let spec = evaluation_scene(seed);
     println!("{spec:?}");
     let mut world = hephaestus_sim::World::new(&spec, renderer());
     world.frame().save("/tmp/seed.png").expect("write the frame");

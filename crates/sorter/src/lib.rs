@@ -15,5 +15,6 @@ pub use driver::{FrameSource, SortLog, Transition, run};
 pub use machine::{Action, Event, Outcome, State, Step, Target, entry, transition};
 pub use perception::{Located, Perception};
 pub use simulate::{
-    BallReport, SimCamera, SimReport, SimSetup, calibrate_sim, renderer, simulate, simulate_world,
+    BallReport, SimCamera, SimReport, SimSetup, calibrate_sim, evaluation_scene, renderer, simulate,
+    simulate_world,
 };

@@ -17,7 +17,7 @@ use hephaestus_link::Clock;
 use hephaestus_sim::{BallPlace, Renderer, SceneSpec, World, mounted_renderer};
 use hephaestus_vision::{Detector, VisionConfig};
 use image::RgbImage;
-use nalgebra::{Rotation3, Vector2, Vector3};
+use nalgebra::{Rotation3, Vector3};
 use serde::Serialize;
 
 use crate::config::SorterConfig;
@@ -62,14 +62,7 @@ pub fn calibrate_sim(
         let pose = pose_from(&r, &(centre - Rotation3::new(r) * Vector3::new(cw, ch, 0.0)));
         let img = renderer.render_board(&board, &pose, 30, 215, 120);
         if let Ok(d) = detect_corners(&img, &CornerParams::default()) {
-            views.push(View {
-                board: d
-                    .corners
-                    .iter()
-                    .map(|c| Vector2::new(c.index.0 as f64, c.index.1 as f64) * geometry.square_mm)
-                    .collect(),
-                image: d.corners.iter().map(|c| c.pixel).collect(),
-            });
+            views.push(View::from_detection(&d, geometry.square_mm));
         }
     }
     let (cal, _, _) = calibrate_robust(&views, cam.image_size, Distortion::none_fisheye(), 12)
@@ -78,14 +71,7 @@ pub fn calibrate_sim(
     let gray = image::DynamicImage::ImageRgb8(frame).to_luma8();
     let det = detect_corners(&gray, &CornerParams::default())
         .map_err(|e| format!("the board on the table: {e}"))?;
-    let view = View {
-        board: det
-            .corners
-            .iter()
-            .map(|c| Vector2::new(c.index.0 as f64, c.index.1 as f64) * geometry.square_mm)
-            .collect(),
-        image: det.corners.iter().map(|c| c.pixel).collect(),
-    };
+    let view = View::from_detection(&det, geometry.square_mm);
     let (pose, _) = extrinsics(&cal.camera, &view).ok_or("the board's pose could not be solved")?;
     Ok((cal.camera, pose))
 }
@@ -255,6 +241,21 @@ pub fn simulate_world(
             .collect(),
         calibration_error_mm,
     })
+}
+
+/// A randomised scene of the evaluation (`sim-eval`): light from dim and warm to bright and
+/// cold, noise, one to six balls, touching pairs and a distractor now and then.
+pub fn evaluation_scene(seed: u64) -> SceneSpec {
+    use rand::{RngExt, SeedableRng};
+    let mut rng = rand::rngs::SmallRng::seed_from_u64(seed);
+    SceneSpec {
+        seed,
+        colors: ["red", "orange", "yellow", "green"].map(String::from).to_vec(),
+        balls: rng.random_range(1..=6),
+        lighting: hephaestus_sim::Lighting::random(&mut rng),
+        touching: rng.random::<f64>() < 0.3,
+        distractor: rng.random::<f64>() < 0.3,
+    }
 }
 
 /// The mounted camera's renderer (its rays take a while to compute; share one).

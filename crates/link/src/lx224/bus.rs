@@ -80,6 +80,23 @@ impl<P: BusPort> Lx224Bus<P> {
         }
     }
 
+    /// Put `bytes` on the wire for attempt `attempt`. A late answer to an earlier attempt (or
+    /// request) must not be taken for this one, so stale input is dropped first when there may
+    /// be some.
+    fn send(&mut self, bytes: &[u8], attempt: u32) -> Result<(), LinkError> {
+        if attempt > 0 || self.unsettled {
+            self.port
+                .discard_input()
+                .map_err(|e| LinkError::io(&self.name, e))?;
+            self.unsettled = false;
+        }
+        self.parser.clear();
+        self.port
+            .write_all(bytes)
+            .map_err(|e| LinkError::io(&self.name, e))?;
+        self.port.flush().map_err(|e| LinkError::io(&self.name, e))
+    }
+
     /// Send `cmd` to servo `id`; for read commands wait for and return the answer.
     pub fn request(&mut self, id: u8, cmd: Command) -> Result<Option<Reply>, LinkError> {
         cmd.validate()
@@ -88,18 +105,7 @@ impl<P: BusPort> Lx224Bus<P> {
         let bytes = frame.to_bytes();
         let mut corrupted = 0u32;
         for attempt in 0..self.retry.attempts {
-            // A late answer to an earlier attempt (or request) must not be taken for this one.
-            if attempt > 0 || self.unsettled {
-                self.port
-                    .discard_input()
-                    .map_err(|e| LinkError::io(&self.name, e))?;
-                self.unsettled = false;
-            }
-            self.parser.clear();
-            self.port
-                .write_all(&bytes)
-                .map_err(|e| LinkError::io(&self.name, e))?;
-            self.port.flush().map_err(|e| LinkError::io(&self.name, e))?;
+            self.send(&bytes, attempt)?;
             let deadline = Instant::now() + self.retry.timeout;
             let mut echoed = self.echo == EchoMode::Absent;
             loop {
@@ -215,17 +221,7 @@ impl<P: BusPort> Lx224Bus<P> {
         let wire = super::byte_time() * bytes.len() as u32;
         let mut corrupted = 0;
         for attempt in 0..self.retry.attempts {
-            if attempt > 0 || self.unsettled {
-                self.port
-                    .discard_input()
-                    .map_err(|e| LinkError::io(&self.name, e))?;
-                self.unsettled = false;
-            }
-            self.parser.clear();
-            self.port
-                .write_all(&bytes)
-                .map_err(|e| LinkError::io(&self.name, e))?;
-            self.port.flush().map_err(|e| LinkError::io(&self.name, e))?;
+            self.send(&bytes, attempt)?;
             let deadline = Instant::now() + self.retry.timeout + wire;
             let mut echoed = 0;
             while echoed < commands.len() {
