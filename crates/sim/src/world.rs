@@ -212,9 +212,16 @@ impl World {
                         self.held = Some(i);
                         self.places[i] = BallPlace::Held;
                     } else if d <= 2.5 * self.capture_tolerance {
-                        // A near miss: the jaws push the ball aside.
+                        // A near miss: the jaws push the ball aside, unless another ball is in the way.
                         let away = (self.balls[i].center - tool).xy().normalize() * 6.0;
-                        self.balls[i].center += Vector3::new(away.x, away.y, 0.0);
+                        let moved = self.balls[i].center + Vector3::new(away.x, away.y, 0.0);
+                        let r = self.balls[i].radius;
+                        let free = (0..self.balls.len())
+                            .filter(|&j| j != i && self.places[j] == BallPlace::OnTable)
+                            .all(|j| (self.balls[j].center - moved).norm() >= r + self.balls[j].radius);
+                        if free {
+                            self.balls[i].center = moved;
+                        }
                     }
                 }
             } else if !closing && let Some(i) = self.held.take() {
@@ -298,6 +305,17 @@ impl World {
             clutter: self.clutter.clone(),
             lighting: self.lighting,
         }
+    }
+
+    /// A frame of the workspace as it was before the balls were put down (the extrinsics photo
+    /// of a calibration session).
+    pub fn empty_frame(&mut self) -> RgbImage {
+        self.sync();
+        let mut scene = self.scene();
+        scene.balls.clear();
+        scene.clutter.clear();
+        self.frames += 1;
+        self.renderer.render(&scene, self.frames)
     }
 
     /// A camera frame of the world now.

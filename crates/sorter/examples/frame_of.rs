@@ -1,24 +1,18 @@
-//! Render the first frame of a test scene: `frame_of SEED dim|bright|normal OUT.png`.
-use hephaestus_sim::{Lighting, SceneSpec, World};
+//! The first frame of an evaluation scene: `frame_of SEED OUT.png`, and what is detected.
+use hephaestus_sim::World;
 fn main() {
     let a: Vec<String> = std::env::args().collect();
-    let seed: u64 = a[1].parse().unwrap();
-    let lighting = match a[2].as_str() {
-        "dim" => Lighting::dim(),
-        "bright" => Lighting::bright(),
-        _ => Lighting::normal(),
-    };
-    let spec = SceneSpec {
-        seed,
-        colors: ["red", "orange", "yellow", "green"].map(String::from).to_vec(),
-        balls: 4,
-        lighting,
-        touching: false,
-        distractor: false,
-    };
+    let seed: u64 = a[1].parse().expect("a seed");
+    let spec = hephaestus_sorter::evaluation_scene(seed);
+    println!("{spec:?}");
     let mut w = World::new(&spec, hephaestus_sorter::renderer());
-    w.frame().save(&a[3]).unwrap();
+    w.frame().save(&a[2]).expect("write the frame");
     for b in &w.balls {
-        println!("{} {:?}", b.color, b.center);
+        println!(
+            "{} {:?} at pixel {:?}",
+            b.color,
+            b.center,
+            w.renderer().project(&b.center)
+        );
     }
 }

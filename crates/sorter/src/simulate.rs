@@ -67,10 +67,18 @@ pub fn calibrate_sim(
     }
     let (cal, _, _) = calibrate_robust(&views, cam.image_size, Distortion::none_fisheye(), 12)
         .map_err(|e| e.to_string())?;
-    let frame = world.frame();
+    // The board's pose from the empty workspace, before the balls go down: with balls on it a
+    // hidden edge row would shift the detected grid's origin by a square.
+    let frame = world.empty_frame();
     let gray = image::DynamicImage::ImageRgb8(frame).to_luma8();
     let det = detect_corners(&gray, &CornerParams::default())
         .map_err(|e| format!("the board on the table: {e}"))?;
+    if (det.cols, det.rows) != (board.cols, board.rows) {
+        return Err(format!(
+            "the board on the table shows {}×{} corners, not the whole {}×{}",
+            det.cols, det.rows, board.cols, board.rows
+        ));
+    }
     let view = View::from_detection(&det, geometry.square_mm);
     let (pose, _) = extrinsics(&cal.camera, &view).ok_or("the board's pose could not be solved")?;
     Ok((cal.camera, pose))

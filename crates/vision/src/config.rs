@@ -78,7 +78,7 @@ impl Default for VisionConfig {
             ],
             filter: BallFilter {
                 radius_px: [6.0, 40.0],
-                min_circularity: 0.66,
+                min_circularity: 0.74,
                 max_aspect_ratio: 1.45,
                 min_fill_ratio: 0.62,
                 noise_area_px: 25,

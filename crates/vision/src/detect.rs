@@ -299,7 +299,9 @@ impl Detector {
             );
         }
         let (major, minor, orientation) = moments.ellipse();
-        let perimeter = mask.perimeter();
+        // Measured on a majority-smoothed outline: sensor noise at a dim limb makes the raw outline
+        // ragged and its perimeter long, which would make a ball look less round than it is.
+        let perimeter = mask.smoothed().perimeter();
         let circularity = if perimeter > 0.0 {
             4.0 * PI * area / (perimeter * perimeter)
         } else {
@@ -353,7 +355,7 @@ impl Detector {
         // piece is a disc of a ball's size.
         if f.split_touching
             && area >= 1.5 * min_area
-            && let Some(parts) = split(&mask, r_min, r_max)
+            && let Some(parts) = split(&mask.smoothed(), r_min, r_max)
         {
             {
                 for p in parts {

@@ -233,6 +233,29 @@ impl Mask {
         added
     }
 
+    /// The mask after one 3×3 majority vote (a pixel is set when 5 of its 9 are).
+    pub fn smoothed(&self) -> Mask {
+        let (w, h) = (self.width, self.height);
+        let mut data = self.data.clone();
+        for y in 1..h - 1 {
+            for x in 1..w - 1 {
+                let mut n = 0;
+                for dy in 0..3 {
+                    for dx in 0..3 {
+                        n += self.data[(y + dy - 1) * w + x + dx - 1] as u32;
+                    }
+                }
+                data[y * w + x] = n >= 5;
+            }
+        }
+        Mask {
+            width: w,
+            height: h,
+            origin: self.origin,
+            data,
+        }
+    }
+
     /// Perimeter of the region's outline traced by marching squares through the pixel centres
     /// (the iso-line at ½ between foreground and background): each 2×2 cell adds √2/2 per cut
     /// corner and 1 per straight crossing. Unlike a count of boundary steps, which overestimates
