@@ -256,7 +256,7 @@ pub fn detect_corners(img: &GrayImage, params: &CornerParams) -> Result<BoardDet
     let largest = grid.len();
     if largest < params.min_corners {
         return Err(BoardError::NotFound {
-            candidates: n_raw.min(cands.len().max(n_raw)),
+            candidates: n_raw,
             largest,
             need: params.min_corners,
         });

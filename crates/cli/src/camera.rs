@@ -165,10 +165,6 @@ fn parse_board(spec: &str) -> Result<Option<(usize, usize)>, Failure> {
     Ok(Some((c.max(r), c.min(r))))
 }
 
-fn view_of(det: &BoardDetection, square: f64) -> View {
-    View::from_detection(det, square)
-}
-
 pub fn calibrate(config: &Config, command: &CalibrateCommand) -> Outcome {
     match command {
         CalibrateCommand::Intrinsics(a) => intrinsics(config, a),
@@ -234,7 +230,7 @@ fn intrinsics(config: &Config, a: &IntrinsicsArgs) -> Outcome {
     let detected: Vec<usize> = (0..found.len()).filter(|&i| found[i].1.is_ok()).collect();
     let views: Vec<View> = detected
         .iter()
-        .map(|&i| view_of(found[i].1.as_ref().expect("filtered to detections"), square))
+        .map(|&i| View::from_detection(found[i].1.as_ref().expect("filtered to detections"), square))
         .collect();
     let model = match a.model {
         Model::Pinhole => Distortion::none_pinhole(),
@@ -282,7 +278,7 @@ fn intrinsics(config: &Config, a: &IntrinsicsArgs) -> Outcome {
                 let e = rms_of
                     .get(&i)
                     .copied()
-                    .or_else(|| extrinsics(&cam, &view_of(d, square)).map(|(_, e)| e))?;
+                    .or_else(|| extrinsics(&cam, &View::from_detection(d, square)).map(|(_, e)| e))?;
                 Some((found[i].0.clone(), e, rms_of.contains_key(&i)))
             })
             .collect();
@@ -335,7 +331,7 @@ fn extrinsics_cmd(config: &Config, a: &ExtrinsicsArgs) -> Outcome {
     let gray = image::DynamicImage::ImageRgb8(img).to_luma8();
     let det = detect_corners(&gray, &CornerParams::default())
         .map_err(|e| Failure::Unmet(format!("{}: {e}", a.image.display())))?;
-    let (pose, rms) = extrinsics(&cam, &view_of(&det, square))
+    let (pose, rms) = extrinsics(&cam, &View::from_detection(&det, square))
         .ok_or_else(|| Failure::Unmet("the board's pose could not be solved".into()))?;
     let e = Extrinsics::new(&pose, rms);
     if let Some(out) = &a.out {

@@ -315,7 +315,7 @@ impl ArmModel {
                     q,
                     base,
                     elbow: if up { Elbow::Up } else { Elbow::Down },
-                    violation: self.worst_violation(&q),
+                    violation: self.limit_violation(&q),
                 };
                 len += 1;
             }
@@ -329,13 +329,6 @@ impl ArmModel {
             });
         }
         Ok(IkBranches { items, len })
-    }
-
-    fn worst_violation(&self, q: &JointVector) -> Option<(usize, f64)> {
-        (0..3)
-            .map(|i| (i, self.joints[i].limits.violation(q[i])))
-            .filter(|&(_, v)| v > JointLimits::SLACK)
-            .max_by(|a, b| a.1.total_cmp(&b.1))
     }
 
     fn solve_analytic(&self, target: &Vector3<f64>, seed: &JointVector) -> Result<IkSolution, IkError> {

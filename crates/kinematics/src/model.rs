@@ -175,14 +175,15 @@ impl ArmModel {
             .all(|(j, &qi)| j.limits.contains(qi))
     }
 
-    /// The first joint outside its limits: (index, amount in rad).
+    /// The joint furthest outside its limits: (index, amount in rad), `None` within them.
     pub fn limit_violation(&self, q: &JointVector) -> Option<(usize, f64)> {
         self.joints
             .iter()
             .zip(q.iter())
             .enumerate()
             .map(|(i, (j, &qi))| (i, j.limits.violation(qi)))
-            .find(|&(_, v)| v > JointLimits::SLACK)
+            .filter(|&(_, v)| v > JointLimits::SLACK)
+            .max_by(|a, b| a.1.total_cmp(&b.1))
     }
 
     pub fn clamp_to_limits(&self, q: &JointVector) -> JointVector {

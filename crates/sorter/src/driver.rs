@@ -68,15 +68,13 @@ pub fn run<L: ArmLink, F: FrameSource>(
     let mut skipped: Vec<Vector3<f64>> = Vec::new();
     loop {
         let t = (clock.now() - start).as_secs_f64();
-        if step.state != state || !step.why.is_empty() {
-            tracing::info!(from = state.name(), to = step.state.name(), t, "{}", step.why);
-            log.transitions.push(Transition {
-                t,
-                from: state.name(),
-                to: step.state.name(),
-                why: step.why.clone(),
-            });
-        }
+        tracing::info!(from = state.name(), to = step.state.name(), t, "{}", step.why);
+        log.transitions.push(Transition {
+            t,
+            from: state.name(),
+            to: step.state.name(),
+            why: step.why.clone(),
+        });
         if let Some(o) = step.outcome.take() {
             if let Outcome::Skipped { target, .. } = &o {
                 skipped.push(target.position);

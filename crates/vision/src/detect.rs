@@ -301,7 +301,8 @@ impl Detector {
         let (major, minor, orientation) = moments.ellipse();
         // Measured on a majority-smoothed outline: sensor noise at a dim limb makes the raw outline
         // ragged and its perimeter long, which would make a ball look less round than it is.
-        let perimeter = mask.smoothed().perimeter();
+        let smooth = mask.smoothed();
+        let perimeter = smooth.perimeter();
         let circularity = if perimeter > 0.0 {
             4.0 * PI * area / (perimeter * perimeter)
         } else {
@@ -355,7 +356,7 @@ impl Detector {
         // piece is a disc of a ball's size.
         if f.split_touching
             && area >= 1.5 * min_area
-            && let Some(parts) = split(&mask.smoothed(), r_min, r_max)
+            && let Some(parts) = split(&smooth, r_min, r_max)
         {
             {
                 for p in parts {
