@@ -10,7 +10,7 @@ use crate::VisionError;
 use crate::color::{BlockPrefilter, ClassTable, WhiteBalanceGains};
 use crate::config::VisionConfig;
 use crate::regions::{Component, Mask, Moments, Run, components};
-use crate::split::split;
+use crate::split::{Part, split};
 
 /// A ball found in the image.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -352,39 +352,27 @@ impl Detector {
             });
             return;
         };
-        // Several balls touching look large, elongated or pinched; carve them apart if every
-        // piece is a disc of a ball's size.
+        // Several balls touching look large, elongated or pinched: carve them apart when every
+        // piece is a disc of a ball's size. A ball pressed against something else of its colour
+        // (a bin) is kept when its piece is round; the rest is rejected with the region's reason.
         if f.split_touching
             && area >= 1.5 * min_area
             && let Some(parts) = split(&smooth, r_min, r_max)
         {
-            {
+            let all_discs = parts.iter().all(|p| p.disc);
+            if all_discs || parts.iter().any(|p| p.round) {
+                let mut rest = Moments::default();
                 for p in parts {
-                    if !self.in_roi(p.center) {
+                    if !(all_discs || p.round) {
+                        rest.merge(&p.moments);
+                    } else if !self.in_roi(p.center) {
                         reject(RejectReason::OutsideRoi, &p.moments, rejected);
-                        continue;
+                    } else {
+                        balls.push(split_ball(&color, c, &p));
                     }
-                    let (major, minor, orientation) = p.moments.ellipse();
-                    balls.push(Ball {
-                        color: color.clone(),
-                        class: c.class as usize - 1,
-                        pixel: [p.center.0, p.center.1],
-                        radius_px: p.radius,
-                        area_px: p.moments.n,
-                        circularity: p.moments.n / (PI * p.radius * p.radius),
-                        bbox: [
-                            (p.center.0 - p.radius).max(0.0) as u32,
-                            (p.center.1 - p.radius).max(0.0) as u32,
-                            (2.0 * p.radius).round() as u32,
-                            (2.0 * p.radius).round() as u32,
-                        ],
-                        major_axis_px: major,
-                        minor_axis_px: minor,
-                        orientation,
-                        eccentricity: (1.0 - (minor / major).powi(2)).max(0.0).sqrt(),
-                        fill_ratio: p.moments.n / (4.0 * p.radius * p.radius),
-                        split: true,
-                    });
+                }
+                if rest.n > 0.0 {
+                    reject(why, &rest, rejected);
                 }
                 return;
             }
@@ -419,6 +407,31 @@ fn score(b: &Ball) -> f64 {
         0.0
     };
     b.circularity.min(1.0) * roundness
+}
+
+/// A ball carved out of a region by [`split`].
+fn split_ball(color: &str, c: &Component, p: &Part) -> Ball {
+    let (major, minor, orientation) = p.moments.ellipse();
+    Ball {
+        color: color.to_owned(),
+        class: c.class as usize - 1,
+        pixel: [p.center.0, p.center.1],
+        radius_px: p.radius,
+        area_px: p.moments.n,
+        circularity: p.moments.n / (PI * p.radius * p.radius),
+        bbox: [
+            (p.center.0 - p.radius).max(0.0) as u32,
+            (p.center.1 - p.radius).max(0.0) as u32,
+            (2.0 * p.radius).round() as u32,
+            (2.0 * p.radius).round() as u32,
+        ],
+        major_axis_px: major,
+        minor_axis_px: minor,
+        orientation,
+        eccentricity: (1.0 - (minor / major).powi(2)).max(0.0).sqrt(),
+        fill_ratio: p.moments.n / (4.0 * p.radius * p.radius),
+        split: true,
+    }
 }
 
 #[cfg(test)]

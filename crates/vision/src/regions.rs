@@ -44,6 +44,16 @@ impl Moments {
         self.add_run(y, x, x + 1.0);
     }
 
+    /// The sums of two disjoint regions together.
+    pub fn merge(&mut self, other: &Moments) {
+        self.n += other.n;
+        self.sx += other.sx;
+        self.sy += other.sy;
+        self.sxx += other.sxx;
+        self.syy += other.syy;
+        self.sxy += other.sxy;
+    }
+
     pub fn centroid(&self) -> (f64, f64) {
         (self.sx / self.n, self.sy / self.n)
     }

@@ -4,13 +4,30 @@
 
 use crate::regions::{Mask, Moments};
 
-/// One ball carved out of a region.
+/// One piece carved out of a region: a ball, or what is left beside one.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Part {
     pub center: (f64, f64),
     pub radius: f64,
     pub moments: Moments,
+    /// Of a ball's size, its pixels fill a disc, and its share of the region's outline is mostly
+    /// an arc of one circle: a ball among touching balls.
+    pub disc: bool,
+    /// A disc whose outline is nearly all on its circle, all round: a ball pressed against a
+    /// bin keeps such an outline; no piece of a bin's straight sides has one.
+    pub round: bool,
 }
+
+/// Share of a disc's outline within 8 % of the radius (or 1.5 px) of its fitted circle, and the
+/// share of the circumference (10° sectors) it must cover: a segment of a bar has straight sides
+/// on a circle's radius, but covers only a third of the way round.
+const DISC_ON_CIRCLE: f64 = 0.75;
+const DISC_COVER: f64 = 0.5;
+/// A round part covers more of the way round (a ball has lost only where it touches or hides
+/// part of something), and is twice the smallest ball radius: a bin's rim breaks into small
+/// pieces with round-looking outlines.
+const ROUND_COVER: f64 = 0.6;
+const ROUND_MIN_RADIUS: f64 = 2.0;
 
 /// Exact squared Euclidean distance to the nearest background pixel (Felzenszwalb–Huttenlocher
 /// lower envelope of parabolas, one pass per axis). Written here because the image crates at
@@ -81,9 +98,8 @@ struct PartSums {
     inside: usize,
 }
 
-/// Split `mask` into balls of radius within `[r_min, r_max]`, or `None` when it does not look
-/// like two or more of them (too few peaks, or a part that is not a disc: the coloured bins'
-/// straight sides leave square corners no circle explains).
+/// Carve `mask` into pieces around its distance peaks, each judged as a ball of radius within
+/// `[r_min, r_max]` or not, or `None` when it has fewer than two peaks (or too many to be balls).
 pub fn split(mask: &Mask, r_min: f64, r_max: f64) -> Option<Vec<Part>> {
     let (w, h) = (mask.width, mask.height);
     let d2 = distance_squared(mask);
@@ -147,37 +163,62 @@ pub fn split(mask: &Mask, r_min: f64, r_max: f64) -> Option<Vec<Part>> {
             }
         }
     }
-    let mut out = Vec::with_capacity(parts.len());
-    for (
-        PartSums {
-            moments,
-            outline,
-            count,
-            inside,
-        },
-        &(cx, cy, r),
-    ) in parts.into_iter().zip(&centers)
-    {
-        let disc_area = std::f64::consts::PI * r * r;
-        if !(r_min..=r_max).contains(&r)
-            || (count as f64) < 0.55 * disc_area
-            || (inside as f64) < 0.9 * count as f64
-        {
-            return None;
-        }
-        let (center, radius) = fit_circle(&outline)
-            .filter(|&(c, fr)| {
-                // Accept the fit only when it agrees with the peak (a short arc can fit anything).
-                (c.0 - (cx + ox)).hypot(c.1 - (cy + oy)) < 0.5 * r && (fr - r).abs() < 0.5 * r
-            })
-            .unwrap_or(((cx + ox, cy + oy), r));
-        out.push(Part {
-            center,
-            radius,
-            moments,
-        });
-    }
+    let out = parts
+        .into_iter()
+        .zip(&centers)
+        .map(|(sums, &(cx, cy, r))| judge(sums, (cx + ox, cy + oy), r, r_min, r_max))
+        .collect();
     Some(out)
+}
+
+/// Decide what one piece is, and refine its centre by a circle fit to its outline.
+fn judge(sums: PartSums, peak: (f64, f64), r: f64, r_min: f64, r_max: f64) -> Part {
+    let PartSums {
+        moments,
+        outline,
+        count,
+        inside,
+    } = sums;
+    let disc_area = std::f64::consts::PI * r * r;
+    let disc = (r_min..=r_max).contains(&r)
+        && (count as f64) >= 0.55 * disc_area
+        && (inside as f64) >= 0.9 * count as f64;
+    // Accept a fit only when it agrees with the peak (a short arc can fit anything).
+    let agrees = |&(c, fr): &((f64, f64), f64)| {
+        (c.0 - peak.0).hypot(c.1 - peak.1) < 0.5 * r && (fr - r).abs() < 0.5 * r
+    };
+    let on = |(c, fr): ((f64, f64), f64)| {
+        let tol = (0.08 * fr).max(1.5);
+        outline
+            .iter()
+            .filter(move |p| ((p.0 - c.0).hypot(p.1 - c.1) - fr).abs() <= tol)
+    };
+    // Fit, then fit again to the points on the first circle: a neighbour's edge that fell to
+    // this piece pulls the first fit, not the second.
+    let fit = fit_circle(&outline).filter(agrees).and_then(|first| {
+        let inliers: Vec<(f64, f64)> = on(first).copied().collect();
+        fit_circle(&inliers).filter(agrees).or(Some(first))
+    });
+    // How much of its outline lies on the circle, and around how much of the circle.
+    let (on_circle, cover) = fit.map_or((0.0, 0.0), |(c, fr)| {
+        let mut sectors = [false; 36];
+        let mut near = 0usize;
+        for p in on((c, fr)) {
+            near += 1;
+            let a = (p.1 - c.1).atan2(p.0 - c.0).to_degrees().rem_euclid(360.0);
+            sectors[(a / 10.0) as usize % 36] = true;
+        }
+        let cover = sectors.iter().filter(|&&s| s).count() as f64 / 36.0;
+        (near as f64 / outline.len() as f64, cover)
+    });
+    let (center, radius) = fit.unwrap_or((peak, r));
+    Part {
+        center,
+        radius,
+        moments,
+        disc: disc && on_circle >= DISC_ON_CIRCLE && cover >= DISC_COVER,
+        round: disc && on_circle >= DISC_ON_CIRCLE && cover >= ROUND_COVER && r >= ROUND_MIN_RADIUS * r_min,
+    }
 }
 
 /// Least-squares (Kåsa) circle through points: centre and radius.

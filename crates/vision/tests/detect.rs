@@ -237,6 +237,58 @@ fn elongated_and_oversized_regions_are_rejected_with_reasons() {
     assert!(reasons.iter().any(|r| r.starts_with("too large")), "{reasons:?}");
 }
 
+/// Paint a flat block (a bin seen from above, with a bevelled corner) onto `img`, behind the
+/// painted balls of `scene`.
+fn paint_block(img: &mut image::RgbImage, scene: &Scene, x0: u32, y0: u32, w: u32, h: u32, color: [u8; 3]) {
+    for y in y0..y0 + h {
+        for x in x0..x0 + w {
+            let hidden = scene
+                .balls
+                .iter()
+                .any(|b| (x as f64 + 0.5 - b.center.0).hypot(y as f64 + 0.5 - b.center.1) <= b.radius + 0.5);
+            if (x - x0) + (y - y0) > 12 && !hidden {
+                img.put_pixel(x, y, image::Rgb(color));
+            }
+        }
+    }
+}
+
+#[test]
+fn ball_pressed_against_a_bin_of_its_colour_is_kept() {
+    // The ball's edge meets the block's side or hides a little of it: one region in the mask.
+    // (Hiding much more of it hands the ball's piece a strip of the block: not separated.)
+    for (color, overlap) in [(ORANGE, 1.0), (RED, 1.0), (GREEN, 1.0), (RED, 2.0), (YELLOW, 2.0)] {
+        let mut s = Scene::new(800, 600);
+        let r = 17.0;
+        let x = 400.0 - r + overlap;
+        s.balls = vec![ball(x, 300.0, r, color)];
+        let mut img = s.paint();
+        paint_block(&mut img, &s, 400, 262, 70, 66, color);
+        let found = detector().detect(&img);
+        assert_eq!(found.balls.len(), 1, "{:#?} {:#?}", found.balls, found.rejected);
+        let b = &found.balls[0];
+        assert_eq!(b.color, name(color));
+        assert!(
+            (b.pixel[0] - x).abs() < 1.5 && (b.pixel[1] - 300.0).abs() < 1.5,
+            "{b:?}"
+        );
+        assert!(!found.rejected.is_empty(), "the block is rejected");
+    }
+}
+
+#[test]
+fn bins_alone_are_never_balls() {
+    // Blocks of bins' sizes, squares and bars: none has a round piece (a square of a ball's size is
+    // round enough to pass as one: bins are larger).
+    for (w, h) in [(90, 90), (36, 80), (50, 120), (80, 140)] {
+        let s = Scene::new(800, 600);
+        let mut img = s.paint();
+        paint_block(&mut img, &s, 300, 200, w, h, ORANGE);
+        let found = detector().detect(&img);
+        assert!(found.balls.is_empty(), "{w}×{h}: {:#?}", found.balls);
+    }
+}
+
 #[test]
 fn tuning_proposes_classes_that_detect_every_ball() {
     let mut s = Scene::new(800, 600);
