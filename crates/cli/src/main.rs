@@ -47,9 +47,9 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
-    /// Sort the balls into their bins: the main job, in simulation.
+    /// Sort the balls into their bins: the main job, in simulation (or on the real arm with --link).
     #[command(
-        after_help = "Examples:\n  hephaestus sort\n  hephaestus sort --seed 7 --balls 6 --lighting dim --json"
+        after_help = "Examples:\n  hephaestus sort\n  hephaestus sort --seed 7 --balls 6 --lighting dim --json\n  hephaestus sort --link hid --camera-device /dev/video0 --camera camera.toml --extrinsics extrinsics.toml"
     )]
     Sort(sort::SortArgs),
     /// Run many randomised simulated sorts in parallel: the regression gate.

@@ -1,16 +1,27 @@
 //! `sort` (the main job, in simulation) and `sim-eval` (the regression gate).
 
-use std::sync::Mutex;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
 
 use clap::{Args, ValueEnum};
+use hephaestus_arm::{Arm, ArmSettings};
 use hephaestus_config::Config;
+use hephaestus_link::WallClock;
 use hephaestus_sim::{Lighting, SceneSpec};
-use hephaestus_sorter::{SimReport, SimSetup, evaluation_scene, renderer, simulate};
+use hephaestus_sorter::{
+    FrameSource, Perception, SimReport, SimSetup, evaluation_scene, renderer, run, simulate,
+};
+use hephaestus_vision::Detector;
+use hephaestus_webcam::{Webcam, WebcamError, WebcamOptions};
+use image::RgbImage;
 use rand::SeedableRng;
 use rand::rngs::SmallRng;
 use serde_json::json;
 
+use crate::camera::{load_camera, load_extrinsics};
+use crate::hardware::open_link;
 use crate::output::{Failure, Outcome, Report};
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -24,19 +35,37 @@ pub enum LightingKind {
 #[derive(Args)]
 pub struct SortArgs {
     /// Seed of the scene (ball placement, light, noise).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, conflicts_with = "link")]
     seed: u64,
     /// Number of balls.
-    #[arg(long, default_value_t = 4)]
+    #[arg(long, default_value_t = 4, conflicts_with = "link")]
     balls: usize,
     /// Ball colours, used in turn.
-    #[arg(long, value_delimiter = ',', default_value = "red,orange,yellow,green")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "red,orange,yellow,green",
+        conflicts_with = "link"
+    )]
     colors: Vec<String>,
-    #[arg(long, value_enum, default_value = "normal")]
+    #[arg(long, value_enum, default_value = "normal", conflicts_with = "link")]
     lighting: LightingKind,
     /// Pace the simulation to the wall clock.
-    #[arg(long)]
+    #[arg(long, conflicts_with = "link")]
     realtime: bool,
+    /// Sort with the real arm instead: its firmware (udp://ADDR, hid) or its servo bus
+    /// (lx224:PATH), with the webcam and the calibration below.
+    #[arg(long, requires_all = ["camera_device", "camera", "extrinsics"])]
+    link: Option<String>,
+    /// The webcam (V4L2), e.g. /dev/video0.
+    #[arg(long, value_name = "/dev/videoN", requires = "link")]
+    camera_device: Option<PathBuf>,
+    /// The webcam's intrinsics (`hephaestus calibrate intrinsics`).
+    #[arg(long, value_name = "camera.toml", requires = "link")]
+    camera: Option<PathBuf>,
+    /// The board's pose seen from the mounted webcam (`hephaestus calibrate extrinsics`).
+    #[arg(long, value_name = "extrinsics.toml", requires = "link")]
+    extrinsics: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -83,6 +112,11 @@ fn report_json(r: &SimReport) -> serde_json::Value {
 }
 
 pub fn sort(config: &Config, a: &SortArgs, json_out: bool) -> Outcome {
+    if let (Some(link), Some(device), Some(camera), Some(extrinsics)) =
+        (&a.link, &a.camera_device, &a.camera, &a.extrinsics)
+    {
+        return sort_real(config, link, device, camera, extrinsics, json_out);
+    }
     if a.colors.is_empty() || a.balls == 0 || a.balls > 12 {
         return Err(Failure::BadInput(
             "--balls must be 1–12 and --colors non-empty".into(),
@@ -130,6 +164,81 @@ pub fn sort(config: &Config, a: &SortArgs, json_out: bool) -> Outcome {
         Ok(report)
     } else {
         // Print the report, then fail: not every reachable ball reached its bin.
+        crate::output::finish(Ok(report), json_out);
+        Err(Failure::Partial(3))
+    }
+}
+
+/// The webcam as the sorter's eyes.
+struct WebcamEyes(Webcam);
+
+impl FrameSource for WebcamEyes {
+    fn frame(&mut self) -> Result<RgbImage, String> {
+        self.0.frame().map_err(|e| e.to_string())
+    }
+}
+
+/// The real arm: the same perception and state machine as the simulation, on the wall clock.
+fn sort_real(
+    config: &Config,
+    link: &str,
+    device: &Path,
+    camera: &Path,
+    extrinsics: &Path,
+    json_out: bool,
+) -> Outcome {
+    let camera = load_camera(camera)?;
+    let pose = load_extrinsics(extrinsics)?.pose().map_err(Failure::BadInput)?;
+    let perception = Perception {
+        detector: Detector::new(config.vision.clone()).map_err(Failure::bad_input)?,
+        camera,
+        pose,
+        geometry: config.camera,
+    };
+    // The camera first: a wrong device fails before the arm moves.
+    let [w, h] = perception.camera.image_size;
+    let webcam = Webcam::open(device, WebcamOptions::new(w, h)).map_err(|e| match e {
+        WebcamError::Timeout(_) | WebcamError::Stream(_) => Failure::unmet(e),
+        _ => Failure::bad_input(e),
+    })?;
+    let model = config.arm_model().map_err(Failure::bad_input)?;
+    let link = open_link(link, config, &model)?;
+    let mut arm = Arm::new(model, link, Arc::new(WallClock::new()), ArmSettings::default());
+    let wall = Instant::now();
+    let log = run(&mut arm, &mut WebcamEyes(webcam), &perception, &config.sorter);
+    let balls = log.balls();
+    let sorted = balls.iter().filter(|b| b.sorted).count();
+    let wall_s = wall.elapsed().as_secs_f64();
+    let mut human = String::new();
+    for b in &balls {
+        human += &format!(
+            "[{:7.2} s] {:<7} ball from ({:6.1}, {:6.1}) mm → {}{}\n",
+            b.t_s,
+            b.color,
+            b.start_mm[0],
+            b.start_mm[1],
+            b.bin
+                .as_deref()
+                .map_or("stayed on the board".to_owned(), |bin| format!("{bin} bin")),
+            b.error.as_deref().map_or(String::new(), |e| format!(" ({e})"))
+        );
+    }
+    if let Some(why) = log.stop_reason() {
+        human += &format!("stopped: {why}\n");
+    }
+    human += &format!("sorted {sorted}/{} in {wall_s:.1} s\n", balls.len());
+    let json = json!({
+        "balls": balls,
+        "sorted": sorted,
+        "total": balls.len(),
+        "wall_time_s": wall_s,
+        "final_state": log.final_state.name(),
+        "stop_reason": log.stop_reason(),
+    });
+    let report = Report::new(json, human);
+    if log.success() {
+        Ok(report)
+    } else {
         crate::output::finish(Ok(report), json_out);
         Err(Failure::Partial(3))
     }

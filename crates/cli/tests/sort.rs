@@ -68,3 +68,90 @@ fn sim_eval_reports_its_success_rate() {
     assert!(v["failures"].is_array());
     assert_eq!(out.status.success(), v["failures"].as_array().unwrap().is_empty());
 }
+
+/// A calibration for the real-arm mode's tests: a fisheye camera 390 mm above the board.
+fn calibration_files(dir: &std::path::Path) -> (std::path::PathBuf, std::path::PathBuf) {
+    std::fs::create_dir_all(dir).unwrap();
+    let cam = dir.join("camera.toml");
+    std::fs::write(
+        &cam,
+        "model = \"fisheye\"\nimage_size = [800, 600]\nfx = 540.0\nfy = 540.0\ncx = 400.0\ncy = 300.0\ndistortion = [-0.05, 0.01, 0.0, 0.0]\n",
+    )
+    .unwrap();
+    let ext = dir.join("extrinsics.toml");
+    std::fs::write(
+        &ext,
+        "rotation = [[1.0, 0.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]]\ntranslation_mm = [-100.0, 60.0, 390.0]\ncamera_in_board_mm = [100.0, 60.0, 390.0]\nrms_px = 0.3\n",
+    )
+    .unwrap();
+    (cam, ext)
+}
+
+#[test]
+fn real_arm_mode_opens_the_webcam_before_the_arm_and_says_what_is_wrong() {
+    let dir = std::env::temp_dir().join(format!("heph-sort-real-{}", std::process::id()));
+    let (cam, ext) = calibration_files(&dir);
+    let (cam, ext) = (cam.to_str().unwrap(), ext.to_str().unwrap());
+    // Nothing listens on this link: reaching it would fail differently (exit 3, a link error).
+    let link = "udp://127.0.0.1:9";
+    let real = |device: &str| {
+        run(&[
+            "sort",
+            "--link",
+            link,
+            "--camera-device",
+            device,
+            "--camera",
+            cam,
+            "--extrinsics",
+            ext,
+        ])
+    };
+    let out = real("/dev/null");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("/dev/null is not a video capture device"), "{err}");
+    let out = real("/dev/video-none");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot open the webcam /dev/video-none"));
+
+    // The calibration files are read first, and a bad one is named.
+    let missing = dir.join("nope.toml");
+    let out = run(&[
+        "sort",
+        "--link",
+        link,
+        "--camera-device",
+        "/dev/null",
+        "--camera",
+        missing.to_str().unwrap(),
+        "--extrinsics",
+        ext,
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("nope.toml"));
+
+    // The real mode needs all of its parts, and takes none of the simulation's.
+    let out = run(&["sort", "--link", link, "--camera", cam, "--extrinsics", ext]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--camera-device"));
+    let out = run(&[
+        "sort",
+        "--link",
+        link,
+        "--camera-device",
+        "/dev/null",
+        "--camera",
+        cam,
+        "--extrinsics",
+        ext,
+        "--seed",
+        "4",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--seed"));
+    let out = run(&["sort", "--camera-device", "/dev/video0"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--link"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

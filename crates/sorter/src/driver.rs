@@ -37,6 +37,65 @@ pub struct SortLog {
     pub looks: usize,
 }
 
+/// One ball as the sorter saw it, from its log alone (all there is on the real arm).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct LoggedBall {
+    pub color: String,
+    /// Where it was first seen (robot frame, mm).
+    pub start_mm: [f64; 2],
+    /// The bin it was dropped into.
+    pub bin: Option<String>,
+    pub sorted: bool,
+    /// Skipped because the arm cannot reach it: not a failure of the sort.
+    pub out_of_reach: bool,
+    pub attempts: u32,
+    pub error: Option<String>,
+    /// Arm time when it was done with (s).
+    pub t_s: f64,
+}
+
+impl SortLog {
+    /// Every ball the sorter finished with, in order.
+    pub fn balls(&self) -> Vec<LoggedBall> {
+        self.outcomes
+            .iter()
+            .map(|(t, o)| {
+                let (target, bin, error, out_of_reach) = match o {
+                    Outcome::Sorted { target, bin } => (target, Some(bin.clone()), None, false),
+                    Outcome::Skipped {
+                        target,
+                        reason,
+                        out_of_reach,
+                    } => (target, None, Some(reason.clone()), *out_of_reach),
+                };
+                LoggedBall {
+                    color: target.color.clone(),
+                    start_mm: [target.first_seen.x, target.first_seen.y],
+                    sorted: bin.is_some(),
+                    bin,
+                    out_of_reach,
+                    attempts: target.attempts + 1,
+                    error,
+                    t_s: *t,
+                }
+            })
+            .collect()
+    }
+
+    /// Why the sort stopped early, if it did.
+    pub fn stop_reason(&self) -> Option<&str> {
+        match &self.final_state {
+            State::Stopped { reason } => Some(reason),
+            _ => None,
+        }
+    }
+
+    /// The sort ran to its end and every ball it could reach is in its bin.
+    pub fn success(&self) -> bool {
+        self.final_state == State::Done && self.balls().iter().all(|b| b.sorted || b.out_of_reach)
+    }
+}
+
 /// A state that runs longer than this (arm time) is a fault.
 const STATE_LIMIT: Duration = Duration::from_secs(60);
 
@@ -135,4 +194,72 @@ pub fn run<L: ArmLink, F: FrameSource>(
     }
     log.final_state = state;
     log
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::machine::Target;
+
+    fn target(color: &str, x: f64, attempts: u32) -> Target {
+        Target {
+            color: color.into(),
+            position: Vector3::new(x, 1.0, 12.0),
+            first_seen: Vector3::new(x, 2.0, 12.0),
+            attempts,
+        }
+    }
+
+    fn log(outcomes: Vec<Outcome>, final_state: State) -> SortLog {
+        SortLog {
+            outcomes: outcomes
+                .into_iter()
+                .enumerate()
+                .map(|(i, o)| (i as f64 * 10.0, o))
+                .collect(),
+            transitions: Vec::new(),
+            final_state,
+            looks: 0,
+        }
+    }
+
+    #[test]
+    fn balls_summarise_the_outcomes() {
+        let sorted = Outcome::Sorted {
+            target: target("red", 100.0, 1),
+            bin: "red".into(),
+        };
+        let far = Outcome::Skipped {
+            target: target("green", 300.0, 0),
+            reason: "out of reach by 40 mm".into(),
+            out_of_reach: true,
+        };
+        let l = log(vec![sorted.clone(), far.clone()], State::Done);
+        let b = l.balls();
+        assert_eq!(b.len(), 2);
+        assert_eq!(
+            (b[0].color.as_str(), b[0].bin.as_deref(), b[0].attempts),
+            ("red", Some("red"), 2)
+        );
+        assert_eq!(b[0].start_mm, [100.0, 2.0], "first seen, not last seen");
+        assert!(b[0].sorted && b[0].error.is_none());
+        assert!(!b[1].sorted && b[1].out_of_reach && b[1].error.as_deref() == Some("out of reach by 40 mm"));
+        assert_eq!(b[1].t_s, 10.0);
+        // Out-of-reach balls do not fail a sort; a ball given up on does, and so does a stop.
+        assert!(l.success());
+        let missed = Outcome::Skipped {
+            target: target("yellow", 120.0, 2),
+            reason: "grasp failed 3 times".into(),
+            out_of_reach: false,
+        };
+        assert!(!log(vec![sorted.clone(), missed], State::Done).success());
+        let stopped = log(
+            vec![sorted],
+            State::Stopped {
+                reason: "servo 2 silent".into(),
+            },
+        );
+        assert!(!stopped.success());
+        assert_eq!(stopped.stop_reason(), Some("servo 2 silent"));
+    }
 }

@@ -118,8 +118,16 @@ pub enum Event {
 /// A ball's fate, recorded by the transition that decides it.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Outcome {
-    Sorted { target: Target, bin: String },
-    Skipped { target: Target, reason: String },
+    Sorted {
+        target: Target,
+        bin: String,
+    },
+    Skipped {
+        target: Target,
+        reason: String,
+        /// Refused by the kinematics (out of reach, joint limits), not a failure of the sort.
+        out_of_reach: bool,
+    },
 }
 
 /// One transition.
@@ -223,6 +231,7 @@ pub fn transition(state: &State, event: &Event, cfg: &SorterConfig, skipped: &[V
             outcome: Some(Outcome::Skipped {
                 target: target.clone(),
                 reason: e.clone(),
+                out_of_reach: true,
             }),
             ..go(search(), format!("skipping the {} ball: {e}", target.color))
         },
@@ -279,6 +288,7 @@ pub fn transition(state: &State, event: &Event, cfg: &SorterConfig, skipped: &[V
                         outcome: Some(Outcome::Skipped {
                             target: target.clone(),
                             reason: reason.clone(),
+                            out_of_reach: false,
                         }),
                         ..go(search(), reason)
                     }

@@ -1,0 +1,83 @@
+//! Frames from a webcam, for the real arm's sort: V4L2 capture (pure Rust, through `linuxvideo`)
+//! on a background thread that always holds the newest frame, and decoding of the pixel formats
+//! webcams offer (YUYV, MJPEG, RGB/BGR) into RGB.
+//!
+//! Owns only the camera device. It knows nothing of calibration or detection: it hands out
+//! frames the size they were asked for, or a clear error.
+
+mod decode;
+#[cfg(target_os = "linux")]
+mod v4l2;
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+pub use decode::{PixelLayout, decode};
+#[cfg(target_os = "linux")]
+pub use v4l2::Webcam;
+
+/// What went wrong with the webcam.
+#[derive(Debug, thiserror::Error)]
+pub enum WebcamError {
+    #[error("cannot open the webcam {path}: {source}")]
+    Open { path: PathBuf, source: std::io::Error },
+    #[error("{path} is not a video capture device ({source})")]
+    NotCapture { path: PathBuf, source: std::io::Error },
+    #[error(
+        "{path} offers none of the pixel formats this reads (YUYV, MJPG, JPEG, RGB3, BGR3); it offers {offered}"
+    )]
+    NoFormat { path: PathBuf, offered: String },
+    #[error(
+        "{path} gives {got_w}×{got_h} frames, not the {want_w}×{want_h} asked for (the size the camera was calibrated at)"
+    )]
+    WrongSize {
+        path: PathBuf,
+        want_w: u32,
+        want_h: u32,
+        got_w: u32,
+        got_h: u32,
+    },
+    #[error("no frame from the webcam within {0:?}")]
+    Timeout(Duration),
+    #[error("the webcam stopped: {0}")]
+    Stream(String),
+    #[error("bad frame: {0}")]
+    Decode(String),
+    #[error("V4L2 webcams need Linux")]
+    Unsupported,
+}
+
+/// How to open a webcam.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WebcamOptions {
+    /// Frame size to ask for; opening fails when the device will not give it.
+    pub width: u32,
+    pub height: u32,
+    /// Longest wait for a frame before [`WebcamError::Timeout`].
+    pub timeout: Duration,
+}
+
+impl WebcamOptions {
+    pub fn new(width: u32, height: u32) -> Self {
+        WebcamOptions {
+            width,
+            height,
+            timeout: Duration::from_secs(2),
+        }
+    }
+}
+
+/// Where V4L2 is not, opening fails with [`WebcamError::Unsupported`].
+#[cfg(not(target_os = "linux"))]
+pub struct Webcam(());
+
+#[cfg(not(target_os = "linux"))]
+impl Webcam {
+    pub fn open(_path: &std::path::Path, _options: WebcamOptions) -> Result<Webcam, WebcamError> {
+        Err(WebcamError::Unsupported)
+    }
+
+    pub fn frame(&mut self) -> Result<image::RgbImage, WebcamError> {
+        Err(WebcamError::Unsupported)
+    }
+}
