@@ -135,7 +135,7 @@ pub fn sort(config: &Config, a: &SortArgs, json_out: bool) -> Outcome {
         touching: false,
         distractor: false,
     };
-    let r = simulate(&spec, &setup(config, a.realtime), renderer()).map_err(Failure::Unmet)?;
+    let r = simulate(&spec, &setup(config, a.realtime), renderer(), &mut ()).map_err(Failure::Unmet)?;
     let mut human = String::new();
     for (t, from, to, why) in &r.transitions {
         if to == "return-home" || to == "search" && from != "search" && from != "return-home" {
@@ -269,7 +269,7 @@ pub fn sim_eval(config: &Config, a: &SimEvalArgs, json_out: bool) -> Outcome {
                         break;
                     }
                     let seed = a.seed.wrapping_mul(1_000_003).wrapping_add(k as u64);
-                    let r = simulate(&evaluation_scene(seed), &setup, shared.clone());
+                    let r = simulate(&evaluation_scene(seed), &setup, shared.clone(), &mut ());
                     if let Ok(mut v) = results.lock() {
                         v.push((seed, r));
                     }

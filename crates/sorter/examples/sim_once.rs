@@ -16,7 +16,7 @@ fn main() {
         arm: Default::default(),
         realtime: false,
     };
-    let r = simulate(&spec, &setup, renderer()).expect("simulation runs");
+    let r = simulate(&spec, &setup, renderer(), &mut ()).expect("simulation runs");
     for t in &r.transitions {
         println!("{:7.2} {:>12} -> {:<12} {}", t.0, t.1, t.2, t.3);
     }

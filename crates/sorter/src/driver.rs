@@ -3,8 +3,8 @@
 
 use std::time::Duration;
 
-use hephaestus_arm::{Arm, ArmError};
-use hephaestus_link::ArmLink;
+use hephaestus_arm::{Arm, ArmError, MoveReport};
+use hephaestus_link::{ArmLink, SharedClock};
 use image::RgbImage;
 use nalgebra::Vector3;
 
@@ -15,6 +15,55 @@ use crate::perception::{Located, Perception};
 /// Where frames come from: a webcam, or the simulator's camera.
 pub trait FrameSource {
     fn frame(&mut self) -> Result<RgbImage, String>;
+
+    /// What the scene really holds as of the last frame (colour, centre in the robot frame),
+    /// where that is known: the simulator knows; a webcam does not.
+    fn truth(&self) -> Vec<(String, Vector3<f64>)> {
+        Vec::new()
+    }
+}
+
+/// What a sort does, as it happens, for a recording or plots. Times are arm time (s) from the
+/// start of the sort.
+#[derive(Debug, Clone)]
+pub enum SortEvent {
+    Transition(Transition),
+    /// A move that started at `t`; its samples' times count from there.
+    Moved { t: f64, report: MoveReport },
+    Gripper { t: f64, closed: bool },
+    /// A frame, what perception made of it (and how long that took), and the truth if known.
+    Looked {
+        t: f64,
+        frame: RgbImage,
+        seen: Vec<Located>,
+        perception_ms: f64,
+        truth: Vec<(String, Vector3<f64>)>,
+    },
+}
+
+/// Receives [`SortEvent`]s. Implementations must be cheap: they run in the control loop, so a
+/// recorder hands events to a thread of its own (as the `Sender` implementation does).
+pub trait Observer {
+    fn observe(&mut self, event: SortEvent);
+}
+
+/// No observer.
+impl Observer for () {
+    fn observe(&mut self, _: SortEvent) {}
+}
+
+/// Keep every event (for plots after the sort).
+impl Observer for Vec<SortEvent> {
+    fn observe(&mut self, event: SortEvent) {
+        self.push(event);
+    }
+}
+
+/// Hand every event to another thread; a receiver that has gone away is ignored.
+impl Observer for std::sync::mpsc::Sender<SortEvent> {
+    fn observe(&mut self, event: SortEvent) {
+        let _ = self.send(event);
+    }
 }
 
 /// One logged transition.
@@ -113,6 +162,17 @@ pub fn run<L: ArmLink, F: FrameSource>(
     perception: &Perception,
     cfg: &SorterConfig,
 ) -> SortLog {
+    run_observed(arm, eyes, perception, cfg, &mut ())
+}
+
+/// [`run`], telling `observer` everything that happens.
+pub fn run_observed<L: ArmLink, F: FrameSource>(
+    arm: &mut Arm<L>,
+    eyes: &mut F,
+    perception: &Perception,
+    cfg: &SorterConfig,
+    observer: &mut dyn Observer,
+) -> SortLog {
     let look_q = hephaestus_kinematics::JointVector::from(cfg.look_deg.map(f64::to_radians));
     let clock = arm.clock().clone();
     let start = clock.now();
@@ -126,14 +186,17 @@ pub fn run<L: ArmLink, F: FrameSource>(
     };
     let mut skipped: Vec<Vector3<f64>> = Vec::new();
     loop {
-        let t = (clock.now() - start).as_secs_f64();
+        let now = |clock: &SharedClock| (clock.now() - start).as_secs_f64();
+        let t = now(&clock);
         tracing::info!(from = state.name(), to = step.state.name(), t, "{}", step.why);
-        log.transitions.push(Transition {
+        let logged = Transition {
             t,
             from: state.name(),
             to: step.state.name(),
             why: step.why.clone(),
-        });
+        };
+        observer.observe(SortEvent::Transition(logged.clone()));
+        log.transitions.push(logged);
         if let Some(o) = step.outcome.take() {
             if let Outcome::Skipped { target, .. } = &o {
                 skipped.push(target.position);
@@ -148,11 +211,17 @@ pub fn run<L: ArmLink, F: FrameSource>(
         let mut seen: Option<Vec<Located>> = None;
         let mut event = Event::Done;
         for action in &step.actions {
+            let t = now(&clock);
+            let mut moved = |r: MoveReport| observer.observe(SortEvent::Moved { t, report: r });
             let result: Result<(), ArmError> = match action {
-                Action::MoveToLook => arm.move_jp(&look_q).map(|_| ()),
-                Action::MoveTo(x) => arm.move_cp(x).map(|_| ()),
-                Action::OpenGripper => arm.open_gripper(),
-                Action::CloseGripper => arm.close_gripper(),
+                Action::MoveToLook => arm.move_jp(&look_q).map(&mut moved),
+                Action::MoveTo(x) => arm.move_cp(x).map(&mut moved),
+                Action::OpenGripper | Action::CloseGripper => {
+                    let closed = matches!(action, Action::CloseGripper);
+                    let r = if closed { arm.close_gripper() } else { arm.open_gripper() };
+                    observer.observe(SortEvent::Gripper { t, closed });
+                    r
+                }
                 Action::Wait(s) => {
                     clock.sleep_until(clock.now() + Duration::from_secs_f64(*s));
                     Ok(())
@@ -160,8 +229,18 @@ pub fn run<L: ArmLink, F: FrameSource>(
                 Action::Look => {
                     log.looks += 1;
                     match eyes.frame() {
-                        Ok(f) => {
-                            seen = Some(perception.locate(&f));
+                        Ok(frame) => {
+                            let began = std::time::Instant::now();
+                            let located = perception.locate(&frame);
+                            let perception_ms = began.elapsed().as_secs_f64() * 1e3;
+                            observer.observe(SortEvent::Looked {
+                                t,
+                                frame,
+                                seen: located.clone(),
+                                perception_ms,
+                                truth: eyes.truth(),
+                            });
+                            seen = Some(located);
                             Ok(())
                         }
                         Err(e) => {

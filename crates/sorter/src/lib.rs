@@ -11,7 +11,7 @@ mod perception;
 mod simulate;
 
 pub use config::{BinConfig, SorterConfig};
-pub use driver::{FrameSource, LoggedBall, SortLog, Transition, run};
+pub use driver::{FrameSource, LoggedBall, Observer, SortEvent, SortLog, Transition, run, run_observed};
 pub use machine::{Action, Event, Outcome, State, Step, Target, entry, transition};
 pub use perception::{Located, Perception};
 pub use simulate::{

@@ -21,7 +21,7 @@ use nalgebra::{Rotation3, Vector3};
 use serde::Serialize;
 
 use crate::config::SorterConfig;
-use crate::driver::{FrameSource, SortLog, run};
+use crate::driver::{FrameSource, Observer, SortLog, run_observed};
 use crate::machine::Outcome;
 use crate::perception::Perception;
 
@@ -33,6 +33,10 @@ pub struct SimCamera {
 impl FrameSource for SimCamera {
     fn frame(&mut self) -> Result<RgbImage, String> {
         Ok(self.world.frame())
+    }
+
+    fn truth(&self) -> Vec<(String, Vector3<f64>)> {
+        self.world.balls.iter().map(|b| (b.color.clone(), b.center)).collect()
     }
 }
 
@@ -109,6 +113,11 @@ pub struct SimReport {
     pub transitions: Vec<(f64, String, String, String)>,
     /// Largest error of the estimated calibration against the truth, over the board (mm).
     pub calibration_error_mm: f64,
+    /// The estimated calibration the sort used.
+    #[serde(skip)]
+    pub camera: Camera,
+    #[serde(skip)]
+    pub pose: BoardPose,
 }
 
 impl SimReport {
@@ -150,10 +159,15 @@ fn calibration_error(
     worst
 }
 
-/// Run one simulated sort of `spec`.
-pub fn simulate(spec: &SceneSpec, setup: &SimSetup, renderer: Arc<Renderer>) -> Result<SimReport, String> {
+/// Run one simulated sort of `spec`, telling `observer` what happens.
+pub fn simulate(
+    spec: &SceneSpec,
+    setup: &SimSetup,
+    renderer: Arc<Renderer>,
+    observer: &mut dyn Observer,
+) -> Result<SimReport, String> {
     let world = World::new(spec, renderer.clone());
-    simulate_world(world, spec.seed, setup, renderer)
+    simulate_world(world, spec.seed, setup, renderer, observer)
 }
 
 /// Run one simulated sort of a prepared `world` (tests place balls and faults by hand).
@@ -162,6 +176,7 @@ pub fn simulate_world(
     seed: u64,
     setup: &SimSetup,
     renderer: Arc<Renderer>,
+    observer: &mut dyn Observer,
 ) -> Result<SimReport, String> {
     let wall = Instant::now();
     world.clock.set_realtime(setup.realtime);
@@ -194,7 +209,7 @@ pub fn simulate_world(
     let t0 = clock.now();
     let mut arm = Arm::new(world.model.clone(), world.link(), clock.clone(), setup.arm);
     let mut eyes = SimCamera { world };
-    let log: SortLog = run(&mut arm, &mut eyes, &perception, &setup.sorter);
+    let log: SortLog = run_observed(&mut arm, &mut eyes, &perception, &setup.sorter, observer);
     let world = &mut eyes.world;
     world.sync();
     let balls: Vec<BallReport> = starts
@@ -248,6 +263,8 @@ pub fn simulate_world(
             .map(|t| (t.t, t.from.to_owned(), t.to.to_owned(), t.why.clone()))
             .collect(),
         calibration_error_mm,
+        camera: perception.camera,
+        pose: perception.pose,
     })
 }
 

@@ -50,10 +50,51 @@ fn four_balls_sorted_under_normal_dim_and_bright_light() {
         (2, Lighting::dim()),
         (3, Lighting::bright()),
     ] {
-        let r = simulate(&spec(seed, light), &setup(), renderer.clone()).unwrap();
+        let mut events: Vec<SortEvent> = Vec::new();
+        let r = simulate(&spec(seed, light), &setup(), renderer.clone(), &mut events).unwrap();
         all_sorted(&r);
         assert!(r.sim_time_s > 10.0, "virtual time passes: {}", r.sim_time_s);
+        observed_everything(&r, &events);
     }
+}
+
+/// The observer heard every transition, every move with its samples, every look with the truth.
+fn observed_everything(r: &SimReport, events: &[SortEvent]) {
+    let transitions: Vec<&Transition> = events
+        .iter()
+        .filter_map(|e| match e {
+            SortEvent::Transition(t) => Some(t),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(transitions.len(), r.transitions.len());
+    assert!(transitions.iter().zip(&r.transitions).all(|(a, b)| a.to == b.2 && a.why == b.3));
+    let mut last_t = 0.0;
+    let (mut moves, mut looks, mut closes) = (0, 0, 0);
+    for e in events {
+        let t = match e {
+            SortEvent::Transition(tr) => tr.t,
+            SortEvent::Moved { t, report } => {
+                moves += 1;
+                assert!(report.samples.len() >= 2 && report.samples.iter().all(|s| s.measured.is_some()));
+                *t
+            }
+            SortEvent::Gripper { t, closed } => {
+                closes += usize::from(*closed);
+                *t
+            }
+            SortEvent::Looked { t, frame, seen, truth, .. } => {
+                looks += 1;
+                assert_eq!(frame.dimensions(), (800, 600));
+                assert!(seen.len() <= truth.len() + 1);
+                assert_eq!(truth.len(), 4);
+                *t
+            }
+        };
+        assert!(t >= last_t, "events in time order");
+        last_t = t;
+    }
+    assert!(moves >= 4 * 6 && looks >= 4 * 2 && closes >= 4, "{moves} moves, {looks} looks, {closes} grasps");
 }
 
 #[test]
@@ -68,7 +109,7 @@ fn a_ball_out_of_reach_is_skipped_and_the_rest_sorted() {
         radius: 12.0,
     });
     world.places.push(hephaestus_sim::BallPlace::OnTable);
-    let r = simulate_world(world, 4, &setup(), renderer).unwrap();
+    let r = simulate_world(world, 4, &setup(), renderer, &mut ()).unwrap();
     let far = r.balls.last().unwrap();
     assert!(!far.reachable && !far.sorted);
     assert!(
@@ -88,7 +129,7 @@ fn a_missed_grasp_is_seen_and_retried() {
     let renderer = renderer();
     let mut world = World::new(&spec(5, Lighting::normal()), renderer.clone());
     world.missed_grasps = 1;
-    let r = simulate_world(world, 5, &setup(), renderer).unwrap();
+    let r = simulate_world(world, 5, &setup(), renderer, &mut ()).unwrap();
     assert!(r.balls.iter().all(|b| b.sorted), "{:#?}", r.balls);
     assert!(r.balls.iter().any(|b| b.attempts == 2), "{:#?}", r.balls);
     assert!(r.transitions.iter().any(|t| t.3.contains("grasp missed")));
@@ -105,7 +146,7 @@ fn a_link_fault_mid_move_ends_in_a_safe_stop() {
         .unwrap()
         .scheduled_faults
         .push((Duration::from_secs(12), Fault::SilentAll));
-    let r = simulate_world(world, 6, &setup(), renderer).unwrap();
+    let r = simulate_world(world, 6, &setup(), renderer, &mut ()).unwrap();
     assert_eq!(r.final_state, "stopped");
     assert!(
         r.transitions.last().unwrap().3.contains("no reply"),
