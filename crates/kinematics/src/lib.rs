@@ -18,6 +18,7 @@ mod config;
 mod forward;
 mod inverse;
 mod model;
+mod shape;
 
 pub use config::{ArmConfig, DhConfig, Direction, JointConfig};
 pub use forward::Frames;
@@ -25,3 +26,4 @@ pub use inverse::{
     BaseSide, Elbow, IkBranch, IkBranches, IkError, IkSolution, IkSolver, NumericOptions, SteppingOptions,
 };
 pub use model::{ArmModel, DhRow, Joint, JointLimits, JointVector, ModelError};
+pub use shape::{GRIPPER_LENGTH_MM, LinkShape};

@@ -260,32 +260,17 @@ impl World {
             .lock()
             .map(|fw| fw.true_position())
             .unwrap_or_default();
-        let f = self.model.frames(&self.model.from_actuator(&q));
-        let o = |i: usize| f.0[i].translation.vector;
         let dark = [38, 40, 48];
-        let tool = o(3);
-        // The last 16 mm are the gripper, around the ball it holds.
-        let wrist = tool + (o(2) - tool).normalize() * 16.0;
-        vec![
-            Capsule {
-                a: Vector3::zeros(),
-                b: o(1),
-                radius: 30.0,
+        self.model
+            .link_shapes(&self.model.from_actuator(&q))
+            .iter()
+            .map(|s| Capsule {
+                a: s.a,
+                b: s.b,
+                radius: s.radius,
                 rgb: dark,
-            },
-            Capsule {
-                a: o(1),
-                b: o(2),
-                radius: 14.0,
-                rgb: dark,
-            },
-            Capsule {
-                a: o(2),
-                b: wrist,
-                radius: 11.0,
-                rgb: dark,
-            },
-        ]
+            })
+            .collect()
     }
 
     /// Balls in the bins do not show: the bins' walls hide them.

@@ -29,8 +29,14 @@ pub trait FrameSource {
 pub enum SortEvent {
     Transition(Transition),
     /// A move that started at `t`; its samples' times count from there.
-    Moved { t: f64, report: MoveReport },
-    Gripper { t: f64, closed: bool },
+    Moved {
+        t: f64,
+        report: MoveReport,
+    },
+    Gripper {
+        t: f64,
+        closed: bool,
+    },
     /// A frame, what perception made of it (and how long that took), and the truth if known.
     Looked {
         t: f64,
@@ -218,7 +224,11 @@ pub fn run_observed<L: ArmLink, F: FrameSource>(
                 Action::MoveTo(x) => arm.move_cp(x).map(&mut moved),
                 Action::OpenGripper | Action::CloseGripper => {
                     let closed = matches!(action, Action::CloseGripper);
-                    let r = if closed { arm.close_gripper() } else { arm.open_gripper() };
+                    let r = if closed {
+                        arm.close_gripper()
+                    } else {
+                        arm.open_gripper()
+                    };
                     observer.observe(SortEvent::Gripper { t, closed });
                     r
                 }

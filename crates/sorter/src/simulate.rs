@@ -36,7 +36,11 @@ impl FrameSource for SimCamera {
     }
 
     fn truth(&self) -> Vec<(String, Vector3<f64>)> {
-        self.world.balls.iter().map(|b| (b.color.clone(), b.center)).collect()
+        self.world
+            .balls
+            .iter()
+            .map(|b| (b.color.clone(), b.center))
+            .collect()
     }
 }
 

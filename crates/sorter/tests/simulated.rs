@@ -68,7 +68,12 @@ fn observed_everything(r: &SimReport, events: &[SortEvent]) {
         })
         .collect();
     assert_eq!(transitions.len(), r.transitions.len());
-    assert!(transitions.iter().zip(&r.transitions).all(|(a, b)| a.to == b.2 && a.why == b.3));
+    assert!(
+        transitions
+            .iter()
+            .zip(&r.transitions)
+            .all(|(a, b)| a.to == b.2 && a.why == b.3)
+    );
     let mut last_t = 0.0;
     let (mut moves, mut looks, mut closes) = (0, 0, 0);
     for e in events {
@@ -83,7 +88,13 @@ fn observed_everything(r: &SimReport, events: &[SortEvent]) {
                 closes += usize::from(*closed);
                 *t
             }
-            SortEvent::Looked { t, frame, seen, truth, .. } => {
+            SortEvent::Looked {
+                t,
+                frame,
+                seen,
+                truth,
+                ..
+            } => {
                 looks += 1;
                 assert_eq!(frame.dimensions(), (800, 600));
                 assert!(seen.len() <= truth.len() + 1);
@@ -94,7 +105,10 @@ fn observed_everything(r: &SimReport, events: &[SortEvent]) {
         assert!(t >= last_t, "events in time order");
         last_t = t;
     }
-    assert!(moves >= 4 * 6 && looks >= 4 * 2 && closes >= 4, "{moves} moves, {looks} looks, {closes} grasps");
+    assert!(
+        moves >= 4 * 6 && looks >= 4 * 2 && closes >= 4,
+        "{moves} moves, {looks} looks, {closes} grasps"
+    );
 }
 
 #[test]

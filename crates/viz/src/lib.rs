@@ -1,0 +1,35 @@
+//! Seeing what the arm does: trajectory, tool-path, calibration and workspace plots (plotters,
+//! text in a bundled font, no system libraries), the arm's URDF, and an overview picture of the
+//! simulated scene.
+//!
+//! Reads the other crates' results; changes nothing in them. The rerun recording lives in
+//! `hephaestus-record`, kept apart for its build time.
+//!
+//! ```
+//! use hephaestus_motion::PolynomialTrajectory;
+//! use hephaestus_viz::{JointSeries, joint_trajectories};
+//! use hephaestus_motion::JointState;
+//! let (a, b) = (JointState::at_rest([0.0; 3]), JointState::at_rest([0.5, 0.3, -0.2]));
+//! let traj = PolynomialTrajectory::quintic(&a, &b, 2.0).unwrap();
+//! let plot = joint_trajectories(&JointSeries::from_trajectory(&traj, 100), "a quintic move").unwrap();
+//! assert_eq!(plot.image.dimensions(), (1200, 1050));
+//! ```
+
+mod font;
+mod overview;
+mod plot;
+mod series;
+mod urdf;
+
+pub use overview::{overview, viewer_camera};
+pub use plot::{
+    JOINT_COLORS, Plot, Probe, TopView, ball_color, error_histogram, joint_trajectories, reprojection,
+    tool_path, top_view,
+};
+pub use series::JointSeries;
+pub use urdf::{LINKS, dh_static, to_urdf};
+
+/// A chart could not be drawn.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("plot: {0}")]
+pub struct PlotError(pub String);

@@ -1,0 +1,570 @@
+//! Charts as RGB images (plotters on a bitmap, text in the bundled font): joint trajectories
+//! (the paper's Figs. 13–14), the tool path (Fig. 15), the calibration's per-view error
+//! (Fig. 8) and reprojected corners (Fig. 9).
+//!
+//! Every chart also returns [`Probe`]s: where a few of its data points landed in the image and
+//! in which colour, so tests can check that a chart draws its data where it says.
+
+use image::RgbImage;
+use nalgebra::{Vector2, Vector3};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+use crate::series::JointSeries;
+use crate::{PlotError, font};
+
+/// A data point of a chart and where it was drawn.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Probe {
+    pub series: String,
+    pub value: (f64, f64),
+    pub pixel: (i32, i32),
+    pub rgb: [u8; 3],
+}
+
+/// A chart and its probes.
+#[derive(Debug, Clone)]
+pub struct Plot {
+    pub image: RgbImage,
+    pub probes: Vec<Probe>,
+}
+
+/// One colour per joint, readable on white.
+pub const JOINT_COLORS: [RGBColor; 3] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+];
+const MEASURED: RGBColor = RGBColor(20, 20, 20);
+
+fn err<E: std::fmt::Display>(e: E) -> PlotError {
+    PlotError(e.to_string())
+}
+
+/// Draw into a fresh white `w` × `h` image.
+fn draw(
+    w: u32,
+    h: u32,
+    f: impl FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>, &mut Vec<Probe>) -> Result<(), PlotError>,
+) -> Result<Plot, PlotError> {
+    draw_over(RgbImage::from_pixel(w, h, image::Rgb([255, 255, 255])), f)
+}
+
+/// Draw over `image`.
+fn draw_over(
+    mut image: RgbImage,
+    f: impl FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>, &mut Vec<Probe>) -> Result<(), PlotError>,
+) -> Result<Plot, PlotError> {
+    font::register()?;
+    let (w, h) = image.dimensions();
+    let mut probes = Vec::new();
+    {
+        let root = BitMapBackend::with_buffer(image.as_mut(), (w, h)).into_drawing_area();
+        f(&root, &mut probes)?;
+        root.present().map_err(err)?;
+    }
+    Ok(Plot { image, probes })
+}
+
+/// A range around `values` with a margin, never empty.
+fn span(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
+    let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
+        (l.min(v), h.max(v))
+    });
+    if !lo.is_finite() {
+        return -1.0..1.0;
+    }
+    let pad = ((hi - lo) * 0.08).max(1e-3);
+    (lo - pad)..(hi + pad)
+}
+
+/// Every `stride`-th point of a series as probes.
+fn probe_points<DB: DrawingBackend>(
+    chart: &ChartContext<
+        '_,
+        DB,
+        Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+    >,
+    name: &str,
+    points: &[(f64, f64)],
+    color: RGBColor,
+    probes: &mut Vec<Probe>,
+) {
+    let stride = (points.len() / 8).max(1);
+    for &p in points.iter().step_by(stride) {
+        probes.push(Probe {
+            series: name.to_owned(),
+            value: p,
+            pixel: chart.backend_coord(&p),
+            rgb: [color.0, color.1, color.2],
+        });
+    }
+}
+
+/// Joint positions (°), velocities (°/s) and accelerations (°/s²) against time, one panel
+/// each, the planned setpoints as solid lines and the measured positions as dashes.
+pub fn joint_trajectories(series: &JointSeries, title: &str) -> Result<Plot, PlotError> {
+    if series.is_empty() {
+        return Err(PlotError("nothing to plot: the series is empty".into()));
+    }
+    draw(1200, 1050, |root, probes| {
+        root.fill(&WHITE).map_err(err)?;
+        let (head, body) = root.split_vertically(40);
+        head.draw(&Text::new(
+            title.to_owned(),
+            (20, 8),
+            ("sans-serif", 24).into_font(),
+        ))
+        .map_err(err)?;
+        let panels = body.split_evenly((3, 1));
+        let t_range = span(series.t.iter().copied());
+        let quantities: [(&str, &str, fn(&hephaestus_motion::JointState<3>) -> [f64; 3]); 3] = [
+            ("position", "q (°)", |s| s.q),
+            ("velocity", "dq/dt (°/s)", |s| s.qd),
+            ("acceleration", "d²q/dt² (°/s²)", |s| s.qdd),
+        ];
+        for (panel, (what, unit, get)) in panels.iter().zip(quantities) {
+            let values: Vec<[f64; 3]> = series
+                .planned
+                .iter()
+                .map(|s| get(s).map(f64::to_degrees))
+                .collect();
+            let measured: Vec<(f64, [f64; 3])> = if what == "position" {
+                series
+                    .t
+                    .iter()
+                    .zip(&series.measured)
+                    .filter_map(|(t, m)| m.map(|m| (*t, m.map(f64::to_degrees))))
+                    .collect()
+            } else {
+                Vec::new()
+            };
+            let y = span(
+                values
+                    .iter()
+                    .chain(measured.iter().map(|m| &m.1))
+                    .flatten()
+                    .copied(),
+            );
+            let mut chart = ChartBuilder::on(panel)
+                .margin(12)
+                .x_label_area_size(36)
+                .y_label_area_size(70)
+                .caption(format!("joint {what}"), ("sans-serif", 18))
+                .build_cartesian_2d(t_range.clone(), y)
+                .map_err(err)?;
+            chart
+                .configure_mesh()
+                .x_desc("t (s)")
+                .y_desc(unit)
+                .label_style(("sans-serif", 14))
+                .draw()
+                .map_err(err)?;
+            for j in 0..3 {
+                let color = JOINT_COLORS[j];
+                let pts: Vec<(f64, f64)> = series.t.iter().zip(&values).map(|(t, v)| (*t, v[j])).collect();
+                chart
+                    .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
+                    .map_err(err)?
+                    .label(format!("q{}", j + 1))
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+                probe_points(&chart, &format!("{what} q{}", j + 1), &pts, color, probes);
+                if !measured.is_empty() {
+                    let m: Vec<(f64, f64)> = measured.iter().map(|(t, v)| (*t, v[j])).collect();
+                    let style = MEASURED.mix(0.7).stroke_width(1);
+                    let dashed = DashedLineSeries::new(m, 4, 4, style);
+                    let drawn = chart.draw_series(dashed).map_err(err)?;
+                    if j == 0 {
+                        drawn
+                            .label("measured")
+                            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+                    }
+                }
+            }
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 14))
+                .draw()
+                .map_err(err)?;
+        }
+        Ok(())
+    })
+}
+
+/// The tool's path seen from above (x–y) and from the side (x–z), planned and measured (mm).
+pub fn tool_path(
+    planned: &[Vector3<f64>],
+    measured: &[Vector3<f64>],
+    title: &str,
+) -> Result<Plot, PlotError> {
+    if planned.is_empty() {
+        return Err(PlotError("nothing to plot: the path is empty".into()));
+    }
+    draw(1200, 620, |root, probes| {
+        root.fill(&WHITE).map_err(err)?;
+        let (head, body) = root.split_vertically(40);
+        head.draw(&Text::new(
+            title.to_owned(),
+            (20, 8),
+            ("sans-serif", 24).into_font(),
+        ))
+        .map_err(err)?;
+        let panels = body.split_evenly((1, 2));
+        let views: [(&str, &str, usize); 2] = [("top view", "y (mm)", 1), ("side view", "z (mm)", 2)];
+        for (panel, (name, y_desc, axis)) in panels.iter().zip(views) {
+            // The same scale on both axes, so the path keeps its shape.
+            let pts =
+                |path: &[Vector3<f64>]| -> Vec<(f64, f64)> { path.iter().map(|p| (p.x, p[axis])).collect() };
+            let (p, m) = (pts(planned), pts(measured));
+            let (xs, ys) = (
+                span(p.iter().chain(&m).map(|q| q.0)),
+                span(p.iter().chain(&m).map(|q| q.1)),
+            );
+            let half = (xs.end - xs.start).max(ys.end - ys.start) / 2.0;
+            let (cx, cy) = ((xs.start + xs.end) / 2.0, (ys.start + ys.end) / 2.0);
+            let mut chart = ChartBuilder::on(panel)
+                .margin(12)
+                .x_label_area_size(36)
+                .y_label_area_size(60)
+                .caption(name, ("sans-serif", 18))
+                .build_cartesian_2d((cx - half)..(cx + half), (cy - half)..(cy + half))
+                .map_err(err)?;
+            chart
+                .configure_mesh()
+                .x_desc("x (mm)")
+                .y_desc(y_desc)
+                .label_style(("sans-serif", 14))
+                .draw()
+                .map_err(err)?;
+            let color = JOINT_COLORS[0];
+            chart
+                .draw_series(LineSeries::new(p.iter().copied(), color.stroke_width(2)))
+                .map_err(err)?
+                .label("planned")
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+            probe_points(&chart, &format!("{name} planned"), &p, color, probes);
+            if !m.is_empty() {
+                let style = JOINT_COLORS[1].stroke_width(1);
+                chart
+                    .draw_series(DashedLineSeries::new(m, 4, 4, style))
+                    .map_err(err)?
+                    .label("measured")
+                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+            }
+            chart
+                .configure_series_labels()
+                .position(SeriesLabelPosition::UpperRight)
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK)
+                .label_font(("sans-serif", 14))
+                .draw()
+                .map_err(err)?;
+        }
+        Ok(())
+    })
+}
+
+/// One bar per calibration view (its RMS reprojection error), used views blue and rejected
+/// ones red, with the mean of the used views.
+pub fn error_histogram(views: &[(String, f64, bool)]) -> Result<Plot, PlotError> {
+    if views.is_empty() {
+        return Err(PlotError("no views to plot".into()));
+    }
+    const USED: RGBColor = RGBColor(60, 110, 200);
+    const REJECTED: RGBColor = RGBColor(210, 60, 60);
+    draw(1000, 480, |root, probes| {
+        root.fill(&WHITE).map_err(err)?;
+        let top = views.iter().map(|v| v.1).fold(0.0, f64::max).max(1e-6) * 1.15;
+        let n = views.len();
+        let mut chart = ChartBuilder::on(root)
+            .margin(16)
+            .x_label_area_size(40)
+            .y_label_area_size(70)
+            .caption("reprojection error per view", ("sans-serif", 22))
+            .build_cartesian_2d(0.0..n as f64, 0.0..top)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .disable_x_mesh()
+            .x_desc("view")
+            .y_desc("RMS error (px)")
+            .x_labels(n.min(20))
+            .x_label_formatter(&|x| format!("{}", *x as usize + 1))
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(err)?;
+        for (used, color, label) in [(true, USED, "used"), (false, REJECTED, "rejected")] {
+            let bars: Vec<(usize, f64)> = views
+                .iter()
+                .enumerate()
+                .filter(|(_, v)| v.2 == used)
+                .map(|(k, v)| (k, v.1))
+                .collect();
+            if bars.is_empty() {
+                continue;
+            }
+            chart
+                .draw_series(bars.iter().map(|&(k, e)| {
+                    Rectangle::new([(k as f64 + 0.15, 0.0), (k as f64 + 0.85, e)], color.filled())
+                }))
+                .map_err(err)?
+                .label(label)
+                .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 14, y + 5)], color.filled()));
+            let centres: Vec<(f64, f64)> = bars.iter().map(|&(k, e)| (k as f64 + 0.5, e * 0.5)).collect();
+            probe_points(&chart, label, &centres, color, probes);
+        }
+        let used: Vec<f64> = views.iter().filter(|v| v.2).map(|v| v.1).collect();
+        if !used.is_empty() {
+            let mean = used.iter().sum::<f64>() / used.len() as f64;
+            let green = RGBColor(0, 140, 0);
+            chart
+                .draw_series(DashedLineSeries::new(
+                    [(0.0, mean), (n as f64, mean)],
+                    6,
+                    4,
+                    green.stroke_width(2),
+                ))
+                .map_err(err)?
+                .label(format!("mean of used views {mean:.3} px"))
+                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], green.stroke_width(2)));
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()
+            .map_err(err)?;
+        Ok(())
+    })
+}
+
+/// `image` with the detected corners (green +), their reprojection through the calibration
+/// (red ×) and the board's origin circled.
+pub fn reprojection(
+    image: &RgbImage,
+    detected: &[Vector2<f64>],
+    reprojected: &[Vector2<f64>],
+) -> Result<Plot, PlotError> {
+    const DETECTED: RGBColor = RGBColor(0, 220, 0);
+    const REPROJECTED: RGBColor = RGBColor(255, 0, 0);
+    draw_over(image.clone(), |root, probes| {
+        let px = |p: &Vector2<f64>| (p.x.round() as i32, p.y.round() as i32);
+        for p in detected {
+            let (x, y) = px(p);
+            root.draw(&PathElement::new(
+                vec![(x - 6, y), (x + 6, y)],
+                DETECTED.stroke_width(2),
+            ))
+            .map_err(err)?;
+            root.draw(&PathElement::new(
+                vec![(x, y - 6), (x, y + 6)],
+                DETECTED.stroke_width(2),
+            ))
+            .map_err(err)?;
+        }
+        for p in reprojected {
+            let (x, y) = px(p);
+            root.draw(&PathElement::new(
+                vec![(x - 4, y - 4), (x + 4, y + 4)],
+                REPROJECTED.stroke_width(1),
+            ))
+            .map_err(err)?;
+            root.draw(&PathElement::new(
+                vec![(x - 4, y + 4), (x + 4, y - 4)],
+                REPROJECTED.stroke_width(1),
+            ))
+            .map_err(err)?;
+        }
+        if let Some(o) = detected.first() {
+            root.draw(&Circle::new(px(o), 10, RGBColor(255, 200, 0).stroke_width(2)))
+                .map_err(err)?;
+        }
+        let legend = ("sans-serif", 18).into_font();
+        root.draw(&Rectangle::new([(8, 8), (330, 64)], WHITE.mix(0.8).filled()))
+            .map_err(err)?;
+        root.draw(&Text::new("+ detected corner", (16, 14), legend.color(&DETECTED)))
+            .map_err(err)?;
+        root.draw(&Text::new("× reprojected", (16, 38), legend.color(&REPROJECTED)))
+            .map_err(err)?;
+        // Probe each mark on an arm of its own (the two marks share their centre).
+        for (name, pts, c, (dx, dy)) in [
+            ("detected", detected, DETECTED, (5, 0)),
+            ("reprojected", reprojected, REPROJECTED, (3, 3)),
+        ] {
+            for p in pts.iter().step_by((pts.len() / 6).max(1)) {
+                let (x, y) = px(p);
+                probes.push(Probe {
+                    series: name.into(),
+                    value: (p.x, p.y),
+                    pixel: (x + dx, y + dy),
+                    rgb: [c.0, c.1, c.2],
+                });
+            }
+        }
+        Ok(())
+    })
+}
+
+/// What the top view of the workspace shows (robot frame, mm).
+#[derive(Debug, Clone, Default)]
+pub struct TopView {
+    pub board: Option<(
+        hephaestus_camera::synthetic::Board,
+        hephaestus_camera::BoardToRobot,
+    )>,
+    /// Balls located by the camera.
+    pub located: Vec<(String, Vector3<f64>)>,
+    /// Where the balls really are (the simulator knows).
+    pub truth: Vec<(String, Vector3<f64>)>,
+    /// Bins: colour, centre, half the side.
+    pub bins: Vec<(String, [f64; 2], f64)>,
+    pub ball_radius_mm: f64,
+}
+
+/// A named ball colour as drawn.
+pub fn ball_color(name: &str) -> RGBColor {
+    match name {
+        "red" => RGBColor(200, 40, 45),
+        "orange" => RGBColor(235, 130, 30),
+        "yellow" => RGBColor(220, 200, 30),
+        "green" => RGBColor(50, 160, 60),
+        "blue" => RGBColor(40, 80, 200),
+        "purple" => RGBColor(130, 60, 170),
+        _ => RGBColor(120, 120, 120),
+    }
+}
+
+/// The board, the bins and the balls seen from above in robot coordinates (the paper's
+/// Fig. 12): located balls filled, true positions as rings, the robot's base at the origin.
+pub fn top_view(view: &TopView) -> Result<Plot, PlotError> {
+    draw(900, 900, |root, probes| {
+        root.fill(&WHITE).map_err(err)?;
+        let mut xs = vec![0.0];
+        let mut ys = vec![0.0];
+        let mut corners: Vec<[(f64, f64); 4]> = Vec::new();
+        if let Some((board, to_robot)) = &view.board {
+            let s = board.square_mm;
+            for j in -1..board.rows as i64 {
+                for i in -1..board.cols as i64 {
+                    if (i + j).rem_euclid(2) != 0 {
+                        continue;
+                    }
+                    let at = |u: i64, v: i64| {
+                        let p = to_robot.apply(&Vector3::new(u as f64 * s, v as f64 * s, 0.0));
+                        (p.x, p.y)
+                    };
+                    corners.push([at(i, j), at(i + 1, j), at(i + 1, j + 1), at(i, j + 1)]);
+                }
+            }
+        }
+        for c in corners.iter().flatten() {
+            xs.push(c.0);
+            ys.push(c.1);
+        }
+        for (_, p) in view.located.iter().chain(&view.truth) {
+            xs.push(p.x);
+            ys.push(p.y);
+        }
+        for (_, c, h) in &view.bins {
+            xs.extend([c[0] - h, c[0] + h]);
+            ys.extend([c[1] - h, c[1] + h]);
+        }
+        let (xr, yr) = (span(xs.into_iter()), span(ys.into_iter()));
+        let half = (xr.end - xr.start).max(yr.end - yr.start) / 2.0 + 10.0;
+        let (cx, cy) = ((xr.start + xr.end) / 2.0, (yr.start + yr.end) / 2.0);
+        // Robot x points up the page and y to the left, as seen from above the base.
+        let mut chart = ChartBuilder::on(root)
+            .margin(16)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .caption("workspace from above (robot frame)", ("sans-serif", 22))
+            .build_cartesian_2d((cy + half)..(cy - half), (cx - half)..(cx + half))
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("y (mm)")
+            .y_desc("x (mm)")
+            .label_style(("sans-serif", 14))
+            .draw()
+            .map_err(err)?;
+        let swap = |(x, y): (f64, f64)| (y, x);
+        chart
+            .draw_series(corners.iter().map(|c| {
+                Polygon::new(
+                    c.iter().copied().map(swap).collect::<Vec<_>>(),
+                    RGBColor(60, 60, 60).mix(0.35).filled(),
+                )
+            }))
+            .map_err(err)?;
+        for (name, c, h) in &view.bins {
+            let color = ball_color(name);
+            chart
+                .draw_series([Rectangle::new(
+                    [swap((c[0] - h, c[1] - h)), swap((c[0] + h, c[1] + h))],
+                    color.mix(0.45).filled(),
+                )])
+                .map_err(err)?;
+            chart
+                .draw_series([Text::new(
+                    format!("{name} bin"),
+                    swap((c[0] + h + 4.0, c[1] + h)),
+                    ("sans-serif", 14),
+                )])
+                .map_err(err)?;
+        }
+        chart
+            .draw_series([Circle::new((0.0, 0.0), 6, BLACK.filled())])
+            .map_err(err)?
+            .label("robot base")
+            .legend(|(x, y)| Circle::new((x + 10, y), 5, BLACK.filled()));
+        // A ball's radius in pixels at this scale.
+        let r_px = {
+            let a = chart.backend_coord(&(0.0, 0.0));
+            let b = chart.backend_coord(&(0.0, view.ball_radius_mm.max(1.0)));
+            ((b.1 - a.1).abs()).max(3)
+        };
+        for (k, (name, p)) in view.truth.iter().enumerate() {
+            let color = ball_color(name);
+            let drawn = chart
+                .draw_series([Circle::new(swap((p.x, p.y)), r_px, color.stroke_width(2))])
+                .map_err(err)?;
+            if k == 0 {
+                drawn
+                    .label("true position")
+                    .legend(|(x, y)| Circle::new((x + 10, y), 5, BLACK.stroke_width(2)));
+            }
+        }
+        for (k, (name, p)) in view.located.iter().enumerate() {
+            let color = ball_color(name);
+            let at = swap((p.x, p.y));
+            let drawn = chart
+                .draw_series([Circle::new(at, (r_px * 2 / 3).max(2), color.filled())])
+                .map_err(err)?;
+            if k == 0 {
+                drawn
+                    .label("located by the camera")
+                    .legend(|(x, y)| Circle::new((x + 10, y), 5, BLACK.filled()));
+            }
+            probes.push(Probe {
+                series: format!("located {name}"),
+                value: (p.x, p.y),
+                pixel: chart.backend_coord(&at),
+                rgb: [color.0, color.1, color.2],
+            });
+        }
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::LowerLeft)
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .label_font(("sans-serif", 14))
+            .draw()
+            .map_err(err)?;
+        Ok(())
+    })
+}
