@@ -8,7 +8,6 @@ pub mod calibrate;
 pub mod corners;
 pub mod geometry;
 pub mod model;
-pub mod report;
 pub mod synthetic;
 pub mod undistort;
 

@@ -5,13 +5,14 @@ use std::path::{Path, PathBuf};
 use clap::{Args, Subcommand, ValueEnum};
 use hephaestus_camera::{
     BoardDetection, Camera, CornerParams, Distortion, Extrinsics, UndistortMap, View, WorkspaceGeometry,
-    ball_center, calibrate_robust, detect_corners, extrinsics, pixel_to_board, report,
+    ball_center, calibrate_robust, detect_corners, extrinsics, pixel_to_board,
 };
 use hephaestus_config::Config;
 use nalgebra::{Point3, Vector2, Vector3};
 use serde_json::json;
 
 use crate::output::{Failure, Outcome, Report};
+use crate::plot::save_png;
 use crate::vision::load_image;
 
 #[derive(Subcommand)]
@@ -282,9 +283,8 @@ fn intrinsics(config: &Config, a: &IntrinsicsArgs) -> Outcome {
                 Some((found[i].0.clone(), e, rms_of.contains_key(&i)))
             })
             .collect();
-        report::error_histogram(&errors)
-            .save(dir.join("errors.png"))
-            .map_err(|e| Failure::BadInput(format!("cannot write report: {e}")))?;
+        let histogram = hephaestus_viz::error_histogram(&errors).map_err(Failure::unmet)?;
+        save_png(&dir.join("errors.png"), &histogram.image)?;
         // The best view, its corners and their reprojection.
         if let Some((k, _)) = cal.view_rms.iter().enumerate().min_by(|x, y| x.1.total_cmp(y.1)) {
             let i = detected[used[k]];
@@ -296,9 +296,8 @@ fn intrinsics(config: &Config, a: &IntrinsicsArgs) -> Outcome {
                 .filter_map(|b| cam.project(&(pose * Point3::new(b.x, b.y, 0.0)).coords))
                 .collect();
             let img = load_image(Path::new(&found[i].0))?;
-            report::reprojection(&img, &v.image, &reproj)
-                .save(dir.join("reprojection.png"))
-                .map_err(|e| Failure::BadInput(format!("cannot write report: {e}")))?;
+            let drawn = hephaestus_viz::reprojection(&img, &v.image, &reproj).map_err(Failure::unmet)?;
+            save_png(&dir.join("reprojection.png"), &drawn.image)?;
         }
     }
     let mut json = serde_json::to_value(cam).map_err(Failure::bad_input)?;

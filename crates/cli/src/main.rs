@@ -8,6 +8,7 @@ mod camera;
 mod hardware;
 mod kinematics;
 mod output;
+mod plot;
 mod sort;
 mod trajectory;
 mod units;
@@ -49,7 +50,7 @@ struct Cli {
 enum Command {
     /// Sort the balls into their bins: the main job, in simulation (or on the real arm with --link).
     #[command(
-        after_help = "Examples:\n  hephaestus sort\n  hephaestus sort --seed 7 --balls 6 --lighting dim --json\n  hephaestus sort --link hid --camera-device /dev/video0 --camera camera.toml --extrinsics extrinsics.toml"
+        after_help = "Examples:\n  hephaestus sort\n  hephaestus sort --seed 7 --balls 6 --lighting dim --json\n  hephaestus sort --plots plots/\n  hephaestus sort --link hid --camera-device /dev/video0 --camera camera.toml --extrinsics extrinsics.toml"
     )]
     Sort(sort::SortArgs),
     /// Run many randomised simulated sorts in parallel: the regression gate.
@@ -103,6 +104,12 @@ enum Command {
         after_help = "Examples:\n  hephaestus servo --port /dev/ttyUSB0 scan --json\n  hephaestus servo --port /dev/ttyUSB0 move 1 500 1000"
     )]
     Servo(hardware::ServoArgs),
+    /// Plots: a trajectory's joints and tool path.
+    #[command(subcommand)]
+    Plot(plot::PlotCommand),
+    /// Write the arm's URDF (links as cylinders, joints with the configured limits).
+    #[command(after_help = "Example: hephaestus urdf --out hephaestus.urdf")]
+    Urdf(plot::UrdfArgs),
     /// Print the configuration in use (the built-in real arm by default) as TOML.
     #[command(after_help = "Example: hephaestus config > hephaestus.toml")]
     Config,
@@ -127,6 +134,8 @@ fn run(cli: &Cli) -> Outcome {
         Command::Jacobian(args) => kinematics::jacobian(&arm, args, cli.rad),
         Command::Ik(args) => kinematics::ik(&arm, args, cli.rad, cli.json),
         Command::Traj(args) => trajectory::traj(&arm, args, cli.rad),
+        Command::Plot(command) => plot::plot(&arm, command, cli.rad),
+        Command::Urdf(args) => plot::urdf(&arm, args),
         Command::Detect(args) => vision::detect(&config, args),
         Command::Calibrate(command) => camera::calibrate(&config, command),
         Command::Undistort(args) => camera::undistort(args),

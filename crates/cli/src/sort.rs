@@ -9,9 +9,9 @@ use clap::{Args, ValueEnum};
 use hephaestus_arm::{Arm, ArmSettings};
 use hephaestus_config::Config;
 use hephaestus_link::WallClock;
-use hephaestus_sim::{Lighting, SceneSpec};
+use hephaestus_sim::{Lighting, SceneSpec, World};
 use hephaestus_sorter::{
-    FrameSource, Perception, SimReport, SimSetup, evaluation_scene, renderer, run, simulate,
+    FrameSource, Perception, SimReport, SimSetup, evaluation_scene, renderer, run_observed, simulate,
 };
 use hephaestus_vision::Detector;
 use hephaestus_webcam::{Webcam, WebcamError, WebcamOptions};
@@ -23,6 +23,7 @@ use serde_json::json;
 use crate::camera::{load_camera, load_extrinsics};
 use crate::hardware::open_link;
 use crate::output::{Failure, Outcome, Report};
+use crate::plot::SortPlots;
 
 #[derive(Clone, Copy, ValueEnum)]
 pub enum LightingKind {
@@ -66,6 +67,10 @@ pub struct SortArgs {
     /// The board's pose seen from the mounted webcam (`hephaestus calibrate extrinsics`).
     #[arg(long, value_name = "extrinsics.toml", requires = "link")]
     extrinsics: Option<PathBuf>,
+    /// Write the sort's plots here: joint trajectories, tool path, the workspace from above,
+    /// the camera's first view with its detections (and, simulated, a picture of the scene).
+    #[arg(long, value_name = "DIR")]
+    plots: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -98,8 +103,9 @@ fn lighting(kind: LightingKind, seed: u64) -> Lighting {
     }
 }
 
-fn report_json(r: &SimReport) -> serde_json::Value {
+fn report_json(r: &SimReport, files: &[serde_json::Value]) -> serde_json::Value {
     json!({
+        "plots": files,
         "seed": r.seed,
         "balls": r.balls,
         "sorted": r.sorted,
@@ -115,7 +121,15 @@ pub fn sort(config: &Config, a: &SortArgs, json_out: bool) -> Outcome {
     if let (Some(link), Some(device), Some(camera), Some(extrinsics)) =
         (&a.link, &a.camera_device, &a.camera, &a.extrinsics)
     {
-        return sort_real(config, link, device, camera, extrinsics, json_out);
+        return sort_real(
+            config,
+            link,
+            device,
+            camera,
+            extrinsics,
+            a.plots.as_deref(),
+            json_out,
+        );
     }
     if a.colors.is_empty() || a.balls == 0 || a.balls > 12 {
         return Err(Failure::BadInput(
@@ -135,7 +149,23 @@ pub fn sort(config: &Config, a: &SortArgs, json_out: bool) -> Outcome {
         touching: false,
         distractor: false,
     };
-    let r = simulate(&spec, &setup(config, a.realtime), renderer(), &mut ()).map_err(Failure::Unmet)?;
+    let shared = renderer();
+    let mut plots = SortPlots::default();
+    let r =
+        simulate(&spec, &setup(config, a.realtime), shared.clone(), &mut plots).map_err(Failure::Unmet)?;
+    let mut files = Vec::new();
+    if let Some(dir) = &a.plots {
+        // The scene as it was set out, from beside the table.
+        let world = World::new(&spec, shared);
+        let bins = world
+            .bins
+            .iter()
+            .map(|b| (b.color.clone(), [b.center.x, b.center.y], b.half_size))
+            .collect();
+        let model = config.arm_model().map_err(Failure::bad_input)?;
+        let scene = hephaestus_viz::overview(&world.scene(), 1024, 700);
+        files = plots.write(config, &model, bins, Some(scene), dir)?;
+    }
     let mut human = String::new();
     for (t, from, to, why) in &r.transitions {
         if to == "return-home" || to == "search" && from != "search" && from != "return-home" {
@@ -159,7 +189,7 @@ pub fn sort(config: &Config, a: &SortArgs, json_out: bool) -> Outcome {
         r.sorted, r.total, r.sim_time_s, r.wall_time_s
     );
     let ok = r.success();
-    let report = Report::new(report_json(&r), human);
+    let report = Report::new(report_json(&r, &files), human);
     if ok {
         Ok(report)
     } else {
@@ -185,6 +215,7 @@ fn sort_real(
     device: &Path,
     camera: &Path,
     extrinsics: &Path,
+    plots_dir: Option<&Path>,
     json_out: bool,
 ) -> Outcome {
     let camera = load_camera(camera)?;
@@ -205,7 +236,29 @@ fn sort_real(
     let link = open_link(link, config, &model)?;
     let mut arm = Arm::new(model, link, Arc::new(WallClock::new()), ArmSettings::default());
     let wall = Instant::now();
-    let log = run(&mut arm, &mut WebcamEyes(webcam), &perception, &config.sorter);
+    let mut plots = SortPlots::default();
+    let log = run_observed(
+        &mut arm,
+        &mut WebcamEyes(webcam),
+        &perception,
+        &config.sorter,
+        &mut plots,
+    );
+    let files = match plots_dir {
+        Some(dir) => {
+            let model = config.arm_model().map_err(Failure::bad_input)?;
+            // Bins where the tool lets go, drawn a ball's width across.
+            let r = config.camera.ball_radius_mm * 2.0;
+            let bins = config
+                .sorter
+                .bins
+                .iter()
+                .map(|b| (b.color.clone(), [b.drop_mm[0], b.drop_mm[1]], r))
+                .collect();
+            plots.write(config, &model, bins, None, dir)?
+        }
+        None => Vec::new(),
+    };
     let balls = log.balls();
     let sorted = balls.iter().filter(|b| b.sorted).count();
     let wall_s = wall.elapsed().as_secs_f64();
@@ -234,6 +287,7 @@ fn sort_real(
         "wall_time_s": wall_s,
         "final_state": log.final_state.name(),
         "stop_reason": log.stop_reason(),
+        "plots": files,
     });
     let report = Report::new(json, human);
     if log.success() {

@@ -15,6 +15,15 @@ pub enum Kind {
     Quintic,
 }
 
+impl Kind {
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Cubic => "cubic",
+            Kind::Quintic => "quintic",
+        }
+    }
+}
+
 #[derive(Args)]
 pub struct TrajArgs {
     /// Start joint angles Q1 Q2 Q3.

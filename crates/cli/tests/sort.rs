@@ -13,9 +13,48 @@ fn run(args: &[&str]) -> std::process::Output {
 
 #[test]
 fn sort_in_simulation_puts_every_ball_in_its_bin() {
-    let out = run(&["sort", "--seed", "3", "--json"]);
+    let plots = std::env::temp_dir().join(format!("heph-sort-plots-{}", std::process::id()));
+    let out = run(&[
+        "sort",
+        "--seed",
+        "3",
+        "--json",
+        "--plots",
+        plots.to_str().unwrap(),
+    ]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    // The plots of the sort, each a picture of the size reported.
+    let files = v["plots"].as_array().unwrap();
+    let names: Vec<&str> = files
+        .iter()
+        .map(|f| {
+            std::path::Path::new(f["path"].as_str().unwrap())
+                .file_name()
+                .unwrap()
+                .to_str()
+                .unwrap()
+        })
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "joints.png",
+            "tool.png",
+            "workspace.png",
+            "camera.png",
+            "scene.png"
+        ]
+    );
+    for f in files {
+        let img = image::open(f["path"].as_str().unwrap()).unwrap();
+        assert_eq!(
+            (img.width() as u64, img.height() as u64),
+            (f["width"].as_u64().unwrap(), f["height"].as_u64().unwrap())
+        );
+        assert!(img.to_rgb8().pixels().any(|p| p.0 != [255, 255, 255]));
+    }
+    let _ = std::fs::remove_dir_all(&plots);
     assert_eq!(v["seed"], 3);
     assert_eq!(v["total"], 4);
     assert_eq!(v["sorted"], 4);

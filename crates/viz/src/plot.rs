@@ -101,6 +101,9 @@ fn probe_points<DB: DrawingBackend>(
     }
 }
 
+/// Which of a joint state's vectors a panel shows.
+type Quantity = fn(&hephaestus_motion::JointState<3>) -> [f64; 3];
+
 /// Joint positions (°), velocities (°/s) and accelerations (°/s²) against time, one panel
 /// each, the planned setpoints as solid lines and the measured positions as dashes.
 pub fn joint_trajectories(series: &JointSeries, title: &str) -> Result<Plot, PlotError> {
@@ -118,7 +121,7 @@ pub fn joint_trajectories(series: &JointSeries, title: &str) -> Result<Plot, Plo
         .map_err(err)?;
         let panels = body.split_evenly((3, 1));
         let t_range = span(series.t.iter().copied());
-        let quantities: [(&str, &str, fn(&hephaestus_motion::JointState<3>) -> [f64; 3]); 3] = [
+        let quantities: [(&str, &str, Quantity); 3] = [
             ("position", "q (°)", |s| s.q),
             ("velocity", "dq/dt (°/s)", |s| s.qd),
             ("acceleration", "d²q/dt² (°/s²)", |s| s.qdd),
