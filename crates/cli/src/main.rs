@@ -9,6 +9,7 @@ mod hardware;
 mod kinematics;
 mod output;
 mod plot;
+mod record;
 mod sort;
 mod trajectory;
 mod units;
@@ -50,7 +51,7 @@ struct Cli {
 enum Command {
     /// Sort the balls into their bins: the main job, in simulation (or on the real arm with --link).
     #[command(
-        after_help = "Examples:\n  hephaestus sort\n  hephaestus sort --seed 7 --balls 6 --lighting dim --json\n  hephaestus sort --plots plots/\n  hephaestus sort --link hid --camera-device /dev/video0 --camera camera.toml --extrinsics extrinsics.toml"
+        after_help = "Examples:\n  hephaestus sort\n  hephaestus sort --seed 7 --balls 6 --lighting dim --json\n  hephaestus sort --plots plots/\n  hephaestus sort --record sort.rrd   (built with --features rerun)\n  hephaestus sort --link hid --camera-device /dev/video0 --camera camera.toml --extrinsics extrinsics.toml"
     )]
     Sort(sort::SortArgs),
     /// Run many randomised simulated sorts in parallel: the regression gate.

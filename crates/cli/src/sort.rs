@@ -24,6 +24,7 @@ use crate::camera::{load_camera, load_extrinsics};
 use crate::hardware::open_link;
 use crate::output::{Failure, Outcome, Report};
 use crate::plot::SortPlots;
+use crate::record;
 
 #[derive(Clone, Copy, ValueEnum)]
 pub enum LightingKind {
@@ -71,6 +72,12 @@ pub struct SortArgs {
     /// the camera's first view with its detections (and, simulated, a picture of the scene).
     #[arg(long, value_name = "DIR")]
     plots: Option<PathBuf>,
+    /// Record the sort for the rerun viewer (`rerun FILE.rrd`); needs the `rerun` feature.
+    #[arg(long, value_name = "FILE.rrd")]
+    record: Option<PathBuf>,
+    /// Show the sort live in rerun's web viewer on localhost; needs the `rerun-serve` feature.
+    #[arg(long)]
+    serve: bool,
 }
 
 #[derive(Args)]
@@ -103,9 +110,14 @@ fn lighting(kind: LightingKind, seed: u64) -> Lighting {
     }
 }
 
-fn report_json(r: &SimReport, files: &[serde_json::Value]) -> serde_json::Value {
+fn report_json(
+    r: &SimReport,
+    files: &[serde_json::Value],
+    recorded: Option<serde_json::Value>,
+) -> serde_json::Value {
     json!({
         "plots": files,
+        "recording": recorded,
         "seed": r.seed,
         "balls": r.balls,
         "sorted": r.sorted,
@@ -121,15 +133,7 @@ pub fn sort(config: &Config, a: &SortArgs, json_out: bool) -> Outcome {
     if let (Some(link), Some(device), Some(camera), Some(extrinsics)) =
         (&a.link, &a.camera_device, &a.camera, &a.extrinsics)
     {
-        return sort_real(
-            config,
-            link,
-            device,
-            camera,
-            extrinsics,
-            a.plots.as_deref(),
-            json_out,
-        );
+        return sort_real(config, a, link, device, camera, extrinsics, json_out);
     }
     if a.colors.is_empty() || a.balls == 0 || a.balls > 12 {
         return Err(Failure::BadInput(
@@ -150,22 +154,47 @@ pub fn sort(config: &Config, a: &SortArgs, json_out: bool) -> Outcome {
         distractor: false,
     };
     let shared = renderer();
+    let model = config.arm_model().map_err(Failure::bad_input)?;
+    // The scene as it is set out: the plots' bins and picture, the recording's bins.
+    let world = World::new(&spec, shared.clone());
+    let mut recording = record::start(
+        a.record.as_deref(),
+        a.serve,
+        config,
+        &model,
+        world
+            .bins
+            .iter()
+            .map(|b| {
+                (
+                    b.color.clone(),
+                    b.rgb,
+                    [b.center.x, b.center.y],
+                    b.half_size,
+                    b.height,
+                )
+            })
+            .collect(),
+    )?;
     let mut plots = SortPlots::default();
-    let r =
-        simulate(&spec, &setup(config, a.realtime), shared.clone(), &mut plots).map_err(Failure::Unmet)?;
+    let r = simulate(
+        &spec,
+        &setup(config, a.realtime),
+        shared,
+        &mut (&mut plots, &mut recording),
+    )
+    .map_err(Failure::Unmet)?;
     let mut files = Vec::new();
     if let Some(dir) = &a.plots {
-        // The scene as it was set out, from beside the table.
-        let world = World::new(&spec, shared);
         let bins = world
             .bins
             .iter()
             .map(|b| (b.color.clone(), [b.center.x, b.center.y], b.half_size))
             .collect();
-        let model = config.arm_model().map_err(Failure::bad_input)?;
         let scene = hephaestus_viz::overview(&world.scene(), 1024, 700);
         files = plots.write(config, &model, bins, Some(scene), dir)?;
     }
+    let recorded = record::finish(recording, r.camera, r.pose, a.serve)?;
     let mut human = String::new();
     for (t, from, to, why) in &r.transitions {
         if to == "return-home" || to == "search" && from != "search" && from != "return-home" {
@@ -189,7 +218,7 @@ pub fn sort(config: &Config, a: &SortArgs, json_out: bool) -> Outcome {
         r.sorted, r.total, r.sim_time_s, r.wall_time_s
     );
     let ok = r.success();
-    let report = Report::new(report_json(&r, &files), human);
+    let report = Report::new(report_json(&r, &files, recorded), human);
     if ok {
         Ok(report)
     } else {
@@ -211,11 +240,11 @@ impl FrameSource for WebcamEyes {
 /// The real arm: the same perception and state machine as the simulation, on the wall clock.
 fn sort_real(
     config: &Config,
+    a: &SortArgs,
     link: &str,
     device: &Path,
     camera: &Path,
     extrinsics: &Path,
-    plots_dir: Option<&Path>,
     json_out: bool,
 ) -> Outcome {
     let camera = load_camera(camera)?;
@@ -235,6 +264,25 @@ fn sort_real(
     let model = config.arm_model().map_err(Failure::bad_input)?;
     let link = open_link(link, config, &model)?;
     let mut arm = Arm::new(model, link, Arc::new(WallClock::new()), ArmSettings::default());
+    // Bins drawn where the tool lets go, two balls across.
+    let half = config.camera.ball_radius_mm * 2.0;
+    let bins = config
+        .sorter
+        .bins
+        .iter()
+        .map(|b| (b.color.clone(), [b.drop_mm[0], b.drop_mm[1]], half));
+    let mut recording = record::start(
+        a.record.as_deref(),
+        a.serve,
+        config,
+        arm.model(),
+        bins.clone()
+            .map(|(c, at, h)| {
+                let rgb = hephaestus_viz::ball_color(&c);
+                (c, [rgb.0, rgb.1, rgb.2], at, h, h)
+            })
+            .collect(),
+    )?;
     let wall = Instant::now();
     let mut plots = SortPlots::default();
     let log = run_observed(
@@ -242,23 +290,14 @@ fn sort_real(
         &mut WebcamEyes(webcam),
         &perception,
         &config.sorter,
-        &mut plots,
+        &mut (&mut plots, &mut recording),
     );
-    let files = match plots_dir {
-        Some(dir) => {
-            let model = config.arm_model().map_err(Failure::bad_input)?;
-            // Bins where the tool lets go, drawn a ball's width across.
-            let r = config.camera.ball_radius_mm * 2.0;
-            let bins = config
-                .sorter
-                .bins
-                .iter()
-                .map(|b| (b.color.clone(), [b.drop_mm[0], b.drop_mm[1]], r))
-                .collect();
-            plots.write(config, &model, bins, None, dir)?
-        }
+    let model = arm.model().clone();
+    let files = match &a.plots {
+        Some(dir) => plots.write(config, &model, bins.collect(), None, dir)?,
         None => Vec::new(),
     };
+    let recorded = record::finish(recording, perception.camera, perception.pose, a.serve)?;
     let balls = log.balls();
     let sorted = balls.iter().filter(|b| b.sorted).count();
     let wall_s = wall.elapsed().as_secs_f64();
@@ -288,6 +327,7 @@ fn sort_real(
         "final_state": log.final_state.name(),
         "stop_reason": log.stop_reason(),
         "plots": files,
+        "recording": recorded,
     });
     let report = Report::new(json, human);
     if log.success() {

@@ -194,3 +194,48 @@ fn real_arm_mode_opens_the_webcam_before_the_arm_and_says_what_is_wrong() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("--link"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[cfg(feature = "rerun")]
+#[test]
+fn sort_record_writes_a_recording() {
+    let file = std::env::temp_dir().join(format!("heph-sort-{}.rrd", std::process::id()));
+    let out = run(&[
+        "sort",
+        "--seed",
+        "4",
+        "--balls",
+        "2",
+        "--json",
+        "--record",
+        file.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let entities: Vec<&str> = v["recording"]["entities"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e.as_str().unwrap())
+        .collect();
+    for e in [
+        "world/arm/links",
+        "world/camera/image",
+        "world/balls/true",
+        "log/state",
+        "joints/q2/measured",
+    ] {
+        assert!(entities.contains(&e), "{e}: {entities:?}");
+    }
+    assert!(std::fs::metadata(&file).unwrap().len() > 100_000);
+    let _ = std::fs::remove_file(&file);
+}
+
+#[cfg(not(feature = "rerun"))]
+#[test]
+fn sort_record_without_the_feature_says_how_to_get_it() {
+    let out = run(&["sort", "--record", "x.rrd"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--features rerun"), "{err}");
+    assert!(!std::path::Path::new("x.rrd").exists());
+}

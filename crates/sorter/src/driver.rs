@@ -65,6 +65,30 @@ impl Observer for Vec<SortEvent> {
     }
 }
 
+/// An observer lent out.
+impl<O: Observer + ?Sized> Observer for &mut O {
+    fn observe(&mut self, event: SortEvent) {
+        (**self).observe(event);
+    }
+}
+
+/// Two observers, each told everything.
+impl<A: Observer, B: Observer> Observer for (A, B) {
+    fn observe(&mut self, event: SortEvent) {
+        self.0.observe(event.clone());
+        self.1.observe(event);
+    }
+}
+
+/// An observer that may be absent.
+impl<O: Observer> Observer for Option<O> {
+    fn observe(&mut self, event: SortEvent) {
+        if let Some(o) = self {
+            o.observe(event);
+        }
+    }
+}
+
 /// Hand every event to another thread; a receiver that has gone away is ignored.
 impl Observer for std::sync::mpsc::Sender<SortEvent> {
     fn observe(&mut self, event: SortEvent) {

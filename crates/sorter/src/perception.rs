@@ -11,6 +11,8 @@ use nalgebra::{Vector2, Vector3};
 pub struct Located {
     pub color: String,
     pub pixel: Vector2<f64>,
+    /// Its radius in the image (px).
+    pub radius_px: f64,
     /// Centre of the ball, robot frame (mm).
     pub robot: Vector3<f64>,
 }
@@ -37,6 +39,7 @@ impl Perception {
                 Some(Located {
                     color: b.color.clone(),
                     pixel: px,
+                    radius_px: b.radius_px,
                     robot: self.geometry.board_to_robot.apply(&centre),
                 })
             })

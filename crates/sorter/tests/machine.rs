@@ -11,6 +11,7 @@ fn ball(color: &str, x: f64, y: f64) -> Located {
     Located {
         color: color.into(),
         pixel: Vector2::zeros(),
+        radius_px: 20.0,
         robot: Vector3::new(x, y, 12.0),
     }
 }

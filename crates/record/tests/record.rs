@@ -1,0 +1,117 @@
+//! A short simulated sort, recorded to a file and read back: every part of the picture is in it.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::io::BufReader;
+
+use hephaestus_record::{Bin, Recorder, Sink, Workspace};
+use hephaestus_sim::{Lighting, SceneSpec, World, printed_board};
+use hephaestus_sorter::{SimSetup, SorterConfig, renderer, simulate};
+
+#[test]
+fn a_recorded_sort_holds_the_arm_the_scene_the_camera_and_the_plots() {
+    let path = std::env::temp_dir().join(format!("heph-record-{}.rrd", std::process::id()));
+    let spec = SceneSpec {
+        seed: 5,
+        colors: vec!["red".into(), "green".into()],
+        balls: 2,
+        lighting: Lighting::normal(),
+        touching: false,
+        distractor: false,
+    };
+    let shared = renderer();
+    let world = World::new(&spec, shared.clone());
+    let workspace = Workspace {
+        model: world.model.clone(),
+        board: printed_board(),
+        board_to_robot: Default::default(),
+        bins: world
+            .bins
+            .iter()
+            .map(|b| Bin {
+                color: b.color.clone(),
+                rgb: b.rgb,
+                center_mm: [b.center.x, b.center.y],
+                half_size_mm: b.half_size,
+                height_mm: b.height,
+            })
+            .collect(),
+        ball_radius_mm: 12.0,
+    };
+    let setup = SimSetup {
+        sorter: SorterConfig::default(),
+        vision: Default::default(),
+        geometry: Default::default(),
+        arm: Default::default(),
+        realtime: false,
+    };
+    let mut recorder = Recorder::start(Sink::File(path.clone()), workspace).unwrap();
+    let report = simulate(&spec, &setup, shared, &mut recorder).unwrap();
+    assert!(report.success(), "{:?}", report.balls);
+    recorder.camera(report.camera, report.pose);
+    let (summary, _keep) = recorder.finish().unwrap();
+    assert!(summary.events > 50, "{} events", summary.events);
+
+    // Rows per entity, as the file has them.
+    let mut rows: BTreeMap<String, usize> = BTreeMap::new();
+    let mut components: BTreeSet<String> = BTreeSet::new();
+    let file = BufReader::new(std::fs::File::open(&path).unwrap());
+    for msg in re_log_encoding::DecoderApp::decode_lazy(file) {
+        if let rerun::external::re_log_types::LogMsg::ArrowMsg(_, arrow) = msg.unwrap() {
+            let chunk = rerun::log::Chunk::from_arrow_msg(&arrow).unwrap();
+            let entity = chunk.entity_path().to_string().trim_start_matches('/').to_owned();
+            *rows.entry(entity).or_default() += chunk.num_rows();
+            components.extend(chunk.component_descriptors().map(|d| d.to_string()));
+        }
+    }
+    let expected = [
+        "world",
+        "world/board",
+        "world/bins",
+        "world/arm/links",
+        "world/arm/frame0",
+        "world/arm/frame3",
+        "world/tool_path",
+        "world/camera",
+        "world/camera/image",
+        "world/camera/image/detections",
+        "world/balls/located",
+        "world/balls/true",
+        "joints/q1/planned",
+        "joints/q3/measured",
+        "tracking/error_deg",
+        "gripper/closed",
+        "log/state",
+        "timings/perception_ms",
+        "timings/move_s",
+    ];
+    for e in expected {
+        assert!(
+            rows.contains_key(e),
+            "{e} missing from the file: {:?}",
+            rows.keys()
+        );
+        assert!(summary.entities.contains(e), "{e} missing from the summary");
+    }
+    // One text line per transition of the state machine; the arm at every 100 Hz setpoint.
+    assert_eq!(rows["log/state"], report.transitions.len());
+    assert!(
+        rows["world/arm/links"] > 100 * report.sim_time_s as usize / 2,
+        "{rows:?}"
+    );
+    assert!(rows["world/camera/image"] >= 4);
+    for archetype in [
+        "Capsules3D",
+        "Boxes3D",
+        "Pinhole",
+        "EncodedImage",
+        "TextLog",
+        "Scalars",
+        "LineStrips3D",
+    ] {
+        assert!(
+            components.iter().any(|c| c.contains(archetype)),
+            "no {archetype}: {components:?}"
+        );
+    }
+    let _ = std::fs::remove_file(&path);
+}
