@@ -99,22 +99,28 @@ pub struct ArmArgs {
 #[derive(Subcommand)]
 pub enum ArmAction {
     /// Joint angles, tool position, velocities, setpoint and goal.
+    #[command(after_help = "Example: hephaestus arm --link udp://127.0.0.1:1865 state --json")]
     State,
     /// Move to joint angles (quintic, durations from the joint limits).
+    #[command(after_help = "Example: hephaestus arm --link udp://127.0.0.1:1865 move-joints 0 30 -20")]
     MoveJoints {
         #[arg(num_args = 3, value_names = ["Q1", "Q2", "Q3"], allow_negative_numbers = true)]
         q: Vec<f64>,
     },
     /// Move the tool to X Y Z (mm).
+    #[command(after_help = "Example: hephaestus arm --link udp://127.0.0.1:1865 move-to 100 0 140 --json")]
     MoveTo {
         #[arg(num_args = 3, value_names = ["X", "Y", "Z"], allow_negative_numbers = true)]
         x: Vec<f64>,
     },
     /// open, close, or an opening 0–180.
+    #[command(after_help = "Example: hephaestus arm --link udp://127.0.0.1:1865 gripper close")]
     Gripper { opening: String },
     /// Go to the firmware's calibration pose.
+    #[command(after_help = "Example: hephaestus arm --link udp://127.0.0.1:1865 home")]
     Home,
     /// With the arm held at its homing pose, measure the joint offsets and write them to FILE.
+    #[command(after_help = "Example: hephaestus arm --link hid calibrate-offsets --out hephaestus.toml")]
     CalibrateOffsets {
         #[arg(long, value_name = "FILE")]
         out: PathBuf,
@@ -285,26 +291,35 @@ pub struct ServoArgs {
 #[derive(Subcommand)]
 pub enum ServoAction {
     /// Find the servos on the bus (ids 0–253).
+    #[command(after_help = "Example: hephaestus servo --port /dev/ttyUSB0 scan --json")]
     Scan,
     /// Read a servo's position.
+    #[command(after_help = "Example: hephaestus servo --port /dev/ttyUSB0 read 2")]
     Read { id: u8 },
     /// Move a servo to POS (0–1000 ticks) in MS milliseconds.
+    #[command(after_help = "Example: hephaestus servo --port /dev/ttyUSB0 move 1 500 1000")]
     Move { id: u8, pos: u16, ms: u16 },
     /// Give a servo a new id.
+    #[command(after_help = "Example: hephaestus servo --port /dev/ttyUSB0 id 1 3")]
     Id { old: u8, new: u8 },
     /// Adjust and save a servo's zero offset (−125–125 ticks).
+    #[command(after_help = "Example: hephaestus servo --port /dev/ttyUSB0 offset 2 -12")]
     Offset {
         id: u8,
         #[arg(allow_negative_numbers = true)]
         ticks: i8,
     },
     /// Set a servo's angle limits (ticks).
+    #[command(after_help = "Example: hephaestus servo --port /dev/ttyUSB0 limits 3 100 900")]
     Limits { id: u8, min: u16, max: u16 },
     /// Torque on or off.
+    #[command(after_help = "Example: hephaestus servo --port /dev/ttyUSB0 torque 1 off")]
     Torque { id: u8, state: String },
     /// Supply voltage (mV).
+    #[command(after_help = "Example: hephaestus servo --port /dev/ttyUSB0 vin 1")]
     Vin { id: u8 },
     /// Temperature (°C).
+    #[command(after_help = "Example: hephaestus servo --port /dev/ttyUSB0 temp 1")]
     Temp { id: u8 },
 }
 

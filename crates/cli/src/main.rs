@@ -74,7 +74,10 @@ enum Command {
     )]
     Traj(trajectory::TrajArgs),
     /// Calibrate the camera: intrinsics from board photos, or the board's pose from one.
-    #[command(subcommand)]
+    #[command(
+        subcommand,
+        after_help = "Examples:\n  hephaestus calibrate intrinsics photos/ --square 25 --model fisheye --out camera.toml --report report/\n  hephaestus calibrate extrinsics board.png --camera camera.toml --out extrinsics.toml"
+    )]
     Calibrate(camera::CalibrateCommand),
     /// Remove the lens distortion from an image.
     #[command(after_help = "Example: hephaestus undistort frame.png --camera camera.toml --out flat.png")]
@@ -88,7 +91,10 @@ enum Command {
     #[command(after_help = "Example: hephaestus detect frame.png --overlay detections.png --json")]
     Detect(vision::DetectArgs),
     /// Vision tools: threshold tuning.
-    #[command(subcommand)]
+    #[command(
+        subcommand,
+        after_help = "Example: hephaestus vision tune balls.png --out hephaestus.toml"
+    )]
     Vision(vision::VisionCommand),
     /// Run an emulated arm: the firmware over UDP, or an LX-224 bus on a pseudo-terminal.
     #[command(
@@ -106,7 +112,10 @@ enum Command {
     )]
     Servo(hardware::ServoArgs),
     /// Plots: a trajectory's joints and tool path.
-    #[command(subcommand)]
+    #[command(
+        subcommand,
+        after_help = "Example: hephaestus plot traj --from 0 0 0 --to 45 30 -20 --out plots/"
+    )]
     Plot(plot::PlotCommand),
     /// Write the arm's URDF (links as cylinders, joints with the configured limits).
     #[command(after_help = "Example: hephaestus urdf --out hephaestus.urdf")]

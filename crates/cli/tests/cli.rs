@@ -347,3 +347,39 @@ fn vision_tune_writes_a_config_that_detects() {
     ]);
     assert_eq!(found["balls"].as_array().unwrap().len(), 4);
 }
+
+/// Every command and subcommand's `--help` shows an example, found by walking the help itself.
+#[test]
+fn every_command_has_an_example_in_its_help() {
+    fn walk(path: &mut Vec<String>, missing: &mut Vec<String>, seen: &mut usize) {
+        let mut args: Vec<&str> = path.iter().map(String::as_str).collect();
+        args.push("--help");
+        let out = Command::new(env!("CARGO_BIN_EXE_hephaestus"))
+            .args(&args)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{args:?}");
+        let help = String::from_utf8(out.stdout).unwrap();
+        *seen += 1;
+        if !path.is_empty() && !help.contains("Example") {
+            missing.push(path.join(" "));
+        }
+        let subcommands: Vec<String> = help
+            .lines()
+            .skip_while(|l| !l.starts_with("Commands:"))
+            .skip(1)
+            .take_while(|l| !l.trim().is_empty())
+            .filter_map(|l| l.split_whitespace().next().map(str::to_owned))
+            .filter(|c| c != "help")
+            .collect();
+        for c in subcommands {
+            path.push(c);
+            walk(path, missing, seen);
+            path.pop();
+        }
+    }
+    let (mut missing, mut seen) = (Vec::new(), 0);
+    walk(&mut Vec::new(), &mut missing, &mut seen);
+    assert!(seen > 30, "walked only {seen} commands");
+    assert!(missing.is_empty(), "no example in the help of: {missing:?}");
+}
