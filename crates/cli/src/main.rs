@@ -88,7 +88,9 @@ enum Command {
     )]
     Locate(camera::LocateArgs),
     /// Find the balls in an image.
-    #[command(after_help = "Example: hephaestus detect frame.png --overlay detections.png --json")]
+    #[command(
+        after_help = "Examples:\n  hephaestus detect frame.png --overlay detections.png --json\n  hephaestus detect frame.png --camera camera.toml --extrinsics extrinsics.toml --top-view balls.png"
+    )]
     Detect(vision::DetectArgs),
     /// Vision tools: threshold tuning.
     #[command(

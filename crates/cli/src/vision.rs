@@ -22,6 +22,10 @@ pub struct DetectArgs {
     camera: Option<PathBuf>,
     #[arg(long, value_name = "extrinsics.toml", requires = "camera")]
     extrinsics: Option<PathBuf>,
+    /// With --camera and --extrinsics: draw the located balls, the board and the bins from
+    /// above in robot coordinates (the paper's Fig. 12).
+    #[arg(long, value_name = "OUT.png", requires = "extrinsics")]
+    top_view: Option<PathBuf>,
 }
 
 #[derive(Subcommand)]
@@ -82,6 +86,7 @@ pub fn detect(config: &Config, args: &DetectArgs) -> Outcome {
     json["elapsed_ms"] = json!(elapsed_ms);
     if let (Some(c), Some(e)) = (&args.camera, &args.extrinsics) {
         let (cam, ext) = (crate::camera::load_camera(c)?, crate::camera::load_extrinsics(e)?);
+        let mut located_balls = Vec::new();
         for (k, b) in found.balls.iter().enumerate() {
             let located = crate::camera::locate_point(
                 &cam,
@@ -98,7 +103,26 @@ pub fn detect(config: &Config, args: &DetectArgs) -> Outcome {
                     "  {} ball at robot ({:.1}, {:.1}, {:.1}) mm\n",
                     b.color, robot.x, robot.y, robot.z
                 );
+                located_balls.push((b.color.clone(), robot));
             }
+        }
+        if let Some(out) = &args.top_view {
+            // Bins drawn where the tool lets go over them, two balls across.
+            let half = config.camera.ball_radius_mm * 2.0;
+            let view = hephaestus_viz::TopView {
+                board: Some((hephaestus_sim::printed_board(), config.camera.board_to_robot)),
+                located: located_balls,
+                truth: Vec::new(),
+                bins: config
+                    .sorter
+                    .bins
+                    .iter()
+                    .map(|b| (b.color.clone(), [b.drop_mm[0], b.drop_mm[1]], half))
+                    .collect(),
+                ball_radius_mm: config.camera.ball_radius_mm,
+            };
+            let plot = hephaestus_viz::top_view(&view).map_err(Failure::unmet)?;
+            json["top_view"] = crate::plot::save_png(out, &plot.image)?;
         }
     }
     Ok(Report::new(json, human))

@@ -105,9 +105,14 @@ fn calibrate_extrinsics_locate_undistort() {
             && v["corners"].as_u64().unwrap() >= 45),
         "{views:?}"
     );
-    for f in ["errors.png", "reprojection.png"] {
+    // The per-view error chart, and the best view with its corners drawn over it.
+    let photo = image::open(&files[0]).unwrap();
+    for (f, size) in [
+        ("errors.png", (1000, 480)),
+        ("reprojection.png", (photo.width(), photo.height())),
+    ] {
         let img = image::open(report.join(f)).unwrap();
-        assert!(img.width() > 100 && img.height() > 100);
+        assert_eq!((img.width(), img.height()), size, "{f}");
     }
 
     let ext_file = dir.join("extrinsics.toml");
@@ -165,6 +170,22 @@ fn calibrate_extrinsics_locate_undistort() {
         "--json",
     ]);
     assert_eq!(image::open(&flat).unwrap().width(), 800);
+
+    // The top view of what `detect` located (a board photo: no balls, the board and the bins).
+    let top = dir.join("top.png");
+    let found = json(&[
+        "detect",
+        s(&files[1]),
+        "--camera",
+        s(&cam_file),
+        "--extrinsics",
+        s(&ext_file),
+        "--top-view",
+        s(&top),
+        "--json",
+    ]);
+    assert_eq!(found["top_view"]["width"], 900);
+    assert_eq!(image::open(&top).unwrap().height(), 900);
 }
 
 #[test]
