@@ -129,6 +129,17 @@ fn report_json(
     })
 }
 
+/// A ball's line of the report: where it was, where it went, and why not.
+fn ball_line(color: &str, start_mm: [f64; 2], bin: Option<&str>, error: Option<&str>) -> String {
+    format!(
+        "{color:<7} ball from ({:6.1}, {:6.1}) mm → {}{}\n",
+        start_mm[0],
+        start_mm[1],
+        bin.map_or("stayed on the board".to_owned(), |bin| format!("{bin} bin")),
+        error.map_or(String::new(), |e| format!(" ({e})"))
+    )
+}
+
 pub fn sort(config: &Config, a: &SortArgs, json_out: bool) -> Outcome {
     if let (Some(link), Some(device), Some(camera), Some(extrinsics)) =
         (&a.link, &a.camera_device, &a.camera, &a.extrinsics)
@@ -202,16 +213,7 @@ pub fn sort(config: &Config, a: &SortArgs, json_out: bool) -> Outcome {
         }
     }
     for b in &r.balls {
-        human += &format!(
-            "{:<7} ball from ({:6.1}, {:6.1}) mm → {}{}\n",
-            b.color,
-            b.start_mm[0],
-            b.start_mm[1],
-            b.bin
-                .as_deref()
-                .map_or("stayed on the board".to_owned(), |bin| format!("{bin} bin")),
-            b.error.as_deref().map_or(String::new(), |e| format!(" ({e})"))
-        );
+        human += &ball_line(&b.color, b.start_mm, b.bin.as_deref(), b.error.as_deref());
     }
     human += &format!(
         "sorted {}/{} in {:.1} s of arm time ({:.2} s wall)\n",
@@ -303,17 +305,8 @@ fn sort_real(
     let wall_s = wall.elapsed().as_secs_f64();
     let mut human = String::new();
     for b in &balls {
-        human += &format!(
-            "[{:7.2} s] {:<7} ball from ({:6.1}, {:6.1}) mm → {}{}\n",
-            b.t_s,
-            b.color,
-            b.start_mm[0],
-            b.start_mm[1],
-            b.bin
-                .as_deref()
-                .map_or("stayed on the board".to_owned(), |bin| format!("{bin} bin")),
-            b.error.as_deref().map_or(String::new(), |e| format!(" ({e})"))
-        );
+        human += &format!("[{:7.2} s] ", b.t_s);
+        human += &ball_line(&b.color, b.start_mm, b.bin.as_deref(), b.error.as_deref());
     }
     if let Some(why) = log.stop_reason() {
         human += &format!("stopped: {why}\n");

@@ -113,18 +113,22 @@ pub fn mounted_camera() -> (Camera, IsometryMatrix3<f64>) {
             k4: 0.0,
         },
     };
-    let eye = Vector3::new(235.0, 4.0, 265.0);
-    let target = Vector3::new(105.0, 0.0, 0.0);
+    (
+        camera,
+        look_at(&Vector3::new(235.0, 4.0, 265.0), &Vector3::new(105.0, 0.0, 0.0)),
+    )
+}
+
+/// The pose (robot → camera) of a camera at `eye` looking at `target`, image x level with the
+/// table (camera axes: x right, y down, z forward).
+pub fn look_at(eye: &Vector3<f64>, target: &Vector3<f64>) -> IsometryMatrix3<f64> {
     let z = (target - eye).normalize();
     let x = Vector3::new(0.0, 0.0, -1.0).cross(&z).normalize();
     let y = z.cross(&x);
-    // Robot → camera: rows of R are the camera axes in robot coordinates.
+    // Rows of R are the camera axes in robot coordinates.
     let r =
         Rotation3::from_matrix_unchecked(Matrix3::from_rows(&[x.transpose(), y.transpose(), z.transpose()]));
-    (
-        camera,
-        IsometryMatrix3::from_parts(Translation3::from(-(r * eye)), r),
-    )
+    IsometryMatrix3::from_parts(Translation3::from(-(r * eye)), r)
 }
 
 /// Everything the camera can see.

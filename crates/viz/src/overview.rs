@@ -3,9 +3,9 @@
 //! the bins and the balls exactly as the simulation holds them.
 
 use hephaestus_camera::{Camera, Distortion};
-use hephaestus_sim::{Renderer, Scene};
+use hephaestus_sim::{Renderer, Scene, look_at};
 use image::RgbImage;
-use nalgebra::{IsometryMatrix3, Matrix3, Rotation3, Translation3, Vector3};
+use nalgebra::{IsometryMatrix3, Vector3};
 
 /// A `width` × `height` pinhole camera (60° across) in front of the arm and to its right, a
 /// little above, looking at the board; with its pose (robot → camera).
@@ -19,16 +19,12 @@ pub fn viewer_camera(width: u32, height: u32) -> (Camera, IsometryMatrix3<f64>) 
         cy: height as f64 / 2.0,
         distortion: Distortion::none_pinhole(),
     };
-    let eye = Vector3::new(420.0, -330.0, 330.0);
-    let target = Vector3::new(90.0, 10.0, 30.0);
-    let z = (target - eye).normalize();
-    let x = Vector3::new(0.0, 0.0, -1.0).cross(&z).normalize();
-    let y = z.cross(&x);
-    let r =
-        Rotation3::from_matrix_unchecked(Matrix3::from_rows(&[x.transpose(), y.transpose(), z.transpose()]));
     (
         camera,
-        IsometryMatrix3::from_parts(Translation3::from(-(r * eye)), r),
+        look_at(
+            &Vector3::new(420.0, -330.0, 330.0),
+            &Vector3::new(90.0, 10.0, 30.0),
+        ),
     )
 }
 

@@ -66,6 +66,22 @@ fn draw_over(
     Ok(Plot { image, probes })
 }
 
+/// White, `title` across the top; the area below it.
+fn titled<'a>(
+    root: &DrawingArea<BitMapBackend<'a>, Shift>,
+    title: &str,
+) -> Result<DrawingArea<BitMapBackend<'a>, Shift>, PlotError> {
+    root.fill(&WHITE).map_err(err)?;
+    let (head, body) = root.split_vertically(40);
+    head.draw(&Text::new(
+        title.to_owned(),
+        (20, 8),
+        ("sans-serif", 24).into_font(),
+    ))
+    .map_err(err)?;
+    Ok(body)
+}
+
 /// A range around `values` with a margin, never empty.
 fn span(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
     let (lo, hi) = values.fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| {
@@ -77,6 +93,28 @@ fn span(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
     let pad = ((hi - lo) * 0.08).max(1e-3);
     (lo - pad)..(hi + pad)
 }
+
+/// The chart's legend, boxed, at `position`.
+fn legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    position: SeriesLabelPosition,
+) -> Result<(), PlotError> {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .label_font(("sans-serif", 14))
+        .draw()
+        .map_err(err)
+}
+
+/// A chart with numeric axes.
+type Chart<'a, DB> = ChartContext<
+    'a,
+    DB,
+    Cartesian2d<plotters::coord::types::RangedCoordf64, plotters::coord::types::RangedCoordf64>,
+>;
 
 /// Every `stride`-th point of a series as probes.
 fn probe_points<DB: DrawingBackend>(
@@ -111,14 +149,7 @@ pub fn joint_trajectories(series: &JointSeries, title: &str) -> Result<Plot, Plo
         return Err(PlotError("nothing to plot: the series is empty".into()));
     }
     draw(1200, 1050, |root, probes| {
-        root.fill(&WHITE).map_err(err)?;
-        let (head, body) = root.split_vertically(40);
-        head.draw(&Text::new(
-            title.to_owned(),
-            (20, 8),
-            ("sans-serif", 24).into_font(),
-        ))
-        .map_err(err)?;
+        let body = titled(root, title)?;
         let panels = body.split_evenly((3, 1));
         let t_range = span(series.t.iter().copied());
         let quantities: [(&str, &str, Quantity); 3] = [
@@ -184,14 +215,7 @@ pub fn joint_trajectories(series: &JointSeries, title: &str) -> Result<Plot, Plo
                     }
                 }
             }
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .label_font(("sans-serif", 14))
-                .draw()
-                .map_err(err)?;
+            legend(&mut chart, SeriesLabelPosition::UpperRight)?;
         }
         Ok(())
     })
@@ -207,14 +231,7 @@ pub fn tool_path(
         return Err(PlotError("nothing to plot: the path is empty".into()));
     }
     draw(1200, 620, |root, probes| {
-        root.fill(&WHITE).map_err(err)?;
-        let (head, body) = root.split_vertically(40);
-        head.draw(&Text::new(
-            title.to_owned(),
-            (20, 8),
-            ("sans-serif", 24).into_font(),
-        ))
-        .map_err(err)?;
+        let body = titled(root, title)?;
         let panels = body.split_evenly((1, 2));
         let views: [(&str, &str, usize); 2] = [("top view", "y (mm)", 1), ("side view", "z (mm)", 2)];
         for (panel, (name, y_desc, axis)) in panels.iter().zip(views) {
@@ -257,14 +274,7 @@ pub fn tool_path(
                     .label("measured")
                     .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
             }
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK)
-                .label_font(("sans-serif", 14))
-                .draw()
-                .map_err(err)?;
+            legend(&mut chart, SeriesLabelPosition::UpperRight)?;
         }
         Ok(())
     })
@@ -334,14 +344,7 @@ pub fn error_histogram(views: &[(String, f64, bool)]) -> Result<Plot, PlotError>
                 .label(format!("mean of used views {mean:.3} px"))
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], green.stroke_width(2)));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .draw()
-            .map_err(err)?;
+        legend(&mut chart, SeriesLabelPosition::UpperRight)?;
         Ok(())
     })
 }
@@ -560,14 +563,7 @@ pub fn top_view(view: &TopView) -> Result<Plot, PlotError> {
                 rgb: [color.0, color.1, color.2],
             });
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerLeft)
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .label_font(("sans-serif", 14))
-            .draw()
-            .map_err(err)?;
+        legend(&mut chart, SeriesLabelPosition::LowerLeft)?;
         Ok(())
     })
 }
