@@ -280,6 +280,10 @@ impl Writer {
             .with_fill_mode(rerun::FillMode::Solid);
             self.log_static("world/bins", &bins)?;
         }
+        // Each DH frame drawn as its axes; where it is changes with every setpoint.
+        for i in 0..4 {
+            self.log_static(&format!("world/arm/frame{i}"), &rerun::TransformAxes3D::new(20.0))?;
+        }
         // The arm at its homing pose until the first move.
         self.rec.set_duration_secs(TIMELINE, 0.0);
         self.arm(&ws.model.homing_pose())
@@ -299,9 +303,7 @@ impl Writer {
         .with_labels(shapes.iter().map(|s| s.name));
         self.log("world/arm/links", &capsules)?;
         for (i, f) in frames.0.iter().enumerate() {
-            let entity = format!("world/arm/frame{i}");
-            self.log(&entity, &transform(f))?;
-            self.log(&entity, &rerun::TransformAxes3D::new(20.0))?;
+            self.log(&format!("world/arm/frame{i}"), &transform(f))?;
         }
         Ok(())
     }
