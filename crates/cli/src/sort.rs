@@ -11,7 +11,8 @@ use hephaestus_config::Config;
 use hephaestus_link::WallClock;
 use hephaestus_sim::{Lighting, SceneSpec, World};
 use hephaestus_sorter::{
-    FrameSource, Perception, SimReport, SimSetup, evaluation_scene, renderer, run_observed, simulate,
+    FrameSource, Observer, Perception, SimReport, SimSetup, SortEvent, evaluation_scene, renderer,
+    run_observed, simulate,
 };
 use hephaestus_vision::Detector;
 use hephaestus_webcam::{Webcam, WebcamError, WebcamOptions};
@@ -129,6 +130,25 @@ fn report_json(
     })
 }
 
+/// The transitions that end a ball's turn: dropped in its bin (on to home), or given up on.
+fn ends_a_ball(from: &str, to: &str) -> bool {
+    to == "return-home" || to == "search" && from != "search" && from != "return-home"
+}
+
+/// On the real arm a sort takes minutes: say each ball's end as it happens (on stderr, so that
+/// `--json` keeps stdout to its one document).
+struct LiveProgress;
+
+impl Observer for LiveProgress {
+    fn observe(&mut self, event: SortEvent) {
+        if let SortEvent::Transition(t) = event
+            && ends_a_ball(t.from, t.to)
+        {
+            eprintln!("[{:7.2} s] {}", t.t, t.why);
+        }
+    }
+}
+
 /// A ball's line of the report: where it was, where it went, and why not.
 fn ball_line(color: &str, start_mm: [f64; 2], bin: Option<&str>, error: Option<&str>) -> String {
     format!(
@@ -208,7 +228,7 @@ pub fn sort(config: &Config, a: &SortArgs, json_out: bool) -> Outcome {
     let recorded = record::finish(recording, r.camera, r.pose, a.serve)?;
     let mut human = String::new();
     for (t, from, to, why) in &r.transitions {
-        if to == "return-home" || to == "search" && from != "search" && from != "return-home" {
+        if ends_a_ball(from, to) {
             human += &format!("  [{t:7.2} s] {why}\n");
         }
     }
@@ -292,7 +312,7 @@ fn sort_real(
         &mut WebcamEyes(webcam),
         &perception,
         &config.sorter,
-        &mut (&mut plots, &mut recording),
+        &mut (&mut plots, (&mut recording, LiveProgress)),
     );
     let model = arm.model().clone();
     let files = match &a.plots {
