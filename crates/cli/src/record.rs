@@ -78,7 +78,11 @@ fn start_sink(
             .collect(),
         ball_radius_mm: config.camera.ball_radius_mm,
     };
-    hephaestus_record::Recorder::start(sink, workspace).map_err(Failure::bad_input)
+    let recorder = hephaestus_record::Recorder::start(sink, workspace).map_err(Failure::bad_input)?;
+    if let Some(url) = recorder.viewer_url() {
+        eprintln!("watch the sort at {url}");
+    }
+    Ok(recorder)
 }
 
 #[cfg(not(feature = "rerun"))]
@@ -123,9 +127,10 @@ fn finish_sink(
     serving: bool,
 ) -> Result<Value, Failure> {
     recording.camera(camera, pose);
+    let url = recording.viewer_url().map(str::to_owned);
     let (summary, keep) = recording.finish().map_err(Failure::unmet)?;
-    if serving {
-        eprintln!("the sort is done; the recording stays on offer at http://localhost:9090 (Ctrl-C to stop)");
+    if let (true, Some(url)) = (serving, url) {
+        eprintln!("the sort is done; the recording stays on offer at {url} (Ctrl-C to stop)");
         loop {
             std::thread::park();
         }

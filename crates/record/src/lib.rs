@@ -76,6 +76,8 @@ enum Msg {
 
 /// A recording in progress: hand it events (it is an [`Observer`]), then [`Recorder::finish`].
 pub struct Recorder {
+    /// Where the web viewer is, when serving.
+    viewer_url: Option<String>,
     tx: Option<mpsc::Sender<Msg>>,
     thread: Option<JoinHandle<Result<(RecordSummary, Keepalive), RecordError>>>,
 }
@@ -89,12 +91,18 @@ pub struct Keepalive {
 impl Recorder {
     pub fn start(sink: Sink, workspace: Workspace) -> Result<Recorder, RecordError> {
         let builder = rerun::RecordingStreamBuilder::new("hephaestus");
-        let rec = match &sink {
-            Sink::File(path) => builder
-                .save(path)
-                .map_err(|e| RecordError::Start(format!("{}: {e}", path.display())))?,
+        let (rec, viewer_url) = match &sink {
+            Sink::File(path) => (
+                builder
+                    .save(path)
+                    .map_err(|e| RecordError::Start(format!("{}: {e}", path.display())))?,
+                None,
+            ),
             #[cfg(feature = "serve")]
-            Sink::Serve => serve(builder)?,
+            Sink::Serve => {
+                let (rec, url) = serve(builder)?;
+                (rec, Some(url))
+            }
         };
         let (tx, rx) = mpsc::channel();
         let thread = std::thread::Builder::new()
@@ -128,9 +136,15 @@ impl Recorder {
             })
             .map_err(|e| RecordError::Start(e.to_string()))?;
         Ok(Recorder {
+            viewer_url,
             tx: Some(tx),
             thread: Some(thread),
         })
+    }
+
+    /// The web viewer's address, when the recording is served.
+    pub fn viewer_url(&self) -> Option<&str> {
+        self.viewer_url.as_deref()
     }
 
     /// The camera the sort saw with (its estimated calibration): the frustum in the 3-D view.
@@ -167,20 +181,22 @@ impl Drop for Recorder {
     }
 }
 
-/// A gRPC server holding the recording, and the web viewer connected to it, on localhost.
+/// A gRPC server holding the recording, and the web viewer connected to it (on a free port);
+/// with the viewer's address.
 #[cfg(feature = "serve")]
-fn serve(builder: rerun::RecordingStreamBuilder) -> Result<rerun::RecordingStream, RecordError> {
+fn serve(builder: rerun::RecordingStreamBuilder) -> Result<(rerun::RecordingStream, String), RecordError> {
     let start = |e: &dyn std::fmt::Display| RecordError::Start(e.to_string());
     let rec = builder.serve_grpc().map_err(|e| start(&e))?;
-    let url = format!("rerun+http://127.0.0.1:{}/proxy", rerun::DEFAULT_SERVER_PORT);
-    rerun::serve_web_viewer(rerun::web_viewer::WebViewerConfig {
-        connect_to: vec![url],
+    let grpc = format!("rerun+http://127.0.0.1:{}/proxy", rerun::DEFAULT_SERVER_PORT);
+    let viewer = rerun::serve_web_viewer(rerun::web_viewer::WebViewerConfig {
+        connect_to: vec![grpc],
         open_browser: false,
         ..Default::default()
     })
-    .map_err(|e| start(&e))?
-    .detach();
-    Ok(rec)
+    .map_err(|e| start(&e))?;
+    let url = viewer.server_url();
+    viewer.detach();
+    Ok((rec, url))
 }
 
 fn f32s(v: &Vector3<f64>) -> [f32; 3] {
