@@ -4,16 +4,16 @@
 use hephaestus_camera::{CornerParams, Distortion, View, calibrate_robust, detect_corners};
 use nalgebra::Vector2;
 
-fn main() {
+fn main() -> Result<(), Box<dyn std::error::Error>> {
     let dir = std::env::args()
         .nth(1)
-        .expect("usage: calibrate_dir DIR [pinhole|fisheye]");
+        .ok_or("usage: calibrate_dir DIR [pinhole|fisheye]")?;
     let model = match std::env::args().nth(2).as_deref() {
         Some("pinhole") => Distortion::none_pinhole(),
         _ => Distortion::none_fisheye(),
     };
     let mut paths: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap()
+        .map_err(|e| format!("{dir}: {e}"))?
         .filter_map(|e| e.ok())
         .map(|e| e.path())
         .collect();
@@ -22,10 +22,13 @@ fn main() {
     let mut names = Vec::new();
     let mut size = [0, 0];
     for p in &paths {
-        let img = image::open(p).unwrap().to_luma8();
+        let Ok(img) = image::open(p).map(|i| i.to_luma8()) else {
+            println!("{}: not an image, skipped", p.display());
+            continue;
+        };
         size = [img.width(), img.height()];
         if let Ok(b) = detect_corners(&img, &CornerParams::default()) {
-            names.push(p.file_name().unwrap().to_string_lossy().to_string());
+            names.push(p.display().to_string());
             views.push(View {
                 board: b
                     .corners
@@ -51,10 +54,10 @@ fn main() {
                 format!("{{\"file\":\"{n}\",\"points\":[{}]}}", pts.join(","))
             })
             .collect();
-        std::fs::write(path, format!("[{}]", json.join(","))).unwrap();
+        std::fs::write(path, format!("[{}]", json.join(",")))?;
     }
     let t0 = std::time::Instant::now();
-    let (cal, used, rejected) = calibrate_robust(&views, size, model, 12).unwrap();
+    let (cal, used, rejected) = calibrate_robust(&views, size, model, 12)?;
     println!(
         "{} views detected, {} used, rms {:.3} px in {:?}",
         views.len(),
@@ -70,4 +73,5 @@ fn main() {
     let mut v: Vec<String> = cal.view_rms.iter().map(|e| format!("{e:.2}")).collect();
     v.sort();
     println!("per-view rms: {}", v.join(" "));
+    Ok(())
 }

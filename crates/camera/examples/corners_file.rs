@@ -3,13 +3,13 @@
 
 use hephaestus_camera::{CornerParams, detect_corners};
 
-fn main() {
+fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args: Vec<String> = std::env::args().skip(1).collect();
-    let draw = args.iter().position(|a| a == "--draw").map(|i| {
-        let d = args[i + 1].clone();
-        args.drain(i..i + 2);
-        d
-    });
+    let draw = match args.iter().position(|a| a == "--draw") {
+        Some(i) if i + 1 < args.len() => Some(args.drain(i..i + 2).nth(1).unwrap_or_default()),
+        Some(_) => return Err("usage: corners_file IMAGE... [--draw DIR]".into()),
+        None => None,
+    };
     let (mut found, mut total) = (0, 0);
     for path in &args {
         total += 1;
@@ -57,11 +57,10 @@ fn main() {
             }
             let name = std::path::Path::new(path)
                 .file_name()
-                .unwrap()
-                .to_string_lossy()
-                .to_string();
-            rgb.save(format!("{dir}/{name}")).unwrap();
+                .map_or_else(|| "image.png".into(), |n| n.to_string_lossy().to_string());
+            rgb.save(format!("{dir}/{name}"))?;
         }
     }
     println!("board found in {found} of {total}");
+    Ok(())
 }

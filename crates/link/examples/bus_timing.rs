@@ -14,13 +14,13 @@ fn report(name: &str, bytes: u32, each: Duration) {
     );
 }
 
-fn main() {
-    let vbus = VirtualBus::spawn(FaultPlan::default()).expect("pty bus");
-    let mut bus = Lx224Bus::open(vbus.path()).expect("open pty");
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let vbus = VirtualBus::spawn(FaultPlan::default())?;
+    let mut bus = Lx224Bus::open(vbus.path())?;
     let n = 200;
     let t0 = Instant::now();
     for _ in 0..n {
-        bus.position(1).expect("servo answers");
+        bus.position(1)?;
     }
     report("POS_READ (6 + 8 bytes)", 14, t0.elapsed() / n);
     let t0 = Instant::now();
@@ -31,8 +31,7 @@ fn main() {
                 position: 500,
                 time_ms: 15,
             },
-        )
-        .expect("write");
+        )?;
     }
     report("MOVE_TIME_WAIT_WRITE (10 bytes)", 10, t0.elapsed() / n);
     let burst: Vec<(u8, Command)> = (1..=3)
@@ -49,9 +48,9 @@ fn main() {
     let t0 = Instant::now();
     for _ in 0..n {
         for id in 1..=3 {
-            bus.position(id).expect("servo answers");
+            bus.position(id)?;
         }
-        bus.write_batch(&burst).expect("burst");
+        bus.write_batch(&burst)?;
     }
     let each = t0.elapsed() / n;
     report(
@@ -64,4 +63,5 @@ fn main() {
         1.0 / each.as_secs_f64(),
         1.0 / (byte_time() * 72).as_secs_f64()
     );
+    Ok(())
 }

@@ -2,7 +2,7 @@
 
 use hephaestus_sim::{Lighting, SceneSpec, World, mounted_renderer};
 
-fn main() {
+fn main() -> Result<(), Box<dyn std::error::Error>> {
     let out = std::env::args().nth(1).unwrap_or_else(|| "scene.png".into());
     let seed = std::env::args().nth(2).and_then(|s| s.parse().ok()).unwrap_or(1);
     let spec = SceneSpec {
@@ -25,5 +25,6 @@ fn main() {
         img = world.frame();
     }
     println!("frame in {:?} (mean of 20)", t0.elapsed() / 20);
-    img.save(out).expect("write the frame");
+    img.save(&out).map_err(|e| format!("{out}: {e}"))?;
+    Ok(())
 }

@@ -1,12 +1,14 @@
 //! The first frame of an evaluation scene: `frame_of SEED OUT.png`, and what is detected.
 use hephaestus_sim::World;
-fn main() {
+fn main() -> Result<(), Box<dyn std::error::Error>> {
     let a: Vec<String> = std::env::args().collect();
-    let seed: u64 = a[1].parse().expect("a seed");
+    let (Some(seed), Some(out)) = (a.get(1).and_then(|s| s.parse::<u64>().ok()), a.get(2)) else {
+        return Err("usage: frame_of SEED OUT.png".into());
+    };
     let spec = hephaestus_sorter::evaluation_scene(seed);
     println!("{spec:?}");
     let mut w = World::new(&spec, hephaestus_sorter::renderer());
-    w.frame().save(&a[2]).expect("write the frame");
+    w.frame().save(out).map_err(|e| format!("{out}: {e}"))?;
     for b in &w.balls {
         println!(
             "{} {:?} at pixel {:?}",
@@ -15,4 +17,5 @@ fn main() {
             w.renderer().project(&b.center)
         );
     }
+    Ok(())
 }

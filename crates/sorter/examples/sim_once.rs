@@ -1,14 +1,12 @@
-//! One simulated sort of an evaluation scene, with its transitions:
-//! `cargo run --release -p hephaestus-sorter --example sim_once SEED` (writes /tmp/seed.png).
+//! One simulated sort of a `sim-eval` scene, with every transition, to look into a failure that
+//! `sim-eval --json` reports: `cargo run --release -p hephaestus-sorter --example sim_once SEED`.
 
 use hephaestus_sorter::*;
 
-fn main() {
+fn main() -> Result<(), Box<dyn std::error::Error>> {
     let seed = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(1);
     let spec = evaluation_scene(seed);
     println!("{spec:?}");
-    let mut world = hephaestus_sim::World::new(&spec, renderer());
-    world.frame().save("/tmp/seed.png").expect("write the frame");
     let setup = SimSetup {
         sorter: SorterConfig::default(),
         vision: Default::default(),
@@ -16,7 +14,7 @@ fn main() {
         arm: Default::default(),
         realtime: false,
     };
-    let r = simulate(&spec, &setup, renderer(), &mut ()).expect("simulation runs");
+    let r = simulate(&spec, &setup, renderer(), &mut ())?;
     for t in &r.transitions {
         println!("{:7.2} {:>12} -> {:<12} {}", t.0, t.1, t.2, t.3);
     }
@@ -27,4 +25,5 @@ fn main() {
         "sorted {}/{} sim {:.1}s wall {:.2}s calib err {:.2} mm final {}",
         r.sorted, r.total, r.sim_time_s, r.wall_time_s, r.calibration_error_mm, r.final_state
     );
+    Ok(())
 }
