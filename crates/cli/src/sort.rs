@@ -186,16 +186,14 @@ pub fn sort(config: &Config, a: &SortArgs, json_out: bool) -> Outcome {
     };
     let shared = renderer();
     let model = config.arm_model().map_err(Failure::bad_input)?;
-    // The scene as it is set out: the plots' bins and picture, the recording's bins.
-    let world = World::new(&spec, shared.clone());
+    // The simulator's bins, for the recording and the plots.
+    let bins = hephaestus_sim::default_bins();
     let mut recording = record::start(
         a.record.as_deref(),
         a.serve,
         config,
         &model,
-        world
-            .bins
-            .iter()
+        bins.iter()
             .map(|b| {
                 (
                     b.color.clone(),
@@ -211,18 +209,18 @@ pub fn sort(config: &Config, a: &SortArgs, json_out: bool) -> Outcome {
     let r = simulate(
         &spec,
         &setup(config, a.realtime),
-        shared,
+        shared.clone(),
         &mut (&mut plots, &mut recording),
     )
     .map_err(Failure::Unmet)?;
     let mut files = Vec::new();
     if let Some(dir) = &a.plots {
-        let bins = world
-            .bins
+        // The scene as it was set out before the sort, from beside the table.
+        let scene = hephaestus_viz::overview(&World::new(&spec, shared).scene(), 1024, 700);
+        let bins = bins
             .iter()
             .map(|b| (b.color.clone(), [b.center.x, b.center.y], b.half_size))
             .collect();
-        let scene = hephaestus_viz::overview(&world.scene(), 1024, 700);
         files = plots.write(config, &model, bins, Some(scene), dir)?;
     }
     let recorded = record::finish(recording, r.camera, r.pose, a.serve)?;

@@ -16,7 +16,7 @@ use hephaestus_camera::synthetic::Board;
 use hephaestus_camera::{BoardPose, BoardToRobot, Camera};
 use hephaestus_kinematics::{ArmModel, JointVector};
 use hephaestus_sorter::{Observer, SortEvent};
-use nalgebra::{IsometryMatrix3, Matrix3, Matrix4, Rotation3, UnitQuaternion, Vector3};
+use nalgebra::{IsometryMatrix3, Matrix3, Rotation3, UnitQuaternion, Vector3};
 
 /// The timeline every event is logged on: seconds of arm time since the sort began.
 pub const TIMELINE: &str = "sort_time";
@@ -326,8 +326,7 @@ impl Writer {
 
     /// The camera: where it is (from the board's pose and the board's place) and its frustum.
     fn camera(&mut self, camera: &Camera, pose: &BoardPose) -> Result<(), RecordError> {
-        let m = self.workspace.board_to_robot.matrix;
-        let b = Matrix4::from_fn(|i, j| m[i][j]);
+        let b = self.workspace.board_to_robot.to_matrix();
         let board_to_robot = IsometryMatrix3::from_parts(
             nalgebra::Translation3::new(b[(0, 3)], b[(1, 3)], b[(2, 3)]),
             Rotation3::from_matrix_unchecked(Matrix3::from_fn(|i, j| b[(i, j)])),
