@@ -42,6 +42,14 @@ pub fn ball_center(p: &Vector2<f64>, c: &Vector3<f64>, r: f64) -> Vector3<f64> {
     p3 + (c - p3) * (r / c.z.abs())
 }
 
+/// Farthest a camera or the board may be from what it is measured against (mm): 10 m.
+pub const MAX_DISTANCE_MM: f64 = 1e4;
+
+/// `r` is orthonormal within `tol` (NaN is not).
+fn is_rotation(r: &nalgebra::Matrix3<f64>, tol: f64) -> bool {
+    (r * r.transpose() - nalgebra::Matrix3::identity()).norm() <= tol
+}
+
 /// The rigid transform from the checkerboard frame to the robot base frame.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -70,13 +78,22 @@ impl BoardToRobot {
         Matrix4::from_fn(|r, c| self.matrix[r][c])
     }
 
-    /// Check the rotation part is a rotation (orthonormal, det ±1) and the last row is 0 0 0 1.
+    /// Check the matrix is a rigid transform: finite, the rotation part orthonormal (det ±1),
+    /// the translation within 10 m, the last row 0 0 0 1.
     pub fn validate(&self) -> Result<(), String> {
         let m = self.to_matrix();
-        let r = m.fixed_view::<3, 3>(0, 0).into_owned();
-        let ortho = (r * r.transpose() - nalgebra::Matrix3::identity()).norm();
-        if ortho > 1e-6 || (m.row(3) - nalgebra::RowVector4::new(0.0, 0.0, 0.0, 1.0)).norm() > 1e-12 {
-            return Err("board_to_robot.matrix: not a rigid transform (rotation rows must be orthonormal, last row 0 0 0 1)".into());
+        if !m.iter().all(|v| v.is_finite()) {
+            return Err("camera.board_to_robot.matrix: every value must be a finite number".into());
+        }
+        if !is_rotation(&m.fixed_view::<3, 3>(0, 0).into_owned(), 1e-6)
+            || (m.row(3) - nalgebra::RowVector4::new(0.0, 0.0, 0.0, 1.0)).norm() > 1e-12
+        {
+            return Err("camera.board_to_robot.matrix: not a rigid transform (rotation rows must be orthonormal, last row 0 0 0 1)".into());
+        }
+        if m.fixed_view::<3, 1>(0, 3).norm() > MAX_DISTANCE_MM {
+            return Err(format!(
+                "camera.board_to_robot.matrix: the translation is farther than {MAX_DISTANCE_MM} mm"
+            ));
         }
         Ok(())
     }
@@ -145,20 +162,27 @@ impl Default for WorkspaceGeometry {
 }
 
 impl WorkspaceGeometry {
+    /// Check the section; the message starts with the key.
     pub fn validate(&self) -> Result<(), String> {
-        if !(self.square_mm > 0.0 && self.square_mm.is_finite()) {
-            return Err(format!(
-                "camera.square_mm: must be positive, got {}",
-                self.square_mm
-            ));
-        }
+        check_square_mm(self.square_mm).map_err(|e| format!("camera.square_mm: {e}"))?;
         if !(self.ball_radius_mm > 0.0 && self.ball_radius_mm < 100.0) {
             return Err(format!(
                 "camera.ball_radius_mm: must be in (0, 100), got {}",
                 self.ball_radius_mm
             ));
         }
-        self.board_to_robot.validate().map_err(|e| format!("camera.{e}"))
+        self.board_to_robot.validate()
+    }
+}
+
+/// A checkerboard square's side (mm) must be a finite number in (0, 1000].
+pub fn check_square_mm(square_mm: f64) -> Result<(), String> {
+    if square_mm > 0.0 && square_mm <= 1000.0 {
+        Ok(())
+    } else {
+        Err(format!(
+            "a square's side must be in (0, 1000] mm, got {square_mm}"
+        ))
     }
 }
 
@@ -185,16 +209,49 @@ impl Extrinsics {
         }
     }
 
+    /// Check a file's values: a finite rotation matrix, a translation within 10 m, the
+    /// camera's position consistent with both (within 1 mm), a finite RMS. The message starts
+    /// with the key.
+    pub fn validate(&self) -> Result<(), String> {
+        let m = nalgebra::Matrix3::from_fn(|i, j| self.rotation[i][j]);
+        if !m.iter().all(|v| v.is_finite()) {
+            return Err("rotation: every value must be a finite number".into());
+        }
+        if !is_rotation(&m, 1e-3) || m.determinant() < 0.0 {
+            return Err("rotation: not a rotation matrix (rows orthonormal, det +1)".into());
+        }
+        let t = Vector3::from(self.translation_mm);
+        if !t.iter().all(|v| v.is_finite()) || t.norm() > MAX_DISTANCE_MM {
+            return Err(format!(
+                "translation_mm: must be finite and within {MAX_DISTANCE_MM} mm, got {:?}",
+                self.translation_mm
+            ));
+        }
+        let c = Vector3::from(self.camera_in_board_mm);
+        let mismatch = (c + m.transpose() * t).norm();
+        if mismatch.is_nan() || mismatch > 1.0 {
+            return Err(format!(
+                "camera_in_board_mm: {:?} does not follow from rotation and translation_mm (−Rᵀt = {:?})",
+                self.camera_in_board_mm,
+                <[f64; 3]>::from(-(m.transpose() * t))
+            ));
+        }
+        if !(self.rms_px.is_finite() && self.rms_px >= 0.0) {
+            return Err(format!(
+                "rms_px: must be a non-negative number, got {}",
+                self.rms_px
+            ));
+        }
+        Ok(())
+    }
+
     /// The pose, with the rotation re-orthonormalised (files hold rounded numbers).
     pub fn pose(&self) -> Result<BoardPose, String> {
+        self.validate()?;
         let m = nalgebra::Matrix3::from_fn(|i, j| self.rotation[i][j]);
-        if (m * m.transpose() - nalgebra::Matrix3::identity()).norm() > 1e-3 || m.determinant() < 0.0 {
-            return Err("rotation: not a rotation matrix".into());
-        }
-        let rot = Rotation3::from_matrix(&m);
         Ok(IsometryMatrix3::from_parts(
             Translation3::from(Vector3::from(self.translation_mm)),
-            rot,
+            Rotation3::from_matrix(&m),
         ))
     }
 }

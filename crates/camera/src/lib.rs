@@ -16,8 +16,8 @@ pub use calibrate::{
 };
 pub use corners::{BoardCorner, BoardDetection, BoardError, CornerParams, detect_corners};
 pub use geometry::{
-    BoardPose, BoardToRobot, Extrinsics, WorkspaceGeometry, ball_center, camera_in_board, pixel_to_board,
-    pose_from,
+    BoardPose, BoardToRobot, Extrinsics, MAX_DISTANCE_MM, WorkspaceGeometry, ball_center, camera_in_board,
+    check_square_mm, pixel_to_board, pose_from,
 };
-pub use model::{Camera, Distortion};
+pub use model::{Camera, Distortion, MAX_IMAGE_SIDE};
 pub use undistort::UndistortMap;

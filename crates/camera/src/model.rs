@@ -169,6 +169,9 @@ impl Distortion {
     }
 }
 
+/// Largest image side a camera file may describe (pixels): 16K.
+pub const MAX_IMAGE_SIDE: u32 = 16384;
+
 /// A calibrated camera: focal lengths and principal point (pixels), distortion, image size.
 ///
 /// On disk (TOML or JSON) it is one flat record:
@@ -282,6 +285,40 @@ impl Camera {
 
     /// From TOML; errors name the key.
     pub fn from_toml(text: &str) -> Result<Camera, String> {
-        toml::from_str(text).map_err(|e| e.to_string())
+        let camera: Camera = toml::from_str(text).map_err(|e| e.to_string())?;
+        camera.validate()?;
+        Ok(camera)
+    }
+
+    /// Check the values are those of a real camera: an image 1–16384 pixels a side, focal
+    /// lengths in (0, 10⁶] px, the principal point within one image size of the image,
+    /// distortion coefficients below 10³. The message starts with the key.
+    pub fn validate(&self) -> Result<(), String> {
+        let [w, h] = self.image_size;
+        if !(1..=MAX_IMAGE_SIDE).contains(&w) || !(1..=MAX_IMAGE_SIDE).contains(&h) {
+            return Err(format!(
+                "image_size: each side must be 1–{MAX_IMAGE_SIDE} pixels, got [{w}, {h}]"
+            ));
+        }
+        for (key, f) in [("fx", self.fx), ("fy", self.fy)] {
+            if !(f > 0.0 && f <= 1e6) {
+                return Err(format!("{key}: must be in (0, 1e6] pixels, got {f}"));
+            }
+        }
+        for (key, c, side) in [("cx", self.cx, w), ("cy", self.cy, h)] {
+            let side = f64::from(side);
+            if !(c >= -side && c <= 2.0 * side) {
+                return Err(format!(
+                    "{key}: must lie within one image size of the image, got {c}"
+                ));
+            }
+        }
+        if !self.distortion.coefficients().iter().all(|k| k.abs() < 1e3) {
+            return Err(format!(
+                "distortion: coefficients must be finite and below 1000, got {:?}",
+                self.distortion.coefficients()
+            ));
+        }
+        Ok(())
     }
 }

@@ -5,15 +5,14 @@ use std::path::{Path, PathBuf};
 use clap::{Args, Subcommand, ValueEnum};
 use hephaestus_camera::{
     BoardDetection, Camera, CornerParams, Distortion, Extrinsics, UndistortMap, View, WorkspaceGeometry,
-    ball_center, calibrate_robust, detect_corners, extrinsics, pixel_to_board,
+    ball_center, calibrate_robust, check_square_mm, detect_corners, extrinsics, pixel_to_board,
 };
 use hephaestus_config::Config;
 use nalgebra::{Point3, Vector2, Vector3};
 use serde_json::json;
 
+use crate::files::{Output, check_outputs, load_image, make_dir, save_image, write_atomic};
 use crate::output::{Failure, Outcome, Report};
-use crate::plot::save_png;
-use crate::vision::load_image;
 
 #[derive(Subcommand)]
 pub enum CalibrateCommand {
@@ -41,7 +40,7 @@ pub struct IntrinsicsArgs {
     #[arg(required = true)]
     paths: Vec<PathBuf>,
     /// Square size (mm); the configuration's by default.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::units::finite)]
     square: Option<f64>,
     /// Largest inner-corner grid COLSxROWS to accept, or auto for any.
     #[arg(long, default_value = "auto")]
@@ -60,7 +59,8 @@ pub struct ExtrinsicsArgs {
     image: PathBuf,
     #[arg(long, value_name = "camera.toml")]
     camera: PathBuf,
-    #[arg(long)]
+    /// Square size (mm); the configuration's by default.
+    #[arg(long, value_parser = crate::units::finite)]
     square: Option<f64>,
     #[arg(long, value_name = "extrinsics.toml")]
     out: Option<PathBuf>,
@@ -77,37 +77,32 @@ pub struct UndistortArgs {
 
 #[derive(Args)]
 pub struct LocateArgs {
-    #[arg(allow_negative_numbers = true)]
+    #[arg(allow_negative_numbers = true, value_parser = crate::units::finite)]
     u: f64,
-    #[arg(allow_negative_numbers = true)]
+    #[arg(allow_negative_numbers = true, value_parser = crate::units::finite)]
     v: f64,
     #[arg(long, value_name = "camera.toml")]
     camera: PathBuf,
     #[arg(long, value_name = "extrinsics.toml")]
     extrinsics: PathBuf,
     /// Height above the board of the point seen at (U, V), e.g. a ball's radius (mm).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, value_parser = crate::units::finite)]
     height: f64,
 }
 
 pub fn load_camera(path: &Path) -> Result<Camera, Failure> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| Failure::BadInput(format!("cannot read {}: {e}", path.display())))?;
-    Camera::from_toml(&text).map_err(|e| Failure::BadInput(format!("{}: {}", path.display(), e)))
+    hephaestus_config::load_camera(path).map_err(Failure::bad_input)
 }
 
 pub fn load_extrinsics(path: &Path) -> Result<Extrinsics, Failure> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| Failure::BadInput(format!("cannot read {}: {e}", path.display())))?;
-    let e: Extrinsics = toml::from_str(&text)
-        .map_err(|e| Failure::BadInput(format!("{}: {}", path.display(), e.message())))?;
-    e.pose()
-        .map_err(|m| Failure::BadInput(format!("{}: {m}", path.display())))?;
-    Ok(e)
+    hephaestus_config::load_extrinsics(path).map_err(Failure::bad_input)
 }
 
-fn write(path: &Path, text: &str) -> Result<(), Failure> {
-    std::fs::write(path, text).map_err(|e| Failure::BadInput(format!("cannot write {}: {e}", path.display())))
+/// The board's square side: `--square`, else the configuration's.
+fn square_mm(given: Option<f64>, config: &Config) -> Result<f64, Failure> {
+    let square = given.unwrap_or(config.camera.square_mm);
+    check_square_mm(square).map_err(|e| Failure::BadInput(format!("--square: {e}")))?;
+    Ok(square)
 }
 
 fn image_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, Failure> {
@@ -166,23 +161,25 @@ fn parse_board(spec: &str) -> Result<Option<(usize, usize)>, Failure> {
     Ok(Some((c.max(r), c.min(r))))
 }
 
-pub fn calibrate(config: &Config, command: &CalibrateCommand) -> Outcome {
+pub fn calibrate(config: &Config, config_path: Option<&Path>, command: &CalibrateCommand) -> Outcome {
     match command {
-        CalibrateCommand::Intrinsics(a) => intrinsics(config, a),
-        CalibrateCommand::Extrinsics(a) => extrinsics_cmd(config, a),
+        CalibrateCommand::Intrinsics(a) => intrinsics(config, config_path, a),
+        CalibrateCommand::Extrinsics(a) => extrinsics_cmd(config, config_path, a),
     }
 }
 
-fn intrinsics(config: &Config, a: &IntrinsicsArgs) -> Outcome {
-    let square = a.square.unwrap_or(config.camera.square_mm);
-    if square.is_nan() || square <= 0.0 {
-        return Err(Failure::BadInput("--square must be positive".into()));
-    }
+fn intrinsics(config: &Config, config_path: Option<&Path>, a: &IntrinsicsArgs) -> Outcome {
+    let square = square_mm(a.square, config)?;
     let limit = parse_board(&a.board)?;
     let files = image_files(&a.paths)?;
     if files.is_empty() {
         return Err(Failure::BadInput("no images given".into()));
     }
+    let mut inputs: Vec<&Path> = files.iter().map(PathBuf::as_path).collect();
+    inputs.extend(config_path);
+    let mut outputs: Vec<Output> = a.out.iter().map(|p| Output::File(p)).collect();
+    outputs.extend(a.report.iter().map(|p| Output::Dir(p)));
+    check_outputs(&inputs, &outputs)?;
     let bar = (files.len() > 4).then(|| {
         let b = indicatif::ProgressBar::new(files.len() as u64);
         b.set_style(
@@ -245,9 +242,6 @@ fn intrinsics(config: &Config, a: &IntrinsicsArgs) -> Outcome {
         ))
     })?;
     let cam = cal.camera;
-    if let Some(out) = &a.out {
-        write(out, &cam.to_toml())?;
-    }
     // Per-file records, in input order.
     let mut rms_of = std::collections::HashMap::new();
     for (k, &v) in used.iter().enumerate() {
@@ -268,9 +262,9 @@ fn intrinsics(config: &Config, a: &IntrinsicsArgs) -> Outcome {
             Err(e) => json!({ "file": name, "used": false, "board": null, "corners": 0, "rms_px": null, "rejected": e }),
         })
         .collect();
+    // Every picture is drawn before anything is written: a failure leaves no file behind.
+    let mut pictures: Vec<(PathBuf, image::RgbImage)> = Vec::new();
     if let Some(dir) = &a.report {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| Failure::BadInput(format!("cannot create {}: {e}", dir.display())))?;
         let errors: Vec<(String, f64, bool)> = detected
             .iter()
             .filter_map(|&i| {
@@ -284,7 +278,7 @@ fn intrinsics(config: &Config, a: &IntrinsicsArgs) -> Outcome {
             })
             .collect();
         let histogram = hephaestus_viz::error_histogram(&errors).map_err(Failure::unmet)?;
-        save_png(&dir.join("errors.png"), &histogram.image)?;
+        pictures.push((dir.join("errors.png"), histogram.image));
         // The best view, its corners and their reprojection.
         if let Some((k, _)) = cal.view_rms.iter().enumerate().min_by(|x, y| x.1.total_cmp(y.1)) {
             let i = detected[used[k]];
@@ -297,8 +291,15 @@ fn intrinsics(config: &Config, a: &IntrinsicsArgs) -> Outcome {
                 .collect();
             let img = load_image(Path::new(&found[i].0))?;
             let drawn = hephaestus_viz::reprojection(&img, &v.image, &reproj).map_err(Failure::unmet)?;
-            save_png(&dir.join("reprojection.png"), &drawn.image)?;
+            pictures.push((dir.join("reprojection.png"), drawn.image));
         }
+        make_dir(dir)?;
+    }
+    for (path, picture) in &pictures {
+        save_image(path, picture)?;
+    }
+    if let Some(out) = &a.out {
+        write_atomic(out, cam.to_toml().as_bytes())?;
     }
     let mut json = serde_json::to_value(cam).map_err(Failure::bad_input)?;
     json["rms_px"] = json!(cal.rms);
@@ -323,9 +324,13 @@ fn intrinsics(config: &Config, a: &IntrinsicsArgs) -> Outcome {
     Ok(Report::new(json, human))
 }
 
-fn extrinsics_cmd(config: &Config, a: &ExtrinsicsArgs) -> Outcome {
+fn extrinsics_cmd(config: &Config, config_path: Option<&Path>, a: &ExtrinsicsArgs) -> Outcome {
+    let square = square_mm(a.square, config)?;
+    let outputs: Vec<Output> = a.out.iter().map(|p| Output::File(p)).collect();
+    let mut inputs = vec![a.image.as_path(), a.camera.as_path()];
+    inputs.extend(config_path);
+    check_outputs(&inputs, &outputs)?;
     let cam = load_camera(&a.camera)?;
-    let square = a.square.unwrap_or(config.camera.square_mm);
     let img = load_image(&a.image)?;
     let gray = image::DynamicImage::ImageRgb8(img).to_luma8();
     let det = detect_corners(&gray, &CornerParams::default())
@@ -334,7 +339,7 @@ fn extrinsics_cmd(config: &Config, a: &ExtrinsicsArgs) -> Outcome {
         .ok_or_else(|| Failure::Unmet("the board's pose could not be solved".into()))?;
     let e = Extrinsics::new(&pose, rms);
     if let Some(out) = &a.out {
-        write(out, &toml::to_string(&e).map_err(Failure::bad_input)?)?;
+        write_atomic(out, toml::to_string(&e).map_err(Failure::bad_input)?.as_bytes())?;
     }
     let c = e.camera_in_board_mm;
     let human = format!(
@@ -348,6 +353,7 @@ fn extrinsics_cmd(config: &Config, a: &ExtrinsicsArgs) -> Outcome {
 }
 
 pub fn undistort(a: &UndistortArgs) -> Outcome {
+    check_outputs(&[&a.image, &a.camera], &[Output::Image(&a.out)])?;
     let cam = load_camera(&a.camera)?;
     let img = load_image(&a.image)?;
     let out = UndistortMap::new(&cam).apply(&img).ok_or_else(|| {
@@ -359,8 +365,7 @@ pub fn undistort(a: &UndistortArgs) -> Outcome {
             cam.image_size[1]
         ))
     })?;
-    out.save(&a.out)
-        .map_err(|e| Failure::BadInput(format!("cannot write {}: {e}", a.out.display())))?;
+    save_image(&a.out, &out)?;
     Ok(Report::new(
         json!({ "out": a.out }),
         format!("wrote {}\n", a.out.display()),
@@ -388,6 +393,12 @@ pub fn locate_point(
 }
 
 pub fn locate(config: &Config, a: &LocateArgs) -> Outcome {
+    if !(0.0..=1000.0).contains(&a.height) {
+        return Err(Failure::BadInput(format!(
+            "--height must be 0–1000 mm, got {}",
+            a.height
+        )));
+    }
     let cam = load_camera(&a.camera)?;
     let ext = load_extrinsics(&a.extrinsics)?;
     let (board, robot) = locate_point(&cam, &ext, &config.camera, a.u, a.v, a.height).ok_or_else(|| {

@@ -54,14 +54,14 @@ fn faults(args: &EmulateArgs) -> Result<FaultPlan, Failure> {
 
 pub fn emulate(config: &Config, args: &EmulateArgs, json_out: bool) -> Outcome {
     let plan = faults(args)?;
+    // Whoever started the emulator reads this line to find it; with no reader it runs on.
     let announce = |what: &str, value: &str| {
-        if json_out {
-            println!("{}", json!({ what: value }));
+        let line = if json_out {
+            json!({ what: value }).to_string()
         } else {
-            println!("emulated {what} listening on {value} (Ctrl-C to stop)");
-        }
-        use std::io::Write;
-        let _ = std::io::stdout().flush();
+            format!("emulated {what} listening on {value} (Ctrl-C to stop)")
+        };
+        let _ = crate::output::print(&format!("{line}\n"));
     };
     if args.lx224 {
         let bus = VirtualBus::spawn(plan)
@@ -104,13 +104,13 @@ pub enum ArmAction {
     /// Move to joint angles (quintic, durations from the joint limits).
     #[command(after_help = "Example: hephaestus arm --link udp://127.0.0.1:1865 move-joints 0 30 -20")]
     MoveJoints {
-        #[arg(num_args = 3, value_names = ["Q1", "Q2", "Q3"], allow_negative_numbers = true)]
+        #[arg(num_args = 3, value_names = ["Q1", "Q2", "Q3"], allow_negative_numbers = true, value_parser = crate::units::finite)]
         q: Vec<f64>,
     },
     /// Move the tool to X Y Z (mm).
     #[command(after_help = "Example: hephaestus arm --link udp://127.0.0.1:1865 move-to 100 0 140 --json")]
     MoveTo {
-        #[arg(num_args = 3, value_names = ["X", "Y", "Z"], allow_negative_numbers = true)]
+        #[arg(num_args = 3, value_names = ["X", "Y", "Z"], allow_negative_numbers = true, value_parser = crate::units::finite)]
         x: Vec<f64>,
     },
     /// open, close, or an opening 0–180.
@@ -332,9 +332,11 @@ pub fn servo(config: &Config, args: &ServoArgs) -> Outcome {
     };
     let (json, human) = match args.action {
         ServoAction::Scan => {
+            // A short wait per id, but every attempt the configuration allows: on a noisy
+            // line one lost reply must not make a servo absent.
             bus.retry = RetryPolicy {
                 timeout: Duration::from_millis(10),
-                attempts: 1,
+                attempts: bus.retry.attempts,
             };
             let found = bus.scan(0..=253).map_err(fault)?;
             let human = found
@@ -369,6 +371,20 @@ pub fn servo(config: &Config, args: &ServoArgs) -> Outcome {
             )
         }
         ServoAction::Id { old, new } => {
+            if old == new {
+                return Err(Failure::BadInput(format!("servo {old} has id {new} already")));
+            }
+            // Two servos with one id answer on top of each other: refuse before writing.
+            match bus.position(new) {
+                Err(LinkError::ServoSilent { .. }) => {}
+                Ok(_) | Err(LinkError::Corrupt { .. }) => {
+                    return Err(Failure::Unmet(format!(
+                        "id {new} is taken: a servo answers on it; give that one another id first"
+                    )));
+                }
+                Err(e) => return Err(fault(e)),
+            }
+            bus.position(old).map_err(fault)?;
             bus.write(old, Command::IdWrite { new_id: new }).map_err(fault)?;
             let Reply::Id(now) = bus.read(new, Command::IdRead).map_err(fault)? else {
                 return Err(Failure::Unmet("ID_READ gave an unexpected answer".into()));

@@ -1,20 +1,20 @@
 //! `fk`, `jacobian` and `ik`.
 
-use std::io::{BufRead, Write};
-use std::path::PathBuf;
+use std::io::{BufRead, Read, Write};
+use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
 use hephaestus_kinematics::{ArmModel, IkError, IkSolver, JointVector, NumericOptions, SteppingOptions};
 use nalgebra::{IsometryMatrix3, Vector3};
 use serde_json::json;
 
-use crate::output::{Failure, Outcome, Report};
+use crate::output::{Failure, Outcome, Report, stdout_failure};
 use crate::units::{deg, joints_in};
 
 #[derive(Args)]
 pub struct JointArgs {
     /// Joint angles q1 q2 q3.
-    #[arg(num_args = 3, value_names = ["Q1", "Q2", "Q3"], allow_negative_numbers = true, required = true)]
+    #[arg(num_args = 3, value_names = ["Q1", "Q2", "Q3"], allow_negative_numbers = true, value_parser = crate::units::finite, required = true)]
     q: Vec<f64>,
 }
 
@@ -100,12 +100,12 @@ pub enum SolverKind {
 #[derive(Args)]
 pub struct IkArgs {
     /// Tool position X Y Z (mm, robot base frame).
-    #[arg(num_args = 3, value_names = ["X", "Y", "Z"], allow_negative_numbers = true, required_unless_present = "batch", conflicts_with = "batch")]
+    #[arg(num_args = 3, value_names = ["X", "Y", "Z"], allow_negative_numbers = true, value_parser = crate::units::finite, required_unless_present = "batch", conflicts_with = "batch")]
     target: Vec<f64>,
     #[arg(long, value_enum, default_value = "analytic")]
     solver: SolverKind,
     /// Starting guess / preferred solution Q1 Q2 Q3 (default: all zero).
-    #[arg(long, num_args = 3, value_names = ["Q1", "Q2", "Q3"], allow_negative_numbers = true)]
+    #[arg(long, num_args = 3, value_names = ["Q1", "Q2", "Q3"], allow_negative_numbers = true, value_parser = crate::units::finite)]
     seed: Option<Vec<f64>>,
     /// File with one target `x,y,z` a line (`-` for stdin); prints one JSON object a line.
     /// Exit status 0 when every line is solved, 3 when some target cannot be met, 2 when a line
@@ -170,38 +170,74 @@ fn ik_failure(e: IkError) -> Failure {
     }
 }
 
-fn batch(arm: &ArmModel, path: &PathBuf, seed: &JointVector, solver: &IkSolver, json_out: bool) -> Outcome {
-    let reader: Box<dyn BufRead> = if path.as_os_str() == "-" {
+/// Longest line `ik --batch` reads (bytes): a target is three numbers.
+const BATCH_LINE_LIMIT: u64 = 4096;
+
+/// A target line: `x,y,z` or `x y z`, exactly three finite numbers.
+fn parse_target(text: &str) -> Option<[f64; 3]> {
+    let fields: Vec<&str> = if text.contains(',') {
+        text.split(',').map(str::trim).collect()
+    } else {
+        text.split_whitespace().collect()
+    };
+    let values: Vec<f64> = fields
+        .iter()
+        .map(|f| f.parse::<f64>().ok().filter(|v| v.is_finite()))
+        .collect::<Option<_>>()?;
+    values.try_into().ok()
+}
+
+/// The next line of `reader` into `buf` (without its newline), at most `BATCH_LINE_LIMIT`
+/// bytes; `Ok(false)` at the end.
+fn next_line(reader: &mut dyn BufRead, buf: &mut Vec<u8>) -> std::io::Result<bool> {
+    buf.clear();
+    let n = reader.take(BATCH_LINE_LIMIT + 1).read_until(b'\n', buf)?;
+    if buf.last() == Some(&b'\n') {
+        buf.pop();
+    } else if n as u64 > BATCH_LINE_LIMIT {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("longer than {BATCH_LINE_LIMIT} bytes"),
+        ));
+    }
+    Ok(n > 0)
+}
+
+fn batch(arm: &ArmModel, path: &Path, seed: &JointVector, solver: &IkSolver, json_out: bool) -> Outcome {
+    let mut reader: Box<dyn BufRead> = if path.as_os_str() == "-" {
         Box::new(std::io::stdin().lock())
     } else {
-        let file = std::fs::File::open(path)
-            .map_err(|e| Failure::BadInput(format!("cannot read {}: {e}", path.display())))?;
+        // Streamed, so no size limit; but a regular file (a FIFO blocks, a device never ends).
+        let file = hephaestus_config::files::open_regular(path, u64::MAX).map_err(Failure::bad_input)?;
         Box::new(std::io::BufReader::new(file))
     };
     let stdout = std::io::stdout();
     let mut out = std::io::BufWriter::new(stdout.lock());
-    let (mut unmet, mut malformed) = (false, false);
-    for (n, line) in reader.lines().enumerate() {
-        let line = line.map_err(|e| Failure::BadInput(format!("{}: {e}", path.display())))?;
+    let (mut unmet, mut malformed) = (0usize, 0usize);
+    let mut buf = Vec::new();
+    let mut n = 0;
+    loop {
+        n += 1;
+        let more = next_line(&mut reader, &mut buf)
+            .map_err(|e| Failure::BadInput(format!("{}: line {n}: {e}", path.display())))?;
+        if !more {
+            break;
+        }
+        let line = String::from_utf8_lossy(&buf);
         let text = line.trim();
         if text.is_empty() || text.starts_with('#') {
             continue;
         }
-        let parsed: Result<Vec<f64>, _> = text
-            .split([',', ' ', '\t'])
-            .filter(|s| !s.is_empty())
-            .map(str::parse)
-            .collect();
-        let record = match parsed.ok().and_then(|v| three(&v).ok()) {
+        let record = match parse_target(text) {
             None => {
-                malformed = true;
-                json!({ "line": n + 1, "error": format!("line {}: expected `x,y,z`, got `{text}`", n + 1) })
+                malformed += 1;
+                json!({ "line": n, "error": format!("line {n}: expected three finite numbers `x,y,z`, got `{text}`") })
             }
             Some(t) => match arm.solve_ik(&Vector3::from(t), seed, solver) {
-                Ok(sol) => json!({ "line": n + 1, "q_deg": deg(sol.q), "residual_mm": sol.residual_mm }),
+                Ok(sol) => json!({ "line": n, "q_deg": deg(sol.q), "residual_mm": sol.residual_mm }),
                 Err(e) => {
-                    unmet = true;
-                    json!({ "line": n + 1, "error": e.to_string() })
+                    unmet += 1;
+                    json!({ "line": n, "error": format!("line {n}: {e}") })
                 }
             },
         };
@@ -211,20 +247,62 @@ fn batch(arm: &ArmModel, path: &PathBuf, seed: &JointVector, solver: &IkSolver, 
             match (&record["q_deg"], &record["error"]) {
                 (serde_json::Value::Array(q), _) => writeln!(
                     out,
-                    "line {}: q = {:?}°",
-                    n + 1,
+                    "line {n}: q = {:?}°",
                     q.iter().filter_map(|v| v.as_f64()).collect::<Vec<_>>()
                 ),
                 (_, e) => writeln!(out, "{}", e.as_str().unwrap_or_default()),
             }
         };
-        written.map_err(|e| Failure::BadInput(format!("cannot write output: {e}")))?;
+        written.map_err(stdout_failure)?;
     }
-    out.flush()
-        .map_err(|e| Failure::BadInput(format!("cannot write output: {e}")))?;
+    out.flush().map_err(stdout_failure)?;
+    let partial = |status, why| Failure::Partial {
+        report: Report::printed(),
+        status,
+        why,
+    };
     match (malformed, unmet) {
-        (true, _) => Err(Failure::Partial(2)),
-        (false, true) => Err(Failure::Partial(3)),
-        _ => Ok(Report::printed()),
+        (0, 0) => Ok(Report::printed()),
+        (0, k) => Err(partial(
+            3,
+            format!("{k} target(s) of {} cannot be met", path.display()),
+        )),
+        (k, _) => Err(partial(
+            2,
+            format!("{k} line(s) of {} are malformed", path.display()),
+        )),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn targets_are_exactly_three_finite_numbers() {
+        assert_eq!(parse_target("100,0,140"), Some([100.0, 0.0, 140.0]));
+        assert_eq!(parse_target(" 100 , 0 , 140 "), Some([100.0, 0.0, 140.0]));
+        assert_eq!(parse_target("100 0\t140"), Some([100.0, 0.0, 140.0]));
+        for bad in [
+            "100,,0,140",
+            "100,0,140,",
+            "100,0",
+            "1,2,3,4",
+            "1,nan,3",
+            "1,inf,3",
+            "a,b,c",
+            ",1,2",
+        ] {
+            assert_eq!(parse_target(bad), None, "{bad}");
+        }
+    }
+
+    #[test]
+    fn an_endless_line_is_refused_not_buffered() {
+        let mut zeros = std::io::BufReader::new(std::io::repeat(0).take(1 << 30));
+        let mut buf = Vec::new();
+        let err = next_line(&mut zeros, &mut buf).unwrap_err();
+        assert!(err.to_string().contains("longer than"), "{err}");
+        assert!(buf.len() as u64 <= BATCH_LINE_LIMIT + 1);
     }
 }

@@ -5,6 +5,7 @@
 //! Exit status: 0 success, 2 bad input, 3 a well-formed request that cannot be met.
 
 mod camera;
+mod files;
 mod hardware;
 mod kinematics;
 mod output;
@@ -128,6 +129,15 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // clap takes `-inf` for the short options -i -n -f (it knows only digits as negative
+    // numbers): say what it is before it does.
+    if let Some(word) = std::env::args()
+        .skip(1)
+        .find(|a| units::is_negative_non_finite(a))
+    {
+        output::note(&format!("error: `{word}` is not a finite number"));
+        return ExitCode::from(2);
+    }
     let cli = Cli::parse();
     let outcome = run(&cli);
     output::finish(outcome, cli.json)
@@ -140,7 +150,7 @@ fn run(cli: &Cli) -> Outcome {
     };
     let arm = config.arm_model().map_err(Failure::bad_input)?;
     match &cli.command {
-        Command::Sort(args) => sort::sort(&config, args, cli.json),
+        Command::Sort(args) => sort::sort(&config, cli.config.as_deref(), args),
         Command::SimEval(args) => sort::sim_eval(&config, args, cli.json),
         Command::Fk(args) => kinematics::fk(&arm, args, cli.rad),
         Command::Jacobian(args) => kinematics::jacobian(&arm, args, cli.rad),
@@ -148,11 +158,11 @@ fn run(cli: &Cli) -> Outcome {
         Command::Traj(args) => trajectory::traj(&arm, args, cli.rad),
         Command::Plot(command) => plot::plot(&arm, command, cli.rad),
         Command::Urdf(args) => plot::urdf(&arm, args),
-        Command::Detect(args) => vision::detect(&config, args),
-        Command::Calibrate(command) => camera::calibrate(&config, command),
+        Command::Detect(args) => vision::detect(&config, cli.config.as_deref(), args),
+        Command::Calibrate(command) => camera::calibrate(&config, cli.config.as_deref(), command),
         Command::Undistort(args) => camera::undistort(args),
         Command::Locate(args) => camera::locate(&config, args),
-        Command::Vision(command) => vision::vision(&config, command),
+        Command::Vision(command) => vision::vision(&config, cli.config.as_deref(), command),
         Command::Emulate(args) => hardware::emulate(&config, args, cli.json),
         Command::Arm(args) => hardware::arm(&config, args, cli.rad),
         Command::Servo(args) => hardware::servo(&config, args),

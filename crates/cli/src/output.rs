@@ -1,7 +1,12 @@
 //! How every command ends: one JSON document or human text on stdout, one error line on stderr,
 //! and the exit status.
+//!
+//! Exit status: 0 success (or standard output closed by its reader, which ends a command
+//! quietly), 1 an output could not be written (a full disk), 2 bad input, 3 a well-formed
+//! request that cannot be met, or a job that finished with some part of it failed.
 
 use std::fmt::Display;
+use std::io::Write;
 use std::process::ExitCode;
 
 /// What a command produced: the JSON document and its human rendering.
@@ -25,14 +30,18 @@ impl Report {
 }
 
 /// A command that failed, with the exit status it deserves.
-#[derive(Debug)]
 pub enum Failure {
     /// Malformed input: exit 2.
     BadInput(String),
     /// A well-formed request that cannot be met (unreachable, outside the limits): exit 3.
     Unmet(String),
-    /// Finished and already printed, but with some items failed (exit with this status).
-    Partial(u8),
+    /// Finished with some items failed: the report is printed, then `why` on stderr, and the
+    /// command exits with `status`.
+    Partial { report: Report, status: u8, why: String },
+    /// Standard output was closed by its reader: stop, quietly.
+    Closed,
+    /// An output (standard output, a file) could not be written: exit 1.
+    Output(String),
 }
 
 impl Failure {
@@ -47,30 +56,64 @@ impl Failure {
 
 pub type Outcome = Result<Report, Failure>;
 
+/// Write `text` to standard output now; a closed pipe is [`Failure::Closed`], any other
+/// failure (a full disk) one error.
+pub fn print(text: &str) -> Result<(), Failure> {
+    let mut out = std::io::stdout().lock();
+    out.write_all(text.as_bytes())
+        .and_then(|()| out.flush())
+        .map_err(stdout_failure)
+}
+
+/// The failure of a write to standard output.
+pub fn stdout_failure(e: std::io::Error) -> Failure {
+    if e.kind() == std::io::ErrorKind::BrokenPipe {
+        Failure::Closed
+    } else {
+        Failure::Output(format!("cannot write to standard output: {e}"))
+    }
+}
+
+/// One line on standard error, for progress and warnings; a closed or full stderr is no
+/// reason to stop.
+pub fn note(line: &str) {
+    let _ = writeln!(std::io::stderr().lock(), "{line}");
+}
+
+fn print_report(report: &Report, json: bool) -> Result<(), Failure> {
+    if json {
+        if report.json.is_null() {
+            return Ok(());
+        }
+        print(&format!("{}\n", report.json))
+    } else if report.human.is_empty() {
+        Ok(())
+    } else if report.human.ends_with('\n') {
+        print(&report.human)
+    } else {
+        print(&format!("{}\n", report.human))
+    }
+}
+
 pub fn finish(outcome: Outcome, json: bool) -> ExitCode {
+    let error = |msg: &str, code: u8| {
+        note(&format!("error: {}", one_line(msg)));
+        ExitCode::from(code)
+    };
+    let printed = |report: &Report| match print_report(report, json) {
+        Ok(()) => None,
+        Err(Failure::Output(msg)) => Some(error(&msg, 1)),
+        Err(_) => Some(ExitCode::SUCCESS),
+    };
     match outcome {
-        Ok(report) => {
-            if json {
-                if !report.json.is_null() {
-                    println!("{}", report.json);
-                }
-            } else if !report.human.is_empty() {
-                print!("{}", report.human);
-                if !report.human.ends_with('\n') {
-                    println!();
-                }
-            }
-            ExitCode::SUCCESS
+        Ok(report) => printed(&report).unwrap_or(ExitCode::SUCCESS),
+        Err(Failure::BadInput(msg)) => error(&msg, 2),
+        Err(Failure::Unmet(msg)) => error(&msg, 3),
+        Err(Failure::Partial { report, status, why }) => {
+            printed(&report).unwrap_or_else(|| error(&why, status))
         }
-        Err(Failure::BadInput(msg)) => {
-            eprintln!("error: {}", one_line(&msg));
-            ExitCode::from(2)
-        }
-        Err(Failure::Unmet(msg)) => {
-            eprintln!("error: {}", one_line(&msg));
-            ExitCode::from(3)
-        }
-        Err(Failure::Partial(code)) => ExitCode::from(code),
+        Err(Failure::Closed) => ExitCode::SUCCESS,
+        Err(Failure::Output(msg)) => error(&msg, 1),
     }
 }
 

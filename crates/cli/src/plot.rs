@@ -12,6 +12,7 @@ use image::RgbImage;
 use nalgebra::Vector3;
 use serde_json::json;
 
+use crate::files::{Output, check_outputs, make_dir, save_image, write_atomic};
 use crate::output::{Failure, Outcome, Report};
 use crate::trajectory::{TrajArgs, build};
 
@@ -44,15 +45,8 @@ pub struct UrdfArgs {
     name: String,
 }
 
-pub fn make_dir(dir: &Path) -> Result<(), Failure> {
-    std::fs::create_dir_all(dir)
-        .map_err(|e| Failure::BadInput(format!("cannot create {}: {e}", dir.display())))
-}
-
 pub fn save_png(path: &Path, image: &RgbImage) -> Result<serde_json::Value, Failure> {
-    image
-        .save(path)
-        .map_err(|e| Failure::BadInput(format!("cannot write {}: {e}", path.display())))?;
+    save_image(path, image)?;
     Ok(json!({ "path": path, "width": image.width(), "height": image.height() }))
 }
 
@@ -79,6 +73,7 @@ fn trajectory_pictures(
 pub fn plot(model: &ArmModel, command: &PlotCommand, rad: bool) -> Outcome {
     match command {
         PlotCommand::Traj(a) => {
+            check_outputs(&[], &[Output::Dir(&a.out)])?;
             let traj = build(model, &a.traj, rad)?;
             // Enough points for a smooth line whatever --samples says.
             let series = JointSeries::from_trajectory(&traj, a.traj.samples.max(200));
@@ -86,8 +81,7 @@ pub fn plot(model: &ArmModel, command: &PlotCommand, rad: bool) -> Outcome {
             let title = format!("{} trajectory, {:.2} s", a.traj.kind.name(), traj.duration());
             let mut files = trajectory_pictures(model, &series, &title, &a.out)?;
             let csv = a.out.join("trajectory.csv");
-            std::fs::write(&csv, series.to_csv())
-                .map_err(|e| Failure::BadInput(format!("cannot write {}: {e}", csv.display())))?;
+            write_atomic(&csv, series.to_csv().as_bytes())?;
             files.push(json!({ "path": csv, "rows": series.len() }));
             let human = format!("wrote {} files to {}\n", files.len(), a.out.display());
             Ok(Report::new(
@@ -102,17 +96,14 @@ pub fn urdf(model: &ArmModel, a: &UrdfArgs) -> Outcome {
     let text = to_urdf(model, &a.name);
     match &a.out {
         Some(path) => {
-            std::fs::write(path, &text)
-                .map_err(|e| Failure::BadInput(format!("cannot write {}: {e}", path.display())))?;
+            check_outputs(&[], &[Output::File(path)])?;
+            write_atomic(path, text.as_bytes())?;
             Ok(Report::new(
                 json!({ "path": path }),
                 format!("wrote {}\n", path.display()),
             ))
         }
-        None => {
-            print!("{text}");
-            Ok(Report::printed())
-        }
+        None => Ok(Report::new(json!({ "urdf": text }), text)),
     }
 }
 

@@ -80,7 +80,7 @@ fn start_sink(
     };
     let recorder = hephaestus_record::Recorder::start(sink, workspace).map_err(Failure::bad_input)?;
     if let Some(url) = recorder.viewer_url() {
-        eprintln!("watch the sort at {url}");
+        crate::output::note(&format!("watch the sort at {url}"));
     }
     Ok(recorder)
 }
@@ -130,7 +130,9 @@ fn finish_sink(
     let url = recording.viewer_url().map(str::to_owned);
     let (summary, keep) = recording.finish().map_err(Failure::unmet)?;
     if let (true, Some(url)) = (serving, url) {
-        eprintln!("the sort is done; the recording stays on offer at {url} (Ctrl-C to stop)");
+        crate::output::note(&format!(
+            "the sort is done; the recording stays on offer at {url} (Ctrl-C to stop)"
+        ));
         loop {
             std::thread::park();
         }

@@ -22,8 +22,9 @@ use rand::rngs::SmallRng;
 use serde_json::json;
 
 use crate::camera::{load_camera, load_extrinsics};
+use crate::files::{Output, check_outputs};
 use crate::hardware::open_link;
-use crate::output::{Failure, Outcome, Report};
+use crate::output::{Failure, Outcome, Report, note};
 use crate::plot::SortPlots;
 use crate::record;
 
@@ -92,13 +93,36 @@ pub struct SimEvalArgs {
     jobs: Option<usize>,
 }
 
-fn setup(config: &Config, realtime: bool) -> SimSetup {
-    SimSetup {
+fn setup(config: &Config, realtime: bool) -> Result<SimSetup, Failure> {
+    Ok(SimSetup {
+        model: config.arm_model().map_err(Failure::bad_input)?,
         sorter: config.sorter.clone(),
         vision: config.vision.clone(),
         geometry: config.camera,
         arm: Default::default(),
         realtime,
+    })
+}
+
+/// The sort's outputs, checked before the arm moves.
+fn check_sort_outputs(a: &SortArgs, config_path: Option<&Path>) -> Result<(), Failure> {
+    let mut outputs: Vec<Output> = a.plots.iter().map(|p| Output::Dir(p)).collect();
+    outputs.extend(a.record.iter().map(|p| Output::File(p)));
+    let mut inputs: Vec<&Path> = config_path.into_iter().collect();
+    inputs.extend(a.camera.as_deref());
+    inputs.extend(a.extrinsics.as_deref());
+    check_outputs(&inputs, &outputs)
+}
+
+/// The report printed, then the command fails: not every ball reached its bin.
+fn not_all_sorted(report: Report, sorted: usize, total: usize, why: Option<&str>) -> Failure {
+    Failure::Partial {
+        report,
+        status: 3,
+        why: format!(
+            "sorted {sorted} of {total} balls{}",
+            why.map_or(String::new(), |w| format!(": {w}"))
+        ),
     }
 }
 
@@ -144,7 +168,7 @@ impl Observer for LiveProgress {
         if let SortEvent::Transition(t) = event
             && ends_a_ball(t.from, t.to)
         {
-            eprintln!("[{:7.2} s] {}", t.t, t.why);
+            note(&format!("[{:7.2} s] {}", t.t, t.why));
         }
     }
 }
@@ -160,11 +184,12 @@ fn ball_line(color: &str, start_mm: [f64; 2], bin: Option<&str>, error: Option<&
     )
 }
 
-pub fn sort(config: &Config, a: &SortArgs, json_out: bool) -> Outcome {
+pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Outcome {
+    check_sort_outputs(a, config_path)?;
     if let (Some(link), Some(device), Some(camera), Some(extrinsics)) =
         (&a.link, &a.camera_device, &a.camera, &a.extrinsics)
     {
-        return sort_real(config, a, link, device, camera, extrinsics, json_out);
+        return sort_real(config, a, link, device, camera, extrinsics);
     }
     if a.colors.is_empty() || a.balls == 0 || a.balls > 12 {
         return Err(Failure::BadInput(
@@ -208,7 +233,7 @@ pub fn sort(config: &Config, a: &SortArgs, json_out: bool) -> Outcome {
     let mut plots = SortPlots::default();
     let r = simulate(
         &spec,
-        &setup(config, a.realtime),
+        &setup(config, a.realtime)?,
         shared.clone(),
         &mut (&mut plots, &mut recording),
     )
@@ -216,7 +241,11 @@ pub fn sort(config: &Config, a: &SortArgs, json_out: bool) -> Outcome {
     let mut files = Vec::new();
     if let Some(dir) = &a.plots {
         // The scene as it was set out before the sort, from beside the table.
-        let scene = hephaestus_viz::overview(&World::new(&spec, shared).scene(), 1024, 700);
+        let scene = hephaestus_viz::overview(
+            &World::with_model(&spec, shared, model.clone()).scene(),
+            1024,
+            700,
+        );
         let bins = bins
             .iter()
             .map(|b| (b.color.clone(), [b.center.x, b.center.y], b.half_size))
@@ -237,14 +266,13 @@ pub fn sort(config: &Config, a: &SortArgs, json_out: bool) -> Outcome {
         "sorted {}/{} in {:.1} s of arm time ({:.2} s wall)\n",
         r.sorted, r.total, r.sim_time_s, r.wall_time_s
     );
-    let ok = r.success();
     let report = Report::new(report_json(&r, &files, recorded), human);
-    if ok {
+    // The main job succeeds only when every ball is in its bin, reachable or not.
+    if r.sorted == r.total {
         Ok(report)
     } else {
-        // Print the report, then fail: not every reachable ball reached its bin.
-        crate::output::finish(Ok(report), json_out);
-        Err(Failure::Partial(3))
+        let why = r.balls.iter().find_map(|b| b.error.as_deref());
+        Err(not_all_sorted(report, r.sorted, r.total, why))
     }
 }
 
@@ -265,7 +293,6 @@ fn sort_real(
     device: &Path,
     camera: &Path,
     extrinsics: &Path,
-    json_out: bool,
 ) -> Outcome {
     let camera = load_camera(camera)?;
     let pose = load_extrinsics(extrinsics)?.pose().map_err(Failure::BadInput)?;
@@ -341,11 +368,14 @@ fn sort_real(
         "recording": recorded,
     });
     let report = Report::new(json, human);
-    if log.success() {
+    if log.success() && sorted == balls.len() {
         Ok(report)
     } else {
-        crate::output::finish(Ok(report), json_out);
-        Err(Failure::Partial(3))
+        let why = log
+            .stop_reason()
+            .map(str::to_owned)
+            .or_else(|| balls.iter().find_map(|b| b.error.clone()));
+        Err(not_all_sorted(report, sorted, balls.len(), why.as_deref()))
     }
 }
 
@@ -357,7 +387,7 @@ pub fn sim_eval(config: &Config, a: &SimEvalArgs, json_out: bool) -> Outcome {
         .jobs
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()))
         .clamp(1, 64);
-    let setup = setup(config, false);
+    let setup = setup(config, false)?;
     let shared = renderer();
     let next = AtomicUsize::new(0);
     let results: Mutex<Vec<(u64, Result<SimReport, String>)>> = Mutex::new(Vec::new());
@@ -434,7 +464,10 @@ pub fn sim_eval(config: &Config, a: &SimEvalArgs, json_out: bool) -> Outcome {
     if failures.is_empty() {
         Ok(report)
     } else {
-        crate::output::finish(Ok(report), json_out);
-        Err(Failure::Partial(3))
+        Err(Failure::Partial {
+            report,
+            status: 3,
+            why: format!("{} failure(s) in {} scenes", failures.len(), a.scenes),
+        })
     }
 }

@@ -9,6 +9,9 @@ use crate::kinematics::{check_limits, three};
 use crate::output::{Failure, Outcome, Report};
 use crate::units::{deg, joints_in};
 
+/// Most samples `traj` prints: 100 s at 1 kHz, a few megabytes of JSON.
+const MAX_SAMPLES: usize = 100_000;
+
 #[derive(Clone, Copy, ValueEnum)]
 pub enum Kind {
     Cubic,
@@ -27,23 +30,29 @@ impl Kind {
 #[derive(Args)]
 pub struct TrajArgs {
     /// Start joint angles Q1 Q2 Q3.
-    #[arg(long, num_args = 3, value_names = ["Q1", "Q2", "Q3"], allow_negative_numbers = true, required = true)]
+    #[arg(long, num_args = 3, value_names = ["Q1", "Q2", "Q3"], allow_negative_numbers = true, value_parser = crate::units::finite, required = true)]
     pub from: Vec<f64>,
     /// End joint angles Q1 Q2 Q3.
-    #[arg(long, num_args = 3, value_names = ["Q1", "Q2", "Q3"], allow_negative_numbers = true, required = true)]
+    #[arg(long, num_args = 3, value_names = ["Q1", "Q2", "Q3"], allow_negative_numbers = true, value_parser = crate::units::finite, required = true)]
     pub to: Vec<f64>,
     /// Seconds; by default the shortest within the joints' speed and acceleration limits.
-    #[arg(long)]
+    #[arg(long, value_parser = crate::units::finite)]
     pub duration: Option<f64>,
     #[arg(long, value_enum, default_value = "quintic")]
     pub kind: Kind,
-    /// Number of samples, evenly spaced from start to end inclusive.
+    /// Number of samples, evenly spaced from start to end inclusive (2–100000).
     #[arg(long, default_value_t = 50)]
     pub samples: usize,
 }
 
 /// The trajectory the arguments describe, checked against the arm's limits.
 pub fn build(arm: &ArmModel, args: &TrajArgs, rad: bool) -> Result<PolynomialTrajectory<3>, Failure> {
+    if !(2..=MAX_SAMPLES).contains(&args.samples) {
+        return Err(Failure::BadInput(format!(
+            "--samples must be 2–{MAX_SAMPLES}, got {}",
+            args.samples
+        )));
+    }
     let from = joints_in(&three(&args.from)?, rad);
     let to = joints_in(&three(&args.to)?, rad);
     check_limits(arm, &from)?;
@@ -61,9 +70,6 @@ pub fn build(arm: &ArmModel, args: &TrajArgs, rad: bool) -> Result<PolynomialTra
 }
 
 pub fn traj(arm: &ArmModel, args: &TrajArgs, rad: bool) -> Outcome {
-    if args.samples < 2 {
-        return Err(Failure::BadInput("--samples must be at least 2".into()));
-    }
     let traj = build(arm, args, rad)?;
     let t_end = traj.duration();
     let times: Vec<f64> = (0..args.samples)

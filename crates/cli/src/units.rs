@@ -12,3 +12,19 @@ pub fn joints_in(values: &[f64; 3], rad: bool) -> JointVector {
 pub fn deg<const N: usize>(v: impl Into<[f64; N]>) -> [f64; N] {
     v.into().map(f64::to_degrees)
 }
+
+/// clap's parser for every number on the command line: a finite `f64` (`inf` and `NaN` parse
+/// as floats but are no angle, length or time).
+pub fn finite(text: &str) -> Result<f64, String> {
+    match text.trim().parse::<f64>() {
+        Ok(v) if v.is_finite() => Ok(v),
+        Ok(_) => Err(format!("`{text}` is not a finite number")),
+        Err(_) => Err(format!("`{text}` is not a number")),
+    }
+}
+
+/// `-inf`, `-infinity` or `-nan` in any case: what a user means as a number, not options.
+pub fn is_negative_non_finite(arg: &str) -> bool {
+    arg.strip_prefix('-')
+        .is_some_and(|rest| ["inf", "infinity", "nan"].contains(&rest.to_ascii_lowercase().as_str()))
+}

@@ -8,6 +8,7 @@ use hephaestus_config::Config;
 use hephaestus_vision::{VisionError, draw_overlay, propose_classes};
 use serde_json::json;
 
+use crate::files::{Output, check_outputs, load_image, save_image, write_atomic};
 use crate::output::{Failure, Outcome, Report};
 
 #[derive(Args)]
@@ -47,22 +48,37 @@ pub struct TuneArgs {
     out: Option<PathBuf>,
 }
 
-pub fn load_image(path: &Path) -> Result<image::RgbImage, Failure> {
-    image::open(path)
-        .map(|i| i.to_rgb8())
-        .map_err(|e| Failure::BadInput(format!("cannot read image {}: {e}", path.display())))
-}
-
-pub fn detect(config: &Config, args: &DetectArgs) -> Outcome {
+pub fn detect(config: &Config, config_path: Option<&Path>, args: &DetectArgs) -> Outcome {
+    let mut inputs = vec![args.image.as_path()];
+    inputs.extend(args.camera.as_deref());
+    inputs.extend(args.extrinsics.as_deref());
+    inputs.extend(config_path);
+    let mut outputs: Vec<Output> = args.overlay.iter().map(|p| Output::Image(p)).collect();
+    outputs.extend(args.top_view.iter().map(|p| Output::Image(p)));
+    check_outputs(&inputs, &outputs)?;
     let detector = config.detector().map_err(Failure::bad_input)?;
+    let calibration = match (&args.camera, &args.extrinsics) {
+        (Some(c), Some(e)) => Some((crate::camera::load_camera(c)?, crate::camera::load_extrinsics(e)?)),
+        _ => None,
+    };
     let image = load_image(&args.image)?;
+    if let Some((cam, _)) = &calibration
+        && cam.image_size != [image.width(), image.height()]
+    {
+        return Err(Failure::BadInput(format!(
+            "{} is {}×{}, the camera was calibrated at {}×{}",
+            args.image.display(),
+            image.width(),
+            image.height(),
+            cam.image_size[0],
+            cam.image_size[1]
+        )));
+    }
     let t0 = Instant::now();
     let found = detector.detect(&image);
     let elapsed_ms = t0.elapsed().as_secs_f64() * 1e3;
     if let Some(out) = &args.overlay {
-        draw_overlay(&image, &found, detector.config())
-            .save(out)
-            .map_err(|e| Failure::BadInput(format!("cannot write overlay {}: {e}", out.display())))?;
+        save_image(out, &draw_overlay(&image, &found, detector.config()))?;
     }
     let mut human = format!(
         "{} × {}: {} balls in {elapsed_ms:.2} ms\n",
@@ -84,26 +100,33 @@ pub fn detect(config: &Config, args: &DetectArgs) -> Outcome {
     }
     let mut json = serde_json::to_value(&found).map_err(Failure::bad_input)?;
     json["elapsed_ms"] = json!(elapsed_ms);
-    if let (Some(c), Some(e)) = (&args.camera, &args.extrinsics) {
-        let (cam, ext) = (crate::camera::load_camera(c)?, crate::camera::load_extrinsics(e)?);
+    if let Some((cam, ext)) = &calibration {
         let mut located_balls = Vec::new();
         for (k, b) in found.balls.iter().enumerate() {
             let located = crate::camera::locate_point(
-                &cam,
-                &ext,
+                cam,
+                ext,
                 &config.camera,
                 b.pixel[0],
                 b.pixel[1],
                 config.camera.ball_radius_mm,
             );
-            if let Some((board, robot)) = located {
-                json["balls"][k]["board_mm"] = json!([board.x, board.y]);
-                json["balls"][k]["robot_mm"] = json!([robot.x, robot.y, robot.z]);
-                human += &format!(
-                    "  {} ball at robot ({:.1}, {:.1}, {:.1}) mm\n",
-                    b.color, robot.x, robot.y, robot.z
-                );
-                located_balls.push((b.color.clone(), robot));
+            match located {
+                Some((board, robot)) => {
+                    json["balls"][k]["board_mm"] = json!([board.x, board.y]);
+                    json["balls"][k]["robot_mm"] = json!([robot.x, robot.y, robot.z]);
+                    human += &format!(
+                        "  {} ball at robot ({:.1}, {:.1}, {:.1}) mm\n",
+                        b.color, robot.x, robot.y, robot.z
+                    );
+                    located_balls.push((b.color.clone(), robot));
+                }
+                // Said, not left out: a ball whose ray misses the board has no position.
+                None => {
+                    json["balls"][k]["board_mm"] = serde_json::Value::Null;
+                    json["balls"][k]["robot_mm"] = serde_json::Value::Null;
+                    human += &format!("  {} ball: its ray does not meet the board\n", b.color);
+                }
             }
         }
         if let Some(out) = &args.top_view {
@@ -128,8 +151,12 @@ pub fn detect(config: &Config, args: &DetectArgs) -> Outcome {
     Ok(Report::new(json, human))
 }
 
-pub fn vision(config: &Config, command: &VisionCommand) -> Outcome {
+pub fn vision(config: &Config, config_path: Option<&Path>, command: &VisionCommand) -> Outcome {
     let VisionCommand::Tune(args) = command;
+    let mut inputs = vec![args.image.as_path()];
+    inputs.extend(config_path);
+    let outputs: Vec<Output> = args.out.iter().map(|p| Output::File(p)).collect();
+    check_outputs(&inputs, &outputs)?;
     let image = load_image(&args.image)?;
     let names: Vec<&str> = args.colors.iter().map(|s| s.trim()).collect();
     let tuned = propose_classes(
@@ -147,8 +174,7 @@ pub fn vision(config: &Config, command: &VisionCommand) -> Outcome {
     updated.vision.classes = tuned.iter().map(|t| t.class.clone()).collect();
     updated.detector().map_err(Failure::unmet)?;
     if let Some(out) = &args.out {
-        std::fs::write(out, updated.to_toml_string())
-            .map_err(|e| Failure::BadInput(format!("cannot write {}: {e}", out.display())))?;
+        write_atomic(out, updated.to_toml_string().as_bytes())?;
     }
     let mut human = String::new();
     for t in &tuned {

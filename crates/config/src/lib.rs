@@ -13,37 +13,63 @@
 
 use std::path::Path;
 
-use hephaestus_camera::WorkspaceGeometry;
-use hephaestus_kinematics::{ArmConfig, ArmModel, ModelError};
+use hephaestus_camera::{Camera, Extrinsics, WorkspaceGeometry};
+use hephaestus_kinematics::{ArmConfig, ArmModel, IkSolver, JointVector, ModelError};
 use hephaestus_link::LinkConfig;
 use hephaestus_sorter::SorterConfig;
 use hephaestus_vision::{Detector, VisionConfig};
+use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
+
+pub mod document;
+pub mod files;
+
+pub use files::FileError;
 
 /// The whole configuration. Sections left out take the built-in default (the real arm).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Config {
+    /// `[arm]`: the DH chain, limits and actuators.
     pub arm: ArmConfig,
+    /// `[vision]`: colour classes and ball filters.
     pub vision: VisionConfig,
+    /// `[link]`: retries and the servo bus.
     pub link: LinkConfig,
+    /// `[camera]`: the workspace's geometry.
     pub camera: WorkspaceGeometry,
+    /// `[sorter]`: home, bins and the state machine's patience.
     pub sorter: SorterConfig,
 }
 
+/// Why a TOML file (configuration, camera, extrinsics) was refused.
 #[derive(Debug, thiserror::Error)]
 pub enum ConfigError {
-    #[error("cannot read config {path}: {source}")]
-    Read { path: String, source: std::io::Error },
+    /// The file could not be read.
+    #[error(transparent)]
+    Read(#[from] FileError),
+    /// Not TOML, or a value of the wrong type or an unknown key.
     #[error("{origin}: line {line}, column {column}: {message}")]
     Syntax {
+        /// The file (or `config` for text).
         origin: String,
+        /// 1-based line (0 when unknown).
         line: usize,
+        /// 1-based column.
         column: usize,
+        /// What the parser said.
         message: String,
     },
-    #[error("{origin}: {message}")]
-    Invalid { origin: String, message: String },
+    /// Well-formed, but a value is out of its range; the message starts with the key.
+    #[error("{origin}: {}{message}", line.map_or(String::new(), |l| format!("line {l}: ")))]
+    Invalid {
+        /// The file (or `config` for text).
+        origin: String,
+        /// The key's line, when it is written in the file.
+        line: Option<usize>,
+        /// `key: what is wrong`.
+        message: String,
+    },
 }
 
 impl Config {
@@ -54,35 +80,46 @@ impl Config {
 
     /// Read, parse and validate a TOML file.
     pub fn load(path: &Path) -> Result<Config, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
-            path: path.display().to_string(),
-            source,
-        })?;
+        let text = files::read_text(path, files::TOML_LIMIT)?;
         Self::parse(&text, &path.display().to_string())
     }
 
     fn parse(text: &str, origin: &str) -> Result<Config, ConfigError> {
-        let config: Config = toml::from_str(text).map_err(|e| {
-            let (line, column) = e.span().map_or((0, 0), |s| line_column(text, s.start));
-            ConfigError::Syntax {
-                origin: origin.to_owned(),
-                line,
-                column,
-                message: e.message().trim().to_owned(),
-            }
-        })?;
-        let invalid = |message: String| ConfigError::Invalid {
-            origin: origin.to_owned(),
-            message,
-        };
-        config.arm_model().map_err(|e| invalid(e.to_string()))?;
-        config.detector().map_err(|e| invalid(e.to_string()))?;
-        config.link.retry().map_err(invalid)?;
-        config.camera.validate().map_err(invalid)?;
-        config.sorter.validate().map_err(invalid)?;
-        let model = config.arm_model().map_err(|e| invalid(e.to_string()))?;
-        config.link.lx224_link(model.actuator_limits()).map_err(invalid)?;
+        let config: Config = document::parse(text, origin)?;
+        config
+            .validate()
+            .map_err(|message| document::invalid(text, origin, message))?;
         Ok(config)
+    }
+
+    /// Every section's own checks, then the checks across sections: poses inside the joint
+    /// limits, home and every bin within reach. The message starts with the key.
+    pub fn validate(&self) -> Result<(), String> {
+        let model = self.arm_model().map_err(|e| e.to_string())?;
+        self.detector().map_err(|e| e.to_string())?;
+        self.link.retry()?;
+        self.camera.validate()?;
+        self.sorter.validate()?;
+        self.link.lx224_link(model.actuator_limits())?;
+        let look = JointVector::from(self.sorter.look_deg.map(f64::to_radians));
+        if let Some((i, _)) = model.limit_violation(&look) {
+            return Err(format!(
+                "sorter.look_deg[{i}]: {}° is outside joint {}'s limits",
+                self.sorter.look_deg[i],
+                i + 1
+            ));
+        }
+        let reach = |key: String, p: [f64; 3]| {
+            model
+                .solve_ik(&Vector3::from(p), &JointVector::zeros(), &IkSolver::Analytic)
+                .map(|_| ())
+                .map_err(|e| format!("{key}: ({}, {}, {}) mm cannot be reached: {e}", p[0], p[1], p[2]))
+        };
+        reach("sorter.home_mm".into(), self.sorter.home_mm)?;
+        for (i, b) in self.sorter.bins.iter().enumerate() {
+            reach(format!("sorter.bins[{i}].drop_mm"), b.drop_mm)?;
+        }
+        Ok(())
     }
 
     /// The validated arm model of this configuration.
@@ -101,12 +138,27 @@ impl Config {
     }
 }
 
-/// 1-based line and column of a byte offset.
-fn line_column(text: &str, offset: usize) -> (usize, usize) {
-    let before = &text[..offset.min(text.len())];
-    let line = before.matches('\n').count() + 1;
-    let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
-    (line, column)
+/// Read and check a camera file (`camera.toml`, from `hephaestus calibrate intrinsics`).
+pub fn load_camera(path: &Path) -> Result<Camera, ConfigError> {
+    let text = files::read_text(path, files::TOML_LIMIT)?;
+    let origin = path.display().to_string();
+    let camera: Camera = document::parse(&text, &origin)?;
+    camera
+        .validate()
+        .map_err(|message| document::invalid(&text, &origin, message))?;
+    Ok(camera)
+}
+
+/// Read and check an extrinsics file (`extrinsics.toml`, from `hephaestus calibrate
+/// extrinsics`).
+pub fn load_extrinsics(path: &Path) -> Result<Extrinsics, ConfigError> {
+    let text = files::read_text(path, files::TOML_LIMIT)?;
+    let origin = path.display().to_string();
+    let extrinsics: Extrinsics = document::parse(&text, &origin)?;
+    extrinsics
+        .validate()
+        .map_err(|message| document::invalid(&text, &origin, message))?;
+    Ok(extrinsics)
 }
 
 #[cfg(test)]

@@ -137,14 +137,21 @@ impl ArmConfig {
                     max: j.max_deg,
                 });
             }
-            for (k, v) in [
-                ("max_velocity_deg_s", j.max_velocity_deg_s),
-                ("max_acceleration_deg_s2", j.max_acceleration_deg_s2),
+            if j.name.trim().is_empty() {
+                return Err(ModelError::Unnamed { key: key("name") });
+            }
+            // A real servo turns between a degree and a few turns a second; far outside that
+            // the planned durations overflow.
+            for (k, v, min, max) in [
+                ("max_velocity_deg_s", j.max_velocity_deg_s, 0.1, 3600.0),
+                ("max_acceleration_deg_s2", j.max_acceleration_deg_s2, 0.1, 1e5),
             ] {
-                if !(v.is_finite() && v > 0.0) {
-                    return Err(ModelError::NotPositive {
+                if !(v >= min && v <= max) {
+                    return Err(ModelError::OutOfRange {
                         key: key(k),
                         value: v,
+                        min,
+                        max,
                     });
                 }
             }
@@ -164,9 +171,18 @@ impl ArmConfig {
         for (i, v) in self.homing_pose_deg.iter().enumerate() {
             check_finite(format!("arm.homing_pose_deg[{i}]"), *v)?;
         }
+        let joints = [joint(0, j1)?, joint(1, j2)?, joint(2, j3)?];
+        for (i, (j, q)) in joints.iter().zip(self.homing_pose_deg).enumerate() {
+            if !j.limits.contains(q.to_radians()) {
+                return Err(ModelError::OutsideLimits {
+                    key: format!("arm.homing_pose_deg[{i}]"),
+                    value: q,
+                });
+            }
+        }
         Ok(ArmModel::new(
             self.base.to_row(),
-            [joint(0, j1)?, joint(1, j2)?, joint(2, j3)?],
+            joints,
             self.homing_pose_deg.map(f64::to_radians).into(),
         ))
     }

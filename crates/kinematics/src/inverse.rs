@@ -9,6 +9,10 @@
 //! A failure says why: out of reach (by how far), outside a joint's limits (which joint, by how
 //! much), or no convergence.
 
+/// How far outside the workspace a target may lie and still be met on its edge (mm): far
+/// below any servo's resolution, far above the rounding of a target typed to four decimals.
+pub const EDGE_TOLERANCE_MM: f64 = 1e-3;
+
 use std::f64::consts::{PI, TAU};
 
 use nalgebra::{Matrix3, Point3, Vector3};
@@ -287,8 +291,9 @@ impl ArmModel {
                 None
             };
             if let Some((d, far)) = miss {
-                // Rounding at the very edge of the workspace must not make it unreachable.
-                if d > 1e-9 * reach_max {
+                // A target typed to a few decimals on the very edge of the workspace must not
+                // be unreachable: within a micrometre, take the edge.
+                if d > EDGE_TOLERANCE_MM {
                     if nearest_miss.is_none_or(|(best, _)| d < best) {
                         nearest_miss = Some((d, far));
                     }
@@ -451,7 +456,9 @@ impl ArmModel {
                     }
                 }
             }
-            if err < o.tolerance_mm {
+            // Stuck within a micrometre: a target on the workspace's edge, met as closely as
+            // the arm can (the residual says how closely).
+            if err < o.tolerance_mm.max(EDGE_TOLERANCE_MM) {
                 return Ok(IkSolution {
                     q,
                     residual_mm: err,

@@ -130,8 +130,17 @@ pub enum ModelError {
     NotFinite { key: String },
     #[error("{key}: joint range is empty (min {min}° is not below max {max}°)")]
     EmptyLimits { key: String, min: f64, max: f64 },
-    #[error("{key}: must be positive, got {value}")]
-    NotPositive { key: String, value: f64 },
+    #[error("{key}: must be in [{min}, {max}], got {value}")]
+    OutOfRange {
+        key: String,
+        value: f64,
+        min: f64,
+        max: f64,
+    },
+    #[error("{key}: must not be empty")]
+    Unnamed { key: String },
+    #[error("{key}: {value}° is outside the joint's limits")]
+    OutsideLimits { key: String, value: f64 },
 }
 
 impl ArmModel {

@@ -21,7 +21,7 @@ pub use waypoints::WaypointTrajectory;
 /// Why a trajectory cannot be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MotionError {
-    #[error("duration must be a positive number of seconds, got {0}")]
+    #[error("duration must be between 1e-6 and 1e6 seconds, got {0}")]
     InvalidDuration(f64),
     #[error("boundary states must be finite numbers")]
     NotFinite,

@@ -37,6 +37,11 @@ pub struct MotionLimits<const N: usize> {
     pub max_acceleration: [f64; N],
 }
 
+/// Shortest moving trajectory (s).
+pub const MIN_DURATION_S: f64 = 1e-6;
+/// Longest trajectory (s): eleven days.
+pub const MAX_DURATION_S: f64 = 1e6;
+
 /// Anything sampled over `[0, duration]`.
 pub trait Trajectory<const N: usize> {
     fn duration(&self) -> f64;
@@ -106,7 +111,9 @@ impl<const N: usize> PolynomialTrajectory<N> {
             return Err(MotionError::NotFinite);
         }
         let moves = (0..N).any(|i| start.q[i] != end.q[i]);
-        if !(duration.is_finite() && (duration > 0.0 || (duration == 0.0 && !moves))) {
+        // Outside this range the coefficients over- or underflow (1/T⁵, T⁵).
+        let plausible = (MIN_DURATION_S..=MAX_DURATION_S).contains(&duration);
+        if !(plausible || (duration == 0.0 && !moves)) {
             return Err(MotionError::InvalidDuration(duration));
         }
         let polys = std::array::from_fn(|i| {
@@ -155,6 +162,9 @@ impl<const N: usize> PolynomialTrajectory<N> {
             s
         };
         traj.ends = [exact(start, 0.0), exact(end, duration)];
+        if !traj.polys.iter().flat_map(|p| p.0).all(f64::is_finite) || !traj.ends[1].is_finite() {
+            return Err(MotionError::NotFinite);
+        }
         if duration == 0.0 {
             traj.ends = [JointState::at_rest(end.q); 2];
         }

@@ -38,6 +38,7 @@ fn a_recorded_sort_holds_the_arm_the_scene_the_camera_and_the_plots() {
         ball_radius_mm: 12.0,
     };
     let setup = SimSetup {
+        model: hephaestus_kinematics::ArmModel::hephaestus(),
         sorter: SorterConfig::default(),
         vision: Default::default(),
         geometry: Default::default(),

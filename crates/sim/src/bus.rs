@@ -97,8 +97,11 @@ impl VirtualServo {
             IdWrite { new_id } => self.id = new_id,
             AngleOffsetAdjust { offset } => self.offset = offset,
             AngleOffsetWrite => self.saved_offset = self.offset,
-            AngleLimitWrite { min, max } => self.angle_limits = (min, max),
-            VinLimitWrite { min_mv, max_mv } => self.vin_limits = (min_mv, max_mv),
+            // Like the servo, refuse a range that is empty or off its scale.
+            AngleLimitWrite { min, max } if min < max && max <= 1000 => self.angle_limits = (min, max),
+            AngleLimitWrite { .. } => {}
+            VinLimitWrite { min_mv, max_mv } if min_mv < max_mv => self.vin_limits = (min_mv, max_mv),
+            VinLimitWrite { .. } => {}
             TempMaxLimitWrite { celsius } => self.temp_limit = celsius,
             MotorModeWrite { motor, speed } => self.motor = (motor, speed),
             LoadWrite { torque } => self.torque = torque,

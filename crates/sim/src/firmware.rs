@@ -19,6 +19,8 @@ use crate::faults::FaultPlan;
 pub const PLANNER_PERIOD: Duration = Duration::from_millis(15);
 /// Integration step of the servo dynamics.
 const STEP: Duration = Duration::from_millis(1);
+/// Longest move the board plans (ms): the LX-224's own limit on a timed move.
+const MAX_MOVE_MS: f64 = 30_000.0;
 
 /// How the emulated servos move.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -153,12 +155,17 @@ impl VirtualFirmware {
         let deg = |v: f64| v.to_degrees() as f32;
         match id {
             command::SET_SETPOINT => {
-                let ms = request.float(0).max(0.0) as f64;
-                let mode = Interpolation::from_wire(request.float(1));
+                let values: [f32; 5] = std::array::from_fn(|k| request.float(k));
+                if !values.iter().all(|v| v.is_finite()) {
+                    // A poisoned setpoint moves nothing; the board still answers every packet.
+                    return *request;
+                }
+                let ms = f64::from(values[0]).clamp(0.0, MAX_MOVE_MS);
+                let mode = Interpolation::from_wire(values[1]);
                 let goal = JointVector::new(
-                    (request.float(2) as f64).to_radians(),
-                    (request.float(3) as f64).to_radians(),
-                    (request.float(4) as f64).to_radians(),
+                    f64::from(values[2]).to_radians(),
+                    f64::from(values[3]).to_radians(),
+                    f64::from(values[4]).to_radians(),
                 );
                 let goal = JointVector::from_fn(|i, _| self.limits[i].clamp(goal[i]));
                 self.current = Move {
@@ -190,8 +197,9 @@ impl VirtualFirmware {
             }
             command::GET_PID => Packet::with_floats(id, &self.pid),
             command::SET_PID => {
-                for (i, g) in self.pid.iter_mut().enumerate() {
-                    *g = request.float(i);
+                let gains: [f32; 9] = std::array::from_fn(|k| request.float(k));
+                if gains.iter().all(|g| g.is_finite()) {
+                    self.pid = gains;
                 }
                 *request
             }

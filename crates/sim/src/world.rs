@@ -88,9 +88,14 @@ pub fn default_bins() -> Vec<SimBin> {
 }
 
 impl World {
-    /// A world with the arm at its homing pose and balls placed by `spec`.
+    /// A world with the real arm at its homing pose and balls placed by `spec`.
     pub fn new(spec: &SceneSpec, renderer: Arc<Renderer>) -> World {
-        let model = ArmModel::hephaestus();
+        Self::with_model(spec, renderer, ArmModel::hephaestus())
+    }
+
+    /// A world with the arm `model` (a user's `[arm]`) at its homing pose and balls placed by
+    /// `spec` within its reach.
+    pub fn with_model(spec: &SceneSpec, renderer: Arc<Renderer>, model: ArmModel) -> World {
         let clock = Arc::new(VirtualClock::new());
         let start = model.to_actuator(&model.homing_pose());
         let firmware = Arc::new(Mutex::new(VirtualFirmware::new(

@@ -8,6 +8,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let spec = evaluation_scene(seed);
     println!("{spec:?}");
     let setup = SimSetup {
+        model: hephaestus_kinematics::ArmModel::hephaestus(),
         sorter: SorterConfig::default(),
         vision: Default::default(),
         geometry: Default::default(),

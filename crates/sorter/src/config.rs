@@ -58,23 +58,59 @@ impl Default for SorterConfig {
     }
 }
 
+/// Longest a confirmation wait may be (s): a sighting older than this is stale anyway.
+pub const MAX_CONFIRM_S: f64 = 60.0;
+/// Longest a whole sort may be given (s): a day.
+pub const MAX_TIMEOUT_S: f64 = 86_400.0;
+
 impl SorterConfig {
+    /// Check the section: finite numbers in their ranges, unique named bins. The message
+    /// starts with the key.
     pub fn validate(&self) -> Result<(), String> {
         if self.bins.is_empty() {
             return Err("sorter.bins: list at least one bin".into());
         }
-        for (k, v) in [
-            ("approach_mm", self.approach_mm),
-            ("confirm_s", self.confirm_s),
-            ("match_mm", self.match_mm),
-            ("timeout_s", self.timeout_s),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(format!("sorter.{k}: must be a non-negative number, got {v}"));
+        let ranges = [
+            ("approach_mm", self.approach_mm, 0.0, 1000.0),
+            ("confirm_s", self.confirm_s, 0.0, MAX_CONFIRM_S),
+            ("match_mm", self.match_mm, 0.0, 1000.0),
+        ];
+        for (k, v, min, max) in ranges {
+            if !(v >= min && v <= max) {
+                return Err(format!("sorter.{k}: must be in [{min}, {max}], got {v}"));
             }
         }
-        if self.max_attempts == 0 {
-            return Err("sorter.max_attempts: at least 1".into());
+        if !(self.timeout_s > 0.0 && self.timeout_s <= MAX_TIMEOUT_S) {
+            return Err(format!(
+                "sorter.timeout_s: must be in (0, {MAX_TIMEOUT_S}] s, got {}",
+                self.timeout_s
+            ));
+        }
+        for (k, v) in [
+            ("max_attempts", self.max_attempts),
+            ("empty_looks", self.empty_looks),
+        ] {
+            if !(1..=100).contains(&v) {
+                return Err(format!("sorter.{k}: must be 1–100, got {v}"));
+            }
+        }
+        let finite = |key: String, v: &[f64; 3]| {
+            if v.iter().all(|x| x.is_finite()) {
+                Ok(())
+            } else {
+                Err(format!("{key}: every value must be a finite number, got {v:?}"))
+            }
+        };
+        finite("sorter.home_mm".into(), &self.home_mm)?;
+        finite("sorter.look_deg".into(), &self.look_deg)?;
+        for (i, b) in self.bins.iter().enumerate() {
+            if b.color.trim().is_empty() {
+                return Err(format!("sorter.bins[{i}].color: must name a colour"));
+            }
+            if self.bins[..i].iter().any(|o| o.color == b.color) {
+                return Err(format!("sorter.bins[{i}].color: `{}` has a bin already", b.color));
+            }
+            finite(format!("sorter.bins[{i}].drop_mm"), &b.drop_mm)?;
         }
         Ok(())
     }

@@ -203,6 +203,17 @@ pub fn run_observed<L: ArmLink, F: FrameSource>(
     cfg: &SorterConfig,
     observer: &mut dyn Observer,
 ) -> SortLog {
+    if let Err(reason) = cfg.validate() {
+        // Its times become durations: a nonsense value must not panic or wait for ever.
+        return SortLog {
+            outcomes: Vec::new(),
+            transitions: Vec::new(),
+            final_state: State::Stopped {
+                reason: format!("invalid configuration: {reason}"),
+            },
+            looks: 0,
+        };
+    }
     let look_q = hephaestus_kinematics::JointVector::from(cfg.look_deg.map(f64::to_radians));
     let clock = arm.clock().clone();
     let start = clock.now();

@@ -12,7 +12,7 @@ use hephaestus_camera::{
     BoardPose, Camera, CornerParams, Distortion, View, WorkspaceGeometry, calibrate_robust, detect_corners,
     extrinsics, pose_from,
 };
-use hephaestus_kinematics::{IkSolver, JointVector};
+use hephaestus_kinematics::{ArmModel, IkSolver, JointVector};
 use hephaestus_link::Clock;
 use hephaestus_sim::{BallPlace, Renderer, SceneSpec, World, mounted_renderer};
 use hephaestus_vision::{Detector, VisionConfig};
@@ -134,6 +134,8 @@ impl SimReport {
 /// Everything a simulated sort needs besides the scene.
 #[derive(Debug, Clone)]
 pub struct SimSetup {
+    /// The arm, as the configuration describes it: the emulated one is built to match.
+    pub model: ArmModel,
     pub sorter: SorterConfig,
     pub vision: VisionConfig,
     pub geometry: WorkspaceGeometry,
@@ -170,7 +172,7 @@ pub fn simulate(
     renderer: Arc<Renderer>,
     observer: &mut dyn Observer,
 ) -> Result<SimReport, String> {
-    let world = World::new(spec, renderer.clone());
+    let world = World::with_model(spec, renderer.clone(), setup.model.clone());
     simulate_world(world, spec.seed, setup, renderer, observer)
 }
 

@@ -66,6 +66,19 @@ impl ClassTable {
         let mut floors = Vec::new();
         for (i, c) in classes.iter().enumerate() {
             let key = |k: &str| format!("vision.classes[{i}].{k}");
+            if c.name.trim().is_empty() {
+                return Err(VisionError::Config(format!(
+                    "{}: must name a colour",
+                    key("name")
+                )));
+            }
+            if classes[..i].iter().any(|o| o.name == c.name) {
+                return Err(VisionError::Config(format!(
+                    "{}: `{}` is named twice",
+                    key("name"),
+                    c.name
+                )));
+            }
             let [h0, h1] = c.hue_deg;
             if !(0.0..=360.0).contains(&h0) || !(0.0..=360.0).contains(&h1) || h0 == h1 {
                 return Err(VisionError::Config(format!(

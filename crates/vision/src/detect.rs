@@ -126,10 +126,27 @@ impl Detector {
         let table = ClassTable::new(&config.classes)?;
         let f = &config.filter;
         let [r0, r1] = f.radius_px;
-        if !(r0 > 0.0 && r1 >= r0 && r1.is_finite()) {
+        if !(r0 > 0.0 && r1 >= r0 && r1 <= 10_000.0) {
             return Err(VisionError::Config(format!(
-                "vision.filter.radius_px: need 0 < min ≤ max, got [{r0}, {r1}]"
+                "vision.filter.radius_px: need 0 < min ≤ max ≤ 10000, got [{r0}, {r1}]"
             )));
+        }
+        let ranges = [
+            ("min_circularity", f.min_circularity, 0.0, 1.0),
+            ("max_aspect_ratio", f.max_aspect_ratio, 1.0, 100.0),
+            ("min_fill_ratio", f.min_fill_ratio, 0.0, 1.0),
+        ];
+        for (key, v, min, max) in ranges {
+            if !(v >= min && v <= max) {
+                return Err(VisionError::Config(format!(
+                    "vision.filter.{key}: must be in [{min}, {max}], got {v}"
+                )));
+            }
+        }
+        if f.roi.iter().flatten().any(|v| !v.is_finite()) {
+            return Err(VisionError::Config(
+                "vision.filter.roi: every vertex must be finite".into(),
+            ));
         }
         if f.roi.len() == 1 || f.roi.len() == 2 {
             return Err(VisionError::Config(

@@ -19,6 +19,9 @@ pub struct TunedClass {
     pub samples: usize,
 }
 
+/// Blobs measured at most (the roundest), besides one per name: every ordering of them is tried.
+const MAX_CANDIDATES: usize = 8;
+
 /// Nominal hues of the colour names a ball kit may use.
 fn nominal_hue(name: &str) -> Option<f64> {
     Some(match name {
@@ -59,6 +62,12 @@ pub fn propose_classes(
             })
         })
         .collect::<Result<_, _>>()?;
+    if let Some(k) = (0..names.len()).find(|&k| names[..k].contains(&names[k])) {
+        return Err(VisionError::Config(format!(
+            "colour `{}` is listed twice",
+            names[k]
+        )));
+    }
     // Any saturated hue, with the usual ball filter, finds the ball-shaped blobs.
     let mut any = base.clone();
     any.classes = vec![ColorClass {
@@ -78,7 +87,10 @@ pub fn propose_classes(
     }
     let wb = WhiteBalanceGains::from_gains(found.white_balance);
     // Measure the roundest blobs: hue (circular mean), its spread, 5th-percentile S and V.
-    let blobs: Vec<(f64, f64, f64, f64, [f64; 2], usize)> = found.balls[..names.len()]
+    // Every candidate is measured, so that the names go to the blobs whose hues fit them, not
+    // to the roundest blobs whatever their colour.
+    let candidates = found.balls.len().min(MAX_CANDIDATES.max(names.len()));
+    let blobs: Vec<(f64, f64, f64, f64, [f64; 2], usize)> = found.balls[..candidates]
         .iter()
         .map(|b| {
             let (cu, cv, r) = (b.pixel[0], b.pixel[1], 0.8 * b.radius_px);
@@ -110,10 +122,12 @@ pub fn propose_classes(
             (mean, spread, pct5(|p| p.1), pct5(|p| p.2), b.pixel, hsv.len())
         })
         .collect();
-    // Name the blobs: the assignment of names to blobs with the least total hue distance.
+    // Name the blobs: the assignment of names to distinct blobs with the least total hue
+    // distance (the first `names.len()` of each ordering of the candidates).
     let n = names.len();
     let mut best: Option<(f64, Vec<usize>)> = None;
-    permute(&mut (0..n).collect::<Vec<_>>(), 0, &mut |perm| {
+    permute(&mut (0..candidates).collect::<Vec<_>>(), 0, &mut |perm| {
+        let perm = &perm[..n];
         let cost: f64 = perm
             .iter()
             .enumerate()

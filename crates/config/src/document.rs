@@ -1,0 +1,188 @@
+//! A TOML document as the user wrote it: where a key sits (its line), and what serde quietly
+//! dropped. Every TOML file the toolkit reads (configuration, camera, extrinsics) goes through
+//! [`parse`] so the same errors come out for all of them.
+
+use serde::Serialize;
+use serde::de::DeserializeOwned;
+use toml::Spanned;
+use toml::de::{DeTable, DeValue};
+
+use crate::ConfigError;
+
+/// 1-based line and column of a byte offset.
+pub(crate) fn line_column(text: &str, offset: usize) -> (usize, usize) {
+    let before = &text[..offset.min(text.len())];
+    let line = before.matches('\n').count() + 1;
+    let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+    (line, column)
+}
+
+/// One step of a key path: a table key or an array index.
+enum Step<'a> {
+    Key(&'a str),
+    Index(usize),
+}
+
+/// `sorter.bins[1].drop_mm` → sorter, bins, 1, drop_mm.
+fn steps(path: &str) -> Option<Vec<Step<'_>>> {
+    let mut out = Vec::new();
+    for part in path.split('.') {
+        let (name, mut rest) = part.split_at(part.find('[').unwrap_or(part.len()));
+        if !name.is_empty() {
+            out.push(Step::Key(name));
+        }
+        while let Some(r) = rest.strip_prefix('[') {
+            let end = r.find(']')?;
+            out.push(Step::Index(r[..end].parse().ok()?));
+            rest = &r[end + 1..];
+        }
+        if !rest.is_empty() {
+            return None;
+        }
+    }
+    Some(out)
+}
+
+/// The line of the deepest part of `path` written in `text` (a key left to its default has
+/// no line of its own: its table's is given).
+pub fn line_of(text: &str, path: &str) -> Option<usize> {
+    let doc = DeTable::parse(text).ok()?;
+    let steps = steps(path)?;
+    let mut at: Option<std::ops::Range<usize>> = None;
+    let mut value: Option<&DeValue> = None;
+    let mut table = Some(doc.get_ref());
+    for step in &steps {
+        let next = match (step, table, value) {
+            (Step::Key(k), Some(t), _) => t.iter().find(|(name, _)| name.get_ref() == k).map(|(n, v)| {
+                at = Some(n.span());
+                v
+            }),
+            (Step::Index(i), _, Some(DeValue::Array(a))) => a.get(*i).inspect(|v| at = Some(v.span())),
+            _ => None,
+        };
+        let Some(next) = next else { break };
+        value = Some(next.get_ref());
+        table = match next.get_ref() {
+            DeValue::Table(t) => Some(t),
+            _ => None,
+        };
+    }
+    at.map(|span| line_column(text, span.start).0)
+}
+
+/// The first array in `written` longer than the same array in `kept` (serde fills a
+/// fixed-size array and ignores what follows): its key path, length and kept length.
+fn dropped(written: &DeValue, kept: &toml::Value, path: &str) -> Option<(String, usize, usize)> {
+    match (written, kept) {
+        (DeValue::Table(w), toml::Value::Table(k)) => w.iter().find_map(|(name, v)| {
+            let name = name.get_ref();
+            let inner = if path.is_empty() {
+                name.to_string()
+            } else {
+                format!("{path}.{name}")
+            };
+            k.get(name.as_ref())
+                .and_then(|kv| dropped(v.get_ref(), kv, &inner))
+        }),
+        (DeValue::Array(w), toml::Value::Array(k)) => {
+            if w.len() > k.len() {
+                return Some((path.to_owned(), w.len(), k.len()));
+            }
+            w.iter()
+                .zip(k)
+                .enumerate()
+                .find_map(|(i, (wv, kv))| dropped(wv.get_ref(), kv, &format!("{path}[{i}]")))
+        }
+        _ => None,
+    }
+}
+
+/// Deserialise `text` as a `T`: syntax and type errors with their line and column, and an
+/// array with more elements than its key takes refused (naming the key and line) instead of
+/// cut short.
+pub fn parse<T: DeserializeOwned + Serialize>(text: &str, origin: &str) -> Result<T, ConfigError> {
+    let value: T = toml::from_str(text).map_err(|e| {
+        let (line, column) = e.span().map_or((0, 0), |s| line_column(text, s.start));
+        ConfigError::Syntax {
+            origin: origin.to_owned(),
+            line,
+            column,
+            message: e.message().trim().to_owned(),
+        }
+    })?;
+    let written: Spanned<DeTable> = DeTable::parse(text).map_err(|e| ConfigError::Syntax {
+        origin: origin.to_owned(),
+        line: 0,
+        column: 0,
+        message: e.message().trim().to_owned(),
+    })?;
+    // A value that does not serialise back (none of ours) has nothing to compare against.
+    if let Ok(kept) = toml::Value::try_from(&value)
+        && let Some((key, got, takes)) = dropped(&DeValue::Table(written.into_inner()), &kept, "")
+    {
+        return Err(invalid(
+            text,
+            origin,
+            format!("{key}: takes {takes} values, {got} given"),
+        ));
+    }
+    Ok(value)
+}
+
+/// A validation message of the form `key.path: what is wrong` as an error naming the line the
+/// key is on.
+pub fn invalid(text: &str, origin: &str, message: String) -> ConfigError {
+    let key = message
+        .split_once(": ")
+        .map(|(k, _)| k)
+        .filter(|k| !k.contains(' '));
+    ConfigError::Invalid {
+        origin: origin.to_owned(),
+        line: key.and_then(|k| line_of(text, k)),
+        message,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const TEXT: &str = "[arm]\nx = 1\n\n[[sorter.bins]]\ncolor = \"red\"\n\n[[sorter.bins]]\ncolor = \"green\"\ndrop_mm = [1, 2, 3]\n";
+
+    #[test]
+    fn keys_are_found_on_their_lines() {
+        assert_eq!(line_of(TEXT, "arm.x"), Some(2));
+        assert_eq!(line_of(TEXT, "sorter.bins[1].color"), Some(8));
+        assert_eq!(line_of(TEXT, "sorter.bins[1].drop_mm"), Some(9));
+        assert_eq!(line_of(TEXT, "sorter.bins[1].drop_mm[2]"), Some(9));
+        // A key left out: its table's line.
+        assert_eq!(line_of(TEXT, "sorter.bins[0].drop_mm"), Some(4));
+        assert_eq!(line_of(TEXT, "nothing.here"), None);
+    }
+
+    #[derive(Debug, serde::Deserialize, Serialize)]
+    struct Pair {
+        hue: [f64; 2],
+        rows: Vec<[f64; 2]>,
+    }
+
+    #[test]
+    fn extra_array_elements_are_an_error_naming_key_and_line() {
+        let ok: Pair = parse("hue = [1, 2]\nrows = [[1, 2]]\n", "t").unwrap();
+        assert_eq!(ok.hue, [1.0, 2.0]);
+        let err = parse::<Pair>("hue = [1, 2, 3]\nrows = []\n", "t")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("line 1") && err.contains("hue: takes 2 values, 3 given"),
+            "{err}"
+        );
+        let err = parse::<Pair>("hue = [1, 2]\nrows = [[1, 2], [3, 4, 5]]\n", "t")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("line 2") && err.contains("rows[1]: takes 2"),
+            "{err}"
+        );
+    }
+}
