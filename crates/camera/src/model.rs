@@ -218,21 +218,16 @@ impl TryFrom<CameraFile> for Camera {
             }
             (m, _) => return Err(format!("model: `{m}` is not pinhole or fisheye")),
         };
-        let finite = [f.fx, f.fy, f.cx, f.cy]
-            .iter()
-            .chain(&f.distortion)
-            .all(|v| v.is_finite());
-        if !finite || f.fx <= 0.0 || f.fy <= 0.0 {
-            return Err("fx, fy must be positive and every value finite".into());
-        }
-        Ok(Camera {
+        let camera = Camera {
             image_size: f.image_size,
             fx: f.fx,
             fy: f.fy,
             cx: f.cx,
             cy: f.cy,
             distortion,
-        })
+        };
+        camera.validate()?;
+        Ok(camera)
     }
 }
 
@@ -285,9 +280,7 @@ impl Camera {
 
     /// From TOML; errors name the key.
     pub fn from_toml(text: &str) -> Result<Camera, String> {
-        let camera: Camera = toml::from_str(text).map_err(|e| e.to_string())?;
-        camera.validate()?;
-        Ok(camera)
+        toml::from_str(text).map_err(|e| e.message().to_owned())
     }
 
     /// Check the values are those of a real camera: an image 1–16384 pixels a side, focal

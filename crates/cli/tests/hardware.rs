@@ -193,3 +193,72 @@ fn bad_fault_and_link_specs_exit_2() {
         Some(2)
     );
 }
+
+#[test]
+fn poisoned_datagrams_neither_kill_nor_poison_the_emulator() {
+    use hephaestus_link::{Packet, command};
+    let emu = emulate(&["--udp", "127.0.0.1:0"]);
+    let addr = emu.address.trim_start_matches("udp://").to_owned();
+    let socket = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    socket.set_read_timeout(Some(Duration::from_millis(500))).unwrap();
+    for values in [
+        [f32::INFINITY, 0.0, 10.0, 20.0, 30.0],
+        [3.4e38, 0.0, 10.0, 20.0, 30.0],
+        [100.0, 0.0, f32::NAN, 20.0, 30.0],
+        [100.0, f32::NAN, 10.0, f32::NEG_INFINITY, 30.0],
+    ] {
+        let p = Packet::with_floats(command::SET_SETPOINT, &values);
+        socket.send_to(&p.bytes, &addr).unwrap();
+        let mut buf = [0u8; 64];
+        let (n, _) = socket.recv_from(&mut buf).expect("the board still answers");
+        assert_eq!(Packet::decode(&buf[..n]).unwrap().id(), command::SET_SETPOINT);
+    }
+    let state = json(&["arm", "--link", &emu.address, "state", "--json"]);
+    let q = state["q_deg"].as_array().unwrap();
+    assert!(
+        q.iter().all(|v| v.as_f64().is_some_and(f64::is_finite)),
+        "{state}"
+    );
+    let moved = json(&[
+        "arm",
+        "--link",
+        &emu.address,
+        "move-joints",
+        "10",
+        "20",
+        "-10",
+        "--json",
+    ]);
+    assert!(moved["final_error_deg"].as_f64().unwrap() <= 1.0, "{moved}");
+}
+
+#[test]
+fn a_new_servo_id_that_is_taken_is_refused() {
+    let emu = emulate(&["--lx224"]);
+    let port = emu.address.clone();
+    let out = run(&["servo", "--port", &port, "id", "1", "2"]);
+    assert_eq!(out.status.code(), Some(3));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("id 2 is taken"), "{err}");
+    let scan = json(&["servo", "--port", &port, "scan", "--json"]);
+    let ids: Vec<u64> = scan["servos"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["id"].as_u64().unwrap())
+        .collect();
+    assert_eq!(ids, [1, 2, 3], "both servos keep their ids");
+}
+
+#[test]
+fn scan_finds_every_servo_on_a_lossy_line() {
+    let emu = emulate(&["--lx224", "--fault", "drop:0.4"]);
+    let scan = json(&["servo", "--port", &emu.address, "scan", "--json"]);
+    let ids: Vec<u64> = scan["servos"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["id"].as_u64().unwrap())
+        .collect();
+    assert_eq!(ids, [1, 2, 3], "{scan}");
+}

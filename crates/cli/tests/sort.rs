@@ -103,7 +103,9 @@ fn sim_eval_reports_its_success_rate() {
     ]);
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["scenes"], 3);
-    assert!(v["success_rate"].as_f64().unwrap() >= 0.0);
+    let (sorted, reachable) = (v["sorted"].as_f64().unwrap(), v["reachable"].as_f64().unwrap());
+    assert!(reachable >= 1.0, "{v}");
+    assert_eq!(v["success_rate"].as_f64().unwrap(), sorted / reachable);
     assert!(v["failures"].is_array());
     assert_eq!(out.status.success(), v["failures"].as_array().unwrap().is_empty());
 }
@@ -238,4 +240,25 @@ fn sort_record_without_the_feature_says_how_to_get_it() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("--features rerun"), "{err}");
     assert!(!std::path::Path::new("x.rrd").exists());
+}
+
+#[test]
+fn the_simulated_arm_is_the_configured_one() {
+    let default = run(&["config"]);
+    let text = String::from_utf8(default.stdout).unwrap();
+    let slow = text.replace("max_velocity_deg_s = 150.0", "max_velocity_deg_s = 30.0");
+    let path = std::env::temp_dir().join(format!("heph-slow-arm-{}.toml", std::process::id()));
+    std::fs::write(&path, slow).unwrap();
+    let arm_time = |extra: &[&str]| {
+        let mut args = extra.to_vec();
+        args.extend(["sort", "--balls", "1", "--json"]);
+        let out = run(&args);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+        v["sim_time_s"].as_f64().unwrap()
+    };
+    let (fast, slow) = (arm_time(&[]), arm_time(&["--config", path.to_str().unwrap()]));
+    // A fifth of the speed on every joint: the moves take far longer.
+    assert!(slow > 1.5 * fast, "default {fast} s, slow arm {slow} s");
+    std::fs::remove_file(&path).unwrap();
 }

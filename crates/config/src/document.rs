@@ -101,14 +101,18 @@ fn dropped(written: &DeValue, kept: &toml::Value, path: &str) -> Option<(String,
 /// array with more elements than its key takes refused (naming the key and line) instead of
 /// cut short.
 pub fn parse<T: DeserializeOwned + Serialize>(text: &str, origin: &str) -> Result<T, ConfigError> {
-    let value: T = toml::from_str(text).map_err(|e| {
-        let (line, column) = e.span().map_or((0, 0), |s| line_column(text, s.start));
-        ConfigError::Syntax {
-            origin: origin.to_owned(),
-            line,
-            column,
-            message: e.message().trim().to_owned(),
+    let value: T = toml::from_str(text).map_err(|e| match e.span() {
+        Some(span) => {
+            let (line, column) = line_column(text, span.start);
+            ConfigError::Syntax {
+                origin: origin.to_owned(),
+                line,
+                column,
+                message: e.message().trim().to_owned(),
+            }
         }
+        // A check inside a type's deserialiser: its message names the key.
+        None => invalid(text, origin, e.message().trim().to_owned()),
     })?;
     let written: Spanned<DeTable> = DeTable::parse(text).map_err(|e| ConfigError::Syntax {
         origin: origin.to_owned(),

@@ -14,7 +14,8 @@ use hephaestus_kinematics::{ArmModel, IkError};
 
 pub use task::TaskLine;
 pub use trajectory::{
-    JointState, MotionLimits, PolynomialKind, PolynomialTrajectory, Trajectory, fit_duration,
+    JointState, MAX_DURATION_S, MIN_DURATION_S, MotionLimits, PolynomialKind, PolynomialTrajectory,
+    Trajectory, fit_duration,
 };
 pub use waypoints::WaypointTrajectory;
 

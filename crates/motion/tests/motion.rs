@@ -149,6 +149,23 @@ fn bad_inputs_are_errors() {
     );
     assert!(PolynomialTrajectory::quintic(&a, &b, f64::NAN).is_err());
     assert!(PolynomialTrajectory::quintic(&a, &a, 0.0).is_ok());
+    // Durations whose powers over- or underflow are refused, not turned into NaN samples.
+    for d in [1e-300, 1e-9, 1e308, 1e7] {
+        for kind in [PolynomialKind::Cubic, PolynomialKind::Quintic] {
+            assert_eq!(
+                PolynomialTrajectory::new(kind, &a, &b, d),
+                Err(MotionError::InvalidDuration(d)),
+                "{d}"
+            );
+        }
+    }
+    let crawl = MotionLimits {
+        max_velocity: [1e-300],
+        max_acceleration: [1e-300],
+    };
+    assert!(PolynomialTrajectory::within_limits(PolynomialKind::Quintic, &a, &b, &crawl).is_err());
+    let edge = PolynomialTrajectory::quintic(&a, &b, MAX_DURATION_S).unwrap();
+    assert!(edge.sample(MAX_DURATION_S).q[0].is_finite());
     let fast = JointState {
         q: [0.0],
         qd: [5.0],

@@ -322,6 +322,38 @@ fn tuning_proposes_classes_that_detect_every_ball() {
 }
 
 #[test]
+fn tuning_one_colour_measures_that_colours_ball_not_the_roundest() {
+    let mut s = Scene::new(800, 600);
+    // The green ball painted smallest and last: the roundest blobs are the others.
+    s.balls = vec![
+        ball(150.0, 150.0, 20.0, ORANGE),
+        ball(600.0, 140.0, 20.0, RED),
+        ball(200.0, 420.0, 20.0, YELLOW),
+        ball(560.0, 450.0, 15.0, GREEN),
+    ];
+    let img = s.paint();
+    let base = VisionConfig::default();
+    for (name, color, at) in [
+        ("green", GREEN, (560.0, 450.0)),
+        ("orange", ORANGE, (150.0, 150.0)),
+    ] {
+        let tuned = propose_classes(img.as_raw(), 800, 600, &[name], &base).unwrap();
+        assert_eq!(tuned.len(), 1);
+        let t = &tuned[0];
+        assert!(
+            (t.pixel[0] - at.0).hypot(t.pixel[1] - at.1) < 1.0,
+            "{name}: {:?}",
+            t.pixel
+        );
+        let hue = rgb_to_hsv(color).0;
+        let [lo, hi] = t.class.hue_deg;
+        assert!(lo <= hue && hue <= hi, "{name}: {hue}° outside {lo}–{hi}°");
+    }
+    let err = propose_classes(img.as_raw(), 800, 600, &["red", "red"], &base).unwrap_err();
+    assert!(err.to_string().contains("`red` is listed twice"), "{err}");
+}
+
+#[test]
 fn hsv_convention() {
     let close = |(h, s, v): (f64, f64, f64), (eh, es, ev): (f64, f64, f64)| {
         assert!(
