@@ -83,63 +83,56 @@ proptest! {
     }
 }
 
-#[test]
-fn the_servo_bus_survives_noise_and_poisoned_frames() {
-    let bus = VirtualBus::spawn(FaultPlan::new(&[], 3)).unwrap();
-    {
-        let mut wire = std::fs::OpenOptions::new()
-            .read(true)
-            .write(true)
-            .open(bus.path())
-            .unwrap();
-        // Raw, so the terminal passes every byte as it is.
-        let mut t = nix::sys::termios::tcgetattr(wire.as_raw_fd()).unwrap();
-        nix::sys::termios::cfmakeraw(&mut t);
-        nix::sys::termios::tcsetattr(wire.as_raw_fd(), nix::sys::termios::SetArg::TCSANOW, &t).unwrap();
-        let mut state = 0x2545_f491_u32;
-        let mut noise = Vec::new();
-        for _ in 0..2000 {
-            // xorshift: repeatable noise.
-            state ^= state << 13;
-            state ^= state >> 17;
-            state ^= state << 5;
-            noise.push(state as u8);
-        }
-        wire.write_all(&noise).unwrap();
-        // Well-formed frames a servo must refuse: empty or off-scale ranges.
-        for cmd in [
-            Command::AngleLimitWrite { min: 900, max: 100 },
-            Command::AngleLimitWrite { min: 0, max: 5000 },
-            Command::VinLimitWrite {
-                min_mv: 9000,
-                max_mv: 5000,
-            },
-        ] {
-            for id in 1..=3 {
-                wire.write_all(&cmd.frame(id).to_bytes()).unwrap();
+/// A frame a servo must refuse: an empty or off-scale range, a voltage range upside down.
+fn poisoned_frame() -> impl Strategy<Value = Vec<u8>> {
+    let cmd = prop_oneof![
+        (0u16..1000, 0u16..1000)
+            .prop_filter("empty", |(a, b)| a >= b)
+            .prop_map(|(min, max)| Command::AngleLimitWrite { min, max }),
+        (0u16..1000, 1001u16..u16::MAX).prop_map(|(min, max)| Command::AngleLimitWrite { min, max }),
+        (5000u16..12000, 0u16..5000).prop_map(|(min_mv, max_mv)| Command::VinLimitWrite { min_mv, max_mv }),
+    ];
+    (cmd, 1u8..=3).prop_map(|(c, id)| c.frame(id).to_bytes())
+}
+
+proptest! {
+    // Each case is a bus on a pseudo-terminal at the real byte time: few of them.
+    #![proptest_config(ProptestConfig::with_cases(6))]
+
+    #[test]
+    fn the_servo_bus_survives_noise_and_poisoned_frames(
+        noise in prop::collection::vec(any::<u8>(), 0..1500),
+        frames in prop::collection::vec(poisoned_frame(), 0..6),
+        tail in prop::collection::vec(any::<u8>(), 0..6),
+    ) {
+        let bus = VirtualBus::spawn(FaultPlan::new(&[], 3)).unwrap();
+        {
+            let mut wire = std::fs::OpenOptions::new()
+                .read(true)
+                .write(true)
+                .open(bus.path())
+                .unwrap();
+            // Raw, so the terminal passes every byte as it is.
+            let mut t = nix::sys::termios::tcgetattr(wire.as_raw_fd()).unwrap();
+            nix::sys::termios::cfmakeraw(&mut t);
+            nix::sys::termios::tcsetattr(wire.as_raw_fd(), nix::sys::termios::SetArg::TCSANOW, &t).unwrap();
+            wire.write_all(&noise).unwrap();
+            for f in &frames {
+                wire.write_all(f).unwrap();
             }
+            // Half a header, or any few bytes, left hanging.
+            wire.write_all(&[0x55, 0x55]).unwrap();
+            wire.write_all(&tail).unwrap();
+            // Until the bus has echoed it all at 115200 baud.
+            std::thread::sleep(Duration::from_millis(100 + noise.len() as u64 / 10));
         }
-        // Half a header, left hanging.
-        wire.write_all(&[0x55, 0x55, 0x02, 0x07]).unwrap();
-        std::thread::sleep(Duration::from_millis(300));
+        let mut host = Lx224Bus::open(bus.path()).unwrap();
+        let found = host.scan(1..=3).unwrap();
+        prop_assert_eq!(found.iter().map(|(id, _)| *id).collect::<Vec<_>>(), vec![1, 2, 3]);
+        // Moves still obey the unchanged 0–1000 range.
+        host.write(2, Command::MoveTimeWrite { position: 700, time_ms: 100 }).unwrap();
+        std::thread::sleep(Duration::from_millis(400));
+        let p = host.position(2).unwrap();
+        prop_assert!((p - 700).abs() <= 2, "{}", p);
     }
-    let mut host = Lx224Bus::open(bus.path()).unwrap();
-    let found = host.scan(1..=3).unwrap();
-    assert_eq!(
-        found.iter().map(|(id, _)| *id).collect::<Vec<_>>(),
-        [1, 2, 3],
-        "{found:?}"
-    );
-    // Moves still obey the (unchanged) 0–1000 range.
-    host.write(
-        2,
-        Command::MoveTimeWrite {
-            position: 700,
-            time_ms: 100,
-        },
-    )
-    .unwrap();
-    std::thread::sleep(Duration::from_millis(400));
-    let p = host.position(2).unwrap();
-    assert!((p - 700).abs() <= 2, "{p}");
 }
