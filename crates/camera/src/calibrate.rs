@@ -410,15 +410,30 @@ pub struct Rejection {
     pub reason: String,
 }
 
+/// Fewest corners a view needs to take part: fewer hold its pose too loosely.
+pub const MIN_VIEW_CORNERS: usize = 12;
+
+/// A calibration with outlying views left out.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobustCalibration {
+    /// The calibration of the views kept.
+    pub calibration: Calibration,
+    /// The views kept (indices into the views given), in the calibration's order.
+    pub used: Vec<usize>,
+    /// The views left out, and why.
+    pub rejected: Vec<Rejection>,
+}
+
 /// Calibrate, then drop views whose error is far above the rest (median + 3 robust standard
 /// deviations, 2.5× the median and 0.25 px) and calibrate again without them: the paper's
-/// manual reading of the error histogram made a rule.
+/// manual reading of the error histogram made a rule. Views with fewer than
+/// [`MIN_VIEW_CORNERS`] corners are left out from the start.
 pub fn calibrate_robust(
     views: &[View],
     image_size: [u32; 2],
     model: Distortion,
-    min_corners: usize,
-) -> Result<(Calibration, Vec<usize>, Vec<Rejection>), CalibrationError> {
+) -> Result<RobustCalibration, CalibrationError> {
+    let min_corners = MIN_VIEW_CORNERS;
     let mut rejected = Vec::new();
     let mut used: Vec<usize> = Vec::new();
     for (i, v) in views.iter().enumerate() {
@@ -450,7 +465,11 @@ pub fn calibrate_robust(
             .map(|(i, _)| *i)
             .collect();
         if outliers.is_empty() || used.len() - outliers.len() < 3 {
-            return Ok((cal, used, rejected));
+            return Ok(RobustCalibration {
+                calibration: cal,
+                used,
+                rejected,
+            });
         }
         for (i, e) in used.iter().zip(&cal.view_rms) {
             if *e > limit {
@@ -460,7 +479,11 @@ pub fn calibrate_robust(
         used.retain(|i| !outliers.contains(i));
     }
     let subset: Vec<View> = used.iter().map(|&i| views[i].clone()).collect();
-    Ok((calibrate(&subset, image_size, model)?, used, rejected))
+    Ok(RobustCalibration {
+        calibration: calibrate(&subset, image_size, model)?,
+        used,
+        rejected,
+    })
 }
 
 /// The board's pose in one view with a known camera: homography of the undistorted points,

@@ -4,6 +4,7 @@
 use nalgebra::{IsometryMatrix3, Matrix4, Point3, Rotation3, Translation3, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
+use crate::error::CameraError;
 use crate::model::Camera;
 
 /// Board → camera: a board point X_b (mm, z = 0 on the board, z into the board) is at
@@ -80,19 +81,24 @@ impl BoardToRobot {
 
     /// Check the matrix is a rigid transform: finite, the rotation part orthonormal (det ±1),
     /// the translation within 10 m, the last row 0 0 0 1.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), CameraError> {
+        const KEY: &str = "camera.board_to_robot.matrix";
         let m = self.to_matrix();
         if !m.iter().all(|v| v.is_finite()) {
-            return Err("camera.board_to_robot.matrix: every value must be a finite number".into());
+            return Err(CameraError::invalid(KEY, "every value must be a finite number"));
         }
         if !is_rotation(&m.fixed_view::<3, 3>(0, 0).into_owned(), 1e-6)
             || (m.row(3) - nalgebra::RowVector4::new(0.0, 0.0, 0.0, 1.0)).norm() > 1e-12
         {
-            return Err("camera.board_to_robot.matrix: not a rigid transform (rotation rows must be orthonormal, last row 0 0 0 1)".into());
+            return Err(CameraError::invalid(
+                KEY,
+                "not a rigid transform (rotation rows must be orthonormal, last row 0 0 0 1)",
+            ));
         }
         if m.fixed_view::<3, 1>(0, 3).norm() > MAX_DISTANCE_MM {
-            return Err(format!(
-                "camera.board_to_robot.matrix: the translation is farther than {MAX_DISTANCE_MM} mm"
+            return Err(CameraError::invalid(
+                KEY,
+                format!("the translation is farther than {MAX_DISTANCE_MM} mm"),
             ));
         }
         Ok(())
@@ -162,26 +168,27 @@ impl Default for WorkspaceGeometry {
 }
 
 impl WorkspaceGeometry {
-    /// Check the section; the message starts with the key.
-    pub fn validate(&self) -> Result<(), String> {
-        check_square_mm(self.square_mm).map_err(|e| format!("camera.square_mm: {e}"))?;
+    /// Check the section; errors name the key.
+    pub fn validate(&self) -> Result<(), CameraError> {
+        check_square_mm("camera.square_mm", self.square_mm)?;
         if !(self.ball_radius_mm > 0.0 && self.ball_radius_mm < 100.0) {
-            return Err(format!(
-                "camera.ball_radius_mm: must be in (0, 100), got {}",
-                self.ball_radius_mm
+            return Err(CameraError::invalid(
+                "camera.ball_radius_mm",
+                format!("must be in (0, 100), got {}", self.ball_radius_mm),
             ));
         }
         self.board_to_robot.validate()
     }
 }
 
-/// A checkerboard square's side (mm) must be a finite number in (0, 1000].
-pub fn check_square_mm(square_mm: f64) -> Result<(), String> {
+/// A checkerboard square's side (mm), given as `key`, must be a finite number in (0, 1000].
+pub fn check_square_mm(key: &str, square_mm: f64) -> Result<(), CameraError> {
     if square_mm > 0.0 && square_mm <= 1000.0 {
         Ok(())
     } else {
-        Err(format!(
-            "a square's side must be in (0, 1000] mm, got {square_mm}"
+        Err(CameraError::invalid(
+            key,
+            format!("a square's side must be in (0, 1000] mm, got {square_mm}"),
         ))
     }
 }
@@ -210,43 +217,54 @@ impl Extrinsics {
     }
 
     /// Check a file's values: a finite rotation matrix, a translation within 10 m, the
-    /// camera's position consistent with both (within 1 mm), a finite RMS. The message starts
-    /// with the key.
-    pub fn validate(&self) -> Result<(), String> {
+    /// camera's position consistent with both (within 1 mm), a finite RMS. Errors name the key.
+    pub fn validate(&self) -> Result<(), CameraError> {
         let m = nalgebra::Matrix3::from_fn(|i, j| self.rotation[i][j]);
         if !m.iter().all(|v| v.is_finite()) {
-            return Err("rotation: every value must be a finite number".into());
+            return Err(CameraError::invalid(
+                "rotation",
+                "every value must be a finite number",
+            ));
         }
         if !is_rotation(&m, 1e-3) || m.determinant() < 0.0 {
-            return Err("rotation: not a rotation matrix (rows orthonormal, det +1)".into());
+            return Err(CameraError::invalid(
+                "rotation",
+                "not a rotation matrix (rows orthonormal, det +1)",
+            ));
         }
         let t = Vector3::from(self.translation_mm);
         if !t.iter().all(|v| v.is_finite()) || t.norm() > MAX_DISTANCE_MM {
-            return Err(format!(
-                "translation_mm: must be finite and within {MAX_DISTANCE_MM} mm, got {:?}",
-                self.translation_mm
+            return Err(CameraError::invalid(
+                "translation_mm",
+                format!(
+                    "must be finite and within {MAX_DISTANCE_MM} mm, got {:?}",
+                    self.translation_mm
+                ),
             ));
         }
         let c = Vector3::from(self.camera_in_board_mm);
         let mismatch = (c + m.transpose() * t).norm();
         if mismatch.is_nan() || mismatch > 1.0 {
-            return Err(format!(
-                "camera_in_board_mm: {:?} does not follow from rotation and translation_mm (−Rᵀt = {:?})",
-                self.camera_in_board_mm,
-                <[f64; 3]>::from(-(m.transpose() * t))
+            return Err(CameraError::invalid(
+                "camera_in_board_mm",
+                format!(
+                    "{:?} does not follow from rotation and translation_mm (−Rᵀt = {:?})",
+                    self.camera_in_board_mm,
+                    <[f64; 3]>::from(-(m.transpose() * t))
+                ),
             ));
         }
         if !(self.rms_px.is_finite() && self.rms_px >= 0.0) {
-            return Err(format!(
-                "rms_px: must be a non-negative number, got {}",
-                self.rms_px
+            return Err(CameraError::invalid(
+                "rms_px",
+                format!("must be a non-negative number, got {}", self.rms_px),
             ));
         }
         Ok(())
     }
 
     /// The pose, with the rotation re-orthonormalised (files hold rounded numbers).
-    pub fn pose(&self) -> Result<BoardPose, String> {
+    pub fn pose(&self) -> Result<BoardPose, CameraError> {
         self.validate()?;
         let m = nalgebra::Matrix3::from_fn(|i, j| self.rotation[i][j]);
         Ok(IsometryMatrix3::from_parts(

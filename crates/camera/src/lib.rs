@@ -4,20 +4,29 @@
 //!
 //! Owns geometry of light: it knows nothing of colours, balls' identities or the arm.
 
+pub mod board;
 pub mod calibrate;
 pub mod corners;
+mod error;
 pub mod geometry;
 pub mod model;
+pub mod photos;
 pub mod synthetic;
 pub mod undistort;
 
+pub use board::Board;
 pub use calibrate::{
-    Calibration, CalibrationError, Rejection, View, calibrate, calibrate_robust, extrinsics,
+    Calibration, CalibrationError, MIN_VIEW_CORNERS, Rejection, RobustCalibration, View, calibrate,
+    calibrate_robust, extrinsics,
 };
 pub use corners::{BoardCorner, BoardDetection, BoardError, CornerParams, detect_corners};
+pub use error::CameraError;
 pub use geometry::{
     BoardPose, BoardToRobot, Extrinsics, MAX_DISTANCE_MM, WorkspaceGeometry, ball_center, camera_in_board,
     check_square_mm, pixel_to_board, pose_from,
 };
 pub use model::{Camera, Distortion, MAX_IMAGE_SIDE};
+pub use photos::{
+    BoardMiss, Photo, PhotoCalibration, PhotoError, PhotoOptions, PhotoReport, calibrate_photos, find_board,
+};
 pub use undistort::UndistortMap;

@@ -4,6 +4,8 @@
 use nalgebra::{Matrix2, Vector2, Vector3};
 use serde::{Deserialize, Serialize};
 
+use crate::error::CameraError;
+
 /// Lens distortion.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "model", rename_all = "snake_case")]
@@ -200,23 +202,30 @@ struct CameraFile {
 }
 
 impl TryFrom<CameraFile> for Camera {
-    type Error = String;
+    type Error = CameraError;
 
-    fn try_from(f: CameraFile) -> Result<Camera, String> {
+    fn try_from(f: CameraFile) -> Result<Camera, CameraError> {
         let distortion = match (f.model.as_str(), f.distortion.len()) {
             ("pinhole", 5) => Distortion::none_pinhole().with_coefficients(&f.distortion),
             ("fisheye", 4) => Distortion::none_fisheye().with_coefficients(&f.distortion),
             ("pinhole", n) => {
-                return Err(format!(
-                    "distortion: a pinhole camera has 5 coefficients (k1 k2 p1 p2 k3), got {n}"
+                return Err(CameraError::invalid(
+                    "distortion",
+                    format!("a pinhole camera has 5 coefficients (k1 k2 p1 p2 k3), got {n}"),
                 ));
             }
             ("fisheye", n) => {
-                return Err(format!(
-                    "distortion: a fisheye camera has 4 coefficients (k1 k2 k3 k4), got {n}"
+                return Err(CameraError::invalid(
+                    "distortion",
+                    format!("a fisheye camera has 4 coefficients (k1 k2 k3 k4), got {n}"),
                 ));
             }
-            (m, _) => return Err(format!("model: `{m}` is not pinhole or fisheye")),
+            (m, _) => {
+                return Err(CameraError::invalid(
+                    "model",
+                    format!("`{m}` is not pinhole or fisheye"),
+                ));
+            }
         };
         let camera = Camera {
             image_size: f.image_size,
@@ -279,37 +288,43 @@ impl Camera {
     }
 
     /// From TOML; errors name the key.
-    pub fn from_toml(text: &str) -> Result<Camera, String> {
-        toml::from_str(text).map_err(|e| e.message().to_owned())
+    pub fn from_toml(text: &str) -> Result<Camera, CameraError> {
+        toml::from_str(text).map_err(|e| CameraError::Toml(e.message().to_owned()))
     }
 
     /// Check the values are those of a real camera: an image 1–16384 pixels a side, focal
     /// lengths in (0, 10⁶] px, the principal point within one image size of the image,
-    /// distortion coefficients below 10³. The message starts with the key.
-    pub fn validate(&self) -> Result<(), String> {
+    /// distortion coefficients below 10³. Errors name the key.
+    pub fn validate(&self) -> Result<(), CameraError> {
         let [w, h] = self.image_size;
         if !(1..=MAX_IMAGE_SIDE).contains(&w) || !(1..=MAX_IMAGE_SIDE).contains(&h) {
-            return Err(format!(
-                "image_size: each side must be 1–{MAX_IMAGE_SIDE} pixels, got [{w}, {h}]"
+            return Err(CameraError::invalid(
+                "image_size",
+                format!("each side must be 1–{MAX_IMAGE_SIDE} pixels, got [{w}, {h}]"),
             ));
         }
         for (key, f) in [("fx", self.fx), ("fy", self.fy)] {
             if !(f > 0.0 && f <= 1e6) {
-                return Err(format!("{key}: must be in (0, 1e6] pixels, got {f}"));
+                return Err(CameraError::invalid(
+                    key,
+                    format!("must be in (0, 1e6] pixels, got {f}"),
+                ));
             }
         }
         for (key, c, side) in [("cx", self.cx, w), ("cy", self.cy, h)] {
             let side = f64::from(side);
             if !(c >= -side && c <= 2.0 * side) {
-                return Err(format!(
-                    "{key}: must lie within one image size of the image, got {c}"
+                return Err(CameraError::invalid(
+                    key,
+                    format!("must lie within one image size of the image, got {c}"),
                 ));
             }
         }
-        if !self.distortion.coefficients().iter().all(|k| k.abs() < 1e3) {
-            return Err(format!(
-                "distortion: coefficients must be finite and below 1000, got {:?}",
-                self.distortion.coefficients()
+        let k = self.distortion.coefficients();
+        if !k.iter().all(|k| k.abs() < 1e3) {
+            return Err(CameraError::invalid(
+                "distortion",
+                format!("coefficients must be finite and below 1000, got {k:?}"),
             ));
         }
         Ok(())

@@ -4,35 +4,11 @@
 use image::GrayImage;
 use nalgebra::{Point3, Vector2};
 
+use crate::board::Board;
 use crate::geometry::{BoardPose, pixel_to_board};
 use crate::model::Camera;
 
-/// A printed checkerboard: `cols × rows` inner corners, squares of `square_mm`, a white margin.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Board {
-    pub cols: usize,
-    pub rows: usize,
-    pub square_mm: f64,
-}
-
 impl Board {
-    /// Board coordinates (mm) of inner corner (i, j), i along x (cols).
-    pub fn corner(&self, i: usize, j: usize) -> Vector2<f64> {
-        Vector2::new(i as f64 * self.square_mm, j as f64 * self.square_mm)
-    }
-
-    /// Whether board point (x, y) mm is on a dark square; the square at cell (0, 0) (between
-    /// corners (0,0) and (1,1)) is dark. Outside the squares is white paper.
-    pub fn is_dark(&self, x: f64, y: f64) -> bool {
-        let (cx, cy) = (
-            (x / self.square_mm).floor() as i64,
-            (y / self.square_mm).floor() as i64,
-        );
-        // Squares run one beyond the inner corners on every side.
-        let inside = cx >= -1 && cy >= -1 && cx < self.cols as i64 && cy < self.rows as i64;
-        inside && (cx + cy).rem_euclid(2) == 0
-    }
-
     /// The exact pixel of every inner corner visible in `camera` from `pose`, with its index.
     pub fn project_corners(&self, camera: &Camera, pose: &BoardPose) -> Vec<((usize, usize), Vector2<f64>)> {
         let (w, h) = (camera.image_size[0] as f64, camera.image_size[1] as f64);

@@ -1,6 +1,6 @@
 //! Calibration on exact synthetic correspondences: the math alone, without the detector.
 
-use hephaestus_camera::synthetic::Board;
+use hephaestus_camera::Board;
 use hephaestus_camera::*;
 use nalgebra::Vector2;
 
@@ -96,7 +96,11 @@ fn an_outlier_view_is_rejected_with_a_reason() {
     }
     v[3].board.truncate(5);
     v[3].image.truncate(5);
-    let (cal, used, rejected) = calibrate_robust(&v, t.image_size, t.distortion, 12).unwrap();
+    let RobustCalibration {
+        calibration: cal,
+        used,
+        rejected,
+    } = calibrate_robust(&v, t.image_size, t.distortion).unwrap();
     assert!(!used.contains(&7) && !used.contains(&3));
     assert!(
         rejected
@@ -176,8 +180,11 @@ fn camera_files_round_trip_and_bad_ones_say_why() {
     );
     assert_eq!(serde_json::from_str::<Camera>(&json).unwrap(), t);
     let err = Camera::from_toml(&text.replace("model = \"fisheye\"", "model = \"fisheye\"\nfocal = 3"))
-        .unwrap_err();
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("focal"), "{err}");
-    let err = Camera::from_toml(&text.replace("fisheye", "pinhole")).unwrap_err();
+    let err = Camera::from_toml(&text.replace("fisheye", "pinhole"))
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("5 coefficients"), "{err}");
 }

@@ -1,8 +1,7 @@
 //! The corner detector on rendered views with exact truth, and on the real photos.
 
-use hephaestus_camera::synthetic::Board;
+use hephaestus_camera::Board;
 use hephaestus_camera::*;
-use nalgebra::Vector2;
 
 mod common;
 
@@ -128,30 +127,31 @@ fn real_calibration_photos() {
         eprintln!("skipping: shared/data/real is absent");
         return;
     };
-    let mut views = Vec::new();
     let mut paths: Vec<_> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().path())
         .collect();
     paths.sort();
-    for p in &paths {
-        let img = image::open(p).unwrap().to_luma8();
-        if let Ok(b) = detect_corners(&img, &CornerParams::default()) {
-            assert!(b.corners.len() >= 12);
-            views.push(View {
-                board: b
-                    .corners
-                    .iter()
-                    .map(|c| Vector2::new(c.index.0 as f64 * 25.0, c.index.1 as f64 * 25.0))
-                    .collect(),
-                image: b.corners.iter().map(|c| c.pixel).collect(),
-            });
-        }
+    let options = PhotoOptions::new(25.0);
+    let photos: Vec<Photo> = paths
+        .iter()
+        .map(|p| {
+            find_board(
+                p.display().to_string(),
+                &image::open(p).unwrap().to_luma8(),
+                &options,
+            )
+        })
+        .collect();
+    for d in photos.iter().filter_map(|p| p.board.as_ref().ok()) {
+        assert!(d.corners.len() >= 12);
     }
+    let found = photos.iter().filter(|p| p.board.is_ok()).count();
     assert_eq!(paths.len(), 40);
-    assert!(views.len() >= 16, "board found in {} of 40", views.len());
-    let (cal, used, _) = calibrate_robust(&views, [800, 600], Distortion::none_fisheye(), 12).unwrap();
-    assert!(used.len() >= 16);
+    assert!(found >= 16, "board found in {found} of 40");
+    let result = calibrate_photos(&photos, &options).unwrap();
+    let cal = &result.calibration;
+    assert!(result.used.len() >= 16);
     assert!(cal.rms < 0.55, "fisheye RMS {:.3} px", cal.rms);
     // The wide-angle lens: strongly barrel-distorted.
     let Distortion::Fisheye { k1, .. } = cal.camera.distortion else {

@@ -4,8 +4,9 @@ use std::path::{Path, PathBuf};
 
 use clap::{Args, Subcommand, ValueEnum};
 use hephaestus_camera::{
-    BoardDetection, Camera, CornerParams, Distortion, Extrinsics, UndistortMap, View, WorkspaceGeometry,
-    ball_center, calibrate_robust, check_square_mm, detect_corners, extrinsics, pixel_to_board,
+    Camera, CornerParams, Distortion, Extrinsics, PhotoError, PhotoOptions, UndistortMap, View,
+    WorkspaceGeometry, ball_center, calibrate_photos, check_square_mm, detect_corners, extrinsics,
+    find_board, pixel_to_board,
 };
 use hephaestus_config::Config;
 use nalgebra::{Point3, Vector2, Vector3};
@@ -101,7 +102,7 @@ pub fn load_extrinsics(path: &Path) -> Result<Extrinsics, Failure> {
 /// The board's square side: `--square`, else the configuration's.
 fn square_mm(given: Option<f64>, config: &Config) -> Result<f64, Failure> {
     let square = given.unwrap_or(config.camera.square_mm);
-    check_square_mm(square).map_err(|e| Failure::BadInput(format!("--square: {e}")))?;
+    check_square_mm("--square", square).map_err(Failure::bad_input)?;
     Ok(square)
 }
 
@@ -190,33 +191,19 @@ fn intrinsics(config: &Config, config_path: Option<&Path>, a: &IntrinsicsArgs) -
         b.set_message("finding corners");
         b
     });
-    let mut size: Option<[u32; 2]> = None;
-    // Per file: the detection or why there is none.
-    let mut found: Vec<(String, Result<BoardDetection, String>)> = Vec::new();
+    let options = PhotoOptions {
+        square_mm: square,
+        model: match a.model {
+            Model::Pinhole => Distortion::none_pinhole(),
+            Model::Fisheye => Distortion::none_fisheye(),
+        },
+        max_grid: limit,
+        corners: CornerParams::default(),
+    };
+    let mut photos = Vec::with_capacity(files.len());
     for f in &files {
-        let name = f.display().to_string();
-        let img = load_image(f)?;
-        let s = [img.width(), img.height()];
-        if *size.get_or_insert(s) != s {
-            return Err(Failure::BadInput(format!(
-                "{name} is {}×{}, the others {}×{}",
-                s[0],
-                s[1],
-                size.unwrap_or(s)[0],
-                size.unwrap_or(s)[1]
-            )));
-        }
-        let gray = image::DynamicImage::ImageRgb8(img).to_luma8();
-        let det = detect_corners(&gray, &CornerParams::default())
-            .map_err(|e| e.to_string())
-            .and_then(|d| match limit {
-                Some((c, r)) if d.cols > c || d.rows > r => Err(format!(
-                    "grid {}×{} is larger than the board {c}×{r}",
-                    d.cols, d.rows
-                )),
-                _ => Ok(d),
-            });
-        found.push((name, det));
+        let gray = image::DynamicImage::ImageRgb8(load_image(f)?).to_luma8();
+        photos.push(find_board(f.display().to_string(), &gray, &options));
         if let Some(b) = &bar {
             b.inc(1);
         }
@@ -224,72 +211,41 @@ fn intrinsics(config: &Config, config_path: Option<&Path>, a: &IntrinsicsArgs) -
     if let Some(b) = bar {
         b.finish_and_clear();
     }
-    let size = size.unwrap_or([0, 0]);
-    let detected: Vec<usize> = (0..found.len()).filter(|&i| found[i].1.is_ok()).collect();
-    let views: Vec<View> = detected
-        .iter()
-        .map(|&i| View::from_detection(found[i].1.as_ref().expect("filtered to detections"), square))
-        .collect();
-    let model = match a.model {
-        Model::Pinhole => Distortion::none_pinhole(),
-        Model::Fisheye => Distortion::none_fisheye(),
-    };
-    let (cal, used, rejected) = calibrate_robust(&views, size, model, 12).map_err(|e| {
-        Failure::Unmet(format!(
-            "{e}: a board was found in {} of {} images",
-            detected.len(),
-            found.len()
-        ))
+    let result = calibrate_photos(&photos, &options).map_err(|e| match e {
+        PhotoError::Calibration { .. } => Failure::unmet(e),
+        _ => Failure::bad_input(e),
     })?;
+    let (cal, size) = (&result.calibration, result.image_size);
     let cam = cal.camera;
-    // Per-file records, in input order.
-    let mut rms_of = std::collections::HashMap::new();
-    for (k, &v) in used.iter().enumerate() {
-        rms_of.insert(detected[v], cal.view_rms[k]);
-    }
-    let reason_of: std::collections::HashMap<usize, String> = rejected
-        .iter()
-        .map(|r| (detected[r.view], r.reason.clone()))
-        .collect();
-    let records: Vec<serde_json::Value> = found
-        .iter()
-        .enumerate()
-        .map(|(i, (name, det))| match det {
-            Ok(d) => json!({
-                "file": name, "used": rms_of.contains_key(&i), "board": [d.cols, d.rows], "corners": d.corners.len(),
-                "rms_px": rms_of.get(&i), "rejected": reason_of.get(&i),
-            }),
-            Err(e) => json!({ "file": name, "used": false, "board": null, "corners": 0, "rms_px": null, "rejected": e }),
-        })
-        .collect();
     // Every picture is drawn before anything is written: a failure leaves no file behind.
     let mut pictures: Vec<(PathBuf, image::RgbImage)> = Vec::new();
     if let Some(dir) = &a.report {
-        let errors: Vec<(String, f64, bool)> = detected
+        let errors: Vec<(String, f64, bool)> = result
+            .with_board
             .iter()
             .filter_map(|&i| {
-                let d = found[i].1.as_ref().ok()?;
+                let (photo, report) = (&photos[i], &result.photos[i]);
+                let d = photo.board.as_ref().ok()?;
                 // Rejected views get their error under the final camera, for the histogram.
-                let e = rms_of
-                    .get(&i)
-                    .copied()
+                let e = report
+                    .rms_px
                     .or_else(|| extrinsics(&cam, &View::from_detection(d, square)).map(|(_, e)| e))?;
-                Some((found[i].0.clone(), e, rms_of.contains_key(&i)))
+                Some((photo.name.clone(), e, report.used))
             })
             .collect();
         let histogram = hephaestus_viz::error_histogram(&errors).map_err(Failure::unmet)?;
         pictures.push((dir.join("errors.png"), histogram.image));
         // The best view, its corners and their reprojection.
         if let Some((k, _)) = cal.view_rms.iter().enumerate().min_by(|x, y| x.1.total_cmp(y.1)) {
-            let i = detected[used[k]];
-            let v = &views[used[k]];
+            let i = result.used[k];
+            let v = View::from_detection(photos[i].board.as_ref().map_err(Failure::unmet)?, square);
             let pose = cal.poses[k];
             let reproj: Vec<Vector2<f64>> = v
                 .board
                 .iter()
                 .filter_map(|b| cam.project(&(pose * Point3::new(b.x, b.y, 0.0)).coords))
                 .collect();
-            let img = load_image(Path::new(&found[i].0))?;
+            let img = load_image(&files[i])?;
             let drawn = hephaestus_viz::reprojection(&img, &v.image, &reproj).map_err(Failure::unmet)?;
             pictures.push((dir.join("reprojection.png"), drawn.image));
         }
@@ -304,7 +260,7 @@ fn intrinsics(config: &Config, config_path: Option<&Path>, a: &IntrinsicsArgs) -
     let mut json = serde_json::to_value(cam).map_err(Failure::bad_input)?;
     json["rms_px"] = json!(cal.rms);
     json["std_errors"] = json!(cal.std_errors);
-    json["views"] = json!(records);
+    json["views"] = json!(result.photos);
     let human = format!(
         "{} camera {}×{}: fx {:.2}, fy {:.2}, cx {:.2}, cy {:.2}, distortion {:?}\nRMS {:.3} px over {} views ({} images, board found in {}, {} rejected)\n",
         cam.distortion.name(),
@@ -316,10 +272,10 @@ fn intrinsics(config: &Config, config_path: Option<&Path>, a: &IntrinsicsArgs) -
         cam.cy,
         cam.distortion.coefficients(),
         cal.rms,
-        used.len(),
-        found.len(),
-        detected.len(),
-        rejected.len()
+        result.used.len(),
+        photos.len(),
+        result.with_board.len(),
+        result.with_board.len() - result.used.len()
     );
     Ok(Report::new(json, human))
 }

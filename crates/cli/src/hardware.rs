@@ -48,7 +48,7 @@ fn faults(args: &EmulateArgs) -> Result<FaultPlan, Failure> {
         .iter()
         .map(|f| f.parse::<Fault>())
         .collect::<Result<_, _>>()
-        .map_err(Failure::BadInput)?;
+        .map_err(Failure::bad_input)?;
     Ok(FaultPlan::new(&parsed, args.seed))
 }
 
@@ -130,7 +130,7 @@ pub enum ArmAction {
 /// Open the link named by `spec`, checked against the arm's actuator limits.
 pub fn open_link(spec: &str, config: &Config, model: &ArmModel) -> Result<Box<dyn ArmLink>, Failure> {
     let actuator_limits = model.actuator_limits();
-    let retry = config.link.retry().map_err(Failure::BadInput)?;
+    let retry = config.link.retry().map_err(Failure::bad_input)?;
     let fault = |e: LinkError| Failure::Unmet(e.to_string());
     if let Some(addr) = spec.strip_prefix("udp://") {
         let t = UdpTransport::connect(addr).map_err(|e| Failure::BadInput(e.to_string()))?;
@@ -144,7 +144,7 @@ pub fn open_link(spec: &str, config: &Config, model: &ArmModel) -> Result<Box<dy
         let settings = config
             .link
             .lx224_link(actuator_limits)
-            .map_err(Failure::BadInput)?;
+            .map_err(Failure::bad_input)?;
         let link = Lx224Link::start(bus, settings, Arc::new(WallClock::new())).map_err(fault)?;
         Ok(Box::new(link))
     } else {
@@ -325,7 +325,7 @@ pub enum ServoAction {
 
 pub fn servo(config: &Config, args: &ServoArgs) -> Outcome {
     let mut bus = Lx224Bus::open(&args.port).map_err(|e| Failure::BadInput(e.to_string()))?;
-    bus.retry = config.link.retry().map_err(Failure::BadInput)?;
+    bus.retry = config.link.retry().map_err(Failure::bad_input)?;
     let fault = |e: LinkError| match e {
         LinkError::BadArgument(_) => Failure::BadInput(e.to_string()),
         _ => Failure::Unmet(e.to_string()),

@@ -155,7 +155,7 @@ impl SortPlots {
         };
         if let Some((located, truth)) = &self.first_look {
             let view = TopView {
-                board: Some((hephaestus_sim::printed_board(), config.camera.board_to_robot)),
+                board: Some((hephaestus_camera::Board::printed(), config.camera.board_to_robot)),
                 located: located.clone(),
                 truth: truth.clone(),
                 bins,

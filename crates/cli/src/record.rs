@@ -62,7 +62,7 @@ fn start_sink(
     };
     let workspace = Workspace {
         model: model.clone(),
-        board: hephaestus_sim::printed_board(),
+        board: hephaestus_camera::Board::printed(),
         board_to_robot: config.camera.board_to_robot,
         bins: bins
             .into_iter()

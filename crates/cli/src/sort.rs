@@ -1,19 +1,16 @@
 //! `sort` (the main job, in simulation) and `sim-eval` (the regression gate).
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 use std::time::Instant;
 
 use clap::{Args, ValueEnum};
 use hephaestus_arm::{Arm, ArmSettings};
 use hephaestus_config::Config;
 use hephaestus_link::WallClock;
+use hephaestus_scenario::{SimReport, SimSetup, evaluate, renderer, simulate};
 use hephaestus_sim::{Lighting, SceneSpec, World};
-use hephaestus_sorter::{
-    FrameSource, Observer, Perception, SimReport, SimSetup, SortEvent, evaluation_scene, renderer,
-    run_observed, simulate,
-};
+use hephaestus_sorter::{FrameSource, Observer, Perception, SortEvent, run_observed};
 use hephaestus_vision::Detector;
 use hephaestus_webcam::{Webcam, WebcamError, WebcamOptions};
 use image::RgbImage;
@@ -237,11 +234,11 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Outcom
         shared.clone(),
         &mut (&mut plots, &mut recording),
     )
-    .map_err(Failure::Unmet)?;
+    .map_err(Failure::unmet)?;
     let mut files = Vec::new();
     if let Some(dir) = &a.plots {
         // The scene as it was set out before the sort, from beside the table.
-        let scene = hephaestus_viz::overview(
+        let scene = hephaestus_scenario::overview(
             &World::with_model(&spec, shared, model.clone()).scene(),
             1024,
             700,
@@ -280,8 +277,10 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Outcom
 struct WebcamEyes(Webcam);
 
 impl FrameSource for WebcamEyes {
-    fn frame(&mut self) -> Result<RgbImage, String> {
-        self.0.frame().map_err(|e| e.to_string())
+    type Error = WebcamError;
+
+    fn frame(&mut self) -> Result<RgbImage, WebcamError> {
+        self.0.frame()
     }
 }
 
@@ -295,7 +294,7 @@ fn sort_real(
     extrinsics: &Path,
 ) -> Outcome {
     let camera = load_camera(camera)?;
-    let pose = load_extrinsics(extrinsics)?.pose().map_err(Failure::BadInput)?;
+    let pose = load_extrinsics(extrinsics)?.pose().map_err(Failure::bad_input)?;
     let perception = Perception {
         detector: Detector::new(config.vision.clone()).map_err(Failure::bad_input)?,
         camera,
@@ -388,86 +387,34 @@ pub fn sim_eval(config: &Config, a: &SimEvalArgs, json_out: bool) -> Outcome {
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(2, |n| n.get()))
         .clamp(1, 64);
     let setup = setup(config, false)?;
-    let shared = renderer();
-    let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<(u64, Result<SimReport, String>)>> = Mutex::new(Vec::new());
     let bar = indicatif::ProgressBar::new(a.scenes as u64);
     if json_out || a.scenes < 4 {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
-    std::thread::scope(|s| {
-        for _ in 0..jobs {
-            s.spawn(|| {
-                loop {
-                    let k = next.fetch_add(1, Ordering::SeqCst);
-                    if k >= a.scenes {
-                        break;
-                    }
-                    let seed = a.seed.wrapping_mul(1_000_003).wrapping_add(k as u64);
-                    let r = simulate(&evaluation_scene(seed), &setup, shared.clone(), &mut ());
-                    if let Ok(mut v) = results.lock() {
-                        v.push((seed, r));
-                    }
-                    bar.inc(1);
-                }
-            });
-        }
-    });
+    let r = evaluate(&setup, a.scenes, a.seed, jobs, &|| bar.inc(1));
     bar.finish_and_clear();
-    let mut results = results
-        .into_inner()
-        .map_err(|_| Failure::Unmet("a worker panicked".into()))?;
-    results.sort_by_key(|(s, _)| *s);
-    let (mut reachable, mut sorted, mut arm_time, mut balls_total) = (0usize, 0usize, 0.0f64, 0usize);
-    let mut failures = Vec::new();
-    let mut scenes_ok = 0;
-    for (seed, r) in &results {
-        match r {
-            Ok(r) => {
-                reachable += r.balls.iter().filter(|b| b.reachable).count();
-                sorted += r.balls.iter().filter(|b| b.reachable && b.sorted).count();
-                balls_total += r.total;
-                arm_time += r.sim_time_s;
-                scenes_ok += usize::from(r.success());
-                for b in r.balls.iter().filter(|b| b.reachable && !b.sorted) {
-                    failures.push(json!({ "seed": seed, "color": b.color, "start_mm": b.start_mm, "bin": b.bin, "error": b.error }));
-                }
-            }
-            Err(e) => failures.push(json!({ "seed": seed, "error": e })),
-        }
-    }
-    let rate = if reachable > 0 {
-        sorted as f64 / reachable as f64
-    } else {
-        1.0
-    };
-    let per_ball = if sorted > 0 { arm_time / sorted as f64 } else { 0.0 };
-    let json = json!({
-        "scenes": a.scenes,
-        "scenes_ok": scenes_ok,
-        "balls": balls_total,
-        "reachable": reachable,
-        "sorted": sorted,
-        "success_rate": rate,
-        "arm_time_per_ball_s": per_ball,
-        "failures": failures,
-    });
+    let json = serde_json::to_value(&r).map_err(Failure::bad_input)?;
     let mut human = format!(
-        "{scenes_ok}/{} scenes fully sorted; {sorted}/{reachable} reachable balls in their bins ({:.1} %); {per_ball:.1} s of arm time per ball\n",
-        a.scenes,
-        100.0 * rate
+        "{}/{} scenes fully sorted; {}/{} reachable balls in their bins ({:.1} %); {:.1} s of arm time per ball\n",
+        r.scenes_ok,
+        r.scenes,
+        r.sorted,
+        r.reachable,
+        100.0 * r.success_rate,
+        r.arm_time_per_ball_s
     );
-    for f in &failures {
+    for f in &json["failures"].as_array().cloned().unwrap_or_default() {
         human += &format!("  failure: {f}\n");
     }
+    let failures = r.failures.len();
     let report = Report::new(json, human);
-    if failures.is_empty() {
+    if failures == 0 {
         Ok(report)
     } else {
         Err(Failure::Partial {
             report,
             status: 3,
-            why: format!("{} failure(s) in {} scenes", failures.len(), a.scenes),
+            why: format!("{failures} failure(s) in {} scenes", a.scenes),
         })
     }
 }

@@ -133,7 +133,7 @@ pub fn detect(config: &Config, config_path: Option<&Path>, args: &DetectArgs) ->
             // Bins drawn where the tool lets go over them, two balls across.
             let half = config.camera.ball_radius_mm * 2.0;
             let view = hephaestus_viz::TopView {
-                board: Some((hephaestus_sim::printed_board(), config.camera.board_to_robot)),
+                board: Some((hephaestus_camera::Board::printed(), config.camera.board_to_robot)),
                 located: located_balls,
                 truth: Vec::new(),
                 bins: config

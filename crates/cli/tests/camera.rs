@@ -3,7 +3,7 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
-use hephaestus_camera::synthetic::Board;
+use hephaestus_camera::Board;
 use hephaestus_camera::{Camera, Distortion, pose_from};
 use nalgebra::{Rotation3, Vector3};
 use serde_json::Value;

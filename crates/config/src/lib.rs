@@ -72,6 +72,35 @@ pub enum ConfigError {
     },
 }
 
+/// A section's value out of its range, from the crate that owns the section; each names its key.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SectionError {
+    /// `[arm]`.
+    #[error(transparent)]
+    Arm(#[from] ModelError),
+    /// `[vision]`.
+    #[error(transparent)]
+    Vision(#[from] hephaestus_vision::VisionError),
+    /// `[link]`.
+    #[error(transparent)]
+    Link(#[from] hephaestus_link::LinkError),
+    /// `[camera]`.
+    #[error(transparent)]
+    Camera(#[from] hephaestus_camera::CameraError),
+    /// `[sorter]`.
+    #[error(transparent)]
+    Sorter(#[from] hephaestus_sorter::SorterError),
+    /// Sections that do not fit together (a pose outside the arm's limits or reach).
+    #[error("{key}: {reason}")]
+    Across {
+        /// The key at fault.
+        key: String,
+        /// Why.
+        reason: String,
+    },
+}
+
 impl Config {
     /// Parse and validate a TOML document.
     pub fn from_toml_str(text: &str) -> Result<Config, ConfigError> {
@@ -88,32 +117,34 @@ impl Config {
         let config: Config = document::parse(text, origin)?;
         config
             .validate()
-            .map_err(|message| document::invalid(text, origin, message))?;
+            .map_err(|e| document::invalid(text, origin, e.to_string()))?;
         Ok(config)
     }
 
     /// Every section's own checks, then the checks across sections: poses inside the joint
-    /// limits, home and every bin within reach. The message starts with the key.
-    pub fn validate(&self) -> Result<(), String> {
-        let model = self.arm_model().map_err(|e| e.to_string())?;
-        self.detector().map_err(|e| e.to_string())?;
+    /// limits, home and every bin within reach. Every error names its key.
+    pub fn validate(&self) -> Result<(), SectionError> {
+        let model = self.arm_model()?;
+        self.detector()?;
         self.link.retry()?;
         self.camera.validate()?;
         self.sorter.validate()?;
         self.link.lx224_link(model.actuator_limits())?;
         let look = JointVector::from(self.sorter.look_deg.map(f64::to_radians));
         if let Some((i, _)) = model.limit_violation(&look) {
-            return Err(format!(
-                "sorter.look_deg[{i}]: {}° is outside joint {}'s limits",
-                self.sorter.look_deg[i],
-                i + 1
-            ));
+            return Err(SectionError::Across {
+                key: format!("sorter.look_deg[{i}]"),
+                reason: format!("{}° is outside joint {}'s limits", self.sorter.look_deg[i], i + 1),
+            });
         }
         let reach = |key: String, p: [f64; 3]| {
             model
                 .solve_ik(&Vector3::from(p), &JointVector::zeros(), &IkSolver::Analytic)
                 .map(|_| ())
-                .map_err(|e| format!("{key}: ({}, {}, {}) mm cannot be reached: {e}", p[0], p[1], p[2]))
+                .map_err(|e| SectionError::Across {
+                    key,
+                    reason: format!("({}, {}, {}) mm cannot be reached: {e}", p[0], p[1], p[2]),
+                })
         };
         reach("sorter.home_mm".into(), self.sorter.home_mm)?;
         for (i, b) in self.sorter.bins.iter().enumerate() {
@@ -145,7 +176,7 @@ pub fn load_camera(path: &Path) -> Result<Camera, ConfigError> {
     let camera: Camera = document::parse(&text, &origin)?;
     camera
         .validate()
-        .map_err(|message| document::invalid(&text, &origin, message))?;
+        .map_err(|e| document::invalid(&text, &origin, e.to_string()))?;
     Ok(camera)
 }
 
@@ -157,7 +188,7 @@ pub fn load_extrinsics(path: &Path) -> Result<Extrinsics, ConfigError> {
     let extrinsics: Extrinsics = document::parse(&text, &origin)?;
     extrinsics
         .validate()
-        .map_err(|message| document::invalid(&text, &origin, message))?;
+        .map_err(|e| document::invalid(&text, &origin, e.to_string()))?;
     Ok(extrinsics)
 }
 

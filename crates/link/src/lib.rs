@@ -152,18 +152,62 @@ pub enum LinkError {
     Open { path: String, reason: String },
     #[error("no Hephaestus arm (USB {vid:04x}:{pid:04x}) found among /dev/hidraw*")]
     NoDevice { vid: u16, pid: u16 },
-    #[error("I/O error on {what}: {reason}")]
-    Io { what: String, reason: String },
+    #[error("I/O error on {what}: {source}")]
+    Io {
+        what: String,
+        #[source]
+        source: IoFailure,
+    },
+    /// A configuration value out of its range; `key` names it.
+    #[error("{key}: {reason}")]
+    Invalid { key: String, reason: String },
     #[error("the link was stopped after an earlier fault: {0}")]
     Stopped(String),
 }
 
 impl LinkError {
-    pub(crate) fn io(what: &str, e: impl std::fmt::Display) -> Self {
+    pub(crate) fn io(what: &str, e: impl Into<std::io::Error>) -> Self {
         LinkError::Io {
             what: what.to_owned(),
-            reason: e.to_string(),
+            source: IoFailure(std::sync::Arc::new(e.into())),
         }
+    }
+
+    fn invalid(key: &str, reason: String) -> Self {
+        LinkError::Invalid {
+            key: key.to_owned(),
+            reason,
+        }
+    }
+}
+
+/// An operating-system error, kept whole (its kind and message) and shareable, so a
+/// [`LinkError`] stays `Clone` and comparable.
+#[derive(Debug, Clone)]
+pub struct IoFailure(pub std::sync::Arc<std::io::Error>);
+
+impl IoFailure {
+    /// What kind of failure the system reported.
+    pub fn kind(&self) -> std::io::ErrorKind {
+        self.0.kind()
+    }
+}
+
+impl PartialEq for IoFailure {
+    fn eq(&self, other: &Self) -> bool {
+        self.0.kind() == other.0.kind() && self.0.to_string() == other.0.to_string()
+    }
+}
+
+impl std::fmt::Display for IoFailure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        self.0.fmt(f)
+    }
+}
+
+impl std::error::Error for IoFailure {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        Some(&*self.0)
     }
 }
 
@@ -242,15 +286,18 @@ impl Default for LinkConfig {
 
 impl LinkConfig {
     /// Validate; errors name the key.
-    pub fn retry(&self) -> Result<RetryPolicy, String> {
+    pub fn retry(&self) -> Result<RetryPolicy, LinkError> {
         if !(1..=10_000).contains(&self.timeout_ms) {
-            return Err(format!(
-                "link.timeout_ms: must be 1–10000, got {}",
-                self.timeout_ms
+            return Err(LinkError::invalid(
+                "link.timeout_ms",
+                format!("must be 1–10000, got {}", self.timeout_ms),
             ));
         }
         if !(1..=100).contains(&self.attempts) {
-            return Err(format!("link.attempts: must be 1–100, got {}", self.attempts));
+            return Err(LinkError::invalid(
+                "link.attempts",
+                format!("must be 1–100, got {}", self.attempts),
+            ));
         }
         Ok(RetryPolicy {
             timeout: Duration::from_millis(self.timeout_ms),
@@ -262,22 +309,28 @@ impl LinkConfig {
     pub fn lx224_link(
         &self,
         limits: [hephaestus_kinematics::JointLimits; 3],
-    ) -> Result<Lx224LinkConfig, String> {
+    ) -> Result<Lx224LinkConfig, LinkError> {
         let [a, b, c] = self.lx224.as_slice() else {
-            return Err(format!(
-                "link.lx224: list exactly 3 servos (base, shoulder, elbow), got {}",
-                self.lx224.len()
+            return Err(LinkError::invalid(
+                "link.lx224",
+                format!(
+                    "list exactly 3 servos (base, shoulder, elbow), got {}",
+                    self.lx224.len()
+                ),
             ));
         };
         let mut ids = [a.id, b.id, c.id];
         for (i, s) in [a, b, c].iter().enumerate() {
             if s.id > 253 || !(0.0..=1000.0).contains(&s.zero_ticks) {
-                return Err(format!("link.lx224[{i}]: id must be 0–253 and zero_ticks 0–1000"));
+                return Err(LinkError::invalid(
+                    &format!("link.lx224[{i}]"),
+                    "id must be 0–253 and zero_ticks 0–1000".into(),
+                ));
             }
         }
         ids.sort();
         if ids[0] == ids[1] || ids[1] == ids[2] {
-            return Err("link.lx224: servo ids must differ".into());
+            return Err(LinkError::invalid("link.lx224", "servo ids must differ".into()));
         }
         let joint = |s: &Lx224ServoConfig| Lx224Joint {
             id: s.id,

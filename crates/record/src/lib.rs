@@ -12,7 +12,7 @@ use std::path::PathBuf;
 use std::sync::mpsc;
 use std::thread::JoinHandle;
 
-use hephaestus_camera::synthetic::Board;
+use hephaestus_camera::Board;
 use hephaestus_camera::{BoardPose, BoardToRobot, Camera};
 use hephaestus_kinematics::{ArmModel, JointVector};
 use hephaestus_sorter::{Observer, SortEvent};

@@ -3,9 +3,11 @@
 use std::collections::{BTreeMap, BTreeSet};
 use std::io::BufReader;
 
+use hephaestus_camera::Board;
 use hephaestus_record::{Bin, Recorder, Sink, Workspace};
-use hephaestus_sim::{Lighting, SceneSpec, World, printed_board};
-use hephaestus_sorter::{SimSetup, SorterConfig, renderer, simulate};
+use hephaestus_scenario::{SimSetup, renderer, simulate};
+use hephaestus_sim::{Lighting, SceneSpec, World};
+use hephaestus_sorter::SorterConfig;
 
 #[test]
 fn a_recorded_sort_holds_the_arm_the_scene_the_camera_and_the_plots() {
@@ -22,7 +24,7 @@ fn a_recorded_sort_holds_the_arm_the_scene_the_camera_and_the_plots() {
     let world = World::new(&spec, shared.clone());
     let workspace = Workspace {
         model: world.model.clone(),
-        board: printed_board(),
+        board: Board::printed(),
         board_to_robot: Default::default(),
         bins: world
             .bins

@@ -23,20 +23,29 @@ pub enum Fault {
     SilentAll,
 }
 
-impl FromStr for Fault {
-    type Err = String;
+/// A fault specification that does not parse.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{reason}")]
+pub struct FaultSpecError {
+    /// What is wrong with it, quoting it.
+    pub reason: String,
+}
 
-    fn from_str(s: &str) -> Result<Self, String> {
+impl FromStr for Fault {
+    type Err = FaultSpecError;
+
+    fn from_str(s: &str) -> Result<Self, FaultSpecError> {
+        let bad = |reason: String| FaultSpecError { reason };
         let (kind, arg) = s.split_once(':').map_or((s, None), |(k, a)| (k, Some(a)));
-        let prob = |a: Option<&str>| -> Result<f64, String> {
+        let prob = |a: Option<&str>| -> Result<f64, FaultSpecError> {
             let p: f64 = a
-                .ok_or(format!("`{kind}` needs a probability, e.g. {kind}:0.1"))?
+                .ok_or_else(|| bad(format!("`{kind}` needs a probability, e.g. {kind}:0.1")))?
                 .parse()
-                .map_err(|_| format!("bad probability in `{s}`"))?;
+                .map_err(|_| bad(format!("bad probability in `{s}`")))?;
             if (0.0..=1.0).contains(&p) {
                 Ok(p)
             } else {
-                Err(format!("probability in `{s}` must be in 0–1"))
+                Err(bad(format!("probability in `{s}` must be in 0–1")))
             }
         };
         match kind {
@@ -45,18 +54,20 @@ impl FromStr for Fault {
             "garbage" => Ok(Fault::Garbage(prob(arg)?)),
             "delay" => {
                 let ms: u64 = arg
-                    .ok_or("`delay` needs milliseconds, e.g. delay:50")?
+                    .ok_or_else(|| bad("`delay` needs milliseconds, e.g. delay:50".into()))?
                     .parse()
-                    .map_err(|_| format!("bad milliseconds in `{s}`"))?;
+                    .map_err(|_| bad(format!("bad milliseconds in `{s}`")))?;
                 Ok(Fault::Delay(Duration::from_millis(ms)))
             }
             "silent" => match arg {
                 None => Ok(Fault::SilentAll),
-                Some(id) => Ok(Fault::Silent(id.parse().map_err(|_| format!("bad id in `{s}`"))?)),
+                Some(id) => Ok(Fault::Silent(
+                    id.parse().map_err(|_| bad(format!("bad id in `{s}`")))?,
+                )),
             },
-            _ => Err(format!(
+            _ => Err(bad(format!(
                 "unknown fault `{s}` (drop:P, corrupt:P, garbage:P, delay:MS, silent:ID, silent)"
-            )),
+            ))),
         }
     }
 }

@@ -5,7 +5,7 @@
 //! board with its missing squares, the coloured bins beside it, the table around; light of
 //! any intensity and colour temperature, sensor noise and a little blur.
 
-use hephaestus_camera::synthetic::Board;
+use hephaestus_camera::Board;
 use hephaestus_camera::{BoardToRobot, Camera, Distortion};
 use image::RgbImage;
 use nalgebra::{IsometryMatrix3, Matrix3, Point3, Rotation3, Translation3, Vector2, Vector3};
@@ -84,16 +84,6 @@ impl Lighting {
             tint: [1.0 + 0.12 * warmth, 1.0, 1.0 - 0.2 * warmth],
             noise: rng.random_range(1.0..4.0),
         }
-    }
-}
-
-/// The printed board: 9 × 6 inner corners of 25 mm, with the squares near the arm's base left
-/// out, as on the real "Arm Calibration Pattern".
-pub fn printed_board() -> Board {
-    Board {
-        cols: 9,
-        rows: 6,
-        square_mm: 25.0,
     }
 }
 

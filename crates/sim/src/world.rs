@@ -15,7 +15,9 @@ use rand::{RngExt, SeedableRng};
 
 use crate::faults::FaultPlan;
 use crate::firmware::{FirmwareTransport, VirtualFirmware};
-use crate::scene::{Capsule, Lighting, Renderer, Scene, SimBall, SimBin, mounted_camera, printed_board};
+use hephaestus_camera::Board;
+
+use crate::scene::{Capsule, Lighting, Renderer, Scene, SimBall, SimBin, mounted_camera};
 
 /// Albedo of each ball colour under neutral light.
 pub fn ball_rgb(color: &str) -> [u8; 3] {
@@ -281,7 +283,7 @@ impl World {
     /// Balls in the bins do not show: the bins' walls hide them.
     pub fn scene(&self) -> Scene {
         Scene {
-            board: printed_board(),
+            board: Board::printed(),
             board_to_robot: Default::default(),
             balls: self
                 .balls

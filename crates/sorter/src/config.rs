@@ -2,6 +2,20 @@
 
 use serde::{Deserialize, Serialize};
 
+/// A `[sorter]` value out of its range.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SorterError {
+    /// `key` (as the file spells it) has a value it cannot take.
+    #[error("{key}: {reason}")]
+    Invalid {
+        /// The key, e.g. `sorter.timeout_s`.
+        key: String,
+        /// What is wrong with its value.
+        reason: String,
+    },
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BinConfig {
@@ -66,9 +80,10 @@ pub const MAX_TIMEOUT_S: f64 = 86_400.0;
 impl SorterConfig {
     /// Check the section: finite numbers in their ranges, unique named bins. The message
     /// starts with the key.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), SorterError> {
+        let invalid = |key: String, reason: String| SorterError::Invalid { key, reason };
         if self.bins.is_empty() {
-            return Err("sorter.bins: list at least one bin".into());
+            return Err(invalid("sorter.bins".into(), "list at least one bin".into()));
         }
         let ranges = [
             ("approach_mm", self.approach_mm, 0.0, 1000.0),
@@ -77,13 +92,16 @@ impl SorterConfig {
         ];
         for (k, v, min, max) in ranges {
             if !(v >= min && v <= max) {
-                return Err(format!("sorter.{k}: must be in [{min}, {max}], got {v}"));
+                return Err(invalid(
+                    format!("sorter.{k}"),
+                    format!("must be in [{min}, {max}], got {v}"),
+                ));
             }
         }
         if !(self.timeout_s > 0.0 && self.timeout_s <= MAX_TIMEOUT_S) {
-            return Err(format!(
-                "sorter.timeout_s: must be in (0, {MAX_TIMEOUT_S}] s, got {}",
-                self.timeout_s
+            return Err(invalid(
+                "sorter.timeout_s".into(),
+                format!("must be in (0, {MAX_TIMEOUT_S}] s, got {}", self.timeout_s),
             ));
         }
         for (k, v) in [
@@ -91,24 +109,33 @@ impl SorterConfig {
             ("empty_looks", self.empty_looks),
         ] {
             if !(1..=100).contains(&v) {
-                return Err(format!("sorter.{k}: must be 1–100, got {v}"));
+                return Err(invalid(format!("sorter.{k}"), format!("must be 1–100, got {v}")));
             }
         }
         let finite = |key: String, v: &[f64; 3]| {
             if v.iter().all(|x| x.is_finite()) {
                 Ok(())
             } else {
-                Err(format!("{key}: every value must be a finite number, got {v:?}"))
+                Err(invalid(
+                    key,
+                    format!("every value must be a finite number, got {v:?}"),
+                ))
             }
         };
         finite("sorter.home_mm".into(), &self.home_mm)?;
         finite("sorter.look_deg".into(), &self.look_deg)?;
         for (i, b) in self.bins.iter().enumerate() {
             if b.color.trim().is_empty() {
-                return Err(format!("sorter.bins[{i}].color: must name a colour"));
+                return Err(invalid(
+                    format!("sorter.bins[{i}].color"),
+                    "must name a colour".into(),
+                ));
             }
             if self.bins[..i].iter().any(|o| o.color == b.color) {
-                return Err(format!("sorter.bins[{i}].color: `{}` has a bin already", b.color));
+                return Err(invalid(
+                    format!("sorter.bins[{i}].color"),
+                    format!("`{}` has a bin already", b.color),
+                ));
             }
             finite(format!("sorter.bins[{i}].drop_mm"), &b.drop_mm)?;
         }

@@ -14,7 +14,11 @@ use crate::perception::{Located, Perception};
 
 /// Where frames come from: a webcam, or the simulator's camera.
 pub trait FrameSource {
-    fn frame(&mut self) -> Result<RgbImage, String>;
+    /// Why a frame could not be had (the source's own error, its kind kept).
+    type Error: std::error::Error + Send + Sync + 'static;
+
+    /// The newest frame, taken after this call.
+    fn frame(&mut self) -> Result<RgbImage, Self::Error>;
 
     /// What the scene really holds as of the last frame (colour, centre in the robot frame),
     /// where that is known: the simulator knows; a webcam does not.

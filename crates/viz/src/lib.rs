@@ -1,6 +1,5 @@
 //! Seeing what the arm does: trajectory, tool-path, calibration and workspace plots (plotters,
-//! text in a bundled font, no system libraries), the arm's URDF, and an overview picture of the
-//! simulated scene.
+//! text in a bundled font, no system libraries), and the arm's URDF.
 //!
 //! Reads the other crates' results; changes nothing in them. The rerun recording lives in
 //! `hephaestus-record`, kept apart for its build time.
@@ -16,12 +15,10 @@
 //! ```
 
 mod font;
-mod overview;
 mod plot;
 mod series;
 mod urdf;
 
-pub use overview::{overview, viewer_camera};
 pub use plot::{
     JOINT_COLORS, Plot, Probe, TopView, ball_color, error_histogram, joint_trajectories, reprojection,
     tool_path, top_view,

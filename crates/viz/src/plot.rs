@@ -419,10 +419,7 @@ pub fn reprojection(
 /// What the top view of the workspace shows (robot frame, mm).
 #[derive(Debug, Clone, Default)]
 pub struct TopView {
-    pub board: Option<(
-        hephaestus_camera::synthetic::Board,
-        hephaestus_camera::BoardToRobot,
-    )>,
+    pub board: Option<(hephaestus_camera::Board, hephaestus_camera::BoardToRobot)>,
     /// Balls located by the camera.
     pub located: Vec<(String, Vector3<f64>)>,
     /// Where the balls really are (the simulator knows).

@@ -1,8 +1,8 @@
 //! Each chart is the size it says, draws something, and draws its data where its probes say:
 //! the probed pixel (or one next to it) has the series' colour.
 
+use hephaestus_camera::Board;
 use hephaestus_camera::BoardToRobot;
-use hephaestus_camera::synthetic::Board;
 use hephaestus_kinematics::ArmModel;
 use hephaestus_motion::{JointState, PolynomialTrajectory, Trajectory};
 use hephaestus_viz::*;

@@ -1,6 +1,6 @@
 //! Shared fixtures: a true camera of each model and twenty board poses.
 
-use hephaestus_camera::synthetic::Board;
+use hephaestus_camera::Board;
 use hephaestus_camera::*;
 use nalgebra::Vector3;
 

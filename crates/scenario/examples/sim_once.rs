@@ -1,6 +1,7 @@
 //! One simulated sort of a `sim-eval` scene, with every transition, to look into a failure that
-//! `sim-eval --json` reports: `cargo run --release -p hephaestus-sorter --example sim_once SEED`.
+//! `sim-eval --json` reports: `cargo run --release -p hephaestus-scenario --example sim_once SEED`.
 
+use hephaestus_scenario::*;
 use hephaestus_sorter::*;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

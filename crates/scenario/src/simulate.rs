@@ -7,23 +7,39 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use hephaestus_arm::{Arm, ArmSettings};
-use hephaestus_camera::synthetic::Board;
+use hephaestus_camera::Board;
 use hephaestus_camera::{
-    BoardPose, Camera, CornerParams, Distortion, View, WorkspaceGeometry, calibrate_robust, detect_corners,
-    extrinsics, pose_from,
+    BoardPose, Camera, PhotoError, PhotoOptions, View, WorkspaceGeometry, calibrate_photos, detect_corners,
+    extrinsics, find_board, pose_from,
 };
 use hephaestus_kinematics::{ArmModel, IkSolver, JointVector};
 use hephaestus_link::Clock;
 use hephaestus_sim::{BallPlace, Renderer, SceneSpec, World, mounted_renderer};
-use hephaestus_vision::{Detector, VisionConfig};
+use hephaestus_sorter::{
+    FrameSource, Observer, Outcome, Perception, SortLog, SorterConfig, State, run_observed,
+};
+use hephaestus_vision::{Detector, VisionConfig, VisionError};
 use image::RgbImage;
 use nalgebra::{Rotation3, Vector3};
 use serde::Serialize;
 
-use crate::config::SorterConfig;
-use crate::driver::{FrameSource, Observer, SortLog, run_observed};
-use crate::machine::Outcome;
-use crate::perception::Perception;
+/// Why a simulated sort could not be run (the sort itself failing is in its report).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ScenarioError {
+    /// The rendered board photos did not calibrate the camera.
+    #[error("calibrating the simulated camera: {0}")]
+    Intrinsics(#[from] PhotoError),
+    /// The board lying on the table was not found whole.
+    #[error("the board on the table: {0}")]
+    BoardOnTable(String),
+    /// The board's pose on the table could not be solved.
+    #[error("the board's pose could not be solved")]
+    Pose,
+    /// The vision configuration is invalid.
+    #[error(transparent)]
+    Vision(#[from] VisionError),
+}
 
 /// The simulator's camera as a frame source.
 pub struct SimCamera {
@@ -31,7 +47,9 @@ pub struct SimCamera {
 }
 
 impl FrameSource for SimCamera {
-    fn frame(&mut self) -> Result<RgbImage, String> {
+    type Error = std::convert::Infallible;
+
+    fn frame(&mut self) -> Result<RgbImage, Self::Error> {
         Ok(self.world.frame())
     }
 
@@ -50,15 +68,15 @@ pub fn calibrate_sim(
     renderer: &Renderer,
     world: &mut World,
     geometry: &WorkspaceGeometry,
-) -> Result<(Camera, BoardPose), String> {
+) -> Result<(Camera, BoardPose), ScenarioError> {
     let board = Board {
         cols: 9,
         rows: 6,
         square_mm: geometry.square_mm,
     };
-    let cam = renderer.camera;
     let (cw, ch) = (100.0, 62.5);
-    let mut views = Vec::new();
+    let options = PhotoOptions::new(geometry.square_mm);
+    let mut photos = Vec::new();
     for k in 0..14 {
         let a = k as f64 * 0.83;
         let r = Vector3::new(0.4 * a.sin(), 0.4 * (1.3 * a).cos(), 0.5 * (0.7 * a).sin());
@@ -69,26 +87,23 @@ pub fn calibrate_sim(
         );
         let pose = pose_from(&r, &(centre - Rotation3::new(r) * Vector3::new(cw, ch, 0.0)));
         let img = renderer.render_board(&board, &pose, 30, 215, 120);
-        if let Ok(d) = detect_corners(&img, &CornerParams::default()) {
-            views.push(View::from_detection(&d, geometry.square_mm));
-        }
+        photos.push(find_board(format!("view {k}"), &img, &options));
     }
-    let (cal, _, _) = calibrate_robust(&views, cam.image_size, Distortion::none_fisheye(), 12)
-        .map_err(|e| e.to_string())?;
+    let cal = calibrate_photos(&photos, &options)?.calibration;
     // The board's pose from the empty workspace, before the balls go down: with balls on it a
     // hidden edge row would shift the detected grid's origin by a square.
     let frame = world.empty_frame();
     let gray = image::DynamicImage::ImageRgb8(frame).to_luma8();
-    let det = detect_corners(&gray, &CornerParams::default())
-        .map_err(|e| format!("the board on the table: {e}"))?;
+    let det =
+        detect_corners(&gray, &options.corners).map_err(|e| ScenarioError::BoardOnTable(e.to_string()))?;
     if (det.cols, det.rows) != (board.cols, board.rows) {
-        return Err(format!(
-            "the board on the table shows {}×{} corners, not the whole {}×{}",
+        return Err(ScenarioError::BoardOnTable(format!(
+            "it shows {}×{} corners, not the whole {}×{}",
             det.cols, det.rows, board.cols, board.rows
-        ));
+        )));
     }
     let view = View::from_detection(&det, geometry.square_mm);
-    let (pose, _) = extrinsics(&cal.camera, &view).ok_or("the board's pose could not be solved")?;
+    let (pose, _) = extrinsics(&cal.camera, &view).ok_or(ScenarioError::Pose)?;
     Ok((cal.camera, pose))
 }
 
@@ -143,6 +158,20 @@ pub struct SimSetup {
     pub realtime: bool,
 }
 
+impl Default for SimSetup {
+    /// The real arm with the built-in configuration, in virtual time.
+    fn default() -> Self {
+        SimSetup {
+            model: ArmModel::hephaestus(),
+            sorter: SorterConfig::default(),
+            vision: VisionConfig::default(),
+            geometry: WorkspaceGeometry::default(),
+            arm: ArmSettings::default(),
+            realtime: false,
+        }
+    }
+}
+
 /// How far the estimated calibration puts board points from where they are.
 fn calibration_error(
     renderer: &Renderer,
@@ -171,7 +200,7 @@ pub fn simulate(
     setup: &SimSetup,
     renderer: Arc<Renderer>,
     observer: &mut dyn Observer,
-) -> Result<SimReport, String> {
+) -> Result<SimReport, ScenarioError> {
     let world = World::with_model(spec, renderer.clone(), setup.model.clone());
     simulate_world(world, spec.seed, setup, renderer, observer)
 }
@@ -183,13 +212,13 @@ pub fn simulate_world(
     setup: &SimSetup,
     renderer: Arc<Renderer>,
     observer: &mut dyn Observer,
-) -> Result<SimReport, String> {
+) -> Result<SimReport, ScenarioError> {
     let wall = Instant::now();
     world.clock.set_realtime(setup.realtime);
     let (camera, pose) = calibrate_sim(&renderer, &mut world, &setup.geometry)?;
     let calibration_error_mm = calibration_error(&renderer, &camera, &pose, &setup.geometry);
     let perception = Perception {
-        detector: Detector::new(setup.vision.clone()).map_err(|e| e.to_string())?,
+        detector: Detector::new(setup.vision.clone())?,
         camera,
         pose,
         geometry: setup.geometry,
@@ -239,7 +268,7 @@ pub fn simulate_world(
                 (Some((_, Outcome::Skipped { reason, .. })), _) => Some(reason.clone()),
                 (_, false) if !reachable[i] => Some("out of reach".into()),
                 _ => Some(match &log.final_state {
-                    crate::machine::State::Stopped { reason } => format!("sort stopped: {reason}"),
+                    State::Stopped { reason } => format!("sort stopped: {reason}"),
                     _ => "never sorted".into(),
                 }),
             };

@@ -5,9 +5,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (Some(seed), Some(out)) = (a.get(1).and_then(|s| s.parse::<u64>().ok()), a.get(2)) else {
         return Err("usage: frame_of SEED OUT.png".into());
     };
-    let spec = hephaestus_sorter::evaluation_scene(seed);
+    let spec = hephaestus_scenario::evaluation_scene(seed);
     println!("{spec:?}");
-    let mut w = World::new(&spec, hephaestus_sorter::renderer());
+    let mut w = World::new(&spec, hephaestus_scenario::renderer());
     w.frame().save(out).map_err(|e| format!("{out}: {e}"))?;
     for b in &w.balls {
         println!(

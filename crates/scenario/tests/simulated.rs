@@ -2,6 +2,7 @@
 
 use std::time::Duration;
 
+use hephaestus_scenario::*;
 use hephaestus_sim::{Fault, Lighting, SceneSpec, SimBall, World};
 use hephaestus_sorter::*;
 use nalgebra::Vector3;

@@ -1,0 +1,209 @@
+//! From board photos to a calibrated camera, as one pipeline: find the board in each photo, turn
+//! the boards into views, calibrate with outlier rejection, and say what became of each photo.
+//! The command line, the examples and the simulator all calibrate through here.
+
+use image::GrayImage;
+use serde::Serialize;
+
+use crate::calibrate::{Calibration, CalibrationError, View, calibrate_robust};
+use crate::corners::{BoardDetection, BoardError, CornerParams, detect_corners};
+use crate::model::Distortion;
+
+/// How the photos are read.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PhotoOptions {
+    /// The board's square side (mm).
+    pub square_mm: f64,
+    /// The lens model to fit (its coefficients are ignored: they start at zero).
+    pub model: Distortion,
+    /// The largest grid of inner corners (columns, rows; columns the longer) the board has: a
+    /// larger one found is a misdetection. `None` accepts any.
+    pub max_grid: Option<(usize, usize)>,
+    /// The corner detector's settings.
+    pub corners: CornerParams,
+}
+
+impl PhotoOptions {
+    /// A fisheye lens, any grid, the default corner detector.
+    pub fn new(square_mm: f64) -> Self {
+        PhotoOptions {
+            square_mm,
+            model: Distortion::none_fisheye(),
+            max_grid: None,
+            corners: CornerParams::default(),
+        }
+    }
+}
+
+/// One photo's board, or why it has none.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Photo {
+    /// What the caller calls it (a file name).
+    pub name: String,
+    /// Its size (pixels).
+    pub size: [u32; 2],
+    /// The board found, or why none was.
+    pub board: Result<BoardDetection, BoardMiss>,
+}
+
+/// Why a photo gives no board.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum BoardMiss {
+    /// The detector found none.
+    #[error(transparent)]
+    NotFound(#[from] BoardError),
+    /// It found a grid larger than the board: a misdetection.
+    #[error("grid {cols}×{rows} is larger than the board {max_cols}×{max_rows}")]
+    LargerThanBoard {
+        /// Found.
+        cols: usize,
+        /// Found.
+        rows: usize,
+        /// The board's.
+        max_cols: usize,
+        /// The board's.
+        max_rows: usize,
+    },
+}
+
+/// Find the board in one photo.
+pub fn find_board(name: impl Into<String>, image: &GrayImage, options: &PhotoOptions) -> Photo {
+    let board = detect_corners(image, &options.corners)
+        .map_err(BoardMiss::from)
+        .and_then(|d| match options.max_grid {
+            Some((max_cols, max_rows)) if d.cols > max_cols || d.rows > max_rows => {
+                Err(BoardMiss::LargerThanBoard {
+                    cols: d.cols,
+                    rows: d.rows,
+                    max_cols,
+                    max_rows,
+                })
+            }
+            _ => Ok(d),
+        });
+    Photo {
+        name: name.into(),
+        size: [image.width(), image.height()],
+        board,
+    }
+}
+
+/// What became of one photo in the calibration.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PhotoReport {
+    /// Its name.
+    pub file: String,
+    /// Whether it took part in the final calibration.
+    pub used: bool,
+    /// The grid of inner corners found (columns, rows).
+    pub board: Option<[usize; 2]>,
+    /// How many corners were found.
+    pub corners: usize,
+    /// Its RMS reprojection error under the final camera, when used (px).
+    pub rms_px: Option<f64>,
+    /// Why it was left out: no board, or its board rejected.
+    pub rejected: Option<String>,
+}
+
+/// A calibration from photos, with each photo's part in it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PhotoCalibration {
+    /// The camera and its evidence; its views are `used`, in that order.
+    pub calibration: Calibration,
+    /// Every photo, in the order given.
+    pub photos: Vec<PhotoReport>,
+    /// The size all photos share.
+    pub image_size: [u32; 2],
+    /// Which photos (indices into `photos`) the calibration's views are.
+    pub used: Vec<usize>,
+    /// Photos with a board (indices into `photos`), used or not.
+    pub with_board: Vec<usize>,
+}
+
+/// Why photos could not calibrate a camera.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum PhotoError {
+    /// No photos were given.
+    #[error("no photos given")]
+    Empty,
+    /// The photos are not all one size.
+    #[error("{name} is {}×{}, the others {}×{}", .size[0], .size[1], .expected[0], .expected[1])]
+    SizeMismatch {
+        /// The odd photo.
+        name: String,
+        /// Its size.
+        size: [u32; 2],
+        /// The first photo's size.
+        expected: [u32; 2],
+    },
+    /// Too few boards, or a degenerate set.
+    #[error("{source}: a board was found in {found} of {total} images")]
+    Calibration {
+        /// What the calibration said.
+        #[source]
+        source: CalibrationError,
+        /// Photos with a board.
+        found: usize,
+        /// Photos given.
+        total: usize,
+    },
+}
+
+/// Calibrate from `photos` (each from [`find_board`]), rejecting outlying views.
+pub fn calibrate_photos(photos: &[Photo], options: &PhotoOptions) -> Result<PhotoCalibration, PhotoError> {
+    let image_size = photos.first().ok_or(PhotoError::Empty)?.size;
+    if let Some(odd) = photos.iter().find(|p| p.size != image_size) {
+        return Err(PhotoError::SizeMismatch {
+            name: odd.name.clone(),
+            size: odd.size,
+            expected: image_size,
+        });
+    }
+    let with_board: Vec<usize> = (0..photos.len()).filter(|&i| photos[i].board.is_ok()).collect();
+    let views: Vec<View> = with_board
+        .iter()
+        .filter_map(|&i| photos[i].board.as_ref().ok())
+        .map(|d| View::from_detection(d, options.square_mm))
+        .collect();
+    let robust =
+        calibrate_robust(&views, image_size, options.model).map_err(|source| PhotoError::Calibration {
+            source,
+            found: with_board.len(),
+            total: photos.len(),
+        })?;
+    let used: Vec<usize> = robust.used.iter().map(|&v| with_board[v]).collect();
+    let reports = photos
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            let view = with_board.iter().position(|&k| k == i);
+            let in_cal = used.iter().position(|&k| k == i);
+            let rejected = match (&p.board, view) {
+                (Err(e), _) => Some(e.to_string()),
+                (Ok(_), Some(v)) => robust
+                    .rejected
+                    .iter()
+                    .find(|r| r.view == v)
+                    .map(|r| r.reason.clone()),
+                (Ok(_), None) => None,
+            };
+            PhotoReport {
+                file: p.name.clone(),
+                used: in_cal.is_some(),
+                board: p.board.as_ref().ok().map(|d| [d.cols, d.rows]),
+                corners: p.board.as_ref().map_or(0, |d| d.corners.len()),
+                rms_px: in_cal.map(|k| robust.calibration.view_rms[k]),
+                rejected,
+            }
+        })
+        .collect();
+    Ok(PhotoCalibration {
+        calibration: robust.calibration,
+        photos: reports,
+        image_size,
+        used,
+        with_board,
+    })
+}

@@ -1,0 +1,139 @@
+//! The regression gate: many randomised simulated sorts in parallel, and their statistics.
+
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use serde::Serialize;
+
+use crate::simulate::{SimReport, SimSetup, evaluation_scene, renderer, simulate};
+
+/// A ball that did not reach its bin, or a scene that could not be run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+#[serde(untagged)]
+pub enum EvalFailure {
+    /// A reachable ball left out of its bin.
+    Ball {
+        /// The scene's seed (rerun it with `sim_once SEED`).
+        seed: u64,
+        /// The ball's colour.
+        color: String,
+        /// Where it started (robot frame, mm).
+        start_mm: [f64; 2],
+        /// The bin it ended in, if any.
+        bin: Option<String>,
+        /// Why, as the sort saw it.
+        error: Option<String>,
+    },
+    /// The scene itself failed (its calibration, say).
+    Scene {
+        /// The scene's seed.
+        seed: u64,
+        /// Why.
+        error: String,
+    },
+}
+
+/// What `scenes` randomised sorts came to.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EvalReport {
+    /// Scenes run.
+    pub scenes: usize,
+    /// Scenes whose every reachable ball reached its bin.
+    pub scenes_ok: usize,
+    /// Balls placed, over all scenes.
+    pub balls: usize,
+    /// Balls the arm could reach.
+    pub reachable: usize,
+    /// Reachable balls sorted.
+    pub sorted: usize,
+    /// `sorted / reachable` (1 when nothing was reachable).
+    pub success_rate: f64,
+    /// Arm time over all scenes per ball sorted (s).
+    pub arm_time_per_ball_s: f64,
+    /// Every failure, by seed.
+    pub failures: Vec<EvalFailure>,
+}
+
+/// The seed of scene `k` of an evaluation with seed `seed`.
+pub fn scene_seed(seed: u64, k: usize) -> u64 {
+    seed.wrapping_mul(1_000_003).wrapping_add(k as u64)
+}
+
+/// Run `scenes` evaluation scenes on `jobs` threads, calling `progress` after each.
+pub fn evaluate(
+    setup: &SimSetup,
+    scenes: usize,
+    seed: u64,
+    jobs: usize,
+    progress: &(dyn Fn() + Sync),
+) -> EvalReport {
+    let shared = renderer();
+    let next = AtomicUsize::new(0);
+    let results: Mutex<Vec<(u64, Result<SimReport, String>)>> = Mutex::new(Vec::new());
+    std::thread::scope(|s| {
+        for _ in 0..jobs.max(1) {
+            s.spawn(|| {
+                loop {
+                    let k = next.fetch_add(1, Ordering::SeqCst);
+                    if k >= scenes {
+                        break;
+                    }
+                    let seed = scene_seed(seed, k);
+                    let r = simulate(&evaluation_scene(seed), setup, shared.clone(), &mut ())
+                        .map_err(|e| e.to_string());
+                    if let Ok(mut v) = results.lock() {
+                        v.push((seed, r));
+                    }
+                    progress();
+                }
+            });
+        }
+    });
+    // A worker that panics ends the scope with its panic; the lock cannot be poisoned here.
+    let mut results = results.into_inner().unwrap_or_else(|e| e.into_inner());
+    results.sort_by_key(|(s, _)| *s);
+    summarise(scenes, &results)
+}
+
+fn summarise(scenes: usize, results: &[(u64, Result<SimReport, String>)]) -> EvalReport {
+    let (mut reachable, mut sorted, mut arm_time, mut balls) = (0usize, 0usize, 0.0f64, 0usize);
+    let (mut failures, mut scenes_ok) = (Vec::new(), 0);
+    for (seed, r) in results {
+        match r {
+            Ok(r) => {
+                reachable += r.balls.iter().filter(|b| b.reachable).count();
+                sorted += r.balls.iter().filter(|b| b.reachable && b.sorted).count();
+                balls += r.total;
+                arm_time += r.sim_time_s;
+                scenes_ok += usize::from(r.success());
+                for b in r.balls.iter().filter(|b| b.reachable && !b.sorted) {
+                    failures.push(EvalFailure::Ball {
+                        seed: *seed,
+                        color: b.color.clone(),
+                        start_mm: b.start_mm,
+                        bin: b.bin.clone(),
+                        error: b.error.clone(),
+                    });
+                }
+            }
+            Err(e) => failures.push(EvalFailure::Scene {
+                seed: *seed,
+                error: e.clone(),
+            }),
+        }
+    }
+    EvalReport {
+        scenes,
+        scenes_ok,
+        balls,
+        reachable,
+        sorted,
+        success_rate: if reachable > 0 {
+            sorted as f64 / reachable as f64
+        } else {
+            1.0
+        },
+        arm_time_per_ball_s: if sorted > 0 { arm_time / sorted as f64 } else { 0.0 },
+        failures,
+    }
+}

@@ -1,0 +1,24 @@
+//! The simulated workstation put to work: the whole sort in simulation (the emulated arm, the
+//! rendered camera, a calibration estimated from rendered photos, the real perception and state
+//! machine), the randomised evaluation behind `sim-eval`, and a picture of the scene.
+//!
+//! Sits above the simulator and the sorter and joins them; neither knows of the other, and
+//! nothing below this crate depends on the emulator.
+//!
+//! ```no_run
+//! use hephaestus_scenario::{SimSetup, evaluation_scene, renderer, simulate};
+//! let report = simulate(&evaluation_scene(1), &SimSetup::default(), renderer(), &mut ())?;
+//! assert_eq!(report.sorted, report.total);
+//! # Ok::<(), hephaestus_scenario::ScenarioError>(())
+//! ```
+
+mod evaluate;
+mod overview;
+mod simulate;
+
+pub use evaluate::{EvalFailure, EvalReport, evaluate, scene_seed};
+pub use overview::{overview, viewer_camera};
+pub use simulate::{
+    BallReport, ScenarioError, SimCamera, SimReport, SimSetup, calibrate_sim, evaluation_scene, renderer,
+    simulate, simulate_world,
+};
