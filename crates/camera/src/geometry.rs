@@ -60,7 +60,7 @@ pub struct BoardToRobot {
 }
 
 impl Default for BoardToRobot {
-    /// The transform several teams used (`shared/HARDWARE.md`): checker (x, y) ↦ robot
+    /// The transform several of the course's teams used: checker (x, y) ↦ robot
     /// (y + 50, x − 100, 0), board z (into the table) ↦ robot −z.
     fn default() -> Self {
         BoardToRobot {

@@ -2,7 +2,8 @@
 //!
 //! Parses arguments, loads the configuration, calls the library crates and prints their answers
 //! (human text, or one JSON document with `--json`). It holds no logic a library should own.
-//! Exit status: 0 success, 2 bad input, 3 a well-formed request that cannot be met.
+//! Exit status: 0 success (or stdout closed by its reader), 1 an output could not be written,
+//! 2 bad input, 3 a well-formed request that cannot be met or a job partly failed.
 
 mod camera;
 mod files;
@@ -32,7 +33,8 @@ use crate::output::{Failure, Outcome};
 )]
 #[command(
     after_help = "Angles are degrees unless --rad is given; lengths are millimetres.\n\
-Exit status: 0 success, 2 bad input, 3 a well-formed request that cannot be met."
+Exit status: 0 success, 1 an output could not be written, 2 bad input,\n\
+3 a well-formed request that cannot be met (or a job with some part failed)."
 )]
 struct Cli {
     /// Configuration file (TOML); the built-in real arm when absent.

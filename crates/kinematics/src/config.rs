@@ -55,7 +55,7 @@ pub struct ArmConfig {
 }
 
 impl Default for ArmConfig {
-    /// The real Hephaestus arm (`shared/HARDWARE.md`). Motion limits are conservative fractions
+    /// The real Hephaestus arm (the course's published DH rows and limits). Motion limits are conservative fractions
     /// of the LX-224's ~0.2 s/60° no-load speed, so a loaded servo can keep up.
     fn default() -> Self {
         let joint = |name: &str, d_mm, theta_deg, a_mm, alpha_deg, min_deg, max_deg| JointConfig {

@@ -70,7 +70,7 @@ pub struct SceneSpec {
     pub distractor: bool,
 }
 
-/// The four bins of one team's layout (`shared/HARDWARE.md`), on the table beside the board.
+/// The four bins of one team's layout on the real workstation, on the table beside the board.
 pub fn default_bins() -> Vec<SimBin> {
     [
         ("yellow", 25.0, -140.0),

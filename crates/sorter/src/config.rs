@@ -47,7 +47,7 @@ pub struct SorterConfig {
 }
 
 impl Default for SorterConfig {
-    /// The bins of one team's layout (`shared/HARDWARE.md`), 70 mm above the table.
+    /// The bins of one team's layout on the real workstation, 70 mm above the table.
     fn default() -> Self {
         let bin = |c: &str, x, y| BinConfig {
             color: c.to_owned(),
