@@ -11,7 +11,7 @@ use std::time::Duration;
 use hephaestus_kinematics::{ArmModel, IkError, IkSolver, JointVector, NumericOptions};
 use hephaestus_link::{ArmLink, GripperOpening, LinkError, SharedClock};
 use hephaestus_motion::{
-    JointState, MotionError, PolynomialKind, PolynomialTrajectory, TaskLine, Trajectory, arm_limits,
+    MotionError, MotionState, PolynomialKind, PolynomialTrajectory, TaskLine, Trajectory, arm_limits,
 };
 use nalgebra::Vector3;
 
@@ -82,7 +82,7 @@ pub enum ArmError {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackingSample {
     pub t: f64,
-    pub planned: JointState<3>,
+    pub planned: MotionState<3>,
     pub measured: Option<JointVector>,
 }
 
@@ -186,8 +186,8 @@ impl<L: ArmLink> Arm<L> {
         let start = self.model.clamp_to_limits(&start);
         let traj = PolynomialTrajectory::within_limits(
             self.settings.kind,
-            &JointState::at_rest(start.into()),
-            &JointState::at_rest((*q).into()),
+            &MotionState::at_rest(start.into()),
+            &MotionState::at_rest((*q).into()),
             &arm_limits(&self.model),
         )?;
         self.follow(&traj)

@@ -13,7 +13,7 @@ use nalgebra::{Point3, Vector2, Vector3};
 use serde_json::json;
 
 use crate::files::{Output, check_outputs, load_image, make_dir, save_image, write_atomic};
-use crate::output::{Failure, Outcome, Report};
+use crate::output::{CommandResult, Failure, Report};
 
 #[derive(Subcommand)]
 pub enum CalibrateCommand {
@@ -162,14 +162,14 @@ fn parse_board(spec: &str) -> Result<Option<(usize, usize)>, Failure> {
     Ok(Some((c.max(r), c.min(r))))
 }
 
-pub fn calibrate(config: &Config, config_path: Option<&Path>, command: &CalibrateCommand) -> Outcome {
+pub fn calibrate(config: &Config, config_path: Option<&Path>, command: &CalibrateCommand) -> CommandResult {
     match command {
         CalibrateCommand::Intrinsics(a) => intrinsics(config, config_path, a),
         CalibrateCommand::Extrinsics(a) => extrinsics_cmd(config, config_path, a),
     }
 }
 
-fn intrinsics(config: &Config, config_path: Option<&Path>, a: &IntrinsicsArgs) -> Outcome {
+fn intrinsics(config: &Config, config_path: Option<&Path>, a: &IntrinsicsArgs) -> CommandResult {
     let square = square_mm(a.square, config)?;
     let limit = parse_board(&a.board)?;
     let files = image_files(&a.paths)?;
@@ -280,7 +280,7 @@ fn intrinsics(config: &Config, config_path: Option<&Path>, a: &IntrinsicsArgs) -
     Ok(Report::new(json, human))
 }
 
-fn extrinsics_cmd(config: &Config, config_path: Option<&Path>, a: &ExtrinsicsArgs) -> Outcome {
+fn extrinsics_cmd(config: &Config, config_path: Option<&Path>, a: &ExtrinsicsArgs) -> CommandResult {
     let square = square_mm(a.square, config)?;
     let outputs: Vec<Output> = a.out.iter().map(|p| Output::File(p)).collect();
     let mut inputs = vec![a.image.as_path(), a.camera.as_path()];
@@ -308,7 +308,7 @@ fn extrinsics_cmd(config: &Config, config_path: Option<&Path>, a: &ExtrinsicsArg
     ))
 }
 
-pub fn undistort(a: &UndistortArgs) -> Outcome {
+pub fn undistort(a: &UndistortArgs) -> CommandResult {
     check_outputs(&[&a.image, &a.camera], &[Output::Image(&a.out)])?;
     let cam = load_camera(&a.camera)?;
     let img = load_image(&a.image)?;
@@ -348,7 +348,7 @@ pub fn locate_point(
     Some((b.xy(), geometry.board_to_robot.apply(&b)))
 }
 
-pub fn locate(config: &Config, a: &LocateArgs) -> Outcome {
+pub fn locate(config: &Config, a: &LocateArgs) -> CommandResult {
     if !(0.0..=1000.0).contains(&a.height) {
         return Err(Failure::BadInput(format!(
             "--height must be 0–1000 mm, got {}",

@@ -18,7 +18,7 @@ use nalgebra::Vector3;
 use serde_json::json;
 
 use crate::kinematics::three;
-use crate::output::{Failure, Outcome, Report};
+use crate::output::{CommandResult, Failure, Report};
 use crate::units::{deg, joints_in};
 
 #[derive(Args)]
@@ -52,7 +52,7 @@ fn faults(args: &EmulateArgs) -> Result<FaultPlan, Failure> {
     Ok(FaultPlan::new(&parsed, args.seed))
 }
 
-pub fn emulate(config: &Config, args: &EmulateArgs, json_out: bool) -> Outcome {
+pub fn emulate(config: &Config, args: &EmulateArgs, json_out: bool) -> CommandResult {
     let plan = faults(args)?;
     // Whoever started the emulator reads this line to find it; with no reader it runs on.
     let announce = |what: &str, value: &str| {
@@ -161,7 +161,7 @@ fn arm_failure(e: ArmError) -> Failure {
     }
 }
 
-fn move_report(arm: &mut Arm<Box<dyn ArmLink>>, r: &MoveReport) -> Outcome {
+fn move_report(arm: &mut Arm<Box<dyn ArmLink>>, r: &MoveReport) -> CommandResult {
     let q = arm.measured_jp().map_err(arm_failure)?;
     let p = arm.model().forward(&q);
     let json = json!({
@@ -184,7 +184,7 @@ fn move_report(arm: &mut Arm<Box<dyn ArmLink>>, r: &MoveReport) -> Outcome {
     Ok(Report::new(json, human))
 }
 
-pub fn arm(config: &Config, args: &ArmArgs, rad: bool) -> Outcome {
+pub fn arm(config: &Config, args: &ArmArgs, rad: bool) -> CommandResult {
     let model = config.arm_model().map_err(Failure::bad_input)?;
     let link = open_link(&args.link, config, &model)?;
     let mut arm = Arm::new(
@@ -323,7 +323,7 @@ pub enum ServoAction {
     Temp { id: u8 },
 }
 
-pub fn servo(config: &Config, args: &ServoArgs) -> Outcome {
+pub fn servo(config: &Config, args: &ServoArgs) -> CommandResult {
     let mut bus = Lx224Bus::open(&args.port).map_err(|e| Failure::BadInput(e.to_string()))?;
     bus.retry = config.link.retry().map_err(Failure::bad_input)?;
     let fault = |e: LinkError| match e {

@@ -8,7 +8,7 @@ use hephaestus_kinematics::{ArmModel, IkError, IkSolver, JointVector, NumericOpt
 use nalgebra::{IsometryMatrix3, Vector3};
 use serde_json::json;
 
-use crate::output::{Failure, Outcome, Report, stdout_failure};
+use crate::output::{CommandResult, Failure, Report, stdout_failure};
 use crate::units::{deg, joints_in};
 
 #[derive(Args)]
@@ -60,7 +60,7 @@ fn matrix4(t: &IsometryMatrix3<f64>) -> [[f64; 4]; 4] {
     std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)]))
 }
 
-pub fn fk(arm: &ArmModel, args: &JointArgs, rad: bool) -> Outcome {
+pub fn fk(arm: &ArmModel, args: &JointArgs, rad: bool) -> CommandResult {
     let q = args.joints(arm, rad)?;
     let frames = arm.frames(&q);
     let p = arm.forward(&q);
@@ -78,7 +78,7 @@ pub fn fk(arm: &ArmModel, args: &JointArgs, rad: bool) -> Outcome {
     Ok(Report::new(json, human))
 }
 
-pub fn jacobian(arm: &ArmModel, args: &JointArgs, rad: bool) -> Outcome {
+pub fn jacobian(arm: &ArmModel, args: &JointArgs, rad: bool) -> CommandResult {
     let q = args.joints(arm, rad)?;
     let j = arm.jacobian(&q);
     let rows: [[f64; 3]; 3] = std::array::from_fn(|r| std::array::from_fn(|c| j[(r, c)]));
@@ -124,7 +124,7 @@ impl SolverKind {
     }
 }
 
-pub fn ik(arm: &ArmModel, args: &IkArgs, rad: bool, json_out: bool) -> Outcome {
+pub fn ik(arm: &ArmModel, args: &IkArgs, rad: bool, json_out: bool) -> CommandResult {
     let seed = match &args.seed {
         Some(s) => joints_in(&three(s)?, rad),
         None => JointVector::zeros(),
@@ -203,7 +203,13 @@ fn next_line(reader: &mut dyn BufRead, buf: &mut Vec<u8>) -> std::io::Result<boo
     Ok(n > 0)
 }
 
-fn batch(arm: &ArmModel, path: &Path, seed: &JointVector, solver: &IkSolver, json_out: bool) -> Outcome {
+fn batch(
+    arm: &ArmModel,
+    path: &Path,
+    seed: &JointVector,
+    solver: &IkSolver,
+    json_out: bool,
+) -> CommandResult {
     let mut reader: Box<dyn BufRead> = if path.as_os_str() == "-" {
         Box::new(std::io::stdin().lock())
     } else {

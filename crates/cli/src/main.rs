@@ -23,7 +23,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use hephaestus_config::Config;
 
-use crate::output::{Failure, Outcome};
+use crate::output::{CommandResult, Failure};
 
 #[derive(Parser)]
 #[command(
@@ -145,7 +145,7 @@ fn main() -> ExitCode {
     output::finish(outcome, cli.json)
 }
 
-fn run(cli: &Cli) -> Outcome {
+fn run(cli: &Cli) -> CommandResult {
     let config = match &cli.config {
         Some(path) => Config::load(path).map_err(Failure::bad_input)?,
         None => Config::default(),

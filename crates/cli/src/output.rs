@@ -54,7 +54,7 @@ impl Failure {
     }
 }
 
-pub type Outcome = Result<Report, Failure>;
+pub type CommandResult = Result<Report, Failure>;
 
 /// Write `text` to standard output now; a closed pipe is [`Failure::Closed`], any other
 /// failure (a full disk) one error.
@@ -95,7 +95,7 @@ fn print_report(report: &Report, json: bool) -> Result<(), Failure> {
     }
 }
 
-pub fn finish(outcome: Outcome, json: bool) -> ExitCode {
+pub fn finish(outcome: CommandResult, json: bool) -> ExitCode {
     let error = |msg: &str, code: u8| {
         note(&format!("error: {}", one_line(msg)));
         ExitCode::from(code)

@@ -13,7 +13,7 @@ use nalgebra::Vector3;
 use serde_json::json;
 
 use crate::files::{Output, check_outputs, make_dir, save_image, write_atomic};
-use crate::output::{Failure, Outcome, Report};
+use crate::output::{CommandResult, Failure, Report};
 use crate::trajectory::{TrajArgs, build};
 
 #[derive(Subcommand)]
@@ -70,7 +70,7 @@ fn trajectory_pictures(
     ])
 }
 
-pub fn plot(model: &ArmModel, command: &PlotCommand, rad: bool) -> Outcome {
+pub fn plot(model: &ArmModel, command: &PlotCommand, rad: bool) -> CommandResult {
     match command {
         PlotCommand::Traj(a) => {
             check_outputs(&[], &[Output::Dir(&a.out)])?;
@@ -92,7 +92,7 @@ pub fn plot(model: &ArmModel, command: &PlotCommand, rad: bool) -> Outcome {
     }
 }
 
-pub fn urdf(model: &ArmModel, a: &UrdfArgs) -> Outcome {
+pub fn urdf(model: &ArmModel, a: &UrdfArgs) -> CommandResult {
     let text = to_urdf(model, &a.name);
     match &a.out {
         Some(path) => {

@@ -21,7 +21,7 @@ use serde_json::json;
 use crate::camera::{load_camera, load_extrinsics};
 use crate::files::{Output, check_outputs};
 use crate::hardware::open_link;
-use crate::output::{Failure, Outcome, Report, note};
+use crate::output::{CommandResult, Failure, Report, note};
 use crate::plot::SortPlots;
 use crate::record;
 
@@ -181,7 +181,7 @@ fn ball_line(color: &str, start_mm: [f64; 2], bin: Option<&str>, error: Option<&
     )
 }
 
-pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Outcome {
+pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> CommandResult {
     check_sort_outputs(a, config_path)?;
     if let (Some(link), Some(device), Some(camera), Some(extrinsics)) =
         (&a.link, &a.camera_device, &a.camera, &a.extrinsics)
@@ -292,7 +292,7 @@ fn sort_real(
     device: &Path,
     camera: &Path,
     extrinsics: &Path,
-) -> Outcome {
+) -> CommandResult {
     let camera = load_camera(camera)?;
     let pose = load_extrinsics(extrinsics)?.pose().map_err(Failure::bad_input)?;
     let perception = Perception {
@@ -378,7 +378,7 @@ fn sort_real(
     }
 }
 
-pub fn sim_eval(config: &Config, a: &SimEvalArgs, json_out: bool) -> Outcome {
+pub fn sim_eval(config: &Config, a: &SimEvalArgs, json_out: bool) -> CommandResult {
     if a.scenes == 0 {
         return Err(Failure::BadInput("--scenes must be at least 1".into()));
     }

@@ -2,11 +2,11 @@
 
 use clap::{Args, ValueEnum};
 use hephaestus_kinematics::ArmModel;
-use hephaestus_motion::{JointState, PolynomialKind, PolynomialTrajectory, Trajectory, arm_limits};
+use hephaestus_motion::{MotionState, PolynomialKind, PolynomialTrajectory, Trajectory, arm_limits};
 use serde_json::json;
 
 use crate::kinematics::{check_limits, three};
-use crate::output::{Failure, Outcome, Report};
+use crate::output::{CommandResult, Failure, Report};
 use crate::units::{deg, joints_in};
 
 /// Most samples `traj` prints: 100 s at 1 kHz, a few megabytes of JSON.
@@ -61,7 +61,7 @@ pub fn build(arm: &ArmModel, args: &TrajArgs, rad: bool) -> Result<PolynomialTra
         Kind::Cubic => PolynomialKind::Cubic,
         Kind::Quintic => PolynomialKind::Quintic,
     };
-    let (start, end) = (JointState::at_rest(from.into()), JointState::at_rest(to.into()));
+    let (start, end) = (MotionState::at_rest(from.into()), MotionState::at_rest(to.into()));
     match args.duration {
         Some(d) => PolynomialTrajectory::new(kind, &start, &end, d).map_err(Failure::bad_input),
         None => PolynomialTrajectory::within_limits(kind, &start, &end, &arm_limits(arm))
@@ -69,13 +69,13 @@ pub fn build(arm: &ArmModel, args: &TrajArgs, rad: bool) -> Result<PolynomialTra
     }
 }
 
-pub fn traj(arm: &ArmModel, args: &TrajArgs, rad: bool) -> Outcome {
+pub fn traj(arm: &ArmModel, args: &TrajArgs, rad: bool) -> CommandResult {
     let traj = build(arm, args, rad)?;
     let t_end = traj.duration();
     let times: Vec<f64> = (0..args.samples)
         .map(|k| t_end * (k as f64 / (args.samples - 1) as f64))
         .collect();
-    let states: Vec<JointState<3>> = times.iter().map(|&t| traj.sample(t)).collect();
+    let states: Vec<MotionState<3>> = times.iter().map(|&t| traj.sample(t)).collect();
     let json = json!({
         "duration_s": t_end,
         "kind": match args.kind { Kind::Cubic => "cubic", Kind::Quintic => "quintic" },

@@ -9,7 +9,7 @@ use hephaestus_vision::{VisionError, draw_overlay, propose_classes};
 use serde_json::json;
 
 use crate::files::{Output, check_outputs, load_image, save_image, write_atomic};
-use crate::output::{Failure, Outcome, Report};
+use crate::output::{CommandResult, Failure, Report};
 
 #[derive(Args)]
 pub struct DetectArgs {
@@ -48,7 +48,7 @@ pub struct TuneArgs {
     out: Option<PathBuf>,
 }
 
-pub fn detect(config: &Config, config_path: Option<&Path>, args: &DetectArgs) -> Outcome {
+pub fn detect(config: &Config, config_path: Option<&Path>, args: &DetectArgs) -> CommandResult {
     let mut inputs = vec![args.image.as_path()];
     inputs.extend(args.camera.as_deref());
     inputs.extend(args.extrinsics.as_deref());
@@ -151,7 +151,7 @@ pub fn detect(config: &Config, config_path: Option<&Path>, args: &DetectArgs) ->
     Ok(Report::new(json, human))
 }
 
-pub fn vision(config: &Config, config_path: Option<&Path>, command: &VisionCommand) -> Outcome {
+pub fn vision(config: &Config, config_path: Option<&Path>, command: &VisionCommand) -> CommandResult {
     let VisionCommand::Tune(args) = command;
     let mut inputs = vec![args.image.as_path()];
     inputs.extend(config_path);

@@ -1,29 +1,14 @@
 //! The camera commands end to end on rendered board photos with known truth.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
+
+use common::{json, run, s};
+
+use std::path::PathBuf;
 
 use hephaestus_camera::Board;
 use hephaestus_camera::{Camera, Distortion, pose_from};
 use nalgebra::{Rotation3, Vector3};
-use serde_json::Value;
-
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hephaestus"))
-        .args(args)
-        .output()
-        .unwrap()
-}
-
-fn json(args: &[&str]) -> Value {
-    let out = run(args);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
-}
 
 fn truth() -> Camera {
     Camera {
@@ -64,10 +49,6 @@ fn photos() -> (PathBuf, Vec<PathBuf>) {
         })
         .collect();
     (dir, files)
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
 }
 
 #[test]

@@ -1,25 +1,12 @@
 //! End-to-end tests of the `hephaestus` binary: JSON shapes, values and exit statuses.
 
-use std::process::{Command, Output};
+mod common;
+
+use common::{json, run};
+
+use std::process::Command;
 
 use serde_json::Value;
-
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hephaestus"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
-}
-
-fn json(args: &[&str]) -> Value {
-    let out = run(args);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).expect("stdout is one JSON document")
-}
 
 fn f(v: &Value) -> f64 {
     v.as_f64().expect("a number")
@@ -305,7 +292,9 @@ fn detect_reports_every_ball_and_draws_an_overlay() {
             f(&b["area_px"]) > 0.0 && f(&b["circularity"]) > 0.8 && b["bbox"].as_array().unwrap().len() == 4
         );
     }
-    assert!(v["rejected"].is_array() && f(&v["elapsed_ms"]) >= 0.0);
+    // The frame holds the four balls and nothing else to reject; detecting it is real work.
+    assert_eq!(v["rejected"].as_array().unwrap().len(), 0, "{}", v["rejected"]);
+    assert!(f(&v["elapsed_ms"]) > 0.0);
     let img = image::open(&overlay).unwrap();
     assert_eq!((img.width(), img.height()), (800, 600));
 }

@@ -1,15 +1,15 @@
 //! The hardware commands end to end: `emulate` in a child process, `arm` and `servo` talking to
 //! it through the real drivers.
 
+mod common;
+
+use common::{bin, json, run};
+
 use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Output, Stdio};
+use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
-
-fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_hephaestus"))
-}
 
 /// An emulator child process, killed when dropped.
 struct Emulator {
@@ -39,20 +39,6 @@ fn emulate(args: &[&str]) -> Emulator {
     let v: Value = serde_json::from_str(&line).unwrap_or_else(|_| panic!("first line is JSON: {line}"));
     let address = v["udp"].as_str().or(v["lx224"].as_str()).unwrap().to_owned();
     Emulator { child, address }
-}
-
-fn run(args: &[&str]) -> Output {
-    bin().args(args).output().unwrap()
-}
-
-fn json(args: &[&str]) -> Value {
-    let out = run(args);
-    assert!(
-        out.status.success(),
-        "{args:?}: {}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
 }
 
 #[test]

@@ -1,15 +1,10 @@
 //! `plot traj` and `urdf` from the command line.
 
-use std::process::{Command, Output};
+mod common;
+
+use common::run;
 
 use serde_json::Value;
-
-fn run(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_hephaestus"))
-        .args(args)
-        .output()
-        .unwrap()
-}
 
 #[test]
 fn plot_traj_writes_pictures_and_the_data_they_draw() {

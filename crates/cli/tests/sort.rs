@@ -1,15 +1,10 @@
 //! The main job from the command line: `sort` in simulation, and `sim-eval`.
 
-use std::process::Command;
+mod common;
+
+use common::run;
 
 use serde_json::Value;
-
-fn run(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_hephaestus"))
-        .args(args)
-        .output()
-        .unwrap()
-}
 
 #[test]
 fn sort_in_simulation_puts_every_ball_in_its_bin() {

@@ -103,7 +103,10 @@ fn udp_survives_drops_and_garbage_within_its_retries() {
         },
     );
     for _ in 0..40 {
-        link.measured_js().unwrap();
+        // Every reading is the arm at rest at zero (within the emulator's sensor noise): a
+        // garbled datagram is never taken for a reply.
+        let js = link.measured_js().unwrap();
+        assert!(js.position.iter().all(|q| q.abs() < 0.01), "{:?}", js.position);
     }
 }
 

@@ -3,11 +3,11 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use hephaestus_motion::{JointState, MotionLimits, PolynomialKind, PolynomialTrajectory, Trajectory};
+use hephaestus_motion::{MotionLimits, MotionState, PolynomialKind, PolynomialTrajectory, Trajectory};
 
 fn bench(c: &mut Criterion) {
-    let start = JointState::at_rest([0.0, 0.2, -0.4]);
-    let end = JointState::at_rest([1.2, -0.3, 0.5]);
+    let start = MotionState::at_rest([0.0, 0.2, -0.4]);
+    let end = MotionState::at_rest([1.2, -0.3, 0.5]);
     let traj = PolynomialTrajectory::quintic(&start, &end, 1.7).expect("valid trajectory");
     let mut t = 0.0;
     c.bench_function("quintic_sample_3", |b| {

@@ -14,7 +14,7 @@ use hephaestus_kinematics::{ArmModel, IkError};
 
 pub use task::TaskLine;
 pub use trajectory::{
-    JointState, MAX_DURATION_S, MIN_DURATION_S, MotionLimits, PolynomialKind, PolynomialTrajectory,
+    MAX_DURATION_S, MIN_DURATION_S, MotionLimits, MotionState, PolynomialKind, PolynomialTrajectory,
     Trajectory, fit_duration,
 };
 pub use waypoints::WaypointTrajectory;

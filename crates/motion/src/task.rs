@@ -4,7 +4,7 @@ use hephaestus_kinematics::{ArmModel, IkSolver, JointVector};
 use nalgebra::Vector3;
 
 use crate::MotionError;
-use crate::trajectory::{JointState, PolynomialKind, PolynomialTrajectory, Trajectory};
+use crate::trajectory::{MotionState, PolynomialKind, PolynomialTrajectory, Trajectory};
 use crate::waypoints::WaypointTrajectory;
 
 /// The tool moving along the segment `from → to` (mm) over `duration` seconds, with a quintic
@@ -35,8 +35,8 @@ impl TaskLine {
 
     fn progress(&self) -> PolynomialTrajectory<1> {
         PolynomialTrajectory::quintic(
-            &JointState::at_rest([0.0]),
-            &JointState::at_rest([1.0]),
+            &MotionState::at_rest([0.0]),
+            &MotionState::at_rest([1.0]),
             self.duration,
         )
         .expect("a validated duration and finite ends make a valid time law")

@@ -5,16 +5,16 @@ use crate::poly::Polynomial;
 
 /// Position, velocity and acceleration of `N` joints (rad, rad/s, rad/s²).
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct JointState<const N: usize> {
+pub struct MotionState<const N: usize> {
     pub q: [f64; N],
     pub qd: [f64; N],
     pub qdd: [f64; N],
 }
 
-impl<const N: usize> JointState<N> {
+impl<const N: usize> MotionState<N> {
     /// At rest at `q`.
     pub fn at_rest(q: [f64; N]) -> Self {
-        JointState {
+        MotionState {
             q,
             qd: [0.0; N],
             qdd: [0.0; N],
@@ -46,7 +46,7 @@ pub const MAX_DURATION_S: f64 = 1e6;
 pub trait Trajectory<const N: usize> {
     fn duration(&self) -> f64;
     /// The state at `t`; before 0 and after the end it holds the end states.
-    fn sample(&self, t: f64) -> JointState<N>;
+    fn sample(&self, t: f64) -> MotionState<N>;
 }
 
 /// Which polynomial a segment is.
@@ -62,8 +62,8 @@ pub enum PolynomialKind {
 /// solved once at construction.
 ///
 /// ```
-/// use hephaestus_motion::{JointState, PolynomialTrajectory, Trajectory};
-/// let traj = PolynomialTrajectory::quintic(&JointState::at_rest([0.0, 0.0]), &JointState::at_rest([1.0, -2.0]), 2.0).unwrap();
+/// use hephaestus_motion::{MotionState, PolynomialTrajectory, Trajectory};
+/// let traj = PolynomialTrajectory::quintic(&MotionState::at_rest([0.0, 0.0]), &MotionState::at_rest([1.0, -2.0]), 2.0).unwrap();
 /// let mid = traj.sample(1.0);
 /// assert!((mid.q[0] - 0.5).abs() < 1e-12 && (mid.q[1] + 1.0).abs() < 1e-12);
 /// assert_eq!(traj.sample(5.0).q, [1.0, -2.0]);
@@ -75,17 +75,17 @@ pub struct PolynomialTrajectory<const N: usize> {
     polys: [Polynomial; N],
     /// The boundary states as given (with the cubic's own end accelerations), returned
     /// exactly at and beyond the ends rather than re-evaluated with rounding.
-    ends: [JointState<N>; 2],
+    ends: [MotionState<N>; 2],
 }
 
 impl<const N: usize> PolynomialTrajectory<N> {
     /// Cubic from `start` to `end` (their accelerations are not used) over `duration` seconds.
-    pub fn cubic(start: &JointState<N>, end: &JointState<N>, duration: f64) -> Result<Self, MotionError> {
+    pub fn cubic(start: &MotionState<N>, end: &MotionState<N>, duration: f64) -> Result<Self, MotionError> {
         Self::new(PolynomialKind::Cubic, start, end, duration)
     }
 
     /// Quintic from `start` to `end` over `duration` seconds.
-    pub fn quintic(start: &JointState<N>, end: &JointState<N>, duration: f64) -> Result<Self, MotionError> {
+    pub fn quintic(start: &MotionState<N>, end: &MotionState<N>, duration: f64) -> Result<Self, MotionError> {
         Self::new(PolynomialKind::Quintic, start, end, duration)
     }
 
@@ -93,8 +93,8 @@ impl<const N: usize> PolynomialTrajectory<N> {
     /// every joint arrives together.
     pub fn within_limits(
         kind: PolynomialKind,
-        start: &JointState<N>,
-        end: &JointState<N>,
+        start: &MotionState<N>,
+        end: &MotionState<N>,
         limits: &MotionLimits<N>,
     ) -> Result<Self, MotionError> {
         let duration = fit_duration(kind, start, end, limits)?;
@@ -103,8 +103,8 @@ impl<const N: usize> PolynomialTrajectory<N> {
 
     pub fn new(
         kind: PolynomialKind,
-        start: &JointState<N>,
-        end: &JointState<N>,
+        start: &MotionState<N>,
+        end: &MotionState<N>,
         duration: f64,
     ) -> Result<Self, MotionError> {
         if !start.is_finite() || !end.is_finite() {
@@ -152,7 +152,7 @@ impl<const N: usize> PolynomialTrajectory<N> {
             polys,
             ends: [*start, *end],
         };
-        let exact = |given: &JointState<N>, t: f64| {
+        let exact = |given: &MotionState<N>, t: f64| {
             let mut s = traj.evaluate(t);
             s.q = given.q;
             s.qd = given.qd;
@@ -166,14 +166,14 @@ impl<const N: usize> PolynomialTrajectory<N> {
             return Err(MotionError::NotFinite);
         }
         if duration == 0.0 {
-            traj.ends = [JointState::at_rest(end.q); 2];
+            traj.ends = [MotionState::at_rest(end.q); 2];
         }
         Ok(traj)
     }
 
     #[inline(always)]
-    fn evaluate(&self, t: f64) -> JointState<N> {
-        let mut s = JointState {
+    fn evaluate(&self, t: f64) -> MotionState<N> {
+        let mut s = MotionState {
             q: [0.0; N],
             qd: [0.0; N],
             qdd: [0.0; N],
@@ -204,7 +204,7 @@ impl<const N: usize> Trajectory<N> for PolynomialTrajectory<N> {
     }
 
     #[inline]
-    fn sample(&self, t: f64) -> JointState<N> {
+    fn sample(&self, t: f64) -> MotionState<N> {
         if t <= 0.0 {
             self.ends[0]
         } else if t >= self.duration {
@@ -225,8 +225,8 @@ const LIMIT_SLACK: f64 = 1e-9;
 /// time, checking the exact peaks of each polynomial.
 pub fn fit_duration<const N: usize>(
     kind: PolynomialKind,
-    start: &JointState<N>,
-    end: &JointState<N>,
+    start: &MotionState<N>,
+    end: &MotionState<N>,
     limits: &MotionLimits<N>,
 ) -> Result<f64, MotionError> {
     for i in 0..N {
@@ -253,7 +253,7 @@ pub fn fit_duration<const N: usize>(
             (kv * h / limits.max_velocity[i]).max((ka * h / limits.max_acceleration[i]).sqrt())
         })
         .fold(0.0, f64::max);
-    let at_rest = |s: &JointState<N>| s.qd.iter().chain(&s.qdd).all(|&v| v == 0.0);
+    let at_rest = |s: &MotionState<N>| s.qd.iter().chain(&s.qdd).all(|&v| v == 0.0);
     if at_rest(start) && at_rest(end) {
         return Ok(rest_to_rest);
     }

@@ -2,7 +2,7 @@
 
 use crate::MotionError;
 use crate::trajectory::{
-    JointState, MotionLimits, PolynomialKind, PolynomialTrajectory, Trajectory, fit_duration,
+    MotionLimits, MotionState, PolynomialKind, PolynomialTrajectory, Trajectory, fit_duration,
 };
 
 /// Segments back to back; at each interior waypoint velocity is continuous (and, for quintic
@@ -64,8 +64,8 @@ impl<const N: usize> WaypointTrajectory<N> {
         for w in points.windows(2) {
             let t = fit_duration(
                 kind,
-                &JointState::at_rest(w[0]),
-                &JointState::at_rest(w[1]),
+                &MotionState::at_rest(w[0]),
+                &MotionState::at_rest(w[1]),
                 limits,
             )?;
             times.push(times.last().copied().unwrap_or(0.0) + t.max(1e-3));
@@ -86,8 +86,8 @@ impl<const N: usize> WaypointTrajectory<N> {
 
     /// Boundary states of segment `k`: the waypoints with their blend velocities, and zero
     /// acceleration (so quintic chains are acceleration-continuous too).
-    fn ends(points: &[[f64; N]], velocities: &[[f64; N]], k: usize) -> (JointState<N>, JointState<N>) {
-        let at = |k: usize| JointState {
+    fn ends(points: &[[f64; N]], velocities: &[[f64; N]], k: usize) -> (MotionState<N>, MotionState<N>) {
+        let at = |k: usize| MotionState {
             q: points[k],
             qd: velocities[k],
             qdd: [0.0; N],
@@ -127,7 +127,7 @@ impl<const N: usize> Trajectory<N> for WaypointTrajectory<N> {
         self.segments.last().map_or(0.0, |(t0, s)| t0 + s.duration())
     }
 
-    fn sample(&self, t: f64) -> JointState<N> {
+    fn sample(&self, t: f64) -> MotionState<N> {
         // Segments are few; the last one starting at or before t holds it.
         let k = self
             .segments

@@ -12,9 +12,9 @@ fn close(a: f64, b: f64, tol: f64) -> bool {
     (a - b).abs() <= tol * (1.0 + a.abs().max(b.abs()))
 }
 
-fn state3() -> impl Strategy<Value = JointState<3>> {
+fn state3() -> impl Strategy<Value = MotionState<3>> {
     let v = || prop::array::uniform3(-2.0f64..2.0);
-    (v(), v(), v()).prop_map(|(q, qd, qdd)| JointState { q, qd, qdd })
+    (v(), v(), v()).prop_map(|(q, qd, qdd)| MotionState { q, qd, qdd })
 }
 
 fn limits() -> MotionLimits<3> {
@@ -60,7 +60,7 @@ proptest! {
     fn fitted_rest_to_rest_is_tight_and_within_limits(a in prop::array::uniform3(-2.0f64..2.0), b in prop::array::uniform3(-2.0f64..2.0), quintic in any::<bool>()) {
         let kind = if quintic { PolynomialKind::Quintic } else { PolynomialKind::Cubic };
         let l = limits();
-        let traj = PolynomialTrajectory::within_limits(kind, &JointState::at_rest(a), &JointState::at_rest(b), &l).unwrap();
+        let traj = PolynomialTrajectory::within_limits(kind, &MotionState::at_rest(a), &MotionState::at_rest(b), &l).unwrap();
         let (v, acc) = traj.peaks();
         let mut tight = false;
         for i in 0..3 {
@@ -77,8 +77,8 @@ proptest! {
     #[test]
     fn fitted_with_moving_ends_stays_within_limits(a in prop::array::uniform3(-2.0f64..2.0), b in prop::array::uniform3(-2.0f64..2.0), v0 in prop::array::uniform3(-0.9f64..0.9)) {
         let l = limits();
-        let start = JointState { q: a, qd: v0, qdd: [0.0; 3] };
-        let traj = PolynomialTrajectory::within_limits(PolynomialKind::Quintic, &start, &JointState::at_rest(b), &l).unwrap();
+        let start = MotionState { q: a, qd: v0, qdd: [0.0; 3] };
+        let traj = PolynomialTrajectory::within_limits(PolynomialKind::Quintic, &start, &MotionState::at_rest(b), &l).unwrap();
         let (v, acc) = traj.peaks();
         for i in 0..3 {
             prop_assert!(v[i] <= l.max_velocity[i] * (1.0 + 1e-6));
@@ -111,12 +111,12 @@ proptest! {
 
 #[test]
 fn sampling_outside_the_duration_clamps_to_the_ends() {
-    let a = JointState {
+    let a = MotionState {
         q: [1.0],
         qd: [0.5],
         qdd: [0.0],
     };
-    let b = JointState {
+    let b = MotionState {
         q: [2.0],
         qd: [0.0],
         qdd: [0.0],
@@ -131,8 +131,8 @@ fn sampling_outside_the_duration_clamps_to_the_ends() {
 #[test]
 fn rest_to_rest_quintic_peaks_match_the_closed_form() {
     // h = 1 rad over 1 s: peak speed 15/8 rad/s at the middle, peak acceleration 10/√3 rad/s².
-    let traj =
-        PolynomialTrajectory::quintic(&JointState::at_rest([0.0]), &JointState::at_rest([1.0]), 1.0).unwrap();
+    let traj = PolynomialTrajectory::quintic(&MotionState::at_rest([0.0]), &MotionState::at_rest([1.0]), 1.0)
+        .unwrap();
     let (v, a) = traj.peaks();
     assert!((v[0] - 15.0 / 8.0).abs() < 1e-12);
     assert!((a[0] - 10.0 / 3f64.sqrt()).abs() < 1e-9);
@@ -141,8 +141,8 @@ fn rest_to_rest_quintic_peaks_match_the_closed_form() {
 
 #[test]
 fn bad_inputs_are_errors() {
-    let a = JointState::at_rest([0.0]);
-    let b = JointState::at_rest([1.0]);
+    let a = MotionState::at_rest([0.0]);
+    let b = MotionState::at_rest([1.0]);
     assert_eq!(
         PolynomialTrajectory::quintic(&a, &b, 0.0),
         Err(MotionError::InvalidDuration(0.0))
@@ -166,7 +166,7 @@ fn bad_inputs_are_errors() {
     assert!(PolynomialTrajectory::within_limits(PolynomialKind::Quintic, &a, &b, &crawl).is_err());
     let edge = PolynomialTrajectory::quintic(&a, &b, MAX_DURATION_S).unwrap();
     assert!(edge.sample(MAX_DURATION_S).q[0].is_finite());
-    let fast = JointState {
+    let fast = MotionState {
         q: [0.0],
         qd: [5.0],
         qdd: [0.0],

@@ -254,7 +254,7 @@ pub fn run_observed<L: ArmLink, F: FrameSource>(
         }
         let entered = clock.now();
         let mut seen: Option<Vec<Located>> = None;
-        let mut event = Event::Done;
+        let mut event = Event::ActionsDone;
         for action in &step.actions {
             let t = now(&clock);
             let mut moved = |r: MoveReport| observer.observe(SortEvent::Moved { t, report: r });
@@ -308,7 +308,7 @@ pub fn run_observed<L: ArmLink, F: FrameSource>(
                 break;
             }
         }
-        if matches!(event, Event::Done) {
+        if matches!(event, Event::ActionsDone) {
             if let Some(s) = seen {
                 event = Event::Seen(s);
             }

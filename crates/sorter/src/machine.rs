@@ -106,7 +106,7 @@ pub enum Event {
     /// The actions ran; the last was a look that saw these.
     Seen(Vec<Located>),
     /// The actions ran (no look among them).
-    Done,
+    ActionsDone,
     /// A move was refused (unreachable, outside the joint limits): the arm is fine.
     Refused(String),
     /// The link or the arm failed: stop.
@@ -235,25 +235,25 @@ pub fn transition(state: &State, event: &Event, cfg: &SorterConfig, skipped: &[V
             }),
             ..go(search(), format!("skipping the {} ball: {e}", target.color))
         },
-        (State::Approach { target }, Event::Done) => go(
+        (State::Approach { target }, Event::ActionsDone) => go(
             State::Descend {
                 target: target.clone(),
             },
             "above the ball".into(),
         ),
-        (State::Descend { target }, Event::Done) => go(
+        (State::Descend { target }, Event::ActionsDone) => go(
             State::Grasp {
                 target: target.clone(),
             },
             "around the ball".into(),
         ),
-        (State::Grasp { target }, Event::Done) => go(
+        (State::Grasp { target }, Event::ActionsDone) => go(
             State::Lift {
                 target: target.clone(),
             },
             "gripper closed".into(),
         ),
-        (State::Lift { target }, Event::Done) => go(
+        (State::Lift { target }, Event::ActionsDone) => go(
             State::Verify {
                 target: target.clone(),
             },
@@ -295,19 +295,19 @@ pub fn transition(state: &State, event: &Event, cfg: &SorterConfig, skipped: &[V
                 }
             }
         }
-        (State::CarryHome { target }, Event::Done) => go(
+        (State::CarryHome { target }, Event::ActionsDone) => go(
             State::ToBin {
                 target: target.clone(),
             },
             "home with the ball".into(),
         ),
-        (State::ToBin { target }, Event::Done) => go(
+        (State::ToBin { target }, Event::ActionsDone) => go(
             State::Release {
                 target: target.clone(),
             },
             "over the bin".into(),
         ),
-        (State::Release { target }, Event::Done) => Step {
+        (State::Release { target }, Event::ActionsDone) => Step {
             outcome: Some(Outcome::Sorted {
                 target: target.clone(),
                 bin: target.color.clone(),
@@ -317,7 +317,7 @@ pub fn transition(state: &State, event: &Event, cfg: &SorterConfig, skipped: &[V
                 format!("dropped the {} ball in its bin", target.color),
             )
         },
-        (State::ReturnHome, Event::Done) => go(search(), "home; looking for the next ball".into()),
+        (State::ReturnHome, Event::ActionsDone) => go(search(), "home; looking for the next ball".into()),
         (s, e) => go(
             State::Stopped {
                 reason: format!("unexpected {e:?} in {}", s.name()),

@@ -98,7 +98,7 @@ fn the_pick_and_place_sequence() {
     ];
     for (s, next) in seq {
         assert_eq!(
-            transition(&s, &Event::Done, &c, &[]).state.name(),
+            transition(&s, &Event::ActionsDone, &c, &[]).state.name(),
             next,
             "from {}",
             s.name()
@@ -112,7 +112,12 @@ fn the_pick_and_place_sequence() {
         entry(&State::ToBin { target: t.clone() }, &c),
         vec![Action::MoveTo(Vector3::new(75.0, -140.0, 70.0))]
     );
-    let s = transition(&State::Release { target: t.clone() }, &Event::Done, &c, &[]);
+    let s = transition(
+        &State::Release { target: t.clone() },
+        &Event::ActionsDone,
+        &c,
+        &[],
+    );
     assert_eq!(s.state, State::ReturnHome);
     assert_eq!(
         s.outcome,
@@ -123,7 +128,7 @@ fn the_pick_and_place_sequence() {
     );
     assert_eq!(s.actions, vec![Action::MoveTo(Vector3::new(100.0, 0.0, 140.0))]);
     assert_eq!(
-        transition(&State::ReturnHome, &Event::Done, &c, &[]).state,
+        transition(&State::ReturnHome, &Event::ActionsDone, &c, &[]).state,
         State::Search { empty_looks: 0 }
     );
 }

@@ -7,8 +7,8 @@
 //! ```
 //! use hephaestus_motion::PolynomialTrajectory;
 //! use hephaestus_viz::{JointSeries, joint_trajectories};
-//! use hephaestus_motion::JointState;
-//! let (a, b) = (JointState::at_rest([0.0; 3]), JointState::at_rest([0.5, 0.3, -0.2]));
+//! use hephaestus_motion::MotionState;
+//! let (a, b) = (MotionState::at_rest([0.0; 3]), MotionState::at_rest([0.5, 0.3, -0.2]));
 //! let traj = PolynomialTrajectory::quintic(&a, &b, 2.0).unwrap();
 //! let plot = joint_trajectories(&JointSeries::from_trajectory(&traj, 100), "a quintic move").unwrap();
 //! assert_eq!(plot.image.dimensions(), (1200, 1050));

@@ -140,7 +140,7 @@ fn probe_points<DB: DrawingBackend>(
 }
 
 /// Which of a joint state's vectors a panel shows.
-type Quantity = fn(&hephaestus_motion::JointState<3>) -> [f64; 3];
+type Quantity = fn(&hephaestus_motion::MotionState<3>) -> [f64; 3];
 
 /// Joint positions (°), velocities (°/s) and accelerations (°/s²) against time, one panel
 /// each, the planned setpoints as solid lines and the measured positions as dashes.

@@ -3,14 +3,14 @@
 
 use hephaestus_arm::MoveReport;
 use hephaestus_kinematics::{ArmModel, JointVector};
-use hephaestus_motion::{JointState, Trajectory};
+use hephaestus_motion::{MotionState, Trajectory};
 use nalgebra::Vector3;
 
 /// Joint states against time (s, rad), with the measured positions where they were read.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct JointSeries {
     pub t: Vec<f64>,
-    pub planned: Vec<JointState<3>>,
+    pub planned: Vec<MotionState<3>>,
     pub measured: Vec<Option<[f64; 3]>>,
 }
 

@@ -4,15 +4,15 @@
 use hephaestus_camera::Board;
 use hephaestus_camera::BoardToRobot;
 use hephaestus_kinematics::ArmModel;
-use hephaestus_motion::{JointState, PolynomialTrajectory, Trajectory};
+use hephaestus_motion::{MotionState, PolynomialTrajectory, Trajectory};
 use hephaestus_viz::*;
 use image::RgbImage;
 use nalgebra::{Vector2, Vector3};
 
 fn quintic() -> PolynomialTrajectory<3> {
     PolynomialTrajectory::quintic(
-        &JointState::at_rest([0.0, 0.2, -0.3]),
-        &JointState::at_rest([0.8, 0.6, 0.3]),
+        &MotionState::at_rest([0.0, 0.2, -0.3]),
+        &MotionState::at_rest([0.8, 0.6, 0.3]),
         1.6,
     )
     .unwrap()
