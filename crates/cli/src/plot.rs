@@ -7,6 +7,7 @@ use hephaestus_config::Config;
 use hephaestus_kinematics::ArmModel;
 use hephaestus_motion::Trajectory;
 use hephaestus_sorter::{Observer, SortEvent};
+use hephaestus_vision::BallColor;
 use hephaestus_viz::{JointSeries, TopView, joint_trajectories, to_urdf, tool_path, top_view};
 use image::RgbImage;
 use nalgebra::Vector3;
@@ -108,7 +109,7 @@ pub fn urdf(model: &ArmModel, a: &UrdfArgs) -> CommandResult {
 }
 
 /// A ball's colour and centre (robot frame, mm).
-type Ball = (String, Vector3<f64>);
+type Ball = (BallColor, Vector3<f64>);
 
 /// Gathers what the plots of a sort need while it runs: the moves, the first frame, and the
 /// first look's located balls with the truth.
@@ -142,7 +143,7 @@ impl SortPlots {
         &self,
         config: &Config,
         model: &ArmModel,
-        bins: Vec<(String, [f64; 2], f64)>,
+        bins: Vec<(BallColor, [f64; 2], f64)>,
         overview: Option<RgbImage>,
         dir: &Path,
     ) -> Result<Vec<serde_json::Value>, Failure> {

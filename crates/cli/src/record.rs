@@ -7,12 +7,13 @@ use std::path::Path;
 use hephaestus_camera::{BoardPose, Camera};
 use hephaestus_config::Config;
 use hephaestus_kinematics::ArmModel;
+use hephaestus_vision::BallColor;
 use serde_json::Value;
 
 use crate::output::Failure;
 
 /// A bin as recorded: colour, RGB, centre (robot frame, mm), half side and height (mm).
-pub type Bin = (String, [u8; 3], [f64; 2], f64, f64);
+pub type Bin = (BallColor, [u8; 3], [f64; 2], f64, f64);
 
 #[cfg(feature = "rerun")]
 pub type Recording = hephaestus_record::Recorder;

@@ -11,6 +11,7 @@ use hephaestus_link::WallClock;
 use hephaestus_scenario::{SimReport, SimSetup, evaluate, renderer, simulate};
 use hephaestus_sim::{Lighting, SceneSpec, World};
 use hephaestus_sorter::{FrameSource, Observer, Perception, SortEvent, run_observed};
+use hephaestus_vision::BallColor;
 use hephaestus_vision::Detector;
 use hephaestus_webcam::{Webcam, WebcamError, WebcamOptions};
 use image::RgbImage;
@@ -48,7 +49,7 @@ pub struct SortArgs {
         default_value = "red,orange,yellow,green",
         conflicts_with = "link"
     )]
-    colors: Vec<String>,
+    colors: Vec<BallColor>,
     #[arg(long, value_enum, default_value = "normal", conflicts_with = "link")]
     lighting: LightingKind,
     /// Pace the simulation to the wall clock.

@@ -16,6 +16,7 @@ use hephaestus_camera::Board;
 use hephaestus_camera::{BoardPose, BoardToRobot, Camera};
 use hephaestus_kinematics::{ArmModel, JointVector};
 use hephaestus_sorter::{Observer, SortEvent};
+use hephaestus_vision::BallColor;
 use nalgebra::{IsometryMatrix3, Matrix3, Rotation3, UnitQuaternion, Vector3};
 
 /// The timeline every event is logged on: seconds of arm time since the sort began.
@@ -54,7 +55,7 @@ pub struct Workspace {
 /// A bin on the table.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Bin {
-    pub color: String,
+    pub color: BallColor,
     pub rgb: [u8; 3],
     /// Centre of its footprint (robot frame, mm).
     pub center_mm: [f64; 2],
@@ -204,9 +205,9 @@ fn f32s(v: &Vector3<f64>) -> [f32; 3] {
 }
 
 /// A ball's colour as the plots draw it, translucent by `alpha`.
-fn rgb_of(name: &str, alpha: u8) -> rerun::Color {
-    let c = hephaestus_viz::ball_color(name);
-    rerun::Color::from_unmultiplied_rgba(c.0, c.1, c.2, alpha)
+fn rgb_of(color: &BallColor, alpha: u8) -> rerun::Color {
+    let [r, g, b] = color.display_rgb();
+    rerun::Color::from_unmultiplied_rgba(r, g, b, alpha)
 }
 
 fn transform(t: &IsometryMatrix3<f64>) -> rerun::Transform3D {
@@ -413,7 +414,7 @@ impl Writer {
                     seen.iter().map(|l| [l.radius_px as f32, l.radius_px as f32]),
                 )
                 .with_colors(seen.iter().map(|l| rgb_of(&l.color, 255)))
-                .with_labels(seen.iter().map(|l| l.color.clone()));
+                .with_labels(seen.iter().map(|l| l.color.to_string()));
                 self.log("world/camera/image/detections", &boxes)?;
                 let r = self.workspace.ball_radius_mm as f32;
                 let located = rerun::Points3D::new(seen.iter().map(|l| f32s(&l.robot)))

@@ -3,6 +3,7 @@
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+use hephaestus_vision::BallColor;
 use serde::Serialize;
 
 use crate::simulate::{SimReport, SimSetup, evaluation_scene, renderer, simulate};
@@ -16,11 +17,11 @@ pub enum EvalFailure {
         /// The scene's seed (rerun it with `sim_once SEED`).
         seed: u64,
         /// The ball's colour.
-        color: String,
+        color: BallColor,
         /// Where it started (robot frame, mm).
         start_mm: [f64; 2],
         /// The bin it ended in, if any.
-        bin: Option<String>,
+        bin: Option<BallColor>,
         /// Why, as the sort saw it.
         error: Option<String>,
     },

@@ -18,7 +18,7 @@ use hephaestus_sim::{BallPlace, Renderer, SceneSpec, World, mounted_renderer};
 use hephaestus_sorter::{
     FrameSource, Observer, Outcome, Perception, SortLog, SorterConfig, State, run_observed,
 };
-use hephaestus_vision::{Detector, VisionConfig, VisionError};
+use hephaestus_vision::{BallColor, Detector, VisionConfig, VisionError};
 use image::RgbImage;
 use nalgebra::{Rotation3, Vector3};
 use serde::Serialize;
@@ -53,7 +53,7 @@ impl FrameSource for SimCamera {
         Ok(self.world.frame())
     }
 
-    fn truth(&self) -> Vec<(String, Vector3<f64>)> {
+    fn truth(&self) -> Vec<(BallColor, Vector3<f64>)> {
         self.world
             .balls
             .iter()
@@ -110,9 +110,9 @@ pub fn calibrate_sim(
 /// One ball's fate in the report.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct BallReport {
-    pub color: String,
+    pub color: BallColor,
     pub start_mm: [f64; 2],
-    pub bin: Option<String>,
+    pub bin: Option<BallColor>,
     pub sorted: bool,
     pub reachable: bool,
     pub attempts: u32,
@@ -223,7 +223,7 @@ pub fn simulate_world(
         pose,
         geometry: setup.geometry,
     };
-    let starts: Vec<(String, Vector3<f64>)> =
+    let starts: Vec<(BallColor, Vector3<f64>)> =
         world.balls.iter().map(|b| (b.color.clone(), b.center)).collect();
     let reachable: Vec<bool> = starts
         .iter()
@@ -310,7 +310,9 @@ pub fn evaluation_scene(seed: u64) -> SceneSpec {
     let mut rng = rand::rngs::SmallRng::seed_from_u64(seed);
     SceneSpec {
         seed,
-        colors: ["red", "orange", "yellow", "green"].map(String::from).to_vec(),
+        colors: ["red", "orange", "yellow", "green"]
+            .map(hephaestus_vision::BallColor::from)
+            .to_vec(),
         balls: rng.random_range(1..=6),
         lighting: hephaestus_sim::Lighting::random(&mut rng),
         touching: rng.random::<f64>() < 0.3,

@@ -10,7 +10,9 @@ use nalgebra::Vector3;
 fn spec(seed: u64, lighting: Lighting) -> SceneSpec {
     SceneSpec {
         seed,
-        colors: ["red", "orange", "yellow", "green"].map(String::from).to_vec(),
+        colors: ["red", "orange", "yellow", "green"]
+            .map(hephaestus_vision::BallColor::from)
+            .to_vec(),
         balls: 4,
         lighting,
         touching: false,

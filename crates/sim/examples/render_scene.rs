@@ -7,7 +7,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let seed = std::env::args().nth(2).and_then(|s| s.parse().ok()).unwrap_or(1);
     let spec = SceneSpec {
         seed,
-        colors: ["red", "orange", "yellow", "green"].map(String::from).to_vec(),
+        colors: ["red", "orange", "yellow", "green"]
+            .map(hephaestus_vision::BallColor::from)
+            .to_vec(),
         balls: 4,
         lighting: Lighting::normal(),
         touching: false,

@@ -7,6 +7,7 @@
 
 use hephaestus_camera::Board;
 use hephaestus_camera::{BoardToRobot, Camera, Distortion};
+use hephaestus_vision::BallColor;
 use image::RgbImage;
 use nalgebra::{IsometryMatrix3, Matrix3, Point3, Rotation3, Translation3, Vector2, Vector3};
 use rand::rngs::SmallRng;
@@ -15,7 +16,7 @@ use rand::{RngExt, SeedableRng};
 /// A ball in the world (robot frame, mm).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimBall {
-    pub color: String,
+    pub color: BallColor,
     /// Albedo under neutral light.
     pub rgb: [u8; 3],
     pub center: Vector3<f64>,
@@ -25,7 +26,7 @@ pub struct SimBall {
 /// A drop-off bin: an open box on the table, coloured like its balls.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimBin {
-    pub color: String,
+    pub color: BallColor,
     pub rgb: [u8; 3],
     /// Centre of its footprint on the table (robot frame, mm).
     pub center: Vector2<f64>,

@@ -16,18 +16,18 @@ use rand::{RngExt, SeedableRng};
 use crate::faults::FaultPlan;
 use crate::firmware::{FirmwareTransport, VirtualFirmware};
 use hephaestus_camera::Board;
+use hephaestus_vision::BallColor;
 
 use crate::scene::{Capsule, Lighting, Renderer, Scene, SimBall, SimBin, mounted_camera};
 
 /// Albedo of each ball colour under neutral light.
 pub fn ball_rgb(color: &str) -> [u8; 3] {
-    match color {
-        "red" => [150, 28, 36],
-        "orange" => [160, 80, 28],
-        "yellow" => [148, 138, 26],
-        "green" => [62, 135, 48],
-        _ => [120, 40, 140],
-    }
+    // A colour the course's kit does not have: a purple cap, say.
+    const OTHER: [u8; 3] = [120, 40, 140];
+    BallColor::from(color)
+        .known()
+        .and_then(|k| k.surface_rgb)
+        .unwrap_or(OTHER)
 }
 
 /// Where a ball is at the end.
@@ -35,7 +35,7 @@ pub fn ball_rgb(color: &str) -> [u8; 3] {
 pub enum BallPlace {
     OnTable,
     Held,
-    InBin(String),
+    InBin(BallColor),
 }
 
 pub struct World {
@@ -61,7 +61,7 @@ pub struct World {
 #[derive(Debug, Clone, PartialEq)]
 pub struct SceneSpec {
     pub seed: u64,
-    pub colors: Vec<String>,
+    pub colors: Vec<BallColor>,
     pub balls: usize,
     pub lighting: Lighting,
     /// Place some balls touching each other.
@@ -80,7 +80,7 @@ pub fn default_bins() -> Vec<SimBin> {
     ]
     .iter()
     .map(|&(c, x, y)| SimBin {
-        color: c.to_owned(),
+        color: BallColor::from(c),
         rgb: ball_rgb(c),
         center: Vector2::new(x, y),
         half_size: 22.0,

@@ -1,5 +1,6 @@
 //! The `[sorter]` section: where home and the bins are, and how patient the state machine is.
 
+use hephaestus_vision::BallColor;
 use serde::{Deserialize, Serialize};
 
 /// A `[sorter]` value out of its range.
@@ -19,7 +20,7 @@ pub enum SorterError {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BinConfig {
-    pub color: String,
+    pub color: BallColor,
     /// Where the tool lets go over the bin (robot frame, mm).
     pub drop_mm: [f64; 3],
 }
@@ -50,7 +51,7 @@ impl Default for SorterConfig {
     /// The bins of one team's layout on the real workstation, 70 mm above the table.
     fn default() -> Self {
         let bin = |c: &str, x, y| BinConfig {
-            color: c.to_owned(),
+            color: BallColor::from(c),
             drop_mm: [x, y, 70.0],
         };
         SorterConfig {

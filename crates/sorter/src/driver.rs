@@ -1,6 +1,7 @@
 //! Runs the state machine: executes each state's entry actions with the arm and the camera,
 //! and feeds back what happened. Every transition is logged with its reason.
 
+use hephaestus_vision::BallColor;
 use std::time::Duration;
 
 use hephaestus_arm::{Arm, ArmError, MoveReport};
@@ -22,7 +23,7 @@ pub trait FrameSource {
 
     /// What the scene really holds as of the last frame (colour, centre in the robot frame),
     /// where that is known: the simulator knows; a webcam does not.
-    fn truth(&self) -> Vec<(String, Vector3<f64>)> {
+    fn truth(&self) -> Vec<(BallColor, Vector3<f64>)> {
         Vec::new()
     }
 }
@@ -47,7 +48,7 @@ pub enum SortEvent {
         frame: RgbImage,
         seen: Vec<Located>,
         perception_ms: f64,
-        truth: Vec<(String, Vector3<f64>)>,
+        truth: Vec<(BallColor, Vector3<f64>)>,
     },
 }
 
@@ -123,11 +124,11 @@ pub struct SortLog {
 /// One ball as the sorter saw it, from its log alone (all there is on the real arm).
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct LoggedBall {
-    pub color: String,
+    pub color: BallColor,
     /// Where it was first seen (robot frame, mm).
     pub start_mm: [f64; 2],
     /// The bin it was dropped into.
-    pub bin: Option<String>,
+    pub bin: Option<BallColor>,
     pub sorted: bool,
     /// Skipped because the arm cannot reach it: not a failure of the sort.
     pub out_of_reach: bool,

@@ -2,6 +2,7 @@
 //! (state, event) → (next state, its entry actions, an outcome to record, the reason).
 //! The driver runs the actions and feeds back what happened; nothing here touches hardware.
 
+use hephaestus_vision::BallColor;
 use nalgebra::Vector3;
 
 use crate::config::SorterConfig;
@@ -10,7 +11,7 @@ use crate::perception::Located;
 /// The ball being worked on.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Target {
-    pub color: String,
+    pub color: BallColor,
     /// Where it was last seen (robot frame, mm).
     pub position: Vector3<f64>,
     /// Where it was first seen: its identity in the report.
@@ -120,7 +121,7 @@ pub enum Event {
 pub enum Outcome {
     Sorted {
         target: Target,
-        bin: String,
+        bin: BallColor,
     },
     Skipped {
         target: Target,

@@ -2,6 +2,7 @@
 //! robot frame, with each ball's colour.
 
 use hephaestus_camera::{BoardPose, Camera, WorkspaceGeometry, ball_center, camera_in_board, pixel_to_board};
+use hephaestus_vision::BallColor;
 use hephaestus_vision::Detector;
 use image::RgbImage;
 use nalgebra::{Vector2, Vector3};
@@ -9,7 +10,7 @@ use nalgebra::{Vector2, Vector3};
 /// A ball seen and located.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Located {
-    pub color: String,
+    pub color: BallColor,
     pub pixel: Vector2<f64>,
     /// Its radius in the image (px).
     pub radius_px: f64,

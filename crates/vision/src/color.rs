@@ -4,6 +4,7 @@
 //! S = (max − min) / max (0 for black), H ∈ [0°, 360°) with red at 0°, green at 120°, blue at 240°.
 
 use crate::VisionError;
+use crate::ball_color::BallColor;
 use crate::config::{ColorClass, WhiteBalance};
 
 /// HSV of an 8-bit RGB pixel: (hue degrees, saturation 0–1, value 0–1).
@@ -43,7 +44,7 @@ const HUE_BINS: usize = 720;
 /// Colour classes compiled for the per-pixel pass: a hue → class table and integer floors.
 #[derive(Debug, Clone)]
 pub struct ClassTable {
-    names: Vec<String>,
+    names: Vec<BallColor>,
     /// Class index + 1 for each hue bin, 0 for none.
     hue_class: Box<[u8; HUE_BINS]>,
     /// Per class: saturation floor ×256 and value floor in 0–255.
@@ -124,7 +125,7 @@ impl ClassTable {
         })
     }
 
-    pub fn names(&self) -> &[String] {
+    pub fn names(&self) -> &[BallColor] {
         &self.names
     }
 

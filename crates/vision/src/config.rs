@@ -3,13 +3,16 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::ball_color::{BallColor, KNOWN_COLORS};
+
 /// One colour class: a hue interval (degrees, counter-clockwise from `hue_deg[0]` to
 /// `hue_deg[1]`, wrapping through 0° when the first is larger, as red does) and floors on
 /// saturation and value.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ColorClass {
-    pub name: String,
+    /// The colour this class finds.
+    pub name: BallColor,
     pub hue_deg: [f64; 2],
     pub min_saturation: f64,
     pub min_value: f64,
@@ -58,24 +61,22 @@ pub struct VisionConfig {
 }
 
 impl Default for VisionConfig {
-    /// The course's four balls. Hue bands sit between the balls' hues measured on the real
-    /// workspace photo after white balance (orange ≈ 30°, yellow ≈ 57°, green (lime) ≈ 80°,
-    /// red ≈ 355°); red's saturation floor is lowest because its highlight washes it out.
+    /// The course's four balls, with their bands from [`KNOWN_COLORS`].
     fn default() -> Self {
-        let class = |name: &str, hue_deg, min_saturation| ColorClass {
-            name: name.to_owned(),
-            hue_deg,
-            min_saturation,
-            min_value: 0.12,
-        };
         VisionConfig {
             white_balance: WhiteBalance::Board,
-            classes: vec![
-                class("red", [335.0, 14.0], 0.3),
-                class("orange", [14.0, 44.0], 0.4),
-                class("yellow", [44.0, 68.0], 0.4),
-                class("green", [68.0, 170.0], 0.35),
-            ],
+            classes: KNOWN_COLORS
+                .iter()
+                .filter_map(|k| {
+                    let (hue_deg, min_saturation) = k.default_class?;
+                    Some(ColorClass {
+                        name: BallColor::from(k.name),
+                        hue_deg,
+                        min_saturation,
+                        min_value: 0.12,
+                    })
+                })
+                .collect(),
             filter: BallFilter {
                 radius_px: [6.0, 40.0],
                 min_circularity: 0.74,

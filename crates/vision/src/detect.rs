@@ -7,6 +7,7 @@ use std::fmt;
 use serde::Serialize;
 
 use crate::VisionError;
+use crate::ball_color::BallColor;
 use crate::color::{BlockPrefilter, ClassTable, WhiteBalanceGains};
 use crate::config::VisionConfig;
 use crate::regions::{Component, Mask, Moments, Run, components};
@@ -15,7 +16,7 @@ use crate::split::{Part, split};
 /// A ball found in the image.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Ball {
-    pub color: String,
+    pub color: BallColor,
     /// Index into the configured classes.
     pub class: usize,
     /// Centre (u, v) in pixels, (0, 0) the centre of the top-left pixel.
@@ -74,7 +75,7 @@ impl fmt::Display for RejectReason {
 /// A region that looked like a colour but not like a ball.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Rejected {
-    pub color: String,
+    pub color: BallColor,
     pub pixel: [f64; 2],
     pub area_px: f64,
     pub bbox: [u32; 4],
@@ -427,10 +428,10 @@ fn score(b: &Ball) -> f64 {
 }
 
 /// A ball carved out of a region by [`split`].
-fn split_ball(color: &str, c: &Component, p: &Part) -> Ball {
+fn split_ball(color: &BallColor, c: &Component, p: &Part) -> Ball {
     let (major, minor, orientation) = p.moments.ellipse();
     Ball {
-        color: color.to_owned(),
+        color: color.clone(),
         class: c.class as usize - 1,
         pixel: [p.center.0, p.center.1],
         radius_px: p.radius,

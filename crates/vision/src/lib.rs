@@ -9,6 +9,7 @@
 // Channel and lane loops index several parallel arrays at once; ranges read clearest there.
 #![allow(clippy::needless_range_loop)]
 
+mod ball_color;
 mod color;
 mod config;
 mod detect;
@@ -18,6 +19,7 @@ mod split;
 pub mod synthetic;
 mod tune;
 
+pub use ball_color::{BallColor, KNOWN_COLORS, KnownColor};
 pub use color::{ClassTable, WhiteBalanceGains, rgb_to_hsv};
 pub use config::{BallFilter, ColorClass, VisionConfig, WhiteBalance};
 pub use detect::{Ball, Detections, Detector, RejectReason, Rejected};

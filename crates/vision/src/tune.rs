@@ -5,6 +5,7 @@
 use serde::Serialize;
 
 use crate::VisionError;
+use crate::ball_color::BallColor;
 use crate::color::{WhiteBalanceGains, rgb_to_hsv};
 use crate::config::{ColorClass, VisionConfig};
 use crate::detect::Detector;
@@ -21,21 +22,6 @@ pub struct TunedClass {
 
 /// Blobs measured at most (the roundest), besides one per name: every ordering of them is tried.
 const MAX_CANDIDATES: usize = 8;
-
-/// Nominal hues of the colour names a ball kit may use.
-fn nominal_hue(name: &str) -> Option<f64> {
-    Some(match name {
-        "red" => 0.0,
-        "orange" => 30.0,
-        "yellow" => 58.0,
-        "green" => 110.0,
-        "cyan" => 180.0,
-        "blue" => 225.0,
-        "purple" => 275.0,
-        "pink" => 325.0,
-        _ => return None,
-    })
-}
 
 /// Signed circular difference a − b in (−180°, 180°].
 fn hue_diff(a: f64, b: f64) -> f64 {
@@ -55,9 +41,10 @@ pub fn propose_classes(
     let nominal: Vec<f64> = names
         .iter()
         .map(|n| {
-            nominal_hue(n).ok_or_else(|| {
+            BallColor::from(*n).nominal_hue_deg().ok_or_else(|| {
                 VisionError::Config(format!(
-                    "unknown colour name `{n}` (known: red, orange, yellow, green, cyan, blue, purple, pink)"
+                    "unknown colour name `{n}` (known: {})",
+                    BallColor::known_names()
                 ))
             })
         })
@@ -159,7 +146,7 @@ pub fn propose_classes(
             let hi = (hue + margin.min(gap(1.0))).rem_euclid(360.0);
             TunedClass {
                 class: ColorClass {
-                    name: names[name].to_owned(),
+                    name: BallColor::from(names[name]),
                     hue_deg: [round1(lo), round1(hi)],
                     min_saturation: round2((0.7 * s5).max(0.15)),
                     min_value: round2((0.6 * v5).max(0.1)),

@@ -5,6 +5,7 @@
 //! Every chart also returns [`Probe`]s: where a few of its data points landed in the image and
 //! in which colour, so tests can check that a chart draws its data where it says.
 
+use hephaestus_vision::BallColor;
 use image::RgbImage;
 use nalgebra::{Vector2, Vector3};
 use plotters::coord::Shift;
@@ -421,25 +422,18 @@ pub fn reprojection(
 pub struct TopView {
     pub board: Option<(hephaestus_camera::Board, hephaestus_camera::BoardToRobot)>,
     /// Balls located by the camera.
-    pub located: Vec<(String, Vector3<f64>)>,
+    pub located: Vec<(BallColor, Vector3<f64>)>,
     /// Where the balls really are (the simulator knows).
-    pub truth: Vec<(String, Vector3<f64>)>,
+    pub truth: Vec<(BallColor, Vector3<f64>)>,
     /// Bins: colour, centre, half the side.
-    pub bins: Vec<(String, [f64; 2], f64)>,
+    pub bins: Vec<(BallColor, [f64; 2], f64)>,
     pub ball_radius_mm: f64,
 }
 
-/// A named ball colour as drawn.
-pub fn ball_color(name: &str) -> RGBColor {
-    match name {
-        "red" => RGBColor(200, 40, 45),
-        "orange" => RGBColor(235, 130, 30),
-        "yellow" => RGBColor(220, 200, 30),
-        "green" => RGBColor(50, 160, 60),
-        "blue" => RGBColor(40, 80, 200),
-        "purple" => RGBColor(130, 60, 170),
-        _ => RGBColor(120, 120, 120),
-    }
+/// The colour a ball of `color` is drawn in (the one table: [`BallColor::display_rgb`]).
+pub fn ball_color(color: &BallColor) -> RGBColor {
+    let [r, g, b] = color.display_rgb();
+    RGBColor(r, g, b)
 }
 
 /// The board, the bins and the balls seen from above in robot coordinates (the paper's
