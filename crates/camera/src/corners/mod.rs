@@ -1,0 +1,181 @@
+//! Checkerboard corner detection, in pure Rust, for partial boards under strong distortion.
+//!
+//! 1. Saddle points: on a lightly blurred image, X-junctions are where the Hessian determinant
+//!    is most negative; local maxima of −det H are candidates.
+//! 2. A ring test keeps true X-corners: intensities on a circle around the candidate must cross
+//!    their mean exactly four times, in two roughly opposite pairs (two edges through the point).
+//!    Text, QR codes and blobs fail it. The two edge directions come out of the same test.
+//! 3. Sub-pixel refinement by the gradient-orthogonality condition (`cornerSubPix`).
+//! 4. The grid grows from each corner outwards along its edges, one neighbour at a time,
+//!    checking spacing, edge alignment and the alternating square colours; the largest
+//!    consistent grid wins. Only local steps are used, so barrel distortion, missing squares and
+//!    occlusion do not break it.
+//! 5. Orientation is normalised so views agree: x along the longer side, axes right-handed with
+//!    z into the board, and the square at the origin dark where the grid's shape allows telling.
+
+mod grid;
+mod planes;
+mod refine;
+mod ring;
+mod saddles;
+
+use image::GrayImage;
+use nalgebra::Vector2;
+
+use grid::{best_grid, normalise};
+use refine::{REFINE_HALF, refine};
+use ring::ring;
+use saddles::coarse_stage;
+
+/// Tuning of the detector; the defaults fit boards whose squares span 15–120 px.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CornerParams {
+    /// Gaussian blur before the saddle response (px).
+    pub sigma: f32,
+    /// Candidates must reach this fraction of the strongest response.
+    pub min_response: f32,
+    /// Radius of the ring test (px).
+    pub ring_radius: f32,
+    /// Least contrast across the ring (gray levels).
+    pub min_contrast: f32,
+    /// A board needs at least this many corners.
+    pub min_corners: usize,
+}
+
+impl Default for CornerParams {
+    fn default() -> Self {
+        CornerParams {
+            sigma: 1.5,
+            min_response: 0.02,
+            ring_radius: 7.0,
+            min_contrast: 30.0,
+            min_corners: 12,
+        }
+    }
+}
+
+/// One inner corner: its grid index (x, y) and sub-pixel position.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoardCorner {
+    pub index: (usize, usize),
+    pub pixel: Vector2<f64>,
+}
+
+/// A detected board.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BoardDetection {
+    /// Extent of the grid found: inner corners along x and y (x the longer).
+    pub cols: usize,
+    pub rows: usize,
+    pub corners: Vec<BoardCorner>,
+    /// The grid's shape could not tell the origin from the opposite corner.
+    pub ambiguous_origin: bool,
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BoardError {
+    #[error(
+        "no checkerboard found ({candidates} corner candidates, largest grid {largest} corners, {need} needed)"
+    )]
+    NotFound {
+        candidates: usize,
+        largest: usize,
+        need: usize,
+    },
+    #[error("inconsistent grid: {0}")]
+    Inconsistent(String),
+}
+
+/// A corner candidate that passed the ring test.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct Candidate {
+    p: Vector2<f64>,
+    /// The two edge directions (unit, unsigned).
+    edges: [Vector2<f64>; 2],
+}
+
+/// Detect the board in `img`.
+pub fn detect_corners(img: &GrayImage, params: &CornerParams) -> Result<BoardDetection, BoardError> {
+    if img.width() < 16 || img.height() < 16 {
+        return Err(BoardError::NotFound {
+            candidates: 0,
+            largest: 0,
+            need: params.min_corners,
+        });
+    }
+    let (coarse, raw) = coarse_stage(img, params);
+    let n_raw = raw.len();
+    // The ring test is cheap and rejects most candidates: run it first, refine the rest.
+    let mut cands: Vec<Candidate> = raw
+        .into_iter()
+        .filter(|p| ring(&coarse, *p, params).is_some())
+        .filter_map(|p| {
+            let p = refine(img, p, REFINE_HALF)?;
+            ring(&coarse, p, params).map(|edges| Candidate { p, edges })
+        })
+        .collect();
+    // Refinement can pull two candidates onto one corner.
+    dedupe(&mut cands, 3.0);
+    let grid = best_grid(&cands, &coarse, params);
+    let largest = grid.len();
+    if largest < params.min_corners {
+        return Err(BoardError::NotFound {
+            candidates: n_raw,
+            largest,
+            need: params.min_corners,
+        });
+    }
+    normalise(grid)
+}
+
+pub(super) fn dedupe(c: &mut Vec<Candidate>, min_dist: f64) {
+    let mut keep: Vec<Candidate> = Vec::with_capacity(c.len());
+    for cand in c.drain(..) {
+        if keep.iter().all(|k| (k.p - cand.p).norm() >= min_dist) {
+            keep.push(cand);
+        }
+    }
+    *c = keep;
+}
+
+/// A board seen head-on, with its corners' exact pixels: the fixture of every stage's tests.
+#[cfg(test)]
+pub(super) mod fixture {
+    use image::GrayImage;
+    use nalgebra::{Vector2, Vector3};
+
+    use crate::board::Board;
+    use crate::geometry::pose_from;
+    use crate::model::{Camera, Distortion};
+
+    /// Each corner's grid index and exact pixel.
+    pub type Truth = Vec<((usize, usize), Vector2<f64>)>;
+
+    /// 8 × 5 inner corners of 25 mm, 400 mm in front of a 640 × 480 pinhole (31 px squares),
+    /// turned a little about the optical axis.
+    pub fn view() -> (GrayImage, Truth) {
+        let board = Board {
+            cols: 8,
+            rows: 5,
+            square_mm: 25.0,
+        };
+        let camera = Camera {
+            image_size: [640, 480],
+            fx: 500.0,
+            fy: 500.0,
+            cx: 320.3,
+            cy: 240.7,
+            distortion: Distortion::none_pinhole(),
+        };
+        let rotation = Vector3::new(0.0, 0.0, 0.1);
+        let centre = Vector3::new(87.5, 50.0, 0.0);
+        let pose = pose_from(
+            &rotation,
+            &(Vector3::new(0.0, 0.0, 400.0) - nalgebra::Rotation3::new(rotation) * centre),
+        );
+        (
+            board.render(&camera, &pose, 30, 220, 120),
+            board.project_corners(&camera, &pose),
+        )
+    }
+}
