@@ -94,7 +94,7 @@ pub fn plot(model: &ArmModel, command: &PlotCommand, rad: bool) -> CommandResult
 }
 
 pub fn urdf(model: &ArmModel, a: &UrdfArgs) -> CommandResult {
-    let text = to_urdf(model, &a.name);
+    let text = to_urdf(model, &a.name).map_err(plot_failure)?;
     match &a.out {
         Some(path) => {
             check_outputs(&[], &[Output::File(path)])?;
@@ -171,7 +171,7 @@ impl SortPlots {
             let detector =
                 hephaestus_vision::Detector::new(config.vision.clone()).map_err(Failure::bad_input)?;
             let found = detector.detect(frame);
-            let overlay = hephaestus_vision::draw_overlay(frame, &found, detector.config());
+            let overlay = hephaestus_viz::detection_overlay(frame, &found).map_err(plot_failure)?;
             files.push(save_png(&dir.join("camera.png"), &overlay)?);
         }
         if let Some(img) = overview {

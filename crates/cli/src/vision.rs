@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use clap::{Args, Subcommand};
 use hephaestus_config::Config;
-use hephaestus_vision::{VisionError, draw_overlay, propose_classes};
+use hephaestus_vision::{VisionError, propose_classes};
 use serde_json::json;
 
 use crate::files::{Output, check_outputs, load_image, save_image, write_atomic};
@@ -78,7 +78,8 @@ pub fn detect(config: &Config, config_path: Option<&Path>, args: &DetectArgs) ->
     let found = detector.detect(&image);
     let elapsed_ms = t0.elapsed().as_secs_f64() * 1e3;
     if let Some(out) = &args.overlay {
-        save_image(out, &draw_overlay(&image, &found, detector.config()))?;
+        let drawn = hephaestus_viz::detection_overlay(&image, &found).map_err(Failure::unmet)?;
+        save_image(out, &drawn)?;
     }
     let mut human = format!(
         "{} × {}: {} balls in {elapsed_ms:.2} ms\n",

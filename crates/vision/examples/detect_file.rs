@@ -1,15 +1,14 @@
 //! Detect balls in an image file and print what was found and rejected:
-//! `cargo run --release -p hephaestus-vision --example detect_file IMAGE [OVERLAY.png]`.
+//! `cargo run --release -p hephaestus-vision --example detect_file IMAGE` (the picture of the
+//! detections: `hephaestus detect IMAGE --overlay OUT.png`).
 
-use hephaestus_vision::{Detector, VisionConfig, draw_overlay};
+use hephaestus_vision::{Detector, VisionConfig};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let path = std::env::args()
-        .nth(1)
-        .ok_or("usage: detect_file IMAGE [OVERLAY.png]")?;
+    let path = std::env::args().nth(1).ok_or("usage: detect_file IMAGE")?;
     let image = image::open(&path)?.to_rgb8();
     let config = VisionConfig::default();
-    let detector = Detector::new(config.clone())?;
+    let detector = Detector::new(config)?;
     let t0 = std::time::Instant::now();
     let found = detector.detect(&image);
     println!(
@@ -30,9 +29,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "rejected {:7} at ({:7.1}, {:7.1}) area {:6.0}: {}",
             r.color, r.pixel[0], r.pixel[1], r.area_px, r.reason
         );
-    }
-    if let Some(out) = std::env::args().nth(2) {
-        draw_overlay(&image, &found, &config).save(out)?;
     }
     Ok(())
 }

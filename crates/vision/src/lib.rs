@@ -13,7 +13,6 @@ mod ball_color;
 mod color;
 mod config;
 mod detect;
-mod overlay;
 mod regions;
 mod split;
 pub mod synthetic;
@@ -23,7 +22,6 @@ pub use ball_color::{BallColor, KNOWN_COLORS, KnownColor};
 pub use color::{ClassTable, WhiteBalanceGains, rgb_to_hsv};
 pub use config::{BallFilter, ColorClass, VisionConfig, WhiteBalance};
 pub use detect::{Ball, Detections, Detector, RejectReason, Rejected};
-pub use overlay::draw_overlay;
 pub use tune::{TunedClass, propose_classes};
 
 /// What can go wrong in vision.

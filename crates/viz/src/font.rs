@@ -23,3 +23,8 @@ pub(crate) fn register() -> Result<(), PlotError> {
         Err(PlotError("the bundled font does not load".into()))
     }
 }
+
+/// The bundled font as a face for drawing text on images.
+pub(crate) fn face() -> Result<ab_glyph::FontRef<'static>, PlotError> {
+    ab_glyph::FontRef::try_from_slice(DEJAVU_SANS).map_err(|e| PlotError(format!("the bundled font: {e}")))
+}

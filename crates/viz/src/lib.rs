@@ -1,5 +1,6 @@
 //! Seeing what the arm does: trajectory, tool-path, calibration and workspace plots (plotters,
-//! text in a bundled font, no system libraries), and the arm's URDF.
+//! text in a bundled font, no system libraries), the detection overlay (imageproc), and the
+//! arm's URDF.
 //!
 //! Reads the other crates' results; changes nothing in them. The rerun recording lives in
 //! `hephaestus-record`, kept apart for its build time.
@@ -15,16 +16,18 @@
 //! ```
 
 mod font;
+mod overlay;
 mod plot;
 mod series;
 mod urdf;
 
+pub use overlay::detection_overlay;
 pub use plot::{
     JOINT_COLORS, Plot, Probe, TopView, ball_color, error_histogram, joint_trajectories, reprojection,
     tool_path, top_view,
 };
 pub use series::JointSeries;
-pub use urdf::{LINKS, dh_static, to_urdf};
+pub use urdf::{LINKS, dh_static, to_urdf, urdf_robot};
 
 /// A chart could not be drawn.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -1,11 +1,13 @@
 //! The arm as a URDF: a link per DH frame with the same capsules the simulator draws (as
-//! cylinders), revolute joints with the model's limits. Written with format strings: a dozen
-//! elements do not need an XML writer, and the tests parse the result back with `urdf-rs`.
-
-use std::fmt::Write;
+//! cylinders), revolute joints with the model's limits; built as `urdf-rs`'s model and written
+//! by it (names from the configuration are escaped by its XML writer).
 
 use hephaestus_kinematics::{ArmModel, DhRow, JointVector};
 use nalgebra::{IsometryMatrix3, Point3, Rotation3, Translation3, Vector3};
+use urdf_rs::{
+    Axis, Color, Geometry, Inertial, Joint, JointLimit, JointType, Link, LinkName, Material, Pose, Robot,
+    Vec3, Vec4, Visual,
+};
 
 /// The fixed part of a DH row, `Rz(θ)·Tz(d)·Tx(a)·Rx(α)`, that follows its joint's rotation.
 pub fn dh_static(row: &DhRow) -> IsometryMatrix3<f64> {
@@ -18,72 +20,73 @@ pub fn dh_static(row: &DhRow) -> IsometryMatrix3<f64> {
 /// link each joint drives, the tool.
 pub const LINKS: [&str; 6] = ["base_link", "frame0", "link1", "link2", "link3", "tool"];
 
-/// `xyz="…" rpy="…"` of a transform in metres (URDF's unit) and fixed-axis roll, pitch, yaw.
-fn origin(t: &IsometryMatrix3<f64>) -> String {
+/// A transform as URDF's origin: metres (URDF's unit) and fixed-axis roll, pitch, yaw.
+fn origin(t: &IsometryMatrix3<f64>) -> Pose {
+    // Rounding residue (1e-17 for an exact zero) written out in full is noise: snap it, and
+    // −0 with it.
+    let clean = |v: f64| if v.abs() < 1e-12 { 0.0 } else { v };
     let p = t.translation.vector / 1000.0;
     let (r, pi, y) = t.rotation.euler_angles();
-    format!(
-        "<origin xyz=\"{:.6} {:.6} {:.6}\" rpy=\"{r:.9} {pi:.9} {y:.9}\"/>",
-        p.x, p.y, p.z
-    )
-}
-
-/// `s` as XML attribute text: the five characters XML reserves escaped (names come from the
-/// user's configuration and command line).
-fn attr(s: &str) -> String {
-    let mut out = String::with_capacity(s.len());
-    for c in s.chars() {
-        match c {
-            '&' => out.push_str("&amp;"),
-            '<' => out.push_str("&lt;"),
-            '>' => out.push_str("&gt;"),
-            '"' => out.push_str("&quot;"),
-            '\'' => out.push_str("&apos;"),
-            c => out.push(c),
-        }
+    Pose {
+        xyz: Vec3([p.x, p.y, p.z].map(clean)),
+        rpy: Vec3([r, pi, y].map(clean)),
     }
-    out
 }
 
-fn visual(name: &str, pose: &IsometryMatrix3<f64>, geometry: &str, material: &str) -> String {
-    format!(
-        "    <visual name=\"{}\">\n      {}\n      <geometry>{geometry}</geometry>\n      <material name=\"{material}\"/>\n    </visual>\n",
-        attr(name),
-        origin(pose)
-    )
+/// A material by name only: the colours are given once, at the top of the file.
+fn material(name: &str) -> Option<Material> {
+    Some(Material {
+        name: name.to_owned(),
+        ..Material::default()
+    })
 }
 
-fn joint(
-    name: &str,
-    kind: &str,
-    parent: &str,
-    child: &str,
-    pose: &IsometryMatrix3<f64>,
-    extra: &str,
-) -> String {
-    format!(
-        "  <joint name=\"{}\" type=\"{kind}\">\n    <parent link=\"{parent}\"/>\n    <child link=\"{child}\"/>\n    {}\n{extra}  </joint>\n",
-        attr(name),
-        origin(pose)
-    )
+fn visual(name: &str, pose: &IsometryMatrix3<f64>, geometry: Geometry, material_name: &str) -> Visual {
+    Visual {
+        name: Some(name.to_owned()),
+        origin: origin(pose),
+        geometry,
+        material: material(material_name),
+    }
 }
 
-/// The URDF of `model`, named `name`.
-pub fn to_urdf(model: &ArmModel, name: &str) -> String {
+fn joint(name: &str, joint_type: JointType, parent: &str, child: &str, pose: &IsometryMatrix3<f64>) -> Joint {
+    Joint {
+        name: name.to_owned(),
+        joint_type,
+        origin: origin(pose),
+        parent: LinkName {
+            link: parent.to_owned(),
+        },
+        child: LinkName {
+            link: child.to_owned(),
+        },
+        axis: Axis::default(),
+        limit: JointLimit::default(),
+        calibration: None,
+        dynamics: None,
+        mimic: None,
+        safety_controller: None,
+    }
+}
+
+/// The arm `model` as URDF's model, named `name`.
+pub fn urdf_robot(model: &ArmModel, name: &str) -> Robot {
     // Joint k (1..=3) turns link k about the z axis of the DH frame before it, whose pose at
     // q = 0 is frames[k − 1]; link k carries the capsule that moves with that frame.
     let zero = JointVector::zeros();
     let frames = model.frames(&zero);
-    let shapes = model.link_shapes(&zero);
-    let mut visuals = [
-        String::new(),
-        String::new(),
-        String::new(),
-        String::new(),
-        String::new(),
-        String::new(),
-    ];
-    for shape in &shapes {
+    let mut links: Vec<Link> = LINKS
+        .iter()
+        .map(|name| Link {
+            name: (*name).to_owned(),
+            // The masses are not modelled: urdf-rs writes a zero inertial.
+            inertial: Inertial::default(),
+            visual: Vec::new(),
+            collision: Vec::new(),
+        })
+        .collect();
+    for shape in &model.link_shapes(&zero) {
         let local = frames.0[shape.frame].inverse();
         let (a, b) = (local * Point3::from(shape.a), local * Point3::from(shape.b));
         let axis = b - a;
@@ -91,42 +94,29 @@ pub fn to_urdf(model: &ArmModel, name: &str) -> String {
         let rot = Rotation3::rotation_between(&Vector3::z(), &axis)
             .unwrap_or_else(|| Rotation3::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI));
         let pose = IsometryMatrix3::from_parts(Translation3::from((a.coords + b.coords) / 2.0), rot);
-        let geometry = format!(
-            "<cylinder radius=\"{:.6}\" length=\"{:.6}\"/>",
-            shape.radius / 1000.0,
-            axis.norm() / 1000.0
-        );
-        visuals[shape.frame + 2] += &visual(shape.name, &pose, &geometry, "arm");
+        let geometry = Geometry::Cylinder {
+            radius: shape.radius / 1000.0,
+            length: axis.norm() / 1000.0,
+        };
+        links[shape.frame + 2]
+            .visual
+            .push(visual(shape.name, &pose, geometry, "arm"));
     }
-    visuals[5] += &visual(
+    links[5].visual.push(visual(
         "gripper",
         &IsometryMatrix3::identity(),
-        "<box size=\"0.024 0.03 0.012\"/>",
+        Geometry::Box {
+            size: Vec3([0.024, 0.03, 0.012]),
+        },
         "gripper",
-    );
-    let mut x = String::new();
-    let _ = writeln!(x, "<?xml version=\"1.0\"?>");
-    let _ = writeln!(
-        x,
-        "<!-- Generated by `hephaestus urdf` from the arm's configuration. -->"
-    );
-    let _ = writeln!(x, "<robot name=\"{}\">", attr(name));
-    let _ = writeln!(
-        x,
-        "  <material name=\"arm\"><color rgba=\"0.15 0.16 0.19 1\"/></material>"
-    );
-    let _ = writeln!(
-        x,
-        "  <material name=\"gripper\"><color rgba=\"0.55 0.55 0.6 1\"/></material>"
-    );
-    for (link, v) in LINKS.iter().zip(&visuals) {
-        if v.is_empty() {
-            let _ = writeln!(x, "  <link name=\"{link}\"/>");
-        } else {
-            let _ = write!(x, "  <link name=\"{link}\">\n{v}  </link>\n");
-        }
-    }
-    x += &joint("base", "fixed", LINKS[0], LINKS[1], &dh_static(model.base()), "");
+    ));
+    let mut joints = vec![joint(
+        "base",
+        JointType::Fixed,
+        LINKS[0],
+        LINKS[1],
+        &dh_static(model.base()),
+    )];
     for (k, j) in model.joints().iter().enumerate() {
         // The fixed part of the previous row places this joint; URDF turns about the axis after.
         let pose = if k == 0 {
@@ -134,20 +124,48 @@ pub fn to_urdf(model: &ArmModel, name: &str) -> String {
         } else {
             dh_static(&model.joints()[k - 1].dh)
         };
-        let extra = format!(
-            "    <axis xyz=\"0 0 1\"/>\n    <limit lower=\"{:.9}\" upper=\"{:.9}\" effort=\"1.0\" velocity=\"{:.6}\"/>\n",
-            j.limits.min, j.limits.max, j.max_velocity
-        );
-        x += &joint(&j.name, "revolute", LINKS[k + 1], LINKS[k + 2], &pose, &extra);
+        let mut revolute = joint(&j.name, JointType::Revolute, LINKS[k + 1], LINKS[k + 2], &pose);
+        revolute.axis = Axis {
+            xyz: Vec3([0.0, 0.0, 1.0]),
+        };
+        revolute.limit = JointLimit {
+            lower: j.limits.min,
+            upper: j.limits.max,
+            effort: 1.0,
+            velocity: j.max_velocity,
+            ..JointLimit::default()
+        };
+        joints.push(revolute);
     }
-    x += &joint(
+    joints.push(joint(
         "tool",
-        "fixed",
+        JointType::Fixed,
         LINKS[4],
         LINKS[5],
         &dh_static(&model.joints()[2].dh),
-        "",
-    );
-    x.push_str("</robot>\n");
-    x
+    ));
+    let colored = |name: &str, rgba: [f64; 4]| Material {
+        name: name.to_owned(),
+        color: Some(Color { rgba: Vec4(rgba) }),
+        ..Material::default()
+    };
+    Robot {
+        name: name.to_owned(),
+        version: None,
+        links,
+        joints,
+        materials: vec![
+            colored("arm", [0.15, 0.16, 0.19, 1.0]),
+            colored("gripper", [0.55, 0.55, 0.6, 1.0]),
+        ],
+    }
+}
+
+/// The URDF of `model`, named `name`, as XML text.
+pub fn to_urdf(model: &ArmModel, name: &str) -> Result<String, crate::PlotError> {
+    let xml = urdf_rs::write_to_string(&urdf_robot(model, name))
+        .map_err(|e| crate::PlotError(format!("writing the URDF: {e}")))?;
+    Ok(format!(
+        "<?xml version=\"1.0\"?>\n<!-- Generated by `hephaestus urdf` from the arm's configuration. -->\n{xml}\n"
+    ))
 }

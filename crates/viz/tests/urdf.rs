@@ -45,7 +45,7 @@ fn link_poses(
 
 fn parsed() -> (ArmModel, urdf_rs::Robot) {
     let model = ArmModel::hephaestus();
-    let text = to_urdf(&model, "hephaestus");
+    let text = to_urdf(&model, "hephaestus").unwrap();
     let robot = urdf_rs::read_from_string(&text).expect("the URDF parses");
     (model, robot)
 }
