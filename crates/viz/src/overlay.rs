@@ -95,13 +95,22 @@ mod tests {
             drawn.get_pixel(b.pixel[0].round() as u32 + 3, b.pixel[1].round() as u32),
             &orange
         );
-        // The label above the box: some of its pixels in the ball's colour.
-        let label = (x..x + w).flat_map(|xx| (y.saturating_sub(14)..y - 1).map(move |yy| (xx, yy)));
+        // The label above the box: text drawn there (antialiased), much of it near the colour.
+        let band: Vec<(u32, u32)> = (x..x + w + 40)
+            .flat_map(|xx| (y.saturating_sub(15)..y).map(move |yy| (xx, yy)))
+            .collect();
+        let changed = band
+            .iter()
+            .filter(|&&(xx, yy)| drawn.get_pixel(xx, yy) != img.get_pixel(xx, yy))
+            .count();
+        let near = |p: &Rgb<u8>| p.0.iter().zip(orange.0).all(|(a, b)| a.abs_diff(b) < 50);
+        let coloured = band
+            .iter()
+            .filter(|&&(xx, yy)| near(drawn.get_pixel(xx, yy)))
+            .count();
         assert!(
-            label
-                .filter(|&(xx, yy)| drawn.get_pixel(xx, yy) == &orange)
-                .count()
-                > 10
+            changed > 40 && coloured > 10,
+            "{changed} pixels changed, {coloured} near the colour"
         );
         // Outside the drawing the image is untouched.
         assert_eq!(drawn.get_pixel(5, 235), img.get_pixel(5, 235));
