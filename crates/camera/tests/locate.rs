@@ -1,5 +1,7 @@
 //! Pixel → board → robot on a synthetic scene: balls ray-traced through the real lens model
 //! from a mount pose like the real one; their image centroids located within 1 mm.
+// Helpers outside #[test] functions unwrap too: a failure there is the test failing.
+#![allow(clippy::unwrap_used)]
 
 use hephaestus_camera::*;
 use nalgebra::{Point3, Rotation3, Vector2, Vector3};

@@ -1,5 +1,7 @@
 //! ARCHITECTURE.md's crate table is the dependency graph as it is: each crate's row lists its
 //! workspace dependencies exactly, and every crate has a row.
+// Helpers outside #[test] functions unwrap too: a failure there is the test failing.
+#![allow(clippy::unwrap_used)]
 
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;

@@ -1,4 +1,6 @@
 //! The camera commands end to end on rendered board photos with known truth.
+// Helpers outside #[test] functions unwrap too: a failure there is the test failing.
+#![allow(clippy::unwrap_used)]
 
 mod common;
 

@@ -1,4 +1,6 @@
 //! End-to-end tests of the `hephaestus` binary: JSON shapes, values and exit statuses.
+// Helpers outside #[test] functions unwrap too: a failure there is the test failing.
+#![allow(clippy::unwrap_used)]
 
 mod common;
 

@@ -1,5 +1,7 @@
 //! The hardware commands end to end: `emulate` in a child process, `arm` and `servo` talking to
 //! it through the real drivers.
+// Helpers outside #[test] functions unwrap too: a failure there is the test failing.
+#![allow(clippy::unwrap_used)]
 
 mod common;
 

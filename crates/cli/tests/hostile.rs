@@ -2,6 +2,8 @@
 //! files and outputs. Every case must end with its exit status (2 bad input, 3 cannot be met),
 //! a first stderr line naming the problem, no panic, within bounded time and memory, and with
 //! no file in its folder changed, made or left behind.
+// Helpers outside #[test] functions unwrap too: a failure there is the test failing.
+#![allow(clippy::unwrap_used)]
 
 mod common;
 

@@ -1,4 +1,6 @@
 //! The main job from the command line: `sort` in simulation, and `sim-eval`.
+// Helpers outside #[test] functions unwrap too: a failure there is the test failing.
+#![allow(clippy::unwrap_used)]
 
 mod common;
 

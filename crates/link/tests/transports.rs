@@ -1,5 +1,7 @@
 //! End to end over the real transports: the UDP driver against the UDP emulator, the serial
 //! driver against the emulated LX-224 bus on a pty, and every injected fault's typed error.
+// Helpers outside #[test] functions unwrap too: a failure there is the test failing.
+#![allow(clippy::unwrap_used)]
 
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};

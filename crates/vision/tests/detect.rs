@@ -1,5 +1,7 @@
 //! The detector on painted frames with known truth, under changed light, with touching balls,
 //! and on the real workspace photo.
+// Helpers outside #[test] functions unwrap too: a failure there is the test failing.
+#![allow(clippy::unwrap_used)]
 
 use hephaestus_vision::synthetic::{GREEN, ORANGE, PaintedBall, RED, Scene, YELLOW};
 use hephaestus_vision::{Detections, Detector, VisionConfig, propose_classes, rgb_to_hsv};

@@ -1,5 +1,7 @@
 //! Each chart is the size it says, draws something, and draws its data where its probes say:
 //! the probed pixel (or one next to it) has the series' colour.
+// Helpers outside #[test] functions unwrap too: a failure there is the test failing.
+#![allow(clippy::unwrap_used)]
 
 use hephaestus_camera::Board;
 use hephaestus_camera::BoardToRobot;

@@ -1,5 +1,7 @@
 //! The URDF parses with a URDF crate, holds the model's limits, and its kinematics and link
 //! shapes are the model's.
+// Helpers outside #[test] functions unwrap too: a failure there is the test failing.
+#![allow(clippy::unwrap_used)]
 
 use hephaestus_kinematics::{ArmModel, JointVector};
 use hephaestus_viz::{LINKS, to_urdf};

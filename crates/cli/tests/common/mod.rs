@@ -1,5 +1,6 @@
 //! What the CLI's end-to-end tests share: running the binary, reading its JSON, scratch folders.
 #![allow(dead_code)] // each test file uses its own part
+#![allow(clippy::unwrap_used)]
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
