@@ -245,27 +245,8 @@ fn every_command_has_help_with_an_example() {
 }
 
 fn painted_frame(name: &str) -> (std::path::PathBuf, Vec<(f64, f64, &'static str)>) {
-    use hephaestus_vision::synthetic::{GREEN, ORANGE, PaintedBall, RED, Scene, YELLOW};
-    let truth = vec![
-        (150.4, 140.2, "red"),
-        (600.7, 150.1, "orange"),
-        (220.2, 430.9, "yellow"),
-        (560.3, 470.6, "green"),
-    ];
-    let mut s = Scene::new(800, 600);
-    s.balls = truth
-        .iter()
-        .zip([RED, ORANGE, YELLOW, GREEN])
-        .map(|(&(x, y, _), color)| PaintedBall {
-            center: (x, y),
-            radius: 18.0,
-            color,
-        })
-        .collect();
     let path = temp_file(name, "");
-    s.paint()
-        .save_with_format(&path, image::ImageFormat::Png)
-        .unwrap();
+    let truth = common::painted_frame(&path);
     (path, truth)
 }
 

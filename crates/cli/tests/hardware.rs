@@ -43,6 +43,18 @@ fn emulate(args: &[&str]) -> Emulator {
     Emulator { child, address }
 }
 
+/// `servo scan --json` on `port`: the document and the ids found.
+fn scan_ids(port: &str) -> (Value, Vec<u64>) {
+    let scan = json(&["servo", "--port", port, "scan", "--json"]);
+    let ids = scan["servos"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["id"].as_u64().unwrap())
+        .collect();
+    (scan, ids)
+}
+
 #[test]
 fn arm_over_udp_moves_to_a_target() {
     let emu = emulate(&["--udp", "127.0.0.1:0"]);
@@ -102,13 +114,7 @@ fn a_silent_joint_mid_move_is_a_safe_stop() {
 fn servo_commands_over_the_emulated_bus() {
     let emu = emulate(&["--lx224"]);
     let port = emu.address.clone();
-    let scan = json(&["servo", "--port", &port, "scan", "--json"]);
-    let ids: Vec<u64> = scan["servos"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|s| s["id"].as_u64().unwrap())
-        .collect();
+    let (_, ids) = scan_ids(&port);
     assert_eq!(ids, [1, 2, 3]);
     assert_eq!(
         json(&["servo", "--port", &port, "read", "2", "--json"])["position"],
@@ -228,25 +234,13 @@ fn a_new_servo_id_that_is_taken_is_refused() {
     assert_eq!(out.status.code(), Some(3));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("id 2 is taken"), "{err}");
-    let scan = json(&["servo", "--port", &port, "scan", "--json"]);
-    let ids: Vec<u64> = scan["servos"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|s| s["id"].as_u64().unwrap())
-        .collect();
+    let (_, ids) = scan_ids(&port);
     assert_eq!(ids, [1, 2, 3], "both servos keep their ids");
 }
 
 #[test]
 fn scan_finds_every_servo_on_a_lossy_line() {
     let emu = emulate(&["--lx224", "--fault", "drop:0.4"]);
-    let scan = json(&["servo", "--port", &emu.address, "scan", "--json"]);
-    let ids: Vec<u64> = scan["servos"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|s| s["id"].as_u64().unwrap())
-        .collect();
+    let (scan, ids) = scan_ids(&emu.address);
     assert_eq!(ids, [1, 2, 3], "{scan}");
 }

@@ -13,7 +13,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use common::{bin, run, scratch};
+use common::{bin, painted_frame, run, scratch};
 
 /// Longest a refused input may take (a debug build, a loaded CI machine).
 const TIME_LIMIT: Duration = Duration::from_secs(60);
@@ -46,19 +46,8 @@ fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
 /// The folder every case runs in: an image, a camera and extrinsics file, the full default
 /// configuration, a FIFO, a batch file.
 fn fixtures(name: &str) -> PathBuf {
-    use hephaestus_vision::synthetic::{GREEN, ORANGE, PaintedBall, RED, Scene, YELLOW};
     let dir = scratch(name);
-    let mut scene = Scene::new(800, 600);
-    scene.balls = [(150.0, 140.0), (600.0, 150.0), (220.0, 430.0), (560.0, 470.0)]
-        .iter()
-        .zip([RED, ORANGE, YELLOW, GREEN])
-        .map(|(&center, color)| PaintedBall {
-            center,
-            radius: 18.0,
-            color,
-        })
-        .collect();
-    scene.paint().save(dir.join("frame.png")).unwrap();
+    painted_frame(&dir.join("frame.png"));
     image::RgbImage::new(1600, 1200)
         .save(dir.join("big.png"))
         .unwrap();

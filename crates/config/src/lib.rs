@@ -171,25 +171,28 @@ impl Config {
 
 /// Read and check a camera file (`camera.toml`, from `hephaestus calibrate intrinsics`).
 pub fn load_camera(path: &Path) -> Result<Camera, ConfigError> {
-    let text = files::read_text(path, files::TOML_LIMIT)?;
-    let origin = path.display().to_string();
-    let camera: Camera = document::parse(&text, &origin)?;
-    camera
-        .validate()
-        .map_err(|e| document::invalid(&text, &origin, e.to_string()))?;
-    Ok(camera)
+    load_checked(path, Camera::validate)
 }
 
 /// Read and check an extrinsics file (`extrinsics.toml`, from `hephaestus calibrate
 /// extrinsics`).
 pub fn load_extrinsics(path: &Path) -> Result<Extrinsics, ConfigError> {
+    load_checked(path, Extrinsics::validate)
+}
+
+/// A TOML file as a `T`, then `check`ed; errors name the key and its line.
+fn load_checked<T, E: std::fmt::Display>(
+    path: &Path,
+    check: fn(&T) -> Result<(), E>,
+) -> Result<T, ConfigError>
+where
+    T: serde::de::DeserializeOwned + Serialize,
+{
     let text = files::read_text(path, files::TOML_LIMIT)?;
     let origin = path.display().to_string();
-    let extrinsics: Extrinsics = document::parse(&text, &origin)?;
-    extrinsics
-        .validate()
-        .map_err(|e| document::invalid(&text, &origin, e.to_string()))?;
-    Ok(extrinsics)
+    let value: T = document::parse(&text, &origin)?;
+    check(&value).map_err(|e| document::invalid(&text, &origin, e.to_string()))?;
+    Ok(value)
 }
 
 #[cfg(test)]

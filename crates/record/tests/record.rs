@@ -7,7 +7,6 @@ use hephaestus_camera::Board;
 use hephaestus_record::{Bin, Recorder, Sink, Workspace};
 use hephaestus_scenario::{SimSetup, renderer, simulate};
 use hephaestus_sim::{Lighting, SceneSpec, World};
-use hephaestus_sorter::SorterConfig;
 
 #[test]
 fn a_recorded_sort_holds_the_arm_the_scene_the_camera_and_the_plots() {
@@ -39,14 +38,7 @@ fn a_recorded_sort_holds_the_arm_the_scene_the_camera_and_the_plots() {
             .collect(),
         ball_radius_mm: 12.0,
     };
-    let setup = SimSetup {
-        model: hephaestus_kinematics::ArmModel::hephaestus(),
-        sorter: SorterConfig::default(),
-        vision: Default::default(),
-        geometry: Default::default(),
-        arm: Default::default(),
-        realtime: false,
-    };
+    let setup = SimSetup::default();
     let mut recorder = Recorder::start(Sink::File(path.clone()), workspace).unwrap();
     let report = simulate(&spec, &setup, shared, &mut recorder).unwrap();
     assert!(report.success(), "{:?}", report.balls);

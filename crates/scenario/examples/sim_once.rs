@@ -2,20 +2,12 @@
 //! `sim-eval --json` reports: `cargo run --release -p hephaestus-scenario --example sim_once SEED`.
 
 use hephaestus_scenario::*;
-use hephaestus_sorter::*;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let seed = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(1);
     let spec = evaluation_scene(seed);
     println!("{spec:?}");
-    let setup = SimSetup {
-        model: hephaestus_kinematics::ArmModel::hephaestus(),
-        sorter: SorterConfig::default(),
-        vision: Default::default(),
-        geometry: Default::default(),
-        arm: Default::default(),
-        realtime: false,
-    };
+    let setup = SimSetup::default();
     let r = simulate(&spec, &setup, renderer(), &mut ())?;
     for t in &r.transitions {
         println!("{:7.2} {:>12} -> {:<12} {}", t.0, t.1, t.2, t.3);

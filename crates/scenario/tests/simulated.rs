@@ -21,14 +21,7 @@ fn spec(seed: u64, lighting: Lighting) -> SceneSpec {
 }
 
 fn setup() -> SimSetup {
-    SimSetup {
-        model: hephaestus_kinematics::ArmModel::hephaestus(),
-        sorter: SorterConfig::default(),
-        vision: Default::default(),
-        geometry: Default::default(),
-        arm: Default::default(),
-        realtime: false,
-    }
+    SimSetup::default()
 }
 
 fn all_sorted(r: &SimReport) {

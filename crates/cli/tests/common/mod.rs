@@ -40,3 +40,27 @@ pub fn scratch(name: &str) -> PathBuf {
 pub fn s(p: &Path) -> &str {
     p.to_str().expect("test paths are UTF-8")
 }
+
+/// The course's four balls painted on an 800 × 600 board, written to `path` as PNG; their
+/// centres and colours.
+pub fn painted_frame(path: &Path) -> Vec<(f64, f64, &'static str)> {
+    use hephaestus_vision::synthetic::{GREEN, ORANGE, PaintedBall, RED, Scene, YELLOW};
+    let truth = vec![
+        (150.4, 140.2, "red"),
+        (600.7, 150.1, "orange"),
+        (220.2, 430.9, "yellow"),
+        (560.3, 470.6, "green"),
+    ];
+    let mut s = Scene::new(800, 600);
+    s.balls = truth
+        .iter()
+        .zip([RED, ORANGE, YELLOW, GREEN])
+        .map(|(&(x, y, _), color)| PaintedBall {
+            center: (x, y),
+            radius: 18.0,
+            color,
+        })
+        .collect();
+    s.paint().save_with_format(path, image::ImageFormat::Png).unwrap();
+    truth
+}
