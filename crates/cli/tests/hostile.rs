@@ -120,13 +120,14 @@ fn run_bounded(dir: &Path, args: &[&str], stdout: Stdio) -> Ran {
     }
 }
 
-/// Run each case (`args`, exit status, what the first stderr line must say) and check the
-/// contract.
-fn check(dir: &Path, cases: &[(&[&str], i32, &str)]) {
+/// Run each case (the command line, split at spaces; the exit status; what the first stderr
+/// line must say) and check the contract.
+fn check<S: AsRef<str>>(dir: &Path, cases: &[(S, i32, &str)]) {
     let mut failures = Vec::new();
-    for (args, status, says) in cases {
+    for (line, status, says) in cases {
+        let args: Vec<&str> = line.as_ref().split_whitespace().collect();
         let before = snapshot(dir);
-        let ran = run_bounded(dir, args, Stdio::null());
+        let ran = run_bounded(dir, &args, Stdio::null());
         let first = ran.stderr.lines().next().unwrap_or("");
         let after = snapshot(dir);
         let mut wrong = Vec::new();
@@ -162,142 +163,57 @@ fn bad_numbers_on_the_command_line() {
     check(
         &dir,
         &[
-            (&["fk", "0", "30", "-inf"], 2, "`-inf` is not a finite number"),
-            (&["fk", "0", "nan", "0"], 2, "not a finite number"),
-            (&["ik", "inf", "0", "140"], 2, "not a finite number"),
+            ("fk 0 30 -inf", 2, "`-inf` is not a finite number"),
+            ("fk 0 nan 0", 2, "not a finite number"),
+            ("ik inf 0 140", 2, "not a finite number"),
             (
-                &[
-                    "traj",
-                    "--from",
-                    "0",
-                    "0",
-                    "0",
-                    "--to",
-                    "1",
-                    "1",
-                    "1",
-                    "--samples",
-                    "5000000",
-                ],
+                "traj --from 0 0 0 --to 1 1 1 --samples 5000000",
                 2,
                 "--samples must be 2–100000",
             ),
             (
-                &[
-                    "traj",
-                    "--from",
-                    "0",
-                    "0",
-                    "0",
-                    "--to",
-                    "1",
-                    "1",
-                    "1",
-                    "--duration",
-                    "1e-300",
-                ],
+                "traj --from 0 0 0 --to 1 1 1 --duration 1e-300",
                 2,
                 "duration must be between",
             ),
             (
-                &[
-                    "traj",
-                    "--from",
-                    "0",
-                    "0",
-                    "0",
-                    "--to",
-                    "1",
-                    "1",
-                    "1",
-                    "--duration",
-                    "1e308",
-                ],
+                "traj --from 0 0 0 --to 1 1 1 --duration 1e308",
                 2,
                 "duration must be between",
             ),
             (
-                &[
-                    "plot",
-                    "traj",
-                    "--from",
-                    "0",
-                    "0",
-                    "0",
-                    "--to",
-                    "1",
-                    "1",
-                    "1",
-                    "--duration",
-                    "1e-300",
-                    "--out",
-                    "plots",
-                ],
+                "plot traj --from 0 0 0 --to 1 1 1 --duration 1e-300 --out plots",
                 2,
                 "duration must be between",
             ),
             (
-                &[
-                    "locate",
-                    "400",
-                    "300",
-                    "--camera",
-                    "cam.toml",
-                    "--extrinsics",
-                    "ext.toml",
-                    "--height",
-                    "1e308",
-                ],
+                "locate 400 300 --camera cam.toml --extrinsics ext.toml --height 1e308",
                 2,
                 "--height must be 0–1000 mm",
             ),
             (
-                &[
-                    "calibrate",
-                    "extrinsics",
-                    "frame.png",
-                    "--camera",
-                    "cam.toml",
-                    "--square",
-                    "0",
-                ],
+                "calibrate extrinsics frame.png --camera cam.toml --square 0",
                 2,
                 "--square: a square's side must be in (0, 1000] mm",
             ),
             (
-                &[
-                    "calibrate",
-                    "extrinsics",
-                    "frame.png",
-                    "--camera",
-                    "cam.toml",
-                    "--square",
-                    "nan",
-                ],
+                "calibrate extrinsics frame.png --camera cam.toml --square nan",
                 2,
                 "not a finite number",
             ),
             (
-                &[
-                    "calibrate",
-                    "extrinsics",
-                    "frame.png",
-                    "--camera",
-                    "cam.toml",
-                    "--square",
-                    "1e308",
-                ],
+                "calibrate extrinsics frame.png --camera cam.toml --square 1e308",
                 2,
                 "--square: a square's side",
             ),
             (
-                &["calibrate", "intrinsics", "frame.png", "--square", "inf"],
+                "calibrate intrinsics frame.png --square inf",
                 2,
                 "not a finite number",
             ),
-            (&["ik", "--batch", "fifo"], 2, "not a regular file (it is a FIFO)"),
+            ("ik --batch fifo", 2, "not a regular file (it is a FIFO)"),
             (
-                &["ik", "--batch", "/dev/zero"],
+                "ik --batch /dev/zero",
                 2,
                 "not a regular file (it is a character device)",
             ),
@@ -311,54 +227,23 @@ fn bad_files_are_refused_without_reading_them_whole() {
     check(
         &dir,
         &[
+            ("--config /dev/zero fk 0 0 0", 2, "not a regular file"),
+            ("--config fifo fk 0 0 0", 2, "FIFO"),
+            ("detect fifo", 2, "FIFO"),
+            ("detect /dev/zero", 2, "character device"),
+            ("detect not-an-image.png", 2, "cannot read image not-an-image.png"),
             (
-                &["--config", "/dev/zero", "fk", "0", "0", "0"],
-                2,
-                "not a regular file",
-            ),
-            (&["--config", "fifo", "fk", "0", "0", "0"], 2, "FIFO"),
-            (&["detect", "fifo"], 2, "FIFO"),
-            (&["detect", "/dev/zero"], 2, "character device"),
-            (
-                &["detect", "not-an-image.png"],
-                2,
-                "cannot read image not-an-image.png",
-            ),
-            (
-                &[
-                    "locate",
-                    "1",
-                    "2",
-                    "--camera",
-                    "/dev/zero",
-                    "--extrinsics",
-                    "ext.toml",
-                ],
+                "locate 1 2 --camera /dev/zero --extrinsics ext.toml",
                 2,
                 "not a regular file",
             ),
             (
-                &[
-                    "locate",
-                    "1",
-                    "2",
-                    "--camera",
-                    "cam.toml",
-                    "--extrinsics",
-                    "/dev/zero",
-                ],
+                "locate 1 2 --camera cam.toml --extrinsics /dev/zero",
                 2,
                 "not a regular file",
             ),
             (
-                &[
-                    "undistort",
-                    "frame.png",
-                    "--camera",
-                    "missing.toml",
-                    "--out",
-                    "u.png",
-                ],
+                "undistort frame.png --camera missing.toml --out u.png",
                 2,
                 "cannot read missing.toml",
             ),
@@ -447,22 +332,13 @@ fn bad_configurations_name_the_key_and_line() {
         ),
         ("square_mm = 25.0", "square_mm = 1e308", "camera.square_mm"),
     ];
-    let mut cases: Vec<(Vec<String>, &str)> = Vec::new();
+    let mut cases = Vec::new();
     for (k, (from, to, says)) in variants.iter().enumerate() {
         let name = format!("bad{k}.toml");
         config_with(&dir, &name, from, to);
-        cases.push((vec!["--config".into(), name, "sort".into()], says));
+        cases.push((format!("--config {name} sort"), 2, *says));
     }
-    let args: Vec<Vec<&str>> = cases
-        .iter()
-        .map(|(a, _)| a.iter().map(String::as_str).collect())
-        .collect();
-    let table: Vec<(&[&str], i32, &str)> = args
-        .iter()
-        .zip(&cases)
-        .map(|(a, (_, says))| (a.as_slice(), 2, *says))
-        .collect();
-    check(&dir, &table);
+    check(&dir, &cases);
     // The line is named: the bad key's own line in the file.
     let out = run_bounded(
         &dir,
@@ -514,24 +390,10 @@ fn bad_camera_and_extrinsics_files() {
     {
         camera_with(&dir, &format!("ext{k}.toml"), EXTRINSICS, from, to);
     }
-    let undistort = |cam: &'static str| -> Vec<&'static str> {
-        vec!["undistort", "frame.png", "--camera", cam, "--out", "u.png"]
-    };
-    let locate = |ext: &'static str| -> Vec<&'static str> {
-        vec![
-            "locate",
-            "400",
-            "300",
-            "--camera",
-            "cam.toml",
-            "--extrinsics",
-            ext,
-        ]
-    };
-    let detect = |ext: &'static str| -> Vec<&'static str> {
-        vec!["detect", "frame.png", "--camera", "cam.toml", "--extrinsics", ext]
-    };
-    let cases: Vec<(Vec<&str>, i32, &str)> = vec![
+    let undistort = |cam: &str| format!("undistort frame.png --camera {cam} --out u.png");
+    let locate = |ext: &str| format!("locate 400 300 --camera cam.toml --extrinsics {ext}");
+    let detect = |ext: &str| format!("detect frame.png --camera cam.toml --extrinsics {ext}");
+    let cases = [
         (
             undistort("cam0.toml"),
             2,
@@ -564,20 +426,12 @@ fn bad_camera_and_extrinsics_files() {
         (locate("ext3.toml"), 2, "camera_in_board_mm"),
         (locate("ext4.toml"), 2, "unknown field `extra`"),
         (
-            vec![
-                "detect",
-                "big.png",
-                "--camera",
-                "cam.toml",
-                "--extrinsics",
-                "ext.toml",
-            ],
+            detect("ext.toml").replace("frame.png", "big.png"),
             2,
             "big.png is 1600×1200, the camera was calibrated at 800×600",
         ),
     ];
-    let table: Vec<(&[&str], i32, &str)> = cases.iter().map(|(a, c, s)| (a.as_slice(), *c, *s)).collect();
-    check(&dir, &table);
+    check(&dir, &cases);
 }
 
 #[test]
@@ -588,90 +442,49 @@ fn outputs_never_overwrite_inputs_and_never_appear_half_written() {
         &dir,
         &[
             (
-                &["detect", "frame.png", "--overlay", "frame.png"],
+                "detect frame.png --overlay frame.png",
                 2,
                 "refusing to write frame.png over the input frame.png",
             ),
+            ("detect frame.png --overlay ./frame.png", 2, "refusing to write"),
             (
-                &["detect", "frame.png", "--overlay", "./frame.png"],
+                "undistort frame.png --camera cam.toml --out frame.png",
                 2,
                 "refusing to write",
             ),
             (
-                &[
-                    "undistort",
-                    "frame.png",
-                    "--camera",
-                    "cam.toml",
-                    "--out",
-                    "frame.png",
-                ],
-                2,
-                "refusing to write",
-            ),
-            (
-                &[
-                    "calibrate",
-                    "extrinsics",
-                    "frame.png",
-                    "--camera",
-                    "cam.toml",
-                    "--out",
-                    "cam.toml",
-                ],
+                "calibrate extrinsics frame.png --camera cam.toml --out cam.toml",
                 2,
                 "refusing to write cam.toml",
             ),
+            ("vision tune frame.png --out frame.png", 2, "refusing to write"),
             (
-                &["vision", "tune", "frame.png", "--out", "frame.png"],
-                2,
-                "refusing to write",
-            ),
-            (
-                &[
-                    "--config",
-                    "full.toml",
-                    "vision",
-                    "tune",
-                    "frame.png",
-                    "--out",
-                    "full.toml",
-                ],
+                "--config full.toml vision tune frame.png --out full.toml",
                 2,
                 "refusing to write full.toml",
             ),
             (
-                &["undistort", "frame.png", "--camera", "cam.toml", "--out", "u.bmp"],
+                "undistort frame.png --camera cam.toml --out u.bmp",
                 2,
                 "images are written as .png or .jpg",
             ),
             (
-                &["detect", "frame.png", "--overlay", "no/such/dir/o.png"],
+                "detect frame.png --overlay no/such/dir/o.png",
                 2,
                 "no directory no/such/dir",
             ),
             (
-                &[
-                    "calibrate",
-                    "intrinsics",
-                    "frame.png",
-                    "--out",
-                    "c.toml",
-                    "--report",
-                    "a.toml",
-                ],
+                "calibrate intrinsics frame.png --out c.toml --report a.toml",
                 2,
                 "a.toml is not a directory",
             ),
-            (&["sort", "--plots", "/proc/nope"], 2, "cannot write /proc/nope"),
+            ("sort --plots /proc/nope", 2, "cannot write /proc/nope"),
             (
-                &[
-                    "plot", "traj", "--from", "0", "0", "0", "--to", "1", "1", "1", "--out", "a.toml/x",
-                ],
+                "plot traj --from 0 0 0 --to 1 1 1 --out a.toml/x",
                 2,
                 "is not a directory",
             ),
-            (&["urdf", "--out", "no/such/dir/x.urdf"], 2, "no directory"),
+            ("urdf --out no/such/dir/x.urdf", 2, "no directory"),
         ],
     );
 }
@@ -687,22 +500,18 @@ fn requests_that_cannot_be_met_say_so() {
         &[
             // Every ball out of reach: the sort runs, and fails with the reason.
             (
-                &["--config", "far.toml", "sort", "--balls", "2"],
+                "--config far.toml sort --balls 2",
                 3,
                 "sorted 0 of 2 balls: target",
             ),
+            ("ik --batch mixed.csv", 2, "2 line(s) of mixed.csv are malformed"),
             (
-                &["ik", "--batch", "mixed.csv"],
-                2,
-                "2 line(s) of mixed.csv are malformed",
-            ),
-            (
-                &["ik", "--batch", "unreachable.csv"],
+                "ik --batch unreachable.csv",
                 3,
                 "1 target(s) of unreachable.csv cannot be met",
             ),
             (
-                &["vision", "tune", "frame.png", "--colors", "red,red"],
+                "vision tune frame.png --colors red,red",
                 2,
                 "colour `red` is listed twice",
             ),
@@ -714,13 +523,15 @@ fn requests_that_cannot_be_met_say_so() {
 fn a_closed_or_full_stdout_ends_cleanly() {
     let dir = fixtures("hostile-stdout");
     for args in [
-        &["fk", "0", "30", "0", "--json"][..],
-        &["ik", "100", "0", "140", "--json"],
-        &["config"],
-        &["urdf"],
-        &["traj", "--from", "0", "0", "0", "--to", "1", "1", "1", "--json"],
-        &["ik", "--batch", "targets.csv", "--json"],
+        "fk 0 30 0 --json",
+        "ik 100 0 140 --json",
+        "config",
+        "urdf",
+        "traj --from 0 0 0 --to 1 1 1 --json",
+        "ik --batch targets.csv --json",
     ] {
+        let args: Vec<&str> = args.split_whitespace().collect();
+        let args = args.as_slice();
         let full = std::fs::File::create("/dev/full").unwrap();
         let ran = run_bounded(&dir, args, Stdio::from(full));
         assert_eq!(ran.status, Some(1), "{args:?}: {}", ran.stderr);
