@@ -6,6 +6,8 @@
 //! Knows nothing of balls or cameras; talks to hardware only through [`ArmLink`], so the
 //! emulated firmware plugs in unchanged.
 
+#![warn(missing_docs)]
+
 use std::time::Duration;
 
 use hephaestus_kinematics::{ArmModel, IkError, IkSolver, JointVector, NumericOptions};
@@ -28,7 +30,9 @@ pub struct ArmSettings {
     pub arrival_timeout: Duration,
     /// A joint lagging its setpoint by more than this (rad) mid-move is a fault.
     pub tracking_limit: f64,
+    /// Polynomial of every planned move.
     pub kind: PolynomialKind,
+    /// Solver for task-space targets.
     pub solver: IkSolver,
     /// Read the measured state at every setpoint (for plots); off saves link round trips.
     pub record_measured: bool,
@@ -49,31 +53,55 @@ impl Default for ArmSettings {
     }
 }
 
+/// Why the arm refused a move or stopped.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ArmError {
+    /// The target has no IK solution.
     #[error(transparent)]
     Ik(#[from] IkError),
+    /// No trajectory fits (limits, durations).
     #[error(transparent)]
     Motion(#[from] MotionError),
+    /// The link failed: the arm stopped commanding motion.
     #[error("link fault, arm stopped: {0}")]
     Link(#[from] LinkError),
+    /// A joint did not reach its goal in time after the move: the arm stopped.
     #[error("joint {} ({name}) did not arrive: {:.2}° from its goal {:.2} s after the move ended; arm stopped", .joint + 1, .error.to_degrees(), .after.as_secs_f64())]
     NotArrived {
+        /// Index of the joint (0-based).
         joint: usize,
+        /// Its name.
         name: String,
+        /// How far from the goal it was (rad).
         error: f64,
+        /// How long after the planned end.
         after: Duration,
     },
+    /// A joint fell behind its setpoint mid-move (index, name, lag in rad): the arm stopped.
     #[error("joint {} ({name}) stopped following: {:.2}° behind its setpoint; arm stopped", .joint + 1, .error.to_degrees())]
-    Tracking { joint: usize, name: String, error: f64 },
+    Tracking {
+        /// Index of the joint (0-based).
+        joint: usize,
+        /// Its name.
+        name: String,
+        /// How far behind it was (rad).
+        error: f64,
+    },
+    /// A goal outside a joint's limits, refused before anything moved.
     #[error("joint {} ({name}) at {:.2}° is outside its limits [{:.2}°, {:.2}°]", .joint + 1, .angle.to_degrees(), .min.to_degrees(), .max.to_degrees())]
     OutsideLimits {
+        /// Index of the joint (0-based).
         joint: usize,
+        /// Its name.
         name: String,
+        /// The angle asked for (rad).
         angle: f64,
+        /// The joint's lower limit (rad).
         min: f64,
+        /// The joint's upper limit (rad).
         max: f64,
     },
+    /// An earlier fault stopped the arm; this is why.
     #[error("the arm is stopped after an earlier fault ({0}); make a new connection to go on")]
     Stopped(String),
 }
@@ -81,14 +109,18 @@ pub enum ArmError {
 /// One tick of a followed move: time since its start, planned and (if read) measured angles.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackingSample {
+    /// Time since the move started (s).
     pub t: f64,
+    /// The trajectory's state at that time.
     pub planned: MotionState<3>,
+    /// The measured angles, when they were read.
     pub measured: Option<JointVector>,
 }
 
 /// What a move did.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MoveReport {
+    /// Where the move went (rad).
     pub goal: JointVector,
     /// Planned duration (s).
     pub planned_s: f64,
@@ -96,6 +128,7 @@ pub struct MoveReport {
     pub elapsed_s: f64,
     /// Largest joint error at arrival (rad).
     pub final_error: f64,
+    /// Every tick of the move.
     pub samples: Vec<TrackingSample>,
 }
 
@@ -104,11 +137,13 @@ pub struct Arm<L: ArmLink> {
     model: ArmModel,
     link: L,
     clock: SharedClock,
+    /// How moves are planned, followed and checked.
     pub settings: ArmSettings,
     stopped: Option<String>,
 }
 
 impl<L: ArmLink> Arm<L> {
+    /// An arm of `model` driven through `link`, timed by `clock`.
     pub fn new(model: ArmModel, link: L, clock: SharedClock, settings: ArmSettings) -> Self {
         Arm {
             model,
@@ -119,14 +154,17 @@ impl<L: ArmLink> Arm<L> {
         }
     }
 
+    /// The kinematic model.
     pub fn model(&self) -> &ArmModel {
         &self.model
     }
 
+    /// The link, for commands the arm does not wrap.
     pub fn link_mut(&mut self) -> &mut L {
         &mut self.link
     }
 
+    /// The clock moves are timed by.
     pub fn clock(&self) -> &SharedClock {
         &self.clock
     }
@@ -300,15 +338,18 @@ impl<L: ArmLink> Arm<L> {
         self.move_jp(&q)
     }
 
+    /// Set the gripper's opening (0 closed … 180 open).
     pub fn set_gripper(&mut self, opening: GripperOpening) -> Result<(), ArmError> {
         self.ready()?;
         self.link_call(|l| l.set_gripper(opening))
     }
 
+    /// Open the gripper fully.
     pub fn open_gripper(&mut self) -> Result<(), ArmError> {
         self.set_gripper(GripperOpening::OPEN)
     }
 
+    /// Close the gripper fully.
     pub fn close_gripper(&mut self) -> Result<(), ArmError> {
         self.set_gripper(GripperOpening::CLOSED)
     }

@@ -16,7 +16,9 @@ use crate::model::{Camera, Distortion};
 /// One view's correspondences: board points (mm, on z = 0) and where they were seen (pixels).
 #[derive(Debug, Clone, PartialEq)]
 pub struct View {
+    /// Board points (mm, on z = 0).
     pub board: Vec<Vector2<f64>>,
+    /// Where each was seen (pixels).
     pub image: Vec<Vector2<f64>>,
 }
 
@@ -37,8 +39,15 @@ impl View {
 /// Why calibration could not be done.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CalibrationError {
+    /// Too few views with enough corners.
     #[error("need at least {need} usable views, have {have}")]
-    TooFewViews { have: usize, need: usize },
+    TooFewViews {
+        /// Views with enough corners.
+        have: usize,
+        /// Views needed.
+        need: usize,
+    },
+    /// The views do not determine a camera (say, all boards parallel).
     #[error("the closed-form estimate failed: {0}")]
     Degenerate(String),
 }
@@ -46,6 +55,7 @@ pub enum CalibrationError {
 /// A calibrated camera with its evidence.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Calibration {
+    /// The calibrated camera.
     pub camera: Camera,
     /// Board → camera of each view used.
     pub poses: Vec<BoardPose>,
@@ -55,6 +65,7 @@ pub struct Calibration {
     pub rms: f64,
     /// Standard errors of fx, fy, cx, cy and the distortion coefficients.
     pub std_errors: Vec<f64>,
+    /// Levenberg–Marquardt iterations of the refinement.
     pub iterations: usize,
 }
 
@@ -406,7 +417,9 @@ fn refine(views: &[View], base: Camera, mut poses: Vec<[f64; 6]>) -> Result<Cali
 /// A view left out of the calibration, and why.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Rejection {
+    /// The view (index into the views given).
     pub view: usize,
+    /// Why it was left out.
     pub reason: String,
 }
 

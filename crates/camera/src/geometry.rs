@@ -75,6 +75,7 @@ impl Default for BoardToRobot {
 }
 
 impl BoardToRobot {
+    /// The 4×4 homogeneous matrix.
     pub fn to_matrix(&self) -> Matrix4<f64> {
         Matrix4::from_fn(|r, c| self.matrix[r][c])
     }
@@ -104,11 +105,13 @@ impl BoardToRobot {
         Ok(())
     }
 
+    /// A board-frame point in the robot frame (mm).
     pub fn apply(&self, p: &Vector3<f64>) -> Vector3<f64> {
         let m = self.to_matrix();
         (m * p.push(1.0)).xyz()
     }
 
+    /// A robot-frame point in the board frame (mm).
     pub fn inverse_apply(&self, p: &Vector3<f64>) -> Vector3<f64> {
         let m = self.to_matrix().try_inverse().unwrap_or_else(Matrix4::identity);
         (m * p.push(1.0)).xyz()
@@ -154,6 +157,7 @@ pub struct WorkspaceGeometry {
     pub square_mm: f64,
     /// Radius of a ball (mm): the height of its centre above the board.
     pub ball_radius_mm: f64,
+    /// Where the board lies in the robot frame.
     pub board_to_robot: BoardToRobot,
 }
 
@@ -199,13 +203,16 @@ pub fn check_square_mm(key: &str, square_mm: f64) -> Result<(), CameraError> {
 pub struct Extrinsics {
     /// Rows of R in X_c = R X_b + t.
     pub rotation: [[f64; 3]; 3],
+    /// t in X_c = R X_b + t (mm).
     pub translation_mm: [f64; 3],
     /// Where the camera is in the board frame.
     pub camera_in_board_mm: [f64; 3],
+    /// RMS reprojection error of the board's corners under this pose (px).
     pub rms_px: f64,
 }
 
 impl Extrinsics {
+    /// The file's record of `pose`, found with RMS error `rms_px`.
     pub fn new(pose: &BoardPose, rms_px: f64) -> Self {
         let r = pose.rotation.matrix();
         Extrinsics {

@@ -4,6 +4,8 @@
 //!
 //! Owns geometry of light: it knows nothing of colours, balls' identities or the arm.
 
+#![warn(missing_docs)]
+
 pub mod board;
 pub mod calibrate;
 pub mod corners;

@@ -12,17 +12,32 @@ use crate::error::CameraError;
 pub enum Distortion {
     /// Brown–Conrady: radial k1, k2, k3 and tangential p1, p2 (OpenCV's order k1 k2 p1 p2 k3).
     Pinhole {
+        /// Radial, r².
         k1: f64,
+        /// Radial, r⁴.
         k2: f64,
+        /// Tangential.
         p1: f64,
+        /// Tangential.
         p2: f64,
+        /// Radial, r⁶.
         k3: f64,
     },
     /// Kannala–Brandt: θ_d = θ (1 + k1 θ² + k2 θ⁴ + k3 θ⁶ + k4 θ⁸), θ the angle off the axis.
-    Fisheye { k1: f64, k2: f64, k3: f64, k4: f64 },
+    Fisheye {
+        /// θ³ coefficient.
+        k1: f64,
+        /// θ⁵ coefficient.
+        k2: f64,
+        /// θ⁷ coefficient.
+        k3: f64,
+        /// θ⁹ coefficient.
+        k4: f64,
+    },
 }
 
 impl Distortion {
+    /// A pinhole lens with no distortion (the start of a calibration).
     pub fn none_pinhole() -> Self {
         Distortion::Pinhole {
             k1: 0.0,
@@ -33,6 +48,7 @@ impl Distortion {
         }
     }
 
+    /// A fisheye lens with no distortion (the start of a calibration).
     pub fn none_fisheye() -> Self {
         Distortion::Fisheye {
             k1: 0.0,
@@ -69,6 +85,7 @@ impl Distortion {
         }
     }
 
+    /// `pinhole` or `fisheye`, as camera files name it.
     pub fn name(&self) -> &'static str {
         match self {
             Distortion::Pinhole { .. } => "pinhole",
@@ -181,11 +198,17 @@ pub const MAX_IMAGE_SIDE: u32 = 16384;
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(try_from = "CameraFile", into = "CameraFile")]
 pub struct Camera {
+    /// Width and height (pixels) the calibration holds for.
     pub image_size: [u32; 2],
+    /// Focal length along x (pixels).
     pub fx: f64,
+    /// Focal length along y (pixels).
     pub fy: f64,
+    /// Principal point, x (pixels).
     pub cx: f64,
+    /// Principal point, y (pixels).
     pub cy: f64,
+    /// The lens model and its coefficients.
     pub distortion: Distortion,
 }
 

@@ -19,6 +19,7 @@ pub struct UndistortMap {
 }
 
 impl UndistortMap {
+    /// The remap table of `camera` (its image size).
     pub fn new(camera: &Camera) -> Self {
         let [w, h] = camera.image_size;
         let mut taps = Vec::with_capacity((w * h) as usize);

@@ -5,6 +5,8 @@
 //! Owns time laws only. Knows nothing of servos, links or clocks: callers poll
 //! [`Trajectory::sample`] at whatever rate their loop runs.
 
+#![warn(missing_docs)]
+
 mod poly;
 mod task;
 mod trajectory;
@@ -22,22 +24,41 @@ pub use waypoints::WaypointTrajectory;
 /// Why a trajectory cannot be built.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum MotionError {
+    /// A duration outside [10⁻⁶, 10⁶] s, or not a number.
     #[error("duration must be between 1e-6 and 1e6 seconds, got {0}")]
     InvalidDuration(f64),
+    /// A boundary state or coefficient is not a finite number.
     #[error("boundary states must be finite numbers")]
     NotFinite,
+    /// A joint's velocity or acceleration limit is not positive.
     #[error("joint {}: velocity and acceleration limits must be positive", .joint + 1)]
-    InvalidLimits { joint: usize },
+    InvalidLimits {
+        /// The joint (0-based).
+        joint: usize,
+    },
+    /// A boundary velocity or acceleration is already beyond the joint's limit.
     #[error("joint {}: a boundary velocity or acceleration already exceeds the joint's limit", .joint + 1)]
-    BoundaryExceedsLimits { joint: usize },
+    BoundaryExceedsLimits {
+        /// The joint (0-based).
+        joint: usize,
+    },
+    /// No duration keeps the motion within the limits.
     #[error("no duration keeps these boundary states within the limits")]
     NoFeasibleDuration,
+    /// Fewer than two waypoints (or times).
     #[error("a trajectory needs at least 2 waypoints (and one time each), got {0}")]
     TooFewWaypoints(usize),
+    /// Waypoint times that do not start at 0 and increase.
     #[error("waypoint times must start at 0 and strictly increase")]
     TimesNotIncreasing,
+    /// A point of a task-space line has no IK solution (time along the line, why).
     #[error("no IK solution at t = {t:.3} s on the line: {source}")]
-    Ik { t: f64, source: IkError },
+    Ik {
+        /// Time along the line (s).
+        t: f64,
+        /// Why IK failed there.
+        source: IkError,
+    },
 }
 
 /// The arm's joint limits as motion limits.

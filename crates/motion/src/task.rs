@@ -11,12 +11,16 @@ use crate::waypoints::WaypointTrajectory;
 /// time law so it starts and stops at rest.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TaskLine {
+    /// Start of the line (robot frame, mm).
     pub from: Vector3<f64>,
+    /// End of the line (robot frame, mm).
     pub to: Vector3<f64>,
+    /// Time from start to end (s).
     pub duration: f64,
 }
 
 impl TaskLine {
+    /// A line from `from` to `to` over `duration` seconds.
     pub fn new(from: Vector3<f64>, to: Vector3<f64>, duration: f64) -> Result<Self, MotionError> {
         if !(from.iter().chain(to.iter()).all(|v| v.is_finite())) {
             return Err(MotionError::NotFinite);

@@ -6,8 +6,11 @@ use crate::poly::Polynomial;
 /// Position, velocity and acceleration of `N` joints (rad, rad/s, rad/s²).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MotionState<const N: usize> {
+    /// Positions (rad).
     pub q: [f64; N],
+    /// Velocities (rad/s).
     pub qd: [f64; N],
+    /// Accelerations (rad/s²).
     pub qdd: [f64; N],
 }
 
@@ -33,7 +36,9 @@ impl<const N: usize> MotionState<N> {
 /// Per-joint speed and acceleration bounds (rad/s, rad/s²).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MotionLimits<const N: usize> {
+    /// Largest speed of each joint (rad/s).
     pub max_velocity: [f64; N],
+    /// Largest acceleration of each joint (rad/s²).
     pub max_acceleration: [f64; N],
 }
 
@@ -44,6 +49,7 @@ pub const MAX_DURATION_S: f64 = 1e6;
 
 /// Anything sampled over `[0, duration]`.
 pub trait Trajectory<const N: usize> {
+    /// Its length (s).
     fn duration(&self) -> f64;
     /// The state at `t`; before 0 and after the end it holds the end states.
     fn sample(&self, t: f64) -> MotionState<N>;
@@ -101,6 +107,7 @@ impl<const N: usize> PolynomialTrajectory<N> {
         Self::new(kind, start, end, duration)
     }
 
+    /// A `kind` polynomial from `start` to `end` over `duration` seconds.
     pub fn new(
         kind: PolynomialKind,
         start: &MotionState<N>,
@@ -184,6 +191,7 @@ impl<const N: usize> PolynomialTrajectory<N> {
         s
     }
 
+    /// Cubic or quintic.
     pub fn kind(&self) -> PolynomialKind {
         self.kind
     }

@@ -7,6 +7,8 @@
 //! (the [`Recorder`] is an [`Observer`]). The arm is drawn from the same link shapes the
 //! simulator renders and the URDF describes. Knows nothing of hardware; changes nothing.
 
+#![warn(missing_docs)]
+
 use std::collections::BTreeSet;
 use std::path::PathBuf;
 use std::sync::mpsc;
@@ -32,12 +34,21 @@ pub enum Sink {
     Serve,
 }
 
+/// Why a recording could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum RecordError {
+    /// The sink (file or server) could not be started.
     #[error("cannot start the recording: {0}")]
     Start(String),
+    /// An entity could not be logged.
     #[error("cannot log {entity}: {why}")]
-    Log { entity: String, why: String },
+    Log {
+        /// The entity path.
+        entity: String,
+        /// What the SDK said.
+        why: String,
+    },
+    /// The recording thread died.
     #[error("the recording thread panicked")]
     Panicked,
 }
@@ -45,28 +56,39 @@ pub enum RecordError {
 /// What stays put during a sort.
 #[derive(Debug, Clone)]
 pub struct Workspace {
+    /// The arm, for its links and DH frames.
     pub model: ArmModel,
+    /// The printed board.
     pub board: Board,
+    /// Where the board lies in the robot frame.
     pub board_to_robot: BoardToRobot,
+    /// The bins on the table.
     pub bins: Vec<Bin>,
+    /// A ball's radius (mm).
     pub ball_radius_mm: f64,
 }
 
 /// A bin on the table.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Bin {
+    /// Which balls it takes.
     pub color: BallColor,
+    /// Its colour as drawn.
     pub rgb: [u8; 3],
     /// Centre of its footprint (robot frame, mm).
     pub center_mm: [f64; 2],
+    /// Half its side (mm).
     pub half_size_mm: f64,
+    /// Its height (mm).
     pub height_mm: f64,
 }
 
 /// What a finished recording holds.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RecordSummary {
+    /// Every entity path logged.
     pub entities: BTreeSet<String>,
+    /// How many events were logged.
     pub events: usize,
 }
 
@@ -90,6 +112,7 @@ pub struct Keepalive {
 }
 
 impl Recorder {
+    /// Start recording to `sink` on a thread of its own.
     pub fn start(sink: Sink, workspace: Workspace) -> Result<Recorder, RecordError> {
         let builder = rerun::RecordingStreamBuilder::new("hephaestus");
         let (rec, viewer_url) = match &sink {

@@ -12,6 +12,8 @@
 //! # Ok::<(), hephaestus_scenario::ScenarioError>(())
 //! ```
 
+#![warn(missing_docs)]
+
 mod evaluate;
 mod overview;
 mod simulate;

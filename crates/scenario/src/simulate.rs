@@ -43,6 +43,7 @@ pub enum ScenarioError {
 
 /// The simulator's camera as a frame source.
 pub struct SimCamera {
+    /// The simulated world the frames are rendered from.
     pub world: World,
 }
 
@@ -110,23 +111,38 @@ pub fn calibrate_sim(
 /// One ball's fate in the report.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct BallReport {
+    /// Its colour.
     pub color: BallColor,
+    /// Where it started (robot frame, mm).
     pub start_mm: [f64; 2],
+    /// The bin it ended in, if any.
     pub bin: Option<BallColor>,
+    /// In the bin of its own colour.
     pub sorted: bool,
+    /// The arm could reach it (above it and down to it).
     pub reachable: bool,
+    /// Grasps the sorter tried.
     pub attempts: u32,
+    /// Why it was not sorted.
     pub error: Option<String>,
 }
 
+/// What a simulated sort came to.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct SimReport {
+    /// The scene's seed.
     pub seed: u64,
+    /// Every ball's fate.
     pub balls: Vec<BallReport>,
+    /// Balls in their own bins.
     pub sorted: usize,
+    /// Balls placed.
     pub total: usize,
+    /// Arm time of the sort (s).
     pub sim_time_s: f64,
+    /// Wall time of the whole run, calibration included (s).
     pub wall_time_s: f64,
+    /// The state machine's last state.
     pub final_state: String,
     /// Every transition: (arm time, from, to, why).
     pub transitions: Vec<(f64, String, String, String)>,
@@ -135,6 +151,7 @@ pub struct SimReport {
     /// The estimated calibration the sort used.
     #[serde(skip)]
     pub camera: Camera,
+    /// The estimated board pose the sort used.
     #[serde(skip)]
     pub pose: BoardPose,
 }
@@ -151,10 +168,15 @@ impl SimReport {
 pub struct SimSetup {
     /// The arm, as the configuration describes it: the emulated one is built to match.
     pub model: ArmModel,
+    /// The `[sorter]` section.
     pub sorter: SorterConfig,
+    /// The `[vision]` section.
     pub vision: VisionConfig,
+    /// The `[camera]` section.
     pub geometry: WorkspaceGeometry,
+    /// How the arm follows its moves.
     pub arm: ArmSettings,
+    /// Pace the virtual clock to the wall clock.
     pub realtime: bool,
 }
 

@@ -17,16 +17,22 @@ use crate::{PlotError, font};
 /// A data point of a chart and where it was drawn.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Probe {
+    /// The series it belongs to.
     pub series: String,
+    /// Its data value (x, y).
     pub value: (f64, f64),
+    /// Where it was drawn (pixels).
     pub pixel: (i32, i32),
+    /// The series' colour.
     pub rgb: [u8; 3],
 }
 
 /// A chart and its probes.
 #[derive(Debug, Clone)]
 pub struct Plot {
+    /// The chart.
     pub image: RgbImage,
+    /// Where its data points were drawn.
     pub probes: Vec<Probe>,
 }
 
@@ -420,6 +426,7 @@ pub fn reprojection(
 /// What the top view of the workspace shows (robot frame, mm).
 #[derive(Debug, Clone, Default)]
 pub struct TopView {
+    /// The board and its place in the robot frame.
     pub board: Option<(hephaestus_camera::Board, hephaestus_camera::BoardToRobot)>,
     /// Balls located by the camera.
     pub located: Vec<(BallColor, Vector3<f64>)>,
@@ -427,6 +434,7 @@ pub struct TopView {
     pub truth: Vec<(BallColor, Vector3<f64>)>,
     /// Bins: colour, centre, half the side.
     pub bins: Vec<(BallColor, [f64; 2], f64)>,
+    /// A ball's radius (mm).
     pub ball_radius_mm: f64,
 }
 

@@ -9,8 +9,11 @@ use nalgebra::Vector3;
 /// Joint states against time (s, rad), with the measured positions where they were read.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct JointSeries {
+    /// Sample times (s).
     pub t: Vec<f64>,
+    /// The planned state at each time.
     pub planned: Vec<MotionState<3>>,
+    /// The measured angles at each time, where read (rad).
     pub measured: Vec<Option<[f64; 3]>>,
 }
 
@@ -40,10 +43,12 @@ impl JointSeries {
         s
     }
 
+    /// Number of samples.
     pub fn len(&self) -> usize {
         self.t.len()
     }
 
+    /// No samples.
     pub fn is_empty(&self) -> bool {
         self.t.is_empty()
     }

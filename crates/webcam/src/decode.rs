@@ -10,7 +10,9 @@ use crate::WebcamError;
 pub enum PixelLayout {
     /// Packed 4:2:2, Y0 U Y1 V per two pixels (BT.601, limited range: what UVC cameras send).
     Yuyv,
+    /// Packed 8-bit RGB.
     Rgb24,
+    /// Packed 8-bit BGR.
     Bgr24,
     /// A JPEG per frame (fourcc MJPG or JPEG).
     Jpeg,

@@ -5,6 +5,8 @@
 //! Owns only the camera device. It knows nothing of calibration or detection: it hands out
 //! frames the size they were asked for, or a clear error.
 
+#![warn(missing_docs)]
+
 mod decode;
 #[cfg(target_os = "linux")]
 mod v4l2;
@@ -19,30 +21,58 @@ pub use v4l2::Webcam;
 /// What went wrong with the webcam.
 #[derive(Debug, thiserror::Error)]
 pub enum WebcamError {
+    /// The device could not be opened.
     #[error("cannot open the webcam {path}: {source}")]
-    Open { path: PathBuf, source: std::io::Error },
+    Open {
+        /// The device.
+        path: PathBuf,
+        /// What the system said.
+        source: std::io::Error,
+    },
+    /// The device is not a video capture device.
     #[error("{path} is not a video capture device ({source})")]
-    NotCapture { path: PathBuf, source: std::io::Error },
+    NotCapture {
+        /// The device.
+        path: PathBuf,
+        /// What the capability query said.
+        source: std::io::Error,
+    },
     #[error(
         "{path} offers none of the pixel formats this reads (YUYV, MJPG, JPEG, RGB3, BGR3); it offers {offered}"
     )]
-    NoFormat { path: PathBuf, offered: String },
+    /// The device offers no pixel format this reads.
+    NoFormat {
+        /// The device.
+        path: PathBuf,
+        /// The formats it offers.
+        offered: String,
+    },
     #[error(
         "{path} gives {got_w}×{got_h} frames, not the {want_w}×{want_h} asked for (the size the camera was calibrated at)"
     )]
+    /// The device will not give frames of the calibrated size.
     WrongSize {
+        /// The device.
         path: PathBuf,
+        /// Width asked for.
         want_w: u32,
+        /// Height asked for.
         want_h: u32,
+        /// Width it gives.
         got_w: u32,
+        /// Height it gives.
         got_h: u32,
     },
+    /// No frame came within the timeout.
     #[error("no frame from the webcam within {0:?}")]
     Timeout(Duration),
+    /// The stream broke off.
     #[error("the webcam stopped: {0}")]
     Stream(String),
+    /// A frame could not be decoded.
     #[error("bad frame: {0}")]
     Decode(String),
+    /// Not Linux: no V4L2.
     #[error("V4L2 webcams need Linux")]
     Unsupported,
 }
@@ -52,12 +82,14 @@ pub enum WebcamError {
 pub struct WebcamOptions {
     /// Frame size to ask for; opening fails when the device will not give it.
     pub width: u32,
+    /// Frame height to ask for.
     pub height: u32,
     /// Longest wait for a frame before [`WebcamError::Timeout`].
     pub timeout: Duration,
 }
 
 impl WebcamOptions {
+    /// Options for frames of `width` × `height` and the default timeout.
     pub fn new(width: u32, height: u32) -> Self {
         WebcamOptions {
             width,

@@ -57,7 +57,9 @@ impl Default for CornerParams {
 /// One inner corner: its grid index (x, y) and sub-pixel position.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BoardCorner {
+    /// Grid index (x, y) of the inner corner.
     pub index: (usize, usize),
+    /// Where it is (sub-pixel).
     pub pixel: Vector2<f64>,
 }
 
@@ -66,22 +68,30 @@ pub struct BoardCorner {
 pub struct BoardDetection {
     /// Extent of the grid found: inner corners along x and y (x the longer).
     pub cols: usize,
+    /// Inner corners along y.
     pub rows: usize,
+    /// Every corner found, row by row.
     pub corners: Vec<BoardCorner>,
     /// The grid's shape could not tell the origin from the opposite corner.
     pub ambiguous_origin: bool,
 }
 
+/// Why no board was found.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum BoardError {
     #[error(
         "no checkerboard found ({candidates} corner candidates, largest grid {largest} corners, {need} needed)"
     )]
+    /// No grid of enough corners.
     NotFound {
+        /// Saddle-point candidates found.
         candidates: usize,
+        /// Corners in the largest grid grown.
         largest: usize,
+        /// Corners a board needs.
         need: usize,
     },
+    /// A grid was grown, but it is not a board's (kinked rows, off a smooth grid).
     #[error("inconsistent grid: {0}")]
     Inconsistent(String),
 }
