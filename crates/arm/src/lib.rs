@@ -6,8 +6,6 @@
 //! Knows nothing of balls or cameras; talks to hardware only through [`ArmLink`], so the
 //! emulated firmware plugs in unchanged.
 
-#![warn(missing_docs)]
-
 use std::time::Duration;
 
 use hephaestus_kinematics::{ArmModel, IkError, IkSolver, JointVector, NumericOptions};

@@ -1,5 +1,7 @@
 //! `cargo bench -p hephaestus-camera`: corners of a 1280×720 view, calibrating 20 views, and
 //! undistorting an 800×600 image with a precomputed map.
+// criterion's macros define public functions of their own.
+#![allow(missing_docs)]
 
 use std::hint::black_box;
 

@@ -4,8 +4,6 @@
 //!
 //! Owns geometry of light: it knows nothing of colours, balls' identities or the arm.
 
-#![warn(missing_docs)]
-
 pub mod board;
 pub mod calibrate;
 pub mod corners;

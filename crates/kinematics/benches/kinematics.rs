@@ -1,4 +1,6 @@
 //! `cargo bench -p hephaestus-kinematics`: FK, frames, Jacobian and the three IK solvers.
+// criterion's macros define public functions of their own.
+#![allow(missing_docs)]
 
 use std::hint::black_box;
 

@@ -13,9 +13,13 @@ use crate::model::{ArmModel, DhRow, Joint, JointLimits, ModelError};
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DhConfig {
+    /// Offset along z (mm).
     pub d_mm: f64,
+    /// Rotation about z (degrees); a joint's variable is added to it.
     pub theta_deg: f64,
+    /// Length along x (mm).
     pub a_mm: f64,
+    /// Twist about x (degrees).
     pub alpha_deg: f64,
 }
 
@@ -23,7 +27,9 @@ pub struct DhConfig {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Direction {
+    /// Actuator angle grows with the joint angle.
     Normal,
+    /// Actuator angle falls as the joint angle grows.
     Reversed,
 }
 
@@ -31,9 +37,13 @@ pub enum Direction {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct JointConfig {
+    /// Its name (plots, errors, the URDF).
     pub name: String,
+    /// Its DH row.
     pub dh: DhConfig,
+    /// Lower limit (degrees).
     pub min_deg: f64,
+    /// Upper limit (degrees).
     pub max_deg: f64,
     /// Largest joint speed a planned move may use.
     pub max_velocity_deg_s: f64,
@@ -41,6 +51,7 @@ pub struct JointConfig {
     pub max_acceleration_deg_s2: f64,
     /// Actuator angle = direction · q + offset (the re-homing correction lives here).
     pub offset_deg: f64,
+    /// Whether the actuator turns the same way.
     pub direction: Direction,
 }
 
@@ -48,7 +59,9 @@ pub struct JointConfig {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ArmConfig {
+    /// The fixed row from the table to joint 1.
     pub base: DhConfig,
+    /// The three joints, base to elbow.
     pub joints: Vec<JointConfig>,
     /// The firmware's calibration (homing) pose.
     pub homing_pose_deg: [f64; 3],

@@ -22,12 +22,16 @@ use crate::model::{ArmModel, JointLimits, JointVector};
 /// Which solver [`ArmModel::solve_ik`] runs.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum IkSolver {
+    /// The closed form: every branch, the one nearest the seed within limits.
     Analytic,
+    /// Projected Levenberg–Marquardt from several starts.
     Numeric(NumericOptions),
+    /// The paper's task-space stepping with the Jacobian.
     Stepping(SteppingOptions),
 }
 
 impl IkSolver {
+    /// Its name in reports (`analytic`, `numeric`, `stepping`).
     pub fn name(&self) -> &'static str {
         match self {
             IkSolver::Analytic => "analytic",
@@ -62,6 +66,7 @@ pub struct SteppingOptions {
     pub gain: f64,
     /// Stop once |FK(q) − x| is below this (mm); the answer's error is about this big.
     pub error_bound_mm: f64,
+    /// Most iterations per start.
     pub max_iterations: u32,
     /// Largest joint change per iteration (rad), for stability near singularities.
     pub max_step_rad: f64,
@@ -101,15 +106,20 @@ pub enum BaseSide {
 /// Elbow above or below the shoulder–tool line.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Elbow {
+    /// Elbow above the line.
     Up,
+    /// Elbow below the line.
     Down,
 }
 
 /// One geometric solution of the closed form, within limits or not.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct IkBranch {
+    /// Joint angles (rad).
     pub q: JointVector,
+    /// Reaching forward or back over the base.
     pub base: BaseSide,
+    /// Elbow up or down.
     pub elbow: Elbow,
     /// Largest limit violation: (joint index, rad outside), `None` when within limits.
     pub violation: Option<(usize, f64)>,
@@ -123,6 +133,7 @@ pub struct IkBranches {
 }
 
 impl IkBranches {
+    /// The branches.
     pub fn iter(&self) -> impl Iterator<Item = &IkBranch> {
         self.items[..self.len].iter()
     }
@@ -132,10 +143,12 @@ impl IkBranches {
         self.iter().filter(|b| b.violation.is_none())
     }
 
+    /// How many branches.
     pub fn len(&self) -> usize {
         self.len
     }
 
+    /// No branch.
     pub fn is_empty(&self) -> bool {
         self.len == 0
     }
@@ -144,15 +157,23 @@ impl IkBranches {
 /// Why a target has no solution.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum IkError {
+    /// The target is not a finite point.
     #[error("target {target:?} mm is not a finite point")]
-    NotFinite { target: [f64; 3] },
+    NotFinite {
+        /// The target (mm).
+        target: [f64; 3],
+    },
     #[error(
         "target ({:.2}, {:.2}, {:.2}) mm is out of reach: {distance_mm:.2} mm {} the arm's reach",
         .target[0], .target[1], .target[2], if *.too_far { "beyond" } else { "inside" }
     )]
+    /// The target is beyond the arm's reach (or inside its dead zone).
     Unreachable {
+        /// The target (mm).
         target: [f64; 3],
+        /// How far outside the reachable shell (mm).
         distance_mm: f64,
+        /// Beyond the reach (not inside the dead zone).
         too_far: bool,
     },
     #[error(
@@ -160,24 +181,37 @@ pub enum IkError {
         .target[0], .target[1], .target[2], .joint + 1, .angle.to_degrees(), .excess.to_degrees(),
         .limits.min.to_degrees(), .limits.max.to_degrees()
     )]
+    /// Every solution puts a joint outside its limits.
     JointLimit {
+        /// The target (mm).
         target: [f64; 3],
+        /// The joint of the nearest solution (0-based).
         joint: usize,
+        /// Its name.
         joint_name: String,
+        /// The angle it would need (rad).
         angle: f64,
+        /// How far outside its limits that is (rad).
         excess: f64,
+        /// Its limits.
         limits: JointLimits,
     },
     #[error(
         "{solver} IK did not converge to ({:.2}, {:.2}, {:.2}) mm: residual {residual_mm:.3e} mm after {iterations} iterations",
         .target[0], .target[1], .target[2]
     )]
+    /// An iterative solver did not converge.
     NoConvergence {
+        /// The solver.
         solver: &'static str,
+        /// The target (mm).
         target: [f64; 3],
+        /// The smallest residual reached (mm).
         residual_mm: f64,
+        /// Iterations used.
         iterations: u32,
     },
+    /// The closed form cannot solve this arm (the reason).
     #[error("the closed-form solver does not fit this arm's geometry: {0}")]
     UnsupportedGeometry(&'static str),
 }

@@ -8,16 +8,20 @@ pub type JointVector = Vector3<f64>;
 /// A standard DH row with its α trigonometry precomputed (it never changes).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct DhRow {
+    /// Offset along z (mm).
     pub d: f64,
     /// Constant added to the joint variable (the whole θ for a fixed row).
     pub theta: f64,
+    /// Length along x (mm).
     pub a: f64,
+    /// Twist about x (rad).
     pub alpha: f64,
     cos_alpha: f64,
     sin_alpha: f64,
 }
 
 impl DhRow {
+    /// A row of d, θ, a (mm) and α (rad).
     pub fn new(d: f64, theta: f64, a: f64, alpha: f64) -> Self {
         let (sin_alpha, cos_alpha) = alpha.sin_cos();
         DhRow {
@@ -67,11 +71,14 @@ impl DhRow {
 /// Inclusive joint range in radians.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointLimits {
+    /// Lower limit (rad).
     pub min: f64,
+    /// Upper limit (rad).
     pub max: f64,
 }
 
 impl JointLimits {
+    /// Limits from `min` to `max` (rad).
     pub fn new(min: f64, max: f64) -> Self {
         JointLimits { min, max }
     }
@@ -79,6 +86,7 @@ impl JointLimits {
     /// Tolerance for "within limits": rounding in IK must not flip a solution at the limit.
     pub const SLACK: f64 = 1e-9;
 
+    /// Whether `q` is within the limits (a rounding slack allowed).
     pub fn contains(&self, q: f64) -> bool {
         q >= self.min - Self::SLACK && q <= self.max + Self::SLACK
     }
@@ -88,10 +96,12 @@ impl JointLimits {
         (self.min - q).max(q - self.max).max(0.0)
     }
 
+    /// `q` moved into the limits.
     pub fn clamp(&self, q: f64) -> f64 {
         q.clamp(self.min, self.max)
     }
 
+    /// The middle of the range.
     pub fn center(&self) -> f64 {
         0.5 * (self.min + self.max)
     }
@@ -100,13 +110,17 @@ impl JointLimits {
 /// One revolute joint of the model.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Joint {
+    /// Its name.
     pub name: String,
+    /// Its DH row.
     pub dh: DhRow,
+    /// Its limits (rad).
     pub limits: JointLimits,
     /// rad/s
     pub max_velocity: f64,
     /// rad/s²
     pub max_acceleration: f64,
+    /// Actuator angle at joint angle 0 (rad): the re-homing correction.
     pub actuator_offset: f64,
     /// +1 or −1
     pub actuator_direction: f64,
@@ -124,26 +138,55 @@ pub struct ArmModel {
 /// Invalid arm description; each variant names the configuration key at fault.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum ModelError {
+    /// Not three joints (how many were given).
     #[error("arm.joints: this arm has exactly 3 joints, the configuration lists {0}")]
     JointCount(usize),
+    /// A value is not a finite number.
     #[error("{key}: must be a finite number")]
-    NotFinite { key: String },
-    #[error("{key}: joint range is empty (min {min}° is not below max {max}°)")]
-    EmptyLimits { key: String, min: f64, max: f64 },
-    #[error("{key}: must be in [{min}, {max}], got {value}")]
-    OutOfRange {
+    NotFinite {
+        /// The key.
         key: String,
-        value: f64,
+    },
+    /// A joint's lower limit is not below its upper.
+    #[error("{key}: joint range is empty (min {min}° is not below max {max}°)")]
+    EmptyLimits {
+        /// The key.
+        key: String,
+        /// The lower limit given (°).
         min: f64,
+        /// The upper limit given (°).
         max: f64,
     },
+    /// A value outside its range.
+    #[error("{key}: must be in [{min}, {max}], got {value}")]
+    OutOfRange {
+        /// The key.
+        key: String,
+        /// The value given.
+        value: f64,
+        /// The least allowed.
+        min: f64,
+        /// The most allowed.
+        max: f64,
+    },
+    /// A joint without a name.
     #[error("{key}: must not be empty")]
-    Unnamed { key: String },
+    Unnamed {
+        /// The key.
+        key: String,
+    },
+    /// A pose outside a joint's limits.
     #[error("{key}: {value}° is outside the joint's limits")]
-    OutsideLimits { key: String, value: f64 },
+    OutsideLimits {
+        /// The key.
+        key: String,
+        /// The angle given (°).
+        value: f64,
+    },
 }
 
 impl ArmModel {
+    /// An arm of the fixed `base` row, `joints` and its firmware homing pose.
     pub fn new(base: DhRow, joints: [Joint; 3], homing_pose: JointVector) -> Self {
         let base_transform = base.transform(base.theta.sin_cos());
         ArmModel {
@@ -161,22 +204,27 @@ impl ArmModel {
             .expect("the built-in arm configuration is valid")
     }
 
+    /// The three joints.
     pub fn joints(&self) -> &[Joint; 3] {
         &self.joints
     }
 
+    /// The fixed base row.
     pub fn base(&self) -> &DhRow {
         &self.base
     }
 
+    /// The firmware's calibration (homing) pose (rad).
     pub fn homing_pose(&self) -> JointVector {
         self.homing_pose
     }
 
+    /// Each joint's limits.
     pub fn limits(&self) -> [JointLimits; 3] {
         self.joints.each_ref().map(|j| j.limits)
     }
 
+    /// Whether every joint of `q` is within its limits.
     pub fn within_limits(&self, q: &JointVector) -> bool {
         self.joints
             .iter()
@@ -195,6 +243,7 @@ impl ArmModel {
             .max_by(|a, b| a.1.total_cmp(&b.1))
     }
 
+    /// `q` with every joint moved into its limits.
     pub fn clamp_to_limits(&self, q: &JointVector) -> JointVector {
         JointVector::from_fn(|i, _| self.joints[i].limits.clamp(q[i]))
     }

@@ -8,12 +8,16 @@ use crate::{ArmModel, JointVector};
 /// One link as a capsule (a segment with a radius), in the robot frame.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LinkShape {
+    /// Its name (the URDF's visual).
     pub name: &'static str,
     /// The DH frame (index into [`crate::Frames`]) the link moves with: the frame before the
     /// joint that drives it.
     pub frame: usize,
+    /// One end (robot frame, mm).
     pub a: Vector3<f64>,
+    /// The other end (robot frame, mm).
     pub b: Vector3<f64>,
+    /// Radius (mm).
     pub radius: f64,
 }
 

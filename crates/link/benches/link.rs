@@ -1,5 +1,7 @@
 //! `cargo bench -p hephaestus-link`: codec speed, a full bus cycle against the emulated
 //! 115200-baud bus, and a firmware round trip over loopback UDP.
+// criterion's macros define public functions of their own.
+#![allow(missing_docs)]
 
 use std::hint::black_box;
 use std::sync::{Arc, Mutex};

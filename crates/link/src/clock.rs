@@ -23,6 +23,7 @@ pub struct WallClock {
 }
 
 impl WallClock {
+    /// A clock reading from now.
     pub fn new() -> Self {
         WallClock {
             epoch: Instant::now(),
@@ -59,6 +60,7 @@ pub struct VirtualClock {
 }
 
 impl VirtualClock {
+    /// A clock at zero.
     pub fn new() -> Self {
         Self::default()
     }
@@ -68,6 +70,7 @@ impl VirtualClock {
         self.realtime.store(on, Ordering::SeqCst);
     }
 
+    /// Move time forward by `by`.
     pub fn advance(&self, by: Duration) {
         self.nanos.fetch_add(by.as_nanos() as u64, Ordering::SeqCst);
     }

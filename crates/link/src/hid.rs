@@ -12,7 +12,9 @@ use nix::poll::{PollFd, PollFlags, poll};
 
 use crate::{LinkError, PACKET_LEN, Packet, PacketTransport};
 
+/// The arm board's USB vendor id.
 pub const HEPHAESTUS_VID: u16 = 0x16c0;
+/// The arm board's USB product id.
 pub const HEPHAESTUS_PID: u16 = 0x0486;
 
 /// The `/dev/hidrawN` of the first device with `vid:pid`, looking under `sys_class_hidraw`
@@ -44,6 +46,7 @@ pub fn find_hidraw(sys_class_hidraw: &Path, vid: u16, pid: u16) -> Result<PathBu
     Err(LinkError::NoDevice { vid, pid })
 }
 
+/// SimplePacketComs over USB HID: 64-byte reports on `/dev/hidraw*`.
 pub struct HidTransport {
     file: File,
     path: String,
@@ -56,6 +59,7 @@ impl HidTransport {
         Self::open(&path)
     }
 
+    /// The HID device at `path`.
     pub fn open(path: &Path) -> Result<Self, LinkError> {
         let file = std::fs::OpenOptions::new()
             .read(true)

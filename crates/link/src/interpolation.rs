@@ -24,6 +24,7 @@ impl Interpolation {
         }
     }
 
+    /// Its value in a set-setpoint packet.
     pub fn to_wire(self) -> f32 {
         match self {
             Interpolation::Linear => 0.0,
@@ -44,10 +45,15 @@ impl Interpolation {
 /// One move: from `start` at time `t0` to `goal` over `duration`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Move {
+    /// Where the move starts (rad).
     pub start: JointVector,
+    /// Where it ends (rad).
     pub goal: JointVector,
+    /// When it starts.
     pub t0: Duration,
+    /// How long it takes.
     pub duration: Duration,
+    /// Linear or sinusoidal.
     pub mode: Interpolation,
 }
 

@@ -31,7 +31,9 @@ pub use udp::UdpTransport;
 /// Joint positions and velocities (rad, rad/s), as `measured_js` and `setpoint_js` return them.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct JointState {
+    /// Joint angles (rad).
     pub position: JointVector,
+    /// Joint velocities (rad/s).
     pub velocity: JointVector,
 }
 
@@ -40,9 +42,12 @@ pub struct JointState {
 pub struct GripperOpening(u8);
 
 impl GripperOpening {
+    /// Fully closed.
     pub const CLOSED: GripperOpening = GripperOpening(0);
+    /// Fully open.
     pub const OPEN: GripperOpening = GripperOpening(180);
 
+    /// An opening of `value` (0–180).
     pub fn new(value: u8) -> Result<Self, LinkError> {
         if value <= 180 {
             Ok(GripperOpening(value))
@@ -53,6 +58,7 @@ impl GripperOpening {
         }
     }
 
+    /// Its value (0 closed … 180 open).
     pub fn value(self) -> u8 {
         self.0
     }
@@ -78,10 +84,12 @@ pub trait ArmLink: Send {
     /// Set the gripper's opening.
     fn set_gripper(&mut self, opening: GripperOpening) -> Result<(), LinkError>;
 
+    /// Open the gripper fully.
     fn open_gripper(&mut self) -> Result<(), LinkError> {
         self.set_gripper(GripperOpening::OPEN)
     }
 
+    /// Close the gripper fully.
     fn close_gripper(&mut self) -> Result<(), LinkError> {
         self.set_gripper(GripperOpening::CLOSED)
     }
@@ -122,45 +130,94 @@ impl<T: ArmLink + ?Sized> ArmLink for Box<T> {
 /// Everything that can go wrong talking to the arm.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum LinkError {
+    /// Nothing answered within the retries.
     #[error("no reply from {what} after {attempts} attempts ({timeout_ms} ms each)")]
     Timeout {
+        /// What was waited for.
         what: String,
+        /// Requests sent.
         attempts: u32,
+        /// Wait for each (ms).
         timeout_ms: u64,
     },
+    /// A servo does not answer.
     #[error("servo {id} does not answer (after {attempts} attempts)")]
-    ServoSilent { id: u8, attempts: u32 },
+    ServoSilent {
+        /// The servo's bus id.
+        id: u8,
+        /// Requests sent.
+        attempts: u32,
+    },
     #[error(
         "servo {id} answers, but {frames} of its replies were corrupted (bad checksum); check the wiring"
     )]
-    Corrupt { id: u8, frames: u32 },
+    /// A servo answers, but with bad checksums.
+    Corrupt {
+        /// The servo's bus id.
+        id: u8,
+        /// Replies with a bad checksum.
+        frames: u32,
+    },
+    /// The arm answered "unknown command" (id 99).
     #[error("the arm does not know command {id} (it answered 99)")]
-    UnknownCommand { id: u32 },
+    UnknownCommand {
+        /// The command id sent.
+        id: u32,
+    },
+    /// A reply that is not what was asked for.
     #[error("malformed reply: {0}")]
     Malformed(String),
+    /// A target outside a joint's limits, refused before sending.
     #[error("target {}: joint {} at {:.2}° is outside its limits [{:.2}°, {:.2}°]", .what, .joint + 1, .angle.to_degrees(), .min.to_degrees(), .max.to_degrees())]
     OutsideLimits {
+        /// What the target was for.
         what: &'static str,
+        /// The joint (0-based).
         joint: usize,
+        /// The angle asked for (rad).
         angle: f64,
+        /// Its lower limit (rad).
         min: f64,
+        /// Its upper limit (rad).
         max: f64,
     },
+    /// An argument out of its range (the message says which).
     #[error("{0}")]
     BadArgument(String),
+    /// The device could not be opened.
     #[error("cannot open {path}: {reason}")]
-    Open { path: String, reason: String },
+    Open {
+        /// The device.
+        path: String,
+        /// What the system said.
+        reason: String,
+    },
+    /// No arm board among the HID devices.
     #[error("no Hephaestus arm (USB {vid:04x}:{pid:04x}) found among /dev/hidraw*")]
-    NoDevice { vid: u16, pid: u16 },
+    NoDevice {
+        /// USB vendor id looked for.
+        vid: u16,
+        /// USB product id looked for.
+        pid: u16,
+    },
+    /// The operating system failed a read or write.
     #[error("I/O error on {what}: {source}")]
     Io {
+        /// On what.
         what: String,
+        /// What the system said.
         #[source]
         source: IoFailure,
     },
     /// A configuration value out of its range; `key` names it.
     #[error("{key}: {reason}")]
-    Invalid { key: String, reason: String },
+    Invalid {
+        /// The key.
+        key: String,
+        /// What is wrong with its value.
+        reason: String,
+    },
+    /// An earlier fault stopped the link; this is why.
     #[error("the link was stopped after an earlier fault: {0}")]
     Stopped(String),
 }
@@ -235,7 +292,9 @@ pub fn check_limits(
 /// Bounded retries: how long one attempt waits, and how many attempts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct RetryPolicy {
+    /// Wait for each reply.
     pub timeout: Duration,
+    /// Requests before giving up.
     pub attempts: u32,
 }
 
@@ -264,8 +323,11 @@ pub struct LinkConfig {
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Lx224ServoConfig {
+    /// The servo's bus id.
     pub id: u8,
+    /// Ticks at joint angle 0.
     pub zero_ticks: f64,
+    /// The servo turns against the joint.
     pub reversed: bool,
 }
 

@@ -8,6 +8,7 @@ use hephaestus_kinematics::{JointLimits, JointVector};
 
 use crate::{ArmLink, GripperOpening, Interpolation, JointState, LinkError, RetryPolicy, check_limits};
 
+/// Bytes in a packet.
 pub const PACKET_LEN: usize = 64;
 
 /// Command ids of the firmware.
@@ -18,7 +19,9 @@ pub mod command {
     pub const GET_POSITIONS: u32 = 1910;
     /// → [3, velocity setpoint1, velocity1, effort1, …] (deg/s).
     pub const GET_VELOCITIES: u32 = 1822;
+    /// Read the PID gains.
     pub const GET_PID: u32 = 1857;
+    /// Set the PID gains.
     pub const SET_PID: u32 = 1900;
     /// Deg/s per motor (0 = leave).
     pub const SET_VELOCITY: u32 = 1811;
@@ -31,10 +34,12 @@ pub mod command {
 /// One packet as it travels.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Packet {
+    /// The raw bytes: u32 id, then 15 f32 values, little-endian.
     pub bytes: [u8; PACKET_LEN],
 }
 
 impl Packet {
+    /// A packet of command `id`, values zero.
     pub fn new(id: u32) -> Self {
         let mut bytes = [0u8; PACKET_LEN];
         bytes[..4].copy_from_slice(&id.to_le_bytes());
@@ -58,6 +63,7 @@ impl Packet {
         Ok(Packet { bytes })
     }
 
+    /// Its command id.
     pub fn id(&self) -> u32 {
         u32::from_le_bytes([self.bytes[0], self.bytes[1], self.bytes[2], self.bytes[3]])
     }
@@ -73,6 +79,7 @@ impl Packet {
         ])
     }
 
+    /// Set value `i`.
     pub fn set_float(&mut self, i: usize, v: f32) {
         let o = 4 + 4 * i.min(14);
         self.bytes[o..o + 4].copy_from_slice(&v.to_le_bytes());
@@ -83,6 +90,7 @@ impl Packet {
         self.bytes[4 + i.min(59)]
     }
 
+    /// Set payload byte `i`.
     pub fn set_byte(&mut self, i: usize, v: u8) {
         self.bytes[4 + i.min(59)] = v;
     }
@@ -95,6 +103,7 @@ impl Packet {
 
 /// Moves packets to the arm and back. Implementations: USB HID, UDP, in-process emulator.
 pub trait PacketTransport: Send {
+    /// Send one packet.
     fn send(&mut self, packet: &Packet) -> Result<(), LinkError>;
     /// The next datagram, or `None` when `timeout` passes first.
     fn recv(&mut self, timeout: Duration) -> Result<Option<Vec<u8>>, LinkError>;
@@ -121,10 +130,12 @@ impl<T: PacketTransport> PacketLink<T> {
         }
     }
 
+    /// The transport.
     pub fn transport_mut(&mut self) -> &mut T {
         &mut self.transport
     }
 
+    /// The transport, the link given up.
     pub fn into_transport(self) -> T {
         self.transport
     }

@@ -5,6 +5,7 @@ use std::time::Duration;
 
 use crate::{LinkError, Packet, PacketTransport};
 
+/// SimplePacketComs over UDP: one 64-byte datagram each way.
 pub struct UdpTransport {
     socket: UdpSocket,
     peer: SocketAddr,

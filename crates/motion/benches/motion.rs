@@ -1,4 +1,6 @@
 //! `cargo bench -p hephaestus-motion`: sampling and building trajectories.
+// criterion's macros define public functions of their own.
+#![allow(missing_docs)]
 
 use std::hint::black_box;
 

@@ -5,8 +5,6 @@
 //! Owns time laws only. Knows nothing of servos, links or clocks: callers poll
 //! [`Trajectory::sample`] at whatever rate their loop runs.
 
-#![warn(missing_docs)]
-
 mod poly;
 mod task;
 mod trajectory;

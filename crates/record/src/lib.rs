@@ -7,8 +7,6 @@
 //! (the [`Recorder`] is an [`Observer`]). The arm is drawn from the same link shapes the
 //! simulator renders and the URDF describes. Knows nothing of hardware; changes nothing.
 
-#![warn(missing_docs)]
-
 use std::collections::BTreeSet;
 use std::path::PathBuf;
 use std::sync::mpsc;

@@ -12,8 +12,6 @@
 //! # Ok::<(), hephaestus_scenario::ScenarioError>(())
 //! ```
 
-#![warn(missing_docs)]
-
 mod evaluate;
 mod overview;
 mod simulate;

@@ -20,6 +20,7 @@ use crate::faults::FaultPlan;
 /// One emulated servo's registers and motion.
 #[derive(Debug, Clone)]
 pub struct VirtualServo {
+    /// Its bus id.
     pub id: u8,
     /// Ticks at the start and end of the current move, and its timing.
     from: f64,
@@ -27,18 +28,28 @@ pub struct VirtualServo {
     started: Instant,
     duration: Duration,
     pending: Option<(u16, u16)>,
+    /// Angle offset adjusted (not yet saved), ticks.
     pub offset: i8,
+    /// Angle offset saved.
     pub saved_offset: i8,
+    /// Angle limits (ticks, min–max).
     pub angle_limits: (u16, u16),
+    /// Input voltage limits (mV, min–max).
     pub vin_limits: (u16, u16),
+    /// Temperature limit (°C).
     pub temp_limit: u8,
+    /// Motor mode (on, speed).
     pub motor: (bool, i16),
+    /// Torque on.
     pub torque: bool,
+    /// LED off.
     pub led_off: bool,
+    /// Which faults light the LED (bits: 1 temperature, 2 voltage, 4 stall).
     pub led_alarms: u8,
 }
 
 impl VirtualServo {
+    /// A servo of `id` at `ticks`, factory settings.
     pub fn new(id: u8, ticks: u16) -> Self {
         VirtualServo {
             id,
@@ -151,7 +162,9 @@ impl VirtualServo {
 
 /// The bus: its servos, its faults, and the pty it listens on.
 pub struct VirtualBus {
+    /// The servos on the bus.
     pub servos: Arc<Mutex<Vec<VirtualServo>>>,
+    /// The faults the bus injects.
     pub faults: Arc<Mutex<FaultPlan>>,
     path: String,
     stop: Arc<AtomicBool>,
@@ -176,6 +189,7 @@ impl VirtualBus {
         Self::spawn_with(servos, faults)
     }
 
+    /// A bus with these `servos` on a new pseudo-terminal.
     pub fn spawn_with(servos: Vec<VirtualServo>, faults: FaultPlan) -> std::io::Result<Self> {
         let pty = nix::pty::openpty(None, None).map_err(std::io::Error::from)?;
         // SAFETY: openpty just returned these descriptors and nothing else owns them.
@@ -213,6 +227,7 @@ impl VirtualBus {
         &self.path
     }
 
+    /// Serve until the bus is stopped (dropped elsewhere, or the process ends).
     pub fn wait(mut self) {
         if let Some(t) = self.thread.take() {
             let _ = t.join();

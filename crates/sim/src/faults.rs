@@ -75,11 +75,17 @@ impl FromStr for Fault {
 /// A set of faults and the random stream that decides when they strike.
 #[derive(Debug, Clone)]
 pub struct FaultPlan {
+    /// Probability a reply is lost.
     pub drop: f64,
+    /// Probability a reply is corrupted.
     pub corrupt: f64,
+    /// Probability garbage bytes precede a reply.
     pub garbage: f64,
+    /// Extra delay of every reply.
     pub delay: Duration,
+    /// Servos (joints) that answer nothing.
     pub silent: Vec<u8>,
+    /// The whole arm answers nothing.
     pub silent_all: bool,
     rng: SmallRng,
 }
@@ -91,6 +97,7 @@ impl Default for FaultPlan {
 }
 
 impl FaultPlan {
+    /// A plan of `faults`, striking at random from `seed`.
     pub fn new(faults: &[Fault], seed: u64) -> Self {
         let mut plan = FaultPlan {
             drop: 0.0,
@@ -107,6 +114,7 @@ impl FaultPlan {
         plan
     }
 
+    /// Add a fault now (a fault scheduled for later arrives this way).
     pub fn add(&mut self, fault: Fault) {
         match fault {
             Fault::Drop(p) => self.drop = p,
@@ -126,6 +134,7 @@ impl FaultPlan {
         };
     }
 
+    /// Whether servo (joint) `id` is silent.
     pub fn is_silent(&self, id: u8) -> bool {
         self.silent_all || self.silent.contains(&id)
     }

@@ -60,6 +60,7 @@ pub struct VirtualFirmware {
     /// Simulated time up to which the dynamics have been integrated.
     time: Duration,
     next_plan: Duration,
+    /// The faults it injects.
     pub faults: FaultPlan,
     /// Every gripper command: when, the opening, and where the joints truly were (for the
     /// simulated world's grasp and release).
@@ -90,6 +91,7 @@ impl VirtualFirmware {
         }
     }
 
+    /// The same firmware with other servo dynamics.
     pub fn with_dynamics(mut self, dynamics: ServoDynamics) -> Self {
         self.dynamics = dynamics;
         self
@@ -255,6 +257,7 @@ pub struct FirmwareTransport {
 }
 
 impl FirmwareTransport {
+    /// A transport to `firmware`, its replies timed by `clock`.
     pub fn new(firmware: Arc<Mutex<VirtualFirmware>>, clock: SharedClock) -> Self {
         FirmwareTransport {
             firmware,

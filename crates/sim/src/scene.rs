@@ -16,43 +16,57 @@ use rand::{RngExt, SeedableRng};
 /// A ball in the world (robot frame, mm).
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimBall {
+    /// Its colour.
     pub color: BallColor,
     /// Albedo under neutral light.
     pub rgb: [u8; 3],
+    /// Centre (robot frame, mm).
     pub center: Vector3<f64>,
+    /// Radius (mm).
     pub radius: f64,
 }
 
 /// A drop-off bin: an open box on the table, coloured like its balls.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimBin {
+    /// The colour of the balls it takes.
     pub color: BallColor,
+    /// Its own colour as rendered.
     pub rgb: [u8; 3],
     /// Centre of its footprint on the table (robot frame, mm).
     pub center: Vector2<f64>,
+    /// Half its side (mm).
     pub half_size: f64,
+    /// Its height (mm).
     pub height: f64,
 }
 
 /// A capsule (segment with a radius), the shape of the arm's links.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Capsule {
+    /// One end (robot frame, mm).
     pub a: Vector3<f64>,
+    /// The other end (robot frame, mm).
     pub b: Vector3<f64>,
+    /// Radius (mm).
     pub radius: f64,
+    /// Colour as rendered.
     pub rgb: [u8; 3],
 }
 
 /// The light: overall intensity and per-channel gains (colour temperature).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Lighting {
+    /// Overall brightness (1 for normal light).
     pub intensity: f64,
+    /// Per-channel gains: the colour temperature.
     pub tint: [f64; 3],
     /// Sensor noise, standard deviation in 8-bit levels.
     pub noise: f64,
 }
 
 impl Lighting {
+    /// Neutral office light.
     pub fn normal() -> Self {
         Lighting {
             intensity: 1.0,
@@ -61,6 +75,7 @@ impl Lighting {
         }
     }
 
+    /// A dim room.
     pub fn dim() -> Self {
         Lighting {
             intensity: 0.45,
@@ -69,6 +84,7 @@ impl Lighting {
         }
     }
 
+    /// A bright lamp.
     pub fn bright() -> Self {
         Lighting {
             intensity: 1.5,
@@ -125,13 +141,19 @@ pub fn look_at(eye: &Vector3<f64>, target: &Vector3<f64>) -> IsometryMatrix3<f64
 /// Everything the camera can see.
 #[derive(Debug, Clone)]
 pub struct Scene {
+    /// The printed board.
     pub board: Board,
+    /// Where it lies in the robot frame.
     pub board_to_robot: BoardToRobot,
+    /// The balls.
     pub balls: Vec<SimBall>,
+    /// The bins.
     pub bins: Vec<SimBin>,
+    /// The arm's links as capsules.
     pub links: Vec<Capsule>,
     /// Other objects on the table (distractors), as spheres of a colour.
     pub clutter: Vec<SimBall>,
+    /// The light.
     pub lighting: Lighting,
 }
 
@@ -191,6 +213,7 @@ impl PrintedBoard {
 
 /// Renders a fixed camera's view quickly: the rays of every pixel are computed once.
 pub struct Renderer {
+    /// The camera's model (its image size is the frames').
     pub camera: Camera,
     /// Robot → camera.
     pub pose: IsometryMatrix3<f64>,
@@ -208,6 +231,7 @@ const LIGHT: [f64; 3] = [0.3, -0.2, 0.93];
 type Hit = (f64, Vector3<f64>);
 
 impl Renderer {
+    /// A renderer for `camera` at `pose` (robot → camera); its rays are computed once.
     pub fn new(camera: Camera, pose: IsometryMatrix3<f64>) -> Self {
         let [w, h] = camera.image_size;
         let origin = pose.inverse_transform_point(&Point3::origin()).coords;

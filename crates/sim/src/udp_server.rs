@@ -68,6 +68,7 @@ impl FirmwareServer {
         })
     }
 
+    /// The address it listens on.
     pub fn addr(&self) -> SocketAddr {
         self.addr
     }

@@ -33,19 +33,31 @@ pub fn ball_rgb(color: &str) -> [u8; 3] {
 /// Where a ball is at the end.
 #[derive(Debug, Clone, PartialEq)]
 pub enum BallPlace {
+    /// Where it was put.
     OnTable,
+    /// In the gripper.
     Held,
+    /// In the bin of this colour.
     InBin(BallColor),
 }
 
+/// The simulated workstation: the emulated arm, the balls, the bins, the light.
 pub struct World {
+    /// The arm.
     pub model: ArmModel,
+    /// The emulated firmware the arm's link talks to.
     pub firmware: Arc<Mutex<VirtualFirmware>>,
+    /// The virtual clock everything runs on.
     pub clock: Arc<VirtualClock>,
+    /// The balls.
     pub balls: Vec<SimBall>,
+    /// Where each ball is (parallel to `balls`).
     pub places: Vec<BallPlace>,
+    /// The bins.
     pub bins: Vec<SimBin>,
+    /// Objects that are not balls.
     pub clutter: Vec<SimBall>,
+    /// The light.
     pub lighting: Lighting,
     /// A closing gripper takes a ball whose centre is this close to the tool point (mm).
     pub capture_tolerance: f64,
@@ -60,9 +72,13 @@ pub struct World {
 /// What a random scene holds.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SceneSpec {
+    /// Seed of placement, light and noise.
     pub seed: u64,
+    /// Ball colours, used in turn.
     pub colors: Vec<BallColor>,
+    /// How many balls.
     pub balls: usize,
+    /// The light.
     pub lighting: Lighting,
     /// Place some balls touching each other.
     pub touching: bool,
@@ -317,6 +333,7 @@ impl World {
         self.renderer.render(&self.scene(), self.frames)
     }
 
+    /// The camera's renderer.
     pub fn renderer(&self) -> &Arc<Renderer> {
         &self.renderer
     }

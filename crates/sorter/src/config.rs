@@ -17,14 +17,17 @@ pub enum SorterError {
     },
 }
 
+/// A bin: the colour it takes and where the tool lets go over it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BinConfig {
+    /// The colour of the balls it takes.
     pub color: BallColor,
     /// Where the tool lets go over the bin (robot frame, mm).
     pub drop_mm: [f64; 3],
 }
 
+/// The `[sorter]` section.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SorterConfig {
@@ -44,6 +47,7 @@ pub struct SorterConfig {
     pub empty_looks: u32,
     /// Longest the whole sort may take, in arm time (s).
     pub timeout_s: f64,
+    /// The bins, one per colour.
     pub bins: Vec<BinConfig>,
 }
 
@@ -143,6 +147,7 @@ impl SorterConfig {
         Ok(())
     }
 
+    /// The bin of `color`.
     pub fn bin(&self, color: &str) -> Option<&BinConfig> {
         self.bins.iter().find(|b| b.color == color)
     }

@@ -32,22 +32,33 @@ pub trait FrameSource {
 /// start of the sort.
 #[derive(Debug, Clone)]
 pub enum SortEvent {
+    /// The state machine moved on.
     Transition(Transition),
     /// A move that started at `t`; its samples' times count from there.
     Moved {
+        /// Arm time it started (s).
         t: f64,
+        /// What it did.
         report: MoveReport,
     },
+    /// The gripper was commanded.
     Gripper {
+        /// Arm time (s).
         t: f64,
+        /// Closed (or opened).
         closed: bool,
     },
     /// A frame, what perception made of it (and how long that took), and the truth if known.
     Looked {
+        /// Arm time (s).
         t: f64,
+        /// The frame.
         frame: RgbImage,
+        /// The balls located in it.
         seen: Vec<Located>,
+        /// How long perception took (ms, wall clock).
         perception_ms: f64,
+        /// Where the balls really are, where known.
         truth: Vec<(BallColor, Vector3<f64>)>,
     },
 }
@@ -55,6 +66,7 @@ pub enum SortEvent {
 /// Receives [`SortEvent`]s. Implementations must be cheap: they run in the control loop, so a
 /// recorder hands events to a thread of its own (as the `Sender` implementation does).
 pub trait Observer {
+    /// Take one event.
     fn observe(&mut self, event: SortEvent);
 }
 
@@ -106,16 +118,22 @@ impl Observer for std::sync::mpsc::Sender<SortEvent> {
 pub struct Transition {
     /// Arm time (s).
     pub t: f64,
+    /// The state left.
     pub from: &'static str,
+    /// The state entered.
     pub to: &'static str,
+    /// Why.
     pub why: String,
 }
 
 /// What a sort did.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SortLog {
+    /// Each ball's fate, with the arm time it was decided.
     pub outcomes: Vec<(f64, Outcome)>,
+    /// Every transition.
     pub transitions: Vec<Transition>,
+    /// Where the sort ended.
     pub final_state: State,
     /// Frames taken.
     pub looks: usize,
@@ -124,15 +142,19 @@ pub struct SortLog {
 /// One ball as the sorter saw it, from its log alone (all there is on the real arm).
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct LoggedBall {
+    /// Its colour.
     pub color: BallColor,
     /// Where it was first seen (robot frame, mm).
     pub start_mm: [f64; 2],
     /// The bin it was dropped into.
     pub bin: Option<BallColor>,
+    /// In its own bin.
     pub sorted: bool,
     /// Skipped because the arm cannot reach it: not a failure of the sort.
     pub out_of_reach: bool,
+    /// Grasps tried.
     pub attempts: u32,
+    /// Why it was not sorted.
     pub error: Option<String>,
     /// Arm time when it was done with (s).
     pub t_s: f64,

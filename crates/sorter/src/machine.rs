@@ -11,59 +11,82 @@ use crate::perception::Located;
 /// The ball being worked on.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Target {
+    /// Its colour.
     pub color: BallColor,
     /// Where it was last seen (robot frame, mm).
     pub position: Vector3<f64>,
     /// Where it was first seen: its identity in the report.
     pub first_seen: Vector3<f64>,
+    /// Grasps tried so far.
     pub attempts: u32,
 }
 
+/// Where the sort is.
 #[derive(Debug, Clone, PartialEq)]
 pub enum State {
     /// Look for balls (the arm folded out of view).
     Search {
+        /// Looks in a row that saw nothing.
         empty_looks: u32,
     },
     /// Wait, look again: the same ball must still be there.
     Confirm {
+        /// The ball.
         target: Target,
     },
     /// Above the ball, gripper open.
     Approach {
+        /// The ball.
         target: Target,
     },
     /// Down around it.
     Descend {
+        /// The ball.
         target: Target,
     },
+    /// Gripper closing on it.
     Grasp {
+        /// The ball.
         target: Target,
     },
+    /// Up with it.
     Lift {
+        /// The ball.
         target: Target,
     },
     /// Out of view again: is the ball still on the board?
     Verify {
+        /// The ball.
         target: Target,
     },
+    /// Carrying it home first.
     CarryHome {
+        /// The ball.
         target: Target,
     },
+    /// Over its bin.
     ToBin {
+        /// The ball.
         target: Target,
     },
+    /// Letting go.
     Release {
+        /// The ball.
         target: Target,
     },
+    /// Back home, then search again.
     ReturnHome,
+    /// No ball left.
     Done,
+    /// A fault stopped the sort.
     Stopped {
+        /// Why.
         reason: String,
     },
 }
 
 impl State {
+    /// Its name in logs and reports (`search`, `approach`, …).
     pub fn name(&self) -> &'static str {
         match self {
             State::Search { .. } => "search",
@@ -82,6 +105,7 @@ impl State {
         }
     }
 
+    /// Done or stopped.
     pub fn is_final(&self) -> bool {
         matches!(self, State::Done | State::Stopped { .. })
     }
@@ -92,9 +116,13 @@ impl State {
 pub enum Action {
     /// Fold the arm out of the camera's view.
     MoveToLook,
+    /// Move the tool to this point (robot frame, mm).
     MoveTo(Vector3<f64>),
+    /// Open the gripper.
     OpenGripper,
+    /// Close the gripper.
     CloseGripper,
+    /// Wait this long (s).
     Wait(f64),
     /// Take a frame and locate the balls in it.
     Look,
@@ -103,6 +131,7 @@ pub enum Action {
 /// What happened when the actions ran.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Event {
+    /// The sort begins.
     Start,
     /// The actions ran; the last was a look that saw these.
     Seen(Vec<Located>),
@@ -119,12 +148,18 @@ pub enum Event {
 /// A ball's fate, recorded by the transition that decides it.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Outcome {
+    /// Dropped in its bin.
     Sorted {
+        /// The ball.
         target: Target,
+        /// The bin it went into.
         bin: BallColor,
     },
+    /// Given up on.
     Skipped {
+        /// The ball.
         target: Target,
+        /// Why.
         reason: String,
         /// Refused by the kinematics (out of reach, joint limits), not a failure of the sort.
         out_of_reach: bool,
@@ -134,9 +169,13 @@ pub enum Outcome {
 /// One transition.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Step {
+    /// The state to enter.
     pub state: State,
+    /// What to do on entering it.
     pub actions: Vec<Action>,
+    /// A ball's fate, when this step decides one.
     pub outcome: Option<Outcome>,
+    /// Why, for the log.
     pub why: String,
 }
 

@@ -10,7 +10,9 @@ use nalgebra::{Vector2, Vector3};
 /// A ball seen and located.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Located {
+    /// Its colour.
     pub color: BallColor,
+    /// Its centre in the image (px).
     pub pixel: Vector2<f64>,
     /// Its radius in the image (px).
     pub radius_px: f64,
@@ -20,13 +22,18 @@ pub struct Located {
 
 /// The calibrated eye: detector, camera model and board pose (estimated, never the truth).
 pub struct Perception {
+    /// Finds the balls in pixels.
     pub detector: Detector,
+    /// The calibrated camera.
     pub camera: Camera,
+    /// The board's pose seen from the camera.
     pub pose: BoardPose,
+    /// Square size, ball radius, board → robot.
     pub geometry: WorkspaceGeometry,
 }
 
 impl Perception {
+    /// The balls in `frame`, in the robot frame, height-corrected.
     pub fn locate(&self, frame: &RgbImage) -> Vec<Located> {
         let c = camera_in_board(&self.pose);
         self.detector

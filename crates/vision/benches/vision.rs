@@ -1,4 +1,6 @@
 //! `cargo bench -p hephaestus-vision`: the whole detection chain for four colours.
+// criterion's macros define public functions of their own.
+#![allow(missing_docs)]
 
 use std::hint::black_box;
 

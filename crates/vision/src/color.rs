@@ -125,6 +125,7 @@ impl ClassTable {
         })
     }
 
+    /// The classes' colours, in class order.
     pub fn names(&self) -> &[BallColor] {
         &self.names
     }
@@ -224,6 +225,7 @@ pub(crate) fn hue_in(hue: f64, h0: f64, h1: f64) -> bool {
 /// lookup tables (one multiply per channel per pixel becomes one load).
 #[derive(Debug, Clone)]
 pub struct WhiteBalanceGains {
+    /// Per-channel gains (R, G, B).
     pub gains: [f64; 3],
     luts: [[u8; 256]; 3],
 }
@@ -232,15 +234,18 @@ pub struct WhiteBalanceGains {
 const WHITE_LEVEL: f64 = 230.0;
 
 impl WhiteBalanceGains {
+    /// Gains of one: the frame as it is.
     pub fn identity() -> Self {
         Self::from_gains([1.0; 3])
     }
 
+    /// These gains.
     pub fn from_gains(gains: [f64; 3]) -> Self {
         let luts = gains.map(|g| std::array::from_fn(|v| (v as f64 * g).round().clamp(0.0, 255.0) as u8));
         WhiteBalanceGains { gains, luts }
     }
 
+    /// A pixel with the gains applied (clipped at 255).
     #[inline(always)]
     pub fn apply(&self, r: u8, g: u8, b: u8) -> (u8, u8, u8) {
         (

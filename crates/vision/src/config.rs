@@ -13,8 +13,11 @@ use crate::ball_color::{BallColor, KNOWN_COLORS};
 pub struct ColorClass {
     /// The colour this class finds.
     pub name: BallColor,
+    /// Hue band from–to (degrees, counter-clockwise; from > to wraps through 0°).
     pub hue_deg: [f64; 2],
+    /// Least saturation (0–1) a pixel needs.
     pub min_saturation: f64,
+    /// Least value (0–1) a pixel needs.
     pub min_value: f64,
 }
 
@@ -52,11 +55,15 @@ pub struct BallFilter {
     pub split_touching: bool,
 }
 
+/// The `[vision]` section.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct VisionConfig {
+    /// Where the white point comes from.
     pub white_balance: WhiteBalance,
+    /// The colour classes; their hue bands may not overlap.
     pub classes: Vec<ColorClass>,
+    /// Which regions count as balls.
     pub filter: BallFilter,
 }
 

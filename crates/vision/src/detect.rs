@@ -16,21 +16,29 @@ use crate::split::{Part, split};
 /// A ball found in the image.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Ball {
+    /// Its colour (the class's name).
     pub color: BallColor,
     /// Index into the configured classes.
     pub class: usize,
     /// Centre (u, v) in pixels, (0, 0) the centre of the top-left pixel.
     pub pixel: [f64; 2],
+    /// Radius of the circle of its area (px).
     pub radius_px: f64,
+    /// Area (px²).
     pub area_px: f64,
+    /// 4πA/P² of its smoothed outline (1 for a disc).
     pub circularity: f64,
     /// x, y, width, height in pixels.
     pub bbox: [u32; 4],
+    /// Major axis of the ellipse of its second moments (px).
     pub major_axis_px: f64,
+    /// Minor axis of that ellipse (px).
     pub minor_axis_px: f64,
     /// Radians, from +u towards +v.
     pub orientation: f64,
+    /// Eccentricity of that ellipse (0 for a circle).
     pub eccentricity: f64,
+    /// Area over bounding-box area (π/4 for a disc).
     pub fill_ratio: f64,
     /// Carved out of a region holding several touching balls.
     pub split: bool,
@@ -40,12 +48,43 @@ pub struct Ball {
 #[derive(Debug, Clone, PartialEq, Serialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum RejectReason {
+    /// Its centre lies outside the region of interest.
     OutsideRoi,
-    TooSmall { area_px: f64, min_px: f64 },
-    TooLarge { area_px: f64, max_px: f64 },
-    Elongated { aspect_ratio: f64, max: f64 },
-    NotCircular { circularity: f64, min: f64 },
-    Sparse { fill_ratio: f64, min: f64 },
+    /// Smaller than the smallest ball.
+    TooSmall {
+        /// Its area (px²).
+        area_px: f64,
+        /// The smallest ball's area (px²).
+        min_px: f64,
+    },
+    /// Larger than the largest ball.
+    TooLarge {
+        /// Its area (px²).
+        area_px: f64,
+        /// The largest ball's area (px²).
+        max_px: f64,
+    },
+    /// Too long for its width.
+    Elongated {
+        /// Major over minor axis.
+        aspect_ratio: f64,
+        /// The largest a ball may have.
+        max: f64,
+    },
+    /// Its outline is not round enough.
+    NotCircular {
+        /// 4πA/P² of its smoothed outline.
+        circularity: f64,
+        /// The least a ball may have.
+        min: f64,
+    },
+    /// It fills too little of its bounding box.
+    Sparse {
+        /// Area over bounding-box area.
+        fill_ratio: f64,
+        /// The least a ball may have.
+        min: f64,
+    },
 }
 
 impl fmt::Display for RejectReason {
@@ -75,21 +114,30 @@ impl fmt::Display for RejectReason {
 /// A region that looked like a colour but not like a ball.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Rejected {
+    /// The colour class it matched.
     pub color: BallColor,
+    /// Its centroid (px).
     pub pixel: [f64; 2],
+    /// Its area (px²).
     pub area_px: f64,
+    /// x, y, width, height in pixels.
     pub bbox: [u32; 4],
+    /// Why it was rejected, in words.
     pub reason: String,
+    /// Why it was rejected, with the numbers.
     pub why: RejectReason,
 }
 
 /// Everything one frame gave.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Detections {
+    /// Frame width (px).
     pub width: u32,
+    /// Frame height (px).
     pub height: u32,
     /// Best first.
     pub balls: Vec<Ball>,
+    /// Regions of a class's colour that are not balls, with why.
     pub rejected: Vec<Rejected>,
     /// Regions below the noise area, dropped without a report.
     pub noise_regions: usize,
@@ -123,6 +171,7 @@ pub struct Detector {
 }
 
 impl Detector {
+    /// A detector of `config`; errors name the bad key.
     pub fn new(config: VisionConfig) -> Result<Detector, VisionError> {
         let table = ClassTable::new(&config.classes)?;
         let f = &config.filter;
@@ -157,6 +206,7 @@ impl Detector {
         Ok(Detector { config, table })
     }
 
+    /// The configuration it detects with.
     pub fn config(&self) -> &VisionConfig {
         &self.config
     }

@@ -27,10 +27,23 @@ pub use tune::{TunedClass, propose_classes};
 /// What can go wrong in vision.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum VisionError {
+    /// A `[vision]` value out of range, or a bad tuning request; the message names the key.
     #[error("{0}")]
     Config(String),
+    /// A frame buffer of the wrong length for its size.
     #[error("frame buffer holds {got} bytes, {expected} expected for its size")]
-    BadFrame { expected: usize, got: usize },
+    BadFrame {
+        /// Bytes a frame of its size holds.
+        expected: usize,
+        /// Bytes given.
+        got: usize,
+    },
+    /// Fewer ball-like blobs than colours to tune.
     #[error("tuning needs one saturated ball-sized blob per colour; found {found}, need {need}")]
-    TooFewBlobs { found: usize, need: usize },
+    TooFewBlobs {
+        /// Blobs found.
+        found: usize,
+        /// Colours asked for.
+        need: usize,
+    },
 }

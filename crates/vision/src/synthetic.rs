@@ -7,34 +7,45 @@ use image::RgbImage;
 /// One ball as painted: centre and radius in pixels, base colour under neutral light.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PaintedBall {
+    /// Centre (px).
     pub center: (f64, f64),
+    /// Radius (px).
     pub radius: f64,
+    /// Base colour under neutral light.
     pub color: [u8; 3],
 }
 
 /// A frame to paint.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scene {
+    /// Width (px).
     pub width: u32,
+    /// Height (px).
     pub height: u32,
     /// Checker square size in pixels.
     pub square_px: f64,
+    /// The balls, painted in order.
     pub balls: Vec<PaintedBall>,
     /// Per-channel light gain: brightness × colour cast.
     pub light: [f64; 3],
     /// Standard deviation of the Gaussian sensor noise (8-bit levels).
     pub noise: f64,
+    /// Seed of the noise.
     pub seed: u64,
 }
 
 /// Base colours of the course's balls under neutral light, exposed so that a bright light
 /// (×1.6) stays below clipping, as a camera's auto-exposure would keep it.
 pub const RED: [u8; 3] = [150, 28, 36];
+/// The orange ball.
 pub const ORANGE: [u8; 3] = [155, 78, 28];
+/// The yellow ball.
 pub const YELLOW: [u8; 3] = [145, 135, 26];
+/// The (lime) green ball.
 pub const GREEN: [u8; 3] = [62, 135, 48];
 
 impl Scene {
+    /// An empty board of `width` × `height`, neutral light, a little noise.
     pub fn new(width: u32, height: u32) -> Scene {
         Scene {
             width,
@@ -47,6 +58,7 @@ impl Scene {
         }
     }
 
+    /// The frame: board, balls with shading, light and noise.
     pub fn paint(&self) -> RgbImage {
         let mut rng = self.seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) | 1;
         let mut gauss = move || {

@@ -13,10 +13,15 @@ use crate::detect::Detector;
 /// A proposed class and the blob it was measured on.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct TunedClass {
+    /// The proposed class.
     pub class: ColorClass,
+    /// Centre of the ball it was measured on (px).
     pub pixel: [f64; 2],
+    /// The ball's mean hue after white balance (degrees).
     pub hue_deg: f64,
+    /// 90th percentile of its pixels' distance from that hue (degrees).
     pub hue_spread_deg: f64,
+    /// Pixels measured.
     pub samples: usize,
 }
 

@@ -15,8 +15,6 @@
 //! assert_eq!(plot.image.dimensions(), (1200, 1050));
 //! ```
 
-#![warn(missing_docs)]
-
 mod font;
 mod overlay;
 mod plot;

@@ -5,8 +5,6 @@
 //! Owns only the camera device. It knows nothing of calibration or detection: it hands out
 //! frames the size they were asked for, or a clear error.
 
-#![warn(missing_docs)]
-
 mod decode;
 #[cfg(target_os = "linux")]
 mod v4l2;

@@ -29,7 +29,9 @@ impl BusPort for serialport::TTYPort {
 /// Whether the adapter echoes the host's bytes (a true one-wire half-duplex adapter does).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum EchoMode {
+    /// The adapter echoes every byte sent (half-duplex, the usual).
     Expect,
+    /// No echo (a full-duplex adapter).
     Absent,
 }
 
@@ -38,7 +40,9 @@ pub struct Lx224Bus<P: BusPort> {
     port: P,
     name: String,
     parser: FrameParser,
+    /// Timeout and attempts per request.
     pub retry: RetryPolicy,
+    /// Whether the adapter echoes.
     pub echo: EchoMode,
     /// Frames rejected (bad checksum or length) so far: a noisy wire shows here.
     pub rejected_frames: u64,
@@ -65,6 +69,7 @@ impl Lx224Bus<serialport::TTYPort> {
 }
 
 impl<P: BusPort> Lx224Bus<P> {
+    /// A bus on `port`, named `name` in errors.
     pub fn new(port: P, name: &str) -> Self {
         Lx224Bus {
             port,
@@ -255,6 +260,7 @@ impl<P: BusPort> Lx224Bus<P> {
             .ok_or_else(|| LinkError::Malformed(format!("{cmd:?} is not a read command")))
     }
 
+    /// Send a write command to servo `id`.
     pub fn write(&mut self, id: u8, cmd: Command) -> Result<(), LinkError> {
         self.request(id, cmd).map(|_| ())
     }

@@ -5,6 +5,7 @@
 //! read command (servo → host); both encode and decode, so the same code serves the driver and
 //! the emulated bus. [`FrameParser`] finds frames in a byte stream with garbage between them.
 
+/// Each frame starts with two of these.
 pub const HEADER: u8 = 0x55;
 /// The broadcast id: every servo obeys, none answers.
 pub const BROADCAST: u8 = 0xFE;
@@ -14,13 +15,16 @@ pub const MAX_FRAME: usize = 10;
 /// A raw frame: id, command code and up to four parameter bytes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Frame {
+    /// The servo's bus id.
     pub id: u8,
+    /// The command code.
     pub cmd: u8,
     params: [u8; 4],
     len: u8,
 }
 
 impl Frame {
+    /// A frame to servo `id`.
     pub fn new(id: u8, cmd: u8, params: &[u8]) -> Frame {
         let mut p = [0u8; 4];
         let n = params.len().min(4);
@@ -33,6 +37,7 @@ impl Frame {
         }
     }
 
+    /// Its parameter bytes.
     pub fn params(&self) -> &[u8] {
         &self.params[..self.len as usize]
     }
@@ -51,6 +56,7 @@ impl Frame {
         (b, 6 + n)
     }
 
+    /// Its bytes on the wire, header and checksum included.
     pub fn to_bytes(&self) -> Vec<u8> {
         let (b, n) = self.encode();
         b[..n].to_vec()
@@ -66,20 +72,39 @@ pub fn checksum(id_to_params: &[u8]) -> u8 {
     !id_to_params.iter().fold(0u8, |a, &b| a.wrapping_add(b))
 }
 
+/// Why bytes are not a valid frame or command.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
 pub enum CodecError {
+    /// A frame whose checksum does not match.
     #[error("bad checksum in frame for servo {id}: got {got:#04x}, expected {expected:#04x}")]
-    Checksum { id: u8, got: u8, expected: u8 },
+    Checksum {
+        /// The id byte of the frame.
+        id: u8,
+        /// The checksum it carries.
+        got: u8,
+        /// The checksum of its bytes.
+        expected: u8,
+    },
+    /// A length byte outside 3–7.
     #[error("bad length byte {len} (3–7 allowed)")]
-    Length { len: u8 },
+    Length {
+        /// The length byte.
+        len: u8,
+    },
+    /// A command with the wrong number of parameter bytes.
     #[error("command {cmd} with {params} parameter bytes is not a valid {what}")]
     Shape {
+        /// The command code.
         cmd: u8,
+        /// Parameter bytes given.
         params: usize,
+        /// What the command is.
         what: &'static str,
     },
+    /// A command code the protocol does not have.
     #[error("unknown command code {0}")]
     UnknownCommand(u8),
+    /// A parameter out of its range.
     #[error("parameter out of range: {0}")]
     Range(String),
 }
@@ -89,102 +114,159 @@ pub enum CodecError {
 pub enum Command {
     /// Move to `position` (0–1000) in `time_ms` (0–30000), now.
     MoveTimeWrite {
+        /// Position (0–1000 ticks, 0.24° each).
         position: u16,
+        /// Move time (ms).
         time_ms: u16,
     },
+    /// MOVE_TIME_READ: the last move's target and time.
     MoveTimeRead,
     /// Like `MoveTimeWrite` but wait for `MoveStart`.
     MoveTimeWaitWrite {
+        /// Position (0–1000 ticks, 0.24° each).
         position: u16,
+        /// Move time (ms).
         time_ms: u16,
     },
+    /// MOVE_START: start the moves waiting.
     MoveStart,
+    /// MOVE_STOP: stop where it is.
     MoveStop,
+    /// ID_WRITE: give the servo a new id.
     IdWrite {
+        /// The new id (0–253).
         new_id: u8,
     },
+    /// ID_READ.
     IdRead,
     /// Adjust the zero offset (−125..=125 ticks); lost at power-off unless written.
     AngleOffsetAdjust {
+        /// Offset (ticks).
         offset: i8,
     },
     /// Save the adjusted offset.
     AngleOffsetWrite,
+    /// ANGLE_OFFSET_READ.
     AngleOffsetRead,
+    /// ANGLE_LIMIT_WRITE.
     AngleLimitWrite {
+        /// Lower limit (ticks).
         min: u16,
+        /// Upper limit (ticks).
         max: u16,
     },
+    /// ANGLE_LIMIT_READ.
     AngleLimitRead,
+    /// VIN_LIMIT_WRITE: the input voltage range.
     VinLimitWrite {
+        /// Lower limit (mV).
         min_mv: u16,
+        /// Upper limit (mV).
         max_mv: u16,
     },
+    /// VIN_LIMIT_READ.
     VinLimitRead,
+    /// TEMP_MAX_LIMIT_WRITE.
     TempMaxLimitWrite {
+        /// Limit (°C).
         celsius: u8,
     },
+    /// TEMP_MAX_LIMIT_READ.
     TempMaxLimitRead,
+    /// TEMP_READ.
     TempRead,
+    /// VIN_READ.
     VinRead,
+    /// POS_READ.
     PosRead,
     /// Mode 0 servo, 1 motor at `speed` (−1000..=1000).
     MotorModeWrite {
+        /// Motor mode (continuous rotation) rather than servo mode.
         motor: bool,
+        /// Motor speed (−1000..=1000).
         speed: i16,
     },
+    /// OR_MOTOR_MODE_READ.
     MotorModeRead,
     /// Torque on (`true`) or free (`false`).
     LoadWrite {
+        /// Torque on.
         torque: bool,
     },
+    /// LOAD_OR_UNLOAD_READ.
     LoadRead,
     /// LED off (`true`) or on.
     LedCtrlWrite {
+        /// LED off.
         off: bool,
     },
+    /// LED_CTRL_READ.
     LedCtrlRead,
     /// Which faults flash the LED: bits 1 over-temperature, 2 over-voltage, 4 stall.
     LedErrorWrite {
+        /// Fault bits: 1 over-temperature, 2 over-voltage, 4 stall.
         alarms: u8,
     },
+    /// LED_ERROR_READ.
     LedErrorRead,
 }
 
 /// The answer to a read command.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Reply {
+    /// The last move's target and time.
     MoveTime {
+        /// Position (0–1000 ticks, 0.24° each).
         position: u16,
+        /// Move time (ms).
         time_ms: u16,
     },
+    /// The servo's id.
     Id(u8),
+    /// Its zero offset (ticks).
     AngleOffset(i8),
+    /// Its angle limits.
     AngleLimit {
+        /// Lower limit (ticks).
         min: u16,
+        /// Upper limit (ticks).
         max: u16,
     },
+    /// Its input voltage limits.
     VinLimit {
+        /// Lower limit (mV).
         min_mv: u16,
+        /// Upper limit (mV).
         max_mv: u16,
     },
+    /// Its temperature limit (°C).
     TempMaxLimit(u8),
+    /// Its temperature (°C).
     Temp(u8),
+    /// Its input voltage (mV).
     Vin(u16),
     /// Signed: a servo pushed past its range reports below 0.
     Position(i16),
+    /// Its mode.
     MotorMode {
+        /// Motor mode (continuous rotation) rather than servo mode.
         motor: bool,
+        /// Motor speed (−1000..=1000).
         speed: i16,
     },
+    /// Torque on.
     Load(bool),
+    /// Its LED.
     LedCtrl {
+        /// LED off.
         off: bool,
     },
+    /// Which faults flash its LED.
     LedError(u8),
 }
 
 impl Command {
+    /// Its command code.
     pub fn code(&self) -> u8 {
         use Command::*;
         match self {
@@ -411,6 +493,7 @@ impl Reply {
         }
     }
 
+    /// The frame that sends it to servo `id`.
     pub fn frame(&self, id: u8) -> Frame {
         use Reply::*;
         let le = u16::to_le_bytes;
@@ -488,14 +571,17 @@ pub struct FrameParser {
 }
 
 impl FrameParser {
+    /// An empty parser.
     pub fn new() -> Self {
         Self::default()
     }
 
+    /// Bytes as they arrive.
     pub fn push(&mut self, bytes: &[u8]) {
         self.buf.extend_from_slice(bytes);
     }
 
+    /// Forget what was pushed.
     pub fn clear(&mut self) {
         self.buf.clear();
     }

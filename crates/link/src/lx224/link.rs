@@ -18,13 +18,16 @@ use crate::{ArmLink, GripperOpening, Interpolation, JointState, LinkError, Move,
 /// q = direction · (ticks − zero_ticks) · 0.24°.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Lx224Joint {
+    /// The servo's bus id.
     pub id: u8,
+    /// Ticks at joint angle 0.
     pub zero_ticks: f64,
     /// +1 or −1.
     pub direction: f64,
 }
 
 impl Lx224Joint {
+    /// The joint angle of a position in ticks (rad).
     pub fn to_radians(&self, ticks: i16) -> f64 {
         (self.direction * (ticks as f64 - self.zero_ticks) * DEG_PER_TICK).to_radians()
     }
@@ -37,8 +40,10 @@ impl Lx224Joint {
     }
 }
 
+/// How the three joints sit on the bus.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Lx224LinkConfig {
+    /// Base, shoulder, elbow.
     pub joints: [Lx224Joint; 3],
     /// Joint limits in this link's joint space; the planner clamps to them.
     pub limits: [JointLimits; 3],

@@ -12,6 +12,7 @@ pub use codec::{BROADCAST, CodecError, Command, Frame, FrameParser, Reply, check
 pub const DEG_PER_TICK: f64 = 0.24;
 /// Bits on the wire per byte at 8N1.
 pub const BITS_PER_BYTE: u32 = 10;
+/// The bus speed (8N1).
 pub const BAUD: u32 = 115_200;
 
 /// Time one byte occupies the wire.
