@@ -78,91 +78,120 @@ pub fn propose_classes(
         });
     }
     let wb = WhiteBalanceGains::from_gains(found.white_balance);
-    // Measure the roundest blobs: hue (circular mean), its spread, 5th-percentile S and V.
     // Every candidate is measured, so that the names go to the blobs whose hues fit them, not
     // to the roundest blobs whatever their colour.
     let candidates = found.balls.len().min(MAX_CANDIDATES.max(names.len()));
-    let blobs: Vec<(f64, f64, f64, f64, [f64; 2], usize)> = found.balls[..candidates]
+    let blobs: Vec<Blob> = found.balls[..candidates]
         .iter()
-        .map(|b| {
-            let (cu, cv, r) = (b.pixel[0], b.pixel[1], 0.8 * b.radius_px);
-            let mut hsv = Vec::new();
-            for y in (cv - r).floor().max(0.0) as u32..=((cv + r).ceil() as u32).min(height - 1) {
-                for x in (cu - r).floor().max(0.0) as u32..=((cu + r).ceil() as u32).min(width - 1) {
-                    if (x as f64 - cu).hypot(y as f64 - cv) <= r {
-                        let i = ((y * width + x) * 3) as usize;
-                        let (r8, g8, b8) = wb.apply(rgb[i], rgb[i + 1], rgb[i + 2]);
-                        let p = rgb_to_hsv([r8, g8, b8]);
-                        if p.1 >= 0.2 {
-                            hsv.push(p);
-                        }
+        .map(|b| Blob::measure(rgb, width, height, &wb, b))
+        .collect();
+    let assignment = assign(&blobs, &nominal);
+    let hues: Vec<f64> = assignment.iter().map(|&b| blobs[b].hue).collect();
+    Ok(assignment
+        .iter()
+        .enumerate()
+        .map(|(name, &b)| blobs[b].class(BallColor::from(names[name]), &hues, name))
+        .collect())
+}
+
+/// What a blob's pixels say of its colour.
+#[derive(Debug, Clone, Copy)]
+struct Blob {
+    /// Circular mean hue after white balance (degrees).
+    hue: f64,
+    /// 90th percentile of the pixels' distance from it (degrees).
+    spread: f64,
+    /// 5th percentiles of saturation and value.
+    s5: f64,
+    v5: f64,
+    pixel: [f64; 2],
+    samples: usize,
+}
+
+impl Blob {
+    /// The saturated pixels of the inner 80 % of `ball`'s disc, white-balanced.
+    fn measure(rgb: &[u8], width: u32, height: u32, wb: &WhiteBalanceGains, ball: &crate::Ball) -> Blob {
+        let (cu, cv, r) = (ball.pixel[0], ball.pixel[1], 0.8 * ball.radius_px);
+        let mut hsv = Vec::new();
+        for y in (cv - r).floor().max(0.0) as u32..=((cv + r).ceil() as u32).min(height - 1) {
+            for x in (cu - r).floor().max(0.0) as u32..=((cu + r).ceil() as u32).min(width - 1) {
+                if (x as f64 - cu).hypot(y as f64 - cv) <= r {
+                    let i = ((y * width + x) * 3) as usize;
+                    let (r8, g8, b8) = wb.apply(rgb[i], rgb[i + 1], rgb[i + 2]);
+                    let p = rgb_to_hsv([r8, g8, b8]);
+                    if p.1 >= 0.2 {
+                        hsv.push(p);
                     }
                 }
             }
-            let (s, c) = hsv.iter().fold((0.0, 0.0), |a, p| {
-                (a.0 + p.0.to_radians().sin(), a.1 + p.0.to_radians().cos())
-            });
-            let mean = s.atan2(c).to_degrees().rem_euclid(360.0);
-            let mut dev: Vec<f64> = hsv.iter().map(|p| hue_diff(p.0, mean).abs()).collect();
-            dev.sort_by(f64::total_cmp);
-            let spread = dev.get(dev.len() * 9 / 10).copied().unwrap_or(0.0);
-            let pct5 = |f: fn(&(f64, f64, f64)) -> f64| {
-                let mut v: Vec<f64> = hsv.iter().map(f).collect();
-                v.sort_by(f64::total_cmp);
-                v.get(v.len() / 20).copied().unwrap_or(0.0)
-            };
-            (mean, spread, pct5(|p| p.1), pct5(|p| p.2), b.pixel, hsv.len())
-        })
-        .collect();
-    // Name the blobs: the assignment of names to distinct blobs with the least total hue
-    // distance (the first `names.len()` of each ordering of the candidates).
-    let n = names.len();
+        }
+        let (s, c) = hsv.iter().fold((0.0, 0.0), |a, p| {
+            (a.0 + p.0.to_radians().sin(), a.1 + p.0.to_radians().cos())
+        });
+        let hue = s.atan2(c).to_degrees().rem_euclid(360.0);
+        let mut dev: Vec<f64> = hsv.iter().map(|p| hue_diff(p.0, hue).abs()).collect();
+        dev.sort_by(f64::total_cmp);
+        let pct5 = |f: fn(&(f64, f64, f64)) -> f64| {
+            let mut v: Vec<f64> = hsv.iter().map(f).collect();
+            v.sort_by(f64::total_cmp);
+            v.get(v.len() / 20).copied().unwrap_or(0.0)
+        };
+        Blob {
+            hue,
+            spread: dev.get(dev.len() * 9 / 10).copied().unwrap_or(0.0),
+            s5: pct5(|p| p.1),
+            v5: pct5(|p| p.2),
+            pixel: ball.pixel,
+            samples: hsv.len(),
+        }
+    }
+
+    /// The class of `name`: the blob's hue ± a margin, stopping halfway to the other named
+    /// blobs' `hues` (its own is `hues[own]`); floors below its 5th percentiles.
+    fn class(&self, name: BallColor, hues: &[f64], own: usize) -> TunedClass {
+        let margin = (2.5 * self.spread).clamp(10.0, 60.0);
+        let gap = |sign: f64| {
+            hues.iter()
+                .enumerate()
+                .filter(|&(k, _)| k != own)
+                .map(|(_, &h)| sign * hue_diff(h, self.hue))
+                .filter(|&d| d > 0.0)
+                .fold(360.0, f64::min)
+                / 2.0
+        };
+        let lo = (self.hue - margin.min(gap(-1.0))).rem_euclid(360.0);
+        let hi = (self.hue + margin.min(gap(1.0))).rem_euclid(360.0);
+        TunedClass {
+            class: ColorClass {
+                name,
+                hue_deg: [round1(lo), round1(hi)],
+                min_saturation: round2((0.7 * self.s5).max(0.15)),
+                min_value: round2((0.6 * self.v5).max(0.1)),
+            },
+            pixel: self.pixel,
+            hue_deg: self.hue,
+            hue_spread_deg: self.spread,
+            samples: self.samples,
+        }
+    }
+}
+
+/// Which blob each name goes to: distinct blobs, the least total distance between their hues
+/// and the names' `nominal` hues (the first `nominal.len()` of each ordering of the blobs).
+fn assign(blobs: &[Blob], nominal: &[f64]) -> Vec<usize> {
     let mut best: Option<(f64, Vec<usize>)> = None;
-    permute(&mut (0..candidates).collect::<Vec<_>>(), 0, &mut |perm| {
-        let perm = &perm[..n];
+    permute(&mut (0..blobs.len()).collect::<Vec<_>>(), 0, &mut |perm| {
+        let perm = &perm[..nominal.len()];
         let cost: f64 = perm
             .iter()
-            .enumerate()
-            .map(|(name, &blob)| hue_diff(blobs[blob].0, nominal[name]).abs())
+            .zip(nominal)
+            .map(|(&blob, &hue)| hue_diff(blobs[blob].hue, hue).abs())
             .sum();
         if best.as_ref().is_none_or(|(c, _)| cost < *c) {
             best = Some((cost, perm.to_vec()));
         }
     });
-    let assignment = best.map(|(_, p)| p).unwrap_or_default();
-    // Bands: each blob's hue ± a margin, stopping halfway to the neighbouring blobs.
-    let hues: Vec<f64> = assignment.iter().map(|&b| blobs[b].0).collect();
-    Ok(assignment
-        .iter()
-        .enumerate()
-        .map(|(name, &b)| {
-            let (hue, spread, s5, v5, pixel, samples) = blobs[b];
-            let margin = (2.5 * spread).clamp(10.0, 60.0);
-            let gap = |sign: f64| {
-                hues.iter()
-                    .enumerate()
-                    .filter(|&(k, _)| k != name)
-                    .map(|(_, &h)| sign * hue_diff(h, hue))
-                    .filter(|&d| d > 0.0)
-                    .fold(360.0, f64::min)
-                    / 2.0
-            };
-            let lo = (hue - margin.min(gap(-1.0))).rem_euclid(360.0);
-            let hi = (hue + margin.min(gap(1.0))).rem_euclid(360.0);
-            TunedClass {
-                class: ColorClass {
-                    name: BallColor::from(names[name]),
-                    hue_deg: [round1(lo), round1(hi)],
-                    min_saturation: round2((0.7 * s5).max(0.15)),
-                    min_value: round2((0.6 * v5).max(0.1)),
-                },
-                pixel,
-                hue_deg: hue,
-                hue_spread_deg: spread,
-                samples,
-            }
-        })
-        .collect())
+    best.map(|(_, p)| p).unwrap_or_default()
 }
 
 fn round1(v: f64) -> f64 {
