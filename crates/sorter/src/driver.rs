@@ -276,75 +276,92 @@ pub fn run_observed<L: ArmLink, F: FrameSource>(
             break;
         }
         let entered = clock.now();
-        let mut seen: Option<Vec<Located>> = None;
-        let mut event = Event::ActionsDone;
-        for action in &step.actions {
-            let t = now(&clock);
-            let mut moved = |r: MoveReport| observer.observe(SortEvent::Moved { t, report: r });
-            let result: Result<(), ArmError> = match action {
-                Action::MoveToLook => arm.move_jp(&look_q).map(&mut moved),
-                Action::MoveTo(x) => arm.move_cp(x).map(&mut moved),
-                Action::OpenGripper | Action::CloseGripper => {
-                    let closed = matches!(action, Action::CloseGripper);
-                    let r = if closed {
-                        arm.close_gripper()
-                    } else {
-                        arm.open_gripper()
-                    };
-                    observer.observe(SortEvent::Gripper { t, closed });
-                    r
-                }
-                Action::Wait(s) => {
-                    clock.sleep_until(clock.now() + Duration::from_secs_f64(*s));
-                    Ok(())
-                }
-                Action::Look => {
-                    log.looks += 1;
-                    match eyes.frame() {
-                        Ok(frame) => {
-                            let began = std::time::Instant::now();
-                            let located = perception.locate(&frame);
-                            let perception_ms = began.elapsed().as_secs_f64() * 1e3;
-                            observer.observe(SortEvent::Looked {
-                                t,
-                                frame,
-                                seen: located.clone(),
-                                perception_ms,
-                                truth: eyes.truth(),
-                            });
-                            seen = Some(located);
-                            Ok(())
-                        }
-                        Err(e) => {
-                            event = Event::Fault(format!("camera: {e}"));
-                            break;
-                        }
-                    }
-                }
-            };
-            if let Err(e) = result {
-                event = if is_refusal(&e) {
-                    Event::Refused(e.to_string())
-                } else {
-                    Event::Fault(e.to_string())
-                };
-                break;
-            }
-        }
-        if matches!(event, Event::ActionsDone) {
-            if let Some(s) = seen {
-                event = Event::Seen(s);
-            }
-            if clock.now() - entered > STATE_LIMIT
-                || clock.now() - start > Duration::from_secs_f64(cfg.timeout_s)
-            {
-                event = Event::Timeout;
-            }
+        let mut event = perform(
+            arm,
+            eyes,
+            perception,
+            &look_q,
+            &step.actions,
+            start,
+            observer,
+            &mut log.looks,
+        );
+        // A state's own failure stands; otherwise a state or a sort over time is a timeout.
+        let late = clock.now() - entered > STATE_LIMIT
+            || clock.now() - start > Duration::from_secs_f64(cfg.timeout_s);
+        if late && matches!(event, Event::ActionsDone | Event::Seen(_)) {
+            event = Event::Timeout;
         }
         step = transition(&state, &event, cfg, &skipped);
     }
     log.final_state = state;
     log
+}
+
+/// Run a state's `actions` in order, telling `observer`; the event they end in: the balls the
+/// last look saw, or the first refusal or fault (which ends them). Times count from `start`.
+#[allow(clippy::too_many_arguments)] // the driver's parts, lent for one state
+fn perform<L: ArmLink, F: FrameSource>(
+    arm: &mut Arm<L>,
+    eyes: &mut F,
+    perception: &Perception,
+    look_q: &hephaestus_kinematics::JointVector,
+    actions: &[Action],
+    start: Duration,
+    observer: &mut dyn Observer,
+    looks: &mut usize,
+) -> Event {
+    let clock = arm.clock().clone();
+    let mut seen: Option<Vec<Located>> = None;
+    for action in actions {
+        let t = (clock.now() - start).as_secs_f64();
+        let mut moved = |r: MoveReport| observer.observe(SortEvent::Moved { t, report: r });
+        let result: Result<(), ArmError> = match action {
+            Action::MoveToLook => arm.move_jp(look_q).map(&mut moved),
+            Action::MoveTo(x) => arm.move_cp(x).map(&mut moved),
+            Action::OpenGripper | Action::CloseGripper => {
+                let closed = matches!(action, Action::CloseGripper);
+                let r = if closed {
+                    arm.close_gripper()
+                } else {
+                    arm.open_gripper()
+                };
+                observer.observe(SortEvent::Gripper { t, closed });
+                r
+            }
+            Action::Wait(s) => {
+                clock.sleep_until(clock.now() + Duration::from_secs_f64(*s));
+                Ok(())
+            }
+            Action::Look => {
+                *looks += 1;
+                let frame = match eyes.frame() {
+                    Ok(frame) => frame,
+                    Err(e) => return Event::Fault(format!("camera: {e}")),
+                };
+                let began = std::time::Instant::now();
+                let located = perception.locate(&frame);
+                let perception_ms = began.elapsed().as_secs_f64() * 1e3;
+                observer.observe(SortEvent::Looked {
+                    t,
+                    frame,
+                    seen: located.clone(),
+                    perception_ms,
+                    truth: eyes.truth(),
+                });
+                seen = Some(located);
+                Ok(())
+            }
+        };
+        if let Err(e) = result {
+            return if is_refusal(&e) {
+                Event::Refused(e.to_string())
+            } else {
+                Event::Fault(e.to_string())
+            };
+        }
+    }
+    seen.map_or(Event::ActionsDone, Event::Seen)
 }
 
 #[cfg(test)]
