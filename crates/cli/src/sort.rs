@@ -208,7 +208,8 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Comman
         distractor: false,
     };
     let shared = renderer();
-    let model = config.arm_model().map_err(Failure::bad_input)?;
+    let setup = setup(config, a.realtime)?;
+    let model = setup.model.clone();
     // The simulator's bins, for the recording and the plots.
     let bins = hephaestus_sim::default_bins();
     let mut recording = record::start(
@@ -229,13 +230,8 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Comman
             .collect(),
     )?;
     let mut plots = SortPlots::default();
-    let r = simulate(
-        &spec,
-        &setup(config, a.realtime)?,
-        shared.clone(),
-        &mut (&mut plots, &mut recording),
-    )
-    .map_err(Failure::unmet)?;
+    let r =
+        simulate(&spec, &setup, shared.clone(), &mut (&mut plots, &mut recording)).map_err(Failure::unmet)?;
     let mut files = Vec::new();
     if let Some(dir) = &a.plots {
         // The scene as it was set out before the sort, from beside the table.
@@ -404,8 +400,8 @@ pub fn sim_eval(config: &Config, a: &SimEvalArgs, json_out: bool) -> CommandResu
         100.0 * r.success_rate,
         r.arm_time_per_ball_s
     );
-    for f in &json["failures"].as_array().cloned().unwrap_or_default() {
-        human += &format!("  failure: {f}\n");
+    for f in &r.failures {
+        human += &format!("  failure: {}\n", json!(f));
     }
     let failures = r.failures.len();
     let report = Report::new(json, human);
