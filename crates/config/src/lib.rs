@@ -21,7 +21,7 @@ use hephaestus_vision::{Detector, VisionConfig};
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
-pub mod document;
+mod document;
 pub mod files;
 
 pub use files::FileError;
