@@ -9,6 +9,7 @@ use hephaestus_motion::Trajectory;
 use hephaestus_sorter::{Observer, SortEvent};
 use hephaestus_vision::BallColor;
 use hephaestus_viz::{JointSeries, TopView, joint_trajectories, to_urdf, tool_path, top_view};
+use hephaestus_workspace::Bin;
 use image::RgbImage;
 use nalgebra::Vector3;
 use serde_json::json;
@@ -49,6 +50,18 @@ pub struct UrdfArgs {
 pub fn save_png(path: &Path, image: &RgbImage) -> Result<serde_json::Value, Failure> {
     save_image(path, image)?;
     Ok(json!({ "path": path, "width": image.width(), "height": image.height() }))
+}
+
+/// The bins a real workstation's plots and recording show: one under each `[sorter]` drop point,
+/// since the configuration knows where the tool lets go, not where the boxes stand.
+pub fn bins_at_drops(config: &Config) -> Vec<Bin> {
+    let radius = config.camera.ball_radius_mm;
+    config
+        .sorter
+        .bins
+        .iter()
+        .map(|b| Bin::at_drop(b.color.clone(), b.drop_mm, radius))
+        .collect()
 }
 
 fn plot_failure(e: hephaestus_viz::PlotError) -> Failure {
@@ -143,7 +156,7 @@ impl SortPlots {
         &self,
         config: &Config,
         model: &ArmModel,
-        bins: Vec<(BallColor, [f64; 2], f64)>,
+        bins: Vec<Bin>,
         overview: Option<RgbImage>,
         dir: &Path,
     ) -> Result<Vec<serde_json::Value>, Failure> {

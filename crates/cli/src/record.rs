@@ -7,13 +7,10 @@ use std::path::Path;
 use hephaestus_camera::{BoardPose, Camera};
 use hephaestus_config::Config;
 use hephaestus_kinematics::ArmModel;
-use hephaestus_vision::BallColor;
+use hephaestus_workspace::Bin;
 use serde_json::Value;
 
 use crate::output::Failure;
-
-/// A bin as recorded: colour, RGB, centre (robot frame, mm), half side and height (mm).
-pub type Bin = (BallColor, [u8; 3], [f64; 2], f64, f64);
 
 #[cfg(feature = "rerun")]
 pub type Recording = hephaestus_record::Recorder;
@@ -65,18 +62,7 @@ fn start_sink(
         model: model.clone(),
         board: hephaestus_camera::Board::printed(),
         board_to_robot: config.camera.board_to_robot,
-        bins: bins
-            .into_iter()
-            .map(
-                |(color, rgb, center_mm, half_size_mm, height_mm)| hephaestus_record::Bin {
-                    color,
-                    rgb,
-                    center_mm,
-                    half_size_mm,
-                    height_mm,
-                },
-            )
-            .collect(),
+        bins,
         ball_radius_mm: config.camera.ball_radius_mm,
     };
     let recorder = hephaestus_record::Recorder::start(sink, workspace).map_err(Failure::bad_input)?;

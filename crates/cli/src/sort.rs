@@ -212,23 +212,7 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Comman
     let model = setup.model.clone();
     // The simulator's bins, for the recording and the plots.
     let bins = hephaestus_sim::default_bins();
-    let mut recording = record::start(
-        a.record.as_deref(),
-        a.serve,
-        config,
-        &model,
-        bins.iter()
-            .map(|b| {
-                (
-                    b.color.clone(),
-                    b.rgb,
-                    [b.center.x, b.center.y],
-                    b.half_size,
-                    b.height,
-                )
-            })
-            .collect(),
-    )?;
+    let mut recording = record::start(a.record.as_deref(), a.serve, config, &model, bins.clone())?;
     let mut plots = SortPlots::default();
     let r =
         simulate(&spec, &setup, shared.clone(), &mut (&mut plots, &mut recording)).map_err(Failure::unmet)?;
@@ -240,10 +224,6 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Comman
             1024,
             700,
         );
-        let bins = bins
-            .iter()
-            .map(|b| (b.color.clone(), [b.center.x, b.center.y], b.half_size))
-            .collect();
         files = plots.write(config, &model, bins, Some(scene), dir)?;
     }
     let recorded = record::finish(recording, r.camera, r.pose, a.serve)?;
@@ -307,25 +287,8 @@ fn sort_real(
     let model = config.arm_model().map_err(Failure::bad_input)?;
     let link = open_link(link, config, &model)?;
     let mut arm = Arm::new(model, link, Arc::new(WallClock::new()), ArmSettings::default());
-    // Bins drawn where the tool lets go, two balls across.
-    let half = config.camera.ball_radius_mm * 2.0;
-    let bins = config
-        .sorter
-        .bins
-        .iter()
-        .map(|b| (b.color.clone(), [b.drop_mm[0], b.drop_mm[1]], half));
-    let mut recording = record::start(
-        a.record.as_deref(),
-        a.serve,
-        config,
-        arm.model(),
-        bins.clone()
-            .map(|(c, at, h)| {
-                let rgb = hephaestus_viz::ball_color(&c);
-                (c, [rgb.0, rgb.1, rgb.2], at, h, h)
-            })
-            .collect(),
-    )?;
+    let bins = crate::plot::bins_at_drops(config);
+    let mut recording = record::start(a.record.as_deref(), a.serve, config, arm.model(), bins.clone())?;
     let wall = Instant::now();
     let mut plots = SortPlots::default();
     let log = run_observed(
@@ -337,7 +300,7 @@ fn sort_real(
     );
     let model = arm.model().clone();
     let files = match &a.plots {
-        Some(dir) => plots.write(config, &model, bins.collect(), None, dir)?,
+        Some(dir) => plots.write(config, &model, bins, None, dir)?,
         None => Vec::new(),
     };
     let recorded = record::finish(recording, perception.camera, perception.pose, a.serve)?;

@@ -131,18 +131,11 @@ pub fn detect(config: &Config, config_path: Option<&Path>, args: &DetectArgs) ->
             }
         }
         if let Some(out) = &args.top_view {
-            // Bins drawn where the tool lets go over them, two balls across.
-            let half = config.camera.ball_radius_mm * 2.0;
             let view = hephaestus_viz::TopView {
                 board: Some((hephaestus_camera::Board::printed(), config.camera.board_to_robot)),
                 located: located_balls,
                 truth: Vec::new(),
-                bins: config
-                    .sorter
-                    .bins
-                    .iter()
-                    .map(|b| (b.color.clone(), [b.drop_mm[0], b.drop_mm[1]], half))
-                    .collect(),
+                bins: crate::plot::bins_at_drops(config),
                 ball_radius_mm: config.camera.ball_radius_mm,
             };
             let plot = hephaestus_viz::top_view(&view).map_err(Failure::unmet)?;

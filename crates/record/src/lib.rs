@@ -17,6 +17,7 @@ use hephaestus_camera::{BoardPose, BoardToRobot, Camera};
 use hephaestus_kinematics::{ArmModel, JointVector};
 use hephaestus_sorter::{Observer, SortEvent};
 use hephaestus_vision::BallColor;
+use hephaestus_workspace::Bin;
 use nalgebra::{IsometryMatrix3, Matrix3, Rotation3, UnitQuaternion, Vector3};
 
 /// The timeline every event is logged on: seconds of arm time since the sort began.
@@ -64,21 +65,6 @@ pub struct Workspace {
     pub bins: Vec<Bin>,
     /// A ball's radius (mm).
     pub ball_radius_mm: f64,
-}
-
-/// A bin on the table.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Bin {
-    /// Which balls it takes.
-    pub color: BallColor,
-    /// Its colour as drawn.
-    pub rgb: [u8; 3],
-    /// Centre of its footprint (robot frame, mm).
-    pub center_mm: [f64; 2],
-    /// Half its side (mm).
-    pub half_size_mm: f64,
-    /// Its height (mm).
-    pub height_mm: f64,
 }
 
 /// What a finished recording holds.

@@ -4,7 +4,7 @@ use std::collections::{BTreeMap, BTreeSet};
 use std::io::BufReader;
 
 use hephaestus_camera::Board;
-use hephaestus_record::{Bin, Recorder, Sink, Workspace};
+use hephaestus_record::{Recorder, Sink, Workspace};
 use hephaestus_scenario::{SimSetup, renderer, simulate};
 use hephaestus_sim::{Lighting, SceneSpec, World};
 
@@ -25,17 +25,7 @@ fn a_recorded_sort_holds_the_arm_the_scene_the_camera_and_the_plots() {
         model: world.model.clone(),
         board: Board::printed(),
         board_to_robot: Default::default(),
-        bins: world
-            .bins
-            .iter()
-            .map(|b| Bin {
-                color: b.color.clone(),
-                rgb: b.rgb,
-                center_mm: [b.center.x, b.center.y],
-                half_size_mm: b.half_size,
-                height_mm: b.height,
-            })
-            .collect(),
+        bins: world.bins.clone(),
         ball_radius_mm: 12.0,
     };
     let setup = SimSetup::default();

@@ -8,6 +8,7 @@
 use hephaestus_camera::Board;
 use hephaestus_camera::{BoardToRobot, Camera, Distortion};
 use hephaestus_vision::BallColor;
+use hephaestus_workspace::Bin;
 use image::RgbImage;
 use nalgebra::{IsometryMatrix3, Matrix3, Point3, Rotation3, Translation3, Vector2, Vector3};
 use rand::rngs::SmallRng;
@@ -24,21 +25,6 @@ pub struct SimBall {
     pub center: Vector3<f64>,
     /// Radius (mm).
     pub radius: f64,
-}
-
-/// A drop-off bin: an open box on the table, coloured like its balls.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SimBin {
-    /// The colour of the balls it takes.
-    pub color: BallColor,
-    /// Its own colour as rendered.
-    pub rgb: [u8; 3],
-    /// Centre of its footprint on the table (robot frame, mm).
-    pub center: Vector2<f64>,
-    /// Half its side (mm).
-    pub half_size: f64,
-    /// Its height (mm).
-    pub height: f64,
 }
 
 /// A capsule (segment with a radius), the shape of the arm's links.
@@ -148,7 +134,7 @@ pub struct Scene {
     /// The balls.
     pub balls: Vec<SimBall>,
     /// The bins.
-    pub bins: Vec<SimBin>,
+    pub bins: Vec<Bin>,
     /// The arm's links as capsules.
     pub links: Vec<Capsule>,
     /// Other objects on the table (distractors), as spheres of a colour.
@@ -401,14 +387,9 @@ impl Renderer {
             );
         }
         for bin in &scene.bins {
-            let (lo, hi) = (
-                Vector3::new(bin.center.x - bin.half_size, bin.center.y - bin.half_size, 0.0),
-                Vector3::new(
-                    bin.center.x + bin.half_size,
-                    bin.center.y + bin.half_size,
-                    bin.height,
-                ),
-            );
+            let ([x, y], half) = (bin.center_mm, bin.half_size_mm);
+            let lo = Vector3::new(x - half, y - half, 0.0);
+            let hi = Vector3::new(x + half, y + half, bin.height_mm);
             let (mid, half) = ((lo + hi) / 2.0, (hi - lo).norm() / 2.0);
             draw(
                 [mid, mid],

@@ -9,7 +9,7 @@ use std::time::Duration;
 use hephaestus_kinematics::{ArmModel, IkSolver, JointVector};
 use hephaestus_link::{PacketLink, RetryPolicy, VirtualClock};
 use image::RgbImage;
-use nalgebra::{Vector2, Vector3};
+use nalgebra::Vector3;
 use rand::rngs::SmallRng;
 use rand::{RngExt, SeedableRng};
 
@@ -18,7 +18,8 @@ use crate::firmware::{FirmwareTransport, VirtualFirmware};
 use hephaestus_camera::Board;
 use hephaestus_vision::BallColor;
 
-use crate::scene::{Capsule, Lighting, Renderer, Scene, SimBall, SimBin, mounted_camera};
+use crate::scene::{Capsule, Lighting, Renderer, Scene, SimBall, mounted_camera};
+use hephaestus_workspace::Bin;
 
 /// Albedo of each ball colour under neutral light.
 pub fn ball_rgb(color: &str) -> [u8; 3] {
@@ -54,7 +55,7 @@ pub struct World {
     /// Where each ball is (parallel to `balls`).
     pub places: Vec<BallPlace>,
     /// The bins.
-    pub bins: Vec<SimBin>,
+    pub bins: Vec<Bin>,
     /// Objects that are not balls.
     pub clutter: Vec<SimBall>,
     /// The light.
@@ -87,7 +88,7 @@ pub struct SceneSpec {
 }
 
 /// The four bins of one team's layout on the real workstation, on the table beside the board.
-pub fn default_bins() -> Vec<SimBin> {
+pub fn default_bins() -> Vec<Bin> {
     [
         ("yellow", 25.0, -140.0),
         ("orange", 75.0, 140.0),
@@ -95,12 +96,12 @@ pub fn default_bins() -> Vec<SimBin> {
         ("green", 25.0, 140.0),
     ]
     .iter()
-    .map(|&(c, x, y)| SimBin {
+    .map(|&(c, x, y)| Bin {
         color: BallColor::from(c),
         rgb: ball_rgb(c),
-        center: Vector2::new(x, y),
-        half_size: 22.0,
-        height: 30.0,
+        center_mm: [x, y],
+        half_size_mm: 22.0,
+        height_mm: 30.0,
     })
     .collect()
 }
@@ -260,10 +261,7 @@ impl World {
     /// Let go of ball `i` at `p`: it falls straight down, into a bin when over one.
     fn drop_ball(&mut self, i: usize, p: Vector3<f64>) {
         let r = self.balls[i].radius;
-        let bin = self
-            .bins
-            .iter()
-            .find(|b| (p.x - b.center.x).abs() < b.half_size && (p.y - b.center.y).abs() < b.half_size);
+        let bin = self.bins.iter().find(|b| b.contains_xy(p.x, p.y));
         match bin {
             Some(b) => {
                 self.balls[i].center = Vector3::new(p.x, p.y, r);

@@ -6,6 +6,7 @@
 //! in which colour, so tests can check that a chart draws its data where it says.
 
 use hephaestus_vision::BallColor;
+use hephaestus_workspace::Bin;
 use image::RgbImage;
 use nalgebra::{Vector2, Vector3};
 use plotters::coord::Shift;
@@ -432,8 +433,8 @@ pub struct TopView {
     pub located: Vec<(BallColor, Vector3<f64>)>,
     /// Where the balls really are (the simulator knows).
     pub truth: Vec<(BallColor, Vector3<f64>)>,
-    /// Bins: colour, centre, half the side.
-    pub bins: Vec<(BallColor, [f64; 2], f64)>,
+    /// The bins.
+    pub bins: Vec<Bin>,
     /// A ball's radius (mm).
     pub ball_radius_mm: f64,
 }
@@ -475,7 +476,12 @@ pub fn top_view(view: &TopView) -> Result<Plot, PlotError> {
             xs.push(p.x);
             ys.push(p.y);
         }
-        for (_, c, h) in &view.bins {
+        for Bin {
+            center_mm: c,
+            half_size_mm: h,
+            ..
+        } in &view.bins
+        {
             xs.extend([c[0] - h, c[0] + h]);
             ys.extend([c[1] - h, c[1] + h]);
         }
@@ -506,7 +512,13 @@ pub fn top_view(view: &TopView) -> Result<Plot, PlotError> {
                 )
             }))
             .map_err(err)?;
-        for (name, c, h) in &view.bins {
+        for Bin {
+            color: name,
+            center_mm: c,
+            half_size_mm: h,
+            ..
+        } in &view.bins
+        {
             let color = ball_color(name);
             chart
                 .draw_series([Rectangle::new(
