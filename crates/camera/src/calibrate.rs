@@ -268,6 +268,14 @@ pub fn calibrate(
     refine(&views, base, poses)
 }
 
+/// One view's share of the normal equations: its pose block `U = JpᵀJp`, the coupling
+/// `W = JiᵀJp` (intrinsics × 6) and the pose gradient `gp = Jpᵀr`.
+struct ViewBlock {
+    u: SMatrix<f64, 6, 6>,
+    w: DMatrix<f64>,
+    gp: SVector<f64, 6>,
+}
+
 /// Levenberg–Marquardt over intrinsics and poses, solved through the Schur complement.
 fn refine(views: &[View], base: Camera, mut poses: Vec<[f64; 6]>) -> Result<Calibration, CalibrationError> {
     let ni = n_intrinsics(&base.distortion);
@@ -286,88 +294,14 @@ fn refine(views: &[View], base: Camera, mut poses: Vec<[f64; 6]>) -> Result<Cali
     let mut last_s = DMatrix::<f64>::identity(ni, ni);
     for _ in 0..100 {
         iterations += 1;
-        let cam = camera_from(&intr, &base);
-        // Accumulate the normal equations block by block, with forward-difference Jacobians.
-        let mut s_ii = DMatrix::<f64>::zeros(ni, ni);
-        let mut g_i = DVector::<f64>::zeros(ni);
-        let mut blocks = Vec::with_capacity(views.len());
-        for (v, p) in views.iter().zip(&poses) {
-            let mut r0 = Vec::new();
-            view_residuals(&cam, p, v, &mut r0);
-            let m = r0.len();
-            let mut ji = DMatrix::<f64>::zeros(m, ni);
-            for k in 0..ni {
-                let mut q = intr.clone();
-                let h = 1e-6 * q[k].abs().max(1e-3);
-                q[k] += h;
-                let mut r = Vec::with_capacity(m);
-                view_residuals(&camera_from(&q, &base), p, v, &mut r);
-                for row in 0..m {
-                    ji[(row, k)] = (r[row] - r0[row]) / h;
-                }
-            }
-            let mut jp = DMatrix::<f64>::zeros(m, 6);
-            for k in 0..6 {
-                let mut q = *p;
-                let h = if k < 3 { 1e-7 } else { 1e-5 * q[k].abs().max(1.0) };
-                q[k] += h;
-                let mut r = Vec::with_capacity(m);
-                view_residuals(&cam, &q, v, &mut r);
-                for row in 0..m {
-                    jp[(row, k)] = (r[row] - r0[row]) / h;
-                }
-            }
-            let r0 = DVector::from_vec(r0);
-            s_ii += ji.transpose() * &ji;
-            g_i += ji.transpose() * &r0;
-            let u: SMatrix<f64, 6, 6> = (jp.transpose() * &jp).fixed_view::<6, 6>(0, 0).into_owned();
-            let wm = ji.transpose() * &jp; // ni × 6
-            let gp: SVector<f64, 6> = (jp.transpose() * &r0).fixed_rows::<6>(0).into_owned();
-            blocks.push((u, wm, gp));
-        }
-        // Undamped Schur complement: its inverse is the intrinsics' covariance block (up to σ²).
-        last_s = s_ii.clone();
-        for (u, wm, _) in &blocks {
-            if let Some(ui) = u.try_inverse() {
-                let wu = wm * DMatrix::from_column_slice(6, 6, ui.as_slice());
-                last_s -= &wu * wm.transpose();
-            }
-        }
+        let (s_ii, g_i, blocks) = normal_equations(views, &intr, &base, &poses);
+        last_s = schur_complement(&s_ii, &blocks);
         let mut improved = false;
         for _ in 0..10 {
-            // Damped blocks; reduced system S δi = g_i − Σ W U⁻¹ g_p.
-            let mut s = s_ii.clone();
-            for k in 0..ni {
-                s[(k, k)] *= 1.0 + lambda;
-            }
-            let mut rhs = g_i.clone();
-            let mut uinv = Vec::with_capacity(blocks.len());
-            for (u, wm, gp) in &blocks {
-                let mut ud = *u;
-                for k in 0..6 {
-                    ud[(k, k)] = ud[(k, k)] * (1.0 + lambda) + 1e-12;
-                }
-                let ui = ud.try_inverse().unwrap_or_else(SMatrix::<f64, 6, 6>::zeros);
-                let wu = wm * DMatrix::from_column_slice(6, 6, ui.as_slice());
-                s -= &wu * wm.transpose();
-                rhs -= &wu * DVector::from_column_slice(gp.as_slice());
-                uinv.push(ui);
-            }
-            let Some(di) = s.clone().lu().solve(&rhs) else {
+            let Some((new_intr, new_poses)) = damped_step(&s_ii, &g_i, &blocks, lambda, &intr, &poses) else {
                 lambda *= 10.0;
                 continue;
             };
-            let new_intr: Vec<f64> = intr.iter().zip(di.iter()).map(|(a, d)| a - d).collect();
-            let new_poses: Vec<[f64; 6]> = poses
-                .iter()
-                .zip(&blocks)
-                .zip(&uinv)
-                .map(|((p, (_, wm, gp)), ui)| {
-                    let rhs = gp - SVector::<f64, 6>::from_column_slice((wm.transpose() * &di).as_slice());
-                    let dp = ui * rhs;
-                    std::array::from_fn(|k| p[k] - dp[k])
-                })
-                .collect();
             let c = cost(&new_intr, &new_poses);
             if c.is_finite() && c < current {
                 let rel = (current - c) / current.max(1e-300);
@@ -382,10 +316,135 @@ fn refine(views: &[View], base: Camera, mut poses: Vec<[f64; 6]>) -> Result<Cali
             break;
         }
     }
-    let camera = camera_from(&intr, &base);
+    Ok(calibration_at(
+        views,
+        camera_from(&intr, &base),
+        &poses,
+        &last_s,
+        iterations,
+    ))
+}
+
+/// The normal equations at the current estimate, block by block, with forward-difference
+/// Jacobians: the intrinsics block `JiᵀJi`, its gradient `Jiᵀr`, and each view's blocks.
+fn normal_equations(
+    views: &[View],
+    intr: &[f64],
+    base: &Camera,
+    poses: &[[f64; 6]],
+) -> (DMatrix<f64>, DVector<f64>, Vec<ViewBlock>) {
+    let ni = intr.len();
+    let cam = camera_from(intr, base);
+    let mut s_ii = DMatrix::<f64>::zeros(ni, ni);
+    let mut g_i = DVector::<f64>::zeros(ni);
+    let mut blocks = Vec::with_capacity(views.len());
+    for (v, p) in views.iter().zip(poses) {
+        let mut r0 = Vec::new();
+        view_residuals(&cam, p, v, &mut r0);
+        let m = r0.len();
+        let mut ji = DMatrix::<f64>::zeros(m, ni);
+        for k in 0..ni {
+            let mut q = intr.to_vec();
+            let h = 1e-6 * q[k].abs().max(1e-3);
+            q[k] += h;
+            let mut r = Vec::with_capacity(m);
+            view_residuals(&camera_from(&q, base), p, v, &mut r);
+            for row in 0..m {
+                ji[(row, k)] = (r[row] - r0[row]) / h;
+            }
+        }
+        let mut jp = DMatrix::<f64>::zeros(m, 6);
+        for k in 0..6 {
+            let mut q = *p;
+            let h = if k < 3 { 1e-7 } else { 1e-5 * q[k].abs().max(1.0) };
+            q[k] += h;
+            let mut r = Vec::with_capacity(m);
+            view_residuals(&cam, &q, v, &mut r);
+            for row in 0..m {
+                jp[(row, k)] = (r[row] - r0[row]) / h;
+            }
+        }
+        let r0 = DVector::from_vec(r0);
+        s_ii += ji.transpose() * &ji;
+        g_i += ji.transpose() * &r0;
+        blocks.push(ViewBlock {
+            u: (jp.transpose() * &jp).fixed_view::<6, 6>(0, 0).into_owned(),
+            w: ji.transpose() * &jp,
+            gp: (jp.transpose() * &r0).fixed_rows::<6>(0).into_owned(),
+        });
+    }
+    (s_ii, g_i, blocks)
+}
+
+/// The undamped Schur complement of the pose blocks: its inverse is the intrinsics' covariance
+/// block (up to σ²).
+fn schur_complement(s_ii: &DMatrix<f64>, blocks: &[ViewBlock]) -> DMatrix<f64> {
+    let mut s = s_ii.clone();
+    for b in blocks {
+        if let Some(ui) = b.u.try_inverse() {
+            let wu = &b.w * DMatrix::from_column_slice(6, 6, ui.as_slice());
+            s -= &wu * b.w.transpose();
+        }
+    }
+    s
+}
+
+/// One damped step: the reduced system `S δi = g_i − Σ W U⁻¹ g_p` for the intrinsics, then each
+/// pose from its own block. `None` when the reduced system is singular.
+fn damped_step(
+    s_ii: &DMatrix<f64>,
+    g_i: &DVector<f64>,
+    blocks: &[ViewBlock],
+    lambda: f64,
+    intr: &[f64],
+    poses: &[[f64; 6]],
+) -> Option<(Vec<f64>, Vec<[f64; 6]>)> {
+    let mut s = s_ii.clone();
+    for k in 0..intr.len() {
+        s[(k, k)] *= 1.0 + lambda;
+    }
+    let mut rhs = g_i.clone();
+    let mut uinv = Vec::with_capacity(blocks.len());
+    for b in blocks {
+        let mut ud = b.u;
+        for k in 0..6 {
+            ud[(k, k)] = ud[(k, k)] * (1.0 + lambda) + 1e-12;
+        }
+        let ui = ud.try_inverse().unwrap_or_else(SMatrix::<f64, 6, 6>::zeros);
+        let wu = &b.w * DMatrix::from_column_slice(6, 6, ui.as_slice());
+        s -= &wu * b.w.transpose();
+        rhs -= &wu * DVector::from_column_slice(b.gp.as_slice());
+        uinv.push(ui);
+    }
+    let di = s.lu().solve(&rhs)?;
+    let new_intr = intr.iter().zip(di.iter()).map(|(a, d)| a - d).collect();
+    let new_poses = poses
+        .iter()
+        .zip(blocks)
+        .zip(&uinv)
+        .map(|((p, b), ui)| {
+            let rhs = b.gp - SVector::<f64, 6>::from_column_slice((b.w.transpose() * &di).as_slice());
+            let dp = ui * rhs;
+            std::array::from_fn(|k| p[k] - dp[k])
+        })
+        .collect();
+    Some((new_intr, new_poses))
+}
+
+/// The calibration at the final estimate: residuals per view and overall, and standard errors
+/// σ² (JᵀJ)⁻¹, whose intrinsics block is the inverse of the Schur complement `s` of the pose
+/// blocks (so pose uncertainty is accounted for).
+fn calibration_at(
+    views: &[View],
+    camera: Camera,
+    poses: &[[f64; 6]],
+    s: &DMatrix<f64>,
+    iterations: usize,
+) -> Calibration {
+    let ni = s.nrows();
     let mut view_rms = Vec::with_capacity(views.len());
     let mut total = (0.0, 0usize);
-    for (v, p) in views.iter().zip(&poses) {
+    for (v, p) in views.iter().zip(poses) {
         let mut r = Vec::new();
         view_residuals(&camera, p, v, &mut r);
         let ss: f64 = r.iter().map(|x| x * x).sum();
@@ -393,15 +452,14 @@ fn refine(views: &[View], base: Camera, mut poses: Vec<[f64; 6]>) -> Result<Cali
         total = (total.0 + ss, total.1 + v.board.len());
     }
     let rms = (total.0 / total.1 as f64).sqrt();
-    // Standard errors: σ² (JᵀJ)⁻¹, whose intrinsics block is the inverse of the Schur
-    // complement of the pose blocks (so pose uncertainty is accounted for).
     let dof = (2 * total.1).saturating_sub(ni + 6 * views.len()).max(1) as f64;
     let sigma2 = total.0 / dof;
-    let std_errors = last_s
+    let std_errors = s
+        .clone()
         .try_inverse()
         .map(|inv| (0..ni).map(|k| (sigma2 * inv[(k, k)]).max(0.0).sqrt()).collect())
         .unwrap_or_else(|| vec![f64::NAN; ni]);
-    Ok(Calibration {
+    Calibration {
         camera,
         poses: poses
             .iter()
@@ -411,7 +469,7 @@ fn refine(views: &[View], base: Camera, mut poses: Vec<[f64; 6]>) -> Result<Cali
         rms,
         std_errors,
         iterations,
-    })
+    }
 }
 
 /// A view left out of the calibration, and why.

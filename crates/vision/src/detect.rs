@@ -9,7 +9,7 @@ use serde::Serialize;
 use crate::VisionError;
 use crate::ball_color::BallColor;
 use crate::color::{BlockPrefilter, ClassTable, WhiteBalanceGains};
-use crate::config::VisionConfig;
+use crate::config::{BallFilter, VisionConfig};
 use crate::regions::{Component, Mask, Moments, Run, components};
 use crate::split::{Part, split};
 
@@ -126,6 +126,21 @@ pub struct Rejected {
     pub reason: String,
     /// Why it was rejected, with the numbers.
     pub why: RejectReason,
+}
+
+impl Rejected {
+    /// Region `c` (or the part of it `m` measures) rejected for `why`.
+    fn of(color: &BallColor, c: &Component, m: &Moments, why: RejectReason) -> Rejected {
+        let (u, v) = m.centroid();
+        Rejected {
+            color: color.clone(),
+            pixel: [u, v],
+            area_px: m.n,
+            bbox: c.bbox,
+            reason: why.to_string(),
+            why,
+        }
+    }
 }
 
 /// Everything one frame gave.
@@ -321,33 +336,22 @@ impl Detector {
 
     fn evaluate(&self, c: &Component, balls: &mut Vec<Ball>, rejected: &mut Vec<Rejected>) {
         let f = &self.config.filter;
-        let color = self.table.names()[c.class as usize - 1].clone();
+        let color = &self.table.names()[c.class as usize - 1];
         let [r_min, r_max] = f.radius_px;
         let (min_area, max_area) = (PI * r_min * r_min, PI * r_max * r_max);
         let reject = |why: RejectReason, m: &Moments, rejected: &mut Vec<Rejected>| {
-            let (u, v) = m.centroid();
-            rejected.push(Rejected {
-                color: color.clone(),
-                pixel: [u, v],
-                area_px: m.n,
-                bbox: c.bbox,
-                reason: why.to_string(),
-                why,
-            });
+            rejected.push(Rejected::of(color, c, m, why));
         };
         if !self.in_roi(c.moments.centroid()) {
             return reject(RejectReason::OutsideRoi, &c.moments, rejected);
         }
         // Far beyond any group of touching balls: no need to measure its shape.
         if c.moments.n > 8.0 * max_area {
-            return reject(
-                RejectReason::TooLarge {
-                    area_px: c.moments.n,
-                    max_px: max_area,
-                },
-                &c.moments,
-                rejected,
-            );
+            let why = RejectReason::TooLarge {
+                area_px: c.moments.n,
+                max_px: max_area,
+            };
+            return reject(why, &c.moments, rejected);
         }
         // Holes (a highlight, a label) belong to the ball: fill them before measuring.
         let mut mask = Mask::of(c);
@@ -355,76 +359,26 @@ impl Detector {
         for (x, y) in mask.fill_holes() {
             moments.add_pixel(x as f64, y as f64);
         }
-        let area = moments.n;
-        if area < min_area {
-            return reject(
-                RejectReason::TooSmall {
-                    area_px: area,
-                    min_px: min_area,
-                },
-                &moments,
-                rejected,
-            );
+        if moments.n < min_area {
+            let why = RejectReason::TooSmall {
+                area_px: moments.n,
+                min_px: min_area,
+            };
+            return reject(why, &moments, rejected);
         }
-        let (major, minor, orientation) = moments.ellipse();
         // Measured on a majority-smoothed outline: sensor noise at a dim limb makes the raw outline
         // ragged and its perimeter long, which would make a ball look less round than it is.
         let smooth = mask.smoothed();
-        let perimeter = smooth.perimeter();
-        let circularity = if perimeter > 0.0 {
-            4.0 * PI * area / (perimeter * perimeter)
-        } else {
-            0.0
-        };
-        let fill_ratio = area / (c.bbox[2] as f64 * c.bbox[3] as f64);
-        let aspect = if minor > 0.0 { major / minor } else { f64::INFINITY };
-        let failure = if area > max_area {
-            Some(RejectReason::TooLarge {
-                area_px: area,
-                max_px: max_area,
-            })
-        } else if aspect > f.max_aspect_ratio {
-            Some(RejectReason::Elongated {
-                aspect_ratio: aspect,
-                max: f.max_aspect_ratio,
-            })
-        } else if circularity < f.min_circularity {
-            Some(RejectReason::NotCircular {
-                circularity,
-                min: f.min_circularity,
-            })
-        } else if fill_ratio < f.min_fill_ratio {
-            Some(RejectReason::Sparse {
-                fill_ratio,
-                min: f.min_fill_ratio,
-            })
-        } else {
-            None
-        };
-        let Some(why) = failure else {
-            let (u, v) = moments.centroid();
-            balls.push(Ball {
-                color,
-                class: c.class as usize - 1,
-                pixel: [u, v],
-                radius_px: (area / PI).sqrt(),
-                area_px: area,
-                circularity,
-                bbox: c.bbox,
-                major_axis_px: major,
-                minor_axis_px: minor,
-                orientation,
-                eccentricity: (1.0 - (minor / major).powi(2)).max(0.0).sqrt(),
-                fill_ratio,
-                split: false,
-            });
+        let ball = region_ball(color, c, &moments, smooth.perimeter());
+        let Some(why) = shape_failure(f, max_area, &ball) else {
+            balls.push(ball);
             return;
         };
         // Several balls touching look large, elongated or pinched: carve them apart when every
         // piece is a disc of a ball's size. A ball pressed against something else of its colour
         // (a bin) is kept when its piece is round; the rest is rejected with the region's reason.
         if f.split_touching
-            && area >= 1.5 * min_area
+            && moments.n >= 1.5 * min_area
             && let Some(parts) = split(&smooth, r_min, r_max)
         {
             let all_discs = parts.iter().all(|p| p.disc);
@@ -436,7 +390,7 @@ impl Detector {
                     } else if !self.in_roi(p.center) {
                         reject(RejectReason::OutsideRoi, &p.moments, rejected);
                     } else {
-                        balls.push(split_ball(&color, c, &p));
+                        balls.push(split_ball(color, c, &p));
                     }
                 }
                 if rest.n > 0.0 {
@@ -478,6 +432,62 @@ fn score(b: &Ball) -> f64 {
 }
 
 /// A ball carved out of a region by [`split`].
+/// A whole region measured as a ball: its hole-filled `moments` and the perimeter of its smoothed
+/// outline.
+fn region_ball(color: &BallColor, c: &Component, moments: &Moments, perimeter: f64) -> Ball {
+    let area = moments.n;
+    let (major, minor, orientation) = moments.ellipse();
+    let (u, v) = moments.centroid();
+    Ball {
+        color: color.clone(),
+        class: c.class as usize - 1,
+        pixel: [u, v],
+        radius_px: (area / PI).sqrt(),
+        area_px: area,
+        circularity: if perimeter > 0.0 {
+            4.0 * PI * area / (perimeter * perimeter)
+        } else {
+            0.0
+        },
+        bbox: c.bbox,
+        major_axis_px: major,
+        minor_axis_px: minor,
+        orientation,
+        eccentricity: (1.0 - (minor / major).powi(2)).max(0.0).sqrt(),
+        fill_ratio: area / (c.bbox[2] as f64 * c.bbox[3] as f64),
+        split: false,
+    }
+}
+
+/// The first of the filter's shape tests a region fails (size, aspect, circularity, fill), if any.
+fn shape_failure(f: &BallFilter, max_area: f64, ball: &Ball) -> Option<RejectReason> {
+    let (major, minor) = (ball.major_axis_px, ball.minor_axis_px);
+    let aspect = if minor > 0.0 { major / minor } else { f64::INFINITY };
+    if ball.area_px > max_area {
+        Some(RejectReason::TooLarge {
+            area_px: ball.area_px,
+            max_px: max_area,
+        })
+    } else if aspect > f.max_aspect_ratio {
+        Some(RejectReason::Elongated {
+            aspect_ratio: aspect,
+            max: f.max_aspect_ratio,
+        })
+    } else if ball.circularity < f.min_circularity {
+        Some(RejectReason::NotCircular {
+            circularity: ball.circularity,
+            min: f.min_circularity,
+        })
+    } else if ball.fill_ratio < f.min_fill_ratio {
+        Some(RejectReason::Sparse {
+            fill_ratio: ball.fill_ratio,
+            min: f.min_fill_ratio,
+        })
+    } else {
+        None
+    }
+}
+
 fn split_ball(color: &BallColor, c: &Component, p: &Part) -> Ball {
     let (major, minor, orientation) = p.moments.ellipse();
     Ball {
