@@ -72,10 +72,10 @@ pub(super) fn best_grid(
 }
 
 pub(super) fn grow(c: &[Candidate], seed: usize, img: &Coarse, params: &CornerParams) -> Vec<Node> {
-    use std::collections::{HashMap, VecDeque};
+    use std::collections::{HashMap, HashSet, VecDeque};
     let r = params.ring_radius as f64;
     let mut at: HashMap<(i32, i32), usize> = HashMap::new();
-    let mut taken: HashMap<usize, (i32, i32)> = HashMap::new();
+    let mut taken: HashSet<usize> = HashSet::new();
     let mut nodes: Vec<Node> = Vec::new();
     let [e1, e2] = c[seed].edges;
     nodes.push(Node {
@@ -88,7 +88,7 @@ pub(super) fn grow(c: &[Candidate], seed: usize, img: &Coarse, params: &CornerPa
         sy: None,
     });
     at.insert((0, 0), 0);
-    taken.insert(seed, (0, 0));
+    taken.insert(seed);
     let mut queue = VecDeque::from([0usize]);
     while let Some(k) = queue.pop_front() {
         let n = nodes[k];
@@ -101,61 +101,27 @@ pub(super) fn grow(c: &[Candidate], seed: usize, img: &Coarse, params: &CornerPa
             if at.contains_key(&key) {
                 continue;
             }
-            let (axis, other, spacing) = if di != 0 {
-                (n.ex * di as f64, n.ey, n.sx)
+            let step = if di != 0 {
+                Step {
+                    axis: n.ex * di as f64,
+                    other: n.ey,
+                    spacing: n.sx,
+                    other_spacing: n.sy,
+                }
             } else {
-                (n.ey * dj as f64, n.ex, n.sy)
+                Step {
+                    axis: n.ey * dj as f64,
+                    other: n.ex,
+                    spacing: n.sy,
+                    other_spacing: n.sx,
+                }
             };
-            // Nearest candidate in a cone along the edge, at the expected spacing when known.
-            let mut pick: Option<(usize, f64)> = None;
-            for (q, cand) in c.iter().enumerate() {
-                if q == n.cand || taken.contains_key(&q) {
-                    continue;
-                }
-                let d = cand.p - p;
-                let dist = d.norm();
-                if dist < 2.0 * r || dist > 250.0 {
-                    continue;
-                }
-                let cos = d.dot(&axis) / dist;
-                if cos < 0.92 {
-                    continue;
-                }
-                // At the expected spacing; before it is known along this axis, near the spacing
-                // along the other one (squares are square, foreshortened by at most ~2×).
-                // Without this a step could leap over a hidden corner to the next one.
-                match (spacing, if di != 0 { n.sy } else { n.sx }) {
-                    (Some(s), _) if (dist - s).abs() > 0.3 * s => continue,
-                    (None, Some(o)) if dist < 0.5 * o || dist > 1.6 * o => continue,
-                    _ => {}
-                }
-                // The neighbour must have an edge along the step.
-                let along = cand
-                    .edges
-                    .iter()
-                    .map(|e| (e.dot(&d) / dist).abs())
-                    .fold(0.0, f64::max);
-                if along < 0.9 {
-                    continue;
-                }
-                let score = dist * (2.0 - cos);
-                if pick.is_none_or(|(_, s)| score < s) {
-                    pick = Some((q, score));
-                }
-            }
-            let Some((q, _)) = pick else { continue };
+            let Some(q) = nearest_along(c, n.cand, &step, |q| taken.contains(&q), r) else {
+                continue;
+            };
             let cand = c[q];
-            let d = cand.p - p;
-            let dist = d.norm();
-            let dirn = d / dist;
-            // Sign the neighbour's edges to agree with ours.
-            let (ea, eb) = if cand.edges[0].dot(&dirn).abs() > cand.edges[1].dot(&dirn).abs() {
-                (cand.edges[0], cand.edges[1])
-            } else {
-                (cand.edges[1], cand.edges[0])
-            };
-            let ea = if ea.dot(&axis) < 0.0 { -ea } else { ea };
-            let eb = if eb.dot(&other) < 0.0 { -eb } else { eb };
+            let dist = (cand.p - p).norm();
+            let (ea, eb) = signed_edges(&cand, (cand.p - p) / dist, &step);
             let (ex, ey) = if di != 0 {
                 (ea * di as f64, eb)
             } else {
@@ -181,7 +147,7 @@ pub(super) fn grow(c: &[Candidate], seed: usize, img: &Coarse, params: &CornerPa
                 sy,
             });
             at.insert(key, nodes.len() - 1);
-            taken.insert(q, key);
+            taken.insert(q);
             if di != 0 {
                 nodes[k].sx.get_or_insert(dist);
             } else {
@@ -191,6 +157,75 @@ pub(super) fn grow(c: &[Candidate], seed: usize, img: &Coarse, params: &CornerPa
         }
     }
     nodes
+}
+
+/// One step of the growth from a node: the edge to follow (signed), the other edge, and the
+/// corner spacing measured so far along each.
+struct Step {
+    axis: Vector2<f64>,
+    other: Vector2<f64>,
+    spacing: Option<f64>,
+    other_spacing: Option<f64>,
+}
+
+/// The nearest free candidate in a cone along the step's edge from candidate `from`, at the
+/// expected spacing when known, with an edge of its own along the step.
+fn nearest_along(
+    c: &[Candidate],
+    from: usize,
+    step: &Step,
+    taken: impl Fn(usize) -> bool,
+    r: f64,
+) -> Option<usize> {
+    let p = c[from].p;
+    let mut pick: Option<(usize, f64)> = None;
+    for (q, cand) in c.iter().enumerate() {
+        if q == from || taken(q) {
+            continue;
+        }
+        let d = cand.p - p;
+        let dist = d.norm();
+        if dist < 2.0 * r || dist > 250.0 {
+            continue;
+        }
+        let cos = d.dot(&step.axis) / dist;
+        if cos < 0.92 {
+            continue;
+        }
+        // At the expected spacing; before it is known along this axis, near the spacing
+        // along the other one (squares are square, foreshortened by at most ~2×).
+        // Without this a step could leap over a hidden corner to the next one.
+        match (step.spacing, step.other_spacing) {
+            (Some(s), _) if (dist - s).abs() > 0.3 * s => continue,
+            (None, Some(o)) if dist < 0.5 * o || dist > 1.6 * o => continue,
+            _ => {}
+        }
+        let along = cand
+            .edges
+            .iter()
+            .map(|e| (e.dot(&d) / dist).abs())
+            .fold(0.0, f64::max);
+        if along < 0.9 {
+            continue;
+        }
+        let score = dist * (2.0 - cos);
+        if pick.is_none_or(|(_, s)| score < s) {
+            pick = Some((q, score));
+        }
+    }
+    pick.map(|(q, _)| q)
+}
+
+/// The neighbour's edges, the one along the step (`dirn`) first, signed to agree with ours.
+fn signed_edges(cand: &Candidate, dirn: Vector2<f64>, step: &Step) -> (Vector2<f64>, Vector2<f64>) {
+    let (ea, eb) = if cand.edges[0].dot(&dirn).abs() > cand.edges[1].dot(&dirn).abs() {
+        (cand.edges[0], cand.edges[1])
+    } else {
+        (cand.edges[1], cand.edges[0])
+    };
+    let ea = if ea.dot(&step.axis) < 0.0 { -ea } else { ea };
+    let eb = if eb.dot(&step.other) < 0.0 { -eb } else { eb };
+    (ea, eb)
 }
 
 /// Indices from 0, x along the longer side, right-handed, dark origin square when decidable.
