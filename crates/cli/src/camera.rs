@@ -4,9 +4,9 @@ use std::path::{Path, PathBuf};
 
 use clap::{Args, Subcommand, ValueEnum};
 use hephaestus_camera::{
-    Camera, CornerParams, Distortion, Extrinsics, PhotoError, PhotoOptions, UndistortMap, View,
-    WorkspaceGeometry, ball_center, calibrate_photos, check_square_mm, detect_corners, extrinsics,
-    find_board, pixel_to_board,
+    Camera, CornerParams, Distortion, Extrinsics, Photo, PhotoCalibration, PhotoError, PhotoOptions,
+    UndistortMap, View, WorkspaceGeometry, ball_center, calibrate_photos, check_square_mm, detect_corners,
+    extrinsics, find_board, pixel_to_board,
 };
 use hephaestus_config::Config;
 use nalgebra::{Point3, Vector2, Vector3};
@@ -181,16 +181,6 @@ fn intrinsics(config: &Config, config_path: Option<&Path>, a: &IntrinsicsArgs) -
     let mut outputs: Vec<Output> = a.out.iter().map(|p| Output::File(p)).collect();
     outputs.extend(a.report.iter().map(|p| Output::Dir(p)));
     check_outputs(&inputs, &outputs)?;
-    let bar = (files.len() > 4).then(|| {
-        let b = indicatif::ProgressBar::new(files.len() as u64);
-        b.set_style(
-            indicatif::ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len}")
-                .expect("valid template")
-                .progress_chars("=> "),
-        );
-        b.set_message("finding corners");
-        b
-    });
     let options = PhotoOptions {
         square_mm: square,
         model: match a.model {
@@ -200,17 +190,7 @@ fn intrinsics(config: &Config, config_path: Option<&Path>, a: &IntrinsicsArgs) -
         max_grid: limit,
         corners: CornerParams::default(),
     };
-    let mut photos = Vec::with_capacity(files.len());
-    for f in &files {
-        let gray = image::DynamicImage::ImageRgb8(load_image(f)?).to_luma8();
-        photos.push(find_board(f.display().to_string(), &gray, &options));
-        if let Some(b) = &bar {
-            b.inc(1);
-        }
-    }
-    if let Some(b) = bar {
-        b.finish_and_clear();
-    }
+    let photos = find_boards(&files, &options)?;
     let result = calibrate_photos(&photos, &options).map_err(|e| match e {
         PhotoError::Calibration { .. } => Failure::unmet(e),
         _ => Failure::bad_input(e),
@@ -218,41 +198,12 @@ fn intrinsics(config: &Config, config_path: Option<&Path>, a: &IntrinsicsArgs) -
     let (cal, size) = (&result.calibration, result.image_size);
     let cam = cal.camera;
     // Every picture is drawn before anything is written: a failure leaves no file behind.
-    let mut pictures: Vec<(PathBuf, image::RgbImage)> = Vec::new();
     if let Some(dir) = &a.report {
-        let errors: Vec<(String, f64, bool)> = result
-            .with_board
-            .iter()
-            .filter_map(|&i| {
-                let (photo, report) = (&photos[i], &result.photos[i]);
-                let d = photo.board.as_ref().ok()?;
-                // Rejected views get their error under the final camera, for the histogram.
-                let e = report
-                    .rms_px
-                    .or_else(|| extrinsics(&cam, &View::from_detection(d, square)).map(|(_, e)| e))?;
-                Some((photo.name.clone(), e, report.used))
-            })
-            .collect();
-        let histogram = hephaestus_viz::error_histogram(&errors).map_err(Failure::unmet)?;
-        pictures.push((dir.join("errors.png"), histogram.image));
-        // The best view, its corners and their reprojection.
-        if let Some((k, _)) = cal.view_rms.iter().enumerate().min_by(|x, y| x.1.total_cmp(y.1)) {
-            let i = result.used[k];
-            let v = View::from_detection(photos[i].board.as_ref().map_err(Failure::unmet)?, square);
-            let pose = cal.poses[k];
-            let reproj: Vec<Vector2<f64>> = v
-                .board
-                .iter()
-                .filter_map(|b| cam.project(&(pose * Point3::new(b.x, b.y, 0.0)).coords))
-                .collect();
-            let img = load_image(&files[i])?;
-            let drawn = hephaestus_viz::reprojection(&img, &v.image, &reproj).map_err(Failure::unmet)?;
-            pictures.push((dir.join("reprojection.png"), drawn.image));
-        }
+        let pictures = report_pictures(dir, &files, &photos, &result, square)?;
         make_dir(dir)?;
-    }
-    for (path, picture) in &pictures {
-        save_image(path, picture)?;
+        for (path, picture) in &pictures {
+            save_image(path, picture)?;
+        }
     }
     if let Some(out) = &a.out {
         write_atomic(out, cam.to_toml().as_bytes())?;
@@ -278,6 +229,75 @@ fn intrinsics(config: &Config, config_path: Option<&Path>, a: &IntrinsicsArgs) -
         result.with_board.len() - result.used.len()
     );
     Ok(Report::new(json, human))
+}
+
+/// Each photo read and searched for the board, with a progress bar when there are many.
+fn find_boards(files: &[PathBuf], options: &PhotoOptions) -> Result<Vec<Photo>, Failure> {
+    let bar = (files.len() > 4).then(|| {
+        let b = indicatif::ProgressBar::new(files.len() as u64);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len}")
+                .expect("valid template")
+                .progress_chars("=> "),
+        );
+        b.set_message("finding corners");
+        b
+    });
+    let mut photos = Vec::with_capacity(files.len());
+    for f in files {
+        let gray = image::DynamicImage::ImageRgb8(load_image(f)?).to_luma8();
+        photos.push(find_board(f.display().to_string(), &gray, options));
+        if let Some(b) = &bar {
+            b.inc(1);
+        }
+    }
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    Ok(photos)
+}
+
+/// The report's pictures: errors.png (every view's error, used or rejected) and
+/// reprojection.png (the best view, its corners and their reprojection).
+fn report_pictures(
+    dir: &Path,
+    files: &[PathBuf],
+    photos: &[Photo],
+    result: &PhotoCalibration,
+    square: f64,
+) -> Result<Vec<(PathBuf, image::RgbImage)>, Failure> {
+    let cal = &result.calibration;
+    let cam = cal.camera;
+    let mut pictures = Vec::new();
+    let errors: Vec<(String, f64, bool)> = result
+        .with_board
+        .iter()
+        .filter_map(|&i| {
+            let (photo, report) = (&photos[i], &result.photos[i]);
+            let d = photo.board.as_ref().ok()?;
+            // Rejected views get their error under the final camera, for the histogram.
+            let e = report
+                .rms_px
+                .or_else(|| extrinsics(&cam, &View::from_detection(d, square)).map(|(_, e)| e))?;
+            Some((photo.name.clone(), e, report.used))
+        })
+        .collect();
+    let histogram = hephaestus_viz::error_histogram(&errors).map_err(Failure::unmet)?;
+    pictures.push((dir.join("errors.png"), histogram.image));
+    if let Some((k, _)) = cal.view_rms.iter().enumerate().min_by(|x, y| x.1.total_cmp(y.1)) {
+        let i = result.used[k];
+        let v = View::from_detection(photos[i].board.as_ref().map_err(Failure::unmet)?, square);
+        let pose = cal.poses[k];
+        let reproj: Vec<Vector2<f64>> = v
+            .board
+            .iter()
+            .filter_map(|b| cam.project(&(pose * Point3::new(b.x, b.y, 0.0)).coords))
+            .collect();
+        let img = load_image(&files[i])?;
+        let drawn = hephaestus_viz::reprojection(&img, &v.image, &reproj).map_err(Failure::unmet)?;
+        pictures.push((dir.join("reprojection.png"), drawn.image));
+    }
+    Ok(pictures)
 }
 
 fn extrinsics_cmd(config: &Config, config_path: Option<&Path>, a: &ExtrinsicsArgs) -> CommandResult {
