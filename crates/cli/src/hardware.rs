@@ -8,7 +8,7 @@ use clap::{Args, Subcommand};
 use hephaestus_arm::{Arm, ArmError, ArmSettings, MoveReport};
 use hephaestus_config::Config;
 use hephaestus_kinematics::ArmModel;
-use hephaestus_link::lx224::{Command, DEG_PER_TICK, Lx224Bus, Reply};
+use hephaestus_link::lx224::{BusPort, Command, DEG_PER_TICK, Lx224Bus, Reply};
 use hephaestus_link::{
     ArmLink, GripperOpening, HidTransport, LinkError, Lx224Link, PacketLink, RetryPolicy, UdpTransport,
     WallClock,
@@ -331,23 +331,7 @@ pub fn servo(config: &Config, args: &ServoArgs) -> CommandResult {
         _ => Failure::Unmet(e.to_string()),
     };
     let (json, human) = match args.action {
-        ServoAction::Scan => {
-            // A short wait per id, but every attempt the configuration allows: on a noisy
-            // line one lost reply must not make a servo absent.
-            bus.retry = RetryPolicy {
-                timeout: Duration::from_millis(10),
-                attempts: bus.retry.attempts,
-            };
-            let found = bus.scan(0..=253).map_err(fault)?;
-            let human = found
-                .iter()
-                .map(|(id, p)| format!("servo {id} at {p} ticks\n"))
-                .collect::<String>();
-            (
-                json!({ "servos": found.iter().map(|(id, p)| json!({"id": id, "position": p})).collect::<Vec<_>>() }),
-                human,
-            )
-        }
+        ServoAction::Scan => scan(&mut bus).map_err(fault)?,
         ServoAction::Read { id } => {
             let p = bus.position(id).map_err(fault)?;
             let angle = p as f64 * DEG_PER_TICK;
@@ -370,30 +354,7 @@ pub fn servo(config: &Config, args: &ServoArgs) -> CommandResult {
                 format!("servo {id} moving to {pos} in {ms} ms\n"),
             )
         }
-        ServoAction::Id { old, new } => {
-            if old == new {
-                return Err(Failure::BadInput(format!("servo {old} has id {new} already")));
-            }
-            // Two servos with one id answer on top of each other: refuse before writing.
-            match bus.position(new) {
-                Err(LinkError::ServoSilent { .. }) => {}
-                Ok(_) | Err(LinkError::Corrupt { .. }) => {
-                    return Err(Failure::Unmet(format!(
-                        "id {new} is taken: a servo answers on it; give that one another id first"
-                    )));
-                }
-                Err(e) => return Err(fault(e)),
-            }
-            bus.position(old).map_err(fault)?;
-            bus.write(old, Command::IdWrite { new_id: new }).map_err(fault)?;
-            let Reply::Id(now) = bus.read(new, Command::IdRead).map_err(fault)? else {
-                return Err(Failure::Unmet("ID_READ gave an unexpected answer".into()));
-            };
-            (
-                json!({ "old": old, "id": now }),
-                format!("servo {old} is now {now}\n"),
-            )
-        }
+        ServoAction::Id { old, new } => change_id(&mut bus, old, new, fault)?,
         ServoAction::Offset { id, ticks } => {
             bus.write(id, Command::AngleOffsetAdjust { offset: ticks })
                 .map_err(fault)?;
@@ -454,4 +415,54 @@ pub fn servo(config: &Config, args: &ServoArgs) -> CommandResult {
         }
     };
     Ok(Report::new(json, human))
+}
+
+/// Every id on the bus: a short wait per id, but every attempt the configuration allows — on a
+/// noisy line one lost reply must not make a servo absent.
+fn scan(bus: &mut Lx224Bus<impl BusPort>) -> Result<(serde_json::Value, String), LinkError> {
+    bus.retry = RetryPolicy {
+        timeout: Duration::from_millis(10),
+        attempts: bus.retry.attempts,
+    };
+    let found = bus.scan(0..=253)?;
+    let human = found
+        .iter()
+        .map(|(id, p)| format!("servo {id} at {p} ticks\n"))
+        .collect::<String>();
+    let servos: Vec<_> = found
+        .iter()
+        .map(|(id, p)| json!({"id": id, "position": p}))
+        .collect();
+    Ok((json!({ "servos": servos }), human))
+}
+
+/// Give servo `old` the id `new`, refusing when a servo answers on `new` already: two servos
+/// with one id answer on top of each other.
+fn change_id(
+    bus: &mut Lx224Bus<impl BusPort>,
+    old: u8,
+    new: u8,
+    fault: impl Fn(LinkError) -> Failure,
+) -> Result<(serde_json::Value, String), Failure> {
+    if old == new {
+        return Err(Failure::BadInput(format!("servo {old} has id {new} already")));
+    }
+    match bus.position(new) {
+        Err(LinkError::ServoSilent { .. }) => {}
+        Ok(_) | Err(LinkError::Corrupt { .. }) => {
+            return Err(Failure::Unmet(format!(
+                "id {new} is taken: a servo answers on it; give that one another id first"
+            )));
+        }
+        Err(e) => return Err(fault(e)),
+    }
+    bus.position(old).map_err(&fault)?;
+    bus.write(old, Command::IdWrite { new_id: new }).map_err(&fault)?;
+    let Reply::Id(now) = bus.read(new, Command::IdRead).map_err(&fault)? else {
+        return Err(Failure::Unmet("ID_READ gave an unexpected answer".into()));
+    };
+    Ok((
+        json!({ "old": old, "id": now }),
+        format!("servo {old} is now {now}\n"),
+    ))
 }

@@ -4,8 +4,10 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use clap::{Args, Subcommand};
+use hephaestus_camera::{Camera, Extrinsics};
 use hephaestus_config::Config;
-use hephaestus_vision::{VisionError, propose_classes};
+use hephaestus_vision::{BallColor, Detections, VisionError, propose_classes};
+use nalgebra::Vector3;
 use serde_json::json;
 
 use crate::files::{Output, check_outputs, load_image, save_image, write_atomic};
@@ -81,6 +83,28 @@ pub fn detect(config: &Config, config_path: Option<&Path>, args: &DetectArgs) ->
         let drawn = hephaestus_viz::detection_overlay(&image, &found).map_err(Failure::unmet)?;
         save_image(out, &drawn)?;
     }
+    let mut human = detections_text(&found, elapsed_ms);
+    let mut json = serde_json::to_value(&found).map_err(Failure::bad_input)?;
+    json["elapsed_ms"] = json!(elapsed_ms);
+    if let Some((cam, ext)) = &calibration {
+        let located_balls = locate_balls(config, cam, ext, &found, &mut json, &mut human);
+        if let Some(out) = &args.top_view {
+            let view = hephaestus_viz::TopView {
+                board: Some((hephaestus_camera::Board::printed(), config.camera.board_to_robot)),
+                located: located_balls,
+                truth: Vec::new(),
+                bins: crate::plot::bins_at_drops(config),
+                ball_radius_mm: config.camera.ball_radius_mm,
+            };
+            let plot = hephaestus_viz::top_view(&view).map_err(Failure::unmet)?;
+            json["top_view"] = crate::plot::save_png(out, &plot.image)?;
+        }
+    }
+    Ok(Report::new(json, human))
+}
+
+/// The detections in words: the frame, each ball, each rejected region and why.
+fn detections_text(found: &Detections, elapsed_ms: f64) -> String {
     let mut human = format!(
         "{} × {}: {} balls in {elapsed_ms:.2} ms\n",
         found.width,
@@ -99,50 +123,48 @@ pub fn detect(config: &Config, config_path: Option<&Path>, args: &DetectArgs) ->
             r.color, r.pixel[0], r.pixel[1], r.reason
         );
     }
-    let mut json = serde_json::to_value(&found).map_err(Failure::bad_input)?;
-    json["elapsed_ms"] = json!(elapsed_ms);
-    if let Some((cam, ext)) = &calibration {
-        let mut located_balls = Vec::new();
-        for (k, b) in found.balls.iter().enumerate() {
-            let located = crate::camera::locate_point(
-                cam,
-                ext,
-                &config.camera,
-                b.pixel[0],
-                b.pixel[1],
-                config.camera.ball_radius_mm,
-            );
-            match located {
-                Some((board, robot)) => {
-                    json["balls"][k]["board_mm"] = json!([board.x, board.y]);
-                    json["balls"][k]["robot_mm"] = json!([robot.x, robot.y, robot.z]);
-                    human += &format!(
-                        "  {} ball at robot ({:.1}, {:.1}, {:.1}) mm\n",
-                        b.color, robot.x, robot.y, robot.z
-                    );
-                    located_balls.push((b.color.clone(), robot));
-                }
-                // Said, not left out: a ball whose ray misses the board has no position.
-                None => {
-                    json["balls"][k]["board_mm"] = serde_json::Value::Null;
-                    json["balls"][k]["robot_mm"] = serde_json::Value::Null;
-                    human += &format!("  {} ball: its ray does not meet the board\n", b.color);
-                }
+    human
+}
+
+/// Each ball on the board and in the robot frame, added to the report (`json`, `human`); the
+/// balls located, for the top view.
+fn locate_balls(
+    config: &Config,
+    cam: &Camera,
+    ext: &Extrinsics,
+    found: &Detections,
+    json: &mut serde_json::Value,
+    human: &mut String,
+) -> Vec<(BallColor, Vector3<f64>)> {
+    let mut located_balls = Vec::new();
+    for (k, b) in found.balls.iter().enumerate() {
+        let located = crate::camera::locate_point(
+            cam,
+            ext,
+            &config.camera,
+            b.pixel[0],
+            b.pixel[1],
+            config.camera.ball_radius_mm,
+        );
+        match located {
+            Some((board, robot)) => {
+                json["balls"][k]["board_mm"] = json!([board.x, board.y]);
+                json["balls"][k]["robot_mm"] = json!([robot.x, robot.y, robot.z]);
+                *human += &format!(
+                    "  {} ball at robot ({:.1}, {:.1}, {:.1}) mm\n",
+                    b.color, robot.x, robot.y, robot.z
+                );
+                located_balls.push((b.color.clone(), robot));
+            }
+            // Said, not left out: a ball whose ray misses the board has no position.
+            None => {
+                json["balls"][k]["board_mm"] = serde_json::Value::Null;
+                json["balls"][k]["robot_mm"] = serde_json::Value::Null;
+                *human += &format!("  {} ball: its ray does not meet the board\n", b.color);
             }
         }
-        if let Some(out) = &args.top_view {
-            let view = hephaestus_viz::TopView {
-                board: Some((hephaestus_camera::Board::printed(), config.camera.board_to_robot)),
-                located: located_balls,
-                truth: Vec::new(),
-                bins: crate::plot::bins_at_drops(config),
-                ball_radius_mm: config.camera.ball_radius_mm,
-            };
-            let plot = hephaestus_viz::top_view(&view).map_err(Failure::unmet)?;
-            json["top_view"] = crate::plot::save_png(out, &plot.image)?;
-        }
     }
-    Ok(Report::new(json, human))
+    located_balls
 }
 
 pub fn vision(config: &Config, config_path: Option<&Path>, command: &VisionCommand) -> CommandResult {

@@ -271,39 +271,9 @@ pub fn simulate_world(
     world.sync();
     let balls: Vec<BallReport> = starts
         .iter()
-        .enumerate()
-        .map(|(i, (color, start))| {
-            let bin = match &world.places[i] {
-                BallPlace::InBin(b) => Some(b.clone()),
-                _ => None,
-            };
-            // The sorter's record of this ball: the target first seen nearest its start.
-            let record = log.outcomes.iter().map(|(_, o)| match o {
-                Outcome::Sorted { target, .. } | Outcome::Skipped { target, .. } => (target, o),
-            });
-            let mut record = record;
-            let mine = record.rfind(|(t, _)| (t.first_seen.xy() - start.xy()).norm() < 15.0);
-            let attempts = mine.map_or(0, |(t, _)| t.attempts + 1);
-            let sorted = bin.as_deref() == Some(color.as_str());
-            let error = match (mine, sorted) {
-                (_, true) => None,
-                (Some((_, Outcome::Skipped { reason, .. })), _) => Some(reason.clone()),
-                (_, false) if !reachable[i] => Some("out of reach".into()),
-                _ => Some(match &log.final_state {
-                    State::Stopped { reason } => format!("sort stopped: {reason}"),
-                    _ => "never sorted".into(),
-                }),
-            };
-            BallReport {
-                color: color.clone(),
-                start_mm: [start.x, start.y],
-                bin,
-                sorted,
-                reachable: reachable[i],
-                attempts,
-                error,
-            }
-        })
+        .zip(&world.places)
+        .zip(reachable)
+        .map(|(((color, start), place), reachable)| ball_report(&log, color, start, place, reachable))
         .collect();
     let sorted = balls.iter().filter(|b| b.sorted).count();
     Ok(SimReport {
@@ -323,6 +293,48 @@ pub fn simulate_world(
         camera: perception.camera,
         pose: perception.pose,
     })
+}
+
+/// What became of the ball that started at `start`: where it is now (`place`, the world knows)
+/// and the sorter's record of it — the target first seen nearest its start.
+fn ball_report(
+    log: &SortLog,
+    color: &BallColor,
+    start: &Vector3<f64>,
+    place: &BallPlace,
+    reachable: bool,
+) -> BallReport {
+    let bin = match place {
+        BallPlace::InBin(b) => Some(b.clone()),
+        _ => None,
+    };
+    let mine = log
+        .outcomes
+        .iter()
+        .map(|(_, o)| match o {
+            Outcome::Sorted { target, .. } | Outcome::Skipped { target, .. } => (target, o),
+        })
+        .rfind(|(t, _)| (t.first_seen.xy() - start.xy()).norm() < 15.0);
+    let attempts = mine.map_or(0, |(t, _)| t.attempts + 1);
+    let sorted = bin.as_deref() == Some(color.as_str());
+    let error = match (mine, sorted) {
+        (_, true) => None,
+        (Some((_, Outcome::Skipped { reason, .. })), _) => Some(reason.clone()),
+        (_, false) if !reachable => Some("out of reach".into()),
+        _ => Some(match &log.final_state {
+            State::Stopped { reason } => format!("sort stopped: {reason}"),
+            _ => "never sorted".into(),
+        }),
+    };
+    BallReport {
+        color: color.clone(),
+        start_mm: [start.x, start.y],
+        bin,
+        sorted,
+        reachable,
+        attempts,
+        error,
+    }
 }
 
 /// A randomised scene of the evaluation (`sim-eval`): light from dim and warm to bright and
