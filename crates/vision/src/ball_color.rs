@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 /// assert_eq!(red, "red");
 /// assert_eq!(BallColor::from("teal").display_rgb(), [120, 120, 120]);
 /// ```
-#[derive(Debug, Clone, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
 #[serde(transparent)]
 pub struct BallColor(String);
 
@@ -41,20 +41,20 @@ pub struct KnownColor {
 /// workspace photo after white balance (orange ≈ 30°, yellow ≈ 57°, green (lime) ≈ 80°, red ≈
 /// 355°); red's saturation floor is lowest because its highlight washes it out.
 pub const KNOWN_COLORS: [KnownColor; 8] = [
-    course("red", 0.0, [200, 40, 45], ([335.0, 14.0], 0.3), [150, 28, 36]),
-    course("orange", 30.0, [235, 130, 30], ([14.0, 44.0], 0.4), [160, 80, 28]),
+    course("red", 0.0, [200, 40, 45], ([335.0, 17.0], 0.3), [150, 28, 36]),
+    course("orange", 30.0, [235, 130, 30], ([17.0, 46.0], 0.4), [160, 80, 28]),
     course(
         "yellow",
         58.0,
         [220, 200, 30],
-        ([44.0, 68.0], 0.4),
+        ([46.0, 59.0], 0.4),
         [148, 138, 26],
     ),
     course(
         "green",
         110.0,
         [50, 160, 60],
-        ([68.0, 170.0], 0.35),
+        ([59.0, 170.0], 0.35),
         [62, 135, 48],
     ),
     other("cyan", 180.0, [40, 170, 190]),

@@ -334,11 +334,37 @@ impl WhiteBalanceGains {
         if count < 8 || white.iter().cloned().fold(f64::MAX, f64::min) < 25.0 {
             return Self::from_gains(gray_gains);
         }
+        if 2 * n_unclipped < n_all
+            && let Some(cast) = gray_cast(samples())
+        {
+            // The whites clip (an over-exposed frame): they still say how bright, but the
+            // colour of the light comes from the unclipped grays (the dark squares).
+            let scale = (0..3).map(|c| white[c] / cast[c]).fold(0.0, f64::max);
+            return Self::from_gains(neutral_gains(cast.map(|v| v * scale), WHITE_LEVEL));
+        }
         Self::from_gains(neutral_gains(white, WHITE_LEVEL))
     }
 }
 
 /// Gains that map colour `c` to the gray `level` (bounded, so a black frame cannot explode).
+/// The mean colour of the samples that are gray under the light's cast (chroma under 0.45 of the
+/// value: a strong cast tints grays to about 0.35, the balls are above 0.6), neither clipped nor
+/// black; `None` when there are too few to tell.
+fn gray_cast(samples: impl Iterator<Item = [u8; 3]>) -> Option<[f64; 3]> {
+    let (mut sum, mut n) = ([0.0f64; 3], 0usize);
+    for p in samples {
+        let (max, min) = (*p.iter().max()?, *p.iter().min()?);
+        if max >= 250 || max < 20 || 20 * (max - min) as u32 > 9 * max as u32 {
+            continue;
+        }
+        for c in 0..3 {
+            sum[c] += p[c] as f64;
+        }
+        n += 1;
+    }
+    (n >= 16).then(|| sum.map(|s| s / n as f64))
+}
+
 fn neutral_gains(c: [f64; 3], level: f64) -> [f64; 3] {
     c.map(|v| (level / v.max(1.0)).clamp(0.1, 12.0))
 }

@@ -10,6 +10,7 @@ use crate::VisionError;
 use crate::ball_color::BallColor;
 use crate::color::{BlockPrefilter, ClassTable, WhiteBalanceGains};
 use crate::config::{BallFilter, VisionConfig};
+use crate::region_color::{ColorScore, ColorVote, Frame, vote};
 use crate::regions::{Component, Mask, Moments, Run, components};
 use crate::split::{Part, split};
 
@@ -42,6 +43,10 @@ pub struct Ball {
     pub fill_ratio: f64,
     /// Carved out of a region holding several touching balls.
     pub split: bool,
+    /// The median hue of its pixels after white balance (degrees).
+    pub hue_deg: f64,
+    /// Each class its pixels voted for, with the share of the votes, best first.
+    pub color_scores: Vec<ColorScore>,
 }
 
 /// Why a region is not a ball.
@@ -85,6 +90,12 @@ pub enum RejectReason {
         /// The least a ball may have.
         min: f64,
     },
+    /// Ball-shaped, but its pixels speak for two colours nearly as much (within
+    /// [`crate::COLOR_MARGIN`]).
+    AmbiguousColor {
+        /// The colours its pixels voted for, best first.
+        candidates: Vec<ColorScore>,
+    },
 }
 
 impl fmt::Display for RejectReason {
@@ -107,6 +118,14 @@ impl fmt::Display for RejectReason {
                 write!(f, "not round: circularity {circularity:.2} < {min:.2}")
             }
             RejectReason::Sparse { fill_ratio, min } => write!(f, "sparse: fill {fill_ratio:.2} < {min:.2}"),
+            RejectReason::AmbiguousColor { candidates } => {
+                write!(f, "colour ambiguous:")?;
+                for (k, c) in candidates.iter().enumerate() {
+                    let sep = if k == 0 { " " } else { " or " };
+                    write!(f, "{sep}{} ({:.2})", c.color, c.score)?;
+                }
+                Ok(())
+            }
         }
     }
 }
@@ -240,8 +259,13 @@ impl Detector {
         let (comps, noise_regions) = components(&runs, self.config.filter.noise_area_px.max(1));
         let mut balls = Vec::new();
         let mut rejected = Vec::new();
+        let frame = Frame {
+            rgb,
+            width: w,
+            wb: &wb,
+        };
         for c in &comps {
-            self.evaluate(c, &mut balls, &mut rejected);
+            self.evaluate(&frame, c, &mut balls, &mut rejected);
         }
         balls.sort_by(|a, b| {
             score(b)
@@ -334,7 +358,7 @@ impl Detector {
         runs
     }
 
-    fn evaluate(&self, c: &Component, balls: &mut Vec<Ball>, rejected: &mut Vec<Rejected>) {
+    fn evaluate(&self, frame: &Frame, c: &Component, balls: &mut Vec<Ball>, rejected: &mut Vec<Rejected>) {
         let f = &self.config.filter;
         let color = &self.table.names()[c.class as usize - 1];
         let [r_min, r_max] = f.radius_px;
@@ -369,10 +393,17 @@ impl Detector {
         // Measured on a majority-smoothed outline: sensor noise at a dim limb makes the raw outline
         // ragged and its perimeter long, which would make a ball look less round than it is.
         let smooth = mask.smoothed();
-        let ball = region_ball(color, c, &moments, smooth.perimeter());
+        let ball = region_ball(c, &moments, smooth.perimeter());
         let Some(why) = shape_failure(f, max_area, &ball) else {
-            balls.push(ball);
-            return;
+            let pixels = c.runs.iter().flat_map(|r| (r.x0..r.x1).map(move |x| (x, r.y)));
+            return self.colored(
+                ball,
+                vote(frame, &self.table, pixels),
+                &moments,
+                c,
+                balls,
+                rejected,
+            );
         };
         // Several balls touching look large, elongated or pinched: carve them apart when every
         // piece is a disc of a ball's size. A ball pressed against something else of its colour
@@ -390,7 +421,21 @@ impl Detector {
                     } else if !self.in_roi(p.center) {
                         reject(RejectReason::OutsideRoi, &p.moments, rejected);
                     } else {
-                        balls.push(split_ball(color, c, &p));
+                        let (cx, cy, r2) = (p.center.0, p.center.1, p.radius * p.radius);
+                        let inside = c
+                            .runs
+                            .iter()
+                            .flat_map(|r| (r.x0..r.x1).map(move |x| (x, r.y)))
+                            .filter(|&(x, y)| (x as f64 - cx).powi(2) + (y as f64 - cy).powi(2) <= r2);
+                        let piece = split_ball(c, &p);
+                        self.colored(
+                            piece,
+                            vote(frame, &self.table, inside),
+                            &p.moments,
+                            c,
+                            balls,
+                            rejected,
+                        );
                     }
                 }
                 if rest.n > 0.0 {
@@ -400,6 +445,44 @@ impl Detector {
             }
         }
         reject(why, &moments, rejected);
+    }
+
+    /// A ball-shaped region (or piece) given the colour its pixels voted for, or rejected when
+    /// they could not decide.
+    fn colored(
+        &self,
+        mut ball: Ball,
+        vote: Option<ColorVote>,
+        m: &Moments,
+        c: &Component,
+        balls: &mut Vec<Ball>,
+        rejected: &mut Vec<Rejected>,
+    ) {
+        let Some(vote) = vote else {
+            // Every pixel is material but none votes: only when white balance moved them all.
+            ball.color = self.table.names()[ball.class].clone();
+            balls.push(ball);
+            return;
+        };
+        let scores = vote.named(&self.table);
+        match vote.decided() {
+            Some(class) => {
+                ball.class = class;
+                ball.color = self.table.names()[class].clone();
+                ball.hue_deg = vote.hue_deg;
+                ball.color_scores = scores;
+                balls.push(ball);
+            }
+            None => {
+                let name = scores[0].color.clone();
+                rejected.push(Rejected::of(
+                    &name,
+                    c,
+                    m,
+                    RejectReason::AmbiguousColor { candidates: scores },
+                ));
+            }
+        }
     }
 
     fn in_roi(&self, (u, v): (f64, f64)) -> bool {
@@ -434,12 +517,12 @@ fn score(b: &Ball) -> f64 {
 /// A ball carved out of a region by [`split`].
 /// A whole region measured as a ball: its hole-filled `moments` and the perimeter of its smoothed
 /// outline.
-fn region_ball(color: &BallColor, c: &Component, moments: &Moments, perimeter: f64) -> Ball {
+fn region_ball(c: &Component, moments: &Moments, perimeter: f64) -> Ball {
     let area = moments.n;
     let (major, minor, orientation) = moments.ellipse();
     let (u, v) = moments.centroid();
     Ball {
-        color: color.clone(),
+        color: BallColor::default(),
         class: c.class as usize - 1,
         pixel: [u, v],
         radius_px: (area / PI).sqrt(),
@@ -456,6 +539,8 @@ fn region_ball(color: &BallColor, c: &Component, moments: &Moments, perimeter: f
         eccentricity: (1.0 - (minor / major).powi(2)).max(0.0).sqrt(),
         fill_ratio: area / (c.bbox[2] as f64 * c.bbox[3] as f64),
         split: false,
+        hue_deg: f64::NAN,
+        color_scores: Vec::new(),
     }
 }
 
@@ -488,10 +573,10 @@ fn shape_failure(f: &BallFilter, max_area: f64, ball: &Ball) -> Option<RejectRea
     }
 }
 
-fn split_ball(color: &BallColor, c: &Component, p: &Part) -> Ball {
+fn split_ball(c: &Component, p: &Part) -> Ball {
     let (major, minor, orientation) = p.moments.ellipse();
     Ball {
-        color: color.clone(),
+        color: BallColor::default(),
         class: c.class as usize - 1,
         pixel: [p.center.0, p.center.1],
         radius_px: p.radius,
@@ -509,6 +594,8 @@ fn split_ball(color: &BallColor, c: &Component, p: &Part) -> Ball {
         eccentricity: (1.0 - (minor / major).powi(2)).max(0.0).sqrt(),
         fill_ratio: p.moments.n / (4.0 * p.radius * p.radius),
         split: true,
+        hue_deg: f64::NAN,
+        color_scores: Vec::new(),
     }
 }
 

@@ -1,5 +1,6 @@
 //! Finding the balls: white balance from the scene, HSV colour classes, one classifying pass
-//! over the frame, 8-connected components with region properties (area, centroid, axes,
+//! over the frame, 8-connected regions of ball material coloured afterwards by their pixels'
+//! vote, region properties (area, centroid, axes,
 //! orientation, eccentricity, perimeter, circularity, fill ratio), hole filling and noise
 //! cleanup, filters from the config, and splitting of touching balls.
 //!
@@ -13,6 +14,7 @@ mod ball_color;
 mod color;
 mod config;
 mod detect;
+mod region_color;
 mod regions;
 mod split;
 pub mod synthetic;
@@ -22,6 +24,7 @@ pub use ball_color::{BallColor, KNOWN_COLORS, KnownColor};
 pub use color::{ClassTable, WhiteBalanceGains, rgb_to_hsv};
 pub use config::{BallFilter, ColorClass, VisionConfig, WhiteBalance};
 pub use detect::{Ball, Detections, Detector, RejectReason, Rejected};
+pub use region_color::{COLOR_MARGIN, ColorScore};
 pub use tune::{TunedClass, propose_classes};
 
 /// What can go wrong in vision.

@@ -1,8 +1,9 @@
 //! Connected components of a class-labelled frame and their region properties.
 //!
 //! Labelling works on runs (horizontal stretches of one class), not pixels: the per-pixel pass
-//! emits runs as it classifies, and union–find joins runs of the same class that touch across
-//! consecutive rows (8-connected). Area, centroid and second moments come from closed-form sums
+//! emits runs as it classifies, and union–find joins runs of *any* class that touch across
+//! consecutive rows (8-connected): a region is "ball material" first, and its colour is decided
+//! afterwards from all its pixels, so a ball whose shading straddles two hue bands stays whole. Area, centroid and second moments come from closed-form sums
 //! over each run; shape properties that need the outline (perimeter, holes) are computed only for
 //! regions that survive the size filter, on a mask of their bounding box.
 
@@ -74,7 +75,7 @@ impl Moments {
     }
 }
 
-/// One connected component: its class, runs, sums and bounding box.
+/// One connected component: the class most of its pixels have, its runs, sums and bounding box.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Component {
     pub class: u8,
@@ -99,7 +100,7 @@ fn find(parent: &mut [u32], mut i: u32) -> u32 {
     i
 }
 
-/// Group runs (sorted by row, then column) into 8-connected components of one class.
+/// Group runs (sorted by row, then column) into 8-connected components of ball material.
 /// Components smaller than `min_area` are counted but not returned.
 pub fn components(runs: &[Run], min_area: u32) -> (Vec<Component>, usize) {
     let mut parent: Vec<u32> = (0..runs.len() as u32).collect();
@@ -110,6 +111,13 @@ pub fn components(runs: &[Run], min_area: u32) -> (Vec<Component>, usize) {
         let y = runs[i].y;
         let row_start = i;
         while i < runs.len() && runs[i].y == y {
+            // Runs of two classes side by side in a row are one region.
+            if i > row_start && runs[i - 1].x1 == runs[i].x0 {
+                let (a, b) = (find(&mut parent, i as u32 - 1), find(&mut parent, i as u32));
+                if a != b {
+                    parent[a.max(b) as usize] = a.min(b);
+                }
+            }
             i += 1;
         }
         if row_start > 0 && runs[prev_start].y + 1 == y {
@@ -122,11 +130,9 @@ pub fn components(runs: &[Run], min_area: u32) -> (Vec<Component>, usize) {
                 }
                 let mut q = p;
                 while q < prev_end && runs[q].x0 <= r.x1 {
-                    if runs[q].class == r.class {
-                        let (a, b) = (find(&mut parent, k as u32), find(&mut parent, q as u32));
-                        if a != b {
-                            parent[a.max(b) as usize] = a.min(b);
-                        }
+                    let (a, b) = (find(&mut parent, k as u32), find(&mut parent, q as u32));
+                    if a != b {
+                        parent[a.max(b) as usize] = a.min(b);
                     }
                     q += 1;
                 }
@@ -163,6 +169,18 @@ pub fn components(runs: &[Run], min_area: u32) -> (Vec<Component>, usize) {
     let mut kept: Vec<Component> = comps.into_iter().filter(|c| c.area() >= min_area).collect();
     for c in &mut kept {
         c.bbox = [c.bbox[0], c.bbox[1], c.bbox[2] - c.bbox[0], c.bbox[3] - c.bbox[1]];
+    }
+    let mut area = [0u32; 256];
+    for c in &mut kept {
+        for r in &c.runs {
+            area[r.class as usize] += r.x1 - r.x0;
+        }
+        c.class = (1..=255u8)
+            .max_by_key(|&k| (area[k as usize], std::cmp::Reverse(k)))
+            .unwrap_or(1);
+        for r in &c.runs {
+            area[r.class as usize] = 0;
+        }
     }
     let noise = total - kept.len();
     (kept, noise)
@@ -323,8 +341,9 @@ mod tests {
         runs
     }
 
-    /// Pixel flood fill, 8-connected within one class: the reference.
-    fn flood_areas(img: &[u8], w: usize) -> Vec<u32> {
+    /// Pixel flood fill, 8-connected over every labelled pixel whatever its class: the
+    /// reference. Also each region's most common class (ties to the lower).
+    fn flood_areas(img: &[u8], w: usize) -> Vec<(u32, u8)> {
         let h = img.len() / w;
         let mut seen = vec![false; img.len()];
         let mut areas = Vec::new();
@@ -332,17 +351,18 @@ mod tests {
             if img[start] == 0 || seen[start] {
                 continue;
             }
-            let (mut stack, mut area) = (vec![start], 0);
+            let (mut stack, mut area, mut votes) = (vec![start], 0, [0u32; 3]);
             seen[start] = true;
             while let Some(i) = stack.pop() {
                 area += 1;
+                votes[img[i] as usize] += 1;
                 let (x, y) = ((i % w) as isize, (i / w) as isize);
                 for dy in -1..=1 {
                     for dx in -1..=1 {
                         let (nx, ny) = (x + dx, y + dy);
                         if nx >= 0 && ny >= 0 && (nx as usize) < w && (ny as usize) < h {
                             let j = ny as usize * w + nx as usize;
-                            if !seen[j] && img[j] == img[start] {
+                            if !seen[j] && img[j] != 0 {
                                 seen[j] = true;
                                 stack.push(j);
                             }
@@ -350,7 +370,7 @@ mod tests {
                     }
                 }
             }
-            areas.push(area);
+            areas.push((area, if votes[2] > votes[1] { 2 } else { 1 }));
         }
         areas.sort();
         areas
@@ -361,7 +381,7 @@ mod tests {
         fn components_match_flood_fill(img in prop::collection::vec(0u8..3, 12 * 9)) {
             let (comps, noise) = components(&runs_of(&img, 12), 1);
             prop_assert_eq!(noise, 0);
-            let mut areas: Vec<u32> = comps.iter().map(|c| c.area()).collect();
+            let mut areas: Vec<(u32, u8)> = comps.iter().map(|c| (c.area(), c.class)).collect();
             areas.sort();
             prop_assert_eq!(areas, flood_areas(&img, 12));
         }

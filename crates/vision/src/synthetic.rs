@@ -30,8 +30,55 @@ pub struct Scene {
     pub light: [f64; 3],
     /// Standard deviation of the Gaussian sensor noise (8-bit levels).
     pub noise: f64,
+    /// How the balls look beyond flat shading (all off by default).
+    pub look: Look,
     /// Seed of the noise.
     pub seed: u64,
+}
+
+/// What makes a painted ball look like one in a real webcam frame, measured on the course's
+/// frames: a near-white specular spot, a darker limb whose hue drifts, a cast shadow on the
+/// board, a matte texture. [`Look::flat`] is none of it; [`Look::real`] all of it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Look {
+    /// Share of the light that reaches every point (1 − the limb's darkening); 0.62 is flat.
+    pub ambient: f64,
+    /// Strength of the specular spot (0 for none; 1 clips it to white).
+    pub specular: f64,
+    /// The spot's radius as a share of the ball's.
+    pub specular_size: f64,
+    /// Hue drift from the lit centre to the limb (degrees, + towards yellow).
+    pub limb_hue_deg: f64,
+    /// How much the cast shadow darkens the board (0 for none).
+    pub shadow: f64,
+    /// Matte texture: standard deviation of the albedo's per-pixel variation (share of it).
+    pub texture: f64,
+}
+
+impl Look {
+    /// Flat Lambertian balls, no shadow: the painter as it always was.
+    pub const fn flat() -> Look {
+        Look {
+            ambient: 0.62,
+            specular: 0.0,
+            specular_size: 0.0,
+            limb_hue_deg: 0.0,
+            shadow: 0.0,
+            texture: 0.0,
+        }
+    }
+
+    /// Balls as a webcam sees them under a desk lamp.
+    pub const fn real() -> Look {
+        Look {
+            ambient: 0.35,
+            specular: 1.0,
+            specular_size: 0.18,
+            limb_hue_deg: 8.0,
+            shadow: 0.45,
+            texture: 0.05,
+        }
+    }
 }
 
 /// Base colours of the course's balls under neutral light, exposed so that a bright light
@@ -54,6 +101,7 @@ impl Scene {
             balls: Vec::new(),
             light: [1.0; 3],
             noise: 2.0,
+            look: Look::flat(),
             seed: 1,
         }
     }
@@ -87,30 +135,32 @@ impl Scene {
                 [34.0, 34.0, 34.0]
             };
             let mut rgb = board;
-            // 4×4 supersampling of ball coverage, with Lambertian shading per sample.
+            for b in &self.balls {
+                rgb = self.shadow_on(rgb, b, light_dir, cx - 0.5, cy - 0.5);
+            }
+            // 4×4 supersampling of ball coverage, shaded per sample.
             for b in &self.balls {
                 let (dx, dy) = (cx - 0.5 - b.center.0, cy - 0.5 - b.center.1);
                 if dx.abs() > b.radius + 1.0 || dy.abs() > b.radius + 1.0 {
                     continue;
                 }
-                let (mut cover, mut shade) = (0.0, 0.0);
+                let (mut cover, mut sum) = (0.0, [0.0; 3]);
                 for sy in 0..4 {
                     for sx in 0..4 {
                         let (px, py) = (dx + (sx as f64 - 1.5) / 4.0, dy + (sy as f64 - 1.5) / 4.0);
-                        let d2 = px * px + py * py;
-                        if d2 <= b.radius * b.radius {
-                            let nz = (b.radius * b.radius - d2).sqrt();
-                            let ndotl =
-                                (px * light_dir[0] + py * light_dir[1] + nz * light_dir[2]) / b.radius;
+                        if px * px + py * py <= b.radius * b.radius {
                             cover += 1.0 / 16.0;
-                            shade += (0.62 + 0.38 * ndotl.max(0.0)) / 16.0;
+                            let c = self.shade(b, px, py, light_dir);
+                            for k in 0..3 {
+                                sum[k] += c[k] / 16.0;
+                            }
                         }
                     }
                 }
                 if cover > 0.0 {
-                    let k = shade / cover;
+                    let grain = 1.0 + self.look.texture * texture(x, y, self.seed);
                     for c in 0..3 {
-                        rgb[c] = rgb[c] * (1.0 - cover) + b.color[c] as f64 * k * cover;
+                        rgb[c] = rgb[c] * (1.0 - cover) + sum[c] * grain;
                     }
                 }
             }
@@ -121,4 +171,77 @@ impl Scene {
             }))
         })
     }
+
+    /// A ball's colour at offset (px, py) from its centre: Lambertian shading over `ambient`,
+    /// the hue drifting towards the limb, and the specular spot where the surface mirrors the
+    /// light towards a camera straight above.
+    fn shade(&self, b: &PaintedBall, px: f64, py: f64, l: [f64; 3]) -> [f64; 3] {
+        let r = b.radius;
+        let nz = (r * r - px * px - py * py).max(0.0).sqrt();
+        let n = [px / r, py / r, nz / r];
+        let ndotl = (n[0] * l[0] + n[1] * l[1] + n[2] * l[2]).max(0.0);
+        let look = &self.look;
+        let k = look.ambient + (1.0 - look.ambient) * ndotl;
+        let base = rotate_hue(b.color, look.limb_hue_deg * (1.0 - n[2]));
+        let mut c = base.map(|v| v * k);
+        if look.specular > 0.0 {
+            // Half vector of the light and the view (0, 0, 1): the spot's centre.
+            let h = [l[0], l[1], l[2] + 1.0];
+            let hn = (h[0] * h[0] + h[1] * h[1] + h[2] * h[2]).sqrt();
+            let cos = (n[0] * h[0] + n[1] * h[1] + n[2] * h[2]) / hn;
+            let size = look.specular_size.max(1e-3);
+            let spot = (-(1.0 - cos) / (size * size * 0.5)).exp() * look.specular;
+            c = c.map(|v| v + (255.0 - v) * spot.min(1.0));
+        }
+        c
+    }
+
+    /// The board under ball `b`'s cast shadow: a soft disc on the table pushed away from the
+    /// light, touching the ball.
+    fn shadow_on(&self, rgb: [f64; 3], b: &PaintedBall, l: [f64; 3], x: f64, y: f64) -> [f64; 3] {
+        if self.look.shadow <= 0.0 {
+            return rgb;
+        }
+        let reach = b.radius * 0.9;
+        let len = (l[0] * l[0] + l[1] * l[1]).sqrt().max(1e-9);
+        let (sx, sy) = (b.center.0 - l[0] / len * reach, b.center.1 - l[1] / len * reach);
+        let d = (x - sx).hypot(y - sy) / (b.radius * 1.05);
+        let dark = self.look.shadow * (1.0 - ((d - 0.8) / 0.4).clamp(0.0, 1.0));
+        rgb.map(|v| v * (1.0 - dark))
+    }
+}
+
+/// `rgb` with its hue turned by `deg` (towards yellow for a red), saturation and value kept.
+fn rotate_hue(rgb: [u8; 3], deg: f64) -> [f64; 3] {
+    let [r, g, b] = rgb.map(|v| v as f64);
+    let max = r.max(g).max(b);
+    let min = r.min(g).min(b);
+    let c = max - min;
+    if c <= 0.0 || deg == 0.0 {
+        return [r, g, b];
+    }
+    let (h, _, _) = crate::rgb_to_hsv(rgb);
+    let h = (h + deg).rem_euclid(360.0) / 60.0;
+    let x = c * (1.0 - (h % 2.0 - 1.0).abs());
+    let (r1, g1, b1) = match h as u32 {
+        0 => (c, x, 0.0),
+        1 => (x, c, 0.0),
+        2 => (0.0, c, x),
+        3 => (0.0, x, c),
+        4 => (x, 0.0, c),
+        _ => (c, 0.0, x),
+    };
+    [r1 + min, g1 + min, b1 + min]
+}
+
+/// A matte surface's grain at pixel (x, y): zero-mean, unit-variance-ish, fixed per seed.
+fn texture(x: u32, y: u32, seed: u64) -> f64 {
+    let mut h = (x as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15)
+        ^ (y as u64).wrapping_mul(0xc2b2_ae3d_27d4_eb4f)
+        ^ seed;
+    h ^= h >> 33;
+    h = h.wrapping_mul(0xff51_afd7_ed55_8ccd);
+    h ^= h >> 33;
+    // Uniform in [−√3, √3): unit variance.
+    ((h >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0 * 3f64.sqrt()
 }

@@ -433,9 +433,19 @@ fn real_workspace_photo() {
             b.pixel
         );
     }
-    // The bins are seen, and rejected: large regions of ball colours.
-    let big_rejects = found.rejected.iter().filter(|r| r.area_px > 4000.0).count();
-    assert!(big_rejects >= 3, "{:#?}", found.rejected);
+    // The bins are seen, and rejected: large regions of ball colours (two bins side by side are
+    // one region of ball material).
+    let big: Vec<f64> = found
+        .rejected
+        .iter()
+        .map(|r| r.area_px)
+        .filter(|&a| a > 4000.0)
+        .collect();
+    assert!(
+        big.len() >= 2 && big.iter().sum::<f64>() > 3.0 * 4000.0,
+        "{:#?}",
+        found.rejected
+    );
 }
 
 #[test]

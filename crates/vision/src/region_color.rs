@@ -1,0 +1,162 @@
+//! A region's colour, decided from all its pixels after white balance: each saturated pixel votes
+//! for the class band its hue falls in, and the region takes the class with most votes when it
+//! leads the next by a margin. Shading, a highlight's rim or a clipped channel move a share of a
+//! ball's pixels into the next band; they cannot split the ball or change its colour.
+
+use serde::Serialize;
+
+use crate::ball_color::BallColor;
+use crate::color::{ClassTable, WhiteBalanceGains};
+
+/// How much of a region's colour speaks for one class.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ColorScore {
+    /// The class's colour.
+    pub color: BallColor,
+    /// The share of the region's voting pixels in its band (0–1).
+    pub score: f64,
+}
+
+/// The least lead, in share of the votes, of the best class over the next: below it a region's
+/// colour cannot be told and it is reported with both candidates.
+pub const COLOR_MARGIN: f64 = 0.2;
+
+/// A raw channel at or above this is clipped: its hue is the sensor's, not the ball's.
+const CLIPPED: u8 = 250;
+
+/// The frame a region's pixels are read from, and its white balance.
+pub(crate) struct Frame<'a> {
+    pub rgb: &'a [u8],
+    pub width: usize,
+    pub wb: &'a WhiteBalanceGains,
+}
+
+/// The vote of a region's pixels.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct ColorVote {
+    /// (class index, share of the votes), best first; only classes with votes.
+    pub scores: Vec<(usize, f64)>,
+    /// The voters' median hue (degrees, after white balance).
+    pub hue_deg: f64,
+}
+
+impl ColorVote {
+    /// The winning class, unless the runner-up is within [`COLOR_MARGIN`].
+    pub fn decided(&self) -> Option<usize> {
+        match self.scores[..] {
+            [(best, _)] => Some(best),
+            [(best, a), (_, b), ..] if a - b >= COLOR_MARGIN => Some(best),
+            _ => None,
+        }
+    }
+
+    /// The scores by colour name.
+    pub fn named(&self, table: &ClassTable) -> Vec<ColorScore> {
+        self.scores
+            .iter()
+            .map(|&(k, score)| ColorScore {
+                color: table.names()[k].clone(),
+                score,
+            })
+            .collect()
+    }
+}
+
+/// Count the votes of `pixels` (x, y). Pixels with a clipped channel vote only when too few
+/// others do (an over-exposed ball); pixels no class takes (a highlight, a shadow) do not vote.
+/// `None` when no pixel votes.
+pub(crate) fn vote(
+    frame: &Frame,
+    table: &ClassTable,
+    pixels: impl Iterator<Item = (u32, u32)>,
+) -> Option<ColorVote> {
+    let n = table.names().len();
+    // Votes and hue histograms (1° bins) of the unclipped pixels [0] and of the clipped [1].
+    let mut votes = [vec![0u32; n], vec![0u32; n]];
+    let mut hues = [[0u32; 360], [0u32; 360]];
+    for (x, y) in pixels {
+        let i = (y as usize * frame.width + x as usize) * 3;
+        let [r, g, b] = [frame.rgb[i], frame.rgb[i + 1], frame.rgb[i + 2]];
+        let (rb, gb, bb) = frame.wb.apply(r, g, b);
+        let class = table.classify(rb, gb, bb);
+        if class == 0 {
+            continue;
+        }
+        let set = usize::from(r.max(g).max(b) >= CLIPPED);
+        votes[set][class as usize - 1] += 1;
+        let (h, _, _) = crate::rgb_to_hsv([rb, gb, bb]);
+        hues[set][(h as usize).min(359)] += 1;
+    }
+    let counted = |set: usize| votes[set].iter().sum::<u32>();
+    let (clean, clipped) = (counted(0), counted(1));
+    let (votes, hues) = if clean >= clipped / 3 && clean > 0 {
+        (votes[0].clone(), hues[0])
+    } else {
+        let both: Vec<u32> = (0..n).map(|k| votes[0][k] + votes[1][k]).collect();
+        (both, std::array::from_fn(|k| hues[0][k] + hues[1][k]))
+    };
+    let total = votes.iter().sum::<u32>();
+    if total == 0 {
+        return None;
+    }
+    let mut scores: Vec<(usize, f64)> = votes
+        .iter()
+        .enumerate()
+        .filter(|(_, v)| **v > 0)
+        .map(|(k, &v)| (k, v as f64 / total as f64))
+        .collect();
+    scores.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+    Some(ColorVote {
+        scores,
+        hue_deg: circular_median(&hues),
+    })
+}
+
+/// The median of a hue histogram on the circle: counted from the point opposite the mean.
+fn circular_median(hist: &[u32; 360]) -> f64 {
+    let (mut c, mut s) = (0.0, 0.0);
+    for (deg, &n) in hist.iter().enumerate() {
+        let a = (deg as f64 + 0.5).to_radians();
+        c += n as f64 * a.cos();
+        s += n as f64 * a.sin();
+    }
+    let mean = s.atan2(c).to_degrees().rem_euclid(360.0);
+    let start = ((mean + 180.0) as usize) % 360;
+    let half = hist.iter().sum::<u32>().div_ceil(2);
+    let mut seen = 0;
+    for k in 0..360 {
+        let bin = (start + k) % 360;
+        seen += hist[bin];
+        if seen >= half {
+            return bin as f64 + 0.5;
+        }
+    }
+    mean
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_median_hue_crosses_the_seam() {
+        let mut h = [0u32; 360];
+        h[355] = 3;
+        h[2] = 5;
+        h[8] = 1;
+        assert_eq!(circular_median(&h), 2.5);
+        let mut h = [0u32; 360];
+        h[100] = 1;
+        h[110] = 2;
+        h[120] = 1;
+        assert_eq!(circular_median(&h), 110.5);
+    }
+
+    #[test]
+    fn a_lead_below_the_margin_is_no_decision() {
+        let vote = |scores: Vec<(usize, f64)>| ColorVote { scores, hue_deg: 0.0 };
+        assert_eq!(vote(vec![(2, 1.0)]).decided(), Some(2));
+        assert_eq!(vote(vec![(0, 0.7), (1, 0.3)]).decided(), Some(0));
+        assert_eq!(vote(vec![(0, 0.55), (1, 0.45)]).decided(), None);
+    }
+}
