@@ -261,7 +261,7 @@ fn bad_configurations_name_the_key_and_line() {
         ("confirm_s = 1.0", "confirm_s = 1e10", "sorter.confirm_s"),
         ("confirm_s = 1.0", "confirm_s = 1e20", "sorter.confirm_s"),
         (
-            "hue_deg = [68.0, 170.0]",
+            "hue_deg = [59.0, 170.0]",
             "hue_deg = [68.0, 100.0, 170.0]",
             "hue_deg: takes 2 values, 3 given",
         ),

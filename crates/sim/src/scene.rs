@@ -49,6 +49,54 @@ pub struct Lighting {
     pub tint: [f64; 3],
     /// Sensor noise, standard deviation in 8-bit levels.
     pub noise: f64,
+    /// What the surfaces and the sensor add beyond diffuse light.
+    pub look: Look,
+}
+
+/// What makes a rendered frame look like a real webcam's, each effect on its own so the
+/// evaluation can tell which one a failure comes from. [`Look::plain`] is none of them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Look {
+    /// Light every surface gets whatever its normal; 0.5 is the lab's soft ceiling light, less
+    /// gives balls a darker limb.
+    pub ambient: f64,
+    /// Strength of the balls' specular spot, the lamp's mirror image (0 for none).
+    pub specular: f64,
+    /// How much a ball's cast shadow darkens the table under it (0 for none).
+    pub shadow: f64,
+    /// Matte texture: per-pixel spread of the balls' albedo (share of it).
+    pub texture: f64,
+    /// Passes of the 3×3 defocus (1 as the lens is; more is a blurrier webcam).
+    pub blur: u32,
+    /// JPEG quality the frame is compressed at (`None`: raw frames).
+    pub jpeg_quality: Option<u8>,
+}
+
+impl Look {
+    /// Diffuse light, sharp raw frames: the simulator as it was first built.
+    pub const fn plain() -> Look {
+        Look {
+            ambient: 0.5,
+            specular: 0.0,
+            shadow: 0.0,
+            texture: 0.0,
+            blur: 1,
+            jpeg_quality: None,
+        }
+    }
+
+    /// Every effect at once, at strengths measured on real frames: a desk lamp's highlight and
+    /// shadow, a dark limb, a matte surface, a compressed, slightly soft frame.
+    pub const fn real() -> Look {
+        Look {
+            ambient: 0.3,
+            specular: 0.9,
+            shadow: 0.5,
+            texture: 0.05,
+            blur: 2,
+            jpeg_quality: Some(75),
+        }
+    }
 }
 
 impl Lighting {
@@ -58,6 +106,7 @@ impl Lighting {
             intensity: 1.0,
             tint: [1.0; 3],
             noise: 2.0,
+            look: Look::plain(),
         }
     }
 
@@ -67,6 +116,7 @@ impl Lighting {
             intensity: 0.45,
             tint: [1.08, 1.0, 0.85],
             noise: 3.0,
+            look: Look::plain(),
         }
     }
 
@@ -76,6 +126,7 @@ impl Lighting {
             intensity: 1.5,
             tint: [0.92, 1.0, 1.1],
             noise: 2.0,
+            look: Look::plain(),
         }
     }
 
@@ -86,6 +137,7 @@ impl Lighting {
             intensity: rng.random_range(0.45..1.5),
             tint: [1.0 + 0.12 * warmth, 1.0, 1.0 - 0.2 * warmth],
             noise: rng.random_range(1.0..4.0),
+            look: Look::plain(),
         }
     }
 }
@@ -334,10 +386,12 @@ impl Renderer {
         // Objects, each over the pixels its bounding sphere can cover.
         // Each object over the pixels of its image-space box: the projections of the ends of
         // its extent, grown by its projected radius.
+        let look = scene.lighting.look;
         let mut draw = |ends: [Vector3<f64>; 2],
                         radius: f64,
                         hit: &dyn Fn(Vector3<f64>, Vector3<f64>) -> Option<Hit>,
-                        albedo: [f32; 3]| {
+                        albedo: [f32; 3],
+                        glossy: bool| {
             let (Some(pa), Some(pb)) = (self.project(&ends[0]), self.project(&ends[1])) else {
                 return;
             };
@@ -365,9 +419,12 @@ impl Renderer {
                         && (t as f32) < depth[k]
                     {
                         depth[k] = t as f32;
-                        // Diffuse room light: a strong ambient share, as under the lab's ceiling panels.
-                        let shade = (0.5 + 0.5 * n.dot(&light).max(0.0)) as f32;
+                        // Diffuse room light: an ambient share, as under the lab's ceiling panels.
+                        let shade = (look.ambient + (1.0 - look.ambient) * n.dot(&light).max(0.0)) as f32;
                         color[k] = albedo.map(|a| a * shade);
+                        if glossy {
+                            color[k] = gloss(color[k], &look, n, light, d, k);
+                        }
                     }
                 }
             }
@@ -375,7 +432,7 @@ impl Renderer {
         let to_f = |rgb: [u8; 3]| rgb.map(|v| v as f32 / 255.0);
         for b in scene.balls.iter().chain(&scene.clutter) {
             let (c, r) = (b.center, b.radius);
-            draw([c, c], r, &|o, d| sphere_hit(o, d, c, r), to_f(b.rgb));
+            draw([c, c], r, &|o, d| sphere_hit(o, d, c, r), to_f(b.rgb), true);
         }
         for link in &scene.links {
             let l = *link;
@@ -384,6 +441,7 @@ impl Renderer {
                 l.radius,
                 &move |o, d| capsule_hit(o, d, &l),
                 to_f(l.rgb),
+                false,
             );
         }
         for bin in &scene.bins {
@@ -396,10 +454,24 @@ impl Renderer {
                 half,
                 &move |o, d| box_hit(o, d, lo, hi),
                 to_f(bin.rgb),
+                false,
+            );
+        }
+        if look.shadow > 0.0 {
+            self.cast_shadows(
+                scene,
+                &mut color,
+                &depth,
+                background_depth,
+                light,
+                look.shadow as f32,
             );
         }
         // Light, a touch of defocus, noise, 8 bits.
-        let blurred = blur3(&color, w, h);
+        let mut blurred = blur3(&color, w, h);
+        for _ in 1..look.blur {
+            blurred = blur3(&blurred, w, h);
+        }
         let noise = scene.lighting.noise as f32;
         let normals = normal_table();
         let mut state = (seed as u32).wrapping_mul(2_654_435_761) | 1;
@@ -414,7 +486,60 @@ impl Renderer {
                 (blurred[k][c] * gain[c] + noise * n + 0.5).clamp(0.0, 255.0) as u8
             });
         }
-        img
+        match look.jpeg_quality {
+            Some(quality) => jpeg(img, quality),
+            None => img,
+        }
+    }
+
+    /// Darken the table and board where a ball stands between them and the light: each pixel
+    /// still showing the background (`depth` = `background`) whose ray towards the light meets a
+    /// ball, softly at the shadow's edge.
+    fn cast_shadows(
+        &self,
+        scene: &Scene,
+        color: &mut [[f32; 3]],
+        depth: &[f32],
+        background: &[f32],
+        light: Vector3<f64>,
+        strength: f32,
+    ) {
+        let [w, _] = self.camera.image_size;
+        for b in scene.balls.iter().chain(&scene.clutter) {
+            // The shadow's footprint on the table: the ball pushed along the light to z = 0.
+            let foot = b.center - light * (b.center.z / light.z);
+            let reach = b.radius / light.z + 2.0;
+            let corners = [(-1.0, -1.0), (1.0, -1.0), (1.0, 1.0), (-1.0, 1.0)]
+                .map(|(sx, sy)| self.project(&(foot + Vector3::new(sx * reach, sy * reach, 0.0))));
+            let (mut u0, mut v0, mut u1, mut v1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
+            for p in corners.iter().flatten() {
+                (u0, v0, u1, v1) = (u0.min(p.x), v0.min(p.y), u1.max(p.x), v1.max(p.y));
+            }
+            if u0 > u1 {
+                continue;
+            }
+            let [cw, ch] = self.camera.image_size.map(|v| v as f64 - 1.0);
+            let (u0, u1) = (u0.max(0.0) as usize, u1.min(cw).max(0.0) as usize);
+            let (v0, v1) = (v0.max(0.0) as usize, v1.min(ch).max(0.0) as usize);
+            for v in v0..=v1 {
+                for u in u0..=u1 {
+                    let k = v * w as usize + u;
+                    if depth[k] != background[k] || !depth[k].is_finite() {
+                        continue;
+                    }
+                    let p = self.origin + self.rays[k].map(|x| x as f64) * depth[k] as f64;
+                    let to_ball = b.center - p;
+                    let along = to_ball.dot(&light);
+                    if along <= 0.0 {
+                        continue;
+                    }
+                    let miss = (to_ball - light * along).norm() / b.radius;
+                    // Umbra inside 0.85 of the radius, penumbra out to 1.15.
+                    let dark = strength * (1.0 - ((miss - 0.85) / 0.3).clamp(0.0, 1.0) as f32);
+                    color[k] = color[k].map(|c| c * (1.0 - dark));
+                }
+            }
+        }
     }
 }
 
@@ -514,4 +639,44 @@ fn box_hit(
     let mut n = Vector3::zeros();
     n[axis] = -d[axis].signum();
     Some((t0, n))
+}
+
+/// A ball's colour `c` at normal `n` seen along `d` with the look's specular spot (Blinn–Phong,
+/// the lamp's mirror image blended towards white) and matte grain (fixed per pixel `k`).
+fn gloss(
+    c: [f32; 3],
+    look: &Look,
+    n: Vector3<f64>,
+    light: Vector3<f64>,
+    d: Vector3<f64>,
+    k: usize,
+) -> [f32; 3] {
+    let mut c = c;
+    if look.texture > 0.0 {
+        let mut h = (k as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15);
+        h ^= h >> 31;
+        h = h.wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        h ^= h >> 29;
+        // Uniform in [−√3, √3): unit variance.
+        let grain = ((h >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0 * 3f64.sqrt();
+        let g = (1.0 + look.texture * grain) as f32;
+        c = c.map(|v| v * g);
+    }
+    if look.specular > 0.0 {
+        let half = (light - d).normalize();
+        let spot = (look.specular * n.dot(&half).max(0.0).powi(80)) as f32;
+        c = c.map(|v| v + (1.0 - v) * spot.min(1.0));
+    }
+    c
+}
+
+/// `img` as a webcam's MJPEG stream delivers it: compressed at `quality` and decoded again.
+fn jpeg(img: RgbImage, quality: u8) -> RgbImage {
+    let mut bytes = Vec::new();
+    let encoded = image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, quality).encode_image(&img);
+    match encoded.ok().and_then(|()| image::load_from_memory(&bytes).ok()) {
+        Some(decoded) => decoded.to_rgb8(),
+        // Encoding into memory cannot fail for an RGB image; keep the raw frame if it ever does.
+        None => img,
+    }
 }

@@ -347,22 +347,29 @@ impl WhiteBalanceGains {
 }
 
 /// Gains that map colour `c` to the gray `level` (bounded, so a black frame cannot explode).
-/// The mean colour of the samples that are gray under the light's cast (chroma under 0.45 of the
-/// value: a strong cast tints grays to about 0.35, the balls are above 0.6), neither clipped nor
-/// black; `None` when there are too few to tell.
+/// The light's colour from the darkest quarter of the samples that are gray under its cast
+/// (chroma under 0.45 of the value: a strong cast tints grays to about 0.35, the balls are above
+/// 0.6), neither clipped nor black: the board's dark squares, printed neutral, rather than a
+/// table of any colour. `None` when there are too few to tell.
 fn gray_cast(samples: impl Iterator<Item = [u8; 3]>) -> Option<[f64; 3]> {
-    let (mut sum, mut n) = ([0.0f64; 3], 0usize);
-    for p in samples {
-        let (max, min) = (*p.iter().max()?, *p.iter().min()?);
-        if max >= 250 || max < 20 || 20 * (max - min) as u32 > 9 * max as u32 {
-            continue;
-        }
+    let mut grays: Vec<[u8; 3]> = samples
+        .filter(|p| {
+            let (max, min) = (p[0].max(p[1]).max(p[2]), p[0].min(p[1]).min(p[2]));
+            (20..250).contains(&max) && 20 * (max - min) as u32 <= 9 * max as u32
+        })
+        .collect();
+    grays.sort_unstable_by_key(|p| p.iter().map(|&v| v as u32).sum::<u32>());
+    let darkest = &grays[..grays.len() / 4];
+    if darkest.len() < 16 {
+        return None;
+    }
+    let mut sum = [0.0f64; 3];
+    for p in darkest {
         for c in 0..3 {
             sum[c] += p[c] as f64;
         }
-        n += 1;
     }
-    (n >= 16).then(|| sum.map(|s| s / n as f64))
+    Some(sum.map(|s| s / darkest.len() as f64))
 }
 
 fn neutral_gains(c: [f64; 3], level: f64) -> [f64; 3] {

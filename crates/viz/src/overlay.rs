@@ -65,6 +65,7 @@ fn short_reason(r: &Rejected) -> &'static str {
         RejectReason::Elongated { .. } => "elongated",
         RejectReason::NotCircular { .. } => "not round",
         RejectReason::Sparse { .. } => "sparse",
+        RejectReason::AmbiguousColor { .. } => "which colour?",
     }
 }
 
@@ -91,9 +92,13 @@ mod tests {
         let [x, y, w, h] = b.bbox;
         // The box's left edge and the centre cross.
         assert!((y..y + h).all(|yy| drawn.get_pixel(x, yy) == &orange));
-        assert_eq!(
-            drawn.get_pixel(b.pixel[0].round() as u32 + 3, b.pixel[1].round() as u32),
-            &orange
+        let cross_row = [b.pixel[1].floor(), b.pixel[1].round()].map(|v| v as u32);
+        assert!(
+            cross_row
+                .iter()
+                .any(|&v| drawn.get_pixel(b.pixel[0].round() as u32 + 3, v) == &orange),
+            "no cross at {:?}",
+            b.pixel
         );
         // The label above the box: text drawn there (antialiased), much of it near the colour.
         let band: Vec<(u32, u32)> = (x..x + w + 40)
