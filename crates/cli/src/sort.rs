@@ -363,6 +363,16 @@ pub fn sim_eval(config: &Config, a: &SimEvalArgs, json_out: bool) -> CommandResu
         100.0 * r.success_rate,
         r.arm_time_per_ball_s
     );
+    for e in r.by_effect.iter().filter(|e| e.scenes > 0) {
+        human += &format!(
+            "  {:<20} {}/{} scenes, {}/{} balls\n",
+            json!(e.effect).as_str().unwrap_or_default(),
+            e.scenes_ok,
+            e.scenes,
+            e.sorted,
+            e.reachable
+        );
+    }
     for f in &r.failures {
         human += &format!("  failure: {}\n", json!(f));
     }

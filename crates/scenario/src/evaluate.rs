@@ -6,7 +6,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use hephaestus_vision::BallColor;
 use serde::Serialize;
 
-use crate::simulate::{SimReport, SimSetup, evaluation_scene, renderer, simulate};
+use crate::simulate::{Effect, SimReport, SimSetup, evaluation_effect, evaluation_scene, renderer, simulate};
 
 /// A ball that did not reach its bin, or a scene that could not be run.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -51,8 +51,25 @@ pub struct EvalReport {
     pub success_rate: f64,
     /// Arm time over all scenes per ball sorted (s).
     pub arm_time_per_ball_s: f64,
+    /// The same counts for the scenes of each real-frame effect, in [`Effect::ALL`]'s order.
+    pub by_effect: Vec<EffectStats>,
     /// Every failure, by seed.
     pub failures: Vec<EvalFailure>,
+}
+
+/// How the scenes showing one [`Effect`] went.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EffectStats {
+    /// The effect.
+    pub effect: Effect,
+    /// Scenes that showed it.
+    pub scenes: usize,
+    /// Of those, scenes whose every reachable ball reached its bin.
+    pub scenes_ok: usize,
+    /// Reachable balls in those scenes.
+    pub reachable: usize,
+    /// Of those, balls sorted.
+    pub sorted: usize,
 }
 
 /// The seed of scene `k` of an evaluation with seed `seed`.
@@ -99,7 +116,25 @@ pub fn evaluate(
 fn summarise(scenes: usize, results: &[(u64, Result<SimReport, String>)]) -> EvalReport {
     let (mut reachable, mut sorted, mut arm_time, mut balls) = (0usize, 0usize, 0.0f64, 0usize);
     let (mut failures, mut scenes_ok) = (Vec::new(), 0);
+    let mut by_effect: Vec<EffectStats> = Effect::ALL
+        .iter()
+        .map(|&effect| EffectStats {
+            effect,
+            scenes: 0,
+            scenes_ok: 0,
+            reachable: 0,
+            sorted: 0,
+        })
+        .collect();
     for (seed, r) in results {
+        let effect = evaluation_effect(*seed);
+        let stats = by_effect.iter_mut().find(|e| e.effect == effect);
+        if let (Some(stats), Ok(r)) = (stats, r) {
+            stats.scenes += 1;
+            stats.scenes_ok += usize::from(r.success());
+            stats.reachable += r.balls.iter().filter(|b| b.reachable).count();
+            stats.sorted += r.balls.iter().filter(|b| b.reachable && b.sorted).count();
+        }
         match r {
             Ok(r) => {
                 reachable += r.balls.iter().filter(|b| b.reachable).count();
@@ -117,10 +152,15 @@ fn summarise(scenes: usize, results: &[(u64, Result<SimReport, String>)]) -> Eva
                     });
                 }
             }
-            Err(e) => failures.push(EvalFailure::Scene {
-                seed: *seed,
-                error: e.clone(),
-            }),
+            Err(e) => {
+                if let Some(stats) = by_effect.iter_mut().find(|e| e.effect == effect) {
+                    stats.scenes += 1;
+                }
+                failures.push(EvalFailure::Scene {
+                    seed: *seed,
+                    error: e.clone(),
+                });
+            }
         }
     }
     EvalReport {
@@ -135,6 +175,7 @@ fn summarise(scenes: usize, results: &[(u64, Result<SimReport, String>)]) -> Eva
             1.0
         },
         arm_time_per_ball_s: if sorted > 0 { arm_time / sorted as f64 } else { 0.0 },
+        by_effect,
         failures,
     }
 }

@@ -16,9 +16,9 @@ mod evaluate;
 mod overview;
 mod simulate;
 
-pub use evaluate::{EvalFailure, EvalReport, evaluate, scene_seed};
+pub use evaluate::{EffectStats, EvalFailure, EvalReport, evaluate, scene_seed};
 pub use overview::{overview, viewer_camera};
 pub use simulate::{
-    BallReport, ScenarioError, SimCamera, SimReport, SimSetup, calibrate_sim, evaluation_scene, renderer,
-    simulate, simulate_world,
+    BallReport, Effect, ScenarioError, SimCamera, SimReport, SimSetup, calibrate_sim, evaluation_effect,
+    evaluation_scene, renderer, simulate, simulate_world,
 };

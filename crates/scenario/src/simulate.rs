@@ -14,7 +14,7 @@ use hephaestus_camera::{
 };
 use hephaestus_kinematics::{ArmModel, IkSolver, JointVector};
 use hephaestus_link::Clock;
-use hephaestus_sim::{BallPlace, Renderer, SceneSpec, World, mounted_renderer};
+use hephaestus_sim::{BallPlace, Lighting, Look, Renderer, SceneSpec, World, mounted_renderer};
 use hephaestus_sorter::{
     FrameSource, Observer, Outcome, Perception, SortLog, SorterConfig, State, run_observed,
 };
@@ -337,8 +337,74 @@ fn ball_report(
     }
 }
 
+/// What a real webcam frame adds that an evaluation scene may show: one effect per scene (or
+/// all at once), so that `sim-eval` can say which one a regression comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Effect {
+    /// Diffuse light, raw frames.
+    Plain,
+    /// A darker limb (less ambient light).
+    DarkLimb,
+    /// The lamp's specular spot on every ball.
+    Highlight,
+    /// Balls' cast shadows on the board.
+    Shadow,
+    /// A matte, grainy surface.
+    Texture,
+    /// A soft (defocused) frame.
+    Blur,
+    /// MJPEG compression at quality 60.
+    Jpeg,
+    /// Auto-exposure overshooting: twice the light, whites and balls clip.
+    OverExposed,
+    /// Under-exposure: a third of the light.
+    UnderExposed,
+    /// The camera's white balance drifted: a strong cast the board must correct.
+    WhiteBalanceDrift,
+    /// Everything above that a desk lamp brings at once ([`Look::real`]).
+    AllAtOnce,
+}
+
+impl Effect {
+    /// Every effect, in the order reports list them.
+    pub const ALL: [Effect; 11] = [
+        Effect::Plain,
+        Effect::DarkLimb,
+        Effect::Highlight,
+        Effect::Shadow,
+        Effect::Texture,
+        Effect::Blur,
+        Effect::Jpeg,
+        Effect::OverExposed,
+        Effect::UnderExposed,
+        Effect::WhiteBalanceDrift,
+        Effect::AllAtOnce,
+    ];
+
+    /// `lighting` with this effect on.
+    pub fn apply(self, mut lighting: Lighting) -> Lighting {
+        let look = &mut lighting.look;
+        match self {
+            Effect::Plain => {}
+            Effect::DarkLimb => look.ambient = Look::real().ambient,
+            Effect::Highlight => look.specular = Look::real().specular,
+            Effect::Shadow => look.shadow = Look::real().shadow,
+            Effect::Texture => look.texture = Look::real().texture,
+            Effect::Blur => look.blur = 3,
+            Effect::Jpeg => look.jpeg_quality = Some(60),
+            Effect::OverExposed => lighting.intensity = 2.0,
+            Effect::UnderExposed => lighting.intensity = 0.33,
+            Effect::WhiteBalanceDrift => lighting.tint = [0.78, 1.0, 1.3],
+            Effect::AllAtOnce => lighting.look = Look::real(),
+        }
+        lighting
+    }
+}
+
 /// A randomised scene of the evaluation (`sim-eval`): light from dim and warm to bright and
-/// cold, noise, one to six balls, touching pairs and a distractor now and then.
+/// cold, noise, one to six balls, touching pairs and a distractor now and then, and one of the
+/// real-frame [`Effect`]s (see [`evaluation_effect`]).
 pub fn evaluation_scene(seed: u64) -> SceneSpec {
     use rand::{RngExt, SeedableRng};
     let mut rng = rand::rngs::SmallRng::seed_from_u64(seed);
@@ -348,10 +414,16 @@ pub fn evaluation_scene(seed: u64) -> SceneSpec {
             .map(hephaestus_vision::BallColor::from)
             .to_vec(),
         balls: rng.random_range(1..=6),
-        lighting: hephaestus_sim::Lighting::random(&mut rng),
+        lighting: evaluation_effect(seed).apply(Lighting::random(&mut rng)),
         touching: rng.random::<f64>() < 0.3,
         distractor: rng.random::<f64>() < 0.3,
     }
+}
+
+/// The effect scene `seed` of the evaluation shows: each in turn, so 200 scenes give each about
+/// 18.
+pub fn evaluation_effect(seed: u64) -> Effect {
+    Effect::ALL[(seed % Effect::ALL.len() as u64) as usize]
 }
 
 /// The mounted camera's renderer (its rays take a while to compute; share one).

@@ -48,7 +48,7 @@ pub const KNOWN_COLORS: [KnownColor; 8] = [
         58.0,
         [220, 200, 30],
         ([46.0, 59.0], 0.4),
-        [148, 138, 26],
+        [148, 132, 26],
     ),
     course(
         "green",

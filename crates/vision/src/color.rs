@@ -348,14 +348,14 @@ impl WhiteBalanceGains {
 
 /// Gains that map colour `c` to the gray `level` (bounded, so a black frame cannot explode).
 /// The light's colour from the darkest quarter of the samples that are gray under its cast
-/// (chroma under 0.45 of the value: a strong cast tints grays to about 0.35, the balls are above
-/// 0.6), neither clipped nor black: the board's dark squares, printed neutral, rather than a
+/// (chroma under 0.55 of the value: a strong cast tints the dark squares to about 0.45, the balls
+/// are above 0.6), neither clipped nor black: the board's dark squares, printed neutral, rather than a
 /// table of any colour. `None` when there are too few to tell.
 fn gray_cast(samples: impl Iterator<Item = [u8; 3]>) -> Option<[f64; 3]> {
     let mut grays: Vec<[u8; 3]> = samples
         .filter(|p| {
             let (max, min) = (p[0].max(p[1]).max(p[2]), p[0].min(p[1]).min(p[2]));
-            (20..250).contains(&max) && 20 * (max - min) as u32 <= 9 * max as u32
+            (20..250).contains(&max) && 20 * (max - min) as u32 <= 11 * max as u32
         })
         .collect();
     grays.sort_unstable_by_key(|p| p.iter().map(|&v| v as u32).sum::<u32>());
