@@ -356,7 +356,7 @@ pub enum Effect {
     Blur,
     /// MJPEG compression at quality 60.
     Jpeg,
-    /// Auto-exposure overshooting: twice the light, whites and balls clip.
+    /// Auto-exposure overshooting under white light: twice the light, whites and balls clip.
     OverExposed,
     /// Under-exposure: a third of the light.
     UnderExposed,
@@ -391,9 +391,9 @@ impl Effect {
             Effect::Highlight => look.specular = Look::real().specular,
             Effect::Shadow => look.shadow = Look::real().shadow,
             Effect::Texture => look.texture = Look::real().texture,
-            Effect::Blur => look.blur = 3,
+            Effect::Blur => look.blur = 2,
             Effect::Jpeg => look.jpeg_quality = Some(60),
-            Effect::OverExposed => lighting.intensity = 2.0,
+            Effect::OverExposed => (lighting.intensity, lighting.tint) = (2.0, [1.0; 3]),
             Effect::UnderExposed => lighting.intensity = 0.33,
             Effect::WhiteBalanceDrift => lighting.tint = [0.78, 1.0, 1.3],
             Effect::AllAtOnce => lighting.look = Look::real(),

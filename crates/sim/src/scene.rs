@@ -130,12 +130,17 @@ impl Lighting {
         }
     }
 
-    /// Anything from dim and warm to bright and cold.
+    /// Anything from dim and warm to bright and cold, as a webcam's auto-exposure delivers it:
+    /// never so bright that the board's white clips in every channel (a frame whose whites all
+    /// clip shows no cast at all; over-exposure is an effect of its own).
     pub fn random(rng: &mut SmallRng) -> Self {
         let warmth: f64 = rng.random_range(-1.0..1.0);
+        let tint = [1.0 + 0.12 * warmth, 1.0, 1.0 - 0.2 * warmth];
+        let dimmest = tint.iter().copied().fold(f64::INFINITY, f64::min);
+        let unclipped = 245.0 / (BOARD_WHITE * 255.0 * dimmest);
         Lighting {
-            intensity: rng.random_range(0.45..1.5),
-            tint: [1.0 + 0.12 * warmth, 1.0, 1.0 - 0.2 * warmth],
+            intensity: rng.random_range(0.45..1.5f64).min(unclipped),
+            tint,
             noise: rng.random_range(1.0..4.0),
             look: Look::plain(),
         }
@@ -265,6 +270,9 @@ pub struct Renderer {
 
 const LIGHT: [f64; 3] = [0.3, -0.2, 0.93];
 
+/// The albedo of the board's white paper (red and green; its blue is a touch lower).
+const BOARD_WHITE: f64 = 0.86;
+
 /// A ray's hit: distance along it and the surface normal there.
 type Hit = (f64, Vector3<f64>);
 
@@ -364,7 +372,7 @@ impl Renderer {
                 let b = to_board.transform_point(&Point3::from(p));
                 let c = match printed.dark(b.x, b.y) {
                     Some(true) => [0.1, 0.1, 0.11],
-                    Some(false) => [0.86, 0.86, 0.84],
+                    Some(false) => [BOARD_WHITE as f32, BOARD_WHITE as f32, 0.84],
                     None => table,
                 };
                 (c, t as f32)

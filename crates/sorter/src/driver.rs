@@ -205,6 +205,31 @@ impl SortLog {
 /// A state that runs longer than this (arm time) is a fault.
 const STATE_LIMIT: Duration = Duration::from_secs(60);
 
+/// How far a tool target may be moved, towards or away from the base's axis, to bring it inside
+/// the joint limits: a ball located at the very edge of the reach is still grasped (the fingers
+/// close over more than this), one truly out of reach is still refused.
+pub const REACH_SLACK_MM: f64 = 1.5;
+
+/// [`Arm::move_cp`] to `x`, or, when the kinematics refuse it, to `x` moved by
+/// [`REACH_SLACK_MM`] in or out along the base's radius; the first refusal when neither helps.
+fn move_within_slack<L: ArmLink>(arm: &mut Arm<L>, x: &Vector3<f64>) -> Result<MoveReport, ArmError> {
+    let refused = match arm.move_cp(x) {
+        Err(e @ ArmError::Ik(_)) => e,
+        other => return other,
+    };
+    let radial = Vector3::new(x.x, x.y, 0.0);
+    let Some(out) = radial.try_normalize(1e-9) else {
+        return Err(refused);
+    };
+    for nudged in [x - out * REACH_SLACK_MM, x + out * REACH_SLACK_MM] {
+        match arm.move_cp(&nudged) {
+            Err(ArmError::Ik(_)) => continue,
+            other => return other,
+        }
+    }
+    Err(refused)
+}
+
 fn is_refusal(e: &ArmError) -> bool {
     matches!(
         e,
@@ -318,7 +343,7 @@ fn perform<L: ArmLink, F: FrameSource>(
         let mut moved = |r: MoveReport| observer.observe(SortEvent::Moved { t, report: r });
         let result: Result<(), ArmError> = match action {
             Action::MoveToLook => arm.move_jp(look_q).map(&mut moved),
-            Action::MoveTo(x) => arm.move_cp(x).map(&mut moved),
+            Action::MoveTo(x) => move_within_slack(arm, x).map(&mut moved),
             Action::OpenGripper | Action::CloseGripper => {
                 let closed = matches!(action, Action::CloseGripper);
                 let r = if closed {

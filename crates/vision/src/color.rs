@@ -52,6 +52,9 @@ pub struct ClassTable {
     /// The lowest floors over all classes, for the early exit on gray pixels.
     min_sat_q8: u32,
     min_value: u32,
+    /// Per class label, the labels whose regions join it (bit `b` of word `b / 64`): its own and
+    /// those of the bands it shares an edge with.
+    joins: Vec<[u64; 4]>,
 }
 
 impl ClassTable {
@@ -115,6 +118,15 @@ impl ClassTable {
             ));
         }
         let min_sat_q8 = floors.iter().map(|f| f.0).min().unwrap_or(0);
+        let mut joins = vec![[0u64; 4]; classes.len() + 1];
+        let touching = |a: f64, b: f64| (a - b).rem_euclid(360.0).min((b - a).rem_euclid(360.0)) <= 1.0;
+        for (i, a) in classes.iter().enumerate() {
+            for (j, b) in classes.iter().enumerate() {
+                if i == j || touching(a.hue_deg[1], b.hue_deg[0]) || touching(b.hue_deg[1], a.hue_deg[0]) {
+                    joins[i + 1][(j + 1) / 64] |= 1 << ((j + 1) % 64);
+                }
+            }
+        }
         let min_value = floors.iter().map(|f| f.1).min().unwrap_or(0);
         Ok(ClassTable {
             names: classes.iter().map(|c| c.name.clone()).collect(),
@@ -122,7 +134,35 @@ impl ClassTable {
             floors,
             min_sat_q8,
             min_value,
+            joins,
         })
+    }
+
+    /// Whether regions of class labels `a` and `b` that touch are one region: the same class, or
+    /// neighbouring bands (shading moves a ball's pixels into the next band, never two bands
+    /// on; a yellow ball against a red bin stays apart from it).
+    #[inline]
+    pub fn joinable(&self, a: u8, b: u8) -> bool {
+        self.joins
+            .get(a as usize)
+            .is_some_and(|w| w[b as usize / 64] >> (b % 64) & 1 == 1)
+    }
+
+    /// The class of a frame's pixel (`raw`, before white balance `wb`): [`ClassTable::classify`]
+    /// of the balanced pixel, but 0 for a pixel clipped in two channels whose third is above
+    /// half scale — an over-exposed white whose balanced colour is only the gains' (a clipped
+    /// yellow ball keeps a low blue).
+    #[inline(always)]
+    pub fn classify_raw(&self, wb: &WhiteBalanceGains, raw: [u8; 3]) -> u8 {
+        let (r, g, b) = wb.apply(raw[0], raw[1], raw[2]);
+        let class = self.classify(r, g, b);
+        if class != 0 {
+            let clipped = raw.iter().filter(|&&v| v >= 250).count();
+            if clipped >= 2 && raw.iter().all(|&v| v >= 128) {
+                return 0;
+            }
+        }
+        class
     }
 
     /// The classes' colours, in class order.
@@ -335,10 +375,13 @@ impl WhiteBalanceGains {
             return Self::from_gains(gray_gains);
         }
         if 2 * n_unclipped < n_all
+            && white.iter().any(|&v| v < 250.0)
             && let Some(cast) = gray_cast(samples())
         {
-            // The whites clip (an over-exposed frame): they still say how bright, but the
-            // colour of the light comes from the unclipped grays (the dark squares).
+            // The whites clip in some channels but not all (an over-exposed frame under a
+            // cast): they still say how bright, but the colour of the light comes from the
+            // unclipped grays (the dark squares). Whites clipped in every channel show no cast
+            // at all, and the print's dark ink need not be neutral: those frames keep them.
             let scale = (0..3).map(|c| white[c] / cast[c]).fold(0.0, f64::max);
             return Self::from_gains(neutral_gains(cast.map(|v| v * scale), WHITE_LEVEL));
         }

@@ -12,7 +12,7 @@ use crate::color::{BlockPrefilter, ClassTable, WhiteBalanceGains};
 use crate::config::{BallFilter, VisionConfig};
 use crate::region_color::{ColorScore, ColorVote, Frame, vote};
 use crate::regions::{Component, Mask, Moments, Run, components};
-use crate::split::{Part, split};
+use crate::split::{Part, opened, split};
 
 /// A ball found in the image.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -256,7 +256,9 @@ impl Detector {
         }
         let wb = WhiteBalanceGains::estimate(rgb, w, h, self.config.white_balance);
         let runs = self.classify_runs(rgb, w, h, &wb);
-        let (comps, noise_regions) = components(&runs, self.config.filter.noise_area_px.max(1));
+        let (comps, noise_regions) = components(&runs, self.config.filter.noise_area_px.max(1), |a, b| {
+            self.table.joinable(a, b)
+        });
         let mut balls = Vec::new();
         let mut rejected = Vec::new();
         let frame = Frame {
@@ -265,7 +267,7 @@ impl Detector {
             wb: &wb,
         };
         for c in &comps {
-            self.evaluate(&frame, c, &mut balls, &mut rejected);
+            self.evaluate(&frame, c, &mut balls, &mut rejected, true);
         }
         balls.sort_by(|a, b| {
             score(b)
@@ -331,8 +333,7 @@ impl Detector {
                     continue;
                 }
                 for (i, px) in block.chunks_exact(3).enumerate() {
-                    let (r, g, b) = wb.apply(px[0], px[1], px[2]);
-                    let class = self.table.classify(r, g, b);
+                    let class = self.table.classify_raw(wb, [px[0], px[1], px[2]]);
                     if class != current {
                         if current != 0 {
                             runs.push(Run {
@@ -358,7 +359,18 @@ impl Detector {
         runs
     }
 
-    fn evaluate(&self, frame: &Frame, c: &Component, balls: &mut Vec<Ball>, rejected: &mut Vec<Rejected>) {
+    /// Judge region `c`: a ball (or several touching), or rejected with why. A region of several
+    /// classes that is no ball as a whole is judged again class by class (`by_class`): a ball
+    /// that touches a bin of the neighbouring colour is one region with it, and apart from it a
+    /// ball again.
+    fn evaluate(
+        &self,
+        frame: &Frame,
+        c: &Component,
+        balls: &mut Vec<Ball>,
+        rejected: &mut Vec<Rejected>,
+        by_class: bool,
+    ) {
         let f = &self.config.filter;
         let color = &self.table.names()[c.class as usize - 1];
         let [r_min, r_max] = f.radius_px;
@@ -369,7 +381,17 @@ impl Detector {
         if !self.in_roi(c.moments.centroid()) {
             return reject(RejectReason::OutsideRoi, &c.moments, rejected);
         }
+        let mixed = by_class && c.runs.iter().any(|r| r.class != c.class);
+        let apart = |balls: &mut Vec<Ball>, rejected: &mut Vec<Rejected>| {
+            let noise = self.config.filter.noise_area_px.max(1);
+            for part in &components(&c.runs, noise, |a, b| a == b).0 {
+                self.evaluate(frame, part, balls, rejected, false);
+            }
+        };
         // Far beyond any group of touching balls: no need to measure its shape.
+        if c.moments.n > 8.0 * max_area && mixed {
+            return apart(balls, rejected);
+        }
         if c.moments.n > 8.0 * max_area {
             let why = RejectReason::TooLarge {
                 area_px: c.moments.n,
@@ -410,9 +432,9 @@ impl Detector {
         // (a bin) is kept when its piece is round; the rest is rejected with the region's reason.
         if f.split_touching
             && moments.n >= 1.5 * min_area
-            && let Some(parts) = split(&smooth, r_min, r_max)
+            && let Some(parts) = self.pieces(&smooth)
         {
-            let all_discs = parts.iter().all(|p| p.disc);
+            let (all_discs, pieces) = (parts.iter().all(|p| p.disc), parts.len());
             if all_discs || parts.iter().any(|p| p.round) {
                 let mut rest = Moments::default();
                 for p in parts {
@@ -427,7 +449,7 @@ impl Detector {
                             .iter()
                             .flat_map(|r| (r.x0..r.x1).map(move |x| (x, r.y)))
                             .filter(|&(x, y)| (x as f64 - cx).powi(2) + (y as f64 - cy).powi(2) <= r2);
-                        let piece = split_ball(c, &p);
+                        let piece = split_ball(c, &p, pieces > 1);
                         self.colored(
                             piece,
                             vote(frame, &self.table, inside),
@@ -444,7 +466,24 @@ impl Detector {
                 return;
             }
         }
+        if mixed {
+            return apart(balls, rejected);
+        }
         reject(why, &moments, rejected);
+    }
+
+    /// The pieces of a region that failed the shape tests (see [`split`]). One piece is judged
+    /// again on the outline opened by a third of the smallest ball: sensor noise in a dark frame
+    /// (amplified by the white balance) frays a single ball's edge with speckles. Several pieces
+    /// are not: opening would cut a bin's faces apart into disc-like blobs.
+    fn pieces(&self, smooth: &Mask) -> Option<Vec<Part>> {
+        let [r_min, r_max] = self.config.filter.radius_px;
+        match split(smooth, r_min, r_max) {
+            Some(one) if one.len() == 1 => split(&opened(smooth, (r_min / 3.0).max(1.5)), r_min, r_max)
+                .filter(|p| p.len() == 1)
+                .or(Some(one)),
+            several => several,
+        }
     }
 
     /// A ball-shaped region (or piece) given the colour its pixels voted for, or rejected when
@@ -514,7 +553,7 @@ fn score(b: &Ball) -> f64 {
     b.circularity.min(1.0) * roundness
 }
 
-/// A ball carved out of a region by [`split`].
+/// A ball carved out of a region by [`split`] (`split` false when the region held one ball).
 /// A whole region measured as a ball: its hole-filled `moments` and the perimeter of its smoothed
 /// outline.
 fn region_ball(c: &Component, moments: &Moments, perimeter: f64) -> Ball {
@@ -573,7 +612,7 @@ fn shape_failure(f: &BallFilter, max_area: f64, ball: &Ball) -> Option<RejectRea
     }
 }
 
-fn split_ball(c: &Component, p: &Part) -> Ball {
+fn split_ball(c: &Component, p: &Part, split: bool) -> Ball {
     let (major, minor, orientation) = p.moments.ellipse();
     Ball {
         color: BallColor::default(),
@@ -593,7 +632,7 @@ fn split_ball(c: &Component, p: &Part) -> Ball {
         orientation,
         eccentricity: (1.0 - (minor / major).powi(2)).max(0.0).sqrt(),
         fill_ratio: p.moments.n / (4.0 * p.radius * p.radius),
-        split: true,
+        split,
         hue_deg: f64::NAN,
         color_scores: Vec::new(),
     }
@@ -634,8 +673,8 @@ mod tests {
             for x in 0..=w {
                 let class = if x < w {
                     let i = (y * w + x) * 3;
-                    let (r, g, b) = wb.apply(img.as_raw()[i], img.as_raw()[i + 1], img.as_raw()[i + 2]);
-                    d.table.classify(r, g, b)
+                    let raw = img.as_raw();
+                    d.table.classify_raw(&wb, [raw[i], raw[i + 1], raw[i + 2]])
                 } else {
                     0
                 };

@@ -1,5 +1,6 @@
 //! A region's colour, decided from all its pixels after white balance: each saturated pixel votes
-//! for the class band its hue falls in, and the region takes the class with most votes when it
+//! for the class band its hue falls in, with the weight of its chroma (a dim, noisy limb pixel's
+//! hue says less than a well-lit one's), and the region takes the class with most votes when it
 //! leads the next by a margin. Shading, a highlight's rim or a clipped channel move a share of a
 //! ball's pixels into the next band; they cannot split the ball or change its colour.
 
@@ -13,7 +14,7 @@ use crate::color::{ClassTable, WhiteBalanceGains};
 pub struct ColorScore {
     /// The class's colour.
     pub color: BallColor,
-    /// The share of the region's voting pixels in its band (0–1).
+    /// The share of the region's votes (chroma-weighted) in its band (0–1).
     pub score: f64,
 }
 
@@ -74,21 +75,23 @@ pub(crate) fn vote(
     // Votes and hue histograms (1° bins) of the unclipped pixels [0] and of the clipped [1].
     let mut votes = [vec![0u32; n], vec![0u32; n]];
     let mut hues = [[0u32; 360], [0u32; 360]];
+    let mut voters = [0usize; 2];
     for (x, y) in pixels {
         let i = (y as usize * frame.width + x as usize) * 3;
         let [r, g, b] = [frame.rgb[i], frame.rgb[i + 1], frame.rgb[i + 2]];
         let (rb, gb, bb) = frame.wb.apply(r, g, b);
-        let class = table.classify(rb, gb, bb);
+        let class = table.classify_raw(frame.wb, [r, g, b]);
         if class == 0 {
             continue;
         }
         let set = usize::from(r.max(g).max(b) >= CLIPPED);
-        votes[set][class as usize - 1] += 1;
+        let chroma = (rb.max(gb).max(bb) - rb.min(gb).min(bb)) as u32;
+        votes[set][class as usize - 1] += chroma;
         let (h, _, _) = crate::rgb_to_hsv([rb, gb, bb]);
-        hues[set][(h as usize).min(359)] += 1;
+        hues[set][(h as usize).min(359)] += chroma;
+        voters[set] += 1;
     }
-    let counted = |set: usize| votes[set].iter().sum::<u32>();
-    let (clean, clipped) = (counted(0), counted(1));
+    let [clean, clipped] = voters;
     let (votes, hues) = if clean >= clipped / 3 && clean > 0 {
         (votes[0].clone(), hues[0])
     } else {
@@ -112,7 +115,7 @@ pub(crate) fn vote(
     })
 }
 
-/// The median of a hue histogram on the circle: counted from the point opposite the mean.
+/// The (weighted) median of a hue histogram on the circle: counted from the point opposite the mean.
 fn circular_median(hist: &[u32; 360]) -> f64 {
     let (mut c, mut s) = (0.0, 0.0);
     for (deg, &n) in hist.iter().enumerate() {

@@ -1,9 +1,10 @@
 //! Connected components of a class-labelled frame and their region properties.
 //!
 //! Labelling works on runs (horizontal stretches of one class), not pixels: the per-pixel pass
-//! emits runs as it classifies, and union–find joins runs of *any* class that touch across
-//! consecutive rows (8-connected): a region is "ball material" first, and its colour is decided
-//! afterwards from all its pixels, so a ball whose shading straddles two hue bands stays whole. Area, centroid and second moments come from closed-form sums
+//! emits runs as it classifies, and union–find joins touching runs (8-connected) of one class or
+//! of joinable classes (neighbouring hue bands): a region is "ball material" first, and its
+//! colour is decided afterwards from all its pixels, so a ball whose shading straddles two hue
+//! bands stays whole. Area, centroid and second moments come from closed-form sums
 //! over each run; shape properties that need the outline (perimeter, holes) are computed only for
 //! regions that survive the size filter, on a mask of their bounding box.
 
@@ -100,9 +101,10 @@ fn find(parent: &mut [u32], mut i: u32) -> u32 {
     i
 }
 
-/// Group runs (sorted by row, then column) into 8-connected components of ball material.
-/// Components smaller than `min_area` are counted but not returned.
-pub fn components(runs: &[Run], min_area: u32) -> (Vec<Component>, usize) {
+/// Group runs (sorted by row, then column) into 8-connected components of ball material: runs
+/// that touch are joined when `joinable` says their classes may be one region. Components
+/// smaller than `min_area` are counted but not returned.
+pub fn components(runs: &[Run], min_area: u32, joinable: impl Fn(u8, u8) -> bool) -> (Vec<Component>, usize) {
     let mut parent: Vec<u32> = (0..runs.len() as u32).collect();
     // Runs of the previous row, as an index range into `runs`.
     let (mut prev_start, mut prev_end) = (0usize, 0usize);
@@ -112,7 +114,7 @@ pub fn components(runs: &[Run], min_area: u32) -> (Vec<Component>, usize) {
         let row_start = i;
         while i < runs.len() && runs[i].y == y {
             // Runs of two classes side by side in a row are one region.
-            if i > row_start && runs[i - 1].x1 == runs[i].x0 {
+            if i > row_start && runs[i - 1].x1 == runs[i].x0 && joinable(runs[i - 1].class, runs[i].class) {
                 let (a, b) = (find(&mut parent, i as u32 - 1), find(&mut parent, i as u32));
                 if a != b {
                     parent[a.max(b) as usize] = a.min(b);
@@ -130,9 +132,11 @@ pub fn components(runs: &[Run], min_area: u32) -> (Vec<Component>, usize) {
                 }
                 let mut q = p;
                 while q < prev_end && runs[q].x0 <= r.x1 {
-                    let (a, b) = (find(&mut parent, k as u32), find(&mut parent, q as u32));
-                    if a != b {
-                        parent[a.max(b) as usize] = a.min(b);
+                    if joinable(runs[q].class, r.class) {
+                        let (a, b) = (find(&mut parent, k as u32), find(&mut parent, q as u32));
+                        if a != b {
+                            parent[a.max(b) as usize] = a.min(b);
+                        }
                     }
                     q += 1;
                 }
@@ -379,12 +383,28 @@ mod tests {
     proptest! {
         #[test]
         fn components_match_flood_fill(img in prop::collection::vec(0u8..3, 12 * 9)) {
-            let (comps, noise) = components(&runs_of(&img, 12), 1);
+            let (comps, noise) = components(&runs_of(&img, 12), 1, |_, _| true);
             prop_assert_eq!(noise, 0);
             let mut areas: Vec<(u32, u8)> = comps.iter().map(|c| (c.area(), c.class)).collect();
             areas.sort();
             prop_assert_eq!(areas, flood_areas(&img, 12));
         }
+    }
+
+    #[test]
+    fn classes_that_may_not_join_stay_apart() {
+        // Classes 1 | 2 side by side, and 1 over 3 diagonally: 1–2 join, 1–3 do not.
+        #[rustfmt::skip]
+        let img = [
+            1, 1, 2, 2, 0,
+            1, 1, 2, 2, 0,
+            0, 0, 0, 0, 3,
+        ];
+        let joinable = |a: u8, b: u8| a == b || (a.min(b), a.max(b)) == (1, 2);
+        let (comps, _) = components(&runs_of(&img, 5), 1, joinable);
+        let mut areas: Vec<(u32, u8)> = comps.iter().map(|c| (c.area(), c.class)).collect();
+        areas.sort();
+        assert_eq!(areas, [(1, 3), (8, 1)]);
     }
 
     fn disc(r: f64) -> Component {
@@ -393,7 +413,7 @@ mod tests {
         let img: Vec<u8> = (0..n * n)
             .map(|i| ((((i % n) as f64 - c).hypot((i / n) as f64 - c)) <= r) as u8)
             .collect();
-        components(&runs_of(&img, n), 1).0.remove(0)
+        components(&runs_of(&img, n), 1, |_, _| true).0.remove(0)
     }
 
     #[test]
@@ -426,7 +446,7 @@ mod tests {
         let img: Vec<u8> = (0..50 * 20)
             .map(|i| (i % 50 >= 5 && i % 50 < 45 && i / 50 >= 5 && i / 50 < 15) as u8)
             .collect();
-        let c = components(&runs_of(&img, 50), 1).0.remove(0);
+        let c = components(&runs_of(&img, 50), 1, |_, _| true).0.remove(0);
         let (major, minor, angle) = c.moments.ellipse();
         // A uniform bar of length L has σ² = L²/12 and axis length 4σ = L·2/√3 ≈ 46.19.
         assert!((major - 80.0 / 3f64.sqrt()).abs() < 0.05, "{major}");
@@ -445,7 +465,7 @@ mod tests {
                 (ring && !hole) as u8
             })
             .collect();
-        let c = components(&runs_of(&img, 9), 1).0.remove(0);
+        let c = components(&runs_of(&img, 9), 1, |_, _| true).0.remove(0);
         assert_eq!(c.area(), 40);
         let mut mask = Mask::of(&c);
         let added = mask.fill_holes();
@@ -459,7 +479,7 @@ mod tests {
         img[11] = 1;
         img[55] = 2;
         img[56] = 2;
-        let (comps, noise) = components(&runs_of(&img, 10), 2);
+        let (comps, noise) = components(&runs_of(&img, 10), 2, |_, _| true);
         assert_eq!((comps.len(), noise), (1, 1));
     }
 }

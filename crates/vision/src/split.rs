@@ -55,6 +55,24 @@ pub fn distance_squared(mask: &Mask) -> Vec<f64> {
     d
 }
 
+/// `mask` opened by a disc of `radius`: eroded, then grown back. Anything thinner than the disc
+/// (noise speckles fraying an edge, a thread-thin bridge) is gone; a ball keeps its outline.
+pub fn opened(mask: &Mask, radius: f64) -> Mask {
+    let r2 = radius * radius;
+    let eroded: Vec<bool> = distance_squared(mask).iter().map(|&d| d > r2).collect();
+    let outside = Mask {
+        data: eroded.iter().map(|&e| !e).collect(),
+        ..mask.clone()
+    };
+    let reach = distance_squared(&outside);
+    Mask {
+        data: (0..mask.data.len())
+            .map(|k| mask.data[k] && (eroded[k] || reach[k] <= r2))
+            .collect(),
+        ..mask.clone()
+    }
+}
+
 /// 1-D squared distance transform of sampled function `f` into `out`.
 fn envelope(f: &[f64], out: &mut [f64]) {
     let n = f.len();
@@ -99,7 +117,9 @@ struct PartSums {
 }
 
 /// Carve `mask` into pieces around its distance peaks, each judged as a ball of radius within
-/// `[r_min, r_max]` or not, or `None` when it has fewer than two peaks (or too many to be balls).
+/// `[r_min, r_max]` or not by a circle fit to its outline, or `None` when it has no peak (or too
+/// many to be balls). One peak gives one piece: a single ball whose outline a highlight, a
+/// shadow's edge or sensor noise made too ragged for the area-over-perimeter test.
 pub fn split(mask: &Mask, r_min: f64, r_max: f64) -> Option<Vec<Part>> {
     let (w, h) = (mask.width, mask.height);
     let d2 = distance_squared(mask);
@@ -129,7 +149,7 @@ pub fn split(mask: &Mask, r_min: f64, r_max: f64) -> Option<Vec<Part>> {
             centers.push((fx, fy, v));
         }
     }
-    if centers.len() < 2 || centers.len() > 8 {
+    if centers.is_empty() || centers.len() > 8 {
         return None;
     }
     // Nearest circle boundary wins each pixel; outline pixels feed each part's circle fit.
@@ -146,7 +166,7 @@ pub fn split(mask: &Mask, r_min: f64, r_max: f64) -> Option<Vec<Part>> {
                 .map(|&(cx, cy, r)| (fx - cx).hypot(fy - cy) - r)
                 .enumerate()
                 .min_by(|a, b| a.1.total_cmp(&b.1))
-                .expect("at least two centres");
+                .expect("at least one centre");
             let part = &mut parts[k];
             part.moments.add_pixel(fx + ox, fy + oy);
             part.count += 1;
@@ -277,6 +297,37 @@ mod tests {
                 prop_assert_eq!(d[i], if data[i] { brute } else { 0.0 });
             }
         }
+    }
+
+    #[test]
+    fn opening_drops_speckles_and_keeps_the_disc() {
+        let (w, h) = (60usize, 60usize);
+        let mut data = vec![false; w * h];
+        for y in 1..h - 1 {
+            for x in 1..w - 1 {
+                let disc = (x as f64 - 25.0).hypot(y as f64 - 25.0) <= 15.0;
+                // A one-pixel thread and a 2×2 speckle touching the disc.
+                let thread = y == 25 && (40..55).contains(&x);
+                let speckle = (24..26).contains(&x) && (41..43).contains(&y);
+                data[y * w + x] = disc || thread || speckle;
+            }
+        }
+        let mask = Mask {
+            width: w,
+            height: h,
+            origin: (0, 0),
+            data,
+        };
+        let open = opened(&mask, 2.0);
+        let at = |x: usize, y: usize| open.data[y * w + x];
+        assert!(
+            at(25, 25) && at(25, 11) && at(39, 25),
+            "the disc stays, to its edge"
+        );
+        assert!(!at(48, 25) && !at(25, 42), "thread and speckle go");
+        let area = open.data.iter().filter(|&&b| b).count() as f64;
+        let disc = std::f64::consts::PI * 15.0 * 15.0;
+        assert!((area - disc).abs() < 0.05 * disc, "{area} vs {disc}");
     }
 
     #[test]

@@ -208,3 +208,43 @@ fn a_ball_half_red_half_orange_is_reported_with_both_candidates() {
         r.reason
     );
 }
+
+#[test]
+fn a_ball_against_a_bin_of_another_colour_is_kept() {
+    let mut s = Scene::new(800, 600);
+    // Two balls side by side against a red bin, as a sort leaves them beside the bins.
+    s.balls = vec![ball(300.4, 300.3, 20.0, YELLOW), ball(300.6, 340.2, 20.0, LIME)];
+    s.look = Look::real();
+    let mut img = s.paint();
+    for (x0, y0, w, h, rgb) in [(320u32, 250u32, 90u32, 140u32, [170u8, 40u8, 30u8])] {
+        for y in y0..y0 + h {
+            for x in x0..x0 + w {
+                img.put_pixel(x, y, image::Rgb(rgb));
+            }
+        }
+    }
+    let found = detector().detect(&img);
+    expect(&s, &found, &["yellow", "green"]);
+    assert!(
+        found.rejected.iter().any(|r| r.area_px > 5000.0),
+        "{:#?}",
+        found.rejected
+    );
+}
+
+#[test]
+fn over_exposed_white_squares_under_a_cast_are_not_balls() {
+    // A cold cast and too much light: the board's white clips in green and blue only.
+    let mut s = four(800, 600, 19.0);
+    s.light = [1.1, 1.6, 2.2];
+    let img = s.paint();
+    assert!(img.pixels().any(|p| p[1] == 255 && p[2] == 255 && p[0] < 240));
+    let found = detector().detect(&img);
+    assert!(found.balls.len() <= 4, "{:#?}", found.balls);
+    for b in &found.balls {
+        assert!(
+            s.balls.iter().any(|t| dist(b, t) < 1.5),
+            "a ball where none is: {b:#?}"
+        );
+    }
+}

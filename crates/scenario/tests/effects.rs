@@ -1,0 +1,78 @@
+//! Every real-frame effect the evaluation renders, alone and all at once: the detector gives
+//! every ball on the table its right colour within 1.5 px of where it truly is, and nothing else.
+//! A ball that touches a bin in the image (within a bin's height of its footprint: the box's
+//! walls reach out in perspective) is left out here: a ball against a bin of its own or a
+//! neighbouring colour is one region with it, which a single frame may not carve apart; the sort
+//! finds it on a later look (the simulated sorts and `sim-eval` cover that).
+#![allow(clippy::unwrap_used)]
+
+use hephaestus_scenario::{Effect, evaluation_effect, evaluation_scene, renderer};
+use hephaestus_sim::World;
+use hephaestus_vision::{Detector, VisionConfig};
+
+/// The first `n` evaluation seeds from `from` that show `effect`.
+fn seeds(effect: Effect, from: u64, n: usize) -> Vec<u64> {
+    (from..)
+        .filter(|&s| evaluation_effect(s) == effect)
+        .take(n)
+        .collect()
+}
+
+#[test]
+fn every_effect_gives_every_ball_its_colour_within_1_5_px() {
+    let shared = renderer();
+    let detector = Detector::new(VisionConfig::default()).unwrap();
+    let mut checked = 0;
+    // Seeds 7000085 and 7000167 once lost balls: two balls against a bin of another colour, and
+    // the board's white squares clipped under a strong cast.
+    let mut all: Vec<u64> = Effect::ALL
+        .iter()
+        .flat_map(|&e| seeds(e, 1_000_000, 2).into_iter().chain(seeds(e, 7_000_000, 2)))
+        .collect();
+    all.extend([7_000_085, 7_000_167]);
+    for seed in all {
+        let spec = evaluation_scene(seed);
+        let world = World::new(&spec, shared.clone());
+        let found = detector.detect(&shared.render(&world.scene(), seed));
+        let effect = evaluation_effect(seed);
+        let mut expected = 0;
+        for b in &world.balls {
+            let against_bin = world.bins.iter().any(|bin| {
+                (b.center.x - bin.center_mm[0]).abs() < bin.half_size_mm + b.radius + bin.height_mm
+                    && (b.center.y - bin.center_mm[1]).abs() < bin.half_size_mm + b.radius + bin.height_mm
+            });
+            if against_bin {
+                continue;
+            }
+            expected += 1;
+            let at = shared.project(&b.center).unwrap();
+            let seen = found
+                .balls
+                .iter()
+                .find(|f| (f.pixel[0] - at.x).hypot(f.pixel[1] - at.y) < 1.5);
+            let seen = seen.unwrap_or_else(|| {
+                panic!(
+                    "seed {seed} ({effect:?}): the {} ball at {at:?} not found: {found:#?}",
+                    b.color
+                )
+            });
+            assert_eq!(seen.color, b.color, "seed {seed} ({effect:?}): {seen:#?}");
+            checked += 1;
+        }
+        assert!(
+            found.balls.len() <= world.balls.len() && found.balls.len() >= expected,
+            "seed {seed} ({effect:?}): a ball where none is: {:?} (truth {:?})",
+            found
+                .balls
+                .iter()
+                .map(|b| (b.color.as_str(), b.pixel))
+                .collect::<Vec<_>>(),
+            world
+                .balls
+                .iter()
+                .map(|b| (b.color.as_str(), shared.project(&b.center)))
+                .collect::<Vec<_>>()
+        );
+    }
+    assert!(checked > 100, "{checked}");
+}
