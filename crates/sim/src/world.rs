@@ -125,6 +125,7 @@ impl World {
         )));
         let mut rng = SmallRng::seed_from_u64(spec.seed);
         let radius = 12.0;
+        let bins = default_bins();
         let mut balls: Vec<SimBall> = Vec::new();
         let reachable = |p: &Vector3<f64>| {
             let seed = JointVector::zeros();
@@ -150,7 +151,9 @@ impl World {
                     radius,
                 )
             };
-            let clear = balls.iter().all(|b| (b.center - p).norm() >= 2.0 * radius + 0.4);
+            // Clear of the other balls, and standing on the table, not inside a bin's wall.
+            let clear = balls.iter().all(|b| (b.center - p).norm() >= 2.0 * radius + 0.4)
+                && bins.iter().all(|b| b.distance_xy(p.x, p.y) >= radius + 0.5);
             if clear && reachable(&p) && p.xy().norm() > 70.0 {
                 balls.push(SimBall {
                     color: color.clone(),
@@ -182,7 +185,7 @@ impl World {
             clock,
             balls,
             places,
-            bins: default_bins(),
+            bins,
             clutter,
             lighting: spec.lighting,
             capture_tolerance: 10.0,

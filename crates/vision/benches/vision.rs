@@ -5,15 +5,14 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use hephaestus_vision::synthetic::{GREEN, ORANGE, PaintedBall, RED, Scene, YELLOW};
+use hephaestus_vision::synthetic::{GREEN, ORANGE, PaintedBall, RED, Scene, YELLOW, paint_clutter};
 use hephaestus_vision::{Detector, VisionConfig};
 
-fn frame(width: u32, height: u32) -> image::RgbImage {
-    let mut s = Scene::new(width, height);
+/// The four balls of a `width` × `height` frame.
+fn balls(width: u32, height: u32) -> Vec<PaintedBall> {
     let (kx, ky) = (width as f64 / 800.0, height as f64 / 600.0);
     let k = kx.min(ky);
-    s.square_px = 40.0 * k;
-    s.balls = [
+    [
         (150.0, 140.0, RED),
         (600.0, 150.0, ORANGE),
         (220.0, 430.0, YELLOW),
@@ -24,7 +23,13 @@ fn frame(width: u32, height: u32) -> image::RgbImage {
         radius: 18.0 * k,
         color,
     })
-    .to_vec();
+    .to_vec()
+}
+
+fn frame(width: u32, height: u32) -> image::RgbImage {
+    let mut s = Scene::new(width, height);
+    s.square_px = 40.0 * (width as f64 / 800.0).min(height as f64 / 600.0);
+    s.balls = balls(width, height);
     s.paint()
 }
 
@@ -35,6 +40,18 @@ fn bench(c: &mut Criterion) {
         assert_eq!(detector.detect(&img).balls.len(), 4);
         c.bench_function(&format!("detect_{w}x{h}"), |b| {
             b.iter(|| detector.detect(black_box(&img)))
+        });
+        // The same frame with a hand, a bottle, cables and a bin in it: hundreds of regions.
+        let mut cluttered = img.clone();
+        paint_clutter(&mut cluttered, &balls(w, h), 7);
+        let found = detector.detect(&cluttered);
+        assert_eq!(found.balls.len(), 4, "{:?}", found.balls);
+        eprintln!(
+            "{w}×{h} cluttered: {} regions rejected",
+            found.rejected.len() + found.noise_regions
+        );
+        c.bench_function(&format!("detect_cluttered_{w}x{h}"), |b| {
+            b.iter(|| detector.detect(black_box(&cluttered)))
         });
         // The floor: reading every byte of the frame once.
         c.bench_function(&format!("read_frame_{w}x{h}"), |b| {

@@ -35,7 +35,9 @@ fn hue_of<T: Into<f64>>(r: T, g: T, b: T, max: T, chroma: T) -> f64 {
     } else {
         4.0 + (r - g) / c
     };
-    (h * 60.0).rem_euclid(360.0)
+    // h lies in (−1, 5]: only a negative one wraps (cheaper than `rem_euclid`'s fmod per pixel).
+    let deg = h * 60.0;
+    if deg < 0.0 { deg + 360.0 } else { deg }
 }
 
 /// Hue resolution of the class table: 0.5° bins.

@@ -85,7 +85,7 @@ impl Default for VisionConfig {
                 })
                 .collect(),
             filter: BallFilter {
-                radius_px: [6.0, 40.0],
+                radius_px: [10.0, 40.0],
                 min_circularity: 0.74,
                 max_aspect_ratio: 1.45,
                 min_fill_ratio: 0.62,

@@ -90,6 +90,13 @@ pub enum RejectReason {
         /// The least a ball may have.
         min: f64,
     },
+    /// Its bounding box is narrower than the smallest ball.
+    TooThin {
+        /// The box's narrower side (px).
+        width_px: f64,
+        /// The smallest ball's diameter (px).
+        min_px: f64,
+    },
     /// Ball-shaped, but its pixels speak for two colours nearly as much (within
     /// [`crate::COLOR_MARGIN`]).
     AmbiguousColor {
@@ -118,6 +125,9 @@ impl fmt::Display for RejectReason {
                 write!(f, "not round: circularity {circularity:.2} < {min:.2}")
             }
             RejectReason::Sparse { fill_ratio, min } => write!(f, "sparse: fill {fill_ratio:.2} < {min:.2}"),
+            RejectReason::TooThin { width_px, min_px } => {
+                write!(f, "too thin: {width_px:.0} px across < a ball's {min_px:.0} px")
+            }
             RejectReason::AmbiguousColor { candidates } => {
                 write!(f, "colour ambiguous:")?;
                 for (k, c) in candidates.iter().enumerate() {
@@ -399,6 +409,24 @@ impl Detector {
             };
             return reject(why, &c.moments, rejected);
         }
+        // Cheap tests first, so that a frame's clutter (cable pieces, a hand's speckles) costs a
+        // few comparisons per region: filling holes cannot grow a region beyond its box, and a
+        // box narrower than the smallest ball holds none.
+        let [bw, bh] = [c.bbox[2] as f64, c.bbox[3] as f64];
+        if bw * bh < min_area {
+            let why = RejectReason::TooSmall {
+                area_px: c.moments.n,
+                min_px: min_area,
+            };
+            return reject(why, &c.moments, rejected);
+        }
+        if bw.min(bh) < 2.0 * r_min - 2.0 || !could_hold_a_ball(&c.runs, 1.6 * r_min) {
+            let why = RejectReason::TooThin {
+                width_px: bw.min(bh),
+                min_px: 2.0 * r_min,
+            };
+            return reject(why, &c.moments, rejected);
+        }
         // Holes (a highlight, a label) belong to the ball: fill them before measuring.
         let mut mask = Mask::of(c);
         let mut moments = c.moments;
@@ -432,6 +460,7 @@ impl Detector {
         // (a bin) is kept when its piece is round; the rest is rejected with the region's reason.
         if f.split_touching
             && moments.n >= 1.5 * min_area
+            && could_be_touching_balls(&c.runs, 1.6 * r_min)
             && let Some(parts) = self.pieces(&smooth)
         {
             let (all_discs, pieces) = (parts.iter().all(|p| p.disc), parts.len());
@@ -554,6 +583,48 @@ fn score(b: &Ball) -> f64 {
 }
 
 /// A ball carved out of a region by [`split`] (`split` false when the region held one ball).
+/// Whether a region of `runs` (sorted by row) might hold a disc `across` pixels wide: at least
+/// `across` rows span that far (first pixel to last, so a highlight's hole does not count
+/// against it). A bound from the runs alone that spares the masks and the distance transform
+/// for a cable's pieces and a hand's speckles.
+fn could_hold_a_ball(runs: &[Run], across: f64) -> bool {
+    rows_spanning(runs, across, |first, last| (first.x0, last.x1))
+}
+
+/// Whether a region of `runs` might hold several touching balls `across` pixels wide: at least
+/// `across` rows have a single run that long. Stricter than [`could_hold_a_ball`] (a speckled
+/// hand spans far in a row but is solid nowhere), and only asked of regions that failed the
+/// shape tests, before the distance transform.
+fn could_be_touching_balls(runs: &[Run], across: f64) -> bool {
+    let mut rows = 0.0;
+    let mut last = u32::MAX;
+    for r in runs {
+        if (r.x1 - r.x0) as f64 >= across && r.y != last {
+            rows += 1.0;
+            last = r.y;
+        }
+    }
+    rows >= across
+}
+
+/// How many rows of `runs` (sorted by row) have `extent(first run, last run)` at least `across`
+/// long, compared with `across`.
+fn rows_spanning(runs: &[Run], across: f64, extent: impl Fn(&Run, &Run) -> (u32, u32)) -> bool {
+    let mut rows = 0.0;
+    let mut k = 0;
+    while k < runs.len() {
+        let first = k;
+        while k < runs.len() && runs[k].y == runs[first].y {
+            k += 1;
+        }
+        let (x0, x1) = extent(&runs[first], &runs[k - 1]);
+        if (x1.saturating_sub(x0)) as f64 >= across {
+            rows += 1.0;
+        }
+    }
+    rows >= across
+}
+
 /// A whole region measured as a ball: its hole-filled `moments` and the perimeter of its smoothed
 /// outline.
 fn region_ball(c: &Component, moments: &Moments, perimeter: f64) -> Ball {

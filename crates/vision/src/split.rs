@@ -24,10 +24,10 @@ pub struct Part {
 const DISC_ON_CIRCLE: f64 = 0.75;
 const DISC_COVER: f64 = 0.5;
 /// A round part covers more of the way round (a ball has lost only where it touches or hides
-/// part of something), and is twice the smallest ball radius: a bin's rim breaks into small
-/// pieces with round-looking outlines.
+/// part of something), and is 1.2 times the smallest ball radius (12 px with the default 10): a
+/// bin's rim breaks into small pieces with round-looking outlines.
 const ROUND_COVER: f64 = 0.6;
-const ROUND_MIN_RADIUS: f64 = 2.0;
+const ROUND_MIN_RADIUS: f64 = 1.2;
 
 /// Exact squared Euclidean distance to the nearest background pixel (Felzenszwalb–Huttenlocher
 /// lower envelope of parabolas, one pass per axis). Written here because the image crates at
@@ -163,7 +163,7 @@ pub fn split(mask: &Mask, r_min: f64, r_max: f64) -> Option<Vec<Part>> {
             let (fx, fy) = (x as f64, y as f64);
             let (k, dist) = centers
                 .iter()
-                .map(|&(cx, cy, r)| (fx - cx).hypot(fy - cy) - r)
+                .map(|&(cx, cy, r)| ((fx - cx) * (fx - cx) + (fy - cy) * (fy - cy)).sqrt() - r)
                 .enumerate()
                 .min_by(|a, b| a.1.total_cmp(&b.1))
                 .expect("at least one centre");

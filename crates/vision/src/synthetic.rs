@@ -245,3 +245,86 @@ fn texture(x: u32, y: u32, seed: u64) -> f64 {
     // Uniform in [−√3, √3): unit variance.
     ((h >> 11) as f64 / (1u64 << 53) as f64 - 0.5) * 2.0 * 3f64.sqrt()
 }
+
+/// Clutter a real workspace frame holds beside the balls, painted over `img`: a hand reaching in
+/// (skin, a ball colour's hue at lower saturation, textured so it frays into many regions), a
+/// yellow bottle with a highlight, green cables crossing the board, and a red bin. Several
+/// hundred candidate regions, none a ball; `balls` are left uncovered (with a few pixels'
+/// margin). Sizes scale with the frame's height.
+pub fn paint_clutter(img: &mut RgbImage, balls: &[PaintedBall], seed: u64) {
+    let (w, h) = (img.width() as f64, img.height() as f64);
+    let k = h / 600.0;
+    let clear = |x: f64, y: f64| {
+        balls
+            .iter()
+            .all(|b| (x - b.center.0).hypot(y - b.center.1) > b.radius + 4.0 * k)
+    };
+    let put = |img: &mut RgbImage, x: f64, y: f64, rgb: [f64; 3]| {
+        if x >= 0.0 && y >= 0.0 && x < w && y < h && clear(x, y) {
+            img.put_pixel(
+                x as u32,
+                y as u32,
+                image::Rgb(rgb.map(|v| v.clamp(0.0, 255.0) as u8)),
+            );
+        }
+    };
+    // The hand: a palm and four fingers from the right edge, skin with a coarse texture.
+    let hand = |x: f64, y: f64| {
+        let palm = ((x - 0.86 * w) / (90.0 * k)).powi(2) + ((y - 0.45 * h) / (70.0 * k)).powi(2) <= 1.0;
+        let finger = (0..4).any(|f| {
+            let fy = 0.45 * h + (f as f64 - 1.5) * 32.0 * k;
+            (y - fy).abs() < 12.0 * k && x > 0.86 * w - 190.0 * k && x < 0.86 * w
+        });
+        palm || finger
+    };
+    for y in 0..img.height() {
+        for x in 0..img.width() {
+            let (fx, fy) = (x as f64, y as f64);
+            if hand(fx, fy) {
+                let grain = texture(x / 3, y / 3, seed);
+                let s = 0.4 + 0.08 * grain;
+                let v = 200.0 + 12.0 * texture(x, y, seed ^ 1);
+                put(img, fx, fy, [v, v * (1.0 - s * 0.55), v * (1.0 - s)]);
+            }
+        }
+    }
+    // The bottle: an upright yellow rectangle with a rounded shoulder and a white highlight.
+    let (bx, by, bw, bh) = (0.1 * w, 0.15 * h, 60.0 * k, 200.0 * k);
+    for y in (by - 30.0 * k) as i64..(by + bh) as i64 {
+        for x in bx as i64..(bx + bw) as i64 {
+            let (fx, fy) = (x as f64, y as f64);
+            let shoulder = fy < by && (fx - bx - bw / 2.0).hypot((fy - by) * 2.0) > bw / 2.0;
+            if shoulder {
+                continue;
+            }
+            let highlight = (fx - bx - 0.3 * bw).abs() < 5.0 * k;
+            let rgb = if highlight {
+                [245.0, 240.0, 210.0]
+            } else {
+                [200.0, 175.0, 40.0]
+            };
+            put(img, fx, fy, rgb);
+        }
+    }
+    // Cables: green curves across the board, their insulation broken into glints and shadows.
+    for c in 0..6 {
+        let (y0, amp, phase) = (h * (0.2 + 0.12 * c as f64), 40.0 * k, c as f64 * 1.3);
+        let mut t = 0.0;
+        while t < w {
+            let y = y0 + amp * (t / (90.0 * k) + phase).sin();
+            let lit = texture((t / (6.0 * k)) as u32, c, seed) > -0.6;
+            for d in -3..=3 {
+                if lit {
+                    put(img, t, y + d as f64 * k.max(1.0), [40.0, 150.0, 60.0]);
+                }
+            }
+            t += 0.5;
+        }
+    }
+    // A red bin on the table beside the board.
+    for y in (0.7 * h) as u32..(0.7 * h + 140.0 * k) as u32 {
+        for x in (0.4 * w) as u32..(0.4 * w + 140.0 * k) as u32 {
+            put(img, x as f64, y as f64, [170.0, 38.0, 32.0]);
+        }
+    }
+}

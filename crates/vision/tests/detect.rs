@@ -221,10 +221,16 @@ fn elongated_and_oversized_regions_are_rejected_with_reasons() {
     let mut s = Scene::new(800, 600);
     s.balls = vec![ball(200.0, 200.0, 18.0, RED)];
     let mut img = s.paint();
-    // A red bar (a bin's edge) and a large orange block (a bin).
-    for y in 400..412 {
+    // A red bar (a bin's edge), a green cable narrower than any ball and a large orange block
+    // (a bin).
+    for y in 400..424 {
         for x in 100..300 {
             img.put_pixel(x, y, image::Rgb([150, 28, 36]));
+        }
+    }
+    for y in 480..488 {
+        for x in 100..400 {
+            img.put_pixel(x, y, image::Rgb([40, 150, 60]));
         }
     }
     for y in 50..200 {
@@ -237,6 +243,7 @@ fn elongated_and_oversized_regions_are_rejected_with_reasons() {
     let reasons: Vec<&str> = found.rejected.iter().map(|r| r.reason.as_str()).collect();
     assert!(reasons.iter().any(|r| r.starts_with("elongated")), "{reasons:?}");
     assert!(reasons.iter().any(|r| r.starts_with("too large")), "{reasons:?}");
+    assert!(reasons.iter().any(|r| r.starts_with("too thin")), "{reasons:?}");
 }
 
 /// Paint a flat block (a bin seen from above, with a bevelled corner) onto `img`, behind the

@@ -61,6 +61,7 @@ fn short_reason(r: &Rejected) -> &'static str {
     match r.why {
         RejectReason::OutsideRoi => "outside roi",
         RejectReason::TooSmall { .. } => "too small",
+        RejectReason::TooThin { .. } => "too thin",
         RejectReason::TooLarge { .. } => "too large",
         RejectReason::Elongated { .. } => "elongated",
         RejectReason::NotCircular { .. } => "not round",

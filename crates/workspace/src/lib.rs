@@ -14,6 +14,8 @@ use hephaestus_vision::BallColor;
 /// assert_eq!(bin.center_mm, [75.0, -140.0]);
 /// assert!(bin.contains_xy(80.0, -130.0));
 /// assert!(!bin.contains_xy(75.0, -100.0));
+/// assert_eq!(bin.distance_xy(75.0, -100.0), 20.0);
+/// assert_eq!(bin.distance_xy(80.0, -130.0), 0.0);
 /// ```
 #[derive(Debug, Clone, PartialEq)]
 pub struct Bin {
@@ -41,6 +43,13 @@ impl Bin {
             half_size_mm: half,
             height_mm: half,
         }
+    }
+
+    /// How far the point (x, y) of the table (robot frame, mm) is from its footprint (0 inside).
+    pub fn distance_xy(&self, x: f64, y: f64) -> f64 {
+        let dx = ((x - self.center_mm[0]).abs() - self.half_size_mm).max(0.0);
+        let dy = ((y - self.center_mm[1]).abs() - self.half_size_mm).max(0.0);
+        dx.hypot(dy)
     }
 
     /// Whether the point (x, y) of the table (robot frame, mm) lies inside its footprint.
