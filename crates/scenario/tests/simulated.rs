@@ -171,3 +171,40 @@ fn a_link_fault_mid_move_ends_in_a_safe_stop() {
             .any(|b| b.error.as_deref().is_some_and(|e| e.contains("sort stopped")))
     );
 }
+
+/// A target just past the joint limits (the shoulder at its limit, half a millimetre further
+/// along the base's radius) is refused by plain IK and reached within the sorter's slack; one
+/// ten millimetres past is refused by both.
+#[test]
+fn a_target_at_the_edge_of_the_reach_is_reached_within_the_slack() {
+    use hephaestus_arm::{Arm, ArmSettings};
+    use hephaestus_kinematics::IkSolver;
+    let world = World::new(&spec(3, Lighting::normal()), renderer());
+    let model = world.model.clone();
+    let mut q = model.homing_pose();
+    q[1] = model.limits()[1].max - 1e-9;
+    let edge = model.forward(&q);
+    let radial = Vector3::new(edge.x, edge.y, 0.0).normalize();
+    let solve = |x: &Vector3<f64>| model.solve_ik(x, &model.homing_pose(), &IkSolver::Analytic);
+    // The side of the edge the limit is on: where half a millimetre more is refused.
+    let out = [radial, -radial]
+        .into_iter()
+        .find(|d| solve(&(edge + d * 0.5)).is_err())
+        .expect("one side of the shoulder's limit is out of reach");
+    let mut arm = Arm::new(
+        model.clone(),
+        world.link(),
+        world.clock.clone(),
+        ArmSettings::default(),
+    );
+    arm.home().unwrap();
+    let target = edge + out * 0.5;
+    let reached = move_within_slack(&mut arm, &target).unwrap();
+    assert!(model.within_limits(&reached.goal), "{:?}", reached.goal);
+    let off = (model.forward(&reached.goal) - target).norm();
+    assert!(
+        off > 0.4 && off <= REACH_SLACK_MM + 0.5,
+        "{off} mm from the target"
+    );
+    assert!(move_within_slack(&mut arm, &(edge + out * 10.0)).is_err());
+}

@@ -212,7 +212,7 @@ pub const REACH_SLACK_MM: f64 = 1.5;
 
 /// [`Arm::move_cp`] to `x`, or, when the kinematics refuse it, to `x` moved by
 /// [`REACH_SLACK_MM`] in or out along the base's radius; the first refusal when neither helps.
-fn move_within_slack<L: ArmLink>(arm: &mut Arm<L>, x: &Vector3<f64>) -> Result<MoveReport, ArmError> {
+pub fn move_within_slack<L: ArmLink>(arm: &mut Arm<L>, x: &Vector3<f64>) -> Result<MoveReport, ArmError> {
     let refused = match arm.move_cp(x) {
         Err(e @ ArmError::Ik(_)) => e,
         other => return other,

@@ -10,6 +10,9 @@ mod machine;
 mod perception;
 
 pub use config::{BinConfig, SorterConfig, SorterError};
-pub use driver::{FrameSource, LoggedBall, Observer, SortEvent, SortLog, Transition, run, run_observed};
+pub use driver::{
+    FrameSource, LoggedBall, Observer, REACH_SLACK_MM, SortEvent, SortLog, Transition, move_within_slack,
+    run, run_observed,
+};
 pub use machine::{Action, Event, Outcome, State, Step, Target, entry, transition};
 pub use perception::{Located, Perception};

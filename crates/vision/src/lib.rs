@@ -42,11 +42,25 @@ pub enum VisionError {
         got: usize,
     },
     /// Fewer ball-like blobs than colours to tune.
-    #[error("tuning needs one saturated ball-sized blob per colour; found {found}, need {need}")]
+    #[error(
+        "tuning needs one saturated ball-sized blob per colour; found {found}, need {need}: no blob for {}; looked for round regions of radius {:.0}–{:.0} px over the whole frame, {rejected} others rejected{}",
+        .missing.iter().map(|c| c.as_str()).collect::<Vec<_>>().join(", "),
+        .radius_px[0],
+        .radius_px[1],
+        .nearest.as_ref().map(|n| format!(" (the largest: {n})")).unwrap_or_default()
+    )]
     TooFewBlobs {
         /// Blobs found.
         found: usize,
         /// Colours asked for.
         need: usize,
+        /// The colours no blob was found for (those whose nominal hue no found blob is nearest).
+        missing: Vec<BallColor>,
+        /// The radius range searched (px).
+        radius_px: [f64; 2],
+        /// Saturated regions seen but not ball-shaped.
+        rejected: usize,
+        /// The largest of those, where and why, if any.
+        nearest: Option<String>,
     },
 }

@@ -68,16 +68,44 @@ pub fn propose_classes(
         min_saturation: 0.3,
         min_value: 0.35,
     }];
-    any.filter.split_touching = false;
+    // Splitting stays on: it is what judges a ball frayed by a highlight or a shadow by the circle
+    // its outline fits.
     any.filter.min_circularity = 0.6;
+    let radius_px = any.filter.radius_px;
     let found = Detector::new(any)?.detect_rgb(rgb, width, height)?;
+    let wb = WhiteBalanceGains::from_gains(found.white_balance);
     if found.balls.len() < names.len() {
+        let blobs: Vec<Blob> = found
+            .balls
+            .iter()
+            .map(|b| Blob::measure(rgb, width, height, &wb, b))
+            .collect();
+        let taken: Vec<usize> = blobs
+            .iter()
+            .filter_map(|b| {
+                (0..names.len()).min_by(|&i, &j| {
+                    hue_diff(b.hue, nominal[i])
+                        .abs()
+                        .total_cmp(&hue_diff(b.hue, nominal[j]).abs())
+                })
+            })
+            .collect();
+        let largest = found
+            .rejected
+            .iter()
+            .max_by(|a, b| a.area_px.total_cmp(&b.area_px));
         return Err(VisionError::TooFewBlobs {
             found: found.balls.len(),
             need: names.len(),
+            missing: (0..names.len())
+                .filter(|k| !taken.contains(k))
+                .map(|k| BallColor::from(names[k]))
+                .collect(),
+            radius_px,
+            rejected: found.rejected.len(),
+            nearest: largest.map(|r| format!("at ({:.0}, {:.0}): {}", r.pixel[0], r.pixel[1], r.reason)),
         });
     }
-    let wb = WhiteBalanceGains::from_gains(found.white_balance);
     // Every candidate is measured, so that the names go to the blobs whose hues fit them, not
     // to the roundest blobs whatever their colour.
     let candidates = found.balls.len().min(MAX_CANDIDATES.max(names.len()));

@@ -248,3 +248,40 @@ fn over_exposed_white_squares_under_a_cast_are_not_balls() {
         );
     }
 }
+
+#[test]
+fn tuning_works_on_real_looking_balls_and_the_classes_find_them() {
+    let s = four(800, 600, 20.0);
+    let img = s.paint();
+    let base = VisionConfig::default();
+    let tuned =
+        hephaestus_vision::propose_classes(img.as_raw(), img.width(), img.height(), &NAMES, &base).unwrap();
+    let mut config = base;
+    config.classes = tuned.into_iter().map(|t| t.class).collect();
+    let found = Detector::new(config).unwrap().detect(&img);
+    expect(&s, &found, &NAMES);
+}
+
+#[test]
+fn tuning_names_the_colour_it_could_not_find() {
+    let mut s = four(800, 600, 20.0);
+    s.balls.pop();
+    let img = s.paint();
+    let e = hephaestus_vision::propose_classes(
+        img.as_raw(),
+        img.width(),
+        img.height(),
+        &NAMES,
+        &VisionConfig::default(),
+    )
+    .unwrap_err();
+    let hephaestus_vision::VisionError::TooFewBlobs { found, missing, .. } = &e else {
+        panic!("{e}")
+    };
+    assert_eq!((*found, missing.as_slice()), (3, &["green".into()][..]), "{e}");
+    let text = e.to_string();
+    assert!(
+        text.contains("no blob for green") && text.contains("radius 10–40 px"),
+        "{text}"
+    );
+}
