@@ -6,7 +6,7 @@ use std::time::Instant;
 use clap::{Args, Subcommand};
 use hephaestus_camera::{Camera, Extrinsics};
 use hephaestus_config::Config;
-use hephaestus_vision::{BallColor, Detections, VisionError, propose_classes};
+use hephaestus_vision::{BallColor, Detections, TuneFrame, VisionError, propose_classes_from};
 use nalgebra::Vector3;
 use serde_json::json;
 
@@ -40,8 +40,10 @@ pub enum VisionCommand {
 
 #[derive(Args)]
 pub struct TuneArgs {
-    /// Image with one ball of each colour on the board.
-    image: PathBuf,
+    /// Images that together show one ball of each colour on the board (one is usual; give more
+    /// when a colour shows badly in one light).
+    #[arg(required = true, num_args = 1..)]
+    images: Vec<PathBuf>,
     /// The colours present, one ball each.
     #[arg(long, value_delimiter = ',', default_value = "red,orange,yellow,green")]
     colors: Vec<String>,
@@ -169,20 +171,21 @@ fn locate_balls(
 
 pub fn vision(config: &Config, config_path: Option<&Path>, command: &VisionCommand) -> CommandResult {
     let VisionCommand::Tune(args) = command;
-    let mut inputs = vec![args.image.as_path()];
+    let mut inputs: Vec<&Path> = args.images.iter().map(PathBuf::as_path).collect();
     inputs.extend(config_path);
     let outputs: Vec<Output> = args.out.iter().map(|p| Output::File(p)).collect();
     check_outputs(&inputs, &outputs)?;
-    let image = load_image(&args.image)?;
+    let images = args
+        .images
+        .iter()
+        .map(|p| load_image(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    let frames: Vec<TuneFrame> = images
+        .iter()
+        .map(|i| (i.as_raw().as_slice(), i.width(), i.height()))
+        .collect();
     let names: Vec<&str> = args.colors.iter().map(|s| s.trim()).collect();
-    let tuned = propose_classes(
-        image.as_raw(),
-        image.width(),
-        image.height(),
-        &names,
-        &config.vision,
-    )
-    .map_err(|e| match e {
+    let tuned = propose_classes_from(&frames, &names, &config.vision).map_err(|e| match e {
         VisionError::TooFewBlobs { .. } => Failure::unmet(e),
         _ => Failure::bad_input(e),
     })?;
@@ -196,7 +199,7 @@ pub fn vision(config: &Config, config_path: Option<&Path>, command: &VisionComma
     for t in &tuned {
         let c = &t.class;
         human += &format!(
-            "{:<7} hue {:5.1}°–{:5.1}° (measured {:.1}° ± {:.1}°), saturation ≥ {:.2}, value ≥ {:.2}, ball at ({:.0}, {:.0})\n",
+            "{:<7} hue {:5.1}°–{:5.1}° (measured {:.1}° ± {:.1}°), saturation ≥ {:.2}, value ≥ {:.2}, ball at ({:.0}, {:.0}) in {}\n",
             c.name,
             c.hue_deg[0],
             c.hue_deg[1],
@@ -205,7 +208,8 @@ pub fn vision(config: &Config, config_path: Option<&Path>, command: &VisionComma
             c.min_saturation,
             c.min_value,
             t.pixel[0],
-            t.pixel[1]
+            t.pixel[1],
+            args.images[t.frame].display()
         );
     }
     if let Some(out) = &args.out {

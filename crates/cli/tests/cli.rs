@@ -320,6 +320,39 @@ fn vision_tune_writes_a_config_that_detects() {
     assert_eq!(found["balls"].as_array().unwrap().len(), 4);
 }
 
+#[test]
+fn vision_tune_takes_several_images_and_names_what_one_lacks() {
+    let (frame, _) = painted_frame("tune-halves.png");
+    let whole = image::open(&frame).unwrap();
+    let (left, right) = (
+        frame.with_file_name("left.png"),
+        frame.with_file_name("right.png"),
+    );
+    whole.crop_imm(0, 0, 400, 600).save(&left).unwrap();
+    whole.crop_imm(400, 0, 400, 600).save(&right).unwrap();
+    let v = json(&[
+        "vision",
+        "tune",
+        left.to_str().unwrap(),
+        right.to_str().unwrap(),
+        "--json",
+    ]);
+    let classes = v["classes"].as_array().unwrap();
+    let seen: Vec<(&str, u64)> = classes
+        .iter()
+        .map(|c| (c["class"]["name"].as_str().unwrap(), c["frame"].as_u64().unwrap()))
+        .collect();
+    assert_eq!(seen, [("red", 0), ("orange", 1), ("yellow", 0), ("green", 1)]);
+    let out = run(&["vision", "tune", left.to_str().unwrap()]);
+    // 3: a well-formed request that cannot be met.
+    assert_eq!(out.status.code(), Some(3));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("found 2, need 4") && err.contains("no blob for orange, green"),
+        "{err}"
+    );
+}
+
 /// Every command and subcommand's `--help` shows an example, found by walking the help itself.
 #[test]
 fn every_command_has_an_example_in_its_help() {

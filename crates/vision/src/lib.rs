@@ -25,7 +25,7 @@ pub use color::{ClassTable, WhiteBalanceGains, rgb_to_hsv};
 pub use config::{BallFilter, ColorClass, VisionConfig, WhiteBalance};
 pub use detect::{Ball, Detections, Detector, RejectReason, Rejected};
 pub use region_color::{COLOR_MARGIN, ColorScore};
-pub use tune::{TunedClass, propose_classes};
+pub use tune::{TuneFrame, TunedClass, propose_classes, propose_classes_from};
 
 /// What can go wrong in vision.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -1,6 +1,7 @@
-//! Threshold tuning from one image with one ball of each colour: find the saturated,
-//! ball-shaped blobs, measure each one's hue, saturation and value, name them by their hue, and
-//! draw class bands between them. Replaces hand-dialling thresholds in a GUI.
+//! Threshold tuning from images that together show one ball of each colour: find the saturated,
+//! ball-shaped blobs of each, measure each one's hue, saturation and value (under its own frame's
+//! white balance), name them by their hue, and draw class bands between them. Replaces
+//! hand-dialling thresholds in a GUI.
 
 use serde::Serialize;
 
@@ -15,6 +16,8 @@ use crate::detect::Detector;
 pub struct TunedClass {
     /// The proposed class.
     pub class: ColorClass,
+    /// Which of the frames the ball was found in (0 for the first).
+    pub frame: usize,
     /// Centre of the ball it was measured on (px).
     pub pixel: [f64; 2],
     /// The ball's mean hue after white balance (degrees).
@@ -25,8 +28,11 @@ pub struct TunedClass {
     pub samples: usize,
 }
 
-/// Blobs measured at most (the roundest), besides one per name: every ordering of them is tried.
+/// Blobs measured at most per frame (the roundest), besides one per name.
 const MAX_CANDIDATES: usize = 8;
+
+/// One frame to tune from: packed RGB, width, height.
+pub type TuneFrame<'a> = (&'a [u8], u32, u32);
 
 /// Signed circular difference a − b in (−180°, 180°].
 fn hue_diff(a: f64, b: f64) -> f64 {
@@ -40,6 +46,17 @@ pub fn propose_classes(
     rgb: &[u8],
     width: u32,
     height: u32,
+    names: &[&str],
+    base: &VisionConfig,
+) -> Result<Vec<TunedClass>, VisionError> {
+    propose_classes_from(&[(rgb, width, height)], names, base)
+}
+
+/// [`propose_classes`] from several frames that together show one ball of each colour (one
+/// lamp may wash out a colour that another frame shows well): the blobs of every frame are
+/// named together.
+pub fn propose_classes_from(
+    frames: &[TuneFrame],
     names: &[&str],
     base: &VisionConfig,
 ) -> Result<Vec<TunedClass>, VisionError> {
@@ -60,7 +77,8 @@ pub fn propose_classes(
             names[k]
         )));
     }
-    // Any saturated hue, with the usual ball filter, finds the ball-shaped blobs.
+    // Any saturated hue, with the usual ball filter, finds the ball-shaped blobs. Splitting
+    // stays on: it is what judges a ball frayed by a highlight or a shadow by its circle.
     let mut any = base.clone();
     any.classes = vec![ColorClass {
         name: "saturated".into(),
@@ -68,18 +86,29 @@ pub fn propose_classes(
         min_saturation: 0.3,
         min_value: 0.35,
     }];
-    // Splitting stays on: it is what judges a ball frayed by a highlight or a shadow by the circle
-    // its outline fits.
     any.filter.min_circularity = 0.6;
     let radius_px = any.filter.radius_px;
-    let found = Detector::new(any)?.detect_rgb(rgb, width, height)?;
-    let wb = WhiteBalanceGains::from_gains(found.white_balance);
-    if found.balls.len() < names.len() {
-        let blobs: Vec<Blob> = found
-            .balls
-            .iter()
-            .map(|b| Blob::measure(rgb, width, height, &wb, b))
-            .collect();
+    let detector = Detector::new(any)?;
+    // Every candidate is measured, so that the names go to the blobs whose hues fit them, not
+    // to the roundest blobs whatever their colour.
+    let (mut blobs, mut rejected, mut largest) = (Vec::new(), 0, None::<crate::Rejected>);
+    for (frame, &(rgb, width, height)) in frames.iter().enumerate() {
+        let found = detector.detect_rgb(rgb, width, height)?;
+        let wb = WhiteBalanceGains::from_gains(found.white_balance);
+        let candidates = found.balls.len().min(MAX_CANDIDATES.max(names.len()));
+        blobs.extend(
+            found.balls[..candidates]
+                .iter()
+                .map(|b| Blob::measure(rgb, width, height, &wb, b, frame)),
+        );
+        rejected += found.rejected.len();
+        for r in found.rejected {
+            if largest.as_ref().is_none_or(|l| r.area_px > l.area_px) {
+                largest = Some(r);
+            }
+        }
+    }
+    if blobs.len() < names.len() {
         let taken: Vec<usize> = blobs
             .iter()
             .filter_map(|b| {
@@ -90,29 +119,18 @@ pub fn propose_classes(
                 })
             })
             .collect();
-        let largest = found
-            .rejected
-            .iter()
-            .max_by(|a, b| a.area_px.total_cmp(&b.area_px));
         return Err(VisionError::TooFewBlobs {
-            found: found.balls.len(),
+            found: blobs.len(),
             need: names.len(),
             missing: (0..names.len())
                 .filter(|k| !taken.contains(k))
                 .map(|k| BallColor::from(names[k]))
                 .collect(),
             radius_px,
-            rejected: found.rejected.len(),
+            rejected,
             nearest: largest.map(|r| format!("at ({:.0}, {:.0}): {}", r.pixel[0], r.pixel[1], r.reason)),
         });
     }
-    // Every candidate is measured, so that the names go to the blobs whose hues fit them, not
-    // to the roundest blobs whatever their colour.
-    let candidates = found.balls.len().min(MAX_CANDIDATES.max(names.len()));
-    let blobs: Vec<Blob> = found.balls[..candidates]
-        .iter()
-        .map(|b| Blob::measure(rgb, width, height, &wb, b))
-        .collect();
     let assignment = assign(&blobs, &nominal);
     let hues: Vec<f64> = assignment.iter().map(|&b| blobs[b].hue).collect();
     Ok(assignment
@@ -133,12 +151,20 @@ struct Blob {
     s5: f64,
     v5: f64,
     pixel: [f64; 2],
+    frame: usize,
     samples: usize,
 }
 
 impl Blob {
     /// The saturated pixels of the inner 80 % of `ball`'s disc, white-balanced.
-    fn measure(rgb: &[u8], width: u32, height: u32, wb: &WhiteBalanceGains, ball: &crate::Ball) -> Blob {
+    fn measure(
+        rgb: &[u8],
+        width: u32,
+        height: u32,
+        wb: &WhiteBalanceGains,
+        ball: &crate::Ball,
+        frame: usize,
+    ) -> Blob {
         let (cu, cv, r) = (ball.pixel[0], ball.pixel[1], 0.8 * ball.radius_px);
         let mut hsv = Vec::new();
         for y in (cv - r).floor().max(0.0) as u32..=((cv + r).ceil() as u32).min(height - 1) {
@@ -170,6 +196,7 @@ impl Blob {
             s5: pct5(|p| p.1),
             v5: pct5(|p| p.2),
             pixel: ball.pixel,
+            frame,
             samples: hsv.len(),
         }
     }
@@ -196,6 +223,7 @@ impl Blob {
                 min_saturation: round2((0.7 * self.s5).max(0.15)),
                 min_value: round2((0.6 * self.v5).max(0.1)),
             },
+            frame: self.frame,
             pixel: self.pixel,
             hue_deg: self.hue,
             hue_spread_deg: self.spread,
@@ -205,20 +233,38 @@ impl Blob {
 }
 
 /// Which blob each name goes to: distinct blobs, the least total distance between their hues
-/// and the names' `nominal` hues (the first `nominal.len()` of each ordering of the blobs).
+/// and the names' `nominal` hues (a search over the names, cut off where it cannot beat the best).
 fn assign(blobs: &[Blob], nominal: &[f64]) -> Vec<usize> {
-    let mut best: Option<(f64, Vec<usize>)> = None;
-    permute(&mut (0..blobs.len()).collect::<Vec<_>>(), 0, &mut |perm| {
-        let perm = &perm[..nominal.len()];
-        let cost: f64 = perm
-            .iter()
-            .zip(nominal)
-            .map(|(&blob, &hue)| hue_diff(blobs[blob].hue, hue).abs())
-            .sum();
-        if best.as_ref().is_none_or(|(c, _)| cost < *c) {
-            best = Some((cost, perm.to_vec()));
+    fn search(
+        blobs: &[Blob],
+        nominal: &[f64],
+        chosen: &mut Vec<usize>,
+        cost: f64,
+        best: &mut Option<(f64, Vec<usize>)>,
+    ) {
+        if best.as_ref().is_some_and(|(c, _)| cost >= *c) {
+            return;
         }
-    });
+        let Some(&hue) = nominal.get(chosen.len()) else {
+            *best = Some((cost, chosen.clone()));
+            return;
+        };
+        for b in 0..blobs.len() {
+            if !chosen.contains(&b) {
+                chosen.push(b);
+                search(
+                    blobs,
+                    nominal,
+                    chosen,
+                    cost + hue_diff(blobs[b].hue, hue).abs(),
+                    best,
+                );
+                chosen.pop();
+            }
+        }
+    }
+    let mut best = None;
+    search(blobs, nominal, &mut Vec::new(), 0.0, &mut best);
     best.map(|(_, p)| p).unwrap_or_default()
 }
 
@@ -228,17 +274,4 @@ fn round1(v: f64) -> f64 {
 
 fn round2(v: f64) -> f64 {
     (v * 100.0).round() / 100.0
-}
-
-/// Heap's-style recursive enumeration of the permutations of `v[k..]`.
-fn permute(v: &mut Vec<usize>, k: usize, visit: &mut dyn FnMut(&[usize])) {
-    if k == v.len() {
-        visit(v);
-        return;
-    }
-    for i in k..v.len() {
-        v.swap(k, i);
-        permute(v, k + 1, visit);
-        v.swap(k, i);
-    }
 }

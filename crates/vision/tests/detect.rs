@@ -3,20 +3,11 @@
 // Helpers outside #[test] functions unwrap too: a failure there is the test failing.
 #![allow(clippy::unwrap_used)]
 
-use hephaestus_vision::synthetic::{GREEN, ORANGE, PaintedBall, RED, Scene, YELLOW};
+mod common;
+use common::{ball, detector, dist};
+
+use hephaestus_vision::synthetic::{GREEN, ORANGE, RED, Scene, YELLOW};
 use hephaestus_vision::{Detections, Detector, VisionConfig, propose_classes, rgb_to_hsv};
-
-fn detector() -> Detector {
-    Detector::new(VisionConfig::default()).unwrap()
-}
-
-fn ball(x: f64, y: f64, r: f64, color: [u8; 3]) -> PaintedBall {
-    PaintedBall {
-        center: (x, y),
-        radius: r,
-        color,
-    }
-}
 
 /// Eight balls, two of each colour, over squares of both shades and off-grid centres.
 fn scene() -> Scene {
@@ -73,10 +64,6 @@ fn check(scene: &Scene, found: &Detections, tol: f64) {
             truth.radius
         );
     }
-}
-
-fn dist(b: &hephaestus_vision::Ball, t: &PaintedBall) -> f64 {
-    (b.pixel[0] - t.center.0).hypot(b.pixel[1] - t.center.1)
 }
 
 #[test]

@@ -3,7 +3,10 @@
 //! yellow, an over-exposed orange whose red channel clips, JPEG artefacts.
 #![allow(clippy::unwrap_used)]
 
-use hephaestus_vision::synthetic::{Look, PaintedBall, Scene};
+mod common;
+use common::{ball, detector, dist};
+
+use hephaestus_vision::synthetic::{Look, Scene};
 use hephaestus_vision::{Detections, Detector, RejectReason, VisionConfig, rgb_to_hsv};
 
 /// Real balls' colours (rgb2hsv hue in degrees): red 5, orange 36, yellow 53, lime green 65, a
@@ -13,18 +16,6 @@ const ORANGE: [u8; 3] = [200, 132, 30];
 const YELLOW: [u8; 3] = [190, 171, 40];
 const LIME: [u8; 3] = [178, 190, 40];
 const DARK_GREEN: [u8; 3] = [40, 150, 95];
-
-fn detector() -> Detector {
-    Detector::new(VisionConfig::default()).unwrap()
-}
-
-fn ball(x: f64, y: f64, r: f64, color: [u8; 3]) -> PaintedBall {
-    PaintedBall {
-        center: (x, y),
-        radius: r,
-        color,
-    }
-}
 
 /// Every painted ball found once with its colour (`names`, in the scene's order), within 1.5 px.
 fn expect(scene: &Scene, found: &Detections, names: &[&str]) {
@@ -48,10 +39,6 @@ fn expect(scene: &Scene, found: &Detections, names: &[&str]) {
             dist(b, truth)
         );
     }
-}
-
-fn dist(b: &hephaestus_vision::Ball, t: &PaintedBall) -> f64 {
-    (b.pixel[0] - t.center.0).hypot(b.pixel[1] - t.center.1)
 }
 
 fn four(width: u32, height: u32, r: f64) -> Scene {
@@ -284,4 +271,31 @@ fn tuning_names_the_colour_it_could_not_find() {
         text.contains("no blob for green") && text.contains("radius 10–40 px"),
         "{text}"
     );
+}
+
+#[test]
+fn tuning_takes_several_frames_when_one_shows_only_some_colours() {
+    // A warm lamp over red and orange, a cold one over yellow and green.
+    let mut warm = four(800, 600, 20.0);
+    warm.balls.truncate(2);
+    warm.light = [1.1, 1.0, 0.85];
+    let mut cold = four(800, 600, 20.0);
+    cold.balls.drain(..2);
+    cold.light = [0.9, 1.0, 1.15];
+    let (a, b) = (warm.paint(), cold.paint());
+    let base = VisionConfig::default();
+    let one = hephaestus_vision::propose_classes(a.as_raw(), a.width(), a.height(), &NAMES, &base);
+    assert!(one.is_err(), "one frame holds two balls");
+    let frames = [
+        (a.as_raw().as_slice(), a.width(), a.height()),
+        (b.as_raw().as_slice(), b.width(), b.height()),
+    ];
+    let tuned = hephaestus_vision::propose_classes_from(&frames, &NAMES, &base).unwrap();
+    let in_frames: Vec<usize> = tuned.iter().map(|t| t.frame).collect();
+    assert_eq!(in_frames, [0, 0, 1, 1]);
+    let mut config = base;
+    config.classes = tuned.into_iter().map(|t| t.class).collect();
+    let detector = Detector::new(config).unwrap();
+    expect(&warm, &detector.detect(&a), &NAMES[..2]);
+    expect(&cold, &detector.detect(&b), &NAMES[2..]);
 }
