@@ -440,6 +440,19 @@ impl Detector {
             };
             return reject(why, &moments, rejected);
         }
+        // Too large or too long, and no touching balls: the reason needs no outline, so a cable's
+        // piece is not smoothed and traced for nothing.
+        let may_split =
+            f.split_touching && moments.n >= 1.5 * min_area && could_be_touching_balls(&c.runs, 1.6 * r_min);
+        if !may_split
+            && let Some(why @ (RejectReason::TooLarge { .. } | RejectReason::Elongated { .. })) =
+                shape_failure(f, max_area, &region_ball(c, &moments, f64::NAN))
+        {
+            if mixed {
+                return apart(balls, rejected);
+            }
+            return reject(why, &moments, rejected);
+        }
         // Measured on a majority-smoothed outline: sensor noise at a dim limb makes the raw outline
         // ragged and its perimeter long, which would make a ball look less round than it is.
         let smooth = mask.smoothed();
@@ -458,11 +471,7 @@ impl Detector {
         // Several balls touching look large, elongated or pinched: carve them apart when every
         // piece is a disc of a ball's size. A ball pressed against something else of its colour
         // (a bin) is kept when its piece is round; the rest is rejected with the region's reason.
-        if f.split_touching
-            && moments.n >= 1.5 * min_area
-            && could_be_touching_balls(&c.runs, 1.6 * r_min)
-            && let Some(parts) = self.pieces(&smooth)
-        {
+        if may_split && let Some(parts) = self.pieces(&smooth) {
             let (all_discs, pieces) = (parts.iter().all(|p| p.disc), parts.len());
             if all_discs || parts.iter().any(|p| p.round) {
                 let mut rest = Moments::default();

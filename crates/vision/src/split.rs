@@ -35,22 +35,29 @@ const ROUND_MIN_RADIUS: f64 = 1.2;
 pub fn distance_squared(mask: &Mask) -> Vec<f64> {
     let (w, h) = (mask.width, mask.height);
     let inf = ((w * w + h * h) as f64) * 4.0;
-    let mut d: Vec<f64> = mask.data.iter().map(|&m| if m { inf } else { 0.0 }).collect();
-    let mut f = vec![0.0; w.max(h)];
-    let mut out = vec![0.0; w.max(h)];
+    // Down the columns, a binary image needs no parabolas: the distance to the nearest
+    // background pixel above or below, by one scan each way.
+    let mut d = vec![0.0f64; w * h];
     for x in 0..w {
+        let mut run = inf;
         for y in 0..h {
-            f[y] = d[y * w + x];
+            run = if mask.data[y * w + x] { run + 1.0 } else { 0.0 };
+            d[y * w + x] = run;
         }
-        envelope(&f[..h], &mut out[..h]);
-        for y in 0..h {
-            d[y * w + x] = out[y];
+        let mut run = inf;
+        for y in (0..h).rev() {
+            run = if mask.data[y * w + x] { run + 1.0 } else { 0.0 };
+            let k = y * w + x;
+            let v = d[k].min(run);
+            d[k] = if v >= inf { inf } else { v * v };
         }
     }
+    // Along the rows, the lower envelope of the columns' parabolas.
+    let mut scratch = Envelope::new(w);
+    let mut out = vec![0.0; w];
     for y in 0..h {
-        f[..w].copy_from_slice(&d[y * w..(y + 1) * w]);
-        envelope(&f[..w], &mut out[..w]);
-        d[y * w..(y + 1) * w].copy_from_slice(&out[..w]);
+        scratch.run(&d[y * w..(y + 1) * w], &mut out);
+        d[y * w..(y + 1) * w].copy_from_slice(&out);
     }
     d
 }
@@ -73,35 +80,50 @@ pub fn opened(mask: &Mask, radius: f64) -> Mask {
     }
 }
 
-/// 1-D squared distance transform of sampled function `f` into `out`.
-fn envelope(f: &[f64], out: &mut [f64]) {
-    let n = f.len();
-    let mut v = vec![0usize; n];
-    let mut z = vec![0.0f64; n + 1];
-    let mut k = 0usize;
-    z[0] = f64::NEG_INFINITY;
-    z[1] = f64::INFINITY;
-    let meet =
-        |q: usize, p: usize| ((f[q] + (q * q) as f64) - (f[p] + (p * p) as f64)) / (2.0 * (q - p) as f64);
-    for q in 1..n {
-        let mut s = meet(q, v[k]);
-        // z[0] = −∞ stops this before k underflows.
-        while s <= z[k] {
-            k -= 1;
-            s = meet(q, v[k]);
+/// 1-D squared distance transform of sampled functions, its buffers kept from row to row.
+struct Envelope {
+    v: Vec<usize>,
+    z: Vec<f64>,
+}
+
+impl Envelope {
+    fn new(n: usize) -> Envelope {
+        Envelope {
+            v: vec![0; n],
+            z: vec![0.0; n + 1],
         }
-        k += 1;
-        v[k] = q;
-        z[k] = s;
-        z[k + 1] = f64::INFINITY;
     }
-    k = 0;
-    for (q, o) in out.iter_mut().enumerate() {
-        while z[k + 1] < q as f64 {
+
+    /// The transform of `f` into `out`.
+    fn run(&mut self, f: &[f64], out: &mut [f64]) {
+        let (v, z) = (&mut self.v, &mut self.z);
+        let n = f.len();
+        let mut k = 0usize;
+        v[0] = 0;
+        z[0] = f64::NEG_INFINITY;
+        z[1] = f64::INFINITY;
+        let meet =
+            |q: usize, p: usize| ((f[q] + (q * q) as f64) - (f[p] + (p * p) as f64)) / (2.0 * (q - p) as f64);
+        for q in 1..n {
+            let mut s = meet(q, v[k]);
+            // z[0] = −∞ stops this before k underflows.
+            while s <= z[k] {
+                k -= 1;
+                s = meet(q, v[k]);
+            }
             k += 1;
+            v[k] = q;
+            z[k] = s;
+            z[k + 1] = f64::INFINITY;
         }
-        let p = v[k];
-        *o = (q as f64 - p as f64).powi(2) + f[p];
+        k = 0;
+        for (q, o) in out.iter_mut().enumerate() {
+            while z[k + 1] < q as f64 {
+                k += 1;
+            }
+            let p = v[k];
+            *o = (q as f64 - p as f64).powi(2) + f[p];
+        }
     }
 }
 
