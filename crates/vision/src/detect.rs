@@ -398,33 +398,10 @@ impl Detector {
                 self.evaluate(frame, part, balls, rejected, false);
             }
         };
-        // Far beyond any group of touching balls: no need to measure its shape.
-        if c.moments.n > 8.0 * max_area && mixed {
-            return apart(balls, rejected);
-        }
-        if c.moments.n > 8.0 * max_area {
-            let why = RejectReason::TooLarge {
-                area_px: c.moments.n,
-                max_px: max_area,
-            };
-            return reject(why, &c.moments, rejected);
-        }
-        // Cheap tests first, so that a frame's clutter (cable pieces, a hand's speckles) costs a
-        // few comparisons per region: filling holes cannot grow a region beyond its box, and a
-        // box narrower than the smallest ball holds none.
-        let [bw, bh] = [c.bbox[2] as f64, c.bbox[3] as f64];
-        if bw * bh < min_area {
-            let why = RejectReason::TooSmall {
-                area_px: c.moments.n,
-                min_px: min_area,
-            };
-            return reject(why, &c.moments, rejected);
-        }
-        if bw.min(bh) < 2.0 * r_min - 2.0 || !could_hold_a_ball(&c.runs, 1.6 * r_min) {
-            let why = RejectReason::TooThin {
-                width_px: bw.min(bh),
-                min_px: 2.0 * r_min,
-            };
+        if let Some(why) = self.cheap_rejection(c) {
+            if mixed && matches!(why, RejectReason::TooLarge { .. }) {
+                return apart(balls, rejected);
+            }
             return reject(why, &c.moments, rejected);
         }
         // Holes (a highlight, a label) belong to the ball: fill them before measuring.
@@ -458,56 +435,92 @@ impl Detector {
         let smooth = mask.smoothed();
         let ball = region_ball(c, &moments, smooth.perimeter());
         let Some(why) = shape_failure(f, max_area, &ball) else {
-            let pixels = c.runs.iter().flat_map(|r| (r.x0..r.x1).map(move |x| (x, r.y)));
-            return self.colored(
-                ball,
-                vote(frame, &self.table, pixels),
-                &moments,
-                c,
-                balls,
-                rejected,
-            );
+            let vote = vote(frame, &self.table, pixels_of(c));
+            return self.colored(ball, vote, &moments, c, balls, rejected);
         };
-        // Several balls touching look large, elongated or pinched: carve them apart when every
-        // piece is a disc of a ball's size. A ball pressed against something else of its colour
-        // (a bin) is kept when its piece is round; the rest is rejected with the region's reason.
-        if may_split && let Some(parts) = self.pieces(&smooth) {
-            let (all_discs, pieces) = (parts.iter().all(|p| p.disc), parts.len());
-            if all_discs || parts.iter().any(|p| p.round) {
-                let mut rest = Moments::default();
-                for p in parts {
-                    if !(all_discs || p.round) {
-                        rest.merge(&p.moments);
-                    } else if !self.in_roi(p.center) {
-                        reject(RejectReason::OutsideRoi, &p.moments, rejected);
-                    } else {
-                        let (cx, cy, r2) = (p.center.0, p.center.1, p.radius * p.radius);
-                        let inside = c
-                            .runs
-                            .iter()
-                            .flat_map(|r| (r.x0..r.x1).map(move |x| (x, r.y)))
-                            .filter(|&(x, y)| (x as f64 - cx).powi(2) + (y as f64 - cy).powi(2) <= r2);
-                        let piece = split_ball(c, &p, pieces > 1);
-                        self.colored(
-                            piece,
-                            vote(frame, &self.table, inside),
-                            &p.moments,
-                            c,
-                            balls,
-                            rejected,
-                        );
-                    }
-                }
-                if rest.n > 0.0 {
-                    reject(why, &rest, rejected);
-                }
-                return;
-            }
+        if may_split
+            && let Some(parts) = self.pieces(&smooth)
+            && self.carve(frame, c, parts, &why, balls, rejected)
+        {
+            return;
         }
         if mixed {
             return apart(balls, rejected);
         }
         reject(why, &moments, rejected);
+    }
+
+    /// What rejects region `c` from its box and runs alone, before any mask is built: so that a
+    /// frame's clutter (cable pieces, a hand's speckles) costs a few comparisons per region. Far
+    /// beyond any group of touching balls; smaller than a ball even with its holes filled (they
+    /// cannot grow it beyond its box); too thin to hold the smallest ball.
+    fn cheap_rejection(&self, c: &Component) -> Option<RejectReason> {
+        let [r_min, r_max] = self.config.filter.radius_px;
+        let (min_area, max_area) = (PI * r_min * r_min, PI * r_max * r_max);
+        let [bw, bh] = [c.bbox[2] as f64, c.bbox[3] as f64];
+        if c.moments.n > 8.0 * max_area {
+            Some(RejectReason::TooLarge {
+                area_px: c.moments.n,
+                max_px: max_area,
+            })
+        } else if bw * bh < min_area {
+            Some(RejectReason::TooSmall {
+                area_px: c.moments.n,
+                min_px: min_area,
+            })
+        } else if bw.min(bh) < 2.0 * r_min - 2.0 || !could_hold_a_ball(&c.runs, 1.6 * r_min) {
+            Some(RejectReason::TooThin {
+                width_px: bw.min(bh),
+                min_px: 2.0 * r_min,
+            })
+        } else {
+            None
+        }
+    }
+
+    /// Several balls touching look large, elongated or pinched: carve region `c` into `parts`
+    /// when every piece is a disc of a ball's size. A ball pressed against something else (a bin)
+    /// is kept when its piece is round; the rest is rejected with the region's reason `why`.
+    /// Whether it was carved (else the region is left whole).
+    fn carve(
+        &self,
+        frame: &Frame,
+        c: &Component,
+        parts: Vec<Part>,
+        why: &RejectReason,
+        balls: &mut Vec<Ball>,
+        rejected: &mut Vec<Rejected>,
+    ) -> bool {
+        let (all_discs, pieces) = (parts.iter().all(|p| p.disc), parts.len());
+        if !(all_discs || parts.iter().any(|p| p.round)) {
+            return false;
+        }
+        let color = &self.table.names()[c.class as usize - 1];
+        let mut rest = Moments::default();
+        for p in parts {
+            if !(all_discs || p.round) {
+                rest.merge(&p.moments);
+            } else if !self.in_roi(p.center) {
+                rejected.push(Rejected::of(color, c, &p.moments, RejectReason::OutsideRoi));
+            } else {
+                let (cx, cy, r2) = (p.center.0, p.center.1, p.radius * p.radius);
+                let inside =
+                    pixels_of(c).filter(|&(x, y)| (x as f64 - cx).powi(2) + (y as f64 - cy).powi(2) <= r2);
+                let vote = vote(frame, &self.table, inside);
+                self.colored(
+                    split_ball(c, &p, pieces > 1),
+                    vote,
+                    &p.moments,
+                    c,
+                    balls,
+                    rejected,
+                );
+            }
+        }
+        if rest.n > 0.0 {
+            rejected.push(Rejected::of(color, c, &rest, why.clone()));
+        }
+        true
     }
 
     /// The pieces of a region that failed the shape tests (see [`split`]). One piece is judged
@@ -632,6 +645,11 @@ fn rows_spanning(runs: &[Run], across: f64, extent: impl Fn(&Run, &Run) -> (u32,
         }
     }
     rows >= across
+}
+
+/// Every pixel (x, y) of region `c`, row by row.
+fn pixels_of(c: &Component) -> impl Iterator<Item = (u32, u32)> + '_ {
+    c.runs.iter().flat_map(|r| (r.x0..r.x1).map(move |x| (x, r.y)))
 }
 
 /// A whole region measured as a ball: its hole-filled `moments` and the perimeter of its smoothed
