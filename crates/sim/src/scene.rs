@@ -386,7 +386,6 @@ impl Renderer {
         let [w, h] = self.camera.image_size;
         let (w, h) = (w as usize, h as usize);
         let light = Vector3::from(LIGHT).normalize();
-        let gain = scene.lighting.tint.map(|t| t * scene.lighting.intensity);
         let o = self.origin;
         let (background, background_depth) = self.background.get_or_init(|| self.table_and_board(scene));
         let mut color = background.clone();
@@ -475,29 +474,7 @@ impl Renderer {
                 look.shadow as f32,
             );
         }
-        // Light, a touch of defocus, noise, 8 bits.
-        let mut blurred = blur3(&color, w, h);
-        for _ in 1..look.blur {
-            blurred = blur3(&blurred, w, h);
-        }
-        let noise = scene.lighting.noise as f32;
-        let normals = normal_table();
-        let mut state = (seed as u32).wrapping_mul(2_654_435_761) | 1;
-        let gain = gain.map(|g| g as f32 * 255.0);
-        let mut img = RgbImage::new(w as u32, h as u32);
-        for (k, px) in img.pixels_mut().enumerate() {
-            px.0 = std::array::from_fn(|c| {
-                state ^= state << 13;
-                state ^= state >> 17;
-                state ^= state << 5;
-                let n = normals[(state & 0xffff) as usize];
-                (blurred[k][c] * gain[c] + noise * n + 0.5).clamp(0.0, 255.0) as u8
-            });
-        }
-        match look.jpeg_quality {
-            Some(quality) => jpeg(img, quality),
-            None => img,
-        }
+        expose(&color, w, h, &scene.lighting, seed)
     }
 
     /// Darken the table and board where a ball stands between them and the light: each pixel
@@ -685,6 +662,34 @@ fn jpeg(img: RgbImage, quality: u8) -> RgbImage {
     match encoded.ok().and_then(|()| image::load_from_memory(&bytes).ok()) {
         Some(decoded) => decoded.to_rgb8(),
         // Encoding into memory cannot fail for an RGB image; keep the raw frame if it ever does.
+        None => img,
+    }
+}
+
+/// The sensor's part: the scene's radiance `color` (`w` × `h`) through the lens's defocus, the
+/// light's gain, noise (`seed`), 8 bits and, when the look says so, JPEG.
+fn expose(color: &[[f32; 3]], w: usize, h: usize, lighting: &Lighting, seed: u64) -> RgbImage {
+    let look = &lighting.look;
+    let mut blurred = blur3(color, w, h);
+    for _ in 1..look.blur {
+        blurred = blur3(&blurred, w, h);
+    }
+    let noise = lighting.noise as f32;
+    let normals = normal_table();
+    let mut state = (seed as u32).wrapping_mul(2_654_435_761) | 1;
+    let gain = lighting.tint.map(|t| (t * lighting.intensity) as f32 * 255.0);
+    let mut img = RgbImage::new(w as u32, h as u32);
+    for (k, px) in img.pixels_mut().enumerate() {
+        px.0 = std::array::from_fn(|c| {
+            state ^= state << 13;
+            state ^= state >> 17;
+            state ^= state << 5;
+            let n = normals[(state & 0xffff) as usize];
+            (blurred[k][c] * gain[c] + noise * n + 0.5).clamp(0.0, 255.0) as u8
+        });
+    }
+    match look.jpeg_quality {
+        Some(quality) => jpeg(img, quality),
         None => img,
     }
 }
