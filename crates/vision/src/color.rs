@@ -151,20 +151,21 @@ impl ClassTable {
     }
 
     /// The class of a frame's pixel (`raw`, before white balance `wb`): [`ClassTable::classify`]
-    /// of the balanced pixel, but 0 for a pixel clipped in two channels whose third is above
-    /// half scale — an over-exposed white whose balanced colour is only the gains' (a clipped
-    /// yellow ball keeps a low blue).
+    /// of the balanced pixel, but 0 for an [`over_exposed_white`].
     #[inline(always)]
     pub fn classify_raw(&self, wb: &WhiteBalanceGains, raw: [u8; 3]) -> u8 {
         let (r, g, b) = wb.apply(raw[0], raw[1], raw[2]);
-        let class = self.classify(r, g, b);
-        if class != 0 {
-            let clipped = raw.iter().filter(|&&v| v >= 250).count();
-            if clipped >= 2 && raw.iter().all(|&v| v >= 128) {
-                return 0;
-            }
+        self.classify_balanced(raw, (r, g, b))
+    }
+
+    /// [`ClassTable::classify_raw`] of a pixel whose balanced value `(r, g, b)` is at hand.
+    #[inline(always)]
+    pub(crate) fn classify_balanced(&self, raw: [u8; 3], (r, g, b): (u8, u8, u8)) -> u8 {
+        match self.classify(r, g, b) {
+            0 => 0,
+            _ if over_exposed_white(raw) => 0,
+            class => class,
         }
-        class
     }
 
     /// The classes' colours, in class order.
@@ -275,6 +276,16 @@ pub struct WhiteBalanceGains {
 /// The level the white point is mapped to: below 255 so highlights keep some headroom.
 const WHITE_LEVEL: f64 = 230.0;
 
+/// A raw channel at or above this is clipped: it says "at least this bright", not how bright.
+pub(crate) const CLIPPED: u8 = 250;
+
+/// A raw pixel clipped in two channels whose third is above half scale: an over-exposed white,
+/// whose balanced colour would be only the gains' (a clipped yellow ball keeps a low blue).
+#[inline(always)]
+pub(crate) fn over_exposed_white(raw: [u8; 3]) -> bool {
+    raw.iter().filter(|&&v| v >= CLIPPED).count() >= 2 && raw.iter().all(|&v| v >= 128)
+}
+
 impl WhiteBalanceGains {
     /// Gains of one: the frame as it is.
     pub fn identity() -> Self {
@@ -346,7 +357,7 @@ impl WhiteBalanceGains {
             if p.iter().map(|&v| v as usize).sum::<usize>() < threshold {
                 continue;
             }
-            let clipped = p.iter().any(|&v| v >= 250);
+            let clipped = p.iter().any(|&v| v >= CLIPPED);
             for c in 0..3 {
                 all[c][p[c] as usize] += 1;
                 if !clipped {
@@ -377,7 +388,7 @@ impl WhiteBalanceGains {
             return Self::from_gains(gray_gains);
         }
         if 2 * n_unclipped < n_all
-            && white.iter().any(|&v| v < 250.0)
+            && white.iter().any(|&v| v < CLIPPED as f64)
             && let Some(cast) = gray_cast(samples())
         {
             // The whites clip in some channels but not all (an over-exposed frame under a
@@ -391,7 +402,6 @@ impl WhiteBalanceGains {
     }
 }
 
-/// Gains that map colour `c` to the gray `level` (bounded, so a black frame cannot explode).
 /// The light's colour from the darkest quarter of the samples that are gray under its cast
 /// (chroma under 0.55 of the value: a strong cast tints the dark squares to about 0.45, the balls
 /// are above 0.6), neither clipped nor black: the board's dark squares, printed neutral, rather than a
@@ -400,7 +410,7 @@ fn gray_cast(samples: impl Iterator<Item = [u8; 3]>) -> Option<[f64; 3]> {
     let mut grays: Vec<[u8; 3]> = samples
         .filter(|p| {
             let (max, min) = (p[0].max(p[1]).max(p[2]), p[0].min(p[1]).min(p[2]));
-            (20..250).contains(&max) && 20 * (max - min) as u32 <= 11 * max as u32
+            (20..CLIPPED).contains(&max) && 20 * (max - min) as u32 <= 11 * max as u32
         })
         .collect();
     grays.sort_unstable_by_key(|p| p.iter().map(|&v| v as u32).sum::<u32>());
@@ -417,6 +427,7 @@ fn gray_cast(samples: impl Iterator<Item = [u8; 3]>) -> Option<[f64; 3]> {
     Some(sum.map(|s| s / darkest.len() as f64))
 }
 
+/// Gains that map colour `c` to the gray `level` (bounded, so a black frame cannot explode).
 fn neutral_gains(c: [f64; 3], level: f64) -> [f64; 3] {
     c.map(|v| (level / v.max(1.0)).clamp(0.1, 12.0))
 }

@@ -1,5 +1,6 @@
-//! The ball detector: white balance → one classifying pass emitting runs → components →
-//! region properties → filters (ROI, size, shape) → touching-ball splitting.
+//! The ball detector: white balance → one classifying pass emitting runs → regions of ball
+//! material → cheap tests on their runs → region properties → filters (ROI, size, shape) →
+//! carving touching balls → each ball's colour by its pixels' vote.
 
 use std::f64::consts::PI;
 use std::fmt;
@@ -604,13 +605,19 @@ fn score(b: &Ball) -> f64 {
     b.circularity.min(1.0) * roundness
 }
 
-/// A ball carved out of a region by [`split`] (`split` false when the region held one ball).
 /// Whether a region of `runs` (sorted by row) might hold a disc `across` pixels wide: at least
 /// `across` rows span that far (first pixel to last, so a highlight's hole does not count
 /// against it). A bound from the runs alone that spares the masks and the distance transform
 /// for a cable's pieces and a hand's speckles.
 fn could_hold_a_ball(runs: &[Run], across: f64) -> bool {
-    rows_spanning(runs, across, |first, last| (first.x0, last.x1))
+    let mut rows = 0.0;
+    for row in runs.chunk_by(|a, b| a.y == b.y) {
+        let (first, last) = (row[0], row[row.len() - 1]);
+        if (last.x1 - first.x0) as f64 >= across {
+            rows += 1.0;
+        }
+    }
+    rows >= across
 }
 
 /// Whether a region of `runs` might hold several touching balls `across` pixels wide: at least
@@ -624,24 +631,6 @@ fn could_be_touching_balls(runs: &[Run], across: f64) -> bool {
         if (r.x1 - r.x0) as f64 >= across && r.y != last {
             rows += 1.0;
             last = r.y;
-        }
-    }
-    rows >= across
-}
-
-/// How many rows of `runs` (sorted by row) have `extent(first run, last run)` at least `across`
-/// long, compared with `across`.
-fn rows_spanning(runs: &[Run], across: f64, extent: impl Fn(&Run, &Run) -> (u32, u32)) -> bool {
-    let mut rows = 0.0;
-    let mut k = 0;
-    while k < runs.len() {
-        let first = k;
-        while k < runs.len() && runs[k].y == runs[first].y {
-            k += 1;
-        }
-        let (x0, x1) = extent(&runs[first], &runs[k - 1]);
-        if (x1.saturating_sub(x0)) as f64 >= across {
-            rows += 1.0;
         }
     }
     rows >= across
@@ -710,6 +699,7 @@ fn shape_failure(f: &BallFilter, max_area: f64, ball: &Ball) -> Option<RejectRea
     }
 }
 
+/// A ball carved out of a region by [`split`] (`split` false when the region held one ball).
 fn split_ball(c: &Component, p: &Part, split: bool) -> Ball {
     let (major, minor, orientation) = p.moments.ellipse();
     Ball {

@@ -7,7 +7,7 @@
 use serde::Serialize;
 
 use crate::ball_color::BallColor;
-use crate::color::{ClassTable, WhiteBalanceGains};
+use crate::color::{CLIPPED, ClassTable, WhiteBalanceGains};
 
 /// How much of a region's colour speaks for one class.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -21,9 +21,6 @@ pub struct ColorScore {
 /// The least lead, in share of the votes, of the best class over the next: below it a region's
 /// colour cannot be told and it is reported with both candidates.
 pub const COLOR_MARGIN: f64 = 0.2;
-
-/// A raw channel at or above this is clipped: its hue is the sensor's, not the ball's.
-const CLIPPED: u8 = 250;
 
 /// The frame a region's pixels are read from, and its white balance.
 pub(crate) struct Frame<'a> {
@@ -80,7 +77,7 @@ pub(crate) fn vote(
         let i = (y as usize * frame.width + x as usize) * 3;
         let [r, g, b] = [frame.rgb[i], frame.rgb[i + 1], frame.rgb[i + 2]];
         let (rb, gb, bb) = frame.wb.apply(r, g, b);
-        let class = table.classify_raw(frame.wb, [r, g, b]);
+        let class = table.classify_balanced([r, g, b], (rb, gb, bb));
         if class == 0 {
             continue;
         }
