@@ -128,20 +128,23 @@ fn summarise(scenes: usize, results: &[(u64, Result<SimReport, String>)]) -> Eva
         .collect();
     for (seed, r) in results {
         let effect = evaluation_effect(*seed);
+        // `by_effect` lists every effect, so the scene's is always there.
         let stats = by_effect.iter_mut().find(|e| e.effect == effect);
-        if let (Some(stats), Ok(r)) = (stats, r) {
-            stats.scenes += 1;
-            stats.scenes_ok += usize::from(r.success());
-            stats.reachable += r.balls.iter().filter(|b| b.reachable).count();
-            stats.sorted += r.balls.iter().filter(|b| b.reachable && b.sorted).count();
-        }
+        let stats = stats.expect("every effect has its row");
+        stats.scenes += 1;
         match r {
             Ok(r) => {
-                reachable += r.balls.iter().filter(|b| b.reachable).count();
-                sorted += r.balls.iter().filter(|b| b.reachable && b.sorted).count();
+                let here = r.balls.iter().filter(|b| b.reachable).count();
+                let here_sorted = r.balls.iter().filter(|b| b.reachable && b.sorted).count();
+                let ok = usize::from(r.success());
+                (stats.reachable, stats.sorted, stats.scenes_ok) = (
+                    stats.reachable + here,
+                    stats.sorted + here_sorted,
+                    stats.scenes_ok + ok,
+                );
+                (reachable, sorted, scenes_ok) = (reachable + here, sorted + here_sorted, scenes_ok + ok);
                 balls += r.total;
                 arm_time += r.sim_time_s;
-                scenes_ok += usize::from(r.success());
                 for b in r.balls.iter().filter(|b| b.reachable && !b.sorted) {
                     failures.push(EvalFailure::Ball {
                         seed: *seed,
@@ -152,15 +155,10 @@ fn summarise(scenes: usize, results: &[(u64, Result<SimReport, String>)]) -> Eva
                     });
                 }
             }
-            Err(e) => {
-                if let Some(stats) = by_effect.iter_mut().find(|e| e.effect == effect) {
-                    stats.scenes += 1;
-                }
-                failures.push(EvalFailure::Scene {
-                    seed: *seed,
-                    error: e.clone(),
-                });
-            }
+            Err(e) => failures.push(EvalFailure::Scene {
+                seed: *seed,
+                error: e.clone(),
+            }),
         }
     }
     EvalReport {
