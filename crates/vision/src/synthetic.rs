@@ -31,16 +31,16 @@ pub struct Scene {
     /// Standard deviation of the Gaussian sensor noise (8-bit levels).
     pub noise: f64,
     /// How the balls look beyond flat shading (all off by default).
-    pub look: Look,
+    pub look: BallLook,
     /// Seed of the noise.
     pub seed: u64,
 }
 
 /// What makes a painted ball look like one in a real webcam frame, measured on the course's
 /// frames: a near-white specular spot, a darker limb whose hue drifts, a cast shadow on the
-/// board, a matte texture. [`Look::flat`] is none of it; [`Look::real`] all of it.
+/// board, a matte texture. [`BallLook::flat`] is none of it; [`BallLook::real`] all of it.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Look {
+pub struct BallLook {
     /// Share of the light that reaches every point (1 − the limb's darkening); 0.62 is flat.
     pub ambient: f64,
     /// Strength of the specular spot (0 for none; 1 clips it to white).
@@ -55,10 +55,10 @@ pub struct Look {
     pub texture: f64,
 }
 
-impl Look {
+impl BallLook {
     /// Flat Lambertian balls, no shadow: the painter as it always was.
-    pub const fn flat() -> Look {
-        Look {
+    pub const fn flat() -> BallLook {
+        BallLook {
             ambient: 0.62,
             specular: 0.0,
             specular_size: 0.0,
@@ -69,8 +69,8 @@ impl Look {
     }
 
     /// Balls as a webcam sees them under a desk lamp.
-    pub const fn real() -> Look {
-        Look {
+    pub const fn real() -> BallLook {
+        BallLook {
             ambient: 0.35,
             specular: 1.0,
             specular_size: 0.18,
@@ -101,7 +101,7 @@ impl Scene {
             balls: Vec::new(),
             light: [1.0; 3],
             noise: 2.0,
-            look: Look::flat(),
+            look: BallLook::flat(),
             seed: 1,
         }
     }
