@@ -12,7 +12,7 @@ use crate::ball_color::BallColor;
 use crate::color::{BlockPrefilter, ClassTable, WhiteBalanceGains};
 use crate::config::{BallFilter, VisionConfig};
 use crate::region_color::{ColorScore, ColorVote, Frame, vote};
-use crate::regions::{Component, Mask, Moments, Run, components};
+use crate::regions::{Component, Mask, Moments, Run, components, holes};
 use crate::split::{Part, opened, split};
 
 /// A ball found in the image.
@@ -406,9 +406,11 @@ impl Detector {
             return reject(why, &c.moments, rejected);
         }
         // Holes (a highlight, a label) belong to the ball: fill them before measuring.
+        let holes = holes(&c.runs);
         let mut mask = Mask::of(c);
+        mask.fill(&holes);
         let mut moments = c.moments;
-        for (x, y) in mask.fill_holes() {
+        for (x, y) in pixels_of(&holes) {
             moments.add_pixel(x as f64, y as f64);
         }
         if moments.n < min_area {
@@ -436,7 +438,7 @@ impl Detector {
         let smooth = mask.smoothed();
         let ball = region_ball(c, &moments, smooth.perimeter());
         let Some(why) = shape_failure(f, max_area, &ball) else {
-            let vote = vote(frame, &self.table, pixels_of(c));
+            let vote = vote(frame, &self.table, pixels_of(&c.runs));
             return self.colored(ball, vote, &moments, c, balls, rejected);
         };
         if may_split
@@ -505,8 +507,8 @@ impl Detector {
                 rejected.push(Rejected::of(color, c, &p.moments, RejectReason::OutsideRoi));
             } else {
                 let (cx, cy, r2) = (p.center.0, p.center.1, p.radius * p.radius);
-                let inside =
-                    pixels_of(c).filter(|&(x, y)| (x as f64 - cx).powi(2) + (y as f64 - cy).powi(2) <= r2);
+                let inside = pixels_of(&c.runs)
+                    .filter(|&(x, y)| (x as f64 - cx).powi(2) + (y as f64 - cy).powi(2) <= r2);
                 let vote = vote(frame, &self.table, inside);
                 self.colored(
                     split_ball(c, &p, pieces > 1),
@@ -636,9 +638,9 @@ fn could_be_touching_balls(runs: &[Run], across: f64) -> bool {
     rows >= across
 }
 
-/// Every pixel (x, y) of region `c`, row by row.
-fn pixels_of(c: &Component) -> impl Iterator<Item = (u32, u32)> + '_ {
-    c.runs.iter().flat_map(|r| (r.x0..r.x1).map(move |x| (x, r.y)))
+/// Every pixel (x, y) of `runs`, row by row.
+fn pixels_of(runs: &[Run]) -> impl Iterator<Item = (u32, u32)> + '_ {
+    runs.iter().flat_map(|r| (r.x0..r.x1).map(move |x| (x, r.y)))
 }
 
 /// A whole region measured as a ball: its hole-filled `moments` and the perimeter of its smoothed

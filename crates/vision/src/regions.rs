@@ -5,8 +5,9 @@
 //! of joinable classes (neighbouring hue bands): a region is "ball material" first, and its
 //! colour is decided afterwards from all its pixels, so a ball whose shading straddles two hue
 //! bands stays whole. Area, centroid and second moments come from closed-form sums
-//! over each run; shape properties that need the outline (perimeter, holes) are computed only for
-//! regions that survive the size filter, on a mask of their bounding box.
+//! over each run, and so do a region's holes (from the gaps between its runs); the perimeter,
+//! which needs the outline, is computed only for regions that survive the size filter, on a mask
+//! of their bounding box.
 
 /// A horizontal stretch of one class: row `y`, columns `x0..x1` (exclusive end).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -190,6 +191,80 @@ pub fn components(runs: &[Run], min_area: u32, joinable: impl Fn(u8, u8) -> bool
     (kept, noise)
 }
 
+/// The holes of a region (`imfill`): the stretches of background between its `runs` (sorted by
+/// row, then column) that no 4-connected path of background joins to the outside. Found on the
+/// gaps between runs, not on a pixel mask: the cost follows the number of runs, not the
+/// region's box, which for a hand or a bottle in the frame is tens of thousands of pixels.
+pub fn holes(runs: &[Run]) -> Vec<Run> {
+    const OUTSIDE: u32 = 0;
+    let rows: Vec<&[Run]> = runs.chunk_by(|a, b| a.y == b.y).collect();
+    // Each row's gaps, as runs of class 0; node k + 1 of the union–find is gap k.
+    let mut gaps: Vec<Run> = Vec::new();
+    let mut row_gaps: Vec<std::ops::Range<usize>> = Vec::with_capacity(rows.len());
+    for row in &rows {
+        let start = gaps.len();
+        for pair in row.windows(2) {
+            if pair[0].x1 < pair[1].x0 {
+                gaps.push(Run {
+                    y: pair[0].y,
+                    x0: pair[0].x1,
+                    x1: pair[1].x0,
+                    class: 0,
+                });
+            }
+        }
+        row_gaps.push(start..gaps.len());
+    }
+    if gaps.is_empty() {
+        return gaps;
+    }
+    let mut parent: Vec<u32> = (0..=gaps.len() as u32).collect();
+    let mut join = |a: u32, b: u32| {
+        let (a, b) = (find(&mut parent, a), find(&mut parent, b));
+        parent[a.max(b) as usize] = a.min(b);
+    };
+    let adjacent = |k: usize| k > 0 && rows[k - 1][0].y + 1 == rows[k][0].y;
+    for (k, range) in row_gaps.iter().enumerate() {
+        if !(adjacent(k) && k + 1 < rows.len() && adjacent(k + 1)) {
+            // Beside a row with no region pixels lies only outside.
+            for g in range.clone() {
+                join(OUTSIDE, g as u32 + 1);
+            }
+        }
+        if !adjacent(k) {
+            continue;
+        }
+        // With the row above (the row below is done as its own "row above"): a gap reaching past
+        // the other row's first or last run meets the outside; gaps of the two rows that share a
+        // column meet each other.
+        let span = |row: &[Run]| (row[0].x0, row[row.len() - 1].x1);
+        let (above, span_above, span_here) = (&row_gaps[k - 1], span(rows[k - 1]), span(rows[k]));
+        for (gs, (left, right)) in [(range, span_above), (above, span_here)] {
+            for g in gs.clone() {
+                if gaps[g].x0 < left || gaps[g].x1 > right {
+                    join(OUTSIDE, g as u32 + 1);
+                }
+            }
+        }
+        let mut a = above.start;
+        for g in range.clone() {
+            while a < above.end && gaps[a].x1 <= gaps[g].x0 {
+                a += 1;
+            }
+            let mut b = a;
+            while b < above.end && gaps[b].x0 < gaps[g].x1 {
+                join(b as u32 + 1, g as u32 + 1);
+                b += 1;
+            }
+        }
+    }
+    let outside = find(&mut parent, OUTSIDE);
+    (0..gaps.len())
+        .filter(|&g| find(&mut parent, g as u32 + 1) != outside)
+        .map(|g| gaps[g])
+        .collect()
+}
+
 /// A binary mask over a component's bounding box with a one-pixel empty border.
 #[derive(Debug, Clone)]
 pub struct Mask {
@@ -228,41 +303,14 @@ impl Mask {
             && self.data[y as usize * self.width + x as usize]
     }
 
-    /// Fill holes (`imfill`): background not reachable from the border becomes foreground.
-    /// Returns the pixels added, in image coordinates.
-    pub fn fill_holes(&mut self) -> Vec<(u32, u32)> {
-        let (w, h) = (self.width, self.height);
-        let mut outside = vec![false; w * h];
-        let mut stack = vec![0usize];
-        outside[0] = true;
-        while let Some(i) = stack.pop() {
-            let (x, y) = (i % w, i / w);
-            // 4-connected background, the complement of 8-connected foreground.
-            let neighbours = [
-                (x.wrapping_sub(1), y),
-                (x + 1, y),
-                (x, y.wrapping_sub(1)),
-                (x, y + 1),
-            ];
-            for (nx, ny) in neighbours {
-                if nx < w && ny < h {
-                    let j = ny * w + nx;
-                    if !outside[j] && !self.data[j] {
-                        outside[j] = true;
-                        stack.push(j);
-                    }
-                }
-            }
+    /// Set the pixels of `runs` (image coordinates, inside the mask's box).
+    pub fn fill(&mut self, runs: &[Run]) {
+        let (x0, y0) = self.origin;
+        for r in runs {
+            let row = (r.y - y0) as usize + 1;
+            let start = row * self.width + (r.x0 - x0) as usize + 1;
+            self.data[start..start + (r.x1 - r.x0) as usize].fill(true);
         }
-        let mut added = Vec::new();
-        for i in 0..w * h {
-            if !self.data[i] && !outside[i] {
-                self.data[i] = true;
-                let (x, y) = ((i % w) as u32, (i / w) as u32);
-                added.push((self.origin.0 + x - 1, self.origin.1 + y - 1));
-            }
-        }
-        added
     }
 
     /// The mask after one 3×3 majority vote (a pixel is set when 5 of its 9 are).
@@ -467,10 +515,62 @@ mod tests {
             .collect();
         let c = components(&runs_of(&img, 9), 1, |_, _| true).0.remove(0);
         assert_eq!(c.area(), 40);
+        let holes = holes(&c.runs);
+        let filled: Vec<(u32, u32)> = holes
+            .iter()
+            .flat_map(|r| (r.x0..r.x1).map(move |x| (x, r.y)))
+            .collect();
+        assert_eq!(filled.len(), 9);
+        assert!(filled.contains(&(4, 4)));
         let mut mask = Mask::of(&c);
-        let added = mask.fill_holes();
-        assert_eq!(added.len(), 9);
-        assert!(added.contains(&(4, 4)));
+        mask.fill(&holes);
+        assert!(mask.data.iter().filter(|&&v| v).count() == 49 && mask.get(5, 5));
+    }
+
+    /// Background pixels of `img` that no 4-connected path of background joins to the border:
+    /// the pixel reference for [`holes`].
+    fn flood_holes(img: &[u8], w: usize) -> Vec<(u32, u32)> {
+        let h = img.len() / w;
+        let mut outside = vec![false; img.len()];
+        let mut stack: Vec<usize> = (0..img.len())
+            .filter(|&i| img[i] == 0 && (i % w == 0 || i % w == w - 1 || i / w == 0 || i / w == h - 1))
+            .collect();
+        for &i in &stack {
+            outside[i] = true;
+        }
+        while let Some(i) = stack.pop() {
+            let (x, y) = (i % w, i / w);
+            let near = [
+                (x.wrapping_sub(1), y),
+                (x + 1, y),
+                (x, y.wrapping_sub(1)),
+                (x, y + 1),
+            ];
+            for (nx, ny) in near {
+                if nx < w && ny < h && img[ny * w + nx] == 0 && !outside[ny * w + nx] {
+                    outside[ny * w + nx] = true;
+                    stack.push(ny * w + nx);
+                }
+            }
+        }
+        (0..img.len())
+            .filter(|&i| img[i] == 0 && !outside[i])
+            .map(|i| ((i % w) as u32, (i / w) as u32))
+            .collect()
+    }
+
+    proptest! {
+        #[test]
+        fn holes_match_flood_fill(img in prop::collection::vec(prop::bool::weighted(0.6), 10 * 9)) {
+            let img: Vec<u8> = img.into_iter().map(u8::from).collect();
+            let runs = runs_of(&img, 10);
+            let mut found: Vec<(u32, u32)> = holes(&runs)
+                .iter()
+                .flat_map(|r| (r.x0..r.x1).map(move |x| (x, r.y)))
+                .collect();
+            found.sort_by_key(|&(x, y)| (y, x));
+            prop_assert_eq!(found, flood_holes(&img, 10));
+        }
     }
 
     #[test]

@@ -36,28 +36,49 @@ pub fn distance_squared(mask: &Mask) -> Vec<f64> {
     let (w, h) = (mask.width, mask.height);
     let inf = ((w * w + h * h) as f64) * 4.0;
     // Down the columns, a binary image needs no parabolas: the distance to the nearest
-    // background pixel above or below, by one scan each way.
+    // background pixel above or below, by one scan each way (a row at a time, every column's
+    // count carried along, so memory is read in order).
     let mut d = vec![0.0f64; w * h];
-    for x in 0..w {
-        let mut run = inf;
-        for y in 0..h {
-            run = if mask.data[y * w + x] { run + 1.0 } else { 0.0 };
-            d[y * w + x] = run;
-        }
-        let mut run = inf;
-        for y in (0..h).rev() {
-            run = if mask.data[y * w + x] { run + 1.0 } else { 0.0 };
-            let k = y * w + x;
-            let v = d[k].min(run);
-            d[k] = if v >= inf { inf } else { v * v };
+    let mut run = vec![inf; w];
+    for y in 0..h {
+        let (row, out) = (&mask.data[y * w..(y + 1) * w], &mut d[y * w..(y + 1) * w]);
+        for ((r, o), &set) in run.iter_mut().zip(out.iter_mut()).zip(row) {
+            *r = if set { *r + 1.0 } else { 0.0 };
+            *o = *r;
         }
     }
-    // Along the rows, the lower envelope of the columns' parabolas.
+    run.fill(inf);
+    for y in (0..h).rev() {
+        let (row, out) = (&mask.data[y * w..(y + 1) * w], &mut d[y * w..(y + 1) * w]);
+        for ((r, o), &set) in run.iter_mut().zip(out.iter_mut()).zip(row) {
+            *r = if set { *r + 1.0 } else { 0.0 };
+            let v = o.min(*r);
+            *o = if v >= inf { inf } else { v * v };
+        }
+    }
+    // Along the rows, the lower envelope of the columns' parabolas: for each stretch of
+    // foreground alone, with the background pixel at either end. A parabola beyond that pixel
+    // (of height 0 there) can never be lower inside the stretch, so the cost follows the region's
+    // pixels, not its box.
     let mut scratch = Envelope::new(w);
     let mut out = vec![0.0; w];
     for y in 0..h {
-        scratch.run(&d[y * w..(y + 1) * w], &mut out);
-        d[y * w..(y + 1) * w].copy_from_slice(&out);
+        let (row, set) = (&mut d[y * w..(y + 1) * w], &mask.data[y * w..(y + 1) * w]);
+        let mut x = 0;
+        while x < w {
+            if !set[x] {
+                x += 1;
+                continue;
+            }
+            let start = x;
+            while x < w && set[x] {
+                x += 1;
+            }
+            let span = start.saturating_sub(1)..(x + 1).min(w);
+            let n = span.len();
+            scratch.run(&row[span.clone()], &mut out[..n]);
+            row[span].copy_from_slice(&out[..n]);
+        }
     }
     d
 }
@@ -139,24 +160,26 @@ struct PartSums {
 }
 
 /// Carve `mask` into pieces around its distance peaks, each judged as a ball of radius within
-/// `[r_min, r_max]` or not by a circle fit to its outline, or `None` when it has no peak (or too
-/// many to be balls). One peak gives one piece: a single ball whose outline a highlight, a
+/// `[r_min, r_max]` or not by a circle fit to its outline, or `None` when no peak is of a ball's
+/// size (or there are too many to be balls). One peak gives one piece: a single ball whose outline a highlight, a
 /// shadow's edge or sensor noise made too ragged for the area-over-perimeter test.
 pub fn split(mask: &Mask, r_min: f64, r_max: f64) -> Option<Vec<Part>> {
     let (w, h) = (mask.width, mask.height);
     let d2 = distance_squared(mask);
-    let d = |x: usize, y: usize| d2[y * w + x].sqrt();
-    // Local maxima of the distance, strongest first, each suppressing the others inside it.
+    // Local maxima of the distance, strongest first, each suppressing the others inside it
+    // (compared squared: the root only for the maxima).
+    let floor = (0.8 * r_min).powi(2);
     let mut peaks: Vec<(f64, usize, usize)> = Vec::new();
     for y in 1..h - 1 {
         for x in 1..w - 1 {
-            let v = d(x, y);
-            if v < 0.8 * r_min {
+            let v = d2[y * w + x];
+            if v < floor {
                 continue;
             }
-            let is_max = (y - 1..=y + 1).all(|yy| (x - 1..=x + 1).all(|xx| d(xx, yy) <= v));
+            let is_max =
+                (y - 1..=y + 1).all(|yy| d2[yy * w + x - 1..=yy * w + x + 1].iter().all(|&n| n <= v));
             if is_max {
-                peaks.push((v, x, y));
+                peaks.push((v.sqrt(), x, y));
             }
         }
     }
@@ -171,7 +194,9 @@ pub fn split(mask: &Mask, r_min: f64, r_max: f64) -> Option<Vec<Part>> {
             centers.push((fx, fy, v));
         }
     }
-    if centers.is_empty() || centers.len() > 8 {
+    // No piece can be a ball when no peak is of a ball's size (see `judge`): a bottle, a hand.
+    let ball_sized = centers.iter().any(|c| (r_min..=r_max).contains(&c.2));
+    if centers.len() > 8 || !ball_sized {
         return None;
     }
     // Nearest circle boundary wins each pixel; outline pixels feed each part's circle fit.
