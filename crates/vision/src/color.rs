@@ -47,13 +47,15 @@ const HUE_BINS: usize = 720;
 #[derive(Debug, Clone)]
 pub struct ClassTable {
     names: Vec<BallColor>,
-    /// Class index + 1 for each hue bin, 0 for none.
-    hue_class: Box<[u8; HUE_BINS]>,
-    /// Per class: saturation floor ×256 and value floor in 0–255.
-    floors: Vec<(u32, u32)>,
+    /// Class index + 1 for each hue bin, 0 for none (32-bit entries, which the lanes gather).
+    hue_class: Box<[i32; HUE_BINS]>,
+    /// Per class label: saturation floor ×256 and value floor in 0–255. Label 0 (and every
+    /// unused one) has a value floor no pixel reaches.
+    sat_floor: Box<[i32; 256]>,
+    value_floor: Box<[i32; 256]>,
     /// The lowest floors over all classes, for the early exit on gray pixels.
-    min_sat_q8: u32,
-    min_value: u32,
+    min_sat_q8: i32,
+    min_value: i32,
     /// Per class label, the labels whose regions join it (bit `b` of word `b / 64`): its own and
     /// those of the bands it shares an edge with.
     joins: Vec<[u64; 4]>,
@@ -68,8 +70,8 @@ impl ClassTable {
                 classes.len()
             )));
         }
-        let mut hue_class = Box::new([0u8; HUE_BINS]);
-        let mut floors = Vec::new();
+        let mut hue_class = Box::new([0i32; HUE_BINS]);
+        let (mut sat_floor, mut value_floor) = (Box::new([0i32; 256]), Box::new([256i32; 256]));
         for (i, c) in classes.iter().enumerate() {
             let key = |k: &str| format!("vision.classes[{i}].{k}");
             if c.name.trim().is_empty() {
@@ -111,15 +113,13 @@ impl ClassTable {
                             c.name
                         )));
                     }
-                    hue_class[bin] = i as u8 + 1;
+                    hue_class[bin] = i as i32 + 1;
                 }
             }
-            floors.push((
-                (c.min_saturation * 256.0).round() as u32,
-                (c.min_value * 255.0).round() as u32,
-            ));
+            sat_floor[i + 1] = (c.min_saturation * 256.0).round() as i32;
+            value_floor[i + 1] = (c.min_value * 255.0).round() as i32;
         }
-        let min_sat_q8 = floors.iter().map(|f| f.0).min().unwrap_or(0);
+        let min_sat_q8 = sat_floor[1..=classes.len()].iter().copied().min().unwrap_or(0);
         let mut joins = vec![[0u64; 4]; classes.len() + 1];
         let touching = |a: f64, b: f64| (a - b).rem_euclid(360.0).min((b - a).rem_euclid(360.0)) <= 1.0;
         for (i, a) in classes.iter().enumerate() {
@@ -129,11 +129,12 @@ impl ClassTable {
                 }
             }
         }
-        let min_value = floors.iter().map(|f| f.1).min().unwrap_or(0);
+        let min_value = value_floor[1..=classes.len()].iter().copied().min().unwrap_or(0);
         Ok(ClassTable {
             names: classes.iter().map(|c| c.name.clone()).collect(),
             hue_class,
-            floors,
+            sat_floor,
+            value_floor,
             min_sat_q8,
             min_value,
             joins,
@@ -176,25 +177,159 @@ impl ClassTable {
     /// Class of a (white-balanced) pixel: index + 1, or 0 for none.
     #[inline(always)]
     pub fn classify(&self, r: u8, g: u8, b: u8) -> u8 {
-        let (r, g, b) = (r as u32, g as u32, b as u32);
+        let (r, g, b) = (r as i32, g as i32, b as i32);
         let max = r.max(g).max(b);
         let chroma = max - r.min(g).min(b);
-        // Most of the board is black or white: out before any division.
+        // Most of the board is black or white: out before the hue.
         if max < self.min_value || chroma * 256 < self.min_sat_q8 * max {
             return 0;
         }
-        let hue = hue_of(r as f32, g as f32, b as f32, max as f32, chroma as f32);
-        let bin = ((hue * (HUE_BINS as f64 / 360.0)) as usize).min(HUE_BINS - 1);
-        let class = self.hue_class[bin];
-        if class == 0 {
-            return 0;
-        }
-        let (sat_q8, value) = self.floors[class as usize - 1];
-        if max < value || chroma * 256 < sat_q8 * max {
+        let class = self.hue_class[hue_bin(r, g, b, max, chroma)] as usize;
+        if max < self.value_floor[class] || chroma * 256 < self.sat_floor[class] * max {
             0
         } else {
-            class
+            class as u8
         }
+    }
+}
+
+/// The [`HUE_BINS`] bin of a pixel's hue: exactly `⌊120·h⌋` for its sextant position `h`, by one
+/// integer numerator times the chroma's reciprocal from [`RECIPROCALS`]. Exact, so the scalar
+/// pass and the lanes (which divide in `f32`, also exactly, see `Lanes`) agree on every pixel.
+/// Gray (chroma 0) is bin 0.
+#[inline(always)]
+fn hue_bin(r: i32, g: i32, b: i32, max: i32, chroma: i32) -> usize {
+    let (num, sextant) = if max == r {
+        (g - b, if g < b { 720 } else { 0 })
+    } else if max == g {
+        (b - r, 240)
+    } else {
+        (r - g, 480)
+    };
+    // 0 ≤ numerator ≤ 720 · 255.
+    let numerator = (120 * num + sextant * chroma) as u64;
+    let bin = (numerator * RECIPROCALS[chroma as usize] as u64) >> 31;
+    (bin as usize).min(HUE_BINS - 1)
+}
+
+/// `⌈2³¹ / c⌉` for each chroma `c` (0 for 0): `⌊a · ⌈2³¹/c⌉ / 2³¹⌋ = ⌊a / c⌋` exactly whenever
+/// `a · c < 2³¹`, far beyond any hue numerator (the excess `a·(⌈2³¹/c⌉·c − 2³¹)/(c·2³¹)` stays
+/// under `1/c`, the least distance of `a/c` below the next integer).
+const RECIPROCALS: [u32; 256] = {
+    let mut t = [0u32; 256];
+    let mut c = 1;
+    while c < 256 {
+        t[c] = (1u32 << 31).div_ceil(c as u32);
+        c += 1;
+    }
+    t
+};
+
+/// The exact classification ([`ClassTable::classify_raw`]) of a block's pixels eight at a time
+/// in AVX2 lanes: where clutter makes every pixel of a block a candidate, one pixel at a time
+/// costs several times the whole prefilter. The tables are gathered, and the hue bin is one
+/// `f32` division of integers, exact: the true quotient `a/c` is an integer (representable) or
+/// at least `1/c ≥ 1/255` from one, far more than `f32`'s rounding below 720. Written with
+/// intrinsics because the compiler does not vectorise the three-way hue between the lookups.
+#[cfg(target_arch = "x86_64")]
+pub(crate) struct Lanes<'a> {
+    table: &'a ClassTable,
+    /// The white balance's tables, widened.
+    luts: [[i32; 256]; 3],
+}
+
+#[cfg(target_arch = "x86_64")]
+impl<'a> Lanes<'a> {
+    pub fn new(table: &'a ClassTable, wb: &WhiteBalanceGains) -> Self {
+        Lanes {
+            table,
+            luts: wb.luts.map(|lut| lut.map(i32::from)),
+        }
+    }
+
+    /// Classes of the 16 packed RGB pixels of `block`.
+    #[target_feature(enable = "avx2")]
+    pub fn classify16(&self, block: &[u8; 48]) -> [u8; 16] {
+        use std::arch::x86_64::*;
+        let t = self.table;
+        let mut out = [0u8; 16];
+        for (half, pixels) in block.chunks_exact(24).enumerate() {
+            // Table lookups one at a time: a gather instruction is slower than eight loads on
+            // CPUs with the gather-data-sampling microcode fix.
+            let (mut raw, mut balanced) = ([[0i32; 8]; 3], [[0i32; 8]; 3]);
+            for (i, px) in pixels.chunks_exact(3).enumerate() {
+                for c in 0..3 {
+                    raw[c][i] = px[c] as i32;
+                    balanced[c][i] = self.luts[c][px[c] as usize];
+                }
+            }
+            let mut bins = [0i32; 8];
+            // SAFETY: unaligned loads and stores of 8 × i32 arrays; AVX2 is enabled here.
+            let (max, chroma, white) = unsafe {
+                let load = |a: &[i32; 8]| _mm256_loadu_si256(a.as_ptr().cast());
+                let [raw_r, raw_g, raw_b] = raw.each_ref().map(load);
+                let [r, g, b] = balanced.each_ref().map(load);
+                // An over-exposed white: two channels clipped (each clipped one adds −1), all
+                // three above half scale.
+                let clip = _mm256_set1_epi32(CLIPPED as i32 - 1);
+                let n_clipped = _mm256_add_epi32(
+                    _mm256_add_epi32(_mm256_cmpgt_epi32(raw_r, clip), _mm256_cmpgt_epi32(raw_g, clip)),
+                    _mm256_cmpgt_epi32(raw_b, clip),
+                );
+                let low = _mm256_min_epi32(_mm256_min_epi32(raw_r, raw_g), raw_b);
+                let white = _mm256_and_si256(
+                    _mm256_cmpgt_epi32(_mm256_set1_epi32(-1), n_clipped),
+                    _mm256_cmpgt_epi32(low, _mm256_set1_epi32(127)),
+                );
+                let max = _mm256_max_epi32(_mm256_max_epi32(r, g), b);
+                let chroma = _mm256_sub_epi32(max, _mm256_min_epi32(_mm256_min_epi32(r, g), b));
+                let is_r = _mm256_cmpeq_epi32(max, r);
+                let is_g = _mm256_andnot_si256(is_r, _mm256_cmpeq_epi32(max, g));
+                let num = _mm256_blendv_epi8(
+                    _mm256_blendv_epi8(_mm256_sub_epi32(r, g), _mm256_sub_epi32(b, r), is_g),
+                    _mm256_sub_epi32(g, b),
+                    is_r,
+                );
+                let sextant = _mm256_blendv_epi8(
+                    _mm256_blendv_epi8(_mm256_set1_epi32(480), _mm256_set1_epi32(240), is_g),
+                    _mm256_and_si256(_mm256_cmpgt_epi32(b, g), _mm256_set1_epi32(720)),
+                    is_r,
+                );
+                let numerator = _mm256_add_epi32(
+                    _mm256_mullo_epi32(num, _mm256_set1_epi32(120)),
+                    _mm256_mullo_epi32(sextant, chroma),
+                );
+                let quotient = _mm256_div_ps(
+                    _mm256_cvtepi32_ps(numerator),
+                    _mm256_cvtepi32_ps(_mm256_max_epi32(chroma, _mm256_set1_epi32(1))),
+                );
+                let bin = _mm256_min_epi32(
+                    _mm256_cvttps_epi32(quotient),
+                    _mm256_set1_epi32(HUE_BINS as i32 - 1),
+                );
+                _mm256_storeu_si256(bins.as_mut_ptr().cast(), bin);
+                (max, chroma, white)
+            };
+            let class = bins.map(|bin| t.hue_class[bin as usize]);
+            let sat = class.map(|c| t.sat_floor[c as usize]);
+            let value = class.map(|c| t.value_floor[c as usize]);
+            let mut kept = [0i32; 8];
+            // SAFETY: as above.
+            unsafe {
+                let load = |a: &[i32; 8]| _mm256_loadu_si256(a.as_ptr().cast());
+                let dim = _mm256_cmpgt_epi32(load(&value), max);
+                let pale = _mm256_cmpgt_epi32(
+                    _mm256_mullo_epi32(load(&sat), max),
+                    _mm256_slli_epi32::<8>(chroma),
+                );
+                let fail = _mm256_or_si256(_mm256_or_si256(dim, pale), white);
+                _mm256_storeu_si256(kept.as_mut_ptr().cast(), _mm256_andnot_si256(fail, load(&class)));
+            }
+            for (o, c) in out[8 * half..8 * half + 8].iter_mut().zip(kept) {
+                *o = c as u8;
+            }
+        }
+        out
     }
 }
 
@@ -430,4 +565,73 @@ fn gray_cast(samples: impl Iterator<Item = [u8; 3]>) -> Option<[f64; 3]> {
 /// Gains that map colour `c` to the gray `level` (bounded, so a black frame cannot explode).
 fn neutral_gains(c: [f64; 3], level: f64) -> [f64; 3] {
     c.map(|v| (level / v.max(1.0)).clamp(0.1, 12.0))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// `⌊120·h⌋` by integer division alone: the reference for both bin computations.
+    fn exact_bin(r: i32, g: i32, b: i32) -> usize {
+        let max = r.max(g).max(b);
+        let c = max - r.min(g).min(b);
+        if c == 0 {
+            return 0;
+        }
+        let (num, sextant) = if max == r {
+            (g - b, 0)
+        } else if max == g {
+            (b - r, 2)
+        } else {
+            (r - g, 4)
+        };
+        (120 * (num + sextant * c)).div_euclid(c).rem_euclid(720) as usize
+    }
+
+    #[test]
+    fn hue_bins_are_exact() {
+        for r in (0..=255).step_by(5) {
+            for g in (0..=255).step_by(3) {
+                for b in 0..=255 {
+                    let max = r.max(g).max(b);
+                    let chroma = max - r.min(g).min(b);
+                    assert_eq!(hue_bin(r, g, b, max, chroma), exact_bin(r, g, b), "{r} {g} {b}");
+                }
+            }
+        }
+        // Where a hue in floating degrees lands a bin low: 2 + 1/20 sextants is bin 246 exactly.
+        assert_eq!(hue_bin(0, 20, 1, 20, 20), 246);
+        assert_eq!(hue_bin(255, 0, 255, 255, 255), 600);
+    }
+
+    /// Pixels near every decision: grays, clipped whites, band edges, dim and pale colours.
+    fn pixel() -> impl Strategy<Value = [u8; 3]> {
+        prop_oneof![
+            any::<[u8; 3]>(),
+            (200u8..=255, 200u8..=255, 100u8..=255).prop_map(|(a, b, c)| [a, b, c]),
+            (0u8..=255, 0u8..=40).prop_map(|(v, d)| [v, v.saturating_sub(d), v.saturating_sub(d / 2)]),
+        ]
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    proptest! {
+        #[test]
+        fn lanes_classify_as_the_scalar_pass(
+            block in prop::collection::vec(pixel(), 16),
+            gains in prop::array::uniform3(0.3f64..3.0),
+        ) {
+            if !std::arch::is_x86_feature_detected!("avx2") {
+                return Ok(());
+            }
+            let table = ClassTable::new(&crate::VisionConfig::default().classes).expect("default classes");
+            let wb = WhiteBalanceGains::from_gains(gains);
+            let bytes: Vec<u8> = block.iter().flatten().copied().collect();
+            let bytes: &[u8; 48] = bytes.as_slice().try_into().expect("16 pixels");
+            // SAFETY: AVX2 was checked above.
+            let lanes = unsafe { Lanes::new(&table, &wb).classify16(bytes) };
+            let scalar: Vec<u8> = block.iter().map(|&p| table.classify_raw(&wb, p)).collect();
+            prop_assert_eq!(lanes.to_vec(), scalar);
+        }
+    }
 }

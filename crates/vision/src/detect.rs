@@ -9,6 +9,8 @@ use serde::Serialize;
 
 use crate::VisionError;
 use crate::ball_color::BallColor;
+#[cfg(target_arch = "x86_64")]
+use crate::color::Lanes;
 use crate::color::{BlockPrefilter, ClassTable, WhiteBalanceGains};
 use crate::config::{BallFilter, VisionConfig};
 use crate::region_color::{ColorScore, ColorVote, Frame, vote};
@@ -301,9 +303,10 @@ impl Detector {
             .expect("an RgbImage's buffer always matches its size")
     }
 
-    /// The single pass over the frame. The same code is compiled a second time for CPUs with
-    /// AVX2 (wider lanes and byte shuffles for the prefilter's deinterleave) and picked at run
-    /// time, as `memchr` does; results are identical.
+    /// The single pass over the frame. On CPUs with AVX2 (picked at run time, as `memchr` does)
+    /// the same code is compiled a second time, with wider lanes and byte shuffles for the
+    /// prefilter's deinterleave, and the exact test of the blocks it lets through eight pixels
+    /// at a time ([`Lanes`]); results are identical.
     fn classify_runs(&self, rgb: &[u8], w: usize, h: usize, wb: &WhiteBalanceGains) -> Vec<Run> {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2") {
@@ -316,12 +319,39 @@ impl Detector {
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
     fn classify_runs_avx2(&self, rgb: &[u8], w: usize, h: usize, wb: &WhiteBalanceGains) -> Vec<Run> {
-        self.classify_runs_portable(rgb, w, h, wb)
+        let lanes = Lanes::new(&self.table, wb);
+        self.emit_runs(rgb, w, h, wb, |block| match <&[u8; 48]>::try_from(block) {
+            // A closure inherits the function's AVX2.
+            Ok(full) => lanes.classify16(full),
+            Err(_) => self.classify_pixels(wb, block),
+        })
     }
 
-    /// Balance, classify, and emit runs of equal class, skipping blocks the prefilter clears.
-    #[inline(always)]
     fn classify_runs_portable(&self, rgb: &[u8], w: usize, h: usize, wb: &WhiteBalanceGains) -> Vec<Run> {
+        self.emit_runs(rgb, w, h, wb, |block| self.classify_pixels(wb, block))
+    }
+
+    /// The classes of a block's packed pixels, one at a time.
+    #[inline(always)]
+    fn classify_pixels(&self, wb: &WhiteBalanceGains, block: &[u8]) -> [u8; BlockPrefilter::PIXELS] {
+        let mut classes = [0u8; BlockPrefilter::PIXELS];
+        for (c, px) in classes.iter_mut().zip(block.chunks_exact(3)) {
+            *c = self.table.classify_raw(wb, [px[0], px[1], px[2]]);
+        }
+        classes
+    }
+
+    /// Balance, classify (`classes_of` a block the prefilter lets through), and emit runs of
+    /// equal class, skipping blocks the prefilter clears.
+    #[inline(always)]
+    fn emit_runs(
+        &self,
+        rgb: &[u8],
+        w: usize,
+        h: usize,
+        wb: &WhiteBalanceGains,
+        classes_of: impl Fn(&[u8]) -> [u8; BlockPrefilter::PIXELS],
+    ) -> Vec<Run> {
         let mut runs = Vec::with_capacity(4096);
         let prefilter = BlockPrefilter::new(&self.table, wb);
         for y in 0..h {
@@ -343,19 +373,27 @@ impl Detector {
                     }
                     continue;
                 }
-                for (i, px) in block.chunks_exact(3).enumerate() {
-                    let class = self.table.classify_raw(wb, [px[0], px[1], px[2]]);
-                    if class != current {
-                        if current != 0 {
-                            runs.push(Run {
-                                y: y as u32,
-                                x0: start as u32,
-                                x1: (x0 + i) as u32,
-                                class: current,
-                            });
-                        }
-                        (current, start) = (class, x0 + i);
+                let classes = classes_of(block);
+                // Where the class changes, as bits (a loop the compiler vectorises), then only
+                // those pixels: most of a block goes on in one class.
+                let n = block.len() / 3;
+                let mut changes = 0u32;
+                for i in 0..n {
+                    let before = if i == 0 { current } else { classes[i - 1] };
+                    changes |= ((classes[i] != before) as u32) << i;
+                }
+                while changes != 0 {
+                    let i = changes.trailing_zeros() as usize;
+                    changes &= changes - 1;
+                    if current != 0 {
+                        runs.push(Run {
+                            y: y as u32,
+                            x0: start as u32,
+                            x1: (x0 + i) as u32,
+                            class: current,
+                        });
                     }
+                    (current, start) = (classes[i], x0 + i);
                 }
             }
             if current != 0 {

@@ -87,12 +87,6 @@ pub struct Component {
     pub bbox: [u32; 4],
 }
 
-impl Component {
-    pub fn area(&self) -> u32 {
-        self.moments.n as u32
-    }
-}
-
 fn find(parent: &mut [u32], mut i: u32) -> u32 {
     while parent[i as usize] != i {
         let p = parent[i as usize];
@@ -145,11 +139,23 @@ pub fn components(runs: &[Run], min_area: u32, joinable: impl Fn(u8, u8) -> bool
         }
         (prev_start, prev_end) = (row_start, i);
     }
-    // Gather runs by root.
-    let mut slot = vec![u32::MAX; runs.len()];
-    let mut comps: Vec<Component> = Vec::new();
+    // Areas by root first: a frame's speckles (hundreds of regions below `min_area`) get no
+    // component built for them, only counted.
+    let mut roots = Vec::with_capacity(runs.len());
+    let mut area = vec![0u32; runs.len()];
     for (k, r) in runs.iter().enumerate() {
         let root = find(&mut parent, k as u32) as usize;
+        roots.push(root);
+        area[root] += r.x1 - r.x0;
+    }
+    let total = (0..runs.len()).filter(|&k| roots[k] == k).count();
+    // Gather the runs of the regions kept, by root.
+    let mut slot = vec![u32::MAX; runs.len()];
+    let mut comps: Vec<Component> = Vec::new();
+    for (r, &root) in runs.iter().zip(&roots) {
+        if area[root] < min_area {
+            continue;
+        }
         if slot[root] == u32::MAX {
             slot[root] = comps.len() as u32;
             comps.push(Component {
@@ -170,8 +176,7 @@ pub fn components(runs: &[Run], min_area: u32, joinable: impl Fn(u8, u8) -> bool
             c.bbox[3].max(r.y + 1),
         ];
     }
-    let total = comps.len();
-    let mut kept: Vec<Component> = comps.into_iter().filter(|c| c.area() >= min_area).collect();
+    let mut kept = comps;
     for c in &mut kept {
         c.bbox = [c.bbox[0], c.bbox[1], c.bbox[2] - c.bbox[0], c.bbox[3] - c.bbox[1]];
     }
@@ -180,9 +185,15 @@ pub fn components(runs: &[Run], min_area: u32, joinable: impl Fn(u8, u8) -> bool
         for r in &c.runs {
             area[r.class as usize] += r.x1 - r.x0;
         }
-        c.class = (1..=255u8)
-            .max_by_key(|&k| (area[k as usize], std::cmp::Reverse(k)))
-            .unwrap_or(1);
+        // The largest share, ties to the lower class; only the classes present are looked at.
+        let mut best = (0u32, u8::MAX);
+        for r in &c.runs {
+            let share = area[r.class as usize];
+            if share > best.0 || (share == best.0 && r.class < best.1) {
+                best = (share, r.class);
+            }
+        }
+        c.class = best.1;
         for r in &c.runs {
             area[r.class as usize] = 0;
         }
@@ -313,19 +324,19 @@ impl Mask {
         }
     }
 
-    /// The mask after one 3×3 majority vote (a pixel is set when 5 of its 9 are).
+    /// The mask after one 3×3 majority vote (a pixel is set when 5 of its 9 are): each row's
+    /// column sums of three first, then three of those per pixel.
     pub fn smoothed(&self) -> Mask {
         let (w, h) = (self.width, self.height);
         let mut data = self.data.clone();
+        let mut column = vec![0u8; w];
         for y in 1..h - 1 {
-            for x in 1..w - 1 {
-                let mut n = 0;
-                for dy in 0..3 {
-                    for dx in 0..3 {
-                        n += self.data[(y + dy - 1) * w + x + dx - 1] as u32;
-                    }
-                }
-                data[y * w + x] = n >= 5;
+            let rows = [y - 1, y, y + 1].map(|r| &self.data[r * w..(r + 1) * w]);
+            for (x, sum) in column.iter_mut().enumerate() {
+                *sum = rows[0][x] as u8 + rows[1][x] as u8 + rows[2][x] as u8;
+            }
+            for (x, out) in data[y * w + 1..(y + 1) * w - 1].iter_mut().enumerate() {
+                *out = column[x] + column[x + 1] + column[x + 2] >= 5;
             }
         }
         Mask {
@@ -433,7 +444,7 @@ mod tests {
         fn components_match_flood_fill(img in prop::collection::vec(0u8..3, 12 * 9)) {
             let (comps, noise) = components(&runs_of(&img, 12), 1, |_, _| true);
             prop_assert_eq!(noise, 0);
-            let mut areas: Vec<(u32, u8)> = comps.iter().map(|c| (c.area(), c.class)).collect();
+            let mut areas: Vec<(u32, u8)> = comps.iter().map(|c| (c.moments.n as u32, c.class)).collect();
             areas.sort();
             prop_assert_eq!(areas, flood_areas(&img, 12));
         }
@@ -450,7 +461,7 @@ mod tests {
         ];
         let joinable = |a: u8, b: u8| a == b || (a.min(b), a.max(b)) == (1, 2);
         let (comps, _) = components(&runs_of(&img, 5), 1, joinable);
-        let mut areas: Vec<(u32, u8)> = comps.iter().map(|c| (c.area(), c.class)).collect();
+        let mut areas: Vec<(u32, u8)> = comps.iter().map(|c| (c.moments.n as u32, c.class)).collect();
         areas.sort();
         assert_eq!(areas, [(1, 3), (8, 1)]);
     }
@@ -514,7 +525,7 @@ mod tests {
             })
             .collect();
         let c = components(&runs_of(&img, 9), 1, |_, _| true).0.remove(0);
-        assert_eq!(c.area(), 40);
+        assert_eq!(c.moments.n, 40.0);
         let holes = holes(&c.runs);
         let filled: Vec<(u32, u32)> = holes
             .iter()

@@ -38,22 +38,26 @@ pub fn distance_squared(mask: &Mask) -> Vec<f64> {
     // Down the columns, a binary image needs no parabolas: the distance to the nearest
     // background pixel above or below, by one scan each way (a row at a time, every column's
     // count carried along, so memory is read in order).
-    let mut d = vec![0.0f64; w * h];
-    let mut run = vec![inf; w];
+    // The first scan counts in 32-bit integers (half the memory of the result it feeds).
+    let none = (w + h) as u32;
+    let mut down = vec![0u32; w * h];
+    let mut run = vec![none; w];
     for y in 0..h {
-        let (row, out) = (&mask.data[y * w..(y + 1) * w], &mut d[y * w..(y + 1) * w]);
+        let (row, out) = (&mask.data[y * w..(y + 1) * w], &mut down[y * w..(y + 1) * w]);
         for ((r, o), &set) in run.iter_mut().zip(out.iter_mut()).zip(row) {
-            *r = if set { *r + 1.0 } else { 0.0 };
+            *r = (*r + 1).min(none) * set as u32;
             *o = *r;
         }
     }
-    run.fill(inf);
+    run.fill(none);
+    let mut d = vec![0.0f64; w * h];
     for y in (0..h).rev() {
-        let (row, out) = (&mask.data[y * w..(y + 1) * w], &mut d[y * w..(y + 1) * w]);
-        for ((r, o), &set) in run.iter_mut().zip(out.iter_mut()).zip(row) {
-            *r = if set { *r + 1.0 } else { 0.0 };
-            let v = o.min(*r);
-            *o = if v >= inf { inf } else { v * v };
+        let (row, above) = (&mask.data[y * w..(y + 1) * w], &down[y * w..(y + 1) * w]);
+        let out = &mut d[y * w..(y + 1) * w];
+        for (((r, o), &set), &a) in run.iter_mut().zip(out.iter_mut()).zip(row).zip(above) {
+            *r = (*r + 1).min(none) * set as u32;
+            let v = a.min(*r);
+            *o = if v >= none { inf } else { (v as f64) * (v as f64) };
         }
     }
     // Along the rows, the lower envelope of the columns' parabolas: for each stretch of
@@ -160,8 +164,8 @@ struct PartSums {
 }
 
 /// Carve `mask` into pieces around its distance peaks, each judged as a ball of radius within
-/// `[r_min, r_max]` or not by a circle fit to its outline, or `None` when no peak is of a ball's
-/// size (or there are too many to be balls). One peak gives one piece: a single ball whose outline a highlight, a
+/// `[r_min, r_max]` or not by a circle fit to its outline, or `None` when the peaks' sizes
+/// already say no piece could be kept (or there are too many to be balls). One peak gives one piece: a single ball whose outline a highlight, a
 /// shadow's edge or sensor noise made too ragged for the area-over-perimeter test.
 pub fn split(mask: &Mask, r_min: f64, r_max: f64) -> Option<Vec<Part>> {
     let (w, h) = (mask.width, mask.height);
@@ -187,16 +191,24 @@ pub fn split(mask: &Mask, r_min: f64, r_max: f64) -> Option<Vec<Part>> {
     let mut centers: Vec<(f64, f64, f64)> = Vec::new();
     for (v, x, y) in peaks {
         let (fx, fy) = (x as f64, y as f64);
-        if centers
-            .iter()
-            .all(|&(cx, cy, r)| (fx - cx).hypot(fy - cy) >= 0.9 * r.max(v))
-        {
+        // Compared squared, as the peaks: the root only for the distance kept.
+        if centers.iter().all(|&(cx, cy, r)| {
+            let apart = 0.9 * r.max(v);
+            (fx - cx).powi(2) + (fy - cy).powi(2) >= apart * apart
+        }) {
             centers.push((fx, fy, v));
+            if centers.len() > 8 {
+                return None;
+            }
         }
     }
-    // No piece can be a ball when no peak is of a ball's size (see `judge`): a bottle, a hand.
-    let ball_sized = centers.iter().any(|c| (r_min..=r_max).contains(&c.2));
-    if centers.len() > 8 || !ball_sized {
+    // Pieces are of use when all could be discs or one could be round (see `judge`), which
+    // their peaks' sizes alone can rule out: a bottle, a hand.
+    let all_ball_sized = centers.iter().all(|c| (r_min..=r_max).contains(&c.2));
+    let one_round = centers
+        .iter()
+        .any(|c| (ROUND_MIN_RADIUS * r_min..=r_max).contains(&c.2));
+    if centers.is_empty() || !(all_ball_sized || one_round) {
         return None;
     }
     // Nearest circle boundary wins each pixel; outline pixels feed each part's circle fit.
@@ -344,6 +356,40 @@ mod tests {
                 prop_assert_eq!(d[i], if data[i] { brute } else { 0.0 });
             }
         }
+    }
+
+    /// A mask of discs (centre x, centre y, radius) on a `w` × `h` box.
+    fn discs(w: usize, h: usize, discs: &[(f64, f64, f64)]) -> Mask {
+        let data = (0..w * h)
+            .map(|i| {
+                let (x, y) = ((i % w) as f64, (i / w) as f64);
+                discs.iter().any(|&(cx, cy, r)| (x - cx).hypot(y - cy) <= r)
+            })
+            .collect();
+        Mask {
+            width: w,
+            height: h,
+            origin: (0, 0),
+            data,
+        }
+    }
+
+    #[test]
+    fn pieces_only_where_a_ball_could_be() {
+        // Two touching balls of radius 15: two discs.
+        let pair = split(
+            &discs(80, 50, &[(22.0, 25.0, 15.0), (51.0, 25.0, 15.0)]),
+            10.0,
+            40.0,
+        )
+        .expect("two balls");
+        assert_eq!(pair.len(), 2);
+        assert!(pair.iter().all(|p| p.disc), "{pair:?}");
+        // A blob wider than any ball (radius 60 > 40), a sliver thinner than the smallest, and
+        // nothing at all: no pieces, without handing out a pixel.
+        assert_eq!(split(&discs(130, 130, &[(65.0, 65.0, 60.0)]), 10.0, 40.0), None);
+        assert_eq!(split(&discs(40, 40, &[(20.0, 20.0, 5.0)]), 10.0, 40.0), None);
+        assert_eq!(split(&discs(20, 20, &[]), 10.0, 40.0), None);
     }
 
     #[test]
