@@ -10,17 +10,19 @@ use hephaestus_arm::{Arm, ArmSettings};
 use hephaestus_camera::Board;
 use hephaestus_camera::{
     BoardPose, Camera, PhotoError, PhotoOptions, View, WorkspaceGeometry, calibrate_photos, detect_corners,
-    extrinsics, find_board, pose_from,
+    extrinsics, find_board,
 };
 use hephaestus_kinematics::{ArmModel, IkSolver, JointVector};
 use hephaestus_link::Clock;
-use hephaestus_sim::{BallPlace, Lighting, Look, Renderer, SceneSpec, World, mounted_renderer};
+use hephaestus_sim::{
+    BallPlace, Lighting, Look, Renderer, SceneSpec, World, held_board_pose, mounted_renderer,
+};
 use hephaestus_sorter::{
     FrameSource, Observer, Outcome, Perception, SortLog, SorterConfig, State, run_observed,
 };
 use hephaestus_vision::{BallColor, Detector, VisionConfig, VisionError};
 use image::RgbImage;
-use nalgebra::{Rotation3, Vector3};
+use nalgebra::Vector3;
 use serde::Serialize;
 
 /// Why a simulated sort could not be run (the sort itself failing is in its report).
@@ -75,18 +77,10 @@ pub fn calibrate_sim(
         rows: 6,
         square_mm: geometry.square_mm,
     };
-    let (cw, ch) = (100.0, 62.5);
     let options = PhotoOptions::new(geometry.square_mm);
     let mut photos = Vec::new();
     for k in 0..14 {
-        let a = k as f64 * 0.83;
-        let r = Vector3::new(0.4 * a.sin(), 0.4 * (1.3 * a).cos(), 0.5 * (0.7 * a).sin());
-        let centre = Vector3::new(
-            45.0 * (1.7 * a).sin(),
-            35.0 * (1.1 * a).cos(),
-            330.0 + 50.0 * (0.5 * a).sin(),
-        );
-        let pose = pose_from(&r, &(centre - Rotation3::new(r) * Vector3::new(cw, ch, 0.0)));
+        let pose = held_board_pose(&board, k as f64 * 0.83);
         let img = renderer.render_board(&board, &pose, 30, 215, 120);
         photos.push(find_board(format!("view {k}"), &img, &options));
     }

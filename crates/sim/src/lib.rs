@@ -19,4 +19,6 @@ pub use faults::{Fault, FaultPlan, FaultSpecError};
 pub use firmware::{FirmwareTransport, PLANNER_PERIOD, ServoDynamics, VirtualFirmware};
 pub use scene::{Capsule, Lighting, Look, Renderer, Scene, SimBall, look_at, mounted_camera};
 pub use udp_server::FirmwareServer;
-pub use world::{BallPlace, SceneSpec, World, ball_rgb, default_bins, mounted_renderer};
+pub use world::{
+    BallPlace, BoardPlace, SceneSpec, World, ball_rgb, default_bins, held_board_pose, mounted_renderer,
+};

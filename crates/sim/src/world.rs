@@ -1,5 +1,5 @@
-//! The simulated world: the emulated arm on virtual time, balls on the board, bins, gripper
-//! contact (a closing gripper captures a ball within reach of its jaws, a held ball moves with
+//! The simulated world: the emulated arm (on virtual time, or the wall clock when another
+//! process drives it), balls on the board, bins, gripper contact (a closing gripper captures a ball within reach of its jaws, a held ball moves with
 //! the tool, an opened gripper drops it where it is: into a bin when over one), and the
 //! camera. Nothing teleports: every ball moves only with the gripper or under gravity.
 
@@ -7,7 +7,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use hephaestus_kinematics::{ArmModel, IkSolver, JointVector};
-use hephaestus_link::{PacketLink, RetryPolicy, VirtualClock};
+use hephaestus_link::{PacketLink, RetryPolicy, SharedClock, VirtualClock};
 use image::RgbImage;
 use nalgebra::Vector3;
 use rand::rngs::SmallRng;
@@ -15,7 +15,7 @@ use rand::{RngExt, SeedableRng};
 
 use crate::faults::FaultPlan;
 use crate::firmware::{FirmwareTransport, VirtualFirmware};
-use hephaestus_camera::Board;
+use hephaestus_camera::{Board, pose_from};
 use hephaestus_vision::BallColor;
 
 use crate::scene::{Capsule, Lighting, Renderer, Scene, SimBall, mounted_camera};
@@ -64,10 +64,23 @@ pub struct World {
     pub capture_tolerance: f64,
     /// Make this many grasps miss (the jaws close beside the ball), to test recovery.
     pub missed_grasps: u32,
+    /// Where the checkerboard is: on the table, or held up in front of the camera.
+    pub board: BoardPlace,
+    /// The time the firmware runs on: `clock`, unless the world is driven on the wall clock.
+    time: SharedClock,
     renderer: Arc<Renderer>,
     held: Option<usize>,
     events_seen: usize,
     frames: u64,
+}
+
+/// Where the calibration board is.
+#[derive(Debug, Clone, PartialEq)]
+pub enum BoardPlace {
+    /// Lying on the table, under the balls: the workspace.
+    Table,
+    /// Held up in front of the camera at this pose (board → camera), for intrinsics photos.
+    Held(nalgebra::IsometryMatrix3<f64>),
 }
 
 /// What a random scene holds.
@@ -124,45 +137,8 @@ impl World {
             FaultPlan::new(&[], spec.seed),
         )));
         let mut rng = SmallRng::seed_from_u64(spec.seed);
-        let radius = 12.0;
         let bins = default_bins();
-        let mut balls: Vec<SimBall> = Vec::new();
-        let reachable = |p: &Vector3<f64>| {
-            let seed = JointVector::zeros();
-            [0.0, 45.0].iter().all(|dz| {
-                model
-                    .solve_ik(&(p + Vector3::new(0.0, 0.0, *dz)), &seed, &IkSolver::Analytic)
-                    .is_ok()
-            })
-        };
-        let mut tries = 0;
-        while balls.len() < spec.balls && tries < 10_000 {
-            tries += 1;
-            let color = spec.colors[balls.len() % spec.colors.len()].clone();
-            let touching_pair = spec.touching && balls.len() % 2 == 1;
-            let p = if touching_pair {
-                let prev = balls[balls.len() - 1].center;
-                let a: f64 = rng.random_range(0.0..std::f64::consts::TAU);
-                prev + Vector3::new(a.cos(), a.sin(), 0.0) * (2.0 * radius + 0.5)
-            } else {
-                Vector3::new(
-                    rng.random_range(70.0..185.0),
-                    rng.random_range(-105.0..105.0),
-                    radius,
-                )
-            };
-            // Clear of the other balls, and standing on the table, not inside a bin's wall.
-            let clear = balls.iter().all(|b| (b.center - p).norm() >= 2.0 * radius + 0.4)
-                && bins.iter().all(|b| b.distance_xy(p.x, p.y) >= radius + 0.5);
-            if clear && reachable(&p) && p.xy().norm() > 70.0 {
-                balls.push(SimBall {
-                    color: color.clone(),
-                    rgb: ball_rgb(&color),
-                    center: p,
-                    radius,
-                });
-            }
-        }
+        let balls = place_balls(&model, &bins, &[], spec, &mut rng);
         let clutter = if spec.distractor {
             // A purple cap, as round as a ball but of no class.
             vec![SimBall {
@@ -179,6 +155,7 @@ impl World {
             Vec::new()
         };
         let places = vec![BallPlace::OnTable; balls.len()];
+        let time: SharedClock = clock.clone();
         World {
             model,
             firmware,
@@ -190,11 +167,34 @@ impl World {
             lighting: spec.lighting,
             capture_tolerance: 10.0,
             missed_grasps: 0,
+            board: BoardPlace::Table,
+            time,
             renderer,
             held: None,
             events_seen: 0,
             frames: 0,
         }
+    }
+
+    /// Run the firmware on `clock` from now on (the wall clock, when the arm is driven over UDP
+    /// by another process) instead of the world's virtual clock.
+    pub fn run_on(&mut self, clock: SharedClock) {
+        self.time = clock;
+    }
+
+    /// Put `spec.balls` more balls on the table, clear of those there and of the bins.
+    pub fn add_balls(&mut self, spec: &SceneSpec) {
+        let mut rng = SmallRng::seed_from_u64(spec.seed);
+        let on_table: Vec<SimBall> = self
+            .balls
+            .iter()
+            .zip(&self.places)
+            .filter(|(_, p)| **p == BallPlace::OnTable)
+            .map(|(b, _)| b.clone())
+            .collect();
+        let new = place_balls(&self.model, &self.bins, &on_table, spec, &mut rng);
+        self.places.extend(new.iter().map(|_| BallPlace::OnTable));
+        self.balls.extend(new);
     }
 
     /// The arm's link to this world's firmware (the real protocol, in-process).
@@ -215,7 +215,7 @@ impl World {
     pub fn sync(&mut self) {
         let (events, now_q) = {
             let Ok(mut fw) = self.firmware.lock() else { return };
-            fw.advance_to(hephaestus_link::Clock::now(self.clock.as_ref()));
+            fw.advance_to(self.time.now());
             (fw.gripper_events[self.events_seen..].to_vec(), fw.true_position())
         };
         self.events_seen += events.len();
@@ -327,11 +327,17 @@ impl World {
         self.renderer.render(&scene, self.frames)
     }
 
-    /// A camera frame of the world now.
+    /// A camera frame of the world now (the held-up board fills the view while it is held).
     pub fn frame(&mut self) -> RgbImage {
         self.sync();
         self.frames += 1;
-        self.renderer.render(&self.scene(), self.frames)
+        match &self.board {
+            BoardPlace::Table => self.renderer.render(&self.scene(), self.frames),
+            BoardPlace::Held(pose) => {
+                let photo = self.renderer.render_board(&Board::printed(), pose, 30, 215, 120);
+                image::DynamicImage::ImageLuma8(photo).to_rgb8()
+            }
+        }
     }
 
     /// The camera's renderer.
@@ -344,4 +350,76 @@ impl World {
 pub fn mounted_renderer() -> Arc<Renderer> {
     let (camera, pose) = mounted_camera();
     Arc::new(Renderer::new(camera, pose))
+}
+
+/// Where a person holds `board` up in front of the mounted camera for intrinsics photo `a`
+/// (any real number; nearby values give nearby poses): its centre 280–380 mm from the lens
+/// and up to 45 mm off the axis, tilted up to about 30° (board → camera; the centre is the
+/// middle of its inner corners).
+pub fn held_board_pose(board: &Board, a: f64) -> nalgebra::IsometryMatrix3<f64> {
+    let r = Vector3::new(0.4 * a.sin(), 0.4 * (1.3 * a).cos(), 0.5 * (0.7 * a).sin());
+    let centre = Vector3::new(
+        45.0 * (1.7 * a).sin(),
+        35.0 * (1.1 * a).cos(),
+        330.0 + 50.0 * (0.5 * a).sin(),
+    );
+    let middle = Vector3::new(
+        (board.cols - 1) as f64 * board.square_mm / 2.0,
+        (board.rows - 1) as f64 * board.square_mm / 2.0,
+        0.0,
+    );
+    pose_from(&r, &(centre - nalgebra::Rotation3::new(r) * middle))
+}
+
+/// `spec.balls` balls within reach of `model`, clear of `others`, of each other and of the bins'
+/// walls, standing on the table (at most 10 000 tries: a crowded table gets fewer).
+fn place_balls(
+    model: &ArmModel,
+    bins: &[Bin],
+    others: &[SimBall],
+    spec: &SceneSpec,
+    rng: &mut SmallRng,
+) -> Vec<SimBall> {
+    let radius = 12.0;
+    let mut balls: Vec<SimBall> = Vec::new();
+    let reachable = |p: &Vector3<f64>| {
+        let seed = JointVector::zeros();
+        [0.0, 45.0].iter().all(|dz| {
+            model
+                .solve_ik(&(p + Vector3::new(0.0, 0.0, *dz)), &seed, &IkSolver::Analytic)
+                .is_ok()
+        })
+    };
+    let mut tries = 0;
+    while balls.len() < spec.balls && tries < 10_000 {
+        tries += 1;
+        let color = spec.colors[balls.len() % spec.colors.len()].clone();
+        let touching_pair = spec.touching && balls.len() % 2 == 1;
+        let p = if touching_pair {
+            let prev = balls[balls.len() - 1].center;
+            let a: f64 = rng.random_range(0.0..std::f64::consts::TAU);
+            prev + Vector3::new(a.cos(), a.sin(), 0.0) * (2.0 * radius + 0.5)
+        } else {
+            Vector3::new(
+                rng.random_range(70.0..185.0),
+                rng.random_range(-105.0..105.0),
+                radius,
+            )
+        };
+        // Clear of the other balls, and standing on the table, not inside a bin's wall.
+        let clear = balls
+            .iter()
+            .chain(others)
+            .all(|b| (b.center - p).norm() >= 2.0 * radius + 0.4)
+            && bins.iter().all(|b| b.distance_xy(p.x, p.y) >= radius + 0.5);
+        if clear && reachable(&p) && p.xy().norm() > 70.0 {
+            balls.push(SimBall {
+                color: color.clone(),
+                rgb: ball_rgb(&color),
+                center: p,
+                radius,
+            });
+        }
+    }
+    balls
 }
