@@ -1,11 +1,13 @@
 //! Frames from a webcam, for the real arm's sort: V4L2 capture (pure Rust, through `linuxvideo`)
 //! on a background thread that always holds the newest frame, and decoding of the pixel formats
-//! webcams offer (YUYV, MJPEG, RGB/BGR) into RGB.
+//! webcams offer (YUYV, MJPEG, RGB/BGR) into RGB; or a network camera over HTTP (a JPEG
+//! snapshot endpoint or an MJPEG stream).
 //!
-//! Owns only the camera device. It knows nothing of calibration or detection: it hands out
+//! Owns only the camera device or connection. It knows nothing of calibration or detection: it hands out
 //! frames the size they were asked for, or a clear error.
 
 mod decode;
+mod network;
 #[cfg(target_os = "linux")]
 mod v4l2;
 
@@ -13,6 +15,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 pub use decode::{PixelLayout, decode};
+pub use network::NetworkCamera;
 #[cfg(target_os = "linux")]
 pub use v4l2::Webcam;
 
@@ -70,9 +73,61 @@ pub enum WebcamError {
     /// A frame could not be decoded.
     #[error("bad frame: {0}")]
     Decode(String),
+    /// A network camera could not be reached or answered with no frame.
+    #[error("the camera at {url}: {message}")]
+    Network {
+        /// Its URL.
+        url: String,
+        /// What went wrong.
+        message: String,
+    },
     /// Not Linux: no V4L2.
     #[error("V4L2 webcams need Linux")]
     Unsupported,
+}
+
+/// Where frames come from: a V4L2 device or a network camera's URL.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CameraSource {
+    /// A webcam, e.g. `/dev/video0`.
+    Device(PathBuf),
+    /// A JPEG snapshot endpoint or an MJPEG stream, `http://HOST:PORT/PATH`.
+    Url(String),
+}
+
+impl std::fmt::Display for CameraSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            CameraSource::Device(path) => write!(f, "{}", path.display()),
+            CameraSource::Url(url) => f.write_str(url),
+        }
+    }
+}
+
+/// An open camera of either kind.
+pub enum OpenCamera {
+    /// A V4L2 webcam.
+    Webcam(Webcam),
+    /// A network camera.
+    Network(NetworkCamera),
+}
+
+impl OpenCamera {
+    /// Open `source` for frames of `options`' size.
+    pub fn open(source: &CameraSource, options: WebcamOptions) -> Result<OpenCamera, WebcamError> {
+        Ok(match source {
+            CameraSource::Device(path) => OpenCamera::Webcam(Webcam::open(path, options)?),
+            CameraSource::Url(url) => OpenCamera::Network(NetworkCamera::open(url, options)?),
+        })
+    }
+
+    /// The newest frame, taken after this call.
+    pub fn frame(&mut self) -> Result<image::RgbImage, WebcamError> {
+        match self {
+            OpenCamera::Webcam(w) => w.frame(),
+            OpenCamera::Network(n) => n.frame(),
+        }
+    }
 }
 
 /// How to open a webcam.
