@@ -1,0 +1,298 @@
+//! The whole workstation emulated across process boundaries, for the real-arm commands to run
+//! against unchanged: the simulated world's firmware over UDP (the arm's own protocol) and its
+//! mounted camera over HTTP, on the wall clock. The world starts as a real bench does: the
+//! board on the table and no balls, so the user photographs the board held up (intrinsics) and
+//! the empty workspace (extrinsics) before putting balls down.
+//!
+//! HTTP, exactly:
+//! - `GET /frame.jpg`: the mounted camera's current view (JPEG);
+//! - `POST /board?pose=random`: a person holds the board up in a new random pose in front of
+//!   the camera; `POST /board?pose=table`: the board lies on the table again;
+//! - `POST /balls?n=N&seed=S`: put N more balls (1–12) on the board;
+//! - `GET /truth`: `{"balls":[{"color","position_mm":[x,y,z],"in_bin":COLOUR|null}]}`.
+//!
+//! Owns only the serving of an emulated world; the world, its firmware and its camera are the
+//! simulator's. It must not reach into the host side: clients come in through the real link
+//! and a real HTTP camera client.
+
+use std::net::SocketAddr;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+use std::time::Duration;
+
+use hephaestus_camera::Board;
+use hephaestus_kinematics::ArmModel;
+use hephaestus_link::{SharedClock, WallClock};
+use hephaestus_sim::{
+    BallPlace, BoardPlace, FaultPlan, FirmwareServer, Lighting, SceneSpec, World, held_board_pose,
+    mounted_renderer,
+};
+use hephaestus_vision::{BallColor, KNOWN_COLORS};
+use rand::rngs::SmallRng;
+use rand::{RngExt, SeedableRng};
+use serde::Serialize;
+
+/// Why the workstation could not start.
+#[derive(Debug, thiserror::Error)]
+pub enum WorkstationError {
+    /// The firmware's UDP address could not be bound.
+    #[error("cannot listen for the firmware on {addr}: {source}")]
+    Udp {
+        /// The address asked for.
+        addr: String,
+        /// What the system said.
+        source: std::io::Error,
+    },
+    /// The camera's HTTP address could not be bound.
+    #[error("cannot serve the camera on {addr}: {message}")]
+    Http {
+        /// The address asked for.
+        addr: String,
+        /// What the server said.
+        message: String,
+    },
+}
+
+/// What to emulate and where.
+#[derive(Debug, Clone)]
+pub struct WorkstationOptions {
+    /// The firmware's UDP address (port 0: any free one).
+    pub udp: String,
+    /// The camera's HTTP address (port 0: any free one).
+    pub http: String,
+    /// Seed of the held board's poses, the light's noise and the default ball placement.
+    pub seed: u64,
+    /// The arm (a user's `[arm]`): the emulated one is built to match.
+    pub model: ArmModel,
+    /// Faults the firmware injects.
+    pub faults: FaultPlan,
+}
+
+/// A running emulated workstation; stops when dropped.
+pub struct Workstation {
+    firmware: FirmwareServer,
+    http: SocketAddr,
+    stop: Arc<AtomicBool>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl Workstation {
+    /// Start the world, its firmware on UDP and its camera on HTTP.
+    pub fn spawn(options: WorkstationOptions) -> Result<Workstation, WorkstationError> {
+        let spec = SceneSpec {
+            seed: options.seed,
+            colors: default_colors(),
+            balls: 0,
+            lighting: Lighting::normal(),
+            touching: false,
+            distractor: false,
+        };
+        let mut world = World::with_model(&spec, mounted_renderer(), options.model);
+        let wall: SharedClock = Arc::new(WallClock::new());
+        world.run_on(wall.clone());
+        if let Ok(mut fw) = world.firmware.lock() {
+            fw.faults = options.faults;
+        }
+        let firmware =
+            FirmwareServer::spawn(&options.udp, world.firmware.clone(), wall).map_err(|source| {
+                WorkstationError::Udp {
+                    addr: options.udp.clone(),
+                    source,
+                }
+            })?;
+        let server = tiny_http::Server::http(&options.http).map_err(|e| WorkstationError::Http {
+            addr: options.http.clone(),
+            message: e.to_string(),
+        })?;
+        let http = server
+            .server_addr()
+            .to_ip()
+            .ok_or_else(|| WorkstationError::Http {
+                addr: options.http.clone(),
+                message: "not an IP address".into(),
+            })?;
+        let stop = Arc::new(AtomicBool::new(false));
+        let thread = {
+            let (stop, world) = (stop.clone(), Arc::new(Mutex::new(world)));
+            let mut rng = SmallRng::seed_from_u64(options.seed);
+            std::thread::Builder::new()
+                .name("camera-http".into())
+                .spawn(move || {
+                    while !stop.load(Ordering::Relaxed) {
+                        let Ok(Some(request)) = server.recv_timeout(Duration::from_millis(50)) else {
+                            continue;
+                        };
+                        let reply = match world.lock() {
+                            Ok(mut world) => answer(&mut world, request.method(), request.url(), &mut rng),
+                            Err(_) => Reply::text(500, "the world stopped"),
+                        };
+                        // A client that hung up is no reason to stop serving the others.
+                        let _ = request.respond(reply.into_response());
+                    }
+                })
+                .map_err(|e| WorkstationError::Http {
+                    addr: options.http.clone(),
+                    message: e.to_string(),
+                })?
+        };
+        Ok(Workstation {
+            firmware,
+            http,
+            stop,
+            thread: Some(thread),
+        })
+    }
+
+    /// The firmware's address.
+    pub fn udp_addr(&self) -> SocketAddr {
+        self.firmware.addr()
+    }
+
+    /// The camera's address.
+    pub fn http_addr(&self) -> SocketAddr {
+        self.http
+    }
+
+    /// Serve until the process ends.
+    pub fn wait(mut self) {
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+impl Drop for Workstation {
+    fn drop(&mut self) {
+        self.stop.store(true, Ordering::Relaxed);
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+    }
+}
+
+/// The course's four ball colours.
+fn default_colors() -> Vec<BallColor> {
+    KNOWN_COLORS.iter().map(|k| BallColor::from(k.name)).collect()
+}
+
+/// An answer: status, content type, body.
+struct Reply {
+    status: u16,
+    content_type: &'static str,
+    body: Vec<u8>,
+}
+
+impl Reply {
+    fn text(status: u16, message: &str) -> Reply {
+        Reply {
+            status,
+            content_type: "text/plain; charset=utf-8",
+            body: format!("{message}\n").into_bytes(),
+        }
+    }
+
+    fn into_response(self) -> tiny_http::Response<std::io::Cursor<Vec<u8>>> {
+        let mut response = tiny_http::Response::from_data(self.body).with_status_code(self.status);
+        if let Ok(header) = tiny_http::Header::from_bytes(&b"Content-Type"[..], self.content_type.as_bytes())
+        {
+            response.add_header(header);
+        }
+        response
+    }
+}
+
+/// One ball of `GET /truth`.
+#[derive(Debug, Serialize)]
+struct TruthBall {
+    color: BallColor,
+    position_mm: [f64; 3],
+    in_bin: Option<BallColor>,
+}
+
+/// The answer to `method url` (path and query).
+fn answer(world: &mut World, method: &tiny_http::Method, url: &str, rng: &mut SmallRng) -> Reply {
+    use tiny_http::Method::{Get, Post};
+    let (path, query) = url.split_once('?').unwrap_or((url, ""));
+    let param = |key: &str| {
+        query
+            .split('&')
+            .filter_map(|kv| kv.split_once('='))
+            .find(|(k, _)| *k == key)
+            .map(|(_, v)| v)
+    };
+    match (method, path) {
+        (Get, "/frame.jpg") => {
+            let frame = world.frame();
+            let mut jpeg = Vec::new();
+            match image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, 90).encode_image(&frame) {
+                Ok(()) => Reply {
+                    status: 200,
+                    content_type: "image/jpeg",
+                    body: jpeg,
+                },
+                Err(e) => Reply::text(500, &format!("cannot encode the frame: {e}")),
+            }
+        }
+        (Post, "/board") => match param("pose") {
+            Some("random") => {
+                let a = rng.random_range(0.0..12.0);
+                world.board = BoardPlace::Held(held_board_pose(&Board::printed(), a));
+                Reply::text(200, "the board is held up in front of the camera")
+            }
+            Some("table") => {
+                world.board = BoardPlace::Table;
+                Reply::text(200, "the board lies on the table")
+            }
+            _ => Reply::text(400, "pose must be random or table"),
+        },
+        (Post, "/balls") => {
+            let n = param("n").and_then(|v| v.parse::<usize>().ok());
+            let seed = param("seed").map_or(Some(0), |v| v.parse::<u64>().ok());
+            match (n, seed) {
+                (Some(n @ 1..=12), Some(seed)) => {
+                    let before = world.balls.len();
+                    world.add_balls(&SceneSpec {
+                        seed,
+                        colors: default_colors(),
+                        balls: n,
+                        lighting: world.lighting,
+                        touching: false,
+                        distractor: false,
+                    });
+                    Reply::text(200, &format!("{} balls put down", world.balls.len() - before))
+                }
+                _ => Reply::text(400, "n must be 1–12 and seed a whole number"),
+            }
+        }
+        (Get, "/truth") => {
+            world.sync();
+            let balls: Vec<TruthBall> = world
+                .balls
+                .iter()
+                .zip(&world.places)
+                .map(|(b, place)| TruthBall {
+                    color: b.color.clone(),
+                    position_mm: [b.center.x, b.center.y, b.center.z],
+                    in_bin: match place {
+                        BallPlace::InBin(c) => Some(c.clone()),
+                        _ => None,
+                    },
+                })
+                .collect();
+            match serde_json::to_vec(&serde_json::json!({ "balls": balls })) {
+                Ok(body) => Reply {
+                    status: 200,
+                    content_type: "application/json",
+                    body,
+                },
+                Err(e) => Reply::text(500, &e.to_string()),
+            }
+        }
+        (_, "/frame.jpg" | "/board" | "/balls" | "/truth") => Reply::text(405, "wrong method for this path"),
+        _ => Reply::text(
+            404,
+            "no such path: GET /frame.jpg, POST /board, POST /balls, GET /truth",
+        ),
+    }
+}
