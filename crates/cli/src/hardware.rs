@@ -14,6 +14,7 @@ use hephaestus_link::{
     WallClock,
 };
 use hephaestus_sim::{Fault, FaultPlan, FirmwareServer, VirtualBus, VirtualFirmware};
+use hephaestus_workstation::{Workstation, WorkstationOptions};
 use nalgebra::Vector3;
 use serde_json::json;
 
@@ -34,6 +35,13 @@ pub struct EmulateArgs {
     /// Emulate an LX-224 bus with servos 1, 2, 3 on a pseudo-terminal; prints its path.
     #[arg(long)]
     lx224: bool,
+    /// Emulate the whole workstation: the firmware drives a simulated world (board, bins,
+    /// balls put down over HTTP) whose mounted camera is served at --camera-http.
+    #[arg(long, requires_all = ["udp", "camera_http"])]
+    world: bool,
+    /// Serve the world's camera and its controls over HTTP at ADDR (with --world).
+    #[arg(long, value_name = "ADDR", requires = "world")]
+    camera_http: Option<String>,
     /// Inject a fault: drop:P, corrupt:P, garbage:P, delay:MS, silent:ID, silent. Repeatable.
     #[arg(long = "fault", value_name = "KIND")]
     faults: Vec<String>,
@@ -63,7 +71,27 @@ pub fn emulate(config: &Config, args: &EmulateArgs, json_out: bool) -> CommandRe
         };
         let _ = crate::output::print(&format!("{line}\n"));
     };
-    if args.lx224 {
+    if args.world {
+        let options = WorkstationOptions {
+            udp: args.udp.clone().unwrap_or_default(),
+            http: args.camera_http.clone().unwrap_or_default(),
+            seed: args.seed,
+            model: config.arm_model().map_err(Failure::bad_input)?,
+            faults: plan,
+        };
+        let station = Workstation::spawn(options).map_err(Failure::bad_input)?;
+        let (udp, http) = (
+            format!("udp://{}", station.udp_addr()),
+            format!("http://{}", station.http_addr()),
+        );
+        let line = if json_out {
+            json!({ "udp": udp, "http": http }).to_string()
+        } else {
+            format!("emulated workstation: firmware on {udp}, camera on {http}/frame.jpg (Ctrl-C to stop)")
+        };
+        let _ = crate::output::print(&format!("{line}\n"));
+        station.wait();
+    } else if args.lx224 {
         let bus = VirtualBus::spawn(plan)
             .map_err(|e| Failure::BadInput(format!("cannot create a pseudo-terminal: {e}")))?;
         announce("lx224", bus.path());

@@ -6,6 +6,7 @@
 //! 2 bad input, 3 a well-formed request that cannot be met or a job partly failed.
 
 mod camera;
+mod capture;
 mod files;
 mod hardware;
 mod kinematics;
@@ -82,6 +83,12 @@ enum Command {
         after_help = "Examples:\n  hephaestus calibrate intrinsics photos/ --square 25 --model fisheye --out camera.toml --report report/\n  hephaestus calibrate extrinsics board.png --camera camera.toml --out extrinsics.toml"
     )]
     Calibrate(camera::CalibrateCommand),
+    /// Camera tools: photos from the webcam or a network camera.
+    #[command(
+        subcommand,
+        after_help = "Examples:\n  hephaestus camera capture --camera-device /dev/video0 --out photos/ --count 60 --interval 2\n  hephaestus camera capture --camera-url http://127.0.0.1:8080/frame.jpg --once empty.png"
+    )]
+    Camera(capture::CameraCommand),
     /// Remove the lens distortion from an image.
     #[command(after_help = "Example: hephaestus undistort frame.png --camera camera.toml --out flat.png")]
     Undistort(camera::UndistortArgs),
@@ -101,9 +108,10 @@ enum Command {
         after_help = "Example: hephaestus vision tune balls.png --out hephaestus.toml"
     )]
     Vision(vision::VisionCommand),
-    /// Run an emulated arm: the firmware over UDP, or an LX-224 bus on a pseudo-terminal.
+    /// Run an emulated arm: the firmware over UDP (with --world, the whole workstation and its
+    /// camera over HTTP), or an LX-224 bus on a pseudo-terminal.
     #[command(
-        after_help = "Examples:\n  hephaestus emulate --udp 127.0.0.1:1865\n  hephaestus emulate --lx224 --fault silent:2"
+        after_help = "Examples:\n  hephaestus emulate --udp 127.0.0.1:1865\n  hephaestus emulate --lx224 --fault silent:2\n  hephaestus emulate --udp 127.0.0.1:1865 --world --camera-http 127.0.0.1:8080"
     )]
     Emulate(hardware::EmulateArgs),
     /// Drive the arm through its firmware (udp://ADDR, hid) or its servo bus (lx224:PATH).
@@ -162,6 +170,7 @@ fn run(cli: &Cli) -> CommandResult {
         Command::Urdf(args) => plot::urdf(&arm, args),
         Command::Detect(args) => vision::detect(&config, cli.config.as_deref(), args),
         Command::Calibrate(command) => camera::calibrate(&config, cli.config.as_deref(), command),
+        Command::Camera(command) => capture::camera(&config, command),
         Command::Undistort(args) => camera::undistort(args),
         Command::Locate(args) => camera::locate(&config, args),
         Command::Vision(command) => vision::vision(&config, cli.config.as_deref(), command),

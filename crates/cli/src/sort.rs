@@ -13,7 +13,7 @@ use hephaestus_sim::{Lighting, SceneSpec, World};
 use hephaestus_sorter::{FrameSource, Observer, Perception, SortEvent, run_observed};
 use hephaestus_vision::BallColor;
 use hephaestus_vision::Detector;
-use hephaestus_webcam::{Webcam, WebcamError, WebcamOptions};
+use hephaestus_webcam::{CameraSource, OpenCamera, WebcamError, WebcamOptions};
 use image::RgbImage;
 use rand::SeedableRng;
 use rand::rngs::SmallRng;
@@ -57,11 +57,14 @@ pub struct SortArgs {
     realtime: bool,
     /// Sort with the real arm instead: its firmware (udp://ADDR, hid) or its servo bus
     /// (lx224:PATH), with the webcam and the calibration below.
-    #[arg(long, requires_all = ["camera_device", "camera", "extrinsics"])]
+    #[arg(long, requires_all = ["frames", "camera", "extrinsics"])]
     link: Option<String>,
     /// The webcam (V4L2), e.g. /dev/video0.
-    #[arg(long, value_name = "/dev/videoN", requires = "link")]
+    #[arg(long, value_name = "/dev/videoN", requires = "link", group = "frames")]
     camera_device: Option<PathBuf>,
+    /// Or a network camera: a JPEG snapshot URL or an MJPEG stream, http://HOST:PORT/PATH.
+    #[arg(long, value_name = "URL", requires = "link", group = "frames")]
+    camera_url: Option<String>,
     /// The webcam's intrinsics (`hephaestus calibrate intrinsics`).
     #[arg(long, value_name = "camera.toml", requires = "link")]
     camera: Option<PathBuf>,
@@ -184,10 +187,13 @@ fn ball_line(color: &str, start_mm: [f64; 2], bin: Option<&str>, error: Option<&
 
 pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> CommandResult {
     check_sort_outputs(a, config_path)?;
-    if let (Some(link), Some(device), Some(camera), Some(extrinsics)) =
-        (&a.link, &a.camera_device, &a.camera, &a.extrinsics)
-    {
-        return sort_real(config, a, link, device, camera, extrinsics);
+    if let (Some(link), Some(frames), Some(camera), Some(extrinsics)) = (
+        &a.link,
+        camera_source(&a.camera_device, &a.camera_url),
+        &a.camera,
+        &a.extrinsics,
+    ) {
+        return sort_real(config, a, link, &frames, camera, extrinsics);
     }
     if a.colors.is_empty() || a.balls == 0 || a.balls > 12 {
         return Err(Failure::BadInput(
@@ -250,8 +256,26 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Comman
     }
 }
 
-/// The webcam as the sorter's eyes.
-struct WebcamEyes(Webcam);
+/// The camera named by `--camera-device` or `--camera-url` (clap lets through at most one).
+pub fn camera_source(device: &Option<PathBuf>, url: &Option<String>) -> Option<CameraSource> {
+    match (device, url) {
+        (Some(path), _) => Some(CameraSource::Device(path.clone())),
+        (None, Some(url)) => Some(CameraSource::Url(url.clone())),
+        (None, None) => None,
+    }
+}
+
+/// Open a camera for frames of `width` × `height`: a camera that is there but gives no frames
+/// is an unmet request (3), a wrong name or size bad input (2).
+pub fn open_camera(source: &CameraSource, width: u32, height: u32) -> Result<OpenCamera, Failure> {
+    OpenCamera::open(source, WebcamOptions::new(width, height)).map_err(|e| match e {
+        WebcamError::Timeout(_) | WebcamError::Stream(_) | WebcamError::Network { .. } => Failure::unmet(e),
+        _ => Failure::bad_input(e),
+    })
+}
+
+/// The camera as the sorter's eyes.
+struct WebcamEyes(OpenCamera);
 
 impl FrameSource for WebcamEyes {
     type Error = WebcamError;
@@ -266,7 +290,7 @@ fn sort_real(
     config: &Config,
     a: &SortArgs,
     link: &str,
-    device: &Path,
+    frames: &CameraSource,
     camera: &Path,
     extrinsics: &Path,
 ) -> CommandResult {
@@ -280,10 +304,7 @@ fn sort_real(
     };
     // The camera first: a wrong device fails before the arm moves.
     let [w, h] = perception.camera.image_size;
-    let webcam = Webcam::open(device, WebcamOptions::new(w, h)).map_err(|e| match e {
-        WebcamError::Timeout(_) | WebcamError::Stream(_) => Failure::unmet(e),
-        _ => Failure::bad_input(e),
-    })?;
+    let webcam = open_camera(frames, w, h)?;
     let model = config.arm_model().map_err(Failure::bad_input)?;
     let link = open_link(link, config, &model)?;
     let mut arm = Arm::new(model, link, Arc::new(WallClock::new()), ArmSettings::default());

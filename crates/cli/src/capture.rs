@@ -1,0 +1,183 @@
+//! `camera capture`: photos from the webcam or a network camera, for calibration (each shot
+//! checked for the board as it is taken) or the one photo of the empty workspace.
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use clap::{Args, Subcommand};
+use hephaestus_camera::{PhotoOptions, find_board};
+use hephaestus_config::Config;
+use serde_json::json;
+
+use crate::files::{Output, check_outputs, make_dir, save_image};
+use crate::output::{CommandResult, Failure, Report, note};
+use crate::sort::{camera_source, open_camera};
+
+#[derive(Subcommand)]
+pub enum CameraCommand {
+    /// Take photos: numbered PNGs in a folder (each checked for the board), or one file.
+    #[command(
+        after_help = "Examples:\n  hephaestus camera capture --camera-device /dev/video0 --out photos/ --count 60 --interval 2\n  hephaestus camera capture --camera-url http://127.0.0.1:8080/frame.jpg --once empty.png"
+    )]
+    Capture(CaptureArgs),
+}
+
+#[derive(Args)]
+pub struct CaptureArgs {
+    /// The webcam (V4L2), e.g. /dev/video0.
+    #[arg(
+        long,
+        value_name = "/dev/videoN",
+        group = "frames",
+        required_unless_present = "camera_url"
+    )]
+    camera_device: Option<PathBuf>,
+    /// Or a network camera: a JPEG snapshot URL or an MJPEG stream, http://HOST:PORT/PATH.
+    #[arg(long, value_name = "URL", group = "frames")]
+    camera_url: Option<String>,
+    /// Frame size, WIDTHxHEIGHT: the size the camera will be calibrated and used at.
+    #[arg(long, default_value = "800x600", value_parser = parse_size)]
+    size: (u32, u32),
+    /// Take one photo into FILE (.png or .jpg): the extrinsics photo.
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["out", "count", "interval"], required_unless_present = "out")]
+    once: Option<PathBuf>,
+    /// Take numbered photos (photo-001.png …) into DIR, made if absent.
+    #[arg(long, value_name = "DIR")]
+    out: Option<PathBuf>,
+    /// How many photos (the paper took 60).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    count: u32,
+    /// Seconds between photos, to move the board in between.
+    #[arg(long, default_value_t = 2.0, value_parser = crate::units::finite)]
+    interval: f64,
+    /// Side of the board's squares (mm), for the per-shot check; the configuration's by default.
+    #[arg(long, value_parser = crate::units::finite)]
+    square: Option<f64>,
+}
+
+fn parse_size(s: &str) -> Result<(u32, u32), String> {
+    let (w, h) = s
+        .split_once(['x', '×'])
+        .ok_or_else(|| format!("`{s}` is not WIDTHxHEIGHT"))?;
+    let side = |v: &str| match v.trim().parse::<u32>() {
+        Ok(n @ 1..=16384) => Ok(n),
+        _ => Err(format!("`{v}` is not a side of 1–16384 px")),
+    };
+    Ok((side(w)?, side(h)?))
+}
+
+/// The parts of the image (a 3×3 grid) that no photo's board has touched yet.
+#[derive(Debug, Default)]
+struct Coverage {
+    seen: [[bool; 3]; 3],
+}
+
+impl Coverage {
+    const NAMES: [[&str; 3]; 3] = [
+        ["top left", "top", "top right"],
+        ["left", "middle", "right"],
+        ["bottom left", "bottom", "bottom right"],
+    ];
+
+    fn add(&mut self, pixels: impl Iterator<Item = (f64, f64)>, (w, h): (u32, u32)) {
+        for (x, y) in pixels {
+            let col = ((3.0 * x / w as f64) as usize).min(2);
+            let row = ((3.0 * y / h as f64) as usize).min(2);
+            self.seen[row][col] = true;
+        }
+    }
+
+    fn uncovered(&self) -> Vec<&'static str> {
+        (0..9)
+            .filter(|k| !self.seen[k / 3][k % 3])
+            .map(|k| Self::NAMES[k / 3][k % 3])
+            .collect()
+    }
+}
+
+pub fn camera(config: &Config, command: &CameraCommand) -> CommandResult {
+    let CameraCommand::Capture(a) = command;
+    let source = camera_source(&a.camera_device, &a.camera_url)
+        .ok_or_else(|| Failure::BadInput("name a camera: --camera-device or --camera-url".into()))?;
+    if !(a.interval >= 0.0 && a.interval <= 3600.0) {
+        return Err(Failure::BadInput("--interval must be 0–3600 s".into()));
+    }
+    let square = a.square.unwrap_or(config.camera.square_mm);
+    hephaestus_camera::check_square_mm("--square", square).map_err(Failure::bad_input)?;
+    match (&a.once, &a.out) {
+        (Some(file), _) => check_outputs(&[], &[Output::Image(file)])?,
+        (None, Some(dir)) => check_outputs(&[], &[Output::Dir(dir)])?,
+        (None, None) => return Err(Failure::BadInput("say where: --once FILE or --out DIR".into())),
+    }
+    let (w, h) = a.size;
+    let mut camera = open_camera(&source, w, h)?;
+    if let Some(file) = &a.once {
+        let frame = camera.frame().map_err(Failure::unmet)?;
+        save_image(file, &frame)?;
+        return Ok(Report::new(
+            json!({ "file": file, "width": w, "height": h }),
+            format!("{} ({w}×{h}) from {source}\n", file.display()),
+        ));
+    }
+    let dir = a
+        .out
+        .as_ref()
+        .ok_or_else(|| Failure::BadInput("--out DIR".into()))?;
+    make_dir(dir)?;
+    let options = PhotoOptions::new(square);
+    let mut coverage = Coverage::default();
+    let mut shots = Vec::new();
+    let start = Instant::now();
+    for k in 0..a.count {
+        // Paced from the start, so the photos come every `interval` whatever each one took.
+        let due = start + Duration::from_secs_f64(a.interval * k as f64);
+        std::thread::sleep(due.saturating_duration_since(Instant::now()));
+        let frame = camera.frame().map_err(Failure::unmet)?;
+        let file = dir.join(format!("photo-{:03}.png", k + 1));
+        save_image(&file, &frame)?;
+        let gray = image::DynamicImage::ImageRgb8(frame).to_luma8();
+        let photo = find_board(file.display().to_string(), &gray, &options);
+        let line = match &photo.board {
+            Ok(board) => {
+                coverage.add(board.corners.iter().map(|c| (c.pixel.x, c.pixel.y)), (w, h));
+                let left = coverage.uncovered();
+                format!(
+                    "{}: board {}×{} ({} corners); not yet covered: {}",
+                    file.display(),
+                    board.cols,
+                    board.rows,
+                    board.corners.len(),
+                    if left.is_empty() {
+                        "nothing".to_owned()
+                    } else {
+                        left.join(", ")
+                    }
+                )
+            }
+            Err(why) => format!("{}: no board ({why})", file.display()),
+        };
+        // Said as it happens (on stderr): the user moves the board by what the last shot showed.
+        note(&line);
+        shots.push(json!({
+            "file": file,
+            "board": photo.board.as_ref().ok().map(|b| json!({ "cols": b.cols, "rows": b.rows, "corners": b.corners.len() })),
+            "miss": photo.board.as_ref().err().map(|e| e.to_string()),
+        }));
+    }
+    let found = shots.iter().filter(|s| !s["board"].is_null()).count();
+    let left = coverage.uncovered();
+    let human = format!(
+        "{found} of {} photos in {} show the board; not covered: {}\n",
+        shots.len(),
+        dir.display(),
+        if left.is_empty() {
+            "nothing".to_owned()
+        } else {
+            left.join(", ")
+        }
+    );
+    Ok(Report::new(
+        json!({ "photos": shots, "with_board": found, "uncovered": coverage.uncovered() }),
+        human,
+    ))
+}

@@ -1,0 +1,335 @@
+//! The real path end to end: `emulate --world` in a child process is the workstation (firmware
+//! over UDP, camera over HTTP), and the commands a user runs on a real bench run unchanged
+//! against it, each in its own process: photos with `camera capture`, `calibrate intrinsics`
+//! and `extrinsics`, then `sort --link udp://… --camera-url …`; the world's `/truth` judges.
+#![allow(clippy::unwrap_used)]
+
+mod common;
+
+use common::{bin, json, run, s, scratch};
+
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::TcpStream;
+use std::path::Path;
+use std::process::{Child, Output, Stdio};
+use std::time::{Duration, Instant};
+
+use serde_json::Value;
+
+/// An emulated workstation in a child process, ended by its own id when dropped.
+struct Station {
+    child: Child,
+    udp: String,
+    http: String,
+}
+
+impl Drop for Station {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+    }
+}
+
+fn station(extra: &[&str]) -> Station {
+    let mut child = bin()
+        .args([
+            "emulate",
+            "--udp",
+            "127.0.0.1:0",
+            "--world",
+            "--camera-http",
+            "127.0.0.1:0",
+            "--json",
+        ])
+        .args(extra)
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let v: Value = serde_json::from_str(&line).unwrap_or_else(|_| panic!("first line is JSON: {line}"));
+    let (udp, http) = (v["udp"].as_str().unwrap(), v["http"].as_str().unwrap());
+    assert!(udp.starts_with("udp://") && http.starts_with("http://"), "{v}");
+    Station {
+        child,
+        udp: udp.to_owned(),
+        http: http.to_owned(),
+    }
+}
+
+/// One HTTP/1.0 request to the station (so the body comes whole, not chunked): status and body
+/// (a bounded wait).
+fn http(station: &Station, method: &str, path: &str) -> (u16, Vec<u8>) {
+    let host = station.http.trim_start_matches("http://");
+    let mut stream = TcpStream::connect(host).unwrap();
+    stream.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
+    write!(
+        stream,
+        "{method} {path} HTTP/1.0\r\nHost: {host}\r\nContent-Length: 0\r\n\r\n"
+    )
+    .unwrap();
+    let mut reply = Vec::new();
+    stream.read_to_end(&mut reply).unwrap();
+    let head_end = reply.windows(4).position(|w| w == b"\r\n\r\n").unwrap();
+    let status = String::from_utf8_lossy(&reply[..head_end])
+        .split_whitespace()
+        .nth(1)
+        .unwrap()
+        .parse()
+        .unwrap();
+    (status, reply[head_end + 4..].to_vec())
+}
+
+fn post(station: &Station, path: &str) {
+    let (status, body) = http(station, "POST", path);
+    assert_eq!(status, 200, "{path}: {}", String::from_utf8_lossy(&body));
+}
+
+fn truth(station: &Station) -> Vec<Value> {
+    let (status, body) = http(station, "GET", "/truth");
+    assert_eq!(status, 200);
+    let v: Value = serde_json::from_slice(&body).unwrap();
+    v["balls"].as_array().unwrap().clone()
+}
+
+/// Run the binary with `args`, ended by its own id if it takes longer than `limit`.
+fn run_within(args: &[&str], limit: Duration) -> Output {
+    let mut child = bin()
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let deadline = Instant::now() + limit;
+    while child.try_wait().unwrap().is_none() {
+        if Instant::now() > deadline {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("{args:?} took longer than {limit:?}");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    child.wait_with_output().unwrap()
+}
+
+/// Intrinsics from photos of the board held up, then the board's pose from the empty
+/// workspace: the files `camera.toml` and `extrinsics.toml` in `dir`.
+fn calibrate(station: &Station, dir: &Path) {
+    let frame = format!("{}/frame.jpg", station.http);
+    let photos = dir.join("photos");
+    std::fs::create_dir_all(&photos).unwrap();
+    for k in 0..12 {
+        post(station, "/board?pose=random");
+        let file = photos.join(format!("view-{k:02}.png"));
+        json(&[
+            "camera",
+            "capture",
+            "--camera-url",
+            &frame,
+            "--once",
+            s(&file),
+            "--json",
+        ]);
+    }
+    let camera = dir.join("camera.toml");
+    let intrinsics = json(&[
+        "calibrate",
+        "intrinsics",
+        s(&photos),
+        "--out",
+        s(&camera),
+        "--json",
+    ]);
+    assert!(intrinsics["rms_px"].as_f64().unwrap() < 0.5, "{intrinsics}");
+    post(station, "/board?pose=table");
+    let empty = dir.join("empty.png");
+    json(&[
+        "camera",
+        "capture",
+        "--camera-url",
+        &frame,
+        "--once",
+        s(&empty),
+        "--json",
+    ]);
+    let extrinsics = dir.join("extrinsics.toml");
+    json(&[
+        "calibrate",
+        "extrinsics",
+        s(&empty),
+        "--camera",
+        s(&camera),
+        "--out",
+        s(&extrinsics),
+        "--json",
+    ]);
+}
+
+fn sort_args<'a>(station: &'a Station, frame: &'a str, dir: &'a Path) -> Vec<String> {
+    [
+        "sort",
+        "--link",
+        &station.udp,
+        "--camera-url",
+        frame,
+        "--camera",
+        s(&dir.join("camera.toml")),
+        "--extrinsics",
+        s(&dir.join("extrinsics.toml")),
+        "--json",
+    ]
+    .map(str::to_owned)
+    .to_vec()
+}
+
+#[test]
+#[ignore = "runs on the wall clock: about a minute"]
+fn the_real_commands_sort_the_emulated_workstation() {
+    let dir = scratch("workstation");
+    let healthy = station(&[]);
+    calibrate(&healthy, &dir);
+    post(&healthy, "/balls?n=4&seed=3");
+    assert!(truth(&healthy).iter().all(|b| b["in_bin"].is_null()));
+    let frame = format!("{}/frame.jpg", healthy.http);
+    let args = sort_args(&healthy, &frame, &dir);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let out = run_within(&args, Duration::from_secs(240));
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let report: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(report["sorted"], 4, "{report}");
+    // The world's word, not the sorter's: every ball in its own colour's bin.
+    let balls = truth(&healthy);
+    assert_eq!(balls.len(), 4);
+    for b in &balls {
+        assert_eq!(b["in_bin"], b["color"], "{balls:?}");
+    }
+    drop(healthy);
+
+    // The same bench with the shoulder's servo gone silent: the first move stops the arm
+    // where it is, with the reason, and no ball has moved.
+    let faulty = station(&["--fault", "silent:2"]);
+    post(&faulty, "/balls?n=2&seed=4");
+    let before = truth(&faulty);
+    let frame = format!("{}/frame.jpg", faulty.http);
+    let args = sort_args(&faulty, &frame, &dir);
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let out = run_within(&args, Duration::from_secs(60));
+    assert_eq!(
+        out.status.code(),
+        Some(3),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let said = format!(
+        "{}{}",
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(said.contains("joint 2 (shoulder)"), "{said}");
+    assert_eq!(truth(&faulty), before);
+}
+
+#[test]
+fn the_workstation_serves_its_camera_and_controls() {
+    let st = station(&[]);
+    let (status, jpeg) = http(&st, "GET", "/frame.jpg");
+    assert_eq!(status, 200);
+    let table = image::load_from_memory(&jpeg).unwrap().to_rgb8();
+    assert_eq!(table.dimensions(), (800, 600));
+    // Held up, the board fills the view in gray; on the table again, the workspace is back.
+    post(&st, "/board?pose=random");
+    let held = image::load_from_memory(&http(&st, "GET", "/frame.jpg").1)
+        .unwrap()
+        .to_rgb8();
+    let colourful = |img: &image::RgbImage| {
+        img.pixels()
+            .filter(|p| p[0].abs_diff(p[1]) > 25 || p[1].abs_diff(p[2]) > 25)
+            .count()
+    };
+    assert!(colourful(&table) > 2000 && colourful(&held) < 200);
+    // `camera capture` checks each shot for the board and says what is still uncovered.
+    let dir = scratch("station-capture");
+    let frame = format!("{}/frame.jpg", st.http);
+    let shots = json(&[
+        "camera",
+        "capture",
+        "--camera-url",
+        &frame,
+        "--out",
+        s(&dir),
+        "--count",
+        "2",
+        "--interval",
+        "0",
+        "--json",
+    ]);
+    assert_eq!(shots["with_board"], 2, "{shots}");
+    assert_eq!(shots["photos"][0]["board"]["corners"], 54, "{shots}");
+    assert!(!shots["uncovered"].as_array().unwrap().is_empty());
+    assert!(dir.join("photo-002.png").is_file());
+    post(&st, "/board?pose=table");
+    // Balls go down only when asked, clear of each other.
+    assert!(truth(&st).is_empty());
+    post(&st, "/balls?n=3&seed=2");
+    post(&st, "/balls?n=2&seed=5");
+    let balls = truth(&st);
+    assert_eq!(balls.len(), 5);
+    for (i, a) in balls.iter().enumerate() {
+        for b in &balls[i + 1..] {
+            let (p, q) = (&a["position_mm"], &b["position_mm"]);
+            let d = (0..3)
+                .map(|k| (p[k].as_f64().unwrap() - q[k].as_f64().unwrap()).powi(2))
+                .sum::<f64>();
+            assert!(d.sqrt() >= 24.0, "{balls:?}");
+        }
+    }
+    // Wrong requests get the status that says so.
+    assert_eq!(http(&st, "POST", "/balls?n=0").0, 400);
+    assert_eq!(http(&st, "POST", "/balls?n=3&seed=x").0, 400);
+    assert_eq!(http(&st, "POST", "/board?pose=sideways").0, 400);
+    assert_eq!(http(&st, "GET", "/balls").0, 405);
+    assert_eq!(http(&st, "GET", "/nothing").0, 404);
+}
+
+#[test]
+fn cameras_that_are_not_there_are_one_clear_line() {
+    // Nothing listens on port 9 of this machine.
+    let out = run(&[
+        "camera",
+        "capture",
+        "--camera-url",
+        "http://127.0.0.1:9/frame.jpg",
+        "--once",
+        "x.png",
+    ]);
+    assert_eq!(out.status.code(), Some(3));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("127.0.0.1:9") && err.lines().count() == 1, "{err}");
+    let out = run(&[
+        "camera",
+        "capture",
+        "--camera-device",
+        "/dev/null/video9",
+        "--once",
+        "x.png",
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let out = run(&[
+        "camera",
+        "capture",
+        "--camera-url",
+        "http://127.0.0.1:9/f.jpg",
+        "--size",
+        "0x600",
+        "--once",
+        "x.png",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+}
