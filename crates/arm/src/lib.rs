@@ -6,6 +6,8 @@
 //! Knows nothing of balls or cameras; talks to hardware only through [`ArmLink`], so the
 //! emulated firmware plugs in unchanged.
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use hephaestus_kinematics::{ArmModel, IkError, IkSolver, JointVector, NumericOptions};
@@ -99,6 +101,9 @@ pub enum ArmError {
         /// The joint's upper limit (rad).
         max: f64,
     },
+    /// The user asked to stop (Ctrl-C, SIGTERM): the arm holds where it was.
+    #[error("interrupted: the arm holds where it was")]
+    Interrupted,
     /// An earlier fault stopped the arm; this is why.
     #[error("the arm is stopped after an earlier fault ({0}); make a new connection to go on")]
     Stopped(String),
@@ -138,6 +143,7 @@ pub struct Arm<L: ArmLink> {
     /// How moves are planned, followed and checked.
     pub settings: ArmSettings,
     stopped: Option<String>,
+    interrupt: Option<Arc<AtomicBool>>,
 }
 
 impl<L: ArmLink> Arm<L> {
@@ -149,7 +155,31 @@ impl<L: ArmLink> Arm<L> {
             clock,
             settings,
             stopped: None,
+            interrupt: None,
         }
+    }
+
+    /// Stop every move when `flag` is set (a signal handler sets it): checked at every control
+    /// tick and by [`Arm::check_interrupt`].
+    pub fn stop_on(&mut self, flag: Arc<AtomicBool>) {
+        self.interrupt = Some(flag);
+    }
+
+    /// When the stop flag is set: command the measured position as the setpoint (the arm holds
+    /// where it is, whatever move was under way), stop, and say so. Once stopped, it stays
+    /// stopped.
+    pub fn check_interrupt(&mut self) -> Result<(), ArmError> {
+        if !self.interrupt.as_ref().is_some_and(|f| f.load(Ordering::SeqCst)) {
+            return Ok(());
+        }
+        if self.stopped.is_none() {
+            // Best effort: a link that fails now leaves the arm where its last setpoint was.
+            if let Ok(js) = self.link.measured_js() {
+                let _ = self.link.servo_jp(&js.position);
+            }
+            return Err(self.safe_stop(ArmError::Interrupted));
+        }
+        Err(ArmError::Interrupted)
     }
 
     /// The kinematic model.
@@ -264,6 +294,7 @@ impl<L: ArmLink> Arm<L> {
         loop {
             let t = (period * k).as_secs_f64().min(duration);
             self.clock.sleep_until(t0 + Duration::from_secs_f64(t));
+            self.check_interrupt()?;
             let planned = traj.sample(t);
             let q: JointVector = planned.q.into();
             let actuator = self.model.to_actuator(&q);
@@ -306,6 +337,7 @@ impl<L: ArmLink> Arm<L> {
         let period = Duration::from_secs_f64(1.0 / self.settings.rate_hz);
         let mut inside_since: Option<Duration> = None;
         loop {
+            self.check_interrupt()?;
             let now = self.clock.now();
             let m = self.measured_jp()?;
             let (joint, error) = worst_joint(goal, &m);
@@ -339,6 +371,7 @@ impl<L: ArmLink> Arm<L> {
     /// Set the gripper's opening (0 closed … 180 open).
     pub fn set_gripper(&mut self, opening: GripperOpening) -> Result<(), ArmError> {
         self.ready()?;
+        self.check_interrupt()?;
         self.link_call(|l| l.set_gripper(opening))
     }
 

@@ -6,7 +6,7 @@ use std::time::Duration;
 
 use hephaestus_arm::{Arm, ArmError, ArmSettings};
 use hephaestus_kinematics::{ArmConfig, ArmModel, JointVector};
-use hephaestus_link::{LinkError, PacketLink, RetryPolicy, UdpTransport, VirtualClock, WallClock};
+use hephaestus_link::{ArmLink, LinkError, PacketLink, RetryPolicy, UdpTransport, VirtualClock, WallClock};
 use hephaestus_sim::{Fault, FaultPlan, FirmwareServer, FirmwareTransport, VirtualFirmware};
 use nalgebra::Vector3;
 
@@ -177,4 +177,40 @@ fn over_udp_on_wall_time() {
     assert!((arm.measured_cp().unwrap() - target).norm() < 4.0);
     arm.close_gripper().unwrap();
     assert_eq!(fw.lock().unwrap().gripper(), 0);
+}
+
+#[test]
+fn a_stop_asked_for_mid_move_holds_the_arm_where_it_is() {
+    let (mut arm, _, clock) = sim_arm(ArmModel::hephaestus(), &[]);
+    // Real time, so the stop comes part-way through the move, as a Ctrl-C would.
+    clock.set_realtime(true);
+    let flag = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    arm.stop_on(flag.clone());
+    let start = arm.measured_cp().unwrap();
+    let goal = Vector3::new(150.0, 80.0, 30.0);
+    let stopper = {
+        let flag = flag.clone();
+        std::thread::spawn(move || {
+            std::thread::sleep(Duration::from_millis(300));
+            flag.store(true, std::sync::atomic::Ordering::SeqCst);
+        })
+    };
+    let err = arm.move_cp(&goal).unwrap_err();
+    stopper.join().unwrap();
+    assert_eq!(err, ArmError::Interrupted);
+    // Stopped part-way, and the firmware's goal is where it stopped: it holds there.
+    let here = arm.measured_cp().unwrap();
+    assert!(
+        (here - start).norm() > 5.0 && (here - goal).norm() > 5.0,
+        "{here}"
+    );
+    let held = arm.link_mut().goal_js().unwrap();
+    let measured = arm.link_mut().measured_js().unwrap().position;
+    assert!(
+        (held - measured).abs().max() < 0.05,
+        "goal {held} measured {measured}"
+    );
+    // And nothing moves any more.
+    assert!(matches!(arm.move_cp(&goal), Err(ArmError::Stopped(_))));
+    assert!(matches!(arm.open_gripper(), Err(ArmError::Stopped(_))));
 }

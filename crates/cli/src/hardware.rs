@@ -185,6 +185,10 @@ pub fn open_link(spec: &str, config: &Config, model: &ArmModel) -> Result<Box<dy
 fn arm_failure(e: ArmError) -> Failure {
     match e {
         ArmError::Ik(hephaestus_kinematics::IkError::NotFinite { .. }) => Failure::bad_input(e),
+        ArmError::Interrupted => Failure::Interrupted {
+            report: None,
+            why: e.to_string(),
+        },
         _ => Failure::unmet(e),
     }
 }
@@ -221,6 +225,8 @@ pub fn arm(config: &Config, args: &ArmArgs, rad: bool) -> CommandResult {
         Arc::new(WallClock::new()),
         ArmSettings::default(),
     );
+    // Ctrl-C during a move stops the arm where it is.
+    arm.stop_on(crate::interrupt::install());
     match &args.action {
         ArmAction::State => {
             let js = arm

@@ -3,12 +3,14 @@
 //! Parses arguments, loads the configuration, calls the library crates and prints their answers
 //! (human text, or one JSON document with `--json`). It holds no logic a library should own.
 //! Exit status: 0 success (or stdout closed by its reader), 1 an output could not be written,
-//! 2 bad input, 3 a well-formed request that cannot be met or a job partly failed.
+//! 2 bad input, 3 a well-formed request that cannot be met or a job partly failed, 130 stopped
+//! by Ctrl-C or SIGTERM (the arm holding where it was).
 
 mod camera;
 mod capture;
 mod files;
 mod hardware;
+mod interrupt;
 mod kinematics;
 mod output;
 mod plot;
@@ -35,7 +37,8 @@ use crate::output::{CommandResult, Failure};
 #[command(
     after_help = "Angles are degrees unless --rad is given; lengths are millimetres.\n\
 Exit status: 0 success, 1 an output could not be written, 2 bad input,\n\
-3 a well-formed request that cannot be met (or a job with some part failed)."
+3 a well-formed request that cannot be met (or a job with some part failed),\n\
+130 stopped by Ctrl-C or SIGTERM (the arm holds where it was)."
 )]
 struct Cli {
     /// Configuration file (TOML); the built-in real arm when absent.

@@ -38,6 +38,9 @@ pub enum Failure {
     /// Finished with some items failed: the report is printed, then `why` on stderr, and the
     /// command exits with `status`.
     Partial { report: Report, status: u8, why: String },
+    /// A signal stopped the command (the arm holds where it was): exit 130, after the report of
+    /// what was done when there is one.
+    Interrupted { report: Option<Report>, why: String },
     /// Standard output was closed by its reader: stop, quietly.
     Closed,
     /// An output (standard output, a file) could not be written: exit 1.
@@ -111,6 +114,13 @@ pub fn finish(outcome: CommandResult, json: bool) -> ExitCode {
         Err(Failure::Unmet(msg)) => error(&msg, 3),
         Err(Failure::Partial { report, status, why }) => {
             printed(&report).unwrap_or_else(|| error(&why, status))
+        }
+        Err(Failure::Interrupted { report, why }) => {
+            let status = crate::interrupt::STATUS;
+            match report {
+                Some(report) => printed(&report).unwrap_or_else(|| error(&why, status)),
+                None => error(&why, status),
+            }
         }
         Err(Failure::Closed) => ExitCode::SUCCESS,
         Err(Failure::Output(msg)) => error(&msg, 1),

@@ -5,8 +5,9 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use clap::{Args, ValueEnum};
-use hephaestus_arm::{Arm, ArmSettings};
+use hephaestus_arm::{Arm, ArmError, ArmSettings};
 use hephaestus_config::Config;
+use hephaestus_link::NO_GRIPPER_ON_THE_BUS;
 use hephaestus_link::WallClock;
 use hephaestus_scenario::{SimReport, SimSetup, evaluate, renderer, simulate};
 use hephaestus_sim::{Lighting, SceneSpec, World};
@@ -294,6 +295,12 @@ fn sort_real(
     camera: &Path,
     extrinsics: &Path,
 ) -> CommandResult {
+    // A sort grasps: refused before anything opens or moves on a link with no gripper.
+    if link.starts_with("lx224:") {
+        return Err(Failure::Unmet(format!(
+            "cannot sort over {link}: {NO_GRIPPER_ON_THE_BUS}"
+        )));
+    }
     let camera = load_camera(camera)?;
     let pose = load_extrinsics(extrinsics)?.pose().map_err(Failure::bad_input)?;
     let perception = Perception {
@@ -308,6 +315,8 @@ fn sort_real(
     let model = config.arm_model().map_err(Failure::bad_input)?;
     let link = open_link(link, config, &model)?;
     let mut arm = Arm::new(model, link, Arc::new(WallClock::new()), ArmSettings::default());
+    // From the first move on, Ctrl-C stops the arm where it is; the report so far still comes.
+    arm.stop_on(crate::interrupt::install());
     let bins = crate::plot::bins_at_drops(config);
     let mut recording = record::start(a.record.as_deref(), a.serve, config, arm.model(), bins.clone())?;
     let wall = Instant::now();
@@ -348,7 +357,12 @@ fn sort_real(
         "recording": recorded,
     });
     let report = Report::new(json, human);
-    if log.success() && sorted == balls.len() {
+    if crate::interrupt::asked() {
+        Err(Failure::Interrupted {
+            report: Some(report),
+            why: ArmError::Interrupted.to_string(),
+        })
+    } else if log.success() && sorted == balls.len() {
         Ok(report)
     } else {
         let why = log

@@ -172,6 +172,38 @@ fn arm_over_the_bus_with_the_host_planner() {
     for (got, want) in q.iter().zip([10.0, 20.0, -10.0]) {
         assert!((got - want).abs() < 1.0, "{q:?}");
     }
+    // The gripper is not on the bus: asked for, the answer says why and what to use instead.
+    let out = run(&["arm", "--link", &link, "gripper", "close"]);
+    assert_eq!(out.status.code(), Some(3));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("LX-224 bus cannot drive") && err.contains("--link hid"),
+        "{err}"
+    );
+    // A sort grasps, so it is refused before the camera or the bus is opened (neither the
+    // camera files nor the camera exist here).
+    let out = run(&[
+        "sort",
+        "--link",
+        &link,
+        "--camera-url",
+        "http://127.0.0.1:9/f.jpg",
+        "--camera",
+        "none.toml",
+        "--extrinsics",
+        "none.toml",
+    ]);
+    assert_eq!(out.status.code(), Some(3));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("cannot sort over lx224:") && err.contains("--link hid"),
+        "{err}"
+    );
+    let after = json(&["arm", "--link", &link, "state", "--json"]);
+    assert!(
+        (after["q_deg"][0].as_f64().unwrap() - 10.0).abs() < 1.0,
+        "nothing moved: {after}"
+    );
 }
 
 #[test]
@@ -243,4 +275,59 @@ fn scan_finds_every_servo_on_a_lossy_line() {
     let emu = emulate(&["--lx224", "--fault", "drop:0.4"]);
     let (scan, ids) = scan_ids(&emu.address);
     assert_eq!(ids, [1, 2, 3], "{scan}");
+}
+
+#[cfg(unix)]
+#[test]
+fn ctrl_c_mid_move_holds_the_arm_where_it_is() {
+    use nix::sys::signal::{Signal, kill};
+    use nix::unistd::Pid;
+    let emu = emulate(&["--udp", "127.0.0.1:0"]);
+    let before = json(&["arm", "--link", &emu.address, "state", "--json"]);
+    let mut mover = bin()
+        .args(["arm", "--link", &emu.address, "move-to", "150", "80", "30"])
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(500));
+    kill(Pid::from_raw(mover.id() as i32), Signal::SIGINT).unwrap();
+    let deadline = Instant::now() + Duration::from_secs(10);
+    while mover.try_wait().unwrap().is_none() {
+        assert!(Instant::now() < deadline, "the move did not stop");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let out = mover.wait_with_output().unwrap();
+    assert_eq!(out.status.code(), Some(130));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("interrupted") && err.contains("holds"), "{err}");
+    // Part-way, and it stays there: its goal is where it stopped.
+    std::thread::sleep(Duration::from_millis(300));
+    let after = json(&["arm", "--link", &emu.address, "state", "--json"]);
+    let at = |v: &Value, key: &str| -> Vec<f64> {
+        v[key]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    let (p0, p1) = (at(&before, "position_mm"), at(&after, "position_mm"));
+    let moved = p0
+        .iter()
+        .zip(&p1)
+        .map(|(a, b)| (a - b).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    let to_target = [150.0, 80.0, 30.0]
+        .iter()
+        .zip(&p1)
+        .map(|(a, b)| (a - b).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    assert!(moved > 5.0 && to_target > 5.0, "{p0:?} → {p1:?}");
+    let (q, goal) = (at(&after, "q_deg"), at(&after, "goal_deg"));
+    assert!(
+        q.iter().zip(&goal).all(|(a, b)| (a - b).abs() < 1.0),
+        "{q:?} vs goal {goal:?}"
+    );
 }

@@ -14,6 +14,8 @@ use std::path::Path;
 use std::process::{Child, Output, Stdio};
 use std::time::{Duration, Instant};
 
+use nix::sys::signal::{Signal, kill};
+use nix::unistd::Pid;
 use serde_json::Value;
 
 /// An emulated workstation in a child process, ended by its own id when dropped.
@@ -205,6 +207,37 @@ fn the_real_commands_sort_the_emulated_workstation() {
     for b in &balls {
         assert_eq!(b["in_bin"], b["color"], "{balls:?}");
     }
+
+    // Ctrl-C part-way through a sort: the arm holds where it is, the report so far is printed,
+    // and the command exits 130.
+    post(&healthy, "/balls?n=2&seed=8");
+    let mut sorter = bin()
+        .args(&args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_secs(4));
+    kill(Pid::from_raw(sorter.id() as i32), Signal::SIGINT).unwrap();
+    let deadline = Instant::now() + Duration::from_secs(20);
+    while sorter.try_wait().unwrap().is_none() {
+        assert!(Instant::now() < deadline, "the sort did not stop");
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    let out = sorter.wait_with_output().unwrap();
+    assert_eq!(
+        out.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let report: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(
+        report["stop_reason"].as_str().unwrap().contains("interrupted"),
+        "{report}"
+    );
+    let left = truth(&healthy).iter().filter(|b| b["in_bin"].is_null()).count();
+    assert!(left >= 1, "a sort stopped after 4 s has not put both balls away");
     drop(healthy);
 
     // The same bench with the shoulder's servo gone silent: the first move stops the arm

@@ -24,7 +24,7 @@ use hephaestus_kinematics::JointVector;
 pub use clock::{Clock, SharedClock, VirtualClock, WallClock};
 pub use hid::{HEPHAESTUS_PID, HEPHAESTUS_VID, HidTransport, find_hidraw};
 pub use interpolation::{Interpolation, Move};
-pub use lx224::link::{Lx224Joint, Lx224Link, Lx224LinkConfig};
+pub use lx224::link::{Lx224Joint, Lx224Link, Lx224LinkConfig, NO_GRIPPER_ON_THE_BUS};
 pub use packet::{PACKET_LEN, Packet, PacketLink, PacketTransport, command};
 pub use udp::UdpTransport;
 

@@ -339,6 +339,10 @@ fn perform<L: ArmLink, F: FrameSource>(
     let clock = arm.clock().clone();
     let mut seen: Option<Vec<Located>> = None;
     for action in actions {
+        // A stop asked for between moves (a wait, a look) ends the sort as one during a move.
+        if let Err(e) = arm.check_interrupt() {
+            return Event::Fault(e.to_string());
+        }
         let t = (clock.now() - start).as_secs_f64();
         let mut moved = |r: MoveReport| observer.observe(SortEvent::Moved { t, report: r });
         let result: Result<(), ArmError> = match action {

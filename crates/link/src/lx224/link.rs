@@ -40,6 +40,10 @@ impl Lx224Joint {
     }
 }
 
+/// Why the bus cannot grasp: the gripper is a hobby servo on the firmware board's PWM pin, not
+/// a bus servo, and what to use instead.
+pub const NO_GRIPPER_ON_THE_BUS: &str = "the gripper is a hobby servo on the firmware board, which the LX-224 bus cannot drive: use --link hid (the board over USB) to grasp";
+
 /// How the three joints sit on the bus.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Lx224LinkConfig {
@@ -283,9 +287,6 @@ impl ArmLink for Lx224Link {
     }
 
     fn set_gripper(&mut self, _opening: GripperOpening) -> Result<(), LinkError> {
-        // The gripper is a hobby servo on the firmware board's PWM pin, not on the bus.
-        Err(LinkError::BadArgument(
-            "the gripper is not on the LX-224 bus; it needs the firmware board".into(),
-        ))
+        Err(LinkError::BadArgument(NO_GRIPPER_ON_THE_BUS.into()))
     }
 }
