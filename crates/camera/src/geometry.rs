@@ -105,6 +105,86 @@ impl BoardToRobot {
         Ok(())
     }
 
+    /// The rigid transform that best takes board points `board` (mm, on the board's plane) to
+    /// the robot-frame points `robot` (mm) where the tool tip was put on them (least squares:
+    /// Kabsch), with each point's residual (mm). At least three points, not all on one line.
+    ///
+    /// ```
+    /// use hephaestus_camera::BoardToRobot;
+    /// use nalgebra::{Vector2, Vector3};
+    /// let truth = BoardToRobot::default();
+    /// let board = [Vector2::new(0.0, 0.0), Vector2::new(200.0, 0.0), Vector2::new(100.0, 100.0)];
+    /// let robot: Vec<Vector3<f64>> = board.iter().map(|b| truth.apply(&b.push(0.0))).collect();
+    /// let (fit, residuals) = BoardToRobot::fit(&board, &robot).unwrap();
+    /// assert!(residuals.iter().all(|r| *r < 1e-9));
+    /// assert!((fit.to_matrix() - truth.to_matrix()).norm() < 1e-9);
+    /// ```
+    pub fn fit(
+        board: &[Vector2<f64>],
+        robot: &[Vector3<f64>],
+    ) -> Result<(BoardToRobot, Vec<f64>), CameraError> {
+        const KEY: &str = "board-to-robot points";
+        if board.len() != robot.len() || board.len() < 3 {
+            return Err(CameraError::invalid(
+                KEY,
+                "need three or more board points, each with its robot point",
+            ));
+        }
+        if !board.iter().all(|b| b.iter().all(|v| v.is_finite()))
+            || !robot.iter().all(|r| r.iter().all(|v| v.is_finite()))
+        {
+            return Err(CameraError::invalid(
+                KEY,
+                "every coordinate must be a finite number",
+            ));
+        }
+        let n = board.len() as f64;
+        let b: Vec<Vector3<f64>> = board.iter().map(|p| p.push(0.0)).collect();
+        let (bc, rc) = (
+            b.iter().sum::<Vector3<f64>>() / n,
+            robot.iter().sum::<Vector3<f64>>() / n,
+        );
+        // The board points must span the plane: the spread's second singular value.
+        let spread: nalgebra::Matrix3<f64> = b.iter().map(|p| (p - bc) * (p - bc).transpose()).sum();
+        let mut extent = spread.symmetric_eigenvalues();
+        extent.as_mut_slice().sort_by(|x, y| y.total_cmp(x));
+        if extent[1] < 1.0 {
+            return Err(CameraError::invalid(
+                KEY,
+                "the board points lie on one line: take corners that span the board",
+            ));
+        }
+        let h: nalgebra::Matrix3<f64> = b
+            .iter()
+            .zip(robot)
+            .map(|(p, r)| (p - bc) * (r - rc).transpose())
+            .sum();
+        let svd = h.svd(true, true);
+        let (Some(u), Some(v_t)) = (svd.u, svd.v_t) else {
+            return Err(CameraError::invalid(KEY, "the fit did not converge"));
+        };
+        let v = v_t.transpose();
+        // A proper rotation, not a mirror (coplanar points leave the sign to choose).
+        let d = (v * u.transpose()).determinant().signum();
+        let rotation = v * nalgebra::Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * u.transpose();
+        let t = rc - rotation * bc;
+        let mut matrix = [[0.0; 4]; 4];
+        for r in 0..3 {
+            for c in 0..3 {
+                matrix[r][c] = rotation[(r, c)];
+            }
+            matrix[r][3] = t[r];
+        }
+        matrix[3][3] = 1.0;
+        let fit = BoardToRobot { matrix };
+        let residuals = b
+            .iter()
+            .zip(robot)
+            .map(|(p, r)| (fit.apply(p) - r).norm())
+            .collect();
+        Ok((fit, residuals))
+    }
+
     /// A board-frame point in the robot frame (mm).
     pub fn apply(&self, p: &Vector3<f64>) -> Vector3<f64> {
         let m = self.to_matrix();
@@ -121,6 +201,54 @@ impl BoardToRobot {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn board_to_robot_fit_recovers_a_pose_and_flags_a_wrong_corner() {
+        // A board turned 30° about the vertical, flipped under the robot's z, and moved.
+        let (a, t) = (30f64.to_radians(), Vector3::new(40.0, -90.0, 2.0));
+        let r = nalgebra::Matrix3::new(a.cos(), -a.sin(), 0.0, a.sin(), a.cos(), 0.0, 0.0, 0.0, 1.0)
+            * nalgebra::Matrix3::new(0.0, 1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, -1.0);
+        let board: Vec<Vector2<f64>> = [(0.0, 0.0), (200.0, 0.0), (0.0, 125.0), (100.0, 100.0)]
+            .map(|(x, y)| Vector2::new(x, y))
+            .to_vec();
+        // Where a tool tip put on each corner by hand reads: a few tenths of a millimetre off.
+        let jitter = [
+            Vector3::new(0.2, -0.1, 0.0),
+            Vector3::new(-0.3, 0.2, 0.1),
+            Vector3::new(0.1, 0.3, -0.2),
+            Vector3::new(0.0, -0.2, 0.1),
+        ];
+        let robot: Vec<Vector3<f64>> = board
+            .iter()
+            .zip(&jitter)
+            .map(|(b, j)| r * b.push(0.0) + t + j)
+            .collect();
+        let (fit, residuals) = BoardToRobot::fit(&board, &robot).unwrap();
+        assert!(residuals.iter().all(|e| *e < 0.5), "{residuals:?}");
+        fit.validate().unwrap();
+        let m = fit.to_matrix();
+        assert!(
+            (m.fixed_view::<3, 3>(0, 0) - r).norm() < 0.01 && (m.fixed_view::<3, 1>(0, 3) - t).norm() < 0.5,
+            "{m}"
+        );
+        // One corner named wrongly (a square off): its residual gives it away.
+        let mut wrong = board.clone();
+        wrong[3].x += 25.0;
+        let (_, residuals) = BoardToRobot::fit(&wrong, &robot).unwrap();
+        assert!(
+            residuals.iter().copied().fold(0.0, f64::max) > 5.0,
+            "{residuals:?}"
+        );
+        // Too few, or all on one line: refused.
+        assert!(BoardToRobot::fit(&board[..2], &robot[..2]).is_err());
+        let line = [
+            Vector2::new(0.0, 0.0),
+            Vector2::new(50.0, 0.0),
+            Vector2::new(100.0, 0.0),
+        ];
+        let err = BoardToRobot::fit(&line, &robot[..3]).unwrap_err();
+        assert!(err.to_string().contains("one line"), "{err}");
+    }
 
     #[test]
     fn default_transform_matches_hardware_md() {

@@ -27,6 +27,12 @@ pub enum CalibrateCommand {
         after_help = "Example: hephaestus calibrate extrinsics board.png --camera camera.toml --out extrinsics.toml --json"
     )]
     Extrinsics(ExtrinsicsArgs),
+    /// Where the board lies in the robot's frame: jog the tool tip onto three or more named
+    /// corners; the fitted transform goes into the --config file.
+    #[command(
+        after_help = "Example: hephaestus --config hephaestus.toml calibrate board-to-robot --link hid --corners 0,0 8,0 4,4"
+    )]
+    BoardToRobot(crate::measure::BoardToRobotArgs),
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -166,6 +172,7 @@ pub fn calibrate(config: &Config, config_path: Option<&Path>, command: &Calibrat
     match command {
         CalibrateCommand::Intrinsics(a) => intrinsics(config, config_path, a),
         CalibrateCommand::Extrinsics(a) => extrinsics_cmd(config, config_path, a),
+        CalibrateCommand::BoardToRobot(a) => crate::measure::board_to_robot(config, config_path, a),
     }
 }
 

@@ -1,12 +1,13 @@
 //! `emulate`, `arm` and `servo`: the real arm's protocols, and their emulators.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use clap::{Args, Subcommand};
 use hephaestus_arm::{Arm, ArmError, ArmSettings, MoveReport};
 use hephaestus_config::Config;
+use hephaestus_config::edit::{self, Setting};
 use hephaestus_kinematics::ArmModel;
 use hephaestus_link::lx224::{BusPort, Command, DEG_PER_TICK, Lx224Bus, Reply};
 use hephaestus_link::{
@@ -14,11 +15,15 @@ use hephaestus_link::{
     WallClock,
 };
 use hephaestus_sim::{Fault, FaultPlan, FirmwareServer, VirtualBus, VirtualFirmware};
+use hephaestus_vision::BallColor;
 use hephaestus_workstation::{Workstation, WorkstationOptions};
 use nalgebra::Vector3;
 use serde_json::json;
 
+use crate::files::write_atomic;
+use crate::jog::{JogCount, KEYS, KeyMode, Steps, jog, where_line};
 use crate::kinematics::three;
+use crate::output::note;
 use crate::output::{CommandResult, Failure, Report};
 use crate::units::{deg, joints_in};
 
@@ -126,9 +131,34 @@ pub struct ArmArgs {
 
 #[derive(Subcommand)]
 pub enum ArmAction {
-    /// Joint angles, tool position, velocities, setpoint and goal.
-    #[command(after_help = "Example: hephaestus arm --link udp://127.0.0.1:1865 state --json")]
+    /// Where the arm is: joint angles, tool position, velocities, setpoint and goal.
+    #[command(
+        visible_alias = "where",
+        after_help = "Example: hephaestus arm --link udp://127.0.0.1:1865 where --json"
+    )]
     State,
+    /// Move the tool (or a joint) key by key, limits enforced; keys from a pipe work too.
+    #[command(
+        after_help = "Keys: d/a x±, w/s y±, r/f z± (mm); u/j, i/k, o/l joints 1–3 ± (°); ]/[ steps ×2/÷2; p where; q quit.\nExample: hephaestus arm --link udp://127.0.0.1:1865 jog --step-mm 5"
+    )]
+    Jog {
+        /// Tool step (mm).
+        #[arg(long, default_value_t = 5.0, value_parser = crate::units::finite)]
+        step_mm: f64,
+        /// Joint step (degrees).
+        #[arg(long, default_value_t = 5.0, value_parser = crate::units::finite)]
+        step_deg: f64,
+    },
+    /// Store the tool's position as the home or a bin's drop point in the --config file
+    /// (keeping its comments and layout).
+    #[command(
+        after_help = "Examples:\n  hephaestus --config hephaestus.toml arm --link hid teach home\n  hephaestus --config hephaestus.toml arm --link hid teach bin red"
+    )]
+    Teach {
+        /// `home`, or `bin COLOUR`.
+        #[arg(num_args = 1..=2, value_names = ["home|bin", "COLOUR"])]
+        what: Vec<String>,
+    },
     /// Move to joint angles (quintic, durations from the joint limits).
     #[command(after_help = "Example: hephaestus arm --link udp://127.0.0.1:1865 move-joints 0 30 -20")]
     MoveJoints {
@@ -182,6 +212,28 @@ pub fn open_link(spec: &str, config: &Config, model: &ArmModel) -> Result<Box<dy
     }
 }
 
+/// What `arm teach` stores.
+enum Taught {
+    Home,
+    Bin(BallColor),
+}
+
+/// `teach home` or `teach bin COLOUR`, and the file it goes into.
+fn teach_setting<'a>(what: &[String], config_path: Option<&'a Path>) -> Result<(&'a Path, Taught), Failure> {
+    let taught = match what {
+        [w] if w == "home" => Taught::Home,
+        [w, color] if w == "bin" && !color.trim().is_empty() => Taught::Bin(BallColor::from(color.trim())),
+        _ => return Err(Failure::BadInput("teach takes `home` or `bin COLOUR`".into())),
+    };
+    let path = config_path.ok_or_else(|| {
+        Failure::BadInput(
+            "teach writes into the configuration file: give --config FILE (start one with `hephaestus config > hephaestus.toml`)"
+                .into(),
+        )
+    })?;
+    Ok((path, taught))
+}
+
 fn arm_failure(e: ArmError) -> Failure {
     match e {
         ArmError::Ik(hephaestus_kinematics::IkError::NotFinite { .. }) => Failure::bad_input(e),
@@ -216,7 +268,12 @@ fn move_report(arm: &mut Arm<Box<dyn ArmLink>>, r: &MoveReport) -> CommandResult
     Ok(Report::new(json, human))
 }
 
-pub fn arm(config: &Config, args: &ArmArgs, rad: bool) -> CommandResult {
+pub fn arm(config: &Config, config_path: Option<&Path>, args: &ArmArgs, rad: bool) -> CommandResult {
+    // Checked before the link opens: teaching needs the file it writes into.
+    let teach = match &args.action {
+        ArmAction::Teach { what } => Some(teach_setting(what, config_path)?),
+        _ => None,
+    };
     let model = config.arm_model().map_err(Failure::bad_input)?;
     let link = open_link(&args.link, config, &model)?;
     let mut arm = Arm::new(
@@ -261,6 +318,65 @@ pub fn arm(config: &Config, args: &ArmArgs, rad: bool) -> CommandResult {
             let q = joints_in(&three(q)?, rad);
             let r = arm.move_jp(&q).map_err(arm_failure)?;
             move_report(&mut arm, &r)
+        }
+        ArmAction::Jog { step_mm, step_deg } => {
+            if !(0.1..=50.0).contains(step_mm) || !(0.1..=30.0).contains(step_deg) {
+                return Err(Failure::BadInput(
+                    "--step-mm must be 0.1–50 and --step-deg 0.1–30".into(),
+                ));
+            }
+            let mut steps = Steps {
+                mm: *step_mm,
+                deg: *step_deg,
+            };
+            note(KEYS);
+            note(&where_line(&mut arm).map_err(arm_failure)?);
+            let mut count = JogCount::default();
+            {
+                let _keys = KeyMode::enter();
+                jog(
+                    &mut arm,
+                    &mut std::io::stdin().lock(),
+                    &mut steps,
+                    false,
+                    &mut count,
+                )?;
+            }
+            let p = arm.measured_cp().map_err(arm_failure)?;
+            let q = arm.measured_jp().map_err(arm_failure)?;
+            Ok(Report::new(
+                json!({ "position_mm": [p.x, p.y, p.z], "q_deg": deg(q), "moves": count.moves, "refused": count.refused }),
+                format!(
+                    "{}; {} steps, {} refused\n",
+                    where_line(&mut arm).map_err(arm_failure)?,
+                    count.moves,
+                    count.refused
+                ),
+            ))
+        }
+        ArmAction::Teach { .. } => {
+            let (path, what) = teach.ok_or_else(|| Failure::BadInput("nothing to teach".into()))?;
+            let p = arm.measured_cp().map_err(arm_failure)?;
+            let position = [p.x, p.y, p.z];
+            let (setting, key) = match what {
+                Taught::Home => (Setting::Home(position), "sorter.home_mm".to_owned()),
+                Taught::Bin(color) => (
+                    Setting::BinDrop(color.clone(), position),
+                    format!("sorter.bins[{color}].drop_mm"),
+                ),
+            };
+            let text = edit::set(path, &setting).map_err(Failure::bad_input)?;
+            write_atomic(path, text.as_bytes())?;
+            Ok(Report::new(
+                json!({ "key": key, "position_mm": position, "config": path }),
+                format!(
+                    "{key} = [{:.2}, {:.2}, {:.2}] written to {}\n",
+                    p.x,
+                    p.y,
+                    p.z,
+                    path.display()
+                ),
+            ))
         }
         ArmAction::MoveTo { x } => {
             let x = Vector3::from(three(x)?);

@@ -11,7 +11,9 @@ mod capture;
 mod files;
 mod hardware;
 mod interrupt;
+mod jog;
 mod kinematics;
+mod measure;
 mod output;
 mod plot;
 mod record;
@@ -178,7 +180,7 @@ fn run(cli: &Cli) -> CommandResult {
         Command::Locate(args) => camera::locate(&config, args),
         Command::Vision(command) => vision::vision(&config, cli.config.as_deref(), command),
         Command::Emulate(args) => hardware::emulate(&config, args, cli.json),
-        Command::Arm(args) => hardware::arm(&config, args, cli.rad),
+        Command::Arm(args) => hardware::arm(&config, cli.config.as_deref(), args, cli.rad),
         Command::Servo(args) => hardware::servo(&config, args),
         Command::Config => Ok(output::Report::new(
             serde_json::to_value(&config).map_err(Failure::bad_input)?,

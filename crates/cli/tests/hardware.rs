@@ -331,3 +331,135 @@ fn ctrl_c_mid_move_holds_the_arm_where_it_is() {
         "{q:?} vs goal {goal:?}"
     );
 }
+
+/// Run the binary with `args` and `keys` on its stdin, to its end.
+fn run_with_keys(args: &[&str], keys: &str) -> std::process::Output {
+    use std::io::Write;
+    let mut child = bin()
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child.stdin.take().unwrap().write_all(keys.as_bytes()).unwrap();
+    child.wait_with_output().unwrap()
+}
+
+#[test]
+#[ignore = "runs on the wall clock: about 20 s of arm moves"]
+fn jog_teach_and_measure_the_board_on_the_emulated_arm() {
+    let emu = emulate(&["--udp", "127.0.0.1:0"]);
+    let link = emu.address.as_str();
+    let dir = common::scratch("teach");
+    let config = dir.join("hephaestus.toml");
+    let text = format!(
+        "# my bench\n{}",
+        String::from_utf8(run(&["config"]).stdout).unwrap()
+    );
+    std::fs::write(&config, &text).unwrap();
+    let cfg = common::s(&config);
+
+    // Jog: three steps of 5 mm along x, one up; a step past the reach is refused, not fatal.
+    json(&["arm", "--link", link, "move-to", "120", "0", "60", "--json"]);
+    let out = run_with_keys(&["arm", "--link", link, "jog", "--json"], "dddr]]]]]ddddddddddq");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let jogged: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let p = &jogged["position_mm"];
+    assert!(jogged["refused"].as_u64().unwrap() >= 1, "{jogged}");
+    assert!(String::from_utf8_lossy(&out.stderr).contains("refused, the arm stays"));
+    assert!((p[2].as_f64().unwrap() - 65.0).abs() < 1.0, "{jogged}");
+
+    // Teach home and a bin: the file keeps its comment, and reads back as taught.
+    let taught = json(&["--config", cfg, "arm", "--link", link, "teach", "home", "--json"]);
+    let home: Vec<f64> = taught["position_mm"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    json(&[
+        "--config", cfg, "arm", "--link", link, "teach", "bin", "red", "--json",
+    ]);
+    let written = std::fs::read_to_string(&config).unwrap();
+    assert!(written.starts_with("# my bench\n"), "{written}");
+    let shown = json(&["--config", cfg, "config", "--json"]);
+    for k in 0..3 {
+        assert!(
+            (shown["sorter"]["home_mm"][k].as_f64().unwrap() - home[k]).abs() < 0.01,
+            "{shown}"
+        );
+    }
+    let red = shown["sorter"]["bins"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|b| b["color"] == "red")
+        .unwrap()
+        .clone();
+    assert!(
+        (red["drop_mm"][0].as_f64().unwrap() - home[0]).abs() < 0.5,
+        "{red}"
+    );
+    assert_eq!(
+        run(&["arm", "--link", link, "teach", "home"]).status.code(),
+        Some(2)
+    );
+
+    // The board's corners (0,0), (8,0), (4,4) lie at robot (50,−100,0), (50,100,0), (150,0,0)
+    // with the default transform: touch them in 25 mm steps and fit.
+    json(&["arm", "--link", link, "move-to", "50", "-100", "0", "--json"]);
+    let args = [
+        "--config",
+        cfg,
+        "calibrate",
+        "board-to-robot",
+        "--link",
+        link,
+        "--corners",
+        "0,0",
+        "8,0",
+        "4,4",
+        "--step-mm",
+        "25",
+        "--json",
+    ];
+    let out = run_with_keys(&args, "\nwwwwwwww\nssssdddd\n");
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let fit: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let residuals: Vec<f64> = fit["points"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["residual_mm"].as_f64().unwrap())
+        .collect();
+    assert!(residuals.iter().all(|r| *r < 1.0), "{fit}");
+    let shown = json(&["--config", cfg, "config", "--json"]);
+    let m = &shown["camera"]["board_to_robot"]["matrix"];
+    let want = [
+        [0.0, 1.0, 0.0, 50.0],
+        [1.0, 0.0, 0.0, -100.0],
+        [0.0, 0.0, -1.0, 0.0],
+    ];
+    for (r, row) in want.iter().enumerate() {
+        for (c, w) in row.iter().enumerate() {
+            let tol = if c == 3 { 1.0 } else { 0.01 };
+            assert!((m[r][c].as_f64().unwrap() - w).abs() < tol, "{m}");
+        }
+    }
+
+    // A corner named wrongly is caught by its residual, and nothing is written.
+    json(&["arm", "--link", link, "move-to", "50", "-100", "0", "--json"]);
+    let before = std::fs::read_to_string(&config).unwrap();
+    let mut wrong = args;
+    wrong[9] = "4,5";
+    let out = run_with_keys(&wrong, "\nwwwwwwww\nssssdddd\n");
+    assert_eq!(out.status.code(), Some(3));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("nothing written"));
+    assert_eq!(std::fs::read_to_string(&config).unwrap(), before);
+    // Input that ends before the last corner writes nothing either.
+    json(&["arm", "--link", link, "move-to", "50", "-100", "0", "--json"]);
+    let out = run_with_keys(&args, "\nwww");
+    assert_eq!(out.status.code(), Some(3));
+    assert_eq!(std::fs::read_to_string(&config).unwrap(), before);
+}

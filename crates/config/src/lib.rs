@@ -22,6 +22,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 mod document;
+pub mod edit;
 pub mod files;
 
 pub use files::FileError;

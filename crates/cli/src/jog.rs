@@ -1,0 +1,186 @@
+//! `arm jog` and the jogging of `calibrate board-to-robot`: keys move the tool in millimetre
+//! steps along the robot's axes or one joint in degree steps, every move checked against the
+//! reach and the joint limits (a refused step is said and skipped, the arm stays). In a
+//! terminal a key acts at once (no Enter); from a pipe the same keys are read as a script.
+
+use std::io::{IsTerminal, Read};
+
+use hephaestus_arm::{Arm, ArmError};
+use hephaestus_link::ArmLink;
+use nalgebra::Vector3;
+
+use crate::output::{Failure, note};
+
+/// The keys, as the help line says them.
+pub const KEYS: &str =
+    "keys: d/a x±, w/s y±, r/f z± (mm); u/j, i/k, o/l joints 1–3 ± (°); ]/[ steps ×2/÷2; p where; q quit";
+
+/// Step sizes, changed with `]` and `[`.
+#[derive(Debug, Clone, Copy)]
+pub struct Steps {
+    /// Tool step (mm).
+    pub mm: f64,
+    /// Joint step (degrees).
+    pub deg: f64,
+}
+
+/// Why a jog ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum JogEnd {
+    /// `q`, or the end of the input.
+    Quit,
+    /// Enter, when it ends a jog (to record a position).
+    Enter,
+}
+
+/// What jogging did.
+#[derive(Debug, Default, Clone, Copy)]
+pub struct JogCount {
+    /// Steps taken.
+    pub moves: usize,
+    /// Steps refused (out of reach or limits).
+    pub refused: usize,
+}
+
+/// The terminal in a mode where each key arrives at once, unechoed; put back when dropped.
+/// Ctrl-C still signals (the stop flag ends the jog).
+pub struct KeyMode {
+    #[cfg(unix)]
+    saved: Option<nix::sys::termios::Termios>,
+}
+
+impl KeyMode {
+    /// Key at a time when stdin is a terminal; nothing changes for a pipe.
+    pub fn enter() -> KeyMode {
+        #[cfg(unix)]
+        {
+            use nix::sys::termios::{LocalFlags, SetArg, tcgetattr, tcsetattr};
+            use std::os::fd::AsRawFd;
+            let stdin = std::io::stdin();
+            if !stdin.is_terminal() {
+                return KeyMode { saved: None };
+            }
+            let Ok(saved) = tcgetattr(stdin.as_raw_fd()) else {
+                return KeyMode { saved: None };
+            };
+            let mut keys = saved.clone();
+            keys.local_flags.remove(LocalFlags::ICANON | LocalFlags::ECHO);
+            let _ = tcsetattr(stdin.as_raw_fd(), SetArg::TCSANOW, &keys);
+            KeyMode { saved: Some(saved) }
+        }
+        #[cfg(not(unix))]
+        KeyMode {}
+    }
+}
+
+impl Drop for KeyMode {
+    fn drop(&mut self) {
+        #[cfg(unix)]
+        if let Some(saved) = &self.saved {
+            use std::os::fd::AsRawFd;
+            let stdin = std::io::stdin().as_raw_fd();
+            let _ = nix::sys::termios::tcsetattr(stdin, nix::sys::termios::SetArg::TCSANOW, saved);
+        }
+    }
+}
+
+/// The next byte of stdin; `None` at its end.
+pub fn next_key(input: &mut impl Read) -> Option<u8> {
+    let mut byte = [0u8; 1];
+    match input.read(&mut byte) {
+        Ok(1) => Some(byte[0]),
+        _ => None,
+    }
+}
+
+/// Where the tool and joints are, as one line.
+pub fn where_line<L: ArmLink>(arm: &mut Arm<L>) -> Result<String, ArmError> {
+    let q = arm.measured_jp()?;
+    let p = arm.model().forward(&q);
+    let d = q.map(f64::to_degrees);
+    Ok(format!(
+        "tool at ({:.1}, {:.1}, {:.1}) mm, q = ({:.2}°, {:.2}°, {:.2}°)",
+        p.x, p.y, p.z, d[0], d[1], d[2]
+    ))
+}
+
+/// Jog from `input` until `q` or its end (or, with `enter_ends`, Enter). A link fault or a
+/// stop signal ends it with that failure; a refused step does not.
+pub fn jog<L: ArmLink>(
+    arm: &mut Arm<L>,
+    input: &mut impl Read,
+    steps: &mut Steps,
+    enter_ends: bool,
+    count: &mut JogCount,
+) -> Result<JogEnd, Failure> {
+    let fail = |e: ArmError| match e {
+        ArmError::Interrupted => Failure::Interrupted {
+            report: None,
+            why: e.to_string(),
+        },
+        _ => Failure::unmet(e),
+    };
+    while let Some(key) = next_key(input) {
+        // Ctrl-C while waiting for a key (the arm is still) is seen with the next key.
+        arm.check_interrupt().map_err(fail)?;
+        let axis = |k: usize, sign: f64| {
+            let mut d = Vector3::zeros();
+            d[k] = sign;
+            d
+        };
+        let tool = match key {
+            b'd' => Some(axis(0, 1.0)),
+            b'a' => Some(axis(0, -1.0)),
+            b'w' => Some(axis(1, 1.0)),
+            b's' => Some(axis(1, -1.0)),
+            b'r' => Some(axis(2, 1.0)),
+            b'f' => Some(axis(2, -1.0)),
+            _ => None,
+        };
+        let joint = match key {
+            b'u' => Some((0, 1.0)),
+            b'j' => Some((0, -1.0)),
+            b'i' => Some((1, 1.0)),
+            b'k' => Some((1, -1.0)),
+            b'o' => Some((2, 1.0)),
+            b'l' => Some((2, -1.0)),
+            _ => None,
+        };
+        let moved = if let Some(d) = tool {
+            let target = arm.measured_cp().map_err(fail)? + d * steps.mm;
+            Some(arm.move_cp(&target).map(|_| ()))
+        } else if let Some((i, sign)) = joint {
+            let mut q = arm.measured_jp().map_err(fail)?;
+            q[i] += sign * steps.deg.to_radians();
+            Some(arm.move_jp(&q).map(|_| ()))
+        } else {
+            match key {
+                b']' | b'[' => {
+                    let k = if key == b']' { 2.0 } else { 0.5 };
+                    steps.mm = (steps.mm * k).clamp(0.1, 50.0);
+                    steps.deg = (steps.deg * k).clamp(0.1, 30.0);
+                    note(&format!("steps {:.2} mm, {:.2}°", steps.mm, steps.deg));
+                }
+                b'p' => note(&where_line(arm).map_err(fail)?),
+                b'q' => return Ok(JogEnd::Quit),
+                b'\n' | b'\r' if enter_ends => return Ok(JogEnd::Enter),
+                b' ' | b'\t' | b'\n' | b'\r' => {}
+                _ => note(KEYS),
+            }
+            None
+        };
+        match moved {
+            Some(Ok(())) => {
+                count.moves += 1;
+                note(&where_line(arm).map_err(fail)?);
+            }
+            Some(Err(e @ (ArmError::Ik(_) | ArmError::OutsideLimits { .. } | ArmError::Motion(_)))) => {
+                count.refused += 1;
+                note(&format!("refused, the arm stays: {e}"));
+            }
+            Some(Err(e)) => return Err(fail(e)),
+            None => {}
+        }
+    }
+    Ok(JogEnd::Quit)
+}

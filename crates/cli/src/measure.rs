@@ -1,0 +1,135 @@
+//! `calibrate board-to-robot`: the user jogs the tool tip onto named board corners; the rigid
+//! transform from the board to the robot is fitted to them and written into the configuration.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use clap::Args;
+use hephaestus_arm::{Arm, ArmSettings};
+use hephaestus_camera::BoardToRobot;
+use hephaestus_config::Config;
+use hephaestus_config::edit::{self, Setting};
+use hephaestus_link::WallClock;
+use nalgebra::{Vector2, Vector3};
+use serde_json::json;
+
+use crate::files::write_atomic;
+use crate::hardware::open_link;
+use crate::jog::{JogCount, JogEnd, KEYS, KeyMode, Steps, jog, where_line};
+use crate::output::{CommandResult, Failure, Report, note};
+
+#[derive(Args)]
+pub struct BoardToRobotArgs {
+    /// How to reach the arm: udp://ADDR, hid, or lx224:PATH.
+    #[arg(long, value_name = "LINK")]
+    link: String,
+    /// The board's inner corners to touch, as COL,ROW (0,0 is the first corner of the board's
+    /// grid); three or more that span the board.
+    #[arg(long, num_args = 3.., value_name = "COL,ROW", required = true)]
+    corners: Vec<String>,
+    /// Jog step for the tool (mm).
+    #[arg(long, default_value_t = 5.0, value_parser = crate::units::finite)]
+    step_mm: f64,
+    /// Refuse a fit with any corner farther than this from the fitted board (mm).
+    #[arg(long, default_value_t = 3.0, value_parser = crate::units::finite)]
+    max_residual_mm: f64,
+}
+
+fn corner(text: &str) -> Result<(u32, u32), Failure> {
+    let parse = |v: &str| v.trim().parse::<u32>().ok().filter(|n| *n <= 100);
+    match text.split_once(',').map(|(c, r)| (parse(c), parse(r))) {
+        Some((Some(c), Some(r))) => Ok((c, r)),
+        _ => Err(Failure::BadInput(format!(
+            "corner `{text}` is not COL,ROW (whole numbers 0–100)"
+        ))),
+    }
+}
+
+pub fn board_to_robot(config: &Config, config_path: Option<&Path>, a: &BoardToRobotArgs) -> CommandResult {
+    let path = config_path.ok_or_else(|| {
+        Failure::BadInput(
+            "the fit is written into the configuration file: give --config FILE (start one with `hephaestus config > hephaestus.toml`)"
+                .into(),
+        )
+    })?;
+    let corners: Vec<(u32, u32)> = a.corners.iter().map(|c| corner(c)).collect::<Result<_, _>>()?;
+    if !(0.1..=50.0).contains(&a.step_mm) || !(0.1..=100.0).contains(&a.max_residual_mm) {
+        return Err(Failure::BadInput(
+            "--step-mm must be 0.1–50 and --max-residual-mm 0.1–100".into(),
+        ));
+    }
+    let square = config.camera.square_mm;
+    let model = config.arm_model().map_err(Failure::bad_input)?;
+    let link = open_link(&a.link, config, &model)?;
+    let mut arm = Arm::new(model, link, Arc::new(WallClock::new()), ArmSettings::default());
+    arm.stop_on(crate::interrupt::install());
+    let mut steps = Steps {
+        mm: a.step_mm,
+        deg: 1.0,
+    };
+    let mut count = JogCount::default();
+    let mut touched = Vec::new();
+    note(KEYS);
+    {
+        let _keys = KeyMode::enter();
+        let mut input = std::io::stdin().lock();
+        for &(c, r) in &corners {
+            note(&format!(
+                "jog the tool tip onto board corner ({c}, {r}), then press Enter to record it"
+            ));
+            if jog(&mut arm, &mut input, &mut steps, true, &mut count)? != JogEnd::Enter {
+                return Err(Failure::Unmet(format!(
+                    "stopped after {} of {} corners; nothing written",
+                    touched.len(),
+                    corners.len()
+                )));
+            }
+            let p = arm.measured_cp().map_err(Failure::unmet)?;
+            note(&format!(
+                "corner ({c}, {r}) recorded: {}",
+                where_line(&mut arm).map_err(Failure::unmet)?
+            ));
+            touched.push(p);
+        }
+    }
+    let board: Vec<Vector2<f64>> = corners
+        .iter()
+        .map(|&(c, r)| Vector2::new(c as f64 * square, r as f64 * square))
+        .collect();
+    let (fit, residuals) = BoardToRobot::fit(&board, &touched).map_err(Failure::bad_input)?;
+    let worst = residuals.iter().copied().fold(0.0, f64::max);
+    let mut human = String::new();
+    for ((c, r), (p, e)) in corners.iter().zip(touched.iter().zip(&residuals)) {
+        human += &format!(
+            "corner ({c}, {r}) at ({:.1}, {:.1}, {:.1}) mm: residual {e:.2} mm\n",
+            p.x, p.y, p.z
+        );
+    }
+    let points: Vec<_> = corners
+        .iter()
+        .zip(touched.iter().zip(&residuals))
+        .map(|((c, r), (p, e)): (&(u32, u32), (&Vector3<f64>, &f64))| {
+            json!({ "corner": [c, r], "robot_mm": [p.x, p.y, p.z], "residual_mm": e })
+        })
+        .collect();
+    if worst > a.max_residual_mm {
+        return Err(Failure::Partial {
+            report: Report::new(json!({ "points": points, "written": false }), human),
+            status: 3,
+            why: format!(
+                "the fit is off by up to {worst:.2} mm (> {} mm): a corner touched or named wrongly? nothing written",
+                a.max_residual_mm
+            ),
+        });
+    }
+    let text = edit::set(path, &Setting::BoardToRobot(fit.matrix)).map_err(Failure::bad_input)?;
+    write_atomic(path, text.as_bytes())?;
+    human += &format!(
+        "camera.board_to_robot written to {} (largest residual {worst:.2} mm)\n",
+        path.display()
+    );
+    Ok(Report::new(
+        json!({ "points": points, "matrix": fit.matrix, "written": true, "config": path }),
+        human,
+    ))
+}
