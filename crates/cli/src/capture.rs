@@ -1,5 +1,6 @@
-//! `camera capture`: photos from the webcam or a network camera, for calibration (each shot
-//! checked for the board as it is taken) or the one photo of the empty workspace.
+//! `camera list`: the V4L2 cameras, their formats, sizes and frame rates. `camera capture`:
+//! photos from the webcam or a network camera, for calibration (each shot checked for the
+//! board as it is taken) or the one photo of the empty workspace.
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -12,9 +13,13 @@ use serde_json::json;
 use crate::files::{Output, check_outputs, make_dir, save_image};
 use crate::output::{CommandResult, Failure, Report, note};
 use crate::sort::{camera_source, open_camera};
+use hephaestus_webcam::list_cameras;
 
 #[derive(Subcommand)]
 pub enum CameraCommand {
+    /// The V4L2 cameras on this machine: formats, frame sizes and frame rates.
+    #[command(after_help = "Example: hephaestus camera list --json")]
+    List,
     /// Take photos: numbered PNGs in a folder (each checked for the board), or one file.
     #[command(
         after_help = "Examples:\n  hephaestus camera capture --camera-device /dev/video0 --out photos/ --count 60 --interval 2\n  hephaestus camera capture --camera-url http://127.0.0.1:8080/frame.jpg --once empty.png"
@@ -96,7 +101,62 @@ impl Coverage {
 }
 
 pub fn camera(config: &Config, command: &CameraCommand) -> CommandResult {
-    let CameraCommand::Capture(a) = command;
+    match command {
+        CameraCommand::List => list(),
+        CameraCommand::Capture(a) => capture(config, a),
+    }
+}
+
+fn list() -> CommandResult {
+    let found = list_cameras().map_err(Failure::unmet)?;
+    let (mut cameras, mut human) = (Vec::new(), String::new());
+    for camera in &found {
+        match camera {
+            Ok(c) => {
+                human += &format!("{} — {} ({})\n", c.path.display(), c.name, c.driver);
+                let mut formats = Vec::new();
+                for f in &c.formats {
+                    let sizes: Vec<String> = f
+                        .sizes
+                        .iter()
+                        .map(|(w, h, fps)| {
+                            let rates: Vec<String> = fps.iter().map(|r| format!("{r:.0}")).collect();
+                            format!("{w}×{h} @ {} fps", rates.join("/"))
+                        })
+                        .collect();
+                    let readable = if f.readable {
+                        ""
+                    } else {
+                        " (not read by this tool)"
+                    };
+                    human += &format!(
+                        "  {}{readable}: {}\n",
+                        f.fourcc,
+                        f.range.clone().unwrap_or_else(|| sizes.join(", "))
+                    );
+                    formats.push(json!({
+                        "fourcc": f.fourcc,
+                        "readable": f.readable,
+                        "sizes": f.sizes.iter().map(|(w, h, fps)| json!({ "width": w, "height": h, "fps": fps })).collect::<Vec<_>>(),
+                        "range": f.range,
+                    }));
+                }
+                cameras
+                    .push(json!({ "path": c.path, "name": c.name, "driver": c.driver, "formats": formats }));
+            }
+            Err(e) => {
+                human += &format!("{e}\n");
+                cameras.push(json!({ "error": e.to_string() }));
+            }
+        }
+    }
+    if cameras.is_empty() {
+        human = "no V4L2 capture devices (/dev/video*) on this machine\n".into();
+    }
+    Ok(Report::new(json!({ "cameras": cameras }), human))
+}
+
+fn capture(config: &Config, a: &CaptureArgs) -> CommandResult {
     let source = camera_source(&a.camera_device, &a.camera_url)
         .ok_or_else(|| Failure::BadInput("name a camera: --camera-device or --camera-url".into()))?;
     if !(a.interval >= 0.0 && a.interval <= 3600.0) {

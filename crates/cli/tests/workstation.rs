@@ -328,6 +328,12 @@ fn the_workstation_serves_its_camera_and_controls() {
 
 #[test]
 fn cameras_that_are_not_there_are_one_clear_line() {
+    // Whatever this machine has: one document listing the capture devices (each with its
+    // formats), never a failure for having none.
+    let listed = json(&["camera", "list", "--json"]);
+    for camera in listed["cameras"].as_array().unwrap() {
+        assert!(camera["path"].is_string() || camera["error"].is_string(), "{camera}");
+    }
     // Nothing listens on port 9 of this machine.
     let out = run(&[
         "camera",

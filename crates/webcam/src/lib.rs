@@ -17,7 +17,7 @@ use std::time::Duration;
 pub use decode::{PixelLayout, decode};
 pub use network::NetworkCamera;
 #[cfg(target_os = "linux")]
-pub use v4l2::Webcam;
+pub use v4l2::{Webcam, list_cameras};
 
 /// What went wrong with the webcam.
 #[derive(Debug, thiserror::Error)]
@@ -150,6 +150,39 @@ impl WebcamOptions {
             timeout: Duration::from_secs(2),
         }
     }
+}
+
+/// A V4L2 capture device and what it offers.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CameraInfo {
+    /// Its device file, e.g. `/dev/video0`.
+    pub path: PathBuf,
+    /// The device's name (`card`), e.g. the webcam's model.
+    pub name: String,
+    /// Its driver, e.g. `uvcvideo`.
+    pub driver: String,
+    /// Its pixel formats.
+    pub formats: Vec<FormatInfo>,
+}
+
+/// One pixel format of a device.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FormatInfo {
+    /// Its fourcc, e.g. `YUYV`.
+    pub fourcc: String,
+    /// Whether this crate decodes it.
+    pub readable: bool,
+    /// Its frame sizes and, for each, the frame rates (frames a second); a device that takes
+    /// any size in a range says so in `range` instead.
+    pub sizes: Vec<(u32, u32, Vec<f64>)>,
+    /// A range of sizes, as the device describes it (`640x480-1920x1080 (step 8x8)`).
+    pub range: Option<String>,
+}
+
+/// Where V4L2 is not, there are no V4L2 cameras to list.
+#[cfg(not(target_os = "linux"))]
+pub fn list_cameras() -> Result<Vec<Result<CameraInfo, WebcamError>>, WebcamError> {
+    Err(WebcamError::Unsupported)
 }
 
 /// Where V4L2 is not, opening fails with [`WebcamError::Unsupported`].

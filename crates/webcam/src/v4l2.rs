@@ -11,7 +11,7 @@ use image::RgbImage;
 use linuxvideo::format::{PixFormat, PixelFormat};
 use linuxvideo::{BufType, Device};
 
-use crate::{PixelLayout, WebcamError, WebcamOptions, decode};
+use crate::{CameraInfo, FormatInfo, PixelLayout, WebcamError, WebcamOptions, decode};
 
 /// The newest frame, as the device gave it.
 #[derive(Default)]
@@ -216,4 +216,96 @@ fn capture(path: &Path, options: WebcamOptions, shared: &Shared, opened: mpsc::S
             }
         }
     }
+}
+
+/// The V4L2 capture devices on this machine (devices that are not cameras, such as a webcam's
+/// metadata node, are left out; one that cannot be opened, busy or not permitted, is listed by
+/// `Err` with its path).
+pub fn list_cameras() -> Result<Vec<Result<CameraInfo, WebcamError>>, WebcamError> {
+    let mut paths: Vec<PathBuf> = std::fs::read_dir("/dev")
+        .map_err(|source| WebcamError::Open {
+            path: "/dev".into(),
+            source,
+        })?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| {
+            p.file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with("video"))
+        })
+        .collect();
+    paths.sort();
+    let mut found = Vec::new();
+    for path in paths {
+        match describe(&path) {
+            Ok(Some(info)) => found.push(Ok(info)),
+            Ok(None) => {}
+            Err(e) => found.push(Err(e)),
+        }
+    }
+    Ok(found)
+}
+
+fn describe(path: &Path) -> Result<Option<CameraInfo>, WebcamError> {
+    let device = Device::open(path).map_err(|source| WebcamError::Open {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let not_capture = |source| WebcamError::NotCapture {
+        path: path.to_path_buf(),
+        source,
+    };
+    let caps = device.capabilities().map_err(not_capture)?;
+    if !device
+        .supported_buf_types()
+        .contains(linuxvideo::BufTypes::VIDEO_CAPTURE)
+    {
+        return Ok(None);
+    }
+    let mut formats = Vec::new();
+    for desc in device.formats(BufType::VIDEO_CAPTURE) {
+        let pixel_format = desc.map_err(not_capture)?.pixel_format();
+        let fourcc = pixel_format.as_fourcc();
+        let (mut sizes, mut range) = (Vec::new(), None);
+        match device.frame_sizes(pixel_format) {
+            Ok(linuxvideo::format::FrameSizes::Discrete(list)) => {
+                for s in list {
+                    let fps = match device.frame_intervals(pixel_format, s.width(), s.height()) {
+                        Ok(linuxvideo::format::FrameIntervals::Discrete(ivals)) => ivals
+                            .iter()
+                            .filter(|i| i.fract().numerator() > 0)
+                            .map(|i| i.fract().denominator() as f64 / i.fract().numerator() as f64)
+                            .collect(),
+                        _ => Vec::new(),
+                    };
+                    sizes.push((s.width(), s.height(), fps));
+                }
+            }
+            Ok(
+                linuxvideo::format::FrameSizes::Stepwise(r) | linuxvideo::format::FrameSizes::Continuous(r),
+            ) => {
+                range = Some(format!(
+                    "{}x{}-{}x{} (step {}x{})",
+                    r.min_width(),
+                    r.min_height(),
+                    r.max_width(),
+                    r.max_height(),
+                    r.step_width(),
+                    r.step_height()
+                ));
+            }
+            Err(_) => {}
+        }
+        formats.push(FormatInfo {
+            fourcc: String::from_utf8_lossy(&fourcc).into_owned(),
+            readable: PixelLayout::from_fourcc(fourcc).is_some(),
+            sizes,
+            range,
+        });
+    }
+    Ok(Some(CameraInfo {
+        path: path.to_path_buf(),
+        name: caps.card().to_owned(),
+        driver: caps.driver().to_owned(),
+        formats,
+    }))
 }
