@@ -14,7 +14,7 @@ use hephaestus_link::{
     ArmLink, GripperOpening, HidTransport, LinkError, Lx224Link, PacketLink, RetryPolicy, UdpTransport,
     WallClock,
 };
-use hephaestus_sim::{Fault, FaultPlan, FirmwareServer, VirtualBus, VirtualFirmware};
+use hephaestus_sim::{Fault, FaultPlan, FirmwareServer, VirtualBus, VirtualFirmware, VirtualServo};
 use hephaestus_vision::BallColor;
 use hephaestus_workstation::{Workstation, WorkstationOptions};
 use nalgebra::Vector3;
@@ -40,6 +40,9 @@ pub struct EmulateArgs {
     /// Emulate an LX-224 bus with servos 1, 2, 3 on a pseudo-terminal; prints its path.
     #[arg(long)]
     lx224: bool,
+    /// With --lx224: one more servo, of this id, driving a gripper.
+    #[arg(long, value_name = "ID", requires = "lx224", value_parser = clap::value_parser!(u8).range(4..=253))]
+    gripper_servo: Option<u8>,
     /// Emulate the whole workstation: the firmware drives a simulated world (board, bins,
     /// balls put down over HTTP) whose mounted camera is served at --camera-http.
     #[arg(long, requires_all = ["udp", "camera_http"])]
@@ -97,7 +100,9 @@ pub fn emulate(config: &Config, args: &EmulateArgs, json_out: bool) -> CommandRe
         let _ = crate::output::print(&format!("{line}\n"));
         station.wait();
     } else if args.lx224 {
-        let bus = VirtualBus::spawn(plan)
+        let mut servos: Vec<VirtualServo> = (1..=3).map(|id| VirtualServo::new(id, 500)).collect();
+        servos.extend(args.gripper_servo.map(|id| VirtualServo::new(id, 500)));
+        let bus = VirtualBus::spawn_with(servos, plan)
             .map_err(|e| Failure::BadInput(format!("cannot create a pseudo-terminal: {e}")))?;
         announce("lx224", bus.path());
         bus.wait();

@@ -296,7 +296,7 @@ fn sort_real(
     extrinsics: &Path,
 ) -> CommandResult {
     // A sort grasps: refused before anything opens or moves on a link with no gripper.
-    if link.starts_with("lx224:") {
+    if link.starts_with("lx224:") && config.link.lx224_gripper.is_none() {
         return Err(Failure::Unmet(format!(
             "cannot sort over {link}: {NO_GRIPPER_ON_THE_BUS}"
         )));

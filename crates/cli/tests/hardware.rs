@@ -207,6 +207,38 @@ fn arm_over_the_bus_with_the_host_planner() {
 }
 
 #[test]
+fn a_gripper_servo_on_the_bus_grasps_when_the_configuration_names_it() {
+    let emu = emulate(&["--lx224", "--gripper-servo", "4"]);
+    let link = format!("lx224:{}", emu.address);
+    let dir = common::scratch("bus-gripper");
+    let config = dir.join("hephaestus.toml");
+    let text = String::from_utf8(run(&["config"]).stdout).unwrap().replacen(
+        "[[link.lx224]]",
+        "[link.lx224_gripper]\nid = 4\nopen_ticks = 700.0\nclosed_ticks = 300.0\n\n[[link.lx224]]",
+        1,
+    );
+    std::fs::write(&config, text).unwrap();
+    let cfg = common::s(&config);
+    for (opening, ticks) in [("close", 300), ("open", 700), ("90", 500)] {
+        json(&[
+            "--config", cfg, "arm", "--link", &link, "gripper", opening, "--json",
+        ]);
+        std::thread::sleep(Duration::from_millis(400));
+        let read = json(&["servo", "--port", &emu.address, "read", "4", "--json"]);
+        let at = read["position"].as_i64().unwrap();
+        assert!((at - ticks).abs() <= 3, "{opening}: servo 4 at {at}, not {ticks}");
+    }
+    // A gripper id that is a joint's is refused, naming the key.
+    let bad = std::fs::read_to_string(&config)
+        .unwrap()
+        .replace("id = 4\nopen", "id = 2\nopen");
+    std::fs::write(&config, bad).unwrap();
+    let out = run(&["--config", cfg, "arm", "--link", &link, "gripper", "close"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("link.lx224_gripper"));
+}
+
+#[test]
 fn bad_fault_and_link_specs_exit_2() {
     assert_eq!(
         run(&["emulate", "--udp", "127.0.0.1:0", "--fault", "melt"])

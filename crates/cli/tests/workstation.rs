@@ -332,7 +332,10 @@ fn cameras_that_are_not_there_are_one_clear_line() {
     // formats), never a failure for having none.
     let listed = json(&["camera", "list", "--json"]);
     for camera in listed["cameras"].as_array().unwrap() {
-        assert!(camera["path"].is_string() || camera["error"].is_string(), "{camera}");
+        assert!(
+            camera["path"].is_string() || camera["error"].is_string(),
+            "{camera}"
+        );
     }
     // Nothing listens on port 9 of this machine.
     let out = run(&[

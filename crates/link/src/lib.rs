@@ -317,6 +317,22 @@ pub struct LinkConfig {
     pub attempts: u32,
     /// The three joints' servos on an LX-224 bus (base, shoulder, elbow).
     pub lx224: Vec<Lx224ServoConfig>,
+    /// A gripper that is itself a bus servo (the course's is a hobby servo on the firmware
+    /// board, which the bus cannot drive): without one, the bus cannot grasp.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lx224_gripper: Option<Lx224GripperConfig>,
+}
+
+/// A gripper driven by a bus servo: its id and its positions fully open and fully closed.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Lx224GripperConfig {
+    /// The servo's bus id.
+    pub id: u8,
+    /// Ticks with the jaws fully open.
+    pub open_ticks: f64,
+    /// Ticks with the jaws closed.
+    pub closed_ticks: f64,
 }
 
 /// One joint's servo: bus id, the tick count at joint angle 0, and whether it turns the other way.
@@ -342,6 +358,7 @@ impl Default for LinkConfig {
             timeout_ms: 20,
             attempts: 3,
             lx224: vec![servo(1), servo(2), servo(3)],
+            lx224_gripper: None,
         }
     }
 }
@@ -394,6 +411,16 @@ impl LinkConfig {
         if ids[0] == ids[1] || ids[1] == ids[2] {
             return Err(LinkError::invalid("link.lx224", "servo ids must differ".into()));
         }
+        if let Some(g) = &self.lx224_gripper {
+            let ticks = (0.0..=1000.0).contains(&g.open_ticks) && (0.0..=1000.0).contains(&g.closed_ticks);
+            if g.id > 253 || ids.contains(&g.id) || !ticks || g.open_ticks == g.closed_ticks {
+                return Err(LinkError::invalid(
+                    "link.lx224_gripper",
+                    "id must be 0–253 and not a joint's; open_ticks and closed_ticks 0–1000 and different"
+                        .into(),
+                ));
+            }
+        }
         let joint = |s: &Lx224ServoConfig| Lx224Joint {
             id: s.id,
             zero_ticks: s.zero_ticks,
@@ -403,6 +430,7 @@ impl LinkConfig {
             joints: [joint(a), joint(b), joint(c)],
             limits,
             period: Duration::from_millis(15),
+            gripper: self.lx224_gripper,
         })
     }
 }

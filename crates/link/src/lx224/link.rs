@@ -42,7 +42,7 @@ impl Lx224Joint {
 
 /// Why the bus cannot grasp: the gripper is a hobby servo on the firmware board's PWM pin, not
 /// a bus servo, and what to use instead.
-pub const NO_GRIPPER_ON_THE_BUS: &str = "the gripper is a hobby servo on the firmware board, which the LX-224 bus cannot drive: use --link hid (the board over USB) to grasp";
+pub const NO_GRIPPER_ON_THE_BUS: &str = "the gripper is a hobby servo on the firmware board, which the LX-224 bus cannot drive: use --link hid (the board over USB) to grasp, or fit a bus servo and name it in [link] lx224_gripper";
 
 /// How the three joints sit on the bus.
 #[derive(Debug, Clone, PartialEq)]
@@ -53,6 +53,8 @@ pub struct Lx224LinkConfig {
     pub limits: [JointLimits; 3],
     /// The planner period (the firmware's is 15 ms).
     pub period: Duration,
+    /// A gripper on the bus, if one is fitted.
+    pub gripper: Option<crate::Lx224GripperConfig>,
 }
 
 impl Lx224LinkConfig {
@@ -67,6 +69,7 @@ impl Lx224LinkConfig {
             joints: [joint(1), joint(2), joint(3)],
             limits,
             period: Duration::from_millis(15),
+            gripper: None,
         }
     }
 }
@@ -79,6 +82,8 @@ struct Shared {
     fault: Option<LinkError>,
     running: bool,
     cycles: u64,
+    /// A gripper position (ticks) for the next cycle to send.
+    gripper: Option<u16>,
 }
 
 /// [`ArmLink`] over a bus of three LX-224 servos, with the planner loop on a thread.
@@ -86,6 +91,7 @@ pub struct Lx224Link {
     shared: Arc<Mutex<Shared>>,
     clock: SharedClock,
     limits: [JointLimits; 3],
+    gripper: Option<crate::Lx224GripperConfig>,
     thread: Option<JoinHandle<()>>,
 }
 
@@ -114,6 +120,7 @@ impl Lx224Link {
             fault: None,
             running: true,
             cycles: 0,
+            gripper: None,
         }));
         let thread = {
             let (shared, clock, config) = (shared.clone(), clock.clone(), config.clone());
@@ -126,6 +133,7 @@ impl Lx224Link {
             shared,
             clock,
             limits: config.limits,
+            gripper: config.gripper,
             thread: Some(thread),
         })
     }
@@ -174,8 +182,8 @@ fn planner<P: BusPort>(
     let mut next = clock.now();
     let mut last: Option<(Duration, JointVector)> = None;
     loop {
-        let (current, running) = match shared.lock() {
-            Ok(s) => (s.current, s.running),
+        let (current, running, grip) = match shared.lock() {
+            Ok(mut s) => (s.current, s.running, s.gripper.take()),
             Err(_) => return,
         };
         if !running {
@@ -203,6 +211,16 @@ fn planner<P: BusPort>(
                     )
                 })
                 .collect();
+            if let (Some(ticks), Some(g)) = (grip, &config.gripper) {
+                // The jaws take a quarter second, started with the joints.
+                burst.push((
+                    g.id,
+                    Command::MoveTimeWaitWrite {
+                        position: ticks,
+                        time_ms: 250,
+                    },
+                ));
+            }
             burst.push((BROADCAST, Command::MoveStart));
             bus.write_batch(&burst)?;
             Ok((q, velocity))
@@ -286,7 +304,32 @@ impl ArmLink for Lx224Link {
         Ok(self.state()?.current.goal)
     }
 
-    fn set_gripper(&mut self, _opening: GripperOpening) -> Result<(), LinkError> {
-        Err(LinkError::BadArgument(NO_GRIPPER_ON_THE_BUS.into()))
+    fn set_gripper(&mut self, opening: GripperOpening) -> Result<(), LinkError> {
+        let Some(g) = self.gripper else {
+            return Err(LinkError::BadArgument(NO_GRIPPER_ON_THE_BUS.into()));
+        };
+        // 0 closed … 180 open, linearly between the servo's two positions.
+        let ticks = g.closed_ticks + (g.open_ticks - g.closed_ticks) * opening.value() as f64 / 180.0;
+        let asked = {
+            let mut s = self.state()?;
+            s.gripper = Some(ticks.round().clamp(0.0, 1000.0) as u16);
+            s.cycles
+        };
+        // Sent with the next planner cycle: wait for it (a few periods at most), so a command
+        // that ends right after this has still reached the servo.
+        for _ in 0..200 {
+            let s = self.state()?;
+            if s.gripper.is_none() && s.cycles > asked {
+                return Ok(());
+            }
+            drop(s);
+            self.clock
+                .sleep_until(self.clock.now() + Duration::from_millis(2));
+        }
+        Err(LinkError::Timeout {
+            what: format!("the gripper servo {}", g.id),
+            attempts: 1,
+            timeout_ms: 400,
+        })
     }
 }
