@@ -11,7 +11,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
 use hephaestus_kinematics::{ArmModel, IkError, IkSolver, JointVector, NumericOptions};
-use hephaestus_link::{ArmLink, GripperOpening, LinkError, SharedClock};
+use hephaestus_link::{ArmLink, GripperOpening, LinkError, SharedClock, StopPolicy};
 use hephaestus_motion::{
     MotionError, MotionState, PolynomialKind, PolynomialTrajectory, TaskLine, Trajectory, arm_limits,
 };
@@ -36,6 +36,8 @@ pub struct ArmSettings {
     pub solver: IkSolver,
     /// Read the measured state at every setpoint (for plots); off saves link round trips.
     pub record_measured: bool,
+    /// What the servos do after a stop the user asked for has held the arm.
+    pub on_stop: StopPolicy,
 }
 
 impl Default for ArmSettings {
@@ -49,6 +51,7 @@ impl Default for ArmSettings {
             kind: PolynomialKind::Quintic,
             solver: IkSolver::Numeric(NumericOptions::default()),
             record_measured: true,
+            on_stop: StopPolicy::Hold,
         }
     }
 }
@@ -102,7 +105,7 @@ pub enum ArmError {
         max: f64,
     },
     /// The user asked to stop (Ctrl-C, SIGTERM): the arm holds where it was.
-    #[error("interrupted: the arm holds where it was")]
+    #[error("interrupted: the arm stopped where it was")]
     Interrupted,
     /// An earlier fault stopped the arm; this is why.
     #[error("the arm is stopped after an earlier fault ({0}); make a new connection to go on")]
@@ -176,6 +179,11 @@ impl<L: ArmLink> Arm<L> {
             // Best effort: a link that fails now leaves the arm where its last setpoint was.
             if let Ok(js) = self.link.measured_js() {
                 let _ = self.link.servo_jp(&js.position);
+            }
+            if self.settings.on_stop == StopPolicy::Release
+                && let Err(e) = self.link.release()
+            {
+                tracing::warn!("the torque stays on: {e}");
             }
             return Err(self.safe_stop(ArmError::Interrupted));
         }

@@ -287,7 +287,8 @@ pub fn arm(config: &Config, config_path: Option<&Path>, args: &ArmArgs, rad: boo
         Arc::new(WallClock::new()),
         ArmSettings::default(),
     );
-    // Ctrl-C during a move stops the arm where it is.
+    // Ctrl-C during a move stops the arm where it is, then `[link] on_stop` applies.
+    arm.settings.on_stop = config.link.on_stop;
     arm.stop_on(crate::interrupt::install());
     match &args.action {
         ArmAction::State => {
@@ -490,9 +491,20 @@ pub fn servo(config: &Config, args: &ServoArgs) -> CommandResult {
         ServoAction::Read { id } => {
             let p = bus.position(id).map_err(fault)?;
             let angle = p as f64 * DEG_PER_TICK;
+            let torque = match bus.read(id, Command::LoadRead).map_err(fault)? {
+                Reply::Load(on) => on,
+                other => {
+                    return Err(Failure::Unmet(format!(
+                        "servo {id} answered {other:?} to a load read"
+                    )));
+                }
+            };
             (
-                json!({ "id": id, "position": p, "angle_deg": angle }),
-                format!("servo {id}: {p} ticks ({angle:.2}°)\n"),
+                json!({ "id": id, "position": p, "angle_deg": angle, "torque": torque }),
+                format!(
+                    "servo {id}: {p} ticks ({angle:.2}°), torque {}\n",
+                    if torque { "on" } else { "off" }
+                ),
             )
         }
         ServoAction::Move { id, pos, ms } => {

@@ -62,6 +62,7 @@ pub fn board_to_robot(config: &Config, config_path: Option<&Path>, a: &BoardToRo
     let model = config.arm_model().map_err(Failure::bad_input)?;
     let link = open_link(&a.link, config, &model)?;
     let mut arm = Arm::new(model, link, Arc::new(WallClock::new()), ArmSettings::default());
+    arm.settings.on_stop = config.link.on_stop;
     arm.stop_on(crate::interrupt::install());
     let mut steps = Steps {
         mm: a.step_mm,

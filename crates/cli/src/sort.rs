@@ -316,6 +316,7 @@ fn sort_real(
     let link = open_link(link, config, &model)?;
     let mut arm = Arm::new(model, link, Arc::new(WallClock::new()), ArmSettings::default());
     // From the first move on, Ctrl-C stops the arm where it is; the report so far still comes.
+    arm.settings.on_stop = config.link.on_stop;
     arm.stop_on(crate::interrupt::install());
     let bins = crate::plot::bins_at_drops(config);
     let mut recording = record::start(a.record.as_deref(), a.serve, config, arm.model(), bins.clone())?;

@@ -331,7 +331,10 @@ fn ctrl_c_mid_move_holds_the_arm_where_it_is() {
     let out = mover.wait_with_output().unwrap();
     assert_eq!(out.status.code(), Some(130));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("interrupted") && err.contains("holds"), "{err}");
+    assert!(
+        err.contains("interrupted") && err.contains("stopped where it was"),
+        "{err}"
+    );
     // Part-way, and it stays there: its goal is where it stopped.
     std::thread::sleep(Duration::from_millis(300));
     let after = json(&["arm", "--link", &emu.address, "state", "--json"]);
@@ -494,4 +497,54 @@ fn jog_teach_and_measure_the_board_on_the_emulated_arm() {
     let out = run_with_keys(&args, "\nwww");
     assert_eq!(out.status.code(), Some(3));
     assert_eq!(std::fs::read_to_string(&config).unwrap(), before);
+}
+
+#[cfg(unix)]
+#[test]
+fn ctrl_c_on_the_bus_then_the_torque_policy() {
+    use nix::sys::signal::{Signal, kill};
+    use nix::unistd::Pid;
+    for (policy, torque_after) in [("hold", true), ("release", false)] {
+        let emu = emulate(&["--lx224"]);
+        let link = format!("lx224:{}", emu.address);
+        let dir = common::scratch(&format!("on-stop-{policy}"));
+        let config = dir.join("hephaestus.toml");
+        let text = String::from_utf8(run(&["config"]).stdout).unwrap().replacen(
+            "on_stop = \"hold\"",
+            &format!("on_stop = \"{policy}\""),
+            1,
+        );
+        std::fs::write(&config, text).unwrap();
+        let mut mover = bin()
+            .args([
+                "--config",
+                common::s(&config),
+                "arm",
+                "--link",
+                &link,
+                "move-joints",
+                "60",
+                "50",
+                "-40",
+            ])
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(500));
+        kill(Pid::from_raw(mover.id() as i32), Signal::SIGINT).unwrap();
+        let deadline = Instant::now() + Duration::from_secs(10);
+        while mover.try_wait().unwrap().is_none() {
+            assert!(Instant::now() < deadline, "{policy}: the move did not stop");
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        assert_eq!(mover.wait().unwrap().code(), Some(130), "{policy}");
+        for id in ["1", "2", "3"] {
+            let read = json(&["servo", "--port", &emu.address, "read", id, "--json"]);
+            assert_eq!(read["torque"], torque_after, "{policy}: servo {id}: {read}");
+        }
+        // Stopped part-way: the base is neither where it started (0°) nor at 60°.
+        let base = json(&["servo", "--port", &emu.address, "read", "1", "--json"]);
+        let deg = (base["position"].as_f64().unwrap() - 500.0) * 0.24;
+        assert!(deg > 3.0 && deg < 57.0, "{policy}: base at {deg}°");
+    }
 }

@@ -93,6 +93,15 @@ pub trait ArmLink: Send {
     fn close_gripper(&mut self) -> Result<(), LinkError> {
         self.set_gripper(GripperOpening::CLOSED)
     }
+
+    /// Turn the joints' torque off (the arm can then be moved by hand, and sags under its own
+    /// weight), ending the link's motion for good. Only links that can: the firmware's protocol
+    /// has no such command, so its servos keep holding.
+    fn release(&mut self) -> Result<(), LinkError> {
+        Err(LinkError::BadArgument(
+            "this link cannot turn the servos' torque off: they hold where they are".into(),
+        ))
+    }
 }
 
 /// A boxed link is a link, so a program can pick its transport at run time.
@@ -124,6 +133,10 @@ impl<T: ArmLink + ?Sized> ArmLink for Box<T> {
 
     fn set_gripper(&mut self, opening: GripperOpening) -> Result<(), LinkError> {
         (**self).set_gripper(opening)
+    }
+
+    fn release(&mut self) -> Result<(), LinkError> {
+        (**self).release()
     }
 }
 
@@ -321,6 +334,21 @@ pub struct LinkConfig {
     /// board, which the bus cannot drive): without one, the bus cannot grasp.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub lx224_gripper: Option<Lx224GripperConfig>,
+    /// What the servos do once a stop (Ctrl-C) has held the arm where it was.
+    #[serde(default)]
+    pub on_stop: StopPolicy,
+}
+
+/// What the servos do after a stop the user asked for has held the arm in place.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum StopPolicy {
+    /// Keep the torque on: the arm stays where it stopped (safe with a load or a raised arm).
+    #[default]
+    Hold,
+    /// Then turn the torque off, so the arm can be moved by hand (the LX-224 bus only; the
+    /// firmware board's servos hold).
+    Release,
 }
 
 /// A gripper driven by a bus servo: its id and its positions fully open and fully closed.
@@ -359,6 +387,7 @@ impl Default for LinkConfig {
             attempts: 3,
             lx224: vec![servo(1), servo(2), servo(3)],
             lx224_gripper: None,
+            on_stop: StopPolicy::Hold,
         }
     }
 }

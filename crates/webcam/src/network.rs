@@ -76,15 +76,16 @@ impl NetworkCamera {
             check_size(url, &decode_jpeg(&bytes)?, options)?;
             Source::Snapshot(agent)
         };
-        let mut camera = NetworkCamera {
+        if let Source::Stream(newest) = &source {
+            // The first part, whenever it came: the stream is checked, not waited on.
+            let bytes = part_after(newest, 0, options.timeout)?;
+            check_size(url, &decode_jpeg(&bytes)?, options)?;
+        }
+        Ok(NetworkCamera {
             url: url.to_owned(),
             options,
             source,
-        };
-        if matches!(camera.source, Source::Stream(_)) {
-            camera.frame()?;
-        }
-        Ok(camera)
+        })
     }
 
     /// A frame taken after this call.
@@ -97,7 +98,10 @@ impl NetworkCamera {
                     .map_err(|e| network(&self.url, &e.to_string()))?;
                 read_body(&self.url, &mut response)?
             }
-            Source::Stream(newest) => newer_part(newest, self.options.timeout)?,
+            Source::Stream(newest) => {
+                let seen = newest.state.lock().map(|s| s.0).unwrap_or(0);
+                part_after(newest, seen, self.options.timeout)?
+            }
         };
         let frame = decode_jpeg(&bytes)?;
         check_size(&self.url, &frame, self.options)?;
@@ -135,20 +139,19 @@ fn read_body(url: &str, response: &mut ureq::http::Response<ureq::Body>) -> Resu
         .map_err(|e| network(url, &e.to_string()))
 }
 
-/// Wait (at most `timeout`) for a part newer than the one at the time of the call.
-fn newer_part(newest: &Newest, timeout: Duration) -> Result<Vec<u8>, WebcamError> {
+/// Wait (at most `timeout`) for a part later than the `seen`-th.
+fn part_after(newest: &Newest, seen: u64, timeout: Duration) -> Result<Vec<u8>, WebcamError> {
     let deadline = Instant::now() + timeout;
     let stopped = || WebcamError::Stream("the stream reader stopped".into());
     let mut state = newest.state.lock().map_err(|_| stopped())?;
-    let seen = state.0;
     loop {
-        if let Some(why) = &state.2 {
-            return Err(WebcamError::Stream(why.clone()));
-        }
         if state.0 > seen
             && let Some(bytes) = &state.1
         {
             return Ok(bytes.clone());
+        }
+        if let Some(why) = &state.2 {
+            return Err(WebcamError::Stream(why.clone()));
         }
         let left = deadline.saturating_duration_since(Instant::now());
         if left.is_zero() {

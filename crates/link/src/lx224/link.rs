@@ -84,6 +84,8 @@ struct Shared {
     cycles: u64,
     /// A gripper position (ticks) for the next cycle to send.
     gripper: Option<u16>,
+    /// Turn the joints' torque off and end: asked by `release`.
+    release: bool,
 }
 
 /// [`ArmLink`] over a bus of three LX-224 servos, with the planner loop on a thread.
@@ -121,6 +123,7 @@ impl Lx224Link {
             running: true,
             cycles: 0,
             gripper: None,
+            release: false,
         }));
         let thread = {
             let (shared, clock, config) = (shared.clone(), clock.clone(), config.clone());
@@ -182,11 +185,27 @@ fn planner<P: BusPort>(
     let mut next = clock.now();
     let mut last: Option<(Duration, JointVector)> = None;
     loop {
-        let (current, running, grip) = match shared.lock() {
-            Ok(mut s) => (s.current, s.running, s.gripper.take()),
+        let (current, running, grip, release) = match shared.lock() {
+            Ok(mut s) => (s.current, s.running, s.gripper.take(), s.release),
             Err(_) => return,
         };
         if !running {
+            return;
+        }
+        if release {
+            let mut burst: Vec<(u8, Command)> = config
+                .joints
+                .iter()
+                .map(|j| (j.id, Command::LoadWrite { torque: false }))
+                .collect();
+            burst.push((BROADCAST, Command::MoveStop));
+            let sent = bus.write_batch(&burst);
+            if let Ok(mut s) = shared.lock() {
+                s.running = false;
+                if let Err(e) = sent {
+                    s.fault = Some(e);
+                }
+            }
             return;
         }
         let mut cycle = || -> Result<(JointVector, JointVector), LinkError> {
@@ -302,6 +321,17 @@ impl ArmLink for Lx224Link {
 
     fn goal_js(&mut self) -> Result<JointVector, LinkError> {
         Ok(self.state()?.current.goal)
+    }
+
+    fn release(&mut self) -> Result<(), LinkError> {
+        self.state()?.release = true;
+        if let Some(t) = self.thread.take() {
+            let _ = t.join();
+        }
+        match self.shared.lock() {
+            Ok(s) => s.fault.clone().map_or(Ok(()), Err),
+            Err(_) => Err(LinkError::Stopped("the planner thread panicked".into())),
+        }
     }
 
     fn set_gripper(&mut self, opening: GripperOpening) -> Result<(), LinkError> {
