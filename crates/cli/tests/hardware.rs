@@ -504,7 +504,11 @@ fn jog_teach_and_measure_the_board_on_the_emulated_arm() {
 fn ctrl_c_on_the_bus_then_the_torque_policy() {
     use nix::sys::signal::{Signal, kill};
     use nix::unistd::Pid;
-    for (policy, torque_after) in [("hold", true), ("release", false)] {
+    // Ctrl-C for one, SIGTERM (a service manager's stop) for the other: the same safe stop.
+    for (policy, torque_after, signal) in [
+        ("hold", true, Signal::SIGINT),
+        ("release", false, Signal::SIGTERM),
+    ] {
         let emu = emulate(&["--lx224"]);
         let link = format!("lx224:{}", emu.address);
         let dir = common::scratch(&format!("on-stop-{policy}"));
@@ -531,7 +535,7 @@ fn ctrl_c_on_the_bus_then_the_torque_policy() {
             .spawn()
             .unwrap();
         std::thread::sleep(Duration::from_millis(500));
-        kill(Pid::from_raw(mover.id() as i32), Signal::SIGINT).unwrap();
+        kill(Pid::from_raw(mover.id() as i32), signal).unwrap();
         let deadline = Instant::now() + Duration::from_secs(10);
         while mover.try_wait().unwrap().is_none() {
             assert!(Instant::now() < deadline, "{policy}: the move did not stop");
