@@ -7,40 +7,24 @@ mod common;
 
 use common::{bin, json, run};
 
-use std::io::{BufRead, BufReader};
-use std::process::{Child, Stdio};
+use std::process::Stdio;
 use std::time::{Duration, Instant};
 
 use serde_json::Value;
 
-/// An emulator child process, killed when dropped.
+/// An emulator child process, ended when dropped, and its address.
 struct Emulator {
-    child: Child,
+    _child: common::Running,
     address: String,
 }
 
-impl Drop for Emulator {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
 fn emulate(args: &[&str]) -> Emulator {
-    let mut child = bin()
-        .arg("emulate")
-        .args(args)
-        .arg("--json")
-        .stdout(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let v: Value = serde_json::from_str(&line).unwrap_or_else(|_| panic!("first line is JSON: {line}"));
+    let (child, v) = common::emulator(args);
     let address = v["udp"].as_str().or(v["lx224"].as_str()).unwrap().to_owned();
-    Emulator { child, address }
+    Emulator {
+        _child: child,
+        address,
+    }
 }
 
 /// `servo scan --json` on `port`: the document and the ids found.
@@ -312,23 +296,15 @@ fn scan_finds_every_servo_on_a_lossy_line() {
 #[cfg(unix)]
 #[test]
 fn ctrl_c_mid_move_holds_the_arm_where_it_is() {
-    use nix::sys::signal::{Signal, kill};
-    use nix::unistd::Pid;
+    use nix::sys::signal::Signal;
     let emu = emulate(&["--udp", "127.0.0.1:0"]);
     let before = json(&["arm", "--link", &emu.address, "state", "--json"]);
-    let mut mover = bin()
-        .args(["arm", "--link", &emu.address, "move-to", "150", "80", "30"])
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_millis(500));
-    kill(Pid::from_raw(mover.id() as i32), Signal::SIGINT).unwrap();
-    let deadline = Instant::now() + Duration::from_secs(10);
-    while mover.try_wait().unwrap().is_none() {
-        assert!(Instant::now() < deadline, "the move did not stop");
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let out = mover.wait_with_output().unwrap();
+    let out = common::signalled(
+        &["arm", "--link", &emu.address, "move-to", "150", "80", "30"],
+        Duration::from_millis(500),
+        Signal::SIGINT,
+        Duration::from_secs(10),
+    );
     assert_eq!(out.status.code(), Some(130));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -502,8 +478,7 @@ fn jog_teach_and_measure_the_board_on_the_emulated_arm() {
 #[cfg(unix)]
 #[test]
 fn ctrl_c_on_the_bus_then_the_torque_policy() {
-    use nix::sys::signal::{Signal, kill};
-    use nix::unistd::Pid;
+    use nix::sys::signal::Signal;
     // Ctrl-C for one, SIGTERM (a service manager's stop) for the other: the same safe stop.
     for (policy, torque_after, signal) in [
         ("hold", true, Signal::SIGINT),
@@ -519,29 +494,20 @@ fn ctrl_c_on_the_bus_then_the_torque_policy() {
             1,
         );
         std::fs::write(&config, text).unwrap();
-        let mut mover = bin()
-            .args([
-                "--config",
-                common::s(&config),
-                "arm",
-                "--link",
-                &link,
-                "move-joints",
-                "60",
-                "50",
-                "-40",
-            ])
-            .stderr(Stdio::piped())
-            .spawn()
-            .unwrap();
-        std::thread::sleep(Duration::from_millis(500));
-        kill(Pid::from_raw(mover.id() as i32), signal).unwrap();
-        let deadline = Instant::now() + Duration::from_secs(10);
-        while mover.try_wait().unwrap().is_none() {
-            assert!(Instant::now() < deadline, "{policy}: the move did not stop");
-            std::thread::sleep(Duration::from_millis(20));
-        }
-        assert_eq!(mover.wait().unwrap().code(), Some(130), "{policy}");
+        let cfg = common::s(&config);
+        let args = [
+            "--config",
+            cfg,
+            "arm",
+            "--link",
+            &link,
+            "move-joints",
+            "60",
+            "50",
+            "-40",
+        ];
+        let out = common::signalled(&args, Duration::from_millis(500), signal, Duration::from_secs(10));
+        assert_eq!(out.status.code(), Some(130), "{policy}");
         for id in ["1", "2", "3"] {
             let read = json(&["servo", "--port", &emu.address, "read", id, "--json"]);
             assert_eq!(read["torque"], torque_after, "{policy}: servo {id}: {read}");

@@ -8,54 +8,30 @@ mod common;
 
 use common::{bin, json, run, s, scratch};
 
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::path::Path;
-use std::process::{Child, Output, Stdio};
+use std::process::{Output, Stdio};
 use std::time::{Duration, Instant};
 
-use nix::sys::signal::{Signal, kill};
-use nix::unistd::Pid;
+use nix::sys::signal::Signal;
 use serde_json::Value;
 
 /// An emulated workstation in a child process, ended by its own id when dropped.
 struct Station {
-    child: Child,
+    _child: common::Running,
     udp: String,
     http: String,
 }
 
-impl Drop for Station {
-    fn drop(&mut self) {
-        let _ = self.child.kill();
-        let _ = self.child.wait();
-    }
-}
-
 fn station(extra: &[&str]) -> Station {
-    let mut child = bin()
-        .args([
-            "emulate",
-            "--udp",
-            "127.0.0.1:0",
-            "--world",
-            "--camera-http",
-            "127.0.0.1:0",
-            "--json",
-        ])
-        .args(extra)
-        .stdout(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let v: Value = serde_json::from_str(&line).unwrap_or_else(|_| panic!("first line is JSON: {line}"));
+    let mut args = vec!["--udp", "127.0.0.1:0", "--world", "--camera-http", "127.0.0.1:0"];
+    args.extend_from_slice(extra);
+    let (child, v) = common::emulator(&args);
     let (udp, http) = (v["udp"].as_str().unwrap(), v["http"].as_str().unwrap());
     assert!(udp.starts_with("udp://") && http.starts_with("http://"), "{v}");
     Station {
-        child,
+        _child: child,
         udp: udp.to_owned(),
         http: http.to_owned(),
     }
@@ -169,13 +145,15 @@ fn calibrate(station: &Station, dir: &Path) {
     ]);
 }
 
-fn sort_args<'a>(station: &'a Station, frame: &'a str, dir: &'a Path) -> Vec<String> {
+/// `sort` on `station` through the real link and camera client, with the calibration in `dir`.
+fn sort_args(station: &Station, dir: &Path) -> Vec<String> {
+    let frame = format!("{}/frame.jpg", station.http);
     [
         "sort",
         "--link",
         &station.udp,
         "--camera-url",
-        frame,
+        &frame,
         "--camera",
         s(&dir.join("camera.toml")),
         "--extrinsics",
@@ -186,6 +164,10 @@ fn sort_args<'a>(station: &'a Station, frame: &'a str, dir: &'a Path) -> Vec<Str
     .to_vec()
 }
 
+fn strs(args: &[String]) -> Vec<&str> {
+    args.iter().map(String::as_str).collect()
+}
+
 #[test]
 #[ignore = "runs on the wall clock: about a minute"]
 fn the_real_commands_sort_the_emulated_workstation() {
@@ -194,10 +176,8 @@ fn the_real_commands_sort_the_emulated_workstation() {
     calibrate(&healthy, &dir);
     post(&healthy, "/balls?n=4&seed=3");
     assert!(truth(&healthy).iter().all(|b| b["in_bin"].is_null()));
-    let frame = format!("{}/frame.jpg", healthy.http);
-    let args = sort_args(&healthy, &frame, &dir);
-    let args: Vec<&str> = args.iter().map(String::as_str).collect();
-    let out = run_within(&args, Duration::from_secs(240));
+    let args = sort_args(&healthy, &dir);
+    let out = run_within(&strs(&args), Duration::from_secs(240));
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let report: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(report["sorted"], 4, "{report}");
@@ -211,20 +191,12 @@ fn the_real_commands_sort_the_emulated_workstation() {
     // Ctrl-C part-way through a sort: the arm holds where it is, the report so far is printed,
     // and the command exits 130.
     post(&healthy, "/balls?n=2&seed=8");
-    let mut sorter = bin()
-        .args(&args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(Duration::from_secs(4));
-    kill(Pid::from_raw(sorter.id() as i32), Signal::SIGINT).unwrap();
-    let deadline = Instant::now() + Duration::from_secs(20);
-    while sorter.try_wait().unwrap().is_none() {
-        assert!(Instant::now() < deadline, "the sort did not stop");
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    let out = sorter.wait_with_output().unwrap();
+    let out = common::signalled(
+        &strs(&args),
+        Duration::from_secs(4),
+        Signal::SIGINT,
+        Duration::from_secs(20),
+    );
     assert_eq!(
         out.status.code(),
         Some(130),
@@ -245,10 +217,7 @@ fn the_real_commands_sort_the_emulated_workstation() {
     let faulty = station(&["--fault", "silent:2"]);
     post(&faulty, "/balls?n=2&seed=4");
     let before = truth(&faulty);
-    let frame = format!("{}/frame.jpg", faulty.http);
-    let args = sort_args(&faulty, &frame, &dir);
-    let args: Vec<&str> = args.iter().map(String::as_str).collect();
-    let out = run_within(&args, Duration::from_secs(60));
+    let out = run_within(&strs(&sort_args(&faulty, &dir)), Duration::from_secs(60));
     assert_eq!(
         out.status.code(),
         Some(3),

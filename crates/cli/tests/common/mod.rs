@@ -64,3 +64,61 @@ pub fn painted_frame(path: &Path) -> Vec<(f64, f64, &'static str)> {
     s.paint().save_with_format(path, image::ImageFormat::Png).unwrap();
     truth
 }
+
+/// A child process of a test, ended by its own id when dropped.
+pub struct Running(pub std::process::Child);
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+/// Start `hephaestus emulate ARGS --json` and read the line it announces itself with.
+pub fn emulator(args: &[&str]) -> (Running, Value) {
+    use std::io::{BufRead, BufReader};
+    let mut child = bin()
+        .arg("emulate")
+        .args(args)
+        .arg("--json")
+        .stdout(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let v: Value = serde_json::from_str(&line).unwrap_or_else(|_| panic!("first line is JSON: {line}"));
+    (Running(child), v)
+}
+
+/// Run the binary with `args` (its output captured); after `after`, send it `signal` and wait
+/// (at most `limit`) for it to end.
+#[cfg(unix)]
+pub fn signalled(
+    args: &[&str],
+    after: std::time::Duration,
+    signal: nix::sys::signal::Signal,
+    limit: std::time::Duration,
+) -> Output {
+    use std::process::Stdio;
+    let mut child = bin()
+        .args(args)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(after);
+    nix::sys::signal::kill(nix::unistd::Pid::from_raw(child.id() as i32), signal).unwrap();
+    let deadline = std::time::Instant::now() + limit;
+    while child.try_wait().unwrap().is_none() {
+        if std::time::Instant::now() > deadline {
+            let _ = child.kill();
+            let _ = child.wait();
+            panic!("{args:?} did not stop within {limit:?} of the signal");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.wait_with_output().unwrap()
+}
