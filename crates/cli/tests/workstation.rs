@@ -6,13 +6,12 @@
 
 mod common;
 
-use common::{bin, json, run, s, scratch};
+use common::{json, run, s, scratch};
 
 use std::io::{Read, Write};
 use std::net::TcpStream;
 use std::path::Path;
-use std::process::{Output, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use nix::sys::signal::Signal;
 use serde_json::Value;
@@ -72,24 +71,17 @@ fn truth(station: &Station) -> Vec<Value> {
     v["balls"].as_array().unwrap().clone()
 }
 
-/// Run the binary with `args`, ended by its own id if it takes longer than `limit`.
-fn run_within(args: &[&str], limit: Duration) -> Output {
-    let mut child = bin()
-        .args(args)
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let deadline = Instant::now() + limit;
-    while child.try_wait().unwrap().is_none() {
-        if Instant::now() > deadline {
-            let _ = child.kill();
-            let _ = child.wait();
-            panic!("{args:?} took longer than {limit:?}");
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
-    child.wait_with_output().unwrap()
+/// `camera capture --once` of the station's `frame` URL into `file`.
+fn capture_once(frame: &str, file: &Path) {
+    json(&[
+        "camera",
+        "capture",
+        "--camera-url",
+        frame,
+        "--once",
+        s(file),
+        "--json",
+    ]);
 }
 
 /// Intrinsics from photos of the board held up, then the board's pose from the empty
@@ -101,15 +93,7 @@ fn calibrate(station: &Station, dir: &Path) {
     for k in 0..12 {
         post(station, "/board?pose=random");
         let file = photos.join(format!("view-{k:02}.png"));
-        json(&[
-            "camera",
-            "capture",
-            "--camera-url",
-            &frame,
-            "--once",
-            s(&file),
-            "--json",
-        ]);
+        capture_once(&frame, &file);
     }
     let camera = dir.join("camera.toml");
     let intrinsics = json(&[
@@ -123,15 +107,7 @@ fn calibrate(station: &Station, dir: &Path) {
     assert!(intrinsics["rms_px"].as_f64().unwrap() < 0.5, "{intrinsics}");
     post(station, "/board?pose=table");
     let empty = dir.join("empty.png");
-    json(&[
-        "camera",
-        "capture",
-        "--camera-url",
-        &frame,
-        "--once",
-        s(&empty),
-        "--json",
-    ]);
+    capture_once(&frame, &empty);
     let extrinsics = dir.join("extrinsics.toml");
     json(&[
         "calibrate",
@@ -177,7 +153,7 @@ fn the_real_commands_sort_the_emulated_workstation() {
     post(&healthy, "/balls?n=4&seed=3");
     assert!(truth(&healthy).iter().all(|b| b["in_bin"].is_null()));
     let args = sort_args(&healthy, &dir);
-    let out = run_within(&strs(&args), Duration::from_secs(240));
+    let out = common::run_within(&strs(&args), |_| (), Duration::from_secs(240));
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let report: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(report["sorted"], 4, "{report}");
@@ -217,7 +193,7 @@ fn the_real_commands_sort_the_emulated_workstation() {
     let faulty = station(&["--fault", "silent:2"]);
     post(&faulty, "/balls?n=2&seed=4");
     let before = truth(&faulty);
-    let out = run_within(&strs(&sort_args(&faulty, &dir)), Duration::from_secs(60));
+    let out = common::run_within(&strs(&sort_args(&faulty, &dir)), |_| (), Duration::from_secs(60));
     assert_eq!(
         out.status.code(),
         Some(3),

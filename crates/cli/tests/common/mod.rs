@@ -93,15 +93,9 @@ pub fn emulator(args: &[&str]) -> (Running, Value) {
     (Running(child), v)
 }
 
-/// Run the binary with `args` (its output captured); after `after`, send it `signal` and wait
-/// (at most `limit`) for it to end.
-#[cfg(unix)]
-pub fn signalled(
-    args: &[&str],
-    after: std::time::Duration,
-    signal: nix::sys::signal::Signal,
-    limit: std::time::Duration,
-) -> Output {
+/// Run the binary with `args`, its output captured; `then` runs with the child's id (to signal
+/// it, say), and the child is waited for at most `limit`, then ended by its id.
+pub fn run_within(args: &[&str], then: impl FnOnce(u32), limit: std::time::Duration) -> Output {
     use std::process::Stdio;
     let mut child = bin()
         .args(args)
@@ -109,16 +103,30 @@ pub fn signalled(
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    std::thread::sleep(after);
-    nix::sys::signal::kill(nix::unistd::Pid::from_raw(child.id() as i32), signal).unwrap();
+    then(child.id());
     let deadline = std::time::Instant::now() + limit;
     while child.try_wait().unwrap().is_none() {
         if std::time::Instant::now() > deadline {
             let _ = child.kill();
             let _ = child.wait();
-            panic!("{args:?} did not stop within {limit:?} of the signal");
+            panic!("{args:?} did not end within {limit:?}");
         }
         std::thread::sleep(std::time::Duration::from_millis(20));
     }
     child.wait_with_output().unwrap()
+}
+
+/// [`run_within`], sending `signal` after `after`.
+#[cfg(unix)]
+pub fn signalled(
+    args: &[&str],
+    after: std::time::Duration,
+    signal: nix::sys::signal::Signal,
+    limit: std::time::Duration,
+) -> Output {
+    let send = |pid: u32| {
+        std::thread::sleep(after);
+        nix::sys::signal::kill(nix::unistd::Pid::from_raw(pid as i32), signal).unwrap();
+    };
+    run_within(args, send, limit)
 }
