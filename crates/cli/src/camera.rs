@@ -12,6 +12,8 @@ use hephaestus_config::Config;
 use nalgebra::{Point3, Vector2, Vector3};
 use serde_json::json;
 
+use rayon::prelude::*;
+
 use crate::files::{Output, check_outputs, load_image, make_dir, save_image, write_atomic};
 use crate::output::{CommandResult, Failure, Report};
 
@@ -250,14 +252,18 @@ fn find_boards(files: &[PathBuf], options: &PhotoOptions) -> Result<Vec<Photo>, 
         b.set_message("finding corners");
         b
     });
-    let mut photos = Vec::with_capacity(files.len());
-    for f in files {
-        let gray = image::DynamicImage::ImageRgb8(load_image(f)?).to_luma8();
-        photos.push(find_board(f.display().to_string(), &gray, options));
-        if let Some(b) = &bar {
-            b.inc(1);
-        }
-    }
+    // Decoding and the board search are each photo's own: on every core (in file order).
+    let photos = files
+        .par_iter()
+        .map(|f| {
+            let gray = image::DynamicImage::ImageRgb8(load_image(f)?).to_luma8();
+            let photo = find_board(f.display().to_string(), &gray, options);
+            if let Some(b) = &bar {
+                b.inc(1);
+            }
+            Ok(photo)
+        })
+        .collect::<Result<Vec<Photo>, Failure>>()?;
     if let Some(b) = bar {
         b.finish_and_clear();
     }
