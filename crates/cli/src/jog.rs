@@ -54,7 +54,7 @@ impl KeyMode {
     pub fn enter() -> KeyMode {
         #[cfg(unix)]
         {
-            use nix::sys::termios::{LocalFlags, SetArg, tcgetattr, tcsetattr};
+            use nix::sys::termios::{LocalFlags, SetArg, SpecialCharacterIndices, tcgetattr, tcsetattr};
             use std::os::fd::AsRawFd;
             let stdin = std::io::stdin();
             if !stdin.is_terminal() {
@@ -65,6 +65,9 @@ impl KeyMode {
             };
             let mut keys = saved.clone();
             keys.local_flags.remove(LocalFlags::ICANON | LocalFlags::ECHO);
+            // A read returns each key as it comes, and waits for one.
+            keys.control_chars[SpecialCharacterIndices::VMIN as usize] = 1;
+            keys.control_chars[SpecialCharacterIndices::VTIME as usize] = 0;
             let _ = tcsetattr(stdin.as_raw_fd(), SetArg::TCSANOW, &keys);
             KeyMode { saved: Some(saved) }
         }
