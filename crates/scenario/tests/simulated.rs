@@ -208,3 +208,35 @@ fn a_target_at_the_edge_of_the_reach_is_reached_within_the_slack() {
     );
     assert!(move_within_slack(&mut arm, &(edge + out * 10.0)).is_err());
 }
+
+/// From low over the board to a bin: by way of home (the straight joint path would pass the
+/// held ball low over the table); from high above, straight.
+#[test]
+fn a_move_too_low_over_the_table_goes_by_way_of_home() {
+    use hephaestus_arm::{Arm, ArmSettings};
+    let world = World::new(&spec(3, Lighting::normal()), renderer());
+    let mut arm = Arm::new(
+        world.model.clone(),
+        world.link(),
+        world.clock.clone(),
+        ArmSettings::default(),
+    );
+    let cfg = SorterConfig::default();
+    let (home, bin) = (Vector3::from(cfg.home_mm), Vector3::new(75.0, -140.0, 70.0));
+    arm.move_cp(&Vector3::new(150.0, 60.0, 20.0)).unwrap();
+    let low = move_clear(&mut arm, &bin, &home).unwrap();
+    assert_eq!(low.len(), 2, "by way of home");
+    assert!((arm.model().forward(&low[0].goal) - home).norm() < 1.0);
+    assert!((arm.measured_cp().unwrap() - bin).norm() < 2.0);
+    // The legs taken straight stay above the safe height all the way.
+    let from_home = move_clear(&mut arm, &Vector3::new(75.0, 140.0, 70.0), &home).unwrap();
+    assert_eq!(from_home.len(), 1, "the bins' height to another bin is clear");
+    for leg in low[1..].iter().chain(&from_home) {
+        let lowest = leg
+            .samples
+            .iter()
+            .map(|s| arm.model().forward(&nalgebra::Vector3::from(s.planned.q)).z)
+            .fold(f64::INFINITY, f64::min);
+        assert!(lowest >= SAFE_HEIGHT_MM - 1.0, "a leg dips to {lowest} mm");
+    }
+}

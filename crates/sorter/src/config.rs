@@ -27,6 +27,18 @@ pub struct BinConfig {
     pub drop_mm: [f64; 3],
 }
 
+/// How a ball is carried.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Sequence {
+    /// The paper's: home between the pick and the drop and after it, a fixed confirmation wait.
+    Paper,
+    /// Home only where the direct joint path would pass below the safe height over the table;
+    /// the confirmation a second look shortly after the first (the wait at most `confirm_s`).
+    #[default]
+    Direct,
+}
+
 /// The `[sorter]` section.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -49,6 +61,9 @@ pub struct SorterConfig {
     pub timeout_s: f64,
     /// The bins, one per colour.
     pub bins: Vec<BinConfig>,
+    /// The paper's sequence of stops, or the direct one.
+    #[serde(default)]
+    pub sequence: Sequence,
 }
 
 impl Default for SorterConfig {
@@ -73,6 +88,7 @@ impl Default for SorterConfig {
                 bin("red", 75.0, -140.0),
                 bin("green", 25.0, 140.0),
             ],
+            sequence: Sequence::Direct,
         }
     }
 }

@@ -230,6 +230,37 @@ pub fn move_within_slack<L: ArmLink>(arm: &mut Arm<L>, x: &Vector3<f64>) -> Resu
     Err(refused)
 }
 
+/// The lowest the tool may pass over the table on a move between poses (mm): a held ball's
+/// bottom (12 mm below the tool) then clears the bins' 30 mm walls and the balls on the board.
+pub const SAFE_HEIGHT_MM: f64 = 55.0;
+
+/// [`move_within_slack`] to `x` straight in joint space when the tool stays above
+/// [`SAFE_HEIGHT_MM`] all the way (the path a joint-space move follows), else by way of `home`:
+/// the moves made, in order.
+pub fn move_clear<L: ArmLink>(
+    arm: &mut Arm<L>,
+    x: &Vector3<f64>,
+    home: &Vector3<f64>,
+) -> Result<Vec<MoveReport>, ArmError> {
+    let from = arm.measured_jp()?;
+    // An unreachable `x` is refused by the move itself, as a plain move's would be.
+    let low = arm
+        .model()
+        .solve_ik(x, &from, &arm.settings.solver)
+        .is_ok_and(|solution| {
+            (0..=20).any(|k| {
+                let q = from + (solution.q - from) * (k as f64 / 20.0);
+                arm.model().forward(&q).z < SAFE_HEIGHT_MM
+            })
+        });
+    let mut moves = Vec::new();
+    if low {
+        moves.push(move_within_slack(arm, home)?);
+    }
+    moves.push(move_within_slack(arm, x)?);
+    Ok(moves)
+}
+
 fn is_refusal(e: &ArmError) -> bool {
     matches!(
         e,
@@ -266,7 +297,10 @@ pub fn run_observed<L: ArmLink, F: FrameSource>(
             looks: 0,
         };
     }
-    let look_q = hephaestus_kinematics::JointVector::from(cfg.look_deg.map(f64::to_radians));
+    let poses = Poses {
+        look: hephaestus_kinematics::JointVector::from(cfg.look_deg.map(f64::to_radians)),
+        home: Vector3::from(cfg.home_mm),
+    };
     let clock = arm.clock().clone();
     let start = clock.now();
     let mut state = State::Search { empty_looks: 0 };
@@ -305,7 +339,7 @@ pub fn run_observed<L: ArmLink, F: FrameSource>(
             arm,
             eyes,
             perception,
-            &look_q,
+            &poses,
             &step.actions,
             start,
             observer,
@@ -323,6 +357,12 @@ pub fn run_observed<L: ArmLink, F: FrameSource>(
     log
 }
 
+/// The two poses the sort returns to: folded out of view to look, and home.
+struct Poses {
+    look: hephaestus_kinematics::JointVector,
+    home: Vector3<f64>,
+}
+
 /// Run a state's `actions` in order, telling `observer`; the event they end in: the balls the
 /// last look saw, or the first refusal or fault (which ends them). Times count from `start`.
 #[allow(clippy::too_many_arguments)] // the driver's parts, lent for one state
@@ -330,7 +370,7 @@ fn perform<L: ArmLink, F: FrameSource>(
     arm: &mut Arm<L>,
     eyes: &mut F,
     perception: &Perception,
-    look_q: &hephaestus_kinematics::JointVector,
+    poses: &Poses,
     actions: &[Action],
     start: Duration,
     observer: &mut dyn Observer,
@@ -344,10 +384,19 @@ fn perform<L: ArmLink, F: FrameSource>(
             return Event::Fault(e.to_string());
         }
         let t = (clock.now() - start).as_secs_f64();
-        let mut moved = |r: MoveReport| observer.observe(SortEvent::Moved { t, report: r });
+        let mut moved = |t: f64, r: MoveReport| observer.observe(SortEvent::Moved { t, report: r });
         let result: Result<(), ArmError> = match action {
-            Action::MoveToLook => arm.move_jp(look_q).map(&mut moved),
-            Action::MoveTo(x) => move_within_slack(arm, x).map(&mut moved),
+            Action::MoveToLook => arm.move_jp(&poses.look).map(|r| moved(t, r)),
+            Action::MoveTo(x) => move_within_slack(arm, x).map(|r| moved(t, r)),
+            Action::MoveClear(x) => move_clear(arm, x, &poses.home).map(|reports| {
+                // One move, or two by way of home: each told at the time it began.
+                let mut at = t;
+                for r in reports {
+                    let next = at + r.elapsed_s;
+                    moved(at, r);
+                    at = next;
+                }
+            }),
             Action::OpenGripper | Action::CloseGripper => {
                 let closed = matches!(action, Action::CloseGripper);
                 let r = if closed {

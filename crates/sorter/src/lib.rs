@@ -9,10 +9,10 @@ mod driver;
 mod machine;
 mod perception;
 
-pub use config::{BinConfig, SorterConfig, SorterError};
+pub use config::{BinConfig, Sequence, SorterConfig, SorterError};
 pub use driver::{
-    FrameSource, LoggedBall, Observer, REACH_SLACK_MM, SortEvent, SortLog, Transition, move_within_slack,
-    run, run_observed,
+    FrameSource, LoggedBall, Observer, REACH_SLACK_MM, SAFE_HEIGHT_MM, SortEvent, SortLog, Transition,
+    move_clear, move_within_slack, run, run_observed,
 };
-pub use machine::{Action, Event, Outcome, State, Step, Target, entry, transition};
+pub use machine::{Action, DIRECT_CONFIRM_S, Event, Outcome, State, Step, Target, entry, transition};
 pub use perception::{Located, Perception};

@@ -5,7 +5,7 @@
 use hephaestus_vision::BallColor;
 use nalgebra::Vector3;
 
-use crate::config::SorterConfig;
+use crate::config::{Sequence, SorterConfig};
 use crate::perception::Located;
 
 /// The ball being worked on.
@@ -118,6 +118,9 @@ pub enum Action {
     MoveToLook,
     /// Move the tool to this point (robot frame, mm).
     MoveTo(Vector3<f64>),
+    /// Move the tool to this point straight in joint space when that path stays above the
+    /// safe height over the table, else by way of home.
+    MoveClear(Vector3<f64>),
     /// Open the gripper.
     OpenGripper,
     /// Close the gripper.
@@ -185,20 +188,28 @@ pub fn entry(state: &State, cfg: &SorterConfig) -> Vec<Action> {
     let home = Vector3::from(cfg.home_mm);
     match state {
         State::Search { .. } | State::Verify { .. } => vec![Action::MoveToLook, Action::Look],
-        State::Confirm { .. } => vec![Action::Wait(cfg.confirm_s), Action::Look],
+        State::Confirm { .. } => match cfg.sequence {
+            Sequence::Paper => vec![Action::Wait(cfg.confirm_s), Action::Look],
+            // Two frames a moment apart agreeing is the confirmation.
+            Sequence::Direct => vec![Action::Wait(cfg.confirm_s.min(DIRECT_CONFIRM_S)), Action::Look],
+        },
         State::Approach { target } => vec![Action::OpenGripper, Action::MoveTo(up(target))],
         State::Descend { target } => vec![Action::MoveTo(target.position)],
         State::Grasp { .. } => vec![Action::CloseGripper, Action::Wait(0.3)],
         State::Lift { target } => vec![Action::MoveTo(up(target))],
         State::CarryHome { .. } | State::ReturnHome => vec![Action::MoveTo(home)],
-        State::ToBin { target } => match cfg.bin(&target.color) {
-            Some(b) => vec![Action::MoveTo(Vector3::from(b.drop_mm))],
-            None => vec![],
+        State::ToBin { target } => match (cfg.bin(&target.color), cfg.sequence) {
+            (Some(b), Sequence::Paper) => vec![Action::MoveTo(Vector3::from(b.drop_mm))],
+            (Some(b), Sequence::Direct) => vec![Action::MoveClear(Vector3::from(b.drop_mm))],
+            (None, _) => vec![],
         },
         State::Release { .. } => vec![Action::OpenGripper, Action::Wait(0.3)],
         State::Done | State::Stopped { .. } => vec![],
     }
 }
+
+/// The wait between the two looks of a direct confirmation (s).
+pub const DIRECT_CONFIRM_S: f64 = 0.2;
 
 fn near(a: &Vector3<f64>, b: &Vector3<f64>, tol: f64) -> bool {
     (a.xy() - b.xy()).norm() <= tol
@@ -304,6 +315,12 @@ pub fn transition(state: &State, event: &Event, cfg: &SorterConfig, skipped: &[V
                 .iter()
                 .find(|b| b.color == target.color && near(&b.robot, &target.position, 1.5 * cfg.match_mm));
             match still {
+                None if cfg.sequence == Sequence::Direct => go(
+                    State::ToBin {
+                        target: target.clone(),
+                    },
+                    "the ball left the board with the gripper".into(),
+                ),
                 None => go(
                     State::CarryHome {
                         target: target.clone(),
@@ -352,10 +369,14 @@ pub fn transition(state: &State, event: &Event, cfg: &SorterConfig, skipped: &[V
                 target: target.clone(),
                 bin: target.color.clone(),
             }),
-            ..go(
-                State::ReturnHome,
-                format!("dropped the {} ball in its bin", target.color),
-            )
+            ..match cfg.sequence {
+                Sequence::Paper => go(
+                    State::ReturnHome,
+                    format!("dropped the {} ball in its bin", target.color),
+                ),
+                // Searching folds the arm aside anyway.
+                Sequence::Direct => go(search(), format!("dropped the {} ball in its bin", target.color)),
+            }
         },
         (State::ReturnHome, Event::ActionsDone) => go(search(), "home; looking for the next ball".into()),
         (s, e) => go(

@@ -3,8 +3,12 @@
 use hephaestus_sorter::*;
 use nalgebra::{Vector2, Vector3};
 
+/// The paper's sequence, which most of these tests walk through.
 fn cfg() -> SorterConfig {
-    SorterConfig::default()
+    SorterConfig {
+        sequence: Sequence::Paper,
+        ..SorterConfig::default()
+    }
 }
 
 fn ball(color: &str, x: f64, y: f64) -> Located {
@@ -193,4 +197,49 @@ fn faults_and_timeouts_stop_the_arm() {
         let t = transition(&s, &Event::Timeout, &c, &[]);
         assert!(matches!(t.state, State::Stopped { ref reason } if reason.contains("timed out")));
     }
+}
+
+#[test]
+fn the_direct_sequence_skips_the_home_stops_and_confirms_at_once() {
+    let c = SorterConfig::default();
+    assert_eq!(c.sequence, Sequence::Direct);
+    let s = transition(
+        &State::Search { empty_looks: 0 },
+        &Event::Seen(vec![ball("red", 120.0, 30.0)]),
+        &c,
+        &[],
+    );
+    assert!(matches!(s.state, State::Confirm { .. }));
+    assert_eq!(s.actions, vec![Action::Wait(DIRECT_CONFIRM_S), Action::Look]);
+    // Lifted and gone from the board: straight to the bin, by way of home only if the path is low.
+    let s = transition(
+        &State::Verify { target: target(0) },
+        &Event::Seen(vec![]),
+        &c,
+        &[],
+    );
+    assert!(matches!(s.state, State::ToBin { .. }), "{:?}", s.state);
+    assert_eq!(
+        s.actions,
+        vec![Action::MoveClear(Vector3::new(75.0, -140.0, 70.0))]
+    );
+    // Dropped: searching again folds the arm aside, with no stop at home.
+    let s = transition(
+        &State::Release { target: target(0) },
+        &Event::ActionsDone,
+        &c,
+        &[],
+    );
+    assert_eq!(s.state, State::Search { empty_looks: 0 });
+    assert!(matches!(s.outcome, Some(Outcome::Sorted { .. })));
+    assert_eq!(s.actions, vec![Action::MoveToLook, Action::Look]);
+    // The confirmation wait is never longer than asked.
+    let quick = SorterConfig {
+        confirm_s: 0.05,
+        ..SorterConfig::default()
+    };
+    assert_eq!(
+        entry(&State::Confirm { target: target(0) }, &quick)[0],
+        Action::Wait(0.05)
+    );
 }
