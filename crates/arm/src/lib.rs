@@ -104,7 +104,8 @@ pub enum ArmError {
         /// The joint's upper limit (rad).
         max: f64,
     },
-    /// The user asked to stop (Ctrl-C, SIGTERM): the arm holds where it was.
+    /// The user asked to stop (Ctrl-C, SIGTERM): the arm stopped where it was (then the link's
+    /// stop policy: hold, or release the torque).
     #[error("interrupted: the arm stopped where it was")]
     Interrupted,
     /// An earlier fault stopped the arm; this is why.

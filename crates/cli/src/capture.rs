@@ -98,6 +98,16 @@ impl Coverage {
             .map(|k| Self::NAMES[k / 3][k % 3])
             .collect()
     }
+
+    /// The uncovered parts as the user reads them.
+    fn said(&self) -> String {
+        let left = self.uncovered();
+        if left.is_empty() {
+            "nothing".into()
+        } else {
+            left.join(", ")
+        }
+    }
 }
 
 pub fn camera(config: &Config, command: &CameraCommand) -> CommandResult {
@@ -164,25 +174,25 @@ fn capture(config: &Config, a: &CaptureArgs) -> CommandResult {
     }
     let square = a.square.unwrap_or(config.camera.square_mm);
     hephaestus_camera::check_square_mm("--square", square).map_err(Failure::bad_input)?;
-    match (&a.once, &a.out) {
-        (Some(file), _) => check_outputs(&[], &[Output::Image(file)])?,
-        (None, Some(dir)) => check_outputs(&[], &[Output::Dir(dir)])?,
+    let output = match (&a.once, &a.out) {
+        (Some(file), _) => Output::Image(file),
+        (None, Some(dir)) => Output::Dir(dir),
         (None, None) => return Err(Failure::BadInput("say where: --once FILE or --out DIR".into())),
-    }
+    };
+    check_outputs(&[], std::slice::from_ref(&output))?;
     let (w, h) = a.size;
     let mut camera = open_camera(&source, w, h)?;
-    if let Some(file) = &a.once {
-        let frame = camera.frame().map_err(Failure::unmet)?;
-        save_image(file, &frame)?;
-        return Ok(Report::new(
-            json!({ "file": file, "width": w, "height": h }),
-            format!("{} ({w}×{h}) from {source}\n", file.display()),
-        ));
-    }
-    let dir = a
-        .out
-        .as_ref()
-        .ok_or_else(|| Failure::BadInput("--out DIR".into()))?;
+    let dir = match output {
+        Output::Dir(dir) => dir,
+        Output::Image(file) | Output::File(file) => {
+            let frame = camera.frame().map_err(Failure::unmet)?;
+            save_image(file, &frame)?;
+            return Ok(Report::new(
+                json!({ "file": file, "width": w, "height": h }),
+                format!("{} ({w}×{h}) from {source}\n", file.display()),
+            ));
+        }
+    };
     make_dir(dir)?;
     let options = PhotoOptions::new(square);
     let mut coverage = Coverage::default();
@@ -200,18 +210,13 @@ fn capture(config: &Config, a: &CaptureArgs) -> CommandResult {
         let line = match &photo.board {
             Ok(board) => {
                 coverage.add(board.corners.iter().map(|c| (c.pixel.x, c.pixel.y)), (w, h));
-                let left = coverage.uncovered();
                 format!(
                     "{}: board {}×{} ({} corners); not yet covered: {}",
                     file.display(),
                     board.cols,
                     board.rows,
                     board.corners.len(),
-                    if left.is_empty() {
-                        "nothing".to_owned()
-                    } else {
-                        left.join(", ")
-                    }
+                    coverage.said()
                 )
             }
             Err(why) => format!("{}: no board ({why})", file.display()),
@@ -225,16 +230,11 @@ fn capture(config: &Config, a: &CaptureArgs) -> CommandResult {
         }));
     }
     let found = shots.iter().filter(|s| !s["board"].is_null()).count();
-    let left = coverage.uncovered();
     let human = format!(
         "{found} of {} photos in {} show the board; not covered: {}\n",
         shots.len(),
         dir.display(),
-        if left.is_empty() {
-            "nothing".to_owned()
-        } else {
-            left.join(", ")
-        }
+        coverage.said()
     );
     Ok(Report::new(
         json!({ "photos": shots, "with_board": found, "uncovered": coverage.uncovered() }),

@@ -174,6 +174,22 @@ pub fn save_image(path: &Path, image: &RgbImage) -> Result<(), Failure> {
     write_atomic(path, bytes.get_ref())
 }
 
+/// The configuration file a measuring command writes `what` into: `--config FILE`.
+pub fn config_to_write<'a>(config_path: Option<&'a Path>, what: &str) -> Result<&'a Path, Failure> {
+    config_path.ok_or_else(|| {
+        Failure::BadInput(format!(
+            "{what} into the configuration file: give --config FILE (start one with `hephaestus config > hephaestus.toml`)"
+        ))
+    })
+}
+
+/// Change `setting` in the configuration file at `path` (its comments and layout kept, the
+/// whole checked first), whole or not at all.
+pub fn write_setting(path: &Path, setting: &hephaestus_config::edit::Setting) -> Result<(), Failure> {
+    let text = hephaestus_config::edit::set(path, setting).map_err(Failure::bad_input)?;
+    write_atomic(path, text.as_bytes())
+}
+
 /// Make the folder `dir` (and its parents).
 pub fn make_dir(dir: &Path) -> Result<(), Failure> {
     std::fs::create_dir_all(dir).map_err(|e| Failure::Output(format!("cannot create {}: {e}", dir.display())))

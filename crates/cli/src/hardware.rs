@@ -7,7 +7,7 @@ use std::time::Duration;
 use clap::{Args, Subcommand};
 use hephaestus_arm::{Arm, ArmError, ArmSettings, MoveReport};
 use hephaestus_config::Config;
-use hephaestus_config::edit::{self, Setting};
+use hephaestus_config::edit::Setting;
 use hephaestus_kinematics::ArmModel;
 use hephaestus_link::lx224::{BusPort, Command, DEG_PER_TICK, Lx224Bus, Reply};
 use hephaestus_link::{
@@ -20,7 +20,7 @@ use hephaestus_workstation::{Workstation, WorkstationOptions};
 use nalgebra::Vector3;
 use serde_json::json;
 
-use crate::files::write_atomic;
+use crate::files::{config_to_write, write_setting};
 use crate::jog::{JogCount, KEYS, KeyMode, Steps, jog, where_line};
 use crate::kinematics::three;
 use crate::output::note;
@@ -230,16 +230,11 @@ fn teach_setting<'a>(what: &[String], config_path: Option<&'a Path>) -> Result<(
         [w, color] if w == "bin" && !color.trim().is_empty() => Taught::Bin(BallColor::from(color.trim())),
         _ => return Err(Failure::BadInput("teach takes `home` or `bin COLOUR`".into())),
     };
-    let path = config_path.ok_or_else(|| {
-        Failure::BadInput(
-            "teach writes into the configuration file: give --config FILE (start one with `hephaestus config > hephaestus.toml`)"
-                .into(),
-        )
-    })?;
-    Ok((path, taught))
+    Ok((config_to_write(config_path, "teach writes")?, taught))
 }
 
-fn arm_failure(e: ArmError) -> Failure {
+/// The exit an arm error deserves: bad input, a stop the user asked for (130), else unmet.
+pub fn arm_failure(e: ArmError) -> Failure {
     match e {
         ArmError::Ik(hephaestus_kinematics::IkError::NotFinite { .. }) => Failure::bad_input(e),
         ArmError::Interrupted => Failure::Interrupted {
@@ -371,8 +366,7 @@ pub fn arm(config: &Config, config_path: Option<&Path>, args: &ArmArgs, rad: boo
                     format!("sorter.bins[{color}].drop_mm"),
                 ),
             };
-            let text = edit::set(path, &setting).map_err(Failure::bad_input)?;
-            write_atomic(path, text.as_bytes())?;
+            write_setting(path, &setting)?;
             Ok(Report::new(
                 json!({ "key": key, "position_mm": position, "config": path }),
                 format!(

@@ -8,13 +8,13 @@ use clap::Args;
 use hephaestus_arm::{Arm, ArmSettings};
 use hephaestus_camera::BoardToRobot;
 use hephaestus_config::Config;
-use hephaestus_config::edit::{self, Setting};
+use hephaestus_config::edit::Setting;
 use hephaestus_link::WallClock;
 use nalgebra::{Vector2, Vector3};
 use serde_json::json;
 
-use crate::files::write_atomic;
-use crate::hardware::open_link;
+use crate::files::{config_to_write, write_setting};
+use crate::hardware::{arm_failure, open_link};
 use crate::jog::{JogCount, JogEnd, KEYS, KeyMode, Steps, jog, where_line};
 use crate::output::{CommandResult, Failure, Report, note};
 
@@ -46,12 +46,7 @@ fn corner(text: &str) -> Result<(u32, u32), Failure> {
 }
 
 pub fn board_to_robot(config: &Config, config_path: Option<&Path>, a: &BoardToRobotArgs) -> CommandResult {
-    let path = config_path.ok_or_else(|| {
-        Failure::BadInput(
-            "the fit is written into the configuration file: give --config FILE (start one with `hephaestus config > hephaestus.toml`)"
-                .into(),
-        )
-    })?;
+    let path = config_to_write(config_path, "the fit is written")?;
     let corners: Vec<(u32, u32)> = a.corners.iter().map(|c| corner(c)).collect::<Result<_, _>>()?;
     if !(0.1..=50.0).contains(&a.step_mm) || !(0.1..=100.0).contains(&a.max_residual_mm) {
         return Err(Failure::BadInput(
@@ -85,10 +80,10 @@ pub fn board_to_robot(config: &Config, config_path: Option<&Path>, a: &BoardToRo
                     corners.len()
                 )));
             }
-            let p = arm.measured_cp().map_err(Failure::unmet)?;
+            let p = arm.measured_cp().map_err(arm_failure)?;
             note(&format!(
                 "corner ({c}, {r}) recorded: {}",
-                where_line(&mut arm).map_err(Failure::unmet)?
+                where_line(&mut arm).map_err(arm_failure)?
             ));
             touched.push(p);
         }
@@ -123,8 +118,7 @@ pub fn board_to_robot(config: &Config, config_path: Option<&Path>, a: &BoardToRo
             ),
         });
     }
-    let text = edit::set(path, &Setting::BoardToRobot(fit.matrix)).map_err(Failure::bad_input)?;
-    write_atomic(path, text.as_bytes())?;
+    write_setting(path, &Setting::BoardToRobot(fit.matrix))?;
     human += &format!(
         "camera.board_to_robot written to {} (largest residual {worst:.2} mm)\n",
         path.display()

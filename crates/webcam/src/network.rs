@@ -61,7 +61,9 @@ impl NetworkCamera {
             .and_then(|v| v.to_str().ok())
             .unwrap_or("")
             .to_owned();
-        let source = if let Some(boundary) = multipart_boundary(&content_type) {
+        // The first frame, checked: the answer to this request, or a stream's first part
+        // (whenever it came: the stream is checked, not waited on).
+        let (source, first) = if let Some(boundary) = multipart_boundary(&content_type) {
             let newest = Arc::new(Newest::default());
             let reader = BufReader::new(response.into_body().into_reader());
             let keep = newest.clone();
@@ -69,18 +71,12 @@ impl NetworkCamera {
                 .name("network-camera".into())
                 .spawn(move || read_stream(reader, &boundary, &keep))
                 .map_err(|e| network(url, &e.to_string()))?;
-            Source::Stream(newest)
+            let first = part_after(&newest, 0, options.timeout)?;
+            (Source::Stream(newest), first)
         } else {
-            // The answer to the first request is the first snapshot; it is checked below.
-            let bytes = read_body(url, &mut response)?;
-            check_size(url, &decode_jpeg(&bytes)?, options)?;
-            Source::Snapshot(agent)
+            (Source::Snapshot(agent), read_body(url, &mut response)?)
         };
-        if let Source::Stream(newest) = &source {
-            // The first part, whenever it came: the stream is checked, not waited on.
-            let bytes = part_after(newest, 0, options.timeout)?;
-            check_size(url, &decode_jpeg(&bytes)?, options)?;
-        }
+        frame_of(url, &first, options)?;
         Ok(NetworkCamera {
             url: url.to_owned(),
             options,
@@ -103,9 +99,7 @@ impl NetworkCamera {
                 part_after(newest, seen, self.options.timeout)?
             }
         };
-        let frame = decode_jpeg(&bytes)?;
-        check_size(&self.url, &frame, self.options)?;
-        Ok(frame)
+        frame_of(&self.url, &bytes, self.options)
     }
 }
 
@@ -161,10 +155,14 @@ fn part_after(newest: &Newest, seen: u64, timeout: Duration) -> Result<Vec<u8>, 
     }
 }
 
-/// Read parts of a multipart stream into `newest` until it ends or breaks.
-fn read_stream(mut reader: impl BufRead, boundary: &str, newest: &Newest) {
+/// Read parts of a multipart stream into `newest` until it ends or breaks, or the camera that
+/// reads them is gone (then `newest` is held by this thread alone).
+fn read_stream(mut reader: impl BufRead, boundary: &str, newest: &Arc<Newest>) {
     let marker = format!("--{boundary}");
     let why = loop {
+        if Arc::strong_count(newest) == 1 {
+            return;
+        }
         match next_part(&mut reader, &marker) {
             Ok(Some(bytes)) => {
                 if let Ok(mut s) = newest.state.lock() {
@@ -270,9 +268,11 @@ fn decode_jpeg(bytes: &[u8]) -> Result<RgbImage, WebcamError> {
         .map_err(|e| WebcamError::Decode(e.to_string()))
 }
 
-fn check_size(url: &str, frame: &RgbImage, options: WebcamOptions) -> Result<(), WebcamError> {
+/// `bytes` decoded, and of the size `options` ask for.
+fn frame_of(url: &str, bytes: &[u8], options: WebcamOptions) -> Result<RgbImage, WebcamError> {
+    let frame = decode_jpeg(bytes)?;
     if (frame.width(), frame.height()) == (options.width, options.height) {
-        Ok(())
+        Ok(frame)
     } else {
         Err(WebcamError::WrongSize {
             path: url.into(),

@@ -80,15 +80,7 @@ pub struct Workstation {
 impl Workstation {
     /// Start the world, its firmware on UDP and its camera on HTTP.
     pub fn spawn(options: WorkstationOptions) -> Result<Workstation, WorkstationError> {
-        let spec = SceneSpec {
-            seed: options.seed,
-            colors: default_colors(),
-            balls: 0,
-            lighting: Lighting::normal(),
-            touching: false,
-            distractor: false,
-        };
-        let mut world = World::with_model(&spec, mounted_renderer(), options.model);
+        let mut world = World::with_model(&balls(0, options.seed), mounted_renderer(), options.model);
         let wall: SharedClock = Arc::new(WallClock::new());
         world.run_on(wall.clone());
         if let Ok(mut fw) = world.firmware.lock() {
@@ -171,9 +163,16 @@ impl Drop for Workstation {
     }
 }
 
-/// The course's four ball colours.
-fn default_colors() -> Vec<BallColor> {
-    KNOWN_COLORS.iter().map(|k| BallColor::from(k.name)).collect()
+/// `n` balls of the course's four colours in turn, placed by `seed`, in office light.
+fn balls(n: usize, seed: u64) -> SceneSpec {
+    SceneSpec {
+        seed,
+        colors: KNOWN_COLORS.iter().map(|k| BallColor::from(k.name)).collect(),
+        balls: n,
+        lighting: Lighting::normal(),
+        touching: false,
+        distractor: false,
+    }
 }
 
 /// An answer: status, content type, body.
@@ -252,14 +251,7 @@ fn answer(world: &mut World, method: &tiny_http::Method, url: &str, rng: &mut Sm
             match (n, seed) {
                 (Some(n @ 1..=12), Some(seed)) => {
                     let before = world.balls.len();
-                    world.add_balls(&SceneSpec {
-                        seed,
-                        colors: default_colors(),
-                        balls: n,
-                        lighting: world.lighting,
-                        touching: false,
-                        distractor: false,
-                    });
+                    world.add_balls(&balls(n, seed));
                     Reply::text(200, &format!("{} balls put down", world.balls.len() - before))
                 }
                 _ => Reply::text(400, "n must be 1–12 and seed a whole number"),

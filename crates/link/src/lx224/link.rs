@@ -42,7 +42,7 @@ impl Lx224Joint {
 
 /// Why the bus cannot grasp: the gripper is a hobby servo on the firmware board's PWM pin, not
 /// a bus servo, and what to use instead.
-pub const NO_GRIPPER_ON_THE_BUS: &str = "the gripper is a hobby servo on the firmware board, which the LX-224 bus cannot drive: use --link hid (the board over USB) to grasp, or fit a bus servo and name it in [link] lx224_gripper";
+pub const NO_GRIPPER_ON_THE_BUS: &str = "the gripper is a hobby servo on the firmware board, which the LX-224 bus cannot drive: use --link hid (the board over USB) to grasp, or fit a bus servo and name it in [link.lx224_gripper]";
 
 /// How the three joints sit on the bus.
 #[derive(Debug, Clone, PartialEq)]
