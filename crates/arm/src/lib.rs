@@ -13,7 +13,8 @@ use std::time::Duration;
 use hephaestus_kinematics::{ArmModel, IkError, IkSolver, JointVector, NumericOptions};
 use hephaestus_link::{ArmLink, GripperOpening, LinkError, SharedClock, StopPolicy};
 use hephaestus_motion::{
-    MotionError, MotionState, PolynomialKind, PolynomialTrajectory, TaskLine, Trajectory, arm_limits,
+    MotionError, MotionState, PolynomialKind, PolynomialTrajectory, TaskLine, Trajectory, WaypointTrajectory,
+    arm_limits,
 };
 use nalgebra::Vector3;
 
@@ -135,6 +136,9 @@ pub struct MoveReport {
     pub elapsed_s: f64,
     /// Largest joint error at arrival (rad).
     pub final_error: f64,
+    /// When the move passed its via points, without stopping (s from its start; none for a
+    /// move from rest to rest).
+    pub via_s: Vec<f64>,
     /// Every tick of the move.
     pub samples: Vec<TrackingSample>,
 }
@@ -268,6 +272,58 @@ impl<L: ArmLink> Arm<L> {
         self.follow(&traj)
     }
 
+    /// The flowing trajectory from where the arm is (at rest) through the joint angles
+    /// `points` (rad), stopping only at the last: the via points (all but the last) passed with
+    /// the joint velocities `via_velocities` (rad/s, one each), or, when `None`, blended from
+    /// the neighbouring segments; each segment as fast as the joint limits allow with them.
+    /// Refused, before anything moves, when a point or any instant of the motion between them
+    /// (sampled every control tick) is outside the joint limits.
+    pub fn plan_through(
+        &mut self,
+        points: &[JointVector],
+        via_velocities: Option<&[JointVector]>,
+    ) -> Result<WaypointTrajectory<3>, ArmError> {
+        self.ready()?;
+        for q in points {
+            self.check_limits(q)?;
+        }
+        let start = self.measured_jp()?;
+        let start = self.model.clamp_to_limits(&start);
+        let chain: Vec<[f64; 3]> = std::iter::once(start)
+            .chain(points.iter().copied())
+            .map(Into::into)
+            .collect();
+        let limits = arm_limits(&self.model);
+        let traj = match via_velocities {
+            None => WaypointTrajectory::through(self.settings.kind, &chain, &limits)?,
+            Some(v) => {
+                let rest = std::iter::once([0.0; 3]);
+                let velocities: Vec<[f64; 3]> = rest
+                    .clone()
+                    .chain(v.iter().map(|&v| v.into()))
+                    .chain(rest)
+                    .collect();
+                WaypointTrajectory::through_with_velocities(self.settings.kind, &chain, &velocities, &limits)?
+            }
+        };
+        // Blending can carry a joint past a waypoint near its limit.
+        let period = 1.0 / self.settings.rate_hz;
+        let ticks = (traj.duration() / period).ceil() as usize;
+        for k in 0..=ticks {
+            self.check_limits(&traj.sample(k as f64 * period).q.into())?;
+        }
+        Ok(traj)
+    }
+
+    /// Follow a trajectory from [`Arm::plan_through`]; the report names when it passed each
+    /// via point.
+    pub fn follow_through(&mut self, traj: &WaypointTrajectory<3>) -> Result<MoveReport, ArmError> {
+        let mut report = self.follow(traj)?;
+        let times = traj.waypoint_times();
+        report.via_s = times[1..times.len().saturating_sub(1)].to_vec();
+        Ok(report)
+    }
+
     /// Move the tool to `x` (mm): IK seeded by the present pose, then [`Arm::move_jp`].
     pub fn move_cp(&mut self, x: &Vector3<f64>) -> Result<MoveReport, ArmError> {
         self.ready()?;
@@ -328,6 +384,7 @@ impl<L: ArmLink> Arm<L> {
             planned_s: duration,
             elapsed_s: (elapsed - t0).as_secs_f64(),
             final_error,
+            via_s: Vec::new(),
             samples,
         })
     }

@@ -156,11 +156,6 @@ fn report_json(
     })
 }
 
-/// The transitions that end a ball's turn: dropped in its bin (on to home), or given up on.
-fn ends_a_ball(from: &str, to: &str) -> bool {
-    to == "return-home" || to == "search" && from != "search" && from != "return-home"
-}
-
 /// On the real arm a sort takes minutes: say each ball's end as it happens (on stderr, so that
 /// `--json` keeps stdout to its one document).
 struct LiveProgress;
@@ -168,7 +163,7 @@ struct LiveProgress;
 impl Observer for LiveProgress {
     fn observe(&mut self, event: SortEvent) {
         if let SortEvent::Transition(t) = event
-            && ends_a_ball(t.from, t.to)
+            && t.decides_a_ball
         {
             note(&format!("[{:7.2} s] {}", t.t, t.why));
         }
@@ -235,10 +230,8 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Comman
     }
     let recorded = record::finish(recording, r.camera, r.pose, a.serve)?;
     let mut human = String::new();
-    for (t, from, to, why) in &r.transitions {
-        if ends_a_ball(from, to) {
-            human += &format!("  [{t:7.2} s] {why}\n");
-        }
+    for t in r.transitions.iter().filter(|t| t.decides_a_ball) {
+        human += &format!("  [{:7.2} s] {}\n", t.t, t.why);
     }
     for b in &r.balls {
         human += &ball_line(&b.color, b.start_mm, b.bin.as_deref(), b.error.as_deref());

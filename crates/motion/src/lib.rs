@@ -46,6 +46,14 @@ pub enum MotionError {
     /// Fewer than two waypoints (or times).
     #[error("a trajectory needs at least 2 waypoints (and one time each), got {0}")]
     TooFewWaypoints(usize),
+    /// Not one velocity for each waypoint.
+    #[error("{velocities} velocities for {points} waypoints: give one for each")]
+    VelocityCount {
+        /// Waypoints given.
+        points: usize,
+        /// Velocities given.
+        velocities: usize,
+    },
     /// Waypoint times that do not start at 0 and increase.
     #[error("waypoint times must start at 0 and strictly increase")]
     TimesNotIncreasing,

@@ -13,13 +13,16 @@ pub struct WaypointTrajectory<const N: usize> {
     segments: Vec<(f64, PolynomialTrajectory<N>)>,
 }
 
-/// Interior velocity: the mean of the neighbouring slopes, zero where the joint turns back
-/// (so it does not overshoot a waypoint it was meant to stop at).
+/// Interior velocity: the harmonic mean of the neighbouring slopes, zero where the joint turns
+/// back (so it does not overshoot a waypoint it was meant to stop at). The harmonic mean (as in
+/// monotone cubic interpolation) is never more than twice the smaller slope: a joint that
+/// barely moves on one side of a waypoint barely moves through it, where the plain mean would
+/// swing it through at half the other side's speed.
 fn blend_velocity(prev: f64, next: f64) -> f64 {
     if prev * next <= 0.0 {
         0.0
     } else {
-        0.5 * (prev + next)
+        2.0 * prev * next / (prev + next)
     }
 }
 
@@ -57,6 +60,17 @@ impl<const N: usize> WaypointTrajectory<N> {
         points: &[[f64; N]],
         limits: &MotionLimits<N>,
     ) -> Result<Self, MotionError> {
+        let times = Self::rest_to_rest_times(kind, points, limits)?;
+        Self::through_with_velocities(kind, points, &Self::velocities(points, &times), limits)
+    }
+
+    /// The start time of each waypoint if every segment were its own move from rest to rest
+    /// within `limits` (each at least 1 ms).
+    pub fn rest_to_rest_times(
+        kind: PolynomialKind,
+        points: &[[f64; N]],
+        limits: &MotionLimits<N>,
+    ) -> Result<Vec<f64>, MotionError> {
         if points.len() < 2 {
             return Err(MotionError::TooFewWaypoints(points.len()));
         }
@@ -70,11 +84,31 @@ impl<const N: usize> WaypointTrajectory<N> {
             )?;
             times.push(times.last().copied().unwrap_or(0.0) + t.max(1e-3));
         }
-        let velocities = Self::velocities(points, &times);
+        Ok(times)
+    }
+
+    /// Through `points`, passing each with the velocity given for it (one per point; the ends'
+    /// too), every segment as short as `limits` allow with those velocities. A velocity beyond
+    /// a joint's limit is refused.
+    pub fn through_with_velocities(
+        kind: PolynomialKind,
+        points: &[[f64; N]],
+        velocities: &[[f64; N]],
+        limits: &MotionLimits<N>,
+    ) -> Result<Self, MotionError> {
+        if points.len() < 2 {
+            return Err(MotionError::TooFewWaypoints(points.len()));
+        }
+        if velocities.len() != points.len() {
+            return Err(MotionError::VelocityCount {
+                points: points.len(),
+                velocities: velocities.len(),
+            });
+        }
         let mut start_time = 0.0;
         let segments = (0..points.len() - 1)
             .map(|k| {
-                let (start, end) = Self::ends(points, &velocities, k);
+                let (start, end) = Self::ends(points, velocities, k);
                 let t = fit_duration(kind, &start, &end, limits)?.max(1e-3);
                 let seg = (start_time, PolynomialTrajectory::new(kind, &start, &end, t)?);
                 start_time += t;

@@ -242,3 +242,68 @@ fn task_line_through_an_unreachable_point_names_it() {
     assert!(matches!(err, MotionError::Ik { .. }), "{err}");
     assert!(err.to_string().contains("out of reach"), "{err}");
 }
+
+#[test]
+fn a_joint_that_barely_moves_on_one_side_barely_moves_through_the_waypoint() {
+    // Joint 1 turns 1 rad, then 1 mrad; joint 2 turns 1 rad and again 1 rad.
+    let pts = [[0.0, 0.0], [1.0, 1.0], [1.001, 2.0]];
+    let l = MotionLimits {
+        max_velocity: [2.0, 2.0],
+        max_acceleration: [8.0, 8.0],
+    };
+    let traj = WaypointTrajectory::through(PolynomialKind::Quintic, &pts, &l).unwrap();
+    let at = traj.sample(traj.waypoint_times()[1]);
+    // Both legs take 15/16 s from rest to rest (1 rad at 2 rad/s peak, 15/8 of the mean), so
+    // joint 1's slopes are 16/15 and 0.016/15 rad/s: their harmonic mean is 0.00213, the plain
+    // mean would be 0.534.
+    assert!((at.qd[0] - 0.002131).abs() < 1e-5, "{:?}", at.qd);
+    // Joint 2 keeps going at its slopes' common speed, 1 / (15/16) rad/s.
+    assert!((at.qd[1] - 16.0 / 15.0).abs() < 0.02, "{:?}", at.qd);
+}
+
+#[test]
+fn waypoints_are_passed_with_the_velocities_given() {
+    let l = limits();
+    let pts = [[0.0, 0.0, 0.0], [0.5, -0.4, 0.2], [1.0, -0.2, 0.2]];
+    let v = [[0.0; 3], [1.0, 0.0, -0.5], [0.0; 3]];
+    let traj = WaypointTrajectory::through_with_velocities(PolynomialKind::Quintic, &pts, &v, &l).unwrap();
+    let times = traj.waypoint_times();
+    for k in 0..3 {
+        let s = traj.sample(times[k]);
+        for i in 0..3 {
+            assert!(
+                close(s.q[i], pts[k][i], 1e-9) && close(s.qd[i], v[k][i], 1e-9),
+                "{k} {s:?}"
+            );
+        }
+    }
+    for (_, seg) in traj.segments() {
+        let (peak_v, peak_a) = seg.peaks();
+        for i in 0..3 {
+            assert!(peak_v[i] <= l.max_velocity[i] * (1.0 + 1e-6));
+            assert!(peak_a[i] <= l.max_acceleration[i] * (1.0 + 1e-6));
+        }
+    }
+    // Faster than the same points with the velocities blended to nothing at the turn-backs.
+    let stops =
+        WaypointTrajectory::through_with_velocities(PolynomialKind::Quintic, &pts, &[[0.0; 3]; 3], &l)
+            .unwrap();
+    assert!(
+        traj.duration() < stops.duration(),
+        "{} vs {}",
+        traj.duration(),
+        stops.duration()
+    );
+    assert_eq!(
+        WaypointTrajectory::through_with_velocities(PolynomialKind::Quintic, &pts, &v[..2], &l),
+        Err(MotionError::VelocityCount {
+            points: 3,
+            velocities: 2
+        })
+    );
+    let too_fast = [[0.0; 3], [l.max_velocity[0] * 2.0, 0.0, 0.0], [0.0; 3]];
+    assert_eq!(
+        WaypointTrajectory::through_with_velocities(PolynomialKind::Quintic, &pts, &too_fast, &l),
+        Err(MotionError::BoundaryExceedsLimits { joint: 0 })
+    );
+}

@@ -34,7 +34,13 @@ fn a_recorded_sort_holds_the_arm_the_scene_the_camera_and_the_plots() {
     assert!(report.success(), "{:?}", report.balls);
     recorder.camera(report.camera, report.pose);
     let (summary, _keep) = recorder.finish().unwrap();
-    assert!(summary.events > 50, "{} events", summary.events);
+    // Every transition, and for each ball at least two moves, a grasp and a release.
+    let least = report.transitions.len() + 4 * report.total;
+    assert!(
+        summary.events >= least,
+        "{} events, at least {least} expected",
+        summary.events
+    );
 
     // Rows per entity, as the file has them.
     let mut rows: BTreeMap<String, usize> = BTreeMap::new();

@@ -10,7 +10,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let setup = SimSetup::default();
     let r = simulate(&spec, &setup, renderer(), &mut ())?;
     for t in &r.transitions {
-        println!("{:7.2} {:>12} -> {:<12} {}", t.0, t.1, t.2, t.3);
+        println!("{:7.2} {:>12} -> {:<12} {}", t.t, t.from, t.to, t.why);
     }
     for b in &r.balls {
         println!("{b:?}");

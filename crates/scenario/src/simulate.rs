@@ -18,7 +18,7 @@ use hephaestus_sim::{
     BallPlace, Lighting, Look, Renderer, SceneSpec, World, held_board_pose, mounted_renderer,
 };
 use hephaestus_sorter::{
-    FrameSource, Observer, Outcome, Perception, SortLog, SorterConfig, State, run_observed,
+    FrameSource, Observer, Outcome, Perception, SortLog, SorterConfig, State, Transition, run_observed,
 };
 use hephaestus_vision::{BallColor, Detector, VisionConfig, VisionError};
 use image::RgbImage;
@@ -138,8 +138,8 @@ pub struct SimReport {
     pub wall_time_s: f64,
     /// The state machine's last state.
     pub final_state: String,
-    /// Every transition: (arm time, from, to, why).
-    pub transitions: Vec<(f64, String, String, String)>,
+    /// Every transition of the state machine.
+    pub transitions: Vec<Transition>,
     /// Largest error of the estimated calibration against the truth, over the board (mm).
     pub calibration_error_mm: f64,
     /// The estimated calibration the sort used.
@@ -278,11 +278,7 @@ pub fn simulate_world(
         sim_time_s: (clock.now() - t0).as_secs_f64(),
         wall_time_s: wall.elapsed().as_secs_f64(),
         final_state: log.final_state.name().to_owned(),
-        transitions: log
-            .transitions
-            .iter()
-            .map(|t| (t.t, t.from.to_owned(), t.to.to_owned(), t.why.clone()))
-            .collect(),
+        transitions: log.transitions,
         calibration_error_mm,
         camera: perception.camera,
         pose: perception.pose,

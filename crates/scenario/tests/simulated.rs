@@ -65,19 +65,15 @@ fn observed_everything(r: &SimReport, events: &[SortEvent]) {
         })
         .collect();
     assert_eq!(transitions.len(), r.transitions.len());
-    assert!(
-        transitions
-            .iter()
-            .zip(&r.transitions)
-            .all(|(a, b)| a.to == b.2 && a.why == b.3)
-    );
+    assert!(transitions.iter().zip(&r.transitions).all(|(a, b)| *a == b));
     let mut last_t = 0.0;
-    let (mut moves, mut looks, mut closes) = (0, 0, 0);
+    let (mut moves, mut flowing, mut looks, mut closes) = (0, 0, 0, 0);
     for e in events {
         let t = match e {
             SortEvent::Transition(tr) => tr.t,
             SortEvent::Moved { t, report } => {
                 moves += 1;
+                flowing += usize::from(!report.via_s.is_empty());
                 assert!(report.samples.len() >= 2 && report.samples.iter().all(|s| s.measured.is_some()));
                 *t
             }
@@ -102,9 +98,11 @@ fn observed_everything(r: &SimReport, events: &[SortEvent]) {
         assert!(t >= last_t, "events in time order");
         last_t = t;
     }
+    // The direct sequence: down to each ball in one flowing move, up and over to its bin in
+    // another, two looks to confirm it.
     assert!(
-        moves >= 4 * 6 && looks >= 4 * 2 && closes >= 4,
-        "{moves} moves, {looks} looks, {closes} grasps"
+        moves >= 4 * 2 && flowing >= 4 * 2 && looks >= 4 * 2 && closes >= 4,
+        "{moves} moves ({flowing} flowing), {looks} looks, {closes} grasps"
     );
 }
 
@@ -143,7 +141,7 @@ fn a_missed_grasp_is_seen_and_retried() {
     let r = simulate_world(world, 5, &setup(), renderer, &mut ()).unwrap();
     assert!(r.balls.iter().all(|b| b.sorted), "{:#?}", r.balls);
     assert!(r.balls.iter().any(|b| b.attempts == 2), "{:#?}", r.balls);
-    assert!(r.transitions.iter().any(|t| t.3.contains("grasp missed")));
+    assert!(r.transitions.iter().any(|t| t.why.contains("grasp missed")));
 }
 
 #[test]
@@ -160,7 +158,7 @@ fn a_link_fault_mid_move_ends_in_a_safe_stop() {
     let r = simulate_world(world, 6, &setup(), renderer, &mut ()).unwrap();
     assert_eq!(r.final_state, "stopped");
     assert!(
-        r.transitions.last().unwrap().3.contains("no reply"),
+        r.transitions.last().unwrap().why.contains("no reply"),
         "{:?}",
         r.transitions.last()
     );
@@ -238,5 +236,157 @@ fn a_move_too_low_over_the_table_goes_by_way_of_home() {
             .map(|s| arm.model().forward(&nalgebra::Vector3::from(s.planned.q)).z)
             .fold(f64::INFINITY, f64::min);
         assert!(lowest >= SAFE_HEIGHT_MM - 1.0, "a leg dips to {lowest} mm");
+    }
+}
+
+/// Down onto a ball past the point above it without stopping there, inside the corridor over
+/// the ball; up and over to a bin the same way, above the safe height; a passage whose
+/// corridor no flowing path keeps is made stop by stop.
+#[test]
+fn passages_flow_through_their_via_points_where_it_is_safe() {
+    use hephaestus_arm::{Arm, ArmSettings};
+    let world = World::new(&spec(3, Lighting::normal()), renderer());
+    let new_arm = || {
+        Arm::new(
+            world.model.clone(),
+            world.link(),
+            world.clock.clone(),
+            ArmSettings::default(),
+        )
+    };
+    let mut arm = new_arm();
+    let cfg = SorterConfig::default();
+    let home = Vector3::from(cfg.home_mm);
+    let look = hephaestus_kinematics::JointVector::from(cfg.look_deg.map(f64::to_radians));
+    arm.move_jp(&look).unwrap();
+    let ball = Vector3::new(130.0, 30.0, 12.0);
+    let above = ball + Vector3::new(0.0, 0.0, cfg.approach_mm);
+    let tool = |arm: &Arm<_>, q: [f64; 3]| arm.model().forward(&Vector3::from(q));
+    let pick = Passage {
+        points: vec![above, ball],
+        ball,
+        clear: false,
+    };
+    let moves = move_through(&mut arm, &pick, &home).unwrap();
+    assert_eq!(moves.len(), 1, "one flowing move");
+    let m = &moves[0];
+    assert_eq!(m.via_s.len(), 1);
+    let via = m.via_s[0];
+    let passing = m
+        .samples
+        .iter()
+        .min_by(|a, b| (a.t - via).abs().total_cmp(&(b.t - via).abs()))
+        .unwrap();
+    let speed = Vector3::from(passing.planned.qd).norm();
+    assert!(
+        speed > 0.3,
+        "the joints pass the point above the ball at {speed} rad/s"
+    );
+    assert!((tool(&arm, passing.planned.q) - above).norm() < 2.0);
+    for s in m.samples.iter().filter(|s| s.t >= via) {
+        let p = tool(&arm, s.planned.q);
+        assert!(p.z >= ball.z - 1.0, "below the ball: {p}");
+        if p.z < above.z - 0.5 {
+            assert!(
+                (p.xy() - ball.xy()).norm() <= CORRIDOR_MM,
+                "off the vertical: {p}"
+            );
+        }
+    }
+    assert!((arm.measured_cp().unwrap() - ball).norm() < 2.0);
+    let flowing = m.elapsed_s;
+    // The same two points stop by stop take longer.
+    let mut stopping = new_arm();
+    stopping.move_jp(&look).unwrap();
+    let stops: f64 = [above, ball]
+        .iter()
+        .map(|x| move_within_slack(&mut stopping, x).unwrap().elapsed_s)
+        .sum();
+    assert!(flowing < stops - 0.05, "flowing {flowing} s, stopping {stops} s");
+
+    // Up and over to a bin: one move, kept above the safe height past the point above the ball.
+    let bin = Vector3::new(75.0, -140.0, 70.0);
+    let carry = Passage {
+        points: vec![above, bin],
+        ball,
+        clear: true,
+    };
+    let moves = move_through(&mut arm, &carry, &home).unwrap();
+    assert_eq!(moves.len(), 1);
+    let via = moves[0].via_s[0];
+    for s in moves[0].samples.iter() {
+        let p = tool(&arm, s.planned.q);
+        if s.t < via && p.z < above.z - 0.5 {
+            assert!(
+                (p.xy() - ball.xy()).norm() <= CORRIDOR_MM,
+                "off the vertical: {p}"
+            );
+        }
+        if s.t > via + 0.011 {
+            assert!(p.z >= SAFE_HEIGHT_MM, "low over the table: {p}");
+        }
+    }
+    assert!((arm.measured_cp().unwrap() - bin).norm() < 2.0);
+
+    // A "point above" 40 mm to the side of the ball: no flowing path keeps to the corridor.
+    arm.move_jp(&look).unwrap();
+    let skewed = Passage {
+        points: vec![above + Vector3::new(40.0, 0.0, 0.0), ball],
+        ball,
+        clear: false,
+    };
+    let moves = move_through(&mut arm, &skewed, &home).unwrap();
+    assert_eq!(moves.len(), 2, "stop by stop");
+    assert!(moves.iter().all(|m| m.via_s.is_empty()));
+    // An unreachable point is refused before anything moves.
+    let before = arm.measured_jp().unwrap();
+    let far = Passage {
+        points: vec![Vector3::new(400.0, 0.0, 57.0), Vector3::new(400.0, 0.0, 12.0)],
+        ball: Vector3::new(400.0, 0.0, 12.0),
+        clear: false,
+    };
+    assert!(matches!(
+        move_through(&mut arm, &far, &home),
+        Err(hephaestus_arm::ArmError::Ik(_))
+    ));
+    assert!((arm.measured_jp().unwrap() - before).norm() < 1e-3);
+}
+
+/// What the sorter thinks the arm hides agrees with what the camera sees: over a bin the arm
+/// hides no ball and every ball is found; above a ball it hides that ball.
+#[test]
+fn the_arm_hides_a_ball_only_when_it_stands_between_it_and_the_camera() {
+    use hephaestus_arm::{Arm, ArmSettings};
+    let s = setup();
+    let mut world = World::new(&spec(3, Lighting::normal()), renderer());
+    let (camera, pose) = calibrate_sim(&renderer(), &mut world, &s.geometry).unwrap();
+    let perception = Perception {
+        detector: hephaestus_vision::Detector::new(s.vision.clone()).unwrap(),
+        camera,
+        pose,
+        geometry: s.geometry,
+    };
+    let balls: Vec<Vector3<f64>> = world.balls.iter().map(|b| b.center).collect();
+    let mut arm = Arm::new(
+        world.model.clone(),
+        world.link(),
+        world.clock.clone(),
+        ArmSettings::default(),
+    );
+    for bin in &s.sorter.bins {
+        arm.move_cp(&Vector3::from(bin.drop_mm)).unwrap();
+        let q = arm.measured_jp().unwrap();
+        assert!(
+            !perception.hides(arm.model(), &q, &balls),
+            "over the {} bin",
+            bin.color
+        );
+        let seen = perception.locate(&world.frame());
+        assert_eq!(seen.len(), balls.len(), "over the {} bin: {seen:?}", bin.color);
+    }
+    for b in &balls {
+        arm.move_cp(&(b + Vector3::new(0.0, 0.0, 45.0))).unwrap();
+        let q = arm.measured_jp().unwrap();
+        assert!(perception.hides(arm.model(), &q, &[*b]), "above the ball at {b}");
     }
 }

@@ -11,8 +11,10 @@ mod perception;
 
 pub use config::{BinConfig, Sequence, SorterConfig, SorterError};
 pub use driver::{
-    FrameSource, LoggedBall, Observer, REACH_SLACK_MM, SAFE_HEIGHT_MM, SortEvent, SortLog, Transition,
-    move_clear, move_within_slack, run, run_observed,
+    CORRIDOR_MM, FrameSource, LoggedBall, Observer, REACH_SLACK_MM, SAFE_HEIGHT_MM, SortEvent, SortLog,
+    Transition, move_clear, move_through, move_within_slack, run, run_observed,
 };
-pub use machine::{Action, DIRECT_CONFIRM_S, Event, Outcome, State, Step, Target, entry, transition};
+pub use machine::{
+    Action, DIRECT_CONFIRM_S, Event, Outcome, Passage, State, Step, Target, entry, transition,
+};
 pub use perception::{Located, Perception};

@@ -54,7 +54,8 @@ pub enum State {
         /// The ball.
         target: Target,
     },
-    /// Out of view again: is the ball still on the board?
+    /// Out of view again: is the ball still on the board? (In the direct sequence, after the
+    /// drop.)
     Verify {
         /// The ball.
         target: Target,
@@ -111,16 +112,34 @@ impl State {
     }
 }
 
+/// One move of the tool through points, stopping only at the last where it is safe to flow
+/// (the driver's [`move_through`](crate::move_through) decides).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Passage {
+    /// Where the tool goes, in order (robot frame, mm); the first is above `ball`.
+    pub points: Vec<Vector3<f64>>,
+    /// The ball picked up (the last point) or carried away (where the tool is when the passage
+    /// begins), robot frame, mm: between it and the point above it, while the tool is lower
+    /// than that point, it keeps within [`CORRIDOR_MM`](crate::CORRIDOR_MM) of the vertical
+    /// through the ball.
+    pub ball: Vector3<f64>,
+    /// Past the first point, keep the tool above [`SAFE_HEIGHT_MM`](crate::SAFE_HEIGHT_MM) (by
+    /// way of home if the path would pass lower).
+    pub clear: bool,
+}
+
 /// What the driver is asked to do on entering a state, in order.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Action {
     /// Fold the arm out of the camera's view.
     MoveToLook,
+    /// Fold the arm out of the camera's view, unless where it is it hides neither this ball
+    /// (robot frame, mm) nor any ball the last look saw.
+    ClearView(Vector3<f64>),
     /// Move the tool to this point (robot frame, mm).
     MoveTo(Vector3<f64>),
-    /// Move the tool to this point straight in joint space when that path stays above the
-    /// safe height over the table, else by way of home.
-    MoveClear(Vector3<f64>),
+    /// Move the tool along a passage: through its points without stopping where that is safe.
+    MoveThrough(Passage),
     /// Open the gripper.
     OpenGripper,
     /// Close the gripper.
@@ -187,20 +206,41 @@ pub fn entry(state: &State, cfg: &SorterConfig) -> Vec<Action> {
     let up = |t: &Target| t.position + Vector3::new(0.0, 0.0, cfg.approach_mm);
     let home = Vector3::from(cfg.home_mm);
     match state {
-        State::Search { .. } | State::Verify { .. } => vec![Action::MoveToLook, Action::Look],
+        State::Search { .. } => vec![Action::MoveToLook, Action::Look],
+        State::Verify { target } => match cfg.sequence {
+            Sequence::Paper => vec![Action::MoveToLook, Action::Look],
+            // After the drop: from over the bin the board is often in plain view.
+            Sequence::Direct => vec![Action::ClearView(target.position), Action::Look],
+        },
         State::Confirm { .. } => match cfg.sequence {
             Sequence::Paper => vec![Action::Wait(cfg.confirm_s), Action::Look],
             // Two frames a moment apart agreeing is the confirmation.
             Sequence::Direct => vec![Action::Wait(cfg.confirm_s.min(DIRECT_CONFIRM_S)), Action::Look],
         },
-        State::Approach { target } => vec![Action::OpenGripper, Action::MoveTo(up(target))],
+        State::Approach { target } => match cfg.sequence {
+            Sequence::Paper => vec![Action::OpenGripper, Action::MoveTo(up(target))],
+            // Down past the point above the ball without stopping there.
+            Sequence::Direct => vec![
+                Action::OpenGripper,
+                Action::MoveThrough(Passage {
+                    points: vec![up(target), target.position],
+                    ball: target.position,
+                    clear: false,
+                }),
+            ],
+        },
         State::Descend { target } => vec![Action::MoveTo(target.position)],
         State::Grasp { .. } => vec![Action::CloseGripper, Action::Wait(0.3)],
         State::Lift { target } => vec![Action::MoveTo(up(target))],
         State::CarryHome { .. } | State::ReturnHome => vec![Action::MoveTo(home)],
         State::ToBin { target } => match (cfg.bin(&target.color), cfg.sequence) {
             (Some(b), Sequence::Paper) => vec![Action::MoveTo(Vector3::from(b.drop_mm))],
-            (Some(b), Sequence::Direct) => vec![Action::MoveClear(Vector3::from(b.drop_mm))],
+            // Up from the ball and over to the bin in one move.
+            (Some(b), Sequence::Direct) => vec![Action::MoveThrough(Passage {
+                points: vec![up(target), Vector3::from(b.drop_mm)],
+                ball: target.position,
+                clear: true,
+            })],
             (None, _) => vec![],
         },
         State::Release { .. } => vec![Action::OpenGripper, Action::Wait(0.3)],
@@ -223,43 +263,60 @@ pub fn transition(state: &State, event: &Event, cfg: &SorterConfig, skipped: &[V
         outcome: None,
         why,
     };
-    let search = || State::Search { empty_looks: 0 };
-    match (state, event) {
-        (_, Event::Fault(e)) => go(State::Stopped { reason: e.clone() }, format!("fault: {e}")),
-        (s, Event::Timeout) if !s.is_final() => go(
-            State::Stopped {
-                reason: format!("timed out in {}", s.name()),
-            },
-            format!("{} took too long", s.name()),
-        ),
-        (State::Search { .. }, Event::Start) => go(search(), "start".into()),
-        (State::Search { empty_looks }, Event::Seen(balls)) => {
-            let candidate = balls.iter().find(|b| {
-                cfg.bin(&b.color).is_some() && !skipped.iter().any(|s| near(s, &b.robot, cfg.match_mm))
-            });
-            match candidate {
-                Some(b) => {
-                    let target = Target {
-                        color: b.color.clone(),
-                        position: b.robot,
-                        first_seen: b.robot,
-                        attempts: 0,
-                    };
-                    let why = format!(
-                        "saw a {} ball at ({:.1}, {:.1}) mm",
-                        b.color, b.robot.x, b.robot.y
-                    );
-                    go(State::Confirm { target }, why)
-                }
-                None if empty_looks + 1 >= cfg.empty_looks => go(State::Done, "no ball left to sort".into()),
-                None => go(
-                    State::Search {
-                        empty_looks: empty_looks + 1,
-                    },
-                    "nothing to sort in view; looking again".into(),
-                ),
+    let searching = || State::Search { empty_looks: 0 };
+    // The candidate a look shows (if any), else one more empty look.
+    let search = |empty_looks: u32, balls: &[Located]| {
+        let candidate = balls.iter().find(|b| {
+            cfg.bin(&b.color).is_some() && !skipped.iter().any(|s| near(s, &b.robot, cfg.match_mm))
+        });
+        match candidate {
+            Some(b) => {
+                let target = Target {
+                    color: b.color.clone(),
+                    position: b.robot,
+                    first_seen: b.robot,
+                    attempts: 0,
+                };
+                let why = format!(
+                    "saw a {} ball at ({:.1}, {:.1}) mm",
+                    b.color, b.robot.x, b.robot.y
+                );
+                go(State::Confirm { target }, why)
             }
+            None if empty_looks + 1 >= cfg.empty_looks => go(State::Done, "no ball left to sort".into()),
+            None => go(
+                State::Search {
+                    empty_looks: empty_looks + 1,
+                },
+                "nothing to sort in view; looking again".into(),
+            ),
         }
+    };
+    let sorted = |target: &Target| Outcome::Sorted {
+        target: target.clone(),
+        bin: target.color.clone(),
+    };
+    // A direct sort's ball is verified after the drop: one stopped there was still dropped.
+    let dropped = match state {
+        State::Verify { target } if cfg.sequence == Sequence::Direct => Some(sorted(target)),
+        _ => None,
+    };
+    match (state, event) {
+        (_, Event::Fault(e)) => Step {
+            outcome: dropped,
+            ..go(State::Stopped { reason: e.clone() }, format!("fault: {e}"))
+        },
+        (s, Event::Timeout) if !s.is_final() => Step {
+            outcome: dropped,
+            ..go(
+                State::Stopped {
+                    reason: format!("timed out in {}", s.name()),
+                },
+                format!("{} took too long", s.name()),
+            )
+        },
+        (State::Search { .. }, Event::Start) => go(searching(), "start".into()),
+        (State::Search { empty_looks }, Event::Seen(balls)) => search(*empty_looks, balls),
         (State::Confirm { target }, Event::Seen(balls)) => {
             match balls
                 .iter()
@@ -275,7 +332,7 @@ pub fn transition(state: &State, event: &Event, cfg: &SorterConfig, skipped: &[V
                         "confirmed: the same ball is still there".into(),
                     )
                 }
-                None => go(search(), "ball lost: not there on the second look".into()),
+                None => go(searching(), "ball lost: not there on the second look".into()),
             }
         }
         (State::Approach { target } | State::Descend { target }, Event::Refused(e)) => Step {
@@ -284,26 +341,42 @@ pub fn transition(state: &State, event: &Event, cfg: &SorterConfig, skipped: &[V
                 reason: e.clone(),
                 out_of_reach: true,
             }),
-            ..go(search(), format!("skipping the {} ball: {e}", target.color))
+            ..go(searching(), format!("skipping the {} ball: {e}", target.color))
         },
-        (State::Approach { target }, Event::ActionsDone) => go(
-            State::Descend {
-                target: target.clone(),
-            },
-            "above the ball".into(),
-        ),
+        (State::Approach { target }, Event::ActionsDone) => match cfg.sequence {
+            Sequence::Paper => go(
+                State::Descend {
+                    target: target.clone(),
+                },
+                "above the ball".into(),
+            ),
+            Sequence::Direct => go(
+                State::Grasp {
+                    target: target.clone(),
+                },
+                "around the ball".into(),
+            ),
+        },
         (State::Descend { target }, Event::ActionsDone) => go(
             State::Grasp {
                 target: target.clone(),
             },
             "around the ball".into(),
         ),
-        (State::Grasp { target }, Event::ActionsDone) => go(
-            State::Lift {
-                target: target.clone(),
-            },
-            "gripper closed".into(),
-        ),
+        (State::Grasp { target }, Event::ActionsDone) => match cfg.sequence {
+            Sequence::Paper => go(
+                State::Lift {
+                    target: target.clone(),
+                },
+                "gripper closed".into(),
+            ),
+            Sequence::Direct => go(
+                State::ToBin {
+                    target: target.clone(),
+                },
+                "gripper closed; up and over to the bin".into(),
+            ),
+        },
         (State::Lift { target }, Event::ActionsDone) => go(
             State::Verify {
                 target: target.clone(),
@@ -315,12 +388,15 @@ pub fn transition(state: &State, event: &Event, cfg: &SorterConfig, skipped: &[V
                 .iter()
                 .find(|b| b.color == target.color && near(&b.robot, &target.position, 1.5 * cfg.match_mm));
             match still {
-                None if cfg.sequence == Sequence::Direct => go(
-                    State::ToBin {
-                        target: target.clone(),
-                    },
-                    "the ball left the board with the gripper".into(),
-                ),
+                // Dropped and gone from the board: sorted; the same look shows the next ball.
+                None if cfg.sequence == Sequence::Direct => {
+                    let next = search(0, balls);
+                    Step {
+                        outcome: dropped,
+                        why: format!("the {} ball left the board; {}", target.color, next.why),
+                        ..next
+                    }
+                }
                 None => go(
                     State::CarryHome {
                         target: target.clone(),
@@ -347,7 +423,7 @@ pub fn transition(state: &State, event: &Event, cfg: &SorterConfig, skipped: &[V
                             reason: reason.clone(),
                             out_of_reach: false,
                         }),
-                        ..go(search(), reason)
+                        ..go(searching(), reason)
                     }
                 }
             }
@@ -364,21 +440,23 @@ pub fn transition(state: &State, event: &Event, cfg: &SorterConfig, skipped: &[V
             },
             "over the bin".into(),
         ),
-        (State::Release { target }, Event::ActionsDone) => Step {
-            outcome: Some(Outcome::Sorted {
-                target: target.clone(),
-                bin: target.color.clone(),
-            }),
-            ..match cfg.sequence {
-                Sequence::Paper => go(
+        (State::Release { target }, Event::ActionsDone) => match cfg.sequence {
+            Sequence::Paper => Step {
+                outcome: Some(sorted(target)),
+                ..go(
                     State::ReturnHome,
                     format!("dropped the {} ball in its bin", target.color),
-                ),
-                // Searching folds the arm aside anyway.
-                Sequence::Direct => go(search(), format!("dropped the {} ball in its bin", target.color)),
-            }
+                )
+            },
+            // Looking folds the arm aside anyway; that look verifies the grasp.
+            Sequence::Direct => go(
+                State::Verify {
+                    target: target.clone(),
+                },
+                format!("dropped the {} ball over its bin", target.color),
+            ),
         },
-        (State::ReturnHome, Event::ActionsDone) => go(search(), "home; looking for the next ball".into()),
+        (State::ReturnHome, Event::ActionsDone) => go(searching(), "home; looking for the next ball".into()),
         (s, e) => go(
             State::Stopped {
                 reason: format!("unexpected {e:?} in {}", s.name()),

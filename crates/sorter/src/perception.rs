@@ -2,6 +2,7 @@
 //! robot frame, with each ball's colour.
 
 use hephaestus_camera::{BoardPose, Camera, WorkspaceGeometry, ball_center, camera_in_board, pixel_to_board};
+use hephaestus_kinematics::{ArmModel, JointVector};
 use hephaestus_vision::BallColor;
 use hephaestus_vision::Detector;
 use image::RgbImage;
@@ -52,5 +53,131 @@ impl Perception {
                 })
             })
             .collect()
+    }
+}
+
+/// Added to each link's radius when judging what the arm hides (mm): the servos' bodies, the
+/// cables and the gripper's jaws stand out of the links' cylinders.
+pub const SIGHT_MARGIN_MM: f64 = 15.0;
+
+impl Perception {
+    /// Whether the arm of `model` at `q` stands between the camera and any ball centred at
+    /// `balls` (robot frame, mm): a line of sight from the camera to a point of the ball passes
+    /// within [`SIGHT_MARGIN_MM`] of a link (the forearm taken to the tool point).
+    pub fn hides(&self, model: &ArmModel, q: &JointVector, balls: &[Vector3<f64>]) -> bool {
+        let eye = self.geometry.board_to_robot.apply(&camera_in_board(&self.pose));
+        let mut links = model.link_shapes(q).to_vec();
+        if let Some(forearm) = links.last_mut() {
+            forearm.b = model.forward(q);
+        }
+        balls.iter().any(|ball| {
+            links.iter().any(|l| {
+                let reach = l.radius + SIGHT_MARGIN_MM + self.geometry.ball_radius_mm;
+                segment_distance(&eye, ball, &l.a, &l.b) < reach
+            })
+        })
+    }
+}
+
+/// The least distance between the segments p0–p1 and q0–q1 (the closest points' parameters
+/// clamped to the segments; degenerate segments handled as points). Written out because no
+/// geometry crate this workspace uses offers it, and a collision library is far too much for
+/// one function.
+fn segment_distance(p0: &Vector3<f64>, p1: &Vector3<f64>, q0: &Vector3<f64>, q1: &Vector3<f64>) -> f64 {
+    let (d1, d2, r) = (p1 - p0, q1 - q0, p0 - q0);
+    let (a, e, f) = (d1.norm_squared(), d2.norm_squared(), d2.dot(&r));
+    const EPS: f64 = 1e-12;
+    let (s, t) = if a <= EPS && e <= EPS {
+        (0.0, 0.0)
+    } else if a <= EPS {
+        (0.0, (f / e).clamp(0.0, 1.0))
+    } else {
+        let c = d1.dot(&r);
+        if e <= EPS {
+            ((-c / a).clamp(0.0, 1.0), 0.0)
+        } else {
+            let b = d1.dot(&d2);
+            let denom = a * e - b * b;
+            // Parallel segments: any s will do; take the start.
+            let s = if denom > EPS {
+                ((b * f - c * e) / denom).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let t = (b * s + f) / e;
+            if t < 0.0 {
+                ((-c / a).clamp(0.0, 1.0), 0.0)
+            } else if t > 1.0 {
+                (((b - c) / a).clamp(0.0, 1.0), 1.0)
+            } else {
+                (s, t)
+            }
+        }
+    };
+    ((p0 + d1 * s) - (q0 + d2 * t)).norm()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn segment_distances_by_hand() {
+        let v = |x, y, z| Vector3::new(x, y, z);
+        // Crossing at right angles, 5 apart.
+        assert!(
+            (segment_distance(
+                &v(-1.0, 0.0, 0.0),
+                &v(1.0, 0.0, 0.0),
+                &v(0.0, -1.0, 5.0),
+                &v(0.0, 1.0, 5.0)
+            ) - 5.0)
+                .abs()
+                < 1e-12
+        );
+        // Collinear, a gap of 2 between the ends.
+        assert!(
+            (segment_distance(
+                &v(0.0, 0.0, 0.0),
+                &v(1.0, 0.0, 0.0),
+                &v(3.0, 0.0, 0.0),
+                &v(4.0, 0.0, 0.0)
+            ) - 2.0)
+                .abs()
+                < 1e-12
+        );
+        // Parallel, side by side 3 apart and overlapping.
+        assert!(
+            (segment_distance(
+                &v(0.0, 0.0, 0.0),
+                &v(4.0, 0.0, 0.0),
+                &v(1.0, 3.0, 0.0),
+                &v(2.0, 3.0, 0.0)
+            ) - 3.0)
+                .abs()
+                < 1e-12
+        );
+        // A point against a segment: the end is nearest.
+        assert!(
+            (segment_distance(
+                &v(5.0, 4.0, 0.0),
+                &v(5.0, 4.0, 0.0),
+                &v(0.0, 0.0, 0.0),
+                &v(2.0, 0.0, 0.0)
+            ) - 5.0)
+                .abs()
+                < 1e-12
+        );
+        // Skew: the closest points inside both, (0,0,0)–(0,0,1)·… by symmetry 1 apart.
+        assert!(
+            (segment_distance(
+                &v(-1.0, -1.0, 0.0),
+                &v(1.0, 1.0, 0.0),
+                &v(-1.0, 1.0, 1.0),
+                &v(1.0, -1.0, 1.0)
+            ) - 1.0)
+                .abs()
+                < 1e-12
+        );
     }
 }

@@ -200,7 +200,7 @@ fn faults_and_timeouts_stop_the_arm() {
 }
 
 #[test]
-fn the_direct_sequence_skips_the_home_stops_and_confirms_at_once() {
+fn the_direct_sequence_flows_and_verifies_after_the_drop() {
     let c = SorterConfig::default();
     assert_eq!(c.sequence, Sequence::Direct);
     let s = transition(
@@ -211,28 +211,69 @@ fn the_direct_sequence_skips_the_home_stops_and_confirms_at_once() {
     );
     assert!(matches!(s.state, State::Confirm { .. }));
     assert_eq!(s.actions, vec![Action::Wait(DIRECT_CONFIRM_S), Action::Look]);
-    // Lifted and gone from the board: straight to the bin, by way of home only if the path is low.
+    // Confirmed: open, and down past the point above the ball in one passage.
+    let t = target(0);
+    let above = t.position + Vector3::new(0.0, 0.0, c.approach_mm);
     let s = transition(
-        &State::Verify { target: target(0) },
-        &Event::Seen(vec![]),
+        &State::Confirm { target: t.clone() },
+        &Event::Seen(vec![ball("red", 120.0, 30.0)]),
         &c,
         &[],
     );
-    assert!(matches!(s.state, State::ToBin { .. }), "{:?}", s.state);
+    assert!(matches!(s.state, State::Approach { .. }));
     assert_eq!(
         s.actions,
-        vec![Action::MoveClear(Vector3::new(75.0, -140.0, 70.0))]
+        vec![
+            Action::OpenGripper,
+            Action::MoveThrough(Passage {
+                points: vec![above, t.position],
+                ball: t.position,
+                clear: false,
+            })
+        ]
     );
-    // Dropped: searching again folds the arm aside, with no stop at home.
-    let s = transition(
-        &State::Release { target: target(0) },
-        &Event::ActionsDone,
-        &c,
-        &[],
+    let s = transition(&s.state, &Event::ActionsDone, &c, &[]);
+    assert_eq!(s.state, State::Grasp { target: t.clone() });
+    // Closed: up and over to the bin in one passage kept above the table.
+    let s = transition(&s.state, &Event::ActionsDone, &c, &[]);
+    assert_eq!(s.state, State::ToBin { target: t.clone() });
+    assert_eq!(
+        s.actions,
+        vec![Action::MoveThrough(Passage {
+            points: vec![above, Vector3::new(75.0, -140.0, 70.0)],
+            ball: t.position,
+            clear: true,
+        })]
     );
-    assert_eq!(s.state, State::Search { empty_looks: 0 });
-    assert!(matches!(s.outcome, Some(Outcome::Sorted { .. })));
-    assert_eq!(s.actions, vec![Action::MoveToLook, Action::Look]);
+    let s = transition(&s.state, &Event::ActionsDone, &c, &[]);
+    assert_eq!(s.state, State::Release { target: t.clone() });
+    // Dropped: the look that verifies the grasp is taken from over the bin if the arm hides
+    // nothing there; no outcome until it has.
+    let s = transition(&s.state, &Event::ActionsDone, &c, &[]);
+    assert_eq!(s.state, State::Verify { target: t.clone() });
+    assert_eq!(s.outcome, None);
+    assert_eq!(s.actions, vec![Action::ClearView(t.position), Action::Look]);
+    // Gone from the board: sorted, and the same look shows the next ball.
+    let next = transition(&s.state, &Event::Seen(vec![ball("green", 90.0, -60.0)]), &c, &[]);
+    assert!(matches!(next.outcome, Some(Outcome::Sorted { .. })));
+    assert!(
+        matches!(&next.state, State::Confirm { target } if target.color == "green"),
+        "{:?}",
+        next.state
+    );
+    assert!(next.why.contains("left the board"), "{}", next.why);
+    // Nothing else in view: that look counts as the first empty one.
+    let none = transition(&s.state, &Event::Seen(vec![]), &c, &[]);
+    assert!(matches!(none.outcome, Some(Outcome::Sorted { .. })));
+    assert_eq!(none.state, State::Search { empty_looks: 1 });
+    // Still on the board: the grasp missed; try again, no ball recorded.
+    let missed = transition(&s.state, &Event::Seen(vec![ball("red", 121.0, 30.0)]), &c, &[]);
+    assert!(matches!(&missed.state, State::Approach { target } if target.attempts == 1));
+    assert_eq!(missed.outcome, None);
+    // A stop while verifying still records the ball dropped over its bin.
+    let stopped = transition(&s.state, &Event::Fault("interrupted".into()), &c, &[]);
+    assert!(matches!(stopped.state, State::Stopped { .. }));
+    assert!(matches!(stopped.outcome, Some(Outcome::Sorted { .. })));
     // The confirmation wait is never longer than asked.
     let quick = SorterConfig {
         confirm_s: 0.05,

@@ -44,6 +44,8 @@ pub const JOINT_COLORS: [RGBColor; 3] = [
     RGBColor(44, 160, 44),
 ];
 const MEASURED: RGBColor = RGBColor(20, 20, 20);
+/// Via points passed without stopping: a grey-violet that no joint colour is.
+const VIA: RGBColor = RGBColor(140, 110, 170);
 
 fn err<E: std::fmt::Display>(e: E) -> PlotError {
     PlotError(e.to_string())
@@ -188,6 +190,7 @@ pub fn joint_trajectories(series: &JointSeries, title: &str) -> Result<Plot, Plo
                     .flatten()
                     .copied(),
             );
+            let (y_lo, y_hi) = (y.start, y.end);
             let mut chart = ChartBuilder::on(panel)
                 .margin(12)
                 .x_label_area_size(36)
@@ -202,6 +205,17 @@ pub fn joint_trajectories(series: &JointSeries, title: &str) -> Result<Plot, Plo
                 .label_style(("sans-serif", 14))
                 .draw()
                 .map_err(err)?;
+            // Where a move flowed through a via point: the joints' speeds there are not zero.
+            for (k, &t) in series.vias.iter().enumerate() {
+                let style = VIA.mix(0.8).stroke_width(1);
+                let line = DashedLineSeries::new([(t, y_lo), (t, y_hi)], 3, 5, style);
+                let drawn = chart.draw_series(line).map_err(err)?;
+                if k == 0 {
+                    drawn
+                        .label("via point")
+                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+                }
+            }
             for j in 0..3 {
                 let color = JOINT_COLORS[j];
                 let pts: Vec<(f64, f64)> = series.t.iter().zip(&values).map(|(t, v)| (*t, v[j])).collect();

@@ -15,6 +15,8 @@ pub struct JointSeries {
     pub planned: Vec<MotionState<3>>,
     /// The measured angles at each time, where read (rad).
     pub measured: Vec<Option<[f64; 3]>>,
+    /// When a move passed a via point without stopping (s).
+    pub vias: Vec<f64>,
 }
 
 impl JointSeries {
@@ -26,6 +28,7 @@ impl JointSeries {
         JointSeries {
             planned: t.iter().map(|&t| traj.sample(t)).collect(),
             measured: vec![None; n],
+            vias: Vec::new(),
             t,
         }
     }
@@ -34,6 +37,7 @@ impl JointSeries {
     pub fn from_moves<'a>(moves: impl IntoIterator<Item = (f64, &'a MoveReport)>) -> Self {
         let mut s = JointSeries::default();
         for (t0, m) in moves {
+            s.vias.extend(m.via_s.iter().map(|v| t0 + v));
             for sample in &m.samples {
                 s.t.push(t0 + sample.t);
                 s.planned.push(sample.planned);
