@@ -40,6 +40,20 @@ impl Board {
         light: u8,
         background: u8,
     ) -> GrayImage {
+        self.render_over(camera, pose, dark, light, |_, _| background)
+    }
+
+    /// [`Board::render`] over a background that varies: anything off the board takes
+    /// `background(x, y)` (image pixels, fractional under the supersampling) — a desk's wood
+    /// grain, a keyboard, cables.
+    pub fn render_over(
+        &self,
+        camera: &Camera,
+        pose: &BoardPose,
+        dark: u8,
+        light: u8,
+        background: impl Fn(f64, f64) -> u8,
+    ) -> GrayImage {
         let [w, h] = camera.image_size;
         let margin = self.square_mm * 1.5;
         GrayImage::from_fn(w, h, |x, y| {
@@ -57,14 +71,14 @@ impl Board {
                                 && b.x < (self.cols - 1) as f64 * self.square_mm + margin
                                 && b.y < (self.rows - 1) as f64 * self.square_mm + margin;
                             if !on_paper {
-                                background
+                                background(px.x, px.y)
                             } else if self.is_dark(b.x, b.y) {
                                 dark
                             } else {
                                 light
                             }
                         }
-                        None => background,
+                        None => background(px.x, px.y),
                     };
                     sum += v as f64;
                 }

@@ -6,6 +6,7 @@ use hephaestus_camera::*;
 mod common;
 
 use common::{poses, truth};
+use nalgebra::Vector3;
 
 #[test]
 fn one_rendered_view_gives_exact_corners() {
@@ -195,4 +196,112 @@ fn undistorted_images_have_straight_lines() {
         worst < 0.35,
         "worst corner {worst:.3} px from the ideal projection"
     );
+}
+
+/// A 1920×1080 webcam looking down at a 10×4-corner board close by: squares of 80–150 px,
+/// nearly head-on, over a desk of fine wood grain, a keyboard or cables, the board filling
+/// most of the frame at the closest, defocused a little, lit from one side, with sensor noise.
+/// Every corner of the board must be found, where it is. Slow (five 1080p renders, ~3 s each): CI runs it.
+#[test]
+#[ignore]
+fn large_close_boards_at_1080p_over_textured_desks_are_found_whole() {
+    let board = Board {
+        cols: 10,
+        rows: 4,
+        square_mm: 25.0,
+    };
+    let cam = Camera {
+        image_size: [1920, 1080],
+        fx: 1400.0,
+        fy: 1400.0,
+        cx: 962.0,
+        cy: 538.0,
+        distortion: Distortion::none_pinhole(),
+    };
+    // A little hash noise, the same for the same pixel.
+    let noise = |x: f64, y: f64| {
+        let h = ((x * 12.9898 + y * 78.233).sin() * 43758.5453).fract();
+        h * 2.0 - 1.0
+    };
+    let wood = |x: f64, y: f64| {
+        let grain = (std::f64::consts::TAU * (x * 0.96 + y * 0.28) / 5.0 + 3.0 * (y / 37.0).sin()).sin();
+        (150.0 + 45.0 * grain + 12.0 * noise(x, y)).clamp(0.0, 255.0) as u8
+    };
+    let keyboard = |x: f64, y: f64| {
+        let (kx, ky) = (x.rem_euclid(46.0), y.rem_euclid(46.0));
+        let gap = kx < 6.0 || ky < 6.0;
+        let letter = (14.0..18.0).contains(&kx) && (12.0..34.0).contains(&ky)
+            || (14.0..32.0).contains(&kx) && (20.0..24.0).contains(&ky);
+        if gap {
+            190
+        } else if letter {
+            200
+        } else {
+            35
+        }
+    };
+    let cables = |x: f64, y: f64| {
+        let on_cable = (0..6).any(|k| {
+            let k = k as f64;
+            let centre = 90.0 + 170.0 * k + 60.0 * ((x + 300.0 * k) / 210.0).sin();
+            (y - centre).abs() < 7.0
+        });
+        if on_cable {
+            25
+        } else {
+            (120.0 + 20.0 * noise(x, y)) as u8
+        }
+    };
+    type Desk<'a> = &'a dyn Fn(f64, f64) -> u8;
+    let desks: [(&str, Desk); 3] = [("wood", &wood), ("keyboard", &keyboard), ("cables", &cables)];
+    let (cw, ch) = (4.5 * 25.0, 1.5 * 25.0);
+    for (k, square_px) in [80.0, 100.0, 125.0, 150.0, 110.0].into_iter().enumerate() {
+        let (desk, background) = desks[k % desks.len()];
+        let z = cam.fx * board.square_mm / square_px;
+        // Head-on to 6° off, turned in the image by up to 12°.
+        let a = k as f64 * 1.7 + 0.4;
+        let r = Vector3::new(0.1 * a.sin(), 0.08 * a.cos(), 0.2 * (0.7 * a).sin());
+        let rot = nalgebra::Rotation3::new(r);
+        let t = Vector3::new(15.0 * a.cos(), 10.0 * a.sin(), z) - rot * Vector3::new(cw, ch, 0.0);
+        let pose = pose_from(&r, &t);
+        let sharp = board.render_over(&cam, &pose, 35, 215, background);
+        // As a webcam gives it: defocused at this range (σ 2.5 px), lit unevenly (a lamp to one
+        // side, 45 % darker across the frame), sensor noise.
+        let blurred = image::imageops::blur(&sharp, 2.5);
+        let img = image::GrayImage::from_fn(1920, 1080, |x, y| {
+            let light = 1.0 - 0.45 * (x as f64 / 1920.0) * (0.6 + 0.4 * y as f64 / 1080.0);
+            let v = blurred.get_pixel(x, y)[0] as f64 * light + 6.0 * noise(x as f64, y as f64);
+            image::Luma([v.round().clamp(0.0, 255.0) as u8])
+        });
+        let truth_px = board.project_corners(&cam, &pose);
+        assert_eq!(
+            truth_px.len(),
+            40,
+            "{square_px} px over {desk}: the whole board is in view"
+        );
+        let det = detect_corners(&img, &CornerParams::default())
+            .unwrap_or_else(|e| panic!("{square_px} px squares over {desk}: {e}"));
+        assert_eq!(
+            (det.cols, det.rows),
+            (10, 4),
+            "{square_px} px squares over {desk}"
+        );
+        // 11 × 5 squares look the same turned half round: either labelling is the board.
+        let worst = |turned: bool| {
+            det.corners
+                .iter()
+                .map(|c| {
+                    let (i, j) = c.index;
+                    let index = if turned { (9 - i, 3 - j) } else { (i, j) };
+                    let (_, t) = truth_px.iter().find(|(idx, _)| *idx == index).unwrap();
+                    (c.pixel - t).norm()
+                })
+                .fold(0.0, f64::max)
+        };
+        let off = worst(false).min(worst(true));
+        // Defocus and noise move a corner by up to 0.4 px here. (With stronger defocus, σ 4 px,
+        // the second refinement at the squares' scale is what keeps the worst to 0.8 px: the
+        // first pass's 15 px window alone leaves 1.5 px.)
+        assert!(off < 0.5, "{square_px} px over {desk}: a corner {off:.3} px off");
+    }
 }

@@ -7,6 +7,10 @@ use nalgebra::Vector2;
 use super::planes::Coarse;
 use super::{BoardCorner, BoardDetection, BoardError, Candidate, CornerParams};
 
+/// A corner of a grown grid: its grid index (i, j), pixel, and whether the square between its
+/// +i and +j edges is dark.
+pub(super) type GridCorner = (i32, i32, Vector2<f64>, bool);
+
 /// A grid node: candidate index, grid index, its signed axes, and spacing along each.
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Node {
@@ -32,12 +36,13 @@ pub(super) fn quadrant_dark(
     Some(img.sample(a.x, a.y)? < img.sample(b.x, b.y)?)
 }
 
-pub(super) fn best_grid(
-    c: &[Candidate],
-    img: &Coarse,
-    params: &CornerParams,
-) -> Vec<(i32, i32, Vector2<f64>, bool)> {
-    let mut best: Vec<Node> = Vec::new();
+/// Every grid of at least `params.min_corners` grown from the candidates, the largest first
+/// (each candidate in one grid at most), and the size of the largest grown: the largest is
+/// usually the board, but a keyboard's keys or a tiled floor can grow a lattice as large that
+/// the board's checks then refuse, and the next one is the board.
+pub(super) fn grids(c: &[Candidate], img: &Coarse, params: &CornerParams) -> (Vec<Vec<GridCorner>>, usize) {
+    let mut found: Vec<Vec<Node>> = Vec::new();
+    let mut largest = 0;
     let mut tried = vec![false; c.len()];
     // Seeds in order of how many candidates are close around them (board centre first).
     let mut order: Vec<usize> = (0..c.len()).collect();
@@ -51,24 +56,34 @@ pub(super) fn best_grid(
         for n in &grid {
             tried[n.cand] = true;
         }
-        if grid.len() > best.len() {
-            best = grid;
+        largest = largest.max(grid.len());
+        let most = grid.len() * 2 > c.len();
+        if grid.len() >= params.min_corners {
+            found.push(grid);
         }
-        if best.len() * 2 > c.len() {
+        if most {
             break;
         }
     }
+    // Stable: among grids of one size, the first seeded (the most crowded) first.
+    found.sort_by_key(|g| std::cmp::Reverse(g.len()));
     let r = params.ring_radius as f64;
-    best.iter()
-        .map(|n| {
-            (
-                n.i,
-                n.j,
-                c[n.cand].p,
-                quadrant_dark(img, c[n.cand].p, n.ex, n.ey, r).unwrap_or(false),
-            )
+    let grids = found
+        .iter()
+        .map(|grid| {
+            grid.iter()
+                .map(|n| {
+                    (
+                        n.i,
+                        n.j,
+                        c[n.cand].p,
+                        quadrant_dark(img, c[n.cand].p, n.ex, n.ey, r).unwrap_or(false),
+                    )
+                })
+                .collect()
         })
-        .collect()
+        .collect();
+    (grids, largest)
 }
 
 pub(super) fn grow(c: &[Candidate], seed: usize, img: &Coarse, params: &CornerParams) -> Vec<Node> {
@@ -229,16 +244,15 @@ fn signed_edges(cand: &Candidate, dirn: Vector2<f64>, step: &Step) -> (Vector2<f
 }
 
 /// Indices from 0, x along the longer side, right-handed, dark origin square when decidable.
-pub(super) fn normalise(grid: Vec<(i32, i32, Vector2<f64>, bool)>) -> Result<BoardDetection, BoardError> {
+pub(super) fn normalise(grid: Vec<GridCorner>) -> Result<BoardDetection, BoardError> {
     let (min_i, min_j) = grid
         .iter()
         .fold((i32::MAX, i32::MAX), |(a, b), g| (a.min(g.0), b.min(g.1)));
-    let mut g: Vec<(i32, i32, Vector2<f64>, bool)> = grid
+    let mut g: Vec<GridCorner> = grid
         .into_iter()
         .map(|(i, j, p, d)| (i - min_i, j - min_j, p, d))
         .collect();
-    let extent =
-        |g: &[(i32, i32, Vector2<f64>, bool)]| g.iter().fold((0, 0), |(a, b), x| (a.max(x.0), b.max(x.1)));
+    let extent = |g: &[GridCorner]| g.iter().fold((0, 0), |(a, b), x| (a.max(x.0), b.max(x.1)));
     let (mut mi, mut mj) = extent(&g);
     if mi < mj {
         for x in g.iter_mut() {
@@ -428,7 +442,7 @@ mod tests {
     #[test]
     fn the_grid_grows_over_every_corner_and_normalises_to_the_board() {
         let (c, coarse, truth) = candidates();
-        let grid = best_grid(&c, &coarse, &CornerParams::default());
+        let grid = grids(&c, &coarse, &CornerParams::default()).0.swap_remove(0);
         assert_eq!(grid.len(), truth.len());
         let det = normalise(grid).unwrap();
         assert_eq!((det.cols, det.rows), (8, 5));

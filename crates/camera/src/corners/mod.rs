@@ -22,7 +22,7 @@ mod saddles;
 use image::GrayImage;
 use nalgebra::Vector2;
 
-use grid::{best_grid, normalise};
+use grid::{GridCorner, grids, normalise};
 use refine::{REFINE_HALF, refine};
 use ring::ring;
 use saddles::coarse_stage;
@@ -120,22 +120,68 @@ pub fn detect_corners(img: &GrayImage, params: &CornerParams) -> Result<BoardDet
         .into_iter()
         .filter(|p| ring(&coarse, *p, params).is_some())
         .filter_map(|p| {
-            let p = refine(img, p, REFINE_HALF)?;
+            let p = refine(img, p, REFINE_HALF, FIRST_REFINE_ITERATIONS)?;
             ring(&coarse, p, params).map(|edges| Candidate { p, edges })
         })
         .collect();
     // Refinement can pull two candidates onto one corner.
     dedupe(&mut cands, 3.0);
-    let grid = best_grid(&cands, &coarse, params);
-    let largest = grid.len();
-    if largest < params.min_corners {
-        return Err(BoardError::NotFound {
-            candidates: n_raw,
-            largest,
-            need: params.min_corners,
-        });
+    let (grids, largest) = grids(&cands, &coarse, params);
+    let mut refused = None;
+    for grid in grids {
+        match normalise(refine_at_scale(img, grid)) {
+            Ok(board) => return Ok(board),
+            Err(e) => {
+                refused.get_or_insert(e);
+            }
+        }
     }
-    normalise(grid)
+    Err(refused.unwrap_or(BoardError::NotFound {
+        candidates: n_raw,
+        largest,
+        need: params.min_corners,
+    }))
+}
+
+/// Iterations of the first refinement, from the saddle's pixel.
+const FIRST_REFINE_ITERATIONS: usize = 8;
+/// Iterations of the second refinement: it starts on the corner, and two already settle it.
+const SCALED_REFINE_ITERATIONS: usize = 3;
+/// Largest refinement window half-width at the squares' scale (px).
+const MAX_REFINE_HALF: i32 = 24;
+/// Squares at least this large (spacing to the nearest neighbour, px) get the second, wider
+/// refinement. Smaller ones keep the first pass's corners: on the real 800×600 photos, with
+/// their strong fisheye bending the edges within a wider window, it raised the calibration's
+/// RMS by 3–13 % (a quarter to a sixth of the spacing tried).
+const LARGE_SQUARE_PX: f64 = 64.0;
+
+/// The grid's corners refined again with a window scaled to the squares found (a quarter of
+/// the spacing to the nearest grid neighbour on each side) where they are large: on
+/// large squares the first pass's fixed 15 px window sees little of the four edges through a
+/// defocused corner, and noise moves it by a pixel; a wider one averages that out. A corner the
+/// wider window would move by more than 2 px (another edge in reach) keeps its first answer.
+fn refine_at_scale(img: &GrayImage, grid: Vec<GridCorner>) -> Vec<GridCorner> {
+    let at: std::collections::HashMap<(i32, i32), Vector2<f64>> =
+        grid.iter().map(|&(i, j, p, _)| ((i, j), p)).collect();
+    grid.iter()
+        .map(|&(i, j, p, dark)| {
+            let spacing = [(1, 0), (-1, 0), (0, 1), (0, -1)]
+                .iter()
+                .filter_map(|(di, dj)| at.get(&(i + di, j + dj)))
+                .map(|q| (q - p).norm())
+                .fold(f64::INFINITY, f64::min);
+            let half = if spacing >= LARGE_SQUARE_PX {
+                ((spacing / 4.0).floor() as i32).clamp(REFINE_HALF, MAX_REFINE_HALF)
+            } else {
+                REFINE_HALF
+            };
+            let refined = (half > REFINE_HALF)
+                .then(|| refine(img, p, half, SCALED_REFINE_ITERATIONS))
+                .flatten()
+                .filter(|q| (q - p).norm() <= 2.0);
+            (i, j, refined.unwrap_or(p), dark)
+        })
+        .collect()
 }
 
 pub(super) fn dedupe(c: &mut Vec<Candidate>, min_dist: f64) {

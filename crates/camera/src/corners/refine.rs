@@ -17,15 +17,21 @@ pub(super) fn axis_weights(half: i32, o: f64, out: &mut [f64]) {
 }
 
 /// Sub-pixel corner: the point p with every gradient g at q in the window orthogonal to q − p,
-/// solved in least squares: p = (Σ w g gᵀ)⁻¹ Σ w g gᵀ q, iterated as the window follows p.
-pub(super) fn refine(img: &GrayImage, start: Vector2<f64>, half: i32) -> Option<Vector2<f64>> {
+/// solved in least squares: p = (Σ w g gᵀ)⁻¹ Σ w g gᵀ q, iterated (at most `iterations` times)
+/// as the window follows p.
+pub(super) fn refine(
+    img: &GrayImage,
+    start: Vector2<f64>,
+    half: i32,
+    iterations: usize,
+) -> Option<Vector2<f64>> {
     let (w, h) = (img.width() as usize, img.height() as usize);
     let px = img.as_raw();
     let at = |x: usize, y: usize| px[y * w + x] as f64;
     let mut p = start;
     let n = (2 * half + 1) as usize;
     let (mut wx, mut wy) = (vec![0.0; n], vec![0.0; n]);
-    for _ in 0..8 {
+    for _ in 0..iterations {
         let (cx, cy) = (p.x.round() as i64, p.y.round() as i64);
         if cx - (half as i64) < 1
             || cy - (half as i64) < 1
@@ -73,7 +79,7 @@ mod tests {
         let mut total = 0.0;
         for (index, p) in &truth {
             let start = p + Vector2::new(1.7, -1.2);
-            let got = refine(&img, start, REFINE_HALF).unwrap_or_else(|| panic!("corner {index:?} lost"));
+            let got = refine(&img, start, REFINE_HALF, 8).unwrap_or_else(|| panic!("corner {index:?} lost"));
             let off = (got - p).norm();
             assert!(off < 0.1, "corner {index:?}: {off:.3} px off");
             total += off;
