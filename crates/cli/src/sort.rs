@@ -10,7 +10,7 @@ use hephaestus_config::Config;
 use hephaestus_link::NO_GRIPPER_ON_THE_BUS;
 use hephaestus_link::WallClock;
 use hephaestus_scenario::{SimReport, SimSetup, evaluate, renderer, simulate};
-use hephaestus_sim::{Lighting, SceneSpec, World};
+use hephaestus_sim::{GreenShade, Lighting, SceneSpec, World};
 use hephaestus_sorter::{FrameSource, Observer, Perception, SortEvent, run_observed};
 use hephaestus_vision::BallColor;
 use hephaestus_vision::Detector;
@@ -35,6 +35,12 @@ pub enum LightingKind {
     Random,
 }
 
+#[derive(Clone, Copy, ValueEnum)]
+enum GreenKind {
+    Lime,
+    Dark,
+}
+
 #[derive(Args)]
 pub struct SortArgs {
     /// Seed of the scene (ball placement, light, noise).
@@ -53,6 +59,10 @@ pub struct SortArgs {
     colors: Vec<BallColor>,
     #[arg(long, value_enum, default_value = "normal", conflicts_with = "link")]
     lighting: LightingKind,
+    /// Which green the simulated green balls are: the course's lime, or another workstation's
+    /// dark green.
+    #[arg(long, value_enum, default_value = "lime", conflicts_with = "link")]
+    green: GreenKind,
     /// Pace the simulation to the wall clock.
     #[arg(long, conflicts_with = "link")]
     realtime: bool,
@@ -208,6 +218,10 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Comman
         lighting: lighting(a.lighting, a.seed),
         touching: false,
         distractor: false,
+        green: match a.green {
+            GreenKind::Lime => GreenShade::Lime,
+            GreenKind::Dark => GreenShade::Dark,
+        },
     };
     let shared = renderer();
     let setup = setup(config, a.realtime)?;
@@ -392,14 +406,19 @@ pub fn sim_eval(config: &Config, a: &SimEvalArgs, json_out: bool) -> CommandResu
         100.0 * r.success_rate,
         r.arm_time_per_ball_s
     );
-    for e in r.by_effect.iter().filter(|e| e.scenes > 0) {
+    let groups = r
+        .by_effect
+        .iter()
+        .map(|e| (json!(e.effect).as_str().unwrap_or_default().to_owned(), &e.counts))
+        .chain(
+            r.by_green
+                .iter()
+                .map(|g| (format!("{} green", g.green), &g.counts)),
+        );
+    for (name, c) in groups.filter(|(_, c)| c.scenes > 0) {
         human += &format!(
-            "  {:<20} {}/{} scenes, {}/{} balls\n",
-            json!(e.effect).as_str().unwrap_or_default(),
-            e.scenes_ok,
-            e.scenes,
-            e.sorted,
-            e.reachable
+            "  {name:<20} {}/{} scenes, {}/{} balls\n",
+            c.scenes_ok, c.scenes, c.sorted, c.reachable
         );
     }
     for f in &r.failures {

@@ -18,6 +18,7 @@ fn a_recorded_sort_holds_the_arm_the_scene_the_camera_and_the_plots() {
         lighting: Lighting::normal(),
         touching: false,
         distractor: false,
+        green: hephaestus_sim::GreenShade::default(),
     };
     let shared = renderer();
     let world = World::new(&spec, shared.clone());

@@ -6,7 +6,11 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use hephaestus_vision::BallColor;
 use serde::Serialize;
 
-use crate::simulate::{Effect, SimReport, SimSetup, evaluation_effect, evaluation_scene, renderer, simulate};
+use hephaestus_sim::GreenShade;
+
+use crate::simulate::{
+    Effect, SimReport, SimSetup, evaluation_effect, evaluation_green, evaluation_scene, renderer, simulate,
+};
 
 /// A ball that did not reach its bin, or a scene that could not be run.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -53,16 +57,16 @@ pub struct EvalReport {
     pub arm_time_per_ball_s: f64,
     /// The same counts for the scenes of each real-frame effect, in [`Effect::ALL`]'s order.
     pub by_effect: Vec<EffectStats>,
+    /// The same counts for the scenes of each green, in [`GreenShade::ALL`]'s order.
+    pub by_green: Vec<GreenStats>,
     /// Every failure, by seed.
     pub failures: Vec<EvalFailure>,
 }
 
-/// How the scenes showing one [`Effect`] went.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct EffectStats {
-    /// The effect.
-    pub effect: Effect,
-    /// Scenes that showed it.
+/// How a group of scenes went.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct Counts {
+    /// Scenes in the group.
     pub scenes: usize,
     /// Of those, scenes whose every reachable ball reached its bin.
     pub scenes_ok: usize,
@@ -70,6 +74,34 @@ pub struct EffectStats {
     pub reachable: usize,
     /// Of those, balls sorted.
     pub sorted: usize,
+}
+
+impl Counts {
+    fn add(&mut self, ok: bool, reachable: usize, sorted: usize) {
+        self.scenes_ok += usize::from(ok);
+        self.reachable += reachable;
+        self.sorted += sorted;
+    }
+}
+
+/// How the scenes showing one [`Effect`] went.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EffectStats {
+    /// The effect.
+    pub effect: Effect,
+    /// Its scenes.
+    #[serde(flatten)]
+    pub counts: Counts,
+}
+
+/// How the scenes whose green balls were one [`GreenShade`] went.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct GreenStats {
+    /// The green (`lime`, `dark`).
+    pub green: &'static str,
+    /// Its scenes.
+    #[serde(flatten)]
+    pub counts: Counts,
 }
 
 /// The seed of scene `k` of an evaluation with seed `seed`.
@@ -120,29 +152,38 @@ fn summarise(scenes: usize, results: &[(u64, Result<SimReport, String>)]) -> Eva
         .iter()
         .map(|&effect| EffectStats {
             effect,
-            scenes: 0,
-            scenes_ok: 0,
-            reachable: 0,
-            sorted: 0,
+            counts: Counts::default(),
+        })
+        .collect();
+    let mut by_green: Vec<GreenStats> = GreenShade::ALL
+        .iter()
+        .map(|g| GreenStats {
+            green: g.name(),
+            counts: Counts::default(),
         })
         .collect();
     for (seed, r) in results {
+        // Both lists hold every effect and green, so the scene's rows are always there.
         let effect = evaluation_effect(*seed);
-        // `by_effect` lists every effect, so the scene's is always there.
-        let stats = by_effect.iter_mut().find(|e| e.effect == effect);
-        let stats = stats.expect("every effect has its row");
-        stats.scenes += 1;
+        let effect_row = by_effect.iter_mut().find(|e| e.effect == effect);
+        let effect_row = &mut effect_row.expect("every effect has its row").counts;
+        let green = evaluation_green(*seed).name();
+        let green_row = by_green.iter_mut().find(|g| g.green == green);
+        let green_row = &mut green_row.expect("every green has its row").counts;
+        effect_row.scenes += 1;
+        green_row.scenes += 1;
         match r {
             Ok(r) => {
                 let here = r.balls.iter().filter(|b| b.reachable).count();
                 let here_sorted = r.balls.iter().filter(|b| b.reachable && b.sorted).count();
-                let ok = usize::from(r.success());
-                (stats.reachable, stats.sorted, stats.scenes_ok) = (
-                    stats.reachable + here,
-                    stats.sorted + here_sorted,
-                    stats.scenes_ok + ok,
+                let ok = r.success();
+                effect_row.add(ok, here, here_sorted);
+                green_row.add(ok, here, here_sorted);
+                (reachable, sorted, scenes_ok) = (
+                    reachable + here,
+                    sorted + here_sorted,
+                    scenes_ok + usize::from(ok),
                 );
-                (reachable, sorted, scenes_ok) = (reachable + here, sorted + here_sorted, scenes_ok + ok);
                 balls += r.total;
                 arm_time += r.sim_time_s;
                 for b in r.balls.iter().filter(|b| b.reachable && !b.sorted) {
@@ -174,6 +215,7 @@ fn summarise(scenes: usize, results: &[(u64, Result<SimReport, String>)]) -> Eva
         },
         arm_time_per_ball_s: if sorted > 0 { arm_time / sorted as f64 } else { 0.0 },
         by_effect,
+        by_green,
         failures,
     }
 }

@@ -16,9 +16,9 @@ mod evaluate;
 mod overview;
 mod simulate;
 
-pub use evaluate::{EffectStats, EvalFailure, EvalReport, evaluate, scene_seed};
+pub use evaluate::{Counts, EffectStats, EvalFailure, EvalReport, GreenStats, evaluate, scene_seed};
 pub use overview::{overview, viewer_camera};
 pub use simulate::{
     BallReport, Effect, ScenarioError, SimCamera, SimReport, SimSetup, calibrate_sim, evaluation_effect,
-    evaluation_scene, renderer, simulate, simulate_world,
+    evaluation_green, evaluation_scene, renderer, simulate, simulate_world,
 };

@@ -15,7 +15,7 @@ use hephaestus_camera::{
 use hephaestus_kinematics::{ArmModel, IkSolver, JointVector};
 use hephaestus_link::Clock;
 use hephaestus_sim::{
-    BallPlace, Lighting, Look, Renderer, SceneSpec, World, held_board_pose, mounted_renderer,
+    BallPlace, GreenShade, Lighting, Look, Renderer, SceneSpec, World, held_board_pose, mounted_renderer,
 };
 use hephaestus_sorter::{
     FrameSource, Observer, Outcome, Perception, SortLog, SorterConfig, State, Transition, run_observed,
@@ -394,7 +394,8 @@ impl Effect {
 
 /// A randomised scene of the evaluation (`sim-eval`): light from dim and warm to bright and
 /// cold, noise, one to six balls, touching pairs and a distractor now and then, and one of the
-/// real-frame [`Effect`]s (see [`evaluation_effect`]).
+/// real-frame [`Effect`]s (see [`evaluation_effect`]), lime or dark green balls (see
+/// [`evaluation_green`]).
 pub fn evaluation_scene(seed: u64) -> SceneSpec {
     use rand::{RngExt, SeedableRng};
     let mut rng = rand::rngs::SmallRng::seed_from_u64(seed);
@@ -407,7 +408,14 @@ pub fn evaluation_scene(seed: u64) -> SceneSpec {
         lighting: evaluation_effect(seed).apply(Lighting::random(&mut rng)),
         touching: rng.random::<f64>() < 0.3,
         distractor: rng.random::<f64>() < 0.3,
+        green: evaluation_green(seed),
     }
+}
+
+/// The green scene `seed` of the evaluation's green balls are: the course's lime and another
+/// workstation's dark green by turns of [`Effect::ALL`]'s length, so every effect meets both.
+pub fn evaluation_green(seed: u64) -> GreenShade {
+    GreenShade::ALL[((seed / Effect::ALL.len() as u64) % 2) as usize]
 }
 
 /// The effect scene `seed` of the evaluation shows: each in turn, so 200 scenes give each about

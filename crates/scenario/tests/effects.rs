@@ -1,5 +1,6 @@
-//! Every real-frame effect the evaluation renders, alone and all at once: the detector gives
-//! every ball on the table its right colour within 1.5 px of where it truly is, and nothing else.
+//! Every real-frame effect the evaluation renders, alone and all at once, with lime and with dark
+//! green balls: the detector gives every ball on the table its right colour within 1.5 px of
+//! where it truly is, and nothing else.
 //! A ball that touches a bin in the image (within a bin's height of its footprint: the box's
 //! walls reach out in perspective) is left out here: a ball against a bin of its own or a
 //! neighbouring colour is one region with it, which a single frame may not carve apart; the sort
@@ -7,7 +8,7 @@
 #![allow(clippy::unwrap_used)]
 
 use hephaestus_scenario::{Effect, evaluation_effect, evaluation_scene, renderer};
-use hephaestus_sim::World;
+use hephaestus_sim::{GreenShade, World};
 use hephaestus_vision::{Detector, VisionConfig};
 
 /// The first `n` evaluation seeds from `from` that show `effect`.
@@ -23,6 +24,8 @@ fn every_effect_gives_every_ball_its_colour_within_1_5_px() {
     let shared = renderer();
     let detector = Detector::new(VisionConfig::default()).unwrap();
     let mut checked = 0;
+    // Green balls checked of each shade (the course's lime, another workstation's dark green).
+    let mut greens = [0usize; 2];
     // Seeds 7000085 and 7000167 once lost balls: two balls against a bin of another colour, and
     // the board's white squares clipped under a strong cast.
     let mut all: Vec<u64> = Effect::ALL
@@ -56,8 +59,16 @@ fn every_effect_gives_every_ball_its_colour_within_1_5_px() {
                     b.color
                 )
             });
-            assert_eq!(seen.color, b.color, "seed {seed} ({effect:?}): {seen:#?}");
+            assert_eq!(
+                seen.color,
+                b.color,
+                "seed {seed} ({effect:?}, {} green): {seen:#?}",
+                spec.green.name()
+            );
             checked += 1;
+            if b.color == "green" {
+                greens[usize::from(spec.green == GreenShade::Dark)] += 1;
+            }
         }
         assert!(
             found.balls.len() <= world.balls.len() && found.balls.len() >= expected,
@@ -75,4 +86,8 @@ fn every_effect_gives_every_ball_its_colour_within_1_5_px() {
         );
     }
     assert!(checked > 100, "{checked}");
+    assert!(
+        greens.iter().all(|&n| n >= 5),
+        "green balls checked (lime, dark): {greens:?}"
+    );
 }

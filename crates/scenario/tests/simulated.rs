@@ -17,6 +17,7 @@ fn spec(seed: u64, lighting: Lighting) -> SceneSpec {
         lighting,
         touching: false,
         distractor: false,
+        green: hephaestus_sim::GreenShade::default(),
     }
 }
 
@@ -382,7 +383,31 @@ fn the_arm_hides_a_ball_only_when_it_stands_between_it_and_the_camera() {
             bin.color
         );
         let seen = perception.locate(&world.frame());
-        assert_eq!(seen.len(), balls.len(), "over the {} bin: {seen:?}", bin.color);
+        for b in &balls {
+            assert!(
+                seen.iter().any(|s| (s.robot.xy() - b.xy()).norm() < 5.0),
+                "over the {} bin the ball at {b} is not seen: {seen:?}",
+                bin.color
+            );
+        }
+        // Anything else seen is in a bin (the arm cuts a bin's image into pieces), which the
+        // sort never picks from.
+        let in_bins = |p: &Vector3<f64>| {
+            s.sorter
+                .bins
+                .iter()
+                .any(|bin| (p.xy() - Vector3::from(bin.drop_mm).xy()).norm() <= BIN_KEEP_OUT_MM)
+        };
+        let extra = seen
+            .iter()
+            .filter(|s| !balls.iter().any(|b| (s.robot.xy() - b.xy()).norm() < 5.0));
+        for e in extra {
+            assert!(
+                in_bins(&e.robot),
+                "over the {} bin, a ball where none is: {e:?}",
+                bin.color
+            );
+        }
     }
     for b in &balls {
         arm.move_cp(&(b + Vector3::new(0.0, 0.0, 45.0))).unwrap();

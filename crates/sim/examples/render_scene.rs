@@ -14,6 +14,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         lighting: Lighting::normal(),
         touching: false,
         distractor: false,
+        green: hephaestus_sim::GreenShade::default(),
     };
     let t0 = std::time::Instant::now();
     let renderer = mounted_renderer();

@@ -20,5 +20,6 @@ pub use firmware::{FirmwareTransport, PLANNER_PERIOD, ServoDynamics, VirtualFirm
 pub use scene::{Capsule, Lighting, Look, Renderer, Scene, SimBall, look_at, mounted_camera};
 pub use udp_server::FirmwareServer;
 pub use world::{
-    BallPlace, BoardPlace, SceneSpec, World, ball_rgb, default_bins, held_board_pose, mounted_renderer,
+    BallPlace, BoardPlace, GreenShade, SceneSpec, World, ball_rgb, default_bins, held_board_pose,
+    mounted_renderer,
 };

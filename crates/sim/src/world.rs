@@ -21,7 +21,7 @@ use hephaestus_vision::BallColor;
 use crate::scene::{Capsule, Lighting, Renderer, Scene, SimBall, mounted_camera};
 use hephaestus_workspace::Bin;
 
-/// Albedo of each ball colour under neutral light.
+/// Albedo of each ball colour under neutral light (the green the course's lime).
 pub fn ball_rgb(color: &str) -> [u8; 3] {
     // A colour the course's kit does not have: a purple cap, say.
     const OTHER: [u8; 3] = [120, 40, 140];
@@ -29,6 +29,38 @@ pub fn ball_rgb(color: &str) -> [u8; 3] {
         .known()
         .and_then(|k| k.surface_rgb)
         .unwrap_or(OTHER)
+}
+
+/// Which green the green balls are: workstations differ.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash)]
+pub enum GreenShade {
+    /// The course's lime green (hue 60–70° in the real frames before white balance).
+    #[default]
+    Lime,
+    /// Another workstation's dark green (hue about 140°).
+    Dark,
+}
+
+impl GreenShade {
+    /// Both, in order.
+    pub const ALL: [GreenShade; 2] = [GreenShade::Lime, GreenShade::Dark];
+
+    /// Its name (`lime`, `dark`).
+    pub fn name(self) -> &'static str {
+        match self {
+            GreenShade::Lime => "lime",
+            GreenShade::Dark => "dark",
+        }
+    }
+
+    /// The albedo a ball of `color` is painted with when the greens are this shade.
+    pub fn ball_rgb(self, color: &str) -> [u8; 3] {
+        match (self, color) {
+            // Hue 142°, S 0.73, V 0.43: a dark green at the measured hue.
+            (GreenShade::Dark, "green") => [30, 110, 60],
+            _ => ball_rgb(color),
+        }
+    }
 }
 
 /// Where a ball is at the end.
@@ -98,6 +130,8 @@ pub struct SceneSpec {
     pub touching: bool,
     /// Add a coloured object that is not a ball.
     pub distractor: bool,
+    /// Which green the green balls are.
+    pub green: GreenShade,
 }
 
 /// The four bins of one team's layout on the real workstation, on the table beside the board.
@@ -414,8 +448,8 @@ fn place_balls(
             && bins.iter().all(|b| b.distance_xy(p.x, p.y) >= radius + 0.5);
         if clear && reachable(&p) && p.xy().norm() > 70.0 {
             balls.push(SimBall {
+                rgb: spec.green.ball_rgb(&color),
                 color: color.clone(),
-                rgb: ball_rgb(&color),
                 center: p,
                 radius,
             });

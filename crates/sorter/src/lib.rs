@@ -15,6 +15,7 @@ pub use driver::{
     Transition, move_clear, move_through, move_within_slack, run, run_observed,
 };
 pub use machine::{
-    Action, DIRECT_CONFIRM_S, Event, Outcome, Passage, State, Step, Target, entry, transition,
+    Action, BIN_KEEP_OUT_MM, DIRECT_CONFIRM_S, Event, Outcome, Passage, State, Step, Target, entry,
+    transition,
 };
 pub use perception::{Located, Perception};

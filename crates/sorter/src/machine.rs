@@ -248,6 +248,17 @@ pub fn entry(state: &State, cfg: &SorterConfig) -> Vec<Action> {
     }
 }
 
+/// How near a bin's drop point a ball seen counts as in that bin, never to be picked (mm): the
+/// simulator's bins are 44 mm across and no ball on the table stands closer than 34 mm to a
+/// bin's centre; what is seen nearer is a ball already sorted, or a piece of the bin itself.
+pub const BIN_KEEP_OUT_MM: f64 = 30.0;
+
+fn in_a_bin(cfg: &SorterConfig, p: &Vector3<f64>) -> bool {
+    cfg.bins
+        .iter()
+        .any(|b| near(&Vector3::from(b.drop_mm), p, BIN_KEEP_OUT_MM))
+}
+
 /// The wait between the two looks of a direct confirmation (s).
 pub const DIRECT_CONFIRM_S: f64 = 0.2;
 
@@ -267,7 +278,9 @@ pub fn transition(state: &State, event: &Event, cfg: &SorterConfig, skipped: &[V
     // The candidate a look shows (if any), else one more empty look.
     let search = |empty_looks: u32, balls: &[Located]| {
         let candidate = balls.iter().find(|b| {
-            cfg.bin(&b.color).is_some() && !skipped.iter().any(|s| near(s, &b.robot, cfg.match_mm))
+            cfg.bin(&b.color).is_some()
+                && !skipped.iter().any(|s| near(s, &b.robot, cfg.match_mm))
+                && !in_a_bin(cfg, &b.robot)
         });
         match candidate {
             Some(b) => {

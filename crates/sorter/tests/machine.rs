@@ -86,6 +86,24 @@ fn balls_without_a_bin_or_given_up_are_ignored() {
         &skipped,
     );
     assert_eq!(s.state, State::Search { empty_looks: 1 });
+    // Nor is anything seen in a bin (the red bin's drop point is (75, -140)): sorted already,
+    // or a piece of the bin; a ball just outside the keep-out is taken.
+    let in_bin = ball("red", 75.0 + BIN_KEEP_OUT_MM * 0.9, -140.0);
+    let s = transition(
+        &State::Search { empty_looks: 0 },
+        &Event::Seen(vec![in_bin]),
+        &c,
+        &[],
+    );
+    assert_eq!(s.state, State::Search { empty_looks: 1 });
+    let outside = ball("red", 75.0 + BIN_KEEP_OUT_MM * 1.1, -140.0);
+    let s = transition(
+        &State::Search { empty_looks: 0 },
+        &Event::Seen(vec![outside]),
+        &c,
+        &[],
+    );
+    assert!(matches!(s.state, State::Confirm { .. }), "{:?}", s.state);
 }
 
 #[test]

@@ -55,7 +55,8 @@ pub const KNOWN_COLORS: [KnownColor; 8] = [
         110.0,
         [50, 160, 60],
         ([59.0, 170.0], 0.35),
-        [62, 135, 48],
+        // Lime: hue 77°, S 0.77 under white light.
+        [118, 150, 34],
     ),
     other("cyan", 180.0, [40, 170, 190]),
     other("blue", 225.0, [40, 80, 200]),

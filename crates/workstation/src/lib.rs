@@ -172,6 +172,7 @@ fn balls(n: usize, seed: u64) -> SceneSpec {
         lighting: Lighting::normal(),
         touching: false,
         distractor: false,
+        green: hephaestus_sim::GreenShade::default(),
     }
 }
 
