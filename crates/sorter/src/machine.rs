@@ -356,21 +356,14 @@ pub fn transition(state: &State, event: &Event, cfg: &SorterConfig, skipped: &[V
             }),
             ..go(searching(), format!("skipping the {} ball: {e}", target.color))
         },
-        (State::Approach { target }, Event::ActionsDone) => match cfg.sequence {
-            Sequence::Paper => go(
-                State::Descend {
-                    target: target.clone(),
-                },
-                "above the ball".into(),
-            ),
-            Sequence::Direct => go(
-                State::Grasp {
-                    target: target.clone(),
-                },
-                "around the ball".into(),
-            ),
-        },
-        (State::Descend { target }, Event::ActionsDone) => go(
+        (State::Approach { target }, Event::ActionsDone) if cfg.sequence == Sequence::Paper => go(
+            State::Descend {
+                target: target.clone(),
+            },
+            "above the ball".into(),
+        ),
+        // The direct sequence's approach went down to the ball in the same move.
+        (State::Approach { target } | State::Descend { target }, Event::ActionsDone) => go(
             State::Grasp {
                 target: target.clone(),
             },
