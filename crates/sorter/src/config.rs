@@ -34,7 +34,7 @@ pub enum Sequence {
     /// The paper's: home between the pick and the drop and after it, a fixed confirmation wait.
     Paper,
     /// Home only where the direct joint path would pass below the safe height over the table;
-    /// the confirmation a second look shortly after the first (the wait at most `confirm_s`).
+    /// the confirmation two looks in a row that agree, 0.2 s apart, for at most `confirm_s`.
     #[default]
     Direct,
 }

@@ -33,6 +33,9 @@ pub enum State {
     Confirm {
         /// The ball.
         target: Target,
+        /// Waited for it so far (s): the direct sequence looks again while consecutive looks
+        /// disagree, up to `confirm_s` in all.
+        waited_s: f64,
     },
     /// Above the ball, gripper open.
     Approach {
@@ -215,7 +218,7 @@ pub fn entry(state: &State, cfg: &SorterConfig) -> Vec<Action> {
         State::Confirm { .. } => match cfg.sequence {
             Sequence::Paper => vec![Action::Wait(cfg.confirm_s), Action::Look],
             // Two frames a moment apart agreeing is the confirmation.
-            Sequence::Direct => vec![Action::Wait(cfg.confirm_s.min(DIRECT_CONFIRM_S)), Action::Look],
+            Sequence::Direct => vec![Action::Wait(direct_confirm_step(cfg)), Action::Look],
         },
         State::Approach { target } => match cfg.sequence {
             Sequence::Paper => vec![Action::OpenGripper, Action::MoveTo(up(target))],
@@ -259,8 +262,13 @@ fn in_a_bin(cfg: &SorterConfig, p: &Vector3<f64>) -> bool {
         .any(|b| near(&Vector3::from(b.drop_mm), p, BIN_KEEP_OUT_MM))
 }
 
-/// The wait between the two looks of a direct confirmation (s).
+/// The wait between consecutive looks of a direct confirmation (s).
 pub const DIRECT_CONFIRM_S: f64 = 0.2;
+
+/// The wait before each look of a direct confirmation: never more than the whole bound.
+fn direct_confirm_step(cfg: &SorterConfig) -> f64 {
+    cfg.confirm_s.min(DIRECT_CONFIRM_S)
+}
 
 fn near(a: &Vector3<f64>, b: &Vector3<f64>, tol: f64) -> bool {
     (a.xy() - b.xy()).norm() <= tol
@@ -275,35 +283,45 @@ pub fn transition(state: &State, event: &Event, cfg: &SorterConfig, skipped: &[V
         why,
     };
     let searching = || State::Search { empty_looks: 0 };
-    // The candidate a look shows (if any), else one more empty look.
-    let search = |empty_looks: u32, balls: &[Located]| {
-        let candidate = balls.iter().find(|b| {
+    // The ball a look offers to sort: one with a bin, not given up on, not in a bin already.
+    let candidate = |balls: &[Located]| -> Option<Target> {
+        let b = balls.iter().find(|b| {
             cfg.bin(&b.color).is_some()
                 && !skipped.iter().any(|s| near(s, &b.robot, cfg.match_mm))
                 && !in_a_bin(cfg, &b.robot)
-        });
-        match candidate {
-            Some(b) => {
-                let target = Target {
-                    color: b.color.clone(),
-                    position: b.robot,
-                    first_seen: b.robot,
-                    attempts: 0,
-                };
-                let why = format!(
-                    "saw a {} ball at ({:.1}, {:.1}) mm",
-                    b.color, b.robot.x, b.robot.y
-                );
-                go(State::Confirm { target }, why)
-            }
-            None if empty_looks + 1 >= cfg.empty_looks => go(State::Done, "no ball left to sort".into()),
-            None => go(
-                State::Search {
-                    empty_looks: empty_looks + 1,
+        })?;
+        Some(Target {
+            color: b.color.clone(),
+            position: b.robot,
+            first_seen: b.robot,
+            attempts: 0,
+        })
+    };
+    let saw = |t: &Target| {
+        format!(
+            "saw a {} ball at ({:.1}, {:.1}) mm",
+            t.color, t.position.x, t.position.y
+        )
+    };
+    // The candidate a look shows (if any), else one more empty look.
+    let search = |empty_looks: u32, balls: &[Located]| match candidate(balls) {
+        Some(target) => {
+            let why = saw(&target);
+            go(
+                State::Confirm {
+                    target,
+                    waited_s: 0.0,
                 },
-                "nothing to sort in view; looking again".into(),
-            ),
+                why,
+            )
         }
+        None if empty_looks + 1 >= cfg.empty_looks => go(State::Done, "no ball left to sort".into()),
+        None => go(
+            State::Search {
+                empty_looks: empty_looks + 1,
+            },
+            "nothing to sort in view; looking again".into(),
+        ),
     };
     let sorted = |target: &Target| Outcome::Sorted {
         target: target.clone(),
@@ -330,7 +348,8 @@ pub fn transition(state: &State, event: &Event, cfg: &SorterConfig, skipped: &[V
         },
         (State::Search { .. }, Event::Start) => go(searching(), "start".into()),
         (State::Search { empty_looks }, Event::Seen(balls)) => search(*empty_looks, balls),
-        (State::Confirm { target }, Event::Seen(balls)) => {
+        (State::Confirm { target, waited_s }, Event::Seen(balls)) => {
+            let waited_s = waited_s + direct_confirm_step(cfg);
             match balls
                 .iter()
                 .find(|b| b.color == target.color && near(&b.robot, &target.position, cfg.match_mm))
@@ -344,6 +363,18 @@ pub fn transition(state: &State, event: &Event, cfg: &SorterConfig, skipped: &[V
                         State::Approach { target },
                         "confirmed: the same ball is still there".into(),
                     )
+                }
+                // Direct: this look and the next must agree, within the bound in all.
+                None if cfg.sequence == Sequence::Direct
+                    && waited_s + direct_confirm_step(cfg) <= cfg.confirm_s + 1e-9 =>
+                {
+                    match candidate(balls) {
+                        Some(target) => {
+                            let why = format!("{} (the last look disagreed); looking again", saw(&target));
+                            go(State::Confirm { target, waited_s }, why)
+                        }
+                        None => go(searching(), "ball lost: not there on the second look".into()),
+                    }
                 }
                 None => go(searching(), "ball lost: not there on the second look".into()),
             }

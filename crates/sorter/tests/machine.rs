@@ -37,7 +37,7 @@ fn search_sees_confirms_and_approaches() {
     assert_eq!(s.state, State::Search { empty_looks: 0 });
     assert_eq!(s.actions, vec![Action::MoveToLook, Action::Look]);
     let s = transition(&s.state, &Event::Seen(vec![ball("red", 120.0, 30.0)]), &c, &[]);
-    let State::Confirm { target: t } = &s.state else {
+    let State::Confirm { target: t, .. } = &s.state else {
         panic!("{:?}", s.state)
     };
     assert_eq!(s.actions, vec![Action::Wait(c.confirm_s), Action::Look]);
@@ -56,7 +56,10 @@ fn search_sees_confirms_and_approaches() {
 fn a_ball_lost_on_the_second_look_goes_back_to_search() {
     let c = cfg();
     let s = transition(
-        &State::Confirm { target: target(0) },
+        &State::Confirm {
+            target: target(0),
+            waited_s: 0.0,
+        },
         &Event::Seen(vec![ball("red", 170.0, -60.0)]),
         &c,
         &[],
@@ -233,7 +236,10 @@ fn the_direct_sequence_flows_and_verifies_after_the_drop() {
     let t = target(0);
     let above = t.position + Vector3::new(0.0, 0.0, c.approach_mm);
     let s = transition(
-        &State::Confirm { target: t.clone() },
+        &State::Confirm {
+            target: t.clone(),
+            waited_s: 0.0,
+        },
         &Event::Seen(vec![ball("red", 120.0, 30.0)]),
         &c,
         &[],
@@ -275,7 +281,7 @@ fn the_direct_sequence_flows_and_verifies_after_the_drop() {
     let next = transition(&s.state, &Event::Seen(vec![ball("green", 90.0, -60.0)]), &c, &[]);
     assert!(matches!(next.outcome, Some(Outcome::Sorted { .. })));
     assert!(
-        matches!(&next.state, State::Confirm { target } if target.color == "green"),
+        matches!(&next.state, State::Confirm { target, .. } if target.color == "green"),
         "{:?}",
         next.state
     );
@@ -298,7 +304,58 @@ fn the_direct_sequence_flows_and_verifies_after_the_drop() {
         ..SorterConfig::default()
     };
     assert_eq!(
-        entry(&State::Confirm { target: target(0) }, &quick)[0],
+        entry(
+            &State::Confirm {
+                target: target(0),
+                waited_s: 0.0
+            },
+            &quick
+        )[0],
         Action::Wait(0.05)
     );
+}
+
+#[test]
+fn a_direct_confirmation_looks_again_until_two_looks_agree_within_the_bound() {
+    let c = SorterConfig::default();
+    let mut state = State::Confirm {
+        target: target(0),
+        waited_s: 0.0,
+    };
+    // A ball that rolls 15 mm between looks (beyond match_mm) never gets two agreeing looks.
+    let mut x = 120.0;
+    let mut confirms = 0;
+    loop {
+        x += 15.0;
+        let s = transition(&state, &Event::Seen(vec![ball("red", x, 30.0)]), &c, &[]);
+        match &s.state {
+            State::Confirm { target, waited_s } => {
+                confirms += 1;
+                assert_eq!(
+                    target.position.x, x,
+                    "the newest sighting is the one to agree with"
+                );
+                assert!(*waited_s <= c.confirm_s + 1e-9);
+                assert_eq!(s.actions, vec![Action::Wait(DIRECT_CONFIRM_S), Action::Look]);
+                state = s.state.clone();
+            }
+            State::Search { .. } => break,
+            other => panic!("{other:?}"),
+        }
+    }
+    // 1 s in steps of 0.2 s: the first look's wait and four more.
+    assert_eq!(confirms, 4);
+    // Once it stops: the next look agrees with the last, and the approach begins.
+    let rolled = State::Confirm {
+        target: Target {
+            position: Vector3::new(150.0, 30.0, 12.0),
+            ..target(0)
+        },
+        waited_s: 0.4,
+    };
+    let s = transition(&rolled, &Event::Seen(vec![ball("red", 151.0, 30.0)]), &c, &[]);
+    assert!(matches!(s.state, State::Approach { .. }), "{:?}", s.state);
+    // The paper's sequence gives up at the first disagreement.
+    let s = transition(&rolled, &Event::Seen(vec![ball("red", 170.0, 30.0)]), &cfg(), &[]);
+    assert_eq!(s.state, State::Search { empty_looks: 0 });
 }
