@@ -456,6 +456,7 @@ impl ArmModel {
     ) -> Result<IkSolution, IkError> {
         let mut iterations = 0;
         let mut best = f64::INFINITY;
+        let mut best_q = *seed;
         for start in self.starts(target, seed) {
             let mut q = start;
             let mut e = target - self.forward(&q);
@@ -490,16 +491,26 @@ impl ArmModel {
                     }
                 }
             }
-            // Stuck within a micrometre: a target on the workspace's edge, met as closely as
-            // the arm can (the residual says how closely).
-            if err < o.tolerance_mm.max(EDGE_TOLERANCE_MM) {
+            if err < o.tolerance_mm {
                 return Ok(IkSolution {
                     q,
                     residual_mm: err,
                     iterations,
                 });
             }
-            best = best.min(err);
+            if err < best {
+                (best, best_q) = (err, q);
+            }
+        }
+        // Stuck within a micrometre from every start: a target on the workspace's edge, met as
+        // closely as the arm can (the residual says how closely). Only after every start, since
+        // one start can stall a micrometre off against a limit where another meets the target.
+        if best < EDGE_TOLERANCE_MM {
+            return Ok(IkSolution {
+                q: best_q,
+                residual_mm: best,
+                iterations,
+            });
         }
         Err(self.diagnose(target, "numeric", best, iterations))
     }

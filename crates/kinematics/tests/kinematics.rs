@@ -270,3 +270,21 @@ proptest! {
         prop_assert!((a.from_actuator(&act) - q).norm() < 1e-12);
     }
 }
+
+/// Found by CI: a target a micrometre off the base axis, where the homing pose's start stalls
+/// against the base's limit 0.98 µm away; another start meets it exactly, and must be taken.
+#[test]
+fn numeric_meets_a_target_beside_the_base_axis_exactly() {
+    let a = arm();
+    let q = JointVector::new(1.5703679169492772, -0.02971460156576367, -1.4883648114697794);
+    let x = a.forward(&q);
+    let s = a
+        .solve_ik(
+            &x,
+            &a.homing_pose(),
+            &IkSolver::Numeric(NumericOptions::default()),
+        )
+        .unwrap();
+    assert!(s.residual_mm < 1e-9, "{s:?}");
+    assert!((a.forward(&s.q) - x).norm() < 1e-9);
+}
