@@ -447,9 +447,10 @@ impl Detector {
         let holes = holes(&c.runs);
         let mut mask = Mask::of(c);
         mask.fill(&holes);
+        // By runs: the sums are whole numbers, exact in any order.
         let mut moments = c.moments;
-        for (x, y) in pixels_of(&holes) {
-            moments.add_pixel(x as f64, y as f64);
+        for r in &holes {
+            moments.add_run(r.y as f64, r.x0 as f64, r.x1 as f64);
         }
         if moments.n < min_area {
             let why = RejectReason::TooSmall {

@@ -353,24 +353,30 @@ impl Mask {
     /// a disc's perimeter by up to 4/π, this stays within a few per cent of 2πr, and it needs no
     /// tracing state that could lose its way on one-pixel spurs.
     pub fn perimeter(&self) -> f64 {
-        let diag = std::f64::consts::FRAC_1_SQRT_2;
-        let mut length = 0.0;
+        // Counted in integers with byte arithmetic the compiler vectorises, then weighed once (a
+        // running floating-point sum, or a table per cell, costs a dependent step per cell of
+        // the box). Of a cell's corners a, b (top) and c, d (bottom): an odd number set cuts one
+        // corner; two set diagonally (a ≠ b, c ≠ d, a ≠ c) cut two; the sides whose ends differ
+        // number 2 for a cut corner or a straight crossing and 4 for a diagonal pair.
+        let w = self.width;
+        let (mut odd, mut diagonal, mut sides) = (0u64, 0u64, 0u64);
         for y in 0..self.height - 1 {
-            for x in 0..self.width - 1 {
-                let i = y * self.width + x;
-                let cell = self.data[i] as u8
-                    | (self.data[i + 1] as u8) << 1
-                    | (self.data[i + self.width] as u8) << 2
-                    | (self.data[i + self.width + 1] as u8) << 3;
-                length += match cell.count_ones() {
-                    1 | 3 => diag,
-                    // Two set: side by side is a straight crossing, diagonal is two cut corners.
-                    2 if cell == 0b1001 || cell == 0b0110 => 2.0 * diag,
-                    2 => 1.0,
-                    _ => 0.0,
-                };
+            let (top, bottom) = (
+                &self.data[y * w..(y + 1) * w],
+                &self.data[(y + 1) * w..(y + 2) * w],
+            );
+            let (mut o, mut d, mut e) = (0u32, 0u32, 0u32);
+            for ((t, b), (tn, bn)) in top.iter().zip(bottom).zip(top[1..].iter().zip(&bottom[1..])) {
+                let (a, b, c, d_) = (*t as u8, *tn as u8, *b as u8, *bn as u8);
+                o += (a ^ b ^ c ^ d_) as u32;
+                d += ((a ^ b) & (c ^ d_) & (a ^ c)) as u32;
+                e += ((a ^ b) + (c ^ d_) + (a ^ c) + (b ^ d_)) as u32;
             }
+            (odd, diagonal, sides) = (odd + o as u64, diagonal + d as u64, sides + e as u64);
         }
+        let straight = (sides - 2 * odd - 4 * diagonal) / 2;
+        let corners = odd + 2 * diagonal;
+        let length = corners as f64 * std::f64::consts::FRAC_1_SQRT_2 + straight as f64;
         length
     }
 }
@@ -496,6 +502,30 @@ mod tests {
                 (0.85..1.05).contains(&circularity),
                 "r {r}: circularity {circularity}"
             );
+        }
+    }
+
+    proptest! {
+        /// The counted perimeter against the marching-squares sum cell by cell.
+        #[test]
+        fn perimeter_counts_every_cell(bits in prop::collection::vec(any::<bool>(), 9 * 7)) {
+            let (w, h) = (9usize, 7usize);
+            let mask = Mask { width: w, height: h, origin: (0, 0), data: bits };
+            let diag = std::f64::consts::FRAC_1_SQRT_2;
+            let mut by_cell = 0.0;
+            for y in 0..h - 1 {
+                for x in 0..w - 1 {
+                    let at = |dx: usize, dy: usize| mask.data[(y + dy) * w + x + dx];
+                    let set = [at(0, 0), at(1, 0), at(0, 1), at(1, 1)];
+                    by_cell += match set.iter().filter(|&&s| s).count() {
+                        1 | 3 => diag,
+                        2 if set[0] == set[3] => 2.0 * diag,
+                        2 => 1.0,
+                        _ => 0.0,
+                    };
+                }
+            }
+            prop_assert!((mask.perimeter() - by_cell).abs() < 1e-9, "{} vs {by_cell}", mask.perimeter());
         }
     }
 

@@ -30,15 +30,16 @@ const ROUND_COVER: f64 = 0.6;
 const ROUND_MIN_RADIUS: f64 = 1.2;
 
 /// Exact squared Euclidean distance to the nearest background pixel (Felzenszwalb–Huttenlocher
-/// lower envelope of parabolas, one pass per axis). Written here because the image crates at
-/// hand offer only chamfer approximations, whose peaks wander by a pixel on a disc.
-pub fn distance_squared(mask: &Mask) -> Vec<f64> {
+/// lower envelope of parabolas, one pass per axis), in whole pixels squared. Written here because
+/// the image crates at hand offer only chamfer approximations, whose peaks wander by a pixel on a
+/// disc. A pixel with no background in its row or column stretch gets a value beyond any distance
+/// in the mask.
+pub fn distance_squared(mask: &Mask) -> Vec<u32> {
     let (w, h) = (mask.width, mask.height);
-    let inf = ((w * w + h * h) as f64) * 4.0;
+    let inf = u32::try_from(w * w + h * h + 1).unwrap_or(u32::MAX);
     // Down the columns, a binary image needs no parabolas: the distance to the nearest
     // background pixel above or below, by one scan each way (a row at a time, every column's
     // count carried along, so memory is read in order).
-    // The first scan counts in 32-bit integers (half the memory of the result it feeds).
     let none = (w + h) as u32;
     let mut down = vec![0u32; w * h];
     let mut run = vec![none; w];
@@ -50,14 +51,14 @@ pub fn distance_squared(mask: &Mask) -> Vec<f64> {
         }
     }
     run.fill(none);
-    let mut d = vec![0.0f64; w * h];
+    // The upward scan writes its result over the downward one's.
+    let mut d = down;
     for y in (0..h).rev() {
-        let (row, above) = (&mask.data[y * w..(y + 1) * w], &down[y * w..(y + 1) * w]);
-        let out = &mut d[y * w..(y + 1) * w];
-        for (((r, o), &set), &a) in run.iter_mut().zip(out.iter_mut()).zip(row).zip(above) {
+        let (row, out) = (&mask.data[y * w..(y + 1) * w], &mut d[y * w..(y + 1) * w]);
+        for ((r, o), &set) in run.iter_mut().zip(out.iter_mut()).zip(row) {
             *r = (*r + 1).min(none) * set as u32;
-            let v = a.min(*r);
-            *o = if v >= none { inf } else { (v as f64) * (v as f64) };
+            let v = (*o).min(*r);
+            *o = if v >= none { inf } else { v * v };
         }
     }
     // Along the rows, the lower envelope of the columns' parabolas: for each stretch of
@@ -65,7 +66,7 @@ pub fn distance_squared(mask: &Mask) -> Vec<f64> {
     // (of height 0 there) can never be lower inside the stretch, so the cost follows the region's
     // pixels, not its box.
     let mut scratch = Envelope::new(w);
-    let mut out = vec![0.0; w];
+    let mut out = vec![0; w];
     for y in 0..h {
         let (row, set) = (&mut d[y * w..(y + 1) * w], &mask.data[y * w..(y + 1) * w]);
         let mut x = 0;
@@ -91,7 +92,7 @@ pub fn distance_squared(mask: &Mask) -> Vec<f64> {
 /// (noise speckles fraying an edge, a thread-thin bridge) is gone; a ball keeps its outline.
 pub fn opened(mask: &Mask, radius: f64) -> Mask {
     let r2 = radius * radius;
-    let eroded: Vec<bool> = distance_squared(mask).iter().map(|&d| d > r2).collect();
+    let eroded: Vec<bool> = distance_squared(mask).iter().map(|&d| d as f64 > r2).collect();
     let outside = Mask {
         data: eroded.iter().map(|&e| !e).collect(),
         ..mask.clone()
@@ -99,55 +100,59 @@ pub fn opened(mask: &Mask, radius: f64) -> Mask {
     let reach = distance_squared(&outside);
     Mask {
         data: (0..mask.data.len())
-            .map(|k| mask.data[k] && (eroded[k] || reach[k] <= r2))
+            .map(|k| mask.data[k] && (eroded[k] || reach[k] as f64 <= r2))
             .collect(),
         ..mask.clone()
     }
 }
 
-/// 1-D squared distance transform of sampled functions, its buffers kept from row to row.
+/// 1-D squared distance transform of sampled functions, its buffers kept from row to row. In
+/// integers: where two parabolas meet is a fraction, compared by cross-multiplying (exact, and
+/// no division in the inner loop).
 struct Envelope {
     v: Vec<usize>,
-    z: Vec<f64>,
+    /// Parabola `v[k]` is the lowest from `z[k].0 / z[k].1` on (denominator positive).
+    z: Vec<(i64, i64)>,
 }
 
 impl Envelope {
     fn new(n: usize) -> Envelope {
         Envelope {
             v: vec![0; n],
-            z: vec![0.0; n + 1],
+            z: vec![(0, 1); n],
         }
     }
 
     /// The transform of `f` into `out`.
-    fn run(&mut self, f: &[f64], out: &mut [f64]) {
+    fn run(&mut self, f: &[u32], out: &mut [u32]) {
         let (v, z) = (&mut self.v, &mut self.z);
-        let n = f.len();
+        let g = |q: usize| f[q] as i64 + (q * q) as i64;
         let mut k = 0usize;
         v[0] = 0;
-        z[0] = f64::NEG_INFINITY;
-        z[1] = f64::INFINITY;
-        let meet =
-            |q: usize, p: usize| ((f[q] + (q * q) as f64) - (f[p] + (p * p) as f64)) / (2.0 * (q - p) as f64);
-        for q in 1..n {
-            let mut s = meet(q, v[k]);
-            // z[0] = −∞ stops this before k underflows.
-            while s <= z[k] {
-                k -= 1;
-                s = meet(q, v[k]);
+        for q in 1..f.len() {
+            loop {
+                let p = v[k];
+                let (num, den) = (g(q) - g(p), 2 * (q - p) as i64);
+                // Parabola k is never lowest when q's meets k-1's no later than k's does (parabola
+                // 0 is lowest from −∞ and never removed).
+                if k > 0 && num * z[k].1 <= z[k].0 * den {
+                    k -= 1;
+                    continue;
+                }
+                k += 1;
+                v[k] = q;
+                z[k] = (num, den);
+                break;
             }
-            k += 1;
-            v[k] = q;
-            z[k] = s;
-            z[k + 1] = f64::INFINITY;
         }
+        let last = k;
         k = 0;
         for (q, o) in out.iter_mut().enumerate() {
-            while z[k + 1] < q as f64 {
+            while k < last && z[k + 1].0 < q as i64 * z[k + 1].1 {
                 k += 1;
             }
             let p = v[k];
-            *o = (q as f64 - p as f64).powi(2) + f[p];
+            *o = ((q.abs_diff(p) * q.abs_diff(p)) as u32).saturating_add(f[p]);
         }
     }
 }
@@ -172,7 +177,7 @@ pub fn split(mask: &Mask, r_min: f64, r_max: f64) -> Option<Vec<Part>> {
     let d2 = distance_squared(mask);
     // Local maxima of the distance, strongest first, each suppressing the others inside it
     // (compared squared: the root only for the maxima).
-    let floor = (0.8 * r_min).powi(2);
+    let floor = (0.8 * r_min).powi(2).ceil() as u32;
     let mut peaks: Vec<(f64, usize, usize)> = Vec::new();
     for y in 1..h - 1 {
         for x in 1..w - 1 {
@@ -183,7 +188,7 @@ pub fn split(mask: &Mask, r_min: f64, r_max: f64) -> Option<Vec<Part>> {
             let is_max =
                 (y - 1..=y + 1).all(|yy| d2[yy * w + x - 1..=yy * w + x + 1].iter().all(|&n| n <= v));
             if is_max {
-                peaks.push((v.sqrt(), x, y));
+                peaks.push((f64::from(v).sqrt(), x, y));
             }
         }
     }
@@ -214,29 +219,39 @@ pub fn split(mask: &Mask, r_min: f64, r_max: f64) -> Option<Vec<Part>> {
     // Nearest circle boundary wins each pixel; outline pixels feed each part's circle fit.
     let mut parts = vec![PartSums::default(); centers.len()];
     let (ox, oy) = (mask.origin.0 as f64 - 1.0, mask.origin.1 as f64 - 1.0);
+    let (cx, cy): (Vec<f64>, Vec<f64>) = centers.iter().map(|c| (c.0, c.1)).unzip();
+    let mut dy2 = vec![0.0; centers.len()];
     for y in 0..h {
-        for x in 0..w {
-            if !mask.data[y * w + x] {
-                continue;
+        let fy = y as f64;
+        for (d, &c) in dy2.iter_mut().zip(&cy) {
+            *d = (fy - c) * (fy - c);
+        }
+        let row = &mask.data[y * w..(y + 1) * w];
+        for (x, _) in row.iter().enumerate().filter(|(_, set)| **set) {
+            let fx = x as f64;
+            // The first of equally near circles, as `min_by` would pick.
+            let (mut k, mut dist) = (0, f64::INFINITY);
+            for (j, ((&c, &d), &(_, _, r))) in cx.iter().zip(&dy2).zip(&centers).enumerate() {
+                let dj = ((fx - c) * (fx - c) + d).sqrt() - r;
+                if dj < dist {
+                    (k, dist) = (j, dj);
+                }
             }
-            let (fx, fy) = (x as f64, y as f64);
-            let (k, dist) = centers
-                .iter()
-                .map(|&(cx, cy, r)| ((fx - cx) * (fx - cx) + (fy - cy) * (fy - cy)).sqrt() - r)
-                .enumerate()
-                .min_by(|a, b| a.1.total_cmp(&b.1))
-                .expect("at least one centre");
             let part = &mut parts[k];
             part.moments.add_pixel(fx + ox, fy + oy);
             part.count += 1;
             if dist <= 0.15 * centers[k].2 + 1.0 {
                 part.inside += 1;
             }
-            let (xi, yi) = (x as isize, y as isize);
-            let on_outline = !(mask.get(xi - 1, yi)
-                && mask.get(xi + 1, yi)
-                && mask.get(xi, yi - 1)
-                && mask.get(xi, yi + 1));
+            let on_outline = if x > 0 && y > 0 && x + 1 < w && y + 1 < h {
+                !(row[x - 1] && row[x + 1] && mask.data[(y - 1) * w + x] && mask.data[(y + 1) * w + x])
+            } else {
+                let (xi, yi) = (x as isize, y as isize);
+                !(mask.get(xi - 1, yi)
+                    && mask.get(xi + 1, yi)
+                    && mask.get(xi, yi - 1)
+                    && mask.get(xi, yi + 1))
+            };
             if on_outline {
                 part.outline.push((fx + ox, fy + oy));
             }
@@ -353,7 +368,7 @@ mod tests {
                     .filter(|&j| !data[j])
                     .map(|j| ((i % w) as f64 - (j % w) as f64).powi(2) + ((i / w) as f64 - (j / w) as f64).powi(2))
                     .fold(f64::INFINITY, f64::min);
-                prop_assert_eq!(d[i], if data[i] { brute } else { 0.0 });
+                prop_assert_eq!(d[i] as f64, if data[i] { brute } else { 0.0 });
             }
         }
     }
