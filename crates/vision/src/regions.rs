@@ -376,8 +376,7 @@ impl Mask {
         }
         let straight = (sides - 2 * odd - 4 * diagonal) / 2;
         let corners = odd + 2 * diagonal;
-        let length = corners as f64 * std::f64::consts::FRAC_1_SQRT_2 + straight as f64;
-        length
+        corners as f64 * std::f64::consts::FRAC_1_SQRT_2 + straight as f64
     }
 }
 
