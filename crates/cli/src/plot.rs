@@ -152,9 +152,12 @@ impl Observer for SortPlots {
 impl SortPlots {
     /// joints.png, tool.png, workspace.png (Fig. 12) and camera.png (Fig. 11) into `dir`;
     /// `overview` is added as scene.png.
+    /// The pictures into `dir`; the camera view's detections by `vision` (the sort's own, as
+    /// it read for the camera's frames).
     pub fn write(
         &self,
         config: &Config,
+        vision: &hephaestus_vision::VisionConfig,
         model: &ArmModel,
         bins: Vec<Bin>,
         overview: Option<RgbImage>,
@@ -181,8 +184,7 @@ impl SortPlots {
             )?);
         }
         if let Some(frame) = &self.first_frame {
-            let detector =
-                hephaestus_vision::Detector::new(config.vision.clone()).map_err(Failure::bad_input)?;
+            let detector = hephaestus_vision::Detector::new(vision.clone()).map_err(Failure::bad_input)?;
             let found = detector.detect(frame);
             let overlay = hephaestus_viz::detection_overlay(frame, &found).map_err(plot_failure)?;
             files.push(save_png(&dir.join("camera.png"), &overlay)?);

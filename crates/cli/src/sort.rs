@@ -9,8 +9,8 @@ use hephaestus_arm::{Arm, ArmError, ArmSettings};
 use hephaestus_config::Config;
 use hephaestus_link::NO_GRIPPER_ON_THE_BUS;
 use hephaestus_link::WallClock;
-use hephaestus_scenario::{SimReport, SimSetup, evaluate, renderer, simulate};
-use hephaestus_sim::{GreenShade, Lighting, SceneSpec, World};
+use hephaestus_scenario::{SimReport, SimSetup, evaluate, renderer, simulate, vision_for};
+use hephaestus_sim::{FrameSize, GreenShade, Lighting, SceneSpec, World};
 use hephaestus_sorter::{FrameSource, Observer, Perception, SortEvent, run_observed};
 use hephaestus_vision::BallColor;
 use hephaestus_vision::Detector;
@@ -41,6 +41,14 @@ enum GreenKind {
     Dark,
 }
 
+#[derive(Clone, Copy, ValueEnum)]
+enum FrameKind {
+    #[value(name = "800x600")]
+    Svga,
+    #[value(name = "1920x1080")]
+    FullHd,
+}
+
 #[derive(Args)]
 pub struct SortArgs {
     /// Seed of the scene (ball placement, light, noise).
@@ -63,6 +71,11 @@ pub struct SortArgs {
     /// dark green.
     #[arg(long, value_enum, default_value = "lime", conflicts_with = "link")]
     green: GreenKind,
+    /// The simulated webcam's frame size (1920×1080 is its 1080p mode: the middle band of the
+    /// same view at 2.4 times the pixels; `[vision]`'s pixel figures are read as the 800×600
+    /// view's and mapped to it).
+    #[arg(long, value_enum, default_value = "800x600", conflicts_with = "link")]
+    frame: FrameKind,
     /// Pace the simulation to the wall clock.
     #[arg(long, conflicts_with = "link")]
     realtime: bool,
@@ -223,7 +236,11 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Comman
             GreenKind::Dark => GreenShade::Dark,
         },
     };
-    let shared = renderer();
+    let size = match a.frame {
+        FrameKind::Svga => FrameSize::Svga,
+        FrameKind::FullHd => FrameSize::FullHd,
+    };
+    let shared = renderer(size);
     let setup = setup(config, a.realtime)?;
     let model = setup.model.clone();
     // The simulator's bins, for the recording and the plots.
@@ -240,7 +257,8 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Comman
             1024,
             700,
         );
-        files = plots.write(config, &model, bins, Some(scene), dir)?;
+        let vision = vision_for(&config.vision, size);
+        files = plots.write(config, &vision, &model, bins, Some(scene), dir)?;
     }
     let recorded = record::finish(recording, r.camera, r.pose, a.serve)?;
     let mut human = String::new();
@@ -338,7 +356,7 @@ fn sort_real(
     );
     let model = arm.model().clone();
     let files = match &a.plots {
-        Some(dir) => plots.write(config, &model, bins, None, dir)?,
+        Some(dir) => plots.write(config, &config.vision, &model, bins, None, dir)?,
         None => Vec::new(),
     };
     let recorded = record::finish(recording, perception.camera, perception.pose, a.serve)?;
@@ -414,6 +432,11 @@ pub fn sim_eval(config: &Config, a: &SimEvalArgs, json_out: bool) -> CommandResu
             r.by_green
                 .iter()
                 .map(|g| (format!("{} green", g.green), &g.counts)),
+        )
+        .chain(
+            r.by_frame
+                .iter()
+                .map(|f| (format!("{} frames", f.frame), &f.counts)),
         );
     for (name, c) in groups.filter(|(_, c)| c.scenes > 0) {
         human += &format!(

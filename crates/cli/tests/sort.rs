@@ -87,6 +87,29 @@ fn sort_prints_a_line_per_ball() {
 }
 
 #[test]
+fn sort_with_1080p_frames_sees_them_whole() {
+    let plots = std::env::temp_dir().join(format!("heph-sort-1080-{}", std::process::id()));
+    let out = run(&[
+        "sort",
+        "--frame",
+        "1920x1080",
+        "--balls",
+        "2",
+        "--json",
+        "--plots",
+        plots.to_str().unwrap(),
+    ]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!((v["total"].as_u64(), v["sorted"].as_u64()), (Some(2), Some(2)));
+    // What the camera saw is a 1080p frame, its balls found with the filter mapped to it.
+    let camera = image::open(plots.join("camera.png")).unwrap();
+    let _ = std::fs::remove_dir_all(&plots);
+    assert_eq!((camera.width(), camera.height()), (1920, 1080));
+    assert_eq!(run(&["sort", "--frame", "640x480"]).status.code(), Some(2));
+}
+
+#[test]
 fn bad_sort_requests_exit_2() {
     assert_eq!(run(&["sort", "--colors", "blue"]).status.code(), Some(2));
     assert_eq!(run(&["sort", "--balls", "0"]).status.code(), Some(2));

@@ -20,7 +20,7 @@ fn a_recorded_sort_holds_the_arm_the_scene_the_camera_and_the_plots() {
         distractor: false,
         green: hephaestus_sim::GreenShade::default(),
     };
-    let shared = renderer();
+    let shared = renderer(hephaestus_sim::FrameSize::Svga);
     let world = World::new(&spec, shared.clone());
     let workspace = Workspace {
         model: world.model.clone(),

@@ -7,7 +7,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     let spec = hephaestus_scenario::evaluation_scene(seed);
     println!("{spec:?}");
-    let mut w = World::new(&spec, hephaestus_scenario::renderer());
+    let mut w = World::new(
+        &spec,
+        hephaestus_scenario::renderer(hephaestus_scenario::evaluation_frame(seed)),
+    );
     w.frame().save(out).map_err(|e| format!("{out}: {e}"))?;
     for b in &w.balls {
         println!(

@@ -8,7 +8,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let spec = evaluation_scene(seed);
     println!("{spec:?}");
     let setup = SimSetup::default();
-    let r = simulate(&spec, &setup, renderer(), &mut ())?;
+    let r = simulate(&spec, &setup, renderer(evaluation_frame(seed)), &mut ())?;
     for t in &r.transitions {
         println!("{:7.2} {:>12} -> {:<12} {}", t.t, t.from, t.to, t.why);
     }

@@ -6,10 +6,11 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use hephaestus_vision::BallColor;
 use serde::Serialize;
 
-use hephaestus_sim::GreenShade;
+use hephaestus_sim::{FrameSize, GreenShade, Renderer};
 
 use crate::simulate::{
-    Effect, SimReport, SimSetup, evaluation_effect, evaluation_green, evaluation_scene, renderer, simulate,
+    Effect, SimReport, SimSetup, evaluation_effect, evaluation_frame, evaluation_green, evaluation_scene,
+    renderer, simulate,
 };
 
 /// A ball that did not reach its bin, or a scene that could not be run.
@@ -59,6 +60,8 @@ pub struct EvalReport {
     pub by_effect: Vec<EffectStats>,
     /// The same counts for the scenes of each green, in [`GreenShade::ALL`]'s order.
     pub by_green: Vec<GreenStats>,
+    /// The same counts for the scenes of each frame size, in [`FrameSize::ALL`]'s order.
+    pub by_frame: Vec<FrameStats>,
     /// Every failure, by seed.
     pub failures: Vec<EvalFailure>,
 }
@@ -104,6 +107,16 @@ pub struct GreenStats {
     pub counts: Counts,
 }
 
+/// How the scenes whose frames were one [`FrameSize`] went.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FrameStats {
+    /// The frame size (`800x600`, `1920x1080`).
+    pub frame: &'static str,
+    /// Its scenes.
+    #[serde(flatten)]
+    pub counts: Counts,
+}
+
 /// The seed of scene `k` of an evaluation with seed `seed`.
 pub fn scene_seed(seed: u64, k: usize) -> u64 {
     seed.wrapping_mul(1_000_003).wrapping_add(k as u64)
@@ -117,7 +130,12 @@ pub fn evaluate(
     jobs: usize,
     progress: &(dyn Fn() + Sync),
 ) -> EvalReport {
-    let shared = renderer();
+    // One renderer per frame size, the 1920×1080 one built when a scene first needs it.
+    let renderers: [std::sync::OnceLock<std::sync::Arc<Renderer>>; 2] = Default::default();
+    let shared = |size: FrameSize| {
+        let k = FrameSize::ALL.iter().position(|&f| f == size).unwrap_or(0);
+        renderers[k].get_or_init(|| renderer(size)).clone()
+    };
     let next = AtomicUsize::new(0);
     let results: Mutex<Vec<(u64, Result<SimReport, String>)>> = Mutex::new(Vec::new());
     std::thread::scope(|s| {
@@ -129,8 +147,13 @@ pub fn evaluate(
                         break;
                     }
                     let seed = scene_seed(seed, k);
-                    let r = simulate(&evaluation_scene(seed), setup, shared.clone(), &mut ())
-                        .map_err(|e| e.to_string());
+                    let r = simulate(
+                        &evaluation_scene(seed),
+                        setup,
+                        shared(evaluation_frame(seed)),
+                        &mut (),
+                    )
+                    .map_err(|e| e.to_string());
                     if let Ok(mut v) = results.lock() {
                         v.push((seed, r));
                     }
@@ -162,23 +185,37 @@ fn summarise(scenes: usize, results: &[(u64, Result<SimReport, String>)]) -> Eva
             counts: Counts::default(),
         })
         .collect();
+    let mut by_frame: Vec<FrameStats> = FrameSize::ALL
+        .iter()
+        .map(|f| FrameStats {
+            frame: f.name(),
+            counts: Counts::default(),
+        })
+        .collect();
     for (seed, r) in results {
-        // Both lists hold every effect and green, so the scene's rows are always there.
+        // The lists hold every effect, green and size, so the scene's rows are always there.
         let effect = evaluation_effect(*seed);
         let effect_row = by_effect.iter_mut().find(|e| e.effect == effect);
-        let effect_row = &mut effect_row.expect("every effect has its row").counts;
         let green = evaluation_green(*seed).name();
         let green_row = by_green.iter_mut().find(|g| g.green == green);
-        let green_row = &mut green_row.expect("every green has its row").counts;
-        effect_row.scenes += 1;
-        green_row.scenes += 1;
+        let frame = evaluation_frame(*seed).name();
+        let frame_row = by_frame.iter_mut().find(|f| f.frame == frame);
+        let mut rows = [
+            &mut effect_row.expect("every effect has its row").counts,
+            &mut green_row.expect("every green has its row").counts,
+            &mut frame_row.expect("every frame size has its row").counts,
+        ];
+        for row in &mut rows {
+            row.scenes += 1;
+        }
         match r {
             Ok(r) => {
                 let here = r.balls.iter().filter(|b| b.reachable).count();
                 let here_sorted = r.balls.iter().filter(|b| b.reachable && b.sorted).count();
                 let ok = r.success();
-                effect_row.add(ok, here, here_sorted);
-                green_row.add(ok, here, here_sorted);
+                for row in &mut rows {
+                    row.add(ok, here, here_sorted);
+                }
                 (reachable, sorted, scenes_ok) = (
                     reachable + here,
                     sorted + here_sorted,
@@ -216,6 +253,7 @@ fn summarise(scenes: usize, results: &[(u64, Result<SimReport, String>)]) -> Eva
         arm_time_per_ball_s: if sorted > 0 { arm_time / sorted as f64 } else { 0.0 },
         by_effect,
         by_green,
+        by_frame,
         failures,
     }
 }

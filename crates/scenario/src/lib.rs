@@ -7,7 +7,7 @@
 //!
 //! ```no_run
 //! use hephaestus_scenario::{SimSetup, evaluation_scene, renderer, simulate};
-//! let report = simulate(&evaluation_scene(1), &SimSetup::default(), renderer(), &mut ())?;
+//! let report = simulate(&evaluation_scene(1), &SimSetup::default(), renderer(hephaestus_sim::FrameSize::Svga), &mut ())?;
 //! assert_eq!(report.sorted, report.total);
 //! # Ok::<(), hephaestus_scenario::ScenarioError>(())
 //! ```
@@ -16,9 +16,11 @@ mod evaluate;
 mod overview;
 mod simulate;
 
-pub use evaluate::{Counts, EffectStats, EvalFailure, EvalReport, GreenStats, evaluate, scene_seed};
+pub use evaluate::{
+    Counts, EffectStats, EvalFailure, EvalReport, FrameStats, GreenStats, evaluate, scene_seed,
+};
 pub use overview::{overview, viewer_camera};
 pub use simulate::{
     BallReport, Effect, ScenarioError, SimCamera, SimReport, SimSetup, calibrate_sim, evaluation_effect,
-    evaluation_green, evaluation_scene, renderer, simulate, simulate_world,
+    evaluation_frame, evaluation_green, evaluation_scene, renderer, simulate, simulate_world, vision_for,
 };

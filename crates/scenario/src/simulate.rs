@@ -15,7 +15,8 @@ use hephaestus_camera::{
 use hephaestus_kinematics::{ArmModel, IkSolver, JointVector};
 use hephaestus_link::Clock;
 use hephaestus_sim::{
-    BallPlace, GreenShade, Lighting, Look, Renderer, SceneSpec, World, held_board_pose, mounted_renderer,
+    BallPlace, FrameSize, GreenShade, Lighting, Look, Renderer, SceneSpec, World, held_board_pose,
+    mounted_renderer,
 };
 use hephaestus_sorter::{
     FrameSource, Observer, Outcome, Perception, SortLog, SorterConfig, State, Transition, run_observed,
@@ -100,6 +101,21 @@ pub fn calibrate_sim(
     let view = View::from_detection(&det, geometry.square_mm);
     let (pose, _) = extrinsics(&cal.camera, &view).ok_or(ScenarioError::Pose)?;
     Ok((cal.camera, pose))
+}
+
+/// The `[vision]` section as it reads for the simulated camera's frames of `size`: its pixel
+/// figures (ball radii, noise area, region of interest) are the 800×600 view's, the simulated
+/// camera's own, and map to the other size's pixels as the lens does.
+pub fn vision_for(vision: &VisionConfig, size: FrameSize) -> VisionConfig {
+    let k = size.scale();
+    let mut v = vision.clone();
+    let f = &mut v.filter;
+    f.radius_px = f.radius_px.map(|r| r * k);
+    f.noise_area_px = (f64::from(f.noise_area_px) * k * k).round() as u32;
+    for p in &mut f.roi {
+        *p = size.from_svga(*p);
+    }
+    v
 }
 
 /// One ball's fate in the report.
@@ -233,8 +249,9 @@ pub fn simulate_world(
     world.clock.set_realtime(setup.realtime);
     let (camera, pose) = calibrate_sim(&renderer, &mut world, &setup.geometry)?;
     let calibration_error_mm = calibration_error(&renderer, &camera, &pose, &setup.geometry);
+    let size = FrameSize::of(renderer.camera.image_size).unwrap_or_default();
     let perception = Perception {
-        detector: Detector::new(setup.vision.clone())?,
+        detector: Detector::new(vision_for(&setup.vision, size))?,
         camera,
         pose,
         geometry: setup.geometry,
@@ -424,7 +441,20 @@ pub fn evaluation_effect(seed: u64) -> Effect {
     Effect::ALL[(seed % Effect::ALL.len() as u64) as usize]
 }
 
-/// The mounted camera's renderer (its rays take a while to compute; share one).
-pub fn renderer() -> Arc<Renderer> {
-    mounted_renderer()
+/// The frame size of scene `seed` of the evaluation: 1920×1080 for one block of
+/// [`Effect::ALL`]'s length in four, so every effect meets both sizes with both greens (about a
+/// quarter of the scenes: 50 of `sim-eval`'s 200 with seed 1).
+pub fn evaluation_frame(seed: u64) -> FrameSize {
+    let block = seed / Effect::ALL.len() as u64;
+    if block % 4 == 3 {
+        FrameSize::FullHd
+    } else {
+        FrameSize::Svga
+    }
+}
+
+/// The mounted camera's renderer for frames of `size` (its rays take a while to compute; share
+/// one).
+pub fn renderer(size: FrameSize) -> Arc<Renderer> {
+    mounted_renderer(size)
 }

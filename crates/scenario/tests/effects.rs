@@ -1,14 +1,14 @@
 //! Every real-frame effect the evaluation renders, alone and all at once, with lime and with dark
-//! green balls: the detector gives every ball on the table its right colour within 1.5 px of
-//! where it truly is, and nothing else.
+//! green balls, in 800×600 and 1920×1080 frames: the detector gives every ball on the table its
+//! right colour within 1.5 px of where it truly is, and nothing else.
 //! A ball that touches a bin in the image (within a bin's height of its footprint: the box's
 //! walls reach out in perspective) is left out here: a ball against a bin of its own or a
 //! neighbouring colour is one region with it, which a single frame may not carve apart; the sort
 //! finds it on a later look (the simulated sorts and `sim-eval` cover that).
 #![allow(clippy::unwrap_used)]
 
-use hephaestus_scenario::{Effect, evaluation_effect, evaluation_scene, renderer};
-use hephaestus_sim::{GreenShade, World};
+use hephaestus_scenario::{Effect, evaluation_effect, evaluation_scene, renderer, vision_for};
+use hephaestus_sim::{FrameSize, GreenShade, World};
 use hephaestus_vision::{Detector, VisionConfig};
 
 /// The first `n` evaluation seeds from `from` that show `effect`.
@@ -21,11 +21,6 @@ fn seeds(effect: Effect, from: u64, n: usize) -> Vec<u64> {
 
 #[test]
 fn every_effect_gives_every_ball_its_colour_within_1_5_px() {
-    let shared = renderer();
-    let detector = Detector::new(VisionConfig::default()).unwrap();
-    let mut checked = 0;
-    // Green balls checked of each shade (the course's lime, another workstation's dark green).
-    let mut greens = [0usize; 2];
     // Seeds 7000085 and 7000167 once lost balls: two balls against a bin of another colour, and
     // the board's white squares clipped under a strong cast.
     let mut all: Vec<u64> = Effect::ALL
@@ -33,7 +28,38 @@ fn every_effect_gives_every_ball_its_colour_within_1_5_px() {
         .flat_map(|&e| seeds(e, 1_000_000, 2).into_iter().chain(seeds(e, 7_000_000, 2)))
         .collect();
     all.extend([7_000_085, 7_000_167]);
-    for seed in all {
+    let (checked, greens) = check(FrameSize::Svga, &all);
+    assert!(checked > 100, "{checked}");
+    assert!(
+        greens.iter().all(|&n| n >= 5),
+        "green balls checked (lime, dark): {greens:?}"
+    );
+}
+
+#[test]
+fn every_effect_holds_in_1920_by_1080_frames() {
+    // One scene of each effect with each green (the greens change every eleven seeds).
+    let all: Vec<u64> = Effect::ALL
+        .iter()
+        .flat_map(|&e| seeds(e, 2_000_000, 1).into_iter().chain(seeds(e, 2_000_011, 1)))
+        .collect();
+    let (checked, greens) = check(FrameSize::FullHd, &all);
+    assert!(checked > 40, "{checked}");
+    assert!(
+        greens.iter().all(|&n| n >= 3),
+        "green balls checked (lime, dark): {greens:?}"
+    );
+}
+
+/// Render each scene of `seeds` in frames of `size` and check every ball; the balls checked,
+/// and the green ones of each shade.
+fn check(size: FrameSize, seeds: &[u64]) -> (usize, [usize; 2]) {
+    let shared = renderer(size);
+    let detector = Detector::new(vision_for(&VisionConfig::default(), size)).unwrap();
+    let mut checked = 0;
+    // Green balls checked of each shade (the course's lime, another workstation's dark green).
+    let mut greens = [0usize; 2];
+    for &seed in seeds {
         let spec = evaluation_scene(seed);
         let world = World::new(&spec, shared.clone());
         let found = detector.detect(&shared.render(&world.scene(), seed));
@@ -55,7 +81,8 @@ fn every_effect_gives_every_ball_its_colour_within_1_5_px() {
                 .find(|f| (f.pixel[0] - at.x).hypot(f.pixel[1] - at.y) < 1.5);
             let seen = seen.unwrap_or_else(|| {
                 panic!(
-                    "seed {seed} ({effect:?}): the {} ball at {at:?} not found: {found:#?}",
+                    "seed {seed} ({effect:?}, {}): the {} ball at {at:?} not found: {found:#?}",
+                    size.name(),
                     b.color
                 )
             });
@@ -85,9 +112,5 @@ fn every_effect_gives_every_ball_its_colour_within_1_5_px() {
                 .collect::<Vec<_>>()
         );
     }
-    assert!(checked > 100, "{checked}");
-    assert!(
-        greens.iter().all(|&n| n >= 5),
-        "green balls checked (lime, dark): {greens:?}"
-    );
+    (checked, greens)
 }

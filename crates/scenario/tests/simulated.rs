@@ -42,7 +42,7 @@ fn all_sorted(r: &SimReport) {
 
 #[test]
 fn four_balls_sorted_under_normal_dim_and_bright_light() {
-    let renderer = renderer();
+    let renderer = renderer(hephaestus_sim::FrameSize::Svga);
     for (seed, light) in [
         (1, Lighting::normal()),
         (2, Lighting::dim()),
@@ -109,7 +109,7 @@ fn observed_everything(r: &SimReport, events: &[SortEvent]) {
 
 #[test]
 fn a_ball_out_of_reach_is_skipped_and_the_rest_sorted() {
-    let renderer = renderer();
+    let renderer = renderer(hephaestus_sim::FrameSize::Svga);
     let mut world = World::new(&spec(4, Lighting::normal()), renderer.clone());
     // On the board's far corner, beyond the arm's 200 mm.
     world.balls.push(SimBall {
@@ -136,7 +136,7 @@ fn a_ball_out_of_reach_is_skipped_and_the_rest_sorted() {
 
 #[test]
 fn a_missed_grasp_is_seen_and_retried() {
-    let renderer = renderer();
+    let renderer = renderer(hephaestus_sim::FrameSize::Svga);
     let mut world = World::new(&spec(5, Lighting::normal()), renderer.clone());
     world.missed_grasps = 1;
     let r = simulate_world(world, 5, &setup(), renderer, &mut ()).unwrap();
@@ -147,7 +147,7 @@ fn a_missed_grasp_is_seen_and_retried() {
 
 #[test]
 fn a_link_fault_mid_move_ends_in_a_safe_stop() {
-    let renderer = renderer();
+    let renderer = renderer(hephaestus_sim::FrameSize::Svga);
     let world = World::new(&spec(6, Lighting::normal()), renderer.clone());
     // The arm stops answering 12 s into the sort, in the middle of the work.
     world
@@ -178,7 +178,10 @@ fn a_link_fault_mid_move_ends_in_a_safe_stop() {
 fn a_target_at_the_edge_of_the_reach_is_reached_within_the_slack() {
     use hephaestus_arm::{Arm, ArmSettings};
     use hephaestus_kinematics::IkSolver;
-    let world = World::new(&spec(3, Lighting::normal()), renderer());
+    let world = World::new(
+        &spec(3, Lighting::normal()),
+        renderer(hephaestus_sim::FrameSize::Svga),
+    );
     let model = world.model.clone();
     let mut q = model.homing_pose();
     q[1] = model.limits()[1].max - 1e-9;
@@ -213,7 +216,10 @@ fn a_target_at_the_edge_of_the_reach_is_reached_within_the_slack() {
 #[test]
 fn a_move_too_low_over_the_table_goes_by_way_of_home() {
     use hephaestus_arm::{Arm, ArmSettings};
-    let world = World::new(&spec(3, Lighting::normal()), renderer());
+    let world = World::new(
+        &spec(3, Lighting::normal()),
+        renderer(hephaestus_sim::FrameSize::Svga),
+    );
     let mut arm = Arm::new(
         world.model.clone(),
         world.link(),
@@ -246,7 +252,10 @@ fn a_move_too_low_over_the_table_goes_by_way_of_home() {
 #[test]
 fn passages_flow_through_their_via_points_where_it_is_safe() {
     use hephaestus_arm::{Arm, ArmSettings};
-    let world = World::new(&spec(3, Lighting::normal()), renderer());
+    let world = World::new(
+        &spec(3, Lighting::normal()),
+        renderer(hephaestus_sim::FrameSize::Svga),
+    );
     let new_arm = || {
         Arm::new(
             world.model.clone(),
@@ -359,8 +368,16 @@ fn passages_flow_through_their_via_points_where_it_is_safe() {
 fn the_arm_hides_a_ball_only_when_it_stands_between_it_and_the_camera() {
     use hephaestus_arm::{Arm, ArmSettings};
     let s = setup();
-    let mut world = World::new(&spec(3, Lighting::normal()), renderer());
-    let (camera, pose) = calibrate_sim(&renderer(), &mut world, &s.geometry).unwrap();
+    let mut world = World::new(
+        &spec(3, Lighting::normal()),
+        renderer(hephaestus_sim::FrameSize::Svga),
+    );
+    let (camera, pose) = calibrate_sim(
+        &renderer(hephaestus_sim::FrameSize::Svga),
+        &mut world,
+        &s.geometry,
+    )
+    .unwrap();
     let perception = Perception {
         detector: hephaestus_vision::Detector::new(s.vision.clone()).unwrap(),
         camera,

@@ -17,7 +17,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         green: hephaestus_sim::GreenShade::default(),
     };
     let t0 = std::time::Instant::now();
-    let renderer = mounted_renderer();
+    let renderer = mounted_renderer(hephaestus_sim::FrameSize::Svga);
     println!("rays in {:?}", t0.elapsed());
     let mut world = World::new(&spec, renderer);
     let t0 = std::time::Instant::now();

@@ -17,7 +17,7 @@ mod world;
 pub use bus::{VirtualBus, VirtualServo};
 pub use faults::{Fault, FaultPlan, FaultSpecError};
 pub use firmware::{FirmwareTransport, PLANNER_PERIOD, ServoDynamics, VirtualFirmware};
-pub use scene::{Capsule, Lighting, Look, Renderer, Scene, SimBall, look_at, mounted_camera};
+pub use scene::{Capsule, FrameSize, Lighting, Look, Renderer, Scene, SimBall, look_at, mounted_camera};
 pub use udp_server::FirmwareServer;
 pub use world::{
     BallPlace, BoardPlace, GreenShade, SceneSpec, World, ball_rgb, default_bins, held_board_pose,

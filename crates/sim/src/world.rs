@@ -18,7 +18,7 @@ use crate::firmware::{FirmwareTransport, VirtualFirmware};
 use hephaestus_camera::{Board, pose_from};
 use hephaestus_vision::BallColor;
 
-use crate::scene::{Capsule, Lighting, Renderer, Scene, SimBall, mounted_camera};
+use crate::scene::{Capsule, FrameSize, Lighting, Renderer, Scene, SimBall, mounted_camera};
 use hephaestus_workspace::Bin;
 
 /// Albedo of each ball colour under neutral light (the green the course's lime).
@@ -380,9 +380,10 @@ impl World {
     }
 }
 
-/// The renderer of the camera as mounted (shared: its per-pixel rays are costly to compute).
-pub fn mounted_renderer() -> Arc<Renderer> {
-    let (camera, pose) = mounted_camera();
+/// The renderer of the camera as mounted, giving frames of `size` (shared: its per-pixel rays
+/// are costly to compute).
+pub fn mounted_renderer(size: FrameSize) -> Arc<Renderer> {
+    let (camera, pose) = mounted_camera(size);
     Arc::new(Renderer::new(camera, pose))
 }
 

@@ -80,7 +80,11 @@ pub struct Workstation {
 impl Workstation {
     /// Start the world, its firmware on UDP and its camera on HTTP.
     pub fn spawn(options: WorkstationOptions) -> Result<Workstation, WorkstationError> {
-        let mut world = World::with_model(&balls(0, options.seed), mounted_renderer(), options.model);
+        let mut world = World::with_model(
+            &balls(0, options.seed),
+            mounted_renderer(hephaestus_sim::FrameSize::Svga),
+            options.model,
+        );
         let wall: SharedClock = Arc::new(WallClock::new());
         world.run_on(wall.clone());
         if let Ok(mut fw) = world.firmware.lock() {
