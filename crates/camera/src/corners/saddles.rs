@@ -54,16 +54,21 @@ pub(super) fn saddles(s: &Plane, params: &CornerParams) -> Vec<Vector2<f64>> {
     let (w, h) = (s.w, s.h);
     let mut resp = scratch::take(w * h);
     let mut max = 0.0f32;
+    // Row slices and three-wide windows, so the loop runs without bounds checks and vectorises;
+    // the plane is finite, so a plain comparison keeps the maximum (`f32::max`'s NaN rule
+    // would not vectorise).
     for y in 1..h - 1 {
-        for x in 1..w - 1 {
-            let c = s.at(x, y);
-            let ixx = s.at(x + 1, y) - 2.0 * c + s.at(x - 1, y);
-            let iyy = s.at(x, y + 1) - 2.0 * c + s.at(x, y - 1);
-            let ixy =
-                (s.at(x + 1, y + 1) - s.at(x + 1, y - 1) - s.at(x - 1, y + 1) + s.at(x - 1, y - 1)) / 4.0;
+        let rows = [y - 1, y, y + 1].map(|r| &s.data[r * w..(r + 1) * w]);
+        let out = &mut resp[y * w + 1..(y + 1) * w - 1];
+        let windows = rows[0].windows(3).zip(rows[1].windows(3)).zip(rows[2].windows(3));
+        for (o, ((up, row), down)) in out.iter_mut().zip(windows) {
+            let c = row[1];
+            let ixx = row[2] - 2.0 * c + row[0];
+            let iyy = down[1] - 2.0 * c + up[1];
+            let ixy = (down[2] - up[2] - down[0] + up[0]) / 4.0;
             let v = ixy * ixy - ixx * iyy;
-            resp[y * w + x] = v;
-            max = max.max(v);
+            *o = v;
+            max = if v > max { v } else { max };
         }
     }
     let thresh = max * params.min_response;
