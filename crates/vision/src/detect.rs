@@ -15,7 +15,7 @@ use crate::color::{BlockPrefilter, ClassTable, WhiteBalanceGains};
 use crate::config::{BallFilter, VisionConfig};
 use crate::region_color::{ColorScore, ColorVote, Frame, vote};
 use crate::regions::{Component, Mask, Moments, Run, components, holes};
-use crate::split::{Part, opened, split};
+use crate::split::{Part, opened, outline_circle, split};
 
 /// A ball found in the image.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -477,6 +477,7 @@ impl Detector {
         let smooth = mask.smoothed();
         let ball = region_ball(c, &moments, smooth.perimeter());
         let Some(why) = shape_failure(f, max_area, &ball) else {
+            let ball = located_by_outline(ball, &smooth);
             let vote = vote(frame, &self.table, pixels_of(&c.runs));
             return self.colored(ball, vote, &moments, c, balls, rejected);
         };
@@ -709,6 +710,32 @@ fn region_ball(c: &Component, moments: &Moments, perimeter: f64) -> Ball {
         hue_deg: f64::NAN,
         color_scores: Vec::new(),
     }
+}
+
+/// Of a ball's outline, the share on its circle below which part of it is not the ball's own
+/// edge (the 8 % band of [`outline_circle`]): a whole ball's region keeps all of its outline
+/// there, the highlight's holes filled and its ragged noise smoothed.
+const WHOLE_ON_CIRCLE: f64 = 0.95;
+/// Of a partly hidden ball, the least share of its outline on the circle, and of the way round
+/// it covers, for the circle to be trusted: most of the ball is in view.
+const SEEN_ON_CIRCLE: f64 = 0.6;
+const SEEN_COVER: f64 = 0.6;
+
+/// A ball part of which is hidden (behind something in front of it that is not ball material,
+/// a distractor or the gripper's jaw) is a disc with a part cut away: its pixels' centroid is
+/// pulled away from the cut, the circle through the rest of its outline is not. Where its
+/// outline keeps to one circle all round (a whole ball), the centroid of all its pixels stays
+/// the better estimate.
+fn located_by_outline(mut ball: Ball, smooth: &Mask) -> Ball {
+    let centroid = (ball.pixel[0], ball.pixel[1]);
+    if let Some(fit) = outline_circle(&smooth.outline(), centroid, ball.radius_px)
+        && fit.on_circle < WHOLE_ON_CIRCLE
+        && fit.on_circle >= SEEN_ON_CIRCLE
+        && fit.cover >= SEEN_COVER
+    {
+        ball.pixel = [fit.center.0, fit.center.1];
+    }
+    ball
 }
 
 /// The first of the filter's shape tests a region fails (size, aspect, circularity, fill), if any.

@@ -305,15 +305,6 @@ impl Mask {
         }
     }
 
-    #[inline]
-    pub fn get(&self, x: isize, y: isize) -> bool {
-        x >= 0
-            && y >= 0
-            && (x as usize) < self.width
-            && (y as usize) < self.height
-            && self.data[y as usize * self.width + x as usize]
-    }
-
     /// Set the pixels of `runs` (image coordinates, inside the mask's box).
     pub fn fill(&mut self, runs: &[Run]) {
         let (x0, y0) = self.origin;
@@ -322,6 +313,28 @@ impl Mask {
             let start = row * self.width + (r.x0 - x0) as usize + 1;
             self.data[start..start + (r.x1 - r.x0) as usize].fill(true);
         }
+    }
+
+    /// Whether set pixel (`x`, `y`) has a 4-neighbour unset (outside the mask counts as unset).
+    #[inline]
+    pub fn on_outline(&self, x: usize, y: usize) -> bool {
+        let w = self.width;
+        if x > 0 && y > 0 && x + 1 < w && y + 1 < self.height {
+            let k = y * w + x;
+            !(self.data[k - 1] && self.data[k + 1] && self.data[k - w] && self.data[k + w])
+        } else {
+            true
+        }
+    }
+
+    /// Its outline: the set pixels with a 4-neighbour unset, in image coordinates.
+    pub fn outline(&self) -> Vec<(f64, f64)> {
+        let (ox, oy) = (self.origin.0 as f64 - 1.0, self.origin.1 as f64 - 1.0);
+        (0..self.height)
+            .flat_map(|y| (0..self.width).map(move |x| (x, y)))
+            .filter(|&(x, y)| self.data[y * self.width + x] && self.on_outline(x, y))
+            .map(|(x, y)| (x as f64 + ox, y as f64 + oy))
+            .collect()
     }
 
     /// The mask after one 3×3 majority vote (a pixel is set when 5 of its 9 are): each row's
@@ -564,7 +577,7 @@ mod tests {
         assert!(filled.contains(&(4, 4)));
         let mut mask = Mask::of(&c);
         mask.fill(&holes);
-        assert!(mask.data.iter().filter(|&&v| v).count() == 49 && mask.get(5, 5));
+        assert!(mask.data.iter().filter(|&&v| v).count() == 49 && mask.data[5 * mask.width + 5]);
     }
 
     /// Background pixels of `img` that no 4-connected path of background joins to the border:

@@ -243,16 +243,7 @@ pub fn split(mask: &Mask, r_min: f64, r_max: f64) -> Option<Vec<Part>> {
             if dist <= 0.15 * centers[k].2 + 1.0 {
                 part.inside += 1;
             }
-            let on_outline = if x > 0 && y > 0 && x + 1 < w && y + 1 < h {
-                !(row[x - 1] && row[x + 1] && mask.data[(y - 1) * w + x] && mask.data[(y + 1) * w + x])
-            } else {
-                let (xi, yi) = (x as isize, y as isize);
-                !(mask.get(xi - 1, yi)
-                    && mask.get(xi + 1, yi)
-                    && mask.get(xi, yi - 1)
-                    && mask.get(xi, yi + 1))
-            };
-            if on_outline {
+            if mask.on_outline(x, y) {
                 part.outline.push((fx + ox, fy + oy));
             }
         }
@@ -277,35 +268,9 @@ fn judge(sums: PartSums, peak: (f64, f64), r: f64, r_min: f64, r_max: f64) -> Pa
     let disc = (r_min..=r_max).contains(&r)
         && (count as f64) >= 0.55 * disc_area
         && (inside as f64) >= 0.9 * count as f64;
-    // Accept a fit only when it agrees with the peak (a short arc can fit anything).
-    let agrees = |&(c, fr): &((f64, f64), f64)| {
-        (c.0 - peak.0).hypot(c.1 - peak.1) < 0.5 * r && (fr - r).abs() < 0.5 * r
-    };
-    let on = |(c, fr): ((f64, f64), f64)| {
-        let tol = (0.08 * fr).max(1.5);
-        outline
-            .iter()
-            .filter(move |p| ((p.0 - c.0).hypot(p.1 - c.1) - fr).abs() <= tol)
-    };
-    // Fit, then fit again to the points on the first circle: a neighbour's edge that fell to
-    // this piece pulls the first fit, not the second.
-    let fit = fit_circle(&outline).filter(agrees).and_then(|first| {
-        let inliers: Vec<(f64, f64)> = on(first).copied().collect();
-        fit_circle(&inliers).filter(agrees).or(Some(first))
-    });
-    // How much of its outline lies on the circle, and around how much of the circle.
-    let (on_circle, cover) = fit.map_or((0.0, 0.0), |(c, fr)| {
-        let mut sectors = [false; 36];
-        let mut near = 0usize;
-        for p in on((c, fr)) {
-            near += 1;
-            let a = (p.1 - c.1).atan2(p.0 - c.0).to_degrees().rem_euclid(360.0);
-            sectors[(a / 10.0) as usize % 36] = true;
-        }
-        let cover = sectors.iter().filter(|&&s| s).count() as f64 / 36.0;
-        (near as f64 / outline.len() as f64, cover)
-    });
-    let (center, radius) = fit.unwrap_or((peak, r));
+    let fit = outline_circle(&outline, peak, r);
+    let (on_circle, cover) = fit.map_or((0.0, 0.0), |f| (f.on_circle, f.cover));
+    let (center, radius) = fit.map_or((peak, r), |f| (f.center, f.radius));
     Part {
         center,
         radius,
@@ -313,6 +278,49 @@ fn judge(sums: PartSums, peak: (f64, f64), r: f64, r_min: f64, r_max: f64) -> Pa
         disc: disc && on_circle >= DISC_ON_CIRCLE && cover >= DISC_COVER,
         round: disc && on_circle >= DISC_ON_CIRCLE && cover >= ROUND_COVER && r >= ROUND_MIN_RADIUS * r_min,
     }
+}
+
+/// The circle through an outline, and how well the outline keeps to it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OutlineCircle {
+    pub center: (f64, f64),
+    pub radius: f64,
+    /// Share of the outline's points within 8 % of the radius (or 1.5 px) of the circle.
+    pub on_circle: f64,
+    /// Share of the way round (10° sectors) those points cover.
+    pub cover: f64,
+}
+
+/// The circle through `outline`: fitted, then fitted again to the points on the first circle
+/// (an edge that is not the ball's, a neighbour's or whatever hides part of it, pulls the first
+/// fit, not the second); accepted only when it agrees with the centre and radius `expected`
+/// (within half the radius: a short arc can fit anything).
+pub fn outline_circle(outline: &[(f64, f64)], center: (f64, f64), r: f64) -> Option<OutlineCircle> {
+    let agrees = |&(c, fr): &((f64, f64), f64)| {
+        (c.0 - center.0).hypot(c.1 - center.1) < 0.5 * r && (fr - r).abs() < 0.5 * r
+    };
+    let on = |(c, fr): ((f64, f64), f64)| {
+        let tol = (0.08 * fr).max(1.5);
+        outline
+            .iter()
+            .filter(move |p| ((p.0 - c.0).hypot(p.1 - c.1) - fr).abs() <= tol)
+    };
+    let first = fit_circle(outline).filter(agrees)?;
+    let inliers: Vec<(f64, f64)> = on(first).copied().collect();
+    let (c, fr) = fit_circle(&inliers).filter(agrees).unwrap_or(first);
+    let mut sectors = [false; 36];
+    let mut near = 0usize;
+    for p in on((c, fr)) {
+        near += 1;
+        let a = (p.1 - c.1).atan2(p.0 - c.0).to_degrees().rem_euclid(360.0);
+        sectors[(a / 10.0) as usize % 36] = true;
+    }
+    Some(OutlineCircle {
+        center: c,
+        radius: fr,
+        on_circle: near as f64 / outline.len() as f64,
+        cover: sectors.iter().filter(|&&s| s).count() as f64 / 36.0,
+    })
 }
 
 /// Least-squares (Kåsa) circle through points: centre and radius.

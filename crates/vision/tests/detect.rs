@@ -185,6 +185,23 @@ fn overlapping_pair_seen_in_perspective_is_split() {
 }
 
 #[test]
+fn a_ball_partly_hidden_is_located_by_the_rest_of_its_outline() {
+    // An orange ball with a purple one (no class's colour) in front of its lower left: a fifth
+    // of its disc is hidden, which pulls its pixels' centroid 1.5 px up and right.
+    let mut s = Scene::new(640, 480);
+    s.balls = vec![
+        ball(300.0, 240.0, 20.0, ORANGE),
+        ball(284.0, 259.0, 13.0, [120, 40, 160]),
+    ];
+    let found = detector().detect(&s.paint());
+    assert_eq!(found.balls.len(), 1, "{:#?} {:#?}", found.balls, found.rejected);
+    let b = &found.balls[0];
+    assert_eq!(b.color, "orange");
+    let off = dist(b, &s.balls[0]);
+    assert!(off < 0.6, "{off:.2} px off: {b:#?}");
+}
+
+#[test]
 fn region_of_interest_rejects_outside_balls() {
     let mut config = VisionConfig::default();
     config.filter.roi = vec![[0.0, 0.0], [400.0, 0.0], [400.0, 600.0], [0.0, 600.0]];
