@@ -46,8 +46,9 @@ pub(super) fn grids(c: &[Candidate], img: &Coarse, params: &CornerParams) -> (Ve
     let mut tried = vec![false; c.len()];
     // Seeds in order of how many candidates are close around them (board centre first).
     let mut order: Vec<usize> = (0..c.len()).collect();
+    // Each count once (a sort's key function runs on every comparison: n² log n distances).
     let crowd = |k: usize| c.iter().filter(|o| (o.p - c[k].p).norm() < 120.0).count();
-    order.sort_by_key(|&k| std::cmp::Reverse(crowd(k)));
+    order.sort_by_cached_key(|&k| std::cmp::Reverse(crowd(k)));
     for &seed in &order {
         if tried[seed] {
             continue;
