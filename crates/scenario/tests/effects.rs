@@ -51,6 +51,31 @@ fn every_effect_holds_in_1920_by_1080_frames() {
     );
 }
 
+#[test]
+fn the_vision_filter_maps_to_1080p_frames_as_the_lens_does() {
+    let mut v = VisionConfig::default();
+    v.filter.roi = vec![[400.0, 300.0], [0.0, 75.0], [800.0, 525.0]];
+    let hd = vision_for(&v, FrameSize::FullHd);
+    let [r0, r1] = v.filter.radius_px;
+    assert_eq!(hd.filter.radius_px, [2.4 * r0, 2.4 * r1]);
+    assert_eq!(
+        hd.filter.noise_area_px,
+        (f64::from(v.filter.noise_area_px) * 5.76).round() as u32
+    );
+    // The 800×600 view's centre, and the corners of its middle band, are the 1080p frame's.
+    assert_eq!(hd.filter.roi, vec![[960.0, 540.0], [0.0, 0.0], [1920.0, 1080.0]]);
+    assert_eq!(vision_for(&v, FrameSize::Svga), v);
+    // A ball's truth projects 2.4 times as far from the image centre in the 1080p frame.
+    let (sd, hd_r) = (renderer(FrameSize::Svga), renderer(FrameSize::FullHd));
+    let p = nalgebra::Vector3::new(120.0, 30.0, 12.0);
+    let (a, b) = (sd.project(&p).unwrap(), hd_r.project(&p).unwrap());
+    let mapped = FrameSize::FullHd.from_svga([a.x, a.y]);
+    assert!(
+        (b.x - mapped[0]).hypot(b.y - mapped[1]) < 1e-6,
+        "{b:?} vs {mapped:?}"
+    );
+}
+
 /// Render each scene of `seeds` in frames of `size` and check every ball; the balls checked,
 /// and the green ones of each shade.
 fn check(size: FrameSize, seeds: &[u64]) -> (usize, [usize; 2]) {
