@@ -150,10 +150,9 @@ impl Observer for SortPlots {
 }
 
 impl SortPlots {
-    /// joints.png, tool.png, workspace.png (Fig. 12) and camera.png (Fig. 11) into `dir`;
-    /// `overview` is added as scene.png.
-    /// The pictures into `dir`; the camera view's detections by `vision` (the sort's own, as
-    /// it read for the camera's frames).
+    /// joints.png, tool.png, workspace.png (Fig. 12) and camera.png (Fig. 11) into `dir`, the
+    /// camera view's detections by `vision` (the sort's own, as it read for the camera's
+    /// frames); `overview` is added as scene.png.
     pub fn write(
         &self,
         config: &Config,

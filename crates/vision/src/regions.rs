@@ -378,14 +378,18 @@ impl Mask {
                 &self.data[y * w..(y + 1) * w],
                 &self.data[(y + 1) * w..(y + 2) * w],
             );
-            let (mut o, mut d, mut e) = (0u32, 0u32, 0u32);
-            for ((t, b), (tn, bn)) in top.iter().zip(bottom).zip(top[1..].iter().zip(&bottom[1..])) {
-                let (a, b, c, d_) = (*t as u8, *tn as u8, *b as u8, *bn as u8);
-                o += (a ^ b ^ c ^ d_) as u32;
-                d += ((a ^ b) & (c ^ d_) & (a ^ c)) as u32;
-                e += ((a ^ b) + (c ^ d_) + (a ^ c) + (b ^ d_)) as u32;
+            // Per row in 32 bits (lanes the compiler can widen), into the totals after.
+            let (mut row_odd, mut row_diagonal, mut row_sides) = (0u32, 0u32, 0u32);
+            let cells = top.iter().zip(bottom).zip(top[1..].iter().zip(&bottom[1..]));
+            for ((&tl, &bl), (&tr, &br)) in cells {
+                let (a, b, c, d) = (tl as u8, tr as u8, bl as u8, br as u8);
+                row_odd += (a ^ b ^ c ^ d) as u32;
+                row_diagonal += ((a ^ b) & (c ^ d) & (a ^ c)) as u32;
+                row_sides += ((a ^ b) + (c ^ d) + (a ^ c) + (b ^ d)) as u32;
             }
-            (odd, diagonal, sides) = (odd + o as u64, diagonal + d as u64, sides + e as u64);
+            odd += u64::from(row_odd);
+            diagonal += u64::from(row_diagonal);
+            sides += u64::from(row_sides);
         }
         let straight = (sides - 2 * odd - 4 * diagonal) / 2;
         let corners = odd + 2 * diagonal;
