@@ -330,11 +330,15 @@ impl Mask {
     /// Its outline: the set pixels with a 4-neighbour unset, in image coordinates.
     pub fn outline(&self) -> Vec<(f64, f64)> {
         let (ox, oy) = (self.origin.0 as f64 - 1.0, self.origin.1 as f64 - 1.0);
-        (0..self.height)
-            .flat_map(|y| (0..self.width).map(move |x| (x, y)))
-            .filter(|&(x, y)| self.data[y * self.width + x] && self.on_outline(x, y))
-            .map(|(x, y)| (x as f64 + ox, y as f64 + oy))
-            .collect()
+        let mut points = Vec::new();
+        for (y, row) in self.data.chunks_exact(self.width).enumerate() {
+            for (x, _) in row.iter().enumerate().filter(|(_, set)| **set) {
+                if self.on_outline(x, y) {
+                    points.push((x as f64 + ox, y as f64 + oy));
+                }
+            }
+        }
+        points
     }
 
     /// The mask after one 3×3 majority vote (a pixel is set when 5 of its 9 are): each row's

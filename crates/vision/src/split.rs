@@ -299,11 +299,15 @@ pub fn outline_circle(outline: &[(f64, f64)], center: (f64, f64), r: f64) -> Opt
     let agrees = |&(c, fr): &((f64, f64), f64)| {
         (c.0 - center.0).hypot(c.1 - center.1) < 0.5 * r && (fr - r).abs() < 0.5 * r
     };
+    // Within the band when the squared distance lies between the band's squared edges: no root
+    // per point.
     let on = |(c, fr): ((f64, f64), f64)| {
         let tol = (0.08 * fr).max(1.5);
-        outline
-            .iter()
-            .filter(move |p| ((p.0 - c.0).hypot(p.1 - c.1) - fr).abs() <= tol)
+        let (inner, outer) = ((fr - tol).max(0.0).powi(2), (fr + tol).powi(2));
+        outline.iter().filter(move |p| {
+            let d2 = (p.0 - c.0).powi(2) + (p.1 - c.1).powi(2);
+            (inner..=outer).contains(&d2)
+        })
     };
     let first = fit_circle(outline).filter(agrees)?;
     let inliers: Vec<(f64, f64)> = on(first).copied().collect();
