@@ -6,33 +6,15 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use hephaestus_camera::Board;
 use hephaestus_camera::*;
 use nalgebra::{Rotation3, Vector3};
 
+#[path = "../tests/common/mod.rs"]
+#[allow(dead_code)] // the bench uses the corner view only
+mod common;
+
 fn bench(c: &mut Criterion) {
-    let board = Board {
-        cols: 9,
-        rows: 6,
-        square_mm: 25.0,
-    };
-    let cam = Camera {
-        image_size: [1280, 720],
-        fx: 800.0,
-        fy: 800.0,
-        cx: 640.0,
-        cy: 360.0,
-        distortion: Distortion::Pinhole {
-            k1: -0.3,
-            k2: 0.08,
-            p1: 0.0,
-            p2: 0.0,
-            k3: 0.0,
-        },
-    };
-    let rot = Vector3::new(0.25, -0.2, 0.1);
-    let t = Vector3::new(0.0, 0.0, 330.0) - Rotation3::new(rot) * Vector3::new(100.0, 62.5, 0.0);
-    let pose = pose_from(&rot, &t);
+    let (board, cam, pose) = common::benchmark_view();
     let img = board.render(&cam, &pose, 30, 220, 128);
     let truth = board.project_corners(&cam, &pose);
     let det = detect_corners(&img, &CornerParams::default()).expect("board found");

@@ -51,7 +51,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let result = calibrate_photos(&photos, &options)?;
     let cal = &result.calibration;
     println!(
-        "{} views detected, {} used, rms {:.3} px in {:?}",
+        "{} views detected, {} used, rms {:.4} px in {:?}",
         result.with_board.len(),
         result.used.len(),
         cal.rms,

@@ -5,7 +5,7 @@ use hephaestus_camera::*;
 
 mod common;
 
-use common::{poses, truth};
+use common::{benchmark_view, poses, truth};
 use nalgebra::Vector3;
 
 #[test]
@@ -30,6 +30,29 @@ fn one_rendered_view_gives_exact_corners() {
             (c.pixel - t).norm()
         );
     }
+}
+
+/// The benchmark's view: every corner, to within 0.04 px on average (the refinement's
+/// gradients smoothed across the edges: central differences left 0.050 px).
+#[test]
+fn the_benchmark_view_is_refined_to_hundredths_of_a_pixel() {
+    let (board, camera, pose) = benchmark_view();
+    let img = board.render(&camera, &pose, 30, 220, 128);
+    let det = detect_corners(&img, &CornerParams::default()).unwrap();
+    assert_eq!((det.cols, det.rows, det.corners.len()), (9, 6, 54));
+    let truth_px = board.project_corners(&camera, &pose);
+    let errors: Vec<f64> = det
+        .corners
+        .iter()
+        .map(|c| {
+            let (_, t) = truth_px.iter().find(|(idx, _)| *idx == c.index).unwrap();
+            (c.pixel - t).norm()
+        })
+        .collect();
+    let mean = errors.iter().sum::<f64>() / errors.len() as f64;
+    let worst = errors.iter().copied().fold(0.0, f64::max);
+    assert!(mean <= 0.04, "mean {mean:.4} px");
+    assert!(worst < 0.2, "worst {worst:.4} px");
 }
 
 /// Slow in debug builds (40 rendered views); CI runs it in release.
@@ -119,8 +142,9 @@ fn real_dir() -> Option<std::path::PathBuf> {
 }
 
 /// Slow in debug builds (40 PNG decodes); CI runs it in release.
-/// The real photos: a board in at least as many views as OpenCV's findChessboardCornersSB (16
-/// of 40), and a fisheye calibration near OpenCV's ~0.5 px.
+/// The real photos: a board in every one of the 40 (OpenCV's findChessboardCornersSB finds 16
+/// valid), 39 kept by the calibration (Image6 rejected), and the fisheye calibration's RMS
+/// where it has been (0.279 px) within 2 %: a change to the corners must not cost real views.
 #[test]
 #[ignore]
 fn real_calibration_photos() {
@@ -149,11 +173,18 @@ fn real_calibration_photos() {
     }
     let found = photos.iter().filter(|p| p.board.is_ok()).count();
     assert_eq!(paths.len(), 40);
-    assert!(found >= 16, "board found in {found} of 40");
+    assert_eq!(found, 40, "board found in {found} of 40");
     let result = calibrate_photos(&photos, &options).unwrap();
     let cal = &result.calibration;
-    assert!(result.used.len() >= 16);
-    assert!(cal.rms < 0.55, "fisheye RMS {:.3} px", cal.rms);
+    assert_eq!(result.used.len(), 39);
+    assert!(
+        result
+            .used
+            .iter()
+            .all(|&k| !photos[k].name.ends_with("Image6.png")),
+        "Image6 (0.77 px, the outlier) used"
+    );
+    assert!(cal.rms < 0.279 * 1.02, "fisheye RMS {:.4} px", cal.rms);
     // The wide-angle lens: strongly barrel-distorted.
     let Distortion::Fisheye { k1, .. } = cal.camera.distortion else {
         unreachable!()

@@ -16,11 +16,17 @@ pub(super) fn ring(img: &Coarse, p: Vector2<f64>, params: &CornerParams) -> Opti
             (a.cos(), a.sin())
         })
     });
-    let r = params.ring_radius as f64;
-    let mut v = [0.0f32; N];
-    for (s, (c, sn)) in v.iter_mut().zip(circle) {
-        *s = img.sample(p.x + r * c, p.y + r * sn)?;
+    // The circle in the coarse plane's own coordinates, tested against its bounds once.
+    let (plane, scale) = (&img.plane, img.scale);
+    let (bx, by) = ((p.x + 0.5) / scale - 0.5, (p.y + 0.5) / scale - 0.5);
+    let r = params.ring_radius as f64 / scale;
+    if bx - r < 0.0 || by - r < 0.0 || bx + r >= (plane.w - 1) as f64 || by + r >= (plane.h - 1) as f64 {
+        return None;
     }
+    let v: [f32; N] = std::array::from_fn(|k| {
+        let (c, sn) = circle[k];
+        plane.sample_inside((bx + r * c) as f32, (by + r * sn) as f32)
+    });
     let (min, max) = v
         .iter()
         .fold((f32::MAX, f32::MIN), |(lo, hi), &x| (lo.min(x), hi.max(x)));
@@ -28,21 +34,25 @@ pub(super) fn ring(img: &Coarse, p: Vector2<f64>, params: &CornerParams) -> Opti
         return None;
     }
     let mid = (min + max) / 2.0;
-    let mut crossings = Vec::with_capacity(4);
+    let mut crossings = [0.0f32; 4];
+    let mut found = 0;
     for k in 0..N {
         let (a, b) = (v[k] - mid, v[(k + 1) % N] - mid);
         if (a < 0.0) != (b < 0.0) {
+            if found == 4 {
+                return None;
+            }
             let frac = a / (a - b);
-            crossings.push((k as f32 + frac) * std::f32::consts::TAU / N as f32);
+            crossings[found] = (k as f32 + frac) * std::f32::consts::TAU / N as f32;
+            found += 1;
         }
     }
-    if crossings.len() != 4 {
+    if found != 4 {
         return None;
     }
     // Both sectors of each colour must be substantial (an X, not a T or a blob edge).
-    let widths: Vec<f32> = (0..4)
-        .map(|k| (crossings[(k + 1) % 4] - crossings[k]).rem_euclid(std::f32::consts::TAU))
-        .collect();
+    let widths: [f32; 4] =
+        std::array::from_fn(|k| (crossings[(k + 1) % 4] - crossings[k]).rem_euclid(std::f32::consts::TAU));
     if widths.iter().any(|&w| w < 0.35) {
         return None;
     }

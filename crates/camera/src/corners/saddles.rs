@@ -53,24 +53,23 @@ pub(super) fn coarse_stage_portable(img: &GrayImage, params: &CornerParams) -> (
 pub(super) fn saddles(s: &Plane, params: &CornerParams) -> Vec<Vector2<f64>> {
     let (w, h) = (s.w, s.h);
     let mut resp = scratch::take(w * h);
-    let mut max = 0.0f32;
-    // Row slices and three-wide windows, so the loop runs without bounds checks and vectorises;
-    // the plane is finite, so a plain comparison keeps the maximum (`f32::max`'s NaN rule
-    // would not vectorise).
+    // Row slices of one length, so the loop runs without bounds checks and vectorises.
     for y in 1..h - 1 {
-        let rows = [y - 1, y, y + 1].map(|r| &s.data[r * w..(r + 1) * w]);
+        let [up, row, down] = [y - 1, y, y + 1].map(|r| &s.data[r * w..(r + 1) * w]);
         let out = &mut resp[y * w + 1..(y + 1) * w - 1];
-        let windows = rows[0].windows(3).zip(rows[1].windows(3)).zip(rows[2].windows(3));
-        for (o, ((up, row), down)) in out.iter_mut().zip(windows) {
-            let c = row[1];
-            let ixx = row[2] - 2.0 * c + row[0];
-            let iyy = down[1] - 2.0 * c + up[1];
-            let ixy = (down[2] - up[2] - down[0] + up[0]) / 4.0;
-            let v = ixy * ixy - ixx * iyy;
-            *o = v;
-            max = if v > max { v } else { max };
+        for (x, o) in out.iter_mut().enumerate() {
+            let c = row[x + 1];
+            let ixx = row[x + 2] - 2.0 * c + row[x];
+            let iyy = down[x + 1] - 2.0 * c + up[x + 1];
+            let ixy = (down[x + 2] - up[x + 2] - down[x] + up[x]) / 4.0;
+            *o = ixy * ixy - ixx * iyy;
         }
     }
+    // The largest response, compared as integers: a positive float's bits order as the float
+    // does and every negative one's below them, and an integer maximum vectorises where the
+    // float one (with its NaN rule) does not. The plane is finite.
+    let max_bits = resp.iter().fold(0i32, |m, v| m.max(v.to_bits() as i32));
+    let max = f32::from_bits(max_bits as u32);
     let thresh = max * params.min_response;
     let r = 3usize;
     let mut out = Vec::new();
