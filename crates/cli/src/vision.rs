@@ -122,7 +122,7 @@ fn detections_text(found: &Detections, elapsed_ms: f64) -> String {
     for r in &found.rejected {
         human += &format!(
             "  rejected {} at ({:.0}, {:.0}): {}\n",
-            r.color, r.pixel[0], r.pixel[1], r.reason
+            r.color, r.pixel[0], r.pixel[1], r.why
         );
     }
     human

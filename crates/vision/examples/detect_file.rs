@@ -27,7 +27,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for r in &found.rejected {
         println!(
             "rejected {:7} at ({:7.1}, {:7.1}) area {:6.0}: {}",
-            r.color, r.pixel[0], r.pixel[1], r.area_px, r.reason
+            r.color, r.pixel[0], r.pixel[1], r.area_px, r.why
         );
     }
     Ok(())

@@ -5,6 +5,7 @@
 use std::f64::consts::PI;
 use std::fmt;
 
+use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::VisionError;
@@ -143,8 +144,9 @@ impl fmt::Display for RejectReason {
     }
 }
 
-/// A region that looked like a colour but not like a ball.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+/// A region that looked like a colour but not like a ball. Serialised with its `reason` in
+/// words beside `why`.
+#[derive(Debug, Clone, PartialEq)]
 pub struct Rejected {
     /// The colour class it matched.
     pub color: BallColor,
@@ -154,13 +156,33 @@ pub struct Rejected {
     pub area_px: f64,
     /// x, y, width, height in pixels.
     pub bbox: [u32; 4],
-    /// Why it was rejected, in words.
-    pub reason: String,
     /// Why it was rejected, with the numbers.
     pub why: RejectReason,
 }
 
+/// Written by hand for the `reason` it adds: the words are formatted only when the rejection is
+/// shown, not for each of a cluttered frame's hundreds of regions (a microsecond each, 3 % of
+/// such a frame's detection).
+impl Serialize for Rejected {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeStruct;
+        let mut s = serializer.serialize_struct("Rejected", 6)?;
+        s.serialize_field("color", &self.color)?;
+        s.serialize_field("pixel", &self.pixel)?;
+        s.serialize_field("area_px", &self.area_px)?;
+        s.serialize_field("bbox", &self.bbox)?;
+        s.serialize_field("reason", &self.reason())?;
+        s.serialize_field("why", &self.why)?;
+        s.end()
+    }
+}
+
 impl Rejected {
+    /// Why it was rejected, in words.
+    pub fn reason(&self) -> String {
+        self.why.to_string()
+    }
+
     /// Region `c` (or the part of it `m` measures) rejected for `why`.
     fn of(color: &BallColor, c: &Component, m: &Moments, why: RejectReason) -> Rejected {
         let (u, v) = m.centroid();
@@ -169,7 +191,6 @@ impl Rejected {
             pixel: [u, v],
             area_px: m.n,
             bbox: c.bbox,
-            reason: why.to_string(),
             why,
         }
     }
@@ -272,15 +293,26 @@ impl Detector {
         let (comps, noise_regions) = components(&runs, self.config.filter.noise_area_px.max(1), |a, b| {
             self.table.joinable(a, b)
         });
-        let mut balls = Vec::new();
-        let mut rejected = Vec::new();
         let frame = Frame {
             rgb,
             width: w,
             wb: &wb,
         };
-        for c in &comps {
-            self.evaluate(&frame, c, &mut balls, &mut rejected, true);
+        // Each region is judged alone, so on every core: a cluttered frame's few large solid
+        // regions (a bin, a bottle, a hand: each one's distance transform asks whether balls
+        // touch it) dominate its time. Results are joined in region order, as one core gives.
+        let judged: Vec<(Vec<Ball>, Vec<Rejected>)> = comps
+            .par_iter()
+            .map(|c| {
+                let (mut balls, mut rejected) = (Vec::new(), Vec::new());
+                self.evaluate(&frame, c, &mut balls, &mut rejected, true);
+                (balls, rejected)
+            })
+            .collect();
+        let (mut balls, mut rejected) = (Vec::new(), Vec::new());
+        for (b, r) in judged {
+            balls.extend(b);
+            rejected.extend(r);
         }
         balls.sort_by(|a, b| {
             score(b)
@@ -798,6 +830,27 @@ fn split_ball(c: &Component, p: &Part, split: bool) -> Ball {
 mod tests {
     use super::*;
     use crate::synthetic::{GREEN, ORANGE, PaintedBall, RED, Scene, YELLOW};
+
+    #[test]
+    fn a_rejection_is_serialised_with_its_reason_in_words() {
+        // An orange bar: one region, too elongated to be a ball.
+        let mut img = Scene::new(200, 120).paint();
+        for y in 50..70 {
+            for x in 20..180 {
+                img.put_pixel(x, y, image::Rgb([200, 110, 40]));
+            }
+        }
+        let found = Detector::new(VisionConfig::default()).unwrap().detect(&img);
+        let [r] = found.rejected.as_slice() else {
+            panic!("{:?}", found.rejected)
+        };
+        let v = serde_json::to_value(r).unwrap();
+        let keys: Vec<&str> = v.as_object().unwrap().keys().map(String::as_str).collect();
+        assert_eq!(keys, ["area_px", "bbox", "color", "pixel", "reason", "why"]);
+        assert_eq!(v["reason"], r.why.to_string());
+        assert!(r.reason().starts_with("elongated"), "{}", r.reason());
+        assert_eq!(v["why"], serde_json::to_value(&r.why).unwrap());
+    }
 
     #[test]
     fn dispatched_and_portable_passes_agree() {

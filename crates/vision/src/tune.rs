@@ -128,7 +128,7 @@ pub fn propose_classes_from(
                 .collect(),
             radius_px,
             rejected,
-            nearest: largest.map(|r| format!("at ({:.0}, {:.0}): {}", r.pixel[0], r.pixel[1], r.reason)),
+            nearest: largest.map(|r| format!("at ({:.0}, {:.0}): {}", r.pixel[0], r.pixel[1], r.why)),
         });
     }
     let assignment = assign(&blobs, &nominal);

@@ -216,7 +216,7 @@ fn region_of_interest_rejects_outside_balls() {
         found
             .rejected
             .iter()
-            .any(|r| r.reason.contains("region of interest"))
+            .any(|r| r.reason().contains("region of interest"))
     );
 }
 
@@ -244,7 +244,7 @@ fn elongated_and_oversized_regions_are_rejected_with_reasons() {
     }
     let found = detector().detect(&img);
     assert_eq!(found.balls.len(), 1);
-    let reasons: Vec<&str> = found.rejected.iter().map(|r| r.reason.as_str()).collect();
+    let reasons: Vec<String> = found.rejected.iter().map(|r| r.reason()).collect();
     assert!(reasons.iter().any(|r| r.starts_with("elongated")), "{reasons:?}");
     assert!(reasons.iter().any(|r| r.starts_with("too large")), "{reasons:?}");
     assert!(reasons.iter().any(|r| r.starts_with("too thin")), "{reasons:?}");

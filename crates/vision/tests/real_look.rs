@@ -190,9 +190,9 @@ fn a_ball_half_red_half_orange_is_reported_with_both_candidates() {
         "{candidates:#?}"
     );
     assert!(
-        r.reason.contains("red") && r.reason.contains("orange"),
+        r.reason().contains("red") && r.reason().contains("orange"),
         "{}",
-        r.reason
+        r.why
     );
 }
 
