@@ -5,7 +5,6 @@
 use std::f64::consts::PI;
 use std::fmt;
 
-use rayon::prelude::*;
 use serde::Serialize;
 
 use crate::VisionError;
@@ -298,21 +297,9 @@ impl Detector {
             width: w,
             wb: &wb,
         };
-        // Each region is judged alone, so on every core: a cluttered frame's few large solid
-        // regions (a bin, a bottle, a hand: each one's distance transform asks whether balls
-        // touch it) dominate its time. Results are joined in region order, as one core gives.
-        let judged: Vec<(Vec<Ball>, Vec<Rejected>)> = comps
-            .par_iter()
-            .map(|c| {
-                let (mut balls, mut rejected) = (Vec::new(), Vec::new());
-                self.evaluate(&frame, c, &mut balls, &mut rejected, true);
-                (balls, rejected)
-            })
-            .collect();
         let (mut balls, mut rejected) = (Vec::new(), Vec::new());
-        for (b, r) in judged {
-            balls.extend(b);
-            rejected.extend(r);
+        for c in &comps {
+            self.evaluate(&frame, c, &mut balls, &mut rejected, true);
         }
         balls.sort_by(|a, b| {
             score(b)
