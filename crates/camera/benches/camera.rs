@@ -10,7 +10,7 @@ use hephaestus_camera::*;
 use nalgebra::{Rotation3, Vector3};
 
 #[path = "../tests/common/mod.rs"]
-#[allow(dead_code)] // the bench uses the corner view only
+#[allow(dead_code)] // the bench uses the corner view and the fisheye camera only
 mod common;
 
 fn bench(c: &mut Criterion) {
@@ -38,19 +38,7 @@ fn bench(c: &mut Criterion) {
     });
 
     // Twenty views of exact corners through a fisheye camera.
-    let fish = Camera {
-        image_size: [800, 600],
-        fx: 520.0,
-        fy: 515.0,
-        cx: 405.0,
-        cy: 297.0,
-        distortion: Distortion::Fisheye {
-            k1: -0.05,
-            k2: 0.01,
-            k3: -0.002,
-            k4: 0.0,
-        },
-    };
+    let fish = common::truth("fisheye");
     let views: Vec<View> = (0..20)
         .map(|k| {
             let a = k as f64 * 0.9;
