@@ -160,8 +160,8 @@ pub struct Rejected {
 }
 
 /// Written by hand for the `reason` it adds: the words are formatted only when the rejection is
-/// shown, not for each of a cluttered frame's hundreds of regions (a microsecond each, 3 % of
-/// such a frame's detection).
+/// shown, not for each of a cluttered frame's hundreds of regions (about a microsecond each, a
+/// few per cent of such a frame's detection).
 impl Serialize for Rejected {
     fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
         use serde::ser::SerializeStruct;
@@ -292,12 +292,13 @@ impl Detector {
         let (comps, noise_regions) = components(&runs, self.config.filter.noise_area_px.max(1), |a, b| {
             self.table.joinable(a, b)
         });
+        let mut balls = Vec::new();
+        let mut rejected = Vec::new();
         let frame = Frame {
             rgb,
             width: w,
             wb: &wb,
         };
-        let (mut balls, mut rejected) = (Vec::new(), Vec::new());
         for c in &comps {
             self.evaluate(&frame, c, &mut balls, &mut rejected, true);
         }
