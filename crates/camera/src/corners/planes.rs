@@ -169,9 +169,14 @@ pub(super) struct Coarse {
 }
 
 impl Coarse {
-    pub(super) fn sample(&self, x: f64, y: f64) -> Option<f32> {
+    /// Full-resolution pixel (x, y) in the coarse plane's own coordinates.
+    pub(super) fn in_plane(&self, x: f64, y: f64) -> (f64, f64) {
         let s = self.scale;
-        self.plane
-            .sample(((x + 0.5) / s - 0.5) as f32, ((y + 0.5) / s - 0.5) as f32)
+        ((x + 0.5) / s - 0.5, (y + 0.5) / s - 0.5)
+    }
+
+    pub(super) fn sample(&self, x: f64, y: f64) -> Option<f32> {
+        let (u, v) = self.in_plane(x, y);
+        self.plane.sample(u as f32, v as f32)
     }
 }

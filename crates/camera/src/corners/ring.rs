@@ -17,9 +17,9 @@ pub(super) fn ring(img: &Coarse, p: Vector2<f64>, params: &CornerParams) -> Opti
         })
     });
     // The circle in the coarse plane's own coordinates, tested against its bounds once.
-    let (plane, scale) = (&img.plane, img.scale);
-    let (bx, by) = ((p.x + 0.5) / scale - 0.5, (p.y + 0.5) / scale - 0.5);
-    let r = params.ring_radius as f64 / scale;
+    let plane = &img.plane;
+    let (bx, by) = img.in_plane(p.x, p.y);
+    let r = params.ring_radius as f64 / img.scale;
     if bx - r < 0.0 || by - r < 0.0 || bx + r >= (plane.w - 1) as f64 || by + r >= (plane.h - 1) as f64 {
         return None;
     }
