@@ -300,6 +300,22 @@ impl Default for WorkspaceGeometry {
 }
 
 impl WorkspaceGeometry {
+    /// Where the point seen at pixel `px` is, given that it lies `height_mm` above the board (a
+    /// ball's centre: its radius; the board itself: 0): in the board frame and in the robot
+    /// frame (mm). `None` when the ray through the pixel does not meet the board in front of
+    /// the camera.
+    pub fn locate(
+        &self,
+        camera: &Camera,
+        pose: &BoardPose,
+        px: &Vector2<f64>,
+        height_mm: f64,
+    ) -> Option<(Vector3<f64>, Vector3<f64>)> {
+        let on_board = pixel_to_board(camera, pose, px)?;
+        let point = ball_center(&on_board, &camera_in_board(pose), height_mm);
+        Some((point, self.board_to_robot.apply(&point)))
+    }
+
     /// Check the section; errors name the key.
     pub fn validate(&self) -> Result<(), CameraError> {
         check_square_mm("camera.square_mm", self.square_mm)?;

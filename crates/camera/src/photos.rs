@@ -207,3 +207,69 @@ pub fn calibrate_photos(photos: &[Photo], options: &PhotoOptions) -> Result<Phot
         with_board,
     })
 }
+
+/// Which parts of the image (a 3×3 grid of ninths) the board has been seen in so far: a
+/// calibration's photos should put it in every one, corners included, or the distortion far
+/// from the centre is guessed.
+///
+/// ```
+/// use hephaestus_camera::Coverage;
+/// use nalgebra::Vector2;
+/// let mut seen = Coverage::default();
+/// seen.add([Vector2::new(10.0, 10.0), Vector2::new(790.0, 590.0)], [800, 600]);
+/// assert_eq!(seen.uncovered().len(), 7);
+/// assert!(!seen.uncovered().contains(&"top left"));
+/// assert_eq!(seen.said(), "top, top right, left, middle, right, bottom left, bottom");
+/// ```
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Coverage {
+    seen: [[bool; 3]; 3],
+}
+
+impl Coverage {
+    const NAMES: [[&str; 3]; 3] = [
+        ["top left", "top", "top right"],
+        ["left", "middle", "right"],
+        ["bottom left", "bottom", "bottom right"],
+    ];
+
+    /// Mark the ninths that these `pixels` of an image of `size` (width, height) fall in.
+    pub fn add(&mut self, pixels: impl IntoIterator<Item = nalgebra::Vector2<f64>>, size: [u32; 2]) {
+        let (w, h) = (f64::from(size[0].max(1)), f64::from(size[1].max(1)));
+        for p in pixels {
+            if !(p.x.is_finite() && p.y.is_finite()) {
+                continue;
+            }
+            let col = ((3.0 * p.x / w).max(0.0) as usize).min(2);
+            let row = ((3.0 * p.y / h).max(0.0) as usize).min(2);
+            self.seen[row][col] = true;
+        }
+    }
+
+    /// Whether the ninth at `row`, `col` (0–2 each, from the top left) has been seen.
+    pub fn is_seen(&self, row: usize, col: usize) -> bool {
+        self.seen
+            .get(row)
+            .and_then(|r| r.get(col))
+            .copied()
+            .unwrap_or(false)
+    }
+
+    /// The ninths not seen yet, by name (`top left`, …, `bottom right`).
+    pub fn uncovered(&self) -> Vec<&'static str> {
+        (0..9)
+            .filter(|k| !self.seen[k / 3][k % 3])
+            .map(|k| Self::NAMES[k / 3][k % 3])
+            .collect()
+    }
+
+    /// The ninths not seen yet, as a person reads them (`nothing` once all are).
+    pub fn said(&self) -> String {
+        let left = self.uncovered();
+        if left.is_empty() {
+            "nothing".into()
+        } else {
+            left.join(", ")
+        }
+    }
+}

@@ -5,11 +5,10 @@ use std::path::{Path, PathBuf};
 use clap::{Args, Subcommand, ValueEnum};
 use hephaestus_camera::{
     Camera, CornerParams, Distortion, Extrinsics, Photo, PhotoCalibration, PhotoError, PhotoOptions,
-    UndistortMap, View, WorkspaceGeometry, ball_center, calibrate_photos, check_square_mm, detect_corners,
-    extrinsics, find_board, pixel_to_board,
+    UndistortMap, View, calibrate_photos, check_square_mm, detect_corners, extrinsics, find_board,
 };
 use hephaestus_config::Config;
-use nalgebra::{Point3, Vector2, Vector3};
+use nalgebra::{Point3, Vector2};
 use serde_json::json;
 
 use rayon::prelude::*;
@@ -115,45 +114,7 @@ fn square_mm(given: Option<f64>, config: &Config) -> Result<f64, Failure> {
 }
 
 fn image_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, Failure> {
-    let mut files = Vec::new();
-    for p in paths {
-        if p.is_dir() {
-            let mut inside: Vec<PathBuf> = std::fs::read_dir(p)
-                .map_err(|e| Failure::BadInput(format!("cannot read {}: {e}", p.display())))?
-                .filter_map(|e| e.ok().map(|e| e.path()))
-                .filter(|f| {
-                    f.extension().is_some_and(|x| {
-                        ["png", "jpg", "jpeg"].contains(&x.to_string_lossy().to_lowercase().as_str())
-                    })
-                })
-                .collect();
-            inside.sort_by_key(|f| natural_key(f));
-            files.extend(inside);
-        } else {
-            files.push(p.clone());
-        }
-    }
-    Ok(files)
-}
-
-/// Image2 before Image10.
-fn natural_key(p: &Path) -> (String, u64) {
-    let name = p
-        .file_stem()
-        .map(|s| s.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let digits: String = name
-        .chars()
-        .rev()
-        .take_while(|c| c.is_ascii_digit())
-        .collect::<Vec<_>>()
-        .into_iter()
-        .rev()
-        .collect();
-    (
-        name[..name.len() - digits.len()].to_owned(),
-        digits.parse().unwrap_or(0),
-    )
+    hephaestus_config::files::image_files(paths).map_err(Failure::bad_input)
 }
 
 fn parse_board(spec: &str) -> Result<Option<(usize, usize)>, Failure> {
@@ -361,26 +322,6 @@ pub fn undistort(a: &UndistortArgs) -> CommandResult {
     ))
 }
 
-/// Pixel → board (mm) → robot (mm), the point `height` above the board.
-pub fn locate_point(
-    cam: &Camera,
-    ext: &Extrinsics,
-    geometry: &WorkspaceGeometry,
-    u: f64,
-    v: f64,
-    height: f64,
-) -> Option<(Vector2<f64>, Vector3<f64>)> {
-    let pose = ext.pose().ok()?;
-    let p = pixel_to_board(cam, &pose, &Vector2::new(u, v))?;
-    let c = Vector3::from(ext.camera_in_board_mm);
-    let b = if height > 0.0 {
-        ball_center(&p, &c, height)
-    } else {
-        Vector3::new(p.x, p.y, 0.0)
-    };
-    Some((b.xy(), geometry.board_to_robot.apply(&b)))
-}
-
 pub fn locate(config: &Config, a: &LocateArgs) -> CommandResult {
     if !(0.0..=1000.0).contains(&a.height) {
         return Err(Failure::BadInput(format!(
@@ -390,12 +331,16 @@ pub fn locate(config: &Config, a: &LocateArgs) -> CommandResult {
     }
     let cam = load_camera(&a.camera)?;
     let ext = load_extrinsics(&a.extrinsics)?;
-    let (board, robot) = locate_point(&cam, &ext, &config.camera, a.u, a.v, a.height).ok_or_else(|| {
-        Failure::Unmet(format!(
-            "the ray through pixel ({}, {}) does not meet the board",
-            a.u, a.v
-        ))
-    })?;
+    let pose = ext.pose().map_err(Failure::bad_input)?;
+    let (board, robot) = config
+        .camera
+        .locate(&cam, &pose, &Vector2::new(a.u, a.v), a.height)
+        .ok_or_else(|| {
+            Failure::Unmet(format!(
+                "the ray through pixel ({}, {}) does not meet the board",
+                a.u, a.v
+            ))
+        })?;
     let human = format!(
         "board ({:.2}, {:.2}) mm → robot ({:.2}, {:.2}, {:.2}) mm\n",
         board.x, board.y, robot.x, robot.y, robot.z

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
 use clap::{Args, Subcommand};
-use hephaestus_camera::{PhotoOptions, find_board};
+use hephaestus_camera::{Coverage, PhotoOptions, find_board};
 use hephaestus_config::Config;
 use serde_json::json;
 
@@ -69,45 +69,6 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
         _ => Err(format!("`{v}` is not a side of 1–16384 px")),
     };
     Ok((side(w)?, side(h)?))
-}
-
-/// The parts of the image (a 3×3 grid) that no photo's board has touched yet.
-#[derive(Debug, Default)]
-struct Coverage {
-    seen: [[bool; 3]; 3],
-}
-
-impl Coverage {
-    const NAMES: [[&str; 3]; 3] = [
-        ["top left", "top", "top right"],
-        ["left", "middle", "right"],
-        ["bottom left", "bottom", "bottom right"],
-    ];
-
-    fn add(&mut self, pixels: impl Iterator<Item = (f64, f64)>, (w, h): (u32, u32)) {
-        for (x, y) in pixels {
-            let col = ((3.0 * x / w as f64) as usize).min(2);
-            let row = ((3.0 * y / h as f64) as usize).min(2);
-            self.seen[row][col] = true;
-        }
-    }
-
-    fn uncovered(&self) -> Vec<&'static str> {
-        (0..9)
-            .filter(|k| !self.seen[k / 3][k % 3])
-            .map(|k| Self::NAMES[k / 3][k % 3])
-            .collect()
-    }
-
-    /// The uncovered parts as the user reads them.
-    fn said(&self) -> String {
-        let left = self.uncovered();
-        if left.is_empty() {
-            "nothing".into()
-        } else {
-            left.join(", ")
-        }
-    }
 }
 
 pub fn camera(config: &Config, command: &CameraCommand) -> CommandResult {
@@ -209,7 +170,7 @@ fn capture(config: &Config, a: &CaptureArgs) -> CommandResult {
         let photo = find_board(file.display().to_string(), &gray, &options);
         let line = match &photo.board {
             Ok(board) => {
-                coverage.add(board.corners.iter().map(|c| (c.pixel.x, c.pixel.y)), (w, h));
+                coverage.add(board.corners.iter().map(|c| c.pixel), [w, h]);
                 format!(
                     "{}: board {}×{} ({} corners); not yet covered: {}",
                     file.display(),

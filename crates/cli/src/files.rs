@@ -1,35 +1,18 @@
-//! The user's files: images read within bounds, outputs checked before the work (never an
-//! input, a place that can be written) and written whole or not at all (a temporary file
-//! beside the target, renamed into place).
+//! The user's files as the commands meet them: outputs checked before the work (never an
+//! input, a place that can be written); reading within bounds and writing whole or not at all
+//! are `hephaestus_config::files`'.
 
-use std::io::{BufReader, Write};
 use std::os::unix::fs::MetadataExt;
 use std::path::{Path, PathBuf};
 
-use hephaestus_config::files::open_regular;
+use hephaestus_config::files;
 use image::RgbImage;
 
 use crate::output::Failure;
 
-/// Largest image file read (bytes).
-const IMAGE_FILE_LIMIT: u64 = 256 << 20;
-/// Largest decoded image side (pixels), as the camera files allow.
-const IMAGE_SIDE_LIMIT: u32 = hephaestus_camera::MAX_IMAGE_SIDE;
-
-/// An image file (PNG or JPEG) as 8-bit RGB, refusing what is not a regular file, files over
-/// 256 MiB and images over 16384 pixels a side (decompression bombs).
+/// An image file as 8-bit RGB, read within bounds (`hephaestus_config::files::load_image`).
 pub fn load_image(path: &Path) -> Result<RgbImage, Failure> {
-    let bad =
-        |e: &dyn std::fmt::Display| Failure::BadInput(format!("cannot read image {}: {e}", path.display()));
-    let file = open_regular(path, IMAGE_FILE_LIMIT).map_err(Failure::bad_input)?;
-    let mut reader = image::ImageReader::new(BufReader::new(file))
-        .with_guessed_format()
-        .map_err(|e| bad(&e))?;
-    let mut limits = image::Limits::default();
-    limits.max_image_width = Some(IMAGE_SIDE_LIMIT);
-    limits.max_image_height = Some(IMAGE_SIDE_LIMIT);
-    reader.limits(limits);
-    reader.decode().map(|i| i.to_rgb8()).map_err(|e| bad(&e))
+    files::load_image(path).map_err(Failure::bad_input)
 }
 
 /// Whether `output` names the same file as `input` (both existing: same device and inode, so
@@ -141,27 +124,9 @@ fn image_format(path: &Path) -> Result<image::ImageFormat, Failure> {
     }
 }
 
-/// Write `bytes` to `path` whole or not at all: a temporary file beside it, renamed into place.
+/// Write `bytes` to `path` whole or not at all.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), Failure> {
-    let failed = |e: std::io::Error| Failure::Output(format!("cannot write {}: {e}", path.display()));
-    let name = path
-        .file_name()
-        .ok_or_else(|| Failure::BadInput(format!("cannot write {}: not a file name", path.display())))?;
-    let mut tmp_name = std::ffi::OsString::from(".");
-    tmp_name.push(name);
-    tmp_name.push(format!(".tmp-{}", std::process::id()));
-    let tmp = path.with_file_name(tmp_name);
-    let written = std::fs::File::create(&tmp).and_then(|mut f| {
-        f.write_all(bytes)?;
-        f.sync_all()
-    });
-    match written.and_then(|()| std::fs::rename(&tmp, path)) {
-        Ok(()) => Ok(()),
-        Err(e) => {
-            let _ = std::fs::remove_file(&tmp);
-            Err(failed(e))
-        }
-    }
+    files::write_atomic(path, bytes).map_err(|e| Failure::Output(e.to_string()))
 }
 
 /// Encode `image` in the format its extension names and write it atomically.

@@ -10,10 +10,7 @@ use hephaestus_config::Config;
 use hephaestus_config::edit::Setting;
 use hephaestus_kinematics::ArmModel;
 use hephaestus_link::lx224::{BusPort, Command, DEG_PER_TICK, Lx224Bus, Reply};
-use hephaestus_link::{
-    ArmLink, GripperOpening, HidTransport, LinkError, Lx224Link, PacketLink, RetryPolicy, UdpTransport,
-    WallClock,
-};
+use hephaestus_link::{ArmLink, GripperOpening, LinkError, LinkSpec, RetryPolicy, WallClock};
 use hephaestus_sim::{Fault, FaultPlan, FirmwareServer, VirtualBus, VirtualFirmware, VirtualServo};
 use hephaestus_vision::BallColor;
 use hephaestus_workstation::{Workstation, WorkstationOptions};
@@ -86,6 +83,7 @@ pub fn emulate(config: &Config, args: &EmulateArgs, json_out: bool) -> CommandRe
             seed: args.seed,
             model: config.arm_model().map_err(Failure::bad_input)?,
             faults: plan,
+            bins: config.sorter.bins_on_table(),
         };
         let station = Workstation::spawn(options).map_err(Failure::bad_input)?;
         let (udp, http) = (
@@ -127,9 +125,9 @@ pub fn emulate(config: &Config, args: &EmulateArgs, json_out: bool) -> CommandRe
 
 #[derive(Args)]
 pub struct ArmArgs {
-    /// How to reach the arm: udp://ADDR, hid, or lx224:PATH.
+    /// How to reach the arm: udp://HOST:PORT, hid (or hid:/dev/hidrawN), or lx224:PATH.
     #[arg(long, value_name = "LINK")]
-    pub link: String,
+    pub link: LinkSpec,
     #[command(subcommand)]
     pub action: ArmAction,
 }
@@ -190,31 +188,16 @@ pub enum ArmAction {
     },
 }
 
-/// Open the link named by `spec`, checked against the arm's actuator limits.
-pub fn open_link(spec: &str, config: &Config, model: &ArmModel) -> Result<Box<dyn ArmLink>, Failure> {
-    let actuator_limits = model.actuator_limits();
-    let retry = config.link.retry().map_err(Failure::bad_input)?;
-    let fault = |e: LinkError| Failure::Unmet(e.to_string());
-    if let Some(addr) = spec.strip_prefix("udp://") {
-        let t = UdpTransport::connect(addr).map_err(|e| Failure::BadInput(e.to_string()))?;
-        Ok(Box::new(PacketLink::new(t, actuator_limits, retry)))
-    } else if spec == "hid" {
-        let t = HidTransport::open_arm().map_err(fault)?;
-        Ok(Box::new(PacketLink::new(t, actuator_limits, retry)))
-    } else if let Some(path) = spec.strip_prefix("lx224:") {
-        let mut bus = Lx224Bus::open(path).map_err(fault)?;
-        bus.retry = retry;
-        let settings = config
-            .link
-            .lx224_link(actuator_limits)
-            .map_err(Failure::bad_input)?;
-        let link = Lx224Link::start(bus, settings, Arc::new(WallClock::new())).map_err(fault)?;
-        Ok(Box::new(link))
-    } else {
-        Err(Failure::BadInput(format!(
-            "unknown link `{spec}`: use udp://ADDR, hid or lx224:PATH"
-        )))
-    }
+/// Open the link named by `spec`, checked against the arm's actuator limits: a bad `[link]`
+/// value or network address is bad input (2), a device that is absent or silent unmet (3).
+pub fn open_link(spec: &LinkSpec, config: &Config, model: &ArmModel) -> Result<Box<dyn ArmLink>, Failure> {
+    spec.open(&config.link, model.actuator_limits())
+        .map_err(|e| match (spec, &e) {
+            (_, LinkError::Invalid { .. }) | (LinkSpec::Udp(_), LinkError::Open { .. }) => {
+                Failure::bad_input(e)
+            }
+            _ => Failure::unmet(e),
+        })
 }
 
 /// What `arm teach` stores.
@@ -515,7 +498,16 @@ pub fn servo(config: &Config, args: &ServoArgs) -> CommandResult {
                 format!("servo {id} moving to {pos} in {ms} ms\n"),
             )
         }
-        ServoAction::Id { old, new } => change_id(&mut bus, old, new, fault)?,
+        ServoAction::Id { old, new } => {
+            let now = bus.change_id(old, new).map_err(|e| match e {
+                LinkError::IdTaken { .. } => Failure::unmet(e),
+                e => fault(e),
+            })?;
+            (
+                json!({ "old": old, "id": now }),
+                format!("servo {old} is now {now}\n"),
+            )
+        }
         ServoAction::Offset { id, ticks } => {
             bus.write(id, Command::AngleOffsetAdjust { offset: ticks })
                 .map_err(fault)?;
@@ -595,35 +587,4 @@ fn scan(bus: &mut Lx224Bus<impl BusPort>) -> Result<(serde_json::Value, String),
         .map(|(id, p)| json!({"id": id, "position": p}))
         .collect();
     Ok((json!({ "servos": servos }), human))
-}
-
-/// Give servo `old` the id `new`, refusing when a servo answers on `new` already: two servos
-/// with one id answer on top of each other.
-fn change_id(
-    bus: &mut Lx224Bus<impl BusPort>,
-    old: u8,
-    new: u8,
-    fault: impl Fn(LinkError) -> Failure,
-) -> Result<(serde_json::Value, String), Failure> {
-    if old == new {
-        return Err(Failure::BadInput(format!("servo {old} has id {new} already")));
-    }
-    match bus.position(new) {
-        Err(LinkError::ServoSilent { .. }) => {}
-        Ok(_) | Err(LinkError::Corrupt { .. }) => {
-            return Err(Failure::Unmet(format!(
-                "id {new} is taken: a servo answers on it; give that one another id first"
-            )));
-        }
-        Err(e) => return Err(fault(e)),
-    }
-    bus.position(old).map_err(&fault)?;
-    bus.write(old, Command::IdWrite { new_id: new }).map_err(&fault)?;
-    let Reply::Id(now) = bus.read(new, Command::IdRead).map_err(&fault)? else {
-        return Err(Failure::Unmet("ID_READ gave an unexpected answer".into()));
-    };
-    Ok((
-        json!({ "old": old, "id": now }),
-        format!("servo {old} is now {now}\n"),
-    ))
 }

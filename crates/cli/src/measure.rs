@@ -20,9 +20,9 @@ use crate::output::{CommandResult, Failure, Report, note};
 
 #[derive(Args)]
 pub struct BoardToRobotArgs {
-    /// How to reach the arm: udp://ADDR, hid, or lx224:PATH.
+    /// How to reach the arm: udp://HOST:PORT, hid (or hid:/dev/hidrawN), or lx224:PATH.
     #[arg(long, value_name = "LINK")]
-    link: String,
+    link: hephaestus_link::LinkSpec,
     /// The board's inner corners to touch, as COL,ROW (0,0 is the first corner of the board's
     /// grid); three or more that span the board.
     #[arg(long, num_args = 3.., value_name = "COL,ROW", required = true)]

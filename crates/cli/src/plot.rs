@@ -52,18 +52,6 @@ pub fn save_png(path: &Path, image: &RgbImage) -> Result<serde_json::Value, Fail
     Ok(json!({ "path": path, "width": image.width(), "height": image.height() }))
 }
 
-/// The bins a real workstation's plots and recording show: one under each `[sorter]` drop point,
-/// since the configuration knows where the tool lets go, not where the boxes stand.
-pub fn bins_at_drops(config: &Config) -> Vec<Bin> {
-    let radius = config.camera.ball_radius_mm;
-    config
-        .sorter
-        .bins
-        .iter()
-        .map(|b| Bin::at_drop(b.color.clone(), b.drop_mm, radius))
-        .collect()
-}
-
 fn plot_failure(e: hephaestus_viz::PlotError) -> Failure {
     Failure::Unmet(e.to_string())
 }

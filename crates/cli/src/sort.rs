@@ -7,8 +7,7 @@ use std::time::Instant;
 use clap::{Args, ValueEnum};
 use hephaestus_arm::{Arm, ArmError, ArmSettings};
 use hephaestus_config::Config;
-use hephaestus_link::NO_GRIPPER_ON_THE_BUS;
-use hephaestus_link::WallClock;
+use hephaestus_link::{LinkSpec, WallClock};
 use hephaestus_scenario::{SimReport, SimSetup, evaluate, renderer, simulate, vision_for};
 use hephaestus_sim::{FrameSize, GreenShade, Lighting, SceneSpec, World};
 use hephaestus_sorter::{FrameSource, Observer, Perception, SortEvent, run_observed};
@@ -82,7 +81,7 @@ pub struct SortArgs {
     /// Sort with the real arm instead: its firmware (udp://ADDR, hid) or its servo bus
     /// (lx224:PATH), with the webcam and the calibration below.
     #[arg(long, requires_all = ["frames", "camera", "extrinsics"])]
-    link: Option<String>,
+    link: Option<LinkSpec>,
     /// The webcam (V4L2), e.g. /dev/video0.
     #[arg(long, value_name = "/dev/videoN", requires = "link", group = "frames")]
     camera_device: Option<PathBuf>,
@@ -235,6 +234,7 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Comman
             GreenKind::Lime => GreenShade::Lime,
             GreenKind::Dark => GreenShade::Dark,
         },
+        bins: config.sorter.bins_on_table(),
     };
     let size = match a.frame {
         FrameKind::Svga => FrameSize::Svga,
@@ -243,8 +243,7 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Comman
     let shared = renderer(size);
     let setup = setup(config, a.realtime)?;
     let model = setup.model.clone();
-    // The simulator's bins, for the recording and the plots.
-    let bins = hephaestus_sim::default_bins();
+    let bins = spec.bins.clone();
     let mut recording = record::start(a.record.as_deref(), a.serve, config, &model, bins.clone())?;
     let mut plots = SortPlots::default();
     let r =
@@ -315,17 +314,14 @@ impl FrameSource for WebcamEyes {
 fn sort_real(
     config: &Config,
     a: &SortArgs,
-    link: &str,
+    link: &LinkSpec,
     frames: &CameraSource,
     camera: &Path,
     extrinsics: &Path,
 ) -> CommandResult {
     // A sort grasps: refused before anything opens or moves on a link with no gripper.
-    if link.starts_with("lx224:") && config.link.lx224_gripper.is_none() {
-        return Err(Failure::Unmet(format!(
-            "cannot sort over {link}: {NO_GRIPPER_ON_THE_BUS}"
-        )));
-    }
+    link.check_can_grasp(&config.link)
+        .map_err(|e| Failure::Unmet(format!("cannot sort over {link}: {e}")))?;
     let camera = load_camera(camera)?;
     let pose = load_extrinsics(extrinsics)?.pose().map_err(Failure::bad_input)?;
     let perception = Perception {
@@ -343,7 +339,7 @@ fn sort_real(
     // From the first move on, Ctrl-C stops the arm where it is; the report so far still comes.
     arm.settings.on_stop = config.link.on_stop;
     arm.stop_on(crate::interrupt::install());
-    let bins = crate::plot::bins_at_drops(config);
+    let bins = config.sorter.bins_on_table();
     let mut recording = record::start(a.record.as_deref(), a.serve, config, arm.model(), bins.clone())?;
     let wall = Instant::now();
     let mut plots = SortPlots::default();

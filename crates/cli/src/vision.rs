@@ -4,10 +4,10 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use clap::{Args, Subcommand};
-use hephaestus_camera::{Camera, Extrinsics};
+use hephaestus_camera::{BoardPose, Camera};
 use hephaestus_config::Config;
 use hephaestus_vision::{BallColor, Detections, TuneFrame, VisionError, propose_classes_from};
-use nalgebra::Vector3;
+use nalgebra::{Vector2, Vector3};
 use serde_json::json;
 
 use crate::files::{Output, check_outputs, load_image, save_image, write_atomic};
@@ -62,7 +62,12 @@ pub fn detect(config: &Config, config_path: Option<&Path>, args: &DetectArgs) ->
     check_outputs(&inputs, &outputs)?;
     let detector = config.detector().map_err(Failure::bad_input)?;
     let calibration = match (&args.camera, &args.extrinsics) {
-        (Some(c), Some(e)) => Some((crate::camera::load_camera(c)?, crate::camera::load_extrinsics(e)?)),
+        (Some(c), Some(e)) => Some((
+            crate::camera::load_camera(c)?,
+            crate::camera::load_extrinsics(e)?
+                .pose()
+                .map_err(Failure::bad_input)?,
+        )),
         _ => None,
     };
     let image = load_image(&args.image)?;
@@ -88,14 +93,14 @@ pub fn detect(config: &Config, config_path: Option<&Path>, args: &DetectArgs) ->
     let mut human = detections_text(&found, elapsed_ms);
     let mut json = serde_json::to_value(&found).map_err(Failure::bad_input)?;
     json["elapsed_ms"] = json!(elapsed_ms);
-    if let Some((cam, ext)) = &calibration {
-        let located_balls = locate_balls(config, cam, ext, &found, &mut json, &mut human);
+    if let Some((cam, pose)) = &calibration {
+        let located_balls = locate_balls(config, cam, pose, &found, &mut json, &mut human);
         if let Some(out) = &args.top_view {
             let view = hephaestus_viz::TopView {
                 board: Some((hephaestus_camera::Board::printed(), config.camera.board_to_robot)),
                 located: located_balls,
                 truth: Vec::new(),
-                bins: crate::plot::bins_at_drops(config),
+                bins: config.sorter.bins_on_table(),
                 ball_radius_mm: config.camera.ball_radius_mm,
             };
             let plot = hephaestus_viz::top_view(&view).map_err(Failure::unmet)?;
@@ -133,22 +138,15 @@ fn detections_text(found: &Detections, elapsed_ms: f64) -> String {
 fn locate_balls(
     config: &Config,
     cam: &Camera,
-    ext: &Extrinsics,
+    pose: &BoardPose,
     found: &Detections,
     json: &mut serde_json::Value,
     human: &mut String,
 ) -> Vec<(BallColor, Vector3<f64>)> {
     let mut located_balls = Vec::new();
     for (k, b) in found.balls.iter().enumerate() {
-        let located = crate::camera::locate_point(
-            cam,
-            ext,
-            &config.camera,
-            b.pixel[0],
-            b.pixel[1],
-            config.camera.ball_radius_mm,
-        );
-        match located {
+        let px = Vector2::new(b.pixel[0], b.pixel[1]);
+        match config.camera.locate(cam, pose, &px, config.camera.ball_radius_mm) {
             Some((board, robot)) => {
                 json["balls"][k]["board_mm"] = json!([board.x, board.y]);
                 json["balls"][k]["robot_mm"] = json!([robot.x, robot.y, robot.z]);

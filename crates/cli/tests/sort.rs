@@ -109,6 +109,45 @@ fn sort_with_1080p_frames_sees_them_whole() {
     assert_eq!(run(&["sort", "--frame", "640x480"]).status.code(), Some(2));
 }
 
+/// A bin moved in the configuration is where the simulated world stands it and where the
+/// sorter drops into it: one bin table (before, the world kept its built-in bins and yellow was
+/// "never sorted").
+#[test]
+fn a_bin_moved_in_the_config_is_moved_in_the_world_too() {
+    let dir = common::scratch("moved-bin");
+    let config = dir.join("hephaestus.toml");
+    let built_in = run(&["config"]);
+    assert!(built_in.status.success());
+    let text = String::from_utf8(built_in.stdout).unwrap();
+    // The yellow bin from beside the red one to 50 mm further out along the table's edge.
+    let moved = text.replacen(
+        "drop_mm = [25.0, -140.0, 70.0]",
+        "drop_mm = [25.0, -190.0, 70.0]",
+        1,
+    );
+    assert_ne!(
+        moved, text,
+        "the built-in yellow bin is where this test expects it"
+    );
+    std::fs::write(&config, moved).unwrap();
+    let out = run(&["--config", common::s(&config), "sort", "--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(
+        (v["sorted"].as_u64(), v["total"].as_u64()),
+        (Some(4), Some(4)),
+        "{v}"
+    );
+    let yellow = v["balls"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|b| b["color"] == "yellow")
+        .unwrap();
+    assert_eq!(yellow["bin"], "yellow", "{yellow}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn bad_sort_requests_exit_2() {
     assert_eq!(run(&["sort", "--colors", "blue"]).status.code(), Some(2));

@@ -1,12 +1,22 @@
-//! Reading the user's files without trusting them: only regular files (a FIFO would block on
-//! open, `/dev/zero` never ends), and never more than a stated number of bytes.
+//! The user's files, never trusted: only regular files are read (a FIFO would block on open,
+//! `/dev/zero` never ends), never more than a stated number of bytes, images within a size
+//! (decompression bombs); a folder of photos in natural order; every output written whole or
+//! not at all.
 
 use std::fs::File;
-use std::io::Read;
+use std::io::{BufReader, Read, Write};
 use std::path::{Path, PathBuf};
+
+use image::RgbImage;
 
 /// Largest TOML file read (configuration, camera, extrinsics): far above any real one.
 pub const TOML_LIMIT: u64 = 1 << 20;
+/// Largest image file read (bytes).
+pub const IMAGE_FILE_LIMIT: u64 = 256 << 20;
+/// Largest decoded image side (pixels), as the camera files allow.
+pub const IMAGE_SIDE_LIMIT: u32 = hephaestus_camera::MAX_IMAGE_SIDE;
+/// The extensions of the photos a folder is read for.
+const PHOTO_EXTENSIONS: [&str; 3] = ["png", "jpg", "jpeg"];
 
 /// Why a file could not be read.
 #[derive(Debug, thiserror::Error)]
@@ -41,6 +51,25 @@ pub enum FileError {
     NotText {
         /// The file.
         path: PathBuf,
+    },
+    /// Not an image this build decodes, or a broken one.
+    #[error("cannot read image {}: {source}", path.display())]
+    Image {
+        /// The file.
+        path: PathBuf,
+        /// What the decoder said.
+        #[source]
+        source: image::ImageError,
+    },
+    /// An output could not be written (a full disk, no permission); nothing was left half
+    /// written.
+    #[error("cannot write {}: {source}", path.display())]
+    Write {
+        /// The file.
+        path: PathBuf,
+        /// What the system said.
+        #[source]
+        source: std::io::Error,
     },
 }
 
@@ -113,9 +142,114 @@ pub fn read_text(path: &Path, limit: u64) -> Result<String, FileError> {
     })
 }
 
+/// An image file (PNG or JPEG) as 8-bit RGB, refusing what is not a regular file, files over
+/// [`IMAGE_FILE_LIMIT`] and images over [`IMAGE_SIDE_LIMIT`] pixels a side.
+pub fn load_image(path: &Path) -> Result<RgbImage, FileError> {
+    let bad = |source| FileError::Image {
+        path: path.to_owned(),
+        source,
+    };
+    let file = open_regular(path, IMAGE_FILE_LIMIT)?;
+    let mut reader = image::ImageReader::new(BufReader::new(file))
+        .with_guessed_format()
+        .map_err(|source| FileError::Io {
+            path: path.to_owned(),
+            source,
+        })?;
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(IMAGE_SIDE_LIMIT);
+    limits.max_image_height = Some(IMAGE_SIDE_LIMIT);
+    reader.limits(limits);
+    reader.decode().map(|i| i.to_rgb8()).map_err(bad)
+}
+
+/// The photos `paths` name: each file as given, each folder's PNG and JPEG files in natural
+/// order (`Image2` before `Image10`, as cameras and people number them).
+pub fn image_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, FileError> {
+    let mut files = Vec::new();
+    for p in paths {
+        if !p.is_dir() {
+            files.push(p.clone());
+            continue;
+        }
+        let io = |source| FileError::Io {
+            path: p.clone(),
+            source,
+        };
+        let mut inside = Vec::new();
+        for entry in std::fs::read_dir(p).map_err(io)? {
+            let path = entry.map_err(io)?.path();
+            let photo = path
+                .extension()
+                .is_some_and(|x| PHOTO_EXTENSIONS.contains(&x.to_string_lossy().to_lowercase().as_str()));
+            if photo {
+                inside.push(path);
+            }
+        }
+        inside.sort_by(|a, b| natord::compare(&a.to_string_lossy(), &b.to_string_lossy()));
+        files.extend(inside);
+    }
+    Ok(files)
+}
+
+/// Write `bytes` to `path` whole or not at all: a temporary file beside it (so the rename stays
+/// on one file system), synced, then renamed into place; on failure it is removed.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
+    let failed = |source| FileError::Write {
+        path: path.to_owned(),
+        source,
+    };
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let mut tmp = tempfile::Builder::new()
+        .prefix(".hephaestus-")
+        .tempfile_in(dir)
+        .map_err(failed)?;
+    tmp.write_all(bytes)
+        .and_then(|()| tmp.as_file().sync_all())
+        .map_err(failed)?;
+    tmp.persist(path).map_err(|e| failed(e.error))?;
+    Ok(())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_folder_of_photos_is_read_in_natural_order() {
+        let dir = tempfile::tempdir().unwrap();
+        for name in [
+            "Image10.png",
+            "Image2.jpg",
+            "Image1.PNG",
+            "notes.txt",
+            "Image9.jpeg",
+        ] {
+            std::fs::write(dir.path().join(name), b"").unwrap();
+        }
+        let names: Vec<String> = image_files(&[dir.path().to_owned()])
+            .unwrap()
+            .iter()
+            .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names, ["Image1.PNG", "Image2.jpg", "Image9.jpeg", "Image10.png"]);
+    }
+
+    #[test]
+    fn an_atomic_write_replaces_whole_and_leaves_no_temporary() {
+        let dir = tempfile::tempdir().unwrap();
+        let f = dir.path().join("out.toml");
+        std::fs::write(&f, "old").unwrap();
+        write_atomic(&f, b"new").unwrap();
+        assert_eq!(std::fs::read_to_string(&f).unwrap(), "new");
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+        // Into a folder that is not there: an error naming the file, nothing written.
+        let err = write_atomic(&dir.path().join("no/such.toml"), b"x").unwrap_err();
+        assert!(err.to_string().contains("such.toml"), "{err}");
+    }
 
     #[test]
     fn devices_and_directories_are_refused_without_reading() {

@@ -65,15 +65,7 @@ impl HidTransport {
             .read(true)
             .write(true)
             .open(path)
-            .map_err(|e| LinkError::Open {
-                path: path.display().to_string(),
-                reason: match e.kind() {
-                    std::io::ErrorKind::PermissionDenied => {
-                        format!("{e} (see README: udev rule for /dev/hidraw*)")
-                    }
-                    _ => e.to_string(),
-                },
-            })?;
+            .map_err(|e| LinkError::open(&path.display().to_string(), e))?;
         Ok(Self::from_file(file, &path.display().to_string()))
     }
 

@@ -15,6 +15,7 @@ mod hid;
 mod interpolation;
 pub mod lx224;
 mod packet;
+mod spec;
 mod udp;
 
 use std::time::Duration;
@@ -26,6 +27,7 @@ pub use hid::{HEPHAESTUS_PID, HEPHAESTUS_VID, HidTransport, find_hidraw};
 pub use interpolation::{Interpolation, Move};
 pub use lx224::link::{Lx224Joint, Lx224Link, Lx224LinkConfig, NO_GRIPPER_ON_THE_BUS};
 pub use packet::{PACKET_LEN, Packet, PacketLink, PacketTransport, command};
+pub use spec::{LINK_SPELLINGS, LinkSpec};
 pub use udp::UdpTransport;
 
 /// Joint positions and velocities (rad, rad/s), as `measured_js` and `setpoint_js` return them.
@@ -177,6 +179,12 @@ pub enum LinkError {
         /// The command id sent.
         id: u32,
     },
+    /// A bus id a servo answers on already.
+    #[error("id {id} is taken: a servo answers on it; give that one another id first")]
+    IdTaken {
+        /// The id asked for.
+        id: u8,
+    },
     /// A reply that is not what was asked for.
     #[error("malformed reply: {0}")]
     Malformed(String),
@@ -197,13 +205,17 @@ pub enum LinkError {
     /// An argument out of its range (the message says which).
     #[error("{0}")]
     BadArgument(String),
+    /// A link spelled in no known way.
+    #[error("unknown link `{0}`: use {LINK_SPELLINGS}")]
+    UnknownLink(String),
     /// The device could not be opened.
-    #[error("cannot open {path}: {reason}")]
+    #[error("cannot open {path}: {source}{}", permission_hint(source))]
     Open {
-        /// The device.
+        /// The device (or network address).
         path: String,
         /// What the system said.
-        reason: String,
+        #[source]
+        source: IoFailure,
     },
     /// No arm board among the HID devices.
     #[error("no Hephaestus arm (USB {vid:04x}:{pid:04x}) found among /dev/hidraw*")]
@@ -235,7 +247,23 @@ pub enum LinkError {
     Stopped(String),
 }
 
+/// What to do about a device the user may not open.
+fn permission_hint(e: &IoFailure) -> &'static str {
+    if e.kind() == std::io::ErrorKind::PermissionDenied {
+        " (see README: device permissions, a udev rule for /dev/hidraw* or the dialout group for serial adapters)"
+    } else {
+        ""
+    }
+}
+
 impl LinkError {
+    pub(crate) fn open(path: &str, e: impl Into<std::io::Error>) -> Self {
+        LinkError::Open {
+            path: path.to_owned(),
+            source: IoFailure(std::sync::Arc::new(e.into())),
+        }
+    }
+
     pub(crate) fn io(what: &str, e: impl Into<std::io::Error>) -> Self {
         LinkError::Io {
             what: what.to_owned(),

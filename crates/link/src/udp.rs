@@ -14,26 +14,16 @@ pub struct UdpTransport {
 impl UdpTransport {
     /// Talk to the board (or emulator) at `addr`, e.g. `127.0.0.1:1865`.
     pub fn connect(addr: &str) -> Result<Self, LinkError> {
-        let peer = addr
-            .to_socket_addrs()
-            .map_err(|e| LinkError::Open {
-                path: addr.to_owned(),
-                reason: e.to_string(),
-            })?
-            .next()
-            .ok_or_else(|| LinkError::Open {
-                path: addr.to_owned(),
-                reason: "no address".into(),
-            })?;
+        let open = |e| LinkError::open(addr, e);
+        let peer = addr.to_socket_addrs().map_err(open)?.next().ok_or_else(|| {
+            open(std::io::Error::new(
+                std::io::ErrorKind::NotFound,
+                "the name has no address",
+            ))
+        })?;
         let local = if peer.is_ipv4() { "0.0.0.0:0" } else { "[::]:0" };
-        let socket = UdpSocket::bind(local).map_err(|e| LinkError::Open {
-            path: addr.to_owned(),
-            reason: e.to_string(),
-        })?;
-        socket.connect(peer).map_err(|e| LinkError::Open {
-            path: addr.to_owned(),
-            reason: e.to_string(),
-        })?;
+        let socket = UdpSocket::bind(local).map_err(open)?;
+        socket.connect(peer).map_err(open)?;
         Ok(UdpTransport { socket, peer })
     }
 }

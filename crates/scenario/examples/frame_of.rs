@@ -5,7 +5,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (Some(seed), Some(out)) = (a.get(1).and_then(|s| s.parse::<u64>().ok()), a.get(2)) else {
         return Err("usage: frame_of SEED OUT.png".into());
     };
-    let spec = hephaestus_scenario::evaluation_scene(seed);
+    let spec = hephaestus_scenario::evaluation_scene(seed, &Default::default());
     println!("{spec:?}");
     let mut w = World::new(
         &spec,

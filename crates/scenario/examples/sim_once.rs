@@ -5,9 +5,9 @@ use hephaestus_scenario::*;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let seed = std::env::args().nth(1).and_then(|s| s.parse().ok()).unwrap_or(1);
-    let spec = evaluation_scene(seed);
-    println!("{spec:?}");
     let setup = SimSetup::default();
+    let spec = evaluation_scene(seed, &setup.sorter);
+    println!("{spec:?}");
     let r = simulate(&spec, &setup, renderer(evaluation_frame(seed)), &mut ())?;
     for t in &r.transitions {
         println!("{:7.2} {:>12} -> {:<12} {}", t.t, t.from, t.to, t.why);

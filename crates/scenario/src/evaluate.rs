@@ -148,7 +148,7 @@ pub fn evaluate(
                     }
                     let seed = scene_seed(seed, k);
                     let r = simulate(
-                        &evaluation_scene(seed),
+                        &evaluation_scene(seed, &setup.sorter),
                         setup,
                         shared(evaluation_frame(seed)),
                         &mut (),

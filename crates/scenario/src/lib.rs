@@ -7,7 +7,7 @@
 //!
 //! ```no_run
 //! use hephaestus_scenario::{SimSetup, evaluation_scene, renderer, simulate};
-//! let report = simulate(&evaluation_scene(1), &SimSetup::default(), renderer(hephaestus_sim::FrameSize::Svga), &mut ())?;
+//! let report = simulate(&evaluation_scene(1, &Default::default()), &SimSetup::default(), renderer(hephaestus_sim::FrameSize::Svga), &mut ())?;
 //! assert_eq!(report.sorted, report.total);
 //! # Ok::<(), hephaestus_scenario::ScenarioError>(())
 //! ```

@@ -412,8 +412,8 @@ impl Effect {
 /// A randomised scene of the evaluation (`sim-eval`): light from dim and warm to bright and
 /// cold, noise, one to six balls, touching pairs and a distractor now and then, and one of the
 /// real-frame [`Effect`]s (see [`evaluation_effect`]), lime or dark green balls (see
-/// [`evaluation_green`]).
-pub fn evaluation_scene(seed: u64) -> SceneSpec {
+/// [`evaluation_green`]), on a table with the bins of `sorter`.
+pub fn evaluation_scene(seed: u64, sorter: &SorterConfig) -> SceneSpec {
     use rand::{RngExt, SeedableRng};
     let mut rng = rand::rngs::SmallRng::seed_from_u64(seed);
     SceneSpec {
@@ -426,6 +426,7 @@ pub fn evaluation_scene(seed: u64) -> SceneSpec {
         touching: rng.random::<f64>() < 0.3,
         distractor: rng.random::<f64>() < 0.3,
         green: evaluation_green(seed),
+        bins: sorter.bins_on_table(),
     }
 }
 

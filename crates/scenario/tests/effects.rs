@@ -85,7 +85,7 @@ fn check(size: FrameSize, seeds: &[u64]) -> (usize, [usize; 2]) {
     // Green balls checked of each shade (the course's lime, another workstation's dark green).
     let mut greens = [0usize; 2];
     for &seed in seeds {
-        let spec = evaluation_scene(seed);
+        let spec = evaluation_scene(seed, &Default::default());
         let world = World::new(&spec, shared.clone());
         let found = detector.detect(&shared.render(&world.scene(), seed));
         let effect = evaluation_effect(seed);

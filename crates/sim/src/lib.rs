@@ -20,6 +20,5 @@ pub use firmware::{FirmwareTransport, PLANNER_PERIOD, ServoDynamics, VirtualFirm
 pub use scene::{Capsule, FrameSize, Lighting, Look, Renderer, Scene, SimBall, look_at, mounted_camera};
 pub use udp_server::FirmwareServer;
 pub use world::{
-    BallPlace, BoardPlace, GreenShade, SceneSpec, World, ball_rgb, default_bins, held_board_pose,
-    mounted_renderer,
+    BallPlace, BoardPlace, GreenShade, SceneSpec, World, ball_rgb, held_board_pose, mounted_renderer,
 };

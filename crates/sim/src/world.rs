@@ -132,25 +132,9 @@ pub struct SceneSpec {
     pub distractor: bool,
     /// Which green the green balls are.
     pub green: GreenShade,
-}
-
-/// The four bins of one team's layout on the real workstation, on the table beside the board.
-pub fn default_bins() -> Vec<Bin> {
-    [
-        ("yellow", 25.0, -140.0),
-        ("orange", 75.0, 140.0),
-        ("red", 75.0, -140.0),
-        ("green", 25.0, 140.0),
-    ]
-    .iter()
-    .map(|&(c, x, y)| Bin {
-        color: BallColor::from(c),
-        rgb: ball_rgb(c),
-        center_mm: [x, y],
-        half_size_mm: 22.0,
-        height_mm: 30.0,
-    })
-    .collect()
+    /// The bins on the table (the `[sorter]` section's, as `SorterConfig::bins_on_table` stands
+    /// them; `hephaestus_workspace::course_bins` for the built-in layout).
+    pub bins: Vec<Bin>,
 }
 
 impl World {
@@ -171,7 +155,7 @@ impl World {
             FaultPlan::new(&[], spec.seed),
         )));
         let mut rng = SmallRng::seed_from_u64(spec.seed);
-        let bins = default_bins();
+        let bins = spec.bins.clone();
         let balls = place_balls(&model, &bins, &[], spec, &mut rng);
         let clutter = if spec.distractor {
             // A purple cap, as round as a ball but of no class.
@@ -426,7 +410,7 @@ fn place_balls(
         })
     };
     let mut tries = 0;
-    while balls.len() < spec.balls && tries < 10_000 {
+    while balls.len() < spec.balls && !spec.colors.is_empty() && tries < 10_000 {
         tries += 1;
         let color = spec.colors[balls.len() % spec.colors.len()].clone();
         let touching_pair = spec.touching && balls.len() % 2 == 1;

@@ -1,6 +1,7 @@
 //! The `[sorter]` section: where home and the bins are, and how patient the state machine is.
 
 use hephaestus_vision::BallColor;
+use hephaestus_workspace::{Bin, COURSE_DROPS};
 use serde::{Deserialize, Serialize};
 
 /// A `[sorter]` value out of its range.
@@ -67,12 +68,8 @@ pub struct SorterConfig {
 }
 
 impl Default for SorterConfig {
-    /// The bins of one team's layout on the real workstation, 70 mm above the table.
+    /// The bins of one team's layout on the real workstation ([`COURSE_DROPS`]).
     fn default() -> Self {
-        let bin = |c: &str, x, y| BinConfig {
-            color: BallColor::from(c),
-            drop_mm: [x, y, 70.0],
-        };
         SorterConfig {
             home_mm: [100.0, 0.0, 140.0],
             look_deg: [-90.0, 86.14, 33.71],
@@ -82,12 +79,13 @@ impl Default for SorterConfig {
             max_attempts: 3,
             empty_looks: 2,
             timeout_s: 600.0,
-            bins: vec![
-                bin("yellow", 25.0, -140.0),
-                bin("orange", 75.0, 140.0),
-                bin("red", 75.0, -140.0),
-                bin("green", 25.0, 140.0),
-            ],
+            bins: COURSE_DROPS
+                .iter()
+                .map(|&(color, drop_mm)| BinConfig {
+                    color: BallColor::from(color),
+                    drop_mm,
+                })
+                .collect(),
             sequence: Sequence::Direct,
         }
     }
@@ -161,6 +159,15 @@ impl SorterConfig {
             finite(format!("sorter.bins[{i}].drop_mm"), &b.drop_mm)?;
         }
         Ok(())
+    }
+
+    /// The boxes on the table, one under each drop point: the one table the simulated world,
+    /// the plots and the recording all stand their bins by.
+    pub fn bins_on_table(&self) -> Vec<Bin> {
+        self.bins
+            .iter()
+            .map(|b| Bin::at_drop(b.color.clone(), b.drop_mm))
+            .collect()
     }
 
     /// The bin of `color`.

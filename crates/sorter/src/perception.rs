@@ -1,7 +1,7 @@
 //! Frames → balls in the robot frame: detector → pixel → board plane → height correction →
 //! robot frame, with each ball's colour.
 
-use hephaestus_camera::{BoardPose, Camera, WorkspaceGeometry, ball_center, camera_in_board, pixel_to_board};
+use hephaestus_camera::{BoardPose, Camera, WorkspaceGeometry, camera_in_board};
 use hephaestus_kinematics::{ArmModel, JointVector};
 use hephaestus_vision::BallColor;
 use hephaestus_vision::Detector;
@@ -36,20 +36,19 @@ pub struct Perception {
 impl Perception {
     /// The balls in `frame`, in the robot frame, height-corrected.
     pub fn locate(&self, frame: &RgbImage) -> Vec<Located> {
-        let c = camera_in_board(&self.pose);
+        let radius = self.geometry.ball_radius_mm;
         self.detector
             .detect(frame)
             .balls
             .iter()
             .filter_map(|b| {
                 let px = Vector2::new(b.pixel[0], b.pixel[1]);
-                let on_board = pixel_to_board(&self.camera, &self.pose, &px)?;
-                let centre = ball_center(&on_board, &c, self.geometry.ball_radius_mm);
+                let (_, robot) = self.geometry.locate(&self.camera, &self.pose, &px, radius)?;
                 Some(Located {
                     color: b.color.clone(),
                     pixel: px,
                     radius_px: b.radius_px,
-                    robot: self.geometry.board_to_robot.apply(&centre),
+                    robot,
                 })
             })
             .collect()

@@ -143,7 +143,7 @@ fn top_view_places_the_balls() {
             ("green".into(), Vector3::new(90.0, 60.0, 12.0)),
         ],
         truth: vec![("red".into(), Vector3::new(121.0, -41.0, 12.0))],
-        bins: vec![Bin::at_drop("red".into(), [60.0, -150.0, 40.0], 15.0)],
+        bins: vec![Bin::at_drop("red".into(), [60.0, -150.0, 40.0])],
         ball_radius_mm: 12.0,
     };
     let plot = top_view(&view).unwrap();

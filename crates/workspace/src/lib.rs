@@ -6,15 +6,37 @@
 
 use hephaestus_vision::BallColor;
 
+/// Half the side of the kit's bins (mm): boxes 44 mm square.
+pub const BIN_HALF_SIZE_MM: f64 = 22.0;
+/// The height of the kit's bins (mm).
+pub const BIN_HEIGHT_MM: f64 = 30.0;
+
+/// One team's layout on the real workstation, the built-in `[sorter] bins`: each colour's drop
+/// point (robot frame, mm), 70 mm above the table, beside the board.
+pub const COURSE_DROPS: [(&str, [f64; 3]); 4] = [
+    ("yellow", [25.0, -140.0, 70.0]),
+    ("orange", [75.0, 140.0, 70.0]),
+    ("red", [75.0, -140.0, 70.0]),
+    ("green", [25.0, 140.0, 70.0]),
+];
+
+/// The bins of the built-in layout ([`COURSE_DROPS`]), as [`Bin::at_drop`] stands them.
+pub fn course_bins() -> Vec<Bin> {
+    COURSE_DROPS
+        .iter()
+        .map(|&(color, drop)| Bin::at_drop(color.into(), drop))
+        .collect()
+}
+
 /// A drop-off bin: an open box on the table that takes the balls of one colour.
 ///
 /// ```
 /// use hephaestus_workspace::Bin;
-/// let bin = Bin::at_drop("red".into(), [75.0, -140.0, 60.0], 10.0);
+/// let bin = Bin::at_drop("red".into(), [75.0, -140.0, 70.0]);
 /// assert_eq!(bin.center_mm, [75.0, -140.0]);
 /// assert!(bin.contains_xy(80.0, -130.0));
 /// assert!(!bin.contains_xy(75.0, -100.0));
-/// assert_eq!(bin.distance_xy(75.0, -100.0), 20.0);
+/// assert_eq!(bin.distance_xy(75.0, -100.0), 18.0);
 /// assert_eq!(bin.distance_xy(80.0, -130.0), 0.0);
 /// ```
 #[derive(Debug, Clone, PartialEq)]
@@ -32,16 +54,20 @@ pub struct Bin {
 }
 
 impl Bin {
-    /// The bin a `[sorter]` drop point stands for when nothing else is known of it: centred under
-    /// the point, two balls across and as tall as half its side, in the colour's display colour.
-    pub fn at_drop(color: BallColor, drop_mm: [f64; 3], ball_radius_mm: f64) -> Bin {
-        let half = 2.0 * ball_radius_mm;
+    /// The kit's box standing under a `[sorter]` drop point: the configuration knows where the
+    /// tool lets go, and the boxes stand centred under it. Painted in the surface colour of its
+    /// balls where the toolkit knows it (the simulator renders it so), else in their display colour.
+    pub fn at_drop(color: BallColor, drop_mm: [f64; 3]) -> Bin {
+        let rgb = color
+            .known()
+            .and_then(|k| k.surface_rgb)
+            .unwrap_or_else(|| color.display_rgb());
         Bin {
-            rgb: color.display_rgb(),
+            rgb,
             color,
             center_mm: [drop_mm[0], drop_mm[1]],
-            half_size_mm: half,
-            height_mm: half,
+            half_size_mm: BIN_HALF_SIZE_MM,
+            height_mm: BIN_HEIGHT_MM,
         }
     }
 

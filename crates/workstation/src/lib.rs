@@ -28,7 +28,8 @@ use hephaestus_sim::{
     BallPlace, BoardPlace, FaultPlan, FirmwareServer, Lighting, SceneSpec, World, held_board_pose,
     mounted_renderer,
 };
-use hephaestus_vision::{BallColor, KNOWN_COLORS};
+use hephaestus_vision::BallColor;
+use hephaestus_workspace::Bin;
 use rand::rngs::SmallRng;
 use rand::{RngExt, SeedableRng};
 use serde::Serialize;
@@ -67,6 +68,9 @@ pub struct WorkstationOptions {
     pub model: ArmModel,
     /// Faults the firmware injects.
     pub faults: FaultPlan,
+    /// The bins on the table (`SorterConfig::bins_on_table`): balls are put down in their
+    /// colours, clear of them.
+    pub bins: Vec<Bin>,
 }
 
 /// A running emulated workstation; stops when dropped.
@@ -81,7 +85,7 @@ impl Workstation {
     /// Start the world, its firmware on UDP and its camera on HTTP.
     pub fn spawn(options: WorkstationOptions) -> Result<Workstation, WorkstationError> {
         let mut world = World::with_model(
-            &balls(0, options.seed),
+            &balls(0, options.seed, options.bins),
             mounted_renderer(hephaestus_sim::FrameSize::Svga),
             options.model,
         );
@@ -167,16 +171,18 @@ impl Drop for Workstation {
     }
 }
 
-/// `n` balls of the course's four colours in turn, placed by `seed`, in office light.
-fn balls(n: usize, seed: u64) -> SceneSpec {
+/// `n` balls of the colours of the `bins` in turn, placed by `seed` clear of them, in office
+/// light.
+fn balls(n: usize, seed: u64, bins: Vec<Bin>) -> SceneSpec {
     SceneSpec {
         seed,
-        colors: KNOWN_COLORS.iter().map(|k| BallColor::from(k.name)).collect(),
+        colors: bins.iter().map(|b| b.color.clone()).collect(),
         balls: n,
         lighting: Lighting::normal(),
         touching: false,
         distractor: false,
         green: hephaestus_sim::GreenShade::default(),
+        bins,
     }
 }
 
@@ -256,7 +262,8 @@ fn answer(world: &mut World, method: &tiny_http::Method, url: &str, rng: &mut Sm
             match (n, seed) {
                 (Some(n @ 1..=12), Some(seed)) => {
                     let before = world.balls.len();
-                    world.add_balls(&balls(n, seed));
+                    let spec = balls(n, seed, world.bins.clone());
+                    world.add_balls(&spec);
                     Reply::text(200, &format!("{} balls put down", world.balls.len() - before))
                 }
                 _ => Reply::text(400, "n must be 1–12 and seed a whole number"),

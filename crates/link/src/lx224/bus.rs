@@ -60,10 +60,7 @@ impl Lx224Bus<serialport::TTYPort> {
             .flow_control(serialport::FlowControl::None)
             .timeout(Duration::from_millis(20))
             .open_native()
-            .map_err(|e| LinkError::Open {
-                path: path.to_owned(),
-                reason: e.to_string(),
-            })?;
+            .map_err(|e| LinkError::open(path, e))?;
         Ok(Lx224Bus::new(port, path))
     }
 }
@@ -284,5 +281,30 @@ impl<P: BusPort> Lx224Bus<P> {
             }
         }
         Ok(found)
+    }
+
+    /// Give servo `old` the id `new`, and the id it now answers to. Refused when a servo
+    /// answers on `new` already (two servos with one id answer on top of each other) and when
+    /// `old` does not answer.
+    pub fn change_id(&mut self, old: u8, new: u8) -> Result<u8, LinkError> {
+        if old == new {
+            return Err(LinkError::BadArgument(format!(
+                "servo {old} has id {new} already"
+            )));
+        }
+        if new > 253 {
+            return Err(LinkError::BadArgument(format!("id {new} is outside 0–253")));
+        }
+        match self.position(new) {
+            Err(LinkError::ServoSilent { .. }) => {}
+            Ok(_) | Err(LinkError::Corrupt { .. }) => return Err(LinkError::IdTaken { id: new }),
+            Err(e) => return Err(e),
+        }
+        self.position(old)?;
+        self.write(old, Command::IdWrite { new_id: new })?;
+        match self.read(new, Command::IdRead)? {
+            Reply::Id(now) => Ok(now),
+            other => Err(LinkError::Malformed(format!("{other:?} in answer to ID_READ"))),
+        }
     }
 }
