@@ -27,7 +27,7 @@ pub use geometry::{
 };
 pub use model::{Camera, Distortion, MAX_IMAGE_SIDE};
 pub use photos::{
-    BoardMiss, Coverage, Photo, PhotoCalibration, PhotoError, PhotoOptions, PhotoReport, calibrate_photos,
-    find_board,
+    BoardMiss, Coverage, Photo, PhotoCalibration, PhotoError, PhotoOptions, PhotoReport, PoseError,
+    board_pose, calibrate_photos, find_board,
 };
 pub use undistort::UndistortMap;

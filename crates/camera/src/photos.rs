@@ -5,8 +5,10 @@
 use image::GrayImage;
 use serde::Serialize;
 
-use crate::calibrate::{Calibration, CalibrationError, View, calibrate_robust};
+use crate::calibrate::{Calibration, CalibrationError, View, calibrate_robust, extrinsics};
 use crate::corners::{BoardDetection, BoardError, CornerParams, detect_corners};
+use crate::geometry::BoardPose;
+use crate::model::Camera;
 use crate::model::Distortion;
 
 /// How the photos are read.
@@ -206,6 +208,46 @@ pub fn calibrate_photos(photos: &[Photo], options: &PhotoOptions) -> Result<Phot
         used,
         with_board,
     })
+}
+
+/// Why a photo of the board lying on the table gives no pose.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum PoseError {
+    /// The photo is not the size the camera was calibrated at (its pixels would be read
+    /// against the wrong principal point and focal length).
+    #[error("the photo is {}×{}, the camera was calibrated at {}×{}", .photo[0], .photo[1], .camera[0], .camera[1])]
+    SizeMismatch {
+        /// The photo's size.
+        photo: [u32; 2],
+        /// The camera's.
+        camera: [u32; 2],
+    },
+    /// No board in it.
+    #[error(transparent)]
+    NoBoard(#[from] BoardError),
+    /// The board was found but its pose could not be solved.
+    #[error("the board's pose could not be solved")]
+    Unsolved,
+}
+
+/// The pose of the board lying in view of the calibrated `camera` (board → camera) and its RMS
+/// reprojection error (px), from one photo: the extrinsics of the mounted camera.
+pub fn board_pose(
+    camera: &Camera,
+    image: &GrayImage,
+    square_mm: f64,
+    corners: &CornerParams,
+) -> Result<(BoardPose, f64), PoseError> {
+    let photo = [image.width(), image.height()];
+    if photo != camera.image_size {
+        return Err(PoseError::SizeMismatch {
+            photo,
+            camera: camera.image_size,
+        });
+    }
+    let detection = detect_corners(image, corners)?;
+    extrinsics(camera, &View::from_detection(&detection, square_mm)).ok_or(PoseError::Unsolved)
 }
 
 /// Which parts of the image (a 3×3 grid of ninths) the board has been seen in so far: a

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use clap::{Args, Subcommand, ValueEnum};
 use hephaestus_camera::{
     Camera, CornerParams, Distortion, Extrinsics, Photo, PhotoCalibration, PhotoError, PhotoOptions,
-    UndistortMap, View, calibrate_photos, check_square_mm, detect_corners, extrinsics, find_board,
+    PoseError, UndistortMap, View, board_pose, calibrate_photos, check_square_mm, extrinsics, find_board,
 };
 use hephaestus_config::Config;
 use nalgebra::{Point3, Vector2};
@@ -283,10 +283,13 @@ fn extrinsics_cmd(config: &Config, config_path: Option<&Path>, a: &ExtrinsicsArg
     let cam = load_camera(&a.camera)?;
     let img = load_image(&a.image)?;
     let gray = image::DynamicImage::ImageRgb8(img).to_luma8();
-    let det = detect_corners(&gray, &CornerParams::default())
-        .map_err(|e| Failure::Unmet(format!("{}: {e}", a.image.display())))?;
-    let (pose, rms) = extrinsics(&cam, &View::from_detection(&det, square))
-        .ok_or_else(|| Failure::Unmet("the board's pose could not be solved".into()))?;
+    let (pose, rms) = board_pose(&cam, &gray, square, &CornerParams::default()).map_err(|e| {
+        let why = format!("{}: {e}", a.image.display());
+        match e {
+            PoseError::SizeMismatch { .. } => Failure::BadInput(why),
+            _ => Failure::Unmet(why),
+        }
+    })?;
     let e = Extrinsics::new(&pose, rms);
     if let Some(out) = &a.out {
         write_atomic(out, toml::to_string(&e).map_err(Failure::bad_input)?.as_bytes())?;

@@ -10,9 +10,9 @@ use hephaestus_camera::{Coverage, PhotoOptions, find_board};
 use hephaestus_config::Config;
 use serde_json::json;
 
+use crate::bench::{camera_source, open_camera};
 use crate::files::{Output, check_outputs, make_dir, save_image};
 use crate::output::{CommandResult, Failure, Report, note};
-use crate::sort::{camera_source, open_camera};
 use hephaestus_webcam::list_cameras;
 
 #[derive(Subcommand)]
@@ -142,7 +142,7 @@ fn capture(config: &Config, a: &CaptureArgs) -> CommandResult {
     };
     check_outputs(&[], std::slice::from_ref(&output))?;
     let (w, h) = a.size;
-    let mut camera = open_camera(&source, w, h)?;
+    let mut camera = open_camera(&source, [w, h])?;
     let dir = match output {
         Output::Dir(dir) => dir,
         Output::Image(file) | Output::File(file) => {

@@ -5,10 +5,9 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use clap::{Args, Subcommand};
-use hephaestus_arm::{Arm, ArmError, ArmSettings, MoveReport};
+use hephaestus_arm::{Arm, MoveReport};
 use hephaestus_config::Config;
 use hephaestus_config::edit::Setting;
-use hephaestus_kinematics::ArmModel;
 use hephaestus_link::lx224::{BusPort, Command, DEG_PER_TICK, Lx224Bus, Reply};
 use hephaestus_link::{ArmLink, GripperOpening, LinkError, LinkSpec, RetryPolicy, WallClock};
 use hephaestus_sim::{Fault, FaultPlan, FirmwareServer, VirtualBus, VirtualFirmware, VirtualServo};
@@ -17,6 +16,7 @@ use hephaestus_workstation::{Workstation, WorkstationOptions};
 use nalgebra::Vector3;
 use serde_json::json;
 
+use crate::bench::{arm_failure, open_arm};
 use crate::files::{config_to_write, write_setting};
 use crate::jog::{JogCount, KEYS, KeyMode, Steps, jog, where_line};
 use crate::kinematics::three;
@@ -188,18 +188,6 @@ pub enum ArmAction {
     },
 }
 
-/// Open the link named by `spec`, checked against the arm's actuator limits: a bad `[link]`
-/// value or network address is bad input (2), a device that is absent or silent unmet (3).
-pub fn open_link(spec: &LinkSpec, config: &Config, model: &ArmModel) -> Result<Box<dyn ArmLink>, Failure> {
-    spec.open(&config.link, model.actuator_limits())
-        .map_err(|e| match (spec, &e) {
-            (_, LinkError::Invalid { .. }) | (LinkSpec::Udp(_), LinkError::Open { .. }) => {
-                Failure::bad_input(e)
-            }
-            _ => Failure::unmet(e),
-        })
-}
-
 /// What `arm teach` stores.
 enum Taught {
     Home,
@@ -214,18 +202,6 @@ fn teach_setting<'a>(what: &[String], config_path: Option<&'a Path>) -> Result<(
         _ => return Err(Failure::BadInput("teach takes `home` or `bin COLOUR`".into())),
     };
     Ok((config_to_write(config_path, "teach writes")?, taught))
-}
-
-/// The exit an arm error deserves: bad input, a stop the user asked for (130), else unmet.
-pub fn arm_failure(e: ArmError) -> Failure {
-    match e {
-        ArmError::Ik(hephaestus_kinematics::IkError::NotFinite { .. }) => Failure::bad_input(e),
-        ArmError::Interrupted => Failure::Interrupted {
-            report: None,
-            why: e.to_string(),
-        },
-        _ => Failure::unmet(e),
-    }
 }
 
 fn move_report(arm: &mut Arm<Box<dyn ArmLink>>, r: &MoveReport) -> CommandResult {
@@ -257,17 +233,8 @@ pub fn arm(config: &Config, config_path: Option<&Path>, args: &ArmArgs, rad: boo
         ArmAction::Teach { what } => Some(teach_setting(what, config_path)?),
         _ => None,
     };
-    let model = config.arm_model().map_err(Failure::bad_input)?;
-    let link = open_link(&args.link, config, &model)?;
-    let mut arm = Arm::new(
-        model.clone(),
-        link,
-        Arc::new(WallClock::new()),
-        ArmSettings::default(),
-    );
-    // Ctrl-C during a move stops the arm where it is, then `[link] on_stop` applies.
-    arm.settings.on_stop = config.link.on_stop;
-    arm.stop_on(crate::interrupt::install());
+    let mut arm = open_arm(config, &args.link)?;
+    let model = arm.model().clone();
     match &args.action {
         ArmAction::State => {
             let js = arm

@@ -116,7 +116,7 @@ pub fn jog<L: ArmLink>(
     enter_ends: bool,
     count: &mut JogCount,
 ) -> Result<JogEnd, Failure> {
-    let fail = crate::hardware::arm_failure;
+    let fail = crate::bench::arm_failure;
     while let Some(key) = next_key(input) {
         // Ctrl-C while waiting for a key (the arm is still) is seen with the next key.
         arm.check_interrupt().map_err(fail)?;

@@ -6,6 +6,7 @@
 //! 2 bad input, 3 a well-formed request that cannot be met or a job partly failed, 130 stopped
 //! by Ctrl-C or SIGTERM (the arm holding where it was).
 
+mod bench;
 mod camera;
 mod capture;
 mod files;

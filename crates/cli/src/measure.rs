@@ -2,19 +2,16 @@
 //! transform from the board to the robot is fitted to them and written into the configuration.
 
 use std::path::Path;
-use std::sync::Arc;
 
 use clap::Args;
-use hephaestus_arm::{Arm, ArmSettings};
 use hephaestus_camera::BoardToRobot;
 use hephaestus_config::Config;
 use hephaestus_config::edit::Setting;
-use hephaestus_link::WallClock;
 use nalgebra::{Vector2, Vector3};
 use serde_json::json;
 
+use crate::bench::{arm_failure, open_arm};
 use crate::files::{config_to_write, write_setting};
-use crate::hardware::{arm_failure, open_link};
 use crate::jog::{JogCount, JogEnd, KEYS, KeyMode, Steps, jog, where_line};
 use crate::output::{CommandResult, Failure, Report, note};
 
@@ -54,11 +51,7 @@ pub fn board_to_robot(config: &Config, config_path: Option<&Path>, a: &BoardToRo
         ));
     }
     let square = config.camera.square_mm;
-    let model = config.arm_model().map_err(Failure::bad_input)?;
-    let link = open_link(&a.link, config, &model)?;
-    let mut arm = Arm::new(model, link, Arc::new(WallClock::new()), ArmSettings::default());
-    arm.settings.on_stop = config.link.on_stop;
-    arm.stop_on(crate::interrupt::install());
+    let mut arm = open_arm(config, &a.link)?;
     let mut steps = Steps {
         mm: a.step_mm,
         deg: 1.0,

@@ -1,27 +1,24 @@
 //! `sort` (the main job, in simulation) and `sim-eval` (the regression gate).
 
 use std::path::{Path, PathBuf};
-use std::sync::Arc;
 use std::time::Instant;
 
 use clap::{Args, ValueEnum};
-use hephaestus_arm::{Arm, ArmError, ArmSettings};
+use hephaestus_arm::ArmError;
+use hephaestus_bench::Calibration;
 use hephaestus_config::Config;
-use hephaestus_link::{LinkSpec, WallClock};
+use hephaestus_link::LinkSpec;
 use hephaestus_scenario::{SimReport, SimSetup, evaluate, renderer, simulate, vision_for};
 use hephaestus_sim::{FrameSize, GreenShade, Lighting, SceneSpec, World};
-use hephaestus_sorter::{FrameSource, Observer, Perception, SortEvent, run_observed};
+use hephaestus_sorter::{Observer, SortEvent};
 use hephaestus_vision::BallColor;
-use hephaestus_vision::Detector;
-use hephaestus_webcam::{CameraSource, OpenCamera, WebcamError, WebcamOptions};
-use image::RgbImage;
+use hephaestus_webcam::CameraSource;
 use rand::SeedableRng;
 use rand::rngs::SmallRng;
 use serde_json::json;
 
-use crate::camera::{load_camera, load_extrinsics};
+use crate::bench::{bench_failure, camera_source};
 use crate::files::{Output, check_outputs};
-use crate::hardware::open_link;
 use crate::output::{CommandResult, Failure, Report, note};
 use crate::plot::SortPlots;
 use crate::record;
@@ -281,36 +278,7 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Comman
     }
 }
 
-/// The camera named by `--camera-device` or `--camera-url` (clap lets through at most one).
-pub fn camera_source(device: &Option<PathBuf>, url: &Option<String>) -> Option<CameraSource> {
-    match (device, url) {
-        (Some(path), _) => Some(CameraSource::Device(path.clone())),
-        (None, Some(url)) => Some(CameraSource::Url(url.clone())),
-        (None, None) => None,
-    }
-}
-
-/// Open a camera for frames of `width` × `height`: a camera that is there but gives no frames
-/// is an unmet request (3), a wrong name or size bad input (2).
-pub fn open_camera(source: &CameraSource, width: u32, height: u32) -> Result<OpenCamera, Failure> {
-    OpenCamera::open(source, WebcamOptions::new(width, height)).map_err(|e| match e {
-        WebcamError::Timeout(_) | WebcamError::Stream(_) | WebcamError::Network { .. } => Failure::unmet(e),
-        _ => Failure::bad_input(e),
-    })
-}
-
-/// The camera as the sorter's eyes.
-struct WebcamEyes(OpenCamera);
-
-impl FrameSource for WebcamEyes {
-    type Error = WebcamError;
-
-    fn frame(&mut self) -> Result<RgbImage, WebcamError> {
-        self.0.frame()
-    }
-}
-
-/// The real arm: the same perception and state machine as the simulation, on the wall clock.
+/// The real arm: the bench's sort (the same driver as the simulation's), on the wall clock.
 fn sort_real(
     config: &Config,
     a: &SortArgs,
@@ -319,62 +287,47 @@ fn sort_real(
     camera: &Path,
     extrinsics: &Path,
 ) -> CommandResult {
-    // A sort grasps: refused before anything opens or moves on a link with no gripper.
-    link.check_can_grasp(&config.link)
-        .map_err(|e| Failure::Unmet(format!("cannot sort over {link}: {e}")))?;
-    let camera = load_camera(camera)?;
-    let pose = load_extrinsics(extrinsics)?.pose().map_err(Failure::bad_input)?;
-    let perception = Perception {
-        detector: Detector::new(config.vision.clone()).map_err(Failure::bad_input)?,
-        camera,
-        pose,
-        geometry: config.camera,
-    };
-    // The camera first: a wrong device fails before the arm moves.
-    let [w, h] = perception.camera.image_size;
-    let webcam = open_camera(frames, w, h)?;
-    let model = config.arm_model().map_err(Failure::bad_input)?;
-    let link = open_link(link, config, &model)?;
-    let mut arm = Arm::new(model, link, Arc::new(WallClock::new()), ArmSettings::default());
-    // From the first move on, Ctrl-C stops the arm where it is; the report so far still comes.
-    arm.settings.on_stop = config.link.on_stop;
-    arm.stop_on(crate::interrupt::install());
+    let fail = |e| bench_failure(e, Some(link));
+    hephaestus_bench::check_can_sort(config, link).map_err(fail)?;
+    let calibration = Calibration::load(camera, extrinsics).map_err(fail)?;
+    let (camera, pose) = (calibration.camera, calibration.pose);
     let bins = config.sorter.bins_on_table();
-    let mut recording = record::start(a.record.as_deref(), a.serve, config, arm.model(), bins.clone())?;
+    let model = config.arm_model().map_err(Failure::bad_input)?;
+    let mut recording = record::start(a.record.as_deref(), a.serve, config, &model, bins.clone())?;
     let wall = Instant::now();
     let mut plots = SortPlots::default();
-    let log = run_observed(
-        &mut arm,
-        &mut WebcamEyes(webcam),
-        &perception,
-        &config.sorter,
+    // From the first move on, Ctrl-C stops the arm where it is; the report so far still comes.
+    let r = hephaestus_bench::sort(
+        config,
+        link,
+        frames,
+        calibration,
+        Some(crate::interrupt::install()),
         &mut (&mut plots, (&mut recording, LiveProgress)),
-    );
-    let model = arm.model().clone();
+    )
+    .map_err(fail)?;
     let files = match &a.plots {
         Some(dir) => plots.write(config, &config.vision, &model, bins, None, dir)?,
         None => Vec::new(),
     };
-    let recorded = record::finish(recording, perception.camera, perception.pose, a.serve)?;
-    let balls = log.balls();
-    let sorted = balls.iter().filter(|b| b.sorted).count();
+    let recorded = record::finish(recording, camera, pose, a.serve)?;
     let wall_s = wall.elapsed().as_secs_f64();
     let mut human = String::new();
-    for b in &balls {
-        human += &format!("[{:7.2} s] ", b.t_s);
+    for b in &r.balls {
+        human += &format!("[{:7.2} s] ", b.t_s.unwrap_or(r.arm_time_s));
         human += &ball_line(&b.color, b.start_mm, b.bin.as_deref(), b.error.as_deref());
     }
-    if let Some(why) = log.stop_reason() {
+    if let Some(why) = &r.stop_reason {
         human += &format!("stopped: {why}\n");
     }
-    human += &format!("sorted {sorted}/{} in {wall_s:.1} s\n", balls.len());
+    human += &format!("sorted {}/{} in {wall_s:.1} s\n", r.sorted, r.total);
     let json = json!({
-        "balls": balls,
-        "sorted": sorted,
-        "total": balls.len(),
+        "balls": r.balls,
+        "sorted": r.sorted,
+        "total": r.total,
         "wall_time_s": wall_s,
-        "final_state": log.final_state.name(),
-        "stop_reason": log.stop_reason(),
+        "final_state": r.final_state,
+        "stop_reason": r.stop_reason,
         "plots": files,
         "recording": recorded,
     });
@@ -384,14 +337,14 @@ fn sort_real(
             report: Some(report),
             why: ArmError::Interrupted.to_string(),
         })
-    } else if log.success() && sorted == balls.len() {
+    } else if r.success() && r.sorted == r.total {
         Ok(report)
     } else {
-        let why = log
-            .stop_reason()
-            .map(str::to_owned)
-            .or_else(|| balls.iter().find_map(|b| b.error.clone()));
-        Err(not_all_sorted(report, sorted, balls.len(), why.as_deref()))
+        let why = r
+            .stop_reason
+            .clone()
+            .or_else(|| r.balls.iter().find_map(|b| b.error.clone()));
+        Err(not_all_sorted(report, r.sorted, r.total, why.as_deref()))
     }
 }
 

@@ -82,7 +82,7 @@ fn nothing_below_the_scenario_depends_on_the_simulator() {
             }
         }
     }
-    for name in ["sorter", "viz", "config", "arm", "link", "record"] {
+    for name in ["sorter", "viz", "config", "arm", "link", "record", "bench"] {
         let mut seen = BTreeSet::new();
         reach(&graph, name, &mut seen);
         assert!(!seen.contains("sim"), "`{name}` reaches the simulator: {seen:?}");

@@ -199,7 +199,20 @@ fn bad_inputs_say_why() {
     assert_eq!(run(&["calibrate", "intrinsics", s(&junk)]).status.code(), Some(2));
     let cam = dir.join("camera.toml");
     std::fs::write(&cam, truth().to_toml()).unwrap();
+    // A photo of another size than the camera's is read against the wrong principal point:
+    // refused, saying so (it was solved, 75 mm off).
     let out = run(&["calibrate", "extrinsics", s(&blank), "--camera", s(&cam)]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("is 640×480, the camera was calibrated at 800×600"),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let blank_svga = dir.join("blank-800x600.png");
+    image::GrayImage::from_pixel(800, 600, image::Luma([120]))
+        .save(&blank_svga)
+        .unwrap();
+    let out = run(&["calibrate", "extrinsics", s(&blank_svga), "--camera", s(&cam)]);
     assert_eq!(out.status.code(), Some(3));
     assert!(String::from_utf8_lossy(&out.stderr).contains("no checkerboard found"));
     std::fs::write(&cam, "model = \"fisheye\"\n").unwrap();

@@ -21,6 +21,6 @@ pub use evaluate::{
 };
 pub use overview::{overview, viewer_camera};
 pub use simulate::{
-    BallReport, Effect, ScenarioError, SimCamera, SimReport, SimSetup, calibrate_sim, evaluation_effect,
+    Effect, ScenarioError, SimCamera, SimReport, SimSetup, calibrate_sim, evaluation_effect,
     evaluation_frame, evaluation_green, evaluation_scene, renderer, simulate, simulate_world, vision_for,
 };

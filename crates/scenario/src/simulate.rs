@@ -13,13 +13,12 @@ use hephaestus_camera::{
     extrinsics, find_board,
 };
 use hephaestus_kinematics::{ArmModel, IkSolver, JointVector};
-use hephaestus_link::Clock;
 use hephaestus_sim::{
     BallPlace, FrameSize, GreenShade, Lighting, Look, Renderer, SceneSpec, World, held_board_pose,
     mounted_renderer,
 };
 use hephaestus_sorter::{
-    FrameSource, Observer, Outcome, Perception, SortLog, SorterConfig, State, Transition, run_observed,
+    BallReport, FrameSource, Observer, Perception, SortReport, SorterConfig, Transition, sort,
 };
 use hephaestus_vision::{BallColor, Detector, VisionConfig, VisionError};
 use image::RgbImage;
@@ -116,25 +115,6 @@ pub fn vision_for(vision: &VisionConfig, size: FrameSize) -> VisionConfig {
         *p = size.from_svga(*p);
     }
     v
-}
-
-/// One ball's fate in the report.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct BallReport {
-    /// Its colour.
-    pub color: BallColor,
-    /// Where it started (robot frame, mm).
-    pub start_mm: [f64; 2],
-    /// The bin it ended in, if any.
-    pub bin: Option<BallColor>,
-    /// In the bin of its own colour.
-    pub sorted: bool,
-    /// The arm could reach it (above it and down to it).
-    pub reachable: bool,
-    /// Grasps the sorter tried.
-    pub attempts: u32,
-    /// Why it was not sorted.
-    pub error: Option<String>,
 }
 
 /// What a simulated sort came to.
@@ -273,29 +253,28 @@ pub fn simulate_world(
             })
         })
         .collect();
-    let clock = world.clock.clone();
-    let t0 = clock.now();
-    let mut arm = Arm::new(world.model.clone(), world.link(), clock.clone(), setup.arm);
+    let mut arm = Arm::new(world.model.clone(), world.link(), world.clock.clone(), setup.arm);
     let mut eyes = SimCamera { world };
-    let log: SortLog = run_observed(&mut arm, &mut eyes, &perception, &setup.sorter, observer);
+    let mut report = sort(&mut arm, &mut eyes, &perception, &setup.sorter, observer);
     let world = &mut eyes.world;
     world.sync();
+    // The world's word, not the sorter's: where each ball really is.
     let balls: Vec<BallReport> = starts
         .iter()
         .zip(&world.places)
         .zip(reachable)
-        .map(|(((color, start), place), reachable)| ball_report(&log, color, start, place, reachable))
+        .map(|(((color, start), place), reachable)| ball_report(&report, color, start, place, reachable))
         .collect();
-    let sorted = balls.iter().filter(|b| b.sorted).count();
+    report.set_balls(balls);
     Ok(SimReport {
         seed,
-        total: balls.len(),
-        balls,
-        sorted,
-        sim_time_s: (clock.now() - t0).as_secs_f64(),
+        total: report.total,
+        sorted: report.sorted,
+        sim_time_s: report.arm_time_s,
         wall_time_s: wall.elapsed().as_secs_f64(),
-        final_state: log.final_state.name().to_owned(),
-        transitions: log.transitions,
+        final_state: report.final_state.to_owned(),
+        balls: report.balls,
+        transitions: report.transitions,
         calibration_error_mm,
         camera: perception.camera,
         pose: perception.pose,
@@ -303,9 +282,9 @@ pub fn simulate_world(
 }
 
 /// What became of the ball that started at `start`: where it is now (`place`, the world knows)
-/// and the sorter's record of it — the target first seen nearest its start.
+/// and the sorter's report of it — the target first seen nearest its start.
 fn ball_report(
-    log: &SortLog,
+    report: &SortReport,
     color: &BallColor,
     start: &Vector3<f64>,
     place: &BallPlace,
@@ -315,22 +294,15 @@ fn ball_report(
         BallPlace::InBin(b) => Some(b.clone()),
         _ => None,
     };
-    let mine = log
-        .outcomes
-        .iter()
-        .map(|(_, o)| match o {
-            Outcome::Sorted { target, .. } | Outcome::Skipped { target, .. } => (target, o),
-        })
-        .rfind(|(t, _)| (t.first_seen.xy() - start.xy()).norm() < 15.0);
-    let attempts = mine.map_or(0, |(t, _)| t.attempts + 1);
+    let mine = report.ball_from([start.x, start.y], 15.0);
     let sorted = bin.as_deref() == Some(color.as_str());
     let error = match (mine, sorted) {
         (_, true) => None,
-        (Some((_, Outcome::Skipped { reason, .. })), _) => Some(reason.clone()),
+        (Some(BallReport { error: Some(why), .. }), _) => Some(why.clone()),
         (_, false) if !reachable => Some("out of reach".into()),
-        _ => Some(match &log.final_state {
-            State::Stopped { reason } => format!("sort stopped: {reason}"),
-            _ => "never sorted".into(),
+        _ => Some(match &report.stop_reason {
+            Some(reason) => format!("sort stopped: {reason}"),
+            None => "never sorted".into(),
         }),
     };
     BallReport {
@@ -339,8 +311,9 @@ fn ball_report(
         bin,
         sorted,
         reachable,
-        attempts,
+        attempts: mine.map_or(0, |b| b.attempts),
         error,
+        t_s: mine.and_then(|b| b.t_s),
     }
 }
 

@@ -7,15 +7,18 @@
 mod config;
 mod driver;
 mod machine;
+mod observe;
+mod passage;
 mod perception;
+mod report;
 
 pub use config::{BinConfig, Sequence, SorterConfig, SorterError};
-pub use driver::{
-    CORRIDOR_MM, FrameSource, LoggedBall, Observer, REACH_SLACK_MM, SAFE_HEIGHT_MM, SortEvent, SortLog,
-    Transition, move_clear, move_through, move_within_slack, run, run_observed,
-};
+pub use driver::sort;
 pub use machine::{
     Action, BIN_KEEP_OUT_MM, DIRECT_CONFIRM_S, Event, Outcome, Passage, State, Step, Target, entry,
     transition,
 };
+pub use observe::{FrameSource, Observer, SortEvent};
+pub use passage::{CORRIDOR_MM, REACH_SLACK_MM, SAFE_HEIGHT_MM, move_clear, move_through, move_within_slack};
 pub use perception::{Located, Perception};
+pub use report::{BallReport, SortLog, SortReport, Transition};

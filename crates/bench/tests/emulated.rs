@@ -1,0 +1,122 @@
+//! The bench's real entry points — the arm opened from a link spec, the network camera, the
+//! calibration from its frames, the sort — against the emulated workstation started in this
+//! process (its firmware over UDP and its camera over HTTP on the loopback), judged by the
+//! world's truth. The simulated sort (`hephaestus-scenario`) runs the same driver; this runs the
+//! path a user's real bench takes.
+#![allow(clippy::unwrap_used)]
+
+use std::io::{Read, Write};
+use std::net::{SocketAddr, TcpStream};
+use std::time::Duration;
+
+use hephaestus_bench::{Calibration, open_camera, sort};
+use hephaestus_camera::{CornerParams, PhotoOptions, board_pose, calibrate_photos, find_board};
+use hephaestus_config::Config;
+use hephaestus_link::LinkSpec;
+use hephaestus_sim::FaultPlan;
+use hephaestus_webcam::CameraSource;
+use hephaestus_workstation::{Workstation, WorkstationOptions};
+use serde_json::Value;
+
+/// One HTTP/1.0 request (the body comes whole): status and body, within bounded waits.
+fn http(addr: SocketAddr, method: &str, path: &str) -> (u16, Vec<u8>) {
+    let mut stream = TcpStream::connect_timeout(&addr, Duration::from_secs(5)).unwrap();
+    stream.set_read_timeout(Some(Duration::from_secs(20))).unwrap();
+    write!(stream, "{method} {path} HTTP/1.0\r\nContent-Length: 0\r\n\r\n").unwrap();
+    let mut reply = Vec::new();
+    stream.read_to_end(&mut reply).unwrap();
+    let head = reply.windows(4).position(|w| w == b"\r\n\r\n").unwrap();
+    let status = String::from_utf8_lossy(&reply[..head])
+        .split_whitespace()
+        .nth(1)
+        .unwrap()
+        .parse()
+        .unwrap();
+    (status, reply[head + 4..].to_vec())
+}
+
+fn post(addr: SocketAddr, path: &str) {
+    let (status, body) = http(addr, "POST", path);
+    assert_eq!(status, 200, "{path}: {}", String::from_utf8_lossy(&body));
+}
+
+/// Intrinsics from frames of the board held up before the camera, then the board's pose from
+/// the empty workspace: as a user calibrates, through the network camera client.
+fn calibrate(station: SocketAddr, source: &CameraSource, config: &Config) -> Calibration {
+    let mut camera = open_camera(source, [800, 600]).unwrap();
+    let options = PhotoOptions::new(config.camera.square_mm);
+    let mut photos = Vec::new();
+    for k in 0..12 {
+        post(station, "/board?pose=random");
+        let gray = image::DynamicImage::ImageRgb8(camera.frame().unwrap()).to_luma8();
+        photos.push(find_board(format!("view {k}"), &gray, &options));
+    }
+    let intrinsics = calibrate_photos(&photos, &options).unwrap().calibration;
+    assert!(intrinsics.rms < 0.5, "RMS {} px", intrinsics.rms);
+    post(station, "/board?pose=table");
+    let gray = image::DynamicImage::ImageRgb8(camera.frame().unwrap()).to_luma8();
+    let (pose, rms) = board_pose(
+        &intrinsics.camera,
+        &gray,
+        config.camera.square_mm,
+        &CornerParams::default(),
+    )
+    .unwrap();
+    assert!(rms < 1.0, "extrinsics RMS {rms} px");
+    Calibration {
+        camera: intrinsics.camera,
+        pose,
+    }
+}
+
+#[test]
+#[ignore = "the wall clock: about 15 s (run by CI with --include-ignored)"]
+fn the_bench_sorts_the_emulated_workstation_through_its_real_entry_points() {
+    let config = Config::default();
+    let station = Workstation::spawn(WorkstationOptions {
+        udp: "127.0.0.1:0".into(),
+        http: "127.0.0.1:0".into(),
+        seed: 5,
+        model: config.arm_model().unwrap(),
+        faults: FaultPlan::new(&[], 5),
+        bins: config.sorter.bins_on_table(),
+    })
+    .unwrap();
+    let http_addr = station.http_addr();
+    let source = CameraSource::Url(format!("http://{http_addr}/frame.jpg"));
+    let calibration = calibrate(http_addr, &source, &config);
+    post(http_addr, "/balls?n=2&seed=3");
+    let link: LinkSpec = format!("udp://{}", station.udp_addr()).parse().unwrap();
+    let report = sort(&config, &link, &source, calibration, None, &mut ()).unwrap();
+    assert!(report.success(), "{report:?}");
+    assert_eq!((report.sorted, report.total), (2, 2), "{report:?}");
+    // The world's word, not the sorter's: each ball in its own colour's bin.
+    let (status, body) = http(http_addr, "GET", "/truth");
+    assert_eq!(status, 200);
+    let truth: Value = serde_json::from_slice(&body).unwrap();
+    let balls = truth["balls"].as_array().unwrap();
+    assert_eq!(balls.len(), 2);
+    for b in balls {
+        assert_eq!(b["in_bin"], b["color"], "{truth}");
+    }
+}
+
+#[test]
+fn a_bench_that_is_not_there_is_an_error_before_anything_moves() {
+    let config = Config::default();
+    let (camera, pose) = hephaestus_sim::mounted_camera(hephaestus_sim::FrameSize::Svga);
+    let calibration = Calibration { camera, pose };
+    // No camera answers here: the camera opens first, so the arm (nothing there either) is
+    // never reached.
+    let source = CameraSource::Url("http://127.0.0.1:9/frame.jpg".into());
+    let link: LinkSpec = "udp://127.0.0.1:9".parse().unwrap();
+    let err = sort(&config, &link, &source, calibration, None, &mut ()).unwrap_err();
+    assert!(matches!(err, hephaestus_bench::BenchError::Camera(_)), "{err}");
+    // The servo bus has no gripper by default: refused before the camera or the bus opens.
+    let bus: LinkSpec = "lx224:/dev/null".parse().unwrap();
+    let err = sort(&config, &bus, &source, calibration, None, &mut ()).unwrap_err();
+    assert!(
+        matches!(err, hephaestus_bench::BenchError::CannotGrasp { .. }),
+        "{err}"
+    );
+}

@@ -1,0 +1,69 @@
+//! The real bench as the commands open it (`hephaestus-bench`), and the exit status each of its
+//! failures deserves.
+
+use std::path::PathBuf;
+
+use hephaestus_arm::{Arm, ArmError};
+use hephaestus_bench::BenchError;
+use hephaestus_config::Config;
+use hephaestus_link::{ArmLink, LinkError, LinkSpec};
+use hephaestus_webcam::{CameraSource, OpenCamera, WebcamError};
+
+use crate::output::Failure;
+
+/// The arm behind `link`: from its first move on, Ctrl-C or SIGTERM stops it where it is, then
+/// `[link] on_stop` applies.
+pub fn open_arm(config: &Config, link: &LinkSpec) -> Result<Arm<Box<dyn ArmLink>>, Failure> {
+    hephaestus_bench::open_arm(config, link, Some(crate::interrupt::install()))
+        .map_err(|e| bench_failure(e, Some(link)))
+}
+
+/// The camera named by `--camera-device` or `--camera-url` (clap lets through at most one).
+pub fn camera_source(device: &Option<PathBuf>, url: &Option<String>) -> Option<CameraSource> {
+    match (device, url) {
+        (Some(path), _) => Some(CameraSource::Device(path.clone())),
+        (None, Some(url)) => Some(CameraSource::Url(url.clone())),
+        (None, None) => None,
+    }
+}
+
+/// Open a camera for frames of `size`.
+pub fn open_camera(source: &CameraSource, size: [u32; 2]) -> Result<OpenCamera, Failure> {
+    hephaestus_bench::open_camera(source, size).map_err(|e| bench_failure(e, None))
+}
+
+/// A camera that is there but gives no frames is unmet (3); a wrong name or size bad input (2).
+fn camera_failure(e: WebcamError) -> Failure {
+    match e {
+        WebcamError::Timeout(_) | WebcamError::Stream(_) | WebcamError::Network { .. } => Failure::unmet(e),
+        _ => Failure::bad_input(e),
+    }
+}
+
+/// Bad input (2) for what the user gave wrong — a file, a section, a network address, a device
+/// that is not a camera; unmet (3) for a bench that is there but does not answer (a device
+/// absent or silent) or cannot do the job. `link` is the link the job opened, if any.
+pub fn bench_failure(e: BenchError, link: Option<&LinkSpec>) -> Failure {
+    match e {
+        BenchError::Link(e) => match (link, &e) {
+            (_, LinkError::Invalid { .. } | LinkError::UnknownLink(_))
+            | (Some(LinkSpec::Udp(_)), LinkError::Open { .. }) => Failure::bad_input(e),
+            _ => Failure::unmet(e),
+        },
+        BenchError::Camera(e) => camera_failure(e),
+        e @ BenchError::CannotGrasp { .. } => Failure::unmet(e),
+        e => Failure::bad_input(e),
+    }
+}
+
+/// The exit an arm error deserves: bad input, a stop the user asked for (130), else unmet.
+pub fn arm_failure(e: ArmError) -> Failure {
+    match e {
+        ArmError::Ik(hephaestus_kinematics::IkError::NotFinite { .. }) => Failure::bad_input(e),
+        ArmError::Interrupted => Failure::Interrupted {
+            report: None,
+            why: e.to_string(),
+        },
+        _ => Failure::unmet(e),
+    }
+}
