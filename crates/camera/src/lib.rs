@@ -11,6 +11,7 @@ mod error;
 pub mod geometry;
 pub mod model;
 pub mod photos;
+mod refine;
 pub mod synthetic;
 pub mod undistort;
 

@@ -18,7 +18,7 @@ use crate::firmware::{FirmwareTransport, VirtualFirmware};
 use hephaestus_camera::{Board, pose_from};
 use hephaestus_vision::BallColor;
 
-use crate::scene::{Capsule, FrameSize, Lighting, Renderer, Scene, SimBall, mounted_camera};
+use hephaestus_render::{Capsule, FrameSize, Lighting, Renderer, Scene, SimBall, mounted_camera};
 use hephaestus_workspace::Bin;
 
 /// Albedo of each ball colour under neutral light (the green the course's lime).

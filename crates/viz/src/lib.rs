@@ -19,14 +19,13 @@ mod font;
 mod overlay;
 mod plot;
 mod series;
+mod top_view;
 mod urdf;
 
 pub use overlay::detection_overlay;
-pub use plot::{
-    JOINT_COLORS, Plot, Probe, TopView, ball_color, error_histogram, joint_trajectories, reprojection,
-    tool_path, top_view,
-};
+pub use plot::{JOINT_COLORS, Plot, Probe, error_histogram, joint_trajectories, reprojection, tool_path};
 pub use series::JointSeries;
+pub use top_view::{TopView, ball_color, top_view};
 pub use urdf::{LINKS, dh_static, to_urdf, urdf_robot};
 
 /// A chart could not be drawn.

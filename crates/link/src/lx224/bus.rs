@@ -5,7 +5,8 @@
 use std::io::{Read, Write};
 use std::time::{Duration, Instant};
 
-use super::codec::{Command, FrameParser, Reply};
+use super::codec::{Command, Reply};
+use super::frame::FrameParser;
 use crate::{LinkError, RetryPolicy};
 
 /// A serial port as the bus needs it.

@@ -11,7 +11,8 @@ use hephaestus_kinematics::{JointLimits, JointVector};
 
 use super::DEG_PER_TICK;
 use super::bus::{BusPort, Lx224Bus};
-use super::codec::{BROADCAST, Command};
+use super::codec::Command;
+use super::frame::BROADCAST;
 use crate::{ArmLink, GripperOpening, Interpolation, JointState, LinkError, Move, SharedClock, check_limits};
 
 /// One joint's servo: its bus id and how its ticks map to the joint angle:

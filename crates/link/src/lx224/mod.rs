@@ -3,10 +3,12 @@
 
 pub mod bus;
 pub mod codec;
+pub mod frame;
 pub mod link;
 
 pub use bus::{BusPort, EchoMode, Lx224Bus};
-pub use codec::{BROADCAST, CodecError, Command, Frame, FrameParser, Reply, checksum};
+pub use codec::{Command, Reply};
+pub use frame::{BROADCAST, CodecError, Frame, FrameParser, checksum};
 
 /// Degrees per position tick: 0–1000 spans 0–240°.
 pub const DEG_PER_TICK: f64 = 0.24;

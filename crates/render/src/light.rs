@@ -1,0 +1,115 @@
+//! The light a frame is rendered under: the lamp's intensity and colour temperature, the
+//! sensor's noise, and the look of a real webcam frame (ambient, highlights, shadows, grain,
+//! defocus, compression).
+
+use rand::RngExt;
+use rand::rngs::SmallRng;
+
+use crate::raycast::BOARD_WHITE;
+
+/// The light: overall intensity and per-channel gains (colour temperature).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Lighting {
+    /// Overall brightness (1 for normal light).
+    pub intensity: f64,
+    /// Per-channel gains: the colour temperature.
+    pub tint: [f64; 3],
+    /// Sensor noise, standard deviation in 8-bit levels.
+    pub noise: f64,
+    /// What the surfaces and the sensor add beyond diffuse light.
+    pub look: Look,
+}
+
+/// What makes a rendered frame look like a real webcam's, each effect on its own so the
+/// evaluation can tell which one a failure comes from. [`Look::plain`] is none of them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Look {
+    /// Light every surface gets whatever its normal; 0.5 is the lab's soft ceiling light, less
+    /// gives balls a darker limb.
+    pub ambient: f64,
+    /// Strength of the balls' specular spot, the lamp's mirror image (0 for none).
+    pub specular: f64,
+    /// How much a ball's cast shadow darkens the table under it (0 for none).
+    pub shadow: f64,
+    /// Matte texture: per-pixel spread of the balls' albedo (share of it).
+    pub texture: f64,
+    /// Passes of the 3×3 defocus (1 as the lens is; more is a blurrier webcam).
+    pub blur: u32,
+    /// JPEG quality the frame is compressed at (`None`: raw frames).
+    pub jpeg_quality: Option<u8>,
+}
+
+impl Look {
+    /// Diffuse light, sharp raw frames: the simulator as it was first built.
+    pub const fn plain() -> Look {
+        Look {
+            ambient: 0.5,
+            specular: 0.0,
+            shadow: 0.0,
+            texture: 0.0,
+            blur: 1,
+            jpeg_quality: None,
+        }
+    }
+
+    /// Every effect at once, at strengths measured on real frames: a desk lamp's highlight and
+    /// shadow, a dark limb, a matte surface, a compressed, slightly soft frame.
+    pub const fn real() -> Look {
+        Look {
+            ambient: 0.3,
+            specular: 0.9,
+            shadow: 0.5,
+            texture: 0.05,
+            blur: 2,
+            jpeg_quality: Some(75),
+        }
+    }
+}
+
+impl Lighting {
+    /// Neutral office light.
+    pub fn normal() -> Self {
+        Lighting {
+            intensity: 1.0,
+            tint: [1.0; 3],
+            noise: 2.0,
+            look: Look::plain(),
+        }
+    }
+
+    /// A dim room.
+    pub fn dim() -> Self {
+        Lighting {
+            intensity: 0.45,
+            tint: [1.08, 1.0, 0.85],
+            noise: 3.0,
+            look: Look::plain(),
+        }
+    }
+
+    /// A bright lamp.
+    pub fn bright() -> Self {
+        Lighting {
+            intensity: 1.5,
+            tint: [0.92, 1.0, 1.1],
+            noise: 2.0,
+            look: Look::plain(),
+        }
+    }
+
+    /// Anything from dim and warm to bright and cold, as a webcam's auto-exposure delivers it:
+    /// never so bright that the board's white clips in every channel (a frame whose whites all
+    /// clip shows no cast at all; over-exposure is an effect of its own).
+    pub fn random(rng: &mut SmallRng) -> Self {
+        let warmth: f64 = rng.random_range(-1.0..1.0);
+        let tint = [1.0 + 0.12 * warmth, 1.0, 1.0 - 0.2 * warmth];
+        let dimmest = tint.iter().copied().fold(f64::INFINITY, f64::min);
+        let unclipped = 245.0 / (BOARD_WHITE * 255.0 * dimmest);
+        Lighting {
+            intensity: rng.random_range(0.45..1.5f64).min(unclipped),
+            tint,
+            noise: rng.random_range(1.0..4.0),
+            look: Look::plain(),
+        }
+    }
+}

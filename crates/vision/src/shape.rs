@@ -1,0 +1,167 @@
+//! A region's shape as the detector judges it: cheap tests on its runs, its ball (centroid or
+//! the circle through its outline), the filters' verdict, a carved part's ball.
+
+use std::f64::consts::PI;
+
+use crate::ball_color::BallColor;
+use crate::config::BallFilter;
+use crate::detections::{Ball, RejectReason};
+use crate::regions::{Component, Mask, Moments, Run};
+use crate::split::{Part, outline_circle};
+
+/// Roundness first: a clean disc beats a ragged blob of the same size.
+pub(crate) fn score(b: &Ball) -> f64 {
+    let roundness = if b.major_axis_px > 0.0 {
+        b.minor_axis_px / b.major_axis_px
+    } else {
+        0.0
+    };
+    b.circularity.min(1.0) * roundness
+}
+
+/// Whether a region of `runs` (sorted by row) might hold a disc `across` pixels wide: at least
+/// `across` rows span that far (first pixel to last, so a highlight's hole does not count
+/// against it). A bound from the runs alone that spares the masks and the distance transform
+/// for a cable's pieces and a hand's speckles.
+pub(crate) fn could_hold_a_ball(runs: &[Run], across: f64) -> bool {
+    let mut rows = 0.0;
+    for row in runs.chunk_by(|a, b| a.y == b.y) {
+        let (first, last) = (row[0], row[row.len() - 1]);
+        if (last.x1 - first.x0) as f64 >= across {
+            rows += 1.0;
+        }
+    }
+    rows >= across
+}
+
+/// Whether a region of `runs` might hold several touching balls `across` pixels wide: at least
+/// `across` rows have a single run that long. Stricter than [`could_hold_a_ball`] (a speckled
+/// hand spans far in a row but is solid nowhere), and only asked of regions that failed the
+/// shape tests, before the distance transform.
+pub(crate) fn could_be_touching_balls(runs: &[Run], across: f64) -> bool {
+    let mut rows = 0.0;
+    let mut last = u32::MAX;
+    for r in runs {
+        if (r.x1 - r.x0) as f64 >= across && r.y != last {
+            rows += 1.0;
+            last = r.y;
+        }
+    }
+    rows >= across
+}
+
+/// Every pixel (x, y) of `runs`, row by row.
+pub(crate) fn pixels_of(runs: &[Run]) -> impl Iterator<Item = (u32, u32)> + '_ {
+    runs.iter().flat_map(|r| (r.x0..r.x1).map(move |x| (x, r.y)))
+}
+
+/// A whole region measured as a ball: its hole-filled `moments` and the perimeter of its smoothed
+/// outline.
+pub(crate) fn region_ball(c: &Component, moments: &Moments, perimeter: f64) -> Ball {
+    let area = moments.n;
+    let (major, minor, orientation) = moments.ellipse();
+    let (u, v) = moments.centroid();
+    Ball {
+        color: BallColor::default(),
+        class: c.class as usize - 1,
+        pixel: [u, v],
+        radius_px: (area / PI).sqrt(),
+        area_px: area,
+        circularity: if perimeter > 0.0 {
+            4.0 * PI * area / (perimeter * perimeter)
+        } else {
+            0.0
+        },
+        bbox: c.bbox,
+        major_axis_px: major,
+        minor_axis_px: minor,
+        orientation,
+        eccentricity: (1.0 - (minor / major).powi(2)).max(0.0).sqrt(),
+        fill_ratio: area / (c.bbox[2] as f64 * c.bbox[3] as f64),
+        split: false,
+        hue_deg: f64::NAN,
+        color_scores: Vec::new(),
+    }
+}
+
+/// Of a ball's outline, the share on its circle below which part of it is not the ball's own
+/// edge (the 8 % band of [`outline_circle`]): a whole ball's region keeps all of its outline
+/// there, the highlight's holes filled and its ragged noise smoothed.
+const WHOLE_ON_CIRCLE: f64 = 0.95;
+/// Of a partly hidden ball, the least share of its outline on the circle, and of the way round
+/// it covers, for the circle to be trusted: most of the ball is in view.
+const SEEN_ON_CIRCLE: f64 = 0.6;
+const SEEN_COVER: f64 = 0.6;
+
+/// A ball part of which is hidden (behind something in front of it that is not ball material,
+/// a distractor or the gripper's jaw) is a disc with a part cut away: its pixels' centroid is
+/// pulled away from the cut, the circle through the rest of its outline is not. Where its
+/// outline keeps to one circle all round (a whole ball), the centroid of all its pixels stays
+/// the better estimate.
+pub(crate) fn located_by_outline(mut ball: Ball, smooth: &Mask) -> Ball {
+    let centroid = (ball.pixel[0], ball.pixel[1]);
+    if let Some(fit) = outline_circle(&smooth.outline(), centroid, ball.radius_px)
+        && fit.on_circle < WHOLE_ON_CIRCLE
+        && fit.on_circle >= SEEN_ON_CIRCLE
+        && fit.cover >= SEEN_COVER
+    {
+        ball.pixel = [fit.center.0, fit.center.1];
+    }
+    ball
+}
+
+/// The first of the filter's shape tests a region fails (size, aspect, circularity, fill), if any.
+pub(crate) fn shape_failure(f: &BallFilter, max_area: f64, ball: &Ball) -> Option<RejectReason> {
+    let (major, minor) = (ball.major_axis_px, ball.minor_axis_px);
+    let aspect = if minor > 0.0 { major / minor } else { f64::INFINITY };
+    if ball.area_px > max_area {
+        Some(RejectReason::TooLarge {
+            area_px: ball.area_px,
+            max_px: max_area,
+        })
+    } else if aspect > f.max_aspect_ratio {
+        Some(RejectReason::Elongated {
+            aspect_ratio: aspect,
+            max: f.max_aspect_ratio,
+        })
+    } else if ball.circularity < f.min_circularity {
+        Some(RejectReason::NotCircular {
+            circularity: ball.circularity,
+            min: f.min_circularity,
+        })
+    } else if ball.fill_ratio < f.min_fill_ratio {
+        Some(RejectReason::Sparse {
+            fill_ratio: ball.fill_ratio,
+            min: f.min_fill_ratio,
+        })
+    } else {
+        None
+    }
+}
+
+/// A ball carved out of a region by [`split`] (`split` false when the region held one ball).
+pub(crate) fn split_ball(c: &Component, p: &Part, split: bool) -> Ball {
+    let (major, minor, orientation) = p.moments.ellipse();
+    Ball {
+        color: BallColor::default(),
+        class: c.class as usize - 1,
+        pixel: [p.center.0, p.center.1],
+        radius_px: p.radius,
+        area_px: p.moments.n,
+        circularity: p.moments.n / (PI * p.radius * p.radius),
+        bbox: [
+            (p.center.0 - p.radius).max(0.0) as u32,
+            (p.center.1 - p.radius).max(0.0) as u32,
+            (2.0 * p.radius).round() as u32,
+            (2.0 * p.radius).round() as u32,
+        ],
+        major_axis_px: major,
+        minor_axis_px: minor,
+        orientation,
+        eccentricity: (1.0 - (minor / major).powi(2)).max(0.0).sqrt(),
+        fill_ratio: p.moments.n / (4.0 * p.radius * p.radius),
+        split,
+        hue_deg: f64::NAN,
+        color_scores: Vec::new(),
+    }
+}
