@@ -55,12 +55,11 @@ impl KeyMode {
         #[cfg(unix)]
         {
             use nix::sys::termios::{LocalFlags, SetArg, SpecialCharacterIndices, tcgetattr, tcsetattr};
-            use std::os::fd::AsRawFd;
             let stdin = std::io::stdin();
             if !stdin.is_terminal() {
                 return KeyMode { saved: None };
             }
-            let Ok(saved) = tcgetattr(stdin.as_raw_fd()) else {
+            let Ok(saved) = tcgetattr(&stdin) else {
                 return KeyMode { saved: None };
             };
             let mut keys = saved.clone();
@@ -68,7 +67,7 @@ impl KeyMode {
             // A read returns each key as it comes, and waits for one.
             keys.control_chars[SpecialCharacterIndices::VMIN as usize] = 1;
             keys.control_chars[SpecialCharacterIndices::VTIME as usize] = 0;
-            let _ = tcsetattr(stdin.as_raw_fd(), SetArg::TCSANOW, &keys);
+            let _ = tcsetattr(&stdin, SetArg::TCSANOW, &keys);
             KeyMode { saved: Some(saved) }
         }
         #[cfg(not(unix))]
@@ -80,9 +79,7 @@ impl Drop for KeyMode {
     fn drop(&mut self) {
         #[cfg(unix)]
         if let Some(saved) = &self.saved {
-            use std::os::fd::AsRawFd;
-            let stdin = std::io::stdin().as_raw_fd();
-            let _ = nix::sys::termios::tcsetattr(stdin, nix::sys::termios::SetArg::TCSANOW, saved);
+            let _ = nix::sys::termios::tcsetattr(std::io::stdin(), nix::sys::termios::SetArg::TCSANOW, saved);
         }
     }
 }

@@ -13,8 +13,6 @@ use hephaestus_sim::{FrameSize, GreenShade, Lighting, SceneSpec, World};
 use hephaestus_sorter::{Observer, SortEvent};
 use hephaestus_vision::BallColor;
 use hephaestus_webcam::CameraSource;
-use rand::SeedableRng;
-use rand::rngs::SmallRng;
 use serde_json::json;
 
 use crate::bench::{bench_failure, camera_source};
@@ -152,7 +150,7 @@ fn lighting(kind: LightingKind, seed: u64) -> Lighting {
         LightingKind::Dim => Lighting::dim(),
         LightingKind::Normal => Lighting::normal(),
         LightingKind::Bright => Lighting::bright(),
-        LightingKind::Random => Lighting::random(&mut SmallRng::seed_from_u64(seed ^ 0x11)),
+        LightingKind::Random => Lighting::seeded(seed ^ 0x11),
     }
 }
 

@@ -4,11 +4,11 @@
 
 use std::fs::File;
 use std::io::{Read, Write};
-use std::os::fd::AsRawFd;
+use std::os::fd::AsFd;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use nix::poll::{PollFd, PollFlags, poll};
+use nix::poll::{PollFd, PollFlags, PollTimeout, poll};
 
 use crate::{LinkError, PACKET_LEN, Packet, PacketTransport};
 
@@ -89,9 +89,9 @@ impl PacketTransport for HidTransport {
 
     fn recv(&mut self, timeout: Duration) -> Result<Option<Vec<u8>>, LinkError> {
         let ready = {
-            let mut fds = [PollFd::new(self.file.as_raw_fd(), PollFlags::POLLIN)];
-            let ms = timeout.as_millis().clamp(1, i32::MAX as u128) as i32;
-            poll(&mut fds, ms).map_err(|e| LinkError::io(&self.path, e))?
+            let mut fds = [PollFd::new(self.file.as_fd(), PollFlags::POLLIN)];
+            let ms = timeout.as_millis().clamp(1, u128::from(u16::MAX)) as u16;
+            poll(&mut fds, PollTimeout::from(ms)).map_err(|e| LinkError::io(&self.path, e))?
         };
         if ready == 0 {
             return Ok(None);

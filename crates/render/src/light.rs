@@ -2,8 +2,8 @@
 //! sensor's noise, and the look of a real webcam frame (ambient, highlights, shadows, grain,
 //! defocus, compression).
 
-use rand::RngExt;
 use rand::rngs::SmallRng;
+use rand::{RngExt, SeedableRng};
 
 use crate::raycast::BOARD_WHITE;
 
@@ -111,5 +111,10 @@ impl Lighting {
             noise: rng.random_range(1.0..4.0),
             look: Look::plain(),
         }
+    }
+
+    /// [`Lighting::random`] from a generator of its own, seeded by `seed`.
+    pub fn seeded(seed: u64) -> Self {
+        Self::random(&mut SmallRng::seed_from_u64(seed))
     }
 }

@@ -5,14 +5,14 @@
 
 use std::fs::File;
 use std::io::{Read, Write};
-use std::os::fd::{AsRawFd, FromRawFd};
+use std::os::fd::{AsFd, AsRawFd};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use hephaestus_link::lx224::{BROADCAST, Command, FrameParser, Reply, byte_time};
-use nix::poll::{PollFd, PollFlags, poll};
+use nix::poll::{PollFd, PollFlags, PollTimeout, poll};
 use nix::sys::termios;
 
 use crate::faults::FaultPlan;
@@ -192,11 +192,10 @@ impl VirtualBus {
     /// A bus with these `servos` on a new pseudo-terminal.
     pub fn spawn_with(servos: Vec<VirtualServo>, faults: FaultPlan) -> std::io::Result<Self> {
         let pty = nix::pty::openpty(None, None).map_err(std::io::Error::from)?;
-        // SAFETY: openpty just returned these descriptors and nothing else owns them.
-        let (master, slave) = unsafe { (File::from_raw_fd(pty.master), File::from_raw_fd(pty.slave)) };
-        let mut t = termios::tcgetattr(slave.as_raw_fd()).map_err(std::io::Error::from)?;
+        let (master, slave) = (File::from(pty.master), File::from(pty.slave));
+        let mut t = termios::tcgetattr(&slave).map_err(std::io::Error::from)?;
         termios::cfmakeraw(&mut t);
-        termios::tcsetattr(slave.as_raw_fd(), termios::SetArg::TCSANOW, &t).map_err(std::io::Error::from)?;
+        termios::tcsetattr(&slave, termios::SetArg::TCSANOW, &t).map_err(std::io::Error::from)?;
         let path = std::fs::read_link(format!("/proc/self/fd/{}", slave.as_raw_fd()))?
             .display()
             .to_string();
@@ -256,8 +255,8 @@ fn serve(
     let mut buf = [0u8; 256];
     while !stop.load(Ordering::Relaxed) {
         let ready = {
-            let mut fds = [PollFd::new(master.as_raw_fd(), PollFlags::POLLIN)];
-            poll(&mut fds, 20).unwrap_or(0)
+            let mut fds = [PollFd::new(master.as_fd(), PollFlags::POLLIN)];
+            poll(&mut fds, PollTimeout::from(20u8)).unwrap_or(0)
         };
         if ready == 0 {
             continue;

@@ -2,7 +2,6 @@
 //! and poisoned packets first, then the emulator must still answer correctly.
 
 use std::io::Write;
-use std::os::fd::AsRawFd;
 use std::time::Duration;
 
 use hephaestus_kinematics::{ArmModel, JointVector};
@@ -113,9 +112,9 @@ proptest! {
                 .open(bus.path())
                 .unwrap();
             // Raw, so the terminal passes every byte as it is.
-            let mut t = nix::sys::termios::tcgetattr(wire.as_raw_fd()).unwrap();
+            let mut t = nix::sys::termios::tcgetattr(&wire).unwrap();
             nix::sys::termios::cfmakeraw(&mut t);
-            nix::sys::termios::tcsetattr(wire.as_raw_fd(), nix::sys::termios::SetArg::TCSANOW, &t).unwrap();
+            nix::sys::termios::tcsetattr(&wire, nix::sys::termios::SetArg::TCSANOW, &t).unwrap();
             wire.write_all(&noise).unwrap();
             for f in &frames {
                 wire.write_all(f).unwrap();
