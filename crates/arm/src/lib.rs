@@ -10,7 +10,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-use hephaestus_kinematics::{ArmModel, IkError, IkSolver, JointVector, NumericOptions};
+use hephaestus_kinematics::{ArmModel, IkError, IkSolver, JointVector, LimitViolation, NumericOptions};
 use hephaestus_link::{ArmLink, GripperOpening, LinkError, SharedClock, StopPolicy};
 use hephaestus_motion::{
     MotionError, MotionState, PolynomialKind, PolynomialTrajectory, TaskLine, Trajectory, WaypointTrajectory,
@@ -92,19 +92,8 @@ pub enum ArmError {
         error: f64,
     },
     /// A goal outside a joint's limits, refused before anything moved.
-    #[error("joint {} ({name}) at {:.2}° is outside its limits [{:.2}°, {:.2}°]", .joint + 1, .angle.to_degrees(), .min.to_degrees(), .max.to_degrees())]
-    OutsideLimits {
-        /// Index of the joint (0-based).
-        joint: usize,
-        /// Its name.
-        name: String,
-        /// The angle asked for (rad).
-        angle: f64,
-        /// The joint's lower limit (rad).
-        min: f64,
-        /// The joint's upper limit (rad).
-        max: f64,
-    },
+    #[error(transparent)]
+    OutsideLimits(#[from] LimitViolation),
     /// The user asked to stop (Ctrl-C, SIGTERM): the arm stopped where it was (then the link's
     /// stop policy: hold, or release the torque).
     #[error("interrupted: the arm stopped where it was")]
@@ -112,6 +101,18 @@ pub enum ArmError {
     /// An earlier fault stopped the arm; this is why.
     #[error("the arm is stopped after an earlier fault ({0}); make a new connection to go on")]
     Stopped(String),
+}
+
+impl ArmError {
+    /// A move refused before anything moved — out of reach, outside the limits, no plan that
+    /// keeps to them: the arm is fine and the next command may be met. Any other error is a
+    /// fault or a stop.
+    pub fn is_refusal(&self) -> bool {
+        matches!(
+            self,
+            ArmError::Ik(_) | ArmError::OutsideLimits(_) | ArmError::Motion(_)
+        )
+    }
 }
 
 /// One tick of a followed move: time since its start, planned and (if read) measured angles.
@@ -241,19 +242,7 @@ impl<L: ArmLink> Arm<L> {
     }
 
     fn check_limits(&self, q: &JointVector) -> Result<(), ArmError> {
-        match self.model.limit_violation(q) {
-            None => Ok(()),
-            Some((i, _)) => {
-                let j = &self.model.joints()[i];
-                Err(ArmError::OutsideLimits {
-                    joint: i,
-                    name: j.name.clone(),
-                    angle: q[i],
-                    min: j.limits.min,
-                    max: j.limits.max,
-                })
-            }
-        }
+        Ok(self.model.check_limits(q)?)
     }
 
     /// Move to joint angles `q` along a quintic from where the arm is, as fast as the joint

@@ -5,7 +5,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use hephaestus_arm::{Arm, ArmError, ArmSettings};
-use hephaestus_kinematics::{ArmConfig, ArmModel, JointVector};
+use hephaestus_kinematics::{ArmConfig, ArmModel, JointVector, LimitViolation};
 use hephaestus_link::{ArmLink, LinkError, PacketLink, RetryPolicy, UdpTransport, VirtualClock, WallClock};
 use hephaestus_sim::{Fault, FaultPlan, FirmwareServer, FirmwareTransport, VirtualFirmware};
 use nalgebra::Vector3;
@@ -120,7 +120,7 @@ fn unreachable_and_out_of_limit_targets_are_refused() {
     ));
     assert!(matches!(
         arm.move_jp(&JointVector::new(0.0, 2.0, 0.0)),
-        Err(ArmError::OutsideLimits { joint: 1, .. })
+        Err(ArmError::OutsideLimits(LimitViolation { joint: 1, .. }))
     ));
     assert!(fw.lock().unwrap().true_position().norm() < 1e-9, "nothing moved");
     // Refusals are not faults: the arm still moves.

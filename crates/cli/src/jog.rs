@@ -168,7 +168,7 @@ pub fn jog<L: ArmLink>(
                 count.moves += 1;
                 note(&where_line(arm).map_err(fail)?);
             }
-            Some(Err(e @ (ArmError::Ik(_) | ArmError::OutsideLimits { .. } | ArmError::Motion(_)))) => {
+            Some(Err(e)) if e.is_refusal() => {
                 count.refused += 1;
                 note(&format!("refused, the arm stays: {e}"));
             }

@@ -39,20 +39,7 @@ pub fn three(v: &[f64]) -> Result<[f64; 3], Failure> {
 
 /// Refuse joint angles outside the limits, naming the joint.
 pub fn check_limits(arm: &ArmModel, q: &JointVector) -> Result<(), Failure> {
-    match arm.limit_violation(q) {
-        None => Ok(()),
-        Some((i, _)) => {
-            let j = &arm.joints()[i];
-            Err(Failure::Unmet(format!(
-                "joint {} ({}) at {:.2}° is outside its limits [{:.2}°, {:.2}°]",
-                i + 1,
-                j.name,
-                q[i].to_degrees(),
-                j.limits.min.to_degrees(),
-                j.limits.max.to_degrees()
-            )))
-        }
-    }
+    arm.check_limits(q).map_err(Failure::unmet)
 }
 
 fn matrix4(t: &IsometryMatrix3<f64>) -> [[f64; 4]; 4] {

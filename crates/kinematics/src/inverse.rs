@@ -17,7 +17,7 @@ use std::f64::consts::{PI, TAU};
 
 use nalgebra::{Matrix3, Point3, Vector3};
 
-use crate::model::{ArmModel, JointLimits, JointVector};
+use crate::model::{ArmModel, JointLimits, JointVector, LimitViolation};
 
 /// Which solver [`ArmModel::solve_ik`] runs.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -177,24 +177,18 @@ pub enum IkError {
         too_far: bool,
     },
     #[error(
-        "target ({:.2}, {:.2}, {:.2}) mm needs joint {} ({joint_name}) at {:.2}°, {:.2}° outside its limits [{:.2}°, {:.2}°]",
-        .target[0], .target[1], .target[2], .joint + 1, .angle.to_degrees(), .excess.to_degrees(),
-        .limits.min.to_degrees(), .limits.max.to_degrees()
+        "target ({:.2}, {:.2}, {:.2}) mm needs {violation}, {:.2}° beyond them",
+        .target[0], .target[1], .target[2], .excess.to_degrees()
     )]
     /// Every solution puts a joint outside its limits.
     JointLimit {
         /// The target (mm).
         target: [f64; 3],
-        /// The joint of the nearest solution (0-based).
-        joint: usize,
-        /// Its name.
-        joint_name: String,
-        /// The angle it would need (rad).
-        angle: f64,
+        /// The worst joint of the solution nearest the limits.
+        #[source]
+        violation: LimitViolation,
         /// How far outside its limits that is (rad).
         excess: f64,
-        /// Its limits.
-        limits: JointLimits,
     },
     #[error(
         "{solver} IK did not converge to ({:.2}, {:.2}, {:.2}) mm: residual {residual_mm:.3e} mm after {iterations} iterations",
@@ -396,11 +390,13 @@ impl ArmModel {
             .expect("limit_error is only called when every branch violates a limit");
         IkError::JointLimit {
             target: (*target).into(),
-            joint,
-            joint_name: self.joints[joint].name.clone(),
-            angle: b.q[joint],
+            violation: LimitViolation {
+                joint,
+                name: self.joints[joint].name.clone(),
+                angle: b.q[joint],
+                limits: self.joints[joint].limits,
+            },
             excess,
-            limits: self.joints[joint].limits,
         }
     }
 

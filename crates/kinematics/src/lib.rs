@@ -25,5 +25,5 @@ pub use forward::Frames;
 pub use inverse::{
     BaseSide, Elbow, IkBranch, IkBranches, IkError, IkSolution, IkSolver, NumericOptions, SteppingOptions,
 };
-pub use model::{ArmModel, DhRow, Joint, JointLimits, JointVector, ModelError};
+pub use model::{ArmModel, DhRow, Joint, JointLimits, JointVector, LimitViolation, ModelError};
 pub use shape::{GRIPPER_LENGTH_MM, LinkShape};

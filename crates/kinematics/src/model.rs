@@ -68,6 +68,41 @@ impl DhRow {
     }
 }
 
+/// A joint angle outside the joint's limits: the one way every part of the toolkit says so
+/// (the model, the arm, the link, the inverse kinematics).
+///
+/// ```
+/// use hephaestus_kinematics::{JointLimits, LimitViolation};
+/// let v = LimitViolation {
+///     joint: 1,
+///     name: "shoulder".into(),
+///     angle: 100f64.to_radians(),
+///     limits: JointLimits::new(-0.5, 1.5),
+/// };
+/// assert_eq!(v.to_string(), "joint 2 (shoulder) at 100.00° is outside its limits [-28.65°, 85.94°]");
+/// ```
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("joint {}{} at {:.2}° is outside its limits [{:.2}°, {:.2}°]", .joint + 1, named(.name), .angle.to_degrees(), .limits.min.to_degrees(), .limits.max.to_degrees())]
+pub struct LimitViolation {
+    /// The joint (0-based).
+    pub joint: usize,
+    /// Its name (empty where only the actuator is known).
+    pub name: String,
+    /// The angle asked for (rad; NaN is outside every limit).
+    pub angle: f64,
+    /// Its limits (rad).
+    pub limits: JointLimits,
+}
+
+/// ` (name)`, or nothing for an unnamed joint.
+fn named(name: &str) -> String {
+    if name.is_empty() {
+        String::new()
+    } else {
+        format!(" ({name})")
+    }
+}
+
 /// Inclusive joint range in radians.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct JointLimits {
@@ -241,6 +276,19 @@ impl ArmModel {
             .map(|(i, (j, &qi))| (i, j.limits.violation(qi)))
             .filter(|&(_, v)| v > JointLimits::SLACK)
             .max_by(|a, b| a.1.total_cmp(&b.1))
+    }
+
+    /// Every joint of `q` within its limits, or the joint furthest outside them.
+    pub fn check_limits(&self, q: &JointVector) -> Result<(), LimitViolation> {
+        match self.limit_violation(q) {
+            None => Ok(()),
+            Some((i, _)) => Err(LimitViolation {
+                joint: i,
+                name: self.joints[i].name.clone(),
+                angle: q[i],
+                limits: self.joints[i].limits,
+            }),
+        }
     }
 
     /// `q` with every joint moved into its limits.

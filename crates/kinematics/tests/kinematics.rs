@@ -116,8 +116,11 @@ fn outside_joint_limits_names_the_joint() {
     let target = hand_fk(&deg(0.0, 30.0, 80.0));
     for solver in solvers() {
         match a.solve_ik(&target, &JointVector::zeros(), &solver) {
-            Err(IkError::JointLimit { joint, excess, .. }) => {
-                assert_eq!(joint, 2, "{}", solver.name());
+            Err(IkError::JointLimit {
+                violation, excess, ..
+            }) => {
+                assert_eq!(violation.joint, 2, "{}", solver.name());
+                assert_eq!(violation.name, "elbow");
                 assert!(
                     (excess.to_degrees() - 17.0).abs() < 1e-6,
                     "{}",

@@ -20,7 +20,7 @@ mod udp;
 
 use std::time::Duration;
 
-use hephaestus_kinematics::JointVector;
+use hephaestus_kinematics::{JointVector, LimitViolation};
 
 pub use clock::{Clock, SharedClock, VirtualClock, WallClock};
 pub use hid::{HEPHAESTUS_PID, HEPHAESTUS_VID, HidTransport, find_hidraw};
@@ -188,19 +188,14 @@ pub enum LinkError {
     /// A reply that is not what was asked for.
     #[error("malformed reply: {0}")]
     Malformed(String),
-    /// A target outside a joint's limits, refused before sending.
-    #[error("target {}: joint {} at {:.2}° is outside its limits [{:.2}°, {:.2}°]", .what, .joint + 1, .angle.to_degrees(), .min.to_degrees(), .max.to_degrees())]
+    /// A target outside a joint's (actuator's) limits, refused before sending.
+    #[error("target {what}: {violation}")]
     OutsideLimits {
         /// What the target was for.
         what: &'static str,
-        /// The joint (0-based).
-        joint: usize,
-        /// The angle asked for (rad).
-        angle: f64,
-        /// Its lower limit (rad).
-        min: f64,
-        /// Its upper limit (rad).
-        max: f64,
+        /// Which joint, how far (the link knows the actuators, not the joints' names).
+        #[source]
+        violation: LimitViolation,
     },
     /// An argument out of its range (the message says which).
     #[error("{0}")]
@@ -320,10 +315,12 @@ pub fn check_limits(
         if !q[i].is_finite() || !l.contains(q[i]) {
             return Err(LinkError::OutsideLimits {
                 what,
-                joint: i,
-                angle: q[i],
-                min: l.min,
-                max: l.max,
+                violation: LimitViolation {
+                    joint: i,
+                    name: String::new(),
+                    angle: q[i],
+                    limits: l,
+                },
             });
         }
     }

@@ -86,7 +86,10 @@ fn unknown_command_is_a_typed_error() {
 fn targets_outside_limits_are_refused_before_sending() {
     let (_server, mut link, fw) = udp_arm(&[]);
     let err = link.servo_jp(&JointVector::new(0.0, 2.0, 0.0)).unwrap_err();
-    assert!(matches!(err, LinkError::OutsideLimits { joint: 1, .. }), "{err}");
+    assert!(
+        matches!(&err, LinkError::OutsideLimits { violation, .. } if violation.joint == 1),
+        "{err}"
+    );
     std::thread::sleep(Duration::from_millis(50));
     assert!(fw.lock().unwrap().true_position().norm() < 1e-9);
     assert!(GripperOpening::new(181).is_err());

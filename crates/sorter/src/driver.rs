@@ -19,13 +19,6 @@ use crate::report::{SortLog, SortReport, Transition};
 /// A state that runs longer than this (arm time) is a fault.
 const STATE_LIMIT: Duration = Duration::from_secs(60);
 
-fn is_refusal(e: &ArmError) -> bool {
-    matches!(
-        e,
-        ArmError::Ik(_) | ArmError::OutsideLimits { .. } | ArmError::Motion(_)
-    )
-}
-
 /// Sort until no ball is left, or a fault (or a stop asked for) stops the arm, telling
 /// `observer` everything that happens; the report of what was done.
 pub fn sort<L: ArmLink, F: FrameSource>(
@@ -203,7 +196,7 @@ impl<L: ArmLink, F: FrameSource> Driver<'_, L, F> {
             }
         };
         done.map(|()| None).map_err(|e| {
-            if is_refusal(&e) {
+            if e.is_refusal() {
                 Event::Refused(e.to_string())
             } else {
                 Event::Fault(e.to_string())
