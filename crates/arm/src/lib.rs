@@ -98,9 +98,9 @@ pub enum ArmError {
     /// stop policy: hold, or release the torque).
     #[error("interrupted: the arm stopped where it was")]
     Interrupted,
-    /// An earlier fault stopped the arm; this is why.
+    /// An earlier fault (or a stop asked for) stopped the arm; this is why.
     #[error("the arm is stopped after an earlier fault ({0}); make a new connection to go on")]
-    Stopped(String),
+    Stopped(#[source] Box<ArmError>),
 }
 
 impl ArmError {
@@ -151,7 +151,7 @@ pub struct Arm<L: ArmLink> {
     clock: SharedClock,
     /// How moves are planned, followed and checked.
     pub settings: ArmSettings,
-    stopped: Option<String>,
+    stopped: Option<ArmError>,
     interrupt: Option<Arc<AtomicBool>>,
 }
 
@@ -213,7 +213,7 @@ impl<L: ArmLink> Arm<L> {
 
     fn ready(&self) -> Result<(), ArmError> {
         match &self.stopped {
-            Some(why) => Err(ArmError::Stopped(why.clone())),
+            Some(why) => Err(ArmError::Stopped(Box::new(why.clone()))),
             None => Ok(()),
         }
     }
@@ -221,7 +221,7 @@ impl<L: ArmLink> Arm<L> {
     /// Stop commanding motion: record why, and refuse every move from now on.
     fn safe_stop(&mut self, e: ArmError) -> ArmError {
         tracing::error!("safe stop: {e}");
-        self.stopped = Some(e.to_string());
+        self.stopped = Some(e.clone());
         e
     }
 

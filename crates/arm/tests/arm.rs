@@ -139,11 +139,15 @@ fn a_silent_servo_mid_move_ends_in_a_safe_stop() {
         other => panic!("expected a fault naming joint 2, got {other}"),
     }
     assert!(err.to_string().contains("joint 2 (shoulder)"), "{err}");
-    // Stopped: nothing more is commanded until a new connection.
-    assert!(matches!(
-        arm.move_cp(&Vector3::new(100.0, 0.0, 140.0)),
-        Err(ArmError::Stopped(_))
-    ));
+    // Stopped: nothing more is commanded until a new connection, and the refusal carries the
+    // fault that stopped it as its source.
+    let again = arm.move_cp(&Vector3::new(100.0, 0.0, 140.0)).unwrap_err();
+    assert!(
+        matches!(&again, ArmError::Stopped(why) if **why == err),
+        "{again}"
+    );
+    let source = std::error::Error::source(&again).map(ToString::to_string);
+    assert_eq!(source, Some(err.to_string()));
 }
 
 #[test]

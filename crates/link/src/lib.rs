@@ -239,7 +239,10 @@ pub enum LinkError {
     },
     /// An earlier fault stopped the link; this is why.
     #[error("the link was stopped after an earlier fault: {0}")]
-    Stopped(String),
+    Stopped(#[source] Box<LinkError>),
+    /// A thread the link runs on (the bus planner, an emulator) panicked.
+    #[error("{0} panicked")]
+    Panicked(&'static str),
 }
 
 /// What to do about a device the user may not open.

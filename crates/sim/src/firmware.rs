@@ -273,7 +273,7 @@ impl PacketTransport for FirmwareTransport {
         let mut fw = self
             .firmware
             .lock()
-            .map_err(|_| LinkError::Stopped("emulated firmware panicked".into()))?;
+            .map_err(|_| LinkError::Panicked("the emulated firmware"))?;
         let (replies, delay) = fw.handle(packet, now);
         // A USB round trip is about a millisecond.
         let at = now + Duration::from_micros(500) + delay;

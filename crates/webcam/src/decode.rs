@@ -94,7 +94,7 @@ pub fn decode(
         }
         PixelLayout::Jpeg => {
             let img = image::load_from_memory_with_format(bytes, image::ImageFormat::Jpeg)
-                .map_err(|e| WebcamError::Decode(format!("JPEG: {e}")))?
+                .map_err(WebcamError::from)?
                 .into_rgb8();
             if img.dimensions() != (width, height) {
                 return Err(WebcamError::Decode(format!(
@@ -208,7 +208,7 @@ mod tests {
         ));
         assert!(matches!(
             decode(PixelLayout::Jpeg, 64, 48, 0, &[0xFF, 0xD8, 1, 2]),
-            Err(WebcamError::Decode(_))
+            Err(WebcamError::Image(_))
         ));
     }
 

@@ -70,16 +70,20 @@ pub enum WebcamError {
     /// The stream broke off.
     #[error("the webcam stopped: {0}")]
     Stream(String),
-    /// A frame could not be decoded.
+    /// A frame is not what its format says (its size, its layout).
     #[error("bad frame: {0}")]
     Decode(String),
+    /// A compressed frame the decoder refused.
+    #[error("bad frame: {0}")]
+    Image(#[from] image::ImageError),
     /// A network camera could not be reached or answered with no frame.
-    #[error("the camera at {url}: {message}")]
+    #[error("the camera at {url}: {source}")]
     Network {
         /// Its URL.
         url: String,
-        /// What went wrong.
-        message: String,
+        /// What went wrong: the HTTP client's or the system's error.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
     },
     /// Not Linux: no V4L2.
     #[error("V4L2 webcams need Linux")]

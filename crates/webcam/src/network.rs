@@ -54,7 +54,7 @@ impl NetworkCamera {
             .timeout_recv_body(Some(options.timeout))
             .build()
             .into();
-        let mut response = agent.get(url).call().map_err(|e| network(url, &e.to_string()))?;
+        let mut response = agent.get(url).call().map_err(|e| network(url, e))?;
         let content_type = response
             .headers()
             .get("content-type")
@@ -70,7 +70,7 @@ impl NetworkCamera {
             std::thread::Builder::new()
                 .name("network-camera".into())
                 .spawn(move || read_stream(reader, &boundary, &keep))
-                .map_err(|e| network(url, &e.to_string()))?;
+                .map_err(|e| network(url, e))?;
             let first = part_after(&newest, 0, options.timeout)?;
             (Source::Stream(newest), first)
         } else {
@@ -88,10 +88,7 @@ impl NetworkCamera {
     pub fn frame(&mut self) -> Result<RgbImage, WebcamError> {
         let bytes = match &self.source {
             Source::Snapshot(agent) => {
-                let mut response = agent
-                    .get(&self.url)
-                    .call()
-                    .map_err(|e| network(&self.url, &e.to_string()))?;
+                let mut response = agent.get(&self.url).call().map_err(|e| network(&self.url, e))?;
                 read_body(&self.url, &mut response)?
             }
             Source::Stream(newest) => {
@@ -103,10 +100,10 @@ impl NetworkCamera {
     }
 }
 
-fn network(url: &str, message: &str) -> WebcamError {
+fn network(url: &str, e: impl Into<Box<dyn std::error::Error + Send + Sync>>) -> WebcamError {
     WebcamError::Network {
         url: url.to_owned(),
-        message: message.to_owned(),
+        source: e.into(),
     }
 }
 
@@ -130,7 +127,7 @@ fn read_body(url: &str, response: &mut ureq::http::Response<ureq::Body>) -> Resu
         .with_config()
         .limit(MAX_FRAME_BYTES)
         .read_to_vec()
-        .map_err(|e| network(url, &e.to_string()))
+        .map_err(|e| network(url, e))
 }
 
 /// Wait (at most `timeout`) for a part later than the `seen`-th.
@@ -258,14 +255,14 @@ fn next_part(reader: &mut impl BufRead, marker: &str) -> Result<Option<Vec<u8>>,
 fn decode_jpeg(bytes: &[u8]) -> Result<RgbImage, WebcamError> {
     let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
         .with_guessed_format()
-        .map_err(|e| WebcamError::Decode(e.to_string()))?;
+        .map_err(|e| WebcamError::Image(image::ImageError::IoError(e)))?;
     let mut limits = image::Limits::default();
     limits.max_alloc = Some(MAX_DECODED_BYTES);
     reader.limits(limits);
     reader
         .decode()
         .map(|img| img.to_rgb8())
-        .map_err(|e| WebcamError::Decode(e.to_string()))
+        .map_err(WebcamError::from)
 }
 
 /// `bytes` decoded, and of the size `options` ask for.
@@ -390,7 +387,9 @@ mod tests {
         assert!(e.to_string().contains("64×48"), "{e}");
         let not_jpeg = serve(|_| snapshot(b"<html>login</html>"));
         let e = NetworkCamera::open(&not_jpeg, options()).err().expect("refused");
-        assert!(matches!(e, WebcamError::Decode(_)), "{e}");
+        // The decoder's own error, kept as the source.
+        assert!(matches!(e, WebcamError::Image(_)), "{e}");
+        assert!(std::error::Error::source(&e).is_some(), "{e}");
         let huge = serve(|_| {
             b"HTTP/1.1 200 OK\r\nContent-Type: multipart/x-mixed-replace; boundary=b\r\n\r\n--b\r\nContent-Length: 99999999999\r\n\r\n".to_vec()
         });

@@ -146,9 +146,9 @@ impl Lx224Link {
         let s = self
             .shared
             .lock()
-            .map_err(|_| LinkError::Stopped("the planner thread panicked".into()))?;
+            .map_err(|_| LinkError::Panicked("the planner thread"))?;
         match &s.fault {
-            Some(f) => Err(LinkError::Stopped(f.to_string())),
+            Some(f) => Err(LinkError::Stopped(Box::new(f.clone()))),
             None => Ok(s),
         }
     }
@@ -313,7 +313,7 @@ impl ArmLink for Lx224Link {
     fn measured_js(&mut self) -> Result<JointState, LinkError> {
         self.state()?
             .measured
-            .ok_or_else(|| LinkError::Stopped("no measurement yet".into()))
+            .ok_or(LinkError::Malformed("no measurement from the bus yet".into()))
     }
 
     fn setpoint_js(&mut self) -> Result<JointState, LinkError> {
@@ -331,7 +331,7 @@ impl ArmLink for Lx224Link {
         }
         match self.shared.lock() {
             Ok(s) => s.fault.clone().map_or(Ok(()), Err),
-            Err(_) => Err(LinkError::Stopped("the planner thread panicked".into())),
+            Err(_) => Err(LinkError::Panicked("the planner thread")),
         }
     }
 
