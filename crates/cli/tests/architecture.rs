@@ -98,3 +98,87 @@ fn the_readme_points_inside_the_repository() {
     );
     assert!(readme.contains("ARCHITECTURE.md"));
 }
+
+/// A source file's lines above its `#[cfg(test)]` module (all of them when it has none).
+fn code_lines(text: &str) -> usize {
+    text.lines().take_while(|l| !l.starts_with("#[cfg(test)]")).count()
+}
+
+/// Every `.rs` file under `dir`.
+fn rust_files(dir: &Path) -> Vec<std::path::PathBuf> {
+    let mut files = Vec::new();
+    let mut todo = vec![dir.to_owned()];
+    while let Some(d) = todo.pop() {
+        for entry in std::fs::read_dir(&d).unwrap() {
+            let p = entry.unwrap().path();
+            if p.is_dir() {
+                todo.push(p);
+            } else if p.extension().is_some_and(|x| x == "rs") {
+                files.push(p);
+            }
+        }
+    }
+    files
+}
+
+#[test]
+fn no_library_file_is_over_600_lines() {
+    let mut long = Vec::new();
+    for krate in std::fs::read_dir(root().join("crates")).unwrap() {
+        let src = krate.unwrap().path().join("src");
+        if !src.is_dir() {
+            continue;
+        }
+        for file in rust_files(&src) {
+            let n = code_lines(&std::fs::read_to_string(&file).unwrap());
+            if n > 600 {
+                long.push(format!("{} ({n} lines)", file.display()));
+            }
+        }
+    }
+    assert!(long.is_empty(), "split these by what their parts do: {long:?}");
+}
+
+#[test]
+fn the_cli_modules_import_no_cycle_and_no_unsafe() {
+    let src = root().join("crates/cli/src");
+    let mut uses: BTreeMap<String, BTreeSet<String>> = BTreeMap::new();
+    for file in rust_files(&src) {
+        let name = file.file_stem().unwrap().to_string_lossy().into_owned();
+        let text = std::fs::read_to_string(&file).unwrap();
+        let code = &text[..text.find("#[cfg(test)]").unwrap_or(text.len())];
+        assert!(!code.contains("unsafe "), "{name}.rs has `unsafe`");
+        let named: BTreeSet<String> = code
+            .match_indices("crate::")
+            .filter_map(|(i, _)| {
+                let rest = &code[i + "crate::".len()..];
+                let module: String = rest.chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect();
+                (!module.is_empty() && module != name).then_some(module)
+            })
+            .collect();
+        uses.insert(name, named);
+    }
+    // Depth-first: a module met again on the path is a cycle.
+    fn visit(
+        uses: &BTreeMap<String, BTreeSet<String>>,
+        m: &str,
+        path: &mut Vec<String>,
+        done: &mut BTreeSet<String>,
+    ) {
+        if done.contains(m) {
+            return;
+        }
+        assert!(!path.iter().any(|p| p == m), "a cycle: {path:?} → {m}");
+        path.push(m.to_owned());
+        for next in uses.get(m).into_iter().flatten() {
+            visit(uses, next, path, done);
+        }
+        path.pop();
+        done.insert(m.to_owned());
+    }
+    let mut done = BTreeSet::new();
+    for m in uses.keys() {
+        visit(&uses, m, &mut Vec::new(), &mut done);
+    }
+    assert!(uses.contains_key("main") && uses.len() > 5, "{uses:?}");
+}
