@@ -22,7 +22,7 @@ use crate::jog::{JogCount, KEYS, KeyMode, Steps, jog, where_line};
 use crate::kinematics::three;
 use crate::output::note;
 use crate::output::{CommandResult, Failure, Report};
-use crate::units::{deg, joints_in};
+use crate::units::{deg, degrees, joints_in};
 
 #[derive(Args)]
 pub struct EmulateArgs {
@@ -213,13 +213,13 @@ fn move_report(arm: &mut Arm<Box<dyn ArmLink>>, r: &MoveReport) -> CommandResult
         "goal_deg": deg(r.goal),
         "planned_s": r.planned_s,
         "elapsed_s": r.elapsed_s,
-        "final_error_deg": r.final_error.to_degrees(),
+        "final_error_deg": degrees(r.final_error),
     });
     let human = format!(
         "arrived in {:.2} s (planned {:.2} s), error {:.2}°, tool at ({:.1}, {:.1}, {:.1}) mm\n",
         r.elapsed_s,
         r.planned_s,
-        r.final_error.to_degrees(),
+        degrees(r.final_error),
         p.x,
         p.y,
         p.z
@@ -360,7 +360,7 @@ pub fn arm(config: &Config, config_path: Option<&Path>, args: &ArmArgs, rad: boo
             let offsets = arm.measure_offsets(&known, 50).map_err(arm_failure)?;
             let mut updated = config.clone();
             for (j, o) in updated.arm.joints.iter_mut().zip(offsets.iter()) {
-                j.offset_deg = o.to_degrees();
+                j.offset_deg = degrees(*o);
             }
             std::fs::write(out, updated.to_toml_string())
                 .map_err(|e| Failure::BadInput(format!("cannot write {}: {e}", out.display())))?;

@@ -97,7 +97,7 @@ pub fn next_key(input: &mut impl Read) -> Option<u8> {
 pub fn where_line<L: ArmLink>(arm: &mut Arm<L>) -> Result<String, ArmError> {
     let q = arm.measured_jp()?;
     let p = arm.model().forward(&q);
-    let d = q.map(f64::to_degrees);
+    let d = crate::units::deg(q);
     Ok(format!(
         "tool at ({:.1}, {:.1}, {:.1}) mm, q = ({:.2}°, {:.2}°, {:.2}°)",
         p.x, p.y, p.z, d[0], d[1], d[2]
@@ -145,7 +145,7 @@ pub fn jog<L: ArmLink>(
             Some(arm.move_cp(&target).map(|_| ()))
         } else if let Some((i, sign)) = joint {
             let mut q = arm.measured_jp().map_err(fail)?;
-            q[i] += sign * steps.deg.to_radians();
+            q[i] += sign * crate::units::radians(steps.deg);
             Some(arm.move_jp(&q).map(|_| ()))
         } else {
             match key {

@@ -2,15 +2,25 @@
 
 use hephaestus_kinematics::JointVector;
 
+/// An angle typed by the user (degrees) as the code's radians.
+pub fn radians(degrees: f64) -> f64 {
+    degrees.to_radians()
+}
+
+/// An angle (or a speed) of the code's, in radians, as the user reads it: degrees.
+pub fn degrees(radians: f64) -> f64 {
+    radians.to_degrees()
+}
+
 /// Joint angles typed by the user (degrees, or radians with `--rad`).
 pub fn joints_in(values: &[f64; 3], rad: bool) -> JointVector {
     let q = JointVector::from(*values);
-    if rad { q } else { q.map(f64::to_radians) }
+    if rad { q } else { q.map(radians) }
 }
 
 /// Radians → degrees for output (angles, speeds or accelerations of any number of joints).
 pub fn deg<const N: usize>(v: impl Into<[f64; N]>) -> [f64; N] {
-    v.into().map(f64::to_degrees)
+    v.into().map(degrees)
 }
 
 /// clap's parser for every number on the command line: a finite `f64` (`inf` and `NaN` parse

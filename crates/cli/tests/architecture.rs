@@ -101,7 +101,9 @@ fn the_readme_points_inside_the_repository() {
 
 /// A source file's lines above its `#[cfg(test)]` module (all of them when it has none).
 fn code_lines(text: &str) -> usize {
-    text.lines().take_while(|l| !l.starts_with("#[cfg(test)]")).count()
+    text.lines()
+        .take_while(|l| !l.starts_with("#[cfg(test)]"))
+        .count()
 }
 
 /// Every `.rs` file under `dir`.
@@ -152,7 +154,10 @@ fn the_cli_modules_import_no_cycle_and_no_unsafe() {
             .match_indices("crate::")
             .filter_map(|(i, _)| {
                 let rest = &code[i + "crate::".len()..];
-                let module: String = rest.chars().take_while(|c| c.is_alphanumeric() || *c == '_').collect();
+                let module: String = rest
+                    .chars()
+                    .take_while(|c| c.is_alphanumeric() || *c == '_')
+                    .collect();
                 (!module.is_empty() && module != name).then_some(module)
             })
             .collect();

@@ -29,8 +29,8 @@ fn truth() -> Camera {
 }
 
 /// Ten rendered photos of a 9×6 board in a fresh folder.
-fn photos() -> (PathBuf, Vec<PathBuf>) {
-    let dir = std::env::temp_dir().join(format!("hephaestus-calib-{}", std::process::id()));
+fn photos() -> (common::Scratch, Vec<PathBuf>) {
+    let dir = common::scratch("calib");
     std::fs::create_dir_all(dir.join("photos")).unwrap();
     let board = Board {
         cols: 9,
@@ -173,8 +173,7 @@ fn calibrate_extrinsics_locate_undistort() {
 
 #[test]
 fn bad_inputs_say_why() {
-    let dir = std::env::temp_dir().join(format!("hephaestus-calib-bad-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::scratch("calib-bad");
     let blank = dir.join("blank.png");
     image::GrayImage::from_pixel(640, 480, image::Luma([120]))
         .save(&blank)

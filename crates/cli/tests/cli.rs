@@ -14,12 +14,12 @@ fn f(v: &Value) -> f64 {
     v.as_f64().expect("a number")
 }
 
-fn temp_file(name: &str, text: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("hephaestus-cli-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+/// A file `name` holding `text` in a scratch folder of its own (removed with the folder).
+fn temp_file(name: &str, text: &str) -> (common::Scratch, std::path::PathBuf) {
+    let dir = common::scratch("cli-test");
     let path = dir.join(name);
     std::fs::write(&path, text).unwrap();
-    path
+    (dir, path)
 }
 
 #[test]
@@ -122,7 +122,7 @@ fn malformed_input_exits_2() {
 
 #[test]
 fn batch_prints_one_object_a_line() {
-    let path = temp_file("targets.csv", "100,0,140\n\n# comment\n400,0,0\n150 20 50\n");
+    let (_path_dir, path) = temp_file("targets.csv", "100,0,140\n\n# comment\n400,0,0\n150 20 50\n");
     let out = run(&["ik", "--batch", path.to_str().unwrap(), "--json"]);
     assert_eq!(out.status.code(), Some(3), "one target is out of reach");
     let lines: Vec<Value> = String::from_utf8(out.stdout)
@@ -134,7 +134,7 @@ fn batch_prints_one_object_a_line() {
     assert!(lines[0]["q_deg"].is_array() && f(&lines[0]["residual_mm"]) < 1e-9);
     assert!(lines[1]["error"].as_str().unwrap().contains("out of reach"));
     assert_eq!(lines[2]["line"], 5);
-    let good = temp_file("good.csv", "100,0,140\n120,30,40\n");
+    let (_good_dir, good) = temp_file("good.csv", "100,0,140\n120,30,40\n");
     assert!(
         run(&["ik", "--batch", good.to_str().unwrap(), "--json"])
             .status
@@ -205,11 +205,11 @@ fn config_round_trips_and_bad_keys_are_named() {
     let out = run(&["config"]);
     assert!(out.status.success());
     let text = String::from_utf8(out.stdout).unwrap();
-    let path = temp_file("hephaestus.toml", &text);
+    let (_path_dir, path) = temp_file("hephaestus.toml", &text);
     let v = json(&["--config", path.to_str().unwrap(), "fk", "0", "0", "0", "--json"]);
     assert!((f(&v["position_mm"][2]) - 195.0).abs() < 1e-9);
 
-    let bad = temp_file("bad.toml", &text.replacen("max_deg", "maximum_deg", 1));
+    let (_bad_dir, bad) = temp_file("bad.toml", &text.replacen("max_deg", "maximum_deg", 1));
     let out = run(&["--config", bad.to_str().unwrap(), "fk", "0", "0", "0"]);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8(out.stderr).unwrap();
@@ -244,15 +244,17 @@ fn every_command_has_help_with_an_example() {
     }
 }
 
-fn painted_frame(name: &str) -> (std::path::PathBuf, Vec<(f64, f64, &'static str)>) {
-    let path = temp_file(name, "");
+/// The painted frame as `name` in a scratch folder of its own; the folder, the path and the
+/// balls' truth.
+fn painted_frame(name: &str) -> (common::Scratch, std::path::PathBuf, Vec<(f64, f64, &'static str)>) {
+    let (dir, path) = temp_file(name, "");
     let truth = common::painted_frame(&path);
-    (path, truth)
+    (dir, path, truth)
 }
 
 #[test]
 fn detect_reports_every_ball_and_draws_an_overlay() {
-    let (frame, truth) = painted_frame("frame.png");
+    let (_dir, frame, truth) = painted_frame("frame.png");
     let overlay = frame.with_file_name("overlay.png");
     let v = json(&[
         "detect",
@@ -284,7 +286,7 @@ fn detect_reports_every_ball_and_draws_an_overlay() {
 
 #[test]
 fn detect_on_a_non_image_exits_2() {
-    let path = temp_file("not-an-image.png", "hello");
+    let (_path_dir, path) = temp_file("not-an-image.png", "hello");
     let out = run(&["detect", path.to_str().unwrap(), "--json"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read image"));
@@ -293,7 +295,7 @@ fn detect_on_a_non_image_exits_2() {
 
 #[test]
 fn vision_tune_writes_a_config_that_detects() {
-    let (frame, _) = painted_frame("tune.png");
+    let (_dir, frame, _) = painted_frame("tune.png");
     let out_config = frame.with_file_name("tuned.toml");
     let v = json(&[
         "vision",
@@ -322,7 +324,7 @@ fn vision_tune_writes_a_config_that_detects() {
 
 #[test]
 fn vision_tune_takes_several_images_and_names_what_one_lacks() {
-    let (frame, _) = painted_frame("tune-halves.png");
+    let (_dir, frame, _) = painted_frame("tune-halves.png");
     let whole = image::open(&frame).unwrap();
     let (left, right) = (
         frame.with_file_name("left.png"),

@@ -45,7 +45,7 @@ fn snapshot(dir: &Path) -> BTreeMap<PathBuf, Vec<u8>> {
 
 /// The folder every case runs in: an image, a camera and extrinsics file, the full default
 /// configuration, a FIFO, a batch file.
-fn fixtures(name: &str) -> PathBuf {
+fn fixtures(name: &str) -> common::Scratch {
     let dir = scratch(name);
     painted_frame(&dir.join("frame.png"));
     image::RgbImage::new(1600, 1200)

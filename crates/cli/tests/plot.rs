@@ -8,7 +8,7 @@ use serde_json::Value;
 
 #[test]
 fn plot_traj_writes_pictures_and_the_data_they_draw() {
-    let dir = std::env::temp_dir().join(format!("heph-plot-traj-{}", std::process::id()));
+    let dir = common::scratch("plot-traj");
     let traj = [
         "--from",
         "0",
@@ -61,7 +61,6 @@ fn plot_traj_writes_pictures_and_the_data_they_draw() {
     // Ends at rest: the last row's velocity is zero, its position the goal.
     let last = rows.last().unwrap();
     assert!((last[1] - 45.0).abs() < 1e-6 && last[4].abs() < 1e-6);
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -112,7 +111,8 @@ fn urdf_parses_and_holds_the_configured_limits() {
         assert!((j.limit.lower.to_degrees() - c["min_deg"].as_f64().unwrap()).abs() < 1e-6);
         assert!((j.limit.upper.to_degrees() - c["max_deg"].as_f64().unwrap()).abs() < 1e-6);
     }
-    let file = std::env::temp_dir().join(format!("heph-{}.urdf", std::process::id()));
+    let scratch = common::scratch("urdf");
+    let file = scratch.join("hephaestus.urdf");
     assert!(run(&["urdf", "--out", file.to_str().unwrap()]).status.success());
     assert_eq!(std::fs::read(&file).unwrap(), out.stdout);
     let _ = std::fs::remove_file(&file);

@@ -10,7 +10,8 @@ use serde_json::Value;
 
 #[test]
 fn sort_in_simulation_puts_every_ball_in_its_bin() {
-    let plots = std::env::temp_dir().join(format!("heph-sort-plots-{}", std::process::id()));
+    let scratch = common::scratch("sort-plots");
+    let plots = scratch.join("plots");
     let out = run(&[
         "sort",
         "--seed",
@@ -51,7 +52,6 @@ fn sort_in_simulation_puts_every_ball_in_its_bin() {
         );
         assert!(img.to_rgb8().pixels().any(|p| p.0 != [255, 255, 255]));
     }
-    let _ = std::fs::remove_dir_all(&plots);
     assert_eq!(v["seed"], 3);
     assert_eq!(v["total"], 4);
     assert_eq!(v["sorted"], 4);
@@ -88,7 +88,8 @@ fn sort_prints_a_line_per_ball() {
 
 #[test]
 fn sort_with_1080p_frames_sees_them_whole() {
-    let plots = std::env::temp_dir().join(format!("heph-sort-1080-{}", std::process::id()));
+    let scratch = common::scratch("sort-1080");
+    let plots = scratch.join("plots");
     let out = run(&[
         "sort",
         "--frame",
@@ -104,7 +105,6 @@ fn sort_with_1080p_frames_sees_them_whole() {
     assert_eq!((v["total"].as_u64(), v["sorted"].as_u64()), (Some(2), Some(2)));
     // What the camera saw is a 1080p frame, its balls found with the filter mapped to it.
     let camera = image::open(plots.join("camera.png")).unwrap();
-    let _ = std::fs::remove_dir_all(&plots);
     assert_eq!((camera.width(), camera.height()), (1920, 1080));
     assert_eq!(run(&["sort", "--frame", "640x480"]).status.code(), Some(2));
 }
@@ -145,7 +145,6 @@ fn a_bin_moved_in_the_config_is_moved_in_the_world_too() {
         .find(|b| b["color"] == "yellow")
         .unwrap();
     assert_eq!(yellow["bin"], "yellow", "{yellow}");
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -189,7 +188,7 @@ fn calibration_files(dir: &std::path::Path) -> (std::path::PathBuf, std::path::P
 
 #[test]
 fn real_arm_mode_opens_the_webcam_before_the_arm_and_says_what_is_wrong() {
-    let dir = std::env::temp_dir().join(format!("heph-sort-real-{}", std::process::id()));
+    let dir = common::scratch("sort-real");
     let (cam, ext) = calibration_files(&dir);
     let (cam, ext) = (cam.to_str().unwrap(), ext.to_str().unwrap());
     // Nothing listens on this link: reaching it would fail differently (exit 3, a link error).
@@ -253,13 +252,13 @@ fn real_arm_mode_opens_the_webcam_before_the_arm_and_says_what_is_wrong() {
     let out = run(&["sort", "--camera-device", "/dev/video0"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--link"));
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[cfg(feature = "rerun")]
 #[test]
 fn sort_record_writes_a_recording() {
-    let file = std::env::temp_dir().join(format!("heph-sort-{}.rrd", std::process::id()));
+    let scratch = common::scratch("sort-record");
+    let file = scratch.join("sort.rrd");
     let out = run(&[
         "sort",
         "--seed",
@@ -306,7 +305,8 @@ fn the_simulated_arm_is_the_configured_one() {
     let default = run(&["config"]);
     let text = String::from_utf8(default.stdout).unwrap();
     let slow = text.replace("max_velocity_deg_s = 150.0", "max_velocity_deg_s = 30.0");
-    let path = std::env::temp_dir().join(format!("heph-slow-arm-{}.toml", std::process::id()));
+    let scratch = common::scratch("slow-arm");
+    let path = scratch.join("slow-arm.toml");
     std::fs::write(&path, slow).unwrap();
     let arm_time = |extra: &[&str]| {
         let mut args = extra.to_vec();
