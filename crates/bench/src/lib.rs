@@ -25,13 +25,14 @@ use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-use hephaestus_arm::Arm;
+use hephaestus_arm::{Arm, ArmError};
 use hephaestus_camera::{BoardPose, Camera, CameraError};
+use hephaestus_config::edit::Setting;
 use hephaestus_config::{Config, ConfigError};
 use hephaestus_kinematics::ModelError;
 use hephaestus_link::{ArmLink, LinkError, LinkSpec, WallClock};
 use hephaestus_sorter::{FrameSource, Observer, Perception, SortReport};
-use hephaestus_vision::{Detector, VisionError};
+use hephaestus_vision::{BallColor, Detector, VisionError};
 use hephaestus_webcam::{CameraSource, OpenCamera, WebcamError, WebcamOptions};
 
 /// Why the bench could not be opened or the job run (a sort that fails part-way is in its
@@ -45,7 +46,10 @@ pub enum BenchError {
     Config(#[from] ConfigError),
     /// The `[arm]` section describes no arm that can be built.
     #[error("the arm: {0}")]
-    Arm(#[from] ModelError),
+    Model(#[from] ModelError),
+    /// The arm refused a move, or stopped.
+    #[error(transparent)]
+    Arm(#[from] ArmError),
     /// The extrinsics describe no pose.
     #[error("the extrinsics: {0}")]
     Pose(#[source] CameraError),
@@ -162,4 +166,31 @@ pub fn sort(
         &config.sorter,
         observer,
     ))
+}
+
+/// What [`teach`] stores the tool's position as.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Taught {
+    /// `[sorter] home_mm`.
+    Home,
+    /// The drop point of this colour's bin (a bin is added when there is none).
+    Bin(BallColor),
+}
+
+/// Store where the tool is now as `what` in the configuration file at `path`: its comments and
+/// layout kept, the whole file checked before it replaces the old one. The key written (as the
+/// file spells it) and the position (robot frame, mm).
+pub fn teach<L: ArmLink>(
+    arm: &mut Arm<L>,
+    path: &Path,
+    what: &Taught,
+) -> Result<(String, [f64; 3]), BenchError> {
+    let p = arm.measured_cp()?;
+    let position = [p.x, p.y, p.z];
+    let setting = match what {
+        Taught::Home => Setting::Home(position),
+        Taught::Bin(color) => Setting::BinDrop(color.clone(), position),
+    };
+    hephaestus_config::edit::write(path, &setting)?;
+    Ok((setting.key(), position))
 }

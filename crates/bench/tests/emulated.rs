@@ -120,3 +120,59 @@ fn a_bench_that_is_not_there_is_an_error_before_anything_moves() {
         "{err}"
     );
 }
+
+#[test]
+fn teaching_writes_where_the_tool_is_into_the_config_keeping_its_comments() {
+    use hephaestus_arm::{Arm, ArmSettings};
+    use hephaestus_bench::{Taught, teach};
+    use hephaestus_link::{PacketLink, RetryPolicy, VirtualClock};
+    use hephaestus_sim::{FirmwareTransport, VirtualFirmware};
+    use std::sync::{Arc, Mutex};
+
+    let config = Config::default();
+    let model = config.arm_model().unwrap();
+    let clock = Arc::new(VirtualClock::new());
+    let firmware = Arc::new(Mutex::new(VirtualFirmware::new(
+        model.limits(),
+        model.to_actuator(&model.homing_pose()),
+        Duration::ZERO,
+        FaultPlan::new(&[], 1),
+    )));
+    let link = PacketLink::new(
+        FirmwareTransport::new(firmware, clock.clone()),
+        model.actuator_limits(),
+        RetryPolicy::default(),
+    );
+    let mut arm = Arm::new(model, link, clock, ArmSettings::default());
+    arm.move_cp(&nalgebra::Vector3::new(120.0, -150.0, 75.0)).unwrap();
+
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("hephaestus.toml");
+    let text = format!("# my bench\n{}", config.to_toml_string());
+    std::fs::write(&path, &text).unwrap();
+    let (key, p) = teach(&mut arm, &path, &Taught::Bin("red".into())).unwrap();
+    assert_eq!(key, "sorter.bins[red].drop_mm");
+    assert!(
+        (p[0] - 120.0).abs() < 0.5 && (p[1] + 150.0).abs() < 0.5 && (p[2] - 75.0).abs() < 0.5,
+        "{p:?}"
+    );
+    let written = std::fs::read_to_string(&path).unwrap();
+    assert!(written.starts_with("# my bench\n"), "{written}");
+    let loaded = Config::load(&path).unwrap();
+    // Stored to the hundredth of a millimetre.
+    let stored = loaded.sorter.bin("red").unwrap().drop_mm;
+    assert!(
+        (0..3).all(|i| (stored[i] - p[i]).abs() <= 0.005),
+        "{stored:?} vs {p:?}"
+    );
+    // A home the loader would refuse is not written: the file stays as it was.
+    arm.move_cp(&nalgebra::Vector3::new(100.0, 0.0, 140.0)).unwrap();
+    let before = std::fs::read_to_string(&path).unwrap();
+    std::fs::write(&path, before.replace("timeout_s = 600.0", "timeout_s = -1.0")).unwrap();
+    assert!(teach(&mut arm, &path, &Taught::Home).is_err());
+    assert!(
+        std::fs::read_to_string(&path)
+            .unwrap()
+            .contains("timeout_s = -1.0")
+    );
+}

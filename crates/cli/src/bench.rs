@@ -5,7 +5,8 @@ use std::path::PathBuf;
 
 use hephaestus_arm::{Arm, ArmError};
 use hephaestus_bench::BenchError;
-use hephaestus_config::Config;
+use hephaestus_config::files::FileError;
+use hephaestus_config::{Config, ConfigError};
 use hephaestus_link::{ArmLink, LinkError, LinkSpec};
 use hephaestus_webcam::{CameraSource, OpenCamera, WebcamError};
 
@@ -51,6 +52,8 @@ pub fn bench_failure(e: BenchError, link: Option<&LinkSpec>) -> Failure {
             _ => Failure::unmet(e),
         },
         BenchError::Camera(e) => camera_failure(e),
+        BenchError::Arm(e) => arm_failure(e),
+        BenchError::Config(e @ ConfigError::Read(FileError::Write { .. })) => Failure::Output(e.to_string()),
         e @ BenchError::CannotGrasp { .. } => Failure::unmet(e),
         e => Failure::bad_input(e),
     }

@@ -148,11 +148,14 @@ pub fn config_to_write<'a>(config_path: Option<&'a Path>, what: &str) -> Result<
     })
 }
 
-/// Change `setting` in the configuration file at `path` (its comments and layout kept, the
-/// whole checked first), whole or not at all.
+/// Change `setting` in the configuration file at `path` (`hephaestus_config::edit::write`).
 pub fn write_setting(path: &Path, setting: &hephaestus_config::edit::Setting) -> Result<(), Failure> {
-    let text = hephaestus_config::edit::set(path, setting).map_err(Failure::bad_input)?;
-    write_atomic(path, text.as_bytes())
+    hephaestus_config::edit::write(path, setting).map_err(|e| match e {
+        hephaestus_config::ConfigError::Read(files::FileError::Write { .. }) => {
+            Failure::Output(e.to_string())
+        }
+        e => Failure::bad_input(e),
+    })
 }
 
 /// Make the folder `dir` (and its parents).

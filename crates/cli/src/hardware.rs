@@ -6,8 +6,8 @@ use std::time::Duration;
 
 use clap::{Args, Subcommand};
 use hephaestus_arm::{Arm, MoveReport};
+use hephaestus_bench::Taught;
 use hephaestus_config::Config;
-use hephaestus_config::edit::Setting;
 use hephaestus_link::lx224::{BusPort, Command, DEG_PER_TICK, Lx224Bus, Reply};
 use hephaestus_link::{ArmLink, GripperOpening, LinkError, LinkSpec, RetryPolicy, WallClock};
 use hephaestus_sim::{Fault, FaultPlan, FirmwareServer, VirtualBus, VirtualFirmware, VirtualServo};
@@ -16,8 +16,8 @@ use hephaestus_workstation::{Workstation, WorkstationOptions};
 use nalgebra::Vector3;
 use serde_json::json;
 
-use crate::bench::{arm_failure, open_arm};
-use crate::files::{config_to_write, write_setting};
+use crate::bench::{arm_failure, bench_failure, open_arm};
+use crate::files::{config_to_write, write_atomic};
 use crate::jog::{JogCount, KEYS, KeyMode, Steps, jog, where_line};
 use crate::kinematics::three;
 use crate::output::note;
@@ -188,12 +188,6 @@ pub enum ArmAction {
     },
 }
 
-/// What `arm teach` stores.
-enum Taught {
-    Home,
-    Bin(BallColor),
-}
-
 /// `teach home` or `teach bin COLOUR`, and the file it goes into.
 fn teach_setting<'a>(what: &[String], config_path: Option<&'a Path>) -> Result<(&'a Path, Taught), Failure> {
     let taught = match what {
@@ -307,23 +301,15 @@ pub fn arm(config: &Config, config_path: Option<&Path>, args: &ArmArgs, rad: boo
         }
         ArmAction::Teach { .. } => {
             let (path, what) = teach.ok_or_else(|| Failure::BadInput("nothing to teach".into()))?;
-            let p = arm.measured_cp().map_err(arm_failure)?;
-            let position = [p.x, p.y, p.z];
-            let (setting, key) = match what {
-                Taught::Home => (Setting::Home(position), "sorter.home_mm".to_owned()),
-                Taught::Bin(color) => (
-                    Setting::BinDrop(color.clone(), position),
-                    format!("sorter.bins[{color}].drop_mm"),
-                ),
-            };
-            write_setting(path, &setting)?;
+            let (key, p) =
+                hephaestus_bench::teach(&mut arm, path, &what).map_err(|e| bench_failure(e, None))?;
             Ok(Report::new(
-                json!({ "key": key, "position_mm": position, "config": path }),
+                json!({ "key": key, "position_mm": p, "config": path }),
                 format!(
                     "{key} = [{:.2}, {:.2}, {:.2}] written to {}\n",
-                    p.x,
-                    p.y,
-                    p.z,
+                    p[0],
+                    p[1],
+                    p[2],
                     path.display()
                 ),
             ))
@@ -362,8 +348,9 @@ pub fn arm(config: &Config, config_path: Option<&Path>, args: &ArmArgs, rad: boo
             for (j, o) in updated.arm.joints.iter_mut().zip(offsets.iter()) {
                 j.offset_deg = degrees(*o);
             }
-            std::fs::write(out, updated.to_toml_string())
-                .map_err(|e| Failure::BadInput(format!("cannot write {}: {e}", out.display())))?;
+            // Whole or not at all: a full disk must not leave an empty file that loads as the
+            // built-in defaults.
+            write_atomic(out, updated.to_toml_string().as_bytes())?;
             let o = deg(offsets);
             Ok(Report::new(
                 json!({ "offsets_deg": o, "out": out }),

@@ -21,6 +21,25 @@ pub enum Setting {
     BoardToRobot([[f64; 4]; 4]),
 }
 
+impl Setting {
+    /// Its key as the file spells it (`sorter.home_mm`, `sorter.bins[red].drop_mm`, …).
+    pub fn key(&self) -> String {
+        match self {
+            Setting::Home(_) => "sorter.home_mm".into(),
+            Setting::BinDrop(color, _) => format!("sorter.bins[{color}].drop_mm"),
+            Setting::BoardToRobot(_) => "camera.board_to_robot.matrix".into(),
+        }
+    }
+}
+
+/// Change `setting` in the configuration file at `path`: its comments and layout kept, the
+/// whole checked first, then written whole or not at all. The one path every command that
+/// writes a configuration takes.
+pub fn write(path: &Path, setting: &Setting) -> Result<(), ConfigError> {
+    let text = set(path, setting)?;
+    Ok(files::write_atomic(path, text.as_bytes())?)
+}
+
 /// The text of the configuration file at `path` with `setting` changed, checked as a whole.
 pub fn set(path: &Path, setting: &Setting) -> Result<String, ConfigError> {
     let text = files::read_text(path, files::TOML_LIMIT)?;

@@ -21,9 +21,8 @@ const MARGIN: i32 = 2;
 
 /// The image's gradient over a square patch, by the 5×5 Sobel kernel (a binomial's derivative
 /// across, the binomial along: the Gaussian derivative of σ ≈ 1 px in integers). The plain
-/// central difference reads every pixel's aliasing straight into the edge directions; on the
-/// benchmark view this smoothing takes the refined corners from 0.050 to 0.035 px mean error,
-/// the real photos' calibration as it was (0.2789 → 0.2797 px RMS).
+/// central difference reads every pixel's aliasing straight into the edge directions (the
+/// figures either way are in docs/BENCHMARKS.md).
 struct Gradients {
     /// Pixel of the patch's first sample.
     x0: i64,
