@@ -1,7 +1,6 @@
 //! `emulate`, `arm` and `servo`: the real arm's protocols, and their emulators.
 
 use std::path::{Path, PathBuf};
-use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use clap::{Args, Subcommand};
@@ -9,8 +8,8 @@ use hephaestus_arm::{Arm, MoveReport};
 use hephaestus_bench::Taught;
 use hephaestus_config::Config;
 use hephaestus_link::lx224::{BusPort, Command, DEG_PER_TICK, Lx224Bus, Reply};
-use hephaestus_link::{ArmLink, GripperOpening, LinkError, LinkSpec, RetryPolicy, WallClock};
-use hephaestus_sim::{Fault, FaultPlan, FirmwareServer, VirtualBus, VirtualFirmware, VirtualServo};
+use hephaestus_link::{ArmLink, GripperOpening, LinkError, LinkSpec, RetryPolicy};
+use hephaestus_sim::{Fault, FaultPlan, FirmwareServer, VirtualBus, VirtualServo};
 use hephaestus_vision::BallColor;
 use hephaestus_workstation::{Workstation, WorkstationOptions};
 use nalgebra::Vector3;
@@ -107,15 +106,7 @@ pub fn emulate(config: &Config, args: &EmulateArgs, json_out: bool) -> CommandRe
     } else {
         let model = config.arm_model().map_err(Failure::bad_input)?;
         let addr = args.udp.as_deref().unwrap_or("127.0.0.1:1865");
-        let clock = Arc::new(WallClock::new());
-        let start = model.to_actuator(&model.homing_pose());
-        let fw = Arc::new(Mutex::new(VirtualFirmware::new(
-            model.limits(),
-            start,
-            Duration::ZERO,
-            plan,
-        )));
-        let server = FirmwareServer::spawn(addr, fw, clock)
+        let server = FirmwareServer::emulate(addr, &model, plan)
             .map_err(|e| Failure::BadInput(format!("cannot listen on {addr}: {e}")))?;
         announce("udp", &format!("udp://{}", server.addr()));
         server.wait();

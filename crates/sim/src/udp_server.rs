@@ -6,7 +6,10 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
 
-use hephaestus_link::Clock;
+use hephaestus_kinematics::ArmModel;
+use hephaestus_link::{Clock, WallClock};
+
+use crate::faults::FaultPlan;
 
 use crate::firmware::{VirtualFirmware, as_packet};
 
@@ -18,6 +21,14 @@ pub struct FirmwareServer {
 }
 
 impl FirmwareServer {
+    /// The firmware of the arm `model`, at its homing pose with `faults`, served on `addr` on
+    /// the wall clock: what `hephaestus emulate --udp` runs.
+    pub fn emulate(addr: &str, model: &ArmModel, faults: FaultPlan) -> std::io::Result<Self> {
+        let start = model.to_actuator(&model.homing_pose());
+        let firmware = VirtualFirmware::new(model.limits(), start, Duration::ZERO, faults);
+        Self::spawn(addr, Arc::new(Mutex::new(firmware)), Arc::new(WallClock::new()))
+    }
+
     /// Serve `firmware` on `addr` (port 0 picks a free one), on the wall `clock`.
     pub fn spawn(
         addr: &str,
