@@ -194,3 +194,43 @@ pub fn teach<L: ArmLink>(
     hephaestus_config::edit::write(path, &setting)?;
     Ok((setting.key(), position))
 }
+
+/// One jog step: the tool along one of the robot's axes, or one joint.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Jog {
+    /// The tool `step_mm` along robot axis `axis` (0 x, 1 y, 2 z; negative steps go back).
+    Tool {
+        /// 0, 1 or 2.
+        axis: usize,
+        /// How far (mm).
+        step_mm: f64,
+    },
+    /// Joint `joint` (0-based) by `step_rad`.
+    Joint {
+        /// 0, 1 or 2.
+        joint: usize,
+        /// How far (rad).
+        step_rad: f64,
+    },
+}
+
+/// Take one jog step from where the arm is, every move checked against the reach and the joint
+/// limits: a refused step ([`ArmError::is_refusal`]) leaves the arm where it was.
+pub fn jog<L: ArmLink>(arm: &mut Arm<L>, step: Jog) -> Result<hephaestus_arm::MoveReport, ArmError> {
+    match step {
+        Jog::Tool { axis, step_mm } => {
+            let mut target = arm.measured_cp()?;
+            if let Some(x) = target.get_mut(axis) {
+                *x += step_mm;
+            }
+            arm.move_cp(&target)
+        }
+        Jog::Joint { joint, step_rad } => {
+            let mut q = arm.measured_jp()?;
+            if let Some(x) = q.get_mut(joint) {
+                *x += step_rad;
+            }
+            arm.move_jp(&q)
+        }
+    }
+}

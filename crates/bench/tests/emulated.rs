@@ -121,15 +121,11 @@ fn a_bench_that_is_not_there_is_an_error_before_anything_moves() {
     );
 }
 
-#[test]
-fn teaching_writes_where_the_tool_is_into_the_config_keeping_its_comments() {
-    use hephaestus_arm::{Arm, ArmSettings};
-    use hephaestus_bench::{Taught, teach};
+/// The configured arm on its emulated firmware, in this process on virtual time.
+fn emulated_arm(config: &Config) -> hephaestus_arm::Arm<impl hephaestus_link::ArmLink + use<>> {
     use hephaestus_link::{PacketLink, RetryPolicy, VirtualClock};
     use hephaestus_sim::{FirmwareTransport, VirtualFirmware};
     use std::sync::{Arc, Mutex};
-
-    let config = Config::default();
     let model = config.arm_model().unwrap();
     let clock = Arc::new(VirtualClock::new());
     let firmware = Arc::new(Mutex::new(VirtualFirmware::new(
@@ -143,7 +139,58 @@ fn teaching_writes_where_the_tool_is_into_the_config_keeping_its_comments() {
         model.actuator_limits(),
         RetryPolicy::default(),
     );
-    let mut arm = Arm::new(model, link, clock, ArmSettings::default());
+    hephaestus_arm::Arm::new(model, link, clock, Default::default())
+}
+
+#[test]
+fn a_jog_moves_the_tool_by_its_step_and_a_refused_one_leaves_the_arm() {
+    use hephaestus_bench::{Jog, jog};
+    let mut arm = emulated_arm(&Config::default());
+    arm.move_cp(&nalgebra::Vector3::new(120.0, 0.0, 80.0)).unwrap();
+    let before = arm.measured_cp().unwrap();
+    jog(
+        &mut arm,
+        Jog::Tool {
+            axis: 0,
+            step_mm: 5.0,
+        },
+    )
+    .unwrap();
+    let after = arm.measured_cp().unwrap();
+    assert!(
+        (after - before - nalgebra::Vector3::new(5.0, 0.0, 0.0)).norm() < 0.3,
+        "{before} → {after}"
+    );
+    // The base far past its limit: refused before anything moves.
+    let q = arm.measured_jp().unwrap();
+    let err = jog(
+        &mut arm,
+        Jog::Joint {
+            joint: 0,
+            step_rad: 4.0,
+        },
+    )
+    .unwrap_err();
+    assert!(err.is_refusal(), "{err}");
+    let moved = (arm.measured_jp().unwrap() - q).norm();
+    assert!(moved < 0.2_f64.to_radians(), "moved {moved} rad");
+    // And the arm still moves afterwards.
+    jog(
+        &mut arm,
+        Jog::Tool {
+            axis: 2,
+            step_mm: -5.0,
+        },
+    )
+    .unwrap();
+}
+
+#[test]
+fn teaching_writes_where_the_tool_is_into_the_config_keeping_its_comments() {
+    use hephaestus_bench::{Taught, teach};
+
+    let config = Config::default();
+    let mut arm = emulated_arm(&config);
     arm.move_cp(&nalgebra::Vector3::new(120.0, -150.0, 75.0)).unwrap();
 
     let dir = tempfile::tempdir().unwrap();

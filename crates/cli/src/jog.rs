@@ -6,8 +6,8 @@
 use std::io::{IsTerminal, Read};
 
 use hephaestus_arm::{Arm, ArmError};
+use hephaestus_bench::Jog;
 use hephaestus_link::ArmLink;
-use nalgebra::Vector3;
 
 use crate::output::{Failure, note};
 
@@ -117,51 +117,67 @@ pub fn jog<L: ArmLink>(
     while let Some(key) = next_key(input) {
         // Ctrl-C while waiting for a key (the arm is still) is seen with the next key.
         arm.check_interrupt().map_err(fail)?;
-        let axis = |k: usize, sign: f64| {
-            let mut d = Vector3::zeros();
-            d[k] = sign;
-            d
-        };
-        let tool = match key {
-            b'd' => Some(axis(0, 1.0)),
-            b'a' => Some(axis(0, -1.0)),
-            b'w' => Some(axis(1, 1.0)),
-            b's' => Some(axis(1, -1.0)),
-            b'r' => Some(axis(2, 1.0)),
-            b'f' => Some(axis(2, -1.0)),
-            _ => None,
-        };
-        let joint = match key {
-            b'u' => Some((0, 1.0)),
-            b'j' => Some((0, -1.0)),
-            b'i' => Some((1, 1.0)),
-            b'k' => Some((1, -1.0)),
-            b'o' => Some((2, 1.0)),
-            b'l' => Some((2, -1.0)),
-            _ => None,
-        };
-        let moved = if let Some(d) = tool {
-            let target = arm.measured_cp().map_err(fail)? + d * steps.mm;
-            Some(arm.move_cp(&target).map(|_| ()))
-        } else if let Some((i, sign)) = joint {
-            let mut q = arm.measured_jp().map_err(fail)?;
-            q[i] += sign * crate::units::radians(steps.deg);
-            Some(arm.move_jp(&q).map(|_| ()))
-        } else {
-            match key {
-                b']' | b'[' => {
-                    let k = if key == b']' { 2.0 } else { 0.5 };
-                    steps.mm = (steps.mm * k).clamp(0.1, 50.0);
-                    steps.deg = (steps.deg * k).clamp(0.1, 30.0);
-                    note(&format!("steps {:.2} mm, {:.2}°", steps.mm, steps.deg));
-                }
-                b'p' => note(&where_line(arm).map_err(fail)?),
-                b'q' => return Ok(JogEnd::Quit),
-                b'\n' | b'\r' if enter_ends => return Ok(JogEnd::Enter),
-                b' ' | b'\t' | b'\n' | b'\r' => {}
-                _ => note(KEYS),
+        let step = match key {
+            b'd' => Some(Jog::Tool {
+                axis: 0,
+                step_mm: steps.mm,
+            }),
+            b'a' => Some(Jog::Tool {
+                axis: 0,
+                step_mm: -steps.mm,
+            }),
+            b'w' => Some(Jog::Tool {
+                axis: 1,
+                step_mm: steps.mm,
+            }),
+            b's' => Some(Jog::Tool {
+                axis: 1,
+                step_mm: -steps.mm,
+            }),
+            b'r' => Some(Jog::Tool {
+                axis: 2,
+                step_mm: steps.mm,
+            }),
+            b'f' => Some(Jog::Tool {
+                axis: 2,
+                step_mm: -steps.mm,
+            }),
+            b'u' | b'j' | b'i' | b'k' | b'o' | b'l' => {
+                let joint = match key {
+                    b'u' | b'j' => 0,
+                    b'i' | b'k' => 1,
+                    _ => 2,
+                };
+                let sign = if matches!(key, b'u' | b'i' | b'o') {
+                    1.0
+                } else {
+                    -1.0
+                };
+                Some(Jog::Joint {
+                    joint,
+                    step_rad: sign * crate::units::radians(steps.deg),
+                })
             }
-            None
+            _ => None,
+        };
+        let moved = match step {
+            Some(step) => Some(hephaestus_bench::jog(arm, step).map(|_| ())),
+            None => {
+                match key {
+                    b']' | b'[' => {
+                        let k = if key == b']' { 2.0 } else { 0.5 };
+                        steps.mm = (steps.mm * k).clamp(0.1, 50.0);
+                        steps.deg = (steps.deg * k).clamp(0.1, 30.0);
+                        note(&format!("steps {:.2} mm, {:.2}°", steps.mm, steps.deg));
+                    }
+                    b'p' => note(&where_line(arm).map_err(fail)?),
+                    b'q' => return Ok(JogEnd::Quit),
+                    b'\n' | b'\r' if enter_ends => return Ok(JogEnd::Enter),
+                    b' ' | b'\t' | b'\n' | b'\r' => {}
+                    _ => note(KEYS),
+                }
+                None
+            }
         };
         match moved {
             Some(Ok(())) => {
