@@ -6,7 +6,37 @@ use nalgebra::{Point3, Vector2};
 
 use crate::board::Board;
 use crate::geometry::{BoardPose, pixel_to_board};
-use crate::model::Camera;
+use crate::model::{Camera, Distortion};
+
+/// A webcam like the course's, 800×600, of either lens model (`fisheye` or `pinhole`, with
+/// radial and tangential terms): the true camera the tests and benchmarks render boards through
+/// and calibrate back.
+pub fn sample_webcam(fisheye: bool) -> Camera {
+    let distortion = if fisheye {
+        Distortion::Fisheye {
+            k1: -0.05,
+            k2: 0.01,
+            k3: -0.002,
+            k4: 0.0,
+        }
+    } else {
+        Distortion::Pinhole {
+            k1: -0.3,
+            k2: 0.08,
+            p1: 0.001,
+            p2: -0.0005,
+            k3: 0.0,
+        }
+    };
+    Camera {
+        image_size: [800, 600],
+        fx: 520.0,
+        fy: 515.0,
+        cx: 405.0,
+        cy: 297.0,
+        distortion,
+    }
+}
 
 impl Board {
     /// The exact pixel of every inner corner visible in `camera` from `pose`, with its index.

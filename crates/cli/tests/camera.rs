@@ -9,23 +9,11 @@ use common::{json, run, s};
 use std::path::PathBuf;
 
 use hephaestus_camera::Board;
-use hephaestus_camera::{Camera, Distortion, pose_from};
+use hephaestus_camera::{Camera, pose_from};
 use nalgebra::{Rotation3, Vector3};
 
 fn truth() -> Camera {
-    Camera {
-        image_size: [800, 600],
-        fx: 520.0,
-        fy: 518.0,
-        cx: 402.0,
-        cy: 298.0,
-        distortion: Distortion::Fisheye {
-            k1: -0.08,
-            k2: 0.01,
-            k3: 0.0,
-            k4: 0.0,
-        },
-    }
+    hephaestus_camera::synthetic::sample_webcam(true)
 }
 
 /// Ten rendered photos of a 9×6 board in a fresh folder.

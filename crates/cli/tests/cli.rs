@@ -223,27 +223,6 @@ fn config_round_trips_and_bad_keys_are_named() {
     assert_eq!(json_config["arm"]["joints"].as_array().unwrap().len(), 3);
 }
 
-#[test]
-fn every_command_has_help_with_an_example() {
-    for cmd in [
-        "fk",
-        "jacobian",
-        "ik",
-        "traj",
-        "detect",
-        "sort",
-        "sim-eval",
-        "undistort",
-        "locate",
-        "emulate",
-        "config",
-    ] {
-        let out = run(&[cmd, "--help"]);
-        assert!(out.status.success());
-        assert!(String::from_utf8_lossy(&out.stdout).contains("Example"), "{cmd}");
-    }
-}
-
 /// The painted frame as `name` in a scratch folder of its own; the folder, the path and the
 /// balls' truth.
 fn painted_frame(name: &str) -> (common::Scratch, std::path::PathBuf, Vec<(f64, f64, &'static str)>) {

@@ -254,9 +254,9 @@ pub fn simulate_world(
         })
         .collect();
     let mut arm = Arm::new(world.model.clone(), world.link(), world.clock.clone(), setup.arm);
-    let mut eyes = SimCamera { world };
-    let mut report = sort(&mut arm, &mut eyes, &perception, &setup.sorter, observer);
-    let world = &mut eyes.world;
+    let mut frames = SimCamera { world };
+    let mut report = sort(&mut arm, &mut frames, &perception, &setup.sorter, observer);
+    let world = &mut frames.world;
     world.sync();
     // The world's word, not the sorter's: where each ball really is.
     let balls: Vec<BallReport> = starts

@@ -4,30 +4,9 @@ use hephaestus_camera::Board;
 use hephaestus_camera::*;
 use nalgebra::Vector3;
 
+/// The true camera of `model` (`pinhole`, or else fisheye).
 pub fn truth(model: &str) -> Camera {
-    let distortion = match model {
-        "pinhole" => Distortion::Pinhole {
-            k1: -0.3,
-            k2: 0.08,
-            p1: 0.001,
-            p2: -0.0005,
-            k3: 0.0,
-        },
-        _ => Distortion::Fisheye {
-            k1: -0.05,
-            k2: 0.01,
-            k3: -0.002,
-            k4: 0.0,
-        },
-    };
-    Camera {
-        image_size: [800, 600],
-        fx: 520.0,
-        fy: 515.0,
-        cx: 405.0,
-        cy: 297.0,
-        distortion,
-    }
+    hephaestus_camera::synthetic::sample_webcam(model != "pinhole")
 }
 
 /// Twenty board poses tilted and shifted around the view, 250–400 mm away.
