@@ -276,18 +276,50 @@ fn near(a: &Vector3<f64>, b: &Vector3<f64>, tol: f64) -> bool {
 
 /// The next state. `skipped` are the positions of balls given up on, which searches ignore.
 pub fn transition(state: &State, event: &Event, cfg: &SorterConfig, skipped: &[Vector3<f64>]) -> Step {
-    let go = |state: State, why: String| Step {
-        actions: entry(&state, cfg),
-        state,
-        outcome: None,
-        why,
-    };
-    let searching = || State::Search { empty_looks: 0 };
-    // The ball a look offers to sort: one with a bin, not given up on, not in a bin already.
-    let candidate = |balls: &[Located]| -> Option<Target> {
+    Rules { cfg, skipped }.next(state, event)
+}
+
+/// The transition function's parts: the configuration and the balls given up on.
+struct Rules<'a> {
+    cfg: &'a SorterConfig,
+    skipped: &'a [Vector3<f64>],
+}
+
+fn searching() -> State {
+    State::Search { empty_looks: 0 }
+}
+
+fn saw(t: &Target) -> String {
+    format!(
+        "saw a {} ball at ({:.1}, {:.1}) mm",
+        t.color, t.position.x, t.position.y
+    )
+}
+
+fn sorted(target: &Target) -> Outcome {
+    Outcome::Sorted {
+        target: target.clone(),
+        bin: target.color.clone(),
+    }
+}
+
+impl Rules<'_> {
+    /// Enter `state` for `why`, with its entry actions.
+    fn go(&self, state: State, why: String) -> Step {
+        Step {
+            actions: entry(&state, self.cfg),
+            state,
+            outcome: None,
+            why,
+        }
+    }
+
+    /// The ball a look offers to sort: one with a bin, not given up on, not in a bin already.
+    fn candidate(&self, balls: &[Located]) -> Option<Target> {
+        let cfg = self.cfg;
         let b = balls.iter().find(|b| {
             cfg.bin(&b.color).is_some()
-                && !skipped.iter().any(|s| near(s, &b.robot, cfg.match_mm))
+                && !self.skipped.iter().any(|s| near(s, &b.robot, cfg.match_mm))
                 && !in_a_bin(cfg, &b.robot)
         })?;
         Some(Target {
@@ -296,209 +328,203 @@ pub fn transition(state: &State, event: &Event, cfg: &SorterConfig, skipped: &[V
             first_seen: b.robot,
             attempts: 0,
         })
-    };
-    let saw = |t: &Target| {
-        format!(
-            "saw a {} ball at ({:.1}, {:.1}) mm",
-            t.color, t.position.x, t.position.y
-        )
-    };
-    // The candidate a look shows (if any), else one more empty look.
-    let search = |empty_looks: u32, balls: &[Located]| match candidate(balls) {
-        Some(target) => {
-            let why = saw(&target);
-            go(
-                State::Confirm {
-                    target,
-                    waited_s: 0.0,
+    }
+
+    /// The candidate a look shows (if any), else one more empty look.
+    fn search(&self, empty_looks: u32, balls: &[Located]) -> Step {
+        match self.candidate(balls) {
+            Some(target) => {
+                let why = saw(&target);
+                self.go(
+                    State::Confirm {
+                        target,
+                        waited_s: 0.0,
+                    },
+                    why,
+                )
+            }
+            None if empty_looks + 1 >= self.cfg.empty_looks => {
+                self.go(State::Done, "no ball left to sort".into())
+            }
+            None => self.go(
+                State::Search {
+                    empty_looks: empty_looks + 1,
                 },
-                why,
-            )
+                "nothing to sort in view; looking again".into(),
+            ),
         }
-        None if empty_looks + 1 >= cfg.empty_looks => go(State::Done, "no ball left to sort".into()),
-        None => go(
-            State::Search {
-                empty_looks: empty_looks + 1,
+    }
+
+    fn next(&self, state: &State, event: &Event) -> Step {
+        let cfg = self.cfg;
+        // A direct sort's ball is verified after the drop: one stopped there was still dropped.
+        let dropped = match state {
+            State::Verify { target } if cfg.sequence == Sequence::Direct => Some(sorted(target)),
+            _ => None,
+        };
+        match (state, event) {
+            (_, Event::Fault(e)) => Step {
+                outcome: dropped,
+                ..self.go(State::Stopped { reason: e.clone() }, format!("fault: {e}"))
             },
-            "nothing to sort in view; looking again".into(),
-        ),
-    };
-    let sorted = |target: &Target| Outcome::Sorted {
-        target: target.clone(),
-        bin: target.color.clone(),
-    };
-    // A direct sort's ball is verified after the drop: one stopped there was still dropped.
-    let dropped = match state {
-        State::Verify { target } if cfg.sequence == Sequence::Direct => Some(sorted(target)),
-        _ => None,
-    };
-    match (state, event) {
-        (_, Event::Fault(e)) => Step {
-            outcome: dropped,
-            ..go(State::Stopped { reason: e.clone() }, format!("fault: {e}"))
-        },
-        (s, Event::Timeout) if !s.is_final() => Step {
-            outcome: dropped,
-            ..go(
-                State::Stopped {
-                    reason: format!("timed out in {}", s.name()),
-                },
-                format!("{} took too long", s.name()),
-            )
-        },
-        (State::Search { .. }, Event::Start) => go(searching(), "start".into()),
-        (State::Search { empty_looks }, Event::Seen(balls)) => search(*empty_looks, balls),
-        (State::Confirm { target, waited_s }, Event::Seen(balls)) => {
-            let waited_s = waited_s + direct_confirm_step(cfg);
-            match balls
-                .iter()
-                .find(|b| b.color == target.color && near(&b.robot, &target.position, cfg.match_mm))
+            (s, Event::Timeout) if !s.is_final() => Step {
+                outcome: dropped,
+                ..self.go(
+                    State::Stopped {
+                        reason: format!("timed out in {}", s.name()),
+                    },
+                    format!("{} took too long", s.name()),
+                )
+            },
+            (State::Search { .. }, Event::Start) => self.go(searching(), "start".into()),
+            (State::Search { empty_looks }, Event::Seen(balls)) => self.search(*empty_looks, balls),
+            (State::Confirm { target, waited_s }, Event::Seen(balls)) => {
+                self.confirm(target, *waited_s, balls)
+            }
+            (State::Approach { target } | State::Descend { target }, Event::Refused(e)) => Step {
+                outcome: Some(Outcome::Skipped {
+                    target: target.clone(),
+                    reason: e.clone(),
+                    out_of_reach: true,
+                }),
+                ..self.go(searching(), format!("skipping the {} ball: {e}", target.color))
+            },
+            (State::Verify { target }, Event::Seen(balls)) => self.verify(target, balls, dropped),
+            (s, Event::ActionsDone) => self.done(s).unwrap_or_else(|| self.unexpected(s, event)),
+            (s, e) => self.unexpected(s, e),
+        }
+    }
+
+    fn unexpected(&self, state: &State, event: &Event) -> Step {
+        self.go(
+            State::Stopped {
+                reason: format!("unexpected {event:?} in {}", state.name()),
+            },
+            "no transition".into(),
+        )
+    }
+
+    /// A second look (the direct sequence: looks until two in a row agree, within the bound).
+    fn confirm(&self, target: &Target, waited_s: f64, balls: &[Located]) -> Step {
+        let cfg = self.cfg;
+        let waited_s = waited_s + direct_confirm_step(cfg);
+        let again = balls
+            .iter()
+            .find(|b| b.color == target.color && near(&b.robot, &target.position, cfg.match_mm));
+        match again {
+            Some(b) => {
+                let target = Target {
+                    position: b.robot,
+                    ..target.clone()
+                };
+                self.go(
+                    State::Approach { target },
+                    "confirmed: the same ball is still there".into(),
+                )
+            }
+            // Direct: this look and the next must agree, within the bound in all.
+            None if cfg.sequence == Sequence::Direct
+                && waited_s + direct_confirm_step(cfg) <= cfg.confirm_s + 1e-9 =>
             {
-                Some(b) => {
-                    let target = Target {
-                        position: b.robot,
-                        ..target.clone()
-                    };
-                    go(
-                        State::Approach { target },
-                        "confirmed: the same ball is still there".into(),
-                    )
-                }
-                // Direct: this look and the next must agree, within the bound in all.
-                None if cfg.sequence == Sequence::Direct
-                    && waited_s + direct_confirm_step(cfg) <= cfg.confirm_s + 1e-9 =>
-                {
-                    match candidate(balls) {
-                        Some(target) => {
-                            let why = format!("{} (the last look disagreed); looking again", saw(&target));
-                            go(State::Confirm { target, waited_s }, why)
-                        }
-                        None => go(searching(), "ball lost: not there on the second look".into()),
+                match self.candidate(balls) {
+                    Some(target) => {
+                        let why = format!("{} (the last look disagreed); looking again", saw(&target));
+                        self.go(State::Confirm { target, waited_s }, why)
                     }
+                    None => self.go(searching(), "ball lost: not there on the second look".into()),
                 }
-                None => go(searching(), "ball lost: not there on the second look".into()),
+            }
+            None => self.go(searching(), "ball lost: not there on the second look".into()),
+        }
+    }
+
+    /// The look that checks a grasp: after the lift (the paper's), or after the drop (direct,
+    /// where `dropped` is the ball's outcome).
+    fn verify(&self, target: &Target, balls: &[Located], dropped: Option<Outcome>) -> Step {
+        let cfg = self.cfg;
+        let still = balls
+            .iter()
+            .find(|b| b.color == target.color && near(&b.robot, &target.position, 1.5 * cfg.match_mm));
+        match still {
+            // Dropped and gone from the board: sorted; the same look shows the next ball.
+            None if cfg.sequence == Sequence::Direct => {
+                let next = self.search(0, balls);
+                Step {
+                    outcome: dropped,
+                    why: format!("the {} ball left the board; {}", target.color, next.why),
+                    ..next
+                }
+            }
+            None => self.go(
+                State::CarryHome {
+                    target: target.clone(),
+                },
+                "the ball left the board with the gripper".into(),
+            ),
+            Some(b) if target.attempts + 1 < cfg.max_attempts => {
+                let target = Target {
+                    position: b.robot,
+                    attempts: target.attempts + 1,
+                    ..target.clone()
+                };
+                let why = format!(
+                    "grasp missed (the ball is still on the board); attempt {}",
+                    target.attempts + 1
+                );
+                self.go(State::Approach { target }, why)
+            }
+            Some(_) => {
+                let reason = format!("grasp failed {} times", cfg.max_attempts);
+                Step {
+                    outcome: Some(Outcome::Skipped {
+                        target: target.clone(),
+                        reason: reason.clone(),
+                        out_of_reach: false,
+                    }),
+                    ..self.go(searching(), reason)
+                }
             }
         }
-        (State::Approach { target } | State::Descend { target }, Event::Refused(e)) => Step {
-            outcome: Some(Outcome::Skipped {
-                target: target.clone(),
-                reason: e.clone(),
-                out_of_reach: true,
-            }),
-            ..go(searching(), format!("skipping the {} ball: {e}", target.color))
-        },
-        (State::Approach { target }, Event::ActionsDone) if cfg.sequence == Sequence::Paper => go(
-            State::Descend {
-                target: target.clone(),
-            },
-            "above the ball".into(),
-        ),
-        // The direct sequence's approach went down to the ball in the same move.
-        (State::Approach { target } | State::Descend { target }, Event::ActionsDone) => go(
-            State::Grasp {
-                target: target.clone(),
-            },
-            "around the ball".into(),
-        ),
-        (State::Grasp { target }, Event::ActionsDone) => match cfg.sequence {
-            Sequence::Paper => go(
-                State::Lift {
-                    target: target.clone(),
-                },
-                "gripper closed".into(),
-            ),
-            Sequence::Direct => go(
-                State::ToBin {
-                    target: target.clone(),
-                },
+    }
+
+    /// Where a state whose actions ran goes next, by the sequence: the paper's stops at every
+    /// waypoint; the direct one goes down to the ball in the approach, up and over to the bin
+    /// from the grasp, and verifies after the drop.
+    fn done(&self, state: &State) -> Option<Step> {
+        let direct = self.cfg.sequence == Sequence::Direct;
+        let t = |target: &Target| target.clone();
+        Some(match state {
+            State::Approach { target } if !direct => {
+                self.go(State::Descend { target: t(target) }, "above the ball".into())
+            }
+            // The direct sequence's approach went down to the ball in the same move.
+            State::Approach { target } | State::Descend { target } => {
+                self.go(State::Grasp { target: t(target) }, "around the ball".into())
+            }
+            State::Grasp { target } if direct => self.go(
+                State::ToBin { target: t(target) },
                 "gripper closed; up and over to the bin".into(),
             ),
-        },
-        (State::Lift { target }, Event::ActionsDone) => go(
-            State::Verify {
-                target: target.clone(),
-            },
-            "lifted".into(),
-        ),
-        (State::Verify { target }, Event::Seen(balls)) => {
-            let still = balls
-                .iter()
-                .find(|b| b.color == target.color && near(&b.robot, &target.position, 1.5 * cfg.match_mm));
-            match still {
-                // Dropped and gone from the board: sorted; the same look shows the next ball.
-                None if cfg.sequence == Sequence::Direct => {
-                    let next = search(0, balls);
-                    Step {
-                        outcome: dropped,
-                        why: format!("the {} ball left the board; {}", target.color, next.why),
-                        ..next
-                    }
-                }
-                None => go(
-                    State::CarryHome {
-                        target: target.clone(),
-                    },
-                    "the ball left the board with the gripper".into(),
-                ),
-                Some(b) if target.attempts + 1 < cfg.max_attempts => {
-                    let target = Target {
-                        position: b.robot,
-                        attempts: target.attempts + 1,
-                        ..target.clone()
-                    };
-                    let why = format!(
-                        "grasp missed (the ball is still on the board); attempt {}",
-                        target.attempts + 1
-                    );
-                    go(State::Approach { target }, why)
-                }
-                Some(_) => {
-                    let reason = format!("grasp failed {} times", cfg.max_attempts);
-                    Step {
-                        outcome: Some(Outcome::Skipped {
-                            target: target.clone(),
-                            reason: reason.clone(),
-                            out_of_reach: false,
-                        }),
-                        ..go(searching(), reason)
-                    }
-                }
+            State::Grasp { target } => self.go(State::Lift { target: t(target) }, "gripper closed".into()),
+            State::Lift { target } => self.go(State::Verify { target: t(target) }, "lifted".into()),
+            State::CarryHome { target } => {
+                self.go(State::ToBin { target: t(target) }, "home with the ball".into())
             }
-        }
-        (State::CarryHome { target }, Event::ActionsDone) => go(
-            State::ToBin {
-                target: target.clone(),
-            },
-            "home with the ball".into(),
-        ),
-        (State::ToBin { target }, Event::ActionsDone) => go(
-            State::Release {
-                target: target.clone(),
-            },
-            "over the bin".into(),
-        ),
-        (State::Release { target }, Event::ActionsDone) => match cfg.sequence {
-            Sequence::Paper => Step {
+            State::ToBin { target } => self.go(State::Release { target: t(target) }, "over the bin".into()),
+            // Looking folds the arm aside anyway; that look verifies the grasp.
+            State::Release { target } if direct => self.go(
+                State::Verify { target: t(target) },
+                format!("dropped the {} ball over its bin", target.color),
+            ),
+            State::Release { target } => Step {
                 outcome: Some(sorted(target)),
-                ..go(
+                ..self.go(
                     State::ReturnHome,
                     format!("dropped the {} ball in its bin", target.color),
                 )
             },
-            // Looking folds the arm aside anyway; that look verifies the grasp.
-            Sequence::Direct => go(
-                State::Verify {
-                    target: target.clone(),
-                },
-                format!("dropped the {} ball over its bin", target.color),
-            ),
-        },
-        (State::ReturnHome, Event::ActionsDone) => go(searching(), "home; looking for the next ball".into()),
-        (s, e) => go(
-            State::Stopped {
-                reason: format!("unexpected {e:?} in {}", s.name()),
-            },
-            "no transition".into(),
-        ),
+            State::ReturnHome => self.go(searching(), "home; looking for the next ball".into()),
+            _ => return None,
+        })
     }
 }
