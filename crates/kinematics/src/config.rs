@@ -114,35 +114,51 @@ impl DhConfig {
     }
 }
 
+/// Largest angle of the `[arm]` section, either way (degrees): a turn.
+pub const MAX_ANGLE_DEG: f64 = 360.0;
+/// Largest length of the `[arm]` section, either way (mm): 10 m.
+pub const MAX_LENGTH_MM: f64 = 10_000.0;
+
 impl ArmConfig {
     /// Validate and convert to radians. Errors name the offending key.
     pub fn to_model(&self) -> Result<ArmModel, ModelError> {
         let [j1, j2, j3] = self.joints.as_slice() else {
             return Err(ModelError::JointCount(self.joints.len()));
         };
-        let check_finite = |key: String, v: f64| {
-            if v.is_finite() {
-                Ok(())
-            } else {
+        // Finite, and within what a desk arm can be: an angle within a turn each way, a length
+        // within 10 m (far larger values loaded, then made the kinematics loop or overflow).
+        let within = |key: String, v: f64, bound: f64| {
+            if !v.is_finite() {
                 Err(ModelError::NotFinite { key })
+            } else if v.abs() > bound {
+                Err(ModelError::OutOfRange {
+                    key,
+                    value: v,
+                    min: -bound,
+                    max: bound,
+                })
+            } else {
+                Ok(())
             }
         };
+        let angle = |key: String, v: f64| within(key, v, MAX_ANGLE_DEG);
+        let length = |key: String, v: f64| within(key, v, MAX_LENGTH_MM);
         for (key, dh) in std::iter::once(("arm.base".to_owned(), &self.base)).chain(
             self.joints
                 .iter()
                 .enumerate()
                 .map(|(i, j)| (format!("arm.joints[{i}].dh"), &j.dh)),
         ) {
-            check_finite(format!("{key}.d_mm"), dh.d_mm)?;
-            check_finite(format!("{key}.theta_deg"), dh.theta_deg)?;
-            check_finite(format!("{key}.a_mm"), dh.a_mm)?;
-            check_finite(format!("{key}.alpha_deg"), dh.alpha_deg)?;
+            length(format!("{key}.d_mm"), dh.d_mm)?;
+            angle(format!("{key}.theta_deg"), dh.theta_deg)?;
+            length(format!("{key}.a_mm"), dh.a_mm)?;
+            angle(format!("{key}.alpha_deg"), dh.alpha_deg)?;
         }
         let joint = |i: usize, j: &JointConfig| -> Result<Joint, ModelError> {
             let key = |k: &str| format!("arm.joints[{i}].{k}");
-            check_finite(key("min_deg"), j.min_deg)?;
-            check_finite(key("max_deg"), j.max_deg)?;
-            check_finite(key("offset_deg"), j.offset_deg)?;
+            angle(key("min_deg"), j.min_deg)?;
+            angle(key("max_deg"), j.max_deg)?;
+            angle(key("offset_deg"), j.offset_deg)?;
             if j.min_deg >= j.max_deg {
                 return Err(ModelError::EmptyLimits {
                     key: key("min_deg"),
@@ -182,7 +198,7 @@ impl ArmConfig {
             })
         };
         for (i, v) in self.homing_pose_deg.iter().enumerate() {
-            check_finite(format!("arm.homing_pose_deg[{i}]"), *v)?;
+            angle(format!("arm.homing_pose_deg[{i}]"), *v)?;
         }
         let joints = [joint(0, j1)?, joint(1, j2)?, joint(2, j3)?];
         for (i, (j, q)) in joints.iter().zip(self.homing_pose_deg).enumerate() {

@@ -210,10 +210,17 @@ pub enum IkError {
     UnsupportedGeometry(&'static str),
 }
 
-/// The representative of angle `q` (mod 2π) nearest the middle of `limits`. Inputs are within a
-/// few turns, so stepping by whole turns beats a floating-point remainder.
+/// The representative of angle `q` (mod 2π) nearest the middle of `limits`. Inputs within a few
+/// turns step by whole turns (exact, where a floating-point remainder is not); anything farther
+/// (or not finite) is reduced by the remainder first, so no input loops for long.
 fn wrap_near(mut q: f64, limits: &JointLimits) -> f64 {
     let c = limits.center();
+    if !(q - c).is_finite() {
+        return q;
+    }
+    if (q - c).abs() > 4.0 * TAU {
+        q = c + (q - c).rem_euclid(TAU);
+    }
     while q - c > PI {
         q -= TAU;
     }
@@ -580,5 +587,23 @@ impl ArmModel {
             }
         }
         Err(self.diagnose(target, "stepping", best, iterations))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn angles_many_turns_away_wrap_at_once_near_the_middle() {
+        let limits = JointLimits::new(-1.0, 1.0);
+        // Within a few turns: by whole turns, exactly.
+        assert_eq!(wrap_near(0.5 + 3.0 * TAU, &limits), 0.5 + 3.0 * TAU - 3.0 * TAU);
+        // 1e15 rad stepped turn by turn would take 1.6e14 steps.
+        for q in [1e15, -1e15, 1e300] {
+            let w = wrap_near(q, &limits);
+            assert!((w - limits.center()).abs() <= PI, "{q} → {w}");
+        }
+        assert!(wrap_near(f64::NAN, &limits).is_nan());
     }
 }

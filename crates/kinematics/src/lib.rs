@@ -20,7 +20,7 @@ mod inverse;
 mod model;
 mod shape;
 
-pub use config::{ArmConfig, DhConfig, Direction, JointConfig};
+pub use config::{ArmConfig, DhConfig, Direction, JointConfig, MAX_ANGLE_DEG, MAX_LENGTH_MM};
 pub use forward::Frames;
 pub use inverse::{
     BaseSide, Elbow, IkBranch, IkBranches, IkError, IkSolution, IkSolver, NumericOptions, SteppingOptions,

@@ -291,3 +291,33 @@ fn numeric_meets_a_target_beside_the_base_axis_exactly() {
     assert!(s.residual_mm < 1e-9, "{s:?}");
     assert!((a.forward(&s.q) - x).norm() < 1e-9);
 }
+
+#[test]
+fn angles_and_lengths_far_outside_a_desk_arm_are_refused_by_key() {
+    // 1e15° made `fk` spin in an angle-wrap loop; 1e308 mm overflowed.
+    use hephaestus_kinematics::ArmConfig;
+    /// A change that spoils one value of the configuration.
+    type Spoil = fn(&mut ArmConfig);
+    let cases: [(&str, Spoil); 5] = [
+        ("arm.joints[0].max_deg", |c| c.joints[0].max_deg = 1e15),
+        ("arm.joints[1].min_deg", |c| c.joints[1].min_deg = -1e308),
+        ("arm.joints[2].dh.theta_deg", |c| c.joints[2].dh.theta_deg = 1e15),
+        ("arm.joints[0].offset_deg", |c| c.joints[0].offset_deg = 361.0),
+        ("arm.base.d_mm", |c| c.base.d_mm = 1e308),
+    ];
+    for (key, spoil) in cases {
+        let mut config = ArmConfig::default();
+        spoil(&mut config);
+        match config.to_model() {
+            Err(e @ hephaestus_kinematics::ModelError::OutOfRange { .. }) => {
+                assert!(e.to_string().starts_with(key), "{e}")
+            }
+            other => panic!("{key}: expected OutOfRange, got {other:?}"),
+        }
+    }
+    // A turn each way is still an arm.
+    let mut config = ArmConfig::default();
+    config.joints[0].min_deg = -360.0;
+    config.joints[0].max_deg = 360.0;
+    assert!(config.to_model().is_ok());
+}

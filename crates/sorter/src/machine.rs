@@ -290,8 +290,14 @@ fn searching() -> State {
 }
 
 fn saw(t: &Target) -> String {
+    // "an orange ball", "a red ball".
+    let article = if t.color.starts_with(['a', 'e', 'i', 'o', 'u']) {
+        "an"
+    } else {
+        "a"
+    };
     format!(
-        "saw a {} ball at ({:.1}, {:.1}) mm",
+        "saw {article} {} ball at ({:.1}, {:.1}) mm",
         t.color, t.position.x, t.position.y
     )
 }

@@ -359,3 +359,13 @@ fn a_direct_confirmation_looks_again_until_two_looks_agree_within_the_bound() {
     let s = transition(&rolled, &Event::Seen(vec![ball("red", 170.0, 30.0)]), &cfg(), &[]);
     assert_eq!(s.state, State::Search { empty_looks: 0 });
 }
+
+#[test]
+fn the_reason_names_the_ball_in_english() {
+    let c = cfg();
+    let search = State::Search { empty_looks: 0 };
+    let orange = transition(&search, &Event::Seen(vec![ball("orange", 120.0, 30.0)]), &c, &[]);
+    assert_eq!(orange.why, "saw an orange ball at (120.0, 30.0) mm");
+    let red = transition(&search, &Event::Seen(vec![ball("red", 120.0, 30.0)]), &c, &[]);
+    assert_eq!(red.why, "saw a red ball at (120.0, 30.0) mm");
+}
