@@ -258,6 +258,10 @@ fn bad_configurations_name_the_key_and_line() {
         ("timeout_s = 600.0", "timeout_s = 1e20", "sorter.timeout_s"),
         ("timeout_s = 600.0", "timeout_s = 1e308", "sorter.timeout_s"),
         ("timeout_s = 600.0", "timeout_s = 0", "sorter.timeout_s"),
+        // A day was accepted; a match of 0 mm timed out in confirm after 135 s.
+        ("timeout_s = 600.0", "timeout_s = 86400", "sorter.timeout_s"),
+        ("match_mm = 10.0", "match_mm = 0.0", "sorter.match_mm"),
+        ("match_mm = 10.0", "match_mm = 500.0", "sorter.match_mm"),
         ("confirm_s = 1.0", "confirm_s = 1e10", "sorter.confirm_s"),
         ("confirm_s = 1.0", "confirm_s = 1e20", "sorter.confirm_s"),
         (

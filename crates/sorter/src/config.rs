@@ -93,8 +93,12 @@ impl Default for SorterConfig {
 
 /// Longest a confirmation wait may be (s): a sighting older than this is stale anyway.
 pub const MAX_CONFIRM_S: f64 = 60.0;
-/// Longest a whole sort may be given (s): a day.
-pub const MAX_TIMEOUT_S: f64 = 86_400.0;
+/// Longest a whole sort may be given (s): an hour, some hundred balls.
+pub const MAX_TIMEOUT_S: f64 = 3_600.0;
+/// The least `match_mm` (mm): the locations of one ball on two looks differ by a millimetre.
+pub const MIN_MATCH_MM: f64 = 2.0;
+/// The most `match_mm` (mm): balls lying side by side are 24 mm apart.
+pub const MAX_MATCH_MM: f64 = 20.0;
 
 impl SorterConfig {
     /// Check the section: finite numbers in their ranges, unique named bins. The message
@@ -107,7 +111,9 @@ impl SorterConfig {
         let ranges = [
             ("approach_mm", self.approach_mm, 0.0, 1000.0),
             ("confirm_s", self.confirm_s, 0.0, MAX_CONFIRM_S),
-            ("match_mm", self.match_mm, 0.0, 1000.0),
+            // Below the noise of two looks no ball is ever the same twice; above a ball's
+            // spacing two balls are one.
+            ("match_mm", self.match_mm, MIN_MATCH_MM, MAX_MATCH_MM),
         ];
         for (k, v, min, max) in ranges {
             if !(v >= min && v <= max) {
