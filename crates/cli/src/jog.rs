@@ -15,6 +15,43 @@ use crate::output::{Failure, note};
 pub const KEYS: &str =
     "keys: d/a x±, w/s y±, r/f z± (mm); u/j, i/k, o/l joints 1–3 ± (°); ]/[ steps ×2/÷2; p where; q quit";
 
+/// The keys that step the tool: key, robot axis, direction.
+const TOOL_KEYS: [(u8, usize, f64); 6] = [
+    (b'd', 0, 1.0),
+    (b'a', 0, -1.0),
+    (b'w', 1, 1.0),
+    (b's', 1, -1.0),
+    (b'r', 2, 1.0),
+    (b'f', 2, -1.0),
+];
+
+/// The keys that step a joint: key, joint, direction.
+const JOINT_KEYS: [(u8, usize, f64); 6] = [
+    (b'u', 0, 1.0),
+    (b'j', 0, -1.0),
+    (b'i', 1, 1.0),
+    (b'k', 1, -1.0),
+    (b'o', 2, 1.0),
+    (b'l', 2, -1.0),
+];
+
+/// The jog step `key` asks for, if it is a step key.
+fn step_of(key: u8, steps: &Steps) -> Option<Jog> {
+    if let Some(&(_, axis, sign)) = TOOL_KEYS.iter().find(|k| k.0 == key) {
+        return Some(Jog::Tool {
+            axis,
+            step_mm: sign * steps.mm,
+        });
+    }
+    JOINT_KEYS
+        .iter()
+        .find(|k| k.0 == key)
+        .map(|&(_, joint, sign)| Jog::Joint {
+            joint,
+            step_rad: sign * crate::units::radians(steps.deg),
+        })
+}
+
 /// Step sizes, changed with `]` and `[`.
 #[derive(Debug, Clone, Copy)]
 pub struct Steps {
@@ -117,49 +154,7 @@ pub fn jog<L: ArmLink>(
     while let Some(key) = next_key(input) {
         // Ctrl-C while waiting for a key (the arm is still) is seen with the next key.
         arm.check_interrupt().map_err(fail)?;
-        let step = match key {
-            b'd' => Some(Jog::Tool {
-                axis: 0,
-                step_mm: steps.mm,
-            }),
-            b'a' => Some(Jog::Tool {
-                axis: 0,
-                step_mm: -steps.mm,
-            }),
-            b'w' => Some(Jog::Tool {
-                axis: 1,
-                step_mm: steps.mm,
-            }),
-            b's' => Some(Jog::Tool {
-                axis: 1,
-                step_mm: -steps.mm,
-            }),
-            b'r' => Some(Jog::Tool {
-                axis: 2,
-                step_mm: steps.mm,
-            }),
-            b'f' => Some(Jog::Tool {
-                axis: 2,
-                step_mm: -steps.mm,
-            }),
-            b'u' | b'j' | b'i' | b'k' | b'o' | b'l' => {
-                let joint = match key {
-                    b'u' | b'j' => 0,
-                    b'i' | b'k' => 1,
-                    _ => 2,
-                };
-                let sign = if matches!(key, b'u' | b'i' | b'o') {
-                    1.0
-                } else {
-                    -1.0
-                };
-                Some(Jog::Joint {
-                    joint,
-                    step_rad: sign * crate::units::radians(steps.deg),
-                })
-            }
-            _ => None,
-        };
+        let step = step_of(key, steps);
         let moved = match step {
             Some(step) => Some(hephaestus_bench::jog(arm, step).map(|_| ())),
             None => {
