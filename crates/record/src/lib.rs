@@ -36,20 +36,36 @@ pub enum Sink {
 /// Why a recording could not be made.
 #[derive(Debug, thiserror::Error)]
 pub enum RecordError {
-    /// The sink (file or server) could not be started.
-    #[error("cannot start the recording: {0}")]
-    Start(String),
+    /// The sink (file or server) could not be started, or the recording not finished.
+    #[error("cannot {what}: {source}")]
+    Start {
+        /// What was being done (`start the recording FILE`, `flush the recording`, …).
+        what: String,
+        /// The SDK's or the system's error.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
     /// An entity could not be logged.
-    #[error("cannot log {entity}: {why}")]
+    #[error("cannot log {entity}: {source}")]
     Log {
         /// The entity path.
         entity: String,
-        /// What the SDK said.
-        why: String,
+        /// The SDK's (or the encoder's) error.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
     },
     /// The recording thread died.
     #[error("the recording thread panicked")]
     Panicked,
+}
+
+impl RecordError {
+    fn start(what: impl Into<String>, e: impl Into<Box<dyn std::error::Error + Send + Sync>>) -> Self {
+        RecordError::Start {
+            what: what.into(),
+            source: e.into(),
+        }
+    }
 }
 
 /// What stays put during a sort.
@@ -103,7 +119,7 @@ impl Recorder {
             Sink::File(path) => (
                 builder
                     .save(path)
-                    .map_err(|e| RecordError::Start(format!("{}: {e}", path.display())))?,
+                    .map_err(|e| RecordError::start(format!("start the recording {}", path.display()), e))?,
                 None,
             ),
             #[cfg(feature = "serve")]
@@ -135,14 +151,14 @@ impl Recorder {
                 }
                 w.rec
                     .flush_blocking()
-                    .map_err(|e| RecordError::Start(format!("flush: {e}")))?;
+                    .map_err(|e| RecordError::start("flush the recording", e))?;
                 let summary = RecordSummary {
                     entities: w.entities,
                     events: w.events,
                 };
                 Ok((summary, Keepalive { _stream: w.rec }))
             })
-            .map_err(|e| RecordError::Start(e.to_string()))?;
+            .map_err(|e| RecordError::start("start the recording thread", e))?;
         Ok(Recorder {
             viewer_url,
             tx: Some(tx),
@@ -193,15 +209,16 @@ impl Drop for Recorder {
 /// with the viewer's address.
 #[cfg(feature = "serve")]
 fn serve(builder: rerun::RecordingStreamBuilder) -> Result<(rerun::RecordingStream, String), RecordError> {
-    let start = |e: &dyn std::fmt::Display| RecordError::Start(e.to_string());
-    let rec = builder.serve_grpc().map_err(|e| start(&e))?;
+    let rec = builder
+        .serve_grpc()
+        .map_err(|e| RecordError::start("serve the recording", e))?;
     let grpc = format!("rerun+http://127.0.0.1:{}/proxy", rerun::DEFAULT_SERVER_PORT);
     let viewer = rerun::serve_web_viewer(rerun::web_viewer::WebViewerConfig {
         connect_to: vec![grpc],
         open_browser: false,
         ..Default::default()
     })
-    .map_err(|e| start(&e))?;
+    .map_err(|e| RecordError::start("serve the web viewer", e))?;
     let url = viewer.server_url();
     viewer.detach();
     Ok((rec, url))
@@ -239,7 +256,7 @@ impl Writer {
         self.entities.insert(entity.to_owned());
         self.rec.log(entity, what).map_err(|e| RecordError::Log {
             entity: entity.to_owned(),
-            why: e.to_string(),
+            source: e.into(),
         })
     }
 
@@ -247,7 +264,7 @@ impl Writer {
         self.entities.insert(entity.to_owned());
         self.rec.log_static(entity, what).map_err(|e| RecordError::Log {
             entity: entity.to_owned(),
-            why: e.to_string(),
+            source: e.into(),
         })
     }
 
@@ -410,7 +427,7 @@ impl Writer {
                     .encode_image(&frame)
                     .map_err(|e| RecordError::Log {
                         entity: "world/camera/image".into(),
-                        why: e.to_string(),
+                        source: e.into(),
                     })?;
                 self.log(
                     "world/camera/image",
