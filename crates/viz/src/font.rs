@@ -17,14 +17,10 @@ pub(crate) fn register() -> Result<(), PlotError> {
             .into_iter()
             .all(|style| register_font("sans-serif", style, DEJAVU_SANS).is_ok())
     });
-    if ok {
-        Ok(())
-    } else {
-        Err(PlotError("the bundled font does not load".into()))
-    }
+    if ok { Ok(()) } else { Err(PlotError::Font) }
 }
 
 /// The bundled font as a face for drawing text on images.
 pub(crate) fn face() -> Result<ab_glyph::FontRef<'static>, PlotError> {
-    ab_glyph::FontRef::try_from_slice(DEJAVU_SANS).map_err(|e| PlotError(format!("the bundled font: {e}")))
+    ab_glyph::FontRef::try_from_slice(DEJAVU_SANS).map_err(|_| PlotError::Font)
 }

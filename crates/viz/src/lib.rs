@@ -28,7 +28,17 @@ pub use series::JointSeries;
 pub use top_view::{TopView, ball_color, top_view};
 pub use urdf::{LINKS, dh_static, to_urdf, urdf_robot};
 
-/// A chart could not be drawn.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("plot: {0}")]
-pub struct PlotError(pub String);
+/// A chart (or the URDF) could not be made.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum PlotError {
+    /// Nothing to draw (what is empty).
+    #[error("plot: nothing to plot: {0}")]
+    Empty(&'static str),
+    /// The bundled font does not load.
+    #[error("plot: the bundled font does not load")]
+    Font,
+    /// The drawing failed (plotters' error, or the URDF writer's).
+    #[error("plot: {0}")]
+    Draw(#[source] Box<dyn std::error::Error + Send + Sync>),
+}

@@ -45,8 +45,10 @@ const MEASURED: RGBColor = RGBColor(20, 20, 20);
 /// Via points passed without stopping: a grey-violet that no joint colour is.
 const VIA: RGBColor = RGBColor(140, 110, 170);
 
+/// plotters' errors are generic over the drawing backend, whose error type its signatures do
+/// not bound to `'static`: they are kept as their message.
 pub(crate) fn err<E: std::fmt::Display>(e: E) -> PlotError {
-    PlotError(e.to_string())
+    PlotError::Draw(e.to_string().into())
 }
 
 /// Draw into a fresh white `w` × `h` image.
@@ -154,7 +156,7 @@ type Quantity = fn(&hephaestus_motion::MotionState<3>) -> [f64; 3];
 /// each, the planned setpoints as solid lines and the measured positions as dashes.
 pub fn joint_trajectories(series: &JointSeries, title: &str) -> Result<Plot, PlotError> {
     if series.is_empty() {
-        return Err(PlotError("nothing to plot: the series is empty".into()));
+        return Err(PlotError::Empty("the series is empty"));
     }
     draw(1200, 1050, |root, probes| {
         let body = titled(root, title)?;
@@ -248,7 +250,7 @@ pub fn tool_path(
     title: &str,
 ) -> Result<Plot, PlotError> {
     if planned.is_empty() {
-        return Err(PlotError("nothing to plot: the path is empty".into()));
+        return Err(PlotError::Empty("the path is empty"));
     }
     draw(1200, 620, |root, probes| {
         let body = titled(root, title)?;
@@ -304,7 +306,7 @@ pub fn tool_path(
 /// ones red, with the mean of the used views.
 pub fn error_histogram(views: &[(String, f64, bool)]) -> Result<Plot, PlotError> {
     if views.is_empty() {
-        return Err(PlotError("no views to plot".into()));
+        return Err(PlotError::Empty("no views"));
     }
     const USED: RGBColor = RGBColor(60, 110, 200);
     const REJECTED: RGBColor = RGBColor(210, 60, 60);
