@@ -130,3 +130,16 @@ pub fn finish(outcome: CommandResult, json: bool) -> ExitCode {
 fn one_line(msg: &str) -> String {
     msg.split_whitespace().collect::<Vec<_>>().join(" ")
 }
+
+/// `report` passed on, or, when a signal stopped the command, the failure that prints it and
+/// exits 130.
+pub fn unless_stopped(report: Report) -> Result<Report, Failure> {
+    if crate::interrupt::asked() {
+        Err(Failure::Interrupted {
+            report: Some(report),
+            why: hephaestus_arm::ArmError::Interrupted.to_string(),
+        })
+    } else {
+        Ok(report)
+    }
+}

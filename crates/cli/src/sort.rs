@@ -4,7 +4,6 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use clap::{Args, ValueEnum};
-use hephaestus_arm::ArmError;
 use hephaestus_bench::Calibration;
 use hephaestus_config::Config;
 use hephaestus_link::LinkSpec;
@@ -120,6 +119,8 @@ fn setup(config: &Config, realtime: bool) -> Result<SimSetup, Failure> {
         geometry: config.camera,
         arm: Default::default(),
         realtime,
+        // From the first move on, Ctrl-C or SIGTERM stops the simulated arm as the real one.
+        stop: Some(crate::interrupt::install()),
     })
 }
 
@@ -266,7 +267,7 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Comman
         "sorted {}/{} in {:.1} s of arm time ({:.2} s wall)\n",
         r.sorted, r.total, r.sim_time_s, r.wall_time_s
     );
-    let report = Report::new(report_json(&r, &files, recorded), human);
+    let report = crate::output::unless_stopped(Report::new(report_json(&r, &files, recorded), human))?;
     // The main job succeeds only when every ball is in its bin, reachable or not.
     if r.sorted == r.total {
         Ok(report)
@@ -329,13 +330,8 @@ fn sort_real(
         "plots": files,
         "recording": recorded,
     });
-    let report = Report::new(json, human);
-    if crate::interrupt::asked() {
-        Err(Failure::Interrupted {
-            report: Some(report),
-            why: ArmError::Interrupted.to_string(),
-        })
-    } else if r.success() && r.sorted == r.total {
+    let report = crate::output::unless_stopped(Report::new(json, human))?;
+    if r.success() && r.sorted == r.total {
         Ok(report)
     } else {
         let why = r
@@ -395,7 +391,7 @@ pub fn sim_eval(config: &Config, a: &SimEvalArgs, json_out: bool) -> CommandResu
         human += &format!("  failure: {}\n", json!(f));
     }
     let failures = r.failures.len();
-    let report = Report::new(json, human);
+    let report = crate::output::unless_stopped(Report::new(json, human))?;
     if failures == 0 {
         Ok(report)
     } else {

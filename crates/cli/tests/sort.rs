@@ -321,3 +321,40 @@ fn the_simulated_arm_is_the_configured_one() {
     assert!(slow > 1.5 * fast, "default {fast} s, slow arm {slow} s");
     std::fs::remove_file(&path).unwrap();
 }
+
+/// SIGTERM or Ctrl-C during the simulated sort and the evaluation: the arm stops where it is,
+/// the report of what was done is printed, and the exit is 130 (it was 143: no handler).
+#[test]
+fn a_signal_stops_the_simulated_sort_and_the_evaluation_with_their_reports() {
+    use nix::sys::signal::Signal;
+    use std::time::Duration;
+    let out = common::signalled(
+        &["sort", "--realtime", "--json"],
+        Duration::from_secs(4),
+        Signal::SIGTERM,
+        Duration::from_secs(60),
+    );
+    assert_eq!(
+        out.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(v["sorted"].as_u64().unwrap() < 4, "{v}");
+    assert_eq!(v["final_state"], "stopped", "{v}");
+    let out = common::signalled(
+        &["sim-eval", "--scenes", "200", "--jobs", "1", "--json"],
+        Duration::from_secs(3),
+        Signal::SIGINT,
+        Duration::from_secs(60),
+    );
+    assert_eq!(
+        out.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let v: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(v["scenes"].as_u64().unwrap() < 200, "{v}");
+}

@@ -143,7 +143,8 @@ pub fn evaluate(
             s.spawn(|| {
                 loop {
                     let k = next.fetch_add(1, Ordering::SeqCst);
-                    if k >= scenes {
+                    let stopped = setup.stop.as_ref().is_some_and(|f| f.load(Ordering::SeqCst));
+                    if k >= scenes || stopped {
                         break;
                     }
                     let seed = scene_seed(seed, k);
@@ -165,7 +166,8 @@ pub fn evaluate(
     // A worker that panics ends the scope with its panic; the lock cannot be poisoned here.
     let mut results = results.into_inner().unwrap_or_else(|e| e.into_inner());
     results.sort_by_key(|(s, _)| *s);
-    summarise(scenes, &results)
+    // Stopped early, the report is of the scenes run.
+    summarise(results.len(), &results)
 }
 
 fn summarise(scenes: usize, results: &[(u64, Result<SimReport, String>)]) -> EvalReport {

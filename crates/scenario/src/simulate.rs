@@ -4,6 +4,7 @@
 //! state machine, and the world's verdict on where every ball ended up.
 
 use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use hephaestus_arm::{Arm, ArmSettings};
@@ -168,6 +169,9 @@ pub struct SimSetup {
     pub arm: ArmSettings,
     /// Pace the virtual clock to the wall clock.
     pub realtime: bool,
+    /// Once set (by a signal handler, say), the arm stops where it is and the sort ends with
+    /// what it did; an evaluation starts no further scene.
+    pub stop: Option<Arc<AtomicBool>>,
 }
 
 impl Default for SimSetup {
@@ -180,6 +184,7 @@ impl Default for SimSetup {
             geometry: WorkspaceGeometry::default(),
             arm: ArmSettings::default(),
             realtime: false,
+            stop: None,
         }
     }
 }
@@ -254,6 +259,9 @@ pub fn simulate_world(
         })
         .collect();
     let mut arm = Arm::new(world.model.clone(), world.link(), world.clock.clone(), setup.arm);
+    if let Some(flag) = &setup.stop {
+        arm.stop_on(flag.clone());
+    }
     let mut frames = SimCamera { world };
     let mut report = sort(&mut arm, &mut frames, &perception, &setup.sorter, observer);
     let world = &mut frames.world;
