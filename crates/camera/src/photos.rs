@@ -288,15 +288,6 @@ impl Coverage {
         }
     }
 
-    /// Whether the ninth at `row`, `col` (0–2 each, from the top left) has been seen.
-    pub fn is_seen(&self, row: usize, col: usize) -> bool {
-        self.seen
-            .get(row)
-            .and_then(|r| r.get(col))
-            .copied()
-            .unwrap_or(false)
-    }
-
     /// The ninths not seen yet, by name (`top left`, …, `bottom right`).
     pub fn uncovered(&self) -> Vec<&'static str> {
         (0..9)

@@ -207,6 +207,15 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
         .prefix(".hephaestus-")
         .tempfile_in(dir)
         .map_err(failed)?;
+    // A temporary file is made private (0600); the output keeps the mode the file it replaces
+    // had, and a new one gets the usual 0644.
+    let permissions = std::fs::metadata(path)
+        .map(|m| m.permissions())
+        .unwrap_or_else(|_| {
+            use std::os::unix::fs::PermissionsExt;
+            std::fs::Permissions::from_mode(0o644)
+        });
+    tmp.as_file().set_permissions(permissions).map_err(failed)?;
     tmp.write_all(bytes)
         .and_then(|()| tmp.as_file().sync_all())
         .map_err(failed)?;
@@ -246,6 +255,15 @@ mod tests {
         write_atomic(&f, b"new").unwrap();
         assert_eq!(std::fs::read_to_string(&f).unwrap(), "new");
         assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+        // Modes: a new output is 0644 (not the temporary's 0600), a replaced one keeps its own.
+        use std::os::unix::fs::PermissionsExt;
+        let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+        let new = dir.path().join("new.png");
+        write_atomic(&new, b"x").unwrap();
+        assert_eq!(mode(&new), 0o644);
+        std::fs::set_permissions(&f, std::fs::Permissions::from_mode(0o640)).unwrap();
+        write_atomic(&f, b"newer").unwrap();
+        assert_eq!(mode(&f), 0o640);
         // Into a folder that is not there: an error naming the file, nothing written.
         let err = write_atomic(&dir.path().join("no/such.toml"), b"x").unwrap_err();
         assert!(err.to_string().contains("such.toml"), "{err}");

@@ -115,9 +115,6 @@ pub struct SortReport {
     /// Every transition of the state machine.
     #[serde(skip)]
     pub transitions: Vec<Transition>,
-    /// The sort ran to its end (no stop, no fault).
-    #[serde(skip)]
-    pub finished: bool,
 }
 
 impl SortReport {
@@ -130,7 +127,6 @@ impl SortReport {
             arm_time_s,
             final_state: log.final_state.name(),
             stop_reason: log.stop_reason().map(str::to_owned),
-            finished: log.final_state == State::Done,
             transitions: Vec::new(),
         };
         report.set_balls(log.balls());
@@ -148,7 +144,7 @@ impl SortReport {
 
     /// The sort ran to its end and every ball it could reach is in its own bin.
     pub fn success(&self) -> bool {
-        self.finished && self.balls.iter().all(|b| b.sorted || !b.reachable)
+        self.final_state == State::Done.name() && self.balls.iter().all(|b| b.sorted || !b.reachable)
     }
 
     /// The ball's report whose first sighting (or starting place) is within `tol_mm` of
