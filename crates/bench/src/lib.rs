@@ -25,14 +25,28 @@ use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-use hephaestus_arm::{Arm, ArmError};
-use hephaestus_camera::{BoardPose, Camera, CameraError};
-use hephaestus_config::edit::Setting;
+mod arm;
+mod calibrate;
+mod capture;
+mod keys;
+mod signals;
+
+pub use arm::{
+    ArmState, Arrival, Jog, Lesson, Offsets, Taught, arrival, calibrate_offsets, jog, open_arm, state, teach,
+};
+pub use calibrate::{Intrinsics, calibrate_intrinsics, extrinsics_from_photo};
+pub use capture::{Captured, Series, Shot, ShotBoard, capture_photos};
+pub use keys::{Jogger, KEYS, Pressed, STEP_DEG, STEP_MM};
+pub use signals::{STOPPED_STATUS, signalled, stop_on_signals};
+
+use hephaestus_arm::ArmError;
+use hephaestus_camera::{BoardPose, Camera, CameraError, PhotoError, PoseError};
+use hephaestus_config::files::FileError;
 use hephaestus_config::{Config, ConfigError};
 use hephaestus_kinematics::ModelError;
-use hephaestus_link::{ArmLink, LinkError, LinkSpec, WallClock};
+use hephaestus_link::{LinkError, LinkSpec};
 use hephaestus_sorter::{FrameSource, Observer, Perception, SortReport};
-use hephaestus_vision::{BallColor, Detector, VisionError};
+use hephaestus_vision::{Detector, VisionError};
 use hephaestus_webcam::{CameraSource, OpenCamera, WebcamError, WebcamOptions};
 
 /// Why the bench could not be opened or the job run (a sort that fails part-way is in its
@@ -71,6 +85,21 @@ pub enum BenchError {
     /// The camera would not open or give frames.
     #[error(transparent)]
     Camera(#[from] WebcamError),
+    /// A photo (or another file) could not be read, or an output written.
+    #[error(transparent)]
+    File(#[from] FileError),
+    /// The photos could not calibrate a camera.
+    #[error(transparent)]
+    Photos(#[from] PhotoError),
+    /// The extrinsics photo gives no board pose.
+    #[error("{}: {source}", .photo.display())]
+    Extrinsics {
+        /// The photo.
+        photo: std::path::PathBuf,
+        /// Why not.
+        #[source]
+        source: PoseError,
+    },
 }
 
 /// The calibration a sort locates balls with: the webcam's intrinsics and the board's pose seen
@@ -92,23 +121,6 @@ impl Calibration {
             .map_err(BenchError::Pose)?;
         Ok(Calibration { camera, pose })
     }
-}
-
-/// The arm behind `link`, as `config` describes it, on the wall clock: every move stops where
-/// the arm is once `stop` is set (then `[link] on_stop` applies).
-pub fn open_arm(
-    config: &Config,
-    link: &LinkSpec,
-    stop: Option<Arc<AtomicBool>>,
-) -> Result<Arm<Box<dyn ArmLink>>, BenchError> {
-    let model = config.arm_model()?;
-    let opened = link.open(&config.link, model.actuator_limits())?;
-    let mut arm = Arm::new(model, opened, Arc::new(WallClock::new()), Default::default());
-    arm.settings.on_stop = config.link.on_stop;
-    if let Some(flag) = stop {
-        arm.stop_on(flag);
-    }
-    Ok(arm)
 }
 
 /// The camera `source`, giving frames of `size` (the size it was calibrated at).
@@ -166,71 +178,4 @@ pub fn sort(
         &config.sorter,
         observer,
     ))
-}
-
-/// What [`teach`] stores the tool's position as.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Taught {
-    /// `[sorter] home_mm`.
-    Home,
-    /// The drop point of this colour's bin (a bin is added when there is none).
-    Bin(BallColor),
-}
-
-/// Store where the tool is now as `what` in the configuration file at `path`: its comments and
-/// layout kept, the whole file checked before it replaces the old one. The key written (as the
-/// file spells it) and the position (robot frame, mm).
-pub fn teach<L: ArmLink>(
-    arm: &mut Arm<L>,
-    path: &Path,
-    what: &Taught,
-) -> Result<(String, [f64; 3]), BenchError> {
-    let p = arm.measured_cp()?;
-    let position = [p.x, p.y, p.z];
-    let setting = match what {
-        Taught::Home => Setting::Home(position),
-        Taught::Bin(color) => Setting::BinDrop(color.clone(), position),
-    };
-    hephaestus_config::edit::write(path, &setting)?;
-    Ok((setting.key(), position))
-}
-
-/// One jog step: the tool along one of the robot's axes, or one joint.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Jog {
-    /// The tool `step_mm` along robot axis `axis` (0 x, 1 y, 2 z; negative steps go back).
-    Tool {
-        /// 0, 1 or 2.
-        axis: usize,
-        /// How far (mm).
-        step_mm: f64,
-    },
-    /// Joint `joint` (0-based) by `step_rad`.
-    Joint {
-        /// 0, 1 or 2.
-        joint: usize,
-        /// How far (rad).
-        step_rad: f64,
-    },
-}
-
-/// Take one jog step from where the arm is, every move checked against the reach and the joint
-/// limits: a refused step ([`ArmError::is_refusal`]) leaves the arm where it was.
-pub fn jog<L: ArmLink>(arm: &mut Arm<L>, step: Jog) -> Result<hephaestus_arm::MoveReport, ArmError> {
-    match step {
-        Jog::Tool { axis, step_mm } => {
-            let mut target = arm.measured_cp()?;
-            if let Some(x) = target.get_mut(axis) {
-                *x += step_mm;
-            }
-            arm.move_cp(&target)
-        }
-        Jog::Joint { joint, step_rad } => {
-            let mut q = arm.measured_jp()?;
-            if let Some(x) = q.get_mut(joint) {
-                *x += step_rad;
-            }
-            arm.move_jp(&q)
-        }
-    }
 }

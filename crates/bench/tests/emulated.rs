@@ -197,8 +197,10 @@ fn teaching_writes_where_the_tool_is_into_the_config_keeping_its_comments() {
     let path = dir.path().join("hephaestus.toml");
     let text = format!("# my bench\n{}", config.to_toml_string());
     std::fs::write(&path, &text).unwrap();
-    let (key, p) = teach(&mut arm, &path, &Taught::Bin("red".into())).unwrap();
-    assert_eq!(key, "sorter.bins[red].drop_mm");
+    let lesson = teach(&mut arm, &path, &Taught::Bin("red".into())).unwrap();
+    assert_eq!(lesson.key, "sorter.bins[red].drop_mm");
+    assert_eq!(lesson.config, path);
+    let p = lesson.position_mm;
     assert!(
         (p[0] - 120.0).abs() < 0.5 && (p[1] + 150.0).abs() < 0.5 && (p[2] - 75.0).abs() < 0.5,
         "{p:?}"

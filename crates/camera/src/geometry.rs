@@ -185,6 +185,30 @@ impl BoardToRobot {
         Ok((fit, residuals))
     }
 
+    /// The fit to board corners touched with the tool tip: `corners` named (column, row) on a
+    /// board of `square_mm` squares, `touched` where the tip was on each (robot frame, mm).
+    pub fn fit_corners(
+        corners: &[[u32; 2]],
+        touched: &[Vector3<f64>],
+        square_mm: f64,
+    ) -> Result<CornerFit, CameraError> {
+        let board: Vec<Vector2<f64>> = corners
+            .iter()
+            .map(|&[c, r]| Vector2::new(f64::from(c), f64::from(r)) * square_mm)
+            .collect();
+        let (fit, residuals) = BoardToRobot::fit(&board, touched)?;
+        let points = corners
+            .iter()
+            .zip(touched.iter().zip(residuals))
+            .map(|(&corner, (p, residual_mm))| TouchedCorner {
+                corner,
+                robot_mm: (*p).into(),
+                residual_mm,
+            })
+            .collect();
+        Ok(CornerFit { fit, points })
+    }
+
     /// A board-frame point in the robot frame (mm).
     pub fn apply(&self, p: &Vector3<f64>) -> Vector3<f64> {
         let m = self.to_matrix();
@@ -195,6 +219,48 @@ impl BoardToRobot {
     pub fn inverse_apply(&self, p: &Vector3<f64>) -> Vector3<f64> {
         let m = self.to_matrix().try_inverse().unwrap_or_else(Matrix4::identity);
         (m * p.push(1.0)).xyz()
+    }
+}
+
+/// A board corner touched with the tool tip, and how far the fit leaves it.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TouchedCorner {
+    /// Its (column, row) on the board's grid.
+    pub corner: [u32; 2],
+    /// Where the tip was (robot frame, mm).
+    pub robot_mm: [f64; 3],
+    /// Its distance from the fitted board (mm).
+    pub residual_mm: f64,
+}
+
+/// A board-to-robot transform fitted to touched corners ([`BoardToRobot::fit_corners`]).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CornerFit {
+    /// The transform.
+    #[serde(skip)]
+    pub fit: BoardToRobot,
+    /// Each corner, in the order touched.
+    pub points: Vec<TouchedCorner>,
+}
+
+impl CornerFit {
+    /// The largest residual (mm).
+    pub fn worst_mm(&self) -> f64 {
+        self.points.iter().map(|p| p.residual_mm).fold(0.0, f64::max)
+    }
+}
+
+impl std::fmt::Display for CornerFit {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for p in &self.points {
+            let ([c, r], [x, y, z]) = (p.corner, p.robot_mm);
+            writeln!(
+                f,
+                "corner ({c}, {r}) at ({x:.1}, {y:.1}, {z:.1}) mm: residual {:.2} mm",
+                p.residual_mm
+            )?;
+        }
+        Ok(())
     }
 }
 
@@ -353,6 +419,17 @@ pub struct Extrinsics {
     pub camera_in_board_mm: [f64; 3],
     /// RMS reprojection error of the board's corners under this pose (px).
     pub rms_px: f64,
+}
+
+impl std::fmt::Display for Extrinsics {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let [x, y, z] = self.camera_in_board_mm;
+        writeln!(
+            f,
+            "camera at ({x:.1}, {y:.1}, {z:.1}) mm in the board frame, RMS {:.3} px",
+            self.rms_px
+        )
+    }
 }
 
 impl Extrinsics {

@@ -23,8 +23,8 @@ pub use calibrate::{
 pub use corners::{BoardCorner, BoardDetection, BoardError, CornerParams, detect_corners};
 pub use error::CameraError;
 pub use geometry::{
-    BoardPose, BoardToRobot, Extrinsics, MAX_DISTANCE_MM, WorkspaceGeometry, ball_center, camera_in_board,
-    check_square_mm, pixel_to_board, pose_from,
+    BoardPose, BoardToRobot, CornerFit, Extrinsics, MAX_DISTANCE_MM, TouchedCorner, WorkspaceGeometry,
+    ball_center, camera_in_board, check_square_mm, pixel_to_board, pose_from,
 };
 pub use model::{Camera, Distortion, MAX_IMAGE_SIDE};
 pub use photos::{

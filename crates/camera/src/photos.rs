@@ -3,6 +3,7 @@
 //! The command line, the examples and the simulator all calibrate through here.
 
 use image::GrayImage;
+use nalgebra::Vector2;
 use serde::Serialize;
 
 use crate::calibrate::{Calibration, CalibrationError, View, calibrate_robust, extrinsics};
@@ -121,6 +122,53 @@ pub struct PhotoCalibration {
     pub used: Vec<usize>,
     /// Photos with a board (indices into `photos`), used or not.
     pub with_board: Vec<usize>,
+}
+
+/// Points in an image (px).
+pub type Pixels = Vec<Vector2<f64>>;
+
+impl PhotoCalibration {
+    /// The photo (an index into `photos`) whose view fits the camera best: the one a report
+    /// shows.
+    pub fn best_view(&self) -> Option<usize> {
+        let view_rms = &self.calibration.view_rms;
+        let (k, _) = view_rms.iter().enumerate().min_by(|x, y| x.1.total_cmp(y.1))?;
+        self.used.get(k).copied()
+    }
+
+    /// Each photo with a board: its name, its error under the final camera (px), and whether
+    /// it was used. A rejected view's error is its board's reprojection through the final
+    /// camera at its own best pose, so a histogram shows both.
+    pub fn view_errors(&self, photos: &[Photo], square_mm: f64) -> Vec<(String, f64, bool)> {
+        let camera = &self.calibration.camera;
+        self.with_board
+            .iter()
+            .filter_map(|&i| {
+                let (photo, report) = (photos.get(i)?, self.photos.get(i)?);
+                let board = photo.board.as_ref().ok()?;
+                let e = report.rms_px.or_else(|| {
+                    extrinsics(camera, &View::from_detection(board, square_mm)).map(|(_, e)| e)
+                })?;
+                Some((photo.name.clone(), e, report.used))
+            })
+            .collect()
+    }
+
+    /// The best view's detected corners and their reprojection through the final camera
+    /// (pixels), for a picture of the fit.
+    pub fn best_reprojection(&self, photos: &[Photo], square_mm: f64) -> Option<(Pixels, Pixels)> {
+        let i = self.best_view()?;
+        let k = self.used.iter().position(|&u| u == i)?;
+        let view = View::from_detection(photos.get(i)?.board.as_ref().ok()?, square_mm);
+        let pose = self.calibration.poses.get(k)?;
+        let camera = &self.calibration.camera;
+        let reprojected = view
+            .board
+            .iter()
+            .filter_map(|b| camera.project(&(pose * nalgebra::Point3::new(b.x, b.y, 0.0)).coords))
+            .collect();
+        Some((view.image, reprojected))
+    }
 }
 
 /// Why photos could not calibrate a camera.

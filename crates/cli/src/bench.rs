@@ -15,7 +15,7 @@ use crate::output::Failure;
 /// The arm behind `link`: from its first move on, Ctrl-C or SIGTERM stops it where it is, then
 /// `[link] on_stop` applies.
 pub fn open_arm(config: &Config, link: &LinkSpec) -> Result<Arm<Box<dyn ArmLink>>, Failure> {
-    hephaestus_bench::open_arm(config, link, Some(crate::interrupt::install()))
+    hephaestus_bench::open_arm(config, link, Some(hephaestus_bench::stop_on_signals()))
         .map_err(|e| bench_failure(e, Some(link)))
 }
 
@@ -54,6 +54,7 @@ pub fn bench_failure(e: BenchError, link: Option<&LinkSpec>) -> Failure {
         BenchError::Camera(e) => camera_failure(e),
         BenchError::Arm(e) => arm_failure(e),
         BenchError::Config(e @ ConfigError::Read(FileError::Write { .. })) => Failure::Output(e.to_string()),
+        BenchError::File(e @ FileError::Write { .. }) => Failure::Output(e.to_string()),
         e @ BenchError::CannotGrasp { .. } => Failure::unmet(e),
         e => Failure::bad_input(e),
     }

@@ -3,16 +3,16 @@
 use std::path::{Path, PathBuf};
 
 use clap::{Args, Subcommand, ValueEnum};
+use hephaestus_bench::{BenchError, Intrinsics};
 use hephaestus_camera::{
-    Camera, CornerParams, Distortion, Extrinsics, Photo, PhotoCalibration, PhotoError, PhotoOptions,
-    PoseError, UndistortMap, View, board_pose, calibrate_photos, check_square_mm, extrinsics, find_board,
+    Camera, CornerParams, Distortion, Extrinsics, PhotoError, PhotoOptions, PoseError, UndistortMap,
+    check_square_mm,
 };
 use hephaestus_config::Config;
-use nalgebra::{Point3, Vector2};
+use nalgebra::Vector2;
 use serde_json::json;
 
-use rayon::prelude::*;
-
+use crate::bench::bench_failure;
 use crate::files::{Output, check_outputs, load_image, make_dir, save_image, write_atomic};
 use crate::output::{CommandResult, Failure, Report};
 
@@ -107,28 +107,22 @@ pub fn load_extrinsics(path: &Path) -> Result<Extrinsics, Failure> {
 }
 
 /// The board's square side: `--square`, else the configuration's.
-fn square_mm(given: Option<f64>, config: &Config) -> Result<f64, Failure> {
+pub fn square_mm(given: Option<f64>, config: &Config) -> Result<f64, Failure> {
     let square = given.unwrap_or(config.camera.square_mm);
     check_square_mm("--square", square).map_err(Failure::bad_input)?;
     Ok(square)
-}
-
-fn image_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, Failure> {
-    hephaestus_config::files::image_files(paths).map_err(Failure::bad_input)
 }
 
 fn parse_board(spec: &str) -> Result<Option<(usize, usize)>, Failure> {
     if spec == "auto" {
         return Ok(None);
     }
-    let bad = || {
+    let (c, r) = crate::units::pair(spec).map_err(|_| {
         Failure::BadInput(format!(
             "--board takes COLSxROWS (inner corners, e.g. 9x4) or auto, not `{spec}`"
         ))
-    };
-    let (c, r) = spec.split_once(['x', 'X']).ok_or_else(bad)?;
-    let (c, r): (usize, usize) = (c.parse().map_err(|_| bad())?, r.parse().map_err(|_| bad())?);
-    Ok(Some((c.max(r), c.min(r))))
+    })?;
+    Ok(Some((c.max(r) as usize, c.min(r) as usize)))
 }
 
 pub fn calibrate(config: &Config, config_path: Option<&Path>, command: &CalibrateCommand) -> CommandResult {
@@ -142,7 +136,7 @@ pub fn calibrate(config: &Config, config_path: Option<&Path>, command: &Calibrat
 fn intrinsics(config: &Config, config_path: Option<&Path>, a: &IntrinsicsArgs) -> CommandResult {
     let square = square_mm(a.square, config)?;
     let limit = parse_board(&a.board)?;
-    let files = image_files(&a.paths)?;
+    let files = hephaestus_config::files::image_files(&a.paths).map_err(Failure::bad_input)?;
     if files.is_empty() {
         return Err(Failure::BadInput("no images given".into()));
     }
@@ -160,75 +154,40 @@ fn intrinsics(config: &Config, config_path: Option<&Path>, a: &IntrinsicsArgs) -
         max_grid: limit,
         corners: CornerParams::default(),
     };
-    let photos = find_boards(&files, &options)?;
-    let result = calibrate_photos(&photos, &options).map_err(|e| match e {
-        PhotoError::Calibration { .. } => Failure::unmet(e),
-        _ => Failure::bad_input(e),
-    })?;
-    let (cal, size) = (&result.calibration, result.image_size);
-    let cam = cal.camera;
+    let bar = progress(files.len());
+    let calibrated =
+        hephaestus_bench::calibrate_intrinsics(&files, &options, &|| bar.inc(1)).map_err(|e| match e {
+            BenchError::Photos(PhotoError::Calibration { .. }) => Failure::unmet(e),
+            e => bench_failure(e, None),
+        })?;
+    bar.finish_and_clear();
     // Every picture is drawn before anything is written: a failure leaves no file behind.
     if let Some(dir) = &a.report {
-        let pictures = report_pictures(dir, &files, &photos, &result, square)?;
+        let pictures = report_pictures(dir, &files, &calibrated, square)?;
         make_dir(dir)?;
         for (path, picture) in &pictures {
             save_image(path, picture)?;
         }
     }
     if let Some(out) = &a.out {
-        write_atomic(out, cam.to_toml().as_bytes())?;
+        write_atomic(out, calibrated.camera().to_toml().as_bytes())?;
     }
-    let mut json = serde_json::to_value(cam).map_err(Failure::bad_input)?;
-    json["rms_px"] = json!(cal.rms);
-    json["std_errors"] = json!(cal.std_errors);
-    json["views"] = json!(result.photos);
-    let human = format!(
-        "{} camera {}×{}: fx {:.2}, fy {:.2}, cx {:.2}, cy {:.2}, distortion {:?}\nRMS {:.3} px over {} views ({} images, board found in {}, {} rejected)\n",
-        cam.distortion.name(),
-        size[0],
-        size[1],
-        cam.fx,
-        cam.fy,
-        cam.cx,
-        cam.cy,
-        cam.distortion.coefficients(),
-        cal.rms,
-        result.used.len(),
-        photos.len(),
-        result.with_board.len(),
-        result.with_board.len() - result.used.len()
-    );
-    Ok(Report::new(json, human))
+    Report::of(&calibrated)
 }
 
-/// Each photo read and searched for the board, with a progress bar when there are many.
-fn find_boards(files: &[PathBuf], options: &PhotoOptions) -> Result<Vec<Photo>, Failure> {
-    let bar = (files.len() > 4).then(|| {
-        let b = indicatif::ProgressBar::new(files.len() as u64);
-        b.set_style(
-            indicatif::ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len}")
-                .expect("valid template")
-                .progress_chars("=> "),
-        );
-        b.set_message("finding corners");
-        b
-    });
-    // Decoding and the board search are each photo's own: on every core (in file order).
-    let photos = files
-        .par_iter()
-        .map(|f| {
-            let gray = image::DynamicImage::ImageRgb8(load_image(f)?).to_luma8();
-            let photo = find_board(f.display().to_string(), &gray, options);
-            if let Some(b) = &bar {
-                b.inc(1);
-            }
-            Ok(photo)
-        })
-        .collect::<Result<Vec<Photo>, Failure>>()?;
-    if let Some(b) = bar {
-        b.finish_and_clear();
+/// A progress bar over `photos`, drawn when there are more than four.
+fn progress(photos: usize) -> indicatif::ProgressBar {
+    if photos <= 4 {
+        return indicatif::ProgressBar::hidden();
     }
-    Ok(photos)
+    let bar = indicatif::ProgressBar::new(photos as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len}")
+            .expect("valid template")
+            .progress_chars("=> "),
+    );
+    bar.set_message("finding corners");
+    bar
 }
 
 /// The report's pictures: errors.png (every view's error, used or rejected) and
@@ -236,39 +195,17 @@ fn find_boards(files: &[PathBuf], options: &PhotoOptions) -> Result<Vec<Photo>, 
 fn report_pictures(
     dir: &Path,
     files: &[PathBuf],
-    photos: &[Photo],
-    result: &PhotoCalibration,
+    calibrated: &Intrinsics,
     square: f64,
 ) -> Result<Vec<(PathBuf, image::RgbImage)>, Failure> {
-    let cal = &result.calibration;
-    let cam = cal.camera;
-    let mut pictures = Vec::new();
-    let errors: Vec<(String, f64, bool)> = result
-        .with_board
-        .iter()
-        .filter_map(|&i| {
-            let (photo, report) = (&photos[i], &result.photos[i]);
-            let d = photo.board.as_ref().ok()?;
-            // Rejected views get their error under the final camera, for the histogram.
-            let e = report
-                .rms_px
-                .or_else(|| extrinsics(&cam, &View::from_detection(d, square)).map(|(_, e)| e))?;
-            Some((photo.name.clone(), e, report.used))
-        })
-        .collect();
-    let histogram = hephaestus_viz::error_histogram(&errors).map_err(Failure::unmet)?;
-    pictures.push((dir.join("errors.png"), histogram.image));
-    if let Some((k, _)) = cal.view_rms.iter().enumerate().min_by(|x, y| x.1.total_cmp(y.1)) {
-        let i = result.used[k];
-        let v = View::from_detection(photos[i].board.as_ref().map_err(Failure::unmet)?, square);
-        let pose = cal.poses[k];
-        let reproj: Vec<Vector2<f64>> = v
-            .board
-            .iter()
-            .filter_map(|b| cam.project(&(pose * Point3::new(b.x, b.y, 0.0)).coords))
-            .collect();
-        let img = load_image(&files[i])?;
-        let drawn = hephaestus_viz::reprojection(&img, &v.image, &reproj).map_err(Failure::unmet)?;
+    let (fit, photos) = (&calibrated.fit, &calibrated.photos);
+    let histogram =
+        hephaestus_viz::error_histogram(&fit.view_errors(photos, square)).map_err(Failure::unmet)?;
+    let mut pictures = vec![(dir.join("errors.png"), histogram.image)];
+    if let (Some(i), Some((detected, reprojected))) = (fit.best_view(), fit.best_reprojection(photos, square))
+    {
+        let drawn = hephaestus_viz::reprojection(&load_image(&files[i])?, &detected, &reprojected)
+            .map_err(Failure::unmet)?;
         pictures.push((dir.join("reprojection.png"), drawn.image));
     }
     Ok(pictures)
@@ -281,43 +218,36 @@ fn extrinsics_cmd(config: &Config, config_path: Option<&Path>, a: &ExtrinsicsArg
     inputs.extend(config_path);
     check_outputs(&inputs, &outputs)?;
     let cam = load_camera(&a.camera)?;
-    let img = load_image(&a.image)?;
-    let gray = image::DynamicImage::ImageRgb8(img).to_luma8();
-    let (pose, rms) = board_pose(&cam, &gray, square, &CornerParams::default()).map_err(|e| {
-        let why = format!("{}: {e}", a.image.display());
-        match e {
-            PoseError::SizeMismatch { .. } => Failure::BadInput(why),
-            _ => Failure::Unmet(why),
-        }
+    let e = hephaestus_bench::extrinsics_from_photo(&cam, &a.image, square).map_err(|e| match e {
+        BenchError::Extrinsics {
+            source: PoseError::SizeMismatch { .. },
+            ..
+        } => Failure::bad_input(e),
+        BenchError::Extrinsics { .. } => Failure::unmet(e),
+        e => bench_failure(e, None),
     })?;
-    let e = Extrinsics::new(&pose, rms);
     if let Some(out) = &a.out {
         write_atomic(out, toml::to_string(&e).map_err(Failure::bad_input)?.as_bytes())?;
     }
-    let c = e.camera_in_board_mm;
-    let human = format!(
-        "camera at ({:.1}, {:.1}, {:.1}) mm in the board frame, RMS {rms:.3} px\n",
-        c[0], c[1], c[2]
-    );
-    Ok(Report::new(
-        serde_json::to_value(e).map_err(Failure::bad_input)?,
-        human,
-    ))
+    Report::of(&e)
 }
 
 pub fn undistort(a: &UndistortArgs) -> CommandResult {
     check_outputs(&[&a.image, &a.camera], &[Output::Image(&a.out)])?;
     let cam = load_camera(&a.camera)?;
     let img = load_image(&a.image)?;
-    let out = UndistortMap::new(&cam).apply(&img).ok_or_else(|| {
-        Failure::BadInput(format!(
-            "the image is {}×{}, the camera {}×{}",
+    // Checked before the map is built: a camera file's size decides its allocation.
+    if cam.image_size != [img.width(), img.height()] {
+        let [w, h] = cam.image_size;
+        return Err(Failure::BadInput(format!(
+            "the image is {}×{}, the camera {w}×{h}",
             img.width(),
-            img.height(),
-            cam.image_size[0],
-            cam.image_size[1]
-        ))
-    })?;
+            img.height()
+        )));
+    }
+    let out = UndistortMap::new(&cam)
+        .apply(&img)
+        .ok_or_else(|| Failure::Unmet("the undistortion map does not fit the image".into()))?;
     save_image(&a.out, &out)?;
     Ok(Report::new(
         json!({ "out": a.out }),

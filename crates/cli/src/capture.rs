@@ -3,15 +3,16 @@
 //! board as it is taken) or the one photo of the empty workspace.
 
 use std::path::PathBuf;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 use clap::{Args, Subcommand};
-use hephaestus_camera::{Coverage, PhotoOptions, find_board};
+use hephaestus_bench::{Series, Shot};
+use hephaestus_camera::{Coverage, PhotoOptions};
 use hephaestus_config::Config;
 use serde_json::json;
 
-use crate::bench::{camera_source, open_camera};
-use crate::files::{Output, check_outputs, make_dir, save_image};
+use crate::bench::{bench_failure, camera_source, open_camera};
+use crate::files::{Output, check_outputs, save_image};
 use crate::output::{CommandResult, Failure, Report, note};
 use hephaestus_webcam::list_cameras;
 
@@ -41,7 +42,7 @@ pub struct CaptureArgs {
     #[arg(long, value_name = "URL", group = "frames")]
     camera_url: Option<String>,
     /// Frame size, WIDTHxHEIGHT: the size the camera will be calibrated and used at.
-    #[arg(long, default_value = "800x600", value_parser = parse_size)]
+    #[arg(long, default_value = "800x600", value_parser = crate::units::pair)]
     size: (u32, u32),
     /// Take one photo into FILE (.png or .jpg): the extrinsics photo.
     #[arg(long, value_name = "FILE", conflicts_with_all = ["out", "count", "interval"], required_unless_present = "out")]
@@ -60,17 +61,6 @@ pub struct CaptureArgs {
     square: Option<f64>,
 }
 
-fn parse_size(s: &str) -> Result<(u32, u32), String> {
-    let (w, h) = s
-        .split_once(['x', '×'])
-        .ok_or_else(|| format!("`{s}` is not WIDTHxHEIGHT"))?;
-    let side = |v: &str| match v.trim().parse::<u32>() {
-        Ok(n @ 1..=16384) => Ok(n),
-        _ => Err(format!("`{v}` is not a side of 1–16384 px")),
-    };
-    Ok((side(w)?, side(h)?))
-}
-
 pub fn camera(config: &Config, command: &CameraCommand) -> CommandResult {
     match command {
         CameraCommand::List => list(),
@@ -84,36 +74,8 @@ fn list() -> CommandResult {
     for camera in &found {
         match camera {
             Ok(c) => {
-                human += &format!("{} — {} ({})\n", c.path.display(), c.name, c.driver);
-                let mut formats = Vec::new();
-                for f in &c.formats {
-                    let sizes: Vec<String> = f
-                        .sizes
-                        .iter()
-                        .map(|(w, h, fps)| {
-                            let rates: Vec<String> = fps.iter().map(|r| format!("{r:.0}")).collect();
-                            format!("{w}×{h} @ {} fps", rates.join("/"))
-                        })
-                        .collect();
-                    let readable = if f.readable {
-                        ""
-                    } else {
-                        " (not read by this tool)"
-                    };
-                    human += &format!(
-                        "  {}{readable}: {}\n",
-                        f.fourcc,
-                        f.range.clone().unwrap_or_else(|| sizes.join(", "))
-                    );
-                    formats.push(json!({
-                        "fourcc": f.fourcc,
-                        "readable": f.readable,
-                        "sizes": f.sizes.iter().map(|(w, h, fps)| json!({ "width": w, "height": h, "fps": fps })).collect::<Vec<_>>(),
-                        "range": f.range,
-                    }));
-                }
-                cameras
-                    .push(json!({ "path": c.path, "name": c.name, "driver": c.driver, "formats": formats }));
+                human += &c.to_string();
+                cameras.push(serde_json::to_value(c).map_err(Failure::bad_input)?);
             }
             Err(e) => {
                 human += &format!("{e}\n");
@@ -133,8 +95,7 @@ fn capture(config: &Config, a: &CaptureArgs) -> CommandResult {
     if !(a.interval >= 0.0 && a.interval <= 3600.0) {
         return Err(Failure::BadInput("--interval must be 0–3600 s".into()));
     }
-    let square = a.square.unwrap_or(config.camera.square_mm);
-    hephaestus_camera::check_square_mm("--square", square).map_err(Failure::bad_input)?;
+    let square = crate::camera::square_mm(a.square, config)?;
     let output = match (&a.once, &a.out) {
         (Some(file), _) => Output::Image(file),
         (None, Some(dir)) => Output::Dir(dir),
@@ -154,51 +115,24 @@ fn capture(config: &Config, a: &CaptureArgs) -> CommandResult {
             ));
         }
     };
-    make_dir(dir)?;
-    let options = PhotoOptions::new(square);
-    let mut coverage = Coverage::default();
-    let mut shots = Vec::new();
-    let start = Instant::now();
-    for k in 0..a.count {
-        // Paced from the start, so the photos come every `interval` whatever each one took.
-        let due = start + Duration::from_secs_f64(a.interval * k as f64);
-        std::thread::sleep(due.saturating_duration_since(Instant::now()));
-        let frame = camera.frame().map_err(Failure::unmet)?;
-        let file = dir.join(format!("photo-{:03}.png", k + 1));
-        save_image(&file, &frame)?;
-        let gray = image::DynamicImage::ImageRgb8(frame).to_luma8();
-        let photo = find_board(file.display().to_string(), &gray, &options);
-        let line = match &photo.board {
-            Ok(board) => {
-                coverage.add(board.corners.iter().map(|c| c.pixel), [w, h]);
-                format!(
-                    "{}: board {}×{} ({} corners); not yet covered: {}",
-                    file.display(),
-                    board.cols,
-                    board.rows,
-                    board.corners.len(),
-                    coverage.said()
-                )
-            }
-            Err(why) => format!("{}: no board ({why})", file.display()),
-        };
-        // Said as it happens (on stderr): the user moves the board by what the last shot showed.
-        note(&line);
-        shots.push(json!({
-            "file": file,
-            "board": photo.board.as_ref().ok().map(|b| json!({ "cols": b.cols, "rows": b.rows, "corners": b.corners.len() })),
-            "miss": photo.board.as_ref().err().map(|e| e.to_string()),
-        }));
-    }
-    let found = shots.iter().filter(|s| !s["board"].is_null()).count();
-    let human = format!(
-        "{found} of {} photos in {} show the board; not covered: {}\n",
-        shots.len(),
-        dir.display(),
-        coverage.said()
-    );
-    Ok(Report::new(
-        json!({ "photos": shots, "with_board": found, "uncovered": coverage.uncovered() }),
-        human,
-    ))
+    let series = Series {
+        count: a.count,
+        interval: Duration::from_secs_f64(a.interval),
+    };
+    let stop = hephaestus_bench::stop_on_signals();
+    // Said as it happens (on stderr): the user moves the board by what the last shot showed.
+    let mut say = |shot: &Shot, coverage: &Coverage| match &shot.board {
+        Some(_) => note(&format!("{shot}; not yet covered: {}", coverage.said())),
+        None => note(&shot.to_string()),
+    };
+    let captured = hephaestus_bench::capture_photos(
+        &mut camera,
+        dir,
+        series,
+        &PhotoOptions::new(square),
+        Some(&stop),
+        &mut say,
+    )
+    .map_err(|e| bench_failure(e, None))?;
+    crate::output::unless_stopped(Report::of(&captured)?)
 }

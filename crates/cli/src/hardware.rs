@@ -1,14 +1,13 @@
 //! `emulate`, `arm` and `servo`: the real arm's protocols, and their emulators.
 
 use std::path::{Path, PathBuf};
-use std::time::Duration;
 
-use clap::{Args, Subcommand};
-use hephaestus_arm::{Arm, MoveReport};
-use hephaestus_bench::Taught;
+use clap::{Args, Subcommand, ValueEnum};
+use hephaestus_arm::{Arm, ArmError, MoveReport};
+use hephaestus_bench::{Jogger, KEYS, STEP_DEG, STEP_MM, Taught};
 use hephaestus_config::Config;
-use hephaestus_link::lx224::{BusPort, Command, DEG_PER_TICK, Lx224Bus, Reply};
-use hephaestus_link::{ArmLink, GripperOpening, LinkError, LinkSpec, RetryPolicy};
+use hephaestus_link::lx224::{self, Lx224Bus, ServoRequest};
+use hephaestus_link::{ArmLink, GripperOpening, LinkError, LinkSpec};
 use hephaestus_sim::{Fault, FaultPlan, FirmwareServer, VirtualBus, VirtualServo};
 use hephaestus_vision::BallColor;
 use hephaestus_workstation::{Workstation, WorkstationOptions};
@@ -16,12 +15,12 @@ use nalgebra::Vector3;
 use serde_json::json;
 
 use crate::bench::{arm_failure, bench_failure, open_arm};
-use crate::files::{config_to_write, write_atomic};
-use crate::jog::{JogCount, KEYS, KeyMode, Steps, jog, where_line};
+use crate::files::config_to_write;
+use crate::jog::{KeyMode, jog, where_line};
 use crate::kinematics::three;
 use crate::output::note;
 use crate::output::{CommandResult, Failure, Report};
-use crate::units::{deg, degrees, joints_in};
+use crate::units::{deg, joints_in};
 
 #[derive(Args)]
 pub struct EmulateArgs {
@@ -48,32 +47,24 @@ pub struct EmulateArgs {
     camera_http: Option<String>,
     /// Inject a fault: drop:P, corrupt:P, garbage:P, delay:MS, silent:ID, silent. Repeatable.
     #[arg(long = "fault", value_name = "KIND")]
-    faults: Vec<String>,
+    faults: Vec<Fault>,
     /// Seed of the fault and noise generator.
     #[arg(long, default_value_t = 1)]
     seed: u64,
 }
 
-fn faults(args: &EmulateArgs) -> Result<FaultPlan, Failure> {
-    let parsed: Vec<Fault> = args
-        .faults
-        .iter()
-        .map(|f| f.parse::<Fault>())
-        .collect::<Result<_, _>>()
-        .map_err(Failure::bad_input)?;
-    Ok(FaultPlan::new(&parsed, args.seed))
-}
-
 pub fn emulate(config: &Config, args: &EmulateArgs, json_out: bool) -> CommandResult {
-    let plan = faults(args)?;
+    let plan = FaultPlan::new(&args.faults, args.seed);
     // Whoever started the emulator reads this line to find it; with no reader it runs on.
-    let announce = |what: &str, value: &str| {
-        let line = if json_out {
-            json!({ what: value }).to_string()
-        } else {
-            format!("emulated {what} listening on {value} (Ctrl-C to stop)")
-        };
+    let announce = |json: serde_json::Value, human: String| {
+        let line = if json_out { json.to_string() } else { human };
         let _ = crate::output::print(&format!("{line}\n"));
+    };
+    let listening = |what: &str, value: &str| {
+        announce(
+            json!({ what: value }),
+            format!("emulated {what} listening on {value} (Ctrl-C to stop)"),
+        );
     };
     if args.world {
         let options = WorkstationOptions {
@@ -89,26 +80,24 @@ pub fn emulate(config: &Config, args: &EmulateArgs, json_out: bool) -> CommandRe
             format!("udp://{}", station.udp_addr()),
             format!("http://{}", station.http_addr()),
         );
-        let line = if json_out {
-            json!({ "udp": udp, "http": http }).to_string()
-        } else {
-            format!("emulated workstation: firmware on {udp}, camera on {http}/frame.jpg (Ctrl-C to stop)")
-        };
-        let _ = crate::output::print(&format!("{line}\n"));
+        announce(
+            json!({ "udp": udp, "http": http }),
+            format!("emulated workstation: firmware on {udp}, camera on {http}/frame.jpg (Ctrl-C to stop)"),
+        );
         station.wait();
     } else if args.lx224 {
         let mut servos: Vec<VirtualServo> = (1..=3).map(|id| VirtualServo::new(id, 500)).collect();
         servos.extend(args.gripper_servo.map(|id| VirtualServo::new(id, 500)));
         let bus = VirtualBus::spawn_with(servos, plan)
             .map_err(|e| Failure::BadInput(format!("cannot create a pseudo-terminal: {e}")))?;
-        announce("lx224", bus.path());
+        listening("lx224", bus.path());
         bus.wait();
     } else {
         let model = config.arm_model().map_err(Failure::bad_input)?;
         let addr = args.udp.as_deref().unwrap_or("127.0.0.1:1865");
         let server = FirmwareServer::emulate(addr, &model, plan)
             .map_err(|e| Failure::BadInput(format!("cannot listen on {addr}: {e}")))?;
-        announce("udp", &format!("udp://{}", server.addr()));
+        listening("udp", &format!("udp://{}", server.addr()));
         server.wait();
     }
     Ok(Report::printed())
@@ -167,7 +156,7 @@ pub enum ArmAction {
     },
     /// open, close, or an opening 0–180.
     #[command(after_help = "Example: hephaestus arm --link udp://127.0.0.1:1865 gripper close")]
-    Gripper { opening: String },
+    Gripper { opening: GripperOpening },
     /// Go to the firmware's calibration pose.
     #[command(after_help = "Example: hephaestus arm --link udp://127.0.0.1:1865 home")]
     Home,
@@ -189,27 +178,9 @@ fn teach_setting<'a>(what: &[String], config_path: Option<&'a Path>) -> Result<(
     Ok((config_to_write(config_path, "teach writes")?, taught))
 }
 
-fn move_report(arm: &mut Arm<Box<dyn ArmLink>>, r: &MoveReport) -> CommandResult {
-    let q = arm.measured_jp().map_err(arm_failure)?;
-    let p = arm.model().forward(&q);
-    let json = json!({
-        "q_deg": deg(q),
-        "position_mm": [p.x, p.y, p.z],
-        "goal_deg": deg(r.goal),
-        "planned_s": r.planned_s,
-        "elapsed_s": r.elapsed_s,
-        "final_error_deg": degrees(r.final_error),
-    });
-    let human = format!(
-        "arrived in {:.2} s (planned {:.2} s), error {:.2}°, tool at ({:.1}, {:.1}, {:.1}) mm\n",
-        r.elapsed_s,
-        r.planned_s,
-        degrees(r.final_error),
-        p.x,
-        p.y,
-        p.z
-    );
-    Ok(Report::new(json, human))
+fn arrived(arm: &mut Arm<Box<dyn ArmLink>>, moved: Result<MoveReport, ArmError>) -> CommandResult {
+    let report = moved.map_err(arm_failure)?;
+    Report::of(&hephaestus_bench::arrival(arm, &report).map_err(arm_failure)?)
 }
 
 pub fn arm(config: &Config, config_path: Option<&Path>, args: &ArmArgs, rad: bool) -> CommandResult {
@@ -219,141 +190,66 @@ pub fn arm(config: &Config, config_path: Option<&Path>, args: &ArmArgs, rad: boo
         _ => None,
     };
     let mut arm = open_arm(config, &args.link)?;
-    let model = arm.model().clone();
     match &args.action {
         ArmAction::State => {
-            let js = arm
-                .link_mut()
-                .measured_js()
-                .map_err(|e| Failure::Unmet(e.to_string()))?;
-            let setpoint = arm
-                .link_mut()
-                .setpoint_js()
-                .map_err(|e| Failure::Unmet(e.to_string()))?;
-            let goal = arm
-                .link_mut()
-                .goal_js()
-                .map_err(|e| Failure::Unmet(e.to_string()))?;
-            let q = model.from_actuator(&js.position);
-            let p = model.forward(&q);
-            let json = json!({
-                "q_deg": deg(q),
-                "position_mm": [p.x, p.y, p.z],
-                "velocity_deg_s": deg(js.velocity),
-                "setpoint_deg": deg(model.from_actuator(&setpoint.position)),
-                "goal_deg": deg(model.from_actuator(&goal)),
-            });
-            let qd = deg(q);
-            let human = format!(
-                "q = ({:.2}°, {:.2}°, {:.2}°), tool at ({:.1}, {:.1}, {:.1}) mm\n",
-                qd[0], qd[1], qd[2], p.x, p.y, p.z
-            );
-            Ok(Report::new(json, human))
+            Report::of(&hephaestus_bench::state(&mut arm).map_err(|e| bench_failure(e, None))?)
         }
         ArmAction::MoveJoints { q } => {
             let q = joints_in(&three(q)?, rad);
-            let r = arm.move_jp(&q).map_err(arm_failure)?;
-            move_report(&mut arm, &r)
+            let moved = arm.move_jp(&q);
+            arrived(&mut arm, moved)
         }
         ArmAction::Jog { step_mm, step_deg } => {
-            if !(0.1..=50.0).contains(step_mm) || !(0.1..=30.0).contains(step_deg) {
+            if !STEP_MM.contains(step_mm) || !STEP_DEG.contains(step_deg) {
                 return Err(Failure::BadInput(
                     "--step-mm must be 0.1–50 and --step-deg 0.1–30".into(),
                 ));
             }
-            let mut steps = Steps {
-                mm: *step_mm,
-                deg: *step_deg,
-            };
+            let mut keys = Jogger::new(*step_mm, *step_deg);
             note(KEYS);
             note(&where_line(&mut arm).map_err(arm_failure)?);
-            let mut count = JogCount::default();
             {
                 let _keys = KeyMode::enter();
-                jog(
-                    &mut arm,
-                    &mut std::io::stdin().lock(),
-                    &mut steps,
-                    false,
-                    &mut count,
-                )?;
+                jog(&mut arm, &mut std::io::stdin().lock(), &mut keys, false)?;
             }
             let p = arm.measured_cp().map_err(arm_failure)?;
             let q = arm.measured_jp().map_err(arm_failure)?;
             Ok(Report::new(
-                json!({ "position_mm": [p.x, p.y, p.z], "q_deg": deg(q), "moves": count.moves, "refused": count.refused }),
+                json!({ "position_mm": [p.x, p.y, p.z], "q_deg": deg(q), "moves": keys.moves, "refused": keys.refused }),
                 format!(
                     "{}; {} steps, {} refused\n",
                     where_line(&mut arm).map_err(arm_failure)?,
-                    count.moves,
-                    count.refused
+                    keys.moves,
+                    keys.refused
                 ),
             ))
         }
         ArmAction::Teach { .. } => {
             let (path, what) = teach.ok_or_else(|| Failure::BadInput("nothing to teach".into()))?;
-            let (key, p) =
+            let lesson =
                 hephaestus_bench::teach(&mut arm, path, &what).map_err(|e| bench_failure(e, None))?;
-            Ok(Report::new(
-                json!({ "key": key, "position_mm": p, "config": path }),
-                format!(
-                    "{key} = [{:.2}, {:.2}, {:.2}] written to {}\n",
-                    p[0],
-                    p[1],
-                    p[2],
-                    path.display()
-                ),
-            ))
+            Report::of(&lesson)
         }
         ArmAction::MoveTo { x } => {
             let x = Vector3::from(three(x)?);
-            let r = arm.move_cp(&x).map_err(arm_failure)?;
-            move_report(&mut arm, &r)
+            let moved = arm.move_cp(&x);
+            arrived(&mut arm, moved)
         }
         ArmAction::Home => {
-            let r = arm.home().map_err(arm_failure)?;
-            move_report(&mut arm, &r)
+            let moved = arm.home();
+            arrived(&mut arm, moved)
         }
         ArmAction::Gripper { opening } => {
-            let value = match opening.as_str() {
-                "open" => GripperOpening::OPEN,
-                "close" => GripperOpening::CLOSED,
-                n => n
-                    .parse::<u8>()
-                    .ok()
-                    .and_then(|v| GripperOpening::new(v).ok())
-                    .ok_or_else(|| {
-                        Failure::BadInput(format!("gripper takes open, close or 0–180, not `{n}`"))
-                    })?,
-            };
-            arm.set_gripper(value).map_err(arm_failure)?;
+            arm.set_gripper(*opening).map_err(arm_failure)?;
             Ok(Report::new(
-                json!({ "gripper": value.value() }),
-                format!("gripper set to {}\n", value.value()),
+                json!({ "gripper": opening.value() }),
+                format!("gripper set to {}\n", opening.value()),
             ))
         }
-        ArmAction::CalibrateOffsets { out } => {
-            let known = model.homing_pose();
-            let offsets = arm.measure_offsets(&known, 50).map_err(arm_failure)?;
-            let mut updated = config.clone();
-            for (j, o) in updated.arm.joints.iter_mut().zip(offsets.iter()) {
-                j.offset_deg = degrees(*o);
-            }
-            // Whole or not at all: a full disk must not leave an empty file that loads as the
-            // built-in defaults.
-            write_atomic(out, updated.to_toml_string().as_bytes())?;
-            let o = deg(offsets);
-            Ok(Report::new(
-                json!({ "offsets_deg": o, "out": out }),
-                format!(
-                    "offsets ({:.2}°, {:.2}°, {:.2}°) written to {}\n",
-                    o[0],
-                    o[1],
-                    o[2],
-                    out.display()
-                ),
-            ))
-        }
+        ArmAction::CalibrateOffsets { out } => Report::of(
+            &hephaestus_bench::calibrate_offsets(&mut arm, config, out)
+                .map_err(|e| bench_failure(e, None))?,
+        ),
     }
 }
 
@@ -364,6 +260,12 @@ pub struct ServoArgs {
     pub port: String,
     #[command(subcommand)]
     pub action: ServoAction,
+}
+
+#[derive(Clone, Copy, PartialEq, ValueEnum)]
+pub enum OnOff {
+    On,
+    Off,
 }
 
 #[derive(Subcommand)]
@@ -392,7 +294,11 @@ pub enum ServoAction {
     Limits { id: u8, min: u16, max: u16 },
     /// Torque on or off.
     #[command(after_help = "Example: hephaestus servo --port /dev/ttyUSB0 torque 1 off")]
-    Torque { id: u8, state: String },
+    Torque {
+        id: u8,
+        #[arg(value_enum)]
+        state: OnOff,
+    },
     /// Supply voltage (mV).
     #[command(after_help = "Example: hephaestus servo --port /dev/ttyUSB0 vin 1")]
     Vin { id: u8 },
@@ -404,132 +310,27 @@ pub enum ServoAction {
 pub fn servo(config: &Config, args: &ServoArgs) -> CommandResult {
     let mut bus = Lx224Bus::open(&args.port).map_err(|e| Failure::BadInput(e.to_string()))?;
     bus.retry = config.link.retry().map_err(Failure::bad_input)?;
-    let fault = |e: LinkError| match e {
-        LinkError::BadArgument(_) => Failure::BadInput(e.to_string()),
-        _ => Failure::Unmet(e.to_string()),
+    let request = match args.action {
+        ServoAction::Scan => ServoRequest::Scan,
+        ServoAction::Read { id } => ServoRequest::Read(id),
+        ServoAction::Move { id, pos, ms } => ServoRequest::Move {
+            id,
+            position: pos,
+            time_ms: ms,
+        },
+        ServoAction::Id { old, new } => ServoRequest::ChangeId { old, new },
+        ServoAction::Offset { id, ticks } => ServoRequest::Offset { id, ticks },
+        ServoAction::Limits { id, min, max } => ServoRequest::Limits { id, min, max },
+        ServoAction::Torque { id, state } => ServoRequest::Torque {
+            id,
+            on: state == OnOff::On,
+        },
+        ServoAction::Vin { id } => ServoRequest::Vin(id),
+        ServoAction::Temp { id } => ServoRequest::Temp(id),
     };
-    let (json, human) = match args.action {
-        ServoAction::Scan => scan(&mut bus).map_err(fault)?,
-        ServoAction::Read { id } => {
-            let p = bus.position(id).map_err(fault)?;
-            let angle = p as f64 * DEG_PER_TICK;
-            let torque = match bus.read(id, Command::LoadRead).map_err(fault)? {
-                Reply::Load(on) => on,
-                other => {
-                    return Err(Failure::Unmet(format!(
-                        "servo {id} answered {other:?} to a load read"
-                    )));
-                }
-            };
-            (
-                json!({ "id": id, "position": p, "angle_deg": angle, "torque": torque }),
-                format!(
-                    "servo {id}: {p} ticks ({angle:.2}°), torque {}\n",
-                    if torque { "on" } else { "off" }
-                ),
-            )
-        }
-        ServoAction::Move { id, pos, ms } => {
-            bus.write(
-                id,
-                Command::MoveTimeWrite {
-                    position: pos,
-                    time_ms: ms,
-                },
-            )
-            .map_err(fault)?;
-            (
-                json!({ "id": id, "target": pos, "time_ms": ms }),
-                format!("servo {id} moving to {pos} in {ms} ms\n"),
-            )
-        }
-        ServoAction::Id { old, new } => {
-            let now = bus.change_id(old, new).map_err(|e| match e {
-                LinkError::IdTaken { .. } => Failure::unmet(e),
-                e => fault(e),
-            })?;
-            (
-                json!({ "old": old, "id": now }),
-                format!("servo {old} is now {now}\n"),
-            )
-        }
-        ServoAction::Offset { id, ticks } => {
-            bus.write(id, Command::AngleOffsetAdjust { offset: ticks })
-                .map_err(fault)?;
-            bus.write(id, Command::AngleOffsetWrite).map_err(fault)?;
-            let r = bus.read(id, Command::AngleOffsetRead).map_err(fault)?;
-            let Reply::AngleOffset(o) = r else {
-                return Err(Failure::Unmet(format!("unexpected answer {r:?}")));
-            };
-            (
-                json!({ "id": id, "offset": o }),
-                format!("servo {id} offset {o} ticks (saved)\n"),
-            )
-        }
-        ServoAction::Limits { id, min, max } => {
-            bus.write(id, Command::AngleLimitWrite { min, max })
-                .map_err(fault)?;
-            let r = bus.read(id, Command::AngleLimitRead).map_err(fault)?;
-            let Reply::AngleLimit { min, max } = r else {
-                return Err(Failure::Unmet(format!("unexpected answer {r:?}")));
-            };
-            (
-                json!({ "id": id, "min": min, "max": max }),
-                format!("servo {id} limits {min}–{max} ticks\n"),
-            )
-        }
-        ServoAction::Torque { id, ref state } => {
-            let torque = match state.as_str() {
-                "on" => true,
-                "off" => false,
-                other => {
-                    return Err(Failure::BadInput(format!(
-                        "torque takes on or off, not `{other}`"
-                    )));
-                }
-            };
-            bus.write(id, Command::LoadWrite { torque }).map_err(fault)?;
-            (
-                json!({ "id": id, "torque": torque }),
-                format!("servo {id} torque {state}\n"),
-            )
-        }
-        ServoAction::Vin { id } => {
-            let r = bus.read(id, Command::VinRead).map_err(fault)?;
-            let Reply::Vin(mv) = r else {
-                return Err(Failure::Unmet(format!("unexpected answer {r:?}")));
-            };
-            (
-                json!({ "id": id, "vin_mv": mv }),
-                format!("servo {id}: {mv} mV\n"),
-            )
-        }
-        ServoAction::Temp { id } => {
-            let r = bus.read(id, Command::TempRead).map_err(fault)?;
-            let Reply::Temp(c) = r else {
-                return Err(Failure::Unmet(format!("unexpected answer {r:?}")));
-            };
-            (json!({ "id": id, "temp_c": c }), format!("servo {id}: {c} °C\n"))
-        }
-    };
-    Ok(Report::new(json, human))
-}
-
-/// Every id on the bus: a short wait per id, but every attempt the configuration allows — on a
-/// noisy line one lost reply must not make a servo absent.
-fn scan(bus: &mut Lx224Bus<impl BusPort>) -> Result<(serde_json::Value, String), LinkError> {
-    bus.retry = RetryPolicy {
-        timeout: Duration::from_millis(10),
-        attempts: bus.retry.attempts,
-    };
-    let found = bus.scan(0..=253)?;
-    let human = found
-        .iter()
-        .map(|(id, p)| format!("servo {id} at {p} ticks\n"))
-        .collect::<String>();
-    let servos: Vec<_> = found
-        .iter()
-        .map(|(id, p)| json!({"id": id, "position": p}))
-        .collect();
-    Ok((json!({ "servos": servos }), human))
+    let answer = lx224::serve(&mut bus, request).map_err(|e| match e {
+        LinkError::BadArgument(_) => Failure::bad_input(e),
+        _ => Failure::unmet(e),
+    })?;
+    Report::of(&answer)
 }

@@ -1,11 +1,13 @@
 //! `fk`, `jacobian` and `ik`.
 
-use std::io::{BufRead, Read, Write};
+use std::io::{BufRead, Write};
+
+use hephaestus_config::files::read_line_within;
 use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
 use hephaestus_kinematics::{ArmModel, IkError, IkSolver, JointVector, NumericOptions, SteppingOptions};
-use nalgebra::{IsometryMatrix3, Vector3};
+use nalgebra::Vector3;
 use serde_json::json;
 
 use crate::output::{CommandResult, Failure, Report, stdout_failure};
@@ -42,39 +44,12 @@ pub fn check_limits(arm: &ArmModel, q: &JointVector) -> Result<(), Failure> {
     arm.check_limits(q).map_err(Failure::unmet)
 }
 
-fn matrix4(t: &IsometryMatrix3<f64>) -> [[f64; 4]; 4] {
-    let m = t.to_homogeneous();
-    std::array::from_fn(|r| std::array::from_fn(|c| m[(r, c)]))
-}
-
 pub fn fk(arm: &ArmModel, args: &JointArgs, rad: bool) -> CommandResult {
-    let q = args.joints(arm, rad)?;
-    let frames = arm.frames(&q);
-    let p = arm.forward(&q);
-    let json = json!({
-        "q_deg": deg(q),
-        "position_mm": [p.x, p.y, p.z],
-        "transform": matrix4(frames.tool()),
-        "frames": frames.0.iter().map(matrix4).collect::<Vec<_>>(),
-    });
-    let mut human = format!("tool at ({:.3}, {:.3}, {:.3}) mm\n", p.x, p.y, p.z);
-    for (i, f) in frames.0.iter().enumerate() {
-        let o = f.translation.vector;
-        human += &format!("  T_0^{} origin ({:.3}, {:.3}, {:.3})\n", i + 1, o.x, o.y, o.z);
-    }
-    Ok(Report::new(json, human))
+    Report::of(&arm.forward_report(&args.joints(arm, rad)?))
 }
 
 pub fn jacobian(arm: &ArmModel, args: &JointArgs, rad: bool) -> CommandResult {
-    let q = args.joints(arm, rad)?;
-    let j = arm.jacobian(&q);
-    let rows: [[f64; 3]; 3] = std::array::from_fn(|r| std::array::from_fn(|c| j[(r, c)]));
-    let m = arm.manipulability(&q);
-    let human = format!("J (mm/rad) ={j}manipulability {m:.6e} mm³/rad³\n");
-    Ok(Report::new(
-        json!({ "jacobian": rows, "manipulability": m }),
-        human,
-    ))
+    Report::of(&arm.jacobian_report(&args.joints(arm, rad)?))
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -121,33 +96,7 @@ pub fn ik(arm: &ArmModel, args: &IkArgs, rad: bool, json_out: bool) -> CommandRe
         return batch(arm, path, &seed, &solver, json_out);
     }
     let target = Vector3::from(three(&args.target)?);
-    let sol = arm.solve_ik(&target, &seed, &solver).map_err(ik_failure)?;
-    let solutions: Vec<[f64; 3]> = match solver {
-        IkSolver::Analytic => arm
-            .ik_branches(&target, seed[0])
-            .map_err(ik_failure)?
-            .feasible()
-            .map(|b| deg(b.q))
-            .collect(),
-        _ => vec![deg(sol.q)],
-    };
-    let q = deg(sol.q);
-    let json = json!({
-        "q_deg": q,
-        "solutions_deg": solutions,
-        "residual_mm": sol.residual_mm,
-        "iterations": sol.iterations,
-        "solver": solver.name(),
-    });
-    let human = format!(
-        "q = ({:.4}°, {:.4}°, {:.4}°), residual {:.2e} mm ({} solver)\n",
-        q[0],
-        q[1],
-        q[2],
-        sol.residual_mm,
-        solver.name()
-    );
-    Ok(Report::new(json, human))
+    Report::of(&arm.ik_report(&target, &seed, &solver).map_err(ik_failure)?)
 }
 
 fn ik_failure(e: IkError) -> Failure {
@@ -174,22 +123,6 @@ fn parse_target(text: &str) -> Option<[f64; 3]> {
     values.try_into().ok()
 }
 
-/// The next line of `reader` into `buf` (without its newline), at most `BATCH_LINE_LIMIT`
-/// bytes; `Ok(false)` at the end.
-fn next_line(reader: &mut dyn BufRead, buf: &mut Vec<u8>) -> std::io::Result<bool> {
-    buf.clear();
-    let n = reader.take(BATCH_LINE_LIMIT + 1).read_until(b'\n', buf)?;
-    if buf.last() == Some(&b'\n') {
-        buf.pop();
-    } else if n as u64 > BATCH_LINE_LIMIT {
-        return Err(std::io::Error::new(
-            std::io::ErrorKind::InvalidData,
-            format!("longer than {BATCH_LINE_LIMIT} bytes"),
-        ));
-    }
-    Ok(n > 0)
-}
-
 fn batch(
     arm: &ArmModel,
     path: &Path,
@@ -211,7 +144,7 @@ fn batch(
     let mut n = 0;
     loop {
         n += 1;
-        let more = next_line(&mut reader, &mut buf)
+        let more = read_line_within(&mut reader, &mut buf, BATCH_LINE_LIMIT)
             .map_err(|e| Failure::BadInput(format!("{}: line {n}: {e}", path.display())))?;
         if !more {
             break;
@@ -288,14 +221,5 @@ mod tests {
         ] {
             assert_eq!(parse_target(bad), None, "{bad}");
         }
-    }
-
-    #[test]
-    fn an_endless_line_is_refused_not_buffered() {
-        let mut zeros = std::io::BufReader::new(std::io::repeat(0).take(1 << 30));
-        let mut buf = Vec::new();
-        let err = next_line(&mut zeros, &mut buf).unwrap_err();
-        assert!(err.to_string().contains("longer than"), "{err}");
-        assert!(buf.len() as u64 <= BATCH_LINE_LIMIT + 1);
     }
 }

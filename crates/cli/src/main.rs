@@ -11,7 +11,6 @@ mod camera;
 mod capture;
 mod files;
 mod hardware;
-mod interrupt;
 mod jog;
 mod kinematics;
 mod measure;

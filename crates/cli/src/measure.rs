@@ -7,13 +7,13 @@ use clap::Args;
 use hephaestus_camera::BoardToRobot;
 use hephaestus_config::Config;
 use hephaestus_config::edit::Setting;
-use nalgebra::{Vector2, Vector3};
 use serde_json::json;
 
 use crate::bench::{arm_failure, open_arm};
 use crate::files::{config_to_write, write_setting};
-use crate::jog::{JogCount, JogEnd, KEYS, KeyMode, Steps, jog, where_line};
+use crate::jog::{JogEnd, KeyMode, jog, where_line};
 use crate::output::{CommandResult, Failure, Report, note};
+use hephaestus_bench::{Jogger, KEYS};
 
 #[derive(Args)]
 pub struct BoardToRobotArgs {
@@ -32,10 +32,10 @@ pub struct BoardToRobotArgs {
     max_residual_mm: f64,
 }
 
-fn corner(text: &str) -> Result<(u32, u32), Failure> {
+fn corner(text: &str) -> Result<[u32; 2], Failure> {
     let parse = |v: &str| v.trim().parse::<u32>().ok().filter(|n| *n <= 100);
     match text.split_once(',').map(|(c, r)| (parse(c), parse(r))) {
-        Some((Some(c), Some(r))) => Ok((c, r)),
+        Some((Some(c), Some(r))) => Ok([c, r]),
         _ => Err(Failure::BadInput(format!(
             "corner `{text}` is not COL,ROW (whole numbers 0–100)"
         ))),
@@ -44,7 +44,7 @@ fn corner(text: &str) -> Result<(u32, u32), Failure> {
 
 pub fn board_to_robot(config: &Config, config_path: Option<&Path>, a: &BoardToRobotArgs) -> CommandResult {
     let path = config_to_write(config_path, "the fit is written")?;
-    let corners: Vec<(u32, u32)> = a.corners.iter().map(|c| corner(c)).collect::<Result<_, _>>()?;
+    let corners: Vec<[u32; 2]> = a.corners.iter().map(|c| corner(c)).collect::<Result<_, _>>()?;
     if !(0.1..=50.0).contains(&a.step_mm) || !(0.1..=100.0).contains(&a.max_residual_mm) {
         return Err(Failure::BadInput(
             "--step-mm must be 0.1–50 and --max-residual-mm 0.1–100".into(),
@@ -52,21 +52,17 @@ pub fn board_to_robot(config: &Config, config_path: Option<&Path>, a: &BoardToRo
     }
     let square = config.camera.square_mm;
     let mut arm = open_arm(config, &a.link)?;
-    let mut steps = Steps {
-        mm: a.step_mm,
-        deg: 1.0,
-    };
-    let mut count = JogCount::default();
+    let mut keys = Jogger::new(a.step_mm, 1.0);
     let mut touched = Vec::new();
     note(KEYS);
     {
         let _keys = KeyMode::enter();
         let mut input = std::io::stdin().lock();
-        for &(c, r) in &corners {
+        for &[c, r] in &corners {
             note(&format!(
                 "jog the tool tip onto board corner ({c}, {r}), then press Enter to record it"
             ));
-            if jog(&mut arm, &mut input, &mut steps, true, &mut count)? != JogEnd::Enter {
+            if jog(&mut arm, &mut input, &mut keys, true)? != JogEnd::Enter {
                 return Err(Failure::Unmet(format!(
                     "stopped after {} of {} corners; nothing written",
                     touched.len(),
@@ -81,29 +77,11 @@ pub fn board_to_robot(config: &Config, config_path: Option<&Path>, a: &BoardToRo
             touched.push(p);
         }
     }
-    let board: Vec<Vector2<f64>> = corners
-        .iter()
-        .map(|&(c, r)| Vector2::new(c as f64 * square, r as f64 * square))
-        .collect();
-    let (fit, residuals) = BoardToRobot::fit(&board, &touched).map_err(Failure::bad_input)?;
-    let worst = residuals.iter().copied().fold(0.0, f64::max);
-    let mut human = String::new();
-    for ((c, r), (p, e)) in corners.iter().zip(touched.iter().zip(&residuals)) {
-        human += &format!(
-            "corner ({c}, {r}) at ({:.1}, {:.1}, {:.1}) mm: residual {e:.2} mm\n",
-            p.x, p.y, p.z
-        );
-    }
-    let points: Vec<_> = corners
-        .iter()
-        .zip(touched.iter().zip(&residuals))
-        .map(|((c, r), (p, e)): (&(u32, u32), (&Vector3<f64>, &f64))| {
-            json!({ "corner": [c, r], "robot_mm": [p.x, p.y, p.z], "residual_mm": e })
-        })
-        .collect();
+    let fit = BoardToRobot::fit_corners(&corners, &touched, square).map_err(Failure::bad_input)?;
+    let (worst, mut human) = (fit.worst_mm(), fit.to_string());
     if worst > a.max_residual_mm {
         return Err(Failure::Partial {
-            report: Report::new(json!({ "points": points, "written": false }), human),
+            report: Report::new(json!({ "points": fit.points, "written": false }), human),
             status: 3,
             why: format!(
                 "the fit is off by up to {worst:.2} mm (> {} mm): a corner touched or named wrongly? nothing written",
@@ -111,13 +89,13 @@ pub fn board_to_robot(config: &Config, config_path: Option<&Path>, a: &BoardToRo
             ),
         });
     }
-    write_setting(path, &Setting::BoardToRobot(fit.matrix))?;
+    write_setting(path, &Setting::BoardToRobot(fit.fit.matrix))?;
     human += &format!(
         "camera.board_to_robot written to {} (largest residual {worst:.2} mm)\n",
         path.display()
     );
     Ok(Report::new(
-        json!({ "points": points, "matrix": fit.matrix, "written": true, "config": path }),
+        json!({ "points": fit.points, "matrix": fit.fit.matrix, "written": true, "config": path }),
         human,
     ))
 }

@@ -20,6 +20,12 @@ impl Report {
         Report { json, human }
     }
 
+    /// A library's answer: its serde form as the JSON, its `Display` as the human text.
+    pub fn of<T: serde::Serialize + Display>(answer: &T) -> CommandResult {
+        let json = serde_json::to_value(answer).map_err(Failure::bad_input)?;
+        Ok(Report::new(json, answer.to_string()))
+    }
+
     /// A command that already printed its output (streaming, as `ik --batch` does).
     pub fn printed() -> Self {
         Report {
@@ -116,7 +122,7 @@ pub fn finish(outcome: CommandResult, json: bool) -> ExitCode {
             printed(&report).unwrap_or_else(|| error(&why, status))
         }
         Err(Failure::Interrupted { report, why }) => {
-            let status = crate::interrupt::STATUS;
+            let status = hephaestus_bench::STOPPED_STATUS;
             match report {
                 Some(report) => printed(&report).unwrap_or_else(|| error(&why, status)),
                 None => error(&why, status),
@@ -134,7 +140,7 @@ fn one_line(msg: &str) -> String {
 /// `report` passed on, or, when a signal stopped the command, the failure that prints it and
 /// exits 130.
 pub fn unless_stopped(report: Report) -> Result<Report, Failure> {
-    if crate::interrupt::asked() {
+    if hephaestus_bench::signalled() {
         Err(Failure::Interrupted {
             report: Some(report),
             why: hephaestus_arm::ArmError::Interrupted.to_string(),

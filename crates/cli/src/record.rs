@@ -1,28 +1,32 @@
-//! `sort --record FILE.rrd` and `sort --serve`: a rerun recording of the sort. rerun's SDK takes
-//! long to build, so it is behind the `rerun` cargo feature (the web viewer behind
-//! `rerun-serve`); without it these options say how to get it.
+//! `sort --record FILE.rrd` and `sort --serve`: a rerun recording of the sort
+//! (`hephaestus-record`). rerun's SDK takes long to build, so it is behind the `rerun` cargo
+//! feature (the web viewer behind `rerun-serve`); a build without it says how to get it.
 
 use std::path::Path;
 
 use hephaestus_camera::{BoardPose, Camera};
 use hephaestus_config::Config;
 use hephaestus_kinematics::ArmModel;
+use hephaestus_record::{RecordError, Recorder, Sink, Workspace};
 use hephaestus_workspace::Bin;
 use serde_json::Value;
 
 use crate::output::Failure;
 
-#[cfg(feature = "rerun")]
-pub type Recording = hephaestus_record::Recorder;
-
-/// This build records nothing: no value of this type exists.
-#[cfg(not(feature = "rerun"))]
-pub enum Recording {}
-
-#[cfg(not(feature = "rerun"))]
-impl hephaestus_sorter::Observer for Recording {
-    fn observe(&mut self, _: hephaestus_sorter::SortEvent) {
-        match *self {}
+/// A recording's failure: one this build cannot make says the cargo feature that brings it.
+fn record_failure(e: RecordError) -> Failure {
+    match e {
+        RecordError::NotBuilt { feature } => {
+            let (option, feature) = if feature == "serve" {
+                ("--serve", "rerun-serve")
+            } else {
+                ("--record", "rerun")
+            };
+            Failure::BadInput(format!(
+                "{option} needs a build with the `{feature}` feature: cargo run --release --features {feature} -- sort {option} …"
+            ))
+        }
+        e => Failure::bad_input(e),
     }
 }
 
@@ -33,30 +37,12 @@ pub fn start(
     config: &Config,
     model: &ArmModel,
     bins: Vec<Bin>,
-) -> Result<Option<Recording>, Failure> {
-    if file.is_none() && !serve {
-        return Ok(None);
-    }
-    if file.is_some() && serve {
-        return Err(Failure::BadInput("--record and --serve: choose one".into()));
-    }
-    start_sink(file, serve, config, model, bins).map(Some)
-}
-
-#[cfg(feature = "rerun")]
-fn start_sink(
-    file: Option<&Path>,
-    serve: bool,
-    config: &Config,
-    model: &ArmModel,
-    bins: Vec<Bin>,
-) -> Result<Recording, Failure> {
-    use hephaestus_record::{Sink, Workspace};
+) -> Result<Option<Recorder>, Failure> {
     let sink = match (file, serve) {
-        (Some(path), _) => Sink::File(path.to_path_buf()),
-        #[cfg(feature = "rerun-serve")]
+        (None, false) => return Ok(None),
+        (Some(_), true) => return Err(Failure::BadInput("--record and --serve: choose one".into())),
+        (Some(path), false) => Sink::File(path.to_path_buf()),
         (None, true) => Sink::Serve,
-        _ => return Err(not_built("--serve", "rerun-serve")),
     };
     let workspace = Workspace {
         model: model.clone(),
@@ -65,54 +51,24 @@ fn start_sink(
         bins,
         ball_radius_mm: config.camera.ball_radius_mm,
     };
-    let recorder = hephaestus_record::Recorder::start(sink, workspace).map_err(Failure::bad_input)?;
+    let recorder = Recorder::start(sink, workspace).map_err(record_failure)?;
     if let Some(url) = recorder.viewer_url() {
         crate::output::note(&format!("watch the sort at {url}"));
     }
-    Ok(recorder)
-}
-
-#[cfg(not(feature = "rerun"))]
-fn start_sink(
-    file: Option<&Path>,
-    _serve: bool,
-    _config: &Config,
-    _model: &ArmModel,
-    _bins: Vec<Bin>,
-) -> Result<Recording, Failure> {
-    Err(match file {
-        Some(_) => not_built("--record", "rerun"),
-        None => not_built("--serve", "rerun-serve"),
-    })
-}
-
-fn not_built(option: &str, feature: &str) -> Failure {
-    Failure::BadInput(format!(
-        "{option} needs a build with the `{feature}` feature: cargo run --release --features {feature} -- sort {option} …"
-    ))
+    Ok(Some(recorder))
 }
 
 /// Finish the recording: the camera the sort used, then wait for everything to be written. A
 /// served recording stays up until the user stops the program.
 pub fn finish(
-    recording: Option<Recording>,
+    recording: Option<Recorder>,
     camera: Camera,
     pose: BoardPose,
     serving: bool,
 ) -> Result<Option<Value>, Failure> {
-    let Some(recording) = recording else {
+    let Some(mut recording) = recording else {
         return Ok(None);
     };
-    finish_sink(recording, camera, pose, serving).map(Some)
-}
-
-#[cfg(feature = "rerun")]
-fn finish_sink(
-    mut recording: Recording,
-    camera: Camera,
-    pose: BoardPose,
-    serving: bool,
-) -> Result<Value, Failure> {
     recording.camera(camera, pose);
     let url = recording.viewer_url().map(str::to_owned);
     let (summary, keep) = recording.finish().map_err(Failure::unmet)?;
@@ -125,15 +81,7 @@ fn finish_sink(
         }
     }
     drop(keep);
-    Ok(serde_json::json!({ "entities": summary.entities, "events": summary.events }))
-}
-
-#[cfg(not(feature = "rerun"))]
-fn finish_sink(
-    recording: Recording,
-    _camera: Camera,
-    _pose: BoardPose,
-    _serving: bool,
-) -> Result<Value, Failure> {
-    match recording {}
+    Ok(Some(
+        serde_json::json!({ "entities": summary.entities, "events": summary.events }),
+    ))
 }

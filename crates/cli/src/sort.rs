@@ -7,7 +7,7 @@ use clap::{Args, ValueEnum};
 use hephaestus_bench::Calibration;
 use hephaestus_config::Config;
 use hephaestus_link::LinkSpec;
-use hephaestus_scenario::{SimReport, SimSetup, evaluate, renderer, simulate, vision_for};
+use hephaestus_scenario::{SimSetup, evaluate, renderer, simulate, vision_for};
 use hephaestus_sim::{FrameSize, GreenShade, Lighting, SceneSpec, World};
 use hephaestus_sorter::{Observer, SortEvent};
 use hephaestus_vision::BallColor;
@@ -17,8 +17,9 @@ use serde_json::json;
 use crate::bench::{bench_failure, camera_source};
 use crate::files::{Output, check_outputs};
 use crate::output::{CommandResult, Failure, Report, note};
-use crate::plot::SortPlots;
+use crate::plot::write_sort_plots;
 use crate::record;
+use hephaestus_viz::SortPlots;
 
 #[derive(Clone, Copy, ValueEnum)]
 pub enum LightingKind {
@@ -47,9 +48,9 @@ pub struct SortArgs {
     /// Seed of the scene (ball placement, light, noise).
     #[arg(long, default_value_t = 1, conflicts_with = "link")]
     seed: u64,
-    /// Number of balls.
-    #[arg(long, default_value_t = 4, conflicts_with = "link")]
-    balls: usize,
+    /// Number of balls (1–12).
+    #[arg(long, default_value_t = 4, conflicts_with = "link", value_parser = clap::value_parser!(u8).range(1..=12))]
+    balls: u8,
     /// Ball colours, used in turn.
     #[arg(
         long,
@@ -120,7 +121,7 @@ fn setup(config: &Config, realtime: bool) -> Result<SimSetup, Failure> {
         arm: Default::default(),
         realtime,
         // From the first move on, Ctrl-C or SIGTERM stops the simulated arm as the real one.
-        stop: Some(crate::interrupt::install()),
+        stop: Some(hephaestus_bench::stop_on_signals()),
     })
 }
 
@@ -155,23 +156,16 @@ fn lighting(kind: LightingKind, seed: u64) -> Lighting {
     }
 }
 
-fn report_json(
-    r: &SimReport,
-    files: &[serde_json::Value],
-    recorded: Option<serde_json::Value>,
-) -> serde_json::Value {
-    json!({
-        "plots": files,
-        "recording": recorded,
-        "seed": r.seed,
-        "balls": r.balls,
-        "sorted": r.sorted,
-        "total": r.total,
-        "sim_time_s": r.sim_time_s,
-        "wall_time_s": r.wall_time_s,
-        "final_state": r.final_state,
-        "calibration_error_mm": r.calibration_error_mm,
-    })
+/// `report`'s JSON with the files the sort wrote.
+fn with_files(
+    report: &impl serde::Serialize,
+    plots: Vec<serde_json::Value>,
+    recording: Option<serde_json::Value>,
+) -> Result<serde_json::Value, Failure> {
+    let mut json = serde_json::to_value(report).map_err(Failure::bad_input)?;
+    json["plots"] = json!(plots);
+    json["recording"] = json!(recording);
+    Ok(json)
 }
 
 /// On the real arm a sort takes minutes: say each ball's end as it happens (on stderr, so that
@@ -188,17 +182,6 @@ impl Observer for LiveProgress {
     }
 }
 
-/// A ball's line of the report: where it was, where it went, and why not.
-fn ball_line(color: &str, start_mm: [f64; 2], bin: Option<&str>, error: Option<&str>) -> String {
-    format!(
-        "{color:<7} ball from ({:6.1}, {:6.1}) mm → {}{}\n",
-        start_mm[0],
-        start_mm[1],
-        bin.map_or("stayed on the board".to_owned(), |bin| format!("{bin} bin")),
-        error.map_or(String::new(), |e| format!(" ({e})"))
-    )
-}
-
 pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> CommandResult {
     check_sort_outputs(a, config_path)?;
     if let (Some(link), Some(frames), Some(camera), Some(extrinsics)) = (
@@ -209,10 +192,8 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Comman
     ) {
         return sort_real(config, a, link, &frames, camera, extrinsics);
     }
-    if a.colors.is_empty() || a.balls == 0 || a.balls > 12 {
-        return Err(Failure::BadInput(
-            "--balls must be 1–12 and --colors non-empty".into(),
-        ));
+    if a.colors.is_empty() {
+        return Err(Failure::BadInput("--colors must name a colour".into()));
     }
     for c in &a.colors {
         if config.sorter.bin(c).is_none() {
@@ -222,7 +203,7 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Comman
     let spec = SceneSpec {
         seed: a.seed,
         colors: a.colors.clone(),
-        balls: a.balls,
+        balls: a.balls.into(),
         lighting: lighting(a.lighting, a.seed),
         touching: false,
         distractor: false,
@@ -253,21 +234,11 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Comman
             700,
         );
         let vision = vision_for(&config.vision, size);
-        files = plots.write(config, &vision, &model, bins, Some(scene), dir)?;
+        files = write_sort_plots(&plots, config, &vision, &model, bins, Some(scene), dir)?;
     }
     let recorded = record::finish(recording, r.camera, r.pose, a.serve)?;
-    let mut human = String::new();
-    for t in r.transitions.iter().filter(|t| t.decides_a_ball) {
-        human += &format!("  [{:7.2} s] {}\n", t.t, t.why);
-    }
-    for b in &r.balls {
-        human += &ball_line(&b.color, b.start_mm, b.bin.as_deref(), b.error.as_deref());
-    }
-    human += &format!(
-        "sorted {}/{} in {:.1} s of arm time ({:.2} s wall)\n",
-        r.sorted, r.total, r.sim_time_s, r.wall_time_s
-    );
-    let report = crate::output::unless_stopped(Report::new(report_json(&r, &files, recorded), human))?;
+    let report = Report::new(with_files(&r, files, recorded)?, r.to_string());
+    let report = crate::output::unless_stopped(report)?;
     // The main job succeeds only when every ball is in its bin, reachable or not.
     if r.sorted == r.total {
         Ok(report)
@@ -301,36 +272,18 @@ fn sort_real(
         link,
         frames,
         calibration,
-        Some(crate::interrupt::install()),
+        Some(hephaestus_bench::stop_on_signals()),
         &mut (&mut plots, (&mut recording, LiveProgress)),
     )
     .map_err(fail)?;
     let files = match &a.plots {
-        Some(dir) => plots.write(config, &config.vision, &model, bins, None, dir)?,
+        Some(dir) => write_sort_plots(&plots, config, &config.vision, &model, bins, None, dir)?,
         None => Vec::new(),
     };
     let recorded = record::finish(recording, camera, pose, a.serve)?;
-    let wall_s = wall.elapsed().as_secs_f64();
-    let mut human = String::new();
-    for b in &r.balls {
-        human += &format!("[{:7.2} s] ", b.t_s.unwrap_or(r.arm_time_s));
-        human += &ball_line(&b.color, b.start_mm, b.bin.as_deref(), b.error.as_deref());
-    }
-    if let Some(why) = &r.stop_reason {
-        human += &format!("stopped: {why}\n");
-    }
-    human += &format!("sorted {}/{} in {wall_s:.1} s\n", r.sorted, r.total);
-    let json = json!({
-        "balls": r.balls,
-        "sorted": r.sorted,
-        "total": r.total,
-        "wall_time_s": wall_s,
-        "final_state": r.final_state,
-        "stop_reason": r.stop_reason,
-        "plots": files,
-        "recording": recorded,
-    });
-    let report = crate::output::unless_stopped(Report::new(json, human))?;
+    let mut json = with_files(&r, files, recorded)?;
+    json["wall_time_s"] = json!(wall.elapsed().as_secs_f64());
+    let report = crate::output::unless_stopped(Report::new(json, r.to_string()))?;
     if r.success() && r.sorted == r.total {
         Ok(report)
     } else {
@@ -357,41 +310,9 @@ pub fn sim_eval(config: &Config, a: &SimEvalArgs, json_out: bool) -> CommandResu
     }
     let r = evaluate(&setup, a.scenes, a.seed, jobs, &|| bar.inc(1));
     bar.finish_and_clear();
-    let json = serde_json::to_value(&r).map_err(Failure::bad_input)?;
-    let mut human = format!(
-        "{}/{} scenes fully sorted; {}/{} reachable balls in their bins ({:.1} %); {:.1} s of arm time per ball\n",
-        r.scenes_ok,
-        r.scenes,
-        r.sorted,
-        r.reachable,
-        100.0 * r.success_rate,
-        r.arm_time_per_ball_s
-    );
-    let groups = r
-        .by_effect
-        .iter()
-        .map(|e| (json!(e.effect).as_str().unwrap_or_default().to_owned(), &e.counts))
-        .chain(
-            r.by_green
-                .iter()
-                .map(|g| (format!("{} green", g.green), &g.counts)),
-        )
-        .chain(
-            r.by_frame
-                .iter()
-                .map(|f| (format!("{} frames", f.frame), &f.counts)),
-        );
-    for (name, c) in groups.filter(|(_, c)| c.scenes > 0) {
-        human += &format!(
-            "  {name:<20} {}/{} scenes, {}/{} balls\n",
-            c.scenes_ok, c.scenes, c.sorted, c.reachable
-        );
-    }
-    for f in &r.failures {
-        human += &format!("  failure: {}\n", json!(f));
-    }
+    let report = Report::of(&r)?;
     let failures = r.failures.len();
-    let report = crate::output::unless_stopped(Report::new(json, human))?;
+    let report = crate::output::unless_stopped(report)?;
     if failures == 0 {
         Ok(report)
     } else {

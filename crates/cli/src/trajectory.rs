@@ -2,29 +2,16 @@
 
 use clap::{Args, ValueEnum};
 use hephaestus_kinematics::ArmModel;
-use hephaestus_motion::{MotionState, PolynomialKind, PolynomialTrajectory, Trajectory, arm_limits};
-use serde_json::json;
+use hephaestus_motion::{MAX_SAMPLES, MotionState, PolynomialKind, PolynomialTrajectory, arm_limits};
 
 use crate::kinematics::{check_limits, three};
 use crate::output::{CommandResult, Failure, Report};
-use crate::units::{deg, joints_in};
-
-/// Most samples `traj` prints: 100 s at 1 kHz, a few megabytes of JSON.
-const MAX_SAMPLES: usize = 100_000;
+use crate::units::joints_in;
 
 #[derive(Clone, Copy, ValueEnum)]
 pub enum Kind {
     Cubic,
     Quintic,
-}
-
-impl Kind {
-    pub fn name(self) -> &'static str {
-        match self {
-            Kind::Cubic => "cubic",
-            Kind::Quintic => "quintic",
-        }
-    }
 }
 
 #[derive(Args)]
@@ -70,24 +57,5 @@ pub fn build(arm: &ArmModel, args: &TrajArgs, rad: bool) -> Result<PolynomialTra
 }
 
 pub fn traj(arm: &ArmModel, args: &TrajArgs, rad: bool) -> CommandResult {
-    let traj = build(arm, args, rad)?;
-    let t_end = traj.duration();
-    let times: Vec<f64> = (0..args.samples)
-        .map(|k| t_end * (k as f64 / (args.samples - 1) as f64))
-        .collect();
-    let states: Vec<MotionState<3>> = times.iter().map(|&t| traj.sample(t)).collect();
-    let json = json!({
-        "duration_s": t_end,
-        "kind": match args.kind { Kind::Cubic => "cubic", Kind::Quintic => "quintic" },
-        "t": times,
-        "q_deg": states.iter().map(|s| deg(s.q)).collect::<Vec<_>>(),
-        "qd_deg_s": states.iter().map(|s| deg(s.qd)).collect::<Vec<_>>(),
-        "qdd_deg_s2": states.iter().map(|s| deg(s.qdd)).collect::<Vec<_>>(),
-    });
-    let mut human = format!("duration {t_end:.4} s\n     t (s)        q1        q2        q3  (deg)\n");
-    for (t, s) in times.iter().zip(&states) {
-        let q = deg(s.q);
-        human += &format!("{t:10.4}{:10.3}{:10.3}{:10.3}\n", q[0], q[1], q[2]);
-    }
-    Ok(Report::new(json, human))
+    Report::of(&build(arm, args, rad)?.samples(args.samples))
 }

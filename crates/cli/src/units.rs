@@ -1,26 +1,13 @@
-//! The one place where the command line's degrees become the code's radians and back.
+//! The command line's numbers: finite, and degrees (or radians with `--rad`) turned into the
+//! code's radians by `hephaestus_kinematics::units`, the one place that converts.
 
 use hephaestus_kinematics::JointVector;
-
-/// An angle typed by the user (degrees) as the code's radians.
-pub fn radians(degrees: f64) -> f64 {
-    degrees.to_radians()
-}
-
-/// An angle (or a speed) of the code's, in radians, as the user reads it: degrees.
-pub fn degrees(radians: f64) -> f64 {
-    radians.to_degrees()
-}
+pub use hephaestus_kinematics::units::{deg, radians};
 
 /// Joint angles typed by the user (degrees, or radians with `--rad`).
 pub fn joints_in(values: &[f64; 3], rad: bool) -> JointVector {
     let q = JointVector::from(*values);
     if rad { q } else { q.map(radians) }
-}
-
-/// Radians → degrees for output (angles, speeds or accelerations of any number of joints).
-pub fn deg<const N: usize>(v: impl Into<[f64; N]>) -> [f64; N] {
-    v.into().map(degrees)
 }
 
 /// clap's parser for every number on the command line: a finite `f64` (`inf` and `NaN` parse
@@ -37,4 +24,16 @@ pub fn finite(text: &str) -> Result<f64, String> {
 pub fn is_negative_non_finite(arg: &str) -> bool {
     arg.strip_prefix('-')
         .is_some_and(|rest| ["inf", "infinity", "nan"].contains(&rest.to_ascii_lowercase().as_str()))
+}
+
+/// clap's parser for `AxB` (`x`, `X` or `×`): two whole numbers 1–16384, a frame size or a grid.
+pub fn pair(text: &str) -> Result<(u32, u32), String> {
+    let (a, b) = text
+        .split_once(['x', 'X', '×'])
+        .ok_or_else(|| format!("`{text}` is not AxB (e.g. 800x600)"))?;
+    let side = |v: &str| match v.trim().parse::<u32>() {
+        Ok(n @ 1..=16384) => Ok(n),
+        _ => Err(format!("`{v}` is not a whole number 1–16384")),
+    };
+    Ok((side(a)?, side(b)?))
 }

@@ -90,7 +90,7 @@ pub fn detect(config: &Config, config_path: Option<&Path>, args: &DetectArgs) ->
         let drawn = hephaestus_viz::detection_overlay(&image, &found).map_err(Failure::unmet)?;
         save_image(out, &drawn)?;
     }
-    let mut human = detections_text(&found, elapsed_ms);
+    let mut human = format!("{found}  found in {elapsed_ms:.2} ms\n");
     let mut json = serde_json::to_value(&found).map_err(Failure::bad_input)?;
     json["elapsed_ms"] = json!(elapsed_ms);
     if let Some((cam, pose)) = &calibration {
@@ -110,29 +110,6 @@ pub fn detect(config: &Config, config_path: Option<&Path>, args: &DetectArgs) ->
     Ok(Report::new(json, human))
 }
 
-/// The detections in words: the frame, each ball, each rejected region and why.
-fn detections_text(found: &Detections, elapsed_ms: f64) -> String {
-    let mut human = format!(
-        "{} × {}: {} balls in {elapsed_ms:.2} ms\n",
-        found.width,
-        found.height,
-        found.balls.len()
-    );
-    for b in &found.balls {
-        human += &format!(
-            "  {:<7} at ({:.1}, {:.1}) px, radius {:.1} px\n",
-            b.color, b.pixel[0], b.pixel[1], b.radius_px
-        );
-    }
-    for r in &found.rejected {
-        human += &format!(
-            "  rejected {} at ({:.0}, {:.0}): {}\n",
-            r.color, r.pixel[0], r.pixel[1], r.why
-        );
-    }
-    human
-}
-
 /// Each ball on the board and in the robot frame, added to the report (`json`, `human`); the
 /// balls located, for the top view.
 fn locate_balls(
@@ -143,28 +120,23 @@ fn locate_balls(
     json: &mut serde_json::Value,
     human: &mut String,
 ) -> Vec<(BallColor, Vector3<f64>)> {
-    let mut located_balls = Vec::new();
+    let mut located = Vec::new();
     for (k, b) in found.balls.iter().enumerate() {
         let px = Vector2::new(b.pixel[0], b.pixel[1]);
-        match config.camera.locate(cam, pose, &px, config.camera.ball_radius_mm) {
-            Some((board, robot)) => {
-                json["balls"][k]["board_mm"] = json!([board.x, board.y]);
-                json["balls"][k]["robot_mm"] = json!([robot.x, robot.y, robot.z]);
-                *human += &format!(
-                    "  {} ball at robot ({:.1}, {:.1}, {:.1}) mm\n",
-                    b.color, robot.x, robot.y, robot.z
-                );
-                located_balls.push((b.color.clone(), robot));
-            }
-            // Said, not left out: a ball whose ray misses the board has no position.
-            None => {
-                json["balls"][k]["board_mm"] = serde_json::Value::Null;
-                json["balls"][k]["robot_mm"] = serde_json::Value::Null;
-                *human += &format!("  {} ball: its ray does not meet the board\n", b.color);
-            }
-        }
+        let at = config.camera.locate(cam, pose, &px, config.camera.ball_radius_mm);
+        // Said, not left out: a ball whose ray misses the board has no position.
+        json["balls"][k]["board_mm"] = json!(at.map(|(board, _)| [board.x, board.y]));
+        json["balls"][k]["robot_mm"] = json!(at.map(|(_, r)| [r.x, r.y, r.z]));
+        *human += &match at {
+            Some((_, r)) => format!(
+                "  {} ball at robot ({:.1}, {:.1}, {:.1}) mm\n",
+                b.color, r.x, r.y, r.z
+            ),
+            None => format!("  {} ball: its ray does not meet the board\n", b.color),
+        };
+        located.extend(at.map(|(_, robot)| (b.color.clone(), robot)));
     }
-    located_balls
+    located
 }
 
 pub fn vision(config: &Config, config_path: Option<&Path>, command: &VisionCommand) -> CommandResult {
@@ -195,20 +167,7 @@ pub fn vision(config: &Config, config_path: Option<&Path>, command: &VisionComma
     }
     let mut human = String::new();
     for t in &tuned {
-        let c = &t.class;
-        human += &format!(
-            "{:<7} hue {:5.1}°–{:5.1}° (measured {:.1}° ± {:.1}°), saturation ≥ {:.2}, value ≥ {:.2}, ball at ({:.0}, {:.0}) in {}\n",
-            c.name,
-            c.hue_deg[0],
-            c.hue_deg[1],
-            t.hue_deg,
-            t.hue_spread_deg,
-            c.min_saturation,
-            c.min_value,
-            t.pixel[0],
-            t.pixel[1],
-            args.images[t.frame].display()
-        );
+        human += &format!("{t} in {}\n", args.images[t.frame].display());
     }
     if let Some(out) = &args.out {
         human += &format!("wrote {}\n", out.display());

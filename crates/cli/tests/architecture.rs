@@ -141,6 +141,20 @@ fn no_library_file_is_over_600_lines() {
     assert!(long.is_empty(), "split these by what their parts do: {long:?}");
 }
 
+/// The command line parses, prints and picks exit codes; whatever grows past this belongs in a
+/// library, where the console and the Python package can call it too.
+#[test]
+fn the_cli_stays_a_thin_layer() {
+    let lines: usize = rust_files(&root().join("crates/cli/src"))
+        .iter()
+        .map(|f| std::fs::read_to_string(f).unwrap().lines().count())
+        .sum();
+    assert!(
+        lines < 2500,
+        "crates/cli/src is {lines} lines (the bound is 2,500)"
+    );
+}
+
 #[test]
 fn the_cli_modules_import_no_cycle_and_no_unsafe() {
     let src = root().join("crates/cli/src");

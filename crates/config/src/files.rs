@@ -4,7 +4,7 @@
 //! not at all.
 
 use std::fs::File;
-use std::io::{BufReader, Read, Write};
+use std::io::{BufRead, BufReader, Read, Write};
 use std::path::{Path, PathBuf};
 
 use image::RgbImage;
@@ -192,6 +192,45 @@ pub fn image_files(paths: &[PathBuf]) -> Result<Vec<PathBuf>, FileError> {
     Ok(files)
 }
 
+/// The next line of `reader` into `buf` (without its newline), at most `limit` bytes: a
+/// longer one is an `InvalidData` error, not a buffer that grows with it. `Ok(false)` at the end.
+pub fn read_line_within(reader: &mut dyn BufRead, buf: &mut Vec<u8>, limit: u64) -> std::io::Result<bool> {
+    buf.clear();
+    let n = reader.take(limit + 1).read_until(b'\n', buf)?;
+    if buf.last() == Some(&b'\n') {
+        buf.pop();
+    } else if n as u64 > limit {
+        return Err(std::io::Error::new(
+            std::io::ErrorKind::InvalidData,
+            format!("longer than {limit} bytes"),
+        ));
+    }
+    Ok(n > 0)
+}
+
+/// Encode `image` in the format its extension names (`.png`, `.jpg`, `.jpeg`) and write it
+/// whole or not at all.
+pub fn save_image(path: &Path, image: &RgbImage) -> Result<(), FileError> {
+    let failed = |source| FileError::Write {
+        path: path.to_owned(),
+        source,
+    };
+    let format = match image::ImageFormat::from_path(path) {
+        Ok(f @ (image::ImageFormat::Png | image::ImageFormat::Jpeg)) => f,
+        _ => {
+            return Err(failed(std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                "images are written as .png or .jpg",
+            )));
+        }
+    };
+    let mut bytes = std::io::Cursor::new(Vec::new());
+    image
+        .write_to(&mut bytes, format)
+        .map_err(|e| failed(std::io::Error::other(e)))?;
+    write_atomic(path, bytes.get_ref())
+}
+
 /// Write `bytes` to `path` whole or not at all: a temporary file beside it (so the rename stays
 /// on one file system), synced, then renamed into place; on failure it is removed.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
@@ -226,6 +265,21 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn an_endless_line_is_refused_not_buffered() {
+        let mut zeros = std::io::BufReader::new(std::io::repeat(0).take(1 << 30));
+        let mut buf = Vec::new();
+        let err = read_line_within(&mut zeros, &mut buf, 4096).unwrap_err();
+        assert!(err.to_string().contains("longer than"), "{err}");
+        assert!(buf.len() <= 4097);
+        let mut two = std::io::Cursor::new(b"1,2,3\n4,5,6".to_vec());
+        assert!(read_line_within(&mut two, &mut buf, 4096).unwrap());
+        assert_eq!(buf, b"1,2,3");
+        assert!(read_line_within(&mut two, &mut buf, 4096).unwrap());
+        assert_eq!(buf, b"4,5,6");
+        assert!(!read_line_within(&mut two, &mut buf, 4096).unwrap());
+    }
 
     #[test]
     fn a_folder_of_photos_is_read_in_natural_order() {

@@ -24,6 +24,7 @@ use serde::{Deserialize, Serialize};
 mod document;
 pub mod edit;
 pub mod files;
+pub mod outputs;
 
 pub use files::FileError;
 

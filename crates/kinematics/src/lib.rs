@@ -18,7 +18,9 @@ mod config;
 mod forward;
 mod inverse;
 mod model;
+mod report;
 mod shape;
+pub mod units;
 
 pub use config::{ArmConfig, DhConfig, Direction, JointConfig, MAX_ANGLE_DEG, MAX_LENGTH_MM};
 pub use forward::Frames;
@@ -26,4 +28,5 @@ pub use inverse::{
     BaseSide, Elbow, IkBranch, IkBranches, IkError, IkSolution, IkSolver, NumericOptions, SteppingOptions,
 };
 pub use model::{ArmModel, DhRow, Joint, JointLimits, JointVector, LimitViolation, ModelError};
+pub use report::{ForwardReport, IkReport, JacobianReport};
 pub use shape::{GRIPPER_LENGTH_MM, LinkShape};

@@ -66,6 +66,25 @@ impl GripperOpening {
     }
 }
 
+/// `open`, `close` or a number 0–180, as a person says it.
+impl std::str::FromStr for GripperOpening {
+    type Err = LinkError;
+
+    fn from_str(text: &str) -> Result<Self, LinkError> {
+        match text.trim() {
+            "open" => Ok(GripperOpening::OPEN),
+            "close" | "closed" => Ok(GripperOpening::CLOSED),
+            n => n
+                .parse::<u8>()
+                .ok()
+                .and_then(|v| GripperOpening::new(v).ok())
+                .ok_or_else(|| {
+                    LinkError::BadArgument(format!("the gripper takes open, close or 0–180, not `{n}`"))
+                }),
+        }
+    }
+}
+
 /// Joint-space communication with the arm.
 pub trait ArmLink: Send {
     /// Go to `q` now (the servos' own speed limits the motion).

@@ -6,12 +6,14 @@
 //! [`Trajectory::sample`] at whatever rate their loop runs.
 
 mod poly;
+mod samples;
 mod task;
 mod trajectory;
 mod waypoints;
 
 use hephaestus_kinematics::{ArmModel, IkError};
 
+pub use samples::{MAX_SAMPLES, Samples};
 pub use task::TaskLine;
 pub use trajectory::{
     MAX_DURATION_S, MIN_DURATION_S, MotionLimits, MotionState, PolynomialKind, PolynomialTrajectory,

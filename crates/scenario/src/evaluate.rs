@@ -66,6 +66,56 @@ pub struct EvalReport {
     pub failures: Vec<EvalFailure>,
 }
 
+/// The evaluation as a person reads it: the totals, each group of scenes, each failure.
+impl std::fmt::Display for EvalReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(
+            f,
+            "{}/{} scenes fully sorted; {}/{} reachable balls in their bins ({:.1} %); {:.1} s of arm time per ball",
+            self.scenes_ok,
+            self.scenes,
+            self.sorted,
+            self.reachable,
+            100.0 * self.success_rate,
+            self.arm_time_per_ball_s
+        )?;
+        let groups = self
+            .by_effect
+            .iter()
+            .map(|e| {
+                (
+                    serde_json::to_value(e.effect)
+                        .ok()
+                        .and_then(|v| v.as_str().map(str::to_owned))
+                        .unwrap_or_default(),
+                    &e.counts,
+                )
+            })
+            .chain(
+                self.by_green
+                    .iter()
+                    .map(|g| (format!("{} green", g.green), &g.counts)),
+            )
+            .chain(
+                self.by_frame
+                    .iter()
+                    .map(|s| (format!("{} frames", s.frame), &s.counts)),
+            );
+        for (name, c) in groups.filter(|(_, c)| c.scenes > 0) {
+            writeln!(
+                f,
+                "  {name:<20} {}/{} scenes, {}/{} balls",
+                c.scenes_ok, c.scenes, c.sorted, c.reachable
+            )?;
+        }
+        for failure in &self.failures {
+            let text = serde_json::to_string(failure).map_err(|_| std::fmt::Error)?;
+            writeln!(f, "  failure: {text}")?;
+        }
+        Ok(())
+    }
+}
+
 /// How a group of scenes went.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
 pub struct Counts {

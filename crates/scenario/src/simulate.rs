@@ -136,6 +136,7 @@ pub struct SimReport {
     /// The state machine's last state.
     pub final_state: String,
     /// Every transition of the state machine.
+    #[serde(skip)]
     pub transitions: Vec<Transition>,
     /// Largest error of the estimated calibration against the truth, over the board (mm).
     pub calibration_error_mm: f64,
@@ -145,6 +146,23 @@ pub struct SimReport {
     /// The estimated board pose the sort used.
     #[serde(skip)]
     pub pose: BoardPose,
+}
+
+/// The sort as it went: each ball's deciding moment, each ball's fate, the count and the time.
+impl std::fmt::Display for SimReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for t in self.transitions.iter().filter(|t| t.decides_a_ball) {
+            writeln!(f, "  [{:7.2} s] {}", t.t, t.why)?;
+        }
+        for b in &self.balls {
+            writeln!(f, "{b}")?;
+        }
+        writeln!(
+            f,
+            "sorted {}/{} in {:.1} s of arm time ({:.2} s wall)",
+            self.sorted, self.total, self.sim_time_s, self.wall_time_s
+        )
+    }
 }
 
 impl SimReport {

@@ -55,6 +55,26 @@ pub struct BallReport {
     pub t_s: Option<f64>,
 }
 
+/// The ball's line of a report: where it was, where it went, and why not.
+impl std::fmt::Display for BallReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let [x, y] = self.start_mm;
+        write!(
+            f,
+            "{:<7} ball from ({x:6.1}, {y:6.1}) mm → ",
+            self.color.to_string()
+        )?;
+        match &self.bin {
+            Some(bin) => write!(f, "{bin} bin")?,
+            None => write!(f, "stayed on the board")?,
+        }
+        match &self.error {
+            Some(e) => write!(f, " ({e})"),
+            None => Ok(()),
+        }
+    }
+}
+
 impl SortLog {
     /// Every ball the sorter finished with, in order, as its log tells.
     pub fn balls(&self) -> Vec<BallReport> {
@@ -115,6 +135,23 @@ pub struct SortReport {
     /// Every transition of the state machine.
     #[serde(skip)]
     pub transitions: Vec<Transition>,
+}
+
+/// The sort as it went: each ball's fate when it was decided, why it stopped early, the count.
+impl std::fmt::Display for SortReport {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for b in &self.balls {
+            writeln!(f, "[{:7.2} s] {b}", b.t_s.unwrap_or(self.arm_time_s))?;
+        }
+        if let Some(why) = &self.stop_reason {
+            writeln!(f, "stopped: {why}")?;
+        }
+        writeln!(
+            f,
+            "sorted {}/{} in {:.1} s",
+            self.sorted, self.total, self.arm_time_s
+        )
+    }
 }
 
 impl SortReport {

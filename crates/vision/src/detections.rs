@@ -203,3 +203,28 @@ pub struct Detections {
     /// The white-balance gains applied (R, G, B).
     pub white_balance: [f64; 3],
 }
+
+/// The detections in words: the frame, each ball, each rejected region and why.
+impl std::fmt::Display for Detections {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        writeln!(f, "{} × {}: {} balls", self.width, self.height, self.balls.len())?;
+        for b in &self.balls {
+            writeln!(
+                f,
+                "  {:<7} at ({:.1}, {:.1}) px, radius {:.1} px",
+                b.color.to_string(),
+                b.pixel[0],
+                b.pixel[1],
+                b.radius_px
+            )?;
+        }
+        for r in &self.rejected {
+            writeln!(
+                f,
+                "  rejected {} at ({:.0}, {:.0}): {}",
+                r.color, r.pixel[0], r.pixel[1], r.why
+            )?;
+        }
+        Ok(())
+    }
+}

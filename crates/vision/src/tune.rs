@@ -28,6 +28,26 @@ pub struct TunedClass {
     pub samples: usize,
 }
 
+/// The class as a person checks it: its bands, and what they were measured on.
+impl std::fmt::Display for TunedClass {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let c = &self.class;
+        write!(
+            f,
+            "{:<7} hue {:5.1}°–{:5.1}° (measured {:.1}° ± {:.1}°), saturation ≥ {:.2}, value ≥ {:.2}, ball at ({:.0}, {:.0})",
+            c.name,
+            c.hue_deg[0],
+            c.hue_deg[1],
+            self.hue_deg,
+            self.hue_spread_deg,
+            c.min_saturation,
+            c.min_value,
+            self.pixel[0],
+            self.pixel[1]
+        )
+    }
+}
+
 /// Blobs measured at most per frame (the roundest), besides one per name.
 const MAX_CANDIDATES: usize = 8;
 

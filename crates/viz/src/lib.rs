@@ -19,12 +19,14 @@ mod font;
 mod overlay;
 mod plot;
 mod series;
+mod sort;
 mod top_view;
 mod urdf;
 
 pub use overlay::detection_overlay;
 pub use plot::{JOINT_COLORS, Plot, Probe, error_histogram, joint_trajectories, reprojection, tool_path};
 pub use series::JointSeries;
+pub use sort::{Picture, SortPlots, trajectory_pictures};
 pub use top_view::{TopView, ball_color, top_view};
 pub use urdf::{LINKS, dh_static, to_urdf, urdf_robot};
 

@@ -7,6 +7,7 @@
 //! frames the size they were asked for, or a clear error.
 
 mod decode;
+mod info;
 mod network;
 #[cfg(target_os = "linux")]
 mod v4l2;
@@ -15,6 +16,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 pub use decode::{PixelLayout, decode};
+pub use info::{CameraInfo, FormatInfo};
 pub use network::NetworkCamera;
 #[cfg(target_os = "linux")]
 pub use v4l2::{Webcam, list_cameras};
@@ -154,33 +156,6 @@ impl WebcamOptions {
             timeout: Duration::from_secs(2),
         }
     }
-}
-
-/// A V4L2 capture device and what it offers.
-#[derive(Debug, Clone, PartialEq)]
-pub struct CameraInfo {
-    /// Its device file, e.g. `/dev/video0`.
-    pub path: PathBuf,
-    /// The device's name (`card`), e.g. the webcam's model.
-    pub name: String,
-    /// Its driver, e.g. `uvcvideo`.
-    pub driver: String,
-    /// Its pixel formats.
-    pub formats: Vec<FormatInfo>,
-}
-
-/// One pixel format of a device.
-#[derive(Debug, Clone, PartialEq)]
-pub struct FormatInfo {
-    /// Its fourcc, e.g. `YUYV`.
-    pub fourcc: String,
-    /// Whether this crate decodes it.
-    pub readable: bool,
-    /// Its frame sizes and, for each, the frame rates (frames a second); a device that takes
-    /// any size in a range says so in `range` instead.
-    pub sizes: Vec<(u32, u32, Vec<f64>)>,
-    /// A range of sizes, as the device describes it (`640x480-1920x1080 (step 8x8)`).
-    pub range: Option<String>,
 }
 
 /// Where V4L2 is not, there are no V4L2 cameras to list.

@@ -1,14 +1,17 @@
 //! The Hiwonder LX-224 (LX-16A) serial bus servo: the frame codec for every command, a
-//! resynchronising parser, the half-duplex bus driver, and the host-side arm link.
+//! resynchronising parser, the half-duplex bus driver, the host-side arm link, and the servo
+//! service a person does at the bus.
 
 pub mod bus;
 pub mod codec;
 pub mod frame;
 pub mod link;
+pub mod service;
 
 pub use bus::{BusPort, EchoMode, Lx224Bus};
 pub use codec::{Command, Reply};
 pub use frame::{BROADCAST, CodecError, Frame, FrameParser, checksum};
+pub use service::{FoundServo, ServoAnswer, ServoRequest, serve};
 
 /// Degrees per position tick: 0–1000 spans 0–240°.
 pub const DEG_PER_TICK: f64 = 0.24;

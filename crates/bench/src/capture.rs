@@ -1,0 +1,169 @@
+//! Calibration photos from the webcam: numbered PNGs in a folder, each searched for the board as
+//! it is taken, with the coverage of the image the board has been seen in so far, so a person
+//! knows where to hold it next.
+
+use std::fmt;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use hephaestus_camera::{Coverage, PhotoOptions, find_board};
+use hephaestus_config::files::save_image;
+use hephaestus_webcam::OpenCamera;
+use serde::Serialize;
+
+use crate::BenchError;
+
+/// The board as one photo shows it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct ShotBoard {
+    /// Inner-corner columns.
+    pub cols: usize,
+    /// Inner-corner rows.
+    pub rows: usize,
+    /// Corners found.
+    pub corners: usize,
+}
+
+/// One photo taken.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct Shot {
+    /// Where it was saved.
+    pub file: PathBuf,
+    /// The board in it.
+    pub board: Option<ShotBoard>,
+    /// Why no board was found.
+    pub miss: Option<String>,
+}
+
+impl fmt::Display for Shot {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match (&self.board, &self.miss) {
+            (Some(b), _) => write!(
+                f,
+                "{}: board {}×{} ({} corners)",
+                self.file.display(),
+                b.cols,
+                b.rows,
+                b.corners
+            ),
+            (None, why) => write!(
+                f,
+                "{}: no board ({})",
+                self.file.display(),
+                why.as_deref().unwrap_or("")
+            ),
+        }
+    }
+}
+
+/// A series of photos.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Captured {
+    /// The folder.
+    #[serde(skip)]
+    pub dir: PathBuf,
+    /// Each photo, in order.
+    pub photos: Vec<Shot>,
+    /// How many show the board.
+    pub with_board: usize,
+    /// The parts of the image no board has covered (`top left` …).
+    pub uncovered: Vec<&'static str>,
+    /// A stop cut the series short.
+    #[serde(skip)]
+    pub stopped: bool,
+}
+
+impl fmt::Display for Captured {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let uncovered = if self.uncovered.is_empty() {
+            "nothing".to_owned()
+        } else {
+            self.uncovered.join(", ")
+        };
+        writeln!(
+            f,
+            "{} of {} photos in {} show the board; not covered: {uncovered}",
+            self.with_board,
+            self.photos.len(),
+            self.dir.display()
+        )
+    }
+}
+
+/// How a series is taken.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Series {
+    /// Photos to take.
+    pub count: u32,
+    /// From one photo to the next, paced from the first (s).
+    pub interval: Duration,
+}
+
+/// Take `series` into `dir` (made if absent) as `photo-001.png` …, each searched for the board
+/// of `options`; `on_shot` hears of each with the coverage so far. A set `stop` ends the series
+/// before its next photo, keeping those taken.
+pub fn capture_photos(
+    camera: &mut OpenCamera,
+    dir: &Path,
+    series: Series,
+    options: &PhotoOptions,
+    stop: Option<&AtomicBool>,
+    on_shot: &mut dyn FnMut(&Shot, &Coverage),
+) -> Result<Captured, BenchError> {
+    std::fs::create_dir_all(dir).map_err(|source| hephaestus_config::files::FileError::Write {
+        path: dir.to_owned(),
+        source,
+    })?;
+    let mut coverage = Coverage::default();
+    let mut photos = Vec::new();
+    let start = Instant::now();
+    let stopped = || stop.is_some_and(|s| s.load(Ordering::SeqCst));
+    for k in 0..series.count {
+        // Paced from the start, so the photos come every `interval` whatever each one took.
+        let due = start + series.interval * k;
+        while !stopped() && Instant::now() < due {
+            std::thread::sleep(
+                due.saturating_duration_since(Instant::now())
+                    .min(Duration::from_millis(50)),
+            );
+        }
+        if stopped() {
+            break;
+        }
+        let frame = camera.frame()?;
+        let size = [frame.width(), frame.height()];
+        let file = dir.join(format!("photo-{:03}.png", k + 1));
+        save_image(&file, &frame)?;
+        let gray = image::DynamicImage::ImageRgb8(frame).to_luma8();
+        let photo = find_board(file.display().to_string(), &gray, options);
+        let shot = match &photo.board {
+            Ok(board) => {
+                coverage.add(board.corners.iter().map(|c| c.pixel), size);
+                Shot {
+                    file,
+                    board: Some(ShotBoard {
+                        cols: board.cols,
+                        rows: board.rows,
+                        corners: board.corners.len(),
+                    }),
+                    miss: None,
+                }
+            }
+            Err(why) => Shot {
+                file,
+                board: None,
+                miss: Some(why.to_string()),
+            },
+        };
+        on_shot(&shot, &coverage);
+        photos.push(shot);
+    }
+    Ok(Captured {
+        dir: dir.to_owned(),
+        with_board: photos.iter().filter(|s| s.board.is_some()).count(),
+        photos,
+        uncovered: coverage.uncovered(),
+        stopped: stopped(),
+    })
+}
