@@ -6,6 +6,7 @@
 //! Knows nothing of balls or cameras; talks to hardware only through [`ArmLink`], so the
 //! emulated firmware plugs in unchanged.
 
+use hephaestus_kinematics::units::radians;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -45,10 +46,10 @@ impl Default for ArmSettings {
     fn default() -> Self {
         ArmSettings {
             rate_hz: 100.0,
-            arrival_tolerance: 1.0f64.to_radians(),
+            arrival_tolerance: radians(1.0),
             settle_time: Duration::from_millis(60),
             arrival_timeout: Duration::from_millis(1500),
-            tracking_limit: 20f64.to_radians(),
+            tracking_limit: radians(20.0),
             kind: PolynomialKind::Quintic,
             solver: IkSolver::Numeric(NumericOptions::default()),
             record_measured: true,
@@ -70,7 +71,7 @@ pub enum ArmError {
     #[error("link fault, arm stopped: {0}")]
     Link(#[from] LinkError),
     /// A joint did not reach its goal in time after the move: the arm stopped.
-    #[error("joint {} ({name}) did not arrive: {:.2}° from its goal {:.2} s after the move ended; arm stopped", .joint + 1, .error.to_degrees(), .after.as_secs_f64())]
+    #[error("joint {} ({name}) did not arrive: {:.2}° from its goal {:.2} s after the move ended; arm stopped", .joint + 1, hephaestus_kinematics::units::degrees(*.error), .after.as_secs_f64())]
     NotArrived {
         /// Index of the joint (0-based).
         joint: usize,
@@ -82,7 +83,7 @@ pub enum ArmError {
         after: Duration,
     },
     /// A joint fell behind its setpoint mid-move (index, name, lag in rad): the arm stopped.
-    #[error("joint {} ({name}) stopped following: {:.2}° behind its setpoint; arm stopped", .joint + 1, .error.to_degrees())]
+    #[error("joint {} ({name}) stopped following: {:.2}° behind its setpoint; arm stopped", .joint + 1, hephaestus_kinematics::units::degrees(*.error))]
     Tracking {
         /// Index of the joint (0-based).
         joint: usize,

@@ -167,7 +167,7 @@ pub fn sort(
         detector: Detector::new(config.vision.clone())?,
         camera: calibration.camera,
         pose: calibration.pose,
-        geometry: config.camera,
+        geometry: config.workspace,
     };
     let mut frames = Frames(open_camera(source, perception.camera.image_size)?);
     let mut arm = open_arm(config, link, stop)?;

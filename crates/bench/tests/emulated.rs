@@ -44,7 +44,7 @@ fn post(addr: SocketAddr, path: &str) {
 /// the empty workspace: as a user calibrates, through the network camera client.
 fn calibrate(station: SocketAddr, source: &CameraSource, config: &Config) -> Calibration {
     let mut camera = open_camera(source, [800, 600]).unwrap();
-    let options = PhotoOptions::new(config.camera.square_mm);
+    let options = PhotoOptions::new(config.workspace.square_mm);
     let mut photos = Vec::new();
     for k in 0..12 {
         post(station, "/board?pose=random");
@@ -58,7 +58,7 @@ fn calibrate(station: SocketAddr, source: &CameraSource, config: &Config) -> Cal
     let (pose, rms) = board_pose(
         &intrinsics.camera,
         &gray,
-        config.camera.square_mm,
+        config.workspace.square_mm,
         &CornerParams::default(),
     )
     .unwrap();

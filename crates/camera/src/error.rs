@@ -7,7 +7,7 @@ pub enum CameraError {
     /// A value out of its range; `key` names it as the file spells it.
     #[error("{key}: {reason}")]
     Invalid {
-        /// The key, e.g. `camera.square_mm` or `rotation`.
+        /// The key, e.g. `workspace.square_mm` or `rotation`.
         key: String,
         /// What is wrong with its value.
         reason: String,

@@ -83,7 +83,7 @@ impl BoardToRobot {
     /// Check the matrix is a rigid transform: finite, the rotation part orthonormal (det ±1),
     /// the translation within 10 m, the last row 0 0 0 1.
     pub fn validate(&self) -> Result<(), CameraError> {
-        const KEY: &str = "camera.board_to_robot.matrix";
+        const KEY: &str = "workspace.board_to_robot.matrix";
         let m = self.to_matrix();
         if !m.iter().all(|v| v.is_finite()) {
             return Err(CameraError::invalid(KEY, "every value must be a finite number"));
@@ -384,10 +384,10 @@ impl WorkspaceGeometry {
 
     /// Check the section; errors name the key.
     pub fn validate(&self) -> Result<(), CameraError> {
-        check_square_mm("camera.square_mm", self.square_mm)?;
+        check_square_mm("workspace.square_mm", self.square_mm)?;
         if !(self.ball_radius_mm > 0.0 && self.ball_radius_mm < 100.0) {
             return Err(CameraError::invalid(
-                "camera.ball_radius_mm",
+                "workspace.ball_radius_mm",
                 format!("must be in (0, 100), got {}", self.ball_radius_mm),
             ));
         }

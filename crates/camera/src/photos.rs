@@ -277,6 +277,15 @@ pub enum PoseError {
     /// The board was found but its pose could not be solved.
     #[error("the board's pose could not be solved")]
     Unsolved,
+    /// Only part of the board is in view (an edge row hidden would shift the grid's origin by a
+    /// square).
+    #[error("it shows {}×{} corners, not the whole {}×{}", .found[0], .found[1], .whole[0], .whole[1])]
+    PartOfBoard {
+        /// Inner corners found (columns, rows).
+        found: [usize; 2],
+        /// The whole board's.
+        whole: [usize; 2],
+    },
 }
 
 /// The pose of the board lying in view of the calibrated `camera` (board → camera) and its RMS
@@ -287,6 +296,32 @@ pub fn board_pose(
     square_mm: f64,
     corners: &CornerParams,
 ) -> Result<(BoardPose, f64), PoseError> {
+    board_pose_of(camera, image, square_mm, corners, None)
+}
+
+/// [`board_pose`], refusing a photo that shows less than the whole `board`.
+pub fn whole_board_pose(
+    camera: &Camera,
+    image: &GrayImage,
+    board: &crate::Board,
+    corners: &CornerParams,
+) -> Result<(BoardPose, f64), PoseError> {
+    board_pose_of(
+        camera,
+        image,
+        board.square_mm,
+        corners,
+        Some([board.cols, board.rows]),
+    )
+}
+
+fn board_pose_of(
+    camera: &Camera,
+    image: &GrayImage,
+    square_mm: f64,
+    corners: &CornerParams,
+    whole: Option<[usize; 2]>,
+) -> Result<(BoardPose, f64), PoseError> {
     let photo = [image.width(), image.height()];
     if photo != camera.image_size {
         return Err(PoseError::SizeMismatch {
@@ -295,6 +330,10 @@ pub fn board_pose(
         });
     }
     let detection = detect_corners(image, corners)?;
+    let found = [detection.cols, detection.rows];
+    if let Some(whole) = whole.filter(|w| *w != found) {
+        return Err(PoseError::PartOfBoard { found, whole });
+    }
     extrinsics(camera, &View::from_detection(&detection, square_mm)).ok_or(PoseError::Unsolved)
 }
 

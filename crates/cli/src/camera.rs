@@ -108,7 +108,7 @@ pub fn load_extrinsics(path: &Path) -> Result<Extrinsics, Failure> {
 
 /// The board's square side: `--square`, else the configuration's.
 pub fn square_mm(given: Option<f64>, config: &Config) -> Result<f64, Failure> {
-    let square = given.unwrap_or(config.camera.square_mm);
+    let square = given.unwrap_or(config.workspace.square_mm);
     check_square_mm("--square", square).map_err(Failure::bad_input)?;
     Ok(square)
 }
@@ -266,7 +266,7 @@ pub fn locate(config: &Config, a: &LocateArgs) -> CommandResult {
     let ext = load_extrinsics(&a.extrinsics)?;
     let pose = ext.pose().map_err(Failure::bad_input)?;
     let (board, robot) = config
-        .camera
+        .workspace
         .locate(&cam, &pose, &Vector2::new(a.u, a.v), a.height)
         .ok_or_else(|| {
             Failure::Unmet(format!(

@@ -160,7 +160,13 @@ fn main() -> ExitCode {
 
 fn run(cli: &Cli) -> CommandResult {
     let config = match &cli.config {
-        Some(path) => Config::load(path).map_err(Failure::bad_input)?,
+        Some(path) => {
+            let (config, warnings) = Config::load_noting(path).map_err(Failure::bad_input)?;
+            warnings
+                .iter()
+                .for_each(|w| output::note(&format!("warning: {w}")));
+            config
+        }
         None => Config::default(),
     };
     let arm = config.arm_model().map_err(Failure::bad_input)?;

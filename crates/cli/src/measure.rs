@@ -50,7 +50,7 @@ pub fn board_to_robot(config: &Config, config_path: Option<&Path>, a: &BoardToRo
             "--step-mm must be 0.1–50 and --max-residual-mm 0.1–100".into(),
         ));
     }
-    let square = config.camera.square_mm;
+    let square = config.workspace.square_mm;
     let mut arm = open_arm(config, &a.link)?;
     let mut keys = Jogger::new(a.step_mm, 1.0);
     let mut touched = Vec::new();
@@ -91,7 +91,7 @@ pub fn board_to_robot(config: &Config, config_path: Option<&Path>, a: &BoardToRo
     }
     write_setting(path, &Setting::BoardToRobot(fit.fit.matrix))?;
     human += &format!(
-        "camera.board_to_robot written to {} (largest residual {worst:.2} mm)\n",
+        "workspace.board_to_robot written to {} (largest residual {worst:.2} mm)\n",
         path.display()
     );
     Ok(Report::new(

@@ -113,9 +113,12 @@ pub fn write_sort_plots(
 ) -> Result<Vec<serde_json::Value>, Failure> {
     let detector = hephaestus_vision::Detector::new(vision.clone()).map_err(Failure::bad_input)?;
     let workspace = TopView {
-        board: Some((hephaestus_camera::Board::printed(), config.camera.board_to_robot)),
+        board: Some((
+            hephaestus_camera::Board::printed(),
+            config.workspace.board_to_robot,
+        )),
         bins,
-        ball_radius_mm: config.camera.ball_radius_mm,
+        ball_radius_mm: config.workspace.ball_radius_mm,
         ..TopView::default()
     };
     let mut pictures = plots

@@ -47,9 +47,9 @@ pub fn start(
     let workspace = Workspace {
         model: model.clone(),
         board: hephaestus_camera::Board::printed(),
-        board_to_robot: config.camera.board_to_robot,
+        board_to_robot: config.workspace.board_to_robot,
         bins,
-        ball_radius_mm: config.camera.ball_radius_mm,
+        ball_radius_mm: config.workspace.ball_radius_mm,
     };
     let recorder = Recorder::start(sink, workspace).map_err(record_failure)?;
     if let Some(url) = recorder.viewer_url() {

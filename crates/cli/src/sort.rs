@@ -117,7 +117,7 @@ fn setup(config: &Config, realtime: bool) -> Result<SimSetup, Failure> {
         model: config.arm_model().map_err(Failure::bad_input)?,
         sorter: config.sorter.clone(),
         vision: config.vision.clone(),
-        geometry: config.camera,
+        geometry: config.workspace,
         arm: Default::default(),
         realtime,
         // From the first move on, Ctrl-C or SIGTERM stops the simulated arm as the real one.

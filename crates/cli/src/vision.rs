@@ -97,11 +97,14 @@ pub fn detect(config: &Config, config_path: Option<&Path>, args: &DetectArgs) ->
         let located_balls = locate_balls(config, cam, pose, &found, &mut json, &mut human);
         if let Some(out) = &args.top_view {
             let view = hephaestus_viz::TopView {
-                board: Some((hephaestus_camera::Board::printed(), config.camera.board_to_robot)),
+                board: Some((
+                    hephaestus_camera::Board::printed(),
+                    config.workspace.board_to_robot,
+                )),
                 located: located_balls,
                 truth: Vec::new(),
                 bins: config.sorter.bins_on_table(),
-                ball_radius_mm: config.camera.ball_radius_mm,
+                ball_radius_mm: config.workspace.ball_radius_mm,
             };
             let plot = hephaestus_viz::top_view(&view).map_err(Failure::unmet)?;
             json["top_view"] = crate::plot::save_png(out, &plot.image)?;
@@ -123,7 +126,9 @@ fn locate_balls(
     let mut located = Vec::new();
     for (k, b) in found.balls.iter().enumerate() {
         let px = Vector2::new(b.pixel[0], b.pixel[1]);
-        let at = config.camera.locate(cam, pose, &px, config.camera.ball_radius_mm);
+        let at = config
+            .workspace
+            .locate(cam, pose, &px, config.workspace.ball_radius_mm);
         // Said, not left out: a ball whose ray misses the board has no position.
         json["balls"][k]["board_mm"] = json!(at.map(|(board, _)| [board.x, board.y]));
         json["balls"][k]["robot_mm"] = json!(at.map(|(_, r)| [r.x, r.y, r.z]));

@@ -369,3 +369,22 @@ fn every_command_has_an_example_in_its_help() {
     assert!(seen > 30, "walked only {seen} commands");
     assert!(missing.is_empty(), "no example in the help of: {missing:?}");
 }
+
+#[test]
+fn a_config_with_the_old_camera_section_works_and_says_to_rename_it() {
+    let dir = common::scratch("renamed");
+    let config = String::from_utf8(run(&["config"]).stdout).unwrap();
+    let old = dir.join("old.toml");
+    std::fs::write(&old, config.replace("[workspace", "[camera")).unwrap();
+    let out = run(&["--config", common::s(&old), "fk", "0", "0", "0", "--json"]);
+    assert_eq!(out.status.code(), Some(0));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("warning:") && err.contains("`[camera]` is now `[workspace]`"),
+        "{err}"
+    );
+    let new = dir.join("new.toml");
+    std::fs::write(&new, &config).unwrap();
+    let out = run(&["--config", common::s(&new), "fk", "0", "0", "0"]);
+    assert!(out.stderr.is_empty(), "{}", String::from_utf8_lossy(&out.stderr));
+}

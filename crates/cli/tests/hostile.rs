@@ -287,12 +287,12 @@ fn bad_configurations_name_the_key_and_line() {
         (
             "[0.0, 0.0, 0.0, 1.0]]",
             "[0.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, 1.0]]",
-            "camera.board_to_robot.matrix: takes 4 values",
+            "workspace.board_to_robot.matrix: takes 4 values",
         ),
         (
             "[0.0, 1.0, 0.0, 50.0]",
             "[0.0, nan, 0.0, 50.0]",
-            "camera.board_to_robot.matrix",
+            "workspace.board_to_robot.matrix",
         ),
         (
             "min_circularity = 0.74",
@@ -334,7 +334,7 @@ fn bad_configurations_name_the_key_and_line() {
             "home_mm = [400.0, 0.0, 140.0]",
             "sorter.home_mm",
         ),
-        ("square_mm = 25.0", "square_mm = 1e308", "camera.square_mm"),
+        ("square_mm = 25.0", "square_mm = 1e308", "workspace.square_mm"),
     ];
     let mut cases = Vec::new();
     for (k, (from, to, says)) in variants.iter().enumerate() {

@@ -43,9 +43,26 @@ fn steps(path: &str) -> Option<Vec<Step<'_>>> {
     Some(out)
 }
 
+/// The new name of a section renamed from `old` ([`crate::RENAMED_SECTIONS`]).
+fn renamed(old: &str) -> Option<&'static str> {
+    crate::RENAMED_SECTIONS
+        .iter()
+        .find(|(o, _)| *o == old)
+        .map(|(_, new)| *new)
+}
+
 /// The line of the deepest part of `path` written in `text` (a key left to its default has
-/// no line of its own: its table's is given).
+/// no line of its own: its table's is given). A section's key is found under the section's old
+/// name too, where the file still uses it.
 pub fn line_of(text: &str, path: &str) -> Option<usize> {
+    line_as_written(text, path).or_else(|| {
+        let (section, rest) = path.split_once('.').unwrap_or((path, ""));
+        let (old, _) = crate::RENAMED_SECTIONS.iter().find(|(_, new)| *new == section)?;
+        line_as_written(text, &format!("{old}.{rest}").trim_end_matches('.').to_owned())
+    })
+}
+
+fn line_as_written(text: &str, path: &str) -> Option<usize> {
     let doc = DeTable::parse(text).ok()?;
     let steps = steps(path)?;
     let mut at: Option<std::ops::Range<usize>> = None;
@@ -81,8 +98,12 @@ fn dropped(written: &DeValue, kept: &toml::Value, path: &str) -> Option<(String,
             } else {
                 format!("{path}.{name}")
             };
-            k.get(name.as_ref())
-                .and_then(|kv| dropped(v.get_ref(), kv, &inner))
+            // A section under its old name is the same section (kept under the new one).
+            let kept = k.get(name.as_ref()).or_else(|| {
+                let renamed = path.is_empty().then(|| renamed(name))??;
+                k.get(renamed)
+            });
+            kept.and_then(|kv| dropped(v.get_ref(), kv, &inner))
         }),
         (DeValue::Array(w), toml::Value::Array(k)) => {
             if w.len() > k.len() {

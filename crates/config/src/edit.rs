@@ -17,7 +17,7 @@ pub enum Setting {
     Home([f64; 3]),
     /// `drop_mm` of the `[[sorter.bins]]` entry of this colour (added when there is none).
     BinDrop(BallColor, [f64; 3]),
-    /// `[camera.board_to_robot] matrix`.
+    /// `[workspace.board_to_robot] matrix`.
     BoardToRobot([[f64; 4]; 4]),
 }
 
@@ -27,7 +27,7 @@ impl Setting {
         match self {
             Setting::Home(_) => "sorter.home_mm".into(),
             Setting::BinDrop(color, _) => format!("sorter.bins[{color}].drop_mm"),
-            Setting::BoardToRobot(_) => "camera.board_to_robot.matrix".into(),
+            Setting::BoardToRobot(_) => "workspace.board_to_robot.matrix".into(),
         }
     }
 }
@@ -112,13 +112,19 @@ pub fn set(path: &Path, setting: &Setting) -> Result<String, ConfigError> {
             }
         }
         Setting::BoardToRobot(m) => {
-            section(&mut doc, "camera")?;
+            // Into the section as the file names it: its old name, where it still uses that.
+            let name = if doc.contains_key("camera") {
+                "camera"
+            } else {
+                "workspace"
+            };
+            section(&mut doc, name)?;
             let mut rows = Array::new();
             for row in m {
                 // Exact: a rotation rounded would no longer be one.
                 rows.push(row.iter().copied().collect::<Array>());
             }
-            doc["camera"]["board_to_robot"]["matrix"] = value(rows);
+            doc[name]["board_to_robot"]["matrix"] = value(rows);
         }
     }
     let new = doc.to_string();
@@ -136,10 +142,38 @@ fn numbers(values: &[f64]) -> Array {
 mod tests {
     use super::*;
 
-    fn file(name: &str, text: &str) -> std::path::PathBuf {
-        let path = std::env::temp_dir().join(format!("hephaestus-edit-{name}-{}.toml", std::process::id()));
-        std::fs::write(&path, text).expect("writes");
-        path
+    /// A configuration file holding `text`, removed when dropped.
+    fn file(name: &str, text: &str) -> tempfile::TempPath {
+        let f = tempfile::Builder::new()
+            .prefix(&format!("hephaestus-edit-{name}-"))
+            .suffix(".toml")
+            .tempfile()
+            .expect("a temporary file");
+        std::fs::write(f.path(), text).expect("writes");
+        f.into_temp_path()
+    }
+
+    #[test]
+    fn a_fit_goes_into_the_section_as_the_file_names_it() {
+        let old = Config::default()
+            .to_toml_string()
+            .replace("[workspace", "[camera");
+        let path = file("renamed", &format!("# mine\n{old}"));
+        let mut m = hephaestus_camera::BoardToRobot::default().matrix;
+        m[0][3] += 5.0;
+        let text = set(&path, &Setting::BoardToRobot(m)).unwrap();
+        assert!(
+            text.contains("[camera]") && !text.contains("[workspace]"),
+            "{text}"
+        );
+        assert_eq!(
+            Config::from_toml_str(&text)
+                .unwrap()
+                .workspace
+                .board_to_robot
+                .matrix,
+            m
+        );
     }
 
     #[test]

@@ -333,22 +333,18 @@ mod tests {
 
     #[test]
     fn a_fifo_is_refused_at_once() {
-        let dir = std::env::temp_dir().join(format!("heph-fifo-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let fifo = dir.join("f");
-        let _ = std::fs::remove_file(&fifo);
+        let dir = tempfile::tempdir().unwrap();
+        let fifo = dir.path().join("f");
         let status = std::process::Command::new("mkfifo").arg(&fifo).status().unwrap();
         assert!(status.success());
         let err = read_text(&fifo, TOML_LIMIT).unwrap_err();
         assert!(err.to_string().contains("FIFO"), "{err}");
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
     fn files_over_the_limit_are_refused() {
-        let dir = std::env::temp_dir().join(format!("heph-big-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let f = dir.join("big.toml");
+        let dir = tempfile::tempdir().unwrap();
+        let f = dir.path().join("big.toml");
         std::fs::write(&f, vec![b'#'; 101]).unwrap();
         assert!(matches!(
             read_text(&f, 100),
@@ -357,6 +353,5 @@ mod tests {
         assert_eq!(read_text(&f, 101).unwrap().len(), 101);
         std::fs::write(&f, [0xff, 0xfe]).unwrap();
         assert!(matches!(read_text(&f, 100), Err(FileError::NotText { .. })));
-        std::fs::remove_dir_all(&dir).unwrap();
     }
 }

@@ -1,5 +1,5 @@
 //! The one configuration file, `hephaestus.toml`: each section belongs to the crate that uses
-//! it (`[arm]` → kinematics, `[vision]` → vision, `[link]` → link, `[camera]` → camera, `[sorter]` → sorter); this crate only puts them
+//! it (`[arm]` → kinematics, `[vision]` → vision, `[link]` → link, `[workspace]` → camera, `[sorter]` → sorter); this crate only puts them
 //! together, loads and validates them.
 //!
 //! Unknown keys are errors, and every error names the key and the line it is on.
@@ -28,6 +28,9 @@ pub mod outputs;
 
 pub use files::FileError;
 
+/// Sections renamed, as (old name, new name): the old name is still read, with a warning.
+pub const RENAMED_SECTIONS: [(&str, &str); 1] = [("camera", "workspace")];
+
 /// The whole configuration. Sections left out take the built-in default (the real arm).
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -38,8 +41,10 @@ pub struct Config {
     pub vision: VisionConfig,
     /// `[link]`: retries and the servo bus.
     pub link: LinkConfig,
-    /// `[camera]`: the workspace's geometry.
-    pub camera: WorkspaceGeometry,
+    /// `[workspace]`: where the board lies, its squares and the balls' size (read from
+    /// `[camera]` too, the section's old name, with a warning: see [`Config::deprecations`]).
+    #[serde(alias = "camera")]
+    pub workspace: WorkspaceGeometry,
     /// `[sorter]`: home, bins and the state machine's patience.
     pub sorter: SorterConfig,
 }
@@ -87,9 +92,9 @@ pub enum SectionError {
     /// `[link]`.
     #[error(transparent)]
     Link(#[from] hephaestus_link::LinkError),
-    /// `[camera]`.
+    /// `[workspace]`.
     #[error(transparent)]
-    Camera(#[from] hephaestus_camera::CameraError),
+    Workspace(#[from] hephaestus_camera::CameraError),
     /// `[sorter]`.
     #[error(transparent)]
     Sorter(#[from] hephaestus_sorter::SorterError),
@@ -111,8 +116,37 @@ impl Config {
 
     /// Read, parse and validate a TOML file.
     pub fn load(path: &Path) -> Result<Config, ConfigError> {
+        Self::load_noting(path).map(|(config, _)| config)
+    }
+
+    /// [`Config::load`], with a warning for each old name the file still uses.
+    pub fn load_noting(path: &Path) -> Result<(Config, Vec<String>), ConfigError> {
         let text = files::read_text(path, files::TOML_LIMIT)?;
-        Self::parse(&text, &path.display().to_string())
+        let origin = path.display().to_string();
+        let config = Self::parse(&text, &origin)?;
+        Ok((config, Self::deprecations(&text, &origin)))
+    }
+
+    /// A warning for each section `text` names by its old name (read for this release).
+    ///
+    /// ```
+    /// use hephaestus_config::Config;
+    /// let old = Config::default().to_toml_string().replace("[workspace", "[camera");
+    /// assert_eq!(Config::from_toml_str(&old).unwrap(), Config::default());
+    /// let text = "[camera]\nsquare_mm = 25.0\n";
+    /// let said = Config::deprecations(text, "hephaestus.toml");
+    /// assert!(said[0].contains("line 1: `[camera]` is now `[workspace]`"), "{said:?}");
+    /// ```
+    pub fn deprecations(text: &str, origin: &str) -> Vec<String> {
+        RENAMED_SECTIONS
+            .iter()
+            .filter_map(|&(old, new)| {
+                let line = document::line_of(text, old)?;
+                Some(format!(
+                    "{origin}: line {line}: `[{old}]` is now `[{new}]`; the old name is read for this release only: rename it"
+                ))
+            })
+            .collect()
     }
 
     fn parse(text: &str, origin: &str) -> Result<Config, ConfigError> {
@@ -129,7 +163,7 @@ impl Config {
         let model = self.arm_model()?;
         self.detector()?;
         self.link.retry()?;
-        self.camera.validate()?;
+        self.workspace.validate()?;
         self.sorter.validate()?;
         self.link.lx224_link(model.actuator_limits())?;
         let look = JointVector::from(self.sorter.look_deg.map(f64::to_radians));
@@ -205,6 +239,34 @@ mod tests {
     fn default_round_trips_through_toml() {
         let text = Config::default().to_toml_string();
         assert_eq!(Config::from_toml_str(&text).unwrap(), Config::default());
+    }
+
+    #[test]
+    fn the_old_camera_section_is_the_workspace_with_a_warning() {
+        let new = Config::default().to_toml_string();
+        assert!(new.contains("[workspace]") && !new.contains("[camera]"), "{new}");
+        let old = new.replace("[workspace", "[camera");
+        assert_eq!(Config::from_toml_str(&old).unwrap(), Config::default());
+        let said = Config::deprecations(&old, "old.toml");
+        assert_eq!(said.len(), 1, "{said:?}");
+        assert!(said[0].contains("`[camera]` is now `[workspace]`"), "{said:?}");
+        assert!(Config::deprecations(&new, "new.toml").is_empty());
+        // Its keys' errors find their lines under the old name; its arrays are still checked.
+        let bad = old.replace("square_mm = 25.0", "square_mm = -1.0");
+        let err = Config::from_toml_str(&bad).unwrap_err().to_string();
+        assert!(
+            err.contains("workspace.square_mm") && err.contains("line "),
+            "{err}"
+        );
+        let long = old.replace(
+            "[0.0, 0.0, 0.0, 1.0]]",
+            "[0.0, 0.0, 0.0, 1.0], [0.0, 0.0, 0.0, 1.0]]",
+        );
+        let err = Config::from_toml_str(&long).unwrap_err().to_string();
+        assert!(err.contains("takes 4 values"), "{err}");
+        // Both names at once: one section written twice.
+        let both = format!("{new}\n[camera]\nsquare_mm = 30.0\n");
+        assert!(Config::from_toml_str(&both).is_err());
     }
 
     #[test]

@@ -3,6 +3,7 @@
 //! [`ArmConfig`] is the serde face of the arm; [`ArmConfig::to_model`] validates it and converts
 //! degrees to radians once, giving the [`ArmModel`] the rest of the code works with.
 
+use crate::units::radians;
 use serde::{Deserialize, Serialize};
 
 use crate::model::{ArmModel, DhRow, Joint, JointLimits, ModelError};
@@ -107,9 +108,9 @@ impl DhConfig {
     fn to_row(self) -> DhRow {
         DhRow::new(
             self.d_mm,
-            self.theta_deg.to_radians(),
+            radians(self.theta_deg),
             self.a_mm,
-            self.alpha_deg.to_radians(),
+            radians(self.alpha_deg),
         )
     }
 }
@@ -187,10 +188,10 @@ impl ArmConfig {
             Ok(Joint {
                 name: j.name.clone(),
                 dh: j.dh.to_row(),
-                limits: JointLimits::new(j.min_deg.to_radians(), j.max_deg.to_radians()),
-                max_velocity: j.max_velocity_deg_s.to_radians(),
-                max_acceleration: j.max_acceleration_deg_s2.to_radians(),
-                actuator_offset: j.offset_deg.to_radians(),
+                limits: JointLimits::new(radians(j.min_deg), radians(j.max_deg)),
+                max_velocity: radians(j.max_velocity_deg_s),
+                max_acceleration: radians(j.max_acceleration_deg_s2),
+                actuator_offset: radians(j.offset_deg),
                 actuator_direction: match j.direction {
                     Direction::Normal => 1.0,
                     Direction::Reversed => -1.0,
@@ -202,7 +203,7 @@ impl ArmConfig {
         }
         let joints = [joint(0, j1)?, joint(1, j2)?, joint(2, j3)?];
         for (i, (j, q)) in joints.iter().zip(self.homing_pose_deg).enumerate() {
-            if !j.limits.contains(q.to_radians()) {
+            if !j.limits.contains(radians(q)) {
                 return Err(ModelError::OutsideLimits {
                     key: format!("arm.homing_pose_deg[{i}]"),
                     value: q,

@@ -178,7 +178,7 @@ pub enum IkError {
     },
     #[error(
         "target ({:.2}, {:.2}, {:.2}) mm needs {violation}, {:.2}° beyond them",
-        .target[0], .target[1], .target[2], .excess.to_degrees()
+        .target[0], .target[1], .target[2], crate::units::degrees(*.excess)
     )]
     /// Every solution puts a joint outside its limits.
     JointLimit {

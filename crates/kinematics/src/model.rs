@@ -82,7 +82,7 @@ impl DhRow {
 /// assert_eq!(v.to_string(), "joint 2 (shoulder) at 100.00° is outside its limits [-28.65°, 85.94°]");
 /// ```
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("joint {}{} at {:.2}° is outside its limits [{:.2}°, {:.2}°]", .joint + 1, named(.name), .angle.to_degrees(), .limits.min.to_degrees(), .limits.max.to_degrees())]
+#[error("joint {}{} at {:.2}° is outside its limits [{:.2}°, {:.2}°]", .joint + 1, named(.name), crate::units::degrees(*.angle), crate::units::degrees(.limits.min), crate::units::degrees(.limits.max))]
 pub struct LimitViolation {
     /// The joint (0-based).
     pub joint: usize,

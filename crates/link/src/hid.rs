@@ -116,7 +116,8 @@ mod tests {
 
     #[test]
     fn finds_the_arm_by_vid_pid_in_sysfs() {
-        let root = std::env::temp_dir().join(format!("hephaestus-sysfs-{}", std::process::id()));
+        let scratch = tempfile::tempdir().unwrap();
+        let root = scratch.path().to_owned();
         for (name, id) in [
             ("hidraw0", "0003:0000046D:0000C52B"),
             ("hidraw3", "0003:000016C0:00000486"),

@@ -2,6 +2,7 @@
 //! command id then fifteen little-endian f32 values (or, for the gripper, one byte). The arm
 //! answers each packet with the same id, or with id 99 and the unknown id in bytes 4–7.
 
+use hephaestus_kinematics::units::radians;
 use std::time::Duration;
 
 use hephaestus_kinematics::{JointLimits, JointVector};
@@ -199,7 +200,7 @@ impl<T: PacketTransport> PacketLink<T> {
     /// (setpoints, positions) in radians.
     fn positions(&mut self) -> Result<(JointVector, JointVector), LinkError> {
         let r = self.exchange(&Packet::new(command::GET_POSITIONS))?;
-        let v = |i: usize| (r.float(i) as f64).to_radians();
+        let v = |i: usize| radians(r.float(i) as f64);
         Ok((
             JointVector::new(v(1), v(3), v(5)),
             JointVector::new(v(2), v(4), v(6)),
@@ -209,7 +210,7 @@ impl<T: PacketTransport> PacketLink<T> {
     /// (velocity setpoints, velocities) in rad/s.
     fn velocities(&mut self) -> Result<(JointVector, JointVector), LinkError> {
         let r = self.exchange(&Packet::new(command::GET_VELOCITIES))?;
-        let v = |i: usize| (r.float(i) as f64).to_radians();
+        let v = |i: usize| radians(r.float(i) as f64);
         Ok((
             JointVector::new(v(1), v(4), v(7)),
             JointVector::new(v(2), v(5), v(8)),

@@ -1,5 +1,6 @@
 //! The recording itself, with rerun's SDK (the `sdk` feature).
 
+use hephaestus_kinematics::units::degrees;
 use std::collections::BTreeSet;
 use std::sync::mpsc;
 use std::thread::JoinHandle;
@@ -315,14 +316,14 @@ impl Writer {
                     self.arm(&q)?;
                     for j in 0..3 {
                         let name = format!("joints/q{}/planned", j + 1);
-                        self.log(&name, &rerun::Scalars::single(planned[j].to_degrees()))?;
+                        self.log(&name, &rerun::Scalars::single(degrees(planned[j])))?;
                         if let Some(m) = s.measured {
                             let name = format!("joints/q{}/measured", j + 1);
-                            self.log(&name, &rerun::Scalars::single(m[j].to_degrees()))?;
+                            self.log(&name, &rerun::Scalars::single(degrees(m[j])))?;
                         }
                     }
                     if let Some(m) = s.measured {
-                        let error = (m - planned).abs().max().to_degrees();
+                        let error = (m - planned).abs().degrees(max());
                         self.log("tracking/error_deg", &rerun::Scalars::single(error))?;
                     }
                     self.tool_path.push(f32s(&model.forward(&q)));

@@ -10,7 +10,8 @@ use hephaestus_sim::{Lighting, SceneSpec, World};
 
 #[test]
 fn a_recorded_sort_holds_the_arm_the_scene_the_camera_and_the_plots() {
-    let path = std::env::temp_dir().join(format!("heph-record-{}.rrd", std::process::id()));
+    let scratch = tempfile::tempdir().unwrap();
+    let path = scratch.path().join("sort.rrd");
     let spec = SceneSpec {
         seed: 5,
         colors: vec!["red".into(), "green".into()],

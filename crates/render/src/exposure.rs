@@ -51,7 +51,7 @@ pub(crate) fn jpeg(img: RgbImage, quality: u8) -> RgbImage {
 /// The sensor's part: the scene's radiance `color` (`w` × `h`) through the lens's defocus, the
 /// light's gain, noise (`seed`), 8 bits and, when the look says so, JPEG.
 pub(crate) fn expose(color: &[[f32; 3]], w: usize, h: usize, lighting: &Lighting, seed: u64) -> RgbImage {
-    let look = &lighting.look;
+    let look = &lighting.appearance;
     let mut blurred = blur3(color, w, h);
     for _ in 1..look.blur {
         blurred = blur3(&blurred, w, h);

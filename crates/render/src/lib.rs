@@ -15,6 +15,6 @@ mod raycast;
 mod scene;
 
 pub use frame::{FrameSize, look_at, mounted_camera};
-pub use light::{Lighting, Look};
+pub use light::{Appearance, Lighting};
 pub use raycast::Renderer;
 pub use scene::{Capsule, Scene, SimBall};

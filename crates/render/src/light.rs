@@ -17,13 +17,13 @@ pub struct Lighting {
     /// Sensor noise, standard deviation in 8-bit levels.
     pub noise: f64,
     /// What the surfaces and the sensor add beyond diffuse light.
-    pub look: Look,
+    pub appearance: Appearance,
 }
 
 /// What makes a rendered frame look like a real webcam's, each effect on its own so the
-/// evaluation can tell which one a failure comes from. [`Look::plain`] is none of them.
+/// evaluation can tell which one a failure comes from. [`Appearance::plain`] is none of them.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Look {
+pub struct Appearance {
     /// Light every surface gets whatever its normal; 0.5 is the lab's soft ceiling light, less
     /// gives balls a darker limb.
     pub ambient: f64,
@@ -39,10 +39,10 @@ pub struct Look {
     pub jpeg_quality: Option<u8>,
 }
 
-impl Look {
+impl Appearance {
     /// Diffuse light, sharp raw frames: the simulator as it was first built.
-    pub const fn plain() -> Look {
-        Look {
+    pub const fn plain() -> Appearance {
+        Appearance {
             ambient: 0.5,
             specular: 0.0,
             shadow: 0.0,
@@ -54,8 +54,8 @@ impl Look {
 
     /// Every effect at once, at strengths measured on real frames: a desk lamp's highlight and
     /// shadow, a dark limb, a matte surface, a compressed, slightly soft frame.
-    pub const fn real() -> Look {
-        Look {
+    pub const fn real() -> Appearance {
+        Appearance {
             ambient: 0.3,
             specular: 0.9,
             shadow: 0.5,
@@ -73,7 +73,7 @@ impl Lighting {
             intensity: 1.0,
             tint: [1.0; 3],
             noise: 2.0,
-            look: Look::plain(),
+            appearance: Appearance::plain(),
         }
     }
 
@@ -83,7 +83,7 @@ impl Lighting {
             intensity: 0.45,
             tint: [1.08, 1.0, 0.85],
             noise: 3.0,
-            look: Look::plain(),
+            appearance: Appearance::plain(),
         }
     }
 
@@ -93,7 +93,7 @@ impl Lighting {
             intensity: 1.5,
             tint: [0.92, 1.0, 1.1],
             noise: 2.0,
-            look: Look::plain(),
+            appearance: Appearance::plain(),
         }
     }
 
@@ -109,7 +109,7 @@ impl Lighting {
             intensity: rng.random_range(0.45..1.5f64).min(unclipped),
             tint,
             noise: rng.random_range(1.0..4.0),
-            look: Look::plain(),
+            appearance: Appearance::plain(),
         }
     }
 

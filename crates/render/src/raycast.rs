@@ -6,7 +6,7 @@ use image::RgbImage;
 use nalgebra::{IsometryMatrix3, Point3, Vector2, Vector3};
 
 use crate::exposure::{blur3, expose};
-use crate::light::Look;
+use crate::light::Appearance;
 use crate::scene::{Capsule, PrintedBoard, Scene};
 
 /// Renders a fixed camera's view quickly: the rays of every pixel are computed once.
@@ -148,7 +148,7 @@ impl Renderer {
         // Objects, each over the pixels its bounding sphere can cover.
         // Each object over the pixels of its image-space box: the projections of the ends of
         // its extent, grown by its projected radius.
-        let look = scene.lighting.look;
+        let look = scene.lighting.appearance;
         let mut draw = |ends: [Vector3<f64>; 2],
                         radius: f64,
                         hit: &dyn Fn(Vector3<f64>, Vector3<f64>) -> Option<Hit>,
@@ -354,7 +354,7 @@ fn box_hit(
 /// the lamp's mirror image blended towards white) and matte grain (fixed per pixel `k`).
 fn gloss(
     c: [f32; 3],
-    look: &Look,
+    look: &Appearance,
     n: Vector3<f64>,
     light: Vector3<f64>,
     d: Vector3<f64>,

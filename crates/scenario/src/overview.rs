@@ -3,6 +3,7 @@
 //! the bins and the balls exactly as the simulation holds them.
 
 use hephaestus_camera::{Camera, Distortion};
+use hephaestus_kinematics::units::radians;
 use hephaestus_sim::{Renderer, Scene, look_at};
 use image::RgbImage;
 use nalgebra::{IsometryMatrix3, Vector3};
@@ -10,7 +11,7 @@ use nalgebra::{IsometryMatrix3, Vector3};
 /// A `width` × `height` pinhole camera (60° across) in front of the arm and to its right, a
 /// little above, looking at the board; with its pose (robot → camera).
 pub fn viewer_camera(width: u32, height: u32) -> (Camera, IsometryMatrix3<f64>) {
-    let f = width as f64 / 2.0 / (30f64).to_radians().tan();
+    let f = width as f64 / 2.0 / radians(30f64).tan();
     let camera = Camera {
         image_size: [width, height],
         fx: f,

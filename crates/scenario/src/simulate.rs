@@ -10,12 +10,12 @@ use std::time::Instant;
 use hephaestus_arm::{Arm, ArmSettings};
 use hephaestus_camera::Board;
 use hephaestus_camera::{
-    BoardPose, Camera, PhotoError, PhotoOptions, View, WorkspaceGeometry, calibrate_photos, detect_corners,
-    extrinsics, find_board,
+    BoardPose, Camera, PhotoError, PhotoOptions, PoseError, WorkspaceGeometry, calibrate_photos, find_board,
+    whole_board_pose,
 };
 use hephaestus_kinematics::{ArmModel, IkSolver, JointVector};
 use hephaestus_sim::{
-    BallPlace, FrameSize, GreenShade, Lighting, Look, Renderer, SceneSpec, World, held_board_pose,
+    Appearance, BallPlace, FrameSize, GreenShade, Lighting, Renderer, SceneSpec, World, held_board_pose,
     mounted_renderer,
 };
 use hephaestus_sorter::{
@@ -88,18 +88,11 @@ pub fn calibrate_sim(
     let cal = calibrate_photos(&photos, &options)?.calibration;
     // The board's pose from the empty workspace, before the balls go down: with balls on it a
     // hidden edge row would shift the detected grid's origin by a square.
-    let frame = world.empty_frame();
-    let gray = image::DynamicImage::ImageRgb8(frame).to_luma8();
-    let det =
-        detect_corners(&gray, &options.corners).map_err(|e| ScenarioError::BoardOnTable(e.to_string()))?;
-    if (det.cols, det.rows) != (board.cols, board.rows) {
-        return Err(ScenarioError::BoardOnTable(format!(
-            "it shows {}×{} corners, not the whole {}×{}",
-            det.cols, det.rows, board.cols, board.rows
-        )));
-    }
-    let view = View::from_detection(&det, geometry.square_mm);
-    let (pose, _) = extrinsics(&cal.camera, &view).ok_or(ScenarioError::Pose)?;
+    let gray = image::DynamicImage::ImageRgb8(world.empty_frame()).to_luma8();
+    let (pose, _) = whole_board_pose(&cal.camera, &gray, &board, &options.corners).map_err(|e| match e {
+        PoseError::Unsolved => ScenarioError::Pose,
+        e => ScenarioError::BoardOnTable(e.to_string()),
+    })?;
     Ok((cal.camera, pose))
 }
 
@@ -368,7 +361,7 @@ pub enum Effect {
     UnderExposed,
     /// The camera's white balance drifted: a strong cast the board must correct.
     WhiteBalanceDrift,
-    /// Everything above that a desk lamp brings at once ([`Look::real`]).
+    /// Everything above that a desk lamp brings at once ([`Appearance::real`]).
     AllAtOnce,
 }
 
@@ -390,19 +383,19 @@ impl Effect {
 
     /// `lighting` with this effect on.
     pub fn apply(self, mut lighting: Lighting) -> Lighting {
-        let look = &mut lighting.look;
+        let look = &mut lighting.appearance;
         match self {
             Effect::Plain => {}
-            Effect::DarkLimb => look.ambient = Look::real().ambient,
-            Effect::Highlight => look.specular = Look::real().specular,
-            Effect::Shadow => look.shadow = Look::real().shadow,
-            Effect::Texture => look.texture = Look::real().texture,
+            Effect::DarkLimb => look.ambient = Appearance::real().ambient,
+            Effect::Highlight => look.specular = Appearance::real().specular,
+            Effect::Shadow => look.shadow = Appearance::real().shadow,
+            Effect::Texture => look.texture = Appearance::real().texture,
             Effect::Blur => look.blur = 2,
             Effect::Jpeg => look.jpeg_quality = Some(60),
             Effect::OverExposed => (lighting.intensity, lighting.tint) = (2.0, [1.0; 3]),
             Effect::UnderExposed => lighting.intensity = 0.33,
             Effect::WhiteBalanceDrift => lighting.tint = [0.78, 1.0, 1.3],
-            Effect::AllAtOnce => lighting.look = Look::real(),
+            Effect::AllAtOnce => lighting.appearance = Appearance::real(),
         }
         lighting
     }

@@ -3,6 +3,7 @@
 //! first-order tracking at the LX-224's ~0.2 s/60°, with small position noise), plus the
 //! gripper. Time is injected: wall time for `hephaestus emulate`, virtual time in the simulator.
 
+use hephaestus_kinematics::units::{degrees, radians};
 use std::collections::VecDeque;
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -36,9 +37,9 @@ pub struct ServoDynamics {
 impl Default for ServoDynamics {
     fn default() -> Self {
         ServoDynamics {
-            max_speed: 60f64.to_radians() / 0.2,
+            max_speed: radians(60.0) / 0.2,
             time_constant: 0.03,
-            noise: 0.03f64.to_radians(),
+            noise: radians(0.03),
         }
     }
 }
@@ -129,7 +130,7 @@ impl VirtualFirmware {
                     continue;
                 }
                 let cap = match self.speed_caps[i] {
-                    c if c > 0.0 => (c as f64).to_radians().min(self.dynamics.max_speed),
+                    c if c > 0.0 => radians(c as f64).min(self.dynamics.max_speed),
                     _ => self.dynamics.max_speed,
                 };
                 let wanted = (self.setpoint[i] - self.position[i]) / self.dynamics.time_constant;
@@ -154,7 +155,7 @@ impl VirtualFirmware {
     pub fn respond(&mut self, request: &Packet, now: Duration) -> Packet {
         self.advance_to(now);
         let id = request.id();
-        let deg = |v: f64| v.to_degrees() as f32;
+        let deg = |v: f64| degrees(v) as f32;
         match id {
             command::SET_SETPOINT => {
                 let values: [f32; 5] = std::array::from_fn(|k| request.float(k));
@@ -165,9 +166,9 @@ impl VirtualFirmware {
                 let ms = f64::from(values[0]).clamp(0.0, MAX_MOVE_MS);
                 let mode = Interpolation::from_wire(values[1]);
                 let goal = JointVector::new(
-                    f64::from(values[2]).to_radians(),
-                    f64::from(values[3]).to_radians(),
-                    f64::from(values[4]).to_radians(),
+                    radians(f64::from(values[2])),
+                    radians(f64::from(values[3])),
+                    radians(f64::from(values[4])),
                 );
                 let goal = JointVector::from_fn(|i, _| self.limits[i].clamp(goal[i]));
                 self.current = Move {

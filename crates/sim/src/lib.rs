@@ -17,7 +17,7 @@ pub use bus::{VirtualBus, VirtualServo};
 pub use faults::{Fault, FaultPlan, FaultSpecError};
 pub use firmware::{FirmwareTransport, PLANNER_PERIOD, ServoDynamics, VirtualFirmware};
 pub use hephaestus_render::{
-    Capsule, FrameSize, Lighting, Look, Renderer, Scene, SimBall, look_at, mounted_camera,
+    Appearance, Capsule, FrameSize, Lighting, Renderer, Scene, SimBall, look_at, mounted_camera,
 };
 pub use udp_server::FirmwareServer;
 pub use world::{

@@ -31,16 +31,16 @@ pub struct Scene {
     /// Standard deviation of the Gaussian sensor noise (8-bit levels).
     pub noise: f64,
     /// How the balls look beyond flat shading (all off by default).
-    pub look: BallLook,
+    pub appearance: BallAppearance,
     /// Seed of the noise.
     pub seed: u64,
 }
 
 /// What makes a painted ball look like one in a real webcam frame, measured on the course's
 /// frames: a near-white specular spot, a darker limb whose hue drifts, a cast shadow on the
-/// board, a matte texture. [`BallLook::flat`] is none of it; [`BallLook::real`] all of it.
+/// board, a matte texture. [`BallAppearance::flat`] is none of it; [`BallAppearance::real`] all of it.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BallLook {
+pub struct BallAppearance {
     /// Share of the light that reaches every point (1 − the limb's darkening); 0.62 is flat.
     pub ambient: f64,
     /// Strength of the specular spot (0 for none; 1 clips it to white).
@@ -55,10 +55,10 @@ pub struct BallLook {
     pub texture: f64,
 }
 
-impl BallLook {
+impl BallAppearance {
     /// Flat Lambertian balls, no shadow: the painter as it always was.
-    pub const fn flat() -> BallLook {
-        BallLook {
+    pub const fn flat() -> BallAppearance {
+        BallAppearance {
             ambient: 0.62,
             specular: 0.0,
             specular_size: 0.0,
@@ -69,8 +69,8 @@ impl BallLook {
     }
 
     /// Balls as a webcam sees them under a desk lamp.
-    pub const fn real() -> BallLook {
-        BallLook {
+    pub const fn real() -> BallAppearance {
+        BallAppearance {
             ambient: 0.35,
             specular: 1.0,
             specular_size: 0.18,
@@ -101,7 +101,7 @@ impl Scene {
             balls: Vec::new(),
             light: [1.0; 3],
             noise: 2.0,
-            look: BallLook::flat(),
+            appearance: BallAppearance::flat(),
             seed: 1,
         }
     }
@@ -158,7 +158,7 @@ impl Scene {
                     }
                 }
                 if cover > 0.0 {
-                    let grain = 1.0 + self.look.texture * texture(x, y, self.seed);
+                    let grain = 1.0 + self.appearance.texture * texture(x, y, self.seed);
                     for c in 0..3 {
                         rgb[c] = rgb[c] * (1.0 - cover) + sum[c] * grain;
                     }
@@ -180,7 +180,7 @@ impl Scene {
         let nz = (r * r - px * px - py * py).max(0.0).sqrt();
         let n = [px / r, py / r, nz / r];
         let ndotl = (n[0] * l[0] + n[1] * l[1] + n[2] * l[2]).max(0.0);
-        let look = &self.look;
+        let look = &self.appearance;
         let k = look.ambient + (1.0 - look.ambient) * ndotl;
         let base = rotate_hue(b.color, look.limb_hue_deg * (1.0 - n[2]));
         let mut c = base.map(|v| v * k);
@@ -199,14 +199,14 @@ impl Scene {
     /// The board under ball `b`'s cast shadow: a soft disc on the table pushed away from the
     /// light, touching the ball.
     fn shadow_on(&self, rgb: [f64; 3], b: &PaintedBall, l: [f64; 3], x: f64, y: f64) -> [f64; 3] {
-        if self.look.shadow <= 0.0 {
+        if self.appearance.shadow <= 0.0 {
             return rgb;
         }
         let reach = b.radius * 0.9;
         let len = (l[0] * l[0] + l[1] * l[1]).sqrt().max(1e-9);
         let (sx, sy) = (b.center.0 - l[0] / len * reach, b.center.1 - l[1] / len * reach);
         let d = (x - sx).hypot(y - sy) / (b.radius * 1.05);
-        let dark = self.look.shadow * (1.0 - ((d - 0.8) / 0.4).clamp(0.0, 1.0));
+        let dark = self.appearance.shadow * (1.0 - ((d - 0.8) / 0.4).clamp(0.0, 1.0));
         rgb.map(|v| v * (1.0 - dark))
     }
 }

@@ -6,7 +6,7 @@
 mod common;
 use common::{ball, detector, dist};
 
-use hephaestus_vision::synthetic::{BallLook, Scene};
+use hephaestus_vision::synthetic::{BallAppearance, Scene};
 use hephaestus_vision::{Detections, Detector, RejectReason, VisionConfig, rgb_to_hsv};
 
 /// Real balls' colours (rgb2hsv hue in degrees): red 5, orange 36, yellow 53, lime green 65, a
@@ -50,7 +50,7 @@ fn four(width: u32, height: u32, r: f64) -> Scene {
         ball(0.36 * w + 0.6, 0.72 * h + 0.4, r * 0.95, YELLOW),
         ball(0.66 * w + 0.2, 0.69 * h + 0.9, r, LIME),
     ];
-    s.look = BallLook::real();
+    s.appearance = BallAppearance::real();
     s
 }
 
@@ -74,9 +74,9 @@ fn a_red_ball_whose_hue_runs_into_orange_is_one_red_ball() {
     // Under cool light the limb reads 5° → 22°: past the red/orange boundary.
     let mut s = Scene::new(800, 600);
     s.balls = vec![ball(300.4, 260.7, 22.0, RED)];
-    s.look = BallLook {
+    s.appearance = BallAppearance {
         limb_hue_deg: 17.0,
-        ..BallLook::real()
+        ..BallAppearance::real()
     };
     let found = detector().detect(&s.paint());
     expect(&s, &found, &["red"]);
@@ -88,9 +88,9 @@ fn a_highlight_and_a_shadow_leave_the_ball_round() {
     for specular_size in [0.12, 0.2, 0.3] {
         let mut s = Scene::new(800, 600);
         s.balls = vec![ball(420.6, 300.2, 24.0, YELLOW), ball(200.2, 180.9, 18.0, ORANGE)];
-        s.look = BallLook {
+        s.appearance = BallAppearance {
             specular_size,
-            ..BallLook::real()
+            ..BallAppearance::real()
         };
         let found = detector().detect(&s.paint());
         expect(&s, &found, &["yellow", "orange"]);
@@ -105,7 +105,7 @@ fn lime_green_is_green_and_yellow_is_yellow() {
         ball(330.5, 300.1, 20.0, LIME),
         ball(520.7, 200.4, 20.0, DARK_GREEN),
     ];
-    s.look = BallLook::real();
+    s.appearance = BallAppearance::real();
     let found = detector().detect(&s.paint());
     expect(&s, &found, &["yellow", "green", "green"]);
 }
@@ -201,7 +201,7 @@ fn a_ball_against_a_bin_of_another_colour_is_kept() {
     let mut s = Scene::new(800, 600);
     // Two balls side by side against a red bin, as a sort leaves them beside the bins.
     s.balls = vec![ball(300.4, 300.3, 20.0, YELLOW), ball(300.6, 340.2, 20.0, LIME)];
-    s.look = BallLook::real();
+    s.appearance = BallAppearance::real();
     let mut img = s.paint();
     for (x0, y0, w, h, rgb) in [(320u32, 250u32, 90u32, 140u32, [170u8, 40u8, 30u8])] {
         for y in y0..y0 + h {

@@ -3,6 +3,7 @@
 //! move, clamp it to the limits, send each servo its target with MOVE_TIME_WAIT_WRITE, then one
 //! broadcast MOVE_START so all three start together.
 
+use hephaestus_kinematics::units::{degrees, radians};
 use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 use std::time::Duration;
@@ -30,12 +31,12 @@ pub struct Lx224Joint {
 impl Lx224Joint {
     /// The joint angle of a position in ticks (rad).
     pub fn to_radians(&self, ticks: i16) -> f64 {
-        (self.direction * (ticks as f64 - self.zero_ticks) * DEG_PER_TICK).to_radians()
+        radians(self.direction * (ticks as f64 - self.zero_ticks) * DEG_PER_TICK)
     }
 
     /// The tick count for angle `q`, within the servo's 0–1000.
     pub fn to_ticks(&self, q: f64) -> u16 {
-        (self.zero_ticks + self.direction * q.to_degrees() / DEG_PER_TICK)
+        (self.zero_ticks + self.direction * degrees(q) / DEG_PER_TICK)
             .round()
             .clamp(0.0, 1000.0) as u16
     }
