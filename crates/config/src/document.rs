@@ -58,7 +58,7 @@ pub fn line_of(text: &str, path: &str) -> Option<usize> {
     line_as_written(text, path).or_else(|| {
         let (section, rest) = path.split_once('.').unwrap_or((path, ""));
         let (old, _) = crate::RENAMED_SECTIONS.iter().find(|(_, new)| *new == section)?;
-        line_as_written(text, &format!("{old}.{rest}").trim_end_matches('.').to_owned())
+        line_as_written(text, format!("{old}.{rest}").trim_end_matches('.'))
     })
 }
 

@@ -323,7 +323,7 @@ impl Writer {
                         }
                     }
                     if let Some(m) = s.measured {
-                        let error = (m - planned).abs().degrees(max());
+                        let error = degrees((m - planned).abs().max());
                         self.log("tracking/error_deg", &rerun::Scalars::single(error))?;
                     }
                     self.tool_path.push(f32s(&model.forward(&q)));
