@@ -249,16 +249,33 @@ impl<L: ArmLink> Arm<L> {
     /// Move to joint angles `q` along a quintic from where the arm is, as fast as the joint
     /// limits allow, and wait for arrival.
     pub fn move_jp(&mut self, q: &JointVector) -> Result<MoveReport, ArmError> {
+        self.move_jp_in(q, None)
+    }
+
+    /// [`Arm::move_jp`] taking `duration` s when given: refused when that is faster than the
+    /// joints' speed and acceleration limits allow.
+    pub fn move_jp_in(&mut self, q: &JointVector, duration: Option<f64>) -> Result<MoveReport, ArmError> {
         self.ready()?;
         self.check_limits(q)?;
         let start = self.measured_jp()?;
+        // Measured a hair past a limit (servo noise at a limit) is at the limit.
         let start = self.model.clamp_to_limits(&start);
-        let traj = PolynomialTrajectory::within_limits(
-            self.settings.kind,
-            &MotionState::at_rest(start.into()),
-            &MotionState::at_rest((*q).into()),
-            &arm_limits(&self.model),
-        )?;
+        let (from, to) = (
+            MotionState::at_rest(start.into()),
+            MotionState::at_rest((*q).into()),
+        );
+        let fastest =
+            PolynomialTrajectory::within_limits(self.settings.kind, &from, &to, &arm_limits(&self.model))?;
+        let traj = match duration {
+            None => fastest,
+            Some(d) if d + 1e-9 < fastest.duration() => {
+                return Err(ArmError::Motion(MotionError::TooFast {
+                    duration: d,
+                    shortest: fastest.duration(),
+                }));
+            }
+            Some(d) => PolynomialTrajectory::new(self.settings.kind, &from, &to, d)?,
+        };
         self.follow(&traj)
     }
 

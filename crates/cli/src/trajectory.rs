@@ -2,9 +2,9 @@
 
 use clap::{Args, ValueEnum};
 use hephaestus_kinematics::ArmModel;
-use hephaestus_motion::{MAX_SAMPLES, MotionState, PolynomialKind, PolynomialTrajectory, arm_limits};
+use hephaestus_motion::{MAX_SAMPLES, PlanError, PolynomialKind, PolynomialTrajectory, plan_joint_move};
 
-use crate::kinematics::{check_limits, three};
+use crate::kinematics::three;
 use crate::output::{CommandResult, Failure, Report};
 use crate::units::joints_in;
 
@@ -42,18 +42,14 @@ pub fn build(arm: &ArmModel, args: &TrajArgs, rad: bool) -> Result<PolynomialTra
     }
     let from = joints_in(&three(&args.from)?, rad);
     let to = joints_in(&three(&args.to)?, rad);
-    check_limits(arm, &from)?;
-    check_limits(arm, &to)?;
     let kind = match args.kind {
         Kind::Cubic => PolynomialKind::Cubic,
         Kind::Quintic => PolynomialKind::Quintic,
     };
-    let (start, end) = (MotionState::at_rest(from.into()), MotionState::at_rest(to.into()));
-    match args.duration {
-        Some(d) => PolynomialTrajectory::new(kind, &start, &end, d).map_err(Failure::bad_input),
-        None => PolynomialTrajectory::within_limits(kind, &start, &end, &arm_limits(arm))
-            .map_err(Failure::bad_input),
-    }
+    plan_joint_move(arm, kind, &from, &to, args.duration).map_err(|e| match e {
+        PlanError::Limits(v) => Failure::unmet(v),
+        e => Failure::bad_input(e),
+    })
 }
 
 pub fn traj(arm: &ArmModel, args: &TrajArgs, rad: bool) -> CommandResult {

@@ -446,7 +446,7 @@ fn jog_teach_and_measure_the_board_on_the_emulated_arm() {
         .collect();
     assert!(residuals.iter().all(|r| *r < 1.0), "{fit}");
     let shown = json(&["--config", cfg, "config", "--json"]);
-    let m = &shown["camera"]["board_to_robot"]["matrix"];
+    let m = &shown["workspace"]["board_to_robot"]["matrix"];
     let want = [
         [0.0, 1.0, 0.0, 50.0],
         [1.0, 0.0, 0.0, -100.0],

@@ -13,7 +13,7 @@ mod waypoints;
 
 use hephaestus_kinematics::{ArmModel, IkError};
 
-pub use samples::{MAX_SAMPLES, Samples};
+pub use samples::{MAX_SAMPLES, PlanError, Samples, plan_joint_move};
 pub use task::TaskLine;
 pub use trajectory::{
     MAX_DURATION_S, MIN_DURATION_S, MotionLimits, MotionState, PolynomialKind, PolynomialTrajectory,
@@ -45,6 +45,14 @@ pub enum MotionError {
     /// No duration keeps the motion within the limits.
     #[error("no duration keeps these boundary states within the limits")]
     NoFeasibleDuration,
+    /// A duration shorter than the joints' speed and acceleration limits allow.
+    #[error("{duration} s is faster than the joints' limits allow (at least {shortest:.3} s)")]
+    TooFast {
+        /// The duration asked for (s).
+        duration: f64,
+        /// The shortest within the limits (s).
+        shortest: f64,
+    },
     /// Fewer than two waypoints (or times).
     #[error("a trajectory needs at least 2 waypoints (and one time each), got {0}")]
     TooFewWaypoints(usize),

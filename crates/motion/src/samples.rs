@@ -7,7 +7,9 @@ use hephaestus_kinematics::units::deg;
 use serde::Serialize;
 use serde::ser::SerializeStruct;
 
-use crate::{MotionState, PolynomialKind, PolynomialTrajectory, Trajectory};
+use hephaestus_kinematics::{ArmModel, JointVector, LimitViolation};
+
+use crate::{MotionError, MotionState, PolynomialKind, PolynomialTrajectory, Trajectory, arm_limits};
 
 /// Most samples taken: 100 s at 1 kHz, a few megabytes of JSON.
 pub const MAX_SAMPLES: usize = 100_000;
@@ -56,6 +58,39 @@ impl<const N: usize> PolynomialTrajectory<N> {
             t,
         }
     }
+}
+
+/// Why a joint move cannot be planned.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum PlanError {
+    /// An end outside the joints' limits.
+    #[error(transparent)]
+    Limits(#[from] LimitViolation),
+    /// No trajectory between the ends (a duration out of range, none within the limits).
+    #[error(transparent)]
+    Motion(#[from] MotionError),
+}
+
+/// A move of `model`'s joints from rest at `from` to rest at `to` (rad), `kind`, in `duration`
+/// s or by default the shortest within the joints' speed and acceleration limits; both ends
+/// checked against the joints' limits. What `traj` plans and the Python package samples.
+pub fn plan_joint_move(
+    model: &ArmModel,
+    kind: PolynomialKind,
+    from: &JointVector,
+    to: &JointVector,
+    duration: Option<f64>,
+) -> Result<PolynomialTrajectory<3>, PlanError> {
+    model.check_limits(from)?;
+    model.check_limits(to)?;
+    let (start, end) = (
+        MotionState::at_rest((*from).into()),
+        MotionState::at_rest((*to).into()),
+    );
+    Ok(match duration {
+        Some(d) => PolynomialTrajectory::new(kind, &start, &end, d)?,
+        None => PolynomialTrajectory::within_limits(kind, &start, &end, &arm_limits(model))?,
+    })
 }
 
 /// Angles, speeds and accelerations in degrees, one row a sample.
