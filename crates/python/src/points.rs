@@ -5,6 +5,7 @@ use numpy::ndarray::Array2;
 use numpy::{AllowTypeChange, IntoPyArray, PyArray1, PyArray2, PyArrayLikeDyn};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use pyo3::types::{PyList, PyTuple};
 
 /// One point, or a batch.
 pub(crate) enum Points {
@@ -14,6 +15,18 @@ pub(crate) enum Points {
 
 /// `value` as one point (three numbers) or a batch (`(N, 3)`), named `what` in errors.
 pub(crate) fn points(value: &Bound<'_, PyAny>, what: &str) -> PyResult<Points> {
+    // A list or tuple of three numbers straight in: numpy's conversion costs a microsecond.
+    if (value.is_instance_of::<PyList>() || value.is_instance_of::<PyTuple>())
+        && let Ok(p) = value.extract::<[f64; 3]>()
+    {
+        return if p.iter().all(|v| v.is_finite()) {
+            Ok(Points::One(p))
+        } else {
+            Err(PyValueError::new_err(format!(
+                "{what}: values must be finite numbers"
+            )))
+        };
+    }
     let array: PyArrayLikeDyn<'_, f64, AllowTypeChange> = value.extract().map_err(|_| {
         PyValueError::new_err(format!(
             "{what}: expected three numbers or an (N, 3) array of numbers"

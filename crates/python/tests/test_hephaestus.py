@@ -7,6 +7,7 @@ import _thread
 import json
 import os
 import subprocess
+import sys
 import threading
 import time
 from pathlib import Path
@@ -198,3 +199,10 @@ def test_ctrl_c_during_a_move_stops_the_arm_and_raises_keyboard_interrupt():
         assert time.monotonic() - started < 3, "stopped well before the move's end"
         with pytest.raises(h.Error, match="stopped"):
             arm.move_to([100, 0, 140])
+
+
+def test_the_trajectory_example_runs_and_draws(tmp_path):
+    out = subprocess.run([sys.executable, str(ROOT / "examples" / "trajectory.py")], cwd=tmp_path,
+                         capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert (tmp_path / "trajectory.png").stat().st_size > 10_000
