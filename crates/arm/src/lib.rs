@@ -11,7 +11,9 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-use hephaestus_kinematics::{ArmModel, IkError, IkSolver, JointVector, LimitViolation, NumericOptions};
+use hephaestus_kinematics::{
+    ArmModel, BelowFloor, FLOOR_SLACK_MM, IkError, IkSolver, JointVector, LimitViolation, NumericOptions,
+};
 use hephaestus_link::{ArmLink, GripperOpening, LinkError, SharedClock, StopPolicy};
 use hephaestus_motion::{
     MotionError, MotionState, PolynomialKind, PolynomialTrajectory, TaskLine, Trajectory, WaypointTrajectory,
@@ -95,6 +97,9 @@ pub enum ArmError {
     /// A goal outside a joint's limits, refused before anything moved.
     #[error(transparent)]
     OutsideLimits(#[from] LimitViolation),
+    /// A move that would take the tool below the table, refused before anything moved.
+    #[error(transparent)]
+    BelowTable(#[from] BelowFloor),
     /// The user asked to stop (Ctrl-C, SIGTERM): the arm stopped where it was (then the link's
     /// stop policy: hold, or release the torque).
     #[error("interrupted: the arm stopped where it was")]
@@ -111,7 +116,7 @@ impl ArmError {
     pub fn is_refusal(&self) -> bool {
         matches!(
             self,
-            ArmError::Ik(_) | ArmError::OutsideLimits(_) | ArmError::Motion(_)
+            ArmError::Ik(_) | ArmError::OutsideLimits(_) | ArmError::BelowTable(_) | ArmError::Motion(_)
         )
     }
 }
@@ -334,6 +339,7 @@ impl<L: ArmLink> Arm<L> {
     /// Move the tool to `x` (mm): IK seeded by the present pose, then [`Arm::move_jp`].
     pub fn move_cp(&mut self, x: &Vector3<f64>) -> Result<MoveReport, ArmError> {
         self.ready()?;
+        self.model.check_floor(x)?;
         let seed = self.measured_jp()?;
         let q = self.model.solve_ik(x, &seed, &self.settings.solver)?.q;
         self.move_jp(&q)
@@ -354,9 +360,30 @@ impl<L: ArmLink> Arm<L> {
         self.follow(&traj)
     }
 
-    /// Stream `traj` at the configured rate, then wait for arrival at its end.
+    /// Refuse `traj` when the tool would pass below the table at any control tick: below the
+    /// floor, or (from a start already below it) lower than where it starts.
+    fn check_above_table(&self, traj: &impl Trajectory<3>) -> Result<(), ArmError> {
+        let period = 1.0 / self.settings.rate_hz;
+        let ticks = (traj.duration() / period).ceil() as usize;
+        let tool_at = |t: f64| self.model.forward(&traj.sample(t).q.into());
+        let floor = self.model.floor_z().min(tool_at(0.0).z);
+        for k in 0..=ticks {
+            let p = tool_at((k as f64 * period).min(traj.duration()));
+            if p.z < floor - FLOOR_SLACK_MM {
+                return Err(ArmError::BelowTable(BelowFloor {
+                    z_mm: p.z,
+                    floor_mm: self.model.floor_z(),
+                }));
+            }
+        }
+        Ok(())
+    }
+
+    /// Stream `traj` at the configured rate, then wait for arrival at its end. Refused before
+    /// anything moves when it would take the tool below the table.
     pub fn follow(&mut self, traj: &impl Trajectory<3>) -> Result<MoveReport, ArmError> {
         self.ready()?;
+        self.check_above_table(traj)?;
         let period = Duration::from_secs_f64(1.0 / self.settings.rate_hz);
         let t0 = self.clock.now();
         let duration = traj.duration();

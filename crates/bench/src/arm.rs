@@ -118,6 +118,27 @@ pub fn arrival<L: ArmLink>(arm: &mut Arm<L>, report: &MoveReport) -> Result<Arri
     })
 }
 
+/// How far inside the joints' limits a taught pose is stored (rad): half a degree.
+const TEACH_MARGIN_RAD: f64 = 0.5 * std::f64::consts::PI / 180.0;
+
+/// The joint angles once the arm is still: readings 50 ms apart until two agree within a tenth
+/// of a degree (at most 2 s; then the last), so a pose taught right after a move is not one
+/// read on the way.
+fn settled_pose<L: ArmLink>(arm: &mut Arm<L>) -> Result<hephaestus_kinematics::JointVector, ArmError> {
+    let still = 0.1 * std::f64::consts::PI / 180.0;
+    let mut last = arm.measured_jp()?;
+    for _ in 0..40 {
+        let clock = arm.clock();
+        clock.sleep_until(clock.now() + std::time::Duration::from_millis(50));
+        let now = arm.measured_jp()?;
+        if (now - last).amax() <= still {
+            return Ok(now);
+        }
+        last = now;
+    }
+    Ok(last)
+}
+
 /// What [`teach`] stores the tool's position as.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Taught {
@@ -156,7 +177,13 @@ impl fmt::Display for Lesson {
 /// Store where the tool is now as `what` in the configuration file at `path`: its comments and
 /// layout kept, the whole file checked before it replaces the old one.
 pub fn teach<L: ArmLink>(arm: &mut Arm<L>, path: &Path, what: &Taught) -> Result<Lesson, BenchError> {
-    let p = arm.measured_cp()?;
+    let q = settled_pose(arm)?;
+    // Stored a little inside the limits: a pose read a hair past one (servo noise at a limit)
+    // would be one the loader refuses, and no command could read the file again.
+    let model = arm.model();
+    let q = model.clamp_within(&q, TEACH_MARGIN_RAD);
+    let p = model.forward(&q);
+    model.check_floor(&p).map_err(ArmError::from)?;
     let position = [p.x, p.y, p.z];
     let setting = match what {
         Taught::Home => Setting::Home(position),
@@ -234,19 +261,34 @@ pub enum Jog {
     },
 }
 
-/// Take one jog step from where the arm is, every move checked against the reach and the joint
-/// limits: a refused step ([`ArmError::is_refusal`]) leaves the arm where it was.
+/// Where a jog step starts: the arm's setpoint (where it was told to be: steps from the
+/// measured pose drift with every servo's sag), a little inside the joints' limits (a pose read
+/// at a limit must not refuse the step that leaves it).
+fn jog_origin<L: ArmLink>(arm: &mut Arm<L>) -> Result<hephaestus_kinematics::JointVector, ArmError> {
+    let q = match arm.link_mut().setpoint_js() {
+        Ok(js) => arm.model().from_actuator(&js.position),
+        Err(_) => arm.measured_jp()?,
+    };
+    Ok(arm.model().clamp_within(&q, JOG_MARGIN_RAD))
+}
+
+/// How far inside the limits a jog starts (rad): a twentieth of a degree.
+const JOG_MARGIN_RAD: f64 = 0.05 * std::f64::consts::PI / 180.0;
+
+/// Take one jog step from where the arm was told to be, every move checked against the reach,
+/// the joint limits and the table: a refused step ([`ArmError::is_refusal`]) leaves the arm
+/// where it was.
 pub fn jog<L: ArmLink>(arm: &mut Arm<L>, step: Jog) -> Result<MoveReport, ArmError> {
+    let mut q = jog_origin(arm)?;
     match step {
         Jog::Tool { axis, step_mm } => {
-            let mut target = arm.measured_cp()?;
+            let mut target = arm.model().forward(&q);
             if let Some(x) = target.get_mut(axis) {
                 *x += step_mm;
             }
             arm.move_cp(&target)
         }
         Jog::Joint { joint, step_rad } => {
-            let mut q = arm.measured_jp()?;
             if let Some(x) = q.get_mut(joint) {
                 *x += step_rad;
             }

@@ -72,6 +72,60 @@ fn arm_over_udp_moves_to_a_target() {
 }
 
 #[test]
+fn the_tool_never_goes_below_the_table_and_a_pose_at_a_limit_is_taught_inside_it() {
+    let emu = emulate(&["--udp", "127.0.0.1:0"]);
+    let link = emu.address.clone();
+    // A target below the table is refused, exit 3, and the arm stays.
+    let before = json(&["arm", "--link", &link, "state", "--json"]);
+    let out = run(&["arm", "--link", &link, "move-to", "100", "0", "-20"]);
+    assert_eq!(out.status.code(), Some(3));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("below the table"),
+        "{out:?}"
+    );
+    let after = json(&["arm", "--link", &link, "state", "--json"]);
+    assert!((before["q_deg"][1].as_f64().unwrap() - after["q_deg"][1].as_f64().unwrap()).abs() < 0.5);
+    // Jogging down 5 mm at a time from 20 mm over the table: the steps below it are refused.
+    json(&["arm", "--link", &link, "move-to", "150", "0", "20", "--json"]);
+    let out = run_with_keys(&["arm", "--link", &link, "jog", "--json"], &"f".repeat(8));
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let jogged: Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(jogged["moves"], 4, "{jogged}");
+    assert_eq!(jogged["refused"], 4, "{jogged}");
+    assert!(jogged["position_mm"][2].as_f64().unwrap() > -1.0, "{jogged}");
+    // Base at −90° (its limit, read a hair past it): the home taught there loads again.
+    json(&[
+        "arm",
+        "--link",
+        &link,
+        "move-joints",
+        "-90",
+        "30",
+        "-10",
+        "--json",
+    ]);
+    let dir = common::scratch("floor");
+    let config = dir.join("hephaestus.toml");
+    std::fs::write(&config, run(&["config"]).stdout).unwrap();
+    let cfg = common::s(&config);
+    let taught = json(&["--config", cfg, "arm", "--link", &link, "teach", "home", "--json"]);
+    assert!(taught["position_mm"][2].as_f64().unwrap() > 0.0, "{taught}");
+    assert_eq!(run(&["--config", cfg, "config"]).status.code(), Some(0));
+    // A home below the table is refused by the loader, naming the key.
+    let text = std::fs::read_to_string(&config).unwrap();
+    let low = dir.join("low.toml");
+    let home = text.lines().find(|l| l.starts_with("home_mm")).unwrap();
+    std::fs::write(&low, text.replace(home, "home_mm = [150.0, 0.0, -5.0]")).unwrap();
+    let out = run(&["--config", common::s(&low), "fk", "0", "0", "0"]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("sorter.home_mm") && err.contains("below the table"),
+        "{err}"
+    );
+}
+
+#[test]
 fn a_silent_arm_is_a_clear_error_not_a_hang() {
     let emu = emulate(&["--udp", "127.0.0.1:0", "--fault", "silent"]);
     let t0 = Instant::now();

@@ -55,6 +55,13 @@ fn fixtures(name: &str) -> common::Scratch {
     std::fs::write(dir.join("ext.toml"), EXTRINSICS).unwrap();
     std::fs::write(dir.join("targets.csv"), "100,0,140\n").unwrap();
     std::fs::write(dir.join("not-an-image.png"), "hello").unwrap();
+    // Half of a real frame's JPEG: what a camera that hung up mid-frame leaves.
+    let mut jpeg = Vec::new();
+    image::open(dir.join("frame.png"))
+        .unwrap()
+        .write_to(&mut std::io::Cursor::new(&mut jpeg), image::ImageFormat::Jpeg)
+        .unwrap();
+    std::fs::write(dir.join("half.jpg"), &jpeg[..jpeg.len() / 2]).unwrap();
     let config = run(&["config"]);
     assert!(config.status.success());
     std::fs::write(dir.join("full.toml"), &config.stdout).unwrap();
@@ -232,6 +239,8 @@ fn bad_files_are_refused_without_reading_them_whole() {
             ("detect fifo", 2, "FIFO"),
             ("detect /dev/zero", 2, "character device"),
             ("detect not-an-image.png", 2, "cannot read image not-an-image.png"),
+            ("detect half.jpg", 2, "cut short"),
+            ("undistort half.jpg --camera cam.toml --out u.png", 2, "cut short"),
             (
                 "locate 1 2 --camera /dev/zero --extrinsics ext.toml",
                 2,
@@ -335,6 +344,8 @@ fn bad_configurations_name_the_key_and_line() {
             "sorter.home_mm",
         ),
         ("square_mm = 25.0", "square_mm = 1e308", "workspace.square_mm"),
+        ("min_tool_z_mm = 0.0", "min_tool_z_mm = nan", "arm.min_tool_z_mm"),
+        ("min_tool_z_mm = 0.0", "min_tool_z_mm = 1e9", "arm.min_tool_z_mm"),
     ];
     let mut cases = Vec::new();
     for (k, (from, to, says)) in variants.iter().enumerate() {

@@ -4,7 +4,7 @@
 //! not at all.
 
 use std::fs::File;
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::{BufRead, Read, Write};
 use std::path::{Path, PathBuf};
 
 use image::RgbImage;
@@ -143,17 +143,30 @@ pub fn read_text(path: &Path, limit: u64) -> Result<String, FileError> {
 }
 
 /// An image file (PNG or JPEG) as 8-bit RGB, refusing what is not a regular file, files over
-/// [`IMAGE_FILE_LIMIT`] and images over [`IMAGE_SIDE_LIMIT`] pixels a side.
+/// [`IMAGE_FILE_LIMIT`], images over [`IMAGE_SIDE_LIMIT`] pixels a side and JPEGs cut short.
 pub fn load_image(path: &Path) -> Result<RgbImage, FileError> {
+    let bytes = read_bytes(path, IMAGE_FILE_LIMIT)?;
+    decode_image(&bytes, path)
+}
+
+/// PNG or JPEG bytes (of `origin`, for errors) as 8-bit RGB, within the same bounds as
+/// [`load_image`].
+pub fn decode_image(bytes: &[u8], origin: &Path) -> Result<RgbImage, FileError> {
     let bad = |source| FileError::Image {
-        path: path.to_owned(),
+        path: origin.to_owned(),
         source,
     };
-    let file = open_regular(path, IMAGE_FILE_LIMIT)?;
-    let mut reader = image::ImageReader::new(BufReader::new(file))
+    if hephaestus_webcam::truncated_jpeg(bytes) {
+        let cut = image::error::DecodingError::new(
+            image::error::ImageFormatHint::Exact(image::ImageFormat::Jpeg),
+            "the JPEG is cut short (no end-of-image marker)",
+        );
+        return Err(bad(image::ImageError::Decoding(cut)));
+    }
+    let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
         .with_guessed_format()
         .map_err(|source| FileError::Io {
-            path: path.to_owned(),
+            path: origin.to_owned(),
             source,
         })?;
     let mut limits = image::Limits::default();
@@ -265,6 +278,20 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_jpeg_cut_short_is_an_error_not_a_grey_picture() {
+        let dir = tempfile::tempdir().unwrap();
+        let picture = RgbImage::from_fn(64, 48, |x, y| image::Rgb([x as u8 * 4, y as u8 * 5, 90]));
+        let whole = dir.path().join("whole.jpg");
+        save_image(&whole, &picture).unwrap();
+        assert_eq!(load_image(&whole).unwrap().dimensions(), (64, 48));
+        let bytes = std::fs::read(&whole).unwrap();
+        let half = dir.path().join("half.jpg");
+        std::fs::write(&half, &bytes[..bytes.len() / 2]).unwrap();
+        let err = load_image(&half).unwrap_err().to_string();
+        assert!(err.contains("half.jpg") && err.contains("cut short"), "{err}");
+    }
 
     #[test]
     fn an_endless_line_is_refused_not_buffered() {

@@ -182,9 +182,19 @@ impl Config {
                     reason: format!("({}, {}, {}) mm cannot be reached: {e}", p[0], p[1], p[2]),
                 })
         };
+        let above_table = |key: String, p: [f64; 3]| {
+            model
+                .check_floor(&Vector3::from(p))
+                .map_err(|e| SectionError::Across {
+                    key,
+                    reason: e.to_string(),
+                })
+        };
         reach("sorter.home_mm".into(), self.sorter.home_mm)?;
+        above_table("sorter.home_mm".into(), self.sorter.home_mm)?;
         for (i, b) in self.sorter.bins.iter().enumerate() {
             reach(format!("sorter.bins[{i}].drop_mm"), b.drop_mm)?;
+            above_table(format!("sorter.bins[{i}].drop_mm"), b.drop_mm)?;
         }
         Ok(())
     }

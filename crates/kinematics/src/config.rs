@@ -66,6 +66,10 @@ pub struct ArmConfig {
     pub joints: Vec<JointConfig>,
     /// The firmware's calibration (homing) pose.
     pub homing_pose_deg: [f64; 3],
+    /// The lowest the tool point may go, robot frame z (mm): the table's surface, 0 for the
+    /// course's bench. Every move, jog and taught pose keeps to it.
+    #[serde(default)]
+    pub min_tool_z_mm: f64,
 }
 
 impl Default for ArmConfig {
@@ -100,6 +104,7 @@ impl Default for ArmConfig {
                 joint("elbow", 0.0, 90.0, 100.0, 0.0, -90.0, 63.0),
             ],
             homing_pose_deg: [-90.0, 86.14, 33.71],
+            min_tool_z_mm: 0.0,
         }
     }
 }
@@ -210,10 +215,19 @@ impl ArmConfig {
                 });
             }
         }
+        if self.min_tool_z_mm.is_nan() || self.min_tool_z_mm.abs() > MAX_LENGTH_MM {
+            return Err(ModelError::OutOfRange {
+                key: "arm.min_tool_z_mm".into(),
+                value: self.min_tool_z_mm,
+                min: -MAX_LENGTH_MM,
+                max: MAX_LENGTH_MM,
+            });
+        }
         Ok(ArmModel::new(
             self.base.to_row(),
             joints,
-            self.homing_pose_deg.map(f64::to_radians).into(),
-        ))
+            self.homing_pose_deg.map(radians).into(),
+        )
+        .with_floor(self.min_tool_z_mm))
     }
 }

@@ -27,6 +27,8 @@ pub use forward::Frames;
 pub use inverse::{
     BaseSide, Elbow, IkBranch, IkBranches, IkError, IkSolution, IkSolver, NumericOptions, SteppingOptions,
 };
-pub use model::{ArmModel, DhRow, Joint, JointLimits, JointVector, LimitViolation, ModelError};
+pub use model::{
+    ArmModel, BelowFloor, DhRow, FLOOR_SLACK_MM, Joint, JointLimits, JointVector, LimitViolation, ModelError,
+};
 pub use report::{ForwardReport, IkReport, JacobianReport};
 pub use shape::{GRIPPER_LENGTH_MM, LinkShape};

@@ -168,6 +168,22 @@ pub struct ArmModel {
     pub(crate) base_transform: IsometryMatrix3<f64>,
     pub(crate) joints: [Joint; 3],
     pub(crate) homing_pose: JointVector,
+    /// The lowest the tool point may go (robot frame z, mm): the table.
+    pub(crate) floor_z: f64,
+}
+
+/// Rounding allowed below the floor (mm): a grasp planned at the floor must not be refused for
+/// a last digit.
+pub const FLOOR_SLACK_MM: f64 = 1e-6;
+
+/// A tool position below the table.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error("the tool would be at z = {z_mm:.1} mm, below the table (arm.min_tool_z_mm = {floor_mm} mm)")]
+pub struct BelowFloor {
+    /// Where it would be (mm).
+    pub z_mm: f64,
+    /// The floor (mm).
+    pub floor_mm: f64,
 }
 
 /// Invalid arm description; each variant names the configuration key at fault.
@@ -229,6 +245,30 @@ impl ArmModel {
             base_transform,
             joints,
             homing_pose,
+            floor_z: 0.0,
+        }
+    }
+
+    /// This arm with its tool kept at or above `z` (mm, robot frame): the table's height.
+    pub fn with_floor(mut self, z: f64) -> Self {
+        self.floor_z = z;
+        self
+    }
+
+    /// The lowest the tool point may go (robot frame z, mm).
+    pub fn floor_z(&self) -> f64 {
+        self.floor_z
+    }
+
+    /// `p` (a tool position, mm) at or above the floor, or how far below it is.
+    pub fn check_floor(&self, p: &Vector3<f64>) -> Result<(), BelowFloor> {
+        if p.z >= self.floor_z - FLOOR_SLACK_MM {
+            Ok(())
+        } else {
+            Err(BelowFloor {
+                z_mm: p.z,
+                floor_mm: self.floor_z,
+            })
         }
     }
 
@@ -289,6 +329,20 @@ impl ArmModel {
                 limits: self.joints[i].limits,
             }),
         }
+    }
+
+    /// `q` with every joint moved to at least `margin` (rad) inside its limits (to the middle of a
+    /// range narrower than twice that).
+    pub fn clamp_within(&self, q: &JointVector, margin: f64) -> JointVector {
+        JointVector::from_fn(|i, _| {
+            let l = self.joints[i].limits;
+            let (lo, hi) = (l.min + margin, l.max - margin);
+            if lo <= hi {
+                q[i].clamp(lo, hi)
+            } else {
+                0.5 * (l.min + l.max)
+            }
+        })
     }
 
     /// `q` with every joint moved into its limits.

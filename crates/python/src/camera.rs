@@ -62,20 +62,9 @@ pub fn load_image<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, Py
 /// PNG or JPEG bytes (a camera's `/frame.jpg`) as an `(H, W, 3)` uint8 RGB array.
 #[pyfunction]
 pub fn decode_image<'py>(py: Python<'py>, data: &[u8]) -> PyResult<Bound<'py, PyArray3<u8>>> {
-    let side = hephaestus_camera::MAX_IMAGE_SIDE;
     let image = py
-        .detach(|| {
-            let mut reader = image::ImageReader::new(std::io::Cursor::new(data)).with_guessed_format()?;
-            let mut limits = image::Limits::default();
-            limits.max_image_width = Some(side);
-            limits.max_image_height = Some(side);
-            reader.limits(limits);
-            reader
-                .decode()
-                .map(|i| i.to_rgb8())
-                .map_err(std::io::Error::other)
-        })
-        .map_err(|e| error(Kind::Camera, format!("cannot decode the image: {e}")))?;
+        .detach(|| hephaestus_config::files::decode_image(data, Path::new("the image")))
+        .map_err(|e| error(Kind::Camera, e))?;
     array_of(py, image)
 }
 

@@ -42,6 +42,27 @@ impl PixelLayout {
     }
 }
 
+/// Whether `bytes` is a JPEG cut short: it starts as one (SOI, `FF D8`) but does not end with
+/// its end-of-image marker (`FF D9`, padding after it allowed). The decoder fills what a cut
+/// JPEG lacks with grey and reports success; a camera that hung up mid-frame must be an error.
+///
+/// ```
+/// use hephaestus_webcam::truncated_jpeg;
+/// assert!(truncated_jpeg(&[0xFF, 0xD8, 0xFF, 0xE0, 1, 2, 3]));
+/// assert!(!truncated_jpeg(&[0xFF, 0xD8, 9, 0xFF, 0xD9, 0, 0]));
+/// assert!(!truncated_jpeg(b"\x89PNG"));
+/// ```
+pub fn truncated_jpeg(bytes: &[u8]) -> bool {
+    if !bytes.starts_with(&[0xFF, 0xD8]) {
+        return false;
+    }
+    let end = bytes
+        .iter()
+        .rposition(|&b| !matches!(b, 0x00 | b'\r' | b'\n'))
+        .map_or(0, |i| i + 1);
+    !bytes[..end].ends_with(&[0xFF, 0xD9])
+}
+
 /// Decode one frame of `layout`, `width` × `height` pixels with `stride` bytes per row
 /// (ignored for JPEG), into RGB.
 pub fn decode(
@@ -93,6 +114,12 @@ pub fn decode(
             Ok(RgbImage::from_raw(width, height, out).expect("sized above"))
         }
         PixelLayout::Jpeg => {
+            if truncated_jpeg(bytes) {
+                return Err(WebcamError::Decode(format!(
+                    "a JPEG cut short ({} bytes, no end marker)",
+                    bytes.len()
+                )));
+            }
             let img = image::load_from_memory_with_format(bytes, image::ImageFormat::Jpeg)
                 .map_err(WebcamError::from)?
                 .into_rgb8();
@@ -207,9 +234,15 @@ mod tests {
             Err(WebcamError::Decode(_))
         ));
         assert!(matches!(
-            decode(PixelLayout::Jpeg, 64, 48, 0, &[0xFF, 0xD8, 1, 2]),
+            decode(PixelLayout::Jpeg, 64, 48, 0, &[0xFF, 0xD8, 1, 2, 0xFF, 0xD9]),
             Err(WebcamError::Image(_))
         ));
+        // Half a frame (which the decoder may fill with grey and accept): refused, said so.
+        let half = &jpeg[..jpeg.len() / 2];
+        match decode(PixelLayout::Jpeg, 64, 48, 0, half) {
+            Err(WebcamError::Decode(why)) => assert!(why.contains("cut short"), "{why}"),
+            other => panic!("{other:?}"),
+        }
     }
 
     #[test]

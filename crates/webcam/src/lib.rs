@@ -15,7 +15,7 @@ mod v4l2;
 use std::path::PathBuf;
 use std::time::Duration;
 
-pub use decode::{PixelLayout, decode};
+pub use decode::{PixelLayout, decode, truncated_jpeg};
 pub use info::{CameraInfo, FormatInfo};
 pub use network::NetworkCamera;
 #[cfg(target_os = "linux")]

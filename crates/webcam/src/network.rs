@@ -253,6 +253,12 @@ fn next_part(reader: &mut impl BufRead, marker: &str) -> Result<Option<Vec<u8>>,
 
 /// A JPEG (or any format the image crate reads) into RGB, within an allocation bound.
 fn decode_jpeg(bytes: &[u8]) -> Result<RgbImage, WebcamError> {
+    if crate::truncated_jpeg(bytes) {
+        return Err(WebcamError::Decode(format!(
+            "the camera sent a JPEG cut short ({} bytes, no end marker)",
+            bytes.len()
+        )));
+    }
     let mut reader = image::ImageReader::new(std::io::Cursor::new(bytes))
         .with_guessed_format()
         .map_err(|e| WebcamError::Image(image::ImageError::IoError(e)))?;
