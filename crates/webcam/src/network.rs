@@ -48,12 +48,7 @@ impl NetworkCamera {
                 "only http:// URLs are served by cameras on a LAN (no TLS here)",
             ));
         }
-        let agent: ureq::Agent = ureq::Agent::config_builder()
-            .timeout_connect(Some(options.timeout))
-            .timeout_recv_response(Some(options.timeout))
-            .timeout_recv_body(Some(options.timeout))
-            .build()
-            .into();
+        let agent = agent(options.timeout, Some(options.timeout));
         let mut response = agent.get(url).call().map_err(|e| network(url, e))?;
         let content_type = response
             .headers()
@@ -64,6 +59,13 @@ impl NetworkCamera {
         // The first frame, checked: the answer to this request, or a stream's first part
         // (whenever it came: the stream is checked, not waited on).
         let (source, first) = if let Some(boundary) = multipart_boundary(&content_type) {
+            // A stream is one body that never ends: asked for again without a time for the
+            // whole body, each frame waited for (at most `timeout`) as it is read.
+            drop(response);
+            let response = self::agent(options.timeout, None)
+                .get(url)
+                .call()
+                .map_err(|e| network(url, e))?;
             let newest = Arc::new(Newest::default());
             let reader = BufReader::new(response.into_body().into_reader());
             let keep = newest.clone();
@@ -98,6 +100,17 @@ impl NetworkCamera {
         };
         frame_of(&self.url, &bytes, self.options)
     }
+}
+
+/// An HTTP client waiting at most `timeout` to connect and for an answer's head, and `body`
+/// for a whole body (none: a stream's).
+fn agent(timeout: Duration, body: Option<Duration>) -> ureq::Agent {
+    ureq::Agent::config_builder()
+        .timeout_connect(Some(timeout))
+        .timeout_recv_response(Some(timeout))
+        .timeout_recv_body(body)
+        .build()
+        .into()
 }
 
 fn network(url: &str, e: impl Into<Box<dyn std::error::Error + Send + Sync>>) -> WebcamError {
@@ -382,6 +395,53 @@ mod tests {
             );
             assert!(end.to_string().contains("ended its stream"), "{end}");
         }
+    }
+
+    #[test]
+    fn a_stream_runs_past_the_timeout_frame_by_frame() {
+        // A part every 100 ms for 3 s: longer than the 1 s a frame may take.
+        let listener = TcpListener::bind("127.0.0.1:0").expect("binds");
+        let addr = listener.local_addr().expect("has an address");
+        std::thread::spawn(move || {
+            for stream in listener.incoming() {
+                let Ok(mut stream) = stream else { return };
+                let mut request = [0u8; 1024];
+                let _ = stream.read(&mut request);
+                std::thread::spawn(move || {
+                    let head =
+                        b"HTTP/1.1 200 OK\r\nContent-Type: multipart/x-mixed-replace; boundary=f\r\n\r\n";
+                    if stream.write_all(head).is_err() {
+                        return;
+                    }
+                    for k in 0..30u8 {
+                        let body = jpeg(32, 24, k * 8);
+                        let mut part = format!(
+                            "--f\r\nContent-Type: image/jpeg\r\nContent-Length: {}\r\n\r\n",
+                            body.len()
+                        )
+                        .into_bytes();
+                        part.extend_from_slice(&body);
+                        part.extend_from_slice(b"\r\n");
+                        if stream.write_all(&part).is_err() {
+                            return;
+                        }
+                        std::thread::sleep(Duration::from_millis(100));
+                    }
+                });
+            }
+        });
+        let options = WebcamOptions {
+            timeout: Duration::from_secs(1),
+            ..options()
+        };
+        let mut camera = NetworkCamera::open(&format!("http://{addr}/stream"), options).expect("opens");
+        let t0 = Instant::now();
+        let mut frames = 0;
+        while t0.elapsed() < Duration::from_millis(2500) {
+            camera.frame().expect("a frame, however long the stream has run");
+            frames += 1;
+        }
+        assert!(frames >= 15, "{frames} frames in 2.5 s");
     }
 
     #[test]

@@ -16,14 +16,13 @@
 //! and a real HTTP camera client.
 
 use std::net::SocketAddr;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
-use std::thread::JoinHandle;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use hephaestus_camera::Board;
 use hephaestus_kinematics::ArmModel;
 use hephaestus_link::{SharedClock, WallClock};
+use hephaestus_serve::{Limits, Reply, Request, Server};
 use hephaestus_sim::{
     BallPlace, BoardPlace, FaultPlan, FirmwareServer, Lighting, SceneSpec, World, held_board_pose,
     mounted_renderer,
@@ -76,10 +75,15 @@ pub struct WorkstationOptions {
 /// A running emulated workstation; stops when dropped.
 pub struct Workstation {
     firmware: FirmwareServer,
-    http: SocketAddr,
-    stop: Arc<AtomicBool>,
-    thread: Option<JoinHandle<()>>,
+    http: Server,
 }
+
+/// The newest frame served, and when it was rendered: requests within a frame's time share it
+/// (a burst of requests costs one render, not one each).
+type FrameCache = Mutex<Option<(Instant, Arc<Vec<u8>>)>>;
+
+/// How long a rendered frame is served again (a webcam's 30 frames a second).
+const FRAME_TIME: Duration = Duration::from_millis(33);
 
 impl Workstation {
     /// Start the world, its firmware on UDP and its camera on HTTP.
@@ -101,47 +105,25 @@ impl Workstation {
                     source,
                 }
             })?;
-        let server = tiny_http::Server::http(&options.http).map_err(|e| WorkstationError::Http {
+        let (world, rng) = (
+            Mutex::new(world),
+            Mutex::new(SmallRng::seed_from_u64(options.seed)),
+        );
+        let cache: FrameCache = Mutex::new(None);
+        let http = Server::spawn(&options.http, Limits::default(), move |request| {
+            match world.lock() {
+                Ok(mut world) => match rng.lock() {
+                    Ok(mut rng) => answer(&mut world, &request, &mut rng, &cache),
+                    Err(_) => Reply::text(500, "the world stopped"),
+                },
+                Err(_) => Reply::text(500, "the world stopped"),
+            }
+        })
+        .map_err(|e| WorkstationError::Http {
             addr: options.http.clone(),
             message: e.to_string(),
         })?;
-        let http = server
-            .server_addr()
-            .to_ip()
-            .ok_or_else(|| WorkstationError::Http {
-                addr: options.http.clone(),
-                message: "not an IP address".into(),
-            })?;
-        let stop = Arc::new(AtomicBool::new(false));
-        let thread = {
-            let (stop, world) = (stop.clone(), Arc::new(Mutex::new(world)));
-            let mut rng = SmallRng::seed_from_u64(options.seed);
-            std::thread::Builder::new()
-                .name("camera-http".into())
-                .spawn(move || {
-                    while !stop.load(Ordering::Relaxed) {
-                        let Ok(Some(request)) = server.recv_timeout(Duration::from_millis(50)) else {
-                            continue;
-                        };
-                        let reply = match world.lock() {
-                            Ok(mut world) => answer(&mut world, request.method(), request.url(), &mut rng),
-                            Err(_) => Reply::text(500, "the world stopped"),
-                        };
-                        // A client that hung up is no reason to stop serving the others.
-                        let _ = request.respond(reply.into_response());
-                    }
-                })
-                .map_err(|e| WorkstationError::Http {
-                    addr: options.http.clone(),
-                    message: e.to_string(),
-                })?
-        };
-        Ok(Workstation {
-            firmware,
-            http,
-            stop,
-            thread: Some(thread),
-        })
+        Ok(Workstation { firmware, http })
     }
 
     /// The firmware's address.
@@ -151,23 +133,12 @@ impl Workstation {
 
     /// The camera's address.
     pub fn http_addr(&self) -> SocketAddr {
-        self.http
+        self.http.addr()
     }
 
     /// Serve until the process ends.
-    pub fn wait(mut self) {
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
-    }
-}
-
-impl Drop for Workstation {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::Relaxed);
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
+    pub fn wait(self) {
+        self.http.wait();
     }
 }
 
@@ -186,30 +157,22 @@ fn balls(n: usize, seed: u64, bins: Vec<Bin>) -> SceneSpec {
     }
 }
 
-/// An answer: status, content type, body.
-struct Reply {
-    status: u16,
-    content_type: &'static str,
-    body: Vec<u8>,
-}
-
-impl Reply {
-    fn text(status: u16, message: &str) -> Reply {
-        Reply {
-            status,
-            content_type: "text/plain; charset=utf-8",
-            body: format!("{message}\n").into_bytes(),
-        }
+/// The mounted camera's view as a JPEG: the cached one while it is fresh, else rendered now.
+fn frame_jpeg(world: &mut World, cache: &FrameCache) -> Result<Arc<Vec<u8>>, image::ImageError> {
+    if let Ok(cached) = cache.lock()
+        && let Some((at, jpeg)) = cached.as_ref()
+        && at.elapsed() < FRAME_TIME
+    {
+        return Ok(jpeg.clone());
     }
-
-    fn into_response(self) -> tiny_http::Response<std::io::Cursor<Vec<u8>>> {
-        let mut response = tiny_http::Response::from_data(self.body).with_status_code(self.status);
-        if let Ok(header) = tiny_http::Header::from_bytes(&b"Content-Type"[..], self.content_type.as_bytes())
-        {
-            response.add_header(header);
-        }
-        response
+    let frame = world.frame();
+    let mut jpeg = Vec::new();
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, 90).encode_image(&frame)?;
+    let jpeg = Arc::new(jpeg);
+    if let Ok(mut cached) = cache.lock() {
+        *cached = Some((Instant::now(), jpeg.clone()));
     }
+    Ok(jpeg)
 }
 
 /// One ball of `GET /truth`.
@@ -220,31 +183,25 @@ struct TruthBall {
     in_bin: Option<BallColor>,
 }
 
-/// The answer to `method url` (path and query).
-fn answer(world: &mut World, method: &tiny_http::Method, url: &str, rng: &mut SmallRng) -> Reply {
-    use tiny_http::Method::{Get, Post};
-    let (path, query) = url.split_once('?').unwrap_or((url, ""));
-    let param = |key: &str| {
-        query
-            .split('&')
-            .filter_map(|kv| kv.split_once('='))
-            .find(|(k, _)| *k == key)
-            .map(|(_, v)| v)
-    };
-    match (method, path) {
-        (Get, "/frame.jpg") => {
-            let frame = world.frame();
-            let mut jpeg = Vec::new();
-            match image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, 90).encode_image(&frame) {
-                Ok(()) => Reply {
-                    status: 200,
-                    content_type: "image/jpeg",
-                    body: jpeg,
-                },
-                Err(e) => Reply::text(500, &format!("cannot encode the frame: {e}")),
-            }
-        }
-        (Post, "/board") => match param("pose") {
+/// The answer to `request`.
+fn answer(world: &mut World, request: &Request, rng: &mut SmallRng, cache: &FrameCache) -> Reply {
+    let param = |key: &str| request.param(key);
+    if request.method == "POST"
+        && let Ok(mut cached) = cache.lock()
+    {
+        // The world changes: the next frame shows it.
+        *cached = None;
+    }
+    match (request.method.as_str(), request.path.as_str()) {
+        ("GET", "/frame.jpg") => match frame_jpeg(world, cache) {
+            Ok(jpeg) => Reply {
+                status: 200,
+                content_type: "image/jpeg",
+                body: jpeg.to_vec(),
+            },
+            Err(e) => Reply::text(500, &format!("cannot encode the frame: {e}")),
+        },
+        ("POST", "/board") => match param("pose") {
             Some("random") => {
                 let a = rng.random_range(0.0..12.0);
                 world.board = BoardPlace::Held(held_board_pose(&Board::printed(), a));
@@ -256,7 +213,7 @@ fn answer(world: &mut World, method: &tiny_http::Method, url: &str, rng: &mut Sm
             }
             _ => Reply::text(400, "pose must be random or table"),
         },
-        (Post, "/balls") => {
+        ("POST", "/balls") => {
             let n = param("n").and_then(|v| v.parse::<usize>().ok());
             let seed = param("seed").map_or(Some(0), |v| v.parse::<u64>().ok());
             match (n, seed) {
@@ -269,7 +226,7 @@ fn answer(world: &mut World, method: &tiny_http::Method, url: &str, rng: &mut Sm
                 _ => Reply::text(400, "n must be 1–12 and seed a whole number"),
             }
         }
-        (Get, "/truth") => {
+        ("GET", "/truth") => {
             world.sync();
             let balls: Vec<TruthBall> = world
                 .balls
