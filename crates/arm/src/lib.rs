@@ -121,6 +121,12 @@ impl ArmError {
     }
 }
 
+/// The tool's speed on a straight move near the table (mm/s), its shortest duration (s), and
+/// the spacing of its IK points (mm).
+const LINE_SPEED_MM_S: f64 = 60.0;
+const LINE_MIN_S: f64 = 0.5;
+const LINE_STEP_MM: f64 = 5.0;
+
 /// One tick of a followed move: time since its start, planned and (if read) measured angles.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackingSample {
@@ -336,13 +342,23 @@ impl<L: ArmLink> Arm<L> {
         Ok(report)
     }
 
-    /// Move the tool to `x` (mm): IK seeded by the present pose, then [`Arm::move_jp`].
+    /// Move the tool to `x` (mm): IK seeded by the present pose, then [`Arm::move_jp`]; where
+    /// that joint-space path would dip below the table (a target on it), along the straight
+    /// line instead, which keeps between the start's height and the target's.
     pub fn move_cp(&mut self, x: &Vector3<f64>) -> Result<MoveReport, ArmError> {
         self.ready()?;
         self.model.check_floor(x)?;
         let seed = self.measured_jp()?;
         let q = self.model.solve_ik(x, &seed, &self.settings.solver)?.q;
-        self.move_jp(&q)
+        match self.move_jp(&q) {
+            Err(ArmError::BelowTable(_)) => {
+                let distance = (x - self.model.forward(&seed)).norm();
+                let duration = (distance / LINE_SPEED_MM_S).max(LINE_MIN_S);
+                let samples = ((distance / LINE_STEP_MM).ceil() as usize).clamp(8, 80);
+                self.move_line(x, Duration::from_secs_f64(duration), samples)
+            }
+            moved => moved,
+        }
     }
 
     /// Move the tool along the straight line to `x` over `duration`.

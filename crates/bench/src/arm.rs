@@ -272,6 +272,12 @@ fn jog_origin<L: ArmLink>(arm: &mut Arm<L>) -> Result<hephaestus_kinematics::Joi
     Ok(arm.model().clamp_within(&q, JOG_MARGIN_RAD))
 }
 
+/// The tool's speed along a jog step (mm/s), and the shortest step (s).
+const JOG_TOOL_SPEED_MM_S: f64 = 40.0;
+const JOG_MIN_S: f64 = 0.25;
+/// IK points along a jog step's line.
+const JOG_LINE_SAMPLES: usize = 12;
+
 /// How far inside the limits a jog starts (rad): a twentieth of a degree.
 const JOG_MARGIN_RAD: f64 = 0.05 * std::f64::consts::PI / 180.0;
 
@@ -286,7 +292,15 @@ pub fn jog<L: ArmLink>(arm: &mut Arm<L>, step: Jog) -> Result<MoveReport, ArmErr
             if let Some(x) = target.get_mut(axis) {
                 *x += step_mm;
             }
-            arm.move_cp(&target)
+            // Along the axis, in a straight line: a joint-space move between two points on the
+            // table would dip below it on the way.
+            let duration = (step_mm.abs() / JOG_TOOL_SPEED_MM_S).max(JOG_MIN_S);
+            arm.model().check_floor(&target)?;
+            arm.move_line(
+                &target,
+                std::time::Duration::from_secs_f64(duration),
+                JOG_LINE_SAMPLES,
+            )
         }
         Jog::Joint { joint, step_rad } => {
             if let Some(x) = q.get_mut(joint) {

@@ -172,9 +172,9 @@ pub struct ArmModel {
     pub(crate) floor_z: f64,
 }
 
-/// Rounding allowed below the floor (mm): a grasp planned at the floor must not be refused for
-/// a last digit.
-pub const FLOOR_SLACK_MM: f64 = 1e-6;
+/// How far below the floor a tool point still counts as on it (mm): the tip touching the table
+/// (a board corner, read back through the servos' noise) is at the table, not below it.
+pub const FLOOR_SLACK_MM: f64 = 0.1;
 
 /// A tool position below the table.
 #[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
