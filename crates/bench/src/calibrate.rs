@@ -3,6 +3,7 @@
 
 use std::fmt;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 
 use hephaestus_camera::{
     Camera, CornerParams, Extrinsics, Photo, PhotoCalibration, PhotoOptions, PhotoReport, board_pose,
@@ -84,19 +85,29 @@ impl fmt::Display for Intrinsics {
 /// core (the search is each photo's own), `on_photo` called as each is done, then the robust
 /// fit. A file that cannot be read stops it with its name; photos without a board are reported
 /// in the result, not errors.
+///
+/// A set `stop` (Ctrl-C) ends it before the next photo, with [`BenchError::Interrupted`].
 pub fn calibrate_intrinsics(
     files: &[PathBuf],
     options: &PhotoOptions,
+    stop: Option<&AtomicBool>,
     on_photo: &(dyn Fn() + Sync),
 ) -> Result<Intrinsics, BenchError> {
+    let stopped = || stop.is_some_and(|s| s.load(Ordering::SeqCst));
     let photos = files
         .par_iter()
         .map(|f| {
+            if stopped() {
+                return Err(BenchError::Interrupted);
+            }
             let gray = image::DynamicImage::ImageRgb8(load_image(f)?).to_luma8();
             on_photo();
             Ok(find_board(f.display().to_string(), &gray, options))
         })
         .collect::<Result<Vec<Photo>, BenchError>>()?;
+    if stopped() {
+        return Err(BenchError::Interrupted);
+    }
     let fit = calibrate_photos(&photos, options)?;
     Ok(Intrinsics { photos, fit })
 }

@@ -85,6 +85,9 @@ pub enum BenchError {
     /// The camera would not open or give frames.
     #[error(transparent)]
     Camera(#[from] WebcamError),
+    /// Stopped by the user (Ctrl-C, SIGTERM) before it was done; nothing was written.
+    #[error("interrupted before it was done; nothing was written")]
+    Interrupted,
     /// A photo (or another file) could not be read, or an output written.
     #[error(transparent)]
     File(#[from] FileError),

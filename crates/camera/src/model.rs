@@ -326,11 +326,12 @@ impl Camera {
                 format!("each side must be 1–{MAX_IMAGE_SIDE} pixels, got [{w}, {h}]"),
             ));
         }
+        // A focal length below a pixel is no camera (1e-320 once loaded, and divided by).
         for (key, f) in [("fx", self.fx), ("fy", self.fy)] {
-            if !(f > 0.0 && f <= 1e6) {
+            if !(1.0..=1e6).contains(&f) {
                 return Err(CameraError::invalid(
                     key,
-                    format!("must be in (0, 1e6] pixels, got {f}"),
+                    format!("must be in [1, 1e6] pixels, got {f}"),
                 ));
             }
         }

@@ -56,6 +56,10 @@ pub fn bench_failure(e: BenchError, link: Option<&LinkSpec>) -> Failure {
         BenchError::Config(e @ ConfigError::Read(FileError::Write { .. })) => Failure::Output(e.to_string()),
         BenchError::File(e @ FileError::Write { .. }) => Failure::Output(e.to_string()),
         e @ BenchError::CannotGrasp { .. } => Failure::unmet(e),
+        e @ BenchError::Interrupted => Failure::Interrupted {
+            report: None,
+            why: e.to_string(),
+        },
         e => Failure::bad_input(e),
     }
 }

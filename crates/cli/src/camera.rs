@@ -155,11 +155,16 @@ fn intrinsics(config: &Config, config_path: Option<&Path>, a: &IntrinsicsArgs) -
         corners: CornerParams::default(),
     };
     let bar = progress(files.len());
-    let calibrated =
-        hephaestus_bench::calibrate_intrinsics(&files, &options, &|| bar.inc(1)).map_err(|e| match e {
-            BenchError::Photos(PhotoError::Calibration { .. }) => Failure::unmet(e),
-            e => bench_failure(e, None),
-        })?;
+    let calibrated = hephaestus_bench::calibrate_intrinsics(
+        &files,
+        &options,
+        Some(&hephaestus_bench::stop_on_signals()),
+        &|| bar.inc(1),
+    )
+    .map_err(|e| match e {
+        BenchError::Photos(PhotoError::Calibration { .. }) => Failure::unmet(e),
+        e => bench_failure(e, None),
+    })?;
     bar.finish_and_clear();
     // Every picture is drawn before anything is written: a failure leaves no file behind.
     if let Some(dir) = &a.report {

@@ -8,9 +8,9 @@ use hephaestus_bench::{Jogger, KEYS, STEP_DEG, STEP_MM, Taught};
 use hephaestus_config::Config;
 use hephaestus_link::lx224::{self, Lx224Bus, ServoRequest};
 use hephaestus_link::{ArmLink, GripperOpening, LinkError, LinkSpec};
-use hephaestus_sim::{Fault, FaultPlan, FirmwareServer, VirtualBus, VirtualServo};
+use hephaestus_sim::{Fault, FaultPlan};
 use hephaestus_vision::BallColor;
-use hephaestus_workstation::{Workstation, WorkstationOptions};
+use hephaestus_workstation::{Emulation, WorkstationOptions};
 use nalgebra::Vector3;
 use serde_json::json;
 
@@ -54,52 +54,42 @@ pub struct EmulateArgs {
 }
 
 pub fn emulate(config: &Config, args: &EmulateArgs, json_out: bool) -> CommandResult {
-    let plan = FaultPlan::new(&args.faults, args.seed);
-    // Whoever started the emulator reads this line to find it; with no reader it runs on.
-    let announce = |json: serde_json::Value, human: String| {
-        let line = if json_out { json.to_string() } else { human };
-        let _ = crate::output::print(&format!("{line}\n"));
-    };
-    let listening = |what: &str, value: &str| {
-        announce(
-            json!({ what: value }),
-            format!("emulated {what} listening on {value} (Ctrl-C to stop)"),
-        );
-    };
-    if args.world {
-        let options = WorkstationOptions {
+    let faults = FaultPlan::new(&args.faults, args.seed);
+    let model = config.arm_model().map_err(Failure::bad_input)?;
+    let emulation = if args.world {
+        Emulation::Workstation(WorkstationOptions {
             udp: args.udp.clone().unwrap_or_default(),
             http: args.camera_http.clone().unwrap_or_default(),
             seed: args.seed,
-            model: config.arm_model().map_err(Failure::bad_input)?,
-            faults: plan,
+            model,
+            faults,
             bins: config.sorter.bins_on_table(),
-        };
-        let station = Workstation::spawn(options).map_err(Failure::bad_input)?;
-        let (udp, http) = (
-            format!("udp://{}", station.udp_addr()),
-            format!("http://{}", station.http_addr()),
-        );
-        announce(
-            json!({ "udp": udp, "http": http }),
-            format!("emulated workstation: firmware on {udp}, camera on {http}/frame.jpg (Ctrl-C to stop)"),
-        );
-        station.wait();
+        })
     } else if args.lx224 {
-        let mut servos: Vec<VirtualServo> = (1..=3).map(|id| VirtualServo::new(id, 500)).collect();
-        servos.extend(args.gripper_servo.map(|id| VirtualServo::new(id, 500)));
-        let bus = VirtualBus::spawn_with(servos, plan)
-            .map_err(|e| Failure::BadInput(format!("cannot create a pseudo-terminal: {e}")))?;
-        listening("lx224", bus.path());
-        bus.wait();
+        Emulation::Bus {
+            gripper_servo: args.gripper_servo,
+            faults,
+        }
     } else {
-        let model = config.arm_model().map_err(Failure::bad_input)?;
-        let addr = args.udp.as_deref().unwrap_or("127.0.0.1:1865");
-        let server = FirmwareServer::emulate(addr, &model, plan)
-            .map_err(|e| Failure::BadInput(format!("cannot listen on {addr}: {e}")))?;
-        listening("udp", &format!("udp://{}", server.addr()));
-        server.wait();
-    }
+        let addr = args.udp.clone().unwrap_or_else(|| "127.0.0.1:1865".into());
+        Emulation::Firmware { addr, model, faults }
+    };
+    let running = emulation.start().map_err(Failure::bad_input)?;
+    // Whoever started the emulator reads this line to find it; with no reader it runs on.
+    let line = if json_out {
+        serde_json::Value::Object(
+            running
+                .endpoints()
+                .into_iter()
+                .map(|(k, v)| (k.into(), v.into()))
+                .collect(),
+        )
+        .to_string()
+    } else {
+        running.to_string()
+    };
+    let _ = crate::output::print(&format!("{line}\n"));
+    running.wait();
     Ok(Report::printed())
 }
 

@@ -213,3 +213,31 @@ fn bad_inputs_say_why() {
         Some(2)
     );
 }
+
+#[cfg(unix)]
+#[test]
+fn ctrl_c_during_a_calibration_exits_130_and_writes_nothing() {
+    use nix::sys::signal::Signal;
+    let dir = common::scratch("calib-interrupt");
+    let photos =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/real/calib-hephaestus-a");
+    let out_file = dir.join("camera.toml");
+    // The folder twenty times over: 800 photos, seconds of corner finding.
+    let mut args = vec!["calibrate", "intrinsics"];
+    args.extend(std::iter::repeat_n(s(&photos), 20));
+    args.extend(["--square", "25", "--out", s(&out_file)]);
+    let out = common::signalled(
+        &args,
+        std::time::Duration::from_millis(400),
+        Signal::SIGINT,
+        std::time::Duration::from_secs(60),
+    );
+    assert_eq!(
+        out.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(String::from_utf8_lossy(&out.stderr).contains("interrupted"));
+    assert!(!out_file.exists(), "nothing written");
+}

@@ -110,6 +110,17 @@ fn the_tool_never_goes_below_the_table_and_a_pose_at_a_limit_is_taught_inside_it
     let cfg = common::s(&config);
     let taught = json(&["--config", cfg, "arm", "--link", &link, "teach", "home", "--json"]);
     assert!(taught["position_mm"][2].as_f64().unwrap() > 0.0, "{taught}");
+    // A bin of a colour no class produces is refused, and the file stays as it was.
+    let kept = std::fs::read_to_string(&config).unwrap();
+    for colour in ["purple", "Red"] {
+        let out = run(&["--config", cfg, "arm", "--link", &link, "teach", "bin", colour]);
+        assert_eq!(out.status.code(), Some(2), "{colour}");
+        assert!(
+            String::from_utf8_lossy(&out.stderr).contains("is no [vision] class"),
+            "{out:?}"
+        );
+    }
+    assert_eq!(std::fs::read_to_string(&config).unwrap(), kept);
     assert_eq!(run(&["--config", cfg, "config"]).status.code(), Some(0));
     // A home below the table is refused by the loader, naming the key.
     let text = std::fs::read_to_string(&config).unwrap();

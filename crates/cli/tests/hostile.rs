@@ -378,6 +378,8 @@ fn bad_camera_and_extrinsics_files() {
         ("image_size = [800, 600]", "image_size = [800, 600, 3]"),
         ("fx = 420.0", "fx = 1e308"),
         ("cx = 400.0", "cx = nan"),
+        ("fx = 420.0", "fx = 1e-320"),
+        ("image_size = [800, 600]", "image_size = [16384, 16384]"),
     ]
     .iter()
     .enumerate()
@@ -416,7 +418,14 @@ fn bad_camera_and_extrinsics_files() {
         ),
         (undistort("cam1.toml"), 2, "image_size: each side"),
         (undistort("cam2.toml"), 2, "image_size: takes 2 values, 3 given"),
-        (undistort("cam3.toml"), 2, "fx: must be in (0, 1e6]"),
+        (undistort("cam3.toml"), 2, "fx: must be in [1, 1e6]"),
+        (undistort("cam5.toml"), 2, "line 3: fx: must be in [1, 1e6]"),
+        // A camera file of the largest size and a frame of another: said before any map is made.
+        (
+            undistort("cam6.toml"),
+            2,
+            "the image is 800×600, the camera 16384×16384",
+        ),
         (
             undistort("cam4.toml"),
             2,

@@ -192,7 +192,19 @@ impl Config {
         };
         reach("sorter.home_mm".into(), self.sorter.home_mm)?;
         above_table("sorter.home_mm".into(), self.sorter.home_mm)?;
+        let classes: Vec<&str> = self.vision.classes.iter().map(|c| c.name.as_str()).collect();
         for (i, b) in self.sorter.bins.iter().enumerate() {
+            // A bin no colour class produces is never filled (`purple`, `Red`).
+            if !classes.contains(&b.color.as_str()) {
+                return Err(SectionError::Across {
+                    key: format!("sorter.bins[{i}].color"),
+                    reason: format!(
+                        "`{}` is no [vision] class; the classes are {}",
+                        b.color,
+                        classes.join(", ")
+                    ),
+                });
+            }
             reach(format!("sorter.bins[{i}].drop_mm"), b.drop_mm)?;
             above_table(format!("sorter.bins[{i}].drop_mm"), b.drop_mm)?;
         }

@@ -293,7 +293,7 @@ pub fn calibrate_intrinsics<'py>(
         corners: CornerParams::default(),
     };
     let calibrated = py
-        .detach(|| calibrate(&files, &options, &|| {}))
+        .detach(|| calibrate(&files, &options, None, &|| {}))
         .map_err(|e: BenchError| error(Kind::Camera, e))?;
     let report = pythonize::pythonize(py, &calibrated).map_err(|e| error(Kind::General, e))?;
     Ok((Camera::of(*calibrated.camera()), report))

@@ -22,6 +22,9 @@ use std::time::{Duration, Instant};
 use hephaestus_camera::Board;
 use hephaestus_kinematics::ArmModel;
 use hephaestus_link::{SharedClock, WallClock};
+mod emulator;
+
+pub use emulator::{Emulation, Emulator};
 use hephaestus_serve::{Limits, Reply, Request, Server};
 use hephaestus_sim::{
     BallPlace, BoardPlace, FaultPlan, FirmwareServer, Lighting, SceneSpec, World, held_board_pose,
@@ -52,6 +55,9 @@ pub enum WorkstationError {
         /// What the server said.
         message: String,
     },
+    /// The servo bus's pseudo-terminal could not be made.
+    #[error("cannot create a pseudo-terminal: {0}")]
+    Pty(#[source] std::io::Error),
 }
 
 /// What to emulate and where.
