@@ -8,6 +8,7 @@ use std::path::Path;
 use hephaestus_vision::BallColor;
 use toml_edit::{Array, ArrayOfTables, DocumentMut, Item, Table, value};
 
+use crate::files::FileError;
 use crate::{Config, ConfigError, files};
 
 /// One measured setting.
@@ -35,14 +36,86 @@ impl Setting {
 /// Change `setting` in the configuration file at `path`: its comments and layout kept, the
 /// whole checked first, then written whole or not at all. The one path every command that
 /// writes a configuration takes.
+///
+/// Through a symlink to the file it names (the link stays); never into a file marked read-only
+/// or one the user could not write; one writer at a time (a lock file beside it, so concurrent
+/// `teach`es each keep the other's change); the file's mode and owner kept; its byte-order mark
+/// and line ends kept; refused when the result would pass the size every command reads.
 pub fn write(path: &Path, setting: &Setting) -> Result<(), ConfigError> {
-    let text = set(path, setting)?;
-    Ok(files::write_atomic(path, text.as_bytes())?)
+    let target = std::fs::canonicalize(path).map_err(|source| FileError::Io {
+        path: path.to_owned(),
+        source,
+    })?;
+    let refuse = |why: &str| {
+        ConfigError::Read(FileError::Write {
+            path: target.clone(),
+            source: std::io::Error::new(std::io::ErrorKind::PermissionDenied, why.to_owned()),
+        })
+    };
+    let meta = std::fs::metadata(&target).map_err(|source| FileError::Io {
+        path: target.clone(),
+        source,
+    })?;
+    // Marked read-only (even for a user the system would let write it), or not writable.
+    if meta.permissions().readonly() || std::fs::OpenOptions::new().append(true).open(&target).is_err() {
+        return Err(refuse("the file is read-only to you; nothing written"));
+    }
+    let _lock = lock_beside(&target)?;
+    let text = set(&target, setting)?;
+    if text.len() as u64 > files::TOML_LIMIT {
+        return Err(refuse(&format!(
+            "the result would be larger than the {} bytes a configuration may be; nothing written",
+            files::TOML_LIMIT
+        )));
+    }
+    files::write_atomic(&target, text.as_bytes())?;
+    // Written by another user (root at the bench), the file stays its owner's.
+    use std::os::unix::fs::MetadataExt;
+    let _ = std::os::unix::fs::chown(&target, Some(meta.uid()), Some(meta.gid()));
+    Ok(())
+}
+
+/// An exclusive lock on `.NAME.lock` beside the file, held while the guard lives.
+fn lock_beside(target: &Path) -> Result<std::fs::File, ConfigError> {
+    let name = target
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let lock_path = target.with_file_name(format!(".{name}.lock"));
+    let failed = |source| {
+        ConfigError::Read(FileError::Write {
+            path: lock_path.clone(),
+            source,
+        })
+    };
+    let lock = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&lock_path)
+        .map_err(failed)?;
+    lock.lock().map_err(failed)?;
+    Ok(lock)
+}
+
+/// `item`'s value replaced by `new`, keeping what surrounds it (an inline comment after it).
+fn replace(item: &mut Item, new: impl Into<toml_edit::Value>) {
+    let mut new = new.into();
+    if let Some(old) = item.as_value() {
+        *new.decor_mut() = old.decor().clone();
+    }
+    *item = Item::Value(new);
 }
 
 /// The text of the configuration file at `path` with `setting` changed, checked as a whole.
 pub fn set(path: &Path, setting: &Setting) -> Result<String, ConfigError> {
-    let text = files::read_text(path, files::TOML_LIMIT)?;
+    let whole = files::read_text(path, files::TOML_LIMIT)?;
+    // A byte-order mark and Windows line ends are the user's: kept as they were.
+    let (bom, text) = match whole.strip_prefix('\u{feff}') {
+        Some(rest) => ("\u{feff}", rest.to_owned()),
+        None => ("", whole.clone()),
+    };
+    let crlf = text.contains("\r\n");
     let origin = path.display().to_string();
     let mut doc: DocumentMut = text
         .parse()
@@ -82,7 +155,7 @@ pub fn set(path: &Path, setting: &Setting) -> Result<String, ConfigError> {
     match setting {
         Setting::Home(p) => {
             section(&mut doc, "sorter")?;
-            doc["sorter"]["home_mm"] = value(numbers(p));
+            replace(&mut doc["sorter"]["home_mm"], numbers(p));
         }
         Setting::BinDrop(color, p) => {
             section(&mut doc, "sorter")?;
@@ -102,7 +175,7 @@ pub fn set(path: &Path, setting: &Setting) -> Result<String, ConfigError> {
                 .iter_mut()
                 .find(|t| t.get("color").and_then(Item::as_str) == Some(color.as_str()));
             match entry {
-                Some(bin) => bin["drop_mm"] = value(numbers(p)),
+                Some(bin) => replace(&mut bin["drop_mm"], numbers(p)),
                 None => {
                     let mut bin = Table::new();
                     bin["color"] = value(color.as_str());
@@ -124,10 +197,14 @@ pub fn set(path: &Path, setting: &Setting) -> Result<String, ConfigError> {
                 // Exact: a rotation rounded would no longer be one.
                 rows.push(row.iter().copied().collect::<Array>());
             }
-            doc[name]["board_to_robot"]["matrix"] = value(rows);
+            replace(&mut doc[name]["board_to_robot"]["matrix"], rows);
         }
     }
-    let new = doc.to_string();
+    let mut new = doc.to_string();
+    if crlf {
+        new = new.replace("\r\n", "\n").replace('\n', "\r\n");
+    }
+    let new = format!("{bom}{new}");
     Config::parse(&new, &origin)?;
     Ok(new)
 }
@@ -151,6 +228,100 @@ mod tests {
             .expect("a temporary file");
         std::fs::write(f.path(), text).expect("writes");
         f.into_temp_path()
+    }
+
+    fn home(path: &Path) -> [f64; 3] {
+        Config::load(path).unwrap().sorter.home_mm
+    }
+
+    #[test]
+    fn through_a_symlink_into_the_file_it_names_keeping_mode_owner_bom_crlf_and_comments() {
+        use std::os::unix::fs::{MetadataExt, PermissionsExt};
+        let dir = tempfile::tempdir().unwrap();
+        let real = dir.path().join("real.toml");
+        let text = Config::default()
+            .to_toml_string()
+            .lines()
+            .map(|l| {
+                if l.starts_with("home_mm") {
+                    format!("{l} # my home")
+                } else {
+                    l.to_owned()
+                }
+            })
+            .collect::<Vec<_>>()
+            .join("\r\n");
+        std::fs::write(&real, format!("\u{feff}{text}\r\n")).unwrap();
+        std::fs::set_permissions(&real, std::fs::Permissions::from_mode(0o600)).unwrap();
+        // Owned by nobody (when the test runs as root, as CI does); a write keeps that.
+        let nobody = std::os::unix::fs::chown(&real, Some(65534), Some(65534)).is_ok();
+        let link = dir.path().join("hephaestus.toml");
+        std::os::unix::fs::symlink(&real, &link).unwrap();
+        write(&link, &Setting::Home([110.0, 5.0, 120.0])).unwrap();
+        assert!(
+            std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink(),
+            "the link stays"
+        );
+        assert_eq!(home(&real), [110.0, 5.0, 120.0]);
+        let written = std::fs::read_to_string(&real).unwrap();
+        assert!(written.starts_with('\u{feff}'), "the BOM kept");
+        assert!(!written.replace("\r\n", "").contains('\n'), "every line end CRLF");
+        assert!(
+            written.contains("home_mm = [110.0, 5.0, 120.0] # my home"),
+            "{written}"
+        );
+        let meta = std::fs::metadata(&real).unwrap();
+        assert_eq!(meta.permissions().mode() & 0o777, 0o600);
+        if nobody {
+            assert_eq!((meta.uid(), meta.gid()), (65534, 65534));
+        }
+    }
+
+    #[test]
+    fn a_read_only_file_or_one_that_would_pass_the_size_limit_is_left_as_it_was() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("ro.toml");
+        std::fs::write(&path, Config::default().to_toml_string()).unwrap();
+        std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o444)).unwrap();
+        let err = write(&path, &Setting::Home([110.0, 5.0, 120.0])).unwrap_err();
+        assert!(err.to_string().contains("read-only"), "{err}");
+        assert_eq!(home(&path), Config::default().sorter.home_mm);
+        // Just under the limit: a taught bin would carry it over, so nothing is written.
+        let big = dir.path().join("big.toml");
+        let base = Config::default().to_toml_string();
+        // One byte under the limit; the new home is three characters longer than the old.
+        let pad = files::TOML_LIMIT as usize - base.len() - 3;
+        std::fs::write(&big, format!("#{}\n{base}", "x".repeat(pad))).unwrap();
+        let before = std::fs::read(&big).unwrap();
+        let err = write(&big, &Setting::Home([110.12, 5.37, 120.55])).unwrap_err();
+        assert!(err.to_string().contains("larger than"), "{err}");
+        assert_eq!(std::fs::read(&big).unwrap(), before);
+    }
+
+    #[test]
+    fn concurrent_writers_each_keep_the_others_change() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("hephaestus.toml");
+        let no_bins = Config::default().to_toml_string();
+        let cut = no_bins.find("[[sorter.bins]]").unwrap();
+        std::fs::write(&path, &no_bins[..cut]).unwrap();
+        let threads: Vec<_> = ["red", "orange", "yellow", "green"]
+            .into_iter()
+            .enumerate()
+            .map(|(k, color)| {
+                let path = path.clone();
+                std::thread::spawn(move || {
+                    let p = [60.0 + 10.0 * k as f64, -140.0, 70.0];
+                    write(&path, &Setting::BinDrop(color.into(), p)).unwrap();
+                })
+            })
+            .collect();
+        for t in threads {
+            t.join().unwrap();
+        }
+        let bins = Config::load(&path).unwrap().sorter.bins;
+        assert_eq!(bins.len(), 4, "{bins:?}");
     }
 
     #[test]
@@ -204,12 +375,18 @@ mod tests {
             loaded.sorter.bin(&red).map(|b| b.drop_mm),
             Some([60.0, -130.0, 70.0])
         );
-        let purple = BallColor::from("purple");
-        let path = file("added", &new);
-        let new = set(&path, &Setting::BinDrop(purple.clone(), [40.0, 120.0, 70.0])).expect("valid");
+        // A colour with a class and no bin gets one; a colour no class produces does not.
+        let mut without_green = Config::default();
+        without_green.sorter.bins.retain(|b| b.color.as_str() != "green");
+        let path = file("added", &without_green.to_toml_string());
+        let green = BallColor::from("green");
+        let new = set(&path, &Setting::BinDrop(green.clone(), [40.0, 120.0, 70.0])).expect("valid");
         let loaded = Config::from_toml_str(&new).expect("valid");
-        assert_eq!(loaded.sorter.bins.len(), Config::default().sorter.bins.len() + 1);
-        assert!(loaded.sorter.bin(&purple).is_some());
+        assert_eq!(loaded.sorter.bins.len(), Config::default().sorter.bins.len());
+        assert!(loaded.sorter.bin(&green).is_some());
+        let purple = Setting::BinDrop(BallColor::from("purple"), [40.0, 120.0, 70.0]);
+        let err = set(&path, &purple).unwrap_err().to_string();
+        assert!(err.contains("is no [vision] class"), "{err}");
     }
 
     #[test]
