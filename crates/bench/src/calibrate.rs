@@ -77,7 +77,40 @@ impl fmt::Display for Intrinsics {
             cal.rms,
             self.photos.len(),
             with_board - used
-        )
+        )?;
+        // Each parameter with its standard error; one that is not even determined to its own
+        // size is said to be guessed (a k3/k4 from too few views far from the centre).
+        let names = ["fx", "fy", "cx", "cy"]
+            .into_iter()
+            .chain(cam.distortion.coefficient_names().iter().copied());
+        let values = [cam.fx, cam.fy, cam.cx, cam.cy]
+            .into_iter()
+            .chain(cam.distortion.coefficients());
+        write!(f, "standard errors:")?;
+        let mut doubtful = Vec::new();
+        for ((name, value), e) in names.zip(values).zip(&cal.std_errors) {
+            write!(f, " {name} ±{e:.3}")?;
+            if *e > value.abs() && !["fx", "fy", "cx", "cy"].contains(&name) {
+                doubtful.push(name);
+            }
+        }
+        writeln!(f)?;
+        if !doubtful.is_empty() {
+            writeln!(
+                f,
+                "warning: {} poorly determined (error larger than the value): add views with the board near the image's corners",
+                doubtful.join(", ")
+            )?;
+        }
+        for report in self.fit.photos.iter().filter(|r| !r.used) {
+            writeln!(
+                f,
+                "  not used: {}: {}",
+                report.file,
+                report.rejected.as_deref().unwrap_or("left out")
+            )?;
+        }
+        Ok(())
     }
 }
 

@@ -100,6 +100,22 @@ pub struct Series {
     pub interval: Duration,
 }
 
+/// One more than the highest `photo-NNN.png` in `dir` (1 when there is none).
+fn next_photo_number(dir: &Path) -> u32 {
+    let numbered = std::fs::read_dir(dir)
+        .into_iter()
+        .flatten()
+        .flatten()
+        .filter_map(|entry| {
+            let name = entry.file_name().into_string().ok()?;
+            name.strip_prefix("photo-")?
+                .strip_suffix(".png")?
+                .parse::<u32>()
+                .ok()
+        });
+    numbered.max().map_or(1, |n| n.saturating_add(1))
+}
+
 /// Take `series` into `dir` (made if absent) as `photo-001.png` …, each searched for the board
 /// of `options`; `on_shot` hears of each with the coverage so far. A set `stop` ends the series
 /// before its next photo, keeping those taken.
@@ -115,6 +131,8 @@ pub fn capture_photos(
         path: dir.to_owned(),
         source,
     })?;
+    // Numbered after the photos already there: a second series never overwrites the first.
+    let first = next_photo_number(dir);
     let mut coverage = Coverage::default();
     let mut photos = Vec::new();
     let start = Instant::now();
@@ -133,7 +151,7 @@ pub fn capture_photos(
         }
         let frame = camera.frame()?;
         let size = [frame.width(), frame.height()];
-        let file = dir.join(format!("photo-{:03}.png", k + 1));
+        let file = dir.join(format!("photo-{:03}.png", first + k));
         save_image(&file, &frame)?;
         let gray = image::DynamicImage::ImageRgb8(frame).to_luma8();
         let photo = find_board(file.display().to_string(), &gray, options);

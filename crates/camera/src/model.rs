@@ -66,6 +66,14 @@ impl Distortion {
         }
     }
 
+    /// The coefficients' names, in [`Distortion::coefficients`] order.
+    pub fn coefficient_names(&self) -> &'static [&'static str] {
+        match self {
+            Distortion::Pinhole { .. } => &["k1", "k2", "p1", "p2", "k3"],
+            Distortion::Fisheye { .. } => &["k1", "k2", "k3", "k4"],
+        }
+    }
+
     /// The same model with coefficients `c` (in [`Distortion::coefficients`] order).
     pub fn with_coefficients(&self, c: &[f64]) -> Self {
         match self {

@@ -156,16 +156,20 @@ fn lighting(kind: LightingKind, seed: u64) -> Lighting {
     }
 }
 
-/// `report`'s JSON with the files the sort wrote.
+/// `report` (its JSON, its text) with the files the sort wrote.
 fn with_files(
-    report: &impl serde::Serialize,
+    report: &(impl serde::Serialize + std::fmt::Display),
     plots: Vec<serde_json::Value>,
     recording: Option<serde_json::Value>,
-) -> Result<serde_json::Value, Failure> {
+) -> Result<Report, Failure> {
     let mut json = serde_json::to_value(report).map_err(Failure::bad_input)?;
+    let mut human = report.to_string();
+    for path in plots.iter().filter_map(|p| p["path"].as_str()) {
+        human += &format!("wrote {path}\n");
+    }
     json["plots"] = json!(plots);
     json["recording"] = json!(recording);
-    Ok(json)
+    Ok(Report::new(json, human))
 }
 
 /// On the real arm a sort takes minutes: say each ball's end as it happens (on stderr, so that
@@ -237,7 +241,7 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Comman
         files = write_sort_plots(&plots, config, &vision, &model, bins, Some(scene), dir)?;
     }
     let recorded = record::finish(recording, r.camera, r.pose, a.serve)?;
-    let report = Report::new(with_files(&r, files, recorded)?, r.to_string());
+    let report = with_files(&r, files, recorded)?;
     let report = crate::output::unless_stopped(report)?;
     // The main job succeeds only when every ball is in its bin, reachable or not.
     if r.sorted == r.total {
@@ -281,9 +285,9 @@ fn sort_real(
         None => Vec::new(),
     };
     let recorded = record::finish(recording, camera, pose, a.serve)?;
-    let mut json = with_files(&r, files, recorded)?;
-    json["wall_time_s"] = json!(wall.elapsed().as_secs_f64());
-    let report = crate::output::unless_stopped(Report::new(json, r.to_string()))?;
+    let mut report = with_files(&r, files, recorded)?;
+    report.json["wall_time_s"] = json!(wall.elapsed().as_secs_f64());
+    let report = crate::output::unless_stopped(report)?;
     if r.success() && r.sorted == r.total {
         Ok(report)
     } else {

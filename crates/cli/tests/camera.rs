@@ -241,3 +241,21 @@ fn ctrl_c_during_a_calibration_exits_130_and_writes_nothing() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("interrupted"));
     assert!(!out_file.exists(), "nothing written");
 }
+
+#[test]
+fn the_calibration_text_labels_its_errors_and_names_the_views_it_left_out() {
+    let photos =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/real/calib-hephaestus-a");
+    let out = run(&["calibrate", "intrinsics", s(&photos), "--square", "25"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("standard errors: fx ±") && text.contains(" k4 ±"),
+        "{text}"
+    );
+    assert!(
+        text.contains("not used: ") && text.contains("Image6.png"),
+        "{text}"
+    );
+    assert!(text.contains("poorly determined"), "{text}");
+}

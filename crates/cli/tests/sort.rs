@@ -358,3 +358,22 @@ fn a_signal_stops_the_simulated_sort_and_the_evaluation_with_their_reports() {
     let v: Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(v["scenes"].as_u64().unwrap() < 200, "{v}");
 }
+
+#[test]
+fn the_sorts_text_lists_the_pictures_it_wrote() {
+    let dir = common::scratch("sort-text-plots");
+    let plots = dir.join("plots");
+    let out = run(&["sort", "--balls", "1", "--plots", plots.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let text = String::from_utf8_lossy(&out.stdout);
+    for name in [
+        "joints.png",
+        "tool.png",
+        "workspace.png",
+        "camera.png",
+        "scene.png",
+    ] {
+        let line = format!("wrote {}", plots.join(name).display());
+        assert!(text.contains(&line), "{line} in {text}");
+    }
+}

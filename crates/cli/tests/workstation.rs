@@ -247,6 +247,29 @@ fn the_workstation_serves_its_camera_and_controls() {
     assert_eq!(shots["photos"][0]["board"]["corners"], 54, "{shots}");
     assert!(!shots["uncovered"].as_array().unwrap().is_empty());
     assert!(dir.join("photo-002.png").is_file());
+    // A second series into the same folder goes on from the last photo, overwriting none.
+    let first = std::fs::read(dir.join("photo-001.png")).unwrap();
+    let again = json(&[
+        "camera",
+        "capture",
+        "--camera-url",
+        &frame,
+        "--out",
+        s(&dir),
+        "--count",
+        "1",
+        "--interval",
+        "0",
+        "--json",
+    ]);
+    assert!(
+        again["photos"][0]["file"]
+            .as_str()
+            .unwrap()
+            .ends_with("photo-003.png"),
+        "{again}"
+    );
+    assert_eq!(std::fs::read(dir.join("photo-001.png")).unwrap(), first);
     post(&st, "/board?pose=table");
     // Balls go down only when asked, clear of each other.
     assert!(truth(&st).is_empty());
