@@ -1,8 +1,6 @@
 //! The real bench as the commands open it (`hephaestus-bench`), and the exit status each of its
 //! failures deserves.
 
-use std::path::PathBuf;
-
 use hephaestus_arm::{Arm, ArmError};
 use hephaestus_bench::BenchError;
 use hephaestus_config::files::FileError;
@@ -17,15 +15,6 @@ use crate::output::Failure;
 pub fn open_arm(config: &Config, link: &LinkSpec) -> Result<Arm<Box<dyn ArmLink>>, Failure> {
     hephaestus_bench::open_arm(config, link, Some(hephaestus_bench::stop_on_signals()))
         .map_err(|e| bench_failure(e, Some(link)))
-}
-
-/// The camera named by `--camera-device` or `--camera-url` (clap lets through at most one).
-pub fn camera_source(device: &Option<PathBuf>, url: &Option<String>) -> Option<CameraSource> {
-    match (device, url) {
-        (Some(path), _) => Some(CameraSource::Device(path.clone())),
-        (None, Some(url)) => Some(CameraSource::Url(url.clone())),
-        (None, None) => None,
-    }
 }
 
 /// Open a camera for frames of `size`.

@@ -140,9 +140,10 @@ fn intrinsics(config: &Config, config_path: Option<&Path>, a: &IntrinsicsArgs) -
     if files.is_empty() {
         return Err(Failure::BadInput("no images given".into()));
     }
-    let mut inputs: Vec<&Path> = files.iter().map(PathBuf::as_path).collect();
+    // The photo folders are inputs too: a report written into one would be read as photos.
+    let mut inputs: Vec<&Path> = files.iter().chain(&a.paths).map(PathBuf::as_path).collect();
     inputs.extend(config_path);
-    let mut outputs: Vec<Output> = a.out.iter().map(|p| Output::File(p)).collect();
+    let mut outputs: Vec<Output> = a.out.iter().map(|p| Output::Toml(p)).collect();
     outputs.extend(a.report.iter().map(|p| Output::Dir(p)));
     check_outputs(&inputs, &outputs)?;
     let options = PhotoOptions {
@@ -218,7 +219,7 @@ fn report_pictures(
 
 fn extrinsics_cmd(config: &Config, config_path: Option<&Path>, a: &ExtrinsicsArgs) -> CommandResult {
     let square = square_mm(a.square, config)?;
-    let outputs: Vec<Output> = a.out.iter().map(|p| Output::File(p)).collect();
+    let outputs: Vec<Output> = a.out.iter().map(|p| Output::Toml(p)).collect();
     let mut inputs = vec![a.image.as_path(), a.camera.as_path()];
     inputs.extend(config_path);
     check_outputs(&inputs, &outputs)?;

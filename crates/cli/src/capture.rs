@@ -11,10 +11,10 @@ use hephaestus_camera::{Coverage, PhotoOptions};
 use hephaestus_config::Config;
 use serde_json::json;
 
-use crate::bench::{bench_failure, camera_source, open_camera};
+use crate::bench::{bench_failure, open_camera};
 use crate::files::{Output, check_outputs, save_image};
 use crate::output::{CommandResult, Failure, Report, note};
-use hephaestus_webcam::list_cameras;
+use hephaestus_webcam::{CameraList, CameraSource, list_cameras};
 
 #[derive(Subcommand)]
 pub enum CameraCommand {
@@ -69,28 +69,11 @@ pub fn camera(config: &Config, command: &CameraCommand) -> CommandResult {
 }
 
 fn list() -> CommandResult {
-    let found = list_cameras().map_err(Failure::unmet)?;
-    let (mut cameras, mut human) = (Vec::new(), String::new());
-    for camera in &found {
-        match camera {
-            Ok(c) => {
-                human += &c.to_string();
-                cameras.push(serde_json::to_value(c).map_err(Failure::bad_input)?);
-            }
-            Err(e) => {
-                human += &format!("{e}\n");
-                cameras.push(json!({ "error": e.to_string() }));
-            }
-        }
-    }
-    if cameras.is_empty() {
-        human = "no V4L2 capture devices (/dev/video*) on this machine\n".into();
-    }
-    Ok(Report::new(json!({ "cameras": cameras }), human))
+    Report::of(&CameraList(list_cameras().map_err(Failure::unmet)?))
 }
 
 fn capture(config: &Config, a: &CaptureArgs) -> CommandResult {
-    let source = camera_source(&a.camera_device, &a.camera_url)
+    let source = CameraSource::either(a.camera_device.as_deref(), a.camera_url.as_deref())
         .ok_or_else(|| Failure::BadInput("name a camera: --camera-device or --camera-url".into()))?;
     if !(a.interval >= 0.0 && a.interval <= 3600.0) {
         return Err(Failure::BadInput("--interval must be 0–3600 s".into()));
@@ -106,7 +89,7 @@ fn capture(config: &Config, a: &CaptureArgs) -> CommandResult {
     let mut camera = open_camera(&source, [w, h])?;
     let dir = match output {
         Output::Dir(dir) => dir,
-        Output::Image(file) | Output::File(file) => {
+        Output::Image(file) | Output::File(file) | Output::Toml(file) => {
             let frame = camera.frame().map_err(Failure::unmet)?;
             save_image(file, &frame)?;
             return Ok(Report::new(

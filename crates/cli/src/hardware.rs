@@ -177,6 +177,12 @@ pub fn arm(config: &Config, config_path: Option<&Path>, args: &ArmArgs, rad: boo
     // Checked before the link opens: teaching needs the file it writes into.
     let teach = match &args.action {
         ArmAction::Teach { what } => Some(teach_setting(what, config_path)?),
+        // The whole configuration rewritten: never over the one in use (its comments would go).
+        ArmAction::CalibrateOffsets { out } => {
+            let inputs: Vec<&Path> = config_path.into_iter().collect();
+            crate::files::check_outputs(&inputs, &[crate::files::Output::Toml(out)])?;
+            None
+        }
         _ => None,
     };
     let mut arm = open_arm(config, &args.link)?;

@@ -14,7 +14,7 @@ use hephaestus_vision::BallColor;
 use hephaestus_webcam::CameraSource;
 use serde_json::json;
 
-use crate::bench::{bench_failure, camera_source};
+use crate::bench::bench_failure;
 use crate::files::{Output, check_outputs};
 use crate::output::{CommandResult, Failure, Report, note};
 use crate::plot::write_sort_plots;
@@ -190,7 +190,7 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Comman
     check_sort_outputs(a, config_path)?;
     if let (Some(link), Some(frames), Some(camera), Some(extrinsics)) = (
         &a.link,
-        camera_source(&a.camera_device, &a.camera_url),
+        CameraSource::either(a.camera_device.as_deref(), a.camera_url.as_deref()),
         &a.camera,
         &a.extrinsics,
     ) {

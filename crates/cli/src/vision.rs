@@ -148,7 +148,7 @@ pub fn vision(config: &Config, config_path: Option<&Path>, command: &VisionComma
     let VisionCommand::Tune(args) = command;
     let mut inputs: Vec<&Path> = args.images.iter().map(PathBuf::as_path).collect();
     inputs.extend(config_path);
-    let outputs: Vec<Output> = args.out.iter().map(|p| Output::File(p)).collect();
+    let outputs: Vec<Output> = args.out.iter().map(|p| Output::Toml(p)).collect();
     check_outputs(&inputs, &outputs)?;
     let images = args
         .images

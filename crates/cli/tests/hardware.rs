@@ -121,6 +121,21 @@ fn the_tool_never_goes_below_the_table_and_a_pose_at_a_limit_is_taught_inside_it
         );
     }
     assert_eq!(std::fs::read_to_string(&config).unwrap(), kept);
+    // The offsets' whole configuration never over the one in use, nor over a photo.
+    for out in [cfg, "photo.png"] {
+        let ran = run(&[
+            "--config",
+            cfg,
+            "arm",
+            "--link",
+            &link,
+            "calibrate-offsets",
+            "--out",
+            out,
+        ]);
+        assert_eq!(ran.status.code(), Some(2), "{out}: {ran:?}");
+    }
+    assert_eq!(std::fs::read_to_string(&config).unwrap(), kept);
     assert_eq!(run(&["--config", cfg, "config"]).status.code(), Some(0));
     // A home below the table is refused by the loader, naming the key.
     let text = std::fs::read_to_string(&config).unwrap();

@@ -240,6 +240,16 @@ fn bad_files_are_refused_without_reading_them_whole() {
             ("detect /dev/zero", 2, "character device"),
             ("detect not-an-image.png", 2, "cannot read image not-an-image.png"),
             ("detect half.jpg", 2, "cut short"),
+            (
+                "vision tune frame.png --out frame-tuned.png",
+                2,
+                "name it NAME.toml",
+            ),
+            (
+                "calibrate extrinsics frame.png --camera cam.toml --out e.png",
+                2,
+                "name it NAME.toml",
+            ),
             ("undistort half.jpg --camera cam.toml --out u.png", 2, "cut short"),
             (
                 "locate 1 2 --camera /dev/zero --extrinsics ext.toml",

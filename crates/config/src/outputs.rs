@@ -12,6 +12,9 @@ pub enum Output<'a> {
     File(&'a Path),
     /// An image file: `.png` or `.jpg`/`.jpeg`.
     Image(&'a Path),
+    /// A TOML file (a configuration, camera or extrinsics): `.toml`, so a slip of the
+    /// argument never writes one over a photo.
+    Toml(&'a Path),
     /// A folder of files, made if absent.
     Dir(&'a Path),
 }
@@ -83,7 +86,7 @@ fn check_writable_dir(dir: &Path, what: &Path) -> Result<(), OutputError> {
 /// (an image) whose format is not one this build writes.
 pub fn check_outputs(inputs: &[&Path], outputs: &[Output]) -> Result<(), OutputError> {
     for out in outputs {
-        let (Output::File(path) | Output::Image(path) | Output::Dir(path)) = *out;
+        let (Output::File(path) | Output::Image(path) | Output::Toml(path) | Output::Dir(path)) = *out;
         if let Some(input) = inputs.iter().find(|i| same_file(i, path)) {
             return Err(OutputError::OverInput {
                 output: path.to_owned(),
@@ -96,7 +99,7 @@ pub fn check_outputs(inputs: &[&Path], outputs: &[Output]) -> Result<(), OutputE
         };
         match out {
             Output::Dir(dir) => check_writable_dir(dir, dir)?,
-            Output::File(file) | Output::Image(file) => {
+            Output::File(file) | Output::Image(file) | Output::Toml(file) => {
                 if file.is_dir() {
                     return Err(refuse("it is a directory".into()));
                 }
@@ -112,6 +115,9 @@ pub fn check_outputs(inputs: &[&Path], outputs: &[Output]) -> Result<(), OutputE
                 );
                 if matches!(out, Output::Image(_)) && !writable {
                     return Err(refuse("images are written as .png or .jpg".into()));
+                }
+                if matches!(out, Output::Toml(_)) && file.extension().is_none_or(|x| x != "toml") {
+                    return Err(refuse("it is written as TOML: name it NAME.toml".into()));
                 }
             }
         }
@@ -133,6 +139,8 @@ mod tests {
         let nowhere = dir.path().join("absent/out.png");
         let e = check_outputs(&[], &[Output::Image(&nowhere)]).unwrap_err();
         assert!(e.to_string().contains("no directory"), "{e}");
+        let e = check_outputs(&[], &[Output::Toml(&input)]).unwrap_err();
+        assert!(e.to_string().contains("NAME.toml"), "{e}");
         let bmp = dir.path().join("out.bmp");
         let e = check_outputs(&[], &[Output::Image(&bmp)]).unwrap_err();
         assert!(e.to_string().contains(".png or .jpg"), "{e}");

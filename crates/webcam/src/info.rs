@@ -87,6 +87,45 @@ impl fmt::Display for CameraInfo {
     }
 }
 
+/// What `camera list` finds: every capture device, or why one could not be read.
+#[derive(Debug)]
+pub struct CameraList(pub Vec<Result<CameraInfo, crate::WebcamError>>);
+
+/// `{"cameras": [...]}`, an unreadable device as `{"error": "..."}`.
+impl Serialize for CameraList {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        #[derive(Serialize)]
+        #[serde(untagged)]
+        enum Entry<'a> {
+            Camera(&'a CameraInfo),
+            Unreadable { error: String },
+        }
+        let cameras: Vec<Entry> = self
+            .0
+            .iter()
+            .map(|c| match c {
+                Ok(info) => Entry::Camera(info),
+                Err(e) => Entry::Unreadable { error: e.to_string() },
+            })
+            .collect();
+        let mut out = s.serialize_struct("CameraList", 1)?;
+        out.serialize_field("cameras", &cameras)?;
+        out.end()
+    }
+}
+
+impl fmt::Display for CameraList {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.0.is_empty() {
+            return writeln!(f, "no V4L2 capture devices (/dev/video*) on this machine");
+        }
+        self.0.iter().try_for_each(|c| match c {
+            Ok(info) => write!(f, "{info}"),
+            Err(e) => writeln!(f, "{e}"),
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -111,5 +150,21 @@ mod tests {
         let json = serde_json::to_value(&info).unwrap();
         assert_eq!(json["formats"][0]["sizes"][1]["width"], 1920);
         assert_eq!(json["formats"][0]["sizes"][0]["fps"][1], 15.0);
+    }
+
+    #[test]
+    fn a_list_says_when_there_is_nothing_and_which_device_it_could_not_read() {
+        assert!(
+            CameraList(Vec::new())
+                .to_string()
+                .starts_with("no V4L2 capture devices")
+        );
+        let busy = crate::WebcamError::Timeout(std::time::Duration::from_secs(2));
+        let list = CameraList(vec![Err(busy)]);
+        let json = serde_json::to_value(&list).unwrap();
+        assert!(
+            json["cameras"][0]["error"].as_str().unwrap().contains("2"),
+            "{json}"
+        );
     }
 }

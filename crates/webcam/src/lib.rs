@@ -16,7 +16,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 pub use decode::{PixelLayout, decode, truncated_jpeg};
-pub use info::{CameraInfo, FormatInfo};
+pub use info::{CameraInfo, CameraList, FormatInfo};
 pub use network::NetworkCamera;
 #[cfg(target_os = "linux")]
 pub use v4l2::{Webcam, list_cameras};
@@ -99,6 +99,18 @@ pub enum CameraSource {
     Device(PathBuf),
     /// A JPEG snapshot endpoint or an MJPEG stream, `http://HOST:PORT/PATH`.
     Url(String),
+}
+
+impl CameraSource {
+    /// The camera a device path or a URL names (the device when both are given); none for
+    /// neither.
+    pub fn either(device: Option<&std::path::Path>, url: Option<&str>) -> Option<CameraSource> {
+        match (device, url) {
+            (Some(path), _) => Some(CameraSource::Device(path.to_owned())),
+            (None, Some(url)) => Some(CameraSource::Url(url.to_owned())),
+            (None, None) => None,
+        }
+    }
 }
 
 impl std::fmt::Display for CameraSource {
