@@ -317,6 +317,16 @@ fn cameras_that_are_not_there_are_one_clear_line() {
     assert_eq!(out.status.code(), Some(3));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("127.0.0.1:9") && err.lines().count() == 1, "{err}");
+    // A malformed URL is bad input (2), not a camera that did not answer (3).
+    for url in ["http://[::1", "http://127.0.0.1:99999/x", "ftp://camera/x"] {
+        let out = run(&["camera", "capture", "--camera-url", url, "--once", "x.png"]);
+        assert_eq!(
+            out.status.code(),
+            Some(2),
+            "{url}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
     let out = run(&[
         "camera",
         "capture",

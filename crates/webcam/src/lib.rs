@@ -87,6 +87,14 @@ pub enum WebcamError {
         #[source]
         source: Box<dyn std::error::Error + Send + Sync>,
     },
+    /// Not a camera URL this client can ask (`http://HOST[:PORT]/PATH`).
+    #[error("{url:?} is no camera URL: {why}")]
+    BadUrl {
+        /// As given.
+        url: String,
+        /// What is wrong with it.
+        why: String,
+    },
     /// Not Linux: no V4L2.
     #[error("V4L2 webcams need Linux")]
     Unsupported,

@@ -42,12 +42,7 @@ impl NetworkCamera {
     /// Connect to `url` (`http://HOST:PORT/PATH`) and take a first frame, which must be
     /// `options`' size (the size the camera was calibrated at).
     pub fn open(url: &str, options: WebcamOptions) -> Result<NetworkCamera, WebcamError> {
-        if !url.starts_with("http://") {
-            return Err(network(
-                url,
-                "only http:// URLs are served by cameras on a LAN (no TLS here)",
-            ));
-        }
+        check_url(url)?;
         let agent = agent(options.timeout, Some(options.timeout));
         let mut response = agent.get(url).call().map_err(|e| network(url, e))?;
         let content_type = response
@@ -100,6 +95,35 @@ impl NetworkCamera {
         };
         frame_of(&self.url, &bytes, self.options)
     }
+}
+
+/// `url` as a camera's: `http://HOST[:PORT]/PATH`, parsed (a malformed one is bad input, not
+/// a camera that did not answer).
+fn check_url(url: &str) -> Result<(), WebcamError> {
+    let bad = |why: &str| WebcamError::BadUrl {
+        url: url.to_owned(),
+        why: why.to_owned(),
+    };
+    if !url.starts_with("http://") {
+        return Err(bad(
+            "only http:// URLs are served by cameras on a LAN (no TLS here)",
+        ));
+    }
+    let uri: ureq::http::Uri = url
+        .parse()
+        .map_err(|e: ureq::http::uri::InvalidUri| bad(&e.to_string()))?;
+    if uri.host().is_none_or(str::is_empty) {
+        return Err(bad("it names no host"));
+    }
+    // The parser keeps a port past 65535 as written; a socket has none.
+    let port = uri
+        .authority()
+        .and_then(|a| a.as_str().rsplit_once(':'))
+        .map(|(_, p)| p);
+    if port.is_some_and(|p| !p.ends_with(']') && p.parse::<u16>().is_err()) {
+        return Err(bad("its port is not 0–65535"));
+    }
+    Ok(())
 }
 
 /// An HTTP client waiting at most `timeout` to connect and for an answer's head, and `body`
@@ -442,6 +466,22 @@ mod tests {
             frames += 1;
         }
         assert!(frames >= 15, "{frames} frames in 2.5 s");
+    }
+
+    #[test]
+    fn a_malformed_url_is_bad_input_before_any_connection() {
+        for url in [
+            "http://[::1",
+            "http://exa mple/x",
+            "ftp://x/y",
+            "http://127.0.0.1:99999/x",
+            "http:///x",
+        ] {
+            match NetworkCamera::open(url, options()) {
+                Err(WebcamError::BadUrl { .. }) => {}
+                other => panic!("{url}: {:?}", other.err()),
+            }
+        }
     }
 
     #[test]
