@@ -147,7 +147,8 @@ pub enum ArmAction {
     /// open, close, or an opening 0–180.
     #[command(after_help = "Example: hephaestus arm --link udp://127.0.0.1:1865 gripper close")]
     Gripper { opening: GripperOpening },
-    /// Go to the firmware's calibration pose.
+    /// Go to the firmware's calibration (homing) pose, `[arm] homing_pose_deg` — not the
+    /// sorter's taught `[sorter] home_mm` (`move-to` goes there).
     #[command(after_help = "Example: hephaestus arm --link udp://127.0.0.1:1865 home")]
     Home,
     /// With the arm held at its homing pose, measure the joint offsets and write them to FILE.

@@ -126,5 +126,11 @@ pub fn write_sort_plots(
         .map_err(plot_failure)?;
     pictures.extend(overview.map(|img| ("scene.png", img)));
     make_dir(dir)?;
-    save_pictures(dir, &pictures)
+    let mut files = save_pictures(dir, &pictures)?;
+    if let Some(csv) = plots.trajectory_csv() {
+        let path = dir.join("trajectory.csv");
+        write_atomic(&path, csv.as_bytes())?;
+        files.push(json!({ "path": path }));
+    }
+    Ok(files)
 }

@@ -165,7 +165,9 @@ impl<T: ArmLink + ?Sized> ArmLink for Box<T> {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum LinkError {
     /// Nothing answered within the retries.
-    #[error("no reply from {what} after {attempts} attempts ({timeout_ms} ms each)")]
+    #[error(
+        "no reply from {what} after {attempts} attempts ({timeout_ms} ms each): check its power and cable; on a busy or lossy line raise [link] attempts or timeout_ms"
+    )]
     Timeout {
         /// What was waited for.
         what: String,

@@ -143,14 +143,19 @@ impl std::fmt::Display for SortReport {
         for b in &self.balls {
             writeln!(f, "[{:7.2} s] {b}", b.t_s.unwrap_or(self.arm_time_s))?;
         }
-        if let Some(why) = &self.stop_reason {
-            writeln!(f, "stopped: {why}")?;
+        match &self.stop_reason {
+            // Stopped early: the balls it never got to are not in the count, so no "n of n".
+            Some(why) => writeln!(
+                f,
+                "stopped: {why}\nsorted {} of the {} balls it decided on in {:.1} s; any others are still on the board",
+                self.sorted, self.total, self.arm_time_s
+            ),
+            None => writeln!(
+                f,
+                "sorted {}/{} in {:.1} s",
+                self.sorted, self.total, self.arm_time_s
+            ),
         }
-        writeln!(
-            f,
-            "sorted {}/{} in {:.1} s",
-            self.sorted, self.total, self.arm_time_s
-        )
     }
 }
 

@@ -54,6 +54,13 @@ impl Observer for SortPlots {
 }
 
 impl SortPlots {
+    /// Every move's planned and measured joints as CSV (`JointSeries::to_csv`), when the arm
+    /// moved.
+    pub fn trajectory_csv(&self) -> Option<String> {
+        let series = JointSeries::from_moves(self.moves.iter().map(|(t, m)| (*t, m)));
+        (!series.is_empty()).then(|| series.to_csv())
+    }
+
     /// `joints.png` and `tool.png` (when the arm moved), `workspace.png` (the first look's balls
     /// over `workspace`: its board and bins) and `camera.png` (the first frame, its detections
     /// by `detector`, the sort's own).
