@@ -47,7 +47,10 @@ fn sort_in_simulation_puts_every_ball_in_its_bin() {
     );
     // The data behind joints.png: a header and a row a sample, planned and measured.
     let csv = std::fs::read_to_string(files[5]["path"].as_str().unwrap()).unwrap();
-    assert!(csv.lines().count() > 100 && csv.lines().next().unwrap().starts_with("t"), "{csv:.200}");
+    assert!(
+        csv.lines().count() > 100 && csv.lines().next().unwrap().starts_with("t"),
+        "{csv:.200}"
+    );
     for f in &files[..5] {
         let img = image::open(f["path"].as_str().unwrap()).unwrap();
         assert_eq!(
