@@ -7,6 +7,7 @@ use clap::Args;
 use hephaestus_camera::BoardToRobot;
 use hephaestus_config::Config;
 use hephaestus_config::edit::Setting;
+use nalgebra::Vector3;
 use serde_json::json;
 
 use crate::bench::{arm_failure, open_arm};
@@ -55,12 +56,23 @@ pub fn board_to_robot(config: &Config, config_path: Option<&Path>, a: &BoardToRo
     let mut keys = Jogger::new(a.step_mm, 1.0);
     let mut touched = Vec::new();
     note(KEYS);
+    // Which corner is which: (0, 0) is the first inner corner of the grid, columns along the
+    // board's x, rows along its y; where the present fit puts each is a place to start from.
+    note(&format!(
+        "corner (COL, ROW) is COL×{square} mm along the board's x and ROW×{square} mm along its y from corner (0, 0), the grid's first inner corner"
+    ));
     {
         let _keys = KeyMode::enter();
         let mut input = std::io::stdin().lock();
         for &[c, r] in &corners {
+            let guess = config.workspace.board_to_robot.apply(&Vector3::new(
+                f64::from(c) * square,
+                f64::from(r) * square,
+                0.0,
+            ));
             note(&format!(
-                "jog the tool tip onto board corner ({c}, {r}), then press Enter to record it"
+                "jog the tool tip onto board corner ({c}, {r}) (now fitted near robot ({:.0}, {:.0}, {:.0}) mm), then press Enter to record it",
+                guess.x, guess.y, guess.z
             ));
             if jog(&mut arm, &mut input, &mut keys, true)? != JogEnd::Enter {
                 return Err(Failure::Unmet(format!(

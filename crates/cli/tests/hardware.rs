@@ -517,6 +517,13 @@ fn jog_teach_and_measure_the_board_on_the_emulated_arm() {
     ];
     let out = run_with_keys(&args, "\nwwwwwwww\nssssdddd\n");
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    // Each prompt says where the present fit puts the corner: a place to start from.
+    let said = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        said.contains("from corner (0, 0), the grid's first inner corner"),
+        "{said}"
+    );
+    assert!(said.contains("corner (8, 0) (now fitted near robot ("), "{said}");
     let fit: Value = serde_json::from_slice(&out.stdout).unwrap();
     let residuals: Vec<f64> = fit["points"]
         .as_array()
