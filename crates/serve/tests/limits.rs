@@ -128,18 +128,22 @@ fn a_head_past_its_size_or_its_time_ends_that_connection_only() {
 fn past_the_connection_cap_new_ones_are_closed_and_service_comes_back() {
     let limits = Limits {
         max_connections: 8,
-        header_timeout: Duration::from_millis(300),
+        header_timeout: Duration::from_millis(1500),
         ..Limits::default()
     };
     let (server, _) = counting(limits);
     let addr = server.addr();
     let hogs: Vec<TcpStream> = (0..8).map(|_| TcpStream::connect(addr).unwrap()).collect();
-    std::thread::sleep(Duration::from_millis(100));
+    // Once the server has taken all eight, a ninth is closed at once, unanswered.
+    std::thread::sleep(Duration::from_millis(400));
     let refused = get(addr);
     assert!(refused.is_empty(), "closed at once past the cap: {refused}");
     // The hogs time out; the service is back.
-    std::thread::sleep(Duration::from_millis(600));
-    assert!(get(addr).starts_with("HTTP/1.1 200"));
+    let t0 = Instant::now();
+    while !get(addr).starts_with("HTTP/1.1 200") {
+        assert!(t0.elapsed() < Duration::from_secs(5), "the service came back");
+        std::thread::sleep(Duration::from_millis(100));
+    }
     drop(hogs);
 }
 

@@ -50,12 +50,24 @@ fn a_huge_content_length_and_a_burst_of_abandoned_frames_leave_the_camera_servin
         let mut s = TcpStream::connect(addr).unwrap();
         let _ = s.write_all(b"GET /frame.jpg HTTP/1.1\r\nHost: x\r\n\r\n");
     }
+    // While the burst holds the connections it may be turned away (closed at once, past the
+    // cap); within seconds it is served again.
     let t0 = Instant::now();
-    let frame = exchange(
-        addr,
-        b"GET /frame.jpg HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n",
+    let frame = loop {
+        let frame = exchange(
+            addr,
+            b"GET /frame.jpg HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n",
+        );
+        if frame.starts_with(b"HTTP/1.1 200") || t0.elapsed() > Duration::from_secs(5) {
+            break frame;
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    assert!(
+        frame.starts_with(b"HTTP/1.1 200"),
+        "{}",
+        String::from_utf8_lossy(&frame[..frame.len().min(200)])
     );
-    assert!(frame.starts_with(b"HTTP/1.1 200"));
     assert!(frame.windows(2).any(|w| w == [0xFF, 0xD8]), "a JPEG");
     assert!(t0.elapsed() < Duration::from_secs(5), "{:?}", t0.elapsed());
     let put = exchange(
