@@ -69,9 +69,6 @@ pub struct Captured {
     pub with_board: usize,
     /// The parts of the image no board has covered (`top left` …).
     pub uncovered: Vec<&'static str>,
-    /// A stop cut the series short.
-    #[serde(skip)]
-    pub stopped: bool,
 }
 
 impl fmt::Display for Captured {
@@ -182,6 +179,5 @@ pub fn capture_photos(
         with_board: photos.iter().filter(|s| s.board.is_some()).count(),
         photos,
         uncovered: coverage.uncovered(),
-        stopped: stopped(),
     })
 }

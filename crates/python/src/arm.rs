@@ -8,7 +8,6 @@ use std::time::Duration;
 
 use hephaestus_arm::{ArmError, MoveReport};
 use hephaestus_bench::{Arrival, BenchError, arrival, open_arm};
-use hephaestus_config::Config;
 use hephaestus_kinematics::units::{deg, radians};
 use hephaestus_link::{ArmLink, GripperOpening, JointState, LinkSpec};
 use hephaestus_workstation::WorkstationOptions;
@@ -21,13 +20,6 @@ use crate::points::one;
 use crate::{Kind, error, ik_error};
 
 type RealArm = hephaestus_arm::Arm<Box<dyn ArmLink>>;
-
-fn config(path: Option<PathBuf>) -> PyResult<Config> {
-    match path {
-        Some(p) => Config::load(&p).map_err(|e| error(Kind::Config, e)),
-        None => Ok(Config::default()),
-    }
-}
 
 /// An arm error as its exception: a refused move says why (reach, limits), a link fault is a
 /// `LinkError`, a stop an `Error`.
@@ -62,7 +54,7 @@ pub struct Arm {
 #[pyo3(signature = (link, config = None))]
 pub fn connect(py: Python<'_>, link: &str, config: Option<PathBuf>) -> PyResult<Arm> {
     let spec: LinkSpec = link.parse().map_err(|e| error(Kind::Link, e))?;
-    let config = self::config(config)?;
+    let config = crate::config(config.as_deref())?;
     let stop = Arc::new(AtomicBool::new(false));
     let arm = py
         .detach(|| open_arm(&config, &spec, Some(stop.clone())))
@@ -229,7 +221,7 @@ impl Workstation {
     #[new]
     #[pyo3(signature = (seed = 1, config = None))]
     fn new(py: Python<'_>, seed: u64, config: Option<PathBuf>) -> PyResult<Self> {
-        let config = self::config(config)?;
+        let config = crate::config(config.as_deref())?;
         let options = WorkstationOptions {
             udp: "127.0.0.1:0".into(),
             http: "127.0.0.1:0".into(),

@@ -68,13 +68,6 @@ pub fn decode_image<'py>(py: Python<'py>, data: &[u8]) -> PyResult<Bound<'py, Py
     array_of(py, image)
 }
 
-fn config(path: Option<&Path>) -> PyResult<Config> {
-    match path {
-        Some(p) => Config::load(p).map_err(|e| error(Kind::Config, e)),
-        None => Ok(Config::default()),
-    }
-}
-
 /// The built-in detector, built once (its tables take a moment).
 fn default_detector() -> PyResult<&'static Detector> {
     static DETECTOR: OnceLock<Detector> = OnceLock::new();
@@ -100,7 +93,7 @@ pub fn detect<'py>(
     let own;
     let detector = match config {
         Some(path) => {
-            own = self::config(Some(&path))?
+            own = crate::config(Some(&path))?
                 .detector()
                 .map_err(|e| error(Kind::Config, e))?;
             &own
@@ -225,7 +218,7 @@ impl Camera {
             .map_err(|e| error(Kind::Config, e))?
             .pose()
             .map_err(|e| error(Kind::Config, e))?;
-        let workspace = self::config(config.as_deref())?.workspace;
+        let workspace = crate::config(config.as_deref())?.workspace;
         let (board, robot) = workspace
             .locate(&self.camera, &pose, &Vector2::from(pixel), height_mm)
             .ok_or_else(|| {
@@ -271,7 +264,7 @@ pub fn calibrate_intrinsics<'py>(
     model: &str,
     config: Option<PathBuf>,
 ) -> PyResult<(Camera, Bound<'py, PyAny>)> {
-    let square_mm = square_mm.unwrap_or(self::config(config.as_deref())?.workspace.square_mm);
+    let square_mm = square_mm.unwrap_or(crate::config(config.as_deref())?.workspace.square_mm);
     check_square_mm("square_mm", square_mm).map_err(|e| PyValueError::new_err(e.to_string()))?;
     let model = match model {
         "fisheye" => Distortion::none_fisheye(),

@@ -52,6 +52,14 @@ create_exception!(
     "A camera, a photo or a calibration that cannot be used."
 );
 
+/// The configuration file at `path`, or the built-in one.
+pub(crate) fn config(path: Option<&std::path::Path>) -> PyResult<hephaestus_config::Config> {
+    match path {
+        Some(p) => hephaestus_config::Config::load(p).map_err(|e| error(Kind::Config, e)),
+        None => Ok(hephaestus_config::Config::default()),
+    }
+}
+
 /// A Rust error as the Python exception of its kind, with its message.
 pub(crate) fn error<E: std::fmt::Display>(kind: Kind, e: E) -> PyErr {
     let message = e.to_string();

@@ -39,21 +39,14 @@ fn solver(name: &str) -> PyResult<IkSolver> {
     }
 }
 
-impl ArmModel {
-    pub(crate) fn built_in() -> PyResult<ArmModel> {
-        let model = Config::default()
-            .arm_model()
-            .map_err(|e| error(Kind::Config, e))?;
-        Ok(ArmModel { model })
-    }
-}
-
 #[pymethods]
 impl ArmModel {
     /// The built-in arm (the real Hephaestus arm's DH chain and limits).
     #[new]
-    fn new() -> PyResult<Self> {
-        ArmModel::built_in()
+    fn new() -> Self {
+        ArmModel {
+            model: hephaestus_kinematics::ArmModel::hephaestus(),
+        }
     }
 
     /// The arm of the configuration file at `path` (its `[arm]` section).
@@ -196,8 +189,8 @@ pub fn trajectory<'py>(
     let model = match model {
         Some(m) => &m.model,
         None => {
-            built_in = ArmModel::built_in()?;
-            &built_in.model
+            built_in = hephaestus_kinematics::ArmModel::hephaestus();
+            &built_in
         }
     };
     let traj = plan_joint_move(

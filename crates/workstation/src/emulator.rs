@@ -89,14 +89,17 @@ impl Emulator {
 /// The line that says where it is.
 impl fmt::Display for Emulator {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        let at = self.endpoints();
-        match (self, at.as_slice()) {
-            (Emulator::Workstation(_), [(_, udp), (_, http)]) => write!(
+        let mut listening =
+            |what: &str, at: String| write!(f, "emulated {what} listening on {at} (Ctrl-C to stop)");
+        match self {
+            Emulator::Workstation(w) => write!(
                 f,
-                "emulated workstation: firmware on {udp}, camera on {http}/frame.jpg (Ctrl-C to stop)"
+                "emulated workstation: firmware on udp://{}, camera on http://{}/frame.jpg (Ctrl-C to stop)",
+                w.udp_addr(),
+                w.http_addr()
             ),
-            (_, [(what, value), ..]) => write!(f, "emulated {what} listening on {value} (Ctrl-C to stop)"),
-            _ => write!(f, "emulator running (Ctrl-C to stop)"),
+            Emulator::Firmware(s) => listening("udp", format!("udp://{}", s.addr())),
+            Emulator::Bus(b) => listening("lx224", b.path().to_owned()),
         }
     }
 }
