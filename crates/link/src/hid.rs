@@ -91,7 +91,11 @@ impl PacketTransport for HidTransport {
         let ready = {
             let mut fds = [PollFd::new(self.file.as_fd(), PollFlags::POLLIN)];
             let ms = timeout.as_millis().clamp(1, u128::from(u16::MAX)) as u16;
-            poll(&mut fds, PollTimeout::from(ms)).map_err(|e| LinkError::io(&self.path, e))?
+            match poll(&mut fds, PollTimeout::from(ms)) {
+                // A signal (Ctrl-C, noticed by the caller between commands): nothing read yet.
+                Err(nix::errno::Errno::EINTR) => 0,
+                other => other.map_err(|e| LinkError::io(&self.path, e))?,
+            }
         };
         if ready == 0 {
             return Ok(None);

@@ -1,7 +1,8 @@
 //! SimplePacketComs over UDP: one packet a datagram.
 
+use std::io::ErrorKind;
 use std::net::{SocketAddr, ToSocketAddrs, UdpSocket};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use crate::{LinkError, Packet, PacketTransport};
 
@@ -33,29 +34,38 @@ impl PacketTransport for UdpTransport {
         match self.socket.send(&packet.bytes) {
             Ok(_) => Ok(()),
             // Nobody listening yet answers with ICMP; the next recv times out and we retry.
-            Err(e) if e.kind() == std::io::ErrorKind::ConnectionRefused => Ok(()),
+            Err(e) if e.kind() == ErrorKind::ConnectionRefused => Ok(()),
             Err(e) => Err(LinkError::io(&self.describe(), e)),
         }
     }
 
     fn recv(&mut self, timeout: Duration) -> Result<Option<Vec<u8>>, LinkError> {
-        self.socket
-            .set_read_timeout(Some(timeout.max(Duration::from_micros(1))))
-            .map_err(|e| LinkError::io(&self.describe(), e))?;
+        // A signal (Ctrl-C, which the caller notices between commands) interrupts a recv with a
+        // read timeout even under SA_RESTART: wait out the rest of the timeout instead of
+        // calling it a link fault.
+        let deadline = Instant::now() + timeout;
         let mut buf = [0u8; 1500];
-        match self.socket.recv(&mut buf) {
-            Ok(n) => Ok(Some(buf[..n].to_vec())),
-            Err(e)
-                if matches!(
-                    e.kind(),
-                    std::io::ErrorKind::WouldBlock
-                        | std::io::ErrorKind::TimedOut
-                        | std::io::ErrorKind::ConnectionRefused
-                ) =>
-            {
-                Ok(None)
+        loop {
+            let left = deadline.saturating_duration_since(Instant::now());
+            self.socket
+                .set_read_timeout(Some(left.max(Duration::from_micros(1))))
+                .map_err(|e| LinkError::io(&self.describe(), e))?;
+            match self.socket.recv(&mut buf) {
+                Ok(n) => return Ok(Some(buf[..n].to_vec())),
+                Err(e) if e.kind() == ErrorKind::Interrupted && !left.is_zero() => {}
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        ErrorKind::WouldBlock
+                            | ErrorKind::TimedOut
+                            | ErrorKind::ConnectionRefused
+                            | ErrorKind::Interrupted
+                    ) =>
+                {
+                    return Ok(None);
+                }
+                Err(e) => return Err(LinkError::io(&self.describe(), e)),
             }
-            Err(e) => Err(LinkError::io(&self.describe(), e)),
         }
     }
 

@@ -192,7 +192,10 @@ impl<P: BusPort> Lx224Bus<P> {
                 Err(e)
                     if matches!(
                         e.kind(),
-                        std::io::ErrorKind::TimedOut | std::io::ErrorKind::WouldBlock
+                        std::io::ErrorKind::TimedOut
+                            | std::io::ErrorKind::WouldBlock
+                            // A signal: the loop waits out the rest of the deadline.
+                            | std::io::ErrorKind::Interrupted
                     ) => {}
                 Err(e) => return Err(LinkError::io(&self.name, e)),
             }
