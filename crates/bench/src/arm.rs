@@ -234,7 +234,7 @@ pub fn calibrate_offsets<L: ArmLink>(
     for (j, o) in updated.arm.joints.iter_mut().zip(offsets.iter()) {
         j.offset_deg = degrees(*o);
     }
-    hephaestus_config::files::write_atomic(out, updated.to_toml_string().as_bytes())
+    hephaestus_config::files::write_atomic(out, updated.to_commented_toml().as_bytes())
         .map_err(ConfigError::Read)?;
     Ok(Offsets {
         offsets_deg: deg(offsets),

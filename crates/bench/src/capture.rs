@@ -5,6 +5,7 @@
 use std::fmt;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::time::{Duration, Instant};
 
 use hephaestus_camera::{Coverage, PhotoOptions, find_board};
@@ -89,12 +90,22 @@ impl fmt::Display for Captured {
 }
 
 /// How a series is taken.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Series {
-    /// Photos to take.
+#[derive(Debug)]
+pub struct Series<'a> {
+    /// Photos to take (at most, when they come on cue).
     pub count: u32,
-    /// From one photo to the next, paced from the first (s).
-    pub interval: Duration,
+    /// When each photo is taken.
+    pub pace: Pace<'a>,
+}
+
+/// When the photos of a series are taken.
+#[derive(Debug)]
+pub enum Pace<'a> {
+    /// Every so often, paced from the first, so the board is moved in between.
+    Every(Duration),
+    /// One photo for each cue (a key press at the bench); the series ends when the sender is
+    /// dropped (end of input).
+    OnCue(&'a Receiver<()>),
 }
 
 /// One more than the highest `photo-NNN.png` in `dir` (1 when there is none).
@@ -135,13 +146,28 @@ pub fn capture_photos(
     let start = Instant::now();
     let stopped = || stop.is_some_and(|s| s.load(Ordering::SeqCst));
     for k in 0..series.count {
-        // Paced from the start, so the photos come every `interval` whatever each one took.
-        let due = start + series.interval * k;
-        while !stopped() && Instant::now() < due {
-            std::thread::sleep(
-                due.saturating_duration_since(Instant::now())
-                    .min(Duration::from_millis(50)),
-            );
+        match series.pace {
+            // Paced from the start, so the photos come every `interval` whatever each one took.
+            Pace::Every(interval) => {
+                let due = start + interval * k;
+                while !stopped() && Instant::now() < due {
+                    std::thread::sleep(
+                        due.saturating_duration_since(Instant::now())
+                            .min(Duration::from_millis(50)),
+                    );
+                }
+            }
+            // Waited for in short steps, so a stop is heard while no cue comes.
+            Pace::OnCue(cues) => loop {
+                if stopped() {
+                    break;
+                }
+                match cues.recv_timeout(Duration::from_millis(50)) {
+                    Ok(()) => break,
+                    Err(RecvTimeoutError::Timeout) => {}
+                    Err(RecvTimeoutError::Disconnected) => return Ok(captured(dir, photos, &coverage)),
+                }
+            },
         }
         if stopped() {
             break;
@@ -174,10 +200,14 @@ pub fn capture_photos(
         on_shot(&shot, &coverage);
         photos.push(shot);
     }
-    Ok(Captured {
+    Ok(captured(dir, photos, &coverage))
+}
+
+fn captured(dir: &Path, photos: Vec<Shot>, coverage: &Coverage) -> Captured {
+    Captured {
         dir: dir.to_owned(),
         with_board: photos.iter().filter(|s| s.board.is_some()).count(),
         photos,
         uncovered: coverage.uncovered(),
-    })
+    }
 }

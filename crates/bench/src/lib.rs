@@ -35,7 +35,7 @@ pub use arm::{
     ArmState, Arrival, Jog, Lesson, Offsets, Taught, arrival, calibrate_offsets, jog, open_arm, state, teach,
 };
 pub use calibrate::{Intrinsics, calibrate_intrinsics, extrinsics_from_photo};
-pub use capture::{Captured, Series, Shot, ShotBoard, capture_photos};
+pub use capture::{Captured, Pace, Series, Shot, ShotBoard, capture_photos};
 pub use keys::{Jogger, KEYS, Pressed, STEP_DEG, STEP_MM};
 pub use signals::{STOPPED_STATUS, signalled, stop_on_signals};
 

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use clap::{Args, Subcommand};
-use hephaestus_bench::{Series, Shot};
+use hephaestus_bench::{Pace, Series, Shot};
 use hephaestus_camera::{Coverage, PhotoOptions};
 use hephaestus_config::Config;
 use serde_json::json;
@@ -23,7 +23,7 @@ pub enum CameraCommand {
     List,
     /// Take photos: numbered PNGs in a folder (each checked for the board), or one file.
     #[command(
-        after_help = "Examples:\n  hephaestus camera capture --camera-device /dev/video0 --out photos/ --count 60 --interval 2\n  hephaestus camera capture --camera-url http://127.0.0.1:8080/frame.jpg --once empty.png"
+        after_help = "Examples:\n  hephaestus camera capture --camera-device /dev/video0 --out photos/ --count 60 --interval 2\n  hephaestus camera capture --camera-url http://127.0.0.1:8080/frame.jpg --out photos/ --on-enter\n  hephaestus camera capture --camera-url http://127.0.0.1:8080/frame.jpg --once empty.png"
     )]
     Capture(CaptureArgs),
 }
@@ -45,17 +45,20 @@ pub struct CaptureArgs {
     #[arg(long, default_value = "800x600", value_parser = crate::units::pair)]
     size: (u32, u32),
     /// Take one photo into FILE (.png or .jpg): the extrinsics photo.
-    #[arg(long, value_name = "FILE", conflicts_with_all = ["out", "count", "interval"], required_unless_present = "out")]
+    #[arg(long, value_name = "FILE", conflicts_with_all = ["out", "count", "interval", "on_enter"], required_unless_present = "out")]
     once: Option<PathBuf>,
     /// Take numbered photos (photo-001.png …) into DIR, made if absent.
     #[arg(long, value_name = "DIR")]
     out: Option<PathBuf>,
-    /// How many photos (the paper took 60).
-    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1000))]
-    count: u32,
+    /// How many photos (the paper took 60); 1 by default, or up to 1000 with --on-enter.
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    count: Option<u32>,
     /// Seconds between photos, to move the board in between.
-    #[arg(long, default_value_t = 2.0, value_parser = crate::units::finite)]
+    #[arg(long, default_value_t = 2.0, value_parser = crate::units::finite, conflicts_with = "on_enter")]
     interval: f64,
+    /// One photo each time Enter is pressed, until q, end of input (Ctrl-D) or --count.
+    #[arg(long)]
+    on_enter: bool,
     /// Side of the board's squares (mm), for the per-shot check; the configuration's by default.
     #[arg(long, value_parser = crate::units::finite)]
     square: Option<f64>,
@@ -98,9 +101,27 @@ fn capture(config: &Config, a: &CaptureArgs) -> CommandResult {
             ));
         }
     };
+    // Read on a thread of its own, so Ctrl-C is heard while no key comes; the thread ends
+    // with the process.
+    let cues = a.on_enter.then(|| {
+        note("Enter: take a photo; q then Enter, or Ctrl-D: done");
+        let (tx, rx) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            for line in std::io::stdin().lines() {
+                match line {
+                    Ok(l) if l.trim() != "q" && tx.send(()).is_ok() => {}
+                    _ => break,
+                }
+            }
+        });
+        rx
+    });
     let series = Series {
-        count: a.count,
-        interval: Duration::from_secs_f64(a.interval),
+        count: a.count.unwrap_or(if a.on_enter { 1000 } else { 1 }),
+        pace: match &cues {
+            Some(cues) => Pace::OnCue(cues),
+            None => Pace::Every(Duration::from_secs_f64(a.interval)),
+        },
     };
     let stop = hephaestus_bench::stop_on_signals();
     // Said as it happens (on stderr): the user moves the board by what the last shot showed.

@@ -190,7 +190,7 @@ fn run(cli: &Cli) -> CommandResult {
         Command::Servo(args) => hardware::servo(&config, args),
         Command::Config => Ok(output::Report::new(
             serde_json::to_value(&config).map_err(Failure::bad_input)?,
-            config.to_toml_string(),
+            config.to_commented_toml(),
         )),
     }
 }

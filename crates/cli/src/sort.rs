@@ -172,8 +172,8 @@ fn with_files(
     Ok(Report::new(json, human))
 }
 
-/// On the real arm a sort takes minutes: say each ball's end as it happens (on stderr, so that
-/// `--json` keeps stdout to its one document).
+/// A sort takes minutes on the real arm: say each ball's end as it happens, on stderr (so that
+/// `--json` keeps stdout to its one document), in simulation the same as on the bench.
 struct LiveProgress;
 
 impl Observer for LiveProgress {
@@ -227,8 +227,13 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Comman
     let bins = spec.bins.clone();
     let mut recording = record::start(a.record.as_deref(), a.serve, config, &model, bins.clone())?;
     let mut plots = SortPlots::default();
-    let r =
-        simulate(&spec, &setup, shared.clone(), &mut (&mut plots, &mut recording)).map_err(Failure::unmet)?;
+    let r = simulate(
+        &spec,
+        &setup,
+        shared.clone(),
+        &mut (&mut plots, (&mut recording, LiveProgress)),
+    )
+    .map_err(Failure::unmet)?;
     let mut files = Vec::new();
     if let Some(dir) = &a.plots {
         // The scene as it was set out before the sort, from beside the table.

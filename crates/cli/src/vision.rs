@@ -168,7 +168,7 @@ pub fn vision(config: &Config, config_path: Option<&Path>, command: &VisionComma
     updated.vision.classes = tuned.iter().map(|t| t.class.clone()).collect();
     updated.detector().map_err(Failure::unmet)?;
     if let Some(out) = &args.out {
-        write_atomic(out, updated.to_toml_string().as_bytes())?;
+        write_atomic(out, updated.to_commented_toml().as_bytes())?;
     }
     let mut human = String::new();
     for t in &tuned {

@@ -384,3 +384,18 @@ fn the_sorts_text_lists_the_pictures_it_wrote() {
         assert!(text.contains(&line), "{line} in {text}");
     }
 }
+
+#[test]
+fn the_simulated_narrative_goes_to_stderr_as_on_the_bench() {
+    let out = run(&["sort", "--balls", "2"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let (text, said) = (
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr),
+    );
+    // stdout: the report (a line per ball, the count); stderr: each ball's end as it happened.
+    assert!(text.contains("sorted 2/2"), "{text}");
+    assert!(!text.contains("left the board"), "{text}");
+    assert_eq!(said.matches("left the board").count(), 2, "{said}");
+    assert!(said.lines().all(|l| l.starts_with('[')), "{said}");
+}

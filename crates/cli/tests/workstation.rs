@@ -270,6 +270,38 @@ fn the_workstation_serves_its_camera_and_controls() {
         "{again}"
     );
     assert_eq!(std::fs::read(dir.join("photo-001.png")).unwrap(), first);
+    // One photo per Enter, until q: two keys, two photos, numbered on.
+    let mut child = common::bin()
+        .args([
+            "camera",
+            "capture",
+            "--camera-url",
+            &frame,
+            "--out",
+            s(&dir),
+            "--on-enter",
+            "--json",
+        ])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    child.stdin.take().unwrap().write_all(b"\n\nq\n").unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let cued: Value = serde_json::from_slice(&out.stdout).unwrap();
+    let files: Vec<_> = cued["photos"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|p| p["file"].as_str().unwrap())
+        .collect();
+    assert_eq!(files.len(), 2, "{cued}");
+    assert!(
+        files[0].ends_with("photo-004.png") && files[1].ends_with("photo-005.png"),
+        "{cued}"
+    );
     post(&st, "/board?pose=table");
     // Balls go down only when asked, clear of each other.
     assert!(truth(&st).is_empty());

@@ -255,8 +255,13 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
+    let name = path
+        .file_name()
+        .map_or_else(String::new, |n| n.to_string_lossy().into_owned());
+    remove_stale_temporaries(dir, &name);
     let mut tmp = tempfile::Builder::new()
-        .prefix(".hephaestus-")
+        .prefix(&temporary_prefix(&name, std::process::id()))
+        .suffix(".tmp")
         .tempfile_in(dir)
         .map_err(failed)?;
     // A temporary file is made private (0600); the output keeps the mode the file it replaces
@@ -275,9 +280,66 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
     Ok(())
 }
 
+/// `.NAME.PID.`: a temporary names the file it will replace and the process writing it, so a
+/// later write can tell one left by a killed writer (`kill -9`) from one still being written.
+fn temporary_prefix(name: &str, pid: u32) -> String {
+    format!(".{name}.{pid}.")
+}
+
+/// Remove the temporaries of `name` whose writer is gone (no `/proc/PID`): what a write killed
+/// before its rename left. Best effort: a temporary that cannot be removed is left alone.
+fn remove_stale_temporaries(dir: &Path, name: &str) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    let head = format!(".{name}.");
+    for entry in entries.flatten() {
+        let file = entry.file_name();
+        let Some(rest) = file.to_str().and_then(|f| f.strip_prefix(&head)) else {
+            continue;
+        };
+        let Some((pid, _)) = rest.split_once('.') else {
+            continue;
+        };
+        let gone = pid
+            .parse::<u32>()
+            .is_ok_and(|pid| !Path::new(&format!("/proc/{pid}")).exists());
+        if gone && rest.ends_with(".tmp") {
+            let _ = std::fs::remove_file(entry.path());
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_write_removes_what_a_killed_writer_left_and_nothing_else() {
+        let dir = tempfile::tempdir().unwrap();
+        let target = dir.path().join("a.toml");
+        // No process has pid 4294967295 (above Linux's pid_max).
+        let stale = dir
+            .path()
+            .join(format!("{}x1.tmp", temporary_prefix("a.toml", u32::MAX)));
+        let live = dir.path().join(format!(
+            "{}x2.tmp",
+            temporary_prefix("a.toml", std::process::id())
+        ));
+        let other = dir
+            .path()
+            .join(format!("{}x3.tmp", temporary_prefix("b.toml", u32::MAX)));
+        for f in [&stale, &live, &other] {
+            std::fs::write(f, "half").unwrap();
+        }
+        write_atomic(&target, b"whole").unwrap();
+        assert_eq!(std::fs::read(&target).unwrap(), b"whole");
+        assert!(!stale.exists(), "a dead writer's temporary stays");
+        assert!(live.exists(), "a live writer's temporary was removed");
+        assert!(other.exists(), "another file's temporary was removed");
+        // The target, the live temporary and the other file's: no temporary of this write.
+        assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 3);
+    }
 
     #[test]
     fn a_jpeg_cut_short_is_an_error_not_a_grey_picture() {

@@ -24,6 +24,7 @@ use serde::{Deserialize, Serialize};
 mod document;
 pub mod edit;
 pub mod files;
+pub mod notes;
 pub mod outputs;
 
 pub use files::FileError;
@@ -224,6 +225,12 @@ impl Config {
     /// The configuration as TOML, loadable by [`Config::from_toml_str`].
     pub fn to_toml_string(&self) -> String {
         toml::to_string(self).expect("the configuration types serialise to TOML")
+    }
+
+    /// As TOML with each section and key preceded by a comment saying what it means and its
+    /// units (see [`notes`]): what `hephaestus config` prints, a file that explains itself.
+    pub fn to_commented_toml(&self) -> String {
+        notes::commented(&self.to_toml_string()).expect("the configuration's own TOML parses as a document")
     }
 }
 

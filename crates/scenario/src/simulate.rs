@@ -144,9 +144,6 @@ pub struct SimReport {
 /// The sort as it went: each ball's deciding moment, each ball's fate, the count and the time.
 impl std::fmt::Display for SimReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        for t in self.transitions.iter().filter(|t| t.decides_a_ball) {
-            writeln!(f, "  [{:7.2} s] {}", t.t, t.why)?;
-        }
         for b in &self.balls {
             writeln!(f, "{b}")?;
         }
