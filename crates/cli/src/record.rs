@@ -71,7 +71,8 @@ pub fn finish(
     };
     recording.camera(camera, pose);
     let url = recording.viewer_url().map(str::to_owned);
-    let (summary, keep) = recording.finish().map_err(Failure::unmet)?;
+    // Held to the end: while it lives the viewer keeps the recording.
+    let (summary, _keep) = recording.finish().map_err(Failure::unmet)?;
     if let (true, Some(url)) = (serving, url) {
         crate::output::note(&format!(
             "the sort is done; the recording stays on offer at {url} (Ctrl-C to stop)"
@@ -80,7 +81,6 @@ pub fn finish(
             std::thread::park();
         }
     }
-    drop(keep);
     Ok(Some(
         serde_json::json!({ "entities": summary.entities, "events": summary.events }),
     ))
