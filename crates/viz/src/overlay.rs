@@ -5,7 +5,7 @@
 use ab_glyph::PxScale;
 use hephaestus_vision::{Detections, RejectReason, Rejected};
 use image::{Rgb, RgbImage};
-use imageproc::drawing::{draw_hollow_rect_mut, draw_line_segment_mut, draw_text_mut};
+use imageproc::drawing::{draw_hollow_rect_mut, draw_line_segment_mut, draw_text_mut, text_size};
 use imageproc::rect::Rect;
 
 use crate::{PlotError, font};
@@ -19,11 +19,47 @@ const SHADOW: Rgb<u8> = Rgb([0, 0, 0]);
 pub fn detection_overlay(image: &RgbImage, detections: &Detections) -> Result<RgbImage, PlotError> {
     let font = font::face()?;
     let mut out = image.clone();
-    // A label with a dark shadow, so it reads on both shades of the board.
-    let label = |img: &mut RgbImage, x: i32, y: i32, text: &str, color: Rgb<u8>| {
-        draw_text_mut(img, SHADOW, x + 1, y + 1, PxScale::from(TEXT_PX), &font, text);
-        draw_text_mut(img, color, x, y, PxScale::from(TEXT_PX), &font, text);
+    let mut placed: Vec<Rect> = Vec::new();
+    // A label with a dark shadow, so it reads on both shades of the board; moved off any label
+    // already drawn (up or down a line at a time) so that none covers another.
+    let mut label = |img: &mut RgbImage, x: i32, y: i32, text: &str, color: Rgb<u8>| {
+        let (w, h) = text_size(PxScale::from(TEXT_PX), &font, text);
+        let line = TEXT_PX as i32 + 2;
+        let at = [0, 1, -1, 2, -2, 3, -3]
+            .into_iter()
+            .map(|k| Rect::at(x, y + k * line).of_size(w.max(1) + 1, h.max(1) + 1))
+            .find(|r| placed.iter().all(|p| p.intersect(*r).is_none()))
+            .unwrap_or_else(|| Rect::at(x, y).of_size(w.max(1) + 1, h.max(1) + 1));
+        placed.push(at);
+        draw_text_mut(
+            img,
+            SHADOW,
+            at.left() + 1,
+            at.top() + 1,
+            PxScale::from(TEXT_PX),
+            &font,
+            text,
+        );
+        draw_text_mut(
+            img,
+            color,
+            at.left(),
+            at.top(),
+            PxScale::from(TEXT_PX),
+            &font,
+            text,
+        );
     };
+    // The balls' names first: they keep their place above their box.
+    for b in &detections.balls {
+        let color = Rgb(b.color.display_rgb());
+        outline(&mut out, b.bbox, color, 2);
+        let (u, v) = (b.pixel[0] as f32, b.pixel[1] as f32);
+        draw_line_segment_mut(&mut out, (u - 5.0, v), (u + 5.0, v), color);
+        draw_line_segment_mut(&mut out, (u, v - 5.0), (u, v + 5.0), color);
+        let above = b.bbox[1] as i32 - TEXT_PX as i32 - 1;
+        label(&mut out, b.bbox[0] as i32, above, b.color.as_str(), color);
+    }
     for r in &detections.rejected {
         outline(&mut out, r.bbox, REJECTED, 1);
         let below = (r.bbox[1] + r.bbox[3]) as i32 + 2;
@@ -34,15 +70,6 @@ pub fn detection_overlay(image: &RgbImage, detections: &Detections) -> Result<Rg
             &format!("x {}", short_reason(r)),
             REJECTED,
         );
-    }
-    for b in &detections.balls {
-        let color = Rgb(b.color.display_rgb());
-        outline(&mut out, b.bbox, color, 2);
-        let (u, v) = (b.pixel[0] as f32, b.pixel[1] as f32);
-        draw_line_segment_mut(&mut out, (u - 5.0, v), (u + 5.0, v), color);
-        draw_line_segment_mut(&mut out, (u, v - 5.0), (u, v + 5.0), color);
-        let above = b.bbox[1] as i32 - TEXT_PX as i32 - 1;
-        label(&mut out, b.bbox[0] as i32, above, b.color.as_str(), color);
     }
     Ok(out)
 }

@@ -152,46 +152,102 @@ fn probe_points<DB: DrawingBackend>(
 /// Which of a joint state's vectors a panel shows.
 type Quantity = fn(&hephaestus_motion::MotionState<3>) -> [f64; 3];
 
-/// Joint positions (°), velocities (°/s) and accelerations (°/s²) against time, one panel
-/// each, the planned setpoints as solid lines and the measured positions as dashes.
+/// Width of the legend column beside each panel (px): legends never cover data.
+pub(crate) const LEGEND_W: u32 = 190;
+
+/// How a legend entry is drawn.
+#[derive(Clone, Copy)]
+pub(crate) enum Mark {
+    Line(ShapeStyle),
+    Dashed(ShapeStyle),
+    Dot(RGBColor),
+    Ring(RGBColor),
+    Swatch(RGBAColor),
+}
+
+/// A legend in a column of its own, beside the chart (matplotlib's `bbox_to_anchor` outside).
+pub(crate) fn side_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    entries: &[(String, Mark)],
+) -> Result<(), PlotError> {
+    let font = ("sans-serif", 14).into_font();
+    for (k, (text, mark)) in entries.iter().enumerate() {
+        let y = 40 + 22 * k as i32;
+        let (x0, x1) = (8, 34);
+        match *mark {
+            Mark::Line(style) => area.draw(&PathElement::new(vec![(x0, y), (x1, y)], style)),
+            Mark::Dashed(style) => area
+                .draw(&PathElement::new(vec![(x0, y), (x0 + 5, y)], style))
+                .and_then(|()| area.draw(&PathElement::new(vec![(x0 + 10, y), (x0 + 15, y)], style)))
+                .and_then(|()| area.draw(&PathElement::new(vec![(x0 + 20, y), (x1, y)], style))),
+            Mark::Dot(c) => area.draw(&Circle::new(((x0 + x1) / 2, y), 5, c.filled())),
+            Mark::Ring(c) => area.draw(&Circle::new(((x0 + x1) / 2, y), 6, c.stroke_width(2))),
+            Mark::Swatch(c) => area.draw(&Rectangle::new([(x0, y - 6), (x1, y + 6)], c.filled())),
+        }
+        .map_err(err)?;
+        area.draw(&Text::new(text.clone(), (x1 + 8, y - 8), font.clone()))
+            .map_err(err)?;
+    }
+    Ok(())
+}
+
+/// Joint positions (°), velocities (°/s), accelerations (°/s²) and, when the arm was measured,
+/// the tracking error (measured − planned, °) against time, one panel each: planned setpoints
+/// as solid lines in the joint's colour, measured positions as thin black dashes, the legend
+/// beside each panel.
 pub fn joint_trajectories(series: &JointSeries, title: &str) -> Result<Plot, PlotError> {
     if series.is_empty() {
         return Err(PlotError::Empty("the series is empty"));
     }
-    draw(1200, 1050, |root, probes| {
+    let measured: Vec<(f64, [f64; 3], [f64; 3])> = series
+        .t
+        .iter()
+        .zip(&series.measured)
+        .zip(&series.planned)
+        .filter_map(|((t, m), p)| m.map(|m| (*t, m.map(f64::to_degrees), p.q.map(f64::to_degrees))))
+        .collect();
+    let panels_n = if measured.is_empty() { 3 } else { 4 };
+    draw(1200, 1050 + 330 * (panels_n - 3), |root, probes| {
         let body = titled(root, title)?;
-        let panels = body.split_evenly((3, 1));
+        let panels = body.split_evenly((panels_n as usize, 1));
         let t_range = span(series.t.iter().copied());
         let quantities: [(&str, &str, Quantity); 3] = [
             ("position", "q (°)", |s| s.q),
             ("velocity", "dq/dt (°/s)", |s| s.qd),
             ("acceleration", "d²q/dt² (°/s²)", |s| s.qdd),
         ];
-        for (panel, (what, unit, get)) in panels.iter().zip(quantities) {
-            let values: Vec<[f64; 3]> = series
-                .planned
-                .iter()
-                .map(|s| get(s).map(f64::to_degrees))
-                .collect();
-            let measured: Vec<(f64, [f64; 3])> = if what == "position" {
-                series
-                    .t
+        let measured_style = MEASURED.stroke_width(1);
+        for (k, panel) in panels.iter().enumerate() {
+            let (plot_area, legend_area) = panel.split_horizontally(panel.dim_in_pixel().0 - LEGEND_W);
+            // Each line: its name, its points (t, value) in degrees.
+            let mut lines: Vec<(String, Vec<(f64, f64)>, RGBColor)> = Vec::new();
+            let (what, unit) = if let Some(&(what, unit, get)) = quantities.get(k) {
+                let values: Vec<[f64; 3]> = series
+                    .planned
                     .iter()
-                    .zip(&series.measured)
-                    .filter_map(|(t, m)| m.map(|m| (*t, m.map(f64::to_degrees))))
-                    .collect()
+                    .map(|s| get(s).map(f64::to_degrees))
+                    .collect();
+                for j in 0..3 {
+                    let pts = series.t.iter().zip(&values).map(|(t, v)| (*t, v[j])).collect();
+                    lines.push((format!("q{} planned", j + 1), pts, JOINT_COLORS[j]));
+                }
+                (what, unit)
             } else {
-                Vec::new()
+                for j in 0..3 {
+                    let pts = measured.iter().map(|(t, m, p)| (*t, m[j] - p[j])).collect();
+                    lines.push((format!("q{} error", j + 1), pts, JOINT_COLORS[j]));
+                }
+                ("tracking error", "measured − planned (°)")
             };
+            let shown_measured = what == "position" && !measured.is_empty();
             let y = span(
-                values
+                lines
                     .iter()
-                    .chain(measured.iter().map(|m| &m.1))
-                    .flatten()
-                    .copied(),
+                    .flat_map(|l| l.1.iter().map(|p| p.1))
+                    .chain(measured.iter().filter(|_| shown_measured).flat_map(|m| m.1)),
             );
             let (y_lo, y_hi) = (y.start, y.end);
-            let mut chart = ChartBuilder::on(panel)
+            let mut chart = ChartBuilder::on(&plot_area)
                 .margin(12)
                 .x_label_area_size(36)
                 .y_label_area_size(70)
@@ -203,47 +259,60 @@ pub fn joint_trajectories(series: &JointSeries, title: &str) -> Result<Plot, Plo
                 .x_desc("t (s)")
                 .y_desc(unit)
                 .label_style(("sans-serif", 14))
+                .light_line_style(RGBColor(235, 235, 235))
+                .bold_line_style(RGBColor(205, 205, 205))
                 .draw()
                 .map_err(err)?;
+            let mut entries = Vec::new();
             // Where a move flowed through a via point: the joints' speeds there are not zero.
-            for (k, &t) in series.vias.iter().enumerate() {
-                let style = VIA.mix(0.8).stroke_width(1);
-                let line = DashedLineSeries::new([(t, y_lo), (t, y_hi)], 3, 5, style);
-                let drawn = chart.draw_series(line).map_err(err)?;
-                if k == 0 {
-                    drawn
-                        .label("via point")
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
-                }
+            let via = VIA.mix(0.8).stroke_width(1);
+            for &t in &series.vias {
+                let line = DashedLineSeries::new([(t, y_lo), (t, y_hi)], 3, 5, via);
+                chart.draw_series(line).map_err(err)?;
             }
-            for j in 0..3 {
-                let color = JOINT_COLORS[j];
-                let pts: Vec<(f64, f64)> = series.t.iter().zip(&values).map(|(t, v)| (*t, v[j])).collect();
+            for (name, pts, color) in &lines {
                 chart
                     .draw_series(LineSeries::new(pts.iter().copied(), color.stroke_width(2)))
-                    .map_err(err)?
-                    .label(format!("q{}", j + 1))
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
-                probe_points(&chart, &format!("{what} q{}", j + 1), &pts, color, probes);
-                if !measured.is_empty() {
-                    let m: Vec<(f64, f64)> = measured.iter().map(|(t, v)| (*t, v[j])).collect();
-                    let style = MEASURED.mix(0.7).stroke_width(1);
-                    let dashed = DashedLineSeries::new(m, 4, 4, style);
-                    let drawn = chart.draw_series(dashed).map_err(err)?;
-                    if j == 0 {
-                        drawn
-                            .label("measured")
-                            .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
-                    }
-                }
+                    .map_err(err)?;
+                let short = name.split(' ').next().unwrap_or(name);
+                probe_points(&chart, &format!("{what} {short}"), pts, *color, probes);
+                entries.push((name.clone(), Mark::Line(color.stroke_width(2))));
             }
-            legend(&mut chart, SeriesLabelPosition::UpperRight)?;
+            if shown_measured {
+                for j in 0..3 {
+                    let m: Vec<(f64, f64)> = measured.iter().map(|(t, v, _)| (*t, v[j])).collect();
+                    chart
+                        .draw_series(DashedLineSeries::new(m, 4, 4, measured_style))
+                        .map_err(err)?;
+                }
+                entries.push(("measured".to_owned(), Mark::Dashed(measured_style)));
+            }
+            if !series.vias.is_empty() {
+                entries.push(("via point".to_owned(), Mark::Dashed(via)));
+            }
+            side_legend(&legend_area, &entries)?;
         }
         Ok(())
     })
 }
 
-/// The tool's path seen from above (x–y) and from the side (x–z), planned and measured (mm).
+/// Colour for a fraction 0–1 of the way along (start dark blue, through teal, end yellow: a
+/// perceptually ordered ramp like matplotlib's viridis, by its three anchor colours).
+fn ramp(f: f64) -> RGBColor {
+    const STOPS: [(f64, f64, f64); 3] = [(68.0, 1.0, 84.0), (33.0, 145.0, 140.0), (253.0, 231.0, 37.0)];
+    let f = f.clamp(0.0, 1.0) * 2.0;
+    let (a, b, u) = if f < 1.0 {
+        (STOPS[0], STOPS[1], f)
+    } else {
+        (STOPS[1], STOPS[2], f - 1.0)
+    };
+    let mix = |x: f64, y: f64| (x + (y - x) * u).round() as u8;
+    RGBColor(mix(a.0, b.0), mix(a.1, b.1), mix(a.2, b.2))
+}
+
+/// The tool's path seen from above (x–y) and from the side (x–z), in mm: the planned path
+/// coloured by time (dark at the start, yellow at the end) so its passes tell apart, the
+/// measured one as thin black dashes, the legend beside the panels.
 pub fn tool_path(
     planned: &[Vector3<f64>],
     measured: &[Vector3<f64>],
@@ -254,7 +323,8 @@ pub fn tool_path(
     }
     draw(1200, 620, |root, probes| {
         let body = titled(root, title)?;
-        let panels = body.split_evenly((1, 2));
+        let (charts, legend_area) = body.split_horizontally(body.dim_in_pixel().0 - LEGEND_W);
+        let panels = charts.split_evenly((1, 2));
         let views: [(&str, &str, usize); 2] = [("top view", "y (mm)", 1), ("side view", "z (mm)", 2)];
         for (panel, (name, y_desc, axis)) in panels.iter().zip(views) {
             // The same scale on both axes, so the path keeps its shape.
@@ -279,26 +349,53 @@ pub fn tool_path(
                 .x_desc("x (mm)")
                 .y_desc(y_desc)
                 .label_style(("sans-serif", 14))
+                .light_line_style(RGBColor(235, 235, 235))
+                .bold_line_style(RGBColor(205, 205, 205))
                 .draw()
                 .map_err(err)?;
-            let color = JOINT_COLORS[0];
+            // In ten bands of time: where the tool dwells its short segments share one colour.
+            let band = |k: usize| ramp((k * 10 / p.len()) as f64 / 9.0);
             chart
-                .draw_series(LineSeries::new(p.iter().copied(), color.stroke_width(2)))
-                .map_err(err)?
-                .label("planned")
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
-            probe_points(&chart, &format!("{name} planned"), &p, color, probes);
-            if !m.is_empty() {
-                let style = JOINT_COLORS[1].stroke_width(1);
-                chart
-                    .draw_series(DashedLineSeries::new(m, 4, 4, style))
-                    .map_err(err)?
-                    .label("measured")
-                    .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], style));
+                .draw_series(
+                    p.windows(2)
+                        .enumerate()
+                        .map(|(k, w)| PathElement::new(vec![w[0], w[1]], band(k).stroke_width(3))),
+                )
+                .map_err(err)?;
+            let stride = (p.len() / 8).max(1);
+            for (k, &q) in p.iter().enumerate().step_by(stride) {
+                let c = band(k);
+                probes.push(Probe {
+                    series: format!("{name} planned"),
+                    value: q,
+                    pixel: chart.backend_coord(&q),
+                    rgb: [c.0, c.1, c.2],
+                });
             }
-            legend(&mut chart, SeriesLabelPosition::UpperRight)?;
+            if !m.is_empty() {
+                chart
+                    .draw_series(DashedLineSeries::new(m, 4, 4, MEASURED.stroke_width(1)))
+                    .map_err(err)?;
+            }
         }
-        Ok(())
+        let mut entries = vec![
+            (
+                "planned, at the start".to_owned(),
+                Mark::Line(ramp(0.0).stroke_width(3)),
+            ),
+            (
+                "planned, half way".to_owned(),
+                Mark::Line(ramp(0.5).stroke_width(3)),
+            ),
+            (
+                "planned, at the end".to_owned(),
+                Mark::Line(ramp(1.0).stroke_width(3)),
+            ),
+        ];
+        if !measured.is_empty() {
+            entries.push(("measured".to_owned(), Mark::Dashed(MEASURED.stroke_width(1))));
+        }
+        side_legend(&legend_area, &entries)
     })
 }
 
@@ -372,7 +469,7 @@ pub fn error_histogram(views: &[(String, f64, bool)]) -> Result<Plot, PlotError>
 }
 
 /// `image` with the detected corners (green +), their reprojection through the calibration
-/// (red ×) and the board's origin circled.
+/// (red ×), each error magnified 40× (magenta line) and the board's origin circled.
 pub fn reprojection(
     image: &RgbImage,
     detected: &[Vector2<f64>],
@@ -380,6 +477,9 @@ pub fn reprojection(
 ) -> Result<Plot, PlotError> {
     const DETECTED: RGBColor = RGBColor(0, 220, 0);
     const REPROJECTED: RGBColor = RGBColor(255, 0, 0);
+    const ERROR: RGBColor = RGBColor(230, 0, 230);
+    const ORIGIN: RGBColor = RGBColor(255, 170, 0);
+    const ERROR_GAIN: f64 = 40.0;
     draw_over(image.clone(), |root, probes| {
         let px = |p: &Vector2<f64>| (p.x.round() as i32, p.y.round() as i32);
         for p in detected {
@@ -408,17 +508,35 @@ pub fn reprojection(
             ))
             .map_err(err)?;
         }
+        // Sub-pixel errors are invisible at scale: each is drawn as a line from the detected
+        // corner, ERROR_GAIN times as long.
+        for (d, r) in detected.iter().zip(reprojected) {
+            let tip = d + (r - d) * ERROR_GAIN;
+            root.draw(&PathElement::new(vec![px(d), px(&tip)], ERROR.stroke_width(2)))
+                .map_err(err)?;
+        }
         if let Some(o) = detected.first() {
-            root.draw(&Circle::new(px(o), 10, RGBColor(255, 200, 0).stroke_width(2)))
+            root.draw(&Circle::new(px(o), 10, ORIGIN.stroke_width(2)))
                 .map_err(err)?;
         }
         let legend = ("sans-serif", 18).into_font();
-        root.draw(&Rectangle::new([(8, 8), (330, 64)], WHITE.mix(0.8).filled()))
+        root.draw(&Rectangle::new([(8, 8), (390, 112)], WHITE.mix(0.85).filled()))
             .map_err(err)?;
-        root.draw(&Text::new("+ detected corner", (16, 14), legend.color(&DETECTED)))
+        let lines = [
+            ("+ detected corner".to_owned(), DETECTED),
+            ("× reprojected through the fit".to_owned(), REPROJECTED),
+            (format!("— the error, ×{ERROR_GAIN:.0}"), ERROR),
+            ("○ the board's corner (0, 0)".to_owned(), ORIGIN),
+        ];
+        for (k, (text, color)) in lines.iter().enumerate() {
+            let shade = RGBColor(color.0 / 4 * 3, color.1 / 4 * 3, color.2 / 4 * 3);
+            root.draw(&Text::new(
+                text.clone(),
+                (16, 14 + 24 * k as i32),
+                legend.color(&shade),
+            ))
             .map_err(err)?;
-        root.draw(&Text::new("× reprojected", (16, 38), legend.color(&REPROJECTED)))
-            .map_err(err)?;
+        }
         // Probe each mark on an arm of its own (the two marks share their centre).
         for (name, pts, c, (dx, dy)) in [
             ("detected", detected, DETECTED, (5, 0)),

@@ -7,7 +7,7 @@ use nalgebra::Vector3;
 use plotters::prelude::*;
 
 use crate::PlotError;
-use crate::plot::{Chart, Plot, Probe, draw, err, legend, span};
+use crate::plot::{Chart, LEGEND_W, Mark, Plot, Probe, draw, err, side_legend, span};
 
 /// What the top view of the workspace shows (robot frame, mm).
 #[derive(Debug, Clone, Default)]
@@ -33,12 +33,13 @@ pub fn ball_color(color: &BallColor) -> RGBColor {
 /// The board, the bins and the balls seen from above in robot coordinates (the paper's
 /// Fig. 12): located balls filled, true positions as rings, the robot's base at the origin.
 pub fn top_view(view: &TopView) -> Result<Plot, PlotError> {
-    draw(900, 900, |root, probes| {
+    draw(900 + LEGEND_W, 900, |root, probes| {
         root.fill(&WHITE).map_err(err)?;
+        let (plot_area, legend_area) = root.split_horizontally(900);
         let squares = dark_squares(view);
         let (cx, cy, half) = extent(view, &squares);
         // Robot x points up the page and y to the left, as seen from above the base.
-        let mut chart = ChartBuilder::on(root)
+        let mut chart = ChartBuilder::on(&plot_area)
             .margin(16)
             .x_label_area_size(40)
             .y_label_area_size(60)
@@ -50,6 +51,8 @@ pub fn top_view(view: &TopView) -> Result<Plot, PlotError> {
             .x_desc("y (mm)")
             .y_desc("x (mm)")
             .label_style(("sans-serif", 14))
+            .light_line_style(RGBColor(235, 235, 235))
+            .bold_line_style(RGBColor(205, 205, 205))
             .draw()
             .map_err(err)?;
         chart
@@ -63,12 +66,38 @@ pub fn top_view(view: &TopView) -> Result<Plot, PlotError> {
         draw_bins(&mut chart, &view.bins)?;
         chart
             .draw_series([Circle::new((0.0, 0.0), 6, BLACK.filled())])
-            .map_err(err)?
-            .label("robot base")
-            .legend(|(x, y)| Circle::new((x + 10, y), 5, BLACK.filled()));
+            .map_err(err)?;
         draw_balls(&mut chart, view, probes)?;
-        legend(&mut chart, SeriesLabelPosition::LowerLeft)
+        side_legend(&legend_area, &legend_entries(view))
     })
+}
+
+/// The shapes (in gray: each is drawn in its ball's colour), then one swatch per colour shown.
+fn legend_entries(view: &TopView) -> Vec<(String, Mark)> {
+    let gray = RGBColor(110, 110, 110);
+    let mut entries = vec![("robot base".to_owned(), Mark::Dot(BLACK))];
+    if !view.truth.is_empty() {
+        entries.push(("true position".to_owned(), Mark::Ring(gray)));
+    }
+    if !view.located.is_empty() {
+        entries.push(("located by the camera".to_owned(), Mark::Dot(gray)));
+    }
+    let mut colors: Vec<&BallColor> = Vec::new();
+    let shown = view.truth.iter().chain(&view.located).map(|(c, _)| c);
+    for c in shown.chain(view.bins.iter().map(|b| &b.color)) {
+        if !colors.contains(&c) {
+            colors.push(c);
+        }
+    }
+    for c in colors {
+        let what = if view.bins.iter().any(|b| &b.color == c) {
+            "ball and bin"
+        } else {
+            "ball"
+        };
+        entries.push((format!("{c} {what}"), Mark::Swatch(ball_color(c).mix(0.8))));
+    }
+    entries
 }
 
 /// Robot (x, y) to the top view's (across, up): x points up the page, y to the left.
@@ -140,12 +169,16 @@ fn draw_bins<'a, DB: DrawingBackend + 'a>(chart: &mut Chart<'a, DB>, bins: &[Bin
                 color.mix(0.45).filled(),
             )])
             .map_err(err)?;
+        // Inside the bin, centred: a label beside it would fall on the board.
+        let style = ("sans-serif", 14)
+            .into_font()
+            .color(&BLACK)
+            .pos(plotters::style::text_anchor::Pos::new(
+                plotters::style::text_anchor::HPos::Center,
+                plotters::style::text_anchor::VPos::Center,
+            ));
         chart
-            .draw_series([Text::new(
-                format!("{name} bin"),
-                swap((c[0] + h + 4.0, c[1] + h)),
-                ("sans-serif", 14),
-            )])
+            .draw_series([Text::new(format!("{name} bin"), swap((c[0], c[1])), style)])
             .map_err(err)?;
     }
     Ok(())
@@ -163,28 +196,18 @@ fn draw_balls<'a, DB: DrawingBackend + 'a>(
         let b = chart.backend_coord(&(0.0, view.ball_radius_mm.max(1.0)));
         ((b.1 - a.1).abs()).max(3)
     };
-    for (k, (name, p)) in view.truth.iter().enumerate() {
+    for (name, p) in &view.truth {
         let color = ball_color(name);
-        let drawn = chart
+        chart
             .draw_series([Circle::new(swap((p.x, p.y)), r_px, color.stroke_width(2))])
             .map_err(err)?;
-        if k == 0 {
-            drawn
-                .label("true position")
-                .legend(|(x, y)| Circle::new((x + 10, y), 5, BLACK.stroke_width(2)));
-        }
     }
-    for (k, (name, p)) in view.located.iter().enumerate() {
+    for (name, p) in &view.located {
         let color = ball_color(name);
         let at = swap((p.x, p.y));
-        let drawn = chart
+        chart
             .draw_series([Circle::new(at, (r_px * 2 / 3).max(2), color.filled())])
             .map_err(err)?;
-        if k == 0 {
-            drawn
-                .label("located by the camera")
-                .legend(|(x, y)| Circle::new((x + 10, y), 5, BLACK.filled()));
-        }
         probes.push(Probe {
             series: format!("located {name}"),
             value: (p.x, p.y),

@@ -94,6 +94,40 @@ fn joint_trajectory_plot_draws_the_trajectory() {
 }
 
 #[test]
+fn a_measured_run_gets_a_tracking_error_panel_and_legends_beside_the_data() {
+    let traj = quintic();
+    let mut series = JointSeries::from_trajectory(&traj, 200);
+    // The arm lags 0.05 s behind the plan.
+    series.measured = series
+        .t
+        .iter()
+        .map(|&t| Some(traj.sample((t - 0.05).max(0.0)).q))
+        .collect();
+    let plot = joint_trajectories(&series, "lagging").unwrap();
+    check(&plot, (1200, 1380));
+    let errors: Vec<_> = plot
+        .probes
+        .iter()
+        .filter(|p| p.series == "tracking error q1")
+        .collect();
+    assert!(!errors.is_empty());
+    for p in errors {
+        let t = p.value.0;
+        let expected = (traj.sample((t - 0.05).max(0.0)).q[0] - traj.sample(t).q[0]).to_degrees();
+        assert!((p.value.1 - expected).abs() < 1e-9, "{p:?}");
+        // The lag makes the error negative (q1 rises) while the joint moves.
+        if t > 0.2 && t < 1.5 {
+            assert!(p.value.1 < 0.0, "{p:?}");
+        }
+    }
+    // No data drawn in the legend column: every probe sits left of it.
+    assert!(
+        plot.probes.iter().all(|p| p.pixel.0 < 1200 - 190),
+        "a probe in the legend column"
+    );
+}
+
+#[test]
 fn tool_path_plot_shows_both_projections() {
     let model = ArmModel::hephaestus();
     let series = JointSeries::from_trajectory(&quintic(), 100);
@@ -147,7 +181,8 @@ fn top_view_places_the_balls() {
         ball_radius_mm: 12.0,
     };
     let plot = top_view(&view).unwrap();
-    check(&plot, (900, 900));
+    // The chart square, its legend in a column beside it.
+    check(&plot, (1090, 900));
     assert_eq!(plot.probes.len(), 2);
     // Robot x grows up the page, y to the left.
     let (red, green) = (&plot.probes[0], &plot.probes[1]);
