@@ -152,6 +152,9 @@ fn probe_points<DB: DrawingBackend>(
 /// Which of a joint state's vectors a panel shows.
 type Quantity = fn(&hephaestus_motion::MotionState<3>) -> [f64; 3];
 
+/// A drawn line: its name, its points, its colour.
+type Line = (String, Vec<(f64, f64)>, RGBColor);
+
 /// Width of the legend column beside each panel (px): legends never cover data.
 pub(crate) const LEGEND_W: u32 = 190;
 
@@ -220,7 +223,7 @@ pub fn joint_trajectories(series: &JointSeries, title: &str) -> Result<Plot, Plo
         for (k, panel) in panels.iter().enumerate() {
             let (plot_area, legend_area) = panel.split_horizontally(panel.dim_in_pixel().0 - LEGEND_W);
             // Each line: its name, its points (t, value) in degrees.
-            let mut lines: Vec<(String, Vec<(f64, f64)>, RGBColor)> = Vec::new();
+            let mut lines: Vec<Line> = Vec::new();
             let (what, unit) = if let Some(&(what, unit, get)) = quantities.get(k) {
                 let values: Vec<[f64; 3]> = series
                     .planned
