@@ -53,8 +53,11 @@ pub struct IntrinsicsArgs {
     /// Largest inner-corner grid COLSxROWS to accept, or auto for any.
     #[arg(long, default_value = "auto")]
     board: String,
+    /// Lens model: fisheye (Kannala–Brandt, k1–k4) for the course's wide webcams, or pinhole
+    /// (Brown–Conrady, k1 k2 p1 p2 k3).
     #[arg(long, value_enum, default_value = "fisheye")]
     model: Model,
+    /// Write the calibration here (TOML), whole or not at all.
     #[arg(long, value_name = "camera.toml")]
     out: Option<PathBuf>,
     /// Write the error histogram and a view's reprojected corners here.
@@ -65,11 +68,13 @@ pub struct IntrinsicsArgs {
 #[derive(Args)]
 pub struct ExtrinsicsArgs {
     image: PathBuf,
+    /// The camera's intrinsics (`hephaestus calibrate intrinsics`).
     #[arg(long, value_name = "camera.toml")]
     camera: PathBuf,
     /// Square size (mm); the configuration's by default.
     #[arg(long, value_parser = crate::units::finite)]
     square: Option<f64>,
+    /// Write the board's pose here (TOML).
     #[arg(long, value_name = "extrinsics.toml")]
     out: Option<PathBuf>,
 }
@@ -77,8 +82,10 @@ pub struct ExtrinsicsArgs {
 #[derive(Args)]
 pub struct UndistortArgs {
     image: PathBuf,
+    /// The camera's intrinsics (`hephaestus calibrate intrinsics`).
     #[arg(long, value_name = "camera.toml")]
     camera: PathBuf,
+    /// The undistorted image (.png or .jpg).
     #[arg(long, value_name = "OUT.png")]
     out: PathBuf,
 }
@@ -89,8 +96,10 @@ pub struct LocateArgs {
     u: f64,
     #[arg(allow_negative_numbers = true, value_parser = crate::units::finite)]
     v: f64,
+    /// The camera's intrinsics (`hephaestus calibrate intrinsics`).
     #[arg(long, value_name = "camera.toml")]
     camera: PathBuf,
+    /// The board's pose (`hephaestus calibrate extrinsics`).
     #[arg(long, value_name = "extrinsics.toml")]
     extrinsics: PathBuf,
     /// Height above the board of the point seen at (U, V), e.g. a ball's radius (mm).

@@ -154,6 +154,7 @@ pub enum ArmAction {
     /// With the arm held at its homing pose, measure the joint offsets and write them to FILE.
     #[command(after_help = "Example: hephaestus arm --link hid calibrate-offsets --out hephaestus.toml")]
     CalibrateOffsets {
+        /// Write the configuration with the measured offsets here (a new file: not --config).
         #[arg(long, value_name = "FILE")]
         out: PathBuf,
     },

@@ -64,6 +64,8 @@ pub struct IkArgs {
     /// Tool position X Y Z (mm, robot base frame).
     #[arg(num_args = 3, value_names = ["X", "Y", "Z"], allow_negative_numbers = true, value_parser = crate::units::finite, required_unless_present = "batch", conflicts_with = "batch")]
     target: Vec<f64>,
+    /// analytic (the closed form, the branch nearest the seed), numeric (projected
+    /// Levenberg–Marquardt from several starts) or stepping (the paper's Jacobian steps).
     #[arg(long, value_enum, default_value = "analytic")]
     solver: SolverKind,
     /// Starting guess / preferred solution Q1 Q2 Q3 (default: all zero).

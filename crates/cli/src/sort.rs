@@ -59,6 +59,7 @@ pub struct SortArgs {
         conflicts_with = "link"
     )]
     colors: Vec<BallColor>,
+    /// The simulated room's light: dim and warm, normal, bright, or one of them by the seed.
     #[arg(long, value_enum, default_value = "normal", conflicts_with = "link")]
     lighting: LightingKind,
     /// Which green the simulated green balls are: the course's lime, or another workstation's
@@ -103,8 +104,10 @@ pub struct SortArgs {
 
 #[derive(Args)]
 pub struct SimEvalArgs {
+    /// How many randomised scenes to sort.
     #[arg(long, default_value_t = 200)]
     scenes: usize,
+    /// Seed of the first scene; scene k has seed + k.
     #[arg(long, default_value_t = 1)]
     seed: u64,
     /// Worker threads (default: the machine's cores).

@@ -25,6 +25,7 @@ pub struct TrajArgs {
     /// Seconds; by default the shortest within the joints' speed and acceleration limits.
     #[arg(long, value_parser = crate::units::finite)]
     pub duration: Option<f64>,
+    /// Cubic (velocities continuous) or quintic (accelerations continuous too).
     #[arg(long, value_enum, default_value = "quintic")]
     pub kind: Kind,
     /// Number of samples, evenly spaced from start to end inclusive (2–100000).

@@ -23,6 +23,7 @@ pub struct DetectArgs {
     /// With --extrinsics: add each ball's board and robot position (height-corrected).
     #[arg(long, value_name = "camera.toml", requires = "extrinsics")]
     camera: Option<PathBuf>,
+    /// The board's pose (`hephaestus calibrate extrinsics`), with --camera.
     #[arg(long, value_name = "extrinsics.toml", requires = "camera")]
     extrinsics: Option<PathBuf>,
     /// With --camera and --extrinsics: draw the located balls, the board and the bins from

@@ -142,16 +142,23 @@ fn no_library_file_is_over_600_lines() {
 }
 
 /// The command line parses, prints and picks exit codes; whatever grows past this belongs in a
-/// library, where the console and the Python package can call it too.
+/// library, where the console and the Python package can call it too. Counted: the lines of
+/// code, not the blank ones nor the doc comments (`--help`'s text, which should grow).
 #[test]
 fn the_cli_stays_a_thin_layer() {
     let lines: usize = rust_files(&root().join("crates/cli/src"))
         .iter()
-        .map(|f| std::fs::read_to_string(f).unwrap().lines().count())
+        .map(|f| {
+            let text = std::fs::read_to_string(f).unwrap();
+            text.lines()
+                .map(str::trim)
+                .filter(|l| !l.is_empty() && !l.starts_with("///") && !l.starts_with("//!"))
+                .count()
+        })
         .sum();
     assert!(
-        lines < 2500,
-        "crates/cli/src is {lines} lines (the bound is 2,500)"
+        lines < 2200,
+        "crates/cli/src has {lines} lines of code (the bound is 2,200)"
     );
 }
 
