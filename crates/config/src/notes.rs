@@ -91,7 +91,11 @@ pub const NOTES: &[(&str, &str)] = &[
     ("vision.filter", "Which regions count as balls."),
     (
         "vision.filter.radius_px",
-        "The radius range [least, most] of one ball in the image (pixels).",
+        "The radius range [least, most] of one ball (pixels) in a frame reference_width_px wide; scaled up with a wider frame's width.",
+    ),
+    (
+        "vision.filter.reference_width_px",
+        "The frame width the pixel figures (radius_px, noise_area_px) are given at: 800 for the course's 800×600 frames.",
     ),
     (
         "vision.filter.min_circularity",
@@ -107,7 +111,7 @@ pub const NOTES: &[(&str, &str)] = &[
     ),
     (
         "vision.filter.noise_area_px",
-        "Regions smaller than this (pixels) are noise, dropped without a report.",
+        "Regions smaller than this (pixels, at reference_width_px) are noise, dropped without a report.",
     ),
     (
         "vision.filter.roi",

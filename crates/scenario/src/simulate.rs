@@ -96,15 +96,13 @@ pub fn calibrate_sim(
     Ok((cal.camera, pose))
 }
 
-/// The `[vision]` section as it reads for the simulated camera's frames of `size`: its pixel
-/// figures (ball radii, noise area, region of interest) are the 800×600 view's, the simulated
-/// camera's own, and map to the other size's pixels as the lens does.
+/// The `[vision]` section as it reads for the simulated camera's frames of `size`: its region
+/// of interest is in the 800×600 view's pixels, the simulated camera's own, and maps to the
+/// other size's as the lens does (ball radii and noise area scale with the frame's width in the
+/// detector itself).
 pub fn vision_for(vision: &VisionConfig, size: FrameSize) -> VisionConfig {
-    let k = size.scale();
     let mut v = vision.clone();
     let f = &mut v.filter;
-    f.radius_px = f.radius_px.map(|r| r * k);
-    f.noise_area_px = (f64::from(f.noise_area_px) * k * k).round() as u32;
     for p in &mut f.roi {
         *p = size.from_svga(*p);
     }

@@ -56,10 +56,12 @@ fn the_vision_filter_maps_to_1080p_frames_as_the_lens_does() {
     let mut v = VisionConfig::default();
     v.filter.roi = vec![[400.0, 300.0], [0.0, 75.0], [800.0, 525.0]];
     let hd = vision_for(&v, FrameSize::FullHd);
+    // Radii and the noise area scale with the frame's width, in the detector.
     let [r0, r1] = v.filter.radius_px;
-    assert_eq!(hd.filter.radius_px, [2.4 * r0, 2.4 * r1]);
+    let at_hd = hd.filter.at_width(1920);
+    assert_eq!(at_hd.radius_px, [2.4 * r0, 2.4 * r1]);
     assert_eq!(
-        hd.filter.noise_area_px,
+        at_hd.noise_area_px,
         (f64::from(v.filter.noise_area_px) * 5.76).round() as u32
     );
     // The 800×600 view's centre, and the corners of its middle band, are the 1080p frame's.

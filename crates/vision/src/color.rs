@@ -169,6 +169,11 @@ impl ClassTable {
         }
     }
 
+    /// The saturation floor (0–1) of class label `class` (index + 1).
+    pub fn saturation_floor(&self, class: u8) -> f64 {
+        f64::from(self.sat_floor[class as usize]) / 256.0
+    }
+
     /// The classes' colours, in class order.
     pub fn names(&self) -> &[BallColor] {
         &self.names

@@ -37,8 +37,13 @@ pub enum WhiteBalance {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct BallFilter {
-    /// Radius range of one ball in the image (pixels); areas follow as π r².
+    /// Radius range of one ball in a frame `reference_width_px` wide (pixels); areas follow as
+    /// π r². Like `noise_area_px`, it scales with a wider frame's width: the same lens at a
+    /// higher resolution (a 1920-wide frame sees a ball 2.4 times as wide as an 800-wide one).
     pub radius_px: [f64; 2],
+    /// The frame width the pixel figures (`radius_px`, `noise_area_px`) are given at.
+    #[serde(default = "reference_width")]
+    pub reference_width_px: u32,
     /// 4πA/P² at least this (1 for a perfect disc).
     pub min_circularity: f64,
     /// Major/minor axis ratio at most this.
@@ -85,7 +90,8 @@ impl Default for VisionConfig {
                 })
                 .collect(),
             filter: BallFilter {
-                radius_px: [10.0, 40.0],
+                radius_px: [8.0, 40.0],
+                reference_width_px: REFERENCE_WIDTH_PX,
                 min_circularity: 0.74,
                 max_aspect_ratio: 1.45,
                 min_fill_ratio: 0.62,
@@ -93,6 +99,29 @@ impl Default for VisionConfig {
                 roi: Vec::new(),
                 split_touching: true,
             },
+        }
+    }
+}
+
+/// The width of the course webcam's frame (800×600), which the built-in pixel figures are for.
+pub const REFERENCE_WIDTH_PX: u32 = 800;
+
+fn reference_width() -> u32 {
+    REFERENCE_WIDTH_PX
+}
+
+impl BallFilter {
+    /// The filter with its pixel figures for a frame `width` pixels wide. A wider frame than
+    /// the reference is the same view at a higher resolution: radii scale with the width and
+    /// the noise area with its square. A narrower frame keeps the reference figures: it is as
+    /// often a crop (a ball as large as ever) as a lower resolution. The region of interest is
+    /// in the frame's own pixels.
+    pub fn at_width(&self, width: u32) -> BallFilter {
+        let k = (f64::from(width) / f64::from(self.reference_width_px.max(1))).max(1.0);
+        BallFilter {
+            radius_px: self.radius_px.map(|r| r * k),
+            noise_area_px: (f64::from(self.noise_area_px) * k * k).round().max(1.0) as u32,
+            ..self.clone()
         }
     }
 }

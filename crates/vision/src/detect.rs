@@ -7,8 +7,9 @@ use std::f64::consts::PI;
 use crate::VisionError;
 #[cfg(target_arch = "x86_64")]
 use crate::color::Lanes;
+use crate::color::rgb_to_hsv;
 use crate::color::{BlockPrefilter, ClassTable, WhiteBalanceGains};
-use crate::config::VisionConfig;
+use crate::config::{BallFilter, VisionConfig};
 use crate::detections::{Ball, Detections, RejectReason, Rejected};
 use crate::region_color::{ColorVote, Frame, vote};
 use crate::regions::{Component, Mask, Moments, Run, components, holes};
@@ -17,6 +18,37 @@ use crate::shape::{
     shape_failure, split_ball,
 };
 use crate::split::{Part, opened, split};
+
+/// Which pass judges a region: a connected region as found (its classes may be mixed), one
+/// class's part of it, or a piece lifted off the table (see `Detector::lift_from_table`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Pass {
+    Whole,
+    Class,
+    Lifted,
+}
+
+/// Otsu's threshold of a histogram: the bin that starts the upper of the two classes whose
+/// between-class variance is largest; `None` for a histogram of one populated bin.
+fn otsu(hist: &[u64]) -> Option<usize> {
+    let total: u64 = hist.iter().sum();
+    let sum: f64 = hist.iter().enumerate().map(|(i, &n)| i as f64 * n as f64).sum();
+    let (mut below, mut below_sum, mut best) = (0u64, 0.0, None::<(f64, usize)>);
+    for t in 1..hist.len() {
+        below += hist[t - 1];
+        below_sum += (t - 1) as f64 * hist[t - 1] as f64;
+        let above = total - below;
+        if below == 0 || above == 0 {
+            continue;
+        }
+        let (m0, m1) = (below_sum / below as f64, (sum - below_sum) / above as f64);
+        let between = below as f64 * above as f64 * (m0 - m1).powi(2);
+        if best.is_none_or(|(b, _)| between > b) {
+            best = Some((between, t));
+        }
+    }
+    best.map(|(_, t)| t)
+}
 
 /// A configured detector; build once, run on every frame.
 ///
@@ -52,6 +84,12 @@ impl Detector {
         if !(r0 > 0.0 && r1 >= r0 && r1 <= 10_000.0) {
             return Err(VisionError::Config(format!(
                 "vision.filter.radius_px: need 0 < min ≤ max ≤ 10000, got [{r0}, {r1}]"
+            )));
+        }
+        if !(16..=20_000).contains(&f.reference_width_px) {
+            return Err(VisionError::Config(format!(
+                "vision.filter.reference_width_px: need 16–20000 pixels, got {}",
+                f.reference_width_px
             )));
         }
         let ranges = [
@@ -94,8 +132,9 @@ impl Detector {
             });
         }
         let wb = WhiteBalanceGains::estimate(rgb, w, h, self.config.white_balance);
+        let filter = self.config.filter.at_width(width);
         let runs = self.classify_runs(rgb, w, h, &wb);
-        let (comps, noise_regions) = components(&runs, self.config.filter.noise_area_px.max(1), |a, b| {
+        let (comps, noise_regions) = components(&runs, filter.noise_area_px.max(1), |a, b| {
             self.table.joinable(a, b)
         });
         let mut balls = Vec::new();
@@ -104,9 +143,10 @@ impl Detector {
             rgb,
             width: w,
             wb: &wb,
+            filter: &filter,
         };
         for c in &comps {
-            self.evaluate(&frame, c, &mut balls, &mut rejected, true);
+            self.evaluate(&frame, c, &mut balls, &mut rejected, Pass::Whole);
         }
         balls.sort_by(|a, b| {
             score(b)
@@ -244,9 +284,9 @@ impl Detector {
         c: &Component,
         balls: &mut Vec<Ball>,
         rejected: &mut Vec<Rejected>,
-        by_class: bool,
+        pass: Pass,
     ) {
-        let f = &self.config.filter;
+        let f = frame.filter;
         let color = &self.table.names()[c.class as usize - 1];
         let [r_min, r_max] = f.radius_px;
         let (min_area, max_area) = (PI * r_min * r_min, PI * r_max * r_max);
@@ -256,16 +296,19 @@ impl Detector {
         if !self.in_roi(c.moments.centroid()) {
             return reject(RejectReason::OutsideRoi, &c.moments, rejected);
         }
-        let mixed = by_class && c.runs.iter().any(|r| r.class != c.class);
+        let mixed = pass == Pass::Whole && c.runs.iter().any(|r| r.class != c.class);
         let apart = |balls: &mut Vec<Ball>, rejected: &mut Vec<Rejected>| {
-            let noise = self.config.filter.noise_area_px.max(1);
+            let noise = f.noise_area_px.max(1);
             for part in &components(&c.runs, noise, |a, b| a == b).0 {
-                self.evaluate(frame, part, balls, rejected, false);
+                self.evaluate(frame, part, balls, rejected, Pass::Class);
             }
         };
-        if let Some(why) = self.cheap_rejection(c) {
+        if let Some(why) = self.cheap_rejection(f, c) {
             if mixed && matches!(why, RejectReason::TooLarge { .. }) {
                 return apart(balls, rejected);
+            }
+            if pass != Pass::Lifted && matches!(why, RejectReason::TooLarge { .. }) {
+                self.lift_from_table(frame, c, balls, rejected);
             }
             return reject(why, &c.moments, rejected);
         }
@@ -296,6 +339,9 @@ impl Detector {
             if mixed {
                 return apart(balls, rejected);
             }
+            if pass != Pass::Lifted && matches!(why, RejectReason::TooLarge { .. }) {
+                self.lift_from_table(frame, c, balls, rejected);
+            }
             return reject(why, &moments, rejected);
         }
         // Measured on a majority-smoothed outline: sensor noise at a dim limb makes the raw outline
@@ -308,7 +354,7 @@ impl Detector {
             return self.colored(ball, vote, &moments, c, balls, rejected);
         };
         if may_split
-            && let Some(parts) = self.pieces(&smooth)
+            && let Some(parts) = self.pieces(f, &smooth)
             && self.carve(frame, c, parts, &why, balls, rejected)
         {
             return;
@@ -316,15 +362,75 @@ impl Detector {
         if mixed {
             return apart(balls, rejected);
         }
+        if pass != Pass::Lifted && matches!(why, RejectReason::TooLarge { .. }) {
+            self.lift_from_table(frame, c, balls, rejected);
+        }
         reject(why, &moments, rejected);
+    }
+
+    /// A region far too large for a ball is most often the table (cork, light wood) in a ball's
+    /// hue band, with balls on it: they are the more saturated pixels of it. The region's
+    /// saturations split in two at Otsu's threshold; when the upper part is a clear minority of
+    /// pixels well above the class's floor, its pieces are judged as regions of their own (once:
+    /// a piece is not lifted again).
+    fn lift_from_table(
+        &self,
+        frame: &Frame,
+        c: &Component,
+        balls: &mut Vec<Ball>,
+        rejected: &mut Vec<Rejected>,
+    ) {
+        const BINS: usize = 64;
+        let saturation = |x: u32, y: u32| {
+            let i = (y as usize * frame.width + x as usize) * 3;
+            let (r, g, b) = frame.wb.apply(frame.rgb[i], frame.rgb[i + 1], frame.rgb[i + 2]);
+            rgb_to_hsv([r, g, b]).1
+        };
+        let bin = |s: f64| ((s * BINS as f64) as usize).min(BINS - 1);
+        let mut hist = [0u64; BINS];
+        for (x, y) in pixels_of(&c.runs) {
+            hist[bin(saturation(x, y))] += 1;
+        }
+        let Some(t) = otsu(&hist) else { return };
+        let threshold = t as f64 / BINS as f64;
+        let above: u64 = hist[t..].iter().sum();
+        let total: u64 = hist.iter().sum();
+        let floor = self.table.saturation_floor(c.class);
+        if threshold < floor + 0.1 || above * 4 > total {
+            return;
+        }
+        let mut runs = Vec::new();
+        for r in &c.runs {
+            let mut start = None;
+            for x in r.x0..=r.x1 {
+                let lifted = x < r.x1 && bin(saturation(x, r.y)) >= t;
+                match (lifted, start) {
+                    (true, None) => start = Some(x),
+                    (false, Some(x0)) => {
+                        runs.push(Run {
+                            y: r.y,
+                            x0,
+                            x1: x,
+                            class: r.class,
+                        });
+                        start = None;
+                    }
+                    _ => {}
+                }
+            }
+        }
+        let noise = frame.filter.noise_area_px.max(1);
+        for part in &components(&runs, noise, |a, b| a == b).0 {
+            self.evaluate(frame, part, balls, rejected, Pass::Lifted);
+        }
     }
 
     /// What rejects region `c` from its box and runs alone, before any mask is built: so that a
     /// frame's clutter (cable pieces, a hand's speckles) costs a few comparisons per region. Far
     /// beyond any group of touching balls; smaller than a ball even with its holes filled (they
     /// cannot grow it beyond its box); too thin to hold the smallest ball.
-    fn cheap_rejection(&self, c: &Component) -> Option<RejectReason> {
-        let [r_min, r_max] = self.config.filter.radius_px;
+    fn cheap_rejection(&self, f: &BallFilter, c: &Component) -> Option<RejectReason> {
+        let [r_min, r_max] = f.radius_px;
         let (min_area, max_area) = (PI * r_min * r_min, PI * r_max * r_max);
         let [bw, bh] = [c.bbox[2] as f64, c.bbox[3] as f64];
         if c.moments.n > 8.0 * max_area {
@@ -396,8 +502,8 @@ impl Detector {
     /// again on the outline opened by a third of the smallest ball: sensor noise in a dark frame
     /// (amplified by the white balance) frays a single ball's edge with speckles. Several pieces
     /// are not: opening would cut a bin's faces apart into disc-like blobs.
-    fn pieces(&self, smooth: &Mask) -> Option<Vec<Part>> {
-        let [r_min, r_max] = self.config.filter.radius_px;
+    fn pieces(&self, f: &BallFilter, smooth: &Mask) -> Option<Vec<Part>> {
+        let [r_min, r_max] = f.radius_px;
         match split(smooth, r_min, r_max) {
             Some(one) if one.len() == 1 => split(&opened(smooth, (r_min / 3.0).max(1.5)), r_min, r_max)
                 .filter(|p| p.len() == 1)
@@ -424,6 +530,11 @@ impl Detector {
             return;
         };
         let scores = vote.named(&self.table);
+        if vote.clipped {
+            let name = scores[0].color.clone();
+            let why = RejectReason::Clipped { candidates: scores };
+            return rejected.push(Rejected::of(&name, c, m, why));
+        }
         match vote.decided() {
             Some(class) => {
                 ball.class = class;

@@ -98,6 +98,12 @@ pub enum RejectReason {
         /// The colours its pixels voted for, best first.
         candidates: Vec<ColorScore>,
     },
+    /// Over-exposed: most of its pixels are clipped (two channels at the sensor's ceiling), so
+    /// their hue says nothing of the ball's; no class is stated.
+    Clipped {
+        /// The colours the clipped pixels voted for, best first: what it may be.
+        candidates: Vec<ColorScore>,
+    },
 }
 
 impl fmt::Display for RejectReason {
@@ -122,6 +128,17 @@ impl fmt::Display for RejectReason {
             RejectReason::Sparse { fill_ratio, min } => write!(f, "sparse: fill {fill_ratio:.2} < {min:.2}"),
             RejectReason::TooThin { width_px, min_px } => {
                 write!(f, "too thin: {width_px:.0} px across < a ball's {min_px:.0} px")
+            }
+            RejectReason::Clipped { candidates } => {
+                write!(
+                    f,
+                    "over-exposed (clipped), colour unknown; lower the exposure; maybe"
+                )?;
+                for (k, c) in candidates.iter().enumerate() {
+                    let sep = if k == 0 { " " } else { " or " };
+                    write!(f, "{sep}{}", c.color)?;
+                }
+                Ok(())
             }
             RejectReason::AmbiguousColor { candidates } => {
                 write!(f, "colour ambiguous:")?;

@@ -22,11 +22,13 @@ pub struct ColorScore {
 /// colour cannot be told and it is reported with both candidates.
 pub const COLOR_MARGIN: f64 = 0.2;
 
-/// The frame a region's pixels are read from, and its white balance.
+/// The frame a region's pixels are read from, its white balance, and the ball filter with its
+/// pixel figures at this frame's size.
 pub(crate) struct Frame<'a> {
     pub rgb: &'a [u8],
     pub width: usize,
     pub wb: &'a WhiteBalanceGains,
+    pub filter: &'a crate::config::BallFilter,
 }
 
 /// The vote of a region's pixels.
@@ -36,6 +38,9 @@ pub(crate) struct ColorVote {
     pub scores: Vec<(usize, f64)>,
     /// The voters' median hue (degrees, after white balance).
     pub hue_deg: f64,
+    /// The vote rests on clipped pixels (too few others voted): their hue is the sensor's
+    /// ceiling, not the ball's.
+    pub clipped: bool,
 }
 
 impl ColorVote {
@@ -89,7 +94,8 @@ pub(crate) fn vote(
         voters[set] += 1;
     }
     let [clean, clipped] = voters;
-    let (votes, hues) = if clean >= clipped / 3 && clean > 0 {
+    let on_clipped = !(clean >= clipped / 3 && clean > 0);
+    let (votes, hues) = if !on_clipped {
         (votes[0].clone(), hues[0])
     } else {
         let both: Vec<u32> = (0..n).map(|k| votes[0][k] + votes[1][k]).collect();
@@ -109,6 +115,7 @@ pub(crate) fn vote(
     Some(ColorVote {
         scores,
         hue_deg: circular_median(&hues),
+        clipped: on_clipped,
     })
 }
 
@@ -154,7 +161,11 @@ mod tests {
 
     #[test]
     fn a_lead_below_the_margin_is_no_decision() {
-        let vote = |scores: Vec<(usize, f64)>| ColorVote { scores, hue_deg: 0.0 };
+        let vote = |scores: Vec<(usize, f64)>| ColorVote {
+            scores,
+            hue_deg: 0.0,
+            clipped: false,
+        };
         assert_eq!(vote(vec![(2, 1.0)]).decided(), Some(2));
         assert_eq!(vote(vec![(0, 0.7), (1, 0.3)]).decided(), Some(0));
         assert_eq!(vote(vec![(0, 0.55), (1, 0.45)]).decided(), None);

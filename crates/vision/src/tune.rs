@@ -107,7 +107,8 @@ pub fn propose_classes_from(
         min_value: 0.35,
     }];
     any.filter.min_circularity = 0.6;
-    let radius_px = any.filter.radius_px;
+    // The range searched, as it reads at the (first) frame's size.
+    let radius_px = any.filter.at_width(frames.first().map_or(1, |f| f.1)).radius_px;
     let detector = Detector::new(any)?;
     // Every candidate is measured, so that the names go to the blobs whose hues fit them, not
     // to the roundest blobs whatever their colour.

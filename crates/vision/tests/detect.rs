@@ -74,11 +74,17 @@ fn every_ball_found_within_half_a_pixel() {
 
 #[test]
 fn full_hd_frame() {
+    // The same view at 2.4 times the resolution: balls 2.4 times as large (radius 37–48 px,
+    // beyond the 800-wide view's range, within this frame's).
     let mut s = scene();
     s.width = 1920;
     s.height = 1080;
-    s.balls.push(ball(1500.5, 900.2, 30.0, ORANGE));
-    s.balls.push(ball(1700.1, 200.9, 25.0, GREEN));
+    s.square_px *= 2.4;
+    for b in &mut s.balls {
+        b.center = (b.center.0 * 2.4, b.center.1 * 1.8);
+        b.radius *= 2.4;
+    }
+    s.balls.push(ball(1500.5, 900.2, 45.0, ORANGE));
     check(&s, &detector().detect(&s.paint()), 0.5);
 }
 

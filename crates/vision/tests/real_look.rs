@@ -268,7 +268,7 @@ fn tuning_names_the_colour_it_could_not_find() {
     assert_eq!((*found, missing.as_slice()), (3, &["green".into()][..]), "{e}");
     let text = e.to_string();
     assert!(
-        text.contains("no blob for green") && text.contains("radius 10–40 px"),
+        text.contains("no blob for green") && text.contains("radius 8–40 px"),
         "{text}"
     );
 }

@@ -94,6 +94,7 @@ fn short_reason(r: &Rejected) -> &'static str {
         RejectReason::NotCircular { .. } => "not round",
         RejectReason::Sparse { .. } => "sparse",
         RejectReason::AmbiguousColor { .. } => "which colour?",
+        RejectReason::Clipped { .. } => "over-exposed",
     }
 }
 

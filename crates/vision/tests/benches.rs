@@ -1,0 +1,169 @@
+//! Frames unlike the course bench's: other resolutions and tables in a ball's own hue. The
+//! causes first, on painted frames (the ball's size follows the frame's width; a ball on a cork
+//! table is lifted off it by its saturation), then the development frames from two other
+//! workstations of the course, scored against their measured truth.
+// Helpers outside #[test] functions unwrap too: a failure there is the test failing.
+#![allow(clippy::unwrap_used)]
+
+mod common;
+use common::{ball, detector};
+
+use hephaestus_vision::synthetic::{ORANGE, RED, Scene};
+use image::Rgb;
+
+#[test]
+fn a_ball_is_as_large_as_the_frame_is_wide() {
+    // At 1920 px wide a ball r = 70 px is the 800-wide view's r = 29: a ball, not too large.
+    let mut s = Scene::new(1920, 1080);
+    s.square_px = 96.0;
+    s.balls = vec![ball(700.0, 500.0, 70.0, ORANGE)];
+    let found = detector().detect(&s.paint());
+    assert_eq!(found.balls.len(), 1, "{:#?}", found.rejected);
+    assert!((found.balls[0].radius_px - 70.0).abs() < 3.0);
+    // A crop (narrower than the reference) keeps the reference range: the same ball is found
+    // in a 400-wide cut of the frame, and one r = 70 px there is too large.
+    let mut s = Scene::new(400, 300);
+    s.balls = vec![ball(200.0, 150.0, 25.0, ORANGE)];
+    assert_eq!(detector().detect(&s.paint()).balls.len(), 1);
+    s.balls = vec![ball(200.0, 150.0, 70.0, ORANGE)];
+    assert!(detector().detect(&s.paint()).balls.is_empty());
+}
+
+/// A frame whose right half is a cork table: orange-brown (hue 24°), saturation 0.45, in the
+/// orange band above its floor, with sensor noise.
+fn on_cork(balls: Vec<hephaestus_vision::synthetic::PaintedBall>) -> image::RgbImage {
+    let mut s = Scene::new(800, 600);
+    s.balls = balls;
+    let mut img = s.paint();
+    let painted = s.paint();
+    let table = Scene::new(800, 600);
+    let clean = table.paint();
+    for (x, y, p) in img.enumerate_pixels_mut() {
+        // Where no ball was painted, the table shows through.
+        if x >= 400 && painted.get_pixel(x, y) == clean.get_pixel(x, y) {
+            let n = ((x * 7 + y * 13) % 9) as i32 - 4;
+            let c = |v: i32| (v + n).clamp(0, 255) as u8;
+            *p = Rgb([c(150), c(112), c(83)]);
+        }
+    }
+    img
+}
+
+#[test]
+fn balls_on_a_table_of_their_own_hue_are_lifted_off_it() {
+    let img = on_cork(vec![
+        ball(560.0, 300.0, 18.0, ORANGE),
+        ball(650.0, 420.0, 17.0, RED),
+    ]);
+    let found = detector().detect(&img);
+    let mut colors: Vec<&str> = found.balls.iter().map(|b| b.color.as_str()).collect();
+    colors.sort();
+    assert_eq!(colors, ["orange", "red"], "{:#?}", found.rejected);
+    for b in &found.balls {
+        let truth = if b.color == "orange" {
+            (560.0, 300.0)
+        } else {
+            (650.0, 420.0)
+        };
+        assert!((b.pixel[0] - truth.0).hypot(b.pixel[1] - truth.1) < 2.0, "{b:?}");
+    }
+    // The table itself is no ball.
+    assert!(
+        found.rejected.iter().any(|r| r.area_px > 50_000.0),
+        "{:#?}",
+        found.rejected
+    );
+}
+
+#[test]
+fn a_bare_cork_table_yields_no_ball() {
+    let found = detector().detect(&on_cork(Vec::new()));
+    assert!(found.balls.is_empty(), "{:#?}", found.balls);
+}
+
+/// What the detector made of the development frames from two unseen benches: balls of the
+/// right colour within the frame's tolerance, balls missed, and reports that match no ball
+/// (a wrong colour, a non-target, the table).
+#[derive(Debug, Default, PartialEq)]
+struct Score {
+    right: usize,
+    missed: usize,
+    wrong: usize,
+}
+
+fn score_dev_frames() -> Option<Score> {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/real/benches");
+    let Ok(text) = std::fs::read_to_string(dir.join("truth.json")) else {
+        eprintln!("skipping: {} is absent", dir.display());
+        return None;
+    };
+    let truth: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let mut score = Score::default();
+    for (file, frame) in truth["frames"].as_object().unwrap() {
+        let img = image::open(dir.join(file)).unwrap().to_rgb8();
+        let found = detector().detect(&img);
+        let tol = frame["tol_px"].as_f64().unwrap();
+        let balls = frame["balls"].as_array().unwrap();
+        let mut used = vec![false; found.balls.len()];
+        for b in balls {
+            let (u, v) = (b["pixel"][0].as_f64().unwrap(), b["pixel"][1].as_f64().unwrap());
+            let hit = found.balls.iter().enumerate().position(|(k, f)| {
+                !used[k]
+                    && f.color == b["color"].as_str().unwrap()
+                    && (f.pixel[0] - u).hypot(f.pixel[1] - v) <= tol
+            });
+            match hit {
+                Some(k) => {
+                    used[k] = true;
+                    score.right += 1;
+                }
+                None => score.missed += 1,
+            }
+        }
+        score.wrong += used.iter().filter(|u| !**u).count();
+        eprintln!(
+            "{file}: {:?}",
+            found
+                .balls
+                .iter()
+                .map(|b| (b.color.as_str(), b.pixel))
+                .collect::<Vec<_>>()
+        );
+    }
+    Some(score)
+}
+
+/// A ratchet, not the goal (6 of 6 right, none wrong): the figures of this change's detector,
+/// which later work may only improve: 2 right, 4 missed, 2 wrong (before it: 1, 5, 2).
+#[test]
+fn the_unseen_benches_development_frames() {
+    let Some(score) = score_dev_frames() else { return };
+    eprintln!("{score:?}");
+    assert!(score.right >= 2, "{score:?}");
+    assert!(score.wrong <= 2, "{score:?}");
+}
+
+#[test]
+fn an_over_exposed_ball_is_clipped_not_a_confident_colour() {
+    // A yellow ball ×1.5 too bright: red and green at the ceiling, the hue gone.
+    let mut img = Scene::new(400, 300).paint();
+    for (x, y, p) in img.enumerate_pixels_mut() {
+        if (x as f64 - 200.0).hypot(y as f64 - 150.0) <= 20.0 {
+            *p = Rgb([255, 255, 70]);
+        }
+    }
+    let found = detector().detect(&img);
+    assert!(found.balls.is_empty(), "{:#?}", found.balls);
+    let clipped: Vec<_> = found
+        .rejected
+        .iter()
+        .filter(|r| matches!(r.why, hephaestus_vision::RejectReason::Clipped { .. }))
+        .collect();
+    assert_eq!(clipped.len(), 1, "{:#?}", found.rejected);
+    assert!((clipped[0].pixel[0] - 200.0).abs() < 2.0, "{:?}", clipped[0]);
+    assert!(
+        clipped[0].why.to_string().contains("lower the exposure"),
+        "{}",
+        clipped[0].why
+    );
+}
