@@ -155,7 +155,8 @@ fn calibrate_extrinsics_locate_undistort() {
         s(&top),
         "--json",
     ]);
-    assert_eq!(found["top_view"]["width"], 900);
+    // The square chart and its legend column.
+    assert_eq!(found["top_view"]["width"], 1090);
     assert_eq!(image::open(&top).unwrap().height(), 900);
 }
 

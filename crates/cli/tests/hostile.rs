@@ -128,14 +128,15 @@ fn run_bounded(dir: &Path, args: &[&str], stdout: Stdio) -> Ran {
 }
 
 /// Run each case (the command line, split at spaces; the exit status; what the first stderr
-/// line must say) and check the contract.
+/// line after the live narrative must say) and check the contract.
 fn check<S: AsRef<str>>(dir: &Path, cases: &[(S, i32, &str)]) {
     let mut failures = Vec::new();
     for (line, status, says) in cases {
         let args: Vec<&str> = line.as_ref().split_whitespace().collect();
         let before = snapshot(dir);
         let ran = run_bounded(dir, &args, Stdio::null());
-        let first = ran.stderr.lines().next().unwrap_or("");
+        // A sort says each ball's end as it happens (`[  0.29 s] …`) before any error.
+        let first = ran.stderr.lines().find(|l| !l.starts_with('[')).unwrap_or("");
         let after = snapshot(dir);
         let mut wrong = Vec::new();
         if ran.status.is_none() {
