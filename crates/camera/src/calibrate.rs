@@ -46,6 +46,9 @@ pub enum CalibrationError {
     /// The views do not determine a camera (say, all boards parallel).
     #[error("the closed-form estimate failed: {0}")]
     Degenerate(String),
+    /// Every fit landed where no lens is (a local minimum of the fit, or too few views).
+    #[error("no plausible camera: {0}")]
+    Implausible(String),
 }
 
 /// A calibrated camera with its evidence.
@@ -169,13 +172,43 @@ fn zhang(hs: &[Matrix3<f64>]) -> Option<(f64, f64, f64, f64)> {
         .then_some((alpha, beta, u0, v0))
 }
 
-/// Calibrate `model`'s intrinsics from `views` (each with ≥ 6 points).
+/// Where a fit starts: focal lengths and principal point (px).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Start {
+    /// Focal length along x (px).
+    pub fx: f64,
+    /// Focal length along y (px).
+    pub fy: f64,
+    /// Principal point x (px).
+    pub cx: f64,
+    /// Principal point y (px).
+    pub cy: f64,
+}
+
+/// Calibrate `model`'s intrinsics from `views` (each with ≥ 6 points), from Zhang's closed form.
+///
+/// A fisheye fit is started twice: from the closed form and from a pinhole fit of the same
+/// views (a fisheye model's error surface has local minima far off centre that a pinhole start
+/// avoids); the better plausible result is kept (see [`calibrate_from`]).
 pub fn calibrate(
     views: &[View],
     image_size: [u32; 2],
     model: Distortion,
 ) -> Result<Calibration, CalibrationError> {
-    let usable: Vec<&View> = views.iter().filter(|v| v.board.len() >= 6).collect();
+    calibrate_from(views, image_size, model, None)
+}
+
+/// As [`calibrate`], with `start` (a guess, good or bad) among the starts. Of the fits, the one
+/// with the least error whose principal point lies within a quarter of the image of its centre
+/// and whose focal length is 0.2–20 image widths is kept; when none is, the calibration is
+/// refused with the reason.
+pub fn calibrate_from(
+    views: &[View],
+    image_size: [u32; 2],
+    model: Distortion,
+    start: Option<Start>,
+) -> Result<Calibration, CalibrationError> {
+    let usable: Vec<View> = views.iter().filter(|v| v.board.len() >= 6).cloned().collect();
     if usable.len() < 3 {
         return Err(CalibrationError::TooFewViews {
             have: usable.len(),
@@ -189,23 +222,100 @@ pub fn calibrate(
                 .ok_or_else(|| CalibrationError::Degenerate("a view's homography".into()))
         })
         .collect::<Result<_, _>>()?;
-    // Zhang's estimate ignores distortion; with a strong lens it still lands near the truth,
-    // and the centre is held at the image centre if it comes out implausible.
-    let (w, h) = (image_size[0] as f64, image_size[1] as f64);
-    let (mut fx, mut fy, mut cx, mut cy) = zhang(&hs).unwrap_or((w, w, w / 2.0, h / 2.0));
-    if !(cx > 0.0 && cx < w && cy > 0.0 && cy < h)
-        || fx < 0.1 * w
-        || fx > 20.0 * w
-        || (fx / fy - 1.0).abs() > 0.5
-    {
-        (fx, fy, cx, cy) = (0.8 * w, 0.8 * w, w / 2.0, h / 2.0);
+    let mut starts: Vec<Start> = start.into_iter().collect();
+    starts.push(closed_form(&hs, image_size));
+    if matches!(model, Distortion::Fisheye { .. }) {
+        let pinhole = fit_from(
+            &usable,
+            &hs,
+            image_size,
+            Distortion::none_pinhole(),
+            starts[starts.len() - 1],
+        )?;
+        let c = &pinhole.camera;
+        starts.push(Start {
+            fx: c.fx,
+            fy: c.fy,
+            cx: c.cx,
+            cy: c.cy,
+        });
     }
+    let mut best: Option<Calibration> = None;
+    let mut implausible = None;
+    for s in starts {
+        let fit = fit_from(&usable, &hs, image_size, model, s)?;
+        match implausibility(&fit.camera) {
+            Some(why) => {
+                implausible.get_or_insert(why);
+            }
+            None if best.as_ref().is_none_or(|b| fit.rms < b.rms) => best = Some(fit),
+            None => {}
+        }
+    }
+    best.ok_or_else(|| CalibrationError::Implausible(implausible.unwrap_or_default()))
+}
+
+/// Zhang's estimate, which ignores distortion: with a strong lens it still lands near the
+/// truth; an implausible one is replaced by the image centre and a focal length of 0.8 widths.
+fn closed_form(hs: &[Matrix3<f64>], image_size: [u32; 2]) -> Start {
+    let (w, h) = (image_size[0] as f64, image_size[1] as f64);
+    match zhang(hs) {
+        Some((fx, fy, cx, cy))
+            if cx > 0.0
+                && cx < w
+                && cy > 0.0
+                && cy < h
+                && fx >= 0.1 * w
+                && fx <= 20.0 * w
+                && (fx / fy - 1.0).abs() <= 0.5 =>
+        {
+            Start { fx, fy, cx, cy }
+        }
+        _ => Start {
+            fx: 0.8 * w,
+            fy: 0.8 * w,
+            cx: w / 2.0,
+            cy: h / 2.0,
+        },
+    }
+}
+
+/// Why a calibrated camera cannot be the lens's: a principal point far off centre or a focal
+/// length no webcam has (the marks of a local minimum).
+fn implausibility(c: &Camera) -> Option<String> {
+    let (w, h) = (c.image_size[0] as f64, c.image_size[1] as f64);
+    if (c.cx - w / 2.0).abs() > 0.25 * w || (c.cy - h / 2.0).abs() > 0.25 * h {
+        return Some(format!(
+            "principal point ({:.0}, {:.0}) px is far from the image centre ({:.0}, {:.0}): add views with the board over the whole image",
+            c.cx,
+            c.cy,
+            w / 2.0,
+            h / 2.0
+        ));
+    }
+    if !(c.fx >= 0.2 * w && c.fx <= 20.0 * w && c.fy >= 0.2 * w && c.fy <= 20.0 * w) {
+        return Some(format!(
+            "focal length {:.0}×{:.0} px is implausible for a {w:.0}-wide image",
+            c.fx, c.fy
+        ));
+    }
+    None
+}
+
+/// Refine `model` from `start`: each view's pose from its homography, then LM on everything.
+fn fit_from(
+    views: &[View],
+    hs: &[Matrix3<f64>],
+    image_size: [u32; 2],
+    model: Distortion,
+    start: Start,
+) -> Result<Calibration, CalibrationError> {
     let base = Camera {
         image_size,
-        fx,
-        fy,
-        cx,
-        cy,
+        fx: start.fx,
+        fy: start.fy,
+        cx: start.cx,
+        cy: start.cy,
         distortion: model.with_coefficients(&vec![0.0; model.coefficients().len()]),
     };
     let kinv = base
@@ -216,8 +326,7 @@ pub fn calibrate(
         .iter()
         .map(|h| pose_params(&pose_from_homography(&(kinv * h))))
         .collect();
-    let views: Vec<View> = usable.into_iter().cloned().collect();
-    refine(&views, base, poses)
+    refine(views, base, poses)
 }
 
 /// A view left out of the calibration, and why.

@@ -17,8 +17,8 @@ pub mod undistort;
 
 pub use board::Board;
 pub use calibrate::{
-    Calibration, CalibrationError, MIN_VIEW_CORNERS, Rejection, RobustCalibration, View, calibrate,
-    calibrate_robust, extrinsics,
+    Calibration, CalibrationError, MIN_VIEW_CORNERS, Rejection, RobustCalibration, Start, View, calibrate,
+    calibrate_from, calibrate_robust, extrinsics,
 };
 pub use corners::{BoardCorner, BoardDetection, BoardError, CornerParams, detect_corners};
 pub use error::CameraError;

@@ -336,3 +336,51 @@ fn large_close_boards_at_1080p_over_textured_desks_are_found_whole() {
         assert!(off < 0.5, "{square_px} px over {desk}: a corner {off:.3} px off");
     }
 }
+
+/// Slow in debug builds (PNG decodes); CI runs it. A fisheye fit started from a deliberately bad
+/// guess (principal point in a corner, focal length a third of the width) still lands within
+/// 5 % of the pinhole fit's principal point: the fit also starts from the pinhole one and keeps
+/// the better plausible result.
+#[test]
+#[ignore]
+fn a_fisheye_fit_from_a_bad_guess_lands_where_the_pinhole_fit_does() {
+    let Some(dir) = real_dir() else {
+        eprintln!("skipping: shared/data/real is absent");
+        return;
+    };
+    let mut paths: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    paths.sort();
+    let views: Vec<View> = paths
+        .iter()
+        .step_by(3)
+        .filter_map(|p| {
+            let d = detect_corners(&image::open(p).unwrap().to_luma8(), &CornerParams::default()).ok()?;
+            Some(View::from_detection(&d, 25.0))
+        })
+        .collect();
+    let size = [800, 600];
+    let pinhole = calibrate(&views, size, Distortion::none_pinhole())
+        .unwrap()
+        .camera;
+    let bad = Start {
+        fx: 260.0,
+        fy: 260.0,
+        cx: 60.0,
+        cy: 40.0,
+    };
+    let fisheye = calibrate_from(&views, size, Distortion::none_fisheye(), Some(bad))
+        .unwrap()
+        .camera;
+    let off = (fisheye.cx - pinhole.cx).hypot(fisheye.cy - pinhole.cy);
+    assert!(
+        off < 0.05 * pinhole.cx.hypot(pinhole.cy),
+        "fisheye ({:.1}, {:.1}) vs pinhole ({:.1}, {:.1})",
+        fisheye.cx,
+        fisheye.cy,
+        pinhole.cx,
+        pinhole.cy
+    );
+}
