@@ -384,3 +384,52 @@ fn a_fisheye_fit_from_a_bad_guess_lands_where_the_pinhole_fit_does() {
         pinhole.cy
     );
 }
+
+/// Slow in debug builds; CI runs it. Twelve 1080p photos from another bench of the course
+/// (squares up to 120 px, motion blur, strong bending, a board on a black plate): OpenCV's
+/// `findChessboardCornersSB` finds the whole 10 × 4 board in all twelve; so must this, and they
+/// calibrate to well under a pixel.
+#[test]
+#[ignore]
+fn the_1080p_set_of_another_bench() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/real/benches/calib-brent-dev");
+    if !dir.exists() {
+        eprintln!("skipping: {} is absent", dir.display());
+        return;
+    }
+    let mut paths: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    paths.sort();
+    assert_eq!(paths.len(), 12);
+    let options = PhotoOptions::new(25.0);
+    let photos: Vec<Photo> = paths
+        .iter()
+        .map(|p| {
+            find_board(
+                p.display().to_string(),
+                &image::open(p).unwrap().to_luma8(),
+                &options,
+            )
+        })
+        .collect();
+    for p in &photos {
+        let board = p.board.as_ref().unwrap_or_else(|e| panic!("{}: {e}", p.name));
+        assert_eq!((board.cols, board.rows), (10, 4), "{}", p.name);
+        assert!(
+            board.corners.len() >= 30,
+            "{}: {} corners",
+            p.name,
+            board.corners.len()
+        );
+    }
+    let result = calibrate_photos(&photos, &options).unwrap();
+    assert!(
+        result.calibration.rms < 1.0,
+        "RMS {:.3} px",
+        result.calibration.rms
+    );
+    assert_eq!(result.used.len(), 12);
+}

@@ -105,7 +105,59 @@ pub(super) struct Candidate {
 }
 
 /// Detect the board in `img`.
+///
+/// A large frame is searched at its own resolution and at a half and a third of it: the
+/// detector's blur and ring fit squares of 15–120 px, and at 1080p a board close to the lens has
+/// larger ones, blurred edges and strong bending, which a coarser scale sees as the 800-wide
+/// view does. The grid with the most corners wins (the finer scale on a tie); its corners are
+/// refined again in the full frame.
 pub fn detect_corners(img: &GrayImage, params: &CornerParams) -> Result<BoardDetection, BoardError> {
+    let mut best = detect_at_scale(img, params);
+    for k in [2u32, 3] {
+        if img.width() < COARSER_SCALES_FROM_PX * k / 2 {
+            break;
+        }
+        let small = image::imageops::resize(
+            img,
+            img.width() / k,
+            img.height() / k,
+            image::imageops::FilterType::Triangle,
+        );
+        let Ok(found) = detect_at_scale(&small, params) else {
+            continue;
+        };
+        let more = match &best {
+            Ok(b) => found.corners.len() > b.corners.len(),
+            Err(_) => true,
+        };
+        if more {
+            best = Ok(to_full_frame(img, found, k));
+        }
+    }
+    best
+}
+
+/// Frames at least this wide (px) are searched at a half of their resolution too, and those
+/// half as wide again at a third.
+const COARSER_SCALES_FROM_PX: u32 = 1200;
+
+/// A detection in a frame scaled down `k` times, in the full frame's pixels: each corner mapped
+/// back (pixel centres at integers in both) and refined there with a window `k` times as wide;
+/// one the refinement loses keeps its mapped place.
+fn to_full_frame(img: &GrayImage, mut found: BoardDetection, k: u32) -> BoardDetection {
+    let k = f64::from(k);
+    let half = ((REFINE_HALF as f64 * k).round() as i32).min(MAX_REFINE_HALF);
+    for c in &mut found.corners {
+        let mapped = (c.pixel + Vector2::new(0.5, 0.5)) * k - Vector2::new(0.5, 0.5);
+        c.pixel = refine(img, mapped, half, FIRST_REFINE_ITERATIONS)
+            .filter(|p| (p - mapped).norm() <= k)
+            .unwrap_or(mapped);
+    }
+    found
+}
+
+/// Detect the board in `img` at its own resolution.
+fn detect_at_scale(img: &GrayImage, params: &CornerParams) -> Result<BoardDetection, BoardError> {
     if img.width() < 16 || img.height() < 16 {
         return Err(BoardError::NotFound {
             candidates: 0,
