@@ -42,6 +42,8 @@ impl Serialize for Intrinsics {
             rms_px: f64,
             std_errors: &'a [f64],
             views: &'a [PhotoReport],
+            #[serde(skip_serializing_if = "Option::is_none")]
+            model_choice: Option<&'a hephaestus_camera::ModelChoice>,
         }
         let c = &self.fit.calibration;
         Fields {
@@ -49,6 +51,7 @@ impl Serialize for Intrinsics {
             rms_px: c.rms,
             std_errors: &c.std_errors,
             views: &self.fit.photos,
+            model_choice: self.fit.model_choice.as_ref(),
         }
         .serialize(s)
     }
@@ -70,6 +73,9 @@ impl fmt::Display for Intrinsics {
             cam.cy,
             cam.distortion.coefficients(),
         )?;
+        if let Some(choice) = &self.fit.model_choice {
+            writeln!(f, "{choice}")?;
+        }
         let (used, with_board) = (self.fit.used.len(), self.fit.with_board.len());
         writeln!(
             f,

@@ -28,7 +28,7 @@ pub use geometry::{
 };
 pub use model::{Camera, Distortion, MAX_IMAGE_SIDE};
 pub use photos::{
-    BoardMiss, Coverage, Photo, PhotoCalibration, PhotoError, PhotoOptions, PhotoReport, PoseError,
-    board_pose, calibrate_photos, find_board, whole_board_pose,
+    BoardMiss, Coverage, ModelChoice, Photo, PhotoCalibration, PhotoError, PhotoOptions, PhotoReport,
+    PoseError, board_pose, calibrate_photos, choose_model, find_board, whole_board_pose,
 };
 pub use undistort::UndistortMap;

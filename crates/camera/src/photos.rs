@@ -6,7 +6,7 @@ use image::GrayImage;
 use nalgebra::Vector2;
 use serde::Serialize;
 
-use crate::calibrate::{Calibration, CalibrationError, View, calibrate_robust, extrinsics};
+use crate::calibrate::{Calibration, CalibrationError, View, calibrate, calibrate_robust, extrinsics};
 use crate::corners::{BoardDetection, BoardError, CornerParams, detect_corners};
 use crate::geometry::BoardPose;
 use crate::model::Camera;
@@ -19,6 +19,9 @@ pub struct PhotoOptions {
     pub square_mm: f64,
     /// The lens model to fit (its coefficients are ignored: they start at zero).
     pub model: Distortion,
+    /// Pick the model instead: pinhole or fisheye, whichever predicts views it was not fitted
+    /// to better (see [`ModelChoice`]); `model` is then ignored.
+    pub choose_model: bool,
     /// The largest grid of inner corners (columns, rows; columns the longer) the board has: a
     /// larger one found is a misdetection. `None` accepts any.
     pub max_grid: Option<(usize, usize)>,
@@ -32,10 +35,83 @@ impl PhotoOptions {
         PhotoOptions {
             square_mm,
             model: Distortion::none_fisheye(),
+            choose_model: false,
             max_grid: None,
             corners: CornerParams::default(),
         }
     }
+}
+
+/// Pinhole or fisheye, by held-out error: each model is fitted with a quarter of the views left
+/// out in turn, and scored by how well it places the left-out boards (their RMS reprojection
+/// error with only their pose fitted). More coefficients always fit the views they were fitted
+/// to better; only views left out tell a better lens model from an over-fitted one.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ModelChoice {
+    /// The model chosen (`pinhole` or `fisheye`).
+    pub chosen: &'static str,
+    /// The pinhole model's mean held-out error (px).
+    pub pinhole_heldout_px: f64,
+    /// The fisheye model's (px).
+    pub fisheye_heldout_px: f64,
+}
+
+impl std::fmt::Display for ModelChoice {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let (other, mine, theirs) = match self.chosen {
+            "pinhole" => ("fisheye", self.pinhole_heldout_px, self.fisheye_heldout_px),
+            _ => ("pinhole", self.fisheye_heldout_px, self.pinhole_heldout_px),
+        };
+        write!(
+            f,
+            "model: {} (error on views left out of the fit {mine:.3} px, {other} {theirs:.3} px)",
+            self.chosen
+        )
+    }
+}
+
+/// Folds of the held-out comparison (at most; one view a fold when there are fewer views).
+const FOLDS: usize = 4;
+
+/// Compare pinhole and fisheye on `views` (see [`ModelChoice`]); the fisheye is kept on a tie
+/// within 2 % (the course's lenses are wide).
+pub fn choose_model(views: &[View], image_size: [u32; 2]) -> Result<ModelChoice, CalibrationError> {
+    let folds = FOLDS.min(views.len().saturating_sub(3)).max(1);
+    let heldout = |model: Distortion| -> Result<f64, CalibrationError> {
+        let (mut sum, mut n) = (0.0, 0usize);
+        for fold in 0..folds {
+            let train: Vec<View> = views
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| i % folds != fold)
+                .map(|(_, v)| v.clone())
+                .collect();
+            let camera = calibrate(&train, image_size, model)?.camera;
+            for v in views
+                .iter()
+                .enumerate()
+                .filter(|(i, _)| i % folds == fold)
+                .map(|(_, v)| v)
+            {
+                if let Some((_, rms)) = extrinsics(&camera, v) {
+                    sum += rms;
+                    n += 1;
+                }
+            }
+        }
+        Ok(if n == 0 { f64::INFINITY } else { sum / n as f64 })
+    };
+    let pinhole = heldout(Distortion::none_pinhole())?;
+    let fisheye = heldout(Distortion::none_fisheye())?;
+    Ok(ModelChoice {
+        chosen: if fisheye <= pinhole * 1.02 {
+            "fisheye"
+        } else {
+            "pinhole"
+        },
+        pinhole_heldout_px: pinhole,
+        fisheye_heldout_px: fisheye,
+    })
 }
 
 /// One photo's board, or why it has none.
@@ -122,6 +198,8 @@ pub struct PhotoCalibration {
     pub used: Vec<usize>,
     /// Photos with a board (indices into `photos`), used or not.
     pub with_board: Vec<usize>,
+    /// How the model was chosen, when it was.
+    pub model_choice: Option<ModelChoice>,
 }
 
 /// Points in an image (px).
@@ -217,12 +295,22 @@ pub fn calibrate_photos(photos: &[Photo], options: &PhotoOptions) -> Result<Phot
         .filter_map(|&i| photos[i].board.as_ref().ok())
         .map(|d| View::from_detection(d, options.square_mm))
         .collect();
-    let robust =
-        calibrate_robust(&views, image_size, options.model).map_err(|source| PhotoError::Calibration {
-            source,
-            found: with_board.len(),
-            total: photos.len(),
-        })?;
+    let failed = |source| PhotoError::Calibration {
+        source,
+        found: with_board.len(),
+        total: photos.len(),
+    };
+    let choice = if options.choose_model {
+        Some(choose_model(&views, image_size).map_err(failed)?)
+    } else {
+        None
+    };
+    let model = match choice.as_ref().map(|c| c.chosen) {
+        Some("pinhole") => Distortion::none_pinhole(),
+        Some(_) => Distortion::none_fisheye(),
+        None => options.model,
+    };
+    let robust = calibrate_robust(&views, image_size, model).map_err(failed)?;
     let used: Vec<usize> = robust.used.iter().map(|&v| with_board[v]).collect();
     let reports = photos
         .iter()
@@ -255,6 +343,7 @@ pub fn calibrate_photos(photos: &[Photo], options: &PhotoOptions) -> Result<Phot
         image_size,
         used,
         with_board,
+        model_choice: choice,
     })
 }
 

@@ -188,3 +188,27 @@ fn camera_files_round_trip_and_bad_ones_say_why() {
         .to_string();
     assert!(err.contains("5 coefficients"), "{err}");
 }
+
+#[test]
+fn the_model_chosen_is_the_lens_the_views_came_through() {
+    let board = Board {
+        cols: 9,
+        rows: 6,
+        square_mm: 25.0,
+    };
+    for model in ["pinhole", "fisheye"] {
+        let t = truth(model);
+        let choice = choose_model(&views(&t, &board, 0.1), t.image_size).unwrap();
+        assert_eq!(choice.chosen, model, "{choice}");
+        // The other model places the left-out boards worse, and the text says both.
+        let (mine, other) = match model {
+            "pinhole" => (choice.pinhole_heldout_px, choice.fisheye_heldout_px),
+            _ => (choice.fisheye_heldout_px, choice.pinhole_heldout_px),
+        };
+        assert!(mine < other && mine < 0.2, "{choice}");
+        assert!(
+            choice.to_string().contains(&format!("model: {model}")),
+            "{choice}"
+        );
+    }
+}

@@ -40,6 +40,8 @@ pub enum CalibrateCommand {
 pub enum Model {
     Pinhole,
     Fisheye,
+    /// Whichever places boards left out of the fit better.
+    Auto,
 }
 
 #[derive(Args)]
@@ -53,8 +55,8 @@ pub struct IntrinsicsArgs {
     /// Largest inner-corner grid COLSxROWS to accept, or auto for any.
     #[arg(long, default_value = "auto")]
     board: String,
-    /// Lens model: fisheye (Kannala–Brandt, k1–k4) for the course's wide webcams, or pinhole
-    /// (Brown–Conrady, k1 k2 p1 p2 k3).
+    /// Lens model: fisheye (Kannala–Brandt, k1–k4) for the course's wide webcams, pinhole
+    /// (Brown–Conrady, k1 k2 p1 p2 k3), or auto: the one with the lower error on views left out.
     #[arg(long, value_enum, default_value = "fisheye")]
     model: Model,
     /// Write the calibration here (TOML), whole or not at all.
@@ -159,8 +161,9 @@ fn intrinsics(config: &Config, config_path: Option<&Path>, a: &IntrinsicsArgs) -
         square_mm: square,
         model: match a.model {
             Model::Pinhole => Distortion::none_pinhole(),
-            Model::Fisheye => Distortion::none_fisheye(),
+            Model::Fisheye | Model::Auto => Distortion::none_fisheye(),
         },
+        choose_model: matches!(a.model, Model::Auto),
         max_grid: limit,
         corners: CornerParams::default(),
     };

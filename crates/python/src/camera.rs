@@ -253,7 +253,7 @@ impl Camera {
 
 /// Calibrate a camera from checkerboard photos: `paths` are image files or folders of them
 /// (natural order), `square_mm` the board's square (the configuration's by default), `model`
-/// `fisheye` or `pinhole`. The `Camera` and the report `hephaestus calibrate intrinsics --json`
+/// `fisheye`, `pinhole` or `auto` (the one with the lower error on views left out of the fit). The `Camera` and the report `hephaestus calibrate intrinsics --json`
 /// prints (RMS error, standard errors, every view with why it was rejected).
 #[pyfunction]
 #[pyo3(signature = (paths, square_mm = None, model = "fisheye", config = None))]
@@ -266,12 +266,13 @@ pub fn calibrate_intrinsics<'py>(
 ) -> PyResult<(Camera, Bound<'py, PyAny>)> {
     let square_mm = square_mm.unwrap_or(crate::config(config.as_deref())?.workspace.square_mm);
     check_square_mm("square_mm", square_mm).map_err(|e| PyValueError::new_err(e.to_string()))?;
-    let model = match model {
-        "fisheye" => Distortion::none_fisheye(),
-        "pinhole" => Distortion::none_pinhole(),
+    let (model, choose_model) = match model {
+        "fisheye" => (Distortion::none_fisheye(), false),
+        "pinhole" => (Distortion::none_pinhole(), false),
+        "auto" => (Distortion::none_fisheye(), true),
         other => {
             return Err(PyValueError::new_err(format!(
-                "model: `{other}` is neither fisheye nor pinhole"
+                "model: `{other}` is not fisheye, pinhole or auto"
             )));
         }
     };
@@ -282,6 +283,7 @@ pub fn calibrate_intrinsics<'py>(
     let options = PhotoOptions {
         square_mm,
         model,
+        choose_model,
         max_grid: None,
         corners: CornerParams::default(),
     };

@@ -107,7 +107,10 @@ class Camera:
 def calibrate_intrinsics(
     paths: Sequence[_Path], square_mm: Optional[float] = None, model: str = "fisheye", config: Optional[_Path] = None
 ) -> Tuple[Camera, dict[str, Any]]:
-    """A camera from checkerboard photos (files or folders) and the calibration's report."""
+    """A camera from checkerboard photos (files or folders) and the calibration's report.
+
+    ``model`` is ``"fisheye"``, ``"pinhole"`` or ``"auto"`` (the one with the lower error on
+    views left out of the fit; the report's ``model_choice`` says both)."""
 
 class Arm:
     """The arm behind a link (``connect``). Ctrl-C during a move stops it and raises
