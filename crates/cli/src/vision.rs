@@ -6,7 +6,7 @@ use std::time::Instant;
 use clap::{Args, Subcommand};
 use hephaestus_camera::{BoardPose, Camera};
 use hephaestus_config::Config;
-use hephaestus_vision::{BallColor, Detections, TuneFrame, VisionError, propose_classes_from};
+use hephaestus_vision::{BallColor, Detections, TuneFrame, VisionError, propose_classes_from, widened};
 use nalgebra::{Vector2, Vector3};
 use serde_json::json;
 
@@ -51,6 +51,10 @@ pub struct TuneArgs {
     /// Write the configuration in use with these classes to FILE (TOML).
     #[arg(long, value_name = "FILE")]
     out: Option<PathBuf>,
+    /// Take the bands as measured on these balls (±10° or so), narrower than the built-in ones:
+    /// by default they only widen the configured bands.
+    #[arg(long)]
+    tight: bool,
 }
 
 pub fn detect(config: &Config, config_path: Option<&Path>, args: &DetectArgs) -> CommandResult {
@@ -165,9 +169,31 @@ pub fn vision(config: &Config, config_path: Option<&Path>, command: &VisionComma
         VisionError::TooFewBlobs { .. } => Failure::unmet(e),
         _ => Failure::bad_input(e),
     })?;
+    let tuned = if args.tight {
+        tuned
+    } else {
+        widened(tuned, &config.vision)
+    };
     let mut updated = config.clone();
     updated.vision.classes = tuned.iter().map(|t| t.class.clone()).collect();
-    updated.detector().map_err(Failure::unmet)?;
+    let detector = updated.detector().map_err(Failure::unmet)?;
+    // The result checked on the frames it came from: each ball found again, in its colour.
+    for t in &tuned {
+        let (rgb, w, h) = frames[t.frame];
+        let found = detector.detect_rgb(rgb, w, h).map_err(Failure::unmet)?;
+        let near = |b: &&hephaestus_vision::Ball| {
+            (b.pixel[0] - t.pixel[0]).hypot(b.pixel[1] - t.pixel[1]) < b.radius_px
+        };
+        if !found.balls.iter().filter(near).any(|b| b.color == t.class.name) {
+            return Err(Failure::Unmet(format!(
+                "the tuned classes do not find the {} ball at ({:.0}, {:.0}) in {} again; nothing written",
+                t.class.name,
+                t.pixel[0],
+                t.pixel[1],
+                args.images[t.frame].display()
+            )));
+        }
+    }
     if let Some(out) = &args.out {
         write_atomic(out, updated.to_commented_toml().as_bytes())?;
     }
@@ -175,6 +201,7 @@ pub fn vision(config: &Config, config_path: Option<&Path>, command: &VisionComma
     for t in &tuned {
         human += &format!("{t} in {}\n", args.images[t.frame].display());
     }
+    human += "each ball found again in its colour with these classes\n";
     if let Some(out) = &args.out {
         human += &format!("wrote {}\n", out.display());
     }

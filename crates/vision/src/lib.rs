@@ -28,7 +28,7 @@ pub use config::{BallFilter, ColorClass, VisionConfig, WhiteBalance};
 pub use detect::Detector;
 pub use detections::{Ball, Detections, RejectReason, Rejected};
 pub use region_color::{COLOR_MARGIN, ColorScore};
-pub use tune::{TuneFrame, TunedClass, propose_classes, propose_classes_from};
+pub use tune::{TuneFrame, TunedClass, propose_classes, propose_classes_from, widened};
 
 /// What can go wrong in vision.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
