@@ -65,5 +65,21 @@ fn bench(c: &mut Criterion) {
     }
 }
 
-criterion_group!(benches, bench);
+/// A real cluttered 1080p frame from another bench (a cork table in the balls' hues, a keyboard,
+/// a hand, cables), beside the clean painted 1080p frame above: the ratio the issue bounds.
+fn real(c: &mut Criterion) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/real/benches/cork-dim-1080p.png");
+    let Ok(img) = image::open(&path) else {
+        eprintln!("skipping: {} is absent", path.display());
+        return;
+    };
+    let img = img.to_rgb8();
+    let detector = Detector::new(VisionConfig::default()).expect("default config is valid");
+    c.bench_function("detect_real_cork_1920x1080", |b| {
+        b.iter(|| detector.detect(black_box(&img)))
+    });
+}
+
+criterion_group!(benches, bench, real);
 criterion_main!(benches);

@@ -7,7 +7,6 @@ use std::f64::consts::PI;
 use crate::VisionError;
 #[cfg(target_arch = "x86_64")]
 use crate::color::Lanes;
-use crate::color::rgb_to_hsv;
 use crate::color::{BlockPrefilter, ClassTable, WhiteBalanceGains};
 use crate::config::{BallFilter, VisionConfig};
 use crate::detections::{Ball, Detections, RejectReason, Rejected};
@@ -49,6 +48,10 @@ fn otsu(hist: &[u64]) -> Option<usize> {
     }
     best.map(|(_, t)| t)
 }
+
+/// A region this many times a largest ball's area is rejected from its box alone: four of the
+/// largest balls touching, which is more than a sort ever has side by side.
+const CHEAP_TOO_LARGE: f64 = 4.0;
 
 /// A configured detector; build once, run on every frame.
 ///
@@ -381,29 +384,45 @@ impl Detector {
         rejected: &mut Vec<Rejected>,
     ) {
         const BINS: usize = 64;
-        let saturation = |x: u32, y: u32| {
-            let i = (y as usize * frame.width + x as usize) * 3;
-            let (r, g, b) = frame.wb.apply(frame.rgb[i], frame.rgb[i + 1], frame.rgb[i + 2]);
-            rgb_to_hsv([r, g, b]).1
-        };
-        let bin = |s: f64| ((s * BINS as f64) as usize).min(BINS - 1);
+        // Each pixel's saturation bin, in the runs' order (integers: this runs over the whole
+        // table, hundreds of thousands of pixels).
+        let bins: Vec<u8> = pixels_of(&c.runs)
+            .map(|(x, y)| {
+                let i = (y as usize * frame.width + x as usize) * 3;
+                let (r, g, b) = frame.wb.apply(frame.rgb[i], frame.rgb[i + 1], frame.rgb[i + 2]);
+                let (max, min) = (r.max(g).max(b) as usize, r.min(g).min(b) as usize);
+                if max == 0 {
+                    0
+                } else {
+                    ((max - min) * BINS / max).min(BINS - 1) as u8
+                }
+            })
+            .collect();
         let mut hist = [0u64; BINS];
-        for (x, y) in pixels_of(&c.runs) {
-            hist[bin(saturation(x, y))] += 1;
+        for &k in &bins {
+            hist[k as usize] += 1;
         }
         let Some(t) = otsu(&hist) else { return };
-        let threshold = t as f64 / BINS as f64;
-        let above: u64 = hist[t..].iter().sum();
-        let total: u64 = hist.iter().sum();
+        let (below, above): (u64, u64) = (hist[..t].iter().sum(), hist[t..].iter().sum());
+        let mean = |range: std::ops::Range<usize>, n: u64| {
+            range.clone().map(|k| k as f64 * hist[k] as f64).sum::<f64>() / n.max(1) as f64 / BINS as f64
+        };
+        let (low, high) = (mean(0..t, below), mean(t..BINS, above));
         let floor = self.table.saturation_floor(c.class);
-        if threshold < floor + 0.1 || above * 4 > total {
+        // Two populations, the upper a clear minority well above the floor and apart from the
+        // lower (a bin's faces, one saturation with noise, are one population).
+        if (t as f64 / BINS as f64) < floor + 0.1 || above * 4 > below + above || high - low < 0.15 {
             return;
         }
         let mut runs = Vec::new();
+        let mut k = 0;
         for r in &c.runs {
             let mut start = None;
             for x in r.x0..=r.x1 {
-                let lifted = x < r.x1 && bin(saturation(x, r.y)) >= t;
+                let lifted = x < r.x1 && bins[k] as usize >= t;
+                if x < r.x1 {
+                    k += 1;
+                }
                 match (lifted, start) {
                     (true, None) => start = Some(x),
                     (false, Some(x0)) => {
@@ -433,7 +452,7 @@ impl Detector {
         let [r_min, r_max] = f.radius_px;
         let (min_area, max_area) = (PI * r_min * r_min, PI * r_max * r_max);
         let [bw, bh] = [c.bbox[2] as f64, c.bbox[3] as f64];
-        if c.moments.n > 8.0 * max_area {
+        if c.moments.n > CHEAP_TOO_LARGE * max_area {
             Some(RejectReason::TooLarge {
                 area_px: c.moments.n,
                 max_px: max_area,
