@@ -391,11 +391,9 @@ impl Detector {
                 let i = (y as usize * frame.width + x as usize) * 3;
                 let (r, g, b) = frame.wb.apply(frame.rgb[i], frame.rgb[i + 1], frame.rgb[i + 2]);
                 let (max, min) = (r.max(g).max(b) as usize, r.min(g).min(b) as usize);
-                if max == 0 {
-                    0
-                } else {
-                    ((max - min) * BINS / max).min(BINS - 1) as u8
-                }
+                ((max - min) * BINS)
+                    .checked_div(max)
+                    .map_or(0, |k| k.min(BINS - 1) as u8)
             })
             .collect();
         let mut hist = [0u64; BINS];
