@@ -156,7 +156,7 @@ fn calibrate_extrinsics_locate_undistort() {
         "--json",
     ]);
     // The square chart and its legend column.
-    assert_eq!(found["top_view"]["width"], 1090);
+    assert_eq!(found["top_view"]["width"], 1115);
     assert_eq!(image::open(&top).unwrap().height(), 900);
 }
 

@@ -156,7 +156,7 @@ type Quantity = fn(&hephaestus_motion::MotionState<3>) -> [f64; 3];
 type Line = (String, Vec<(f64, f64)>, RGBColor);
 
 /// Width of the legend column beside each panel (px): legends never cover data.
-pub(crate) const LEGEND_W: u32 = 190;
+pub(crate) const LEGEND_W: u32 = 215;
 
 /// How a legend entry is drawn.
 #[derive(Clone, Copy)]

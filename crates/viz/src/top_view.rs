@@ -64,6 +64,7 @@ pub fn top_view(view: &TopView) -> Result<Plot, PlotError> {
             }))
             .map_err(err)?;
         draw_bins(&mut chart, &view.bins)?;
+        draw_board_axes(&mut chart, view, probes)?;
         chart
             .draw_series([Circle::new((0.0, 0.0), 6, BLACK.filled())])
             .map_err(err)?;
@@ -76,6 +77,12 @@ pub fn top_view(view: &TopView) -> Result<Plot, PlotError> {
 fn legend_entries(view: &TopView) -> Vec<(String, Mark)> {
     let gray = RGBColor(110, 110, 110);
     let mut entries = vec![("robot base".to_owned(), Mark::Dot(BLACK))];
+    if view.board.is_some() {
+        entries.push((
+            "board corner (0, 0)".to_owned(),
+            Mark::Ring(RGBColor(230, 120, 0)),
+        ));
+    }
     if !view.truth.is_empty() {
         entries.push(("true position".to_owned(), Mark::Ring(gray)));
     }
@@ -151,6 +158,46 @@ fn extent(view: &TopView, squares: &[[(f64, f64); 4]]) -> (f64, f64, f64) {
     let (xr, yr) = (span(xs.into_iter()), span(ys.into_iter()));
     let half = (xr.end - xr.start).max(yr.end - yr.start) / 2.0 + 10.0;
     ((xr.start + xr.end) / 2.0, (yr.start + yr.end) / 2.0, half)
+}
+
+/// The board's corner (0, 0) ringed, and its x (columns) and y (rows) axes as arrows two
+/// squares long: what `calibrate board-to-robot`'s corners are counted from.
+fn draw_board_axes<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    view: &TopView,
+    probes: &mut Vec<Probe>,
+) -> Result<(), PlotError> {
+    let Some((board, to_robot)) = &view.board else {
+        return Ok(());
+    };
+    let at = |u: f64, v: f64| {
+        let p = to_robot.apply(&Vector3::new(u, v, 0.0));
+        swap((p.x, p.y))
+    };
+    let (o, s) = (at(0.0, 0.0), 2.0 * board.square_mm);
+    let origin = RGBColor(230, 120, 0);
+    chart
+        .draw_series([Circle::new(o, 7, origin.stroke_width(3))])
+        .map_err(err)?;
+    probes.push(Probe {
+        series: "board corner (0, 0)".into(),
+        value: o,
+        pixel: chart.backend_coord(&o),
+        rgb: [origin.0, origin.1, origin.2],
+    });
+    for (tip, name) in [(at(s, 0.0), "board x (columns)"), (at(0.0, s), "board y (rows)")] {
+        chart
+            .draw_series([PathElement::new(vec![o, tip], origin.stroke_width(3))])
+            .map_err(err)?;
+        chart
+            .draw_series([Text::new(
+                name.to_owned(),
+                tip,
+                ("sans-serif", 14).into_font().color(&origin),
+            )])
+            .map_err(err)?;
+    }
+    Ok(())
 }
 
 /// Each bin as a translucent square in its balls' colour, named beside it.

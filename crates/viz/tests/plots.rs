@@ -122,7 +122,7 @@ fn a_measured_run_gets_a_tracking_error_panel_and_legends_beside_the_data() {
     }
     // No data drawn in the legend column: every probe sits left of it.
     assert!(
-        plot.probes.iter().all(|p| p.pixel.0 < 1200 - 190),
+        plot.probes.iter().all(|p| p.pixel.0 < 1200 - 215),
         "a probe in the legend column"
     );
 }
@@ -182,10 +182,16 @@ fn top_view_places_the_balls() {
     };
     let plot = top_view(&view).unwrap();
     // The chart square, its legend in a column beside it.
-    check(&plot, (1090, 900));
-    assert_eq!(plot.probes.len(), 2);
+    check(&plot, (1115, 900));
+    assert_eq!(plot.probes.len(), 3);
+    // The board's corner (0, 0) is drawn where the board-to-robot transform puts it (the
+    // chart's axes are the robot's y across and x up).
+    let corner = &plot.probes[0];
+    let p = BoardToRobot::default().apply(&Vector3::zeros());
+    assert_eq!(corner.series, "board corner (0, 0)");
+    assert_eq!(corner.value, (p.y, p.x));
     // Robot x grows up the page, y to the left.
-    let (red, green) = (&plot.probes[0], &plot.probes[1]);
+    let (red, green) = (&plot.probes[1], &plot.probes[2]);
     assert!(red.pixel.0 > green.pixel.0, "red is at smaller y: further right");
     assert!(red.pixel.1 < green.pixel.1, "red is at larger x: higher up");
 }
