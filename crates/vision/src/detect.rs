@@ -13,8 +13,8 @@ use crate::detections::{Ball, Detections, RejectReason, Rejected};
 use crate::region_color::{ColorVote, Frame, vote};
 use crate::regions::{Component, Mask, Moments, Run, components, holes};
 use crate::shape::{
-    could_be_touching_balls, could_hold_a_ball, located_by_outline, pixels_of, region_ball, score,
-    shape_failure, split_ball,
+    could_be_touching_balls, could_hold_a_ball, edge_cut_ball, located_by_outline, pixels_of, region_ball,
+    score, shape_failure, split_ball,
 };
 use crate::split::{Part, opened, split};
 
@@ -335,12 +335,32 @@ impl Detector {
         // piece is not smoothed and traced for nothing.
         let may_split =
             f.split_touching && moments.n >= 1.5 * min_area && could_be_touching_balls(&c.runs, 1.6 * r_min);
+        let size = (
+            frame.width as u32,
+            (frame.rgb.len() / (3 * frame.width.max(1))) as u32,
+        );
+        // A ball cut by the frame's edge fails the shape tests for being cut, not for its shape.
+        let cut_by_edge = |why: &RejectReason, smooth: &Mask| match why {
+            RejectReason::Elongated { .. }
+            | RejectReason::NotCircular { .. }
+            | RejectReason::Sparse { .. } => edge_cut_ball(
+                region_ball(c, &moments, smooth.perimeter()),
+                smooth,
+                size,
+                f.radius_px,
+            ),
+            _ => None,
+        };
         if !may_split
             && let Some(why @ (RejectReason::TooLarge { .. } | RejectReason::Elongated { .. })) =
                 shape_failure(f, max_area, &region_ball(c, &moments, f64::NAN))
         {
             if mixed {
                 return apart(balls, rejected);
+            }
+            if let Some(ball) = cut_by_edge(&why, &mask.smoothed()) {
+                let vote = vote(frame, &self.table, pixels_of(&c.runs));
+                return self.colored(ball, vote, &moments, c, balls, rejected);
             }
             if pass != Pass::Lifted && matches!(why, RejectReason::TooLarge { .. }) {
                 self.lift_from_table(frame, c, balls, rejected);
@@ -352,7 +372,9 @@ impl Detector {
         let smooth = mask.smoothed();
         let ball = region_ball(c, &moments, smooth.perimeter());
         let Some(why) = shape_failure(f, max_area, &ball) else {
-            let ball = located_by_outline(ball, &smooth);
+            // Round enough even though the frame's edge cuts it: its circle, not its centroid.
+            let ball = edge_cut_ball(ball.clone(), &smooth, size, f.radius_px)
+                .unwrap_or_else(|| located_by_outline(ball, &smooth));
             let vote = vote(frame, &self.table, pixels_of(&c.runs));
             return self.colored(ball, vote, &moments, c, balls, rejected);
         };
@@ -364,6 +386,10 @@ impl Detector {
         }
         if mixed {
             return apart(balls, rejected);
+        }
+        if let Some(ball) = cut_by_edge(&why, &smooth) {
+            let vote = vote(frame, &self.table, pixels_of(&c.runs));
+            return self.colored(ball, vote, &moments, c, balls, rejected);
         }
         if pass != Pass::Lifted && matches!(why, RejectReason::TooLarge { .. }) {
             self.lift_from_table(frame, c, balls, rejected);

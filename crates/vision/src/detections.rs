@@ -38,6 +38,8 @@ pub struct Ball {
     pub fill_ratio: f64,
     /// Carved out of a region holding several touching balls.
     pub split: bool,
+    /// Cut by the frame's edge: its centre and radius are the circle through the arc in view.
+    pub partial: bool,
     /// The median hue of its pixels after white balance (degrees).
     pub hue_deg: f64,
     /// Each class its pixels voted for, with the share of the votes, best first.
@@ -228,11 +230,16 @@ impl std::fmt::Display for Detections {
         for b in &self.balls {
             writeln!(
                 f,
-                "  {:<7} at ({:.1}, {:.1}) px, radius {:.1} px",
+                "  {:<7} at ({:.1}, {:.1}) px, radius {:.1} px{}",
                 b.color.to_string(),
                 b.pixel[0],
                 b.pixel[1],
-                b.radius_px
+                b.radius_px,
+                if b.partial {
+                    " (partial: cut by the frame's edge)"
+                } else {
+                    ""
+                }
             )?;
         }
         for r in &self.rejected {

@@ -79,6 +79,7 @@ pub(crate) fn region_ball(c: &Component, moments: &Moments, perimeter: f64) -> B
         eccentricity: (1.0 - (minor / major).powi(2)).max(0.0).sqrt(),
         fill_ratio: area / (c.bbox[2] as f64 * c.bbox[3] as f64),
         split: false,
+        partial: false,
         hue_deg: f64::NAN,
         color_scores: Vec::new(),
     }
@@ -108,6 +109,48 @@ pub(crate) fn located_by_outline(mut ball: Ball, smooth: &Mask) -> Ball {
         ball.pixel = [fit.center.0, fit.center.1];
     }
     ball
+}
+
+/// Of an edge-cut ball's outline in view (the frame's edge left out), the least share on the
+/// circle fitted through it, and the least share of that circle's disc in view: an arc that is
+/// most of a ball's edge, of a ball mostly in the frame.
+const CUT_ON_CIRCLE: f64 = 0.85;
+const CUT_IN_VIEW: f64 = 0.35;
+
+/// A region cut by the frame's edge (`width` × `height`) that fails the shape tests for being
+/// cut: the circle through its outline away from the edge, when that outline keeps to it, the
+/// radius is a ball's, and enough of the disc is in view. Its centre and radius are the
+/// circle's, and it is `partial`.
+pub(crate) fn edge_cut_ball(
+    mut ball: Ball,
+    smooth: &Mask,
+    (width, height): (u32, u32),
+    [r_min, r_max]: [f64; 2],
+) -> Option<Ball> {
+    let [x, y, w, h] = ball.bbox;
+    if !(x == 0 || y == 0 || x + w >= width || y + h >= height) {
+        return None;
+    }
+    let (fw, fh) = (f64::from(width), f64::from(height));
+    let inside = |p: &(f64, f64)| p.0 > 1.5 && p.1 > 1.5 && p.0 < fw - 2.5 && p.1 < fh - 2.5;
+    let arc: Vec<(f64, f64)> = smooth.outline().into_iter().filter(inside).collect();
+    let ((cx, cy), r) = crate::split::fit_circle(&arc)?;
+    if !(r >= r_min && r <= r_max) {
+        return None;
+    }
+    let tol = (0.08 * r).max(1.5);
+    let on = arc
+        .iter()
+        .filter(|p| ((p.0 - cx).hypot(p.1 - cy) - r).abs() <= tol)
+        .count();
+    let cut = cx - r < 0.0 || cy - r < 0.0 || cx + r > fw || cy + r > fh;
+    if !cut || (on as f64) < CUT_ON_CIRCLE * arc.len() as f64 || ball.area_px < CUT_IN_VIEW * PI * r * r {
+        return None;
+    }
+    ball.pixel = [cx, cy];
+    ball.radius_px = r;
+    ball.partial = true;
+    Some(ball)
 }
 
 /// The first of the filter's shape tests a region fails (size, aspect, circularity, fill), if any.
@@ -161,6 +204,7 @@ pub(crate) fn split_ball(c: &Component, p: &Part, split: bool) -> Ball {
         eccentricity: (1.0 - (minor / major).powi(2)).max(0.0).sqrt(),
         fill_ratio: p.moments.n / (4.0 * p.radius * p.radius),
         split,
+        partial: false,
         hue_deg: f64::NAN,
         color_scores: Vec::new(),
     }

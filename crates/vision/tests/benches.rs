@@ -167,3 +167,27 @@ fn an_over_exposed_ball_is_clipped_not_a_confident_colour() {
         clipped[0].why
     );
 }
+
+#[test]
+fn a_ball_cut_by_the_frame_edge_is_found_and_said_partial() {
+    // Left edge: 45 % of the disc in view; bottom edge: 70 %.
+    let mut s = Scene::new(800, 600);
+    s.balls = vec![ball(4.0, 300.0, 20.0, ORANGE), ball(400.0, 592.0, 20.0, RED)];
+    let found = detector().detect(&s.paint());
+    assert_eq!(found.balls.len(), 2, "{:#?}", found.rejected);
+    for b in &found.balls {
+        let truth = if b.color == "orange" {
+            (4.0, 300.0)
+        } else {
+            (400.0, 592.0)
+        };
+        assert!(b.partial, "{b:?}");
+        // The centre from the circle through the visible arc, not the centroid of what is seen.
+        assert!((b.pixel[0] - truth.0).hypot(b.pixel[1] - truth.1) < 2.0, "{b:?}");
+        assert!((b.radius_px - 20.0).abs() < 2.0, "{b:?}");
+    }
+    // A whole ball is not partial.
+    s.balls = vec![ball(400.0, 300.0, 20.0, ORANGE)];
+    let found = detector().detect(&s.paint());
+    assert!(!found.balls[0].partial);
+}
