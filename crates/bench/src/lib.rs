@@ -127,7 +127,17 @@ impl Calibration {
 }
 
 /// The camera `source`, giving frames of `size` (the size it was calibrated at).
-pub fn open_camera(source: &CameraSource, size: [u32; 2]) -> Result<OpenCamera, BenchError> {
+pub fn open_camera(
+    source: &CameraSource,
+    size: [u32; 2],
+    webcam: &hephaestus_webcam::WebcamConfig,
+) -> Result<OpenCamera, BenchError> {
+    // The `[webcam]` controls go to a V4L2 device before it streams; a network camera has none.
+    if let CameraSource::Device(path) = source
+        && !webcam.controls.is_empty()
+    {
+        hephaestus_webcam::set_controls(path, webcam.controls.iter().map(|(k, v)| (k.as_str(), *v)))?;
+    }
     Ok(OpenCamera::open(source, WebcamOptions::new(size[0], size[1]))?)
 }
 
@@ -172,7 +182,7 @@ pub fn sort(
         pose: calibration.pose,
         geometry: config.workspace,
     };
-    let mut frames = Frames(open_camera(source, perception.camera.image_size)?);
+    let mut frames = Frames(open_camera(source, perception.camera.image_size, &config.webcam)?);
     let mut arm = open_arm(config, link, stop)?;
     Ok(hephaestus_sorter::sort(
         &mut arm,

@@ -43,7 +43,7 @@ fn post(addr: SocketAddr, path: &str) {
 /// Intrinsics from frames of the board held up before the camera, then the board's pose from
 /// the empty workspace: as a user calibrates, through the network camera client.
 fn calibrate(station: SocketAddr, source: &CameraSource, config: &Config) -> Calibration {
-    let mut camera = open_camera(source, [800, 600]).unwrap();
+    let mut camera = open_camera(source, [800, 600], &config.webcam).unwrap();
     let options = PhotoOptions::new(config.workspace.square_mm);
     let mut photos = Vec::new();
     for k in 0..12 {

@@ -17,9 +17,9 @@ pub fn open_arm(config: &Config, link: &LinkSpec) -> Result<Arm<Box<dyn ArmLink>
         .map_err(|e| bench_failure(e, Some(link)))
 }
 
-/// Open a camera for frames of `size`.
-pub fn open_camera(source: &CameraSource, size: [u32; 2]) -> Result<OpenCamera, Failure> {
-    hephaestus_bench::open_camera(source, size).map_err(|e| bench_failure(e, None))
+/// Open a camera for frames of `size`, a webcam with the `[webcam]` controls set.
+pub fn open_camera(source: &CameraSource, size: [u32; 2], config: &Config) -> Result<OpenCamera, Failure> {
+    hephaestus_bench::open_camera(source, size, &config.webcam).map_err(|e| bench_failure(e, None))
 }
 
 /// A camera that is there but gives no frames is unmet (3); a wrong name or size bad input (2).

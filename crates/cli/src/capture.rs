@@ -26,6 +26,30 @@ pub enum CameraCommand {
         after_help = "Examples:\n  hephaestus camera capture --camera-device /dev/video0 --out photos/ --count 60 --interval 2\n  hephaestus camera capture --camera-url http://127.0.0.1:8080/frame.jpg --out photos/ --on-enter\n  hephaestus camera capture --camera-url http://127.0.0.1:8080/frame.jpg --once empty.png"
     )]
     Capture(CaptureArgs),
+    /// A webcam's V4L2 controls (exposure, gain, white balance): list them, or set some by key.
+    #[command(
+        after_help = "Examples:\n  hephaestus camera controls --camera-device /dev/video0\n  hephaestus camera controls --camera-device /dev/video0 --set exposure_auto=1 --set exposure_absolute=150\nTo set them at every open, put them in the configuration: [webcam] controls = { exposure_auto = 1 }"
+    )]
+    Controls(ControlsArgs),
+}
+
+#[derive(Args)]
+pub struct ControlsArgs {
+    /// The webcam (V4L2), e.g. /dev/video0.
+    #[arg(long, value_name = "/dev/videoN")]
+    camera_device: PathBuf,
+    /// Set a control, KEY=VALUE (a key from the list); automatic modes are set first.
+    #[arg(long, value_name = "KEY=VALUE", value_parser = setting)]
+    set: Vec<(String, i32)>,
+}
+
+fn setting(text: &str) -> Result<(String, i32), String> {
+    let (key, value) = text.split_once('=').ok_or("expected KEY=VALUE")?;
+    let value = value
+        .trim()
+        .parse()
+        .map_err(|_| format!("`{}` is not a whole number", value.trim()))?;
+    Ok((key.trim().to_owned(), value))
 }
 
 #[derive(Args)]
@@ -68,6 +92,18 @@ pub fn camera(config: &Config, command: &CameraCommand) -> CommandResult {
     match command {
         CameraCommand::List => list(),
         CameraCommand::Capture(a) => capture(config, a),
+        CameraCommand::Controls(a) => {
+            let settings = a.set.iter().map(|(k, v)| (k.as_str(), *v));
+            let controls = if a.set.is_empty() {
+                hephaestus_webcam::list_controls(&a.camera_device)
+            } else {
+                hephaestus_webcam::set_controls(&a.camera_device, settings)
+            };
+            Report::of(&controls.map_err(|e| match e {
+                hephaestus_webcam::WebcamError::Control(_) => Failure::bad_input(e),
+                _ => Failure::unmet(e),
+            })?)
+        }
     }
 }
 
@@ -89,7 +125,7 @@ fn capture(config: &Config, a: &CaptureArgs) -> CommandResult {
     };
     check_outputs(&[], std::slice::from_ref(&output))?;
     let (w, h) = a.size;
-    let mut camera = open_camera(&source, [w, h])?;
+    let mut camera = open_camera(&source, [w, h], config)?;
     let dir = match output {
         Output::Dir(dir) => dir,
         Output::Image(file) | Output::File(file) | Output::Toml(file) => {

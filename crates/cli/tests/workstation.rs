@@ -349,6 +349,24 @@ fn cameras_that_are_not_there_are_one_clear_line() {
     assert_eq!(out.status.code(), Some(3));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("127.0.0.1:9") && err.lines().count() == 1, "{err}");
+    // A file that is no webcam has no controls: one line, exit 3; a setting that is not
+    // KEY=VALUE is bad input.
+    let out = run(&["camera", "controls", "--camera-device", "/dev/null"]);
+    assert_eq!(out.status.code(), Some(3));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("/dev/null is not a video capture device") && err.lines().count() == 1,
+        "{err}"
+    );
+    let out = run(&[
+        "camera",
+        "controls",
+        "--camera-device",
+        "/dev/null",
+        "--set",
+        "gain",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
     // A malformed URL is bad input (2), not a camera that did not answer (3).
     for url in ["http://[::1", "http://127.0.0.1:99999/x", "ftp://camera/x"] {
         let out = run(&["camera", "capture", "--camera-url", url, "--once", "x.png"]);

@@ -48,6 +48,8 @@ pub struct Config {
     pub workspace: WorkspaceGeometry,
     /// `[sorter]`: home, bins and the state machine's patience.
     pub sorter: SorterConfig,
+    /// `[webcam]`: V4L2 controls set when the webcam is opened.
+    pub webcam: hephaestus_webcam::WebcamConfig,
 }
 
 /// Why a TOML file (configuration, camera, extrinsics) was refused.
@@ -263,6 +265,18 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn webcam_controls_load_and_a_misspelt_key_is_named() {
+        let c = Config::from_toml_str("[webcam]\ncontrols = { exposure_auto = 1, gain = 20 }\n").unwrap();
+        assert_eq!(c.webcam.controls.get("exposure_auto"), Some(&1));
+        assert_eq!(c.webcam.controls.len(), 2);
+        let err = Config::from_toml_str("[webcam]\ncontrol = { gain = 20 }\n").unwrap_err();
+        assert!(
+            err.to_string().contains("control") && err.to_string().contains("line 2"),
+            "{err}"
+        );
+    }
 
     #[test]
     fn default_round_trips_through_toml() {

@@ -217,6 +217,14 @@ pub const NOTES: &[(&str, &str)] = &[
         "sorter.bins.drop_mm",
         "Where the tool lets go over the bin (robot frame, mm).",
     ),
+    (
+        "webcam",
+        "The V4L2 webcam's controls, set each time it is opened (`hephaestus camera controls` lists the keys).",
+    ),
+    (
+        "webcam.controls",
+        "Key = value, e.g. { exposure_auto = 1, exposure_absolute = 150 }: stop clipping at the source. Automatic modes are set first.",
+    ),
 ];
 
 /// The note for a key path, if there is one.

@@ -20,6 +20,7 @@ mod regions;
 mod shape;
 mod split;
 pub mod synthetic;
+mod table;
 mod tune;
 
 pub use ball_color::{BallColor, KNOWN_COLORS, KnownColor};

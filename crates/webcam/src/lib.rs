@@ -6,6 +6,7 @@
 //! Owns only the camera device or connection. It knows nothing of calibration or detection: it hands out
 //! frames the size they were asked for, or a clear error.
 
+mod controls;
 mod decode;
 mod info;
 mod network;
@@ -15,6 +16,9 @@ mod v4l2;
 use std::path::PathBuf;
 use std::time::Duration;
 
+pub use controls::{
+    Control, Controls, WebcamConfig, application_order, control_key, list_controls, set_controls,
+};
 pub use decode::{PixelLayout, decode, truncated_jpeg};
 pub use info::{CameraInfo, CameraList, FormatInfo};
 pub use network::NetworkCamera;
@@ -95,6 +99,9 @@ pub enum WebcamError {
         /// What is wrong with it.
         why: String,
     },
+    /// A control could not be set: no such key, a value out of its range, or the device refused.
+    #[error("{0}")]
+    Control(String),
     /// Not Linux: no V4L2.
     #[error("V4L2 webcams need Linux")]
     Unsupported,

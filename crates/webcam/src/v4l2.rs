@@ -117,7 +117,7 @@ impl Drop for Webcam {
 }
 
 /// "Inappropriate ioctl for device" (the same number on every Linux architecture).
-const ENOTTY: i32 = 25;
+pub(crate) const ENOTTY: i32 = 25;
 
 /// What was negotiated: pixel layout, width, height, bytes per row.
 type Negotiated = (PixelLayout, u32, u32, usize);
