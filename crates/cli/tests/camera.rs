@@ -68,6 +68,32 @@ fn calibrate_extrinsics_locate_undistort() {
         assert!((got / want - 1.0).abs() < 0.003, "{k}: {got} vs {want}");
     }
     assert!(cal["rms_px"].as_f64().unwrap() < 0.15);
+    assert!(cal.get("model_choice").is_none(), "{cal}");
+    // --model auto says which and both models' errors on views left out: on these photos the
+    // two place left-out boards within 2 % of each other, and a tie goes to the fisheye.
+    let auto = json(&[
+        "calibrate",
+        "intrinsics",
+        s(&dir.join("photos")),
+        "--square",
+        "25",
+        "--model",
+        "auto",
+        "--json",
+    ]);
+    let choice = &auto["model_choice"];
+    let (fisheye, pinhole) = (
+        choice["fisheye_heldout_px"].as_f64().unwrap(),
+        choice["pinhole_heldout_px"].as_f64().unwrap(),
+    );
+    assert!(fisheye < 0.1 && pinhole < 0.1, "{choice}");
+    let expected = if fisheye <= 1.02 * pinhole {
+        "fisheye"
+    } else {
+        "pinhole"
+    };
+    assert_eq!(choice["chosen"], expected, "{choice}");
+    assert_eq!(auto["model"], expected, "{choice}");
     let views = cal["views"].as_array().unwrap();
     assert_eq!(views.len(), 10);
     assert!(
