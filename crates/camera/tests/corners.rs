@@ -141,6 +141,25 @@ fn real_dir() -> Option<std::path::PathBuf> {
     d.exists().then_some(d)
 }
 
+/// The images of `dir` in name order, each searched for the board of `options`.
+fn photos_in(dir: &std::path::Path, options: &PhotoOptions) -> Vec<Photo> {
+    let mut paths: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    paths.sort();
+    paths
+        .iter()
+        .map(|p| {
+            find_board(
+                p.display().to_string(),
+                &image::open(p).unwrap().to_luma8(),
+                options,
+            )
+        })
+        .collect()
+}
+
 /// Slow in debug builds (40 PNG decodes); CI runs it in release.
 /// The real photos: a board in every one of the 40 (OpenCV's findChessboardCornersSB finds 16
 /// valid), 39 kept by the calibration (Image6 rejected), and the fisheye calibration's RMS
@@ -152,27 +171,13 @@ fn real_calibration_photos() {
         eprintln!("skipping: shared/data/real is absent");
         return;
     };
-    let mut paths: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    paths.sort();
     let options = PhotoOptions::new(25.0);
-    let photos: Vec<Photo> = paths
-        .iter()
-        .map(|p| {
-            find_board(
-                p.display().to_string(),
-                &image::open(p).unwrap().to_luma8(),
-                &options,
-            )
-        })
-        .collect();
+    let photos = photos_in(&dir, &options);
     for d in photos.iter().filter_map(|p| p.board.as_ref().ok()) {
         assert!(d.corners.len() >= 12);
     }
     let found = photos.iter().filter(|p| p.board.is_ok()).count();
-    assert_eq!(paths.len(), 40);
+    assert_eq!(photos.len(), 40);
     assert_eq!(found, 40, "board found in {found} of 40");
     let result = calibrate_photos(&photos, &options).unwrap();
     let cal = &result.calibration;
@@ -348,18 +353,10 @@ fn a_fisheye_fit_from_a_bad_guess_lands_where_the_pinhole_fit_does() {
         eprintln!("skipping: shared/data/real is absent");
         return;
     };
-    let mut paths: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    paths.sort();
-    let views: Vec<View> = paths
+    let views: Vec<View> = photos_in(&dir, &PhotoOptions::new(25.0))
         .iter()
         .step_by(3)
-        .filter_map(|p| {
-            let d = detect_corners(&image::open(p).unwrap().to_luma8(), &CornerParams::default()).ok()?;
-            Some(View::from_detection(&d, 25.0))
-        })
+        .filter_map(|p| Some(View::from_detection(p.board.as_ref().ok()?, 25.0)))
         .collect();
     let size = [800, 600];
     let pinhole = calibrate(&views, size, Distortion::none_pinhole())
@@ -398,23 +395,9 @@ fn the_1080p_set_of_another_bench() {
         eprintln!("skipping: {} is absent", dir.display());
         return;
     }
-    let mut paths: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    paths.sort();
-    assert_eq!(paths.len(), 12);
     let options = PhotoOptions::new(25.0);
-    let photos: Vec<Photo> = paths
-        .iter()
-        .map(|p| {
-            find_board(
-                p.display().to_string(),
-                &image::open(p).unwrap().to_luma8(),
-                &options,
-            )
-        })
-        .collect();
+    let photos = photos_in(&dir, &options);
+    assert_eq!(photos.len(), 12);
     for p in &photos {
         let board = p.board.as_ref().unwrap_or_else(|e| panic!("{}: {e}", p.name));
         assert_eq!((board.cols, board.rows), (10, 4), "{}", p.name);
