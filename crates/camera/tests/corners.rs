@@ -1,4 +1,6 @@
 //! The corner detector on rendered views with exact truth, and on the real photos.
+// Helpers outside #[test] functions unwrap too: a failure there is the test failing.
+#![allow(clippy::unwrap_used)]
 
 use hephaestus_camera::Board;
 use hephaestus_camera::*;
