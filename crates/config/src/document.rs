@@ -17,6 +17,38 @@ pub(crate) fn line_column(text: &str, offset: usize) -> (usize, usize) {
     (line, column)
 }
 
+/// The key whose value is at byte `offset`, as a dotted path from its section
+/// (`webcam.controls.gain`): what a type error is about, from the line it is on.
+fn key_at(text: &str, offset: usize) -> Option<String> {
+    let offset = offset.min(text.len());
+    let start = text[..offset].rfind('\n').map_or(0, |i| i + 1);
+    let before = &text[start..offset];
+    let name = |s: &str| {
+        let key = s.rsplit(['{', ',']).next().unwrap_or(s).trim().trim_matches('"');
+        (!key.is_empty()).then(|| key.to_owned())
+    };
+    let mut keys = Vec::new();
+    let mut rest = before;
+    while let Some(eq) = rest.find('=') {
+        keys.extend(name(&rest[..eq]));
+        rest = &rest[eq + 1..];
+    }
+    // Inside an inline table only the first key and the one the value belongs to.
+    if keys.len() > 2 {
+        keys.drain(1..keys.len() - 1);
+    }
+    if keys.is_empty() {
+        return None;
+    }
+    let section = text[..start]
+        .lines()
+        .rev()
+        .map(str::trim)
+        .find(|l| l.starts_with('['))
+        .map(|l| l.trim_matches(['[', ']']).trim().to_owned());
+    Some(section.into_iter().chain(keys).collect::<Vec<_>>().join("."))
+}
+
 /// One step of a key path: a table key or an array index.
 enum Step<'a> {
     Key(&'a str),
@@ -125,11 +157,15 @@ pub fn parse<T: DeserializeOwned + Serialize>(text: &str, origin: &str) -> Resul
     let value: T = toml::from_str(text).map_err(|e| match e.span() {
         Some(span) => {
             let (line, column) = line_column(text, span.start);
+            let message = e.message().trim();
             ConfigError::Syntax {
                 origin: origin.to_owned(),
                 line,
                 column,
-                message: e.message().trim().to_owned(),
+                message: match key_at(text, span.start) {
+                    Some(key) => format!("{key}: {message}"),
+                    None => message.to_owned(),
+                },
             }
         }
         // A check inside a type's deserialiser: its message names the key.

@@ -267,6 +267,21 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_value_of_the_wrong_type_is_named_by_its_key_path() {
+        for (text, key) in [
+            ("[arm]\nmin_tool_z_mm = \"x\"\n", "arm.min_tool_z_mm:"),
+            (
+                "[webcam]\ncontrols = { exposure_auto = 1, gain = 1.5 }\n",
+                "webcam.controls.gain:",
+            ),
+            ("[[arm.joints]]\nname = 3\n", "arm.joints.name:"),
+        ] {
+            let err = Config::from_toml_str(text).unwrap_err().to_string();
+            assert!(err.contains("line 2") && err.contains(key), "{err}");
+        }
+    }
+
+    #[test]
     fn webcam_controls_load_and_a_misspelt_key_is_named() {
         let c = Config::from_toml_str("[webcam]\ncontrols = { exposure_auto = 1, gain = 20 }\n").unwrap();
         assert_eq!(c.webcam.controls.get("exposure_auto"), Some(&1));
