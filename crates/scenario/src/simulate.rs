@@ -114,6 +114,8 @@ pub fn vision_for(vision: &VisionConfig, size: FrameSize) -> VisionConfig {
 pub struct SimReport {
     /// The scene's seed.
     pub seed: u64,
+    /// What the last look saw ball-shaped but could not name (over-exposed, two colours).
+    pub unsure: Vec<String>,
     /// Every ball's fate.
     pub balls: Vec<BallReport>,
     /// Balls in their own bins.
@@ -144,6 +146,9 @@ impl std::fmt::Display for SimReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         for b in &self.balls {
             writeln!(f, "{b}")?;
+        }
+        for u in &self.unsure {
+            writeln!(f, "left on the board: {u}")?;
         }
         writeln!(
             f,
@@ -287,6 +292,7 @@ pub fn simulate_world(
         sim_time_s: report.arm_time_s,
         wall_time_s: wall.elapsed().as_secs_f64(),
         final_state: report.final_state.to_owned(),
+        unsure: report.unsure,
         balls: report.balls,
         transitions: report.transitions,
         calibration_error_mm,

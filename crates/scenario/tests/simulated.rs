@@ -433,3 +433,31 @@ fn the_arm_hides_a_ball_only_when_it_stands_between_it_and_the_camera() {
         assert!(perception.hides(arm.model(), &q, &[*b]), "above the ball at {b}");
     }
 }
+
+/// Three times the light: every ball clips. None is sorted as a guess (the clipped pixels' hue
+/// would put a yellow ball in the green bin); each is said, with what it may be.
+#[test]
+fn over_exposed_balls_are_left_and_said_never_sorted_as_a_guess() {
+    let lighting = Lighting {
+        intensity: 3.0,
+        tint: [1.0; 3],
+        ..Lighting::normal()
+    };
+    let r = simulate(
+        &spec(3, lighting),
+        &setup(),
+        renderer(hephaestus_sim::FrameSize::Svga),
+        &mut (),
+    )
+    .unwrap();
+    assert_eq!(r.total, 4);
+    assert!(r.balls.iter().all(|b| b.bin.is_none()), "{r}");
+    assert_eq!(r.unsure.len(), 4, "{r}");
+    assert!(
+        r.unsure
+            .iter()
+            .all(|u| u.contains("over-exposed") && u.contains("lower the exposure")),
+        "{r}"
+    );
+    assert!(r.to_string().contains("left on the board: over-exposed"), "{r}");
+}

@@ -13,7 +13,7 @@ use crate::config::SorterConfig;
 use crate::machine::{Action, Event, Outcome, State, transition};
 use crate::observe::{FrameSource, Observer, SortEvent};
 use crate::passage::{move_through, move_within_slack};
-use crate::perception::{Located, Perception};
+use crate::perception::{Located, Perception, Unsure};
 use crate::report::{SortLog, SortReport, Transition};
 
 /// A state that runs longer than this (arm time) is a fault.
@@ -50,6 +50,7 @@ fn run<L: ArmLink, F: FrameSource>(
                 reason: format!("invalid configuration: {reason}"),
             },
             looks: 0,
+            unsure: Vec::new(),
         };
     }
     let clock = arm.clock().clone();
@@ -63,6 +64,7 @@ fn run<L: ArmLink, F: FrameSource>(
         home: Vector3::from(cfg.home_mm),
         looks: 0,
         last_seen: Vec::new(),
+        last_unsure: Vec::new(),
     };
     let mut state = State::Search { empty_looks: 0 };
     let mut step = transition(&state, &Event::Start, cfg, &[]);
@@ -71,6 +73,7 @@ fn run<L: ArmLink, F: FrameSource>(
         transitions: Vec::new(),
         final_state: state.clone(),
         looks: 0,
+        unsure: Vec::new(),
     };
     let mut skipped: Vec<Vector3<f64>> = Vec::new();
     loop {
@@ -107,6 +110,11 @@ fn run<L: ArmLink, F: FrameSource>(
         step = transition(&state, &event, cfg, &skipped);
     }
     log.final_state = state;
+    log.unsure = driver
+        .last_unsure
+        .iter()
+        .map(|u| format!("{} at ({:.0}, {:.0}) px", u.why, u.pixel.x, u.pixel.y))
+        .collect();
     log
 }
 
@@ -126,6 +134,8 @@ struct Driver<'a, L: ArmLink, F: FrameSource> {
     looks: usize,
     /// The last look's balls.
     last_seen: Vec<Located>,
+    /// The last look's ball-shaped regions of unknown colour.
+    last_unsure: Vec<Unsure>,
 }
 
 impl<L: ArmLink, F: FrameSource> Driver<'_, L, F> {
@@ -216,7 +226,8 @@ impl<L: ArmLink, F: FrameSource> Driver<'_, L, F> {
             .frame()
             .map_err(|e| Event::Fault(format!("camera: {e}")))?;
         let began = std::time::Instant::now();
-        let located = self.perception.locate(&frame);
+        let (located, unsure) = self.perception.look(&frame);
+        self.last_unsure = unsure;
         let perception_ms = began.elapsed().as_secs_f64() * 1e3;
         self.observer.observe(SortEvent::Looked {
             t,

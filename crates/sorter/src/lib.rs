@@ -20,5 +20,5 @@ pub use machine::{
 };
 pub use observe::{FrameSource, Observer, SortEvent};
 pub use passage::{CORRIDOR_MM, REACH_SLACK_MM, SAFE_HEIGHT_MM, move_clear, move_through, move_within_slack};
-pub use perception::{Located, Perception};
+pub use perception::{Located, Perception, Unsure};
 pub use report::{BallReport, SortLog, SortReport, Transition};

@@ -4,7 +4,7 @@
 use hephaestus_camera::{BoardPose, Camera, WorkspaceGeometry, camera_in_board};
 use hephaestus_kinematics::{ArmModel, JointVector};
 use hephaestus_vision::BallColor;
-use hephaestus_vision::Detector;
+use hephaestus_vision::{Detector, RejectReason};
 use image::RgbImage;
 use nalgebra::{Vector2, Vector3};
 
@@ -19,6 +19,16 @@ pub struct Located {
     pub radius_px: f64,
     /// Centre of the ball, robot frame (mm).
     pub robot: Vector3<f64>,
+}
+
+/// Something ball-shaped whose colour the detector would not state (over-exposed, or its
+/// pixels split between two classes): not sorted, but said, so the user can fix the light.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Unsure {
+    /// Its centre in the image (px).
+    pub pixel: Vector2<f64>,
+    /// Why its colour is unknown, as the detector says it.
+    pub why: String,
 }
 
 /// The calibrated eye: detector, camera model and board pose (estimated, never the truth).
@@ -36,9 +46,29 @@ pub struct Perception {
 impl Perception {
     /// The balls in `frame`, in the robot frame, height-corrected.
     pub fn locate(&self, frame: &RgbImage) -> Vec<Located> {
+        self.look(frame).0
+    }
+
+    /// The balls in `frame` (see [`Perception::locate`]), and the ball-shaped regions whose
+    /// colour is unknown.
+    pub fn look(&self, frame: &RgbImage) -> (Vec<Located>, Vec<Unsure>) {
         let radius = self.geometry.ball_radius_mm;
-        self.detector
-            .detect(frame)
+        let found = self.detector.detect(frame);
+        let unsure = found
+            .rejected
+            .iter()
+            .filter(|r| {
+                matches!(
+                    r.why,
+                    RejectReason::Clipped { .. } | RejectReason::AmbiguousColor { .. }
+                )
+            })
+            .map(|r| Unsure {
+                pixel: Vector2::new(r.pixel[0], r.pixel[1]),
+                why: r.why.to_string(),
+            })
+            .collect();
+        let located = found
             .balls
             .iter()
             .filter_map(|b| {
@@ -51,7 +81,8 @@ impl Perception {
                     robot,
                 })
             })
-            .collect()
+            .collect();
+        (located, unsure)
     }
 }
 

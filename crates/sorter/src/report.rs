@@ -30,6 +30,8 @@ pub struct SortLog {
     pub final_state: State,
     /// Frames taken.
     pub looks: usize,
+    /// What the last look saw ball-shaped but could not name, in words.
+    pub unsure: Vec<String>,
 }
 
 /// One ball's fate in a sort's report: the same on the real arm, where the sorter's log is all
@@ -132,6 +134,9 @@ pub struct SortReport {
     pub final_state: &'static str,
     /// Why the sort stopped early, if it did.
     pub stop_reason: Option<String>,
+    /// What the last look saw ball-shaped but could not name (over-exposed, two colours): left
+    /// on the board, never sorted as a guess.
+    pub unsure: Vec<String>,
     /// Every transition of the state machine.
     #[serde(skip)]
     pub transitions: Vec<Transition>,
@@ -142,6 +147,9 @@ impl std::fmt::Display for SortReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         for b in &self.balls {
             writeln!(f, "[{:7.2} s] {b}", b.t_s.unwrap_or(self.arm_time_s))?;
+        }
+        for u in &self.unsure {
+            writeln!(f, "left on the board: {u}")?;
         }
         match &self.stop_reason {
             // Stopped early: the balls it never got to are not in the count, so no "n of n".
@@ -169,6 +177,7 @@ impl SortReport {
             arm_time_s,
             final_state: log.final_state.name(),
             stop_reason: log.stop_reason().map(str::to_owned),
+            unsure: log.unsure.clone(),
             transitions: Vec::new(),
         };
         report.set_balls(log.balls());
@@ -215,6 +224,7 @@ mod tests {
 
     fn log(outcomes: Vec<Outcome>, final_state: State) -> SortLog {
         SortLog {
+            unsure: Vec::new(),
             outcomes: outcomes
                 .into_iter()
                 .enumerate()
@@ -224,6 +234,25 @@ mod tests {
             final_state,
             looks: 0,
         }
+    }
+
+    #[test]
+    fn what_could_not_be_named_is_said_and_not_counted() {
+        let mut l = log(Vec::new(), State::Done);
+        l.unsure = vec![
+            "over-exposed (clipped), colour unknown; lower the exposure; maybe green at (412, 305) px".into(),
+        ];
+        let report = SortReport::new(l, 12.0);
+        assert_eq!((report.sorted, report.total), (0, 0));
+        let text = report.to_string();
+        assert!(
+            text.contains("left on the board: over-exposed (clipped)") && text.contains("(412, 305) px"),
+            "{text}"
+        );
+        assert_eq!(
+            serde_json::to_value(&report).unwrap()["unsure"][0],
+            report.unsure[0]
+        );
     }
 
     #[test]
