@@ -48,24 +48,29 @@ impl PhotoOptions {
 /// to better; only views left out tell a better lens model from an over-fitted one.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct ModelChoice {
-    /// The model chosen (`pinhole` or `fisheye`).
-    pub chosen: &'static str,
+    /// The model chosen, its coefficients zero (serialised by name: `pinhole` or `fisheye`).
+    #[serde(serialize_with = "model_name")]
+    pub chosen: Distortion,
     /// The pinhole model's mean held-out error (px).
     pub pinhole_heldout_px: f64,
     /// The fisheye model's (px).
     pub fisheye_heldout_px: f64,
 }
 
+fn model_name<S: serde::Serializer>(model: &Distortion, s: S) -> Result<S::Ok, S::Error> {
+    s.serialize_str(model.name())
+}
+
 impl std::fmt::Display for ModelChoice {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         let (other, mine, theirs) = match self.chosen {
-            "pinhole" => ("fisheye", self.pinhole_heldout_px, self.fisheye_heldout_px),
-            _ => ("pinhole", self.fisheye_heldout_px, self.pinhole_heldout_px),
+            Distortion::Pinhole { .. } => ("fisheye", self.pinhole_heldout_px, self.fisheye_heldout_px),
+            Distortion::Fisheye { .. } => ("pinhole", self.fisheye_heldout_px, self.pinhole_heldout_px),
         };
         write!(
             f,
             "model: {} (error on views left out of the fit {mine:.3} px, {other} {theirs:.3} px)",
-            self.chosen
+            self.chosen.name()
         )
     }
 }
@@ -105,9 +110,9 @@ pub fn choose_model(views: &[View], image_size: [u32; 2]) -> Result<ModelChoice,
     let fisheye = heldout(Distortion::none_fisheye())?;
     Ok(ModelChoice {
         chosen: if fisheye <= pinhole * 1.02 {
-            "fisheye"
+            Distortion::none_fisheye()
         } else {
-            "pinhole"
+            Distortion::none_pinhole()
         },
         pinhole_heldout_px: pinhole,
         fisheye_heldout_px: fisheye,
@@ -305,11 +310,7 @@ pub fn calibrate_photos(photos: &[Photo], options: &PhotoOptions) -> Result<Phot
     } else {
         None
     };
-    let model = match choice.as_ref().map(|c| c.chosen) {
-        Some("pinhole") => Distortion::none_pinhole(),
-        Some(_) => Distortion::none_fisheye(),
-        None => options.model,
-    };
+    let model = choice.as_ref().map_or(options.model, |c| c.chosen);
     let robust = calibrate_robust(&views, image_size, model).map_err(failed)?;
     let used: Vec<usize> = robust.used.iter().map(|&v| with_board[v]).collect();
     let reports = photos

@@ -199,7 +199,7 @@ fn the_model_chosen_is_the_lens_the_views_came_through() {
     for model in ["pinhole", "fisheye"] {
         let t = truth(model);
         let choice = choose_model(&views(&t, &board, 0.1), t.image_size).unwrap();
-        assert_eq!(choice.chosen, model, "{choice}");
+        assert_eq!(choice.chosen.name(), model, "{choice}");
         // The other model places the left-out boards worse, and the text says both.
         let (mine, other) = match model {
             "pinhole" => (choice.pinhole_heldout_px, choice.fisheye_heldout_px),
