@@ -123,6 +123,7 @@ impl Detector {
         let frame = Frame {
             rgb,
             width: w,
+            height: h,
             wb: &wb,
             filter: &filter,
         };
@@ -313,20 +314,12 @@ impl Detector {
         // piece is not smoothed and traced for nothing.
         let may_split =
             f.split_touching && moments.n >= 1.5 * min_area && could_be_touching_balls(&c.runs, 1.6 * r_min);
-        let size = (
-            frame.width as u32,
-            (frame.rgb.len() / (3 * frame.width.max(1))) as u32,
-        );
+        let size = (frame.width as u32, frame.height as u32);
         // A ball cut by the frame's edge fails the shape tests for being cut, not for its shape.
-        let cut_by_edge = |why: &RejectReason, smooth: &Mask| match why {
+        let cut_by_edge = |why: &RejectReason, ball: &Ball, smooth: &Mask| match why {
             RejectReason::Elongated { .. }
             | RejectReason::NotCircular { .. }
-            | RejectReason::Sparse { .. } => edge_cut_ball(
-                region_ball(c, &moments, smooth.perimeter()),
-                smooth,
-                size,
-                f.radius_px,
-            ),
+            | RejectReason::Sparse { .. } => edge_cut_ball(ball, smooth, size, f.radius_px),
             _ => None,
         };
         if !may_split
@@ -336,7 +329,8 @@ impl Detector {
             if mixed {
                 return apart(balls, rejected);
             }
-            if let Some(ball) = cut_by_edge(&why, &mask.smoothed()) {
+            let smooth = mask.smoothed();
+            if let Some(ball) = cut_by_edge(&why, &region_ball(c, &moments, smooth.perimeter()), &smooth) {
                 let vote = vote(frame, &self.table, pixels_of(&c.runs));
                 return self.colored(ball, vote, &moments, c, balls, rejected);
             }
@@ -351,7 +345,7 @@ impl Detector {
         let ball = region_ball(c, &moments, smooth.perimeter());
         let Some(why) = shape_failure(f, max_area, &ball) else {
             // Round enough even though the frame's edge cuts it: its circle, not its centroid.
-            let ball = edge_cut_ball(ball.clone(), &smooth, size, f.radius_px)
+            let ball = edge_cut_ball(&ball, &smooth, size, f.radius_px)
                 .unwrap_or_else(|| located_by_outline(ball, &smooth));
             let vote = vote(frame, &self.table, pixels_of(&c.runs));
             return self.colored(ball, vote, &moments, c, balls, rejected);
@@ -365,7 +359,7 @@ impl Detector {
         if mixed {
             return apart(balls, rejected);
         }
-        if let Some(ball) = cut_by_edge(&why, &smooth) {
+        if let Some(ball) = cut_by_edge(&why, &ball, &smooth) {
             let vote = vote(frame, &self.table, pixels_of(&c.runs));
             return self.colored(ball, vote, &moments, c, balls, rejected);
         }

@@ -27,6 +27,7 @@ pub const COLOR_MARGIN: f64 = 0.2;
 pub(crate) struct Frame<'a> {
     pub rgb: &'a [u8],
     pub width: usize,
+    pub height: usize,
     pub wb: &'a WhiteBalanceGains,
     pub filter: &'a crate::config::BallFilter,
 }

@@ -122,7 +122,7 @@ const CUT_IN_VIEW: f64 = 0.35;
 /// radius is a ball's, and enough of the disc is in view. Its centre and radius are the
 /// circle's, and it is `partial`.
 pub(crate) fn edge_cut_ball(
-    mut ball: Ball,
+    ball: &Ball,
     smooth: &Mask,
     (width, height): (u32, u32),
     [r_min, r_max]: [f64; 2],
@@ -147,10 +147,12 @@ pub(crate) fn edge_cut_ball(
     if !cut || (on as f64) < CUT_ON_CIRCLE * arc.len() as f64 || ball.area_px < CUT_IN_VIEW * PI * r * r {
         return None;
     }
-    ball.pixel = [cx, cy];
-    ball.radius_px = r;
-    ball.partial = true;
-    Some(ball)
+    Some(Ball {
+        pixel: [cx, cy],
+        radius_px: r,
+        partial: true,
+        ..ball.clone()
+    })
 }
 
 /// The first of the filter's shape tests a region fails (size, aspect, circularity, fill), if any.
