@@ -88,7 +88,8 @@ pub fn application_order<'a>(settings: impl IntoIterator<Item = (&'a str, i32)>)
 #[cfg(target_os = "linux")]
 pub fn list_controls(path: &Path) -> Result<Controls, WebcamError> {
     let device = open(path)?;
-    read_all(path, &device)
+    let described = describe(path, &device)?;
+    Ok(read_all(path, &device, &described))
 }
 
 /// Set each of `settings` (key, value) on the device at `path`, automatic modes first; every
@@ -99,9 +100,10 @@ pub fn set_controls<'a>(
     settings: impl IntoIterator<Item = (&'a str, i32)>,
 ) -> Result<Controls, WebcamError> {
     let mut device = open(path)?;
-    let known = read_all(path, &device)?;
+    let described = describe(path, &device)?;
+    let known = read_all(path, &device, &described);
     for (key, value) in application_order(settings) {
-        let Some(c) = known.controls.iter().find(|c| c.key == key) else {
+        let Some(k) = known.controls.iter().position(|c| c.key == key) else {
             let keys: Vec<&str> = known.controls.iter().map(|c| c.key.as_str()).collect();
             return Err(WebcamError::Control(format!(
                 "{} has no control `{key}` (it has: {})",
@@ -109,6 +111,7 @@ pub fn set_controls<'a>(
                 keys.join(", ")
             )));
         };
+        let c = &known.controls[k];
         if !(c.minimum..=c.maximum).contains(&value) {
             return Err(WebcamError::Control(format!(
                 "{key} = {value} is outside {}–{} on {}",
@@ -117,17 +120,11 @@ pub fn set_controls<'a>(
                 path.display()
             )));
         }
-        let cid = device
-            .controls()
-            .filter_map(Result::ok)
-            .find(|d| control_key(d.name()) == key)
-            .map(|d| d.id())
-            .ok_or_else(|| WebcamError::Control(format!("{key} went away on {}", path.display())))?;
-        device.write_control_raw(cid, value).map_err(|e| {
+        device.write_control_raw(described[k].id(), value).map_err(|e| {
             WebcamError::Control(format!("setting {key} = {value} on {}: {e}", path.display()))
         })?;
     }
-    read_all(path, &device)
+    Ok(read_all(path, &device, &described))
 }
 
 #[cfg(target_os = "linux")]
@@ -145,31 +142,45 @@ fn open(path: &Path) -> Result<linuxvideo::Device, WebcamError> {
     })
 }
 
+/// The device's controls as it describes them, in its order.
 #[cfg(target_os = "linux")]
-fn read_all(path: &Path, device: &linuxvideo::Device) -> Result<Controls, WebcamError> {
-    let mut controls = Vec::new();
-    for desc in device.controls() {
-        let desc = desc.map_err(|source| WebcamError::NotCapture {
+fn describe(
+    path: &Path,
+    device: &linuxvideo::Device,
+) -> Result<Vec<linuxvideo::controls::ControlDesc>, WebcamError> {
+    device
+        .controls()
+        .collect::<Result<_, _>>()
+        .map_err(|source| WebcamError::NotCapture {
             path: path.to_owned(),
             source,
-        })?;
-        // A control that cannot be read now (a write-only button, one inactive in this mode)
-        // is listed at its default.
-        let value = device.read_control_raw(desc.id()).unwrap_or(desc.default_value());
-        controls.push(Control {
+        })
+}
+
+/// The `described` controls with their values now. One that cannot be read (a write-only
+/// button, one inactive in this mode) is listed at its default.
+#[cfg(target_os = "linux")]
+fn read_all(
+    path: &Path,
+    device: &linuxvideo::Device,
+    described: &[linuxvideo::controls::ControlDesc],
+) -> Controls {
+    let controls = described
+        .iter()
+        .map(|desc| Control {
             key: control_key(desc.name()),
             name: desc.name().to_owned(),
-            value,
+            value: device.read_control_raw(desc.id()).unwrap_or(desc.default_value()),
             minimum: desc.minimum(),
             maximum: desc.maximum(),
             step: desc.step(),
             default: desc.default_value(),
-        });
-    }
-    Ok(Controls {
+        })
+        .collect();
+    Controls {
         path: path.to_owned(),
         controls,
-    })
+    }
 }
 
 /// Where V4L2 is not, there are no controls.
