@@ -1,5 +1,5 @@
-//! `cargo bench -p hephaestus-camera`: corners of a 1280×720 view, calibrating 20 views, and
-//! undistorting an 800×600 image with a precomputed map.
+//! `cargo bench -p hephaestus-camera`: corners of a 1280×720 view and of a real 1080p photo,
+//! calibrating 20 views, and undistorting an 800×600 image with a precomputed map.
 // criterion's macros define public functions of their own.
 #![allow(missing_docs)]
 
@@ -72,5 +72,20 @@ fn bench(c: &mut Criterion) {
     });
 }
 
-criterion_group!(benches, bench);
+/// A real 1080p photo of another bench (squares up to 120 px, blur, strong bending), searched at
+/// its own resolution and at a half and a third of it.
+fn real(c: &mut Criterion) {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/real/benches/calib-brent-dev/Image7.png");
+    let Ok(img) = image::open(&path) else {
+        eprintln!("skipping: {} is absent", path.display());
+        return;
+    };
+    let img = img.to_luma8();
+    c.bench_function("corners_real_1920x1080", |b| {
+        b.iter(|| detect_corners(black_box(&img), &CornerParams::default()))
+    });
+}
+
+criterion_group!(benches, bench, real);
 criterion_main!(benches);

@@ -110,19 +110,18 @@ pub(super) struct Candidate {
 /// detector's blur and ring fit squares of 15–120 px, and at 1080p a board close to the lens has
 /// larger ones, blurred edges and strong bending, which a coarser scale sees as the 800-wide
 /// view does. The grid with the most corners wins (the finer scale on a tie); its corners are
-/// refined again in the full frame.
+/// refined again in the full frame. A grid found whole at full resolution (every corner of its
+/// extent) is kept without the coarser searches.
 pub fn detect_corners(img: &GrayImage, params: &CornerParams) -> Result<BoardDetection, BoardError> {
     let mut best = detect_at_scale(img, params);
     for k in [2u32, 3] {
-        if img.width() < COARSER_SCALES_FROM_PX * k / 2 {
+        let whole = best.as_ref().is_ok_and(|b| b.corners.len() == b.cols * b.rows);
+        if whole || img.width() < COARSER_SCALES_FROM_PX * k / 2 {
             break;
         }
-        let small = image::imageops::resize(
-            img,
-            img.width() / k,
-            img.height() / k,
-            image::imageops::FilterType::Triangle,
-        );
+        // `thumbnail` averages the pixels each output pixel covers, in integers: a tenth of a
+        // filtered resize's time, and an area average is what a coarser sensor would see.
+        let small = image::imageops::thumbnail(img, img.width() / k, img.height() / k);
         let Ok(found) = detect_at_scale(&small, params) else {
             continue;
         };
