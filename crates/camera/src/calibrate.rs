@@ -187,9 +187,10 @@ pub struct Start {
 
 /// Calibrate `model`'s intrinsics from `views` (each with ≥ 6 points), from Zhang's closed form.
 ///
-/// A fisheye fit is started twice: from the closed form and from a pinhole fit of the same
-/// views (a fisheye model's error surface has local minima far off centre that a pinhole start
-/// avoids); the better plausible result is kept (see [`calibrate_from`]).
+/// A fisheye fit is checked against a pinhole fit of the same views and, where their principal
+/// points disagree, started again from the pinhole one (a fisheye model's error surface has
+/// local minima far off centre that a pinhole start avoids); the better plausible result is
+/// kept (see [`calibrate_from`]).
 pub fn calibrate(
     views: &[View],
     image_size: [u32; 2],
@@ -222,34 +223,39 @@ pub fn calibrate_from(
                 .ok_or_else(|| CalibrationError::Degenerate("a view's homography".into()))
         })
         .collect::<Result<_, _>>()?;
-    let mut starts: Vec<Start> = start.into_iter().collect();
-    starts.push(closed_form(&hs, image_size));
-    if matches!(model, Distortion::Fisheye { .. }) {
-        let pinhole = fit_from(
-            &usable,
-            &hs,
-            image_size,
-            Distortion::none_pinhole(),
-            starts[starts.len() - 1],
-        )?;
-        let c = &pinhole.camera;
-        starts.push(Start {
-            fx: c.fx,
-            fy: c.fy,
-            cx: c.cx,
-            cy: c.cy,
-        });
-    }
+    let closed = closed_form(&hs, image_size);
+    // The best plausible fit so far, and why the first implausible one was.
     let mut best: Option<Calibration> = None;
     let mut implausible = None;
-    for s in starts {
-        let fit = fit_from(&usable, &hs, image_size, model, s)?;
-        match implausibility(&fit.camera) {
-            Some(why) => {
-                implausible.get_or_insert(why);
-            }
-            None if best.as_ref().is_none_or(|b| fit.rms < b.rms) => best = Some(fit),
-            None => {}
+    let mut keep = |fit: Calibration, best: &mut Option<Calibration>| match implausibility(&fit.camera) {
+        Some(why) => {
+            implausible.get_or_insert(why);
+        }
+        None if best.as_ref().is_none_or(|b| fit.rms < b.rms) => *best = Some(fit),
+        None => {}
+    };
+    for s in start.into_iter().chain([closed]) {
+        keep(fit_from(&usable, &hs, image_size, model, s)?, &mut best);
+    }
+    // A fisheye fit is checked against a pinhole fit of the same views; where their principal
+    // points disagree (by 2 % of the width) the fisheye may sit in a local minimum, and is fitted
+    // again from the pinhole's intrinsics.
+    if matches!(model, Distortion::Fisheye { .. }) {
+        let c = fit_from(&usable, &hs, image_size, Distortion::none_pinhole(), closed)?.camera;
+        let agrees = best.as_ref().is_some_and(|b| {
+            (b.camera.cx - c.cx).hypot(b.camera.cy - c.cy) < 0.02 * f64::from(image_size[0])
+        });
+        if !agrees {
+            let from_pinhole = Start {
+                fx: c.fx,
+                fy: c.fy,
+                cx: c.cx,
+                cy: c.cy,
+            };
+            keep(
+                fit_from(&usable, &hs, image_size, model, from_pinhole)?,
+                &mut best,
+            );
         }
     }
     best.ok_or_else(|| CalibrationError::Implausible(implausible.unwrap_or_default()))
