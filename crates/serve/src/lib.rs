@@ -7,6 +7,10 @@
 //! waits for its turn is never handled. An accept error (out of file descriptors) waits and
 //! goes on.
 //!
+//! A reply is a whole body, or a stream ([`Reply::stream`]: server-sent events, MJPEG) that a
+//! producer of its own feeds chunk by chunk until it says the end or the client stops reading
+//! for a second; a connection that streams outlives the connection timeout.
+//!
 //! Owns the HTTP plumbing only; what a path answers is the handler's.
 //!
 //! ```
@@ -20,12 +24,15 @@
 
 use std::convert::Infallible;
 use std::net::SocketAddr;
+use std::pin::Pin;
 use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::task::{Context, Poll};
 use std::thread::JoinHandle;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
-use http_body_util::{BodyExt, Full, Limited};
-use hyper::body::{Bytes, Incoming};
+use http_body_util::{BodyExt, Either, Full, Limited};
+use hyper::body::{Bytes, Frame, Incoming};
 use hyper::header::{CONNECTION, CONTENT_LENGTH, CONTENT_TYPE};
 use hyper::service::service_fn;
 use hyper_util::rt::{TokioIo, TokioTimer};
@@ -73,6 +80,8 @@ pub struct Request {
     pub path: String,
     /// The query, without the `?` (empty when none).
     pub query: String,
+    /// The headers, names in lower case, values that are not text left out.
+    pub headers: Vec<(String, String)>,
     /// The body (at most [`Limits::max_body_bytes`]).
     pub body: Vec<u8>,
 }
@@ -86,27 +95,88 @@ impl Request {
             .find(|(k, _)| *k == key)
             .map(|(_, v)| v)
     }
+
+    /// The value of header `name` (any case), the first if it is repeated.
+    pub fn header(&self, name: &str) -> Option<&str> {
+        self.headers
+            .iter()
+            .find(|(k, _)| k.eq_ignore_ascii_case(name))
+            .map(|(_, v)| v.as_str())
+    }
 }
 
+/// What feeds a streamed reply: the next chunk (waiting for it as long as it likes), or `None`
+/// at the end. Dropped when the stream ends, for whatever reason, so a guard it holds tells
+/// its owner the client has gone.
+pub type Producer = Box<dyn FnMut() -> Option<Vec<u8>> + Send>;
+
+/// How long a streaming client may leave a chunk unread before its stream is ended.
+pub const STREAM_STALL: Duration = Duration::from_secs(1);
+
 /// A handler's answer.
-#[derive(Debug, Clone, PartialEq)]
 pub struct Reply {
     /// The HTTP status.
     pub status: u16,
     /// Its `Content-Type`.
     pub content_type: &'static str,
-    /// Its body.
+    /// Its body (empty for a stream).
     pub body: Vec<u8>,
+    /// Headers beside `Content-Type` (`Cache-Control`, …).
+    pub headers: Vec<(&'static str, String)>,
+    /// The producer of a streamed body.
+    pub stream: Option<Producer>,
+}
+
+impl std::fmt::Debug for Reply {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Reply")
+            .field("status", &self.status)
+            .field("content_type", &self.content_type)
+            .field("body", &self.body.len())
+            .field("headers", &self.headers)
+            .field("stream", &self.stream.is_some())
+            .finish()
+    }
 }
 
 impl Reply {
-    /// A plain-text answer (a line).
-    pub fn text(status: u16, message: &str) -> Reply {
+    /// An answer of `status` with `body` of `content_type`.
+    pub fn bytes(status: u16, content_type: &'static str, body: Vec<u8>) -> Reply {
         Reply {
             status,
-            content_type: "text/plain; charset=utf-8",
-            body: format!("{message}\n").into_bytes(),
+            content_type,
+            body,
+            headers: Vec::new(),
+            stream: None,
         }
+    }
+
+    /// A plain-text answer (a line).
+    pub fn text(status: u16, message: &str) -> Reply {
+        Reply::bytes(
+            status,
+            "text/plain; charset=utf-8",
+            format!("{message}\n").into_bytes(),
+        )
+    }
+
+    /// A 200 answer streamed chunk by chunk from `producer`, on a thread of its own (the
+    /// server's handlers are free again at once), until it returns `None`, the client goes
+    /// away, or the client leaves a chunk unread for [`STREAM_STALL`].
+    pub fn stream(
+        content_type: &'static str,
+        producer: impl FnMut() -> Option<Vec<u8>> + Send + 'static,
+    ) -> Reply {
+        Reply {
+            stream: Some(Box::new(producer)),
+            ..Reply::bytes(200, content_type, Vec::new())
+        }
+    }
+
+    /// With header `name: value` too.
+    pub fn with_header(mut self, name: &'static str, value: impl Into<String>) -> Reply {
+        self.headers.push((name, value.into()));
+        self
     }
 }
 
@@ -209,26 +279,107 @@ async fn connection(
     handler: Handler,
     busy: Arc<Semaphore>,
 ) {
+    // Set while a reply streams: that connection lives as long as its stream.
+    let streaming = Arc::new(AtomicBool::new(false));
+    let flag = streaming.clone();
     let service = service_fn(move |request| {
-        let (handler, busy) = (handler.clone(), busy.clone());
-        async move { Ok::<_, Infallible>(respond(request, limits, handler, busy).await) }
+        let (handler, busy, flag) = (handler.clone(), busy.clone(), flag.clone());
+        async move { Ok::<_, Infallible>(respond(request, limits, handler, busy, flag).await) }
     });
     let serving = hyper::server::conn::http1::Builder::new()
         .timer(TokioTimer::new())
         .header_read_timeout(limits.header_timeout)
         .max_buf_size(limits.max_header_bytes.max(8192))
         .serve_connection(TokioIo::new(stream), service);
-    let _ = tokio::time::timeout(limits.connection_timeout, serving).await;
+    tokio::pin!(serving);
+    loop {
+        tokio::select! {
+            _ = &mut serving => return,
+            _ = tokio::time::sleep(limits.connection_timeout) => {
+                if !streaming.load(Ordering::SeqCst) {
+                    return;
+                }
+            }
+        }
+    }
 }
 
-fn reply(reply: Reply, close: bool) -> hyper::Response<Full<Bytes>> {
-    let mut response = hyper::Response::new(Full::new(Bytes::from(reply.body)));
+/// A streamed body: the chunks a producer thread sends.
+struct Streamed(tokio::sync::mpsc::Receiver<Bytes>);
+
+impl hyper::body::Body for Streamed {
+    type Data = Bytes;
+    type Error = Infallible;
+
+    fn poll_frame(
+        mut self: Pin<&mut Self>,
+        cx: &mut Context<'_>,
+    ) -> Poll<Option<Result<Frame<Bytes>, Infallible>>> {
+        self.0
+            .poll_recv(cx)
+            .map(|chunk| chunk.map(|c| Ok(Frame::data(c))))
+    }
+}
+
+type Body = Either<Full<Bytes>, Streamed>;
+
+/// Run `producer` on a thread of its own into a body; `streaming` is set until it ends.
+fn streamed(mut producer: Producer, streaming: Arc<AtomicBool>) -> Streamed {
+    let (tx, rx) = tokio::sync::mpsc::channel::<Bytes>(2);
+    streaming.store(true, Ordering::SeqCst);
+    let spawned = std::thread::Builder::new()
+        .name("http-stream".into())
+        .spawn(move || {
+            'chunks: while let Some(chunk) = producer() {
+                let mut chunk = Bytes::from(chunk);
+                let since = Instant::now();
+                loop {
+                    match tx.try_send(chunk) {
+                        Ok(()) => break,
+                        Err(tokio::sync::mpsc::error::TrySendError::Full(back))
+                            if since.elapsed() < STREAM_STALL =>
+                        {
+                            chunk = back;
+                            std::thread::sleep(Duration::from_millis(5));
+                        }
+                        // Gone, or not reading: the stream ends (and the producer with it).
+                        Err(_) => break 'chunks,
+                    }
+                }
+            }
+            streaming.store(false, Ordering::SeqCst);
+        });
+    // A thread that could not start dropped its sender: the client sees the body end at once.
+    drop(spawned);
+    Streamed(rx)
+}
+
+fn reply(reply: Reply, close: bool) -> hyper::Response<Body> {
+    reply_streaming(reply, close, None)
+}
+
+fn reply_streaming(
+    mut reply: Reply,
+    close: bool,
+    streaming: Option<Arc<AtomicBool>>,
+) -> hyper::Response<Body> {
+    let body = match (reply.stream.take(), streaming) {
+        (Some(producer), Some(flag)) => Either::Right(streamed(producer, flag)),
+        _ => Either::Left(Full::new(Bytes::from(reply.body))),
+    };
+    let mut response = hyper::Response::new(body);
     *response.status_mut() =
         hyper::StatusCode::from_u16(reply.status).unwrap_or(hyper::StatusCode::INTERNAL_SERVER_ERROR);
     response.headers_mut().insert(
         CONTENT_TYPE,
         hyper::header::HeaderValue::from_static(reply.content_type),
     );
+    for (name, value) in &reply.headers {
+        // A value that is no header value is the handler's mistake: left out, not a failure.
+        if let Ok(value) = hyper::header::HeaderValue::from_str(value) {
+            response.headers_mut().insert(*name, value);
+        }
+    }
     if close {
         response
             .headers_mut()
@@ -242,7 +393,8 @@ async fn respond(
     limits: Limits,
     handler: Handler,
     busy: Arc<Semaphore>,
-) -> hyper::Response<Full<Bytes>> {
+    streaming: Arc<AtomicBool>,
+) -> hyper::Response<Body> {
     let (parts, body) = request.into_parts();
     let declared = parts
         .headers
@@ -272,6 +424,11 @@ async fn respond(
         method: parts.method.as_str().to_owned(),
         path: parts.uri.path().to_owned(),
         query: parts.uri.query().unwrap_or("").to_owned(),
+        headers: parts
+            .headers
+            .iter()
+            .filter_map(|(k, v)| Some((k.as_str().to_owned(), v.to_str().ok()?.to_owned())))
+            .collect(),
         body,
     };
     let answered = tokio::task::spawn_blocking(move || {
@@ -280,7 +437,7 @@ async fn respond(
     })
     .await;
     match answered {
-        Ok(r) => reply(r, false),
+        Ok(r) => reply_streaming(r, false, Some(streaming)),
         Err(_) => reply(Reply::text(500, "the handler failed"), true),
     }
 }

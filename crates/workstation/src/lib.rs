@@ -200,11 +200,7 @@ fn answer(world: &mut World, request: &Request, rng: &mut SmallRng, cache: &Fram
     }
     match (request.method.as_str(), request.path.as_str()) {
         ("GET", "/frame.jpg") => match frame_jpeg(world, cache) {
-            Ok(jpeg) => Reply {
-                status: 200,
-                content_type: "image/jpeg",
-                body: jpeg.to_vec(),
-            },
+            Ok(jpeg) => Reply::bytes(200, "image/jpeg", jpeg.to_vec()),
             Err(e) => Reply::text(500, &format!("cannot encode the frame: {e}")),
         },
         ("POST", "/board") => match param("pose") {
@@ -248,11 +244,7 @@ fn answer(world: &mut World, request: &Request, rng: &mut SmallRng, cache: &Fram
                 })
                 .collect();
             match serde_json::to_vec(&serde_json::json!({ "balls": balls })) {
-                Ok(body) => Reply {
-                    status: 200,
-                    content_type: "application/json",
-                    body,
-                },
+                Ok(body) => Reply::bytes(200, "application/json", body),
                 Err(e) => Reply::text(500, &e.to_string()),
             }
         }
