@@ -24,8 +24,19 @@ pub fn open_arm(
     link: &LinkSpec,
     stop: Option<Arc<AtomicBool>>,
 ) -> Result<Arm<Box<dyn ArmLink>>, BenchError> {
+    open_arm_through(config, link, stop, |opened| opened)
+}
+
+/// [`open_arm`] with the opened link wrapped by `wrap` first (the console watches every
+/// reading a move takes through it).
+pub fn open_arm_through<L: ArmLink>(
+    config: &Config,
+    link: &LinkSpec,
+    stop: Option<Arc<AtomicBool>>,
+    wrap: impl FnOnce(Box<dyn ArmLink>) -> L,
+) -> Result<Arm<L>, BenchError> {
     let model = config.arm_model()?;
-    let opened = link.open(&config.link, model.actuator_limits())?;
+    let opened = wrap(link.open(&config.link, model.actuator_limits())?);
     let mut arm = Arm::new(model, opened, Arc::new(WallClock::new()), Default::default());
     arm.settings.on_stop = config.link.on_stop;
     if let Some(flag) = stop {

@@ -32,7 +32,8 @@ mod keys;
 mod signals;
 
 pub use arm::{
-    ArmState, Arrival, Jog, Lesson, Offsets, Taught, arrival, calibrate_offsets, jog, open_arm, state, teach,
+    ArmState, Arrival, Jog, Lesson, Offsets, Taught, arrival, calibrate_offsets, jog, open_arm,
+    open_arm_through, state, teach,
 };
 pub use calibrate::{Intrinsics, calibrate_intrinsics, extrinsics_from_photo};
 pub use capture::{Captured, Pace, Series, Shot, ShotBoard, capture_photos};

@@ -5,7 +5,7 @@
 
 use std::path::Path;
 
-use hephaestus_vision::BallColor;
+use hephaestus_vision::{BallColor, ColorClass};
 use toml_edit::{Array, ArrayOfTables, DocumentMut, Item, Table, value};
 
 use crate::files::FileError;
@@ -20,6 +20,9 @@ pub enum Setting {
     BinDrop(BallColor, [f64; 3]),
     /// `[workspace.board_to_robot] matrix`.
     BoardToRobot([[f64; 4]; 4]),
+    /// The `[[vision.classes]]` (tuned at the console): each class's band and floors changed in
+    /// its own table, tables of classes no longer given removed, new ones added.
+    VisionClasses(Vec<ColorClass>),
 }
 
 impl Setting {
@@ -29,6 +32,7 @@ impl Setting {
             Setting::Home(_) => "sorter.home_mm".into(),
             Setting::BinDrop(color, _) => format!("sorter.bins[{color}].drop_mm"),
             Setting::BoardToRobot(_) => "workspace.board_to_robot.matrix".into(),
+            Setting::VisionClasses(_) => "vision.classes".into(),
         }
     }
 }
@@ -199,6 +203,47 @@ pub fn set(path: &Path, setting: &Setting) -> Result<String, ConfigError> {
             }
             replace(&mut doc[name]["board_to_robot"]["matrix"], rows);
         }
+        Setting::VisionClasses(classes) => {
+            section(&mut doc, "vision")?;
+            let vision = doc["vision"].as_table_mut().expect("checked to be a table");
+            let tables = vision
+                .entry("classes")
+                .or_insert(Item::ArrayOfTables(ArrayOfTables::new()))
+                .as_array_of_tables_mut()
+                .ok_or_else(|| {
+                    crate::document::invalid(
+                        &text,
+                        &origin,
+                        "vision.classes: must be [[vision.classes]] tables".into(),
+                    )
+                })?;
+            tables.retain(|t| {
+                let name = t.get("name").and_then(Item::as_str);
+                classes.iter().any(|c| Some(c.name.as_str()) == name)
+            });
+            for class in classes {
+                let hue: Array = class.hue_deg.iter().map(|h| (h * 10.0).round() / 10.0).collect();
+                let floor = |v: f64| (v * 1000.0).round() / 1000.0;
+                let entry = tables
+                    .iter_mut()
+                    .find(|t| t.get("name").and_then(Item::as_str) == Some(class.name.as_str()));
+                match entry {
+                    Some(table) => {
+                        replace(&mut table["hue_deg"], hue);
+                        replace(&mut table["min_saturation"], floor(class.min_saturation));
+                        replace(&mut table["min_value"], floor(class.min_value));
+                    }
+                    None => {
+                        let mut table = Table::new();
+                        table["name"] = value(class.name.as_str());
+                        table["hue_deg"] = value(hue);
+                        table["min_saturation"] = value(floor(class.min_saturation));
+                        table["min_value"] = value(floor(class.min_value));
+                        tables.push(table);
+                    }
+                }
+            }
+        }
     }
     let mut new = doc.to_string();
     if crlf {
@@ -232,6 +277,31 @@ mod tests {
 
     fn home(path: &Path) -> [f64; 3] {
         Config::load(path).unwrap().sorter.home_mm
+    }
+
+    #[test]
+    fn vision_classes_change_in_place_keeping_comments_and_a_bad_band_is_refused() {
+        let text = Config::default()
+            .to_commented_toml()
+            .replace("name = \"orange\"", "name = \"orange\" # mine");
+        let path = file("classes", &text);
+        let mut classes = Config::default().vision.classes;
+        classes[1].hue_deg = [18.0, 44.5];
+        classes[1].min_saturation = 0.45;
+        write(&path, &Setting::VisionClasses(classes.clone())).unwrap();
+        let after = std::fs::read_to_string(&path).unwrap();
+        assert!(after.contains("name = \"orange\" # mine"), "{after}");
+        assert!(after.contains("# Hue band [from, to]"), "{after}");
+        assert_eq!(Config::load(&path).unwrap().vision.classes, classes);
+        // Bands that overlap make no valid file: refused, the file as it was.
+        let mut overlapping = classes.clone();
+        overlapping[0].hue_deg = [335.0, 30.0];
+        let refused = write(&path, &Setting::VisionClasses(overlapping));
+        assert!(refused.is_err());
+        // So does a class left out that a bin still takes.
+        let refused = write(&path, &Setting::VisionClasses(classes[..3].to_vec()));
+        assert!(refused.unwrap_err().to_string().contains("green"));
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), after);
     }
 
     #[test]

@@ -145,6 +145,18 @@ impl Detector {
         })
     }
 
+    /// Every pixel's class as the detector sees it, after the frame's white balance: 0 for
+    /// none, `k` for `config().classes[k - 1]` (the masks a person tunes the bands by).
+    pub fn labels(&self, image: &image::RgbImage) -> Vec<u8> {
+        let (w, h) = (image.width() as usize, image.height() as usize);
+        let wb = WhiteBalanceGains::estimate(image.as_raw(), w, h, self.config.white_balance);
+        image
+            .as_raw()
+            .chunks_exact(3)
+            .map(|px| self.table.classify_raw(&wb, [px[0], px[1], px[2]]))
+            .collect()
+    }
+
     /// Detect balls in an image.
     pub fn detect(&self, image: &image::RgbImage) -> Detections {
         self.detect_rgb(image.as_raw(), image.width(), image.height())
@@ -542,6 +554,28 @@ mod tests {
         assert_eq!(v["reason"], r.why.to_string());
         assert!(r.reason().starts_with("elongated"), "{}", r.reason());
         assert_eq!(v["why"], serde_json::to_value(&r.why).unwrap());
+    }
+
+    #[test]
+    fn labels_mark_each_class_where_detection_would() {
+        let mut img = Scene::new(200, 120).paint();
+        for y in 50..70 {
+            for x in 20..60 {
+                img.put_pixel(x, y, image::Rgb([200, 110, 40]));
+            }
+        }
+        let detector = Detector::new(VisionConfig::default()).unwrap();
+        let labels = detector.labels(&img);
+        assert_eq!(labels.len(), 200 * 120);
+        let orange = 1 + detector
+            .config()
+            .classes
+            .iter()
+            .position(|c| c.name == "orange")
+            .unwrap() as u8;
+        assert_eq!(labels[60 * 200 + 40], orange);
+        assert_eq!(labels[10 * 200 + 150], 0);
+        assert_eq!(labels.iter().filter(|&&l| l == orange).count(), 40 * 20);
     }
 
     #[test]
