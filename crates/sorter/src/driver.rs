@@ -14,7 +14,7 @@ use crate::machine::{Action, Event, Outcome, State, transition};
 use crate::observe::{FrameSource, Observer, SortEvent};
 use crate::passage::{move_through, move_within_slack};
 use crate::perception::{Located, Perception, Unsure};
-use crate::report::{SortLog, SortReport, Transition};
+use crate::report::{SortLog, SortReport, Transition, TransitionBall};
 
 /// A state that runs longer than this (arm time) is a fault.
 const STATE_LIMIT: Duration = Duration::from_secs(60);
@@ -85,6 +85,7 @@ fn run<L: ArmLink, F: FrameSource>(
             to: step.state.name(),
             why: step.why.clone(),
             decides_a_ball: step.outcome.is_some(),
+            ball: TransitionBall::of(&step.state, step.outcome.as_ref()),
         };
         driver.observer.observe(SortEvent::Transition(logged.clone()));
         log.transitions.push(logged);

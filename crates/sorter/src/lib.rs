@@ -21,4 +21,4 @@ pub use machine::{
 pub use observe::{FrameSource, Observer, SortEvent};
 pub use passage::{CORRIDOR_MM, REACH_SLACK_MM, SAFE_HEIGHT_MM, move_clear, move_through, move_within_slack};
 pub use perception::{Located, Perception, Unsure};
-pub use report::{BallReport, SortLog, SortReport, Transition};
+pub use report::{BallReport, Fate, SortLog, SortReport, Transition, TransitionBall};

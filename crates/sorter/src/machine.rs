@@ -113,6 +113,22 @@ impl State {
     pub fn is_final(&self) -> bool {
         matches!(self, State::Done | State::Stopped { .. })
     }
+
+    /// The ball it is about, if any.
+    pub fn target(&self) -> Option<&Target> {
+        match self {
+            State::Confirm { target, .. }
+            | State::Approach { target }
+            | State::Descend { target }
+            | State::Grasp { target }
+            | State::Lift { target }
+            | State::CarryHome { target }
+            | State::ToBin { target }
+            | State::Release { target }
+            | State::Verify { target } => Some(target),
+            State::Search { .. } | State::ReturnHome | State::Done | State::Stopped { .. } => None,
+        }
+    }
 }
 
 /// One move of the tool through points, stopping only at the last where it is safe to flow

@@ -17,6 +17,56 @@ pub struct Transition {
     pub why: String,
     /// It decided a ball's fate: sorted, or given up on.
     pub decides_a_ball: bool,
+    /// The ball it is about (the one being picked, or whose fate it decided).
+    pub ball: Option<TransitionBall>,
+}
+
+/// The ball a transition is about, known by where it was first seen.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct TransitionBall {
+    /// Its colour.
+    pub color: BallColor,
+    /// Where it was first seen (robot frame, mm): its identity.
+    pub first_seen_mm: [f64; 2],
+    /// Its fate, when the transition decided it.
+    pub fate: Option<Fate>,
+}
+
+/// What became of a ball.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Fate {
+    /// In its bin.
+    Sorted,
+    /// Given up on.
+    Skipped,
+    /// Out of the arm's reach (or its joint limits): left, and no failure.
+    OutOfReach,
+}
+
+impl TransitionBall {
+    /// The ball of the step into `state` with `outcome`.
+    pub fn of(state: &State, outcome: Option<&Outcome>) -> Option<TransitionBall> {
+        let (target, fate) = match outcome {
+            Some(Outcome::Sorted { target, .. }) => (target, Some(Fate::Sorted)),
+            Some(Outcome::Skipped {
+                target, out_of_reach, ..
+            }) => (
+                target,
+                Some(if *out_of_reach {
+                    Fate::OutOfReach
+                } else {
+                    Fate::Skipped
+                }),
+            ),
+            None => (state.target()?, None),
+        };
+        Some(TransitionBall {
+            color: target.color.clone(),
+            first_seen_mm: [target.first_seen.x, target.first_seen.y],
+            fate,
+        })
+    }
 }
 
 /// What a sort did.
@@ -217,7 +267,7 @@ mod tests {
         Target {
             color: color.into(),
             position: Vector3::new(x, 1.0, 12.0),
-            first_seen: Vector3::new(x, 2.0, 12.0),
+            first_seen: nalgebra::Vector3::new(x, 2.0, 12.0),
             attempts,
         }
     }
@@ -293,5 +343,44 @@ mod tests {
         );
         assert!(!stopped.success());
         assert_eq!(stopped.stop_reason(), Some("servo 2 silent"));
+    }
+
+    #[test]
+    fn a_transition_names_its_ball_and_the_fate_it_decided() {
+        use crate::machine::Target;
+        let target = Target {
+            color: BallColor::from("red"),
+            position: nalgebra::Vector3::new(101.0, 20.0, 10.0),
+            first_seen: nalgebra::Vector3::new(100.0, 21.0, 10.0),
+            attempts: 0,
+        };
+        let picking = TransitionBall::of(
+            &State::Approach {
+                target: target.clone(),
+            },
+            None,
+        )
+        .unwrap();
+        assert_eq!(picking.first_seen_mm, [100.0, 21.0]);
+        assert_eq!(picking.fate, None);
+        let skipped = Outcome::Skipped {
+            target: target.clone(),
+            reason: "out of reach".into(),
+            out_of_reach: true,
+        };
+        let searching = State::Search { empty_looks: 0 };
+        assert_eq!(
+            TransitionBall::of(&searching, Some(&skipped)).unwrap().fate,
+            Some(Fate::OutOfReach)
+        );
+        let sorted = Outcome::Sorted {
+            target,
+            bin: BallColor::from("red"),
+        };
+        assert_eq!(
+            TransitionBall::of(&searching, Some(&sorted)).unwrap().fate,
+            Some(Fate::Sorted)
+        );
+        assert_eq!(TransitionBall::of(&searching, None), None);
     }
 }
