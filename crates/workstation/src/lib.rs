@@ -82,6 +82,27 @@ pub struct WorkstationOptions {
 pub struct Workstation {
     firmware: FirmwareServer,
     http: Server,
+    table: Arc<Table>,
+}
+
+/// The world and what its HTTP paths share: the seeded hands that hold the board, and the
+/// newest frame.
+struct Table {
+    world: Mutex<World>,
+    rng: Mutex<SmallRng>,
+    cache: FrameCache,
+}
+
+impl Table {
+    /// Change the world with `f` (the next frame shows it).
+    fn change<T>(&self, f: impl FnOnce(&mut World, &mut SmallRng) -> T) -> Option<T> {
+        let mut world = self.world.lock().ok()?;
+        let mut rng = self.rng.lock().ok()?;
+        if let Ok(mut cached) = self.cache.lock() {
+            *cached = None;
+        }
+        Some(f(&mut world, &mut rng))
+    }
 }
 
 /// The newest frame served, and when it was rendered: requests within a frame's time share it
@@ -111,25 +132,37 @@ impl Workstation {
                     source,
                 }
             })?;
-        let (world, rng) = (
-            Mutex::new(world),
-            Mutex::new(SmallRng::seed_from_u64(options.seed)),
-        );
-        let cache: FrameCache = Mutex::new(None);
+        let table = Arc::new(Table {
+            world: Mutex::new(world),
+            rng: Mutex::new(SmallRng::seed_from_u64(options.seed)),
+            cache: Mutex::new(None),
+        });
+        let served = table.clone();
         let http = Server::spawn(&options.http, Limits::default(), move |request| {
-            match world.lock() {
-                Ok(mut world) => match rng.lock() {
-                    Ok(mut rng) => answer(&mut world, &request, &mut rng, &cache),
-                    Err(_) => Reply::text(500, "the world stopped"),
-                },
-                Err(_) => Reply::text(500, "the world stopped"),
-            }
+            answer(&served, &request)
         })
         .map_err(|e| WorkstationError::Http {
             addr: options.http.clone(),
             message: e.to_string(),
         })?;
-        Ok(Workstation { firmware, http })
+        Ok(Workstation { firmware, http, table })
+    }
+
+    /// A person holds the board up in front of the camera in a new random pose
+    /// (`POST /board?pose=random`).
+    pub fn hold_board_up(&self) {
+        self.table.change(hold_board_up);
+    }
+
+    /// The board lies on the table again (`POST /board?pose=table`).
+    pub fn lay_board_down(&self) {
+        self.table.change(|world, _| world.board = BoardPlace::Table);
+    }
+
+    /// Put `n` more balls (1–12) on the board, placed by `seed` (`POST /balls`); how many
+    /// went down.
+    pub fn put_balls(&self, n: usize, seed: u64) -> usize {
+        self.table.change(|world, _| put_balls(world, n, seed)).unwrap_or(0)
     }
 
     /// The firmware's address.
@@ -189,45 +222,35 @@ struct TruthBall {
     in_bin: Option<BallColor>,
 }
 
+fn hold_board_up(world: &mut World, rng: &mut SmallRng) {
+    let a = rng.random_range(0.0..12.0);
+    world.board = BoardPlace::Held(held_board_pose(&Board::printed(), a));
+}
+
+fn put_balls(world: &mut World, n: usize, seed: u64) -> usize {
+    let before = world.balls.len();
+    let spec = balls(n.clamp(1, 12), seed, world.bins.clone());
+    world.add_balls(&spec);
+    world.balls.len() - before
+}
+
 /// The answer to `request`.
-fn answer(world: &mut World, request: &Request, rng: &mut SmallRng, cache: &FrameCache) -> Reply {
-    let param = |key: &str| request.param(key);
-    if request.method == "POST"
-        && let Ok(mut cached) = cache.lock()
-    {
+fn answer(table: &Table, request: &Request) -> Reply {
+    if request.method == "POST" {
         // The world changes: the next frame shows it.
-        *cached = None;
+        let answered = table.change(|world, rng| answer_post(world, request, rng));
+        return answered.unwrap_or_else(|| Reply::text(500, "the world stopped"));
     }
+    let Ok(mut world) = table.world.lock() else {
+        return Reply::text(500, "the world stopped");
+    };
+    let world = &mut *world;
+    let cache = &table.cache;
     match (request.method.as_str(), request.path.as_str()) {
         ("GET", "/frame.jpg") => match frame_jpeg(world, cache) {
             Ok(jpeg) => Reply::bytes(200, "image/jpeg", jpeg.to_vec()),
             Err(e) => Reply::text(500, &format!("cannot encode the frame: {e}")),
         },
-        ("POST", "/board") => match param("pose") {
-            Some("random") => {
-                let a = rng.random_range(0.0..12.0);
-                world.board = BoardPlace::Held(held_board_pose(&Board::printed(), a));
-                Reply::text(200, "the board is held up in front of the camera")
-            }
-            Some("table") => {
-                world.board = BoardPlace::Table;
-                Reply::text(200, "the board lies on the table")
-            }
-            _ => Reply::text(400, "pose must be random or table"),
-        },
-        ("POST", "/balls") => {
-            let n = param("n").and_then(|v| v.parse::<usize>().ok());
-            let seed = param("seed").map_or(Some(0), |v| v.parse::<u64>().ok());
-            match (n, seed) {
-                (Some(n @ 1..=12), Some(seed)) => {
-                    let before = world.balls.len();
-                    let spec = balls(n, seed, world.bins.clone());
-                    world.add_balls(&spec);
-                    Reply::text(200, &format!("{} balls put down", world.balls.len() - before))
-                }
-                _ => Reply::text(400, "n must be 1–12 and seed a whole number"),
-            }
-        }
         ("GET", "/truth") => {
             world.sync();
             let balls: Vec<TruthBall> = world
@@ -248,7 +271,42 @@ fn answer(world: &mut World, request: &Request, rng: &mut SmallRng, cache: &Fram
                 Err(e) => Reply::text(500, &e.to_string()),
             }
         }
-        (_, "/frame.jpg" | "/board" | "/balls" | "/truth") => Reply::text(405, "wrong method for this path"),
+        _ => not_here(request),
+    }
+}
+
+/// The answer to a POST `request`, the world locked.
+fn answer_post(world: &mut World, request: &Request, rng: &mut SmallRng) -> Reply {
+    let param = |key: &str| request.param(key);
+    match request.path.as_str() {
+        "/board" => match param("pose") {
+            Some("random") => {
+                hold_board_up(world, rng);
+                Reply::text(200, "the board is held up in front of the camera")
+            }
+            Some("table") => {
+                world.board = BoardPlace::Table;
+                Reply::text(200, "the board lies on the table")
+            }
+            _ => Reply::text(400, "pose must be random or table"),
+        },
+        "/balls" => {
+            let n = param("n").and_then(|v| v.parse::<usize>().ok());
+            let seed = param("seed").map_or(Some(0), |v| v.parse::<u64>().ok());
+            match (n, seed) {
+                (Some(n @ 1..=12), Some(seed)) => {
+                    Reply::text(200, &format!("{} balls put down", put_balls(world, n, seed)))
+                }
+                _ => Reply::text(400, "n must be 1–12 and seed a whole number"),
+            }
+        }
+        _ => not_here(request),
+    }
+}
+
+fn not_here(request: &Request) -> Reply {
+    match request.path.as_str() {
+        "/frame.jpg" | "/board" | "/balls" | "/truth" => Reply::text(405, "wrong method for this path"),
         _ => Reply::text(
             404,
             "no such path: GET /frame.jpg, POST /board, POST /balls, GET /truth",

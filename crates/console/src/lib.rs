@@ -1,0 +1,314 @@
+//! The bench console: the whole workstation live in a browser. One page (plain HTML, CSS and
+//! JavaScript embedded in the binary: no CDN, no build step) over a JSON API that scripts can
+//! use too (`docs/CONSOLE_API.md`): the live camera with its detections and a mask per class,
+//! HSV bands tuned live and saved into the configuration, the arm's joints and tool at 50 Hz,
+//! jogging, moves, the gripper, teaching, a STOP that holds the arm at its next control tick,
+//! calibration photos with the board drawn live and the image's coverage, the intrinsics and
+//! extrinsics solved, the board's frame on the picture, and the sort with its narrative.
+//!
+//! Safety: it binds loopback unless told otherwise, and then every request needs the token; a
+//! browser's cross-site request (another page's) is refused; one client controls the arm at a
+//! time (the others watch, and anyone may STOP); the controlling page gone (its event stream
+//! lost for a second) stops the arm, and so does the console ending.
+//!
+//! Owns the console's serving, its state and its page. It drives the bench through the
+//! `bench` crate (the same arm, camera and sort as the command line) and must not know of the
+//! simulator: the simulated bench comes in through the real link and camera, and the person
+//! who holds the board up through [`Hands`].
+//!
+//! ```no_run
+//! use hephaestus_console::{Console, ConsoleOptions};
+//! use hephaestus_config::Config;
+//! let mut options = ConsoleOptions::new(Config::default(), "udp://127.0.0.1:1865".parse()?);
+//! options.camera = Some(hephaestus_webcam::CameraSource::Url("http://127.0.0.1:8080/frame.jpg".into()));
+//! let console = Console::spawn(options)?;
+//! println!("open {}", console.url());
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicU16, Ordering};
+use std::sync::mpsc::Sender;
+use std::sync::{Arc, Mutex};
+use std::thread::JoinHandle;
+
+use hephaestus_bench::{BenchError, Calibration};
+use hephaestus_config::Config;
+use hephaestus_link::LinkSpec;
+use hephaestus_serve::{Limits, Server};
+use hephaestus_webcam::CameraSource;
+
+mod api;
+mod calibrate;
+mod camera;
+mod control;
+mod page;
+mod pictures;
+mod state;
+mod worker;
+
+pub use state::{BallView, SortView, State};
+
+/// Why the console could not start.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ConsoleError {
+    /// The arm or the camera would not open, or the configuration is wrong.
+    #[error(transparent)]
+    Bench(#[from] BenchError),
+    /// The address could not be listened on.
+    #[error("cannot listen on {addr}: {source}")]
+    Listen {
+        /// The address.
+        addr: String,
+        /// What the system said.
+        source: std::io::Error,
+    },
+    /// A non-loopback address without a token.
+    #[error("{0} is not a loopback address: give --token (every request must then carry it)")]
+    NeedsToken(String),
+    /// The `[vision]` section is invalid.
+    #[error(transparent)]
+    Vision(#[from] hephaestus_vision::VisionError),
+    /// A thread of its own could not be started.
+    #[error("cannot start a thread: {0}")]
+    Thread(#[source] std::io::Error),
+}
+
+/// What a person at the bench does by hand: the simulated bench does it itself.
+pub trait Hands: Send + Sync {
+    /// Hold the board up in front of the camera in a new pose.
+    fn hold_board_up(&self);
+    /// Lay the board on the table again.
+    fn lay_board_down(&self);
+    /// Put `n` balls on the board, placed by `seed`; how many went down.
+    fn put_balls(&self, n: usize, seed: u64) -> usize;
+}
+
+/// What the console drives and how it serves.
+pub struct ConsoleOptions {
+    /// Where to listen (`127.0.0.1:8000`; port 0: any free one).
+    pub listen: String,
+    /// The token every request must carry; needed for a non-loopback address.
+    pub token: Option<String>,
+    /// The configuration.
+    pub config: Config,
+    /// Its file, which teaching and saving the colour bands edit (none: they are refused).
+    pub config_path: Option<PathBuf>,
+    /// The arm.
+    pub link: LinkSpec,
+    /// The camera (none: the camera's paths answer 503).
+    pub camera: Option<CameraSource>,
+    /// The size frames are taken at, when no calibration says it.
+    pub frame_size: [u32; 2],
+    /// The calibration files' camera and board pose, if given.
+    pub calibration: Option<Calibration>,
+    /// Where calibration photos are saved (none: kept in memory only).
+    pub photos_dir: Option<PathBuf>,
+    /// Hands that move the board and put balls down (the simulated bench's).
+    pub hands: Option<Box<dyn Hands>>,
+}
+
+impl ConsoleOptions {
+    /// The console on loopback port 8000 over `link`, no camera, nothing calibrated.
+    pub fn new(config: Config, link: LinkSpec) -> ConsoleOptions {
+        ConsoleOptions {
+            listen: "127.0.0.1:8000".into(),
+            token: None,
+            config,
+            config_path: None,
+            link,
+            camera: None,
+            frame_size: [800, 600],
+            calibration: None,
+            photos_dir: None,
+            hands: None,
+        }
+    }
+}
+
+/// An error the API answers with: its HTTP status and a message.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct ApiError {
+    pub(crate) status: u16,
+    pub(crate) message: String,
+}
+
+impl ApiError {
+    pub(crate) fn new(status: u16, message: &str) -> ApiError {
+        ApiError {
+            status,
+            message: message.to_owned(),
+        }
+    }
+}
+
+/// Everything the threads and requests share.
+pub(crate) struct Shared {
+    pub(crate) config: Mutex<Config>,
+    pub(crate) config_path: Option<PathBuf>,
+    pub(crate) published: Arc<state::Published>,
+    pub(crate) camera: Option<Arc<camera::Camera>>,
+    pub(crate) orders: Mutex<Sender<worker::Order>>,
+    pub(crate) stop: Arc<AtomicBool>,
+    pub(crate) shutdown: Arc<AtomicBool>,
+    pub(crate) control: Arc<control::Control>,
+    /// An order is with the arm's thread (set by the request that sends it, cleared by the
+    /// thread when it is done).
+    pub(crate) working: Arc<AtomicBool>,
+    pub(crate) calibrating: Mutex<calibrate::Calibrating>,
+    pub(crate) calibration: Arc<Mutex<Option<Calibration>>>,
+    pub(crate) hands: Option<Box<dyn Hands>>,
+    pub(crate) token: Option<String>,
+    pub(crate) port: AtomicU16,
+    pub(crate) loopback: bool,
+}
+
+/// A running console; stops the arm and ends when dropped.
+pub struct Console {
+    server: Option<Server>,
+    shared: Arc<Shared>,
+    threads: Vec<JoinHandle<()>>,
+}
+
+impl Console {
+    /// Open the camera, then the arm (a wrong device fails before anything moves), and serve.
+    pub fn spawn(options: ConsoleOptions) -> Result<Console, ConsoleError> {
+        let listen = options.listen.clone();
+        let addr: Option<std::net::SocketAddr> = listen.parse().ok();
+        let loopback = addr.is_some_and(|a| a.ip().is_loopback()) || listen.starts_with("localhost:");
+        if !loopback && options.token.is_none() {
+            return Err(ConsoleError::NeedsToken(listen));
+        }
+        let config = options.config;
+        let size = options.calibration.map_or(options.frame_size, |c| c.camera.image_size);
+        let opened = match &options.camera {
+            Some(source) => Some(hephaestus_bench::open_camera(source, size, &config.webcam)?),
+            None => None,
+        };
+        let shutdown = Arc::new(AtomicBool::new(false));
+        let stop = Arc::new(AtomicBool::new(false));
+        let published = Arc::new(state::Published::new(
+            options.link.to_string(),
+            options.calibration.is_some(),
+        ));
+        let camera = match opened {
+            Some(_) => Some(Arc::new(camera::Camera::new(config.vision.clone())?)),
+            None => None,
+        };
+        let arm = worker::open(&config, &options.link, &stop, &published)?;
+        let (orders, taken) = std::sync::mpsc::channel();
+        let working = Arc::new(AtomicBool::new(false));
+        let calibration = Arc::new(Mutex::new(options.calibration));
+        let calibrating = calibrate::Calibrating::new(options.photos_dir, options.calibration);
+        let mut threads = Vec::new();
+        if let (Some(cam), Some(opened)) = (&camera, opened) {
+            let (cam, down) = (cam.clone(), shutdown.clone());
+            threads.push(spawn_named("console-camera", move || cam.run(opened, &down))?);
+        }
+        let frames = camera.clone().map(camera::Frames);
+        let worker = worker::Worker {
+            config: config.clone(),
+            config_path: options.config_path.clone(),
+            link: options.link.clone(),
+            stop: stop.clone(),
+            shutdown: shutdown.clone(),
+            published: published.clone(),
+            frames,
+            calibration: calibration.clone(),
+            working: working.clone(),
+        };
+        threads.push(spawn_named("console-arm", move || worker.run(arm, taken))?);
+        let limits = Limits {
+            max_busy: 8,
+            ..Limits::default()
+        };
+        let shared = Arc::new(Shared {
+            config: Mutex::new(config),
+            config_path: options.config_path,
+            published,
+            camera,
+            orders: Mutex::new(orders),
+            stop,
+            shutdown,
+            control: Arc::default(),
+            working,
+            calibrating: Mutex::new(calibrating),
+            calibration,
+            hands: options.hands,
+            token: options.token,
+            port: AtomicU16::new(0),
+            loopback,
+        });
+        let served = shared.clone();
+        let server = Server::spawn(&listen, limits, move |request| api::answer(&served, &request))
+            .map_err(|source| ConsoleError::Listen { addr: listen, source })?;
+        // The port asked for may have been 0: the Host check needs the one it got.
+        shared.port.store(server.addr().port(), Ordering::SeqCst);
+        let watched = shared.clone();
+        threads.push(spawn_named("console-watch", move || control::watch(&watched))?);
+        Ok(Console {
+            shared,
+            server: Some(server),
+            threads,
+        })
+    }
+
+    /// Where it listens.
+    pub fn addr(&self) -> std::net::SocketAddr {
+        self.server
+            .as_ref()
+            .map_or_else(|| std::net::SocketAddr::from(([127, 0, 0, 1], 0)), Server::addr)
+    }
+
+    /// The page's address (with the token, when there is one).
+    pub fn url(&self) -> String {
+        let addr = self.addr();
+        let host = if addr.ip().is_unspecified() {
+            format!("127.0.0.1:{}", addr.port())
+        } else {
+            addr.to_string()
+        };
+        match &self.shared.token {
+            Some(t) => format!("http://{host}/?token={t}"),
+            None => format!("http://{host}/"),
+        }
+    }
+
+    /// The state now.
+    pub fn state(&self) -> Option<State> {
+        self.shared.published.now()
+    }
+
+    /// Stop the arm where it is (as the page's STOP does).
+    pub fn stop_arm(&self) {
+        self.shared.stop.store(true, Ordering::SeqCst);
+    }
+
+    /// Stop the arm, stop serving, and wait for every thread.
+    pub fn shutdown(mut self) {
+        self.end();
+    }
+
+    fn end(&mut self) {
+        self.shared.stop.store(true, Ordering::SeqCst);
+        self.shared.shutdown.store(true, Ordering::SeqCst);
+        self.server.take();
+        for t in self.threads.drain(..) {
+            let _ = t.join();
+        }
+    }
+}
+
+impl Drop for Console {
+    fn drop(&mut self) {
+        self.end();
+    }
+}
+
+fn spawn_named(name: &str, f: impl FnOnce() + Send + 'static) -> Result<JoinHandle<()>, ConsoleError> {
+    std::thread::Builder::new()
+        .name(name.into())
+        .spawn(f)
+        .map_err(ConsoleError::Thread)
+}

@@ -1,0 +1,272 @@
+//! The arm's thread: the one owner of the arm. It takes one order at a time (a jog step, a
+//! move, the gripper, a lesson, a sort), reads the arm between orders, and publishes every
+//! reading a move takes through a watched link, so the page follows the arm as it moves. A
+//! STOP sets the arm's stop flag directly (not behind the order being carried out): the move
+//! under way holds where it is at its next control tick, and the arm is opened again.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender};
+use std::time::Duration;
+
+use hephaestus_arm::{Arm, ArmError};
+use hephaestus_bench::{BenchError, Calibration, Jog, Taught};
+use hephaestus_config::Config;
+use hephaestus_kinematics::{ArmModel, JointVector};
+use hephaestus_kinematics::units::degrees;
+use hephaestus_link::{ArmLink, GripperOpening, Interpolation, JointState, LinkError, LinkSpec};
+use hephaestus_sorter::Perception;
+use nalgebra::Vector3;
+use serde_json::{Value, json};
+
+use crate::ApiError;
+use crate::camera::Frames;
+use crate::state::{Published, SortWatch};
+
+/// How often the arm is read between orders.
+const IDLE_READ: Duration = Duration::from_millis(20);
+
+/// What a client asks the arm to do.
+#[derive(Debug, Clone)]
+pub(crate) enum Job {
+    Jog(Jog),
+    Move(Vector3<f64>),
+    Gripper(bool),
+    Teach(Taught),
+    Sort,
+}
+
+impl Job {
+    fn name(&self) -> &'static str {
+        match self {
+            Job::Jog(_) => "jog",
+            Job::Move(_) => "move",
+            Job::Gripper(_) => "gripper",
+            Job::Teach(_) => "teach",
+            Job::Sort => "sort",
+        }
+    }
+}
+
+/// A job and where its answer goes.
+pub(crate) struct Order {
+    pub(crate) job: Job,
+    pub(crate) answer: Sender<Result<Value, ApiError>>,
+}
+
+/// The link with every reading and command published as it happens.
+pub(crate) struct Watched {
+    inner: Box<dyn ArmLink>,
+    model: ArmModel,
+    published: Arc<Published>,
+}
+
+impl Watched {
+    fn seen(&self, js: &JointState) {
+        let q = self.model.from_actuator(&js.position);
+        let p = self.model.forward(&q);
+        let moving = js.velocity.iter().any(|v| degrees(v.abs()) > 0.5);
+        self.published.update(|s| {
+            s.joints_deg = q.map(degrees).into();
+            s.tool_mm = p.into();
+            s.moving = moving;
+        });
+    }
+}
+
+impl ArmLink for Watched {
+    fn servo_jp(&mut self, q: &JointVector) -> Result<(), LinkError> {
+        self.inner.servo_jp(q)?;
+        let model_q = self.model.from_actuator(q);
+        self.published.update(|s| s.setpoint_deg = model_q.map(degrees).into());
+        Ok(())
+    }
+
+    fn interpolate_jp(&mut self, q: &JointVector, duration: Duration, mode: Interpolation) -> Result<(), LinkError> {
+        self.inner.interpolate_jp(q, duration, mode)
+    }
+
+    fn measured_js(&mut self) -> Result<JointState, LinkError> {
+        let js = self.inner.measured_js()?;
+        self.seen(&js);
+        Ok(js)
+    }
+
+    fn setpoint_js(&mut self) -> Result<JointState, LinkError> {
+        self.inner.setpoint_js()
+    }
+
+    fn goal_js(&mut self) -> Result<JointVector, LinkError> {
+        self.inner.goal_js()
+    }
+
+    fn set_gripper(&mut self, opening: GripperOpening) -> Result<(), LinkError> {
+        self.inner.set_gripper(opening)?;
+        let said = if opening == GripperOpening::CLOSED { "closed" } else { "open" };
+        self.published.update(|s| s.gripper = Some(said));
+        Ok(())
+    }
+
+    fn release(&mut self) -> Result<(), LinkError> {
+        self.inner.release()
+    }
+}
+
+/// What the arm's thread works with.
+pub(crate) struct Worker {
+    pub(crate) config: Config,
+    pub(crate) config_path: Option<PathBuf>,
+    pub(crate) link: LinkSpec,
+    pub(crate) stop: Arc<AtomicBool>,
+    pub(crate) shutdown: Arc<AtomicBool>,
+    pub(crate) published: Arc<Published>,
+    pub(crate) frames: Option<Frames>,
+    pub(crate) calibration: Arc<std::sync::Mutex<Option<Calibration>>>,
+    pub(crate) working: Arc<AtomicBool>,
+}
+
+/// The arm behind `link`, watched.
+pub(crate) fn open(
+    config: &Config,
+    link: &LinkSpec,
+    stop: &Arc<AtomicBool>,
+    published: &Arc<Published>,
+) -> Result<Arm<Watched>, BenchError> {
+    let model = config.arm_model()?;
+    hephaestus_bench::open_arm_through(config, link, Some(stop.clone()), |inner| Watched {
+        inner,
+        model,
+        published: published.clone(),
+    })
+}
+
+impl Worker {
+    /// Carry out orders until the console shuts down; then hold the arm where it is.
+    pub(crate) fn run(self, mut arm: Arm<Watched>, orders: Receiver<Order>) {
+        loop {
+            if self.shutdown.load(Ordering::SeqCst) {
+                self.stop.store(true, Ordering::SeqCst);
+                let _ = arm.check_interrupt();
+                return;
+            }
+            match orders.recv_timeout(IDLE_READ) {
+                Ok(order) => {
+                    let name = order.job.name();
+                    self.published.update(|s| s.busy = Some(name));
+                    let answer = self.carry_out(&mut arm, order.job, &order.answer);
+                    self.published.update(|s| {
+                        s.busy = None;
+                        s.last_error = answer.as_ref().err().map(|e| e.message.clone());
+                    });
+                    self.working.store(false, Ordering::SeqCst);
+                    let _ = order.answer.send(answer);
+                }
+                Err(RecvTimeoutError::Timeout) => {
+                    let _ = arm.measured_jp();
+                }
+                Err(RecvTimeoutError::Disconnected) => return,
+            }
+            // A stop was asked for (a move ended by it, or pressed while idle): the arm holds
+            // where it is; the next order goes through a new connection.
+            if self.stop.load(Ordering::SeqCst) && !self.shutdown.load(Ordering::SeqCst) {
+                let _ = arm.check_interrupt();
+                self.stop.store(false, Ordering::SeqCst);
+                match open(&self.config, &self.link, &self.stop, &self.published) {
+                    Ok(again) => arm = again,
+                    Err(e) => self.published.say(format!("the arm could not be opened again: {e}")),
+                }
+            }
+        }
+    }
+
+    fn carry_out(&self, arm: &mut Arm<Watched>, job: Job, answer: &Sender<Result<Value, ApiError>>) -> Result<Value, ApiError> {
+        match job {
+            Job::Jog(step) => {
+                let report = hephaestus_bench::jog(arm, step).map_err(ApiError::arm)?;
+                self.arrived(arm, &report)
+            }
+            Job::Move(target) => {
+                let report = arm.move_cp(&target).map_err(ApiError::arm)?;
+                self.arrived(arm, &report)
+            }
+            Job::Gripper(closed) => {
+                let opening = if closed { GripperOpening::CLOSED } else { GripperOpening::OPEN };
+                arm.set_gripper(opening).map_err(ApiError::arm)?;
+                Ok(json!({ "gripper": if closed { "closed" } else { "open" } }))
+            }
+            Job::Teach(what) => {
+                let Some(path) = &self.config_path else {
+                    return Err(ApiError::new(409, "no configuration file to teach into: start the console with --config FILE"));
+                };
+                let lesson = hephaestus_bench::teach(arm, path, &what).map_err(|e| match e {
+                    BenchError::Arm(e) => ApiError::arm(e),
+                    e => ApiError::new(409, &e.to_string()),
+                })?;
+                self.published.say(format!("taught {}", lesson.to_string().trim_end()));
+                Ok(serde_json::to_value(&lesson).unwrap_or(Value::Null))
+            }
+            Job::Sort => self.sort(arm, answer),
+        }
+    }
+
+    /// Where a move ended: the tool and the joints, as measured.
+    fn arrived(&self, arm: &mut Arm<Watched>, report: &hephaestus_arm::MoveReport) -> Result<Value, ApiError> {
+        let arrival = hephaestus_bench::arrival(arm, report).map_err(ApiError::arm)?;
+        Ok(serde_json::to_value(&arrival).unwrap_or(Value::Null))
+    }
+
+    /// Run the sorter's one driver on this arm and the console's camera; the client hears at
+    /// once that it started, the page follows it through the state.
+    fn sort(&self, arm: &mut Arm<Watched>, answer: &Sender<Result<Value, ApiError>>) -> Result<Value, ApiError> {
+        let Some(calibration) = self.calibration.lock().ok().and_then(|c| *c) else {
+            return Err(ApiError::new(409, "the camera is not calibrated: solve the intrinsics and the extrinsics first (Calibration)"));
+        };
+        hephaestus_bench::check_can_sort(&self.config, &self.link).map_err(|e| ApiError::new(409, &e.to_string()))?;
+        let Some(frames) = &self.frames else {
+            return Err(ApiError::new(503, "no camera: a sort needs one"));
+        };
+        let detector = frames.detector().map_err(|e| ApiError::new(409, &e))?;
+        let perception = Perception {
+            detector,
+            camera: calibration.camera,
+            pose: calibration.pose,
+            geometry: self.config.workspace,
+        };
+        let _ = answer.send(Ok(json!({ "started": true })));
+        self.published.update(|s| {
+            s.sort.running = true;
+            s.sort.balls.clear();
+            s.sort.sorted = 0;
+            s.sort.decided = 0;
+            s.sort.summary = None;
+        });
+        self.published.say("sort started".into());
+        let mut frames = frames.clone();
+        let bins = self.config.sorter.bins.iter().map(|b| [b.drop_mm[0], b.drop_mm[1]]).collect();
+        let mut watch = SortWatch { published: &self.published, bins };
+        let report = hephaestus_sorter::sort(arm, &mut frames, &perception, &self.config.sorter, &mut watch);
+        let summary = match &report.stop_reason {
+            Some(why) => format!("stopped: {why}; {} of {} sorted", report.sorted, report.total),
+            None => format!("sorted {} of {}", report.sorted, report.total),
+        };
+        self.published.say(summary.clone());
+        self.published.update(|s| {
+            s.sort.running = false;
+            s.sort.summary = Some(summary);
+        });
+        Ok(Value::Null)
+    }
+}
+
+/// An arm error as the API says it: a refusal (reach, limits, the table) is 409 with why.
+impl ApiError {
+    pub(crate) fn arm(e: ArmError) -> ApiError {
+        let (status, kind) = match &e {
+            e if e.is_refusal() => (409, "refused"),
+            ArmError::Interrupted => (409, "stopped"),
+            _ => (503, "stopped"),
+        };
+        ApiError::new(status, &format!("{kind}: {e}"))
+    }
+}
