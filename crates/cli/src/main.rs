@@ -9,6 +9,7 @@
 mod bench;
 mod camera;
 mod capture;
+mod console;
 mod files;
 mod hardware;
 mod jog;
@@ -138,6 +139,11 @@ enum Command {
     /// Write the arm's URDF (links as cylinders, joints with the configured limits).
     #[command(after_help = "Example: hephaestus urdf --out hephaestus.urdf")]
     Urdf(plot::UrdfArgs),
+    /// The bench console: the whole workstation live in a browser (the simulated one by default).
+    #[command(
+        after_help = "Examples:\n  hephaestus console\n  hephaestus --config hephaestus.toml console --link hid --camera-device /dev/video0 --camera camera.toml --extrinsics extrinsics.toml\n  hephaestus console --listen 0.0.0.0:8000 --token SECRET"
+    )]
+    Console(console::ConsoleArgs),
     /// Print the configuration in use (the built-in real arm by default) as TOML.
     #[command(after_help = "Example: hephaestus config > hephaestus.toml")]
     Config,
@@ -188,6 +194,7 @@ fn run(cli: &Cli) -> CommandResult {
         Command::Emulate(args) => hardware::emulate(&config, args, cli.json),
         Command::Arm(args) => hardware::arm(&config, cli.config.as_deref(), args, cli.rad),
         Command::Servo(args) => hardware::servo(&config, args),
+        Command::Console(args) => console::console(&config, cli.config.as_deref(), args),
         Command::Config => Ok(output::Report::new(
             serde_json::to_value(&config).map_err(Failure::bad_input)?,
             config.to_commented_toml(),

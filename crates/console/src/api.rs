@@ -40,7 +40,8 @@ pub(crate) fn answer(shared: &Shared, request: &Request) -> Reply {
 
 fn error_reply(e: &ApiError) -> Reply {
     let body = json!({ "error": e.message, "status": e.status });
-    Reply::bytes(e.status, "application/json", body.to_string().into_bytes()).with_header("cache-control", "no-store")
+    Reply::bytes(e.status, "application/json", body.to_string().into_bytes())
+        .with_header("cache-control", "no-store")
 }
 
 fn json_reply(value: &Value) -> Reply {
@@ -59,7 +60,10 @@ fn check(shared: &Shared, request: &Request) -> Result<(), ApiError> {
             .iter()
             .any(|h| host == format!("{h}:{port}"));
         if !ours {
-            return Err(ApiError::new(403, &format!("this console answers to 127.0.0.1:{port}, not `{host}`")));
+            return Err(ApiError::new(
+                403,
+                &format!("this console answers to 127.0.0.1:{port}, not `{host}`"),
+            ));
         }
     }
     if let Some(token) = &shared.token {
@@ -68,14 +72,20 @@ fn check(shared: &Shared, request: &Request) -> Result<(), ApiError> {
             .and_then(|a| a.strip_prefix("Bearer "));
         let given = bearer.or_else(|| request.param("token"));
         if given != Some(token.as_str()) {
-            return Err(ApiError::new(401, "this console needs its token (?token=… or Authorization: Bearer …)"));
+            return Err(ApiError::new(
+                401,
+                "this console needs its token (?token=… or Authorization: Bearer …)",
+            ));
         }
     }
     if request.method != "GET"
         && let Some(origin) = request.header("origin")
         && origin != format!("http://{host}")
     {
-        return Err(ApiError::new(403, &format!("a request from {origin} may not change this console")));
+        return Err(ApiError::new(
+            403,
+            &format!("a request from {origin} may not change this console"),
+        ));
     }
     Ok(())
 }
@@ -86,7 +96,10 @@ fn client(request: &Request) -> String {
         .header("x-client")
         .or_else(|| request.param("client"))
         .unwrap_or("script");
-    id.chars().filter(|c| c.is_ascii_alphanumeric() || *c == '-').take(40).collect()
+    id.chars()
+        .filter(|c| c.is_ascii_alphanumeric() || *c == '-')
+        .take(40)
+        .collect()
 }
 
 fn body<T: for<'de> Deserialize<'de>>(request: &Request) -> Result<T, ApiError> {
@@ -97,9 +110,14 @@ fn route(shared: &Shared, request: &Request) -> Answer {
     let path = request.path.as_str();
     match (request.method.as_str(), path) {
         ("GET", "/" | "/index.html") => Ok(Reply::bytes(200, "text/html; charset=utf-8", page::INDEX.into())),
-        ("GET", "/app.js") => Ok(Reply::bytes(200, "text/javascript; charset=utf-8", page::APP.into())),
+        ("GET", "/app.js") => Ok(Reply::bytes(
+            200,
+            "text/javascript; charset=utf-8",
+            page::APP.into(),
+        )),
         ("GET", "/style.css") => Ok(Reply::bytes(200, "text/css; charset=utf-8", page::STYLE.into())),
         ("GET", "/api/state") => state(shared).map(|s| json_reply(&s)),
+        ("GET", "/api/scene") => scene(shared),
         ("GET", "/api/events") => Ok(events(shared, request)),
         ("GET", "/api/frame.jpg") => frame(shared, request),
         ("GET", "/api/stream") => stream(shared, request),
@@ -145,21 +163,87 @@ fn route(shared: &Shared, request: &Request) -> Answer {
             lock(&shared.calibrating)?.clear();
             calibration_view(shared)
         }
-        (_, p) if known(p) => Err(ApiError::new(405, &format!("{} is not answered at {p}", request.method))),
-        (_, p) => Err(ApiError::new(404, &format!("no such path: {p} (see docs/CONSOLE_API.md)"))),
+        (_, p) if known(p) => Err(ApiError::new(
+            405,
+            &format!("{} is not answered at {p}", request.method),
+        )),
+        (_, p) => Err(ApiError::new(
+            404,
+            &format!("no such path: {p} (see docs/CONSOLE_API.md)"),
+        )),
     }
 }
 
 /// Every path the API answers, whatever the method.
 fn known(path: &str) -> bool {
-    const PATHS: [&str; 25] = [
-        "/", "/index.html", "/app.js", "/style.css", "/api/state", "/api/events", "/api/frame.jpg",
-        "/api/stream", "/api/detections", "/api/mask.png", "/api/vision", "/api/control",
-        "/api/control/release", "/api/stop", "/api/jog", "/api/move", "/api/gripper", "/api/teach",
-        "/api/sort/start", "/api/sort/stop", "/api/balls", "/api/corners", "/api/board",
-        "/api/calibration", "/api/calibration/capture",
+    const PATHS: [&str; 26] = [
+        "/",
+        "/index.html",
+        "/app.js",
+        "/style.css",
+        "/api/state",
+        "/api/scene",
+        "/api/events",
+        "/api/frame.jpg",
+        "/api/stream",
+        "/api/detections",
+        "/api/mask.png",
+        "/api/vision",
+        "/api/control",
+        "/api/control/release",
+        "/api/stop",
+        "/api/jog",
+        "/api/move",
+        "/api/gripper",
+        "/api/teach",
+        "/api/sort/start",
+        "/api/sort/stop",
+        "/api/balls",
+        "/api/corners",
+        "/api/board",
+        "/api/calibration",
+        "/api/calibration/capture",
     ];
     PATHS.contains(&path) || path.starts_with("/api/calibration/")
+}
+
+/// What the stick figures are drawn among: the board's corners and the bins (robot frame, mm),
+/// the table's floor, the bins' colours and the classes the teach menu offers.
+fn scene(shared: &Shared) -> Answer {
+    let config = lock(&shared.config)?;
+    let board = hephaestus_camera::Board {
+        square_mm: config.workspace.square_mm,
+        ..hephaestus_camera::Board::printed()
+    };
+    let (w, h) = (
+        (board.cols + 1) as f64 * board.square_mm,
+        (board.rows + 1) as f64 * board.square_mm,
+    );
+    let s = board.square_mm;
+    let corners: Vec<[f64; 3]> = [(-s, -s), (w - s, -s), (w - s, h - s), (-s, h - s)]
+        .into_iter()
+        .map(|(x, y)| {
+            config
+                .workspace
+                .board_to_robot
+                .apply(&Vector3::new(x, y, 0.0))
+                .into()
+        })
+        .collect();
+    let bins: Vec<Value> = config
+        .sorter
+        .bins_on_table()
+        .iter()
+        .map(|b| json!({ "color": b.color, "rgb": b.rgb, "center_mm": b.center_mm, "half_size_mm": b.half_size_mm, "height_mm": b.height_mm }))
+        .collect();
+    let classes: Vec<&BallColor> = config.vision.classes.iter().map(|c| &c.name).collect();
+    Ok(json_reply(&json!({
+        "board_mm": corners,
+        "bins": bins,
+        "floor_mm": config.arm.min_tool_z_mm,
+        "classes": classes,
+        "home_mm": config.sorter.home_mm,
+    })))
 }
 
 fn lock<T>(m: &std::sync::Mutex<T>) -> Result<std::sync::MutexGuard<'_, T>, ApiError> {
@@ -206,23 +290,33 @@ fn events(shared: &Shared, request: &Request) -> Reply {
 }
 
 fn camera(shared: &Shared) -> Result<&std::sync::Arc<crate::camera::Camera>, ApiError> {
-    shared
-        .camera
-        .as_ref()
-        .ok_or_else(|| ApiError::new(503, "no camera: start the console with --camera-device or --camera-url"))
+    shared.camera.as_ref().ok_or_else(|| {
+        ApiError::new(
+            503,
+            "no camera: start the console with --camera-device or --camera-url",
+        )
+    })
 }
 
 fn latest(shared: &Shared) -> Result<crate::camera::Latest, ApiError> {
     let cam = camera(shared)?;
     cam.latest().ok_or_else(|| {
         let fault = cam.fault.lock().ok().and_then(|f| f.clone());
-        ApiError::new(503, &format!("no frame yet{}", fault.map(|f| format!(": {f}")).unwrap_or_default()))
+        ApiError::new(
+            503,
+            &format!(
+                "no frame yet{}",
+                fault.map(|f| format!(": {f}")).unwrap_or_default()
+            ),
+        )
     })
 }
 
 fn frame(shared: &Shared, request: &Request) -> Answer {
     let l = latest(shared)?;
-    let jpeg = l.jpeg(request.param("overlay") == Some("1")).map_err(|e| ApiError::new(500, &e))?;
+    let jpeg = l
+        .jpeg(request.param("overlay") == Some("1"))
+        .map_err(|e| ApiError::new(500, &e))?;
     Ok(Reply::bytes(200, "image/jpeg", jpeg.to_vec()).with_header("x-frame", l.seq.to_string()))
 }
 
@@ -231,15 +325,22 @@ fn stream(shared: &Shared, request: &Request) -> Answer {
     let cam = camera(shared)?.clone();
     let overlay = request.param("overlay") == Some("1");
     let mut seq = 0;
-    Ok(Reply::stream("multipart/x-mixed-replace; boundary=frame", move || {
-        let l = cam.after(seq, Duration::from_secs(2))?;
-        seq = l.seq;
-        let jpeg = l.jpeg(overlay).ok()?;
-        let mut part = format!("--frame\r\nContent-Type: image/jpeg\r\nContent-Length: {}\r\n\r\n", jpeg.len()).into_bytes();
-        part.extend_from_slice(&jpeg);
-        part.extend_from_slice(b"\r\n");
-        Some(part)
-    }))
+    Ok(Reply::stream(
+        "multipart/x-mixed-replace; boundary=frame",
+        move || {
+            let l = cam.after(seq, Duration::from_secs(2))?;
+            seq = l.seq;
+            let jpeg = l.jpeg(overlay).ok()?;
+            let mut part = format!(
+                "--frame\r\nContent-Type: image/jpeg\r\nContent-Length: {}\r\n\r\n",
+                jpeg.len()
+            )
+            .into_bytes();
+            part.extend_from_slice(&jpeg);
+            part.extend_from_slice(b"\r\n");
+            Some(part)
+        },
+    ))
 }
 
 fn detections(shared: &Shared) -> Answer {
@@ -266,8 +367,14 @@ fn vision(shared: &Shared) -> Answer {
         Some(cam) => cam.detector().map(|d| d.config().classes.clone()),
         None => None,
     };
-    let classes = classes.unwrap_or_else(|| lock(&shared.config).map(|c| c.vision.classes.clone()).unwrap_or_default());
-    Ok(json_reply(&json!({ "classes": classes, "config_file": shared.config_path })))
+    let classes = classes.unwrap_or_else(|| {
+        lock(&shared.config)
+            .map(|c| c.vision.classes.clone())
+            .unwrap_or_default()
+    });
+    Ok(json_reply(
+        &json!({ "classes": classes, "config_file": shared.config_path }),
+    ))
 }
 
 #[derive(Deserialize)]
@@ -286,17 +393,23 @@ fn set_vision(shared: &Shared, request: &Request) -> Answer {
     let mut vision = lock(&shared.config)?.vision.clone();
     vision.classes = put.classes.clone();
     let cam = camera(shared)?;
-    cam.set_vision(vision.clone()).map_err(|e| ApiError::new(400, &e.to_string()))?;
+    cam.set_vision(vision.clone())
+        .map_err(|e| ApiError::new(400, &e.to_string()))?;
     let mut saved = None;
     if put.save {
         let Some(path) = &shared.config_path else {
-            return Err(ApiError::new(409, "no configuration file to save into: start the console with --config FILE"));
+            return Err(ApiError::new(
+                409,
+                "no configuration file to save into: start the console with --config FILE",
+            ));
         };
         hephaestus_config::edit::write(path, &Setting::VisionClasses(put.classes))
             .map_err(|e| ApiError::new(400, &e.to_string()))?;
         lock(&shared.config)?.vision = vision;
         saved = Some(path.display().to_string());
-        shared.published.say(format!("the colour bands were saved into {}", path.display()));
+        shared
+            .published
+            .say(format!("the colour bands were saved into {}", path.display()));
     }
     Ok(json_reply(&json!({ "applied": true, "saved": saved })))
 }
@@ -314,7 +427,10 @@ fn finite(v: f64, what: &str, max: f64) -> Result<f64, ApiError> {
     if v.is_finite() && v.abs() <= max {
         Ok(v)
     } else {
-        Err(ApiError::new(400, &format!("{what} must be a number within ±{max}, got {v}")))
+        Err(ApiError::new(
+            400,
+            &format!("{what} must be a number within ±{max}, got {v}"),
+        ))
     }
 }
 
@@ -333,8 +449,14 @@ fn jog(request: &Request) -> Result<Job, ApiError> {
             joint: joint - 1,
             step_rad: radians(finite(step, "step_deg", MAX_STEP_DEG)?),
         })),
-        (None, None, Some(joint), Some(_)) => Err(ApiError::new(400, &format!("joint must be 1, 2 or 3, not {joint}"))),
-        _ => Err(ApiError::new(400, "a jog is {\"axis\": \"x\", \"step_mm\": 5} or {\"joint\": 1, \"step_deg\": 2}")),
+        (None, None, Some(joint), Some(_)) => Err(ApiError::new(
+            400,
+            &format!("joint must be 1, 2 or 3, not {joint}"),
+        )),
+        _ => Err(ApiError::new(
+            400,
+            "a jog is {\"axis\": \"x\", \"step_mm\": 5} or {\"joint\": 1, \"step_deg\": 2}",
+        )),
     }
 }
 
@@ -372,8 +494,13 @@ fn teach(request: &Request) -> Result<Job, ApiError> {
     let t: TeachBody = body(request)?;
     match (t.what.as_str(), t.color) {
         ("home", None) => Ok(Job::Teach(Taught::Home)),
-        ("bin", Some(color)) if !color.trim().is_empty() => Ok(Job::Teach(Taught::Bin(BallColor::from(color.trim())))),
-        _ => Err(ApiError::new(400, "teach {\"what\": \"home\"} or {\"what\": \"bin\", \"color\": \"red\"}")),
+        ("bin", Some(color)) if !color.trim().is_empty() => {
+            Ok(Job::Teach(Taught::Bin(BallColor::from(color.trim()))))
+        }
+        _ => Err(ApiError::new(
+            400,
+            "teach {\"what\": \"home\"} or {\"what\": \"bin\", \"color\": \"red\"}",
+        )),
     }
 }
 
@@ -387,7 +514,10 @@ fn order(shared: &Shared, request: &Request, job: Job) -> Answer {
         .is_err()
     {
         let busy = shared.published.now().and_then(|s| s.busy).unwrap_or("command");
-        return Err(ApiError::new(409, &format!("the arm is busy with a {busy}: wait for it, or STOP")));
+        return Err(ApiError::new(
+            409,
+            &format!("the arm is busy with a {busy}: wait for it, or STOP"),
+        ));
     }
     let (answer, answered) = std::sync::mpsc::channel();
     let sent = lock(&shared.orders)?.send(Order { job, answer });
@@ -398,16 +528,21 @@ fn order(shared: &Shared, request: &Request, job: Job) -> Answer {
     match answered.recv_timeout(MOVE_WAIT) {
         Ok(Ok(v)) => Ok(json_reply(&v)),
         Ok(Err(e)) => Err(e),
-        Err(RecvTimeoutError::Timeout) => Err(ApiError::new(504, "no answer from the arm in 120 s; it may still be moving")),
+        Err(RecvTimeoutError::Timeout) => Err(ApiError::new(
+            504,
+            "no answer from the arm in 120 s; it may still be moving",
+        )),
         Err(RecvTimeoutError::Disconnected) => Err(ApiError::new(503, "the arm's thread has ended")),
     }
 }
 
 fn hands(shared: &Shared) -> Result<&dyn crate::Hands, ApiError> {
-    shared
-        .hands
-        .as_deref()
-        .ok_or_else(|| ApiError::new(409, "only the simulated bench has hands: put the balls down yourself"))
+    shared.hands.as_deref().ok_or_else(|| {
+        ApiError::new(
+            409,
+            "only the simulated bench has hands: put the balls down yourself",
+        )
+    })
 }
 
 fn balls(shared: &Shared, request: &Request) -> Answer {
@@ -445,7 +580,10 @@ fn corners(shared: &Shared) -> Answer {
 
 fn board(shared: &Shared) -> Answer {
     let calibration = lock(&shared.calibration)?.ok_or_else(|| {
-        ApiError::new(409, "the camera is not calibrated: the board's frame needs the intrinsics and extrinsics")
+        ApiError::new(
+            409,
+            "the camera is not calibrated: the board's frame needs the intrinsics and extrinsics",
+        )
     })?;
     let geometry = lock(&shared.config)?.workspace;
     Ok(json_reply(&calibrate::board_frame(&calibration, &geometry)))
@@ -487,31 +625,44 @@ fn fresh_frame(shared: &Shared) -> Result<std::sync::Arc<image::RgbImage>, ApiEr
 
 fn capture(shared: &Shared, request: &Request) -> Answer {
     shared.control.claim(&client(request))?;
-    let h = handed(request)?;
-    if h.hold {
-        hands(shared)?.hold_board_up();
-    }
-    let frame = fresh_frame(shared)?;
-    let options = photo_options(shared)?;
-    let shot = lock(&shared.calibrating)?.capture(&frame, &options)?;
-    Ok(json_reply(&shot))
+    take_photo(shared, handed(request)?.hold).map(|v| json_reply(&v))
 }
 
 fn solve(shared: &Shared, request: &Request) -> Answer {
     shared.control.claim(&client(request))?;
-    let h = handed(request)?;
-    let square = lock(&shared.config)?.workspace.square_mm;
-    let report = lock(&shared.calibrating)?.solve(square, h.model.as_deref().unwrap_or("auto"))?;
-    // A new camera: the old pose no longer holds, and no sort until the extrinsics are solved.
-    *lock(&shared.calibration)? = None;
-    shared.published.update(|s| s.calibrated = false);
-    Ok(json_reply(&report))
+    let model = handed(request)?.model.unwrap_or_else(|| "auto".into());
+    solve_intrinsics(shared, &model).map(|v| json_reply(&v))
 }
 
 fn extrinsics(shared: &Shared, request: &Request) -> Answer {
     shared.control.claim(&client(request))?;
-    let h = handed(request)?;
-    if h.lay {
+    solve_extrinsics(shared, handed(request)?.lay).map(|v| json_reply(&v))
+}
+
+/// Keep the next frame as a calibration photo (the bench's hands holding the board up in a
+/// new pose first, when `hold`).
+pub(crate) fn take_photo(shared: &Shared, hold: bool) -> Result<Value, ApiError> {
+    if hold {
+        hands(shared)?.hold_board_up();
+    }
+    let frame = fresh_frame(shared)?;
+    let options = photo_options(shared)?;
+    lock(&shared.calibrating)?.capture(&frame, &options)
+}
+
+/// The intrinsics from the photos so far; the pose in use is dropped with the old camera.
+pub(crate) fn solve_intrinsics(shared: &Shared, model: &str) -> Result<Value, ApiError> {
+    let square = lock(&shared.config)?.workspace.square_mm;
+    let report = lock(&shared.calibrating)?.solve(square, model)?;
+    // A new camera: the old pose no longer holds, and no sort until the extrinsics are solved.
+    *lock(&shared.calibration)? = None;
+    shared.published.update(|s| s.calibrated = false);
+    Ok(report)
+}
+
+/// The board's pose from the next frame (the board laid on the table first, when `lay`).
+pub(crate) fn solve_extrinsics(shared: &Shared, lay: bool) -> Result<Value, ApiError> {
+    if lay {
         hands(shared)?.lay_board_down();
     }
     let frame = fresh_frame(shared)?;
@@ -520,6 +671,8 @@ fn extrinsics(shared: &Shared, request: &Request) -> Answer {
     let report = calibrating.extrinsics(&frame, &geometry)?;
     *lock(&shared.calibration)? = calibrating.calibration();
     shared.published.update(|s| s.calibrated = true);
-    shared.published.say("the camera is calibrated: the board's pose is solved".into());
-    Ok(json_reply(&report))
+    shared
+        .published
+        .say("the camera is calibrated: the board's pose is solved".into());
+    Ok(report)
 }

@@ -104,13 +104,19 @@ impl Calibrating {
     }
 
     /// Keep `frame` as the next photo: searched for the board, saved when a folder is set.
-    pub(crate) fn capture(&mut self, frame: &image::RgbImage, options: &PhotoOptions) -> Result<Value, ApiError> {
+    pub(crate) fn capture(
+        &mut self,
+        frame: &image::RgbImage,
+        options: &PhotoOptions,
+    ) -> Result<Value, ApiError> {
         let number = self.photos.len() + 1;
         let name = match &self.dir {
             Some(dir) => {
-                std::fs::create_dir_all(dir).map_err(|e| ApiError::new(500, &format!("{}: {e}", dir.display())))?;
+                std::fs::create_dir_all(dir)
+                    .map_err(|e| ApiError::new(500, &format!("{}: {e}", dir.display())))?;
                 let file = next_free(dir, number);
-                hephaestus_config::files::save_image(&file, frame).map_err(|e| ApiError::new(500, &e.to_string()))?;
+                hephaestus_config::files::save_image(&file, frame)
+                    .map_err(|e| ApiError::new(500, &e.to_string()))?;
                 file.display().to_string()
             }
             None => format!("photo {number}"),
@@ -136,7 +142,12 @@ impl Calibrating {
             "pinhole" => options.model = Distortion::none_pinhole(),
             "fisheye" => options.model = Distortion::none_fisheye(),
             "auto" => options.choose_model = true,
-            other => return Err(ApiError::new(400, &format!("model must be pinhole, fisheye or auto, not `{other}`"))),
+            other => {
+                return Err(ApiError::new(
+                    400,
+                    &format!("model must be pinhole, fisheye or auto, not `{other}`"),
+                ));
+            }
         }
         let fit = calibrate_photos(&self.photos, &options).map_err(|e| ApiError::new(409, &e.to_string()))?;
         let intrinsics = Intrinsics {
@@ -161,9 +172,16 @@ impl Calibrating {
     }
 
     /// The board's pose from `frame`, the board lying on the table.
-    pub(crate) fn extrinsics(&mut self, frame: &image::RgbImage, geometry: &WorkspaceGeometry) -> Result<Value, ApiError> {
+    pub(crate) fn extrinsics(
+        &mut self,
+        frame: &image::RgbImage,
+        geometry: &WorkspaceGeometry,
+    ) -> Result<Value, ApiError> {
         let Some(camera) = self.camera else {
-            return Err(ApiError::new(409, "solve the intrinsics first: the pose needs the camera"));
+            return Err(ApiError::new(
+                409,
+                "solve the intrinsics first: the pose needs the camera",
+            ));
         };
         let gray = image::DynamicImage::ImageRgb8(frame.clone()).to_luma8();
         let board = Board {

@@ -132,7 +132,8 @@ impl Latest {
         }
         let drawn;
         let image = if overlay {
-            drawn = hephaestus_viz::detection_overlay(&self.frame, &self.detections).map_err(|e| e.to_string())?;
+            drawn = hephaestus_viz::detection_overlay(&self.frame, &self.detections)
+                .map_err(|e| e.to_string())?;
             &drawn
         } else {
             &*self.frame

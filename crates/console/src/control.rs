@@ -4,8 +4,8 @@
 //! stream holds control for a while after its last command.
 
 use std::collections::HashMap;
-use std::sync::{Arc, Mutex};
 use std::sync::atomic::Ordering;
+use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use crate::{ApiError, Shared};
@@ -58,7 +58,10 @@ impl Drop for Stream {
 impl Control {
     /// `client` controls the arm from now on, unless another does.
     pub(crate) fn claim(&self, client: &str) -> Result<(), ApiError> {
-        let mut h = self.0.lock().map_err(|_| ApiError::new(500, "the console stopped"))?;
+        let mut h = self
+            .0
+            .lock()
+            .map_err(|_| ApiError::new(500, "the console stopped"))?;
         let now = Instant::now();
         if let Some(holder) = h.id.clone()
             && holder != client
@@ -133,9 +136,9 @@ pub(crate) fn watch(shared: &Shared) {
     while !shared.shutdown.load(Ordering::SeqCst) {
         if let Some(client) = shared.control.lost() {
             shared.stop.store(true, Ordering::SeqCst);
-            shared
-                .published
-                .say(format!("the controlling page ({client}) went away: the arm stopped"));
+            shared.published.say(format!(
+                "the controlling page ({client}) went away: the arm stopped"
+            ));
         }
         let holder = shared.control.holder();
         if shared.published.now().is_some_and(|s| s.control != holder) {

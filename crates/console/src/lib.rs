@@ -70,6 +70,9 @@ pub enum ConsoleError {
     /// The `[vision]` section is invalid.
     #[error(transparent)]
     Vision(#[from] hephaestus_vision::VisionError),
+    /// The camera could not be calibrated.
+    #[error("calibration: {0}")]
+    Calibration(String),
     /// A thread of its own could not be started.
     #[error("cannot start a thread: {0}")]
     Thread(#[source] std::io::Error),
@@ -181,7 +184,9 @@ impl Console {
             return Err(ConsoleError::NeedsToken(listen));
         }
         let config = options.config;
-        let size = options.calibration.map_or(options.frame_size, |c| c.camera.image_size);
+        let size = options
+            .calibration
+            .map_or(options.frame_size, |c| c.camera.image_size);
         let opened = match &options.camera {
             Some(source) => Some(hephaestus_bench::open_camera(source, size, &config.webcam)?),
             None => None,
@@ -278,6 +283,23 @@ impl Console {
     /// The state now.
     pub fn state(&self) -> Option<State> {
         self.shared.published.now()
+    }
+
+    /// Calibrate the camera as a person at the bench would, with the bench's [`Hands`]: `photos`
+    /// photos of the board held up in new poses, the intrinsics (fisheye, the course's lens),
+    /// then the extrinsics from the board laid on the table. Says how it went.
+    pub fn calibrate_by_hand(&self, photos: usize) -> Result<String, ConsoleError> {
+        let failed = |e: ApiError| ConsoleError::Calibration(e.message);
+        for _ in 0..photos {
+            api::take_photo(&self.shared, true).map_err(failed)?;
+        }
+        let intrinsics = api::solve_intrinsics(&self.shared, "fisheye").map_err(failed)?;
+        let extrinsics = api::solve_extrinsics(&self.shared, true).map_err(failed)?;
+        Ok(format!(
+            "calibrated from {photos} photos: RMS {:.3} px; the board's pose RMS {:.3} px",
+            intrinsics["rms_px"].as_f64().unwrap_or(f64::NAN),
+            extrinsics["rms_px"].as_f64().unwrap_or(f64::NAN)
+        ))
     }
 
     /// Stop the arm where it is (as the page's STOP does).

@@ -41,7 +41,12 @@ pub(crate) fn png(image: &RgbImage) -> Result<Vec<u8>, String> {
         image::codecs::png::CompressionType::Fast,
         image::codecs::png::FilterType::NoFilter,
     )
-    .write_image(image.as_raw(), image.width(), image.height(), image::ExtendedColorType::Rgb8)
+    .write_image(
+        image.as_raw(),
+        image.width(),
+        image.height(),
+        image::ExtendedColorType::Rgb8,
+    )
     .map_err(|e| e.to_string())?;
     Ok(out)
 }

@@ -26,6 +26,8 @@ pub struct State {
     pub joints_deg: [f64; 3],
     /// The tool's position (robot frame, mm).
     pub tool_mm: [f64; 3],
+    /// The chain's points from the base to the tool (robot frame, mm): the stick figure.
+    pub chain_mm: Vec<[f64; 3]>,
     /// The setpoint the arm was last commanded (°).
     pub setpoint_deg: [f64; 3],
     /// `open`, `closed`, or none before the first command.
@@ -91,6 +93,7 @@ impl Published {
                 t_s: 0.0,
                 joints_deg: [0.0; 3],
                 tool_mm: [0.0; 3],
+                chain_mm: Vec::new(),
                 setpoint_deg: [0.0; 3],
                 gripper: None,
                 moving: false,
@@ -150,7 +153,8 @@ pub(crate) struct SortWatch<'a> {
 
 impl SortWatch<'_> {
     fn ball<'s>(balls: &'s mut Vec<BallView>, color: &BallColor, at: [f64; 2]) -> &'s mut BallView {
-        let same = |b: &BallView| &b.color == color && (b.at_mm[0] - at[0]).hypot(b.at_mm[1] - at[1]) < SAME_BALL_MM;
+        let same =
+            |b: &BallView| &b.color == color && (b.at_mm[0] - at[0]).hypot(b.at_mm[1] - at[1]) < SAME_BALL_MM;
         match balls.iter().position(same) {
             Some(i) => &mut balls[i],
             None => {

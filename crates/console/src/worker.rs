@@ -13,8 +13,8 @@ use std::time::Duration;
 use hephaestus_arm::{Arm, ArmError};
 use hephaestus_bench::{BenchError, Calibration, Jog, Taught};
 use hephaestus_config::Config;
-use hephaestus_kinematics::{ArmModel, JointVector};
 use hephaestus_kinematics::units::degrees;
+use hephaestus_kinematics::{ArmModel, JointVector};
 use hephaestus_link::{ArmLink, GripperOpening, Interpolation, JointState, LinkError, LinkSpec};
 use hephaestus_sorter::Perception;
 use nalgebra::Vector3;
@@ -66,10 +66,15 @@ impl Watched {
     fn seen(&self, js: &JointState) {
         let q = self.model.from_actuator(&js.position);
         let p = self.model.forward(&q);
+        let frames = self.model.frames(&q);
+        let chain = std::iter::once([0.0; 3])
+            .chain(frames.0.iter().map(|f| f.translation.vector.into()))
+            .collect();
         let moving = js.velocity.iter().any(|v| degrees(v.abs()) > 0.5);
         self.published.update(|s| {
             s.joints_deg = q.map(degrees).into();
             s.tool_mm = p.into();
+            s.chain_mm = chain;
             s.moving = moving;
         });
     }
@@ -79,11 +84,17 @@ impl ArmLink for Watched {
     fn servo_jp(&mut self, q: &JointVector) -> Result<(), LinkError> {
         self.inner.servo_jp(q)?;
         let model_q = self.model.from_actuator(q);
-        self.published.update(|s| s.setpoint_deg = model_q.map(degrees).into());
+        self.published
+            .update(|s| s.setpoint_deg = model_q.map(degrees).into());
         Ok(())
     }
 
-    fn interpolate_jp(&mut self, q: &JointVector, duration: Duration, mode: Interpolation) -> Result<(), LinkError> {
+    fn interpolate_jp(
+        &mut self,
+        q: &JointVector,
+        duration: Duration,
+        mode: Interpolation,
+    ) -> Result<(), LinkError> {
         self.inner.interpolate_jp(q, duration, mode)
     }
 
@@ -103,7 +114,11 @@ impl ArmLink for Watched {
 
     fn set_gripper(&mut self, opening: GripperOpening) -> Result<(), LinkError> {
         self.inner.set_gripper(opening)?;
-        let said = if opening == GripperOpening::CLOSED { "closed" } else { "open" };
+        let said = if opening == GripperOpening::CLOSED {
+            "closed"
+        } else {
+            "open"
+        };
         self.published.update(|s| s.gripper = Some(said));
         Ok(())
     }
@@ -174,13 +189,20 @@ impl Worker {
                 self.stop.store(false, Ordering::SeqCst);
                 match open(&self.config, &self.link, &self.stop, &self.published) {
                     Ok(again) => arm = again,
-                    Err(e) => self.published.say(format!("the arm could not be opened again: {e}")),
+                    Err(e) => self
+                        .published
+                        .say(format!("the arm could not be opened again: {e}")),
                 }
             }
         }
     }
 
-    fn carry_out(&self, arm: &mut Arm<Watched>, job: Job, answer: &Sender<Result<Value, ApiError>>) -> Result<Value, ApiError> {
+    fn carry_out(
+        &self,
+        arm: &mut Arm<Watched>,
+        job: Job,
+        answer: &Sender<Result<Value, ApiError>>,
+    ) -> Result<Value, ApiError> {
         match job {
             Job::Jog(step) => {
                 let report = hephaestus_bench::jog(arm, step).map_err(ApiError::arm)?;
@@ -191,19 +213,27 @@ impl Worker {
                 self.arrived(arm, &report)
             }
             Job::Gripper(closed) => {
-                let opening = if closed { GripperOpening::CLOSED } else { GripperOpening::OPEN };
+                let opening = if closed {
+                    GripperOpening::CLOSED
+                } else {
+                    GripperOpening::OPEN
+                };
                 arm.set_gripper(opening).map_err(ApiError::arm)?;
                 Ok(json!({ "gripper": if closed { "closed" } else { "open" } }))
             }
             Job::Teach(what) => {
                 let Some(path) = &self.config_path else {
-                    return Err(ApiError::new(409, "no configuration file to teach into: start the console with --config FILE"));
+                    return Err(ApiError::new(
+                        409,
+                        "no configuration file to teach into: start the console with --config FILE",
+                    ));
                 };
                 let lesson = hephaestus_bench::teach(arm, path, &what).map_err(|e| match e {
                     BenchError::Arm(e) => ApiError::arm(e),
                     e => ApiError::new(409, &e.to_string()),
                 })?;
-                self.published.say(format!("taught {}", lesson.to_string().trim_end()));
+                self.published
+                    .say(format!("taught {}", lesson.to_string().trim_end()));
                 Ok(serde_json::to_value(&lesson).unwrap_or(Value::Null))
             }
             Job::Sort => self.sort(arm, answer),
@@ -211,18 +241,30 @@ impl Worker {
     }
 
     /// Where a move ended: the tool and the joints, as measured.
-    fn arrived(&self, arm: &mut Arm<Watched>, report: &hephaestus_arm::MoveReport) -> Result<Value, ApiError> {
+    fn arrived(
+        &self,
+        arm: &mut Arm<Watched>,
+        report: &hephaestus_arm::MoveReport,
+    ) -> Result<Value, ApiError> {
         let arrival = hephaestus_bench::arrival(arm, report).map_err(ApiError::arm)?;
         Ok(serde_json::to_value(&arrival).unwrap_or(Value::Null))
     }
 
     /// Run the sorter's one driver on this arm and the console's camera; the client hears at
     /// once that it started, the page follows it through the state.
-    fn sort(&self, arm: &mut Arm<Watched>, answer: &Sender<Result<Value, ApiError>>) -> Result<Value, ApiError> {
+    fn sort(
+        &self,
+        arm: &mut Arm<Watched>,
+        answer: &Sender<Result<Value, ApiError>>,
+    ) -> Result<Value, ApiError> {
         let Some(calibration) = self.calibration.lock().ok().and_then(|c| *c) else {
-            return Err(ApiError::new(409, "the camera is not calibrated: solve the intrinsics and the extrinsics first (Calibration)"));
+            return Err(ApiError::new(
+                409,
+                "the camera is not calibrated: solve the intrinsics and the extrinsics first (Calibration)",
+            ));
         };
-        hephaestus_bench::check_can_sort(&self.config, &self.link).map_err(|e| ApiError::new(409, &e.to_string()))?;
+        hephaestus_bench::check_can_sort(&self.config, &self.link)
+            .map_err(|e| ApiError::new(409, &e.to_string()))?;
         let Some(frames) = &self.frames else {
             return Err(ApiError::new(503, "no camera: a sort needs one"));
         };
@@ -243,8 +285,17 @@ impl Worker {
         });
         self.published.say("sort started".into());
         let mut frames = frames.clone();
-        let bins = self.config.sorter.bins.iter().map(|b| [b.drop_mm[0], b.drop_mm[1]]).collect();
-        let mut watch = SortWatch { published: &self.published, bins };
+        let bins = self
+            .config
+            .sorter
+            .bins
+            .iter()
+            .map(|b| [b.drop_mm[0], b.drop_mm[1]])
+            .collect();
+        let mut watch = SortWatch {
+            published: &self.published,
+            bins,
+        };
         let report = hephaestus_sorter::sort(arm, &mut frames, &perception, &self.config.sorter, &mut watch);
         let summary = match &report.stop_reason {
             Some(why) => format!("stopped: {why}; {} of {} sorted", report.sorted, report.total),

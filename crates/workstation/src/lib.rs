@@ -145,7 +145,11 @@ impl Workstation {
             addr: options.http.clone(),
             message: e.to_string(),
         })?;
-        Ok(Workstation { firmware, http, table })
+        Ok(Workstation {
+            firmware,
+            http,
+            table,
+        })
     }
 
     /// A person holds the board up in front of the camera in a new random pose
@@ -162,7 +166,9 @@ impl Workstation {
     /// Put `n` more balls (1–12) on the board, placed by `seed` (`POST /balls`); how many
     /// went down.
     pub fn put_balls(&self, n: usize, seed: u64) -> usize {
-        self.table.change(|world, _| put_balls(world, n, seed)).unwrap_or(0)
+        self.table
+            .change(|world, _| put_balls(world, n, seed))
+            .unwrap_or(0)
     }
 
     /// The firmware's address.

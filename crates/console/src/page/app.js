@@ -1,0 +1,461 @@
+// The bench console's page. It uses the JSON API only (docs/CONSOLE_API.md), as a script would.
+"use strict";
+
+const params = new URLSearchParams(location.search);
+const token = params.get("token");
+const client = sessionStorage.getItem("hephaestus-client") ||
+  ("page-" + Math.random().toString(36).slice(2, 10));
+sessionStorage.setItem("hephaestus-client", client);
+
+// What a test (or a curious person) can read off the page.
+const seen = { client, framesShown: 0, masksShown: 0, events: 0, state: null, detections: null };
+window.hephaestus = seen;
+
+const $ = (id) => document.getElementById(id);
+
+function url(path) {
+  if (!token) return path;
+  return path + (path.includes("?") ? "&" : "?") + "token=" + encodeURIComponent(token);
+}
+
+async function api(method, path, body) {
+  const headers = { "X-Client": client };
+  if (body !== undefined) headers["Content-Type"] = "application/json";
+  const r = await fetch(url(path), { method, headers, body: body === undefined ? undefined : JSON.stringify(body) });
+  const text = await r.text();
+  let data = null;
+  try { data = text ? JSON.parse(text) : null; } catch (_) { data = { error: text }; }
+  if (!r.ok) throw new Error((data && data.error) || ("HTTP " + r.status));
+  return data;
+}
+
+function say(id, text, bad) {
+  const el = $(id);
+  el.textContent = text;
+  el.classList.toggle("bad", !!bad);
+}
+
+async function act(saidIn, method, path, body) {
+  try {
+    const r = await api(method, path, body);
+    return r;
+  } catch (e) {
+    say(saidIn, e.message, true);
+    return null;
+  }
+}
+
+// ---- the state, as it changes -------------------------------------------------------------
+
+const f1 = (v) => v.toFixed(1);
+let scene = null;
+
+function render(s) {
+  seen.state = s;
+  $("link").textContent = s.link;
+  ["q1", "q2", "q3"].forEach((id, i) => { $(id).textContent = f1(s.joints_deg[i]); });
+  ["tx", "ty", "tz"].forEach((id, i) => { $(id).textContent = f1(s.tool_mm[i]); });
+  $("gripper").textContent = s.gripper || "–";
+  $("busy").textContent = s.busy ? s.busy + "…" : (s.moving ? "moving" : "");
+  $("error").textContent = s.last_error || "";
+  const badge = $("control");
+  const mine = s.control === client;
+  badge.textContent = mine ? "you control the arm" : (s.control ? "watching: " + s.control + " controls" : "nobody controls the arm");
+  badge.className = "badge " + (mine ? "yours" : (s.control ? "other" : ""));
+  $("take").hidden = mine;
+  $("calibrated").textContent = s.calibrated ? "calibrated" : "not calibrated: a sort needs both halves";
+  drawFigures(s);
+  renderSort(s.sort);
+}
+
+function connect() {
+  const events = new EventSource(url("/api/events?client=" + encodeURIComponent(client)));
+  events.onmessage = (m) => { seen.events += 1; render(JSON.parse(m.data)); };
+  events.onerror = () => { $("error").textContent = "the console does not answer; trying again"; };
+}
+
+// ---- the stick figures --------------------------------------------------------------------
+
+const svgNS = "http://www.w3.org/2000/svg";
+function el(tag, attrs, parent) {
+  const e = document.createElementNS(svgNS, tag);
+  for (const [k, v] of Object.entries(attrs)) e.setAttribute(k, v);
+  parent.appendChild(e);
+  return e;
+}
+
+function drawFigures(s) {
+  if (!scene || !s.chain_mm.length) return;
+  // Top view: robot x up the page, y to the left; side view: horizontal reach, z up.
+  const top = $("top"), side = $("side");
+  top.replaceChildren(); side.replaceChildren();
+  const T = (p) => [-p[1], -p[0]];
+  const board = scene.board_mm.map(T);
+  el("polygon", { points: board.map((p) => p.join(",")).join(" "), fill: "#eee", stroke: "#999" }, top);
+  for (const b of scene.bins) {
+    const [x, y] = T(b.center_mm);
+    const h = b.half_size_mm;
+    el("rect", { x: x - h, y: y - h, width: 2 * h, height: 2 * h, fill: `rgb(${b.rgb.join(",")})`, opacity: 0.7 }, top);
+  }
+  const chain = s.chain_mm.map(T);
+  el("polyline", { points: chain.map((p) => p.join(",")).join(" "), fill: "none", stroke: "#263238", "stroke-width": 6, "stroke-linecap": "round" }, top);
+  const tool = chain[chain.length - 1];
+  el("circle", { cx: tool[0], cy: tool[1], r: 7, fill: s.gripper === "closed" ? "#c62828" : "#2e7d32" }, top);
+  el("text", { x: -240, y: -232, "font-size": 16 }, top).textContent = "from above (x up)";
+  // Side: distance from the base axis in the arm's plane, and height.
+  const S = (p) => [Math.hypot(p[0], p[1]) * Math.sign(p[0] || 1), -p[2]];
+  el("line", { x1: -250, y1: -scene.floor_mm, x2: 250, y2: -scene.floor_mm, stroke: "#8d6e63", "stroke-width": 3 }, side);
+  const sc = s.chain_mm.map(S);
+  el("polyline", { points: sc.map((p) => p.join(",")).join(" "), fill: "none", stroke: "#263238", "stroke-width": 6, "stroke-linecap": "round" }, side);
+  const st = sc[sc.length - 1];
+  el("circle", { cx: st[0], cy: st[1], r: 7, fill: s.gripper === "closed" ? "#c62828" : "#2e7d32" }, side);
+  el("text", { x: -240, y: -40, "font-size": 16 }, side).textContent = "from the side (table at z = " + scene.floor_mm + ")";
+}
+
+// ---- the camera ---------------------------------------------------------------------------
+
+let detections = null;
+let corners = null;
+let boardFrame = null;
+let cornerIndex = 0;
+
+async function frameLoop() {
+  const img = $("frame");
+  for (;;) {
+    try {
+      const r = await fetch(url("/api/frame.jpg"));
+      if (r.ok) {
+        const blob = await r.blob();
+        const old = img.src;
+        img.src = URL.createObjectURL(blob);
+        await img.decode().catch(() => {});
+        if (old.startsWith("blob:")) URL.revokeObjectURL(old);
+        seen.framesShown += 1;
+      } else {
+        await sleep(500);
+      }
+    } catch (_) {
+      await sleep(500);
+    }
+  }
+}
+
+const sleep = (ms) => new Promise((done) => setTimeout(done, ms));
+
+async function detectionLoop() {
+  for (;;) {
+    if ($("show-detections").checked) {
+      try { detections = await api("GET", "/api/detections"); seen.detections = detections; } catch (_) { detections = null; }
+    } else detections = null;
+    if ($("show-corners").checked) {
+      try { corners = await api("GET", "/api/corners"); } catch (_) { corners = null; }
+    } else corners = null;
+    drawOverlay();
+    await sleep(200);
+  }
+}
+
+let fpsCount = 0;
+setInterval(() => {
+  const n = seen.framesShown - fpsCount;
+  fpsCount = seen.framesShown;
+  const s = seen.state;
+  $("fps").textContent = n + " fps shown";
+}, 1000);
+
+function drawOverlay() {
+  const c = $("overlay"), img = $("frame");
+  if (img.naturalWidth && (c.width !== img.naturalWidth || c.height !== img.naturalHeight)) {
+    c.width = img.naturalWidth; c.height = img.naturalHeight;
+  }
+  const g = c.getContext("2d");
+  g.clearRect(0, 0, c.width, c.height);
+  g.lineWidth = 2; g.font = "14px sans-serif";
+  if (detections) {
+    for (const b of detections.balls) {
+      g.strokeStyle = "#fff";
+      g.beginPath(); g.arc(b.pixel[0], b.pixel[1], b.radius_px, 0, 2 * Math.PI); g.stroke();
+      g.fillStyle = "#000"; g.fillText(b.color, b.pixel[0] + b.radius_px + 3, b.pixel[1] + 1);
+      g.fillStyle = "#fff"; g.fillText(b.color, b.pixel[0] + b.radius_px + 2, b.pixel[1]);
+    }
+    g.setLineDash([4, 3]); g.strokeStyle = "#bbb";
+    for (const r of detections.rejected) g.strokeRect(r.bbox[0], r.bbox[1], r.bbox[2], r.bbox[3]);
+    g.setLineDash([]);
+  }
+  if (corners && corners.board) {
+    g.fillStyle = "#00e5ff";
+    for (const [, p] of corners.board.corners) g.fillRect(p[0] - 2, p[1] - 2, 4, 4);
+  }
+  if ($("show-board").checked && boardFrame && boardFrame.origin) {
+    const o = boardFrame.origin;
+    const arrow = (to, color, name) => {
+      if (!to) return;
+      g.strokeStyle = color; g.lineWidth = 3;
+      g.beginPath(); g.moveTo(o[0], o[1]); g.lineTo(to[0], to[1]); g.stroke();
+      g.fillStyle = color; g.fillText(name, to[0] + 4, to[1] + 4);
+    };
+    arrow(boardFrame.x_axis, "#ff1744", "board x");
+    arrow(boardFrame.y_axis, "#00e676", "board y");
+    g.strokeStyle = "#ffea00"; g.lineWidth = 3;
+    g.beginPath(); g.arc(o[0], o[1], 10, 0, 2 * Math.PI); g.stroke();
+    g.fillStyle = "#ffea00"; g.fillText("(0, 0)", o[0] + 12, o[1] - 8);
+    const k = boardFrame.corners[cornerIndex];
+    if (k && k.pixel) {
+      g.strokeStyle = "#e040fb";
+      g.beginPath(); g.arc(k.pixel[0], k.pixel[1], 14, 0, 2 * Math.PI); g.stroke();
+    }
+  }
+}
+
+// Why a region was rejected, on hover.
+$("picture").addEventListener("mousemove", (ev) => {
+  const tip = $("tip");
+  if (!detections) { tip.hidden = true; return; }
+  const c = $("overlay"), rect = c.getBoundingClientRect();
+  const x = (ev.clientX - rect.left) * c.width / rect.width, y = (ev.clientY - rect.top) * c.height / rect.height;
+  const hit = detections.rejected.find((r) => x >= r.bbox[0] && x <= r.bbox[0] + r.bbox[2] && y >= r.bbox[1] && y <= r.bbox[1] + r.bbox[3]);
+  const ball = detections.balls.find((b) => Math.hypot(b.pixel[0] - x, b.pixel[1] - y) <= b.radius_px);
+  const text = ball ? `${ball.color} ball, r ${ball.radius_px.toFixed(1)} px` : (hit ? `${hit.color}: ${hit.reason}` : "");
+  tip.hidden = !text;
+  tip.textContent = text;
+  tip.style.left = (ev.clientX - rect.left + 12) + "px";
+  tip.style.top = (ev.clientY - rect.top + 12) + "px";
+});
+$("picture").addEventListener("mouseleave", () => { $("tip").hidden = true; });
+
+async function maskLoop() {
+  const img = $("mask");
+  for (;;) {
+    const cls = $("mask-class").value;
+    try {
+      const r = await fetch(url("/api/mask.png?class=" + encodeURIComponent(cls)));
+      if (r.ok) {
+        const old = img.src;
+        img.src = URL.createObjectURL(await r.blob());
+        await img.decode().catch(() => {});
+        if (old.startsWith("blob:")) URL.revokeObjectURL(old);
+        seen.masksShown += 1;
+      }
+    } catch (_) { /* the next turn tries again */ }
+    await sleep(300);
+  }
+}
+
+// ---- colour bands -------------------------------------------------------------------------
+
+let classes = [];
+
+async function loadVision() {
+  const v = await api("GET", "/api/vision");
+  classes = v.classes;
+  const box = $("classes");
+  box.replaceChildren();
+  const select = $("mask-class");
+  select.querySelectorAll("option:not([value=all])").forEach((o) => o.remove());
+  classes.forEach((c, i) => {
+    const row = document.createElement("div");
+    row.className = "class-row";
+    row.innerHTML = `<span><span class="swatch" style="background:${c.name}"></span>${c.name}</span>`;
+    const slider = (key, j, max, step) => {
+      const label = document.createElement("label");
+      const value = j === undefined ? c[key] : c[key][j];
+      const name = j === undefined ? key.replace("min_", "least ") : (j ? "hue to" : "hue from");
+      label.innerHTML = `<span>${name} <b>${value}</b></span>`;
+      const input = document.createElement("input");
+      Object.assign(input, { type: "range", min: 0, max, step, value });
+      input.dataset.cls = i; input.dataset.key = key; if (j !== undefined) input.dataset.j = j;
+      input.id = `band-${c.name}-${key}${j === undefined ? "" : "-" + j}`;
+      input.addEventListener("input", () => {
+        const v = parseFloat(input.value);
+        if (j === undefined) classes[i][key] = v; else classes[i][key][j] = v;
+        label.querySelector("b").textContent = v;
+        pushBands(false);
+      });
+      label.appendChild(input);
+      row.appendChild(label);
+    };
+    slider("hue_deg", 0, 360, 0.5);
+    slider("hue_deg", 1, 360, 0.5);
+    slider("min_saturation", undefined, 1, 0.01);
+    slider("min_value", undefined, 1, 0.01);
+    box.appendChild(row);
+    const o = document.createElement("option");
+    o.value = c.name; o.textContent = c.name;
+    select.appendChild(o);
+  });
+}
+
+let bandTimer = null;
+function pushBands(save) {
+  clearTimeout(bandTimer);
+  bandTimer = setTimeout(async () => {
+    try {
+      const r = await api("PUT", "/api/vision", { classes, save });
+      say("vision-said", save ? "saved into " + r.saved : "applied (not saved)");
+    } catch (e) { say("vision-said", e.message, true); }
+  }, save ? 0 : 80);
+}
+$("vision-save").onclick = () => pushBands(true);
+$("vision-reload").onclick = () => loadVision();
+
+// ---- the arm ------------------------------------------------------------------------------
+
+async function jog(button) {
+  const sign = parseFloat(button.dataset.sign);
+  const body = button.dataset.axis
+    ? { axis: button.dataset.axis, step_mm: sign * parseFloat($("step-mm").value) }
+    : { joint: parseInt(button.dataset.joint, 10), step_deg: sign * parseFloat($("step-deg").value) };
+  const r = await act("arm-said", "POST", "/api/jog", body);
+  if (r) say("arm-said", `tool at (${r.position_mm.map(f1).join(", ")}) mm`);
+}
+document.querySelectorAll(".jog .grid button").forEach((b) => { b.onclick = () => jog(b); });
+const keys = { a: ["x", -1], d: ["x", 1], s: ["y", -1], w: ["y", 1], f: ["z", -1], r: ["z", 1],
+  j: [1, -1], u: [1, 1], k: [2, -1], i: [2, 1], l: [3, -1], o: [3, 1] };
+document.addEventListener("keydown", (ev) => {
+  if (ev.target.tagName === "INPUT" || ev.target.tagName === "SELECT" || ev.repeat) return;
+  if (ev.key === " ") { ev.preventDefault(); stop(); return; }
+  const k = keys[ev.key];
+  if (!k) return;
+  const sel = typeof k[0] === "string" ? `[data-axis="${k[0]}"][data-sign="${k[1]}"]` : `[data-joint="${k[0]}"][data-sign="${k[1]}"]`;
+  jog(document.querySelector(".jog .grid " + sel));
+});
+
+async function stop() {
+  await act("arm-said", "POST", "/api/stop");
+  say("arm-said", "stopped");
+}
+$("stop").onclick = stop;
+$("take").onclick = () => act("arm-said", "POST", "/api/control");
+
+$("move-form").onsubmit = async (ev) => {
+  ev.preventDefault();
+  const p = ["mx", "my", "mz"].map((id) => parseFloat($(id).value));
+  say("arm-said", "moving…");
+  const r = await act("arm-said", "POST", "/api/move", { tool_mm: p });
+  if (r) say("arm-said", `arrived at (${r.position_mm.map(f1).join(", ")}) mm`);
+};
+$("grip-open").onclick = () => act("arm-said", "POST", "/api/gripper", { closed: false });
+$("grip-close").onclick = () => act("arm-said", "POST", "/api/gripper", { closed: true });
+$("teach-home").onclick = async () => {
+  const r = await act("arm-said", "POST", "/api/teach", { what: "home" });
+  if (r) say("arm-said", `${r.key} written to ${r.config}`);
+};
+$("teach-bin").onclick = async () => {
+  const r = await act("arm-said", "POST", "/api/teach", { what: "bin", color: $("teach-color").value });
+  if (r) say("arm-said", `${r.key} written to ${r.config}`);
+};
+
+// ---- calibration --------------------------------------------------------------------------
+
+function renderCalibration(v) {
+  const list = $("photos");
+  list.replaceChildren();
+  for (const p of v.photos) {
+    const li = document.createElement("li");
+    li.textContent = p.corners ? `${p.name}: ${p.corners} corners` : `${p.name}: no board (${p.miss})`;
+    list.appendChild(li);
+  }
+  $("uncovered").textContent = v.photos.length
+    ? (v.uncovered.length ? "not covered yet: " + v.uncovered.join(", ") : "every part of the image covered")
+    : "no photos yet";
+  const c = $("coverage"), g = c.getContext("2d");
+  g.clearRect(0, 0, c.width, c.height);
+  const size = (v.camera && v.camera.image_size) || [800, 600];
+  const sx = c.width / size[0], sy = c.height / size[1];
+  g.strokeStyle = "#555";
+  for (let k = 1; k < 3; k++) {
+    g.beginPath(); g.moveTo(k * c.width / 3, 0); g.lineTo(k * c.width / 3, c.height);
+    g.moveTo(0, k * c.height / 3); g.lineTo(c.width, k * c.height / 3); g.stroke();
+  }
+  g.fillStyle = "rgba(0, 229, 255, 0.25)"; g.strokeStyle = "#00e5ff";
+  for (const p of v.photos) {
+    if (p.outline.length < 3) continue;
+    g.beginPath();
+    p.outline.forEach((q, i) => (i ? g.lineTo(q[0] * sx, q[1] * sy) : g.moveTo(q[0] * sx, q[1] * sy)));
+    g.closePath(); g.fill(); g.stroke();
+  }
+  if (v.solved) $("intrinsics").textContent = v.solved;
+}
+
+async function refreshCalibration() {
+  try { renderCalibration(await api("GET", "/api/calibration")); } catch (_) { /* shown elsewhere */ }
+}
+
+$("capture").onclick = async () => {
+  const hold = !$("hold-label").hidden && $("hold").checked;
+  const r = await act("arm-said", "POST", "/api/calibration/capture", { hold });
+  if (r) await refreshCalibration();
+};
+$("solve").onclick = async () => {
+  $("intrinsics").textContent = "solving…";
+  try {
+    const r = await api("POST", "/api/calibration/solve", { model: $("model").value });
+    $("intrinsics").textContent = r.text;
+    const t = $("view-errors");
+    t.innerHTML = "<tr><th>view</th><th>RMS (px)</th><th>used</th></tr>" +
+      r.view_errors.map((e) => `<tr><td>${e.name}</td><td>${e.rms_px.toFixed(3)}</td><td>${e.used ? "yes" : "no"}</td></tr>`).join("");
+  } catch (e) { $("intrinsics").textContent = e.message; }
+};
+$("extrinsics").onclick = async () => {
+  const lay = !$("lay-label").hidden && $("lay").checked;
+  try {
+    const r = await api("POST", "/api/calibration/extrinsics", { lay });
+    $("intrinsics").textContent += `\nextrinsics: RMS ${r.rms_px.toFixed(3)} px\n`;
+    await loadBoard();
+  } catch (e) { $("intrinsics").textContent += "\n" + e.message; }
+};
+$("clear-photos").onclick = async () => { await act("arm-said", "POST", "/api/calibration/clear"); refreshCalibration(); };
+
+async function loadBoard() {
+  try { boardFrame = await api("GET", "/api/board"); } catch (_) { boardFrame = null; }
+  sayCorner();
+}
+function sayCorner() {
+  if (!boardFrame) { $("corner-said").textContent = "calibrate first"; return; }
+  const k = boardFrame.corners[cornerIndex];
+  $("corner-said").textContent = `corner (${k.index.join(", ")}): board (${k.board_mm.map(f1).join(", ")}) mm → robot (${k.robot_mm.map(f1).join(", ")}) mm`;
+}
+$("corner-prev").onclick = () => { if (boardFrame) { cornerIndex = (cornerIndex + boardFrame.corners.length - 1) % boardFrame.corners.length; sayCorner(); } };
+$("corner-next").onclick = () => { if (boardFrame) { cornerIndex = (cornerIndex + 1) % boardFrame.corners.length; sayCorner(); } };
+$("show-board").onchange = () => loadBoard();
+
+// ---- the sort -----------------------------------------------------------------------------
+
+function renderSort(sort) {
+  const body = $("balls").querySelector("tbody");
+  body.replaceChildren();
+  for (const b of sort.balls) {
+    const tr = document.createElement("tr");
+    tr.innerHTML = `<td><span class="swatch" style="background:${b.color}"></span>${b.color}</td><td>(${b.at_mm.map(f1).join(", ")})</td><td class="state-${b.state.replace(/ /g, "-")}">${b.state}</td>`;
+    body.appendChild(tr);
+  }
+  $("sort-counts").textContent = `${sort.sorted} sorted of ${sort.decided} decided` + (sort.running ? " — running" : (sort.summary ? " — " + sort.summary : ""));
+  const n = $("narrative");
+  const text = sort.narrative.join("\n");
+  if (n.textContent !== text) { n.textContent = text; n.scrollTop = n.scrollHeight; }
+}
+$("sort-start").onclick = () => act("arm-said", "POST", "/api/sort/start");
+$("sort-stop").onclick = () => act("arm-said", "POST", "/api/sort/stop");
+$("put-balls").onclick = () => act("arm-said", "POST", "/api/balls", { n: 4, seed: Math.floor(Math.random() * 1000) });
+
+// ---- start --------------------------------------------------------------------------------
+
+(async function start() {
+  try {
+    scene = await api("GET", "/api/scene");
+    const menu = $("teach-color");
+    for (const c of scene.classes) {
+      const o = document.createElement("option"); o.value = c; o.textContent = c; menu.appendChild(o);
+    }
+    const s = await api("GET", "/api/state");
+    $("hold-label").hidden = $("lay-label").hidden = $("balls-form").hidden = !s.hands;
+    render(s);
+  } catch (e) { $("error").textContent = e.message; }
+  connect();
+  if (seen.state && seen.state.camera) {
+    loadVision().catch((e) => say("vision-said", e.message, true));
+    frameLoop(); detectionLoop(); maskLoop();
+  }
+  refreshCalibration();
+  loadBoard();
+})();
