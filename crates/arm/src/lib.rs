@@ -369,7 +369,9 @@ impl<L: ArmLink> Arm<L> {
         samples: usize,
     ) -> Result<MoveReport, ArmError> {
         self.ready()?;
-        let q = self.measured_jp()?;
+        // Measured a hair past a limit (servo noise at a limit) is at the limit.
+        let measured = self.measured_jp()?;
+        let q = self.model.clamp_to_limits(&measured);
         let from = self.model.forward(&q);
         let line = TaskLine::new(from, *x, duration.as_secs_f64())?;
         let traj = line.joint_trajectory(&self.model, &q, samples, &self.settings.solver)?;

@@ -9,7 +9,8 @@
 //! - `POST /board?pose=random`: a person holds the board up in a new random pose in front of
 //!   the camera; `POST /board?pose=table`: the board lies on the table again;
 //! - `POST /balls?n=N&seed=S`: put N more balls (1–12) on the board;
-//! - `GET /truth`: `{"balls":[{"color","position_mm":[x,y,z],"in_bin":COLOUR|null}]}`.
+//! - `GET /truth`: `{"balls":[{"color","position_mm":[x,y,z],"in_bin":COLOUR|null}],
+//!   "arm":{"joints_deg":[…],"tool_mm":[x,y,z],"gripper":0–180}}` (the arm without sensor noise).
 //!
 //! Owns only the serving of an emulated world; the world, its firmware and its camera are the
 //! simulator's. It must not reach into the host side: clients come in through the real link
@@ -272,7 +273,18 @@ fn answer(table: &Table, request: &Request) -> Reply {
                     },
                 })
                 .collect();
-            match serde_json::to_vec(&serde_json::json!({ "balls": balls })) {
+            // The arm as the world holds it (no sensor noise), in the model's angles.
+            let (q, gripper) = match world.firmware.lock() {
+                Ok(fw) => (world.model.from_actuator(&fw.true_position()), Some(fw.gripper())),
+                Err(_) => (Default::default(), None),
+            };
+            let tool = world.model.forward(&q);
+            let arm = serde_json::json!({
+                "joints_deg": q.iter().map(|v| v.to_degrees()).collect::<Vec<_>>(),
+                "tool_mm": [tool.x, tool.y, tool.z],
+                "gripper": gripper,
+            });
+            match serde_json::to_vec(&serde_json::json!({ "balls": balls, "arm": arm })) {
                 Ok(body) => Reply::bytes(200, "application/json", body),
                 Err(e) => Reply::text(500, &e.to_string()),
             }

@@ -1,0 +1,475 @@
+//! The console's JSON API without a browser: every endpoint and every error status, the
+//! security checks, STOP during a long move (checked in the emulator's truth), a page gone,
+//! teaching and saving into a configuration file, and a whole sort.
+
+#![allow(clippy::unwrap_used)]
+
+mod common;
+
+use std::time::{Duration, Instant};
+
+use common::{Setup, ask, bench};
+use hephaestus_config::Config;
+
+fn close(a: f64, b: f64, tol: f64) -> bool {
+    (a - b).abs() <= tol
+}
+
+#[test]
+fn every_endpoint_answers_and_every_error_has_its_status() {
+    let b = bench(Setup {
+        balls: 4,
+        ..Setup::default()
+    });
+    // The page and its parts.
+    let page = b.get("/");
+    assert_eq!(page.status, 200);
+    assert!(page.text().contains("Hephaestus bench console"));
+    assert_eq!(b.get("/app.js").status, 200);
+    assert_eq!(b.get("/style.css").status, 200);
+
+    // State and scene.
+    let s = b.state();
+    assert_eq!(s["joints_deg"].as_array().unwrap().len(), 3);
+    assert_eq!(s["chain_mm"].as_array().unwrap().len(), 5);
+    assert_eq!(s["calibrated"], false);
+    assert_eq!(s["hands"], true);
+    let scene = b.get("/api/scene").json();
+    assert_eq!(scene["board_mm"].as_array().unwrap().len(), 4);
+    assert_eq!(scene["bins"].as_array().unwrap().len(), 4);
+
+    // The camera: frames (plain and drawn), detections, masks.
+    for path in ["/api/frame.jpg", "/api/frame.jpg?overlay=1"] {
+        let f = b.get(path);
+        assert_eq!(f.status, 200, "{path}");
+        assert!(f.head.contains("image/jpeg"));
+        let img = image::load_from_memory(&f.body).unwrap();
+        assert_eq!((img.width(), img.height()), (800, 600));
+    }
+    // The balls went down after the camera started: a frame after them.
+    std::thread::sleep(Duration::from_millis(300));
+    let d = b.get("/api/detections").json();
+    assert_eq!(d["balls"].as_array().unwrap().len(), 4, "{d}");
+    let red = b.get("/api/mask.png?class=red");
+    assert_eq!(red.status, 200);
+    let mask = image::load_from_memory(&red.body).unwrap().to_rgb8();
+    let lit = mask.pixels().filter(|p| p.0 != [0, 0, 0]).count();
+    assert!(lit > 300, "a red ball of r ≈ 12 px lights {lit} pixels");
+    let every = image::load_from_memory(&b.get("/api/mask.png").body)
+        .unwrap()
+        .to_rgb8();
+    assert!(every.pixels().filter(|p| p.0 != [0, 0, 0]).count() > 3 * lit);
+    assert_eq!(b.get("/api/mask.png?class=purple").status, 400);
+
+    // Vision: read, change live (a narrower red band lights fewer pixels), refuse bad bands.
+    let v = b.get("/api/vision").json();
+    let mut classes = v["classes"].clone();
+    assert_eq!(classes.as_array().unwrap().len(), 4);
+    classes[0]["min_saturation"] = 0.99.into();
+    let put = b.send(
+        "PUT",
+        "/api/vision",
+        "a",
+        &serde_json::json!({ "classes": classes }).to_string(),
+    );
+    assert_eq!(put.status, 200, "{}", put.text());
+    std::thread::sleep(Duration::from_millis(400));
+    let narrow = image::load_from_memory(&b.get("/api/mask.png?class=red").body)
+        .unwrap()
+        .to_rgb8();
+    assert!(narrow.pixels().filter(|p| p.0 != [0, 0, 0]).count() < lit / 2);
+    let mut overlapping = classes.clone();
+    overlapping[0]["hue_deg"] = serde_json::json!([335.0, 30.0]);
+    let bad = b.send(
+        "PUT",
+        "/api/vision",
+        "a",
+        &serde_json::json!({ "classes": overlapping }).to_string(),
+    );
+    assert_eq!(bad.status, 400, "{}", bad.text());
+    assert!(
+        bad.json()["error"].as_str().unwrap().contains("overlap"),
+        "{}",
+        bad.text()
+    );
+    let unsaved = b.send(
+        "PUT",
+        "/api/vision",
+        "a",
+        &serde_json::json!({ "classes": classes, "save": true }).to_string(),
+    );
+    assert_eq!(unsaved.status, 409, "no --config file: {}", unsaved.text());
+    assert_eq!(b.send("PUT", "/api/vision", "a", "{not json").status, 400);
+
+    // The arm: a jog moves the tool by its step, in the emulator's truth too.
+    let before = b.tool();
+    let jog = b.post("/api/jog", "a", r#"{"axis": "x", "step_mm": 5}"#);
+    assert_eq!(jog.status, 200, "{}", jog.text());
+    let after = jog.json()["position_mm"].clone();
+    assert!(
+        close(after[0].as_f64().unwrap(), before[0] + 5.0, 0.5),
+        "{before:?} → {after}"
+    );
+    let truth = b.truth();
+    assert!(
+        close(truth["arm"]["tool_mm"][0].as_f64().unwrap(), before[0] + 5.0, 0.5),
+        "{truth}"
+    );
+    let joint = b.post("/api/jog", "a", r#"{"joint": 1, "step_deg": 2}"#);
+    assert_eq!(joint.status, 200, "{}", joint.text());
+    for bad in [
+        r#"{"axis": "q", "step_mm": 5}"#,
+        r#"{"joint": 4, "step_deg": 2}"#,
+        r#"{"axis": "x", "step_mm": 1e9}"#,
+        r#"{"axis": "x"}"#,
+        r#"{"axis": "x", "step_mm": 5, "joint": 1}"#,
+        "[]",
+    ] {
+        let a = b.post("/api/jog", "a", bad);
+        assert_eq!(a.status, 400, "{bad}: {}", a.text());
+        assert!(a.json()["error"].is_string());
+    }
+    // Refused moves say why, with 409, and leave the arm where it was.
+    let far = b.post("/api/move", "a", r#"{"tool_mm": [1000, 0, 100]}"#);
+    assert_eq!(far.status, 409, "{}", far.text());
+    let low = b.post("/api/move", "a", r#"{"tool_mm": [100, 0, -50]}"#);
+    assert_eq!(low.status, 409);
+    assert!(
+        low.json()["error"].as_str().unwrap().contains("below the table"),
+        "{}",
+        low.text()
+    );
+    assert_eq!(b.post("/api/move", "a", r#"{"tool_mm": [1, 2]}"#).status, 400);
+    let moved = b.post("/api/move", "a", r#"{"tool_mm": [100, 0, 140]}"#);
+    assert_eq!(moved.status, 200, "{}", moved.text());
+
+    // The gripper, in the state and the truth.
+    assert_eq!(b.post("/api/gripper", "a", r#"{"closed": true}"#).status, 200);
+    assert_eq!(b.state()["gripper"], "closed");
+    assert_eq!(b.truth()["arm"]["gripper"], 0);
+    assert_eq!(b.post("/api/gripper", "a", r#"{"closed": "yes"}"#).status, 400);
+
+    // Teaching needs a configuration file; a bad lesson is bad input.
+    assert_eq!(b.post("/api/teach", "a", r#"{"what": "home"}"#).status, 409);
+    assert_eq!(b.post("/api/teach", "a", r#"{"what": "moon"}"#).status, 400);
+
+    // One client in control: another is refused (409) but may STOP.
+    let other = b.post("/api/jog", "b", r#"{"axis": "x", "step_mm": 5}"#);
+    assert_eq!(other.status, 409, "{}", other.text());
+    assert!(
+        other.json()["error"]
+            .as_str()
+            .unwrap()
+            .contains("controls the arm")
+    );
+    assert_eq!(b.post("/api/stop", "b", "").status, 200);
+    assert_eq!(b.state()["control"], "a");
+
+    // A sort before calibration is refused; the board's frame too.
+    assert_eq!(b.post("/api/sort/start", "a", "").status, 409);
+    assert_eq!(b.get("/api/board").status, 409);
+    assert_eq!(b.post("/api/sort/stop", "a", "").json()["stopping"], false);
+
+    // The simulated bench's hands.
+    assert_eq!(b.post("/api/balls", "a", r#"{"n": 0}"#).status, 400);
+    assert_eq!(
+        b.post("/api/balls", "a", r#"{"n": 1, "seed": 9}"#).json()["put"],
+        1
+    );
+
+    // Paths and methods.
+    assert_eq!(b.get("/api/nothing").status, 404);
+    assert_eq!(b.get("/api/jog").status, 405);
+    assert_eq!(b.send("DELETE", "/api/state", "a", "").status, 405);
+
+    // Streams: the first event, the first MJPEG part.
+    let events = first_bytes(b.addr, "/api/events", 64);
+    assert!(
+        events.contains("text/event-stream") && events.contains("data: {"),
+        "{events}"
+    );
+    let stream = first_bytes(b.addr, "/api/stream", 64);
+    assert!(
+        stream.contains("--frame") && stream.contains("image/jpeg"),
+        "{stream}"
+    );
+}
+
+/// The head and the first bytes of a streamed answer.
+fn first_bytes(addr: std::net::SocketAddr, path: &str, n: usize) -> String {
+    use std::io::{Read, Write};
+    let mut s = std::net::TcpStream::connect(addr).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+    write!(s, "GET {path} HTTP/1.1\r\nHost: {addr}\r\n\r\n").unwrap();
+    let mut out = Vec::new();
+    let mut buf = [0u8; 4096];
+    while out.len() < n + 200 {
+        match s.read(&mut buf) {
+            Ok(0) | Err(_) => break,
+            Ok(k) => out.extend_from_slice(&buf[..k]),
+        }
+        let text = String::from_utf8_lossy(&out);
+        if text.contains("\r\n\r\n") && text.split("\r\n\r\n").nth(1).is_some_and(|b| b.len() >= n) {
+            break;
+        }
+    }
+    String::from_utf8_lossy(&out).into_owned()
+}
+
+#[test]
+fn another_site_or_host_is_turned_away_and_a_token_guards_every_request() {
+    let b = bench(Setup {
+        token: Some("s3cret".into()),
+        ..Setup::default()
+    });
+    assert_eq!(b.get("/api/state").status, 401);
+    assert_eq!(b.get("/").status, 401);
+    assert_eq!(b.get("/api/state?token=wrong").status, 401);
+    assert_eq!(b.get("/api/state?token=s3cret").status, 200);
+    let bearer = ask(b.addr, "GET", "/api/state", &["Authorization: Bearer s3cret"], "");
+    assert_eq!(bearer.status, 200);
+    assert!(b.console.url().ends_with("/?token=s3cret"));
+    // A page of another site in the same browser: its POST carries its Origin.
+    let cross = ask(
+        b.addr,
+        "POST",
+        "/api/jog?token=s3cret",
+        &["Origin: http://evil.example", "X-Client: a"],
+        r#"{"axis": "x", "step_mm": 5}"#,
+    );
+    assert_eq!(cross.status, 403, "{}", cross.text());
+    let own = format!("Origin: http://{}", b.addr);
+    let same = ask(
+        b.addr,
+        "POST",
+        "/api/jog?token=s3cret",
+        &[&own, "X-Client: a"],
+        r#"{"axis": "x", "step_mm": 5}"#,
+    );
+    assert_eq!(same.status, 200, "{}", same.text());
+    // A name rebound to 127.0.0.1 by another site's DNS.
+    use std::io::{Read, Write};
+    let mut s = std::net::TcpStream::connect(b.addr).unwrap();
+    write!(
+        s,
+        "GET /api/state?token=s3cret HTTP/1.1\r\nHost: evil.example\r\nConnection: close\r\n\r\n"
+    )
+    .unwrap();
+    let mut answer = String::new();
+    s.read_to_string(&mut answer).unwrap();
+    assert!(answer.starts_with("HTTP/1.1 403"), "{answer}");
+    // A body past the server's limit, refused before it is read.
+    let huge = ask(
+        b.addr,
+        "POST",
+        "/api/jog?token=s3cret",
+        &["Content-Length: 100000000000"],
+        "",
+    );
+    assert!(huge.status == 413 || huge.status == 400, "{}", huge.status);
+
+    // Listening beyond loopback needs a token.
+    let config = Config::default();
+    let mut options = hephaestus_console::ConsoleOptions::new(config, "udp://127.0.0.1:9".parse().unwrap());
+    options.listen = "0.0.0.0:0".into();
+    let refused = hephaestus_console::Console::spawn(options).err().unwrap();
+    assert!(refused.to_string().contains("--token"), "{refused}");
+}
+
+/// The tool, as the emulator knows it.
+fn true_tool(b: &common::Bench) -> [f64; 3] {
+    let t = b.truth();
+    [0, 1, 2].map(|i| t["arm"]["tool_mm"][i].as_f64().unwrap())
+}
+
+#[test]
+fn stop_during_a_long_move_holds_the_arm_and_the_next_command_goes_through() {
+    let b = bench(Setup::default());
+    assert_eq!(
+        b.post("/api/move", "a", r#"{"tool_mm": [60, 120, 60]}"#).status,
+        200
+    );
+    let mover = {
+        let addr = b.addr;
+        std::thread::spawn(move || {
+            ask(
+                addr,
+                "POST",
+                "/api/move",
+                &["X-Client: a"],
+                r#"{"tool_mm": [60, -120, 60]}"#,
+            )
+        })
+    };
+    // Under way: the tool has left where it was.
+    let start = true_tool(&b);
+    let t = Instant::now();
+    while (true_tool(&b)[1] - start[1]).abs() < 20.0 && t.elapsed() < Duration::from_secs(5) {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let clicked = Instant::now();
+    assert_eq!(b.post("/api/stop", "b", "").status, 200);
+    // Halted: the truth stops changing (two readings 50 ms apart within 0.5 mm).
+    let mut last = true_tool(&b);
+    let halted = loop {
+        std::thread::sleep(Duration::from_millis(50));
+        let now = true_tool(&b);
+        let still = (0..3).all(|i| (now[i] - last[i]).abs() < 0.5);
+        last = now;
+        if still || clicked.elapsed() > Duration::from_secs(3) {
+            break clicked.elapsed();
+        }
+    };
+    assert!(halted < Duration::from_secs(1), "halted {halted:?} after STOP");
+    let answered = mover.join().unwrap();
+    assert_eq!(answered.status, 409, "{}", answered.text());
+    assert!(answered.text().contains("stopped"), "{}", answered.text());
+    // Well short of the goal, and it stays there.
+    assert!(last[1] > -100.0, "{last:?}");
+    std::thread::sleep(Duration::from_millis(500));
+    let later = true_tool(&b);
+    assert!((later[1] - last[1]).abs() < 1.0, "{last:?} → {later:?}");
+    // The next command goes through a new connection.
+    let jog = b.post("/api/jog", "a", r#"{"axis": "z", "step_mm": 5}"#);
+    assert_eq!(jog.status, 200, "{}", jog.text());
+}
+
+#[test]
+fn the_controlling_page_gone_stops_the_arm_and_frees_control() {
+    use std::io::{Read, Write};
+    let b = bench(Setup::default());
+    assert_eq!(
+        b.post("/api/move", "page", r#"{"tool_mm": [60, 120, 60]}"#)
+            .status,
+        200
+    );
+    let mut events = std::net::TcpStream::connect(b.addr).unwrap();
+    write!(
+        events,
+        "GET /api/events?client=page HTTP/1.1\r\nHost: {}\r\n\r\n",
+        b.addr
+    )
+    .unwrap();
+    let mut buf = [0u8; 512];
+    assert!(events.read(&mut buf).unwrap() > 0);
+    assert_eq!(b.post("/api/control", "page", "").status, 200);
+    let mover = {
+        let addr = b.addr;
+        std::thread::spawn(move || {
+            ask(
+                addr,
+                "POST",
+                "/api/move",
+                &["X-Client: page"],
+                r#"{"tool_mm": [60, -120, 60]}"#,
+            )
+        })
+    };
+    std::thread::sleep(Duration::from_millis(300));
+    // The tab closes.
+    drop(events);
+    let closed = Instant::now();
+    let answered = mover.join().unwrap();
+    let after = closed.elapsed();
+    assert_eq!(answered.status, 409, "{}", answered.text());
+    // Stopped (409), not arrived: the page's going cut the move short.
+    assert!(
+        after < Duration::from_millis(2500),
+        "stopped {after:?} after the page went"
+    );
+    let s = b.state();
+    assert!(s["control"].is_null(), "{s}");
+    let narrative = s["sort"]["narrative"].to_string();
+    assert!(narrative.contains("went away"), "{narrative}");
+    // Another client may take over.
+    assert_eq!(
+        b.post("/api/jog", "other", r#"{"axis": "z", "step_mm": 5}"#)
+            .status,
+        200
+    );
+}
+
+#[test]
+fn teaching_and_saved_bands_go_into_the_configuration_file_keeping_its_comments() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("hephaestus.toml");
+    std::fs::write(&path, Config::default().to_commented_toml()).unwrap();
+    let b = bench(Setup {
+        config_path: Some(path.clone()),
+        ..Setup::default()
+    });
+    assert_eq!(
+        b.post("/api/move", "a", r#"{"tool_mm": [110, 10, 120]}"#).status,
+        200
+    );
+    let taught = b.post("/api/teach", "a", r#"{"what": "home"}"#);
+    assert_eq!(taught.status, 200, "{}", taught.text());
+    assert_eq!(taught.json()["key"], "sorter.home_mm");
+    let home = Config::load(&path).unwrap().sorter.home_mm;
+    assert!(
+        close(home[0], 110.0, 1.0) && close(home[2], 120.0, 1.0),
+        "{home:?}"
+    );
+    let bin = b.post("/api/teach", "a", r#"{"what": "bin", "color": "red"}"#);
+    assert_eq!(bin.status, 200, "{}", bin.text());
+    // A bin of no [vision] class makes no valid file: refused, nothing written.
+    let before = std::fs::read_to_string(&path).unwrap();
+    let purple = b.post("/api/teach", "a", r#"{"what": "bin", "color": "purple"}"#);
+    assert_eq!(purple.status, 409, "{}", purple.text());
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), before);
+
+    let mut classes = b.get("/api/vision").json()["classes"].clone();
+    classes[2]["min_saturation"] = 0.5.into();
+    let saved = b.send(
+        "PUT",
+        "/api/vision",
+        "a",
+        &serde_json::json!({ "classes": classes, "save": true }).to_string(),
+    );
+    assert_eq!(saved.status, 200, "{}", saved.text());
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert!(text.contains("# Hue band [from, to]"), "the comments stay");
+    assert_eq!(Config::load(&path).unwrap().vision.classes[2].min_saturation, 0.5);
+}
+
+#[test]
+#[ignore = "a whole sort on the wall clock: about 30 s"]
+fn a_calibrated_console_sorts_four_balls_and_tells_each_ones_state() {
+    let b = bench(Setup {
+        calibrate: true,
+        balls: 4,
+        ..Setup::default()
+    });
+    assert_eq!(b.state()["calibrated"], true);
+    let frame = b.get("/api/board").json();
+    assert!(frame["origin"][0].as_f64().is_some(), "{frame}");
+    assert_eq!(frame["corners"].as_array().unwrap().len(), 5);
+    let started = b.post("/api/sort/start", "a", "");
+    assert_eq!(started.status, 200, "{}", started.text());
+    // Another client cannot start one too, or move the arm meanwhile.
+    assert_eq!(b.post("/api/sort/start", "b", "").status, 409);
+    assert_eq!(
+        b.post("/api/jog", "a", r#"{"axis": "x", "step_mm": 5}"#).status,
+        409
+    );
+    let t = Instant::now();
+    let s = loop {
+        let s = b.state();
+        if s["sort"]["running"] == false && s["sort"]["summary"].is_string() {
+            break s;
+        }
+        assert!(t.elapsed() < Duration::from_secs(120), "{s}");
+        std::thread::sleep(Duration::from_millis(200));
+    };
+    assert_eq!(s["sort"]["sorted"], 4, "{s}");
+    let balls = s["sort"]["balls"].as_array().unwrap();
+    assert_eq!(balls.len(), 4, "{s}");
+    assert!(balls.iter().all(|ball| ball["state"] == "in bin"), "{s}");
+    assert_eq!(s["sort"]["summary"], "sorted 4 of 4");
+    let truth = b.truth();
+    let in_bins = truth["balls"].as_array().unwrap().iter();
+    assert!(
+        in_bins.clone().all(|ball| ball["in_bin"] == ball["color"]),
+        "{truth}"
+    );
+}
