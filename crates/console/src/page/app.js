@@ -97,6 +97,11 @@ function drawFigures(s) {
     const h = b.half_size_mm;
     el("rect", { x: x - h, y: y - h, width: 2 * h, height: 2 * h, fill: `rgb(${b.rgb.join(",")})`, opacity: 0.7 }, top);
   }
+  for (const ball of s.sort.balls) {
+    if (ball.state === "in bin") continue;
+    const [x, y] = T(ball.at_mm);
+    el("circle", { cx: x, cy: y, r: 10, fill: ball.color, stroke: "#333" }, top);
+  }
   const chain = s.chain_mm.map(T);
   el("polyline", { points: chain.map((p) => p.join(",")).join(" "), fill: "none", stroke: "#263238", "stroke-width": 6, "stroke-linecap": "round" }, top);
   const tool = chain[chain.length - 1];
