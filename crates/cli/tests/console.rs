@@ -26,7 +26,11 @@ use serde_json::{Value, json};
 
 /// A free loopback port (bound and let go).
 fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port()
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
 }
 
 /// chromedriver on a port of its own, ended by its id when dropped.
@@ -41,7 +45,10 @@ fn chromedriver() -> (Running, String) {
     let running = Running(child);
     let t = Instant::now();
     while TcpStream::connect(("127.0.0.1", port)).is_err() {
-        assert!(t.elapsed() < Duration::from_secs(20), "chromedriver did not start");
+        assert!(
+            t.elapsed() < Duration::from_secs(20),
+            "chromedriver did not start"
+        );
         std::thread::sleep(Duration::from_millis(50));
     }
     (running, format!("http://127.0.0.1:{port}"))
@@ -135,7 +142,12 @@ fn http(method: &str, url: &str, body: &str) -> (u16, Vec<u8>) {
     let mut raw = Vec::new();
     s.read_to_end(&mut raw).unwrap();
     let split = raw.windows(4).position(|w| w == b"\r\n\r\n").unwrap();
-    let status = String::from_utf8_lossy(&raw[..split]).split_whitespace().nth(1).unwrap().parse().unwrap();
+    let status = String::from_utf8_lossy(&raw[..split])
+        .split_whitespace()
+        .nth(1)
+        .unwrap()
+        .parse()
+        .unwrap();
     (status, raw[split + 4..].to_vec())
 }
 
@@ -161,7 +173,12 @@ fn lit_pixels(c: &ConsoleProcess, class: &str) -> usize {
 }
 
 /// Wait (bounded) until `ok` holds of what `read` gives.
-async fn until<T: std::fmt::Debug>(what: &str, limit: Duration, mut read: impl AsyncFnMut() -> T, ok: impl Fn(&T) -> bool) -> T {
+async fn until<T: std::fmt::Debug>(
+    what: &str,
+    limit: Duration,
+    mut read: impl AsyncFnMut() -> T,
+    ok: impl Fn(&T) -> bool,
+) -> T {
     let t = Instant::now();
     loop {
         let v = read().await;
@@ -200,7 +217,12 @@ async fn screenshot(page: &Client, name: &str) {
 
 /// The picture updates: frames shown go up over two seconds.
 async fn picture_updates(page: &Client) {
-    let shown = || async { js(page, "return window.hephaestus.framesShown").await.as_u64().unwrap_or(0) };
+    let shown = || async {
+        js(page, "return window.hephaestus.framesShown")
+            .await
+            .as_u64()
+            .unwrap_or(0)
+    };
     let first = until("the first frames", Duration::from_secs(30), shown, |n| *n >= 2).await;
     tokio::time::sleep(Duration::from_secs(2)).await;
     let later = shown().await;
@@ -211,7 +233,13 @@ async fn picture_updates(page: &Client) {
 async fn jog_moves_by_the_step(page: &Client, tool: impl Fn() -> [f64; 3]) {
     let before = tool();
     click(page, "#jog-x").await;
-    until("the jog's answer", Duration::from_secs(20), || text(page, "arm-said"), |t| t.starts_with("tool at")).await;
+    until(
+        "the jog's answer",
+        Duration::from_secs(20),
+        || text(page, "arm-said"),
+        |t| t.starts_with("tool at"),
+    )
+    .await;
     let after = tool();
     assert!((after[0] - before[0] - 5.0).abs() < 0.6, "{before:?} → {after:?}");
     assert!((after[1] - before[1]).abs() < 0.6 && (after[2] - before[2]).abs() < 0.6);
@@ -220,16 +248,31 @@ async fn jog_moves_by_the_step(page: &Client, tool: impl Fn() -> [f64; 3]) {
 /// A second page cannot move the arm: its jog is refused, the tool stays.
 async fn a_second_client_cannot_move_the_arm(second: &Client, url: &str, tool: impl Fn() -> [f64; 3]) {
     second.goto(url).await.unwrap();
-    until("the second page's state", Duration::from_secs(20), || js(second, "return window.hephaestus.events"), |n| n.as_u64().unwrap_or(0) > 2).await;
+    until(
+        "the second page's state",
+        Duration::from_secs(20),
+        || js(second, "return window.hephaestus.events"),
+        |n| n.as_u64().unwrap_or(0) > 2,
+    )
+    .await;
     let before = tool();
     click(second, "#jog-x").await;
-    let said = until("the refusal", Duration::from_secs(10), || text(second, "arm-said"), |t| !t.is_empty()).await;
+    let said = until(
+        "the refusal",
+        Duration::from_secs(10),
+        || text(second, "arm-said"),
+        |t| !t.is_empty(),
+    )
+    .await;
     assert!(said.contains("controls the arm"), "{said}");
     let badge = text(second, "control").await;
     assert!(badge.starts_with("watching"), "{badge}");
     tokio::time::sleep(Duration::from_millis(500)).await;
     let after = tool();
-    assert!((0..3).all(|i| (after[i] - before[i]).abs() < 0.5), "{before:?} → {after:?}");
+    assert!(
+        (0..3).all(|i| (after[i] - before[i]).abs() < 0.5),
+        "{before:?} → {after:?}"
+    );
 }
 
 fn tool_of(v: &Value) -> [f64; 3] {
@@ -246,8 +289,18 @@ async fn the_console_in_a_browser_on_the_simulated_bench() {
     let c = console(Some(&config), &[]);
     // Calibrated by the simulated person, balls put down.
     let t = Instant::now();
-    while !(state(&c)["calibrated"] == true && c.said.lock().unwrap().iter().any(|l| l.contains("balls put down"))) {
-        assert!(t.elapsed() < Duration::from_secs(120), "{:?}", c.said.lock().unwrap());
+    while !(state(&c)["calibrated"] == true
+        && c.said
+            .lock()
+            .unwrap()
+            .iter()
+            .any(|l| l.contains("balls put down")))
+    {
+        assert!(
+            t.elapsed() < Duration::from_secs(120),
+            "{:?}",
+            c.said.lock().unwrap()
+        );
         std::thread::sleep(Duration::from_millis(200));
     }
     let page = browser(&driver_url, &dir.join("profile-a")).await;
@@ -255,59 +308,125 @@ async fn the_console_in_a_browser_on_the_simulated_bench() {
     picture_updates(&page).await;
 
     // A slider changes the mask: red's least saturation up to 0.99 leaves few red pixels.
-    until("the bands", Duration::from_secs(20), || js(&page, "return document.querySelectorAll('.class-row').length"), |n| n.as_u64() == Some(4)).await;
+    until(
+        "the bands",
+        Duration::from_secs(20),
+        || js(&page, "return document.querySelectorAll('.class-row').length"),
+        |n| n.as_u64() == Some(4),
+    )
+    .await;
     let before = lit_pixels(&c, "red");
     assert!(before > 300, "{before}");
     js(&page, "const s = document.getElementById('band-red-min_saturation'); s.value = 0.99; s.dispatchEvent(new Event('input')); return true").await;
-    until("the bands applied", Duration::from_secs(10), || text(&page, "vision-said"), |t| t.contains("applied")).await;
+    until(
+        "the bands applied",
+        Duration::from_secs(10),
+        || text(&page, "vision-said"),
+        |t| t.contains("applied"),
+    )
+    .await;
     tokio::time::sleep(Duration::from_millis(500)).await;
     let after = lit_pixels(&c, "red");
     assert!(after < before / 2, "{before} → {after} red pixels");
     js(&page, "const s = document.getElementById('band-red-min_saturation'); s.value = 0.3; s.dispatchEvent(new Event('input')); return true").await;
-    until("the bands back", Duration::from_secs(10), || async { lit_pixels(&c, "red") }, |n| *n > before / 2).await;
+    until(
+        "the bands back",
+        Duration::from_secs(10),
+        || async { lit_pixels(&c, "red") },
+        |n| *n > before / 2,
+    )
+    .await;
 
     jog_moves_by_the_step(&page, || tool_of(&state(&c))).await;
 
     // Teach writes the config.
     let home_before = hephaestus_config::Config::load(&config).unwrap().sorter.home_mm;
     click(&page, "#teach-home").await;
-    until("the lesson", Duration::from_secs(20), || text(&page, "arm-said"), |t| t.contains("written to")).await;
+    until(
+        "the lesson",
+        Duration::from_secs(20),
+        || text(&page, "arm-said"),
+        |t| t.contains("written to"),
+    )
+    .await;
     let home = hephaestus_config::Config::load(&config).unwrap().sorter.home_mm;
     let tool = tool_of(&state(&c));
     assert_ne!(home, home_before);
-    assert!((0..3).all(|i| (home[i] - tool[i]).abs() < 1.0), "{home:?} vs {tool:?}");
-    assert!(std::fs::read_to_string(&config).unwrap().contains("# Hue band"), "comments kept");
+    assert!(
+        (0..3).all(|i| (home[i] - tool[i]).abs() < 1.0),
+        "{home:?} vs {tool:?}"
+    );
+    assert!(
+        std::fs::read_to_string(&config).unwrap().contains("# Hue band"),
+        "comments kept"
+    );
 
     // The board's frame on the live picture.
-    page.find(Locator::Id("show-board")).await.unwrap().click().await.unwrap();
-    until("the board's corners", Duration::from_secs(10), || text(&page, "corner-said"), |t| t.starts_with("corner (0, 0)")).await;
+    page.find(Locator::Id("show-board"))
+        .await
+        .unwrap()
+        .click()
+        .await
+        .unwrap();
+    until(
+        "the board's corners",
+        Duration::from_secs(10),
+        || text(&page, "corner-said"),
+        |t| t.starts_with("corner (0, 0)"),
+    )
+    .await;
     screenshot(&page, "console.png").await;
 
-    a_second_client_cannot_move_the_arm(&browser(&driver_url, &dir.join("profile-b")).await, &c.url, || tool_of(&state(&c))).await;
+    a_second_client_cannot_move_the_arm(
+        &browser(&driver_url, &dir.join("profile-b")).await,
+        &c.url,
+        || tool_of(&state(&c)),
+    )
+    .await;
 
     // A sort, 4/4, its narrative on the page.
     click(&page, "#sort-start").await;
-    let counts = until("the sort", Duration::from_secs(150), || text(&page, "sort-counts"), |t| t.contains("sorted 4 of 4") || t.contains("stopped")).await;
+    let counts = until(
+        "the sort",
+        Duration::from_secs(150),
+        || text(&page, "sort-counts"),
+        |t| t.contains("sorted 4 of 4") || t.contains("stopped"),
+    )
+    .await;
     assert!(counts.contains("4 sorted of 4 decided"), "{counts}");
     let narrative = text(&page, "narrative").await;
     assert!(narrative.matches("left the board").count() >= 3, "{narrative}");
     // Read in one go: the table is drawn again with every state event.
-    let rows = js(&page, "return [...document.querySelectorAll('#balls tbody tr')].map(r => r.textContent)").await;
+    let rows = js(
+        &page,
+        "return [...document.querySelectorAll('#balls tbody tr')].map(r => r.textContent)",
+    )
+    .await;
     let rows = rows.as_array().unwrap();
     assert_eq!(rows.len(), 4, "{rows:?}");
-    assert!(rows.iter().all(|r| r.as_str().unwrap().ends_with("in bin")), "{rows:?}");
+    assert!(
+        rows.iter().all(|r| r.as_str().unwrap().ends_with("in bin")),
+        "{rows:?}"
+    );
     screenshot(&page, "console-sorted.png").await;
     page.close().await.unwrap();
 
     // Ctrl-C: the arm stops, the console ends with 130.
     let ConsoleProcess { mut running, .. } = c;
-    nix::sys::signal::kill(nix::unistd::Pid::from_raw(running.0.id() as i32), nix::sys::signal::Signal::SIGINT).unwrap();
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(running.0.id() as i32),
+        nix::sys::signal::Signal::SIGINT,
+    )
+    .unwrap();
     let t = Instant::now();
     let status = loop {
         if let Some(s) = running.0.try_wait().unwrap() {
             break s;
         }
-        assert!(t.elapsed() < Duration::from_secs(10), "the console did not end on SIGINT");
+        assert!(
+            t.elapsed() < Duration::from_secs(10),
+            "the console did not end on SIGINT"
+        );
         std::thread::sleep(Duration::from_millis(50));
     };
     assert_eq!(status.code(), Some(130));
@@ -329,7 +448,15 @@ async fn the_console_in_a_browser_against_the_emulated_workstation() {
     let truth_url = format!("http://127.0.0.1:{http_port}/truth");
     let truth_tool = || tool_of(&get_json(&truth_url)["arm"]);
     let (_driver, driver_url) = chromedriver();
-    let c = console(None, &["--link", &format!("udp://127.0.0.1:{udp}"), "--camera-url", &camera]);
+    let c = console(
+        None,
+        &[
+            "--link",
+            &format!("udp://127.0.0.1:{udp}"),
+            "--camera-url",
+            &camera,
+        ],
+    );
     let page = browser(&driver_url, &dir.join("profile")).await;
     page.goto(&c.url).await.unwrap();
     picture_updates(&page).await;
@@ -348,11 +475,23 @@ async fn the_console_in_a_browser_against_the_emulated_workstation() {
     fill("my", "120").await;
     fill("mz", "60").await;
     click(&page, "#move").await;
-    until("the first move", Duration::from_secs(20), || text(&page, "arm-said"), |t| t.starts_with("arrived")).await;
+    until(
+        "the first move",
+        Duration::from_secs(20),
+        || text(&page, "arm-said"),
+        |t| t.starts_with("arrived"),
+    )
+    .await;
     fill("my", "-120").await;
     let start = truth_tool();
     click(&page, "#move").await;
-    until("the long move under way", Duration::from_secs(10), || async { truth_tool() }, |p| (p[1] - start[1]).abs() > 20.0).await;
+    until(
+        "the long move under way",
+        Duration::from_secs(10),
+        || async { truth_tool() },
+        |p| (p[1] - start[1]).abs() > 20.0,
+    )
+    .await;
     let clicked = Instant::now();
     click(&page, "#stop").await;
     let mut last = truth_tool();
@@ -364,16 +503,31 @@ async fn the_console_in_a_browser_against_the_emulated_workstation() {
         if still {
             break;
         }
-        assert!(clicked.elapsed() < Duration::from_secs(3), "still moving {:?} after STOP", clicked.elapsed());
+        assert!(
+            clicked.elapsed() < Duration::from_secs(3),
+            "still moving {:?} after STOP",
+            clicked.elapsed()
+        );
     }
     assert!(last[1] > -100.0, "halted at {last:?}, short of y = -120");
     tokio::time::sleep(Duration::from_millis(500)).await;
     let later = truth_tool();
     assert!((later[1] - last[1]).abs() < 1.0, "{last:?} → {later:?}");
-    let said = until("the move's end", Duration::from_secs(10), || text(&page, "arm-said"), |t| t.contains("stopped")).await;
+    let said = until(
+        "the move's end",
+        Duration::from_secs(10),
+        || text(&page, "arm-said"),
+        |t| t.contains("stopped"),
+    )
+    .await;
     assert!(said.contains("stopped"), "{said}");
     screenshot(&page, "console-emulated.png").await;
 
-    a_second_client_cannot_move_the_arm(&browser(&driver_url, &dir.join("profile-b")).await, &c.url, truth_tool).await;
+    a_second_client_cannot_move_the_arm(
+        &browser(&driver_url, &dir.join("profile-b")).await,
+        &c.url,
+        truth_tool,
+    )
+    .await;
     page.close().await.unwrap();
 }

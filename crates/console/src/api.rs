@@ -163,6 +163,7 @@ fn route(shared: &Shared, request: &Request) -> Answer {
             lock(&shared.calibrating)?.clear();
             calibration_view(shared)
         }
+        ("GET", p) if p.starts_with("/api/plots/") => plot(shared, &p["/api/plots/".len()..]),
         (_, p) if known(p) => Err(ApiError::new(
             405,
             &format!("{} is not answered at {p}", request.method),
@@ -204,7 +205,7 @@ fn known(path: &str) -> bool {
         "/api/calibration",
         "/api/calibration/capture",
     ];
-    PATHS.contains(&path) || path.starts_with("/api/calibration/")
+    PATHS.contains(&path) || path.starts_with("/api/calibration/") || path.starts_with("/api/plots/")
 }
 
 /// What the stick figures are drawn among: the board's corners and the bins (robot frame, mm),
@@ -244,6 +245,16 @@ fn scene(shared: &Shared) -> Answer {
         "classes": classes,
         "home_mm": config.sorter.home_mm,
     })))
+}
+
+/// One of the last sort's pictures.
+fn plot(shared: &Shared, name: &str) -> Answer {
+    let plots = lock(&shared.plots)?;
+    let (_, png) = plots
+        .iter()
+        .find(|(n, _)| n == name)
+        .ok_or_else(|| ApiError::new(404, &format!("no picture `{name}` of the last sort")))?;
+    Ok(Reply::bytes(200, "image/png", png.to_vec()))
 }
 
 fn lock<T>(m: &std::sync::Mutex<T>) -> Result<std::sync::MutexGuard<'_, T>, ApiError> {
@@ -343,10 +354,21 @@ fn stream(shared: &Shared, request: &Request) -> Answer {
     ))
 }
 
+/// The newest frame's detections; once calibrated, each ball's place in the robot frame too
+/// (height-corrected, as the sort locates it).
 fn detections(shared: &Shared) -> Answer {
     let l = latest(shared)?;
     let mut v = serde_json::to_value(&*l.detections).unwrap_or(Value::Null);
     v["frame"] = json!(l.seq);
+    let calibration = *lock(&shared.calibration)?;
+    if let (Some(c), Some(balls)) = (calibration, v["balls"].as_array_mut()) {
+        let geometry = lock(&shared.config)?.workspace;
+        for (ball, found) in balls.iter_mut().zip(&l.detections.balls) {
+            let px = nalgebra::Vector2::new(found.pixel[0], found.pixel[1]);
+            let at = geometry.locate(&c.camera, &c.pose, &px, geometry.ball_radius_mm);
+            ball["robot_mm"] = json!(at.map(|(_, robot)| [robot.x, robot.y, robot.z]));
+        }
+    }
     Ok(json_reply(&v))
 }
 

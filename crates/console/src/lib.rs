@@ -159,6 +159,8 @@ pub(crate) struct Shared {
     /// An order is with the arm's thread (set by the request that sends it, cleared by the
     /// thread when it is done).
     pub(crate) working: Arc<AtomicBool>,
+    /// The last sort's pictures (PNG), by name.
+    pub(crate) plots: Arc<Mutex<Vec<(String, Arc<Vec<u8>>)>>>,
     pub(crate) calibrating: Mutex<calibrate::Calibrating>,
     pub(crate) calibration: Arc<Mutex<Option<Calibration>>>,
     pub(crate) hands: Option<Box<dyn Hands>>,
@@ -204,6 +206,7 @@ impl Console {
         let arm = worker::open(&config, &options.link, &stop, &published)?;
         let (orders, taken) = std::sync::mpsc::channel();
         let working = Arc::new(AtomicBool::new(false));
+        let plots = Arc::new(Mutex::new(Vec::new()));
         let calibration = Arc::new(Mutex::new(options.calibration));
         let calibrating = calibrate::Calibrating::new(options.photos_dir, options.calibration);
         let mut threads = Vec::new();
@@ -222,6 +225,7 @@ impl Console {
             frames,
             calibration: calibration.clone(),
             working: working.clone(),
+            plots: plots.clone(),
         };
         threads.push(spawn_named("console-arm", move || worker.run(arm, taken))?);
         let limits = Limits {
@@ -238,6 +242,7 @@ impl Console {
             shutdown,
             control: Arc::default(),
             working,
+            plots,
             calibrating: Mutex::new(calibrating),
             calibration,
             hands: options.hands,

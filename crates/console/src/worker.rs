@@ -139,6 +139,8 @@ pub(crate) struct Worker {
     pub(crate) frames: Option<Frames>,
     pub(crate) calibration: Arc<std::sync::Mutex<Option<Calibration>>>,
     pub(crate) working: Arc<AtomicBool>,
+    /// The last sort's pictures (PNG), by name.
+    pub(crate) plots: Arc<std::sync::Mutex<Vec<(String, Arc<Vec<u8>>)>>>,
 }
 
 /// The arm behind `link`, watched.
@@ -296,7 +298,15 @@ impl Worker {
             published: &self.published,
             bins,
         };
-        let report = hephaestus_sorter::sort(arm, &mut frames, &perception, &self.config.sorter, &mut watch);
+        let mut plots = hephaestus_viz::SortPlots::default();
+        let report = hephaestus_sorter::sort(
+            arm,
+            &mut frames,
+            &perception,
+            &self.config.sorter,
+            &mut (&mut watch, &mut plots),
+        );
+        let names = self.keep_pictures(&plots, arm.model(), &perception.detector);
         let summary = match &report.stop_reason {
             Some(why) => format!("stopped: {why}; {} of {} sorted", report.sorted, report.total),
             None => format!("sorted {} of {}", report.sorted, report.total),
@@ -305,8 +315,45 @@ impl Worker {
         self.published.update(|s| {
             s.sort.running = false;
             s.sort.summary = Some(summary);
+            s.sort.plots = names;
         });
         Ok(Value::Null)
+    }
+
+    /// The sort's pictures (the joints, the tool's path, the workspace, the first look), kept
+    /// as PNGs for `GET /api/plots/NAME`; their names.
+    fn keep_pictures(
+        &self,
+        plots: &hephaestus_viz::SortPlots,
+        model: &ArmModel,
+        detector: &hephaestus_vision::Detector,
+    ) -> Vec<String> {
+        let workspace = hephaestus_viz::TopView {
+            board: Some((
+                hephaestus_camera::Board::printed(),
+                self.config.workspace.board_to_robot,
+            )),
+            bins: self.config.sorter.bins_on_table(),
+            ball_radius_mm: self.config.workspace.ball_radius_mm,
+            ..Default::default()
+        };
+        let pictures = match plots.pictures(model, detector, &workspace) {
+            Ok(p) => p,
+            Err(e) => {
+                self.published
+                    .say(format!("the sort's pictures could not be drawn: {e}"));
+                return Vec::new();
+            }
+        };
+        let kept: Vec<(String, Arc<Vec<u8>>)> = pictures
+            .iter()
+            .filter_map(|(name, image)| Some((name.to_string(), Arc::new(crate::pictures::png(image).ok()?))))
+            .collect();
+        let names = kept.iter().map(|(n, _)| n.clone()).collect();
+        if let Ok(mut store) = self.plots.lock() {
+            *store = kept;
+        }
+        names
     }
 }
 

@@ -444,6 +444,18 @@ fn a_calibrated_console_sorts_four_balls_and_tells_each_ones_state() {
     let frame = b.get("/api/board").json();
     assert!(frame["origin"][0].as_f64().is_some(), "{frame}");
     assert_eq!(frame["corners"].as_array().unwrap().len(), 5);
+    // Once calibrated, each ball seen is placed in the robot frame, where the world has it.
+    std::thread::sleep(Duration::from_millis(300));
+    let seen = b.get("/api/detections").json();
+    let truth = b.truth();
+    for ball in seen["balls"].as_array().unwrap() {
+        let at = &ball["robot_mm"];
+        let near = truth["balls"].as_array().unwrap().iter().any(|t| {
+            let d = (0..2).map(|i| t["position_mm"][i].as_f64().unwrap() - at[i].as_f64().unwrap());
+            d.map(|x| x * x).sum::<f64>().sqrt() < 5.0
+        });
+        assert!(near, "{ball} is nowhere near a ball of {truth}");
+    }
     let started = b.post("/api/sort/start", "a", "");
     assert_eq!(started.status, 200, "{}", started.text());
     // Another client cannot start one too, or move the arm meanwhile.
@@ -466,6 +478,15 @@ fn a_calibrated_console_sorts_four_balls_and_tells_each_ones_state() {
     assert_eq!(balls.len(), 4, "{s}");
     assert!(balls.iter().all(|ball| ball["state"] == "in bin"), "{s}");
     assert_eq!(s["sort"]["summary"], "sorted 4 of 4");
+    // The sort's pictures, served.
+    let plots = s["sort"]["plots"].as_array().unwrap();
+    assert!(plots.iter().any(|p| p == "joints.png"), "{plots:?}");
+    for name in plots {
+        let png = b.get(&format!("/api/plots/{}", name.as_str().unwrap()));
+        assert_eq!(png.status, 200);
+        assert!(image::load_from_memory(&png.body).is_ok());
+    }
+    assert_eq!(b.get("/api/plots/nothing.png").status, 404);
     let truth = b.truth();
     let in_bins = truth["balls"].as_array().unwrap().iter();
     assert!(

@@ -97,9 +97,10 @@ function drawFigures(s) {
     const h = b.half_size_mm;
     el("rect", { x: x - h, y: y - h, width: 2 * h, height: 2 * h, fill: `rgb(${b.rgb.join(",")})`, opacity: 0.7 }, top);
   }
-  for (const ball of s.sort.balls) {
-    if (ball.state === "in bin") continue;
-    const [x, y] = T(ball.at_mm);
+  // The balls the camera sees now, where the calibration puts them.
+  for (const ball of (detections ? detections.balls : [])) {
+    if (!ball.robot_mm) continue;
+    const [x, y] = T(ball.robot_mm);
     el("circle", { cx: x, cy: y, r: 10, fill: ball.color, stroke: "#333" }, top);
   }
   const chain = s.chain_mm.map(T);
@@ -435,6 +436,18 @@ function renderSort(sort) {
     body.appendChild(tr);
   }
   $("sort-counts").textContent = `${sort.sorted} sorted of ${sort.decided} decided` + (sort.running ? " — running" : (sort.summary ? " — " + sort.summary : ""));
+  const plots = $("plots");
+  const shown = [...plots.children].map((i) => i.dataset.name).join(",");
+  if (!sort.running && shown !== sort.plots.join(",")) {
+    plots.replaceChildren();
+    for (const name of sort.plots) {
+      const img = document.createElement("img");
+      img.dataset.name = name;
+      img.alt = name;
+      img.src = url("/api/plots/" + name + "?at=" + Date.now());
+      plots.appendChild(img);
+    }
+  }
   const n = $("narrative");
   const text = sort.narrative.join("\n");
   if (n.textContent !== text) { n.textContent = text; n.scrollTop = n.scrollHeight; }
