@@ -14,6 +14,9 @@ use image::RgbImage;
 /// How long a sort waits for a frame before it says the camera is gone.
 const FRAME_WAIT: Duration = Duration::from_secs(5);
 
+/// An encoded picture, shared by every request for it.
+pub(crate) type Encoded = Arc<Vec<u8>>;
+
 /// A frame and what was found in it.
 #[derive(Clone)]
 pub(crate) struct Latest {
@@ -22,7 +25,7 @@ pub(crate) struct Latest {
     pub(crate) frame: Arc<RgbImage>,
     pub(crate) detections: Arc<Detections>,
     /// The JPEGs of this frame, plain and with the detections drawn, once asked for.
-    jpeg: [Arc<Mutex<Option<Arc<Vec<u8>>>>>; 2],
+    jpeg: [Arc<Mutex<Option<Encoded>>>; 2],
 }
 
 /// The camera's side of the console, shared by its thread and every request.

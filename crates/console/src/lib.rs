@@ -64,9 +64,9 @@ pub enum ConsoleError {
         /// What the system said.
         source: std::io::Error,
     },
-    /// A non-loopback address without a token.
-    #[error("{0} is not a loopback address: give --token (every request must then carry it)")]
-    NeedsToken(String),
+    /// A non-loopback address, and no token given nor one to be made up.
+    #[error("{0} is not a loopback address and no token could be made up ({1}): give --token")]
+    NeedsToken(String, #[source] std::io::Error),
     /// The `[vision]` section is invalid.
     #[error(transparent)]
     Vision(#[from] hephaestus_vision::VisionError),
@@ -92,7 +92,8 @@ pub trait Hands: Send + Sync {
 pub struct ConsoleOptions {
     /// Where to listen (`127.0.0.1:8000`; port 0: any free one).
     pub listen: String,
-    /// The token every request must carry; needed for a non-loopback address.
+    /// The token every request must carry; for a non-loopback address without one, one is
+    /// made up (see [`Console::url`]).
     pub token: Option<String>,
     /// The configuration.
     pub config: Config,
@@ -160,7 +161,7 @@ pub(crate) struct Shared {
     /// thread when it is done).
     pub(crate) working: Arc<AtomicBool>,
     /// The last sort's pictures (PNG), by name.
-    pub(crate) plots: Arc<Mutex<Vec<(String, Arc<Vec<u8>>)>>>,
+    pub(crate) plots: state::Plots,
     pub(crate) calibrating: Mutex<calibrate::Calibrating>,
     pub(crate) calibration: Arc<Mutex<Option<Calibration>>>,
     pub(crate) hands: Option<Box<dyn Hands>>,
@@ -182,9 +183,13 @@ impl Console {
         let listen = options.listen.clone();
         let addr: Option<std::net::SocketAddr> = listen.parse().ok();
         let loopback = addr.is_some_and(|a| a.ip().is_loopback()) || listen.starts_with("localhost:");
-        if !loopback && options.token.is_none() {
-            return Err(ConsoleError::NeedsToken(listen));
-        }
+        // Beyond loopback every request needs a token: one nobody can guess, if none is given.
+        let token = match options.token {
+            None if !loopback => {
+                Some(made_up_token().map_err(|e| ConsoleError::NeedsToken(listen.clone(), e))?)
+            }
+            given => given,
+        };
         let config = options.config;
         let size = options
             .calibration
@@ -246,7 +251,7 @@ impl Console {
             calibrating: Mutex::new(calibrating),
             calibration,
             hands: options.hands,
-            token: options.token,
+            token,
             port: AtomicU16::new(0),
             loopback,
         });
@@ -331,6 +336,14 @@ impl Drop for Console {
     fn drop(&mut self) {
         self.end();
     }
+}
+
+/// 16 bytes of the system's randomness, in hex.
+fn made_up_token() -> std::io::Result<String> {
+    use std::io::Read;
+    let mut bytes = [0u8; 16];
+    std::fs::File::open("/dev/urandom")?.read_exact(&mut bytes)?;
+    Ok(bytes.iter().map(|b| format!("{b:02x}")).collect())
 }
 
 fn spawn_named(name: &str, f: impl FnOnce() + Send + 'static) -> Result<JoinHandle<()>, ConsoleError> {

@@ -9,6 +9,9 @@ use hephaestus_sorter::{Fate, Observer, SortEvent};
 use hephaestus_vision::BallColor;
 use serde::Serialize;
 
+/// The last sort's pictures (PNG), by name (`GET /api/plots/NAME`).
+pub(crate) type Plots = std::sync::Arc<Mutex<Vec<(String, crate::camera::Encoded)>>>;
+
 /// Narrative lines kept (the page shows the newest).
 const NARRATIVE_LINES: usize = 200;
 

@@ -140,7 +140,7 @@ pub(crate) struct Worker {
     pub(crate) calibration: Arc<std::sync::Mutex<Option<Calibration>>>,
     pub(crate) working: Arc<AtomicBool>,
     /// The last sort's pictures (PNG), by name.
-    pub(crate) plots: Arc<std::sync::Mutex<Vec<(String, Arc<Vec<u8>>)>>>,
+    pub(crate) plots: crate::state::Plots,
 }
 
 /// The arm behind `link`, watched.
@@ -249,7 +249,7 @@ impl Worker {
         report: &hephaestus_arm::MoveReport,
     ) -> Result<Value, ApiError> {
         let arrival = hephaestus_bench::arrival(arm, report).map_err(ApiError::arm)?;
-        Ok(serde_json::to_value(&arrival).unwrap_or(Value::Null))
+        Ok(serde_json::to_value(arrival).unwrap_or(Value::Null))
     }
 
     /// Run the sorter's one driver on this arm and the console's camera; the client hears at

@@ -267,13 +267,19 @@ fn another_site_or_host_is_turned_away_and_a_token_guards_every_request() {
         "",
     );
     assert!(huge.status == 413 || huge.status == 400, "{}", huge.status);
+}
 
-    // Listening beyond loopback needs a token.
-    let config = Config::default();
-    let mut options = hephaestus_console::ConsoleOptions::new(config, "udp://127.0.0.1:9".parse().unwrap());
-    options.listen = "0.0.0.0:0".into();
-    let refused = hephaestus_console::Console::spawn(options).err().unwrap();
-    assert!(refused.to_string().contains("--token"), "{refused}");
+#[test]
+fn beyond_loopback_a_token_is_made_up_and_needed() {
+    let b = bench(Setup {
+        listen: Some("0.0.0.0:0".into()),
+        ..Setup::default()
+    });
+    let url = b.console.url();
+    let token = url.split("token=").nth(1).unwrap();
+    assert_eq!(token.len(), 32, "{url}");
+    assert_eq!(b.get("/api/state").status, 401);
+    assert_eq!(b.get(&format!("/api/state?token={token}")).status, 200);
 }
 
 /// The tool, as the emulator knows it.

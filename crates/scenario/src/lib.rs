@@ -1,6 +1,7 @@
 //! The simulated workstation put to work: the whole sort in simulation (the emulated arm, the
 //! rendered camera, a calibration estimated from rendered photos, the real perception and state
-//! machine), the randomised evaluation behind `sim-eval`, and a picture of the scene.
+//! machine), the randomised evaluation behind `sim-eval`, a picture of the scene, and the bench
+//! console on the emulated workstation.
 //!
 //! Sits above the simulator and the sorter and joins them; neither knows of the other, and
 //! nothing below this crate depends on the emulator.
@@ -12,10 +13,12 @@
 //! # Ok::<(), hephaestus_scenario::ScenarioError>(())
 //! ```
 
+mod console;
 mod evaluate;
 mod overview;
 mod simulate;
 
+pub use console::{SimulatedConsole, SimulatedConsoleError, SimulatedHands, simulated_console};
 pub use evaluate::{
     Counts, EffectStats, EvalFailure, EvalReport, FrameStats, GreenStats, evaluate, scene_seed,
 };

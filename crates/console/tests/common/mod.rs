@@ -1,6 +1,6 @@
 //! A console over the emulated workstation, in this process (its firmware over UDP and its
-//! camera over HTTP on loopback, reached through the real link and camera client), and a
-//! plain HTTP client for it.
+//! camera over HTTP on loopback, reached through the real link and camera client, as
+//! `hephaestus console` runs it), and a plain HTTP client for it.
 
 #![allow(dead_code, clippy::unwrap_used)]
 
@@ -11,24 +11,9 @@ use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use hephaestus_config::Config;
-use hephaestus_console::{Console, ConsoleOptions, Hands};
-use hephaestus_webcam::CameraSource;
-use hephaestus_workstation::{Workstation, WorkstationOptions};
+use hephaestus_console::Console;
+use hephaestus_workstation::Workstation;
 use serde_json::Value;
-
-pub struct SimHands(pub Arc<Workstation>);
-
-impl Hands for SimHands {
-    fn hold_board_up(&self) {
-        self.0.hold_board_up();
-    }
-    fn lay_board_down(&self) {
-        self.0.lay_board_down();
-    }
-    fn put_balls(&self, n: usize, seed: u64) -> usize {
-        self.0.put_balls(n, seed)
-    }
-}
 
 pub struct Bench {
     pub console: Console,
@@ -43,6 +28,8 @@ pub struct Setup {
     pub token: Option<String>,
     pub calibrate: bool,
     pub balls: usize,
+    /// Where to listen (loopback, any port, when none).
+    pub listen: Option<String>,
 }
 
 pub fn bench(setup: Setup) -> Bench {
@@ -50,28 +37,13 @@ pub fn bench(setup: Setup) -> Bench {
         Some(p) => Config::load(p).unwrap(),
         None => Config::default(),
     };
-    let workstation = Arc::new(
-        Workstation::spawn(WorkstationOptions {
-            udp: "127.0.0.1:0".into(),
-            http: "127.0.0.1:0".into(),
-            seed: 3,
-            model: config.arm_model().unwrap(),
-            faults: Default::default(),
-            bins: config.sorter.bins_on_table(),
-        })
-        .unwrap(),
-    );
-    let link = format!("udp://{}", workstation.udp_addr()).parse().unwrap();
-    let mut options = ConsoleOptions::new(config, link);
-    options.listen = "127.0.0.1:0".into();
-    options.token = setup.token;
-    options.config_path = setup.config_path;
-    options.camera = Some(CameraSource::Url(format!(
-        "http://{}/frame.jpg",
-        workstation.http_addr()
-    )));
-    options.hands = Some(Box::new(SimHands(workstation.clone())));
-    let console = Console::spawn(options).unwrap();
+    let sim = hephaestus_scenario::simulated_console(config, 3, |o| {
+        o.listen = setup.listen.clone().unwrap_or_else(|| "127.0.0.1:0".into());
+        o.token = setup.token.clone();
+        o.config_path = setup.config_path.clone();
+    })
+    .unwrap();
+    let (console, workstation) = (sim.console, sim.workstation);
     if setup.calibrate {
         console.calibrate_by_hand(14).unwrap();
     }
@@ -145,12 +117,9 @@ pub fn ask(addr: SocketAddr, method: &str, path: &str, headers: &[&str], body: &
 
 fn dechunk(mut raw: &[u8]) -> Vec<u8> {
     let mut out = Vec::new();
-    loop {
-        let Some(eol) = raw.windows(2).position(|w| w == b"\r\n") else {
-            break;
-        };
+    while let Some(eol) = raw.windows(2).position(|w| w == b"\r\n") {
         let n = usize::from_str_radix(String::from_utf8_lossy(&raw[..eol]).trim(), 16).unwrap_or(0);
-        if n == 0 {
+        if n == 0 || raw.len() < eol + 4 + n {
             break;
         }
         out.extend_from_slice(&raw[eol + 2..eol + 2 + n]);
