@@ -33,16 +33,30 @@ fn free_port() -> u16 {
         .port()
 }
 
-/// chromedriver on a port of its own, ended by its id when dropped.
-fn chromedriver() -> (Running, String) {
+/// chromedriver in a process group of its own, with every browser it starts: the whole group
+/// ended by its id when dropped (a test that fails leaves no browser behind).
+struct Driver(std::process::Child);
+
+impl Drop for Driver {
+    fn drop(&mut self) {
+        let group = nix::unistd::Pid::from_raw(-(self.0.id() as i32));
+        let _ = nix::sys::signal::kill(group, nix::sys::signal::Signal::SIGKILL);
+        let _ = self.0.wait();
+    }
+}
+
+/// chromedriver on a port of its own.
+fn chromedriver() -> (Driver, String) {
+    use std::os::unix::process::CommandExt;
     let port = free_port();
     let child = std::process::Command::new("/usr/bin/chromedriver")
         .arg(format!("--port={port}"))
+        .process_group(0)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()
         .expect("chromedriver: install Debian's chromium and chromium-driver (.ci/run does)");
-    let running = Running(child);
+    let running = Driver(child);
     let t = Instant::now();
     while TcpStream::connect(("127.0.0.1", port)).is_err() {
         assert!(
