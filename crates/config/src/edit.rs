@@ -163,18 +163,7 @@ pub fn set(path: &Path, setting: &Setting) -> Result<String, ConfigError> {
         }
         Setting::BinDrop(color, p) => {
             section(&mut doc, "sorter")?;
-            let sorter = doc["sorter"].as_table_mut().expect("checked to be a table");
-            let bins = sorter
-                .entry("bins")
-                .or_insert(Item::ArrayOfTables(ArrayOfTables::new()))
-                .as_array_of_tables_mut()
-                .ok_or_else(|| {
-                    crate::document::invalid(
-                        &text,
-                        &origin,
-                        "sorter.bins: must be [[sorter.bins]] tables".into(),
-                    )
-                })?;
+            let bins = tables(&mut doc, "sorter", "bins", &text, &origin)?;
             let entry = bins
                 .iter_mut()
                 .find(|t| t.get("color").and_then(Item::as_str) == Some(color.as_str()));
@@ -205,18 +194,7 @@ pub fn set(path: &Path, setting: &Setting) -> Result<String, ConfigError> {
         }
         Setting::VisionClasses(classes) => {
             section(&mut doc, "vision")?;
-            let vision = doc["vision"].as_table_mut().expect("checked to be a table");
-            let tables = vision
-                .entry("classes")
-                .or_insert(Item::ArrayOfTables(ArrayOfTables::new()))
-                .as_array_of_tables_mut()
-                .ok_or_else(|| {
-                    crate::document::invalid(
-                        &text,
-                        &origin,
-                        "vision.classes: must be [[vision.classes]] tables".into(),
-                    )
-                })?;
+            let tables = tables(&mut doc, "vision", "classes", &text, &origin)?;
             tables.retain(|t| {
                 let name = t.get("name").and_then(Item::as_str);
                 classes.iter().any(|c| Some(c.name.as_str()) == name)
@@ -252,6 +230,29 @@ pub fn set(path: &Path, setting: &Setting) -> Result<String, ConfigError> {
     let new = format!("{bom}{new}");
     Config::parse(&new, &origin)?;
     Ok(new)
+}
+
+/// The `[[SECTION.KEY]]` tables of `doc` (made when there are none); the section is a table.
+fn tables<'d>(
+    doc: &'d mut DocumentMut,
+    section: &str,
+    key: &str,
+    text: &str,
+    origin: &str,
+) -> Result<&'d mut ArrayOfTables, ConfigError> {
+    doc[section]
+        .as_table_mut()
+        .expect("checked to be a table")
+        .entry(key)
+        .or_insert(Item::ArrayOfTables(ArrayOfTables::new()))
+        .as_array_of_tables_mut()
+        .ok_or_else(|| {
+            crate::document::invalid(
+                text,
+                origin,
+                format!("{section}.{key}: must be [[{section}.{key}]] tables"),
+            )
+        })
 }
 
 /// A measured position (mm) as a TOML array, to a hundredth of a millimetre: finer than the

@@ -36,7 +36,9 @@ fn true_y(truth: SocketAddr) -> f64 {
 }
 
 fn bench(c: &mut Criterion) {
-    let sim = hephaestus_scenario::simulated_console(Config::default(), 3, |o| o.listen = "127.0.0.1:0".into()).unwrap();
+    let sim =
+        hephaestus_scenario::simulated_console(Config::default(), 3, |o| o.listen = "127.0.0.1:0".into())
+            .unwrap();
     let (addr, truth) = (sim.console.addr(), sim.workstation.http_addr());
     sim.workstation.put_balls(4, 5);
     let frame_of = || json(addr, "/api/state")["camera"]["frame"].as_u64().unwrap_or(0);
@@ -58,7 +60,11 @@ fn bench(c: &mut Criterion) {
     group.bench_function("state_event_interval", |b| {
         b.iter_custom(|n| {
             let mut s = TcpStream::connect(addr).unwrap();
-            write!(s, "GET /api/events?client=bench-events HTTP/1.1\r\nHost: {addr}\r\n\r\n").unwrap();
+            write!(
+                s,
+                "GET /api/events?client=bench-events HTTP/1.1\r\nHost: {addr}\r\n\r\n"
+            )
+            .unwrap();
             let mut lines = BufReader::new(s).lines().map_while(Result::ok);
             lines.find(|l| l.starts_with("data:"));
             let t = Instant::now();
@@ -77,7 +83,9 @@ fn bench(c: &mut Criterion) {
             let mut total = Duration::ZERO;
             for _ in 0..n {
                 ask(addr, "POST", "/api/move", r#"{"tool_mm": [60, 120, 60]}"#);
-                let mover = std::thread::spawn(move || ask(addr, "POST", "/api/move", r#"{"tool_mm": [60, -120, 60]}"#));
+                let mover = std::thread::spawn(move || {
+                    ask(addr, "POST", "/api/move", r#"{"tool_mm": [60, -120, 60]}"#)
+                });
                 while true_y(truth) > 80.0 {
                     std::thread::sleep(Duration::from_millis(2));
                 }

@@ -15,6 +15,18 @@ fn close(a: f64, b: f64, tol: f64) -> bool {
     (a - b).abs() <= tol
 }
 
+/// `PUT /api/vision` of `classes` from client `a`, saved or not.
+fn put_classes(b: &common::Bench, classes: &serde_json::Value, save: bool) -> common::Answer {
+    let body = serde_json::json!({ "classes": classes, "save": save }).to_string();
+    b.send("PUT", "/api/vision", "a", &body)
+}
+
+/// The pixels the mask at `path` lights.
+fn lit(b: &common::Bench, path: &str) -> usize {
+    let mask = image::load_from_memory(&b.get(path).body).unwrap().to_rgb8();
+    mask.pixels().filter(|p| p.0 != [0, 0, 0]).count()
+}
+
 #[test]
 fn every_endpoint_answers_and_every_error_has_its_status() {
     let b = bench(Setup {
@@ -52,13 +64,10 @@ fn every_endpoint_answers_and_every_error_has_its_status() {
     assert_eq!(d["balls"].as_array().unwrap().len(), 4, "{d}");
     let red = b.get("/api/mask.png?class=red");
     assert_eq!(red.status, 200);
-    let mask = image::load_from_memory(&red.body).unwrap().to_rgb8();
-    let lit = mask.pixels().filter(|p| p.0 != [0, 0, 0]).count();
-    assert!(lit > 300, "a red ball of r ≈ 12 px lights {lit} pixels");
-    let every = image::load_from_memory(&b.get("/api/mask.png").body)
-        .unwrap()
-        .to_rgb8();
-    assert!(every.pixels().filter(|p| p.0 != [0, 0, 0]).count() > 3 * lit);
+    assert!(red.head.contains("image/png"));
+    let red = lit(&b, "/api/mask.png?class=red");
+    assert!(red > 300, "a red ball of r ≈ 12 px lights {red} pixels");
+    assert!(lit(&b, "/api/mask.png") > 3 * red);
     assert_eq!(b.get("/api/mask.png?class=purple").status, 400);
 
     // Vision: read, change live (a narrower red band lights fewer pixels), refuse bad bands.
@@ -66,38 +75,20 @@ fn every_endpoint_answers_and_every_error_has_its_status() {
     let mut classes = v["classes"].clone();
     assert_eq!(classes.as_array().unwrap().len(), 4);
     classes[0]["min_saturation"] = 0.99.into();
-    let put = b.send(
-        "PUT",
-        "/api/vision",
-        "a",
-        &serde_json::json!({ "classes": classes }).to_string(),
-    );
+    let put = put_classes(&b, &classes, false);
     assert_eq!(put.status, 200, "{}", put.text());
     std::thread::sleep(Duration::from_millis(400));
-    let narrow = image::load_from_memory(&b.get("/api/mask.png?class=red").body)
-        .unwrap()
-        .to_rgb8();
-    assert!(narrow.pixels().filter(|p| p.0 != [0, 0, 0]).count() < lit / 2);
+    assert!(lit(&b, "/api/mask.png?class=red") < red / 2);
     let mut overlapping = classes.clone();
     overlapping[0]["hue_deg"] = serde_json::json!([335.0, 30.0]);
-    let bad = b.send(
-        "PUT",
-        "/api/vision",
-        "a",
-        &serde_json::json!({ "classes": overlapping }).to_string(),
-    );
+    let bad = put_classes(&b, &overlapping, false);
     assert_eq!(bad.status, 400, "{}", bad.text());
     assert!(
         bad.json()["error"].as_str().unwrap().contains("overlap"),
         "{}",
         bad.text()
     );
-    let unsaved = b.send(
-        "PUT",
-        "/api/vision",
-        "a",
-        &serde_json::json!({ "classes": classes, "save": true }).to_string(),
-    );
+    let unsaved = put_classes(&b, &classes, true);
     assert_eq!(unsaved.status, 409, "no --config file: {}", unsaved.text());
     assert_eq!(b.send("PUT", "/api/vision", "a", "{not json").status, 400);
 
@@ -426,12 +417,7 @@ fn teaching_and_saved_bands_go_into_the_configuration_file_keeping_its_comments(
 
     let mut classes = b.get("/api/vision").json()["classes"].clone();
     classes[2]["min_saturation"] = 0.5.into();
-    let saved = b.send(
-        "PUT",
-        "/api/vision",
-        "a",
-        &serde_json::json!({ "classes": classes, "save": true }).to_string(),
-    );
+    let saved = put_classes(&b, &classes, true);
     assert_eq!(saved.status, 200, "{}", saved.text());
     let text = std::fs::read_to_string(&path).unwrap();
     assert!(text.contains("# Hue band [from, to]"), "the comments stay");
