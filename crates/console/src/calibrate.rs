@@ -244,21 +244,21 @@ fn toml_text(e: &hephaestus_camera::Extrinsics) -> String {
     toml::to_string(e).unwrap_or_default()
 }
 
-/// The board's frame on the live picture, from the pose in use: corner (0, 0), the ends of its
-/// x and y axes three squares out, and the corners board-to-robot asks for, each with where
-/// the configured board-to-robot transform puts it.
-pub(crate) fn board_frame(calibration: &Calibration, geometry: &WorkspaceGeometry) -> Value {
+/// The board's frame: corner (0, 0), the ends of its x and y axes three squares out, and the
+/// corners board-to-robot steps through, each with where the configured board-to-robot
+/// transform puts it; with a calibration, where each is on the live picture (px).
+pub(crate) fn board_frame(calibration: Option<&Calibration>, geometry: &WorkspaceGeometry) -> Value {
     let board = Board {
         square_mm: geometry.square_mm,
         ..Board::printed()
     };
     let pixel = |b: Vector2<f64>| {
-        let p = calibration.pose * nalgebra::Point3::new(b.x, b.y, 0.0);
-        calibration.camera.project(&p.coords).map(|px| [px.x, px.y])
+        let c = calibration?;
+        let p = c.pose * nalgebra::Point3::new(b.x, b.y, 0.0);
+        c.camera.project(&p.coords).map(|px| [px.x, px.y])
     };
     let s = geometry.square_mm;
-    let (c, r) = (board.cols - 1, board.rows - 1);
-    let corners: Vec<Value> = [(0, 0), (c, 0), (c, r), (0, r), (c / 2, r / 2)]
+    let corners: Vec<Value> = ASSISTED_CORNERS
         .into_iter()
         .map(|(i, j)| {
             let b = board.corner(i, j);
@@ -278,3 +278,8 @@ pub(crate) fn board_frame(calibration: &Calibration, geometry: &WorkspaceGeometr
         "corners": corners,
     })
 }
+
+/// The corners the board-to-robot assistant steps through: spread over the printed board as far
+/// as the arm reaches (rows 4 and 5 at its ends are beyond it), three not on a line to fix the
+/// fit and two more to check it.
+pub(crate) const ASSISTED_CORNERS: [(usize, usize); 5] = [(0, 0), (8, 0), (8, 3), (0, 3), (4, 4)];

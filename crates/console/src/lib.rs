@@ -163,6 +163,8 @@ pub(crate) struct Shared {
     /// The last sort's pictures (PNG), by name.
     pub(crate) plots: state::Plots,
     pub(crate) calibrating: Mutex<calibrate::Calibrating>,
+    /// The board corners touched with the tool tip: (column, row) and where (robot frame, mm).
+    pub(crate) touched: Mutex<Vec<([u32; 2], [f64; 3])>>,
     pub(crate) calibration: Arc<Mutex<Option<Calibration>>>,
     pub(crate) hands: Option<Box<dyn Hands>>,
     pub(crate) token: Option<String>,
@@ -249,6 +251,7 @@ impl Console {
             working,
             plots,
             calibrating: Mutex::new(calibrating),
+            touched: Mutex::new(Vec::new()),
             calibration,
             hands: options.hands,
             token,

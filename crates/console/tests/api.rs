@@ -158,7 +158,11 @@ fn every_endpoint_answers_and_every_error_has_its_status() {
 
     // A sort before calibration is refused; the board's frame too.
     assert_eq!(b.post("/api/sort/start", "a", "").status, 409);
-    assert_eq!(b.get("/api/board").status, 409);
+    let frame = b.get("/api/board").json();
+    assert!(
+        frame["origin"].is_null(),
+        "no picture before calibration: {frame}"
+    );
     assert_eq!(b.post("/api/sort/stop", "a", "").json()["stopping"], false);
 
     // The simulated bench's hands.
@@ -422,6 +426,68 @@ fn teaching_and_saved_bands_go_into_the_configuration_file_keeping_its_comments(
     let text = std::fs::read_to_string(&path).unwrap();
     assert!(text.contains("# Hue band [from, to]"), "the comments stay");
     assert_eq!(Config::load(&path).unwrap().vision.classes[2].min_saturation, 0.5);
+}
+
+#[test]
+fn the_board_to_robot_assistant_fits_the_corners_touched_and_saves_a_fit_that_holds() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("hephaestus.toml");
+    std::fs::write(&path, Config::default().to_commented_toml()).unwrap();
+    let b = bench(Setup {
+        config_path: Some(path.clone()),
+        ..Setup::default()
+    });
+    let frame = b.get("/api/board").json();
+    let corners = frame["corners"].as_array().unwrap().clone();
+    assert_eq!(corners.len(), 5);
+    assert_eq!(corners[0]["index"], serde_json::json!([0, 0]));
+    // Too few corners: no fit.
+    assert_eq!(b.post("/api/board/fit", "a", "").status, 409);
+    // The tip onto four corners where the present transform puts them, 2 mm above the board.
+    for k in &corners[..4] {
+        let p = &k["robot_mm"];
+        let target = serde_json::json!({ "tool_mm": [p[0], p[1], p[2].as_f64().unwrap() + 2.0] });
+        let moved = b.post("/api/move", "a", &target.to_string());
+        assert_eq!(moved.status, 200, "{k}: {}", moved.text());
+        let body = serde_json::json!({ "corner": k["index"] }).to_string();
+        assert_eq!(b.post("/api/board/touch", "a", &body).status, 200);
+    }
+    assert_eq!(b.get("/api/board").json()["touched"].as_array().unwrap().len(), 4);
+    let fit = b.post("/api/board/fit", "a", r#"{"save": true}"#);
+    assert_eq!(fit.status, 200, "{}", fit.text());
+    let fit = fit.json();
+    assert!(fit["worst_mm"].as_f64().unwrap() < 1.0, "{fit}");
+    let written = Config::load(&path).unwrap().workspace.board_to_robot;
+    let default = Config::default().workspace.board_to_robot;
+    // The board 2 mm lower in z, the rest as it was.
+    for r in 0..3 {
+        for c in 0..3 {
+            assert!(
+                close(written.matrix[r][c], default.matrix[r][c], 0.01),
+                "{written:?}"
+            );
+        }
+    }
+    assert!(
+        close(written.matrix[2][3], default.matrix[2][3] + 2.0, 0.5),
+        "{written:?}"
+    );
+    // A corner named wrongly (the tip on (0, 0) called (1, 0)) leaves a residual: not saved.
+    let body = serde_json::json!({ "corner": [1, 0] }).to_string();
+    let p = &corners[0]["robot_mm"];
+    let target = serde_json::json!({ "tool_mm": [p[0], p[1], p[2].as_f64().unwrap() + 2.0] });
+    assert_eq!(b.post("/api/move", "a", &target.to_string()).status, 200);
+    assert_eq!(b.post("/api/board/touch", "a", &body).status, 200);
+    let before = std::fs::read_to_string(&path).unwrap();
+    let refused = b.post("/api/board/fit", "a", r#"{"save": true, "max_residual_mm": 2}"#);
+    assert_eq!(refused.status, 409, "{}", refused.text());
+    assert!(refused.text().contains("nothing written"));
+    assert_eq!(std::fs::read_to_string(&path).unwrap(), before);
+    assert_eq!(
+        b.post("/api/board/touch", "a", r#"{"corner": [500, 0]}"#).status,
+        400
+    );
+    assert_eq!(b.post("/api/board/clear", "a", "").json()["touched"], 0);
 }
 
 #[test]

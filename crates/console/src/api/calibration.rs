@@ -30,17 +30,6 @@ pub(super) fn corners(shared: &Shared) -> Answer {
     Ok(json_reply(&v))
 }
 
-pub(super) fn board(shared: &Shared) -> Answer {
-    let calibration = lock(&shared.calibration)?.ok_or_else(|| {
-        ApiError::new(
-            409,
-            "the camera is not calibrated: the board's frame needs the intrinsics and extrinsics",
-        )
-    })?;
-    let geometry = lock(&shared.config)?.workspace;
-    Ok(json_reply(&calibrate::board_frame(&calibration, &geometry)))
-}
-
 pub(super) fn calibration_view(shared: &Shared) -> Answer {
     Ok(json_reply(&lock(&shared.calibrating)?.view()))
 }

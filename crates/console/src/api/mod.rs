@@ -15,11 +15,12 @@ use crate::worker::Job;
 use crate::{ApiError, Shared, page};
 
 mod arm;
+mod board;
 mod calibration;
 mod camera;
 
 use arm::{balls, gripper, jog, moved, order, teach};
-use calibration::{board, calibration_view, capture, corners, extrinsics, solve};
+use calibration::{calibration_view, capture, corners, extrinsics, solve};
 pub(crate) use calibration::{solve_extrinsics, solve_intrinsics, take_photo};
 use camera::{detections, frame, mask, set_vision, stream, vision};
 
@@ -152,7 +153,10 @@ fn route(shared: &Shared, request: &Request) -> Answer {
         }
         ("POST", "/api/balls") => balls(shared, request),
         ("GET", "/api/corners") => corners(shared),
-        ("GET", "/api/board") => board(shared),
+        ("GET", "/api/board") => board::board(shared),
+        ("POST", "/api/board/touch") => board::touch(shared, request),
+        ("POST", "/api/board/fit") => board::fit(shared, request),
+        ("POST", "/api/board/clear") => board::clear(shared, request),
         ("GET", "/api/calibration") => calibration_view(shared),
         ("POST", "/api/calibration/capture") => capture(shared, request),
         ("POST", "/api/calibration/solve") => solve(shared, request),
@@ -204,7 +208,10 @@ fn known(path: &str) -> bool {
         "/api/calibration",
         "/api/calibration/capture",
     ];
-    PATHS.contains(&path) || path.starts_with("/api/calibration/") || path.starts_with("/api/plots/")
+    PATHS.contains(&path)
+        || path.starts_with("/api/calibration/")
+        || path.starts_with("/api/board/")
+        || path.starts_with("/api/plots/")
 }
 
 /// What the stick figures are drawn among: the board's corners and the bins (robot frame, mm),

@@ -417,13 +417,40 @@ async function loadBoard() {
   sayCorner();
 }
 function sayCorner() {
-  if (!boardFrame) { $("corner-said").textContent = "calibrate first"; return; }
+  if (!boardFrame) { $("corner-said").textContent = "–"; return; }
   const k = boardFrame.corners[cornerIndex];
   $("corner-said").textContent = `corner (${k.index.join(", ")}): board (${k.board_mm.map(f1).join(", ")}) mm → robot (${k.robot_mm.map(f1).join(", ")}) mm`;
 }
 $("corner-prev").onclick = () => { if (boardFrame) { cornerIndex = (cornerIndex + boardFrame.corners.length - 1) % boardFrame.corners.length; sayCorner(); } };
 $("corner-next").onclick = () => { if (boardFrame) { cornerIndex = (cornerIndex + 1) % boardFrame.corners.length; sayCorner(); } };
 $("show-board").onchange = () => loadBoard();
+$("corner-go").onclick = async () => {
+  if (!boardFrame) return;
+  const k = boardFrame.corners[cornerIndex];
+  // Above it first: the last millimetres are the person's, by jogging.
+  const above = [k.robot_mm[0], k.robot_mm[1], k.robot_mm[2] + 20];
+  const r = await act("arm-said", "POST", "/api/move", { tool_mm: above });
+  if (r) say("arm-said", `20 mm above corner (${k.index.join(", ")}): jog down onto it, then record`);
+};
+$("corner-touch").onclick = async () => {
+  if (!boardFrame) return;
+  const k = boardFrame.corners[cornerIndex];
+  const r = await act("arm-said", "POST", "/api/board/touch", { corner: k.index });
+  if (r) {
+    $("board-said").textContent = `corner (${k.index.join(", ")}) at (${r.robot_mm.map(f1).join(", ")}) mm; ${r.touched} touched`;
+    $("corner-next").onclick();
+  }
+};
+async function fitBoard(save) {
+  try {
+    const r = await api("POST", "/api/board/fit", { save });
+    $("board-said").textContent = r.text + (r.saved ? `written to ${r.saved}\n` : "");
+    if (r.saved) await loadBoard();
+  } catch (e) { $("board-said").textContent = e.message; }
+}
+$("board-fit").onclick = () => fitBoard(false);
+$("board-save").onclick = () => fitBoard(true);
+$("board-clear").onclick = async () => { await act("arm-said", "POST", "/api/board/clear"); $("board-said").textContent = ""; };
 
 // ---- the sort -----------------------------------------------------------------------------
 
