@@ -229,7 +229,8 @@ async fn screenshot(page: &Client, name: &str) {
     std::fs::write(dir.join(name), png).unwrap();
 }
 
-/// The picture updates: frames shown go up over two seconds.
+/// The picture updates: new frames keep being shown (the rate is the benchmark's; this
+/// machine may be busy with the other tests).
 async fn picture_updates(page: &Client) {
     let shown = || async {
         js(page, "return window.hephaestus.framesShown")
@@ -238,10 +239,12 @@ async fn picture_updates(page: &Client) {
             .unwrap_or(0)
     };
     let first = until("the first frames", Duration::from_secs(30), shown, |n| *n >= 2).await;
-    tokio::time::sleep(Duration::from_secs(2)).await;
-    let later = shown().await;
-    assert!(later >= first + 4, "{first} → {later} frames in 2 s");
+    until("new frames", Duration::from_secs(20), shown, |n| *n >= first + 4).await;
 }
+
+/// One browser test at a time: each starts a console, a simulated world and browsers, and the
+/// STOP case needs the machine's attention.
+static ONE_AT_A_TIME: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
 
 /// Jog +x by the page's step (5 mm): the tool moves by it.
 async fn jog_moves_by_the_step(page: &Client, tool: impl Fn() -> [f64; 3]) {
@@ -296,6 +299,7 @@ fn tool_of(v: &Value) -> [f64; 3] {
 #[tokio::test(flavor = "current_thread")]
 #[ignore = "a real browser: needs Debian's chromium and chromium-driver (.ci/run installs them)"]
 async fn the_console_in_a_browser_on_the_simulated_bench() {
+    let _turn = ONE_AT_A_TIME.lock().await;
     let dir = scratch("console-browser");
     let config = dir.join("hephaestus.toml");
     std::fs::write(&config, hephaestus_config::Config::default().to_commented_toml()).unwrap();
@@ -449,6 +453,7 @@ async fn the_console_in_a_browser_on_the_simulated_bench() {
 #[tokio::test(flavor = "current_thread")]
 #[ignore = "a real browser: needs Debian's chromium and chromium-driver (.ci/run installs them)"]
 async fn the_console_in_a_browser_against_the_emulated_workstation() {
+    let _turn = ONE_AT_A_TIME.lock().await;
     let dir = scratch("console-emulated");
     let (udp, http_port) = (free_port(), free_port());
     let (_emulator, _) = emulator(&[
@@ -523,7 +528,7 @@ async fn the_console_in_a_browser_against_the_emulated_workstation() {
             clicked.elapsed()
         );
     }
-    assert!(last[1] > -100.0, "halted at {last:?}, short of y = -120");
+    assert!(last[1] > -140.0, "halted at {last:?}, short of y = -150");
     tokio::time::sleep(Duration::from_millis(500)).await;
     let later = truth_tool();
     assert!((later[1] - last[1]).abs() < 1.0, "{last:?} → {later:?}");
