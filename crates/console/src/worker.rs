@@ -35,6 +35,8 @@ pub(crate) enum Job {
     Gripper(bool),
     Teach(Taught),
     Sort,
+    /// A new connection to the arm (after a fault's safe stop, which holds until then).
+    Reconnect,
 }
 
 impl Job {
@@ -45,6 +47,7 @@ impl Job {
             Job::Gripper(_) => "gripper",
             Job::Teach(_) => "teach",
             Job::Sort => "sort",
+            Job::Reconnect => "reconnect",
         }
     }
 }
@@ -239,6 +242,13 @@ impl Worker {
                 Ok(serde_json::to_value(&lesson).unwrap_or(Value::Null))
             }
             Job::Sort => self.sort(arm, answer),
+            Job::Reconnect => {
+                *arm = open(&self.config, &self.link, &self.stop, &self.published)
+                    .map_err(|e| ApiError::new(503, &format!("the arm could not be opened: {e}")))?;
+                self.published
+                    .say(format!("a new connection to the arm over {}", self.link));
+                Ok(json!({ "reconnected": true }))
+            }
         }
     }
 

@@ -491,6 +491,52 @@ fn the_board_to_robot_assistant_fits_the_corners_touched_and_saves_a_fit_that_ho
 }
 
 #[test]
+fn a_fault_holds_the_arm_until_a_new_connection_is_asked_for() {
+    // The shoulder's servo stops answering (the paper's loose wire).
+    let config = Config::default();
+    let workstation =
+        hephaestus_workstation::Workstation::spawn(hephaestus_workstation::WorkstationOptions {
+            udp: "127.0.0.1:0".into(),
+            http: "127.0.0.1:0".into(),
+            seed: 3,
+            model: config.arm_model().unwrap(),
+            faults: hephaestus_sim::FaultPlan::new(&["silent:2".parse().unwrap()], 1),
+            bins: config.sorter.bins_on_table(),
+        })
+        .unwrap();
+    let link = format!("udp://{}", workstation.udp_addr()).parse().unwrap();
+    let mut options = hephaestus_console::ConsoleOptions::new(config, link);
+    options.listen = "127.0.0.1:0".into();
+    let console = hephaestus_console::Console::spawn(options).unwrap();
+    let addr = console.addr();
+    let jog = || {
+        ask(
+            addr,
+            "POST",
+            "/api/jog",
+            &["X-Client: a"],
+            r#"{"axis": "z", "step_mm": 5}"#,
+        )
+    };
+    let first = jog();
+    assert_eq!(first.status, 503, "{}", first.text());
+    assert!(
+        first.text().contains("shoulder"),
+        "the fault names the joint: {}",
+        first.text()
+    );
+    // It holds: the next move is refused for the earlier fault.
+    let held = jog();
+    assert_eq!(held.status, 503);
+    assert!(held.text().contains("earlier fault"), "{}", held.text());
+    // A new connection, asked for: the next jog meets the fault afresh (the wire is still loose).
+    let again = ask(addr, "POST", "/api/reconnect", &["X-Client: a"], "");
+    assert_eq!(again.status, 200, "{}", again.text());
+    let after = jog();
+    assert!(!after.text().contains("earlier fault"), "{}", after.text());
+}
+
+#[test]
 #[ignore = "a whole sort on the wall clock: about 30 s"]
 fn a_calibrated_console_sorts_four_balls_and_tells_each_ones_state() {
     let b = bench(Setup {

@@ -143,6 +143,7 @@ fn route(shared: &Shared, request: &Request) -> Answer {
         ("POST", "/api/gripper") => order(shared, request, gripper(request)?),
         ("POST", "/api/teach") => order(shared, request, teach(request)?),
         ("POST", "/api/sort/start") => order(shared, request, Job::Sort),
+        ("POST", "/api/reconnect") => order(shared, request, Job::Reconnect),
         ("POST", "/api/sort/stop") => {
             shared.control.claim(&client(request))?;
             let running = shared.published.now().is_some_and(|s| s.sort.running);
@@ -202,11 +203,11 @@ fn known(path: &str) -> bool {
         "/api/teach",
         "/api/sort/start",
         "/api/sort/stop",
+        "/api/reconnect",
         "/api/balls",
         "/api/corners",
         "/api/board",
         "/api/calibration",
-        "/api/calibration/capture",
     ];
     PATHS.contains(&path)
         || path.starts_with("/api/calibration/")
