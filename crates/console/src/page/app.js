@@ -116,7 +116,7 @@ function drawFigures(s) {
   el("polyline", { points: sc.map((p) => p.join(",")).join(" "), fill: "none", stroke: "#263238", "stroke-width": 6, "stroke-linecap": "round" }, side);
   const st = sc[sc.length - 1];
   el("circle", { cx: st[0], cy: st[1], r: 7, fill: s.gripper === "closed" ? "#c62828" : "#2e7d32" }, side);
-  el("text", { x: -240, y: -40, "font-size": 16 }, side).textContent = "from the side (table at z = " + scene.floor_mm + ")";
+  el("text", { x: -240, y: -270, "font-size": 16 }, side).textContent = "from the side (table at z = " + scene.floor_mm + ")";
 }
 
 // ---- the camera ---------------------------------------------------------------------------
