@@ -182,8 +182,18 @@ impl Worker {
                     self.working.store(false, Ordering::SeqCst);
                     let _ = order.answer.send(answer);
                 }
+                // Read between orders; a link that fails now is said once, as it happens.
                 Err(RecvTimeoutError::Timeout) => {
-                    let _ = arm.measured_jp();
+                    if let Err(e) = arm.measured_jp() {
+                        let said = ApiError::arm(e).message;
+                        let fresh = self
+                            .published
+                            .now()
+                            .is_some_and(|s| s.last_error.as_ref() != Some(&said));
+                        if fresh {
+                            self.published.update(|s| s.last_error = Some(said));
+                        }
+                    }
                 }
                 Err(RecvTimeoutError::Disconnected) => return,
             }

@@ -490,9 +490,8 @@ fn the_board_to_robot_assistant_fits_the_corners_touched_and_saves_a_fit_that_ho
     assert_eq!(b.post("/api/board/clear", "a", "").json()["touched"], 0);
 }
 
-#[test]
-fn a_fault_holds_the_arm_until_a_new_connection_is_asked_for() {
-    // The shoulder's servo stops answering (the paper's loose wire).
+/// A console over an emulated workstation whose firmware has `fault`.
+fn faulty(fault: &str) -> (hephaestus_console::Console, hephaestus_workstation::Workstation) {
     let config = Config::default();
     let workstation =
         hephaestus_workstation::Workstation::spawn(hephaestus_workstation::WorkstationOptions {
@@ -500,14 +499,20 @@ fn a_fault_holds_the_arm_until_a_new_connection_is_asked_for() {
             http: "127.0.0.1:0".into(),
             seed: 3,
             model: config.arm_model().unwrap(),
-            faults: hephaestus_sim::FaultPlan::new(&["silent:2".parse().unwrap()], 1),
+            faults: hephaestus_sim::FaultPlan::new(&[fault.parse().unwrap()], 1),
             bins: config.sorter.bins_on_table(),
         })
         .unwrap();
     let link = format!("udp://{}", workstation.udp_addr()).parse().unwrap();
     let mut options = hephaestus_console::ConsoleOptions::new(config, link);
     options.listen = "127.0.0.1:0".into();
-    let console = hephaestus_console::Console::spawn(options).unwrap();
+    (hephaestus_console::Console::spawn(options).unwrap(), workstation)
+}
+
+#[test]
+fn a_fault_holds_the_arm_until_a_new_connection_is_asked_for() {
+    // The shoulder's servo stops answering (the paper's loose wire).
+    let (console, _workstation) = faulty("silent:2");
     let addr = console.addr();
     let jog = || {
         ask(
@@ -534,6 +539,20 @@ fn a_fault_holds_the_arm_until_a_new_connection_is_asked_for() {
     assert_eq!(again.status, 200, "{}", again.text());
     let after = jog();
     assert!(!after.text().contains("earlier fault"), "{}", after.text());
+
+    // The whole arm silent: the readings between commands fail, and the state says why.
+    let (console, _workstation) = faulty("silent");
+    let t = Instant::now();
+    let said = loop {
+        let s: serde_json::Value =
+            serde_json::from_slice(&ask(console.addr(), "GET", "/api/state", &[], "").body).unwrap();
+        if let Some(e) = s["last_error"].as_str() {
+            break e.to_owned();
+        }
+        assert!(t.elapsed() < Duration::from_secs(15), "no fault said: {s}");
+        std::thread::sleep(Duration::from_millis(100));
+    };
+    assert!(said.contains("link"), "{said}");
 }
 
 #[test]

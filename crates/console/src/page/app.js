@@ -58,7 +58,7 @@ function render(s) {
   $("gripper").textContent = s.gripper || "–";
   $("busy").textContent = s.busy ? s.busy + "…" : (s.moving ? "moving" : "");
   $("error").textContent = s.last_error || "";
-  $("reconnect").hidden = !(s.last_error && s.last_error.includes("earlier fault"));
+  $("reconnect").hidden = !(s.last_error && s.last_error.includes("fault"));
   const badge = $("control");
   const mine = s.control === client;
   badge.textContent = mine ? "you control the arm" : (s.control ? "watching: " + s.control + " controls" : "nobody controls the arm");
