@@ -108,8 +108,14 @@ pub enum Pace<'a> {
     OnCue(&'a Receiver<()>),
 }
 
-/// One more than the highest `photo-NNN.png` in `dir` (1 when there is none).
-fn next_photo_number(dir: &Path) -> u32 {
+/// The numbered photo `n` of a series in `dir`: `photo-NNN.png`.
+pub fn photo_file(dir: &Path, n: u32) -> PathBuf {
+    dir.join(format!("photo-{n:03}.png"))
+}
+
+/// One more than the highest `photo-NNN.png` in `dir` (1 when there is none): a new photo never
+/// overwrites one taken before.
+pub fn next_photo_number(dir: &Path) -> u32 {
     let numbered = std::fs::read_dir(dir)
         .into_iter()
         .flatten()
@@ -174,7 +180,7 @@ pub fn capture_photos(
         }
         let frame = camera.frame()?;
         let size = [frame.width(), frame.height()];
-        let file = dir.join(format!("photo-{:03}.png", first + k));
+        let file = photo_file(dir, first + k);
         save_image(&file, &frame)?;
         let gray = image::DynamicImage::ImageRgb8(frame).to_luma8();
         let photo = find_board(file.display().to_string(), &gray, options);

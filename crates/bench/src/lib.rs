@@ -36,7 +36,7 @@ pub use arm::{
     open_arm_through, state, teach,
 };
 pub use calibrate::{Intrinsics, calibrate_intrinsics, extrinsics_from_photo};
-pub use capture::{Captured, Pace, Series, Shot, ShotBoard, capture_photos};
+pub use capture::{Captured, Pace, Series, Shot, ShotBoard, capture_photos, next_photo_number, photo_file};
 pub use keys::{Jogger, KEYS, Pressed, STEP_DEG, STEP_MM};
 pub use signals::{STOPPED_STATUS, signalled, stop_on_signals};
 

@@ -33,11 +33,7 @@ fn views(camera: &Camera, board: &Board, noise: f64) -> Vec<View> {
 
 #[test]
 fn recovers_both_models_from_exact_corners() {
-    let board = Board {
-        cols: 9,
-        rows: 6,
-        square_mm: 25.0,
-    };
+    let board = Board::printed();
     for model in ["pinhole", "fisheye"] {
         let t = truth(model);
         let v = views(&t, &board, 0.0);
@@ -60,11 +56,7 @@ fn recovers_both_models_from_exact_corners() {
 
 #[test]
 fn noisy_corners_stay_within_a_fifth_of_a_percent() {
-    let board = Board {
-        cols: 9,
-        rows: 6,
-        square_mm: 25.0,
-    };
+    let board = Board::printed();
     for model in ["pinhole", "fisheye"] {
         let t = truth(model);
         // Uniform noise of ±0.1 px (0.058 px RMS), like a good sub-pixel detector.
@@ -81,11 +73,7 @@ fn noisy_corners_stay_within_a_fifth_of_a_percent() {
 
 #[test]
 fn an_outlier_view_is_rejected_with_a_reason() {
-    let board = Board {
-        cols: 9,
-        rows: 6,
-        square_mm: 25.0,
-    };
+    let board = Board::printed();
     let t = truth("fisheye");
     let mut v = views(&t, &board, 0.05);
     // View 7's corners are shifted as a mis-detection would: rows slid by half a square.
@@ -117,11 +105,7 @@ fn an_outlier_view_is_rejected_with_a_reason() {
 
 #[test]
 fn extrinsics_and_pixel_round_trip() {
-    let board = Board {
-        cols: 9,
-        rows: 6,
-        square_mm: 25.0,
-    };
+    let board = Board::printed();
     for model in ["pinhole", "fisheye"] {
         let t = truth(model);
         let pose = poses(&board)[4];
@@ -191,11 +175,7 @@ fn camera_files_round_trip_and_bad_ones_say_why() {
 
 #[test]
 fn the_model_chosen_is_the_lens_the_views_came_through() {
-    let board = Board {
-        cols: 9,
-        rows: 6,
-        square_mm: 25.0,
-    };
+    let board = Board::printed();
     for model in ["pinhole", "fisheye"] {
         let t = truth(model);
         let choice = choose_model(&views(&t, &board, 0.1), t.image_size).unwrap();

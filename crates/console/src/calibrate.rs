@@ -114,7 +114,7 @@ impl Calibrating {
             Some(dir) => {
                 std::fs::create_dir_all(dir)
                     .map_err(|e| ApiError::new(500, &format!("{}: {e}", dir.display())))?;
-                let file = next_free(dir, number);
+                let file = hephaestus_bench::photo_file(dir, hephaestus_bench::next_photo_number(dir));
                 hephaestus_config::files::save_image(&file, frame)
                     .map_err(|e| ApiError::new(500, &e.to_string()))?;
                 file.display().to_string()
@@ -126,11 +126,11 @@ impl Calibrating {
         if let Ok(b) = &photo.board {
             self.coverage.add(b.corners.iter().map(|c| c.pixel), photo.size);
         }
-        let shot = json!({
-            "name": photo.name,
-            "board": found(&photo).ok(),
-            "miss": found(&photo).err(),
-        });
+        let (board, miss) = match found(&photo) {
+            Ok(board) => (Some(board), None),
+            Err(miss) => (None, Some(miss)),
+        };
+        let shot = json!({ "name": photo.name, "board": board, "miss": miss });
         self.photos.push(photo);
         Ok(json!({ "shot": shot, "photos": self.photos.len(), "uncovered": self.coverage.uncovered() }))
     }
@@ -184,10 +184,7 @@ impl Calibrating {
             ));
         };
         let gray = image::DynamicImage::ImageRgb8(frame.clone()).to_luma8();
-        let board = Board {
-            square_mm: geometry.square_mm,
-            ..Board::printed()
-        };
+        let board = printed_board(geometry);
         let options = PhotoOptions::new(geometry.square_mm);
         let (pose, rms) = whole_board_pose(&camera, &gray, &board, &options.corners)
             .map_err(|e| ApiError::new(409, &format!("no board pose in this frame: {e}")))?;
@@ -231,27 +228,24 @@ impl Calibrating {
     }
 }
 
-/// The first `photo-NNN.png` in `dir` from `from` on that is not there yet.
-fn next_free(dir: &std::path::Path, from: usize) -> PathBuf {
-    (from..)
-        .map(|n| dir.join(format!("photo-{n:03}.png")))
-        .find(|f| !f.exists())
-        .unwrap_or_else(|| dir.join("photo.png"))
-}
-
 /// `extrinsics.toml` as `calibrate extrinsics` writes it.
 fn toml_text(e: &hephaestus_camera::Extrinsics) -> String {
     toml::to_string(e).unwrap_or_default()
+}
+
+/// The printed board, its squares as the configuration measures them.
+pub(crate) fn printed_board(geometry: &WorkspaceGeometry) -> Board {
+    Board {
+        square_mm: geometry.square_mm,
+        ..Board::printed()
+    }
 }
 
 /// The board's frame: corner (0, 0), the ends of its x and y axes three squares out, and the
 /// corners board-to-robot steps through, each with where the configured board-to-robot
 /// transform puts it; with a calibration, where each is on the live picture (px).
 pub(crate) fn board_frame(calibration: Option<&Calibration>, geometry: &WorkspaceGeometry) -> Value {
-    let board = Board {
-        square_mm: geometry.square_mm,
-        ..Board::printed()
-    };
+    let board = printed_board(geometry);
     let pixel = |b: Vector2<f64>| {
         let c = calibration?;
         let p = c.pose * nalgebra::Point3::new(b.x, b.y, 0.0);

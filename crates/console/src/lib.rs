@@ -147,9 +147,23 @@ impl ApiError {
     }
 }
 
+/// The configuration in use, shared by the arm's thread and the requests; after an edit of its
+/// file (teaching, saved bands, a fitted board-to-robot) it is read again from the file, which
+/// is the truth.
+pub(crate) type SharedConfig = Arc<Mutex<Config>>;
+
+/// Read the configuration file at `path` into `config` again.
+pub(crate) fn reload(config: &SharedConfig, path: &std::path::Path) -> Result<(), ApiError> {
+    let fresh = Config::load(path).map_err(|e| ApiError::new(500, &e.to_string()))?;
+    *config
+        .lock()
+        .map_err(|_| ApiError::new(500, "the console stopped"))? = fresh;
+    Ok(())
+}
+
 /// Everything the threads and requests share.
 pub(crate) struct Shared {
-    pub(crate) config: Mutex<Config>,
+    pub(crate) config: SharedConfig,
     pub(crate) config_path: Option<PathBuf>,
     pub(crate) published: Arc<state::Published>,
     pub(crate) camera: Option<Arc<camera::Camera>>,
@@ -162,10 +176,10 @@ pub(crate) struct Shared {
     pub(crate) working: Arc<AtomicBool>,
     /// The last sort's pictures (PNG), by name.
     pub(crate) plots: state::Plots,
-    pub(crate) calibrating: Mutex<calibrate::Calibrating>,
+    /// The calibration photos, and the camera and board pose in use (a sort's calibration).
+    pub(crate) calibrating: Arc<Mutex<calibrate::Calibrating>>,
     /// The board corners touched with the tool tip: (column, row) and where (robot frame, mm).
     pub(crate) touched: Mutex<Vec<([u32; 2], [f64; 3])>>,
-    pub(crate) calibration: Arc<Mutex<Option<Calibration>>>,
     pub(crate) hands: Option<Box<dyn Hands>>,
     pub(crate) token: Option<String>,
     pub(crate) port: AtomicU16,
@@ -214,8 +228,11 @@ impl Console {
         let (orders, taken) = std::sync::mpsc::channel();
         let working = Arc::new(AtomicBool::new(false));
         let plots = Arc::new(Mutex::new(Vec::new()));
-        let calibration = Arc::new(Mutex::new(options.calibration));
-        let calibrating = calibrate::Calibrating::new(options.photos_dir, options.calibration);
+        let calibrating = Arc::new(Mutex::new(calibrate::Calibrating::new(
+            options.photos_dir,
+            options.calibration,
+        )));
+        let config = Arc::new(Mutex::new(config));
         let mut threads = Vec::new();
         if let (Some(cam), Some(opened)) = (&camera, opened) {
             let (cam, down) = (cam.clone(), shutdown.clone());
@@ -230,7 +247,7 @@ impl Console {
             shutdown: shutdown.clone(),
             published: published.clone(),
             frames,
-            calibration: calibration.clone(),
+            calibrating: calibrating.clone(),
             working: working.clone(),
             plots: plots.clone(),
         };
@@ -240,7 +257,7 @@ impl Console {
             ..Limits::default()
         };
         let shared = Arc::new(Shared {
-            config: Mutex::new(config),
+            config,
             config_path: options.config_path,
             published,
             camera,
@@ -250,9 +267,8 @@ impl Console {
             control: Arc::default(),
             working,
             plots,
-            calibrating: Mutex::new(calibrating),
+            calibrating,
             touched: Mutex::new(Vec::new()),
-            calibration,
             hands: options.hands,
             token,
             port: AtomicU16::new(0),

@@ -11,7 +11,7 @@ use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender};
 use std::time::Duration;
 
 use hephaestus_arm::{Arm, ArmError};
-use hephaestus_bench::{BenchError, Calibration, Jog, Taught};
+use hephaestus_bench::{BenchError, Jog, Taught};
 use hephaestus_config::Config;
 use hephaestus_kinematics::units::degrees;
 use hephaestus_kinematics::{ArmModel, JointVector};
@@ -20,9 +20,10 @@ use hephaestus_sorter::Perception;
 use nalgebra::Vector3;
 use serde_json::{Value, json};
 
-use crate::ApiError;
+use crate::calibrate::Calibrating;
 use crate::camera::Frames;
 use crate::state::{Published, SortWatch};
+use crate::{ApiError, SharedConfig};
 
 /// How often the arm is read between orders.
 const IDLE_READ: Duration = Duration::from_millis(20);
@@ -68,15 +69,15 @@ pub(crate) struct Watched {
 impl Watched {
     fn seen(&self, js: &JointState) {
         let q = self.model.from_actuator(&js.position);
-        let p = self.model.forward(&q);
         let frames = self.model.frames(&q);
+        let tool = frames.tool().translation.vector.into();
         let chain = std::iter::once([0.0; 3])
             .chain(frames.0.iter().map(|f| f.translation.vector.into()))
             .collect();
         let moving = js.velocity.iter().any(|v| degrees(v.abs()) > 0.5);
         self.published.update(|s| {
             s.joints_deg = q.map(degrees).into();
-            s.tool_mm = p.into();
+            s.tool_mm = tool;
             s.chain_mm = chain;
             s.moving = moving;
         });
@@ -133,14 +134,14 @@ impl ArmLink for Watched {
 
 /// What the arm's thread works with.
 pub(crate) struct Worker {
-    pub(crate) config: Config,
+    pub(crate) config: SharedConfig,
     pub(crate) config_path: Option<PathBuf>,
     pub(crate) link: LinkSpec,
     pub(crate) stop: Arc<AtomicBool>,
     pub(crate) shutdown: Arc<AtomicBool>,
     pub(crate) published: Arc<Published>,
     pub(crate) frames: Option<Frames>,
-    pub(crate) calibration: Arc<std::sync::Mutex<Option<Calibration>>>,
+    pub(crate) calibrating: Arc<std::sync::Mutex<Calibrating>>,
     pub(crate) working: Arc<AtomicBool>,
     /// The last sort's pictures (PNG), by name.
     pub(crate) plots: crate::state::Plots,
@@ -162,6 +163,17 @@ pub(crate) fn open(
 }
 
 impl Worker {
+    /// The configuration as it is now (a file edit may have changed it since the last order).
+    fn config(&self) -> Config {
+        // A thread that panicked holding it left the last configuration whole.
+        self.config.lock().unwrap_or_else(|p| p.into_inner()).clone()
+    }
+
+    /// A new connection to the arm.
+    fn reopen(&self) -> Result<Arm<Watched>, BenchError> {
+        open(&self.config(), &self.link, &self.stop, &self.published)
+    }
+
     /// Carry out orders until the console shuts down; then hold the arm where it is.
     pub(crate) fn run(self, mut arm: Arm<Watched>, orders: Receiver<Order>) {
         loop {
@@ -202,7 +214,7 @@ impl Worker {
             if self.stop.load(Ordering::SeqCst) && !self.shutdown.load(Ordering::SeqCst) {
                 let _ = arm.check_interrupt();
                 self.stop.store(false, Ordering::SeqCst);
-                match open(&self.config, &self.link, &self.stop, &self.published) {
+                match self.reopen() {
                     Ok(again) => arm = again,
                     Err(e) => self
                         .published
@@ -247,13 +259,15 @@ impl Worker {
                     BenchError::Arm(e) => ApiError::arm(e),
                     e => ApiError::new(409, &e.to_string()),
                 })?;
+                crate::reload(&self.config, path)?;
                 self.published
                     .say(format!("taught {}", lesson.to_string().trim_end()));
                 Ok(serde_json::to_value(&lesson).unwrap_or(Value::Null))
             }
             Job::Sort => self.sort(arm, answer),
             Job::Reconnect => {
-                *arm = open(&self.config, &self.link, &self.stop, &self.published)
+                *arm = self
+                    .reopen()
                     .map_err(|e| ApiError::new(503, &format!("the arm could not be opened: {e}")))?;
                 self.published
                     .say(format!("a new connection to the arm over {}", self.link));
@@ -279,13 +293,14 @@ impl Worker {
         arm: &mut Arm<Watched>,
         answer: &Sender<Result<Value, ApiError>>,
     ) -> Result<Value, ApiError> {
-        let Some(calibration) = self.calibration.lock().ok().and_then(|c| *c) else {
+        let config = self.config();
+        let Some(calibration) = self.calibrating.lock().ok().and_then(|c| c.calibration()) else {
             return Err(ApiError::new(
                 409,
                 "the camera is not calibrated: solve the intrinsics and the extrinsics first (Calibration)",
             ));
         };
-        hephaestus_bench::check_can_sort(&self.config, &self.link)
+        hephaestus_bench::check_can_sort(&config, &self.link)
             .map_err(|e| ApiError::new(409, &e.to_string()))?;
         let Some(frames) = &self.frames else {
             return Err(ApiError::new(503, "no camera: a sort needs one"));
@@ -295,7 +310,7 @@ impl Worker {
             detector,
             camera: calibration.camera,
             pose: calibration.pose,
-            geometry: self.config.workspace,
+            geometry: config.workspace,
         };
         let _ = answer.send(Ok(json!({ "started": true })));
         self.published.update(|s| {
@@ -307,8 +322,7 @@ impl Worker {
         });
         self.published.say("sort started".into());
         let mut frames = frames.clone();
-        let bins = self
-            .config
+        let bins = config
             .sorter
             .bins
             .iter()
@@ -323,10 +337,10 @@ impl Worker {
             arm,
             &mut frames,
             &perception,
-            &self.config.sorter,
+            &config.sorter,
             &mut (&mut watch, &mut plots),
         );
-        let names = self.keep_pictures(&plots, arm.model(), &perception.detector);
+        let names = self.keep_pictures(&plots, &config, arm.model(), &perception.detector);
         let summary = match &report.stop_reason {
             Some(why) => format!("stopped: {why}; {} of {} sorted", report.sorted, report.total),
             None => format!("sorted {} of {}", report.sorted, report.total),
@@ -345,16 +359,17 @@ impl Worker {
     fn keep_pictures(
         &self,
         plots: &hephaestus_viz::SortPlots,
+        config: &Config,
         model: &ArmModel,
         detector: &hephaestus_vision::Detector,
     ) -> Vec<String> {
         let workspace = hephaestus_viz::TopView {
             board: Some((
-                hephaestus_camera::Board::printed(),
-                self.config.workspace.board_to_robot,
+                crate::calibrate::printed_board(&config.workspace),
+                config.workspace.board_to_robot,
             )),
-            bins: self.config.sorter.bins_on_table(),
-            ball_radius_mm: self.config.workspace.ball_radius_mm,
+            bins: config.sorter.bins_on_table(),
+            ball_radius_mm: config.workspace.ball_radius_mm,
             ..Default::default()
         };
         let pictures = match plots.pictures(model, detector, &workspace) {
@@ -365,7 +380,7 @@ impl Worker {
                 return Vec::new();
             }
         };
-        let kept: Vec<(String, Arc<Vec<u8>>)> = pictures
+        let kept: Vec<(String, crate::camera::Encoded)> = pictures
             .iter()
             .filter_map(|(name, image)| Some((name.to_string(), Arc::new(crate::pictures::png(image).ok()?))))
             .collect();

@@ -411,6 +411,12 @@ fn teaching_and_saved_bands_go_into_the_configuration_file_keeping_its_comments(
         close(home[0], 110.0, 1.0) && close(home[2], 120.0, 1.0),
         "{home:?}"
     );
+    // Used from now on: the console reads the file again (the next sort goes home there).
+    let scene = b.get("/api/scene").json();
+    assert!(
+        close(scene["home_mm"][0].as_f64().unwrap(), home[0], 1e-9),
+        "{scene}"
+    );
     let bin = b.post("/api/teach", "a", r#"{"what": "bin", "color": "red"}"#);
     assert_eq!(bin.status, 200, "{}", bin.text());
     // A bin of no [vision] class makes no valid file: refused, nothing written.
@@ -443,14 +449,17 @@ fn the_board_to_robot_assistant_fits_the_corners_touched_and_saves_a_fit_that_ho
     assert_eq!(corners[0]["index"], serde_json::json!([0, 0]));
     // Too few corners: no fit.
     assert_eq!(b.post("/api/board/fit", "a", "").status, 409);
-    // The tip onto four corners where the present transform puts them, 2 mm above the board.
-    for k in &corners[..4] {
+    // The tip 2 mm above corner `k` where the present transform puts it, recorded as `named`.
+    let touch = |k: &serde_json::Value, named: &serde_json::Value| {
         let p = &k["robot_mm"];
         let target = serde_json::json!({ "tool_mm": [p[0], p[1], p[2].as_f64().unwrap() + 2.0] });
         let moved = b.post("/api/move", "a", &target.to_string());
         assert_eq!(moved.status, 200, "{k}: {}", moved.text());
-        let body = serde_json::json!({ "corner": k["index"] }).to_string();
+        let body = serde_json::json!({ "corner": named }).to_string();
         assert_eq!(b.post("/api/board/touch", "a", &body).status, 200);
+    };
+    for k in &corners[..4] {
+        touch(k, &k["index"]);
     }
     assert_eq!(b.get("/api/board").json()["touched"].as_array().unwrap().len(), 4);
     let fit = b.post("/api/board/fit", "a", r#"{"save": true}"#);
@@ -472,12 +481,12 @@ fn the_board_to_robot_assistant_fits_the_corners_touched_and_saves_a_fit_that_ho
         close(written.matrix[2][3], default.matrix[2][3] + 2.0, 0.5),
         "{written:?}"
     );
+    // Used from now on: the board's frame follows the saved fit.
+    let refitted = b.get("/api/board").json();
+    let z = refitted["corners"][0]["robot_mm"][2].as_f64().unwrap();
+    assert!(close(z, 2.0, 0.5), "{refitted}");
     // A corner named wrongly (the tip on (0, 0) called (1, 0)) leaves a residual: not saved.
-    let body = serde_json::json!({ "corner": [1, 0] }).to_string();
-    let p = &corners[0]["robot_mm"];
-    let target = serde_json::json!({ "tool_mm": [p[0], p[1], p[2].as_f64().unwrap() + 2.0] });
-    assert_eq!(b.post("/api/move", "a", &target.to_string()).status, 200);
-    assert_eq!(b.post("/api/board/touch", "a", &body).status, 200);
+    touch(&corners[0], &serde_json::json!([1, 0]));
     let before = std::fs::read_to_string(&path).unwrap();
     let refused = b.post("/api/board/fit", "a", r#"{"save": true, "max_residual_mm": 2}"#);
     assert_eq!(refused.status, 409, "{}", refused.text());

@@ -18,7 +18,7 @@ const STILL_WAIT: std::time::Duration = std::time::Duration::from_secs(1);
 
 /// The board's frame (on the picture once calibrated) and the corners touched so far.
 pub(super) fn board(shared: &Shared) -> Answer {
-    let calibration = *lock(&shared.calibration)?;
+    let calibration = lock(&shared.calibrating)?.calibration();
     let geometry = lock(&shared.config)?.workspace;
     let mut v = board_frame(calibration.as_ref(), &geometry);
     v["touched"] = json!(
@@ -125,7 +125,7 @@ pub(super) fn fit(shared: &Shared, request: &Request) -> Answer {
         };
         hephaestus_config::edit::write(path, &Setting::BoardToRobot(fit.fit.matrix))
             .map_err(|e| ApiError::new(409, &e.to_string()))?;
-        lock(&shared.config)?.workspace.board_to_robot = fit.fit;
+        crate::reload(&shared.config, path)?;
         shared.published.say(format!(
             "workspace.board_to_robot written to {} (largest residual {worst:.2} mm)",
             path.display()

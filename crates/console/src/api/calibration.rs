@@ -94,9 +94,9 @@ pub(crate) fn take_photo(shared: &Shared, hold: bool) -> Result<Value, ApiError>
 /// The intrinsics from the photos so far; the pose in use is dropped with the old camera.
 pub(crate) fn solve_intrinsics(shared: &Shared, model: &str) -> Result<Value, ApiError> {
     let square = lock(&shared.config)?.workspace.square_mm;
+    // A new camera: the old pose no longer holds (the solve drops it), and no sort until the
+    // extrinsics are solved.
     let report = lock(&shared.calibrating)?.solve(square, model)?;
-    // A new camera: the old pose no longer holds, and no sort until the extrinsics are solved.
-    *lock(&shared.calibration)? = None;
     shared.published.update(|s| s.calibrated = false);
     Ok(report)
 }
@@ -108,9 +108,7 @@ pub(crate) fn solve_extrinsics(shared: &Shared, lay: bool) -> Result<Value, ApiE
     }
     let frame = fresh_frame(shared)?;
     let geometry = lock(&shared.config)?.workspace;
-    let mut calibrating = lock(&shared.calibrating)?;
-    let report = calibrating.extrinsics(&frame, &geometry)?;
-    *lock(&shared.calibration)? = calibrating.calibration();
+    let report = lock(&shared.calibrating)?.extrinsics(&frame, &geometry)?;
     shared.published.update(|s| s.calibrated = true);
     shared
         .published

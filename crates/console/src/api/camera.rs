@@ -72,7 +72,7 @@ pub(super) fn detections(shared: &Shared) -> Answer {
     let l = latest(shared)?;
     let mut v = serde_json::to_value(&*l.detections).unwrap_or(Value::Null);
     v["frame"] = json!(l.seq);
-    let calibration = *lock(&shared.calibration)?;
+    let calibration = lock(&shared.calibrating)?.calibration();
     if let (Some(c), Some(balls)) = (calibration, v["balls"].as_array_mut()) {
         let geometry = lock(&shared.config)?.workspace;
         for (ball, found) in balls.iter_mut().zip(&l.detections.balls) {
@@ -139,7 +139,7 @@ pub(super) fn set_vision(shared: &Shared, request: &Request) -> Answer {
         };
         hephaestus_config::edit::write(path, &Setting::VisionClasses(put.classes))
             .map_err(|e| ApiError::new(400, &e.to_string()))?;
-        lock(&shared.config)?.vision = vision;
+        crate::reload(&shared.config, path)?;
         saved = Some(path.display().to_string());
         shared
             .published

@@ -219,10 +219,7 @@ fn known(path: &str) -> bool {
 /// the table's floor, the bins' colours and the classes the teach menu offers.
 fn scene(shared: &Shared) -> Answer {
     let config = lock(&shared.config)?;
-    let board = hephaestus_camera::Board {
-        square_mm: config.workspace.square_mm,
-        ..hephaestus_camera::Board::printed()
-    };
+    let board = crate::calibrate::printed_board(&config.workspace);
     let (w, h) = (
         (board.cols + 1) as f64 * board.square_mm,
         (board.rows + 1) as f64 * board.square_mm,
