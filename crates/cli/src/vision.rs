@@ -6,7 +6,9 @@ use std::time::Instant;
 use clap::{Args, Subcommand};
 use hephaestus_camera::{BoardPose, Camera};
 use hephaestus_config::Config;
-use hephaestus_vision::{BallColor, Detections, TuneFrame, VisionError, propose_classes_from, widened};
+use hephaestus_vision::{
+    BallColor, Detections, TuneFrame, VisionError, propose_classes_from, widened, with_non_targets,
+};
 use nalgebra::{Vector2, Vector3};
 use serde_json::json;
 
@@ -175,7 +177,8 @@ pub fn vision(config: &Config, config_path: Option<&Path>, command: &VisionComma
         widened(tuned, &config.vision)
     };
     let mut updated = config.clone();
-    updated.vision.classes = tuned.iter().map(|t| t.class.clone()).collect();
+    updated.vision.classes =
+        with_non_targets(tuned.iter().map(|t| t.class.clone()).collect(), &config.vision);
     let detector = updated.detector().map_err(Failure::unmet)?;
     // The result checked on the frames it came from: each ball found again, in its colour.
     for t in &tuned {

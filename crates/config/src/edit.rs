@@ -210,6 +210,11 @@ pub fn set(path: &Path, setting: &Setting) -> Result<String, ConfigError> {
                         replace(&mut table["hue_deg"], hue);
                         replace(&mut table["min_saturation"], floor(class.min_saturation));
                         replace(&mut table["min_value"], floor(class.min_value));
+                        if class.target {
+                            table.remove("target");
+                        } else {
+                            replace(&mut table["target"], false);
+                        }
                     }
                     None => {
                         let mut table = Table::new();
@@ -217,6 +222,9 @@ pub fn set(path: &Path, setting: &Setting) -> Result<String, ConfigError> {
                         table["hue_deg"] = value(hue);
                         table["min_saturation"] = value(floor(class.min_saturation));
                         table["min_value"] = value(floor(class.min_value));
+                        if !class.target {
+                            table["target"] = value(false);
+                        }
                         tables.push(table);
                     }
                 }
@@ -287,12 +295,14 @@ mod tests {
             .replace("name = \"orange\"", "name = \"orange\" # mine");
         let path = file("classes", &text);
         let mut classes = Config::default().vision.classes;
-        classes[1].hue_deg = [18.0, 44.5];
+        classes[1].hue_deg = [18.0, 37.0];
         classes[1].min_saturation = 0.45;
         write(&path, &Setting::VisionClasses(classes.clone())).unwrap();
         let after = std::fs::read_to_string(&path).unwrap();
         assert!(after.contains("name = \"orange\" # mine"), "{after}");
         assert!(after.contains("# Hue band [from, to]"), "{after}");
+        // The class recognised only to be rejected (pink) stays one.
+        assert!(after.contains("target = false"), "{after}");
         assert_eq!(Config::load(&path).unwrap().vision.classes, classes);
         // Bands that overlap make no valid file: refused, the file as it was.
         let mut overlapping = classes.clone();

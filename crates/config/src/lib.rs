@@ -195,14 +195,18 @@ impl Config {
         };
         reach("sorter.home_mm".into(), self.sorter.home_mm)?;
         above_table("sorter.home_mm".into(), self.sorter.home_mm)?;
-        let classes: Vec<&str> = self.vision.classes.iter().map(|c| c.name.as_str()).collect();
+        let classes: Vec<&str> = (self.vision.classes.iter())
+            .filter(|c| c.target)
+            .map(|c| c.name.as_str())
+            .collect();
         for (i, b) in self.sorter.bins.iter().enumerate() {
-            // A bin no colour class produces is never filled (`purple`, `Red`).
+            // A bin no colour class produces is never filled (`purple`, `Red`, a class that is
+            // no target).
             if !classes.contains(&b.color.as_str()) {
                 return Err(SectionError::Across {
                     key: format!("sorter.bins[{i}].color"),
                     reason: format!(
-                        "`{}` is no [vision] class; the classes are {}",
+                        "`{}` is no [vision] class of a ball to sort; the classes are {}",
                         b.color,
                         classes.join(", ")
                     ),

@@ -88,6 +88,10 @@ pub const NOTES: &[(&str, &str)] = &[
         "vision.classes.min_value",
         "The least value (brightness, 0–1) a pixel of the class needs.",
     ),
+    (
+        "vision.classes.target",
+        "false: a colour recognised only to be rejected (a pink ball is not a red one); no bin may take it. Absent: a ball to sort.",
+    ),
     ("vision.filter", "Which regions count as balls."),
     (
         "vision.filter.radius_px",

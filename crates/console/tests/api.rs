@@ -73,7 +73,9 @@ fn every_endpoint_answers_and_every_error_has_its_status() {
     // Vision: read, change live (a narrower red band lights fewer pixels), refuse bad bands.
     let v = b.get("/api/vision").json();
     let mut classes = v["classes"].clone();
-    assert_eq!(classes.as_array().unwrap().len(), 4);
+    // The four balls and pink, recognised only to be rejected.
+    assert_eq!(classes.as_array().unwrap().len(), 5);
+    assert_eq!(classes[4]["target"], false);
     classes[0]["min_saturation"] = 0.99.into();
     let put = put_classes(&b, &classes, false);
     assert_eq!(put.status, 200, "{}", put.text());

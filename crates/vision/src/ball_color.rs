@@ -29,47 +29,89 @@ pub struct KnownColor {
     pub nominal_hue_deg: f64,
     /// The colour it is drawn in.
     pub display_rgb: [u8; 3],
-    /// The course's balls: the built-in class band (hue from–to, degrees, after white balance)
-    /// and saturation floor.
-    pub default_class: Option<([f64; 2], f64)>,
+    /// The built-in class: the course's balls, and colours of other kits' balls that look
+    /// like them.
+    pub default_class: Option<DefaultClass>,
+    /// One of the course's balls, sorted into its bin; a colour with a class that is not a
+    /// target is recognised only to be rejected (a pink ball is not a red one).
+    pub target: bool,
     /// The course's balls: the surface colour of the real ball (linear reflectance as 8-bit
     /// RGB), which the simulator paints.
     pub surface_rgb: Option<[u8; 3]>,
 }
 
-/// The one table. The four course balls' bands sit between their hues measured on the real
-/// workspace photo after white balance (orange ≈ 30°, yellow ≈ 57°, green (lime) ≈ 80°, red ≈
-/// 355°); red's saturation floor is lowest because its highlight washes it out.
+/// The one table. The bands' edges sit midway between the hues (after white balance) of
+/// neighbouring colours as three cameras of the course see them: the course's own webcam (red ≈
+/// 354°, orange ≈ 30°, yellow ≈ 57°, lime green ≈ 77°) and two other benches', whose response
+/// reads the same balls lower (orange ≈ 9°, yellow ≈ 41–43°, red ≈ 356°; a pink foam ball at
+/// 344°). Red's saturation floor is lowest because its highlight washes it out. Pink has a
+/// band so that it is recognised and rejected: without one, its region would be held by its
+/// reddest pixels and read as red.
 pub const KNOWN_COLORS: [KnownColor; 8] = [
-    course("red", 0.0, [200, 40, 45], ([335.0, 17.0], 0.3), [150, 28, 36]),
-    course("orange", 30.0, [235, 130, 30], ([17.0, 46.0], 0.4), [160, 80, 28]),
+    course("red", 0.0, [200, 40, 45], band([347.0, 17.0], 0.3), [150, 28, 36]),
+    course(
+        "orange",
+        30.0,
+        [235, 130, 30],
+        band([17.0, 37.5], 0.4),
+        [160, 80, 28],
+    ),
     course(
         "yellow",
         58.0,
         [220, 200, 30],
-        ([46.0, 59.0], 0.4),
+        band([37.5, 59.0], 0.4),
         [148, 132, 26],
     ),
     course(
         "green",
         110.0,
         [50, 160, 60],
-        ([59.0, 170.0], 0.35),
+        band([59.0, 170.0], 0.35),
         // Lime: hue 77°, S 0.77 under white light.
         [118, 150, 34],
     ),
-    other("cyan", 180.0, [40, 170, 190]),
-    other("blue", 225.0, [40, 80, 200]),
-    other("purple", 275.0, [130, 60, 170]),
-    other("pink", 325.0, [225, 105, 170]),
+    other("cyan", 180.0, [40, 170, 190], None),
+    other("blue", 225.0, [40, 80, 200], None),
+    other("purple", 275.0, [130, 60, 170], None),
+    other("pink", 325.0, [225, 105, 170], Some(PINK)),
 ];
+
+/// A built-in class's band (hue from–to, degrees, after white balance) and floors.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DefaultClass {
+    /// Hue band from–to (degrees).
+    pub hue_deg: [f64; 2],
+    /// Least saturation (0–1).
+    pub min_saturation: f64,
+    /// Least value (0–1).
+    pub min_value: f64,
+}
+
+/// A course ball's class: a dim ball's pixels still count (a value floor just above the
+/// sensor's noise).
+const fn band(hue_deg: [f64; 2], min_saturation: f64) -> DefaultClass {
+    DefaultClass {
+        hue_deg,
+        min_saturation,
+        min_value: 0.12,
+    }
+}
+
+/// Pink: a bright foam ball's pixels only. Dark pixels of a warm table (cork in the shade,
+/// value below 0.25) drift to purple-pink hues with the sensor's noise; they are no ball's.
+const PINK: DefaultClass = DefaultClass {
+    hue_deg: [300.0, 347.0],
+    min_saturation: 0.35,
+    min_value: 0.35,
+};
 
 /// One of the course's four balls.
 const fn course(
     name: &'static str,
     nominal_hue_deg: f64,
     display_rgb: [u8; 3],
-    default_class: ([f64; 2], f64),
+    default_class: DefaultClass,
     surface_rgb: [u8; 3],
 ) -> KnownColor {
     KnownColor {
@@ -77,17 +119,24 @@ const fn course(
         nominal_hue_deg,
         display_rgb,
         default_class: Some(default_class),
+        target: true,
         surface_rgb: Some(surface_rgb),
     }
 }
 
-/// A colour other kits use.
-const fn other(name: &'static str, nominal_hue_deg: f64, display_rgb: [u8; 3]) -> KnownColor {
+/// A colour other kits use: no target, with a class when it would pass for one.
+const fn other(
+    name: &'static str,
+    nominal_hue_deg: f64,
+    display_rgb: [u8; 3],
+    default_class: Option<DefaultClass>,
+) -> KnownColor {
     KnownColor {
         name,
         nominal_hue_deg,
         display_rgb,
-        default_class: None,
+        default_class,
+        target: false,
         surface_rgb: None,
     }
 }

@@ -47,6 +47,9 @@ const HUE_BINS: usize = 720;
 #[derive(Debug, Clone)]
 pub struct ClassTable {
     names: Vec<BallColor>,
+    /// Per class index, whether it is a ball to sort, and its hue band.
+    targets: Vec<bool>,
+    bands: Vec<[f64; 2]>,
     /// Class index + 1 for each hue bin, 0 for none (32-bit entries, which the lanes gather).
     hue_class: Box<[i32; HUE_BINS]>,
     /// Per class label: saturation floor ×256 and value floor in 0–255. Label 0 (and every
@@ -132,6 +135,8 @@ impl ClassTable {
         let min_value = value_floor[1..=classes.len()].iter().copied().min().unwrap_or(0);
         Ok(ClassTable {
             names: classes.iter().map(|c| c.name.clone()).collect(),
+            targets: classes.iter().map(|c| c.target).collect(),
+            bands: classes.iter().map(|c| c.hue_deg).collect(),
             hue_class,
             sat_floor,
             value_floor,
@@ -172,6 +177,16 @@ impl ClassTable {
     /// The saturation floor (0–1) of class label `class` (index + 1).
     pub fn saturation_floor(&self, class: u8) -> f64 {
         f64::from(self.sat_floor[class as usize]) / 256.0
+    }
+
+    /// Whether class index `class` is a ball to sort (not one recognised to be rejected).
+    pub fn is_target(&self, class: usize) -> bool {
+        self.targets.get(class).copied().unwrap_or(false)
+    }
+
+    /// The hue band (from–to, degrees) of class index `class`.
+    pub fn band(&self, class: usize) -> [f64; 2] {
+        self.bands[class]
     }
 
     /// The classes' colours, in class order.

@@ -19,6 +19,18 @@ pub struct ColorClass {
     pub min_saturation: f64,
     /// Least value (0–1) a pixel needs.
     pub min_value: f64,
+    /// A ball to sort (the default). `false`: a colour recognised only to be rejected (a pink
+    /// ball beside the red ones), reported as not a target rather than taken for its neighbour.
+    #[serde(default = "yes", skip_serializing_if = "is_yes")]
+    pub target: bool,
+}
+
+fn yes() -> bool {
+    true
+}
+
+fn is_yes(v: &bool) -> bool {
+    *v
 }
 
 /// Where the white point that normalises colour comes from.
@@ -73,19 +85,21 @@ pub struct VisionConfig {
 }
 
 impl Default for VisionConfig {
-    /// The course's four balls, with their bands from [`KNOWN_COLORS`].
+    /// The course's four balls and the non-targets that pass for them, with their bands from
+    /// [`KNOWN_COLORS`].
     fn default() -> Self {
         VisionConfig {
             white_balance: WhiteBalance::Board,
             classes: KNOWN_COLORS
                 .iter()
                 .filter_map(|k| {
-                    let (hue_deg, min_saturation) = k.default_class?;
+                    let class = k.default_class?;
                     Some(ColorClass {
                         name: BallColor::from(k.name),
-                        hue_deg,
-                        min_saturation,
-                        min_value: 0.12,
+                        hue_deg: class.hue_deg,
+                        min_saturation: class.min_saturation,
+                        min_value: class.min_value,
+                        target: k.target,
                     })
                 })
                 .collect(),

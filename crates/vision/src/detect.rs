@@ -10,6 +10,7 @@ use crate::color::Lanes;
 use crate::color::{BlockPrefilter, ClassTable, WhiteBalanceGains};
 use crate::config::{BallFilter, VisionConfig};
 use crate::detections::{Ball, Detections, RejectReason, Rejected};
+use crate::order::recolor_by_order;
 use crate::region_color::{ColorVote, Frame, vote};
 use crate::regions::{Component, Mask, Moments, Run, components, holes};
 use crate::shape::{
@@ -31,14 +32,28 @@ pub(crate) enum Pass {
 /// largest balls touching, which is more than a sort ever has side by side.
 const CHEAP_TOO_LARGE: f64 = 4.0;
 
+/// Whether a region rejected for `why` is searched for balls lifted off it by saturation: a
+/// ball joined to a table of its hue makes a region too large or of no ball's shape (a strip
+/// of table beside it). A lifted piece is not lifted again.
+fn lifts(pass: Pass, why: &RejectReason) -> bool {
+    pass != Pass::Lifted
+        && matches!(
+            why,
+            RejectReason::TooLarge { .. }
+                | RejectReason::Elongated { .. }
+                | RejectReason::NotCircular { .. }
+                | RejectReason::Sparse { .. }
+        )
+}
+
 /// A configured detector; build once, run on every frame.
 ///
 /// ```
 /// use hephaestus_vision::{Detector, VisionConfig};
 /// let detector = Detector::new(VisionConfig::default()).unwrap();
-/// // A gray frame with one orange disc of radius 15 px at (40, 30).
+/// // A light gray frame (a lit board) with one orange disc of radius 15 px at (40, 30).
 /// let (w, h) = (80u32, 60u32);
-/// let mut rgb = vec![128u8; (w * h * 3) as usize];
+/// let mut rgb = vec![200u8; (w * h * 3) as usize];
 /// for y in 0..h { for x in 0..w {
 ///     if (x as f64 - 40.0).hypot(y as f64 - 30.0) <= 15.0 {
 ///         let i = ((y * w + x) * 3) as usize;
@@ -130,6 +145,7 @@ impl Detector {
         for c in &comps {
             self.evaluate(&frame, c, &mut balls, &mut rejected, Pass::Whole);
         }
+        recolor_by_order(&self.table, &mut balls);
         balls.sort_by(|a, b| {
             score(b)
                 .total_cmp(&score(a))
@@ -297,12 +313,20 @@ impl Detector {
                 self.evaluate(frame, part, balls, rejected, Pass::Class);
             }
         };
+        // No ball as a whole: the balls lifted off it when it is a table of their hue, else
+        // (of several classes) its classes judged apart, else rejected for `why`.
+        let no_ball =
+            |why: RejectReason, m: &Moments, balls: &mut Vec<Ball>, rejected: &mut Vec<Rejected>| {
+                let lifted = lifts(pass, &why) && self.lift_from_table(frame, c, balls, rejected);
+                if mixed && !lifted {
+                    apart(balls, rejected);
+                } else {
+                    reject(why, m, rejected);
+                }
+            };
         if let Some(why) = self.cheap_rejection(f, c) {
-            if mixed && matches!(why, RejectReason::TooLarge { .. }) {
-                return apart(balls, rejected);
-            }
-            if pass != Pass::Lifted && matches!(why, RejectReason::TooLarge { .. }) {
-                self.lift_from_table(frame, c, balls, rejected);
+            if matches!(why, RejectReason::TooLarge { .. }) {
+                return no_ball(why, &c.moments, balls, rejected);
             }
             return reject(why, &c.moments, rejected);
         }
@@ -339,17 +363,14 @@ impl Detector {
                 shape_failure(f, max_area, &region_ball(c, &moments, f64::NAN))
         {
             if mixed {
-                return apart(balls, rejected);
+                return no_ball(why, &moments, balls, rejected);
             }
             let smooth = mask.smoothed();
             if let Some(ball) = cut_by_edge(&why, &region_ball(c, &moments, smooth.perimeter()), &smooth) {
                 let vote = vote(frame, &self.table, pixels_of(&c.runs));
                 return self.colored(ball, vote, &moments, c, balls, rejected);
             }
-            if pass != Pass::Lifted && matches!(why, RejectReason::TooLarge { .. }) {
-                self.lift_from_table(frame, c, balls, rejected);
-            }
-            return reject(why, &moments, rejected);
+            return no_ball(why, &moments, balls, rejected);
         }
         // Measured on a majority-smoothed outline: sensor noise at a dim limb makes the raw outline
         // ragged and its perimeter long, which would make a ball look less round than it is.
@@ -369,16 +390,13 @@ impl Detector {
             return;
         }
         if mixed {
-            return apart(balls, rejected);
+            return no_ball(why, &moments, balls, rejected);
         }
         if let Some(ball) = cut_by_edge(&why, &ball, &smooth) {
             let vote = vote(frame, &self.table, pixels_of(&c.runs));
             return self.colored(ball, vote, &moments, c, balls, rejected);
         }
-        if pass != Pass::Lifted && matches!(why, RejectReason::TooLarge { .. }) {
-            self.lift_from_table(frame, c, balls, rejected);
-        }
-        reject(why, &moments, rejected);
+        no_ball(why, &moments, balls, rejected);
     }
 
     /// What rejects region `c` from its box and runs alone, before any mask is built: so that a
@@ -492,6 +510,14 @@ impl Detector {
             return rejected.push(Rejected::of(&name, c, m, why));
         }
         match vote.decided() {
+            Some(class) if !self.table.is_target(class) => {
+                let color = self.table.names()[class].clone();
+                let why = RejectReason::NotATarget {
+                    color: color.clone(),
+                    hue_deg: vote.hue_deg,
+                };
+                rejected.push(Rejected::of(&color, c, m, why));
+            }
             Some(class) => {
                 ball.class = class;
                 ball.color = self.table.names()[class].clone();

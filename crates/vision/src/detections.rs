@@ -44,6 +44,10 @@ pub struct Ball {
     pub hue_deg: f64,
     /// Each class its pixels voted for, with the share of the votes, best first.
     pub color_scores: Vec<ColorScore>,
+    /// Its colour was told from the frame's other balls, not its vote: its hue lies in a
+    /// neighbour's band, but another ball of the frame, well apart from it, has that colour
+    /// (cameras differ in how they render the warm hues; the order round the circle holds).
+    pub color_from_frame: bool,
 }
 
 /// Why a region is not a ball.
@@ -100,6 +104,14 @@ pub enum RejectReason {
         /// The colours its pixels voted for, best first.
         candidates: Vec<ColorScore>,
     },
+    /// Ball-shaped, but of a colour recognised only to be rejected (a class with `target =
+    /// false`: a pink ball beside the red ones).
+    NotATarget {
+        /// The colour its pixels voted for.
+        color: BallColor,
+        /// The median hue of its pixels after white balance (degrees).
+        hue_deg: f64,
+    },
     /// Over-exposed: most of its pixels are clipped (two channels at the sensor's ceiling), so
     /// their hue says nothing of the ball's; no class is stated.
     Clipped {
@@ -141,6 +153,9 @@ impl fmt::Display for RejectReason {
                     write!(f, "{sep}{}", c.color)?;
                 }
                 Ok(())
+            }
+            RejectReason::NotATarget { color, hue_deg } => {
+                write!(f, "not a target: {color} (hue {hue_deg:.0}°), no ball to sort")
             }
             RejectReason::AmbiguousColor { candidates } => {
                 write!(f, "colour ambiguous:")?;

@@ -15,6 +15,7 @@ mod color;
 mod config;
 mod detect;
 mod detections;
+mod order;
 mod region_color;
 mod regions;
 mod shape;
@@ -23,13 +24,14 @@ pub mod synthetic;
 mod table;
 mod tune;
 
-pub use ball_color::{BallColor, KNOWN_COLORS, KnownColor};
+pub use ball_color::{BallColor, DefaultClass, KNOWN_COLORS, KnownColor};
 pub use color::{ClassTable, WhiteBalanceGains, rgb_to_hsv};
 pub use config::{BallFilter, ColorClass, VisionConfig, WhiteBalance};
 pub use detect::Detector;
 pub use detections::{Ball, Detections, RejectReason, Rejected};
+pub use order::{DISTINCT_DEG, MOVE_DEG};
 pub use region_color::{COLOR_MARGIN, ColorScore};
-pub use tune::{TuneFrame, TunedClass, propose_classes, propose_classes_from, widened};
+pub use tune::{TuneFrame, TunedClass, propose_classes, propose_classes_from, widened, with_non_targets};
 
 /// What can go wrong in vision.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

@@ -315,6 +315,33 @@ impl Mask {
         }
     }
 
+    /// Its set pixels as runs of `class`, in image coordinates, row by row.
+    pub fn runs(&self, class: u8) -> Vec<Run> {
+        let (ox, oy) = (self.origin.0 as usize, self.origin.1 as usize);
+        let mut runs = Vec::new();
+        for (y, row) in self.data.chunks_exact(self.width).enumerate() {
+            let mut x = 0;
+            while x < row.len() {
+                if !row[x] {
+                    x += 1;
+                    continue;
+                }
+                let start = x;
+                while x < row.len() && row[x] {
+                    x += 1;
+                }
+                // Mask pixel (1, 1) is the image's origin: the border is never set.
+                runs.push(Run {
+                    y: (y + oy - 1) as u32,
+                    x0: (start + ox - 1) as u32,
+                    x1: (x + ox - 1) as u32,
+                    class,
+                });
+            }
+        }
+        runs
+    }
+
     /// Whether set pixel (`x`, `y`) has a 4-neighbour unset (outside the mask counts as unset).
     #[inline]
     pub fn on_outline(&self, x: usize, y: usize) -> bool {

@@ -82,6 +82,7 @@ pub(crate) fn region_ball(c: &Component, moments: &Moments, perimeter: f64) -> B
         partial: false,
         hue_deg: f64::NAN,
         color_scores: Vec::new(),
+        color_from_frame: false,
     }
 }
 
@@ -209,5 +210,6 @@ pub(crate) fn split_ball(c: &Component, p: &Part, split: bool) -> Ball {
         partial: false,
         hue_deg: f64::NAN,
         color_scores: Vec::new(),
+        color_from_frame: false,
     }
 }

@@ -1,55 +1,64 @@
 //! Balls on a table of their own hue (cork, light wood): the table and the balls on it are one
-//! region of a ball's colour, far too large for a ball; the balls are its more saturated
+//! region of a ball's colour, too large or of no ball's shape; the balls are its more saturated
 //! pixels.
 
 use crate::detect::{Detector, Pass};
 use crate::detections::{Ball, Rejected};
 use crate::region_color::Frame;
-use crate::regions::{Component, Run, components};
+use crate::regions::{Component, Mask, Run, components};
 use crate::shape::pixels_of;
+use crate::split::{closed, opened};
 
 impl Detector {
-    /// A region far too large for a ball is most often the table (cork, light wood) in a ball's
-    /// hue band, with balls on it: they are the more saturated pixels of it. The region's
-    /// saturations split in two at Otsu's threshold; when the upper part is a clear minority of
-    /// pixels well above the class's floor, its pieces are judged as regions of their own (once:
-    /// a piece is not lifted again).
+    /// A region too large for a ball, or of no ball's shape, is most often the table (cork, light
+    /// wood) in a ball's hue band, with balls on it: they are the more saturated pixels of it.
+    /// The region's saturations split in two at Otsu's threshold; when the upper part is well
+    /// above the class's floor and not nearly all of the region, its pieces are judged as
+    /// regions of their own (once: a piece is not lifted again). Each piece is first opened by
+    /// the smallest ball's radius: the table's most saturated pixels (a shadow's rim under the
+    /// ball, the edge of a cable or a laptop) cling to it in strips thinner than any ball.
+    /// Whether a ball was found.
     pub(crate) fn lift_from_table(
         &self,
         frame: &Frame,
         c: &Component,
         balls: &mut Vec<Ball>,
         rejected: &mut Vec<Rejected>,
-    ) {
+    ) -> bool {
         const BINS: usize = 64;
-        // Each pixel's saturation bin, in the runs' order (integers: this runs over the whole
-        // table, hundreds of thousands of pixels).
+        // Each pixel's saturation bin, in the runs' order, and the summed colour of each bin
+        // (integers: this runs over the whole table, hundreds of thousands of pixels).
+        let mut hist = [0u64; BINS];
+        let mut colour = [[0u64; 3]; BINS];
         let bins: Vec<u8> = pixels_of(&c.runs)
             .map(|(x, y)| {
-                let i = (y as usize * frame.width + x as usize) * 3;
-                let (r, g, b) = frame.wb.apply(frame.rgb[i], frame.rgb[i + 1], frame.rgb[i + 2]);
-                let (max, min) = (r.max(g).max(b) as usize, r.min(g).min(b) as usize);
-                ((max - min) * BINS)
-                    .checked_div(max)
-                    .map_or(0, |k| k.min(BINS - 1) as u8)
+                let rgb = balanced(frame, x, y);
+                let k = saturation_bin(rgb, BINS);
+                hist[k] += 1;
+                for (sum, v) in colour[k].iter_mut().zip(rgb) {
+                    *sum += u64::from(v);
+                }
+                k as u8
             })
             .collect();
-        let mut hist = [0u64; BINS];
-        for &k in &bins {
-            hist[k as usize] += 1;
-        }
-        let Some(t) = otsu(&hist) else { return };
+        let Some(t) = otsu(&hist) else { return false };
         let (below, above): (u64, u64) = (hist[..t].iter().sum(), hist[t..].iter().sum());
         let mean = |range: std::ops::Range<usize>, n: u64| {
             range.clone().map(|k| k as f64 * hist[k] as f64).sum::<f64>() / n.max(1) as f64 / BINS as f64
         };
         let (low, high) = (mean(0..t, below), mean(t..BINS, above));
         let floor = self.table.saturation_floor(c.class);
-        // Two populations, the upper a clear minority well above the floor and apart from the
-        // lower (a bin's faces, one saturation with noise, are one population).
-        if (t as f64 / BINS as f64) < floor + 0.1 || above * 4 > below + above || high - low < 0.15 {
-            return;
+        // Two populations, the upper well above the floor, apart from the lower (a bin's faces,
+        // one saturation with noise, are one population) and not nearly the whole region.
+        if (t as f64 / BINS as f64) < floor + 0.1 || above * 4 > 3 * (below + above) || high - low < 0.15 {
+            return false;
         }
+        let table = Colour::of_sums(
+            colour[..t]
+                .iter()
+                .fold([0; 3], |acc, c| std::array::from_fn(|i| acc[i] + c[i])),
+            below,
+        );
         let mut runs = Vec::new();
         let mut k = 0;
         for r in &c.runs {
@@ -75,10 +84,86 @@ impl Detector {
             }
         }
         let noise = frame.filter.noise_area_px.max(1);
-        for part in &components(&runs, noise, |a, b| a == b).0 {
-            self.evaluate(frame, part, balls, rejected, Pass::Lifted);
+        let r_min = frame.filter.radius_px[0];
+        let before = balls.len();
+        // Closed, then opened: a thin dark cable across a ball parts it in two, and the table's
+        // most saturated pixels (a shadow's rim under the ball, the edge of a cable or a laptop)
+        // cling to it in strips thinner than any ball.
+        let lifted = Component {
+            class: c.class,
+            runs,
+            moments: c.moments,
+            bbox: c.bbox,
+        };
+        let core = opened(&closed(&Mask::of(&lifted), CLOSING * r_min), OPENING * r_min).runs(c.class);
+        for piece in &components(&core, noise, |a, b| a == b).0 {
+            let own = Colour::of(frame, pixels_of(&piece.runs));
+            if !own.is_shadow_of(&table) {
+                self.evaluate(frame, piece, balls, rejected, Pass::Lifted);
+            }
         }
+        balls.len() > before
     }
+}
+
+/// The lifted pixels are closed, then opened, by these shares of the smallest ball's radius.
+const CLOSING: f64 = 0.35;
+const OPENING: f64 = 0.5;
+
+/// A mean colour after white balance.
+#[derive(Debug, Clone, Copy)]
+struct Colour {
+    hue_deg: f64,
+    value: f64,
+}
+
+impl Colour {
+    /// The colour of summed channels over `n` pixels.
+    fn of_sums(sums: [u64; 3], n: u64) -> Colour {
+        let mean = sums.map(|s| (s / n.max(1)).min(255) as u8);
+        let (hue_deg, _, value) = crate::rgb_to_hsv(mean);
+        Colour { hue_deg, value }
+    }
+
+    /// The mean colour of `pixels`.
+    fn of(frame: &Frame, pixels: impl Iterator<Item = (u32, u32)>) -> Colour {
+        let (mut sums, mut n) = ([0u64; 3], 0);
+        for (x, y) in pixels {
+            for (sum, v) in sums.iter_mut().zip(balanced(frame, x, y)) {
+                *sum += u64::from(v);
+            }
+            n += 1;
+        }
+        Colour::of_sums(sums, n)
+    }
+
+    /// A warm table in the shade is its own hue, darker, and more saturated than where it is
+    /// lit: such a patch lifts off it as a ball would. A ball is not darker than the table
+    /// *and* of its hue (a dark red ball on cork differs in hue; an orange one is as bright).
+    fn is_shadow_of(&self, table: &Colour) -> bool {
+        let d = (self.hue_deg - table.hue_deg).rem_euclid(360.0);
+        self.value < SHADOW_VALUE * table.value && d.min(360.0 - d) < SHADOW_HUE_DEG
+    }
+}
+
+/// A patch below this share of the table's mean value, and within [`SHADOW_HUE_DEG`] of its
+/// hue, is the table in the shade.
+const SHADOW_VALUE: f64 = 0.8;
+const SHADOW_HUE_DEG: f64 = 10.0;
+
+/// Pixel (`x`, `y`) after white balance.
+fn balanced(frame: &Frame, x: u32, y: u32) -> [u8; 3] {
+    let i = (y as usize * frame.width + x as usize) * 3;
+    let (r, g, b) = frame.wb.apply(frame.rgb[i], frame.rgb[i + 1], frame.rgb[i + 2]);
+    [r, g, b]
+}
+
+/// The saturation of a (balanced) pixel in `bins` bins of 0–1.
+fn saturation_bin([r, g, b]: [u8; 3], bins: usize) -> usize {
+    let (max, min) = (r.max(g).max(b) as usize, r.min(g).min(b) as usize);
+    ((max - min) * bins)
+        .checked_div(max)
+        .map_or(0, |k| k.min(bins - 1))
 }
 
 /// Otsu's threshold of a histogram: the bin that starts the upper of the two classes whose

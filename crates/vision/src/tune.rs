@@ -87,17 +87,7 @@ pub fn widened(tuned: Vec<TunedClass>, base: &VisionConfig) -> Vec<TunedClass> {
             if o == k || keep[o].is_some() {
                 continue;
             }
-            let [a, b] = bands[k];
-            let [ta, tb] = t.class.hue_deg;
-            // Inside it altogether, the side its own ball is on is kept.
-            let own_first = in_band(tuned[k].hue_deg, [a, ta]);
-            match (in_band(ta, [a, b]), in_band(tb, [a, b])) {
-                (true, false) => bands[k][1] = (ta - 0.1).rem_euclid(360.0),
-                (false, true) => bands[k][0] = (tb + 0.1).rem_euclid(360.0),
-                (true, true) if own_first => bands[k][1] = (ta - 0.1).rem_euclid(360.0),
-                (true, true) => bands[k][0] = (tb + 0.1).rem_euclid(360.0),
-                (false, false) => {}
-            }
+            bands[k] = give_way(bands[k], tuned[k].hue_deg, t.class.hue_deg);
         }
     }
     let taken = |hue: f64, own: usize, bands: &[[f64; 2]]| {
@@ -134,6 +124,50 @@ pub fn widened(tuned: Vec<TunedClass>, base: &VisionConfig) -> Vec<TunedClass> {
         t.class.min_value = t.class.min_value.min(c.min_value);
         t.was_hue_deg = (bands[k] != c.hue_deg).then_some(c.hue_deg);
         out.push(t);
+    }
+    out
+}
+
+/// `band` cut back to leave `other` whole: it keeps what is not `other`'s, from the side away
+/// from it; when `other` lies inside it altogether, the side `own_hue` is on.
+fn give_way(mut band: [f64; 2], own_hue: f64, other: [f64; 2]) -> [f64; 2] {
+    let [a, b] = band;
+    let [ta, tb] = other;
+    let own_first = in_band(own_hue, [a, ta]);
+    match (in_band(ta, [a, b]), in_band(tb, [a, b])) {
+        (true, false) => band[1] = (ta - 0.1).rem_euclid(360.0),
+        (false, true) => band[0] = (tb + 0.1).rem_euclid(360.0),
+        (true, true) if own_first => band[1] = (ta - 0.1).rem_euclid(360.0),
+        (true, true) => band[0] = (tb + 0.1).rem_euclid(360.0),
+        (false, false) => {}
+    }
+    band
+}
+
+/// The classes a tuning leaves: the `tuned` ones, then those of `base` that are no targets (a
+/// pink ball recognised only to be rejected), each cut back where a tuned band now lies, and
+/// left out when nothing of it is left.
+pub fn with_non_targets(tuned: Vec<ColorClass>, base: &VisionConfig) -> Vec<ColorClass> {
+    let bands: Vec<[f64; 2]> = tuned.iter().map(|c| c.hue_deg).collect();
+    let mut out = tuned;
+    for class in &base.classes {
+        if class.target || out.iter().any(|c| c.name == class.name) {
+            continue;
+        }
+        let [a, b] = class.hue_deg;
+        let middle = (a + (b - a).rem_euclid(360.0) / 2.0).rem_euclid(360.0);
+        let band = bands
+            .iter()
+            .fold(class.hue_deg, |band, &t| give_way(band, middle, t));
+        let overlaps = bands
+            .iter()
+            .any(|&t| in_band(band[0], t) || in_band(band[1], t) || in_band(t[0], band));
+        if band[0] != band[1] && in_band(middle, band) && !overlaps {
+            out.push(ColorClass {
+                hue_deg: band,
+                ..class.clone()
+            });
+        }
     }
     out
 }
@@ -195,6 +229,7 @@ pub fn propose_classes_from(
         hue_deg: [0.0, 360.0],
         min_saturation: 0.3,
         min_value: 0.35,
+        target: true,
     }];
     any.filter.min_circularity = 0.6;
     // The range searched, as it reads at the (first) frame's size.
@@ -333,6 +368,7 @@ impl Blob {
                 hue_deg: [round1(lo), round1(hi)],
                 min_saturation: round2((0.7 * self.s5).max(0.15)),
                 min_value: round2((0.6 * self.v5).max(0.1)),
+                target: true,
             },
             frame: self.frame,
             pixel: self.pixel,
@@ -399,6 +435,7 @@ mod tests {
                 hue_deg: band,
                 min_saturation: 0.5,
                 min_value: 0.3,
+                target: true,
             },
             frame: 0,
             pixel: [0.0, 0.0],
@@ -409,9 +446,25 @@ mod tests {
         }
     }
 
+    /// Four bands of the course's colours, written out: the tests below are about growing and
+    /// giving way, not about where the built-in bands lie.
+    fn four_bands() -> VisionConfig {
+        let mut v = VisionConfig::default();
+        v.classes.retain(|c| c.target);
+        for c in &mut v.classes {
+            c.hue_deg = match c.name.as_str() {
+                "red" => [335.0, 17.0],
+                "orange" => [17.0, 46.0],
+                "yellow" => [46.0, 59.0],
+                _ => [59.0, 170.0],
+            };
+        }
+        v
+    }
+
     #[test]
     fn a_ball_inside_its_band_widens_it_never_narrows_it() {
-        let base = VisionConfig::default();
+        let base = four_bands();
         let four = |yellow: [f64; 2]| {
             vec![
                 tuned("red", [343.6, 5.5], 354.5),
@@ -446,9 +499,29 @@ mod tests {
     }
 
     #[test]
+    fn a_non_target_band_gives_way_to_the_tuned_ones() {
+        let base = VisionConfig::default();
+        let pink = base.classes.iter().find(|c| !c.target).unwrap().clone();
+        let mut tuned: Vec<ColorClass> = base.classes.iter().filter(|c| c.target).cloned().collect();
+        // Red tuned down into pink's band: pink keeps what is below it.
+        tuned[0].hue_deg = [330.0, 15.0];
+        let out = with_non_targets(tuned.clone(), &base);
+        let kept = out.iter().find(|c| c.name == pink.name).unwrap();
+        assert_eq!(kept.hue_deg, [pink.hue_deg[0], 329.9]);
+        assert!(!kept.target);
+        let mut v = base.clone();
+        v.classes = out;
+        assert!(crate::Detector::new(v).is_ok());
+        // A tuned band over all of it leaves it out.
+        tuned[0].hue_deg = [290.0, 15.0];
+        let out = with_non_targets(tuned, &base);
+        assert!(out.iter().all(|c| c.name != pink.name), "{out:?}");
+    }
+
+    #[test]
     fn a_ball_outside_its_band_moves_it_and_the_others_give_way() {
         // A camera that turns every hue 20° down: orange reads 8° (red's band), yellow 38°.
-        let base = VisionConfig::default();
+        let base = four_bands();
         let out = widened(
             vec![
                 tuned("red", [337.0, 2.0], 355.0),

@@ -391,13 +391,13 @@ fn hsv_convention() {
 #[test]
 fn red_spans_the_hue_seam() {
     let d = detector();
-    // A red ball whose pixels straddle 0°: half slightly magenta, half slightly orange.
+    // A red ball whose pixels straddle 0°: half at 351°, half at 2°.
     let (w, h) = (200u32, 200u32);
     let img = image::RgbImage::from_fn(w, h, |x, y| {
         let inside = (x as f64 - 100.0).hypot(y as f64 - 100.0) <= 20.0;
         match (inside, x < 100) {
             (true, true) => image::Rgb([160, 20, 40]),
-            (true, false) => image::Rgb([160, 30, 20]),
+            (true, false) => image::Rgb([160, 24, 20]),
             _ => image::Rgb([128, 128, 128]),
         }
     });
@@ -409,7 +409,7 @@ fn red_spans_the_hue_seam() {
 #[test]
 fn overlapping_hue_bands_are_a_config_error() {
     let mut config = VisionConfig::default();
-    config.classes[1].hue_deg = [10.0, 44.0];
+    config.classes[1].hue_deg = [1.0, 44.0];
     let err = Detector::new(config).unwrap_err().to_string();
     assert!(
         err.contains("vision.classes[1].hue_deg") && err.contains("overlaps `red`"),

@@ -163,14 +163,15 @@ fn jpeg_artefacts() {
 
 #[test]
 fn a_ball_half_red_half_orange_is_reported_with_both_candidates() {
-    // A disc whose left half reads 8° and right half 26°: no colour can be told.
+    // A disc whose left half reads 8° and right half 22° (12° and 32° after the gray frame's white
+    // balance, whose gain clips red): no colour can be told.
     let (w, h) = (200u32, 160u32);
     let mut img = image::RgbImage::from_pixel(w, h, image::Rgb([128, 128, 128]));
     for y in 0..h {
         for x in 0..w {
             let (dx, dy) = (x as f64 + 0.5 - 100.0, y as f64 + 0.5 - 80.0);
             if dx.hypot(dy) <= 20.0 {
-                let rgb = if dx < 0.0 { [190, 52, 30] } else { [190, 100, 30] };
+                let rgb = if dx < 0.0 { [190, 52, 30] } else { [190, 90, 30] };
                 img.put_pixel(x, y, image::Rgb(rgb));
             }
         }

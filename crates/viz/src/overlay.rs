@@ -95,6 +95,7 @@ fn short_reason(r: &Rejected) -> &'static str {
         RejectReason::Sparse { .. } => "sparse",
         RejectReason::AmbiguousColor { .. } => "which colour?",
         RejectReason::Clipped { .. } => "over-exposed",
+        RejectReason::NotATarget { .. } => "not a target",
     }
 }
 

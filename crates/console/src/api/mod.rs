@@ -241,7 +241,11 @@ fn scene(shared: &Shared) -> Answer {
         .iter()
         .map(|b| json!({ "color": b.color, "rgb": b.rgb, "center_mm": b.center_mm, "half_size_mm": b.half_size_mm, "height_mm": b.height_mm }))
         .collect();
-    let classes: Vec<&BallColor> = config.vision.classes.iter().map(|c| &c.name).collect();
+    // A bin takes only a ball to sort: the classes recognised to be rejected are not offered.
+    let classes: Vec<&BallColor> = (config.vision.classes.iter())
+        .filter(|c| c.target)
+        .map(|c| &c.name)
+        .collect();
     Ok(json_reply(&json!({
         "board_mm": corners,
         "bins": bins,

@@ -262,7 +262,8 @@ async function loadVision() {
   classes.forEach((c, i) => {
     const row = document.createElement("div");
     row.className = "class-row";
-    row.innerHTML = `<span><span class="swatch" style="background:${c.name}"></span>${c.name}</span>`;
+    const role = c.target === false ? " (not a target: rejected)" : "";
+    row.innerHTML = `<span><span class="swatch" style="background:${c.name}"></span>${c.name}${role}</span>`;
     const slider = (key, j, max, step) => {
       const label = document.createElement("label");
       const value = j === undefined ? c[key] : c[key][j];
