@@ -461,3 +461,30 @@ fn over_exposed_balls_are_left_and_said_never_sorted_as_a_guess() {
     );
     assert!(r.to_string().contains("left on the board: over-exposed"), "{r}");
 }
+
+#[test]
+fn a_pink_foam_ball_beside_the_balls_is_no_target_and_is_left_alone() {
+    let renderer = renderer(hephaestus_sim::FrameSize::Svga);
+    let mut spec = spec(5, Lighting::normal());
+    spec.distractor = true;
+    let mut world = World::new(&spec, renderer.clone());
+    assert!(world.clutter.iter().any(|c| c.color == "pink"));
+    // As the camera sees it: recognised, rejected with its reason, and no fifth ball.
+    let detector = hephaestus_vision::Detector::new(setup().vision).unwrap();
+    let found = detector.detect(&world.frame());
+    let pink: Vec<_> = found
+        .rejected
+        .iter()
+        .filter(|r| matches!(r.why, hephaestus_vision::RejectReason::NotATarget { .. }))
+        .collect();
+    assert_eq!(pink.len(), 1, "{:#?}", found.rejected);
+    assert_eq!(pink[0].color, "pink");
+    assert!(
+        found.balls.iter().all(|b| b.color != "pink"),
+        "{:#?}",
+        found.balls
+    );
+    // The sort takes the four balls and never the foam one.
+    let r = simulate(&spec, &setup(), renderer, &mut ()).unwrap();
+    all_sorted(&r);
+}

@@ -106,33 +106,6 @@ pub fn opened(mask: &Mask, radius: f64) -> Mask {
     }
 }
 
-/// `mask` closed by a disc of `radius`: grown, then eroded back. A gap thinner than the disc (a
-/// cable lying across a ball) is bridged; an outline keeps its place. Never less than `mask`
-/// (its box's edge does not erode it).
-pub fn closed(mask: &Mask, radius: f64) -> Mask {
-    let r2 = radius * radius;
-    let outside = Mask {
-        data: mask.data.iter().map(|&set| !set).collect(),
-        ..mask.clone()
-    };
-    let grown = Mask {
-        data: (distance_squared(&outside).iter().zip(&mask.data))
-            .map(|(&d, &set)| set || d as f64 <= r2)
-            .collect(),
-        ..mask.clone()
-    };
-    let inside = distance_squared(&grown);
-    let (w, h) = (mask.width, mask.height);
-    // The one-pixel border stays empty, as every mask's.
-    let border = |k: usize| k % w == 0 || k % w == w - 1 || k < w || k >= w * (h - 1);
-    Mask {
-        data: (0..mask.data.len())
-            .map(|k| mask.data[k] || (!border(k) && grown.data[k] && inside[k] as f64 > r2))
-            .collect(),
-        ..mask.clone()
-    }
-}
-
 /// 1-D squared distance transform of sampled functions, its buffers kept from row to row. In
 /// integers: where two parabolas meet is a fraction, compared by cross-multiplying (exact, and
 /// no division in the inner loop).

@@ -5,9 +5,9 @@
 use crate::detect::{Detector, Pass};
 use crate::detections::{Ball, Rejected};
 use crate::region_color::Frame;
-use crate::regions::{Component, Mask, Run, components};
+use crate::regions::{Component, Mask, Run, components, holes};
 use crate::shape::pixels_of;
-use crate::split::{closed, opened};
+use crate::split::opened;
 
 impl Detector {
     /// A region too large for a ball, or of no ball's shape, is most often the table (cork, light
@@ -86,28 +86,26 @@ impl Detector {
         let noise = frame.filter.noise_area_px.max(1);
         let r_min = frame.filter.radius_px[0];
         let before = balls.len();
-        // Closed, then opened: a thin dark cable across a ball parts it in two, and the table's
-        // most saturated pixels (a shadow's rim under the ball, the edge of a cable or a laptop)
-        // cling to it in strips thinner than any ball.
-        let lifted = Component {
-            class: c.class,
-            runs,
-            moments: c.moments,
-            bbox: c.bbox,
-        };
-        let core = opened(&closed(&Mask::of(&lifted), CLOSING * r_min), OPENING * r_min).runs(c.class);
-        for piece in &components(&core, noise, |a, b| a == b).0 {
-            let own = Colour::of(frame, pixels_of(&piece.runs));
-            if !own.is_shadow_of(&table) {
-                self.evaluate(frame, piece, balls, rejected, Pass::Lifted);
+        for part in &components(&runs, noise, |a, b| self.table.joinable(a, b)).0 {
+            // Opened, its holes filled first (a highlight, the neighbouring band's pixels:
+            // opened around, they would eat the ball from inside): the table's most saturated
+            // pixels (a shadow's rim under the ball, the edge of a cable or a laptop) cling to
+            // it in strips thinner than any ball.
+            let mut mask = Mask::of(part);
+            mask.fill(&holes(&part.runs));
+            let core = opened(&mask, OPENING * r_min).runs(part.class);
+            for piece in &components(&core, noise, |a, b| a == b).0 {
+                let own = Colour::of(frame, pixels_of(&piece.runs));
+                if !own.is_shadow_of(&table) {
+                    self.evaluate(frame, piece, balls, rejected, Pass::Lifted);
+                }
             }
         }
         balls.len() > before
     }
 }
 
-/// The lifted pixels are closed, then opened, by these shares of the smallest ball's radius.
-const CLOSING: f64 = 0.35;
+/// The lifted pieces are opened by this share of the smallest ball's radius.
 const OPENING: f64 = 0.5;
 
 /// A mean colour after white balance.

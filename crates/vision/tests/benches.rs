@@ -76,6 +76,36 @@ fn balls_on_a_table_of_their_own_hue_are_lifted_off_it() {
 }
 
 #[test]
+fn the_table_in_the_shade_is_no_ball() {
+    // Beside a ball on the cork, a round patch of the table in a shadow: darker and more
+    // saturated than where it is lit, as a webcam renders a warm table's shade, its hue the
+    // table's. Both stand out of the table by their saturation.
+    let shaded = |rgb: [u8; 3]| {
+        let mut img = on_cork(vec![ball(560.0, 300.0, 18.0, ORANGE)]);
+        for (x, y, p) in img.enumerate_pixels_mut() {
+            if (x as f64 - 680.0).hypot(y as f64 - 420.0) <= 20.0 {
+                *p = Rgb(rgb);
+            }
+        }
+        detector().detect(&img)
+    };
+    let found = shaded([96, 66, 34]);
+    let [b] = found.balls.as_slice() else {
+        panic!("{:#?}", found.balls)
+    };
+    assert!((b.pixel[0] - 560.0).abs() < 2.0, "{b:?}");
+    // A ball as dark, of another hue (red on cork), is one.
+    let found = shaded([110, 22, 26]);
+    assert_eq!(found.balls.len(), 2, "{:#?}", found.rejected);
+    assert!(
+        found
+            .balls
+            .iter()
+            .any(|b| b.color == "red" && (b.pixel[0] - 680.0).abs() < 2.0)
+    );
+}
+
+#[test]
 fn a_bare_cork_table_yields_no_ball() {
     let found = detector().detect(&on_cork(Vec::new()));
     assert!(found.balls.is_empty(), "{:#?}", found.balls);
@@ -134,13 +164,15 @@ fn score_dev_frames() -> Option<Score> {
 }
 
 /// A ratchet, not the goal (6 of 6 right, none wrong): the figures of this change's detector,
-/// which later work may only improve: 2 right, 4 missed, 2 wrong (before it: 1, 5, 2).
+/// which later work may only improve: 4 right, 2 missed, none wrong (before it: 2, 4, 2; before
+/// that 1, 5, 2). The two missed: the cork bench's orange ball, which a black cable parts into
+/// two regions, and its small dark green one, lit on one side only.
 #[test]
 fn the_unseen_benches_development_frames() {
     let Some(score) = score_dev_frames() else { return };
     eprintln!("{score:?}");
-    assert!(score.right >= 2, "{score:?}");
-    assert!(score.wrong <= 2, "{score:?}");
+    assert!(score.right >= 4, "{score:?}");
+    assert_eq!(score.wrong, 0, "{score:?}");
 }
 
 #[test]
