@@ -20,7 +20,8 @@ use crate::shape::{
 use crate::split::{Part, opened, split};
 
 /// Which pass judges a region: a connected region as found (its classes may be mixed), one
-/// class's part of it, or a piece lifted off the table (see `Detector::lift_from_table`).
+/// class's part of it, or a piece lifted off the table (see `Detector::lift_from_table`) or of
+/// a table already searched whole: neither is lifted again.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Pass {
     Whole,
@@ -307,19 +308,21 @@ impl Detector {
             return reject(RejectReason::OutsideRoi, &c.moments, rejected);
         }
         let mixed = pass == Pass::Whole && c.runs.iter().any(|r| r.class != c.class);
-        let apart = |balls: &mut Vec<Ball>, rejected: &mut Vec<Rejected>| {
+        let apart = |balls: &mut Vec<Ball>, rejected: &mut Vec<Rejected>, pass: Pass| {
             let noise = f.noise_area_px.max(1);
             for part in &components(&c.runs, noise, |a, b| a == b).0 {
-                self.evaluate(frame, part, balls, rejected, Pass::Class);
+                self.evaluate(frame, part, balls, rejected, pass);
             }
         };
         // No ball as a whole: the balls lifted off it when it is a table of their hue, else
         // (of several classes) its classes judged apart, else rejected for `why`.
         let no_ball =
             |why: RejectReason, m: &Moments, balls: &mut Vec<Ball>, rejected: &mut Vec<Rejected>| {
-                let lifted = lifts(pass, &why) && self.lift_from_table(frame, c, balls, rejected);
+                let tried = lifts(pass, &why);
+                let lifted = tried && self.lift_from_table(frame, c, balls, rejected);
                 if mixed && !lifted {
-                    apart(balls, rejected);
+                    // A table searched whole is not searched again class by class.
+                    apart(balls, rejected, if tried { Pass::Lifted } else { Pass::Class });
                 } else {
                     reject(why, m, rejected);
                 }

@@ -26,21 +26,19 @@ impl Detector {
         rejected: &mut Vec<Rejected>,
     ) -> bool {
         const BINS: usize = 64;
-        // Each pixel's saturation bin, in the runs' order, and the summed colour of each bin
-        // (integers: this runs over the whole table, hundreds of thousands of pixels).
+        // The saturations' histogram and the summed colour of each bin, from every
+        // `SAMPLE`-th pixel (integers: a table is hundreds of thousands of pixels, and most
+        // tables hold no ball: the decision costs a quarter of a pass).
         let mut hist = [0u64; BINS];
         let mut colour = [[0u64; 3]; BINS];
-        let bins: Vec<u8> = pixels_of(&c.runs)
-            .map(|(x, y)| {
-                let rgb = balanced(frame, x, y);
-                let k = saturation_bin(rgb, BINS);
-                hist[k] += 1;
-                for (sum, v) in colour[k].iter_mut().zip(rgb) {
-                    *sum += u64::from(v);
-                }
-                k as u8
-            })
-            .collect();
+        for (x, y) in pixels_of(&c.runs).step_by(SAMPLE) {
+            let rgb = balanced(frame, x, y);
+            let k = saturation_bin(rgb, BINS);
+            hist[k] += 1;
+            for (sum, v) in colour[k].iter_mut().zip(rgb) {
+                *sum += u64::from(v);
+            }
+        }
         let Some(t) = otsu(&hist) else { return false };
         let (below, above): (u64, u64) = (hist[..t].iter().sum(), hist[t..].iter().sum());
         let mean = |range: std::ops::Range<usize>, n: u64| {
@@ -59,15 +57,12 @@ impl Detector {
                 .fold([0; 3], |acc, c| std::array::from_fn(|i| acc[i] + c[i])),
             below,
         );
+        // The lifted pixels, every one, as runs.
         let mut runs = Vec::new();
-        let mut k = 0;
         for r in &c.runs {
             let mut start = None;
             for x in r.x0..=r.x1 {
-                let lifted = x < r.x1 && bins[k] as usize >= t;
-                if x < r.x1 {
-                    k += 1;
-                }
+                let lifted = x < r.x1 && saturation_bin(balanced(frame, x, r.y), BINS) >= t;
                 match (lifted, start) {
                     (true, None) => start = Some(x),
                     (false, Some(x0)) => {
@@ -104,6 +99,9 @@ impl Detector {
         balls.len() > before
     }
 }
+
+/// The table's saturations are read from every this many of its pixels.
+const SAMPLE: usize = 4;
 
 /// The lifted pieces are opened by this share of the smallest ball's radius.
 const OPENING: f64 = 0.5;
