@@ -488,3 +488,59 @@ fn a_pink_foam_ball_beside_the_balls_is_no_target_and_is_left_alone() {
     let r = simulate(&spec, &setup(), renderer, &mut ()).unwrap();
     all_sorted(&r);
 }
+
+/// A camera that renders warm hues lower: the orange ball's pixels turned 13° towards red
+/// (23° → 10°, inside red's band, 14° from the red ball), as one real bench reads them. With the red ball in view its
+/// colour comes from the frame's order, and it is offered first: once the red ball has gone
+/// to its bin, nothing would tell it from a red one.
+#[test]
+fn a_ball_coloured_by_the_frames_order_is_offered_first() {
+    let s = setup();
+    let svga = renderer(hephaestus_sim::FrameSize::Svga);
+    let mut world = World::new(&spec(3, Lighting::normal()), svga.clone());
+    let (camera, pose) = calibrate_sim(&svga, &mut world, &s.geometry).unwrap();
+    let perception = Perception {
+        detector: hephaestus_vision::Detector::new(s.vision.clone()).unwrap(),
+        camera,
+        pose,
+        geometry: s.geometry,
+    };
+    let mut frame = world.frame();
+    let before = perception.detector.detect(&frame);
+    assert_ne!(
+        before.balls[0].color, "orange",
+        "the orange ball is not first anyway"
+    );
+    let orange = before.balls.iter().find(|b| b.color == "orange").unwrap();
+    let ([u, v], r) = (orange.pixel, orange.radius_px + 2.0);
+    for (x, y, p) in frame.enumerate_pixels_mut() {
+        if (x as f64 - u).hypot(y as f64 - v) <= r {
+            *p = image::Rgb(turned(p.0, -13.0));
+        }
+    }
+    let (located, _) = perception.look(&frame);
+    assert_eq!(located.len(), 4);
+    assert_eq!(located[0].color, "orange");
+    assert!((located[0].pixel - nalgebra::Vector2::new(u, v)).norm() < 3.0);
+    let found = perception.detector.detect(&frame);
+    let b = found.balls.iter().find(|b| b.color == "orange").unwrap();
+    assert!(b.color_from_frame && b.hue_deg < 17.0, "{b:?}");
+}
+
+/// `rgb` with its hue turned by `deg` (saturation and value kept).
+fn turned(rgb: [u8; 3], deg: f64) -> [u8; 3] {
+    let (h, s, v) = hephaestus_vision::rgb_to_hsv(rgb);
+    let h = (h + deg).rem_euclid(360.0) / 60.0;
+    let c = s * v * 255.0;
+    let x = c * (1.0 - (h % 2.0 - 1.0).abs());
+    let m = v * 255.0 - c;
+    let (r, g, b) = match h as u32 {
+        0 => (c, x, 0.0),
+        1 => (x, c, 0.0),
+        2 => (0.0, c, x),
+        3 => (0.0, x, c),
+        4 => (x, 0.0, c),
+        _ => (c, 0.0, x),
+    };
+    [r, g, b].map(|ch| (ch + m).round().clamp(0.0, 255.0) as u8)
+}

@@ -68,9 +68,12 @@ impl Perception {
                 why: r.why.to_string(),
             })
             .collect();
-        let located = found
-            .balls
-            .iter()
+        // A ball whose colour was told from the frame's other balls goes first: its reading
+        // needs them in view, and they leave the table one by one.
+        let mut balls: Vec<&hephaestus_vision::Ball> = found.balls.iter().collect();
+        balls.sort_by_key(|b| !b.color_from_frame);
+        let located = balls
+            .into_iter()
             .filter_map(|b| {
                 let px = Vector2::new(b.pixel[0], b.pixel[1]);
                 let (_, robot) = self.geometry.locate(&self.camera, &self.pose, &px, radius)?;
