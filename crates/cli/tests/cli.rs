@@ -291,6 +291,12 @@ fn vision_tune_writes_a_config_that_detects() {
         .map(|c| c["class"]["name"].as_str().unwrap())
         .collect();
     assert_eq!(names, ["red", "orange", "yellow", "green"]);
+    // The class recognised only to be rejected (pink) is kept, and stays no target.
+    let written = std::fs::read_to_string(&out_config).unwrap();
+    assert!(
+        written.contains("name = \"pink\"") && written.contains("target = false"),
+        "{written}"
+    );
     let found = json(&[
         "--config",
         out_config.to_str().unwrap(),

@@ -329,8 +329,9 @@ async fn the_console_in_a_browser_on_the_simulated_bench() {
     until(
         "the bands",
         Duration::from_secs(20),
+        // The four balls' classes and pink's, recognised to be rejected.
         || js(&page, "return document.querySelectorAll('.class-row').length"),
-        |n| n.as_u64() == Some(4),
+        |n| n.as_u64() == Some(5),
     )
     .await;
     let before = lit_pixels(&c, "red");
