@@ -156,32 +156,49 @@ impl World {
         )));
         let mut rng = SmallRng::seed_from_u64(spec.seed);
         let bins = spec.bins.clone();
+        let balls = place_balls(&model, &bins, &[], spec, &mut rng);
         let clutter = if spec.distractor {
-            // A purple cap, as round as a ball but of no class, and another kit's pink foam
-            // ball (hue ≈ 342°, beside red), which is no target: on either side of the board's
-            // middle, so they never lie on each other.
-            let mut near = |y: std::ops::Range<f64>| {
-                Vector3::new(rng.random_range(80.0..180.0), rng.random_range(y), 0.0)
+            // A purple cap, as round as a ball but of no class, drawn as it always was (the
+            // evaluation's scenes stay the ones their seeds have named), and then another kit's
+            // pink foam ball (hue ≈ 342°, beside red), which is no target, clear of the balls,
+            // the cap and the bins.
+            let cap = SimBall {
+                color: "purple".into(),
+                rgb: [110, 40, 150],
+                center: Vector3::new(
+                    rng.random_range(80.0..180.0),
+                    rng.random_range(-100.0..100.0),
+                    9.0,
+                ),
+                radius: 9.0,
             };
-            let (cap, foam) = (near(-100.0..-15.0), near(15.0..100.0));
-            vec![
-                SimBall {
-                    color: "purple".into(),
-                    rgb: [110, 40, 150],
-                    center: cap + Vector3::new(0.0, 0.0, 9.0),
-                    radius: 9.0,
-                },
-                SimBall {
-                    color: "pink".into(),
-                    rgb: [170, 40, 80],
-                    center: foam + Vector3::new(0.0, 0.0, 11.0),
-                    radius: 11.0,
-                },
-            ]
+            let radius = 11.0;
+            let foam = (0..100)
+                .map(|_| {
+                    Vector3::new(
+                        rng.random_range(80.0..180.0),
+                        rng.random_range(-100.0..100.0),
+                        radius,
+                    )
+                })
+                .find(|p| {
+                    balls
+                        .iter()
+                        .chain([&cap])
+                        .all(|b| (b.center - p).xy().norm() >= b.radius + radius + 4.0)
+                        && bins.iter().all(|b| b.distance_xy(p.x, p.y) >= radius + 4.0)
+                });
+            let mut clutter = vec![cap];
+            clutter.extend(foam.map(|center| SimBall {
+                color: "pink".into(),
+                rgb: [170, 40, 80],
+                center,
+                radius,
+            }));
+            clutter
         } else {
             Vec::new()
         };
-        let balls = place_balls(&model, &bins, &clutter, spec, &mut rng);
         let places = vec![BallPlace::OnTable; balls.len()];
         let time: SharedClock = clock.clone();
         World {

@@ -7,7 +7,7 @@ use crate::detections::{Ball, Rejected};
 use crate::region_color::Frame;
 use crate::regions::{Component, Mask, Run, components, holes};
 use crate::shape::pixels_of;
-use crate::split::opened;
+use crate::split::{opened, outline_circle};
 
 impl Detector {
     /// A region too large for a ball, or of no ball's shape, is most often the table (cork, light
@@ -47,7 +47,9 @@ impl Detector {
         let (low, high) = (mean(0..t, below), mean(t..BINS, above));
         let floor = self.table.saturation_floor(c.class);
         // Two populations, the upper well above the floor, apart from the lower (a bin's faces,
-        // one saturation with noise, are one population) and not nearly the whole region.
+        // one saturation with noise, are one population) and not nearly the whole region (a
+        // ball beside a strip of table is most of such a region; what is lifted must keep to a
+        // circle, which a bin's lit face does not).
         if (t as f64 / BINS as f64) < floor + 0.1 || above * 4 > 3 * (below + above) || high - low < 0.15 {
             return false;
         }
@@ -91,7 +93,7 @@ impl Detector {
             let core = opened(&mask, OPENING * r_min).runs(part.class);
             for piece in &components(&core, noise, |a, b| a == b).0 {
                 let own = Colour::of(frame, pixels_of(&piece.runs));
-                if !own.is_shadow_of(&table) {
+                if !own.is_shadow_of(&table) && keeps_to_a_circle(piece) {
                     self.evaluate(frame, piece, balls, rejected, Pass::Lifted);
                 }
             }
@@ -105,6 +107,24 @@ const SAMPLE: usize = 4;
 
 /// The lifted pieces are opened by this share of the smallest ball's radius.
 const OPENING: f64 = 0.5;
+
+/// Whether a lifted piece's outline keeps to one circle nearly all round: a ball lifted off the
+/// table does; the lit face of a bin (a square, as round as a ball by its area and perimeter)
+/// or a patch of the table's grain does not. (Balls touching on such a table, lifted as one
+/// piece, are not found yet.)
+fn keeps_to_a_circle(piece: &Component) -> bool {
+    let (u, v) = piece.moments.centroid();
+    let r = (piece.moments.n / std::f64::consts::PI).sqrt();
+    outline_circle(&Mask::of(piece).smoothed().outline(), (u, v), r)
+        .is_some_and(|fit| fit.on_circle >= LIFTED_ON_CIRCLE && fit.cover >= LIFTED_COVER)
+}
+
+/// Of a lifted piece's outline, the least share within 8 % of its circle, and the least share of
+/// the way round it covers: a ball's, frayed where the table's fringe was opened off it (0.63 and
+/// 0.72 for the yellow ball on light wood), not a square's (about 0.4 of a square's outline lies
+/// within 8 % of one circle).
+const LIFTED_ON_CIRCLE: f64 = 0.6;
+const LIFTED_COVER: f64 = 0.6;
 
 /// A mean colour after white balance.
 #[derive(Debug, Clone, Copy)]

@@ -106,6 +106,23 @@ fn the_table_in_the_shade_is_no_ball() {
 }
 
 #[test]
+fn a_square_lifted_off_the_table_is_no_ball() {
+    // Beside a ball on the cork, a square of a ball's size and saturation (a bin's lit face, a
+    // sticker): as round as a ball by its area and perimeter (π/4), not by its outline.
+    let mut img = on_cork(vec![ball(560.0, 300.0, 18.0, ORANGE)]);
+    for (x, y, p) in img.enumerate_pixels_mut() {
+        if (x as f64 - 680.0).abs() <= 17.0 && (y as f64 - 420.0).abs() <= 17.0 {
+            *p = Rgb([200, 110, 40]);
+        }
+    }
+    let found = detector().detect(&img);
+    let [b] = found.balls.as_slice() else {
+        panic!("{:#?}", found.balls)
+    };
+    assert!((b.pixel[0] - 560.0).abs() < 2.0, "{b:?}");
+}
+
+#[test]
 fn a_bare_cork_table_yields_no_ball() {
     let found = detector().detect(&on_cork(Vec::new()));
     assert!(found.balls.is_empty(), "{:#?}", found.balls);
