@@ -240,3 +240,33 @@ fn a_ball_cut_by_the_frame_edge_is_found_and_said_partial() {
     let found = detector().detect(&s.paint());
     assert!(!found.balls[0].partial);
 }
+
+/// The course's own 40 calibration photos hold no ball: what the detector reports there is
+/// false. A ratchet: 3 today (two orange pieces carved at the frame's top edge out of the arm's
+/// wires, one of the brown table in a corner), 7 with the detector of commit 5ea01f3 (red pieces
+/// along the top edge besides). Slow in debug builds (40 PNGs); CI runs it.
+#[test]
+#[ignore]
+fn no_ball_is_found_on_the_course_calibration_photos() {
+    let dir =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/real/calib-hephaestus-a");
+    let Ok(entries) = std::fs::read_dir(&dir) else {
+        eprintln!("skipping: {} is absent", dir.display());
+        return;
+    };
+    let mut photos: Vec<_> = entries.map(|e| e.unwrap().path()).collect();
+    photos.sort();
+    assert_eq!(photos.len(), 40);
+    let d = detector();
+    let mut false_balls = Vec::new();
+    for p in &photos {
+        let found = d.detect(&image::open(p).unwrap().to_rgb8());
+        false_balls.extend(
+            found
+                .balls
+                .iter()
+                .map(|b| (p.file_name().unwrap().to_owned(), b.color.clone(), b.pixel)),
+        );
+    }
+    assert!(false_balls.len() <= 3, "{false_balls:#?}");
+}
