@@ -515,7 +515,8 @@ fn a_ball_coloured_by_the_frames_order_is_offered_first() {
     let ([u, v], r) = (orange.pixel, orange.radius_px + 2.0);
     for (x, y, p) in frame.enumerate_pixels_mut() {
         if (x as f64 - u).hypot(y as f64 - v) <= r {
-            *p = image::Rgb(turned(p.0, -13.0));
+            let turned = hephaestus_vision::synthetic::rotate_hue(p.0, -13.0);
+            *p = image::Rgb(turned.map(|v| v.round().clamp(0.0, 255.0) as u8));
         }
     }
     let (located, _) = perception.look(&frame);
@@ -525,22 +526,4 @@ fn a_ball_coloured_by_the_frames_order_is_offered_first() {
     let found = perception.detector.detect(&frame);
     let b = found.balls.iter().find(|b| b.color == "orange").unwrap();
     assert!(b.color_from_frame && b.hue_deg < 17.0, "{b:?}");
-}
-
-/// `rgb` with its hue turned by `deg` (saturation and value kept).
-fn turned(rgb: [u8; 3], deg: f64) -> [u8; 3] {
-    let (h, s, v) = hephaestus_vision::rgb_to_hsv(rgb);
-    let h = (h + deg).rem_euclid(360.0) / 60.0;
-    let c = s * v * 255.0;
-    let x = c * (1.0 - (h % 2.0 - 1.0).abs());
-    let m = v * 255.0 - c;
-    let (r, g, b) = match h as u32 {
-        0 => (c, x, 0.0),
-        1 => (x, c, 0.0),
-        2 => (0.0, c, x),
-        3 => (0.0, x, c),
-        4 => (x, 0.0, c),
-        _ => (c, 0.0, x),
-    };
-    [r, g, b].map(|ch| (ch + m).round().clamp(0.0, 255.0) as u8)
 }

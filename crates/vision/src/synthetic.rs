@@ -212,7 +212,13 @@ impl Scene {
 }
 
 /// `rgb` with its hue turned by `deg` (towards yellow for a red), saturation and value kept.
-fn rotate_hue(rgb: [u8; 3], deg: f64) -> [f64; 3] {
+///
+/// ```
+/// let [r, g, b] = hephaestus_vision::synthetic::rotate_hue([200, 100, 40], -10.0);
+/// let (h, _, _) = hephaestus_vision::rgb_to_hsv([r, g, b].map(|v| v.round() as u8));
+/// assert!((h - 12.5).abs() < 0.5, "{h}");
+/// ```
+pub fn rotate_hue(rgb: [u8; 3], deg: f64) -> [f64; 3] {
     let [r, g, b] = rgb.map(|v| v as f64);
     let max = r.max(g).max(b);
     let min = r.min(g).min(b);
