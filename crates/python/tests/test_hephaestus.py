@@ -190,10 +190,12 @@ def test_a_sort_like_script_moves_a_ball_into_its_bin_on_the_emulated_workstatio
 def test_ctrl_c_during_a_move_stops_the_arm_and_raises_keyboard_interrupt():
     with h.Workstation() as bench:
         arm = h.connect(bench.link)
-        threading.Timer(0.4, _thread.interrupt_main).start()
-        started = time.monotonic()
         with pytest.raises(h.Error, match="faster than the joints' limits allow"):
             arm.move_jp([40, 40, 0], duration_s=0.05)
+        # The Ctrl-C timed from the long move's start: on a loaded machine the refused move
+        # above may itself take longer than the timer, and a Ctrl-C it sees is not this test's.
+        threading.Timer(0.4, _thread.interrupt_main).start()
+        started = time.monotonic()
         with pytest.raises(KeyboardInterrupt):
             arm.move_jp([40, 40, 0], duration_s=6.0)
         assert time.monotonic() - started < 3, "stopped well before the move's end"
