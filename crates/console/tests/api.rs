@@ -16,6 +16,19 @@ fn close(a: f64, b: f64, tol: f64) -> bool {
 }
 
 /// `PUT /api/vision` of `classes` from client `a`, saved or not.
+/// The simulated bench's console over the built-in configuration written out, comments and
+/// all, to a file of its own (kept while the directory lives).
+fn bench_with_config_file() -> (tempfile::TempDir, std::path::PathBuf, common::Bench) {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("hephaestus.toml");
+    std::fs::write(&path, Config::default().to_commented_toml()).unwrap();
+    let b = bench(Setup {
+        config_path: Some(path.clone()),
+        ..Setup::default()
+    });
+    (dir, path, b)
+}
+
 fn put_classes(b: &common::Bench, classes: &serde_json::Value, save: bool) -> common::Answer {
     let body = serde_json::json!({ "classes": classes, "save": save }).to_string();
     b.send("PUT", "/api/vision", "a", &body)
@@ -394,13 +407,7 @@ fn the_controlling_page_gone_stops_the_arm_and_frees_control() {
 
 #[test]
 fn teaching_and_saved_bands_go_into_the_configuration_file_keeping_its_comments() {
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("hephaestus.toml");
-    std::fs::write(&path, Config::default().to_commented_toml()).unwrap();
-    let b = bench(Setup {
-        config_path: Some(path.clone()),
-        ..Setup::default()
-    });
+    let (_dir, path, b) = bench_with_config_file();
     assert_eq!(
         b.post("/api/move", "a", r#"{"tool_mm": [110, 10, 120]}"#).status,
         200
@@ -438,13 +445,7 @@ fn teaching_and_saved_bands_go_into_the_configuration_file_keeping_its_comments(
 
 #[test]
 fn the_board_to_robot_assistant_fits_the_corners_touched_and_saves_a_fit_that_holds() {
-    let dir = tempfile::tempdir().unwrap();
-    let path = dir.path().join("hephaestus.toml");
-    std::fs::write(&path, Config::default().to_commented_toml()).unwrap();
-    let b = bench(Setup {
-        config_path: Some(path.clone()),
-        ..Setup::default()
-    });
+    let (_dir, path, b) = bench_with_config_file();
     let frame = b.get("/api/board").json();
     let corners = frame["corners"].as_array().unwrap().clone();
     assert_eq!(corners.len(), 5);

@@ -75,13 +75,12 @@ pub(crate) fn recolor_by_order(table: &ClassTable, balls: &mut [Ball]) {
             }
         }
     }
-    let Some(last) = hues.len().checked_sub(1) else {
-        return;
-    };
-    let (mut c, total) = (0..m)
-        .map(|c| (c, best[last][c]))
-        .min_by(|a, b| a.1.total_cmp(&b.1))
-        .unwrap_or((0, f64::INFINITY));
+    // A conflict needs two balls: the table has a last row.
+    let last = &best[hues.len() - 1];
+    let (mut c, total) = (0..m).fold(
+        (0, f64::INFINITY),
+        |b, c| if last[c] < b.1 { (c, last[c]) } else { b },
+    );
     if !total.is_finite() {
         return;
     }

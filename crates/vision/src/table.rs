@@ -14,10 +14,7 @@ impl Detector {
     /// wood) in a ball's hue band, with balls on it: they are the more saturated pixels of it.
     /// The region's saturations split in two at Otsu's threshold; when the upper part is well
     /// above the class's floor and not nearly all of the region, its pieces are judged as
-    /// regions of their own (once: a piece is not lifted again). Each piece is first opened by
-    /// the smallest ball's radius: the table's most saturated pixels (a shadow's rim under the
-    /// ball, the edge of a cable or a laptop) cling to it in strips thinner than any ball.
-    /// Whether a ball was found.
+    /// regions of their own (once: a piece is not lifted again). Whether a ball was found.
     pub(crate) fn lift_from_table(
         &self,
         frame: &Frame,
@@ -84,10 +81,10 @@ impl Detector {
         let r_min = frame.filter.radius_px[0];
         let before = balls.len();
         for part in &components(&runs, noise, |a, b| self.table.joinable(a, b)).0 {
-            // Opened, its holes filled first (a highlight, the neighbouring band's pixels:
-            // opened around, they would eat the ball from inside): the table's most saturated
-            // pixels (a shadow's rim under the ball, the edge of a cable or a laptop) cling to
-            // it in strips thinner than any ball.
+            // Opened by half the smallest ball's radius, its holes filled first (a highlight,
+            // the neighbouring band's pixels: opened around, they would eat the ball from
+            // inside): the table's most saturated pixels (a shadow's rim under the ball, the
+            // edge of a cable or a laptop) cling to it in strips thinner than any ball.
             let mut mask = Mask::of(part);
             mask.fill(&holes(&part.runs));
             let core = opened(&mask, OPENING * r_min).runs(part.class);
