@@ -382,6 +382,42 @@ impl WorkspaceGeometry {
         Some((point, self.board_to_robot.apply(&point)))
     }
 
+    /// The radius (px) of a ball resting on the board whose image is centred at pixel `px`: its
+    /// silhouette's, as the equal-area circle of the widths across and along its ray's tilt (a
+    /// ball away from the image centre is seen as an ellipse). `None` when the ray through the
+    /// pixel misses the board.
+    ///
+    /// ```
+    /// use hephaestus_camera::{Camera, Distortion, WorkspaceGeometry, pose_from};
+    /// use nalgebra::{Vector2, Vector3};
+    /// let (k1, k2, k3, p1, p2) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    /// let distortion = Distortion::Pinhole { k1, k2, p1, p2, k3 };
+    /// let camera = Camera { image_size: [800, 600], fx: 600.0, fy: 600.0, cx: 400.0, cy: 300.0, distortion };
+    /// // Looking straight down at the board from 300 mm (board z points away from the camera).
+    /// let pose = pose_from(&Vector3::zeros(), &Vector3::new(0.0, 0.0, 300.0));
+    /// let geometry = WorkspaceGeometry::default(); // balls of radius 12 mm
+    /// let r = geometry.ball_radius_px(&camera, &pose, &Vector2::new(400.0, 300.0)).unwrap();
+    /// // The ball's centre is 288 mm away: 600 px · asin(12 / 288) ≈ 25 px.
+    /// assert!((r - 25.0).abs() < 0.1, "{r}");
+    /// ```
+    pub fn ball_radius_px(&self, camera: &Camera, pose: &BoardPose, px: &Vector2<f64>) -> Option<f64> {
+        let (centre, _) = self.locate(camera, pose, px, self.ball_radius_mm)?;
+        let c = pose.transform_point(&Point3::from(centre)).coords;
+        let (u, distance) = (c.normalize(), c.norm());
+        if distance <= self.ball_radius_mm {
+            return None;
+        }
+        let half_angle = (self.ball_radius_mm / distance).asin();
+        let across = u
+            .cross(&Vector3::z())
+            .try_normalize(1e-9)
+            .unwrap_or_else(Vector3::x);
+        let along = u.cross(&across);
+        let rim = |e: Vector3<f64>| camera.project(&(u * half_angle.cos() + e * half_angle.sin()));
+        let width = |e: Vector3<f64>| Some((rim(e)? - rim(-e)?).norm() / 2.0);
+        Some((width(across)? * width(along)?).sqrt())
+    }
+
     /// Check the section; errors name the key.
     pub fn validate(&self) -> Result<(), CameraError> {
         check_square_mm("workspace.square_mm", self.square_mm)?;

@@ -8,7 +8,7 @@ use hephaestus_bench::Calibration;
 use hephaestus_config::Config;
 use hephaestus_link::LinkSpec;
 use hephaestus_scenario::{SimSetup, evaluate, renderer, simulate, vision_for};
-use hephaestus_sim::{FrameSize, GreenShade, Lighting, SceneSpec, World};
+use hephaestus_sim::{FrameSize, GreenShade, Lighting, SceneSpec, Surface, Surroundings, World};
 use hephaestus_sorter::{Observer, SortEvent};
 use hephaestus_vision::BallColor;
 use hephaestus_webcam::CameraSource;
@@ -33,6 +33,14 @@ pub enum LightingKind {
 enum GreenKind {
     Lime,
     Dark,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum TableKind {
+    Bench,
+    Cork,
+    Wood,
+    White,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -66,6 +74,10 @@ pub struct SortArgs {
     /// dark green.
     #[arg(long, value_enum, default_value = "lime", conflicts_with = "link")]
     green: GreenKind,
+    /// What the simulated table is made of: the lab's bench, or another workstation's cork,
+    /// light wood or white table (a mat of it lies under some of the balls).
+    #[arg(long, value_enum, default_value = "bench", conflicts_with = "link")]
+    table: TableKind,
     /// The simulated webcam's frame size (1920×1080 is its 1080p mode: the middle band of the
     /// same view at 2.4 times the pixels; `[vision]`'s pixel figures are read as the 800×600
     /// view's and mapped to it).
@@ -217,6 +229,15 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Comman
         green: match a.green {
             GreenKind::Lime => GreenShade::Lime,
             GreenKind::Dark => GreenShade::Dark,
+        },
+        surroundings: Surroundings {
+            table: match a.table {
+                TableKind::Bench => Surface::Bench,
+                TableKind::Cork => Surface::Cork,
+                TableKind::Wood => Surface::Wood,
+                TableKind::White => Surface::White,
+            },
+            ..Default::default()
         },
         bins: config.sorter.bins_on_table(),
     };

@@ -91,7 +91,15 @@ pub fn detect(config: &Config, config_path: Option<&Path>, args: &DetectArgs) ->
         )));
     }
     let t0 = Instant::now();
-    let found = detector.detect(&image);
+    // With a calibration a ball's size at each pixel is known: what is far from it is no ball.
+    let found = match &calibration {
+        Some((cam, pose)) => detector.detect_expecting(&image, &|px| {
+            config
+                .workspace
+                .ball_radius_px(cam, pose, &Vector2::new(px[0], px[1]))
+        }),
+        None => detector.detect(&image),
+    };
     let elapsed_ms = t0.elapsed().as_secs_f64() * 1e3;
     if let Some(out) = &args.overlay {
         let drawn = hephaestus_viz::detection_overlay(&image, &found).map_err(Failure::unmet)?;

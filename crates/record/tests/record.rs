@@ -20,6 +20,7 @@ fn a_recorded_sort_holds_the_arm_the_scene_the_camera_and_the_plots() {
         touching: false,
         distractor: false,
         green: hephaestus_sim::GreenShade::default(),
+        surroundings: Default::default(),
         bins: hephaestus_workspace::course_bins(),
     };
     let shared = renderer(hephaestus_sim::FrameSize::Svga);

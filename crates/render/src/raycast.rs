@@ -8,6 +8,8 @@ use nalgebra::{IsometryMatrix3, Point3, Vector2, Vector3};
 use crate::exposure::{blur3, expose};
 use crate::light::Appearance;
 use crate::scene::{Capsule, PrintedBoard, Scene};
+use crate::surface::{Prop, Surface};
+use std::sync::{Arc, Mutex};
 
 /// Renders a fixed camera's view quickly: the rays of every pixel are computed once.
 pub struct Renderer {
@@ -18,9 +20,15 @@ pub struct Renderer {
     origin: Vector3<f64>,
     /// Unit ray per pixel in the robot frame (NaN where the lens gives none).
     rays: Vec<Vector3<f32>>,
-    /// The table and board as this fixed camera sees them (albedo, distance), computed once:
+    /// The table and board as this fixed camera sees them, computed once per table surface:
     /// they never move, so each frame starts from a copy.
-    background: std::sync::OnceLock<(Vec<[f32; 3]>, Vec<f32>)>,
+    backgrounds: Mutex<Vec<(Surface, Arc<Background>)>>,
+}
+
+/// The table and the board seen from the camera: each pixel's albedo and distance.
+struct Background {
+    albedo: Vec<[f32; 3]>,
+    depth: Vec<f32>,
 }
 
 const LIGHT: [f64; 3] = [0.3, -0.2, 0.93];
@@ -50,7 +58,7 @@ impl Renderer {
             pose,
             origin,
             rays,
-            background: std::sync::OnceLock::new(),
+            backgrounds: Mutex::new(Vec::new()),
         }
     }
 
@@ -105,10 +113,26 @@ impl Renderer {
         self.camera.project(&(self.pose * Point3::from(*p)).coords)
     }
 
+    /// The table and board of `scene` as this camera sees them, computed on the first frame
+    /// with its table's surface (the board must be the same in every scene).
+    fn background(&self, scene: &Scene) -> Arc<Background> {
+        let found = {
+            let cache = self.backgrounds.lock().unwrap_or_else(|e| e.into_inner());
+            cache
+                .iter()
+                .find(|(s, _)| *s == scene.table)
+                .map(|(_, b)| b.clone())
+        };
+        found.unwrap_or_else(|| {
+            let made = Arc::new(self.table_and_board(scene));
+            let mut cache = self.backgrounds.lock().unwrap_or_else(|e| e.into_inner());
+            cache.push((scene.table, made.clone()));
+            made
+        })
+    }
+
     /// Albedo and distance of the table and the printed board for every pixel.
-    fn table_and_board(&self, scene: &Scene) -> (Vec<[f32; 3]>, Vec<f32>) {
-        // A grey-brown bench: not saturated enough to pass for a ball's colour.
-        let table = [0.34f32, 0.31, 0.28];
+    fn table_and_board(&self, scene: &Scene) -> Background {
         let printed = PrintedBoard::new(scene);
         let to_board = scene
             .board_to_robot
@@ -116,7 +140,8 @@ impl Renderer {
             .try_inverse()
             .unwrap_or_else(nalgebra::Matrix4::identity);
         let o = self.origin;
-        self.rays
+        let (albedo, depth) = self
+            .rays
             .iter()
             .map(|d| {
                 if d.z.is_nan() || d.z >= 0.0 {
@@ -128,11 +153,12 @@ impl Renderer {
                 let c = match printed.dark(b.x, b.y) {
                     Some(true) => [0.1, 0.1, 0.11],
                     Some(false) => [BOARD_WHITE as f32, BOARD_WHITE as f32, 0.84],
-                    None => table,
+                    None => scene.table.albedo(p.x, p.y),
                 };
                 (c, t as f32)
             })
-            .unzip()
+            .unzip();
+        Background { albedo, depth }
     }
 
     /// Render `scene` (its board must be the printed one; bins, balls and links may be
@@ -142,9 +168,11 @@ impl Renderer {
         let (w, h) = (w as usize, h as usize);
         let light = Vector3::from(LIGHT).normalize();
         let o = self.origin;
-        let (background, background_depth) = self.background.get_or_init(|| self.table_and_board(scene));
-        let mut color = background.clone();
+        let background = self.background(scene);
+        let background_depth = &background.depth;
+        let mut color = background.albedo.clone();
         let mut depth = background_depth.clone();
+        self.paint_flat(scene, &mut color, &depth);
         // Objects, each over the pixels its bounding sphere can cover.
         // Each object over the pixels of its image-space box: the projections of the ends of
         // its extent, grown by its projected radius.
@@ -196,6 +224,34 @@ impl Renderer {
             let (c, r) = (b.center, b.radius);
             draw([c, c], r, &|o, d| sphere_hit(o, d, c, r), to_f(b.rgb), true);
         }
+        for prop in &scene.props {
+            match prop {
+                Prop::Rod(l) => {
+                    let l = *l;
+                    draw(
+                        [l.a, l.b],
+                        l.radius,
+                        &move |o, d| capsule_hit(o, d, &l),
+                        to_f(l.rgb),
+                        false,
+                    );
+                }
+                Prop::Led {
+                    center,
+                    radius,
+                    emission,
+                } => {
+                    let (c, r) = (*center, *radius);
+                    // It glows the same all over: its normal is given as facing the lamp, so the
+                    // shading leaves its emission whole.
+                    let glow = move |o: Vector3<f64>, d: Vector3<f64>| {
+                        sphere_hit(o, d, c, r).map(|(t, _)| (t, light))
+                    };
+                    draw([c, c], r, &glow, *emission, false);
+                }
+                Prop::Mat { .. } | Prop::Hole { .. } => {}
+            }
+        }
         for link in &scene.links {
             let l = *link;
             draw(
@@ -229,7 +285,111 @@ impl Renderer {
                 look.shadow as f32,
             );
         }
+        self.bloom(scene, &mut color);
         expose(&color, w, h, &scene.lighting, seed)
+    }
+
+    /// The pixels of `(x0, y0)`–`(x1, y1)` on the table (robot frame, mm) this camera sees, as
+    /// an image-space box: the projections of the corners (the lens bends straight edges, so a
+    /// margin of a few pixels).
+    fn table_box(&self, lo: [f64; 2], hi: [f64; 2]) -> Option<(usize, usize, usize, usize)> {
+        let [w, h] = self.camera.image_size.map(|v| v as f64 - 1.0);
+        let (mut u0, mut v0, mut u1, mut v1) = (f64::MAX, f64::MAX, f64::MIN, f64::MIN);
+        for (x, y) in [(lo[0], lo[1]), (hi[0], lo[1]), (hi[0], hi[1]), (lo[0], hi[1])] {
+            let p = self.project(&Vector3::new(x, y, 0.0))?;
+            (u0, v0, u1, v1) = (u0.min(p.x), v0.min(p.y), u1.max(p.x), v1.max(p.y));
+        }
+        let margin = 4.0;
+        let (u0, v0) = ((u0 - margin).max(0.0), (v0 - margin).max(0.0));
+        let (u1, v1) = ((u1 + margin).min(w), (v1 + margin).min(h));
+        (u0 <= u1 && v0 <= v1).then_some((u0 as usize, v0 as usize, u1 as usize, v1 as usize))
+    }
+
+    /// Mats and holes: flat on the table, painted over the background before anything stands
+    /// on them (so balls hide them and shadows fall on them).
+    fn paint_flat(&self, scene: &Scene, color: &mut [[f32; 3]], depth: &[f32]) {
+        let w = self.camera.image_size[0] as usize;
+        for prop in &scene.props {
+            let (lo, hi) = match prop {
+                Prop::Mat { min, max, .. } => (*min, *max),
+                Prop::Hole {
+                    center: c, radius: r, ..
+                } => ([c[0] - r, c[1] - r], [c[0] + r, c[1] + r]),
+                Prop::Led { .. } | Prop::Rod(_) => continue,
+            };
+            let Some((u0, v0, u1, v1)) = self.table_box(lo, hi) else {
+                continue;
+            };
+            for v in v0..=v1 {
+                for u in u0..=u1 {
+                    let k = v * w + u;
+                    if !depth[k].is_finite() {
+                        continue;
+                    }
+                    let p = self.origin + self.rays[k].map(|x| x as f64) * depth[k] as f64;
+                    match prop {
+                        Prop::Mat { surface, min, max } => {
+                            if (min[0]..=max[0]).contains(&p.x) && (min[1]..=max[1]).contains(&p.y) {
+                                color[k] = surface.albedo(p.x, p.y);
+                            }
+                        }
+                        Prop::Hole {
+                            center,
+                            radius,
+                            below,
+                        } => {
+                            let off = (p.x - center[0]).hypot(p.y - center[1]) / radius;
+                            // The table below in the bore's shade, its wall darker still.
+                            if off < 1.0 {
+                                let shade = if off > 0.8 { 0.25 } else { 0.55 };
+                                color[k] = below.albedo(p.x, p.y).map(|c| c * shade);
+                            }
+                        }
+                        Prop::Led { .. } | Prop::Rod(_) => {}
+                    }
+                }
+            }
+        }
+    }
+
+    /// The lens's bloom around each LED: its light scattered into the pixels beside its dome,
+    /// fading over about its own radius.
+    fn bloom(&self, scene: &Scene, color: &mut [[f32; 3]]) {
+        let [w, h] = self.camera.image_size.map(|v| v as usize);
+        for prop in &scene.props {
+            let Prop::Led {
+                center,
+                radius,
+                emission,
+            } = prop
+            else {
+                continue;
+            };
+            let Some(c) = self.project(center) else {
+                continue;
+            };
+            let r_px = radius / (center - self.origin).norm() * self.camera.fx;
+            let reach = 4.0 * r_px;
+            let (u0, u1) = (
+                (c.x - reach).max(0.0) as usize,
+                ((c.x + reach) as usize).min(w - 1),
+            );
+            let (v0, v1) = (
+                (c.y - reach).max(0.0) as usize,
+                ((c.y + reach) as usize).min(h - 1),
+            );
+            for v in v0..=v1 {
+                for u in u0..=u1 {
+                    let d = (u as f64 - c.x).hypot(v as f64 - c.y);
+                    if d <= r_px || d > reach {
+                        continue;
+                    }
+                    let fall = (0.6 * (-((d - r_px) / (0.8 * r_px)).powi(2)).exp()) as f32;
+                    let k = v * w + u;
+                    color[k] = std::array::from_fn(|i| color[k][i] + emission[i] * fall);
+                }
+            }
+        }
     }
 
     /// Darken the table and board where a ball stands between them and the light: each pixel

@@ -6,6 +6,7 @@ use hephaestus_workspace::Bin;
 use nalgebra::Vector3;
 
 use crate::light::Lighting;
+use crate::surface::{Prop, Surface};
 
 /// A ball in the world (robot frame, mm).
 #[derive(Debug, Clone, PartialEq)]
@@ -46,8 +47,12 @@ pub struct Scene {
     pub bins: Vec<Bin>,
     /// The arm's links as capsules.
     pub links: Vec<Capsule>,
-    /// Other objects on the table (distractors), as spheres of a colour.
+    /// Other round objects on the table (distractors), as spheres of a colour.
     pub clutter: Vec<SimBall>,
+    /// What the table around the board is made of.
+    pub table: Surface,
+    /// Things on the table that are no balls and no spheres: mats, holes, LEDs, tools.
+    pub props: Vec<Prop>,
     /// The light.
     pub lighting: Lighting,
 }

@@ -15,8 +15,8 @@ use hephaestus_camera::{
 };
 use hephaestus_kinematics::{ArmModel, IkSolver, JointVector};
 use hephaestus_sim::{
-    Appearance, BallPlace, FrameSize, GreenShade, Lighting, Renderer, SceneSpec, World, held_board_pose,
-    mounted_renderer,
+    Appearance, BallPlace, FrameSize, GreenShade, Lighting, Renderer, SceneSpec, Surface, World,
+    held_board_pose, mounted_renderer,
 };
 use hephaestus_sorter::{
     BallReport, FrameSource, Observer, Perception, SortReport, SorterConfig, Transition, sort,
@@ -337,8 +337,9 @@ fn ball_report(
     }
 }
 
-/// What a real webcam frame adds that an evaluation scene may show: one effect per scene (or
-/// all at once), so that `sim-eval` can say which one a regression comes from.
+/// What a real webcam frame, or another bench of the course, adds that an evaluation scene may
+/// show: one effect per scene (or the light's all at once), so that `sim-eval` can say which one
+/// a regression comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Effect {
@@ -362,13 +363,30 @@ pub enum Effect {
     UnderExposed,
     /// The camera's white balance drifted: a strong cast the board must correct.
     WhiteBalanceDrift,
-    /// Everything above that a desk lamp brings at once ([`Appearance::real`]).
+    /// A dim room lit by a warm bulb: a third of the light, its blue half the red (yellow reads
+    /// orange unless the cast is taken out).
+    DimWarmLight,
+    /// A cork table, and a cork mat under about half the balls: a background in orange's hue.
+    CorkTable,
+    /// A light wood table and mat: a background in yellow's hue, with grain.
+    WoodTable,
+    /// A white table and mat: brighter than the paper, shadows the only contrast below a ball.
+    WhiteTable,
+    /// Three lit red LEDs among the balls: small, round, red, clipped, with bloom.
+    Leds,
+    /// A screwdriver with a red handle lying among the balls.
+    Tool,
+    /// Holes drilled through the plate, cork showing through: small dark orange discs.
+    Holes,
+    /// Round things of no target colour: a purple cap and a pink foam ball.
+    NonTargets,
+    /// Everything the light and the lens bring at once ([`Appearance::real`]).
     AllAtOnce,
 }
 
 impl Effect {
     /// Every effect, in the order reports list them.
-    pub const ALL: [Effect; 11] = [
+    pub const ALL: [Effect; 19] = [
         Effect::Plain,
         Effect::DarkLimb,
         Effect::Highlight,
@@ -379,12 +397,22 @@ impl Effect {
         Effect::OverExposed,
         Effect::UnderExposed,
         Effect::WhiteBalanceDrift,
+        Effect::DimWarmLight,
+        Effect::CorkTable,
+        Effect::WoodTable,
+        Effect::WhiteTable,
+        Effect::Leds,
+        Effect::Tool,
+        Effect::Holes,
+        Effect::NonTargets,
         Effect::AllAtOnce,
     ];
 
-    /// `lighting` with this effect on.
-    pub fn apply(self, mut lighting: Lighting) -> Lighting {
+    /// `spec` with this effect on.
+    pub fn apply(self, spec: &mut SceneSpec) {
+        let lighting = &mut spec.lighting;
         let look = &mut lighting.appearance;
+        let around = &mut spec.surroundings;
         match self {
             Effect::Plain => {}
             Effect::DarkLimb => look.ambient = Appearance::real().ambient,
@@ -396,31 +424,41 @@ impl Effect {
             Effect::OverExposed => (lighting.intensity, lighting.tint) = (2.0, [1.0; 3]),
             Effect::UnderExposed => lighting.intensity = 0.33,
             Effect::WhiteBalanceDrift => lighting.tint = [0.78, 1.0, 1.3],
+            Effect::DimWarmLight => (lighting.intensity, lighting.tint) = (0.35, [1.25, 1.0, 0.62]),
+            Effect::CorkTable => around.table = Surface::Cork,
+            Effect::WoodTable => around.table = Surface::Wood,
+            Effect::WhiteTable => around.table = Surface::White,
+            Effect::Leds => around.leds = 3,
+            Effect::Tool => around.tool = true,
+            Effect::Holes => around.holes = 4,
+            Effect::NonTargets => spec.distractor = true,
             Effect::AllAtOnce => lighting.appearance = Appearance::real(),
         }
-        lighting
     }
 }
 
 /// A randomised scene of the evaluation (`sim-eval`): light from dim and warm to bright and
 /// cold, noise, one to six balls, touching pairs and a distractor now and then, and one of the
-/// real-frame [`Effect`]s (see [`evaluation_effect`]), lime or dark green balls (see
+/// [`Effect`]s (see [`evaluation_effect`]), lime or dark green balls (see
 /// [`evaluation_green`]), on a table with the bins of `sorter`.
 pub fn evaluation_scene(seed: u64, sorter: &SorterConfig) -> SceneSpec {
     use rand::{RngExt, SeedableRng};
     let mut rng = rand::rngs::SmallRng::seed_from_u64(seed);
-    SceneSpec {
+    let mut spec = SceneSpec {
         seed,
         colors: ["red", "orange", "yellow", "green"]
             .map(hephaestus_vision::BallColor::from)
             .to_vec(),
         balls: rng.random_range(1..=6),
-        lighting: evaluation_effect(seed).apply(Lighting::random(&mut rng)),
+        lighting: Lighting::random(&mut rng),
         touching: rng.random::<f64>() < 0.3,
         distractor: rng.random::<f64>() < 0.3,
         green: evaluation_green(seed),
+        surroundings: Default::default(),
         bins: sorter.bins_on_table(),
-    }
+    };
+    evaluation_effect(seed).apply(&mut spec);
+    spec
 }
 
 /// The green scene `seed` of the evaluation's green balls are: the course's lime and another
@@ -430,7 +468,7 @@ pub fn evaluation_green(seed: u64) -> GreenShade {
 }
 
 /// The effect scene `seed` of the evaluation shows: each in turn, so 200 scenes give each about
-/// 18.
+/// 10.
 pub fn evaluation_effect(seed: u64) -> Effect {
     Effect::ALL[(seed % Effect::ALL.len() as u64) as usize]
 }

@@ -1,15 +1,27 @@
-//! Every real-frame effect the evaluation renders, alone and all at once, with lime and with dark
-//! green balls, in 800×600 and 1920×1080 frames: the detector gives every ball on the table its
-//! right colour within 1.5 px of where it truly is, and nothing else.
+//! Every effect the evaluation renders (the light's, the lens's, other benches' tables and what
+//! lies on them), alone and all at once, with lime and with dark green balls, in 800×600 and
+//! 1920×1080 frames: the detector, knowing a ball's size at each pixel from the camera's
+//! calibration as the sorter does (here the true one), gives every ball on the table its right
+//! colour within 1.5 px of where it truly is, and nothing else.
 //! A ball that touches a bin in the image (within a bin's height of its footprint: the box's
 //! walls reach out in perspective) is left out here: a ball against a bin of its own or a
 //! neighbouring colour is one region with it, which a single frame may not carve apart; the sort
 //! finds it on a later look (the simulated sorts and `sim-eval` cover that).
 #![allow(clippy::unwrap_used)]
 
+use hephaestus_camera::{BoardPose, BoardToRobot, WorkspaceGeometry};
 use hephaestus_scenario::{Effect, evaluation_effect, evaluation_scene, renderer, vision_for};
-use hephaestus_sim::{FrameSize, GreenShade, World};
+use hephaestus_sim::{FrameSize, GreenShade, Renderer, World};
 use hephaestus_vision::{Detector, VisionConfig};
+use nalgebra::{IsometryMatrix3, Rotation3, Translation3, Vector2};
+
+/// The board's true pose as the simulated camera sees it (board → camera): the renderer's pose
+/// after the scenes' board → robot.
+fn true_board_pose(r: &Renderer) -> BoardPose {
+    let m = r.pose.to_homogeneous() * BoardToRobot::default().to_matrix();
+    let rotation = Rotation3::from_matrix_unchecked(m.fixed_view::<3, 3>(0, 0).into_owned());
+    IsometryMatrix3::from_parts(Translation3::new(m[(0, 3)], m[(1, 3)], m[(2, 3)]), rotation)
+}
 
 /// The first `n` evaluation seeds from `from` that show `effect`.
 fn seeds(effect: Effect, from: u64, n: usize) -> Vec<u64> {
@@ -83,13 +95,16 @@ fn the_vision_filter_maps_to_1080p_frames_as_the_lens_does() {
 fn check(size: FrameSize, seeds: &[u64]) -> (usize, [usize; 2]) {
     let shared = renderer(size);
     let detector = Detector::new(vision_for(&VisionConfig::default(), size)).unwrap();
+    let (geometry, pose) = (WorkspaceGeometry::default(), true_board_pose(&shared));
+    let ball_size =
+        |px: [f64; 2]| geometry.ball_radius_px(&shared.camera, &pose, &Vector2::new(px[0], px[1]));
     let mut checked = 0;
     // Green balls checked of each shade (the course's lime, another workstation's dark green).
     let mut greens = [0usize; 2];
     for &seed in seeds {
         let spec = evaluation_scene(seed, &Default::default());
         let world = World::new(&spec, shared.clone());
-        let found = detector.detect(&shared.render(&world.scene(), seed));
+        let found = detector.detect_expecting(&shared.render(&world.scene(), seed), &ball_size);
         let effect = evaluation_effect(seed);
         let mut expected = 0;
         for b in &world.balls {

@@ -18,6 +18,7 @@ fn spec(seed: u64, lighting: Lighting) -> SceneSpec {
         touching: false,
         distractor: false,
         green: hephaestus_sim::GreenShade::default(),
+        surroundings: Default::default(),
         bins: hephaestus_sorter::SorterConfig::default().bins_on_table(),
     }
 }

@@ -15,6 +15,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         touching: false,
         distractor: false,
         green: hephaestus_sim::GreenShade::default(),
+        surroundings: Default::default(),
         bins: hephaestus_workspace::course_bins(),
     };
     let t0 = std::time::Instant::now();

@@ -17,9 +17,11 @@ pub use bus::{VirtualBus, VirtualServo};
 pub use faults::{Fault, FaultPlan, FaultSpecError};
 pub use firmware::{FirmwareTransport, PLANNER_PERIOD, ServoDynamics, VirtualFirmware};
 pub use hephaestus_render::{
-    Appearance, Capsule, FrameSize, Lighting, Renderer, Scene, SimBall, look_at, mounted_camera,
+    Appearance, Capsule, FrameSize, Lighting, Prop, Renderer, Scene, SimBall, Surface, look_at,
+    mounted_camera,
 };
 pub use udp_server::FirmwareServer;
 pub use world::{
-    BallPlace, BoardPlace, GreenShade, SceneSpec, World, ball_rgb, held_board_pose, mounted_renderer,
+    BallPlace, BoardPlace, GreenShade, SceneSpec, Surroundings, World, ball_rgb, held_board_pose,
+    mounted_renderer,
 };

@@ -18,7 +18,9 @@ use crate::firmware::{FirmwareTransport, VirtualFirmware};
 use hephaestus_camera::{Board, pose_from};
 use hephaestus_vision::BallColor;
 
-use hephaestus_render::{Capsule, FrameSize, Lighting, Renderer, Scene, SimBall, mounted_camera};
+use hephaestus_render::{
+    Capsule, FrameSize, Lighting, Prop, Renderer, Scene, SimBall, Surface, mounted_camera,
+};
 use hephaestus_workspace::Bin;
 
 /// Albedo of each ball colour under neutral light (the green the course's lime).
@@ -88,8 +90,12 @@ pub struct World {
     pub places: Vec<BallPlace>,
     /// The bins.
     pub bins: Vec<Bin>,
-    /// Objects that are not balls.
+    /// Round objects that are not balls.
     pub clutter: Vec<SimBall>,
+    /// What the table is made of.
+    pub table: Surface,
+    /// Other things on the table that are no balls (mats, holes, LEDs, a tool).
+    pub props: Vec<Prop>,
     /// The light.
     pub lighting: Lighting,
     /// A closing gripper takes a ball whose centre is this close to the tool point (mm).
@@ -132,9 +138,27 @@ pub struct SceneSpec {
     pub distractor: bool,
     /// Which green the green balls are.
     pub green: GreenShade,
+    /// The table and what else lies on it.
+    pub surroundings: Surroundings,
     /// The bins on the table (the `[sorter]` section's, as `SorterConfig::bins_on_table` stands
     /// them; `hephaestus_workspace::course_bins` for the built-in layout).
     pub bins: Vec<Bin>,
+}
+
+/// What lies about the balls besides the board, the bins and the distractor: what the table is
+/// made of and things on it that are no balls, as the course's other benches have them.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Surroundings {
+    /// The table around the board. Unless it is the lab's bench, a mat of it lies on the board
+    /// under some of the balls: on other benches the balls lie on the table itself, and the
+    /// board must stay whole for the extrinsics photo (the mat goes down with the balls).
+    pub table: Surface,
+    /// Lit red LEDs (a controller board's) among the balls.
+    pub leds: usize,
+    /// A screwdriver with a red handle lying among the balls.
+    pub tool: bool,
+    /// Holes drilled through the plate, cork showing through.
+    pub holes: usize,
 }
 
 impl World {
@@ -199,6 +223,7 @@ impl World {
         } else {
             Vec::new()
         };
+        let props = place_props(&spec.surroundings, &balls, &clutter, &bins, &mut rng);
         let places = vec![BallPlace::OnTable; balls.len()];
         let time: SharedClock = clock.clone();
         World {
@@ -209,6 +234,8 @@ impl World {
             places,
             bins,
             clutter,
+            table: spec.surroundings.table,
+            props,
             lighting: spec.lighting,
             capture_tolerance: 10.0,
             missed_grasps: 0,
@@ -357,6 +384,8 @@ impl World {
             bins: self.bins.clone(),
             links: self.links(),
             clutter: self.clutter.clone(),
+            table: self.table,
+            props: self.props.clone(),
             lighting: self.lighting,
         }
     }
@@ -368,6 +397,7 @@ impl World {
         let mut scene = self.scene();
         scene.balls.clear();
         scene.clutter.clear();
+        scene.props.clear();
         self.frames += 1;
         self.renderer.render(&scene, self.frames)
     }
@@ -415,6 +445,79 @@ pub fn held_board_pose(board: &Board, a: f64) -> nalgebra::IsometryMatrix3<f64> 
         0.0,
     );
     pose_from(&r, &(centre - nalgebra::Rotation3::new(r) * middle))
+}
+
+/// How far a prop keeps from a ball (mm): far enough that the ball, standing up from the table,
+/// does not touch it in the mounted camera's oblique view (a ball touching something of a
+/// neighbouring hue is a test of its own: a bin's).
+const PROP_GAP_MM: f64 = 8.0;
+
+/// The props of `surroundings`, drawn after the balls and the distractors (so a seed's balls
+/// stay where they were): a mat across the balls' rows, then holes, LEDs and a tool, each clear
+/// of the balls, the distractors, the bins and one another (at most 200 tries each).
+fn place_props(
+    surroundings: &Surroundings,
+    balls: &[SimBall],
+    clutter: &[SimBall],
+    bins: &[Bin],
+    rng: &mut SmallRng,
+) -> Vec<Prop> {
+    let mut props = Vec::new();
+    if surroundings.table != Surface::Bench {
+        // 110 mm of the balls' 210 mm wide field, the whole of its depth: about half the balls.
+        let y0 = rng.random_range(-125.0..15.0);
+        props.push(Prop::Mat {
+            surface: surroundings.table,
+            min: [55.0, y0],
+            max: [200.0, y0 + 110.0],
+        });
+    }
+    let round = |props: &[Prop], p: [f64; 2], r: f64| {
+        balls
+            .iter()
+            .chain(clutter)
+            .all(|b| (b.center.xy() - nalgebra::Vector2::from(p)).norm() >= b.radius + r + PROP_GAP_MM)
+            && bins.iter().all(|b| b.distance_xy(p[0], p[1]) >= r + 3.0)
+            && props.iter().all(|q| q.clear_of(p, r))
+    };
+    let spot = |rng: &mut SmallRng| [rng.random_range(60.0..195.0), rng.random_range(-110.0..110.0)];
+    for _ in 0..surroundings.holes {
+        let radius = rng.random_range(4.0..6.0);
+        if let Some(center) = (0..200).map(|_| spot(rng)).find(|p| round(&props, *p, radius)) {
+            props.push(Prop::Hole {
+                center,
+                radius,
+                below: Surface::Cork,
+            });
+        }
+    }
+    for _ in 0..surroundings.leds {
+        let radius = 2.5;
+        if let Some([x, y]) = (0..200)
+            .map(|_| spot(rng))
+            .find(|p| round(&props, *p, radius * 4.0))
+        {
+            props.push(Prop::Led {
+                center: Vector3::new(x, y, radius),
+                radius,
+                emission: [3.0, 0.35, 0.25],
+            });
+        }
+    }
+    if surroundings.tool {
+        // The whole tool lies clear: its handle's middle, and points along it every 10 mm.
+        let placed = (0..200).find_map(|_| {
+            let (at, angle) = (spot(rng), rng.random_range(0.0..std::f64::consts::TAU));
+            let tool = Prop::screwdriver(at, angle);
+            let along = (-3..=9).map(|k| {
+                let t = k as f64 * 10.0;
+                [at[0] + t * angle.cos(), at[1] + t * angle.sin()]
+            });
+            along.clone().all(|p| round(&props, p, 7.0)).then_some(tool)
+        });
+        props.extend(placed.into_iter().flatten());
+    }
+    props
 }
 
 /// `spec.balls` balls within reach of `model`, clear of `others`, of each other and of the bins'

@@ -557,30 +557,30 @@ impl WhiteBalanceGains {
     }
 }
 
-/// The light's colour from the darkest quarter of the samples that are gray under its cast
-/// (chroma under 0.55 of the value: a strong cast tints the dark squares to about 0.45, the balls
-/// are above 0.6), neither clipped nor black: the board's dark squares, printed neutral, rather than a
-/// table of any colour. `None` when there are too few to tell.
+/// The light's colour from the dark samples that are gray under its cast (chroma under 0.55 of
+/// the value: a strong cast tints the dark squares to about 0.45, the balls are above 0.6), not
+/// black, and below [`DARK_GRAY`]: the board's dark squares, printed neutral. A table is not
+/// among them however gray it looks under the cast (cork and light wood have a chroma of 0.42–0.5,
+/// and cover more of the frame than the squares: the darkest quarter of all grays reached into a
+/// wood table and read its colour as the light's). `None` when there are too few to tell.
 fn gray_cast(samples: impl Iterator<Item = [u8; 3]>) -> Option<[f64; 3]> {
-    let mut grays: Vec<[u8; 3]> = samples
-        .filter(|p| {
-            let (max, min) = (p[0].max(p[1]).max(p[2]), p[0].min(p[1]).min(p[2]));
-            (20..CLIPPED).contains(&max) && 20 * (max - min) as u32 <= 11 * max as u32
-        })
-        .collect();
-    grays.sort_unstable_by_key(|p| p.iter().map(|&v| v as u32).sum::<u32>());
-    let darkest = &grays[..grays.len() / 4];
-    if darkest.len() < 16 {
-        return None;
-    }
-    let mut sum = [0.0f64; 3];
-    for p in darkest {
-        for c in 0..3 {
-            sum[c] += p[c] as f64;
+    let (mut sum, mut n) = ([0.0f64; 3], 0usize);
+    for p in samples {
+        let (max, min) = (p[0].max(p[1]).max(p[2]), p[0].min(p[1]).min(p[2]));
+        if (20..DARK_GRAY).contains(&max) && 20 * (max - min) as u32 <= 11 * max as u32 {
+            for c in 0..3 {
+                sum[c] += p[c] as f64;
+            }
+            n += 1;
         }
     }
-    Some(sum.map(|s| s / darkest.len() as f64))
+    (n >= 16).then(|| sum.map(|s| s / n as f64))
 }
+
+/// The brightest a dark square gets in a frame whose whites clip: its ink reflects an eighth of
+/// what the paper does, twice the light that clips the paper puts it below 0.3 of full scale,
+/// and the palest table (light wood under the same light) is twice that.
+const DARK_GRAY: u8 = 76;
 
 /// Gains that map colour `c` to the gray `level` (bounded, so a black frame cannot explode).
 fn neutral_gains(c: [f64; 3], level: f64) -> [f64; 3] {

@@ -14,8 +14,8 @@ use crate::order::recolor_by_order;
 use crate::region_color::{ColorVote, Frame, vote};
 use crate::regions::{Component, Mask, Moments, Run, components, holes};
 use crate::shape::{
-    could_be_touching_balls, could_hold_a_ball, edge_cut_ball, located_by_outline, pixels_of, region_ball,
-    score, shape_failure, split_ball,
+    BallSize, could_be_touching_balls, could_hold_a_ball, edge_cut_ball, located_by_outline, pixels_of,
+    region_ball, reject_wrong_size, score, shape_failure, split_ball,
 };
 use crate::split::{Part, opened, split};
 
@@ -121,6 +121,41 @@ impl Detector {
 
     /// Detect balls in a packed 8-bit RGB frame (`width × height × 3` bytes, row-major).
     pub fn detect_rgb(&self, rgb: &[u8], width: u32, height: u32) -> Result<Detections, VisionError> {
+        self.detect_sized(rgb, width, height, None)
+    }
+
+    /// Detect balls in `image` knowing the radius a ball has at each pixel (`expected`: from the
+    /// camera's calibration and the board's pose): a ball-shaped region far from it is no ball
+    /// ([`RejectReason::WrongSize`]), however few balls the frame holds.
+    ///
+    /// ```
+    /// use hephaestus_vision::{Detector, RejectReason, VisionConfig};
+    /// let detector = Detector::new(VisionConfig::default()).unwrap();
+    /// // One orange disc of radius 15 px on a light gray frame.
+    /// let mut img = image::RgbImage::from_pixel(80, 60, image::Rgb([200, 200, 200]));
+    /// for (x, y, p) in img.enumerate_pixels_mut() {
+    ///     if (x as f64 - 40.0).hypot(y as f64 - 30.0) <= 15.0 {
+    ///         *p = image::Rgb([230, 120, 30]);
+    ///     }
+    /// }
+    /// assert_eq!(detector.detect_expecting(&img, &|_| Some(16.0)).balls.len(), 1);
+    /// // Where a ball would be 30 px across, it is something else: an LED's glow, a hole.
+    /// let found = detector.detect_expecting(&img, &|_| Some(30.0));
+    /// assert!(found.balls.is_empty());
+    /// assert!(matches!(found.rejected[0].why, RejectReason::WrongSize { .. }));
+    /// ```
+    pub fn detect_expecting(&self, image: &image::RgbImage, expected: BallSize) -> Detections {
+        self.detect_sized(image.as_raw(), image.width(), image.height(), Some(expected))
+            .expect("an RgbImage's buffer always matches its size")
+    }
+
+    fn detect_sized(
+        &self,
+        rgb: &[u8],
+        width: u32,
+        height: u32,
+        expected: Option<BallSize>,
+    ) -> Result<Detections, VisionError> {
         let (w, h) = (width as usize, height as usize);
         if rgb.len() != w * h * 3 {
             return Err(VisionError::BadFrame {
@@ -146,6 +181,7 @@ impl Detector {
         for c in &comps {
             self.evaluate(&frame, c, &mut balls, &mut rejected, Pass::Whole);
         }
+        reject_wrong_size(&mut balls, &mut rejected, expected);
         recolor_by_order(&self.table, &mut balls);
         balls.sort_by(|a, b| {
             score(b)

@@ -104,6 +104,15 @@ pub enum RejectReason {
         /// The colours its pixels voted for, best first.
         candidates: Vec<ColorScore>,
     },
+    /// Ball-shaped, but far from a ball's size where it lies (the kit's balls are one size): an
+    /// LED's glow, a drilled hole, a tool's tip; with a calibration, a bin's face too.
+    WrongSize {
+        /// Its radius (px).
+        radius_px: f64,
+        /// A ball's radius there (px): from the calibration when the detector has one, else the
+        /// median of the frame's whole balls (which tells only the smaller things).
+        ball_px: f64,
+    },
     /// Ball-shaped, but of a colour recognised only to be rejected (a class with `target =
     /// false`: a pink ball beside the red ones).
     NotATarget {
@@ -154,6 +163,10 @@ impl fmt::Display for RejectReason {
                 }
                 Ok(())
             }
+            RejectReason::WrongSize { radius_px, ball_px } => write!(
+                f,
+                "not a ball's size here: radius {radius_px:.0} px, a ball's {ball_px:.0} px"
+            ),
             RejectReason::NotATarget { color, hue_deg } => {
                 write!(f, "not a target: {color} (hue {hue_deg:.0}°), no ball to sort")
             }

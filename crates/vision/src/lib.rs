@@ -31,6 +31,7 @@ pub use detect::Detector;
 pub use detections::{Ball, Detections, RejectReason, Rejected};
 pub use order::{DISTINCT_DEG, MOVE_DEG};
 pub use region_color::{COLOR_MARGIN, ColorScore};
+pub use shape::BallSize;
 pub use tune::{TuneFrame, TunedClass, propose_classes, propose_classes_from, widened, with_non_targets};
 
 /// What can go wrong in vision.

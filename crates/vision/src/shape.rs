@@ -5,7 +5,7 @@ use std::f64::consts::PI;
 
 use crate::ball_color::BallColor;
 use crate::config::BallFilter;
-use crate::detections::{Ball, RejectReason};
+use crate::detections::{Ball, RejectReason, Rejected};
 use crate::regions::{Component, Mask, Moments, Run};
 use crate::split::{Part, outline_circle};
 
@@ -211,5 +211,172 @@ pub(crate) fn split_ball(c: &Component, p: &Part, split: bool) -> Ball {
         hue_deg: f64::NAN,
         color_scores: Vec::new(),
         color_from_frame: false,
+    }
+}
+
+/// A ball smaller than this share of a ball's radius where it lies is not one of the kit's.
+/// The kit's balls are one size; a camera looking down at the table sees them differ by a third
+/// at most from the nearest to the farthest (another kit's smaller ball on the cork bench is 0.65
+/// of the others); an LED's glow, a drilled hole or a tool's tip is half a ball or less.
+pub(crate) const UNDERSIZED: f64 = 0.6;
+
+/// With a calibration, a ball larger than this share of a ball's radius where it lies is not one
+/// either (a bin's face carved round); the frame's own balls cannot tell that (one of them may be
+/// the bin's).
+pub(crate) const OVERSIZED: f64 = 1.6;
+
+/// Two balls' radii within this share of the larger agree on the kit's size.
+const SAME_SIZE: f64 = 0.25;
+
+/// The radius (px) a ball of the kit has when seen at a pixel, from the camera's calibration and
+/// the board's pose; `None` where it cannot say (the ray misses the table).
+pub type BallSize<'a> = &'a dyn Fn([f64; 2]) -> Option<f64>;
+
+/// Move the balls of `balls` far from a ball's size where they lie to `rejected`
+/// ([`RejectReason::WrongSize`]). A ball's size there is `expected`'s when it says, else the
+/// frame's: the median radius of its whole (not partial) balls no smaller than [`UNDERSIZED`]
+/// of the largest one another agrees with ([`SAME_SIZE`]), which tells only the small ones. A
+/// frame with no two balls of one size says nothing (a lone ball among LEDs may be either, and
+/// one large false region must not make every ball look small).
+pub(crate) fn reject_wrong_size(
+    balls: &mut Vec<Ball>,
+    rejected: &mut Vec<Rejected>,
+    expected: Option<BallSize>,
+) {
+    let mut radii: Vec<f64> = balls.iter().filter(|b| !b.partial).map(|b| b.radius_px).collect();
+    radii.sort_by(|a, b| b.total_cmp(a));
+    let agreed = radii.iter().enumerate().find(|&(k, &r)| {
+        radii
+            .iter()
+            .enumerate()
+            .any(|(j, &o)| j != k && (r - o).abs() <= SAME_SIZE * r.max(o))
+    });
+    let frames = agreed.map(|(_, &top)| {
+        let kit: Vec<f64> = radii.iter().copied().filter(|&r| r >= UNDERSIZED * top).collect();
+        kit[kit.len() / 2]
+    });
+    let (kept, wrong): (Vec<Ball>, Vec<Ball>) =
+        balls
+            .drain(..)
+            .partition(|b| match expected.and_then(|f| f(b.pixel)) {
+                Some(ball_px) => (UNDERSIZED * ball_px..=OVERSIZED * ball_px).contains(&b.radius_px),
+                None => frames.is_none_or(|ball_px| b.radius_px >= UNDERSIZED * ball_px),
+            });
+    *balls = kept;
+    rejected.extend(wrong.into_iter().map(|b| Rejected {
+        why: RejectReason::WrongSize {
+            radius_px: b.radius_px,
+            ball_px: expected.and_then(|f| f(b.pixel)).or(frames).unwrap_or(f64::NAN),
+        },
+        color: b.color,
+        pixel: b.pixel,
+        area_px: b.area_px,
+        bbox: b.bbox,
+    }));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ball(radius_px: f64, partial: bool) -> Ball {
+        Ball {
+            color: BallColor::from("red"),
+            class: 0,
+            pixel: [radius_px * 10.0, 0.0],
+            radius_px,
+            area_px: PI * radius_px * radius_px,
+            circularity: 1.0,
+            bbox: [0, 0, 1, 1],
+            major_axis_px: 2.0 * radius_px,
+            minor_axis_px: 2.0 * radius_px,
+            orientation: 0.0,
+            eccentricity: 0.0,
+            fill_ratio: 0.785,
+            split: false,
+            partial,
+            hue_deg: 0.0,
+            color_scores: Vec::new(),
+            color_from_frame: false,
+        }
+    }
+
+    fn kept(radii: &[(f64, bool)]) -> (Vec<f64>, Vec<f64>) {
+        sized(radii, None)
+    }
+
+    fn sized(radii: &[(f64, bool)], expected: Option<BallSize>) -> (Vec<f64>, Vec<f64>) {
+        let mut balls: Vec<Ball> = radii.iter().map(|&(r, p)| ball(r, p)).collect();
+        let mut rejected = Vec::new();
+        reject_wrong_size(&mut balls, &mut rejected, expected);
+        (
+            balls.iter().map(|b| b.radius_px).collect(),
+            rejected
+                .iter()
+                .map(|r| match r.why {
+                    RejectReason::WrongSize { radius_px, .. } => radius_px,
+                    _ => f64::NAN,
+                })
+                .collect(),
+        )
+    }
+
+    #[test]
+    fn a_glow_or_a_hole_beside_the_balls_is_too_small_for_one() {
+        // Two balls of a size and three LEDs' glows.
+        assert_eq!(
+            kept(&[
+                (22.0, false),
+                (10.0, false),
+                (23.0, false),
+                (11.0, false),
+                (12.0, false)
+            ]),
+            (vec![22.0, 23.0], vec![10.0, 11.0, 12.0])
+        );
+        // The cork bench: another kit's small green at 0.65 of the others stays.
+        let cork = [
+            (31.9, false),
+            (30.8, false),
+            (30.7, false),
+            (26.4, false),
+            (20.1, false),
+        ];
+        assert_eq!(kept(&cork).1, Vec::<f64>::new());
+        // A bin's face carved as one large "ball" does not make the balls small.
+        assert_eq!(
+            kept(&[(41.0, false), (22.0, false), (21.0, false), (10.0, false)]).1,
+            vec![10.0]
+        );
+    }
+
+    #[test]
+    fn no_two_balls_of_one_size_say_nothing_and_partial_balls_set_no_size() {
+        assert_eq!(kept(&[(22.0, false), (10.0, false)]).1, Vec::<f64>::new());
+        // The partial balls' radii are arcs' (a hidden ball's): they give no size, but are judged.
+        assert_eq!(
+            kept(&[(22.0, false), (22.0, true), (10.0, false)]).1,
+            Vec::<f64>::new()
+        );
+        assert_eq!(kept(&[(22.0, false), (21.0, false), (9.0, true)]).1, vec![9.0]);
+    }
+
+    #[test]
+    fn a_calibration_tells_a_lone_ball_from_a_glow_and_from_a_bins_face() {
+        // A ball is 20 px across here, 24 px at the right (the test balls lie at x = 10 r).
+        let expected = |p: [f64; 2]| Some(if p[0] > 200.0 { 24.0 } else { 20.0 });
+        assert_eq!(
+            sized(&[(22.0, false), (10.0, false)], Some(&expected)),
+            (vec![22.0], vec![10.0])
+        );
+        // A bin's face of radius 41 where a ball would be 37: kept; where it would be 22: not.
+        let flat = |_: [f64; 2]| Some(22.0);
+        assert_eq!(sized(&[(41.0, false), (22.0, false)], Some(&flat)).1, vec![41.0]);
+        // Where the calibration says nothing, the frame's own balls do.
+        let blind = |_: [f64; 2]| None;
+        assert_eq!(
+            sized(&[(22.0, false), (21.0, false), (10.0, false)], Some(&blind)).1,
+            vec![10.0]
+        );
     }
 }

@@ -28,6 +28,12 @@ const DISC_COVER: f64 = 0.5;
 /// bin's rim breaks into small pieces with round-looking outlines.
 const ROUND_COVER: f64 = 0.6;
 const ROUND_MIN_RADIUS: f64 = 1.2;
+/// Two neighbouring pieces are one bar, not two balls, when their peaks are within 15 % of each
+/// other and the region is still 0.8 of the narrower one's radius wide where they meet: touching
+/// balls pinch to a few pixels there, a tool's handle or a cable does not narrow at all (its end
+/// cap is as round as a ball pressed against something).
+const BAR_PEAKS: f64 = 0.15;
+const BAR_NECK: f64 = 0.8;
 
 /// Exact squared Euclidean distance to the nearest background pixel (Felzenszwalb–Huttenlocher
 /// lower envelope of parabolas, one pass per axis), in whole pixels squared. Written here because
@@ -218,6 +224,7 @@ pub fn split(mask: &Mask, r_min: f64, r_max: f64) -> Option<Vec<Part>> {
     }
     // Nearest circle boundary wins each pixel; outline pixels feed each part's circle fit.
     let mut parts = vec![PartSums::default(); centers.len()];
+    let mut owner = vec![u8::MAX; w * h];
     let (ox, oy) = (mask.origin.0 as f64 - 1.0, mask.origin.1 as f64 - 1.0);
     let (cx, cy): (Vec<f64>, Vec<f64>) = centers.iter().map(|c| (c.0, c.1)).unzip();
     let mut dy2 = vec![0.0; centers.len()];
@@ -237,6 +244,7 @@ pub fn split(mask: &Mask, r_min: f64, r_max: f64) -> Option<Vec<Part>> {
                     (k, dist) = (j, dj);
                 }
             }
+            owner[y * w + x] = k as u8;
             let part = &mut parts[k];
             part.moments.add_pixel(fx + ox, fy + oy);
             part.count += 1;
@@ -248,12 +256,55 @@ pub fn split(mask: &Mask, r_min: f64, r_max: f64) -> Option<Vec<Part>> {
             }
         }
     }
+    let barred = bars(&owner, &d2, w, &centers);
     let out = parts
         .into_iter()
         .zip(&centers)
-        .map(|(sums, &(cx, cy, r))| judge(sums, (cx + ox, cy + oy), r, r_min, r_max))
+        .zip(barred)
+        .map(|((sums, &(cx, cy, r)), bar)| {
+            let mut part = judge(sums, (cx + ox, cy + oy), r, r_min, r_max);
+            if bar {
+                (part.disc, part.round) = (false, false);
+            }
+            part
+        })
         .collect();
     Some(out)
+}
+
+/// Which pieces are a piece of a bar (see [`BAR_NECK`]): for each pair of pieces that meet, the
+/// widest point of the region where they meet (the distance `d2`, squared, over the pixels of one
+/// piece beside the other) against their peaks.
+fn bars(owner: &[u8], d2: &[u32], w: usize, centers: &[(f64, f64, f64)]) -> Vec<bool> {
+    let n = centers.len();
+    let mut neck = vec![0u32; n * n];
+    for (k, &o) in owner.iter().enumerate() {
+        if o == u8::MAX {
+            continue;
+        }
+        for j in [k + 1, k + w] {
+            if let Some(&p) = owner.get(j)
+                && p != u8::MAX
+                && p != o
+            {
+                let (a, b) = (usize::from(o), usize::from(p));
+                let v = d2[k].max(d2[j]);
+                neck[a * n + b] = neck[a * n + b].max(v);
+                neck[b * n + a] = neck[b * n + a].max(v);
+            }
+        }
+    }
+    (0..n)
+        .map(|a| {
+            (0..n).any(|b| {
+                let (ra, rb) = (centers[a].2, centers[b].2);
+                let narrower = ra.min(rb);
+                neck[a * n + b] > 0
+                    && (ra - rb).abs() <= BAR_PEAKS * ra.max(rb)
+                    && f64::from(neck[a * n + b]).sqrt() >= BAR_NECK * narrower
+            })
+        })
+        .collect()
 }
 
 /// Decide what one piece is, and refine its centre by a circle fit to its outline.
@@ -417,6 +468,38 @@ mod tests {
         assert_eq!(split(&discs(130, 130, &[(65.0, 65.0, 60.0)]), 10.0, 40.0), None);
         assert_eq!(split(&discs(40, 40, &[(20.0, 20.0, 5.0)]), 10.0, 40.0), None);
         assert_eq!(split(&discs(20, 20, &[]), 10.0, 40.0), None);
+    }
+
+    #[test]
+    fn a_bar_is_no_row_of_balls_and_its_round_end_no_ball() {
+        // A capsule of radius 14, 110 px long (a screwdriver's handle): its end caps are as round
+        // as balls pressed against something, but the bar never narrows between its pieces.
+        let (w, h) = (160usize, 40usize);
+        let data = (0..w * h)
+            .map(|k| {
+                let (x, y) = ((k % w) as f64, (k / w) as f64);
+                let along = x.clamp(25.0, 135.0);
+                (x - along).hypot(y - 20.0) <= 14.0
+            })
+            .collect();
+        let bar = Mask {
+            width: w,
+            height: h,
+            origin: (0, 0),
+            data,
+        };
+        let parts = split(&bar, 10.0, 40.0).expect("pieces");
+        assert!(parts.len() >= 2, "{parts:?}");
+        assert!(parts.iter().all(|p| !p.disc && !p.round), "{parts:?}");
+        // Three balls of that radius in a row, touching: three discs.
+        let row = discs(
+            100,
+            40,
+            &[(20.0, 20.0, 14.0), (48.0, 20.0, 14.0), (76.0, 20.0, 14.0)],
+        );
+        let parts = split(&row, 10.0, 40.0).expect("three balls");
+        assert_eq!(parts.len(), 3);
+        assert!(parts.iter().all(|p| p.disc), "{parts:?}");
     }
 
     #[test]

@@ -7,7 +7,7 @@ use crate::detections::{Ball, Rejected};
 use crate::region_color::Frame;
 use crate::regions::{Component, Mask, Run, components, holes};
 use crate::shape::pixels_of;
-use crate::split::{opened, outline_circle};
+use crate::split::{opened, outline_circle, split};
 
 impl Detector {
     /// A region too large for a ball, or of no ball's shape, is most often the table (cork, light
@@ -90,7 +90,7 @@ impl Detector {
             let core = opened(&mask, OPENING * r_min).runs(part.class);
             for piece in &components(&core, noise, |a, b| a == b).0 {
                 let own = Colour::of(frame, pixels_of(&piece.runs));
-                if !own.is_shadow_of(&table) && keeps_to_a_circle(piece) {
+                if !own.is_shadow_of(&table) && keeps_to_circles(piece, frame.filter.radius_px) {
                     self.evaluate(frame, piece, balls, rejected, Pass::Lifted);
                 }
             }
@@ -105,15 +105,17 @@ const SAMPLE: usize = 4;
 /// The lifted pieces are opened by this share of the smallest ball's radius.
 const OPENING: f64 = 0.5;
 
-/// Whether a lifted piece's outline keeps to one circle nearly all round: a ball lifted off the
-/// table does; the lit face of a bin (a square, as round as a ball by its area and perimeter)
-/// or a patch of the table's grain does not. (Balls touching on such a table, lifted as one
-/// piece, are not found yet.)
-fn keeps_to_a_circle(piece: &Component) -> bool {
+/// Whether a lifted piece's outline keeps to one circle nearly all round, or the piece carves
+/// into round pieces (balls touching on the table, lifted as one; the sliver where they meet is
+/// left over): a ball lifted off the table does; the lit face of a bin (a square, as round as a
+/// ball by its area and perimeter) or a patch of the table's grain does not.
+fn keeps_to_circles(piece: &Component, [r_min, r_max]: [f64; 2]) -> bool {
     let (u, v) = piece.moments.centroid();
     let r = (piece.moments.n / std::f64::consts::PI).sqrt();
-    outline_circle(&Mask::of(piece).smoothed().outline(), (u, v), r)
-        .is_some_and(|fit| fit.on_circle >= LIFTED_ON_CIRCLE && fit.cover >= LIFTED_COVER)
+    let smooth = Mask::of(piece).smoothed();
+    let one = outline_circle(&smooth.outline(), (u, v), r)
+        .is_some_and(|fit| fit.on_circle >= LIFTED_ON_CIRCLE && fit.cover >= LIFTED_COVER);
+    one || split(&smooth, r_min, r_max).is_some_and(|parts| parts.len() > 1 && parts.iter().any(|p| p.round))
 }
 
 /// Of a lifted piece's outline, the least share within 8 % of its circle, and the least share of
@@ -162,7 +164,7 @@ impl Colour {
 /// A patch below this share of the table's mean value, and within [`SHADOW_HUE_DEG`] of its
 /// hue, is the table in the shade.
 const SHADOW_VALUE: f64 = 0.8;
-const SHADOW_HUE_DEG: f64 = 10.0;
+const SHADOW_HUE_DEG: f64 = 6.0;
 
 /// Pixel (`x`, `y`) after white balance.
 fn balanced(frame: &Frame, x: u32, y: u32) -> [u8; 3] {

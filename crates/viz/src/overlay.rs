@@ -96,6 +96,7 @@ fn short_reason(r: &Rejected) -> &'static str {
         RejectReason::AmbiguousColor { .. } => "which colour?",
         RejectReason::Clipped { .. } => "over-exposed",
         RejectReason::NotATarget { .. } => "not a target",
+        RejectReason::WrongSize { .. } => "wrong size",
     }
 }
 

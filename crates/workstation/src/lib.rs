@@ -199,6 +199,7 @@ fn balls(n: usize, seed: u64, bins: Vec<Bin>) -> SceneSpec {
         touching: false,
         distractor: false,
         green: hephaestus_sim::GreenShade::default(),
+        surroundings: Default::default(),
         bins,
     }
 }
