@@ -102,15 +102,21 @@ impl Lighting {
     /// clip shows no cast at all; over-exposure is an effect of its own).
     pub fn random(rng: &mut SmallRng) -> Self {
         let warmth: f64 = rng.random_range(-1.0..1.0);
-        let tint = [1.0 + 0.12 * warmth, 1.0, 1.0 - 0.2 * warmth];
-        let dimmest = tint.iter().copied().fold(f64::INFINITY, f64::min);
-        let unclipped = 245.0 / (BOARD_WHITE * 255.0 * dimmest);
-        Lighting {
-            intensity: rng.random_range(0.45..1.5f64).min(unclipped),
-            tint,
+        let mut lighting = Lighting {
+            intensity: rng.random_range(0.45..1.5f64),
+            tint: [1.0 + 0.12 * warmth, 1.0, 1.0 - 0.2 * warmth],
             noise: rng.random_range(1.0..4.0),
             appearance: Appearance::plain(),
-        }
+        };
+        lighting.unclip(BOARD_WHITE);
+        lighting
+    }
+
+    /// Dim the light, if need be, until a surface of `albedo` no longer clips in every channel
+    /// (its dimmest channel at 245 of 255 at most): a frame whose whites all clip shows no cast.
+    pub fn unclip(&mut self, albedo: f64) {
+        let dimmest = self.tint.iter().copied().fold(f64::INFINITY, f64::min);
+        self.intensity = self.intensity.min(245.0 / (albedo * 255.0 * dimmest));
     }
 
     /// [`Lighting::random`] from a generator of its own, seeded by `seed`.

@@ -26,6 +26,16 @@ impl Surface {
     /// Every surface, in order.
     pub const ALL: [Surface; 4] = [Surface::Bench, Surface::Cork, Surface::Wood, Surface::White];
 
+    /// Its brightest albedo in any channel, texture included.
+    pub fn brightest(self) -> f64 {
+        match self {
+            Surface::Bench => 0.34,
+            Surface::Cork => 0.56 * 1.22,
+            Surface::Wood => 0.74 * 1.12,
+            Surface::White => 0.93 * 1.015,
+        }
+    }
+
     /// Its albedo at table point (`x`, `y`) (mm): each has a texture of its own, fixed to the
     /// table so that it does not flicker from frame to frame.
     pub fn albedo(self, x: f64, y: f64) -> [f32; 3] {
@@ -206,6 +216,15 @@ mod tests {
         );
         let (_, s) = hue_sat(mean(Surface::White));
         assert!(s < 0.05, "white {s}");
+        for surface in Surface::ALL {
+            let brightest = (0..4000)
+                .flat_map(|k| surface.albedo(k as f64 * 0.13, (k * 31 % 997) as f64 * 0.21))
+                .fold(0.0f32, f32::max);
+            assert!(
+                f64::from(brightest) <= surface.brightest() + 1e-6,
+                "{surface:?} {brightest}"
+            );
+        }
     }
 
     #[test]

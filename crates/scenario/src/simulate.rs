@@ -370,7 +370,8 @@ pub enum Effect {
     CorkTable,
     /// A light wood table and mat: a background in yellow's hue, with grain.
     WoodTable,
-    /// A white table and mat: brighter than the paper, shadows the only contrast below a ball.
+    /// A white table and mat: brighter than the paper (the light dimmed until it no longer clips
+    /// in every channel), shadows the only contrast below a ball.
     WhiteTable,
     /// Three lit red LEDs among the balls: small, round, red, clipped, with bloom.
     Leds,
@@ -427,7 +428,12 @@ impl Effect {
             Effect::DimWarmLight => (lighting.intensity, lighting.tint) = (0.35, [1.25, 1.0, 0.62]),
             Effect::CorkTable => around.table = Surface::Cork,
             Effect::WoodTable => around.table = Surface::Wood,
-            Effect::WhiteTable => around.table = Surface::White,
+            Effect::WhiteTable => {
+                around.table = Surface::White;
+                // Brighter than the paper: dimmed as random light is for the paper (clipping in
+                // every channel is over-exposure's effect, not the table's).
+                lighting.unclip(Surface::White.brightest());
+            }
             Effect::Leds => around.leds = 3,
             Effect::Tool => around.tool = true,
             Effect::Holes => around.holes = 4,

@@ -29,9 +29,11 @@ pub(crate) enum Pass {
     Lifted,
 }
 
-/// A region this many times a largest ball's area is rejected from its box alone: four of the
-/// largest balls touching, which is more than a sort ever has side by side.
-const CHEAP_TOO_LARGE: f64 = 4.0;
+/// A region this many times a largest ball's area is rejected from its box alone, never carved
+/// (carving a table-sized region costs a distance transform of its box, a third of a frame's
+/// pass at 1080p): three of the largest balls touching, a dozen balls of the usual size (the
+/// radius range's top is about twice a ball's), more than a sort ever has side by side.
+const CHEAP_TOO_LARGE: f64 = 3.0;
 
 /// Whether a region rejected for `why` is searched for balls lifted off it by saturation: a
 /// ball joined to a table of its hue makes a region too large or of no ball's shape (a strip
@@ -442,7 +444,7 @@ impl Detector {
     /// frame's clutter (cable pieces, a hand's speckles) costs a few comparisons per region. Far
     /// beyond any group of touching balls; smaller than a ball even with its holes filled (they
     /// cannot grow it beyond its box); too thin to hold the smallest ball.
-    fn cheap_rejection(&self, f: &BallFilter, c: &Component) -> Option<RejectReason> {
+    pub(crate) fn cheap_rejection(&self, f: &BallFilter, c: &Component) -> Option<RejectReason> {
         let [r_min, r_max] = f.radius_px;
         let (min_area, max_area) = (PI * r_min * r_min, PI * r_max * r_max);
         let [bw, bh] = [c.bbox[2] as f64, c.bbox[3] as f64];

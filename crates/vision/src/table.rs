@@ -3,7 +3,7 @@
 //! pixels.
 
 use crate::detect::{Detector, Pass};
-use crate::detections::{Ball, Rejected};
+use crate::detections::{Ball, RejectReason, Rejected};
 use crate::region_color::Frame;
 use crate::regions::{Component, Mask, Run, components, holes};
 use crate::shape::pixels_of;
@@ -61,7 +61,7 @@ impl Detector {
         for r in &c.runs {
             let mut start = None;
             for x in r.x0..=r.x1 {
-                let lifted = x < r.x1 && saturation_bin(balanced(frame, x, r.y), BINS) >= t;
+                let lifted = x < r.x1 && saturated(balanced(frame, x, r.y), t, BINS);
                 match (lifted, start) {
                     (true, None) => start = Some(x),
                     (false, Some(x0)) => {
@@ -80,7 +80,16 @@ impl Detector {
         let noise = frame.filter.noise_area_px.max(1);
         let r_min = frame.filter.radius_px[0];
         let before = balls.len();
-        for part in &components(&runs, noise, |a, b| self.table.joinable(a, b)).0 {
+        let parts = components(&runs, noise, |a, b| self.table.joinable(a, b)).0;
+        // A part that cannot hold the smallest ball (too small for its box, too thin) holds
+        // no ball after opening either: the table's grain and fringes, most of its parts.
+        let hopeless = |p: &Component| {
+            matches!(
+                self.cheap_rejection(frame.filter, p),
+                Some(RejectReason::TooSmall { .. } | RejectReason::TooThin { .. })
+            )
+        };
+        for part in parts.iter().filter(|p| !hopeless(p)) {
             // Opened by half the smallest ball's radius, its holes filled first (a highlight,
             // the neighbouring band's pixels: opened around, they would eat the ball from
             // inside): the table's most saturated pixels (a shadow's rim under the ball, the
@@ -181,6 +190,14 @@ fn saturation_bin([r, g, b]: [u8; 3], bins: usize) -> usize {
         .map_or(0, |k| k.min(bins - 1))
 }
 
+/// Whether a (balanced) pixel's saturation bin (of `bins`) is `t` or above: the same as
+/// [`saturation_bin`]`(rgb, bins) >= t`, without its division (this runs on every pixel of a
+/// table).
+fn saturated([r, g, b]: [u8; 3], t: usize, bins: usize) -> bool {
+    let (max, min) = (r.max(g).max(b) as usize, r.min(g).min(b) as usize);
+    max > 0 && (max - min) * bins >= t * max
+}
+
 /// Otsu's threshold of a histogram: the bin that starts the upper of the two classes whose
 /// between-class variance is largest; `None` for a histogram of one populated bin.
 pub(crate) fn otsu(hist: &[u64]) -> Option<usize> {
@@ -206,6 +223,18 @@ pub(crate) fn otsu(hist: &[u64]) -> Option<usize> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_saturation_test_agrees_with_the_bins_everywhere() {
+        for t in 1..64 {
+            for max in [0u8, 1, 7, 64, 128, 200, 255] {
+                for min in (0..=max).step_by(3) {
+                    let rgb = [max, min + (max - min) / 2, min];
+                    assert_eq!(saturated(rgb, t, 64), saturation_bin(rgb, 64) >= t, "{rgb:?} {t}");
+                }
+            }
+        }
+    }
 
     #[test]
     fn otsu_splits_two_populations_between_them() {

@@ -242,9 +242,10 @@ fn a_ball_cut_by_the_frame_edge_is_found_and_said_partial() {
 }
 
 /// The course's own 40 calibration photos hold no ball: what the detector reports there is
-/// false. A ratchet: 3 today (two orange pieces carved at the frame's top edge out of the arm's
-/// wires, one of the brown table in a corner), 7 with the detector of commit 5ea01f3 (red pieces
-/// along the top edge besides). Slow in debug builds (40 PNGs); CI runs it.
+/// false. A ratchet: 1 today (an orange piece carved at the frame's top edge out of the arm's
+/// wires), 3 before the size and bar rules (another such piece, and one of the brown table in a
+/// corner), 7 with the detector of commit 5ea01f3 (red pieces along the top edge besides). Slow
+/// in debug builds (40 PNGs); CI runs it.
 #[test]
 #[ignore]
 fn no_ball_is_found_on_the_course_calibration_photos() {
@@ -268,5 +269,5 @@ fn no_ball_is_found_on_the_course_calibration_photos() {
                 .map(|b| (p.file_name().unwrap().to_owned(), b.color.clone(), b.pixel)),
         );
     }
-    assert!(false_balls.len() <= 3, "{false_balls:#?}");
+    assert!(false_balls.len() <= 1, "{false_balls:#?}");
 }
