@@ -399,3 +399,22 @@ fn the_simulated_narrative_goes_to_stderr_as_on_the_bench() {
     assert_eq!(said.matches("left the board").count(), 2, "{said}");
     assert!(said.lines().all(|l| l.starts_with('[')), "{said}");
 }
+
+#[test]
+fn the_simulated_sort_runs_on_another_benchs_table() {
+    for table in ["cork", "wood"] {
+        let out = run(&["sort", "--table", table, "--balls", "3", "--seed", "4"]);
+        assert!(
+            out.status.success(),
+            "{table}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        assert!(
+            String::from_utf8_lossy(&out.stdout).contains("sorted 3/3"),
+            "{table}"
+        );
+    }
+    let out = run(&["sort", "--table", "marble"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cork"));
+}

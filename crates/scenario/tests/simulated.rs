@@ -528,3 +528,47 @@ fn a_ball_coloured_by_the_frames_order_is_offered_first() {
     let b = found.balls.iter().find(|b| b.color == "orange").unwrap();
     assert!(b.color_from_frame && b.hue_deg < 17.0, "{b:?}");
 }
+
+/// One ball and three lit LEDs, two of whose glows read as round red balls of one size: the
+/// frame alone cannot say which size is the kit's, so the detector by itself reports them; the
+/// sorter's perception knows a ball's size at each pixel from its calibration and leaves them,
+/// and the ball is sorted.
+#[test]
+fn a_lone_ball_among_lit_leds_is_sorted_and_the_leds_left() {
+    let s = setup();
+    let svga = renderer(hephaestus_sim::FrameSize::Svga);
+    let mut spec = spec(7, Lighting::normal());
+    spec.balls = 1;
+    spec.colors = vec!["yellow".into()];
+    spec.surroundings.leds = 3;
+    let mut world = World::new(&spec, svga.clone());
+    assert_eq!(world.props.len(), 3);
+    let (camera, pose) = calibrate_sim(&svga, &mut world, &s.geometry).unwrap();
+    let perception = Perception {
+        detector: hephaestus_vision::Detector::new(s.vision.clone()).unwrap(),
+        camera,
+        pose,
+        geometry: s.geometry,
+    };
+    let frame = world.frame();
+    let alone = perception.detector.detect(&frame);
+    assert_eq!(alone.balls.len(), 3, "{:#?}", alone.balls);
+    let (located, _) = perception.look(&frame);
+    assert_eq!(located.len(), 1, "{located:?}");
+    assert_eq!(located[0].color, "yellow");
+    let sized = perception.detector.detect_expecting(&frame, &|px| {
+        s.geometry.ball_radius_px(
+            &perception.camera,
+            &perception.pose,
+            &nalgebra::Vector2::new(px[0], px[1]),
+        )
+    });
+    let glows = sized
+        .rejected
+        .iter()
+        .filter(|r| matches!(r.why, hephaestus_vision::RejectReason::WrongSize { .. }))
+        .count();
+    assert_eq!(glows, alone.balls.len() - 1, "{:#?}", sized.rejected);
+    let r = simulate(&spec, &s, svga, &mut ()).unwrap();
+    assert_eq!((r.sorted, r.total), (1, 1), "{r}");
+}

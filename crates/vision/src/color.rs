@@ -654,4 +654,24 @@ mod tests {
             prop_assert_eq!(lanes.to_vec(), scalar);
         }
     }
+
+    /// Whites clipped in two channels under a cold cast, dark squares that show it, and a light
+    /// wood table over most of the frame (chroma 0.45: gray enough to pass under a cast). The
+    /// light's colour is the squares', not the table's: red is raised, not cut.
+    #[test]
+    fn a_wood_table_is_not_taken_for_the_dark_squares_cast() {
+        let (w, h) = (100usize, 100usize);
+        let mut rgb = Vec::with_capacity(w * h * 3);
+        for k in 0..w * h {
+            let px = match k % 20 {
+                0..=3 => [255, 252, 246],
+                4..=6 => [30, 36, 44],
+                _ => [206, 156, 113],
+            };
+            rgb.extend_from_slice(&px);
+        }
+        let g = WhiteBalanceGains::estimate(&rgb, w, h, WhiteBalance::Board).gains;
+        // The squares' cast: blue 44, red 30.
+        assert!((g[0] / g[2] - 44.0 / 30.0).abs() < 0.05, "{g:?}");
+    }
 }

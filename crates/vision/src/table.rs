@@ -99,8 +99,25 @@ impl Detector {
             let core = opened(&mask, OPENING * r_min).runs(part.class);
             for piece in &components(&core, noise, |a, b| a == b).0 {
                 let own = Colour::of(frame, pixels_of(&piece.runs));
-                if !own.is_shadow_of(&table) && keeps_to_circles(piece, frame.filter.radius_px) {
+                if own.is_shadow_of(&table) {
+                    continue;
+                }
+                if keeps_to_circles(piece, frame.filter.radius_px) {
                     self.evaluate(frame, piece, balls, rejected, Pass::Lifted);
+                    continue;
+                }
+                // The fringe is as wide as the camera's resolution makes it, the first opening
+                // as the smallest ball: a piece of a ball's size that did not come out round is
+                // opened again by a share of its own size.
+                let r = (piece.moments.n / std::f64::consts::PI).sqrt();
+                if REOPENING * r <= OPENING * r_min || r > frame.filter.radius_px[1] {
+                    continue;
+                }
+                let core = opened(&Mask::of(piece), REOPENING * r).runs(piece.class);
+                for again in &components(&core, noise, |a, b| a == b).0 {
+                    if keeps_to_circles(again, frame.filter.radius_px) {
+                        self.evaluate(frame, again, balls, rejected, Pass::Lifted);
+                    }
                 }
             }
         }
@@ -113,6 +130,12 @@ const SAMPLE: usize = 4;
 
 /// The lifted pieces are opened by this share of the smallest ball's radius.
 const OPENING: f64 = 0.5;
+
+/// A lifted piece of a ball's size that is not round after the first opening is opened again by
+/// this share of its own radius (the radius of its area): a fringe a quarter of a ball wide at
+/// a higher resolution than the radius range was set for (the light-wood frame taken at twice
+/// its size kept its yellow ball's fringe through the first opening).
+const REOPENING: f64 = 0.25;
 
 /// Whether a lifted piece's outline keeps to one circle nearly all round, or the piece carves
 /// into round pieces (balls touching on the table, lifted as one; the sliver where they meet is

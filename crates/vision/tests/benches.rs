@@ -138,7 +138,9 @@ struct Score {
     wrong: usize,
 }
 
-fn score_dev_frames() -> Option<Score> {
+/// The development frames' score, each frame as given (`width` `None`) or resized to `width`
+/// pixels wide (its truth with it).
+fn score_dev_frames(width: Option<u32>) -> Option<Score> {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/real/benches");
     let Ok(text) = std::fs::read_to_string(dir.join("truth.json")) else {
         eprintln!("skipping: {} is absent", dir.display());
@@ -147,13 +149,21 @@ fn score_dev_frames() -> Option<Score> {
     let truth: serde_json::Value = serde_json::from_str(&text).unwrap();
     let mut score = Score::default();
     for (file, frame) in truth["frames"].as_object().unwrap() {
-        let img = image::open(dir.join(file)).unwrap().to_rgb8();
+        let mut img = image::open(dir.join(file)).unwrap().to_rgb8();
+        let k = width.map_or(1.0, |w| f64::from(w) / f64::from(img.width()));
+        if let Some(w) = width {
+            let h = (f64::from(img.height()) * k).round() as u32;
+            img = image::imageops::resize(&img, w, h, image::imageops::FilterType::Lanczos3);
+        }
         let found = detector().detect(&img);
-        let tol = frame["tol_px"].as_f64().unwrap();
+        let tol = frame["tol_px"].as_f64().unwrap() * k;
         let balls = frame["balls"].as_array().unwrap();
         let mut used = vec![false; found.balls.len()];
         for b in balls {
-            let (u, v) = (b["pixel"][0].as_f64().unwrap(), b["pixel"][1].as_f64().unwrap());
+            let (u, v) = (
+                b["pixel"][0].as_f64().unwrap() * k,
+                b["pixel"][1].as_f64().unwrap() * k,
+            );
             let hit = found.balls.iter().enumerate().position(|(k, f)| {
                 !used[k]
                     && f.color == b["color"].as_str().unwrap()
@@ -186,7 +196,23 @@ fn score_dev_frames() -> Option<Score> {
 /// two regions, and its small dark green one, lit on one side only.
 #[test]
 fn the_unseen_benches_development_frames() {
-    let Some(score) = score_dev_frames() else { return };
+    let Some(score) = score_dev_frames(None) else {
+        return;
+    };
+    eprintln!("{score:?}");
+    assert!(score.right >= 4, "{score:?}");
+    assert_eq!(score.wrong, 0, "{score:?}");
+}
+
+/// The same frames, every one 1280 pixels wide: the light-wood frame twice its size, the cork
+/// one two thirds of it. The ball filter's pixel figures follow the width, but a table's fringe
+/// follows the camera's resolution: the wood's yellow ball kept a fringe through the first
+/// opening at twice the size until a piece of a ball's size was opened again by its own.
+#[test]
+fn the_development_frames_hold_at_another_resolution() {
+    let Some(score) = score_dev_frames(Some(1280)) else {
+        return;
+    };
     eprintln!("{score:?}");
     assert!(score.right >= 4, "{score:?}");
     assert_eq!(score.wrong, 0, "{score:?}");
