@@ -194,6 +194,19 @@ impl ClassTable {
         &self.names
     }
 
+    /// Whether a (white-balanced) pixel is class label `class`'s by hue with half its floors:
+    /// the dark side of a ball lit from one side, which joins the ball's region but starts none.
+    pub(crate) fn weakly(&self, class: u8, r: u8, g: u8, b: u8) -> bool {
+        let (r, g, b) = (r as i32, g as i32, b as i32);
+        let max = r.max(g).max(b);
+        let chroma = max - r.min(g).min(b);
+        let c = class as usize;
+        chroma > 0
+            && self.hue_class[hue_bin(r, g, b, max, chroma)] == class as i32
+            && 2 * max >= self.value_floor[c]
+            && 2 * chroma * 256 >= self.sat_floor[c] * max
+    }
+
     /// Class of a (white-balanced) pixel: index + 1, or 0 for none.
     #[inline(always)]
     pub fn classify(&self, r: u8, g: u8, b: u8) -> u8 {

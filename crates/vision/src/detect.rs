@@ -27,6 +27,9 @@ pub(crate) enum Pass {
     Whole,
     Class,
     Lifted,
+    /// A region grown into its class's dark side (see `Detector::grow`): not grown or lifted
+    /// again.
+    Grown,
 }
 
 /// A region this many times a largest ball's area is rejected from its box alone, never carved
@@ -39,7 +42,7 @@ const CHEAP_TOO_LARGE: f64 = 3.0;
 /// ball joined to a table of its hue makes a region too large or of no ball's shape (a strip
 /// of table beside it). A lifted piece is not lifted again.
 fn lifts(pass: Pass, why: &RejectReason) -> bool {
-    pass != Pass::Lifted
+    !matches!(pass, Pass::Lifted | Pass::Grown)
         && matches!(
             why,
             RejectReason::TooLarge { .. }
@@ -47,6 +50,13 @@ fn lifts(pass: Pass, why: &RejectReason) -> bool {
                 | RejectReason::NotCircular { .. }
                 | RejectReason::Sparse { .. }
         )
+}
+
+/// Whether a region of `pass` that is no ball is grown into its class's dark side (see
+/// `Detector::grow`): neither a grown region nor a piece lifted off a table (the table around it
+/// is of its hue).
+fn grows(pass: Pass) -> bool {
+    matches!(pass, Pass::Whole | Pass::Class)
 }
 
 /// A configured detector; build once, run on every frame.
@@ -361,13 +371,16 @@ impl Detector {
                 if mixed && !lifted {
                     // A table searched whole is not searched again class by class.
                     apart(balls, rejected, if tried { Pass::Lifted } else { Pass::Class });
-                } else {
+                } else if lifted || !grows(pass) || !self.grow(frame, c, balls, rejected) {
                     reject(why, m, rejected);
                 }
             };
         if let Some(why) = self.cheap_rejection(f, c) {
             if matches!(why, RejectReason::TooLarge { .. }) {
                 return no_ball(why, &c.moments, balls, rejected);
+            }
+            if grows(pass) && self.grow(frame, c, balls, rejected) {
+                return;
             }
             return reject(why, &c.moments, rejected);
         }

@@ -15,6 +15,7 @@ mod color;
 mod config;
 mod detect;
 mod detections;
+mod grow;
 mod order;
 mod region_color;
 mod regions;

@@ -218,6 +218,30 @@ fn the_development_frames_hold_at_another_resolution() {
     assert_eq!(score.wrong, 0, "{score:?}");
 }
 
+/// A dark green ball lit from one side on a painted board: its lit half is green material, its
+/// dark half below the value floor (V 0.09 < 0.12) but of green's hue. The half-moon alone is too
+/// thin for a ball; grown into its dark half it is one, centred where the whole ball is.
+#[test]
+fn a_ball_lit_from_one_side_is_grown_into_its_dark_half() {
+    let mut img = Scene::new(400, 300).paint();
+    let (cx, cy, r) = (200.0, 160.0, 22.0);
+    for (x, y, p) in img.enumerate_pixels_mut() {
+        let (dx, dy) = (x as f64 - cx, y as f64 - cy);
+        if dx.hypot(dy) <= r {
+            *p = if dx < 0.0 {
+                Rgb([40, 120, 70])
+            } else {
+                Rgb([10, 23, 15])
+            };
+        }
+    }
+    let found = detector().detect(&img);
+    assert_eq!(found.balls.len(), 1, "{:#?}", found.rejected);
+    let b = &found.balls[0];
+    assert_eq!(b.color, "green");
+    assert!((b.pixel[0] - cx).hypot(b.pixel[1] - cy) < 2.0, "{b:?}");
+}
+
 #[test]
 fn an_over_exposed_ball_is_clipped_not_a_confident_colour() {
     // A yellow ball ×1.5 too bright: red and green at the ceiling, the hue gone.
