@@ -225,34 +225,26 @@ impl Renderer {
             draw([c, c], r, &|o, d| sphere_hit(o, d, c, r), to_f(b.rgb), true);
         }
         for prop in &scene.props {
-            match prop {
-                Prop::Rod(l) => {
-                    let l = *l;
-                    draw(
-                        [l.a, l.b],
-                        l.radius,
-                        &move |o, d| capsule_hit(o, d, &l),
-                        to_f(l.rgb),
-                        false,
-                    );
-                }
-                Prop::Led {
-                    center,
-                    radius,
-                    emission,
-                } => {
-                    let (c, r) = (*center, *radius);
-                    // It glows the same all over: its normal is given as facing the lamp, so the
-                    // shading leaves its emission whole.
-                    let glow = move |o: Vector3<f64>, d: Vector3<f64>| {
-                        sphere_hit(o, d, c, r).map(|(t, _)| (t, light))
-                    };
-                    draw([c, c], r, &glow, *emission, false);
-                }
-                Prop::Mat { .. } | Prop::Hole { .. } => {}
+            if let Prop::Led {
+                center,
+                radius,
+                emission,
+            } = prop
+            {
+                let (c, r) = (*center, *radius);
+                // It glows the same all over: its normal is given as facing the lamp, so the
+                // shading leaves its emission whole.
+                let glow =
+                    move |o: Vector3<f64>, d: Vector3<f64>| sphere_hit(o, d, c, r).map(|(t, _)| (t, light));
+                draw([c, c], r, &glow, *emission, false);
             }
         }
-        for link in &scene.links {
+        // The arm's links, and the rods lying on the table.
+        let rods = scene.props.iter().filter_map(|p| match p {
+            Prop::Rod(rod) => Some(rod),
+            _ => None,
+        });
+        for link in scene.links.iter().chain(rods) {
             let l = *link;
             draw(
                 [l.a, l.b],

@@ -3,7 +3,7 @@
 use std::time::Duration;
 
 use hephaestus_scenario::*;
-use hephaestus_sim::{Fault, Lighting, SceneSpec, SimBall, World};
+use hephaestus_sim::{Fault, Lighting, Renderer, SceneSpec, SimBall, World};
 use hephaestus_sorter::*;
 use nalgebra::Vector3;
 
@@ -25,6 +25,17 @@ fn spec(seed: u64, lighting: Lighting) -> SceneSpec {
 
 fn setup() -> SimSetup {
     SimSetup::default()
+}
+
+/// The sorter's eye on `world` as a user's calibration makes it: from rendered board photos.
+fn calibrated(s: &SimSetup, renderer: &Renderer, world: &mut World) -> Perception {
+    let (camera, pose) = calibrate_sim(renderer, world, &s.geometry).expect("the rendered photos calibrate");
+    Perception {
+        detector: hephaestus_vision::Detector::new(s.vision.clone()).expect("the built-in vision is valid"),
+        camera,
+        pose,
+        geometry: s.geometry,
+    }
 }
 
 fn all_sorted(r: &SimReport) {
@@ -499,13 +510,7 @@ fn a_ball_coloured_by_the_frames_order_is_offered_first() {
     let s = setup();
     let svga = renderer(hephaestus_sim::FrameSize::Svga);
     let mut world = World::new(&spec(3, Lighting::normal()), svga.clone());
-    let (camera, pose) = calibrate_sim(&svga, &mut world, &s.geometry).unwrap();
-    let perception = Perception {
-        detector: hephaestus_vision::Detector::new(s.vision.clone()).unwrap(),
-        camera,
-        pose,
-        geometry: s.geometry,
-    };
+    let perception = calibrated(&s, &svga, &mut world);
     let mut frame = world.frame();
     let before = perception.detector.detect(&frame);
     assert_ne!(
@@ -543,13 +548,7 @@ fn a_lone_ball_among_lit_leds_is_sorted_and_the_leds_left() {
     spec.surroundings.leds = 3;
     let mut world = World::new(&spec, svga.clone());
     assert_eq!(world.props.len(), 3);
-    let (camera, pose) = calibrate_sim(&svga, &mut world, &s.geometry).unwrap();
-    let perception = Perception {
-        detector: hephaestus_vision::Detector::new(s.vision.clone()).unwrap(),
-        camera,
-        pose,
-        geometry: s.geometry,
-    };
+    let perception = calibrated(&s, &svga, &mut world);
     let frame = world.frame();
     let alone = perception.detector.detect(&frame);
     assert_eq!(alone.balls.len(), 3, "{:#?}", alone.balls);

@@ -17,6 +17,7 @@ mod detect;
 mod detections;
 mod grow;
 mod order;
+mod pass;
 mod region_color;
 mod regions;
 mod shape;
@@ -24,9 +25,10 @@ mod split;
 pub mod synthetic;
 mod table;
 mod tune;
+mod white_balance;
 
 pub use ball_color::{BallColor, DefaultClass, KNOWN_COLORS, KnownColor};
-pub use color::{ClassTable, WhiteBalanceGains, rgb_to_hsv};
+pub use color::{ClassTable, rgb_to_hsv};
 pub use config::{BallFilter, ColorClass, VisionConfig, WhiteBalance};
 pub use detect::Detector;
 pub use detections::{Ball, Detections, RejectReason, Rejected};
@@ -34,6 +36,7 @@ pub use order::{DISTINCT_DEG, MOVE_DEG};
 pub use region_color::{COLOR_MARGIN, ColorScore};
 pub use shape::BallSize;
 pub use tune::{TuneFrame, TunedClass, propose_classes, propose_classes_from, widened, with_non_targets};
+pub use white_balance::WhiteBalanceGains;
 
 /// What can go wrong in vision.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

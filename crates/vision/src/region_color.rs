@@ -7,7 +7,8 @@
 use serde::Serialize;
 
 use crate::ball_color::BallColor;
-use crate::color::{CLIPPED, ClassTable, WhiteBalanceGains};
+use crate::color::ClassTable;
+use crate::white_balance::{CLIPPED, WhiteBalanceGains};
 
 /// How much of a region's colour speaks for one class.
 #[derive(Debug, Clone, PartialEq, Serialize)]

@@ -7,9 +7,10 @@ use serde::Serialize;
 
 use crate::VisionError;
 use crate::ball_color::BallColor;
-use crate::color::{WhiteBalanceGains, rgb_to_hsv};
+use crate::color::rgb_to_hsv;
 use crate::config::{ColorClass, VisionConfig};
 use crate::detect::Detector;
+use crate::white_balance::WhiteBalanceGains;
 
 /// A proposed class and the blob it was measured on.
 #[derive(Debug, Clone, PartialEq, Serialize)]
