@@ -255,18 +255,17 @@ pub(crate) fn reject_wrong_size(
         let kit: Vec<f64> = radii.iter().copied().filter(|&r| r >= UNDERSIZED * top).collect();
         kit[kit.len() / 2]
     });
-    let (kept, wrong): (Vec<Ball>, Vec<Ball>) =
-        balls
-            .drain(..)
-            .partition(|b| match expected.and_then(|f| f(b.pixel)) {
-                Some(ball_px) => (UNDERSIZED * ball_px..=OVERSIZED * ball_px).contains(&b.radius_px),
-                None => frames.is_none_or(|ball_px| b.radius_px >= UNDERSIZED * ball_px),
-            });
+    // What no radius can be (a broken calibration's NaN) says nothing.
+    let expected_at = |px: [f64; 2]| expected.and_then(|f| f(px)).filter(|r| r.is_finite() && *r > 0.0);
+    let (kept, wrong): (Vec<Ball>, Vec<Ball>) = balls.drain(..).partition(|b| match expected_at(b.pixel) {
+        Some(ball_px) => (UNDERSIZED * ball_px..=OVERSIZED * ball_px).contains(&b.radius_px),
+        None => frames.is_none_or(|ball_px| b.radius_px >= UNDERSIZED * ball_px),
+    });
     *balls = kept;
     rejected.extend(wrong.into_iter().map(|b| Rejected {
         why: RejectReason::WrongSize {
             radius_px: b.radius_px,
-            ball_px: expected.and_then(|f| f(b.pixel)).or(frames).unwrap_or(f64::NAN),
+            ball_px: expected_at(b.pixel).or(frames).unwrap_or(f64::NAN),
         },
         color: b.color,
         pixel: b.pixel,
@@ -372,11 +371,18 @@ mod tests {
         // A bin's face of radius 41 where a ball would be 37: kept; where it would be 22: not.
         let flat = |_: [f64; 2]| Some(22.0);
         assert_eq!(sized(&[(41.0, false), (22.0, false)], Some(&flat)).1, vec![41.0]);
-        // Where the calibration says nothing, the frame's own balls do.
+        // Where the calibration says nothing, or nothing a radius can be, the frame's own balls do.
         let blind = |_: [f64; 2]| None;
         assert_eq!(
             sized(&[(22.0, false), (21.0, false), (10.0, false)], Some(&blind)).1,
             vec![10.0]
         );
+        for broken in [f64::NAN, f64::INFINITY, -3.0, 0.0] {
+            let bad = move |_: [f64; 2]| Some(broken);
+            assert_eq!(
+                sized(&[(22.0, false), (21.0, false), (10.0, false)], Some(&bad)).1,
+                vec![10.0]
+            );
+        }
     }
 }
