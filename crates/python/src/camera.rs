@@ -82,27 +82,65 @@ fn default_detector() -> PyResult<&'static Detector> {
 /// them: a dict with `width`, `height`, `balls` (colour, pixel, radius…), `rejected` (each
 /// region of a class's colour that is not a ball, with why), `white_balance` and `elapsed_ms`.
 /// `config` is a configuration file whose `[vision]` section is used (the built-in otherwise).
+/// With `camera` and `extrinsics` (`extrinsics.toml`) a ball's size at each pixel is known, as
+/// with `detect --camera --extrinsics`: a region far from it is no ball (`wrong_size`).
 #[pyfunction]
-#[pyo3(signature = (image, config = None))]
+#[pyo3(signature = (image, config = None, camera = None, extrinsics = None))]
 pub fn detect<'py>(
     py: Python<'py>,
     image: PyReadonlyArray3<'py, u8>,
     config: Option<PathBuf>,
+    camera: Option<PyRef<'py, Camera>>,
+    extrinsics: Option<PathBuf>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let frame = image_of(&image)?;
+    let loaded = config
+        .as_deref()
+        .map(|path| crate::config(Some(path)))
+        .transpose()?;
     let own;
-    let detector = match config {
-        Some(path) => {
-            own = crate::config(Some(&path))?
-                .detector()
-                .map_err(|e| error(Kind::Config, e))?;
+    let detector = match &loaded {
+        Some(config) => {
+            own = config.detector().map_err(|e| error(Kind::Config, e))?;
             &own
         }
         None => default_detector()?,
     };
+    let sizing = match (camera, extrinsics) {
+        (Some(camera), Some(extrinsics)) => {
+            let camera = camera.camera;
+            if camera.image_size != [frame.width(), frame.height()] {
+                return Err(error(
+                    Kind::Camera,
+                    format!(
+                        "the image is {}×{}, the camera was calibrated at {}×{}",
+                        frame.width(),
+                        frame.height(),
+                        camera.image_size[0],
+                        camera.image_size[1]
+                    ),
+                ));
+            }
+            let pose = hephaestus_config::load_extrinsics(&extrinsics)
+                .map_err(|e| error(Kind::Config, e))?
+                .pose()
+                .map_err(|e| error(Kind::Config, e))?;
+            let workspace = loaded
+                .as_ref()
+                .map_or_else(|| Config::default().workspace, |c| c.workspace);
+            Some((camera, pose, workspace))
+        }
+        (None, None) => None,
+        _ => return Err(PyValueError::new_err("camera and extrinsics go together")),
+    };
     let (found, elapsed_ms) = py.detach(|| {
         let t0 = Instant::now();
-        let found = detector.detect(&frame);
+        let found = match &sizing {
+            Some((camera, pose, workspace)) => detector.detect_expecting(&frame, &|px| {
+                workspace.ball_radius_px(camera, pose, &Vector2::new(px[0], px[1]))
+            }),
+            None => detector.detect(&frame),
+        };
         (found, t0.elapsed().as_secs_f64() * 1e3)
     });
     let out = pythonize::pythonize(py, &found).map_err(|e| error(Kind::General, e))?;

@@ -153,6 +153,17 @@ def test_a_camera_calibrates_undistorts_and_locates_as_the_cli_does(cli, tmp_pat
                "--extrinsics", str(tmp_path / "extrinsics.toml"), "--height", "12")
     np.testing.assert_allclose(at["board_mm"], want["board_mm"], atol=1e-9)
     np.testing.assert_allclose(at["robot_mm"], want["robot_mm"], atol=1e-9)
+    # Detected knowing a ball's size at each pixel, as `detect --camera --extrinsics` does.
+    photo = photos[0]
+    sized = h.detect(h.load_image(photo), camera=loaded, extrinsics=tmp_path / "extrinsics.toml")
+    want = cli("detect", str(photo), "--camera", str(tmp_path / "camera.toml"),
+               "--extrinsics", str(tmp_path / "extrinsics.toml"))
+    assert [b["pixel"] for b in sized["balls"]] == [b["pixel"] for b in want["balls"]]
+    assert [r["why"] for r in sized["rejected"]] == [r["why"] for r in want["rejected"]]
+    with pytest.raises(ValueError, match="go together"):
+        h.detect(h.load_image(photo), camera=loaded)
+    with pytest.raises(h.CameraError, match="calibrated at"):
+        h.detect(np.zeros((10, 10, 3), dtype=np.uint8), camera=loaded, extrinsics=tmp_path / "extrinsics.toml")
 
 
 def test_a_sort_like_script_moves_a_ball_into_its_bin_on_the_emulated_workstation(cli):

@@ -67,9 +67,16 @@ def trajectory(
     """A cubic or quintic joint move as ``traj`` plans it: ``t``, ``q_deg``, ``qd_deg_s``,
     ``qdd_deg_s2`` arrays, ``duration_s`` and ``kind``."""
 
-def detect(image: _Image, config: Optional[_Path] = None) -> dict[str, Any]:
+def detect(
+    image: _Image,
+    config: Optional[_Path] = None,
+    camera: Optional["Camera"] = None,
+    extrinsics: Optional[_Path] = None,
+) -> dict[str, Any]:
     """The balls in an ``(H, W, 3)`` uint8 RGB image, as ``hephaestus detect --json`` reports
-    them (``balls``, ``rejected`` with why, ``white_balance``, ``elapsed_ms``)."""
+    them (``balls``, ``rejected`` with why, ``white_balance``, ``elapsed_ms``); with ``camera``
+    and ``extrinsics`` a ball's size at each pixel is known, as with ``detect --camera
+    --extrinsics``, and a region far from it is rejected ``wrong_size``."""
 
 def load_image(path: _Path) -> _Image:
     """A PNG or JPEG file as an ``(H, W, 3)`` uint8 RGB array (read within bounds)."""
