@@ -418,6 +418,16 @@ impl WorkspaceGeometry {
         Some((width(across)? * width(along)?).sqrt())
     }
 
+    /// [`WorkspaceGeometry::ball_radius_px`] as a function of the pixel (u, v) alone, as the
+    /// detector takes a ball's size (`hephaestus_vision::Detector::detect_expecting`).
+    pub fn ball_size<'a>(
+        &'a self,
+        camera: &'a Camera,
+        pose: &'a BoardPose,
+    ) -> impl Fn([f64; 2]) -> Option<f64> + 'a {
+        move |[u, v]| self.ball_radius_px(camera, pose, &Vector2::new(u, v))
+    }
+
     /// Check the section; errors name the key.
     pub fn validate(&self) -> Result<(), CameraError> {
         check_square_mm("workspace.square_mm", self.square_mm)?;

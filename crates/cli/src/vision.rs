@@ -93,11 +93,7 @@ pub fn detect(config: &Config, config_path: Option<&Path>, args: &DetectArgs) ->
     let t0 = Instant::now();
     // With a calibration a ball's size at each pixel is known: what is far from it is no ball.
     let found = match &calibration {
-        Some((cam, pose)) => detector.detect_expecting(&image, &|px| {
-            config
-                .workspace
-                .ball_radius_px(cam, pose, &Vector2::new(px[0], px[1]))
-        }),
+        Some((cam, pose)) => detector.detect_expecting(&image, &config.workspace.ball_size(cam, pose)),
         None => detector.detect(&image),
     };
     let elapsed_ms = t0.elapsed().as_secs_f64() * 1e3;

@@ -136,9 +136,9 @@ pub fn detect<'py>(
     let (found, elapsed_ms) = py.detach(|| {
         let t0 = Instant::now();
         let found = match &sizing {
-            Some((camera, pose, workspace)) => detector.detect_expecting(&frame, &|px| {
-                workspace.ball_radius_px(camera, pose, &Vector2::new(px[0], px[1]))
-            }),
+            Some((camera, pose, workspace)) => {
+                detector.detect_expecting(&frame, &workspace.ball_size(camera, pose))
+            }
             None => detector.detect(&frame),
         };
         (found, t0.elapsed().as_secs_f64() * 1e3)

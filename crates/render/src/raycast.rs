@@ -302,14 +302,7 @@ impl Renderer {
     fn paint_flat(&self, scene: &Scene, color: &mut [[f32; 3]], depth: &[f32]) {
         let w = self.camera.image_size[0] as usize;
         for prop in &scene.props {
-            let (lo, hi) = match prop {
-                Prop::Mat { min, max, .. } => (*min, *max),
-                Prop::Hole {
-                    center: c, radius: r, ..
-                } => ([c[0] - r, c[1] - r], [c[0] + r, c[1] + r]),
-                Prop::Led { .. } | Prop::Rod(_) => continue,
-            };
-            let Some((u0, v0, u1, v1)) = self.table_box(lo, hi) else {
+            let Some((u0, v0, u1, v1)) = prop.footprint().and_then(|(lo, hi)| self.table_box(lo, hi)) else {
                 continue;
             };
             for v in v0..=v1 {
@@ -319,25 +312,8 @@ impl Renderer {
                         continue;
                     }
                     let p = self.origin + self.rays[k].map(|x| x as f64) * depth[k] as f64;
-                    match prop {
-                        Prop::Mat { surface, min, max } => {
-                            if (min[0]..=max[0]).contains(&p.x) && (min[1]..=max[1]).contains(&p.y) {
-                                color[k] = surface.albedo(p.x, p.y);
-                            }
-                        }
-                        Prop::Hole {
-                            center,
-                            radius,
-                            below,
-                        } => {
-                            let off = (p.x - center[0]).hypot(p.y - center[1]) / radius;
-                            // The table below in the bore's shade, its wall darker still.
-                            if off < 1.0 {
-                                let shade = if off > 0.8 { 0.25 } else { 0.55 };
-                                color[k] = below.albedo(p.x, p.y).map(|c| c * shade);
-                            }
-                        }
-                        Prop::Led { .. } | Prop::Rod(_) => {}
+                    if let Some(albedo) = prop.flat_albedo(p.x, p.y) {
+                        color[k] = albedo;
                     }
                 }
             }

@@ -131,6 +131,38 @@ impl Prop {
         ]
     }
 
+    /// The box it covers on the table (robot x, y; mm) when it lies flat on it (a mat, a hole);
+    /// `None` for what stands up from it.
+    pub(crate) fn footprint(&self) -> Option<([f64; 2], [f64; 2])> {
+        match self {
+            Prop::Mat { min, max, .. } => Some((*min, *max)),
+            Prop::Hole {
+                center: c, radius: r, ..
+            } => Some(([c[0] - r, c[1] - r], [c[0] + r, c[1] + r])),
+            Prop::Led { .. } | Prop::Rod(_) => None,
+        }
+    }
+
+    /// A flat prop's albedo at table point (`x`, `y`) (mm), `None` where it does not cover it.
+    pub(crate) fn flat_albedo(&self, x: f64, y: f64) -> Option<[f32; 3]> {
+        match self {
+            Prop::Mat { surface, min, max } => ((min[0]..=max[0]).contains(&x)
+                && (min[1]..=max[1]).contains(&y))
+            .then(|| surface.albedo(x, y)),
+            Prop::Hole {
+                center,
+                radius,
+                below,
+            } => {
+                let off = (x - center[0]).hypot(y - center[1]) / radius;
+                // What lies below, in the bore's shade, its wall darker still.
+                let shade = if off > 0.8 { 0.25 } else { 0.55 };
+                (off < 1.0).then(|| below.albedo(x, y).map(|c| c * shade))
+            }
+            Prop::Led { .. } | Prop::Rod(_) => None,
+        }
+    }
+
     /// Whether it stands clear of a disc at table point `p` of `radius` (mm), with 3 mm to spare.
     pub fn clear_of(&self, p: [f64; 2], radius: f64) -> bool {
         let gap = radius + 3.0;

@@ -13,7 +13,7 @@ use hephaestus_camera::{BoardPose, BoardToRobot, WorkspaceGeometry};
 use hephaestus_scenario::{Effect, evaluation_effect, evaluation_scene, renderer, vision_for};
 use hephaestus_sim::{FrameSize, GreenShade, Renderer, World};
 use hephaestus_vision::{Detector, VisionConfig};
-use nalgebra::{IsometryMatrix3, Rotation3, Translation3, Vector2};
+use nalgebra::{IsometryMatrix3, Rotation3, Translation3};
 
 /// The board's true pose as the simulated camera sees it (board → camera): the renderer's pose
 /// after the scenes' board → robot.
@@ -96,8 +96,7 @@ fn check(size: FrameSize, seeds: &[u64]) -> (usize, [usize; 2]) {
     let shared = renderer(size);
     let detector = Detector::new(vision_for(&VisionConfig::default(), size)).unwrap();
     let (geometry, pose) = (WorkspaceGeometry::default(), true_board_pose(&shared));
-    let ball_size =
-        |px: [f64; 2]| geometry.ball_radius_px(&shared.camera, &pose, &Vector2::new(px[0], px[1]));
+    let ball_size = geometry.ball_size(&shared.camera, &pose);
     let mut checked = 0;
     // Green balls checked of each shade (the course's lime, another workstation's dark green).
     let mut greens = [0usize; 2];

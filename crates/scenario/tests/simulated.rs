@@ -555,13 +555,10 @@ fn a_lone_ball_among_lit_leds_is_sorted_and_the_leds_left() {
     let (located, _) = perception.look(&frame);
     assert_eq!(located.len(), 1, "{located:?}");
     assert_eq!(located[0].color, "yellow");
-    let sized = perception.detector.detect_expecting(&frame, &|px| {
-        s.geometry.ball_radius_px(
-            &perception.camera,
-            &perception.pose,
-            &nalgebra::Vector2::new(px[0], px[1]),
-        )
-    });
+    let sized = perception.detector.detect_expecting(
+        &frame,
+        &s.geometry.ball_size(&perception.camera, &perception.pose),
+    );
     let glows = sized
         .rejected
         .iter()

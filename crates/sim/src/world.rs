@@ -472,7 +472,7 @@ fn place_props(
             max: [200.0, y0 + 110.0],
         });
     }
-    let round = |props: &[Prop], p: [f64; 2], r: f64| {
+    let clear = |props: &[Prop], p: [f64; 2], r: f64| {
         balls
             .iter()
             .chain(clutter)
@@ -483,7 +483,7 @@ fn place_props(
     let spot = |rng: &mut SmallRng| [rng.random_range(60.0..195.0), rng.random_range(-110.0..110.0)];
     for _ in 0..surroundings.holes {
         let radius = rng.random_range(4.0..6.0);
-        if let Some(center) = (0..200).map(|_| spot(rng)).find(|p| round(&props, *p, radius)) {
+        if let Some(center) = (0..200).map(|_| spot(rng)).find(|p| clear(&props, *p, radius)) {
             props.push(Prop::Hole {
                 center,
                 radius,
@@ -495,7 +495,7 @@ fn place_props(
         let radius = 2.5;
         if let Some([x, y]) = (0..200)
             .map(|_| spot(rng))
-            .find(|p| round(&props, *p, radius * 4.0))
+            .find(|p| clear(&props, *p, radius * 4.0))
         {
             props.push(Prop::Led {
                 center: Vector3::new(x, y, radius),
@@ -509,11 +509,11 @@ fn place_props(
         let placed = (0..200).find_map(|_| {
             let (at, angle) = (spot(rng), rng.random_range(0.0..std::f64::consts::TAU));
             let tool = Prop::screwdriver(at, angle);
-            let along = (-3..=9).map(|k| {
+            let mut along = (-3..=9).map(|k| {
                 let t = k as f64 * 10.0;
                 [at[0] + t * angle.cos(), at[1] + t * angle.sin()]
             });
-            along.clone().all(|p| round(&props, p, 7.0)).then_some(tool)
+            along.all(|p| clear(&props, p, 7.0)).then_some(tool)
         });
         props.extend(placed.into_iter().flatten());
     }

@@ -55,10 +55,9 @@ impl Perception {
         let radius = self.geometry.ball_radius_mm;
         // A ball's size at each pixel follows from the calibration: anything far from it (an
         // LED's glow, a hole, a bin's face) is no ball, however few balls are in view.
-        let found = self.detector.detect_expecting(frame, &|px| {
-            self.geometry
-                .ball_radius_px(&self.camera, &self.pose, &Vector2::new(px[0], px[1]))
-        });
+        let found = self
+            .detector
+            .detect_expecting(frame, &self.geometry.ball_size(&self.camera, &self.pose));
         let unsure = found
             .rejected
             .iter()

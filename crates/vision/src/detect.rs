@@ -51,11 +51,12 @@ fn lifts(pass: Pass, why: &RejectReason) -> bool {
         )
 }
 
-/// Whether a region of `pass` that is no ball is grown into its class's dark side (see
-/// `Detector::grow`): neither a grown region nor a piece lifted off a table (the table around it
-/// is of its hue).
-fn grows(pass: Pass) -> bool {
-    matches!(pass, Pass::Whole | Pass::Class)
+/// Whether a region of `pass` rejected for `why` is grown into its class's dark side (see
+/// `Detector::grow`): one too small, too thin or of no ball's shape, neither a grown region nor a
+/// piece lifted off a table (the table around it is of its hue). One too large for a ball grown
+/// larger is no ball either.
+fn grows(pass: Pass, why: &RejectReason) -> bool {
+    matches!(pass, Pass::Whole | Pass::Class) && !matches!(why, RejectReason::TooLarge { .. })
 }
 
 /// A configured detector; build once, run on every frame.
@@ -265,7 +266,7 @@ impl Detector {
                 if mixed && !lifted {
                     // A table searched whole is not searched again class by class.
                     apart(balls, rejected, if tried { Pass::Lifted } else { Pass::Class });
-                } else if lifted || !grows(pass) || !self.grow(frame, c, balls, rejected) {
+                } else if lifted || !grows(pass, &why) || !self.grow(frame, c, balls, rejected) {
                     reject(why, m, rejected);
                 }
             };
@@ -273,7 +274,7 @@ impl Detector {
             if matches!(why, RejectReason::TooLarge { .. }) {
                 return no_ball(why, &c.moments, balls, rejected);
             }
-            if grows(pass) && self.grow(frame, c, balls, rejected) {
+            if grows(pass, &why) && self.grow(frame, c, balls, rejected) {
                 return;
             }
             return reject(why, &c.moments, rejected);

@@ -8,7 +8,8 @@ use std::f64::consts::PI;
 use crate::detect::{Detector, Pass};
 use crate::detections::{Ball, Rejected};
 use crate::region_color::Frame;
-use crate::regions::{Component, Run, components};
+use crate::regions::{Component, Mask, components};
+use crate::shape::pixels_of;
 
 /// A region is grown when it is at least this share of the smallest ball's area (a half-moon
 /// of it is a half), fills its box as a half disc does (π/4; at least this share), and its box is
@@ -42,91 +43,68 @@ impl Detector {
         {
             return false;
         }
-        // Its dark side lies beside it: a fifth of its rows' ends at least are next to a pixel
-        // it would grow into (two tests a row, where the growing costs a search of its box).
-        let weak_at = |x: i64, y: u32| {
-            (0..frame.width as i64).contains(&x) && {
-                let i = (y as usize * frame.width + x as usize) * 3;
-                let (r, g, b) = frame.wb.apply(frame.rgb[i], frame.rgb[i + 1], frame.rgb[i + 2]);
-                self.table.weakly(c.class, r, g, b)
-            }
+        // A pixel it would grow into.
+        let weak = |x: u32, y: u32| {
+            let [r, g, b] = frame.balanced(x, y);
+            self.table.weakly(c.class, r, g, b)
         };
+        // Its dark side lies beside it: a fifth of its rows' ends at least are next to such a
+        // pixel (two tests a row, where the growing costs a search of its box).
+        let width = frame.width as u32;
         let ends = c
             .runs
             .iter()
-            .filter(|r| weak_at(i64::from(r.x0) - 1, r.y) || weak_at(i64::from(r.x1), r.y))
+            .filter(|r| (r.x0 > 0 && weak(r.x0 - 1, r.y)) || (r.x1 < width && weak(r.x1, r.y)))
             .count();
         if 5 * ends < c.runs.len() {
             return false;
         }
-        // The box it may grow into: its own, a ball's diameter beyond it on every side.
-        let reach = long.ceil() as i64;
-        let (bx0, by0) = ((x0 as i64 - reach).max(0), (y0 as i64 - reach).max(0));
-        let bx1 = (i64::from(x0 + w) + reach).min(frame.width as i64);
-        let by1 = (i64::from(y0 + h) + reach).min(frame.height as i64);
-        let (bw, bh) = ((bx1 - bx0) as usize, (by1 - by0) as usize);
-        let mut inside = vec![false; bw * bh];
-        let mut queue: Vec<(usize, usize)> = Vec::new();
-        for r in &c.runs {
-            for x in r.x0..r.x1 {
-                let (u, v) = ((i64::from(x) - bx0) as usize, (i64::from(r.y) - by0) as usize);
-                inside[v * bw + u] = true;
-                queue.push((u, v));
-            }
+        // The box it may grow into: its own, a ball's diameter beyond it on every side, as a
+        // mask (with its border) whose pixel (1, 1) is image pixel (`bx0`, `by0`).
+        let reach = long.ceil() as u32;
+        let (bx0, by0) = (x0.saturating_sub(reach), y0.saturating_sub(reach));
+        let bx1 = (x0 + w + reach).min(width);
+        let by1 = (y0 + h + reach).min(frame.height as u32);
+        let mut grown = Mask {
+            width: (bx1 - bx0) as usize + 2,
+            height: (by1 - by0) as usize + 2,
+            origin: (bx0, by0),
+            data: Vec::new(),
+        };
+        grown.data = vec![false; grown.width * grown.height];
+        let at = |x: u32, y: u32| (y - by0 + 1) as usize * grown.width + (x - bx0 + 1) as usize;
+        let mut queue: Vec<(u32, u32)> = pixels_of(&c.runs).collect();
+        for &(x, y) in &queue {
+            grown.data[at(x, y)] = true;
         }
         let limit = (GROW_MAX * n) as usize;
-        let mut count = queue.len();
         let mut head = 0;
         while head < queue.len() {
-            let (u, v) = queue[head];
+            let (x, y) = queue[head];
             head += 1;
             let around = [
-                (u.wrapping_sub(1), v),
-                (u + 1, v),
-                (u, v.wrapping_sub(1)),
-                (u, v + 1),
+                (x.wrapping_sub(1), y),
+                (x + 1, y),
+                (x, y.wrapping_sub(1)),
+                (x, y + 1),
             ];
-            for (nu, nv) in around {
-                if nu >= bw || nv >= bh || inside[nv * bw + nu] {
+            for (nx, ny) in around {
+                if !(bx0..bx1).contains(&nx) || !(by0..by1).contains(&ny) || grown.data[at(nx, ny)] {
                     continue;
                 }
-                let (x, y) = (bx0 as usize + nu, by0 as usize + nv);
-                let i = (y * frame.width + x) * 3;
-                let (r, g, b) = frame.wb.apply(frame.rgb[i], frame.rgb[i + 1], frame.rgb[i + 2]);
-                if self.table.weakly(c.class, r, g, b) {
-                    inside[nv * bw + nu] = true;
-                    queue.push((nu, nv));
-                    count += 1;
-                    if count > limit {
+                if weak(nx, ny) {
+                    grown.data[at(nx, ny)] = true;
+                    queue.push((nx, ny));
+                    if queue.len() > limit {
                         return false;
                     }
                 }
             }
         }
-        if (count as f64) < 1.2 * n {
+        if (queue.len() as f64) < 1.2 * n {
             return false;
         }
-        let mut runs = Vec::new();
-        for v in 0..bh {
-            let row = &inside[v * bw..(v + 1) * bw];
-            let mut u = 0;
-            while u < bw {
-                if !row[u] {
-                    u += 1;
-                    continue;
-                }
-                let start = u;
-                while u < bw && row[u] {
-                    u += 1;
-                }
-                runs.push(Run {
-                    y: (by0 as usize + v) as u32,
-                    x0: (bx0 as usize + start) as u32,
-                    x1: (bx0 as usize + u) as u32,
-                    class: c.class,
-                });
-            }
-        }
+        let runs = grown.runs(c.class);
         let Some(grown) = components(&runs, 1, |a, b| a == b)
             .0
             .into_iter()

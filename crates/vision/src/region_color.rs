@@ -33,6 +33,15 @@ pub(crate) struct Frame<'a> {
     pub filter: &'a crate::config::BallFilter,
 }
 
+impl Frame<'_> {
+    /// Pixel (`x`, `y`) after white balance.
+    pub fn balanced(&self, x: u32, y: u32) -> [u8; 3] {
+        let i = (y as usize * self.width + x as usize) * 3;
+        let (r, g, b) = self.wb.apply(self.rgb[i], self.rgb[i + 1], self.rgb[i + 2]);
+        [r, g, b]
+    }
+}
+
 /// The vote of a region's pixels.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct ColorVote {

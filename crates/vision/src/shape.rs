@@ -251,27 +251,37 @@ pub(crate) fn reject_wrong_size(
             .enumerate()
             .any(|(j, &o)| j != k && (r - o).abs() <= SAME_SIZE * r.max(o))
     });
-    let frames = agreed.map(|(_, &top)| {
+    let frame_px = agreed.map(|(_, &top)| {
         let kit: Vec<f64> = radii.iter().copied().filter(|&r| r >= UNDERSIZED * top).collect();
         kit[kit.len() / 2]
     });
     // What no radius can be (a broken calibration's NaN) says nothing.
     let expected_at = |px: [f64; 2]| expected.and_then(|f| f(px)).filter(|r| r.is_finite() && *r > 0.0);
-    let (kept, wrong): (Vec<Ball>, Vec<Ball>) = balls.drain(..).partition(|b| match expected_at(b.pixel) {
-        Some(ball_px) => (UNDERSIZED * ball_px..=OVERSIZED * ball_px).contains(&b.radius_px),
-        None => frames.is_none_or(|ball_px| b.radius_px >= UNDERSIZED * ball_px),
-    });
+    let mut kept = Vec::with_capacity(balls.len());
+    for b in balls.drain(..) {
+        let (ball_px, fits) = match expected_at(b.pixel) {
+            Some(px) => (px, (UNDERSIZED * px..=OVERSIZED * px).contains(&b.radius_px)),
+            None => match frame_px {
+                Some(px) => (px, b.radius_px >= UNDERSIZED * px),
+                None => (f64::NAN, true),
+            },
+        };
+        if fits {
+            kept.push(b);
+        } else {
+            rejected.push(Rejected {
+                why: RejectReason::WrongSize {
+                    radius_px: b.radius_px,
+                    ball_px,
+                },
+                color: b.color,
+                pixel: b.pixel,
+                area_px: b.area_px,
+                bbox: b.bbox,
+            });
+        }
+    }
     *balls = kept;
-    rejected.extend(wrong.into_iter().map(|b| Rejected {
-        why: RejectReason::WrongSize {
-            radius_px: b.radius_px,
-            ball_px: expected_at(b.pixel).or(frames).unwrap_or(f64::NAN),
-        },
-        color: b.color,
-        pixel: b.pixel,
-        area_px: b.area_px,
-        bbox: b.bbox,
-    }));
 }
 
 #[cfg(test)]

@@ -29,7 +29,7 @@ impl Detector {
         let mut hist = [0u64; BINS];
         let mut colour = [[0u64; 3]; BINS];
         for (x, y) in pixels_of(&c.runs).step_by(SAMPLE) {
-            let rgb = balanced(frame, x, y);
+            let rgb = frame.balanced(x, y);
             let k = saturation_bin(rgb, BINS);
             hist[k] += 1;
             for (sum, v) in colour[k].iter_mut().zip(rgb) {
@@ -61,7 +61,7 @@ impl Detector {
         for r in &c.runs {
             let mut start = None;
             for x in r.x0..=r.x1 {
-                let lifted = x < r.x1 && saturated(balanced(frame, x, r.y), t, BINS);
+                let lifted = x < r.x1 && saturated(frame.balanced(x, r.y), t, BINS);
                 match (lifted, start) {
                     (true, None) => start = Some(x),
                     (false, Some(x0)) => {
@@ -176,7 +176,7 @@ impl Colour {
     fn of(frame: &Frame, pixels: impl Iterator<Item = (u32, u32)>) -> Colour {
         let (mut sums, mut n) = ([0u64; 3], 0);
         for (x, y) in pixels {
-            for (sum, v) in sums.iter_mut().zip(balanced(frame, x, y)) {
+            for (sum, v) in sums.iter_mut().zip(frame.balanced(x, y)) {
                 *sum += u64::from(v);
             }
             n += 1;
@@ -197,13 +197,6 @@ impl Colour {
 /// hue, is the table in the shade.
 const SHADOW_VALUE: f64 = 0.8;
 const SHADOW_HUE_DEG: f64 = 6.0;
-
-/// Pixel (`x`, `y`) after white balance.
-fn balanced(frame: &Frame, x: u32, y: u32) -> [u8; 3] {
-    let i = (y as usize * frame.width + x as usize) * 3;
-    let (r, g, b) = frame.wb.apply(frame.rgb[i], frame.rgb[i + 1], frame.rgb[i + 2]);
-    [r, g, b]
-}
 
 /// The saturation of a (balanced) pixel in `bins` bins of 0–1.
 fn saturation_bin([r, g, b]: [u8; 3], bins: usize) -> usize {
