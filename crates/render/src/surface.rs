@@ -131,6 +131,38 @@ impl Prop {
         ]
     }
 
+    /// A black cable draped over a ball lying at `ball` (table point, mm) of `ball_radius`:
+    /// across its top `offset` mm from its centre, along `angle` (rad), and down to the table on
+    /// either side, as a bench's USB or servo cable lies over whatever it crosses. The camera
+    /// sees the ball parted in two by it.
+    pub fn cable_over(ball: [f64; 2], ball_radius: f64, offset: f64, angle: f64) -> [Prop; 3] {
+        const RADIUS: f64 = 2.0;
+        let (dir, side) = (
+            Vector3::new(angle.cos(), angle.sin(), 0.0),
+            Vector3::new(-angle.sin(), angle.cos(), 0.0),
+        );
+        let top = Vector3::new(ball[0], ball[1], 0.0) + side * offset;
+        // Over the ball where its surface is highest beneath the cable, then to the table.
+        let height = (ball_radius * ball_radius - offset * offset).max(0.0).sqrt() + ball_radius + RADIUS;
+        let over = |t: f64| top + dir * t + Vector3::new(0.0, 0.0, height);
+        let down = |t: f64| top + dir * t + Vector3::new(0.0, 0.0, RADIUS);
+        let cable = |a, b| {
+            Prop::Rod(Capsule {
+                a,
+                b,
+                radius: RADIUS,
+                rgb: [26, 26, 29],
+            })
+        };
+        let span = ball_radius * 0.8;
+        let reach = ball_radius + 3.0 * height;
+        [
+            cable(down(-reach), over(-span)),
+            cable(over(-span), over(span)),
+            cable(over(span), down(reach)),
+        ]
+    }
+
     /// The box it covers on the table (robot x, y; mm) when it lies flat on it (a mat, a hole);
     /// `None` for what stands up from it.
     pub(crate) fn footprint(&self) -> Option<([f64; 2], [f64; 2])> {

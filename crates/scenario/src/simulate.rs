@@ -381,13 +381,15 @@ pub enum Effect {
     Holes,
     /// Round things of no target colour: a purple cap and a pink foam ball.
     NonTargets,
+    /// A black cable draped across a ball: the camera sees two pieces of it.
+    Cable,
     /// Everything the light and the lens bring at once ([`Appearance::real`]).
     AllAtOnce,
 }
 
 impl Effect {
     /// Every effect, in the order reports list them.
-    pub const ALL: [Effect; 19] = [
+    pub const ALL: [Effect; 20] = [
         Effect::Plain,
         Effect::DarkLimb,
         Effect::Highlight,
@@ -406,6 +408,7 @@ impl Effect {
         Effect::Tool,
         Effect::Holes,
         Effect::NonTargets,
+        Effect::Cable,
         Effect::AllAtOnce,
     ];
 
@@ -438,6 +441,7 @@ impl Effect {
             Effect::Tool => around.tool = true,
             Effect::Holes => around.holes = 4,
             Effect::NonTargets => spec.distractor = true,
+            Effect::Cable => around.cable = true,
             Effect::AllAtOnce => lighting.appearance = Appearance::real(),
         }
     }

@@ -2,7 +2,8 @@
 //! lies on them), alone and all at once, with lime and with dark green balls, in 800×600 and
 //! 1920×1080 frames: the detector, knowing a ball's size at each pixel from the camera's
 //! calibration as the sorter does (here the true one), gives every ball on the table its right
-//! colour within 1.5 px of where it truly is, and nothing else.
+//! colour within 1.5 px of where it truly is (3 px when a distractor may hide part of it), and
+//! nothing else; over-exposed, a ball with no hue left is said to be clipped.
 //! A ball that touches a bin in the image (within a bin's height of its footprint: the box's
 //! walls reach out in perspective) is left out here: a ball against a bin of its own or a
 //! neighbouring colour is one region with it, which a single frame may not carve apart; the sort
@@ -12,7 +13,7 @@
 use hephaestus_camera::{BoardPose, BoardToRobot, WorkspaceGeometry};
 use hephaestus_scenario::{Effect, evaluation_effect, evaluation_scene, renderer, vision_for};
 use hephaestus_sim::{FrameSize, GreenShade, Renderer, World};
-use hephaestus_vision::{Detector, VisionConfig};
+use hephaestus_vision::{Detector, RejectReason, VisionConfig};
 use nalgebra::{IsometryMatrix3, Rotation3, Translation3};
 
 /// The board's true pose as the simulated camera sees it (board → camera): the renderer's pose
@@ -50,10 +51,12 @@ fn every_effect_gives_every_ball_its_colour_within_1_5_px() {
 
 #[test]
 fn every_effect_holds_in_1920_by_1080_frames() {
-    // One scene of each effect with each green (the greens change every eleven seeds).
+    // One scene of each effect with each green (the greens change every `Effect::ALL.len()`
+    // seeds).
+    let next = 2_000_000 + Effect::ALL.len() as u64;
     let all: Vec<u64> = Effect::ALL
         .iter()
-        .flat_map(|&e| seeds(e, 2_000_000, 1).into_iter().chain(seeds(e, 2_000_011, 1)))
+        .flat_map(|&e| seeds(e, 2_000_000, 1).into_iter().chain(seeds(e, next, 1)))
         .collect();
     let (checked, greens) = check(FrameSize::FullHd, &all);
     assert!(checked > 40, "{checked}");
@@ -116,17 +119,34 @@ fn check(size: FrameSize, seeds: &[u64]) -> (usize, [usize; 2]) {
             }
             expected += 1;
             let at = shared.project(&b.center).unwrap();
+            // A ball touching a distractor (a cap, a foam ball) may be hidden in part behind it
+            // in the oblique view: found, its colour right, its centre within 3 px.
+            let hidden = world
+                .clutter
+                .iter()
+                .any(|d| (d.center - b.center).norm() < d.radius + b.radius + 1.0);
+            let tolerance = if hidden { 3.0 } else { 1.5 };
             let seen = found
                 .balls
                 .iter()
-                .find(|f| (f.pixel[0] - at.x).hypot(f.pixel[1] - at.y) < 1.5);
-            let seen = seen.unwrap_or_else(|| {
-                panic!(
+                .find(|f| (f.pixel[0] - at.x).hypot(f.pixel[1] - at.y) < tolerance);
+            let Some(seen) = seen else {
+                // Over-exposed, a ball whose channels sit at the ceiling has no hue left: the
+                // right answer is that it is clipped, never a colour.
+                let clipped = effect == Effect::OverExposed
+                    && found.rejected.iter().any(|r| {
+                        matches!(r.why, RejectReason::Clipped { .. })
+                            && (r.pixel[0] - at.x).hypot(r.pixel[1] - at.y) < 3.0
+                    });
+                assert!(
+                    clipped,
                     "seed {seed} ({effect:?}, {}): the {} ball at {at:?} not found: {found:#?}",
                     size.name(),
                     b.color
-                )
-            });
+                );
+                expected -= 1;
+                continue;
+            };
             assert_eq!(
                 seen.color,
                 b.color,

@@ -159,6 +159,9 @@ pub struct Surroundings {
     pub tool: bool,
     /// Holes drilled through the plate, cork showing through.
     pub holes: usize,
+    /// A black cable draped across one of the balls (the first), parting it in the camera's
+    /// view.
+    pub cable: bool,
 }
 
 impl World {
@@ -454,7 +457,8 @@ const PROP_GAP_MM: f64 = 8.0;
 
 /// The props of `surroundings`, drawn after the balls and the distractors (so a seed's balls
 /// stay where they were): a mat across the balls' rows, then holes, LEDs and a tool, each clear
-/// of the balls, the distractors, the bins and one another (at most 200 tries each).
+/// of the balls, the distractors, the bins and one another, and a cable across the first ball,
+/// clear of the rest (at most 200 tries each).
 fn place_props(
     surroundings: &Surroundings,
     balls: &[SimBall],
@@ -514,6 +518,39 @@ fn place_props(
                 [at[0] + t * angle.cos(), at[1] + t * angle.sin()]
             });
             along.all(|p| clear(&props, p, 7.0)).then_some(tool)
+        });
+        props.extend(placed.into_iter().flatten());
+    }
+    if surroundings.cable
+        && let Some(ball) = balls.first()
+    {
+        // Across the ball near its centre, clear of the other balls along the table (the
+        // prop's own ball is left out), the bins and the other props.
+        let others = &balls[1..];
+        let placed = (0..200).find_map(|_| {
+            let (offset, angle) = (
+                rng.random_range(-4.0..4.0),
+                rng.random_range(0.0..std::f64::consts::PI),
+            );
+            let cable = Prop::cable_over([ball.center.x, ball.center.y], ball.radius, offset, angle);
+            // Points every few mm along its length, on the table's plane.
+            let rods = cable.iter().filter_map(|prop| match prop {
+                Prop::Rod(c) => Some(c),
+                _ => None,
+            });
+            let mut along = rods.flat_map(|c| {
+                (0..=10).map(move |k| {
+                    let p = c.a.xy() + (c.b.xy() - c.a.xy()) * (k as f64 / 10.0);
+                    [p.x, p.y]
+                })
+            });
+            let clear_of_all = |p: [f64; 2]| {
+                others.iter().chain(clutter).all(|b| {
+                    (b.center.xy() - nalgebra::Vector2::from(p)).norm() >= b.radius + 2.0 + PROP_GAP_MM
+                }) && bins.iter().all(|b| b.distance_xy(p[0], p[1]) >= 5.0)
+                    && props.iter().all(|q| q.clear_of(p, 2.0))
+            };
+            along.all(clear_of_all).then_some(cable)
         });
         props.extend(placed.into_iter().flatten());
     }

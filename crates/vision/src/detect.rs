@@ -8,6 +8,7 @@ use crate::VisionError;
 use crate::color::ClassTable;
 use crate::config::{BallFilter, VisionConfig};
 use crate::detections::{Ball, Detections, RejectReason, Rejected};
+use crate::join::Piece;
 use crate::order::recolor_by_order;
 use crate::region_color::{ColorVote, Frame, vote};
 use crate::regions::{Component, Mask, Moments, components, holes};
@@ -29,6 +30,9 @@ pub(crate) enum Pass {
     /// A region grown into its class's dark side (see `Detector::grow`): not grown or lifted
     /// again.
     Grown,
+    /// Two pieces of one ball parted by something thin across it, closed into one (see
+    /// `Detector::join`): neither grown nor lifted.
+    Joined,
 }
 
 /// A region this many times a largest ball's area is rejected from its box alone, never carved
@@ -41,7 +45,7 @@ const CHEAP_TOO_LARGE: f64 = 3.0;
 /// ball joined to a table of its hue makes a region too large or of no ball's shape (a strip
 /// of table beside it). A lifted piece is not lifted again.
 fn lifts(pass: Pass, why: &RejectReason) -> bool {
-    !matches!(pass, Pass::Lifted | Pass::Grown)
+    !matches!(pass, Pass::Lifted | Pass::Grown | Pass::Joined)
         && matches!(
             why,
             RejectReason::TooLarge { .. }
@@ -189,10 +193,12 @@ impl Detector {
             height: h,
             wb: &wb,
             filter: &filter,
+            pieces: Default::default(),
         };
         for c in &comps {
             self.evaluate(&frame, c, &mut balls, &mut rejected, Pass::Whole);
         }
+        self.join(&frame, &mut balls, &mut rejected);
         reject_wrong_size(&mut balls, &mut rejected, expected);
         recolor_by_order(&self.table, &mut balls);
         balls.sort_by(|a, b| {
@@ -245,6 +251,17 @@ impl Detector {
         let [r_min, r_max] = f.radius_px;
         let (min_area, max_area) = (PI * r_min * r_min, PI * r_max * r_max);
         let reject = |why: RejectReason, m: &Moments, rejected: &mut Vec<Rejected>| {
+            // Perhaps a ball's piece: kept to be joined. A grown or joined region's rejections
+            // are its caller's to keep or drop.
+            if matches!(pass, Pass::Whole | Pass::Class | Pass::Lifted)
+                && Piece::may_be(c, Some(&why), f.radius_px)
+            {
+                frame.pieces.borrow_mut().push(Piece {
+                    region: c.clone(),
+                    reason: Some(rejected.len()),
+                    ball: None,
+                });
+            }
             rejected.push(Rejected::of(color, c, m, why));
         };
         if !self.in_roi(c.moments.centroid()) {
@@ -330,9 +347,23 @@ impl Detector {
             let ball = edge_cut_ball(&ball, &smooth, size, f.radius_px)
                 .unwrap_or_else(|| located_by_outline(ball, &smooth));
             let vote = vote(frame, &self.table, pixels_of(&c.runs));
-            return self.colored(ball, vote, &moments, c, balls, rejected);
+            let (before, cut) = (balls.len(), Piece::cut(&ball, pass));
+            self.colored(ball, vote, &moments, c, balls, rejected);
+            // A ball round enough, but less round than a whole one: perhaps a cable cuts a
+            // sliver off it, which it is joined with if that makes it rounder.
+            if cut && balls.len() > before {
+                frame.pieces.borrow_mut().push(Piece {
+                    region: c.clone(),
+                    reason: None,
+                    ball: Some(before),
+                });
+            }
+            return;
         };
-        if may_split
+        // A lone ball's outline frayed by a dark frame's noise is not round either: its piece is
+        // judged on the opened outline (see `pieces`).
+        let frayed = matches!(why, RejectReason::NotCircular { .. }) && ball.fill_ratio >= f.min_fill_ratio;
+        if (may_split || frayed)
             && let Some(parts) = self.pieces(f, &smooth)
             && self.carve(frame, c, parts, &why, balls, rejected)
         {

@@ -16,6 +16,7 @@ mod config;
 mod detect;
 mod detections;
 mod grow;
+mod join;
 mod order;
 mod pass;
 mod region_color;

@@ -31,6 +31,9 @@ pub(crate) struct Frame<'a> {
     pub height: usize,
     pub wb: &'a WhiteBalanceGains,
     pub filter: &'a crate::config::BallFilter,
+    /// The regions found no ball for their size or shape alone, kept to be joined in pairs once
+    /// every region is judged (see `Detector::join`).
+    pub pieces: std::cell::RefCell<Vec<crate::join::Piece>>,
 }
 
 impl Frame<'_> {

@@ -4,6 +4,7 @@
 
 use crate::detect::{Detector, Pass};
 use crate::detections::{Ball, RejectReason, Rejected};
+use crate::join::Piece;
 use crate::region_color::Frame;
 use crate::regions::{Component, Mask, Run, components, holes};
 use crate::shape::pixels_of;
@@ -89,12 +90,23 @@ impl Detector {
                 Some(RejectReason::TooSmall { .. } | RejectReason::TooThin { .. })
             )
         };
-        for part in parts.iter().filter(|p| !hopeless(p)) {
+        for part in parts {
+            if hopeless(&part) {
+                // Perhaps a ball's piece, a cable lying across the ball.
+                if Piece::may_be(&part, None, frame.filter.radius_px) {
+                    frame.pieces.borrow_mut().push(Piece {
+                        region: part,
+                        reason: None,
+                        ball: None,
+                    });
+                }
+                continue;
+            }
             // Opened by half the smallest ball's radius, its holes filled first (a highlight,
             // the neighbouring band's pixels: opened around, they would eat the ball from
             // inside): the table's most saturated pixels (a shadow's rim under the ball, the
             // edge of a cable or a laptop) cling to it in strips thinner than any ball.
-            let mut mask = Mask::of(part);
+            let mut mask = Mask::of(&part);
             mask.fill(&holes(&part.runs));
             let core = opened(&mask, OPENING * r_min).runs(part.class);
             for piece in &components(&core, noise, |a, b| a == b).0 {
@@ -141,7 +153,7 @@ const REOPENING: f64 = 0.25;
 /// into round pieces (balls touching on the table, lifted as one; the sliver where they meet is
 /// left over): a ball lifted off the table does; the lit face of a bin (a square, as round as a
 /// ball by its area and perimeter) or a patch of the table's grain does not.
-fn keeps_to_circles(piece: &Component, [r_min, r_max]: [f64; 2]) -> bool {
+pub(crate) fn keeps_to_circles(piece: &Component, [r_min, r_max]: [f64; 2]) -> bool {
     let (u, v) = piece.moments.centroid();
     let r = (piece.moments.n / std::f64::consts::PI).sqrt();
     let smooth = Mask::of(piece).smoothed();

@@ -6,9 +6,9 @@
 #![allow(clippy::unwrap_used)]
 
 mod common;
-use common::{ball, detector};
+use common::{ball, detector, dist};
 
-use hephaestus_vision::synthetic::{ORANGE, RED, Scene};
+use hephaestus_vision::synthetic::{ORANGE, RED, Scene, YELLOW};
 use image::Rgb;
 
 #[test]
@@ -240,6 +240,69 @@ fn a_ball_lit_from_one_side_is_grown_into_its_dark_half() {
     let b = &found.balls[0];
     assert_eq!(b.color, "green");
     assert!((b.pixel[0] - cx).hypot(b.pixel[1] - cy) < 2.0, "{b:?}");
+}
+
+/// A black cable 8 px wide laid across the whole of `img` along the line through (`x0`, `y0`)
+/// and (`x1`, `y1`).
+fn cable(img: &mut image::RgbImage, (x0, y0): (f64, f64), (x1, y1): (f64, f64)) {
+    let (dx, dy) = (x1 - x0, y1 - y0);
+    let len = dx.hypot(dy);
+    for (x, y, p) in img.enumerate_pixels_mut() {
+        let off = ((x as f64 - x0) * dy - (y as f64 - y0) * dx).abs() / len;
+        if off <= 4.0 {
+            *p = Rgb([28, 27, 30]);
+        }
+    }
+}
+
+/// A cable across a ball, off its centre, parts it into a sliver and a cut disc: each alone too
+/// small or of no ball's shape. Closed across the cable they are one ball, where the whole ball
+/// is, on the board and on a cork table (the pieces lifted off it); a ball found without the
+/// sliver a cable cuts off it is found again with it, where it is. Two balls' halves a ball
+/// apart, and two LED-sized glows side by side, stay apart.
+#[test]
+fn a_cable_across_a_ball_does_not_part_it() {
+    let balls = vec![
+        ball(200.0, 300.0, 18.0, ORANGE),
+        ball(560.0, 300.0, 18.0, RED),
+        ball(300.0, 450.0, 30.0, YELLOW),
+    ];
+    let mut img = on_cork(balls.clone());
+    // 3 px below the first ball's centre, 3 px above the second's.
+    cable(&mut img, (200.0, 303.0), (560.0, 297.0));
+    // 17 px right of the third's: a sliver cut off a ball that is round enough without it, but
+    // centred off.
+    cable(&mut img, (317.0, 0.0), (317.0, 600.0));
+    let found = detector().detect(&img);
+    assert_eq!(found.balls.len(), 3, "{:#?}", found.rejected);
+    for (truth, color) in balls.iter().zip(["orange", "red", "yellow"]) {
+        let b = found
+            .balls
+            .iter()
+            .find(|b| b.color == color)
+            .unwrap_or_else(|| panic!("no {color} ball: {:#?}", found.balls));
+        assert!(dist(b, truth) < 2.5, "{b:?}");
+        assert!((b.radius_px - truth.radius).abs() < 2.5, "{b:?}");
+    }
+    // Halves of two balls, 40 px apart across a cable 8 px wide: each a half disc, together no
+    // ball.
+    let mut s = Scene::new(400, 300);
+    s.balls = vec![ball(150.0, 150.0, 18.0, ORANGE), ball(250.0, 150.0, 18.0, ORANGE)];
+    let mut img = s.paint();
+    let board = Scene::new(400, 300).paint();
+    for (x, y, p) in img.enumerate_pixels_mut() {
+        if (150..250).contains(&x) {
+            *p = *board.get_pixel(x, y);
+        }
+    }
+    cable(&mut img, (200.0, 0.0), (200.0, 300.0));
+    let found = detector().detect(&img);
+    assert!(found.balls.is_empty(), "{:#?}", found.balls);
+    // Two red glows of a third of a ball's radius, 4 px apart.
+    let mut s = Scene::new(400, 300);
+    s.balls = vec![ball(190.0, 150.0, 8.0, RED), ball(210.0, 150.0, 8.0, RED)];
+    let found = detector().detect(&s.paint());
+    assert!(found.balls.is_empty(), "{:#?}", found.balls);
 }
 
 #[test]
