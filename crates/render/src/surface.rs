@@ -142,8 +142,9 @@ impl Prop {
             Vector3::new(-angle.sin(), angle.cos(), 0.0),
         );
         let top = Vector3::new(ball[0], ball[1], 0.0) + side * offset;
-        // Over the ball where its surface is highest beneath the cable, then to the table.
-        let height = (ball_radius * ball_radius - offset * offset).max(0.0).sqrt() + ball_radius + RADIUS;
+        // Resting on the ball where it is highest beneath the cable (the cable's axis a ball's
+        // radius plus its own from the ball's centre), then down to the table.
+        let height = ball_radius + ((ball_radius + RADIUS).powi(2) - offset * offset).max(0.0).sqrt();
         let over = |t: f64| top + dir * t + Vector3::new(0.0, 0.0, height);
         let down = |t: f64| top + dir * t + Vector3::new(0.0, 0.0, RADIUS);
         let cable = |a, b| {
@@ -311,6 +312,28 @@ mod tests {
         );
         assert!(across > 1.5 * along, "{across} {along}");
         assert_eq!(Surface::Cork.albedo(12.3, -4.5), Surface::Cork.albedo(12.3, -4.5));
+    }
+
+    #[test]
+    fn a_cable_lies_over_its_ball_and_down_to_the_table_on_both_sides() {
+        // A ball of radius 12 at (100, 0), the cable 3 mm off its centre, along x.
+        let (ball, r) = (Vector3::new(100.0, 0.0, 12.0), 12.0);
+        let rods = Prop::cable_over([100.0, 0.0], r, 3.0, 0.0).map(|p| match p {
+            Prop::Rod(c) => c,
+            other => panic!("a cable is rods: {other:?}"),
+        });
+        // Joined end to end, both ends on the table.
+        assert_eq!((rods[0].b, rods[1].b), (rods[1].a, rods[2].a));
+        assert_eq!((rods[0].a.z, rods[2].b.z), (rods[0].radius, rods[2].radius));
+        // Over the ball: every point of the middle rod clear of the ball's surface, and the rod
+        // crossing the ball's top view (3 mm from its centre).
+        let over = &rods[1];
+        for k in 0..=10 {
+            let p = over.a + (over.b - over.a) * (k as f64 / 10.0);
+            assert!((p - ball).norm() >= r + over.radius - 1e-9, "{p:?}");
+        }
+        assert!((over.a.y - 3.0).abs() < 1e-9 && over.a.x < 100.0 && over.b.x > 100.0);
+        assert!(!Prop::cable_over([100.0, 0.0], r, 3.0, 0.0)[1].clear_of([100.0, 0.0], r));
     }
 
     #[test]
