@@ -10,6 +10,7 @@
 mod bus;
 mod faults;
 mod firmware;
+mod props;
 mod udp_server;
 mod world;
 
@@ -20,8 +21,8 @@ pub use hephaestus_render::{
     Appearance, Capsule, FrameSize, Lighting, Prop, Renderer, Scene, SimBall, Surface, look_at,
     mounted_camera,
 };
+pub use props::Surroundings;
 pub use udp_server::FirmwareServer;
 pub use world::{
-    BallPlace, BoardPlace, GreenShade, SceneSpec, Surroundings, World, ball_rgb, held_board_pose,
-    mounted_renderer,
+    BallPlace, BoardPlace, GreenShade, SceneSpec, World, ball_rgb, held_board_pose, mounted_renderer,
 };

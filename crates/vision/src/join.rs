@@ -90,7 +90,7 @@ fn touches(mask: &Mask, runs: &[Run]) -> bool {
     runs.iter().any(|r| {
         let (x0, x1) = ((r.x0 as i64 - ox - g).max(0), (r.x1 as i64 - ox + g).min(w));
         (r.y as i64 - oy - g..=r.y as i64 - oy + g)
-            .filter(|y| (0..h).contains(y))
+            .filter(|y| x0 < x1 && (0..h).contains(y))
             .any(|y| mask.data[(y * w + x0) as usize..(y * w + x1) as usize].contains(&true))
     })
 }
