@@ -14,7 +14,7 @@ use crate::region_color::{ColorVote, Frame, vote};
 use crate::regions::{Component, Mask, Moments, components, holes};
 use crate::shape::{
     BallSize, could_be_touching_balls, could_hold_a_ball, edge_cut_ball, located_by_outline, pixels_of,
-    region_ball, reject_wrong_size, score, shape_failure, split_ball,
+    region_ball, reject_wrong_size, rows_across, score, shape_failure, split_ball,
 };
 use crate::split::{Part, opened, split};
 use crate::white_balance::WhiteBalanceGains;
@@ -397,10 +397,16 @@ impl Detector {
                 area_px: c.moments.n,
                 min_px: min_area,
             })
-        } else if bw.min(bh) < 2.0 * r_min - 2.0 || !could_hold_a_ball(&c.runs, 1.6 * r_min) {
+        } else if bw.min(bh) < 2.0 * r_min - 2.0 {
             Some(RejectReason::TooThin {
                 width_px: bw.min(bh),
                 min_px: 2.0 * r_min,
+            })
+        } else if !could_hold_a_ball(&c.runs, 1.6 * r_min) {
+            // Its box is wide enough, its rows are not (a cable's bend, a hand's speckles).
+            Some(RejectReason::TooThin {
+                width_px: rows_across(&c.runs, 1.6 * r_min),
+                min_px: 1.6 * r_min,
             })
         } else {
             None

@@ -91,11 +91,12 @@ pub enum RejectReason {
         /// The least a ball may have.
         min: f64,
     },
-    /// Its bounding box is narrower than the smallest ball.
+    /// It is narrower than the smallest ball: its bounding box, or the rows it spans (fewer than
+    /// `min_px` rows span `min_px` pixels).
     TooThin {
-        /// The box's narrower side (px).
+        /// The box's narrower side, or the widest `w` that `w` of its rows span (px).
         width_px: f64,
-        /// The smallest ball's diameter (px).
+        /// The smallest ball's diameter (px), or the rows' share of it a ball's region has.
         min_px: f64,
     },
     /// Ball-shaped, but its pixels speak for two colours nearly as much (within

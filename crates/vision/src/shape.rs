@@ -26,12 +26,33 @@ pub(crate) fn score(b: &Ball) -> f64 {
 pub(crate) fn could_hold_a_ball(runs: &[Run], across: f64) -> bool {
     let mut rows = 0.0;
     for row in runs.chunk_by(|a, b| a.y == b.y) {
-        let (first, last) = (row[0], row[row.len() - 1]);
-        if (last.x1 - first.x0) as f64 >= across {
+        if span(row) as f64 >= across {
             rows += 1.0;
         }
     }
     rows >= across
+}
+
+/// The widest whole `w` below `across` for which at least `w` rows of `runs` span `w` pixels
+/// (what [`could_hold_a_ball`] asks of a ball's width): how wide a region too thin for a ball
+/// is. By bisection, a pass over the rows each (no allocation: clutter's many thin regions each
+/// say it).
+pub(crate) fn rows_across(runs: &[Run], across: f64) -> f64 {
+    let (mut holds, mut fails) = (0u32, across.ceil().max(1.0) as u32);
+    while fails - holds > 1 {
+        let mid = (holds + fails) / 2;
+        if could_hold_a_ball(runs, mid as f64) {
+            holds = mid;
+        } else {
+            fails = mid;
+        }
+    }
+    holds as f64
+}
+
+/// A row's span, its first pixel to its last.
+fn span(row: &[Run]) -> u32 {
+    row[row.len() - 1].x1 - row[0].x0
 }
 
 /// Whether a region of `runs` might hold several touching balls `across` pixels wide: at least
@@ -287,6 +308,32 @@ pub(crate) fn reject_wrong_size(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_region_too_thin_says_how_wide_its_rows_are() {
+        let rows = |spans: &[(u32, u32)]| -> Vec<Run> {
+            spans
+                .iter()
+                .enumerate()
+                .map(|(y, &(x0, x1))| Run {
+                    y: y as u32,
+                    x0,
+                    x1,
+                    class: 1,
+                })
+                .collect()
+        };
+        // A bar 10 rows of 30: 10 across; a square 30 by 30: 30; a diagonal cable's 40 rows of
+        // 8, set one pixel further each row: 8, however wide its box.
+        assert_eq!(rows_across(&rows(&[(0, 30); 10]), 40.0), 10.0);
+        assert_eq!(rows_across(&rows(&[(5, 35); 30]), 40.0), 30.0);
+        let cable: Vec<(u32, u32)> = (0..40).map(|k| (k, k + 8)).collect();
+        assert_eq!(rows_across(&rows(&cable), 40.0), 8.0);
+        // Never the width asked for or more: the region failed it.
+        assert_eq!(rows_across(&rows(&[(5, 35); 30]), 25.6), 25.0);
+        assert!(could_hold_a_ball(&rows(&[(5, 35); 30]), 30.0));
+        assert!(!could_hold_a_ball(&rows(&[(5, 35); 30]), 31.0));
+    }
 
     fn ball(radius_px: f64, partial: bool) -> Ball {
         Ball {
