@@ -11,7 +11,7 @@ use crate::detections::{Ball, Detections, RejectReason, Rejected};
 use crate::join::Piece;
 use crate::order::recolor_by_order;
 use crate::region_color::{ColorVote, Frame, vote};
-use crate::regions::{Component, Mask, Moments, components, holes};
+use crate::regions::{Component, Mask, Moments, Run, components, holes};
 use crate::shape::{
     BallSize, could_be_touching_balls, could_hold_a_ball, edge_cut_ball, located_by_outline, pixels_of,
     region_ball, reject_wrong_size, rows_across, score, shape_failure, split_ball,
@@ -432,12 +432,14 @@ impl Detector {
         }
         let color = &self.table.names()[c.class as usize - 1];
         let mut rest = Moments::default();
+        let mut kept = Vec::new();
         for p in parts {
             if !(all_discs || p.round) {
                 rest.merge(&p.moments);
             } else if !self.in_roi(p.center) {
                 rejected.push(Rejected::of(color, c, &p.moments, RejectReason::OutsideRoi));
             } else {
+                kept.push((p.center, p.radius));
                 let (cx, cy, r2) = (p.center.0, p.center.1, p.radius * p.radius);
                 let inside = pixels_of(&c.runs)
                     .filter(|&(x, y)| (x as f64 - cx).powi(2) + (y as f64 - cy).powi(2) <= r2);
@@ -454,8 +456,47 @@ impl Detector {
         }
         if rest.n > 0.0 {
             rejected.push(Rejected::of(color, c, &rest, why.clone()));
+            // A rest no larger than a ball may be a ball's piece (a bin's rest is far larger).
+            if !kept.is_empty() && Piece::sized(rest.n, frame.filter.radius_px) {
+                self.keep_rest(frame, c, &kept);
+            }
         }
         true
+    }
+
+    /// The parts of region `c` outside the balls carved out of it (`kept`: centre, radius), kept
+    /// as pieces to be joined (see `join`): a ball that touches another and that a cable parts
+    /// leaves its half beside the other ball there.
+    fn keep_rest(&self, frame: &Frame, c: &Component, kept: &[((f64, f64), f64)]) {
+        let outside = |x: u32, y: u32| {
+            let (fx, fy) = (x as f64, y as f64);
+            kept.iter()
+                .all(|&((cx, cy), r)| (fx - cx).powi(2) + (fy - cy).powi(2) > (r + 1.0).powi(2))
+        };
+        let mut runs = Vec::new();
+        for r in &c.runs {
+            let mut start = None;
+            for x in r.x0..=r.x1 {
+                match (x < r.x1 && outside(x, r.y), start) {
+                    (true, None) => start = Some(x),
+                    (false, Some(x0)) => {
+                        runs.push(Run { x0, x1: x, ..*r });
+                        start = None;
+                    }
+                    _ => {}
+                }
+            }
+        }
+        let noise = frame.filter.noise_area_px.max(1);
+        for part in components(&runs, noise, |a, b| self.table.joinable(a, b)).0 {
+            if Piece::may_be(&part, None, frame.filter.radius_px) {
+                frame.pieces.borrow_mut().push(Piece {
+                    region: part,
+                    reason: None,
+                    ball: None,
+                });
+            }
+        }
     }
 
     /// The pieces of a region that failed the shape tests (see [`split`]). One piece is judged

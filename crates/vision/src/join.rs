@@ -47,13 +47,16 @@ impl Piece {
             && ball.circularity < CUT_BELOW
     }
 
+    /// Whether `n` pixels are of a piece's size: at least a speck's area, no larger than a ball.
+    pub fn sized(n: f64, [r_min, r_max]: [f64; 2]) -> bool {
+        n >= MIN_PIECE * PI * r_min * r_min && n <= PI * r_max * r_max
+    }
+
     /// Whether region `c`, rejected for `why` (none for a lifted part not judged), may be a
     /// ball's piece: at least a speck's area, no larger than a ball, and no ball for its size or
     /// shape alone.
-    pub fn may_be(c: &Component, why: Option<&RejectReason>, [r_min, r_max]: [f64; 2]) -> bool {
-        let n = c.moments.n;
-        n >= MIN_PIECE * PI * r_min * r_min
-            && n <= PI * r_max * r_max
+    pub fn may_be(c: &Component, why: Option<&RejectReason>, radius_px: [f64; 2]) -> bool {
+        Piece::sized(c.moments.n, radius_px)
             && why.is_none_or(|why| {
                 matches!(
                     why,

@@ -258,8 +258,9 @@ fn cable(img: &mut image::RgbImage, (x0, y0): (f64, f64), (x1, y1): (f64, f64)) 
 /// A cable across a ball, off its centre, parts it into a sliver and a cut disc: each alone too
 /// small or of no ball's shape. Closed across the cable they are one ball, where the whole ball
 /// is, on the board and on a cork table (the pieces lifted off it); a ball found without the
-/// sliver a cable cuts off it is found again with it, where it is. Two balls' halves a ball
-/// apart, and two LED-sized glows side by side, stay apart.
+/// sliver a cable cuts off it is found again with it, where it is; so is one that touches
+/// another ball. Two balls' halves a ball apart, and two LED-sized glows side by side, stay
+/// apart.
 #[test]
 fn a_cable_across_a_ball_does_not_part_it() {
     let balls = vec![
@@ -283,6 +284,19 @@ fn a_cable_across_a_ball_does_not_part_it() {
             .unwrap_or_else(|| panic!("no {color} ball: {:#?}", found.balls));
         assert!(dist(b, truth) < 2.5, "{b:?}");
         assert!((b.radius_px - truth.radius).abs() < 2.5, "{b:?}");
+    }
+    // A cable across a ball that touches another: the pair is carved, the other ball found, and
+    // the cut ball's half beside it joined with its half across the cable.
+    let mut s = Scene::new(400, 300);
+    let pair = vec![ball(180.0, 150.0, 18.0, RED), ball(216.0, 150.0, 18.0, ORANGE)];
+    s.balls = pair.clone();
+    let mut img = s.paint();
+    cable(&mut img, (181.0, 0.0), (181.0, 300.0));
+    let found = detector().detect(&img);
+    assert_eq!(found.balls.len(), 2, "{:#?}", found.rejected);
+    for (truth, color) in pair.iter().zip(["red", "orange"]) {
+        let b = found.balls.iter().find(|b| b.color == color).unwrap();
+        assert!(dist(b, truth) < 2.5, "{b:?}");
     }
     // Halves of two balls, 40 px apart across a cable 8 px wide: each a half disc, together no
     // ball.
