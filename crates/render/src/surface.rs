@@ -106,6 +106,9 @@ pub enum Prop {
 }
 
 impl Prop {
+    /// A cable's radius (mm): a bench's USB or servo lead.
+    pub const CABLE_RADIUS_MM: f64 = 2.0;
+
     /// A screwdriver lying on the table with its handle's middle at `at` (mm), pointing along
     /// `angle` (rad): a red handle and a steel shaft.
     pub fn screwdriver(at: [f64; 2], angle: f64) -> [Prop; 2] {
@@ -136,7 +139,6 @@ impl Prop {
     /// either side, as a bench's USB or servo cable lies over whatever it crosses. The camera
     /// sees the ball parted in two by it.
     pub fn cable_over(ball: [f64; 2], ball_radius: f64, offset: f64, angle: f64) -> [Prop; 3] {
-        const RADIUS: f64 = 2.0;
         let (dir, side) = (
             Vector3::new(angle.cos(), angle.sin(), 0.0),
             Vector3::new(-angle.sin(), angle.cos(), 0.0),
@@ -144,14 +146,17 @@ impl Prop {
         let top = Vector3::new(ball[0], ball[1], 0.0) + side * offset;
         // Resting on the ball where it is highest beneath the cable (the cable's axis a ball's
         // radius plus its own from the ball's centre), then down to the table.
-        let height = ball_radius + ((ball_radius + RADIUS).powi(2) - offset * offset).max(0.0).sqrt();
+        let height = ball_radius
+            + ((ball_radius + Prop::CABLE_RADIUS_MM).powi(2) - offset * offset)
+                .max(0.0)
+                .sqrt();
         let over = |t: f64| top + dir * t + Vector3::new(0.0, 0.0, height);
-        let down = |t: f64| top + dir * t + Vector3::new(0.0, 0.0, RADIUS);
+        let down = |t: f64| top + dir * t + Vector3::new(0.0, 0.0, Prop::CABLE_RADIUS_MM);
         let cable = |a, b| {
             Prop::Rod(Capsule {
                 a,
                 b,
-                radius: RADIUS,
+                radius: Prop::CABLE_RADIUS_MM,
                 rgb: [26, 26, 29],
             })
         };

@@ -53,14 +53,16 @@ pub(crate) fn place_props(
             max: [200.0, y0 + 110.0],
         });
     }
-    let clear = |props: &[Prop], p: [f64; 2], r: f64| {
-        balls
-            .iter()
+    // Whether a disc of radius `r` at `p` keeps clear of the balls `near` (and the distractors),
+    // the bins and the props so far.
+    let clear_of = |near: &[SimBall], props: &[Prop], p: [f64; 2], r: f64| {
+        near.iter()
             .chain(clutter)
             .all(|b| (b.center.xy() - nalgebra::Vector2::from(p)).norm() >= b.radius + r + PROP_GAP_MM)
             && bins.iter().all(|b| b.distance_xy(p[0], p[1]) >= r + 3.0)
             && props.iter().all(|q| q.clear_of(p, r))
     };
+    let clear = |props: &[Prop], p: [f64; 2], r: f64| clear_of(balls, props, p, r);
     let spot = |rng: &mut SmallRng| [rng.random_range(60.0..195.0), rng.random_range(-110.0..110.0)];
     for _ in 0..surroundings.holes {
         let radius = rng.random_range(4.0..6.0);
@@ -121,13 +123,9 @@ pub(crate) fn place_props(
                     [p.x, p.y]
                 })
             });
-            let clear_of_all = |p: [f64; 2]| {
-                others.iter().chain(clutter).all(|b| {
-                    (b.center.xy() - nalgebra::Vector2::from(p)).norm() >= b.radius + 2.0 + PROP_GAP_MM
-                }) && bins.iter().all(|b| b.distance_xy(p[0], p[1]) >= 5.0)
-                    && props.iter().all(|q| q.clear_of(p, 2.0))
-            };
-            along.all(clear_of_all).then_some(cable)
+            along
+                .all(|p| clear_of(others, &props, p, Prop::CABLE_RADIUS_MM))
+                .then_some(cable)
         });
         props.extend(placed.into_iter().flatten());
     }

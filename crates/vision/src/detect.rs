@@ -11,7 +11,7 @@ use crate::detections::{Ball, Detections, RejectReason, Rejected};
 use crate::join::Piece;
 use crate::order::recolor_by_order;
 use crate::region_color::{ColorVote, Frame, vote};
-use crate::regions::{Component, Mask, Moments, Run, components, holes};
+use crate::regions::{Component, Mask, Moments, components, holes, runs_where};
 use crate::shape::{
     BallSize, could_be_touching_balls, could_hold_a_ball, edge_cut_ball, located_by_outline, pixels_of,
     region_ball, reject_wrong_size, rows_across, score, shape_failure, split_ball,
@@ -473,20 +473,7 @@ impl Detector {
             kept.iter()
                 .all(|&((cx, cy), r)| (fx - cx).powi(2) + (fy - cy).powi(2) > (r + 1.0).powi(2))
         };
-        let mut runs = Vec::new();
-        for r in &c.runs {
-            let mut start = None;
-            for x in r.x0..=r.x1 {
-                match (x < r.x1 && outside(x, r.y), start) {
-                    (true, None) => start = Some(x),
-                    (false, Some(x0)) => {
-                        runs.push(Run { x0, x1: x, ..*r });
-                        start = None;
-                    }
-                    _ => {}
-                }
-            }
-        }
+        let runs = runs_where(&c.runs, outside);
         let noise = frame.filter.noise_area_px.max(1);
         for part in components(&runs, noise, |a, b| self.table.joinable(a, b)).0 {
             if Piece::may_be(&part, None, frame.filter.radius_px) {

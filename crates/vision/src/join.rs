@@ -152,23 +152,25 @@ impl Detector {
                 if b.bbox[0] as f64 > a_end + widest {
                     break;
                 }
-                let found = pieces[i].ball.or(pieces[j].ball);
-                if used[j]
-                    || (pieces[i].ball.is_some() && pieces[j].ball.is_some())
-                    || !(a.class == b.class || self.table.joinable(a.class, b.class))
-                {
+                // A ball found joins a piece, not another ball.
+                let found = match (pieces[i].ball, pieces[j].ball) {
+                    (Some(k), None) => Some((k, a)),
+                    (None, Some(k)) => Some((k, b)),
+                    (None, None) => None,
+                    (Some(_), Some(_)) => continue,
+                };
+                if used[j] || !(a.class == b.class || self.table.joinable(a.class, b.class)) {
                     continue;
                 }
-                let Some((ball, round)) = self.joined(frame, a, b, [r_min, r_max]) else {
+                let Some((ball, whole)) = self.joined(frame, a, b, [r_min, r_max]) else {
                     continue;
                 };
                 // A ball found is replaced only by one more of whose outline keeps to its
                 // circle: the cable's straight edge is gone, where a speck beside it would
                 // have left a bump.
-                let was_round = |k: usize| roundness(if pieces[i].ball == Some(k) { a } else { b });
                 match found {
-                    Some(k) if round <= was_round(k) => continue,
-                    Some(k) => balls[k] = ball,
+                    Some((_, region)) if roundness(&whole) <= roundness(region) => continue,
+                    Some((k, _)) => balls[k] = ball,
                     None => balls.push(ball),
                 }
                 used[i] = true;
@@ -184,15 +186,15 @@ impl Detector {
         });
     }
 
-    /// Regions `a` and `b` closed into one and judged: the ball they are, if one, and its
-    /// [`roundness`].
+    /// Regions `a` and `b` closed into one and judged: the ball they are, if one, and the closed
+    /// region.
     fn joined(
         &self,
         frame: &Frame,
         a: &Component,
         b: &Component,
         [r_min, r_max]: [f64; 2],
-    ) -> Option<(Ball, f64)> {
+    ) -> Option<(Ball, Component)> {
         let n = a.moments.n + b.moments.n;
         if n < PI * r_min * r_min {
             return None;
@@ -238,18 +240,16 @@ impl Detector {
         };
         let runs = closed(&mask, radius).runs(class);
         let (one, _) = components(&runs, 1, |p, q| p == q);
-        let [whole] = &one[..] else {
+        let Ok([whole]) = <[Component; 1]>::try_from(one) else {
             return None;
         };
         // Round as a ball lifted off a table is (a square or a cable's bend, closed, is not).
-        if whole.moments.n > (1.0 + MAX_ADDED) * n || !keeps_to_circles(whole, [r_min, r_max]) {
+        if whole.moments.n > (1.0 + MAX_ADDED) * n || !keeps_to_circles(&whole, [r_min, r_max]) {
             return None;
         }
         let (mut found, mut why) = (Vec::new(), Vec::new());
-        self.evaluate(frame, whole, &mut found, &mut why, Pass::Joined);
-        match <[Ball; 1]>::try_from(found) {
-            Ok([ball]) => Some((ball, roundness(whole))),
-            Err(_) => None,
-        }
+        self.evaluate(frame, &whole, &mut found, &mut why, Pass::Joined);
+        let [ball] = <[Ball; 1]>::try_from(found).ok()?;
+        Some((ball, whole))
     }
 }

@@ -202,6 +202,25 @@ pub fn components(runs: &[Run], min_area: u32, joinable: impl Fn(u8, u8) -> bool
     (kept, noise)
 }
 
+/// The pixels of `runs` where `keep` holds, as runs (each keeps its row and class).
+pub fn runs_where(runs: &[Run], keep: impl Fn(u32, u32) -> bool) -> Vec<Run> {
+    let mut out = Vec::new();
+    for r in runs {
+        let mut start = None;
+        for x in r.x0..=r.x1 {
+            match (x < r.x1 && keep(x, r.y), start) {
+                (true, None) => start = Some(x),
+                (false, Some(x0)) => {
+                    out.push(Run { x0, x1: x, ..*r });
+                    start = None;
+                }
+                _ => {}
+            }
+        }
+    }
+    out
+}
+
 /// The holes of a region (`imfill`): the stretches of background between its `runs` (sorted by
 /// row, then column) that no 4-connected path of background joins to the outside. Found on the
 /// gaps between runs, not on a pixel mask: the cost follows the number of runs, not the

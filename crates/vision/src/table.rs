@@ -6,7 +6,7 @@ use crate::detect::{Detector, Pass};
 use crate::detections::{Ball, RejectReason, Rejected};
 use crate::join::Piece;
 use crate::region_color::Frame;
-use crate::regions::{Component, Mask, Run, components, holes};
+use crate::regions::{Component, Mask, components, holes, runs_where};
 use crate::shape::pixels_of;
 use crate::split::{opened, outline_circle, split};
 
@@ -58,26 +58,7 @@ impl Detector {
             below,
         );
         // The lifted pixels, every one, as runs.
-        let mut runs = Vec::new();
-        for r in &c.runs {
-            let mut start = None;
-            for x in r.x0..=r.x1 {
-                let lifted = x < r.x1 && saturated(frame.balanced(x, r.y), t, BINS);
-                match (lifted, start) {
-                    (true, None) => start = Some(x),
-                    (false, Some(x0)) => {
-                        runs.push(Run {
-                            y: r.y,
-                            x0,
-                            x1: x,
-                            class: r.class,
-                        });
-                        start = None;
-                    }
-                    _ => {}
-                }
-            }
-        }
+        let runs = runs_where(&c.runs, |x, y| saturated(frame.balanced(x, y), t, BINS));
         let noise = frame.filter.noise_area_px.max(1);
         let r_min = frame.filter.radius_px[0];
         let before = balls.len();
