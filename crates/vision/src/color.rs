@@ -260,49 +260,123 @@ const RECIPROCALS: [u32; 256] = {
 };
 
 /// The exact classification ([`ClassTable::classify_raw`]) of a block's pixels eight at a time
-/// in AVX2 lanes: where clutter makes every pixel of a block a candidate, one pixel at a time
-/// costs several times the whole prefilter. The tables are gathered, and the hue bin is one
-/// `f32` division of integers, exact: the true quotient `a/c` is an integer (representable) or
-/// at least `1/c ≥ 1/255` from one, far more than `f32`'s rounding below 720. Written with
-/// intrinsics because the compiler does not vectorise the three-way hue between the lookups.
+/// in AVX2 lanes: where clutter makes every pixel of a block a candidate (a cork table lies in
+/// the warm bands), one pixel at a time costs several times the whole prefilter. Nothing is
+/// looked up: the channels are deinterleaved by byte shuffles, balanced by the gains' own `f32`
+/// arithmetic (the tables are built by it, see [`balance`]), the hue bin is one `f32` division of
+/// integers, exact (the true quotient `a/c` is an integer, representable, or at least
+/// `1/c ≥ 1/255` from one, far more than `f32`'s rounding below 720), and the class and its
+/// floors come from comparing the bin with the hue table's bands. Written with intrinsics because
+/// the compiler does not vectorise the three-way hue.
 #[cfg(target_arch = "x86_64")]
-pub(crate) struct Lanes<'a> {
-    table: &'a ClassTable,
-    /// The white balance's tables, widened.
-    luts: [[i32; 256]; 3],
+pub(crate) struct Lanes {
+    gains: [f32; 3],
+    /// The hue table as bands of bins of one class: first bin, last bin + 1, label, its
+    /// saturation and value floors.
+    bands: Vec<[i32; 5]>,
+    /// The lowest floors of all classes (see [`ClassTable`]).
+    min_sat_q8: i32,
+    min_value: i32,
 }
 
 #[cfg(target_arch = "x86_64")]
-impl<'a> Lanes<'a> {
-    pub fn new(table: &'a ClassTable, wb: &WhiteBalanceGains) -> Self {
-        Lanes {
-            table,
-            luts: wb.luts.map(|lut| lut.map(i32::from)),
+impl Lanes {
+    /// Past this many bands, comparing with each costs more than looking each pixel up.
+    const MAX_BANDS: usize = 16;
+
+    /// The lanes for `table` under `wb`; `None` for a table of more than [`Self::MAX_BANDS`]
+    /// bands, which is classified one pixel at a time.
+    pub fn new(table: &ClassTable, wb: &WhiteBalanceGains) -> Option<Self> {
+        let mut bands = Vec::new();
+        let mut bin = 0;
+        while bin < HUE_BINS {
+            let (first, label) = (bin, table.hue_class[bin]);
+            while bin < HUE_BINS && table.hue_class[bin] == label {
+                bin += 1;
+            }
+            if label != 0 {
+                let floors = (table.sat_floor[label as usize], table.value_floor[label as usize]);
+                bands.push([first as i32, bin as i32, label, floors.0, floors.1]);
+            }
         }
+        (bands.len() <= Self::MAX_BANDS).then(|| Lanes {
+            gains: wb.gains32(),
+            bands,
+            min_sat_q8: table.min_sat_q8,
+            min_value: table.min_value,
+        })
     }
 
-    /// Classes of the 16 packed RGB pixels of `block`.
+    /// Classes of the 16 packed RGB pixels of `block`; `None` when none has a class.
     #[target_feature(enable = "avx2")]
-    pub fn classify16(&self, block: &[u8; 48]) -> [u8; 16] {
+    pub fn classify16(&self, block: &[u8; 48]) -> Option<[u8; 16]> {
         use std::arch::x86_64::*;
-        let t = self.table;
         let mut out = [0u8; 16];
-        for (half, pixels) in block.chunks_exact(24).enumerate() {
-            // Table lookups one at a time: a gather instruction is slower than eight loads on
-            // CPUs with the gather-data-sampling microcode fix.
-            let (mut raw, mut balanced) = ([[0i32; 8]; 3], [[0i32; 8]; 3]);
-            for (i, px) in pixels.chunks_exact(3).enumerate() {
-                for c in 0..3 {
-                    raw[c][i] = px[c] as i32;
-                    balanced[c][i] = self.luts[c][px[c] as usize];
-                }
-            }
-            let mut bins = [0i32; 8];
-            // SAFETY: unaligned loads and stores of 8 × i32 arrays; AVX2 is enabled here.
-            let (max, chroma, white) = unsafe {
-                let load = |a: &[i32; 8]| _mm256_loadu_si256(a.as_ptr().cast());
-                let [raw_r, raw_g, raw_b] = raw.each_ref().map(load);
-                let [r, g, b] = balanced.each_ref().map(load);
+        let mut any = false;
+        for half in 0..2 {
+            let mut kept = [0i32; 8];
+            // SAFETY: two unaligned 16-byte loads inside the block's 48 bytes (at 24·half and
+            // 24·half + 8, ending by 48), an unaligned store of 8 × i32; AVX2 is enabled here.
+            unsafe {
+                let at = block.as_ptr().add(24 * half);
+                let (a, b) = (_mm_loadu_si128(at.cast()), _mm_loadu_si128(at.add(8).cast()));
+                // Channel `c` of pixels 0–4 from `a`, of pixels 5–7 from `b` (8 bytes on).
+                let channel = |c: i8| {
+                    let from_a = _mm_setr_epi8(
+                        c,
+                        3 + c,
+                        6 + c,
+                        9 + c,
+                        12 + c,
+                        -1,
+                        -1,
+                        -1,
+                        -1,
+                        -1,
+                        -1,
+                        -1,
+                        -1,
+                        -1,
+                        -1,
+                        -1,
+                    );
+                    let from_b = _mm_setr_epi8(
+                        -1,
+                        -1,
+                        -1,
+                        -1,
+                        -1,
+                        7 + c,
+                        10 + c,
+                        13 + c,
+                        -1,
+                        -1,
+                        -1,
+                        -1,
+                        -1,
+                        -1,
+                        -1,
+                        -1,
+                    );
+                    _mm256_cvtepu8_epi32(_mm_or_si128(
+                        _mm_shuffle_epi8(a, from_a),
+                        _mm_shuffle_epi8(b, from_b),
+                    ))
+                };
+                let [raw_r, raw_g, raw_b] = [channel(0), channel(1), channel(2)];
+                // As `balance`: ⌊v·g + ½⌋, at most 255.
+                let balance = |v: __m256i, gain: f32| {
+                    let scaled = _mm256_add_ps(
+                        _mm256_mul_ps(_mm256_cvtepi32_ps(v), _mm256_set1_ps(gain)),
+                        _mm256_set1_ps(0.5),
+                    );
+                    _mm256_min_epi32(_mm256_cvttps_epi32(scaled), _mm256_set1_epi32(255))
+                };
+                let (r, g, b) = (
+                    balance(raw_r, self.gains[0]),
+                    balance(raw_g, self.gains[1]),
+                    balance(raw_b, self.gains[2]),
+                );
                 // An over-exposed white: two channels clipped (each clipped one adds −1), all
                 // three above half scale.
                 let clip = _mm256_set1_epi32(CLIPPED as i32 - 1);
@@ -317,6 +391,22 @@ impl<'a> Lanes<'a> {
                 );
                 let max = _mm256_max_epi32(_mm256_max_epi32(r, g), b);
                 let chroma = _mm256_sub_epi32(max, _mm256_min_epi32(_mm256_min_epi32(r, g), b));
+                // Too dark or too gray for every class (most of a board, a clean table): as
+                // `ClassTable::classify`'s early exit, before the hue.
+                let candidate = _mm256_andnot_si256(
+                    _mm256_cmpgt_epi32(_mm256_set1_epi32(self.min_value), max),
+                    _mm256_cmpgt_epi32(
+                        _mm256_slli_epi32::<8>(chroma),
+                        _mm256_sub_epi32(
+                            _mm256_mullo_epi32(_mm256_set1_epi32(self.min_sat_q8), max),
+                            _mm256_set1_epi32(1),
+                        ),
+                    ),
+                );
+                if _mm256_testz_si256(candidate, candidate) == 1 {
+                    continue;
+                }
+                any = true;
                 let is_r = _mm256_cmpeq_epi32(max, r);
                 let is_g = _mm256_andnot_si256(is_r, _mm256_cmpeq_epi32(max, g));
                 let num = _mm256_blendv_epi8(
@@ -341,29 +431,31 @@ impl<'a> Lanes<'a> {
                     _mm256_cvttps_epi32(quotient),
                     _mm256_set1_epi32(HUE_BINS as i32 - 1),
                 );
-                _mm256_storeu_si256(bins.as_mut_ptr().cast(), bin);
-                (max, chroma, white)
-            };
-            let class = bins.map(|bin| t.hue_class[bin as usize]);
-            let sat = class.map(|c| t.sat_floor[c as usize]);
-            let value = class.map(|c| t.value_floor[c as usize]);
-            let mut kept = [0i32; 8];
-            // SAFETY: as above.
-            unsafe {
-                let load = |a: &[i32; 8]| _mm256_loadu_si256(a.as_ptr().cast());
-                let dim = _mm256_cmpgt_epi32(load(&value), max);
-                let pale = _mm256_cmpgt_epi32(
-                    _mm256_mullo_epi32(load(&sat), max),
-                    _mm256_slli_epi32::<8>(chroma),
+                // The bin's band: its label and floors (no band: label 0, whose pixels stay 0).
+                let (mut class, mut sat, mut value) = (
+                    _mm256_setzero_si256(),
+                    _mm256_setzero_si256(),
+                    _mm256_setzero_si256(),
                 );
+                for &[first, end, label, band_sat, band_value] in &self.bands {
+                    let inside = _mm256_andnot_si256(
+                        _mm256_cmpgt_epi32(_mm256_set1_epi32(first), bin),
+                        _mm256_cmpgt_epi32(_mm256_set1_epi32(end), bin),
+                    );
+                    class = _mm256_or_si256(class, _mm256_and_si256(inside, _mm256_set1_epi32(label)));
+                    sat = _mm256_or_si256(sat, _mm256_and_si256(inside, _mm256_set1_epi32(band_sat)));
+                    value = _mm256_or_si256(value, _mm256_and_si256(inside, _mm256_set1_epi32(band_value)));
+                }
+                let dim = _mm256_cmpgt_epi32(value, max);
+                let pale = _mm256_cmpgt_epi32(_mm256_mullo_epi32(sat, max), _mm256_slli_epi32::<8>(chroma));
                 let fail = _mm256_or_si256(_mm256_or_si256(dim, pale), white);
-                _mm256_storeu_si256(kept.as_mut_ptr().cast(), _mm256_andnot_si256(fail, load(&class)));
+                _mm256_storeu_si256(kept.as_mut_ptr().cast(), _mm256_andnot_si256(fail, class));
             }
             for (o, c) in out[8 * half..8 * half + 8].iter_mut().zip(kept) {
                 *o = c as u8;
             }
         }
-        out
+        any.then_some(out)
     }
 }
 
@@ -494,8 +586,9 @@ mod tests {
             let wb = WhiteBalanceGains::from_gains(gains);
             let bytes: Vec<u8> = block.iter().flatten().copied().collect();
             let bytes: &[u8; 48] = bytes.as_slice().try_into().expect("16 pixels");
+            let lanes = Lanes::new(&table, &wb).expect("the default classes' bands");
             // SAFETY: AVX2 was checked above.
-            let lanes = unsafe { Lanes::new(&table, &wb).classify16(bytes) };
+            let lanes = unsafe { lanes.classify16(bytes) }.unwrap_or([0; 16]);
             let scalar: Vec<u8> = block.iter().map(|&p| table.classify_raw(&wb, p)).collect();
             prop_assert_eq!(lanes.to_vec(), scalar);
         }

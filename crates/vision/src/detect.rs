@@ -181,7 +181,7 @@ impl Detector {
         }
         let wb = WhiteBalanceGains::estimate(rgb, w, h, self.config.white_balance);
         let filter = self.config.filter.at_width(width);
-        let runs = self.classify_runs(rgb, w, h, &wb);
+        let runs = self.classify_runs(rgb, w, &wb);
         let (comps, noise_regions) = components(&runs, filter.noise_area_px.max(1), |a, b| {
             self.table.joinable(a, b)
         });

@@ -26,6 +26,13 @@ pub(crate) fn over_exposed_white(raw: [u8; 3]) -> bool {
     raw.iter().filter(|&&v| v >= CLIPPED).count() >= 2 && raw.iter().all(|&v| v >= 128)
 }
 
+/// One channel balanced: `⌊v·gain + ½⌋` in `f32`, at most 255. In `f32` so that the detector's
+/// lanes, which compute it eight at a time, give the tables' values exactly.
+#[inline(always)]
+pub(crate) fn balance(v: u8, gain: f32) -> u8 {
+    (f32::from(v) * gain + 0.5).min(255.0) as u8
+}
+
 impl WhiteBalanceGains {
     /// Gains of one: the frame as it is.
     pub fn identity() -> Self {
@@ -34,8 +41,13 @@ impl WhiteBalanceGains {
 
     /// These gains.
     pub fn from_gains(gains: [f64; 3]) -> Self {
-        let luts = gains.map(|g| std::array::from_fn(|v| (v as f64 * g).round().clamp(0.0, 255.0) as u8));
+        let luts = gains.map(|g| std::array::from_fn(|v| balance(v as u8, g as f32)));
         WhiteBalanceGains { gains, luts }
+    }
+
+    /// The gains as the tables apply them.
+    pub(crate) fn gains32(&self) -> [f32; 3] {
+        self.gains.map(|g| g as f32)
     }
 
     /// A pixel with the gains applied (clipped at 255).
