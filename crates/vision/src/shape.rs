@@ -7,7 +7,7 @@ use crate::ball_color::BallColor;
 use crate::config::BallFilter;
 use crate::detections::{Ball, RejectReason, Rejected};
 use crate::regions::{Component, Mask, Moments, Run};
-use crate::split::{Part, outline_circle};
+use crate::split::{OutlineCircle, Part, outline_circle};
 
 /// Roundness first: a clean disc beats a ragged blob of the same size.
 pub(crate) fn score(b: &Ball) -> f64 {
@@ -177,6 +177,23 @@ pub(crate) fn edge_cut_ball(
     })
 }
 
+/// The most share of a region's pixels outside the disc of the circle fitted to its outline
+/// (beyond the fit's band) for it to be that disc, whole or less a part: a square's corners,
+/// which stick out of any circle through most of its edges, are 4.6 % of it.
+const OUTSIDE: f64 = 0.03;
+
+/// Whether the pixels of `runs` lie within `fit`'s disc (but [`OUTSIDE`] of them).
+pub(crate) fn within(runs: &[Run], fit: &OutlineCircle) -> bool {
+    let ((cx, cy), r) = (fit.center, fit.radius);
+    let reach = (r + (0.08 * r).max(1.5)).powi(2);
+    let (mut outside, mut all) = (0usize, 0usize);
+    for (x, y) in pixels_of(runs) {
+        all += 1;
+        outside += usize::from((f64::from(x) - cx).powi(2) + (f64::from(y) - cy).powi(2) > reach);
+    }
+    outside as f64 <= OUTSIDE * all as f64
+}
+
 /// The first of the filter's shape tests a region fails (size, aspect, circularity, fill), if any.
 pub(crate) fn shape_failure(f: &BallFilter, max_area: f64, ball: &Ball) -> Option<RejectReason> {
     let (major, minor) = (ball.major_axis_px, ball.minor_axis_px);
@@ -255,16 +272,26 @@ pub type BallSize<'a> = &'a dyn Fn([f64; 2]) -> Option<f64>;
 
 /// Move the balls of `balls` far from a ball's size where they lie to `rejected`
 /// ([`RejectReason::WrongSize`]). A ball's size there is `expected`'s when it says, else the
-/// frame's: the median radius of its whole (not partial) balls no smaller than [`UNDERSIZED`]
-/// of the largest one another agrees with ([`SAME_SIZE`]), which tells only the small ones. A
-/// frame with no two balls of one size says nothing (a lone ball among LEDs may be either, and
-/// one large false region must not make every ball look small).
+/// frame's: the median radius of its whole (not partial) balls, and of the balls of another
+/// kit's colour it rejected ([`RejectReason::NotATarget`]: a pink foam ball is a ball's size),
+/// no smaller than [`UNDERSIZED`] of the largest one another agrees with ([`SAME_SIZE`]), which
+/// tells only the small ones. A frame with no two balls of one size says nothing (a lone ball
+/// among LEDs may be either, and one large false region must not make every ball look small).
 pub(crate) fn reject_wrong_size(
     balls: &mut Vec<Ball>,
     rejected: &mut Vec<Rejected>,
     expected: Option<BallSize>,
 ) {
-    let mut radii: Vec<f64> = balls.iter().filter(|b| !b.partial).map(|b| b.radius_px).collect();
+    let others = rejected
+        .iter()
+        .filter(|r| matches!(r.why, RejectReason::NotATarget { .. }))
+        .map(|r| (r.area_px / PI).sqrt());
+    let mut radii: Vec<f64> = balls
+        .iter()
+        .filter(|b| !b.partial)
+        .map(|b| b.radius_px)
+        .chain(others)
+        .collect();
     radii.sort_by(|a, b| b.total_cmp(a));
     let agreed = radii.iter().enumerate().find(|&(k, &r)| {
         radii

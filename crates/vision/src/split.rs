@@ -331,6 +331,9 @@ fn judge(sums: PartSums, peak: (f64, f64), r: f64, r_min: f64, r_max: f64) -> Pa
     }
 }
 
+/// The most fits of [`outline_circle`]'s circle to its inliers.
+const REFITS: usize = 4;
+
 /// The circle through an outline, and how well the outline keeps to it.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct OutlineCircle {
@@ -344,7 +347,7 @@ pub struct OutlineCircle {
 
 /// The circle through `outline`: fitted, then fitted again to the points on the first circle
 /// (an edge that is not the ball's, a neighbour's or whatever hides part of it, pulls the first
-/// fit, not the second); accepted only when it agrees with the expected `center` and radius `r`
+/// fit, not the second), and again while more points keep to it; accepted only when it agrees with the expected `center` and radius `r`
 /// (within half of `r`: a short arc can fit anything).
 pub fn outline_circle(outline: &[(f64, f64)], center: (f64, f64), r: f64) -> Option<OutlineCircle> {
     let agrees = |&(c, fr): &((f64, f64), f64)| {
@@ -361,8 +364,20 @@ pub fn outline_circle(outline: &[(f64, f64)], center: (f64, f64), r: f64) -> Opt
         })
     };
     let first = fit_circle(outline).filter(agrees)?;
-    let inliers: Vec<(f64, f64)> = on(first).copied().collect();
-    let (c, fr) = fit_circle(&inliers).filter(agrees).unwrap_or(first);
+    let refit = |c| fit_circle(&on(c).copied().collect::<Vec<_>>()).filter(agrees);
+    let mut circle = refit(first).unwrap_or(first);
+    // Refitted to its own inliers again while that loses none (a ragged stretch, a hidden
+    // part's edge pulls each fit less than the one before).
+    let mut held = on(circle).count();
+    for _ in 1..REFITS {
+        let Some(next) = refit(circle) else { break };
+        let now = on(next).count();
+        if now < held || next == circle {
+            break;
+        }
+        (circle, held) = (next, now);
+    }
+    let (c, fr) = circle;
     let mut sectors = [false; 36];
     let mut near = 0usize;
     for p in on((c, fr)) {
@@ -543,5 +558,39 @@ mod tests {
             .collect();
         let ((x, y), r) = fit_circle(&pts).unwrap();
         assert!((x - 10.0).abs() < 1e-9 && (y + 3.0).abs() < 1e-9 && (r - 7.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn the_outline_circle_keeps_to_the_arc_not_to_what_hides_the_rest() {
+        // A ball r = 30 at (100, 100), its lower right hidden behind a ragged edge that cuts
+        // 10 px into it (one point a pixel, as a traced outline has): 78 % of the outline is arc.
+        let mut outline = Vec::new();
+        for k in 0..360 {
+            let a = f64::from(k).to_radians();
+            let hidden = (20..110).contains(&k);
+            let r = if hidden {
+                20.0 + 3.0 * f64::from(k % 3)
+            } else {
+                30.0
+            };
+            let step = if hidden { 2 } else { 1 };
+            if k % step == 0 {
+                outline.push((100.0 + r * a.cos(), 100.0 + r * a.sin()));
+            }
+        }
+        let arc = outline
+            .iter()
+            .filter(|p| ((p.0 - 100.0).hypot(p.1 - 100.0) - 30.0).abs() < 0.01)
+            .count() as f64
+            / outline.len() as f64;
+        let fit = outline_circle(&outline, (98.0, 97.0), 27.0).unwrap();
+        // Fitted once more to the first fit's inliers only (that fit pulled in towards the hidden
+        // part), the circle stays 0.7 px off and 0.4 px small.
+        assert!(
+            (fit.center.0 - 100.0).hypot(fit.center.1 - 100.0) < 0.1,
+            "{fit:?}"
+        );
+        assert!((fit.radius - 30.0).abs() < 0.1, "{fit:?}");
+        assert!(fit.on_circle >= arc - 0.01, "{fit:?} vs {arc}");
     }
 }

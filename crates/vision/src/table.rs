@@ -7,7 +7,7 @@ use crate::detections::{Ball, RejectReason, Rejected};
 use crate::join::Piece;
 use crate::region_color::Frame;
 use crate::regions::{Component, Mask, components, holes, runs_where};
-use crate::shape::pixels_of;
+use crate::shape::{pixels_of, within};
 use crate::split::{opened, outline_circle, split};
 
 impl Detector {
@@ -138,8 +138,9 @@ pub(crate) fn keeps_to_circles(piece: &Component, [r_min, r_max]: [f64; 2]) -> b
     let (u, v) = piece.moments.centroid();
     let r = (piece.moments.n / std::f64::consts::PI).sqrt();
     let smooth = Mask::of(piece).smoothed();
-    let one = outline_circle(&smooth.outline(), (u, v), r)
-        .is_some_and(|fit| fit.on_circle >= LIFTED_ON_CIRCLE && fit.cover >= LIFTED_COVER);
+    let one = outline_circle(&smooth.outline(), (u, v), r).is_some_and(|fit| {
+        fit.on_circle >= LIFTED_ON_CIRCLE && fit.cover >= LIFTED_COVER && within(&piece.runs, &fit)
+    });
     one || split(&smooth, r_min, r_max).is_some_and(|parts| parts.len() > 1 && parts.iter().any(|p| p.round))
 }
 

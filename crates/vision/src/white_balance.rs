@@ -142,6 +142,7 @@ impl WhiteBalanceGains {
         if 2 * n_unclipped < n_all
             && white.iter().any(|&v| v < CLIPPED as f64)
             && let Some(cast) = gray_cast(samples())
+            && agrees_with_whites(cast, white)
         {
             // The whites clip in some channels but not all (an over-exposed frame under a
             // cast): they still say how bright, but the colour of the light comes from the
@@ -173,6 +174,24 @@ fn gray_cast(samples: impl Iterator<Item = [u8; 3]>) -> Option<[f64; 3]> {
     }
     (n >= 16).then(|| sum.map(|s| s / n as f64))
 }
+
+/// Whether the light's colour read from the grays (`cast`) is the whites' in their unclipped
+/// channels: with two of them, the ratio of the one to the other within [`CAST_AGREES`] of the
+/// whites'. Where the grays are no board's dark squares (a dim cork table in the shade passes for
+/// gray under a cast) they say another colour, and the whites, one channel clipped, are nearer
+/// the light than they are. With one channel unclipped, nothing tells: the grays are taken.
+fn agrees_with_whites(cast: [f64; 3], white: [f64; 3]) -> bool {
+    let open: Vec<usize> = (0..3).filter(|&c| white[c] < f64::from(CLIPPED)).collect();
+    open.iter().all(|&a| {
+        open.iter().all(|&b| {
+            let ratio = (white[a] / white[b]) / (cast[a] / cast[b]);
+            (1.0 / CAST_AGREES..=CAST_AGREES).contains(&ratio)
+        })
+    })
+}
+
+/// Two readings of the light's colour agree when their channels' ratios are within this factor.
+const CAST_AGREES: f64 = 1.1;
 
 /// The brightest a dark square gets in a frame whose whites clip: its ink reflects an eighth of
 /// what the paper does, twice the light that clips the paper puts it below 0.3 of full scale,
@@ -206,5 +225,30 @@ mod tests {
         let g = WhiteBalanceGains::estimate(&rgb, w, h, WhiteBalance::Board).gains;
         // The squares' cast: blue 44, red 30.
         assert!((g[0] / g[2] - 44.0 / 30.0).abs() < 0.05, "{g:?}");
+    }
+
+    /// Whites clipped in blue alone under a cold cast, and a dim cork table in the shade over
+    /// most of the frame, dark and gray enough under the cast to pass for the board's squares:
+    /// the grays' colour (the cork's orange) is not the whites' in red and green, so the whites
+    /// set the gains, blue's from its clipped level. (Taken from the grays, the gains were
+    /// 0.55, 0.72, 0.90 where the whites say 1.19, 1.0, 0.90.)
+    #[test]
+    fn grays_that_are_not_the_whites_colour_do_not_set_the_light() {
+        let (w, h) = (100usize, 100usize);
+        let mut rgb = Vec::with_capacity(w * h * 3);
+        for k in 0..w * h {
+            let px = match k % 20 {
+                0..=3 => [193, 230, 255],
+                4..=5 => [26, 31, 37],
+                _ => [70, 52, 40],
+            };
+            rgb.extend_from_slice(&px);
+        }
+        let g = WhiteBalanceGains::estimate(&rgb, w, h, WhiteBalance::Board).gains;
+        let whites = [193.0, 230.0, 255.0].map(|v| WHITE_LEVEL / v);
+        assert!(
+            g.iter().zip(whites).all(|(g, w)| (g - w).abs() < 0.01),
+            "{g:?} vs {whites:?}"
+        );
     }
 }

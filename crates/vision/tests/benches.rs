@@ -9,7 +9,7 @@ mod common;
 use common::{ball, detector, dist};
 
 use hephaestus_vision::synthetic::{ORANGE, RED, Scene, YELLOW};
-use image::Rgb;
+use image::{Rgb, RgbImage, imageops};
 
 #[test]
 fn a_ball_is_as_large_as_the_frame_is_wide() {
@@ -138,9 +138,30 @@ struct Score {
     wrong: usize,
 }
 
-/// The development frames' score, each frame as given (`width` `None`) or resized to `width`
-/// pixels wide (its truth with it).
-fn score_dev_frames(width: Option<u32>) -> Option<Score> {
+/// A change to a frame (a camera's, a bench's): the changed frame, where a pixel of the frame as
+/// given lies in it, and the scale of its lengths.
+type Changed = (RgbImage, Box<dyn Fn(f64, f64) -> (f64, f64)>, f64);
+
+/// A named change.
+type Change<'a> = (&'a str, Box<dyn Fn(&RgbImage) -> Changed>);
+
+/// The frame as given.
+fn as_given(img: &RgbImage) -> Changed {
+    (img.clone(), Box::new(|u, v| (u, v)), 1.0)
+}
+
+/// The frame resized to `width` pixels wide.
+fn resized(width: u32) -> impl Fn(&RgbImage) -> Changed {
+    move |img| {
+        let k = f64::from(width) / f64::from(img.width());
+        let h = (f64::from(img.height()) * k).round() as u32;
+        let out = image::imageops::resize(img, width, h, image::imageops::FilterType::Lanczos3);
+        (out, Box::new(move |u, v| (u * k, v * k)), k)
+    }
+}
+
+/// The development frames' score, each frame changed by `change` (its truth with it).
+fn score_dev_frames(change: impl Fn(&RgbImage) -> Changed) -> Option<Score> {
     let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/real/benches");
     let Ok(text) = std::fs::read_to_string(dir.join("truth.json")) else {
         eprintln!("skipping: {} is absent", dir.display());
@@ -149,21 +170,13 @@ fn score_dev_frames(width: Option<u32>) -> Option<Score> {
     let truth: serde_json::Value = serde_json::from_str(&text).unwrap();
     let mut score = Score::default();
     for (file, frame) in truth["frames"].as_object().unwrap() {
-        let mut img = image::open(dir.join(file)).unwrap().to_rgb8();
-        let k = width.map_or(1.0, |w| f64::from(w) / f64::from(img.width()));
-        if let Some(w) = width {
-            let h = (f64::from(img.height()) * k).round() as u32;
-            img = image::imageops::resize(&img, w, h, image::imageops::FilterType::Lanczos3);
-        }
+        let (img, at, k) = change(&image::open(dir.join(file)).unwrap().to_rgb8());
         let found = detector().detect(&img);
         let tol = frame["tol_px"].as_f64().unwrap() * k;
         let balls = frame["balls"].as_array().unwrap();
         let mut used = vec![false; found.balls.len()];
         for b in balls {
-            let (u, v) = (
-                b["pixel"][0].as_f64().unwrap() * k,
-                b["pixel"][1].as_f64().unwrap() * k,
-            );
+            let (u, v) = at(b["pixel"][0].as_f64().unwrap(), b["pixel"][1].as_f64().unwrap());
             let hit = found.balls.iter().enumerate().position(|(k, f)| {
                 !used[k]
                     && f.color == b["color"].as_str().unwrap()
@@ -190,13 +203,59 @@ fn score_dev_frames(width: Option<u32>) -> Option<Score> {
     Some(score)
 }
 
+#[test]
+fn another_kits_ball_tells_the_frames_ball_size() {
+    // The light-wood bench's frame, painted: one yellow ball, a pink foam ball of another kit
+    // beside it, and a red blob half their size (the tip of the arm's red link).
+    const PINK: [u8; 3] = [180, 50, 100];
+    let frame = |balls| {
+        let mut s = Scene::new(640, 480);
+        s.balls = balls;
+        detector().detect(&s.paint())
+    };
+    let (yellow, red) = (ball(500.0, 150.0, 24.0, YELLOW), ball(240.0, 150.0, 11.0, RED));
+    // One ball alone says nothing of the kit's size: the blob may be a ball as well as not.
+    let alone = frame(vec![yellow, red]);
+    assert_eq!(alone.balls.len(), 2, "{:#?}", alone.balls);
+    // The pink ball is no ball to sort, but a ball's size: the blob is too small for one.
+    let found = frame(vec![yellow, ball(420.0, 160.0, 22.0, PINK), red]);
+    let [b] = found.balls.as_slice() else {
+        panic!("{:#?}", found.balls)
+    };
+    assert_eq!(b.color, "yellow");
+    assert!(
+        found.rejected.iter().any(
+            |r| matches!(r.why, hephaestus_vision::RejectReason::WrongSize { .. })
+                && (r.pixel[0] - 240.0).abs() < 2.0
+        ),
+        "{:#?}",
+        found.rejected
+    );
+}
+
 /// A ratchet, not the goal (6 of 6 right, none wrong): the figures of this change's detector,
-/// which later work may only improve: 4 right, 2 missed, none wrong (before it: 2, 4, 2; before
-/// that 1, 5, 2). The two missed: the cork bench's orange ball, which a black cable parts into
-/// two regions, and its small dark green one, lit on one side only.
+/// which later work may only improve: 5 right, 1 missed, none wrong (before it: 4, 2, 0, and
+/// 2, 4, 2 before that). The cork bench's orange ball, which a black cable parts, joined since
+/// the circle through an outline is refitted to its inliers until it holds: missed, its small
+/// dark green one, lit on one side only, at the radius range's floor.
 #[test]
 fn the_unseen_benches_development_frames() {
-    let Some(score) = score_dev_frames(None) else {
+    let Some(score) = score_dev_frames(as_given) else {
+        return;
+    };
+    eprintln!("{score:?}");
+    assert!(score.right >= 5, "{score:?}");
+    assert_eq!(score.wrong, 0, "{score:?}");
+}
+
+/// The same frames, every one 1280 pixels wide: the light-wood frame twice its size, the cork
+/// one two thirds of it. The ball filter's pixel figures follow the width, but a table's fringe
+/// follows the camera's resolution: the wood's yellow ball kept a fringe through the first
+/// opening at twice the size until a piece of a ball's size was opened again by its own. The
+/// cork's orange ball, joined across its cable as given, is not at this size: 4 right.
+#[test]
+fn the_development_frames_hold_at_another_resolution() {
+    let Some(score) = score_dev_frames(resized(1280)) else {
         return;
     };
     eprintln!("{score:?}");
@@ -204,18 +263,108 @@ fn the_unseen_benches_development_frames() {
     assert_eq!(score.wrong, 0, "{score:?}");
 }
 
-/// The same frames, every one 1280 pixels wide: the light-wood frame twice its size, the cork
-/// one two thirds of it. The ball filter's pixel figures follow the width, but a table's fringe
-/// follows the camera's resolution: the wood's yellow ball kept a fringe through the first
-/// opening at twice the size until a piece of a ball's size was opened again by its own.
+/// The same frames as another frame of those benches may come: mirrored and turned, exposed a
+/// third darker or brighter, blurred, JPEG-compressed, under a warmer or a colder light (red and
+/// blue gains, whites clipping). A ratchet of the totals over these eleven changes (66 balls),
+/// not the goal: 44 right, 4 reports that match no ball (before the light's colour was checked
+/// against the whites and the outline circle refitted: 36 right, 4; the misses are the cork's
+/// small green everywhere, its orange ball at other scales and exposures, balls at the edge of a
+/// threshold; the reports, a red link's tip on the light-wood bench).
 #[test]
-fn the_development_frames_hold_at_another_resolution() {
-    let Some(score) = score_dev_frames(Some(1280)) else {
-        return;
+#[ignore = "detects 22 frames (a few seconds in release, longer in a debug build)"]
+fn the_development_frames_hold_under_a_cameras_changes() {
+    let scaled = |img: &RgbImage, gains: [f64; 3]| {
+        let mut out = img.clone();
+        for p in out.pixels_mut() {
+            p.0 = std::array::from_fn(|c| (f64::from(p.0[c]) * gains[c]).min(255.0) as u8);
+        }
+        out
     };
-    eprintln!("{score:?}");
-    assert!(score.right >= 4, "{score:?}");
-    assert_eq!(score.wrong, 0, "{score:?}");
+    let jpeg = |img: &RgbImage| {
+        let mut bytes = Vec::new();
+        image::codecs::jpeg::JpegEncoder::new_with_quality(&mut bytes, 70)
+            .encode_image(img)
+            .unwrap();
+        image::load_from_memory(&bytes).unwrap().to_rgb8()
+    };
+    let same = |out: RgbImage| -> Changed { (out, Box::new(|u, v| (u, v)), 1.0) };
+    let changes: Vec<Change> = vec![
+        (
+            "mirrored",
+            Box::new(|img: &RgbImage| -> Changed {
+                let w = f64::from(img.width());
+                (
+                    imageops::flip_horizontal(img),
+                    Box::new(move |u, v| (w - 1.0 - u, v)),
+                    1.0,
+                )
+            }),
+        ),
+        (
+            "flipped",
+            Box::new(|img: &RgbImage| -> Changed {
+                let h = f64::from(img.height());
+                (
+                    imageops::flip_vertical(img),
+                    Box::new(move |u, v| (u, h - 1.0 - v)),
+                    1.0,
+                )
+            }),
+        ),
+        (
+            "turned",
+            Box::new(|img: &RgbImage| -> Changed {
+                let (w, h) = (f64::from(img.width()), f64::from(img.height()));
+                (
+                    imageops::rotate180(img),
+                    Box::new(move |u, v| (w - 1.0 - u, h - 1.0 - v)),
+                    1.0,
+                )
+            }),
+        ),
+        (
+            "darker",
+            Box::new(move |img: &RgbImage| same(scaled(img, [0.7; 3]))),
+        ),
+        (
+            "brighter",
+            Box::new(move |img: &RgbImage| same(scaled(img, [1.3; 3]))),
+        ),
+        (
+            "blurred",
+            Box::new(move |img: &RgbImage| same(imageops::blur(img, 1.5))),
+        ),
+        (
+            "smaller",
+            Box::new(|img: &RgbImage| resized(img.width() * 3 / 4)(img)),
+        ),
+        (
+            "larger",
+            Box::new(|img: &RgbImage| resized(img.width() * 5 / 4)(img)),
+        ),
+        ("jpeg", Box::new(move |img: &RgbImage| same(jpeg(img)))),
+        (
+            "warmer",
+            Box::new(move |img: &RgbImage| same(scaled(img, [1.15, 1.0, 0.8]))),
+        ),
+        (
+            "colder",
+            Box::new(move |img: &RgbImage| same(scaled(img, [0.85, 1.0, 1.2]))),
+        ),
+    ];
+    let mut total = Score::default();
+    for (name, change) in &changes {
+        let Some(score) = score_dev_frames(change) else {
+            return;
+        };
+        eprintln!("{name}: {score:?}");
+        total.right += score.right;
+        total.missed += score.missed;
+        total.wrong += score.wrong;
+    }
+    eprintln!("{total:?}");
+    assert!(total.right >= 44, "{total:?}");
+    assert!(total.wrong <= 4, "{total:?}");
 }
 
 /// A dark green ball lit from one side on a painted board: its lit half is green material, its
