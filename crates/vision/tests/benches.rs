@@ -269,7 +269,8 @@ fn the_development_frames_hold_at_another_resolution() {
 /// not the goal: 44 right, 4 reports that match no ball (before the light's colour was checked
 /// against the whites and the outline circle refitted: 36 right, 4; the misses are the cork's
 /// small green everywhere, its orange ball at other scales and exposures, balls at the edge of a
-/// threshold; the reports, a red link's tip on the light-wood bench).
+/// threshold; the reports, a red link's tip on the light-wood bench and an orange speck on it
+/// after JPEG).
 #[test]
 #[ignore = "detects 22 frames (a few seconds in release, longer in a debug build)"]
 fn the_development_frames_hold_under_a_cameras_changes() {
