@@ -9,7 +9,7 @@ use crate::color::ClassTable;
 use crate::config::{BallFilter, VisionConfig};
 use crate::detections::{Ball, Detections, RejectReason, Rejected};
 use crate::join::Piece;
-use crate::order::recolor_by_order;
+use crate::order::{Undecided, decide_by_order, recolor_by_order};
 use crate::region_color::{ColorVote, Frame, vote};
 use crate::regions::{Component, Mask, Moments, components, holes, runs_where};
 use crate::shape::{
@@ -194,6 +194,7 @@ impl Detector {
             wb: &wb,
             filter: &filter,
             pieces: Default::default(),
+            undecided: Default::default(),
         };
         for c in &comps {
             self.evaluate(&frame, c, &mut balls, &mut rejected, Pass::Whole);
@@ -201,6 +202,9 @@ impl Detector {
         self.join(&frame, &mut balls, &mut rejected);
         reject_wrong_size(&mut balls, &mut rejected, expected);
         recolor_by_order(&self.table, &mut balls);
+        if decide_by_order(&self.table, &mut balls, &mut rejected, frame.undecided.take()) {
+            reject_wrong_size(&mut balls, &mut rejected, expected);
+        }
         balls.sort_by(|a, b| {
             score(b)
                 .total_cmp(&score(a))
@@ -334,7 +338,7 @@ impl Detector {
             let smooth = mask.smoothed();
             if let Some(ball) = cut_by_edge(&why, &region_ball(c, &moments, smooth.perimeter()), &smooth) {
                 let vote = vote(frame, &self.table, pixels_of(&c.runs));
-                return self.colored(ball, vote, &moments, c, balls, rejected);
+                return self.colored(frame, ball, vote, (c, &moments), balls, rejected);
             }
             return no_ball(why, &moments, balls, rejected);
         }
@@ -348,7 +352,7 @@ impl Detector {
                 .unwrap_or_else(|| located_by_outline(ball, &smooth));
             let vote = vote(frame, &self.table, pixels_of(&c.runs));
             let (before, cut) = (balls.len(), Piece::cut(&ball, pass));
-            self.colored(ball, vote, &moments, c, balls, rejected);
+            self.colored(frame, ball, vote, (c, &moments), balls, rejected);
             // A ball round enough, but less round than a whole one: perhaps a cable cuts a
             // sliver off it, which it is joined with if that makes it rounder.
             if cut && balls.len() > before {
@@ -374,7 +378,7 @@ impl Detector {
         }
         if let Some(ball) = cut_by_edge(&why, &ball, &smooth) {
             let vote = vote(frame, &self.table, pixels_of(&c.runs));
-            return self.colored(ball, vote, &moments, c, balls, rejected);
+            return self.colored(frame, ball, vote, (c, &moments), balls, rejected);
         }
         no_ball(why, &moments, balls, rejected);
     }
@@ -445,10 +449,10 @@ impl Detector {
                     .filter(|&(x, y)| (x as f64 - cx).powi(2) + (y as f64 - cy).powi(2) <= r2);
                 let vote = vote(frame, &self.table, inside);
                 self.colored(
+                    frame,
                     split_ball(c, &p, pieces > 1),
                     vote,
-                    &p.moments,
-                    c,
+                    (c, &p.moments),
                     balls,
                     rejected,
                 );
@@ -501,13 +505,14 @@ impl Detector {
     }
 
     /// A ball-shaped region (or piece) given the colour its pixels voted for, or rejected when
-    /// they could not decide.
+    /// they could not decide (and kept for the frame's other balls to decide). A rejection
+    /// reports region `c` with moments `m` (a carved piece's).
     fn colored(
         &self,
+        frame: &Frame,
         mut ball: Ball,
         vote: Option<ColorVote>,
-        m: &Moments,
-        c: &Component,
+        (c, m): (&Component, &Moments),
         balls: &mut Vec<Ball>,
         rejected: &mut Vec<Rejected>,
     ) {
@@ -541,12 +546,17 @@ impl Detector {
             }
             None => {
                 let name = scores[0].color.clone();
-                rejected.push(Rejected::of(
-                    &name,
-                    c,
-                    m,
-                    RejectReason::AmbiguousColor { candidates: scores },
-                ));
+                ball.hue_deg = vote.hue_deg;
+                ball.color_scores = scores.clone();
+                let why = RejectReason::AmbiguousColor { candidates: scores };
+                let rejection = Rejected::of(&name, c, m, why);
+                let candidates = [vote.scores[0].0, vote.scores[1].0];
+                frame.undecided.borrow_mut().push(Undecided {
+                    ball,
+                    rejected: rejection.clone(),
+                    candidates,
+                });
+                rejected.push(rejection);
             }
         }
     }

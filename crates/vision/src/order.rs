@@ -7,7 +7,8 @@
 //! lie nearest their hues, a class apart wherever their hues are.
 
 use crate::color::ClassTable;
-use crate::detections::Ball;
+use crate::detections::{Ball, Rejected};
+use crate::shape::UNDERSIZED;
 
 /// Two balls of one frame whose hues are this far apart are of different colours: balls of one
 /// colour under one frame's light read within a few degrees of each other (the two dark greens
@@ -94,6 +95,82 @@ pub(crate) fn recolor_by_order(table: &ClassTable, balls: &mut [Ball]) {
         }
         c = from[k][c];
     }
+}
+
+/// A ball whose votes could not decide between two classes (rejected as
+/// [`RejectReason::AmbiguousColor`](crate::RejectReason)), kept for the frame's other balls to
+/// decide.
+pub(crate) struct Undecided {
+    pub ball: Ball,
+    pub rejected: Rejected,
+    /// Its two leading classes.
+    pub candidates: [usize; 2],
+}
+
+/// Decide each of `undecided` where the frame's other balls force it: balls of different colours
+/// stand [`DISTINCT_DEG`] apart and keep their hue order, so a ball of the lower of its two
+/// neighbouring candidates that far below its hue makes it the upper one, and a ball of the upper
+/// that far above it, the lower (the cork bench's yellow ball, 56 % yellow and 37 % orange once
+/// blurred, 30° above its orange one). Each so decided leaves `rejected` for `balls`, marked
+/// `color_from_frame`; where nothing forces it, or both do, it stays rejected. Only a ball of a
+/// size with it ([`UNDERSIZED`] of each other at least) decides it. The balls that
+/// decide are the frame's as coloured (by their votes, or by [`recolor_by_order`]: the cork's
+/// orange ball votes red at 10°, 14° above its red one). Whether any was decided.
+pub(crate) fn decide_by_order(
+    table: &ClassTable,
+    balls: &mut Vec<Ball>,
+    rejected: &mut Vec<Rejected>,
+    undecided: Vec<Undecided>,
+) -> bool {
+    let Some(chain) = Chain::of(table) else {
+        return false;
+    };
+    let coloured: Vec<(usize, f64, f64)> = balls
+        .iter()
+        .filter(|b| b.hue_deg.is_finite())
+        .map(|b| (b.class, chain.unwrap(b.hue_deg), b.radius_px))
+        .collect();
+    let before = balls.len();
+    for Undecided {
+        mut ball,
+        rejected: rejection,
+        candidates,
+    } in undecided
+    {
+        let at = candidates.map(|k| chain.classes.iter().position(|&c| c == k));
+        let ([Some(a), Some(b)], true) = (at, ball.hue_deg.is_finite()) else {
+            continue;
+        };
+        if a.abs_diff(b) != 1 {
+            continue;
+        }
+        let (low, high) = (chain.classes[a.min(b)], chain.classes[a.max(b)]);
+        let hue = chain.unwrap(ball.hue_deg);
+        // Only a ball of the kit's size tells (a drilled hole showing the cork is half one).
+        let r = ball.radius_px;
+        let kin = |b: f64| b * UNDERSIZED <= r && r * UNDERSIZED <= b;
+        let below = coloured
+            .iter()
+            .any(|&(k, h, b)| k == low && h <= hue - DISTINCT_DEG && kin(b));
+        let above = coloured
+            .iter()
+            .any(|&(k, h, b)| k == high && h >= hue + DISTINCT_DEG && kin(b));
+        let class = match (below, above) {
+            (true, false) => high,
+            (false, true) => low,
+            _ => continue,
+        };
+        // Its rejection is gone when it was judged apart and dropped (a grown region's).
+        let Some(k) = rejected.iter().position(|r| *r == rejection) else {
+            continue;
+        };
+        rejected.remove(k);
+        ball.class = class;
+        ball.color = table.names()[class].clone();
+        ball.color_from_frame = true;
+        balls.push(ball);
+    }
+    balls.len() > before
 }
 
 /// The target classes in hue order, the circle cut in the widest stretch no target band covers
@@ -210,6 +287,59 @@ mod tests {
         ];
         recolor_by_order(&table, &mut balls);
         assert_eq!(colors(&balls), ["red", "orange", "yellow"]);
+    }
+
+    #[test]
+    fn an_undecided_ball_is_decided_where_the_frames_balls_force_it() {
+        let table = ClassTable::new(&VisionConfig::default().classes).unwrap();
+        let class = |name: &str| table.names().iter().position(|n| n == name).unwrap();
+        let (orange, yellow) = (class("orange"), class("yellow"));
+        let undecided = |hue: f64, candidates: [usize; 2]| {
+            let mut ball = ball(yellow, hue, &table);
+            ball.pixel = [50.0, 60.0];
+            let rejected = Rejected {
+                color: table.names()[candidates[0]].clone(),
+                pixel: ball.pixel,
+                area_px: ball.area_px,
+                bbox: ball.bbox,
+                why: crate::RejectReason::AmbiguousColor {
+                    candidates: Vec::new(),
+                },
+            };
+            (
+                Undecided {
+                    ball,
+                    rejected: rejected.clone(),
+                    candidates,
+                },
+                rejected,
+            )
+        };
+        let decide = |others: Vec<Ball>, hue: f64, candidates: [usize; 2]| {
+            let (u, r) = undecided(hue, candidates);
+            let (mut balls, mut rejected) = (others, vec![r]);
+            let decided = decide_by_order(&table, &mut balls, &mut rejected, vec![u]);
+            assert_eq!(decided, rejected.is_empty());
+            decided.then(|| balls.pop().unwrap())
+        };
+        // Between yellow and orange at 40°, an orange ball 30° below: it is yellow.
+        let b = decide(vec![ball(orange, 10.0, &table)], 40.0, [yellow, orange]).unwrap();
+        assert_eq!((b.color.as_str(), b.color_from_frame), ("yellow", true));
+        // A yellow ball 14° above it instead: it is orange.
+        let b = decide(vec![ball(yellow, 54.0, &table)], 40.0, [yellow, orange]).unwrap();
+        assert_eq!(b.color, "orange");
+        // Nothing far enough to tell, both sides at once, or candidates that are not neighbours:
+        // it stays rejected.
+        assert!(decide(vec![ball(orange, 31.0, &table)], 40.0, [yellow, orange]).is_none());
+        assert!(decide(Vec::new(), 40.0, [yellow, orange]).is_none());
+        let both = vec![ball(orange, 10.0, &table), ball(yellow, 55.0, &table)];
+        assert!(decide(both, 40.0, [yellow, orange]).is_none());
+        assert!(decide(vec![ball(orange, 10.0, &table)], 40.0, [yellow, class("red")]).is_none());
+        // Nor by a ball of another size: the test balls are r 10, as if a drilled hole beside a
+        // ball r 20.
+        let mut large = ball(orange, 10.0, &table);
+        large.radius_px = 20.0;
+        assert!(decide(vec![large], 40.0, [yellow, orange]).is_none());
     }
 
     #[test]

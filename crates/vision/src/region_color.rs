@@ -34,6 +34,9 @@ pub(crate) struct Frame<'a> {
     /// The regions found no ball for their size or shape alone, kept to be joined in pairs once
     /// every region is judged (see `Detector::join`).
     pub pieces: std::cell::RefCell<Vec<crate::join::Piece>>,
+    /// The balls whose votes could not decide their colour, kept for the frame's other balls to
+    /// decide once every region is judged (see `order::decide_by_order`).
+    pub undecided: std::cell::RefCell<Vec<crate::order::Undecided>>,
 }
 
 impl Frame<'_> {

@@ -266,8 +266,9 @@ fn the_development_frames_hold_at_another_resolution() {
 /// The same frames as another frame of those benches may come: mirrored and turned, exposed a
 /// third darker or brighter, blurred, JPEG-compressed, under a warmer or a colder light (red and
 /// blue gains, whites clipping). A ratchet of the totals over these eleven changes (66 balls),
-/// not the goal: 44 right, 4 reports that match no ball (before the light's colour was checked
-/// against the whites and the outline circle refitted: 36 right, 4; the misses are the cork's
+/// not the goal: 45 right, 4 reports that match no ball (44 before an undecided colour was
+/// decided by the frame's other balls, which the blurred cork's yellow is; 36 before the light's
+/// colour was checked against the whites and the outline circle refitted; the misses are the cork's
 /// small green everywhere, its orange ball at other scales and exposures, balls at the edge of a
 /// threshold; the reports, a red link's tip on the light-wood bench and an orange speck on it
 /// after JPEG).
@@ -364,7 +365,7 @@ fn the_development_frames_hold_under_a_cameras_changes() {
         total.wrong += score.wrong;
     }
     eprintln!("{total:?}");
-    assert!(total.right >= 44, "{total:?}");
+    assert!(total.right >= 45, "{total:?}");
     assert!(total.wrong <= 4, "{total:?}");
 }
 
