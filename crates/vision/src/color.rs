@@ -316,51 +316,27 @@ impl Lanes {
         for half in 0..2 {
             let mut kept = [0i32; 8];
             // SAFETY: two unaligned 16-byte loads inside the block's 48 bytes (at 24·half and
-            // 24·half + 8, ending by 48), an unaligned store of 8 × i32; AVX2 is enabled here.
+            // 24·half + 8, ending by 48), loads of 16-byte arrays, an unaligned store of 8 × i32;
+            // AVX2 is enabled here.
             unsafe {
                 let at = block.as_ptr().add(24 * half);
                 let (a, b) = (_mm_loadu_si128(at.cast()), _mm_loadu_si128(at.add(8).cast()));
-                // Channel `c` of pixels 0–4 from `a`, of pixels 5–7 from `b` (8 bytes on).
+                // Channel `c` of pixels 0–4 from `a`, of pixels 5–7 from `b` (8 bytes on): byte
+                // 3·i + c of the block, its lane −1 (zero) where the other load holds the pixel.
                 let channel = |c: i8| {
-                    let from_a = _mm_setr_epi8(
-                        c,
-                        3 + c,
-                        6 + c,
-                        9 + c,
-                        12 + c,
-                        -1,
-                        -1,
-                        -1,
-                        -1,
-                        -1,
-                        -1,
-                        -1,
-                        -1,
-                        -1,
-                        -1,
-                        -1,
-                    );
-                    let from_b = _mm_setr_epi8(
-                        -1,
-                        -1,
-                        -1,
-                        -1,
-                        -1,
-                        7 + c,
-                        10 + c,
-                        13 + c,
-                        -1,
-                        -1,
-                        -1,
-                        -1,
-                        -1,
-                        -1,
-                        -1,
-                        -1,
-                    );
+                    let pick = |pixels: std::ops::Range<i8>, start: i8| {
+                        let lanes: [i8; 16] = std::array::from_fn(|i| {
+                            if pixels.contains(&(i as i8)) {
+                                3 * i as i8 + c - start
+                            } else {
+                                -1
+                            }
+                        });
+                        _mm_loadu_si128(lanes.as_ptr().cast())
+                    };
                     _mm256_cvtepu8_epi32(_mm_or_si128(
-                        _mm_shuffle_epi8(a, from_a),
-                        _mm_shuffle_epi8(b, from_b),
+                        _mm_shuffle_epi8(a, pick(0..5, 0)),
+                        _mm_shuffle_epi8(b, pick(5..8, 8)),
                     ))
                 };
                 let [raw_r, raw_g, raw_b] = [channel(0), channel(1), channel(2)];

@@ -210,19 +210,22 @@ mod tests {
     /// Whites clipped in two channels under a cold cast, dark squares that show it, and a light
     /// wood table over most of the frame (chroma 0.45: gray enough to pass under a cast). The
     /// light's colour is the squares', not the table's: red is raised, not cut.
+    /// The gains estimated from a 100 × 100 frame whose pixels repeat every 20: `whites` (4 of
+    /// them), `darks` (`n_dark`) and the table (the rest).
+    fn gains_of(whites: [u8; 3], darks: [u8; 3], n_dark: usize, table: [u8; 3]) -> [f64; 3] {
+        let rgb: Vec<u8> = (0..100 * 100)
+            .flat_map(|k| match k % 20 {
+                0..=3 => whites,
+                k if k < 4 + n_dark => darks,
+                _ => table,
+            })
+            .collect();
+        WhiteBalanceGains::estimate(&rgb, 100, 100, WhiteBalance::Board).gains
+    }
+
     #[test]
     fn a_wood_table_is_not_taken_for_the_dark_squares_cast() {
-        let (w, h) = (100usize, 100usize);
-        let mut rgb = Vec::with_capacity(w * h * 3);
-        for k in 0..w * h {
-            let px = match k % 20 {
-                0..=3 => [255, 252, 246],
-                4..=6 => [30, 36, 44],
-                _ => [206, 156, 113],
-            };
-            rgb.extend_from_slice(&px);
-        }
-        let g = WhiteBalanceGains::estimate(&rgb, w, h, WhiteBalance::Board).gains;
+        let g = gains_of([255, 252, 246], [30, 36, 44], 3, [206, 156, 113]);
         // The squares' cast: blue 44, red 30.
         assert!((g[0] / g[2] - 44.0 / 30.0).abs() < 0.05, "{g:?}");
     }
@@ -234,17 +237,7 @@ mod tests {
     /// 0.55, 0.72, 0.90 where the whites say 1.19, 1.0, 0.90.)
     #[test]
     fn grays_that_are_not_the_whites_colour_do_not_set_the_light() {
-        let (w, h) = (100usize, 100usize);
-        let mut rgb = Vec::with_capacity(w * h * 3);
-        for k in 0..w * h {
-            let px = match k % 20 {
-                0..=3 => [193, 230, 255],
-                4..=5 => [26, 31, 37],
-                _ => [70, 52, 40],
-            };
-            rgb.extend_from_slice(&px);
-        }
-        let g = WhiteBalanceGains::estimate(&rgb, w, h, WhiteBalance::Board).gains;
+        let g = gains_of([193, 230, 255], [26, 31, 37], 2, [70, 52, 40]);
         let whites = [193.0, 230.0, 255.0].map(|v| WHITE_LEVEL / v);
         assert!(
             g.iter().zip(whites).all(|(g, w)| (g - w).abs() < 0.01),
