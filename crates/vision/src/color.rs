@@ -260,14 +260,15 @@ const RECIPROCALS: [u32; 256] = {
 };
 
 /// The exact classification ([`ClassTable::classify_raw`]) of a block's pixels eight at a time
-/// in AVX2 lanes: where clutter makes every pixel of a block a candidate (a cork table lies in
-/// the warm bands), one pixel at a time costs several times the whole prefilter. Nothing is
-/// looked up: the channels are deinterleaved by byte shuffles, balanced by the gains' own `f32`
-/// arithmetic (the tables are built by it, see [`balance`]), the hue bin is one `f32` division of
-/// integers, exact (the true quotient `a/c` is an integer, representable, or at least
-/// `1/c ≥ 1/255` from one, far more than `f32`'s rounding below 720), and the class and its
-/// floors come from comparing the bin with the hue table's bands. Written with intrinsics because
-/// the compiler does not vectorise the three-way hue.
+/// in AVX2 lanes, for every block of the frame: half a block too dark or gray for any class
+/// (most of a board) is left after its brightness and chroma, and where clutter makes every
+/// pixel a candidate (a cork table lies in the warm bands) one pixel at a time would cost several
+/// times as much. Nothing is looked up: the channels are deinterleaved by byte shuffles, balanced
+/// by the gains' own `f32` arithmetic (the tables are built by it, see [`balance`]), the hue bin
+/// is one `f32` division of integers, exact (the true quotient `a/c` is an integer,
+/// representable, or at least `1/c ≥ 1/255` from one, far more than `f32`'s rounding below 720),
+/// and the class and its floors come from comparing the bin with the hue table's bands. Written
+/// with intrinsics because the compiler does not vectorise the three-way hue.
 #[cfg(target_arch = "x86_64")]
 pub(crate) struct Lanes {
     gains: [f32; 3],

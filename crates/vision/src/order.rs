@@ -111,11 +111,11 @@ pub(crate) struct Undecided {
 /// stand [`DISTINCT_DEG`] apart and keep their hue order, so a ball of the lower of its two
 /// neighbouring candidates that far below its hue makes it the upper one, and a ball of the upper
 /// that far above it, the lower (the cork bench's yellow ball, 56 % yellow and 37 % orange once
-/// blurred, 30° above its orange one). Each so decided leaves `rejected` for `balls`, marked
-/// `color_from_frame`; where nothing forces it, or both do, it stays rejected. Only a ball of a
-/// size with it ([`UNDERSIZED`] of each other at least) decides it. The balls that
-/// decide are the frame's as coloured (by their votes, or by [`recolor_by_order`]: the cork's
-/// orange ball votes red at 10°, 14° above its red one). Whether any was decided.
+/// blurred, about 30° above its orange one). The balls that decide are the frame's as coloured
+/// (by their votes, or by [`recolor_by_order`]: the cork's orange ball votes red at 10°, 14°
+/// above its red one), and of a size with it ([`UNDERSIZED`] of each other at least). Each so
+/// decided leaves `rejected` for `balls`, marked `color_from_frame`; where nothing forces it, or
+/// both do, it stays rejected. Whether any was decided.
 pub(crate) fn decide_by_order(
     table: &ClassTable,
     balls: &mut Vec<Ball>,

@@ -347,8 +347,9 @@ pub struct OutlineCircle {
 
 /// The circle through `outline`: fitted, then fitted again to the points on the first circle
 /// (an edge that is not the ball's, a neighbour's or whatever hides part of it, pulls the first
-/// fit, not the second), and again while more points keep to it; accepted only when it agrees with the expected `center` and radius `r`
-/// (within half of `r`: a short arc can fit anything).
+/// fit, not the second), and again to its own while that keeps as many (up to [`REFITS`] fits);
+/// accepted only when it agrees with the expected `center` and radius `r` (within half of `r`: a
+/// short arc can fit anything).
 pub fn outline_circle(outline: &[(f64, f64)], center: (f64, f64), r: f64) -> Option<OutlineCircle> {
     let agrees = |&(c, fr): &((f64, f64), f64)| {
         (c.0 - center.0).hypot(c.1 - center.1) < 0.5 * r && (fr - r).abs() < 0.5 * r

@@ -207,9 +207,6 @@ fn neutral_gains(c: [f64; 3], level: f64) -> [f64; 3] {
 mod tests {
     use super::*;
 
-    /// Whites clipped in two channels under a cold cast, dark squares that show it, and a light
-    /// wood table over most of the frame (chroma 0.45: gray enough to pass under a cast). The
-    /// light's colour is the squares', not the table's: red is raised, not cut.
     /// The gains estimated from a 100 × 100 frame whose pixels repeat every 20: `whites` (4 of
     /// them), `darks` (`n_dark`) and the table (the rest).
     fn gains_of(whites: [u8; 3], darks: [u8; 3], n_dark: usize, table: [u8; 3]) -> [f64; 3] {
@@ -223,6 +220,9 @@ mod tests {
         WhiteBalanceGains::estimate(&rgb, 100, 100, WhiteBalance::Board).gains
     }
 
+    /// Whites clipped in two channels under a cold cast, dark squares that show it, and a light
+    /// wood table over most of the frame (chroma 0.45: gray enough to pass under a cast). The
+    /// light's colour is the squares', not the table's: red is raised, not cut.
     #[test]
     fn a_wood_table_is_not_taken_for_the_dark_squares_cast() {
         let g = gains_of([255, 252, 246], [30, 36, 44], 3, [206, 156, 113]);

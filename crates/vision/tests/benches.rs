@@ -145,9 +145,14 @@ type Changed = (RgbImage, Box<dyn Fn(f64, f64) -> (f64, f64)>, f64);
 /// A named change.
 type Change<'a> = (&'a str, Box<dyn Fn(&RgbImage) -> Changed>);
 
+/// A changed frame whose pixels stay where they were.
+fn unmoved(img: RgbImage) -> Changed {
+    (img, Box::new(|u, v| (u, v)), 1.0)
+}
+
 /// The frame as given.
 fn as_given(img: &RgbImage) -> Changed {
-    (img.clone(), Box::new(|u, v| (u, v)), 1.0)
+    unmoved(img.clone())
 }
 
 /// The frame resized to `width` pixels wide.
@@ -289,7 +294,6 @@ fn the_development_frames_hold_under_a_cameras_changes() {
             .unwrap();
         image::load_from_memory(&bytes).unwrap().to_rgb8()
     };
-    let same = |out: RgbImage| -> Changed { (out, Box::new(|u, v| (u, v)), 1.0) };
     let changes: Vec<Change> = vec![
         (
             "mirrored",
@@ -326,15 +330,15 @@ fn the_development_frames_hold_under_a_cameras_changes() {
         ),
         (
             "darker",
-            Box::new(move |img: &RgbImage| same(scaled(img, [0.7; 3]))),
+            Box::new(move |img: &RgbImage| unmoved(scaled(img, [0.7; 3]))),
         ),
         (
             "brighter",
-            Box::new(move |img: &RgbImage| same(scaled(img, [1.3; 3]))),
+            Box::new(move |img: &RgbImage| unmoved(scaled(img, [1.3; 3]))),
         ),
         (
             "blurred",
-            Box::new(move |img: &RgbImage| same(imageops::blur(img, 1.5))),
+            Box::new(move |img: &RgbImage| unmoved(imageops::blur(img, 1.5))),
         ),
         (
             "smaller",
@@ -344,14 +348,14 @@ fn the_development_frames_hold_under_a_cameras_changes() {
             "larger",
             Box::new(|img: &RgbImage| resized(img.width() * 5 / 4)(img)),
         ),
-        ("jpeg", Box::new(move |img: &RgbImage| same(jpeg(img)))),
+        ("jpeg", Box::new(move |img: &RgbImage| unmoved(jpeg(img)))),
         (
             "warmer",
-            Box::new(move |img: &RgbImage| same(scaled(img, [1.15, 1.0, 0.8]))),
+            Box::new(move |img: &RgbImage| unmoved(scaled(img, [1.15, 1.0, 0.8]))),
         ),
         (
             "colder",
-            Box::new(move |img: &RgbImage| same(scaled(img, [0.85, 1.0, 1.2]))),
+            Box::new(move |img: &RgbImage| unmoved(scaled(img, [0.85, 1.0, 1.2]))),
         ),
     ];
     let mut total = Score::default();
