@@ -44,6 +44,13 @@ fn hue_of<T: Into<f64>>(r: T, g: T, b: T, max: T, chroma: T) -> f64 {
 /// Hue resolution of the class table: 0.5° bins.
 const HUE_BINS: usize = 720;
 
+/// How far (degrees) beyond its band's edge a ball's dark side may drift in hue, where no other
+/// band lies. The shaded side is lit by the room rather than the lamp, and it takes the room's
+/// colour: the cork bench's small dark green ball is 150° lit and 169–173° on its shaded rim,
+/// beyond green's 170°. Its neighbours' bands bound red, orange and yellow; only green's upper
+/// edge (towards cyan) and a non-target's lower edge have free hue beside them.
+const SHADE_DEG: f64 = 30.0;
+
 /// Colour classes compiled for the per-pixel pass: a hue → class table and integer floors.
 #[derive(Debug, Clone)]
 pub struct ClassTable {
@@ -53,6 +60,10 @@ pub struct ClassTable {
     bands: Vec<[f64; 2]>,
     /// Class index + 1 for each hue bin, 0 for none (32-bit entries, which the lanes gather).
     hue_class: Box<[i32; HUE_BINS]>,
+    /// The class of each hue bin for a ball's dark side ([`ClassTable::weakly`]): its own
+    /// band's, and beyond a band's edges the nearest band's within [`SHADE_DEG`] where no other
+    /// band lies.
+    shade_class: Box<[i32; HUE_BINS]>,
     /// Per class label: saturation floor ×256 and value floor in 0–255. Label 0 (and every
     /// unused one) has a value floor no pixel reaches.
     sat_floor: Box<[i32; 256]>,
@@ -134,7 +145,23 @@ impl ClassTable {
             }
         }
         let min_value = value_floor[1..=classes.len()].iter().copied().min().unwrap_or(0);
+        let reach = (SHADE_DEG * HUE_BINS as f64 / 360.0).round() as usize;
+        let mut shade_class = hue_class.clone();
+        for (bin, shade) in shade_class.iter_mut().enumerate() {
+            if *shade == 0 {
+                *shade = (1..=reach)
+                    .flat_map(|d| {
+                        [
+                            hue_class[(bin + d) % HUE_BINS],
+                            hue_class[(bin + HUE_BINS - d) % HUE_BINS],
+                        ]
+                    })
+                    .find(|&c| c != 0)
+                    .unwrap_or(0);
+            }
+        }
         Ok(ClassTable {
+            shade_class,
             names: classes.iter().map(|c| c.name.clone()).collect(),
             targets: classes.iter().map(|c| c.target).collect(),
             bands: classes.iter().map(|c| c.hue_deg).collect(),
@@ -195,15 +222,16 @@ impl ClassTable {
         &self.names
     }
 
-    /// Whether a (white-balanced) pixel is class label `class`'s by hue with half its floors:
-    /// the dark side of a ball lit from one side, which joins the ball's region but starts none.
+    /// Whether a (white-balanced) pixel is class label `class`'s by hue (or within [`SHADE_DEG`]
+    /// beyond its band, where no other band lies) with half its floors: the dark side of a ball
+    /// lit from one side, which joins the ball's region but starts none.
     pub(crate) fn weakly(&self, class: u8, r: u8, g: u8, b: u8) -> bool {
         let (r, g, b) = (r as i32, g as i32, b as i32);
         let max = r.max(g).max(b);
         let chroma = max - r.min(g).min(b);
         let c = class as usize;
         chroma > 0
-            && self.hue_class[hue_bin(r, g, b, max, chroma)] == class as i32
+            && self.shade_class[hue_bin(r, g, b, max, chroma)] == class as i32
             && 2 * max >= self.value_floor[c]
             && 2 * chroma * 256 >= self.sat_floor[c] * max
     }

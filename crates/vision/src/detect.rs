@@ -2,7 +2,7 @@
 //! material → cheap tests on their runs → region properties → filters (ROI, size, shape) →
 //! carving touching balls → each ball's colour by its pixels' vote.
 
-use std::f64::consts::PI;
+use std::f64::consts::{PI, SQRT_2};
 
 use crate::VisionError;
 use crate::color::ClassTable;
@@ -406,11 +406,12 @@ impl Detector {
                 width_px: bw.min(bh),
                 min_px: 2.0 * r_min,
             })
-        } else if !could_hold_a_ball(&c.runs, 1.6 * r_min) {
-            // Its box is wide enough, its rows are not (a cable's bend, a hand's speckles).
+        } else if !could_hold_a_ball(&c.runs, SQRT_2 * r_min) {
+            // Its box is wide enough, its rows are not (a cable's bend, a hand's speckles). The
+            // square inscribed in the smallest ball's disc: √2·r rows of it span √2·r.
             Some(RejectReason::TooThin {
-                width_px: rows_across(&c.runs, 1.6 * r_min),
-                min_px: 1.6 * r_min,
+                width_px: rows_across(&c.runs, SQRT_2 * r_min),
+                min_px: SQRT_2 * r_min,
             })
         } else {
             None
@@ -604,6 +605,22 @@ mod tests {
         assert_eq!(v["reason"], r.why.to_string());
         assert!(r.reason().starts_with("elongated"), "{}", r.reason());
         assert_eq!(v["why"], serde_json::to_value(&r.why).unwrap());
+    }
+
+    #[test]
+    fn a_ball_at_the_smallest_radius_is_found() {
+        // 20 px at 1920 wide, where the radius range's floor is 19.2: 27 of its rows span 31 px,
+        // too few for a region 1.6·r_min across; 29 span the square inscribed in its disc.
+        let mut img = Scene::new(1920, 1080).paint();
+        let (cx, cy) = (900.0, 500.0);
+        for (x, y, p) in img.enumerate_pixels_mut() {
+            if (x as f64 - cx).hypot(y as f64 - cy) <= 20.0 {
+                *p = image::Rgb([230, 120, 30]);
+            }
+        }
+        let found = Detector::new(VisionConfig::default()).unwrap().detect(&img);
+        assert_eq!(found.balls.len(), 1, "{:#?}", found.rejected);
+        assert_eq!(found.balls[0].color, "orange");
     }
 
     #[test]

@@ -7,6 +7,7 @@ use std::f64::consts::PI;
 
 use crate::detect::{Detector, Pass};
 use crate::detections::{Ball, Rejected};
+use crate::join::closed;
 use crate::region_color::Frame;
 use crate::regions::{Component, Mask, components};
 use crate::shape::pixels_of;
@@ -21,6 +22,12 @@ const GROW_MAX_ASPECT: f64 = 2.2;
 /// Growing stops, and the region is left as it was, when it reaches this many times its area:
 /// a ball's dark half doubles its lit half at most; more is the table or a shadow of its hue.
 const GROW_MAX: f64 = 3.0;
+
+/// A grown region is closed by a disc of this share of the smallest ball's radius before it is
+/// judged: its dark side's pixels pass the half floors unevenly, and the inlets they leave in its
+/// outline make a round ball look less round (the cork bench's large green ball under a warmer
+/// light: circularity 0.68 grown, 0.82 closed).
+const GROW_CLOSING: f64 = 0.2;
 
 impl Detector {
     /// Grow region `c` (rejected as too small, too thin or of no ball's shape) into the pixels
@@ -104,7 +111,8 @@ impl Detector {
         if (queue.len() as f64) < 1.2 * n {
             return false;
         }
-        let runs = grown.runs(c.class);
+        // The dark side passes the half floors unevenly: its inlets are closed before judging.
+        let runs = closed(&grown, GROW_CLOSING * r_min).runs(c.class);
         let Some(grown) = components(&runs, 1, |a, b| a == b)
             .0
             .into_iter()

@@ -101,7 +101,7 @@ fn touches(mask: &Mask, runs: &[Run]) -> bool {
 /// `mask` closed by a disc of `radius`: grown by it, then eroded by it. A gap narrower than the
 /// disc is filled; the outline elsewhere stays where it was (a ball is convex). The border stays
 /// unset (it may be the frame's edge).
-fn closed(mask: &Mask, radius: f64) -> Mask {
+pub(crate) fn closed(mask: &Mask, radius: f64) -> Mask {
     let r2 = radius * radius;
     let unset = Mask {
         data: mask.data.iter().map(|&set| !set).collect(),

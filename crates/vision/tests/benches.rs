@@ -238,18 +238,18 @@ fn another_kits_ball_tells_the_frames_ball_size() {
     );
 }
 
-/// A ratchet, not the goal (6 of 6 right, none wrong): the figures of this change's detector,
-/// which later work may only improve: 5 right, 1 missed, none wrong (before it: 4, 2, 0, and
-/// 2, 4, 2 before that). The cork bench's orange ball, which a black cable parts, joined since
-/// the circle through an outline is refitted to its inliers until it holds: missed, its small
-/// dark green one, lit on one side only, at the radius range's floor.
+/// Every ball right and none wrong (6 of 6): the goal, held. 5 right before the small dark green
+/// ball on the cork bench was found, lit on one side only and at the radius range's floor (its
+/// shaded rim drifts out of green's band, and the row test asked more than a disc at the floor
+/// has); 4 before the orange one, which a black cable parts, was joined once the circle through
+/// an outline was refitted to its inliers until it held; 2 right and 2 wrong before that.
 #[test]
 fn the_unseen_benches_development_frames() {
     let Some(score) = score_dev_frames(as_given) else {
         return;
     };
     eprintln!("{score:?}");
-    assert!(score.right >= 5, "{score:?}");
+    assert_eq!(score.right, 6, "{score:?}");
     assert_eq!(score.wrong, 0, "{score:?}");
 }
 
@@ -257,26 +257,30 @@ fn the_unseen_benches_development_frames() {
 /// one two thirds of it. The ball filter's pixel figures follow the width, but a table's fringe
 /// follows the camera's resolution: the wood's yellow ball kept a fringe through the first
 /// opening at twice the size until a piece of a ball's size was opened again by its own. The
-/// cork's orange ball, joined across its cable as given, is not at this size: 4 right.
+/// cork's orange ball, joined across its cable as given, is not at this size: 5 right (4 before
+/// the small green ball was found).
 #[test]
 fn the_development_frames_hold_at_another_resolution() {
     let Some(score) = score_dev_frames(resized(1280)) else {
         return;
     };
     eprintln!("{score:?}");
-    assert!(score.right >= 4, "{score:?}");
+    assert!(score.right >= 5, "{score:?}");
     assert_eq!(score.wrong, 0, "{score:?}");
 }
 
 /// The same frames as another frame of those benches may come: mirrored and turned, exposed a
 /// third darker or brighter, blurred, JPEG-compressed, under a warmer or a colder light (red and
 /// blue gains, whites clipping). A ratchet of the totals over these eleven changes (66 balls),
-/// not the goal: 45 right, 4 reports that match no ball (44 before an undecided colour was
-/// decided by the frame's other balls, which the blurred cork's yellow is; 36 before the light's
-/// colour was checked against the whites and the outline circle refitted; the misses are the cork's
-/// small green everywhere, its orange ball at other scales and exposures, balls at the edge of a
-/// threshold; the reports, a red link's tip on the light-wood bench and an orange speck on it
-/// after JPEG).
+/// not the goal: 59 right, 4 reports that match no ball (56 before a grown region's inlets were
+/// closed, which the large green ball's are under a warmer light, after JPEG and at 5⁄4 the size;
+/// 45 before the small green ball's shaded rim was grown into and the row test asked no more
+/// than a disc at the floor has; 44
+/// before an undecided colour was decided by the frame's other balls, which the blurred cork's
+/// yellow is; 36 before the light's colour was checked against the whites and the outline circle
+/// refitted). The misses are the cork's orange ball at other scales and exposures and balls at the
+/// edge of a threshold; the reports, a red link's tip on the light-wood bench and an orange speck
+/// on it after JPEG.
 #[test]
 #[ignore = "detects 22 frames (a few seconds in release, longer in a debug build)"]
 fn the_development_frames_hold_under_a_cameras_changes() {
@@ -369,32 +373,32 @@ fn the_development_frames_hold_under_a_cameras_changes() {
         total.wrong += score.wrong;
     }
     eprintln!("{total:?}");
-    assert!(total.right >= 45, "{total:?}");
+    assert!(total.right >= 59, "{total:?}");
     assert!(total.wrong <= 4, "{total:?}");
 }
 
 /// A dark green ball lit from one side on a painted board: its lit half is green material, its
-/// dark half below the value floor (V 0.09 < 0.12) but of green's hue. The half-moon alone is too
-/// thin for a ball; grown into its dark half it is one, centred where the whole ball is.
+/// dark half is not. The half-moon alone is too thin for a ball; grown into its dark half it is
+/// one, centred where the whole ball is. The dark half may be below the value floor (V 0.09 <
+/// 0.12) but of green's hue, or lit by the room and drifted out of green's band towards cyan
+/// (177°, beyond 170°), as the cork bench's small green ball is.
 #[test]
 fn a_ball_lit_from_one_side_is_grown_into_its_dark_half() {
-    let mut img = Scene::new(400, 300).paint();
-    let (cx, cy, r) = (200.0, 160.0, 22.0);
-    for (x, y, p) in img.enumerate_pixels_mut() {
-        let (dx, dy) = (x as f64 - cx, y as f64 - cy);
-        if dx.hypot(dy) <= r {
-            *p = if dx < 0.0 {
-                Rgb([40, 120, 70])
-            } else {
-                Rgb([10, 23, 15])
-            };
+    for dark in [Rgb([10, 23, 15]), Rgb([31, 51, 50])] {
+        let mut img = Scene::new(400, 300).paint();
+        let (cx, cy, r) = (200.0, 160.0, 22.0);
+        for (x, y, p) in img.enumerate_pixels_mut() {
+            let (dx, dy) = (x as f64 - cx, y as f64 - cy);
+            if dx.hypot(dy) <= r {
+                *p = if dx < 0.0 { Rgb([40, 120, 70]) } else { dark };
+            }
         }
+        let found = detector().detect(&img);
+        assert_eq!(found.balls.len(), 1, "{dark:?}: {:#?}", found.rejected);
+        let b = &found.balls[0];
+        assert_eq!(b.color, "green");
+        assert!((b.pixel[0] - cx).hypot(b.pixel[1] - cy) < 2.0, "{dark:?}: {b:?}");
     }
-    let found = detector().detect(&img);
-    assert_eq!(found.balls.len(), 1, "{:#?}", found.rejected);
-    let b = &found.balls[0];
-    assert_eq!(b.color, "green");
-    assert!((b.pixel[0] - cx).hypot(b.pixel[1] - cy) < 2.0, "{b:?}");
 }
 
 /// A black cable 8 px wide laid across the whole of `img` along the line through (`x0`, `y0`)
