@@ -263,8 +263,10 @@ pub(crate) const UNDERSIZED: f64 = 0.6;
 /// the bin's).
 pub(crate) const OVERSIZED: f64 = 1.6;
 
-/// Two balls' radii within this share of the larger agree on the kit's size.
-const SAME_SIZE: f64 = 0.25;
+/// Two balls' radii within this share of the larger agree on the kit's size: a kit's balls differ
+/// by a third at most across the view (see [`UNDERSIZED`]), and a ball whose dark side is lost
+/// looks smaller still (the light-wood bench's pink ball blurred: r 17.8 beside the yellow's 24.2).
+const SAME_SIZE: f64 = 1.0 / 3.0;
 
 /// The radius (px) a ball of the kit has when seen at a pixel, from the camera's calibration and
 /// the board's pose; `None` where it cannot say (the ray misses the table).
@@ -301,7 +303,8 @@ pub(crate) fn reject_wrong_size(
     });
     let frame_px = agreed.map(|(_, &top)| {
         let kit: Vec<f64> = radii.iter().copied().filter(|&r| r >= UNDERSIZED * top).collect();
-        kit[kit.len() / 2]
+        let n = kit.len();
+        (kit[(n - 1) / 2] + kit[n / 2]) / 2.0
     });
     // What no radius can be (a broken calibration's NaN) says nothing.
     let expected_at = |px: [f64; 2]| expected.and_then(|f| f(px)).filter(|r| r.is_finite() && *r > 0.0);

@@ -222,20 +222,24 @@ fn another_kits_ball_tells_the_frames_ball_size() {
     // One ball alone says nothing of the kit's size: the blob may be a ball as well as not.
     let alone = frame(vec![yellow, red]);
     assert_eq!(alone.balls.len(), 2, "{:#?}", alone.balls);
-    // The pink ball is no ball to sort, but a ball's size: the blob is too small for one.
-    let found = frame(vec![yellow, ball(420.0, 160.0, 22.0, PINK), red]);
-    let [b] = found.balls.as_slice() else {
-        panic!("{:#?}", found.balls)
-    };
-    assert_eq!(b.color, "yellow");
-    assert!(
-        found.rejected.iter().any(
-            |r| matches!(r.why, hephaestus_vision::RejectReason::WrongSize { .. })
-                && (r.pixel[0] - 240.0).abs() < 2.0
-        ),
-        "{:#?}",
-        found.rejected
-    );
+    // The pink ball is no ball to sort, but a ball's size: the blob is too small for one. So it
+    // is when the pink ball's dark side is lost (r 17, 0.71 of the yellow one: the two agree on a
+    // size within a third, and the kit's is their median, 20.5, not the smaller one).
+    for pink in [22.0, 17.0] {
+        let found = frame(vec![yellow, ball(420.0, 160.0, pink, PINK), red]);
+        let [b] = found.balls.as_slice() else {
+            panic!("pink r {pink}: {:#?}", found.balls)
+        };
+        assert_eq!(b.color, "yellow");
+        assert!(
+            found.rejected.iter().any(
+                |r| matches!(r.why, hephaestus_vision::RejectReason::WrongSize { .. })
+                    && (r.pixel[0] - 240.0).abs() < 2.0
+            ),
+            "pink r {pink}: {:#?}",
+            found.rejected
+        );
+    }
 }
 
 /// Every ball right and none wrong (6 of 6): the goal, held. 5 right before the small dark green
@@ -272,15 +276,17 @@ fn the_development_frames_hold_at_another_resolution() {
 /// The same frames as another frame of those benches may come: mirrored and turned, exposed a
 /// third darker or brighter, blurred, JPEG-compressed, under a warmer or a colder light (red and
 /// blue gains, whites clipping). A ratchet of the totals over these eleven changes (66 balls),
-/// not the goal: 59 right, 4 reports that match no ball (56 before a grown region's inlets were
-/// closed, which the large green ball's are under a warmer light, after JPEG and at 5⁄4 the size;
-/// 45 before the small green ball's shaded rim was grown into and the row test asked no more
-/// than a disc at the floor has; 44
-/// before an undecided colour was decided by the frame's other balls, which the blurred cork's
-/// yellow is; 36 before the light's colour was checked against the whites and the outline circle
-/// refitted). The misses are the cork's orange ball at other scales and exposures and balls at the
-/// edge of a threshold; the reports, a red link's tip on the light-wood bench and an orange speck
-/// on it after JPEG.
+/// not the goal: 59 right, 2 reports that match no ball. 56 right before a grown region's inlets
+/// were closed, which the large green ball's are under a warmer light, after JPEG and at 5⁄4 the
+/// size; 45 before the small green ball's shaded rim was grown into and the row test asked no
+/// more than a disc at the floor has; 44 before an undecided colour was decided by the frame's
+/// other balls, which the blurred cork's yellow is; 36 before the light's colour was checked
+/// against the whites and the outline circle refitted. 4 reports before the frame's ball size was
+/// its balls' median (of two, their mean) agreed within a third: the red link's tip on the
+/// light-wood bench, darker and blurred. The misses are the cork's orange ball at other scales
+/// and exposures and balls at the edge of a threshold; the reports, the red link's tip when the
+/// light-wood frame is brighter (its yellow ball lost, nothing tells the ball size) and an orange
+/// speck on it after JPEG.
 #[test]
 #[ignore = "detects 22 frames (a few seconds in release, longer in a debug build)"]
 fn the_development_frames_hold_under_a_cameras_changes() {
@@ -374,7 +380,7 @@ fn the_development_frames_hold_under_a_cameras_changes() {
     }
     eprintln!("{total:?}");
     assert!(total.right >= 59, "{total:?}");
-    assert!(total.wrong <= 4, "{total:?}");
+    assert!(total.wrong <= 2, "{total:?}");
 }
 
 /// A dark green ball lit from one side on a painted board: its lit half is green material, its
