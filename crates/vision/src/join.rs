@@ -70,6 +70,13 @@ impl Piece {
     }
 }
 
+/// The least share of a joined region's outline on its circle, less than a lifted piece's
+/// (`table::LIFTED_ON_CIRCLE`): the closing bridged it where the cable crossed, off the circle,
+/// and the ball's rim beside the cable is in its shade (the cork bench's orange ball: 0.60 as
+/// given, 0.58 at ¾ its size). A square closed across a strip keeps about 0.4 of its outline
+/// to one circle.
+const JOINED_ON_CIRCLE: f64 = 0.55;
+
 /// Two pieces fill at least this share of their common box: a disc fills π/4 of it, less the
 /// strip across it (a third of it at most, by [`MAX_ADDED`]).
 const MIN_FILL: f64 = 0.5;
@@ -244,7 +251,9 @@ impl Detector {
             return None;
         };
         // Round as a ball lifted off a table is (a square or a cable's bend, closed, is not).
-        if whole.moments.n > (1.0 + MAX_ADDED) * n || !keeps_to_circles(&whole, [r_min, r_max]) {
+        if whole.moments.n > (1.0 + MAX_ADDED) * n
+            || !keeps_to_circles(&whole, [r_min, r_max], JOINED_ON_CIRCLE)
+        {
             return None;
         }
         let (mut found, mut why) = (Vec::new(), Vec::new());

@@ -95,7 +95,7 @@ impl Detector {
                 if own.is_shadow_of(&table) {
                     continue;
                 }
-                if keeps_to_circles(piece, frame.filter.radius_px) {
+                if keeps_to_circles(piece, frame.filter.radius_px, LIFTED_ON_CIRCLE) {
                     self.evaluate(frame, piece, balls, rejected, Pass::Lifted);
                     continue;
                 }
@@ -108,7 +108,7 @@ impl Detector {
                 }
                 let core = opened(&Mask::of(piece), REOPENING * r).runs(piece.class);
                 for again in &components(&core, noise, |a, b| a == b).0 {
-                    if keeps_to_circles(again, frame.filter.radius_px) {
+                    if keeps_to_circles(again, frame.filter.radius_px, LIFTED_ON_CIRCLE) {
                         self.evaluate(frame, again, balls, rejected, Pass::Lifted);
                     }
                 }
@@ -130,16 +130,17 @@ const OPENING: f64 = 0.5;
 /// its size kept its yellow ball's fringe through the first opening).
 const REOPENING: f64 = 0.25;
 
-/// Whether a lifted piece's outline keeps to one circle nearly all round, or the piece carves
-/// into round pieces (balls touching on the table, lifted as one; the sliver where they meet is
-/// left over): a ball lifted off the table does; the lit face of a bin (a square, as round as a
-/// ball by its area and perimeter) or a patch of the table's grain does not.
-pub(crate) fn keeps_to_circles(piece: &Component, [r_min, r_max]: [f64; 2]) -> bool {
+/// Whether a lifted piece's outline keeps to one circle nearly all round (`on_circle` of it at
+/// least), or the piece carves into round pieces (balls touching on the table, lifted as one; the
+/// sliver where they meet is left over): a ball lifted off the table does; the lit face of a bin
+/// (a square, as round as a ball by its area and perimeter) or a patch of the table's grain does
+/// not.
+pub(crate) fn keeps_to_circles(piece: &Component, [r_min, r_max]: [f64; 2], on_circle: f64) -> bool {
     let (u, v) = piece.moments.centroid();
     let r = (piece.moments.n / std::f64::consts::PI).sqrt();
     let smooth = Mask::of(piece).smoothed();
     let one = outline_circle(&smooth.outline(), (u, v), r).is_some_and(|fit| {
-        fit.on_circle >= LIFTED_ON_CIRCLE && fit.cover >= LIFTED_COVER && within(&piece.runs, &fit)
+        fit.on_circle >= on_circle && fit.cover >= LIFTED_COVER && within(&piece.runs, &fit)
     });
     one || split(&smooth, r_min, r_max).is_some_and(|parts| parts.len() > 1 && parts.iter().any(|p| p.round))
 }
@@ -148,7 +149,7 @@ pub(crate) fn keeps_to_circles(piece: &Component, [r_min, r_max]: [f64; 2]) -> b
 /// the way round it covers: a ball's, frayed where the table's fringe was opened off it (0.63 and
 /// 0.72 for the yellow ball on light wood), not a square's (about 0.4 of a square's outline lies
 /// within 8 % of one circle).
-const LIFTED_ON_CIRCLE: f64 = 0.6;
+pub(crate) const LIFTED_ON_CIRCLE: f64 = 0.6;
 const LIFTED_COVER: f64 = 0.6;
 
 /// A mean colour after white balance.

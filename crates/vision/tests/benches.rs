@@ -261,7 +261,8 @@ fn the_unseen_benches_development_frames() {
 /// one two thirds of it. The ball filter's pixel figures follow the width, but a table's fringe
 /// follows the camera's resolution: the wood's yellow ball kept a fringe through the first
 /// opening at twice the size until a piece of a ball's size was opened again by its own. The
-/// cork's orange ball, joined across its cable as given, is not at this size: 5 right (4 before
+/// cork's orange ball is joined across its cable at this size too since a joined region needs
+/// 0.55 of its outline on its circle, not a lifted piece's 0.6 (0.58 here): 6 right (4 before
 /// the small green ball was found).
 #[test]
 fn the_development_frames_hold_at_another_resolution() {
@@ -269,24 +270,26 @@ fn the_development_frames_hold_at_another_resolution() {
         return;
     };
     eprintln!("{score:?}");
-    assert!(score.right >= 5, "{score:?}");
+    assert_eq!(score.right, 6, "{score:?}");
     assert_eq!(score.wrong, 0, "{score:?}");
 }
 
 /// The same frames as another frame of those benches may come: mirrored and turned, exposed a
 /// third darker or brighter, blurred, JPEG-compressed, under a warmer or a colder light (red and
 /// blue gains, whites clipping). A ratchet of the totals over these eleven changes (66 balls),
-/// not the goal: 59 right, 2 reports that match no ball. 56 right before a grown region's inlets
+/// not the goal: 64 right, 2 reports that match no ball. 59 right before a joined region needed
+/// less of its outline on its circle than a lifted piece (the cork's orange ball at other sizes,
+/// exposures and lights, and after JPEG); 56 before a grown region's inlets
 /// were closed, which the large green ball's are under a warmer light, after JPEG and at 5⁄4 the
 /// size; 45 before the small green ball's shaded rim was grown into and the row test asked no
 /// more than a disc at the floor has; 44 before an undecided colour was decided by the frame's
 /// other balls, which the blurred cork's yellow is; 36 before the light's colour was checked
 /// against the whites and the outline circle refitted. 4 reports before the frame's ball size was
 /// its balls' median (of two, their mean) agreed within a third: the red link's tip on the
-/// light-wood bench, darker and blurred. The misses are the cork's orange ball at other scales
-/// and exposures and balls at the edge of a threshold; the reports, the red link's tip when the
-/// light-wood frame is brighter (its yellow ball lost, nothing tells the ball size) and an orange
-/// speck on it after JPEG.
+/// light-wood bench, darker and blurred. The misses are the light-wood's yellow ball when brighter
+/// (whites clipped in every channel leave the light's cast) and the cork's orange one after JPEG;
+/// the reports, the red link's tip when the light-wood frame is brighter (its yellow ball lost,
+/// nothing tells the ball size) and an orange speck on it after JPEG.
 #[test]
 #[ignore = "detects 22 frames (a few seconds in release, longer in a debug build)"]
 fn the_development_frames_hold_under_a_cameras_changes() {
@@ -379,7 +382,7 @@ fn the_development_frames_hold_under_a_cameras_changes() {
         total.wrong += score.wrong;
     }
     eprintln!("{total:?}");
-    assert!(total.right >= 59, "{total:?}");
+    assert!(total.right >= 64, "{total:?}");
     assert!(total.wrong <= 2, "{total:?}");
 }
 
