@@ -10,6 +10,8 @@ use common::{ball, detector, dist};
 
 use hephaestus_vision::synthetic::{ORANGE, RED, Scene, YELLOW};
 use image::{Rgb, RgbImage, imageops};
+use rand::rngs::SmallRng;
+use rand::{RngExt, SeedableRng};
 
 #[test]
 fn a_ball_is_as_large_as_the_frame_is_wide() {
@@ -276,29 +278,42 @@ fn the_development_frames_hold_at_another_resolution() {
 
 /// The same frames as another frame of those benches may come: mirrored and turned, exposed a
 /// third darker or brighter, blurred, JPEG-compressed, under a warmer or a colder light (red and
-/// blue gains, whites clipping). A ratchet of the totals over these eleven changes (66 balls),
-/// not the goal: 64 right, 2 reports that match no ball. 59 right before a joined region needed
-/// less of its outline on its circle than a lifted piece (the cork's orange ball at other sizes,
-/// exposures and lights, and after JPEG); 56 before a grown region's inlets
-/// were closed, which the large green ball's are under a warmer light, after JPEG and at 5⁄4 the
-/// size; 45 before the small green ball's shaded rim was grown into and the row test asked no
-/// more than a disc at the floor has; 44 before an undecided colour was decided by the frame's
-/// other balls, which the blurred cork's yellow is; 36 before the light's colour was checked
-/// against the whites and the outline circle refitted. 4 reports before the frame's ball size was
-/// its balls' median (of two, their mean) agreed within a third: the red link's tip on the
-/// light-wood bench, darker and blurred. The misses are the light-wood's yellow ball when brighter
-/// (whites clipped in every channel leave the light's cast) and the cork's orange one after JPEG;
-/// the reports, the red link's tip when the light-wood frame is brighter (its yellow ball lost,
-/// nothing tells the ball size) and an orange speck on it after JPEG.
+/// blue gains, whites clipping), through another tone curve (gamma 0.8 and 1.25), paler
+/// (saturation × 0.8) and noisier (σ 4 levels a channel). A ratchet of the totals over these
+/// fifteen changes (90 balls), not the goal: 81 right, 3 reports that match no ball.
+///
+/// Over the first eleven (66 balls): 64 right and 2 reports. Before, 59: a joined region needed as
+/// much of its outline on its circle as a lifted piece (the cork's orange ball at other sizes,
+/// exposures and lights); 56: a grown region's inlets were not closed (the large green ball under
+/// a warmer light, after JPEG, at 5⁄4 the size); 45: the small green ball's shaded rim was not
+/// grown into and the row test asked more than a disc at the floor has; 44: an undecided colour
+/// was not decided by the frame's other balls (the blurred cork's yellow); 36: the light's colour
+/// was not checked against the whites nor the outline circle refitted. 4 reports before the
+/// frame's ball size was its balls' median (of two, their mean), agreed within a third: the red
+/// link's tip on the light-wood bench, darker and blurred.
+///
+/// Left: the light-wood's yellow ball when brighter, paler or at gamma 0.8 (its light-wood strip
+/// joins it: no longer round, and not more saturated than the ball to lift it off); the cork's
+/// large green ball at gamma 1.25 and noisier (its fringe on the cork, yellow where green and
+/// orange blur together, joins it to the table) and at gamma 0.8 (elongated, its shaded side
+/// lost); the cork's orange ball and yellow ball after JPEG or noisier. The reports: the red link's tip when the light-wood frame is brighter or paler (its
+/// yellow ball lost, nothing tells the ball size), and an orange speck on it after JPEG.
 #[test]
-#[ignore = "detects 22 frames (a few seconds in release, longer in a debug build)"]
+#[ignore = "detects 30 frames (a few seconds in release, longer in a debug build)"]
 fn the_development_frames_hold_under_a_cameras_changes() {
-    let scaled = |img: &RgbImage, gains: [f64; 3]| {
+    // Each pixel's channels (0–1) changed by `f`.
+    let mapped = |img: &RgbImage, f: &dyn Fn([f64; 3]) -> [f64; 3]| {
         let mut out = img.clone();
         for p in out.pixels_mut() {
-            p.0 = std::array::from_fn(|c| (f64::from(p.0[c]) * gains[c]).min(255.0) as u8);
+            let v = f(p.0.map(|c| f64::from(c) / 255.0));
+            p.0 = v.map(|c| (c.clamp(0.0, 1.0) * 255.0).round() as u8);
         }
         out
+    };
+    let scaled = move |img: &RgbImage, gains: [f64; 3]| {
+        mapped(img, &|v| {
+            std::array::from_fn(|c| (v[c] * gains[c] * 255.0).floor() / 255.0)
+        })
     };
     let jpeg = |img: &RgbImage| {
         let mut bytes = Vec::new();
@@ -370,6 +385,34 @@ fn the_development_frames_hold_under_a_cameras_changes() {
             "colder",
             Box::new(move |img: &RgbImage| unmoved(scaled(img, [0.85, 1.0, 1.2]))),
         ),
+        (
+            "gamma 0.8",
+            Box::new(move |img: &RgbImage| unmoved(mapped(img, &|v| v.map(|c| c.powf(0.8))))),
+        ),
+        (
+            "gamma 1.25",
+            Box::new(move |img: &RgbImage| unmoved(mapped(img, &|v| v.map(|c| c.powf(1.25))))),
+        ),
+        (
+            "paler",
+            Box::new(move |img: &RgbImage| {
+                unmoved(mapped(img, &|v| {
+                    let mean = v.iter().sum::<f64>() / 3.0;
+                    v.map(|c| mean + 0.8 * (c - mean))
+                }))
+            }),
+        ),
+        (
+            "noisier",
+            Box::new(move |img: &RgbImage| {
+                // Uniform noise of σ 4 levels in every channel of every pixel, the same each run.
+                let rng = std::cell::RefCell::new(SmallRng::seed_from_u64(24));
+                let a = 4.0 * 3f64.sqrt() / 255.0;
+                unmoved(mapped(img, &|v| {
+                    v.map(|c| c + rng.borrow_mut().random_range(-a..a))
+                }))
+            }),
+        ),
     ];
     let mut total = Score::default();
     for (name, change) in &changes {
@@ -382,8 +425,8 @@ fn the_development_frames_hold_under_a_cameras_changes() {
         total.wrong += score.wrong;
     }
     eprintln!("{total:?}");
-    assert!(total.right >= 64, "{total:?}");
-    assert!(total.wrong <= 2, "{total:?}");
+    assert!(total.right >= 81, "{total:?}");
+    assert!(total.wrong <= 3, "{total:?}");
 }
 
 /// A dark green ball lit from one side on a painted board: its lit half is green material, its
