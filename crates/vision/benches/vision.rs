@@ -7,6 +7,8 @@ use std::hint::black_box;
 use criterion::{Criterion, criterion_group, criterion_main};
 use hephaestus_vision::synthetic::{GREEN, ORANGE, PaintedBall, RED, Scene, YELLOW, paint_clutter};
 use hephaestus_vision::{Detector, VisionConfig};
+use rand::rngs::SmallRng;
+use rand::{RngExt, SeedableRng};
 
 /// The four balls of a `width` × `height` frame.
 fn balls(width: u32, height: u32) -> Vec<PaintedBall> {
@@ -78,6 +80,15 @@ fn real(c: &mut Criterion) {
     let detector = Detector::new(VisionConfig::default()).expect("default config is valid");
     c.bench_function("detect_real_cork_1920x1080", |b| {
         b.iter(|| detector.detect(black_box(&img)))
+    });
+    // The same frame with σ 4 of noise in every channel: smoothed before it is classified.
+    let mut rng = SmallRng::seed_from_u64(4);
+    let mut noisy = img.clone();
+    for v in noisy.iter_mut() {
+        *v = (f64::from(*v) + rng.random_range(-6.9..6.9)).clamp(0.0, 255.0) as u8;
+    }
+    c.bench_function("detect_real_cork_noisy_1920x1080", |b| {
+        b.iter(|| detector.detect(black_box(&noisy)))
     });
 }
 

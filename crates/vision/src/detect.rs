@@ -2,11 +2,13 @@
 //! material → cheap tests on their runs → region properties → filters (ROI, size, shape) →
 //! carving touching balls → each ball's colour by its pixels' vote.
 
+use std::borrow::Cow;
 use std::f64::consts::{PI, SQRT_2};
 
 use crate::VisionError;
 use crate::color::ClassTable;
 use crate::config::{BallFilter, VisionConfig};
+use crate::denoise::{NOISY_SIGMA, mean3, noise_sigma};
 use crate::detections::{Ball, Detections, RejectReason, Rejected};
 use crate::join::Piece;
 use crate::order::{Undecided, decide_by_order, recolor_by_order};
@@ -61,6 +63,15 @@ fn lifts(pass: Pass, why: &RejectReason) -> bool {
 /// larger is no ball either.
 fn grows(pass: Pass, why: &RejectReason) -> bool {
     matches!(pass, Pass::Whole | Pass::Class) && !matches!(why, RejectReason::TooLarge { .. })
+}
+
+/// The frame the detector sees: a noisy one ([`NOISY_SIGMA`]) smoothed by its 3×3 mean.
+fn quieted(rgb: &[u8], w: usize, h: usize) -> Cow<'_, [u8]> {
+    if noise_sigma(rgb, w, h) > NOISY_SIGMA {
+        Cow::Owned(mean3(rgb, w, h))
+    } else {
+        Cow::Borrowed(rgb)
+    }
 }
 
 /// A configured detector; build once, run on every frame.
@@ -179,6 +190,7 @@ impl Detector {
                 got: rgb.len(),
             });
         }
+        let rgb = &*quieted(rgb, w, h);
         let wb = WhiteBalanceGains::estimate(rgb, w, h, self.config.white_balance);
         let filter = self.config.filter.at_width(width);
         let runs = self.classify_runs(rgb, w, &wb);
@@ -224,10 +236,9 @@ impl Detector {
     /// none, `k` for `config().classes[k - 1]` (the masks a person tunes the bands by).
     pub fn labels(&self, image: &image::RgbImage) -> Vec<u8> {
         let (w, h) = (image.width() as usize, image.height() as usize);
-        let wb = WhiteBalanceGains::estimate(image.as_raw(), w, h, self.config.white_balance);
-        image
-            .as_raw()
-            .chunks_exact(3)
+        let rgb = quieted(image.as_raw(), w, h);
+        let wb = WhiteBalanceGains::estimate(&rgb, w, h, self.config.white_balance);
+        rgb.chunks_exact(3)
             .map(|px| self.table.classify_raw(&wb, [px[0], px[1], px[2]]))
             .collect()
     }

@@ -13,6 +13,7 @@
 mod ball_color;
 mod color;
 mod config;
+mod denoise;
 mod detect;
 mod detections;
 mod grow;

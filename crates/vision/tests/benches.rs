@@ -280,7 +280,8 @@ fn the_development_frames_hold_at_another_resolution() {
 /// third darker or brighter, blurred, JPEG-compressed, under a warmer or a colder light (red and
 /// blue gains, whites clipping), through another tone curve (gamma 0.8 and 1.25), paler
 /// (saturation × 0.8) and noisier (σ 4 levels a channel). A ratchet of the totals over these
-/// fifteen changes (90 balls), not the goal: 81 right, 3 reports that match no ball.
+/// fifteen changes (90 balls), not the goal: 83 right, 3 reports that match no ball (81 before a
+/// frame noisier than σ 2.5 was smoothed by its 3×3 mean: the noisier one 3 → 5 right).
 ///
 /// Over the first eleven (66 balls): 64 right and 2 reports. Before, 59: a joined region needed as
 /// much of its outline on its circle as a lifted piece (the cork's orange ball at other sizes,
@@ -294,10 +295,11 @@ fn the_development_frames_hold_at_another_resolution() {
 ///
 /// Left: the light-wood's yellow ball when brighter, paler or at gamma 0.8 (its light-wood strip
 /// joins it: no longer round, and not more saturated than the ball to lift it off); the cork's
-/// large green ball at gamma 1.25 and noisier (its fringe on the cork, yellow where green and
-/// orange blur together, joins it to the table) and at gamma 0.8 (elongated, its shaded side
-/// lost); the cork's orange ball and yellow ball after JPEG or noisier. The reports: the red link's tip when the light-wood frame is brighter or paler (its
-/// yellow ball lost, nothing tells the ball size), and an orange speck on it after JPEG.
+/// large green ball at gamma 1.25 (its fringe on the cork, yellow where green and orange blur
+/// together, joins it to the table) and at gamma 0.8 (elongated, its shaded side lost); the
+/// cork's orange ball after JPEG and noisier. The reports: the red link's tip when the
+/// light-wood frame is brighter or paler (its yellow ball lost, nothing tells the ball size), and
+/// an orange speck on it after JPEG.
 #[test]
 #[ignore = "detects 30 frames (a few seconds in release, longer in a debug build)"]
 fn the_development_frames_hold_under_a_cameras_changes() {
@@ -425,7 +427,7 @@ fn the_development_frames_hold_under_a_cameras_changes() {
         total.wrong += score.wrong;
     }
     eprintln!("{total:?}");
-    assert!(total.right >= 81, "{total:?}");
+    assert!(total.right >= 83, "{total:?}");
     assert!(total.wrong <= 3, "{total:?}");
 }
 
