@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::VisionError;
 use crate::ball_color::{BallColor, KNOWN_COLORS};
 
 /// One colour class: a hue interval (degrees, counter-clockwise from `hue_deg[0]` to
@@ -125,6 +126,45 @@ fn reference_width() -> u32 {
 }
 
 impl BallFilter {
+    /// Whether its figures are in range; an error names the bad key.
+    pub fn check(&self) -> Result<(), VisionError> {
+        let [r0, r1] = self.radius_px;
+        if !(r0 > 0.0 && r1 >= r0 && r1 <= 10_000.0) {
+            return Err(VisionError::Config(format!(
+                "vision.filter.radius_px: need 0 < min ≤ max ≤ 10000, got [{r0}, {r1}]"
+            )));
+        }
+        if !(16..=20_000).contains(&self.reference_width_px) {
+            return Err(VisionError::Config(format!(
+                "vision.filter.reference_width_px: need 16–20000 pixels, got {}",
+                self.reference_width_px
+            )));
+        }
+        let ranges = [
+            ("min_circularity", self.min_circularity, 0.0, 1.0),
+            ("max_aspect_ratio", self.max_aspect_ratio, 1.0, 100.0),
+            ("min_fill_ratio", self.min_fill_ratio, 0.0, 1.0),
+        ];
+        for (key, v, min, max) in ranges {
+            if !(v >= min && v <= max) {
+                return Err(VisionError::Config(format!(
+                    "vision.filter.{key}: must be in [{min}, {max}], got {v}"
+                )));
+            }
+        }
+        if self.roi.iter().flatten().any(|v| !v.is_finite()) {
+            return Err(VisionError::Config(
+                "vision.filter.roi: every vertex must be finite".into(),
+            ));
+        }
+        if self.roi.len() == 1 || self.roi.len() == 2 {
+            return Err(VisionError::Config(
+                "vision.filter.roi: a polygon needs at least 3 vertices".into(),
+            ));
+        }
+        Ok(())
+    }
+
     /// The filter with its pixel figures for a frame `width` pixels wide. A wider frame than
     /// the reference is the same view at a higher resolution: radii scale with the width and
     /// the noise area with its square. A narrower frame keeps the reference figures: it is as

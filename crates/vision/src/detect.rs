@@ -103,41 +103,7 @@ impl Detector {
     /// A detector of `config`; errors name the bad key.
     pub fn new(config: VisionConfig) -> Result<Detector, VisionError> {
         let table = ClassTable::new(&config.classes)?;
-        let f = &config.filter;
-        let [r0, r1] = f.radius_px;
-        if !(r0 > 0.0 && r1 >= r0 && r1 <= 10_000.0) {
-            return Err(VisionError::Config(format!(
-                "vision.filter.radius_px: need 0 < min ≤ max ≤ 10000, got [{r0}, {r1}]"
-            )));
-        }
-        if !(16..=20_000).contains(&f.reference_width_px) {
-            return Err(VisionError::Config(format!(
-                "vision.filter.reference_width_px: need 16–20000 pixels, got {}",
-                f.reference_width_px
-            )));
-        }
-        let ranges = [
-            ("min_circularity", f.min_circularity, 0.0, 1.0),
-            ("max_aspect_ratio", f.max_aspect_ratio, 1.0, 100.0),
-            ("min_fill_ratio", f.min_fill_ratio, 0.0, 1.0),
-        ];
-        for (key, v, min, max) in ranges {
-            if !(v >= min && v <= max) {
-                return Err(VisionError::Config(format!(
-                    "vision.filter.{key}: must be in [{min}, {max}], got {v}"
-                )));
-            }
-        }
-        if f.roi.iter().flatten().any(|v| !v.is_finite()) {
-            return Err(VisionError::Config(
-                "vision.filter.roi: every vertex must be finite".into(),
-            ));
-        }
-        if f.roi.len() == 1 || f.roi.len() == 2 {
-            return Err(VisionError::Config(
-                "vision.filter.roi: a polygon needs at least 3 vertices".into(),
-            ));
-        }
+        config.filter.check()?;
         Ok(Detector { config, table })
     }
 
@@ -283,9 +249,17 @@ impl Detector {
             return reject(RejectReason::OutsideRoi, &c.moments, rejected);
         }
         let mixed = pass == Pass::Whole && c.runs.iter().any(|r| r.class != c.class);
-        let apart = |balls: &mut Vec<Ball>, rejected: &mut Vec<Rejected>, pass: Pass| {
+        // Its classes' parts judged apart, those `judged`.
+        let apart = |balls: &mut Vec<Ball>,
+                     rejected: &mut Vec<Rejected>,
+                     pass: Pass,
+                     judged: &dyn Fn(&Component) -> bool| {
             let noise = f.noise_area_px.max(1);
-            for part in &components(&c.runs, noise, |a, b| a == b).0 {
+            for part in components(&c.runs, noise, |a, b| a == b)
+                .0
+                .iter()
+                .filter(|p| judged(p))
+            {
                 self.evaluate(frame, part, balls, rejected, pass);
             }
         };
@@ -293,12 +267,30 @@ impl Detector {
         // (of several classes) its classes judged apart, else rejected for `why`.
         let no_ball =
             |why: RejectReason, m: &Moments, balls: &mut Vec<Ball>, rejected: &mut Vec<Rejected>| {
-                let tried = lifts(pass, &why);
+                let (tried, before) = (lifts(pass, &why), balls.len());
                 let lifted = tried && self.lift_from_table(frame, c, balls, rejected);
                 if mixed && !lifted {
                     // A table searched whole is not searched again class by class.
-                    apart(balls, rejected, if tried { Pass::Lifted } else { Pass::Class });
-                } else if lifted || !grows(pass, &why) || !self.grow(frame, c, balls, rejected) {
+                    let pass = if tried { Pass::Lifted } else { Pass::Class };
+                    return apart(balls, rejected, pass, &|_| true);
+                }
+                if mixed {
+                    // What the lift took is the more saturated part of the table and of what
+                    // lies on it. A ball of a class that no shade of the table's reaches (a
+                    // green ball on cork, joined to it by the yellow fringe where the two blur
+                    // together) may be no more saturated than the table: its class's part is
+                    // judged alone (grown, lifted) where no lifted ball lies.
+                    let found: Vec<[f64; 2]> = balls[before..].iter().map(|b| b.pixel).collect();
+                    let far = |p: &Component| {
+                        let [x, y, w, h] = p.bbox.map(f64::from);
+                        !self.table.joinable(p.class, c.class)
+                            && !found
+                                .iter()
+                                .any(|&[u, v]| (x..x + w).contains(&u) && (y..y + h).contains(&v))
+                    };
+                    apart(balls, rejected, Pass::Class, &far);
+                }
+                if lifted || !grows(pass, &why) || !self.grow(frame, c, balls, rejected) {
                     reject(why, m, rejected);
                 }
             };

@@ -210,6 +210,36 @@ fn score_dev_frames(change: impl Fn(&RgbImage) -> Changed) -> Option<Score> {
     Some(score)
 }
 
+/// A green ball on cork as pale as the cork, beside a red one: the yellow fringe around it, where
+/// its green and the cork's orange blur together, joins it to the table in one region, from
+/// which the lift takes only the red ball (the more saturated). Green is no shade of the cork's
+/// orange: its part of the region is judged alone, and it is a ball.
+#[test]
+fn a_ball_no_shade_of_the_table_is_judged_apart_from_it() {
+    let red = ball(560.0, 300.0, 18.0, RED);
+    let (cx, cy, r) = (650.0, 420.0, 18.0);
+    let mut img = on_cork(vec![red]);
+    for (x, y, p) in img.enumerate_pixels_mut() {
+        let d = (x as f64 - cx).hypot(y as f64 - cy);
+        if d <= r {
+            // Hue 116°, saturation 0.45: the cork's.
+            *p = Rgb([70, 120, 66]);
+        } else if d <= r + 3.0 {
+            // Hue 50°, saturation 0.43.
+            *p = Rgb([140, 130, 80]);
+        }
+    }
+    let found = detector().detect(&img);
+    let mut colors: Vec<&str> = found.balls.iter().map(|b| b.color.as_str()).collect();
+    colors.sort();
+    assert_eq!(colors, ["green", "red"], "{:#?}", found.rejected);
+    let green = found.balls.iter().find(|b| b.color == "green").unwrap();
+    assert!(
+        (green.pixel[0] - cx).hypot(green.pixel[1] - cy) < 1.0,
+        "{green:?}"
+    );
+}
+
 #[test]
 fn another_kits_ball_tells_the_frames_ball_size() {
     // The light-wood bench's frame, painted: one yellow ball, a pink foam ball of another kit
@@ -280,8 +310,10 @@ fn the_development_frames_hold_at_another_resolution() {
 /// third darker or brighter, blurred, JPEG-compressed, under a warmer or a colder light (red and
 /// blue gains, whites clipping), through another tone curve (gamma 0.8 and 1.25), paler
 /// (saturation × 0.8) and noisier (σ 4 levels a channel). A ratchet of the totals over these
-/// fifteen changes (90 balls), not the goal: 83 right, 3 reports that match no ball (81 before a
-/// frame noisier than σ 2.5 was smoothed by its 3×3 mean: the noisier one 3 → 5 right).
+/// fifteen changes (90 balls), not the goal: 84 right, 2 reports that match no ball (83 and 3
+/// before a ball of a class no shade of the table's reaches was judged apart from the table it
+/// was lifted off: the large green at gamma 1.25; 81 before a frame noisier than σ 2.5 was
+/// smoothed by its 3×3 mean: the noisier one 3 → 5 right).
 ///
 /// Over the first eleven (66 balls): 64 right and 2 reports. Before, 59: a joined region needed as
 /// much of its outline on its circle as a lifted piece (the cork's orange ball at other sizes,
@@ -295,11 +327,9 @@ fn the_development_frames_hold_at_another_resolution() {
 ///
 /// Left: the light-wood's yellow ball when brighter, paler or at gamma 0.8 (its light-wood strip
 /// joins it: no longer round, and not more saturated than the ball to lift it off); the cork's
-/// large green ball at gamma 1.25 (its fringe on the cork, yellow where green and orange blur
-/// together, joins it to the table) and at gamma 0.8 (elongated, its shaded side lost); the
-/// cork's orange ball after JPEG and noisier. The reports: the red link's tip when the
-/// light-wood frame is brighter or paler (its yellow ball lost, nothing tells the ball size), and
-/// an orange speck on it after JPEG.
+/// large green ball at gamma 0.8 (elongated, its shaded side lost); the cork's orange ball after
+/// JPEG and noisier. The reports: the red link's tip when the light-wood frame is brighter or
+/// paler (its yellow ball lost, nothing tells the ball size).
 #[test]
 #[ignore = "detects 30 frames (a few seconds in release, longer in a debug build)"]
 fn the_development_frames_hold_under_a_cameras_changes() {
@@ -427,8 +457,8 @@ fn the_development_frames_hold_under_a_cameras_changes() {
         total.wrong += score.wrong;
     }
     eprintln!("{total:?}");
-    assert!(total.right >= 83, "{total:?}");
-    assert!(total.wrong <= 3, "{total:?}");
+    assert!(total.right >= 84, "{total:?}");
+    assert!(total.wrong <= 2, "{total:?}");
 }
 
 /// A dark green ball lit from one side on a painted board: its lit half is green material, its
