@@ -13,7 +13,7 @@ use crate::detections::{Ball, Detections, RejectReason, Rejected};
 use crate::join::Piece;
 use crate::order::{Undecided, decide_by_order, recolor_by_order};
 use crate::region_color::{ColorVote, Frame, vote};
-use crate::regions::{Component, Mask, Moments, components, holes, runs_where};
+use crate::regions::{Component, Mask, Moments, Run, components, holes, runs_where};
 use crate::shape::{
     BallSize, could_be_touching_balls, could_hold_a_ball, edge_cut_ball, located_by_outline, pixels_of,
     region_ball, reject_wrong_size, rows_across, score, shape_failure, split_ball,
@@ -303,8 +303,17 @@ impl Detector {
             }
             return reject(why, &c.moments, rejected);
         }
-        // Holes (a highlight, a label) belong to the ball: fill them before measuring.
-        let holes = holes(&c.runs);
+        // Holes (a highlight, a label) belong to the ball: fill them before measuring. Not a
+        // stretch of a non-target's pixels: the region rings another kit's ball (its limb, where
+        // it blurs with the table, of the region's hue: a pink ball's red rim on cork).
+        let foreign = |x: u32, y: u32| {
+            let k = frame.class_at(&self.table, x, y);
+            k != 0 && !self.table.is_target(k as usize - 1)
+        };
+        let holes: Vec<Run> = holes(&c.runs)
+            .into_iter()
+            .filter(|r| 2 * (r.x0..r.x1).filter(|&x| foreign(x, r.y)).count() <= (r.x1 - r.x0) as usize)
+            .collect();
         let mut mask = Mask::of(c);
         mask.fill(&holes);
         // By runs: the sums are whole numbers, exact in any order.

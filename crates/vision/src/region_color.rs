@@ -46,6 +46,12 @@ impl Frame<'_> {
         let (r, g, b) = self.wb.apply(self.rgb[i], self.rgb[i + 1], self.rgb[i + 2]);
         [r, g, b]
     }
+
+    /// The class of pixel (`x`, `y`) as the classifying pass gives it (0 for none).
+    pub fn class_at(&self, table: &ClassTable, x: u32, y: u32) -> u8 {
+        let i = (y as usize * self.width + x as usize) * 3;
+        table.classify_raw(self.wb, [self.rgb[i], self.rgb[i + 1], self.rgb[i + 2]])
+    }
 }
 
 /// The vote of a region's pixels.

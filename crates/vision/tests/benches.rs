@@ -240,6 +240,36 @@ fn a_ball_no_shade_of_the_table_is_judged_apart_from_it() {
     );
 }
 
+/// A pink ball on cork, its dark limb between it and a ring where it blurs with the cork, red:
+/// the ring is no red ball (what it holds is the pink ball, not a highlight to fill), and the
+/// pink ball is no target.
+#[test]
+fn a_ring_around_another_ball_is_no_ball() {
+    const PINK: [u8; 3] = [180, 50, 100];
+    let mut img = Scene::new(640, 480).paint();
+    let (cx, cy, r) = (320.0, 240.0, 18.0);
+    for (x, y, p) in img.enumerate_pixels_mut() {
+        let d = (x as f64 - cx).hypot(y as f64 - cy);
+        if d <= r {
+            *p = Rgb(PINK);
+        } else if d <= r + 1.5 {
+            *p = Rgb([40, 30, 35]);
+        } else if d <= r + 4.5 {
+            *p = Rgb(RED);
+        }
+    }
+    let found = detector().detect(&img);
+    assert!(found.balls.is_empty(), "{:#?}", found.balls);
+    assert!(
+        found
+            .rejected
+            .iter()
+            .any(|r| matches!(r.why, hephaestus_vision::RejectReason::NotATarget { .. })),
+        "{:#?}",
+        found.rejected
+    );
+}
+
 #[test]
 fn another_kits_ball_tells_the_frames_ball_size() {
     // The light-wood bench's frame, painted: one yellow ball, a pink foam ball of another kit
