@@ -165,6 +165,25 @@ impl BallFilter {
         Ok(())
     }
 
+    /// Whether pixel (`u`, `v`) lies inside the region of interest (all of the frame when it has
+    /// none): by the even–odd rule.
+    pub fn in_roi(&self, (u, v): (f64, f64)) -> bool {
+        let roi = &self.roi;
+        if roi.is_empty() {
+            return true;
+        }
+        let mut inside = false;
+        let mut j = roi.len() - 1;
+        for i in 0..roi.len() {
+            let ([xi, yi], [xj, yj]) = (roi[i], roi[j]);
+            if (yi > v) != (yj > v) && u < (xj - xi) * (v - yi) / (yj - yi) + xi {
+                inside = !inside;
+            }
+            j = i;
+        }
+        inside
+    }
+
     /// The filter with its pixel figures for a frame `width` pixels wide. A wider frame than
     /// the reference is the same view at a higher resolution: radii scale with the width and
     /// the noise area with its square. A narrower frame keeps the reference figures: it is as

@@ -43,6 +43,10 @@ pub(crate) enum Pass {
 /// radius range's top is about twice a ball's), more than a sort ever has side by side.
 const CHEAP_TOO_LARGE: f64 = 3.0;
 
+/// The rows a region must have, as a share of the smallest ball's radius (see
+/// `Detector::cheap_rejection`): at least this many spanning this far.
+const ROWS_ACROSS: f64 = 1.6;
+
 /// Whether a region rejected for `why` is searched for balls lifted off it by saturation: a
 /// ball joined to a table of its hue makes a region too large or of no ball's shape (a strip
 /// of table beside it). A lifted piece is not lifted again.
@@ -245,7 +249,7 @@ impl Detector {
             }
             rejected.push(Rejected::of(color, c, m, why));
         };
-        if !self.in_roi(c.moments.centroid()) {
+        if !self.config.filter.in_roi(c.moments.centroid()) {
             return reject(RejectReason::OutsideRoi, &c.moments, rejected);
         }
         let mixed = pass == Pass::Whole && c.runs.iter().any(|r| r.class != c.class);
@@ -294,7 +298,7 @@ impl Detector {
                     reject(why, m, rejected);
                 }
             };
-        if let Some(why) = self.cheap_rejection(f, c) {
+        if let Some(why) = self.cheap_rejection(f, c, pass) {
             if matches!(why, RejectReason::TooLarge { .. }) {
                 return no_ball(why, &c.moments, balls, rejected);
             }
@@ -395,14 +399,20 @@ impl Detector {
         no_ball(why, &moments, balls, rejected);
     }
 
-    /// What rejects region `c` from its box and runs alone, before any mask is built: so that a
-    /// frame's clutter (cable pieces, a hand's speckles) costs a few comparisons per region. Far
-    /// beyond any group of touching balls; smaller than a ball even with its holes filled (they
-    /// cannot grow it beyond its box); too thin to hold the smallest ball.
-    pub(crate) fn cheap_rejection(&self, f: &BallFilter, c: &Component) -> Option<RejectReason> {
+    /// What rejects region `c` (judged in `pass`) from its box and runs alone, before any mask is
+    /// built: so that a frame's clutter (cable pieces, a hand's speckles) costs a few comparisons
+    /// per region. Far beyond any group of touching balls; smaller than a ball even with its holes
+    /// filled (they cannot grow it beyond its box); too thin to hold the smallest ball.
+    pub(crate) fn cheap_rejection(&self, f: &BallFilter, c: &Component, pass: Pass) -> Option<RejectReason> {
         let [r_min, r_max] = f.radius_px;
         let (min_area, max_area) = (PI * r_min * r_min, PI * r_max * r_max);
         let [bw, bh] = [c.bbox[2] as f64, c.bbox[3] as f64];
+        // The rows a ball's region has: 1.6·r of them spanning 1.6·r, which a disc a little above
+        // the floor has (from 1.13 of it) and a bracket's corner or a cable's bend at the floor
+        // does not. A region grown into its dark side beside a lit half is asked only for what a
+        // disc at the floor has: the square inscribed in it, √2·r rows spanning √2·r (the cork
+        // bench's small green ball, r 20 px at 1920, where the floor is 19.2).
+        let across = if pass == Pass::Grown { SQRT_2 } else { ROWS_ACROSS } * r_min;
         if c.moments.n > CHEAP_TOO_LARGE * max_area {
             Some(RejectReason::TooLarge {
                 area_px: c.moments.n,
@@ -418,12 +428,11 @@ impl Detector {
                 width_px: bw.min(bh),
                 min_px: 2.0 * r_min,
             })
-        } else if !could_hold_a_ball(&c.runs, SQRT_2 * r_min) {
-            // Its box is wide enough, its rows are not (a cable's bend, a hand's speckles). The
-            // square inscribed in the smallest ball's disc: √2·r rows of it span √2·r.
+        } else if !could_hold_a_ball(&c.runs, across) {
+            // Its box is wide enough, its rows are not (a cable's bend, a hand's speckles).
             Some(RejectReason::TooThin {
-                width_px: rows_across(&c.runs, SQRT_2 * r_min),
-                min_px: SQRT_2 * r_min,
+                width_px: rows_across(&c.runs, across),
+                min_px: across,
             })
         } else {
             None
@@ -453,7 +462,7 @@ impl Detector {
         for p in parts {
             if !(all_discs || p.round) {
                 rest.merge(&p.moments);
-            } else if !self.in_roi(p.center) {
+            } else if !self.config.filter.in_roi(p.center) {
                 rejected.push(Rejected::of(color, c, &p.moments, RejectReason::OutsideRoi));
             } else {
                 kept.push((p.center, p.radius));
@@ -573,24 +582,6 @@ impl Detector {
             }
         }
     }
-
-    fn in_roi(&self, (u, v): (f64, f64)) -> bool {
-        let roi = &self.config.filter.roi;
-        if roi.is_empty() {
-            return true;
-        }
-        // Even–odd rule.
-        let mut inside = false;
-        let mut j = roi.len() - 1;
-        for i in 0..roi.len() {
-            let ([xi, yi], [xj, yj]) = (roi[i], roi[j]);
-            if (yi > v) != (yj > v) && u < (xj - xi) * (v - yi) / (yj - yi) + xi {
-                inside = !inside;
-            }
-            j = i;
-        }
-        inside
-    }
 }
 
 #[cfg(test)]
@@ -620,19 +611,25 @@ mod tests {
     }
 
     #[test]
-    fn a_ball_at_the_smallest_radius_is_found() {
-        // 20 px at 1920 wide, where the radius range's floor is 19.2: 27 of its rows span 31 px,
-        // too few for a region 1.6·r_min across; 29 span the square inscribed in its disc.
+    fn a_ball_at_the_smallest_radius_lit_from_one_side_is_found() {
+        // 20 px at 1920 wide, where the radius range's floor is 19.2, its right half dark (below
+        // the value floor, of green's hue). Grown into that half, 27 of its rows span 31 px, too
+        // few for 1.6·r_min; 29 span the square inscribed in a disc at the floor.
         let mut img = Scene::new(1920, 1080).paint();
         let (cx, cy) = (900.0, 500.0);
         for (x, y, p) in img.enumerate_pixels_mut() {
             if (x as f64 - cx).hypot(y as f64 - cy) <= 20.0 {
-                *p = image::Rgb([230, 120, 30]);
+                *p = image::Rgb(if (x as f64) < cx {
+                    [40, 120, 70]
+                } else {
+                    [10, 23, 15]
+                });
             }
         }
         let found = Detector::new(VisionConfig::default()).unwrap().detect(&img);
         assert_eq!(found.balls.len(), 1, "{:#?}", found.rejected);
-        assert_eq!(found.balls[0].color, "orange");
+        assert_eq!(found.balls[0].color, "green");
+        assert!((found.balls[0].pixel[0] - cx).hypot(found.balls[0].pixel[1] - cy) < 2.0);
     }
 
     #[test]

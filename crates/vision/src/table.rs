@@ -67,7 +67,7 @@ impl Detector {
         // no ball after opening either: the table's grain and fringes, most of its parts.
         let hopeless = |p: &Component| {
             matches!(
-                self.cheap_rejection(frame.filter, p),
+                self.cheap_rejection(frame.filter, p, Pass::Lifted),
                 Some(RejectReason::TooSmall { .. } | RejectReason::TooThin { .. })
             )
         };
