@@ -69,15 +69,6 @@ fn grows(pass: Pass, why: &RejectReason) -> bool {
     matches!(pass, Pass::Whole | Pass::Class) && !matches!(why, RejectReason::TooLarge { .. })
 }
 
-/// The frame the detector sees: a noisy one ([`NOISY_SIGMA`]) smoothed by its 3×3 mean.
-fn quieted(rgb: &[u8], w: usize, h: usize) -> Cow<'_, [u8]> {
-    if noise_sigma(rgb, w, h) > NOISY_SIGMA {
-        Cow::Owned(mean3(rgb, w, h))
-    } else {
-        Cow::Borrowed(rgb)
-    }
-}
-
 /// A configured detector; build once, run on every frame.
 ///
 /// ```
@@ -109,6 +100,18 @@ impl Detector {
         let table = ClassTable::new(&config.classes)?;
         config.filter.check()?;
         Ok(Detector { config, table })
+    }
+
+    /// The frame as the detector classifies it: a noisy one ([`NOISY_SIGMA`]) smoothed by its
+    /// 3×3 mean; and its white balance.
+    fn prepared<'a>(&self, rgb: &'a [u8], w: usize, h: usize) -> (Cow<'a, [u8]>, WhiteBalanceGains) {
+        let rgb = if noise_sigma(rgb, w, h) > NOISY_SIGMA {
+            Cow::Owned(mean3(rgb, w, h))
+        } else {
+            Cow::Borrowed(rgb)
+        };
+        let wb = WhiteBalanceGains::estimate(&rgb, w, h, self.config.white_balance);
+        (rgb, wb)
     }
 
     /// The configuration it detects with.
@@ -160,8 +163,8 @@ impl Detector {
                 got: rgb.len(),
             });
         }
-        let rgb = &*quieted(rgb, w, h);
-        let wb = WhiteBalanceGains::estimate(rgb, w, h, self.config.white_balance);
+        let (rgb, wb) = self.prepared(rgb, w, h);
+        let rgb = &*rgb;
         let filter = self.config.filter.at_width(width);
         let runs = self.classify_runs(rgb, w, &wb);
         let (comps, noise_regions) = components(&runs, filter.noise_area_px.max(1), |a, b| {
@@ -206,8 +209,7 @@ impl Detector {
     /// none, `k` for `config().classes[k - 1]` (the masks a person tunes the bands by).
     pub fn labels(&self, image: &image::RgbImage) -> Vec<u8> {
         let (w, h) = (image.width() as usize, image.height() as usize);
-        let rgb = quieted(image.as_raw(), w, h);
-        let wb = WhiteBalanceGains::estimate(&rgb, w, h, self.config.white_balance);
+        let (rgb, wb) = self.prepared(image.as_raw(), w, h);
         rgb.chunks_exact(3)
             .map(|px| self.table.classify_raw(&wb, [px[0], px[1], px[2]]))
             .collect()

@@ -149,7 +149,7 @@ pub(crate) fn keeps_to_circles(piece: &Component, [r_min, r_max]: [f64; 2], on_c
 /// the way round it covers: a ball's, frayed where the table's fringe was opened off it (0.63 and
 /// 0.72 for the yellow ball on light wood), not a square's (about 0.4 of a square's outline lies
 /// within 8 % of one circle).
-pub(crate) const LIFTED_ON_CIRCLE: f64 = 0.6;
+const LIFTED_ON_CIRCLE: f64 = 0.6;
 const LIFTED_COVER: f64 = 0.6;
 
 /// A mean colour after white balance.
