@@ -340,13 +340,11 @@ impl Lanes {
     #[target_feature(enable = "avx2")]
     pub fn classify16(&self, block: &[u8; 48]) -> Option<[u8; 16]> {
         use std::arch::x86_64::*;
-        let mut out = [0u8; 16];
-        let mut any = false;
-        for half in 0..2 {
-            let mut kept = [0i32; 8];
+        // The classes of pixels 8·half to 8·half + 7 as 32-bit lanes, `None` when none is a
+        // candidate.
+        let half = |half: usize| -> Option<__m256i> {
             // SAFETY: two unaligned 16-byte loads inside the block's 48 bytes (at 24·half and
-            // 24·half + 8, ending by 48), loads of 16-byte arrays, an unaligned store of 8 × i32;
-            // AVX2 is enabled here.
+            // 24·half + 8, ending by 48), loads of 16-byte arrays; AVX2 is enabled here.
             unsafe {
                 let at = block.as_ptr().add(24 * half);
                 let (a, b) = (_mm_loadu_si128(at.cast()), _mm_loadu_si128(at.add(8).cast()));
@@ -409,9 +407,8 @@ impl Lanes {
                     ),
                 );
                 if _mm256_testz_si256(candidate, candidate) == 1 {
-                    continue;
+                    return None;
                 }
-                any = true;
                 let is_r = _mm256_cmpeq_epi32(max, r);
                 let is_g = _mm256_andnot_si256(is_r, _mm256_cmpeq_epi32(max, g));
                 let num = _mm256_blendv_epi8(
@@ -454,13 +451,29 @@ impl Lanes {
                 let dim = _mm256_cmpgt_epi32(value, max);
                 let pale = _mm256_cmpgt_epi32(_mm256_mullo_epi32(sat, max), _mm256_slli_epi32::<8>(chroma));
                 let fail = _mm256_or_si256(_mm256_or_si256(dim, pale), white);
-                _mm256_storeu_si256(kept.as_mut_ptr().cast(), _mm256_andnot_si256(fail, class));
+                Some(_mm256_andnot_si256(fail, class))
             }
-            for (o, c) in out[8 * half..8 * half + 8].iter_mut().zip(kept) {
-                *o = c as u8;
+        };
+        let (low, high) = match (half(0), half(1)) {
+            (None, None) => return None,
+            (low, high) => {
+                let zero = _mm256_setzero_si256();
+                (low.unwrap_or(zero), high.unwrap_or(zero))
             }
+        };
+        // Narrowed in registers (labels are below 256): the 16-bit packing interleaves the
+        // halves by 128-bit lane, the 64-bit permute puts them back in order.
+        let mut out = [0u8; 16];
+        // SAFETY: AVX2 is enabled here; an unaligned 16-byte store into `out`.
+        unsafe {
+            let words = _mm256_permute4x64_epi64::<0b11_01_10_00>(_mm256_packs_epi32(low, high));
+            let bytes = _mm_packus_epi16(
+                _mm256_castsi256_si128(words),
+                _mm256_extracti128_si256::<1>(words),
+            );
+            _mm_storeu_si128(out.as_mut_ptr().cast(), bytes);
         }
-        any.then_some(out)
+        Some(out)
     }
 }
 
