@@ -269,9 +269,15 @@ fn hue_bin(r: i32, g: i32, b: i32, max: i32, chroma: i32) -> usize {
         (r - g, 480)
     };
     // 0 ≤ numerator ≤ 720 · 255.
-    let numerator = (120 * num + sextant * chroma) as u64;
-    let bin = (numerator * RECIPROCALS[chroma as usize] as u64) >> 31;
-    (bin as usize).min(HUE_BINS - 1)
+    let numerator = (120 * num + sextant * chroma) as u32;
+    (quotient(numerator, chroma as u8) as usize).min(HUE_BINS - 1)
+}
+
+/// `⌊a / c⌋` for `a · c < 2³¹` by [`RECIPROCALS`], without a division (0 for `c` = 0): the
+/// classifying and the table's per-pixel work divides by a channel's value or chroma.
+#[inline(always)]
+pub(crate) fn quotient(a: u32, c: u8) -> u32 {
+    ((u64::from(a) * u64::from(RECIPROCALS[c as usize])) >> 31) as u32
 }
 
 /// `⌈2³¹ / c⌉` for each chroma `c` (0 for 0): `⌊a · ⌈2³¹/c⌉ / 2³¹⌋ = ⌊a / c⌋` exactly whenever
@@ -295,14 +301,19 @@ const RECIPROCALS: [u32; 256] = {
 /// by the gains' own `f32` arithmetic (the tables are built by it, see [`balance`]), the hue bin
 /// is one `f32` division of integers, exact (the true quotient `a/c` is an integer,
 /// representable, or at least `1/c ≥ 1/255` from one, far more than `f32`'s rounding below 720),
-/// and the class and its floors come from comparing the bin with the hue table's bands. Written
+/// and the class and its floors are looked up by the bin's segment of the hue table. Written
 /// with intrinsics because the compiler does not vectorise the three-way hue.
 #[cfg(target_arch = "x86_64")]
 pub(crate) struct Lanes {
     gains: [f32; 3],
-    /// The hue table as bands of bins of one class: first bin, last bin + 1, label, its
-    /// saturation and value floors.
-    bands: Vec<[i32; 5]>,
+    /// The bins where the hue table's class changes, ascending: a bin's segment is the number
+    /// of them at or below it.
+    edges: Vec<i32>,
+    /// Per segment (two vectors of eight): its class label, and that class's saturation and
+    /// value floors.
+    labels: [[i32; 8]; 2],
+    sat_floors: [[i32; 8]; 2],
+    value_floors: [[i32; 8]; 2],
     /// The lowest floors of all classes (see [`ClassTable`]).
     min_sat_q8: i32,
     min_value: i32,
@@ -310,27 +321,34 @@ pub(crate) struct Lanes {
 
 #[cfg(target_arch = "x86_64")]
 impl Lanes {
-    /// Past this many bands, comparing with each costs more than looking each pixel up.
-    const MAX_BANDS: usize = 16;
+    /// The segments two 8-lane permutes look up.
+    const MAX_SEGMENTS: usize = 16;
 
-    /// The lanes for `table` under `wb`; `None` for a table of more than [`Self::MAX_BANDS`]
-    /// bands, which is classified one pixel at a time.
+    /// The lanes for `table` under `wb`; `None` for a hue table of more than
+    /// [`Self::MAX_SEGMENTS`] runs of one class, which is classified one pixel at a time.
     pub fn new(table: &ClassTable, wb: &WhiteBalanceGains) -> Option<Self> {
-        let mut bands = Vec::new();
-        let mut bin = 0;
-        while bin < HUE_BINS {
-            let (first, label) = (bin, table.hue_class[bin]);
-            while bin < HUE_BINS && table.hue_class[bin] == label {
-                bin += 1;
-            }
-            if label != 0 {
-                let floors = (table.sat_floor[label as usize], table.value_floor[label as usize]);
-                bands.push([first as i32, bin as i32, label, floors.0, floors.1]);
-            }
+        let edges: Vec<i32> = (1..HUE_BINS)
+            .filter(|&bin| table.hue_class[bin] != table.hue_class[bin - 1])
+            .map(|bin| bin as i32)
+            .collect();
+        if edges.len() >= Self::MAX_SEGMENTS {
+            return None;
         }
-        (bands.len() <= Self::MAX_BANDS).then(|| Lanes {
+        let (mut labels, mut sat_floors, mut value_floors) = ([[0; 8]; 2], [[0; 8]; 2], [[0; 8]; 2]);
+        let starts = std::iter::once(0).chain(edges.iter().map(|&e| e as usize));
+        for (segment, start) in starts.enumerate() {
+            let label = table.hue_class[start];
+            let (half, lane) = (segment / 8, segment % 8);
+            labels[half][lane] = label;
+            sat_floors[half][lane] = table.sat_floor[label as usize];
+            value_floors[half][lane] = table.value_floor[label as usize];
+        }
+        Some(Lanes {
             gains: wb.gains32(),
-            bands,
+            edges,
+            labels,
+            sat_floors,
+            value_floors,
             min_sat_q8: table.min_sat_q8,
             min_value: table.min_value,
         })
@@ -344,7 +362,7 @@ impl Lanes {
         // candidate.
         let half = |half: usize| -> Option<__m256i> {
             // SAFETY: two unaligned 16-byte loads inside the block's 48 bytes (at 24·half and
-            // 24·half + 8, ending by 48), loads of 16-byte arrays; AVX2 is enabled here.
+            // 24·half + 8, ending by 48), loads of 16-byte arrays and of the 8 × i32 tables; AVX2 is enabled here.
             unsafe {
                 let at = block.as_ptr().add(24 * half);
                 let (a, b) = (_mm_loadu_si128(at.cast()), _mm_loadu_si128(at.add(8).cast()));
@@ -433,21 +451,25 @@ impl Lanes {
                     _mm256_cvttps_epi32(quotient),
                     _mm256_set1_epi32(HUE_BINS as i32 - 1),
                 );
-                // The bin's band: its label and floors (no band: label 0, whose pixels stay 0).
-                let (mut class, mut sat, mut value) = (
-                    _mm256_setzero_si256(),
-                    _mm256_setzero_si256(),
-                    _mm256_setzero_si256(),
+                // The bin's segment (each edge at or below it adds one), then its label and
+                // floors by two permutes of eight (a segment of no class has label 0, which stays 0).
+                let segment = self.edges.iter().fold(_mm256_setzero_si256(), |n, &edge| {
+                    _mm256_sub_epi32(n, _mm256_cmpgt_epi32(bin, _mm256_set1_epi32(edge - 1)))
+                });
+                let upper = _mm256_cmpgt_epi32(segment, _mm256_set1_epi32(7));
+                let lookup = |table: &[[i32; 8]; 2]| {
+                    let [low, high] = table.map(|t| _mm256_loadu_si256(t.as_ptr().cast()));
+                    _mm256_blendv_epi8(
+                        _mm256_permutevar8x32_epi32(low, segment),
+                        _mm256_permutevar8x32_epi32(high, segment),
+                        upper,
+                    )
+                };
+                let (class, sat, value) = (
+                    lookup(&self.labels),
+                    lookup(&self.sat_floors),
+                    lookup(&self.value_floors),
                 );
-                for &[first, end, label, band_sat, band_value] in &self.bands {
-                    let inside = _mm256_andnot_si256(
-                        _mm256_cmpgt_epi32(_mm256_set1_epi32(first), bin),
-                        _mm256_cmpgt_epi32(_mm256_set1_epi32(end), bin),
-                    );
-                    class = _mm256_or_si256(class, _mm256_and_si256(inside, _mm256_set1_epi32(label)));
-                    sat = _mm256_or_si256(sat, _mm256_and_si256(inside, _mm256_set1_epi32(band_sat)));
-                    value = _mm256_or_si256(value, _mm256_and_si256(inside, _mm256_set1_epi32(band_value)));
-                }
                 let dim = _mm256_cmpgt_epi32(value, max);
                 let pale = _mm256_cmpgt_epi32(_mm256_mullo_epi32(sat, max), _mm256_slli_epi32::<8>(chroma));
                 let fail = _mm256_or_si256(_mm256_or_si256(dim, pale), white);
@@ -605,6 +627,43 @@ mod tests {
             let bytes: Vec<u8> = block.iter().flatten().copied().collect();
             let bytes: &[u8; 48] = bytes.as_slice().try_into().expect("16 pixels");
             let lanes = Lanes::new(&table, &wb).expect("the default classes' bands");
+            // SAFETY: AVX2 was checked above.
+            let lanes = unsafe { lanes.classify16(bytes) }.unwrap_or([0; 16]);
+            let scalar: Vec<u8> = block.iter().map(|&p| table.classify_raw(&wb, p)).collect();
+            prop_assert_eq!(lanes.to_vec(), scalar);
+        }
+
+        /// Tables of up to seven classes with gaps between them (up to 15 segments, past the
+        /// first permute's eight), their floors at random.
+        #[test]
+        fn lanes_classify_any_table_as_the_scalar_pass(
+            block in prop::collection::vec(pixel(), 16),
+            cuts in prop::collection::btree_set(1u32..719, 2..15),
+            turn in 0u32..720,
+            floors in prop::collection::vec((0.0f64..0.6, 0.0f64..0.5), 7),
+        ) {
+            if !std::arch::is_x86_feature_detected!("avx2") {
+                return Ok(());
+            }
+            // Consecutive cuts bound a class's band (from `turn` on, so one band may wrap).
+            let cuts: Vec<f64> = cuts.iter().map(|&c| f64::from((c + turn) % 720) / 2.0).collect();
+            let classes: Vec<ColorClass> = cuts
+                .chunks_exact(2)
+                .zip(&floors)
+                .enumerate()
+                .map(|(i, (band, &(min_saturation, min_value)))| ColorClass {
+                    name: format!("class{i}").into(),
+                    hue_deg: [band[0], band[1]],
+                    min_saturation,
+                    min_value,
+                    target: true,
+                })
+                .collect();
+            let table = ClassTable::new(&classes).expect("disjoint bands");
+            let wb = WhiteBalanceGains::from_gains([1.0; 3]);
+            let bytes: Vec<u8> = block.iter().flatten().copied().collect();
+            let bytes: &[u8; 48] = bytes.as_slice().try_into().expect("16 pixels");
+            let lanes = Lanes::new(&table, &wb).expect("at most 15 edges");
             // SAFETY: AVX2 was checked above.
             let lanes = unsafe { lanes.classify16(bytes) }.unwrap_or([0; 16]);
             let scalar: Vec<u8> = block.iter().map(|&p| table.classify_raw(&wb, p)).collect();

@@ -2,6 +2,7 @@
 //! region of a ball's colour, too large or of no ball's shape; the balls are its more saturated
 //! pixels.
 
+use crate::color::quotient;
 use crate::detect::{Detector, Pass};
 use crate::detections::{Ball, RejectReason, Rejected};
 use crate::join::Piece;
@@ -195,10 +196,9 @@ const SHADOW_HUE_DEG: f64 = 6.0;
 
 /// The saturation of a (balanced) pixel in `bins` bins of 0–1.
 fn saturation_bin([r, g, b]: [u8; 3], bins: usize) -> usize {
-    let (max, min) = (r.max(g).max(b) as usize, r.min(g).min(b) as usize);
-    ((max - min) * bins)
-        .checked_div(max)
-        .map_or(0, |k| k.min(bins - 1))
+    let (max, min) = (r.max(g).max(b), r.min(g).min(b));
+    // (max − min)·bins · max < 2³¹ for bins up to 33 000: `quotient` is exact.
+    (quotient(u32::from(max - min) * bins as u32, max) as usize).min(bins - 1)
 }
 
 /// Whether a (balanced) pixel's saturation bin (of `bins`) is `t` or above: the same as
@@ -243,6 +243,18 @@ mod tests {
                     let rgb = [max, min + (max - min) / 2, min];
                     assert_eq!(saturated(rgb, t, 64), saturation_bin(rgb, 64) >= t, "{rgb:?} {t}");
                 }
+            }
+        }
+    }
+
+    #[test]
+    fn the_saturation_bin_is_the_exact_quotient() {
+        for max in 0..=255u8 {
+            for min in 0..=max {
+                let exact = (usize::from(max - min) * 64)
+                    .checked_div(usize::from(max))
+                    .map_or(0, |k| k.min(63));
+                assert_eq!(saturation_bin([min, max, min], 64), exact, "{max} {min}");
             }
         }
     }
