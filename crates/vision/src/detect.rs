@@ -501,7 +501,7 @@ impl Detector {
             kept.iter()
                 .all(|&((cx, cy), r)| (fx - cx).powi(2) + (fy - cy).powi(2) > (r + 1.0).powi(2))
         };
-        let runs = runs_where(&c.runs, outside);
+        let runs = runs_where(&c.runs, |r| (r.x0..r.x1).map(move |x| outside(x, r.y)));
         let noise = frame.filter.noise_area_px.max(1);
         for part in components(&runs, noise, |a, b| self.table.joinable(a, b)).0 {
             if Piece::may_be(&part, None, frame.filter.radius_px) {

@@ -8,6 +8,7 @@ use serde::Serialize;
 
 use crate::ball_color::BallColor;
 use crate::color::ClassTable;
+use crate::regions::Run;
 use crate::white_balance::{CLIPPED, WhiteBalanceGains};
 
 /// How much of a region's colour speaks for one class.
@@ -45,6 +46,17 @@ impl Frame<'_> {
         let i = (y as usize * self.width + x as usize) * 3;
         let (r, g, b) = self.wb.apply(self.rgb[i], self.rgb[i + 1], self.rgb[i + 2]);
         [r, g, b]
+    }
+
+    /// The pixels of run `r` after white balance, in order (read as one slice of the frame: a
+    /// table's runs are hundreds of thousands of pixels).
+    pub fn balanced_run(&self, r: Run) -> impl Iterator<Item = [u8; 3]> + '_ {
+        let start = (r.y as usize * self.width + r.x0 as usize) * 3;
+        let end = start + (r.x1 - r.x0) as usize * 3;
+        self.rgb[start..end].chunks_exact(3).map(|p| {
+            let (r, g, b) = self.wb.apply(p[0], p[1], p[2]);
+            [r, g, b]
+        })
     }
 
     /// The class of pixel (`x`, `y`) as the classifying pass gives it (0 for none).

@@ -202,20 +202,36 @@ pub fn components(runs: &[Run], min_area: u32, joinable: impl Fn(u8, u8) -> bool
     (kept, noise)
 }
 
-/// The pixels of `runs` where `keep` holds, as runs (each keeps its row and class).
-pub fn runs_where(runs: &[Run], keep: impl Fn(u32, u32) -> bool) -> Vec<Run> {
+/// The pixels of `runs` where `keep` holds, as runs (each keeps its row and class): `keep(run)`
+/// answers for the run's pixels in order.
+pub fn runs_where<I: Iterator<Item = bool>>(runs: &[Run], keep: impl Fn(Run) -> I) -> Vec<Run> {
     let mut out = Vec::new();
     for r in runs {
-        let mut start = None;
-        for x in r.x0..=r.x1 {
-            match (x < r.x1 && keep(x, r.y), start) {
-                (true, None) => start = Some(x),
-                (false, Some(x0)) => {
-                    out.push(Run { x0, x1: x, ..*r });
-                    start = None;
-                }
-                _ => {}
+        // The answers are gathered 64 to a word and only its changes visited: on a noisy table
+        // they flip from pixel to pixel, where a branch on each would often be mispredicted.
+        let mut answers = keep(*r);
+        let mut open: Option<u32> = None;
+        let mut x = r.x0;
+        while x < r.x1 {
+            let n = (r.x1 - x).min(64);
+            let mut bits = 0u64;
+            for (i, k) in answers.by_ref().take(n as usize).enumerate() {
+                bits |= u64::from(k) << i;
             }
+            let within = u64::MAX >> (64 - n);
+            let mut change = (bits ^ ((bits << 1) | u64::from(open.is_some()))) & within;
+            while change != 0 {
+                let at = x + change.trailing_zeros();
+                change &= change - 1;
+                match open.take() {
+                    None => open = Some(at),
+                    Some(x0) => out.push(Run { x0, x1: at, ..*r }),
+                }
+            }
+            x += n;
+        }
+        if let Some(x0) = open {
+            out.push(Run { x0, x1: r.x1, ..*r });
         }
     }
     out
@@ -512,6 +528,29 @@ mod tests {
     }
 
     proptest! {
+        /// Runs up to 200 wide (past a word of answers), answers at random.
+        #[test]
+        fn runs_where_keeps_exactly_the_pixels_kept(
+            spans in prop::collection::vec((0u32..9, 1u32..200), 1..6),
+            seed in any::<u64>(),
+        ) {
+            let runs: Vec<Run> = spans
+                .iter()
+                .enumerate()
+                .map(|(y, &(x0, n))| Run { y: y as u32, x0, x1: x0 + n, class: 2 })
+                .collect();
+            // A fixed pseudo-random answer per pixel.
+            let keep = |x: u32, y: u32| (seed ^ u64::from(x * 31 + y * 977)).wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 62 != 0;
+            let kept = runs_where(&runs, |r| (r.x0..r.x1).map(move |x| keep(x, r.y)));
+            let pixels: Vec<(u32, u32)> = kept.iter().flat_map(|r| (r.x0..r.x1).map(move |x| (x, r.y))).collect();
+            let expected: Vec<(u32, u32)> =
+                runs.iter().flat_map(|r| (r.x0..r.x1).map(move |x| (x, r.y))).filter(|&(x, y)| keep(x, y)).collect();
+            prop_assert_eq!(pixels, expected);
+            // Maximal: no two kept runs of a row touch.
+            prop_assert!(kept.windows(2).all(|p| p[0].y != p[1].y || p[0].x1 < p[1].x0));
+            prop_assert!(kept.iter().all(|r| r.class == 2 && r.x0 < r.x1));
+        }
+
         #[test]
         fn components_match_flood_fill(img in prop::collection::vec(0u8..3, 12 * 9)) {
             let (comps, noise) = components(&runs_of(&img, 12), 1, |_, _| true);

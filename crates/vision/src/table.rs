@@ -30,13 +30,23 @@ impl Detector {
         // tables hold no ball: the decision costs a quarter of a pass).
         let mut hist = [0u64; BINS];
         let mut colour = [[0u64; 3]; BINS];
-        for (x, y) in pixels_of(&c.runs).step_by(SAMPLE) {
-            let rgb = frame.balanced(x, y);
-            let k = saturation_bin(rgb, BINS);
-            hist[k] += 1;
-            for (sum, v) in colour[k].iter_mut().zip(rgb) {
-                *sum += u64::from(v);
+        // Every `SAMPLE`-th pixel of the region in order: `skip` is how far into the next run
+        // the next sample lies.
+        let mut skip = 0;
+        for r in &c.runs {
+            let n = (r.x1 - r.x0) as usize;
+            for rgb in frame.balanced_run(*r).skip(skip).step_by(SAMPLE) {
+                let k = saturation_bin(rgb, BINS);
+                hist[k] += 1;
+                for (sum, v) in colour[k].iter_mut().zip(rgb) {
+                    *sum += u64::from(v);
+                }
             }
+            skip = if skip >= n {
+                skip - n
+            } else {
+                (SAMPLE - (n - skip) % SAMPLE) % SAMPLE
+            };
         }
         let Some(t) = otsu(&hist) else { return false };
         let (below, above): (u64, u64) = (hist[..t].iter().sum(), hist[t..].iter().sum());
@@ -59,7 +69,9 @@ impl Detector {
             below,
         );
         // The lifted pixels, every one, as runs.
-        let runs = runs_where(&c.runs, |x, y| saturated(frame.balanced(x, y), t, BINS));
+        let runs = runs_where(&c.runs, |r| {
+            frame.balanced_run(r).map(|rgb| saturated(rgb, t, BINS))
+        });
         let noise = frame.filter.noise_area_px.max(1);
         let r_min = frame.filter.radius_px[0];
         let before = balls.len();
@@ -206,7 +218,8 @@ fn saturation_bin([r, g, b]: [u8; 3], bins: usize) -> usize {
 /// table).
 fn saturated([r, g, b]: [u8; 3], t: usize, bins: usize) -> bool {
     let (max, min) = (r.max(g).max(b) as usize, r.min(g).min(b) as usize);
-    max > 0 && (max - min) * bins >= t * max
+    // `&`, not `&&`: no branch (see `runs_where`).
+    (max > 0) & ((max - min) * bins >= t * max)
 }
 
 /// Otsu's threshold of a histogram: the bin that starts the upper of the two classes whose
