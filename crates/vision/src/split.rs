@@ -43,30 +43,16 @@ const BAR_NECK: f64 = 0.8;
 pub fn distance_squared(mask: &Mask) -> Vec<u32> {
     let (w, h) = (mask.width, mask.height);
     let inf = u32::try_from(w * w + h * h + 1).unwrap_or(u32::MAX);
-    // Down the columns, a binary image needs no parabolas: the distance to the nearest
-    // background pixel above or below, by one scan each way (a row at a time, every column's
-    // count carried along, so memory is read in order).
-    let none = (w + h) as u32;
-    let mut down = vec![0u32; w * h];
-    let mut run = vec![none; w];
-    for y in 0..h {
-        let (row, out) = (&mask.data[y * w..(y + 1) * w], &mut down[y * w..(y + 1) * w]);
-        for ((r, o), &set) in run.iter_mut().zip(out.iter_mut()).zip(row) {
-            *r = (*r + 1).min(none) * set as u32;
-            *o = *r;
-        }
-    }
-    run.fill(none);
-    // The upward scan writes its result over the downward one's.
-    let mut d = down;
-    for y in (0..h).rev() {
-        let (row, out) = (&mask.data[y * w..(y + 1) * w], &mut d[y * w..(y + 1) * w]);
-        for ((r, o), &set) in run.iter_mut().zip(out.iter_mut()).zip(row) {
-            *r = (*r + 1).min(none) * set as u32;
-            let v = (*o).min(*r);
-            *o = if v >= none { inf } else { v * v };
-        }
-    }
+    let mut d: Vec<u32> = column_distances(mask)
+        .into_iter()
+        .map(|v| {
+            if v == NO_BACKGROUND {
+                inf
+            } else {
+                (v as u32) * (v as u32)
+            }
+        })
+        .collect();
     // Along the rows, the lower envelope of the columns' parabolas: for each stretch of
     // foreground alone, with the background pixel at either end. A parabola beyond that pixel
     // (of height 0 there) can never be lower inside the stretch, so the cost follows the region's
@@ -94,19 +80,99 @@ pub fn distance_squared(mask: &Mask) -> Vec<u32> {
     d
 }
 
+/// The largest `limit` [`distance_squared_within`] takes (a disc of radius 127 px): its sums
+/// stay inside 16 bits.
+pub const WITHIN_MAX: i16 = 127 * 127;
+
+/// The squared distance to the nearest background pixel where it is at most `limit` (at most
+/// [`WITHIN_MAX`], to which a larger one is lowered), exactly as [`distance_squared`] gives it,
+/// and a value above `limit` elsewhere: all that a test against a disc of radius √`limit` (an
+/// opening, a closing) needs; a mask with no background is beyond every limit. Along a row only
+/// the columns within √`limit` can be that near, so each pixel takes the least of those few, in
+/// 16-bit loops the compiler vectorises, where the lower envelope walks every stretch.
+pub fn distance_squared_within(mask: &Mask, limit: u32) -> Vec<i16> {
+    let w = mask.width.max(1);
+    let limit = limit.min(WITHIN_MAX as u32) as i16;
+    let beyond = limit + 1;
+    // A column distance of 256 or more is beyond any limit: squared after that cap, in 16 bits.
+    let mut columns = column_distances(mask);
+    for v in &mut columns {
+        let near = i32::from((*v).min(255));
+        *v = (near * near).min(i32::from(beyond)) as i16;
+    }
+    let reach = (limit.isqrt() as usize).min(w - 1);
+    let mut d = columns.clone();
+    for (row, out) in columns.chunks_exact(w).zip(d.chunks_exact_mut(w)) {
+        for dx in 1..=reach {
+            let far = (dx * dx) as i16;
+            // Column x + dx seen from x, and x from x + dx.
+            lower(&mut out[..w - dx], &row[dx..], far);
+            lower(&mut out[dx..], &row[..w - dx], far);
+        }
+    }
+    d
+}
+
+/// `out` lowered to `from` + `far` where that is less (out of line, as [`nearer`], so that it is
+/// always vectorised).
+#[inline(never)]
+fn lower(out: &mut [i16], from: &[i16], far: i16) {
+    for (o, &f) in out.iter_mut().zip(from) {
+        *o = (*o).min(f + far);
+    }
+}
+
+/// A column distance: no background pixel in the column (or none nearer than 32 767 px).
+const NO_BACKGROUND: i16 = i16::MAX;
+
+/// Down the columns, a binary image needs no parabolas: each pixel's distance (in pixels) to the
+/// nearest background pixel above or below it, by one scan each way (a row at a time, every
+/// column's count carried along, so memory is read in order), in signed 16 bits, which the
+/// compiler vectorises eight to a register even without SSE4.1's unsigned minimum;
+/// [`NO_BACKGROUND`] where its column has none.
+fn column_distances(mask: &Mask) -> Vec<i16> {
+    let w = mask.width.max(1);
+    let mut d = vec![NO_BACKGROUND; mask.data.len()];
+    let mut run = vec![NO_BACKGROUND; w];
+    for (row, out) in mask.data.chunks_exact(w).zip(d.chunks_exact_mut(w)) {
+        nearer(&mut run, row, out);
+    }
+    run.fill(NO_BACKGROUND);
+    for (row, out) in mask.data.chunks_exact(w).zip(d.chunks_exact_mut(w)).rev() {
+        nearer(&mut run, row, out);
+    }
+    d
+}
+
+/// One row of a column scan: each column's count since its last background pixel (`run`)
+/// carried into `row`, and `out` lowered to it. Without a branch (an unset pixel clears the
+/// count by a multiply), and out of line: inlined into the upward scan's reversed row loop, the
+/// compiler no longer vectorises it, which costs six times as much.
+#[inline(never)]
+fn nearer(run: &mut [i16], row: &[bool], out: &mut [i16]) {
+    for ((r, o), &set) in run.iter_mut().zip(out.iter_mut()).zip(row) {
+        *r = ((*r).min(NO_BACKGROUND - 1) + 1) * i16::from(set);
+        *o = (*o).min(*r);
+    }
+}
+
 /// `mask` opened by a disc of `radius`: eroded, then grown back. Anything thinner than the disc
 /// (noise speckles fraying an edge, a thread-thin bridge) is gone; a ball keeps its outline.
 pub fn opened(mask: &Mask, radius: f64) -> Mask {
-    let r2 = radius * radius;
-    let eroded: Vec<bool> = distance_squared(mask).iter().map(|&d| d as f64 > r2).collect();
+    // Whole pixels squared: within the disc is at most ⌊r²⌋.
+    let r2 = ((radius * radius) as u32).min(WITHIN_MAX as u32) as i16;
+    let eroded: Vec<bool> = distance_squared_within(mask, r2 as u32)
+        .iter()
+        .map(|&d| d > r2)
+        .collect();
     let outside = Mask {
         data: eroded.iter().map(|&e| !e).collect(),
         ..mask.clone()
     };
-    let reach = distance_squared(&outside);
+    let reach = distance_squared_within(&outside, r2 as u32);
     Mask {
         data: (0..mask.data.len())
-            .map(|k| mask.data[k] && (eroded[k] || reach[k] as f64 <= r2))
+            .map(|k| mask.data[k] && (eroded[k] || reach[k] <= r2))
             .collect(),
         ..mask.clone()
     }
@@ -448,6 +514,28 @@ mod tests {
                     .map(|j| ((i % w) as f64 - (j % w) as f64).powi(2) + ((i / w) as f64 - (j / w) as f64).powi(2))
                     .fold(f64::INFINITY, f64::min);
                 prop_assert_eq!(d[i] as f64, if data[i] { brute } else { 0.0 });
+            }
+        }
+
+        /// Masks with and without background (no border), mostly set, any limit.
+        #[test]
+        fn the_distance_within_a_limit_is_the_distance_there(
+            (w, data) in (1usize..20, 1usize..14).prop_flat_map(|(w, h)| {
+                (Just(w), prop::collection::vec(prop::bool::weighted(0.85), w * h))
+            }),
+            limit in 0u32..60,
+        ) {
+            let mask = Mask { width: w, height: data.len() / w, origin: (0, 0), data };
+            let (full, within) = (distance_squared(&mask), distance_squared_within(&mask, limit));
+            // No background at all: beyond any limit here, beyond the mask's distances there.
+            let none = (w * w + mask.height * mask.height + 1) as u32;
+            for (i, (&d, &near)) in full.iter().zip(&within).enumerate() {
+                let near = near as u32;
+                if d <= limit && d != none {
+                    prop_assert_eq!(near, d, "pixel {}", i);
+                } else {
+                    prop_assert!(near > limit, "pixel {}: {} within {} where the distance is {}", i, near, limit, d);
+                }
             }
         }
     }
