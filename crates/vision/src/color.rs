@@ -293,27 +293,28 @@ const RECIPROCALS: [u32; 256] = {
     t
 };
 
-/// The exact classification ([`ClassTable::classify_raw`]) of a block's pixels eight at a time
-/// in AVX2 lanes, for every block of the frame: half a block too dark or gray for any class
-/// (most of a board) is left after its brightness and chroma, and where clutter makes every
-/// pixel a candidate (a cork table lies in the warm bands) one pixel at a time would cost several
-/// times as much. Nothing is looked up: the channels are deinterleaved by byte shuffles, balanced
-/// by the gains' own `f32` arithmetic (the tables are built by it, see [`balance`]), the hue bin
-/// is one `f32` division of integers, exact (the true quotient `a/c` is an integer,
-/// representable, or at least `1/c ≥ 1/255` from one, far more than `f32`'s rounding below 720),
-/// and the class and its floors are looked up by the bin's segment of the hue table. Written
-/// with intrinsics because the compiler does not vectorise the three-way hue.
+/// The exact classification ([`ClassTable::classify_raw`]) of a block's 16 pixels in AVX2
+/// lanes, for every block of the frame: half a block too dark or gray for any class (most of a
+/// board) is left after its brightness and chroma, and where clutter makes every pixel a
+/// candidate (a cork table lies in the warm bands) one pixel at a time would cost several times
+/// as much. Nothing is looked up in memory: the channels are deinterleaved by byte shuffles and
+/// balanced by the gains' own `f32` arithmetic (the tables are built by it, see [`balance`]),
+/// eight pixels to a vector of 32-bit lanes; the hue and the floors' tests then take all 16 in
+/// 16-bit lanes. The hue bin is the sextant's plus one `f32` division of integers, floored, which
+/// is exact (the true quotient `a/c` of `|a| ≤ 120·255` is an integer, representable, or at least
+/// `1/c ≥ 1/255` from one, far more than `f32`'s rounding below 120), and the class and its floors
+/// are looked up by the bin's segment of the hue table in byte shuffles. Written with intrinsics
+/// because the compiler does not vectorise the three-way hue.
 #[cfg(target_arch = "x86_64")]
 pub(crate) struct Lanes {
     gains: [f32; 3],
     /// The bins where the hue table's class changes, ascending: a bin's segment is the number
     /// of them at or below it.
-    edges: Vec<i32>,
-    /// Per segment (two vectors of eight): its class label, and that class's saturation and
-    /// value floors.
-    labels: [[i32; 8]; 2],
-    sat_floors: [[i32; 8]; 2],
-    value_floors: [[i32; 8]; 2],
+    edges: Vec<i16>,
+    /// Per segment: its class label, and that class's saturation (×256) and value floors.
+    labels: [u8; 16],
+    sat_floors: [u8; 16],
+    value_floors: [u8; 16],
     /// The lowest floors of all classes (see [`ClassTable`]).
     min_sat_q8: i32,
     min_value: i32,
@@ -321,31 +322,32 @@ pub(crate) struct Lanes {
 
 #[cfg(target_arch = "x86_64")]
 impl Lanes {
-    /// The segments two 8-lane permutes look up.
+    /// The segments a byte shuffle looks up.
     const MAX_SEGMENTS: usize = 16;
 
     /// The lanes for `table` under `wb`; `None` for a hue table of more than
-    /// [`Self::MAX_SEGMENTS`] runs of one class, which is classified one pixel at a time.
+    /// [`Self::MAX_SEGMENTS`] runs of one class or a saturation floor of 1 (256/256, past a
+    /// byte), which are classified one pixel at a time.
     pub fn new(table: &ClassTable, wb: &WhiteBalanceGains) -> Option<Self> {
-        let edges: Vec<i32> = (1..HUE_BINS)
+        let edges: Vec<usize> = (1..HUE_BINS)
             .filter(|&bin| table.hue_class[bin] != table.hue_class[bin - 1])
-            .map(|bin| bin as i32)
             .collect();
         if edges.len() >= Self::MAX_SEGMENTS {
             return None;
         }
-        let (mut labels, mut sat_floors, mut value_floors) = ([[0; 8]; 2], [[0; 8]; 2], [[0; 8]; 2]);
-        let starts = std::iter::once(0).chain(edges.iter().map(|&e| e as usize));
+        let (mut labels, mut sat_floors, mut value_floors) = ([0; 16], [0; 16], [0; 16]);
+        let starts = std::iter::once(0).chain(edges.iter().copied());
         for (segment, start) in starts.enumerate() {
             let label = table.hue_class[start];
-            let (half, lane) = (segment / 8, segment % 8);
-            labels[half][lane] = label;
-            sat_floors[half][lane] = table.sat_floor[label as usize];
-            value_floors[half][lane] = table.value_floor[label as usize];
+            if label != 0 {
+                labels[segment] = u8::try_from(label).ok()?;
+                sat_floors[segment] = u8::try_from(table.sat_floor[label as usize]).ok()?;
+                value_floors[segment] = u8::try_from(table.value_floor[label as usize]).ok()?;
+            }
         }
         Some(Lanes {
             gains: wb.gains32(),
-            edges,
+            edges: edges.iter().map(|&e| e as i16).collect(),
             labels,
             sat_floors,
             value_floors,
@@ -358,11 +360,11 @@ impl Lanes {
     #[target_feature(enable = "avx2")]
     pub fn classify16(&self, block: &[u8; 48]) -> Option<[u8; 16]> {
         use std::arch::x86_64::*;
-        // The classes of pixels 8·half to 8·half + 7 as 32-bit lanes, `None` when none is a
-        // candidate.
-        let half = |half: usize| -> Option<__m256i> {
+        // Pixels 8·half to 8·half + 7 balanced, in 32-bit lanes: [r, g, b, max, chroma, white
+        // (an over-exposed white's mask)], `None` when none is a candidate.
+        let half = |half: usize| -> Option<[__m256i; 6]> {
             // SAFETY: two unaligned 16-byte loads inside the block's 48 bytes (at 24·half and
-            // 24·half + 8, ending by 48), loads of 16-byte arrays and of the 8 × i32 tables; AVX2 is enabled here.
+            // 24·half + 8, ending by 48), loads of 16-byte arrays; AVX2 is enabled here.
             unsafe {
                 let at = block.as_ptr().add(24 * half);
                 let (a, b) = (_mm_loadu_si128(at.cast()), _mm_loadu_si128(at.add(8).cast()));
@@ -424,77 +426,88 @@ impl Lanes {
                         ),
                     ),
                 );
-                if _mm256_testz_si256(candidate, candidate) == 1 {
-                    return None;
-                }
-                let is_r = _mm256_cmpeq_epi32(max, r);
-                let is_g = _mm256_andnot_si256(is_r, _mm256_cmpeq_epi32(max, g));
-                let num = _mm256_blendv_epi8(
-                    _mm256_blendv_epi8(_mm256_sub_epi32(r, g), _mm256_sub_epi32(b, r), is_g),
-                    _mm256_sub_epi32(g, b),
-                    is_r,
-                );
-                let sextant = _mm256_blendv_epi8(
-                    _mm256_blendv_epi8(_mm256_set1_epi32(480), _mm256_set1_epi32(240), is_g),
-                    _mm256_and_si256(_mm256_cmpgt_epi32(b, g), _mm256_set1_epi32(720)),
-                    is_r,
-                );
-                let numerator = _mm256_add_epi32(
-                    _mm256_mullo_epi32(num, _mm256_set1_epi32(120)),
-                    _mm256_mullo_epi32(sextant, chroma),
-                );
-                let quotient = _mm256_div_ps(
-                    _mm256_cvtepi32_ps(numerator),
-                    _mm256_cvtepi32_ps(_mm256_max_epi32(chroma, _mm256_set1_epi32(1))),
-                );
-                let bin = _mm256_min_epi32(
-                    _mm256_cvttps_epi32(quotient),
-                    _mm256_set1_epi32(HUE_BINS as i32 - 1),
-                );
-                // The bin's segment (each edge at or below it adds one), then its label and
-                // floors by two permutes of eight (a segment of no class has label 0, which stays 0).
-                let segment = self.edges.iter().fold(_mm256_setzero_si256(), |n, &edge| {
-                    _mm256_sub_epi32(n, _mm256_cmpgt_epi32(bin, _mm256_set1_epi32(edge - 1)))
-                });
-                let upper = _mm256_cmpgt_epi32(segment, _mm256_set1_epi32(7));
-                let lookup = |table: &[[i32; 8]; 2]| {
-                    let [low, high] = table.map(|t| _mm256_loadu_si256(t.as_ptr().cast()));
-                    _mm256_blendv_epi8(
-                        _mm256_permutevar8x32_epi32(low, segment),
-                        _mm256_permutevar8x32_epi32(high, segment),
-                        upper,
-                    )
-                };
-                let (class, sat, value) = (
-                    lookup(&self.labels),
-                    lookup(&self.sat_floors),
-                    lookup(&self.value_floors),
-                );
-                let dim = _mm256_cmpgt_epi32(value, max);
-                let pale = _mm256_cmpgt_epi32(_mm256_mullo_epi32(sat, max), _mm256_slli_epi32::<8>(chroma));
-                let fail = _mm256_or_si256(_mm256_or_si256(dim, pale), white);
-                Some(_mm256_andnot_si256(fail, class))
+                (_mm256_testz_si256(candidate, candidate) == 0).then_some([r, g, b, max, chroma, white])
             }
         };
         let (low, high) = match (half(0), half(1)) {
             (None, None) => return None,
+            // A half of no candidate fails every class's floors below, as a gray zero does.
             (low, high) => {
-                let zero = _mm256_setzero_si256();
+                let zero = [_mm256_setzero_si256(); 6];
                 (low.unwrap_or(zero), high.unwrap_or(zero))
             }
         };
-        // Narrowed in registers (labels are below 256): the 16-bit packing interleaves the
-        // halves by 128-bit lane, the 64-bit permute puts them back in order.
+        // All 16 in 16-bit lanes, in order (the 32-to-16-bit packing interleaves the halves by
+        // 128-bit lane, the 64-bit permute puts them back).
+        let narrow =
+            |k: usize| _mm256_permute4x64_epi64::<0b11_01_10_00>(_mm256_packs_epi32(low[k], high[k]));
+        let [r, g, b, max, chroma, white] = std::array::from_fn(narrow);
+        let set1 = |v: i16| _mm256_set1_epi16(v);
+        let is_r = _mm256_cmpeq_epi16(max, r);
+        let is_g = _mm256_andnot_si256(is_r, _mm256_cmpeq_epi16(max, g));
+        let num = _mm256_blendv_epi8(
+            _mm256_blendv_epi8(_mm256_sub_epi16(r, g), _mm256_sub_epi16(b, r), is_g),
+            _mm256_sub_epi16(g, b),
+            is_r,
+        );
+        let sextant = _mm256_blendv_epi8(
+            _mm256_blendv_epi8(set1(480), set1(240), is_g),
+            _mm256_and_si256(_mm256_cmpgt_epi16(b, g), set1(720)),
+            is_r,
+        );
+        // ⌊(120·num + sextant·chroma) / chroma⌋ = sextant + ⌊120·num / chroma⌋, the quotient in
+        // `f32`, eight at a time.
+        let (numerator, divisor) = (
+            _mm256_mullo_epi16(num, set1(120)),
+            _mm256_max_epi16(chroma, set1(1)),
+        );
+        let quotient = |numerator: __m128i, divisor: __m128i| {
+            let q = _mm256_floor_ps(_mm256_div_ps(
+                _mm256_cvtepi32_ps(_mm256_cvtepi16_epi32(numerator)),
+                _mm256_cvtepi32_ps(_mm256_cvtepi16_epi32(divisor)),
+            ));
+            _mm256_cvttps_epi32(q)
+        };
+        let q = _mm256_permute4x64_epi64::<0b11_01_10_00>(_mm256_packs_epi32(
+            quotient(_mm256_castsi256_si128(numerator), _mm256_castsi256_si128(divisor)),
+            quotient(
+                _mm256_extracti128_si256::<1>(numerator),
+                _mm256_extracti128_si256::<1>(divisor),
+            ),
+        ));
+        let bin = _mm256_min_epi16(_mm256_add_epi16(sextant, q), set1(HUE_BINS as i16 - 1));
+        // The bin's segment (each edge at or below it adds one), then its label and floors by
+        // byte shuffles of the segment tables (each lane's high byte 0x80 reads a zero).
+        let segment = self.edges.iter().fold(_mm256_setzero_si256(), |n, &edge| {
+            _mm256_sub_epi16(n, _mm256_cmpgt_epi16(bin, set1(edge - 1)))
+        });
+        let index = _mm256_or_si256(segment, set1(i16::MIN));
+        // SAFETY: loads of 16-byte arrays; AVX2 is enabled here.
+        let lookup = |table: &[u8; 16]| unsafe {
+            _mm256_shuffle_epi8(
+                _mm256_broadcastsi128_si256(_mm_loadu_si128(table.as_ptr().cast())),
+                index,
+            )
+        };
+        let (class, sat, value) = (
+            lookup(&self.labels),
+            lookup(&self.sat_floors),
+            lookup(&self.value_floors),
+        );
+        // Kept: bright enough (value ≤ max) and saturated enough (sat·max ≤ 256·chroma, both up
+        // to 65 280: compared unsigned, as a saturating difference of zero), and no white.
+        let dim = _mm256_cmpgt_epi16(value, max);
+        let saturated = _mm256_cmpeq_epi16(
+            _mm256_subs_epu16(_mm256_mullo_epi16(sat, max), _mm256_slli_epi16::<8>(chroma)),
+            _mm256_setzero_si256(),
+        );
+        let kept = _mm256_andnot_si256(_mm256_or_si256(dim, white), saturated);
+        let classes = _mm256_and_si256(kept, class);
+        // Labels are below 256: to bytes, the two 8-byte halves gathered into the low 128 bits.
+        let bytes = _mm256_permute4x64_epi64::<0b00_00_10_00>(_mm256_packus_epi16(classes, classes));
         let mut out = [0u8; 16];
-        // SAFETY: AVX2 is enabled here; an unaligned 16-byte store into `out`.
-        unsafe {
-            let words = _mm256_permute4x64_epi64::<0b11_01_10_00>(_mm256_packs_epi32(low, high));
-            let bytes = _mm_packus_epi16(
-                _mm256_castsi256_si128(words),
-                _mm256_extracti128_si256::<1>(words),
-            );
-            _mm_storeu_si128(out.as_mut_ptr().cast(), bytes);
-        }
+        // SAFETY: an unaligned 16-byte store into `out`; AVX2 is enabled here.
+        unsafe { _mm_storeu_si128(out.as_mut_ptr().cast(), _mm256_castsi256_si128(bytes)) };
         Some(out)
     }
 }
