@@ -361,8 +361,8 @@ impl Lanes {
     pub fn classify16(&self, block: &[u8; 48]) -> Option<[u8; 16]> {
         use std::arch::x86_64::*;
         // Pixels 8·half to 8·half + 7 balanced, in 32-bit lanes: [r, g, b, max, chroma, white
-        // (an over-exposed white's mask)], `None` when none is a candidate.
-        let half = |half: usize| -> Option<[__m256i; 6]> {
+        // (an over-exposed white's mask), candidate (the mask of those some class may take)].
+        let half = |half: usize| -> [__m256i; 7] {
             // SAFETY: two unaligned 16-byte loads inside the block's 48 bytes (at 24·half and
             // 24·half + 8, ending by 48), loads of 16-byte arrays; AVX2 is enabled here.
             unsafe {
@@ -426,17 +426,16 @@ impl Lanes {
                         ),
                     ),
                 );
-                (_mm256_testz_si256(candidate, candidate) == 0).then_some([r, g, b, max, chroma, white])
+                [r, g, b, max, chroma, white, candidate]
             }
         };
-        let (low, high) = match (half(0), half(1)) {
-            (None, None) => return None,
-            // A half of no candidate fails every class's floors below, as a gray zero does.
-            (low, high) => {
-                let zero = [_mm256_setzero_si256(); 6];
-                (low.unwrap_or(zero), high.unwrap_or(zero))
-            }
-        };
+        // One test for the block, not one a half: on a table where candidates come and go the
+        // branch would be mispredicted, and a non-candidate fails every class's floors below.
+        let (low, high) = (half(0), half(1));
+        let any = _mm256_or_si256(low[6], high[6]);
+        if _mm256_testz_si256(any, any) == 1 {
+            return None;
+        }
         // All 16 in 16-bit lanes, in order (the 32-to-16-bit packing interleaves the halves by
         // 128-bit lane, the 64-bit permute puts them back).
         let narrow =
