@@ -156,6 +156,34 @@ fn nearer(run: &mut [i16], row: &[bool], out: &mut [i16]) {
     }
 }
 
+/// An upper bound on any pixel's distance to the background, cheap to take: no pixel is farther
+/// from it than along its column or its row, so none is farther than the most of either, the
+/// lesser of the two (the column distances vectorise; a row's, which would be a chain through
+/// the row, follow from its stretches' lengths).
+fn deepest_bound(mask: &Mask) -> i16 {
+    let w = mask.width.max(1);
+    let down = column_distances(mask).into_iter().max().unwrap_or(0);
+    let mut along = 0;
+    for row in mask.data.chunks_exact(w) {
+        let mut x = 0;
+        for stretch in row.split(|&set| !set) {
+            let n = stretch.len();
+            if n > 0 {
+                // Background on both sides: the middle pixel is ⌈n/2⌉ from it; on one, n.
+                let (left, right) = (x > 0, x + n < w);
+                let deepest = match (left, right) {
+                    (true, true) => n.div_ceil(2),
+                    (true, false) | (false, true) => n,
+                    (false, false) => usize::from(NO_BACKGROUND as u16),
+                };
+                along = along.max(deepest);
+            }
+            x += n + 1;
+        }
+    }
+    down.min(along.min(NO_BACKGROUND as usize) as i16)
+}
+
 /// `mask` opened by a disc of `radius`: eroded, then grown back. Anything thinner than the disc
 /// (noise speckles fraying an edge, a thread-thin bridge) is gone; a ball keeps its outline.
 pub fn opened(mask: &Mask, radius: f64) -> Mask {
@@ -245,6 +273,12 @@ struct PartSums {
 /// already say no piece could be kept (or there are too many to be balls). One peak gives one piece: a single ball whose outline a highlight, a
 /// shadow's edge or sensor noise made too ragged for the area-over-perimeter test.
 pub fn split(mask: &Mask, r_min: f64, r_max: f64) -> Option<Vec<Part>> {
+    // No piece is kept without a peak of at least `r_min` (see below), and no pixel is farther
+    // from the background than along its row or its column: a cable or a strip thinner than a
+    // ball is done with here, before the exact distances.
+    if f64::from(deepest_bound(mask)) < r_min {
+        return None;
+    }
     let (w, h) = (mask.width, mask.height);
     let d2 = distance_squared(mask);
     // Local maxima of the distance, strongest first, each suppressing the others inside it
@@ -514,6 +548,26 @@ mod tests {
                     .map(|j| ((i % w) as f64 - (j % w) as f64).powi(2) + ((i / w) as f64 - (j / w) as f64).powi(2))
                     .fold(f64::INFINITY, f64::min);
                 prop_assert_eq!(d[i] as f64, if data[i] { brute } else { 0.0 });
+            }
+        }
+
+        /// No pixel lies farther from the background than the bound says (masks without a
+        /// border included: there a pixel may have no background at all).
+        #[test]
+        fn no_pixel_is_deeper_than_the_bound(
+            (w, data) in (1usize..24, 1usize..16).prop_flat_map(|(w, h)| {
+                (Just(w), prop::collection::vec(prop::bool::weighted(0.9), w * h))
+            }),
+        ) {
+            let mask = Mask { width: w, height: data.len() / w, origin: (0, 0), data };
+            let bound = deepest_bound(&mask);
+            let none = (w * w + mask.height * mask.height + 1) as u32;
+            for d in distance_squared(&mask) {
+                if d == none {
+                    prop_assert_eq!(bound, NO_BACKGROUND);
+                } else {
+                    prop_assert!(i64::from(bound).pow(2) >= i64::from(d), "{} deeper than {}", d, bound);
+                }
             }
         }
 
