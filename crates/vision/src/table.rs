@@ -26,21 +26,27 @@ impl Detector {
     ) -> bool {
         const BINS: usize = 64;
         // The saturations' histogram and the summed colour of each bin, from every
-        // `SAMPLE`-th row (integers: a table is hundreds of thousands of pixels, and most
-        // tables hold no ball: the decision costs a quarter of a pass). Rows, not every
-        // `SAMPLE`-th pixel: by now the frame has left the cache, and a row's pixels share
-        // their cache lines.
+        // `SAMPLE`-th pixel (integers: a table is hundreds of thousands of pixels, and most
+        // tables hold no ball: the decision costs a quarter of a pass).
         let mut hist = [0u64; BINS];
         let mut colour = [[0u64; 3]; BINS];
-        for r in c.runs.iter().filter(|r| r.y % SAMPLE == 0) {
-            for p in frame.run_pixels(*r) {
-                let rgb = frame.balance(p);
+        // Every `SAMPLE`-th pixel of the region in order: `skip` is how far into the next run
+        // the next sample lies.
+        let mut skip = 0;
+        for r in &c.runs {
+            let n = (r.x1 - r.x0) as usize;
+            for rgb in frame.balanced_run(*r).skip(skip).step_by(SAMPLE) {
                 let k = saturation_bin(rgb, BINS);
                 hist[k] += 1;
                 for (sum, v) in colour[k].iter_mut().zip(rgb) {
                     *sum += u64::from(v);
                 }
             }
+            skip = if skip >= n {
+                skip - n
+            } else {
+                (SAMPLE - (n - skip) % SAMPLE) % SAMPLE
+            };
         }
         let Some(t) = otsu(&hist) else { return false };
         let (below, above): (u64, u64) = (hist[..t].iter().sum(), hist[t..].iter().sum());
@@ -64,7 +70,7 @@ impl Detector {
         );
         // The lifted pixels, every one, as runs.
         let runs = runs_where(&c.runs, |r| {
-            frame.run_pixels(r).map(|p| saturated(frame.balance(p), t, BINS))
+            frame.balanced_run(r).map(|rgb| saturated(rgb, t, BINS))
         });
         let noise = frame.filter.noise_area_px.max(1);
         let r_min = frame.filter.radius_px[0];
@@ -125,8 +131,8 @@ impl Detector {
     }
 }
 
-/// The table's saturations are read from every this many of its rows.
-const SAMPLE: u32 = 4;
+/// The table's saturations are read from every this many of its pixels.
+const SAMPLE: usize = 4;
 
 /// The lifted pieces are opened by this share of the smallest ball's radius.
 const OPENING: f64 = 0.5;
