@@ -67,8 +67,9 @@ fn bench(c: &mut Criterion) {
     }
 }
 
-/// A real cluttered 1080p frame from another bench (a cork table in the balls' hues, a keyboard,
-/// a hand, cables), beside the clean painted 1080p frame above: the ratio the issue bounds.
+/// Real cluttered 1080p frames from two other benches (a cork table in the balls' hues, a
+/// keyboard, a hand, cables; a light-wood one), beside the clean painted 1080p frame above: the
+/// ratio the issue bounds.
 fn real(c: &mut Criterion) {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../../shared/data/real/benches/cork-dim-1080p.png");
@@ -89,6 +90,17 @@ fn real(c: &mut Criterion) {
     }
     c.bench_function("detect_real_cork_noisy_1920x1080", |b| {
         b.iter(|| detector.detect(black_box(&noisy)))
+    });
+    // A second bench's 1080p frame, cluttered otherwise: a light-wood table (in the warm bands
+    // too), the arm's red base, cables, a laptop; no ball.
+    let path = path.with_file_name("calib-brent-dev/Image13.png");
+    let Ok(wood) = image::open(&path) else {
+        eprintln!("skipping: {} is absent", path.display());
+        return;
+    };
+    let wood = wood.to_rgb8();
+    c.bench_function("detect_real_wood_1920x1080", |b| {
+        b.iter(|| detector.detect(black_box(&wood)))
     });
 }
 

@@ -174,7 +174,7 @@ fn deepest_bound(mask: &Mask) -> i16 {
                 let deepest = match (left, right) {
                     (true, true) => n.div_ceil(2),
                     (true, false) | (false, true) => n,
-                    (false, false) => usize::from(NO_BACKGROUND as u16),
+                    (false, false) => NO_BACKGROUND as usize,
                 };
                 along = along.max(deepest);
             }
@@ -326,8 +326,14 @@ pub fn split(mask: &Mask, r_min: f64, r_max: f64) -> Option<Vec<Part>> {
     let mut parts = vec![PartSums::default(); centers.len()];
     let mut owner = vec![u8::MAX; w * h];
     let (ox, oy) = (mask.origin.0 as f64 - 1.0, mask.origin.1 as f64 - 1.0);
-    let (cx, cy): (Vec<f64>, Vec<f64>) = centers.iter().map(|c| (c.0, c.1)).unzip();
-    let mut dy2 = vec![0.0; centers.len()];
+    // The centres in arrays of a fixed eight (at most eight are kept, above), the unused ones
+    // at no distance that can win: every pixel's eight distances are then one loop the
+    // compiler vectorises, square roots two or four at a time.
+    let (mut cx, mut cy, mut radius) = ([0.0; 8], [0.0; 8], [f64::NEG_INFINITY; 8]);
+    for (j, &(x, y, r)) in centers.iter().enumerate() {
+        (cx[j], cy[j], radius[j]) = (x, y, r);
+    }
+    let mut dy2 = [0.0; 8];
     for y in 0..h {
         let fy = y as f64;
         for (d, &c) in dy2.iter_mut().zip(&cy) {
@@ -336,10 +342,11 @@ pub fn split(mask: &Mask, r_min: f64, r_max: f64) -> Option<Vec<Part>> {
         let row = &mask.data[y * w..(y + 1) * w];
         for (x, _) in row.iter().enumerate().filter(|(_, set)| **set) {
             let fx = x as f64;
+            let near: [f64; 8] =
+                std::array::from_fn(|j| ((fx - cx[j]) * (fx - cx[j]) + dy2[j]).sqrt() - radius[j]);
             // The first of equally near circles, as `min_by` would pick.
             let (mut k, mut dist) = (0, f64::INFINITY);
-            for (j, ((&c, &d), &(_, _, r))) in cx.iter().zip(&dy2).zip(&centers).enumerate() {
-                let dj = ((fx - c) * (fx - c) + d).sqrt() - r;
+            for (j, &dj) in near.iter().enumerate() {
                 if dj < dist {
                     (k, dist) = (j, dj);
                 }
