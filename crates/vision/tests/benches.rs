@@ -649,25 +649,49 @@ fn a_ball_cut_by_the_frame_edge_is_found_and_said_partial() {
 #[test]
 #[ignore]
 fn no_ball_is_found_on_the_course_calibration_photos() {
-    let dir =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/real/calib-hephaestus-a");
+    let Some(false_balls) = balls_in_photos("calib-hephaestus-a", 40) else {
+        return;
+    };
+    assert!(false_balls.len() <= 1, "{false_balls:#?}");
+}
+
+/// Nor do the 12 plate photos of an unseen bench at 1080p (`benches/calib-brent-dev`): a
+/// light-wood table in the warm bands, the arm's red base, cables, a laptop, a keyboard.
+#[test]
+#[ignore]
+fn no_ball_is_found_on_an_unseen_benchs_plate_photos() {
+    let Some(false_balls) = balls_in_photos("benches/calib-brent-dev", 12) else {
+        return;
+    };
+    assert!(false_balls.is_empty(), "{false_balls:#?}");
+}
+
+/// Every ball detected in the `count` photos of `set` (under the shared real data), with its
+/// photo; `None` when the set is absent.
+fn balls_in_photos(
+    set: &str,
+    count: usize,
+) -> Option<Vec<(std::ffi::OsString, hephaestus_vision::BallColor, [f64; 2])>> {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/real")
+        .join(set);
     let Ok(entries) = std::fs::read_dir(&dir) else {
         eprintln!("skipping: {} is absent", dir.display());
-        return;
+        return None;
     };
     let mut photos: Vec<_> = entries.map(|e| e.unwrap().path()).collect();
     photos.sort();
-    assert_eq!(photos.len(), 40);
+    assert_eq!(photos.len(), count);
     let d = detector();
-    let mut false_balls = Vec::new();
+    let mut balls = Vec::new();
     for p in &photos {
         let found = d.detect(&image::open(p).unwrap().to_rgb8());
-        false_balls.extend(
+        balls.extend(
             found
                 .balls
                 .iter()
                 .map(|b| (p.file_name().unwrap().to_owned(), b.color.clone(), b.pixel)),
         );
     }
-    assert!(false_balls.len() <= 1, "{false_balls:#?}");
+    Some(balls)
 }
