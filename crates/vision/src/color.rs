@@ -635,14 +635,8 @@ mod tests {
                 return Ok(());
             }
             let table = ClassTable::new(&crate::VisionConfig::default().classes).expect("default classes");
-            let wb = WhiteBalanceGains::from_gains(gains);
-            let bytes: Vec<u8> = block.iter().flatten().copied().collect();
-            let bytes: &[u8; 48] = bytes.as_slice().try_into().expect("16 pixels");
-            let lanes = Lanes::new(&table, &wb).expect("the default classes' bands");
-            // SAFETY: AVX2 was checked above.
-            let lanes = unsafe { lanes.classify16(bytes) }.unwrap_or([0; 16]);
-            let scalar: Vec<u8> = block.iter().map(|&p| table.classify_raw(&wb, p)).collect();
-            prop_assert_eq!(lanes.to_vec(), scalar);
+            let (lanes, scalar) = both_passes(&table, &WhiteBalanceGains::from_gains(gains), &block);
+            prop_assert_eq!(lanes, scalar);
         }
 
         /// Tables of up to seven classes with gaps between them (up to 15 segments, past the
@@ -672,14 +666,20 @@ mod tests {
                 })
                 .collect();
             let table = ClassTable::new(&classes).expect("disjoint bands");
-            let wb = WhiteBalanceGains::from_gains([1.0; 3]);
-            let bytes: Vec<u8> = block.iter().flatten().copied().collect();
-            let bytes: &[u8; 48] = bytes.as_slice().try_into().expect("16 pixels");
-            let lanes = Lanes::new(&table, &wb).expect("at most 15 edges");
-            // SAFETY: AVX2 was checked above.
-            let lanes = unsafe { lanes.classify16(bytes) }.unwrap_or([0; 16]);
-            let scalar: Vec<u8> = block.iter().map(|&p| table.classify_raw(&wb, p)).collect();
-            prop_assert_eq!(lanes.to_vec(), scalar);
+            let (lanes, scalar) = both_passes(&table, &WhiteBalanceGains::from_gains([1.0; 3]), &block);
+            prop_assert_eq!(lanes, scalar);
         }
+    }
+
+    /// A block's 16 classes by the lanes and one pixel at a time (the CPU has AVX2).
+    #[cfg(target_arch = "x86_64")]
+    fn both_passes(table: &ClassTable, wb: &WhiteBalanceGains, block: &[[u8; 3]]) -> (Vec<u8>, Vec<u8>) {
+        let bytes: Vec<u8> = block.iter().flatten().copied().collect();
+        let bytes: &[u8; 48] = bytes.as_slice().try_into().expect("16 pixels");
+        let lanes = Lanes::new(table, wb).expect("at most 15 edges, floors below 1");
+        // SAFETY: the callers checked for AVX2.
+        let lanes = unsafe { lanes.classify16(bytes) }.unwrap_or([0; 16]);
+        let scalar = block.iter().map(|&p| table.classify_raw(wb, p)).collect();
+        (lanes.to_vec(), scalar)
     }
 }
