@@ -58,7 +58,7 @@ pub struct ClassTable {
     /// Per class index, whether it is a ball to sort, and its hue band.
     targets: Vec<bool>,
     bands: Vec<[f64; 2]>,
-    /// Class index + 1 for each hue bin, 0 for none (32-bit entries, which the lanes gather).
+    /// Class index + 1 for each hue bin, 0 for none.
     hue_class: Box<[i32; HUE_BINS]>,
     /// The class of each hue bin for a ball's dark side ([`ClassTable::weakly`]): its own
     /// band's, and beyond a band's edges the nearest band's within [`SHADE_DEG`] where no other
@@ -639,8 +639,8 @@ mod tests {
             prop_assert_eq!(lanes, scalar);
         }
 
-        /// Tables of up to seven classes with gaps between them (up to 15 segments, past the
-        /// first permute's eight), their floors at random.
+        /// Tables of up to seven classes with gaps between them (up to 15 edges), their floors at
+        /// random.
         #[test]
         fn lanes_classify_any_table_as_the_scalar_pass(
             block in prop::collection::vec(pixel(), 16),

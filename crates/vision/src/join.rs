@@ -9,7 +9,7 @@ use crate::detect::{Detector, Pass};
 use crate::detections::{Ball, RejectReason, Rejected};
 use crate::region_color::Frame;
 use crate::regions::{Component, Mask, Run, components};
-use crate::split::{WITHIN_MAX, distance_squared_within, outline_circle};
+use crate::split::{near_background, outline_circle};
 use crate::table::keeps_to_circles;
 
 /// The strip between two pieces is closed by a disc of this share of the radius their common
@@ -109,29 +109,26 @@ fn touches(mask: &Mask, runs: &[Run]) -> bool {
 /// disc is filled; the outline elsewhere stays where it was (a ball is convex). The border stays
 /// unset (it may be the frame's edge).
 pub(crate) fn closed(mask: &Mask, radius: f64) -> Mask {
-    // Whole pixels squared: within the disc is at most ⌊r²⌋.
-    let r2 = ((radius * radius) as u32).min(WITHIN_MAX as u32) as i16;
     let unset = Mask {
         data: mask.data.iter().map(|&set| !set).collect(),
         ..mask.clone()
     };
-    // For an unset pixel, its squared distance to the nearest set one.
-    let near = distance_squared_within(&unset, r2 as u32);
+    // An unset pixel within the disc of a set one is grown into.
     let grown = Mask {
         data: mask
             .data
             .iter()
-            .zip(&near)
-            .map(|(&set, &d)| set || d <= r2)
+            .zip(near_background(&unset, radius))
+            .map(|(&set, near)| set || near)
             .collect(),
         ..mask.clone()
     };
-    let depth = distance_squared_within(&grown, r2 as u32);
+    let shrunk = near_background(&grown, radius);
     let (w, h) = (mask.width, mask.height);
     let inner = |k: usize| (1..w - 1).contains(&(k % w)) && (1..h - 1).contains(&(k / w));
     Mask {
         data: (0..mask.data.len())
-            .map(|k| inner(k) && (mask.data[k] || depth[k] > r2))
+            .map(|k| inner(k) && (mask.data[k] || !shrunk[k]))
             .collect(),
         ..mask.clone()
     }

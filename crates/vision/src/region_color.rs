@@ -44,19 +44,21 @@ impl Frame<'_> {
     /// Pixel (`x`, `y`) after white balance.
     pub fn balanced(&self, x: u32, y: u32) -> [u8; 3] {
         let i = (y as usize * self.width + x as usize) * 3;
-        let (r, g, b) = self.wb.apply(self.rgb[i], self.rgb[i + 1], self.rgb[i + 2]);
-        [r, g, b]
+        self.balance(&self.rgb[i..i + 3])
     }
 
-    /// The pixels of run `r` after white balance, in order (read as one slice of the frame: a
-    /// table's runs are hundreds of thousands of pixels).
-    pub fn balanced_run(&self, r: Run) -> impl Iterator<Item = [u8; 3]> + '_ {
+    /// The raw pixels of run `r`, three bytes each, in order: one slice of the frame (a table's
+    /// runs are hundreds of thousands of pixels), which steps over pixels without reading them.
+    pub fn run_pixels(&self, r: Run) -> std::slice::ChunksExact<'_, u8> {
         let start = (r.y as usize * self.width + r.x0 as usize) * 3;
         let end = start + (r.x1 - r.x0) as usize * 3;
-        self.rgb[start..end].chunks_exact(3).map(|p| {
-            let (r, g, b) = self.wb.apply(p[0], p[1], p[2]);
-            [r, g, b]
-        })
+        self.rgb[start..end].chunks_exact(3)
+    }
+
+    /// A raw pixel (of [`Frame::run_pixels`]) after white balance.
+    pub fn balance(&self, p: &[u8]) -> [u8; 3] {
+        let (r, g, b) = self.wb.apply(p[0], p[1], p[2]);
+        [r, g, b]
     }
 
     /// The class of pixel (`x`, `y`) as the classifying pass gives it (0 for none).

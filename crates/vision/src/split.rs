@@ -39,11 +39,11 @@ const BAR_NECK: f64 = 0.8;
 /// lower envelope of parabolas, one pass per axis), in whole pixels squared. Written here because
 /// the image crates at hand offer only chamfer approximations, whose peaks wander by a pixel on a
 /// disc. A pixel with no background in its row or column stretch gets a value beyond any distance
-/// in the mask.
-pub fn distance_squared(mask: &Mask) -> Vec<u32> {
+/// in the mask. From the mask's [`column_distances`], which a caller may have wanted first.
+fn distance_squared(mask: &Mask, columns: Vec<i16>) -> Vec<u32> {
     let (w, h) = (mask.width, mask.height);
     let inf = u32::try_from(w * w + h * h + 1).unwrap_or(u32::MAX);
-    let mut d: Vec<u32> = column_distances(mask)
+    let mut d: Vec<u32> = columns
         .into_iter()
         .map(|v| {
             if v == NO_BACKGROUND {
@@ -82,7 +82,18 @@ pub fn distance_squared(mask: &Mask) -> Vec<u32> {
 
 /// The largest `limit` [`distance_squared_within`] takes (a disc of radius 127 px): its sums
 /// stay inside 16 bits.
-pub const WITHIN_MAX: i16 = 127 * 127;
+const WITHIN_MAX: i16 = 127 * 127;
+
+/// Whether each pixel of `mask` lies within a disc of `radius` of its background (whole pixels
+/// squared: at most ⌊r²⌋; every unset pixel does): what an opening or a closing asks.
+pub(crate) fn near_background(mask: &Mask, radius: f64) -> Vec<bool> {
+    let limit = ((radius * radius) as u32).min(WITHIN_MAX as u32);
+    let r2 = limit as i16;
+    distance_squared_within(mask, limit)
+        .into_iter()
+        .map(|d| d <= r2)
+        .collect()
+}
 
 /// The squared distance to the nearest background pixel where it is at most `limit` (at most
 /// [`WITHIN_MAX`], to which a larger one is lowered), exactly as [`distance_squared`] gives it,
@@ -90,7 +101,7 @@ pub const WITHIN_MAX: i16 = 127 * 127;
 /// opening, a closing) needs; a mask with no background is beyond every limit. Along a row only
 /// the columns within √`limit` can be that near, so each pixel takes the least of those few, in
 /// 16-bit loops the compiler vectorises, where the lower envelope walks every stretch.
-pub fn distance_squared_within(mask: &Mask, limit: u32) -> Vec<i16> {
+fn distance_squared_within(mask: &Mask, limit: u32) -> Vec<i16> {
     let w = mask.width.max(1);
     let limit = limit.min(WITHIN_MAX as u32) as i16;
     let beyond = limit + 1;
@@ -160,9 +171,9 @@ fn nearer(run: &mut [i16], row: &[bool], out: &mut [i16]) {
 /// from it than along its column or its row, so none is farther than the most of either, the
 /// lesser of the two (the column distances vectorise; a row's, which would be a chain through
 /// the row, follow from its stretches' lengths).
-fn deepest_bound(mask: &Mask) -> i16 {
+fn deepest_bound(mask: &Mask, columns: &[i16]) -> i16 {
     let w = mask.width.max(1);
-    let down = column_distances(mask).into_iter().max().unwrap_or(0);
+    let down = columns.iter().copied().max().unwrap_or(0);
     let mut along = 0;
     for row in mask.data.chunks_exact(w) {
         let mut x = 0;
@@ -187,20 +198,15 @@ fn deepest_bound(mask: &Mask) -> i16 {
 /// `mask` opened by a disc of `radius`: eroded, then grown back. Anything thinner than the disc
 /// (noise speckles fraying an edge, a thread-thin bridge) is gone; a ball keeps its outline.
 pub fn opened(mask: &Mask, radius: f64) -> Mask {
-    // Whole pixels squared: within the disc is at most ⌊r²⌋.
-    let r2 = ((radius * radius) as u32).min(WITHIN_MAX as u32) as i16;
-    let eroded: Vec<bool> = distance_squared_within(mask, r2 as u32)
-        .iter()
-        .map(|&d| d > r2)
-        .collect();
+    let eroded: Vec<bool> = near_background(mask, radius).iter().map(|&near| !near).collect();
     let outside = Mask {
         data: eroded.iter().map(|&e| !e).collect(),
         ..mask.clone()
     };
-    let reach = distance_squared_within(&outside, r2 as u32);
+    let reach = near_background(&outside, radius);
     Mask {
         data: (0..mask.data.len())
-            .map(|k| mask.data[k] && (eroded[k] || reach[k] <= r2))
+            .map(|k| mask.data[k] && (eroded[k] || reach[k]))
             .collect(),
         ..mask.clone()
     }
@@ -276,11 +282,12 @@ pub fn split(mask: &Mask, r_min: f64, r_max: f64) -> Option<Vec<Part>> {
     // No piece is kept without a peak of at least `r_min` (see below), and no pixel is farther
     // from the background than along its row or its column: a cable or a strip thinner than a
     // ball is done with here, before the exact distances.
-    if f64::from(deepest_bound(mask)) < r_min {
+    let columns = column_distances(mask);
+    if f64::from(deepest_bound(mask, &columns)) < r_min {
         return None;
     }
     let (w, h) = (mask.width, mask.height);
-    let d2 = distance_squared(mask);
+    let d2 = distance_squared(mask, columns);
     // Local maxima of the distance, strongest first, each suppressing the others inside it
     // (compared squared: the root only for the maxima).
     let floor = (0.8 * r_min).powi(2).ceil() as u32;
@@ -327,8 +334,9 @@ pub fn split(mask: &Mask, r_min: f64, r_max: f64) -> Option<Vec<Part>> {
     let mut owner = vec![u8::MAX; w * h];
     let (ox, oy) = (mask.origin.0 as f64 - 1.0, mask.origin.1 as f64 - 1.0);
     // The centres in arrays of a fixed eight (at most eight are kept, above), the unused ones
-    // at no distance that can win: every pixel's eight distances are then one loop the
-    // compiler vectorises, square roots two or four at a time.
+    // at no distance that can win: every pixel's eight distances are then one loop of a fixed
+    // length, unrolled, not a walk over the centres kept (measured faster on the light-wood
+    // frame, 9.96 → 8.75 ms, though the square roots stay one at a time).
     let (mut cx, mut cy, mut radius) = ([0.0; 8], [0.0; 8], [f64::NEG_INFINITY; 8]);
     for (j, &(x, y, r)) in centers.iter().enumerate() {
         (cx[j], cy[j], radius[j]) = (x, y, r);
@@ -537,6 +545,11 @@ mod tests {
     use super::*;
     use proptest::prelude::*;
 
+    /// The exact squared distances of `mask`.
+    fn exact(mask: &Mask) -> Vec<u32> {
+        distance_squared(mask, column_distances(mask))
+    }
+
     proptest! {
         #[test]
         fn distance_transform_is_exact(bits in prop::collection::vec(any::<bool>(), 10 * 8)) {
@@ -548,7 +561,7 @@ mod tests {
                 }
             }
             let mask = Mask { width: w, height: h, origin: (0, 0), data: data.clone() };
-            let d = distance_squared(&mask);
+            let d = exact(&mask);
             for i in 0..w * h {
                 let brute = (0..w * h)
                     .filter(|&j| !data[j])
@@ -567,9 +580,9 @@ mod tests {
             }),
         ) {
             let mask = Mask { width: w, height: data.len() / w, origin: (0, 0), data };
-            let bound = deepest_bound(&mask);
+            let bound = deepest_bound(&mask, &column_distances(&mask));
             let none = (w * w + mask.height * mask.height + 1) as u32;
-            for d in distance_squared(&mask) {
+            for d in exact(&mask) {
                 if d == none {
                     prop_assert_eq!(bound, NO_BACKGROUND);
                 } else {
@@ -587,7 +600,7 @@ mod tests {
             limit in 0u32..60,
         ) {
             let mask = Mask { width: w, height: data.len() / w, origin: (0, 0), data };
-            let (full, within) = (distance_squared(&mask), distance_squared_within(&mask, limit));
+            let (full, within) = (exact(&mask), distance_squared_within(&mask, limit));
             // No background at all: beyond any limit here, beyond the mask's distances there.
             let none = (w * w + mask.height * mask.height + 1) as u32;
             for (i, (&d, &near)) in full.iter().zip(&within).enumerate() {

@@ -35,7 +35,8 @@ impl Detector {
         let mut skip = 0;
         for r in &c.runs {
             let n = (r.x1 - r.x0) as usize;
-            for rgb in frame.balanced_run(*r).skip(skip).step_by(SAMPLE) {
+            for p in frame.run_pixels(*r).skip(skip).step_by(SAMPLE) {
+                let rgb = frame.balance(p);
                 let k = saturation_bin(rgb, BINS);
                 hist[k] += 1;
                 for (sum, v) in colour[k].iter_mut().zip(rgb) {
@@ -70,7 +71,7 @@ impl Detector {
         );
         // The lifted pixels, every one, as runs.
         let runs = runs_where(&c.runs, |r| {
-            frame.balanced_run(r).map(|rgb| saturated(rgb, t, BINS))
+            frame.run_pixels(r).map(|p| saturated(frame.balance(p), t, BINS))
         });
         let noise = frame.filter.noise_area_px.max(1);
         let r_min = frame.filter.radius_px[0];
