@@ -257,7 +257,7 @@ impl ClassTable {
 
 /// The [`HUE_BINS`] bin of a pixel's hue: exactly `⌊120·h⌋` for its sextant position `h`, by one
 /// integer numerator times the chroma's reciprocal from [`RECIPROCALS`]. Exact, so the scalar
-/// pass and the lanes (which divide in `f32`, also exactly, see `Lanes`) agree on every pixel.
+/// pass and the lanes (which compare with each edge's threshold, see `Lanes`) agree on every pixel.
 /// Gray (chroma 0) is bin 0.
 #[inline(always)]
 fn hue_bin(r: i32, g: i32, b: i32, max: i32, chroma: i32) -> usize {
@@ -293,6 +293,15 @@ const RECIPROCALS: [u32; 256] = {
     t
 };
 
+/// The least bin of each sextant index of [`Lanes`] plus 120 (the bins are `base − 120 + q` for
+/// `q` of 0 to 240): red with green at or above blue, green, blue, red with blue above green.
+#[cfg(target_arch = "x86_64")]
+const SEXTANT_BASES: [i32; 4] = [0, 240, 480, 720];
+
+/// A threshold no quotient reaches (they are at most 240).
+#[cfg(target_arch = "x86_64")]
+const NO_EDGE: u8 = u8::MAX;
+
 /// The exact classification ([`ClassTable::classify_raw`]) of a block's 16 pixels in AVX2
 /// lanes, for every block of the frame: half a block too dark or gray for any class (most of a
 /// board) is left after its brightness and chroma, and where clutter makes every pixel a
@@ -300,17 +309,21 @@ const RECIPROCALS: [u32; 256] = {
 /// as much. Nothing is looked up in memory: the channels are deinterleaved by byte shuffles and
 /// balanced by the gains' own `f32` arithmetic (the tables are built by it, see [`balance`]),
 /// eight pixels to a vector of 32-bit lanes; the hue and the floors' tests then take all 16 in
-/// 16-bit lanes. The hue bin is the sextant's plus one `f32` division of integers, floored, which
-/// is exact (the true quotient `a/c` of `|a| ≤ 120·255` is an integer, representable, or at least
-/// `1/c ≥ 1/255` from one, far more than `f32`'s rounding below 120), and the class and its floors
-/// are looked up by the bin's segment of the hue table in byte shuffles. Written with intrinsics
-/// because the compiler does not vectorise the three-way hue.
+/// 16-bit lanes. No hue is computed: a pixel's segment of the hue table (the number of edges,
+/// bins where the class changes, at or below its bin) is counted from its sextant and one
+/// multiply-and-compare per edge within the sextant, exact in integers (a division, even in
+/// `f32`, was the pass's longest wait on a table in the warm bands). The class and its floors are
+/// then looked up by the segment in byte shuffles. Written with intrinsics because the compiler
+/// does not vectorise the three-way hue.
 #[cfg(target_arch = "x86_64")]
 pub(crate) struct Lanes {
     gains: [f32; 3],
-    /// The bins where the hue table's class changes, ascending: a bin's segment is the number
-    /// of them at or below it.
-    edges: Vec<i16>,
+    /// A bin's segment is the number of edges (bins where the hue table's class changes) at or
+    /// below it, counted per sextant (see [`SEXTANT_BASES`]): `before[k]` those below all of
+    /// sextant `k`'s bins, and one table per edge within its bins, `within[j][k]` the `j`-th's
+    /// least quotient `⌊120·(num + chroma) / chroma⌋` (1–240; [`NO_EDGE`] past the last).
+    before: [u8; 16],
+    within: Vec<[u8; 16]>,
     /// Per segment: its class label, and that class's saturation (×256) and value floors.
     labels: [u8; 16],
     sat_floors: [u8; 16],
@@ -345,9 +358,26 @@ impl Lanes {
                 value_floors[segment] = u8::try_from(table.value_floor[label as usize]).ok()?;
             }
         }
+        let (mut before, mut within) = ([0; 16], Vec::new());
+        for (k, &base) in SEXTANT_BASES.iter().enumerate() {
+            // Sextant `k`'s bins are `base − 120 + q` for quotients `q` of 0 to 240.
+            let least = base - 120;
+            before[k] = edges.iter().filter(|&&e| e as i32 <= least).count() as u8;
+            let thresholds = edges
+                .iter()
+                .map(|&e| e as i32 - least)
+                .filter(|t| (1..=240).contains(t));
+            for (j, t) in thresholds.enumerate() {
+                if within.len() == j {
+                    within.push([NO_EDGE; 16]);
+                }
+                within[j][k] = t as u8;
+            }
+        }
         Some(Lanes {
             gains: wb.gains32(),
-            edges: edges.iter().map(|&e| e as i16).collect(),
+            before,
+            within,
             labels,
             sat_floors,
             value_floors,
@@ -436,11 +466,9 @@ impl Lanes {
         if _mm256_testz_si256(any, any) == 1 {
             return None;
         }
-        // All 16 in 16-bit lanes, in order (the 32-to-16-bit packing interleaves the halves by
-        // 128-bit lane, the 64-bit permute puts them back).
-        let narrow =
-            |k: usize| _mm256_permute4x64_epi64::<0b11_01_10_00>(_mm256_packs_epi32(low[k], high[k]));
-        let [r, g, b, max, chroma, white] = std::array::from_fn(narrow);
+        // All 16 in 16-bit lanes. The packing interleaves the halves by 128-bit lane: the lanes
+        // hold pixels 0–3, 8–11, 4–7, 12–15, put back in order only as bytes at the end.
+        let [r, g, b, max, chroma, white] = std::array::from_fn(|k| _mm256_packs_epi32(low[k], high[k]));
         let set1 = |v: i16| _mm256_set1_epi16(v);
         let is_r = _mm256_cmpeq_epi16(max, r);
         let is_g = _mm256_andnot_si256(is_r, _mm256_cmpeq_epi16(max, g));
@@ -449,49 +477,39 @@ impl Lanes {
             _mm256_sub_epi16(g, b),
             is_r,
         );
+        // The sextant's index into `SEXTANT_BASES`, each lane's high byte 0x80 for the shuffles.
         let sextant = _mm256_blendv_epi8(
-            _mm256_blendv_epi8(set1(480), set1(240), is_g),
-            _mm256_and_si256(_mm256_cmpgt_epi16(b, g), set1(720)),
+            _mm256_blendv_epi8(set1(i16::MIN | 2), set1(i16::MIN | 1), is_g),
+            _mm256_or_si256(
+                _mm256_and_si256(_mm256_cmpgt_epi16(b, g), set1(3)),
+                set1(i16::MIN),
+            ),
             is_r,
         );
-        // ⌊(120·num + sextant·chroma) / chroma⌋ = sextant + ⌊120·num / chroma⌋, the quotient in
-        // `f32`, eight at a time.
-        let (numerator, divisor) = (
-            _mm256_mullo_epi16(num, set1(120)),
-            _mm256_max_epi16(chroma, set1(1)),
-        );
-        let quotient = |numerator: __m128i, divisor: __m128i| {
-            let q = _mm256_floor_ps(_mm256_div_ps(
-                _mm256_cvtepi32_ps(_mm256_cvtepi16_epi32(numerator)),
-                _mm256_cvtepi32_ps(_mm256_cvtepi16_epi32(divisor)),
-            ));
-            _mm256_cvttps_epi32(q)
-        };
-        let q = _mm256_permute4x64_epi64::<0b11_01_10_00>(_mm256_packs_epi32(
-            quotient(_mm256_castsi256_si128(numerator), _mm256_castsi256_si128(divisor)),
-            quotient(
-                _mm256_extracti128_si256::<1>(numerator),
-                _mm256_extracti128_si256::<1>(divisor),
-            ),
-        ));
-        let bin = _mm256_min_epi16(_mm256_add_epi16(sextant, q), set1(HUE_BINS as i16 - 1));
-        // The bin's segment (each edge at or below it adds one), then its label and floors by
-        // byte shuffles of the segment tables (each lane's high byte 0x80 reads a zero).
-        let segment = self.edges.iter().fold(_mm256_setzero_si256(), |n, &edge| {
-            _mm256_sub_epi16(n, _mm256_cmpgt_epi16(bin, set1(edge - 1)))
-        });
-        let index = _mm256_or_si256(segment, set1(i16::MIN));
+        // The bin is at or above an edge of quotient threshold `t` exactly when
+        // 120·(num + chroma) ≥ t·chroma, both at most 65 025 and compared unsigned (a saturating
+        // difference of zero); no quotient is computed. A gray pixel (chroma 0, its divisor 1)
+        // is at no edge's threshold, bin 0.
+        let scaled = _mm256_mullo_epi16(_mm256_add_epi16(num, chroma), set1(120));
+        let divisor = _mm256_max_epi16(chroma, set1(1));
         // SAFETY: loads of 16-byte arrays; AVX2 is enabled here.
-        let lookup = |table: &[u8; 16]| unsafe {
+        let lookup = |table: &[u8; 16], index: __m256i| unsafe {
             _mm256_shuffle_epi8(
                 _mm256_broadcastsi128_si256(_mm_loadu_si128(table.as_ptr().cast())),
                 index,
             )
         };
+        let segment = self.within.iter().fold(lookup(&self.before, sextant), |n, t| {
+            let at = _mm256_mullo_epi16(lookup(t, sextant), divisor);
+            let reached = _mm256_cmpeq_epi16(_mm256_subs_epu16(at, scaled), _mm256_setzero_si256());
+            _mm256_sub_epi16(n, reached)
+        });
+        // Its label and floors by byte shuffles of the segment tables.
+        let index = _mm256_or_si256(segment, set1(i16::MIN));
         let (class, sat, value) = (
-            lookup(&self.labels),
-            lookup(&self.sat_floors),
-            lookup(&self.value_floors),
+            lookup(&self.labels, index),
+            lookup(&self.sat_floors, index),
+            lookup(&self.value_floors, index),
         );
         // Kept: bright enough (value ≤ max) and saturated enough (sat·max ≤ 256·chroma, both up
         // to 65 280: compared unsigned, as a saturating difference of zero), and no white.
@@ -502,11 +520,16 @@ impl Lanes {
         );
         let kept = _mm256_andnot_si256(_mm256_or_si256(dim, white), saturated);
         let classes = _mm256_and_si256(kept, class);
-        // Labels are below 256: to bytes, the two 8-byte halves gathered into the low 128 bits.
-        let bytes = _mm256_permute4x64_epi64::<0b00_00_10_00>(_mm256_packus_epi16(classes, classes));
+        // Labels are below 256: to bytes (pixels 0–3, 8–11 from the low 128-bit lane, 4–7, 12–15
+        // from the high one), then in order.
+        let bytes = _mm_packus_epi16(
+            _mm256_castsi256_si128(classes),
+            _mm256_extracti128_si256::<1>(classes),
+        );
+        let order = _mm_setr_epi8(0, 1, 2, 3, 8, 9, 10, 11, 4, 5, 6, 7, 12, 13, 14, 15);
         let mut out = [0u8; 16];
         // SAFETY: an unaligned 16-byte store into `out`; AVX2 is enabled here.
-        unsafe { _mm_storeu_si128(out.as_mut_ptr().cast(), _mm256_castsi256_si128(bytes)) };
+        unsafe { _mm_storeu_si128(out.as_mut_ptr().cast(), _mm_shuffle_epi8(bytes, order)) };
         Some(out)
     }
 }
@@ -668,6 +691,54 @@ mod tests {
             let table = ClassTable::new(&classes).expect("disjoint bands");
             let (lanes, scalar) = both_passes(&table, &WhiteBalanceGains::from_gains([1.0; 3]), &block);
             prop_assert_eq!(lanes, scalar);
+        }
+    }
+
+    /// Every colour of the default table, and of one with 15 edges: the lanes' segment count
+    /// meets each edge's threshold exactly where the bin does.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn lanes_classify_every_colour_as_the_scalar_pass() {
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        let many: Vec<ColorClass> = (0..8)
+            .map(|i| ColorClass {
+                name: format!("class{i}").into(),
+                // Seven bands of 40° with gaps of 5°, the first wrapping through 0°, and one
+                // touching the last: 15 edges.
+                hue_deg: [
+                    (i as f64 * 45.0 + 340.0) % 360.0,
+                    (i as f64 * 45.0 + 20.0) % 360.0,
+                ],
+                min_saturation: 0.0,
+                min_value: 0.0,
+                target: true,
+            })
+            .take(7)
+            .chain(std::iter::once(ColorClass {
+                name: "last".into(),
+                hue_deg: [290.0, 330.0],
+                min_saturation: 0.2,
+                min_value: 0.1,
+                target: false,
+            }))
+            .collect();
+        let default = crate::VisionConfig::default().classes;
+        for classes in [&default, &many] {
+            let table = ClassTable::new(classes).expect("disjoint bands");
+            let wb = WhiteBalanceGains::identity();
+            let mut differ = 0;
+            for r in 0..=255u8 {
+                for g in 0..=255u8 {
+                    for b0 in (0..=255u8).step_by(16) {
+                        let block: Vec<[u8; 3]> = (b0..=b0 + 15).map(|b| [r, g, b]).collect();
+                        let (lanes, scalar) = both_passes(&table, &wb, &block);
+                        differ += lanes.iter().zip(&scalar).filter(|(a, b)| a != b).count();
+                    }
+                }
+            }
+            assert_eq!(differ, 0, "{} classes", classes.len());
         }
     }
 
