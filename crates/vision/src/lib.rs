@@ -18,6 +18,8 @@ mod detect;
 mod detections;
 mod grow;
 mod join;
+#[cfg(target_arch = "x86_64")]
+mod lanes;
 mod order;
 mod pass;
 mod region_color;

@@ -2,9 +2,9 @@
 //! of no class skipped by a prefilter, and the classes emitted as runs, the regions' material.
 
 use crate::color::BlockPrefilter;
-#[cfg(target_arch = "x86_64")]
-use crate::color::Lanes;
 use crate::detect::Detector;
+#[cfg(target_arch = "x86_64")]
+use crate::lanes::Lanes;
 use crate::regions::Run;
 use crate::white_balance::WhiteBalanceGains;
 
@@ -106,9 +106,25 @@ fn emit_runs(rgb: &[u8], w: usize, classes_of: impl Fn(&[u8]) -> Option<[u8; BLO
 }
 
 /// Bit `i` set where `classes[i]` differs from the class before it (`before` for the first):
+/// the bytes compared with themselves one byte on, in one SSE2 word (every x86-64 CPU has it).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn changes(classes: &[u8; BLOCK], before: u8) -> u32 {
+    use std::arch::x86_64::*;
+    // SAFETY: an unaligned 16-byte load of a 16-byte array; SSE2 is part of x86-64.
+    let same = unsafe {
+        let now = _mm_loadu_si128(classes.as_ptr().cast());
+        let shifted = _mm_or_si128(_mm_slli_si128::<1>(now), _mm_cvtsi32_si128(i32::from(before)));
+        _mm_movemask_epi8(_mm_cmpeq_epi8(now, shifted)) as u32
+    };
+    !same & 0xffff
+}
+
+/// Bit `i` set where `classes[i]` differs from the class before it (`before` for the first):
 /// the bytes compared in one 128-bit word, each differing byte's bits folded into its lowest,
 /// and those gathered by a multiply (most of a block goes on in one class, so only the set bits
 /// are visited).
+#[cfg(not(target_arch = "x86_64"))]
 #[inline(always)]
 fn changes(classes: &[u8; BLOCK], before: u8) -> u32 {
     let now = u128::from_le_bytes(*classes);
