@@ -45,6 +45,10 @@ pub(crate) struct Lanes {
     /// The lowest floors of all classes (see [`ClassTable`]).
     min_sat_q8: i32,
     min_value: i32,
+    /// Per sextant index (see [`SEXTANT_BASES`]), the lowest floors of the classes whose bands
+    /// meet its bins; 255 (which all but the brightest, purest pixels miss) where none does.
+    sextant_sat: [u8; 16],
+    sextant_value: [u8; 16],
 }
 
 impl Lanes {
@@ -87,6 +91,15 @@ impl Lanes {
                 within[j][k] = t as u8;
             }
         }
+        let (mut sextant_sat, mut sextant_value) = ([u8::MAX; 16], [u8::MAX; 16]);
+        for (k, &base) in SEXTANT_BASES.iter().enumerate() {
+            let bins = (base - 120).max(0) as usize..=(base + 120).min(HUE_BINS as i32 - 1) as usize;
+            for &label in table.hue_class[bins].iter().filter(|&&label| label != 0) {
+                let floor = |floors: &[i32; 256]| u8::try_from(floors[label as usize]).unwrap_or(u8::MAX);
+                sextant_sat[k] = sextant_sat[k].min(floor(&table.sat_floor));
+                sextant_value[k] = sextant_value[k].min(floor(&table.value_floor));
+            }
+        }
         // Never reached, as past the last edge: the usual tables take a loop of fixed length.
         within.resize(within.len().max(FEW_EDGES), [NO_EDGE; 16]);
         Some(Lanes {
@@ -98,6 +111,8 @@ impl Lanes {
             value_floors,
             min_sat_q8: table.min_sat_q8,
             min_value: table.min_value,
+            sextant_sat,
+            sextant_value,
         })
     }
 
@@ -203,12 +218,6 @@ impl Lanes {
             ),
             is_r,
         );
-        // The bin is at or above an edge of quotient threshold `t` exactly when
-        // 120·(num + chroma) ≥ t·chroma, both at most 65 025 and compared unsigned (a saturating
-        // difference of zero); no quotient is computed. A gray pixel (chroma 0, its divisor 1)
-        // is at no edge's threshold, bin 0.
-        let scaled = _mm256_mullo_epi16(_mm256_add_epi16(num, chroma), set1(120));
-        let divisor = _mm256_max_epi16(chroma, set1(1));
         // SAFETY: loads of 16-byte arrays; AVX2 is enabled here.
         let lookup = |table: &[u8; 16], index: __m256i| unsafe {
             _mm256_shuffle_epi8(
@@ -216,6 +225,28 @@ impl Lanes {
                 index,
             )
         };
+        // Bright and saturated enough for some class whose band meets its sextant: most of a
+        // warm table's candidates lie, after the white balance, in the blue sextant, where the
+        // course's bands have none, and are left here, before the edges are counted.
+        let saturated = |sat: __m256i| {
+            _mm256_cmpeq_epi16(
+                _mm256_subs_epu16(_mm256_mullo_epi16(sat, max), _mm256_slli_epi16::<8>(chroma)),
+                _mm256_setzero_si256(),
+            )
+        };
+        let possible = _mm256_andnot_si256(
+            _mm256_cmpgt_epi16(lookup(&self.sextant_value, sextant), max),
+            saturated(lookup(&self.sextant_sat, sextant)),
+        );
+        if _mm256_testz_si256(possible, possible) == 1 {
+            return None;
+        }
+        // The bin is at or above an edge of quotient threshold `t` exactly when
+        // 120·(num + chroma) ≥ t·chroma, both at most 65 025 and compared unsigned (a saturating
+        // difference of zero); no quotient is computed. A gray pixel (chroma 0, its divisor 1)
+        // is at no edge's threshold, bin 0.
+        let scaled = _mm256_mullo_epi16(_mm256_add_epi16(num, chroma), set1(120));
+        let divisor = _mm256_max_epi16(chroma, set1(1));
         let count = |n: __m256i, t: &[u8; 16]| {
             let at = _mm256_mullo_epi16(lookup(t, sextant), divisor);
             let reached = _mm256_cmpeq_epi16(_mm256_subs_epu16(at, scaled), _mm256_setzero_si256());
@@ -237,11 +268,7 @@ impl Lanes {
         // Kept: bright enough (value ≤ max) and saturated enough (sat·max ≤ 256·chroma, both up
         // to 65 280: compared unsigned, as a saturating difference of zero), and no white.
         let dim = _mm256_cmpgt_epi16(value, max);
-        let saturated = _mm256_cmpeq_epi16(
-            _mm256_subs_epu16(_mm256_mullo_epi16(sat, max), _mm256_slli_epi16::<8>(chroma)),
-            _mm256_setzero_si256(),
-        );
-        let kept = _mm256_andnot_si256(_mm256_or_si256(dim, white), saturated);
+        let kept = _mm256_andnot_si256(_mm256_or_si256(dim, white), saturated(sat));
         let classes = _mm256_and_si256(kept, class);
         // Labels are below 256: to bytes (pixels 0–3, 8–11 from the low 128-bit lane, 4–7, 12–15
         // from the high one), then in order.
@@ -285,7 +312,9 @@ mod tests {
                 return Ok(());
             }
             let table = ClassTable::new(&crate::VisionConfig::default().classes).expect("default classes");
-            let (lanes, scalar) = both_passes(&table, &WhiteBalanceGains::from_gains(gains), &block);
+            let wb = WhiteBalanceGains::from_gains(gains);
+            let lanes = Lanes::new(&table, &wb).expect("at most 15 edges, floors below 1");
+            let (lanes, scalar) = both_passes(&lanes, &table, &wb, &block);
             prop_assert_eq!(lanes, scalar);
         }
 
@@ -316,7 +345,9 @@ mod tests {
                 })
                 .collect();
             let table = ClassTable::new(&classes).expect("disjoint bands");
-            let (lanes, scalar) = both_passes(&table, &WhiteBalanceGains::from_gains([1.0; 3]), &block);
+            let wb = WhiteBalanceGains::identity();
+            let lanes = Lanes::new(&table, &wb).expect("at most 15 edges, floors below 1");
+            let (lanes, scalar) = both_passes(&lanes, &table, &wb, &block);
             prop_assert_eq!(lanes, scalar);
         }
     }
@@ -354,13 +385,14 @@ mod tests {
         for classes in [&default, &many] {
             let table = ClassTable::new(classes).expect("disjoint bands");
             let wb = WhiteBalanceGains::identity();
+            let lanes = Lanes::new(&table, &wb).expect("at most 15 edges, floors below 1");
             let mut differ = 0;
             for r in 0..=255u8 {
                 for g in 0..=255u8 {
                     for b0 in (0..=255u8).step_by(16) {
                         let block: Vec<[u8; 3]> = (b0..=b0 + 15).map(|b| [r, g, b]).collect();
-                        let (lanes, scalar) = both_passes(&table, &wb, &block);
-                        differ += lanes.iter().zip(&scalar).filter(|(a, b)| a != b).count();
+                        let (fast, scalar) = both_passes(&lanes, &table, &wb, &block);
+                        differ += fast.iter().zip(&scalar).filter(|(a, b)| a != b).count();
                     }
                 }
             }
@@ -368,11 +400,16 @@ mod tests {
         }
     }
 
-    /// A block's 16 classes by the lanes and one pixel at a time (the CPU has AVX2).
-    fn both_passes(table: &ClassTable, wb: &WhiteBalanceGains, block: &[[u8; 3]]) -> (Vec<u8>, Vec<u8>) {
+    /// A block's 16 classes by `lanes` (of `table` under `wb`) and one pixel at a time (the CPU
+    /// has AVX2).
+    fn both_passes(
+        lanes: &Lanes,
+        table: &ClassTable,
+        wb: &WhiteBalanceGains,
+        block: &[[u8; 3]],
+    ) -> (Vec<u8>, Vec<u8>) {
         let bytes: Vec<u8> = block.iter().flatten().copied().collect();
         let bytes: &[u8; 48] = bytes.as_slice().try_into().expect("16 pixels");
-        let lanes = Lanes::new(table, wb).expect("at most 15 edges, floors below 1");
         // SAFETY: the callers checked for AVX2.
         let lanes = unsafe { lanes.classify16(bytes) }.unwrap_or([0; 16]);
         let scalar = block.iter().map(|&p| table.classify_raw(wb, p)).collect();
