@@ -255,13 +255,14 @@ impl Detector {
             return reject(RejectReason::OutsideRoi, &c.moments, rejected);
         }
         let mixed = pass == Pass::Whole && c.runs.iter().any(|r| r.class != c.class);
-        // Its classes' parts judged apart, those `judged`.
-        let apart = |balls: &mut Vec<Ball>,
+        // The parts of its runs of one class each judged apart, those `judged`.
+        let apart = |runs: &[Run],
+                     balls: &mut Vec<Ball>,
                      rejected: &mut Vec<Rejected>,
                      pass: Pass,
                      judged: &dyn Fn(&Component) -> bool| {
             let noise = f.noise_area_px.max(1);
-            for part in components(&c.runs, noise, |a, b| a == b)
+            for part in components(runs, noise, |a, b| a == b)
                 .0
                 .iter()
                 .filter(|p| judged(p))
@@ -278,7 +279,7 @@ impl Detector {
                 if mixed && !lifted {
                     // A table searched whole is not searched again class by class.
                     let pass = if tried { Pass::Lifted } else { Pass::Class };
-                    return apart(balls, rejected, pass, &|_| true);
+                    return apart(&c.runs, balls, rejected, pass, &|_| true);
                 }
                 if mixed {
                     // What the lift took is the more saturated part of the table and of what
@@ -289,12 +290,19 @@ impl Detector {
                     let found: Vec<[f64; 2]> = balls[before..].iter().map(|b| b.pixel).collect();
                     let far = |p: &Component| {
                         let [x, y, w, h] = p.bbox.map(f64::from);
-                        !self.table.joinable(p.class, c.class)
-                            && !found
-                                .iter()
-                                .any(|&[u, v]| (x..x + w).contains(&u) && (y..y + h).contains(&v))
+                        !found
+                            .iter()
+                            .any(|&[u, v]| (x..x + w).contains(&u) && (y..y + h).contains(&v))
                     };
-                    apart(balls, rejected, Pass::Class, &far);
+                    // Only its runs of such a class (a part's runs are of one class): the
+                    // table's own are most of its hundreds of thousands of pixels.
+                    let runs: Vec<Run> = c
+                        .runs
+                        .iter()
+                        .filter(|r| !self.table.joinable(r.class, c.class))
+                        .copied()
+                        .collect();
+                    apart(&runs, balls, rejected, Pass::Class, &far);
                 }
                 if lifted || !grows(pass, &why) || !self.grow(frame, c, balls, rejected) {
                     reject(why, m, rejected);

@@ -12,7 +12,7 @@ const SEXTANT_BASES: [i32; 4] = [0, 240, 480, 720];
 
 /// The edges within a sextant's bins [`Lanes`] counts in a loop of fixed length (the course's
 /// bands have at most three; more take a loop over them all).
-const FEW_EDGES: usize = 4;
+const FEW_EDGES: usize = 3;
 
 /// A threshold no quotient reaches (they are at most 240).
 const NO_EDGE: u8 = u8::MAX;
