@@ -43,8 +43,15 @@ impl Moments {
         self.sxy += y * sum_x;
     }
 
+    /// [`Moments::add_run`] of the one pixel (`x`, `y`) (whole numbers), without its divisions:
+    /// its closed forms are then whole numbers, these same sums exactly.
     pub fn add_pixel(&mut self, x: f64, y: f64) {
-        self.add_run(y, x, x + 1.0);
+        self.n += 1.0;
+        self.sx += x;
+        self.sy += y;
+        self.sxx += x * x;
+        self.syy += y * y;
+        self.sxy += y * x;
     }
 
     /// The sums of two disjoint regions together.

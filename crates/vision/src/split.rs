@@ -80,6 +80,28 @@ fn distance_squared(mask: &Mask, columns: Vec<i16>) -> Vec<u32> {
     d
 }
 
+/// The exact [`distance_squared`] of `mask` from its [`column_distances`], no pixel deeper than
+/// `bound` (see [`deepest_bound`]), whichever way costs less: within the bound's disc (see
+/// [`distance_squared_within`]), in 16-bit loops whose cost follows the box's pixels times the
+/// bound, or by the lower envelope, whose walk follows the set pixels but branches at each.
+fn exact_distances(mask: &Mask, columns: Vec<i16>, bound: i16) -> Vec<u32> {
+    let limit = i32::from(bound).pow(2);
+    let set = mask.data.iter().filter(|&&set| set).count();
+    if limit > i32::from(WITHIN_MAX) || mask.data.len() * bound as usize > WITHIN_COST * set {
+        return distance_squared(mask, columns);
+    }
+    within_columns(columns, mask.width, limit as u32)
+        .into_iter()
+        .map(|d| d as u32)
+        .collect()
+}
+
+/// What a set pixel costs the lower envelope, in box pixels the bounded distance takes one
+/// step of its reach: measured on the cork and light-wood frames' regions, 18 ns a set pixel
+/// against 0.15 ns a box pixel and step (a ball-wide box of hundreds of rows goes within, the
+/// light-wood frame's 315 × 263 box with a bound of 95 px by the envelope).
+const WITHIN_COST: usize = 128;
+
 /// The largest `limit` [`distance_squared_within`] takes (a disc of radius 127 px): its sums
 /// stay inside 16 bits.
 const WITHIN_MAX: i16 = 127 * 127;
@@ -102,23 +124,41 @@ pub(crate) fn near_background(mask: &Mask, radius: f64) -> Vec<bool> {
 /// the columns within √`limit` can be that near, so each pixel takes the least of those few, in
 /// 16-bit loops the compiler vectorises, where the lower envelope walks every stretch.
 fn distance_squared_within(mask: &Mask, limit: u32) -> Vec<i16> {
-    let w = mask.width.max(1);
+    within_columns(column_distances(mask), mask.width, limit)
+}
+
+/// [`distance_squared_within`] from the mask's [`column_distances`] (a row `w` wide).
+fn within_columns(mut columns: Vec<i16>, w: usize, limit: u32) -> Vec<i16> {
+    let w = w.max(1);
     let limit = limit.min(WITHIN_MAX as u32) as i16;
     let beyond = limit + 1;
     // A column distance of 256 or more is beyond any limit: squared after that cap, in 16 bits.
-    let mut columns = column_distances(mask);
     for v in &mut columns {
         let near = i32::from((*v).min(255));
         *v = (near * near).min(i32::from(beyond)) as i16;
     }
     let reach = (limit.isqrt() as usize).min(w - 1);
     let mut d = columns.clone();
-    for (row, out) in columns.chunks_exact(w).zip(d.chunks_exact_mut(w)) {
-        for dx in 1..=reach {
-            let far = (dx * dx) as i16;
-            // Column x + dx seen from x, and x from x + dx.
-            lower(&mut out[..w - dx], &row[dx..], far);
-            lower(&mut out[dx..], &row[..w - dx], far);
+    // Column x + dx seen from x, and x from x + dx.
+    let lower_by = |out: &mut [i16], from: &[i16], dx: usize| {
+        let (n, far) = (from.len(), (dx * dx) as i16);
+        lower(&mut out[..n - dx], &from[dx..], far);
+        lower(&mut out[dx..], &from[..n - dx], far);
+    };
+    // Framed by background (a region's mask is: its border is unset), the rows may be taken as
+    // one, each shift a call over the whole mask, not one a row: a shift that reaches into the
+    // next row (or the one before) is longer than the way to the frame, so it is never the
+    // least (a mask as narrow as a ball's, hundreds of rows, spent its time in the calls).
+    let framed = columns.chunks_exact(w).all(|row| row[0] == 0 && row[w - 1] == 0);
+    if framed {
+        for dx in 1..=reach.min(columns.len().saturating_sub(1)) {
+            lower_by(&mut d, &columns, dx);
+        }
+    } else {
+        for (row, out) in columns.chunks_exact(w).zip(d.chunks_exact_mut(w)) {
+            for dx in 1..=reach {
+                lower_by(out, row, dx);
+            }
         }
     }
     d
@@ -283,11 +323,12 @@ pub fn split(mask: &Mask, r_min: f64, r_max: f64) -> Option<Vec<Part>> {
     // from the background than along its row or its column: a cable or a strip thinner than a
     // ball is done with here, before the exact distances.
     let columns = column_distances(mask);
-    if f64::from(deepest_bound(mask, &columns)) < r_min {
+    let bound = deepest_bound(mask, &columns);
+    if f64::from(bound) < r_min {
         return None;
     }
     let (w, h) = (mask.width, mask.height);
-    let d2 = distance_squared(mask, columns);
+    let d2 = exact_distances(mask, columns, bound);
     // Local maxima of the distance, strongest first, each suppressing the others inside it
     // (compared squared: the root only for the maxima).
     let floor = (0.8 * r_min).powi(2).ceil() as u32;
@@ -332,25 +373,57 @@ pub fn split(mask: &Mask, r_min: f64, r_max: f64) -> Option<Vec<Part>> {
     // Nearest circle boundary wins each pixel; outline pixels feed each part's circle fit.
     let mut parts = vec![PartSums::default(); centers.len()];
     let mut owner = vec![u8::MAX; w * h];
+    // As many distances a pixel as the next power of two above the centres' count: most
+    // regions have one or two.
+    match centers.len() {
+        1 => assign::<1>(mask, &centers, &mut parts, &mut owner),
+        2 => assign::<2>(mask, &centers, &mut parts, &mut owner),
+        3 | 4 => assign::<4>(mask, &centers, &mut parts, &mut owner),
+        _ => assign::<8>(mask, &centers, &mut parts, &mut owner),
+    }
+    let barred = bars(&owner, &d2, w, &centers);
     let (ox, oy) = (mask.origin.0 as f64 - 1.0, mask.origin.1 as f64 - 1.0);
-    // The centres in arrays of a fixed eight (at most eight are kept, above), the unused ones
-    // at no distance that can win: every pixel's eight distances are then one loop of a fixed
-    // length, unrolled, not a walk over the centres kept (measured faster on the light-wood
-    // frame, 9.96 → 8.75 ms, though the square roots stay one at a time).
-    let (mut cx, mut cy, mut radius) = ([0.0; 8], [0.0; 8], [f64::NEG_INFINITY; 8]);
+    let out = parts
+        .into_iter()
+        .zip(&centers)
+        .zip(barred)
+        .map(|((sums, &(cx, cy, r)), bar)| {
+            let mut part = judge(sums, (cx + ox, cy + oy), r, r_min, r_max);
+            if bar {
+                (part.disc, part.round) = (false, false);
+            }
+            part
+        })
+        .collect();
+    Some(out)
+}
+
+/// Each pixel of `mask` to its nearest circle of `centers` (at most `N`): its `owner`, and the
+/// sums of each of `parts`. The centres sit in arrays of a fixed `N`, the unused ones at no
+/// distance that can win: every pixel's distances are one loop of a fixed length, unrolled, not
+/// a walk over the centres kept (measured faster on the light-wood frame, 9.96 → 8.75 ms, though
+/// the square roots stay one at a time).
+fn assign<const N: usize>(
+    mask: &Mask,
+    centers: &[(f64, f64, f64)],
+    parts: &mut [PartSums],
+    owner: &mut [u8],
+) {
+    let w = mask.width;
+    let (ox, oy) = (mask.origin.0 as f64 - 1.0, mask.origin.1 as f64 - 1.0);
+    let (mut cx, mut cy, mut radius) = ([0.0; N], [0.0; N], [f64::NEG_INFINITY; N]);
     for (j, &(x, y, r)) in centers.iter().enumerate() {
         (cx[j], cy[j], radius[j]) = (x, y, r);
     }
-    let mut dy2 = [0.0; 8];
-    for y in 0..h {
+    let mut dy2 = [0.0; N];
+    for (y, row) in mask.data.chunks_exact(w).enumerate() {
         let fy = y as f64;
         for (d, &c) in dy2.iter_mut().zip(&cy) {
             *d = (fy - c) * (fy - c);
         }
-        let row = &mask.data[y * w..(y + 1) * w];
         for (x, _) in row.iter().enumerate().filter(|(_, set)| **set) {
             let fx = x as f64;
-            let near: [f64; 8] =
+            let near: [f64; N] =
                 std::array::from_fn(|j| ((fx - cx[j]) * (fx - cx[j]) + dy2[j]).sqrt() - radius[j]);
             // The first of equally near circles, as `min_by` would pick.
             let (mut k, mut dist) = (0, f64::INFINITY);
@@ -371,20 +444,6 @@ pub fn split(mask: &Mask, r_min: f64, r_max: f64) -> Option<Vec<Part>> {
             }
         }
     }
-    let barred = bars(&owner, &d2, w, &centers);
-    let out = parts
-        .into_iter()
-        .zip(&centers)
-        .zip(barred)
-        .map(|((sums, &(cx, cy, r)), bar)| {
-            let mut part = judge(sums, (cx + ox, cy + oy), r, r_min, r_max);
-            if bar {
-                (part.disc, part.round) = (false, false);
-            }
-            part
-        })
-        .collect();
-    Some(out)
 }
 
 /// Which pieces are a piece of a bar (see [`BAR_NECK`]): for each pair of pieces that meet, the
@@ -589,6 +648,31 @@ mod tests {
                     prop_assert!(i64::from(bound).pow(2) >= i64::from(d), "{} deeper than {}", d, bound);
                 }
             }
+        }
+
+        /// With the deepest bound, a mask's distances are exact everywhere, whichever way they
+        /// are taken: masks with a border of background (as a region's) and without.
+        #[test]
+        fn the_exact_distances_are_the_envelopes(
+            (w, data) in (1usize..24, 1usize..16).prop_flat_map(|(w, h)| {
+                (Just(w), prop::collection::vec(prop::bool::weighted(0.9), w * h))
+            }),
+            framed in any::<bool>(),
+        ) {
+            let mut mask = Mask { width: w, height: data.len() / w, origin: (0, 0), data };
+            if framed {
+                let (fw, fh) = (w + 2, mask.height + 2);
+                let data = (0..fw * fh)
+                    .map(|k| {
+                        let (x, y) = (k % fw, k / fw);
+                        (1..fw - 1).contains(&x) && (1..fh - 1).contains(&y) && mask.data[(y - 1) * w + x - 1]
+                    })
+                    .collect();
+                mask = Mask { width: fw, height: fh, origin: (0, 0), data };
+            }
+            let columns = column_distances(&mask);
+            let bound = deepest_bound(&mask, &columns);
+            prop_assert_eq!(exact_distances(&mask, columns, bound), exact(&mask));
         }
 
         /// Masks with and without background (no border), mostly set, any limit.
