@@ -185,7 +185,7 @@ impl ClassTable {
     }
 
     /// The class of a frame's pixel (`raw`, before white balance `wb`): [`ClassTable::classify`]
-    /// of the balanced pixel, but 0 for an [`over_exposed_white`].
+    /// of the balanced pixel, but 0 for an over-exposed white (`over_exposed_white`).
     #[inline(always)]
     pub fn classify_raw(&self, wb: &WhiteBalanceGains, raw: [u8; 3]) -> u8 {
         let (r, g, b) = wb.apply(raw[0], raw[1], raw[2]);

@@ -10,6 +10,7 @@ use crate::color::ClassTable;
 use crate::config::{BallFilter, VisionConfig};
 use crate::denoise::{NOISY_SIGMA, mean3, noise_sigma};
 use crate::detections::{Ball, Detections, RejectReason, Rejected};
+use crate::distance::opened;
 use crate::join::Piece;
 use crate::order::{Undecided, decide_by_order, recolor_by_order};
 use crate::region_color::{ColorVote, Frame, vote};
@@ -18,7 +19,7 @@ use crate::shape::{
     BallSize, could_be_touching_balls, could_hold_a_ball, edge_cut_ball, located_by_outline, pixels_of,
     region_ball, reject_wrong_size, rows_across, score, shape_failure, split_ball,
 };
-use crate::split::{Part, opened, split};
+use crate::split::{Part, split};
 use crate::white_balance::WhiteBalanceGains;
 
 /// Which pass judges a region: a connected region as found (its classes may be mixed), one

@@ -7,9 +7,10 @@ use std::f64::consts::PI;
 
 use crate::detect::{Detector, Pass};
 use crate::detections::{Ball, RejectReason, Rejected};
+use crate::distance::near_background;
 use crate::region_color::Frame;
 use crate::regions::{Component, Mask, Run, components};
-use crate::split::{near_background, outline_circle};
+use crate::split::outline_circle;
 use crate::table::keeps_to_circles;
 
 /// The strip between two pieces is closed by a disc of this share of the radius their common

@@ -16,6 +16,7 @@ mod config;
 mod denoise;
 mod detect;
 mod detections;
+mod distance;
 mod grow;
 mod join;
 #[cfg(target_arch = "x86_64")]

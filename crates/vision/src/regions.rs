@@ -535,6 +535,18 @@ mod tests {
     }
 
     proptest! {
+        /// A run's pixels one at a time give its sums exactly (whole-pixel coordinates, the
+        /// frame's border's −1 included).
+        #[test]
+        fn a_runs_pixels_sum_to_its_moments(y in -1i32..1200, x0 in -1i32..1900, n in 1i32..300) {
+            let (mut run, mut pixels) = (Moments::default(), Moments::default());
+            run.add_run(f64::from(y), f64::from(x0), f64::from(x0 + n));
+            for x in x0..x0 + n {
+                pixels.add_pixel(f64::from(x), f64::from(y));
+            }
+            prop_assert_eq!(run, pixels);
+        }
+
         /// Runs up to 200 wide (past a word of answers), answers at random.
         #[test]
         fn runs_where_keeps_exactly_the_pixels_kept(

@@ -223,7 +223,7 @@ pub(crate) fn shape_failure(f: &BallFilter, max_area: f64, ball: &Ball) -> Optio
     }
 }
 
-/// A ball carved out of a region by [`split`] (`split` false when the region held one ball).
+/// A ball carved out of a region by [`split`](crate::split::split) (`split` false when the region held one ball).
 pub(crate) fn split_ball(c: &Component, p: &Part, split: bool) -> Ball {
     let (major, minor, orientation) = p.moments.ellipse();
     Ball {

@@ -5,11 +5,12 @@
 use crate::color::quotient;
 use crate::detect::{Detector, Pass};
 use crate::detections::{Ball, RejectReason, Rejected};
+use crate::distance::opened;
 use crate::join::Piece;
 use crate::region_color::Frame;
 use crate::regions::{Component, Mask, components, holes, runs_where};
 use crate::shape::{pixels_of, within};
-use crate::split::{opened, outline_circle, split};
+use crate::split::{outline_circle, split};
 
 impl Detector {
     /// A region too large for a ball, or of no ball's shape, is most often the table (cork, light
