@@ -208,17 +208,15 @@ pub(crate) fn deepest_bound(mask: &Mask, columns: &[i16]) -> i16 {
 /// (noise speckles fraying an edge, a thread-thin bridge) is gone; a ball keeps its outline.
 pub fn opened(mask: &Mask, radius: f64) -> Mask {
     let eroded: Vec<bool> = near_background(mask, radius).iter().map(|&near| !near).collect();
-    let outside = Mask {
-        data: eroded.iter().map(|&e| !e).collect(),
-        ..mask.clone()
-    };
+    let outside = mask.with(eroded.iter().map(|&e| !e).collect());
     let reach = near_background(&outside, radius);
-    Mask {
-        data: (0..mask.data.len())
-            .map(|k| mask.data[k] && (eroded[k] || reach[k]))
+    mask.with(
+        mask.data
+            .iter()
+            .zip(eroded.iter().zip(&reach))
+            .map(|(&set, (&eroded, &reach))| set && (eroded || reach))
             .collect(),
-        ..mask.clone()
-    }
+    )
 }
 
 /// 1-D squared distance transform of sampled functions, its buffers kept from row to row. In

@@ -110,29 +110,33 @@ fn touches(mask: &Mask, runs: &[Run]) -> bool {
 /// disc is filled; the outline elsewhere stays where it was (a ball is convex). The border stays
 /// unset (it may be the frame's edge).
 pub(crate) fn closed(mask: &Mask, radius: f64) -> Mask {
-    let unset = Mask {
-        data: mask.data.iter().map(|&set| !set).collect(),
-        ..mask.clone()
-    };
+    let unset = mask.with(mask.data.iter().map(|&set| !set).collect());
     // An unset pixel within the disc of a set one is grown into.
-    let grown = Mask {
-        data: mask
-            .data
+    let grown = mask.with(
+        mask.data
             .iter()
             .zip(near_background(&unset, radius))
             .map(|(&set, near)| set || near)
             .collect(),
-        ..mask.clone()
-    };
+    );
     let shrunk = near_background(&grown, radius);
     let (w, h) = (mask.width, mask.height);
-    let inner = |k: usize| (1..w - 1).contains(&(k % w)) && (1..h - 1).contains(&(k / w));
-    Mask {
-        data: (0..mask.data.len())
-            .map(|k| inner(k) && (mask.data[k] || !shrunk[k]))
-            .collect(),
-        ..mask.clone()
+    let mut data: Vec<bool> = mask
+        .data
+        .iter()
+        .zip(&shrunk)
+        .map(|(&set, &near)| set || !near)
+        .collect();
+    // The border unset, by its rows and columns (not a division a pixel).
+    for (y, row) in data.chunks_exact_mut(w.max(1)).enumerate() {
+        if y == 0 || y + 1 == h {
+            row.fill(false);
+        } else {
+            row[0] = false;
+            row[w - 1] = false;
+        }
     }
+    mask.with(data)
 }
 
 impl Detector {

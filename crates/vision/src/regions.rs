@@ -329,6 +329,16 @@ pub struct Mask {
 }
 
 impl Mask {
+    /// A mask of this one's size and place holding `data` (not a copy of this one's).
+    pub fn with(&self, data: Vec<bool>) -> Mask {
+        Mask {
+            width: self.width,
+            height: self.height,
+            origin: self.origin,
+            data,
+        }
+    }
+
     pub fn of(c: &Component) -> Mask {
         let [x0, y0, w, h] = c.bbox;
         let (width, height) = (w as usize + 2, h as usize + 2);
@@ -425,12 +435,7 @@ impl Mask {
                 *out = column[x] + column[x + 1] + column[x + 2] >= 5;
             }
         }
-        Mask {
-            width: w,
-            height: h,
-            origin: self.origin,
-            data,
-        }
+        self.with(data)
     }
 
     /// Perimeter of the region's outline traced by marching squares through the pixel centres
