@@ -120,6 +120,7 @@ impl Lanes {
     /// emitter then closes any open run at once, and a block of a table in the warm bands whose
     /// pixels all miss their floors costs it no more than a gray one).
     #[target_feature(enable = "avx2")]
+    #[inline]
     pub fn classify16(&self, block: &[u8; 48]) -> Option<[u8; 16]> {
         use std::arch::x86_64::*;
         // Pixels 8·half to 8·half + 7 balanced, in 32-bit lanes: [r, g, b, max, chroma, white
