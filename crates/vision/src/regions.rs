@@ -132,12 +132,16 @@ pub fn components(runs: &[Run], min_area: u32, joinable: impl Fn(u8, u8) -> bool
                 while p < prev_end && runs[p].x1 < r.x0 {
                     p += 1;
                 }
+                // This run's root, kept while it is joined to the runs above (a root is its
+                // set's least run, whichever way two are joined).
+                let mut own = find(&mut parent, k as u32);
                 let mut q = p;
                 while q < prev_end && runs[q].x0 <= r.x1 {
                     if joinable(runs[q].class, r.class) {
-                        let (a, b) = (find(&mut parent, k as u32), find(&mut parent, q as u32));
-                        if a != b {
-                            parent[a.max(b) as usize] = a.min(b);
+                        let above = find(&mut parent, q as u32);
+                        if above != own {
+                            parent[above.max(own) as usize] = above.min(own);
+                            own = above.min(own);
                         }
                     }
                     q += 1;
@@ -149,11 +153,12 @@ pub fn components(runs: &[Run], min_area: u32, joinable: impl Fn(u8, u8) -> bool
     // Areas by root first: a frame's speckles (hundreds of regions below `min_area`) get no
     // component built for them, only counted.
     let mut roots = Vec::with_capacity(runs.len());
-    let mut area = vec![0u32; runs.len()];
+    let (mut area, mut count) = (vec![0u32; runs.len()], vec![0u32; runs.len()]);
     for (k, r) in runs.iter().enumerate() {
         let root = find(&mut parent, k as u32) as usize;
         roots.push(root);
         area[root] += r.x1 - r.x0;
+        count[root] += 1;
     }
     let total = (0..runs.len()).filter(|&k| roots[k] == k).count();
     // Gather the runs of the regions kept, by root.
@@ -167,7 +172,8 @@ pub fn components(runs: &[Run], min_area: u32, joinable: impl Fn(u8, u8) -> bool
             slot[root] = comps.len() as u32;
             comps.push(Component {
                 class: r.class,
-                runs: Vec::new(),
+                // Its runs' number known: no growing (a table's are thousands).
+                runs: Vec::with_capacity(count[root] as usize),
                 moments: Moments::default(),
                 bbox: [r.x0, r.y, 0, 0],
             });
