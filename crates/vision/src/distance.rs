@@ -68,8 +68,8 @@ pub(crate) fn exact_distances(mask: &Mask, columns: Vec<i16>, bound: i16) -> Vec
 /// What a set pixel costs the lower envelope, in box pixels the bounded distance takes one
 /// step of its reach: measured on the cork and light-wood frames' regions, 18 ns a set pixel
 /// against 0.15 ns a box pixel and step in SSE2's lanes (a ball-wide box of hundreds of rows goes
-/// within, the light-wood frame's 315 × 263 box with a bound of 95 px by the envelope). AVX2's
-/// wider lanes did not move the balance: twice this gave the same times on both frames.
+/// within, the light-wood frame's 315 × 263 box with a bound of 95 px by the envelope). Twice
+/// this gave the same times on both frames.
 const WITHIN_COST: usize = 128;
 
 /// The largest `limit` [`distance_squared_within`] takes (a disc of radius 127 px): its sums
@@ -109,7 +109,6 @@ fn within_columns(mut columns: Vec<i16>, w: usize, limit: u32) -> Vec<i16> {
     }
     let reach = (limit.isqrt() as usize).min(w - 1);
     let mut d = columns.clone();
-    let lower = lowering();
     // Column x + dx seen from x, and x from x + dx.
     let lower_by = |out: &mut [i16], from: &[i16], dx: usize| {
         let (n, far) = (from.len(), (dx * dx) as i16);
@@ -135,35 +134,13 @@ fn within_columns(mut columns: Vec<i16>, w: usize, limit: u32) -> Vec<i16> {
     d
 }
 
-/// `out` lowered to `from` + `far` where that is less.
-#[inline(always)]
-fn lowered(out: &mut [i16], from: &[i16], far: i16) {
+/// `out` lowered to `from` + `far` where that is less (out of line, as [`nearer`], so that it is
+/// always vectorised).
+#[inline(never)]
+fn lower(out: &mut [i16], from: &[i16], far: i16) {
     for (o, &f) in out.iter_mut().zip(from) {
         *o = (*o).min(f + far);
     }
-}
-
-/// [`lowered`] out of line, as [`nearer`], so that it is always vectorised.
-#[inline(never)]
-fn lower(out: &mut [i16], from: &[i16], far: i16) {
-    lowered(out, from, far);
-}
-
-/// [`lowered`] in AVX2's sixteen lanes, twice the eight of the baseline's SSE2.
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2")]
-fn lower_avx2(out: &mut [i16], from: &[i16], far: i16) {
-    lowered(out, from, far);
-}
-
-/// [`lower`] at the widest lanes the CPU has, picked once for a transform's thousands of calls.
-fn lowering() -> fn(&mut [i16], &[i16], i16) {
-    #[cfg(target_arch = "x86_64")]
-    if std::arch::is_x86_feature_detected!("avx2") {
-        // SAFETY: the CPU has just been checked to support AVX2.
-        return |out, from, far| unsafe { lower_avx2(out, from, far) };
-    }
-    lower
 }
 
 /// A column distance: no background pixel in the column (or none nearer than 32 767 px).

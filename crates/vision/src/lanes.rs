@@ -18,13 +18,13 @@ const FEW_EDGES: usize = 3;
 const NO_EDGE: u8 = u8::MAX;
 
 /// The exact classification ([`ClassTable::classify_raw`]) of a block's 16 pixels in AVX2
-/// lanes, for every block of the frame: half a block too dark or gray for any class (most of a
-/// board) is left after its brightness and chroma, and where clutter makes every pixel a
-/// candidate (a cork table lies in the warm bands) one pixel at a time would cost several times
-/// as much. Nothing is looked up in memory: the channels are deinterleaved by byte shuffles and
-/// balanced by the gains' own `f32` arithmetic (the tables are built by it, see
-/// [`balance`](crate::white_balance::balance)), eight pixels to a vector of 32-bit lanes; the hue and the floors' tests then take all 16 in
-/// 16-bit lanes. No hue is computed: a pixel's segment of the hue table (the number of edges,
+/// lanes, for every block of the frame: a block too dark or gray for any class (most of a board)
+/// is left after its brightness and chroma, and where clutter makes every pixel a candidate (a
+/// cork table lies in the warm bands) one pixel at a time would cost several times as much.
+/// Nothing is looked up in memory: the channels are deinterleaved by byte shuffles and balanced
+/// by the gains' own `f32` arithmetic (the tables are built by it, see
+/// [`balance`](crate::white_balance::balance)), eight pixels to a vector of 32-bit lanes; the
+/// hue and the floors' tests then take all 16 in 16-bit lanes. No hue is computed: a pixel's segment of the hue table (the number of edges,
 /// bins where the class changes, at or below its bin) is counted from its sextant and one
 /// multiply-and-compare per edge within the sextant, exact in integers (a division, even in
 /// `f32`, was the pass's longest wait on a table in the warm bands). The class and its floors are
@@ -76,6 +76,7 @@ impl Lanes {
             }
         }
         let (mut before, mut within) = ([0; 16], Vec::new());
+        let (mut sextant_sat, mut sextant_value) = ([u8::MAX; 16], [u8::MAX; 16]);
         for (k, &base) in SEXTANT_BASES.iter().enumerate() {
             // Sextant `k`'s bins are `base − 120 + q` for quotients `q` of 0 to 240.
             let least = base - 120;
@@ -90,10 +91,7 @@ impl Lanes {
                 }
                 within[j][k] = t as u8;
             }
-        }
-        let (mut sextant_sat, mut sextant_value) = ([u8::MAX; 16], [u8::MAX; 16]);
-        for (k, &base) in SEXTANT_BASES.iter().enumerate() {
-            let bins = (base - 120).max(0) as usize..=(base + 120).min(HUE_BINS as i32 - 1) as usize;
+            let bins = least.max(0) as usize..=(base + 120).min(HUE_BINS as i32 - 1) as usize;
             for &label in table.hue_class[bins].iter().filter(|&&label| label != 0) {
                 let floor = |floors: &[i32; 256]| u8::try_from(floors[label as usize]).unwrap_or(u8::MAX);
                 sextant_sat[k] = sextant_sat[k].min(floor(&table.sat_floor));
@@ -277,10 +275,10 @@ impl Lanes {
             _mm256_castsi256_si128(classes),
             _mm256_extracti128_si256::<1>(classes),
         );
-        let order = _mm_setr_epi8(0, 1, 2, 3, 8, 9, 10, 11, 4, 5, 6, 7, 12, 13, 14, 15);
         if _mm_testz_si128(bytes, bytes) == 1 {
             return None;
         }
+        let order = _mm_setr_epi8(0, 1, 2, 3, 8, 9, 10, 11, 4, 5, 6, 7, 12, 13, 14, 15);
         let mut out = [0u8; 16];
         // SAFETY: an unaligned 16-byte store into `out`; AVX2 is enabled here.
         unsafe { _mm_storeu_si128(out.as_mut_ptr().cast(), _mm_shuffle_epi8(bytes, order)) };
@@ -360,7 +358,7 @@ mod tests {
         if !std::arch::is_x86_feature_detected!("avx2") {
             return;
         }
-        let many: Vec<ColorClass> = (0..8)
+        let many: Vec<ColorClass> = (0..7)
             .map(|i| ColorClass {
                 name: format!("class{i}").into(),
                 // Seven bands of 40° with gaps of 5°, the first wrapping through 0°, and one
@@ -373,7 +371,6 @@ mod tests {
                 min_value: 0.0,
                 target: true,
             })
-            .take(7)
             .chain(std::iter::once(ColorClass {
                 name: "last".into(),
                 hue_deg: [290.0, 330.0],

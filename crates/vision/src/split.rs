@@ -106,8 +106,8 @@ pub fn split(mask: &Mask, r_min: f64, r_max: f64) -> Option<Vec<Part>> {
     // Nearest circle boundary wins each pixel; outline pixels feed each part's circle fit.
     let mut parts = vec![PartSums::default(); centers.len()];
     let mut owner = vec![u8::MAX; w * h];
-    // As many distances a pixel as the next power of two above the centres' count: most
-    // regions have one or two.
+    // As many distances a pixel as the next power of two above the centres' count (most
+    // regions have one or two), or three to eight in `f32` lanes at once.
     match centers.len() {
         1 => assign::<1>(mask, &centers, &mut parts, &mut owner),
         2 => assign::<2>(mask, &centers, &mut parts, &mut owner),
@@ -225,7 +225,7 @@ const TIE_F32: f32 = 4e-3;
 /// eight distances of a pixel in `f32` at once (one square root instruction, not eight), and in
 /// `f64` only the nearest's, which the `f32` ones single out unless another is within
 /// [`TIE_F32`] of it; then all eight in `f64`, as `assign` takes them. The light-wood frame's
-/// regions of five to seven centres had spent 1.7 ms in the square roots.
+/// regions of five to seven centres had spent 1.7 ms in `assign`, eight square roots a pixel.
 ///
 /// # Safety
 /// The CPU has AVX, and the mask's box is less than 4 096 pixels across its diagonal (the

@@ -31,12 +31,12 @@ impl Detector {
         // tables hold no ball: the decision costs a quarter of a pass).
         let mut hist = [0u64; BINS];
         let mut colour = [[0u64; 3]; BINS];
-        // Every `SAMPLE`-th pixel of the region in order: `skip` is how far into the next run
-        // the next sample lies.
-        let mut skip = 0;
+        // Every `SAMPLE`-th pixel of the region in order: `offset` pixels lie in the runs before
+        // this one.
+        let mut offset = 0;
         for r in &c.runs {
-            let n = (r.x1 - r.x0) as usize;
-            for p in frame.run_pixels(*r).skip(skip).step_by(SAMPLE) {
+            let first = (SAMPLE - offset % SAMPLE) % SAMPLE;
+            for p in frame.run_pixels(*r).skip(first).step_by(SAMPLE) {
                 let rgb = frame.balance(p);
                 let k = saturation_bin(rgb, BINS);
                 hist[k] += 1;
@@ -44,11 +44,7 @@ impl Detector {
                     *sum += u64::from(v);
                 }
             }
-            skip = if skip >= n {
-                skip - n
-            } else {
-                (SAMPLE - (n - skip) % SAMPLE) % SAMPLE
-            };
+            offset += (r.x1 - r.x0) as usize;
         }
         let Some(t) = otsu(&hist) else { return false };
         let (below, above): (u64, u64) = (hist[..t].iter().sum(), hist[t..].iter().sum());
