@@ -2,10 +2,15 @@
 //! the console): blocking handlers behind hyper on a tokio runtime of its own, with the limits
 //! a service on a lab network needs. No client can take it down or hold up the others: headers
 //! are bounded in size and in time, a body is bounded before it is read (a declared
-//! `Content-Length` allocates nothing), connections are capped (one past the cap is closed at
-//! once, idle ones time out), handlers run a few at a time, and a request abandoned while it
-//! waits for its turn is never handled. An accept error (out of file descriptors) waits and
-//! goes on.
+//! `Content-Length` allocates nothing), handlers run a few at a time, and a request abandoned
+//! while it waits for its turn is never handled. An accept error (out of file descriptors)
+//! waits and goes on.
+//!
+//! Connections are capped; past the cap a connection that only waits (for a head, a body or
+//! its turn; the slowloris kind) makes way for the newcomer, the oldest of the address that
+//! holds the most first, while streams are capped per address and in all: a slot is always
+//! there for a request the handler must see. The requests a service names urgent (the
+//! console's STOP) skip the queue of turns and are handled at once.
 //!
 //! A reply is a whole body, or a stream ([`Reply::stream`]: server-sent events, MJPEG) that a
 //! producer of its own feeds chunk by chunk until it says the end or the client stops reading
@@ -26,7 +31,6 @@ use std::convert::Infallible;
 use std::net::SocketAddr;
 use std::pin::Pin;
 use std::sync::Arc;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::task::{Context, Poll};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -36,15 +40,26 @@ use hyper::body::{Bytes, Frame, Incoming};
 use hyper::header::{CONNECTION, CONTENT_LENGTH, CONTENT_TYPE};
 use hyper::service::service_fn;
 use hyper_util::rt::{TokioIo, TokioTimer};
-use tokio::sync::{OwnedSemaphorePermit, Semaphore, oneshot};
+use tokio::sync::{Semaphore, oneshot};
+
+mod registry;
+
+use registry::{Conn, Phase, Registry, StreamSlot};
 
 /// What a server allows each client.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Limits {
-    /// Connections open at once; one more is closed as it arrives.
+    /// Connections open at once; past it a waiting one makes way for a newcomer (or, when none
+    /// waits, the newcomer is closed as it arrives).
     pub max_connections: usize,
     /// Handlers running at once (the others wait their turn).
     pub max_busy: usize,
+    /// Urgent requests handled at once (beside the turns of the others).
+    pub max_urgent: usize,
+    /// Streamed replies open at once, in all.
+    pub max_streams: usize,
+    /// Streamed replies open at once to one address (a stream past it is answered 429).
+    pub max_streams_per_addr: usize,
     /// Bytes of a request's head (request line and headers).
     pub max_header_bytes: usize,
     /// Bytes of a request's body.
@@ -62,6 +77,9 @@ impl Default for Limits {
         Limits {
             max_connections: 128,
             max_busy: 4,
+            max_urgent: 4,
+            max_streams: 32,
+            max_streams_per_addr: 8,
             max_header_bytes: 16 << 10,
             max_body_bytes: 64 << 10,
             header_timeout: Duration::from_secs(5),
@@ -188,12 +206,35 @@ pub struct Server {
 }
 
 type Handler = Arc<dyn Fn(Request) -> Reply + Send + Sync>;
+type Urgent = Arc<dyn Fn(&str, &str) -> bool + Send + Sync>;
+
+/// What every connection shares.
+struct Shared {
+    limits: Limits,
+    handler: Handler,
+    urgent: Urgent,
+    busy: Arc<Semaphore>,
+    urgent_turns: Arc<Semaphore>,
+    registry: Arc<Registry>,
+}
 
 impl Server {
     /// Listen on `addr` (port 0: any free one) and answer every request with `handler`.
     pub fn spawn(
         addr: &str,
         limits: Limits,
+        handler: impl Fn(Request) -> Reply + Send + Sync + 'static,
+    ) -> std::io::Result<Server> {
+        Self::spawn_with_urgent(addr, limits, |_, _| false, handler)
+    }
+
+    /// As [`Server::spawn`], and the requests `urgent(method, path)` picks are handled as soon
+    /// as their head and body are in, ahead of the queue of the others' turns (at most
+    /// [`Limits::max_urgent`] at once): a STOP is not kept waiting behind a flood.
+    pub fn spawn_with_urgent(
+        addr: &str,
+        limits: Limits,
+        urgent: impl Fn(&str, &str) -> bool + Send + Sync + 'static,
         handler: impl Fn(Request) -> Reply + Send + Sync + 'static,
     ) -> std::io::Result<Server> {
         let listener = std::net::TcpListener::bind(addr)?;
@@ -205,11 +246,22 @@ impl Server {
             .enable_all()
             .build()?;
         let (stop, stopped) = oneshot::channel();
-        let handler: Handler = Arc::new(handler);
+        let shared = Arc::new(Shared {
+            limits,
+            handler: Arc::new(handler),
+            urgent: Arc::new(urgent),
+            busy: Arc::new(Semaphore::new(limits.max_busy.max(1))),
+            urgent_turns: Arc::new(Semaphore::new(limits.max_urgent.max(1))),
+            registry: Arc::new(Registry::new(
+                limits.max_connections,
+                limits.max_streams,
+                limits.max_streams_per_addr,
+            )),
+        });
         let thread = std::thread::Builder::new()
             .name("http-accept".into())
             .spawn(move || {
-                runtime.block_on(accept(listener, limits, handler, stopped));
+                runtime.block_on(accept(listener, shared, stopped));
                 // Connections still open end with the runtime, now.
                 runtime.shutdown_background();
             })?;
@@ -244,25 +296,18 @@ impl Drop for Server {
     }
 }
 
-async fn accept(
-    listener: std::net::TcpListener,
-    limits: Limits,
-    handler: Handler,
-    mut stopped: oneshot::Receiver<()>,
-) {
+async fn accept(listener: std::net::TcpListener, shared: Arc<Shared>, mut stopped: oneshot::Receiver<()>) {
     let Ok(listener) = tokio::net::TcpListener::from_std(listener) else {
         return;
     };
-    let connections = Arc::new(Semaphore::new(limits.max_connections));
-    let busy = Arc::new(Semaphore::new(limits.max_busy.max(1)));
     loop {
         tokio::select! {
             _ = &mut stopped => return,
             accepted = listener.accept() => match accepted {
-                Ok((stream, _)) => {
-                    // Past the cap the connection is closed at once: the others are served.
-                    let Ok(permit) = connections.clone().try_acquire_owned() else { continue };
-                    tokio::spawn(connection(stream, permit, limits, handler.clone(), busy.clone()));
+                Ok((stream, peer)) => {
+                    // Every slot busy (none only waiting): the connection is closed at once.
+                    let Some(conn) = shared.registry.admit(peer.ip()) else { continue };
+                    tokio::spawn(connection(stream, conn, shared.clone()));
                 }
                 // Out of descriptors (or a connection reset before it was taken): wait for
                 // one to be freed rather than spin, and go on.
@@ -272,19 +317,22 @@ async fn accept(
     }
 }
 
-async fn connection(
-    stream: tokio::net::TcpStream,
-    _permit: OwnedSemaphorePermit,
-    limits: Limits,
-    handler: Handler,
-    busy: Arc<Semaphore>,
-) {
-    // Set while a reply streams: that connection lives as long as its stream.
-    let streaming = Arc::new(AtomicBool::new(false));
-    let flag = streaming.clone();
+/// Takes the connection out of the registry when it ends, however it ends.
+struct Leave(Arc<Registry>, Arc<Conn>);
+
+impl Drop for Leave {
+    fn drop(&mut self) {
+        self.0.leave(&self.1);
+    }
+}
+
+async fn connection(stream: tokio::net::TcpStream, conn: Arc<Conn>, shared: Arc<Shared>) {
+    let _leave = Leave(shared.registry.clone(), conn.clone());
+    let limits = shared.limits;
+    let (served, for_service) = (shared.clone(), conn.clone());
     let service = service_fn(move |request| {
-        let (handler, busy, flag) = (handler.clone(), busy.clone(), flag.clone());
-        async move { Ok::<_, Infallible>(respond(request, limits, handler, busy, flag).await) }
+        let (shared, conn) = (served.clone(), for_service.clone());
+        async move { Ok::<_, Infallible>(respond(request, shared, conn).await) }
     });
     let serving = hyper::server::conn::http1::Builder::new()
         .timer(TokioTimer::new())
@@ -295,8 +343,9 @@ async fn connection(
     loop {
         tokio::select! {
             _ = &mut serving => return,
+            () = conn.evicted() => return,
             _ = tokio::time::sleep(limits.connection_timeout) => {
-                if !streaming.load(Ordering::SeqCst) {
+                if !shared.registry.streaming(&conn) {
                     return;
                 }
             }
@@ -323,13 +372,13 @@ impl hyper::body::Body for Streamed {
 
 type Body = Either<Full<Bytes>, Streamed>;
 
-/// Run `producer` on a thread of its own into a body; `streaming` is set until it ends.
-fn streamed(mut producer: Producer, streaming: Arc<AtomicBool>) -> Streamed {
+/// Run `producer` on a thread of its own into a body, holding its stream's `slot` until it ends.
+fn streamed(mut producer: Producer, slot: StreamSlot) -> Streamed {
     let (tx, rx) = tokio::sync::mpsc::channel::<Bytes>(2);
-    streaming.store(true, Ordering::SeqCst);
     let spawned = std::thread::Builder::new()
         .name("http-stream".into())
         .spawn(move || {
+            let _slot = slot;
             'chunks: while let Some(chunk) = producer() {
                 let mut chunk = Bytes::from(chunk);
                 let since = Instant::now();
@@ -347,7 +396,6 @@ fn streamed(mut producer: Producer, streaming: Arc<AtomicBool>) -> Streamed {
                     }
                 }
             }
-            streaming.store(false, Ordering::SeqCst);
         });
     // A thread that could not start dropped its sender: the client sees the body end at once.
     drop(spawned);
@@ -358,13 +406,9 @@ fn reply(reply: Reply, close: bool) -> hyper::Response<Body> {
     reply_streaming(reply, close, None)
 }
 
-fn reply_streaming(
-    mut reply: Reply,
-    close: bool,
-    streaming: Option<Arc<AtomicBool>>,
-) -> hyper::Response<Body> {
-    let body = match (reply.stream.take(), streaming) {
-        (Some(producer), Some(flag)) => Either::Right(streamed(producer, flag)),
+fn reply_streaming(mut reply: Reply, close: bool, slot: Option<StreamSlot>) -> hyper::Response<Body> {
+    let body = match (reply.stream.take(), slot) {
+        (Some(producer), Some(slot)) => Either::Right(streamed(producer, slot)),
         _ => Either::Left(Full::new(Bytes::from(reply.body))),
     };
     let mut response = hyper::Response::new(body);
@@ -390,11 +434,10 @@ fn reply_streaming(
 
 async fn respond(
     request: hyper::Request<Incoming>,
-    limits: Limits,
-    handler: Handler,
-    busy: Arc<Semaphore>,
-    streaming: Arc<AtomicBool>,
+    shared: Arc<Shared>,
+    conn: Arc<Conn>,
 ) -> hyper::Response<Body> {
+    let limits = shared.limits;
     let (parts, body) = request.into_parts();
     let declared = parts
         .headers
@@ -416,10 +459,17 @@ async fn respond(
         Ok(Err(_)) => return too_large(),
         Err(_) => return reply(Reply::text(408, "the request body did not arrive in time"), true),
     };
-    // Its turn: a client that went away while waiting is never handled.
-    let Ok(turn) = busy.acquire_owned().await else {
+    // Its turn (an urgent request's comes at once): a client that went away, or made way for
+    // another, while waiting is never handled.
+    let turns = if (shared.urgent)(parts.method.as_str(), parts.uri.path()) {
+        &shared.urgent_turns
+    } else {
+        &shared.busy
+    };
+    let Ok(turn) = turns.clone().acquire_owned().await else {
         return reply(Reply::text(503, "the server is stopping"), true);
     };
+    shared.registry.set(&conn, Phase::Handling);
     let request = Request {
         method: parts.method.as_str().to_owned(),
         path: parts.uri.path().to_owned(),
@@ -431,13 +481,24 @@ async fn respond(
             .collect(),
         body,
     };
+    let handler = shared.handler.clone();
     let answered = tokio::task::spawn_blocking(move || {
         let _turn = turn;
         handler(request)
     })
     .await;
-    match answered {
-        Ok(r) => reply_streaming(r, false, Some(streaming)),
+    let answer = match answered {
+        Ok(r) if r.stream.is_some() => match shared.registry.open_stream(&conn) {
+            Some(slot) => return reply_streaming(r, false, Some(slot)),
+            // Its producer (and what it holds) goes with the refused reply.
+            None => reply(
+                Reply::text(429, "too many streams open from this address; close one"),
+                true,
+            ),
+        },
+        Ok(r) => reply(r, false),
         Err(_) => reply(Reply::text(500, "the handler failed"), true),
-    }
+    };
+    shared.registry.set(&conn, Phase::Waiting);
+    answer
 }

@@ -125,26 +125,160 @@ fn a_head_past_its_size_or_its_time_ends_that_connection_only() {
 }
 
 #[test]
-fn past_the_connection_cap_new_ones_are_closed_and_service_comes_back() {
+fn past_the_connection_cap_a_waiting_connection_makes_way_and_busy_ones_do_not() {
     let limits = Limits {
         max_connections: 8,
-        header_timeout: Duration::from_millis(1500),
+        max_busy: 8,
+        header_timeout: Duration::from_secs(30),
         ..Limits::default()
     };
     let (server, _) = counting(limits);
     let addr = server.addr();
-    let hogs: Vec<TcpStream> = (0..8).map(|_| TcpStream::connect(addr).unwrap()).collect();
-    // Once the server has taken all eight, a ninth is closed at once, unanswered.
-    std::thread::sleep(Duration::from_millis(400));
-    let refused = get(addr);
-    assert!(refused.is_empty(), "closed at once past the cap: {refused}");
-    // The hogs time out; the service is back.
-    let t0 = Instant::now();
-    while !get(addr).starts_with("HTTP/1.1 200") {
-        assert!(t0.elapsed() < Duration::from_secs(5), "the service came back");
-        std::thread::sleep(Duration::from_millis(100));
+    // Eight connections that never send a head (slowloris): the cap is full of them.
+    let mut hogs: Vec<TcpStream> = (0..8).map(|_| TcpStream::connect(addr).unwrap()).collect();
+    std::thread::sleep(Duration::from_millis(300));
+    // A ninth is served: the oldest hog made way for it.
+    assert!(get(addr).starts_with("HTTP/1.1 200"));
+    let mut closed = 0;
+    for h in &mut hogs {
+        h.set_read_timeout(Some(Duration::from_millis(300))).unwrap();
+        let mut buf = [0u8; 16];
+        if matches!(h.read(&mut buf), Ok(0)) {
+            closed += 1;
+        }
     }
-    drop(hogs);
+    assert!(closed >= 1, "a hog made way");
+    // Eight busy requests (each handler 200 ms) are never closed for a newcomer: it is.
+    let slow: Vec<_> = (0..8)
+        .map(|_| {
+            std::thread::spawn(move || {
+                ask(
+                    addr,
+                    b"GET /slow HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n",
+                )
+            })
+        })
+        .collect();
+    std::thread::sleep(Duration::from_millis(60));
+    for s in slow {
+        assert!(
+            s.join().unwrap().starts_with("HTTP/1.1 200"),
+            "a busy one was served whole"
+        );
+    }
+    assert!(
+        get(addr).starts_with("HTTP/1.1 200"),
+        "the service is there after"
+    );
+}
+
+/// The median of `n` round trips of `raw` to `addr`, each on a connection of its own.
+fn median_answer(addr: SocketAddr, raw: &[u8], expect: &str, n: usize) -> Duration {
+    let mut took: Vec<Duration> = (0..n)
+        .map(|_| {
+            let t = Instant::now();
+            let answer = ask(addr, raw);
+            assert!(answer.starts_with(expect), "{answer}");
+            t.elapsed()
+        })
+        .collect();
+    took.sort();
+    took[n / 2]
+}
+
+const STOP: &[u8] = b"POST /stop HTTP/1.1\r\nHost: x\r\nConnection: close\r\nContent-Length: 0\r\n\r\n";
+
+/// A server whose `/slow` holds a turn for 2 s, `/stream` streams forever and `/stop` is
+/// urgent; it counts the stops it handled.
+fn with_urgent_stop(limits: Limits) -> (Server, Arc<AtomicUsize>) {
+    let stops = Arc::new(AtomicUsize::new(0));
+    let count = stops.clone();
+    let server = Server::spawn_with_urgent(
+        "127.0.0.1:0",
+        limits,
+        |method, path| method == "POST" && path == "/stop",
+        move |request| match request.path.as_str() {
+            "/stop" => {
+                count.fetch_add(1, Ordering::SeqCst);
+                Reply::text(200, "stopped")
+            }
+            "/slow" => {
+                std::thread::sleep(Duration::from_secs(2));
+                Reply::text(200, "slow")
+            }
+            "/stream" => Reply::stream("text/event-stream", || {
+                std::thread::sleep(Duration::from_millis(20));
+                Some(b"data: x\n\n".to_vec())
+            }),
+            _ => Reply::text(200, "plain"),
+        },
+    )
+    .unwrap();
+    (server, stops)
+}
+
+#[test]
+fn an_urgent_request_is_handled_ahead_of_a_flood_that_holds_every_turn() {
+    let (server, stops) = with_urgent_stop(Limits {
+        max_busy: 2,
+        ..Limits::default()
+    });
+    let addr = server.addr();
+    // Forty slow requests: two hold the turns for 2 s each, the rest queue for 40 s.
+    let flood: Vec<TcpStream> = (0..40)
+        .map(|_| {
+            let mut s = TcpStream::connect(addr).unwrap();
+            s.write_all(b"GET /slow HTTP/1.1\r\nHost: x\r\n\r\n").unwrap();
+            s
+        })
+        .collect();
+    std::thread::sleep(Duration::from_millis(100));
+    let took = median_answer(addr, STOP, "HTTP/1.1 200", 5);
+    assert!(
+        took < Duration::from_millis(100),
+        "STOP took {took:?} behind the flood"
+    );
+    assert_eq!(stops.load(Ordering::SeqCst), 5);
+    drop(flood);
+}
+
+#[test]
+fn idle_streams_and_slow_heads_past_every_cap_leave_a_slot_for_stop() {
+    let (server, stops) = with_urgent_stop(Limits::default());
+    let addr = server.addr();
+    // 140 event streams nobody reads: eight are served, the rest refused (429) and closed.
+    let mut streams: Vec<TcpStream> = (0..140)
+        .map(|_| {
+            let mut s = TcpStream::connect(addr).unwrap();
+            s.write_all(b"GET /stream HTTP/1.1\r\nHost: x\r\n\r\n").unwrap();
+            s
+        })
+        .collect();
+    // 200 slow heads, a byte at a time, more than the connection cap.
+    let slow: Vec<TcpStream> = (0..200)
+        .map(|_| {
+            let mut s = TcpStream::connect(addr).unwrap();
+            let _ = s.write_all(b"POST /st");
+            s
+        })
+        .collect();
+    std::thread::sleep(Duration::from_millis(300));
+    let took = median_answer(addr, STOP, "HTTP/1.1 200", 5);
+    assert!(took < Duration::from_millis(100), "STOP took {took:?}");
+    assert_eq!(stops.load(Ordering::SeqCst), 5);
+    // The streams past the cap were told why.
+    let mut refused = 0;
+    for s in &mut streams {
+        s.set_read_timeout(Some(Duration::from_millis(200))).unwrap();
+        let mut buf = [0u8; 64];
+        if let Ok(n) = s.read(&mut buf)
+            && String::from_utf8_lossy(&buf[..n]).starts_with("HTTP/1.1 429")
+        {
+            refused += 1;
+        }
+    }
+    assert!(refused >= 100, "{refused} of 140 streams refused");
+    drop(slow);
 }
 
 #[test]
