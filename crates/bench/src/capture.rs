@@ -9,7 +9,6 @@ use std::sync::mpsc::{Receiver, RecvTimeoutError};
 use std::time::{Duration, Instant};
 
 use hephaestus_camera::{Coverage, PhotoOptions, find_board};
-use hephaestus_config::files::save_image;
 use hephaestus_webcam::OpenCamera;
 use serde::Serialize;
 
@@ -113,9 +112,10 @@ pub fn photo_file(dir: &Path, n: u32) -> PathBuf {
     dir.join(format!("photo-{n:03}.png"))
 }
 
-/// One more than the highest `photo-NNN.png` in `dir` (1 when there is none): a new photo never
-/// overwrites one taken before.
-pub fn next_photo_number(dir: &Path) -> u32 {
+/// One more than the highest `photo-NNN.png` in `dir` (1 when there is none), or `None` when the
+/// highest is the last number there is: a new photo never overwrites one taken before, nor
+/// wraps round onto one.
+pub fn next_photo_number(dir: &Path) -> Option<u32> {
     let numbered = std::fs::read_dir(dir)
         .into_iter()
         .flatten()
@@ -127,7 +127,28 @@ pub fn next_photo_number(dir: &Path) -> u32 {
                 .parse::<u32>()
                 .ok()
         });
-    numbered.max().map_or(1, |n| n.saturating_add(1))
+    numbered.max().map_or(Some(1), |n| n.checked_add(1))
+}
+
+/// Save `frame` in `dir` (made if absent) as the next numbered photo, never over a file there
+/// (one that appears meanwhile, from another writer, moves it to the number after); its path.
+pub fn save_new_photo(dir: &Path, frame: &image::RgbImage) -> Result<PathBuf, BenchError> {
+    std::fs::create_dir_all(dir).map_err(|source| hephaestus_config::files::FileError::Write {
+        path: dir.to_owned(),
+        source,
+    })?;
+    let full = || BenchError::PhotoNumbers { dir: dir.to_owned() };
+    let mut n = next_photo_number(dir).ok_or_else(full)?;
+    // Bounded: each try that finds its number taken was beaten to it by another writer.
+    for _ in 0..100 {
+        let file = photo_file(dir, n);
+        match hephaestus_config::files::save_image_new(&file, frame) {
+            Ok(()) => return Ok(file),
+            Err(e) if e.already_exists() => n = n.checked_add(1).ok_or_else(full)?,
+            Err(e) => return Err(e.into()),
+        }
+    }
+    Err(full())
 }
 
 /// Take `series` into `dir` (made if absent) as `photo-001.png` …, each searched for the board
@@ -141,12 +162,6 @@ pub fn capture_photos(
     stop: Option<&AtomicBool>,
     on_shot: &mut dyn FnMut(&Shot, &Coverage),
 ) -> Result<Captured, BenchError> {
-    std::fs::create_dir_all(dir).map_err(|source| hephaestus_config::files::FileError::Write {
-        path: dir.to_owned(),
-        source,
-    })?;
-    // Numbered after the photos already there: a second series never overwrites the first.
-    let first = next_photo_number(dir);
     let mut coverage = Coverage::default();
     let mut photos = Vec::new();
     let start = Instant::now();
@@ -180,8 +195,8 @@ pub fn capture_photos(
         }
         let frame = camera.frame()?;
         let size = [frame.width(), frame.height()];
-        let file = photo_file(dir, first + k);
-        save_image(&file, &frame)?;
+        // Numbered after the photos already there: a second series never overwrites the first.
+        let file = save_new_photo(dir, &frame)?;
         let gray = image::DynamicImage::ImageRgb8(frame).to_luma8();
         let photo = find_board(file.display().to_string(), &gray, options);
         let shot = match &photo.board {

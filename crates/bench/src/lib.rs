@@ -36,7 +36,9 @@ pub use arm::{
     open_arm_through, state, teach,
 };
 pub use calibrate::{Intrinsics, calibrate_intrinsics, extrinsics_from_photo};
-pub use capture::{Captured, Pace, Series, Shot, ShotBoard, capture_photos, next_photo_number, photo_file};
+pub use capture::{
+    Captured, Pace, Series, Shot, ShotBoard, capture_photos, next_photo_number, photo_file, save_new_photo,
+};
 pub use keys::{Jogger, KEYS, Pressed, STEP_DEG, STEP_MM};
 pub use signals::{STOPPED_STATUS, signalled, stop_on_signals};
 
@@ -92,6 +94,12 @@ pub enum BenchError {
     /// A photo (or another file) could not be read, or an output written.
     #[error(transparent)]
     File(#[from] FileError),
+    /// Every photo number is taken in the folder: a new photo would overwrite one.
+    #[error("{}: the photo numbers run out (photo-4294967295.png is there): use another folder", .dir.display())]
+    PhotoNumbers {
+        /// The folder.
+        dir: std::path::PathBuf,
+    },
     /// The photos could not calibrate a camera.
     #[error(transparent)]
     Photos(#[from] PhotoError),

@@ -92,7 +92,12 @@ pub fn console(config: &Config, config_path: Option<&Path>, a: &ConsoleArgs) -> 
     ));
     if let Some(workstation) = simulated {
         note("the simulated workstation: its person calibrates the camera…");
-        note(&console.calibrate_by_hand(14).map_err(Failure::unmet)?);
+        // A client cannot end the console: a calibration that fails (the board knocked over)
+        // is said, and the console serves on, to be calibrated from its page.
+        match console.calibrate_by_hand(14) {
+            Ok(said) => note(&said),
+            Err(e) => note(&format!("{e}: calibrate it from the page (Calibration)")),
+        }
         if a.balls > 0 {
             note(&format!(
                 "{} balls put down on the board",

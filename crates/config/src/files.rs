@@ -224,6 +224,18 @@ pub fn read_line_within(reader: &mut dyn BufRead, buf: &mut Vec<u8>, limit: u64)
 /// Encode `image` in the format its extension names (`.png`, `.jpg`, `.jpeg`) and write it
 /// whole or not at all.
 pub fn save_image(path: &Path, image: &RgbImage) -> Result<(), FileError> {
+    let bytes = encode_image(path, image)?;
+    write_atomic(path, &bytes)
+}
+
+/// Encode `image` as [`save_image`] does and write it as a new file: never over one there
+/// ([`FileError::already_exists`] says so).
+pub fn save_image_new(path: &Path, image: &RgbImage) -> Result<(), FileError> {
+    let bytes = encode_image(path, image)?;
+    write_new(path, &bytes)
+}
+
+fn encode_image(path: &Path, image: &RgbImage) -> Result<Vec<u8>, FileError> {
     let failed = |source| FileError::Write {
         path: path.to_owned(),
         source,
@@ -241,16 +253,31 @@ pub fn save_image(path: &Path, image: &RgbImage) -> Result<(), FileError> {
     image
         .write_to(&mut bytes, format)
         .map_err(|e| failed(std::io::Error::other(e)))?;
-    write_atomic(path, bytes.get_ref())
+    Ok(bytes.into_inner())
 }
 
-/// Write `bytes` to `path` whole or not at all: a temporary file beside it (so the rename stays
-/// on one file system), synced, then renamed into place; on failure it is removed.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
+impl FileError {
+    /// A new file was to be written where one already is.
+    pub fn already_exists(&self) -> bool {
+        matches!(self, FileError::Write { source, .. } if source.kind() == std::io::ErrorKind::AlreadyExists)
+    }
+}
+
+/// Write `bytes` to a new file at `path`, whole or not at all, never over anything there (a
+/// file, a link, a FIFO): linked into place only if the name is free.
+pub fn write_new(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
     let failed = |source| FileError::Write {
         path: path.to_owned(),
         source,
     };
+    let tmp = temporary_beside(path, bytes).map_err(failed)?;
+    tmp.persist_noclobber(path).map_err(|e| failed(e.error))?;
+    Ok(())
+}
+
+/// A synced temporary file beside `path` (so the rename stays on one file system) holding
+/// `bytes`, with the mode the file it replaces has (a new one: 0644).
+fn temporary_beside(path: &Path, bytes: &[u8]) -> std::io::Result<tempfile::NamedTempFile> {
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
@@ -262,8 +289,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
     let mut tmp = tempfile::Builder::new()
         .prefix(&temporary_prefix(&name, std::process::id()))
         .suffix(".tmp")
-        .tempfile_in(dir)
-        .map_err(failed)?;
+        .tempfile_in(dir)?;
     // A temporary file is made private (0600); the output keeps the mode the file it replaces
     // had, and a new one gets the usual 0644.
     let permissions = std::fs::metadata(path)
@@ -272,10 +298,39 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
             use std::os::unix::fs::PermissionsExt;
             std::fs::Permissions::from_mode(0o644)
         });
-    tmp.as_file().set_permissions(permissions).map_err(failed)?;
-    tmp.write_all(bytes)
-        .and_then(|()| tmp.as_file().sync_all())
-        .map_err(failed)?;
+    tmp.as_file().set_permissions(permissions)?;
+    tmp.write_all(bytes)?;
+    tmp.as_file().sync_all()?;
+    Ok(tmp)
+}
+
+/// Write `bytes` to `path` whole or not at all: a temporary file beside it (so the rename stays
+/// on one file system), synced, then renamed into place; on failure it is removed.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
+    let failed = |source| FileError::Write {
+        path: path.to_owned(),
+        source,
+    };
+    // A rename would replace a FIFO, a socket or a device node (a pipe someone reads, a
+    // terminal) with a file: only a regular file, or nothing, is replaced.
+    if let Ok(meta) = std::fs::symlink_metadata(path)
+        && !meta.is_file()
+        && !meta.file_type().is_symlink()
+    {
+        return Err(failed(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!("it is a {}, not a file to replace", kind_of(&meta)),
+        )));
+    }
+    if let Ok(meta) = std::fs::metadata(path)
+        && !meta.is_file()
+    {
+        return Err(failed(std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            format!("it names a {}, not a file to replace", kind_of(&meta)),
+        )));
+    }
+    let tmp = temporary_beside(path, bytes).map_err(failed)?;
     tmp.persist(path).map_err(|e| failed(e.error))?;
     Ok(())
 }

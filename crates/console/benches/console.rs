@@ -13,11 +13,18 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use hephaestus_config::Config;
 use serde_json::Value;
 
+/// The control secret the benchmark took (moves need it).
+static CONTROL: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+
 fn ask(addr: SocketAddr, method: &str, path: &str, body: &str) -> Vec<u8> {
     let mut s = TcpStream::connect(addr).unwrap();
+    let control = CONTROL
+        .get()
+        .map(|c| format!("X-Control: {c}\r\n"))
+        .unwrap_or_default();
     write!(
         s,
-        "{method} {path} HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\nX-Client: bench\r\nContent-Length: {}\r\n\r\n{body}",
+        "{method} {path} HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n{control}Content-Length: {}\r\n\r\n{body}",
         body.len()
     )
     .unwrap();
@@ -41,6 +48,9 @@ fn bench(c: &mut Criterion) {
             .unwrap();
     let (addr, truth) = (sim.console.addr(), sim.workstation.http_addr());
     sim.workstation.put_balls(4, 5);
+    let taken: Value =
+        serde_json::from_slice(&ask(addr, "POST", "/api/control", r#"{"name": "bench"}"#)).unwrap();
+    let _ = CONTROL.set(taken["secret"].as_str().unwrap().to_owned());
     let frame_of = || json(addr, "/api/state")["camera"]["frame"].as_u64().unwrap_or(0);
     while frame_of() < 5 {
         std::thread::sleep(Duration::from_millis(50));
@@ -60,11 +70,7 @@ fn bench(c: &mut Criterion) {
     group.bench_function("state_event_interval", |b| {
         b.iter_custom(|n| {
             let mut s = TcpStream::connect(addr).unwrap();
-            write!(
-                s,
-                "GET /api/events?client=bench-events HTTP/1.1\r\nHost: {addr}\r\n\r\n"
-            )
-            .unwrap();
+            write!(s, "GET /api/events HTTP/1.1\r\nHost: {addr}\r\n\r\n").unwrap();
             let mut lines = BufReader::new(s).lines().map_while(Result::ok);
             lines.find(|l| l.starts_with("data:"));
             let t = Instant::now();

@@ -13,9 +13,12 @@ use hephaestus_camera::{
 };
 use nalgebra::{Vector2, Vector3};
 use serde::Serialize;
-use serde_json::{Value, json};
 
-use crate::ApiError;
+use crate::error::ApiError;
+use crate::wire::{
+    BoardReply, CalibrationReply, CameraSummary, Captured, CornerView, LensModel, PhotoView, Shot, Solved,
+    ViewError,
+};
 
 /// The photos so far and what was solved from them.
 #[derive(Default)]
@@ -30,20 +33,8 @@ pub(crate) struct Calibrating {
     pose: Option<(BoardPose, f64)>,
 }
 
-/// One photo as the page lists it.
-#[derive(Serialize)]
-struct PhotoView<'a> {
-    name: &'a str,
-    /// Inner corners found, when the board was.
-    corners: Option<usize>,
-    /// Why no board was found.
-    miss: Option<String>,
-    /// The board's corners in the photo (px), for the coverage map.
-    outline: Vec<[f64; 2]>,
-}
-
 /// A board as found in a frame, for the live picture.
-#[derive(Serialize)]
+#[derive(Debug, Serialize)]
 pub(crate) struct Found {
     /// Inner corners along x and y.
     cols: usize,
@@ -53,18 +44,21 @@ pub(crate) struct Found {
 }
 
 /// The board of `photo`, or why there is none.
-pub(crate) fn found(photo: &Photo) -> Result<Found, String> {
+pub(crate) fn found(photo: &Photo) -> (Option<Found>, Option<String>) {
     match &photo.board {
-        Ok(b) => Ok(Found {
-            cols: b.cols,
-            rows: b.rows,
-            corners: b
-                .corners
-                .iter()
-                .map(|c| ([c.index.0, c.index.1], [c.pixel.x, c.pixel.y]))
-                .collect(),
-        }),
-        Err(miss) => Err(miss.to_string()),
+        Ok(b) => (
+            Some(Found {
+                cols: b.cols,
+                rows: b.rows,
+                corners: b
+                    .corners
+                    .iter()
+                    .map(|c| ([c.index.0, c.index.1], [c.pixel.x, c.pixel.y]))
+                    .collect(),
+            }),
+            None,
+        ),
+        Err(miss) => (None, Some(miss.to_string())),
     }
 }
 
@@ -103,22 +97,24 @@ impl Calibrating {
         })
     }
 
-    /// Keep `frame` as the next photo: searched for the board, saved when a folder is set.
+    /// The camera and its pose in use from now on (a calibration made elsewhere, whole).
+    pub(crate) fn install(&mut self, calibration: Calibration, rms_px: f64) {
+        self.camera = Some(calibration.camera);
+        self.pose = Some((calibration.pose, rms_px));
+    }
+
+    /// Keep `frame` as the next photo: searched for the board, saved when a folder is set
+    /// (never over a photo there).
     pub(crate) fn capture(
         &mut self,
         frame: &image::RgbImage,
         options: &PhotoOptions,
-    ) -> Result<Value, ApiError> {
+    ) -> Result<Captured, ApiError> {
         let number = self.photos.len() + 1;
         let name = match &self.dir {
-            Some(dir) => {
-                std::fs::create_dir_all(dir)
-                    .map_err(|e| ApiError::new(500, &format!("{}: {e}", dir.display())))?;
-                let file = hephaestus_bench::photo_file(dir, hephaestus_bench::next_photo_number(dir));
-                hephaestus_config::files::save_image(&file, frame)
-                    .map_err(|e| ApiError::new(500, &e.to_string()))?;
-                file.display().to_string()
-            }
+            Some(dir) => hephaestus_bench::save_new_photo(dir, frame)?
+                .display()
+                .to_string(),
             None => format!("photo {number}"),
         };
         let gray = image::DynamicImage::ImageRgb8(frame.clone()).to_luma8();
@@ -126,98 +122,108 @@ impl Calibrating {
         if let Ok(b) = &photo.board {
             self.coverage.add(b.corners.iter().map(|c| c.pixel), photo.size);
         }
-        let (board, miss) = match found(&photo) {
-            Ok(board) => (Some(board), None),
-            Err(miss) => (None, Some(miss)),
+        let (board, miss) = found(&photo);
+        let shot = Shot {
+            name: photo.name.clone(),
+            board,
+            miss,
         };
-        let shot = json!({ "name": photo.name, "board": board, "miss": miss });
         self.photos.push(photo);
-        Ok(json!({ "shot": shot, "photos": self.photos.len(), "uncovered": self.coverage.uncovered() }))
+        Ok(Captured {
+            shot,
+            photos: self.photos.len(),
+            uncovered: self.coverage.uncovered(),
+        })
     }
 
-    /// Solve the intrinsics from the photos so far (`model`: pinhole, fisheye or auto).
-    pub(crate) fn solve(&mut self, square_mm: f64, model: &str) -> Result<Value, ApiError> {
+    /// Solve the intrinsics from the photos so far; the pose of the old camera is dropped.
+    pub(crate) fn solve(&mut self, square_mm: f64, model: LensModel) -> Result<&Intrinsics, ApiError> {
         let mut options = PhotoOptions::new(square_mm);
         match model {
-            "pinhole" => options.model = Distortion::none_pinhole(),
-            "fisheye" => options.model = Distortion::none_fisheye(),
-            "auto" => options.choose_model = true,
-            other => {
-                return Err(ApiError::new(
-                    400,
-                    &format!("model must be pinhole, fisheye or auto, not `{other}`"),
-                ));
-            }
+            LensModel::Pinhole => options.model = Distortion::none_pinhole(),
+            LensModel::Fisheye => options.model = Distortion::none_fisheye(),
+            LensModel::Auto => options.choose_model = true,
         }
-        let fit = calibrate_photos(&self.photos, &options).map_err(|e| ApiError::new(409, &e.to_string()))?;
+        let fit = calibrate_photos(&self.photos, &options).map_err(ApiError::Photos)?;
         let intrinsics = Intrinsics {
             photos: self.photos.clone(),
             fit,
         };
-        let errors = intrinsics.fit.view_errors(&self.photos, square_mm);
-        let mut report = serde_json::to_value(&intrinsics).unwrap_or(Value::Null);
-        report["text"] = json!(intrinsics.to_string());
-        report["view_errors"] = json!(
-            errors
-                .iter()
-                .map(|(name, rms, used)| json!({ "name": name, "rms_px": rms, "used": used }))
-                .collect::<Vec<_>>()
-        );
-        report["toml"] = json!(intrinsics.camera().to_toml());
         self.camera = Some(*intrinsics.camera());
         // A pose from another camera no longer holds.
         self.pose = None;
-        self.intrinsics = Some(intrinsics);
-        Ok(report)
+        Ok(self.intrinsics.insert(intrinsics))
     }
 
-    /// The board's pose from `frame`, the board lying on the table.
+    /// The last solve as the API reports it.
+    pub(crate) fn solved(intrinsics: &Intrinsics, square_mm: f64) -> Solved<'_> {
+        let view_errors = intrinsics
+            .fit
+            .view_errors(&intrinsics.photos, square_mm)
+            .into_iter()
+            .map(|(name, rms_px, used)| ViewError { name, rms_px, used })
+            .collect();
+        Solved {
+            intrinsics,
+            text: intrinsics.to_string(),
+            view_errors,
+            toml: intrinsics.camera().to_toml(),
+        }
+    }
+
+    /// The board's pose from `frame`, the board lying on the table: its RMS (px) and
+    /// `extrinsics.toml`.
     pub(crate) fn extrinsics(
         &mut self,
         frame: &image::RgbImage,
         geometry: &WorkspaceGeometry,
-    ) -> Result<Value, ApiError> {
+    ) -> Result<(f64, String), ApiError> {
         let Some(camera) = self.camera else {
-            return Err(ApiError::new(
-                409,
+            return Err(ApiError::Unmet(
                 "solve the intrinsics first: the pose needs the camera",
             ));
         };
         let gray = image::DynamicImage::ImageRgb8(frame.clone()).to_luma8();
         let board = printed_board(geometry);
         let options = PhotoOptions::new(geometry.square_mm);
-        let (pose, rms) = whole_board_pose(&camera, &gray, &board, &options.corners)
-            .map_err(|e| ApiError::new(409, &format!("no board pose in this frame: {e}")))?;
+        let (pose, rms) =
+            whole_board_pose(&camera, &gray, &board, &options.corners).map_err(ApiError::Pose)?;
         self.pose = Some((pose, rms));
         let extrinsics = hephaestus_camera::Extrinsics::new(&pose, rms);
-        Ok(json!({
-            "rms_px": rms,
-            "toml": toml_text(&extrinsics),
-        }))
+        Ok((rms, toml_text(&extrinsics)))
+    }
+
+    /// The RMS (px) of the pose in use, when solved here.
+    pub(crate) fn pose_rms(&self) -> Option<f64> {
+        self.pose.map(|p| p.1)
     }
 
     /// Every photo, the coverage, and what was solved.
-    pub(crate) fn view(&self) -> Value {
-        let photos: Vec<PhotoView> = self
+    pub(crate) fn view(&self) -> CalibrationReply {
+        let photos = self
             .photos
             .iter()
             .map(|p| PhotoView {
-                name: &p.name,
+                name: p.name.clone(),
                 corners: p.board.as_ref().ok().map(|b| b.corners.len()),
                 miss: p.board.as_ref().err().map(ToString::to_string),
                 outline: outline(p),
             })
             .collect();
-        json!({
-            "photos": photos,
-            "uncovered": self.coverage.uncovered(),
-            "camera": self.camera.map(|c| json!({
-                "fx": c.fx, "fy": c.fy, "cx": c.cx, "cy": c.cy,
-                "model": c.distortion.name(), "image_size": c.image_size,
-            })),
-            "extrinsics_rms_px": self.pose.map(|p| p.1),
-            "solved": self.intrinsics.as_ref().map(|i| i.to_string()),
-        })
+        CalibrationReply {
+            photos,
+            uncovered: self.coverage.uncovered(),
+            camera: self.camera.map(|c| CameraSummary {
+                fx: c.fx,
+                fy: c.fy,
+                cx: c.cx,
+                cy: c.cy,
+                model: c.distortion.name(),
+                image_size: c.image_size,
+            }),
+            extrinsics_rms_px: self.pose_rms(),
+            solved: self.intrinsics.as_ref().map(|i| i.to_string()),
+        }
     }
 
     /// Forget the photos (the camera and pose in use stay).
@@ -244,7 +250,7 @@ pub(crate) fn printed_board(geometry: &WorkspaceGeometry) -> Board {
 /// The board's frame: corner (0, 0), the ends of its x and y axes three squares out, and the
 /// corners board-to-robot steps through, each with where the configured board-to-robot
 /// transform puts it; with a calibration, where each is on the live picture (px).
-pub(crate) fn board_frame(calibration: Option<&Calibration>, geometry: &WorkspaceGeometry) -> Value {
+pub(crate) fn board_frame(calibration: Option<&Calibration>, geometry: &WorkspaceGeometry) -> BoardReply {
     let board = printed_board(geometry);
     let pixel = |b: Vector2<f64>| {
         let c = calibration?;
@@ -252,25 +258,26 @@ pub(crate) fn board_frame(calibration: Option<&Calibration>, geometry: &Workspac
         c.camera.project(&p.coords).map(|px| [px.x, px.y])
     };
     let s = geometry.square_mm;
-    let corners: Vec<Value> = ASSISTED_CORNERS
+    let corners = ASSISTED_CORNERS
         .into_iter()
         .map(|(i, j)| {
             let b = board.corner(i, j);
             let robot = geometry.board_to_robot.apply(&Vector3::new(b.x, b.y, 0.0));
-            json!({
-                "index": [i, j],
-                "board_mm": [b.x, b.y],
-                "pixel": pixel(b),
-                "robot_mm": [robot.x, robot.y, robot.z],
-            })
+            CornerView {
+                index: [i, j],
+                board_mm: [b.x, b.y],
+                pixel: pixel(b),
+                robot_mm: [robot.x, robot.y, robot.z],
+            }
         })
         .collect();
-    json!({
-        "origin": pixel(Vector2::zeros()),
-        "x_axis": pixel(Vector2::new(3.0 * s, 0.0)),
-        "y_axis": pixel(Vector2::new(0.0, 3.0 * s)),
-        "corners": corners,
-    })
+    BoardReply {
+        origin: pixel(Vector2::zeros()),
+        x_axis: pixel(Vector2::new(3.0 * s, 0.0)),
+        y_axis: pixel(Vector2::new(0.0, 3.0 * s)),
+        corners,
+        touched: Vec::new(),
+    }
 }
 
 /// The corners the board-to-robot assistant steps through: spread over the printed board as far

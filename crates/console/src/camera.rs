@@ -11,8 +11,13 @@ use hephaestus_vision::{Detections, Detector, VisionConfig, VisionError};
 use hephaestus_webcam::{OpenCamera, WebcamError};
 use image::RgbImage;
 
+use crate::error::ApiError;
+
 /// How long a sort waits for a frame before it says the camera is gone.
 const FRAME_WAIT: Duration = Duration::from_secs(5);
+
+/// A newest frame older than this is no live picture: the state says the camera is stale.
+pub(crate) const STALE: Duration = Duration::from_secs(1);
 
 /// An encoded picture, shared by every request for it.
 pub(crate) type Encoded = Arc<Vec<u8>>;
@@ -22,6 +27,8 @@ pub(crate) type Encoded = Arc<Vec<u8>>;
 pub(crate) struct Latest {
     /// Counts frames from 1.
     pub(crate) seq: u64,
+    /// When it arrived.
+    pub(crate) taken: Instant,
     pub(crate) frame: Arc<RgbImage>,
     pub(crate) detections: Arc<Detections>,
     /// The JPEGs of this frame, plain and with the detections drawn, once asked for.
@@ -35,8 +42,8 @@ pub(crate) struct Camera {
     detector: Mutex<Arc<Detector>>,
     /// Why the last frame could not be had, if it could not.
     pub(crate) fault: Mutex<Option<String>>,
-    /// Frames taken in the last second (for the page's fps).
-    pub(crate) fps: Mutex<f64>,
+    /// When the frames of the last second arrived (for the fps).
+    times: Mutex<std::collections::VecDeque<Instant>>,
 }
 
 impl Camera {
@@ -46,7 +53,7 @@ impl Camera {
             fresh: Condvar::new(),
             detector: Mutex::new(Arc::new(Detector::new(vision)?)),
             fault: Mutex::new(None),
-            fps: Mutex::new(0.0),
+            times: Mutex::default(),
         })
     }
 
@@ -55,14 +62,25 @@ impl Camera {
         self.detector.lock().ok().map(|d| d.clone())
     }
 
-    /// Detect with `vision` from the next frame on; refused (and nothing changed) when it is
-    /// not a valid `[vision]`.
-    pub(crate) fn set_vision(&self, vision: VisionConfig) -> Result<(), VisionError> {
-        let detector = Detector::new(vision)?;
+    /// Detect with `detector` from the next frame on.
+    pub(crate) fn use_detector(&self, detector: Detector) {
         if let Ok(mut d) = self.detector.lock() {
             *d = Arc::new(detector);
         }
-        Ok(())
+    }
+
+    /// Frames that arrived in the last second: 0 when the camera has stopped giving them.
+    pub(crate) fn fps(&self) -> f64 {
+        let Ok(times) = self.times.lock() else { return 0.0 };
+        times
+            .iter()
+            .filter(|t| t.elapsed() < Duration::from_secs(1))
+            .count() as f64
+    }
+
+    /// How long ago the newest frame arrived.
+    pub(crate) fn age(&self) -> Option<Duration> {
+        self.latest().map(|l| l.taken.elapsed())
     }
 
     /// The newest frame.
@@ -83,7 +101,6 @@ impl Camera {
     /// Take frames from `camera` until `shutdown`, each detected as it comes.
     pub(crate) fn run(&self, mut camera: OpenCamera, shutdown: &AtomicBool) {
         let mut seq = 0;
-        let mut times: Vec<Instant> = Vec::new();
         while !shutdown.load(Ordering::SeqCst) {
             let frame = match camera.frame() {
                 Ok(f) => f,
@@ -97,10 +114,11 @@ impl Camera {
             let detections = detector.detect(&frame);
             seq += 1;
             let now = Instant::now();
-            times.retain(|t| now - *t < Duration::from_secs(1));
-            times.push(now);
-            if let Ok(mut fps) = self.fps.lock() {
-                *fps = times.len() as f64;
+            if let Ok(mut times) = self.times.lock() {
+                while times.front().is_some_and(|t| now - *t >= Duration::from_secs(1)) {
+                    times.pop_front();
+                }
+                times.push_back(now);
             }
             if let Ok(mut fault) = self.fault.lock() {
                 *fault = None;
@@ -108,6 +126,7 @@ impl Camera {
             if let Ok(mut latest) = self.latest.lock() {
                 *latest = Some(Latest {
                     seq,
+                    taken: now,
                     frame: Arc::new(frame),
                     detections: Arc::new(detections),
                     jpeg: Default::default(),
@@ -127,16 +146,16 @@ impl Camera {
 
 impl Latest {
     /// This frame as a JPEG, with the detections drawn when `overlay`.
-    pub(crate) fn jpeg(&self, overlay: bool) -> Result<Arc<Vec<u8>>, String> {
+    pub(crate) fn jpeg(&self, overlay: bool) -> Result<Arc<Vec<u8>>, ApiError> {
         let slot = &self.jpeg[usize::from(overlay)];
-        let mut cached = slot.lock().map_err(|_| "the camera stopped".to_owned())?;
+        let mut cached = slot.lock().map_err(|_| ApiError::Stopped)?;
         if let Some(j) = cached.as_ref() {
             return Ok(j.clone());
         }
         let drawn;
         let image = if overlay {
-            drawn = hephaestus_viz::detection_overlay(&self.frame, &self.detections)
-                .map_err(|e| e.to_string())?;
+            drawn =
+                hephaestus_viz::detection_overlay(&self.frame, &self.detections).map_err(ApiError::Draw)?;
             &drawn
         } else {
             &*self.frame
@@ -148,11 +167,11 @@ impl Latest {
 }
 
 /// `image` as a JPEG of the quality a live picture needs.
-pub(crate) fn encode_jpeg(image: &RgbImage) -> Result<Vec<u8>, String> {
+pub(crate) fn encode_jpeg(image: &RgbImage) -> Result<Vec<u8>, ApiError> {
     let mut out = Vec::new();
     image::codecs::jpeg::JpegEncoder::new_with_quality(&mut out, 80)
         .encode_image(image)
-        .map_err(|e| e.to_string())?;
+        .map_err(ApiError::Encode)?;
     Ok(out)
 }
 
@@ -162,11 +181,8 @@ pub(crate) struct Frames(pub(crate) Arc<Camera>);
 
 impl Frames {
     /// The detector a sort starting now should use.
-    pub(crate) fn detector(&self) -> Result<Detector, String> {
-        self.0
-            .detector()
-            .map(|d| (*d).clone())
-            .ok_or_else(|| "the camera stopped".to_owned())
+    pub(crate) fn detector(&self) -> Result<Detector, ApiError> {
+        self.0.detector().map(|d| (*d).clone()).ok_or(ApiError::Stopped)
     }
 }
 

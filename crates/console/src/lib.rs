@@ -6,10 +6,15 @@
 //! calibration photos with the board drawn live and the image's coverage, the intrinsics and
 //! extrinsics solved, the board's frame on the picture, and the sort with its narrative.
 //!
-//! Safety: it binds loopback unless told otherwise, and then every request needs the token; a
-//! browser's cross-site request (another page's) is refused; one client controls the arm at a
-//! time (the others watch, and anyone may STOP); the controlling page gone (its event stream
-//! lost for a second) stops the arm, and so does the console ending.
+//! Safety: it binds loopback unless told otherwise, and then every request needs a token of 16
+//! random bytes' worth (compared in constant time); a browser's request on behalf of another
+//! site is refused, whatever its method; one client controls the arm at a time, by a secret
+//! only it holds (the others watch, and anyone may STOP); the controlling page gone or no
+//! longer reading its events for a second stops the arm, and so does the console ending. STOP
+//! is handled ahead of every other request and always finds a connection slot. The page puts
+//! nothing it is sent into its HTML, under a Content-Security-Policy that forbids inline
+//! script. What it does not protect: it is plain HTTP, so beyond loopback the token and the
+//! camera cross the network readable (put it behind TLS or an SSH tunnel).
 //!
 //! Owns the console's serving, its state and its page. It drives the bench through the
 //! `bench` crate (the same arm, camera and sort as the command line) and must not know of the
@@ -27,12 +32,13 @@
 //! ```
 
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, AtomicU16, Ordering};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::Sender;
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, OnceLock};
 use std::thread::JoinHandle;
 
 use hephaestus_bench::{BenchError, Calibration};
+use hephaestus_camera::PhotoOptions;
 use hephaestus_config::Config;
 use hephaestus_link::LinkSpec;
 use hephaestus_serve::{Limits, Server};
@@ -42,11 +48,17 @@ mod api;
 mod calibrate;
 mod camera;
 mod control;
+mod error;
+mod gate;
 mod page;
 mod pictures;
+mod routes;
 mod state;
+mod wire;
 mod worker;
 
+pub use error::ApiError;
+pub use gate::{WeakToken, check_token};
 pub use state::{BallView, SortView, State};
 
 /// Why the console could not start.
@@ -67,12 +79,15 @@ pub enum ConsoleError {
     /// A non-loopback address, and no token given nor one to be made up.
     #[error("{0} is not a loopback address and no token could be made up ({1}): give --token")]
     NeedsToken(String, #[source] std::io::Error),
+    /// The token given holds too little to guard the arm.
+    #[error(transparent)]
+    WeakToken(#[from] WeakToken),
     /// The `[vision]` section is invalid.
     #[error(transparent)]
     Vision(#[from] hephaestus_vision::VisionError),
     /// The camera could not be calibrated.
     #[error("calibration: {0}")]
-    Calibration(String),
+    Calibration(#[source] ApiError),
     /// A thread of its own could not be started.
     #[error("cannot start a thread: {0}")]
     Thread(#[source] std::io::Error),
@@ -131,22 +146,6 @@ impl ConsoleOptions {
     }
 }
 
-/// An error the API answers with: its HTTP status and a message.
-#[derive(Debug, Clone, PartialEq)]
-pub(crate) struct ApiError {
-    pub(crate) status: u16,
-    pub(crate) message: String,
-}
-
-impl ApiError {
-    pub(crate) fn new(status: u16, message: &str) -> ApiError {
-        ApiError {
-            status,
-            message: message.to_owned(),
-        }
-    }
-}
-
 /// The configuration in use, shared by the arm's thread and the requests; after an edit of its
 /// file (teaching, saved bands, a fitted board-to-robot) it is read again from the file, which
 /// is the truth.
@@ -154,10 +153,8 @@ pub(crate) type SharedConfig = Arc<Mutex<Config>>;
 
 /// Read the configuration file at `path` into `config` again.
 pub(crate) fn reload(config: &SharedConfig, path: &std::path::Path) -> Result<(), ApiError> {
-    let fresh = Config::load(path).map_err(|e| ApiError::new(500, &e.to_string()))?;
-    *config
-        .lock()
-        .map_err(|_| ApiError::new(500, "the console stopped"))? = fresh;
+    let fresh = Config::load(path).map_err(ApiError::Edit)?;
+    *config.lock().map_err(|_| ApiError::Stopped)? = fresh;
     Ok(())
 }
 
@@ -181,9 +178,8 @@ pub(crate) struct Shared {
     /// The board corners touched with the tool tip: (column, row) and where (robot frame, mm).
     pub(crate) touched: Mutex<Vec<([u32; 2], [f64; 3])>>,
     pub(crate) hands: Option<Box<dyn Hands>>,
-    pub(crate) token: Option<String>,
-    pub(crate) port: AtomicU16,
-    pub(crate) loopback: bool,
+    /// The door, once the port it guards is known.
+    pub(crate) gate: OnceLock<gate::Gate>,
 }
 
 /// A running console; stops the arm and ends when dropped.
@@ -201,10 +197,14 @@ impl Console {
         let loopback = addr.is_some_and(|a| a.ip().is_loopback()) || listen.starts_with("localhost:");
         // Beyond loopback every request needs a token: one nobody can guess, if none is given.
         let token = match options.token {
-            None if !loopback => {
-                Some(made_up_token().map_err(|e| ConsoleError::NeedsToken(listen.clone(), e))?)
+            Some(given) => {
+                check_token(&given)?;
+                Some(given)
             }
-            given => given,
+            None if !loopback => {
+                Some(gate::random_hex(16).map_err(|e| ConsoleError::NeedsToken(listen.clone(), e))?)
+            }
+            None => None,
         };
         let config = options.config;
         let size = options
@@ -270,15 +270,15 @@ impl Console {
             calibrating,
             touched: Mutex::new(Vec::new()),
             hands: options.hands,
-            token,
-            port: AtomicU16::new(0),
-            loopback,
+            gate: OnceLock::new(),
         });
         let served = shared.clone();
-        let server = Server::spawn(&listen, limits, move |request| api::answer(&served, &request))
-            .map_err(|source| ConsoleError::Listen { addr: listen, source })?;
-        // The port asked for may have been 0: the Host check needs the one it got.
-        shared.port.store(server.addr().port(), Ordering::SeqCst);
+        let server = Server::spawn_with_urgent(&listen, limits, routes::urgent, move |request| {
+            api::answer(&served, &request)
+        })
+        .map_err(|source| ConsoleError::Listen { addr: listen, source })?;
+        // The port asked for may have been 0: the door needs the address it got.
+        let _ = shared.gate.set(gate::Gate::new(server.addr(), token));
         let watched = shared.clone();
         threads.push(spawn_named("console-watch", move || control::watch(&watched))?);
         Ok(Console {
@@ -303,7 +303,7 @@ impl Console {
         } else {
             addr.to_string()
         };
-        match &self.shared.token {
+        match self.shared.gate.get().and_then(|g| g.token.as_ref()) {
             Some(t) => format!("http://{host}/?token={t}"),
             None => format!("http://{host}/"),
         }
@@ -316,18 +316,47 @@ impl Console {
 
     /// Calibrate the camera as a person at the bench would, with the bench's [`Hands`]: `photos`
     /// photos of the board held up in new poses, the intrinsics (fisheye, the course's lens),
-    /// then the extrinsics from the board laid on the table. Says how it went.
+    /// then the extrinsics from the board laid on the table. The photos are its own (what
+    /// clients do meanwhile to theirs cannot spoil it) and the result is put in use whole. Says
+    /// how it went.
     pub fn calibrate_by_hand(&self, photos: usize) -> Result<String, ConsoleError> {
-        let failed = |e: ApiError| ConsoleError::Calibration(e.message);
+        let failed = ConsoleError::Calibration;
+        let shared = &self.shared;
+        let hands = api_hands(shared).map_err(failed)?;
+        let (square, geometry) = {
+            let config = shared.config.lock().map_err(|_| failed(ApiError::Stopped))?;
+            (config.workspace.square_mm, config.workspace)
+        };
+        let mut own = calibrate::Calibrating::new(None, None);
+        let options = PhotoOptions::new(square);
         for _ in 0..photos {
-            api::take_photo(&self.shared, true).map_err(failed)?;
+            hands.hold_board_up();
+            let frame = api::fresh_frame(shared).map_err(failed)?;
+            own.capture(&frame, &options).map_err(failed)?;
         }
-        let intrinsics = api::solve_intrinsics(&self.shared, "fisheye").map_err(failed)?;
-        let extrinsics = api::solve_extrinsics(&self.shared, true).map_err(failed)?;
+        let rms = own
+            .solve(square, wire::LensModel::Fisheye)
+            .map_err(failed)?
+            .fit
+            .calibration
+            .rms;
+        hands.lay_board_down();
+        let frame = api::fresh_frame(shared).map_err(failed)?;
+        let (pose_rms, _) = own.extrinsics(&frame, &geometry).map_err(failed)?;
+        let calibration = own
+            .calibration()
+            .ok_or(failed(ApiError::Unmet("the calibration was not made whole")))?;
+        shared
+            .calibrating
+            .lock()
+            .map_err(|_| failed(ApiError::Stopped))?
+            .install(calibration, pose_rms);
+        shared.published.update(|s| s.calibrated = true);
+        shared
+            .published
+            .say("the camera is calibrated: the board's pose is solved".into());
         Ok(format!(
-            "calibrated from {photos} photos: RMS {:.3} px; the board's pose RMS {:.3} px",
-            intrinsics["rms_px"].as_f64().unwrap_or(f64::NAN),
-            extrinsics["rms_px"].as_f64().unwrap_or(f64::NAN)
+            "calibrated from {photos} photos: RMS {rms:.3} px; the board's pose RMS {pose_rms:.3} px"
         ))
     }
 
@@ -357,12 +386,10 @@ impl Drop for Console {
     }
 }
 
-/// 16 bytes of the system's randomness, in hex.
-fn made_up_token() -> std::io::Result<String> {
-    use std::io::Read;
-    let mut bytes = [0u8; 16];
-    std::fs::File::open("/dev/urandom")?.read_exact(&mut bytes)?;
-    Ok(bytes.iter().map(|b| format!("{b:02x}")).collect())
+fn api_hands(shared: &Shared) -> Result<&dyn Hands, ApiError> {
+    shared.hands.as_deref().ok_or(ApiError::Unmet(
+        "only the simulated bench has hands to calibrate with",
+    ))
 }
 
 fn spawn_named(name: &str, f: impl FnOnce() + Send + 'static) -> Result<JoinHandle<()>, ConsoleError> {

@@ -1,8 +1,10 @@
 //! The masks a person tunes colour bands by (the paper's Fig. 4): a frame's pixels of one
 //! class (or of every class) in that class's colour, the rest dark.
 
-use hephaestus_vision::{BallColor, Detector};
+use hephaestus_vision::Detector;
 use image::{Rgb, RgbImage};
+
+use crate::error::ApiError;
 
 /// The pixels of `frame` that `detector` puts in class `only` (every class when `None`), each
 /// in its class's display colour on black; `None` when no class has that name.
@@ -12,7 +14,7 @@ pub(crate) fn mask(frame: &RgbImage, detector: &Detector, only: Option<&str>) ->
         Some(name) => Some(1 + classes.iter().position(|c| c.name == name)? as u8),
         None => None,
     };
-    let colors: Vec<[u8; 3]> = classes.iter().map(|c| display(&c.name)).collect();
+    let colors: Vec<[u8; 3]> = classes.iter().map(|c| c.display_rgb()).collect();
     let labels = detector.labels(frame);
     let mut out = RgbImage::new(frame.width(), frame.height());
     for (px, &label) in out.pixels_mut().zip(&labels) {
@@ -23,17 +25,8 @@ pub(crate) fn mask(frame: &RgbImage, detector: &Detector, only: Option<&str>) ->
     Some(out)
 }
 
-/// A class's colour on the page: the known colour's, white for another.
-fn display(name: &BallColor) -> [u8; 3] {
-    if name.known().is_some() {
-        name.display_rgb()
-    } else {
-        [255, 255, 255]
-    }
-}
-
 /// `image` as a PNG, compressed fast (a mask is mostly black).
-pub(crate) fn png(image: &RgbImage) -> Result<Vec<u8>, String> {
+pub(crate) fn png(image: &RgbImage) -> Result<Vec<u8>, ApiError> {
     use image::ImageEncoder;
     let mut out = Vec::new();
     image::codecs::png::PngEncoder::new_with_quality(
@@ -47,6 +40,6 @@ pub(crate) fn png(image: &RgbImage) -> Result<Vec<u8>, String> {
         image.height(),
         image::ExtendedColorType::Rgb8,
     )
-    .map_err(|e| e.to_string())?;
+    .map_err(ApiError::Encode)?;
     Ok(out)
 }

@@ -43,7 +43,7 @@ pub struct State {
     pub last_error: Option<String>,
     /// The sort.
     pub sort: SortView,
-    /// The client in control, if any (its id), and whether it has a page open.
+    /// The client in control, if any, by its label (never its secret).
     pub control: Option<String>,
     /// The camera is calibrated (intrinsics and extrinsics): a sort can run.
     pub calibrated: bool,
@@ -75,6 +75,8 @@ pub struct SortView {
 pub struct BallView {
     /// Its colour.
     pub color: BallColor,
+    /// The colour it is shown in (its class's).
+    pub rgb: [u8; 3],
     /// Where it was first seen (robot frame, mm).
     pub at_mm: [f64; 2],
     /// `seen`, `picking`, `carrying`, `in bin`, `skipped` or `out of reach`.
@@ -152,17 +154,29 @@ pub(crate) struct SortWatch<'a> {
     pub(crate) published: &'a Published,
     /// The bins' drop points (robot frame, mm): a ball seen there is one already sorted.
     pub(crate) bins: Vec<[f64; 2]>,
+    /// The colour classes, which say the colour each ball is shown in.
+    pub(crate) classes: Vec<hephaestus_vision::ColorClass>,
 }
 
 impl SortWatch<'_> {
-    fn ball<'s>(balls: &'s mut Vec<BallView>, color: &BallColor, at: [f64; 2]) -> &'s mut BallView {
+    fn ball<'s>(
+        balls: &'s mut Vec<BallView>,
+        classes: &[hephaestus_vision::ColorClass],
+        color: &BallColor,
+        at: [f64; 2],
+    ) -> &'s mut BallView {
         let same =
             |b: &BallView| &b.color == color && (b.at_mm[0] - at[0]).hypot(b.at_mm[1] - at[1]) < SAME_BALL_MM;
         match balls.iter().position(same) {
             Some(i) => &mut balls[i],
             None => {
+                let rgb = classes
+                    .iter()
+                    .find(|c| &c.name == color)
+                    .map_or_else(|| color.display_rgb(), |c| c.display_rgb());
                 balls.push(BallView {
                     color: color.clone(),
+                    rgb,
                     at_mm: at,
                     state: "seen",
                 });
@@ -180,9 +194,10 @@ impl Observer for SortWatch<'_> {
                     self.published.say(format!("[{:7.2} s] {}", t.t, t.why));
                 }
                 let Some(ball) = t.ball else { return };
+                let classes = &self.classes;
                 self.published.update(|s| {
                     let sort = &mut s.sort;
-                    let view = Self::ball(&mut sort.balls, &ball.color, ball.first_seen_mm);
+                    let view = Self::ball(&mut sort.balls, classes, &ball.color, ball.first_seen_mm);
                     view.state = match (ball.fate, t.to) {
                         (Some(Fate::Sorted), _) => "in bin",
                         (Some(Fate::Skipped), _) => "skipped",
@@ -203,10 +218,11 @@ impl Observer for SortWatch<'_> {
                         .iter()
                         .any(|b| (b[0] - x).hypot(b[1] - y) <= hephaestus_sorter::BIN_KEEP_OUT_MM)
                 };
+                let classes = &self.classes;
                 self.published.update(|s| {
                     for b in seen.iter().filter(|b| !in_a_bin(b.robot.x, b.robot.y)) {
                         // A ball seen again keeps its state; a new one is `seen`.
-                        Self::ball(&mut s.sort.balls, &b.color, [b.robot.x, b.robot.y]);
+                        Self::ball(&mut s.sort.balls, classes, &b.color, [b.robot.x, b.robot.y]);
                     }
                 });
             }

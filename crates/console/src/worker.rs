@@ -10,20 +10,23 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{Receiver, RecvTimeoutError, Sender};
 use std::time::Duration;
 
-use hephaestus_arm::{Arm, ArmError};
+use hephaestus_arm::Arm;
 use hephaestus_bench::{BenchError, Jog, Taught};
 use hephaestus_config::Config;
 use hephaestus_kinematics::units::degrees;
 use hephaestus_kinematics::{ArmModel, JointVector};
 use hephaestus_link::{ArmLink, GripperOpening, Interpolation, JointState, LinkError, LinkSpec};
+use hephaestus_serve::Reply;
 use hephaestus_sorter::Perception;
 use nalgebra::Vector3;
-use serde_json::{Value, json};
 
+use crate::SharedConfig;
+use crate::api::json_reply;
 use crate::calibrate::Calibrating;
 use crate::camera::Frames;
+use crate::error::ApiError;
 use crate::state::{Published, SortWatch};
-use crate::{ApiError, SharedConfig};
+use crate::wire::{GripperSet, Reconnected, SortStarted};
 
 /// How often the arm is read between orders.
 const IDLE_READ: Duration = Duration::from_millis(20);
@@ -56,7 +59,7 @@ impl Job {
 /// A job and where its answer goes.
 pub(crate) struct Order {
     pub(crate) job: Job,
-    pub(crate) answer: Sender<Result<Value, ApiError>>,
+    pub(crate) answer: Sender<Result<Reply, ApiError>>,
 }
 
 /// The link with every reading and command published as it happens.
@@ -189,7 +192,7 @@ impl Worker {
                     let answer = self.carry_out(&mut arm, order.job, &order.answer);
                     self.published.update(|s| {
                         s.busy = None;
-                        s.last_error = answer.as_ref().err().map(|e| e.message.clone());
+                        s.last_error = answer.as_ref().err().map(ToString::to_string);
                     });
                     self.working.store(false, Ordering::SeqCst);
                     let _ = order.answer.send(answer);
@@ -197,7 +200,7 @@ impl Worker {
                 // Read between orders; a link that fails now is said once, as it happens.
                 Err(RecvTimeoutError::Timeout) => {
                     if let Err(e) = arm.measured_jp() {
-                        let said = ApiError::arm(e).message;
+                        let said = ApiError::Arm(e).to_string();
                         let fresh = self
                             .published
                             .now()
@@ -228,15 +231,15 @@ impl Worker {
         &self,
         arm: &mut Arm<Watched>,
         job: Job,
-        answer: &Sender<Result<Value, ApiError>>,
-    ) -> Result<Value, ApiError> {
+        answer: &Sender<Result<Reply, ApiError>>,
+    ) -> Result<Reply, ApiError> {
         match job {
             Job::Jog(step) => {
-                let report = hephaestus_bench::jog(arm, step).map_err(ApiError::arm)?;
+                let report = hephaestus_bench::jog(arm, step).map_err(ApiError::Arm)?;
                 self.arrived(arm, &report)
             }
             Job::Move(target) => {
-                let report = arm.move_cp(&target).map_err(ApiError::arm)?;
+                let report = arm.move_cp(&target).map_err(ApiError::Arm)?;
                 self.arrived(arm, &report)
             }
             Job::Gripper(closed) => {
@@ -245,33 +248,29 @@ impl Worker {
                 } else {
                     GripperOpening::OPEN
                 };
-                arm.set_gripper(opening).map_err(ApiError::arm)?;
-                Ok(json!({ "gripper": if closed { "closed" } else { "open" } }))
+                arm.set_gripper(opening).map_err(ApiError::Arm)?;
+                Ok(json_reply(&GripperSet {
+                    gripper: if closed { "closed" } else { "open" },
+                }))
             }
             Job::Teach(what) => {
                 let Some(path) = &self.config_path else {
-                    return Err(ApiError::new(
-                        409,
+                    return Err(ApiError::Unmet(
                         "no configuration file to teach into: start the console with --config FILE",
                     ));
                 };
-                let lesson = hephaestus_bench::teach(arm, path, &what).map_err(|e| match e {
-                    BenchError::Arm(e) => ApiError::arm(e),
-                    e => ApiError::new(409, &e.to_string()),
-                })?;
+                let lesson = hephaestus_bench::teach(arm, path, &what)?;
                 crate::reload(&self.config, path)?;
                 self.published
                     .say(format!("taught {}", lesson.to_string().trim_end()));
-                Ok(serde_json::to_value(&lesson).unwrap_or(Value::Null))
+                Ok(json_reply(&lesson))
             }
             Job::Sort => self.sort(arm, answer),
             Job::Reconnect => {
-                *arm = self
-                    .reopen()
-                    .map_err(|e| ApiError::new(503, &format!("the arm could not be opened: {e}")))?;
+                *arm = self.reopen().map_err(ApiError::Reopen)?;
                 self.published
                     .say(format!("a new connection to the arm over {}", self.link));
-                Ok(json!({ "reconnected": true }))
+                Ok(json_reply(&Reconnected { reconnected: true }))
             }
         }
     }
@@ -281,9 +280,9 @@ impl Worker {
         &self,
         arm: &mut Arm<Watched>,
         report: &hephaestus_arm::MoveReport,
-    ) -> Result<Value, ApiError> {
-        let arrival = hephaestus_bench::arrival(arm, report).map_err(ApiError::arm)?;
-        Ok(serde_json::to_value(arrival).unwrap_or(Value::Null))
+    ) -> Result<Reply, ApiError> {
+        let arrival = hephaestus_bench::arrival(arm, report).map_err(ApiError::Arm)?;
+        Ok(json_reply(&arrival))
     }
 
     /// Run the sorter's one driver on this arm and the console's camera; the client hears at
@@ -291,28 +290,26 @@ impl Worker {
     fn sort(
         &self,
         arm: &mut Arm<Watched>,
-        answer: &Sender<Result<Value, ApiError>>,
-    ) -> Result<Value, ApiError> {
+        answer: &Sender<Result<Reply, ApiError>>,
+    ) -> Result<Reply, ApiError> {
         let config = self.config();
         let Some(calibration) = self.calibrating.lock().ok().and_then(|c| c.calibration()) else {
-            return Err(ApiError::new(
-                409,
+            return Err(ApiError::Unmet(
                 "the camera is not calibrated: solve the intrinsics and the extrinsics first (Calibration)",
             ));
         };
-        hephaestus_bench::check_can_sort(&config, &self.link)
-            .map_err(|e| ApiError::new(409, &e.to_string()))?;
+        hephaestus_bench::check_can_sort(&config, &self.link)?;
         let Some(frames) = &self.frames else {
-            return Err(ApiError::new(503, "no camera: a sort needs one"));
+            return Err(ApiError::NoCamera);
         };
-        let detector = frames.detector().map_err(|e| ApiError::new(409, &e))?;
+        let detector = frames.detector()?;
         let perception = Perception {
             detector,
             camera: calibration.camera,
             pose: calibration.pose,
             geometry: config.workspace,
         };
-        let _ = answer.send(Ok(json!({ "started": true })));
+        let _ = answer.send(Ok(json_reply(&SortStarted { started: true })));
         self.published.update(|s| {
             s.sort.running = true;
             s.sort.balls.clear();
@@ -331,6 +328,7 @@ impl Worker {
         let mut watch = SortWatch {
             published: &self.published,
             bins,
+            classes: perception.detector.config().classes.clone(),
         };
         let mut plots = hephaestus_viz::SortPlots::default();
         let report = hephaestus_sorter::sort(
@@ -351,7 +349,8 @@ impl Worker {
             s.sort.summary = Some(summary);
             s.sort.plots = names;
         });
-        Ok(Value::Null)
+        // Its answer was given as it started.
+        Ok(Reply::bytes(204, "application/json", Vec::new()))
     }
 
     /// The sort's pictures (the joints, the tool's path, the workspace, the first look), kept
@@ -389,17 +388,5 @@ impl Worker {
             *store = kept;
         }
         names
-    }
-}
-
-/// An arm error as the API says it: a refusal (reach, limits, the table) is 409 with why.
-impl ApiError {
-    pub(crate) fn arm(e: ArmError) -> ApiError {
-        let (status, kind) = match &e {
-            e if e.is_refusal() => (409, "refused"),
-            ArmError::Interrupted => (409, "stopped"),
-            _ => (503, "stopped"),
-        };
-        ApiError::new(status, &format!("{kind}: {e}"))
     }
 }

@@ -8,7 +8,7 @@ mod common;
 
 use std::time::{Duration, Instant};
 
-use common::{Setup, ask, bench};
+use common::{Documented, Setup, ask, bench};
 use hephaestus_config::Config;
 
 fn close(a: f64, b: f64, tol: f64) -> bool {
@@ -53,7 +53,10 @@ fn every_endpoint_answers_and_every_error_has_its_status() {
     assert_eq!(b.get("/app.js").status, 200);
     assert_eq!(b.get("/style.css").status, 200);
 
+    let doc = Documented::read();
     // State and scene.
+    doc.check("GET /api/state", &b.get("/api/state"));
+    doc.check("GET /api/scene", &b.get("/api/scene"));
     let s = b.state();
     assert_eq!(s["joints_deg"].as_array().unwrap().len(), 3);
     assert_eq!(s["chain_mm"].as_array().unwrap().len(), 5);
@@ -73,7 +76,9 @@ fn every_endpoint_answers_and_every_error_has_its_status() {
     }
     // The balls went down after the camera started: a frame after them.
     std::thread::sleep(Duration::from_millis(300));
-    let d = b.get("/api/detections").json();
+    let detections = b.get("/api/detections");
+    doc.check("GET /api/detections", &detections);
+    let d = detections.json();
     assert_eq!(d["balls"].as_array().unwrap().len(), 4, "{d}");
     let red = b.get("/api/mask.png?class=red");
     assert_eq!(red.status, 200);
@@ -84,6 +89,7 @@ fn every_endpoint_answers_and_every_error_has_its_status() {
     assert_eq!(b.get("/api/mask.png?class=purple").status, 400);
 
     // Vision: read, change live (a narrower red band lights fewer pixels), refuse bad bands.
+    doc.check("GET /api/vision", &b.get("/api/vision"));
     let v = b.get("/api/vision").json();
     let mut classes = v["classes"].clone();
     // The four balls and pink, recognised only to be rejected.
@@ -91,7 +97,7 @@ fn every_endpoint_answers_and_every_error_has_its_status() {
     assert_eq!(classes[4]["target"], false);
     classes[0]["min_saturation"] = 0.99.into();
     let put = put_classes(&b, &classes, false);
-    assert_eq!(put.status, 200, "{}", put.text());
+    doc.check("PUT /api/vision", &put);
     std::thread::sleep(Duration::from_millis(400));
     assert!(lit(&b, "/api/mask.png?class=red") < red / 2);
     let mut overlapping = classes.clone();
@@ -109,8 +115,8 @@ fn every_endpoint_answers_and_every_error_has_its_status() {
 
     // The arm: a jog moves the tool by its step, in the emulator's truth too.
     let before = b.tool();
-    let jog = b.post("/api/jog", "a", r#"{"axis": "x", "step_mm": 5}"#);
-    assert_eq!(jog.status, 200, "{}", jog.text());
+    let jog = b.post("/api/jog", "a", &doc.body("POST /api/jog"));
+    doc.check("POST /api/jog", &jog);
     let after = jog.json()["position_mm"].clone();
     assert!(
         close(after[0].as_f64().unwrap(), before[0] + 5.0, 0.5),
@@ -146,11 +152,14 @@ fn every_endpoint_answers_and_every_error_has_its_status() {
         low.text()
     );
     assert_eq!(b.post("/api/move", "a", r#"{"tool_mm": [1, 2]}"#).status, 400);
-    let moved = b.post("/api/move", "a", r#"{"tool_mm": [100, 0, 140]}"#);
-    assert_eq!(moved.status, 200, "{}", moved.text());
+    let moved = b.post("/api/move", "a", &doc.body("POST /api/move"));
+    doc.check("POST /api/move", &moved);
 
     // The gripper, in the state and the truth.
-    assert_eq!(b.post("/api/gripper", "a", r#"{"closed": true}"#).status, 200);
+    doc.check(
+        "POST /api/gripper",
+        &b.post("/api/gripper", "a", &doc.body("POST /api/gripper")),
+    );
     assert_eq!(b.state()["gripper"], "closed");
     assert_eq!(b.truth()["arm"]["gripper"], 0);
     assert_eq!(b.post("/api/gripper", "a", r#"{"closed": "yes"}"#).status, 400);
@@ -168,8 +177,9 @@ fn every_endpoint_answers_and_every_error_has_its_status() {
             .unwrap()
             .contains("controls the arm")
     );
-    assert_eq!(b.post("/api/stop", "b", "").status, 200);
-    assert_eq!(b.state()["control"], "a");
+    doc.check("POST /api/stop", &b.post("/api/stop", "b", ""));
+    let holder = b.state()["control"].as_str().unwrap().to_owned();
+    assert!(holder.starts_with("a-"), "{holder}");
 
     // A sort before calibration is refused; the board's frame too.
     assert_eq!(b.post("/api/sort/start", "a", "").status, 409);
@@ -178,24 +188,48 @@ fn every_endpoint_answers_and_every_error_has_its_status() {
         frame["origin"].is_null(),
         "no picture before calibration: {frame}"
     );
-    assert_eq!(b.post("/api/sort/stop", "a", "").json()["stopping"], false);
+    let sort_stop = b.post("/api/sort/stop", "b", "");
+    doc.check("POST /api/sort/stop", &sort_stop);
+    assert_eq!(sort_stop.json()["stopping"], false);
+    doc.check("GET /api/board", &b.get("/api/board"));
+    doc.check("GET /api/corners", &b.get("/api/corners"));
+    doc.check("GET /api/calibration", &b.get("/api/calibration"));
 
     // The simulated bench's hands.
     assert_eq!(b.post("/api/balls", "a", r#"{"n": 0}"#).status, 400);
-    assert_eq!(
-        b.post("/api/balls", "a", r#"{"n": 1, "seed": 9}"#).json()["put"],
-        1
-    );
+    let put = b.post("/api/balls", "a", r#"{"n": 1, "seed": 9}"#);
+    doc.check("POST /api/balls", &put);
+    assert_eq!(put.json()["put"], 1);
 
     // Paths and methods.
     assert_eq!(b.get("/api/nothing").status, 404);
     assert_eq!(b.get("/api/jog").status, 405);
     assert_eq!(b.send("DELETE", "/api/state", "a", "").status, 405);
 
-    // Streams: the first event, the first MJPEG part.
+    // Control: released, taken again (the holder's own secret back), acknowledged.
+    let secret = b.secret("a").unwrap();
+    let again = ask(
+        b.addr,
+        "POST",
+        "/api/control",
+        &[&format!("X-Control: {secret}")],
+        &doc.body("POST /api/control"),
+    );
+    doc.check("POST /api/control", &again);
+    assert_eq!(again.json()["secret"], secret.as_str());
+    let ack = b.post("/api/control/ack", "a", &doc.body("POST /api/control/ack"));
+    doc.check("POST /api/control/ack", &ack);
+    doc.check(
+        "POST /api/control/release",
+        &b.post("/api/control/release", "a", ""),
+    );
+    assert!(b.state()["control"].is_null());
+    b.forget("a");
+
+    // Streams: the first event (its id, then its data), the first MJPEG part.
     let events = first_bytes(b.addr, "/api/events", 64);
     assert!(
-        events.contains("text/event-stream") && events.contains("data: {"),
+        events.contains("text/event-stream") && events.contains("id: ") && events.contains("data: {"),
         "{events}"
     );
     let stream = first_bytes(b.addr, "/api/stream", 64);
@@ -226,25 +260,45 @@ fn first_bytes(addr: std::net::SocketAddr, path: &str, n: usize) -> String {
     String::from_utf8_lossy(&out).into_owned()
 }
 
+/// A token of 16 random bytes, as `openssl rand -hex 16` makes one.
+const TOKEN: &str = "3f9c2a71e5d04b8f9a6c1e2d7b4f0a93";
+
 #[test]
 fn another_site_or_host_is_turned_away_and_a_token_guards_every_request() {
     let b = bench(Setup {
-        token: Some("s3cret".into()),
+        token: Some(TOKEN.into()),
         ..Setup::default()
     });
     assert_eq!(b.get("/api/state").status, 401);
     assert_eq!(b.get("/").status, 401);
     assert_eq!(b.get("/api/state?token=wrong").status, 401);
-    assert_eq!(b.get("/api/state?token=s3cret").status, 200);
-    let bearer = ask(b.addr, "GET", "/api/state", &["Authorization: Bearer s3cret"], "");
+    assert_eq!(b.get(&format!("/api/state?token={TOKEN}")).status, 200);
+    let bearer_line = format!("Authorization: Bearer {TOKEN}");
+    let bearer = ask(b.addr, "GET", "/api/state", &[&bearer_line], "");
     assert_eq!(bearer.status, 200);
-    assert!(b.console.url().ends_with("/?token=s3cret"));
+    assert!(b.console.url().ends_with(&format!("/?token={TOKEN}")));
+    // The page opened with the token trades it for a cookie and leaves it out of its address.
+    let opened = b.get(&format!("/?token={TOKEN}"));
+    assert_eq!(opened.status, 303, "{}", opened.head);
+    let head = opened.head.to_ascii_lowercase();
+    assert!(head.contains("location: /\r\n"), "{head}");
+    let cookie = format!("hephaestus-token-{}={TOKEN}", b.addr.port());
+    assert!(
+        head.contains(&cookie) && head.contains("httponly") && head.contains("samesite=strict"),
+        "{head}"
+    );
+    let with_cookie = format!("Cookie: {cookie}");
+    assert_eq!(ask(b.addr, "GET", "/app.js", &[&with_cookie], "").status, 200);
+    assert_eq!(ask(b.addr, "GET", "/api/state", &[&with_cookie], "").status, 200);
+    let taken = ask(b.addr, "POST", "/api/control", &[&bearer_line], "");
+    assert_eq!(taken.status, 200, "{}", taken.text());
+    let control = format!("X-Control: {}", taken.json()["secret"].as_str().unwrap());
     // A page of another site in the same browser: its POST carries its Origin.
     let cross = ask(
         b.addr,
         "POST",
-        "/api/jog?token=s3cret",
-        &["Origin: http://evil.example", "X-Client: a"],
+        "/api/jog",
+        &[&bearer_line, "Origin: http://evil.example", &control],
         r#"{"axis": "x", "step_mm": 5}"#,
     );
     assert_eq!(cross.status, 403, "{}", cross.text());
@@ -252,8 +306,8 @@ fn another_site_or_host_is_turned_away_and_a_token_guards_every_request() {
     let same = ask(
         b.addr,
         "POST",
-        "/api/jog?token=s3cret",
-        &[&own, "X-Client: a"],
+        "/api/jog",
+        &[&bearer_line, &own, "Sec-Fetch-Site: same-origin", &control],
         r#"{"axis": "x", "step_mm": 5}"#,
     );
     assert_eq!(same.status, 200, "{}", same.text());
@@ -262,7 +316,7 @@ fn another_site_or_host_is_turned_away_and_a_token_guards_every_request() {
     let mut s = std::net::TcpStream::connect(b.addr).unwrap();
     write!(
         s,
-        "GET /api/state?token=s3cret HTTP/1.1\r\nHost: evil.example\r\nConnection: close\r\n\r\n"
+        "GET /api/state?token={TOKEN} HTTP/1.1\r\nHost: evil.example\r\nConnection: close\r\n\r\n"
     )
     .unwrap();
     let mut answer = String::new();
@@ -272,7 +326,7 @@ fn another_site_or_host_is_turned_away_and_a_token_guards_every_request() {
     let huge = ask(
         b.addr,
         "POST",
-        "/api/jog?token=s3cret",
+        &format!("/api/jog?token={TOKEN}"),
         &["Content-Length: 100000000000"],
         "",
     );
@@ -307,12 +361,13 @@ fn stop_during_a_long_move_holds_the_arm_and_the_next_command_goes_through() {
     );
     let mover = {
         let addr = b.addr;
+        let control = format!("X-Control: {}", b.secret("a").unwrap());
         std::thread::spawn(move || {
             ask(
                 addr,
                 "POST",
                 "/api/move",
-                &["X-Client: a"],
+                &[&control],
                 r#"{"tool_mm": [60, -120, 60]}"#,
             )
         })
@@ -352,36 +407,29 @@ fn stop_during_a_long_move_holds_the_arm_and_the_next_command_goes_through() {
 
 #[test]
 fn the_controlling_page_gone_stops_the_arm_and_frees_control() {
-    use std::io::{Read, Write};
     let b = bench(Setup::default());
     assert_eq!(
         b.post("/api/move", "page", r#"{"tool_mm": [60, 120, 60]}"#)
             .status,
         200
     );
-    let mut events = std::net::TcpStream::connect(b.addr).unwrap();
-    write!(
-        events,
-        "GET /api/events?client=page HTTP/1.1\r\nHost: {}\r\n\r\n",
-        b.addr
-    )
-    .unwrap();
-    let mut buf = [0u8; 512];
-    assert!(events.read(&mut buf).unwrap() > 0);
-    assert_eq!(b.post("/api/control", "page", "").status, 200);
+    let secret = b.secret("page").unwrap();
+    let mut events = common::EventReader::open(b.addr, Some(&secret));
+    events.read_for(Duration::from_millis(300), true);
     let mover = {
         let addr = b.addr;
+        let control = format!("X-Control: {secret}");
         std::thread::spawn(move || {
             ask(
                 addr,
                 "POST",
                 "/api/move",
-                &["X-Client: page"],
+                &[&control],
                 r#"{"tool_mm": [60, -120, 60]}"#,
             )
         })
     };
-    std::thread::sleep(Duration::from_millis(300));
+    events.read_for(Duration::from_millis(300), true);
     // The tab closes.
     drop(events);
     let closed = Instant::now();
@@ -526,12 +574,14 @@ fn a_fault_holds_the_arm_until_a_new_connection_is_asked_for() {
     // The shoulder's servo stops answering (the paper's loose wire).
     let (console, _workstation) = faulty("silent:2");
     let addr = console.addr();
+    let taken = ask(addr, "POST", "/api/control", &[], "");
+    let control = format!("X-Control: {}", taken.json()["secret"].as_str().unwrap());
     let jog = || {
         ask(
             addr,
             "POST",
             "/api/jog",
-            &["X-Client: a"],
+            &[&control],
             r#"{"axis": "z", "step_mm": 5}"#,
         )
     };
@@ -547,8 +597,8 @@ fn a_fault_holds_the_arm_until_a_new_connection_is_asked_for() {
     assert_eq!(held.status, 503);
     assert!(held.text().contains("earlier fault"), "{}", held.text());
     // A new connection, asked for: the next jog meets the fault afresh (the wire is still loose).
-    let again = ask(addr, "POST", "/api/reconnect", &["X-Client: a"], "");
-    assert_eq!(again.status, 200, "{}", again.text());
+    let again = ask(addr, "POST", "/api/reconnect", &[&control], "");
+    Documented::read().check("POST /api/reconnect", &again);
     let after = jog();
     assert!(!after.text().contains("earlier fault"), "{}", after.text());
 
@@ -592,7 +642,7 @@ fn a_calibrated_console_sorts_four_balls_and_tells_each_ones_state() {
         assert!(near, "{ball} is nowhere near a ball of {truth}");
     }
     let started = b.post("/api/sort/start", "a", "");
-    assert_eq!(started.status, 200, "{}", started.text());
+    Documented::read().check("POST /api/sort/start", &started);
     // Another client cannot start one too, or move the arm meanwhile.
     assert_eq!(b.post("/api/sort/start", "b", "").status, 409);
     assert_eq!(

@@ -26,6 +26,34 @@ pub struct ColorClass {
     pub target: bool,
 }
 
+impl ColorClass {
+    /// The colour this class is shown in: its known colour's, else the middle of its hue band
+    /// at full saturation and value (never its name, which is the user's text).
+    ///
+    /// ```
+    /// use hephaestus_vision::{BallColor, ColorClass};
+    /// let class = |name: &str, hue_deg| ColorClass { name: BallColor::from(name), hue_deg, min_saturation: 0.5, min_value: 0.3, target: true };
+    /// assert_eq!(class("<b>x</b>", [100.0, 140.0]).display_rgb(), [0, 255, 0]);
+    /// assert_eq!(class("red", [340.0, 20.0]).display_rgb(), BallColor::from("red").display_rgb());
+    /// assert_eq!(class("wrap", [350.0, 10.0]).display_rgb(), [255, 0, 0]);
+    /// ```
+    pub fn display_rgb(&self) -> [u8; 3] {
+        if self.name.known().is_some() {
+            return self.name.display_rgb();
+        }
+        let [h0, h1] = self.hue_deg;
+        let width = (h1 - h0).rem_euclid(360.0);
+        let hue = (h0 + width / 2.0).rem_euclid(360.0);
+        // HSV with S = V = 1: each channel from its distance round the circle to the hue.
+        let channel = |n: f64| {
+            let k = (n + hue / 60.0).rem_euclid(6.0);
+            let v = 1.0 - k.min(4.0 - k).clamp(0.0, 1.0);
+            (v * 255.0).round() as u8
+        };
+        [channel(5.0), channel(3.0), channel(1.0)]
+    }
+}
+
 fn yes() -> bool {
     true
 }

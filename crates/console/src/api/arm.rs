@@ -9,35 +9,28 @@ use hephaestus_kinematics::units::radians;
 use hephaestus_serve::Request;
 use hephaestus_vision::BallColor;
 use nalgebra::Vector3;
-use serde::Deserialize;
-use serde_json::json;
 
-use super::{Answer, body, client, json_reply, lock};
+use super::{Answer, body, json_reply};
+use crate::Shared;
+use crate::error::ApiError;
+use crate::wire::{BallsBody, BallsPut, GripperBody, JogBody, MoveBody, SortStopping, TeachBody};
 use crate::worker::{Job, Order};
-use crate::{ApiError, Shared};
 
-/// The longest a move is waited for before its request is answered anyway.
-const MOVE_WAIT: Duration = Duration::from_secs(120);
+/// The longest a move is waited for before its request is answered anyway (s).
+const MOVE_WAIT_S: u64 = 120;
 /// The largest jog step (mm, °).
 const MAX_STEP_MM: f64 = 50.0;
 const MAX_STEP_DEG: f64 = 30.0;
+/// The farthest a move's target may be named (mm): past it, no arm of this kind reaches.
+const MAX_TARGET_MM: f64 = 10_000.0;
 
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct JogBody {
-    axis: Option<String>,
-    step_mm: Option<f64>,
-    joint: Option<usize>,
-    step_deg: Option<f64>,
-}
-
-fn finite(v: f64, what: &str, max: f64) -> Result<f64, ApiError> {
+fn finite(v: f64, field: &'static str, max: f64) -> Result<f64, ApiError> {
     if v.is_finite() && v.abs() <= max {
         Ok(v)
     } else {
-        Err(ApiError::new(
-            400,
-            &format!("{what} must be a number within ±{max}, got {v}"),
+        Err(ApiError::field(
+            field,
+            format!("must be a number within ±{max}, got {v}"),
         ))
     }
 }
@@ -49,7 +42,7 @@ pub(super) fn jog(request: &Request) -> Result<Job, ApiError> {
             let axis = ["x", "y", "z"]
                 .iter()
                 .position(|a| *a == axis)
-                .ok_or_else(|| ApiError::new(400, &format!("axis must be x, y or z, not `{axis}`")))?;
+                .ok_or_else(|| ApiError::field("axis", format!("must be x, y or z, not `{axis}`")))?;
             let step_mm = finite(step, "step_mm", MAX_STEP_MM)?;
             Ok(Job::Jog(Jog::Tool { axis, step_mm }))
         }
@@ -57,115 +50,89 @@ pub(super) fn jog(request: &Request) -> Result<Job, ApiError> {
             joint: joint - 1,
             step_rad: radians(finite(step, "step_deg", MAX_STEP_DEG)?),
         })),
-        (None, None, Some(joint), Some(_)) => Err(ApiError::new(
-            400,
-            &format!("joint must be 1, 2 or 3, not {joint}"),
+        (None, None, Some(joint), Some(_)) => Err(ApiError::field(
+            "joint",
+            format!("must be 1, 2 or 3, not {joint}"),
         )),
-        _ => Err(ApiError::new(
-            400,
-            "a jog is {\"axis\": \"x\", \"step_mm\": 5} or {\"joint\": 1, \"step_deg\": 2}",
+        _ => Err(ApiError::field(
+            "jog",
+            "is {\"axis\": \"x\", \"step_mm\": 5} or {\"joint\": 1, \"step_deg\": 2}",
         )),
     }
 }
 
 pub(super) fn moved(request: &Request) -> Result<Job, ApiError> {
-    #[derive(Deserialize)]
-    #[serde(deny_unknown_fields)]
-    struct MoveBody {
-        tool_mm: [f64; 3],
-    }
     let m: MoveBody = body(request)?;
     let [x, y, z] = m.tool_mm;
-    for (v, name) in [(x, "x"), (y, "y"), (z, "z")] {
-        finite(v, &format!("tool_mm {name}"), 10_000.0)?;
-    }
+    finite(x, "tool_mm[0]", MAX_TARGET_MM)?;
+    finite(y, "tool_mm[1]", MAX_TARGET_MM)?;
+    finite(z, "tool_mm[2]", MAX_TARGET_MM)?;
     Ok(Job::Move(Vector3::new(x, y, z)))
 }
 
 pub(super) fn gripper(request: &Request) -> Result<Job, ApiError> {
-    #[derive(Deserialize)]
-    #[serde(deny_unknown_fields)]
-    struct GripperBody {
-        closed: bool,
-    }
     let g: GripperBody = body(request)?;
     Ok(Job::Gripper(g.closed))
 }
 
 pub(super) fn teach(request: &Request) -> Result<Job, ApiError> {
-    #[derive(Deserialize)]
-    #[serde(deny_unknown_fields)]
-    struct TeachBody {
-        what: String,
-        color: Option<String>,
-    }
     let t: TeachBody = body(request)?;
     match (t.what.as_str(), t.color) {
         ("home", None) => Ok(Job::Teach(Taught::Home)),
         ("bin", Some(color)) if !color.trim().is_empty() => {
             Ok(Job::Teach(Taught::Bin(BallColor::from(color.trim()))))
         }
-        _ => Err(ApiError::new(
-            400,
-            "teach {\"what\": \"home\"} or {\"what\": \"bin\", \"color\": \"red\"}",
+        _ => Err(ApiError::field(
+            "teach",
+            "is {\"what\": \"home\"} or {\"what\": \"bin\", \"color\": \"red\"}",
         )),
     }
 }
 
-/// Hand `job` to the arm's thread (once the client has control and the arm is free) and wait
-/// for its answer (a sort answers as it starts).
-pub(super) fn order(shared: &Shared, request: &Request, job: Job) -> Answer {
-    shared.control.claim(&client(request))?;
+/// Hand `job` to the arm's thread (once the arm is free) and wait for its answer (a sort
+/// answers as it starts). The route has checked the client holds control.
+pub(super) fn order(shared: &Shared, job: Job) -> Answer {
     if shared
         .working
         .compare_exchange(false, true, Ordering::SeqCst, Ordering::SeqCst)
         .is_err()
     {
         let busy = shared.published.now().and_then(|s| s.busy).unwrap_or("command");
-        return Err(ApiError::new(
-            409,
-            &format!("the arm is busy with a {busy}: wait for it, or STOP"),
-        ));
+        return Err(ApiError::Busy(busy));
     }
     let (answer, answered) = std::sync::mpsc::channel();
-    let sent = lock(&shared.orders)?.send(Order { job, answer });
+    let sent = super::lock(&shared.orders)?.send(Order { job, answer });
     if sent.is_err() {
         shared.working.store(false, Ordering::SeqCst);
-        return Err(ApiError::new(503, "the arm's thread has ended"));
+        return Err(ApiError::ArmGone);
     }
-    match answered.recv_timeout(MOVE_WAIT) {
-        Ok(Ok(v)) => Ok(json_reply(&v)),
-        Ok(Err(e)) => Err(e),
-        Err(RecvTimeoutError::Timeout) => Err(ApiError::new(
-            504,
-            "no answer from the arm in 120 s; it may still be moving",
-        )),
-        Err(RecvTimeoutError::Disconnected) => Err(ApiError::new(503, "the arm's thread has ended")),
+    match answered.recv_timeout(Duration::from_secs(MOVE_WAIT_S)) {
+        Ok(answer) => answer,
+        Err(RecvTimeoutError::Timeout) => Err(ApiError::Timeout(MOVE_WAIT_S)),
+        Err(RecvTimeoutError::Disconnected) => Err(ApiError::ArmGone),
     }
+}
+
+/// Stop the sort (anyone may: it is a STOP that acts only while a sort runs).
+pub(super) fn sort_stop(shared: &Shared) -> Answer {
+    let running = shared.published.now().is_some_and(|s| s.sort.running);
+    if running {
+        shared.stop.store(true, Ordering::SeqCst);
+    }
+    Ok(json_reply(&SortStopping { stopping: running }))
 }
 
 pub(super) fn hands(shared: &Shared) -> Result<&dyn crate::Hands, ApiError> {
-    shared.hands.as_deref().ok_or_else(|| {
-        ApiError::new(
-            409,
-            "only the simulated bench has hands: put the balls down yourself",
-        )
-    })
+    shared.hands.as_deref().ok_or(ApiError::Unmet(
+        "only the simulated bench has hands: put the balls down yourself",
+    ))
 }
 
 pub(super) fn balls(shared: &Shared, request: &Request) -> Answer {
-    #[derive(Deserialize)]
-    #[serde(deny_unknown_fields)]
-    struct BallsBody {
-        n: usize,
-        #[serde(default)]
-        seed: u64,
-    }
-    shared.control.claim(&client(request))?;
     let b: BallsBody = body(request)?;
     if !(1..=12).contains(&b.n) {
-        return Err(ApiError::new(400, "n must be 1–12"));
+        return Err(ApiError::field("n", format!("must be 1–12, got {}", b.n)));
     }
     let put = hands(shared)?.put_balls(b.n, b.seed);
-    Ok(json_reply(&json!({ "put": put })))
+    Ok(json_reply(&BallsPut { put }))
 }

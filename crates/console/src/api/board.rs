@@ -6,12 +6,12 @@ use hephaestus_camera::BoardToRobot;
 use hephaestus_config::edit::Setting;
 use hephaestus_serve::Request;
 use nalgebra::Vector3;
-use serde::Deserialize;
-use serde_json::json;
 
-use super::{Answer, body, client, json_reply, lock};
+use super::{Answer, body, body_or_default, json_reply, lock};
+use crate::Shared;
 use crate::calibrate::{ASSISTED_CORNERS, board_frame};
-use crate::{ApiError, Shared};
+use crate::error::ApiError;
+use crate::wire::{BoardCleared, FitBody, FitReply, TouchBody, Touched, TouchedView};
 
 /// How long a touch waits for the arm to be still.
 const STILL_WAIT: std::time::Duration = std::time::Duration::from_secs(1);
@@ -20,126 +20,91 @@ const STILL_WAIT: std::time::Duration = std::time::Duration::from_secs(1);
 pub(super) fn board(shared: &Shared) -> Answer {
     let calibration = lock(&shared.calibrating)?.calibration();
     let geometry = lock(&shared.config)?.workspace;
-    let mut v = board_frame(calibration.as_ref(), &geometry);
-    v["touched"] = json!(
-        lock(&shared.touched)?
-            .iter()
-            .map(|(corner, p)| json!({ "corner": corner, "robot_mm": p }))
-            .collect::<Vec<_>>()
-    );
-    Ok(json_reply(&v))
+    let mut frame = board_frame(calibration.as_ref(), &geometry);
+    frame.touched = lock(&shared.touched)?
+        .iter()
+        .map(|&(corner, robot_mm)| TouchedView { corner, robot_mm })
+        .collect();
+    Ok(json_reply(&frame))
 }
 
 /// Record where the tool tip is as board corner `corner` (the arm still).
 pub(super) fn touch(shared: &Shared, request: &Request) -> Answer {
-    #[derive(Deserialize)]
-    #[serde(deny_unknown_fields)]
-    struct Touch {
-        corner: [u32; 2],
-    }
-    shared.control.claim(&client(request))?;
-    let t: Touch = body(request)?;
+    let t: TouchBody = body(request)?;
     let [c, r] = t.corner;
     if c > 100 || r > 100 {
-        return Err(ApiError::new(400, "a corner is [column, row], each 0–100"));
+        return Err(ApiError::field("corner", "is [column, row], each 0–100"));
     }
     // The arm still: a second given for a move's last settling.
     let since = std::time::Instant::now();
     let s = loop {
-        let s = shared
-            .published
-            .now()
-            .ok_or_else(|| ApiError::new(500, "the console stopped"))?;
+        let s = shared.published.now().ok_or(ApiError::Stopped)?;
         if !s.moving && s.busy.is_none() {
             break s;
         }
         if since.elapsed() > STILL_WAIT {
-            return Err(ApiError::new(
-                409,
-                "the arm is moving: touch a corner with the arm still",
-            ));
+            return Err(ApiError::Moving);
         }
         std::thread::sleep(std::time::Duration::from_millis(20));
     };
     let mut touched = lock(&shared.touched)?;
     touched.retain(|(corner, _)| *corner != t.corner);
     touched.push((t.corner, s.tool_mm));
-    Ok(json_reply(
-        &json!({ "corner": t.corner, "robot_mm": s.tool_mm, "touched": touched.len() }),
-    ))
-}
-
-#[derive(Deserialize)]
-#[serde(deny_unknown_fields)]
-struct Fit {
-    #[serde(default)]
-    save: bool,
-    /// The largest residual a fit may leave to be saved (mm).
-    #[serde(default = "default_residual")]
-    max_residual_mm: f64,
-}
-
-fn default_residual() -> f64 {
-    5.0
+    Ok(json_reply(&Touched {
+        corner: t.corner,
+        robot_mm: s.tool_mm,
+        touched: touched.len(),
+    }))
 }
 
 /// Fit board-to-robot to the corners touched; with `save`, write it into the configuration
 /// file when no corner is off by more than `max_residual_mm`, and use it from now on.
 pub(super) fn fit(shared: &Shared, request: &Request) -> Answer {
-    shared.control.claim(&client(request))?;
-    let f: Fit = if request.body.is_empty() {
-        Fit {
-            save: false,
-            max_residual_mm: default_residual(),
-        }
-    } else {
-        body(request)?
-    };
+    let f: FitBody = body_or_default(request)?;
     if !(0.1..=100.0).contains(&f.max_residual_mm) {
-        return Err(ApiError::new(400, "max_residual_mm must be 0.1–100"));
+        return Err(ApiError::field("max_residual_mm", "must be 0.1–100"));
     }
     let (corners, points): (Vec<[u32; 2]>, Vec<Vector3<f64>>) = lock(&shared.touched)?
         .iter()
         .map(|(c, p)| (*c, Vector3::from(*p)))
         .unzip();
     let square = lock(&shared.config)?.workspace.square_mm;
-    let fit = BoardToRobot::fit_corners(&corners, &points, square)
-        .map_err(|e| ApiError::new(409, &e.to_string()))?;
-    let worst = fit.worst_mm();
-    let mut v = json!({ "points": fit.points, "matrix": fit.fit.matrix, "worst_mm": worst, "text": fit.to_string(), "saved": null });
+    let fit = BoardToRobot::fit_corners(&corners, &points, square).map_err(ApiError::Fit)?;
+    let worst_mm = fit.worst_mm();
+    let mut saved = None;
     if f.save {
-        if worst > f.max_residual_mm {
-            return Err(ApiError::new(
-                409,
-                &format!(
-                    "the fit is off by up to {worst:.2} mm (> {} mm): a corner touched or named wrongly? nothing written",
-                    f.max_residual_mm
-                ),
-            ));
+        if worst_mm > f.max_residual_mm {
+            return Err(ApiError::Residual {
+                worst_mm,
+                max_mm: f.max_residual_mm,
+            });
         }
-        let Some(path) = &shared.config_path else {
-            return Err(ApiError::new(
-                409,
-                "no configuration file to save into: start the console with --config FILE",
-            ));
-        };
+        let path = shared.config_path.as_ref().ok_or(ApiError::Unmet(
+            "no configuration file to save into: start the console with --config FILE",
+        ))?;
         hephaestus_config::edit::write(path, &Setting::BoardToRobot(fit.fit.matrix))
-            .map_err(|e| ApiError::new(409, &e.to_string()))?;
+            .map_err(ApiError::Edit)?;
         crate::reload(&shared.config, path)?;
         shared.published.say(format!(
-            "workspace.board_to_robot written to {} (largest residual {worst:.2} mm)",
+            "workspace.board_to_robot written to {} (largest residual {worst_mm:.2} mm)",
             path.display()
         ));
-        v["saved"] = json!(path.display().to_string());
+        saved = Some(path.clone());
     }
-    Ok(json_reply(&v))
+    Ok(json_reply(&FitReply {
+        text: fit.to_string(),
+        matrix: fit.fit.matrix,
+        points: fit.points,
+        worst_mm,
+        saved,
+    }))
 }
 
 /// Forget the corners touched.
-pub(super) fn clear(shared: &Shared, request: &Request) -> Answer {
-    shared.control.claim(&client(request))?;
+pub(super) fn clear(shared: &Shared) -> Answer {
     lock(&shared.touched)?.clear();
-    Ok(json_reply(
-        &json!({ "touched": 0, "corners": ASSISTED_CORNERS.len() }),
-    ))
+    Ok(json_reply(&BoardCleared {
+        touched: 0,
+        corners: ASSISTED_CORNERS.len(),
+    }))
 }

@@ -1,18 +1,17 @@
-//! Calibration's paths: the board in the live frame, photos, the intrinsics and extrinsics,
-//! and the board's frame on the picture.
+//! Calibration's paths: the board in the live frame, photos, the intrinsics and extrinsics.
 
 use std::time::Duration;
 
 use hephaestus_camera::PhotoOptions;
 use hephaestus_serve::Request;
-use serde::Deserialize;
-use serde_json::{Value, json};
 
 use super::arm::hands;
 use super::camera::{camera, latest};
-use super::{Answer, body, client, json_reply, lock};
-use crate::calibrate;
-use crate::{ApiError, Shared};
+use super::{Answer, body_or_default, json_reply, lock};
+use crate::Shared;
+use crate::calibrate::{self, Calibrating};
+use crate::error::ApiError;
+use crate::wire::{CaptureBody, CornersReply, ExtrinsicsBody, ExtrinsicsSolved, SolveBody};
 
 fn photo_options(shared: &Shared) -> Result<PhotoOptions, ApiError> {
     Ok(PhotoOptions::new(lock(&shared.config)?.workspace.square_mm))
@@ -23,95 +22,66 @@ pub(super) fn corners(shared: &Shared) -> Answer {
     let l = latest(shared)?;
     let gray = image::DynamicImage::ImageRgb8((*l.frame).clone()).to_luma8();
     let photo = hephaestus_camera::find_board("live", &gray, &photo_options(shared)?);
-    let v = match calibrate::found(&photo) {
-        Ok(found) => json!({ "frame": l.seq, "board": found }),
-        Err(miss) => json!({ "frame": l.seq, "board": null, "miss": miss }),
-    };
-    Ok(json_reply(&v))
+    let (board, miss) = calibrate::found(&photo);
+    Ok(json_reply(&CornersReply {
+        frame: l.seq,
+        board,
+        miss,
+    }))
 }
 
-pub(super) fn calibration_view(shared: &Shared) -> Answer {
+pub(super) fn view(shared: &Shared) -> Answer {
     Ok(json_reply(&lock(&shared.calibrating)?.view()))
 }
 
-#[derive(Deserialize, Default)]
-#[serde(deny_unknown_fields)]
-struct Handed {
-    /// Have the bench's hands move the board first (the simulated bench).
-    #[serde(default)]
-    hold: bool,
-    #[serde(default)]
-    lay: bool,
-    /// The lens model to solve for.
-    model: Option<String>,
-}
-
-fn handed(request: &Request) -> Result<Handed, ApiError> {
-    if request.body.is_empty() {
-        Ok(Handed::default())
-    } else {
-        body(request)
-    }
-}
-
-/// A frame taken after the board was moved (or after now).
-fn fresh_frame(shared: &Shared) -> Result<std::sync::Arc<image::RgbImage>, ApiError> {
+/// A frame taken after now (after the board was moved, when it was).
+pub(crate) fn fresh_frame(shared: &Shared) -> Result<std::sync::Arc<image::RgbImage>, ApiError> {
     let cam = camera(shared)?;
     let now = cam.latest().map_or(0, |l| l.seq);
     // The frame in flight may predate the move: the one after it.
     cam.after(now + 1, Duration::from_secs(5))
         .map(|l| l.frame)
-        .ok_or_else(|| ApiError::new(503, "no new frame from the camera in 5 s"))
-}
-
-pub(super) fn capture(shared: &Shared, request: &Request) -> Answer {
-    shared.control.claim(&client(request))?;
-    take_photo(shared, handed(request)?.hold).map(|v| json_reply(&v))
-}
-
-pub(super) fn solve(shared: &Shared, request: &Request) -> Answer {
-    shared.control.claim(&client(request))?;
-    let model = handed(request)?.model.unwrap_or_else(|| "auto".into());
-    solve_intrinsics(shared, &model).map(|v| json_reply(&v))
-}
-
-pub(super) fn extrinsics(shared: &Shared, request: &Request) -> Answer {
-    shared.control.claim(&client(request))?;
-    solve_extrinsics(shared, handed(request)?.lay).map(|v| json_reply(&v))
+        .ok_or_else(|| ApiError::NoFrame(Some("no new frame in 5 s".into())))
 }
 
 /// Keep the next frame as a calibration photo (the bench's hands holding the board up in a
 /// new pose first, when `hold`).
-pub(crate) fn take_photo(shared: &Shared, hold: bool) -> Result<Value, ApiError> {
-    if hold {
+pub(super) fn capture(shared: &Shared, request: &Request) -> Answer {
+    let b: CaptureBody = body_or_default(request)?;
+    if b.hold {
         hands(shared)?.hold_board_up();
     }
     let frame = fresh_frame(shared)?;
     let options = photo_options(shared)?;
-    lock(&shared.calibrating)?.capture(&frame, &options)
+    let captured = lock(&shared.calibrating)?.capture(&frame, &options)?;
+    Ok(json_reply(&captured))
 }
 
-/// The intrinsics from the photos so far; the pose in use is dropped with the old camera.
-pub(crate) fn solve_intrinsics(shared: &Shared, model: &str) -> Result<Value, ApiError> {
+/// The intrinsics from the photos so far; the pose in use is dropped with the old camera, so
+/// no sort runs until the extrinsics are solved again.
+pub(super) fn solve(shared: &Shared, request: &Request) -> Answer {
+    let b: SolveBody = body_or_default(request)?;
     let square = lock(&shared.config)?.workspace.square_mm;
-    // A new camera: the old pose no longer holds (the solve drops it), and no sort until the
-    // extrinsics are solved.
-    let report = lock(&shared.calibrating)?.solve(square, model)?;
+    let mut calibrating = lock(&shared.calibrating)?;
+    let intrinsics = calibrating.solve(square, b.model)?;
+    let reply = json_reply(&Calibrating::solved(intrinsics, square));
+    drop(calibrating);
     shared.published.update(|s| s.calibrated = false);
-    Ok(report)
+    Ok(reply)
 }
 
 /// The board's pose from the next frame (the board laid on the table first, when `lay`).
-pub(crate) fn solve_extrinsics(shared: &Shared, lay: bool) -> Result<Value, ApiError> {
-    if lay {
+pub(super) fn extrinsics(shared: &Shared, request: &Request) -> Answer {
+    let b: ExtrinsicsBody = body_or_default(request)?;
+    if b.lay {
         hands(shared)?.lay_board_down();
     }
     let frame = fresh_frame(shared)?;
     let geometry = lock(&shared.config)?.workspace;
-    let report = lock(&shared.calibrating)?.extrinsics(&frame, &geometry)?;
+    let (rms_px, toml) = lock(&shared.calibrating)?.extrinsics(&frame, &geometry)?;
     shared.published.update(|s| s.calibrated = true);
     shared
         .published
         .say("the camera is calibrated: the board's pose is solved".into());
-    Ok(report)
+    Ok(json_reply(&ExtrinsicsSolved { rms_px, toml }))
 }

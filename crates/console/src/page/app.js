@@ -1,32 +1,60 @@
 // The bench console's page. It uses the JSON API only (docs/CONSOLE_API.md), as a script would.
+// Nothing it is sent becomes HTML: every text goes in as text (textContent, DOM nodes), every
+// colour as numbers; the page is served under a Content-Security-Policy with no inline script.
 "use strict";
 
-const params = new URLSearchParams(location.search);
-const token = params.get("token");
-const client = sessionStorage.getItem("hephaestus-client") ||
-  ("page-" + Math.random().toString(36).slice(2, 10));
-sessionStorage.setItem("hephaestus-client", client);
+// Control of the arm: the secret `POST /api/control` gave this page (sent as X-Control, never
+// shown), and the label the state names its holder by.
+let control = null;
+let holder = null;
 
-// What a test (or a curious person) can read off the page.
-const seen = { client, framesShown: 0, masksShown: 0, events: 0, state: null, detections: null };
+// What a test (or a curious person) can read off the page: never the secret.
+const seen = { holder: null, framesShown: 0, masksShown: 0, events: 0, lastEvent: 0, state: null, detections: null };
 window.hephaestus = seen;
 
 const $ = (id) => document.getElementById(id);
 
-function url(path) {
-  if (!token) return path;
-  return path + (path.includes("?") ? "&" : "?") + "token=" + encodeURIComponent(token);
+function headers(body) {
+  const h = {};
+  if (control) h["X-Control"] = control;
+  if (body !== undefined) h["Content-Type"] = "application/json";
+  return h;
 }
 
 async function api(method, path, body) {
-  const headers = { "X-Client": client };
-  if (body !== undefined) headers["Content-Type"] = "application/json";
-  const r = await fetch(url(path), { method, headers, body: body === undefined ? undefined : JSON.stringify(body) });
+  const r = await fetch(path, { method, headers: headers(body), body: body === undefined ? undefined : JSON.stringify(body) });
   const text = await r.text();
   let data = null;
   try { data = text ? JSON.parse(text) : null; } catch (_) { data = { error: text }; }
   if (!r.ok) throw new Error((data && data.error) || ("HTTP " + r.status));
   return data;
+}
+
+// Take control (when nobody holds it) before a command: a page gone or not reading its events
+// loses it within a second.
+async function takeControl() {
+  if (control) return;
+  const granted = await api("POST", "/api/control", { name: "page" });
+  control = granted.secret;
+  holder = seen.holder = granted.holder;
+  reconnectEvents();
+}
+
+function lostControl() {
+  control = null;
+  holder = seen.holder = null;
+  reconnectEvents();
+}
+
+// A command: control taken first if needed; its error said in `saidIn`.
+async function act(saidIn, method, path, body) {
+  try {
+    await takeControl();
+    return await api(method, path, body);
+  } catch (e) {
+    say(saidIn, e.message, true);
+    return null;
+  }
 }
 
 function say(id, text, bad) {
@@ -35,14 +63,25 @@ function say(id, text, bad) {
   el.classList.toggle("bad", !!bad);
 }
 
-async function act(saidIn, method, path, body) {
-  try {
-    const r = await api(method, path, body);
-    return r;
-  } catch (e) {
-    say(saidIn, e.message, true);
-    return null;
-  }
+/** An element `tag` with `text` and the class `cls`, appended to `parent`. */
+function node(tag, parent, text, cls) {
+  const e = document.createElement(tag);
+  if (text !== undefined) e.textContent = text;
+  if (cls) e.className = cls;
+  if (parent) parent.appendChild(e);
+  return e;
+}
+
+/** A CSS colour from three numbers (anything else is gray). */
+function rgb(c) {
+  const ok = Array.isArray(c) && c.length === 3 && c.every((v) => Number.isInteger(v) && v >= 0 && v <= 255);
+  return ok ? `rgb(${c[0]}, ${c[1]}, ${c[2]})` : "rgb(128, 128, 128)";
+}
+
+function swatch(parent, color) {
+  const s = node("span", parent, undefined, "swatch");
+  s.style.backgroundColor = rgb(color);
+  return s;
 }
 
 // ---- the state, as it changes -------------------------------------------------------------
@@ -59,8 +98,9 @@ function render(s) {
   $("busy").textContent = s.busy ? s.busy + "…" : (s.moving ? "moving" : "");
   $("error").textContent = s.last_error || "";
   $("reconnect").hidden = !(s.last_error && s.last_error.includes("fault"));
+  if (control && s.control !== holder) lostControl();
   const badge = $("control");
-  const mine = s.control === client;
+  const mine = holder !== null && s.control === holder;
   badge.textContent = mine ? "you control the arm" : (s.control ? "watching: " + s.control + " controls" : "nobody controls the arm");
   badge.className = "badge " + (mine ? "yours" : (s.control ? "other" : ""));
   $("take").hidden = mine;
@@ -69,10 +109,56 @@ function render(s) {
   renderSort(s.sort);
 }
 
-function connect() {
-  const events = new EventSource(url("/api/events?client=" + encodeURIComponent(client)));
-  events.onmessage = (m) => { seen.events += 1; render(JSON.parse(m.data)); };
-  events.onerror = () => { $("error").textContent = "the console does not answer; trying again"; };
+// The events, read with fetch (an EventSource cannot send this page's control secret): each
+// one read is acknowledged, which is what keeps control. Reopened when control changes.
+let events = null;
+
+function reconnectEvents() {
+  if (events) events.abort();
+}
+
+async function readEvents() {
+  for (;;) {
+    const abort = new AbortController();
+    events = abort;
+    try {
+      const r = await fetch("/api/events", { headers: headers(), signal: abort.signal });
+      if (!r.ok) throw new Error("HTTP " + r.status);
+      const reader = r.body.getReader();
+      const decoder = new TextDecoder();
+      let buffered = "", acked = 0;
+      for (;;) {
+        const { value, done } = await reader.read();
+        if (done) break;
+        buffered += decoder.decode(value, { stream: true });
+        let end;
+        while ((end = buffered.indexOf("\n\n")) >= 0) {
+          const message = buffered.slice(0, end);
+          buffered = buffered.slice(end + 2);
+          let data = "";
+          for (const line of message.split("\n")) {
+            if (line.startsWith("id: ")) seen.lastEvent = Number(line.slice(4));
+            else if (line.startsWith("data: ")) data += line.slice(6);
+          }
+          if (data) { seen.events += 1; render(JSON.parse(data)); }
+        }
+        if (control && performance.now() - acked > 200) {
+          acked = performance.now();
+          acknowledge(seen.lastEvent);
+        }
+      }
+    } catch (_) {
+      if (!abort.signal.aborted) $("error").textContent = "the console does not answer; trying again";
+    }
+    if (!abort.signal.aborted) await sleep(1000);
+  }
+}
+
+function acknowledge(id) {
+  if (!control) return;
+  fetch("/api/control/ack", { method: "POST", headers: headers({}), body: JSON.stringify({ id }) })
+    .then((r) => { if (r.status === 409) lostControl(); })
+    .catch(() => {});
 }
 
 // ---- the stick figures --------------------------------------------------------------------
@@ -96,13 +182,13 @@ function drawFigures(s) {
   for (const b of scene.bins) {
     const [x, y] = T(b.center_mm);
     const h = b.half_size_mm;
-    el("rect", { x: x - h, y: y - h, width: 2 * h, height: 2 * h, fill: `rgb(${b.rgb.join(",")})`, opacity: 0.7 }, top);
+    el("rect", { x: x - h, y: y - h, width: 2 * h, height: 2 * h, fill: rgb(b.rgb), opacity: 0.7 }, top);
   }
   // The balls the camera sees now, where the calibration puts them.
   for (const ball of (detections ? detections.balls : [])) {
     if (!ball.robot_mm) continue;
     const [x, y] = T(ball.robot_mm);
-    el("circle", { cx: x, cy: y, r: 10, fill: ball.color, stroke: "#333" }, top);
+    el("circle", { cx: x, cy: y, r: 10, fill: rgb(ball.display_rgb), stroke: "#333" }, top);
   }
   const chain = s.chain_mm.map(T);
   el("polyline", { points: chain.map((p) => p.join(",")).join(" "), fill: "none", stroke: "#263238", "stroke-width": 6, "stroke-linecap": "round" }, top);
@@ -130,14 +216,18 @@ async function frameLoop() {
   const img = $("frame");
   for (;;) {
     try {
-      const r = await fetch(url("/api/frame.jpg"));
+      const r = await fetch("/api/frame.jpg");
       if (r.ok) {
+        // An old frame is said to be old, not shown as live.
+        const age = Number(r.headers.get("x-frame-age-ms") || 0);
+        $("stale").textContent = age > 1000 ? `camera stale: the last frame is ${(age / 1000).toFixed(1)} s old` : "";
         const blob = await r.blob();
         const old = img.src;
         img.src = URL.createObjectURL(blob);
         await img.decode().catch(() => {});
         if (old.startsWith("blob:")) URL.revokeObjectURL(old);
         seen.framesShown += 1;
+        if (age > 1000) await sleep(500);
       } else {
         await sleep(500);
       }
@@ -235,7 +325,7 @@ async function maskLoop() {
   for (;;) {
     const cls = $("mask-class").value;
     try {
-      const r = await fetch(url("/api/mask.png?class=" + encodeURIComponent(cls)));
+      const r = await fetch("/api/mask.png?class=" + encodeURIComponent(cls));
       if (r.ok) {
         const old = img.src;
         img.src = URL.createObjectURL(await r.blob());
@@ -260,36 +350,32 @@ async function loadVision() {
   const select = $("mask-class");
   select.querySelectorAll("option:not([value=all])").forEach((o) => o.remove());
   classes.forEach((c, i) => {
-    const row = document.createElement("div");
-    row.className = "class-row";
-    const role = c.target === false ? " (not a target: rejected)" : "";
-    row.innerHTML = `<span><span class="swatch" style="background:${c.name}"></span>${c.name}${role}</span>`;
+    const row = node("div", box, undefined, "class-row");
+    const title = node("span", row);
+    swatch(title, v.display_rgb[i]);
+    title.appendChild(document.createTextNode(c.name + (c.target === false ? " (not a target: rejected)" : "")));
     const slider = (key, j, max, step) => {
-      const label = document.createElement("label");
+      const label = node("label", row);
       const value = j === undefined ? c[key] : c[key][j];
-      const name = j === undefined ? key.replace("min_", "least ") : (j ? "hue to" : "hue from");
-      label.innerHTML = `<span>${name} <b>${value}</b></span>`;
-      const input = document.createElement("input");
+      const caption = node("span", label, (j === undefined ? key.replace("min_", "least ") : (j ? "hue to" : "hue from")) + " ");
+      const shown = node("b", caption, String(value));
+      const input = node("input", label);
       Object.assign(input, { type: "range", min: 0, max, step, value });
       input.dataset.cls = i; input.dataset.key = key; if (j !== undefined) input.dataset.j = j;
       input.id = `band-${c.name}-${key}${j === undefined ? "" : "-" + j}`;
       input.addEventListener("input", () => {
-        const v = parseFloat(input.value);
-        if (j === undefined) classes[i][key] = v; else classes[i][key][j] = v;
-        label.querySelector("b").textContent = v;
+        const x = parseFloat(input.value);
+        if (j === undefined) classes[i][key] = x; else classes[i][key][j] = x;
+        shown.textContent = String(x);
         pushBands(false);
       });
-      label.appendChild(input);
-      row.appendChild(label);
     };
     slider("hue_deg", 0, 360, 0.5);
     slider("hue_deg", 1, 360, 0.5);
     slider("min_saturation", undefined, 1, 0.01);
     slider("min_value", undefined, 1, 0.01);
-    box.appendChild(row);
-    const o = document.createElement("option");
-    o.value = c.name; o.textContent = c.name;
-    select.appendChild(o);
+    const o = node("option", select, c.name);
+    o.value = c.name;
   });
 }
 
@@ -297,10 +383,8 @@ let bandTimer = null;
 function pushBands(save) {
   clearTimeout(bandTimer);
   bandTimer = setTimeout(async () => {
-    try {
-      const r = await api("PUT", "/api/vision", { classes, save });
-      say("vision-said", save ? "saved into " + r.saved : "applied (not saved)");
-    } catch (e) { say("vision-said", e.message, true); }
+    const r = await act("vision-said", "PUT", "/api/vision", { classes, save });
+    if (r) say("vision-said", save ? "saved into " + r.saved : "applied (not saved)");
   }, save ? 0 : 80);
 }
 $("vision-save").onclick = () => pushBands(true);
@@ -328,12 +412,12 @@ document.addEventListener("keydown", (ev) => {
   jog(document.querySelector(".jog .grid " + sel));
 });
 
+// Anyone may STOP: no control needed.
 async function stop() {
-  await act("arm-said", "POST", "/api/stop");
-  say("arm-said", "stopped");
+  try { await api("POST", "/api/stop"); say("arm-said", "stopped"); } catch (e) { say("arm-said", e.message, true); }
 }
 $("stop").onclick = stop;
-$("take").onclick = () => act("arm-said", "POST", "/api/control");
+$("take").onclick = () => takeControl().catch((e) => say("arm-said", e.message, true));
 $("reconnect").onclick = () => act("arm-said", "POST", "/api/reconnect");
 
 $("move-form").onsubmit = async (ev) => {
@@ -397,21 +481,27 @@ $("capture").onclick = async () => {
 };
 $("solve").onclick = async () => {
   $("intrinsics").textContent = "solving…";
-  try {
-    const r = await api("POST", "/api/calibration/solve", { model: $("model").value });
-    $("intrinsics").textContent = r.text;
-    const t = $("view-errors");
-    t.innerHTML = "<tr><th>view</th><th>RMS (px)</th><th>used</th></tr>" +
-      r.view_errors.map((e) => `<tr><td>${e.name}</td><td>${e.rms_px.toFixed(3)}</td><td>${e.used ? "yes" : "no"}</td></tr>`).join("");
-  } catch (e) { $("intrinsics").textContent = e.message; }
+  const r = await act("intrinsics", "POST", "/api/calibration/solve", { model: $("model").value });
+  if (!r) return;
+  $("intrinsics").textContent = r.text;
+  const t = $("view-errors");
+  t.replaceChildren();
+  const head = node("tr", t);
+  for (const h of ["view", "RMS (px)", "used"]) node("th", head, h);
+  for (const e of r.view_errors) {
+    const row = node("tr", t);
+    node("td", row, e.name);
+    node("td", row, e.rms_px.toFixed(3));
+    node("td", row, e.used ? "yes" : "no");
+  }
 };
 $("extrinsics").onclick = async () => {
   const lay = !$("lay-label").hidden && $("lay").checked;
-  try {
-    const r = await api("POST", "/api/calibration/extrinsics", { lay });
+  const r = await act("arm-said", "POST", "/api/calibration/extrinsics", { lay });
+  if (r) {
     $("intrinsics").textContent += `\nextrinsics: RMS ${r.rms_px.toFixed(3)} px\n`;
     await loadBoard();
-  } catch (e) { $("intrinsics").textContent += "\n" + e.message; }
+  }
 };
 $("clear-photos").onclick = async () => { await act("arm-said", "POST", "/api/calibration/clear"); refreshCalibration(); };
 
@@ -445,11 +535,10 @@ $("corner-touch").onclick = async () => {
   }
 };
 async function fitBoard(save) {
-  try {
-    const r = await api("POST", "/api/board/fit", { save });
-    $("board-said").textContent = r.text + (r.saved ? `written to ${r.saved}\n` : "");
-    if (r.saved) await loadBoard();
-  } catch (e) { $("board-said").textContent = e.message; }
+  const r = await act("board-said", "POST", "/api/board/fit", { save });
+  if (!r) return;
+  $("board-said").textContent = r.text + (r.saved ? `written to ${r.saved}\n` : "");
+  if (r.saved) await loadBoard();
 }
 $("board-fit").onclick = () => fitBoard(false);
 $("board-save").onclick = () => fitBoard(true);
@@ -461,9 +550,12 @@ function renderSort(sort) {
   const body = $("balls").querySelector("tbody");
   body.replaceChildren();
   for (const b of sort.balls) {
-    const tr = document.createElement("tr");
-    tr.innerHTML = `<td><span class="swatch" style="background:${b.color}"></span>${b.color}</td><td>(${b.at_mm.map(f1).join(", ")})</td><td class="state-${b.state.replace(/ /g, "-")}">${b.state}</td>`;
-    body.appendChild(tr);
+    const tr = node("tr", body);
+    const name = node("td", tr);
+    swatch(name, b.rgb);
+    name.appendChild(document.createTextNode(b.color));
+    node("td", tr, `(${b.at_mm.map(f1).join(", ")})`);
+    node("td", tr, b.state, "state-" + b.state.replace(/[^a-z]+/g, "-"));
   }
   $("sort-counts").textContent = `${sort.sorted} sorted of ${sort.decided} decided` + (sort.running ? " — running" : (sort.summary ? " — " + sort.summary : ""));
   const plots = $("plots");
@@ -474,7 +566,7 @@ function renderSort(sort) {
       const img = document.createElement("img");
       img.dataset.name = name;
       img.alt = name;
-      img.src = url("/api/plots/" + name + "?at=" + Date.now());
+      img.src = "/api/plots/" + encodeURIComponent(name) + "?at=" + Date.now();
       plots.appendChild(img);
     }
   }
@@ -483,7 +575,8 @@ function renderSort(sort) {
   if (n.textContent !== text) { n.textContent = text; n.scrollTop = n.scrollHeight; }
 }
 $("sort-start").onclick = () => act("arm-said", "POST", "/api/sort/start");
-$("sort-stop").onclick = () => act("arm-said", "POST", "/api/sort/stop");
+// Anyone may stop a sort, as anyone may STOP.
+$("sort-stop").onclick = () => api("POST", "/api/sort/stop").catch((e) => say("arm-said", e.message, true));
 $("put-balls").onclick = () => act("arm-said", "POST", "/api/balls", { n: 4, seed: Math.floor(Math.random() * 1000) });
 
 // ---- start --------------------------------------------------------------------------------
@@ -499,7 +592,7 @@ $("put-balls").onclick = () => act("arm-said", "POST", "/api/balls", { n: 4, see
     $("hold-label").hidden = $("lay-label").hidden = $("balls-form").hidden = !s.hands;
     render(s);
   } catch (e) { $("error").textContent = e.message; }
-  connect();
+  readEvents();
   if (seen.state && seen.state.camera) {
     loadVision().catch((e) => say("vision-said", e.message, true));
     frameLoop(); detectionLoop(); maskLoop();
