@@ -36,7 +36,7 @@ fn camera_failure(e: WebcamError) -> Failure {
 pub fn bench_failure(e: BenchError, link: Option<&LinkSpec>) -> Failure {
     match e {
         BenchError::Link(e) => match (link, &e) {
-            (_, LinkError::Invalid { .. } | LinkError::UnknownLink(_))
+            (_, LinkError::Invalid { .. } | LinkError::UnknownLink(_) | LinkError::BadArgument(_))
             | (Some(LinkSpec::Udp(_)), LinkError::Open { .. }) => Failure::bad_input(e),
             _ => Failure::unmet(e),
         },

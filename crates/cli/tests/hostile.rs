@@ -520,6 +520,27 @@ fn outputs_never_overwrite_inputs_and_never_appear_half_written() {
                 "is not a directory",
             ),
             ("urdf --out no/such/dir/x.urdf", 2, "no directory"),
+            // Never replaced by the rename that writes an output whole.
+            ("urdf --out fifo", 2, "it is a FIFO"),
+            ("urdf --out /dev/null", 2, "it is a character device"),
+            (
+                "calibrate extrinsics frame.png --camera cam.toml --out fifo",
+                2,
+                "it is a FIFO",
+            ),
+            // A typo for --config: the file named as the arm's device is never written to.
+            (
+                "arm --link hid:full.toml state",
+                2,
+                "full.toml is a regular file, not a hidraw device",
+            ),
+            (
+                "arm --link hid:fifo state",
+                2,
+                "fifo is a FIFO, not a hidraw device",
+            ),
+            ("arm --link hid:/dev/null state", 2, "not a hidraw device"),
+            ("arm --link udp://127.0.0.1:0 state", 2, "names port 0"),
         ],
     );
 }

@@ -60,6 +60,13 @@ pub fn write(path: &Path, setting: &Setting) -> Result<(), ConfigError> {
         path: target.clone(),
         source,
     })?;
+    // A directory, a device, a FIFO: no configuration, and nothing to lock or write beside it.
+    if !meta.is_file() {
+        return Err(ConfigError::Read(FileError::NotRegular {
+            path: target.clone(),
+            kind: files::kind_of(&meta),
+        }));
+    }
     // Marked read-only (even for a user the system would let write it), or not writable.
     if meta.permissions().readonly() || std::fs::OpenOptions::new().append(true).open(&target).is_err() {
         return Err(refuse("the file is read-only to you; nothing written"));
@@ -378,6 +385,39 @@ mod tests {
         let err = write(&big, &Setting::Home([110.12, 5.37, 120.55])).unwrap_err();
         assert!(err.to_string().contains("larger than"), "{err}");
         assert_eq!(std::fs::read(&big).unwrap(), before);
+    }
+
+    #[test]
+    fn a_link_to_a_device_fifo_or_directory_is_refused_and_nothing_is_made_beside_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let fifo = dir.path().join("fifo");
+        assert!(
+            std::process::Command::new("mkfifo")
+                .arg(&fifo)
+                .status()
+                .unwrap()
+                .success()
+        );
+        let folder = dir.path().join("folder");
+        std::fs::create_dir(&folder).unwrap();
+        for (target, kind) in [
+            (Path::new("/dev/null"), "character device"),
+            (&fifo, "FIFO"),
+            (&folder, "directory"),
+        ] {
+            let link = dir.path().join("hephaestus.toml");
+            let _ = std::fs::remove_file(&link);
+            std::os::unix::fs::symlink(target, &link).unwrap();
+            let err = write(&link, &Setting::Home([110.0, 5.0, 120.0])).unwrap_err();
+            assert!(err.to_string().contains(kind), "{err}");
+        }
+        // No lock file beside what the link named (`/dev/.null.lock`, `.fifo.lock`).
+        assert!(!Path::new("/dev/.null.lock").exists());
+        let names: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(names.len(), 3, "{names:?}");
     }
 
     #[test]

@@ -100,8 +100,15 @@ pub fn check_outputs(inputs: &[&Path], outputs: &[Output]) -> Result<(), OutputE
         match out {
             Output::Dir(dir) => check_writable_dir(dir, dir)?,
             Output::File(file) | Output::Image(file) | Output::Toml(file) => {
-                if file.is_dir() {
-                    return Err(refuse("it is a directory".into()));
+                // A FIFO, a socket or a device would be replaced by the rename that writes an
+                // output whole (a pipe someone reads, `/dev/null` itself): only files are.
+                if let Ok(meta) = std::fs::metadata(file)
+                    && !meta.is_file()
+                {
+                    return Err(refuse(format!(
+                        "it is a {}: an output replaces a regular file only",
+                        crate::files::kind_of(&meta)
+                    )));
                 }
                 let parent = file.parent().filter(|p| !p.as_os_str().is_empty());
                 let parent = parent.unwrap_or(Path::new("."));

@@ -602,19 +602,27 @@ fn a_fault_holds_the_arm_until_a_new_connection_is_asked_for() {
     let after = jog();
     assert!(!after.text().contains("earlier fault"), "{}", after.text());
 
-    // The whole arm silent: the readings between commands fail, and the state says why.
-    let (console, _workstation) = faulty("silent");
-    let t = Instant::now();
-    let said = loop {
-        let s: serde_json::Value =
-            serde_json::from_slice(&ask(console.addr(), "GET", "/api/state", &[], "").body).unwrap();
-        if let Some(e) = s["last_error"].as_str() {
-            break e.to_owned();
-        }
-        assert!(t.elapsed() < Duration::from_secs(15), "no fault said: {s}");
-        std::thread::sleep(Duration::from_millis(100));
-    };
-    assert!(said.contains("link"), "{said}");
+    // The whole arm silent: nothing answers the console's first reading, so it does not start,
+    // and says why.
+    let config = Config::default();
+    let workstation =
+        hephaestus_workstation::Workstation::spawn(hephaestus_workstation::WorkstationOptions {
+            udp: "127.0.0.1:0".into(),
+            http: "127.0.0.1:0".into(),
+            seed: 3,
+            model: config.arm_model().unwrap(),
+            faults: hephaestus_sim::FaultPlan::new(&["silent".parse().unwrap()], 1),
+            bins: config.sorter.bins_on_table(),
+        })
+        .unwrap();
+    let link = format!("udp://{}", workstation.udp_addr()).parse().unwrap();
+    let mut options = hephaestus_console::ConsoleOptions::new(config, link);
+    options.listen = "127.0.0.1:0".into();
+    let said = hephaestus_console::Console::spawn(options)
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(said.contains("no arm answers over udp://"), "{said}");
 }
 
 #[test]

@@ -431,10 +431,11 @@ fn colour_bands_are_checked_as_the_loader_checks_them_and_saved_whole_or_not_at_
     no_green.as_array_mut().unwrap().remove(3);
     let mut red_no_target = good.clone();
     red_no_target[0]["target"] = json!(false);
-    // Red is [340, 15): an orange from 14.9° overlaps it by a tenth of a degree, between the
+    // Red is [347, 17): an orange from 16.9° overlaps it by a tenth of a degree, between the
     // hues a sampled check looks at.
+    assert_eq!(good[0]["hue_deg"], json!([347.0, 17.0]));
     let mut sliver = good.clone();
-    sliver[1]["hue_deg"] = json!([14.9, 40.0]);
+    sliver[1]["hue_deg"] = json!([16.9, 37.5]);
     for (classes, says) in [
         (&no_green, "sorter.bins"),
         (&red_no_target, "sorter.bins"),
@@ -501,12 +502,13 @@ fn colour_bands_are_checked_as_the_loader_checks_them_and_saved_whole_or_not_at_
             .map(|m| (m.file_type(), m.len()));
         assert_eq!(before, after, "{case}: the file changed");
         // Put back as it was.
-        let _ = std::process::Command::new("chattr")
-            .arg("-i")
-            .arg(&path)
-            .stderr(std::process::Stdio::null())
-            .status();
-        {
+        // Only on the file itself: through a link this would change what the link names.
+        if std::fs::symlink_metadata(&path).is_ok_and(|m| m.is_file()) {
+            let _ = std::process::Command::new("chattr")
+                .arg("-i")
+                .arg(&path)
+                .stderr(std::process::Stdio::null())
+                .status();
             use std::os::unix::fs::PermissionsExt;
             let _ = std::fs::set_permissions(&path, std::fs::Permissions::from_mode(0o644));
         }

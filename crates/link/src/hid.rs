@@ -46,6 +46,48 @@ pub fn find_hidraw(sys_class_hidraw: &Path, vid: u16, pid: u16) -> Result<PathBu
     Err(LinkError::NoDevice { vid, pid })
 }
 
+/// Whether `path` is a hidraw node: a character device whose sysfs class is `hidraw` (where
+/// sysfs tells; a container without it is left to the first exchange).
+fn check_hidraw(path: &Path) -> Result<(), LinkError> {
+    use std::os::unix::fs::{FileTypeExt, MetadataExt};
+    let name = path.display().to_string();
+    let meta = std::fs::metadata(path).map_err(|e| LinkError::open(&name, e))?;
+    let t = meta.file_type();
+    let what = if t.is_file() {
+        "a regular file"
+    } else if t.is_dir() {
+        "a directory"
+    } else if t.is_fifo() {
+        "a FIFO"
+    } else if t.is_socket() {
+        "a socket"
+    } else if t.is_block_device() {
+        "a block device"
+    } else {
+        let rdev = meta.rdev();
+        let (major, minor) = (nix::sys::stat::major(rdev), nix::sys::stat::minor(rdev));
+        let class = std::fs::read_link(format!("/sys/dev/char/{major}:{minor}/subsystem"));
+        match class
+            .ok()
+            .and_then(|c| c.file_name().map(|n| n.to_string_lossy().into_owned()))
+        {
+            Some(c) if c != "hidraw" => {
+                return Err(crate::BadArgument::NotADevice {
+                    path: name,
+                    what: if c == "mem" {
+                        "a memory device (/dev/null, /dev/zero…)"
+                    } else {
+                        "a character device of another kind"
+                    },
+                }
+                .into());
+            }
+            _ => return Ok(()),
+        }
+    };
+    Err(crate::BadArgument::NotADevice { path: name, what }.into())
+}
+
 /// SimplePacketComs over USB HID: 64-byte reports on `/dev/hidraw*`.
 pub struct HidTransport {
     file: File,
@@ -59,8 +101,11 @@ impl HidTransport {
         Self::open(&path)
     }
 
-    /// The HID device at `path`.
+    /// The HID device at `path`: a character device of the hidraw kind, looked at before it is
+    /// opened, so a regular file (a typo for `--config`), a FIFO or another device (`/dev/null`,
+    /// a terminal) is refused before a byte is written to it.
     pub fn open(path: &Path) -> Result<Self, LinkError> {
+        check_hidraw(path)?;
         let file = std::fs::OpenOptions::new()
             .read(true)
             .write(true)

@@ -54,9 +54,7 @@ impl GripperOpening {
         if value <= 180 {
             Ok(GripperOpening(value))
         } else {
-            Err(LinkError::BadArgument(format!(
-                "gripper opening {value} is outside 0..=180"
-            )))
+            Err(BadArgument::GripperOpening(value.to_string()).into())
         }
     }
 
@@ -78,9 +76,7 @@ impl std::str::FromStr for GripperOpening {
                 .parse::<u8>()
                 .ok()
                 .and_then(|v| GripperOpening::new(v).ok())
-                .ok_or_else(|| {
-                    LinkError::BadArgument(format!("the gripper takes open, close or 0–180, not `{n}`"))
-                }),
+                .ok_or_else(|| BadArgument::GripperOpening(n.to_owned()).into()),
         }
     }
 }
@@ -119,9 +115,10 @@ pub trait ArmLink: Send {
     /// weight), ending the link's motion for good. Only links that can: the firmware's protocol
     /// has no such command, so its servos keep holding.
     fn release(&mut self) -> Result<(), LinkError> {
-        Err(LinkError::BadArgument(
-            "this link cannot turn the servos' torque off: they hold where they are".into(),
-        ))
+        Err(BadArgument::Unsupported(
+            "this link cannot turn the servos' torque off: they hold where they are",
+        )
+        .into())
     }
 }
 
@@ -218,9 +215,9 @@ pub enum LinkError {
         #[source]
         violation: LimitViolation,
     },
-    /// An argument out of its range (the message says which).
-    #[error("{0}")]
-    BadArgument(String),
+    /// An argument out of its range, or a request the link cannot meet.
+    #[error(transparent)]
+    BadArgument(#[from] BadArgument),
     /// A link spelled in no known way.
     #[error("unknown link `{0}`: use {LINK_SPELLINGS}")]
     UnknownLink(String),
@@ -258,12 +255,62 @@ pub enum LinkError {
         /// What is wrong with its value.
         reason: String,
     },
+    /// The link opened, but the arm gave no first reading over it.
+    #[error("no arm answers over {link}: {source}")]
+    NoAnswer {
+        /// The link, as `--link` names it.
+        link: String,
+        /// Why the first reading failed.
+        #[source]
+        source: Box<LinkError>,
+    },
     /// An earlier fault stopped the link; this is why.
     #[error("the link was stopped after an earlier fault: {0}")]
     Stopped(#[source] Box<LinkError>),
     /// A thread the link runs on (the bus planner, an emulator) panicked.
     #[error("{0} panicked")]
     Panicked(&'static str),
+}
+
+/// An argument a link refuses before sending anything.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum BadArgument {
+    /// A move's duration outside what the firmware takes.
+    #[error("move duration {ms} ms is outside 0 ms–1 h")]
+    Duration {
+        /// The duration asked for (ms).
+        ms: f64,
+    },
+    /// A gripper opening that is none of open, close or 0–180.
+    #[error("the gripper takes open, close or 0–180, not `{0}`")]
+    GripperOpening(String),
+    /// A bus command out of its range.
+    #[error(transparent)]
+    Command(#[from] lx224::CodecError),
+    /// A read put in a burst of writes (a read's answer cannot be waited for there).
+    #[error("{0} is a read; it cannot go in a write burst")]
+    ReadInBurst(String),
+    /// A servo given the id it has.
+    #[error("servo {0} has id {0} already")]
+    SameId(u8),
+    /// A bus id past the last one.
+    #[error("id {0} is outside 0–253")]
+    IdOutOfRange(u8),
+    /// A device that is not the arm's kind (a regular file named where a hidraw node goes).
+    #[error("{path} is {what}, not a hidraw device: nothing was written to it (was it meant for --config?)")]
+    NotADevice {
+        /// What was named.
+        path: String,
+        /// What it is.
+        what: &'static str,
+    },
+    /// An address no arm can listen on (port 0).
+    #[error("{0} names port 0: no arm answers there")]
+    PortZero(String),
+    /// What this kind of link cannot do at all.
+    #[error("{0}")]
+    Unsupported(&'static str),
 }
 
 /// What to do about a device the user may not open.

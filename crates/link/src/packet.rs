@@ -183,9 +183,7 @@ impl<T: PacketTransport> PacketLink<T> {
         check_limits(q, &self.limits, "setpoint")?;
         let ms = duration.as_secs_f64() * 1e3;
         if !(0.0..=3.6e6).contains(&ms) {
-            return Err(LinkError::BadArgument(format!(
-                "move duration {ms} ms is outside 0 ms–1 h"
-            )));
+            return Err(crate::BadArgument::Duration { ms }.into());
         }
         let q = q.map(f64::to_degrees);
         let p = Packet::with_floats(

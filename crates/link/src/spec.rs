@@ -77,8 +77,23 @@ impl fmt::Display for LinkSpec {
 
 impl LinkSpec {
     /// Open the link: retries and the bus servos' mapping from `config` (the `[link]` section),
-    /// every target checked against `actuator_limits` before it is sent.
+    /// every target checked against `actuator_limits` before it is sent. The arm must answer a
+    /// first reading here: a port nobody answers, a device that is not the arm, is an error now,
+    /// not a link that fails at its first command.
     pub fn open(
+        &self,
+        config: &LinkConfig,
+        actuator_limits: [JointLimits; 3],
+    ) -> Result<Box<dyn ArmLink>, LinkError> {
+        let mut link = self.open_unchecked(config, actuator_limits)?;
+        link.measured_js().map_err(|e| LinkError::NoAnswer {
+            link: self.to_string(),
+            source: Box::new(e),
+        })?;
+        Ok(link)
+    }
+
+    fn open_unchecked(
         &self,
         config: &LinkConfig,
         actuator_limits: [JointLimits; 3],
@@ -112,7 +127,7 @@ impl LinkSpec {
     pub fn check_can_grasp(&self, config: &LinkConfig) -> Result<(), LinkError> {
         match self {
             LinkSpec::Lx224(_) if config.lx224_gripper.is_none() => {
-                Err(LinkError::BadArgument(NO_GRIPPER_ON_THE_BUS.into()))
+                Err(crate::BadArgument::Unsupported(NO_GRIPPER_ON_THE_BUS).into())
             }
             _ => Ok(()),
         }

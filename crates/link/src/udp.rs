@@ -22,6 +22,9 @@ impl UdpTransport {
                 "the name has no address",
             ))
         })?;
+        if peer.port() == 0 {
+            return Err(crate::BadArgument::PortZero(addr.to_owned()).into());
+        }
         let local = if peer.is_ipv4() { "0.0.0.0:0" } else { "[::]:0" };
         let socket = UdpSocket::bind(local).map_err(open)?;
         socket.connect(peer).map_err(open)?;

@@ -117,18 +117,24 @@ impl ClassTable {
                     )));
                 }
             }
-            for bin in 0..HUE_BINS {
+            // Exact, on the bands as intervals: a sliver of overlap between the bins' hues is
+            // an overlap all the same.
+            if let Some((other, at)) = classes[..i]
+                .iter()
+                .find_map(|o| band_overlap(c.hue_deg, o.hue_deg).map(|at| (&o.name, at)))
+            {
+                return Err(VisionError::Config(format!(
+                    "{}: the hue band of `{}` overlaps `{other}` over {:.2}–{:.2}°",
+                    key("hue_deg"),
+                    c.name,
+                    at[0],
+                    at[1]
+                )));
+            }
+            for (bin, class) in hue_class.iter_mut().enumerate() {
                 let hue = (bin as f64 + 0.5) * 360.0 / HUE_BINS as f64;
                 if hue_in(hue, h0, h1) {
-                    if hue_class[bin] != 0 {
-                        let other = &classes[hue_class[bin] as usize - 1].name;
-                        return Err(VisionError::Config(format!(
-                            "{}: the hue band of `{}` overlaps `{other}` at {hue:.1}°",
-                            key("hue_deg"),
-                            c.name
-                        )));
-                    }
-                    hue_class[bin] = i as i32 + 1;
+                    *class = i as i32 + 1;
                 }
             }
             sat_floor[i + 1] = (c.min_saturation * 256.0).round() as i32;
@@ -351,6 +357,27 @@ impl BlockPrefilter {
 }
 
 /// Whether `hue` lies in the band from `h0` counter-clockwise to `h1`.
+/// A band `[from, to)` (degrees, wrapping through 0° when from > to) as at most two intervals
+/// of `[0, 360)`.
+fn band_intervals([h0, h1]: [f64; 2]) -> [[f64; 2]; 2] {
+    if h0 <= h1 {
+        [[h0, h1], [h1, h1]]
+    } else {
+        [[h0, 360.0], [0.0, h1]]
+    }
+}
+
+/// Where two bands overlap (the first stretch, degrees), if they do: two half-open intervals
+/// meet when each begins before the other ends; sharing an edge is no overlap.
+pub(crate) fn band_overlap(a: [f64; 2], b: [f64; 2]) -> Option<[f64; 2]> {
+    band_intervals(a).into_iter().find_map(|[a0, a1]| {
+        band_intervals(b).into_iter().find_map(|[b0, b1]| {
+            let (from, to) = (a0.max(b0), a1.min(b1));
+            (from < to).then_some([from, to])
+        })
+    })
+}
+
 pub(crate) fn hue_in(hue: f64, h0: f64, h1: f64) -> bool {
     if h0 <= h1 {
         hue >= h0 && hue < h1
@@ -394,5 +421,33 @@ mod tests {
         // Where a hue in floating degrees lands a bin low: 2 + 1/20 sextants is bin 246 exactly.
         assert_eq!(hue_bin(0, 20, 1, 20, 20), 246);
         assert_eq!(hue_bin(255, 0, 255, 255, 255), 600);
+    }
+
+    #[test]
+    fn bands_overlap_by_their_intervals_not_by_sampled_hues() {
+        // A tenth of a degree, between two bins' hues.
+        assert_eq!(band_overlap([347.0, 17.0], [16.9, 37.5]), Some([16.9, 17.0]));
+        assert_eq!(band_overlap([16.9, 37.5], [347.0, 17.0]), Some([16.9, 17.0]));
+        // Sharing an edge is no overlap; neither is the wrap's seam.
+        assert_eq!(band_overlap([347.0, 17.0], [17.0, 37.5]), None);
+        assert_eq!(band_overlap([300.0, 347.0], [347.0, 17.0]), None);
+        assert_eq!(band_overlap([350.0, 10.0], [355.0, 5.0]), Some([355.0, 360.0]));
+        assert_eq!(band_overlap([10.0, 20.0], [20.0, 30.0]), None);
+        assert_eq!(band_overlap([10.0, 20.0], [12.0, 13.0]), Some([12.0, 13.0]));
+        let class = |name: &str, hue_deg| ColorClass {
+            name: name.into(),
+            hue_deg,
+            min_saturation: 0.3,
+            min_value: 0.1,
+            target: true,
+        };
+        let Err(err) = ClassTable::new(&[class("red", [347.0, 17.0]), class("orange", [16.9, 37.5])]) else {
+            panic!("an overlap of a tenth of a degree was taken");
+        };
+        assert!(
+            err.to_string().contains("overlaps `red` over 16.90–17.00°"),
+            "{err}"
+        );
+        ClassTable::new(&[class("red", [347.0, 17.0]), class("orange", [17.0, 37.5])]).unwrap();
     }
 }

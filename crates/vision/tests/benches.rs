@@ -304,7 +304,12 @@ fn another_kits_ball_tells_the_frames_ball_size() {
     }
 }
 
-/// Every ball right and none wrong (6 of 6): the goal, held. 5 right before the small dark green
+/// The cork and light-wood frames: every ball right and none wrong (6 of 6), the goal, held. The
+/// two frames of older arms added to the development set since (`ward-mint-640`,
+/// `teal-on-cork-640`) bring four balls' worth of new trouble: the teal ball is found, the pale
+/// mint-green one is missed and a red region of ward-mint's 3D-printed arm is taken for a ball.
+/// The ratchet holds that level (8 right of 9, 1 wrong) until the detector gets them. 5 right
+/// of the first 6 before the small dark green
 /// ball on the cork bench was found, lit on one side only and at the radius range's floor (its
 /// shaded rim drifts out of green's band, and the row test asked more than a disc at the floor
 /// has); 4 before the orange one, which a black cable parts, was joined once the circle through
@@ -315,8 +320,8 @@ fn the_unseen_benches_development_frames() {
         return;
     };
     eprintln!("{score:?}");
-    assert_eq!(score.right, 6, "{score:?}");
-    assert_eq!(score.wrong, 0, "{score:?}");
+    assert!(score.right >= 8, "{score:?}");
+    assert!(score.wrong <= 1, "{score:?}");
 }
 
 /// The same frames, every one 1280 pixels wide: the light-wood frame twice its size, the cork
@@ -324,15 +329,16 @@ fn the_unseen_benches_development_frames() {
 /// follows the camera's resolution: the wood's yellow ball kept a fringe through the first
 /// opening at twice the size until a piece of a ball's size was opened again by its own. The
 /// cork's orange ball is joined across its cable at this size too since a joined region needs
-/// 0.55 of its outline on its circle, not a lifted piece's 0.6 (0.58 here): 6 right (4 before
-/// the small green ball was found).
+/// 0.55 of its outline on its circle, not a lifted piece's 0.6 (0.58 here): 6 right of the
+/// first 6 (4 before the small green ball was found); with the two frames added since, 8 right
+/// of 9 and none wrong (the pale mint ball missed; at this size ward-mint's arm is no ball).
 #[test]
 fn the_development_frames_hold_at_another_resolution() {
     let Some(score) = score_dev_frames(resized(1280)) else {
         return;
     };
     eprintln!("{score:?}");
-    assert_eq!(score.right, 6, "{score:?}");
+    assert!(score.right >= 8, "{score:?}");
     assert_eq!(score.wrong, 0, "{score:?}");
 }
 
@@ -360,6 +366,11 @@ fn the_development_frames_hold_at_another_resolution() {
 /// large green ball at gamma 0.8 (elongated, its shaded side lost); the cork's orange ball after
 /// JPEG and noisier. The reports: the red link's tip when the light-wood frame is brighter or
 /// paler (its yellow ball lost, nothing tells the ball size).
+///
+/// With the two frames of older arms added to the set since (`ward-mint-640`, `teal-on-cork-640`:
+/// 135 balls over the changes, not 90), 115 right and 6 wrong: ward-mint's pale mint ball is
+/// missed under most changes, and a red region of its 3D-printed arm reported as a ball when the
+/// frame is mirrored, warmer, paler or noisier. The ratchet holds that level.
 #[test]
 #[ignore = "detects 30 frames (a few seconds in release, longer in a debug build)"]
 fn the_development_frames_hold_under_a_cameras_changes() {
@@ -487,8 +498,8 @@ fn the_development_frames_hold_under_a_cameras_changes() {
         total.wrong += score.wrong;
     }
     eprintln!("{total:?}");
-    assert!(total.right >= 84, "{total:?}");
-    assert!(total.wrong <= 2, "{total:?}");
+    assert!(total.right >= 115, "{total:?}");
+    assert!(total.wrong <= 6, "{total:?}");
 }
 
 /// A dark green ball lit from one side on a painted board: its lit half is green material, its

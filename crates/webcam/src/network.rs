@@ -1,6 +1,9 @@
 //! Frames from a network camera: a JPEG snapshot endpoint (one GET per frame) or an MJPEG
 //! stream (`multipart/x-mixed-replace`, one long GET whose parts are JPEGs, read on a
-//! background thread that keeps the newest), as phones' and IP webcams' apps serve them.
+//! background thread that keeps the newest), as phones' and IP webcams' apps serve them. An
+//! answer that is not a 2xx is an error, never a photo; a stream part must begin with the
+//! boundary the stream declared; a stream that ends (the phone's app restarting) is asked for
+//! again, waiting longer each time it fails, and frames come again once it is back.
 
 use std::io::{BufRead, BufReader, Read};
 use std::sync::{Arc, Condvar, Mutex};
@@ -16,6 +19,9 @@ const MAX_FRAME_BYTES: u64 = 32 << 20;
 const MAX_DECODED_BYTES: u64 = 256 << 20;
 /// The longest header line of a stream part.
 const MAX_LINE: usize = 4096;
+/// The first and the longest wait before a stream that ended is asked for again.
+const RECONNECT_FIRST: Duration = Duration::from_millis(100);
+const RECONNECT_MOST: Duration = Duration::from_secs(5);
 
 /// A camera reached over HTTP.
 pub struct NetworkCamera {
@@ -31,11 +37,21 @@ enum Source {
     Stream(Arc<Newest>),
 }
 
-/// The newest JPEG of a stream, counted, or why the stream ended.
+/// The newest JPEG of a stream, counted, and why the stream is down while it is.
 #[derive(Default)]
 struct Newest {
     state: Mutex<(u64, Option<Vec<u8>>, Option<String>)>,
     arrived: Condvar,
+}
+
+impl Newest {
+    /// The stream is down for `why` (or up again: `None`).
+    fn down(&self, why: Option<String>) {
+        if let Ok(mut s) = self.state.lock() {
+            s.2 = why;
+        }
+        self.arrived.notify_all();
+    }
 }
 
 impl NetworkCamera {
@@ -44,7 +60,7 @@ impl NetworkCamera {
     pub fn open(url: &str, options: WebcamOptions) -> Result<NetworkCamera, WebcamError> {
         check_url(url)?;
         let agent = agent(options.timeout, Some(options.timeout));
-        let mut response = agent.get(url).call().map_err(|e| network(url, e))?;
+        let mut response = get(&agent, url)?;
         let content_type = response
             .headers()
             .get("content-type")
@@ -57,16 +73,15 @@ impl NetworkCamera {
             // A stream is one body that never ends: asked for again without a time for the
             // whole body, each frame waited for (at most `timeout`) as it is read.
             drop(response);
-            let response = self::agent(options.timeout, None)
-                .get(url)
-                .call()
-                .map_err(|e| network(url, e))?;
+            let streaming = self::agent(options.timeout, None);
+            let response = get(&streaming, url)?;
             let newest = Arc::new(Newest::default());
             let reader = BufReader::new(response.into_body().into_reader());
             let keep = newest.clone();
+            let at = url.to_owned();
             std::thread::Builder::new()
                 .name("network-camera".into())
-                .spawn(move || read_stream(reader, &boundary, &keep))
+                .spawn(move || follow_stream(reader, &boundary, &keep, &streaming, &at))
                 .map_err(|e| network(url, e))?;
             let first = part_after(&newest, 0, options.timeout)?;
             (Source::Stream(newest), first)
@@ -85,7 +100,7 @@ impl NetworkCamera {
     pub fn frame(&mut self) -> Result<RgbImage, WebcamError> {
         let bytes = match &self.source {
             Source::Snapshot(agent) => {
-                let mut response = agent.get(&self.url).call().map_err(|e| network(&self.url, e))?;
+                let mut response = get(agent, &self.url)?;
                 read_body(&self.url, &mut response)?
             }
             Source::Stream(newest) => {
@@ -130,11 +145,23 @@ fn check_url(url: &str) -> Result<(), WebcamError> {
 /// for a whole body (none: a stream's).
 fn agent(timeout: Duration, body: Option<Duration>) -> ureq::Agent {
     ureq::Agent::config_builder()
+        // A camera answers with its frames; a redirect (to a login page) is no frame.
+        .max_redirects(0)
         .timeout_connect(Some(timeout))
         .timeout_recv_response(Some(timeout))
         .timeout_recv_body(body)
         .build()
         .into()
+}
+
+/// `GET url`, answered with a 2xx: any other status is an error naming it, never a photo.
+fn get(agent: &ureq::Agent, url: &str) -> Result<ureq::http::Response<ureq::Body>, WebcamError> {
+    let response = agent.get(url).call().map_err(|e| network(url, e))?;
+    let status = response.status();
+    if !status.is_success() {
+        return Err(network(url, format!("the camera answered {status}, not a frame")));
+    }
+    Ok(response)
 }
 
 fn network(url: &str, e: impl Into<Box<dyn std::error::Error + Send + Sync>>) -> WebcamError {
@@ -167,7 +194,8 @@ fn read_body(url: &str, response: &mut ureq::http::Response<ureq::Body>) -> Resu
         .map_err(|e| network(url, e))
 }
 
-/// Wait (at most `timeout`) for a part later than the `seen`-th.
+/// Wait (at most `timeout`) for a part later than the `seen`-th; when none comes and the stream
+/// is down, why.
 fn part_after(newest: &Newest, seen: u64, timeout: Duration) -> Result<Vec<u8>, WebcamError> {
     let deadline = Instant::now() + timeout;
     let stopped = || WebcamError::Stream("the stream reader stopped".into());
@@ -178,30 +206,88 @@ fn part_after(newest: &Newest, seen: u64, timeout: Duration) -> Result<Vec<u8>, 
         {
             return Ok(bytes.clone());
         }
-        if let Some(why) = &state.2 {
-            return Err(WebcamError::Stream(why.clone()));
-        }
         let left = deadline.saturating_duration_since(Instant::now());
         if left.is_zero() {
-            return Err(WebcamError::Timeout(timeout));
+            return Err(match &state.2 {
+                Some(why) => WebcamError::Stream(why.clone()),
+                None => WebcamError::Timeout(timeout),
+            });
         }
         state = newest.arrived.wait_timeout(state, left).map_err(|_| stopped())?.0;
     }
 }
 
-/// Read parts of a multipart stream into `newest` until it ends or breaks, or the camera that
-/// reads them is gone (then `newest` is held by this thread alone).
-fn read_stream(mut reader: impl BufRead, boundary: &str, newest: &Arc<Newest>) {
-    let marker = format!("--{boundary}");
-    let why = loop {
+/// Read the stream into `newest` for as long as the camera that reads it is there; each time it
+/// ends or breaks, ask `url` for it again through `agent`, the wait doubling from
+/// [`RECONNECT_FIRST`] to [`RECONNECT_MOST`] while it stays down.
+fn follow_stream(
+    reader: impl BufRead + 'static,
+    boundary: &str,
+    newest: &Arc<Newest>,
+    agent: &ureq::Agent,
+    url: &str,
+) {
+    let mut stream: Result<(Box<dyn BufRead>, String), WebcamError> =
+        Ok((Box::new(reader), boundary.to_owned()));
+    let mut wait = RECONNECT_FIRST;
+    loop {
+        let why = match stream {
+            Ok((mut reader, boundary)) => {
+                let (why, parts) = read_stream(&mut reader, &boundary, newest);
+                if parts > 0 {
+                    wait = RECONNECT_FIRST;
+                }
+                why
+            }
+            Err(e) => e.to_string(),
+        };
         if Arc::strong_count(newest) == 1 {
             return;
         }
-        match next_part(&mut reader, &marker) {
+        newest.down(Some(format!(
+            "{why}; asking for it again in {:.1} s",
+            wait.as_secs_f64()
+        )));
+        // Slept in steps, so a camera dropped meanwhile ends the thread soon.
+        let until = Instant::now() + wait;
+        while Instant::now() < until {
+            if Arc::strong_count(newest) == 1 {
+                return;
+            }
+            std::thread::sleep(Duration::from_millis(20).min(until - Instant::now()));
+        }
+        wait = (wait * 2).min(RECONNECT_MOST);
+        stream = get(agent, url).and_then(|r| {
+            let declared = (r.headers().get("content-type"))
+                .and_then(|v| v.to_str().ok())
+                .and_then(multipart_boundary)
+                .ok_or_else(|| network(url, "the camera no longer answers with a stream"))?;
+            Ok((
+                Box::new(BufReader::new(r.into_body().into_reader())) as Box<dyn BufRead>,
+                declared,
+            ))
+        });
+    }
+}
+
+/// Read parts of a multipart stream into `newest` until it ends or breaks, or the camera that
+/// reads them is gone: why it stopped, and how many parts came.
+fn read_stream(reader: &mut dyn BufRead, boundary: &str, newest: &Arc<Newest>) -> (String, u64) {
+    let marker = format!("--{boundary}");
+    let mut parts = 0;
+    // A part read to its end without a length ends on the next one's boundary line.
+    let mut bounded = false;
+    let why = loop {
+        if Arc::strong_count(newest) == 1 {
+            break "the camera was closed".to_owned();
+        }
+        match next_part(reader, &marker, &mut bounded) {
             Ok(Some(bytes)) => {
+                parts += 1;
                 if let Ok(mut s) = newest.state.lock() {
                     s.0 += 1;
                     s.1 = Some(bytes);
+                    s.2 = None;
                 }
                 newest.arrived.notify_all();
             }
@@ -209,14 +295,11 @@ fn read_stream(mut reader: impl BufRead, boundary: &str, newest: &Arc<Newest>) {
             Err(e) => break e,
         }
     };
-    if let Ok(mut s) = newest.state.lock() {
-        s.2 = Some(why);
-    }
-    newest.arrived.notify_all();
+    (why, parts)
 }
 
 /// One line with its line end, of at most `limit` bytes; empty at the end of the stream.
-fn read_line(reader: &mut impl BufRead, limit: u64) -> Result<Vec<u8>, String> {
+fn read_line(reader: &mut dyn BufRead, limit: u64) -> Result<Vec<u8>, String> {
     let mut line = Vec::new();
     reader
         .take(limit + 1)
@@ -228,13 +311,22 @@ fn read_line(reader: &mut impl BufRead, limit: u64) -> Result<Vec<u8>, String> {
     Ok(line)
 }
 
-/// The next part's body. A part is its headers, a blank line, and either `Content-Length`
-/// bytes or (without one) everything up to the line that starts the next part; the stream
-/// reader is left just past a boundary line either way. `None` when the stream ends.
-fn next_part(reader: &mut impl BufRead, marker: &str) -> Result<Option<Vec<u8>>, String> {
+/// The next part's body. A part is the boundary line, its headers, a blank line, and either
+/// `Content-Length` bytes or (without one) everything up to the line that starts the next part;
+/// the stream reader is left just past a boundary line either way. `None` when the stream
+/// ends (or its closing boundary, `--BOUNDARY--`, comes); a part that does not begin with the
+/// declared boundary is an error, not a frame.
+///
+/// `bounded` says the boundary line of this part was read already (by the part before, read to
+/// its end without a length); it is set when this one ends so.
+fn next_part(reader: &mut dyn BufRead, marker: &str, bounded: &mut bool) -> Result<Option<Vec<u8>>, String> {
     let is_boundary = |line: &[u8]| line.starts_with(marker.as_bytes());
+    let is_closing = |line: &[u8]| {
+        let text = String::from_utf8_lossy(line);
+        text.trim_end() == format!("{marker}--")
+    };
     let mut length = None;
-    let mut headers = 0;
+    let mut seen = std::mem::take(bounded);
     loop {
         let line = read_line(reader, MAX_LINE as u64)?;
         if line.is_empty() {
@@ -242,14 +334,26 @@ fn next_part(reader: &mut impl BufRead, marker: &str) -> Result<Option<Vec<u8>>,
         }
         let text = String::from_utf8_lossy(&line);
         let text = text.trim_end();
-        if is_boundary(&line) || (headers == 0 && text.is_empty()) {
-            // The boundary before this part (or the blank line after the previous one).
+        if is_boundary(&line) {
+            if is_closing(&line) {
+                return Ok(None);
+            }
+            seen = true;
             continue;
+        }
+        if !seen {
+            // The blank line after the previous part's body, then the boundary, must come.
+            if text.is_empty() {
+                continue;
+            }
+            return Err(format!(
+                "a stream part without the declared boundary `{marker}` (it began `{}`)",
+                text.chars().take(40).collect::<String>()
+            ));
         }
         if text.is_empty() {
             break;
         }
-        headers += 1;
         if let Some((k, v)) = text.split_once(':')
             && k.trim().eq_ignore_ascii_case("content-length")
         {
@@ -271,7 +375,12 @@ fn next_part(reader: &mut impl BufRead, marker: &str) -> Result<Option<Vec<u8>>,
             let mut body = Vec::new();
             loop {
                 let line = read_line(reader, MAX_FRAME_BYTES - body.len() as u64)?;
-                if line.is_empty() || is_boundary(&line) {
+                if line.is_empty() {
+                    break;
+                }
+                if is_boundary(&line) {
+                    // The next part begins (unless this was the stream's closing boundary).
+                    *bounded = !is_closing(&line);
                     break;
                 }
                 body.extend_from_slice(&line);
@@ -383,42 +492,68 @@ mod tests {
         assert!(a.get_pixel(5, 5)[0].abs_diff(b.get_pixel(5, 5)[0]) > 20);
     }
 
+    /// A stream's answer: parts of `shades`, with or without their lengths, then its closing
+    /// boundary.
+    fn stream_of(shades: &[u8], with_length: bool) -> Vec<u8> {
+        let mut r =
+            b"HTTP/1.1 200 OK\r\nContent-Type: multipart/x-mixed-replace; boundary=frame\r\n\r\n".to_vec();
+        for &shade in shades {
+            let body = jpeg(32, 24, shade);
+            r.extend_from_slice(b"--frame\r\nContent-Type: image/jpeg\r\n");
+            if with_length {
+                r.extend_from_slice(format!("Content-Length: {}\r\n", body.len()).as_bytes());
+            }
+            r.extend_from_slice(b"\r\n");
+            r.extend_from_slice(&body);
+            r.extend_from_slice(b"\r\n");
+        }
+        r.extend_from_slice(b"--frame--\r\n");
+        r
+    }
+
     #[test]
-    fn streams_give_their_newest_part_with_or_without_lengths() {
+    fn a_stream_that_ends_is_asked_for_again_and_its_frames_come_back() {
         for with_length in [true, false] {
-            let url = serve(move |_| {
-                let mut r =
-                    b"HTTP/1.1 200 OK\r\nContent-Type: multipart/x-mixed-replace; boundary=frame\r\n\r\n"
-                        .to_vec();
-                for shade in [10u8, 120, 240] {
-                    let body = jpeg(32, 24, shade);
-                    r.extend_from_slice(b"--frame\r\nContent-Type: image/jpeg\r\n");
-                    if with_length {
-                        r.extend_from_slice(format!("Content-Length: {}\r\n", body.len()).as_bytes());
-                    }
-                    r.extend_from_slice(b"\r\n");
-                    r.extend_from_slice(&body);
-                    r.extend_from_slice(b"\r\n");
-                }
-                r.extend_from_slice(b"--frame--\r\n");
-                r
+            // Connections 0 (the look at opening) and 1: one stream; 2: the app restarted, its
+            // stream again; then the app is gone (503).
+            let url = serve(move |k| match k {
+                0 | 1 => stream_of(&[10, 120, 240], with_length),
+                2 => stream_of(&[30, 60, 90], with_length),
+                _ => b"HTTP/1.1 503 Service Unavailable\r\nContent-Length: 0\r\n\r\n".to_vec(),
             });
             let mut camera = NetworkCamera::open(&url, options()).expect("opens");
-            // The stream ends after three parts: frames come until then, then a clear error.
             let mut shades = Vec::new();
+            let t = Instant::now();
             let end = loop {
                 match camera.frame() {
                     Ok(f) => shades.push(f.get_pixel(5, 5)[0]),
                     Err(e) => break e,
                 }
+                assert!(t.elapsed() < Duration::from_secs(20), "{shades:?}");
             };
-            assert!(shades.len() <= 2, "{shades:?}");
+            // Frames of the second stream came after the first ended.
+            assert!(shades.iter().any(|&s| s < 100), "{with_length}: {shades:?}");
+            let said = end.to_string();
             assert!(
-                shades.iter().all(|&s| s > 60),
-                "only parts after the first: {shades:?}"
+                said.contains("503") && said.contains("asking for it again"),
+                "{said}"
             );
-            assert!(end.to_string().contains("ended its stream"), "{end}");
         }
+    }
+
+    #[test]
+    fn a_part_without_the_declared_boundary_is_no_frame() {
+        let url = serve(|_| {
+            let body = jpeg(32, 24, 90);
+            let mut r = b"HTTP/1.1 200 OK\r\nContent-Type: multipart/x-mixed-replace; boundary=frame\r\n\r\n--other\r\nContent-Type: image/jpeg\r\n\r\n".to_vec();
+            r.extend_from_slice(&body);
+            r
+        });
+        let e = NetworkCamera::open(&url, options()).err().expect("refused");
+        assert!(
+            e.to_string().contains("without the declared boundary `--frame`"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -501,9 +636,19 @@ mod tests {
         });
         let e = NetworkCamera::open(&huge, options()).err().expect("refused");
         assert!(e.to_string().contains("no camera frame"), "{e}");
-        let not_found = serve(|_| b"HTTP/1.1 404 Not Found\r\nContent-Length: 0\r\n\r\n".to_vec());
-        let e = NetworkCamera::open(&not_found, options()).err().expect("refused");
-        assert!(e.to_string().contains("404"), "{e}");
+        // Whatever the body, an answer that is not a 2xx is no photo.
+        for status in [
+            "404 Not Found",
+            "302 Found",
+            "500 Internal Server Error",
+            "101 Switching Protocols",
+        ] {
+            let answer =
+                format!("HTTP/1.1 {status}\r\nContent-Type: image/jpeg\r\nContent-Length: 0\r\n\r\n");
+            let url = serve(move |_| answer.clone().into_bytes());
+            let e = NetworkCamera::open(&url, options()).err().expect("refused");
+            assert!(e.to_string().contains(&status[..3]), "{status}: {e}");
+        }
         let e = NetworkCamera::open("https://example.com/x.jpg", options())
             .err()
             .expect("refused");

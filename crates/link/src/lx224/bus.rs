@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use super::codec::{Command, Reply};
 use super::frame::FrameParser;
-use crate::{LinkError, RetryPolicy};
+use crate::{BadArgument, LinkError, RetryPolicy};
 
 /// A serial port as the bus needs it.
 pub trait BusPort: Read + Write + Send {
@@ -102,8 +102,7 @@ impl<P: BusPort> Lx224Bus<P> {
 
     /// Send `cmd` to servo `id`; for read commands wait for and return the answer.
     pub fn request(&mut self, id: u8, cmd: Command) -> Result<Option<Reply>, LinkError> {
-        cmd.validate()
-            .map_err(|e| LinkError::BadArgument(e.to_string()))?;
+        cmd.validate().map_err(BadArgument::from)?;
         let frame = cmd.frame(id);
         let bytes = frame.to_bytes();
         let mut corrupted = 0u32;
@@ -209,12 +208,9 @@ impl<P: BusPort> Lx224Bus<P> {
     pub fn write_batch(&mut self, commands: &[(u8, Command)]) -> Result<(), LinkError> {
         let mut bytes = Vec::with_capacity(commands.len() * 10);
         for (id, cmd) in commands {
-            cmd.validate()
-                .map_err(|e| LinkError::BadArgument(e.to_string()))?;
+            cmd.validate().map_err(BadArgument::from)?;
             if cmd.expects_reply() {
-                return Err(LinkError::BadArgument(format!(
-                    "{cmd:?} is a read; it cannot go in a write burst"
-                )));
+                return Err(BadArgument::ReadInBurst(format!("{cmd:?}")).into());
             }
             bytes.extend(cmd.frame(*id).to_bytes());
         }
@@ -292,12 +288,10 @@ impl<P: BusPort> Lx224Bus<P> {
     /// `old` does not answer.
     pub fn change_id(&mut self, old: u8, new: u8) -> Result<u8, LinkError> {
         if old == new {
-            return Err(LinkError::BadArgument(format!(
-                "servo {old} has id {new} already"
-            )));
+            return Err(BadArgument::SameId(old).into());
         }
         if new > 253 {
-            return Err(LinkError::BadArgument(format!("id {new} is outside 0–253")));
+            return Err(BadArgument::IdOutOfRange(new).into());
         }
         match self.position(new) {
             Err(LinkError::ServoSilent { .. }) => {}

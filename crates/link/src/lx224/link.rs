@@ -338,7 +338,7 @@ impl ArmLink for Lx224Link {
 
     fn set_gripper(&mut self, opening: GripperOpening) -> Result<(), LinkError> {
         let Some(g) = self.gripper else {
-            return Err(LinkError::BadArgument(NO_GRIPPER_ON_THE_BUS.into()));
+            return Err(crate::BadArgument::Unsupported(NO_GRIPPER_ON_THE_BUS).into());
         };
         // 0 closed … 180 open, linearly between the servo's two positions.
         let ticks = g.closed_ticks + (g.open_ticks - g.closed_ticks) * opening.value() as f64 / 180.0;
