@@ -75,12 +75,10 @@ fn bench(c: &mut Criterion) {
 /// A real 1080p photo of another bench (squares up to 120 px, blur, strong bending), searched at
 /// its own resolution and at a half and a third of it.
 fn real(c: &mut Criterion) {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/real/benches/calib-brent-dev/Image7.png");
-    let Ok(img) = image::open(&path) else {
-        eprintln!("skipping: {} is absent", path.display());
+    let Some(path) = hephaestus_realdata::path("benches/calib-brent-dev/Image7.png") else {
         return;
     };
+    let img = image::open(&path).expect("the photo decodes");
     let img = img.to_luma8();
     c.bench_function("corners_real_1920x1080", |b| {
         b.iter(|| detect_corners(black_box(&img), &CornerParams::default()))

@@ -138,9 +138,7 @@ fn blank_and_random_images_have_no_board() {
 }
 
 fn real_dir() -> Option<std::path::PathBuf> {
-    let d =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/real/calib-hephaestus-a");
-    d.exists().then_some(d)
+    hephaestus_realdata::path("calib-hephaestus-a")
 }
 
 /// The images of `dir` in name order, each searched for the board of `options`.
@@ -170,7 +168,6 @@ fn photos_in(dir: &std::path::Path, options: &PhotoOptions) -> Vec<Photo> {
 #[ignore]
 fn real_calibration_photos() {
     let Some(dir) = real_dir() else {
-        eprintln!("skipping: shared/data/real is absent");
         return;
     };
     let options = PhotoOptions::new(25.0);
@@ -352,7 +349,6 @@ fn large_close_boards_at_1080p_over_textured_desks_are_found_whole() {
 #[ignore]
 fn a_fisheye_fit_from_a_bad_guess_lands_where_the_pinhole_fit_does() {
     let Some(dir) = real_dir() else {
-        eprintln!("skipping: shared/data/real is absent");
         return;
     };
     let views: Vec<View> = photos_in(&dir, &PhotoOptions::new(25.0))
@@ -391,12 +387,9 @@ fn a_fisheye_fit_from_a_bad_guess_lands_where_the_pinhole_fit_does() {
 #[test]
 #[ignore]
 fn the_1080p_set_of_another_bench() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/real/benches/calib-brent-dev");
-    if !dir.exists() {
-        eprintln!("skipping: {} is absent", dir.display());
+    let Some(dir) = hephaestus_realdata::path("benches/calib-brent-dev") else {
         return;
-    }
+    };
     let options = PhotoOptions::new(25.0);
     let photos = photos_in(&dir, &options);
     assert_eq!(photos.len(), 12);

@@ -245,9 +245,10 @@ fn bad_inputs_say_why() {
 #[test]
 fn ctrl_c_during_a_calibration_exits_130_and_writes_nothing() {
     use nix::sys::signal::Signal;
+    let Some(photos) = hephaestus_realdata::path("calib-hephaestus-a") else {
+        return;
+    };
     let dir = common::scratch("calib-interrupt");
-    let photos =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/real/calib-hephaestus-a");
     let out_file = dir.join("camera.toml");
     // The folder twenty times over: 800 photos, seconds of corner finding.
     let mut args = vec!["calibrate", "intrinsics"];
@@ -271,8 +272,9 @@ fn ctrl_c_during_a_calibration_exits_130_and_writes_nothing() {
 
 #[test]
 fn the_calibration_text_labels_its_errors_and_names_the_views_it_left_out() {
-    let photos =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/real/calib-hephaestus-a");
+    let Some(photos) = hephaestus_realdata::path("calib-hephaestus-a") else {
+        return;
+    };
     let out = run(&["calibrate", "intrinsics", s(&photos), "--square", "25"]);
     assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let text = String::from_utf8_lossy(&out.stdout);

@@ -12,12 +12,9 @@ use hephaestus_vision::{propose_classes, widened, with_non_targets};
 #[test]
 #[ignore]
 fn tuning_on_a_real_crop_keeps_the_simulated_scenes_sorted() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/real/workspace/undistorted-balls-and-bins.png");
-    if !path.exists() {
-        eprintln!("skipping: {} is absent", path.display());
+    let Some(path) = hephaestus_realdata::path("workspace/undistorted-balls-and-bins.png") else {
         return;
-    }
+    };
     let photo = image::open(&path).unwrap().to_rgb8();
     let crop = image::imageops::crop_imm(&photo, 500, 280, 450, 280).to_image();
     let mut setup = SimSetup::default();

@@ -71,12 +71,10 @@ fn bench(c: &mut Criterion) {
 /// keyboard, a hand, cables; a light-wood one), beside the clean painted 1080p frame above: the
 /// ratio the issue bounds.
 fn real(c: &mut Criterion) {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/real/benches/cork-dim-1080p.png");
-    let Ok(img) = image::open(&path) else {
-        eprintln!("skipping: {} is absent", path.display());
+    let Some(path) = hephaestus_realdata::path("benches/cork-dim-1080p.png") else {
         return;
     };
+    let img = image::open(&path).expect("the cork frame decodes");
     let img = img.to_rgb8();
     let detector = Detector::new(VisionConfig::default()).expect("default config is valid");
     c.bench_function("detect_real_cork_1920x1080", |b| {
@@ -93,12 +91,12 @@ fn real(c: &mut Criterion) {
     });
     // A second bench's 1080p frame, cluttered otherwise: a light-wood table (in the warm bands
     // too), the arm's red base, cables, a laptop; no ball.
-    let path = path.with_file_name("calib-brent-dev/Image13.png");
-    let Ok(wood) = image::open(&path) else {
-        eprintln!("skipping: {} is absent", path.display());
+    let Some(path) = hephaestus_realdata::path("benches/calib-brent-dev/Image13.png") else {
         return;
     };
-    let wood = wood.to_rgb8();
+    let wood = image::open(&path)
+        .expect("the light-wood frame decodes")
+        .to_rgb8();
     c.bench_function("detect_real_wood_1920x1080", |b| {
         b.iter(|| detector.detect(black_box(&wood)))
     });

@@ -169,11 +169,8 @@ fn resized(width: u32) -> impl Fn(&RgbImage) -> Changed {
 
 /// The development frames' score, each frame changed by `change` (its truth with it).
 fn score_dev_frames(change: impl Fn(&RgbImage) -> Changed) -> Option<Score> {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/real/benches");
-    let Ok(text) = std::fs::read_to_string(dir.join("truth.json")) else {
-        eprintln!("skipping: {} is absent", dir.display());
-        return None;
-    };
+    let dir = hephaestus_realdata::path("benches")?;
+    let text = std::fs::read_to_string(dir.join("truth.json")).unwrap();
     let truth: serde_json::Value = serde_json::from_str(&text).unwrap();
     let mut score = Score::default();
     for (file, frame) in truth["frames"].as_object().unwrap() {
@@ -683,13 +680,8 @@ fn balls_in_photos(
     set: &str,
     count: usize,
 ) -> Option<Vec<(std::ffi::OsString, hephaestus_vision::BallColor, [f64; 2])>> {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/real")
-        .join(set);
-    let Ok(entries) = std::fs::read_dir(&dir) else {
-        eprintln!("skipping: {} is absent", dir.display());
-        return None;
-    };
+    let dir = hephaestus_realdata::path(set)?;
+    let entries = std::fs::read_dir(&dir).unwrap();
     let mut photos: Vec<_> = entries.map(|e| e.unwrap().path()).collect();
     photos.sort();
     assert_eq!(photos.len(), count);

@@ -425,12 +425,9 @@ fn wrong_buffer_size_is_an_error() {
 /// The real photo: four balls, one of each colour, and the coloured bins beside the board rejected.
 #[test]
 fn real_workspace_photo() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/real/workspace/undistorted-balls-and-bins.png");
-    if !path.exists() {
-        eprintln!("skipping: {} is absent", path.display());
+    let Some(path) = hephaestus_realdata::path("workspace/undistorted-balls-and-bins.png") else {
         return;
-    }
+    };
     let img = image::open(&path).unwrap().to_rgb8();
     let found = detector().detect(&img);
     let mut colors: Vec<&str> = found.balls.iter().map(|b| b.color.as_str()).collect();
@@ -467,12 +464,9 @@ fn real_workspace_photo() {
 
 #[test]
 fn tuning_on_the_real_photo_keeps_all_four() {
-    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/real/workspace/undistorted-balls-and-bins.png");
-    if !path.exists() {
-        eprintln!("skipping: {} is absent", path.display());
+    let Some(path) = hephaestus_realdata::path("workspace/undistorted-balls-and-bins.png") else {
         return;
-    }
+    };
     let img = image::open(&path).unwrap().to_rgb8();
     let base = VisionConfig::default();
     let tuned = propose_classes(
