@@ -320,7 +320,7 @@ impl Camera {
 
     /// From TOML; errors name the key.
     pub fn from_toml(text: &str) -> Result<Camera, CameraError> {
-        toml::from_str(text).map_err(|e| CameraError::Toml(e.message().to_owned()))
+        toml::from_str(text).map_err(|e| CameraError::toml(text, e))
     }
 
     /// Check the values are those of a real camera: an image 1–16384 pixels a side, focal

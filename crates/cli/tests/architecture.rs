@@ -210,3 +210,39 @@ fn the_cli_modules_import_no_cycle_and_no_unsafe() {
     }
     assert!(uses.contains_key("main") && uses.len() > 5, "{uses:?}");
 }
+
+/// Errors keep their type: no function of any crate returns `Result<_, String>`, but for the
+/// command line's value parsers (clap wants a message there), each named as a `value_parser`.
+#[test]
+fn no_result_of_a_bare_string_outside_the_value_parsers() {
+    let cli: String = rust_files(&root().join("crates/cli/src"))
+        .iter()
+        .map(|f| std::fs::read_to_string(f).unwrap())
+        .collect();
+    let mut bare = Vec::new();
+    for krate in std::fs::read_dir(root().join("crates")).unwrap() {
+        let src = krate.unwrap().path().join("src");
+        if !src.is_dir() {
+            continue;
+        }
+        for file in rust_files(&src) {
+            let text = std::fs::read_to_string(&file).unwrap();
+            let code = &text[..text.find("#[cfg(test)]").unwrap_or(text.len())];
+            for line in code
+                .lines()
+                .filter(|l| l.contains("fn ") && l.contains(", String>"))
+            {
+                let name: String = line[line.find("fn ").unwrap() + 3..]
+                    .chars()
+                    .take_while(|c| c.is_alphanumeric() || *c == '_')
+                    .collect();
+                let parser = cli.contains(&format!("value_parser = {name}"))
+                    || cli.contains(&format!("value_parser = crate::units::{name}"));
+                if !parser {
+                    bare.push(format!("{}: {}", file.display(), line.trim()));
+                }
+            }
+        }
+    }
+    assert!(bare.is_empty(), "give these a typed error: {bare:?}");
+}

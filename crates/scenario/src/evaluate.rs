@@ -9,8 +9,8 @@ use serde::Serialize;
 use hephaestus_sim::{FrameSize, GreenShade, Renderer};
 
 use crate::simulate::{
-    Effect, SimReport, SimSetup, evaluation_effect, evaluation_frame, evaluation_green, evaluation_scene,
-    renderer, simulate,
+    Effect, ScenarioError, SimReport, SimSetup, evaluation_effect, evaluation_frame, evaluation_green,
+    evaluation_scene, renderer, simulate,
 };
 
 /// A ball that did not reach its bin, or a scene that could not be run.
@@ -187,7 +187,7 @@ pub fn evaluate(
         renderers[k].get_or_init(|| renderer(size)).clone()
     };
     let next = AtomicUsize::new(0);
-    let results: Mutex<Vec<(u64, Result<SimReport, String>)>> = Mutex::new(Vec::new());
+    let results: Mutex<Vec<(u64, Result<SimReport, ScenarioError>)>> = Mutex::new(Vec::new());
     std::thread::scope(|s| {
         for _ in 0..jobs.max(1) {
             s.spawn(|| {
@@ -203,8 +203,7 @@ pub fn evaluate(
                         setup,
                         shared(evaluation_frame(seed)),
                         &mut (),
-                    )
-                    .map_err(|e| e.to_string());
+                    );
                     if let Ok(mut v) = results.lock() {
                         v.push((seed, r));
                     }
@@ -220,7 +219,7 @@ pub fn evaluate(
     summarise(results.len(), &results)
 }
 
-fn summarise(scenes: usize, results: &[(u64, Result<SimReport, String>)]) -> EvalReport {
+fn summarise(scenes: usize, results: &[(u64, Result<SimReport, ScenarioError>)]) -> EvalReport {
     let (mut reachable, mut sorted, mut arm_time, mut balls) = (0usize, 0usize, 0.0f64, 0usize);
     let (mut failures, mut scenes_ok) = (Vec::new(), 0);
     let mut by_effect: Vec<EffectStats> = Effect::ALL
@@ -287,7 +286,7 @@ fn summarise(scenes: usize, results: &[(u64, Result<SimReport, String>)]) -> Eva
             }
             Err(e) => failures.push(EvalFailure::Scene {
                 seed: *seed,
-                error: e.clone(),
+                error: e.to_string(),
             }),
         }
     }

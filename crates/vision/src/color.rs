@@ -80,41 +80,34 @@ impl ClassTable {
     /// Compile classes; hue bands may not overlap, so every pixel has at most one class.
     pub fn new(classes: &[ColorClass]) -> Result<ClassTable, VisionError> {
         if classes.is_empty() || classes.len() > 254 {
-            return Err(VisionError::Config(format!(
-                "vision.classes: need 1 to 254 classes, got {}",
-                classes.len()
-            )));
+            return Err(VisionError::config(
+                "vision.classes",
+                format!("need 1 to 254 classes, got {}", classes.len()),
+            ));
         }
         let mut hue_class = Box::new([0i32; HUE_BINS]);
         let (mut sat_floor, mut value_floor) = (Box::new([0i32; 256]), Box::new([256i32; 256]));
         for (i, c) in classes.iter().enumerate() {
             let key = |k: &str| format!("vision.classes[{i}].{k}");
             if c.name.trim().is_empty() {
-                return Err(VisionError::Config(format!(
-                    "{}: must name a colour",
-                    key("name")
-                )));
+                return Err(VisionError::config(key("name"), "must name a colour"));
             }
             if classes[..i].iter().any(|o| o.name == c.name) {
-                return Err(VisionError::Config(format!(
-                    "{}: `{}` is named twice",
+                return Err(VisionError::config(
                     key("name"),
-                    c.name
-                )));
+                    format!("`{}` is named twice", c.name),
+                ));
             }
             let [h0, h1] = c.hue_deg;
             if !(0.0..=360.0).contains(&h0) || !(0.0..=360.0).contains(&h1) || h0 == h1 {
-                return Err(VisionError::Config(format!(
-                    "{}: hues must be distinct, in 0–360°, got {h0}–{h1}",
-                    key("hue_deg")
-                )));
+                return Err(VisionError::config(
+                    key("hue_deg"),
+                    format!("hues must be distinct, in 0–360°, got {h0}–{h1}"),
+                ));
             }
             for (k, v) in [("min_saturation", c.min_saturation), ("min_value", c.min_value)] {
                 if !(0.0..=1.0).contains(&v) {
-                    return Err(VisionError::Config(format!(
-                        "{}: must be in 0–1, got {v}",
-                        key(k)
-                    )));
+                    return Err(VisionError::config(key(k), format!("must be in 0–1, got {v}")));
                 }
             }
             // Exact, on the bands as intervals: a sliver of overlap between the bins' hues is
@@ -123,13 +116,13 @@ impl ClassTable {
                 .iter()
                 .find_map(|o| band_overlap(c.hue_deg, o.hue_deg).map(|at| (&o.name, at)))
             {
-                return Err(VisionError::Config(format!(
-                    "{}: the hue band of `{}` overlaps `{other}` over {:.2}–{:.2}°",
+                return Err(VisionError::config(
                     key("hue_deg"),
-                    c.name,
-                    at[0],
-                    at[1]
-                )));
+                    format!(
+                        "the hue band of `{}` overlaps `{other}` over {:.2}–{:.2}°",
+                        c.name, at[0], at[1]
+                    ),
+                ));
             }
             for (bin, class) in hue_class.iter_mut().enumerate() {
                 let hue = (bin as f64 + 0.5) * 360.0 / HUE_BINS as f64;

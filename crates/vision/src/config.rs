@@ -158,15 +158,16 @@ impl BallFilter {
     pub fn check(&self) -> Result<(), VisionError> {
         let [r0, r1] = self.radius_px;
         if !(r0 > 0.0 && r1 >= r0 && r1 <= 10_000.0) {
-            return Err(VisionError::Config(format!(
-                "vision.filter.radius_px: need 0 < min ≤ max ≤ 10000, got [{r0}, {r1}]"
-            )));
+            return Err(VisionError::config(
+                "vision.filter.radius_px",
+                format!("need 0 < min ≤ max ≤ 10000, got [{r0}, {r1}]"),
+            ));
         }
         if !(16..=20_000).contains(&self.reference_width_px) {
-            return Err(VisionError::Config(format!(
-                "vision.filter.reference_width_px: need 16–20000 pixels, got {}",
-                self.reference_width_px
-            )));
+            return Err(VisionError::config(
+                "vision.filter.reference_width_px",
+                format!("need 16–20000 pixels, got {}", self.reference_width_px),
+            ));
         }
         let ranges = [
             ("min_circularity", self.min_circularity, 0.0, 1.0),
@@ -175,19 +176,22 @@ impl BallFilter {
         ];
         for (key, v, min, max) in ranges {
             if !(v >= min && v <= max) {
-                return Err(VisionError::Config(format!(
-                    "vision.filter.{key}: must be in [{min}, {max}], got {v}"
-                )));
+                return Err(VisionError::config(
+                    format!("vision.filter.{key}"),
+                    format!("must be in [{min}, {max}], got {v}"),
+                ));
             }
         }
         if self.roi.iter().flatten().any(|v| !v.is_finite()) {
-            return Err(VisionError::Config(
-                "vision.filter.roi: every vertex must be finite".into(),
+            return Err(VisionError::config(
+                "vision.filter.roi",
+                "every vertex must be finite",
             ));
         }
         if self.roi.len() == 1 || self.roi.len() == 2 {
-            return Err(VisionError::Config(
-                "vision.filter.roi: a polygon needs at least 3 vertices".into(),
+            return Err(VisionError::config(
+                "vision.filter.roi",
+                "a polygon needs at least 3 vertices",
             ));
         }
         Ok(())

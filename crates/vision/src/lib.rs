@@ -43,12 +43,33 @@ pub use shape::BallSize;
 pub use tune::{TuneFrame, TunedClass, propose_classes, propose_classes_from, widened, with_non_targets};
 pub use white_balance::WhiteBalanceGains;
 
+impl VisionError {
+    /// A `[vision]` value out of its range.
+    pub(crate) fn config(key: impl Into<String>, reason: impl Into<String>) -> VisionError {
+        VisionError::Config {
+            key: key.into(),
+            reason: reason.into(),
+        }
+    }
+}
+
 /// What can go wrong in vision.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum VisionError {
-    /// A `[vision]` value out of range, or a bad tuning request; the message names the key.
-    #[error("{0}")]
-    Config(String),
+    /// A `[vision]` value out of its range; `key` names it as the file spells it.
+    #[error("{key}: {reason}")]
+    Config {
+        /// The key, e.g. `vision.classes[1].hue_deg`.
+        key: String,
+        /// What is wrong with its value.
+        reason: String,
+    },
+    /// A tuning request names a colour the table does not know.
+    #[error("unknown colour name `{0}` (known: {known})", known = BallColor::known_names())]
+    UnknownColor(String),
+    /// A tuning request names a colour twice.
+    #[error("colour `{0}` is listed twice")]
+    RepeatedColor(String),
     /// A frame buffer of the wrong length for its size.
     #[error("frame buffer holds {got} bytes, {expected} expected for its size")]
     BadFrame {

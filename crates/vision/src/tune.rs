@@ -208,19 +208,13 @@ pub fn propose_classes_from(
     let nominal: Vec<f64> = names
         .iter()
         .map(|n| {
-            BallColor::from(*n).nominal_hue_deg().ok_or_else(|| {
-                VisionError::Config(format!(
-                    "unknown colour name `{n}` (known: {})",
-                    BallColor::known_names()
-                ))
-            })
+            BallColor::from(*n)
+                .nominal_hue_deg()
+                .ok_or_else(|| VisionError::UnknownColor(n.to_string()))
         })
         .collect::<Result<_, _>>()?;
     if let Some(k) = (0..names.len()).find(|&k| names[..k].contains(&names[k])) {
-        return Err(VisionError::Config(format!(
-            "colour `{}` is listed twice",
-            names[k]
-        )));
+        return Err(VisionError::RepeatedColor(names[k].to_string()));
     }
     // Any saturated hue, with the usual ball filter, finds the ball-shaped blobs. Splitting
     // stays on: it is what judges a ball frayed by a highlight or a shadow by its circle.

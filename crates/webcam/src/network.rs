@@ -292,21 +292,43 @@ fn read_stream(reader: &mut dyn BufRead, boundary: &str, newest: &Arc<Newest>) -
                 newest.arrived.notify_all();
             }
             Ok(None) => break "the camera ended its stream".to_owned(),
-            Err(e) => break e,
+            Err(e) => break e.to_string(),
         }
     };
     (why, parts)
 }
 
+/// Why a stream's part is no frame.
+#[derive(Debug, thiserror::Error)]
+enum PartError {
+    /// The connection failed mid-part.
+    #[error("{0}")]
+    Io(#[from] std::io::Error),
+    /// A line (or a body without a length) longer than any frame.
+    #[error("a stream part runs on past any camera frame")]
+    RunsOn,
+    /// A `Content-Length` that is no number.
+    #[error("bad Content-Length `{0}`")]
+    BadLength(String),
+    /// A declared length no frame has.
+    #[error("a {0}-byte part is no camera frame")]
+    TooLarge(u64),
+    /// A part that does not begin with the boundary the stream declared.
+    #[error("a stream part without the declared boundary `{marker}` (it began `{began}`)")]
+    NoBoundary {
+        /// The boundary line expected.
+        marker: String,
+        /// The line that came instead (its start).
+        began: String,
+    },
+}
+
 /// One line with its line end, of at most `limit` bytes; empty at the end of the stream.
-fn read_line(reader: &mut dyn BufRead, limit: u64) -> Result<Vec<u8>, String> {
+fn read_line(reader: &mut dyn BufRead, limit: u64) -> Result<Vec<u8>, PartError> {
     let mut line = Vec::new();
-    reader
-        .take(limit + 1)
-        .read_until(b'\n', &mut line)
-        .map_err(|e| e.to_string())?;
+    reader.take(limit + 1).read_until(b'\n', &mut line)?;
     if line.len() as u64 > limit {
-        return Err("a stream part runs on past any camera frame".into());
+        return Err(PartError::RunsOn);
     }
     Ok(line)
 }
@@ -319,7 +341,11 @@ fn read_line(reader: &mut dyn BufRead, limit: u64) -> Result<Vec<u8>, String> {
 ///
 /// `bounded` says the boundary line of this part was read already (by the part before, read to
 /// its end without a length); it is set when this one ends so.
-fn next_part(reader: &mut dyn BufRead, marker: &str, bounded: &mut bool) -> Result<Option<Vec<u8>>, String> {
+fn next_part(
+    reader: &mut dyn BufRead,
+    marker: &str,
+    bounded: &mut bool,
+) -> Result<Option<Vec<u8>>, PartError> {
     let is_boundary = |line: &[u8]| line.starts_with(marker.as_bytes());
     let is_closing = |line: &[u8]| {
         let text = String::from_utf8_lossy(line);
@@ -346,10 +372,10 @@ fn next_part(reader: &mut dyn BufRead, marker: &str, bounded: &mut bool) -> Resu
             if text.is_empty() {
                 continue;
             }
-            return Err(format!(
-                "a stream part without the declared boundary `{marker}` (it began `{}`)",
-                text.chars().take(40).collect::<String>()
-            ));
+            return Err(PartError::NoBoundary {
+                marker: marker.to_owned(),
+                began: text.chars().take(40).collect(),
+            });
         }
         if text.is_empty() {
             break;
@@ -360,15 +386,15 @@ fn next_part(reader: &mut dyn BufRead, marker: &str, bounded: &mut bool) -> Resu
             length = Some(
                 v.trim()
                     .parse::<u64>()
-                    .map_err(|_| format!("bad Content-Length `{v}`"))?,
+                    .map_err(|_| PartError::BadLength(v.trim().to_owned()))?,
             );
         }
     }
     let body = match length {
-        Some(n) if n > MAX_FRAME_BYTES => return Err(format!("a {n}-byte part is no camera frame")),
+        Some(n) if n > MAX_FRAME_BYTES => return Err(PartError::TooLarge(n)),
         Some(n) => {
             let mut body = vec![0; n as usize];
-            reader.read_exact(&mut body).map_err(|e| e.to_string())?;
+            reader.read_exact(&mut body)?;
             body
         }
         None => {
