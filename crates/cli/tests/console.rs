@@ -149,7 +149,7 @@ fn http(method: &str, url: &str, body: &str) -> (u16, Vec<u8>) {
     s.set_read_timeout(Some(Duration::from_secs(60))).unwrap();
     write!(
         s,
-        "{method} {path} HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\nX-Client: test\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n{body}",
+        "{method} {path} HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n{body}",
         body.len()
     )
     .unwrap();
@@ -356,6 +356,46 @@ async fn the_console_in_a_browser_on_the_simulated_bench() {
     )
     .await;
 
+    // A class named as HTML is shown as its text, and runs nothing (the page builds no HTML
+    // from what it is sent, and its Content-Security-Policy forbids inline script).
+    js(
+        &page,
+        "classes[4].name = '<img src=x onerror=\"window.pwned = 1\">'; pushBands(false); return true",
+    )
+    .await;
+    until(
+        "the HTML-named class applied",
+        Duration::from_secs(10),
+        || text(&page, "vision-said"),
+        |t| t.contains("applied"),
+    )
+    .await;
+    js(&page, "loadVision(); return true").await;
+    let shown = until(
+        "the class row with the name as text",
+        Duration::from_secs(10),
+        || {
+            js(
+                &page,
+                "return [...document.querySelectorAll('.class-row')].map(r => r.textContent).join('|')",
+            )
+        },
+        |t| t.as_str().is_some_and(|t| t.contains("<img src=x")),
+    )
+    .await;
+    assert!(shown.as_str().unwrap().contains("onerror"), "{shown}");
+    assert_eq!(
+        js(&page, "return document.querySelectorAll('#classes img').length").await,
+        0
+    );
+    tokio::time::sleep(Duration::from_millis(300)).await;
+    assert_eq!(
+        js(&page, "return window.pwned === undefined").await,
+        true,
+        "the name ran as script"
+    );
+    js(&page, "classes[4].name = 'pink'; pushBands(false); return true").await;
+
     jog_moves_by_the_step(&page, || tool_of(&state(&c))).await;
 
     // Teach writes the config.
@@ -550,4 +590,71 @@ async fn the_console_in_a_browser_against_the_emulated_workstation() {
     )
     .await;
     page.close().await.unwrap();
+}
+
+/// A client cannot end the console: clearing the photos (and taking some of its own) while the
+/// simulated person calibrates at start-up spoils nothing — the calibration works on photos of
+/// its own, and a failed one would be said, not end the console (it exited 3).
+#[tokio::test(flavor = "current_thread")]
+#[ignore = "a console started and calibrated on the wall clock: a few seconds"]
+async fn a_client_meddling_with_the_start_up_calibration_cannot_end_the_console() {
+    let c = console(None, &["--balls", "0"]);
+    let base = base(&c.url);
+    let (status, taken) = http("POST", &format!("{base}/api/control"), "");
+    assert_eq!(status, 200, "{}", String::from_utf8_lossy(&taken));
+    let secret: Value = serde_json::from_slice(&taken).unwrap();
+    let control = secret["secret"].as_str().unwrap().to_owned();
+    let t = Instant::now();
+    let mut cleared = 0;
+    while !c
+        .said
+        .lock()
+        .unwrap()
+        .iter()
+        .any(|l| l.contains("calibrat") && l.contains("photos"))
+    {
+        assert!(
+            t.elapsed() < Duration::from_secs(120),
+            "{:?}",
+            c.said.lock().unwrap()
+        );
+        let rest = base.strip_prefix("http://").unwrap();
+        let mut s = TcpStream::connect(rest).unwrap();
+        write!(
+            s,
+            "POST /api/calibration/clear HTTP/1.1\r\nHost: {rest}\r\nConnection: close\r\nX-Control: {control}\r\nContent-Length: 0\r\n\r\n"
+        )
+        .unwrap();
+        let mut answer = String::new();
+        let _ = s.read_to_string(&mut answer);
+        cleared += usize::from(answer.starts_with("HTTP/1.1 200"));
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert!(cleared > 5, "{cleared} clears");
+    let said = c.said.lock().unwrap().join("\n");
+    assert!(said.contains("calibrated from 14 photos"), "{said}");
+    std::thread::sleep(Duration::from_millis(500));
+    let ConsoleProcess { mut running, .. } = c;
+    assert!(
+        running.0.try_wait().unwrap().is_none(),
+        "the console ended: {said}"
+    );
+    assert_eq!(state_at(&base)["calibrated"], true);
+    nix::sys::signal::kill(
+        nix::unistd::Pid::from_raw(running.0.id() as i32),
+        nix::sys::signal::Signal::SIGINT,
+    )
+    .unwrap();
+    let t = Instant::now();
+    while running.0.try_wait().unwrap().is_none() {
+        assert!(
+            t.elapsed() < Duration::from_secs(10),
+            "the console did not end on SIGINT"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+fn state_at(base: &str) -> Value {
+    get_json(&format!("{base}/api/state"))
 }
