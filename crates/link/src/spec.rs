@@ -27,7 +27,7 @@ use crate::{
 /// ```
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum LinkSpec {
-    /// The firmware over UDP at `HOST:PORT` (`udp://HOST:PORT` or `udp:HOST:PORT`): the board's
+    /// The firmware over UDP at `HOST:PORT` (`udp://HOST:PORT`; `udp:HOST:PORT` is read alike): the board's
     /// network build, or the emulator.
     Udp(String),
     /// The firmware over USB HID: the board found by its USB ids (`hid`), or this hidraw node

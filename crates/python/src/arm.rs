@@ -47,9 +47,10 @@ pub struct Arm {
     stop: Arc<AtomicBool>,
 }
 
-/// The arm behind `link` (`udp:HOST:PORT`, `udp://HOST:PORT`, `hid`, `hid:/dev/hidrawN`,
-/// `lx224:/dev/ttyUSB0`), as `config` (a configuration file; the built-in arm by default)
-/// describes it.
+/// The arm behind `link` (`udp://HOST:PORT`, `hid`, `hid:/dev/hidrawN`, `lx224:/dev/ttyUSB0`),
+/// as `config` (a configuration file; the built-in arm by default) describes it. The arm must
+/// answer here: a port nobody answers, port 0, a file or device that is no arm, is a
+/// `LinkError` now, not an `Arm` that fails later.
 #[pyfunction]
 #[pyo3(signature = (link, config = None))]
 pub fn connect(py: Python<'_>, link: &str, config: Option<PathBuf>) -> PyResult<Arm> {
@@ -190,11 +191,19 @@ impl Arm {
     }
 
     /// Stop: the arm holds where it is and refuses every move from now on (connect again).
+    /// From any thread, at any time: while another thread's move holds the arm, that move
+    /// stops at its next control tick and raises there.
     fn stop(&self) -> PyResult<()> {
         self.stop.store(true, Ordering::SeqCst);
-        match self.lock()?.check_interrupt() {
-            Ok(()) | Err(ArmError::Interrupted) => Ok(()),
-            Err(e) => Err(arm_error(e)),
+        match self.arm.try_lock() {
+            Ok(mut arm) => match arm.check_interrupt() {
+                Ok(()) | Err(ArmError::Interrupted) => Ok(()),
+                Err(e) => Err(arm_error(e)),
+            },
+            // A move under way has the arm: it sees the flag at its next tick.
+            Err(TryLockError::WouldBlock) => Ok(()),
+            // A call that panicked left it: the flag is set, nothing more to do.
+            Err(TryLockError::Poisoned(_)) => Ok(()),
         }
     }
 }
@@ -242,10 +251,26 @@ impl Workstation {
         })
     }
 
-    /// Stop it (the firmware and the camera stop answering).
+    /// Stop it (the firmware and the camera stop answering); anything asked of it afterwards
+    /// raises `hephaestus.Error`.
     fn close(&self, py: Python<'_>) {
         let station = self.running.lock().map(|mut s| s.take()).unwrap_or(None);
         py.detach(|| drop(station));
+    }
+
+    /// Whether it has been closed.
+    #[getter]
+    fn closed(&self) -> bool {
+        self.running.lock().map_or(true, |s| s.is_none())
+    }
+
+    /// Raise `hephaestus.Error` when it has been closed (what a method asks first).
+    fn check_open(&self) -> PyResult<()> {
+        if self.closed() {
+            Err(error(Kind::General, "the workstation is closed: start a new one"))
+        } else {
+            Ok(())
+        }
     }
 
     fn __enter__(slf: Py<Self>) -> Py<Self> {

@@ -34,10 +34,12 @@ fn image_of(array: &PyReadonlyArray3<'_, u8>) -> PyResult<RgbImage> {
             "image: {w}×{h} is larger than {side} pixels a side"
         )));
     }
-    // Any layout numpy has (a crop, a transposed view) reads in row order.
-    let pixels = match array.as_slice() {
-        Ok(s) => s.to_vec(),
-        Err(_) => array.as_array().iter().copied().collect(),
+    // Any layout numpy has (Fortran order, a crop, a reversed or transposed view) reads in row
+    // order: the buffer as it lies only when it lies in row order (`as_slice` also takes a
+    // Fortran-ordered buffer, whose bytes are in column order).
+    let pixels = match array.is_c_contiguous().then(|| array.as_slice()) {
+        Some(Ok(s)) => s.to_vec(),
+        _ => array.as_array().iter().copied().collect(),
     };
     RgbImage::from_raw(w as u32, h as u32, pixels)
         .ok_or_else(|| PyValueError::new_err("image: the array does not hold its pixels"))

@@ -13,9 +13,8 @@ use numpy::{IntoPyArray, PyArray1};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use rayon::prelude::*;
 
-use crate::points::{NAN_ROW, Points, one, points, rows};
+use crate::points::{NAN_ROW, Points, batch, one, points, rows};
 use crate::{Kind, error, ik_error};
 
 /// The arm's kinematic model: the built-in Hephaestus arm, or a configuration's `[arm]`.
@@ -65,7 +64,7 @@ impl ArmModel {
 
     /// The tool's position (mm) at joint angles `q_deg` (degrees): three numbers give a `(3,)`
     /// array (outside the limits: `OutsideLimits`); an `(N, 3)` array gives `(N, 3)`, a row of
-    /// NaN where the angles are outside the limits.
+    /// NaN where the angles are outside the limits (the rule of every batch: see the module).
     fn fk<'py>(&self, py: Python<'py>, q_deg: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
         let model = &self.model;
         match points(q_deg, "q_deg")? {
@@ -75,17 +74,13 @@ impl ArmModel {
                 Ok(one(py, model.forward(&q).into()).into_any())
             }
             Points::Many(qs) => {
-                let out: Vec<[f64; 3]> = py.detach(|| {
-                    qs.par_iter()
-                        .map(|&q| {
-                            let q = joints_rad(q);
-                            match model.check_limits(&q) {
-                                Ok(()) => model.forward(&q).into(),
-                                Err(_) => NAN_ROW,
-                            }
-                        })
-                        .collect()
-                });
+                let out = batch(py, &qs, |&q| {
+                    let q = joints_rad(q);
+                    match model.check_limits(&q) {
+                        Ok(()) => model.forward(&q).into(),
+                        Err(_) => NAN_ROW,
+                    }
+                })?;
                 Ok(rows(py, &out).into_any())
             }
         }
@@ -93,8 +88,8 @@ impl ArmModel {
 
     /// Joint angles (degrees) that put the tool at `tool_mm`, by `solver` (`analytic`,
     /// `numeric`, `stepping`) from `seed_deg`. Three numbers give a `(3,)` array, or raise
-    /// `OutOfReach` (or `OutsideLimits`); an `(N, 3)` array gives `(q_deg, reachable)`: `(N, 3)`
-    /// angles with a row of NaN where there is no solution, and the `(N,)` mask of those solved.
+    /// `OutOfReach` (or `OutsideLimits`); an `(N, 3)` array gives `(N, 3)` angles, a row of NaN
+    /// where there is no solution (`np.isnan(q).any(axis=1)` marks them).
     #[pyo3(signature = (tool_mm, seed_deg = None, solver = "analytic"))]
     fn ik<'py>(
         &self,
@@ -104,7 +99,11 @@ impl ArmModel {
         solver: &str,
     ) -> PyResult<Bound<'py, PyAny>> {
         let solver = self::solver(solver)?;
-        let seed = joints_rad(seed_deg.unwrap_or([0.0; 3]));
+        let seed_deg = seed_deg.unwrap_or([0.0; 3]);
+        if !seed_deg.iter().all(|v| v.is_finite()) {
+            return Err(PyValueError::new_err("seed_deg: values must be finite numbers"));
+        }
+        let seed = joints_rad(seed_deg);
         let model = &self.model;
         match points(tool_mm, "tool_mm")? {
             Points::One(p) => {
@@ -114,25 +113,18 @@ impl ArmModel {
                 Ok(one(py, deg(sol.q)).into_any())
             }
             Points::Many(ps) => {
-                let solved: Vec<Option<[f64; 3]>> = py.detach(|| {
-                    ps.par_iter()
-                        .map(|&p| {
-                            model
-                                .solve_ik(&Vector3::from(p), &seed, &solver)
-                                .ok()
-                                .map(|s| deg(s.q))
-                        })
-                        .collect()
-                });
-                let q: Vec<[f64; 3]> = solved.iter().map(|s| s.unwrap_or(NAN_ROW)).collect();
-                let reachable: Vec<bool> = solved.iter().map(Option::is_some).collect();
-                let mask = PyArray1::from_vec(py, reachable);
-                Ok((rows(py, &q), mask).into_pyobject(py)?.into_any())
+                let q = batch(py, &ps, |&p| {
+                    model
+                        .solve_ik(&Vector3::from(p), &seed, &solver)
+                        .map_or(NAN_ROW, |s| deg(s.q))
+                })?;
+                Ok(rows(py, &q).into_any())
             }
         }
     }
 
-    /// The position Jacobian (mm/rad) at `q_deg`: `(3, 3)` for one pose, `(N, 3, 3)` for `N`.
+    /// The position Jacobian (mm/rad) at `q_deg`: `(3, 3)` for one pose (outside the limits:
+    /// `OutsideLimits`, as `fk`), `(N, 3, 3)` for `N`, NaN where outside the limits.
     fn jacobian<'py>(&self, py: Python<'py>, q_deg: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
         let model = &self.model;
         let matrix = |q: [f64; 3]| {
@@ -140,9 +132,17 @@ impl ArmModel {
             [0, 1, 2].map(|r| [j[(r, 0)], j[(r, 1)], j[(r, 2)]])
         };
         match points(q_deg, "q_deg")? {
-            Points::One(q) => Ok(rows(py, &matrix(q)).into_any()),
+            Points::One(q) => {
+                model
+                    .check_limits(&joints_rad(q))
+                    .map_err(|e| error(Kind::Limits, e))?;
+                Ok(rows(py, &matrix(q)).into_any())
+            }
             Points::Many(qs) => {
-                let all: Vec<[[f64; 3]; 3]> = py.detach(|| qs.par_iter().map(|&q| matrix(q)).collect());
+                let all = batch(py, &qs, |&q| match model.check_limits(&joints_rad(q)) {
+                    Ok(()) => matrix(q),
+                    Err(_) => [NAN_ROW; 3],
+                })?;
                 let flat: Vec<f64> = all.iter().flatten().flatten().copied().collect();
                 let array = Array3::from_shape_vec((all.len(), 3, 3), flat).expect("nine values a pose");
                 Ok(array.into_pyarray(py).into_any())

@@ -19,7 +19,18 @@ import hephaestus as h
 
 ROOT = Path(__file__).resolve().parents[3]
 SHARED = ROOT.parent / "shared" / "data" / "real"
-PHOTO = SHARED / "workspace" / "undistorted-balls-and-bins.png"
+
+
+def real(relative: str) -> Path:
+    """The real data beside the checkout: a test without it is skipped (pytest counts the
+    skips), or fails under HEPHAESTUS_REAL_DATA=required (CI), as the Rust tests do."""
+    path = SHARED / relative
+    if not path.exists():
+        why = f"needs ../shared/data/real/{relative}, which a clone of the repository alone does not have"
+        if os.environ.get("HEPHAESTUS_REAL_DATA") == "required":
+            pytest.fail(why)
+        pytest.skip(why)
+    return path
 
 
 @pytest.fixture(scope="session")
@@ -74,10 +85,11 @@ def test_a_batch_agrees_with_its_points_and_marks_the_unreachable(arm):
     assert p.shape == (200, 3)
     for k in range(0, 200, 37):
         np.testing.assert_allclose(p[k], arm.fk(q[k]), atol=1e-12)
-    targets = np.vstack([p, [[900.0, 0, 0], [np.nan, 0, 0]]])
-    solved, reachable = arm.ik(targets)
-    assert solved.shape == (202, 3) and reachable.dtype == np.bool_
-    assert not reachable[200] and not reachable[201] and np.isnan(solved[200]).all()
+    targets = np.vstack([p, [[900.0, 0, 0]]])
+    solved = arm.ik(targets)
+    assert solved.shape == (201, 3)
+    reachable = ~np.isnan(solved).any(axis=1)
+    assert not reachable[200] and np.isnan(solved[200]).all()
     # Every point that came from a pose within the limits is reached (on some branch)...
     assert reachable[:200].all()
     np.testing.assert_allclose(arm.fk(solved[:200]), p, atol=1e-6)
@@ -89,6 +101,150 @@ def test_a_batch_agrees_with_its_points_and_marks_the_unreachable(arm):
     assert arm.jacobian(q[:5]).shape == (5, 3, 3)
 
 
+def test_one_input_and_a_batch_keep_one_rule(arm):
+    """Bad input raises ValueError for one point and for a batch alike; an input with no answer
+    raises its exception alone and is a row of NaN in a batch."""
+    for f in (arm.fk, arm.ik, arm.jacobian):
+        with pytest.raises(ValueError, match="finite"):
+            f([0, float("nan"), 0])
+        with pytest.raises(ValueError, match="row 1"):
+            f(np.array([[0, 10, 0], [0, np.inf, 0]]))
+        with pytest.raises(ValueError, match="shape"):
+            f(np.zeros((4, 2)))
+    with pytest.raises(h.OutsideLimits):
+        arm.fk([0, 150, 0])
+    with pytest.raises(h.OutsideLimits):
+        arm.jacobian([0, 150, 0])
+    with pytest.raises(h.OutOfReach):
+        arm.ik([900, 0, 0])
+    assert np.isnan(arm.fk(np.array([[0, 150, 0]]))).all()
+    assert np.isnan(arm.jacobian(np.array([[0, 150, 0]]))).all()
+    assert np.isnan(arm.ik(np.array([[900, 0, 0]]))).all()
+    assert arm.fk(np.zeros((0, 3))).shape == (0, 3)
+
+
+def test_arrays_in_any_memory_layout_give_the_same_answers(arm):
+    rng = np.random.default_rng(11)
+    q = np.ascontiguousarray(rng.uniform(-30, 30, size=(64, 3)))
+    want_p, want_j = arm.fk(q), arm.jacobian(q)
+    want_q = arm.ik(want_p)
+    read_only = q.copy()
+    read_only.setflags(write=False)
+    wide = np.zeros((64, 6))
+    wide[:, ::2] = q
+    layouts = {
+        "Fortran order": np.asfortranarray(q),
+        "reversed twice": q[::-1][::-1],
+        "read-only": read_only,
+        "a strided view": wide[:, ::2],
+    }
+    for name, a in layouts.items():
+        np.testing.assert_array_equal(arm.fk(a), want_p, err_msg=name)
+        np.testing.assert_array_equal(arm.jacobian(a), want_j, err_msg=name)
+    reversed_rows = q[::-1]
+    np.testing.assert_array_equal(arm.fk(reversed_rows), want_p[::-1])
+    np.testing.assert_array_equal(arm.ik(np.asfortranarray(want_p)), want_q)
+    # Images too: a Fortran-ordered, a flipped-back and a read-only frame detect alike.
+    with h.Workstation(seed=3) as bench:
+        bench.put_balls(3, seed=4)
+        frame = bench.frame()
+    want = h.detect(frame)
+    assert len(want["balls"]) == 3
+    frozen = frame.copy()
+    frozen.setflags(write=False)
+    for name, image in {
+        "Fortran order": np.asfortranarray(frame),
+        "flipped back": frame[::-1, ::-1][::-1, ::-1],
+        "read-only": frozen,
+        "from a larger array": np.pad(frame, ((0, 0), (0, 0), (0, 1)))[:, :, :3],
+    }.items():
+        got = h.detect(image)
+        assert [b["pixel"] for b in got["balls"]] == [b["pixel"] for b in want["balls"]], name
+
+
+def test_a_batch_too_large_for_memory_raises_memory_error(arm):
+    huge = np.broadcast_to(np.array([0.0, 10.0, 0.0]), (10**11, 3))
+    for f in (arm.fk, arm.ik, arm.jacobian):
+        with pytest.raises(MemoryError, match="smaller batches"):
+            f(huge)
+    # The interpreter is fine after it.
+    assert arm.fk([0, 10, 0]).shape == (3,)
+
+
+def test_a_long_batch_answers_ctrl_c_within_half_a_second(arm):
+    rng = np.random.default_rng(3)
+    targets = arm.fk(rng.uniform(-40, 40, size=(400_000, 3)))
+    fired = []
+    timer = threading.Timer(0.3, lambda: (fired.append(time.monotonic()), _thread.interrupt_main()))
+    timer.start()
+    started = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        arm.ik(targets, solver="numeric")
+    answered = time.monotonic()
+    assert fired, "the batch ended before Ctrl-C: make it longer"
+    assert answered - fired[0] < 0.5, f"answered Ctrl-C {answered - fired[0]:.2f} s after it"
+    assert answered - started < 5
+
+
+def test_stop_from_another_thread_while_one_moves_the_arm():
+    with h.Workstation() as bench:
+        arm = h.connect(bench.link)
+        raised = []
+
+        def move():
+            try:
+                arm.move_jp([40, 40, 0], duration_s=6.0)
+            except h.Error as e:
+                raised.append((time.monotonic(), str(e)))
+
+        mover = threading.Thread(target=move)
+        mover.start()
+        time.sleep(0.5)
+        stopped = time.monotonic()
+        arm.stop()  # the mover holds the arm: the stop goes through all the same
+        mover.join(timeout=5)
+        assert not mover.is_alive()
+        assert raised, "the move was not stopped"
+        at, said = raised[0]
+        assert at - stopped < 1.0 and "interrupted" in said, said
+        with pytest.raises(h.Error, match="stopped"):
+            arm.move_to([100, 0, 140])
+
+
+def test_a_closed_workstation_says_so_in_a_hephaestus_error():
+    bench = h.Workstation()
+    link = bench.link
+    bench.close()
+    assert bench.closed
+    for ask in (lambda: bench.put_balls(1), bench.truth, bench.frame, lambda: bench.hold_board("table")):
+        with pytest.raises(h.Error, match="closed"):
+            ask()
+    with pytest.raises(h.LinkError, match="no arm answers"):
+        h.connect(link)
+
+
+def test_connect_refuses_a_link_that_is_no_arm_at_once(tmp_path):
+    with pytest.raises(h.LinkError, match="port 0"):
+        h.connect("udp://127.0.0.1:0")
+    with pytest.raises(h.LinkError, match="not a hidraw device"):
+        h.connect("hid:/dev/null")
+    config = tmp_path / "hephaestus.toml"
+    config.write_text("# mine\n")
+    with pytest.raises(h.LinkError, match="regular file"):
+        h.connect(f"hid:{config}")
+    assert config.read_text() == "# mine\n", "not a byte written to it"
+
+
+def test_loopback_requests_ignore_the_environments_proxy(monkeypatch):
+    # A proxy nobody runs: were it used, every request to the workstation would fail.
+    monkeypatch.setenv("http_proxy", "http://127.0.0.1:9")
+    monkeypatch.setenv("HTTP_PROXY", "http://127.0.0.1:9")
+    with h.Workstation(seed=3) as bench:
+        assert bench.put_balls(1, seed=2) == "1 balls put down"
+        assert len(bench.truth()) == 1
+        assert bench.frame().shape == (600, 800, 3)
+
+
 def test_errors_are_hephaestus_errors_with_the_clis_words(cli, tmp_path):
     arm = h.ArmModel()
     with pytest.raises(h.OutOfReach, match="out of reach") as e:
@@ -96,10 +252,6 @@ def test_errors_are_hephaestus_errors_with_the_clis_words(cli, tmp_path):
     assert isinstance(e.value, h.Error)
     with pytest.raises(h.OutsideLimits, match="outside its limits"):
         arm.fk([0, 150, 0])
-    with pytest.raises(ValueError, match="finite"):
-        arm.fk([0, float("nan"), 0])
-    with pytest.raises(ValueError, match="shape"):
-        arm.fk(np.zeros((4, 2)))
     with pytest.raises(ValueError, match="solver"):
         arm.ik([100, 0, 140], solver="magic")
     bad = tmp_path / "bad.toml"
@@ -115,8 +267,9 @@ def test_errors_are_hephaestus_errors_with_the_clis_words(cli, tmp_path):
 
 
 def test_detect_finds_what_the_cli_finds_on_a_real_photo(cli):
-    want = cli("detect", str(PHOTO))
-    got = h.detect(h.load_image(PHOTO))
+    photo = real("workspace/undistorted-balls-and-bins.png")
+    want = cli("detect", str(photo))
+    got = h.detect(h.load_image(photo))
     assert [b["color"] for b in got["balls"]] == [b["color"] for b in want["balls"]]
     assert len(got["balls"]) >= 4
     for g, w in zip(got["balls"], want["balls"]):
@@ -128,7 +281,7 @@ def test_detect_finds_what_the_cli_finds_on_a_real_photo(cli):
 
 
 def test_a_camera_calibrates_undistorts_and_locates_as_the_cli_does(cli, tmp_path):
-    photos = sorted((SHARED / "calib-hephaestus-a").glob("Image*.png"))[:12]
+    photos = sorted(real("calib-hephaestus-a").glob("Image*.png"))[:12]
     cam, report = h.calibrate_intrinsics(photos, square_mm=25, model="pinhole")
     want = cli("calibrate", "intrinsics", *map(str, photos), "--square", "25", "--model", "pinhole")
     assert report["rms_px"] == pytest.approx(want["rms_px"], rel=1e-9)

@@ -147,6 +147,9 @@ fn agent(timeout: Duration, body: Option<Duration>) -> ureq::Agent {
     ureq::Agent::config_builder()
         // A camera answers with its frames; a redirect (to a login page) is no frame.
         .max_redirects(0)
+        // A camera is on the bench's own network (or loopback): never behind the proxy the
+        // environment names for the internet (`http_proxy`), which would not reach it.
+        .proxy(None)
         .timeout_connect(Some(timeout))
         .timeout_recv_response(Some(timeout))
         .timeout_recv_body(body)
