@@ -232,3 +232,33 @@ fn captured(dir: &Path, photos: Vec<Shot>, coverage: &Coverage) -> Captured {
         uncovered: coverage.uncovered(),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn photo_numbers_follow_the_highest_never_wrap_and_never_overwrite() {
+        let dir = tempfile::tempdir().unwrap();
+        let frame = image::RgbImage::from_pixel(4, 3, image::Rgb([10, 20, 30]));
+        assert_eq!(next_photo_number(dir.path()), Some(1));
+        let first = save_new_photo(dir.path(), &frame).unwrap();
+        assert!(first.ends_with("photo-001.png"), "{}", first.display());
+        std::fs::write(dir.path().join("photo-041.png"), b"mine").unwrap();
+        let next = save_new_photo(dir.path(), &frame).unwrap();
+        assert!(next.ends_with("photo-042.png"), "{}", next.display());
+        assert_eq!(std::fs::read(dir.path().join("photo-041.png")).unwrap(), b"mine");
+        // The last number there is: the next would wrap onto photo-000 or photo-001.
+        let last = dir.path().join("photo-4294967295.png");
+        std::fs::write(&last, b"the last").unwrap();
+        assert_eq!(next_photo_number(dir.path()), None);
+        let err = save_new_photo(dir.path(), &frame).unwrap_err();
+        assert!(err.to_string().contains("photo numbers run out"), "{err}");
+        assert_eq!(std::fs::read(&last).unwrap(), b"the last");
+        assert_eq!(
+            std::fs::read_dir(dir.path()).unwrap().count(),
+            4,
+            "nothing else written"
+        );
+    }
+}
