@@ -10,6 +10,9 @@ use std::net::{SocketAddr, TcpStream};
 use std::time::{Duration, Instant};
 
 use criterion::{Criterion, criterion_group, criterion_main};
+
+#[path = "../tests/common/flood.rs"]
+mod flood;
 use hephaestus_config::Config;
 use serde_json::Value;
 
@@ -115,50 +118,12 @@ fn bench(c: &mut Criterion) {
     });
     // STOP while other clients hold every other resource (issue #37): its round trip.
     group.sample_size(20).measurement_time(Duration::from_secs(5));
-    for flood in ["idle_streams", "slow_heads", "mask_and_frame_requests"] {
-        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
-        let mut held = Vec::new();
-        let mut threads = Vec::new();
-        match flood {
-            "idle_streams" => {
-                for _ in 0..140 {
-                    let mut s = TcpStream::connect(addr).unwrap();
-                    write!(s, "GET /api/events HTTP/1.1\r\nHost: {addr}\r\n\r\n").unwrap();
-                    held.push(s);
-                }
-            }
-            "slow_heads" => {
-                for _ in 0..200 {
-                    let mut s = TcpStream::connect(addr).unwrap();
-                    let _ = s.write_all(b"GET /api/mask.png HTTP/1.1\r\nHost: ");
-                    held.push(s);
-                }
-            }
-            _ => {
-                for k in 0..16 {
-                    let stop = stop.clone();
-                    threads.push(std::thread::spawn(move || {
-                        let path = if k % 2 == 0 {
-                            "/api/mask.png"
-                        } else {
-                            "/api/frame.jpg"
-                        };
-                        while !stop.load(std::sync::atomic::Ordering::SeqCst) {
-                            ask(addr, "GET", path, "");
-                        }
-                    }));
-                }
-            }
-        }
-        std::thread::sleep(Duration::from_millis(300));
-        group.bench_function(format!("stop_under_{flood}"), |b| {
+    for kind in flood::Kind::ALL {
+        let flooded = flood::start(addr, kind);
+        group.bench_function(format!("stop_under_{}", kind.name()), |b| {
             b.iter(|| ask(addr, "POST", "/api/stop", ""))
         });
-        stop.store(true, std::sync::atomic::Ordering::SeqCst);
-        for t in threads {
-            t.join().unwrap();
-        }
-        drop(held);
+        drop(flooded);
     }
     group.finish();
 }

@@ -408,14 +408,7 @@ fn stop_during_a_long_move_holds_the_arm_and_the_next_command_goes_through() {
 #[test]
 fn the_controlling_page_gone_stops_the_arm_and_frees_control() {
     let b = bench(Setup::default());
-    assert_eq!(
-        b.post("/api/move", "page", r#"{"tool_mm": [60, 120, 60]}"#)
-            .status,
-        200
-    );
-    let secret = b.secret("page").unwrap();
-    let mut events = common::EventReader::open(b.addr, Some(&secret));
-    events.read_for(Duration::from_millis(300), true);
+    let (secret, mut events) = common::reading_page(&b);
     let mover = {
         let addr = b.addr;
         let control = format!("X-Control: {secret}");
@@ -550,8 +543,14 @@ fn the_board_to_robot_assistant_fits_the_corners_touched_and_saves_a_fit_that_ho
     assert_eq!(b.post("/api/board/clear", "a", "").json()["touched"], 0);
 }
 
-/// A console over an emulated workstation whose firmware has `fault`.
-fn faulty(fault: &str) -> (hephaestus_console::Console, hephaestus_workstation::Workstation) {
+/// A console over an emulated workstation whose firmware has `fault` (the console's start, or
+/// why it did not), and the workstation.
+fn faulty(
+    fault: &str,
+) -> (
+    Result<hephaestus_console::Console, hephaestus_console::ConsoleError>,
+    hephaestus_workstation::Workstation,
+) {
     let config = Config::default();
     let workstation =
         hephaestus_workstation::Workstation::spawn(hephaestus_workstation::WorkstationOptions {
@@ -566,13 +565,14 @@ fn faulty(fault: &str) -> (hephaestus_console::Console, hephaestus_workstation::
     let link = format!("udp://{}", workstation.udp_addr()).parse().unwrap();
     let mut options = hephaestus_console::ConsoleOptions::new(config, link);
     options.listen = "127.0.0.1:0".into();
-    (hephaestus_console::Console::spawn(options).unwrap(), workstation)
+    (hephaestus_console::Console::spawn(options), workstation)
 }
 
 #[test]
 fn a_fault_holds_the_arm_until_a_new_connection_is_asked_for() {
     // The shoulder's servo stops answering (the paper's loose wire).
     let (console, _workstation) = faulty("silent:2");
+    let console = console.unwrap();
     let addr = console.addr();
     let taken = ask(addr, "POST", "/api/control", &[], "");
     let control = format!("X-Control: {}", taken.json()["secret"].as_str().unwrap());
@@ -604,24 +604,8 @@ fn a_fault_holds_the_arm_until_a_new_connection_is_asked_for() {
 
     // The whole arm silent: nothing answers the console's first reading, so it does not start,
     // and says why.
-    let config = Config::default();
-    let workstation =
-        hephaestus_workstation::Workstation::spawn(hephaestus_workstation::WorkstationOptions {
-            udp: "127.0.0.1:0".into(),
-            http: "127.0.0.1:0".into(),
-            seed: 3,
-            model: config.arm_model().unwrap(),
-            faults: hephaestus_sim::FaultPlan::new(&["silent".parse().unwrap()], 1),
-            bins: config.sorter.bins_on_table(),
-        })
-        .unwrap();
-    let link = format!("udp://{}", workstation.udp_addr()).parse().unwrap();
-    let mut options = hephaestus_console::ConsoleOptions::new(config, link);
-    options.listen = "127.0.0.1:0".into();
-    let said = hephaestus_console::Console::spawn(options)
-        .err()
-        .expect("refused")
-        .to_string();
+    let (refused, _workstation) = faulty("silent");
+    let said = refused.err().expect("refused").to_string();
     assert!(said.contains("no arm answers over udp://"), "{said}");
 }
 

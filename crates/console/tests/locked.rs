@@ -122,14 +122,7 @@ fn a_watcher_cannot_move_the_arm_nor_keep_control_with_what_the_state_publishes(
 #[test]
 fn a_page_that_stops_reading_its_events_loses_control_and_the_arm_stops() {
     let b = bench(Setup::default());
-    assert_eq!(
-        b.post("/api/move", "page", r#"{"tool_mm": [60, 120, 60]}"#)
-            .status,
-        200
-    );
-    let secret = b.secret("page").unwrap();
-    let mut events = EventReader::open(b.addr, Some(&secret));
-    events.read_for(Duration::from_millis(500), true);
+    let (secret, events) = common::reading_page(&b);
     assert!(events.events > 5, "{} events", events.events);
     let mover = long_move(&b, &secret, -120.0);
     // The page freezes: no more reads, no more acknowledgements; its socket stays open and the
@@ -213,68 +206,6 @@ fn another_sites_page_can_neither_move_nor_hold_nor_read() {
     );
 }
 
-/// A flood of other clients, ended when dropped.
-struct Flood {
-    stop: Arc<AtomicBool>,
-    threads: Vec<std::thread::JoinHandle<()>>,
-    _held: Vec<TcpStream>,
-}
-
-impl Drop for Flood {
-    fn drop(&mut self) {
-        self.stop.store(true, Ordering::SeqCst);
-        for t in self.threads.drain(..) {
-            let _ = t.join();
-        }
-    }
-}
-
-fn flood(addr: std::net::SocketAddr, kind: &str) -> Flood {
-    let stop = Arc::new(AtomicBool::new(false));
-    let mut held = Vec::new();
-    let mut threads = Vec::new();
-    match kind {
-        // Event streams nobody reads.
-        "streams" => {
-            for _ in 0..140 {
-                let mut s = TcpStream::connect(addr).unwrap();
-                write!(s, "GET /api/events HTTP/1.1\r\nHost: {addr}\r\n\r\n").unwrap();
-                held.push(s);
-            }
-        }
-        // Slowloris: request heads that never end, past the connection cap.
-        "slow heads" => {
-            for _ in 0..200 {
-                let mut s = TcpStream::connect(addr).unwrap();
-                let _ = s.write_all(b"GET /api/mask.png HTTP/1.1\r\nHost: ");
-                held.push(s);
-            }
-        }
-        // Masks and frames as fast as sixteen clients can ask.
-        _ => {
-            for k in 0..16 {
-                let stop = stop.clone();
-                threads.push(std::thread::spawn(move || {
-                    let path = if k % 2 == 0 {
-                        "/api/mask.png"
-                    } else {
-                        "/api/frame.jpg"
-                    };
-                    while !stop.load(Ordering::SeqCst) {
-                        let _ = ask(addr, "GET", path, &[], "");
-                    }
-                }));
-            }
-        }
-    }
-    std::thread::sleep(Duration::from_millis(300));
-    Flood {
-        stop,
-        threads,
-        _held: held,
-    }
-}
-
 #[test]
 fn stop_is_answered_and_acted_on_within_100_ms_whatever_the_other_clients_do() {
     let b = bench(Setup {
@@ -287,8 +218,8 @@ fn stop_is_answered_and_acted_on_within_100_ms_whatever_the_other_clients_do() {
         b.post("/api/move", "a", r#"{"tool_mm": [60, -120, 60]}"#).status,
         200
     );
-    for kind in ["streams", "slow heads", "masks and frames"] {
-        let flooded = flood(b.addr, kind);
+    for kind in common::flood::Kind::ALL {
+        let flooded = common::flood::start(b.addr, kind);
         let mover = long_move(&b, &secret, y);
         // The first STOP halts the move; four more, timed, during the same flood.
         let mut took = Vec::new();
@@ -296,24 +227,28 @@ fn stop_is_answered_and_acted_on_within_100_ms_whatever_the_other_clients_do() {
             let t = Instant::now();
             let stop = ask(b.addr, "POST", "/api/stop", &[], "");
             took.push(t.elapsed());
-            assert_eq!(stop.status, 200, "{kind}: {}", stop.text());
+            assert_eq!(stop.status, 200, "{kind:?}: {}", stop.text());
         }
         took.sort();
-        eprintln!("{kind}: STOP answered in {took:?}");
+        eprintln!("{kind:?}: STOP answered in {took:?}");
         assert!(
             took[2] < Duration::from_millis(100),
-            "{kind}: STOP answered in {took:?}"
+            "{kind:?}: STOP answered in {took:?}"
         );
         let answered = mover.join().unwrap();
-        assert_eq!(answered.status, 409, "{kind}: {}", answered.text());
-        assert!(answered.text().contains("stopped"), "{kind}: {}", answered.text());
+        assert_eq!(answered.status, 409, "{kind:?}: {}", answered.text());
+        assert!(
+            answered.text().contains("stopped"),
+            "{kind:?}: {}",
+            answered.text()
+        );
         halts_within(&b, Duration::from_secs(1));
         drop(flooded);
         y = -y;
         // The next command goes through, the flood gone.
         std::thread::sleep(Duration::from_millis(200));
         let back = b.post("/api/move", "a", &json!({ "tool_mm": [60, -y, 60] }).to_string());
-        assert_eq!(back.status, 200, "{kind}: {}", back.text());
+        assert_eq!(back.status, 200, "{kind:?}: {}", back.text());
     }
 }
 

@@ -172,16 +172,28 @@ def test_a_batch_too_large_for_memory_raises_memory_error(arm):
 
 
 def test_a_long_batch_answers_ctrl_c_within_half_a_second(arm):
+    # A batch that takes a few seconds on this machine, however fast it is.
     rng = np.random.default_rng(3)
-    targets = arm.fk(rng.uniform(-40, 40, size=(400_000, 3)))
+    targets = arm.fk(rng.uniform(-40, 40, size=(100_000, 3)))
+    while True:
+        started = time.monotonic()
+        arm.ik(targets, solver="stepping")
+        if time.monotonic() - started > 0.5 or len(targets) >= 8_000_000:
+            break
+        targets = np.tile(targets, (2, 1))
+    targets = np.tile(targets, (6, 1))
     fired = []
     timer = threading.Timer(0.3, lambda: (fired.append(time.monotonic()), _thread.interrupt_main()))
     timer.start()
     started = time.monotonic()
-    with pytest.raises(KeyboardInterrupt):
-        arm.ik(targets, solver="numeric")
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            arm.ik(targets, solver="stepping")
+    finally:
+        # A batch done before the timer must not leave a Ctrl-C to hit what runs next.
+        timer.cancel()
     answered = time.monotonic()
-    assert fired, "the batch ended before Ctrl-C: make it longer"
+    assert fired, "the batch ended before Ctrl-C"
     assert answered - fired[0] < 0.5, f"answered Ctrl-C {answered - fired[0]:.2f} s after it"
     assert answered - started < 5
 

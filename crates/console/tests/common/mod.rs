@@ -4,6 +4,8 @@
 
 #![allow(dead_code, clippy::unwrap_used)]
 
+pub mod flood;
+
 use std::collections::HashMap;
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpStream};
@@ -187,6 +189,17 @@ impl Bench {
         let addr = self.workstation.http_addr();
         ask(addr, "GET", "/truth", &[], "").json()
     }
+}
+
+/// The controlling page of a test of a long move: control taken as `page`, the tool at the
+/// move's start, its events read (and acknowledged) for half a second.
+pub fn reading_page(b: &Bench) -> (String, EventReader) {
+    let start = b.post("/api/move", "page", r#"{"tool_mm": [60, 120, 60]}"#);
+    assert_eq!(start.status, 200, "{}", start.text());
+    let secret = b.secret("page").unwrap();
+    let mut events = EventReader::open(b.addr, Some(&secret));
+    events.read_for(Duration::from_millis(500), true);
+    (secret, events)
 }
 
 /// The examples of `docs/CONSOLE_API.md`: for each `### METHOD PATH`, its `Body:` and `Reply:`
