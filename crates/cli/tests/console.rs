@@ -360,7 +360,8 @@ async fn the_console_in_a_browser_on_the_simulated_bench() {
     // from what it is sent, and its Content-Security-Policy forbids inline script).
     js(
         &page,
-        "classes[4].name = '<img src=x onerror=\"window.pwned = 1\">'; pushBands(false); return true",
+        // The slider moves above said "applied" already: cleared first, so the wait is this one's.
+        "document.getElementById('vision-said').textContent = ''; classes[4].name = '<img src=x onerror=\"window.pwned = 1\">'; pushBands(false); return true",
     )
     .await;
     until(
