@@ -18,6 +18,7 @@ mod measure;
 mod output;
 mod plot;
 mod record;
+mod ros2;
 mod sort;
 mod trajectory;
 mod units;

@@ -112,6 +112,8 @@ pub struct SortArgs {
     /// Show the sort live in rerun's web viewer on localhost; needs the `rerun-serve` feature.
     #[arg(long)]
     serve: bool,
+    #[command(flatten)]
+    ros: crate::ros2::RosArgs,
 }
 
 #[derive(Args)]
@@ -144,6 +146,7 @@ fn setup(config: &Config, realtime: bool) -> Result<SimSetup, Failure> {
 fn check_sort_outputs(a: &SortArgs, config_path: Option<&Path>) -> Result<(), Failure> {
     let mut outputs: Vec<Output> = a.plots.iter().map(|p| Output::Dir(p)).collect();
     outputs.extend(a.record.iter().map(|p| Output::File(p)));
+    outputs.extend(a.ros.mcap.iter().map(|p| Output::File(p)));
     let mut inputs: Vec<&Path> = config_path.into_iter().collect();
     inputs.extend(a.camera.as_deref());
     inputs.extend(a.extrinsics.as_deref());
@@ -250,12 +253,16 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Comman
     let model = setup.model.clone();
     let bins = spec.bins.clone();
     let mut recording = record::start(a.record.as_deref(), a.serve, config, &model, bins.clone())?;
+    // The simulated run's clock: virtual time from a fixed epoch (the calibration comes late,
+    // from the rendered photos the sort calibrates with).
+    let epoch = hephaestus_ros2::recorder::SIMULATED_EPOCH_NS;
+    let mut mcap = crate::ros2::start(&a.ros, config, &model, None, Some(epoch))?;
     let mut plots = SortPlots::default();
     let r = simulate(
         &spec,
         &setup,
         shared.clone(),
-        &mut (&mut plots, (&mut recording, LiveProgress)),
+        &mut (&mut plots, (&mut recording, (LiveProgress, &mut mcap))),
     )
     .map_err(Failure::unmet)?;
     let mut files = Vec::new();
@@ -269,8 +276,10 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Comman
         let vision = vision_for(&config.vision, size);
         files = write_sort_plots(&plots, config, &vision, &model, bins, Some(scene), dir)?;
     }
+    let mcap = crate::ros2::finish(mcap, Some((r.camera, r.pose)))?;
     let recorded = record::finish(recording, r.camera, r.pose, a.serve)?;
-    let report = with_files(&r, files, recorded)?;
+    let mut report = with_files(&r, files, recorded)?;
+    report.json["mcap"] = json!(mcap);
     let report = crate::output::unless_stopped(report)?;
     // The main job succeeds only when every ball is in its bin, reachable or not.
     if r.sorted == r.total {
@@ -297,6 +306,8 @@ fn sort_real(
     let bins = config.sorter.bins_on_table();
     let model = config.arm_model().map_err(Failure::bad_input)?;
     let mut recording = record::start(a.record.as_deref(), a.serve, config, &model, bins.clone())?;
+    // A bench's run is logged at the wall clock.
+    let mut mcap = crate::ros2::start(&a.ros, config, &model, Some((camera, pose)), None)?;
     let wall = Instant::now();
     let mut plots = SortPlots::default();
     // From the first move on, Ctrl-C stops the arm where it is; the report so far still comes.
@@ -306,16 +317,18 @@ fn sort_real(
         frames,
         calibration,
         Some(hephaestus_bench::stop_on_signals()),
-        &mut (&mut plots, (&mut recording, LiveProgress)),
+        &mut (&mut plots, (&mut recording, (LiveProgress, &mut mcap))),
     )
     .map_err(fail)?;
     let files = match &a.plots {
         Some(dir) => write_sort_plots(&plots, config, &config.vision, &model, bins, None, dir)?,
         None => Vec::new(),
     };
+    let mcap = crate::ros2::finish(mcap, None)?;
     let recorded = record::finish(recording, camera, pose, a.serve)?;
     let mut report = with_files(&r, files, recorded)?;
     report.json["wall_time_s"] = json!(wall.elapsed().as_secs_f64());
+    report.json["mcap"] = json!(mcap);
     let report = crate::output::unless_stopped(report)?;
     if r.success() && r.sorted == r.total {
         Ok(report)

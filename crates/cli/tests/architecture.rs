@@ -145,7 +145,9 @@ fn no_library_file_is_over_600_lines() {
 /// library, where the console and the Python package can call it too. Counted: the lines of
 /// code, not the blank ones nor the doc comments (`--help`'s text, which should grow). Raised
 /// from 2,200 to 2,300 with `console` (its arguments, and its two ways in: the bench named or
-/// the simulated one), whose every part below the arguments is the console's and scenario's.
+/// the simulated one), whose every part below the arguments is the console's and scenario's;
+/// to 2,400 with the ROS 2 options (`--mcap`, `--ros-namespace`: their arguments, the
+/// recorder's start and finish on each way a run goes), whose every part is `hephaestus-ros2`'s.
 #[test]
 fn the_cli_stays_a_thin_layer() {
     let lines: usize = rust_files(&root().join("crates/cli/src"))
@@ -159,8 +161,8 @@ fn the_cli_stays_a_thin_layer() {
         })
         .sum();
     assert!(
-        lines < 2300,
-        "crates/cli/src has {lines} lines of code (the bound is 2,300)"
+        lines < 2400,
+        "crates/cli/src has {lines} lines of code (the bound is 2,400)"
     );
 }
 
