@@ -48,6 +48,8 @@ pub struct ConsoleArgs {
     /// Seed of the simulated workstation (board poses, ball placement, light).
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    #[command(flatten)]
+    ros: crate::ros2::RosArgs,
 }
 
 fn console_failure(e: ConsoleError) -> Failure {
@@ -63,12 +65,23 @@ pub fn console(config: &Config, config_path: Option<&Path>, a: &ConsoleArgs) -> 
         (Some(c), Some(e)) => Some(Calibration::load(c, e).map_err(|e| bench_failure(e, None))?),
         _ => None,
     };
+    let model = config.arm_model().map_err(Failure::bad_input)?;
+    let mcap = crate::ros2::options(&a.ros, config, &model);
+    if let Some(m) = &mcap {
+        let inputs: Vec<&Path> = config_path
+            .into_iter()
+            .chain(a.camera.as_deref())
+            .chain(a.extrinsics.as_deref())
+            .collect();
+        crate::files::check_outputs(&inputs, &[crate::files::Output::File(&m.path)])?;
+    }
     let set = |o: &mut ConsoleOptions| {
         o.listen = a.listen.clone();
         o.token = a.token.clone();
         o.config_path = config_path.map(ToOwned::to_owned);
         o.photos_dir = a.photos.clone();
         o.calibration = calibration;
+        o.mcap = mcap;
     };
     let (console, simulated) = match &a.link {
         Some(link) => {
@@ -108,7 +121,12 @@ pub fn console(config: &Config, config_path: Option<&Path>, a: &ConsoleArgs) -> 
     while !stop.load(Ordering::SeqCst) {
         std::thread::sleep(Duration::from_millis(50));
     }
-    console.shutdown();
+    // The recording finished with the console: said, as the sort says it.
+    match console.shutdown() {
+        Ok(Some(done)) => note(&done.to_string()),
+        Ok(None) => {}
+        Err(e) => note(&format!("the recording: {e}")),
+    }
     Err(Failure::Interrupted {
         report: None,
         why: "interrupted: the arm stopped where it was; the console ended".into(),

@@ -28,6 +28,15 @@ fn ros_namespace(text: &str) -> Result<String, String> {
     hephaestus_ros2::keys::namespace(text).map_err(|e| e.to_string())
 }
 
+/// The recording the options ask for, if any, at the wall clock and with no calibration yet.
+pub fn options(a: &RosArgs, config: &Config, model: &ArmModel) -> Option<RecordOptions> {
+    let path = a.mcap.as_ref()?;
+    let w = &config.workspace;
+    let mut options = RecordOptions::new(path.clone(), model, w.board_to_robot, w.ball_radius_mm);
+    options.namespace = a.ros_namespace.clone().unwrap_or_default();
+    Some(options)
+}
+
 /// Start the recording the options ask for, if any: `calibration` when known now; the log
 /// times from `epoch_ns` (none: the wall clock).
 pub fn start(
@@ -37,12 +46,9 @@ pub fn start(
     calibration: Option<(Camera, BoardPose)>,
     epoch_ns: Option<u64>,
 ) -> Result<Option<McapRecorder>, Failure> {
-    let Some(path) = &a.mcap else {
+    let Some(mut options) = options(a, config, model) else {
         return Ok(None);
     };
-    let w = &config.workspace;
-    let mut options = RecordOptions::new(path.clone(), model, w.board_to_robot, w.ball_radius_mm);
-    options.namespace = a.ros_namespace.clone().unwrap_or_default();
     options.calibration = calibration;
     options.epoch_ns = epoch_ns.unwrap_or(options.epoch_ns);
     McapRecorder::start(options).map(Some).map_err(Failure::bad_input)

@@ -19,6 +19,9 @@ const FRAME_WAIT: Duration = Duration::from_secs(5);
 /// A newest frame older than this is no live picture: the state says the camera is stale.
 pub(crate) const STALE: Duration = Duration::from_secs(1);
 
+/// The spacing of the frames a recording keeps (5 a second).
+const RECORDED_EVERY: Duration = Duration::from_millis(200);
+
 /// An encoded picture, shared by every request for it.
 pub(crate) type Encoded = Arc<Vec<u8>>;
 
@@ -98,9 +101,11 @@ impl Camera {
         latest.clone().filter(|l| l.seq > seq)
     }
 
-    /// Take frames from `camera` until `shutdown`, each detected as it comes.
-    pub(crate) fn run(&self, mut camera: OpenCamera, shutdown: &AtomicBool) {
+    /// Take frames from `camera` until `shutdown`, each detected as it comes (and, when the
+    /// console records, one every [`RECORDED_EVERY`] recorded).
+    pub(crate) fn run(&self, mut camera: OpenCamera, shutdown: &AtomicBool, live: &hephaestus_ros2::Live) {
         let mut seq = 0;
+        let mut recorded: Option<Instant> = None;
         while !shutdown.load(Ordering::SeqCst) {
             let frame = match camera.frame() {
                 Ok(f) => f,
@@ -123,14 +128,22 @@ impl Camera {
             if let Ok(mut fault) = self.fault.lock() {
                 *fault = None;
             }
+            let fresh = Latest {
+                seq,
+                taken: now,
+                frame: Arc::new(frame),
+                detections: Arc::new(detections),
+                jpeg: Default::default(),
+            };
+            if live.is_recording() && recorded.is_none_or(|t| now - t >= RECORDED_EVERY) {
+                // Its JPEG is made once, for the recording and every request alike.
+                if let Ok(jpeg) = fresh.jpeg(false) {
+                    live.image(jpeg.to_vec());
+                    recorded = Some(now);
+                }
+            }
             if let Ok(mut latest) = self.latest.lock() {
-                *latest = Some(Latest {
-                    seq,
-                    taken: now,
-                    frame: Arc::new(frame),
-                    detections: Arc::new(detections),
-                    jpeg: Default::default(),
-                });
+                *latest = Some(fresh);
             }
             self.fresh.notify_all();
         }

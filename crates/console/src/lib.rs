@@ -91,6 +91,9 @@ pub enum ConsoleError {
     /// A thread of its own could not be started.
     #[error("cannot start a thread: {0}")]
     Thread(#[source] std::io::Error),
+    /// The recording could not be started or finished.
+    #[error(transparent)]
+    Mcap(#[from] hephaestus_ros2::McapError),
 }
 
 /// What a person at the bench does by hand: the simulated bench does it itself.
@@ -126,6 +129,8 @@ pub struct ConsoleOptions {
     pub photos_dir: Option<PathBuf>,
     /// Hands that move the board and put balls down (the simulated bench's).
     pub hands: Option<Box<dyn Hands>>,
+    /// Record the session as MCAP (ROS 2 topics) at the wall clock, if set.
+    pub mcap: Option<hephaestus_ros2::RecordOptions>,
 }
 
 impl ConsoleOptions {
@@ -142,6 +147,7 @@ impl ConsoleOptions {
             calibration: None,
             photos_dir: None,
             hands: None,
+            mcap: None,
         }
     }
 }
@@ -180,6 +186,8 @@ pub(crate) struct Shared {
     pub(crate) hands: Option<Box<dyn Hands>>,
     /// The door, once the port it guards is known.
     pub(crate) gate: OnceLock<gate::Gate>,
+    /// The session's recording, when it records.
+    pub(crate) live: hephaestus_ros2::Live,
 }
 
 /// A running console; stops the arm and ends when dropped.
@@ -187,6 +195,7 @@ pub struct Console {
     server: Option<Server>,
     shared: Arc<Shared>,
     threads: Vec<JoinHandle<()>>,
+    recorder: Option<hephaestus_ros2::McapRecorder>,
 }
 
 impl Console {
@@ -210,6 +219,17 @@ impl Console {
         let size = options
             .calibration
             .map_or(options.frame_size, |c| c.camera.image_size);
+        // The recording first: a path that cannot take it fails before anything opens.
+        let recorder = match options.mcap {
+            Some(mut mcap) => {
+                mcap.calibration = options.calibration.map(|c| (c.camera, c.pose));
+                Some(hephaestus_ros2::McapRecorder::start(mcap)?)
+            }
+            None => None,
+        };
+        let live = recorder
+            .as_ref()
+            .map_or_else(hephaestus_ros2::Live::none, hephaestus_ros2::McapRecorder::live);
         let opened = match &options.camera {
             Some(source) => Some(hephaestus_bench::open_camera(source, size, &config.webcam)?),
             None => None,
@@ -224,7 +244,7 @@ impl Console {
             Some(_) => Some(Arc::new(camera::Camera::new(config.vision.clone())?)),
             None => None,
         };
-        let arm = worker::open(&config, &options.link, &stop, &published)?;
+        let arm = worker::open(&config, &options.link, &stop, &published, &live)?;
         let (orders, taken) = std::sync::mpsc::channel();
         let working = Arc::new(AtomicBool::new(false));
         let plots = Arc::new(Mutex::new(Vec::new()));
@@ -235,8 +255,10 @@ impl Console {
         let config = Arc::new(Mutex::new(config));
         let mut threads = Vec::new();
         if let (Some(cam), Some(opened)) = (&camera, opened) {
-            let (cam, down) = (cam.clone(), shutdown.clone());
-            threads.push(spawn_named("console-camera", move || cam.run(opened, &down))?);
+            let (cam, down, recording) = (cam.clone(), shutdown.clone(), live.clone());
+            threads.push(spawn_named("console-camera", move || {
+                cam.run(opened, &down, &recording)
+            })?);
         }
         let frames = camera.clone().map(camera::Frames);
         let worker = worker::Worker {
@@ -250,6 +272,7 @@ impl Console {
             calibrating: calibrating.clone(),
             working: working.clone(),
             plots: plots.clone(),
+            live: live.clone(),
         };
         threads.push(spawn_named("console-arm", move || worker.run(arm, taken))?);
         let limits = Limits {
@@ -271,6 +294,7 @@ impl Console {
             touched: Mutex::new(Vec::new()),
             hands: options.hands,
             gate: OnceLock::new(),
+            live,
         });
         let served = shared.clone();
         let server = Server::spawn_with_urgent(&listen, limits, routes::urgent, move |request| {
@@ -285,6 +309,7 @@ impl Console {
             shared,
             server: Some(server),
             threads,
+            recorder,
         })
     }
 
@@ -351,6 +376,7 @@ impl Console {
             .lock()
             .map_err(|_| failed(ApiError::Stopped))?
             .install(calibration, pose_rms);
+        shared.live.calibration(calibration.camera, calibration.pose);
         shared.published.update(|s| s.calibrated = true);
         shared
             .published
@@ -365,9 +391,14 @@ impl Console {
         self.shared.stop.store(true, Ordering::SeqCst);
     }
 
-    /// Stop the arm, stop serving, and wait for every thread.
-    pub fn shutdown(mut self) {
+    /// Stop the arm, stop serving, wait for every thread, and finish the recording (what it
+    /// came to, when there was one).
+    pub fn shutdown(mut self) -> Result<Option<hephaestus_ros2::recorder::Recorded>, ConsoleError> {
         self.end();
+        match self.recorder.take() {
+            Some(r) => Ok(Some(r.finish()?)),
+            None => Ok(None),
+        }
     }
 
     fn end(&mut self) {

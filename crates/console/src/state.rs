@@ -156,6 +156,8 @@ pub(crate) struct SortWatch<'a> {
     pub(crate) bins: Vec<[f64; 2]>,
     /// The colour classes, which say the colour each ball is shown in.
     pub(crate) classes: Vec<hephaestus_vision::ColorClass>,
+    /// The console's recording: each transition and each look's balls.
+    pub(crate) live: hephaestus_ros2::Live,
 }
 
 impl SortWatch<'_> {
@@ -190,6 +192,7 @@ impl Observer for SortWatch<'_> {
     fn observe(&mut self, event: SortEvent) {
         match event {
             SortEvent::Transition(t) => {
+                self.live.state(hephaestus_ros2::recorder::transition(&t));
                 if t.decides_a_ball || t.to == "stopped" || t.to == "done" {
                     self.published.say(format!("[{:7.2} s] {}", t.t, t.why));
                 }
@@ -213,6 +216,7 @@ impl Observer for SortWatch<'_> {
                 });
             }
             SortEvent::Looked { seen, .. } => {
+                self.live.balls(seen.clone());
                 let in_a_bin = |x: f64, y: f64| {
                     self.bins
                         .iter()

@@ -62,16 +62,23 @@ pub(crate) struct Order {
     pub(crate) answer: Sender<Result<Reply, ApiError>>,
 }
 
-/// The link with every reading and command published as it happens.
+/// The link with every reading and command published as it happens (and recorded, when the
+/// console records).
 pub(crate) struct Watched {
     inner: Box<dyn ArmLink>,
     model: ArmModel,
     published: Arc<Published>,
+    live: hephaestus_ros2::Live,
 }
 
 impl Watched {
     fn seen(&self, js: &JointState) {
         let q = self.model.from_actuator(&js.position);
+        if self.live.is_recording() {
+            // Joint velocities are the actuators' with the model's signs.
+            let qd = self.model.from_actuator(&js.velocity) - self.model.from_actuator(&JointVector::zeros());
+            self.live.joints(q, qd);
+        }
         let frames = self.model.frames(&q);
         let tool = frames.tool().translation.vector.into();
         let chain = std::iter::once([0.0; 3])
@@ -121,6 +128,7 @@ impl ArmLink for Watched {
 
     fn set_gripper(&mut self, opening: GripperOpening) -> Result<(), LinkError> {
         self.inner.set_gripper(opening)?;
+        self.live.gripper(opening == GripperOpening::CLOSED);
         let said = if opening == GripperOpening::CLOSED {
             "closed"
         } else {
@@ -148,6 +156,8 @@ pub(crate) struct Worker {
     pub(crate) working: Arc<AtomicBool>,
     /// The last sort's pictures (PNG), by name.
     pub(crate) plots: crate::state::Plots,
+    /// The console's recording, if it records.
+    pub(crate) live: hephaestus_ros2::Live,
 }
 
 /// The arm behind `link`, watched.
@@ -156,12 +166,14 @@ pub(crate) fn open(
     link: &LinkSpec,
     stop: &Arc<AtomicBool>,
     published: &Arc<Published>,
+    live: &hephaestus_ros2::Live,
 ) -> Result<Arm<Watched>, BenchError> {
     let model = config.arm_model()?;
     hephaestus_bench::open_arm_through(config, link, Some(stop.clone()), |inner| Watched {
         inner,
         model,
         published: published.clone(),
+        live: live.clone(),
     })
 }
 
@@ -174,7 +186,13 @@ impl Worker {
 
     /// A new connection to the arm.
     fn reopen(&self) -> Result<Arm<Watched>, BenchError> {
-        open(&self.config(), &self.link, &self.stop, &self.published)
+        open(
+            &self.config(),
+            &self.link,
+            &self.stop,
+            &self.published,
+            &self.live,
+        )
     }
 
     /// Carry out orders until the console shuts down; then hold the arm where it is.
@@ -329,6 +347,7 @@ impl Worker {
             published: &self.published,
             bins,
             classes: perception.detector.config().classes.clone(),
+            live: self.live.clone(),
         };
         let mut plots = hephaestus_viz::SortPlots::default();
         let report = hephaestus_sorter::sort(

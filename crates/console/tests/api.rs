@@ -612,9 +612,12 @@ fn a_fault_holds_the_arm_until_a_new_connection_is_asked_for() {
 #[test]
 #[ignore = "a whole sort on the wall clock: about 30 s"]
 fn a_calibrated_console_sorts_four_balls_and_tells_each_ones_state() {
+    let dir = tempfile::tempdir().unwrap();
+    let recording = dir.path().join("sort.mcap");
     let b = bench(Setup {
         calibrate: true,
         balls: 4,
+        mcap: Some(recording.clone()),
         ..Setup::default()
     });
     assert_eq!(b.state()["calibrated"], true);
@@ -670,4 +673,23 @@ fn a_calibrated_console_sorts_four_balls_and_tells_each_ones_state() {
         in_bins.clone().all(|ball| ball["in_bin"] == ball["color"]),
         "{truth}"
     );
+    // The session's recording holds the sort: each ball decided, the balls the looks found.
+    let common::Bench { console, .. } = b;
+    console.shutdown().unwrap().expect("a recording");
+    let bytes = std::fs::read(&recording).unwrap();
+    let mut decided = 0;
+    let mut looks = 0;
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        match m.channel.topic.as_str() {
+            "/hephaestus/state" => {
+                let doc = hephaestus_ros2::msgs::StringMsg::from_cdr(&m.data).unwrap().data;
+                let doc: serde_json::Value = serde_json::from_str(&doc).unwrap();
+                decided += usize::from(doc["decides_a_ball"] == true);
+            }
+            "/hephaestus/balls" => looks += 1,
+            _ => {}
+        }
+    }
+    assert!(decided >= 4 && looks >= 4, "{decided} decided, {looks} looks");
 }

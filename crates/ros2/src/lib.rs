@@ -22,4 +22,4 @@ pub mod types;
 
 pub use keys::{NameError, Qos};
 pub use mcap_file::{McapError, McapFile};
-pub use recorder::{McapRecorder, RecordOptions};
+pub use recorder::{Live, McapRecorder, RecordOptions};

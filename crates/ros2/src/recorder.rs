@@ -1,9 +1,13 @@
-//! A sort recorded as MCAP while it runs: the control loop hands each [`SortEvent`] to a
-//! thread of its own (never waiting on the disk), which turns it into the bench's topics
-//! ([`crate::topics`]) at the run's clock — the simulated sort's virtual time from a fixed
-//! epoch, a bench's wall clock. Joint states and frames at every control tick of a move and
-//! every 20 ms while the arm stands (looks, the gripper), the camera's frames as JPEG with the
-//! calibration beside each, the balls it located, each transition, and the URDF once.
+//! A run recorded as MCAP while it goes on: whoever runs it hands what happens to a thread of
+//! its own (never waiting on the disk), which turns it into the bench's topics
+//! ([`crate::topics`]) at the run's clock. A sort hands its [`SortEvent`]s (the recorder is an
+//! [`Observer`]), timed by the arm's clock from an epoch — the simulated sort's fixed one, a
+//! bench's wall clock; the console hands its readings, frames and transitions as they come,
+//! at the wall clock ([`Live`]).
+//!
+//! Joint states and frames at every control tick of a move and every 20 ms while the arm stands
+//! (looks, the gripper), the camera's frames as JPEG with the calibration beside each, the
+//! balls it located, each transition, and the URDF once.
 
 use std::path::PathBuf;
 use std::sync::mpsc::{Receiver, Sender};
@@ -11,7 +15,7 @@ use std::thread::JoinHandle;
 
 use hephaestus_camera::{BoardPose, BoardToRobot, Camera};
 use hephaestus_kinematics::{ArmModel, JointVector};
-use hephaestus_sorter::{Observer, SortEvent};
+use hephaestus_sorter::{Located, Observer, SortEvent};
 use serde_json::json;
 
 use crate::keys::qualified;
@@ -23,11 +27,14 @@ use crate::topics::{self, ArmFrames, Topic};
 /// every run of a seed records the same times.
 pub const SIMULATED_EPOCH_NS: u64 = 1_767_225_600_000_000_000;
 
-/// The spacing of joint states while the arm stands (s): 50 a second, as in a move.
-const HELD_TICK_S: f64 = 0.02;
+/// The spacing of joint states while the arm stands (ns): 50 a second, as in a move.
+const HELD_TICK_NS: u64 = 20_000_000;
 
 /// How long the balls' markers stay shown (s): until the next look.
 const BALL_LIFETIME_S: f64 = 2.0;
+
+/// The gripper's opening as its servo horn's angle (rad).
+const GRIPPER_OPEN: f64 = std::f64::consts::PI;
 
 /// What a recording is of.
 #[derive(Debug, Clone)]
@@ -37,7 +44,7 @@ pub struct RecordOptions {
     /// The namespace every topic is under, without its outer slashes (empty: none; else
     /// checked: [`crate::keys::namespace`]).
     pub namespace: String,
-    /// The log time of arm time 0 (ns since the UNIX epoch).
+    /// The log time of arm time 0, for a sort's events (ns since the UNIX epoch).
     pub epoch_ns: u64,
     /// The arm.
     pub model: ArmModel,
@@ -97,14 +104,6 @@ pub struct Recorded {
     pub seconds: f64,
 }
 
-/// What the recording's thread is handed.
-enum Item {
-    Event(SortEvent),
-    /// The calibration, known only after the sort began (the simulated sort calibrates from
-    /// rendered photos): the camera's frame and calibration then go in at each image's time.
-    Calibration(Camera, BoardPose),
-}
-
 impl std::fmt::Display for Recorded {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
@@ -118,14 +117,39 @@ impl std::fmt::Display for Recorded {
     }
 }
 
-/// A sort being recorded; an [`Observer`] of it.
+/// What the recording's thread is handed; times in ns since the UNIX epoch.
+enum Item {
+    /// A sort's event, timed by the arm's clock from the epoch.
+    Sort(SortEvent),
+    /// The joints read.
+    Joints {
+        ns: u64,
+        q: JointVector,
+        qd: JointVector,
+    },
+    /// The gripper commanded.
+    Gripper { ns: u64, closed: bool },
+    /// A camera frame, JPEG.
+    Image { ns: u64, jpeg: Vec<u8> },
+    /// The balls located in a frame.
+    Balls { ns: u64, seen: Vec<Located> },
+    /// A state of the run, as JSON.
+    State { ns: u64, doc: serde_json::Value },
+    /// The calibration, new or learnt late (the simulated sort calibrates from rendered photos
+    /// after it began): put in at each image written without it, and with every image after.
+    Calibration(Camera, BoardPose),
+    /// The end: the summary is written, whatever [`Live`] handles still send.
+    End,
+}
+
+/// A run being recorded; an [`Observer`] of a sort.
 pub struct McapRecorder {
-    events: Option<Sender<Item>>,
+    items: Option<Sender<Item>>,
     thread: Option<JoinHandle<Result<Recorded, McapError>>>,
 }
 
 impl McapRecorder {
-    /// Open the file (a path that cannot take it is an error now, before the sort) and start
+    /// Open the file (a path that cannot take it is an error now, before the run) and start
     /// the recording's thread.
     pub fn start(options: RecordOptions) -> Result<McapRecorder, McapError> {
         if !options.namespace.is_empty() {
@@ -135,29 +159,36 @@ impl McapRecorder {
             })?;
         }
         let file = McapFile::create(&options.path)?;
-        let (events, taken) = std::sync::mpsc::channel();
+        let (items, taken) = std::sync::mpsc::channel();
         let path = options.path.clone();
         let thread = std::thread::Builder::new()
             .name("mcap-recorder".into())
             .spawn(move || Writer::new(file, options)?.run(&taken))
             .map_err(|source| McapError::Io { path, source })?;
         Ok(McapRecorder {
-            events: Some(events),
+            items: Some(items),
             thread: Some(thread),
         })
     }
 
-    /// The camera the sort located balls with and the board's pose from it, learnt late: put
-    /// in at each image's time.
-    pub fn calibration(&mut self, camera: Camera, pose: BoardPose) {
-        if let Some(events) = &self.events {
-            let _ = events.send(Item::Calibration(camera, pose));
+    /// A handle that records live readings at the wall clock, from any thread.
+    pub fn live(&self) -> Live {
+        Live {
+            items: self.items.clone(),
         }
     }
 
-    /// Write what is left and the summary, and move the file into place.
+    /// The camera the run locates balls with and the board's pose from it, new or learnt late.
+    pub fn calibration(&mut self, camera: Camera, pose: BoardPose) {
+        self.live().calibration(camera, pose);
+    }
+
+    /// Write what is left and the summary, and move the file into place; what [`Live`] handles
+    /// send after this is not recorded.
     pub fn finish(mut self) -> Result<Recorded, McapError> {
-        self.events.take();
+        if let Some(items) = self.items.take() {
+            let _ = items.send(Item::End);
+        }
         let thread = self.thread.take();
         match thread.map(JoinHandle::join) {
             Some(Ok(done)) => done,
@@ -171,9 +202,9 @@ impl McapRecorder {
 
 impl Observer for McapRecorder {
     fn observe(&mut self, event: SortEvent) {
-        // A recording thread that failed said why when finished: the sort goes on.
-        if let Some(events) = &self.events {
-            let _ = events.send(Item::Event(event));
+        // A recording thread that failed said why when finished: the run goes on.
+        if let Some(items) = &self.items {
+            let _ = items.send(Item::Sort(event));
         }
     }
 }
@@ -181,10 +212,83 @@ impl Observer for McapRecorder {
 /// Dropped without `finish` (a panic on the way), the thread still ends the file.
 impl Drop for McapRecorder {
     fn drop(&mut self) {
-        self.events.take();
+        if let Some(items) = self.items.take() {
+            let _ = items.send(Item::End);
+        }
         if let Some(t) = self.thread.take() {
             let _ = t.join();
         }
+    }
+}
+
+/// Records what happens as it happens, stamped with the wall clock; cheap to clone and to call
+/// (it only hands the item over). A recording that has finished takes nothing more.
+#[derive(Clone, Default)]
+pub struct Live {
+    items: Option<Sender<Item>>,
+}
+
+impl Live {
+    /// No recording: every call does nothing.
+    pub fn none() -> Live {
+        Live::default()
+    }
+
+    fn send(&self, item: Item) {
+        if let Some(items) = &self.items {
+            let _ = items.send(item);
+        }
+    }
+
+    /// The joints were read at `q` (rad), moving at `qd` (rad/s).
+    pub fn joints(&self, q: JointVector, qd: JointVector) {
+        self.send(Item::Joints {
+            ns: wall_clock_ns(),
+            q,
+            qd,
+        });
+    }
+
+    /// The gripper was commanded.
+    pub fn gripper(&self, closed: bool) {
+        self.send(Item::Gripper {
+            ns: wall_clock_ns(),
+            closed,
+        });
+    }
+
+    /// A frame the camera gave, as JPEG.
+    pub fn image(&self, jpeg: Vec<u8>) {
+        self.send(Item::Image {
+            ns: wall_clock_ns(),
+            jpeg,
+        });
+    }
+
+    /// The balls located in a frame.
+    pub fn balls(&self, seen: Vec<Located>) {
+        self.send(Item::Balls {
+            ns: wall_clock_ns(),
+            seen,
+        });
+    }
+
+    /// A state of the run, a JSON document (`/hephaestus/state`).
+    pub fn state(&self, doc: serde_json::Value) {
+        self.send(Item::State {
+            ns: wall_clock_ns(),
+            doc,
+        });
+    }
+
+    /// The camera calibrated anew.
+    pub fn calibration(&self, camera: Camera, pose: BoardPose) {
+        self.send(Item::Calibration(camera, pose));
+    }
+
+    /// Whether anything is recorded.
+    pub fn is_recording(&self) -> bool {
+        self.items.is_some()
     }
 }
 
@@ -194,13 +298,13 @@ struct Writer {
     options: RecordOptions,
     frames: ArmFrames,
     scene: Vec<crate::msgs::TransformStamped>,
-    /// The last joint state written: its arm time, angles, velocities.
-    last: Option<(f64, JointVector, JointVector)>,
+    /// The last joint state written: its time, angles.
+    last: Option<(u64, JointVector)>,
     gripper: Option<f64>,
-    first_t: Option<f64>,
-    end_t: f64,
-    /// The arm times of the images written while the calibration was unknown.
-    uncalibrated_images: Vec<f64>,
+    first_ns: Option<u64>,
+    end_ns: u64,
+    /// The times of the images written while the calibration was unknown.
+    uncalibrated_images: Vec<u64>,
 }
 
 impl Writer {
@@ -211,6 +315,7 @@ impl Writer {
             &options.board_to_robot,
             options.calibration.as_ref().map(|(_, pose)| pose),
         );
+        let start = options.epoch_ns;
         let mut w = Writer {
             file,
             options,
@@ -218,51 +323,47 @@ impl Writer {
             scene,
             last: None,
             gripper: None,
-            first_t: None,
-            end_t: 0.0,
+            first_ns: None,
+            end_ns: 0,
             uncalibrated_images: Vec::new(),
         };
         let urdf = crate::msgs::StringMsg {
             data: w.options.urdf.clone(),
         };
-        w.put(topics::ROBOT_DESCRIPTION, 0.0, &urdf)?;
+        w.put(topics::ROBOT_DESCRIPTION, start, &urdf)?;
         Ok(w)
     }
 
-    fn ns(&self, t: f64) -> u64 {
+    /// A sort's arm time `t` (s) as a log time.
+    fn at(&self, t: f64) -> u64 {
         self.options.epoch_ns + (t.max(0.0) * 1e9).round() as u64
     }
 
-    fn put(&mut self, topic: Topic, t: f64, message: &impl Message) -> Result<(), McapError> {
-        self.put_cdr(topic, t, &message.to_cdr())
-    }
-
-    fn put_cdr(&mut self, topic: Topic, t: f64, cdr: &[u8]) -> Result<(), McapError> {
+    fn put(&mut self, topic: Topic, ns: u64, message: &impl Message) -> Result<(), McapError> {
         let name = qualified(&self.options.namespace, topic.name);
         let channel = self.file.channel(&name, topic.ty, topic.qos)?;
-        let ns = self.ns(t);
-        self.file.write(channel, ns, cdr)?;
-        self.first_t.get_or_insert(t);
-        self.end_t = self.end_t.max(t);
+        self.file.write(channel, ns, &message.to_cdr())?;
+        self.first_ns.get_or_insert(ns);
+        self.end_ns = self.end_ns.max(ns);
         Ok(())
     }
 
-    /// The joints (and the frames they place) at arm time `t`.
-    fn joints(&mut self, t: f64, q: JointVector, qd: JointVector) -> Result<(), McapError> {
-        let stamp = Time::from_nanos(self.ns(t));
+    /// The joints (and the frames they place) at `ns`.
+    fn joints(&mut self, ns: u64, q: JointVector, qd: JointVector) -> Result<(), McapError> {
+        let stamp = Time::from_nanos(ns);
         let js = topics::joint_state(&self.frames, stamp, &q, &qd, self.gripper);
-        self.put(topics::JOINT_STATES, t, &js)?;
+        self.put(topics::JOINT_STATES, ns, &js)?;
         let tf = topics::tf(&self.frames, stamp, &q, &self.scene);
-        self.put(topics::TF, t, &tf)?;
-        self.last = Some((t, q, qd));
+        self.put(topics::TF, ns, &tf)?;
+        self.last = Some((ns, q));
         Ok(())
     }
 
-    /// The arm stood still from its last joint state to `t`: its state every tick until then.
-    fn hold_until(&mut self, t: f64) -> Result<(), McapError> {
-        while let Some((last, q, _)) = self.last {
-            let next = last + HELD_TICK_S;
-            if next >= t {
+    /// The arm stood still from its last joint state to `ns`: its state every tick until then.
+    fn hold_until(&mut self, ns: u64) -> Result<(), McapError> {
+        while let Some((last, q)) = self.last {
+            let next = last + HELD_TICK_NS;
+            if next >= ns {
                 break;
             }
             self.joints(next, q, JointVector::zeros())?;
@@ -272,12 +373,12 @@ impl Writer {
 
     fn run(mut self, items: &Receiver<Item>) -> Result<Recorded, McapError> {
         for item in items {
-            match item {
-                Item::Event(event) => self.take(event)?,
-                Item::Calibration(camera, pose) => self.calibrated(camera, pose)?,
+            if matches!(item, Item::End) {
+                break;
             }
+            self.take(item)?;
         }
-        let seconds = self.end_t - self.first_t.unwrap_or(0.0);
+        let seconds = self.end_ns.saturating_sub(self.first_ns.unwrap_or(0)) as f64 / 1e9;
         let (messages, bytes) = self.file.written();
         let path = self.file.finish()?;
         Ok(Recorded {
@@ -288,77 +389,119 @@ impl Writer {
         })
     }
 
-    /// The calibration, late: the camera's frame and calibration at each image written
+    fn take(&mut self, item: Item) -> Result<(), McapError> {
+        match item {
+            Item::Sort(event) => self.sort_event(event),
+            Item::Joints { ns, q, qd } => {
+                self.hold_until(ns)?;
+                self.joints(ns, q, qd)
+            }
+            Item::Gripper { ns, closed } => {
+                self.hold_until(ns)?;
+                self.gripper = Some(if closed { 0.0 } else { GRIPPER_OPEN });
+                Ok(())
+            }
+            Item::Image { ns, jpeg } => self.image(ns, &jpeg),
+            Item::Balls { ns, seen } => {
+                let balls = topics::balls(
+                    Time::from_nanos(ns),
+                    &seen,
+                    self.options.ball_radius_mm,
+                    BALL_LIFETIME_S,
+                );
+                self.put(topics::BALLS, ns, &balls)
+            }
+            Item::State { ns, doc } => self.put(topics::STATE, ns, &topics::json(&doc)),
+            Item::Calibration(camera, pose) => self.calibrated(camera, pose),
+            Item::End => Ok(()),
+        }
+    }
+
+    /// A frame, and the calibration beside it when known.
+    fn image(&mut self, ns: u64, jpeg: &[u8]) -> Result<(), McapError> {
+        let stamp = Time::from_nanos(ns);
+        let image = CompressedImage {
+            header: Header::new(stamp, topics::CAMERA_FRAME),
+            format: "jpeg".into(),
+            data: jpeg,
+        };
+        self.put(topics::IMAGE, ns, &image)?;
+        match &self.options.calibration {
+            Some((camera, _)) => {
+                let info = topics::camera_info(stamp, camera);
+                self.put(topics::CAMERA_INFO, ns, &info)
+            }
+            None => {
+                self.uncalibrated_images.push(ns);
+                Ok(())
+            }
+        }
+    }
+
+    /// The calibration, new or late: the camera's frame and calibration at each image written
     /// without them, and with every image from now on.
     fn calibrated(&mut self, camera: Camera, pose: BoardPose) -> Result<(), McapError> {
         self.options.calibration = Some((camera, pose));
         self.scene = topics::scene_transforms(Time::default(), &self.options.board_to_robot, Some(&pose));
-        for t in std::mem::take(&mut self.uncalibrated_images) {
-            let stamp = Time::from_nanos(self.ns(t));
-            self.put(topics::CAMERA_INFO, t, &topics::camera_info(stamp, &camera))?;
+        for ns in std::mem::take(&mut self.uncalibrated_images) {
+            let stamp = Time::from_nanos(ns);
+            self.put(topics::CAMERA_INFO, ns, &topics::camera_info(stamp, &camera))?;
             let tf = crate::msgs::TfMessage {
                 transforms: topics::scene_transforms(stamp, &self.options.board_to_robot, Some(&pose)),
             };
-            self.put(topics::TF, t, &tf)?;
+            self.put(topics::TF, ns, &tf)?;
         }
         Ok(())
     }
 
-    fn take(&mut self, event: SortEvent) -> Result<(), McapError> {
+    fn sort_event(&mut self, event: SortEvent) -> Result<(), McapError> {
         match event {
             SortEvent::Moved { t, report } => {
                 if let Some(first) = report.samples.first() {
-                    self.hold_until(t + first.t)?;
+                    self.hold_until(self.at(t + first.t))?;
                 }
                 for s in &report.samples {
                     let q = s.measured.unwrap_or(JointVector::from(s.planned.q));
-                    self.joints(t + s.t, q, JointVector::from(s.planned.qd))?;
+                    self.joints(self.at(t + s.t), q, JointVector::from(s.planned.qd))?;
                 }
+                Ok(())
             }
-            SortEvent::Gripper { t, closed } => {
-                self.hold_until(t)?;
-                self.gripper = Some(if closed { 0.0 } else { std::f64::consts::PI });
-            }
+            SortEvent::Gripper { t, closed } => self.take(Item::Gripper {
+                ns: self.at(t),
+                closed,
+            }),
             SortEvent::Looked { t, frame, seen, .. } => {
-                self.hold_until(t)?;
-                let stamp = Time::from_nanos(self.ns(t));
+                let ns = self.at(t);
+                self.hold_until(ns)?;
                 let mut jpeg = Vec::new();
                 let encoded =
                     image::codecs::jpeg::JpegEncoder::new_with_quality(&mut jpeg, 85).encode_image(&frame);
                 match encoded {
-                    Ok(()) => {
-                        let image = CompressedImage {
-                            header: Header::new(stamp, topics::CAMERA_FRAME),
-                            format: "jpeg".into(),
-                            data: &jpeg,
-                        };
-                        self.put(topics::IMAGE, t, &image)?;
-                    }
+                    Ok(()) => self.image(ns, &jpeg)?,
                     Err(e) => tracing::warn!("a frame could not be encoded for the recording: {e}"),
                 }
-                match &self.options.calibration {
-                    Some((camera, _)) => {
-                        let info = topics::camera_info(stamp, camera);
-                        self.put(topics::CAMERA_INFO, t, &info)?;
-                    }
-                    None => self.uncalibrated_images.push(t),
-                }
-                let balls = topics::balls(stamp, &seen, self.options.ball_radius_mm, BALL_LIFETIME_S);
-                self.put(topics::BALLS, t, &balls)?;
+                self.take(Item::Balls { ns, seen })
             }
             SortEvent::Transition(tr) => {
-                self.hold_until(tr.t)?;
-                let doc = json!({
-                    "t_s": tr.t,
-                    "from": tr.from,
-                    "to": tr.to,
-                    "why": tr.why,
-                    "decides_a_ball": tr.decides_a_ball,
-                    "ball": tr.ball,
-                });
-                self.put(topics::STATE, tr.t, &topics::json(&doc))?;
+                let ns = self.at(tr.t);
+                self.hold_until(ns)?;
+                self.take(Item::State {
+                    ns,
+                    doc: transition(&tr),
+                })
             }
         }
-        Ok(())
     }
+}
+
+/// A transition as `/hephaestus/state` has it.
+pub fn transition(tr: &hephaestus_sorter::Transition) -> serde_json::Value {
+    json!({
+        "t_s": tr.t,
+        "from": tr.from,
+        "to": tr.to,
+        "why": tr.why,
+        "decides_a_ball": tr.decides_a_ball,
+        "ball": tr.ball,
+    })
 }

@@ -78,7 +78,14 @@ pub(super) fn extrinsics(shared: &Shared, request: &Request) -> Answer {
     }
     let frame = fresh_frame(shared)?;
     let geometry = lock(&shared.config)?.workspace;
-    let (rms_px, toml) = lock(&shared.calibrating)?.extrinsics(&frame, &geometry)?;
+    let (rms_px, toml, calibration) = {
+        let mut calibrating = lock(&shared.calibrating)?;
+        let (rms, toml) = calibrating.extrinsics(&frame, &geometry)?;
+        (rms, toml, calibrating.calibration())
+    };
+    if let Some(c) = calibration {
+        shared.live.calibration(c.camera, c.pose);
+    }
     shared.published.update(|s| s.calibrated = true);
     shared
         .published

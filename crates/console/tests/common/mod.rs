@@ -35,6 +35,8 @@ pub struct Setup {
     pub balls: usize,
     /// Where to listen (loopback, any port, when none).
     pub listen: Option<String>,
+    /// Record the session as MCAP here.
+    pub mcap: Option<PathBuf>,
 }
 
 pub fn bench(setup: Setup) -> Bench {
@@ -46,6 +48,16 @@ pub fn bench(setup: Setup) -> Bench {
         o.listen = setup.listen.clone().unwrap_or_else(|| "127.0.0.1:0".into());
         o.token = setup.token.clone();
         o.config_path = setup.config_path.clone();
+        o.mcap = setup.mcap.clone().map(|path| {
+            let c = Config::default();
+            let model = c.arm_model().unwrap();
+            hephaestus_ros2::RecordOptions::new(
+                path,
+                &model,
+                c.workspace.board_to_robot,
+                c.workspace.ball_radius_mm,
+            )
+        });
     })
     .unwrap();
     let (console, workstation) = (sim.console, sim.workstation);
