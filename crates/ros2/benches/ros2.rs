@@ -3,7 +3,9 @@
 
 #![allow(clippy::unwrap_used, missing_docs)]
 
-use criterion::{Criterion, black_box, criterion_group, criterion_main};
+use std::hint::black_box;
+
+use criterion::{Criterion, criterion_group, criterion_main};
 use hephaestus_kinematics::{ArmModel, JointVector};
 use hephaestus_ros2::McapFile;
 use hephaestus_ros2::msgs::{CompressedImage, Header, Message, Time};
