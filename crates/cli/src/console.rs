@@ -67,13 +67,13 @@ pub fn console(config: &Config, config_path: Option<&Path>, a: &ConsoleArgs) -> 
     };
     let model = config.arm_model().map_err(Failure::bad_input)?;
     let mcap = crate::ros2::options(&a.ros, config, &model);
-    if let Some(m) = &mcap {
+    if let Some(path) = mcap.as_ref().and_then(|m| m.path.as_deref()) {
         let inputs: Vec<&Path> = config_path
             .into_iter()
             .chain(a.camera.as_deref())
             .chain(a.extrinsics.as_deref())
             .collect();
-        crate::files::check_outputs(&inputs, &[crate::files::Output::File(&m.path)])?;
+        crate::files::check_outputs(&inputs, &[crate::files::Output::File(path)])?;
     }
     let set = |o: &mut ConsoleOptions| {
         o.listen = a.listen.clone();

@@ -7,7 +7,7 @@ use clap::Args;
 use hephaestus_camera::{BoardPose, Camera};
 use hephaestus_config::Config;
 use hephaestus_kinematics::ArmModel;
-use hephaestus_ros2::{McapRecorder, RecordOptions};
+use hephaestus_ros2::{RecordOptions, Recorder};
 use serde_json::{Value, json};
 
 use crate::output::Failure;
@@ -32,7 +32,7 @@ fn ros_namespace(text: &str) -> Result<String, String> {
 pub fn options(a: &RosArgs, config: &Config, model: &ArmModel) -> Option<RecordOptions> {
     let path = a.mcap.as_ref()?;
     let w = &config.workspace;
-    let mut options = RecordOptions::new(path.clone(), model, w.board_to_robot, w.ball_radius_mm);
+    let mut options = RecordOptions::new(Some(path.clone()), model, w.board_to_robot, w.ball_radius_mm);
     options.namespace = a.ros_namespace.clone().unwrap_or_default();
     Some(options)
 }
@@ -45,18 +45,20 @@ pub fn start(
     model: &ArmModel,
     calibration: Option<(Camera, BoardPose)>,
     epoch_ns: Option<u64>,
-) -> Result<Option<McapRecorder>, Failure> {
+) -> Result<Option<Recorder>, Failure> {
     let Some(mut options) = options(a, config, model) else {
         return Ok(None);
     };
     options.calibration = calibration;
     options.epoch_ns = epoch_ns.unwrap_or(options.epoch_ns);
-    McapRecorder::start(options).map(Some).map_err(Failure::bad_input)
+    Recorder::start(options, Vec::new())
+        .map(Some)
+        .map_err(Failure::bad_input)
 }
 
 /// Finish the recording (the calibration, if it came late, put in first): what it holds.
 pub fn finish(
-    recording: Option<McapRecorder>,
+    recording: Option<Recorder>,
     late: Option<(Camera, BoardPose)>,
 ) -> Result<Option<Value>, Failure> {
     let Some(mut recording) = recording else {

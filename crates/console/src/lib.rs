@@ -195,7 +195,7 @@ pub struct Console {
     server: Option<Server>,
     shared: Arc<Shared>,
     threads: Vec<JoinHandle<()>>,
-    recorder: Option<hephaestus_ros2::McapRecorder>,
+    recorder: Option<hephaestus_ros2::Recorder>,
 }
 
 impl Console {
@@ -223,13 +223,13 @@ impl Console {
         let recorder = match options.mcap {
             Some(mut mcap) => {
                 mcap.calibration = options.calibration.map(|c| (c.camera, c.pose));
-                Some(hephaestus_ros2::McapRecorder::start(mcap)?)
+                Some(hephaestus_ros2::Recorder::start(mcap, Vec::new())?)
             }
             None => None,
         };
         let live = recorder
             .as_ref()
-            .map_or_else(hephaestus_ros2::Live::none, hephaestus_ros2::McapRecorder::live);
+            .map_or_else(hephaestus_ros2::Live::none, hephaestus_ros2::Recorder::live);
         let opened = match &options.camera {
             Some(source) => Some(hephaestus_bench::open_camera(source, size, &config.webcam)?),
             None => None,

@@ -6,14 +6,17 @@
 //!   and `ros2msg` texts; [`msgs`]: the messages; [`keys`]: rmw_zenoh's keys, liveliness
 //!   tokens, QoS strings and attachments, and the checks on names;
 //! - [`topics`]: what the bench says, topic by topic (joints, frames, camera, balls, state);
-//! - [`mcap_file`]: the recording's file; [`recorder`]: a sort recorded as it runs, on a
-//!   thread of its own (an [`Observer`](hephaestus_sorter::Observer)).
+//! - [`mcap_file`]: the recording's file; [`recorder`]: a run's topics made as it goes on, on
+//!   a thread of its own (an [`Observer`](hephaestus_sorter::Observer) of a sort), for the
+//!   recording and for live [`Outlet`]s.
 //!
 //! Owns the ROS 2 encodings and the mapping onto them; it knows no hardware and moves nothing.
 //! Everything a sample carries is made once here, for every sink.
 
 pub mod cdr;
 pub mod keys;
+#[cfg(feature = "zenoh")]
+pub mod live;
 pub mod mcap_file;
 pub mod msgs;
 pub mod recorder;
@@ -22,4 +25,4 @@ pub mod types;
 
 pub use keys::{NameError, Qos};
 pub use mcap_file::{McapError, McapFile};
-pub use recorder::{Live, McapRecorder, RecordOptions};
+pub use recorder::{Live, Outlet, RecordOptions, Recorder};

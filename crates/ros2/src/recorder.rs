@@ -1,6 +1,7 @@
-//! A run recorded as MCAP while it goes on: whoever runs it hands what happens to a thread of
-//! its own (never waiting on the disk), which turns it into the bench's topics
-//! ([`crate::topics`]) at the run's clock. A sort hands its [`SortEvent`]s (the recorder is an
+//! A run's topics made while it goes on, for an MCAP recording and for live outlets (zenoh):
+//! whoever runs it hands what happens to a thread of its own (never waiting on the disk or the
+//! network), which turns it into the bench's topics ([`crate::topics`]) at the run's clock,
+//! once, for every sink. A sort hands its [`SortEvent`]s (the recorder is an
 //! [`Observer`]), timed by the arm's clock from an epoch — the simulated sort's fixed one, a
 //! bench's wall clock; the console hands its readings, frames and transitions as they come,
 //! at the wall clock ([`Live`]).
@@ -36,11 +37,18 @@ const BALL_LIFETIME_S: f64 = 2.0;
 /// The gripper's opening as its servo horn's angle (rad).
 const GRIPPER_OPEN: f64 = std::f64::consts::PI;
 
-/// What a recording is of.
+/// Somewhere the bench's messages go as they are made, besides the recording file: a live
+/// session. It must not block (a slow network drops samples, never ticks).
+pub trait Outlet: Send {
+    /// `cdr` on `topic` (fully qualified) of type `ty`, offered with `qos`, made at `ns`.
+    fn put(&mut self, topic: &str, ty: &'static str, qos: crate::keys::Qos, ns: u64, cdr: &[u8]);
+}
+
+/// What a run's topics are of.
 #[derive(Debug, Clone)]
 pub struct RecordOptions {
-    /// The file.
-    pub path: PathBuf,
+    /// The recording's file, if the run is recorded.
+    pub path: Option<PathBuf>,
     /// The namespace every topic is under, without its outer slashes (empty: none; else
     /// checked: [`crate::keys::namespace`]).
     pub namespace: String,
@@ -59,11 +67,11 @@ pub struct RecordOptions {
 }
 
 impl RecordOptions {
-    /// A recording to `path` of `model`'s arm (its URDF made here), the board where
-    /// `board_to_robot` puts it, balls of `ball_radius_mm`, at the wall clock, under no
+    /// The topics of `model`'s arm (its URDF made here), recorded to `path` if given, the board
+    /// where `board_to_robot` puts it, balls of `ball_radius_mm`, at the wall clock, under no
     /// namespace and with no calibration yet: the fields are the caller's to change.
     pub fn new(
-        path: PathBuf,
+        path: Option<PathBuf>,
         model: &ArmModel,
         board_to_robot: BoardToRobot,
         ball_radius_mm: f64,
@@ -91,11 +99,11 @@ pub fn wall_clock_ns() -> u64 {
         .map_or(0, |d| d.as_nanos() as u64)
 }
 
-/// What a recording came to.
+/// What a run's topics came to.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Recorded {
-    /// Its file.
-    pub path: PathBuf,
+    /// The recording's file, if there was one.
+    pub path: Option<PathBuf>,
     /// Messages in it.
     pub messages: u64,
     /// Their bytes.
@@ -106,10 +114,13 @@ pub struct Recorded {
 
 impl std::fmt::Display for Recorded {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match &self.path {
+            Some(path) => write!(f, "wrote {}", path.display())?,
+            None => write!(f, "published")?,
+        }
         write!(
             f,
-            "wrote {} ({} messages, {:.1} MB, {:.1} s of the run)",
-            self.path.display(),
+            " ({} messages, {:.1} MB, {:.1} s of the run)",
             self.messages,
             self.bytes as f64 / 1e6,
             self.seconds
@@ -142,30 +153,30 @@ enum Item {
     End,
 }
 
-/// A run being recorded; an [`Observer`] of a sort.
-pub struct McapRecorder {
+/// A run's topics being made; an [`Observer`] of a sort.
+pub struct Recorder {
     items: Option<Sender<Item>>,
     thread: Option<JoinHandle<Result<Recorded, McapError>>>,
 }
 
-impl McapRecorder {
-    /// Open the file (a path that cannot take it is an error now, before the run) and start
-    /// the recording's thread.
-    pub fn start(options: RecordOptions) -> Result<McapRecorder, McapError> {
+impl Recorder {
+    /// Open the recording's file, if any (a path that cannot take it is an error now, before
+    /// the run), and start the thread that makes the topics for it and for `outlets`.
+    pub fn start(options: RecordOptions, outlets: Vec<Box<dyn Outlet>>) -> Result<Recorder, McapError> {
+        let path = options.path.clone().unwrap_or_default();
         if !options.namespace.is_empty() {
             crate::keys::namespace(&options.namespace).map_err(|e| McapError::Path {
-                path: options.path.clone(),
+                path: path.clone(),
                 why: e.to_string(),
             })?;
         }
-        let file = McapFile::create(&options.path)?;
+        let file = options.path.as_deref().map(McapFile::create).transpose()?;
         let (items, taken) = std::sync::mpsc::channel();
-        let path = options.path.clone();
         let thread = std::thread::Builder::new()
-            .name("mcap-recorder".into())
-            .spawn(move || Writer::new(file, options)?.run(&taken))
+            .name("ros2-topics".into())
+            .spawn(move || Writer::new(file, outlets, options)?.run(&taken))
             .map_err(|source| McapError::Io { path, source })?;
-        Ok(McapRecorder {
+        Ok(Recorder {
             items: Some(items),
             thread: Some(thread),
         })
@@ -200,7 +211,7 @@ impl McapRecorder {
     }
 }
 
-impl Observer for McapRecorder {
+impl Observer for Recorder {
     fn observe(&mut self, event: SortEvent) {
         // A recording thread that failed said why when finished: the run goes on.
         if let Some(items) = &self.items {
@@ -210,7 +221,7 @@ impl Observer for McapRecorder {
 }
 
 /// Dropped without `finish` (a panic on the way), the thread still ends the file.
-impl Drop for McapRecorder {
+impl Drop for Recorder {
     fn drop(&mut self) {
         if let Some(items) = self.items.take() {
             let _ = items.send(Item::End);
@@ -292,9 +303,12 @@ impl Live {
     }
 }
 
-/// The recording's thread.
+/// The topics' thread.
 struct Writer {
-    file: McapFile,
+    file: Option<McapFile>,
+    outlets: Vec<Box<dyn Outlet>>,
+    messages: u64,
+    bytes: u64,
     options: RecordOptions,
     frames: ArmFrames,
     scene: Vec<crate::msgs::TransformStamped>,
@@ -308,7 +322,11 @@ struct Writer {
 }
 
 impl Writer {
-    fn new(file: McapFile, options: RecordOptions) -> Result<Writer, McapError> {
+    fn new(
+        file: Option<McapFile>,
+        outlets: Vec<Box<dyn Outlet>>,
+        options: RecordOptions,
+    ) -> Result<Writer, McapError> {
         let frames = ArmFrames::of(&options.model);
         let scene = topics::scene_transforms(
             Time::default(),
@@ -318,6 +336,9 @@ impl Writer {
         let start = options.epoch_ns;
         let mut w = Writer {
             file,
+            outlets,
+            messages: 0,
+            bytes: 0,
             options,
             frames,
             scene,
@@ -341,8 +362,16 @@ impl Writer {
 
     fn put(&mut self, topic: Topic, ns: u64, message: &impl Message) -> Result<(), McapError> {
         let name = qualified(&self.options.namespace, topic.name);
-        let channel = self.file.channel(&name, topic.ty, topic.qos)?;
-        self.file.write(channel, ns, &message.to_cdr())?;
+        let cdr = message.to_cdr();
+        if let Some(file) = &mut self.file {
+            let channel = file.channel(&name, topic.ty, topic.qos)?;
+            file.write(channel, ns, &cdr)?;
+        }
+        for outlet in &mut self.outlets {
+            outlet.put(&name, topic.ty, topic.qos, ns, &cdr);
+        }
+        self.messages += 1;
+        self.bytes += cdr.len() as u64;
         self.first_ns.get_or_insert(ns);
         self.end_ns = self.end_ns.max(ns);
         Ok(())
@@ -379,12 +408,11 @@ impl Writer {
             self.take(item)?;
         }
         let seconds = self.end_ns.saturating_sub(self.first_ns.unwrap_or(0)) as f64 / 1e9;
-        let (messages, bytes) = self.file.written();
-        let path = self.file.finish()?;
+        let path = self.file.map(McapFile::finish).transpose()?;
         Ok(Recorded {
             path,
-            messages,
-            bytes,
+            messages: self.messages,
+            bytes: self.bytes,
             seconds,
         })
     }

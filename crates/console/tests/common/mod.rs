@@ -52,7 +52,7 @@ pub fn bench(setup: Setup) -> Bench {
             let c = Config::default();
             let model = c.arm_model().unwrap();
             hephaestus_ros2::RecordOptions::new(
-                path,
+                Some(path),
                 &model,
                 c.workspace.board_to_robot,
                 c.workspace.ball_radius_mm,
