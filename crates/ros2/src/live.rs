@@ -8,6 +8,8 @@
 //! Samples go out on a thread of its own, handed over a bounded queue that drops when full:
 //! the control loop never waits on the network, and a router that is slow or gone loses
 //! samples, never ticks. A router absent or lost is said once, and said again when it is back.
+//! Latched (`transient_local`) samples — the URDF — are kept and sent again every few seconds
+//! and on every reconnection, so RViz started late still gets `/robot_description`.
 
 use std::collections::HashMap;
 use std::sync::Arc;
@@ -64,6 +66,9 @@ pub enum LiveError {
     /// An endpoint that is none of zenoh's TCP ones.
     #[error("endpoint `{0}`: {1} (a zenoh router is tcp/HOST:PORT, e.g. tcp/192.168.1.20:7447)")]
     Endpoint(String, &'static str),
+    /// A domain ROS does not have.
+    #[error("ROS domain {0}: more than {max} (ROS_DOMAIN_ID is 0–{max})", max = keys::MAX_DOMAIN)]
+    Domain(u32),
     /// zenoh refused (its configuration, a declaration).
     #[error("zenoh: {0}")]
     Zenoh(String),
@@ -122,11 +127,19 @@ pub struct Commands {
 type OnSample = Box<dyn Fn(&[u8]) + Send + Sync>;
 
 /// One sample to send.
+#[derive(Clone)]
 struct Sample {
     topic: String,
     ty: &'static str,
     cdr: Vec<u8>,
+    /// Its topic is `transient_local` (the URDF): kept, and sent again to late joiners.
+    latched: bool,
 }
+
+/// How often latched samples are sent again. rmw_zenoh serves `transient_local` history to a
+/// late subscriber by a query; a bench that sends its few latched samples again every few
+/// seconds reaches every late subscriber without answering queries.
+const LATCHED_AGAIN: Duration = Duration::from_secs(5);
 
 /// The bench on the network: a thread that connects (and, the router absent, tries again every
 /// second), declares the node, its publishers and subscriptions, and sends what the outlets
@@ -162,8 +175,7 @@ impl Session {
     /// answers, and the session connects when it does.
     pub fn open(options: &LiveOptions, commands: Commands) -> Result<Session, LiveError> {
         endpoint(&options.endpoint)?;
-        keys::domain(options.domain)
-            .map_err(|_| LiveError::Endpoint(options.domain.to_string(), "not a ROS domain"))?;
+        keys::domain(options.domain).map_err(|_| LiveError::Domain(options.domain))?;
         let (samples, queued) = std::sync::mpsc::sync_channel(QUEUE);
         let closing = Arc::new(AtomicBool::new(false));
         let node = Arc::new(std::sync::Mutex::new(None));
@@ -310,6 +322,7 @@ fn run(
         ))
     };
     let mut said_absent = false;
+    let mut latched: HashMap<String, Sample> = HashMap::new();
     let mut connected = loop {
         if closing.load(Ordering::SeqCst) {
             return;
@@ -327,10 +340,14 @@ fn run(
                     absent();
                     said_absent = true;
                 }
-                // The samples meanwhile go nowhere; tried again in a second.
+                // The samples meanwhile go nowhere (the latched kept); tried again in a second.
                 let until = std::time::Instant::now() + Duration::from_secs(1);
                 while std::time::Instant::now() < until && !closing.load(Ordering::SeqCst) {
-                    while queued.try_recv().is_ok() {}
+                    while let Ok(s) = queued.try_recv() {
+                        if s.latched {
+                            latched.insert(s.topic.clone(), s);
+                        }
+                    }
                     std::thread::sleep(Duration::from_millis(20));
                 }
             }
@@ -339,11 +356,24 @@ fn run(
     // Said once each way: connected, gone, back.
     let mut router = said_absent.then_some(false);
     let mut checked = std::time::Instant::now() - Duration::from_secs(1);
+    let mut latched_sent = std::time::Instant::now() - LATCHED_AGAIN;
     while !closing.load(Ordering::SeqCst) {
         match queued.recv_timeout(Duration::from_millis(50)) {
-            Ok(s) => send(&mut connected.publishers, s),
+            Ok(s) => {
+                if s.latched {
+                    latched.insert(s.topic.clone(), s.clone());
+                    latched_sent = std::time::Instant::now();
+                }
+                send(&mut connected.publishers, s);
+            }
             Err(std::sync::mpsc::RecvTimeoutError::Timeout) => {}
             Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => break,
+        }
+        if latched_sent.elapsed() >= LATCHED_AGAIN {
+            latched_sent = std::time::Instant::now();
+            for s in latched.values() {
+                send(&mut connected.publishers, s.clone());
+            }
         }
         if checked.elapsed() >= Duration::from_millis(500) {
             checked = std::time::Instant::now();
@@ -354,6 +384,8 @@ fn run(
                         "ROS 2: connected to the zenoh router at {}",
                         options.endpoint
                     ));
+                    // Whoever joined meanwhile gets the latched samples now.
+                    latched_sent = std::time::Instant::now() - LATCHED_AGAIN;
                 } else {
                     absent();
                 }
@@ -435,13 +467,14 @@ struct ZenohOutlet {
 }
 
 impl Outlet for ZenohOutlet {
-    fn put(&mut self, topic: &str, ty: &'static str, _qos: Qos, _ns: u64, cdr: &[u8]) {
+    fn put(&mut self, topic: &str, ty: &'static str, qos: Qos, _ns: u64, cdr: &[u8]) {
         if let Some(samples) = &self.samples {
             // Full (a slow or absent router): this one is dropped, the run goes on.
             let _ = samples.try_send(Sample {
                 topic: topic.to_owned(),
                 ty,
                 cdr: cdr.to_vec(),
+                latched: qos.transient_local,
             });
         }
     }

@@ -153,7 +153,6 @@ fn samples_go_out_on_their_exact_keys_with_their_attachments_and_the_graph_sees_
             Err(e) => eprintln!("REPLY ERR {e:?}"),
         }
     }
-    eprintln!("TOKENS {tokens:?}");
     let zid = &b.live.node().expect("connected").zid;
     assert!(
         tokens.contains(&format!("@ros2_lv/7/{zid}/0/0/NN/%/lab%bench3/hephaestus")),
@@ -180,6 +179,36 @@ fn samples_go_out_on_their_exact_keys_with_their_attachments_and_the_graph_sees_
         assert!(parts == 9 || parts == 13, "{t}");
         assert!(t.split('/').all(|p| !p.is_empty()), "{t}");
     }
+}
+
+#[test]
+fn a_latched_sample_reaches_a_subscriber_that_comes_late() {
+    let b = bench(false);
+    until("connected", || b.live.node().is_some());
+    let topic = "/lab/bench3/robot_description";
+    let urdf = hephaestus_ros2::msgs::StringMsg {
+        data: "<robot name=\"hephaestus\"/>".into(),
+    };
+    let latched = hephaestus_ros2::topics::ROBOT_DESCRIPTION.qos;
+    assert!(latched.transient_local);
+    b.live.outlet().put(
+        topic,
+        hephaestus_ros2::msgs::StringMsg::TYPE,
+        latched,
+        0,
+        &urdf.to_cdr(),
+    );
+    std::thread::sleep(Duration::from_millis(500));
+    let got: Arc<Mutex<Vec<Vec<u8>>>> = Arc::default();
+    let into = got.clone();
+    let key = keys::data_key(7, topic, hephaestus_ros2::msgs::StringMsg::TYPE);
+    let _sub = (b.ros.declare_subscriber(key))
+        .callback(move |s| into.lock().unwrap().push(s.payload().to_bytes().to_vec()))
+        .wait()
+        .unwrap();
+    until("the URDF again", || !got.lock().unwrap().is_empty());
+    let first = got.lock().unwrap()[0].clone();
+    assert_eq!(hephaestus_ros2::msgs::StringMsg::from_cdr(&first).unwrap(), urdf);
 }
 
 fn publish(ros: &zenoh::Session, topic: &str, ty: &'static str, cdr: Vec<u8>) {
