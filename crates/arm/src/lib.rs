@@ -333,6 +333,37 @@ impl<L: ArmLink> Arm<L> {
         Ok(traj)
     }
 
+    /// The trajectory from where the arm is (at rest) through the joint angles `points` (rad)
+    /// at `times` (s from now, strictly increasing, the first after 0), as a ROS
+    /// `JointTrajectory` asks: velocities blended at the via points, at rest at the last.
+    /// Refused, before anything moves, when a point or any instant between them is outside the
+    /// joint limits, or a segment needs more speed or acceleration than a joint has.
+    pub fn plan_timed(
+        &mut self,
+        points: &[JointVector],
+        times: &[f64],
+    ) -> Result<WaypointTrajectory<3>, ArmError> {
+        self.ready()?;
+        for q in points {
+            self.check_limits(q)?;
+        }
+        let start = self.measured_jp()?;
+        let start = self.model.clamp_to_limits(&start);
+        let chain: Vec<[f64; 3]> = std::iter::once(start)
+            .chain(points.iter().copied())
+            .map(Into::into)
+            .collect();
+        let times: Vec<f64> = std::iter::once(0.0).chain(times.iter().copied()).collect();
+        let limits = arm_limits(&self.model);
+        let traj = WaypointTrajectory::through_timed_within(self.settings.kind, &chain, &times, &limits)?;
+        let period = 1.0 / self.settings.rate_hz;
+        let ticks = (traj.duration() / period).ceil() as usize;
+        for k in 0..=ticks {
+            self.check_limits(&traj.sample((k as f64 * period).min(traj.duration())).q.into())?;
+        }
+        Ok(traj)
+    }
+
     /// Follow a trajectory from [`Arm::plan_through`]; the report names when it passed each
     /// via point.
     pub fn follow_through(&mut self, traj: &WaypointTrajectory<3>) -> Result<MoveReport, ArmError> {

@@ -218,3 +218,36 @@ fn a_stop_asked_for_mid_move_holds_the_arm_where_it_is() {
     assert!(matches!(arm.move_cp(&goal), Err(ArmError::Stopped(_))));
     assert!(matches!(arm.open_gripper(), Err(ArmError::Stopped(_))));
 }
+
+#[test]
+fn a_timed_trajectory_passes_its_points_at_their_times_and_too_fast_or_out_of_limits_is_refused() {
+    let (mut arm, fw, clock) = sim_arm(ArmModel::hephaestus(), &[]);
+    let a = JointVector::new(0.3, 0.4, -0.2);
+    let b = JointVector::new(0.6, 0.2, -0.4);
+    let traj = arm.plan_timed(&[a, b], &[2.0, 3.5]).unwrap();
+    assert_eq!(traj.waypoint_times(), vec![0.0, 2.0, 3.5]);
+    let t0 = clock.now_secs();
+    let report = arm.follow_through(&traj).unwrap();
+    assert!((report.via_s[0] - 2.0).abs() < 1e-9, "{:?}", report.via_s);
+    assert!(clock.now_secs() - t0 >= 3.5);
+    assert!((fw.lock().unwrap().true_position() - b).norm() < 1f64.to_radians());
+    // Half a turn of the base in 0.1 s: far past its 150°/s.
+    let fast = arm.plan_timed(&[JointVector::new(-1.5, 0.2, -0.4)], &[0.1]);
+    assert!(
+        matches!(
+            fast,
+            Err(ArmError::Motion(hephaestus_motion::MotionError::BeyondLimits {
+                joint: 0,
+                ..
+            }))
+        ),
+        "{fast:?}"
+    );
+    let beyond = arm.plan_timed(&[JointVector::new(0.0, 0.0, 9.0)], &[5.0]);
+    assert!(matches!(beyond, Err(ArmError::OutsideLimits(_))), "{beyond:?}");
+    for times in [&[0.0][..], &[-1.0][..], &[f64::NAN][..]] {
+        assert!(arm.plan_timed(&[a], times).is_err(), "{times:?}");
+    }
+    // Nothing refused moved the arm.
+    assert!((fw.lock().unwrap().true_position() - b).norm() < 1f64.to_radians());
+}

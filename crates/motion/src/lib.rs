@@ -64,6 +64,23 @@ pub enum MotionError {
         /// Velocities given.
         velocities: usize,
     },
+    /// A timed segment asks more speed or acceleration of a joint than its limit allows.
+    #[error(
+        "segment {} (to waypoint {}): joint {} would need {needed:.3} {unit}, more than its limit {limit:.3}",
+        .segment + 1, .segment + 1, .joint + 1
+    )]
+    BeyondLimits {
+        /// The segment (0-based; segment k ends at waypoint k + 1 of the chain).
+        segment: usize,
+        /// The joint (0-based).
+        joint: usize,
+        /// What it would need.
+        needed: f64,
+        /// Its limit.
+        limit: f64,
+        /// `rad/s` or `rad/s²`.
+        unit: &'static str,
+    },
     /// Waypoint times that do not start at 0 and increase.
     #[error("waypoint times must start at 0 and strictly increase")]
     TimesNotIncreasing,

@@ -52,6 +52,39 @@ impl<const N: usize> WaypointTrajectory<N> {
         Ok(WaypointTrajectory { segments })
     }
 
+    /// [`WaypointTrajectory::through_timed`], refused when any segment asks more speed or
+    /// acceleration of a joint than `limits` allow (its peaks, not samples).
+    pub fn through_timed_within(
+        kind: PolynomialKind,
+        points: &[[f64; N]],
+        times: &[f64],
+        limits: &MotionLimits<N>,
+    ) -> Result<Self, MotionError> {
+        let traj = Self::through_timed(kind, points, times)?;
+        for (segment, (_, s)) in traj.segments.iter().enumerate() {
+            let (v, a) = s.peaks();
+            for joint in 0..N {
+                let checks = [
+                    (v[joint], limits.max_velocity[joint], "rad/s"),
+                    (a[joint], limits.max_acceleration[joint], "rad/s²"),
+                ];
+                for (needed, limit, unit) in checks {
+                    // A hair over is the rounding of a segment timed exactly at its limit.
+                    if needed > limit * (1.0 + 1e-9) {
+                        return Err(MotionError::BeyondLimits {
+                            segment,
+                            joint,
+                            needed,
+                            limit,
+                            unit,
+                        });
+                    }
+                }
+            }
+        }
+        Ok(traj)
+    }
+
     /// Through `points` as fast as `limits` allow: each segment first gets its rest-to-rest
     /// time, the blend velocities follow from those times, then each segment is stretched just
     /// enough to stay within the limits with them.
