@@ -81,7 +81,7 @@ pub fn console(config: &Config, config_path: Option<&Path>, a: &ConsoleArgs) -> 
         o.config_path = config_path.map(ToOwned::to_owned);
         o.photos_dir = a.photos.clone();
         o.calibration = calibration;
-        o.mcap = mcap;
+        o.topics = mcap;
     };
     let (console, simulated) = match &a.link {
         Some(link) => {

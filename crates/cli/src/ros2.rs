@@ -51,9 +51,7 @@ pub fn start(
     };
     options.calibration = calibration;
     options.epoch_ns = epoch_ns.unwrap_or(options.epoch_ns);
-    Recorder::start(options, Vec::new())
-        .map(Some)
-        .map_err(Failure::bad_input)
+    Recorder::start(options).map(Some).map_err(Failure::bad_input)
 }
 
 /// Finish the recording (the calibration, if it came late, put in first): what it holds.

@@ -13,7 +13,9 @@
 //! longer reading its events for a second stops the arm, and so does the console ending. STOP
 //! is handled ahead of every other request and always finds a connection slot. The page puts
 //! nothing it is sent into its HTML, under a Content-Security-Policy that forbids inline
-//! script. What it does not protect: it is plain HTTP, so beyond loopback the token and the
+//! script. Commands from ROS 2, when its owner takes them ([`Console::take_trajectories`]),
+//! move the arm only while no client holds control, through the same checks. What it does not
+//! protect: it is plain HTTP, so beyond loopback the token and the
 //! camera cross the network readable (put it behind TLS or an SSH tunnel).
 //!
 //! Owns the console's serving, its state and its page. It drives the bench through the
@@ -52,6 +54,7 @@ mod error;
 mod gate;
 mod page;
 mod pictures;
+mod ros;
 mod routes;
 mod state;
 mod wire;
@@ -129,8 +132,9 @@ pub struct ConsoleOptions {
     pub photos_dir: Option<PathBuf>,
     /// Hands that move the board and put balls down (the simulated bench's).
     pub hands: Option<Box<dyn Hands>>,
-    /// Record the session as MCAP (ROS 2 topics) at the wall clock, if set.
-    pub mcap: Option<hephaestus_ros2::RecordOptions>,
+    /// The session's ROS 2 topics at the wall clock, if set: recorded as MCAP when they name
+    /// a file, and handed to every outlet added ([`Console::live`]).
+    pub topics: Option<hephaestus_ros2::RecordOptions>,
 }
 
 impl ConsoleOptions {
@@ -147,7 +151,7 @@ impl ConsoleOptions {
             calibration: None,
             photos_dir: None,
             hands: None,
-            mcap: None,
+            topics: None,
         }
     }
 }
@@ -220,10 +224,10 @@ impl Console {
             .calibration
             .map_or(options.frame_size, |c| c.camera.image_size);
         // The recording first: a path that cannot take it fails before anything opens.
-        let recorder = match options.mcap {
-            Some(mut mcap) => {
-                mcap.calibration = options.calibration.map(|c| (c.camera, c.pose));
-                Some(hephaestus_ros2::Recorder::start(mcap, Vec::new())?)
+        let recorder = match options.topics {
+            Some(mut topics) => {
+                topics.calibration = options.calibration.map(|c| (c.camera, c.pose));
+                Some(hephaestus_ros2::Recorder::start(topics)?)
             }
             None => None,
         };
@@ -389,6 +393,39 @@ impl Console {
     /// Stop the arm where it is (as the page's STOP does).
     pub fn stop_arm(&self) {
         self.shared.stop.store(true, Ordering::SeqCst);
+    }
+
+    /// The flag the page's STOP sets, for a stop from elsewhere (a ROS topic) that must not
+    /// wait on anything: set, the arm holds at its next control tick.
+    pub fn stop_flag(&self) -> Arc<AtomicBool> {
+        self.shared.stop.clone()
+    }
+
+    /// The session's topics ([`ConsoleOptions::topics`]; nothing when none were asked for):
+    /// add an outlet here, and the bench's topics go out through it too.
+    pub fn live(&self) -> hephaestus_ros2::Live {
+        self.shared.live.clone()
+    }
+
+    /// How something from outside (a ROS command) is said: on the page's narrative, on
+    /// `/hephaestus/state` and in the log.
+    pub fn narrator(&self) -> Arc<dyn Fn(String) + Send + Sync> {
+        let shared = self.shared.clone();
+        Arc::new(move |line| ros::say(&shared, line))
+    }
+
+    /// Take joint trajectories (ROS 2 `JointTrajectory` commands) from now on: each is followed
+    /// through the checks every move has, one at a time and only while no client holds
+    /// control; refused ones are said ([`Console::narrator`]). Returns where to send them (a
+    /// few may wait; more are refused by the sender).
+    pub fn take_trajectories(
+        &mut self,
+    ) -> Result<std::sync::mpsc::SyncSender<hephaestus_ros2::msgs::JointTrajectory>, ConsoleError> {
+        let (to, taken) = std::sync::mpsc::sync_channel(2);
+        let shared = self.shared.clone();
+        self.threads
+            .push(spawn_named("console-ros", move || ros::run(&shared, &taken))?);
+        Ok(to)
     }
 
     /// Stop the arm, stop serving, wait for every thread, and finish the recording (what it

@@ -39,6 +39,11 @@ pub(crate) enum Job {
     Gripper(bool),
     Teach(Taught),
     Sort,
+    /// Through joint angles (rad) at times from now (s): a ROS `JointTrajectory`.
+    Follow {
+        points: Vec<JointVector>,
+        times: Vec<f64>,
+    },
     /// A new connection to the arm (after a fault's safe stop, which holds until then).
     Reconnect,
 }
@@ -51,6 +56,7 @@ impl Job {
             Job::Gripper(_) => "gripper",
             Job::Teach(_) => "teach",
             Job::Sort => "sort",
+            Job::Follow { .. } => "joint_trajectory",
             Job::Reconnect => "reconnect",
         }
     }
@@ -284,6 +290,11 @@ impl Worker {
                 Ok(json_reply(&lesson))
             }
             Job::Sort => self.sort(arm, answer),
+            Job::Follow { points, times } => {
+                let traj = arm.plan_timed(&points, &times).map_err(ApiError::Arm)?;
+                let report = arm.follow_through(&traj).map_err(ApiError::Arm)?;
+                self.arrived(arm, &report)
+            }
             Job::Reconnect => {
                 *arm = self.reopen().map_err(ApiError::Reopen)?;
                 self.published

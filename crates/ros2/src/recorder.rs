@@ -149,6 +149,8 @@ enum Item {
     /// The calibration, new or learnt late (the simulated sort calibrates from rendered photos
     /// after it began): put in at each image written without it, and with every image after.
     Calibration(Camera, BoardPose),
+    /// Somewhere more the topics go from now on (a live session opened after the run began).
+    Outlet(Box<dyn Outlet>),
     /// The end: the summary is written, whatever [`Live`] handles still send.
     End,
 }
@@ -161,8 +163,9 @@ pub struct Recorder {
 
 impl Recorder {
     /// Open the recording's file, if any (a path that cannot take it is an error now, before
-    /// the run), and start the thread that makes the topics for it and for `outlets`.
-    pub fn start(options: RecordOptions, outlets: Vec<Box<dyn Outlet>>) -> Result<Recorder, McapError> {
+    /// the run), and start the thread that makes the topics for it and for the outlets added
+    /// later ([`Live::add_outlet`]).
+    pub fn start(options: RecordOptions) -> Result<Recorder, McapError> {
         let path = options.path.clone().unwrap_or_default();
         if !options.namespace.is_empty() {
             crate::keys::namespace(&options.namespace).map_err(|e| McapError::Path {
@@ -174,7 +177,7 @@ impl Recorder {
         let (items, taken) = std::sync::mpsc::channel();
         let thread = std::thread::Builder::new()
             .name("ros2-topics".into())
-            .spawn(move || Writer::new(file, outlets, options)?.run(&taken))
+            .spawn(move || Writer::new(file, options)?.run(&taken))
             .map_err(|source| McapError::Io { path, source })?;
         Ok(Recorder {
             items: Some(items),
@@ -297,6 +300,11 @@ impl Live {
         self.send(Item::Calibration(camera, pose));
     }
 
+    /// The topics go to `outlet` too from now on; the URDF is handed to it first.
+    pub fn add_outlet(&self, outlet: Box<dyn Outlet>) {
+        self.send(Item::Outlet(outlet));
+    }
+
     /// Whether anything is recorded.
     pub fn is_recording(&self) -> bool {
         self.items.is_some()
@@ -322,11 +330,7 @@ struct Writer {
 }
 
 impl Writer {
-    fn new(
-        file: Option<McapFile>,
-        outlets: Vec<Box<dyn Outlet>>,
-        options: RecordOptions,
-    ) -> Result<Writer, McapError> {
+    fn new(file: Option<McapFile>, options: RecordOptions) -> Result<Writer, McapError> {
         let frames = ArmFrames::of(&options.model);
         let scene = topics::scene_transforms(
             Time::default(),
@@ -336,7 +340,7 @@ impl Writer {
         let start = options.epoch_ns;
         let mut w = Writer {
             file,
-            outlets,
+            outlets: Vec::new(),
             messages: 0,
             bytes: 0,
             options,
@@ -441,6 +445,16 @@ impl Writer {
             }
             Item::State { ns, doc } => self.put(topics::STATE, ns, &topics::json(&doc)),
             Item::Calibration(camera, pose) => self.calibrated(camera, pose),
+            Item::Outlet(mut outlet) => {
+                let name = qualified(&self.options.namespace, topics::ROBOT_DESCRIPTION.name);
+                let urdf = crate::msgs::StringMsg {
+                    data: self.options.urdf.clone(),
+                };
+                let (ty, qos) = (topics::ROBOT_DESCRIPTION.ty, topics::ROBOT_DESCRIPTION.qos);
+                outlet.put(&name, ty, qos, self.end_ns, &urdf.to_cdr());
+                self.outlets.push(outlet);
+                Ok(())
+            }
             Item::End => Ok(()),
         }
     }
@@ -532,4 +546,55 @@ pub fn transition(tr: &hephaestus_sorter::Transition) -> serde_json::Value {
         "decides_a_ball": tr.decides_a_ball,
         "ball": tr.ball,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::{Arc, Mutex};
+
+    /// What an outlet was handed: topic, type, latched.
+    type Put = Arc<Mutex<Vec<(String, &'static str, bool)>>>;
+
+    struct Collect(Put);
+
+    impl Outlet for Collect {
+        fn put(&mut self, topic: &str, ty: &'static str, qos: crate::keys::Qos, _ns: u64, _cdr: &[u8]) {
+            self.0
+                .lock()
+                .unwrap()
+                .push((topic.to_owned(), ty, qos.transient_local));
+        }
+    }
+
+    #[test]
+    fn an_outlet_added_late_gets_the_urdf_first_then_every_topic_and_no_file_is_written() {
+        let model = ArmModel::hephaestus();
+        let mut options = RecordOptions::new(None, &model, BoardToRobot::default(), 15.0);
+        options.namespace = "lab/b1".into();
+        let recorder = Recorder::start(options).unwrap();
+        let live = recorder.live();
+        live.joints(JointVector::zeros(), JointVector::zeros());
+        let put: Put = Arc::default();
+        live.add_outlet(Box::new(Collect(put.clone())));
+        live.joints(JointVector::new(0.1, 0.2, 0.3), JointVector::zeros());
+        live.state(serde_json::json!({"state": "find"}));
+        let done = recorder.finish().unwrap();
+        assert_eq!(done.path, None);
+        let put = put.lock().unwrap();
+        let topics: Vec<&str> = put.iter().map(|(t, _, _)| t.as_str()).collect();
+        assert_eq!(
+            topics,
+            [
+                "/lab/b1/robot_description",
+                "/lab/b1/joint_states",
+                "/lab/b1/tf",
+                "/lab/b1/hephaestus/state"
+            ]
+        );
+        assert!(put[0].2, "the URDF is latched");
+        assert_eq!(put[1].1, "sensor_msgs/msg/JointState");
+        // The URDF and the first joints, before the outlet; then three more.
+        assert_eq!(done.messages, 6);
+    }
 }

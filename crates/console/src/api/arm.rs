@@ -91,7 +91,7 @@ pub(super) fn teach(request: &Request) -> Result<Job, ApiError> {
 
 /// Hand `job` to the arm's thread (once the arm is free) and wait for its answer (a sort
 /// answers as it starts). The route has checked the client holds control.
-pub(super) fn order(shared: &Shared, job: Job) -> Answer {
+pub(crate) fn order(shared: &Shared, job: Job) -> Answer {
     if shared
         .working
         .compare_exchange(false, true, Ordering::SeqCst, Ordering::SeqCst)

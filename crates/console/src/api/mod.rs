@@ -25,6 +25,7 @@ mod board;
 mod calibration;
 mod camera;
 
+pub(crate) use arm::order;
 pub(crate) use calibration::fresh_frame;
 
 /// The state events' least spacing (50 a second at most).

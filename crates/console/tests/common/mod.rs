@@ -48,7 +48,7 @@ pub fn bench(setup: Setup) -> Bench {
         o.listen = setup.listen.clone().unwrap_or_else(|| "127.0.0.1:0".into());
         o.token = setup.token.clone();
         o.config_path = setup.config_path.clone();
-        o.mcap = setup.mcap.clone().map(|path| {
+        o.topics = setup.mcap.clone().map(|path| {
             let c = Config::default();
             let model = c.arm_model().unwrap();
             hephaestus_ros2::RecordOptions::new(
