@@ -17,6 +17,9 @@ pub enum NameError {
     /// A domain past the last one.
     #[error("domain {0}: ROS domains are 0–{MAX_DOMAIN}")]
     Domain(u32),
+    /// An endpoint that is none of zenoh's TCP ones.
+    #[error("endpoint `{0}`: {1} (a zenoh router is tcp/HOST:PORT, e.g. tcp/192.168.1.20:7447)")]
+    Endpoint(String, &'static str),
 }
 
 /// `ns` as a namespace: `/`-separated tokens of letters, digits and `_`, none starting with a
@@ -50,6 +53,41 @@ pub fn domain(domain: u32) -> Result<u32, NameError> {
     } else {
         Ok(domain)
     }
+}
+
+/// `text` as a zenoh TCP endpoint: `tcp/HOST:PORT`, the port 1–65535, the host a name or an
+/// address (IPv6 in brackets).
+///
+/// ```
+/// use hephaestus_ros2::keys::endpoint;
+/// assert_eq!(endpoint("tcp/192.168.1.20:7447").unwrap(), "tcp/192.168.1.20:7447");
+/// assert!(endpoint("tcp/[::1]:7447").is_ok());
+/// for bad in ["192.168.1.20:7447", "tcp/host", "tcp/:7447", "tcp/h:0", "tcp/h:99999", "udp/h:1", "tcp/a b:1"] {
+///     assert!(endpoint(bad).is_err(), "{bad}");
+/// }
+/// ```
+pub fn endpoint(text: &str) -> Result<String, NameError> {
+    let bad = |why| NameError::Endpoint(text.to_owned(), why);
+    let rest = text
+        .strip_prefix("tcp/")
+        .ok_or_else(|| bad("it must start with tcp/"))?;
+    let (host, port) = rest.rsplit_once(':').ok_or_else(|| bad("it names no port"))?;
+    let port: u16 = port.parse().map_err(|_| bad("its port is not 1–65535"))?;
+    if port == 0 {
+        return Err(bad("its port is not 1–65535"));
+    }
+    let host_ok = if let Some(v6) = host.strip_prefix('[').and_then(|h| h.strip_suffix(']')) {
+        v6.parse::<std::net::Ipv6Addr>().is_ok()
+    } else {
+        !host.is_empty()
+            && host
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '.' || c == '-')
+    };
+    if !host_ok {
+        return Err(bad("its host is no name or address"));
+    }
+    Ok(text.to_owned())
 }
 
 /// The fully qualified topic: `/NS/topic` (`topic` given as `/joint_states` or `joint_states`).

@@ -49,7 +49,7 @@ pub const JOINT_TRAJECTORY: Topic = Topic {
 /// Where the session goes, and what it takes.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct LiveOptions {
-    /// The router: `tcp/HOST:PORT` (checked: [`endpoint`]).
+    /// The router: `tcp/HOST:PORT` (checked: [`keys::endpoint`]).
     pub endpoint: String,
     /// The ROS domain.
     pub domain: u32,
@@ -63,12 +63,9 @@ pub struct LiveOptions {
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum LiveError {
-    /// An endpoint that is none of zenoh's TCP ones.
-    #[error("endpoint `{0}`: {1} (a zenoh router is tcp/HOST:PORT, e.g. tcp/192.168.1.20:7447)")]
-    Endpoint(String, &'static str),
-    /// A domain ROS does not have.
-    #[error("ROS domain {0}: more than {max} (ROS_DOMAIN_ID is 0–{max})", max = keys::MAX_DOMAIN)]
-    Domain(u32),
+    /// An endpoint that is none of zenoh's TCP ones, or a domain ROS does not have.
+    #[error(transparent)]
+    Name(#[from] keys::NameError),
     /// zenoh refused (its configuration, a declaration).
     #[error("zenoh: {0}")]
     Zenoh(String),
@@ -76,41 +73,6 @@ pub enum LiveError {
 
 fn zenoh_error(e: impl std::fmt::Display) -> LiveError {
     LiveError::Zenoh(e.to_string())
-}
-
-/// `text` as a zenoh TCP endpoint: `tcp/HOST:PORT`, the port 1–65535, the host a name or an
-/// address (IPv6 in brackets).
-///
-/// ```
-/// use hephaestus_ros2::live::endpoint;
-/// assert_eq!(endpoint("tcp/192.168.1.20:7447").unwrap(), "tcp/192.168.1.20:7447");
-/// assert!(endpoint("tcp/[::1]:7447").is_ok());
-/// for bad in ["192.168.1.20:7447", "tcp/host", "tcp/:7447", "tcp/h:0", "tcp/h:99999", "udp/h:1", "tcp/a b:1"] {
-///     assert!(endpoint(bad).is_err(), "{bad}");
-/// }
-/// ```
-pub fn endpoint(text: &str) -> Result<String, LiveError> {
-    let bad = |why| LiveError::Endpoint(text.to_owned(), why);
-    let rest = text
-        .strip_prefix("tcp/")
-        .ok_or_else(|| bad("it must start with tcp/"))?;
-    let (host, port) = rest.rsplit_once(':').ok_or_else(|| bad("it names no port"))?;
-    let port: u16 = port.parse().map_err(|_| bad("its port is not 1–65535"))?;
-    if port == 0 {
-        return Err(bad("its port is not 1–65535"));
-    }
-    let host_ok = if let Some(v6) = host.strip_prefix('[').and_then(|h| h.strip_suffix(']')) {
-        v6.parse::<std::net::Ipv6Addr>().is_ok()
-    } else {
-        !host.is_empty()
-            && host
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '.' || c == '-')
-    };
-    if !host_ok {
-        return Err(bad("its host is no name or address"));
-    }
-    Ok(text.to_owned())
 }
 
 /// What the commands from ROS act on.
@@ -174,8 +136,8 @@ impl Session {
     /// `commands`. An absent router is no error: it is said once, samples are dropped until it
     /// answers, and the session connects when it does.
     pub fn open(options: &LiveOptions, commands: Commands) -> Result<Session, LiveError> {
-        endpoint(&options.endpoint)?;
-        keys::domain(options.domain).map_err(|_| LiveError::Domain(options.domain))?;
+        keys::endpoint(&options.endpoint)?;
+        keys::domain(options.domain)?;
         let (samples, queued) = std::sync::mpsc::sync_channel(QUEUE);
         let closing = Arc::new(AtomicBool::new(false));
         let node = Arc::new(std::sync::Mutex::new(None));
