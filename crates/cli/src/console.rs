@@ -52,6 +52,29 @@ pub struct ConsoleArgs {
     ros: crate::ros2::RosArgs,
 }
 
+/// The console live on ROS 2 when --ros2 asks: a stop from ROS is the page's STOP, trajectories
+/// (with --ros2-commands) go to the console, and what the session says is said on the page,
+/// on `/hephaestus/state` and on stderr.
+fn connect(console: &mut Console, a: &ConsoleArgs) -> Result<crate::ros2::Connection, Failure> {
+    if a.ros.ros2.is_none() {
+        return Ok(None);
+    }
+    let trajectories = match a.ros.ros2_commands {
+        true => Some(console.take_trajectories().map_err(console_failure)?),
+        false => None,
+    };
+    let narrator = console.narrator();
+    let hooks = crate::ros2::Hooks {
+        stop: console.stop_flag(),
+        trajectories,
+        say: std::sync::Arc::new(move |line: String| {
+            note(&line);
+            narrator(line);
+        }),
+    };
+    crate::ros2::connect(&a.ros, &console.live(), hooks)
+}
+
 fn console_failure(e: ConsoleError) -> Failure {
     match e {
         ConsoleError::Bench(e) => bench_failure(e, None),
@@ -60,6 +83,7 @@ fn console_failure(e: ConsoleError) -> Failure {
 }
 
 pub fn console(config: &Config, config_path: Option<&Path>, a: &ConsoleArgs) -> CommandResult {
+    crate::ros2::check(&a.ros)?;
     let stop = hephaestus_bench::stop_on_signals();
     let calibration = match (&a.camera, &a.extrinsics) {
         (Some(c), Some(e)) => Some(Calibration::load(c, e).map_err(|e| bench_failure(e, None))?),
@@ -83,7 +107,7 @@ pub fn console(config: &Config, config_path: Option<&Path>, a: &ConsoleArgs) -> 
         o.calibration = calibration;
         o.topics = mcap;
     };
-    let (console, simulated) = match &a.link {
+    let (mut console, simulated) = match &a.link {
         Some(link) => {
             let mut options = ConsoleOptions::new(config.clone(), link.clone());
             set(&mut options);
@@ -103,7 +127,12 @@ pub fn console(config: &Config, config_path: Option<&Path>, a: &ConsoleArgs) -> 
         "the bench console: {}  (Ctrl-C stops the arm and ends it)",
         console.url()
     ));
+    let _ros = connect(&mut console, a)?;
     if let Some(workstation) = simulated {
+        note(&format!(
+            "the simulated workstation: its camera and its truth at http://{} (GET /frame.jpg, /truth)",
+            workstation.http_addr()
+        ));
         note("the simulated workstation: its person calibrates the camera…");
         // A client cannot end the console: a calibration that fails (the board knocked over)
         // is said, and the console serves on, to be calibrated from its page.

@@ -1,13 +1,19 @@
-//! `--mcap FILE` and `--ros-namespace NS`: the run recorded as MCAP with the `ros2` profile
-//! (`hephaestus-ros2`), which Foxglove, `ros2 bag info -s mcap` and rosbags open.
+//! The ROS 2 options a run takes: `--mcap FILE` (the run recorded as MCAP with the `ros2`
+//! profile, which Foxglove, `ros2 bag info -s mcap` and rosbags open), `--ros2 ENDPOINT` (the
+//! bench live on a ROS 2 host's zenoh router, in rmw_zenoh's format; the `ros2` feature),
+//! `--ros-domain`, `--ros-namespace` and `--ros2-commands`. Both go through one
+//! [`Recorder`], which makes each message once.
 
 use std::path::PathBuf;
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
 
 use clap::Args;
 use hephaestus_camera::{BoardPose, Camera};
 use hephaestus_config::Config;
 use hephaestus_kinematics::ArmModel;
-use hephaestus_ros2::{RecordOptions, Recorder};
+use hephaestus_ros2::msgs::JointTrajectory;
+use hephaestus_ros2::{Live, RecordOptions, Recorder};
 use serde_json::{Value, json};
 
 use crate::output::Failure;
@@ -18,9 +24,21 @@ pub struct RosArgs {
     /// Record the run as MCAP (ROS 2 topics, CDR): Foxglove, `ros2 bag` and rosbags open it.
     #[arg(long, value_name = "FILE.mcap")]
     pub mcap: Option<PathBuf>,
+    /// Publish live to a ROS 2 host's zenoh router (`rmw_zenohd`), e.g. tcp/192.168.1.20:7447;
+    /// needs the `ros2` feature.
+    #[arg(long, value_name = "ENDPOINT", value_parser = ros_endpoint)]
+    pub ros2: Option<String>,
+    /// The ROS domain of --ros2 (0–232).
+    #[arg(long, value_name = "N", env = "ROS_DOMAIN_ID", default_value_t = 0,
+          value_parser = clap::value_parser!(u32).range(0..=i64::from(hephaestus_ros2::keys::MAX_DOMAIN)))]
+    pub ros_domain: u32,
     /// Put every topic under this ROS namespace (`/lab/bench3`).
     #[arg(long, value_name = "NS", value_parser = ros_namespace)]
     pub ros_namespace: Option<String>,
+    /// With --ros2, follow `hephaestus/joint_trajectory` commands (checked as every move;
+    /// `hephaestus/stop` is always honoured).
+    #[arg(long, requires = "ros2")]
+    pub ros2_commands: bool,
 }
 
 /// A namespace as ROS names it, without its outer slashes.
@@ -28,17 +46,24 @@ fn ros_namespace(text: &str) -> Result<String, String> {
     hephaestus_ros2::keys::namespace(text).map_err(|e| e.to_string())
 }
 
-/// The recording the options ask for, if any, at the wall clock and with no calibration yet.
+fn ros_endpoint(text: &str) -> Result<String, String> {
+    hephaestus_ros2::keys::endpoint(text).map_err(|e| e.to_string())
+}
+
+/// The topics the options ask for, if any (a recording, a live session or both), at the wall
+/// clock and with no calibration yet.
 pub fn options(a: &RosArgs, config: &Config, model: &ArmModel) -> Option<RecordOptions> {
-    let path = a.mcap.as_ref()?;
+    if a.mcap.is_none() && a.ros2.is_none() {
+        return None;
+    }
     let w = &config.workspace;
-    let mut options = RecordOptions::new(Some(path.clone()), model, w.board_to_robot, w.ball_radius_mm);
+    let mut options = RecordOptions::new(a.mcap.clone(), model, w.board_to_robot, w.ball_radius_mm);
     options.namespace = a.ros_namespace.clone().unwrap_or_default();
     Some(options)
 }
 
-/// Start the recording the options ask for, if any: `calibration` when known now; the log
-/// times from `epoch_ns` (none: the wall clock).
+/// Start the topics the options ask for, if any: `calibration` when known now; the log times
+/// from `epoch_ns` (none: the wall clock).
 pub fn start(
     a: &RosArgs,
     config: &Config,
@@ -68,4 +93,76 @@ pub fn finish(
     let done = recording.finish().map_err(|e| Failure::Output(e.to_string()))?;
     crate::output::note(&done.to_string());
     Ok(Some(json!(done)))
+}
+
+/// What commands from ROS act on.
+#[cfg_attr(not(feature = "ros2"), allow(dead_code))]
+pub struct Hooks {
+    /// The run's stop flag (set: the arm holds at its next control tick).
+    pub stop: Arc<AtomicBool>,
+    /// Where trajectory commands go (with --ros2-commands).
+    pub trajectories: Option<std::sync::mpsc::SyncSender<JointTrajectory>>,
+    /// How the session says things (a router gone, a command refused).
+    pub say: Arc<dyn Fn(String) + Send + Sync>,
+}
+
+/// The live session, while it lives (dropped: its tokens leave the ROS graph).
+pub type Connection = Option<Box<dyn Send>>;
+
+/// Refuse --ros2 before any work when this build cannot take it.
+pub fn check(a: &RosArgs) -> Result<(), Failure> {
+    if a.ros2.is_some() && !cfg!(feature = "ros2") {
+        return Err(without_feature());
+    }
+    Ok(())
+}
+
+fn without_feature() -> Failure {
+    Failure::BadInput(
+        "--ros2: this hephaestus was built without live ROS 2; build it with the `ros2` feature \
+         (cargo install --path crates/cli --features ros2). --mcap needs no feature."
+            .into(),
+    )
+}
+
+/// Connect the run to ROS 2 when --ros2 asks (an absent router is said, not an error): its
+/// topics from `live` go out through the session from now on.
+pub fn connect(a: &RosArgs, live: &Live, hooks: Hooks) -> Result<Connection, Failure> {
+    let Some(endpoint) = &a.ros2 else {
+        return Ok(None);
+    };
+    open(a, endpoint, live, hooks)
+}
+
+#[cfg(feature = "ros2")]
+fn open(a: &RosArgs, endpoint: &str, live: &Live, hooks: Hooks) -> Result<Connection, Failure> {
+    use hephaestus_ros2::live::{Commands, LiveOptions, Session};
+    let options = LiveOptions {
+        endpoint: endpoint.to_owned(),
+        domain: a.ros_domain,
+        namespace: a.ros_namespace.clone().unwrap_or_default(),
+        commands: a.ros2_commands,
+    };
+    let commands = Commands {
+        stop: hooks.stop,
+        trajectories: hooks.trajectories,
+        say: hooks.say,
+    };
+    let session = Session::open(&options, commands).map_err(Failure::bad_input)?;
+    live.add_outlet(session.outlet());
+    let topics = if options.namespace.is_empty() {
+        "/".to_owned()
+    } else {
+        format!("/{}/", options.namespace)
+    };
+    crate::output::note(&format!(
+        "ROS 2: the bench's topics under {topics} in domain {} through the zenoh router at {endpoint}",
+        options.domain
+    ));
+    Ok(Some(Box::new(session)))
+}
+
+#[cfg(not(feature = "ros2"))]
+fn open(_: &RosArgs, _: &str, _: &Live, _: Hooks) -> Result<Connection, Failure> {
+    Err(without_feature())
 }

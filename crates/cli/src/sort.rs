@@ -205,6 +205,7 @@ impl Observer for LiveProgress {
 }
 
 pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> CommandResult {
+    crate::ros2::check(&a.ros)?;
     check_sort_outputs(a, config_path)?;
     if let (Some(link), Some(frames), Some(camera), Some(extrinsics)) = (
         &a.link,
@@ -249,14 +250,17 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Comman
         FrameKind::FullHd => FrameSize::FullHd,
     };
     let shared = renderer(size);
-    let setup = setup(config, a.realtime)?;
+    // Live on ROS 2, the simulated sort runs in real time, on the wall clock.
+    let live = a.ros.ros2.is_some();
+    let setup = setup(config, a.realtime || live)?;
     let model = setup.model.clone();
     let bins = spec.bins.clone();
     let mut recording = record::start(a.record.as_deref(), a.serve, config, &model, bins.clone())?;
     // The simulated run's clock: virtual time from a fixed epoch (the calibration comes late,
     // from the rendered photos the sort calibrates with).
-    let epoch = hephaestus_ros2::recorder::SIMULATED_EPOCH_NS;
-    let mut mcap = crate::ros2::start(&a.ros, config, &model, None, Some(epoch))?;
+    let epoch = (!live).then_some(hephaestus_ros2::recorder::SIMULATED_EPOCH_NS);
+    let mut mcap = crate::ros2::start(&a.ros, config, &model, None, epoch)?;
+    let _ros = connect_sort(a, &mcap, setup.stop.clone())?;
     let mut plots = SortPlots::default();
     let r = simulate(
         &spec,
@@ -290,6 +294,34 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Comman
     }
 }
 
+/// The sort live on ROS 2 when --ros2 asks: a stop from ROS is the run's stop (as Ctrl-C); what
+/// the session says goes to stderr and `/hephaestus/state`.
+fn connect_sort(
+    a: &SortArgs,
+    topics: &Option<hephaestus_ros2::Recorder>,
+    stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
+) -> Result<crate::ros2::Connection, Failure> {
+    if a.ros.ros2_commands {
+        return Err(Failure::BadInput(
+            "--ros2-commands: a sort takes no commands but hephaestus/stop; the console follows trajectories"
+                .into(),
+        ));
+    }
+    let live = topics
+        .as_ref()
+        .map_or_else(hephaestus_ros2::Live::none, hephaestus_ros2::Recorder::live);
+    let said = live.clone();
+    let hooks = crate::ros2::Hooks {
+        stop: stop.unwrap_or_else(hephaestus_bench::stop_on_signals),
+        trajectories: None,
+        say: std::sync::Arc::new(move |line: String| {
+            note(&line);
+            said.state(json!({ "said": line }));
+        }),
+    };
+    crate::ros2::connect(&a.ros, &live, hooks)
+}
+
 /// The real arm: the bench's sort (the same driver as the simulation's), on the wall clock.
 fn sort_real(
     config: &Config,
@@ -308,6 +340,8 @@ fn sort_real(
     let mut recording = record::start(a.record.as_deref(), a.serve, config, &model, bins.clone())?;
     // A bench's run is logged at the wall clock.
     let mut mcap = crate::ros2::start(&a.ros, config, &model, Some((camera, pose)), None)?;
+    let stop = hephaestus_bench::stop_on_signals();
+    let _ros = connect_sort(a, &mcap, Some(stop.clone()))?;
     let wall = Instant::now();
     let mut plots = SortPlots::default();
     // From the first move on, Ctrl-C stops the arm where it is; the report so far still comes.
@@ -316,7 +350,7 @@ fn sort_real(
         link,
         frames,
         calibration,
-        Some(hephaestus_bench::stop_on_signals()),
+        Some(stop),
         &mut (&mut plots, (&mut recording, (LiveProgress, &mut mcap))),
     )
     .map_err(fail)?;

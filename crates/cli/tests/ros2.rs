@@ -170,6 +170,14 @@ fn bad_namespaces_and_recording_paths_are_refused_before_the_sort() {
             "--ros-namespace",
         ),
         (vec!["sort", "--mcap", s(&dir)], "is a directory"),
+        (vec!["sort", "--ros2", "192.168.1.20:7447"], "--ros2"),
+        (vec!["sort", "--ros2", "tcp/host:0"], "--ros2"),
+        (vec!["console", "--ros2", "tcp/a b:7447"], "--ros2"),
+        (
+            vec!["sort", "--ros2", "tcp/127.0.0.1:7447", "--ros-domain", "233"],
+            "--ros-domain",
+        ),
+        (vec!["sort", "--ros2-commands"], "--ros2"),
         (
             vec!["--config", s(&config), "sort", "--mcap", s(&config)],
             "over the input",
@@ -186,6 +194,26 @@ fn bad_namespaces_and_recording_paths_are_refused_before_the_sort() {
         assert!(said.contains(says), "{args:?}: {said}");
     }
     assert!(!dir.join("x.mcap").exists());
+    // A domain from the environment is checked as the flag is.
+    let out = common::run_env(
+        &["sort", "--ros2", "tcp/127.0.0.1:7447"],
+        &[("ROS_DOMAIN_ID", "999")],
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--ros-domain"));
+}
+
+/// Built without the `ros2` feature, a well-formed --ros2 is refused before any work, saying
+/// how to build it.
+#[cfg(not(feature = "ros2"))]
+#[test]
+fn ros2_without_its_feature_says_how_to_get_it() {
+    for cmd in ["sort", "console"] {
+        let out = run(&[cmd, "--ros2", "tcp/127.0.0.1:7447"]);
+        assert_eq!(out.status.code(), Some(2), "{cmd}");
+        let said = String::from_utf8_lossy(&out.stderr);
+        assert!(said.contains("--features ros2"), "{cmd}: {said}");
+    }
 }
 
 #[cfg(unix)]

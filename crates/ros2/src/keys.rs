@@ -216,12 +216,17 @@ pub enum Kind {
 
 impl Node {
     fn prefix(&self, entity: u64, kind: &str) -> String {
+        // The namespace as ROS writes it (`/lab/bench3`, mangled `%lab%bench3`); none is `%`.
+        let namespace = match self.namespace.as_str() {
+            "" => String::new(),
+            ns => format!("/{ns}"),
+        };
         format!(
             "@ros2_lv/{}/{}/{}/{entity}/{kind}/%/{}/{}",
             self.domain,
             self.zid,
             self.id,
-            mangle(&self.namespace),
+            mangle(&namespace),
             self.name
         )
     }
@@ -329,7 +334,7 @@ mod tests {
             Qos::reliable(10),
         );
         assert!(
-            t.contains("/MS/%/lab%bench3/talker/%lab%bench3%hephaestus%stop/std_msgs::msg::dds_::Empty_/"),
+            t.contains("/MS/%/%lab%bench3/talker/%lab%bench3%hephaestus%stop/std_msgs::msg::dds_::Empty_/"),
             "{t}"
         );
         assert_eq!(t.split('/').count(), 13, "{t}");

@@ -155,18 +155,18 @@ fn samples_go_out_on_their_exact_keys_with_their_attachments_and_the_graph_sees_
     }
     let zid = &b.live.node().expect("connected").zid;
     assert!(
-        tokens.contains(&format!("@ros2_lv/7/{zid}/0/0/NN/%/lab%bench3/hephaestus")),
+        tokens.contains(&format!("@ros2_lv/7/{zid}/0/0/NN/%/%lab%bench3/hephaestus")),
         "{tokens:?}"
     );
     assert!(
         tokens.iter().any(|t| t.contains(
-            "/MP/%/lab%bench3/hephaestus/%lab%bench3%joint_states/sensor_msgs::msg::dds_::JointState_/RIHS01_"
+            "/MP/%/%lab%bench3/hephaestus/%lab%bench3%joint_states/sensor_msgs::msg::dds_::JointState_/RIHS01_"
         )),
         "{tokens:?}"
     );
     assert!(
         tokens.iter().any(|t| t.contains(
-            "/MS/%/lab%bench3/hephaestus/%lab%bench3%hephaestus%stop/std_msgs::msg::dds_::Empty_/"
+            "/MS/%/%lab%bench3/hephaestus/%lab%bench3%hephaestus%stop/std_msgs::msg::dds_::Empty_/"
         )),
         "{tokens:?}"
     );

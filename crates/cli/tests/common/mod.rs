@@ -9,12 +9,25 @@ use serde_json::Value;
 
 /// The binary under test.
 pub fn bin() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_hephaestus"))
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_hephaestus"));
+    // A ROS host's environment does not reach into the tests.
+    cmd.env_remove("ROS_DOMAIN_ID");
+    cmd
 }
 
 /// Run the binary with `args` to its end.
 pub fn run(args: &[&str]) -> Output {
     bin().args(args).output().expect("the binary runs")
+}
+
+/// Run with `env` set.
+pub fn run_env(args: &[&str], env: &[(&str, &str)]) -> Output {
+    let mut cmd = bin();
+    cmd.args(args);
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    cmd.output().expect("the binary runs")
 }
 
 /// Run, demand success, and parse stdout as one JSON document.
