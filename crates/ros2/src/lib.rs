@@ -14,6 +14,8 @@
 //! Everything a sample carries is made once here, for every sink.
 
 pub mod cdr;
+#[cfg(feature = "foxglove")]
+pub mod foxglove;
 pub mod keys;
 #[cfg(feature = "zenoh")]
 pub mod live;
