@@ -56,8 +56,8 @@ pub struct ConsoleArgs {
 /// (with --ros2-commands) go to the console, and what the session says is said on the page,
 /// on `/hephaestus/state` and on stderr.
 fn connect(console: &mut Console, a: &ConsoleArgs) -> Result<crate::ros2::Connection, Failure> {
-    if a.ros.ros2.is_none() {
-        return Ok(None);
+    if a.ros.ros2.is_none() && a.ros.foxglove.is_none() {
+        return Ok(Vec::new());
     }
     let trajectories = match a.ros.ros2_commands {
         true => Some(console.take_trajectories().map_err(console_failure)?),
@@ -72,7 +72,9 @@ fn connect(console: &mut Console, a: &ConsoleArgs) -> Result<crate::ros2::Connec
             narrator(line);
         }),
     };
-    crate::ros2::connect(&a.ros, &console.live(), hooks)
+    // Foxglove beyond loopback takes the console's own token (given, or made up and printed).
+    let token = console.token();
+    crate::ros2::connect(&a.ros, &console.live(), hooks, token.as_deref())
 }
 
 fn console_failure(e: ConsoleError) -> Failure {

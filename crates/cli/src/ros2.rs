@@ -1,7 +1,8 @@
 //! The ROS 2 options a run takes: `--mcap FILE` (the run recorded as MCAP with the `ros2`
 //! profile, which Foxglove, `ros2 bag info -s mcap` and rosbags open), `--ros2 ENDPOINT` (the
 //! bench live on a ROS 2 host's zenoh router, in rmw_zenoh's format; the `ros2` feature),
-//! `--ros-domain`, `--ros-namespace` and `--ros2-commands`. Both go through one
+//! `--ros-domain`, `--ros-namespace` and `--ros2-commands`, and `--foxglove [ADDR]` (the same
+//! channels served to the Foxglove app; the `foxglove` feature). All go through one
 //! [`Recorder`], which makes each message once.
 
 use std::path::PathBuf;
@@ -39,6 +40,10 @@ pub struct RosArgs {
     /// `hephaestus/stop` is always honoured).
     #[arg(long, requires = "ros2")]
     pub ros2_commands: bool,
+    /// Serve the run live to the Foxglove app ("Open connection", ws://ADDR) at ADDR
+    /// (127.0.0.1:8765 when none is given); needs the `foxglove` feature.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = "127.0.0.1:8765")]
+    pub foxglove: Option<String>,
 }
 
 /// A namespace as ROS names it, without its outer slashes.
@@ -53,7 +58,7 @@ fn ros_endpoint(text: &str) -> Result<String, String> {
 /// The topics the options ask for, if any (a recording, a live session or both), at the wall
 /// clock and with no calibration yet.
 pub fn options(a: &RosArgs, config: &Config, model: &ArmModel) -> Option<RecordOptions> {
-    if a.mcap.is_none() && a.ros2.is_none() {
+    if a.mcap.is_none() && a.ros2.is_none() && a.foxglove.is_none() {
         return None;
     }
     let w = &config.workspace;
@@ -106,36 +111,44 @@ pub struct Hooks {
     pub say: Arc<dyn Fn(String) + Send + Sync>,
 }
 
-/// The live session, while it lives (dropped: its tokens leave the ROS graph).
-pub type Connection = Option<Box<dyn Send>>;
+/// The live session and the Foxglove server, while they live (dropped: the bench's tokens
+/// leave the ROS graph, the Foxglove clients are closed).
+pub type Connection = Vec<Box<dyn Send>>;
 
-/// Refuse --ros2 before any work when this build cannot take it.
+/// Refuse --ros2 or --foxglove before any work when this build cannot take them.
 pub fn check(a: &RosArgs) -> Result<(), Failure> {
     if a.ros2.is_some() && !cfg!(feature = "ros2") {
-        return Err(without_feature());
+        return Err(without_feature("--ros2", "ros2"));
+    }
+    if a.foxglove.is_some() && !cfg!(feature = "foxglove") {
+        return Err(without_feature("--foxglove", "foxglove"));
     }
     Ok(())
 }
 
-fn without_feature() -> Failure {
-    Failure::BadInput(
-        "--ros2: this hephaestus was built without live ROS 2; build it with the `ros2` feature \
-         (cargo install --path crates/cli --features ros2). --mcap needs no feature."
-            .into(),
-    )
+fn without_feature(flag: &str, feature: &str) -> Failure {
+    Failure::BadInput(format!(
+        "{flag}: this hephaestus was built without it; build it with the `{feature}` feature \
+         (cargo install --path crates/cli --features {feature}). --mcap needs no feature."
+    ))
 }
 
-/// Connect the run to ROS 2 when --ros2 asks (an absent router is said, not an error): its
-/// topics from `live` go out through the session from now on.
-pub fn connect(a: &RosArgs, live: &Live, hooks: Hooks) -> Result<Connection, Failure> {
-    let Some(endpoint) = &a.ros2 else {
-        return Ok(None);
-    };
-    open(a, endpoint, live, hooks)
+/// Connect the run to ROS 2 when --ros2 asks (an absent router is said, not an error) and
+/// serve it to Foxglove when --foxglove asks (beyond loopback with `token`): its topics from
+/// `live` go out through them from now on.
+pub fn connect(a: &RosArgs, live: &Live, hooks: Hooks, token: Option<&str>) -> Result<Connection, Failure> {
+    let mut connection = Connection::new();
+    if let Some(endpoint) = &a.ros2 {
+        connection.push(open(a, endpoint, live, hooks)?);
+    }
+    if let Some(addr) = &a.foxglove {
+        connection.push(serve_foxglove(addr, live, token)?);
+    }
+    Ok(connection)
 }
 
 #[cfg(feature = "ros2")]
-fn open(a: &RosArgs, endpoint: &str, live: &Live, hooks: Hooks) -> Result<Connection, Failure> {
+fn open(a: &RosArgs, endpoint: &str, live: &Live, hooks: Hooks) -> Result<Box<dyn Send>, Failure> {
     use hephaestus_ros2::live::{Commands, LiveOptions, Session};
     let options = LiveOptions {
         endpoint: endpoint.to_owned(),
@@ -159,10 +172,26 @@ fn open(a: &RosArgs, endpoint: &str, live: &Live, hooks: Hooks) -> Result<Connec
         "ROS 2: the bench's topics under {topics} in domain {} through the zenoh router at {endpoint}",
         options.domain
     ));
-    Ok(Some(Box::new(session)))
+    Ok(Box::new(session))
 }
 
 #[cfg(not(feature = "ros2"))]
-fn open(_: &RosArgs, _: &str, _: &Live, _: Hooks) -> Result<Connection, Failure> {
-    Err(without_feature())
+fn open(_: &RosArgs, _: &str, _: &Live, _: Hooks) -> Result<Box<dyn Send>, Failure> {
+    Err(without_feature("--ros2", "ros2"))
+}
+
+#[cfg(feature = "foxglove")]
+fn serve_foxglove(addr: &str, live: &Live, token: Option<&str>) -> Result<Box<dyn Send>, Failure> {
+    let server = hephaestus_ros2::foxglove::FoxgloveServer::start(addr, token).map_err(Failure::bad_input)?;
+    live.add_outlet(server.outlet());
+    crate::output::note(&format!(
+        "Foxglove: Open connection → Foxglove WebSocket → {}",
+        server.url()
+    ));
+    Ok(Box::new(server))
+}
+
+#[cfg(not(feature = "foxglove"))]
+fn serve_foxglove(_: &str, _: &Live, _: Option<&str>) -> Result<Box<dyn Send>, Failure> {
+    Err(without_feature("--foxglove", "foxglove"))
 }

@@ -250,8 +250,8 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Comman
         FrameKind::FullHd => FrameSize::FullHd,
     };
     let shared = renderer(size);
-    // Live on ROS 2, the simulated sort runs in real time, on the wall clock.
-    let live = a.ros.ros2.is_some();
+    // Live on ROS 2 or Foxglove, the simulated sort runs in real time, on the wall clock.
+    let live = a.ros.ros2.is_some() || a.ros.foxglove.is_some();
     let setup = setup(config, a.realtime || live)?;
     let model = setup.model.clone();
     let bins = spec.bins.clone();
@@ -294,8 +294,8 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Comman
     }
 }
 
-/// The sort live on ROS 2 when --ros2 asks: a stop from ROS is the run's stop (as Ctrl-C); what
-/// the session says goes to stderr and `/hephaestus/state`.
+/// The sort live on ROS 2 and Foxglove when --ros2 and --foxglove ask: a stop from ROS is the
+/// run's stop (as Ctrl-C); what the session says goes to stderr and `/hephaestus/state`.
 fn connect_sort(
     a: &SortArgs,
     topics: &Option<hephaestus_ros2::Recorder>,
@@ -319,7 +319,8 @@ fn connect_sort(
             said.state(json!({ "said": line }));
         }),
     };
-    crate::ros2::connect(&a.ros, &live, hooks)
+    // A sort has no door of its own to take a token from: beyond loopback, serve the console.
+    crate::ros2::connect(&a.ros, &live, hooks, None)
 }
 
 /// The real arm: the bench's sort (the same driver as the simulation's), on the wall clock.

@@ -203,16 +203,24 @@ fn bad_namespaces_and_recording_paths_are_refused_before_the_sort() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("--ros-domain"));
 }
 
-/// Built without the `ros2` feature, a well-formed --ros2 is refused before any work, saying
-/// how to build it.
-#[cfg(not(feature = "ros2"))]
+/// Built without the `ros2` and `foxglove` features, a well-formed --ros2 or --foxglove is
+/// refused before any work, saying how to build it.
 #[test]
-fn ros2_without_its_feature_says_how_to_get_it() {
-    for cmd in ["sort", "console"] {
-        let out = run(&[cmd, "--ros2", "tcp/127.0.0.1:7447"]);
-        assert_eq!(out.status.code(), Some(2), "{cmd}");
-        let said = String::from_utf8_lossy(&out.stderr);
-        assert!(said.contains("--features ros2"), "{cmd}: {said}");
+fn live_flags_without_their_features_say_how_to_get_them() {
+    let mut flags: Vec<(&[&str], &str)> = Vec::new();
+    if !cfg!(feature = "ros2") {
+        flags.push((&["--ros2", "tcp/127.0.0.1:7447"], "--features ros2"));
+    }
+    if !cfg!(feature = "foxglove") {
+        flags.push((&["--foxglove"], "--features foxglove"));
+    }
+    for (flag, says) in flags {
+        for cmd in ["sort", "console"] {
+            let out = run(&[&[cmd][..], flag].concat());
+            assert_eq!(out.status.code(), Some(2), "{cmd} {flag:?}");
+            let said = String::from_utf8_lossy(&out.stderr);
+            assert!(said.contains(says), "{cmd}: {said}");
+        }
     }
 }
 

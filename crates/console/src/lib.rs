@@ -338,6 +338,12 @@ impl Console {
         }
     }
 
+    /// The token every request must carry, when there is one (given, or made up beyond
+    /// loopback): other doors of the same bench (a Foxglove server) take it too.
+    pub fn token(&self) -> Option<String> {
+        self.shared.gate.get().and_then(|g| g.token.clone())
+    }
+
     /// The state now.
     pub fn state(&self) -> Option<State> {
         self.shared.published.now()

@@ -8,6 +8,8 @@ increasing by one from 1 per publisher, a wall-clock time, a 16-byte GID); every
 with rosbags (Jazzy and Kilted); the node's and entities' liveliness tokens are there; a
 JointTrajectory moves the arm (checked in the emulated world's truth) only with
 `--ros2-commands`, and an Empty on `hephaestus/stop` holds a long move short of its target;
+the same console's `--foxglove` server, to a WebSocket client speaking the Foxglove protocol,
+advertises every topic with its `ros2msg` schema and sends CDR that rosbags decodes;
 a simulated sort whose router goes away mid-sort says so once and sorts every ball.
 
     python crates/ros2/interop/check_live.py target/release/hephaestus
@@ -34,6 +36,7 @@ from collections import defaultdict
 import numpy as np
 import zenoh
 from rosbags.typesys import Stores, get_typestore
+from websockets.sync.client import connect as ws_connect
 
 DOMAIN = 5
 NAMESPACE = "ci/live"
@@ -90,11 +93,13 @@ def zenoh_session(mode: str, endpoint: str) -> zenoh.Session:
 class Console:
     """`hephaestus console` on the simulated workstation, its stderr read as it comes."""
 
-    def __init__(self, exe: str, endpoint: str, commands: bool) -> None:
+    def __init__(self, exe: str, endpoint: str, commands: bool, foxglove: str | None = None) -> None:
         args = [exe, "console", "--listen", "127.0.0.1:0", "--balls", "1", "--seed", "3",
                 "--ros2", endpoint, "--ros-domain", str(DOMAIN), "--ros-namespace", f"/{NAMESPACE}"]
         if commands:
             args.append("--ros2-commands")
+        if foxglove:
+            args += ["--foxglove", foxglove]
         self.proc = subprocess.Popen(args, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                                      stderr=subprocess.PIPE, text=True)
         self.lines: list[str] = []
@@ -168,6 +173,73 @@ class Ros:
         self.session.put(data_key(topic, typename), cdr, attachment=attachment)
 
 
+class Foxglove:
+    """The Foxglove app's side: every channel subscribed as it is advertised, every message kept."""
+
+    def __init__(self, url: str) -> None:
+        self.url = url
+        self.channels: dict[int, dict] = {}
+        self.messages: dict[str, list[tuple[int, bytes]]] = defaultdict(list)
+        self.lock = threading.Lock()
+        self.closing = False
+        self.error: str | None = None
+        self.thread = threading.Thread(target=self._run, daemon=True)
+        self.thread.start()
+
+    def _run(self) -> None:
+        try:
+            with ws_connect(self.url, subprotocols=["foxglove.sdk.v1"], open_timeout=10, max_size=None) as ws:
+                self._read(ws)
+        except Exception as e:  # the check reports it, whatever it was
+            self.error = f"{type(e).__name__}: {e}"
+
+    def _read(self, ws) -> None:
+        subscribed: dict[int, int] = {}
+        while not self.closing:
+            try:
+                m = ws.recv(timeout=0.2)
+            except TimeoutError:
+                continue
+            if isinstance(m, str):
+                doc = json.loads(m)
+                if doc.get("op") == "advertise":
+                    subs = []
+                    for c in doc["channels"]:
+                        with self.lock:
+                            self.channels[c["id"]] = c
+                        subscribed[len(subscribed) + 1] = c["id"]
+                        subs.append({"id": len(subscribed), "channelId": c["id"]})
+                    ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
+            elif m[0] == 1:
+                sub, ts = struct.unpack("<IQ", m[1:13])
+                with self.lock:
+                    topic = self.channels[subscribed[sub]]["topic"]
+                    self.messages[topic].append((ts, bytes(m[13:])))
+
+    def check(self) -> None:
+        self.closing = True
+        self.thread.join(timeout=5)
+        if self.error:
+            fail(f"the Foxglove client: {self.error}")
+        with self.lock:
+            by_topic = {c["topic"]: c for c in self.channels.values()}
+            for topic, typename in TOPICS.items():
+                name = f"/{NAMESPACE}/{topic}"
+                c = by_topic.get(name)
+                if c is None:
+                    fail(f"Foxglove: {name} not advertised among {sorted(by_topic)}")
+                if (c["encoding"], c["schemaName"], c["schemaEncoding"]) != ("cdr", typename, "ros2msg"):
+                    fail(f"Foxglove: {name} advertised as {c}")
+                got = self.messages.get(name, [])
+                if not got:
+                    fail(f"Foxglove: nothing on {name}")
+                for ts, payload in got:
+                    JAZZY.deserialize_cdr(payload, typename)
+                    if abs(ts - time.time_ns()) > 600e9:
+                        fail(f"Foxglove: {name}: a log time {ts} that is not the wall clock")
+                print(f"  Foxglove {name}: {len(got)} messages decode as {typename}")
+
+
 def trajectory(base_deg: float, seconds: float) -> object:
     m = JAZZY.types
     dur = m["builtin_interfaces/msg/Duration"]
@@ -233,8 +305,11 @@ def check_tokens(ros: Ros, commands: bool) -> None:
 
 
 def with_commands(exe: str, endpoint: str, ros: Ros) -> None:
-    console = Console(exe, endpoint, commands=True)
+    foxglove_addr = f"127.0.0.1:{free_port()}"
+    console = Console(exe, endpoint, commands=True, foxglove=foxglove_addr)
     try:
+        until("the Foxglove server", lambda: console.said(f"ws://{foxglove_addr}"), 30)
+        foxglove = Foxglove(f"ws://{foxglove_addr}")
         until("the calibration", lambda: console.said("the camera is calibrated") or console.said("calibrated from"), 180)
         until("a camera_info", lambda: ros.seen("camera/camera_info"), 30)
         # A sort of the one ball, for its balls and transitions; control renewed as a script must.
@@ -274,6 +349,7 @@ def with_commands(exe: str, endpoint: str, ros: Ros) -> None:
         if not any("joint_trajectory from ROS" in s for s in state_said):
             fail("the trajectory was not said on hephaestus/state")
         check_samples(ros)
+        foxglove.check()
     finally:
         console.end()
 

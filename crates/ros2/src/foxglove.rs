@@ -1,7 +1,8 @@
 //! The bench's channels served live to the Foxglove app over the Foxglove WebSocket protocol
 //! (the Foxglove SDK's server): the same topics as the recording and the zenoh session, CDR
 //! with their `ros2msg` schemas, so the app's "Open connection" shows the arm, the camera and
-//! the balls as they happen.
+//! the balls as they happen. A latched topic's last message (the URDF) is sent to each client
+//! as it subscribes, so the 3-D panel has the arm whenever the app connects.
 //!
 //! On loopback the SDK's server is bound where asked. Anywhere else the console's token rule
 //! holds: the SDK's server listens on loopback only, and a gate in front of it lets through
@@ -12,10 +13,11 @@
 use std::collections::HashMap;
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpListener, TcpStream};
-use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
+use ::foxglove::websocket::{ChannelView, Client, ServerListener};
 use ::foxglove::{Context, PartialMetadata, RawChannel, Schema, WebSocketServer};
 use subtle::ConstantTimeEq;
 
@@ -49,9 +51,26 @@ pub enum FoxgloveError {
     },
 }
 
+/// Each latched topic's channel and last message (its CDR, its log time), by topic.
+type Latched = Arc<Mutex<HashMap<String, (Arc<RawChannel>, Vec<u8>, u64)>>>;
+
+/// Sends a latched topic's last message to the client that subscribes to it.
+struct SendLatched(Latched);
+
+impl ServerListener for SendLatched {
+    fn on_subscribe(&self, client: Client, channel: ChannelView) {
+        let latched = self.0.lock().ok().and_then(|l| l.get(channel.topic()).cloned());
+        if let Some((raw, cdr, ns)) = latched {
+            let meta = PartialMetadata { log_time: Some(ns) };
+            raw.log_with_meta_to_sink(&cdr, meta, client.sink_id());
+        }
+    }
+}
+
 /// The Foxglove server while it runs; stopped (its clients closed) when dropped.
 pub struct FoxgloveServer {
     context: Arc<Context>,
+    latched: Latched,
     server: Option<::foxglove::WebSocketServerHandle>,
     addr: SocketAddr,
     token: Option<String>,
@@ -81,6 +100,7 @@ impl FoxgloveServer {
             None => None,
         };
         let context = Context::new();
+        let latched = Latched::default();
         let (host, port) = match &gate {
             Some(_) => ("127.0.0.1".to_owned(), 0),
             None => (want.ip().to_string(), want.port()),
@@ -89,6 +109,7 @@ impl FoxgloveServer {
             .name("hephaestus")
             .bind(host, port)
             .context(&context)
+            .listener(Arc::new(SendLatched(latched.clone())))
             .start_blocking()
             .map_err(|e| listen_failed(e.to_string()))?;
         let inner = SocketAddr::from(([127, 0, 0, 1], server.port()));
@@ -107,6 +128,7 @@ impl FoxgloveServer {
         };
         Ok(FoxgloveServer {
             context,
+            latched,
             server: Some(server),
             addr,
             token,
@@ -131,6 +153,7 @@ impl FoxgloveServer {
     pub fn outlet(&self) -> Box<dyn Outlet> {
         Box::new(FoxgloveOutlet {
             context: self.context.clone(),
+            latched: self.latched.clone(),
             channels: HashMap::new(),
         })
     }
@@ -150,11 +173,12 @@ impl Drop for FoxgloveServer {
 /// The topics as Foxglove channels, made as each first comes.
 struct FoxgloveOutlet {
     context: Arc<Context>,
+    latched: Latched,
     channels: HashMap<String, Option<Arc<RawChannel>>>,
 }
 
 impl Outlet for FoxgloveOutlet {
-    fn put(&mut self, topic: &str, ty: &'static str, _qos: Qos, ns: u64, cdr: &[u8]) {
+    fn put(&mut self, topic: &str, ty: &'static str, qos: Qos, ns: u64, cdr: &[u8]) {
         let context = &self.context;
         let channel = self.channels.entry(topic.to_owned()).or_insert_with(|| {
             let schema = Schema::new(ty, "ros2msg", crate::types::msgdef(ty).into_bytes());
@@ -169,6 +193,11 @@ impl Outlet for FoxgloveOutlet {
                 .ok()
         });
         if let Some(channel) = channel {
+            if qos.transient_local
+                && let Ok(mut latched) = self.latched.lock()
+            {
+                latched.insert(topic.to_owned(), (channel.clone(), cdr.to_vec(), ns));
+            }
             channel.log_with_meta(cdr, PartialMetadata { log_time: Some(ns) });
         }
     }

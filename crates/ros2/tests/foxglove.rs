@@ -11,7 +11,7 @@ use std::time::{Duration, Instant};
 
 use hephaestus_ros2::foxglove::FoxgloveServer;
 use hephaestus_ros2::keys::Qos;
-use hephaestus_ros2::msgs::{JointState, Message};
+use hephaestus_ros2::msgs::{JointState, Message, StringMsg};
 use tungstenite::client::IntoClientRequest;
 use tungstenite::{Message as Ws, WebSocket};
 
@@ -107,6 +107,22 @@ fn the_app_sees_each_topic_with_its_schema_and_gets_its_cdr() {
     );
     assert_eq!(ns, 42);
     assert_eq!(JointState::from_cdr(&payload).unwrap(), js);
+}
+
+#[test]
+fn a_latched_topic_reaches_a_client_that_connects_after_it_was_sent() {
+    let server = FoxgloveServer::start("127.0.0.1:0", None).unwrap();
+    let mut outlet = server.outlet();
+    let urdf = StringMsg {
+        data: "<robot name=\"hephaestus\"/>".into(),
+    };
+    let latched = hephaestus_ros2::topics::ROBOT_DESCRIPTION.qos;
+    outlet.put("/robot_description", StringMsg::TYPE, latched, 5, &urdf.to_cdr());
+    let mut ws = connect(&server.url()).unwrap();
+    // Nothing fed: the one message there was comes on subscribing.
+    let (_, ns, payload) = first_message(&mut ws, "/robot_description", || {});
+    assert_eq!(ns, 5);
+    assert_eq!(StringMsg::from_cdr(&payload).unwrap(), urdf);
 }
 
 #[test]
