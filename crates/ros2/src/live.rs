@@ -22,7 +22,7 @@ use zenoh::Wait;
 use zenoh::qos::CongestionControl;
 
 use crate::keys::{self, Kind, Node, Qos, qualified};
-use crate::msgs::JointTrajectory;
+use crate::msgs::{JointTrajectory, Message};
 use crate::recorder::{Outlet, wall_clock_ns};
 use crate::topics::{self, Topic};
 
@@ -86,7 +86,8 @@ pub struct Commands {
 }
 
 /// What a subscription does with each sample's payload.
-type OnSample = Box<dyn Fn(&[u8]) + Send + Sync>;
+/// What a subscription does with each sample: its key, its payload.
+type OnSample = Box<dyn Fn(&str, &[u8]) + Send + Sync>;
 
 /// One sample to send.
 #[derive(Clone)]
@@ -228,7 +229,7 @@ fn connect(options: &LiveOptions, commands: &Commands) -> Result<(Connected, Nod
         let name = qualified(&options.namespace, topic.name);
         let token = node.entity_token(ids.next(), Kind::Subscription, &name, topic.ty, topic.qos);
         tokens.push(liveliness.declare_token(token).wait().map_err(zenoh_error)?);
-        // Any hash: a command is taken whoever sends it and however its type is hashed.
+        // Any hash: a stop is taken however its type is hashed; a trajectory checks its own.
         let key = format!(
             "{}/{}/{}/*",
             options.domain,
@@ -236,7 +237,7 @@ fn connect(options: &LiveOptions, commands: &Commands) -> Result<(Connected, Nod
             crate::types::dds_name(topic.ty)
         );
         let subscriber = (session.declare_subscriber(key))
-            .callback(move |sample| on(&sample.payload().to_bytes()))
+            .callback(move |sample| on(sample.key_expr().as_str(), &sample.payload().to_bytes()))
             .wait()
             .map_err(zenoh_error)?;
         subscribers.push(subscriber);
@@ -245,7 +246,7 @@ fn connect(options: &LiveOptions, commands: &Commands) -> Result<(Connected, Nod
     let (stop, said) = (commands.stop.clone(), commands.say.clone());
     subscription(
         STOP,
-        Box::new(move |_| {
+        Box::new(move |_, _| {
             // Always honoured: a stop is safe whatever came with it.
             stop.store(true, Ordering::SeqCst);
             said("STOP (from ROS: hephaestus/stop)".into());
@@ -255,7 +256,7 @@ fn connect(options: &LiveOptions, commands: &Commands) -> Result<(Connected, Nod
         let said = commands.say.clone();
         subscription(
             JOINT_TRAJECTORY,
-            Box::new(move |bytes| take_trajectory(bytes, &trajectories, &*said)),
+            Box::new(move |key, bytes| take_trajectory(key, bytes, &trajectories, &*said)),
         )?;
     }
     let connected = Connected {
@@ -358,10 +359,23 @@ fn run(
     let _ = connected.session.close().wait();
 }
 
-/// A trajectory command, checked before anything else sees it: its size, its joints, its
-/// numbers (finite), its times (increasing); refused ones are said, never sent on.
-fn take_trajectory(bytes: &[u8], into: &SyncSender<JointTrajectory>, say: &(dyn Fn(String) + Send + Sync)) {
+/// A trajectory command, checked before anything else sees it: its type's hash (another
+/// definition under the same name would be read wrong), its size, its joints, its numbers
+/// (finite), its times (increasing); refused ones are said, never sent on.
+fn take_trajectory(
+    key: &str,
+    bytes: &[u8],
+    into: &SyncSender<JointTrajectory>,
+    say: &(dyn Fn(String) + Send + Sync),
+) {
     let refused = |why: String| say(format!("a joint_trajectory from ROS was refused: {why}"));
+    let want = crate::types::rihs01(JointTrajectory::TYPE);
+    let hash = key.rsplit('/').next().unwrap_or_default();
+    if hash != want {
+        return refused(format!(
+            "its type hash {hash} is not {want}: another JointTrajectory"
+        ));
+    }
     if bytes.len() > MAX_TRAJECTORY_BYTES {
         return refused(format!("{} bytes is more than a command may be", bytes.len()));
     }

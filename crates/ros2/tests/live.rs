@@ -257,12 +257,22 @@ fn a_stop_is_always_honoured_and_trajectories_are_checked_before_they_are_taken(
         JointTrajectory::TYPE,
         vec![0, 1, 0, 0, 0xff, 0xff, 0xff, 0x7f],
     );
+    // The right bytes under another type's hash: another definition, refused.
+    let key = keys::data_key(7, topic, JointTrajectory::TYPE);
+    let wrong = format!("{}/RIHS01_{}", key.rsplit_once('/').unwrap().0, "ab".repeat(32));
+    let attachment = keys::attachment(1, 0, &[9; 16]).to_vec();
+    b.ros
+        .put(wrong, good.to_cdr())
+        .attachment(attachment)
+        .wait()
+        .unwrap();
     publish(&b.ros, topic, JointTrajectory::TYPE, good.to_cdr());
     let taken = b.trajectories.recv_timeout(Duration::from_secs(10)).unwrap();
     assert_eq!(taken, good);
     assert!(b.trajectories.try_recv().is_err(), "only the good one");
     let said = b.said.lock().unwrap().join("\n");
-    assert_eq!(said.matches("was refused").count(), 4, "{said}");
+    assert_eq!(said.matches("was refused").count(), 5, "{said}");
+    assert!(said.contains("another JointTrajectory"), "{said}");
     assert!(
         said.contains("finite") && said.contains("increase") && said.contains("1001 points"),
         "{said}"
