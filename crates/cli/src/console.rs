@@ -65,8 +65,9 @@ fn connect(console: &mut Console, a: &ConsoleArgs) -> Result<crate::ros2::Connec
     };
     let narrator = console.narrator();
     let hooks = crate::ros2::Hooks {
-        stop: console.stop_flag(),
+        stop: Some(console.stop_flag()),
         trajectories,
+        node: hephaestus_ros2::keys::NODE,
         say: std::sync::Arc::new(move |line: String| {
             note(&line);
             narrator(line);

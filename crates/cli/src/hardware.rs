@@ -51,9 +51,28 @@ pub struct EmulateArgs {
     /// Seed of the fault and noise generator.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// With --world: what the world holds (the arm without sensor noise, the balls where they
+    /// are, the mounted camera's view) as ROS 2 topics under NS/world, node hephaestus_world.
+    #[command(flatten)]
+    ros: crate::ros2::RosArgs,
 }
 
 pub fn emulate(config: &Config, args: &EmulateArgs, json_out: bool) -> CommandResult {
+    let world_topics = args.ros.mcap.is_some() || args.ros.ros2.is_some() || args.ros.foxglove.is_some();
+    if world_topics && !args.world {
+        return Err(Failure::BadInput(
+            "--mcap, --ros2 and --foxglove on emulate say what the world holds: with --world".into(),
+        ));
+    }
+    if args.ros.ros2_commands {
+        return Err(Failure::BadInput(
+            "--ros2-commands: the emulated world takes no commands (the console does)".into(),
+        ));
+    }
+    crate::ros2::check(&args.ros)?;
+    if let Some(path) = &args.ros.mcap {
+        crate::files::check_outputs(&[], &[crate::files::Output::File(path)])?;
+    }
     let faults = FaultPlan::new(&args.faults, args.seed);
     let model = config.arm_model().map_err(Failure::bad_input)?;
     let emulation = if args.world {
@@ -89,8 +108,89 @@ pub fn emulate(config: &Config, args: &EmulateArgs, json_out: bool) -> CommandRe
         running.to_string()
     };
     let _ = crate::output::print(&format!("{line}\n"));
-    running.wait();
-    Ok(Report::printed())
+    match (&running, world_topics) {
+        (hephaestus_workstation::Emulator::Workstation(w), true) => world_on_ros(config, args, w),
+        _ => {
+            running.wait();
+            Ok(Report::printed())
+        }
+    }
+}
+
+/// What the emulated world holds, as the bench's topics under NS/world, until Ctrl-C: the arm
+/// at 50 Hz, the camera's view five times a second, the balls twice a second.
+fn world_on_ros(
+    config: &Config,
+    args: &EmulateArgs,
+    world: &hephaestus_workstation::Workstation,
+) -> CommandResult {
+    use std::sync::atomic::Ordering;
+    use std::time::{Duration, Instant};
+    let model = world
+        .model()
+        .ok_or_else(|| Failure::unmet("the emulated world is gone"))?;
+    let mut ros = args.ros.clone();
+    ros.ros_namespace = Some(match &ros.ros_namespace {
+        Some(ns) => format!("{ns}/world"),
+        None => "world".into(),
+    });
+    let topics = crate::ros2::start(&ros, config, &model, None, None)?;
+    let live = topics
+        .as_ref()
+        .map_or_else(hephaestus_ros2::Live::none, hephaestus_ros2::Recorder::live);
+    let hooks = crate::ros2::Hooks {
+        stop: None,
+        trajectories: None,
+        say: std::sync::Arc::new(|line: String| note(&line)),
+        node: hephaestus_ros2::keys::WORLD_NODE,
+    };
+    let _connection = crate::ros2::connect(&ros, &live, hooks, None)?;
+    let stop = hephaestus_bench::stop_on_signals();
+    let period = Duration::from_millis(20);
+    let start = Instant::now();
+    let mut last: Option<(Instant, hephaestus_kinematics::JointVector)> = None;
+    let mut closed = None;
+    for k in 0u64.. {
+        if stop.load(Ordering::SeqCst) {
+            break;
+        }
+        let due = start + period * u32::try_from(k).unwrap_or(u32::MAX);
+        if let Some(wait) = due.checked_duration_since(Instant::now()) {
+            std::thread::sleep(wait);
+        }
+        let Some(truth) = world.truth() else { break };
+        let now = Instant::now();
+        let qd = last.map_or_else(hephaestus_kinematics::JointVector::zeros, |(t, q)| {
+            (truth.joints - q) / now.duration_since(t).as_secs_f64().max(1e-3)
+        });
+        last = Some((now, truth.joints));
+        // The gripper's state before its joints: the joint state carries it.
+        let is_closed = truth.gripper.map(|g| g < 90);
+        if is_closed.is_some() && is_closed != closed {
+            live.gripper(is_closed == Some(true));
+            closed = is_closed;
+        }
+        live.joints(truth.joints, qd);
+        if k % 10 == 0
+            && let Some(jpeg) = world.frame_jpeg()
+        {
+            live.image(jpeg.to_vec());
+        }
+        if k % 25 == 0 {
+            live.balls_at(
+                truth
+                    .balls
+                    .iter()
+                    .map(|b| (b.color.clone(), nalgebra::Vector3::from(b.position_mm)))
+                    .collect(),
+            );
+        }
+    }
+    let recorded = crate::ros2::finish(topics, None)?;
+    Err(Failure::Interrupted {
+        report: recorded.map(|r| Report::new(json!({ "mcap": r }), String::new())),
+        why: "interrupted: the emulated world ended".into(),
+    })
 }
 
 #[derive(Args)]

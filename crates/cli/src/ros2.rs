@@ -103,12 +103,15 @@ pub fn finish(
 /// What commands from ROS act on.
 #[cfg_attr(not(feature = "ros2"), allow(dead_code))]
 pub struct Hooks {
-    /// The run's stop flag (set: the arm holds at its next control tick).
-    pub stop: Arc<AtomicBool>,
+    /// The run's stop flag (set: the arm holds at its next control tick); none where there is
+    /// no arm to stop (the emulated world).
+    pub stop: Option<Arc<AtomicBool>>,
     /// Where trajectory commands go (with --ros2-commands).
     pub trajectories: Option<std::sync::mpsc::SyncSender<JointTrajectory>>,
     /// How the session says things (a router gone, a command refused).
     pub say: Arc<dyn Fn(String) + Send + Sync>,
+    /// The node's name in the ROS graph.
+    pub node: &'static str,
 }
 
 /// The live session and the Foxglove server, while they live (dropped: the bench's tokens
@@ -154,6 +157,7 @@ fn open(a: &RosArgs, endpoint: &str, live: &Live, hooks: Hooks) -> Result<Box<dy
         endpoint: endpoint.to_owned(),
         domain: a.ros_domain,
         namespace: a.ros_namespace.clone().unwrap_or_default(),
+        node: hooks.node,
         commands: a.ros2_commands,
     };
     let commands = Commands {

@@ -312,8 +312,9 @@ fn connect_sort(
         .map_or_else(hephaestus_ros2::Live::none, hephaestus_ros2::Recorder::live);
     let said = live.clone();
     let hooks = crate::ros2::Hooks {
-        stop: stop.unwrap_or_else(hephaestus_bench::stop_on_signals),
+        stop: Some(stop.unwrap_or_else(hephaestus_bench::stop_on_signals)),
         trajectories: None,
+        node: hephaestus_ros2::keys::NODE,
         say: std::sync::Arc::new(move |line: String| {
             note(&line);
             said.state(json!({ "said": line }));

@@ -252,3 +252,80 @@ fn ctrl_c_mid_recording_leaves_a_whole_mcap() {
         .collect();
     assert_eq!(left.len(), 1, "{left:?}");
 }
+
+/// `emulate --world --mcap`: what the world holds, under NS/world, until Ctrl-C — the arm, the
+/// camera's view, the balls (none put down: an empty array), the URDF; nothing to stop.
+#[cfg(unix)]
+#[test]
+#[ignore = "the emulated world on the wall clock, interrupted: a few seconds"]
+fn the_emulated_world_is_recorded_under_its_own_namespace_until_ctrl_c() {
+    let dir = scratch("ros2-world");
+    let file = dir.join("world.mcap");
+    let out = common::signalled(
+        &[
+            "emulate",
+            "--world",
+            "--udp",
+            "127.0.0.1:0",
+            "--camera-http",
+            "127.0.0.1:0",
+            "--mcap",
+            s(&file),
+            "--ros-namespace",
+            "/lab/b1",
+        ],
+        std::time::Duration::from_millis(2500),
+        nix::sys::signal::Signal::SIGINT,
+        std::time::Duration::from_secs(60),
+    );
+    assert_eq!(
+        out.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let (_, by_topic) = messages(&file);
+    let js = &by_topic["/lab/b1/world/joint_states"];
+    // 50 a second for about two seconds (the rendering of the first frames takes its share).
+    assert!(js.len() > 40, "{}", js.len());
+    let first = JointState::from_cdr(&js[0].1).unwrap();
+    assert_eq!(first.name, ["base_yaw", "shoulder", "elbow", "gripper"]);
+    assert!(!by_topic["/lab/b1/world/camera/image_raw/compressed"].is_empty());
+    assert!(!by_topic["/lab/b1/world/hephaestus/balls"].is_empty());
+    assert_eq!(by_topic["/lab/b1/world/robot_description"].len(), 1);
+    // Log times are the wall clock's.
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as u64;
+    assert!(now - js[0].0 < 600_000_000_000, "{}", js[0].0);
+}
+
+#[test]
+fn world_topics_need_the_world_and_take_no_commands() {
+    for (args, says) in [
+        (
+            vec!["emulate", "--udp", "127.0.0.1:0", "--mcap", "x.mcap"],
+            "with --world",
+        ),
+        (
+            vec![
+                "emulate",
+                "--world",
+                "--udp",
+                "127.0.0.1:0",
+                "--camera-http",
+                "127.0.0.1:0",
+                "--ros2",
+                "tcp/127.0.0.1:7447",
+                "--ros2-commands",
+            ],
+            "takes no commands",
+        ),
+    ] {
+        let out = run(&args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let said = String::from_utf8_lossy(&out.stderr);
+        assert!(said.contains(says), "{args:?}: {said}");
+    }
+}

@@ -216,7 +216,7 @@ impl Observer for SortWatch<'_> {
                 });
             }
             SortEvent::Looked { seen, .. } => {
-                self.live.balls(seen.clone());
+                self.live.balls(&seen);
                 let in_a_bin = |x: f64, y: f64| {
                     self.bins
                         .iter()

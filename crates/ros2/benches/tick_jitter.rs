@@ -144,10 +144,11 @@ fn main() {
         endpoint: format!("tcp/127.0.0.1:{relay_port}"),
         domain: 0,
         namespace: "bench".into(),
+        node: hephaestus_ros2::keys::NODE,
         commands: false,
     };
     let commands = Commands {
-        stop: Arc::new(AtomicBool::new(false)),
+        stop: Some(Arc::new(AtomicBool::new(false))),
         trajectories: None,
         say: Arc::new(|line| eprintln!("{line}")),
     };

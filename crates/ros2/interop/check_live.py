@@ -10,7 +10,8 @@ JointTrajectory moves the arm (checked in the emulated world's truth) only with
 `--ros2-commands`, and an Empty on `hephaestus/stop` holds a long move short of its target;
 the same console's `--foxglove` server, to a WebSocket client speaking the Foxglove protocol,
 advertises every topic with its `ros2msg` schema and sends CDR that rosbags decodes;
-a simulated sort whose router goes away mid-sort says so once and sorts every ball.
+`emulate --world --ros2` is its own node, publishing the world's arm and camera, commanded by
+nothing; a simulated sort whose router goes away mid-sort says so once and sorts every ball.
 
     python crates/ros2/interop/check_live.py target/release/hephaestus
 
@@ -370,6 +371,37 @@ def without_commands(exe: str, endpoint: str, ros: Ros) -> None:
         console.end()
 
 
+def world_on_ros(exe: str, endpoint: str, ros: Ros) -> None:
+    """`emulate --world --ros2`: the world's own account, its own node, nothing to command."""
+    proc = subprocess.Popen([exe, "emulate", "--world", "--udp", "127.0.0.1:0", "--camera-http", "127.0.0.1:0",
+                             "--ros2", endpoint, "--ros-domain", str(DOMAIN), "--ros-namespace", f"/{NAMESPACE}"],
+                            stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        ns = "%" + f"{NAMESPACE}/world".replace("/", "%")
+        until("the world's node", lambda: any(t.endswith(f"/NN/%/{ns}/hephaestus_world") for t in ros.tokens()), 60)
+        tokens = ros.tokens()
+        if any("/MS/" in t for t in tokens if "hephaestus_world" in t):
+            fail(f"the emulated world subscribes to something: {tokens}")
+        key = data_key("world/joint_states", "sensor_msgs/msg/JointState")
+        until("the world's joint states", lambda: len(ros.samples.get(key, [])) >= 10, 30)
+        for payload, _ in list(ros.samples[key])[:10]:
+            js = JAZZY.deserialize_cdr(payload, "sensor_msgs/msg/JointState")
+            if list(js.name) != ["base_yaw", "shoulder", "elbow", "gripper"]:
+                fail(f"the world's joint names: {list(js.name)}")
+        image = data_key("world/camera/image_raw/compressed", "sensor_msgs/msg/CompressedImage")
+        until("the world's camera", lambda: ros.samples.get(image), 30)
+        print(f"  emulate --world --ros2: node hephaestus_world under /{NAMESPACE}/world, its arm and camera, "
+              "no subscriptions")
+    finally:
+        if proc.poll() is None:
+            os.kill(proc.pid, signal.SIGINT)
+            try:
+                proc.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                os.kill(proc.pid, signal.SIGKILL)
+                proc.wait(timeout=10)
+
+
 def router_gone_mid_sort(exe: str) -> None:
     """A simulated sort live on ROS 2 whose router goes away: said once, and the sort goes on."""
     endpoint = f"tcp/127.0.0.1:{free_port()}"
@@ -416,6 +448,7 @@ def main() -> int:
         # The graph forgets the first console before the second joins.
         until("the first console gone from the graph", lambda: not ros.tokens(), 20)
         without_commands(exe, endpoint, ros)
+        world_on_ros(exe, endpoint, ros)
         router_gone_mid_sort(exe)
         print("check_live: keys, attachments, tokens, decoding, stop and commands as a ROS host sees them")
         return 0

@@ -4,6 +4,11 @@
 
 use crate::types::{dds_name, rihs01};
 
+/// The bench's node.
+pub const NODE: &str = "hephaestus";
+/// The emulated world's node (`emulate --world`), which says what the world holds.
+pub const WORLD_NODE: &str = "hephaestus_world";
+
 /// The highest ROS domain id (`ROS_DOMAIN_ID`).
 pub const MAX_DOMAIN: u32 = 232;
 

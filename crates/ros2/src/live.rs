@@ -55,7 +55,9 @@ pub struct LiveOptions {
     pub domain: u32,
     /// The namespace, without its outer slashes (empty: none).
     pub namespace: String,
-    /// Take trajectory commands (stop is always taken).
+    /// The node's name in the ROS graph ([`keys::NODE`], or the world's [`keys::WORLD_NODE`]).
+    pub node: &'static str,
+    /// Take trajectory commands (stop is always taken, where there is an arm to stop).
     pub commands: bool,
 }
 
@@ -77,8 +79,9 @@ fn zenoh_error(e: impl std::fmt::Display) -> LiveError {
 
 /// What the commands from ROS act on.
 pub struct Commands {
-    /// Set by a sample on the stop topic: the run's stop flag.
-    pub stop: Arc<AtomicBool>,
+    /// Set by a sample on the stop topic: the run's stop flag (none: nothing to stop, and no
+    /// subscription to the stop topic).
+    pub stop: Option<Arc<AtomicBool>>,
     /// Where trajectory commands go (with `commands`), each checked for its size and numbers.
     pub trajectories: Option<SyncSender<JointTrajectory>>,
     /// Said once for each thing worth a person's attention (a router gone, a command refused).
@@ -196,7 +199,7 @@ fn connect(options: &LiveOptions, commands: &Commands) -> Result<(Connected, Nod
         zid: session.zid().to_string(),
         domain: options.domain,
         namespace: options.namespace.clone(),
-        name: "hephaestus".into(),
+        name: options.node.into(),
         id: 0,
     };
     let liveliness = session.liveliness();
@@ -243,15 +246,17 @@ fn connect(options: &LiveOptions, commands: &Commands) -> Result<(Connected, Nod
         subscribers.push(subscriber);
         Ok(())
     };
-    let (stop, said) = (commands.stop.clone(), commands.say.clone());
-    subscription(
-        STOP,
-        Box::new(move |_, _| {
-            // Always honoured: a stop is safe whatever came with it.
-            stop.store(true, Ordering::SeqCst);
-            said("STOP (from ROS: hephaestus/stop)".into());
-        }),
-    )?;
+    if let Some(stop) = commands.stop.clone() {
+        let said = commands.say.clone();
+        subscription(
+            STOP,
+            Box::new(move |_, _| {
+                // Always honoured: a stop is safe whatever came with it.
+                stop.store(true, Ordering::SeqCst);
+                said("STOP (from ROS: hephaestus/stop)".into());
+            }),
+        )?;
+    }
     if let (true, Some(trajectories)) = (options.commands, commands.trajectories.clone()) {
         let said = commands.say.clone();
         subscription(

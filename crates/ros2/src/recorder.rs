@@ -142,8 +142,11 @@ enum Item {
     Gripper { ns: u64, closed: bool },
     /// A camera frame, JPEG.
     Image { ns: u64, jpeg: Vec<u8> },
-    /// The balls located in a frame.
-    Balls { ns: u64, seen: Vec<Located> },
+    /// The balls located in a frame (or the world's own, emulated): colour, centre (mm).
+    Balls {
+        ns: u64,
+        seen: Vec<(hephaestus_vision::BallColor, nalgebra::Vector3<f64>)>,
+    },
     /// A state of the run, as JSON.
     State { ns: u64, doc: serde_json::Value },
     /// The calibration, new or learnt late (the simulated sort calibrates from rendered photos
@@ -280,7 +283,12 @@ impl Live {
     }
 
     /// The balls located in a frame.
-    pub fn balls(&self, seen: Vec<Located>) {
+    pub fn balls(&self, seen: &[Located]) {
+        self.balls_at(seen.iter().map(|b| (b.color.clone(), b.robot)).collect());
+    }
+
+    /// Balls where they are (colour, centre in the robot frame, mm): an emulated world's own.
+    pub fn balls_at(&self, seen: Vec<(hephaestus_vision::BallColor, nalgebra::Vector3<f64>)>) {
         self.send(Item::Balls {
             ns: wall_clock_ns(),
             seen,
@@ -522,6 +530,7 @@ impl Writer {
                     Ok(()) => self.image(ns, &jpeg)?,
                     Err(e) => tracing::warn!("a frame could not be encoded for the recording: {e}"),
                 }
+                let seen = seen.iter().map(|b| (b.color.clone(), b.robot)).collect();
                 self.take(Item::Balls { ns, seen })
             }
             SortEvent::Transition(tr) => {

@@ -6,7 +6,7 @@
 
 use hephaestus_camera::{BoardPose, BoardToRobot, Camera, Distortion};
 use hephaestus_kinematics::{ArmModel, JointVector};
-use hephaestus_sorter::Located;
+use hephaestus_vision::BallColor;
 use nalgebra::{IsometryMatrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
 use crate::keys::Qos;
@@ -257,23 +257,28 @@ pub fn camera_info(stamp: Time, camera: &Camera) -> CameraInfo {
     }
 }
 
-/// Each ball `seen`, a sphere of `radius_mm` in its colour where the camera located it (robot
-/// frame), shown for `lifetime_s`.
-pub fn balls(stamp: Time, seen: &[Located], radius_mm: f64, lifetime_s: f64) -> MarkerArray {
+/// Each ball in `seen` (its colour, its centre in the robot frame, mm), a sphere of `radius_mm`
+/// in its colour, shown for `lifetime_s`.
+pub fn balls(
+    stamp: Time,
+    seen: &[(BallColor, Vector3<f64>)],
+    radius_mm: f64,
+    lifetime_s: f64,
+) -> MarkerArray {
     let markers = seen
         .iter()
         .enumerate()
-        .map(|(k, b)| {
-            let [r, g, bl] = b.color.display_rgb().map(|c| f32::from(c) / 255.0);
+        .map(|(k, (color, robot))| {
+            let [r, g, bl] = color.display_rgb().map(|c| f32::from(c) / 255.0);
             Marker {
                 header: Header::new(stamp, BASE_FRAME),
                 ns: "balls".into(),
                 id: i32::try_from(k).unwrap_or(i32::MAX),
-                position: [b.robot.x / 1000.0, b.robot.y / 1000.0, b.robot.z / 1000.0],
+                position: [robot.x / 1000.0, robot.y / 1000.0, robot.z / 1000.0],
                 diameter: 2.0 * radius_mm / 1000.0,
                 color: [r, g, bl, 1.0],
                 lifetime_s,
-                text: b.color.to_string(),
+                text: color.to_string(),
             }
         })
         .collect();

@@ -66,12 +66,13 @@ fn bench(commands: bool) -> Bench {
         endpoint,
         domain: 7,
         namespace: "lab/bench3".into(),
+        node: hephaestus_ros2::keys::NODE,
         commands,
     };
     let live = Session::open(
         &options,
         Commands {
-            stop: stop.clone(),
+            stop: Some(stop.clone()),
             trajectories: Some(to),
             say: Arc::new(move |line| kept.lock().unwrap().push(line)),
         },
@@ -288,12 +289,13 @@ fn an_absent_router_is_said_once_then_its_coming_and_going_once_each() {
         endpoint: endpoint.clone(),
         domain: 0,
         namespace: String::new(),
+        node: hephaestus_ros2::keys::NODE,
         commands: false,
     };
     let live = Session::open(
         &options,
         Commands {
-            stop: Arc::new(AtomicBool::new(false)),
+            stop: Some(Arc::new(AtomicBool::new(false))),
             trajectories: None,
             say: Arc::new(move |line| kept.lock().unwrap().push(line)),
         },

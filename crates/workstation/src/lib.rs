@@ -172,6 +172,23 @@ impl Workstation {
             .unwrap_or(0)
     }
 
+    /// The world as it is (`GET /truth`), if it can be read.
+    pub fn truth(&self) -> Option<Truth> {
+        let mut world = self.table.world.lock().ok()?;
+        Some(truth_of(&mut world))
+    }
+
+    /// The mounted camera's view now, JPEG (`GET /frame.jpg`).
+    pub fn frame_jpeg(&self) -> Option<Arc<Vec<u8>>> {
+        let mut world = self.table.world.lock().ok()?;
+        frame_jpeg(&mut world, &self.table.cache).ok()
+    }
+
+    /// The arm the world moves.
+    pub fn model(&self) -> Option<ArmModel> {
+        Some(self.table.world.lock().ok()?.model.clone())
+    }
+
     /// The firmware's address.
     pub fn udp_addr(&self) -> SocketAddr {
         self.firmware.addr()
@@ -222,12 +239,52 @@ fn frame_jpeg(world: &mut World, cache: &FrameCache) -> Result<Arc<Vec<u8>>, ima
     Ok(jpeg)
 }
 
-/// One ball of `GET /truth`.
-#[derive(Debug, Serialize)]
-struct TruthBall {
-    color: BallColor,
-    position_mm: [f64; 3],
-    in_bin: Option<BallColor>,
+/// One ball as the world holds it (`GET /truth`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TruthBall {
+    /// Its colour.
+    pub color: BallColor,
+    /// Its centre, robot frame (mm).
+    pub position_mm: [f64; 3],
+    /// The bin it lies in, if it does.
+    pub in_bin: Option<BallColor>,
+}
+
+/// The world as it is, without sensor noise: the balls and the arm.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Truth {
+    /// Every ball.
+    pub balls: Vec<TruthBall>,
+    /// The arm's joints, in the model's angles (rad).
+    pub joints: hephaestus_kinematics::JointVector,
+    /// The gripper's opening (0 closed – 180 open), if the firmware could be read.
+    pub gripper: Option<u8>,
+}
+
+fn truth_of(world: &mut World) -> Truth {
+    world.sync();
+    let balls = world
+        .balls
+        .iter()
+        .zip(&world.places)
+        .map(|(b, place)| TruthBall {
+            color: b.color.clone(),
+            position_mm: [b.center.x, b.center.y, b.center.z],
+            in_bin: match place {
+                BallPlace::InBin(c) => Some(c.clone()),
+                _ => None,
+            },
+        })
+        .collect();
+    let (joints, gripper) = match world.firmware.lock() {
+        Ok(fw) => (world.model.from_actuator(&fw.true_position()), Some(fw.gripper())),
+        Err(_) => (Default::default(), None),
+    };
+    Truth {
+        balls,
+        joints,
+        gripper,
+    }
 }
 
 fn hold_board_up(world: &mut World, rng: &mut SmallRng) {
@@ -260,30 +317,13 @@ fn answer(table: &Table, request: &Request) -> Reply {
             Err(e) => Reply::text(500, &format!("cannot encode the frame: {e}")),
         },
         ("GET", "/truth") => {
-            world.sync();
-            let balls: Vec<TruthBall> = world
-                .balls
-                .iter()
-                .zip(&world.places)
-                .map(|(b, place)| TruthBall {
-                    color: b.color.clone(),
-                    position_mm: [b.center.x, b.center.y, b.center.z],
-                    in_bin: match place {
-                        BallPlace::InBin(c) => Some(c.clone()),
-                        _ => None,
-                    },
-                })
-                .collect();
-            // The arm as the world holds it (no sensor noise), in the model's angles.
-            let (q, gripper) = match world.firmware.lock() {
-                Ok(fw) => (world.model.from_actuator(&fw.true_position()), Some(fw.gripper())),
-                Err(_) => (Default::default(), None),
-            };
+            let truth = truth_of(world);
+            let (q, balls) = (truth.joints, truth.balls);
             let tool = world.model.forward(&q);
             let arm = serde_json::json!({
                 "joints_deg": q.iter().map(|v| v.to_degrees()).collect::<Vec<_>>(),
                 "tool_mm": [tool.x, tool.y, tool.z],
-                "gripper": gripper,
+                "gripper": truth.gripper,
             });
             match serde_json::to_vec(&serde_json::json!({ "balls": balls, "arm": arm })) {
                 Ok(body) => Reply::bytes(200, "application/json", body),
