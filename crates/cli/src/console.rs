@@ -10,6 +10,7 @@ use hephaestus_bench::Calibration;
 use hephaestus_config::Config;
 use hephaestus_console::{Console, ConsoleError, ConsoleOptions};
 use hephaestus_link::LinkSpec;
+use hephaestus_ros2::run::{Connection, connect as connect_topics};
 use hephaestus_webcam::CameraSource;
 
 use crate::bench::bench_failure;
@@ -55,27 +56,18 @@ pub struct ConsoleArgs {
 /// The console live on ROS 2 when --ros2 asks: a stop from ROS is the page's STOP, trajectories
 /// (with --ros2-commands) go to the console, and what the session says is said on the page,
 /// on `/hephaestus/state` and on stderr.
-fn connect(console: &mut Console, a: &ConsoleArgs) -> Result<crate::ros2::Connection, Failure> {
-    if a.ros.ros2.is_none() && a.ros.foxglove.is_none() {
-        return Ok(Vec::new());
+fn connect(console: &mut Console, a: &ConsoleArgs) -> Result<Connection, Failure> {
+    let ros = a.ros.options();
+    if !ros.live() {
+        return Ok(Connection::default());
     }
-    let trajectories = match a.ros.ros2_commands {
-        true => Some(console.take_trajectories().map_err(console_failure)?),
-        false => None,
-    };
-    let narrator = console.narrator();
-    let hooks = crate::ros2::Hooks {
-        stop: Some(console.stop_flag()),
-        trajectories,
-        node: hephaestus_ros2::keys::NODE,
-        say: std::sync::Arc::new(move |line: String| {
-            note(&line);
-            narrator(line);
-        }),
-    };
+    let hooks = console.ros_hooks(ros.commands, note).map_err(console_failure)?;
     // Foxglove beyond loopback takes the console's own token (given, or made up and printed).
     let token = console.token();
-    crate::ros2::connect(&a.ros, &console.live(), hooks, token.as_deref())
+    let connection =
+        connect_topics(&ros, &console.live(), hooks, token.as_deref()).map_err(crate::ros2::failure)?;
+    connection.said.iter().for_each(|line| note(line));
+    Ok(connection)
 }
 
 fn console_failure(e: ConsoleError) -> Failure {
@@ -86,14 +78,14 @@ fn console_failure(e: ConsoleError) -> Failure {
 }
 
 pub fn console(config: &Config, config_path: Option<&Path>, a: &ConsoleArgs) -> CommandResult {
-    crate::ros2::check(&a.ros)?;
+    a.ros.check()?;
     let stop = hephaestus_bench::stop_on_signals();
     let calibration = match (&a.camera, &a.extrinsics) {
         (Some(c), Some(e)) => Some(Calibration::load(c, e).map_err(|e| bench_failure(e, None))?),
         _ => None,
     };
     let model = config.arm_model().map_err(Failure::bad_input)?;
-    let mcap = crate::ros2::options(&a.ros, config, &model);
+    let mcap = crate::ros2::options(&a.ros.options(), config, &model);
     if let Some(path) = mcap.as_ref().and_then(|m| m.path.as_deref()) {
         let inputs: Vec<&Path> = config_path
             .into_iter()

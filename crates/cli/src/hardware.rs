@@ -58,7 +58,7 @@ pub struct EmulateArgs {
 }
 
 pub fn emulate(config: &Config, args: &EmulateArgs, json_out: bool) -> CommandResult {
-    let world_topics = args.ros.mcap.is_some() || args.ros.ros2.is_some() || args.ros.foxglove.is_some();
+    let world_topics = args.ros.options().wanted();
     if world_topics && !args.world {
         return Err(Failure::BadInput(
             "--mcap, --ros2 and --foxglove on emulate say what the world holds: with --world".into(),
@@ -69,7 +69,7 @@ pub fn emulate(config: &Config, args: &EmulateArgs, json_out: bool) -> CommandRe
             "--ros2-commands: the emulated world takes no commands (the console does)".into(),
         ));
     }
-    crate::ros2::check(&args.ros)?;
+    args.ros.check()?;
     if let Some(path) = &args.ros.mcap {
         crate::files::check_outputs(&[], &[crate::files::Output::File(path)])?;
     }
@@ -117,75 +117,37 @@ pub fn emulate(config: &Config, args: &EmulateArgs, json_out: bool) -> CommandRe
     }
 }
 
-/// What the emulated world holds, as the bench's topics under NS/world, until Ctrl-C: the arm
-/// at 50 Hz, the camera's view five times a second, the balls twice a second.
+/// What the emulated world holds, as the bench's topics under NS/world, until Ctrl-C.
 fn world_on_ros(
     config: &Config,
     args: &EmulateArgs,
     world: &hephaestus_workstation::Workstation,
 ) -> CommandResult {
-    use std::sync::atomic::Ordering;
-    use std::time::{Duration, Instant};
     let model = world
         .model()
         .ok_or_else(|| Failure::unmet("the emulated world is gone"))?;
-    let mut ros = args.ros.clone();
-    ros.ros_namespace = Some(match &ros.ros_namespace {
-        Some(ns) => format!("{ns}/world"),
-        None => "world".into(),
-    });
-    let topics = crate::ros2::start(&ros, config, &model, None, None)?;
-    let live = topics
-        .as_ref()
-        .map_or_else(hephaestus_ros2::Live::none, hephaestus_ros2::Recorder::live);
-    let hooks = crate::ros2::Hooks {
+    let ros = args.ros.options().under("world");
+    let mut topics = crate::ros2::start(&ros, config, &model, None, None)?;
+    let hooks = hephaestus_ros2::run::Hooks {
         stop: None,
         trajectories: None,
         say: std::sync::Arc::new(|line: String| note(&line)),
         node: hephaestus_ros2::keys::WORLD_NODE,
     };
-    let _connection = crate::ros2::connect(&ros, &live, hooks, None)?;
-    let stop = hephaestus_bench::stop_on_signals();
-    let period = Duration::from_millis(20);
-    let start = Instant::now();
-    let mut last: Option<(Instant, hephaestus_kinematics::JointVector)> = None;
-    let mut closed = None;
-    for k in 0u64.. {
-        if stop.load(Ordering::SeqCst) {
-            break;
-        }
-        let due = start + period * u32::try_from(k).unwrap_or(u32::MAX);
-        if let Some(wait) = due.checked_duration_since(Instant::now()) {
-            std::thread::sleep(wait);
-        }
-        let Some(truth) = world.truth() else { break };
-        let now = Instant::now();
-        let qd = last.map_or_else(hephaestus_kinematics::JointVector::zeros, |(t, q)| {
-            (truth.joints - q) / now.duration_since(t).as_secs_f64().max(1e-3)
-        });
-        last = Some((now, truth.joints));
-        // The gripper's state before its joints: the joint state carries it.
-        let is_closed = truth.gripper.map(|g| g < 90);
-        if is_closed.is_some() && is_closed != closed {
-            live.gripper(is_closed == Some(true));
-            closed = is_closed;
-        }
-        live.joints(truth.joints, qd);
-        if k % 10 == 0
-            && let Some(jpeg) = world.frame_jpeg()
-        {
-            live.image(jpeg.to_vec());
-        }
-        if k % 25 == 0 {
-            live.balls_at(
-                truth
-                    .balls
-                    .iter()
-                    .map(|b| (b.color.clone(), nalgebra::Vector3::from(b.position_mm)))
-                    .collect(),
-            );
-        }
-    }
+    crate::ros2::connect(&mut topics, &ros, hooks, None)?;
+    let look = || {
+        world.truth().map(|truth| hephaestus_ros2::run::WorldLook {
+            joints: truth.joints,
+            gripper_closed: truth.gripper.map(|g| g < 90),
+            balls: truth
+                .balls
+                .into_iter()
+                .map(|b| (b.color, b.position_mm.into()))
+                .collect(),
+        })
+    };
+    let frame = || world.frame_jpeg().map(|jpeg| jpeg.to_vec());
+    hephaestus_ros2::run::mirror(&topics.live(), &hephaestus_bench::stop_on_signals(), look, frame);
     let recorded = crate::ros2::finish(topics, None)?;
     Err(Failure::Interrupted {
         report: recorded.map(|r| Report::new(json!({ "mcap": r }), String::new())),

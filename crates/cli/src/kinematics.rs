@@ -2,7 +2,7 @@
 
 use std::io::{BufRead, Write};
 
-use hephaestus_config::files::read_line_within;
+use hephaestus_config::targets::{Target, Targets};
 use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
@@ -108,23 +108,6 @@ fn ik_failure(e: IkError) -> Failure {
     }
 }
 
-/// Longest line `ik --batch` reads (bytes): a target is three numbers.
-const BATCH_LINE_LIMIT: u64 = 4096;
-
-/// A target line: `x,y,z` or `x y z`, exactly three finite numbers.
-fn parse_target(text: &str) -> Option<[f64; 3]> {
-    let fields: Vec<&str> = if text.contains(',') {
-        text.split(',').map(str::trim).collect()
-    } else {
-        text.split_whitespace().collect()
-    };
-    let values: Vec<f64> = fields
-        .iter()
-        .map(|f| f.parse::<f64>().ok().filter(|v| v.is_finite()))
-        .collect::<Option<_>>()?;
-    values.try_into().ok()
-}
-
 fn batch(
     arm: &ArmModel,
     path: &Path,
@@ -132,7 +115,7 @@ fn batch(
     solver: &IkSolver,
     json_out: bool,
 ) -> CommandResult {
-    let mut reader: Box<dyn BufRead> = if path.as_os_str() == "-" {
+    let reader: Box<dyn BufRead> = if path.as_os_str() == "-" {
         Box::new(std::io::stdin().lock())
     } else {
         // Streamed, so no size limit; but a regular file (a FIFO blocks, a device never ends).
@@ -142,26 +125,14 @@ fn batch(
     let stdout = std::io::stdout();
     let mut out = std::io::BufWriter::new(stdout.lock());
     let (mut unmet, mut malformed) = (0usize, 0usize);
-    let mut buf = Vec::new();
-    let mut n = 0;
-    loop {
-        n += 1;
-        let more = read_line_within(&mut reader, &mut buf, BATCH_LINE_LIMIT)
-            .map_err(|e| Failure::BadInput(format!("{}: line {n}: {e}", path.display())))?;
-        if !more {
-            break;
-        }
-        let line = String::from_utf8_lossy(&buf);
-        let text = line.trim();
-        if text.is_empty() || text.starts_with('#') {
-            continue;
-        }
-        let record = match parse_target(text) {
-            None => {
+    for read in Targets::new(reader) {
+        let (n, target) = read.map_err(|e| Failure::BadInput(format!("{}: {e}", path.display())))?;
+        let record = match target {
+            Target::Malformed(why) => {
                 malformed += 1;
-                json!({ "line": n, "error": format!("line {n}: expected three finite numbers `x,y,z`, got `{text}`") })
+                json!({ "line": n, "error": why })
             }
-            Some(t) => match arm.solve_ik(&Vector3::from(t), seed, solver) {
+            Target::At(t) => match arm.solve_ik(&Vector3::from(t), seed, solver) {
                 Ok(sol) => json!({ "line": n, "q_deg": deg(sol.q), "residual_mm": sol.residual_mm }),
                 Err(e) => {
                     unmet += 1;
@@ -199,29 +170,5 @@ fn batch(
             2,
             format!("{k} line(s) of {} are malformed", path.display()),
         )),
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn targets_are_exactly_three_finite_numbers() {
-        assert_eq!(parse_target("100,0,140"), Some([100.0, 0.0, 140.0]));
-        assert_eq!(parse_target(" 100 , 0 , 140 "), Some([100.0, 0.0, 140.0]));
-        assert_eq!(parse_target("100 0\t140"), Some([100.0, 0.0, 140.0]));
-        for bad in [
-            "100,,0,140",
-            "100,0,140,",
-            "100,0",
-            "1,2,3,4",
-            "1,nan,3",
-            "1,inf,3",
-            "a,b,c",
-            ",1,2",
-        ] {
-            assert_eq!(parse_target(bad), None, "{bad}");
-        }
     }
 }

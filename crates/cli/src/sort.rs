@@ -1,12 +1,15 @@
 //! `sort` (the main job, in simulation) and `sim-eval` (the regression gate).
 
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
 use clap::{Args, ValueEnum};
 use hephaestus_bench::Calibration;
 use hephaestus_config::Config;
 use hephaestus_link::LinkSpec;
+use hephaestus_ros2::run::{Hooks, RunOptions, RunTopics};
 use hephaestus_scenario::{SimSetup, evaluate, renderer, simulate, vision_for};
 use hephaestus_sim::{FrameSize, GreenShade, Lighting, SceneSpec, Surface, Surroundings, World};
 use hephaestus_sorter::{Observer, SortEvent};
@@ -19,6 +22,7 @@ use crate::files::{Output, check_outputs};
 use crate::output::{CommandResult, Failure, Report, note};
 use crate::plot::write_sort_plots;
 use crate::record;
+use crate::units::one_of;
 use hephaestus_viz::SortPlots;
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -27,28 +31,6 @@ pub enum LightingKind {
     Normal,
     Bright,
     Random,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum GreenKind {
-    Lime,
-    Dark,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum TableKind {
-    Bench,
-    Cork,
-    Wood,
-    White,
-}
-
-#[derive(Clone, Copy, ValueEnum)]
-enum FrameKind {
-    #[value(name = "800x600")]
-    Svga,
-    #[value(name = "1920x1080")]
-    FullHd,
 }
 
 #[derive(Args)]
@@ -72,17 +54,20 @@ pub struct SortArgs {
     lighting: LightingKind,
     /// Which green the simulated green balls are: the course's lime, or another workstation's
     /// dark green.
-    #[arg(long, value_enum, default_value = "lime", conflicts_with = "link")]
-    green: GreenKind,
+    #[arg(long, default_value = "lime", conflicts_with = "link",
+          value_parser = one_of(&GreenShade::ALL, GreenShade::name))]
+    green: GreenShade,
     /// What the simulated table is made of: the lab's bench, or another workstation's cork,
     /// light wood or white table (a mat of it lies under some of the balls).
-    #[arg(long, value_enum, default_value = "bench", conflicts_with = "link")]
-    table: TableKind,
+    #[arg(long, default_value = "bench", conflicts_with = "link",
+          value_parser = one_of(&Surface::ALL, Surface::name))]
+    table: Surface,
     /// The simulated webcam's frame size (1920×1080 is its 1080p mode: the middle band of the
     /// same view at 2.4 times the pixels; `[vision]`'s pixel figures are read as the 800×600
     /// view's and mapped to it).
-    #[arg(long, value_enum, default_value = "800x600", conflicts_with = "link")]
-    frame: FrameKind,
+    #[arg(long, default_value = "800x600", conflicts_with = "link",
+          value_parser = one_of(&FrameSize::ALL, FrameSize::name))]
+    frame: FrameSize,
     /// Pace the simulation to the wall clock.
     #[arg(long, conflicts_with = "link")]
     realtime: bool,
@@ -205,7 +190,7 @@ impl Observer for LiveProgress {
 }
 
 pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> CommandResult {
-    crate::ros2::check(&a.ros)?;
+    a.ros.check()?;
     check_sort_outputs(a, config_path)?;
     if let (Some(link), Some(frames), Some(camera), Some(extrinsics)) = (
         &a.link,
@@ -230,43 +215,32 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Comman
         lighting: lighting(a.lighting, a.seed),
         touching: false,
         distractor: false,
-        green: match a.green {
-            GreenKind::Lime => GreenShade::Lime,
-            GreenKind::Dark => GreenShade::Dark,
-        },
+        green: a.green,
         surroundings: Surroundings {
-            table: match a.table {
-                TableKind::Bench => Surface::Bench,
-                TableKind::Cork => Surface::Cork,
-                TableKind::Wood => Surface::Wood,
-                TableKind::White => Surface::White,
-            },
+            table: a.table,
             ..Default::default()
         },
         bins: config.sorter.bins_on_table(),
     };
-    let size = match a.frame {
-        FrameKind::Svga => FrameSize::Svga,
-        FrameKind::FullHd => FrameSize::FullHd,
-    };
+    let size = a.frame;
     let shared = renderer(size);
     // Live on ROS 2 or Foxglove, the simulated sort runs in real time, on the wall clock.
-    let live = a.ros.ros2.is_some() || a.ros.foxglove.is_some();
-    let setup = setup(config, a.realtime || live)?;
+    let ros = a.ros.options();
+    let setup = setup(config, a.realtime || ros.live())?;
     let model = setup.model.clone();
     let bins = spec.bins.clone();
     let mut recording = record::start(a.record.as_deref(), a.serve, config, &model, bins.clone())?;
     // The simulated run's clock: virtual time from a fixed epoch (the calibration comes late,
     // from the rendered photos the sort calibrates with).
-    let epoch = (!live).then_some(hephaestus_ros2::recorder::SIMULATED_EPOCH_NS);
-    let mut mcap = crate::ros2::start(&a.ros, config, &model, None, epoch)?;
-    let _ros = connect_sort(a, &mcap, setup.stop.clone())?;
+    let epoch = (!ros.live()).then_some(hephaestus_ros2::recorder::SIMULATED_EPOCH_NS);
+    let mut topics = crate::ros2::start(&ros, config, &model, None, epoch)?;
+    connect_sort(&ros, &mut topics, setup.stop.clone())?;
     let mut plots = SortPlots::default();
     let r = simulate(
         &spec,
         &setup,
         shared.clone(),
-        &mut (&mut plots, (&mut recording, (LiveProgress, &mut mcap))),
+        &mut (&mut plots, (&mut recording, (LiveProgress, &mut topics))),
     )
     .map_err(Failure::unmet)?;
     let mut files = Vec::new();
@@ -280,7 +254,7 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Comman
         let vision = vision_for(&config.vision, size);
         files = write_sort_plots(&plots, config, &vision, &model, bins, Some(scene), dir)?;
     }
-    let mcap = crate::ros2::finish(mcap, Some((r.camera, r.pose)))?;
+    let mcap = crate::ros2::finish(topics, Some((r.camera, r.pose)))?;
     let recorded = record::finish(recording, r.camera, r.pose, a.serve)?;
     let mut report = with_files(&r, files, recorded)?;
     report.json["mcap"] = json!(mcap);
@@ -297,31 +271,28 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Comman
 /// The sort live on ROS 2 and Foxglove when --ros2 and --foxglove ask: a stop from ROS is the
 /// run's stop (as Ctrl-C); what the session says goes to stderr and `/hephaestus/state`.
 fn connect_sort(
-    a: &SortArgs,
-    topics: &Option<hephaestus_ros2::Recorder>,
-    stop: Option<std::sync::Arc<std::sync::atomic::AtomicBool>>,
-) -> Result<crate::ros2::Connection, Failure> {
-    if a.ros.ros2_commands {
+    ros: &RunOptions,
+    topics: &mut RunTopics,
+    stop: Option<Arc<AtomicBool>>,
+) -> Result<(), Failure> {
+    if ros.commands {
         return Err(Failure::BadInput(
             "--ros2-commands: a sort takes no commands but hephaestus/stop; the console follows trajectories"
                 .into(),
         ));
     }
-    let live = topics
-        .as_ref()
-        .map_or_else(hephaestus_ros2::Live::none, hephaestus_ros2::Recorder::live);
-    let said = live.clone();
-    let hooks = crate::ros2::Hooks {
+    let said = topics.live();
+    let hooks = Hooks {
         stop: Some(stop.unwrap_or_else(hephaestus_bench::stop_on_signals)),
         trajectories: None,
         node: hephaestus_ros2::keys::NODE,
-        say: std::sync::Arc::new(move |line: String| {
+        say: Arc::new(move |line: String| {
             note(&line);
             said.state(json!({ "said": line }));
         }),
     };
     // A sort has no door of its own to take a token from: beyond loopback, serve the console.
-    crate::ros2::connect(&a.ros, &live, hooks, None)
+    crate::ros2::connect(topics, ros, hooks, None)
 }
 
 /// The real arm: the bench's sort (the same driver as the simulation's), on the wall clock.
@@ -341,9 +312,10 @@ fn sort_real(
     let model = config.arm_model().map_err(Failure::bad_input)?;
     let mut recording = record::start(a.record.as_deref(), a.serve, config, &model, bins.clone())?;
     // A bench's run is logged at the wall clock.
-    let mut mcap = crate::ros2::start(&a.ros, config, &model, Some((camera, pose)), None)?;
+    let ros = a.ros.options();
+    let mut topics = crate::ros2::start(&ros, config, &model, Some((camera, pose)), None)?;
     let stop = hephaestus_bench::stop_on_signals();
-    let _ros = connect_sort(a, &mcap, Some(stop.clone()))?;
+    connect_sort(&ros, &mut topics, Some(stop.clone()))?;
     let wall = Instant::now();
     let mut plots = SortPlots::default();
     // From the first move on, Ctrl-C stops the arm where it is; the report so far still comes.
@@ -353,14 +325,14 @@ fn sort_real(
         frames,
         calibration,
         Some(stop),
-        &mut (&mut plots, (&mut recording, (LiveProgress, &mut mcap))),
+        &mut (&mut plots, (&mut recording, (LiveProgress, &mut topics))),
     )
     .map_err(fail)?;
     let files = match &a.plots {
         Some(dir) => write_sort_plots(&plots, config, &config.vision, &model, bins, None, dir)?,
         None => Vec::new(),
     };
-    let mcap = crate::ros2::finish(mcap, None)?;
+    let mcap = crate::ros2::finish(topics, None)?;
     let recorded = record::finish(recording, camera, pose, a.serve)?;
     let mut report = with_files(&r, files, recorded)?;
     report.json["wall_time_s"] = json!(wall.elapsed().as_secs_f64());

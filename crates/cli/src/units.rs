@@ -37,3 +37,15 @@ pub fn pair(text: &str) -> Result<(u32, u32), String> {
     };
     Ok((side(a)?, side(b)?))
 }
+
+/// clap's parser for one of `all` by its name (`--help` lists the names).
+pub fn one_of<T: Copy + Send + Sync + 'static>(
+    all: &'static [T],
+    name: fn(T) -> &'static str,
+) -> impl clap::builder::TypedValueParser<Value = T> {
+    let names: Vec<&'static str> = all.iter().map(|&t| name(t)).collect();
+    // The names were checked by the parser: the first is only a fallback no input reaches.
+    use clap::builder::TypedValueParser;
+    clap::builder::PossibleValuesParser::new(names)
+        .map(move |text| all.iter().copied().find(|&t| name(t) == text).unwrap_or(all[0]))
+}

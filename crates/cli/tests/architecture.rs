@@ -147,7 +147,11 @@ fn no_library_file_is_over_600_lines() {
 /// from 2,200 to 2,300 with `console` (its arguments, and its two ways in: the bench named or
 /// the simulated one), whose every part below the arguments is the console's and scenario's;
 /// to 2,400 with the ROS 2 options (`--mcap`, `--ros-namespace`: their arguments, the
-/// recorder's start and finish on each way a run goes), whose every part is `hephaestus-ros2`'s.
+/// recorder's start and finish on each way a run goes), whose every part is `hephaestus-ros2`'s;
+/// to 2,500 with the live ones (`--ros2`, `--foxglove`, `--ros-domain`, `--ros2-commands`) on
+/// `sort`, `console` and `emulate --world`: their arguments and, per command, what a stop from
+/// ROS stops and where what the session says goes; the sessions, servers and the world's
+/// mirroring are `hephaestus-ros2`'s (`run`).
 #[test]
 fn the_cli_stays_a_thin_layer() {
     let lines: usize = rust_files(&root().join("crates/cli/src"))
@@ -161,8 +165,8 @@ fn the_cli_stays_a_thin_layer() {
         })
         .sum();
     assert!(
-        lines < 2400,
-        "crates/cli/src has {lines} lines of code (the bound is 2,400)"
+        lines < 2500,
+        "crates/cli/src has {lines} lines of code (the bound is 2,500)"
     );
 }
 

@@ -26,6 +26,7 @@ pub mod edit;
 pub mod files;
 pub mod notes;
 pub mod outputs;
+pub mod targets;
 
 pub use files::FileError;
 

@@ -413,16 +413,30 @@ impl Console {
         self.shared.live.clone()
     }
 
-    /// How something from outside (a ROS command) is said: on the page's narrative, on
-    /// `/hephaestus/state` and in the log.
-    pub fn narrator(&self) -> Arc<dyn Fn(String) + Send + Sync> {
+    /// What commands from ROS act on in the console: a stop is the page's STOP, trajectories
+    /// (with `commands`) are taken ([`Console::take_trajectories`]), and what the session says
+    /// goes on the page's narrative, on `/hephaestus/state`, in the log and to `also`.
+    pub fn ros_hooks(
+        &mut self,
+        commands: bool,
+        also: impl Fn(&str) + Send + Sync + 'static,
+    ) -> Result<hephaestus_ros2::run::Hooks, ConsoleError> {
+        let trajectories = commands.then(|| self.take_trajectories()).transpose()?;
         let shared = self.shared.clone();
-        Arc::new(move |line| ros::say(&shared, line))
+        Ok(hephaestus_ros2::run::Hooks {
+            stop: Some(self.stop_flag()),
+            trajectories,
+            say: Arc::new(move |line| {
+                also(&line);
+                ros::say(&shared, line);
+            }),
+            node: hephaestus_ros2::keys::NODE,
+        })
     }
 
     /// Take joint trajectories (ROS 2 `JointTrajectory` commands) from now on: each is followed
     /// through the checks every move has, one at a time and only while no client holds
-    /// control; refused ones are said ([`Console::narrator`]). Returns where to send them (a
+    /// control; refused ones are said (on the page and on `/hephaestus/state`). Returns where to send them (a
     /// few may wait; more are refused by the sender).
     pub fn take_trajectories(
         &mut self,

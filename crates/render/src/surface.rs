@@ -26,6 +26,16 @@ impl Surface {
     /// Every surface, in order.
     pub const ALL: [Surface; 4] = [Surface::Bench, Surface::Cork, Surface::Wood, Surface::White];
 
+    /// Its name (`bench`, `cork`, `wood`, `white`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Surface::Bench => "bench",
+            Surface::Cork => "cork",
+            Surface::Wood => "wood",
+            Surface::White => "white",
+        }
+    }
+
     /// Its brightest albedo in any channel, texture included.
     pub fn brightest(self) -> f64 {
         match self {

@@ -8,7 +8,8 @@
 //! - [`topics`]: what the bench says, topic by topic (joints, frames, camera, balls, state);
 //! - [`mcap_file`]: the recording's file; [`recorder`]: a run's topics made as it goes on, on
 //!   a thread of its own (an [`Observer`](hephaestus_sorter::Observer) of a sort), for the
-//!   recording and for live [`Outlet`]s.
+//!   recording and for live [`Outlet`]s; [`run`]: a run's topics, live session and Foxglove
+//!   server put together as a program asks for them, and the emulated world mirrored.
 //!
 //! Owns the ROS 2 encodings and the mapping onto them; it knows no hardware and moves nothing.
 //! Everything a sample carries is made once here, for every sink.
@@ -22,6 +23,7 @@ pub mod live;
 pub mod mcap_file;
 pub mod msgs;
 pub mod recorder;
+pub mod run;
 pub mod topics;
 pub mod types;
 

@@ -88,7 +88,6 @@ pub struct Commands {
     pub say: Arc<dyn Fn(String) + Send + Sync>,
 }
 
-/// What a subscription does with each sample's payload.
 /// What a subscription does with each sample: its key, its payload.
 type OnSample = Box<dyn Fn(&str, &[u8]) + Send + Sync>;
 
