@@ -26,6 +26,8 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
 mod arm;
+mod arm_by_camera;
+pub mod arm_fit;
 mod calibrate;
 mod capture;
 mod keys;
@@ -34,6 +36,9 @@ mod signals;
 pub use arm::{
     ArmState, Arrival, Jog, Lesson, Offsets, Taught, arrival, calibrate_offsets, jog, open_arm,
     open_arm_through, state, teach,
+};
+pub use arm_by_camera::{
+    ArmByCamera, ArmByCameraOptions, PlannedPose, PoseLook, calibrate_arm_by_camera, plan_poses, write_fit,
 };
 pub use calibrate::{Intrinsics, calibrate_intrinsics, extrinsics_from_photo};
 pub use capture::{
@@ -91,6 +96,10 @@ pub enum BenchError {
     /// Stopped by the user (Ctrl-C, SIGTERM) before it was done; nothing was written.
     #[error("interrupted before it was done; nothing was written")]
     Interrupted,
+    /// The arm could not be calibrated by the camera (no ball in the gripper, the ball dropped,
+    /// poses the camera cannot see, a fit the sightings do not determine): nothing written.
+    #[error("{0}")]
+    ArmByCamera(String),
     /// A photo (or another file) could not be read, or an output written.
     #[error(transparent)]
     File(#[from] FileError),

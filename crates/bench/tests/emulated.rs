@@ -80,6 +80,8 @@ fn the_bench_sorts_the_emulated_workstation_through_its_real_entry_points() {
         model: config.arm_model().unwrap(),
         faults: FaultPlan::new(&[], 5),
         bins: config.sorter.bins_on_table(),
+        board_to_robot: None,
+        zero_error: Default::default(),
     })
     .unwrap();
     let http_addr = station.http_addr();

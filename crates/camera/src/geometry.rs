@@ -209,6 +209,34 @@ impl BoardToRobot {
         Ok(CornerFit { fit, points })
     }
 
+    /// The board turned by `yaw` (rad) about the robot's vertical through the board's origin
+    /// (its grid's first inner corner) and then moved by (`dx`, `dy`) mm in the robot's frame:
+    /// where a board lies that was put down elsewhere.
+    ///
+    /// ```
+    /// use hephaestus_camera::BoardToRobot;
+    /// use nalgebra::Vector3;
+    /// let moved = BoardToRobot::default().moved(12.0, -7.0, 3f64.to_radians());
+    /// let origin = BoardToRobot::default().apply(&Vector3::zeros());
+    /// assert!((moved.apply(&Vector3::zeros()) - origin - Vector3::new(12.0, -7.0, 0.0)).norm() < 1e-12);
+    /// ```
+    pub fn moved(&self, dx: f64, dy: f64, yaw: f64) -> BoardToRobot {
+        let m = self.to_matrix();
+        let origin = m.fixed_view::<3, 1>(0, 3).into_owned();
+        let turn = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
+        let rotation = turn.matrix() * m.fixed_view::<3, 3>(0, 0);
+        let t = origin + Vector3::new(dx, dy, 0.0);
+        let mut matrix = [[0.0; 4]; 4];
+        for r in 0..3 {
+            for c in 0..3 {
+                matrix[r][c] = rotation[(r, c)];
+            }
+            matrix[r][3] = t[r];
+        }
+        matrix[3][3] = 1.0;
+        BoardToRobot { matrix }
+    }
+
     /// A board-frame point in the robot frame (mm).
     pub fn apply(&self, p: &Vector3<f64>) -> Vector3<f64> {
         let m = self.to_matrix();

@@ -44,7 +44,7 @@ pub fn bench_failure(e: BenchError, link: Option<&LinkSpec>) -> Failure {
         BenchError::Arm(e) => arm_failure(e),
         BenchError::Config(e @ ConfigError::Read(FileError::Write { .. })) => Failure::Output(e.to_string()),
         BenchError::File(e @ FileError::Write { .. }) => Failure::Output(e.to_string()),
-        e @ BenchError::CannotGrasp { .. } => Failure::unmet(e),
+        e @ (BenchError::CannotGrasp { .. } | BenchError::ArmByCamera(_)) => Failure::unmet(e),
         e @ BenchError::Interrupted => Failure::Interrupted {
             report: None,
             why: e.to_string(),

@@ -34,6 +34,13 @@ pub enum CalibrateCommand {
         after_help = "Example: hephaestus --config hephaestus.toml calibrate board-to-robot --link hid --corners 0,0 8,0 4,4"
     )]
     BoardToRobot(crate::measure::BoardToRobotArgs),
+    /// Where the board lies in the robot's frame (and, with --offsets, the shoulder's and
+    /// elbow's zero), seen by the calibrated camera: a ball in the gripper, the arm visiting
+    /// poses; the fit goes into the --config file when every sighting keeps to it.
+    #[command(
+        after_help = "Example: hephaestus --config hephaestus.toml calibrate arm-by-camera --link hid --camera-device /dev/video0 --camera camera.toml --extrinsics extrinsics.toml --offsets"
+    )]
+    ArmByCamera(crate::measure::ArmByCameraArgs),
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -141,6 +148,7 @@ pub fn calibrate(config: &Config, config_path: Option<&Path>, command: &Calibrat
         CalibrateCommand::Intrinsics(a) => intrinsics(config, config_path, a),
         CalibrateCommand::Extrinsics(a) => extrinsics_cmd(config, config_path, a),
         CalibrateCommand::BoardToRobot(a) => crate::measure::board_to_robot(config, config_path, a),
+        CalibrateCommand::ArmByCamera(a) => crate::measure::arm_by_camera(config, config_path, a),
     }
 }
 

@@ -137,20 +137,9 @@ fn capture(config: &Config, a: &CaptureArgs) -> CommandResult {
             ));
         }
     };
-    // Read on a thread of its own, so Ctrl-C is heard while no key comes; the thread ends
-    // with the process.
     let cues = a.on_enter.then(|| {
         note("Enter: take a photo; q then Enter, or Ctrl-D: done");
-        let (tx, rx) = std::sync::mpsc::channel();
-        std::thread::spawn(move || {
-            for line in std::io::stdin().lines() {
-                match line {
-                    Ok(l) if l.trim() != "q" && tx.send(()).is_ok() => {}
-                    _ => break,
-                }
-            }
-        });
-        rx
+        crate::jog::enter_cues()
     });
     let series = Series {
         count: a.count.unwrap_or(if a.on_enter { 1000 } else { 1 }),

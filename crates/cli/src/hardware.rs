@@ -21,6 +21,7 @@ use crate::kinematics::three;
 use crate::output::note;
 use crate::output::{CommandResult, Failure, Report};
 use crate::units::{deg, joints_in};
+use hephaestus_kinematics::JointVector;
 
 #[derive(Args)]
 pub struct EmulateArgs {
@@ -51,6 +52,14 @@ pub struct EmulateArgs {
     /// Seed of the fault and noise generator.
     #[arg(long, default_value_t = 1)]
     seed: u64,
+    /// With --world: the board lies elsewhere than the configuration says, moved by X, Y mm
+    /// (robot frame) and turned by YAW degrees about its origin.
+    #[arg(long, value_name = "X,Y,YAW_DEG", requires = "world", value_parser = three_numbers, allow_hyphen_values = true)]
+    board_at: Option<[f64; 3]>,
+    /// With --world: each servo's zero is off by these degrees (joints 1–3), as after a bad
+    /// re-homing.
+    #[arg(long, value_name = "A,B,C", requires = "world", value_parser = three_numbers, allow_hyphen_values = true)]
+    offsets_deg: Option<[f64; 3]>,
     /// With --world: what the world holds (the arm without sensor noise, the balls where they
     /// are, the mounted camera's view) as ROS 2 topics under NS/world, node hephaestus_world.
     #[command(flatten)]
@@ -83,6 +92,12 @@ pub fn emulate(config: &Config, args: &EmulateArgs, json_out: bool) -> CommandRe
             model,
             faults,
             bins: config.sorter.bins_on_table(),
+            board_to_robot: args
+                .board_at
+                .map(|[x, y, yaw]| config.workspace.board_to_robot.moved(x, y, yaw.to_radians())),
+            zero_error: args
+                .offsets_deg
+                .map_or_else(JointVector::zeros, |d| joints_in(&d, false)),
         })
     } else if args.lx224 {
         Emulation::Bus {
@@ -153,6 +168,18 @@ fn world_on_ros(
         report: recorded.map(|r| Report::new(json!({ "mcap": r }), String::new())),
         why: "interrupted: the emulated world ended".into(),
     })
+}
+
+/// `A,B,C`: three finite numbers, each within 1000.
+fn three_numbers(text: &str) -> Result<[f64; 3], String> {
+    let values: Vec<f64> = text
+        .split(',')
+        .map(crate::units::finite)
+        .collect::<Result<_, _>>()?;
+    match <[f64; 3]>::try_from(values) {
+        Ok(v) if v.iter().all(|x| x.abs() <= 1000.0) => Ok(v),
+        _ => Err(format!("`{text}` is not three numbers A,B,C within ±1000")),
+    }
 }
 
 #[derive(Args)]

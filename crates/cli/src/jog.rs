@@ -105,3 +105,18 @@ pub fn jog<L: ArmLink>(
     }
     Ok(JogEnd::Quit)
 }
+
+/// Each Enter on stdin, until `q` then Enter or its end: read on a thread of its own, so that
+/// Ctrl-C is heard while no key comes (the thread ends with the process).
+pub fn enter_cues() -> std::sync::mpsc::Receiver<()> {
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in std::io::stdin().lines() {
+            match line {
+                Ok(l) if l.trim() != "q" && tx.send(()).is_ok() => {}
+                _ => break,
+            }
+        }
+    });
+    rx
+}

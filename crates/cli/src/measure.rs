@@ -1,5 +1,6 @@
 //! `calibrate board-to-robot`: the user jogs the tool tip onto named board corners; the rigid
 //! transform from the board to the robot is fitted to them and written into the configuration.
+//! `calibrate arm-by-camera`: the camera watches a held ball instead (`hephaestus-bench`).
 
 use std::path::Path;
 
@@ -110,4 +111,91 @@ pub fn board_to_robot(config: &Config, config_path: Option<&Path>, a: &BoardToRo
         json!({ "points": fit.points, "matrix": fit.fit.matrix, "written": true, "config": path }),
         human,
     ))
+}
+
+#[derive(Args)]
+#[command(group(clap::ArgGroup::new("frames").required(true)))]
+pub struct ArmByCameraArgs {
+    /// How to reach the arm: udp://HOST:PORT, hid (or hid:/dev/hidrawN), or lx224:PATH.
+    #[arg(long, value_name = "LINK")]
+    link: hephaestus_link::LinkSpec,
+    /// The webcam (V4L2), e.g. /dev/video0.
+    #[arg(long, value_name = "/dev/videoN", group = "frames")]
+    camera_device: Option<std::path::PathBuf>,
+    /// Or a network camera: a JPEG snapshot URL or an MJPEG stream, http://HOST:PORT/PATH.
+    #[arg(long, value_name = "URL", group = "frames")]
+    camera_url: Option<String>,
+    /// The webcam's intrinsics (`hephaestus calibrate intrinsics`).
+    #[arg(long, value_name = "camera.toml")]
+    camera: std::path::PathBuf,
+    /// The board's pose seen from it (`hephaestus calibrate extrinsics`).
+    #[arg(long, value_name = "extrinsics.toml")]
+    extrinsics: std::path::PathBuf,
+    /// How many poses the arm visits.
+    #[arg(long, default_value_t = 12, value_parser = clap::value_parser!(u8).range(4..=40))]
+    poses: u8,
+    /// The colour of the ball put in the gripper.
+    #[arg(long, default_value = "red")]
+    color: hephaestus_vision::BallColor,
+    /// Fit the shoulder's and elbow's zero too (the base's cannot be told from the board's yaw).
+    #[arg(long)]
+    offsets: bool,
+    /// Write nothing unless every kept sighting lies within this of the fit (mm).
+    #[arg(long, default_value_t = 3.0, value_parser = crate::units::finite)]
+    max_residual_mm: f64,
+}
+
+pub fn arm_by_camera(config: &Config, config_path: Option<&Path>, a: &ArmByCameraArgs) -> CommandResult {
+    let path = config_to_write(config_path, "the fit is written")?;
+    if !(0.1..=100.0).contains(&a.max_residual_mm) {
+        return Err(Failure::BadInput("--max-residual-mm must be 0.1–100".into()));
+    }
+    let fail = |e| crate::bench::bench_failure(e, Some(&a.link));
+    let calibration = hephaestus_bench::Calibration::load(&a.camera, &a.extrinsics).map_err(fail)?;
+    let source = hephaestus_webcam::CameraSource::either(a.camera_device.as_deref(), a.camera_url.as_deref())
+        .ok_or_else(|| {
+            Failure::BadInput("--camera-device or --camera-url: the camera to look with".into())
+        })?;
+    let options = hephaestus_bench::ArmByCameraOptions {
+        poses: a.poses.into(),
+        color: a.color.clone(),
+        offsets: a.offsets,
+        max_residual_mm: a.max_residual_mm,
+    };
+    let stop = hephaestus_bench::stop_on_signals();
+    let (watched, enter) = (stop.clone(), crate::jog::enter_cues());
+    // Enter (or stdin's end) goes on; Ctrl-C meanwhile gives up.
+    let mut ready = move || loop {
+        match enter.recv_timeout(std::time::Duration::from_millis(100)) {
+            Err(std::sync::mpsc::RecvTimeoutError::Timeout)
+                if !watched.load(std::sync::atomic::Ordering::SeqCst) => {}
+            Ok(()) | Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => return true,
+            Err(_) => return false,
+        }
+    };
+    let mut r = hephaestus_bench::calibrate_arm_by_camera(
+        config,
+        &a.link,
+        &source,
+        calibration,
+        &options,
+        Some(stop),
+        &mut |line| note(line),
+        &mut ready,
+    )
+    .map_err(fail)?;
+    if !r.within_bound() {
+        let why = format!(
+            "a kept sighting is off by {:.2} mm (> {} mm): nothing written",
+            r.fit.worst_kept_mm(),
+            a.max_residual_mm
+        );
+        return Err(Failure::Partial {
+            report: Report::of(&r)?,
+            status: 3,
+            why,
+        });
+    }
+    hephaestus_bench::write_fit(path, &mut r).map_err(fail)?;
+    Report::of(&r)
 }

@@ -151,7 +151,9 @@ fn no_library_file_is_over_600_lines() {
 /// to 2,500 with the live ones (`--ros2`, `--foxglove`, `--ros-domain`, `--ros2-commands`) on
 /// `sort`, `console` and `emulate --world`: their arguments and, per command, what a stop from
 /// ROS stops and where what the session says goes; the sessions, servers and the world's
-/// mirroring are `hephaestus-ros2`'s (`run`).
+/// mirroring are `hephaestus-ros2`'s (`run`); to 2,600 with `calibrate arm-by-camera` (its
+/// arguments, the Enter it waits for with Ctrl-C heard, the bound it writes under), whose poses,
+/// sightings and fit are `hephaestus-bench`'s.
 #[test]
 fn the_cli_stays_a_thin_layer() {
     let lines: usize = rust_files(&root().join("crates/cli/src"))
@@ -165,8 +167,8 @@ fn the_cli_stays_a_thin_layer() {
         })
         .sum();
     assert!(
-        lines < 2500,
-        "crates/cli/src has {lines} lines of code (the bound is 2,500)"
+        lines < 2600,
+        "crates/cli/src has {lines} lines of code (the bound is 2,600)"
     );
 }
 

@@ -23,6 +23,8 @@ pub enum Setting {
     /// The `[[vision.classes]]` (tuned at the console): each class's band and floors changed in
     /// its own table, tables of classes no longer given removed, new ones added.
     VisionClasses(Vec<ColorClass>),
+    /// `offset_deg` of each of the three `[[arm.joints]]` (degrees).
+    JointOffsets([f64; 3]),
 }
 
 impl Setting {
@@ -33,6 +35,7 @@ impl Setting {
             Setting::BinDrop(color, _) => format!("sorter.bins[{color}].drop_mm"),
             Setting::BoardToRobot(_) => "workspace.board_to_robot.matrix".into(),
             Setting::VisionClasses(_) => "vision.classes".into(),
+            Setting::JointOffsets(_) => "arm.joints[].offset_deg".into(),
         }
     }
 }
@@ -46,6 +49,12 @@ impl Setting {
 /// `teach`es each keep the other's change); the file's mode and owner kept; its byte-order mark
 /// and line ends kept; refused when the result would pass the size every command reads.
 pub fn write(path: &Path, setting: &Setting) -> Result<(), ConfigError> {
+    write_all(path, std::slice::from_ref(setting))
+}
+
+/// Change every one of `settings` in the configuration file at `path` at once, as [`write`]
+/// changes one: all of them or none.
+pub fn write_all(path: &Path, settings: &[Setting]) -> Result<(), ConfigError> {
     let target = std::fs::canonicalize(path).map_err(|source| FileError::Io {
         path: path.to_owned(),
         source,
@@ -72,7 +81,7 @@ pub fn write(path: &Path, setting: &Setting) -> Result<(), ConfigError> {
         return Err(refuse("the file is read-only to you; nothing written"));
     }
     let _lock = lock_beside(&target)?;
-    let text = set(&target, setting)?;
+    let text = set_all(&target, settings)?;
     if text.len() as u64 > files::TOML_LIMIT {
         return Err(refuse(&format!(
             "the result would be larger than the {} bytes a configuration may be; nothing written",
@@ -120,6 +129,12 @@ fn replace(item: &mut Item, new: impl Into<toml_edit::Value>) {
 
 /// The text of the configuration file at `path` with `setting` changed, checked as a whole.
 pub fn set(path: &Path, setting: &Setting) -> Result<String, ConfigError> {
+    set_all(path, std::slice::from_ref(setting))
+}
+
+/// The text of the configuration file at `path` with each of `settings` changed, checked as a
+/// whole.
+pub fn set_all(path: &Path, settings: &[Setting]) -> Result<String, ConfigError> {
     let whole = files::read_text(path, files::TOML_LIMIT)?;
     // A byte-order mark and Windows line ends are the user's: kept as they were.
     let (bom, text) = match whole.strip_prefix('\u{feff}') {
@@ -163,77 +178,97 @@ pub fn set(path: &Path, setting: &Setting) -> Result<String, ConfigError> {
             )),
         }
     };
-    match setting {
-        Setting::Home(p) => {
-            section(&mut doc, "sorter")?;
-            replace(&mut doc["sorter"]["home_mm"], numbers(p));
-        }
-        Setting::BinDrop(color, p) => {
-            section(&mut doc, "sorter")?;
-            let bins = tables(&mut doc, "sorter", "bins", &text, &origin)?;
-            let entry = bins
-                .iter_mut()
-                .find(|t| t.get("color").and_then(Item::as_str) == Some(color.as_str()));
-            match entry {
-                Some(bin) => replace(&mut bin["drop_mm"], numbers(p)),
-                None => {
-                    let mut bin = Table::new();
-                    bin["color"] = value(color.as_str());
-                    bin["drop_mm"] = value(numbers(p));
-                    bins.push(bin);
+    for setting in settings {
+        match setting {
+            Setting::Home(p) => {
+                section(&mut doc, "sorter")?;
+                replace(&mut doc["sorter"]["home_mm"], numbers(p));
+            }
+            Setting::BinDrop(color, p) => {
+                section(&mut doc, "sorter")?;
+                let bins = tables(&mut doc, "sorter", "bins", &text, &origin)?;
+                let entry = bins
+                    .iter_mut()
+                    .find(|t| t.get("color").and_then(Item::as_str) == Some(color.as_str()));
+                match entry {
+                    Some(bin) => replace(&mut bin["drop_mm"], numbers(p)),
+                    None => {
+                        let mut bin = Table::new();
+                        bin["color"] = value(color.as_str());
+                        bin["drop_mm"] = value(numbers(p));
+                        bins.push(bin);
+                    }
                 }
             }
-        }
-        Setting::BoardToRobot(m) => {
-            // Into the section as the file names it: its old name, where it still uses that.
-            let name = if doc.contains_key("camera") {
-                "camera"
-            } else {
-                "workspace"
-            };
-            section(&mut doc, name)?;
-            let mut rows = Array::new();
-            for row in m {
-                // Exact: a rotation rounded would no longer be one.
-                rows.push(row.iter().copied().collect::<Array>());
+            Setting::BoardToRobot(m) => {
+                // Into the section as the file names it: its old name, where it still uses that.
+                let name = if doc.contains_key("camera") {
+                    "camera"
+                } else {
+                    "workspace"
+                };
+                section(&mut doc, name)?;
+                let mut rows = Array::new();
+                for row in m {
+                    // Exact: a rotation rounded would no longer be one.
+                    rows.push(row.iter().copied().collect::<Array>());
+                }
+                replace(&mut doc[name]["board_to_robot"]["matrix"], rows);
             }
-            replace(&mut doc[name]["board_to_robot"]["matrix"], rows);
-        }
-        Setting::VisionClasses(classes) => {
-            section(&mut doc, "vision")?;
-            let tables = tables(&mut doc, "vision", "classes", &text, &origin)?;
-            tables.retain(|t| {
-                let name = t.get("name").and_then(Item::as_str);
-                classes.iter().any(|c| Some(c.name.as_str()) == name)
-            });
-            for class in classes {
-                let hue: Array = class.hue_deg.iter().map(|h| (h * 10.0).round() / 10.0).collect();
-                let floor = |v: f64| (v * 1000.0).round() / 1000.0;
-                let entry = tables
-                    .iter_mut()
-                    .find(|t| t.get("name").and_then(Item::as_str) == Some(class.name.as_str()));
-                match entry {
-                    Some(table) => {
-                        replace(&mut table["hue_deg"], hue);
-                        replace(&mut table["min_saturation"], floor(class.min_saturation));
-                        replace(&mut table["min_value"], floor(class.min_value));
-                        if class.target {
-                            table.remove("target");
-                        } else {
-                            replace(&mut table["target"], false);
+            Setting::VisionClasses(classes) => {
+                section(&mut doc, "vision")?;
+                let tables = tables(&mut doc, "vision", "classes", &text, &origin)?;
+                tables.retain(|t| {
+                    let name = t.get("name").and_then(Item::as_str);
+                    classes.iter().any(|c| Some(c.name.as_str()) == name)
+                });
+                for class in classes {
+                    let hue: Array = class.hue_deg.iter().map(|h| (h * 10.0).round() / 10.0).collect();
+                    let floor = |v: f64| (v * 1000.0).round() / 1000.0;
+                    let entry = tables
+                        .iter_mut()
+                        .find(|t| t.get("name").and_then(Item::as_str) == Some(class.name.as_str()));
+                    match entry {
+                        Some(table) => {
+                            replace(&mut table["hue_deg"], hue);
+                            replace(&mut table["min_saturation"], floor(class.min_saturation));
+                            replace(&mut table["min_value"], floor(class.min_value));
+                            if class.target {
+                                table.remove("target");
+                            } else {
+                                replace(&mut table["target"], false);
+                            }
+                        }
+                        None => {
+                            let mut table = Table::new();
+                            table["name"] = value(class.name.as_str());
+                            table["hue_deg"] = value(hue);
+                            table["min_saturation"] = value(floor(class.min_saturation));
+                            table["min_value"] = value(floor(class.min_value));
+                            if !class.target {
+                                table["target"] = value(false);
+                            }
+                            tables.push(table);
                         }
                     }
-                    None => {
-                        let mut table = Table::new();
-                        table["name"] = value(class.name.as_str());
-                        table["hue_deg"] = value(hue);
-                        table["min_saturation"] = value(floor(class.min_saturation));
-                        table["min_value"] = value(floor(class.min_value));
-                        if !class.target {
-                            table["target"] = value(false);
-                        }
-                        tables.push(table);
-                    }
+                }
+            }
+            Setting::JointOffsets(offsets) => {
+                section(&mut doc, "arm")?;
+                let joints = tables(&mut doc, "arm", "joints", &text, &origin)?;
+                if joints.len() != offsets.len() {
+                    return Err(crate::document::invalid(
+                        &text,
+                        &origin,
+                        format!(
+                            "arm.joints: {} [[arm.joints]] tables, the arm has 3",
+                            joints.len()
+                        ),
+                    ));
+                }
+                for (joint, offset) in joints.iter_mut().zip(offsets) {
+                    // A thousandth of a degree: finer than a servo's step.
+                    replace(&mut joint["offset_deg"], (offset * 1000.0).round() / 1000.0);
                 }
             }
         }
@@ -320,6 +355,32 @@ mod tests {
         let refused = write(&path, &Setting::VisionClasses(classes[..3].to_vec()));
         assert!(refused.unwrap_err().to_string().contains("green"));
         assert_eq!(std::fs::read_to_string(&path).unwrap(), after);
+    }
+
+    #[test]
+    fn the_board_and_the_joints_zero_change_together_even_in_a_file_without_an_arm() {
+        let path = file("arm", "# my bench\n");
+        let board = hephaestus_camera::BoardToRobot::default()
+            .moved(12.0, -7.0, 0.05)
+            .matrix;
+        let settings = [
+            Setting::BoardToRobot(board),
+            Setting::JointOffsets([0.0, -1.5004, 1.0]),
+        ];
+        write_all(&path, &settings).unwrap();
+        let after = Config::load(&path).unwrap();
+        let offsets: Vec<f64> = after.arm.joints.iter().map(|j| j.offset_deg).collect();
+        assert_eq!(offsets, [0.0, -1.5, 1.0]);
+        assert_eq!(after.workspace.board_to_robot.matrix, board);
+        assert!(std::fs::read_to_string(&path).unwrap().contains("# my bench"));
+        // A file whose arm has two joints is refused whole: the board stays too.
+        let two = Config::default()
+            .to_toml_string()
+            .replacen("[[arm.joints]]", "[[arm.gone]]", 1);
+        let path = file("arm-two", &two);
+        let err = write_all(&path, &settings).unwrap_err();
+        assert!(err.to_string().contains("arm"), "{err}");
+        assert_eq!(std::fs::read_to_string(&path).unwrap(), two);
     }
 
     #[test]

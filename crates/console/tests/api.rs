@@ -560,6 +560,8 @@ fn faulty(
             model: config.arm_model().unwrap(),
             faults: hephaestus_sim::FaultPlan::new(&[fault.parse().unwrap()], 1),
             bins: config.sorter.bins_on_table(),
+            board_to_robot: None,
+            zero_error: Default::default(),
         })
         .unwrap();
     let link = format!("udp://{}", workstation.udp_addr()).parse().unwrap();

@@ -542,6 +542,8 @@ fn a_camera_that_stops_is_said_to_be_stale_not_shown_as_live() {
             model: Config::default().arm_model().unwrap(),
             faults: Default::default(),
             bins: Config::default().sorter.bins_on_table(),
+            board_to_robot: None,
+            zero_error: Default::default(),
         })
         .unwrap();
     let jpeg = ask(workstation.http_addr(), "GET", "/frame.jpg", &[], "").body;

@@ -238,6 +238,8 @@ impl Workstation {
             model: config.arm_model().map_err(|e| error(Kind::Config, e))?,
             faults: hephaestus_sim::FaultPlan::new(&[], seed),
             bins: config.sorter.bins_on_table(),
+            board_to_robot: None,
+            zero_error: Default::default(),
         };
         let station = py
             .detach(|| hephaestus_workstation::Workstation::spawn(options))

@@ -1,7 +1,7 @@
 //! The ray caster: every pixel's ray through the lens computed once, Lambert-shaded balls,
 //! links and bins with the lamp's highlight, the board's squares, cast shadows.
 
-use hephaestus_camera::{Board, Camera};
+use hephaestus_camera::{Board, BoardToRobot, Camera};
 use image::RgbImage;
 use nalgebra::{IsometryMatrix3, Point3, Vector2, Vector3};
 
@@ -20,9 +20,9 @@ pub struct Renderer {
     origin: Vector3<f64>,
     /// Unit ray per pixel in the robot frame (NaN where the lens gives none).
     rays: Vec<Vector3<f32>>,
-    /// The table and board as this fixed camera sees them, computed once per table surface:
-    /// they never move, so each frame starts from a copy.
-    backgrounds: Mutex<Vec<(Surface, Arc<Background>)>>,
+    /// The table and board as this fixed camera sees them, computed once per table surface and
+    /// board placement: they never move, so each frame starts from a copy.
+    backgrounds: Mutex<Vec<(Surface, BoardToRobot, Arc<Background>)>>,
 }
 
 /// The table and the board seen from the camera: each pixel's albedo and distance.
@@ -114,19 +114,19 @@ impl Renderer {
     }
 
     /// The table and board of `scene` as this camera sees them, computed on the first frame
-    /// with its table's surface (the board must be the same in every scene).
+    /// with its table's surface and its board where it lies.
     fn background(&self, scene: &Scene) -> Arc<Background> {
         let found = {
             let cache = self.backgrounds.lock().unwrap_or_else(|e| e.into_inner());
             cache
                 .iter()
-                .find(|(s, _)| *s == scene.table)
-                .map(|(_, b)| b.clone())
+                .find(|(s, board, _)| *s == scene.table && *board == scene.board_to_robot)
+                .map(|(_, _, b)| b.clone())
         };
         found.unwrap_or_else(|| {
             let made = Arc::new(self.table_and_board(scene));
             let mut cache = self.backgrounds.lock().unwrap_or_else(|e| e.into_inner());
-            cache.push((scene.table, made.clone()));
+            cache.push((scene.table, scene.board_to_robot, made.clone()));
             made
         })
     }

@@ -65,6 +65,8 @@ pub fn simulated_console(
         model: config.arm_model()?,
         faults: Default::default(),
         bins: config.sorter.bins_on_table(),
+        board_to_robot: None,
+        zero_error: Default::default(),
     })?);
     let link = hephaestus_link::LinkSpec::Udp(workstation.udp_addr().to_string());
     let mut options = ConsoleOptions::new(config, link);

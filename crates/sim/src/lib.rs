@@ -24,5 +24,5 @@ pub use hephaestus_render::{
 pub use props::Surroundings;
 pub use udp_server::FirmwareServer;
 pub use world::{
-    BallPlace, BoardPlace, GreenShade, SceneSpec, World, ball_rgb, held_board_pose, mounted_renderer,
+    BallPlace, BoardPlace, GreenShade, Hand, SceneSpec, World, ball_rgb, held_board_pose, mounted_renderer,
 };

@@ -16,7 +16,7 @@ use rand::{RngExt, SeedableRng};
 use crate::faults::FaultPlan;
 use crate::firmware::{FirmwareTransport, VirtualFirmware};
 use crate::props::{Surroundings, place_props};
-use hephaestus_camera::{Board, pose_from};
+use hephaestus_camera::{Board, BoardToRobot, pose_from};
 use hephaestus_vision::BallColor;
 
 use hephaestus_render::{
@@ -105,6 +105,14 @@ pub struct World {
     pub missed_grasps: u32,
     /// Where the checkerboard is: on the table, or held up in front of the camera.
     pub board: BoardPlace,
+    /// Where the board lies on the table, in the robot's frame: the configuration's default
+    /// unless the bench was set up otherwise (what `calibrate arm-by-camera` finds).
+    pub board_to_robot: BoardToRobot,
+    /// How far each servo's zero is off (actuator angles, rad), as after a bad re-homing: the
+    /// firmware reads `a` where a true zero would read `a − zero_error`.
+    pub zero_error: JointVector,
+    /// A person's hand in view, if one is.
+    pub hand: Option<Hand>,
     /// The time the firmware runs on: `clock`, unless the world is driven on the wall clock.
     time: SharedClock,
     renderer: Arc<Renderer>,
@@ -112,6 +120,22 @@ pub struct World {
     events_seen: usize,
     frames: u64,
 }
+
+/// A person's hand reaching into the camera's view from the side, perhaps holding a ball.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Hand {
+    /// The hand and forearm.
+    pub arm: Capsule,
+    /// The ball it holds, if any.
+    pub ball: Option<SimBall>,
+}
+
+/// A hand's skin, as a webcam sees it under office light.
+const SKIN_RGB: [u8; 3] = [196, 146, 118];
+
+/// Where the hand that hides a point stands: this far along the line of sight from the point
+/// towards the camera (mm).
+const HAND_BEFORE_MM: f64 = 70.0;
 
 /// Where the calibration board is.
 #[derive(Debug, Clone, PartialEq)]
@@ -225,6 +249,9 @@ impl World {
             capture_tolerance: 10.0,
             missed_grasps: 0,
             board: BoardPlace::Table,
+            board_to_robot: BoardToRobot::default(),
+            zero_error: JointVector::zeros(),
+            hand: None,
             time,
             renderer,
             held: None,
@@ -263,8 +290,72 @@ impl World {
         )
     }
 
+    /// The joints as they truly are when the firmware reads `actuator` (its zero error taken
+    /// off).
+    pub fn true_joints(&self, actuator: &JointVector) -> JointVector {
+        self.model.from_actuator(&(actuator - self.zero_error))
+    }
+
     fn tool_at(&self, actuator: &JointVector) -> Vector3<f64> {
-        self.model.forward(&self.model.from_actuator(actuator))
+        self.model.forward(&self.true_joints(actuator))
+    }
+
+    /// A person puts a ball of `color` into the open gripper (its centre at the tool point),
+    /// where the jaws hold it once they close; `false` (nothing changes) when the gripper is
+    /// closed or already holds a ball.
+    pub fn put_in_gripper(&mut self, color: &BallColor, green: GreenShade) -> bool {
+        self.sync();
+        let (opening, q) = match self.firmware.lock() {
+            Ok(fw) => (fw.gripper(), fw.true_position()),
+            Err(_) => return false,
+        };
+        if self.held.is_some() || opening < 90 {
+            return false;
+        }
+        self.balls.push(SimBall {
+            rgb: green.ball_rgb(color.as_str()),
+            color: color.clone(),
+            center: self.tool_at(&q),
+            radius: 12.0,
+        });
+        self.places.push(BallPlace::Held);
+        self.held = Some(self.balls.len() - 1);
+        true
+    }
+
+    /// A person's hand reaches into view in front of robot point `p`, between it and the camera
+    /// (so `p` is hidden), from the side, holding a ball of `color` beside it if one is given.
+    pub fn hand_in_front_of(&mut self, p: Vector3<f64>, color: Option<BallColor>) {
+        let eye = self
+            .renderer
+            .pose
+            .inverse_transform_point(&nalgebra::Point3::origin())
+            .coords;
+        let hand = p + (eye - p).normalize() * HAND_BEFORE_MM;
+        // From the side of the view the point is on, reaching in level with the table.
+        let side = if hand.y >= 0.0 { 1.0 } else { -1.0 };
+        let arm = Capsule {
+            a: hand,
+            b: hand + Vector3::new(0.0, side * 160.0, 20.0),
+            radius: 24.0,
+            rgb: SKIN_RGB,
+        };
+        let ball = color.map(|color| SimBall {
+            rgb: ball_rgb(color.as_str()),
+            color,
+            center: hand + Vector3::new(0.0, -side * 36.0, 0.0),
+            radius: 12.0,
+        });
+        self.hand = Some(Hand { arm, ball });
+    }
+
+    /// A person takes the ball out of the gripper (it leaves the world); whether there was one.
+    pub fn take_from_gripper(&mut self) -> bool {
+        self.sync();
+        let Some(i) = self.held.take() else { return false };
+        self.balls.remove(i);
+        self.places.remove(i);
+        true
     }
 
     /// Bring the world up to the firmware's present: grasps and releases in the order they
@@ -343,7 +434,7 @@ impl World {
             .unwrap_or_default();
         let dark = [38, 40, 48];
         self.model
-            .link_shapes(&self.model.from_actuator(&q))
+            .link_shapes(&self.true_joints(&q))
             .iter()
             .map(|s| Capsule {
                 a: s.a,
@@ -358,7 +449,7 @@ impl World {
     pub fn scene(&self) -> Scene {
         Scene {
             board: Board::printed(),
-            board_to_robot: Default::default(),
+            board_to_robot: self.board_to_robot,
             balls: self
                 .balls
                 .iter()
@@ -367,8 +458,17 @@ impl World {
                 .map(|(b, _)| b.clone())
                 .collect(),
             bins: self.bins.clone(),
-            links: self.links(),
-            clutter: self.clutter.clone(),
+            links: self
+                .links()
+                .into_iter()
+                .chain(self.hand.iter().map(|h| h.arm))
+                .collect(),
+            clutter: self
+                .clutter
+                .iter()
+                .chain(self.hand.iter().filter_map(|h| h.ball.as_ref()))
+                .cloned()
+                .collect(),
             table: self.table,
             props: self.props.clone(),
             lighting: self.lighting,

@@ -116,6 +116,23 @@ impl Perception {
     }
 }
 
+impl Perception {
+    /// Whether the arm of `model` at `q` hides a ball held in its gripper (centred at the tool
+    /// point) from the camera: the line of sight to the ball's near side passes through a link
+    /// (the forearm up to the wrist). Where the jaws and the forearm's end meet the ball they
+    /// hide a part of its outline whatever the view; the detector locates such a ball by the
+    /// circle through the rest.
+    pub fn hides_held(&self, model: &ArmModel, q: &JointVector) -> bool {
+        let eye = self.geometry.board_to_robot.apply(&camera_in_board(&self.pose));
+        let centre = model.forward(q);
+        let near = centre + (eye - centre).normalize() * self.geometry.ball_radius_mm;
+        model
+            .link_shapes(q)
+            .iter()
+            .any(|l| segment_distance(&eye, &near, &l.a, &l.b) < l.radius + SIGHT_MARGIN_MM / 5.0)
+    }
+}
+
 /// The least distance between the segments p0–p1 and q0–q1 (the closest points' parameters
 /// clamped to the segments; degenerate segments handled as points). Written out because no
 /// geometry crate this workspace uses offers it, and a collision library is far too much for

@@ -18,6 +18,7 @@ mod detect;
 mod detections;
 mod distance;
 mod grow;
+mod held;
 mod join;
 #[cfg(target_arch = "x86_64")]
 mod lanes;
@@ -37,6 +38,7 @@ pub use color::{ClassTable, rgb_to_hsv};
 pub use config::{BallFilter, ColorClass, VisionConfig, WhiteBalance};
 pub use detect::Detector;
 pub use detections::{Ball, Detections, RejectReason, Rejected};
+pub use held::held_ball_circle;
 pub use order::{DISTINCT_DEG, MOVE_DEG};
 pub use region_color::{COLOR_MARGIN, ColorScore};
 pub use shape::BallSize;

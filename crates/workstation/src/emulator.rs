@@ -10,6 +10,8 @@ use hephaestus_sim::{FaultPlan, FirmwareServer, VirtualBus, VirtualServo};
 use crate::{Workstation, WorkstationError, WorkstationOptions};
 
 /// What to emulate.
+// Made once a process, and moved once: the variants' sizes do not matter.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone)]
 pub enum Emulation {
     /// The whole workstation.

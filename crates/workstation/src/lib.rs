@@ -9,8 +9,14 @@
 //! - `POST /board?pose=random`: a person holds the board up in a new random pose in front of
 //!   the camera; `POST /board?pose=table`: the board lies on the table again;
 //! - `POST /balls?n=N&seed=S`: put N more balls (1–12) on the board;
+//! - `POST /gripper/ball?color=C`: a person puts a ball of colour C into the open gripper (409
+//!   when it is closed or holds one); `POST /gripper/empty`: the person takes it out again;
+//! - `POST /hand?x=X&y=Y&z=Z&color=C`: a person's hand reaches into view in front of robot
+//!   point (X, Y, Z) mm, between it and the camera, holding a ball of colour C (`color`
+//!   optional); `POST /hand?away`: the hand goes;
 //! - `GET /truth`: `{"balls":[{"color","position_mm":[x,y,z],"in_bin":COLOUR|null}],
-//!   "arm":{"joints_deg":[…],"tool_mm":[x,y,z],"gripper":0–180}}` (the arm without sensor noise).
+//!   "arm":{"joints_deg":[…],"tool_mm":[x,y,z],"gripper":0–180},
+//!   "board_to_robot":[[…]×4]}` (the arm without sensor noise, its joints as they truly are).
 //!
 //! Owns only the serving of an emulated world; the world, its firmware and its camera are the
 //! simulator's. It must not reach into the host side: clients come in through the real link
@@ -20,7 +26,7 @@ use std::net::SocketAddr;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use hephaestus_camera::Board;
+use hephaestus_camera::{Board, BoardToRobot};
 use hephaestus_kinematics::ArmModel;
 use hephaestus_link::{SharedClock, WallClock};
 mod emulator;
@@ -77,6 +83,10 @@ pub struct WorkstationOptions {
     /// The bins on the table (`SorterConfig::bins_on_table`): balls are put down in their
     /// colours, clear of them.
     pub bins: Vec<Bin>,
+    /// Where the board truly lies (none: where the configuration's default says).
+    pub board_to_robot: Option<BoardToRobot>,
+    /// How far each servo's zero is off (actuator angles, rad), as after a bad re-homing.
+    pub zero_error: hephaestus_kinematics::JointVector,
 }
 
 /// A running emulated workstation; stops when dropped.
@@ -121,6 +131,10 @@ impl Workstation {
             mounted_renderer(hephaestus_sim::FrameSize::Svga),
             options.model,
         );
+        if let Some(board) = options.board_to_robot {
+            world.board_to_robot = board;
+        }
+        world.zero_error = options.zero_error;
         let wall: SharedClock = Arc::new(WallClock::new());
         world.run_on(wall.clone());
         if let Ok(mut fw) = world.firmware.lock() {
@@ -259,6 +273,8 @@ pub struct Truth {
     pub joints: hephaestus_kinematics::JointVector,
     /// The gripper's opening (0 closed – 180 open), if the firmware could be read.
     pub gripper: Option<u8>,
+    /// Where the board lies, robot frame.
+    pub board_to_robot: BoardToRobot,
 }
 
 fn truth_of(world: &mut World) -> Truth {
@@ -277,13 +293,14 @@ fn truth_of(world: &mut World) -> Truth {
         })
         .collect();
     let (joints, gripper) = match world.firmware.lock() {
-        Ok(fw) => (world.model.from_actuator(&fw.true_position()), Some(fw.gripper())),
+        Ok(fw) => (world.true_joints(&fw.true_position()), Some(fw.gripper())),
         Err(_) => (Default::default(), None),
     };
     Truth {
         balls,
         joints,
         gripper,
+        board_to_robot: world.board_to_robot,
     }
 }
 
@@ -325,7 +342,10 @@ fn answer(table: &Table, request: &Request) -> Reply {
                 "tool_mm": [tool.x, tool.y, tool.z],
                 "gripper": truth.gripper,
             });
-            match serde_json::to_vec(&serde_json::json!({ "balls": balls, "arm": arm })) {
+            let board = truth.board_to_robot.matrix;
+            match serde_json::to_vec(
+                &serde_json::json!({ "balls": balls, "arm": arm, "board_to_robot": board }),
+            ) {
                 Ok(body) => Reply::bytes(200, "application/json", body),
                 Err(e) => Reply::text(500, &e.to_string()),
             }
@@ -359,16 +379,69 @@ fn answer_post(world: &mut World, request: &Request, rng: &mut SmallRng) -> Repl
                 _ => Reply::text(400, "n must be 1–12 and seed a whole number"),
             }
         }
+        "/gripper/ball" => match param("color").map(str::trim) {
+            Some(c) if !c.is_empty() && c.len() <= 32 => {
+                if world.put_in_gripper(&BallColor::from(c), hephaestus_sim::GreenShade::default()) {
+                    Reply::text(200, &format!("a {c} ball is in the gripper"))
+                } else {
+                    Reply::text(409, "the gripper is closed or holds a ball already")
+                }
+            }
+            _ => Reply::text(400, "color must name the ball's colour"),
+        },
+        "/gripper/empty" => match world.take_from_gripper() {
+            true => Reply::text(200, "the ball is out of the gripper"),
+            false => Reply::text(409, "the gripper holds no ball"),
+        },
+        "/hand" => answer_hand(world, request),
         _ => not_here(request),
+    }
+}
+
+/// `POST /hand?x=&y=&z=[&color=]` or `POST /hand?away`.
+fn answer_hand(world: &mut World, request: &Request) -> Reply {
+    if request
+        .query
+        .split('&')
+        .any(|kv| kv == "away" || kv.starts_with("away="))
+    {
+        world.hand = None;
+        return Reply::text(200, "the hand is gone");
+    }
+    let at: Option<Vec<f64>> = ["x", "y", "z"]
+        .iter()
+        .map(|k| {
+            request
+                .param(k)?
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite() && v.abs() <= 1000.0)
+        })
+        .collect();
+    let color = request
+        .param("color")
+        .map(str::trim)
+        .filter(|c| !c.is_empty() && c.len() <= 32);
+    match at {
+        Some(p) => {
+            world.hand_in_front_of(
+                nalgebra::Vector3::new(p[0], p[1], p[2]),
+                color.map(BallColor::from),
+            );
+            Reply::text(200, "a hand is in view")
+        }
+        None => Reply::text(400, "x, y and z must be numbers within 1000 mm (or `away`)"),
     }
 }
 
 fn not_here(request: &Request) -> Reply {
     match request.path.as_str() {
-        "/frame.jpg" | "/board" | "/balls" | "/truth" => Reply::text(405, "wrong method for this path"),
+        "/frame.jpg" | "/board" | "/balls" | "/truth" | "/gripper/ball" | "/gripper/empty" | "/hand" => {
+            Reply::text(405, "wrong method for this path")
+        }
         _ => Reply::text(
             404,
-            "no such path: GET /frame.jpg, POST /board, POST /balls, GET /truth",
+            "no such path: GET /frame.jpg, POST /board, POST /balls, POST /gripper/ball, POST /gripper/empty, POST /hand, GET /truth",
         ),
     }
 }

@@ -18,6 +18,8 @@ fn station() -> Workstation {
         model: ArmModel::hephaestus(),
         faults: FaultPlan::new(&[], 1),
         bins: hephaestus_workspace::course_bins(),
+        board_to_robot: None,
+        zero_error: Default::default(),
     })
     .unwrap()
 }

@@ -2,6 +2,8 @@
 #![allow(dead_code)] // each test file uses its own part
 #![allow(clippy::unwrap_used)]
 
+pub mod station;
+
 use std::path::Path;
 use std::process::{Command, Output};
 
