@@ -38,7 +38,8 @@ pub use arm::{
     open_arm_through, state, teach,
 };
 pub use arm_by_camera::{
-    ArmByCamera, ArmByCameraOptions, PlannedPose, PoseLook, calibrate_arm_by_camera, plan_poses, write_fit,
+    ArmByCamera, ArmByCameraOptions, PlannedPose, PoseLook, arm_by_camera_on, calibrate_arm_by_camera,
+    plan_poses, write_fit,
 };
 pub use calibrate::{Intrinsics, calibrate_intrinsics, extrinsics_from_photo};
 pub use capture::{

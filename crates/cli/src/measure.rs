@@ -161,16 +161,20 @@ pub fn arm_by_camera(config: &Config, config_path: Option<&Path>, a: &ArmByCamer
         color: a.color.clone(),
         offsets: a.offsets,
         max_residual_mm: a.max_residual_mm,
+        held: false,
     };
     let stop = hephaestus_bench::stop_on_signals();
     let (watched, enter) = (stop.clone(), crate::jog::enter_cues());
     // Enter (or stdin's end) goes on; Ctrl-C meanwhile gives up.
-    let mut ready = move || loop {
-        match enter.recv_timeout(std::time::Duration::from_millis(100)) {
-            Err(std::sync::mpsc::RecvTimeoutError::Timeout)
-                if !watched.load(std::sync::atomic::Ordering::SeqCst) => {}
-            Ok(()) | Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => return true,
-            Err(_) => return false,
+    let mut ready = move || {
+        note("press Enter once it is in");
+        loop {
+            match enter.recv_timeout(std::time::Duration::from_millis(100)) {
+                Err(std::sync::mpsc::RecvTimeoutError::Timeout)
+                    if !watched.load(std::sync::atomic::Ordering::SeqCst) => {}
+                Ok(()) | Err(std::sync::mpsc::RecvTimeoutError::Disconnected) => return true,
+                Err(_) => return false,
+            }
         }
     };
     let mut r = hephaestus_bench::calibrate_arm_by_camera(

@@ -315,3 +315,69 @@ fn the_camera_calibrates_the_arm_and_the_sort_then_works() {
     assert_eq!(out.status.code(), Some(3), "{}", err(&out));
     assert!(truth(&st).iter().any(|b| b["in_bin"] != b["color"]));
 }
+
+#[test]
+fn bad_arguments_are_refused_before_anything_moves() {
+    let dir = scratch("arm-by-camera-args");
+    let config = dir.join("h.toml");
+    std::fs::write(&config, bin().arg("config").output().unwrap().stdout).unwrap();
+    let frames = [
+        "--camera-url",
+        "http://127.0.0.1:9/f.jpg",
+        "--camera",
+        "c.toml",
+        "--extrinsics",
+        "e.toml",
+    ];
+    let run = |args: &[&str]| bin().args(args).output().unwrap();
+    let by_camera = [
+        "--config",
+        s(&config),
+        "calibrate",
+        "arm-by-camera",
+        "--link",
+        "udp://127.0.0.1:9",
+    ];
+    let no_camera: Vec<&str> = by_camera
+        .iter()
+        .copied()
+        .chain(["--camera", "c.toml", "--extrinsics", "e.toml"])
+        .collect();
+    let few_poses: Vec<&str> = by_camera
+        .iter()
+        .copied()
+        .chain(frames)
+        .chain(["--poses", "3"])
+        .collect();
+    let world = [
+        "emulate",
+        "--udp",
+        "127.0.0.1:0",
+        "--world",
+        "--camera-http",
+        "127.0.0.1:0",
+    ];
+    let two: Vec<&str> = world.iter().copied().chain(["--offsets-deg", "1,2"]).collect();
+    let nan: Vec<&str> = world.iter().copied().chain(["--board-at", "1,nan,3"]).collect();
+    let cases: [(&[&str], &str); 5] = [
+        (&no_camera, "--camera-"),
+        (&few_poses, "--poses"),
+        (
+            &["emulate", "--udp", "127.0.0.1:0", "--board-at", "1,2,3"],
+            "--world",
+        ),
+        (&two, "three numbers"),
+        (&nan, "finite"),
+    ];
+    for (args, said) in cases {
+        let out = run(args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {}", err(&out));
+        assert!(err(&out).contains(said), "{args:?}: {}", err(&out));
+    }
+    // Without --config there is no file to write the fit into: said before the arm is opened.
+    let mut args = vec!["calibrate", "arm-by-camera", "--link", "udp://127.0.0.1:9"];
+    args.extend(frames);
+    let out = run(&args);
+    assert_eq!(out.status.code(), Some(2), "{}", err(&out));
+    assert!(err(&out).contains("--config"), "{}", err(&out));
+}

@@ -107,6 +107,8 @@ pub trait Hands: Send + Sync {
     fn lay_board_down(&self);
     /// Put `n` balls on the board, placed by `seed`; how many went down.
     fn put_balls(&self, n: usize, seed: u64) -> usize;
+    /// Put a ball of `color` into the open gripper; whether it went in.
+    fn put_in_gripper(&self, color: &hephaestus_vision::BallColor) -> bool;
 }
 
 /// What the console drives and how it serves.
@@ -187,7 +189,7 @@ pub(crate) struct Shared {
     pub(crate) calibrating: Arc<Mutex<calibrate::Calibrating>>,
     /// The board corners touched with the tool tip: (column, row) and where (robot frame, mm).
     pub(crate) touched: Mutex<Vec<([u32; 2], [f64; 3])>>,
-    pub(crate) hands: Option<Box<dyn Hands>>,
+    pub(crate) hands: Option<Arc<dyn Hands>>,
     /// The door, once the port it guards is known.
     pub(crate) gate: OnceLock<gate::Gate>,
     /// The session's recording, when it records.
@@ -250,6 +252,7 @@ impl Console {
         };
         let arm = worker::open(&config, &options.link, &stop, &published, &live)?;
         let (orders, taken) = std::sync::mpsc::channel();
+        let hands: Option<Arc<dyn Hands>> = options.hands.map(Arc::from);
         let working = Arc::new(AtomicBool::new(false));
         let plots = Arc::new(Mutex::new(Vec::new()));
         let calibrating = Arc::new(Mutex::new(calibrate::Calibrating::new(
@@ -277,6 +280,7 @@ impl Console {
             working: working.clone(),
             plots: plots.clone(),
             live: live.clone(),
+            hands: hands.clone(),
         };
         threads.push(spawn_named("console-arm", move || worker.run(arm, taken))?);
         let limits = Limits {
@@ -296,7 +300,7 @@ impl Console {
             plots,
             calibrating,
             touched: Mutex::new(Vec::new()),
-            hands: options.hands,
+            hands: hands.clone(),
             gate: OnceLock::new(),
             live,
         });

@@ -49,6 +49,7 @@ pub(crate) enum Route {
     Board,
     BoardTouch,
     BoardFit,
+    BoardByCamera,
     BoardClear,
     Calibration,
     CalibrationCapture,
@@ -79,7 +80,7 @@ const fn entry(method: &'static str, path: &'static str, route: Route, access: A
 }
 
 /// Every route the console answers.
-pub(crate) const ROUTES: [Entry; 36] = [
+pub(crate) const ROUTES: [Entry; 37] = [
     entry("GET", "/", Route::Page, Access::Page),
     entry("GET", "/index.html", Route::Page, Access::Page),
     entry("GET", "/app.js", Route::App, Access::Page),
@@ -114,6 +115,7 @@ pub(crate) const ROUTES: [Entry; 36] = [
     entry("GET", "/api/board", Route::Board, Access::Watch),
     entry("POST", "/api/board/touch", Route::BoardTouch, Access::Control),
     entry("POST", "/api/board/fit", Route::BoardFit, Access::Control),
+    entry("POST", "/api/board/camera", Route::BoardByCamera, Access::Control),
     entry("POST", "/api/board/clear", Route::BoardClear, Access::Control),
     entry("GET", "/api/calibration", Route::Calibration, Access::Watch),
     entry(

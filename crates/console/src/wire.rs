@@ -83,6 +83,47 @@ pub(crate) struct TouchBody {
     pub(crate) corner: [u32; 2],
 }
 
+/// `POST /api/board/camera`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct ByCameraBody {
+    /// Fit the shoulder's and elbow's zero too.
+    #[serde(default)]
+    pub(crate) offsets: bool,
+    /// How many poses the arm visits (4–40).
+    #[serde(default = "default_poses")]
+    pub(crate) poses: usize,
+    /// The ball's colour.
+    #[serde(default = "default_ball")]
+    pub(crate) color: String,
+    /// The ball is in the gripper already (without it, the bench's hands put one in).
+    #[serde(default)]
+    pub(crate) held: bool,
+    /// Write nothing unless every kept sighting lies within this of the fit (mm).
+    #[serde(default = "default_residual")]
+    pub(crate) max_residual_mm: f64,
+}
+
+fn default_poses() -> usize {
+    12
+}
+
+fn default_ball() -> String {
+    "red".into()
+}
+
+impl Default for ByCameraBody {
+    fn default() -> Self {
+        ByCameraBody {
+            offsets: false,
+            poses: default_poses(),
+            color: default_ball(),
+            held: false,
+            max_residual_mm: default_residual(),
+        }
+    }
+}
+
 /// `POST /api/board/fit`.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]

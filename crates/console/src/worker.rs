@@ -46,6 +46,8 @@ pub(crate) enum Job {
     },
     /// A new connection to the arm (after a fault's safe stop, which holds until then).
     Reconnect,
+    /// The board's place (and the joints' zero) calibrated by the camera watching a held ball.
+    ByCamera(hephaestus_bench::ArmByCameraOptions),
 }
 
 impl Job {
@@ -58,6 +60,7 @@ impl Job {
             Job::Sort => "sort",
             Job::Follow { .. } => "joint_trajectory",
             Job::Reconnect => "reconnect",
+            Job::ByCamera(_) => "arm_by_camera",
         }
     }
 }
@@ -164,6 +167,8 @@ pub(crate) struct Worker {
     pub(crate) plots: crate::state::Plots,
     /// The console's recording, if it records.
     pub(crate) live: hephaestus_ros2::Live,
+    /// The simulated bench's hands, which put a ball into the gripper when asked.
+    pub(crate) hands: Option<Arc<dyn crate::Hands>>,
 }
 
 /// The arm behind `link`, watched.
@@ -295,6 +300,7 @@ impl Worker {
                 let report = arm.follow_through(&traj).map_err(ApiError::Arm)?;
                 self.arrived(arm, &report)
             }
+            Job::ByCamera(options) => self.by_camera(arm, &options),
             Job::Reconnect => {
                 *arm = self.reopen().map_err(ApiError::Reopen)?;
                 self.published
@@ -381,6 +387,57 @@ impl Worker {
         });
         // Its answer was given as it started.
         Ok(Reply::bytes(204, "application/json", Vec::new()))
+    }
+
+    /// Calibrate the arm by the camera: the ball put in by the bench's hands (or held already),
+    /// the fit written into the configuration file and used from now on when every sighting
+    /// keeps to it; said on the page as it goes.
+    fn by_camera(
+        &self,
+        arm: &mut Arm<Watched>,
+        options: &hephaestus_bench::ArmByCameraOptions,
+    ) -> Result<Reply, ApiError> {
+        let config = self.config();
+        let Some(calibration) = self.calibrating.lock().ok().and_then(|c| c.calibration()) else {
+            return Err(ApiError::Unmet(
+                "the camera is not calibrated: solve the intrinsics and the extrinsics first (Calibration)",
+            ));
+        };
+        let Some(path) = self.config_path.clone() else {
+            return Err(ApiError::Unmet(
+                "no configuration file to write the fit into: start the console with --config FILE",
+            ));
+        };
+        let Some(frames) = &self.frames else {
+            return Err(ApiError::NoCamera);
+        };
+        let mut frames = frames.clone();
+        let mut take = || {
+            use hephaestus_sorter::FrameSource;
+            frames
+                .frame()
+                .map_err(|e| BenchError::ArmByCamera(format!("the camera: {e}")))
+        };
+        let hands = self.hands.clone();
+        let mut ready = || hands.as_ref().is_some_and(|h| h.put_in_gripper(&options.color));
+        let mut say = |line: &str| self.published.say(line.to_owned());
+        let mut result = hephaestus_bench::arm_by_camera_on(
+            arm,
+            &mut take,
+            &config,
+            calibration,
+            options,
+            &mut say,
+            &mut ready,
+        )?;
+        if result.within_bound() {
+            hephaestus_bench::write_fit(&path, &mut result)?;
+            crate::reload(&self.config, &path)?;
+        }
+        let said = result.to_string();
+        let summary: Vec<&str> = said.lines().filter(|l| !l.starts_with("pose ")).collect();
+        self.published.say(summary.join("; "));
+        Ok(json_reply(&result))
     }
 
     /// The sort's pictures (the joints, the tool's path, the workspace, the first look), kept

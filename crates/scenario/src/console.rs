@@ -39,6 +39,10 @@ impl Hands for SimulatedHands {
     fn put_balls(&self, n: usize, seed: u64) -> usize {
         self.0.put_balls(n, seed)
     }
+
+    fn put_in_gripper(&self, color: &hephaestus_vision::BallColor) -> bool {
+        self.0.put_in_gripper(color)
+    }
 }
 
 /// A console on the emulated workstation, and the workstation (whose `/truth` says where the

@@ -186,6 +186,22 @@ impl Workstation {
             .unwrap_or(0)
     }
 
+    /// A person puts a ball of `color` into the open gripper (`POST /gripper/ball`); whether
+    /// it went in (not into a closed or full gripper).
+    pub fn put_in_gripper(&self, color: &BallColor) -> bool {
+        self.table
+            .change(|world, _| world.put_in_gripper(color, hephaestus_sim::GreenShade::default()))
+            .unwrap_or(false)
+    }
+
+    /// The person takes the ball out of the gripper (`POST /gripper/empty`); whether there was
+    /// one.
+    pub fn take_from_gripper(&self) -> bool {
+        self.table
+            .change(|world, _| world.take_from_gripper())
+            .unwrap_or(false)
+    }
+
     /// The world as it is (`GET /truth`), if it can be read.
     pub fn truth(&self) -> Option<Truth> {
         let mut world = self.table.world.lock().ok()?;

@@ -78,3 +78,71 @@ fn a_huge_content_length_and_a_burst_of_abandoned_frames_leave_the_camera_servin
     );
     assert!(String::from_utf8_lossy(&put).contains("2 balls put down"));
 }
+
+/// `METHOD PATH` with no body: the status and the reply's text.
+fn ask(addr: std::net::SocketAddr, method: &str, path: &str) -> (u16, String) {
+    let raw =
+        format!("{method} {path} HTTP/1.1\r\nHost: x\r\nConnection: close\r\nContent-Length: 0\r\n\r\n");
+    let reply = String::from_utf8_lossy(&exchange(addr, raw.as_bytes())).into_owned();
+    let status = reply
+        .split_whitespace()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0);
+    (status, reply)
+}
+
+#[test]
+fn a_hand_puts_a_ball_in_the_open_gripper_and_takes_it_out_and_a_hand_comes_into_view() {
+    let ws = station();
+    let addr = ws.http_addr();
+    let held = |ws: &Workstation| ws.truth().unwrap().balls.len();
+    // The gripper starts open: a ball goes in, at the tool, and moves with it.
+    assert_eq!(ask(addr, "POST", "/gripper/ball?color=red").0, 200);
+    assert_eq!(held(&ws), 1);
+    let truth = ws.truth().unwrap();
+    let tool = ws.model().unwrap().forward(&truth.joints);
+    let at = nalgebra::Vector3::from(truth.balls[0].position_mm);
+    assert!((at - tool).norm() < 1e-6, "{at} vs {tool}");
+    // Full, it takes no second ball; without a colour, none at all.
+    assert_eq!(ask(addr, "POST", "/gripper/ball?color=red").0, 409);
+    assert_eq!(ask(addr, "POST", "/gripper/ball").0, 400);
+    assert_eq!(ask(addr, "POST", "/gripper/empty").0, 200);
+    assert_eq!(held(&ws), 0);
+    assert_eq!(ask(addr, "POST", "/gripper/empty").0, 409);
+    // A hand in front of a point: the frame changes; it goes again.
+    let before = ws.frame_jpeg().unwrap();
+    assert_eq!(ask(addr, "POST", "/hand?x=150&y=0&z=60&color=red").0, 200);
+    let with_hand = ws.frame_jpeg().unwrap();
+    assert_ne!(before, with_hand);
+    assert_eq!(ask(addr, "POST", "/hand?x=150&y=nan&z=60").0, 400);
+    assert_eq!(ask(addr, "POST", "/hand?x=1e9&y=0&z=60").0, 400);
+    assert_eq!(ask(addr, "POST", "/hand?away").0, 200);
+    assert_eq!(ask(addr, "GET", "/gripper/ball").0, 405);
+}
+
+#[test]
+fn a_board_laid_elsewhere_and_servos_off_zero_are_the_world_s_truth() {
+    let moved = hephaestus_camera::BoardToRobot::default().moved(12.0, -7.0, 3f64.to_radians());
+    let error = hephaestus_kinematics::JointVector::new(0.02, -0.01, 0.015);
+    let ws = Workstation::spawn(WorkstationOptions {
+        udp: "127.0.0.1:0".into(),
+        http: "127.0.0.1:0".into(),
+        seed: 1,
+        model: ArmModel::hephaestus(),
+        faults: FaultPlan::new(&[], 1),
+        bins: hephaestus_workspace::course_bins(),
+        board_to_robot: Some(moved),
+        zero_error: error,
+    })
+    .unwrap();
+    let truth = ws.truth().unwrap();
+    assert_eq!(truth.board_to_robot, moved);
+    // The firmware reads the homing pose; the joints truly are that less the zero error.
+    let model = ws.model().unwrap();
+    let reads = model.homing_pose();
+    assert!((truth.joints - (reads - error)).norm() < 1e-9, "{}", truth.joints);
+    let (status, body) = ask(ws.http_addr(), "GET", "/truth");
+    assert_eq!(status, 200);
+    assert!(body.contains("\"board_to_robot\":[["), "{body}");
+}

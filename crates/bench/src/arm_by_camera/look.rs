@@ -72,7 +72,8 @@ pub(super) fn find_held(
 /// What the visits have seen so far.
 pub(super) struct Watch<'a> {
     pub(super) perception: &'a Perception,
-    pub(super) camera: hephaestus_webcam::OpenCamera,
+    /// The newest frame, taken after the call.
+    pub(super) frames: &'a mut dyn FnMut() -> Result<image::RgbImage, BenchError>,
     pub(super) color: BallColor,
     pub(super) sightings: Vec<Sighting>,
     /// Which look each sighting is.
@@ -114,7 +115,7 @@ impl Watch<'_> {
         let mut found = Err(String::new());
         let mut centres = Vec::with_capacity(LOOKS);
         for _ in 0..LOOKS {
-            let frame = self.camera.frame()?;
+            let frame = (self.frames)()?;
             found = find_held(self.perception, &frame, &self.color, tool.z, expected, guess);
             centres.extend(found.as_ref().ok().copied());
         }
@@ -153,7 +154,7 @@ impl Watch<'_> {
         arm.move_cp(&Vector3::from(seen.tool_mm))?;
         let clock = arm.clock().clone();
         clock.sleep_until(clock.now() + SETTLE);
-        let frame = self.camera.frame()?;
+        let frame = (self.frames)()?;
         let at = seen.pixel.map(Vector2::from);
         let held = find_held(self.perception, &frame, &self.color, seen.tool_mm[2], at, None).is_ok();
         self.misses = 0;

@@ -8,10 +8,11 @@ use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 use std::time::Duration;
 
+use hephaestus_arm::Arm;
 use hephaestus_config::Config;
 use hephaestus_config::edit::Setting;
 use hephaestus_kinematics::JointVector;
-use hephaestus_link::LinkSpec;
+use hephaestus_link::{ArmLink, LinkSpec};
 use hephaestus_vision::BallColor;
 use hephaestus_webcam::CameraSource;
 use nalgebra::Vector3;
@@ -38,6 +39,8 @@ pub struct ArmByCameraOptions {
     pub offsets: bool,
     /// Write nothing unless every kept sighting lies within this of the fit (mm).
     pub max_residual_mm: f64,
+    /// The ball is in the gripper already (put in and the gripper closed): nothing is asked.
+    pub held: bool,
 }
 
 /// Clearance kept under the held ball, above the table and the bins' rims (mm).
@@ -157,11 +160,7 @@ impl std::fmt::Display for ArmByCamera {
 }
 
 /// Calibrate the arm by the camera on the real bench: the camera `source` first, then the arm
-/// behind `link` (stopped by `stop`); the arm goes to the first probe and opens its gripper,
-/// `say` asks for a ball of the options' colour and `ready` waits until it is in (false: give
-/// up), the gripper closes, and the arm visits the probes, then the poses planned from a first
-/// fit to them, while the camera watches; then the fit. Writes nothing: [`write_fit`] does,
-/// when the caller accepts it.
+/// behind `link` (stopped by `stop`), then [`arm_by_camera_on`] them.
 #[allow(clippy::too_many_arguments)]
 pub fn calibrate_arm_by_camera(
     config: &Config,
@@ -180,29 +179,57 @@ pub fn calibrate_arm_by_camera(
         )));
     }
     crate::check_can_sort(config, link)?;
+    let mut camera = open_camera(source, calibration.camera.image_size, &config.webcam)?;
+    let mut arm = open_arm(config, link, stop)?;
+    let mut frames = || camera.frame().map_err(BenchError::from);
+    arm_by_camera_on(&mut arm, &mut frames, config, calibration, options, say, ready)
+}
+
+/// Calibrate `arm` by the camera whose `frames` come (the newest, taken after each call):
+/// unless the options say the ball is held already, the arm goes to the first probe and opens
+/// its gripper, `say` asks for a ball of the options' colour and `ready` waits until it is in
+/// (false: give up), and the gripper closes; then the arm visits the probes and the poses
+/// planned from a first fit to them while the camera watches, and comes back; then the fit.
+/// Writes nothing: [`write_fit`] does, when the caller accepts it.
+#[allow(clippy::too_many_arguments)]
+pub fn arm_by_camera_on<L: ArmLink>(
+    arm: &mut Arm<L>,
+    frames: &mut dyn FnMut() -> Result<image::RgbImage, BenchError>,
+    config: &Config,
+    calibration: Calibration,
+    options: &ArmByCameraOptions,
+    say: &mut dyn FnMut(&str),
+    ready: &mut dyn FnMut() -> bool,
+) -> Result<ArmByCamera, BenchError> {
+    if !(4..=40).contains(&options.poses) {
+        return Err(BenchError::ArmByCamera(format!(
+            "the poses must be 4–40, not {}",
+            options.poses
+        )));
+    }
     let mut probes = probe_poses(config)?;
     probes.truncate(options.poses.min(PROBES));
     let perception = perception(config, &calibration, config.workspace)?;
-    let camera = open_camera(source, calibration.camera.image_size, &config.webcam)?;
-    let mut arm = open_arm(config, link, stop)?;
     let model = arm.model().clone();
     let color = options.color.clone();
     let first = Vector3::from(probes.first().map_or(config.sorter.home_mm, |p| p.tool_mm));
     arm.move_cp(&first)?;
-    arm.open_gripper()?;
-    say(&format!(
-        "put a {color} ball into the open gripper (no other {color} ball in view), then press Enter: it closes on it"
-    ));
-    if !ready() {
-        return Err(BenchError::Interrupted);
+    if !options.held {
+        arm.open_gripper()?;
+        say(&format!(
+            "put a {color} ball into the open gripper (no other {color} ball in view): it closes on it once it is in"
+        ));
+        if !ready() {
+            return Err(BenchError::Interrupted);
+        }
+        arm.check_interrupt()?;
+        arm.close_gripper()?;
+        let clock = arm.clock().clone();
+        clock.sleep_until(clock.now() + GRIP);
     }
-    arm.check_interrupt()?;
-    arm.close_gripper()?;
-    let clock = arm.clock().clone();
-    clock.sleep_until(clock.now() + GRIP);
     let mut watch = Watch {
         perception: &perception,
-        camera,
+        frames,
         color: color.clone(),
         sightings: Vec::new(),
         seen_at: Vec::new(),
@@ -216,7 +243,7 @@ pub fn calibrate_arm_by_camera(
             k + 1,
             options.poses
         ));
-        watch.visit(&mut arm, probe, None)?;
+        watch.visit(arm, probe, None)?;
         if k == 2 && watch.sightings.is_empty() {
             return Err(BenchError::ArmByCamera(format!(
                 "no {color} ball seen in the gripper at the first three poses ({}): put one in and start again; nothing written",
@@ -280,9 +307,9 @@ pub fn calibrate_arm_by_camera(
                 watch.looks.len() + 1,
                 options.poses
             ));
-            if watch.visit(&mut arm, pose, Some(&estimate))? {
+            if watch.visit(arm, pose, Some(&estimate))? {
                 last_seen = watch.looks.len();
-            } else if watch.misses >= 2 && !watch.still_held(&mut arm, &watch.looks[last_seen - 1].clone())? {
+            } else if watch.misses >= 2 && !watch.still_held(arm, &watch.looks[last_seen - 1].clone())? {
                 return Err(BenchError::ArmByCamera(format!(
                     "the {color} ball is gone from the gripper (seen at pose {last_seen}, not at the two since, nor there again): dropped? nothing written"
                 )));
@@ -292,7 +319,7 @@ pub fn calibrate_arm_by_camera(
     // Back where the ball went in, for the person to take it.
     arm.move_cp(&first)?;
     say(&format!(
-        "done: take the {color} ball from the gripper (it opens with `arm gripper open`)"
+        "done: the {color} ball stays in the gripper until it is opened"
     ));
     let fitted = fit(
         &problem(&model, options.offsets),

@@ -170,3 +170,58 @@ pub(super) fn predicted_pixel(perception: &Perception, p: &Vector3<f64>) -> Opti
     let in_camera = perception.pose.transform_point(&Point3::from(board)).coords;
     perception.camera.project(&in_camera)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use hephaestus_camera::{Camera, Distortion, pose_from};
+
+    fn camera() -> Camera {
+        Camera {
+            image_size: [800, 600],
+            fx: 540.0,
+            fy: 540.0,
+            cx: 400.0,
+            cy: 300.0,
+            distortion: Distortion::none_pinhole(),
+        }
+    }
+
+    #[test]
+    fn the_probes_keep_above_the_table_and_clear_of_the_bins() {
+        let config = Config::default();
+        let probes = probe_poses(&config).unwrap();
+        assert_eq!(probes.len(), PROBES);
+        let clear = clear_of_bins(&config);
+        for p in &probes {
+            let at = Vector3::from(p.tool_mm);
+            assert!(
+                at.z - config.workspace.ball_radius_mm >= config.arm.min_tool_z_mm + CLEARANCE_MM,
+                "{p:?}"
+            );
+            assert!(clear(&at), "{p:?}");
+        }
+    }
+
+    #[test]
+    fn a_camera_that_cannot_see_the_workspace_gets_no_poses() {
+        let config = Config::default();
+        // The board 300 mm behind the camera: no pose of the arm is in front of it.
+        let away = Calibration {
+            camera: camera(),
+            pose: pose_from(&Vector3::zeros(), &Vector3::new(0.0, 0.0, -300.0)),
+        };
+        let home = Vector3::from(config.sorter.home_mm);
+        let e = plan_poses(
+            &config,
+            &away,
+            config.workspace.board_to_robot,
+            6,
+            false,
+            &[],
+            home,
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("sees the held ball at only 0"), "{e}");
+    }
+}

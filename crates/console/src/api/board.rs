@@ -11,7 +11,7 @@ use super::{Answer, body, body_or_default, json_reply, lock};
 use crate::Shared;
 use crate::calibrate::{ASSISTED_CORNERS, board_frame};
 use crate::error::ApiError;
-use crate::wire::{BoardCleared, FitBody, FitReply, TouchBody, Touched, TouchedView};
+use crate::wire::{BoardCleared, ByCameraBody, FitBody, FitReply, TouchBody, Touched, TouchedView};
 
 /// How long a touch waits for the arm to be still.
 const STILL_WAIT: std::time::Duration = std::time::Duration::from_secs(1);
@@ -107,4 +107,34 @@ pub(super) fn clear(shared: &Shared) -> Answer {
         touched: 0,
         corners: ASSISTED_CORNERS.len(),
     }))
+}
+
+/// Calibrate the arm by the camera (`POST /api/board/camera`): the job for the arm's thread,
+/// its body checked first.
+pub(super) fn by_camera(shared: &Shared, request: &Request) -> Result<crate::worker::Job, ApiError> {
+    let b: ByCameraBody = body_or_default(request)?;
+    if !(4..=40).contains(&b.poses) {
+        return Err(ApiError::field("poses", "must be 4–40"));
+    }
+    if !(0.1..=100.0).contains(&b.max_residual_mm) {
+        return Err(ApiError::field("max_residual_mm", "must be 0.1–100"));
+    }
+    let color = b.color.trim();
+    if color.is_empty() || color.len() > 32 {
+        return Err(ApiError::field("color", "must name the ball's colour"));
+    }
+    if !b.held && shared.hands.is_none() {
+        return Err(ApiError::Unmet(
+            "put a ball into the gripper first (open it, put the ball in, close it), then ask with the ball held",
+        ));
+    }
+    Ok(crate::worker::Job::ByCamera(
+        hephaestus_bench::ArmByCameraOptions {
+            poses: b.poses,
+            color: color.into(),
+            offsets: b.offsets,
+            max_residual_mm: b.max_residual_mm,
+            held: b.held,
+        },
+    ))
 }

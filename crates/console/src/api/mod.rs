@@ -158,6 +158,7 @@ fn route(shared: &Shared, request: &Request, route: Route) -> Answer {
         Route::Board => board::board(shared),
         Route::BoardTouch => board::touch(shared, request),
         Route::BoardFit => board::fit(shared, request),
+        Route::BoardByCamera => arm::order(shared, board::by_camera(shared, request)?),
         Route::BoardClear => board::clear(shared),
         Route::Calibration => calibration::view(shared),
         Route::CalibrationCapture => calibration::capture(shared, request),

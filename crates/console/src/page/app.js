@@ -542,6 +542,21 @@ async function fitBoard(save) {
 }
 $("board-fit").onclick = () => fitBoard(false);
 $("board-save").onclick = () => fitBoard(true);
+$("by-camera").onclick = async () => {
+  say("board-said", "calibrating by the camera: the arm visits its poses…");
+  const body = { offsets: $("by-camera-offsets").checked, held: $("by-camera-held").checked };
+  const r = await act("board-said", "POST", "/api/board/camera", body);
+  if (!r) return;
+  const f = r.fit;
+  const left = r.poses.filter((p) => p.left_out !== null).map((p) => `pose ${p.pose}: ${p.left_out}`);
+  let text = `the board moved (${f.board_moved_mm.map(f1).join(", ")}) mm and turned ${f1(f.board_turned_deg)}°;`
+    + ` rms ${f.rms_mm.toFixed(2)} mm, condition ${f1(f.condition)}`;
+  if (f.offsets_deg) text += `\nthe joints' zero: ${f.offsets_deg.map(f1).join("°, ")}°`;
+  if (left.length) text += `\nleft out: ${left.join("; ")}`;
+  text += r.written ? `\nwritten to ${r.written}` : "\nnothing written: a sighting is off by more than the bound";
+  $("board-said").textContent = text;
+  if (r.written) await loadBoard();
+};
 $("board-clear").onclick = async () => { await act("arm-said", "POST", "/api/board/clear"); $("board-said").textContent = ""; };
 
 // ---- the sort -----------------------------------------------------------------------------
