@@ -167,16 +167,7 @@ impl BoardToRobot {
         // A proper rotation, not a mirror (coplanar points leave the sign to choose).
         let d = (v * u.transpose()).determinant().signum();
         let rotation = v * nalgebra::Matrix3::from_diagonal(&Vector3::new(1.0, 1.0, d)) * u.transpose();
-        let t = rc - rotation * bc;
-        let mut matrix = [[0.0; 4]; 4];
-        for r in 0..3 {
-            for c in 0..3 {
-                matrix[r][c] = rotation[(r, c)];
-            }
-            matrix[r][3] = t[r];
-        }
-        matrix[3][3] = 1.0;
-        let fit = BoardToRobot { matrix };
+        let fit = BoardToRobot::from_parts(&rotation, &(rc - rotation * bc));
         let residuals = b
             .iter()
             .zip(robot)
@@ -209,6 +200,19 @@ impl BoardToRobot {
         Ok(CornerFit { fit, points })
     }
 
+    /// The transform p ↦ `rotation` · p + `translation` (board → robot, mm).
+    pub fn from_parts(rotation: &nalgebra::Matrix3<f64>, translation: &Vector3<f64>) -> BoardToRobot {
+        let mut matrix = [[0.0; 4]; 4];
+        for r in 0..3 {
+            for c in 0..3 {
+                matrix[r][c] = rotation[(r, c)];
+            }
+            matrix[r][3] = translation[r];
+        }
+        matrix[3][3] = 1.0;
+        BoardToRobot { matrix }
+    }
+
     /// The board turned by `yaw` (rad) about the robot's vertical through the board's origin
     /// (its grid's first inner corner) and then moved by (`dx`, `dy`) mm in the robot's frame:
     /// where a board lies that was put down elsewhere.
@@ -225,16 +229,7 @@ impl BoardToRobot {
         let origin = m.fixed_view::<3, 1>(0, 3).into_owned();
         let turn = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
         let rotation = turn.matrix() * m.fixed_view::<3, 3>(0, 0);
-        let t = origin + Vector3::new(dx, dy, 0.0);
-        let mut matrix = [[0.0; 4]; 4];
-        for r in 0..3 {
-            for c in 0..3 {
-                matrix[r][c] = rotation[(r, c)];
-            }
-            matrix[r][3] = t[r];
-        }
-        matrix[3][3] = 1.0;
-        BoardToRobot { matrix }
+        BoardToRobot::from_parts(&rotation, &(origin + Vector3::new(dx, dy, 0.0)))
     }
 
     /// A board-frame point in the robot frame (mm).

@@ -11,6 +11,15 @@ use hephaestus_sim::FaultPlan;
 use hephaestus_workstation::{Workstation, WorkstationOptions};
 
 fn station() -> Workstation {
+    station_set_up(None, Default::default())
+}
+
+/// A workstation with its board at `board_to_robot` (none: the default's) and its servos'
+/// zero off by `zero_error`.
+fn station_set_up(
+    board_to_robot: Option<hephaestus_camera::BoardToRobot>,
+    zero_error: hephaestus_kinematics::JointVector,
+) -> Workstation {
     Workstation::spawn(WorkstationOptions {
         udp: "127.0.0.1:0".into(),
         http: "127.0.0.1:0".into(),
@@ -18,8 +27,8 @@ fn station() -> Workstation {
         model: ArmModel::hephaestus(),
         faults: FaultPlan::new(&[], 1),
         bins: hephaestus_workspace::course_bins(),
-        board_to_robot: None,
-        zero_error: Default::default(),
+        board_to_robot,
+        zero_error,
     })
     .unwrap()
 }
@@ -125,17 +134,7 @@ fn a_hand_puts_a_ball_in_the_open_gripper_and_takes_it_out_and_a_hand_comes_into
 fn a_board_laid_elsewhere_and_servos_off_zero_are_the_world_s_truth() {
     let moved = hephaestus_camera::BoardToRobot::default().moved(12.0, -7.0, 3f64.to_radians());
     let error = hephaestus_kinematics::JointVector::new(0.02, -0.01, 0.015);
-    let ws = Workstation::spawn(WorkstationOptions {
-        udp: "127.0.0.1:0".into(),
-        http: "127.0.0.1:0".into(),
-        seed: 1,
-        model: ArmModel::hephaestus(),
-        faults: FaultPlan::new(&[], 1),
-        bins: hephaestus_workspace::course_bins(),
-        board_to_robot: Some(moved),
-        zero_error: error,
-    })
-    .unwrap();
+    let ws = station_set_up(Some(moved), error);
     let truth = ws.truth().unwrap();
     assert_eq!(truth.board_to_robot, moved);
     // The firmware reads the homing pose; the joints truly are that less the zero error.

@@ -159,6 +159,17 @@ impl std::fmt::Display for ArmByCamera {
     }
 }
 
+/// The options a calibration can take: 4–40 poses.
+fn check(options: &ArmByCameraOptions) -> Result<(), BenchError> {
+    if (4..=40).contains(&options.poses) {
+        return Ok(());
+    }
+    Err(BenchError::ArmByCamera(format!(
+        "the poses must be 4–40, not {}",
+        options.poses
+    )))
+}
+
 /// Calibrate the arm by the camera on the real bench: the camera `source` first, then the arm
 /// behind `link` (stopped by `stop`), then [`arm_by_camera_on`] them.
 #[allow(clippy::too_many_arguments)]
@@ -172,12 +183,7 @@ pub fn calibrate_arm_by_camera(
     say: &mut dyn FnMut(&str),
     ready: &mut dyn FnMut() -> bool,
 ) -> Result<ArmByCamera, BenchError> {
-    if !(4..=40).contains(&options.poses) {
-        return Err(BenchError::ArmByCamera(format!(
-            "the poses must be 4–40, not {}",
-            options.poses
-        )));
-    }
+    check(options)?;
     crate::check_can_sort(config, link)?;
     let mut camera = open_camera(source, calibration.camera.image_size, &config.webcam)?;
     let mut arm = open_arm(config, link, stop)?;
@@ -201,12 +207,7 @@ pub fn arm_by_camera_on<L: ArmLink>(
     say: &mut dyn FnMut(&str),
     ready: &mut dyn FnMut() -> bool,
 ) -> Result<ArmByCamera, BenchError> {
-    if !(4..=40).contains(&options.poses) {
-        return Err(BenchError::ArmByCamera(format!(
-            "the poses must be 4–40, not {}",
-            options.poses
-        )));
-    }
+    check(options)?;
     let mut probes = probe_poses(config)?;
     probes.truncate(options.poses.min(PROBES));
     let perception = perception(config, &calibration, config.workspace)?;

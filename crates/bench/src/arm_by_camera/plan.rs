@@ -174,18 +174,8 @@ pub(super) fn predicted_pixel(perception: &Perception, p: &Vector3<f64>) -> Opti
 #[cfg(test)]
 mod tests {
     use super::*;
-    use hephaestus_camera::{Camera, Distortion, pose_from};
-
-    fn camera() -> Camera {
-        Camera {
-            image_size: [800, 600],
-            fx: 540.0,
-            fy: 540.0,
-            cx: 400.0,
-            cy: 300.0,
-            distortion: Distortion::none_pinhole(),
-        }
-    }
+    use crate::arm_fit::tests::pinhole;
+    use hephaestus_camera::pose_from;
 
     #[test]
     fn the_probes_keep_above_the_table_and_clear_of_the_bins() {
@@ -208,7 +198,7 @@ mod tests {
         let config = Config::default();
         // The board 300 mm behind the camera: no pose of the arm is in front of it.
         let away = Calibration {
-            camera: camera(),
+            camera: pinhole(),
             pose: pose_from(&Vector3::zeros(), &Vector3::new(0.0, 0.0, -300.0)),
         };
         let home = Vector3::from(config.sorter.home_mm);

@@ -20,7 +20,7 @@ use serde::Serialize;
 mod design;
 mod solver;
 #[cfg(test)]
-mod tests;
+pub(crate) mod tests;
 
 pub use design::choose_poses;
 use solver::{Model, Ray, condition, initial_guess, least_squares};

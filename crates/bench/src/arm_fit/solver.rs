@@ -132,15 +132,7 @@ impl Model<'_> {
         let m = robot_to_board.try_inverse().unwrap_or_else(Matrix4::identity);
         // Exactly rigid: the rotation re-orthonormalised against rounding.
         let rotation = Rotation3::from_matrix(&m.fixed_view::<3, 3>(0, 0).into_owned());
-        let mut matrix = [[0.0; 4]; 4];
-        for r in 0..3 {
-            for c in 0..3 {
-                matrix[r][c] = rotation[(r, c)];
-            }
-            matrix[r][3] = m[(r, 3)];
-        }
-        matrix[3][3] = 1.0;
-        BoardToRobot { matrix }
+        BoardToRobot::from_parts(rotation.matrix(), &m.fixed_view::<3, 1>(0, 3).into_owned())
     }
 }
 

@@ -6,15 +6,20 @@ use hephaestus_kinematics::IkSolver;
 use nalgebra::{IsometryMatrix3, Point3};
 
 /// A camera above the workspace as the bench mounts it, and the board's pose from it.
-fn camera_and_pose(board: &BoardToRobot) -> (Camera, BoardPose) {
-    let camera = Camera {
+/// An 800×600 pinhole camera of the bench's focal length.
+pub(crate) fn pinhole() -> Camera {
+    Camera {
         image_size: [800, 600],
         fx: 540.0,
         fy: 540.0,
         cx: 400.0,
         cy: 300.0,
         distortion: Distortion::none_pinhole(),
-    };
+    }
+}
+
+fn camera_and_pose(board: &BoardToRobot) -> (Camera, BoardPose) {
+    let camera = pinhole();
     let eye = Vector3::new(235.0, 4.0, 265.0);
     let z = (Vector3::new(105.0, 0.0, 0.0) - eye).normalize();
     let x = Vector3::new(0.0, 0.0, -1.0).cross(&z).normalize();
@@ -32,6 +37,19 @@ fn camera_and_pose(board: &BoardToRobot) -> (Camera, BoardPose) {
     );
     let _ = pose_from;
     (camera, robot_to_camera * board_to_robot)
+}
+
+/// The board alone fitted, from where the configuration puts it, on a flat table.
+fn board_only<'a>(model: &'a ArmModel, camera: &'a Camera, pose: &'a BoardPose) -> FitProblem<'a> {
+    FitProblem {
+        model,
+        camera,
+        pose,
+        start: BoardToRobot::default(),
+        offsets: false,
+        ball_radius_mm: 0.0,
+        table_z_mm: Some(0.0),
+    }
 }
 
 /// Joints reaching each of a spread of tool points.
@@ -124,15 +142,7 @@ fn one_wrong_sighting_is_left_out_and_named() {
         .collect();
     // Another ball 30 px away taken for the held one.
     sightings[4].pixel += Vector2::new(30.0, -10.0);
-    let problem = FitProblem {
-        model: &model,
-        camera: &camera,
-        pose: &pose,
-        start: BoardToRobot::default(),
-        offsets: false,
-        ball_radius_mm: 0.0,
-        table_z_mm: Some(0.0),
-    };
+    let problem = board_only(&model, &camera, &pose);
     let fit = fit(&problem, &sightings, 1.5).unwrap();
     let left: Vec<usize> = fit
         .residuals
@@ -161,15 +171,7 @@ fn poses_on_a_line_do_not_determine_the_board() {
         .iter()
         .map(|q| seen(&model, &BoardToRobot::default(), &camera, &pose, q, [0.0; 3]))
         .collect();
-    let problem = FitProblem {
-        model: &model,
-        camera: &camera,
-        pose: &pose,
-        start: BoardToRobot::default(),
-        offsets: false,
-        ball_radius_mm: 0.0,
-        table_z_mm: Some(0.0),
-    };
+    let problem = board_only(&model, &camera, &pose);
     assert!(matches!(
         fit(&problem, &sightings, 1.5),
         Err(FitError::Undetermined { .. })
