@@ -266,18 +266,24 @@ fn idle_streams_and_slow_heads_past_every_cap_leave_a_slot_for_stop() {
     let took = median_answer(addr, STOP, "HTTP/1.1 200", 5);
     assert!(took < Duration::from_millis(100), "STOP took {took:?}");
     assert_eq!(stops.load(Ordering::SeqCst), 5);
-    // The streams past the cap were told why.
-    let mut refused = 0;
+    // Eight streams were served at most; the rest were refused (429) or, when the slow heads
+    // needed their connections first, closed: none holds a slot it was not given.
+    let (mut served, mut ended) = (0, 0);
     for s in &mut streams {
         s.set_read_timeout(Some(Duration::from_millis(200))).unwrap();
         let mut buf = [0u8; 64];
-        if let Ok(n) = s.read(&mut buf)
-            && String::from_utf8_lossy(&buf[..n]).starts_with("HTTP/1.1 429")
-        {
-            refused += 1;
+        match s.read(&mut buf) {
+            Ok(n) if String::from_utf8_lossy(&buf[..n]).starts_with("HTTP/1.1 200") => served += 1,
+            Ok(n) if n == 0 || String::from_utf8_lossy(&buf[..n]).starts_with("HTTP/1.1 429") => ended += 1,
+            Err(e) if e.kind() == std::io::ErrorKind::ConnectionReset => ended += 1,
+            _ => {}
         }
     }
-    assert!(refused >= 100, "{refused} of 140 streams refused");
+    assert!(served <= 8, "{served} of 140 streams served");
+    assert!(
+        ended >= 100,
+        "{ended} of 140 streams refused or closed ({served} served)"
+    );
     drop(slow);
 }
 
