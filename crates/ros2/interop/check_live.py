@@ -217,6 +217,10 @@ class Foxglove:
                     topic = self.channels[subscribed[sub]]["topic"]
                     self.messages[topic].append((ts, bytes(m[13:])))
 
+    def has_every_topic(self) -> bool:
+        with self.lock:
+            return all(self.messages.get(f"/{NAMESPACE}/{topic}") for topic in TOPICS)
+
     def check(self) -> None:
         self.closing = True
         self.thread.join(timeout=5)
@@ -350,6 +354,10 @@ def with_commands(exe: str, endpoint: str, ros: Ros) -> None:
         if not any("joint_trajectory from ROS" in s for s in state_said):
             fail("the trajectory was not said on hephaestus/state")
         check_samples(ros)
+        # A channel first advertised late (the camera's calibration, after the person's photos)
+        # loses what was sent before the client subscribed: its next samples come with the next
+        # frames.
+        until("Foxglove: a message on every topic", foxglove.has_every_topic, 30)
         foxglove.check()
     finally:
         console.end()

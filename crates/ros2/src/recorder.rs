@@ -373,14 +373,30 @@ impl Writer {
     }
 
     fn put(&mut self, topic: Topic, ns: u64, message: &impl Message) -> Result<(), McapError> {
+        self.send(topic, ns, message, true)
+    }
+
+    /// `message` into the recording only: what is filled in afterwards (a late calibration for
+    /// the frames before it) is history for the file, not news for a live viewer (a burst of
+    /// it would only crowd out the samples of now).
+    fn put_recorded(&mut self, topic: Topic, ns: u64, message: &impl Message) -> Result<(), McapError> {
+        if self.file.is_none() {
+            return Ok(());
+        }
+        self.send(topic, ns, message, false)
+    }
+
+    fn send(&mut self, topic: Topic, ns: u64, message: &impl Message, live: bool) -> Result<(), McapError> {
         let name = qualified(&self.options.namespace, topic.name);
         let cdr = message.to_cdr();
         if let Some(file) = &mut self.file {
             let channel = file.channel(&name, topic.ty, topic.qos)?;
             file.write(channel, ns, &cdr)?;
         }
-        for outlet in &mut self.outlets {
-            outlet.put(&name, topic.ty, topic.qos, ns, &cdr);
+        if live {
+            for outlet in &mut self.outlets {
+                outlet.put(&name, topic.ty, topic.qos, ns, &cdr);
+            }
         }
         self.messages += 1;
         self.bytes += cdr.len() as u64;
@@ -495,11 +511,11 @@ impl Writer {
         self.scene = topics::scene_transforms(Time::default(), &self.options.board_to_robot, Some(&pose));
         for ns in std::mem::take(&mut self.uncalibrated_images) {
             let stamp = Time::from_nanos(ns);
-            self.put(topics::CAMERA_INFO, ns, &topics::camera_info(stamp, &camera))?;
+            self.put_recorded(topics::CAMERA_INFO, ns, &topics::camera_info(stamp, &camera))?;
             let tf = crate::msgs::TfMessage {
                 transforms: topics::scene_transforms(stamp, &self.options.board_to_robot, Some(&pose)),
             };
-            self.put(topics::TF, ns, &tf)?;
+            self.put_recorded(topics::TF, ns, &tf)?;
         }
         Ok(())
     }
