@@ -175,3 +175,50 @@ fn check(size: FrameSize, seeds: &[u64]) -> (usize, [usize; 2]) {
     }
     (checked, greens)
 }
+
+#[test]
+fn under_a_warm_lamp_over_bright_balls_red_stays_red_and_no_colour_is_guessed() {
+    // Balls exposed up to the ceiling under white light (1.8 × the light), then a warm lamp's
+    // red × 1.25: red clips on every warm ball. More red only makes a red ball redder, so it is
+    // found; an orange or a yellow ball could truly be another colour and is said to be clipped,
+    // with its own colour among the candidates; none is given a wrong colour.
+    let shared = renderer(FrameSize::Svga);
+    let detector = Detector::new(vision_for(&VisionConfig::default(), FrameSize::Svga)).unwrap();
+    let (mut reds, mut unsure) = (0, 0);
+    for seed in 0..12u64 {
+        let mut spec = evaluation_scene(seed, &Default::default());
+        spec.lighting = hephaestus_sim::Lighting::normal();
+        (spec.lighting.intensity, spec.lighting.tint) = (1.8, [1.25, 1.0, 1.0]);
+        let world = World::new(&spec, shared.clone());
+        let found = detector.detect(&shared.render(&world.scene(), seed));
+        for b in &world.balls {
+            let at = shared.project(&b.center).unwrap();
+            let near = |p: [f64; 2]| (p[0] - at.x).hypot(p[1] - at.y) < 3.0;
+            if let Some(seen) = found.balls.iter().find(|f| near(f.pixel)) {
+                assert_eq!(seen.color, b.color, "seed {seed}: {seen:#?}");
+                reds += usize::from(b.color == "red");
+                continue;
+            }
+            assert_ne!(
+                b.color, "red",
+                "seed {seed}: the red ball at {at:?} lost: {found:#?}"
+            );
+            let candidates = found.rejected.iter().find_map(|r| match &r.why {
+                RejectReason::Clipped { candidates } if near(r.pixel) => Some(candidates),
+                _ => None,
+            });
+            let candidates =
+                candidates.unwrap_or_else(|| panic!("seed {seed}: {} ball: {found:#?}", b.color));
+            assert!(
+                candidates.len() >= 2 && candidates.iter().any(|c| c.color == b.color),
+                "seed {seed}: {} ball, candidates {candidates:?}",
+                b.color
+            );
+            unsure += 1;
+        }
+    }
+    assert!(
+        reds >= 8 && unsure >= 5,
+        "reds found {reds}, clipped and unsure {unsure}"
+    );
+}

@@ -24,7 +24,7 @@ pub fn rgb_to_hsv([r, g, b]: [u8; 3]) -> (f64, f64, f64) {
 
 /// Hue in degrees from channel values, their max and chroma (0 for grays).
 #[inline(always)]
-fn hue_of<T: Into<f64>>(r: T, g: T, b: T, max: T, chroma: T) -> f64 {
+pub(crate) fn hue_of<T: Into<f64>>(r: T, g: T, b: T, max: T, chroma: T) -> f64 {
     let (r, g, b, max, c) = (r.into(), g.into(), b.into(), max.into(), chroma.into());
     if c <= 0.0 {
         return 0.0;
@@ -199,6 +199,12 @@ impl ClassTable {
             _ if over_exposed_white(raw) => 0,
             class => class,
         }
+    }
+
+    /// The class label (index + 1, 0 for none) whose band holds hue `hue_deg`, by the table's bins.
+    pub(crate) fn hue_label(&self, hue_deg: f64) -> i32 {
+        let bin = (hue_deg.rem_euclid(360.0) * HUE_BINS as f64 / 360.0) as usize;
+        self.hue_class[bin.min(HUE_BINS - 1)]
     }
 
     /// The saturation floor (0–1) of class label `class` (index + 1).

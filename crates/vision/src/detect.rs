@@ -13,7 +13,7 @@ use crate::detections::{Ball, Detections, RejectReason, Rejected};
 use crate::distance::opened;
 use crate::join::Piece;
 use crate::order::{Undecided, decide_by_order, recolor_by_order};
-use crate::region_color::{ColorVote, Frame, vote};
+use crate::region_color::{Clipping, ColorScore, ColorVote, Frame, vote};
 use crate::regions::{Component, Mask, Moments, Run, components, holes, runs_where};
 use crate::shape::{
     BallSize, could_be_touching_balls, could_hold_a_ball, edge_cut_ball, located_by_outline, pixels_of,
@@ -556,9 +556,17 @@ impl Detector {
             return;
         };
         let scores = vote.named(&self.table);
-        if vote.clipped {
-            let name = scores[0].color.clone();
-            let why = RejectReason::Clipped { candidates: scores };
+        if let Clipping::Unsure(reach) = &vote.clipped {
+            // The classes the clipped pixels' true colours could have, most reached first.
+            let candidates: Vec<ColorScore> = reach
+                .iter()
+                .map(|&(k, score)| ColorScore {
+                    color: self.table.names()[k].clone(),
+                    score,
+                })
+                .collect();
+            let name = candidates.first().map_or(&scores[0].color, |c| &c.color).clone();
+            let why = RejectReason::Clipped { candidates };
             return rejected.push(Rejected::of(&name, c, m, why));
         }
         match vote.decided() {

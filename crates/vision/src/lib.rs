@@ -11,6 +11,7 @@
 #![allow(clippy::needless_range_loop)]
 
 mod ball_color;
+mod clipping;
 mod color;
 mod config;
 mod denoise;

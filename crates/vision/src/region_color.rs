@@ -75,14 +75,35 @@ pub(crate) struct ColorVote {
     pub scores: Vec<(usize, f64)>,
     /// The voters' median hue (degrees, after white balance).
     pub hue_deg: f64,
-    /// The vote rests on clipped pixels (too few others voted): their hue is the sensor's
-    /// ceiling, not the ball's.
-    pub clipped: bool,
+    /// Whether the vote rests on clipped pixels (too few others voted), whose hue is the
+    /// sensor's ceiling, not the ball's, and what their true colours could be.
+    pub clipped: Clipping,
 }
+
+/// What a region's clipped pixels say of its colour.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) enum Clipping {
+    /// The vote rests on unclipped pixels.
+    No,
+    /// It rests on clipped pixels, and the colours they could truly have lie in one class.
+    Bounded(usize),
+    /// It rests on clipped pixels whose true colours span several classes: (class index, share
+    /// of the clipped votes whose range reaches it), most first.
+    Unsure(Vec<(usize, f64)>),
+}
+
+/// The least share of a region's clipped votes whose range must reach a class for it to be a
+/// candidate: a few rim pixels near a band's edge do not make a ball unsure.
+const REACH_SHARE: f64 = 0.2;
 
 impl ColorVote {
     /// The winning class, unless the runner-up is within [`COLOR_MARGIN`].
     pub fn decided(&self) -> Option<usize> {
+        match self.clipped {
+            Clipping::Bounded(class) => return Some(class),
+            Clipping::Unsure(_) => return None,
+            Clipping::No => {}
+        }
         match self.scores[..] {
             [(best, _)] => Some(best),
             [(best, a), (_, b), ..] if a - b >= COLOR_MARGIN => Some(best),
@@ -115,6 +136,10 @@ pub(crate) fn vote(
     let mut votes = [vec![0u32; n], vec![0u32; n]];
     let mut hues = [[0u32; 360], [0u32; 360]];
     let mut voters = [0usize; 2];
+    // Per class, the clipped votes whose range of true colours reaches it; a frame's clipped
+    // pixels repeat the same few values, so their ranges are kept.
+    let mut reach = vec![0u32; n];
+    let mut ranges = std::collections::HashMap::new();
     for (x, y) in pixels {
         let i = (y as usize * frame.width + x as usize) * 3;
         let [r, g, b] = [frame.rgb[i], frame.rgb[i + 1], frame.rgb[i + 2]];
@@ -129,9 +154,23 @@ pub(crate) fn vote(
         let (h, _, _) = crate::rgb_to_hsv([rb, gb, bb]);
         hues[set][(h as usize).min(359)] += chroma;
         voters[set] += 1;
+        if set == 1 {
+            let range = *ranges
+                .entry([r, g, b])
+                .or_insert_with(|| crate::clipping::possible_classes(table, frame.wb, [r, g, b]));
+            match range {
+                Some(classes) => classes.iter().filter(|&k| k < n).for_each(|k| reach[k] += chroma),
+                None => reach[class as usize - 1] += chroma,
+            }
+        }
     }
     let [clean, clipped] = voters;
     let on_clipped = !(clean >= clipped / 3 && clean > 0);
+    let clipping = if on_clipped {
+        judge_clipped(&reach, votes[1].iter().sum())
+    } else {
+        Clipping::No
+    };
     let (votes, hues) = if !on_clipped {
         (votes[0].clone(), hues[0])
     } else {
@@ -152,8 +191,27 @@ pub(crate) fn vote(
     Some(ColorVote {
         scores,
         hue_deg: circular_median(&hues),
-        clipped: on_clipped,
+        clipped: clipping,
     })
+}
+
+/// A vote on clipped pixels judged by the classes their ranges reach (`reach`, of `total`
+/// clipped votes): one class reached by enough of them decides; several leave it unsure.
+fn judge_clipped(reach: &[u32], total: u32) -> Clipping {
+    if total == 0 {
+        return Clipping::Unsure(Vec::new());
+    }
+    let mut candidates: Vec<(usize, f64)> = reach
+        .iter()
+        .enumerate()
+        .map(|(k, &v)| (k, v as f64 / total as f64))
+        .filter(|&(_, share)| share >= REACH_SHARE)
+        .collect();
+    candidates.sort_by(|a, b| b.1.total_cmp(&a.1).then(a.0.cmp(&b.0)));
+    match candidates[..] {
+        [(class, _)] => Clipping::Bounded(class),
+        _ => Clipping::Unsure(candidates),
+    }
 }
 
 /// The (weighted) median of a hue histogram on the circle: counted from the point opposite the mean.
@@ -201,7 +259,7 @@ mod tests {
         let vote = |scores: Vec<(usize, f64)>| ColorVote {
             scores,
             hue_deg: 0.0,
-            clipped: false,
+            clipped: Clipping::No,
         };
         assert_eq!(vote(vec![(2, 1.0)]).decided(), Some(2));
         assert_eq!(vote(vec![(0, 0.7), (1, 0.3)]).decided(), Some(0));
