@@ -6,9 +6,7 @@ use std::time::Instant;
 use clap::{Args, Subcommand};
 use hephaestus_camera::{BoardPose, Camera};
 use hephaestus_config::Config;
-use hephaestus_vision::{
-    BallColor, Detections, TuneFrame, VisionError, propose_classes_from, widened, with_non_targets,
-};
+use hephaestus_vision::{BallColor, Detections, TuneFrame, VisionError, tune, widened, with_untuned};
 use nalgebra::{Vector2, Vector3};
 use serde_json::json;
 
@@ -171,18 +169,18 @@ pub fn vision(config: &Config, config_path: Option<&Path>, command: &VisionComma
         .map(|i| (i.as_raw().as_slice(), i.width(), i.height()))
         .collect();
     let names: Vec<&str> = args.colors.iter().map(|s| s.trim()).collect();
-    let tuned = propose_classes_from(&frames, &names, &config.vision).map_err(|e| match e {
+    let tuning = tune(&frames, &names, &config.vision).map_err(|e| match e {
         VisionError::TooFewBlobs { .. } => Failure::unmet(e),
         _ => Failure::bad_input(e),
     })?;
+    let tuned = tuning.classes;
     let tuned = if args.tight {
         tuned
     } else {
         widened(tuned, &config.vision)
     };
     let mut updated = config.clone();
-    updated.vision.classes =
-        with_non_targets(tuned.iter().map(|t| t.class.clone()).collect(), &config.vision);
+    updated.vision.classes = with_untuned(tuned.iter().map(|t| t.class.clone()).collect(), &config.vision);
     let detector = updated.detector().map_err(Failure::unmet)?;
     // The result checked on the frames it came from: each ball found again, in its colour.
     for t in &tuned {
@@ -209,9 +207,12 @@ pub fn vision(config: &Config, config_path: Option<&Path>, command: &VisionComma
         human += &format!("{t} in {}\n", args.images[t.frame].display());
     }
     human += "each ball found again in its colour with these classes\n";
+    for o in &tuning.over_exposed {
+        human += &format!("warning: {o} ({})\n", args.images[o.frame].display());
+    }
     if let Some(out) = &args.out {
         human += &format!("wrote {}\n", out.display());
     }
-    let json = json!({ "classes": tuned, "out": args.out });
+    let json = json!({ "classes": tuned, "over_exposed": tuning.over_exposed, "out": args.out });
     Ok(Report::new(json, human))
 }

@@ -4,7 +4,7 @@
 #![allow(clippy::unwrap_used)]
 
 use hephaestus_scenario::{SimSetup, evaluate};
-use hephaestus_vision::{propose_classes, widened, with_non_targets};
+use hephaestus_vision::{propose_classes, widened, with_untuned};
 
 /// Slow in debug builds (16 simulated sorts); CI runs it. Measured bands are ±10° around one
 /// photo's balls: taken as they are, the simulated scenes' light moves hues out of them (12/16
@@ -24,7 +24,7 @@ fn tuning_on_a_real_crop_keeps_the_simulated_scenes_sorted() {
         .into_iter()
         .map(|t| t.class)
         .collect();
-    setup.vision.classes = with_non_targets(classes, &setup.vision);
+    setup.vision.classes = with_untuned(classes, &setup.vision);
     let report = evaluate(&setup, 16, 1, 2, &|| {});
     assert!(report.scenes_ok >= 15, "{report}");
 }

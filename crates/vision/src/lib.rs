@@ -43,7 +43,10 @@ pub use held::held_ball_circle;
 pub use order::{DISTINCT_DEG, MOVE_DEG};
 pub use region_color::{COLOR_MARGIN, ColorScore};
 pub use shape::BallSize;
-pub use tune::{TuneFrame, TunedClass, propose_classes, propose_classes_from, widened, with_non_targets};
+pub use tune::{
+    LOWER_EXPOSURE, OverExposure, TuneFrame, TunedClass, Tuning, propose_classes, propose_classes_from, tune,
+    widened, with_untuned,
+};
 pub use white_balance::WhiteBalanceGains;
 
 impl VisionError {
@@ -83,11 +86,12 @@ pub enum VisionError {
     },
     /// Fewer ball-like blobs than colours to tune.
     #[error(
-        "tuning needs one saturated ball-sized blob per colour; found {found}, need {need}: no blob for {}; looked for round regions of radius {:.0}–{:.0} px over the whole frame, {rejected} others rejected{}",
+        "tuning needs one saturated ball-sized blob per colour; found {found}, need {need}: no blob for {}; looked for round regions of radius {:.0}–{:.0} px over the whole frame, {rejected} others rejected{}{}",
         .missing.iter().map(|c| c.as_str()).collect::<Vec<_>>().join(", "),
         .radius_px[0],
         .radius_px[1],
-        .nearest.as_ref().map(|n| format!(" (the largest: {n})")).unwrap_or_default()
+        .why.iter().map(|w| format!("; {w}")).collect::<String>(),
+        .over_exposed.iter().map(|w| format!("; {w}")).collect::<String>()
     )]
     TooFewBlobs {
         /// Blobs found.
@@ -98,9 +102,11 @@ pub enum VisionError {
         missing: Vec<BallColor>,
         /// The radius range searched (px).
         radius_px: [f64; 2],
-        /// Saturated regions seen but not ball-shaped.
+        /// Regions seen but not taken for balls.
         rejected: usize,
-        /// The largest of those, where and why, if any.
-        nearest: Option<String>,
+        /// Per missing colour, why the region of its colour most like a ball was not taken.
+        why: Vec<String>,
+        /// The frames whose balls clip, and which camera control to lower.
+        over_exposed: Vec<String>,
     },
 }

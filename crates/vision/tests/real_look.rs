@@ -272,6 +272,36 @@ fn tuning_names_the_colour_it_could_not_find() {
         text.contains("no blob for green") && text.contains("radius 8–40 px"),
         "{text}"
     );
+    assert!(
+        text.contains("green: no region of its colour in any frame"),
+        "{text}"
+    );
+
+    // The yellow ball over-exposed (red and green at the ceiling): tuning says so, and which of
+    // the camera's controls to lower.
+    let mut s = four(800, 600, 20.0);
+    let (cx, cy, r) = (s.balls[2].center.0, s.balls[2].center.1, s.balls[2].radius);
+    s.balls.remove(2);
+    let mut img = s.paint();
+    for (x, y, p) in img.enumerate_pixels_mut() {
+        if (f64::from(x) - cx).hypot(f64::from(y) - cy) <= r {
+            *p = image::Rgb([255, 255, 70]);
+        }
+    }
+    let e = hephaestus_vision::propose_classes(img.as_raw(), 800, 600, &NAMES, &VisionConfig::default())
+        .unwrap_err();
+    let text = e.to_string();
+    // Which name goes missing is the detector's call (the painted orange reads 37.7°, yellow's
+    // band); the ball not taken is the clipped one, and why.
+    assert!(text.contains("found 3, need 4"), "{text}");
+    assert!(
+        text.contains("the region of its colour most like a ball, at (289, 432), over-exposed (clipped)"),
+        "{text}"
+    );
+    assert!(
+        text.contains("frame 0 is over-exposed: 1 ball(s) clipped") && text.contains("exposure_absolute"),
+        "{text}"
+    );
 }
 
 #[test]
