@@ -12,14 +12,22 @@ use serde_json::json;
 
 use crate::files::{Output, check_outputs, load_image, save_image, write_atomic};
 use crate::output::{CommandResult, Failure, Report};
+use crate::units::one_of;
+use hephaestus_viz::{Overlay, ShownRejections};
 
 #[derive(Args)]
 pub struct DetectArgs {
     /// Image file (PNG or JPEG).
     image: PathBuf,
-    /// Write a copy of the image with the detections drawn on it.
+    /// Write a copy of the image with the detections drawn on it: the balls boldly, the rejected
+    /// regions faintly.
     #[arg(long, value_name = "OUT.png")]
     overlay: Option<PathBuf>,
+    /// Which rejected regions the overlay draws: those a person could take for a ball (at
+    /// least half the smallest ball's area), or all.
+    #[arg(long, value_name = "WHICH", default_value = "ball-like", requires = "overlay",
+          value_parser = one_of(&ShownRejections::ALL, ShownRejections::name))]
+    rejected: ShownRejections,
     /// With --extrinsics: add each ball's board and robot position (height-corrected).
     #[arg(long, value_name = "camera.toml", requires = "extrinsics")]
     camera: Option<PathBuf>,
@@ -96,7 +104,8 @@ pub fn detect(config: &Config, config_path: Option<&Path>, args: &DetectArgs) ->
     };
     let elapsed_ms = t0.elapsed().as_secs_f64() * 1e3;
     if let Some(out) = &args.overlay {
-        let drawn = hephaestus_viz::detection_overlay(&image, &found).map_err(Failure::unmet)?;
+        let how = Overlay::with_filter(args.rejected, &config.vision.filter, image.width());
+        let drawn = hephaestus_viz::detection_overlay_with(&image, &found, &how).map_err(Failure::unmet)?;
         save_image(out, &drawn)?;
     }
     let mut human = format!("{found}  found in {elapsed_ms:.2} ms\n");

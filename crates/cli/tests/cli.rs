@@ -264,6 +264,53 @@ fn detect_reports_every_ball_and_draws_an_overlay() {
 }
 
 #[test]
+fn the_overlay_of_a_cluttered_frame_draws_the_ball_like_rejections_unless_asked_for_all() {
+    let Some(frame) = hephaestus_realdata::path("benches/cork-dim-1080p.png") else {
+        return;
+    };
+    let (_dir, likely) = temp_file("ball-like.png", "");
+    let all = likely.with_file_name("all.png");
+    let f = frame.to_str().unwrap();
+    let v = json(&["detect", f, "--overlay", likely.to_str().unwrap(), "--json"]);
+    let rejected = v["rejected"].as_array().unwrap().len();
+    json(&[
+        "detect",
+        f,
+        "--overlay",
+        all.to_str().unwrap(),
+        "--rejected",
+        "all",
+        "--json",
+    ]);
+    // Pixels each overlay changed: every rejection's box drawn changes more of the frame.
+    let original = image::open(&frame).unwrap().to_rgb8();
+    let changed = |p: &std::path::Path| {
+        let drawn = image::open(p).unwrap().to_rgb8();
+        drawn
+            .pixels()
+            .zip(original.pixels())
+            .filter(|(a, b)| a != b)
+            .count()
+    };
+    let (few, many) = (changed(&likely), changed(&all));
+    assert!(
+        rejected > 20 && few > 0 && many > few + 1000,
+        "{rejected} rejected: {few} vs {many} pixels"
+    );
+    // Which rejections to draw means nothing without an overlay; a name it does not know is refused.
+    assert_eq!(run(&["detect", f, "--rejected", "all"]).status.code(), Some(2));
+    let out = run(&[
+        "detect",
+        f,
+        "--overlay",
+        all.to_str().unwrap(),
+        "--rejected",
+        "some",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
 fn detect_on_a_non_image_exits_2() {
     let (_path_dir, path) = temp_file("not-an-image.png", "hello");
     let out = run(&["detect", path.to_str().unwrap(), "--json"]);

@@ -244,18 +244,25 @@ impl ClassTable {
     /// Class of a (white-balanced) pixel: index + 1, or 0 for none.
     #[inline(always)]
     pub fn classify(&self, r: u8, g: u8, b: u8) -> u8 {
+        self.classify_binned(r, g, b).0
+    }
+
+    /// [`ClassTable::classify`], and the pixel's [`HUE_BINS`] bin when it has a class (0 when not).
+    #[inline(always)]
+    pub(crate) fn classify_binned(&self, r: u8, g: u8, b: u8) -> (u8, usize) {
         let (r, g, b) = (r as i32, g as i32, b as i32);
         let max = r.max(g).max(b);
         let chroma = max - r.min(g).min(b);
         // Most of the board is black or white: out before the hue.
         if max < self.min_value || chroma * 256 < self.min_sat_q8 * max {
-            return 0;
+            return (0, 0);
         }
-        let class = self.hue_class[hue_bin(r, g, b, max, chroma)] as usize;
+        let bin = hue_bin(r, g, b, max, chroma);
+        let class = self.hue_class[bin] as usize;
         if max < self.value_floor[class] || chroma * 256 < self.sat_floor[class] * max {
-            0
+            (0, 0)
         } else {
-            class as u8
+            (class as u8, bin)
         }
     }
 }

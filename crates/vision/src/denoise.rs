@@ -47,14 +47,46 @@ pub(crate) fn noise_sigma(rgb: &[u8], w: usize, h: usize) -> f64 {
 }
 
 /// The frame's 3×3 mean, channel by channel, rounded (the border keeps its own pixels): noise
-/// of σ falls to σ/3. By running sums, a row of column sums at a time (a box filter; the `image`
-/// crate's filters convolve in `f32` through a generic kernel, several times slower).
-pub(crate) fn mean3(rgb: &[u8], w: usize, h: usize) -> Vec<u8> {
-    let mut out = rgb.to_vec();
+/// of σ falls to σ/3. A separable box filter: a row of column sums at a time, then each sum of
+/// three neighbouring column sums (the `image` crate's filters convolve in `f32` through a
+/// generic kernel, several times slower). In 16-bit lanes, compiled for AVX2 where the CPU has it
+/// (thirty-two bytes at a time) and for the baseline otherwise.
+#[cfg(test)]
+fn mean3(rgb: &[u8], w: usize, h: usize) -> Vec<u8> {
+    let mut out = Vec::new();
+    mean3_into(rgb, w, h, &mut out);
+    out
+}
+
+/// [`mean3`] into `out` (resized to the frame; every byte written): a detector keeps one, so that
+/// a frame's smoothing neither allocates nor clears its 6 MB at 1080p.
+pub(crate) fn mean3_into(rgb: &[u8], w: usize, h: usize, out: &mut Vec<u8>) {
+    out.resize(rgb.len(), 0);
+    #[cfg(target_arch = "x86_64")]
+    if std::arch::is_x86_feature_detected!("avx2") {
+        // SAFETY: the CPU has AVX2, checked just above.
+        return unsafe { mean3_avx2(rgb, w, h, out) };
+    }
+    mean3_rows(rgb, w, h, out)
+}
+
+/// [`mean3`] compiled for AVX2.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+fn mean3_avx2(rgb: &[u8], w: usize, h: usize, out: &mut [u8]) {
+    mean3_rows(rgb, w, h, out)
+}
+
+/// [`mean3`]'s body, inlined into each of its compilations.
+#[inline(always)]
+fn mean3_rows(rgb: &[u8], w: usize, h: usize, out: &mut [u8]) {
     if w < 3 || h < 3 {
-        return out;
+        out.copy_from_slice(rgb);
+        return;
     }
     let stride = w * 3;
+    out[..stride].copy_from_slice(&rgb[..stride]);
+    out[(h - 1) * stride..].copy_from_slice(&rgb[(h - 1) * stride..]);
     // Each byte's sum over the rows above, at and below it. By zipped slices, which the
     // compiler vectorises (indexing three rows would check every index).
     let mut columns = vec![0u16; stride];
@@ -67,15 +99,17 @@ pub(crate) fn mean3(rgb: &[u8], w: usize, h: usize) -> Vec<u8> {
         for (((sum, &a), &b), &c) in columns.iter_mut().zip(above).zip(at).zip(below) {
             *sum = u16::from(a) + u16::from(b) + u16::from(c);
         }
-        let dst = &mut out[y * stride + 3..(y + 1) * stride - 3];
+        let row = &mut out[y * stride..(y + 1) * stride];
+        row[..3].copy_from_slice(&at[..3]);
+        row[stride - 3..].copy_from_slice(&at[stride - 3..]);
         let sums = columns.iter().zip(&columns[3..]).zip(&columns[6..]);
-        for (d, ((&l, &m), &r)) in dst.iter_mut().zip(sums) {
-            let sum = u32::from(l) + u32::from(m) + u32::from(r);
-            // ⌊(sum + 4.5) / 9⌋ by a multiply and a shift: exact for sums up to 9 × 255.
-            *d = (((sum * 2 + 9) * 3641) >> 16) as u8;
+        for (d, ((&l, &m), &r)) in row[3..stride - 3].iter_mut().zip(sums) {
+            // ⌊(sum + 4.5) / 9⌋ = ⌊(2·sum + 9) / 18⌋, by the high half of a 16-bit multiply:
+            // 2·sum + 9 ≤ 4599 fits 16 bits, and ⌊x · 3641 / 2¹⁶⌋ = ⌊x / 18⌋ for every such x.
+            let x = (l + m + r) * 2 + 9;
+            *d = ((u32::from(x) * 3641) >> 16) as u8;
         }
     }
-    out
 }
 
 #[cfg(test)]
@@ -140,5 +174,23 @@ mod tests {
         }
         let est = noise_sigma(&out, w, h);
         assert!(est < 6.0 / 2.5, "σ 6 smoothed: {est}");
+    }
+
+    #[test]
+    fn every_compilation_gives_the_same_mean_at_every_size() {
+        // Widths whose rows end mid-lane, the smallest frames, and sums at the 16-bit bound.
+        let mut rng = SmallRng::seed_from_u64(9);
+        for (w, h) in [(3, 3), (4, 5), (17, 9), (33, 4), (101, 7)] {
+            let mut rgb: Vec<u8> = (0..w * h * 3).map(|_| rng.random()).collect();
+            rgb[..w * 3].fill(255);
+            let mut plain = vec![0; rgb.len()];
+            mean3_rows(&rgb, w, h, &mut plain);
+            assert_eq!(mean3(&rgb, w, h), plain, "{w} × {h}");
+            // Into a buffer of another frame's size and contents.
+            let mut reused = vec![9; 5];
+            mean3_into(&rgb, w, h, &mut reused);
+            assert_eq!(reused, plain);
+        }
+        assert_eq!(mean3(&[7; 6], 2, 1), vec![7; 6]);
     }
 }

@@ -2,13 +2,13 @@
 //! material → cheap tests on their runs → region properties → filters (ROI, size, shape) →
 //! carving touching balls → each ball's colour by its pixels' vote.
 
-use std::borrow::Cow;
 use std::f64::consts::{PI, SQRT_2};
+use std::sync::{Mutex, MutexGuard};
 
 use crate::VisionError;
 use crate::color::ClassTable;
 use crate::config::{BallFilter, VisionConfig};
-use crate::denoise::{NOISY_SIGMA, mean3, noise_sigma};
+use crate::denoise::{NOISY_SIGMA, mean3_into, noise_sigma};
 use crate::detections::{Ball, Detections, RejectReason, Rejected};
 use crate::distance::opened;
 use crate::join::Piece;
@@ -89,10 +89,43 @@ fn grows(pass: Pass, why: &RejectReason) -> bool {
 /// assert_eq!(found.balls[0].color, "orange");
 /// assert!((found.balls[0].pixel[0] - 40.0).abs() < 0.5);
 /// ```
-#[derive(Debug, Clone)]
+#[derive(Debug)]
 pub struct Detector {
     config: VisionConfig,
     pub(crate) table: ClassTable,
+    /// The last smoothed frame's buffer, used again for the next ([`mean3_into`]); a detection
+    /// that finds it taken (another thread's) smooths into a buffer of its own.
+    smoothed: Mutex<Vec<u8>>,
+}
+
+impl Clone for Detector {
+    fn clone(&self) -> Self {
+        Detector {
+            config: self.config.clone(),
+            table: self.table.clone(),
+            smoothed: Mutex::default(),
+        }
+    }
+}
+
+/// A frame as the detector classifies it: as given, or smoothed into the detector's buffer or a
+/// buffer of its own.
+enum Prepared<'a> {
+    Given(&'a [u8]),
+    Kept(MutexGuard<'a, Vec<u8>>),
+    Own(Vec<u8>),
+}
+
+impl std::ops::Deref for Prepared<'_> {
+    type Target = [u8];
+
+    fn deref(&self) -> &[u8] {
+        match self {
+            Prepared::Given(rgb) => rgb,
+            Prepared::Kept(buffer) => buffer,
+            Prepared::Own(buffer) => buffer,
+        }
+    }
 }
 
 impl Detector {
@@ -100,16 +133,25 @@ impl Detector {
     pub fn new(config: VisionConfig) -> Result<Detector, VisionError> {
         let table = ClassTable::new(&config.classes)?;
         config.filter.check()?;
-        Ok(Detector { config, table })
+        Ok(Detector {
+            config,
+            table,
+            smoothed: Mutex::default(),
+        })
     }
 
     /// The frame as the detector classifies it: a noisy one ([`NOISY_SIGMA`]) smoothed by its
     /// 3×3 mean; and its white balance.
-    fn prepared<'a>(&self, rgb: &'a [u8], w: usize, h: usize) -> (Cow<'a, [u8]>, WhiteBalanceGains) {
-        let rgb = if noise_sigma(rgb, w, h) > NOISY_SIGMA {
-            Cow::Owned(mean3(rgb, w, h))
+    fn prepared<'a>(&'a self, rgb: &'a [u8], w: usize, h: usize) -> (Prepared<'a>, WhiteBalanceGains) {
+        let rgb = if noise_sigma(rgb, w, h) <= NOISY_SIGMA {
+            Prepared::Given(rgb)
+        } else if let Ok(mut buffer) = self.smoothed.try_lock() {
+            mean3_into(rgb, w, h, &mut buffer);
+            Prepared::Kept(buffer)
         } else {
-            Cow::Borrowed(rgb)
+            let mut own = Vec::new();
+            mean3_into(rgb, w, h, &mut own);
+            Prepared::Own(own)
         };
         let wb = WhiteBalanceGains::estimate(&rgb, w, h, self.config.white_balance);
         (rgb, wb)
@@ -364,7 +406,7 @@ impl Detector {
             }
             let smooth = mask.smoothed();
             if let Some(ball) = cut_by_edge(&why, &region_ball(c, &moments, smooth.perimeter()), &smooth) {
-                let vote = vote(frame, &self.table, pixels_of(&c.runs));
+                let vote = vote(frame, &self.table, frame.runs_pixels(&c.runs));
                 return self.colored(frame, ball, vote, (c, &moments), balls, rejected);
             }
             return no_ball(why, &moments, balls, rejected);
@@ -377,7 +419,7 @@ impl Detector {
             // Round enough even though the frame's edge cuts it: its circle, not its centroid.
             let ball = edge_cut_ball(&ball, &smooth, size, f.radius_px)
                 .unwrap_or_else(|| located_by_outline(ball, &smooth));
-            let vote = vote(frame, &self.table, pixels_of(&c.runs));
+            let vote = vote(frame, &self.table, frame.runs_pixels(&c.runs));
             let (before, cut) = (balls.len(), Piece::cut(&ball, pass));
             self.colored(frame, ball, vote, (c, &moments), balls, rejected);
             // A ball round enough, but less round than a whole one: perhaps a cable cuts a
@@ -404,7 +446,7 @@ impl Detector {
             return no_ball(why, &moments, balls, rejected);
         }
         if let Some(ball) = cut_by_edge(&why, &ball, &smooth) {
-            let vote = vote(frame, &self.table, pixels_of(&c.runs));
+            let vote = vote(frame, &self.table, frame.runs_pixels(&c.runs));
             return self.colored(frame, ball, vote, (c, &moments), balls, rejected);
         }
         no_ball(why, &moments, balls, rejected);
@@ -479,7 +521,8 @@ impl Detector {
                 kept.push((p.center, p.radius));
                 let (cx, cy, r2) = (p.center.0, p.center.1, p.radius * p.radius);
                 let inside = pixels_of(&c.runs)
-                    .filter(|&(x, y)| (x as f64 - cx).powi(2) + (y as f64 - cy).powi(2) <= r2);
+                    .filter(|&(x, y)| (x as f64 - cx).powi(2) + (y as f64 - cy).powi(2) <= r2)
+                    .map(|(x, y)| frame.pixel(x, y));
                 let vote = vote(frame, &self.table, inside);
                 self.colored(
                     frame,

@@ -47,6 +47,17 @@ impl Frame<'_> {
         self.balance(&self.rgb[i..i + 3])
     }
 
+    /// The raw pixel (`x`, `y`), three bytes.
+    pub fn pixel(&self, x: u32, y: u32) -> &[u8] {
+        let i = (y as usize * self.width + x as usize) * 3;
+        &self.rgb[i..i + 3]
+    }
+
+    /// The raw pixels of `runs`, three bytes each, run by run.
+    pub fn runs_pixels<'a>(&'a self, runs: &'a [Run]) -> impl Iterator<Item = &'a [u8]> + 'a {
+        runs.iter().flat_map(|&r| self.run_pixels(r))
+    }
+
     /// The raw pixels of run `r`, three bytes each, in order: one slice of the frame (a table's
     /// runs are hundreds of thousands of pixels), which steps over pixels without reading them.
     pub fn run_pixels(&self, r: Run) -> std::slice::ChunksExact<'_, u8> {
@@ -123,13 +134,13 @@ impl ColorVote {
     }
 }
 
-/// Count the votes of `pixels` (x, y). Pixels with a clipped channel vote only when too few
-/// others do (an over-exposed ball); pixels no class takes (a highlight, a shadow) do not vote.
-/// `None` when no pixel votes.
-pub(crate) fn vote(
+/// Count the votes of `pixels` (each a raw pixel's three bytes). Pixels with a clipped channel
+/// vote only when too few others do (an over-exposed ball); pixels no class takes (a highlight,
+/// a shadow) do not vote. `None` when no pixel votes.
+pub(crate) fn vote<'a>(
     frame: &Frame,
     table: &ClassTable,
-    pixels: impl Iterator<Item = (u32, u32)>,
+    pixels: impl Iterator<Item = &'a [u8]>,
 ) -> Option<ColorVote> {
     let n = table.names().len();
     // Votes and hue histograms (1° bins) of the unclipped pixels [0] and of the clipped [1].
@@ -140,19 +151,19 @@ pub(crate) fn vote(
     // pixels repeat the same few values, so their ranges are kept.
     let mut reach = vec![0u32; n];
     let mut ranges = std::collections::HashMap::new();
-    for (x, y) in pixels {
-        let i = (y as usize * frame.width + x as usize) * 3;
-        let [r, g, b] = [frame.rgb[i], frame.rgb[i + 1], frame.rgb[i + 2]];
+    for p in pixels {
+        let [r, g, b] = [p[0], p[1], p[2]];
         let (rb, gb, bb) = frame.wb.apply(r, g, b);
-        let class = table.classify_balanced([r, g, b], (rb, gb, bb));
-        if class == 0 {
+        let (class, bin) = table.classify_binned(rb, gb, bb);
+        let set = usize::from(r.max(g).max(b) >= CLIPPED);
+        // An over-exposed white has a clipped channel: only such a pixel need be asked.
+        if class == 0 || (set == 1 && crate::white_balance::over_exposed_white([r, g, b])) {
             continue;
         }
-        let set = usize::from(r.max(g).max(b) >= CLIPPED);
         let chroma = (rb.max(gb).max(bb) - rb.min(gb).min(bb)) as u32;
         votes[set][class as usize - 1] += chroma;
-        let (h, _, _) = crate::rgb_to_hsv([rb, gb, bb]);
-        hues[set][(h as usize).min(359)] += chroma;
+        // Whole degrees: half the table's bin.
+        hues[set][(bin / 2).min(359)] += chroma;
         voters[set] += 1;
         if set == 1 {
             let range = *ranges

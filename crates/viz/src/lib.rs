@@ -23,7 +23,7 @@ mod sort;
 mod top_view;
 mod urdf;
 
-pub use overlay::detection_overlay;
+pub use overlay::{Overlay, ShownRejections, detection_overlay, detection_overlay_with};
 pub use plot::{JOINT_COLORS, Plot, Probe, error_histogram, joint_trajectories, reprojection, tool_path};
 pub use series::JointSeries;
 pub use sort::{Picture, SortPlots, trajectory_pictures};
