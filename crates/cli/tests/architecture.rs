@@ -141,6 +141,37 @@ fn no_library_file_is_over_600_lines() {
     assert!(long.is_empty(), "split these by what their parts do: {long:?}");
 }
 
+/// The detector's image primitives are a crate of their own, which knows nothing of balls:
+/// `hephaestus-imgproc` depends on no crate of the workspace, and `hephaestus-vision` keeps none
+/// of the primitives' modules (it reads them from imgproc).
+#[test]
+fn the_image_primitives_live_apart_from_the_judging() {
+    let graph = manifests();
+    assert!(graph["imgproc"].is_empty(), "{:?}", graph["imgproc"]);
+    assert!(graph["vision"].contains("imgproc"));
+    let vision = root().join("crates/vision/src");
+    for module in ["regions", "distance", "denoise", "white_balance"] {
+        assert!(
+            !vision.join(format!("{module}.rs")).exists(),
+            "vision/src/{module}.rs"
+        );
+        assert!(
+            root().join(format!("crates/imgproc/src/{module}.rs")).exists(),
+            "imgproc/src/{module}.rs"
+        );
+    }
+    // No primitive speaks of what it finds.
+    for file in rust_files(&root().join("crates/imgproc/src")) {
+        let text = std::fs::read_to_string(&file).unwrap();
+        let code = &text[..text.find("#[cfg(test)]").unwrap_or(text.len())];
+        assert!(
+            !code.contains("hephaestus_vision") && !code.contains("BallColor"),
+            "{}",
+            file.display()
+        );
+    }
+}
+
 /// The command line parses, prints and picks exit codes; whatever grows past this belongs in a
 /// library, where the console and the Python package can call it too. Counted: the lines of
 /// code, not the blank ones nor the doc comments (`--help`'s text, which should grow). Raised

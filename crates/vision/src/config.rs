@@ -1,6 +1,7 @@
 //! The `[vision]` section: colour classes and ball filters, in the units a user thinks in
 //! (hue in degrees, saturation and value in 0–1, sizes in pixels).
 
+pub use hephaestus_imgproc::WhiteBalance;
 use serde::{Deserialize, Serialize};
 
 use crate::VisionError;
@@ -60,18 +61,6 @@ fn yes() -> bool {
 
 fn is_yes(v: &bool) -> bool {
     *v
-}
-
-/// Where the white point that normalises colour comes from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum WhiteBalance {
-    /// The brightest near-neutral pixels (the board's white squares), gray world as fallback.
-    Board,
-    /// The mean of the whole frame is taken as gray.
-    GrayWorld,
-    /// Use the frame as it is.
-    Off,
 }
 
 /// Which regions count as balls.

@@ -10,16 +10,14 @@ use crate::color::ClassTable;
 use crate::config::{BallFilter, VisionConfig};
 use crate::denoise::{NOISY_SIGMA, mean3_into, noise_sigma};
 use crate::detections::{Ball, Detections, RejectReason, Rejected};
-use crate::distance::opened;
 use crate::join::Piece;
-use crate::order::{Undecided, decide_by_order, recolor_by_order};
-use crate::region_color::{Clipping, ColorScore, ColorVote, Frame, vote};
-use crate::regions::{Component, Mask, Moments, Run, components, holes, runs_where};
+use crate::order::{decide_by_order, recolor_by_order};
+use crate::region_color::{Frame, vote};
+use crate::regions::{Component, Mask, Moments, Run, components, holes};
 use crate::shape::{
-    BallSize, could_be_touching_balls, could_hold_a_ball, edge_cut_ball, located_by_outline, pixels_of,
-    region_ball, reject_wrong_size, rows_across, score, shape_failure, split_ball,
+    BallSize, could_be_touching_balls, could_hold_a_ball, edge_cut_ball, located_by_outline, region_ball,
+    reject_wrong_size, rows_across, score, shape_failure,
 };
-use crate::split::{Part, split};
 use crate::white_balance::WhiteBalanceGains;
 
 /// Which pass judges a region: a connected region as found (its classes may be mixed), one
@@ -489,159 +487,6 @@ impl Detector {
             })
         } else {
             None
-        }
-    }
-
-    /// Several balls touching look large, elongated or pinched: carve region `c` into `parts`
-    /// when every piece is a disc of a ball's size. A ball pressed against something else (a bin)
-    /// is kept when its piece is round; the rest is rejected with the region's reason `why`.
-    /// Whether it was carved (else the region is left whole).
-    fn carve(
-        &self,
-        frame: &Frame,
-        c: &Component,
-        parts: Vec<Part>,
-        why: &RejectReason,
-        balls: &mut Vec<Ball>,
-        rejected: &mut Vec<Rejected>,
-    ) -> bool {
-        let (all_discs, pieces) = (parts.iter().all(|p| p.disc), parts.len());
-        if !(all_discs || parts.iter().any(|p| p.round)) {
-            return false;
-        }
-        let color = &self.table.names()[c.class as usize - 1];
-        let mut rest = Moments::default();
-        let mut kept = Vec::new();
-        for p in parts {
-            if !(all_discs || p.round) {
-                rest.merge(&p.moments);
-            } else if !self.config.filter.in_roi(p.center) {
-                rejected.push(Rejected::of(color, c, &p.moments, RejectReason::OutsideRoi));
-            } else {
-                kept.push((p.center, p.radius));
-                let (cx, cy, r2) = (p.center.0, p.center.1, p.radius * p.radius);
-                let inside = pixels_of(&c.runs)
-                    .filter(|&(x, y)| (x as f64 - cx).powi(2) + (y as f64 - cy).powi(2) <= r2)
-                    .map(|(x, y)| frame.pixel(x, y));
-                let vote = vote(frame, &self.table, inside);
-                self.colored(
-                    frame,
-                    split_ball(c, &p, pieces > 1),
-                    vote,
-                    (c, &p.moments),
-                    balls,
-                    rejected,
-                );
-            }
-        }
-        if rest.n > 0.0 {
-            rejected.push(Rejected::of(color, c, &rest, why.clone()));
-            // A rest no larger than a ball may be a ball's piece (a bin's rest is far larger).
-            if !kept.is_empty() && Piece::sized(rest.n, frame.filter.radius_px) {
-                self.keep_rest(frame, c, &kept);
-            }
-        }
-        true
-    }
-
-    /// The parts of region `c` outside the balls carved out of it (`kept`: centre, radius), kept
-    /// as pieces to be joined (see `join`): a ball that touches another and that a cable parts
-    /// leaves its half beside the other ball there.
-    fn keep_rest(&self, frame: &Frame, c: &Component, kept: &[((f64, f64), f64)]) {
-        let outside = |x: u32, y: u32| {
-            let (fx, fy) = (x as f64, y as f64);
-            kept.iter()
-                .all(|&((cx, cy), r)| (fx - cx).powi(2) + (fy - cy).powi(2) > (r + 1.0).powi(2))
-        };
-        let runs = runs_where(&c.runs, |r| (r.x0..r.x1).map(move |x| outside(x, r.y)));
-        let noise = frame.filter.noise_area_px.max(1);
-        for part in components(&runs, noise, |a, b| self.table.joinable(a, b)).0 {
-            if Piece::may_be(&part, None, frame.filter.radius_px) {
-                frame.pieces.borrow_mut().push(Piece {
-                    region: part,
-                    reason: None,
-                    ball: None,
-                });
-            }
-        }
-    }
-
-    /// The pieces of a region that failed the shape tests (see [`split`]). One piece is judged
-    /// again on the outline opened by a third of the smallest ball: sensor noise in a dark frame
-    /// (amplified by the white balance) frays a single ball's edge with speckles. Several pieces
-    /// are not: opening would cut a bin's faces apart into disc-like blobs.
-    fn pieces(&self, f: &BallFilter, smooth: &Mask) -> Option<Vec<Part>> {
-        let [r_min, r_max] = f.radius_px;
-        match split(smooth, r_min, r_max) {
-            Some(one) if one.len() == 1 => split(&opened(smooth, (r_min / 3.0).max(1.5)), r_min, r_max)
-                .filter(|p| p.len() == 1)
-                .or(Some(one)),
-            several => several,
-        }
-    }
-
-    /// A ball-shaped region (or piece) given the colour its pixels voted for, or rejected when
-    /// they could not decide (and kept for the frame's other balls to decide). A rejection
-    /// reports region `c` with moments `m` (a carved piece's).
-    fn colored(
-        &self,
-        frame: &Frame,
-        mut ball: Ball,
-        vote: Option<ColorVote>,
-        (c, m): (&Component, &Moments),
-        balls: &mut Vec<Ball>,
-        rejected: &mut Vec<Rejected>,
-    ) {
-        let Some(vote) = vote else {
-            // Every pixel is material but none votes: only when white balance moved them all.
-            ball.color = self.table.names()[ball.class].clone();
-            balls.push(ball);
-            return;
-        };
-        let scores = vote.named(&self.table);
-        if let Clipping::Unsure(reach) = &vote.clipped {
-            // The classes the clipped pixels' true colours could have, most reached first.
-            let candidates: Vec<ColorScore> = reach
-                .iter()
-                .map(|&(k, score)| ColorScore {
-                    color: self.table.names()[k].clone(),
-                    score,
-                })
-                .collect();
-            let name = candidates.first().map_or(&scores[0].color, |c| &c.color).clone();
-            let why = RejectReason::Clipped { candidates };
-            return rejected.push(Rejected::of(&name, c, m, why));
-        }
-        match vote.decided() {
-            Some(class) if !self.table.is_target(class) => {
-                let color = self.table.names()[class].clone();
-                let why = RejectReason::NotATarget {
-                    color: color.clone(),
-                    hue_deg: vote.hue_deg,
-                };
-                rejected.push(Rejected::of(&color, c, m, why));
-            }
-            Some(class) => {
-                ball.class = class;
-                ball.color = self.table.names()[class].clone();
-                ball.hue_deg = vote.hue_deg;
-                ball.color_scores = scores;
-                balls.push(ball);
-            }
-            None => {
-                let name = scores[0].color.clone();
-                ball.hue_deg = vote.hue_deg;
-                ball.color_scores = scores.clone();
-                let why = RejectReason::AmbiguousColor { candidates: scores };
-                let rejection = Rejected::of(&name, c, m, why);
-                let candidates = [vote.scores[0].0, vote.scores[1].0];
-                frame.undecided.borrow_mut().push(Undecided {
-                    ball,
-                    rejected: rejection.clone(),
-                    candidates,
-                });
-                rejected.push(rejection);
-            }
         }
     }
 }

@@ -1,8 +1,10 @@
-//! Finding the balls: white balance from the scene, HSV colour classes, one classifying pass
-//! over the frame, 8-connected regions of ball material coloured afterwards by their pixels'
-//! vote, region properties (area, centroid, axes,
-//! orientation, eccentricity, perimeter, circularity, fill ratio), hole filling and noise
-//! cleanup, filters from the config, and splitting of touching balls.
+//! Finding the balls: HSV colour classes, one classifying pass over the (white-balanced,
+//! smoothed when noisy) frame, 8-connected regions of ball material coloured afterwards by their
+//! pixels' vote (a clipped pixel's by the range of colours it could truly have), region
+//! properties (area, centroid, axes, orientation, eccentricity, perimeter, circularity, fill
+//! ratio), hole filling and noise cleanup, filters from the config, splitting of touching balls,
+//! and threshold tuning through the same regions. The image primitives it judges with (runs,
+//! components, distances, denoising, white balance) are `hephaestus-imgproc`'s.
 //!
 //! Owns pixels only: it knows nothing of cameras' geometry, robots or millimetres. Its input is
 //! an RGB frame; its output is balls in pixel coordinates and the regions it rejected, with why.
@@ -10,14 +12,16 @@
 // Channel and lane loops index several parallel arrays at once; ranges read clearest there.
 #![allow(clippy::needless_range_loop)]
 
+// The image primitives, under the names the judging reads them by.
+use hephaestus_imgproc::{denoise, distance, regions, white_balance};
+
 mod ball_color;
+mod carve;
 mod clipping;
 mod color;
 mod config;
-mod denoise;
 mod detect;
 mod detections;
-mod distance;
 mod grow;
 mod held;
 mod join;
@@ -26,13 +30,12 @@ mod lanes;
 mod order;
 mod pass;
 mod region_color;
-mod regions;
 mod shape;
 mod split;
+#[cfg(any(test, feature = "test-support"))]
 pub mod synthetic;
 mod table;
 mod tune;
-mod white_balance;
 
 pub use ball_color::{BallColor, DefaultClass, KNOWN_COLORS, KnownColor};
 pub use color::{ClassTable, rgb_to_hsv};
@@ -40,6 +43,7 @@ pub use config::{BallFilter, ColorClass, VisionConfig, WhiteBalance};
 pub use detect::Detector;
 pub use detections::{Ball, Detections, RejectReason, Rejected};
 pub use held::held_ball_circle;
+pub use hephaestus_imgproc::WhiteBalanceGains;
 pub use order::{DISTINCT_DEG, MOVE_DEG};
 pub use region_color::{COLOR_MARGIN, ColorScore};
 pub use shape::BallSize;
@@ -47,7 +51,6 @@ pub use tune::{
     LOWER_EXPOSURE, OverExposure, TuneFrame, TunedClass, Tuning, propose_classes, propose_classes_from, tune,
     widened, with_untuned,
 };
-pub use white_balance::WhiteBalanceGains;
 
 impl VisionError {
     /// A `[vision]` value out of its range.

@@ -8,7 +8,10 @@ use serde::Serialize;
 
 use crate::ball_color::BallColor;
 use crate::color::ClassTable;
-use crate::regions::Run;
+use crate::detect::Detector;
+use crate::detections::{Ball, RejectReason, Rejected};
+use crate::order::Undecided;
+use crate::regions::{Component, Moments, Run};
 use crate::white_balance::{CLIPPED, WhiteBalanceGains};
 
 /// How much of a region's colour speaks for one class.
@@ -245,6 +248,73 @@ fn circular_median(hist: &[u32; 360]) -> f64 {
         }
     }
     mean
+}
+
+impl Detector {
+    /// A ball-shaped region (or piece) given the colour its pixels voted for, or rejected when
+    /// they could not decide (and kept for the frame's other balls to decide). A rejection
+    /// reports region `c` with moments `m` (a carved piece's).
+    pub(crate) fn colored(
+        &self,
+        frame: &Frame,
+        mut ball: Ball,
+        vote: Option<ColorVote>,
+        (c, m): (&Component, &Moments),
+        balls: &mut Vec<Ball>,
+        rejected: &mut Vec<Rejected>,
+    ) {
+        let Some(vote) = vote else {
+            // Every pixel is material but none votes: only when white balance moved them all.
+            ball.color = self.table.names()[ball.class].clone();
+            balls.push(ball);
+            return;
+        };
+        let scores = vote.named(&self.table);
+        if let Clipping::Unsure(reach) = &vote.clipped {
+            // The classes the clipped pixels' true colours could have, most reached first.
+            let candidates: Vec<ColorScore> = reach
+                .iter()
+                .map(|&(k, score)| ColorScore {
+                    color: self.table.names()[k].clone(),
+                    score,
+                })
+                .collect();
+            let name = candidates.first().map_or(&scores[0].color, |c| &c.color).clone();
+            let why = RejectReason::Clipped { candidates };
+            return rejected.push(Rejected::of(&name, c, m, why));
+        }
+        match vote.decided() {
+            Some(class) if !self.table.is_target(class) => {
+                let color = self.table.names()[class].clone();
+                let why = RejectReason::NotATarget {
+                    color: color.clone(),
+                    hue_deg: vote.hue_deg,
+                };
+                rejected.push(Rejected::of(&color, c, m, why));
+            }
+            Some(class) => {
+                ball.class = class;
+                ball.color = self.table.names()[class].clone();
+                ball.hue_deg = vote.hue_deg;
+                ball.color_scores = scores;
+                balls.push(ball);
+            }
+            None => {
+                let name = scores[0].color.clone();
+                ball.hue_deg = vote.hue_deg;
+                ball.color_scores = scores.clone();
+                let why = RejectReason::AmbiguousColor { candidates: scores };
+                let rejection = Rejected::of(&name, c, m, why);
+                let candidates = [vote.scores[0].0, vote.scores[1].0];
+                frame.undecided.borrow_mut().push(Undecided {
+                    ball,
+                    rejected: rejection.clone(),
+                    candidates,
+                });
+                rejected.push(rejection);
+            }
+        }
+    }
 }
 
 #[cfg(test)]

@@ -53,7 +53,7 @@ fn distance_squared(mask: &Mask, columns: Vec<i16>) -> Vec<u32> {
 /// `bound` (see [`deepest_bound`]), whichever way costs less: within the bound's disc (see
 /// [`distance_squared_within`]), in 16-bit loops whose cost follows the box's pixels times the
 /// bound, or by the lower envelope, whose walk follows the set pixels but branches at each.
-pub(crate) fn exact_distances(mask: &Mask, columns: Vec<i16>, bound: i16) -> Vec<u32> {
+pub fn exact_distances(mask: &Mask, columns: Vec<i16>, bound: i16) -> Vec<u32> {
     let limit = i32::from(bound).pow(2);
     let set = mask.data.iter().filter(|&&set| set).count();
     if limit > i32::from(WITHIN_MAX) || mask.data.len() * bound as usize > WITHIN_COST * set {
@@ -78,7 +78,7 @@ const WITHIN_MAX: i16 = 127 * 127;
 
 /// Whether each pixel of `mask` lies within a disc of `radius` of its background (whole pixels
 /// squared: at most ⌊r²⌋; every unset pixel does): what an opening or a closing asks.
-pub(crate) fn near_background(mask: &Mask, radius: f64) -> Vec<bool> {
+pub fn near_background(mask: &Mask, radius: f64) -> Vec<bool> {
     let limit = ((radius * radius) as u32).min(WITHIN_MAX as u32);
     let r2 = limit as i16;
     distance_squared_within(mask, limit)
@@ -151,7 +151,7 @@ const NO_BACKGROUND: i16 = i16::MAX;
 /// column's count carried along, so memory is read in order), in signed 16 bits, which the
 /// compiler vectorises eight to a register even without SSE4.1's unsigned minimum;
 /// [`NO_BACKGROUND`] where its column has none.
-pub(crate) fn column_distances(mask: &Mask) -> Vec<i16> {
+pub fn column_distances(mask: &Mask) -> Vec<i16> {
     let w = mask.width.max(1);
     let mut d = vec![NO_BACKGROUND; mask.data.len()];
     let mut run = vec![NO_BACKGROUND; w];
@@ -181,7 +181,7 @@ fn nearer(run: &mut [i16], row: &[bool], out: &mut [i16]) {
 /// from it than along its column or its row, so none is farther than the most of either, the
 /// lesser of the two (the column distances vectorise; a row's, which would be a chain through
 /// the row, follow from its stretches' lengths).
-pub(crate) fn deepest_bound(mask: &Mask, columns: &[i16]) -> i16 {
+pub fn deepest_bound(mask: &Mask, columns: &[i16]) -> i16 {
     let w = mask.width.max(1);
     let down = columns.iter().copied().max().unwrap_or(0);
     let mut along = 0;

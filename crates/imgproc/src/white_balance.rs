@@ -2,7 +2,19 @@
 //! fixed neutral level by per-channel gains, applied as lookup tables; and what a clipped
 //! channel says.
 
-use crate::config::WhiteBalance;
+use serde::{Deserialize, Serialize};
+
+/// Where the white point that normalises colour comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum WhiteBalance {
+    /// The brightest near-neutral pixels (the board's white squares), gray world as fallback.
+    Board,
+    /// The mean of the whole frame is taken as gray.
+    GrayWorld,
+    /// Use the frame as it is.
+    Off,
+}
 
 /// Per-channel gains that map the scene's white point to a fixed neutral level, as 8-bit
 /// lookup tables (one multiply per channel per pixel becomes one load).
@@ -10,26 +22,27 @@ use crate::config::WhiteBalance;
 pub struct WhiteBalanceGains {
     /// Per-channel gains (R, G, B).
     pub gains: [f64; 3],
-    pub(crate) luts: [[u8; 256]; 3],
+    /// The gains as 8-bit tables, one per channel.
+    pub luts: [[u8; 256]; 3],
 }
 
 /// The level the white point is mapped to: below 255 so highlights keep some headroom.
 const WHITE_LEVEL: f64 = 230.0;
 
 /// A raw channel at or above this is clipped: it says "at least this bright", not how bright.
-pub(crate) const CLIPPED: u8 = 250;
+pub const CLIPPED: u8 = 250;
 
 /// A raw pixel clipped in two channels whose third is above half scale: an over-exposed white,
 /// whose balanced colour would be only the gains' (a clipped yellow ball keeps a low blue).
 #[inline(always)]
-pub(crate) fn over_exposed_white(raw: [u8; 3]) -> bool {
+pub fn over_exposed_white(raw: [u8; 3]) -> bool {
     raw.iter().filter(|&&v| v >= CLIPPED).count() >= 2 && raw.iter().all(|&v| v >= 128)
 }
 
 /// One channel balanced: `⌊v·gain + ½⌋` in `f32`, at most 255. In `f32` so that the detector's
 /// lanes, which compute it eight at a time, give the tables' values exactly.
 #[inline(always)]
-pub(crate) fn balance(v: u8, gain: f32) -> u8 {
+pub fn balance(v: u8, gain: f32) -> u8 {
     (f32::from(v) * gain + 0.5).min(255.0) as u8
 }
 
@@ -46,7 +59,7 @@ impl WhiteBalanceGains {
     }
 
     /// The gains as the tables apply them.
-    pub(crate) fn gains32(&self) -> [f32; 3] {
+    pub fn gains32(&self) -> [f32; 3] {
         self.gains.map(|g| g as f32)
     }
 

@@ -6,7 +6,7 @@
 /// Frames noisier than this (σ, 8-bit levels) are smoothed before classifying. The development
 /// frames of the unseen benches have σ 1.0; the same frames with σ 4 of noise added lose half
 /// their balls unsmoothed. The simulator's frames have σ 4.2.
-pub(crate) const NOISY_SIGMA: f64 = 2.5;
+pub const NOISY_SIGMA: f64 = 2.5;
 
 /// Every this many rows, and every fourth pixel of it, is read for the noise estimate (at 1080p,
 /// 34 rows, 49 000 differences: 32 µs at best, 69 µs the median, in the detection benchmark).
@@ -16,7 +16,7 @@ const SAMPLE_ROWS: usize = 32;
 /// between horizontal neighbours, scaled to a normal σ (× 1.4826 / √2). The median ignores edges
 /// and texture, which are a minority of a frame's pairs; by a histogram, so a few rows cost
 /// little.
-pub(crate) fn noise_sigma(rgb: &[u8], w: usize, h: usize) -> f64 {
+pub fn noise_sigma(rgb: &[u8], w: usize, h: usize) -> f64 {
     let mut hist = [0u32; 256];
     let mut n = 0u32;
     for y in (SAMPLE_ROWS / 2..h).step_by(SAMPLE_ROWS) {
@@ -60,7 +60,7 @@ fn mean3(rgb: &[u8], w: usize, h: usize) -> Vec<u8> {
 
 /// [`mean3`] into `out` (resized to the frame; every byte written): a detector keeps one, so that
 /// a frame's smoothing neither allocates nor clears its 6 MB at 1080p.
-pub(crate) fn mean3_into(rgb: &[u8], w: usize, h: usize, out: &mut Vec<u8>) {
+pub fn mean3_into(rgb: &[u8], w: usize, h: usize, out: &mut Vec<u8>) {
     out.resize(rgb.len(), 0);
     #[cfg(target_arch = "x86_64")]
     if std::arch::is_x86_feature_detected!("avx2") {

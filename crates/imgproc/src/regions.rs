@@ -12,24 +12,35 @@
 /// A horizontal stretch of one class: row `y`, columns `x0..x1` (exclusive end).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct Run {
+    /// Its row.
     pub y: u32,
+    /// Its first column.
     pub x0: u32,
+    /// One past its last column.
     pub x1: u32,
+    /// Its class label (0 for none).
     pub class: u8,
 }
 
 /// Sums over a region's pixels from which area, centroid and second moments follow.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Moments {
+    /// Pixels (area).
     pub n: f64,
+    /// Σx.
     pub sx: f64,
+    /// Σy.
     pub sy: f64,
+    /// Σx².
     pub sxx: f64,
+    /// Σy².
     pub syy: f64,
+    /// Σxy.
     pub sxy: f64,
 }
 
 impl Moments {
+    /// Add the pixels of row `y`, columns `x0 .. x1`.
     pub fn add_run(&mut self, y: f64, x0: f64, x1: f64) {
         // Columns x0 ..= x1 − 1.
         let n = x1 - x0;
@@ -64,6 +75,7 @@ impl Moments {
         self.sxy += other.sxy;
     }
 
+    /// The centroid (x, y).
     pub fn centroid(&self) -> (f64, f64) {
         (self.sx / self.n, self.sy / self.n)
     }
@@ -87,8 +99,11 @@ impl Moments {
 /// One connected component: the class most of its pixels have, its runs, sums and bounding box.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Component {
+    /// The class most of its pixels have.
     pub class: u8,
+    /// Its runs, row by row.
     pub runs: Vec<Run>,
+    /// The sums over its pixels.
     pub moments: Moments,
     /// x, y, width, height.
     pub bbox: [u32; 4],
@@ -327,10 +342,13 @@ pub fn holes(runs: &[Run]) -> Vec<Run> {
 /// A binary mask over a component's bounding box with a one-pixel empty border.
 #[derive(Debug, Clone)]
 pub struct Mask {
+    /// Its width, border included.
     pub width: usize,
+    /// Its height, border included.
     pub height: usize,
     /// Image coordinates of mask pixel (1, 1).
     pub origin: (u32, u32),
+    /// Row-major, `width × height`.
     pub data: Vec<bool>,
 }
 
@@ -345,6 +363,7 @@ impl Mask {
         }
     }
 
+    /// The mask of component `c`'s pixels.
     pub fn of(c: &Component) -> Mask {
         let [x0, y0, w, h] = c.bbox;
         let (width, height) = (w as usize + 2, h as usize + 2);
