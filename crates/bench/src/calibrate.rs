@@ -108,6 +108,14 @@ impl fmt::Display for Intrinsics {
                 doubtful.join(", ")
             )?;
         }
+        for report in self.fit.photos.iter().filter(|r| !r.repaired.is_empty()) {
+            writeln!(
+                f,
+                "  grid mended: {}: {}",
+                report.file,
+                report.repaired.join("; ")
+            )?;
+        }
         for report in self.fit.photos.iter().filter(|r| !r.used) {
             writeln!(
                 f,

@@ -9,6 +9,7 @@ pub mod calibrate;
 pub mod corners;
 mod error;
 pub mod geometry;
+pub mod lattice;
 pub mod model;
 pub mod photos;
 mod refine;

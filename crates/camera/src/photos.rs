@@ -9,6 +9,7 @@ use serde::Serialize;
 use crate::calibrate::{Calibration, CalibrationError, View, calibrate, calibrate_robust, extrinsics};
 use crate::corners::{BoardDetection, BoardError, CornerParams, detect_corners};
 use crate::geometry::BoardPose;
+use crate::lattice::{Repair, repaired};
 use crate::model::Camera;
 use crate::model::Distortion;
 
@@ -188,6 +189,8 @@ pub struct PhotoReport {
     pub rms_px: Option<f64>,
     /// Why it was left out: no board, or its board rejected.
     pub rejected: Option<String>,
+    /// What was done to its grid to make it fit one board (rows left out, rows moved back).
+    pub repaired: Vec<String>,
 }
 
 /// A calibration from photos, with each photo's part in it.
@@ -228,9 +231,9 @@ impl PhotoCalibration {
             .iter()
             .filter_map(|&i| {
                 let (photo, report) = (photos.get(i)?, self.photos.get(i)?);
-                let board = photo.board.as_ref().ok()?;
+                let board = fitting_grid(photo)?;
                 let e = report.rms_px.or_else(|| {
-                    extrinsics(camera, &View::from_detection(board, square_mm)).map(|(_, e)| e)
+                    extrinsics(camera, &View::from_detection(&board, square_mm)).map(|(_, e)| e)
                 })?;
                 Some((photo.name.clone(), e, report.used))
             })
@@ -242,7 +245,7 @@ impl PhotoCalibration {
     pub fn best_reprojection(&self, photos: &[Photo], square_mm: f64) -> Option<(Pixels, Pixels)> {
         let i = self.best_view()?;
         let k = self.used.iter().position(|&u| u == i)?;
-        let view = View::from_detection(photos.get(i)?.board.as_ref().ok()?, square_mm);
+        let view = View::from_detection(&fitting_grid(photos.get(i)?)?, square_mm);
         let pose = self.calibration.poses.get(k)?;
         let camera = &self.calibration.camera;
         let reprojected = view
@@ -252,6 +255,11 @@ impl PhotoCalibration {
             .collect();
         Some((view.image, reprojected))
     }
+}
+
+/// A photo's grid as the calibration used it: made to fit one board ([`repaired`]).
+fn fitting_grid(photo: &Photo) -> Option<BoardDetection> {
+    repaired(photo.board.as_ref().ok()?).map(|(d, _)| d)
 }
 
 /// Why photos could not calibrate a camera.
@@ -294,11 +302,22 @@ pub fn calibrate_photos(photos: &[Photo], options: &PhotoOptions) -> Result<Phot
             expected: image_size,
         });
     }
-    let with_board: Vec<usize> = (0..photos.len()).filter(|&i| photos[i].board.is_ok()).collect();
+    // Each grid made to fit one board first: a row not the board's, or matched a square off,
+    // would pull every view's fit (see `lattice`).
+    let grids: Vec<Result<(BoardDetection, Repair), String>> = photos
+        .iter()
+        .map(|p| match &p.board {
+            Err(e) => Err(e.to_string()),
+            Ok(d) => repaired(d).ok_or_else(|| {
+                "its grid's corners fit no one board (too few left on one lattice)".to_owned()
+            }),
+        })
+        .collect();
+    let with_board: Vec<usize> = (0..photos.len()).filter(|&i| grids[i].is_ok()).collect();
     let views: Vec<View> = with_board
         .iter()
-        .filter_map(|&i| photos[i].board.as_ref().ok())
-        .map(|d| View::from_detection(d, options.square_mm))
+        .filter_map(|&i| grids[i].as_ref().ok())
+        .map(|(d, _)| View::from_detection(d, options.square_mm))
         .collect();
     let failed = |source| PhotoError::Calibration {
         source,
@@ -319,8 +338,8 @@ pub fn calibrate_photos(photos: &[Photo], options: &PhotoOptions) -> Result<Phot
         .map(|(i, p)| {
             let view = with_board.iter().position(|&k| k == i);
             let in_cal = used.iter().position(|&k| k == i);
-            let rejected = match (&p.board, view) {
-                (Err(e), _) => Some(e.to_string()),
+            let rejected = match (&grids[i], view) {
+                (Err(e), _) => Some(e.clone()),
                 (Ok(_), Some(v)) => robust
                     .rejected
                     .iter()
@@ -333,6 +352,7 @@ pub fn calibrate_photos(photos: &[Photo], options: &PhotoOptions) -> Result<Phot
                 used: in_cal.is_some(),
                 board: p.board.as_ref().ok().map(|d| [d.cols, d.rows]),
                 corners: p.board.as_ref().map_or(0, |d| d.corners.len()),
+                repaired: grids[i].as_ref().map(|(_, r)| r.clone()).unwrap_or_default(),
                 rms_px: in_cal.map(|k| robust.calibration.view_rms[k]),
                 rejected,
             }

@@ -288,3 +288,31 @@ fn the_calibration_text_labels_its_errors_and_names_the_views_it_left_out() {
     );
     assert!(text.contains("poorly determined"), "{text}");
 }
+
+#[test]
+fn boards_an_arm_s_base_plate_cuts_into_are_mended_and_every_view_used() {
+    // The plate's edge and the squares' outer corners found as corners of the grid: each left
+    // out, named, and the views fit one camera (4.79 px RMS before they were).
+    let Some(photos) = hephaestus_realdata::path("benches/calib-jar-dev") else {
+        return;
+    };
+    let out = run(&["calibrate", "intrinsics", s(&photos), "--square", "25", "--json"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let views = v["views"].as_array().unwrap();
+    assert!(views.iter().all(|w| w["used"] == true), "{views:#?}");
+    let mended: Vec<_> = views
+        .iter()
+        .filter(|w| !w["repaired"].as_array().unwrap().is_empty())
+        .collect();
+    assert!(mended.len() >= 4, "{views:#?}");
+    assert!(
+        mended
+            .iter()
+            .all(|w| w["repaired"][0].as_str().unwrap().contains("left out"))
+    );
+    let rms = v["rms_px"].as_f64().unwrap();
+    assert!(rms < 0.7, "RMS {rms} px");
+    let text = run(&["calibrate", "intrinsics", s(&photos), "--square", "25"]);
+    assert!(String::from_utf8_lossy(&text.stdout).contains("grid mended: "));
+}
