@@ -8,8 +8,8 @@
 /// their balls unsmoothed. The simulator's frames have σ 4.2.
 pub const NOISY_SIGMA: f64 = 2.5;
 
-/// Every this many rows, and every fourth pixel of it, is read for the noise estimate (at 1080p,
-/// 34 rows, 49 000 differences: 32 µs at best, 69 µs the median, in the detection benchmark).
+/// Every this many rows, and every fourth pixel of it, is read for the noise estimate: at 1080p,
+/// 34 rows and 49 000 differences, a small share of a detection (docs/BENCHMARKS.md).
 const SAMPLE_ROWS: usize = 32;
 
 /// The noise of a packed RGB frame (`w` × `h`), σ in 8-bit levels: the median absolute difference

@@ -449,7 +449,7 @@ fn the_arm_hides_a_ball_only_when_it_stands_between_it_and_the_camera() {
 /// Three times the light: every ball clips. None is sorted as a guess (the clipped pixels' hue
 /// would put a yellow ball in the green bin); each is said, with what it may be.
 #[test]
-fn over_exposed_balls_are_left_and_said_never_sorted_as_a_guess() {
+fn over_exposed_balls_are_left_and_said_never_sorted_as_a_guess_but_a_red_clipped_only_in_red() {
     let lighting = Lighting {
         intensity: 3.0,
         tint: [1.0; 3],
@@ -463,8 +463,15 @@ fn over_exposed_balls_are_left_and_said_never_sorted_as_a_guess() {
     )
     .unwrap();
     assert_eq!(r.total, 4);
-    assert!(r.balls.iter().all(|b| b.bin.is_none()), "{r}");
-    assert_eq!(r.unsure.len(), 4, "{r}");
+    // Three times the light clips red on every warm ball. More red light only makes the red ball
+    // redder: it is sorted, into its own bin. The others could truly be another colour: left.
+    for b in &r.balls {
+        match b.color.as_str() {
+            "red" => assert_eq!(b.bin.as_ref().map(|c| c.as_str()), Some("red"), "{r}"),
+            _ => assert!(b.bin.is_none(), "{r}"),
+        }
+    }
+    assert_eq!(r.unsure.len(), 3, "{r}");
     assert!(
         r.unsure
             .iter()

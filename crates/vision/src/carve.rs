@@ -3,8 +3,9 @@
 
 use crate::config::BallFilter;
 use crate::detect::Detector;
-use crate::detections::{Ball, RejectReason, Rejected};
+use crate::detections::{RejectReason, Rejected};
 use crate::distance::opened;
+use crate::findings::Findings;
 use crate::join::Piece;
 use crate::region_color::{Frame, vote};
 use crate::regions::{Component, Mask, Moments, components, runs_where};
@@ -22,8 +23,7 @@ impl Detector {
         c: &Component,
         parts: Vec<Part>,
         why: &RejectReason,
-        balls: &mut Vec<Ball>,
-        rejected: &mut Vec<Rejected>,
+        found: &mut Findings,
     ) -> bool {
         let (all_discs, pieces) = (parts.iter().all(|p| p.disc), parts.len());
         if !(all_discs || parts.iter().any(|p| p.round)) {
@@ -36,7 +36,9 @@ impl Detector {
             if !(all_discs || p.round) {
                 rest.merge(&p.moments);
             } else if !self.config().filter.in_roi(p.center) {
-                rejected.push(Rejected::of(color, c, &p.moments, RejectReason::OutsideRoi));
+                found
+                    .rejected
+                    .push(Rejected::of(color, c, &p.moments, RejectReason::OutsideRoi));
             } else {
                 kept.push((p.center, p.radius));
                 let (cx, cy, r2) = (p.center.0, p.center.1, p.radius * p.radius);
@@ -44,21 +46,14 @@ impl Detector {
                     .filter(|&(x, y)| (x as f64 - cx).powi(2) + (y as f64 - cy).powi(2) <= r2)
                     .map(|(x, y)| frame.pixel(x, y));
                 let vote = vote(frame, &self.table, inside);
-                self.colored(
-                    frame,
-                    split_ball(c, &p, pieces > 1),
-                    vote,
-                    (c, &p.moments),
-                    balls,
-                    rejected,
-                );
+                self.colored(split_ball(c, &p, pieces > 1), vote, (c, &p.moments), found);
             }
         }
         if rest.n > 0.0 {
-            rejected.push(Rejected::of(color, c, &rest, why.clone()));
+            found.rejected.push(Rejected::of(color, c, &rest, why.clone()));
             // A rest no larger than a ball may be a ball's piece (a bin's rest is far larger).
             if !kept.is_empty() && Piece::sized(rest.n, frame.filter.radius_px) {
-                self.keep_rest(frame, c, &kept);
+                self.keep_rest(frame, c, &kept, found);
             }
         }
         true
@@ -67,7 +62,13 @@ impl Detector {
     /// The parts of region `c` outside the balls carved out of it (`kept`: centre, radius), kept
     /// as pieces to be joined (see `join`): a ball that touches another and that a cable parts
     /// leaves its half beside the other ball there.
-    pub(crate) fn keep_rest(&self, frame: &Frame, c: &Component, kept: &[((f64, f64), f64)]) {
+    pub(crate) fn keep_rest(
+        &self,
+        frame: &Frame,
+        c: &Component,
+        kept: &[((f64, f64), f64)],
+        found: &mut Findings,
+    ) {
         let outside = |x: u32, y: u32| {
             let (fx, fy) = (x as f64, y as f64);
             kept.iter()
@@ -77,7 +78,7 @@ impl Detector {
         let noise = frame.filter.noise_area_px.max(1);
         for part in components(&runs, noise, |a, b| self.table.joinable(a, b)).0 {
             if Piece::may_be(&part, None, frame.filter.radius_px) {
-                frame.pieces.borrow_mut().push(Piece {
+                found.pieces.push(Piece {
                     region: part,
                     reason: None,
                     ball: None,

@@ -10,6 +10,7 @@ use crate::color::ClassTable;
 use crate::config::{BallFilter, VisionConfig};
 use crate::denoise::{NOISY_SIGMA, mean3_into, noise_sigma};
 use crate::detections::{Ball, Detections, RejectReason, Rejected};
+use crate::findings::Findings;
 use crate::join::Piece;
 use crate::order::{decide_by_order, recolor_by_order};
 use crate::region_color::{Frame, vote};
@@ -211,24 +212,27 @@ impl Detector {
         let (comps, noise_regions) = components(&runs, filter.noise_area_px.max(1), |a, b| {
             self.table.joinable(a, b)
         });
-        let mut balls = Vec::new();
-        let mut rejected = Vec::new();
         let frame = Frame {
             rgb,
             width: w,
             height: h,
             wb: &wb,
             filter: &filter,
-            pieces: Default::default(),
-            undecided: Default::default(),
         };
+        let mut found = Findings::default();
         for c in &comps {
-            self.evaluate(&frame, c, &mut balls, &mut rejected, Pass::Whole);
+            self.evaluate(&frame, c, &mut found, Pass::Whole);
         }
-        self.join(&frame, &mut balls, &mut rejected);
+        self.join(&frame, &mut found);
+        let Findings {
+            mut balls,
+            mut rejected,
+            undecided,
+            ..
+        } = found;
         reject_wrong_size(&mut balls, &mut rejected, expected);
         recolor_by_order(&self.table, &mut balls);
-        if decide_by_order(&self.table, &mut balls, &mut rejected, frame.undecided.take()) {
+        if decide_by_order(&self.table, &mut balls, &mut rejected, undecided) {
             reject_wrong_size(&mut balls, &mut rejected, expected);
         }
         balls.sort_by(|a, b| {
@@ -266,97 +270,85 @@ impl Detector {
     /// classes that is no ball as a whole is judged again class by class (`by_class`): a ball
     /// that touches a bin of the neighbouring colour is one region with it, and apart from it a
     /// ball again.
-    pub(crate) fn evaluate(
-        &self,
-        frame: &Frame,
-        c: &Component,
-        balls: &mut Vec<Ball>,
-        rejected: &mut Vec<Rejected>,
-        pass: Pass,
-    ) {
+    pub(crate) fn evaluate(&self, frame: &Frame, c: &Component, found: &mut Findings, pass: Pass) {
         let f = frame.filter;
         let color = &self.table.names()[c.class as usize - 1];
         let [r_min, r_max] = f.radius_px;
         let (min_area, max_area) = (PI * r_min * r_min, PI * r_max * r_max);
-        let reject = |why: RejectReason, m: &Moments, rejected: &mut Vec<Rejected>| {
+        let reject = |why: RejectReason, m: &Moments, found: &mut Findings| {
             // Perhaps a ball's piece: kept to be joined. A grown or joined region's rejections
             // are its caller's to keep or drop.
             if matches!(pass, Pass::Whole | Pass::Class | Pass::Lifted)
                 && Piece::may_be(c, Some(&why), f.radius_px)
             {
-                frame.pieces.borrow_mut().push(Piece {
+                found.pieces.push(Piece {
                     region: c.clone(),
-                    reason: Some(rejected.len()),
+                    reason: Some(found.rejected.len()),
                     ball: None,
                 });
             }
-            rejected.push(Rejected::of(color, c, m, why));
+            found.rejected.push(Rejected::of(color, c, m, why));
         };
         if !self.config.filter.in_roi(c.moments.centroid()) {
-            return reject(RejectReason::OutsideRoi, &c.moments, rejected);
+            return reject(RejectReason::OutsideRoi, &c.moments, found);
         }
         let mixed = pass == Pass::Whole && c.runs.iter().any(|r| r.class != c.class);
         // The parts of its runs of one class each judged apart, those `judged`.
-        let apart = |runs: &[Run],
-                     balls: &mut Vec<Ball>,
-                     rejected: &mut Vec<Rejected>,
-                     pass: Pass,
-                     judged: &dyn Fn(&Component) -> bool| {
+        let apart = |runs: &[Run], found: &mut Findings, pass: Pass, judged: &dyn Fn(&Component) -> bool| {
             let noise = f.noise_area_px.max(1);
             for part in components(runs, noise, |a, b| a == b)
                 .0
                 .iter()
                 .filter(|p| judged(p))
             {
-                self.evaluate(frame, part, balls, rejected, pass);
+                self.evaluate(frame, part, found, pass);
             }
         };
         // No ball as a whole: the balls lifted off it when it is a table of their hue, else
         // (of several classes) its classes judged apart, else rejected for `why`.
-        let no_ball =
-            |why: RejectReason, m: &Moments, balls: &mut Vec<Ball>, rejected: &mut Vec<Rejected>| {
-                let (tried, before) = (lifts(pass, &why), balls.len());
-                let lifted = tried && self.lift_from_table(frame, c, balls, rejected);
-                if mixed && !lifted {
-                    // A table searched whole is not searched again class by class.
-                    let pass = if tried { Pass::Lifted } else { Pass::Class };
-                    return apart(&c.runs, balls, rejected, pass, &|_| true);
-                }
-                if mixed {
-                    // What the lift took is the more saturated part of the table and of what
-                    // lies on it. A ball of a class that no shade of the table's reaches (a
-                    // green ball on cork, joined to it by the yellow fringe where the two blur
-                    // together) may be no more saturated than the table: its class's part is
-                    // judged alone (grown, lifted) where no lifted ball lies.
-                    let found: Vec<[f64; 2]> = balls[before..].iter().map(|b| b.pixel).collect();
-                    let far = |p: &Component| {
-                        let [x, y, w, h] = p.bbox.map(f64::from);
-                        !found
-                            .iter()
-                            .any(|&[u, v]| (x..x + w).contains(&u) && (y..y + h).contains(&v))
-                    };
-                    // Only its runs of such a class (a part's runs are of one class): the
-                    // table's own are most of its hundreds of thousands of pixels.
-                    let runs: Vec<Run> = c
-                        .runs
+        let no_ball = |why: RejectReason, m: &Moments, found: &mut Findings| {
+            let (tried, before) = (lifts(pass, &why), found.balls.len());
+            let lifted = tried && self.lift_from_table(frame, c, found);
+            if mixed && !lifted {
+                // A table searched whole is not searched again class by class.
+                let pass = if tried { Pass::Lifted } else { Pass::Class };
+                return apart(&c.runs, found, pass, &|_| true);
+            }
+            if mixed {
+                // What the lift took is the more saturated part of the table and of what
+                // lies on it. A ball of a class that no shade of the table's reaches (a
+                // green ball on cork, joined to it by the yellow fringe where the two blur
+                // together) may be no more saturated than the table: its class's part is
+                // judged alone (grown, lifted) where no lifted ball lies.
+                let lifted_at: Vec<[f64; 2]> = found.balls[before..].iter().map(|b| b.pixel).collect();
+                let far = |p: &Component| {
+                    let [x, y, w, h] = p.bbox.map(f64::from);
+                    !lifted_at
                         .iter()
-                        .filter(|r| !self.table.joinable(r.class, c.class))
-                        .copied()
-                        .collect();
-                    apart(&runs, balls, rejected, Pass::Class, &far);
-                }
-                if lifted || !grows(pass, &why) || !self.grow(frame, c, balls, rejected) {
-                    reject(why, m, rejected);
-                }
-            };
+                        .any(|&[u, v]| (x..x + w).contains(&u) && (y..y + h).contains(&v))
+                };
+                // Only its runs of such a class (a part's runs are of one class): the
+                // table's own are most of its hundreds of thousands of pixels.
+                let runs: Vec<Run> = c
+                    .runs
+                    .iter()
+                    .filter(|r| !self.table.joinable(r.class, c.class))
+                    .copied()
+                    .collect();
+                apart(&runs, found, Pass::Class, &far);
+            }
+            if lifted || !grows(pass, &why) || !self.grow(frame, c, found) {
+                reject(why, m, found);
+            }
+        };
         if let Some(why) = self.cheap_rejection(f, c, pass) {
             if matches!(why, RejectReason::TooLarge { .. }) {
-                return no_ball(why, &c.moments, balls, rejected);
+                return no_ball(why, &c.moments, found);
             }
-            if grows(pass, &why) && self.grow(frame, c, balls, rejected) {
+            if grows(pass, &why) && self.grow(frame, c, found) {
                 return;
             }
-            return reject(why, &c.moments, rejected);
+            return reject(why, &c.moments, found);
         }
         // Holes (a highlight, a label) belong to the ball: fill them before measuring. Not a
         // stretch of a non-target's pixels: the region rings another kit's ball (its limb, where
@@ -381,7 +373,7 @@ impl Detector {
                 area_px: moments.n,
                 min_px: min_area,
             };
-            return reject(why, &moments, rejected);
+            return reject(why, &moments, found);
         }
         // Too large or too long, and no touching balls: the reason needs no outline, so a cable's
         // piece is not smoothed and traced for nothing.
@@ -400,14 +392,14 @@ impl Detector {
                 shape_failure(f, max_area, &region_ball(c, &moments, f64::NAN))
         {
             if mixed {
-                return no_ball(why, &moments, balls, rejected);
+                return no_ball(why, &moments, found);
             }
             let smooth = mask.smoothed();
             if let Some(ball) = cut_by_edge(&why, &region_ball(c, &moments, smooth.perimeter()), &smooth) {
                 let vote = vote(frame, &self.table, frame.runs_pixels(&c.runs));
-                return self.colored(frame, ball, vote, (c, &moments), balls, rejected);
+                return self.colored(ball, vote, (c, &moments), found);
             }
-            return no_ball(why, &moments, balls, rejected);
+            return no_ball(why, &moments, found);
         }
         // Measured on a majority-smoothed outline: sensor noise at a dim limb makes the raw outline
         // ragged and its perimeter long, which would make a ball look less round than it is.
@@ -418,12 +410,12 @@ impl Detector {
             let ball = edge_cut_ball(&ball, &smooth, size, f.radius_px)
                 .unwrap_or_else(|| located_by_outline(ball, &smooth));
             let vote = vote(frame, &self.table, frame.runs_pixels(&c.runs));
-            let (before, cut) = (balls.len(), Piece::cut(&ball, pass));
-            self.colored(frame, ball, vote, (c, &moments), balls, rejected);
+            let (before, cut) = (found.balls.len(), Piece::cut(&ball, pass));
+            self.colored(ball, vote, (c, &moments), found);
             // A ball round enough, but less round than a whole one: perhaps a cable cuts a
             // sliver off it, which it is joined with if that makes it rounder.
-            if cut && balls.len() > before {
-                frame.pieces.borrow_mut().push(Piece {
+            if cut && found.balls.len() > before {
+                found.pieces.push(Piece {
                     region: c.clone(),
                     reason: None,
                     ball: Some(before),
@@ -436,18 +428,18 @@ impl Detector {
         let frayed = matches!(why, RejectReason::NotCircular { .. }) && ball.fill_ratio >= f.min_fill_ratio;
         if (may_split || frayed)
             && let Some(parts) = self.pieces(f, &smooth)
-            && self.carve(frame, c, parts, &why, balls, rejected)
+            && self.carve(frame, c, parts, &why, found)
         {
             return;
         }
         if mixed {
-            return no_ball(why, &moments, balls, rejected);
+            return no_ball(why, &moments, found);
         }
         if let Some(ball) = cut_by_edge(&why, &ball, &smooth) {
             let vote = vote(frame, &self.table, frame.runs_pixels(&c.runs));
-            return self.colored(frame, ball, vote, (c, &moments), balls, rejected);
+            return self.colored(ball, vote, (c, &moments), found);
         }
-        no_ball(why, &moments, balls, rejected);
+        no_ball(why, &moments, found);
     }
 
     /// What rejects region `c` (judged in `pass`) from its box and runs alone, before any mask is

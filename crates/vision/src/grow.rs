@@ -6,7 +6,7 @@
 use std::f64::consts::PI;
 
 use crate::detect::{Detector, Pass};
-use crate::detections::{Ball, Rejected};
+use crate::findings::Findings;
 use crate::join::closed;
 use crate::region_color::Frame;
 use crate::regions::{Component, Mask, components};
@@ -33,13 +33,7 @@ impl Detector {
     /// Grow region `c` (rejected as too small, too thin or of no ball's shape) into the pixels
     /// beside it that are its class's at half the floors, and judge the grown region once more
     /// (a grown region is not grown again). Whether a ball was found.
-    pub(crate) fn grow(
-        &self,
-        frame: &Frame,
-        c: &Component,
-        balls: &mut Vec<Ball>,
-        rejected: &mut Vec<Rejected>,
-    ) -> bool {
+    pub(crate) fn grow(&self, frame: &Frame, c: &Component, found: &mut Findings) -> bool {
         let r_min = frame.filter.radius_px[0];
         let [x0, y0, w, h] = c.bbox;
         let (long, short) = (w.max(h) as f64, w.min(h).max(1) as f64);
@@ -121,13 +115,14 @@ impl Detector {
             return false;
         };
         // Judged apart: a grown region that is no ball leaves only the region's own reason.
-        let (mut found, mut why) = (Vec::new(), Vec::new());
-        self.evaluate(frame, &grown, &mut found, &mut why, Pass::Grown);
-        if found.is_empty() {
+        let mut apart = Findings::default();
+        self.evaluate(frame, &grown, &mut apart, Pass::Grown);
+        if apart.balls.is_empty() {
+            // What waits for the rest of the frame stays all the same.
+            found.adopt_waiting(apart);
             return false;
         }
-        balls.append(&mut found);
-        rejected.append(&mut why);
+        found.adopt(apart);
         true
     }
 }

@@ -6,8 +6,9 @@
 use std::f64::consts::PI;
 
 use crate::detect::{Detector, Pass};
-use crate::detections::{Ball, RejectReason, Rejected};
+use crate::detections::{Ball, RejectReason};
 use crate::distance::near_background;
+use crate::findings::Findings;
 use crate::region_color::Frame;
 use crate::regions::{Component, Mask, Run, components};
 use crate::split::outline_circle;
@@ -143,8 +144,14 @@ impl Detector {
     /// Join pairs of the frame's pieces that close into one ball: the ball goes to `balls` (or
     /// takes the place of the one found of them), the pieces' entries leave `rejected`. A piece
     /// joins one other at most.
-    pub(crate) fn join(&self, frame: &Frame, balls: &mut Vec<Ball>, rejected: &mut Vec<Rejected>) {
-        let mut pieces = frame.pieces.take();
+    pub(crate) fn join(&self, frame: &Frame, found: &mut Findings) {
+        let mut pieces = std::mem::take(&mut found.pieces);
+        let Findings {
+            balls,
+            rejected,
+            undecided,
+            ..
+        } = found;
         let [r_min, r_max] = frame.filter.radius_px;
         // The widest strip any pair may close: the sweep below stops at it.
         let widest = 2.0 * CLOSING * r_max * std::f64::consts::SQRT_2;
@@ -172,7 +179,7 @@ impl Detector {
                 if used[j] || !(a.class == b.class || self.table.joinable(a.class, b.class)) {
                     continue;
                 }
-                let Some((ball, whole)) = self.joined(frame, a, b, [r_min, r_max]) else {
+                let Some((ball, whole)) = self.joined(frame, a, b, [r_min, r_max], undecided) else {
                     continue;
                 };
                 // A ball found is replaced only by one more of whose outline keeps to its
@@ -197,13 +204,14 @@ impl Detector {
     }
 
     /// Regions `a` and `b` closed into one and judged: the ball they are, if one, and the closed
-    /// region.
+    /// region (a ball of it whose colour is undecided goes to `undecided`).
     fn joined(
         &self,
         frame: &Frame,
         a: &Component,
         b: &Component,
         [r_min, r_max]: [f64; 2],
+        undecided: &mut Vec<crate::order::Undecided>,
     ) -> Option<(Ball, Component)> {
         let n = a.moments.n + b.moments.n;
         if n < PI * r_min * r_min {
@@ -259,9 +267,12 @@ impl Detector {
         {
             return None;
         }
-        let (mut found, mut why) = (Vec::new(), Vec::new());
-        self.evaluate(frame, &whole, &mut found, &mut why, Pass::Joined);
-        let [ball] = <[Ball; 1]>::try_from(found).ok()?;
+        let mut apart = Findings::default();
+        self.evaluate(frame, &whole, &mut apart, Pass::Joined);
+        // A ball whose colour the frame's others decide waits with the rest; the closed region's
+        // pieces are none of the pairs' (they were taken before joining began).
+        undecided.append(&mut apart.undecided);
+        let [ball] = <[Ball; 1]>::try_from(apart.balls).ok()?;
         Some((ball, whole))
     }
 }

@@ -22,6 +22,7 @@ mod color;
 mod config;
 mod detect;
 mod detections;
+mod findings;
 mod grow;
 mod held;
 mod join;

@@ -10,6 +10,7 @@ use crate::ball_color::BallColor;
 use crate::color::ClassTable;
 use crate::detect::Detector;
 use crate::detections::{Ball, RejectReason, Rejected};
+use crate::findings::Findings;
 use crate::order::Undecided;
 use crate::regions::{Component, Moments, Run};
 use crate::white_balance::{CLIPPED, WhiteBalanceGains};
@@ -35,12 +36,6 @@ pub(crate) struct Frame<'a> {
     pub height: usize,
     pub wb: &'a WhiteBalanceGains,
     pub filter: &'a crate::config::BallFilter,
-    /// The regions found no ball for their size or shape alone, kept to be joined in pairs once
-    /// every region is judged (see `Detector::join`).
-    pub pieces: std::cell::RefCell<Vec<crate::join::Piece>>,
-    /// The balls whose votes could not decide their colour, kept for the frame's other balls to
-    /// decide once every region is judged (see `order::decide_by_order`).
-    pub undecided: std::cell::RefCell<Vec<crate::order::Undecided>>,
 }
 
 impl Frame<'_> {
@@ -256,17 +251,15 @@ impl Detector {
     /// reports region `c` with moments `m` (a carved piece's).
     pub(crate) fn colored(
         &self,
-        frame: &Frame,
         mut ball: Ball,
         vote: Option<ColorVote>,
         (c, m): (&Component, &Moments),
-        balls: &mut Vec<Ball>,
-        rejected: &mut Vec<Rejected>,
+        found: &mut Findings,
     ) {
         let Some(vote) = vote else {
             // Every pixel is material but none votes: only when white balance moved them all.
             ball.color = self.table.names()[ball.class].clone();
-            balls.push(ball);
+            found.balls.push(ball);
             return;
         };
         let scores = vote.named(&self.table);
@@ -281,7 +274,7 @@ impl Detector {
                 .collect();
             let name = candidates.first().map_or(&scores[0].color, |c| &c.color).clone();
             let why = RejectReason::Clipped { candidates };
-            return rejected.push(Rejected::of(&name, c, m, why));
+            return found.rejected.push(Rejected::of(&name, c, m, why));
         }
         match vote.decided() {
             Some(class) if !self.table.is_target(class) => {
@@ -290,14 +283,14 @@ impl Detector {
                     color: color.clone(),
                     hue_deg: vote.hue_deg,
                 };
-                rejected.push(Rejected::of(&color, c, m, why));
+                found.rejected.push(Rejected::of(&color, c, m, why));
             }
             Some(class) => {
                 ball.class = class;
                 ball.color = self.table.names()[class].clone();
                 ball.hue_deg = vote.hue_deg;
                 ball.color_scores = scores;
-                balls.push(ball);
+                found.balls.push(ball);
             }
             None => {
                 let name = scores[0].color.clone();
@@ -306,12 +299,12 @@ impl Detector {
                 let why = RejectReason::AmbiguousColor { candidates: scores };
                 let rejection = Rejected::of(&name, c, m, why);
                 let candidates = [vote.scores[0].0, vote.scores[1].0];
-                frame.undecided.borrow_mut().push(Undecided {
+                found.undecided.push(Undecided {
                     ball,
                     rejected: rejection.clone(),
                     candidates,
                 });
-                rejected.push(rejection);
+                found.rejected.push(rejection);
             }
         }
     }

@@ -140,8 +140,7 @@ pub fn split(mask: &Mask, r_min: f64, r_max: f64) -> Option<Vec<Part>> {
 /// Each pixel of `mask` to its nearest circle of `centers` (at most `N`): its `owner`, and the
 /// sums of each of `parts`. The centres sit in arrays of a fixed `N`, the unused ones at no
 /// distance that can win: every pixel's distances are one loop of a fixed length, unrolled, not
-/// a walk over the centres kept (measured faster on the light-wood frame, 9.96 → 8.75 ms, though
-/// the square roots stay one at a time).
+/// a walk over the centres kept (faster, though the square roots stay one at a time).
 fn assign<const N: usize>(
     mask: &Mask,
     centers: &[(f64, f64, f64)],
@@ -224,8 +223,8 @@ const TIE_F32: f32 = 4e-3;
 /// [`assign`] of up to eight centres, the same owners and sums exactly, on a CPU with AVX: the
 /// eight distances of a pixel in `f32` at once (one square root instruction, not eight), and in
 /// `f64` only the nearest's, which the `f32` ones single out unless another is within
-/// [`TIE_F32`] of it; then all eight in `f64`, as `assign` takes them. The light-wood frame's
-/// regions of five to seven centres had spent 1.7 ms in `assign`, eight square roots a pixel.
+/// [`TIE_F32`] of it; then all eight in `f64`, as `assign` takes them (a region of several
+/// centres otherwise spends its time on eight square roots a pixel).
 ///
 /// # Safety
 /// The CPU has AVX, and the mask's box is less than 4 096 pixels across its diagonal (the

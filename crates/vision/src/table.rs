@@ -4,8 +4,9 @@
 
 use crate::color::quotient;
 use crate::detect::{Detector, Pass};
-use crate::detections::{Ball, RejectReason, Rejected};
+use crate::detections::RejectReason;
 use crate::distance::opened;
+use crate::findings::Findings;
 use crate::join::Piece;
 use crate::region_color::Frame;
 use crate::regions::{Component, Mask, components, holes, runs_where};
@@ -18,13 +19,7 @@ impl Detector {
     /// The region's saturations split in two at Otsu's threshold; when the upper part is well
     /// above the class's floor and not nearly all of the region, its pieces are judged as
     /// regions of their own (once: a piece is not lifted again). Whether a ball was found.
-    pub(crate) fn lift_from_table(
-        &self,
-        frame: &Frame,
-        c: &Component,
-        balls: &mut Vec<Ball>,
-        rejected: &mut Vec<Rejected>,
-    ) -> bool {
+    pub(crate) fn lift_from_table(&self, frame: &Frame, c: &Component, found: &mut Findings) -> bool {
         const BINS: usize = 64;
         // The saturations' histogram and the summed colour of each bin, from every
         // `SAMPLE`-th pixel (integers: a table is hundreds of thousands of pixels, and most
@@ -72,7 +67,7 @@ impl Detector {
         });
         let noise = frame.filter.noise_area_px.max(1);
         let r_min = frame.filter.radius_px[0];
-        let before = balls.len();
+        let before = found.balls.len();
         let parts = components(&runs, noise, |a, b| self.table.joinable(a, b)).0;
         // A part that cannot hold the smallest ball (too small for its box, too thin) holds
         // no ball after opening either: the table's grain and fringes, most of its parts.
@@ -86,7 +81,7 @@ impl Detector {
             if hopeless(&part) {
                 // Perhaps a ball's piece, a cable lying across the ball.
                 if Piece::may_be(&part, None, frame.filter.radius_px) {
-                    frame.pieces.borrow_mut().push(Piece {
+                    found.pieces.push(Piece {
                         region: part,
                         reason: None,
                         ball: None,
@@ -107,7 +102,7 @@ impl Detector {
                     continue;
                 }
                 if keeps_to_circles(piece, frame.filter.radius_px, LIFTED_ON_CIRCLE) {
-                    self.evaluate(frame, piece, balls, rejected, Pass::Lifted);
+                    self.evaluate(frame, piece, found, Pass::Lifted);
                     continue;
                 }
                 // The fringe is as wide as the camera's resolution makes it, the first opening
@@ -120,12 +115,12 @@ impl Detector {
                 let core = opened(&Mask::of(piece), REOPENING * r).runs(piece.class);
                 for again in &components(&core, noise, |a, b| a == b).0 {
                     if keeps_to_circles(again, frame.filter.radius_px, LIFTED_ON_CIRCLE) {
-                        self.evaluate(frame, again, balls, rejected, Pass::Lifted);
+                        self.evaluate(frame, again, found, Pass::Lifted);
                     }
                 }
             }
         }
-        balls.len() > before
+        found.balls.len() > before
     }
 }
 
