@@ -274,6 +274,13 @@ mod tests {
         }
     }
 
+    /// `d` mended, which must take exactly one mending, said starting with `said`.
+    fn mended_once(d: &BoardDetection, said: &str) -> BoardDetection {
+        let (out, what) = repaired(d).unwrap();
+        assert!(what.len() == 1 && what[0].starts_with(said), "{what:?}");
+        out
+    }
+
     fn pixel_of(d: &BoardDetection, index: (usize, usize)) -> Option<Vector2<f64>> {
         d.corners.iter().find(|c| c.index == index).map(|c| c.pixel)
     }
@@ -298,9 +305,7 @@ mod tests {
             index: (0, 1),
             pixel: lens(-0.5, -0.5),
         });
-        let (out, said) = repaired(&d).unwrap();
-        assert_eq!(said.len(), 1, "{said:?}");
-        assert!(said[0].starts_with("corner (0, 1) left out"), "{said:?}");
+        let out = mended_once(&d, "corner (0, 1) left out");
         assert_eq!((out.cols, out.rows, out.corners.len()), (9, 6, 54));
         assert_eq!(pixel_of(&out, (0, 0)), Some(lens(0.0, 0.0)));
     }
@@ -314,10 +319,7 @@ mod tests {
             index: (i, 6),
             pixel: lens(i as f64, 5.5),
         }));
-        let (out, said) = repaired(&d).unwrap();
-        assert_eq!(said.len(), 1, "{said:?}");
-        assert!(said[0].starts_with("row 6 left out"), "{said:?}");
-        assert_eq!(out, grid(9, 6));
+        assert_eq!(mended_once(&d, "row 6 left out"), grid(9, 6));
     }
 
     #[test]
@@ -328,10 +330,7 @@ mod tests {
         for c in d.corners.iter_mut().filter(|c| c.index.1 == 3) {
             c.index.0 += 1;
         }
-        let (out, said) = repaired(&d).unwrap();
-        assert_eq!(said.len(), 1, "{said:?}");
-        assert!(said[0].starts_with("row 3 matched 1 square off"), "{said:?}");
-        assert_eq!(out, grid(9, 6));
+        assert_eq!(mended_once(&d, "row 3 matched 1 square off"), grid(9, 6));
     }
 
     #[test]

@@ -143,7 +143,7 @@ fn no_library_file_is_over_600_lines() {
 
 /// The detector's image primitives are a crate of their own, which knows nothing of balls:
 /// `hephaestus-imgproc` depends on no crate of the workspace, and `hephaestus-vision` keeps none
-/// of the primitives' modules (it reads them from imgproc).
+/// of the primitives' modules (it reads them from imgproc) and no file over 400 lines of code.
 #[test]
 fn the_image_primitives_live_apart_from_the_judging() {
     let graph = manifests();
@@ -158,6 +158,15 @@ fn the_image_primitives_live_apart_from_the_judging() {
         assert!(
             root().join(format!("crates/imgproc/src/{module}.rs")).exists(),
             "imgproc/src/{module}.rs"
+        );
+    }
+    // The judge's files are short enough to read one strategy at a time.
+    for file in rust_files(&vision) {
+        let n = code_lines(&std::fs::read_to_string(&file).unwrap());
+        assert!(
+            n <= 400,
+            "{} has {n} lines of code (the bound is 400)",
+            file.display()
         );
     }
     // No primitive speaks of what it finds.

@@ -5,9 +5,10 @@
 
 use std::f64::consts::PI;
 
-use crate::detect::{Detector, Pass};
+use crate::detect::Detector;
 use crate::findings::Findings;
 use crate::join::closed;
+use crate::judge::Pass;
 use crate::region_color::Frame;
 use crate::regions::{Component, Mask, components};
 use crate::shape::pixels_of;

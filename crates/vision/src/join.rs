@@ -5,10 +5,11 @@
 
 use std::f64::consts::PI;
 
-use crate::detect::{Detector, Pass};
+use crate::detect::Detector;
 use crate::detections::{Ball, RejectReason};
 use crate::distance::near_background;
 use crate::findings::Findings;
+use crate::judge::Pass;
 use crate::region_color::Frame;
 use crate::regions::{Component, Mask, Run, components};
 use crate::split::outline_circle;

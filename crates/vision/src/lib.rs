@@ -26,6 +26,7 @@ mod findings;
 mod grow;
 mod held;
 mod join;
+mod judge;
 #[cfg(target_arch = "x86_64")]
 mod lanes;
 mod order;

@@ -3,11 +3,12 @@
 //! pixels.
 
 use crate::color::quotient;
-use crate::detect::{Detector, Pass};
+use crate::detect::Detector;
 use crate::detections::RejectReason;
 use crate::distance::opened;
 use crate::findings::Findings;
 use crate::join::Piece;
+use crate::judge::Pass;
 use crate::region_color::Frame;
 use crate::regions::{Component, Mask, components, holes, runs_where};
 use crate::shape::{pixels_of, within};

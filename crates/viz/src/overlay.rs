@@ -236,8 +236,8 @@ mod tests {
     use hephaestus_vision::Detector;
     use hephaestus_vision::synthetic::{ORANGE, PaintedBall, Scene};
 
-    #[test]
-    fn boxes_and_names_are_drawn_in_the_balls_colour() {
+    /// A 320 × 240 board with one orange ball, and what the detector finds in it.
+    fn one_ball() -> (RgbImage, Detections) {
         let mut scene = Scene::new(320, 240);
         scene.balls = vec![PaintedBall {
             center: (160.0, 130.0),
@@ -246,6 +246,12 @@ mod tests {
         }];
         let img = scene.paint();
         let found = Detector::new(VisionConfig::default()).unwrap().detect(&img);
+        (img, found)
+    }
+
+    #[test]
+    fn boxes_and_names_are_drawn_in_the_balls_colour() {
+        let (img, found) = one_ball();
         assert_eq!(found.balls.len(), 1);
         let drawn = detection_overlay(&img, &found).unwrap();
         let b = &found.balls[0];
@@ -285,14 +291,7 @@ mod tests {
     /// A frame with one ball, and regions rejected around it: small specks, and ball-sized ones
     /// stacked where their labels would fall on one another.
     fn cluttered() -> (RgbImage, Detections) {
-        let mut scene = Scene::new(320, 240);
-        scene.balls = vec![PaintedBall {
-            center: (160.0, 130.0),
-            radius: 18.0,
-            color: ORANGE,
-        }];
-        let img = scene.paint();
-        let mut found = Detector::new(VisionConfig::default()).unwrap().detect(&img);
+        let (img, mut found) = one_ball();
         found.rejected.clear();
         let region = |x: u32, y: u32, area_px: f64| Rejected {
             color: "red".into(),

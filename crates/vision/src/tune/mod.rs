@@ -146,7 +146,9 @@ pub fn tune(frames: &[TuneFrame], names: &[&str], base: &VisionConfig) -> Result
         return Err(VisionError::RepeatedColor(names[k].to_string()));
     }
     let configured = Detector::new(base.clone())?;
-    let looking = Detector::new(looking(base))?;
+    // Widened as they are, the bands stay apart; should a hand-written table's rounding make
+    // two touch, tuning looks with the configured ones.
+    let looking = Detector::new(looking(base)).or_else(|_| Detector::new(base.clone()))?;
     let any = Detector::new(any_hue(base))?;
     // The range searched, as it reads at the (first) frame's size.
     let radius_px = base.filter.at_width(frames.first().map_or(1, |f| f.1)).radius_px;
@@ -331,4 +333,37 @@ fn too_few(
 /// How far a rejected region's area is from a ball's, as a ratio (0 for the same).
 fn size_gap(r: &Rejected, ball_area: f64) -> f64 {
     (r.area_px.max(1.0) / ball_area).ln().abs()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tuning_looks_with_each_band_widened_short_of_its_neighbours() {
+        let base = VisionConfig::default();
+        let wide = looking(&base);
+        // A detector takes it: no two bands overlap.
+        assert!(Detector::new(wide.clone()).is_ok());
+        for (was, now) in base.classes.iter().zip(&wide.classes) {
+            if !was.target {
+                assert_eq!(was, now);
+                continue;
+            }
+            // Never narrower, at most WIDEN_DEG wider at each end, floors lowered.
+            let [a, b] = was.hue_deg;
+            let [c, d] = now.hue_deg;
+            assert!(
+                bands::in_band(a, now.hue_deg) && bands::in_band(b, now.hue_deg),
+                "{now:?}"
+            );
+            for gap in [(a - c).rem_euclid(360.0), (d - b).rem_euclid(360.0)] {
+                assert!(gap <= WIDEN_DEG + 0.05, "{was:?} → {now:?}");
+            }
+            assert!((now.min_saturation - FLOOR_SHARE * was.min_saturation).abs() < 1e-12);
+        }
+        // Green's upper end has free hue beside it (cyan has no band): it widens the full 20°.
+        let green = wide.classes.iter().find(|c| c.name == "green").unwrap();
+        assert_eq!(green.hue_deg[1], 190.0);
+    }
 }
