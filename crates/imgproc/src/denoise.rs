@@ -46,11 +46,7 @@ pub fn noise_sigma(rgb: &[u8], w: usize, h: usize) -> f64 {
     0.0
 }
 
-/// The frame's 3×3 mean, channel by channel, rounded (the border keeps its own pixels): noise
-/// of σ falls to σ/3. A separable box filter: a row of column sums at a time, then each sum of
-/// three neighbouring column sums (the `image` crate's filters convolve in `f32` through a
-/// generic kernel, several times slower). In 16-bit lanes, compiled for AVX2 where the CPU has it
-/// (thirty-two bytes at a time) and for the baseline otherwise.
+/// [`mean3_into`] into a new buffer.
 #[cfg(test)]
 fn mean3(rgb: &[u8], w: usize, h: usize) -> Vec<u8> {
     let mut out = Vec::new();
@@ -58,8 +54,13 @@ fn mean3(rgb: &[u8], w: usize, h: usize) -> Vec<u8> {
     out
 }
 
-/// [`mean3`] into `out` (resized to the frame; every byte written): a detector keeps one, so that
-/// a frame's smoothing neither allocates nor clears its 6 MB at 1080p.
+/// The frame's 3×3 mean, channel by channel, rounded (the border keeps its own pixels), into
+/// `out` (resized to the frame; every byte written): noise of σ falls to σ/3. A separable box
+/// filter: a row of column sums at a time, then each sum of three neighbouring column sums (the
+/// `image` crate's filters convolve in `f32` through a generic kernel, several times slower). In
+/// 16-bit lanes, compiled for AVX2 where the CPU has it (thirty-two bytes at a time) and for the
+/// baseline otherwise. A detector keeps `out` from frame to frame, so that a frame's smoothing
+/// neither allocates nor clears its 6 MB at 1080p.
 pub fn mean3_into(rgb: &[u8], w: usize, h: usize, out: &mut Vec<u8>) {
     out.resize(rgb.len(), 0);
     #[cfg(target_arch = "x86_64")]
@@ -70,14 +71,14 @@ pub fn mean3_into(rgb: &[u8], w: usize, h: usize, out: &mut Vec<u8>) {
     mean3_rows(rgb, w, h, out)
 }
 
-/// [`mean3`] compiled for AVX2.
+/// [`mean3_into`] compiled for AVX2.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx2")]
 fn mean3_avx2(rgb: &[u8], w: usize, h: usize, out: &mut [u8]) {
     mean3_rows(rgb, w, h, out)
 }
 
-/// [`mean3`]'s body, inlined into each of its compilations.
+/// [`mean3_into`]'s body, inlined into each of its compilations.
 #[inline(always)]
 fn mean3_rows(rgb: &[u8], w: usize, h: usize, out: &mut [u8]) {
     if w < 3 || h < 3 {

@@ -41,8 +41,7 @@ pub(crate) struct Frame<'a> {
 impl Frame<'_> {
     /// Pixel (`x`, `y`) after white balance.
     pub fn balanced(&self, x: u32, y: u32) -> [u8; 3] {
-        let i = (y as usize * self.width + x as usize) * 3;
-        self.balance(&self.rgb[i..i + 3])
+        self.balance(self.pixel(x, y))
     }
 
     /// The raw pixel (`x`, `y`), three bytes.
@@ -72,8 +71,8 @@ impl Frame<'_> {
 
     /// The class of pixel (`x`, `y`) as the classifying pass gives it (0 for none).
     pub fn class_at(&self, table: &ClassTable, x: u32, y: u32) -> u8 {
-        let i = (y as usize * self.width + x as usize) * 3;
-        table.classify_raw(self.wb, [self.rgb[i], self.rgb[i + 1], self.rgb[i + 2]])
+        let p = self.pixel(x, y);
+        table.classify_raw(self.wb, [p[0], p[1], p[2]])
     }
 }
 

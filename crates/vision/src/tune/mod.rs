@@ -154,7 +154,7 @@ pub fn tune(frames: &[TuneFrame], names: &[&str], base: &VisionConfig) -> Result
     let radius_px = base.filter.at_width(frames.first().map_or(1, |f| f.1)).radius_px;
     // Every candidate is measured, so that the names go to the blobs whose hues fit them, not
     // to the roundest blobs whatever their colour.
-    let (mut blobs, mut rejected, mut over_exposed) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut blobs, mut looked, mut over_exposed) = (Vec::new(), Vec::new(), Vec::new());
     for (frame, &(rgb, width, height)) in frames.iter().enumerate() {
         let found = looking.detect_rgb(rgb, width, height)?;
         let wb = WhiteBalanceGains::from_gains(found.white_balance);
@@ -204,14 +204,14 @@ pub fn tune(frames: &[TuneFrame], names: &[&str], base: &VisionConfig) -> Result
             .collect();
         here.extend(fresh.iter().filter_map(|b| measure(b.pixel, b.radius_px, None)));
         blobs.extend(here);
-        rejected.push(found);
+        looked.push(found);
     }
     if blobs.len() < names.len() {
         return Err(too_few(
             &blobs,
             names,
             &nominal,
-            &rejected,
+            &looked,
             radius_px,
             &over_exposed,
         ));
