@@ -1,17 +1,18 @@
 //! A ball lit from one side: its lit half is a region of its class, its dark half falls below
 //! the class's floors. The region is grown into the pixels beside it of the class's hue at half
-//! its floors (hysteresis, as an edge detector keeps weak edges that touch strong ones), and
-//! judged again.
+//! its floors (hysteresis, as an edge detector keeps weak edges that touch strong ones), for the
+//! judge to judge again.
 
 use std::f64::consts::PI;
 
 use crate::detect::Detector;
-use crate::findings::Findings;
+use crate::detections::RejectReason;
 use crate::join::closed;
 use crate::judge::Pass;
 use crate::region_color::Frame;
 use crate::regions::{Component, Mask, components};
 use crate::shape::pixels_of;
+use crate::verdict::{Part, Verdict};
 
 /// A region is grown when it is at least this share of the smallest ball's area (a half-moon
 /// of it is a half), fills its box as a half disc does (π/4; at least this share), and its box is
@@ -33,8 +34,10 @@ const GROW_CLOSING: f64 = 0.2;
 impl Detector {
     /// Grow region `c` (rejected as too small, too thin or of no ball's shape) into the pixels
     /// beside it that are its class's at half the floors, and judge the grown region once more
-    /// (a grown region is not grown again). Whether a ball was found.
-    pub(crate) fn grow(&self, frame: &Frame, c: &Component, found: &mut Findings) -> bool {
+    /// (a grown region is not grown again). The grown region to judge, or `why` given back when
+    /// `c` is no lit half of a ball beside its dark one.
+    pub(crate) fn grow(&self, frame: &Frame, c: &Component, why: &RejectReason) -> Verdict {
+        let declined = || Verdict::Rejected(why.clone());
         let r_min = frame.filter.radius_px[0];
         let [x0, y0, w, h] = c.bbox;
         let (long, short) = (w.max(h) as f64, w.min(h).max(1) as f64);
@@ -43,7 +46,7 @@ impl Detector {
             || n < GROW_MIN_FILL * long * short
             || long > GROW_MAX_ASPECT * short
         {
-            return false;
+            return declined();
         }
         // A pixel it would grow into.
         let weak = |x: u32, y: u32| {
@@ -59,7 +62,7 @@ impl Detector {
             .filter(|r| (r.x0 > 0 && weak(r.x0 - 1, r.y)) || (r.x1 < width && weak(r.x1, r.y)))
             .count();
         if 5 * ends < c.runs.len() {
-            return false;
+            return declined();
         }
         // The box it may grow into: its own, a ball's diameter beyond it on every side, as a
         // mask (with its border) whose pixel (1, 1) is image pixel (`bx0`, `by0`).
@@ -98,13 +101,13 @@ impl Detector {
                     grown.data[at(nx, ny)] = true;
                     queue.push((nx, ny));
                     if queue.len() > limit {
-                        return false;
+                        return declined();
                     }
                 }
             }
         }
         if (queue.len() as f64) < 1.2 * n {
-            return false;
+            return declined();
         }
         // The dark side passes the half floors unevenly: its inlets are closed before judging.
         let runs = closed(&grown, GROW_CLOSING * r_min).runs(c.class);
@@ -113,17 +116,8 @@ impl Detector {
             .into_iter()
             .max_by(|a, b| a.moments.n.total_cmp(&b.moments.n))
         else {
-            return false;
+            return declined();
         };
-        // Judged apart: a grown region that is no ball leaves only the region's own reason.
-        let mut apart = Findings::default();
-        self.evaluate(frame, &grown, &mut apart, Pass::Grown);
-        if apart.balls.is_empty() {
-            // What waits for the rest of the frame stays all the same.
-            found.adopt_waiting(apart);
-            return false;
-        }
-        found.adopt(apart);
-        true
+        Verdict::Pieces(vec![Part::Judge(grown, Pass::Grown)])
     }
 }

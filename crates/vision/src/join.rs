@@ -153,7 +153,7 @@ impl Detector {
             undecided,
             ..
         } = found;
-        let [r_min, r_max] = frame.filter.radius_px;
+        let r_max = frame.filter.radius_px[1];
         // The widest strip any pair may close: the sweep below stops at it.
         let widest = 2.0 * CLOSING * r_max * std::f64::consts::SQRT_2;
         pieces.sort_by_key(|p| p.region.bbox[0]);
@@ -180,7 +180,15 @@ impl Detector {
                 if used[j] || !(a.class == b.class || self.table.joinable(a.class, b.class)) {
                     continue;
                 }
-                let Some((ball, whole)) = self.joined(frame, a, b, [r_min, r_max], undecided) else {
+                let Some(whole) = self.close(frame, a, b) else {
+                    continue;
+                };
+                // Judged alone: a ball whose colour the frame's others decide waits with the
+                // rest; the closed region's pieces are none of the pairs' (they were taken
+                // before joining began).
+                let mut alone = self.judged_alone(frame, &whole, Pass::Joined);
+                undecided.append(&mut alone.undecided);
+                let Ok([ball]) = <[Ball; 1]>::try_from(alone.balls) else {
                     continue;
                 };
                 // A ball found is replaced only by one more of whose outline keeps to its
@@ -204,16 +212,10 @@ impl Detector {
         });
     }
 
-    /// Regions `a` and `b` closed into one and judged: the ball they are, if one, and the closed
-    /// region (a ball of it whose colour is undecided goes to `undecided`).
-    fn joined(
-        &self,
-        frame: &Frame,
-        a: &Component,
-        b: &Component,
-        [r_min, r_max]: [f64; 2],
-        undecided: &mut Vec<crate::order::Undecided>,
-    ) -> Option<(Ball, Component)> {
+    /// Pieces `a` and `b` closed into one region, if they close into one as round as a ball
+    /// lifted off a table (for the judge to judge).
+    pub(crate) fn close(&self, frame: &Frame, a: &Component, b: &Component) -> Option<Component> {
+        let [r_min, r_max] = frame.filter.radius_px;
         let n = a.moments.n + b.moments.n;
         if n < PI * r_min * r_min {
             return None;
@@ -268,12 +270,6 @@ impl Detector {
         {
             return None;
         }
-        let mut apart = Findings::default();
-        self.evaluate(frame, &whole, &mut apart, Pass::Joined);
-        // A ball whose colour the frame's others decide waits with the rest; the closed region's
-        // pieces are none of the pairs' (they were taken before joining began).
-        undecided.append(&mut apart.undecided);
-        let [ball] = <[Ball; 1]>::try_from(apart.balls).ok()?;
-        Some((ball, whole))
+        Some(whole)
     }
 }

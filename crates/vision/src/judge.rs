@@ -7,15 +7,15 @@ use std::f64::consts::{PI, SQRT_2};
 
 use crate::config::BallFilter;
 use crate::detect::Detector;
-use crate::detections::{Ball, RejectReason, Rejected};
+use crate::detections::{Ball, RejectReason};
 use crate::findings::Findings;
-use crate::join::Piece;
 use crate::region_color::{Frame, vote};
 use crate::regions::{Component, Mask, Moments, Run, components, holes};
 use crate::shape::{
     could_be_touching_balls, could_hold_a_ball, edge_cut_ball, located_by_outline, region_ball, rows_across,
     shape_failure,
 };
+use crate::verdict::{Candidate, Part, Verdict};
 
 /// Which pass judges a region: a connected region as found (its classes may be mixed), one
 /// class's part of it, or a piece lifted off the table (see `Detector::lift_from_table`) or of
@@ -65,94 +65,97 @@ fn grows(pass: Pass, why: &RejectReason) -> bool {
     matches!(pass, Pass::Whole | Pass::Class) && !matches!(why, RejectReason::TooLarge { .. })
 }
 
+/// Whether region `c`, judged in `pass`, is of several classes as found.
+fn mixed(c: &Component, pass: Pass) -> bool {
+    pass == Pass::Whole && c.runs.iter().any(|r| r.class != c.class)
+}
+
 impl Detector {
     /// Judge region `c`: a ball (or several touching), or rejected with why. A region of several
     /// classes that is no ball as a whole is judged again class by class (`by_class`): a ball
     /// that touches a bin of the neighbouring colour is one region with it, and apart from it a
-    /// ball again.
+    /// ball again. Each strategy's verdict is settled here (see `Detector::settle`).
     pub(crate) fn evaluate(&self, frame: &Frame, c: &Component, found: &mut Findings, pass: Pass) {
         let f = frame.filter;
-        let color = &self.table.names()[c.class as usize - 1];
         let [r_min, r_max] = f.radius_px;
         let (min_area, max_area) = (PI * r_min * r_min, PI * r_max * r_max);
-        let reject = |why: RejectReason, m: &Moments, found: &mut Findings| {
-            // Perhaps a ball's piece: kept to be joined. A grown or joined region's rejections
-            // are its caller's to keep or drop.
-            if matches!(pass, Pass::Whole | Pass::Class | Pass::Lifted)
-                && Piece::may_be(c, Some(&why), f.radius_px)
-            {
-                found.pieces.push(Piece {
-                    region: c.clone(),
-                    reason: Some(found.rejected.len()),
-                    ball: None,
-                });
-            }
-            found.rejected.push(Rejected::of(color, c, m, why));
-        };
         if !self.config().filter.in_roi(c.moments.centroid()) {
-            return reject(RejectReason::OutsideRoi, &c.moments, found);
+            return self.reject(frame, (c, &c.moments), pass, RejectReason::OutsideRoi, found);
         }
-        let mixed = pass == Pass::Whole && c.runs.iter().any(|r| r.class != c.class);
-        // The parts of its runs of one class each judged apart, those `judged`.
-        let apart = |runs: &[Run], found: &mut Findings, pass: Pass, judged: &dyn Fn(&Component) -> bool| {
-            let noise = f.noise_area_px.max(1);
-            for part in components(runs, noise, |a, b| a == b)
-                .0
-                .iter()
-                .filter(|p| judged(p))
-            {
-                self.evaluate(frame, part, found, pass);
-            }
-        };
-        // No ball as a whole: the balls lifted off it when it is a table of their hue, else
-        // (of several classes) its classes judged apart, else rejected for `why`.
-        let no_ball = |why: RejectReason, m: &Moments, found: &mut Findings| {
-            let (tried, before) = (lifts(pass, &why), found.balls.len());
-            let lifted = tried && self.lift_from_table(frame, c, found);
-            if mixed && !lifted {
-                // A table searched whole is not searched again class by class.
-                let pass = if tried { Pass::Lifted } else { Pass::Class };
-                return apart(&c.runs, found, pass, &|_| true);
-            }
-            if mixed {
-                // What the lift took is the more saturated part of the table and of what
-                // lies on it. A ball of a class that no shade of the table's reaches (a
-                // green ball on cork, joined to it by the yellow fringe where the two blur
-                // together) may be no more saturated than the table: its class's part is
-                // judged alone (grown, lifted) where no lifted ball lies.
-                let lifted_at: Vec<[f64; 2]> = found.balls[before..].iter().map(|b| b.pixel).collect();
-                let far = |p: &Component| {
-                    let [x, y, w, h] = p.bbox.map(f64::from);
-                    !lifted_at
-                        .iter()
-                        .any(|&[u, v]| (x..x + w).contains(&u) && (y..y + h).contains(&v))
-                };
-                // Only its runs of such a class (a part's runs are of one class): the
-                // table's own are most of its hundreds of thousands of pixels.
-                let runs: Vec<Run> = c
-                    .runs
-                    .iter()
-                    .filter(|r| !self.table.joinable(r.class, c.class))
-                    .copied()
-                    .collect();
-                apart(&runs, found, Pass::Class, &far);
-            }
-            if lifted || !grows(pass, &why) || !self.grow(frame, c, found) {
-                reject(why, m, found);
-            }
-        };
         if let Some(why) = self.cheap_rejection(f, c, pass) {
             if matches!(why, RejectReason::TooLarge { .. }) {
-                return no_ball(why, &c.moments, found);
+                return self.no_ball(frame, (c, &c.moments), pass, why, found);
             }
-            if grows(pass, &why) && self.grow(frame, c, found) {
-                return;
-            }
-            return reject(why, &c.moments, found);
+            return self.grow_or_reject(frame, (c, &c.moments), pass, why, found);
         }
-        // Holes (a highlight, a label) belong to the ball: fill them before measuring. Not a
-        // stretch of a non-target's pixels: the region rings another kit's ball (its limb, where
-        // it blurs with the table, of the region's hue: a pink ball's red rim on cork).
+        let (mask, moments) = self.holes_filled(frame, c);
+        if moments.n < min_area {
+            let why = RejectReason::TooSmall {
+                area_px: moments.n,
+                min_px: min_area,
+            };
+            return self.reject(frame, (c, &moments), pass, why, found);
+        }
+        let mixed = mixed(c, pass);
+        // Too large or too long, and no touching balls: the reason needs no outline, so a cable's
+        // piece is not smoothed and traced for nothing.
+        let may_split =
+            f.split_touching && moments.n >= 1.5 * min_area && could_be_touching_balls(&c.runs, 1.6 * r_min);
+        let size = (frame.width as u32, frame.height as u32);
+        // A ball cut by the frame's edge fails the shape tests for being cut, not for its shape.
+        let cut_by_edge = |why: &RejectReason, ball: &Ball, smooth: &Mask| match why {
+            RejectReason::Elongated { .. }
+            | RejectReason::NotCircular { .. }
+            | RejectReason::Sparse { .. } => edge_cut_ball(ball, smooth, size, f.radius_px),
+            _ => None,
+        };
+        let candidate = |ball: Ball| {
+            let vote = vote(frame, &self.table, frame.runs_pixels(&c.runs));
+            Verdict::Ball(Box::new(Candidate { ball, vote, moments }))
+        };
+        if !may_split
+            && let Some(why @ (RejectReason::TooLarge { .. } | RejectReason::Elongated { .. })) =
+                shape_failure(f, max_area, &region_ball(c, &moments, f64::NAN))
+        {
+            if !mixed {
+                let smooth = mask.smoothed();
+                if let Some(ball) = cut_by_edge(&why, &region_ball(c, &moments, smooth.perimeter()), &smooth)
+                {
+                    return self.settle(frame, (c, &moments), pass, candidate(ball), found);
+                }
+            }
+            return self.no_ball(frame, (c, &moments), pass, why, found);
+        }
+        // Measured on a majority-smoothed outline: sensor noise at a dim limb makes the raw outline
+        // ragged and its perimeter long, which would make a ball look less round than it is.
+        let smooth = mask.smoothed();
+        let ball = region_ball(c, &moments, smooth.perimeter());
+        let Some(why) = shape_failure(f, max_area, &ball) else {
+            // Round enough even though the frame's edge cuts it: its circle, not its centroid.
+            let ball = edge_cut_ball(&ball, &smooth, size, f.radius_px)
+                .unwrap_or_else(|| located_by_outline(ball, &smooth));
+            return self.settle(frame, (c, &moments), pass, candidate(ball), found);
+        };
+        // A lone ball's outline frayed by a dark frame's noise is not round either: its piece is
+        // judged on the opened outline (see `pieces`).
+        let frayed = matches!(why, RejectReason::NotCircular { .. }) && ball.fill_ratio >= f.min_fill_ratio;
+        if (may_split || frayed)
+            && let Some(parts) = self.pieces(f, &smooth)
+            && let carved @ Verdict::Pieces(_) = self.carve(frame, c, parts, &why)
+        {
+            return self.settle(frame, (c, &moments), pass, carved, found);
+        }
+        if !mixed && let Some(ball) = cut_by_edge(&why, &ball, &smooth) {
+            return self.settle(frame, (c, &moments), pass, candidate(ball), found);
+        }
+        self.no_ball(frame, (c, &moments), pass, why, found);
+    }
+
+    /// Region `c`'s mask with its holes filled, and its moments so: holes (a highlight, a label)
+    /// belong to the ball. Not a stretch of a non-target's pixels: the region rings another
+    /// kit's ball (its limb, where it blurs with the table, of the region's hue: a pink ball's
+    /// red rim on cork).
+    fn holes_filled(&self, frame: &Frame, c: &Component) -> (Mask, Moments) {
         let foreign = |x: u32, y: u32| {
             let k = frame.class_at(&self.table, x, y);
             k != 0 && !self.table.is_target(k as usize - 1)
@@ -168,78 +171,108 @@ impl Detector {
         for r in &holes {
             moments.add_run(r.y as f64, r.x0 as f64, r.x1 as f64);
         }
-        if moments.n < min_area {
-            let why = RejectReason::TooSmall {
-                area_px: moments.n,
-                min_px: min_area,
-            };
-            return reject(why, &moments, found);
+        (mask, moments)
+    }
+
+    /// Region `c` (moments `m`) is no ball as a whole, for `why`: the balls lifted off it when it
+    /// is a table of their hue, else (of several classes) its classes judged apart, else grown
+    /// into its shade, else rejected for `why`.
+    fn no_ball(
+        &self,
+        frame: &Frame,
+        (c, m): (&Component, &Moments),
+        pass: Pass,
+        why: RejectReason,
+        found: &mut Findings,
+    ) {
+        let (tried, before) = (lifts(pass, &why), found.balls.len());
+        if tried && let Verdict::Pieces(parts) = self.lift(frame, c, &why) {
+            self.take_parts(frame, c, parts, found);
         }
-        // Too large or too long, and no touching balls: the reason needs no outline, so a cable's
-        // piece is not smoothed and traced for nothing.
-        let may_split =
-            f.split_touching && moments.n >= 1.5 * min_area && could_be_touching_balls(&c.runs, 1.6 * r_min);
-        let size = (frame.width as u32, frame.height as u32);
-        // A ball cut by the frame's edge fails the shape tests for being cut, not for its shape.
-        let cut_by_edge = |why: &RejectReason, ball: &Ball, smooth: &Mask| match why {
-            RejectReason::Elongated { .. }
-            | RejectReason::NotCircular { .. }
-            | RejectReason::Sparse { .. } => edge_cut_ball(ball, smooth, size, f.radius_px),
-            _ => None,
-        };
-        if !may_split
-            && let Some(why @ (RejectReason::TooLarge { .. } | RejectReason::Elongated { .. })) =
-                shape_failure(f, max_area, &region_ball(c, &moments, f64::NAN))
-        {
-            if mixed {
-                return no_ball(why, &moments, found);
-            }
-            let smooth = mask.smoothed();
-            if let Some(ball) = cut_by_edge(&why, &region_ball(c, &moments, smooth.perimeter()), &smooth) {
-                let vote = vote(frame, &self.table, frame.runs_pixels(&c.runs));
-                return self.colored(ball, vote, (c, &moments), found);
-            }
-            return no_ball(why, &moments, found);
-        }
-        // Measured on a majority-smoothed outline: sensor noise at a dim limb makes the raw outline
-        // ragged and its perimeter long, which would make a ball look less round than it is.
-        let smooth = mask.smoothed();
-        let ball = region_ball(c, &moments, smooth.perimeter());
-        let Some(why) = shape_failure(f, max_area, &ball) else {
-            // Round enough even though the frame's edge cuts it: its circle, not its centroid.
-            let ball = edge_cut_ball(&ball, &smooth, size, f.radius_px)
-                .unwrap_or_else(|| located_by_outline(ball, &smooth));
-            let vote = vote(frame, &self.table, frame.runs_pixels(&c.runs));
-            let (before, cut) = (found.balls.len(), Piece::cut(&ball, pass));
-            self.colored(ball, vote, (c, &moments), found);
-            // A ball round enough, but less round than a whole one: perhaps a cable cuts a
-            // sliver off it, which it is joined with if that makes it rounder.
-            if cut && found.balls.len() > before {
-                found.pieces.push(Piece {
-                    region: c.clone(),
-                    reason: None,
-                    ball: Some(before),
-                });
-            }
-            return;
-        };
-        // A lone ball's outline frayed by a dark frame's noise is not round either: its piece is
-        // judged on the opened outline (see `pieces`).
-        let frayed = matches!(why, RejectReason::NotCircular { .. }) && ball.fill_ratio >= f.min_fill_ratio;
-        if (may_split || frayed)
-            && let Some(parts) = self.pieces(f, &smooth)
-            && self.carve(frame, c, parts, &why, found)
-        {
-            return;
+        let lifted = found.balls.len() > before;
+        let mixed = mixed(c, pass);
+        if mixed && !lifted {
+            // A table searched whole is not searched again class by class.
+            let pass = if tried { Pass::Lifted } else { Pass::Class };
+            let parts = self
+                .by_class(frame, &c.runs)
+                .into_iter()
+                .map(|part| Part::Judge(part, pass))
+                .collect();
+            return self.take_parts(frame, c, parts, found);
         }
         if mixed {
-            return no_ball(why, &moments, found);
+            // What the lift took is the more saturated part of the table and of what lies on
+            // it. A ball of a class that no shade of the table's reaches (a green ball on cork,
+            // joined to it by the yellow fringe where the two blur together) may be no more
+            // saturated than the table: its class's part is judged alone (grown, lifted) where
+            // no lifted ball lies.
+            let lifted_at: Vec<[f64; 2]> = found.balls[before..].iter().map(|b| b.pixel).collect();
+            let far = |p: &Component| {
+                let [x, y, w, h] = p.bbox.map(f64::from);
+                !lifted_at
+                    .iter()
+                    .any(|&[u, v]| (x..x + w).contains(&u) && (y..y + h).contains(&v))
+            };
+            // Only its runs of such a class (a part's runs are of one class): the table's own
+            // are most of its hundreds of thousands of pixels.
+            let runs: Vec<Run> = c
+                .runs
+                .iter()
+                .filter(|r| !self.table.joinable(r.class, c.class))
+                .copied()
+                .collect();
+            let parts = self
+                .by_class(frame, &runs)
+                .into_iter()
+                .filter(far)
+                .map(|part| Part::Judge(part, Pass::Class))
+                .collect();
+            self.take_parts(frame, c, parts, found);
         }
-        if let Some(ball) = cut_by_edge(&why, &ball, &smooth) {
-            let vote = vote(frame, &self.table, frame.runs_pixels(&c.runs));
-            return self.colored(ball, vote, (c, &moments), found);
+        if lifted || !grows(pass, &why) {
+            return self.reject(frame, (c, m), pass, why, found);
         }
-        no_ball(why, &moments, found);
+        self.grow_or_reject(frame, (c, m), pass, why, found);
+    }
+
+    /// Region `c` (moments `m`, rejected for `why`) grown into its shade and judged apart: the
+    /// grown region taken when it holds a ball, else `c` rejected for `why` (what waits of the
+    /// grown region for the rest of the frame stays all the same).
+    fn grow_or_reject(
+        &self,
+        frame: &Frame,
+        (c, m): (&Component, &Moments),
+        pass: Pass,
+        why: RejectReason,
+        found: &mut Findings,
+    ) {
+        if !grows(pass, &why) {
+            return self.reject(frame, (c, m), pass, why, found);
+        }
+        let Verdict::Pieces(parts) = self.grow(frame, c, &why) else {
+            return self.reject(frame, (c, m), pass, why, found);
+        };
+        let mut apart = Findings::default();
+        self.take_parts(frame, c, parts, &mut apart);
+        if apart.balls.is_empty() {
+            found.adopt_waiting(apart);
+            return self.reject(frame, (c, m), pass, why, found);
+        }
+        found.adopt(apart);
+    }
+
+    /// Region `c`, judged in `pass` apart from the frame's findings.
+    pub(crate) fn judged_alone(&self, frame: &Frame, c: &Component, pass: Pass) -> Findings {
+        let mut alone = Findings::default();
+        self.evaluate(frame, c, &mut alone, pass);
+        alone
+    }
+
+    /// The parts of `runs` of one class each, not noise.
+    fn by_class(&self, frame: &Frame, runs: &[Run]) -> Vec<Component> {
+        let noise = frame.filter.noise_area_px.max(1);
+        components(runs, noise, |a, b| a == b).0
     }
 
     /// What rejects region `c` (judged in `pass`) from its box and runs alone, before any mask is

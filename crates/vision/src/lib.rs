@@ -34,10 +34,13 @@ mod pass;
 mod region_color;
 mod shape;
 mod split;
+#[cfg(test)]
+mod strategy_tests;
 #[cfg(any(test, feature = "test-support"))]
 pub mod synthetic;
 mod table;
 mod tune;
+mod verdict;
 
 pub use ball_color::{BallColor, DefaultClass, KNOWN_COLORS, KnownColor};
 pub use color::{ClassTable, rgb_to_hsv};

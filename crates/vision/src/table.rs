@@ -6,21 +6,22 @@ use crate::color::quotient;
 use crate::detect::Detector;
 use crate::detections::RejectReason;
 use crate::distance::opened;
-use crate::findings::Findings;
 use crate::join::Piece;
 use crate::judge::Pass;
 use crate::region_color::Frame;
 use crate::regions::{Component, Mask, components, holes, runs_where};
 use crate::shape::{pixels_of, within};
 use crate::split::{outline_circle, split};
+use crate::verdict::{Part, Verdict};
 
 impl Detector {
     /// A region too large for a ball, or of no ball's shape, is most often the table (cork, light
     /// wood) in a ball's hue band, with balls on it: they are the more saturated pixels of it.
     /// The region's saturations split in two at Otsu's threshold; when the upper part is well
     /// above the class's floor and not nearly all of the region, its pieces are judged as
-    /// regions of their own (once: a piece is not lifted again). Whether a ball was found.
-    pub(crate) fn lift_from_table(&self, frame: &Frame, c: &Component, found: &mut Findings) -> bool {
+    /// regions of their own (once: a piece is not lifted again). The pieces to judge (and those
+    /// kept to be joined), or `why` given back when the region is no such table.
+    pub(crate) fn lift(&self, frame: &Frame, c: &Component, why: &RejectReason) -> Verdict {
         const BINS: usize = 64;
         // The saturations' histogram and the summed colour of each bin, from every
         // `SAMPLE`-th pixel (integers: a table is hundreds of thousands of pixels, and most
@@ -42,7 +43,9 @@ impl Detector {
             }
             offset += (r.x1 - r.x0) as usize;
         }
-        let Some(t) = otsu(&hist) else { return false };
+        let Some(t) = otsu(&hist) else {
+            return Verdict::Rejected(why.clone());
+        };
         let (below, above): (u64, u64) = (hist[..t].iter().sum(), hist[t..].iter().sum());
         let mean = |range: std::ops::Range<usize>, n: u64| {
             range.clone().map(|k| k as f64 * hist[k] as f64).sum::<f64>() / n.max(1) as f64 / BINS as f64
@@ -54,7 +57,7 @@ impl Detector {
         // ball beside a strip of table is most of such a region; what is lifted must keep to a
         // circle, which a bin's lit face does not).
         if (t as f64 / BINS as f64) < floor + 0.1 || above * 4 > 3 * (below + above) || high - low < 0.15 {
-            return false;
+            return Verdict::Rejected(why.clone());
         }
         let table = Colour::of_sums(
             colour[..t]
@@ -68,7 +71,7 @@ impl Detector {
         });
         let noise = frame.filter.noise_area_px.max(1);
         let r_min = frame.filter.radius_px[0];
-        let before = found.balls.len();
+        let mut lifted = Vec::new();
         let parts = components(&runs, noise, |a, b| self.table.joinable(a, b)).0;
         // A part that cannot hold the smallest ball (too small for its box, too thin) holds
         // no ball after opening either: the table's grain and fringes, most of its parts.
@@ -82,11 +85,7 @@ impl Detector {
             if hopeless(&part) {
                 // Perhaps a ball's piece, a cable lying across the ball.
                 if Piece::may_be(&part, None, frame.filter.radius_px) {
-                    found.pieces.push(Piece {
-                        region: part,
-                        reason: None,
-                        ball: None,
-                    });
+                    lifted.push(Part::Keep(part));
                 }
                 continue;
             }
@@ -97,13 +96,13 @@ impl Detector {
             let mut mask = Mask::of(&part);
             mask.fill(&holes(&part.runs));
             let core = opened(&mask, OPENING * r_min).runs(part.class);
-            for piece in &components(&core, noise, |a, b| a == b).0 {
+            for piece in components(&core, noise, |a, b| a == b).0 {
                 let own = Colour::of(frame, pixels_of(&piece.runs));
                 if own.is_shadow_of(&table) {
                     continue;
                 }
-                if keeps_to_circles(piece, frame.filter.radius_px, LIFTED_ON_CIRCLE) {
-                    self.evaluate(frame, piece, found, Pass::Lifted);
+                if keeps_to_circles(&piece, frame.filter.radius_px, LIFTED_ON_CIRCLE) {
+                    lifted.push(Part::Judge(piece, Pass::Lifted));
                     continue;
                 }
                 // The fringe is as wide as the camera's resolution makes it, the first opening
@@ -113,15 +112,15 @@ impl Detector {
                 if REOPENING * r <= OPENING * r_min || r > frame.filter.radius_px[1] {
                     continue;
                 }
-                let core = opened(&Mask::of(piece), REOPENING * r).runs(piece.class);
-                for again in &components(&core, noise, |a, b| a == b).0 {
-                    if keeps_to_circles(again, frame.filter.radius_px, LIFTED_ON_CIRCLE) {
-                        self.evaluate(frame, again, found, Pass::Lifted);
+                let core = opened(&Mask::of(&piece), REOPENING * r).runs(piece.class);
+                for again in components(&core, noise, |a, b| a == b).0 {
+                    if keeps_to_circles(&again, frame.filter.radius_px, LIFTED_ON_CIRCLE) {
+                        lifted.push(Part::Judge(again, Pass::Lifted));
                     }
                 }
             }
         }
-        found.balls.len() > before
+        Verdict::Pieces(lifted)
     }
 }
 
