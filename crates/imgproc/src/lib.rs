@@ -1,7 +1,10 @@
 //! Image primitives the detector is built on, each knowing pixels only: runs of equal class and
-//! their 8-connected components with moments, masks, outlines and holes (`regions`); distance
+//! their 8-connected components with moments and holes (`regions`); a region's mask, smoothed,
+//! and its outline (`mask`); distance
 //! transforms and morphology (`distance`); a frame's sensor noise and its 3×3 mean (`denoise`);
-//! white balance from the scene and what a clipped channel says (`white_balance`).
+//! white balance from the scene and what a clipped channel says (`white_balance`); hue bands by
+//! label and the single pass that labels a frame's pixels into runs, in AVX2 lanes where the CPU
+//! has them (`bands`).
 //!
 //! Must not know what a ball, a colour class or a camera is: the judging is `hephaestus-vision`'s.
 //!
@@ -25,8 +28,10 @@
 // Channel and lane loops index several parallel arrays at once; ranges read clearest there.
 #![allow(clippy::needless_range_loop)]
 
+pub mod bands;
 pub mod denoise;
 pub mod distance;
+pub mod mask;
 pub mod regions;
 pub mod white_balance;
 

@@ -22,7 +22,7 @@ const SAMPLES: usize = 16;
 pub(crate) struct ClassSet(pub u128);
 
 impl ClassSet {
-    fn insert(&mut self, class_label: i32) {
+    fn insert(&mut self, class_label: u8) {
         if (1..=128).contains(&class_label) {
             self.0 |= 1 << (class_label - 1);
         }
@@ -82,7 +82,7 @@ pub(crate) fn possible_classes(table: &ClassTable, wb: &WhiteBalanceGains, raw: 
         let bins = (step * HUE_BINS as f64 / 360.0).ceil() as usize;
         for k in 0..=bins {
             let hue = (start + k as f64 * 360.0 / HUE_BINS as f64).min(start + step);
-            set.insert(table.hue_label(hue));
+            set.insert(table.bands().hue_label(hue));
         }
         previous = Some(h);
     }

@@ -156,7 +156,7 @@ impl Detector {
         let (rgb, wb) = self.prepared(rgb, w, h);
         let rgb = &*rgb;
         let filter = self.config.filter.at_width(width);
-        let runs = self.classify_runs(rgb, w, &wb);
+        let runs = self.table.bands().runs(rgb, w, &wb);
         let (comps, noise_regions) = components(&runs, filter.noise_area_px.max(1), |a, b| {
             self.table.joinable(a, b)
         });

@@ -51,7 +51,7 @@ impl Detector {
         // A pixel it would grow into.
         let weak = |x: u32, y: u32| {
             let [r, g, b] = frame.balanced(x, y);
-            self.table.weakly(c.class, r, g, b)
+            self.table.bands().weakly(c.class, r, g, b)
         };
         // Its dark side lies beside it: a fifth of its rows' ends at least are next to such a
         // pixel (two tests a row, where the growing costs a search of its box).

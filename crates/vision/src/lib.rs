@@ -27,10 +27,7 @@ mod grow;
 mod held;
 mod join;
 mod judge;
-#[cfg(target_arch = "x86_64")]
-mod lanes;
 mod order;
-mod pass;
 mod region_color;
 mod shape;
 mod split;

@@ -151,7 +151,7 @@ pub(crate) fn vote<'a>(
     for p in pixels {
         let [r, g, b] = [p[0], p[1], p[2]];
         let (rb, gb, bb) = frame.wb.apply(r, g, b);
-        let (class, bin) = table.classify_binned(rb, gb, bb);
+        let (class, bin) = table.bands().classify_binned(rb, gb, bb);
         let set = usize::from(r.max(g).max(b) >= CLIPPED);
         // An over-exposed white has a clipped channel: only such a pixel need be asked.
         if class == 0 || (set == 1 && crate::white_balance::over_exposed_white([r, g, b])) {

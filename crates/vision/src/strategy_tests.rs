@@ -51,7 +51,7 @@ impl Painted {
 
     /// The regions as the detector finds them, largest first.
     fn regions(&self) -> Vec<Component> {
-        let runs = self.detector.classify_runs(&self.rgb, W, &self.wb);
+        let runs = self.detector.table.bands().runs(&self.rgb, W, &self.wb);
         let noise = self.filter.noise_area_px.max(1);
         let mut regions = components(&runs, noise, |a, b| self.detector.table.joinable(a, b)).0;
         regions.sort_by(|a, b| b.moments.n.total_cmp(&a.moments.n));

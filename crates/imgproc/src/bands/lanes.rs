@@ -1,9 +1,9 @@
-//! The classifying pass's AVX2 lanes: a block of 16 pixels white-balanced and classified at
-//! once, exactly as [`ClassTable::classify_raw`] classifies each. Owns no table of its own: it
-//! compiles one from the [`ClassTable`] and the frame's gains, and must agree with them on every
-//! pixel (the tests check every colour).
+//! The classifying pass's AVX2 lanes: a block of 16 pixels white-balanced and labelled at
+//! once, exactly as [`Bands::classify_raw`] labels each. Owns no table of its own: it compiles
+//! one from the [`Bands`] and the frame's gains, and must agree with them on every pixel (the
+//! tests check every colour).
 
-use crate::color::{ClassTable, HUE_BINS};
+use super::{Bands, HUE_BINS};
 use crate::white_balance::{CLIPPED, WhiteBalanceGains};
 
 /// The least bin of each sextant index of [`Lanes`] plus 120 (the bins are `base − 120 + q` for
@@ -17,7 +17,7 @@ const FEW_EDGES: usize = 3;
 /// A threshold no quotient reaches (they are at most 240).
 const NO_EDGE: u8 = u8::MAX;
 
-/// The exact classification ([`ClassTable::classify_raw`]) of a block's 16 pixels in AVX2
+/// The exact classification ([`Bands::classify_raw`]) of a block's 16 pixels in AVX2
 /// lanes, for every block of the frame: a block too dark or gray for any class (most of a board)
 /// is left after its brightness and chroma, and where clutter makes every pixel a candidate (a
 /// cork table lies in the warm bands) one pixel at a time would cost several times as much.
@@ -42,10 +42,10 @@ pub(crate) struct Lanes {
     labels: [u8; 16],
     sat_floors: [u8; 16],
     value_floors: [u8; 16],
-    /// The lowest floors of all classes (see [`ClassTable`]).
+    /// The lowest floors of all bands (see [`Bands`]).
     min_sat_q8: i32,
     min_value: i32,
-    /// Per sextant index (see [`SEXTANT_BASES`]), the lowest floors of the classes whose bands
+    /// Per sextant index (see [`SEXTANT_BASES`]), the lowest floors of the bands that
     /// meet its bins; 255 (which all but the brightest, purest pixels miss) where none does.
     sextant_sat: [u8; 16],
     sextant_value: [u8; 16],
@@ -58,9 +58,9 @@ impl Lanes {
     /// The lanes for `table` under `wb`; `None` for a hue table of more than
     /// [`Self::MAX_SEGMENTS`] runs of one class or a saturation floor of 1 (256/256, past a
     /// byte), which are classified one pixel at a time.
-    pub fn new(table: &ClassTable, wb: &WhiteBalanceGains) -> Option<Self> {
+    pub fn new(table: &Bands, wb: &WhiteBalanceGains) -> Option<Self> {
         let edges: Vec<usize> = (1..HUE_BINS)
-            .filter(|&bin| table.hue_class[bin] != table.hue_class[bin - 1])
+            .filter(|&bin| table.hue_label[bin] != table.hue_label[bin - 1])
             .collect();
         if edges.len() >= Self::MAX_SEGMENTS {
             return None;
@@ -68,7 +68,7 @@ impl Lanes {
         let (mut labels, mut sat_floors, mut value_floors) = ([0; 16], [0; 16], [0; 16]);
         let starts = std::iter::once(0).chain(edges.iter().copied());
         for (segment, start) in starts.enumerate() {
-            let label = table.hue_class[start];
+            let label = table.hue_label[start];
             if label != 0 {
                 labels[segment] = u8::try_from(label).ok()?;
                 sat_floors[segment] = u8::try_from(table.sat_floor[label as usize]).ok()?;
@@ -92,7 +92,7 @@ impl Lanes {
                 within[j][k] = t as u8;
             }
             let bins = least.max(0) as usize..=(base + 120).min(HUE_BINS as i32 - 1) as usize;
-            for &label in table.hue_class[bins].iter().filter(|&&label| label != 0) {
+            for &label in table.hue_label[bins].iter().filter(|&&label| label != 0) {
                 let floor = |floors: &[i32; 256]| u8::try_from(floors[label as usize]).unwrap_or(u8::MAX);
                 sextant_sat[k] = sextant_sat[k].min(floor(&table.sat_floor));
                 sextant_value[k] = sextant_value[k].min(floor(&table.value_floor));
@@ -176,7 +176,7 @@ impl Lanes {
                 let max = _mm256_max_epi32(_mm256_max_epi32(r, g), b);
                 let chroma = _mm256_sub_epi32(max, _mm256_min_epi32(_mm256_min_epi32(r, g), b));
                 // Too dark or too gray for every class (most of a board, a clean table): as
-                // `ClassTable::classify`'s early exit, before the hue.
+                // `Bands::classify`'s early exit, before the hue.
                 let candidate = _mm256_andnot_si256(
                     _mm256_cmpgt_epi32(_mm256_set1_epi32(self.min_value), max),
                     _mm256_cmpgt_epi32(
@@ -289,8 +289,24 @@ impl Lanes {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::ColorClass;
+    use crate::bands::Band;
     use proptest::prelude::*;
+
+    /// The course's bands: red, orange, yellow, green and (apart, brighter) pink.
+    fn course() -> Vec<Band> {
+        let band = |hue_deg, min_saturation, min_value| Band {
+            hue_deg,
+            min_saturation,
+            min_value,
+        };
+        vec![
+            band([347.0, 17.0], 0.3, 0.12),
+            band([17.0, 37.5], 0.4, 0.12),
+            band([37.5, 59.0], 0.4, 0.12),
+            band([59.0, 170.0], 0.35, 0.12),
+            band([300.0, 347.0], 0.35, 0.35),
+        ]
+    }
 
     /// Pixels near every decision: grays, clipped whites, band edges, dim and pale colours.
     fn pixel() -> impl Strategy<Value = [u8; 3]> {
@@ -310,14 +326,14 @@ mod tests {
             if !std::arch::is_x86_feature_detected!("avx2") {
                 return Ok(());
             }
-            let table = ClassTable::new(&crate::VisionConfig::default().classes).expect("default classes");
+            let table = Bands::new(&course()).expect("the course's bands");
             let wb = WhiteBalanceGains::from_gains(gains);
             let lanes = Lanes::new(&table, &wb).expect("at most 15 edges, floors below 1");
             let (lanes, scalar) = both_passes(&lanes, &table, &wb, &block);
             prop_assert_eq!(lanes, scalar);
         }
 
-        /// Tables of up to seven classes with gaps between them (up to 15 edges), their floors at
+        /// Tables of up to seven bands with gaps between them (up to 15 edges), their floors at
         /// random.
         #[test]
         fn lanes_classify_any_table_as_the_scalar_pass(
@@ -331,19 +347,16 @@ mod tests {
             }
             // Consecutive cuts bound a class's band (from `turn` on, so one band may wrap).
             let cuts: Vec<f64> = cuts.iter().map(|&c| f64::from((c + turn) % 720) / 2.0).collect();
-            let classes: Vec<ColorClass> = cuts
+            let bands: Vec<Band> = cuts
                 .chunks_exact(2)
                 .zip(&floors)
-                .enumerate()
-                .map(|(i, (band, &(min_saturation, min_value)))| ColorClass {
-                    name: format!("class{i}").into(),
+                .map(|(band, &(min_saturation, min_value))| Band {
                     hue_deg: [band[0], band[1]],
                     min_saturation,
                     min_value,
-                    target: true,
                 })
                 .collect();
-            let table = ClassTable::new(&classes).expect("disjoint bands");
+            let table = Bands::new(&bands).expect("disjoint bands");
             let wb = WhiteBalanceGains::identity();
             let lanes = Lanes::new(&table, &wb).expect("at most 15 edges, floors below 1");
             let (lanes, scalar) = both_passes(&lanes, &table, &wb, &block);
@@ -351,16 +364,15 @@ mod tests {
         }
     }
 
-    /// Every colour of the default table, and of one with 15 edges: the lanes' segment count
+    /// Every colour of the course's table, and of one with 15 edges: the lanes' segment count
     /// meets each edge's threshold exactly where the bin does.
     #[test]
     fn lanes_classify_every_colour_as_the_scalar_pass() {
         if !std::arch::is_x86_feature_detected!("avx2") {
             return;
         }
-        let many: Vec<ColorClass> = (0..7)
-            .map(|i| ColorClass {
-                name: format!("class{i}").into(),
+        let many: Vec<Band> = (0..7)
+            .map(|i| Band {
                 // Seven bands of 40° with gaps of 5°, the first wrapping through 0°, and one
                 // touching the last: 15 edges.
                 hue_deg: [
@@ -369,19 +381,15 @@ mod tests {
                 ],
                 min_saturation: 0.0,
                 min_value: 0.0,
-                target: true,
             })
-            .chain(std::iter::once(ColorClass {
-                name: "last".into(),
+            .chain(std::iter::once(Band {
                 hue_deg: [290.0, 330.0],
                 min_saturation: 0.2,
                 min_value: 0.1,
-                target: false,
             }))
             .collect();
-        let default = crate::VisionConfig::default().classes;
-        for classes in [&default, &many] {
-            let table = ClassTable::new(classes).expect("disjoint bands");
+        for bands in [&course(), &many] {
+            let table = Bands::new(bands).expect("disjoint bands");
             let wb = WhiteBalanceGains::identity();
             let lanes = Lanes::new(&table, &wb).expect("at most 15 edges, floors below 1");
             let mut differ = 0;
@@ -394,7 +402,7 @@ mod tests {
                     }
                 }
             }
-            assert_eq!(differ, 0, "{} classes", classes.len());
+            assert_eq!(differ, 0, "{} bands", bands.len());
         }
     }
 
@@ -402,7 +410,7 @@ mod tests {
     /// has AVX2).
     fn both_passes(
         lanes: &Lanes,
-        table: &ClassTable,
+        table: &Bands,
         wb: &WhiteBalanceGains,
         block: &[[u8; 3]],
     ) -> (Vec<u8>, Vec<u8>) {

@@ -1,32 +1,32 @@
-//! The detector's single pass over a frame: every pixel white-balanced and classified, blocks
-//! of no class skipped by a prefilter, and the classes emitted as runs, the regions' material.
+//! The single pass over a frame: every pixel white-balanced and labelled, blocks of no label
+//! skipped by a prefilter, and the labels emitted as runs, the regions' material.
 
-use crate::color::BlockPrefilter;
-use crate::detect::Detector;
+use super::Bands;
 #[cfg(target_arch = "x86_64")]
-use crate::lanes::Lanes;
+use super::lanes::Lanes;
 use crate::regions::Run;
 use crate::white_balance::WhiteBalanceGains;
 
-impl Detector {
-    /// The single pass over the frame. On CPUs with AVX2 (picked at run time, as `memchr` does)
+impl Bands {
+    /// The runs of equal label of packed RGB frame `rgb`, `w` pixels wide, under white balance
+    /// `wb`: the single pass over the frame. On CPUs with AVX2 (picked at run time, as `memchr` does)
     /// every block is classified eight pixels at a time ([`Lanes`]), which clears a block of no
     /// class after its brightness and chroma alone; elsewhere a conservative prefilter clears
     /// such blocks and the rest are classified one pixel at a time. Results are identical.
-    pub(crate) fn classify_runs(&self, rgb: &[u8], w: usize, wb: &WhiteBalanceGains) -> Vec<Run> {
+    pub fn runs(&self, rgb: &[u8], w: usize, wb: &WhiteBalanceGains) -> Vec<Run> {
         #[cfg(target_arch = "x86_64")]
         if std::arch::is_x86_feature_detected!("avx2")
-            && let Some(lanes) = Lanes::new(&self.table, wb)
+            && let Some(lanes) = Lanes::new(self, wb)
         {
             // SAFETY: the CPU has just been checked to support AVX2.
-            return unsafe { self.classify_runs_avx2(rgb, w, wb, &lanes) };
+            return unsafe { self.runs_avx2(rgb, w, wb, &lanes) };
         }
-        self.classify_runs_portable(rgb, w, wb)
+        self.runs_portable(rgb, w, wb)
     }
 
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx2")]
-    fn classify_runs_avx2(&self, rgb: &[u8], w: usize, wb: &WhiteBalanceGains, lanes: &Lanes) -> Vec<Run> {
+    fn runs_avx2(&self, rgb: &[u8], w: usize, wb: &WhiteBalanceGains, lanes: &Lanes) -> Vec<Run> {
         emit_runs(rgb, w, |block| match <&[u8; 48]>::try_from(block) {
             // A closure inherits the function's AVX2.
             Ok(full) => lanes.classify16(full),
@@ -34,8 +34,8 @@ impl Detector {
         })
     }
 
-    fn classify_runs_portable(&self, rgb: &[u8], w: usize, wb: &WhiteBalanceGains) -> Vec<Run> {
-        let prefilter = BlockPrefilter::new(&self.table, wb);
+    fn runs_portable(&self, rgb: &[u8], w: usize, wb: &WhiteBalanceGains) -> Vec<Run> {
+        let prefilter = BlockPrefilter::new(self, wb);
         emit_runs(rgb, w, |block| {
             prefilter.any(block).then(|| self.classify_pixels(wb, block))
         })
@@ -46,9 +46,66 @@ impl Detector {
     fn classify_pixels(&self, wb: &WhiteBalanceGains, block: &[u8]) -> [u8; BLOCK] {
         let mut classes = [0u8; BLOCK];
         for (c, px) in classes.iter_mut().zip(block.chunks_exact(3)) {
-            *c = self.table.classify_raw(wb, [px[0], px[1], px[2]]);
+            *c = self.classify_raw(wb, [px[0], px[1], px[2]]);
         }
         classes
+    }
+}
+
+/// A conservative, vectorisable test over 16 pixels at a time: false only when no pixel of the
+/// block can belong to any class, so the exact per-pixel test runs only on the few blocks with
+/// saturated, bright pixels. Fixed-point gains (rounded up) and one level of slack on value and
+/// two on chroma cover the rounding of the exact 8-bit white-balance tables.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct BlockPrefilter {
+    /// Gains in Q9, rounded up (gains are at most 12, so they fit an i16).
+    gain_q9: [i16; 3],
+    value_floor: i16,
+    sat_q6: i16,
+}
+
+impl BlockPrefilter {
+    pub const PIXELS: usize = 16;
+
+    pub fn new(table: &Bands, wb: &WhiteBalanceGains) -> Self {
+        BlockPrefilter {
+            gain_q9: wb.gains.map(|g| (g * 512.0).ceil().min(i16::MAX as f64) as i16),
+            value_floor: table.min_value as i16,
+            // q8 → q6, rounded down.
+            sat_q6: (table.min_sat_q8 / 4) as i16,
+        }
+    }
+
+    /// `block` holds up to [`Self::PIXELS`] packed RGB pixels; a short tail block is always
+    /// passed to the exact test.
+    #[inline(always)]
+    pub fn any(&self, block: &[u8]) -> bool {
+        let Ok(block) = <&[u8; 48]>::try_from(block) else {
+            return true;
+        };
+        // Deinterleave, then 16-bit signed lanes throughout (SSE2 has signed min/max and the
+        // high-half multiply): v·g = ((v << 7) · g_q9) >> 16.
+        let (mut r, mut g, mut b) = ([0i16; 16], [0i16; 16], [0i16; 16]);
+        for i in 0..16 {
+            r[i] = (block[3 * i] as i16) << 7;
+            g[i] = (block[3 * i + 1] as i16) << 7;
+            b[i] = (block[3 * i + 2] as i16) << 7;
+        }
+        let scale = |v: i16, gain: i16| (((v as i32 * gain as i32) >> 16) as i16).min(255);
+        let mut hit = 0i16;
+        for i in 0..16 {
+            let (r, g, b) = (
+                scale(r[i], self.gain_q9[0]),
+                scale(g[i], self.gain_q9[1]),
+                scale(b[i], self.gain_q9[2]),
+            );
+            let max = r.max(g).max(b);
+            let chroma = max - r.min(g).min(b);
+            let bright = (max + 1 >= self.value_floor) as i16;
+            let saturated = ((chroma + 2) * 64 >= self.sat_q6 * (max - 1)) as i16;
+            hit |= bright & saturated;
+        }
+        hit != 0
     }
 }
 
@@ -141,8 +198,9 @@ fn changes(classes: &[u8; BLOCK], before: u8) -> u32 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::VisionConfig;
-    use crate::synthetic::{GREEN, ORANGE, PaintedBall, RED, Scene, YELLOW};
+    use crate::bands::Band;
+    use rand::rngs::SmallRng;
+    use rand::{RngExt, SeedableRng};
 
     #[test]
     fn changes_mark_where_the_class_differs_from_the_one_before() {
@@ -160,40 +218,56 @@ mod tests {
 
     #[test]
     fn dispatched_and_portable_passes_agree() {
-        let d = Detector::new(VisionConfig::default()).unwrap();
-        let mut s = Scene::new(803, 397); // odd width: a short tail block on every row
-        s.noise = 5.0;
-        s.light = [1.1, 1.0, 0.8];
-        s.balls = [
-            (100.5, 100.5, RED),
-            (300.2, 200.7, ORANGE),
-            (500.9, 300.1, YELLOW),
-            (795.0, 50.0, GREEN),
-        ]
-        .map(|(x, y, color)| PaintedBall {
-            center: (x, y),
-            radius: 16.0,
-            color,
-        })
-        .to_vec();
-        let img = s.paint();
-        let (w, h) = (img.width() as usize, img.height() as usize);
-        let wb = WhiteBalanceGains::estimate(img.as_raw(), w, h, d.config().white_balance);
-        let fast = d.classify_runs(img.as_raw(), w, &wb);
-        let portable = d.classify_runs_portable(img.as_raw(), w, &wb);
-        // And both equal the plain per-pixel classification without any prefilter.
+        let band = |hue_deg, min_saturation| Band {
+            hue_deg,
+            min_saturation,
+            min_value: 0.12,
+        };
+        let bands = Bands::new(&[
+            band([347.0, 17.0], 0.3),
+            band([17.0, 37.5], 0.4),
+            band([37.5, 59.0], 0.4),
+            band([59.0, 170.0], 0.35),
+        ])
+        .unwrap();
+        // An odd width (a short tail block on every row), a gray board with noise, discs of
+        // the four bands' colours and a warm cast.
+        let (w, h) = (803usize, 397usize);
+        let discs: [(f64, f64, [f64; 3]); 4] = [
+            (100.5, 100.5, [150.0, 28.0, 36.0]),
+            (300.2, 200.7, [155.0, 78.0, 28.0]),
+            (500.9, 300.1, [145.0, 135.0, 26.0]),
+            (795.0, 50.0, [62.0, 135.0, 48.0]),
+        ];
+        let mut rng = SmallRng::seed_from_u64(7);
+        let mut rgb = Vec::with_capacity(w * h * 3);
+        for y in 0..h {
+            for x in 0..w {
+                let (fx, fy) = (x as f64, y as f64);
+                let base = discs
+                    .iter()
+                    .find(|(cx, cy, _)| (fx - cx).powi(2) + (fy - cy).powi(2) <= 256.0)
+                    .map_or([120.0; 3], |d| d.2);
+                for (v, cast) in base.iter().zip([1.1, 1.0, 0.8]) {
+                    rgb.push((v * cast + rng.random_range(-12.0f64..12.0)).clamp(0.0, 255.0) as u8);
+                }
+            }
+        }
+        let wb = WhiteBalanceGains::from_gains([0.95, 1.0, 1.2]);
+        let fast = bands.runs(&rgb, w, &wb);
+        let portable = bands.runs_portable(&rgb, w, &wb);
+        // And both equal the plain per-pixel labelling without any prefilter.
         let mut plain = Vec::new();
         for y in 0..h {
             let mut current = (0u8, 0usize);
             for x in 0..=w {
-                let class = if x < w {
+                let label = if x < w {
                     let i = (y * w + x) * 3;
-                    let raw = img.as_raw();
-                    d.table.classify_raw(&wb, [raw[i], raw[i + 1], raw[i + 2]])
+                    bands.classify_raw(&wb, [rgb[i], rgb[i + 1], rgb[i + 2]])
                 } else {
                     0
                 };
-                if class != current.0 {
+                if label != current.0 {
                     if current.0 != 0 {
                         plain.push(Run {
                             y: y as u32,
@@ -202,11 +276,11 @@ mod tests {
                             class: current.0,
                         });
                     }
-                    current = (class, x);
+                    current = (label, x);
                 }
             }
         }
-        assert!(!plain.is_empty());
+        assert!(plain.len() > 4 * 16, "{} runs", plain.len());
         assert_eq!(fast, portable);
         assert_eq!(portable, plain);
     }
