@@ -150,14 +150,29 @@ fn the_image_primitives_live_apart_from_the_judging() {
     assert!(graph["imgproc"].is_empty(), "{:?}", graph["imgproc"]);
     assert!(graph["vision"].contains("imgproc"));
     let vision = root().join("crates/vision/src");
-    for module in ["regions", "mask", "distance", "denoise", "white_balance", "bands/mod"] {
+    for module in [
+        "regions",
+        "mask",
+        "distance",
+        "denoise",
+        "white_balance",
+        "bands/mod",
+    ] {
         assert!(
             root().join(format!("crates/imgproc/src/{module}.rs")).exists(),
             "imgproc/src/{module}.rs"
         );
     }
     // The classifying pass and its lanes too: no primitive, and no SIMD of the pass, in vision.
-    for module in ["regions", "distance", "denoise", "white_balance", "lanes", "pass", "bands"] {
+    for module in [
+        "regions",
+        "distance",
+        "denoise",
+        "white_balance",
+        "lanes",
+        "pass",
+        "bands",
+    ] {
         assert!(
             !vision.join(format!("{module}.rs")).exists(),
             "vision/src/{module}.rs"
@@ -169,7 +184,11 @@ fn the_image_primitives_live_apart_from_the_judging() {
         let text = std::fs::read_to_string(&file).unwrap();
         let name = file.file_name().unwrap().to_string_lossy().into_owned();
         if !["judge.rs", "verdict.rs", "detect.rs"].contains(&name.as_str()) {
-            assert!(!text.contains(".evaluate("), "{} judges a region itself", file.display());
+            assert!(
+                !text.contains(".evaluate("),
+                "{} judges a region itself",
+                file.display()
+            );
         }
     }
     // The judge's files, and the primitives', are short enough to read one at a time.
