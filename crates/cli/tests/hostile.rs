@@ -284,6 +284,8 @@ fn bad_configurations_name_the_key_and_line() {
         ("match_mm = 10.0", "match_mm = 500.0", "sorter.match_mm"),
         ("confirm_s = 1.0", "confirm_s = 1e10", "sorter.confirm_s"),
         ("confirm_s = 1.0", "confirm_s = 1e20", "sorter.confirm_s"),
+        ("gripper_s = 0.3", "gripper_s = -0.3", "sorter.gripper_s"),
+        ("gripper_s = 0.3", "gripper_s = nan", "sorter.gripper_s"),
         (
             "hue_deg = [59.0, 170.0]",
             "hue_deg = [68.0, 100.0, 170.0]",

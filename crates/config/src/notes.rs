@@ -210,6 +210,10 @@ pub const NOTES: &[(&str, &str)] = &[
         "\"direct\" (home only where the path would dip over the table), or \"paper\" (home between pick and drop).",
     ),
     (
+        "sorter.gripper_s",
+        "How long the gripper takes to close or open (s): waited after each grasp and drop.",
+    ),
+    (
         "sorter.bins",
         "One table per bin (`hephaestus teach bin COLOUR`).",
     ),

@@ -1,10 +1,12 @@
 //! Motion planning in joint space: cubic and quintic polynomial trajectories for any number of
 //! joints, polled at any time; durations from per-joint velocity and acceleration limits;
-//! multi-waypoint chains with continuous velocity; straight task-space lines through IK.
+//! multi-waypoint chains with continuous velocity; straight task-space lines through IK; the least
+//! time any path allows within the limits (`least_time`), the bound a planned move is measured by.
 //!
 //! Owns time laws only. Knows nothing of servos, links or clocks: callers poll
 //! [`Trajectory::sample`] at whatever rate their loop runs.
 
+mod fastest;
 mod poly;
 mod samples;
 mod task;
@@ -13,6 +15,7 @@ mod waypoints;
 
 use hephaestus_kinematics::{ArmModel, IkError};
 
+pub use fastest::least_time;
 pub use samples::{MAX_SAMPLES, PlanError, Samples, plan_joint_move};
 pub use task::TaskLine;
 pub use trajectory::{

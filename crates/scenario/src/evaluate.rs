@@ -3,6 +3,7 @@
 use std::sync::Mutex;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+use hephaestus_sorter::TimeParts;
 use hephaestus_vision::BallColor;
 use serde::Serialize;
 
@@ -56,6 +57,14 @@ pub struct EvalReport {
     pub success_rate: f64,
     /// Arm time over all scenes per ball sorted (s).
     pub arm_time_per_ball_s: f64,
+    /// The least arm time per ball sorted the same decisions could take under the configured
+    /// joint limits (s): each move time-optimal along its path, the gripper's configured time,
+    /// the looks taken, no wait. Computed, not measured.
+    pub bound_s_per_ball: f64,
+    /// The arm time per ball sorted, by part (s): moving, grasping, looking, waiting.
+    pub spent_per_ball: TimeParts,
+    /// Its bound per ball sorted, by part (s).
+    pub bound_per_ball: TimeParts,
     /// The same counts for the scenes of each real-frame effect, in [`Effect::ALL`]'s order.
     pub by_effect: Vec<EffectStats>,
     /// The same counts for the scenes of each green, in [`GreenShade::ALL`]'s order.
@@ -71,13 +80,28 @@ impl std::fmt::Display for EvalReport {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         writeln!(
             f,
-            "{}/{} scenes fully sorted; {}/{} reachable balls in their bins ({:.1} %); {:.1} s of arm time per ball",
+            "{}/{} scenes fully sorted; {}/{} reachable balls in their bins ({:.1} %); {:.2} s of arm time per ball, {:.2} s its bound ({:.2}×)",
             self.scenes_ok,
             self.scenes,
             self.sorted,
             self.reachable,
             100.0 * self.success_rate,
-            self.arm_time_per_ball_s
+            self.arm_time_per_ball_s,
+            self.bound_s_per_ball,
+            self.arm_time_per_ball_s / self.bound_s_per_ball.max(1e-9)
+        )?;
+        let (s, b) = (&self.spent_per_ball, &self.bound_per_ball);
+        writeln!(
+            f,
+            "  per ball: moving {:.2} s (bound {:.2}), grasping {:.2} ({:.2}), looking {:.2} ({:.2}), waiting {:.2} ({:.2})",
+            s.moving_s,
+            b.moving_s,
+            s.grasping_s,
+            b.grasping_s,
+            s.looking_s,
+            b.looking_s,
+            s.waiting_s,
+            b.waiting_s
         )?;
         let groups = self
             .by_effect
@@ -221,6 +245,7 @@ pub fn evaluate(
 
 fn summarise(scenes: usize, results: &[(u64, Result<SimReport, ScenarioError>)]) -> EvalReport {
     let (mut reachable, mut sorted, mut arm_time, mut balls) = (0usize, 0usize, 0.0f64, 0usize);
+    let (mut spent, mut bound) = (TimeParts::default(), TimeParts::default());
     let (mut failures, mut scenes_ok) = (Vec::new(), 0);
     let mut by_effect: Vec<EffectStats> = Effect::ALL
         .iter()
@@ -274,6 +299,8 @@ fn summarise(scenes: usize, results: &[(u64, Result<SimReport, ScenarioError>)])
                 );
                 balls += r.total;
                 arm_time += r.sim_time_s;
+                spent = spent.plus(&r.time.spent);
+                bound = bound.plus(&r.time.bound);
                 for b in r.balls.iter().filter(|b| b.reachable && !b.sorted) {
                     failures.push(EvalFailure::Ball {
                         seed: *seed,
@@ -302,6 +329,9 @@ fn summarise(scenes: usize, results: &[(u64, Result<SimReport, ScenarioError>)])
             1.0
         },
         arm_time_per_ball_s: if sorted > 0 { arm_time / sorted as f64 } else { 0.0 },
+        bound_s_per_ball: bound.per(sorted).total(),
+        spent_per_ball: spent.per(sorted),
+        bound_per_ball: bound.per(sorted),
         by_effect,
         by_green,
         by_frame,

@@ -19,7 +19,7 @@ use hephaestus_sim::{
     held_board_pose, mounted_renderer,
 };
 use hephaestus_sorter::{
-    BallReport, FrameSource, Observer, Perception, SortReport, SorterConfig, Transition, sort,
+    BallReport, FrameSource, Observer, Perception, SortReport, SorterConfig, TimeReport, Transition, sort,
 };
 use hephaestus_vision::{BallColor, Detector, VisionConfig, VisionError};
 use image::RgbImage;
@@ -124,6 +124,8 @@ pub struct SimReport {
     pub total: usize,
     /// Arm time of the sort (s).
     pub sim_time_s: f64,
+    /// Where the arm time went, and the least the same decisions could take, by part.
+    pub time: TimeReport,
     /// Wall time of the whole run, calibration included (s).
     pub wall_time_s: f64,
     /// The state machine's last state.
@@ -290,6 +292,7 @@ pub fn simulate_world(
         total: report.total,
         sorted: report.sorted,
         sim_time_s: report.arm_time_s,
+        time: report.time,
         wall_time_s: wall.elapsed().as_secs_f64(),
         final_state: report.final_state.to_owned(),
         unsure: report.unsure,

@@ -575,3 +575,86 @@ fn a_lone_ball_among_lit_leds_is_sorted_and_the_leds_left() {
     let r = simulate(&spec, &s, svga, &mut ()).unwrap();
     assert_eq!((r.sorted, r.total), (1, 1), "{r}");
 }
+
+/// The bound of a two-ball sort in the paper's sequence, by hand: every move there is a
+/// straight line in joint space from rest to rest, whose least time is the trapezoid (or the
+/// triangle) of the one scalar along it; each grasp and drop the gripper's configured time; the
+/// looks none of the arm's time; the confirmation's wait no part of it.
+#[test]
+fn the_bound_of_a_two_ball_sort_is_its_moves_trapezoids_and_its_gripper() {
+    let mut s = setup();
+    s.sorter.sequence = Sequence::Paper;
+    let mut scene = spec(4, Lighting::normal());
+    scene.balls = 2;
+    let mut events: Vec<SortEvent> = Vec::new();
+    let r = simulate(&scene, &s, renderer(hephaestus_sim::FrameSize::Svga), &mut events).unwrap();
+    assert_eq!((r.sorted, r.total), (2, 2), "{:#?}", r.transitions);
+    let joints = s.model.joints();
+    let mut moving = 0.0;
+    let mut moves = 0;
+    for e in &events {
+        let SortEvent::Moved { report, .. } = e else {
+            continue;
+        };
+        let (q0, q1) = (
+            report.samples[0].planned.q,
+            report.samples.last().unwrap().planned.q,
+        );
+        let d: [f64; 3] = std::array::from_fn(|j| q1[j] - q0[j]);
+        let length = d.iter().map(|v| v * v).sum::<f64>().sqrt();
+        if length < 1e-9 {
+            continue;
+        }
+        // Straight: every sample on the segment from start to goal.
+        for sample in &report.samples {
+            let q = sample.planned.q;
+            let along = (0..3).map(|j| (q[j] - q0[j]) * d[j]).sum::<f64>() / (length * length);
+            let off = (0..3)
+                .map(|j| (q[j] - q0[j] - along * d[j]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            assert!(off < 1e-9, "a move off its straight line by {off} rad");
+        }
+        // Along s ∈ [0, 1]: ṡ ≤ min v/|d|, s̈ ≤ min a/|d|.
+        let (v, a) = (0..3)
+            .filter(|&j| d[j] != 0.0)
+            .fold((f64::INFINITY, f64::INFINITY), |(v, a), j| {
+                (
+                    v.min(joints[j].max_velocity / d[j].abs()),
+                    a.min(joints[j].max_acceleration / d[j].abs()),
+                )
+            });
+        moving += if a > v * v {
+            1.0 / v + v / a
+        } else {
+            2.0 / a.sqrt()
+        };
+        moves += 1;
+    }
+    assert!(moves >= 12, "{moves} moves");
+    let bound = &r.time.bound;
+    assert!(
+        (bound.moving_s - moving).abs() < 0.005 * moving,
+        "{} s against {moving} s by hand",
+        bound.moving_s
+    );
+    // Two balls: a grasp and a drop each, and the gripper's commands (a link call each, a
+    // millisecond of arm time).
+    let gripper = 4.0 * s.sorter.gripper_s;
+    assert!((gripper..gripper + 0.01).contains(&bound.grasping_s), "{bound:?}");
+    assert_eq!((bound.looking_s, bound.waiting_s), (0.0, 0.0));
+    // What was spent adds up to the sort's arm time, the confirmations' waits in it.
+    let spent = &r.time.spent;
+    assert!((spent.total() - r.sim_time_s).abs() < 1e-9);
+    assert!(spent.waiting_s >= 2.0 * s.sorter.confirm_s - 1e-9, "{spent:?}");
+    assert!(spent.moving_s > bound.moving_s);
+    let [first, second] = r.time.balls.as_slice() else {
+        panic!("{} balls timed", r.time.balls.len());
+    };
+    for ball in [first, second] {
+        assert!(
+            ball.bound.total() > 0.0 && ball.bound.total() < ball.spent.total(),
+            "{ball:?}"
+        );
+    }
+}

@@ -65,7 +65,19 @@ pub struct SorterConfig {
     /// The paper's sequence of stops, or the direct one.
     #[serde(default)]
     pub sequence: Sequence,
+    /// How long the gripper takes to close on a ball or open over a bin (s): waited after each
+    /// grasp and drop, and what the time bound counts for them.
+    #[serde(default = "default_gripper_s")]
+    pub gripper_s: f64,
 }
+
+/// The hobby servo's time to close or open the gripper (s).
+fn default_gripper_s() -> f64 {
+    0.3
+}
+
+/// Longest the gripper may be given to close or open (s).
+pub const MAX_GRIPPER_S: f64 = 5.0;
 
 impl Default for SorterConfig {
     /// The bins of one team's layout on the real workstation ([`COURSE_DROPS`]).
@@ -87,6 +99,7 @@ impl Default for SorterConfig {
                 })
                 .collect(),
             sequence: Sequence::Direct,
+            gripper_s: default_gripper_s(),
         }
     }
 }
@@ -111,6 +124,7 @@ impl SorterConfig {
         let ranges = [
             ("approach_mm", self.approach_mm, 0.0, 1000.0),
             ("confirm_s", self.confirm_s, 0.0, MAX_CONFIRM_S),
+            ("gripper_s", self.gripper_s, 0.0, MAX_GRIPPER_S),
             // Below the noise of two looks no ball is ever the same twice; above a ball's
             // spacing two balls are one.
             ("match_mm", self.match_mm, MIN_MATCH_MM, MAX_MATCH_MM),

@@ -7,6 +7,7 @@ use std::time::Duration;
 use hephaestus_arm::{Arm, ArmError, MoveReport};
 use hephaestus_kinematics::JointVector;
 use hephaestus_link::ArmLink;
+use hephaestus_motion::{MotionLimits, arm_limits, least_time};
 use nalgebra::Vector3;
 
 use crate::config::SorterConfig;
@@ -15,6 +16,7 @@ use crate::observe::{FrameSource, Observer, SortEvent};
 use crate::passage::{move_through, move_within_slack};
 use crate::perception::{Located, Perception, Unsure};
 use crate::report::{SortLog, SortReport, Transition, TransitionBall};
+use crate::timing::{Activity, Spent};
 
 /// A state that runs longer than this (arm time) is a fault.
 const STATE_LIMIT: Duration = Duration::from_secs(60);
@@ -51,9 +53,11 @@ fn run<L: ArmLink, F: FrameSource>(
             },
             looks: 0,
             unsure: Vec::new(),
+            spent: Vec::new(),
         };
     }
     let clock = arm.clock().clone();
+    let limits = arm_limits(arm.model());
     let mut driver = Driver {
         start: clock.now(),
         arm,
@@ -65,6 +69,10 @@ fn run<L: ArmLink, F: FrameSource>(
         looks: 0,
         last_seen: Vec::new(),
         last_unsure: Vec::new(),
+        limits,
+        gripper_s: cfg.gripper_s,
+        spent: Vec::new(),
+        least_moving_s: 0.0,
     };
     let mut state = State::Search { empty_looks: 0 };
     let mut step = transition(&state, &Event::Start, cfg, &[]);
@@ -74,6 +82,7 @@ fn run<L: ArmLink, F: FrameSource>(
         final_state: state.clone(),
         looks: 0,
         unsure: Vec::new(),
+        spent: Vec::new(),
     };
     let mut skipped: Vec<Vector3<f64>> = Vec::new();
     loop {
@@ -111,6 +120,7 @@ fn run<L: ArmLink, F: FrameSource>(
         step = transition(&state, &event, cfg, &skipped);
     }
     log.final_state = state;
+    log.spent = std::mem::take(&mut driver.spent);
     log.unsure = driver
         .last_unsure
         .iter()
@@ -137,6 +147,14 @@ struct Driver<'a, L: ArmLink, F: FrameSource> {
     last_seen: Vec<Located>,
     /// The last look's ball-shaped regions of unknown colour.
     last_unsure: Vec<Unsure>,
+    /// The arm's joint limits, which a move's least time keeps to.
+    limits: MotionLimits<3>,
+    /// The gripper's configured time to close or open (s).
+    gripper_s: f64,
+    /// Each action's time and its bound, in order.
+    spent: Vec<Spent>,
+    /// The least time of the moves the action under way has made so far (s).
+    least_moving_s: f64,
 }
 
 impl<L: ArmLink, F: FrameSource> Driver<'_, L, F> {
@@ -149,13 +167,34 @@ impl<L: ArmLink, F: FrameSource> Driver<'_, L, F> {
     /// the last look saw, or the first refusal or fault (which ends them).
     fn perform(&mut self, actions: &[Action]) -> Event {
         let mut seen: Option<Vec<Located>> = None;
+        let mut after_gripper = false;
         for action in actions {
             // A stop asked for between moves (a wait, a look) ends the sort as one during a move.
             if let Err(e) = self.arm.check_interrupt() {
                 return Event::Fault(e.to_string());
             }
             let t = self.now();
-            match self.act(action, t) {
+            self.least_moving_s = 0.0;
+            let done = self.act(action, t);
+            let took_s = self.now() - t;
+            // A wait after the gripper's command is the gripper's time, up to what it is given.
+            let (activity, least_s) = match action {
+                Action::Look => (Activity::Looking, took_s),
+                Action::MoveToLook | Action::ClearView(_) | Action::MoveTo(_) | Action::MoveThrough(_) => {
+                    (Activity::Moving, self.least_moving_s)
+                }
+                Action::OpenGripper | Action::CloseGripper => (Activity::Grasping, took_s),
+                Action::Wait(_) if after_gripper => (Activity::Grasping, took_s.min(self.gripper_s)),
+                Action::Wait(_) => (Activity::Waiting, 0.0),
+            };
+            after_gripper = matches!(action, Action::OpenGripper | Action::CloseGripper);
+            self.spent.push(Spent {
+                t,
+                activity,
+                took_s,
+                least_s,
+            });
+            match done {
                 Ok(Some(located)) => seen = Some(located),
                 Ok(None) => {}
                 Err(event) => return event,
@@ -215,7 +254,13 @@ impl<L: ArmLink, F: FrameSource> Driver<'_, L, F> {
         })
     }
 
+    /// Tell the observer of a move, and count its least time along the same path.
     fn moved(&mut self, t: f64, report: MoveReport) {
+        let path: Vec<[f64; 3]> = report.samples.iter().map(|s| s.planned.q).collect();
+        let least = least_time(&path, &self.limits);
+        if least.is_finite() {
+            self.least_moving_s += least;
+        }
         self.observer.observe(SortEvent::Moved { t, report });
     }
 

@@ -11,8 +11,9 @@ mod observe;
 mod passage;
 mod perception;
 mod report;
+mod timing;
 
-pub use config::{BinConfig, Sequence, SorterConfig, SorterError};
+pub use config::{BinConfig, MAX_GRIPPER_S, Sequence, SorterConfig, SorterError};
 pub use driver::sort;
 pub use machine::{
     Action, BIN_KEEP_OUT_MM, DIRECT_CONFIRM_S, Event, Outcome, Passage, State, Step, Target, entry,
@@ -22,3 +23,4 @@ pub use observe::{FrameSource, Observer, SortEvent};
 pub use passage::{CORRIDOR_MM, REACH_SLACK_MM, SAFE_HEIGHT_MM, move_clear, move_through, move_within_slack};
 pub use perception::{Located, Perception, Unsure};
 pub use report::{BallReport, Fate, SortLog, SortReport, Transition, TransitionBall};
+pub use timing::{Activity, BallTime, Spent, TimeParts, TimeReport};

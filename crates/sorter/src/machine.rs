@@ -249,7 +249,7 @@ pub fn entry(state: &State, cfg: &SorterConfig) -> Vec<Action> {
             ],
         },
         State::Descend { target } => vec![Action::MoveTo(target.position)],
-        State::Grasp { .. } => vec![Action::CloseGripper, Action::Wait(0.3)],
+        State::Grasp { .. } => vec![Action::CloseGripper, Action::Wait(cfg.gripper_s)],
         State::Lift { target } => vec![Action::MoveTo(up(target))],
         State::CarryHome { .. } | State::ReturnHome => vec![Action::MoveTo(home)],
         State::ToBin { target } => match (cfg.bin(&target.color), cfg.sequence) {
@@ -262,7 +262,7 @@ pub fn entry(state: &State, cfg: &SorterConfig) -> Vec<Action> {
             })],
             (None, _) => vec![],
         },
-        State::Release { .. } => vec![Action::OpenGripper, Action::Wait(0.3)],
+        State::Release { .. } => vec![Action::OpenGripper, Action::Wait(cfg.gripper_s)],
         State::Done | State::Stopped { .. } => vec![],
     }
 }

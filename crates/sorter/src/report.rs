@@ -3,6 +3,7 @@
 use hephaestus_vision::BallColor;
 
 use crate::machine::{Outcome, State};
+use crate::timing::{Spent, TimeReport};
 
 /// One logged transition.
 #[derive(Debug, Clone, PartialEq, serde::Serialize)]
@@ -82,6 +83,8 @@ pub struct SortLog {
     pub looks: usize,
     /// What the last look saw ball-shaped but could not name, in words.
     pub unsure: Vec<String>,
+    /// Each action's arm time and the least it could take, in order.
+    pub spent: Vec<Spent>,
 }
 
 /// One ball's fate in a sort's report: the same on the real arm, where the sorter's log is all
@@ -180,6 +183,14 @@ pub struct SortReport {
     pub total: usize,
     /// Arm time of the sort (s).
     pub arm_time_s: f64,
+    /// Arm time per ball sorted (s; 0 when none was).
+    pub arm_time_per_ball_s: f64,
+    /// The least arm time per ball sorted the same decisions could take under the joint limits
+    /// (s; 0 when none was): every move time-optimal along its path, the gripper's configured
+    /// time, the looks taken, no wait.
+    pub bound_s_per_ball: f64,
+    /// Where the arm time went and where its bound lies, by part, in sum and per ball.
+    pub time: TimeReport,
     /// The state machine's last state (`done`, `stopped`).
     pub final_state: &'static str,
     /// Why the sort stopped early, if it did.
@@ -225,6 +236,9 @@ impl SortReport {
             sorted: 0,
             total: 0,
             arm_time_s,
+            arm_time_per_ball_s: 0.0,
+            bound_s_per_ball: 0.0,
+            time: TimeReport::new(&log.spent, &log.outcomes, arm_time_s),
             final_state: log.final_state.name(),
             stop_reason: log.stop_reason().map(str::to_owned),
             unsure: log.unsure.clone(),
@@ -241,6 +255,12 @@ impl SortReport {
         self.sorted = balls.iter().filter(|b| b.sorted).count();
         self.total = balls.len();
         self.balls = balls;
+        self.arm_time_per_ball_s = if self.sorted > 0 {
+            self.arm_time_s / self.sorted as f64
+        } else {
+            0.0
+        };
+        self.bound_s_per_ball = self.time.bound.per(self.sorted).total();
     }
 
     /// The sort ran to its end and every ball it could reach is in its own bin.
@@ -283,6 +303,7 @@ mod tests {
             transitions: Vec::new(),
             final_state,
             looks: 0,
+            spent: Vec::new(),
         }
     }
 
