@@ -244,6 +244,7 @@ pub fn sort(config: &Config, config_path: Option<&Path>, a: &SortArgs) -> Comman
     )
     .map_err(Failure::unmet)?;
     let mut files = Vec::new();
+    plots.set_time(r.time.balls.clone());
     if let Some(dir) = &a.plots {
         // The scene as it was set out before the sort, from beside the table.
         let scene = hephaestus_scenario::overview(
@@ -328,6 +329,7 @@ fn sort_real(
         &mut (&mut plots, (&mut recording, (LiveProgress, &mut topics))),
     )
     .map_err(fail)?;
+    plots.set_time(r.time.balls.clone());
     let files = match &a.plots {
         Some(dir) => write_sort_plots(&plots, config, &config.vision, &model, bins, None, dir)?,
         None => Vec::new(),

@@ -41,17 +41,18 @@ fn sort_in_simulation_puts_every_ball_in_its_bin() {
             "tool.png",
             "workspace.png",
             "camera.png",
+            "time.png",
             "scene.png",
             "trajectory.csv"
         ]
     );
     // The data behind joints.png: a header and a row a sample, planned and measured.
-    let csv = std::fs::read_to_string(files[5]["path"].as_str().unwrap()).unwrap();
+    let csv = std::fs::read_to_string(files[6]["path"].as_str().unwrap()).unwrap();
     assert!(
         csv.lines().count() > 100 && csv.lines().next().unwrap().starts_with("t"),
         "{csv:.200}"
     );
-    for f in &files[..5] {
+    for f in &files[..6] {
         let img = image::open(f["path"].as_str().unwrap()).unwrap();
         assert_eq!(
             (img.width() as u64, img.height() as u64),
@@ -62,6 +63,17 @@ fn sort_in_simulation_puts_every_ball_in_its_bin() {
     assert_eq!(v["seed"], 3);
     assert_eq!(v["total"], 4);
     assert_eq!(v["sorted"], 4);
+    // The arm's time per ball, and the least the same decisions could take, by part.
+    let (per_ball, bound) = (
+        v["arm_time_per_ball_s"].as_f64().unwrap(),
+        v["bound_s_per_ball"].as_f64().unwrap(),
+    );
+    assert!(
+        bound > 0.5 && bound < per_ball,
+        "{bound} s bound, {per_ball} s taken"
+    );
+    assert_eq!(v["time"]["balls"].as_array().unwrap().len(), 4);
+    assert_eq!(v["time"]["bound"]["waiting_s"], 0.0);
     for b in v["balls"].as_array().unwrap() {
         assert_eq!(b["sorted"], true);
         assert_eq!(b["bin"], b["color"]);
@@ -378,6 +390,7 @@ fn the_sorts_text_lists_the_pictures_it_wrote() {
         "tool.png",
         "workspace.png",
         "camera.png",
+        "time.png",
         "scene.png",
     ] {
         let line = format!("wrote {}", plots.join(name).display());

@@ -124,6 +124,11 @@ pub struct SimReport {
     pub total: usize,
     /// Arm time of the sort (s).
     pub sim_time_s: f64,
+    /// Arm time per ball sorted (s; 0 when none was).
+    pub arm_time_per_ball_s: f64,
+    /// The least arm time per ball sorted the same decisions could take under the joint limits
+    /// (s; 0 when none was).
+    pub bound_s_per_ball: f64,
     /// Where the arm time went, and the least the same decisions could take, by part.
     pub time: TimeReport,
     /// Wall time of the whole run, calibration included (s).
@@ -292,6 +297,8 @@ pub fn simulate_world(
         total: report.total,
         sorted: report.sorted,
         sim_time_s: report.arm_time_s,
+        arm_time_per_ball_s: report.arm_time_per_ball_s,
+        bound_s_per_ball: report.bound_s_per_ball,
         time: report.time,
         wall_time_s: wall.elapsed().as_secs_f64(),
         final_state: report.final_state.to_owned(),

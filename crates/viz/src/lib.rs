@@ -20,6 +20,7 @@ mod overlay;
 mod plot;
 mod series;
 mod sort;
+mod time_plot;
 mod top_view;
 mod urdf;
 
@@ -27,6 +28,7 @@ pub use overlay::{Overlay, ShownRejections, detection_overlay, detection_overlay
 pub use plot::{JOINT_COLORS, Plot, Probe, error_histogram, joint_trajectories, reprojection, tool_path};
 pub use series::JointSeries;
 pub use sort::{Picture, SortPlots, trajectory_pictures};
+pub use time_plot::time_per_ball;
 pub use top_view::{TopView, ball_color, top_view};
 pub use urdf::{LINKS, dh_static, to_urdf, urdf_robot};
 

@@ -4,12 +4,15 @@
 
 use hephaestus_arm::MoveReport;
 use hephaestus_kinematics::ArmModel;
-use hephaestus_sorter::{Observer, SortEvent};
+use hephaestus_sorter::{BallTime, Observer, SortEvent};
 use hephaestus_vision::{BallColor, Detector};
 use image::RgbImage;
 use nalgebra::Vector3;
 
-use crate::{JointSeries, PlotError, TopView, detection_overlay, joint_trajectories, tool_path, top_view};
+use crate::{
+    JointSeries, PlotError, TopView, detection_overlay, joint_trajectories, time_per_ball, tool_path,
+    top_view,
+};
 
 /// A picture and the file name it is saved under.
 pub type Picture = (&'static str, RgbImage);
@@ -36,6 +39,8 @@ pub struct SortPlots {
     first_frame: Option<RgbImage>,
     /// The first look's located balls, and the truth.
     first_look: Option<(Vec<Ball>, Vec<Ball>)>,
+    /// Each ball's arm time and its bound, once the sort is done.
+    time: Vec<BallTime>,
 }
 
 impl Observer for SortPlots {
@@ -54,6 +59,11 @@ impl Observer for SortPlots {
 }
 
 impl SortPlots {
+    /// The sort's time per ball (its report's `time.balls`), for `time.png`.
+    pub fn set_time(&mut self, balls: Vec<BallTime>) {
+        self.time = balls;
+    }
+
     /// Every move's planned and measured joints as CSV (`JointSeries::to_csv`), when the arm
     /// moved.
     pub fn trajectory_csv(&self) -> Option<String> {
@@ -63,7 +73,8 @@ impl SortPlots {
 
     /// `joints.png` and `tool.png` (when the arm moved), `workspace.png` (the first look's balls
     /// over `workspace`: its board and bins) and `camera.png` (the first frame, its detections
-    /// by `detector`, the sort's own).
+    /// by `detector`, the sort's own) and `time.png` (each ball's arm time by part beside its
+    /// bound, when [`SortPlots::set_time`] gave them).
     pub fn pictures(
         &self,
         model: &ArmModel,
@@ -87,6 +98,9 @@ impl SortPlots {
         if let Some(frame) = &self.first_frame {
             let found = detector.detect(frame);
             pictures.push(("camera.png", detection_overlay(frame, &found)?));
+        }
+        if !self.time.is_empty() {
+            pictures.push(("time.png", time_per_ball(&self.time)?.image));
         }
         Ok(pictures)
     }
