@@ -6,59 +6,24 @@
 //! Knows nothing of balls or cameras; talks to hardware only through [`ArmLink`], so the
 //! emulated firmware plugs in unchanged.
 
-use hephaestus_kinematics::units::radians;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-use hephaestus_kinematics::{
-    ArmModel, BelowFloor, FLOOR_SLACK_MM, IkError, IkSolver, JointVector, LimitViolation, NumericOptions,
-};
+use hephaestus_kinematics::{ArmModel, BelowFloor, FLOOR_SLACK_MM, IkError, JointVector, LimitViolation};
 use hephaestus_link::{ArmLink, GripperOpening, LinkError, SharedClock, StopPolicy};
 use hephaestus_motion::{
-    MotionError, MotionState, PolynomialKind, PolynomialTrajectory, TaskLine, Trajectory, WaypointTrajectory,
-    arm_limits,
+    FastestTrajectory, MotionError, MotionState, PolynomialTrajectory, TaskLine, Trajectory,
+    WaypointTrajectory, arm_limits,
 };
 use nalgebra::Vector3;
 
-/// How moves are followed and judged.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct ArmSettings {
-    /// Setpoint streaming rate.
-    pub rate_hz: f64,
-    /// Arrived when every joint is within this of the goal (rad)…
-    pub arrival_tolerance: f64,
-    /// …continuously for this long.
-    pub settle_time: Duration,
-    /// Give up waiting for arrival after this, past the trajectory's end.
-    pub arrival_timeout: Duration,
-    /// A joint lagging its setpoint by more than this (rad) mid-move is a fault.
-    pub tracking_limit: f64,
-    /// Polynomial of every planned move.
-    pub kind: PolynomialKind,
-    /// Solver for task-space targets.
-    pub solver: IkSolver,
-    /// Read the measured state at every setpoint (for plots); off saves link round trips.
-    pub record_measured: bool,
-    /// What the servos do after a stop the user asked for has held the arm.
-    pub on_stop: StopPolicy,
-}
+mod settings;
 
-impl Default for ArmSettings {
-    fn default() -> Self {
-        ArmSettings {
-            rate_hz: 100.0,
-            arrival_tolerance: radians(1.0),
-            settle_time: Duration::from_millis(60),
-            arrival_timeout: Duration::from_millis(1500),
-            tracking_limit: radians(20.0),
-            kind: PolynomialKind::Quintic,
-            solver: IkSolver::Numeric(NumericOptions::default()),
-            record_measured: true,
-            on_stop: StopPolicy::Hold,
-        }
-    }
-}
+pub use settings::{ArmSettings, Profile};
+
+/// Steps a move's path is read at to be followed along it as fast as the limits allow (s).
+const PATH_STEP_S: f64 = 0.002;
 
 /// Why the arm refused a move or stopped.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -278,7 +243,12 @@ impl<L: ArmLink> Arm<L> {
         let fastest =
             PolynomialTrajectory::within_limits(self.settings.kind, &from, &to, &arm_limits(&self.model))?;
         let traj = match duration {
-            None => fastest,
+            None => {
+                return match self.along_fastest(&fastest) {
+                    Some((retimed, _)) => self.follow(&retimed),
+                    None => self.follow(&fastest),
+                };
+            }
             Some(d) if d + 1e-9 < fastest.duration() => {
                 return Err(ArmError::Motion(MotionError::TooFast {
                     duration: d,
@@ -367,10 +337,44 @@ impl<L: ArmLink> Arm<L> {
     /// Follow a trajectory from [`Arm::plan_through`]; the report names when it passed each
     /// via point.
     pub fn follow_through(&mut self, traj: &WaypointTrajectory<3>) -> Result<MoveReport, ArmError> {
-        let mut report = self.follow(traj)?;
         let times = traj.waypoint_times();
-        report.via_s = times[1..times.len().saturating_sub(1)].to_vec();
+        let vias = &times[1..times.len().saturating_sub(1)];
+        if let Some((retimed, arc)) = self.along_fastest(traj) {
+            let mut report = self.follow(&retimed)?;
+            // The arc length `traj` had come at each via's time, where the retimed move is then.
+            let steps = (arc.len() - 1) as f64;
+            report.via_s = vias
+                .iter()
+                .map(|&t| {
+                    let k = (t / traj.duration().max(1e-12) * steps).round().clamp(0.0, steps);
+                    retimed.time_at(arc[k as usize])
+                })
+                .collect();
+            return Ok(report);
+        }
+        let mut report = self.follow(traj)?;
+        report.via_s = vias.to_vec();
         Ok(report)
+    }
+
+    /// `traj`'s path followed as [`Profile::Fastest`] asks, and the arc length (rad) `traj` has
+    /// come at equal steps of its time, its start to its end; none with [`Profile::Polynomial`]
+    /// (or a path that cannot be so followed, which keeps its own time law).
+    fn along_fastest(&self, traj: &impl Trajectory<3>) -> Option<(FastestTrajectory<3>, Vec<f64>)> {
+        let Profile::Fastest { smoothing_s } = self.settings.profile else {
+            return None;
+        };
+        let steps = ((traj.duration() / PATH_STEP_S).ceil() as usize).clamp(2, 4000);
+        let path: Vec<[f64; 3]> = (0..=steps)
+            .map(|k| traj.sample(traj.duration() * k as f64 / steps as f64).q)
+            .collect();
+        let mut along = vec![0.0];
+        for w in path.windows(2) {
+            let d = (0..3).map(|j| (w[1][j] - w[0][j]).powi(2)).sum::<f64>().sqrt();
+            along.push(along.last().copied().unwrap_or(0.0) + d);
+        }
+        let retimed = FastestTrajectory::along(&path, &arm_limits(&self.model), smoothing_s)?;
+        Some((retimed, along))
     }
 
     /// Move the tool to `x` (mm): IK seeded by the present pose, then [`Arm::move_jp`]; where

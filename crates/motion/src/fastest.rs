@@ -17,7 +17,7 @@
 //! assert!((least_time(&path, &limits) - 0.85).abs() < 0.005);
 //! ```
 
-use crate::MotionLimits;
+use crate::{MotionLimits, MotionState, Trajectory};
 
 /// Knots the path is resampled at, at least and at most: a straight path's bound is then within
 /// 0.5 % of the closed form, a curved one's curvature read over no finer steps than its samples.
@@ -28,31 +28,61 @@ const MAX_KNOTS: usize = 4000;
 /// at both ends, within `limits`; 0 for a path that goes nowhere. Non-finite positions or limits
 /// that are not positive give NaN.
 pub fn least_time<const N: usize>(path: &[[f64; N]], limits: &MotionLimits<N>) -> f64 {
-    let limits_ok = limits
-        .max_velocity
-        .iter()
-        .chain(&limits.max_acceleration)
-        .all(|v| v.is_finite() && *v > 0.0);
-    if !limits_ok || path.iter().flatten().any(|v| !v.is_finite()) {
-        return f64::NAN;
+    match Fastest::along(path, limits) {
+        Ok(Some(f)) => f.times.last().copied().unwrap_or(0.0),
+        Ok(None) => 0.0,
+        Err(()) => f64::NAN,
     }
-    let Some(knots) = resampled(path) else {
-        return 0.0;
-    };
-    let (h, k) = (knots.step, knots.points.len() - 1);
-    // Per knot: q′ and q″ by central differences (one-sided at the ends).
-    let derivative = |i: usize| -> ([f64; N], [f64; N]) {
-        let p = &knots.points;
-        let (a, b) = (i.saturating_sub(1), (i + 1).min(k));
-        let d = std::array::from_fn(|j| (p[b][j] - p[a][j]) / ((b - a) as f64 * h));
-        let c = if i == 0 || i == k {
-            [0.0; N]
-        } else {
-            std::array::from_fn(|j| (p[i + 1][j] - 2.0 * p[i][j] + p[i - 1][j]) / (h * h))
+}
+
+/// The time-optimal traversal of a path: its knots at equal steps of arc length, `ṡ` at each
+/// (the arc length's rate, rad/s), and the time each is reached.
+pub(crate) struct Fastest<const N: usize> {
+    pub knots: Knots<N>,
+    /// `ṡ` at each knot.
+    pub speed: Vec<f64>,
+    /// When each knot is passed (s from the start).
+    pub times: Vec<f64>,
+}
+
+impl<const N: usize> Fastest<N> {
+    /// The fastest traversal of `path` within `limits`; none for a path of no length, an error
+    /// for non-finite positions or limits that are not positive.
+    pub fn along(path: &[[f64; N]], limits: &MotionLimits<N>) -> Result<Option<Fastest<N>>, ()> {
+        let limits_ok = limits
+            .max_velocity
+            .iter()
+            .chain(&limits.max_acceleration)
+            .all(|v| v.is_finite() && *v > 0.0);
+        if !limits_ok || path.iter().flatten().any(|v| !v.is_finite()) {
+            return Err(());
+        }
+        let Some(knots) = resampled(path) else {
+            return Ok(None);
         };
-        (d, c)
-    };
-    let slopes: Vec<([f64; N], [f64; N])> = (0..=k).map(derivative).collect();
+        let x = squared_speeds(&knots, limits);
+        let h = knots.step;
+        let mut times = Vec::with_capacity(x.len());
+        let mut t = 0.0;
+        times.push(0.0);
+        // Between knots s̈ is constant: each step takes 2h / (ṡᵢ + ṡᵢ₊₁).
+        for w in x.windows(2) {
+            let sum = w[0].sqrt() + w[1].sqrt();
+            t += if sum > 0.0 { 2.0 * h / sum } else { f64::INFINITY };
+            times.push(t);
+        }
+        Ok(Some(Fastest {
+            speed: x.iter().map(|v| v.sqrt()).collect(),
+            knots,
+            times,
+        }))
+    }
+}
+
+/// `ṡ²` at each knot of the fastest traversal within `limits`, at rest at both ends.
+fn squared_speeds<const N: usize>(knots: &Knots<N>, limits: &MotionLimits<N>) -> Vec<f64> {
+    let (h, k) = (knots.step, knots.points.len() - 1);
+    let slopes: Vec<([f64; N], [f64; N])> = (0..=k).map(|i| knots.slopes(i)).collect();
     // The largest ṡ² each knot allows: every joint within its speed, and its path's bend within
     // its acceleration at no s̈.
     let cap: Vec<f64> = slopes
@@ -103,19 +133,20 @@ pub fn least_time<const N: usize>(path: &[[f64; N]], limits: &MotionLimits<N>) -
         let braked = (x[i] - 2.0 * down.min(0.0) * h).max(0.0);
         x[i - 1] = x[i - 1].min(braked);
     }
-    // Between knots s̈ is constant: each step takes 2h / (ṡᵢ + ṡᵢ₊₁).
-    x.windows(2)
-        .map(|w| {
-            let sum = w[0].sqrt() + w[1].sqrt();
-            if sum > 0.0 { 2.0 * h / sum } else { f64::INFINITY }
-        })
-        .sum()
+    x
 }
 
 /// A path resampled at equal steps of its joint-space arc length.
-struct Knots<const N: usize> {
-    points: Vec<[f64; N]>,
-    step: f64,
+pub(crate) struct Knots<const N: usize> {
+    pub points: Vec<[f64; N]>,
+    pub step: f64,
+}
+
+impl<const N: usize> Knots<N> {
+    /// `q′` and `q″` at knot `i` by central differences (one-sided at the ends, `q″` 0 there).
+    pub fn slopes(&self, i: usize) -> ([f64; N], [f64; N]) {
+        slopes_of(&self.points, self.step, i)
+    }
 }
 
 /// `path` at equal steps of arc length (as many as it has samples, within the knot bounds);
@@ -146,6 +177,187 @@ fn resampled<const N: usize>(path: &[[f64; N]]) -> Option<Knots<N>> {
         }));
     }
     Some(Knots { points, step })
+}
+
+/// Steps the time law is tabulated at (s).
+const LAW_STEP_S: f64 = 0.001;
+
+/// A path followed as fast as the joints' limits allow, its time law an s-curve: the fastest
+/// traversal's arc length averaged over the last `smoothing_s`, so that the acceleration ramps
+/// over that time instead of jumping (jerk at most the acceleration's range over
+/// `smoothing_s`), for `smoothing_s` of time more. Samples between the knots interpolate the
+/// path; velocities and accelerations are the path's slopes times the time law's.
+#[derive(Debug, Clone)]
+pub struct FastestTrajectory<const N: usize> {
+    points: Vec<[f64; N]>,
+    step: f64,
+    /// Arc length, its rate and its acceleration at each step of [`LAW_STEP_S`].
+    law: Vec<[f64; 3]>,
+    duration: f64,
+}
+
+impl<const N: usize> FastestTrajectory<N> {
+    /// Along `path` (positions in order, rad) from rest to rest within `limits`, the time law
+    /// smoothed over `smoothing_s` (0 for none); `None` for a path of no length, non-finite
+    /// positions or limits that are not positive, or a smoothing that is negative, not finite
+    /// or over a second.
+    pub fn along(path: &[[f64; N]], limits: &MotionLimits<N>, smoothing_s: f64) -> Option<Self> {
+        if !(0.0..=1.0).contains(&smoothing_s) {
+            return None;
+        }
+        // The smoothing and the bends read between knots may carry a joint a little past a
+        // limit: planned again within limits lowered by what went over, until none does.
+        let mut planned = *limits;
+        for _ in 0..4 {
+            let traj = Self::planned(path, &planned, smoothing_s)?;
+            let (v, a) = traj.peaks(limits);
+            if v <= 1.0 + 1e-3 && a <= 1.0 + 1e-3 {
+                return Some(traj);
+            }
+            for j in 0..N {
+                planned.max_velocity[j] /= v.max(1.0);
+                planned.max_acceleration[j] /= a.max(1.0);
+            }
+        }
+        None
+    }
+
+    /// The largest share of `limits` any joint's velocity and acceleration reach, at each step
+    /// of the time law.
+    fn peaks(&self, limits: &MotionLimits<N>) -> (f64, f64) {
+        let steps = self.law.len();
+        (0..steps).fold((0.0f64, 0.0f64), |(v, a), k| {
+            let m = self.sample(k as f64 * LAW_STEP_S);
+            (
+                (0..N)
+                    .map(|j| m.qd[j].abs() / limits.max_velocity[j])
+                    .fold(v, f64::max),
+                (0..N)
+                    .map(|j| m.qdd[j].abs() / limits.max_acceleration[j])
+                    .fold(a, f64::max),
+            )
+        })
+    }
+
+    fn planned(path: &[[f64; N]], limits: &MotionLimits<N>, smoothing_s: f64) -> Option<Self> {
+        let fastest = Fastest::along(path, limits).ok()??;
+        let (h, times, speed) = (fastest.knots.step, &fastest.times, &fastest.speed);
+        let total = *times.last()?;
+        if !total.is_finite() {
+            return None;
+        }
+        let length = h * (speed.len() - 1) as f64;
+        // The fastest law at time t: arc length and rate (constant acceleration between knots).
+        let mut knot = 0;
+        let mut raw = |t: f64| -> (f64, f64) {
+            if t <= 0.0 {
+                return (0.0, 0.0);
+            }
+            if t >= total {
+                return (length, 0.0);
+            }
+            while knot + 2 < times.len() && times[knot + 1] <= t {
+                knot += 1;
+            }
+            let (v0, v1) = (speed[knot], speed[knot + 1]);
+            let span = times[knot + 1] - times[knot];
+            let a = if span > 0.0 { (v1 - v0) / span } else { 0.0 };
+            let tau = t - times[knot];
+            (
+                (knot as f64 * h + v0 * tau + 0.5 * a * tau * tau).min(length),
+                v0 + a * tau,
+            )
+        };
+        let window = (smoothing_s / LAW_STEP_S).round() as usize;
+        let steps = ((total + smoothing_s) / LAW_STEP_S).ceil() as usize + 1;
+        let samples: Vec<(f64, f64)> = (0..steps + window).map(|k| raw(k as f64 * LAW_STEP_S)).collect();
+        let law = (0..steps)
+            .map(|k| {
+                if window == 0 {
+                    let (s, v) = samples[k];
+                    let a = if k > 0 {
+                        (v - samples[k - 1].1) / LAW_STEP_S
+                    } else {
+                        0.0
+                    };
+                    return [s, v, a];
+                }
+                // The mean of the last `window` steps: the raw law before 0 at rest at 0.
+                let at = |j: isize| if j < 0 { (0.0, 0.0) } else { samples[j as usize] };
+                let (k, w) = (k as isize, window as isize);
+                let sum: f64 = (k - w + 1..=k).map(|j| at(j).0).sum();
+                let rate = (at(k).0 - at(k - w).0) / (w as f64 * LAW_STEP_S);
+                let accel = (at(k).1 - at(k - w).1) / (w as f64 * LAW_STEP_S);
+                [sum / w as f64, rate, accel]
+            })
+            .collect();
+        Some(FastestTrajectory {
+            points: fastest.knots.points,
+            step: h,
+            law,
+            duration: (steps - 1) as f64 * LAW_STEP_S,
+        })
+    }
+
+    /// When the path's arc length first reaches `s` (rad), its end's time past its end.
+    pub fn time_at(&self, s: f64) -> f64 {
+        let k = self.law.partition_point(|l| l[0] < s);
+        (k as f64 * LAW_STEP_S).min(self.duration)
+    }
+
+    /// The joint-space arc length of the path (rad).
+    pub fn length(&self) -> f64 {
+        self.step * (self.points.len() - 1) as f64
+    }
+}
+
+impl<const N: usize> Trajectory<N> for FastestTrajectory<N> {
+    fn duration(&self) -> f64 {
+        self.duration
+    }
+
+    fn sample(&self, t: f64) -> MotionState<N> {
+        let u = (t / LAW_STEP_S).clamp(0.0, (self.law.len() - 1) as f64);
+        let k = (u.floor() as usize).min(self.law.len().saturating_sub(2));
+        let f = u - k as f64;
+        let (a, b) = (self.law[k], self.law[(k + 1).min(self.law.len() - 1)]);
+        let [s, rate, accel] = std::array::from_fn(|i| a[i] + f * (b[i] - a[i]));
+        let last = self.points.len() - 1;
+        let x = (s / self.step).clamp(0.0, last as f64);
+        let i = (x.floor() as usize).min(last.saturating_sub(1));
+        let g = x - i as f64;
+        let (p, q) = (&self.points[i], &self.points[(i + 1).min(last)]);
+        let (d, c) = slopes_of(
+            &self.points,
+            self.step,
+            if g < 0.5 { i } else { (i + 1).min(last) },
+        );
+        MotionState {
+            q: std::array::from_fn(|j| p[j] + g * (q[j] - p[j])),
+            qd: std::array::from_fn(|j| d[j] * rate),
+            qdd: std::array::from_fn(|j| d[j] * accel + c[j] * rate * rate),
+        }
+    }
+}
+
+/// Knots each side a path's bend is read over: a path resampled from samples bends at them,
+/// not between, and a second difference over neighbouring knots alone would see those corners.
+const BEND_SPAN: usize = 4;
+
+/// `q′` and `q″` of `points` (at equal steps `h` of arc length) at knot `i`: `q′` over the
+/// knots beside it, `q″` over [`BEND_SPAN`] each side (fewer near the ends, none at them).
+fn slopes_of<const N: usize>(points: &[[f64; N]], h: f64, i: usize) -> ([f64; N], [f64; N]) {
+    let k = points.len() - 1;
+    let (a, b) = (i.saturating_sub(1), (i + 1).min(k));
+    let d = std::array::from_fn(|j| (points[b][j] - points[a][j]) / ((b - a).max(1) as f64 * h));
+    let m = BEND_SPAN.min(i).min(k - i);
+    let c = if m == 0 {
+        [0.0; N]
+    } else {
+        let span = m as f64 * h;
+        std::array::from_fn(|j| (points[i + m][j] - 2.0 * points[i][j] + points[i - m][j]) / (span * span))
+    };
+    (d, c)
 }
 
 #[cfg(test)]
@@ -214,6 +426,99 @@ mod tests {
         let leg = trapezoid(1.2, l.max_velocity[0], l.max_acceleration[0]);
         assert!(bound < traj.duration(), "{bound} vs {}", traj.duration());
         assert!(bound > leg, "{bound} vs one leg's {leg}");
+    }
+
+    /// The largest share of its limit any joint's velocity and acceleration reach, sampled
+    /// every millisecond.
+    fn peak_share<const N: usize>(traj: &impl Trajectory<N>, l: &MotionLimits<N>) -> (f64, f64) {
+        let ticks = (traj.duration() * 1000.0).ceil() as usize;
+        (0..=ticks).fold((0.0f64, 0.0f64), |(v, a), k| {
+            let m = traj.sample(k as f64 / 1000.0);
+            (
+                (0..N)
+                    .map(|j| m.qd[j].abs() / l.max_velocity[j])
+                    .fold(v, f64::max),
+                (0..N)
+                    .map(|j| m.qdd[j].abs() / l.max_acceleration[j])
+                    .fold(a, f64::max),
+            )
+        })
+    }
+
+    #[test]
+    fn the_fastest_profile_meets_the_limits_and_its_bound() {
+        let l = limits::<3>(150.0, 600.0);
+        let (from, to) = ([0.0, 0.2, -0.1], [1.4, -0.3, 0.6]);
+        let bound = least_time(&[from, to], &l);
+        // Unsmoothed: the bound itself, to the law's millisecond.
+        let bang = FastestTrajectory::along(&[from, to], &l, 0.0).unwrap();
+        assert!(
+            (bang.duration() / bound - 1.0).abs() < 0.01,
+            "{} vs {bound}",
+            bang.duration()
+        );
+        // An s-curve over 30 ms: 30 ms longer, within the limits, at rest at its ends.
+        let s = FastestTrajectory::along(&[from, to], &l, 0.03).unwrap();
+        assert!(
+            s.duration() >= bound && s.duration() <= bound + 0.032,
+            "{} vs {bound}",
+            s.duration()
+        );
+        assert!(s.duration() < 1.05 * bound);
+        let (v, a) = peak_share(&s, &l);
+        assert!(
+            v <= 1.001 && a <= 1.001,
+            "velocity {v}, acceleration {a} of the limits"
+        );
+        assert!(v > 0.99, "it reaches the speed limit: {v}");
+        let (start, end) = (s.sample(0.0), s.sample(s.duration()));
+        for j in 0..3 {
+            assert!((start.q[j] - from[j]).abs() < 1e-12 && (end.q[j] - to[j]).abs() < 1e-9);
+            assert!(start.qd[j].abs() < 1e-9 && end.qd[j].abs() < 1e-9);
+        }
+        // The acceleration ramps: no step between milliseconds larger than the range over 30 ms.
+        let accel = |t: f64| s.sample(t).qdd[0];
+        let worst_step = (1..(s.duration() * 1000.0) as usize)
+            .map(|k| (accel(k as f64 / 1000.0) - accel((k - 1) as f64 / 1000.0)).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            worst_step < 2.0 * l.max_acceleration[0] / 30.0 * 1.05,
+            "{worst_step}"
+        );
+        assert!(FastestTrajectory::along(&[from, from], &l, 0.03).is_none());
+        assert!(FastestTrajectory::along(&[from, to], &l, -1.0).is_none());
+    }
+
+    /// A blended passage through a corner, followed along its own path as fast as the limits
+    /// allow: faster than the blend, within the limits.
+    #[test]
+    fn a_flowing_path_is_followed_faster_within_the_limits() {
+        let l = limits::<2>(150.0, 600.0);
+        let chain = [[0.0, 0.0], [1.2, 0.2], [1.4, 1.3]];
+        let blend = WaypointTrajectory::through(PolynomialKind::Quintic, &chain, &l).unwrap();
+        let path: Vec<[f64; 2]> = (0..=400)
+            .map(|i| blend.sample(blend.duration() * i as f64 / 400.0).q)
+            .collect();
+        let fast = FastestTrajectory::along(&path, &l, 0.03).unwrap();
+        assert!(
+            fast.duration() < 0.9 * blend.duration(),
+            "{} vs {}",
+            fast.duration(),
+            blend.duration()
+        );
+        assert!(
+            fast.duration() <= 1.05 * least_time(&path, &l) + 0.032,
+            "{}",
+            fast.duration()
+        );
+        let (v, a) = peak_share(&fast, &l);
+        assert!(
+            v <= 1.002 && a <= 1.002,
+            "velocity {v}, acceleration {a} of the limits"
+        );
+        // The via point's arc length is reached once, between the ends.
+        let t = fast.time_at(1.2f64.hypot(0.2));
+        assert!(t > 0.2 * fast.duration() && t < 0.8 * fast.duration(), "{t}");
     }
 
     proptest! {

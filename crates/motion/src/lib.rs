@@ -15,7 +15,7 @@ mod waypoints;
 
 use hephaestus_kinematics::{ArmModel, IkError};
 
-pub use fastest::least_time;
+pub use fastest::{FastestTrajectory, least_time};
 pub use samples::{MAX_SAMPLES, PlanError, Samples, plan_joint_move};
 pub use task::TaskLine;
 pub use trajectory::{

@@ -1,0 +1,65 @@
+//! How the arm plans, follows and judges its moves: the settings a caller picks.
+
+use std::time::Duration;
+
+use hephaestus_kinematics::units::radians;
+use hephaestus_kinematics::{IkSolver, NumericOptions};
+use hephaestus_link::StopPolicy;
+use hephaestus_motion::PolynomialKind;
+
+/// How moves are followed and judged.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ArmSettings {
+    /// Setpoint streaming rate.
+    pub rate_hz: f64,
+    /// Arrived when every joint is within this of the goal (rad)…
+    pub arrival_tolerance: f64,
+    /// …continuously for this long.
+    pub settle_time: Duration,
+    /// Give up waiting for arrival after this, past the trajectory's end.
+    pub arrival_timeout: Duration,
+    /// A joint lagging its setpoint by more than this (rad) mid-move is a fault.
+    pub tracking_limit: f64,
+    /// Polynomial of every planned move.
+    pub kind: PolynomialKind,
+    /// Solver for task-space targets.
+    pub solver: IkSolver,
+    /// Read the measured state at every setpoint (for plots); off saves link round trips.
+    pub record_measured: bool,
+    /// What the servos do after a stop the user asked for has held the arm.
+    pub on_stop: StopPolicy,
+    /// The time law of a move planned from the limits (not of a straight task-space line, nor
+    /// of one timed by its caller).
+    pub profile: Profile,
+}
+
+/// The time law of a move along the path its polynomials plan.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum Profile {
+    /// The polynomials' own (the paper's quintics): at the limits only at their peak.
+    #[default]
+    Polynomial,
+    /// Along the same path as fast as the joints' limits allow, an s-curve whose acceleration
+    /// ramps over `smoothing_s` (`hephaestus_motion::FastestTrajectory`).
+    Fastest {
+        /// The ramp (s).
+        smoothing_s: f64,
+    },
+}
+
+impl Default for ArmSettings {
+    fn default() -> Self {
+        ArmSettings {
+            rate_hz: 100.0,
+            arrival_tolerance: radians(1.0),
+            settle_time: Duration::from_millis(60),
+            arrival_timeout: Duration::from_millis(1500),
+            tracking_limit: radians(20.0),
+            kind: PolynomialKind::Quintic,
+            solver: IkSolver::Numeric(NumericOptions::default()),
+            record_measured: true,
+            on_stop: StopPolicy::Hold,
+            profile: Profile::Polynomial,
+        }
+    }
+}
