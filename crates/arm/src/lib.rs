@@ -449,7 +449,13 @@ impl<L: ArmLink> Arm<L> {
             self.check_interrupt()?;
             let planned = traj.sample(t);
             let q: JointVector = planned.q.into();
-            let actuator = self.model.to_actuator(&q);
+            let commanded = if self.settings.lead_s > 0.0 {
+                let ahead = q + JointVector::from(planned.qd) * self.settings.lead_s;
+                self.model.clamp_to_limits(&ahead)
+            } else {
+                q
+            };
+            let actuator = self.model.to_actuator(&commanded);
             self.link_call(|l| l.servo_jp(&actuator))?;
             let measured = if self.settings.record_measured {
                 Some(self.measured_jp()?)

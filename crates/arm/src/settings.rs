@@ -31,6 +31,10 @@ pub struct ArmSettings {
     /// The time law of a move planned from the limits (not of a straight task-space line, nor
     /// of one timed by its caller).
     pub profile: Profile,
+    /// Each setpoint sent this far ahead along the planned velocity (s): the servos' own lag
+    /// fed forward, so that they are where the plan is rather than that far behind it (0: the
+    /// plan as it is). Within the joint limits; a move still ends at its goal, at rest.
+    pub lead_s: f64,
 }
 
 /// The time law of a move along the path its polynomials plan.
@@ -60,6 +64,7 @@ impl Default for ArmSettings {
             record_measured: true,
             on_stop: StopPolicy::Hold,
             profile: Profile::Polynomial,
+            lead_s: 0.0,
         }
     }
 }

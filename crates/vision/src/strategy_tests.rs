@@ -58,27 +58,20 @@ impl Painted {
         regions
     }
 
+    /// The configured class named `name`.
+    fn class(&self, name: &str) -> &crate::ColorClass {
+        let classes = &self.detector.config().classes;
+        classes.iter().find(|c| c.name.as_str() == name).unwrap()
+    }
+
     /// A colour of `class`'s hue band's middle at saturation `s` and value `v` (0–1).
     fn of_class(&self, class: &str, s: f64, v: f64) -> [u8; 3] {
-        let c = self
-            .detector
-            .config()
-            .classes
-            .iter()
-            .find(|c| c.name.as_str() == class)
-            .unwrap();
-        let [h0, h1] = c.hue_deg;
+        let [h0, h1] = self.class(class).hue_deg;
         hsv((h0 + (h1 - h0).rem_euclid(360.0) / 2.0).rem_euclid(360.0), s, v)
     }
 
     fn floors(&self, class: &str) -> (f64, f64) {
-        let c = self
-            .detector
-            .config()
-            .classes
-            .iter()
-            .find(|c| c.name.as_str() == class)
-            .unwrap();
+        let c = self.class(class);
         (c.min_saturation, c.min_value)
     }
 }
