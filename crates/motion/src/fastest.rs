@@ -428,23 +428,6 @@ mod tests {
         assert!(bound > leg, "{bound} vs one leg's {leg}");
     }
 
-    /// The largest share of its limit any joint's velocity and acceleration reach, sampled
-    /// every millisecond.
-    fn peak_share<const N: usize>(traj: &impl Trajectory<N>, l: &MotionLimits<N>) -> (f64, f64) {
-        let ticks = (traj.duration() * 1000.0).ceil() as usize;
-        (0..=ticks).fold((0.0f64, 0.0f64), |(v, a), k| {
-            let m = traj.sample(k as f64 / 1000.0);
-            (
-                (0..N)
-                    .map(|j| m.qd[j].abs() / l.max_velocity[j])
-                    .fold(v, f64::max),
-                (0..N)
-                    .map(|j| m.qdd[j].abs() / l.max_acceleration[j])
-                    .fold(a, f64::max),
-            )
-        })
-    }
-
     #[test]
     fn the_fastest_profile_meets_the_limits_and_its_bound() {
         let l = limits::<3>(150.0, 600.0);
@@ -465,7 +448,7 @@ mod tests {
             s.duration()
         );
         assert!(s.duration() < 1.05 * bound);
-        let (v, a) = peak_share(&s, &l);
+        let (v, a) = s.peaks(&l);
         assert!(
             v <= 1.001 && a <= 1.001,
             "velocity {v}, acceleration {a} of the limits"
@@ -511,7 +494,7 @@ mod tests {
             "{}",
             fast.duration()
         );
-        let (v, a) = peak_share(&fast, &l);
+        let (v, a) = fast.peaks(&l);
         assert!(
             v <= 1.002 && a <= 1.002,
             "velocity {v}, acceleration {a} of the limits"

@@ -30,7 +30,7 @@ const MAX_ADDED: f64 = 0.5;
 
 /// A region that is no ball for its size or shape alone, and the entry of the frame's
 /// rejections that says so (dropped when it turns out to be a ball's piece); a part lifted off a
-/// table and not judged (see `Detector::lift_from_table`) has none. Or a ball found whose
+/// table and not judged (see `Detector::lift`) has none. Or a ball found whose
 /// outline is less round than a whole ball's ([`Piece::cut`]), and its index among the balls.
 pub(crate) struct Piece {
     pub region: Component,

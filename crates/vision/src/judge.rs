@@ -18,7 +18,7 @@ use crate::shape::{
 use crate::verdict::{Candidate, Part, Verdict};
 
 /// Which pass judges a region: a connected region as found (its classes may be mixed), one
-/// class's part of it, or a piece lifted off the table (see `Detector::lift_from_table`) or of
+/// class's part of it, or a piece lifted off the table (see `Detector::lift`) or of
 /// a table already searched whole: neither is lifted again.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Pass {
