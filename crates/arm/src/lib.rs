@@ -10,7 +10,7 @@ use std::sync::Arc;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 
-use hephaestus_kinematics::{ArmModel, BelowFloor, FLOOR_SLACK_MM, IkError, JointVector, LimitViolation};
+use hephaestus_kinematics::{ArmModel, BelowFloor, FLOOR_SLACK_MM, JointVector};
 use hephaestus_link::{ArmLink, GripperOpening, LinkError, SharedClock, StopPolicy};
 use hephaestus_motion::{
     FastestTrajectory, MotionError, MotionState, PolynomialTrajectory, TaskLine, Trajectory,
@@ -18,73 +18,14 @@ use hephaestus_motion::{
 };
 use nalgebra::Vector3;
 
+mod error;
 mod settings;
 
-pub use settings::{ArmSettings, Profile};
+pub use error::ArmError;
+pub use settings::{ArmSettings, DEFAULT_LEAD_S, DEFAULT_SMOOTHING_S, Profile};
 
 /// Steps a move's path is read at to be followed along it as fast as the limits allow (s).
 const PATH_STEP_S: f64 = 0.002;
-
-/// Why the arm refused a move or stopped.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-pub enum ArmError {
-    /// The target has no IK solution.
-    #[error(transparent)]
-    Ik(#[from] IkError),
-    /// No trajectory fits (limits, durations).
-    #[error(transparent)]
-    Motion(#[from] MotionError),
-    /// The link failed: the arm stopped commanding motion.
-    #[error("link fault, arm stopped: {0}")]
-    Link(#[from] LinkError),
-    /// A joint did not reach its goal in time after the move: the arm stopped.
-    #[error("joint {} ({name}) did not arrive: {:.2}° from its goal {:.2} s after the move ended; arm stopped", .joint + 1, hephaestus_kinematics::units::degrees(*.error), .after.as_secs_f64())]
-    NotArrived {
-        /// Index of the joint (0-based).
-        joint: usize,
-        /// Its name.
-        name: String,
-        /// How far from the goal it was (rad).
-        error: f64,
-        /// How long after the planned end.
-        after: Duration,
-    },
-    /// A joint fell behind its setpoint mid-move (index, name, lag in rad): the arm stopped.
-    #[error("joint {} ({name}) stopped following: {:.2}° behind its setpoint; arm stopped", .joint + 1, hephaestus_kinematics::units::degrees(*.error))]
-    Tracking {
-        /// Index of the joint (0-based).
-        joint: usize,
-        /// Its name.
-        name: String,
-        /// How far behind it was (rad).
-        error: f64,
-    },
-    /// A goal outside a joint's limits, refused before anything moved.
-    #[error(transparent)]
-    OutsideLimits(#[from] LimitViolation),
-    /// A move that would take the tool below the table, refused before anything moved.
-    #[error(transparent)]
-    BelowTable(#[from] BelowFloor),
-    /// The user asked to stop (Ctrl-C, SIGTERM): the arm stopped where it was (then the link's
-    /// stop policy: hold, or release the torque).
-    #[error("interrupted: the arm stopped where it was")]
-    Interrupted,
-    /// An earlier fault (or a stop asked for) stopped the arm; this is why.
-    #[error("the arm is stopped after an earlier fault ({0}); make a new connection to go on")]
-    Stopped(#[source] Box<ArmError>),
-}
-
-impl ArmError {
-    /// A move refused before anything moved — out of reach, outside the limits, no plan that
-    /// keeps to them: the arm is fine and the next command may be met. Any other error is a
-    /// fault or a stop.
-    pub fn is_refusal(&self) -> bool {
-        matches!(
-            self,
-            ArmError::Ik(_) | ArmError::OutsideLimits(_) | ArmError::BelowTable(_) | ArmError::Motion(_)
-        )
-    }
-}
 
 /// The tool's speed on a straight move near the table (mm/s), its shortest duration (s), and
 /// the spacing of its IK points (mm).
@@ -337,10 +278,20 @@ impl<L: ArmLink> Arm<L> {
     /// Follow a trajectory from [`Arm::plan_through`]; the report names when it passed each
     /// via point.
     pub fn follow_through(&mut self, traj: &WaypointTrajectory<3>) -> Result<MoveReport, ArmError> {
+        self.follow_through_watched(traj, &mut |_| {})
+    }
+
+    /// [`Arm::follow_through`], telling `watch` of every tick as it is sent (see
+    /// [`Arm::follow_watched`]).
+    pub fn follow_through_watched(
+        &mut self,
+        traj: &WaypointTrajectory<3>,
+        watch: &mut dyn FnMut(&TrackingSample),
+    ) -> Result<MoveReport, ArmError> {
         let times = traj.waypoint_times();
         let vias = &times[1..times.len().saturating_sub(1)];
         if let Some((retimed, arc)) = self.along_fastest(traj) {
-            let mut report = self.follow(&retimed)?;
+            let mut report = self.follow_watched(&retimed, watch)?;
             // The arc length `traj` had come at each via's time, where the retimed move is then.
             let steps = (arc.len() - 1) as f64;
             report.via_s = vias
@@ -352,8 +303,17 @@ impl<L: ArmLink> Arm<L> {
                 .collect();
             return Ok(report);
         }
-        let mut report = self.follow(traj)?;
+        let mut report = self.follow_watched(traj, watch)?;
         report.via_s = vias.to_vec();
+        Ok(report)
+    }
+
+    /// Follow a trajectory from [`Arm::plan_timed`] as its caller timed it, whatever the
+    /// [`Profile`]; the report names when it passed each via point.
+    pub fn follow_timed(&mut self, traj: &WaypointTrajectory<3>) -> Result<MoveReport, ArmError> {
+        let times = traj.waypoint_times();
+        let mut report = self.follow(traj)?;
+        report.via_s = times[1..times.len().saturating_sub(1)].to_vec();
         Ok(report)
     }
 
@@ -435,6 +395,18 @@ impl<L: ArmLink> Arm<L> {
     /// Stream `traj` at the configured rate, then wait for arrival at its end. Refused before
     /// anything moves when it would take the tool below the table.
     pub fn follow(&mut self, traj: &impl Trajectory<3>) -> Result<MoveReport, ArmError> {
+        self.follow_watched(traj, &mut |_| {})
+    }
+
+    /// [`Arm::follow`], telling `watch` of every tick once its setpoint is sent (and the joints
+    /// read, when they are): a caller takes a look while the arm moves. What `watch` does
+    /// delays the next tick no further than its own time (the ticks keep to the move's clock),
+    /// so it must be brief.
+    pub fn follow_watched(
+        &mut self,
+        traj: &impl Trajectory<3>,
+        watch: &mut dyn FnMut(&TrackingSample),
+    ) -> Result<MoveReport, ArmError> {
         self.ready()?;
         self.check_above_table(traj)?;
         let period = Duration::from_secs_f64(1.0 / self.settings.rate_hz);
@@ -465,7 +437,9 @@ impl<L: ArmLink> Arm<L> {
             if let Some(m) = measured {
                 self.check_tracking(&q, &m)?;
             }
-            samples.push(TrackingSample { t, planned, measured });
+            let sample = TrackingSample { t, planned, measured };
+            watch(&sample);
+            samples.push(sample);
             if t >= duration {
                 break;
             }

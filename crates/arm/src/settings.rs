@@ -37,11 +37,19 @@ pub struct ArmSettings {
     pub lead_s: f64,
 }
 
+/// How long a move's acceleration ramps by default (s): jerk bounded at a cost of at most
+/// this much time a move.
+pub const DEFAULT_SMOOTHING_S: f64 = 0.03;
+
+/// How far ahead setpoints are sent by default (s): the emulated LX-224's lag — its
+/// first-order response (30 ms) behind the firmware's 15 ms interpolation period — which a
+/// lead of 35 ms cancels best (a real servo's is to be measured on the bench).
+pub const DEFAULT_LEAD_S: f64 = 0.035;
+
 /// The time law of a move along the path its polynomials plan.
-#[derive(Debug, Clone, Copy, PartialEq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Profile {
     /// The polynomials' own (the paper's quintics): at the limits only at their peak.
-    #[default]
     Polynomial,
     /// Along the same path as fast as the joints' limits allow, an s-curve whose acceleration
     /// ramps over `smoothing_s` (`hephaestus_motion::FastestTrajectory`).
@@ -63,8 +71,10 @@ impl Default for ArmSettings {
             solver: IkSolver::Numeric(NumericOptions::default()),
             record_measured: true,
             on_stop: StopPolicy::Hold,
-            profile: Profile::Polynomial,
-            lead_s: 0.0,
+            profile: Profile::Fastest {
+                smoothing_s: DEFAULT_SMOOTHING_S,
+            },
+            lead_s: DEFAULT_LEAD_S,
         }
     }
 }

@@ -227,7 +227,7 @@ fn a_timed_trajectory_passes_its_points_at_their_times_and_too_fast_or_out_of_li
     let traj = arm.plan_timed(&[a, b], &[2.0, 3.5]).unwrap();
     assert_eq!(traj.waypoint_times(), vec![0.0, 2.0, 3.5]);
     let t0 = clock.now_secs();
-    let report = arm.follow_through(&traj).unwrap();
+    let report = arm.follow_timed(&traj).unwrap();
     assert!((report.via_s[0] - 2.0).abs() < 1e-9, "{:?}", report.via_s);
     assert!(clock.now_secs() - t0 >= 3.5);
     assert!((fw.lock().unwrap().true_position() - b).norm() < 1f64.to_radians());

@@ -297,7 +297,7 @@ impl Worker {
             Job::Sort => self.sort(arm, answer),
             Job::Follow { points, times } => {
                 let traj = arm.plan_timed(&points, &times).map_err(ApiError::Arm)?;
-                let report = arm.follow_through(&traj).map_err(ApiError::Arm)?;
+                let report = arm.follow_timed(&traj).map_err(ApiError::Arm)?;
                 self.arrived(arm, &report)
             }
             Job::ByCamera(options) => self.by_camera(arm, &options),

@@ -407,7 +407,17 @@ fn stop_during_a_long_move_holds_the_arm_and_the_next_command_goes_through() {
 
 #[test]
 fn the_controlling_page_gone_stops_the_arm_and_frees_control() {
-    let b = bench(Setup::default());
+    // Joints at 50°/s: the move outlasts the second a page's going takes to be sure of.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("slow-arm.toml");
+    let text = Config::default().to_commented_toml();
+    let slow = text.replace("max_velocity_deg_s = 150.0", "max_velocity_deg_s = 50.0");
+    assert_ne!(slow, text);
+    std::fs::write(&path, slow).unwrap();
+    let b = bench(Setup {
+        config_path: Some(path),
+        ..Setup::default()
+    });
     let (secret, mut events) = common::reading_page(&b);
     let mover = {
         let addr = b.addr;
