@@ -10,6 +10,7 @@
 mod bus;
 mod faults;
 mod firmware;
+mod hand;
 mod props;
 mod udp_server;
 mod world;
@@ -17,6 +18,7 @@ mod world;
 pub use bus::{VirtualBus, VirtualServo};
 pub use faults::{Fault, FaultPlan, FaultSpecError};
 pub use firmware::{FirmwareTransport, PLANNER_PERIOD, ServoDynamics, VirtualFirmware};
+pub use hand::Hand;
 pub use hephaestus_render::{
     Appearance, Capsule, FrameSize, Lighting, Prop, Renderer, Scene, SimBall, Surface, look_at,
     mounted_camera,
@@ -24,5 +26,5 @@ pub use hephaestus_render::{
 pub use props::Surroundings;
 pub use udp_server::FirmwareServer;
 pub use world::{
-    BallPlace, BoardPlace, GreenShade, Hand, SceneSpec, World, ball_rgb, held_board_pose, mounted_renderer,
+    BallPlace, BoardPlace, GreenShade, Roll, SceneSpec, World, ball_rgb, held_board_pose, mounted_renderer,
 };

@@ -15,6 +15,7 @@ use rand::{RngExt, SeedableRng};
 
 use crate::faults::FaultPlan;
 use crate::firmware::{FirmwareTransport, VirtualFirmware};
+use crate::hand::Hand;
 use crate::props::{Surroundings, place_props};
 use hephaestus_camera::{Board, BoardToRobot, pose_from};
 use hephaestus_vision::BallColor;
@@ -103,6 +104,10 @@ pub struct World {
     pub capture_tolerance: f64,
     /// Make this many grasps miss (the jaws close beside the ball), to test recovery.
     pub missed_grasps: u32,
+    /// How far the tool point was from the centre of each ball the jaws took (mm), in order.
+    pub grasp_offsets_mm: Vec<f64>,
+    /// A ball that will roll while the arm carries another, if one will.
+    pub roll: Option<Roll>,
     /// Where the checkerboard is: on the table, or held up in front of the camera.
     pub board: BoardPlace,
     /// Where the board lies on the table, in the robot's frame: the configuration's default
@@ -117,25 +122,23 @@ pub struct World {
     time: SharedClock,
     renderer: Arc<Renderer>,
     held: Option<usize>,
+    /// When [`World::roll`]'s ball rolls (arm time), once the first grasp has said.
+    rolls_at: Option<Duration>,
     events_seen: usize,
     frames: u64,
 }
 
-/// A person's hand reaching into the camera's view from the side, perhaps holding a ball.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Hand {
-    /// The hand and forearm.
-    pub arm: Capsule,
-    /// The ball it holds, if any.
-    pub ball: Option<SimBall>,
+/// A ball on the table rolling once, a while after the jaws first took a ball (it rolls
+/// between two frames).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Roll {
+    /// Which ball (index into the world's balls).
+    pub ball: usize,
+    /// How far it rolls (mm).
+    pub by_mm: Vector3<f64>,
+    /// How long after the first grasp (s).
+    pub after_s: f64,
 }
-
-/// A hand's skin, as a webcam sees it under office light.
-const SKIN_RGB: [u8; 3] = [196, 146, 118];
-
-/// Where the hand that hides a point stands: this far along the line of sight from the point
-/// towards the camera (mm).
-const HAND_BEFORE_MM: f64 = 70.0;
 
 /// Where the calibration board is.
 #[derive(Debug, Clone, PartialEq)]
@@ -248,6 +251,8 @@ impl World {
             lighting: spec.lighting,
             capture_tolerance: 10.0,
             missed_grasps: 0,
+            grasp_offsets_mm: Vec::new(),
+            roll: None,
             board: BoardPlace::Table,
             board_to_robot: BoardToRobot::default(),
             zero_error: JointVector::zeros(),
@@ -255,6 +260,7 @@ impl World {
             time,
             renderer,
             held: None,
+            rolls_at: None,
             events_seen: 0,
             frames: 0,
         }
@@ -323,32 +329,6 @@ impl World {
         true
     }
 
-    /// A person's hand reaches into view in front of robot point `p`, between it and the camera
-    /// (so `p` is hidden), from the side, holding a ball of `color` beside it if one is given.
-    pub fn hand_in_front_of(&mut self, p: Vector3<f64>, color: Option<BallColor>) {
-        let eye = self
-            .renderer
-            .pose
-            .inverse_transform_point(&nalgebra::Point3::origin())
-            .coords;
-        let hand = p + (eye - p).normalize() * HAND_BEFORE_MM;
-        // From the side of the view the point is on, reaching in level with the table.
-        let side = if hand.y >= 0.0 { 1.0 } else { -1.0 };
-        let arm = Capsule {
-            a: hand,
-            b: hand + Vector3::new(0.0, side * 160.0, 20.0),
-            radius: 24.0,
-            rgb: SKIN_RGB,
-        };
-        let ball = color.map(|color| SimBall {
-            rgb: ball_rgb(color.as_str()),
-            color,
-            center: hand + Vector3::new(0.0, -side * 36.0, 0.0),
-            radius: 12.0,
-        });
-        self.hand = Some(Hand { arm, ball });
-    }
-
     /// A person takes the ball out of the gripper (it leaves the world); whether there was one.
     pub fn take_from_gripper(&mut self) -> bool {
         self.sync();
@@ -368,7 +348,7 @@ impl World {
         };
         self.events_seen += events.len();
         let mut open = true;
-        for (_, opening, q) in events {
+        for (at, opening, q) in events {
             let tool = self.tool_at(&q);
             let closing = opening < 90;
             if closing && open && self.held.is_none() && self.missed_grasps > 0 {
@@ -384,6 +364,11 @@ impl World {
                 if let Some(i) = nearest {
                     let d = (self.balls[i].center - tool).norm();
                     if d <= self.capture_tolerance {
+                        self.grasp_offsets_mm.push(d);
+                        if let Some(roll) = &self.roll {
+                            let after = Duration::try_from_secs_f64(roll.after_s).unwrap_or_default();
+                            self.rolls_at.get_or_insert(at + after);
+                        }
                         self.held = Some(i);
                         self.places[i] = BallPlace::Held;
                     } else if d <= 2.5 * self.capture_tolerance {
@@ -406,6 +391,13 @@ impl World {
         }
         if let Some(i) = self.held {
             self.balls[i].center = self.tool_at(&now_q);
+        }
+        if let (Some(roll), Some(at)) = (self.roll, self.rolls_at)
+            && self.time.now() >= at
+            && self.places.get(roll.ball) == Some(&BallPlace::OnTable)
+        {
+            self.balls[roll.ball].center += Vector3::new(roll.by_mm.x, roll.by_mm.y, 0.0);
+            self.roll = None;
         }
     }
 
