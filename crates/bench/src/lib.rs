@@ -169,6 +169,10 @@ impl FrameSource for Frames {
     fn frame(&mut self) -> Result<image::RgbImage, WebcamError> {
         self.0.frame()
     }
+
+    fn ready_frame(&mut self) -> Option<(image::RgbImage, std::time::Duration)> {
+        self.0.newest()
+    }
 }
 
 /// Whether a sort can run over `link` as `config` sets it up: it grasps, and the servo bus

@@ -65,6 +65,12 @@ pub struct EvalReport {
     pub spent_per_ball: TimeParts,
     /// Its bound per ball sorted, by part (s).
     pub bound_per_ball: TimeParts,
+    /// The worst distance between the planned and the measured tool over every tick of every
+    /// move of every scene (mm).
+    pub worst_tracking_mm: f64,
+    /// The worst distance between the tool point and the centre of a ball taken, over every
+    /// grasp of every scene (mm).
+    pub worst_grasp_mm: f64,
     /// The same counts for the scenes of each real-frame effect, in [`Effect::ALL`]'s order.
     pub by_effect: Vec<EffectStats>,
     /// The same counts for the scenes of each green, in [`GreenShade::ALL`]'s order.
@@ -102,6 +108,11 @@ impl std::fmt::Display for EvalReport {
             b.looking_s,
             s.waiting_s,
             b.waiting_s
+        )?;
+        writeln!(
+            f,
+            "  worst tracking at the tool {:.2} mm; worst grasp {:.2} mm from the ball's centre",
+            self.worst_tracking_mm, self.worst_grasp_mm
         )?;
         let groups = self
             .by_effect
@@ -246,6 +257,7 @@ pub fn evaluate(
 fn summarise(scenes: usize, results: &[(u64, Result<SimReport, ScenarioError>)]) -> EvalReport {
     let (mut reachable, mut sorted, mut arm_time, mut balls) = (0usize, 0usize, 0.0f64, 0usize);
     let (mut spent, mut bound) = (TimeParts::default(), TimeParts::default());
+    let (mut worst_tracking_mm, mut worst_grasp_mm) = (0.0f64, 0.0f64);
     let (mut failures, mut scenes_ok) = (Vec::new(), 0);
     let mut by_effect: Vec<EffectStats> = Effect::ALL
         .iter()
@@ -300,6 +312,8 @@ fn summarise(scenes: usize, results: &[(u64, Result<SimReport, ScenarioError>)])
                 balls += r.total;
                 arm_time += r.sim_time_s;
                 spent = spent.plus(&r.time.spent);
+                worst_tracking_mm = worst_tracking_mm.max(r.worst_tracking_mm);
+                worst_grasp_mm = worst_grasp_mm.max(r.worst_grasp_mm);
                 bound = bound.plus(&r.time.bound);
                 for b in r.balls.iter().filter(|b| b.reachable && !b.sorted) {
                     failures.push(EvalFailure::Ball {
@@ -332,6 +346,8 @@ fn summarise(scenes: usize, results: &[(u64, Result<SimReport, ScenarioError>)])
         bound_s_per_ball: bound.per(sorted).total(),
         spent_per_ball: spent.per(sorted),
         bound_per_ball: bound.per(sorted),
+        worst_tracking_mm,
+        worst_grasp_mm,
         by_effect,
         by_green,
         by_frame,

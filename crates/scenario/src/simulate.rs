@@ -57,6 +57,11 @@ impl FrameSource for SimCamera {
         Ok(self.world.frame())
     }
 
+    /// The world as it is now: the simulated camera always has one.
+    fn ready_frame(&mut self) -> Option<(RgbImage, std::time::Duration)> {
+        Some((self.world.frame(), std::time::Duration::ZERO))
+    }
+
     fn truth(&self) -> Vec<(BallColor, Vector3<f64>)> {
         self.world
             .balls
@@ -133,6 +138,12 @@ pub struct SimReport {
     pub time: TimeReport,
     /// Wall time of the whole run, calibration included (s).
     pub wall_time_s: f64,
+    /// The worst distance between the planned and the measured tool over every tick of every
+    /// move (mm): how closely the emulated servos followed.
+    pub worst_tracking_mm: f64,
+    /// The worst distance between the tool point and the centre of a ball the jaws took (mm;
+    /// 0 when none was taken).
+    pub worst_grasp_mm: f64,
     /// The state machine's last state.
     pub final_state: String,
     /// Every transition of the state machine.
@@ -281,7 +292,17 @@ pub fn simulate_world(
         arm.stop_on(flag.clone());
     }
     let mut frames = SimCamera { world };
-    let mut report = sort(&mut arm, &mut frames, &perception, &setup.sorter, observer);
+    let mut tracking = Tracking {
+        model: setup.model.clone(),
+        worst_mm: 0.0,
+    };
+    let mut report = sort(
+        &mut arm,
+        &mut frames,
+        &perception,
+        &setup.sorter,
+        &mut (&mut tracking, observer),
+    );
     let world = &mut frames.world;
     world.sync();
     // The world's word, not the sorter's: where each ball really is.
@@ -301,6 +322,8 @@ pub fn simulate_world(
         bound_s_per_ball: report.bound_s_per_ball,
         time: report.time,
         wall_time_s: wall.elapsed().as_secs_f64(),
+        worst_tracking_mm: tracking.worst_mm,
+        worst_grasp_mm: world.grasp_offsets_mm.iter().copied().fold(0.0, f64::max),
         final_state: report.final_state.to_owned(),
         unsure: report.unsure,
         balls: report.balls,
@@ -309,6 +332,26 @@ pub fn simulate_world(
         camera: perception.camera,
         pose: perception.pose,
     })
+}
+
+/// Watches the moves for the worst distance between the planned and the measured tool (mm).
+struct Tracking {
+    model: ArmModel,
+    worst_mm: f64,
+}
+
+impl Observer for Tracking {
+    fn observe(&mut self, event: hephaestus_sorter::SortEvent) {
+        let hephaestus_sorter::SortEvent::Moved { report, .. } = event else {
+            return;
+        };
+        for s in &report.samples {
+            if let Some(m) = s.measured {
+                let planned = self.model.forward(&s.planned.q.into());
+                self.worst_mm = self.worst_mm.max((self.model.forward(&m) - planned).norm());
+            }
+        }
+    }
 }
 
 /// What became of the ball that started at `start`: where it is now (`place`, the world knows)

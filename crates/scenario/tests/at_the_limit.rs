@@ -3,36 +3,11 @@
 
 use hephaestus_arm::Profile;
 use hephaestus_scenario::*;
-use hephaestus_sorter::{Observer, SortEvent};
-
-/// The worst distance between the planned and the measured tool over every tick of every move
-/// (mm), and the moves seen.
-#[derive(Default)]
-struct Tracking {
-    model: Option<hephaestus_kinematics::ArmModel>,
-    worst_mm: f64,
-    moves: usize,
-}
-
-impl Observer for Tracking {
-    fn observe(&mut self, event: SortEvent) {
-        let (SortEvent::Moved { report, .. }, Some(model)) = (event, &self.model) else {
-            return;
-        };
-        self.moves += 1;
-        for s in &report.samples {
-            if let Some(m) = s.measured {
-                let planned = model.forward(&s.planned.q.into());
-                self.worst_mm = self.worst_mm.max((model.forward(&m) - planned).norm());
-            }
-        }
-    }
-}
 
 /// The emulated servos' lag fed forward (s): their first-order time constant (30 ms) and the
 /// firmware's planner, which takes a setpoint up within its 15 ms period (of 30 to 50 ms, this
 /// tracks best: 0.9 mm at worst over the block, against 2.4 mm at 30 ms and 7.9 at 50).
-const LEAD_S: f64 = 0.035;
+const LEAD_S: f64 = hephaestus_arm::DEFAULT_LEAD_S;
 
 /// A block of evaluation scenes (a seed no other test uses) sorted with the polynomials, with
 /// the fastest profile, and with it and the servos' lag fed forward: every ball sorted each way,
@@ -49,24 +24,26 @@ fn the_fastest_profile_sorts_nearer_its_bound_and_led_tracks_within_2_mm() {
         let (mut time, mut bound, mut sorted, mut worst) = (0.0, 0.0, 0, 0.0f64);
         for k in 0..12 {
             let seed = scene_seed(777_001, k);
-            let mut tracking = Tracking {
-                model: Some(setup.model.clone()),
-                ..Tracking::default()
-            };
             let scene = evaluation_scene(seed, &setup.sorter);
-            let r = simulate(&scene, &setup, renderer(evaluation_frame(seed)), &mut tracking).unwrap();
+            let r = simulate(&scene, &setup, renderer(evaluation_frame(seed)), &mut ()).unwrap();
             assert!(r.success(), "seed {seed}: {:#?}", r.balls);
-            assert!(tracking.moves > 0);
+            assert!(
+                r.worst_grasp_mm <= 3.0,
+                "seed {seed}: a grasp {} mm off",
+                r.worst_grasp_mm
+            );
             (time, bound, sorted) = (
                 time + r.sim_time_s,
                 bound + r.time.bound.total(),
                 sorted + r.sorted,
             );
-            worst = worst.max(tracking.worst_mm);
+            worst = worst.max(r.worst_tracking_mm);
         }
         (time / sorted as f64, bound / sorted as f64, worst)
     };
-    let fastest = Profile::Fastest { smoothing_s: 0.03 };
+    let fastest = Profile::Fastest {
+        smoothing_s: hephaestus_arm::DEFAULT_SMOOTHING_S,
+    };
     let (slow, slow_bound, slow_worst) = run(Profile::Polynomial, 0.0);
     let (fast, fast_bound, fast_worst) = run(fastest, 0.0);
     let (led, led_bound, led_worst) = run(fastest, LEAD_S);
@@ -88,4 +65,9 @@ fn the_fastest_profile_sorts_nearer_its_bound_and_led_tracks_within_2_mm() {
         "{fast}/{fast_bound} against {slow}/{slow_bound}"
     );
     assert!(fast < 0.9 * slow, "{fast} against {slow}");
+    assert!(led_worst <= 2.0, "led, the tool {led_worst} mm off its plan");
+    assert!(
+        led / led_bound < 1.15,
+        "{led} s a ball against its bound {led_bound}"
+    );
 }

@@ -162,13 +162,13 @@ fn a_missed_grasp_is_seen_and_retried() {
 fn a_link_fault_mid_move_ends_in_a_safe_stop() {
     let renderer = renderer(hephaestus_sim::FrameSize::Svga);
     let world = World::new(&spec(6, Lighting::normal()), renderer.clone());
-    // The arm stops answering 12 s into the sort, in the middle of the work.
+    // The arm stops answering 6 s into the sort, in the middle of the work.
     world
         .firmware
         .lock()
         .unwrap()
         .scheduled_faults
-        .push((Duration::from_secs(12), Fault::SilentAll));
+        .push((Duration::from_secs(6), Fault::SilentAll));
     let r = simulate_world(world, 6, &setup(), renderer, &mut ()).unwrap();
     assert_eq!(r.final_state, "stopped");
     assert!(
@@ -657,4 +657,83 @@ fn the_bound_of_a_two_ball_sort_is_its_moves_trapezoids_and_its_gripper() {
             "{ball:?}"
         );
     }
+}
+
+/// The next ball is chosen and confirmed from frames taken while the arm carries the one
+/// before: one that rolls 20 mm during that carry is taken where it rolled to (a grasp where it
+/// was would close 20 mm off it and miss), and no stop is made to look for it.
+#[test]
+fn looks_on_the_move_find_a_ball_that_rolled_20_mm_during_the_carry() {
+    let renderer = renderer(hephaestus_sim::FrameSize::Svga);
+    let mut world = World::new(
+        &SceneSpec {
+            balls: 0,
+            ..spec(11, Lighting::normal())
+        },
+        renderer.clone(),
+    );
+    for (color, x, y) in [("yellow", 150.0, -50.0), ("red", 150.0, 40.0)] {
+        world.balls.push(SimBall {
+            color: color.into(),
+            rgb: hephaestus_sim::ball_rgb(color),
+            center: Vector3::new(x, y, 12.0),
+            radius: 12.0,
+        });
+        world.places.push(hephaestus_sim::BallPlace::OnTable);
+    }
+    // The red goes first (from the look at -90°, 105° to it and 44° from its bin to the yellow,
+    // against 72° and 95° the other way); the yellow rolls in the middle of its carry.
+    world.roll = Some(hephaestus_sim::Roll {
+        ball: 0,
+        by_mm: Vector3::new(-20.0, 0.0, 0.0),
+        after_s: 0.8,
+    });
+    let r = simulate_world(world, 11, &setup(), renderer, &mut ()).unwrap();
+    assert!(
+        r.success(),
+        "{:#?}\n{:#?}",
+        r.balls,
+        r.transitions
+            .iter()
+            .map(|t| format!("{:.2} {} -> {}: {}", t.t, t.from, t.to, t.why))
+            .collect::<Vec<_>>()
+    );
+    assert!(r.worst_grasp_mm <= 3.0, "{} mm", r.worst_grasp_mm);
+    assert!(r.transitions.iter().all(|t| !t.why.contains("grasp missed")));
+    // Red first, then the yellow, seen where it rolled to.
+    let approaches: Vec<&str> = r
+        .transitions
+        .iter()
+        .filter(|t| t.to == "approach")
+        .map(|t| t.why.as_str())
+        .collect();
+    assert_eq!(approaches.len(), 2, "{approaches:#?}");
+    let seen = r
+        .transitions
+        .iter()
+        .find_map(|t| t.why.split("saw a yellow ball at (").nth(1))
+        .unwrap();
+    let xy: Vec<f64> = seen
+        .split(&[',', ')'])
+        .take(2)
+        .map(|v| v.trim().parse().unwrap())
+        .collect();
+    assert!((xy[0] - 130.0).hypot(xy[1] + 50.0) <= 3.0, "seen at {xy:?}");
+    // After the yellow's drop the board is found empty from over its bin: what the arm hides
+    // there the carry's looks had in view, so no move is made just to look (the time between
+    // is the link's round trips).
+    let last_drop = r.transitions.iter().rposition(|t| t.from == "recall").unwrap();
+    let end = r.transitions.last().unwrap();
+    assert_eq!(end.to, "done");
+    assert!(
+        end.t - r.transitions[last_drop].t < 0.05,
+        "{:.3} s from the drop to done",
+        end.t - r.transitions[last_drop].t
+    );
+    // The red's drop straight to the yellow's approach (or its confirmation): no search.
+    let after_drop = r.transitions.iter().find(|t| t.from == "recall").unwrap();
+    assert!(
+        after_drop.to == "approach" || after_drop.to == "confirm",
+        "{after_drop:?}"
+    );
 }

@@ -2,230 +2,22 @@
 //! (state, event) → (next state, its entry actions, an outcome to record, the reason).
 //! The driver runs the actions and feeds back what happened; nothing here touches hardware.
 
-use hephaestus_vision::BallColor;
 use nalgebra::Vector3;
 
 use crate::config::{Sequence, SorterConfig};
 use crate::perception::Located;
-
-/// The ball being worked on.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Target {
-    /// Its colour.
-    pub color: BallColor,
-    /// Where it was last seen (robot frame, mm).
-    pub position: Vector3<f64>,
-    /// Where it was first seen: its identity in the report.
-    pub first_seen: Vector3<f64>,
-    /// Grasps tried so far.
-    pub attempts: u32,
-}
-
-/// Where the sort is.
-#[derive(Debug, Clone, PartialEq)]
-pub enum State {
-    /// Look for balls (the arm folded out of view).
-    Search {
-        /// Looks in a row that saw nothing.
-        empty_looks: u32,
-    },
-    /// Wait, look again: the same ball must still be there.
-    Confirm {
-        /// The ball.
-        target: Target,
-        /// Waited for it so far (s): the direct sequence looks again while consecutive looks
-        /// disagree, up to `confirm_s` in all.
-        waited_s: f64,
-    },
-    /// Above the ball, gripper open.
-    Approach {
-        /// The ball.
-        target: Target,
-    },
-    /// Down around it.
-    Descend {
-        /// The ball.
-        target: Target,
-    },
-    /// Gripper closing on it.
-    Grasp {
-        /// The ball.
-        target: Target,
-    },
-    /// Up with it.
-    Lift {
-        /// The ball.
-        target: Target,
-    },
-    /// Out of view again: is the ball still on the board? (In the direct sequence, after the
-    /// drop.)
-    Verify {
-        /// The ball.
-        target: Target,
-    },
-    /// Carrying it home first.
-    CarryHome {
-        /// The ball.
-        target: Target,
-    },
-    /// Over its bin.
-    ToBin {
-        /// The ball.
-        target: Target,
-    },
-    /// Letting go.
-    Release {
-        /// The ball.
-        target: Target,
-    },
-    /// Back home, then search again.
-    ReturnHome,
-    /// No ball left.
-    Done,
-    /// A fault stopped the sort.
-    Stopped {
-        /// Why.
-        reason: String,
-    },
-}
-
-impl State {
-    /// Its name in logs and reports (`search`, `approach`, …).
-    pub fn name(&self) -> &'static str {
-        match self {
-            State::Search { .. } => "search",
-            State::Confirm { .. } => "confirm",
-            State::Approach { .. } => "approach",
-            State::Descend { .. } => "descend",
-            State::Grasp { .. } => "grasp",
-            State::Lift { .. } => "lift",
-            State::Verify { .. } => "verify",
-            State::CarryHome { .. } => "carry-home",
-            State::ToBin { .. } => "to-bin",
-            State::Release { .. } => "release",
-            State::ReturnHome => "return-home",
-            State::Done => "done",
-            State::Stopped { .. } => "stopped",
-        }
-    }
-
-    /// Done or stopped.
-    pub fn is_final(&self) -> bool {
-        matches!(self, State::Done | State::Stopped { .. })
-    }
-
-    /// The ball it is about, if any.
-    pub fn target(&self) -> Option<&Target> {
-        match self {
-            State::Confirm { target, .. }
-            | State::Approach { target }
-            | State::Descend { target }
-            | State::Grasp { target }
-            | State::Lift { target }
-            | State::CarryHome { target }
-            | State::ToBin { target }
-            | State::Release { target }
-            | State::Verify { target } => Some(target),
-            State::Search { .. } | State::ReturnHome | State::Done | State::Stopped { .. } => None,
-        }
-    }
-}
-
-/// One move of the tool through points, stopping only at the last where it is safe to flow
-/// (the driver's [`move_through`](crate::move_through) decides).
-#[derive(Debug, Clone, PartialEq)]
-pub struct Passage {
-    /// Where the tool goes, in order (robot frame, mm); the first is above `ball`.
-    pub points: Vec<Vector3<f64>>,
-    /// The ball picked up (the last point) or carried away (where the tool is when the passage
-    /// begins), robot frame, mm: between it and the point above it, while the tool is lower
-    /// than that point, it keeps within [`CORRIDOR_MM`](crate::CORRIDOR_MM) of the vertical
-    /// through the ball.
-    pub ball: Vector3<f64>,
-    /// Past the first point, keep the tool above [`SAFE_HEIGHT_MM`](crate::SAFE_HEIGHT_MM) (by
-    /// way of home if the path would pass lower).
-    pub clear: bool,
-}
-
-/// What the driver is asked to do on entering a state, in order.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Action {
-    /// Fold the arm out of the camera's view.
-    MoveToLook,
-    /// Fold the arm out of the camera's view, unless where it is it hides neither this ball
-    /// (robot frame, mm) nor any ball the last look saw.
-    ClearView(Vector3<f64>),
-    /// Move the tool to this point (robot frame, mm).
-    MoveTo(Vector3<f64>),
-    /// Move the tool along a passage: through its points without stopping where that is safe.
-    MoveThrough(Passage),
-    /// Open the gripper.
-    OpenGripper,
-    /// Close the gripper.
-    CloseGripper,
-    /// Wait this long (s).
-    Wait(f64),
-    /// Take a frame and locate the balls in it.
-    Look,
-}
-
-/// What happened when the actions ran.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Event {
-    /// The sort begins.
-    Start,
-    /// The actions ran; the last was a look that saw these.
-    Seen(Vec<Located>),
-    /// The actions ran (no look among them).
-    ActionsDone,
-    /// A move was refused (unreachable, outside the joint limits): the arm is fine.
-    Refused(String),
-    /// The link or the arm failed: stop.
-    Fault(String),
-    /// The state took longer than its bound.
-    Timeout,
-}
-
-/// A ball's fate, recorded by the transition that decides it.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Outcome {
-    /// Dropped in its bin.
-    Sorted {
-        /// The ball.
-        target: Target,
-        /// The bin it went into.
-        bin: BallColor,
-    },
-    /// Given up on.
-    Skipped {
-        /// The ball.
-        target: Target,
-        /// Why.
-        reason: String,
-        /// Refused by the kinematics (out of reach, joint limits), not a failure of the sort.
-        out_of_reach: bool,
-    },
-}
-
-/// One transition.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Step {
-    /// The state to enter.
-    pub state: State,
-    /// What to do on entering it.
-    pub actions: Vec<Action>,
-    /// A ball's fate, when this step decides one.
-    pub outcome: Option<Outcome>,
-    /// Why, for the log.
-    pub why: String,
-}
+pub use crate::states::{Action, Event, MovingLook, Outcome, Passage, State, Step, Target};
 
 /// The entry actions of `state`.
 pub fn entry(state: &State, cfg: &SorterConfig) -> Vec<Action> {
     let up = |t: &Target| t.position + Vector3::new(0.0, 0.0, cfg.approach_mm);
     let home = Vector3::from(cfg.home_mm);
     match state {
-        State::Search { .. } => vec![Action::MoveToLook, Action::Look],
+        State::Search { .. } => match cfg.sequence {
+            Sequence::Paper => vec![Action::MoveToLook, Action::Look],
+            // Over a bin the arm often hides nothing: no move just to look.
+            Sequence::Direct => vec![Action::ClearBoard, Action::Look],
+        },
         State::Verify { target } => match cfg.sequence {
             Sequence::Paper => vec![Action::MoveToLook, Action::Look],
             // After the drop: from over the bin the board is often in plain view.
@@ -263,6 +55,7 @@ pub fn entry(state: &State, cfg: &SorterConfig) -> Vec<Action> {
             (None, _) => vec![],
         },
         State::Release { .. } => vec![Action::OpenGripper, Action::Wait(cfg.gripper_s)],
+        State::Recall { .. } => vec![Action::RecallLooks],
         State::Done | State::Stopped { .. } => vec![],
     }
 }
@@ -272,7 +65,8 @@ pub fn entry(state: &State, cfg: &SorterConfig) -> Vec<Action> {
 /// bin's centre; what is seen nearer is a ball already sorted, or a piece of the bin itself.
 pub const BIN_KEEP_OUT_MM: f64 = 30.0;
 
-fn in_a_bin(cfg: &SorterConfig, p: &Vector3<f64>) -> bool {
+/// Whether `p` is nearer a bin's drop point than [`BIN_KEEP_OUT_MM`].
+pub(crate) fn in_a_bin(cfg: &SorterConfig, p: &Vector3<f64>) -> bool {
     cfg.bins
         .iter()
         .any(|b| near(&Vector3::from(b.drop_mm), p, BIN_KEEP_OUT_MM))
@@ -284,6 +78,62 @@ pub const DIRECT_CONFIRM_S: f64 = 0.2;
 /// The wait before each look of a direct confirmation: never more than the whole bound.
 fn direct_confirm_step(cfg: &SorterConfig) -> f64 {
     cfg.confirm_s.min(DIRECT_CONFIRM_S)
+}
+
+/// Balls beyond this many are ordered one at a time, nearest turn first (8! orders are 40 320).
+const ORDERED_AT_MOST: usize = 8;
+
+/// Of balls at base angles `legs[i].0` whose bins are at `legs[i].1` (rad), the first of the
+/// order the base turns least for, from `from_yaw` to each ball and on from its bin (none when
+/// there is no ball). Searched whole, branch and bound, for up to [`ORDERED_AT_MOST`] balls;
+/// beyond, the nearest turn first.
+fn least_turning_first(legs: &[(f64, f64)], from_yaw: f64) -> Option<usize> {
+    if legs.len() > ORDERED_AT_MOST {
+        return (0..legs.len()).min_by(|&a, &b| {
+            (legs[a].0 - from_yaw)
+                .abs()
+                .total_cmp(&(legs[b].0 - from_yaw).abs())
+        });
+    }
+    fn search(legs: &[(f64, f64)], used: &mut [bool], from: f64, so_far: f64, best: &mut f64) {
+        if so_far >= *best {
+            return;
+        }
+        let mut any = false;
+        for i in 0..legs.len() {
+            if !used[i] {
+                any = true;
+                used[i] = true;
+                search(legs, used, legs[i].1, so_far + (legs[i].0 - from).abs(), best);
+                used[i] = false;
+            }
+        }
+        if !any {
+            *best = so_far;
+        }
+    }
+    let mut used = vec![false; legs.len()];
+    (0..legs.len())
+        .map(|first| {
+            used[first] = true;
+            let mut best = f64::INFINITY;
+            search(
+                legs,
+                &mut used,
+                legs[first].1,
+                (legs[first].0 - from_yaw).abs(),
+                &mut best,
+            );
+            used[first] = false;
+            (first, best)
+        })
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(first, _)| first)
+}
+
+/// The base's angle that faces `p` (robot frame; rad).
+fn yaw(p: &Vector3<f64>) -> f64 {
+    p.y.atan2(p.x)
 }
 
 fn near(a: &Vector3<f64>, b: &Vector3<f64>, tol: f64) -> bool {
@@ -336,14 +186,37 @@ impl Rules<'_> {
         }
     }
 
-    /// The ball a look offers to sort: one with a bin, not given up on, not in a bin already.
-    fn candidate(&self, balls: &[Located]) -> Option<Target> {
+    /// The ball a look offers to sort, of those with a bin, not given up on and not in a bin
+    /// already: one whose colour the frame's other balls told first (while they are in view to
+    /// tell it), else the first of the order that turns the base least, from `from_yaw` (rad)
+    /// to each ball in turn and on from its bin to the next — the base's turns are what a
+    /// sort's moves spend most of their time on, and each ball's carry to its bin is the same
+    /// whatever the order.
+    fn candidate(&self, balls: &[Located], from_yaw: f64) -> Option<Target> {
         let cfg = self.cfg;
-        let b = balls.iter().find(|b| {
-            cfg.bin(&b.color).is_some()
-                && !self.skipped.iter().any(|s| near(s, &b.robot, cfg.match_mm))
-                && !in_a_bin(cfg, &b.robot)
-        })?;
+        let open: Vec<&Located> = balls
+            .iter()
+            .filter(|b| {
+                cfg.bin(&b.color).is_some()
+                    && !self.skipped.iter().any(|s| near(s, &b.robot, cfg.match_mm))
+                    && !in_a_bin(cfg, &b.robot)
+            })
+            .collect();
+        let b = match open.iter().find(|b| b.color_from_frame) {
+            Some(b) => b,
+            None => {
+                let legs: Vec<(f64, f64)> = open
+                    .iter()
+                    .map(|b| {
+                        let bin = cfg
+                            .bin(&b.color)
+                            .map_or(from_yaw, |bin| yaw(&Vector3::from(bin.drop_mm)));
+                        (yaw(&b.robot), bin)
+                    })
+                    .collect();
+                open.get(least_turning_first(&legs, from_yaw)?)?
+            }
+        };
         Some(Target {
             color: b.color.clone(),
             position: b.robot,
@@ -352,9 +225,22 @@ impl Rules<'_> {
         })
     }
 
-    /// The candidate a look shows (if any), else one more empty look.
-    fn search(&self, empty_looks: u32, balls: &[Located]) -> Step {
-        match self.candidate(balls) {
+    /// The base's angle where the arm looks from (rad).
+    fn look_yaw(&self) -> f64 {
+        self.cfg.look_deg[0].to_radians()
+    }
+
+    /// The base's angle over `target`'s bin (rad), where the arm is once it let go of it.
+    fn bin_yaw(&self, target: &Target) -> f64 {
+        self.cfg
+            .bin(&target.color)
+            .map_or_else(|| self.look_yaw(), |b| yaw(&Vector3::from(b.drop_mm)))
+    }
+
+    /// The candidate a look from the base's angle `from_yaw` shows (if any), else one more
+    /// empty look.
+    fn search(&self, empty_looks: u32, balls: &[Located], from_yaw: f64) -> Step {
+        match self.candidate(balls, from_yaw) {
             Some(target) => {
                 let why = saw(&target);
                 self.go(
@@ -381,7 +267,9 @@ impl Rules<'_> {
         let cfg = self.cfg;
         // A direct sort's ball is verified after the drop: one stopped there was still dropped.
         let dropped = match state {
-            State::Verify { target } if cfg.sequence == Sequence::Direct => Some(sorted(target)),
+            State::Verify { target } | State::Recall { target } if cfg.sequence == Sequence::Direct => {
+                Some(sorted(target))
+            }
             _ => None,
         };
         match (state, event) {
@@ -399,7 +287,9 @@ impl Rules<'_> {
                 )
             },
             (State::Search { .. }, Event::Start) => self.go(searching(), "start".into()),
-            (State::Search { empty_looks }, Event::Seen(balls)) => self.search(*empty_looks, balls),
+            (State::Search { empty_looks }, Event::Seen(balls)) => {
+                self.search(*empty_looks, balls, self.look_yaw())
+            }
             (State::Confirm { target, waited_s }, Event::Seen(balls)) => {
                 self.confirm(target, *waited_s, balls)
             }
@@ -412,6 +302,7 @@ impl Rules<'_> {
                 ..self.go(searching(), format!("skipping the {} ball: {e}", target.color))
             },
             (State::Verify { target }, Event::Seen(balls)) => self.verify(target, balls, dropped),
+            (State::Recall { target }, Event::LookedOnTheMove(looks)) => self.recall(target, looks, dropped),
             (s, Event::ActionsDone) => self.done(s).unwrap_or_else(|| self.unexpected(s, event)),
             (s, e) => self.unexpected(s, e),
         }
@@ -448,7 +339,7 @@ impl Rules<'_> {
             None if cfg.sequence == Sequence::Direct
                 && waited_s + direct_confirm_step(cfg) <= cfg.confirm_s + 1e-9 =>
             {
-                match self.candidate(balls) {
+                match self.candidate(balls, self.look_yaw()) {
                     Some(target) => {
                         let why = format!("{} (the last look disagreed); looking again", saw(&target));
                         self.go(State::Confirm { target, waited_s }, why)
@@ -464,13 +355,10 @@ impl Rules<'_> {
     /// where `dropped` is the ball's outcome).
     fn verify(&self, target: &Target, balls: &[Located], dropped: Option<Outcome>) -> Step {
         let cfg = self.cfg;
-        let still = balls
-            .iter()
-            .find(|b| b.color == target.color && near(&b.robot, &target.position, 1.5 * cfg.match_mm));
-        match still {
+        match self.still_there(target, balls) {
             // Dropped and gone from the board: sorted; the same look shows the next ball.
             None if cfg.sequence == Sequence::Direct => {
-                let next = self.search(0, balls);
+                let next = self.search(0, balls, self.bin_yaw(target));
                 Step {
                     outcome: dropped,
                     why: format!("the {} ball left the board; {}", target.color, next.why),
@@ -509,6 +397,77 @@ impl Rules<'_> {
         }
     }
 
+    /// What the looks on the carry say: the grasp missed (the ball's place, last in view, still
+    /// holds it: as a verify that saw it), or it held, and then the next ball from the last
+    /// look — confirmed already when a look at least [`DIRECT_CONFIRM_S`] before it saw the
+    /// same, else to be confirmed from where the arm is. Where the carry never left the
+    /// ball's place in view, a look from out of the way verifies it (the old way).
+    fn recall(&self, target: &Target, looks: &[MovingLook], dropped: Option<Outcome>) -> Step {
+        let Some(checked) = looks.iter().rev().find(|l| l.place_in_view) else {
+            return self.go(
+                State::Verify {
+                    target: target.clone(),
+                },
+                "the arm hid the ball's place on the way; looking from out of view".into(),
+            );
+        };
+        if self.still_there(target, &checked.seen).is_some() {
+            return self.verify(target, &checked.seen, dropped);
+        }
+        let next = self.next_on_the_move(looks, self.bin_yaw(target));
+        Step {
+            outcome: dropped,
+            why: format!("the {} ball left the board; {}", target.color, next.why),
+            ..next
+        }
+    }
+
+    /// The ball the last look on the move offers, confirmed by an earlier one or to be
+    /// confirmed; a search from out of view when it offers none (the arm may hide one).
+    fn next_on_the_move(&self, looks: &[MovingLook], from_yaw: f64) -> Step {
+        let cfg = self.cfg;
+        let Some(target) = looks.last().and_then(|last| self.candidate(&last.seen, from_yaw)) else {
+            return self.go(
+                searching(),
+                "no ball to sort in view on the way; looking again".into(),
+            );
+        };
+        let last_t = looks.last().map_or(0.0, |l| l.t);
+        let before = looks.iter().find(|l| {
+            l.t <= last_t - direct_confirm_step(cfg) + 1e-9
+                && l.seen
+                    .iter()
+                    .any(|b| b.color == target.color && near(&b.robot, &target.position, cfg.match_mm))
+        });
+        match before {
+            Some(earlier) => {
+                let why = format!(
+                    "{}, where a look {:.1} s before saw it: confirmed on the way",
+                    saw(&target),
+                    last_t - earlier.t
+                );
+                self.go(State::Approach { target }, why)
+            }
+            None => {
+                let why = saw(&target);
+                self.go(
+                    State::Confirm {
+                        target,
+                        waited_s: 0.0,
+                    },
+                    why,
+                )
+            }
+        }
+    }
+
+    /// The ball `target` in `balls`: its colour, near where it was.
+    fn still_there<'b>(&self, target: &Target, balls: &'b [Located]) -> Option<&'b Located> {
+        balls
+            .iter()
+            .find(|b| b.color == target.color && near(&b.robot, &target.position, 1.5 * self.cfg.match_mm))
+    }
+
     /// Where a state whose actions ran goes next, by the sequence: the paper's stops at every
     /// waypoint; the direct one goes down to the ball in the approach, up and over to the bin
     /// from the grasp, and verifies after the drop.
@@ -533,9 +492,9 @@ impl Rules<'_> {
                 self.go(State::ToBin { target: t(target) }, "home with the ball".into())
             }
             State::ToBin { target } => self.go(State::Release { target: t(target) }, "over the bin".into()),
-            // Looking folds the arm aside anyway; that look verifies the grasp.
+            // The looks taken on the way verify the grasp and show the next ball.
             State::Release { target } if direct => self.go(
-                State::Verify { target: t(target) },
+                State::Recall { target: t(target) },
                 format!("dropped the {} ball over its bin", target.color),
             ),
             State::Release { target } => Step {

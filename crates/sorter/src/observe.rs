@@ -1,6 +1,8 @@
 //! What the driver tells the world as a sort happens ([`SortEvent`]s to an [`Observer`]), and
 //! where its frames come from ([`FrameSource`]).
 
+use std::time::Duration;
+
 use hephaestus_arm::MoveReport;
 use hephaestus_vision::BallColor;
 use image::RgbImage;
@@ -16,6 +18,14 @@ pub trait FrameSource {
 
     /// The newest frame, taken after this call.
     fn frame(&mut self) -> Result<RgbImage, Self::Error>;
+
+    /// The newest frame the source already holds, and how long ago it was taken, without
+    /// waiting for one: a look taken while the arm moves must not hold up its setpoints.
+    /// `None` when none is ready, or the source cannot say when it was taken: then no look is
+    /// taken on the move, and the sorter stops to look as it otherwise would.
+    fn ready_frame(&mut self) -> Option<(RgbImage, Duration)> {
+        None
+    }
 
     /// What the scene really holds as of the last frame (colour, centre in the robot frame),
     /// where that is known: the simulator knows; a webcam does not.

@@ -2,7 +2,7 @@
 //! within a slack, a passage through via points flowing where it keeps to the corridor over the
 //! ball and the safe height, else stop by stop (by way of home where the direct path is low).
 
-use hephaestus_arm::{Arm, ArmError, MoveReport};
+use hephaestus_arm::{Arm, ArmError, MoveReport, TrackingSample};
 use hephaestus_kinematics::JointVector;
 use hephaestus_link::ArmLink;
 use hephaestus_motion::{Trajectory, WaypointTrajectory};
@@ -132,6 +132,17 @@ pub fn move_through<L: ArmLink>(
     passage: &Passage,
     home: &Vector3<f64>,
 ) -> Result<Vec<MoveReport>, ArmError> {
+    move_through_watched(arm, passage, home, &mut |_| {})
+}
+
+/// [`move_through`], telling `watch` of every tick of the flowing move (see
+/// [`Arm::follow_watched`]); moves made stop by stop are not watched.
+pub fn move_through_watched<L: ArmLink>(
+    arm: &mut Arm<L>,
+    passage: &Passage,
+    home: &Vector3<f64>,
+    watch: &mut dyn FnMut(&TrackingSample),
+) -> Result<Vec<MoveReport>, ArmError> {
     let Some((last, vias)) = passage.points.split_last() else {
         return Ok(Vec::new());
     };
@@ -157,7 +168,7 @@ pub fn move_through<L: ArmLink>(
             if let Ok(traj) = arm.plan_through(&chain, velocities)
                 && passage.allows(arm.model(), &traj, dt)
             {
-                return Ok(vec![arm.follow_through(&traj)?]);
+                return Ok(vec![arm.follow_through_watched(&traj, watch)?]);
             }
         }
     }

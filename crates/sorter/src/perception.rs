@@ -19,6 +19,9 @@ pub struct Located {
     pub radius_px: f64,
     /// Centre of the ball, robot frame (mm).
     pub robot: Vector3<f64>,
+    /// Its colour was told from the frame's other balls (under a warm cast): it is sorted
+    /// first, while they are still in view to tell it.
+    pub color_from_frame: bool,
 }
 
 /// Something ball-shaped whose colour the detector would not state (over-exposed, or its
@@ -86,6 +89,7 @@ impl Perception {
                     pixel: px,
                     radius_px: b.radius_px,
                     robot,
+                    color_from_frame: b.color_from_frame,
                 })
             })
             .collect();
@@ -113,6 +117,40 @@ impl Perception {
                 segment_distance(&eye, ball, &l.a, &l.b) < reach
             })
         })
+    }
+}
+
+/// How far apart in the image [`Perception::sortable_places`] are taken (px).
+const PLACE_STEP_PX: u32 = 20;
+
+impl Perception {
+    /// Where on the table a ball could lie that the detector would take (inside its region of
+    /// interest) and the arm of `model` reach: the table seen every [`PLACE_STEP_PX`] pixels,
+    /// at a ball's height (robot frame, mm). The arm hiding none of them hides no ball it could
+    /// sort.
+    pub fn sortable_places(&self, model: &ArmModel) -> Vec<Vector3<f64>> {
+        let [w, h] = self.camera.image_size;
+        let filter = &self.detector.config().filter;
+        let radius = self.geometry.ball_radius_mm;
+        (0..h)
+            .step_by(PLACE_STEP_PX as usize)
+            .flat_map(|v| {
+                (0..w)
+                    .step_by(PLACE_STEP_PX as usize)
+                    .map(move |u| (f64::from(u), f64::from(v)))
+            })
+            .filter(|&px| filter.in_roi(px))
+            .filter_map(|(u, v)| {
+                let (_, p) = self
+                    .geometry
+                    .locate(&self.camera, &self.pose, &Vector2::new(u, v), radius)?;
+                let seed = JointVector::zeros();
+                model
+                    .solve_ik(&p, &seed, &hephaestus_kinematics::IkSolver::Analytic)
+                    .ok()?;
+                Some(p)
+            })
+            .collect()
     }
 }
 

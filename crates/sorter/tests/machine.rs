@@ -17,6 +17,15 @@ fn ball(color: &str, x: f64, y: f64) -> Located {
         pixel: Vector2::zeros(),
         radius_px: 20.0,
         robot: Vector3::new(x, y, 12.0),
+        color_from_frame: false,
+    }
+}
+
+fn moving(t: f64, seen: Vec<Located>, place_in_view: bool) -> MovingLook {
+    MovingLook {
+        t,
+        seen,
+        place_in_view,
     }
 }
 
@@ -271,9 +280,15 @@ fn the_direct_sequence_flows_and_verifies_after_the_drop() {
     );
     let s = transition(&s.state, &Event::ActionsDone, &c, &[]);
     assert_eq!(s.state, State::Release { target: t.clone() });
-    // Dropped: the look that verifies the grasp is taken from over the bin if the arm hides
-    // nothing there; no outcome until it has.
+    // Dropped: the looks taken on the carry say whether the grasp held; no outcome until then.
     let s = transition(&s.state, &Event::ActionsDone, &c, &[]);
+    assert_eq!(s.state, State::Recall { target: t.clone() });
+    assert_eq!(s.outcome, None);
+    assert_eq!(s.actions, vec![Action::RecallLooks]);
+    // Where the arm hid the ball's place all the way, the look that verifies the grasp is taken
+    // from over the bin if the arm hides nothing there, else from out of its way.
+    let hidden = Event::LookedOnTheMove(vec![moving(0.4, vec![], false)]);
+    let s = transition(&s.state, &hidden, &c, &[]);
     assert_eq!(s.state, State::Verify { target: t.clone() });
     assert_eq!(s.outcome, None);
     assert_eq!(s.actions, vec![Action::ClearView(t.position), Action::Look]);
@@ -368,4 +383,107 @@ fn the_reason_names_the_ball_in_english() {
     assert_eq!(orange.why, "saw an orange ball at (120.0, 30.0) mm");
     let red = transition(&search, &Event::Seen(vec![ball("red", 120.0, 30.0)]), &c, &[]);
     assert_eq!(red.why, "saw a red ball at (120.0, 30.0) mm");
+}
+
+#[test]
+fn looks_on_the_move_verify_the_grasp_and_confirm_the_next_ball() {
+    let c = SorterConfig::default();
+    let recall = State::Recall { target: target(0) };
+    let after = |looks: Vec<MovingLook>| transition(&recall, &Event::LookedOnTheMove(looks), &c, &[]);
+    // The place left empty, and the next ball seen twice 0.4 s apart: sorted, straight to it,
+    // where the last look saw it.
+    let s = after(vec![
+        moving(0.2, vec![], false),
+        moving(0.4, vec![ball("green", 90.0, -60.0)], true),
+        moving(0.8, vec![ball("green", 91.0, -60.0)], true),
+    ]);
+    assert!(
+        matches!(s.outcome, Some(Outcome::Sorted { .. })),
+        "{:?}",
+        s.outcome
+    );
+    assert!(
+        matches!(&s.state, State::Approach { target } if target.color == "green" && target.position.x == 91.0),
+        "{:?}",
+        s.state
+    );
+    assert!(s.why.contains("confirmed on the way"), "{}", s.why);
+    // Seen twice but only 0.1 s apart: not yet confirmed; confirmed from where the arm is.
+    let s = after(vec![
+        moving(0.7, vec![ball("green", 90.0, -60.0)], true),
+        moving(0.8, vec![ball("green", 90.0, -60.0)], true),
+    ]);
+    assert!(
+        matches!(&s.state, State::Confirm { target, waited_s } if target.color == "green" && *waited_s == 0.0)
+    );
+    assert_eq!(s.actions, vec![Action::Wait(DIRECT_CONFIRM_S), Action::Look]);
+    // It rolled 20 mm between the looks: the one the last look saw is to be confirmed, not the
+    // one where it was.
+    let s = after(vec![
+        moving(0.4, vec![ball("green", 90.0, -60.0)], true),
+        moving(0.8, vec![ball("green", 110.0, -60.0)], true),
+    ]);
+    assert!(
+        matches!(&s.state, State::Confirm { target, .. } if target.position.x == 110.0),
+        "{:?}",
+        s.state
+    );
+    // Still on the board in the last look that had its place in view (the later one did not):
+    // the grasp missed, try again, nothing recorded.
+    let s = after(vec![
+        moving(0.4, vec![ball("red", 121.0, 30.0)], true),
+        moving(0.8, vec![], false),
+    ]);
+    assert!(
+        matches!(&s.state, State::Approach { target } if target.attempts == 1),
+        "{:?}",
+        s.state
+    );
+    assert_eq!(s.outcome, None);
+    // Nothing left in view: sorted, and a search from where the arm is unless it hides a place.
+    let s = after(vec![moving(0.8, vec![], true)]);
+    assert!(matches!(s.outcome, Some(Outcome::Sorted { .. })));
+    assert_eq!(s.state, State::Search { empty_looks: 0 });
+    assert_eq!(s.actions, vec![Action::ClearBoard, Action::Look]);
+    // Of two balls, the first of the order that turns the base least from the red bin (at
+    // -62°): the orange at -22° (40°, then 40° from its bin at +62° to the yellow at +22°), not
+    // the yellow listed first (84°, then 58° from its bin at -80° to the orange).
+    let two = vec![ball("yellow", 150.0, 60.0), ball("orange", 150.0, -60.0)];
+    let s = after(vec![
+        moving(0.4, two.clone(), true),
+        moving(0.8, two.clone(), true),
+    ]);
+    assert!(
+        matches!(&s.state, State::Approach { target } if target.color == "orange"),
+        "{:?}",
+        s.state
+    );
+    // But a ball whose colour the others told goes first, while they are there to tell it.
+    let mut told = two.clone();
+    told[0].color_from_frame = true;
+    let s = after(vec![moving(0.4, told.clone(), true), moving(0.8, told, true)]);
+    assert!(
+        matches!(&s.state, State::Approach { target } if target.color == "yellow"),
+        "{:?}",
+        s.state
+    );
+    // Three balls: the order searched whole. From the look (at -90°), the red at -35° first
+    // (55°), then from its bin (-62°) the yellow at -29° (33°), then from its bin (-80°) the
+    // green at -42° (38°): 126° in all; the nearest first, the green (48°), would send the base
+    // to its bin at +80° and back (195° at best).
+    let three = vec![
+        ball("green", 100.0, -90.0),
+        ball("red", 130.0, -90.0),
+        ball("yellow", 160.0, -90.0),
+    ];
+    let s = transition(&State::Search { empty_looks: 0 }, &Event::Seen(three), &c, &[]);
+    assert!(
+        matches!(&s.state, State::Confirm { target, .. } if target.color == "red"),
+        "{:?}",
+        s.state
+    );
+    // A stop here still records the ball dropped over its bin.
+    let s = transition(&recall, &Event::Fault("interrupted".into()), &c, &[]);
+    assert!(matches!(s.state, State::Stopped { .. }));
+    assert!(matches!(s.outcome, Some(Outcome::Sorted { .. })));
 }

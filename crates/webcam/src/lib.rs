@@ -161,6 +161,15 @@ impl OpenCamera {
             OpenCamera::Network(n) => n.frame(),
         }
     }
+
+    /// The newest frame already captured and how long ago, without waiting: a V4L2 webcam's
+    /// capture thread holds one; a network camera cannot say when its frames were taken.
+    pub fn newest(&self) -> Option<(image::RgbImage, Duration)> {
+        match self {
+            OpenCamera::Webcam(w) => w.newest(),
+            OpenCamera::Network(_) => None,
+        }
+    }
 }
 
 /// How to open a webcam.
@@ -203,5 +212,9 @@ impl Webcam {
 
     pub fn frame(&mut self) -> Result<image::RgbImage, WebcamError> {
         Err(WebcamError::Unsupported)
+    }
+
+    pub fn newest(&self) -> Option<(image::RgbImage, Duration)> {
+        None
     }
 }

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Condvar, Mutex, mpsc};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use image::RgbImage;
 use linuxvideo::format::{PixFormat, PixelFormat};
@@ -79,6 +79,18 @@ impl Webcam {
     /// The pixel format in use.
     pub fn layout(&self) -> PixelLayout {
         self.layout
+    }
+
+    /// The newest frame captured, as RGB, and how long ago it came, without waiting for one:
+    /// `None` before the first or once the stream has failed.
+    pub fn newest(&self) -> Option<(RgbImage, Duration)> {
+        let guard = self.shared.latest.lock().ok()?;
+        if guard.failed.is_some() {
+            return None;
+        }
+        let age = guard.at?.elapsed();
+        let frame = decode(self.layout, self.width, self.height, self.stride, &guard.bytes).ok()?;
+        Some((frame, age))
     }
 
     /// A frame captured after this call, as RGB; an error when none comes within the timeout or
