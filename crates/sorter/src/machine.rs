@@ -241,16 +241,7 @@ impl Rules<'_> {
     /// empty look.
     fn search(&self, empty_looks: u32, balls: &[Located], from_yaw: f64) -> Step {
         match self.candidate(balls, from_yaw) {
-            Some(target) => {
-                let why = saw(&target);
-                self.go(
-                    State::Confirm {
-                        target,
-                        waited_s: 0.0,
-                    },
-                    why,
-                )
-            }
+            Some(target) => self.to_confirm(target),
             None if empty_looks + 1 >= self.cfg.empty_looks => {
                 self.go(State::Done, "no ball left to sort".into())
             }
@@ -448,17 +439,20 @@ impl Rules<'_> {
                 );
                 self.go(State::Approach { target }, why)
             }
-            None => {
-                let why = saw(&target);
-                self.go(
-                    State::Confirm {
-                        target,
-                        waited_s: 0.0,
-                    },
-                    why,
-                )
-            }
+            None => self.to_confirm(target),
         }
+    }
+
+    /// `target`, seen once, to be confirmed.
+    fn to_confirm(&self, target: Target) -> Step {
+        let why = saw(&target);
+        self.go(
+            State::Confirm {
+                target,
+                waited_s: 0.0,
+            },
+            why,
+        )
     }
 
     /// The ball `target` in `balls`: its colour, near where it was.

@@ -164,7 +164,8 @@ pub enum Action {
     /// (robot frame, mm) nor any ball the last look saw.
     ClearView(Vector3<f64>),
     /// Fold the arm out of the camera's view, unless where it is it hides no place on the
-    /// table a ball could be sorted from.
+    /// table a ball could be sorted from (but those the looks on the last carry had in view,
+    /// when the arm has not moved since).
     ClearBoard,
     /// Move the tool to this point (robot frame, mm).
     MoveTo(Vector3<f64>),
