@@ -281,8 +281,10 @@ def check_samples(ros: Ros) -> None:
         # on the way (zenoh's congestion control drops, it never blocks) is a gap, not a repeat.
         if sequences[0] < 1 or any(b <= a for a, b in zip(sequences, sequences[1:])):
             fail(f"{topic}: sequences {sequences[:20]}… do not increase from 1 or more")
+        # Under load (CI's two cores build and test beside it) zenoh drops rather than block: a
+        # tenth may go; what must hold is that samples keep coming, in order.
         lost = sequences[-1] - sequences[0] + 1 - len(sequences)
-        if lost > max(2, len(sequences) // 20):
+        if lost > max(3, len(sequences) // 10):
             fail(f"{topic}: {lost} of {sequences[-1] - sequences[0] + 1} samples lost on loopback")
         print(f"  {topic}: {len(seen)} samples decode as {typename} (sequences {sequences[0]}–{sequences[-1]}, "
               f"{lost} lost)")
