@@ -27,6 +27,10 @@ const STATE_LIMIT: Duration = Duration::from_secs(60);
 /// this far apart that agree confirm a ball, as the direct sequence's confirmation does.
 const MOVING_LOOK_EVERY_S: f64 = crate::machine::DIRECT_CONFIRM_S;
 
+/// A place this near a ball a look saw (mm) is not seen empty by that look: a ball's diameter,
+/// and the few millimetres between two locations of one ball and the places' spacing.
+const NEAR_A_BALL_MM: f64 = 30.0;
+
 /// Sort until no ball is left, or a fault (or a stop asked for) stops the arm, telling
 /// `observer` everything that happens; the report of what was done.
 pub fn sort<L: ArmLink, F: FrameSource>(
@@ -348,15 +352,9 @@ impl<L: ArmLink, F: FrameSource> Driver<'_, L, F> {
             Vec::new()
         });
         self.looks += judged.len();
-        let mut saw = vec![false; self.places.len()];
-        let (mut looks, mut told) = (Vec::new(), Vec::new());
-        for j in judged {
-            for (seen, in_view) in saw.iter_mut().zip(&j.places_in_view) {
-                *seen |= *in_view;
-            }
-            looks.push(j.look);
-            told.push(j.told);
-        }
+        let saw = seen_empty(&self.places, &judged);
+        let (looks, told): (Vec<MovingLook>, Vec<SortEvent>) =
+            judged.into_iter().map(|j| (j.look, j.told)).unzip();
         self.carry_saw = if moved.is_ok() { saw } else { Vec::new() };
         if let Some(last) = looks.last() {
             self.last_seen.clone_from(&last.seen);
@@ -410,6 +408,25 @@ impl<L: ArmLink, F: FrameSource> Driver<'_, L, F> {
         self.last_seen.clone_from(&located);
         Ok(located)
     }
+}
+
+/// Which of `places` the looks `judged` showed empty: in view in one of them, and no ball seen
+/// near it in any (where a look saw a ball, the board is not known empty, whatever the last look
+/// offers: the arm may then have hidden it).
+fn seen_empty(places: &[Vector3<f64>], judged: &[Judged]) -> Vec<bool> {
+    places
+        .iter()
+        .enumerate()
+        .map(|(i, p)| {
+            judged
+                .iter()
+                .any(|j| j.places_in_view.get(i).copied().unwrap_or(false))
+                && judged
+                    .iter()
+                    .flat_map(|j| &j.look.seen)
+                    .all(|b| (p.xy() - b.robot.xy()).norm() > NEAR_A_BALL_MM)
+        })
+        .collect()
 }
 
 /// A frame taken on a carry, to be judged: when (s since the carry began), the arm's joints
@@ -516,5 +533,59 @@ impl MovingJudge<'_> {
             told,
             places_in_view: self.places.iter().map(|p| !hidden(p)).collect(),
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector2;
+
+    fn judged(in_view: Vec<bool>, balls: &[(f64, f64)]) -> Judged {
+        let seen: Vec<Located> = balls
+            .iter()
+            .map(|&(x, y)| Located {
+                color: "red".into(),
+                pixel: Vector2::zeros(),
+                radius_px: 20.0,
+                robot: Vector3::new(x, y, 12.0),
+                color_from_frame: false,
+            })
+            .collect();
+        let look = MovingLook {
+            t: 0.0,
+            seen: seen.clone(),
+            place_in_view: true,
+        };
+        let told = SortEvent::Looked {
+            t: 0.0,
+            frame: RgbImage::new(1, 1),
+            seen,
+            perception_ms: 0.0,
+            truth: Vec::new(),
+        };
+        Judged {
+            look,
+            told,
+            places_in_view: in_view,
+        }
+    }
+
+    #[test]
+    fn a_place_is_seen_empty_only_in_view_and_far_from_every_ball_a_look_saw() {
+        let places = [
+            Vector3::new(100.0, 0.0, 12.0),
+            Vector3::new(150.0, 0.0, 12.0),
+            Vector3::new(100.0, 80.0, 12.0),
+        ];
+        // The first look had the first two places in view and a ball 20 mm from the second;
+        // the last had only the third (the arm hid the rest).
+        let looks = [
+            judged(vec![true, true, false], &[(170.0, 0.0)]),
+            judged(vec![false, false, true], &[]),
+        ];
+        assert_eq!(seen_empty(&places, &looks), [true, false, true]);
+        // No look: nothing is known empty.
+        assert_eq!(seen_empty(&places, &[]), [false, false, false]);
     }
 }
