@@ -5,7 +5,8 @@
 //! seen by the camera is then located against where it is (mm, over a grid of the workspace),
 //! and the joints' zero against the truth (degrees). Prints a Markdown table.
 //!
-//! `cargo run --release -p hephaestus-bench --example arm_by_camera_accuracy -- [PLACEMENTS]`
+//! `cargo run --release -p hephaestus-bench --example arm_by_camera_accuracy -- [PLACEMENTS [POSES…]]`
+//! (20 placements; 4, 8, 12 and 20 poses)
 
 #![allow(clippy::unwrap_used)]
 
@@ -112,7 +113,12 @@ fn run(board: BoardToRobot, zero: JointVector, poses: usize, seed: u64) -> Resul
 }
 
 fn main() {
-    let placements: u64 = std::env::args().nth(1).and_then(|a| a.parse().ok()).unwrap_or(20);
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let placements: u64 = args.first().and_then(|a| a.parse().ok()).unwrap_or(20);
+    let mut pose_counts: Vec<usize> = args.iter().skip(1).filter_map(|a| a.parse().ok()).collect();
+    if pose_counts.is_empty() {
+        pose_counts = vec![4, 8, 12, 20];
+    }
     let mut rng = rand::rngs::SmallRng::seed_from_u64(41);
     let benches: Vec<(BoardToRobot, JointVector)> = (0..placements)
         .map(|_| {
@@ -130,10 +136,10 @@ fn main() {
         })
         .collect();
     println!(
-        "| poses | runs fitted | located error, mean (mm) | located error, worst (mm) | shoulder's zero, worst (°) | elbow's zero, worst (°) |"
+        "| poses | runs fitted | located error, mean (mm) | located error, worst (mm) | shoulder's zero, rms / worst (°) | elbow's zero, rms / worst (°) |"
     );
     println!("|---|---|---|---|---|---|");
-    for poses in [4, 8, 12, 20] {
+    for poses in pose_counts {
         // Four benches at a time: each moves on the wall clock, mostly waiting.
         let results: Vec<Result<Outcome, String>> = benches
             .chunks(4)
@@ -154,16 +160,14 @@ fn main() {
         }
         let mean = fitted.iter().map(|f| f.located.0).sum::<f64>() / fitted.len().max(1) as f64;
         let worst = fitted.iter().map(|f| f.located.1).fold(0.0, f64::max);
+        // The zero's error over the runs: root mean square and worst.
         let zero = |k: usize| {
-            let w = fitted
-                .iter()
-                .filter_map(|f| f.zero.map(|z| z[k]))
-                .fold(f64::NAN, f64::max);
-            if w.is_nan() {
-                "— (not fitted)".to_owned()
-            } else {
-                format!("{w:.2}")
+            let errors: Vec<f64> = fitted.iter().filter_map(|f| f.zero.map(|z| z[k])).collect();
+            if errors.is_empty() {
+                return "— (not fitted)".to_owned();
             }
+            let rms = (errors.iter().map(|e| e * e).sum::<f64>() / errors.len() as f64).sqrt();
+            format!("{rms:.2} / {:.2}", errors.iter().copied().fold(0.0, f64::max))
         };
         println!(
             "| {poses} | {} of {} | {mean:.2} | {worst:.2} | {} | {} |",

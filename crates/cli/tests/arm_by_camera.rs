@@ -234,13 +234,14 @@ fn the_camera_calibrates_the_arm_and_the_sort_then_works() {
         .collect();
     assert_eq!(left, [9], "{report}");
     post(&st, "/gripper/empty");
-    // The shoulder's and elbow's zero within 0.3° of the truth; the base's, which the camera
-    // cannot tell from the board's yaw, as it was.
+    // The shoulder's and elbow's zero within 0.2° of the truth (about three standard errors);
+    // the base's, which the camera cannot tell from the board's yaw, as it was.
     let fitted = offsets(&config);
     assert_eq!(fitted[0], 0.0);
     assert!(
-        (fitted[1] + 1.5).abs() < 0.3 && (fitted[2] - 1.0).abs() < 0.3,
-        "{fitted:?}"
+        (fitted[1] + 1.5).abs() < 0.2 && (fitted[2] - 1.0).abs() < 0.2,
+        "{fitted:?}: {}",
+        report["fit"]
     );
 
     // Balls on the board located through the fit where they are, in the arm's frame (the

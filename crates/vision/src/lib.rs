@@ -44,11 +44,12 @@ pub use color::{ClassTable, rgb_to_hsv};
 pub use config::{BallFilter, ColorClass, VisionConfig, WhiteBalance};
 pub use detect::Detector;
 pub use detections::{Ball, Detections, RejectReason, Rejected};
-pub use held::held_ball_circle;
+pub use held::{HeldCircle, OutlineSeen, held_ball_circle};
 pub use hephaestus_imgproc::WhiteBalanceGains;
 pub use order::{DISTINCT_DEG, MOVE_DEG};
 pub use region_color::{COLOR_MARGIN, ColorScore};
 pub use shape::BallSize;
+pub use split::fit_circle;
 pub use tune::{
     LOWER_EXPOSURE, OverExposure, TuneFrame, TunedClass, Tuning, propose_classes, propose_classes_from, tune,
     widened, with_untuned,

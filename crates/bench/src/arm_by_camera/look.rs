@@ -5,7 +5,7 @@ use hephaestus_camera::{ball_center, camera_in_board, pixel_to_board};
 use hephaestus_kinematics::JointVector;
 use hephaestus_link::ArmLink;
 use hephaestus_sorter::Perception;
-use hephaestus_vision::{BallColor, held_ball_circle};
+use hephaestus_vision::{BallColor, OutlineSeen, held_ball_circle};
 use nalgebra::{Vector2, Vector3};
 
 use super::plan::predicted_pixel;
@@ -23,7 +23,7 @@ pub(super) fn find_held(
     height_mm: f64,
     expected: Option<Vector2<f64>>,
     guess: Option<Vector2<f64>>,
-) -> Result<Vector2<f64>, String> {
+) -> Result<(Vector2<f64>, OutlineSeen), String> {
     // A ball's size at each pixel for a ball this high above the board: from the camera and
     // the board's pose alone (not where the board lies in the robot's frame, which is sought).
     let (camera, pose) = (&perception.camera, &perception.pose);
@@ -37,16 +37,20 @@ pub(super) fn find_held(
     let found = perception.detector.detect_expecting(frame, &size);
     // Each centre by the circle through the ball's own outline: the jaws and the forearm's end
     // hide a part of a held ball, which pulls its pixels' centroid.
-    let balls: Vec<Vector2<f64>> = found
+    let balls: Vec<(Vector2<f64>, OutlineSeen)> = found
         .balls
         .iter()
         .filter(|b| &b.color == color)
-        .map(|b| Vector2::from(held_ball_circle(frame, b.pixel, b.radius_px).map_or(b.pixel, |(c, _)| c)))
+        .map(|b| match held_ball_circle(frame, b.pixel, b.radius_px) {
+            Some(held) => (Vector2::from(held.centre), held.seen),
+            // The pixels' centroid: as if the whole outline were seen.
+            None => (Vector2::from(b.pixel), OutlineSeen::ALL),
+        })
         .collect();
     let Some(expected) = expected else {
-        let mut by_guess: Vec<(f64, Vector2<f64>)> = balls
+        let mut by_guess: Vec<(f64, (Vector2<f64>, OutlineSeen))> = balls
             .iter()
-            .map(|b| (guess.map_or(0.0, |g| (b - g).norm()), *b))
+            .map(|b| (guess.map_or(0.0, |g| (b.0 - g).norm()), *b))
             .collect();
         by_guess.sort_by(|a, b| a.0.total_cmp(&b.0));
         return match by_guess.as_slice() {
@@ -58,10 +62,10 @@ pub(super) fn find_held(
     };
     let near = balls
         .iter()
-        .min_by(|a, b| (*a - expected).norm().total_cmp(&(*b - expected).norm()));
+        .min_by(|a, b| (a.0 - expected).norm().total_cmp(&(b.0 - expected).norm()));
     match near {
-        Some(px) if (px - expected).norm() <= SEARCH_PX => Ok(*px),
-        Some(px) => Err(format!(
+        Some(&(px, seen)) if (px - expected).norm() <= SEARCH_PX => Ok((px, seen)),
+        Some((px, _)) => Err(format!(
             "no {color} ball within {SEARCH_PX:.0} px of ({:.0}, {:.0}) (the nearest at ({:.0}, {:.0}))",
             expected.x, expected.y, px.x, px.y
         )),
@@ -119,13 +123,24 @@ impl Watch<'_> {
             found = find_held(self.perception, &frame, &self.color, tool.z, expected, guess);
             centres.extend(found.as_ref().ok().copied());
         }
-        if centres.len() * 2 > LOOKS {
-            found = Ok(centres.iter().sum::<Vector2<f64>>() / centres.len() as f64);
+        // The part of the outline seen, the first frame's: the frames' differ by a bin at most
+        // where the jaws meet the ball.
+        if let Some(&(_, seen)) = centres.first()
+            && centres.len() * 2 > LOOKS
+        {
+            found = Ok((
+                centres.iter().map(|c| c.0).sum::<Vector2<f64>>() / centres.len() as f64,
+                seen,
+            ));
         }
         let (pixel, left_out) = match &found {
-            Ok(px) => {
+            Ok((px, seen)) => {
                 self.seen_at.push(self.looks.len());
-                self.sightings.push(Sighting { q, pixel: *px });
+                self.sightings.push(Sighting {
+                    q,
+                    pixel: *px,
+                    seen: *seen,
+                });
                 self.misses = 0;
                 (Some([px.x, px.y]), None)
             }

@@ -14,6 +14,7 @@
 
 use hephaestus_camera::{BoardPose, BoardToRobot, Camera, camera_in_board};
 use hephaestus_kinematics::{ArmModel, JointVector};
+use hephaestus_vision::{OutlineSeen, fit_circle};
 use nalgebra::{DMatrix, DVector, Matrix4, Rotation3, Vector2, Vector3};
 use serde::Serialize;
 
@@ -38,8 +39,11 @@ pub const MAX_CONDITION: f64 = 1e3;
 pub struct Sighting {
     /// The joints read (rad), under the configured offsets.
     pub q: JointVector,
-    /// The ball's centre in the image (px).
+    /// The ball's centre in the image (px): the centre of the circle through the part of its
+    /// outline `seen`.
     pub pixel: Vector2<f64>,
+    /// Which part of the outline the circle went through ([`OutlineSeen::ALL`]: the whole).
+    pub seen: OutlineSeen,
 }
 
 /// What is fitted and against what.
@@ -56,8 +60,8 @@ pub struct FitProblem<'a> {
     /// Fit the shoulder's and elbow's zero too.
     pub offsets: bool,
     /// The held ball's radius (mm): a sphere's outline is not centred on its centre's image
-    /// (it lies outward of it, the more so the nearer the ball), and the sightings are
-    /// corrected for it. 0: no correction.
+    /// (it lies outward of it, the more so the nearer the ball), nor is the circle through a
+    /// part of it, and each sighting is corrected for the part it saw. 0: no correction.
     pub ball_radius_mm: f64,
     /// The height of the table the board lies on (robot frame, mm), if it does: a board on a
     /// table is flat to about [`TILT_PRIOR_DEG`] and at its height to about
@@ -187,24 +191,33 @@ pub fn fit(problem: &FitProblem, sightings: &[Sighting], outlier_floor_mm: f64) 
                 q[j] -= problem.model.joints()[j].actuator_direction * changes[j].to_radians();
             }
             let centre = (to_board * problem.model.forward(&q).push(1.0)).xyz();
-            let shift = silhouette_shift(problem.camera, problem.pose, &centre, problem.ball_radius_mm);
+            let shift = silhouette_shift(
+                problem.camera,
+                problem.pose,
+                &centre,
+                problem.ball_radius_mm,
+                s.seen,
+            );
             Sighting {
-                q: s.q,
                 pixel: s.pixel + shift.unwrap_or_default(),
+                ..*s
             }
         })
         .collect();
     fit_pixels(problem, &corrected, outlier_floor_mm)
 }
 
-/// How far a ball of radius `r` centred at board point `centre` is seen from its outline's
-/// centre: the image of its centre less the mean image of its outline (the rim of the cone
-/// from the camera that touches it, through the lens).
+/// How far a ball of radius `r` centred at board point `centre` is seen from the centre of the
+/// circle through the part `seen` of its outline (the rim of the cone from the camera that
+/// touches it, through the lens): off the lens's axis the outline is no circle, so the circle
+/// through a part of it is centred elsewhere than through the whole; `seen` too little of it
+/// (under a quarter), the whole.
 fn silhouette_shift(
     camera: &Camera,
     pose: &BoardPose,
     centre: &Vector3<f64>,
     r: f64,
+    seen: OutlineSeen,
 ) -> Option<Vector2<f64>> {
     let p = pose.transform_point(&nalgebra::Point3::from(*centre)).coords;
     let d = p.norm();
@@ -220,13 +233,32 @@ fn silhouette_shift(
     };
     let e1 = u.cross(&other).normalize();
     let e2 = u.cross(&e1);
-    const RIM: usize = 24;
-    let mut mean = Vector2::zeros();
-    for k in 0..RIM {
-        let a = k as f64 * std::f64::consts::TAU / RIM as f64;
-        mean += camera.project(&(u * cos + (e1 * a.cos() + e2 * a.sin()) * sin))?;
+    const RIM: usize = 256;
+    let rim: Vec<(f64, f64)> = (0..RIM)
+        .map(|k| {
+            let a = k as f64 * std::f64::consts::TAU / RIM as f64;
+            camera
+                .project(&(u * cos + (e1 * a.cos() + e2 * a.sin()) * sin))
+                .map(|px| (px.x, px.y))
+        })
+        .collect::<Option<_>>()?;
+    // The seen directions are about the circle through the seen part itself, as measured:
+    // found from the whole's centre, and again from the part's.
+    let whole = fit_circle(&rim)?.0;
+    let mut at = whole;
+    for _ in 0..3 {
+        let own: Vec<(f64, f64)> = rim
+            .iter()
+            .copied()
+            .filter(|(x, y)| seen.contains((y - at.1).atan2(x - at.0)))
+            .collect();
+        if own.len() * 4 < RIM {
+            at = whole;
+            break;
+        }
+        at = fit_circle(&own)?.0;
     }
-    Some(camera.project(&p)? - mean / RIM as f64)
+    Some(camera.project(&p)? - Vector2::new(at.0, at.1))
 }
 
 /// [`fit`] of the sightings as their pixels stand.

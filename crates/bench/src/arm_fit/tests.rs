@@ -88,6 +88,7 @@ fn seen(
     Sighting {
         q: *q,
         pixel: camera.project(&in_camera).unwrap(),
+        seen: OutlineSeen::ALL,
     }
 }
 
@@ -216,4 +217,52 @@ fn the_chosen_poses_determine_what_a_line_does_not() {
         })
         .collect();
     assert!(fit(&problem, &sightings, 1.5).unwrap().condition < MAX_CONDITION);
+}
+
+#[test]
+fn a_ball_seen_in_part_is_centred_where_the_part_of_its_outline_puts_it() {
+    // A ball high and to the side, where a pinhole sees its outline stretched away from the
+    // image's centre; the jaws hide its top 40 %. The tangent circle on the sphere, projected:
+    // the circle through its lower part is what the camera measures.
+    let (camera, pose) = camera_and_pose(&BoardToRobot::default());
+    let centre = BoardToRobot::default().inverse_apply(&Vector3::new(50.0, 60.0, 107.0));
+    let r = 12.0;
+    let p = pose.transform_point(&Point3::from(centre)).coords;
+    let d = p.norm();
+    let e1 = p.cross(&Vector3::y()).normalize();
+    let e2 = p.normalize().cross(&e1);
+    let rim: Vec<(f64, f64)> = (0..2000)
+        .map(|k| {
+            let a = f64::from(k) * std::f64::consts::TAU / 2000.0;
+            let on_sphere = p * (1.0 - r * r / (d * d))
+                + (e1 * a.cos() + e2 * a.sin()) * r * (1.0 - r * r / (d * d)).sqrt();
+            let px = camera.project(&on_sphere).unwrap();
+            (px.x, px.y)
+        })
+        .collect();
+    let (top, bottom) = rim.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(t, b), q| {
+        (t.min(q.1), b.max(q.1))
+    });
+    let part: Vec<(f64, f64)> = rim
+        .iter()
+        .copied()
+        .filter(|q| q.1 > top + 0.4 * (bottom - top))
+        .collect();
+    let ((cx, cy), _) = fit_circle(&part).unwrap();
+    let seen = part
+        .iter()
+        .fold(OutlineSeen::default(), |s, q| s.with((q.1 - cy).atan2(q.0 - cx)));
+    let measured = Vector2::new(cx, cy);
+    let truth = camera.project(&p).unwrap();
+    let by_part = measured + silhouette_shift(&camera, &pose, &centre, r, seen).unwrap();
+    let by_whole = measured + silhouette_shift(&camera, &pose, &centre, r, OutlineSeen::ALL).unwrap();
+    assert!(
+        (by_part - truth).norm() < 0.05,
+        "{} {} seen {}",
+        by_part - truth,
+        by_whole - truth,
+        seen.count()
+    );
+    // The whole outline's correction would leave the part's circle off.
+    assert!((by_whole - truth).norm() > 0.3, "{by_whole} against {truth}");
 }
