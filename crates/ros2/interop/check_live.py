@@ -359,7 +359,10 @@ def with_commands(exe: str, endpoint: str, ros: Ros) -> None:
         # A channel first advertised late (the camera's calibration, after the person's photos)
         # loses what was sent before the client subscribed: its next samples come with the next
         # frames.
-        until("Foxglove: a message on every topic", foxglove.has_every_topic, 30)
+        end = time.monotonic() + 30
+        while not foxglove.has_every_topic() and time.monotonic() < end:
+            time.sleep(0.1)
+        # What is still missing then is named by the check (a topic, or the client's error).
         foxglove.check()
     finally:
         console.end()
