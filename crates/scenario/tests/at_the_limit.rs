@@ -6,7 +6,7 @@ use hephaestus_scenario::*;
 
 /// The emulated servos' lag fed forward (s): their first-order time constant (30 ms) and the
 /// firmware's planner, which takes a setpoint up within its 15 ms period (of 30 to 50 ms, this
-/// tracks best: 0.9 mm at worst over the block, against 2.4 mm at 30 ms and 7.9 at 50).
+/// tracks best: BENCHMARKS, the arm at its limit).
 const LEAD_S: f64 = hephaestus_arm::DEFAULT_LEAD_S;
 
 /// A block of evaluation scenes (a seed no other test uses) sorted with the polynomials, with
