@@ -292,7 +292,7 @@ fn tables<'d>(
 ) -> Result<&'d mut ArrayOfTables, ConfigError> {
     doc[section]
         .as_table_mut()
-        .expect("checked to be a table")
+        .ok_or_else(|| crate::document::invalid(text, origin, format!("{section}: must be a table")))?
         .entry(key)
         .or_insert(Item::ArrayOfTables(ArrayOfTables::new()))
         .as_array_of_tables_mut()
