@@ -226,7 +226,10 @@ const MIN_CONTRAST: f64 = 30.0;
 /// The colour at a point between pixel centres, by the four around it.
 fn bilinear(frame: &image::RgbImage, x: f64, y: f64) -> Option<[f64; 3]> {
     let (x0, y0) = (x.floor(), y.floor());
-    if x0 < 0.0 || y0 < 0.0 || x0 + 1.0 >= f64::from(frame.width()) || y0 + 1.0 >= f64::from(frame.height()) {
+    // Written so that a point that is not a number is outside too.
+    let inside =
+        x0 >= 0.0 && y0 >= 0.0 && x0 + 1.0 < f64::from(frame.width()) && y0 + 1.0 < f64::from(frame.height());
+    if !inside {
         return None;
     }
     let (fx, fy) = (x - x0, y - y0);
@@ -346,5 +349,9 @@ mod tests {
     fn no_ball_there_is_none() {
         let grey = image::RgbImage::from_pixel(80, 80, image::Rgb([120, 118, 110]));
         assert!(held_ball_circle(&grey, [40.0, 40.0], 15.0).is_none());
+        assert!(held_ball_circle(&held(0.0), [f64::NAN, 50.0], 19.0).is_none());
+        assert_eq!(bilinear(&grey, f64::NAN, 3.0), None);
+        assert_eq!(bilinear(&grey, 79.5, 3.0), None);
+        assert_eq!(bilinear(&grey, 2.5, 3.0), Some([120.0, 118.0, 110.0]));
     }
 }
