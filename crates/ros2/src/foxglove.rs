@@ -1,8 +1,10 @@
 //! The bench's channels served live to the Foxglove app over the Foxglove WebSocket protocol
 //! (the Foxglove SDK's server): the same topics as the recording and the zenoh session, CDR
 //! with their `ros2msg` schemas, so the app's "Open connection" shows the arm, the camera and
-//! the balls as they happen. A latched topic's last message (the URDF) is sent to each client
-//! as it subscribes, so the 3-D panel has the arm whenever the app connects.
+//! the balls as they happen. Each channel's last message is sent to a client as it subscribes:
+//! the URDF (latched), and the balls and the sorter's state, which come only as they change, are
+//! in the app's panels whenever it connects or subscribes late (a stream's last message is a
+//! period old at most).
 //!
 //! On loopback the SDK's server is bound where asked. Anywhere else the console's token rule
 //! holds: the SDK's server listens on loopback only, and a gate in front of it lets through
@@ -51,10 +53,10 @@ pub enum FoxgloveError {
     },
 }
 
-/// Each latched topic's channel and last message (its CDR, its log time), by topic.
+/// Each topic's channel and last message (its CDR, its log time), by topic.
 type Latched = Arc<Mutex<HashMap<String, (Arc<RawChannel>, Vec<u8>, u64)>>>;
 
-/// Sends a latched topic's last message to the client that subscribes to it.
+/// Sends a topic's last message to the client that subscribes to it.
 struct SendLatched(Latched);
 
 impl ServerListener for SendLatched {
@@ -178,7 +180,7 @@ struct FoxgloveOutlet {
 }
 
 impl Outlet for FoxgloveOutlet {
-    fn put(&mut self, topic: &str, ty: &'static str, qos: Qos, ns: u64, cdr: &[u8]) {
+    fn put(&mut self, topic: &str, ty: &'static str, _qos: Qos, ns: u64, cdr: &[u8]) {
         let context = &self.context;
         let channel = self.channels.entry(topic.to_owned()).or_insert_with(|| {
             let schema = Schema::new(ty, "ros2msg", crate::types::msgdef(ty).into_bytes());
@@ -193,10 +195,20 @@ impl Outlet for FoxgloveOutlet {
                 .ok()
         });
         if let Some(channel) = channel {
-            if qos.transient_local
-                && let Ok(mut latched) = self.latched.lock()
-            {
-                latched.insert(topic.to_owned(), (channel.clone(), cdr.to_vec(), ns));
+            // Every topic's, not only the transient-local ones': a client subscribes a while
+            // after a channel is advertised, and a topic sent only as it changes (the balls)
+            // would stay empty for it until the next change.
+            if let Ok(mut latched) = self.latched.lock() {
+                match latched.get_mut(topic) {
+                    Some(last) => {
+                        last.1.clear();
+                        last.1.extend_from_slice(cdr);
+                        last.2 = ns;
+                    }
+                    None => {
+                        latched.insert(topic.to_owned(), (channel.clone(), cdr.to_vec(), ns));
+                    }
+                }
             }
             channel.log_with_meta(cdr, PartialMetadata { log_time: Some(ns) });
         }

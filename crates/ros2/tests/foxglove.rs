@@ -126,6 +126,23 @@ fn a_latched_topic_reaches_a_client_that_connects_after_it_was_sent() {
 }
 
 #[test]
+fn a_topic_sent_only_as_it_changes_reaches_a_client_that_subscribes_after() {
+    // The sorter's state, volatile: two transitions before the client comes; it gets the last.
+    let server = FoxgloveServer::start("127.0.0.1:0", None).unwrap();
+    let mut outlet = server.outlet();
+    let state = hephaestus_ros2::topics::STATE.qos;
+    assert!(!state.transient_local);
+    for (ns, said) in [(7, "find"), (9, "approach")] {
+        let msg = StringMsg { data: said.into() };
+        outlet.put("/hephaestus/state", StringMsg::TYPE, state, ns, &msg.to_cdr());
+    }
+    let mut ws = connect(&server.url()).unwrap();
+    let (_, ns, payload) = first_message(&mut ws, "/hephaestus/state", || {});
+    assert_eq!(ns, 9);
+    assert_eq!(StringMsg::from_cdr(&payload).unwrap().data, "approach");
+}
+
+#[test]
 fn beyond_loopback_only_the_client_with_the_token_gets_through() {
     let server = FoxgloveServer::start("0.0.0.0:0", Some(TOKEN)).unwrap();
     let port = server.addr().port();
