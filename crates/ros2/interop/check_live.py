@@ -356,9 +356,9 @@ def with_commands(exe: str, endpoint: str, ros: Ros) -> None:
         if not any("joint_trajectory from ROS" in s for s in state_said):
             fail("the trajectory was not said on hephaestus/state")
         check_samples(ros)
-        # A channel first advertised late (the camera's calibration, after the person's photos)
-        # loses what was sent before the client subscribed: its next samples come with the next
-        # frames.
+        # A channel is advertised as it first comes (the camera's calibration, after the
+        # person's photos) and subscribed a while after: the server sends each its last message
+        # as it is subscribed, so even the balls, sent only as they change, reach the client.
         end = time.monotonic() + 30
         while not foxglove.has_every_topic() and time.monotonic() < end:
             time.sleep(0.1)
